@@ -1,0 +1,269 @@
+//! Compute pipelines with one descriptor set (set 0) and push constants.
+
+use std::sync::{Arc, Mutex};
+
+use ash::vk;
+
+use super::accel::Tlas;
+use super::buffer::Buffer;
+use super::context::{GpuContext, GpuError, Shared, VkResultExt};
+
+/// The type of one binding of set 0, in binding order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BindingKind {
+    StorageBuffer,
+    UniformBuffer,
+    AccelerationStructure,
+}
+
+impl BindingKind {
+    fn vk(self) -> vk::DescriptorType {
+        match self {
+            BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
+            BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
+            BindingKind::AccelerationStructure => vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+        }
+    }
+}
+
+/// A resource bound to one binding of set 0.
+#[derive(Clone, Copy)]
+pub enum Binding<'a> {
+    Storage(&'a Buffer),
+    Uniform(&'a Buffer),
+    Accel(&'a Tlas),
+}
+
+/// Sets one descriptor pool holds; each [`ComputePipeline::descriptor_set`] call takes one.
+const SETS_PER_POOL: u32 = 64;
+
+/// A compute pipeline, its layouts, and a pool for its descriptor sets. Destroyed on drop.
+pub struct ComputePipeline {
+    shared: Arc<Shared>,
+    name: String,
+    kinds: Vec<BindingKind>,
+    set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    pools: Mutex<(Vec<vk::DescriptorPool>, u32)>,
+    push_size: u32,
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        let d = &self.shared.device;
+        unsafe {
+            for p in self.pools.get_mut().unwrap().0.drain(..) {
+                d.destroy_descriptor_pool(p, None);
+            }
+            d.destroy_pipeline(self.pipeline, None);
+            d.destroy_pipeline_layout(self.layout, None);
+            d.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+/// Turns SPIR-V bytes into words, checking size and magic number.
+pub(crate) fn spirv_words(name: &str, spirv: &[u8]) -> Result<Vec<u32>, GpuError> {
+    ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| GpuError::Spirv { name: name.into(), reason: e.to_string() })
+}
+
+impl ComputePipeline {
+    /// Creates a pipeline from SPIR-V (entry point `main`) with set 0 laid out as `kinds`,
+    /// `push_size` bytes of push constants and specialization constants `spec` (ids 0, 1, …).
+    pub fn new(
+        ctx: &GpuContext,
+        name: &str,
+        spirv: &[u8],
+        kinds: &[BindingKind],
+        push_size: u32,
+        spec: &[u32],
+    ) -> Result<Self, GpuError> {
+        let d = &ctx.shared.device;
+        let words = spirv_words(name, spirv)?;
+        unsafe {
+            let bindings: Vec<vk::DescriptorSetLayoutBinding> = kinds
+                .iter()
+                .enumerate()
+                .map(|(i, k)| {
+                    vk::DescriptorSetLayoutBinding::default()
+                        .binding(i as u32)
+                        .descriptor_type(k.vk())
+                        .descriptor_count(1)
+                        .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                })
+                .collect();
+            let set_layout = d
+                .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
+                .vk("vkCreateDescriptorSetLayout")?;
+            let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_size)];
+            let set_layouts = [set_layout];
+            let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+            if push_size > 0 {
+                layout_info = layout_info.push_constant_ranges(&ranges);
+            }
+            let layout = match d.create_pipeline_layout(&layout_info, None).vk("vkCreatePipelineLayout") {
+                Ok(l) => l,
+                Err(e) => {
+                    d.destroy_descriptor_set_layout(set_layout, None);
+                    return Err(e);
+                }
+            };
+            let module = d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None);
+            let module = match module.vk("vkCreateShaderModule") {
+                Ok(m) => m,
+                Err(e) => {
+                    d.destroy_pipeline_layout(layout, None);
+                    d.destroy_descriptor_set_layout(set_layout, None);
+                    return Err(e);
+                }
+            };
+            let entries: Vec<vk::SpecializationMapEntry> = (0..spec.len())
+                .map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 })
+                .collect();
+            let spec_info = vk::SpecializationInfo::default().map_entries(&entries).data(bytemuck::cast_slice(spec));
+            let stage = vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::COMPUTE)
+                .module(module)
+                .name(c"main")
+                .specialization_info(&spec_info);
+            let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
+            let pipeline = d.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+            d.destroy_shader_module(module, None);
+            let pipeline = match pipeline {
+                Ok(p) => p[0],
+                Err((_, result)) => {
+                    d.destroy_pipeline_layout(layout, None);
+                    d.destroy_descriptor_set_layout(set_layout, None);
+                    return Err(GpuError::Vk { call: "vkCreateComputePipelines", result });
+                }
+            };
+            ctx.name_object(pipeline, name);
+            Ok(ComputePipeline {
+                shared: ctx.shared.clone(),
+                name: name.to_string(),
+                kinds: kinds.to_vec(),
+                set_layout,
+                layout,
+                pipeline,
+                pools: Mutex::new((Vec::new(), 0)),
+                push_size,
+            })
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn new_pool(&self) -> Result<vk::DescriptorPool, GpuError> {
+        let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
+        for k in &self.kinds {
+            match sizes.iter_mut().find(|s| s.ty == k.vk()) {
+                Some(s) => s.descriptor_count += SETS_PER_POOL,
+                None => sizes.push(vk::DescriptorPoolSize { ty: k.vk(), descriptor_count: SETS_PER_POOL }),
+            }
+        }
+        if sizes.is_empty() {
+            sizes.push(vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 1 });
+        }
+        unsafe {
+            self.shared.device.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default().max_sets(SETS_PER_POOL).pool_sizes(&sizes),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorPool")
+    }
+
+    /// Allocates a descriptor set for set 0 and writes `bindings` into it (one per binding, in
+    /// order). The set lives as long as the pipeline.
+    pub fn descriptor_set(&self, bindings: &[Binding<'_>]) -> Result<vk::DescriptorSet, GpuError> {
+        if bindings.len() != self.kinds.len() {
+            return Err(GpuError::Invalid(format!(
+                "pipeline `{}` has {} bindings, got {}",
+                self.name,
+                self.kinds.len(),
+                bindings.len()
+            )));
+        }
+        for (i, (b, k)) in bindings.iter().zip(&self.kinds).enumerate() {
+            let ok = matches!(
+                (b, k),
+                (Binding::Storage(_), BindingKind::StorageBuffer)
+                    | (Binding::Uniform(_), BindingKind::UniformBuffer)
+                    | (Binding::Accel(_), BindingKind::AccelerationStructure)
+            );
+            if !ok {
+                return Err(GpuError::Invalid(format!("pipeline `{}` binding {i} expects {k:?}", self.name)));
+            }
+        }
+        let d = &self.shared.device;
+        let set = {
+            let mut pools = self.pools.lock().unwrap();
+            if pools.0.is_empty() || pools.1 == SETS_PER_POOL {
+                let p = self.new_pool()?;
+                pools.0.push(p);
+                pools.1 = 0;
+            }
+            pools.1 += 1;
+            let layouts = [self.set_layout];
+            unsafe {
+                d.allocate_descriptor_sets(
+                    &vk::DescriptorSetAllocateInfo::default().descriptor_pool(*pools.0.last().unwrap()).set_layouts(&layouts),
+                )
+            }
+            .vk("vkAllocateDescriptorSets")?[0]
+        };
+        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
+            .iter()
+            .map(|b| match b {
+                Binding::Storage(buf) | Binding::Uniform(buf) => {
+                    [vk::DescriptorBufferInfo { buffer: buf.raw(), offset: 0, range: vk::WHOLE_SIZE }]
+                }
+                Binding::Accel(_) => [vk::DescriptorBufferInfo::default()],
+            })
+            .collect();
+        let accels: Vec<[vk::AccelerationStructureKHR; 1]> = bindings
+            .iter()
+            .map(|b| match b {
+                Binding::Accel(t) => [t.raw()],
+                _ => [vk::AccelerationStructureKHR::null()],
+            })
+            .collect();
+        let mut accel_writes: Vec<vk::WriteDescriptorSetAccelerationStructureKHR> = accels
+            .iter()
+            .map(|a| vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(a))
+            .collect();
+        let mut writes = Vec::with_capacity(bindings.len());
+        for (i, (b, aw)) in bindings.iter().zip(accel_writes.iter_mut()).enumerate() {
+            let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(self.kinds[i].vk());
+            let w = match b {
+                Binding::Accel(_) => {
+                    // ash does not set the count when the AS write is pushed (DESIGN §3).
+                    let mut w = w.push_next(aw);
+                    w.descriptor_count = 1;
+                    w
+                }
+                _ => w.buffer_info(&buffer_infos[i]),
+            };
+            writes.push(w);
+        }
+        unsafe { d.update_descriptor_sets(&writes, &[]) };
+        Ok(set)
+    }
+
+    /// Binds the pipeline and `set`, pushes `push` and dispatches `groups` workgroups.
+    pub fn dispatch(&self, cmd: vk::CommandBuffer, set: vk::DescriptorSet, push: &[u8], groups: [u32; 3]) {
+        let d = &self.shared.device;
+        assert!(push.len() as u32 <= self.push_size, "push constants of `{}` exceed its {} bytes", self.name, self.push_size);
+        unsafe {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.layout, 0, &[set], &[]);
+            if !push.is_empty() {
+                d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+            }
+            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+        }
+    }
+}

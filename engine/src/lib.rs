@@ -1,0 +1,20 @@
+//! shadel-engine: object-space shading on a virtualized per-halfedge texture.
+//!
+//! Modules:
+//! - [`gpu`]: every `unsafe` Vulkan call (device, memory, acceleration structures, pipelines).
+//! - [`scene`]: scenes (TOML), meshes (OBJ, generators), cameras.
+//! - [`accel`]: Morton ordering of triangles and instances, and the GPU scene (BLAS/TLAS).
+//! - [`visibility`]: the primary-ray visibility pass.
+//! - [`reference`]: CPU twins (obvhs) of GPU passes.
+//! - [`shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp`.
+
+pub mod accel;
+pub mod gpu;
+pub mod reference;
+pub mod scene;
+pub mod visibility;
+
+/// SPIR-V of every compute shader in `shaders_glsl/`, compiled by the build script.
+pub mod shaders {
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+}

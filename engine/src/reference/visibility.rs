@@ -1,0 +1,102 @@
+//! CPU twin of the visibility pass: the same primary rays traced through an obvhs CWBVH over
+//! the scene's world-space triangles.
+
+use glam::{Vec3, Vec3A};
+use obvhs::{cwbvh::builder::build_cwbvh_from_tris, ray::{Ray, RayHit}, triangle::Triangle, BvhBuildParams};
+
+use crate::scene::{CameraFrame, Scene};
+use crate::visibility::VisHit;
+
+/// The scene flattened to world-space triangles with one BVH over all of them.
+pub struct CpuScene {
+    triangles: Vec<Triangle>,
+    /// (instance, mesh triangle id) of each entry of `triangles`.
+    ids: Vec<(u32, u32)>,
+    bvh: obvhs::cwbvh::CwBvh,
+}
+
+impl CpuScene {
+    pub fn new(scene: &Scene) -> Self {
+        let mut triangles = Vec::with_capacity(scene.triangle_count());
+        let mut ids = Vec::with_capacity(scene.triangle_count());
+        for (i, inst) in scene.instances.iter().enumerate() {
+            let mesh = &scene.meshes[inst.mesh as usize];
+            let world: Vec<Vec3A> = mesh.positions.iter().map(|p| inst.transform.transform_point3(*p).into()).collect();
+            for (t, tri) in mesh.triangles.iter().enumerate() {
+                triangles.push(Triangle { v0: world[tri[0] as usize], v1: world[tri[1] as usize], v2: world[tri[2] as usize] });
+                ids.push((i as u32, t as u32));
+            }
+        }
+        let mut build_time = std::time::Duration::ZERO;
+        let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
+        CpuScene { triangles, ids, bvh }
+    }
+
+    /// Closest hit along `dir` (unit) from `origin`, as a [`VisHit`].
+    pub fn closest_hit(&self, origin: Vec3, dir: Vec3) -> VisHit {
+        let ray = Ray::new(origin.into(), dir.into(), 0.0, f32::INFINITY);
+        let mut hit = RayHit::none();
+        let mut best = (f32::INFINITY, 0.0f32, 0.0f32);
+        let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
+            let tri = &self.triangles[self.bvh.primitive_indices[id] as usize];
+            match intersect(tri, r) {
+                Some((t, b1, b2)) if t < r.tmax => {
+                    if t < best.0 {
+                        best = (t, b1, b2);
+                    }
+                    t
+                }
+                _ => f32::INFINITY,
+            }
+        });
+        if !found {
+            return VisHit::MISS;
+        }
+        let (instance, triangle) = self.ids[self.bvh.primitive_indices[hit.primitive_id as usize] as usize];
+        VisHit { instance, triangle, b1: best.1, b2: best.2, t: best.0, _pad: 0 }
+    }
+}
+
+/// Möller–Trumbore, two-sided: (t, b1, b2) of the hit within `[ray.tmin, ray.tmax]`.
+fn intersect(tri: &Triangle, ray: &Ray) -> Option<(f32, f32, f32)> {
+    let e1 = tri.v1 - tri.v0;
+    let e2 = tri.v2 - tri.v0;
+    let p = ray.direction.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-30 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - tri.v0;
+    let b1 = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&b1) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let b2 = ray.direction.dot(q) * inv;
+    if b2 < 0.0 || b1 + b2 > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t >= ray.tmin && t <= ray.tmax).then_some((t, b1, b2))
+}
+
+/// Traces one primary ray per pixel of `frame` on all cores; row-major like the GPU buffer.
+pub fn trace_visibility(scene: &CpuScene, frame: &CameraFrame, jitter: [f32; 2]) -> Vec<VisHit> {
+    let (w, h) = (frame.width, frame.height);
+    let mut out = vec![VisHit::MISS; (w * h) as usize];
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let rows_per = (h as usize).div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        for (chunk_idx, chunk) in out.chunks_mut(rows_per * w as usize).enumerate() {
+            s.spawn(move || {
+                for (k, px) in chunk.iter_mut().enumerate() {
+                    let idx = chunk_idx * rows_per * w as usize + k;
+                    let (x, y) = ((idx % w as usize) as u32, (idx / w as usize) as u32);
+                    *px = scene.closest_hit(frame.origin, frame.ray_dir(x, y, jitter));
+                }
+            });
+        }
+    });
+    out
+}

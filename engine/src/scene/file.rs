@@ -1,0 +1,170 @@
+//! The TOML scene format (DESIGN §7).
+//!
+//! ```toml
+//! [camera]
+//! eye = [0.0, 1.0, 3.9]
+//! target = [0.0, 1.0, 0.0]
+//! up = [0.0, 1.0, 0.0]
+//! fov_y = 39.3
+//!
+//! [render]
+//! size = [256, 256]
+//! frames = 16
+//! bounces = 2
+//!
+//! [[object]]
+//! mesh = "cornell/CornellBox-Original.obj"   # relative to the scene file
+//!
+//! [[object]]
+//! generator = { kind = "blob", resolution = 224 }
+//! translate = [0.0, 1.0, 0.0]
+//! rotate_y = 30.0                             # degrees
+//! scale = 0.5
+//! base_color = [0.8, 0.8, 0.8]                # generators only
+//! ```
+
+use std::path::Path;
+
+use glam::{Mat4, Quat, Vec3};
+use serde::Deserialize;
+
+use super::{generate, obj, Camera, Instance, Material, Scene, SceneError};
+
+/// Image size, frame count and bounces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub frames: u32,
+    pub bounces: u32,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings { width: 256, height: 256, frames: 16, bounces: 2 }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    camera: CameraFile,
+    #[serde(default)]
+    render: RenderFile,
+    #[serde(default)]
+    object: Vec<ObjectFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    eye: [f32; 3],
+    target: [f32; 3],
+    #[serde(default = "default_up")]
+    up: [f32; 3],
+    fov_y: f32,
+}
+
+fn default_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RenderFile {
+    size: Option<[u32; 2]>,
+    frames: Option<u32>,
+    bounces: Option<u32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectFile {
+    mesh: Option<String>,
+    generator: Option<generate::Generator>,
+    #[serde(default)]
+    translate: [f32; 3],
+    #[serde(default)]
+    rotate_y: f32,
+    #[serde(default = "one")]
+    scale: f32,
+    base_color: Option<[f32; 3]>,
+    emission: Option<[f32; 3]>,
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    let file: SceneFile =
+        toml::from_str(&text).map_err(|e| SceneError::Parse { path: path.into(), message: e.to_string() })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let invalid = |element: String, message: String| SceneError::Invalid { path: path.into(), element, message };
+
+    let c = &file.camera;
+    if !(c.fov_y > 0.0 && c.fov_y < 180.0) {
+        return Err(invalid("camera.fov_y".into(), format!("{} is not in (0, 180) degrees", c.fov_y)));
+    }
+    let camera = Camera { eye: c.eye.into(), target: c.target.into(), up: c.up.into(), fov_y_deg: c.fov_y };
+    if [camera.eye, camera.target, camera.up].iter().any(|v| !v.is_finite()) || camera.eye == camera.target {
+        return Err(invalid("camera".into(), "eye, target and up must be finite, with eye != target".into()));
+    }
+    let d = RenderSettings::default();
+    let [width, height] = file.render.size.unwrap_or([d.width, d.height]);
+    if width == 0 || height == 0 || width > 16384 || height > 16384 {
+        return Err(invalid("render.size".into(), format!("{width}x{height} is not within 1..=16384")));
+    }
+    let settings = RenderSettings {
+        width,
+        height,
+        frames: file.render.frames.unwrap_or(d.frames).max(1),
+        bounces: file.render.bounces.unwrap_or(d.bounces),
+    };
+
+    let mut scene = Scene {
+        name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        camera,
+        settings,
+        ..Default::default()
+    };
+    if file.object.is_empty() {
+        return Err(invalid("object".into(), "the scene has no [[object]]".into()));
+    }
+    for (i, o) in file.object.iter().enumerate() {
+        let element = format!("object[{i}]");
+        let transform = Mat4::from_scale_rotation_translation(
+            Vec3::splat(o.scale),
+            Quat::from_rotation_y(o.rotate_y.to_radians()),
+            o.translate.into(),
+        );
+        if !transform.is_finite() || o.scale == 0.0 {
+            return Err(invalid(element, "transform is not finite or has zero scale".into()));
+        }
+        let (meshes, materials) = match (&o.mesh, &o.generator) {
+            (Some(m), None) => {
+                let mesh_path = dir.join(m);
+                obj::load_obj(&mesh_path)?
+            }
+            (None, Some(g)) => {
+                let material = Material {
+                    name: format!("{element} material"),
+                    base_color: o.base_color.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
+                    emission: o.emission.map(Vec3::from).unwrap_or(Vec3::ZERO),
+                    double_sided: false,
+                };
+                (vec![g.generate().map_err(|m| invalid(format!("{element}.generator"), m))?], vec![material])
+            }
+            _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
+        };
+        let material_base = scene.materials.len() as u32;
+        scene.materials.extend(materials);
+        for mut mesh in meshes {
+            mesh.material.iter_mut().for_each(|m| *m += material_base);
+            scene.instances.push(Instance { mesh: scene.meshes.len() as u32, transform });
+            scene.meshes.push(mesh);
+        }
+    }
+    Ok(scene)
+}

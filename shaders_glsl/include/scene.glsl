@@ -1,0 +1,25 @@
+// Scene tables shared by every pass that traces rays.
+#ifndef SHADEL_SCENE_GLSL
+#define SHADEL_SCENE_GLSL
+
+// Mirrors `GpuInstanceInfo` in engine/src/accel.rs.
+struct InstanceInfo {
+    uint perm_offset;     // offset of this instance's mesh in the triangle permutation
+    uint mesh;
+    uint triangle_count;
+    uint pad;
+};
+
+// Mirrors `VisHit` in engine/src/visibility.rs. instance == NO_HIT marks a miss.
+struct VisHit {
+    uint instance;
+    uint triangle;        // the mesh's own triangle id
+    float b1;             // barycentric weight of the triangle's second vertex
+    float b2;             // ... and of its third
+    float t;              // hit distance along the unit-length ray
+    uint pad;
+};
+
+const uint NO_HIT = 0xffffffffu;
+
+#endif

@@ -1,0 +1,183 @@
+//! The `shadel` command-line tool.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use shadel_engine::accel::{GpuScene, TriangleOrder};
+use shadel_engine::gpu::{probe_devices, GpuConfig, GpuContext};
+use shadel_engine::scene::Scene;
+use shadel_engine::visibility::{VisHit, VisibilityPass};
+
+#[derive(Parser)]
+#[command(name = "shadel", version, about = "Object-space shading on a virtualized per-halfedge texture")]
+struct Cli {
+    /// Turn on Vulkan validation (also SHADEL_VALIDATION=1).
+    #[arg(long, global = true)]
+    validation: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print every Vulkan device: driver, version, ray-query support and the limits that matter.
+    Info,
+    /// Render a scene and write images and stats.
+    Render {
+        /// A scene file (TOML, see scenes/).
+        scene: PathBuf,
+        #[arg(long, value_enum, default_value_t = Method::Visibility)]
+        method: Method,
+        /// Image size WxH (default: the scene's).
+        #[arg(long)]
+        size: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+enum Method {
+    /// Primary visibility only: false-colour normals.
+    Visibility,
+}
+
+fn main() {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let mut config = GpuConfig::from_env();
+    config.validation |= cli.validation;
+    match cli.command {
+        Command::Info => info(),
+        Command::Render { scene, method, size, out } => render(&config, &scene, method, size.as_deref(), &out),
+    }
+}
+
+fn info() -> Result<()> {
+    let devices = probe_devices().context("cannot enumerate Vulkan devices")?;
+    if devices.is_empty() {
+        bail!("no Vulkan device found; on Debian run scripts/setup.sh to install lavapipe");
+    }
+    let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+    for (i, d) in devices.iter().enumerate() {
+        let (a, b, c) = d.api_version;
+        let l = &d.limits;
+        println!("device {i}: {}", d.name);
+        println!("  type: {}", d.device_type);
+        println!("  driver: {}", d.driver);
+        println!("  vulkan: {a}.{b}.{c}");
+        println!("  ray_query: {}", if d.ray_query { "yes" } else { "no" });
+        println!("  acceleration_structure: {}", if d.acceleration_structure { "yes" } else { "no" });
+        println!("  qualifies: {}", if d.qualifies() { "yes".to_string() } else { format!("no (lacks {})", d.missing.join(", ")) });
+        println!("  max_compute_workgroup_count: {:?}", l.max_compute_workgroup_count);
+        println!("  max_compute_workgroup_invocations: {}", l.max_compute_workgroup_invocations);
+        println!("  max_compute_shared_memory: {} B", l.max_compute_shared_memory);
+        println!("  max_storage_buffer_range: {:.0} MiB", mib(l.max_storage_buffer_range as u64));
+        println!("  max_push_constants: {} B", l.max_push_constants);
+        println!("  timestamp_period: {} ns", l.timestamp_period_ns);
+        println!("  max_instance_count: {}", l.max_instance_count);
+        println!("  max_primitive_count: {}", l.max_primitive_count);
+        println!("  device_local_memory: {:.0} MiB (host-visible: {})", mib(l.device_local_bytes), l.host_visible_device_local);
+    }
+    Ok(())
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--size {s:?}: expected WxH, e.g. 256x256"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=16384).contains(&n));
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => bail!("--size {s:?}: width and height must be integers in 1..=16384"),
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a failure never leaves a
+/// half-written output.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+fn render(config: &GpuConfig, scene_path: &Path, method: Method, size: Option<&str>, out: &Path) -> Result<()> {
+    let t0 = Instant::now();
+    let mut scene = Scene::load(scene_path)?;
+    if let Some(s) = size {
+        let (w, h) = parse_size(s)?;
+        scene.settings.width = w;
+        scene.settings.height = h;
+    }
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    let ctx = GpuContext::new(config)?;
+    eprintln!("shadel: {} on {} ({} triangles, {w}x{h})", scene.name, ctx.report().name, scene.triangle_count());
+
+    let t_build = Instant::now();
+    let gpu_scene = GpuScene::build(&ctx, &scene, TriangleOrder::Morton)?;
+    let build_ms = t_build.elapsed().as_secs_f64() * 1e3;
+    let pass = VisibilityPass::new(&ctx)?;
+    let frame = scene.camera.frame(w, h);
+    let vis = pass.run(&ctx, &gpu_scene, &frame, [0.0, 0.0])?;
+    assert_eq!(method, Method::Visibility);
+
+    let png = normals_png(&scene, &vis.hits, w, h)?;
+    write_atomic(&out.join("visibility.png"), &png)?;
+    let covered = vis.hits.iter().filter(|h| h.is_hit()).count();
+    let stats = serde_json::json!({
+        "scene": scene_path.display().to_string(),
+        "method": "visibility",
+        "device": ctx.report().name,
+        "driver": ctx.report().driver,
+        "size": [w, h],
+        "triangles": scene.triangle_count(),
+        "instances": scene.instances.len(),
+        "covered_pixels": covered,
+        "passes": { "visibility": { "gpu_ms": vis.gpu_ms } },
+        "total_gpu_ms": vis.gpu_ms,
+        "accel_build_ms_wall": build_ms,
+        "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
+    });
+    write_atomic(&out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
+    if ctx.validation() {
+        let msgs = ctx.canary().messages();
+        if !msgs.is_empty() {
+            bail!("{} validation message(s):\n{}", msgs.len(), msgs.join("\n"));
+        }
+    }
+    eprintln!(
+        "shadel: wrote {}/visibility.png and stats.json (visibility {:.2} ms GPU, {covered} of {} pixels covered)",
+        out.display(),
+        vis.gpu_ms,
+        w * h
+    );
+    Ok(())
+}
+
+/// False-colour world-space normals (0.5 + 0.5·n); black where the ray missed.
+fn normals_png(scene: &Scene, hits: &[VisHit], w: u32, h: u32) -> Result<Vec<u8>> {
+    let mut img = image::RgbImage::new(w, h);
+    for (i, hit) in hits.iter().enumerate() {
+        if !hit.is_hit() {
+            continue;
+        }
+        let inst = &scene.instances[hit.instance as usize];
+        let mesh = &scene.meshes[inst.mesh as usize];
+        let [a, b, c] = mesh.triangles[hit.triangle as usize].map(|v| inst.transform.transform_point3(mesh.positions[v as usize]));
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        let rgb = (n * 0.5 + 0.5).clamp(glam::Vec3::ZERO, glam::Vec3::ONE) * 255.0;
+        img.put_pixel(i as u32 % w, i as u32 / w, image::Rgb([rgb.x as u8, rgb.y as u8, rgb.z as u8]));
+    }
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    Ok(bytes)
+}
