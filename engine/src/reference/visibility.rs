@@ -1,7 +1,7 @@
 //! CPU twin of the visibility pass: the same primary rays traced through an obvhs CWBVH over
 //! the scene's world-space triangles.
 
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::{cwbvh::builder::build_cwbvh_from_tris, ray::{Ray, RayHit}, triangle::Triangle, BvhBuildParams};
 
 use crate::scene::{CameraFrame, Scene};
@@ -57,28 +57,33 @@ impl CpuScene {
     }
 }
 
-/// Möller–Trumbore, two-sided: (t, b1, b2) of the hit within `[ray.tmin, ray.tmax]`.
+/// Möller–Trumbore in f64, two-sided: (t, b1, b2) of the hit within `[ray.tmin, ray.tmax]`.
+/// Double precision keeps the twin's barycentrics far below the GPU comparison tolerance, also
+/// for tiny triangles seen at grazing angles.
 fn intersect(tri: &Triangle, ray: &Ray) -> Option<(f32, f32, f32)> {
-    let e1 = tri.v1 - tri.v0;
-    let e2 = tri.v2 - tri.v0;
-    let p = ray.direction.cross(e2);
+    let d = |v: Vec3A| DVec3::new(v.x as f64, v.y as f64, v.z as f64);
+    let (v0, v1, v2) = (d(tri.v0), d(tri.v1), d(tri.v2));
+    let (o, dir) = (d(ray.origin), d(ray.direction));
+    let e1 = v1 - v0;
+    let e2 = v2 - v0;
+    let p = dir.cross(e2);
     let det = e1.dot(p);
-    if det.abs() < 1e-30 {
+    if det.abs() < 1e-300 {
         return None;
     }
     let inv = 1.0 / det;
-    let s = ray.origin - tri.v0;
+    let s = o - v0;
     let b1 = s.dot(p) * inv;
     if !(0.0..=1.0).contains(&b1) {
         return None;
     }
     let q = s.cross(e1);
-    let b2 = ray.direction.dot(q) * inv;
+    let b2 = dir.dot(q) * inv;
     if b2 < 0.0 || b1 + b2 > 1.0 {
         return None;
     }
-    let t = e2.dot(q) * inv;
-    (t >= ray.tmin && t <= ray.tmax).then_some((t, b1, b2))
+    let t = (e2.dot(q) * inv) as f32;
+    (t >= ray.tmin && t <= ray.tmax).then_some((t, b1 as f32, b2 as f32))
 }
 
 /// Traces one primary ray per pixel of `frame` on all cores; row-major like the GPU buffer.
