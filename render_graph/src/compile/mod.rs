@@ -1,0 +1,80 @@
+//! `compile(graph, features)`: named steps, each a plain function tested on its own —
+//! [`validate`], [`cull`], [`order`](order::topological), [`alias`], [`synchronize`],
+//! [`descriptor_layouts`].
+
+pub mod alias;
+pub mod cull;
+pub mod layout;
+pub mod order;
+pub mod sync;
+pub mod validate;
+
+use std::collections::{BTreeSet, HashSet};
+
+use ash::vk;
+
+pub use alias::{alias, Aliasing, Slot};
+pub use cull::{cull, CullReason, Culling};
+pub use layout::descriptor_layouts;
+pub use sync::{synchronize, Barrier, Hazard, Synchronization};
+pub use validate::{validate, CompileError};
+
+use crate::desc::Graph;
+
+/// A graph ready to execute: the live nodes in order with their barriers, where every transient
+/// lives, and each node's descriptor layout.
+#[derive(Clone, Debug)]
+pub struct CompiledGraph {
+    pub graph: Graph,
+    pub features: BTreeSet<String>,
+    /// Live nodes in execution order (indices into `graph.nodes`).
+    pub order: Vec<usize>,
+    pub culling: Culling,
+    pub aliasing: Aliasing,
+    pub sync: Synchronization,
+    /// Descriptor types of set 0, per entry of `order`.
+    pub layouts: Vec<Vec<vk::DescriptorType>>,
+}
+
+impl CompiledGraph {
+    /// Whether node `name` survived culling.
+    pub fn runs(&self, name: &str) -> bool {
+        self.order.iter().any(|&n| self.graph.nodes[n].name == name)
+    }
+
+    /// Whether resource `name` gets memory (used by a live node, or not transient).
+    pub fn allocates(&self, name: &str) -> bool {
+        self.graph.resources.iter().enumerate().any(|(i, r)| {
+            r.name == name && (self.aliasing.slot[i].is_some() || r.lifetime != crate::desc::Lifetime::Transient)
+        })
+    }
+
+    /// Number of barriers in the frame.
+    pub fn barrier_count(&self) -> usize {
+        self.sync.before.iter().map(Vec::len).sum::<usize>() + self.sync.after_all.len()
+    }
+}
+
+/// Validates, culls for `features`, orders, aliases transients, derives barriers and layouts.
+pub fn compile(graph: &Graph, features: &[&str]) -> Result<CompiledGraph, CompileError> {
+    validate(graph)?;
+    let producers = validate::producers(graph)?;
+    let features: HashSet<String> = features.iter().map(|s| s.to_string()).collect();
+    let culling = cull(graph, &producers, &features);
+    let edges = validate::dependency_edges(graph, &producers);
+    let order = order::topological(graph.nodes.len(), &edges, |n| culling.live[n]).map_err(|cycle| CompileError::Cycle {
+        nodes: cycle.into_iter().map(|n| graph.nodes[n].name.clone()).collect(),
+    })?;
+    let aliasing = alias(graph, &order);
+    let sync = synchronize(graph, &order, Some(&aliasing));
+    let layouts = descriptor_layouts(graph, &order);
+    Ok(CompiledGraph {
+        graph: graph.clone(),
+        features: features.into_iter().collect(),
+        order,
+        culling,
+        aliasing,
+        sync,
+        layouts,
+    })
+}
