@@ -3,7 +3,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use crate::desc::{Graph, Lifetime, ResourceId};
+use crate::desc::{Access, Graph, Lifetime, ResourceId};
 
 /// Why a node was culled.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -31,9 +31,39 @@ impl std::fmt::Display for CullReason {
 pub struct Culling {
     pub live: Vec<bool>,
     pub culled: Vec<(usize, CullReason)>,
+    /// Outputs that only culled nodes would have made.
+    pub missing_outputs: Vec<(ResourceId, u32)>,
 }
 
-/// Culls `graph` (already validated) for `features`.
+/// Where a version of a resource comes from once culling is known.
+enum Source {
+    /// The contents at the start of the frame.
+    Initial,
+    Node(usize),
+    /// Overwritten by a culled node: not available.
+    Culled(usize),
+}
+
+/// Follows version `v` of `r` back to the node that really makes it. A culled node that updated
+/// `r` in place (read-write) passes its input through unchanged, so its output version is the
+/// input version.
+fn resolve(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, culled: &[bool], r: ResourceId, mut v: u32) -> Source {
+    loop {
+        let Some(&p) = producers.get(&(r, v)) else { return Source::Initial };
+        if !culled[p] {
+            return Source::Node(p);
+        }
+        let in_place = graph.nodes[p].uses.iter().any(|u| u.resource == r && u.version + 1 == v && u.access == Access::ShaderReadWrite);
+        if !in_place {
+            return Source::Culled(p);
+        }
+        v -= 1;
+    }
+}
+
+/// Culls `graph` (already validated) for `features`. Feature-culled nodes take their readers
+/// with them, except where they only updated a resource in place: then readers see the version
+/// before the update.
 pub fn cull(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, features: &HashSet<String>) -> Culling {
     let n = graph.nodes.len();
     let mut reason: Vec<Option<CullReason>> = vec![None; n];
@@ -44,21 +74,19 @@ pub fn cull(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, featur
             }
         }
     }
-    // Feature culling flows downstream: a reader of a culled node's output cannot run either.
-    // Producers come before readers in any valid order, so a fixed point is reached quickly.
+    // Feature culling flows downstream to a fixed point.
     loop {
+        let culled: Vec<bool> = reason.iter().map(Option::is_some).collect();
         let mut changed = false;
         for (i, node) in graph.nodes.iter().enumerate() {
             if reason[i].is_some() {
                 continue;
             }
             for u in node.uses.iter().filter(|u| u.access.reads()) {
-                if let Some(&p) = producers.get(&(u.resource, u.version)) {
-                    if reason[p].is_some() {
-                        reason[i] = Some(CullReason::InputCulled { node: graph.nodes[p].name.clone() });
-                        changed = true;
-                        break;
-                    }
+                if let Source::Culled(p) = resolve(graph, producers, &culled, u.resource, u.version) {
+                    reason[i] = Some(CullReason::InputCulled { node: graph.nodes[p].name.clone() });
+                    changed = true;
+                    break;
                 }
             }
         }
@@ -66,43 +94,45 @@ pub fn cull(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, featur
             break;
         }
     }
-    // Roots: nodes that write an output version or any state that outlives the frame.
-    let outputs: HashSet<(ResourceId, u32)> = graph.outputs.iter().copied().collect();
+    let culled: Vec<bool> = reason.iter().map(Option::is_some).collect();
+    // Roots: the makers of the outputs, and live nodes that write state outliving the frame.
     let mut needed = vec![false; n];
     let mut stack = Vec::new();
-    for (i, node) in graph.nodes.iter().enumerate() {
-        if reason[i].is_some() {
-            continue;
+    let mut missing_outputs = Vec::new();
+    for &(r, v) in &graph.outputs {
+        match resolve(graph, producers, &culled, r, v) {
+            Source::Node(p) => stack.push(p),
+            Source::Culled(_) => missing_outputs.push((r, v)),
+            Source::Initial => {}
         }
-        let root = node.uses.iter().filter(|u| u.access.writes()).any(|u| {
-            let lifetime = graph.resource(u.resource).lifetime;
-            outputs.contains(&(u.resource, u.version + 1))
-                || matches!(lifetime, Lifetime::Persistent { .. })
-                || matches!(lifetime, Lifetime::Imported { after, .. } if after != crate::desc::Access::None)
+    }
+    for (i, node) in graph.nodes.iter().enumerate() {
+        let keeps_state = node.uses.iter().filter(|u| u.access.writes()).any(|u| match graph.resource(u.resource).lifetime {
+            Lifetime::Persistent { .. } => true,
+            Lifetime::Imported { after, .. } => after != Access::None,
+            Lifetime::Transient => false,
         });
-        if root {
-            needed[i] = true;
+        if keeps_state && !culled[i] {
             stack.push(i);
         }
     }
     while let Some(i) = stack.pop() {
+        if std::mem::replace(&mut needed[i], true) {
+            continue;
+        }
         for u in graph.nodes[i].uses.iter().filter(|u| u.access.reads()) {
-            if let Some(&p) = producers.get(&(u.resource, u.version)) {
-                if !needed[p] && reason[p].is_none() {
-                    needed[p] = true;
-                    stack.push(p);
-                }
+            if let Source::Node(p) = resolve(graph, producers, &culled, u.resource, u.version) {
+                stack.push(p);
             }
         }
     }
-    let mut culled = Vec::new();
-    let mut live = vec![false; n];
+    let mut out = Culling { live: vec![false; n], culled: Vec::new(), missing_outputs };
     for i in 0..n {
         match (&reason[i], needed[i]) {
-            (None, true) => live[i] = true,
-            (Some(r), _) => culled.push((i, r.clone())),
-            (None, false) => culled.push((i, CullReason::OutputUnused)),
+            (None, true) => out.live[i] = true,
+            (Some(r), _) => out.culled.push((i, r.clone())),
+            (None, false) => out.culled.push((i, CullReason::OutputUnused)),
         }
     }
-    Culling { live, culled }
+    out
 }

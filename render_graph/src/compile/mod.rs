@@ -61,6 +61,9 @@ pub fn compile(graph: &Graph, features: &[&str]) -> Result<CompiledGraph, Compil
     let producers = validate::producers(graph)?;
     let features: HashSet<String> = features.iter().map(|s| s.to_string()).collect();
     let culling = cull(graph, &producers, &features);
+    if let Some(&(r, version)) = culling.missing_outputs.first() {
+        return Err(CompileError::OutputNotProduced { resource: graph.resource(r).name.clone(), version });
+    }
     let edges = validate::dependency_edges(graph, &producers);
     let order = order::topological(graph.nodes.len(), &edges, |n| culling.live[n]).map_err(|cycle| CompileError::Cycle {
         nodes: cycle.into_iter().map(|n| graph.nodes[n].name.clone()).collect(),
