@@ -5,7 +5,9 @@
 //! push constants, bindings as (resource, version, access), a dispatch size, an optional feature
 //! condition). [`compile`] turns it into a schedule in named, separately tested steps: validate,
 //! cull, order, alias, synchronize, descriptor layouts. [`export`] writes the schedule as
-//! Graphviz dot or JSON. The crate knows nothing about scenes or Htex.
+//! Graphviz dot or JSON. [`Executor`] makes the resources and pipelines and records frames into
+//! the engine's command buffer with a debug label and a timestamp pair per node, returning
+//! [`FrameTimings`]. The crate knows nothing about scenes or Htex.
 //!
 //! ```
 //! use shadel_rg::*;
@@ -30,7 +32,9 @@
 
 pub mod compile;
 pub mod desc;
+pub mod execute;
 pub mod export;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;
+pub use execute::{ExecuteError, Executor, FrameTimings, Imported, RgDevice};

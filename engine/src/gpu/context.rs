@@ -144,7 +144,7 @@ pub(crate) struct Shared {
     #[allow(dead_code)]
     pub queue_family: u32,
     pub accel: khr::acceleration_structure::Device,
-    pub allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub allocator: ManuallyDrop<Arc<Mutex<Allocator>>>,
     pub command_pool: Mutex<vk::CommandPool>,
     pub report: DeviceReport,
     pub canary: Canary,
@@ -514,7 +514,7 @@ impl GpuContext {
                 queue: Mutex::new(queue),
                 queue_family: queue_family as u32,
                 accel,
-                allocator: ManuallyDrop::new(Mutex::new(allocator)),
+                allocator: ManuallyDrop::new(Arc::new(Mutex::new(allocator))),
                 command_pool: Mutex::new(command_pool),
                 report,
                 canary,
@@ -597,6 +597,17 @@ impl GpuContext {
             })();
             free();
             result.map(|_| out)
+        }
+    }
+
+    /// What the render graph needs of this device. The graph's executor keeps the device alive.
+    pub fn rg_device(&self) -> shadel_rg::RgDevice {
+        shadel_rg::RgDevice {
+            device: self.shared.device.clone(),
+            allocator: Arc::clone(&self.shared.allocator),
+            debug_utils: self.shared.debug_device.clone(),
+            timestamp_period_ns: self.shared.report.limits.timestamp_period_ns,
+            keepalive: self.shared.clone(),
         }
     }
 

@@ -1,0 +1,598 @@
+//! Execute: owns the physical resources and pipelines of a [`CompiledGraph`] and records a frame
+//! into the engine's command buffer, with a debug label and a timestamp pair per node.
+//!
+//! Transients in one aliasing slot share one memory block; a persistent resource with history
+//! gets two buffers (or images) that swap roles every frame, so the history view reads last
+//! frame's contents. Persistent resources start zeroed. Imported resources are the engine's.
+
+use std::any::Any;
+use std::collections::HashMap;
+use std::ffi::CString;
+use std::sync::{Arc, Mutex};
+
+use ash::{ext, vk};
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
+use gpu_allocator::MemoryLocation;
+
+use crate::compile::{Barrier, CompiledGraph};
+use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId};
+
+/// What the graph needs of the engine's device.
+#[derive(Clone)]
+pub struct RgDevice {
+    pub device: ash::Device,
+    pub allocator: Arc<Mutex<Allocator>>,
+    pub debug_utils: Option<ext::debug_utils::Device>,
+    pub timestamp_period_ns: f32,
+    /// Keeps the engine's device alive as long as the graph's resources.
+    pub keepalive: Arc<dyn Any + Send + Sync>,
+}
+
+/// An engine-owned resource bound to an imported graph resource.
+#[derive(Clone, Copy, Debug)]
+pub enum Imported {
+    Buffer(vk::Buffer),
+    Image { image: vk::Image, view: vk::ImageView },
+}
+
+/// Errors from creating or running an executor.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecuteError {
+    #[error("{call} failed: {result}")]
+    Vk { call: &'static str, result: vk::Result },
+    #[error("allocating `{name}`: {source}")]
+    Alloc { name: String, source: gpu_allocator::AllocationError },
+    #[error("imported resource `{0}` was not provided")]
+    MissingImport(String),
+    #[error("node `{node}`: bad SPIR-V: {reason}")]
+    Spirv { node: String, reason: String },
+}
+
+fn vkr<T>(r: Result<T, vk::Result>, call: &'static str) -> Result<T, ExecuteError> {
+    r.map_err(|result| ExecuteError::Vk { call, result })
+}
+
+/// GPU milliseconds of one frame, per node in execution order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameTimings {
+    pub nodes: Vec<(String, f64)>,
+    pub total_ms: f64,
+}
+
+#[derive(Clone, Copy, Default)]
+struct Phys {
+    buffer: vk::Buffer,
+    image: vk::Image,
+    view: vk::ImageView,
+}
+
+struct NodePipeline {
+    set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    /// One set per frame parity (history buffers swap).
+    sets: [vk::DescriptorSet; 2],
+}
+
+/// A compiled graph made real on a device.
+pub struct Executor {
+    dev: RgDevice,
+    compiled: CompiledGraph,
+    /// `phys[parity][resource]`.
+    phys: [Vec<Phys>; 2],
+    owned_buffers: Vec<vk::Buffer>,
+    owned_images: Vec<(vk::Image, vk::ImageView)>,
+    allocations: Vec<Allocation>,
+    pipelines: Vec<NodePipeline>,
+    pool: vk::DescriptorPool,
+    queries: vk::QueryPool,
+    frame: u64,
+    /// Resources with contents across frames, zeroed (and images laid out) on the first frame.
+    persistent: Vec<ResourceId>,
+}
+
+impl Drop for Executor {
+    fn drop(&mut self) {
+        let d = &self.dev.device;
+        unsafe {
+            for p in &self.pipelines {
+                d.destroy_pipeline(p.pipeline, None);
+                d.destroy_pipeline_layout(p.layout, None);
+                d.destroy_descriptor_set_layout(p.set_layout, None);
+            }
+            d.destroy_descriptor_pool(self.pool, None);
+            d.destroy_query_pool(self.queries, None);
+            for &b in &self.owned_buffers {
+                d.destroy_buffer(b, None);
+            }
+            for &(i, v) in &self.owned_images {
+                d.destroy_image_view(v, None);
+                d.destroy_image(i, None);
+            }
+            let mut a = self.dev.allocator.lock().unwrap();
+            for al in self.allocations.drain(..) {
+                let _ = a.free(al);
+            }
+        }
+    }
+}
+
+const BUFFER_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
+    vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
+        | vk::BufferUsageFlags::INDIRECT_BUFFER.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_SRC.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_DST.as_raw(),
+);
+const IMAGE_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::STORAGE.as_raw() | vk::ImageUsageFlags::TRANSFER_SRC.as_raw() | vk::ImageUsageFlags::TRANSFER_DST.as_raw(),
+);
+
+impl Executor {
+    /// Creates every resource the compiled graph allocates and a pipeline per live node.
+    /// `imports` binds each imported resource (by name) to an engine resource.
+    pub fn new(dev: RgDevice, compiled: CompiledGraph, imports: &HashMap<String, Imported>) -> Result<Self, ExecuteError> {
+        let nres = compiled.graph.resources.len();
+        let pool_sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_IMAGE, descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32 },
+        ];
+        let pool = unsafe {
+            dev.device.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default().max_sets(2 * compiled.order.len().max(1) as u32).pool_sizes(&pool_sizes),
+                None,
+            )
+        };
+        let pool = vkr(pool, "vkCreateDescriptorPool")?;
+        let queries = unsafe {
+            dev.device.create_query_pool(
+                &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * compiled.order.len().max(1) as u32),
+                None,
+            )
+        };
+        let queries = match vkr(queries, "vkCreateQueryPool") {
+            Ok(q) => q,
+            Err(e) => {
+                unsafe { dev.device.destroy_descriptor_pool(pool, None) };
+                return Err(e);
+            }
+        };
+        let mut ex = Executor {
+            dev,
+            compiled,
+            phys: [vec![Phys::default(); nres], vec![Phys::default(); nres]],
+            owned_buffers: Vec::new(),
+            owned_images: Vec::new(),
+            allocations: Vec::new(),
+            pipelines: Vec::new(),
+            pool,
+            queries,
+            frame: 0,
+            persistent: Vec::new(),
+        };
+        ex.create_resources(imports)?;
+        ex.create_pipelines()?;
+        Ok(ex)
+    }
+
+    fn allocate(&mut self, name: &str, req: vk::MemoryRequirements) -> Result<usize, ExecuteError> {
+        let a = self.dev.allocator.lock().unwrap().allocate(&AllocationCreateDesc {
+            name,
+            requirements: req,
+            location: MemoryLocation::GpuOnly,
+            linear: true,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        });
+        let a = a.map_err(|source| ExecuteError::Alloc { name: name.into(), source })?;
+        self.allocations.push(a);
+        Ok(self.allocations.len() - 1)
+    }
+
+    fn make_object(&mut self, desc: ResourceDesc) -> Result<Phys, ExecuteError> {
+        let d = &self.dev.device;
+        unsafe {
+            Ok(match desc {
+                ResourceDesc::Buffer(b) => {
+                    let buffer = vkr(d.create_buffer(&vk::BufferCreateInfo::default().size(b.size).usage(BUFFER_USAGE), None), "vkCreateBuffer")?;
+                    self.owned_buffers.push(buffer);
+                    Phys { buffer, ..Default::default() }
+                }
+                ResourceDesc::Image(i) => {
+                    let info = vk::ImageCreateInfo::default()
+                        .image_type(vk::ImageType::TYPE_2D)
+                        .format(i.format)
+                        .extent(vk::Extent3D { width: i.width, height: i.height, depth: 1 })
+                        .mip_levels(1)
+                        .array_layers(1)
+                        .samples(vk::SampleCountFlags::TYPE_1)
+                        .tiling(vk::ImageTiling::OPTIMAL)
+                        .usage(IMAGE_USAGE)
+                        .initial_layout(vk::ImageLayout::UNDEFINED);
+                    let image = vkr(d.create_image(&info, None), "vkCreateImage")?;
+                    self.owned_images.push((image, vk::ImageView::null()));
+                    Phys { image, ..Default::default() }
+                }
+            })
+        }
+    }
+
+    fn bind(&mut self, p: &mut Phys, desc: ResourceDesc, alloc: usize) -> Result<(), ExecuteError> {
+        let d = &self.dev.device;
+        let a = &self.allocations[alloc];
+        unsafe {
+            match desc {
+                ResourceDesc::Buffer(_) => vkr(d.bind_buffer_memory(p.buffer, a.memory(), a.offset()), "vkBindBufferMemory"),
+                ResourceDesc::Image(i) => {
+                    vkr(d.bind_image_memory(p.image, a.memory(), a.offset()), "vkBindImageMemory")?;
+                    let view = vkr(
+                        d.create_image_view(
+                            &vk::ImageViewCreateInfo::default()
+                                .image(p.image)
+                                .view_type(vk::ImageViewType::TYPE_2D)
+                                .format(i.format)
+                                .subresource_range(color_range()),
+                            None,
+                        ),
+                        "vkCreateImageView",
+                    )?;
+                    p.view = view;
+                    if let Some(slot) = self.owned_images.iter_mut().find(|(img, _)| *img == p.image) {
+                        slot.1 = view;
+                    }
+                    Ok(())
+                }
+            }
+        }
+    }
+
+    fn requirements(&self, p: &Phys, desc: ResourceDesc) -> vk::MemoryRequirements {
+        unsafe {
+            match desc {
+                ResourceDesc::Buffer(_) => self.dev.device.get_buffer_memory_requirements(p.buffer),
+                ResourceDesc::Image(_) => self.dev.device.get_image_memory_requirements(p.image),
+            }
+        }
+    }
+
+    fn create_resources(&mut self, imports: &HashMap<String, Imported>) -> Result<(), ExecuteError> {
+        let g = self.compiled.graph.clone();
+        // Aliasing slots: one memory block for all residents.
+        for slot in self.compiled.aliasing.slots.clone() {
+            let mut objs = Vec::new();
+            let mut req = vk::MemoryRequirements { size: 0, alignment: 1, memory_type_bits: !0 };
+            for &(r, _) in &slot.residents {
+                let p = self.make_object(g.resources[r].desc)?;
+                let q = self.requirements(&p, g.resources[r].desc);
+                req.size = req.size.max(q.size);
+                req.alignment = req.alignment.max(q.alignment);
+                req.memory_type_bits &= q.memory_type_bits;
+                objs.push((r, p));
+            }
+            let alloc = self.allocate(&format!("aliasing slot of {}", g.resources[slot.residents[0].0].name), req)?;
+            for (r, mut p) in objs {
+                self.bind(&mut p, g.resources[r].desc, alloc)?;
+                self.phys[0][r] = p;
+                self.phys[1][r] = p;
+            }
+        }
+        for (r, res) in g.resources.iter().enumerate() {
+            match res.lifetime {
+                Lifetime::Transient => {}
+                Lifetime::Imported { .. } => {
+                    let imp = imports.get(&res.name).ok_or_else(|| ExecuteError::MissingImport(res.name.clone()))?;
+                    let p = match *imp {
+                        Imported::Buffer(buffer) => Phys { buffer, ..Default::default() },
+                        Imported::Image { image, view } => Phys { image, view, ..Default::default() },
+                    };
+                    self.phys[0][r] = p;
+                    self.phys[1][r] = p;
+                }
+                Lifetime::Persistent { .. } if res.history_of.is_some() => {} // made with its owner
+                Lifetime::Persistent { history } => {
+                    let mut a = self.make_object(res.desc)?;
+                    let alloc = self.allocate(&res.name, self.requirements(&a, res.desc))?;
+                    self.bind(&mut a, res.desc, alloc)?;
+                    self.persistent.push(ResourceId(r as u32));
+                    self.phys[0][r] = a;
+                    self.phys[1][r] = a;
+                    if history {
+                        let h = g.history_of(ResourceId(r as u32)).expect("history view").0 as usize;
+                        let mut b = self.make_object(res.desc)?;
+                        let alloc = self.allocate(&g.resources[h].name, self.requirements(&b, res.desc))?;
+                        self.bind(&mut b, res.desc, alloc)?;
+                        self.persistent.push(ResourceId(h as u32));
+                        // Even frames write `a` and read `b` as history; odd frames swap.
+                        self.phys[0][h] = b;
+                        self.phys[1][r] = b;
+                        self.phys[1][h] = a;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn create_pipelines(&mut self) -> Result<(), ExecuteError> {
+        let d = self.dev.device.clone();
+        for (pos, &n) in self.compiled.order.clone().iter().enumerate() {
+            let node = self.compiled.graph.nodes[n].clone();
+            let types = self.compiled.layouts[pos].clone();
+            let bindings: Vec<vk::DescriptorSetLayoutBinding> = types
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    vk::DescriptorSetLayoutBinding::default()
+                        .binding(i as u32)
+                        .descriptor_type(*t)
+                        .descriptor_count(1)
+                        .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                })
+                .collect();
+            let words = ash::util::read_spv(&mut std::io::Cursor::new(node.shader.spirv))
+                .map_err(|e| ExecuteError::Spirv { node: node.name.clone(), reason: e.to_string() })?;
+            unsafe {
+                let set_layout = vkr(
+                    d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None),
+                    "vkCreateDescriptorSetLayout",
+                )?;
+                let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(node.push_constants.len() as u32)];
+                let set_layouts = [set_layout];
+                let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+                if !node.push_constants.is_empty() {
+                    li = li.push_constant_ranges(&ranges);
+                }
+                let layout = d.create_pipeline_layout(&li, None);
+                let layout = match vkr(layout, "vkCreatePipelineLayout") {
+                    Ok(l) => l,
+                    Err(e) => {
+                        d.destroy_descriptor_set_layout(set_layout, None);
+                        return Err(e);
+                    }
+                };
+                // Registered before anything else can fail, so Drop cleans up.
+                self.pipelines.push(NodePipeline { set_layout, layout, pipeline: vk::Pipeline::null(), sets: [vk::DescriptorSet::null(); 2] });
+                let module = vkr(d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None), "vkCreateShaderModule")?;
+                let entries: Vec<vk::SpecializationMapEntry> = (0..node.spec_constants.len())
+                    .map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 })
+                    .collect();
+                let spec_bytes: Vec<u8> = node.spec_constants.iter().flat_map(|c| c.to_ne_bytes()).collect();
+                let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
+                let entry = CString::new(node.entry_point.clone()).unwrap_or_else(|_| c"main".into());
+                let stage = vk::PipelineShaderStageCreateInfo::default()
+                    .stage(vk::ShaderStageFlags::COMPUTE)
+                    .module(module)
+                    .name(&entry)
+                    .specialization_info(&spec);
+                let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
+                let pipe = d.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+                d.destroy_shader_module(module, None);
+                let pipeline = pipe.map_err(|(_, result)| ExecuteError::Vk { call: "vkCreateComputePipelines", result })?[0];
+                self.pipelines[pos].pipeline = pipeline;
+                let layouts = [set_layout, set_layout];
+                let sets = vkr(
+                    d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts)),
+                    "vkAllocateDescriptorSets",
+                )?;
+                for parity in 0..2 {
+                    let uses: Vec<_> = node.bound_uses().copied().collect();
+                    let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = uses
+                        .iter()
+                        .map(|u| [vk::DescriptorBufferInfo { buffer: self.phys[parity][u.resource.0 as usize].buffer, offset: 0, range: vk::WHOLE_SIZE }])
+                        .collect();
+                    let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = uses
+                        .iter()
+                        .map(|u| {
+                            [vk::DescriptorImageInfo {
+                                sampler: vk::Sampler::null(),
+                                image_view: self.phys[parity][u.resource.0 as usize].view,
+                                image_layout: vk::ImageLayout::GENERAL,
+                            }]
+                        })
+                        .collect();
+                    let writes: Vec<vk::WriteDescriptorSet> = types
+                        .iter()
+                        .enumerate()
+                        .map(|(i, t)| {
+                            let w = vk::WriteDescriptorSet::default().dst_set(sets[parity]).dst_binding(i as u32).descriptor_type(*t);
+                            if *t == vk::DescriptorType::STORAGE_IMAGE {
+                                w.image_info(&image_infos[i])
+                            } else {
+                                w.buffer_info(&buffer_infos[i])
+                            }
+                        })
+                        .collect();
+                    d.update_descriptor_sets(&writes, &[]);
+                }
+                self.pipelines[pos].sets = [sets[0], sets[1]];
+                if let Some(du) = &self.dev.debug_utils {
+                    let name = CString::new(node.name.replace('\0', " ")).unwrap();
+                    let _ = du.set_debug_utils_object_name(&vk::DebugUtilsObjectNameInfoEXT::default().object_handle(pipeline).object_name(&name));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The compiled schedule this executor runs.
+    pub fn compiled(&self) -> &CompiledGraph {
+        &self.compiled
+    }
+
+    /// Number of memory allocations the graph made (transient slots and persistent resources).
+    pub fn allocation_count(&self) -> usize {
+        self.allocations.len()
+    }
+
+    /// The buffer currently bound to resource `name` (this frame's copy for persistent ones).
+    pub fn buffer(&self, name: &str) -> Option<vk::Buffer> {
+        let r = self.compiled.graph.resources.iter().position(|r| r.name == name)?;
+        Some(self.phys[(self.frame % 2) as usize][r].buffer).filter(|b| *b != vk::Buffer::null())
+    }
+
+    fn record_barriers(&self, cmd: vk::CommandBuffer, barriers: &[Barrier], parity: usize) {
+        if barriers.is_empty() {
+            return;
+        }
+        let mut buffers = Vec::new();
+        let mut images = Vec::new();
+        for b in barriers {
+            let p = self.phys[parity][b.resource.0 as usize];
+            match b.layouts {
+                Some((old, new)) => images.push(
+                    vk::ImageMemoryBarrier2::default()
+                        .src_stage_mask(b.src_stage)
+                        .src_access_mask(b.src_access)
+                        .dst_stage_mask(b.dst_stage)
+                        .dst_access_mask(b.dst_access)
+                        .old_layout(old)
+                        .new_layout(new)
+                        .image(p.image)
+                        .subresource_range(color_range()),
+                ),
+                None if p.image != vk::Image::null() => images.push(
+                    vk::ImageMemoryBarrier2::default()
+                        .src_stage_mask(b.src_stage)
+                        .src_access_mask(b.src_access)
+                        .dst_stage_mask(b.dst_stage)
+                        .dst_access_mask(b.dst_access)
+                        .old_layout(vk::ImageLayout::GENERAL)
+                        .new_layout(vk::ImageLayout::GENERAL)
+                        .image(p.image)
+                        .subresource_range(color_range()),
+                ),
+                None => buffers.push(
+                    vk::BufferMemoryBarrier2::default()
+                        .src_stage_mask(b.src_stage)
+                        .src_access_mask(b.src_access)
+                        .dst_stage_mask(b.dst_stage)
+                        .dst_access_mask(b.dst_access)
+                        .buffer(p.buffer)
+                        .offset(0)
+                        .size(vk::WHOLE_SIZE),
+                ),
+            }
+        }
+        unsafe {
+            self.dev.device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().buffer_memory_barriers(&buffers).image_memory_barriers(&images),
+            )
+        };
+    }
+
+    /// On the first frame: zero persistent buffers and put persistent images in GENERAL.
+    fn initialize_persistent(&self, cmd: vk::CommandBuffer) {
+        let d = &self.dev.device;
+        let mut barriers = Vec::new();
+        let mut images = Vec::new();
+        for &r in &self.persistent {
+            let p = self.phys[0][r.0 as usize];
+            if p.buffer != vk::Buffer::null() {
+                unsafe { d.cmd_fill_buffer(cmd, p.buffer, 0, vk::WHOLE_SIZE, 0) };
+                barriers.push(
+                    vk::BufferMemoryBarrier2::default()
+                        .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
+                        .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+                        .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+                        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                        .buffer(p.buffer)
+                        .size(vk::WHOLE_SIZE),
+                );
+            } else {
+                images.push(
+                    vk::ImageMemoryBarrier2::default()
+                        .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+                        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                        .old_layout(vk::ImageLayout::UNDEFINED)
+                        .new_layout(vk::ImageLayout::GENERAL)
+                        .image(p.image)
+                        .subresource_range(color_range()),
+                );
+            }
+        }
+        if !barriers.is_empty() || !images.is_empty() {
+            unsafe {
+                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&barriers).image_memory_barriers(&images))
+            };
+        }
+    }
+
+    /// Records one frame into `cmd`. Read the timings with [`Executor::timings`] once the
+    /// submission has completed.
+    pub fn record(&mut self, cmd: vk::CommandBuffer) {
+        let d = self.dev.device.clone();
+        let parity = (self.frame % 2) as usize;
+        let n = self.compiled.order.len() as u32;
+        unsafe { d.cmd_reset_query_pool(cmd, self.queries, 0, 2 * n.max(1)) };
+        if self.frame == 0 {
+            self.initialize_persistent(cmd);
+        }
+        for (pos, &ni) in self.compiled.order.iter().enumerate() {
+            let node = &self.compiled.graph.nodes[ni];
+            let label = CString::new(node.name.replace('\0', " ")).unwrap();
+            if let Some(du) = &self.dev.debug_utils {
+                unsafe { du.cmd_begin_debug_utils_label(cmd, &vk::DebugUtilsLabelEXT::default().label_name(&label)) };
+            }
+            self.record_barriers(cmd, &self.compiled.sync.before[pos], parity);
+            let p = &self.pipelines[pos];
+            unsafe {
+                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.queries, 2 * pos as u32);
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.pipeline);
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.layout, 0, &[p.sets[parity]], &[]);
+                if !node.push_constants.is_empty() {
+                    d.cmd_push_constants(cmd, p.layout, vk::ShaderStageFlags::COMPUTE, 0, &node.push_constants);
+                }
+                match node.dispatch {
+                    Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
+                    Dispatch::FromExtent { resource, local, element_bytes } => {
+                        let (w, h) = match self.compiled.graph.resource(resource).desc {
+                            ResourceDesc::Image(i) => (i.width, i.height),
+                            ResourceDesc::Buffer(b) => ((b.size / element_bytes.max(1) as u64) as u32, 1),
+                        };
+                        d.cmd_dispatch(cmd, w.div_ceil(local[0].max(1)), h.div_ceil(local[1].max(1)), 1)
+                    }
+                    Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(cmd, self.phys[parity][buffer.0 as usize].buffer, offset),
+                }
+                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, 2 * pos as u32 + 1);
+            }
+            if let Some(du) = &self.dev.debug_utils {
+                unsafe { du.cmd_end_debug_utils_label(cmd) };
+            }
+        }
+        self.record_barriers(cmd, &self.compiled.sync.after_all, parity);
+        self.frame += 1;
+    }
+
+    /// GPU milliseconds per node of the last recorded frame (waits for the results).
+    pub fn timings(&self) -> Result<FrameTimings, ExecuteError> {
+        let n = self.compiled.order.len();
+        if n == 0 {
+            return Ok(FrameTimings::default());
+        }
+        let mut raw = vec![0u64; 2 * n];
+        vkr(
+            unsafe {
+                self.dev.device.get_query_pool_results(self.queries, 0, &mut raw, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
+            },
+            "vkGetQueryPoolResults",
+        )?;
+        let period = self.dev.timestamp_period_ns as f64 * 1e-6;
+        let nodes: Vec<(String, f64)> = self
+            .compiled
+            .order
+            .iter()
+            .enumerate()
+            .map(|(pos, &ni)| (self.compiled.graph.nodes[ni].name.clone(), raw[2 * pos + 1].saturating_sub(raw[2 * pos]) as f64 * period))
+            .collect();
+        let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
+        Ok(FrameTimings { nodes, total_ms })
+    }
+
+    /// Frames recorded so far.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+}
+
+fn color_range() -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange { aspect_mask: vk::ImageAspectFlags::COLOR, base_mip_level: 0, level_count: 1, base_array_layer: 0, layer_count: 1 }
+}

@@ -1,0 +1,135 @@
+//! The render graph on lavapipe with synchronization validation: a six-node compute graph
+//! (scan → indirect arguments → indirect dispatch → tick with history → reduce, plus a feature
+//! node and a dead node) gives the right numbers for random inputs; history holds last frame's
+//! value; the dead node does not run and its resources are not allocated; the feature node
+//! disappears when its feature is off.
+mod common;
+
+use std::collections::HashMap;
+
+use rand::{Rng, SeedableRng};
+use shadel::engine::gpu::{vk, GpuContext};
+use shadel::engine::shaders;
+use shadel::rg::*;
+
+const N: u32 = 4096;
+
+fn shader(name: &'static str, spirv: &'static [u8]) -> Shader {
+    Shader { name, spirv }
+}
+
+fn graph() -> Graph {
+    let mut g = GraphBuilder::new();
+    let import = |before, after| Lifetime::Imported { before, after };
+    let values = g.buffer("values", BufferDesc { size: 4 * N as u64 }, import(Access::Transfer, Access::None));
+    let mut counter = g.buffer("counter", BufferDesc { size: 16 }, import(Access::Transfer, Access::None));
+    let mut result = g.buffer("result", BufferDesc { size: 32 }, import(Access::None, Access::Transfer));
+    let mut sums = g.buffer("sums", BufferDesc { size: 4 * N as u64 }, Lifetime::Transient);
+    let mut args = g.buffer("args", BufferDesc { size: 16 }, Lifetime::Transient);
+    let mut acc = g.buffer("acc", BufferDesc { size: 16 }, Lifetime::Transient);
+    let mut scratch = g.buffer("debug scratch", BufferDesc { size: 1 << 20 }, Lifetime::Transient);
+    let mut tick = g.buffer("tick", BufferDesc { size: 16 }, Lifetime::Persistent { history: true });
+    let tick_history = g.history(&tick).unwrap();
+
+    g.node("scan", shader("rg_test_scan", shaders::RG_TEST_SCAN)).read(&values).write(&mut sums).spec(&[N]);
+    g.node("args", shader("rg_test_args", shaders::RG_TEST_ARGS))
+        .read(&values)
+        .read(&sums)
+        .write(&mut args)
+        .write(&mut acc)
+        .spec(&[N]);
+    g.node("accumulate", shader("rg_test_accumulate", shaders::RG_TEST_ACCUMULATE))
+        .read(&values)
+        .read_write(&mut acc)
+        .spec(&[N])
+        .dispatch_indirect(&args, 0);
+    g.node("debug", shader("rg_test_debug", shaders::RG_TEST_DEBUG)).read(&values).read_write(&mut counter).write(&mut scratch);
+    g.node("tick", shader("rg_test_tick", shaders::RG_TEST_TICK)).read(&tick_history).write(&mut tick);
+    g.node("reduce", shader("rg_test_reduce", shaders::RG_TEST_REDUCE))
+        .read(&values)
+        .read(&sums)
+        .read(&args)
+        .read(&acc)
+        .read(&tick)
+        .write(&mut result)
+        .spec(&[N]);
+    g.node("bonus", shader("rg_test_bonus", shaders::RG_TEST_BONUS)).read_write(&mut result).feature("bonus");
+    g.output(&result);
+    g.build()
+}
+
+struct Run {
+    results: Vec<[u32; 8]>,
+    counter: u32,
+    allocations: usize,
+    timings: FrameTimings,
+}
+
+fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize) -> (CompiledGraph, Run) {
+    let compiled = compile(&graph(), features).unwrap();
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let values_buf = ctx.upload_buffer("values", storage, bytemuck::cast_slice(values)).unwrap();
+    let counter_buf = ctx.upload_buffer("counter", storage, &[0u8; 16]).unwrap();
+    let result_buf = ctx.upload_buffer("result", storage, &[0u8; 32]).unwrap();
+    let imports = HashMap::from([
+        ("values".to_string(), Imported::Buffer(values_buf.raw())),
+        ("counter".to_string(), Imported::Buffer(counter_buf.raw())),
+        ("result".to_string(), Imported::Buffer(result_buf.raw())),
+    ]);
+    let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports).unwrap();
+    let mut results = Vec::new();
+    let mut timings = FrameTimings::default();
+    for _ in 0..frames {
+        ctx.submit_once(|cmd| ex.record(cmd)).unwrap();
+        timings = ex.timings().unwrap();
+        let r: Vec<u32> = ctx.read_pod(&result_buf).unwrap();
+        results.push(r[..8].try_into().unwrap());
+    }
+    let counter = ctx.read_pod::<u32>(&counter_buf).unwrap()[0];
+    let run = Run { results, counter, allocations: ex.allocation_count(), timings };
+    drop(ex);
+    (compiled, run)
+}
+
+#[test]
+fn six_node_graph_computes_right_numbers_and_culls() {
+    let ctx = common::gpu();
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(2024);
+    for trial in 0..3 {
+        let values: Vec<u32> = (0..N).map(|_| rng.gen_range(0..1000)).collect();
+        let total: u32 = values.iter().sum();
+        let groups = 1 + total % 5;
+        let acc: u32 = (0..groups * 64).map(|i| values[(i % N) as usize]).sum();
+        let half: u32 = values[..(N / 2) as usize].iter().sum();
+
+        let (compiled, r) = run(&ctx, &["bonus"], &values, 3);
+        for (frame, res) in r.results.iter().enumerate() {
+            assert_eq!(res[0], total, "trial {trial} frame {frame}: reduce");
+            assert_eq!(res[2], total, "prefix sum total");
+            assert_eq!(res[6], half, "exclusive prefix sum at N/2");
+            assert_eq!(res[3], groups, "indirect arguments");
+            assert_eq!(res[1], acc, "indirect dispatch ran args.x groups");
+            assert_eq!(res[4], frame as u32 + 1, "history holds last frame's counter");
+            assert_eq!(res[5], 1000, "feature node ran");
+        }
+        // The dead node did not run, and its scratch buffer got no memory.
+        assert!(!compiled.runs("debug"));
+        assert_eq!(r.counter, 0, "a culled node ran");
+        assert!(!compiled.allocates("debug scratch"));
+        assert!(compiled.aliasing.unused.iter().any(|&i| compiled.graph.resources[i].name == "debug scratch"));
+        assert_eq!(r.timings.nodes.len(), 6);
+        assert!(r.timings.nodes.iter().all(|(_, ms)| ms.is_finite() && *ms >= 0.0));
+    }
+
+    // Feature off: the bonus node disappears and result[5] keeps the reduce value.
+    let values: Vec<u32> = (0..N).map(|i| i % 17).collect();
+    let (compiled, r) = run(&ctx, &[], &values, 1);
+    assert!(!compiled.runs("bonus"));
+    assert_eq!(compiled.culling.culled.iter().map(|(n, _)| compiled.graph.nodes[*n].name.as_str()).collect::<Vec<_>>(), ["debug", "bonus"]);
+    assert_eq!(r.results[0][5], 0);
+    assert_eq!(r.results[0][0], values.iter().sum::<u32>());
+    assert_eq!(r.timings.nodes.len(), 5);
+    // Memory: transients alias where lifetimes allow; every allocation is a slot or a persistent copy.
+    assert_eq!(r.allocations, compiled.aliasing.slots.len() + 2);
+    common::finish(ctx);
+}
