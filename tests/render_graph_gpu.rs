@@ -58,6 +58,37 @@ fn graph() -> Graph {
     g.build()
 }
 
+fn shader_by_name(name: &str) -> Option<Shader> {
+    let spirv: &'static [u8] = match name {
+        "rg_test_scan" => shaders::RG_TEST_SCAN,
+        "rg_test_args" => shaders::RG_TEST_ARGS,
+        "rg_test_accumulate" => shaders::RG_TEST_ACCUMULATE,
+        "rg_test_debug" => shaders::RG_TEST_DEBUG,
+        "rg_test_tick" => shaders::RG_TEST_TICK,
+        "rg_test_reduce" => shaders::RG_TEST_REDUCE,
+        "rg_test_bonus" => shaders::RG_TEST_BONUS,
+        _ => return None,
+    };
+    Some(Shader { name: [
+        "rg_test_scan", "rg_test_args", "rg_test_accumulate", "rg_test_debug", "rg_test_tick", "rg_test_reduce", "rg_test_bonus",
+    ].into_iter().find(|n| *n == name)?, spirv })
+}
+
+/// The same graph declared in a file loads to exactly the data the builder makes.
+#[test]
+fn graph_file_matches_builder() {
+    let text = std::fs::read_to_string(common::repo("tests/data/rg_test_graph.toml")).unwrap();
+    let from_file = file::load_toml(&text, shader_by_name).unwrap();
+    assert_eq!(from_file, graph());
+    // Errors name the element.
+    let bad = text.replace("{ read = \"sums\" }, { write = \"args\" }", "{ read = \"sumz\" }, { write = \"args\" }");
+    let e = file::load_toml(&bad, shader_by_name).unwrap_err();
+    assert!(e.to_string().contains("node[1] `args`") && e.to_string().contains("`sumz`"), "{e}");
+    let e = file::load_toml(&text.replace("rg_test_tick", "nope"), shader_by_name).unwrap_err();
+    assert!(e.to_string().contains("unknown shader `nope`"), "{e}");
+    assert!(matches!(file::load_toml("[[node]]\nname = 1", shader_by_name), Err(file::FileError::Syntax(_))));
+}
+
 struct Run {
     results: Vec<[u32; 8]>,
     counter: u32,

@@ -34,6 +34,7 @@ pub mod compile;
 pub mod desc;
 pub mod execute;
 pub mod export;
+pub mod file;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;

@@ -389,3 +389,28 @@ fn export_names_nodes_culled_barriers_and_memory() {
     assert_eq!(json["resources"][2]["allocated"], false);
     assert!(json["memory"]["transient_bytes_aliased"].as_u64().unwrap() >= 64);
 }
+
+#[test]
+fn file_graphs_can_express_cycles_and_validation_catches_them() {
+    let text = r#"
+outputs = ["x@1"]
+[[resource]]
+name = "x"
+buffer = { size = 16 }
+[[resource]]
+name = "y"
+buffer = { size = 16 }
+[[node]]
+name = "A"
+shader = "s"
+uses = [{ read = "y@1" }, { write = "x@0" }]
+[[node]]
+name = "B"
+shader = "s"
+uses = [{ read = "x@1" }, { write = "y@0" }]
+"#;
+    let g = file::load_toml(text, |_| Some(sh("s"))).unwrap();
+    assert_eq!(compile(&g, &[]).unwrap_err(), CompileError::Cycle { nodes: vec!["A".into(), "B".into()] });
+    let bad = text.replace("buffer = { size = 16 }\n[[resource]]", "[[resource]]");
+    assert!(matches!(file::load_toml(&bad, |_| Some(sh("s"))), Err(file::FileError::Invalid { .. })));
+}
