@@ -372,7 +372,7 @@ impl Executor {
                     d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts)),
                     "vkAllocateDescriptorSets",
                 )?;
-                for parity in 0..2 {
+                for (parity, &set) in sets.iter().enumerate() {
                     let uses: Vec<_> = node.bound_uses().copied().collect();
                     let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = uses
                         .iter()
@@ -392,7 +392,7 @@ impl Executor {
                         .iter()
                         .enumerate()
                         .map(|(i, t)| {
-                            let w = vk::WriteDescriptorSet::default().dst_set(sets[parity]).dst_binding(i as u32).descriptor_type(*t);
+                            let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(*t);
                             if *t == vk::DescriptorType::STORAGE_IMAGE {
                                 w.image_info(&image_infos[i])
                             } else {

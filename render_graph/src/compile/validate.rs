@@ -180,7 +180,8 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
         if r.0 >= count {
             return Err(CompileError::UnknownResource { node: "<outputs>".into(), index: r.0 });
         }
-        if !(v == 0 && has_initial(r)) && !producers.contains_key(&(r, v)) {
+        let initial = v == 0 && has_initial(r);
+        if !initial && !producers.contains_key(&(r, v)) {
             return Err(CompileError::OutputNotProduced { resource: graph.resource(r).name.clone(), version: v });
         }
     }
