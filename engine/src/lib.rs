@@ -10,6 +10,7 @@
 
 pub mod accel;
 pub mod gpu;
+pub mod htex;
 pub mod reference;
 pub mod scene;
 pub mod visibility;

@@ -1,0 +1,456 @@
+//! Halfedge meshes built robustly from indexed triangles and polygons.
+//!
+//! The build welds positions, triangulates polygons, drops degenerate and duplicated faces,
+//! makes orientation consistent where it can, splits non-manifold edges into boundaries and
+//! drops isolated vertices, and says what it did in a [`MeshReport`]. It runs in near-linear
+//! time (hash maps keyed by quantized positions and by vertex pairs).
+//!
+//! ```
+//! use shadel_engine::htex::{HalfedgeMesh, MeshOptions};
+//! use glam::Vec3;
+//! let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::ONE];
+//! let (mesh, report) = HalfedgeMesh::build(&positions, &[vec![0, 1, 2], vec![2, 1, 3]], &MeshOptions::default());
+//! assert_eq!(mesh.face_count(), 2);
+//! assert_eq!(report.boundary_edges, 4);
+//! assert_eq!(mesh.edge_count(), 5);
+//! ```
+
+use std::collections::HashMap;
+
+use glam::{DVec3, Vec3};
+
+/// No twin: the halfedge lies on a boundary.
+pub const NONE: u32 = u32::MAX;
+
+/// Options for [`HalfedgeMesh::build`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshOptions {
+    /// Merge vertices closer than this fraction of the bounding-box diagonal (0 = exact matches
+    /// only). Default 1e-6.
+    pub weld_tolerance: f32,
+    /// Weld at all (off for meshes that are already indexed the way they should be).
+    pub weld: bool,
+    /// Make face orientation consistent across shared edges.
+    pub fix_orientation: bool,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        MeshOptions { weld_tolerance: 1e-6, weld: true, fix_orientation: true }
+    }
+}
+
+/// Everything the build found and changed.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct MeshReport {
+    pub input_vertices: usize,
+    pub input_faces: usize,
+    /// Vertices merged into another by welding.
+    pub welded_vertices: usize,
+    /// Vertices no face uses (dropped).
+    pub isolated_vertices: usize,
+    /// Polygons with more than 3 corners, fan-triangulated.
+    pub polygons_triangulated: usize,
+    /// Faces with repeated vertices or (near-)zero area (dropped).
+    pub degenerate_faces: usize,
+    /// Faces with the same vertices as an earlier face (dropped; they map to the kept face).
+    pub duplicate_faces: usize,
+    /// Faces with fewer than 3 corners or an index out of range (dropped).
+    pub invalid_faces: usize,
+    /// Faces flipped to agree with their neighbours.
+    pub flipped_faces: usize,
+    /// Edges shared by more than two faces; the extra faces see a boundary there.
+    pub non_manifold_edges: usize,
+    /// Edge uses that could not be paired because orientation could not be made consistent.
+    pub orientation_conflicts: usize,
+    pub boundary_edges: usize,
+    pub faces: usize,
+    pub vertices: usize,
+    pub edges: usize,
+    /// Connected components (over shared edges).
+    pub components: usize,
+}
+
+/// A triangle mesh in halfedge form. Halfedge `h` belongs to face `h / 3`; its next is
+/// `3·(h/3) + (h+1)%3`. Each halfedge owns the Htex sub-triangle (c_f, v(h), v(next h)).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HalfedgeMesh {
+    pub positions: Vec<Vec3>,
+    /// Origin vertex of each halfedge.
+    pub vert: Vec<u32>,
+    /// Twin halfedge, or [`NONE`] on a boundary.
+    pub twin: Vec<u32>,
+    /// Edge of each halfedge.
+    pub edge: Vec<u32>,
+    /// For each edge, its larger-id halfedge (h_max: owns the quad half x + y ≤ 1).
+    pub edge_halfedge: Vec<u32>,
+    /// For each face, the input face (polygon) it came from.
+    pub face_source: Vec<u32>,
+    /// For each input face: the face that represents it ([`NONE`] when it was dropped as
+    /// degenerate or invalid; a duplicate maps to the face it duplicates; a polygon to its first
+    /// fan triangle).
+    pub source_face: Vec<u32>,
+    /// For each input face and each of its first three corners: which halfedge slot (0..3) of
+    /// `source_face` starts at that corner's vertex. Flips and duplicates in another rotation
+    /// show up here.
+    pub source_corner: Vec<[u8; 3]>,
+}
+
+impl HalfedgeMesh {
+    pub fn face_count(&self) -> usize {
+        self.vert.len() / 3
+    }
+    pub fn halfedge_count(&self) -> usize {
+        self.vert.len()
+    }
+    pub fn edge_count(&self) -> usize {
+        self.edge_halfedge.len()
+    }
+    #[inline]
+    pub fn face(&self, h: u32) -> u32 {
+        h / 3
+    }
+    #[inline]
+    pub fn next(&self, h: u32) -> u32 {
+        3 * (h / 3) + (h + 1) % 3
+    }
+    #[inline]
+    pub fn prev(&self, h: u32) -> u32 {
+        3 * (h / 3) + (h + 2) % 3
+    }
+    #[inline]
+    pub fn twin(&self, h: u32) -> u32 {
+        self.twin[h as usize]
+    }
+    /// Whether `h` is the larger-id halfedge of its edge (its quad half is x + y ≤ 1).
+    #[inline]
+    pub fn is_edge_owner(&self, h: u32) -> bool {
+        self.edge_halfedge[self.edge[h as usize] as usize] == h
+    }
+    /// Origin position of `h`.
+    #[inline]
+    pub fn origin(&self, h: u32) -> Vec3 {
+        self.positions[self.vert[h as usize] as usize]
+    }
+    /// Centroid of face `f`.
+    pub fn centroid(&self, f: u32) -> Vec3 {
+        let h = 3 * f as usize;
+        (self.positions[self.vert[h] as usize] + self.positions[self.vert[h + 1] as usize] + self.positions[self.vert[h + 2] as usize])
+            / 3.0
+    }
+
+    /// Builds a halfedge mesh from `faces` (polygons of ≥ 3 indices into `positions`).
+    /// Never panics: bad faces are dropped and counted in the report.
+    pub fn build(positions: &[Vec3], faces: &[Vec<u32>], options: &MeshOptions) -> (HalfedgeMesh, MeshReport) {
+        let mut report = MeshReport { input_vertices: positions.len(), input_faces: faces.len(), ..Default::default() };
+
+        // 1. Weld: map every input vertex to a representative.
+        let remap = if options.weld { weld(positions, options.weld_tolerance, &mut report) } else { (0..positions.len() as u32).collect() };
+
+        // 2. Triangulate, drop invalid / degenerate / duplicate faces.
+        let diag = {
+            let (lo, hi) = crate::scene::bounds(positions);
+            ((hi - lo).as_dvec3().length()).max(f64::MIN_POSITIVE)
+        };
+        let area_eps = 1e-14 * diag * diag;
+        let mut tris: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
+        let mut source: Vec<u32> = Vec::with_capacity(faces.len());
+        let mut seen: HashMap<[u32; 3], u32> = HashMap::with_capacity(faces.len());
+        // Input face → (kept triangle, the triangle's corners as remapped vertices).
+        let mut source_tri: Vec<(u32, [u32; 3])> = vec![(NONE, [0; 3]); faces.len()];
+        for (fi, f) in faces.iter().enumerate() {
+            if f.len() < 3 || f.iter().any(|&i| i as usize >= positions.len()) {
+                report.invalid_faces += 1;
+                continue;
+            }
+            if f.len() > 3 {
+                report.polygons_triangulated += 1;
+            }
+            for k in 1..f.len() - 1 {
+                let t = [remap[f[0] as usize], remap[f[k] as usize], remap[f[k + 1] as usize]];
+                if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+                    report.degenerate_faces += 1;
+                    continue;
+                }
+                let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
+                let area2 = (b - a).cross(c - a).length();
+                if !(area2 > area_eps) {
+                    report.degenerate_faces += 1;
+                    continue;
+                }
+                let mut key = t;
+                key.sort_unstable();
+                if let Some(&kept) = seen.get(&key) {
+                    report.duplicate_faces += 1;
+                    if source_tri[fi].0 == NONE {
+                        source_tri[fi] = (kept, t);
+                    }
+                    continue;
+                }
+                seen.insert(key, tris.len() as u32);
+                if source_tri[fi].0 == NONE {
+                    source_tri[fi] = (tris.len() as u32, t);
+                }
+                tris.push(t);
+                source.push(fi as u32);
+            }
+        }
+
+        // 3. Orientation: breadth-first over faces sharing an edge, flipping disagreeing ones.
+        let mut flipped = vec![false; tris.len()];
+        let mut edge_faces: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(tris.len() * 2);
+        for (f, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                edge_faces.entry((a.min(b), a.max(b))).or_default().push(f as u32);
+            }
+        }
+        // Does face f traverse the undirected edge (a,b) as a → b (taking flips into account)?
+        let forward = |t: &[u32; 3], flip: bool, a: u32, b: u32| -> bool {
+            let has = |x: u32, y: u32| (0..3).any(|k| t[k] == x && t[(k + 1) % 3] == y);
+            has(a, b) != flip
+        };
+        let mut components = 0;
+        let mut visited = vec![false; tris.len()];
+        let mut queue = std::collections::VecDeque::new();
+        for start in 0..tris.len() {
+            if visited[start] {
+                continue;
+            }
+            components += 1;
+            visited[start] = true;
+            queue.push_back(start as u32);
+            while let Some(f) = queue.pop_front() {
+                let t = tris[f as usize];
+                for k in 0..3 {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    let key = (a.min(b), a.max(b));
+                    let adj = &edge_faces[&key];
+                    if adj.len() != 2 {
+                        continue; // boundary or non-manifold: no orientation constraint
+                    }
+                    let g = if adj[0] == f { adj[1] } else { adj[0] };
+                    if visited[g as usize] {
+                        continue;
+                    }
+                    visited[g as usize] = true;
+                    if options.fix_orientation {
+                        let f_fwd = forward(&t, flipped[f as usize], a, b);
+                        let g_fwd = forward(&tris[g as usize], false, a, b);
+                        flipped[g as usize] = f_fwd == g_fwd;
+                    }
+                    queue.push_back(g);
+                }
+            }
+        }
+        report.components = components;
+        report.flipped_faces = flipped.iter().filter(|&&x| x).count();
+
+        // 4. Halfedges, then twins per undirected edge.
+        let nf = tris.len();
+        let mut vert = Vec::with_capacity(3 * nf);
+        for (f, t) in tris.iter().enumerate() {
+            if flipped[f] {
+                vert.extend_from_slice(&[t[0], t[2], t[1]]);
+            } else {
+                vert.extend_from_slice(t);
+            }
+        }
+        let mut source_face = Vec::with_capacity(faces.len());
+        let mut source_corner = Vec::with_capacity(faces.len());
+        for &(f, corners) in &source_tri {
+            if f == NONE {
+                source_face.push(NONE);
+                source_corner.push([0, 1, 2]);
+                continue;
+            }
+            let slots = corners.map(|v| (0..3u8).find(|&j| vert[3 * f as usize + j as usize] == v).unwrap_or(0));
+            source_face.push(f);
+            source_corner.push(slots);
+        }
+        let next = |h: usize| 3 * (h / 3) + (h + 1) % 3;
+        let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(3 * nf);
+        for h in 0..3 * nf {
+            let (a, b) = (vert[h], vert[next(h)]);
+            by_edge.entry((a.min(b), a.max(b))).or_default().push(h as u32);
+        }
+        let mut twin = vec![NONE; 3 * nf];
+        let mut keys: Vec<(u32, u32)> = by_edge.keys().copied().collect();
+        keys.sort_unstable(); // deterministic edge ids
+        let mut edge = vec![0u32; 3 * nf];
+        let mut edge_halfedge = Vec::with_capacity(keys.len());
+        for key in keys {
+            let hs = &by_edge[&key];
+            if hs.len() > 2 {
+                report.non_manifold_edges += 1;
+            }
+            // Pair opposite directions greedily in id order; the rest become boundaries.
+            let mut used = vec![false; hs.len()];
+            for i in 0..hs.len() {
+                if used[i] {
+                    continue;
+                }
+                let hi = hs[i] as usize;
+                let mut partner = None;
+                for j in i + 1..hs.len() {
+                    let hj = hs[j] as usize;
+                    if !used[j] && vert[hi] == vert[next(hj)] && vert[hj] == vert[next(hi)] {
+                        partner = Some(j);
+                        break;
+                    }
+                }
+                used[i] = true;
+                let e = edge_halfedge.len() as u32;
+                match partner {
+                    Some(j) => {
+                        used[j] = true;
+                        let hj = hs[j];
+                        twin[hi] = hj;
+                        twin[hj as usize] = hi as u32;
+                        edge[hi] = e;
+                        edge[hj as usize] = e;
+                        edge_halfedge.push(hj.max(hi as u32));
+                    }
+                    None => {
+                        if hs.len() == 2 {
+                            report.orientation_conflicts += 1;
+                        }
+                        edge[hi] = e;
+                        edge_halfedge.push(hi as u32);
+                        report.boundary_edges += 1;
+                    }
+                }
+            }
+        }
+
+        // 5. Drop unused vertices, compacting indices.
+        let mut new_index = vec![NONE; positions.len()];
+        let mut out_positions = Vec::new();
+        for v in vert.iter_mut() {
+            let slot = &mut new_index[*v as usize];
+            if *slot == NONE {
+                *slot = out_positions.len() as u32;
+                out_positions.push(positions[*v as usize]);
+            }
+            *v = *slot;
+        }
+        let representatives = remap.iter().enumerate().filter(|(i, &r)| *i as u32 == r).count();
+        report.isolated_vertices = representatives - out_positions.len();
+        report.faces = nf;
+        report.vertices = out_positions.len();
+        report.edges = edge_halfedge.len();
+        let mesh = HalfedgeMesh { positions: out_positions, vert, twin, edge, edge_halfedge, face_source: source, source_face, source_corner };
+        (mesh, report)
+    }
+
+    /// Checks the structural invariants (for tests and after loading a layout file): twins are
+    /// mutual and reversed, edge ids and owners are consistent, every index is in range.
+    pub fn check(&self) -> Result<(), String> {
+        let nh = self.vert.len();
+        if nh % 3 != 0
+            || self.twin.len() != nh
+            || self.edge.len() != nh
+            || self.face_source.len() != nh / 3
+            || self.source_corner.len() != self.source_face.len()
+        {
+            return Err("array lengths disagree".into());
+        }
+        let nv = self.positions.len() as u32;
+        for h in 0..nh as u32 {
+            if self.vert[h as usize] >= nv {
+                return Err(format!("halfedge {h}: vertex out of range"));
+            }
+            let e = self.edge[h as usize];
+            if e as usize >= self.edge_halfedge.len() {
+                return Err(format!("halfedge {h}: edge {e} out of range"));
+            }
+            let t = self.twin(h);
+            if t != NONE {
+                if t as usize >= nh || self.twin(t) != h {
+                    return Err(format!("halfedge {h}: twin {t} is not mutual"));
+                }
+                if self.vert[t as usize] != self.vert[self.next(h) as usize] || self.edge[t as usize] != e {
+                    return Err(format!("halfedge {h}: twin {t} is not the reversed edge"));
+                }
+            }
+            let owner = self.edge_halfedge[e as usize];
+            let expect = if t == NONE { h } else { h.max(t) };
+            if owner != expect {
+                return Err(format!("edge {e}: owner {owner} should be {expect}"));
+            }
+        }
+        for (i, (&f, c)) in self.source_face.iter().zip(&self.source_corner).enumerate() {
+            let mut s = *c;
+            s.sort_unstable();
+            if s != [0, 1, 2] || (f != NONE && f as usize >= nh / 3) {
+                return Err(format!("input face {i}: face {f} / corner map {c:?} invalid"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Maps each vertex to the lowest-index vertex within `tolerance · diagonal` (transitively, by
+/// union-find over a hash grid of cell size = tolerance).
+fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32> {
+    let n = positions.len();
+    let (lo, hi) = crate::scene::bounds(positions);
+    let diag = (hi - lo).as_dvec3().length();
+    let tol = tolerance.max(0.0) as f64 * diag;
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let finite = |p: &Vec3| p.is_finite();
+    if tol <= 0.0 || !tol.is_finite() {
+        // Exact matches only.
+        let mut exact: HashMap<[u32; 3], u32> = HashMap::with_capacity(n);
+        for (i, p) in positions.iter().enumerate() {
+            if !finite(p) {
+                continue;
+            }
+            let key = p.to_array().map(|c| (c + 0.0).to_bits()); // +0.0 folds −0 into 0
+            let r = *exact.entry(key).or_insert(i as u32);
+            parent[i] = r;
+        }
+    } else {
+        let cell = |p: DVec3| ((p - lo.as_dvec3()) / tol).floor().as_ivec3();
+        let mut grid: HashMap<glam::IVec3, Vec<u32>> = HashMap::with_capacity(n);
+        for (i, p) in positions.iter().enumerate() {
+            if finite(p) {
+                grid.entry(cell(p.as_dvec3())).or_default().push(i as u32);
+            }
+        }
+        for (i, p) in positions.iter().enumerate() {
+            if !finite(p) {
+                continue;
+            }
+            let c = cell(p.as_dvec3());
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let Some(list) = grid.get(&(c + glam::IVec3::new(dx, dy, dz))) else { continue };
+                        for &j in list {
+                            if j as usize >= i {
+                                continue;
+                            }
+                            if (positions[j as usize].as_dvec3() - p.as_dvec3()).length() <= tol {
+                                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
+                                if a != b {
+                                    parent[a.max(b) as usize] = a.min(b);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let out: Vec<u32> = (0..n as u32).map(|i| find(&mut parent, i)).collect();
+    report.welded_vertices = out.iter().enumerate().filter(|(i, &r)| *i as u32 != r).count();
+    out
+}

@@ -1,0 +1,248 @@
+//! Htex texels on the CPU and the seamless filter (Barbier & Dupuy, with true fractional
+//! bilinear weights and consistent corners; DESIGN §5).
+//!
+//! Every edge owns an R×R quad of texels per level (R = 2^(base − level), at least 2). Texel
+//! (i, j) of a quad has its centre at x = (i + ½)/R, y = (j + ½)/R. The filter evaluates a
+//! bilinear kernel in the quads of h, next(h) and prev(h), each restricted to the texels inside
+//! its own quad, and divides by the sum of the weights. Within half a texel of a vertex or a
+//! face centroid only corner texels carry weight, so making all corner texels around a vertex
+//! (and around a centroid) equal makes the filter continuous everywhere, at any valence.
+
+use glam::{Vec2, Vec3, Vec4};
+
+use super::chart::{halfedge_to_quad, position, quad_to_halfedge, to_next, to_prev, ChartPoint};
+use super::mesh::{HalfedgeMesh, NONE};
+
+/// Resolution of level `level` for base resolution 2^`base_log2` (never below 2).
+#[inline]
+pub fn level_resolution(base_log2: u32, level: u32) -> u32 {
+    1 << base_log2.saturating_sub(level).max(1)
+}
+
+/// Adds the bilinear weights of quad `e` at `xy` (resolution `r`), restricted to its own texels.
+#[inline]
+fn accumulate_quad(r: u32, e: u32, xy: Vec2, fetch: &impl Fn(u32, u32, u32) -> Vec4, sum: &mut Vec4, wsum: &mut f32) {
+    let s = xy * r as f32 - Vec2::splat(0.5);
+    let base = s.floor();
+    let f = s - base;
+    let (i0, j0) = (base.x as i64, base.y as i64);
+    let r = r as i64;
+    for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
+        let j = j0 + dj;
+        if j < 0 || j >= r || wy <= 0.0 {
+            continue;
+        }
+        for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
+            let i = i0 + di;
+            let w = wx * wy;
+            if i < 0 || i >= r || w <= 0.0 {
+                continue;
+            }
+            *sum += w * fetch(e, i as u32, j as u32);
+            *wsum += w;
+        }
+    }
+}
+
+/// The seamless bilinear filter at `p` on a level of resolution `r`. `fetch(edge, i, j)` reads a
+/// texel. Mirrors `htex_filter_bilinear` in `htex.glsl`.
+pub fn filter_bilinear(mesh: &HalfedgeMesh, r: u32, fetch: impl Fn(u32, u32, u32) -> Vec4, p: ChartPoint) -> Vec4 {
+    let mut sum = Vec4::ZERO;
+    let mut wsum = 0.0f32;
+    let charts = [
+        p,
+        ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) },
+        ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) },
+    ];
+    for c in charts {
+        let (e, xy) = halfedge_to_quad(mesh, c);
+        accumulate_quad(r, e, xy, &fetch, &mut sum, &mut wsum);
+    }
+    if wsum > 0.0 {
+        sum / wsum
+    } else {
+        Vec4::ZERO
+    }
+}
+
+/// Trilinear: bilinear on levels ⌊lod⌋ and ⌊lod⌋ + 1, blended. `fetch(level, edge, i, j)`.
+pub fn filter_trilinear(
+    mesh: &HalfedgeMesh,
+    base_log2: u32,
+    levels: u32,
+    fetch: impl Fn(u32, u32, u32, u32) -> Vec4,
+    p: ChartPoint,
+    lod: f32,
+) -> Vec4 {
+    let max = levels.saturating_sub(1) as f32;
+    let lod = if lod.is_finite() { lod.clamp(0.0, max) } else { 0.0 };
+    let l0 = lod.floor() as u32;
+    let t = lod - l0 as f32;
+    let a = filter_bilinear(mesh, level_resolution(base_log2, l0), |e, i, j| fetch(l0, e, i, j), p);
+    if t <= 0.0 || l0 + 1 >= levels {
+        return a;
+    }
+    let b = filter_bilinear(mesh, level_resolution(base_log2, l0 + 1), |e, i, j| fetch(l0 + 1, e, i, j), p);
+    a + t * (b - a)
+}
+
+/// Texel (i, j) of the corner of a quad at quad coordinates `xy` ∈ {0, 1}².
+#[inline]
+fn corner_texel(r: u32, xy: Vec2) -> (u32, u32) {
+    (if xy.x > 0.5 { r - 1 } else { 0 }, if xy.y > 0.5 { r - 1 } else { 0 })
+}
+
+/// The sets of corner texels that must agree: one per vertex fan (corners around a vertex
+/// reachable through shared edges) and one per face centroid. Each entry is (edge, corner xy).
+pub fn corner_groups(mesh: &HalfedgeMesh) -> Vec<Vec<(u32, Vec2)>> {
+    let nh = mesh.halfedge_count();
+    // Union-find over halfedges: h and next(twin(h)) leave the same vertex through one fan.
+    let mut parent: Vec<u32> = (0..nh as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for h in 0..nh as u32 {
+        let t = mesh.twin(h);
+        if t != NONE {
+            let o = mesh.next(t);
+            let (a, b) = (find(&mut parent, h), find(&mut parent, o));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let mut groups: std::collections::HashMap<u32, Vec<(u32, Vec2)>> = std::collections::HashMap::new();
+    for h in 0..nh as u32 {
+        let root = find(&mut parent, h);
+        let g = groups.entry(root).or_default();
+        // The vertex v(h) is corner (1, 0) of h's chart and (0, 1) of prev(h)'s chart.
+        for c in [ChartPoint { h, uv: Vec2::X }, ChartPoint { h: mesh.prev(h), uv: Vec2::Y }] {
+            let (e, xy) = halfedge_to_quad(mesh, c);
+            if !g.contains(&(e, xy)) {
+                g.push((e, xy));
+            }
+        }
+    }
+    let mut out: Vec<Vec<(u32, Vec2)>> = groups.into_values().collect();
+    out.sort_by_key(|g| (g[0].0, (g[0].1.x * 2.0 + g[0].1.y) as u32));
+    for f in 0..mesh.face_count() as u32 {
+        out.push((0..3).map(|k| halfedge_to_quad(mesh, ChartPoint { h: 3 * f + k, uv: Vec2::ZERO })).collect());
+    }
+    out
+}
+
+/// Texels of one object at every level: `levels[l][(edge · R_l + j) · R_l + i]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HtexTexture {
+    pub base_log2: u32,
+    pub levels: Vec<Vec<Vec4>>,
+}
+
+impl HtexTexture {
+    /// Number of levels from 2^`base_log2` down to 2.
+    pub fn level_count(base_log2: u32) -> u32 {
+        base_log2.max(1)
+    }
+
+    pub fn resolution(&self, level: u32) -> u32 {
+        level_resolution(self.base_log2, level)
+    }
+
+    /// Texel (i, j) of quad `edge` at `level`.
+    #[inline]
+    pub fn texel(&self, level: u32, edge: u32, i: u32, j: u32) -> Vec4 {
+        let r = self.resolution(level);
+        self.levels[level as usize][((edge * r + j) * r + i) as usize]
+    }
+
+    #[inline]
+    fn texel_mut(&mut self, level: u32, edge: u32, i: u32, j: u32) -> &mut Vec4 {
+        let r = self.resolution(level);
+        &mut self.levels[level as usize][((edge * r + j) * r + i) as usize]
+    }
+
+    /// Bakes `signal(object-space position)` into every texel of every level, then makes corners
+    /// consistent and boundary halves mirror their present halves.
+    pub fn bake(mesh: &HalfedgeMesh, base_log2: u32, signal: impl Fn(Vec3) -> Vec4 + Sync) -> Self {
+        let nlevels = Self::level_count(base_log2);
+        let ne = mesh.edge_count() as u32;
+        let mut levels = Vec::with_capacity(nlevels as usize);
+        for l in 0..nlevels {
+            let r = level_resolution(base_log2, l);
+            let mut data = vec![Vec4::ZERO; (ne * r * r) as usize];
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let per = (ne as usize).div_ceil(threads).max(1) * (r * r) as usize;
+            std::thread::scope(|s| {
+                for (chunk_idx, chunk) in data.chunks_mut(per).enumerate() {
+                    let signal = &signal;
+                    s.spawn(move || {
+                        for (k, out) in chunk.iter_mut().enumerate() {
+                            let idx = (chunk_idx * per + k) as u32;
+                            let (e, rem) = (idx / (r * r), idx % (r * r));
+                            let (i, j) = (rem % r, rem / r);
+                            let xy = Vec2::new((i as f32 + 0.5) / r as f32, (j as f32 + 0.5) / r as f32);
+                            *out = signal(position(mesh, quad_to_halfedge(mesh, e, xy)));
+                        }
+                    });
+                }
+            });
+            levels.push(data);
+        }
+        let mut tex = HtexTexture { base_log2, levels };
+        tex.make_corners_consistent(mesh);
+        tex.mirror_boundaries(mesh);
+        tex
+    }
+
+    /// Sets every corner texel of each vertex fan and each face centroid to the group's mean.
+    pub fn make_corners_consistent(&mut self, mesh: &HalfedgeMesh) {
+        let groups = corner_groups(mesh);
+        for l in 0..self.levels.len() as u32 {
+            let r = self.resolution(l);
+            for g in &groups {
+                let texels: Vec<(u32, u32, u32)> = g.iter().map(|&(e, xy)| {
+                    let (i, j) = corner_texel(r, xy);
+                    (e, i, j)
+                }).collect();
+                let mean = texels.iter().map(|&(e, i, j)| self.texel(l, e, i, j)).sum::<Vec4>() / texels.len() as f32;
+                for (e, i, j) in texels {
+                    *self.texel_mut(l, e, i, j) = mean;
+                }
+            }
+        }
+    }
+
+    /// On boundary edges, copies the present half (x + y ≤ 1) onto the missing half, mirrored
+    /// across the diagonal, so the filter sees a symmetric quad.
+    pub fn mirror_boundaries(&mut self, mesh: &HalfedgeMesh) {
+        for l in 0..self.levels.len() as u32 {
+            let r = self.resolution(l);
+            for e in 0..mesh.edge_count() as u32 {
+                if mesh.twin(mesh.edge_halfedge[e as usize]) != NONE {
+                    continue;
+                }
+                for j in 0..r {
+                    for i in 0..r {
+                        if i + j > r - 1 {
+                            *self.texel_mut(l, e, i, j) = self.texel(l, e, r - 1 - j, r - 1 - i);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The seamless bilinear filter on `level`.
+    pub fn sample(&self, mesh: &HalfedgeMesh, level: u32, p: ChartPoint) -> Vec4 {
+        filter_bilinear(mesh, self.resolution(level), |e, i, j| self.texel(level, e, i, j), p)
+    }
+
+    /// The seamless trilinear filter at `lod`.
+    pub fn sample_trilinear(&self, mesh: &HalfedgeMesh, p: ChartPoint, lod: f32) -> Vec4 {
+        filter_trilinear(mesh, self.base_log2, self.levels.len() as u32, |l, e, i, j| self.texel(l, e, i, j), p, lod)
+    }
+}

@@ -1,0 +1,121 @@
+//! Seam checks: bake smooth signals, then evaluate the seamless filter on both sides of every
+//! edge (densely near its ends), on both sides of every centroid-to-vertex line inside faces,
+//! and from every chart around every vertex and centroid. Discontinuities are reported relative
+//! to the signal's range.
+
+use glam::{Vec2, Vec3, Vec4};
+
+use super::chart::{to_next, ChartPoint};
+use super::mesh::{HalfedgeMesh, NONE};
+use super::texture::HtexTexture;
+
+/// Largest and mean discontinuity found, relative to the signal's range (per channel, max over
+/// channels), and how many point pairs were compared.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SeamStats {
+    pub max: f64,
+    pub mean: f64,
+    pub pairs: u64,
+}
+
+impl SeamStats {
+    /// Combines two results.
+    pub fn merge(self, o: SeamStats) -> SeamStats {
+        let pairs = self.pairs + o.pairs;
+        let mean = if pairs == 0 { 0.0 } else { (self.mean * self.pairs as f64 + o.mean * o.pairs as f64) / pairs as f64 };
+        SeamStats { max: self.max.max(o.max), mean, pairs }
+    }
+}
+
+/// A smooth pseudo-random function of position (a sum of a few seeded sinusoids), in [−1, 1]⁴.
+pub fn smooth_random(seed: u64, scale: f32) -> impl Fn(Vec3) -> Vec4 + Sync {
+    let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f32 / (1u64 << 53) as f32
+    };
+    let waves: Vec<(Vec3, f32)> = (0..12).map(|_| (Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 6.0 / scale.max(1e-30), rnd() * 6.3)).collect();
+    move |p: Vec3| {
+        let mut out = [0.0f32; 4];
+        for (k, (w, ph)) in waves.iter().enumerate() {
+            out[k % 4] += (w.dot(p) + ph).sin() / 3.0;
+        }
+        Vec4::from_array(out)
+    }
+}
+
+/// Parameters along an edge (quad coordinate from one end) where samples are taken: dense within
+/// a texel of the ends, where corner handling matters.
+fn edge_params(r: u32) -> Vec<f32> {
+    let t = 1.0 / r as f32;
+    let mut s = vec![0.0, 1e-4, 0.1 * t, 0.25 * t, 0.49 * t, 0.5 * t, 0.51 * t, 0.75 * t, t, 1.5 * t, 0.3, 0.5, 0.7];
+    let mirrored: Vec<f32> = s.iter().map(|x| 1.0 - x).collect();
+    s.extend(mirrored);
+    s
+}
+
+/// Checks every seam of `tex` on `level`. `range` is the per-channel range of the signal.
+pub fn check_level(mesh: &HalfedgeMesh, tex: &HtexTexture, level: u32, range: Vec4) -> SeamStats {
+    let r = tex.resolution(level);
+    let inv = Vec4::ONE / range.max(Vec4::splat(1e-30));
+    let mut max = 0.0f64;
+    let mut sum = 0.0f64;
+    let mut pairs = 0u64;
+    let mut cmp = |a: Vec4, b: Vec4| {
+        let d = ((a - b).abs() * inv).max_element() as f64;
+        max = max.max(d);
+        sum += d;
+        pairs += 1;
+    };
+    let params = edge_params(r);
+    // Across every mesh edge: the owner's chart at (x, 1 − x) and the twin's at (1 − x, x).
+    for e in 0..mesh.edge_count() as u32 {
+        let h = mesh.edge_halfedge[e as usize];
+        let t = mesh.twin(h);
+        if t == NONE {
+            continue;
+        }
+        for &x in &params {
+            let uv = Vec2::new(x, 1.0 - x);
+            cmp(tex.sample(mesh, level, ChartPoint { h, uv }), tex.sample(mesh, level, ChartPoint { h: t, uv: Vec2::ONE - uv }));
+        }
+    }
+    // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
+    for h in 0..mesh.halfedge_count() as u32 {
+        for &s in &params {
+            let uv = Vec2::new(0.0, s);
+            cmp(tex.sample(mesh, level, ChartPoint { h, uv }), tex.sample(mesh, level, ChartPoint { h: mesh.next(h), uv: to_next(uv) }));
+        }
+    }
+    // Around vertices and centroids: every chart that reaches the point must agree.
+    for h in 0..mesh.halfedge_count() as u32 {
+        // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
+        let a = tex.sample(mesh, level, ChartPoint { h, uv: Vec2::X });
+        let b = tex.sample(mesh, level, ChartPoint { h: mesh.prev(h), uv: Vec2::Y });
+        cmp(a, b);
+        let t = mesh.twin(h);
+        if t != NONE {
+            // The same vertex seen from the neighbouring face across edge(h).
+            cmp(a, tex.sample(mesh, level, ChartPoint { h: mesh.next(t), uv: Vec2::X }));
+        }
+        // The centroid from h and from next(h).
+        cmp(tex.sample(mesh, level, ChartPoint { h, uv: Vec2::ZERO }), tex.sample(mesh, level, ChartPoint { h: mesh.next(h), uv: Vec2::ZERO }));
+    }
+    SeamStats { max, mean: if pairs == 0 { 0.0 } else { sum / pairs as f64 }, pairs }
+}
+
+/// Bakes world position and a smooth random function at 2^`base_log2` and checks every level.
+pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
+    let (lo, hi) = crate::scene::bounds(&mesh.positions);
+    let extent = (hi - lo).max_element().max(1e-30);
+    let pos = |p: Vec3| p.extend(0.0);
+    let rnd = smooth_random(17, extent);
+    let range_pos = (hi - lo).extend(0.0).max(Vec4::splat(extent * 1e-6));
+    let a = HtexTexture::bake(mesh, base_log2, pos);
+    let b = HtexTexture::bake(mesh, base_log2, rnd);
+    (0..a.levels.len() as u32)
+        .map(|l| check_level(mesh, &a, l, range_pos).merge(check_level(mesh, &b, l, Vec4::splat(2.0))))
+        .collect()
+}
