@@ -24,6 +24,15 @@ struct Cli {
 enum Command {
     /// Print every Vulkan device: driver, version, ray-query support and the limits that matter.
     Info,
+    /// Bake the Htex layout of a mesh or scene into a layout file.
+    Bake(BakeArgs),
+    /// Print what a layout file holds.
+    Inspect {
+        layout: PathBuf,
+        /// Draw the atlas into this PNG.
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
     /// Render a scene and write images and stats.
     Render {
         /// A scene file (TOML, see scenes/).
@@ -39,11 +48,37 @@ enum Command {
     },
 }
 
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// A mesh (OBJ) or a scene (TOML).
+    input: PathBuf,
+    /// The layout file to write.
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Bake smooth test signals and report the largest seam discontinuity.
+    #[arg(long)]
+    verify: bool,
+    /// Texels per world unit along a quad at level 0 (default: 1024 along the scene's diagonal).
+    #[arg(long)]
+    density: Option<f32>,
+    /// Side of the virtual texture in texels.
+    #[arg(long, default_value_t = 8192)]
+    extent: u32,
+    /// Largest quad resolution.
+    #[arg(long, default_value_t = 64)]
+    max_res: u32,
+    /// Weld tolerance relative to the bounding-box diagonal (0: exact matches only).
+    #[arg(long, default_value_t = 1e-6)]
+    weld: f32,
+}
+
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 enum Method {
     /// Primary visibility only: false-colour normals.
     Visibility,
 }
+
+mod bake;
 
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
@@ -59,6 +94,8 @@ fn run(cli: Cli) -> Result<()> {
     config.validation |= cli.validation;
     match cli.command {
         Command::Info => info(),
+        Command::Bake(args) => bake::bake(&args),
+        Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
         Command::Render { scene, method, size, out } => render(&config, &scene, method, size.as_deref(), &out),
     }
 }
@@ -103,7 +140,7 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so a failure never leaves a
 /// half-written output.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
     std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))

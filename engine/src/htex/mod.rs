@@ -1,12 +1,19 @@
 //! Htex: per-halfedge textures (Barbier & Dupuy 2022) with the conventions of DESIGN §5 —
 //! robust halfedge meshes ([`HalfedgeMesh`]), chart coordinates and transitions ([`chart`]),
-//! texels and the seamless filter ([`HtexTexture`]), seam verification ([`verify`]).
+//! texels and the seamless filter ([`HtexTexture`]), the atlas layout ([`atlas`]), baked layout
+//! files ([`layout_file`]) and seam verification ([`verify`]).
 
+pub mod atlas;
+pub mod bake;
 pub mod chart;
+pub mod layout_file;
 pub mod mesh;
 pub mod texture;
 pub mod verify;
 
+pub use atlas::{auto_density, AtlasConfig, AtlasError, AtlasLayout, ObjectLayout};
+pub use bake::bake_scene;
 pub use chart::ChartPoint;
+pub use layout_file::{BakedLayout, BakedObject, LayoutFileError};
 pub use mesh::{HalfedgeMesh, MeshOptions, MeshReport, NONE};
 pub use texture::{filter_bilinear, filter_trilinear, level_resolution, HtexTexture};

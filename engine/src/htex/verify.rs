@@ -112,7 +112,8 @@ pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
     let extent = (hi - lo).max_element().max(1e-30);
     let pos = |p: Vec3| p.extend(0.0);
     let rnd = smooth_random(17, extent);
-    let range_pos = (hi - lo).extend(0.0).max(Vec4::splat(extent * 1e-6));
+    // One range for all three coordinates: a flat mesh has a zero range along its normal.
+    let range_pos = Vec4::splat(extent);
     let a = HtexTexture::bake(mesh, base_log2, pos);
     let b = HtexTexture::bake(mesh, base_log2, rnd);
     (0..a.levels.len() as u32)

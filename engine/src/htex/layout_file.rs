@@ -1,0 +1,326 @@
+//! Baked Htex layouts (`*.htexl`): what `shadel bake` writes and the renderer loads.
+//!
+//! Format (little-endian): an 8-byte magic `SHDLHTEX`, u32 version, u32 reserved, u64 payload
+//! length, u64 FNV-1a checksum of the payload, then the payload: the atlas configuration and,
+//! per object, its name, halfedge topology, mesh report and layout. Loading checks magic,
+//! version, length and checksum, bounds every count by the bytes left, and validates the
+//! topology and layout, so a truncated, corrupted or old file is rejected with a clear error.
+//! Writing goes through a temporary file and a rename: an existing file is never damaged.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use super::atlas::{AtlasConfig, AtlasLayout, ObjectLayout};
+use super::mesh::{HalfedgeMesh, MeshReport, NONE};
+
+pub const MAGIC: [u8; 8] = *b"SHDLHTEX";
+pub const VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 4 + 8 + 8;
+
+/// One object of a baked layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakedObject {
+    pub name: String,
+    pub mesh: HalfedgeMesh,
+    pub report: MeshReport,
+    pub layout: ObjectLayout,
+}
+
+/// A whole baked layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakedLayout {
+    pub atlas: AtlasLayout,
+    pub objects: Vec<BakedObject>,
+}
+
+/// Why a layout file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum LayoutFileError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: not an Htex layout file (bad magic)")]
+    BadMagic { path: PathBuf },
+    #[error("{path}: layout version {found}, this build reads version {VERSION}; bake it again with `shadel bake`")]
+    Version { path: PathBuf, found: u32 },
+    #[error("{path}: truncated: {what}")]
+    Truncated { path: PathBuf, what: String },
+    #[error("{path}: checksum mismatch (the file is corrupted); bake it again")]
+    Checksum { path: PathBuf },
+    #[error("{path}: {what}")]
+    Invalid { path: PathBuf, what: String },
+}
+
+/// 64-bit FNV-1a.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+#[derive(Default)]
+struct Writer(Vec<u8>);
+
+impl Writer {
+    fn u32(&mut self, v: u32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f32(&mut self, v: f32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u32s(&mut self, v: &[u32]) {
+        self.u32(v.len() as u32);
+        v.iter().for_each(|&x| self.u32(x));
+    }
+    fn str(&mut self, s: &str) {
+        self.u32(s.len() as u32);
+        self.0.extend_from_slice(s.as_bytes());
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    path: &'a Path,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], LayoutFileError> {
+        if self.bytes.len() - self.at < n {
+            return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what} at byte {}", HEADER + self.at) });
+        }
+        let s = &self.bytes[self.at..self.at + n];
+        self.at += n;
+        Ok(s)
+    }
+    fn u32(&mut self, what: &str) -> Result<u32, LayoutFileError> {
+        Ok(u32::from_le_bytes(self.take(4, what)?.try_into().unwrap()))
+    }
+    fn u64(&mut self, what: &str) -> Result<u64, LayoutFileError> {
+        Ok(u64::from_le_bytes(self.take(8, what)?.try_into().unwrap()))
+    }
+    fn f32(&mut self, what: &str) -> Result<f32, LayoutFileError> {
+        Ok(f32::from_le_bytes(self.take(4, what)?.try_into().unwrap()))
+    }
+    fn f64(&mut self, what: &str) -> Result<f64, LayoutFileError> {
+        Ok(f64::from_le_bytes(self.take(8, what)?.try_into().unwrap()))
+    }
+    /// A count of `elem`-byte items, checked against the bytes left before anything is allocated.
+    fn count(&mut self, elem: usize, what: &str) -> Result<usize, LayoutFileError> {
+        let n = self.u32(what)? as usize;
+        if n.saturating_mul(elem) > self.bytes.len() - self.at {
+            return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what}: {n} items do not fit the file") });
+        }
+        Ok(n)
+    }
+    fn u32s(&mut self, what: &str) -> Result<Vec<u32>, LayoutFileError> {
+        let n = self.count(4, what)?;
+        let raw = self.take(4 * n, what)?;
+        Ok(raw.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect())
+    }
+    fn str(&mut self, what: &str) -> Result<String, LayoutFileError> {
+        let n = self.count(1, what)?;
+        let raw = self.take(n, what)?;
+        String::from_utf8(raw.to_vec()).map_err(|_| LayoutFileError::Invalid { path: self.path.into(), what: format!("{what} is not UTF-8") })
+    }
+}
+
+fn report_fields(r: &MeshReport) -> [usize; 16] {
+    [
+        r.input_vertices, r.input_faces, r.welded_vertices, r.isolated_vertices, r.polygons_triangulated, r.degenerate_faces,
+        r.duplicate_faces, r.invalid_faces, r.flipped_faces, r.non_manifold_edges, r.orientation_conflicts, r.boundary_edges,
+        r.faces, r.vertices, r.edges, r.components,
+    ]
+}
+
+fn report_from(f: [usize; 16]) -> MeshReport {
+    MeshReport {
+        input_vertices: f[0], input_faces: f[1], welded_vertices: f[2], isolated_vertices: f[3], polygons_triangulated: f[4],
+        degenerate_faces: f[5], duplicate_faces: f[6], invalid_faces: f[7], flipped_faces: f[8], non_manifold_edges: f[9],
+        orientation_conflicts: f[10], boundary_edges: f[11], faces: f[12], vertices: f[13], edges: f[14], components: f[15],
+    }
+}
+
+impl BakedLayout {
+    /// The file's bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = Writer::default();
+        let c = &self.atlas.config;
+        w.u32(c.virtual_extent);
+        w.f32(c.texel_density);
+        w.u32(c.min_quad_resolution);
+        w.u32(c.max_quad_resolution);
+        w.f64(self.atlas.packing_efficiency);
+        w.u32(self.atlas.used_height);
+        w.u32(self.objects.len() as u32);
+        for o in &self.objects {
+            w.str(&o.name);
+            let m = &o.mesh;
+            w.u32(m.positions.len() as u32);
+            for p in &m.positions {
+                p.to_array().iter().for_each(|&x| w.f32(x));
+            }
+            w.u32s(&m.vert);
+            w.u32s(&m.twin);
+            w.u32s(&m.edge);
+            w.u32s(&m.edge_halfedge);
+            w.u32s(&m.face_source);
+            w.u32s(&m.source_face);
+            w.u32(m.source_corner.len() as u32);
+            for c in &m.source_corner {
+                w.0.extend_from_slice(c);
+            }
+            report_fields(&o.report).iter().for_each(|&x| w.u64(x as u64));
+            let l = &o.layout;
+            w.u32(l.quad_log2);
+            w.u32(l.levels);
+            w.u32(l.cols);
+            w.u32(l.rows);
+            for o in &l.level_origin {
+                w.u32(o[0]);
+                w.u32(o[1]);
+            }
+        }
+        let payload = w.0;
+        let mut out = Vec::with_capacity(HEADER + payload.len());
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&VERSION.to_le_bytes());
+        out.extend_from_slice(&0u32.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+        out.extend_from_slice(&payload);
+        out
+    }
+
+    /// Parses and validates a file's bytes; `path` only names the file in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, LayoutFileError> {
+        let p = || path.to_path_buf();
+        if bytes.len() < 8 || bytes[..8] != MAGIC {
+            return Err(LayoutFileError::BadMagic { path: p() });
+        }
+        if bytes.len() < HEADER {
+            return Err(LayoutFileError::Truncated { path: p(), what: "header".into() });
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+        if version != VERSION {
+            return Err(LayoutFileError::Version { path: p(), found: version });
+        }
+        let len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
+        let sum = u64::from_le_bytes(bytes[24..32].try_into().unwrap());
+        let payload = &bytes[HEADER..];
+        if (payload.len() as u64) < len {
+            return Err(LayoutFileError::Truncated { path: p(), what: format!("payload has {} of {len} bytes", payload.len()) });
+        }
+        if payload.len() as u64 != len {
+            return Err(LayoutFileError::Invalid { path: p(), what: format!("{} bytes after the payload", payload.len() as u64 - len) });
+        }
+        if fnv1a(payload) != sum {
+            return Err(LayoutFileError::Checksum { path: p() });
+        }
+        let mut r = Reader { bytes: payload, at: 0, path };
+        let config = AtlasConfig {
+            virtual_extent: r.u32("virtual extent")?,
+            texel_density: r.f32("texel density")?,
+            min_quad_resolution: r.u32("min quad resolution")?,
+            max_quad_resolution: r.u32("max quad resolution")?,
+        };
+        let packing_efficiency = r.f64("packing efficiency")?;
+        let used_height = r.u32("used height")?;
+        let n = r.count(16, "object count")?;
+        let mut objects = Vec::with_capacity(n);
+        for i in 0..n {
+            let name = r.str(&format!("object {i} name"))?;
+            let what = |s: &str| format!("object {i} `{name}` {s}");
+            let nv = r.count(12, &what("positions"))?;
+            let mut positions = Vec::with_capacity(nv);
+            for _ in 0..nv {
+                positions.push(Vec3::new(r.f32(&what("positions"))?, r.f32(&what("positions"))?, r.f32(&what("positions"))?));
+            }
+            let vert = r.u32s(&what("vertices"))?;
+            let twin = r.u32s(&what("twins"))?;
+            let edge = r.u32s(&what("edges"))?;
+            let edge_halfedge = r.u32s(&what("edge owners"))?;
+            let face_source = r.u32s(&what("face sources"))?;
+            let source_face = r.u32s(&what("source faces"))?;
+            let nc = r.count(3, &what("source corners"))?;
+            let raw = r.take(3 * nc, &what("source corners"))?;
+            let source_corner = raw.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+            let mut fields = [0usize; 16];
+            for f in fields.iter_mut() {
+                *f = r.u64(&what("report"))? as usize;
+            }
+            let quad_log2 = r.u32(&what("quad resolution"))?;
+            let levels = r.u32(&what("levels"))?;
+            let cols = r.u32(&what("columns"))?;
+            let rows = r.u32(&what("rows"))?;
+            if levels > 16 || quad_log2 > 16 {
+                return Err(LayoutFileError::Invalid { path: p(), what: what(&format!("has {levels} levels of 2^{quad_log2}")) });
+            }
+            let mut level_origin = Vec::with_capacity(levels as usize);
+            for _ in 0..levels {
+                level_origin.push([r.u32(&what("level origin"))?, r.u32(&what("level origin"))?]);
+            }
+            let mesh = HalfedgeMesh { positions, vert, twin, edge, edge_halfedge, face_source, source_face, source_corner };
+            let layout = ObjectLayout { quad_log2, levels, cols, rows, level_origin };
+            validate_object(&mesh, &layout, &config).map_err(|e| LayoutFileError::Invalid { path: p(), what: what(&e) })?;
+            objects.push(BakedObject { name, mesh, report: report_from(fields), layout });
+        }
+        if r.at != payload.len() {
+            return Err(LayoutFileError::Invalid { path: p(), what: "trailing bytes in the payload".into() });
+        }
+        let atlas = AtlasLayout { config, objects: objects.iter().map(|o| o.layout.clone()).collect(), packing_efficiency, used_height };
+        Ok(BakedLayout { atlas, objects })
+    }
+
+    /// Reads and validates a layout file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, LayoutFileError> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Writes the file atomically (temporary file in the same folder, then rename).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
+        let path = path.as_ref();
+        let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|n| n.to_str()).unwrap_or("layout")));
+        let io = |source| LayoutFileError::Io { path: path.into(), source };
+        std::fs::write(&tmp, self.to_bytes()).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io(e)
+        })
+    }
+}
+
+/// The checks a loaded object must pass before any of its indices is trusted.
+fn validate_object(mesh: &HalfedgeMesh, layout: &ObjectLayout, config: &AtlasConfig) -> Result<(), String> {
+    mesh.check()?;
+    for &f in &mesh.source_face {
+        if f != NONE && f as usize >= mesh.face_count() {
+            return Err(format!("source face {f} out of range"));
+        }
+    }
+    if layout.levels != layout.quad_log2.max(1) {
+        return Err(format!("{} levels for quad resolution 2^{}", layout.levels, layout.quad_log2));
+    }
+    if (layout.cols as u64) * (layout.rows as u64) < mesh.edge_count() as u64 {
+        return Err(format!("{}×{} quads cannot hold {} edges", layout.cols, layout.rows, mesh.edge_count()));
+    }
+    for l in 0..layout.levels {
+        let [w, h] = layout.level_size(l);
+        let o = layout.level_origin[l as usize];
+        if o[0] as u64 + w as u64 > config.virtual_extent as u64 || o[1] as u64 + h as u64 > config.virtual_extent as u64 {
+            return Err(format!("level {l} rectangle at {o:?} of {w}×{h} leaves the {0}×{0} virtual texture", config.virtual_extent));
+        }
+    }
+    Ok(())
+}

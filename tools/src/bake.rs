@@ -1,0 +1,148 @@
+//! `shadel bake` and `shadel inspect`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use shadel_engine::htex::{auto_density, bake_scene, verify::verify_mesh, AtlasConfig, BakedLayout, MeshOptions};
+use shadel_engine::scene::{load_obj, Instance, Scene};
+
+use crate::BakeArgs;
+
+/// Loads an OBJ (every group an object, identity transform) or a TOML scene.
+fn load_input(path: &Path) -> Result<Scene> {
+    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("obj") => {
+            let (meshes, materials) = load_obj(path)?;
+            let instances = (0..meshes.len() as u32).map(|m| Instance { mesh: m, transform: glam::Mat4::IDENTITY }).collect();
+            Ok(Scene { name: path.display().to_string(), meshes, materials, instances, ..Default::default() })
+        }
+        Some("toml") => Ok(Scene::load(path)?),
+        _ => bail!("{}: expected a mesh (.obj) or a scene (.toml)", path.display()),
+    }
+}
+
+pub fn bake(args: &BakeArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let scene = load_input(&args.input)?;
+    let density = args.density.unwrap_or_else(|| auto_density(&scene));
+    let config = AtlasConfig { virtual_extent: args.extent, texel_density: density, max_quad_resolution: args.max_res, ..Default::default() };
+    let options = MeshOptions { weld_tolerance: args.weld, weld: args.weld > 0.0, ..Default::default() };
+    let total_tris = scene.triangle_count();
+    let baked = bake_scene(&scene, &options, &config, |done, total, name| {
+        eprint!("\r[bake] {done}/{total} objects ({name})\x1b[K");
+    })?;
+    eprintln!();
+    let secs = t0.elapsed().as_secs_f64();
+    for o in &baked.objects {
+        let r = &o.report;
+        println!(
+            "object `{}`: {} faces, {} quads, quad resolution {}, {} levels; welded {}, dropped {} degenerate + {} duplicate + {} invalid faces, {} flipped, {} non-manifold edges, {} boundary edges, {} isolated vertices",
+            o.name, r.faces, r.edges, 1 << o.layout.quad_log2, o.layout.levels, r.welded_vertices, r.degenerate_faces,
+            r.duplicate_faces, r.invalid_faces, r.flipped_faces, r.non_manifold_edges, r.boundary_edges, r.isolated_vertices
+        );
+    }
+    baked.save(&args.out)?;
+    println!(
+        "wrote {}: {} objects, {total_tris} triangles in {secs:.2} s ({:.0} triangles/s), packing efficiency {:.1} %",
+        args.out.display(),
+        baked.objects.len(),
+        total_tris as f64 / secs.max(1e-9),
+        100.0 * baked.atlas.packing_efficiency
+    );
+    if args.verify {
+        verify(&baked);
+    }
+    Ok(())
+}
+
+/// Bakes test signals at a resolution small enough to fit memory and prints the seam metrics.
+fn verify(baked: &BakedLayout) {
+    let mut max = 0.0f64;
+    let mut sum = 0.0f64;
+    let mut pairs = 0u64;
+    for (k, o) in baked.objects.iter().enumerate() {
+        // Continuity does not depend on the resolution (≥ 2); cap the texels baked.
+        let mut log2 = o.layout.quad_log2.max(1);
+        while log2 > 1 && (o.mesh.edge_count() as u64) << (2 * log2) > 4 << 20 {
+            log2 -= 1;
+        }
+        eprint!("\r[verify] {}/{} objects\x1b[K", k + 1, baked.objects.len());
+        for (level, s) in verify_mesh(&o.mesh, log2).iter().enumerate() {
+            println!("verify `{}` level {level} (quad resolution {}): max {:.3e} mean {:.3e} over {} pairs", o.name, 1 << (log2 - level as u32).max(1), s.max, s.mean, s.pairs);
+            max = max.max(s.max);
+            sum += s.mean * s.pairs as f64;
+            pairs += s.pairs;
+        }
+    }
+    eprintln!();
+    println!("max_discontinuity={max:.3e}");
+    println!("mean_discontinuity={:.3e}", if pairs > 0 { sum / pairs as f64 } else { 0.0 });
+}
+
+pub fn inspect(path: &Path, png: Option<&Path>) -> Result<()> {
+    let baked = BakedLayout::load(path)?;
+    let c = &baked.atlas.config;
+    println!("{}: {} objects", path.display(), baked.objects.len());
+    println!("virtual extent: {0}×{0} texels ({1}×{1} shadels), used height {2}", c.virtual_extent, c.virtual_extent / 8, baked.atlas.used_height);
+    println!("texel density: {} per unit, quad resolution {}..={}", c.texel_density, c.min_quad_resolution, c.max_quad_resolution);
+    println!("packing efficiency: {:.1} %", 100.0 * baked.atlas.packing_efficiency);
+    let mut resident_texels = 0u64;
+    for o in &baked.objects {
+        let l = &o.layout;
+        let texels: u64 = (0..l.levels).map(|lv| (l.cols * l.rows) as u64 * (l.resolution(lv) as u64).pow(2)).sum();
+        resident_texels += texels;
+        println!(
+            "  `{}`: {} faces, {} quads ({}×{}), quad resolution {}, levels {}, level-0 rectangle at {:?}, {} texels",
+            o.name, o.mesh.face_count(), o.mesh.edge_count(), l.cols, l.rows, 1 << l.quad_log2, l.levels, l.level_origin[0], texels
+        );
+    }
+    println!(
+        "fully resident atlas: {resident_texels} texels = {:.1} MiB at 8 B/texel (RGBA16F)",
+        resident_texels as f64 * 8.0 / (1024.0 * 1024.0)
+    );
+    if let Some(png) = png {
+        draw_atlas(&baked, png)?;
+        println!("wrote {}", png.display());
+    }
+    Ok(())
+}
+
+/// Draws every quad of every level of the used part of the atlas, coloured by object and edge,
+/// scaled to at most 1024 px.
+fn draw_atlas(baked: &BakedLayout, path: &Path) -> Result<()> {
+    // The used part of the virtual texture only.
+    let extent = baked
+        .objects
+        .iter()
+        .flat_map(|o| (0..o.layout.levels).map(|l| o.layout.level_origin[l as usize][0] + o.layout.level_size(l)[0]))
+        .max()
+        .unwrap_or(8)
+        .max(8);
+    let height = baked.atlas.used_height.max(8);
+    let scale = (extent.max(height) as f64 / 1024.0).max(1.0);
+    let (w, h) = ((extent as f64 / scale).ceil() as u32, (height as f64 / scale).ceil() as u32);
+    let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([24, 24, 24]));
+    for (k, o) in baked.objects.iter().enumerate() {
+        let l = &o.layout;
+        for level in 0..l.levels {
+            let r = l.resolution(level);
+            for e in 0..o.mesh.edge_count() as u32 {
+                let [x0, y0] = l.texel_address(level, e, 0, 0);
+                let hash = (k as u32).wrapping_mul(2654435761) ^ e.wrapping_mul(40503);
+                let shade = 1.0 - 0.5 * level as f32 / l.levels.max(1) as f32;
+                let rgb = [hash & 255, (hash >> 8) & 255, (hash >> 16) & 255].map(|c| ((80 + c % 176) as f32 * shade) as u8);
+                let (px0, py0) = ((x0 as f64 / scale) as u32, (y0 as f64 / scale) as u32);
+                let (px1, py1) = (((x0 + r) as f64 / scale).ceil() as u32, ((y0 + r) as f64 / scale).ceil() as u32);
+                for y in py0..py1.min(h) {
+                    for x in px0..px1.min(w) {
+                        img.put_pixel(x, y, image::Rgb(rgb));
+                    }
+                }
+            }
+        }
+    }
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding the atlas PNG")?;
+    crate::write_atomic(path, &bytes)
+}
