@@ -1,0 +1,133 @@
+// Htex coordinates and the seamless filter: the GLSL twin of engine/src/htex/{chart,texture}.rs.
+//
+// The including shader defines how topology and texels are read:
+//   HTEX_VERT(h)             origin vertex of halfedge h           (uint)
+//   HTEX_TWIN(h)             twin of h, or HTEX_NONE               (uint)
+//   HTEX_EDGE(h)             edge of h                             (uint)
+//   HTEX_EDGE_OWNER(e)       larger-id halfedge of edge e          (uint)
+//   HTEX_POSITION(v)         object-space position of vertex v     (vec3)
+//   HTEX_TEXEL(l, e, i, j)   texel (i, j) of quad e at level l     (vec4)
+#ifndef SHADEL_HTEX_GLSL
+#define SHADEL_HTEX_GLSL
+
+const uint HTEX_NONE = 0xffffffffu;
+
+uint htex_next(uint h) { return 3u * (h / 3u) + (h + 1u) % 3u; }
+uint htex_prev(uint h) { return 3u * (h / 3u) + (h + 2u) % 3u; }
+
+vec2 htex_to_next(vec2 uv) { return vec2(uv.y, -uv.x); }
+vec2 htex_to_prev(vec2 uv) { return vec2(-uv.y, uv.x); }
+vec2 htex_to_twin(vec2 uv) { return vec2(1.0) - uv; }
+
+bool htex_is_owner(uint h) { return HTEX_EDGE_OWNER(HTEX_EDGE(h)) == h; }
+
+// (h, uv) → (edge, xy): the owner keeps (u, v), the other halfedge gets (1 − u, 1 − v).
+void htex_halfedge_to_quad(uint h, vec2 uv, out uint e, out vec2 xy) {
+    e = HTEX_EDGE(h);
+    xy = htex_is_owner(h) ? uv : htex_to_twin(uv);
+}
+
+// (edge, xy) → (h, uv); a boundary edge's missing half mirrors across the diagonal.
+void htex_quad_to_halfedge(uint e, vec2 xy, out uint h, out vec2 uv) {
+    h = HTEX_EDGE_OWNER(e);
+    uv = xy;
+    if (xy.x + xy.y <= 1.0) return;
+    uint t = HTEX_TWIN(h);
+    if (t == HTEX_NONE) {
+        uv = vec2(1.0 - xy.y, 1.0 - xy.x);
+    } else {
+        h = t;
+        uv = htex_to_twin(xy);
+    }
+}
+
+vec3 htex_centroid(uint f) {
+    return (HTEX_POSITION(HTEX_VERT(3u * f)) + HTEX_POSITION(HTEX_VERT(3u * f + 1u)) + HTEX_POSITION(HTEX_VERT(3u * f + 2u))) / 3.0;
+}
+
+vec3 htex_position(uint h, vec2 uv) {
+    vec3 c = htex_centroid(h / 3u);
+    vec3 a = HTEX_POSITION(HTEX_VERT(h));
+    vec3 b = HTEX_POSITION(HTEX_VERT(htex_next(h)));
+    return c + uv.x * (a - c) + uv.y * (b - c);
+}
+
+// Triangle (face f, corner k starts at halfedge slot corner[k]) at barycentrics b → (h, uv).
+void htex_triangle_to_halfedge(uint f, uvec3 corner, vec3 b, out uint h, out vec2 uv) {
+    vec3 w;
+    w[corner.x] = b.x;
+    w[corner.y] = b.y;
+    w[corner.z] = b.z;
+    uint m = (w.x <= w.y && w.x <= w.z) ? 0u : ((w.y <= w.z) ? 1u : 2u);
+    uint a = (m + 1u) % 3u, c = (m + 2u) % 3u;
+    h = 3u * f + a;
+    uv = vec2(w[a] - w[m], w[c] - w[m]);
+}
+
+// Barycentrics of (h, uv) per halfedge slot of its face.
+vec3 htex_halfedge_to_face_weights(uint h, vec2 uv) {
+    uint slot = h % 3u;
+    float w_min = (1.0 - uv.x - uv.y) / 3.0;
+    vec3 w = vec3(w_min);
+    w[slot] += uv.x;
+    w[(slot + 1u) % 3u] += uv.y;
+    return w;
+}
+
+uint htex_level_resolution(uint base_log2, uint level) {
+    return 1u << max(int(base_log2) - int(level), 1);
+}
+
+// Bilinear weights of quad e at xy, restricted to its own texels.
+void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, inout vec4 sum, inout float wsum) {
+    vec2 s = xy * float(r) - 0.5;
+    vec2 base = floor(s);
+    vec2 f = s - base;
+    int i0 = int(base.x), j0 = int(base.y);
+    for (int dj = 0; dj < 2; ++dj) {
+        int j = j0 + dj;
+        float wy = dj == 0 ? 1.0 - f.y : f.y;
+        if (j < 0 || j >= int(r) || wy <= 0.0) continue;
+        for (int di = 0; di < 2; ++di) {
+            int i = i0 + di;
+            float w = (di == 0 ? 1.0 - f.x : f.x) * wy;
+            if (i < 0 || i >= int(r) || w <= 0.0) continue;
+            sum += w * HTEX_TEXEL(level, e, uint(i), uint(j));
+            wsum += w;
+        }
+    }
+}
+
+// The seamless bilinear filter: quads of h, next(h), prev(h), normalized by the weight sum.
+vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
+    uint r = htex_level_resolution(base_log2, level);
+    vec4 sum = vec4(0.0);
+    float wsum = 0.0;
+    uint e;
+    vec2 xy;
+    htex_halfedge_to_quad(h, uv, e, xy);
+    htex_accumulate_quad(level, r, e, xy, sum, wsum);
+    htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
+    htex_accumulate_quad(level, r, e, xy, sum, wsum);
+    htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
+    htex_accumulate_quad(level, r, e, xy, sum, wsum);
+    return wsum > 0.0 ? sum / wsum : vec4(0.0);
+}
+
+vec4 htex_filter_trilinear(uint base_log2, uint levels, uint h, vec2 uv, float lod) {
+    float maxl = float(max(levels, 1u) - 1u);
+    lod = (isnan(lod) || isinf(lod)) ? 0.0 : clamp(lod, 0.0, maxl);
+    uint l0 = uint(floor(lod));
+    float t = lod - float(l0);
+    vec4 a = htex_filter_bilinear(base_log2, l0, h, uv);
+    if (t <= 0.0 || l0 + 1u >= levels) return a;
+    vec4 b = htex_filter_bilinear(base_log2, l0 + 1u, h, uv);
+    return a + t * (b - a);
+}
+
+// Virtual-texture texel of texel (i, j) of quad e at a level whose rectangle starts at `origin`.
+uvec2 htex_texel_address(uvec2 origin, uint cols, uint r, uint e, uint i, uint j) {
+    return origin + uvec2((e % cols) * r + i, (e / cols) * r + j);
+}
+
+#endif
