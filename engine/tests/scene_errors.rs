@@ -1,0 +1,126 @@
+//! Bad input gets a clear error naming the file and the element, never a panic; a damaged layout
+//! file is rejected on load.
+
+use std::path::PathBuf;
+
+use shadel_engine::htex::{bake_scene, AtlasConfig, BakedLayout, LayoutFileError, MeshOptions};
+use shadel_engine::scene::{load_obj, Scene, SceneError};
+
+fn tmp(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("shadel-test-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn obj_err(name: &str, text: &str) -> String {
+    let p = tmp(name, text);
+    let e = load_obj(&p).expect_err("should fail");
+    let s = e.to_string();
+    assert!(s.contains(name), "error does not name the file: {s}");
+    s
+}
+
+#[test]
+fn nan_vertex() {
+    let s = obj_err("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n");
+    assert!(s.contains("vertex 2") && s.contains("not finite"), "{s}");
+}
+
+#[test]
+fn out_of_range_index() {
+    let s = obj_err("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    assert!(s.to_lowercase().contains("index") || s.contains("out of range") || s.contains("bounds"), "{s}");
+}
+
+#[test]
+fn empty_mesh() {
+    let s = obj_err("empty.obj", "# nothing here\nv 0 0 0\n");
+    assert!(s.contains("no faces"), "{s}");
+}
+
+#[test]
+fn missing_file() {
+    let e = load_obj(std::path::Path::new("/nonexistent/shadel/missing.obj")).unwrap_err();
+    assert!(matches!(e, SceneError::Io { .. }) && e.to_string().contains("missing.obj"));
+    let e = Scene::load("/nonexistent/shadel/missing.toml").unwrap_err();
+    assert!(e.to_string().contains("missing.toml"));
+}
+
+#[test]
+fn malformed_obj_line() {
+    let s = obj_err("malformed.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n");
+    assert!(s.contains("OBJ"), "{s}");
+}
+
+#[test]
+fn malformed_scene_names_the_element() {
+    let p = tmp("bad.toml", "[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\nfov_y = 300\n[[object]]\ngenerator = { kind = \"sphere\", resolution = 4 }\n");
+    let s = Scene::load(&p).unwrap_err().to_string();
+    assert!(s.contains("bad.toml") && s.contains("camera.fov_y"), "{s}");
+    let p = tmp("bad2.toml", "[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\nfov_y = 40\n[[object]]\ngenerator = { kind = \"sphere\", resolution = 0 }\n");
+    let s = Scene::load(&p).unwrap_err().to_string();
+    assert!(s.contains("object[0].generator") && s.contains("resolution"), "{s}");
+    let p = tmp("bad3.toml", "[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\nfov_y = 40\n[[object]]\nmesh = \"nope.obj\"\n");
+    let s = Scene::load(&p).unwrap_err().to_string();
+    assert!(s.contains("nope.obj"), "{s}");
+}
+
+fn cornell_layout() -> BakedLayout {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
+    bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { texel_density: 16.0, ..Default::default() }, |_, _, _| {}).unwrap()
+}
+
+#[test]
+fn layout_file_round_trips_and_rejects_damage() {
+    let baked = cornell_layout();
+    let bytes = baked.to_bytes();
+    let path = std::path::Path::new("cornell.htexl");
+    assert_eq!(BakedLayout::from_bytes(&bytes, path).unwrap(), baked);
+    // Every truncation is rejected.
+    for cut in [0, 7, 20, 31, 32, bytes.len() / 2, bytes.len() - 1] {
+        assert!(BakedLayout::from_bytes(&bytes[..cut], path).is_err(), "truncated at {cut} accepted");
+    }
+    // Flipping any single bit is rejected (magic, version, length or checksum catches it).
+    let mut rng = 12345u64;
+    for _ in 0..300 {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        let bit = (rng % (bytes.len() as u64 * 8)) as usize;
+        let mut b = bytes.clone();
+        b[bit / 8] ^= 1 << (bit % 8);
+        assert!(BakedLayout::from_bytes(&b, path).is_err(), "flipped bit {bit} accepted");
+    }
+    let mut old = bytes.clone();
+    old[8] = 0;
+    assert!(matches!(BakedLayout::from_bytes(&old, path), Err(LayoutFileError::Version { found: 0, .. })));
+    let e = BakedLayout::from_bytes(&bytes[..bytes.len() - 3], path).unwrap_err();
+    assert!(e.to_string().contains("cornell.htexl") && e.to_string().contains("truncated"), "{e}");
+}
+
+#[test]
+fn failed_save_never_damages_an_existing_file() {
+    let baked = cornell_layout();
+    let dir = std::env::temp_dir().join(format!("shadel-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.htexl");
+    baked.save(&path).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    // Saving into a folder that does not exist fails without touching anything.
+    assert!(baked.save(dir.join("missing/scene.htexl")).is_err());
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert_eq!(BakedLayout::load(&path).unwrap(), baked);
+}
+
+#[test]
+fn scene_too_large_for_the_virtual_texture() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
+    let config = AtlasConfig { virtual_extent: 64, texel_density: 1000.0, ..Default::default() };
+    let e = bake_scene(&scene, &MeshOptions::default(), &config, |_, _, _| {}).unwrap_err();
+    let s = e.to_string();
+    assert!(s.contains("does not fit") && s.contains("64×64"), "{s}");
+}
