@@ -19,7 +19,7 @@ fn main() {
     let ctx = GpuContext::new(&GpuConfig::from_env()).expect("no Vulkan device with ray queries");
     let scene = match std::env::var("SHADEL_BENCH_MESH") {
         Ok(path) => {
-            let (meshes, materials) = load_obj(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
+            let (meshes, materials, _) = load_obj(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
             let mut merged = meshes[0].clone();
             for m in &meshes[1..] {
                 let base = merged.positions.len() as u32;

@@ -31,7 +31,7 @@ fn nan_vertex() {
 #[test]
 fn out_of_range_index() {
     let s = obj_err("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
-    assert!(s.to_lowercase().contains("index") || s.contains("out of range") || s.contains("bounds"), "{s}");
+    assert!(s.contains("line 4") && s.contains("index 9 out of range"), "{s}");
 }
 
 #[test]
@@ -51,7 +51,7 @@ fn missing_file() {
 #[test]
 fn malformed_obj_line() {
     let s = obj_err("malformed.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n");
-    assert!(s.contains("OBJ"), "{s}");
+    assert!(s.contains("line 2") && s.contains("three numbers"), "{s}");
 }
 
 #[test]

@@ -9,16 +9,16 @@ use shadel_engine::scene::{load_obj, Instance, Scene};
 
 use crate::BakeArgs;
 
-/// Loads an OBJ (every group an object, identity transform) or a TOML scene.
+/// Loads an OBJ (every group an object, identity transform), a glTF file or a TOML scene.
 fn load_input(path: &Path) -> Result<Scene> {
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
         Some("obj") => {
-            let (meshes, materials) = load_obj(path)?;
+            let (meshes, materials, textures) = load_obj(path)?;
             let instances = (0..meshes.len() as u32).map(|m| Instance { mesh: m, transform: glam::Mat4::IDENTITY }).collect();
-            Ok(Scene { name: path.display().to_string(), meshes, materials, instances, ..Default::default() })
+            Ok(Scene { name: path.display().to_string(), meshes, materials, textures, instances, ..Default::default() })
         }
-        Some("toml") => Ok(Scene::load(path)?),
-        _ => bail!("{}: expected a mesh (.obj) or a scene (.toml)", path.display()),
+        Some("toml") | Some("gltf") | Some("glb") => Ok(Scene::load(path)?),
+        _ => bail!("{}: expected a mesh (.obj, .gltf, .glb) or a scene (.toml)", path.display()),
     }
 }
 

@@ -50,7 +50,7 @@ enum Command {
 
 #[derive(clap::Args)]
 struct BakeArgs {
-    /// A mesh (OBJ) or a scene (TOML).
+    /// A mesh (OBJ, glTF) or a scene (TOML).
     input: PathBuf,
     /// The layout file to write.
     #[arg(short, long)]
@@ -153,6 +153,11 @@ fn render(config: &GpuConfig, scene_path: &Path, method: Method, size: Option<&s
         let (w, h) = parse_size(s)?;
         scene.settings.width = w;
         scene.settings.height = h;
+    }
+    // Animated instances at frame 0.
+    let frame0 = scene.at_frame(0);
+    for (inst, t) in scene.instances.iter_mut().zip(frame0) {
+        inst.transform = t;
     }
     let (w, h) = (scene.settings.width, scene.settings.height);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;

@@ -18,7 +18,8 @@
 //! [[object]]
 //! generator = { kind = "blob", resolution = 224 }
 //! translate = [0.0, 1.0, 0.0]
-//! rotate_y = 30.0                             # degrees
+//! rotate_y = 30.0                             # degrees (also rotate_x, rotate_z: x, then y, then z)
+//! animation = { circle = { center = [0.0, 1.0, 0.0], radius = 0.5, period = 32 } }  # in the xy plane
 //! scale = 0.5
 //! base_color = [0.8, 0.8, 0.8]                # generators only
 //! ```
@@ -28,7 +29,7 @@ use std::path::Path;
 use glam::{Mat4, Quat, Vec3};
 use serde::Deserialize;
 
-use super::{generate, obj, Camera, Instance, Material, Scene, SceneError};
+use super::{generate, obj, Animation, Camera, Material, Scene, SceneError};
 
 /// Image size, frame count and bounces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,12 +85,26 @@ struct ObjectFile {
     generator: Option<generate::Generator>,
     #[serde(default)]
     translate: [f32; 3],
+    /// Degrees about x, then y, then z.
+    #[serde(default)]
+    rotate_x: f32,
     #[serde(default)]
     rotate_y: f32,
+    #[serde(default)]
+    rotate_z: f32,
     #[serde(default = "one")]
     scale: f32,
     base_color: Option<[f32; 3]>,
     emission: Option<[f32; 3]>,
+    animation: Option<AnimationFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+enum AnimationFile {
+    /// `animation = { circle = { center = [x, y, z], radius = r, period = frames } }` — a circle in
+    /// the xy plane (optionally `axis_u`, `axis_v`).
+    Circle { center: [f32; 3], radius: f32, period: f32, axis_u: Option<[f32; 3]>, axis_v: Option<[f32; 3]> },
 }
 
 fn one() -> f32 {
@@ -136,34 +151,55 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         let element = format!("object[{i}]");
         let transform = Mat4::from_scale_rotation_translation(
             Vec3::splat(o.scale),
-            Quat::from_rotation_y(o.rotate_y.to_radians()),
+            Quat::from_rotation_z(o.rotate_z.to_radians()) * Quat::from_rotation_y(o.rotate_y.to_radians()) * Quat::from_rotation_x(o.rotate_x.to_radians()),
             o.translate.into(),
         );
         if !transform.is_finite() || o.scale == 0.0 {
             return Err(invalid(element, "transform is not finite or has zero scale".into()));
         }
-        let (meshes, materials) = match (&o.mesh, &o.generator) {
+        let first_instance = scene.instances.len();
+        let override_material = || Material {
+            name: format!("{element} material"),
+            base_color: o.base_color.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
+            emission: o.emission.map(Vec3::from).unwrap_or(Vec3::ZERO),
+            ..Default::default()
+        };
+        match (&o.mesh, &o.generator) {
             (Some(m), None) => {
                 let mesh_path = dir.join(m);
-                obj::load_obj(&mesh_path)?
+                let ext = mesh_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+                if matches!(ext.as_deref(), Some("gltf") | Some("glb")) {
+                    let g = super::gltf::load_gltf(&mesh_path)?;
+                    scene.add(g.meshes, g.materials, g.textures, g.instances.iter().map(|i| (i.mesh, transform * i.transform)).collect());
+                } else {
+                    let (meshes, materials, textures) = obj::load_obj(&mesh_path)?;
+                    let placed = (0..meshes.len() as u32).map(|k| (k, transform)).collect();
+                    scene.add(meshes, materials, textures, placed);
+                }
             }
             (None, Some(g)) => {
-                let material = Material {
-                    name: format!("{element} material"),
-                    base_color: o.base_color.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
-                    emission: o.emission.map(Vec3::from).unwrap_or(Vec3::ZERO),
-                    double_sided: false,
-                };
-                (vec![g.generate().map_err(|m| invalid(format!("{element}.generator"), m))?], vec![material])
+                let objects = g.generate().map_err(|m| invalid(format!("{element}.generator"), m))?;
+                for obj in objects {
+                    let material = obj.material.unwrap_or_else(override_material);
+                    scene.add(vec![obj.mesh], vec![material], Vec::new(), vec![(0, transform * obj.transform)]);
+                }
             }
             _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
-        };
-        let material_base = scene.materials.len() as u32;
-        scene.materials.extend(materials);
-        for mut mesh in meshes {
-            mesh.material.iter_mut().for_each(|m| *m += material_base);
-            scene.instances.push(Instance { mesh: scene.meshes.len() as u32, transform });
-            scene.meshes.push(mesh);
+        }
+        if let Some(AnimationFile::Circle { center, radius, period, axis_u, axis_v }) = &o.animation {
+            if !(*period > 0.0 && radius.is_finite()) {
+                return Err(invalid(format!("{element}.animation"), "needs a positive period and a finite radius".into()));
+            }
+            for instance in first_instance..scene.instances.len() {
+                scene.animation.push(Animation::Circle {
+                    instance: instance as u32,
+                    center: (*center).into(),
+                    radius: *radius,
+                    axis_u: axis_u.map(Vec3::from).unwrap_or(Vec3::X),
+                    axis_v: axis_v.map(Vec3::from).unwrap_or(Vec3::Y),
+                    period: *period,
+                });
+            }
         }
     }
     Ok(scene)

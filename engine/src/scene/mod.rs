@@ -9,6 +9,7 @@
 mod camera;
 mod file;
 pub mod generate;
+mod gltf;
 mod obj;
 
 use std::path::{Path, PathBuf};
@@ -17,6 +18,7 @@ use glam::{Mat4, Vec3};
 
 pub use camera::{Camera, CameraFrame};
 pub use file::RenderSettings;
+pub use gltf::{load_gltf, GltfContent};
 pub use obj::load_obj;
 
 /// Errors from loading a scene or mesh; each names the file and the element.
@@ -30,18 +32,47 @@ pub enum SceneError {
     Invalid { path: PathBuf, element: String, message: String },
 }
 
-/// A Lambertian material with emission (DESIGN §6).
+/// A Lambertian material with emission (DESIGN §6): factor × texture for both.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     pub name: String,
     pub base_color: Vec3,
     pub emission: Vec3,
     pub double_sided: bool,
+    /// Index into [`Scene::textures`] (sRGB, multiplied with `base_color`).
+    pub base_color_texture: Option<u32>,
+    /// Index into [`Scene::textures`] (sRGB, multiplied with `emission`).
+    pub emission_texture: Option<u32>,
 }
 
 impl Default for Material {
     fn default() -> Self {
-        Material { name: "default".into(), base_color: Vec3::splat(0.8), emission: Vec3::ZERO, double_sided: false }
+        Material {
+            name: "default".into(),
+            base_color: Vec3::splat(0.8),
+            emission: Vec3::ZERO,
+            double_sided: false,
+            base_color_texture: None,
+            emission_texture: None,
+        }
+    }
+}
+
+/// An 8-bit RGBA image (sRGB colour), row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub rgba8: Vec<u8>,
+}
+
+impl Texture {
+    /// Loads a PNG or JPEG file.
+    pub fn load(path: &Path) -> Result<Texture, SceneError> {
+        let img = image::open(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("image: {e}") })?;
+        let rgba = img.to_rgba8();
+        Ok(Texture { name: path.display().to_string(), width: rgba.width(), height: rgba.height(), rgba8: rgba.into_raw() })
     }
 }
 
@@ -52,6 +83,8 @@ pub struct Mesh {
     pub positions: Vec<Vec3>,
     pub triangles: Vec<[u32; 3]>,
     pub material: Vec<u32>,
+    /// Texture coordinates per vertex (empty when the mesh has none).
+    pub uvs: Vec<glam::Vec2>,
 }
 
 impl Mesh {
@@ -73,6 +106,12 @@ impl Mesh {
         }
         if self.material.len() != self.triangles.len() {
             return Err(invalid(format!("mesh `{}`", self.name), "material list does not match triangle count".into()));
+        }
+        if !self.uvs.is_empty() && self.uvs.len() != self.positions.len() {
+            return Err(invalid(format!("mesh `{}`", self.name), "texture coordinates do not match vertex count".into()));
+        }
+        if let Some((i, _)) = self.uvs.iter().enumerate().find(|(_, t)| !t.is_finite()) {
+            return Err(invalid(format!("mesh `{}` texture coordinate {i}", self.name), "is not finite".into()));
         }
         Ok(())
     }
@@ -103,32 +142,123 @@ pub struct Scene {
     pub name: String,
     pub meshes: Vec<Mesh>,
     pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
     pub instances: Vec<Instance>,
     pub camera: Camera,
     pub settings: RenderSettings,
+    /// Per-instance motion (empty when the scene is static).
+    pub animation: Vec<Animation>,
+}
+
+/// Motion of one instance over frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Animation {
+    /// Moves instance `instance` on a circle of `radius` around `center` in the plane spanned by
+    /// `axis_u` and `axis_v`, one turn every `period` frames (its own transform's translation is
+    /// replaced).
+    Circle { instance: u32, center: Vec3, radius: f32, axis_u: Vec3, axis_v: Vec3, period: f32 },
+}
+
+impl Animation {
+    /// The instance's transform at `frame`, given its rest transform.
+    pub fn transform(&self, rest: Mat4, frame: u32) -> Mat4 {
+        match *self {
+            Animation::Circle { center, radius, axis_u, axis_v, period, .. } => {
+                let a = std::f32::consts::TAU * frame as f32 / period.max(1e-6);
+                let p = center + radius * (a.cos() * axis_u + a.sin() * axis_v);
+                let (s, r, _) = rest.to_scale_rotation_translation();
+                Mat4::from_scale_rotation_translation(s, r, p)
+            }
+        }
+    }
+
+    pub fn instance(&self) -> u32 {
+        match *self {
+            Animation::Circle { instance, .. } => instance,
+        }
+    }
 }
 
 impl Scene {
-    /// Loads a TOML scene file (DESIGN §7).
+    /// Loads a TOML scene file (DESIGN §7), or a glTF file (.gltf, .glb) as a scene by itself.
     pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
-        file::load_scene(path.as_ref())
+        let path = path.as_ref();
+        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("gltf") | Some("glb") => {
+                let g = load_gltf(path)?;
+                if g.instances.is_empty() {
+                    return Err(SceneError::Invalid { path: path.into(), element: "scene".into(), message: "has no mesh nodes".into() });
+                }
+                let camera = g.camera;
+                let mut scene = Scene {
+                    name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+                    meshes: g.meshes,
+                    materials: g.materials,
+                    textures: g.textures,
+                    instances: g.instances,
+                    ..Default::default()
+                };
+                scene.camera = camera.unwrap_or_else(|| scene.framing_camera());
+                Ok(scene)
+            }
+            _ => file::load_scene(path),
+        }
     }
 
-    /// A scene holding one mesh with an identity transform and a camera that frames it.
-    pub fn from_mesh(mesh: Mesh, materials: Vec<Material>) -> Scene {
-        let (lo, hi) = bounds(&mesh.positions);
+    /// A camera on +z looking at the centre of the world-space bounds, framing everything.
+    pub fn framing_camera(&self) -> Camera {
+        let pts: Vec<Vec3> = self
+            .instances
+            .iter()
+            .flat_map(|i| self.meshes[i.mesh as usize].positions.iter().map(move |p| i.transform.transform_point3(*p)))
+            .collect();
+        let (lo, hi) = bounds(&pts);
         let center = (lo + hi) * 0.5;
         let radius = ((hi - lo).length() * 0.5).max(1e-6);
         let fov_y = 40.0f32;
         let dist = radius / (fov_y.to_radians() * 0.5).sin();
-        Scene {
+        Camera { eye: center + Vec3::new(0.0, 0.0, dist), target: center, up: Vec3::Y, fov_y_deg: fov_y }
+    }
+
+    /// A scene holding one mesh with an identity transform and a camera that frames it.
+    pub fn from_mesh(mesh: Mesh, materials: Vec<Material>) -> Scene {
+        let mut scene = Scene {
             name: mesh.name.clone(),
             meshes: vec![mesh],
             materials,
             instances: vec![Instance { mesh: 0, transform: Mat4::IDENTITY }],
-            camera: Camera { eye: center + Vec3::new(0.0, 0.0, dist), target: center, up: Vec3::Y, fov_y_deg: fov_y },
-            settings: RenderSettings::default(),
+            ..Default::default()
+        };
+        scene.camera = scene.framing_camera();
+        scene
+    }
+
+    /// The scene with every animated instance moved to `frame`.
+    pub fn at_frame(&self, frame: u32) -> Vec<Mat4> {
+        let mut t: Vec<Mat4> = self.instances.iter().map(|i| i.transform).collect();
+        for a in &self.animation {
+            if let Some(x) = t.get_mut(a.instance() as usize) {
+                *x = a.transform(self.instances[a.instance() as usize].transform, frame);
+            }
         }
+        t
+    }
+
+    /// Appends meshes with their materials and textures (indices local to the arguments) and
+    /// instances `(local mesh, transform)`.
+    pub fn add(&mut self, meshes: Vec<Mesh>, materials: Vec<Material>, textures: Vec<Texture>, instances: Vec<(u32, Mat4)>) {
+        let (mesh_base, material_base, texture_base) = (self.meshes.len() as u32, self.materials.len() as u32, self.textures.len() as u32);
+        self.textures.extend(textures);
+        self.materials.extend(materials.into_iter().map(|mut m| {
+            m.base_color_texture = m.base_color_texture.map(|t| t + texture_base);
+            m.emission_texture = m.emission_texture.map(|t| t + texture_base);
+            m
+        }));
+        self.meshes.extend(meshes.into_iter().map(|mut m| {
+            m.material.iter_mut().for_each(|x| *x += material_base);
+            m
+        }));
+        self.instances.extend(instances.into_iter().map(|(m, transform)| Instance { mesh: mesh_base + m, transform }));
     }
 
     /// Triangles over all instances.

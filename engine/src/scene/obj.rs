@@ -5,19 +5,29 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::{Material, Mesh, SceneError};
+use super::{Material, Mesh, SceneError, Texture};
 
-/// Loads an OBJ file into meshes (one per object/group) and the materials they index.
-pub fn load_obj(path: &Path) -> Result<(Vec<Mesh>, Vec<Material>), SceneError> {
+/// Loads an OBJ file into meshes (one per object/group), the materials they index and the
+/// textures those use.
+pub fn load_obj(path: &Path) -> Result<(Vec<Mesh>, Vec<Material>, Vec<Texture>), SceneError> {
     if !path.exists() {
         return Err(SceneError::Io {
             path: path.into(),
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         });
     }
-    let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let (models, materials) =
-        tobj::load_obj(path, &options).map_err(|e| SceneError::Parse { path: path.into(), message: format!("OBJ: {e}") })?;
+    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, materials) = tobj::load_obj(path, &options).map_err(|e| {
+        // tobj does not say where; find the offending line ourselves.
+        let at = std::fs::read_to_string(path).ok().and_then(|t| find_obj_problem(&t));
+        let message = match at {
+            Some((line, what)) => format!("line {line}: {what} (OBJ: {e})"),
+            None => format!("OBJ: {e}"),
+        };
+        SceneError::Parse { path: path.into(), message }
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut textures: Vec<Texture> = Vec::new();
     let mut out_materials: Vec<Material> = match materials {
         Ok(ms) => ms
             .iter()
@@ -35,6 +45,14 @@ pub fn load_obj(path: &Path) -> Result<(Vec<Mesh>, Vec<Material>), SceneError> {
                     .transpose()?
                     .unwrap_or(Vec3::ZERO),
                 double_sided: false,
+                base_color_texture: match &m.diffuse_texture {
+                    Some(file) => {
+                        textures.push(Texture::load(&dir.join(file))?);
+                        Some(textures.len() as u32 - 1)
+                    }
+                    None => None,
+                },
+                emission_texture: None,
             }) })
             .collect::<Result<_, _>>()?,
         Err(e) => {
@@ -54,17 +72,57 @@ pub fn load_obj(path: &Path) -> Result<(Vec<Mesh>, Vec<Material>), SceneError> {
         let positions: Vec<Vec3> = m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
         let triangles: Vec<[u32; 3]> = m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
         let material = m.material_id.map(|id| id as u32).filter(|&id| id < default_material).unwrap_or(default_material);
-        let mesh = Mesh { name: model.name.clone(), material: vec![material; triangles.len()], positions, triangles };
+        let uvs: Vec<glam::Vec2> = if m.texcoords.len() == 2 * positions.len() {
+            // OBJ's v runs up; images' rows run down.
+            m.texcoords.chunks_exact(2).map(|t| glam::Vec2::new(t[0], 1.0 - t[1])).collect()
+        } else {
+            Vec::new()
+        };
+        let mesh = Mesh { name: model.name.clone(), material: vec![material; triangles.len()], positions, triangles, uvs };
         mesh.validate(path)?;
         meshes.push(mesh);
     }
     if meshes.is_empty() {
         return Err(SceneError::Invalid { path: path.into(), element: "mesh".into(), message: "contains no faces".into() });
     }
-    Ok((meshes, out_materials))
+    Ok((meshes, out_materials, textures))
 }
 
 fn parse_vec3(s: &str) -> Option<Vec3> {
     let v: Vec<f32> = s.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
     (v.len() == 3).then(|| Vec3::new(v[0], v[1], v[2]))
+}
+
+/// The first line of an OBJ file whose `v` or `f` statement is malformed, and what is wrong.
+fn find_obj_problem(text: &str) -> Option<(usize, String)> {
+    let mut vertices = 0i64;
+    for (n, line) in text.lines().enumerate() {
+        let mut tok = line.split_whitespace();
+        match tok.next() {
+            Some("v") => {
+                let coords: Vec<&str> = tok.collect();
+                if coords.len() < 3 || coords.iter().take(3).any(|c| c.parse::<f32>().is_err()) {
+                    return Some((n + 1, format!("vertex `{}` needs three numbers", line.trim())));
+                }
+                vertices += 1;
+            }
+            Some("f") => {
+                let corners: Vec<&str> = tok.collect();
+                if corners.len() < 3 {
+                    return Some((n + 1, format!("face `{}` has fewer than 3 corners", line.trim())));
+                }
+                for c in corners {
+                    let idx = c.split('/').next().unwrap_or("");
+                    match idx.parse::<i64>() {
+                        Ok(i) if i > 0 && i <= vertices => {}
+                        Ok(i) if i < 0 && -i <= vertices => {}
+                        Ok(i) => return Some((n + 1, format!("face index {i} out of range ({vertices} vertices so far)"))),
+                        Err(_) => return Some((n + 1, format!("face corner `{c}` is not an index"))),
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    None
 }

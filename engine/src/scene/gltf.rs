@@ -1,0 +1,174 @@
+//! glTF 2.0 through the `gltf` crate: meshes and primitives (triangles), the node hierarchy and
+//! its transforms, base-colour and emissive factors and textures (with
+//! `KHR_materials_emissive_strength`), doubleSided, and the first camera. Embedded (data URI,
+//! GLB) and external buffers and images.
+
+use std::path::Path;
+
+use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
+
+use super::{Camera, Instance, Material, Mesh, SceneError, Texture};
+
+/// What a glTF file contributes to a scene.
+pub struct GltfContent {
+    pub meshes: Vec<Mesh>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    /// Instances index `meshes`; materials and textures are indexed locally.
+    pub instances: Vec<Instance>,
+    pub camera: Option<Camera>,
+}
+
+/// Checks that every external buffer and image the file names exists, naming the missing one.
+fn check_external_files(path: &Path) -> Result<(), SceneError> {
+    let doc = gltf::Gltf::open(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let missing = |element: String, uri: &str| SceneError::Invalid {
+        path: path.into(),
+        element,
+        message: format!("refers to `{uri}`, which does not exist next to the file"),
+    };
+    for b in doc.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = b.source() {
+            if !uri.starts_with("data:") && !dir.join(uri).exists() {
+                return Err(missing(format!("buffer {}", b.index()), uri));
+            }
+        }
+    }
+    for i in doc.images() {
+        if let gltf::image::Source::Uri { uri, .. } = i.source() {
+            if !uri.starts_with("data:") && !dir.join(uri).exists() {
+                return Err(missing(format!("image {}", i.index()), uri));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn to_texture(name: String, data: &gltf::image::Data) -> Option<Texture> {
+    use gltf::image::Format;
+    let px = &data.pixels;
+    let n = (data.width * data.height) as usize;
+    let rgba: Vec<u8> = match data.format {
+        Format::R8G8B8A8 => px.clone(),
+        Format::R8G8B8 => px.chunks_exact(3).flat_map(|c| [c[0], c[1], c[2], 255]).collect(),
+        Format::R8G8 => px.chunks_exact(2).flat_map(|c| [c[0], c[1], 0, 255]).collect(),
+        Format::R8 => px.iter().flat_map(|&c| [c, c, c, 255]).collect(),
+        _ => return None,
+    };
+    (rgba.len() == 4 * n).then_some(Texture { name, width: data.width, height: data.height, rgba8: rgba })
+}
+
+/// Loads a glTF (.gltf or .glb) file.
+pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
+    if !path.exists() {
+        return Err(SceneError::Io { path: path.into(), source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file") });
+    }
+    check_external_files(path)?;
+    let (doc, buffers, images) =
+        gltf::import(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") })?;
+
+    let textures: Vec<Texture> = images
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            to_texture(format!("image {i}"), d).ok_or_else(|| SceneError::Invalid {
+                path: path.into(),
+                element: format!("image {i}"),
+                message: format!("pixel format {:?} is not supported (8-bit R, RG, RGB, RGBA)", d.format),
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let texture_of = |info: Option<gltf::texture::Info>| info.map(|i| i.texture().source().index() as u32);
+    let mut materials: Vec<Material> = doc
+        .materials()
+        .map(|m| {
+            let pbr = m.pbr_metallic_roughness();
+            let strength = m.emissive_strength().unwrap_or(1.0);
+            Material {
+                name: m.name().unwrap_or("material").to_string(),
+                base_color: Vec3::from_slice(&pbr.base_color_factor()[..3]),
+                emission: Vec3::from(m.emissive_factor()) * strength,
+                double_sided: m.double_sided(),
+                base_color_texture: texture_of(pbr.base_color_texture()),
+                emission_texture: texture_of(m.emissive_texture()),
+            }
+        })
+        .collect();
+    let default_material = materials.len() as u32;
+    materials.push(Material::default());
+
+    // One scene Mesh per (glTF mesh, primitive).
+    let mut meshes = Vec::new();
+    let mut primitive_meshes: Vec<Vec<u32>> = Vec::new();
+    for mesh in doc.meshes() {
+        let mut ids = Vec::new();
+        for prim in mesh.primitives() {
+            let element = format!("mesh {} primitive {}", mesh.index(), prim.index());
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                log::warn!("{}: {element}: mode {:?} skipped (triangles only)", path.display(), prim.mode());
+                continue;
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let Some(positions) = reader.read_positions() else {
+                return Err(SceneError::Invalid { path: path.into(), element, message: "has no POSITION attribute".into() });
+            };
+            let positions: Vec<Vec3> = positions.map(Vec3::from).collect();
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(i) => i.into_u32().collect(),
+                None => (0..positions.len() as u32).collect(),
+            };
+            if indices.len() % 3 != 0 {
+                return Err(SceneError::Invalid { path: path.into(), element, message: format!("{} indices is not a multiple of 3", indices.len()) });
+            }
+            let uvs: Vec<Vec2> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect()).unwrap_or_default();
+            let triangles: Vec<[u32; 3]> = indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+            let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
+            let m = Mesh {
+                name: mesh.name().map(str::to_string).unwrap_or_else(|| format!("mesh {}", mesh.index())),
+                material: vec![material; triangles.len()],
+                uvs: if uvs.len() == positions.len() { uvs } else { Vec::new() },
+                positions,
+                triangles,
+            };
+            m.validate(path).map_err(|e| match e {
+                SceneError::Invalid { path, message, element: inner } => SceneError::Invalid { path, element: format!("{element}: {inner}"), message },
+                other => other,
+            })?;
+            ids.push(meshes.len() as u32);
+            meshes.push(m);
+        }
+        primitive_meshes.push(ids);
+    }
+
+    // Walk the default scene's node hierarchy.
+    let mut instances = Vec::new();
+    let mut camera = None;
+    let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+        Some(s) => s.nodes().collect(),
+        None => doc.nodes().collect(),
+    };
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !world.is_finite() {
+            return Err(SceneError::Invalid { path: path.into(), element: format!("node {}", node.index()), message: "transform is not finite".into() });
+        }
+        if let Some(m) = node.mesh() {
+            for &mesh in &primitive_meshes[m.index()] {
+                instances.push(Instance { mesh, transform: world });
+            }
+        }
+        if let (None, Some(cam)) = (&camera, node.camera()) {
+            if let gltf::camera::Projection::Perspective(p) = cam.projection() {
+                let eye = world.w_axis.xyz();
+                let forward = -world.z_axis.xyz().normalize_or(Vec3::Z);
+                camera = Some(Camera { eye, target: eye + forward, up: world.y_axis.xyz().normalize_or(Vec3::Y), fov_y_deg: p.yfov().to_degrees() });
+            }
+        }
+        for child in node.children() {
+            stack.push((child, world));
+        }
+    }
+    Ok(GltfContent { meshes, materials, textures, instances, camera })
+}
