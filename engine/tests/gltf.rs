@@ -1,0 +1,150 @@
+//! glTF 2.0 loading: external and embedded buffers, node hierarchy transforms, materials
+//! (factors, textures, emissive strength, doubleSided), texture coordinates, cameras; and a clear
+//! error for a missing buffer.
+
+use std::path::{Path, PathBuf};
+
+use glam::{Vec2, Vec3};
+use shadel_engine::scene::{load_gltf, Scene, SceneError};
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shadel-gltf-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn buffer_bytes() -> Vec<u8> {
+    let positions: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let uvs: [[f32; 2]; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let indices: [u32; 6] = [0, 1, 2, 0, 2, 3];
+    let mut b = Vec::new();
+    b.extend_from_slice(bytemuck_bytes(&positions));
+    b.extend_from_slice(bytemuck_bytes(&uvs));
+    b.extend_from_slice(bytemuck_bytes(&indices));
+    b
+}
+
+fn bytemuck_bytes<T>(v: &[T]) -> &[u8] {
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
+}
+
+fn base64(data: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in data.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+fn write_gltf(d: &Path, buffer_uri: &str) -> PathBuf {
+    let tex = image::RgbaImage::from_fn(2, 2, |x, y| image::Rgba([255 * x as u8, 255 * y as u8, 0, 255]));
+    tex.save(d.join("tex.png")).unwrap();
+    let json = format!(
+        r#"{{
+  "asset": {{ "version": "2.0" }},
+  "extensionsUsed": ["KHR_materials_emissive_strength"],
+  "scene": 0,
+  "scenes": [{{ "nodes": [0, 2] }}],
+  "nodes": [
+    {{ "translation": [0, 1, 0], "children": [1] }},
+    {{ "scale": [2, 2, 2], "mesh": 0 }},
+    {{ "translation": [0.5, 0.5, 3], "camera": 0 }}
+  ],
+  "cameras": [{{ "type": "perspective", "perspective": {{ "yfov": 0.7, "znear": 0.01 }} }}],
+  "meshes": [{{ "name": "quad", "primitives": [{{ "attributes": {{ "POSITION": 0, "TEXCOORD_0": 1 }}, "indices": 2, "material": 0 }}] }}],
+  "materials": [{{
+    "name": "glow",
+    "pbrMetallicRoughness": {{ "baseColorFactor": [0.5, 0.25, 1.0, 1.0], "baseColorTexture": {{ "index": 0 }} }},
+    "emissiveFactor": [1.0, 0.5, 0.0],
+    "extensions": {{ "KHR_materials_emissive_strength": {{ "emissiveStrength": 4.0 }} }},
+    "doubleSided": true
+  }}],
+  "textures": [{{ "source": 0 }}],
+  "images": [{{ "uri": "tex.png" }}],
+  "buffers": [{{ "byteLength": 104, "uri": "{buffer_uri}" }}],
+  "bufferViews": [
+    {{ "buffer": 0, "byteOffset": 0, "byteLength": 48 }},
+    {{ "buffer": 0, "byteOffset": 48, "byteLength": 32 }},
+    {{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }}
+  ],
+  "accessors": [
+    {{ "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0] }},
+    {{ "bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2" }},
+    {{ "bufferView": 2, "componentType": 5125, "count": 6, "type": "SCALAR" }}
+  ]
+}}"#
+    );
+    let p = d.join("quad.gltf");
+    std::fs::write(&p, json).unwrap();
+    p
+}
+
+fn check(path: &Path) {
+    let g = load_gltf(path).unwrap();
+    assert_eq!((g.meshes.len(), g.instances.len()), (1, 1));
+    let inst = &g.instances[0];
+    let world: Vec<Vec3> = g.meshes[0].positions.iter().map(|p| inst.transform.transform_point3(*p)).collect();
+    assert_eq!(world[2], Vec3::new(2.0, 3.0, 0.0), "parent translation then child scale");
+    assert_eq!(g.meshes[0].triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    assert_eq!(g.meshes[0].uvs[2], Vec2::new(1.0, 1.0));
+    let m = &g.materials[g.meshes[0].material[0] as usize];
+    assert_eq!(m.base_color, Vec3::new(0.5, 0.25, 1.0));
+    assert_eq!(m.emission, Vec3::new(4.0, 2.0, 0.0), "emissive factor × strength");
+    assert!(m.double_sided);
+    let t = &g.textures[m.base_color_texture.unwrap() as usize];
+    assert_eq!((t.width, t.height, t.rgba8.len()), (2, 2, 16));
+    assert_eq!(&t.rgba8[4..8], &[255, 0, 0, 255], "texel (1, 0)");
+    let cam = g.camera.unwrap();
+    assert_eq!(cam.eye, Vec3::new(0.5, 0.5, 3.0));
+    assert!((cam.fov_y_deg - 0.7f32.to_degrees()).abs() < 1e-4);
+    assert!((cam.target - cam.eye).normalize().dot(Vec3::NEG_Z) > 0.999);
+}
+
+#[test]
+fn external_buffer() {
+    let d = dir("external");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    check(&write_gltf(&d, "quad.bin"));
+}
+
+#[test]
+fn embedded_buffer() {
+    let d = dir("embedded");
+    check(&write_gltf(&d, &format!("data:application/octet-stream;base64,{}", base64(&buffer_bytes()))));
+}
+
+#[test]
+fn gltf_as_a_scene_and_inside_a_scene() {
+    let d = dir("scene");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let path = write_gltf(&d, "quad.bin");
+    let s = Scene::load(&path).unwrap();
+    assert_eq!(s.instances.len(), 1);
+    assert_eq!(s.camera.eye, Vec3::new(0.5, 0.5, 3.0));
+    std::fs::write(d.join("s.toml"), "[camera]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nfov_y = 40\n[[object]]\nmesh = \"quad.gltf\"\ntranslate = [10, 0, 0]\n[[object]]\nmesh = \"quad.gltf\"\n").unwrap();
+    let s = Scene::load(d.join("s.toml")).unwrap();
+    assert_eq!((s.instances.len(), s.materials.len(), s.textures.len()), (2, 4, 2));
+    let p = s.instances[0].transform.transform_point3(Vec3::ZERO);
+    assert_eq!(p, Vec3::new(10.0, 1.0, 0.0));
+    // The second copy's material points at its own texture.
+    let m1 = &s.materials[s.meshes[1].material[0] as usize];
+    assert_eq!(m1.base_color_texture, Some(1));
+}
+
+#[test]
+fn missing_buffer_is_named() {
+    let d = dir("missing");
+    let path = write_gltf(&d, "gone.bin");
+    let e = load_gltf(&path).err().unwrap();
+    let s = e.to_string();
+    assert!(matches!(e, SceneError::Invalid { .. }));
+    assert!(s.contains("quad.gltf") && s.contains("buffer 0") && s.contains("gone.bin"), "{s}");
+}

@@ -1,0 +1,67 @@
+//! The `shadel` binary end to end: `bake --verify` on every scene in the repository reports
+//! `max_discontinuity` ≤ 1e-4; `inspect` reads what `bake` wrote; bad input fails cleanly.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn shadel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_shadel"))
+}
+
+fn repo(p: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(p)
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shadel-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn value(stdout: &str, key: &str) -> f64 {
+    let line = stdout.lines().find(|l| l.starts_with(&format!("{key}="))).unwrap_or_else(|| panic!("no {key}= in:\n{stdout}"));
+    line[key.len() + 1..].trim().parse().unwrap()
+}
+
+#[test]
+fn bake_verify_every_scene_is_seamless() {
+    let dir = tmpdir("bake");
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    scenes.sort();
+    assert!(scenes.len() >= 5);
+    for scene in scenes {
+        let out = dir.join(format!("{}.htexl", scene.file_stem().unwrap().to_string_lossy()));
+        let o = shadel().arg("bake").arg(&scene).arg("-o").arg(&out).arg("--verify").output().unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{}: {}", scene.display(), String::from_utf8_lossy(&o.stderr));
+        let max = value(&stdout, "max_discontinuity");
+        eprintln!("{}: max_discontinuity={max:.3e}", scene.display());
+        assert!(max <= 1e-4, "{}: {max}", scene.display());
+        // Every level was checked: coarser levels appear in the per-level lines.
+        assert!(stdout.contains("level 0") && stdout.contains("quad resolution 2)"), "{stdout}");
+        let i = shadel().arg("inspect").arg(&out).arg("--png").arg(dir.join("atlas.png")).output().unwrap();
+        let text = String::from_utf8_lossy(&i.stdout);
+        assert!(i.status.success() && text.contains("packing efficiency") && text.contains("fully resident atlas"), "{text}");
+    }
+}
+
+#[test]
+fn bad_input_fails_with_a_message_and_leaves_no_output() {
+    let dir = tmpdir("bad");
+    let obj = dir.join("broken.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    let out = dir.join("broken.htexl");
+    let o = shadel().arg("bake").arg(&obj).arg("-o").arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("broken.obj") && err.contains("line 3"), "{err}");
+    assert!(!out.exists(), "a failed bake left a file");
+    // A damaged layout is rejected by inspect.
+    let good = dir.join("good.htexl");
+    assert!(shadel().arg("bake").arg(repo("scenes/torus.toml")).arg("-o").arg(&good).status().unwrap().success());
+    let mut bytes = std::fs::read(&good).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x10;
+    std::fs::write(&good, &bytes).unwrap();
+    let o = shadel().arg("inspect").arg(&good).output().unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("checksum"));
+}
