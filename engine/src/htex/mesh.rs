@@ -16,6 +16,37 @@
 //! ```
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A small multiply-rotate hasher (as in rustc's FxHash): the keys here are vertex ids and grid
+/// cells, not attacker-controlled, and SipHash would dominate the build time.
+#[derive(Default)]
+struct FastHasher(u64);
+
+impl Hasher for FastHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i32(&mut self, v: i32) {
+        self.write_u64(v as u32 as u64);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
+}
+
+type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
 
 use glam::{DVec3, Vec3};
 
@@ -155,7 +186,7 @@ impl HalfedgeMesh {
         let area_eps = 1e-14 * diag * diag;
         let mut tris: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
         let mut source: Vec<u32> = Vec::with_capacity(faces.len());
-        let mut seen: HashMap<[u32; 3], u32> = HashMap::with_capacity(faces.len());
+        let mut seen: FastMap<[u32; 3], u32> = FastMap::with_capacity_and_hasher(faces.len(), Default::default());
         // Input face → (kept triangle, the triangle's corners as remapped vertices).
         let mut source_tri: Vec<(u32, [u32; 3])> = vec![(NONE, [0; 3]); faces.len()];
         for (fi, f) in faces.iter().enumerate() {
@@ -196,24 +227,45 @@ impl HalfedgeMesh {
             }
         }
 
-        // 3. Orientation: breadth-first over faces sharing an edge, flipping disagreeing ones.
-        let mut flipped = vec![false; tris.len()];
-        let mut edge_faces: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(tris.len() * 2);
+        // Every face-edge as (undirected key, face·3 + k), sorted: the uses of one edge are
+        // contiguous. Sorting beats hashing here (one allocation, cache-friendly).
+        let nf = tris.len();
+        let key = |a: u32, b: u32| ((a.min(b) as u64) << 32) | a.max(b) as u64;
+        let mut uses: Vec<(u64, u32)> = Vec::with_capacity(3 * nf);
         for (f, t) in tris.iter().enumerate() {
             for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                edge_faces.entry((a.min(b), a.max(b))).or_default().push(f as u32);
+                uses.push((key(t[k], t[(k + 1) % 3]), (3 * f + k) as u32));
             }
         }
-        // Does face f traverse the undirected edge (a,b) as a → b (taking flips into account)?
-        let forward = |t: &[u32; 3], flip: bool, a: u32, b: u32| -> bool {
-            let has = |x: u32, y: u32| (0..3).any(|k| t[k] == x && t[(k + 1) % 3] == y);
-            has(a, b) != flip
+        uses.sort_unstable();
+        let groups: Vec<(usize, usize)> = {
+            let mut g = Vec::with_capacity(3 * nf / 2 + 1);
+            let mut start = 0;
+            for i in 1..=uses.len() {
+                if i == uses.len() || uses[i].0 != uses[start].0 {
+                    g.push((start, i));
+                    start = i;
+                }
+            }
+            g
         };
+
+        // 3. Orientation: breadth-first over faces sharing a two-face edge, flipping disagreeing
+        // ones. `across[3f + k]`: the face-edge on the other side of face-edge k of f.
+        let mut across = vec![NONE; 3 * nf];
+        for &(a, b) in &groups {
+            if b - a == 2 {
+                across[uses[a].1 as usize] = uses[a + 1].1;
+                across[uses[a + 1].1 as usize] = uses[a].1;
+            }
+        }
+        // Face-edge k of an unflipped face runs t[k] → t[k+1].
+        let starts_at = |fe: u32| tris[(fe / 3) as usize][(fe % 3) as usize];
+        let mut flipped = vec![false; nf];
         let mut components = 0;
-        let mut visited = vec![false; tris.len()];
+        let mut visited = vec![false; nf];
         let mut queue = std::collections::VecDeque::new();
-        for start in 0..tris.len() {
+        for start in 0..nf {
             if visited[start] {
                 continue;
             }
@@ -221,23 +273,21 @@ impl HalfedgeMesh {
             visited[start] = true;
             queue.push_back(start as u32);
             while let Some(f) = queue.pop_front() {
-                let t = tris[f as usize];
                 for k in 0..3 {
-                    let (a, b) = (t[k], t[(k + 1) % 3]);
-                    let key = (a.min(b), a.max(b));
-                    let adj = &edge_faces[&key];
-                    if adj.len() != 2 {
+                    let fe = 3 * f + k;
+                    let other = across[fe as usize];
+                    if other == NONE {
                         continue; // boundary or non-manifold: no orientation constraint
                     }
-                    let g = if adj[0] == f { adj[1] } else { adj[0] };
+                    let g = other / 3;
                     if visited[g as usize] {
                         continue;
                     }
                     visited[g as usize] = true;
                     if options.fix_orientation {
-                        let f_fwd = forward(&t, flipped[f as usize], a, b);
-                        let g_fwd = forward(&tris[g as usize], false, a, b);
-                        flipped[g as usize] = f_fwd == g_fwd;
+                        // Consistent neighbours run the shared edge in opposite directions.
+                        let same_start = starts_at(fe) == starts_at(other);
+                        flipped[g as usize] = same_start != flipped[f as usize];
                     }
                     queue.push_back(g);
                 }
@@ -246,8 +296,7 @@ impl HalfedgeMesh {
         report.components = components;
         report.flipped_faces = flipped.iter().filter(|&&x| x).count();
 
-        // 4. Halfedges, then twins per undirected edge.
-        let nf = tris.len();
+        // 4. Halfedges (flipped faces as t0, t2, t1), then twins per undirected edge.
         let mut vert = Vec::with_capacity(3 * nf);
         for (f, t) in tris.iter().enumerate() {
             if flipped[f] {
@@ -256,6 +305,11 @@ impl HalfedgeMesh {
                 vert.extend_from_slice(t);
             }
         }
+        // Face-edge k (t[k] → t[k+1]) is halfedge slot k, or 2 − k once the face is flipped.
+        let halfedge_of = |fe: u32| {
+            let (f, k) = (fe / 3, fe % 3);
+            3 * f + if flipped[f as usize] { 2 - k } else { k }
+        };
         let mut source_face = Vec::with_capacity(faces.len());
         let mut source_corner = Vec::with_capacity(faces.len());
         for &(f, corners) in &source_tri {
@@ -269,36 +323,30 @@ impl HalfedgeMesh {
             source_corner.push(slots);
         }
         let next = |h: usize| 3 * (h / 3) + (h + 1) % 3;
-        let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(3 * nf);
-        for h in 0..3 * nf {
-            let (a, b) = (vert[h], vert[next(h)]);
-            by_edge.entry((a.min(b), a.max(b))).or_default().push(h as u32);
-        }
         let mut twin = vec![NONE; 3 * nf];
-        let mut keys: Vec<(u32, u32)> = by_edge.keys().copied().collect();
-        keys.sort_unstable(); // deterministic edge ids
         let mut edge = vec![0u32; 3 * nf];
-        let mut edge_halfedge = Vec::with_capacity(keys.len());
-        for key in keys {
-            let hs = &by_edge[&key];
+        let mut edge_halfedge = Vec::with_capacity(groups.len());
+        let mut hs: Vec<u32> = Vec::new();
+        let mut used: Vec<bool> = Vec::new();
+        for &(a, b) in &groups {
+            hs.clear();
+            hs.extend(uses[a..b].iter().map(|u| halfedge_of(u.1)));
+            hs.sort_unstable();
             if hs.len() > 2 {
                 report.non_manifold_edges += 1;
             }
             // Pair opposite directions greedily in id order; the rest become boundaries.
-            let mut used = vec![false; hs.len()];
+            used.clear();
+            used.resize(hs.len(), false);
             for i in 0..hs.len() {
                 if used[i] {
                     continue;
                 }
                 let hi = hs[i] as usize;
-                let mut partner = None;
-                for j in i + 1..hs.len() {
+                let partner = (i + 1..hs.len()).find(|&j| {
                     let hj = hs[j] as usize;
-                    if !used[j] && vert[hi] == vert[next(hj)] && vert[hj] == vert[next(hi)] {
-                        partner = Some(j);
-                        break;
-                    }
-                }
+                    !used[j] && vert[hi] == vert[next(hj)] && vert[hj] == vert[next(hi)]
+                });
                 used[i] = true;
                 let e = edge_halfedge.len() as u32;
                 match partner {
@@ -408,7 +456,7 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
     let finite = |p: &Vec3| p.is_finite();
     if tol <= 0.0 || !tol.is_finite() {
         // Exact matches only.
-        let mut exact: HashMap<[u32; 3], u32> = HashMap::with_capacity(n);
+        let mut exact: FastMap<[u32; 3], u32> = FastMap::with_capacity_and_hasher(n, Default::default());
         for (i, p) in positions.iter().enumerate() {
             if !finite(p) {
                 continue;
@@ -418,30 +466,36 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             parent[i] = r;
         }
     } else {
-        let cell = |p: DVec3| ((p - lo.as_dvec3()) / tol).floor().as_ivec3();
-        let mut grid: HashMap<glam::IVec3, Vec<u32>> = HashMap::with_capacity(n);
-        for (i, p) in positions.iter().enumerate() {
-            if finite(p) {
-                grid.entry(cell(p.as_dvec3())).or_default().push(i as u32);
+        // Cells of side `tol`, packed into one key; vertices sorted by cell so that each cell is
+        // a range, found through one map lookup.
+        let cell = |p: DVec3| ((p - lo.as_dvec3()) / tol).floor().as_ivec3().clamp(glam::IVec3::splat(-1), glam::IVec3::splat((1 << 20) - 2));
+        let pack = |c: glam::IVec3| (((c.x + 1) as u64) << 42) | (((c.y + 1) as u64) << 21) | (c.z + 1) as u64;
+        let mut order: Vec<(u64, u32)> =
+            positions.iter().enumerate().filter(|(_, p)| finite(p)).map(|(i, p)| (pack(cell(p.as_dvec3())), i as u32)).collect();
+        order.sort_unstable();
+        let mut ranges: FastMap<u64, (u32, u32)> = FastMap::with_capacity_and_hasher(order.len(), Default::default());
+        let mut start = 0;
+        for i in 1..=order.len() {
+            if i == order.len() || order[i].0 != order[start].0 {
+                ranges.insert(order[start].0, (start as u32, i as u32));
+                start = i;
             }
         }
-        for (i, p) in positions.iter().enumerate() {
-            if !finite(p) {
-                continue;
-            }
-            let c = cell(p.as_dvec3());
+        for &(_, i) in &order {
+            let p = positions[i as usize].as_dvec3();
+            let c = cell(p);
             for dz in -1..=1 {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
-                        let Some(list) = grid.get(&(c + glam::IVec3::new(dx, dy, dz))) else { continue };
-                        for &j in list {
-                            if j as usize >= i {
+                        let Some(&(a, b)) = ranges.get(&pack(c + glam::IVec3::new(dx, dy, dz))) else { continue };
+                        for &(_, j) in &order[a as usize..b as usize] {
+                            if j >= i {
                                 continue;
                             }
-                            if (positions[j as usize].as_dvec3() - p.as_dvec3()).length() <= tol {
-                                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
-                                if a != b {
-                                    parent[a.max(b) as usize] = a.min(b);
+                            if (positions[j as usize].as_dvec3() - p).length() <= tol {
+                                let (ra, rb) = (find(&mut parent, i), find(&mut parent, j));
+                                if ra != rb {
+                                    parent[ra.max(rb) as usize] = ra.min(rb);
                                 }
                             }
                         }
