@@ -24,7 +24,9 @@ struct Push {
     extent: u32,
 }
 
-fn meshes() -> Vec<(&'static str, Vec<Vec3>, Vec<Vec<u32>>)> {
+type TestMesh = (&'static str, Vec<Vec3>, Vec<Vec<u32>>);
+
+fn meshes() -> Vec<TestMesh> {
     let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
     let as_faces = |m: &shadel::engine::scene::Mesh| m.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>();
     let blob = generate::blob(12);

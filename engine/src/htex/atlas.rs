@@ -200,7 +200,7 @@ impl Skyline {
 
 /// Lays out `objects` (each a mesh and the quad resolution log2 chosen for it).
 pub fn layout(objects: &[(&HalfedgeMesh, u32)], config: &AtlasConfig) -> Result<AtlasLayout, AtlasError> {
-    if config.virtual_extent == 0 || config.virtual_extent % SHADEL != 0 {
+    if config.virtual_extent == 0 || !config.virtual_extent.is_multiple_of(SHADEL) {
         return Err(AtlasError::Config(format!("virtual extent {} is not a positive multiple of {SHADEL}", config.virtual_extent)));
     }
     if !(config.texel_density > 0.0 && config.texel_density.is_finite()) {

@@ -205,7 +205,7 @@ impl HalfedgeMesh {
                 }
                 let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
                 let area2 = (b - a).cross(c - a).length();
-                if !(area2 > area_eps) {
+                if area2.is_nan() || area2 <= area_eps {
                     report.degenerate_faces += 1;
                     continue;
                 }
@@ -395,7 +395,7 @@ impl HalfedgeMesh {
     /// mutual and reversed, edge ids and owners are consistent, every index is in range.
     pub fn check(&self) -> Result<(), String> {
         let nh = self.vert.len();
-        if nh % 3 != 0
+        if !nh.is_multiple_of(3)
             || self.twin.len() != nh
             || self.edge.len() != nh
             || self.face_source.len() != nh / 3

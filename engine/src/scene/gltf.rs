@@ -118,7 +118,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 Some(i) => i.into_u32().collect(),
                 None => (0..positions.len() as u32).collect(),
             };
-            if indices.len() % 3 != 0 {
+            if !indices.len().is_multiple_of(3) {
                 return Err(SceneError::Invalid { path: path.into(), element, message: format!("{} indices is not a multiple of 3", indices.len()) });
             }
             let uvs: Vec<Vec2> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect()).unwrap_or_default();

@@ -19,7 +19,7 @@ use glam::{Mat4, Vec3};
 pub use camera::{Camera, CameraFrame};
 pub use file::RenderSettings;
 pub use gltf::{load_gltf, GltfContent};
-pub use obj::load_obj;
+pub use obj::{load_obj, ObjContent};
 
 /// Errors from loading a scene or mesh; each names the file and the element.
 #[derive(Debug, thiserror::Error)]

@@ -7,9 +7,12 @@ use glam::Vec3;
 
 use super::{Material, Mesh, SceneError, Texture};
 
+/// Meshes (one per OBJ object or group), the materials they index and the textures those use.
+pub type ObjContent = (Vec<Mesh>, Vec<Material>, Vec<Texture>);
+
 /// Loads an OBJ file into meshes (one per object/group), the materials they index and the
 /// textures those use.
-pub fn load_obj(path: &Path) -> Result<(Vec<Mesh>, Vec<Material>, Vec<Texture>), SceneError> {
+pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
     if !path.exists() {
         return Err(SceneError::Io {
             path: path.into(),
