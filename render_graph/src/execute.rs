@@ -15,6 +15,7 @@ use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, 
 use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
+use crate::pipeline::{PipelineError, PipelineParts};
 use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId};
 
 /// What the graph needs of the engine's device.
@@ -44,8 +45,8 @@ pub enum ExecuteError {
     Alloc { name: String, source: gpu_allocator::AllocationError },
     #[error("imported resource `{0}` was not provided")]
     MissingImport(String),
-    #[error("node `{node}`: bad SPIR-V: {reason}")]
-    Spirv { node: String, reason: String },
+    #[error(transparent)]
+    Pipeline(#[from] PipelineError),
 }
 
 fn vkr<T>(r: Result<T, vk::Result>, call: &'static str) -> Result<T, ExecuteError> {
@@ -67,9 +68,7 @@ struct Phys {
 }
 
 struct NodePipeline {
-    set_layout: vk::DescriptorSetLayout,
-    layout: vk::PipelineLayout,
-    pipeline: vk::Pipeline,
+    parts: PipelineParts,
     /// One set per frame parity (history buffers swap).
     sets: [vk::DescriptorSet; 2],
 }
@@ -96,9 +95,7 @@ impl Drop for Executor {
         let d = &self.dev.device;
         unsafe {
             for p in &self.pipelines {
-                d.destroy_pipeline(p.pipeline, None);
-                d.destroy_pipeline_layout(p.layout, None);
-                d.destroy_descriptor_set_layout(p.set_layout, None);
+                p.parts.destroy(d);
             }
             d.destroy_descriptor_pool(self.pool, None);
             d.destroy_query_pool(self.queries, None);
@@ -316,57 +313,11 @@ impl Executor {
         for (pos, &n) in self.compiled.order.clone().iter().enumerate() {
             let node = self.compiled.graph.nodes[n].clone();
             let types = self.compiled.layouts[pos].clone();
-            let bindings: Vec<vk::DescriptorSetLayoutBinding> = types
-                .iter()
-                .enumerate()
-                .map(|(i, t)| {
-                    vk::DescriptorSetLayoutBinding::default()
-                        .binding(i as u32)
-                        .descriptor_type(*t)
-                        .descriptor_count(1)
-                        .stage_flags(vk::ShaderStageFlags::COMPUTE)
-                })
-                .collect();
-            let words = ash::util::read_spv(&mut std::io::Cursor::new(node.shader.spirv))
-                .map_err(|e| ExecuteError::Spirv { node: node.name.clone(), reason: e.to_string() })?;
+            let parts = PipelineParts::create(&d, &node.name, node.shader.spirv, &node.entry_point, &types, node.push_constants.len() as u32, &node.spec_constants)?;
+            // Registered at once, so Drop cleans up whatever fails below.
+            self.pipelines.push(NodePipeline { parts, sets: [vk::DescriptorSet::null(); 2] });
+            let (set_layout, pipeline) = (parts.set_layout, parts.pipeline);
             unsafe {
-                let set_layout = vkr(
-                    d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None),
-                    "vkCreateDescriptorSetLayout",
-                )?;
-                let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(node.push_constants.len() as u32)];
-                let set_layouts = [set_layout];
-                let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
-                if !node.push_constants.is_empty() {
-                    li = li.push_constant_ranges(&ranges);
-                }
-                let layout = d.create_pipeline_layout(&li, None);
-                let layout = match vkr(layout, "vkCreatePipelineLayout") {
-                    Ok(l) => l,
-                    Err(e) => {
-                        d.destroy_descriptor_set_layout(set_layout, None);
-                        return Err(e);
-                    }
-                };
-                // Registered before anything else can fail, so Drop cleans up.
-                self.pipelines.push(NodePipeline { set_layout, layout, pipeline: vk::Pipeline::null(), sets: [vk::DescriptorSet::null(); 2] });
-                let module = vkr(d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None), "vkCreateShaderModule")?;
-                let entries: Vec<vk::SpecializationMapEntry> = (0..node.spec_constants.len())
-                    .map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 })
-                    .collect();
-                let spec_bytes: Vec<u8> = node.spec_constants.iter().flat_map(|c| c.to_ne_bytes()).collect();
-                let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
-                let entry = CString::new(node.entry_point.clone()).unwrap_or_else(|_| c"main".into());
-                let stage = vk::PipelineShaderStageCreateInfo::default()
-                    .stage(vk::ShaderStageFlags::COMPUTE)
-                    .module(module)
-                    .name(&entry)
-                    .specialization_info(&spec);
-                let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
-                let pipe = d.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
-                d.destroy_shader_module(module, None);
-                let pipeline = pipe.map_err(|(_, result)| ExecuteError::Vk { call: "vkCreateComputePipelines", result })?[0];
-                self.pipelines[pos].pipeline = pipeline;
                 let layouts = [set_layout, set_layout];
                 let sets = vkr(
                     d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts)),
@@ -536,10 +487,10 @@ impl Executor {
             let p = &self.pipelines[pos];
             unsafe {
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.queries, 2 * pos as u32);
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.pipeline);
-                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.layout, 0, &[p.sets[parity]], &[]);
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.pipeline);
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 0, &[p.sets[parity]], &[]);
                 if !node.push_constants.is_empty() {
-                    d.cmd_push_constants(cmd, p.layout, vk::ShaderStageFlags::COMPUTE, 0, &node.push_constants);
+                    d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &node.push_constants);
                 }
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),

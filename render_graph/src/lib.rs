@@ -35,6 +35,7 @@ pub mod desc;
 pub mod execute;
 pub mod export;
 pub mod file;
+pub mod pipeline;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;

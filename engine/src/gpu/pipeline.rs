@@ -6,6 +6,8 @@ use ash::vk;
 
 use super::accel::Tlas;
 use super::buffer::Buffer;
+use shadel_rg::pipeline::{PipelineError, PipelineParts};
+
 use super::context::{GpuContext, GpuError, Shared, VkResultExt};
 
 /// The type of one binding of set 0, in binding order.
@@ -42,9 +44,7 @@ pub struct ComputePipeline {
     shared: Arc<Shared>,
     name: String,
     kinds: Vec<BindingKind>,
-    set_layout: vk::DescriptorSetLayout,
-    layout: vk::PipelineLayout,
-    pipeline: vk::Pipeline,
+    parts: PipelineParts,
     pools: Mutex<(Vec<vk::DescriptorPool>, u32)>,
     push_size: u32,
 }
@@ -56,16 +56,9 @@ impl Drop for ComputePipeline {
             for p in self.pools.get_mut().unwrap().0.drain(..) {
                 d.destroy_descriptor_pool(p, None);
             }
-            d.destroy_pipeline(self.pipeline, None);
-            d.destroy_pipeline_layout(self.layout, None);
-            d.destroy_descriptor_set_layout(self.set_layout, None);
         }
+        self.parts.destroy(d);
     }
-}
-
-/// Turns SPIR-V bytes into words, checking size and magic number.
-pub(crate) fn spirv_words(name: &str, spirv: &[u8]) -> Result<Vec<u32>, GpuError> {
-    ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| GpuError::Spirv { name: name.into(), reason: e.to_string() })
 }
 
 impl ComputePipeline {
@@ -79,77 +72,20 @@ impl ComputePipeline {
         push_size: u32,
         spec: &[u32],
     ) -> Result<Self, GpuError> {
-        let d = &ctx.shared.device;
-        let words = spirv_words(name, spirv)?;
-        unsafe {
-            let bindings: Vec<vk::DescriptorSetLayoutBinding> = kinds
-                .iter()
-                .enumerate()
-                .map(|(i, k)| {
-                    vk::DescriptorSetLayoutBinding::default()
-                        .binding(i as u32)
-                        .descriptor_type(k.vk())
-                        .descriptor_count(1)
-                        .stage_flags(vk::ShaderStageFlags::COMPUTE)
-                })
-                .collect();
-            let set_layout = d
-                .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
-                .vk("vkCreateDescriptorSetLayout")?;
-            let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_size)];
-            let set_layouts = [set_layout];
-            let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
-            if push_size > 0 {
-                layout_info = layout_info.push_constant_ranges(&ranges);
-            }
-            let layout = match d.create_pipeline_layout(&layout_info, None).vk("vkCreatePipelineLayout") {
-                Ok(l) => l,
-                Err(e) => {
-                    d.destroy_descriptor_set_layout(set_layout, None);
-                    return Err(e);
-                }
-            };
-            let module = d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None);
-            let module = match module.vk("vkCreateShaderModule") {
-                Ok(m) => m,
-                Err(e) => {
-                    d.destroy_pipeline_layout(layout, None);
-                    d.destroy_descriptor_set_layout(set_layout, None);
-                    return Err(e);
-                }
-            };
-            let entries: Vec<vk::SpecializationMapEntry> = (0..spec.len())
-                .map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 })
-                .collect();
-            let spec_info = vk::SpecializationInfo::default().map_entries(&entries).data(bytemuck::cast_slice(spec));
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(vk::ShaderStageFlags::COMPUTE)
-                .module(module)
-                .name(c"main")
-                .specialization_info(&spec_info);
-            let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
-            let pipeline = d.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
-            d.destroy_shader_module(module, None);
-            let pipeline = match pipeline {
-                Ok(p) => p[0],
-                Err((_, result)) => {
-                    d.destroy_pipeline_layout(layout, None);
-                    d.destroy_descriptor_set_layout(set_layout, None);
-                    return Err(GpuError::Vk { call: "vkCreateComputePipelines", result });
-                }
-            };
-            ctx.name_object(pipeline, name);
-            Ok(ComputePipeline {
-                shared: ctx.shared.clone(),
-                name: name.to_string(),
-                kinds: kinds.to_vec(),
-                set_layout,
-                layout,
-                pipeline,
-                pools: Mutex::new((Vec::new(), 0)),
-                push_size,
-            })
-        }
+        let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
+        let parts = PipelineParts::create(&ctx.shared.device, name, spirv, "main", &types, push_size, spec).map_err(|e| match e {
+            PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
+            PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
+        })?;
+        ctx.name_object(parts.pipeline, name);
+        Ok(ComputePipeline {
+            shared: ctx.shared.clone(),
+            name: name.to_string(),
+            kinds: kinds.to_vec(),
+            parts,
+            pools: Mutex::new((Vec::new(), 0)),
+            push_size,
+        })
     }
 
     pub fn name(&self) -> &str {
@@ -207,7 +143,7 @@ impl ComputePipeline {
                 pools.1 = 0;
             }
             pools.1 += 1;
-            let layouts = [self.set_layout];
+            let layouts = [self.parts.set_layout];
             unsafe {
                 d.allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default().descriptor_pool(*pools.0.last().unwrap()).set_layouts(&layouts),
@@ -258,10 +194,10 @@ impl ComputePipeline {
         let d = &self.shared.device;
         assert!(push.len() as u32 <= self.push_size, "push constants of `{}` exceed its {} bytes", self.name, self.push_size);
         unsafe {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.layout, 0, &[set], &[]);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.layout, 0, &[set], &[]);
             if !push.is_empty() {
-                d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+                d.cmd_push_constants(cmd, self.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
             }
             d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }

@@ -1,0 +1,101 @@
+//! Compute pipeline objects (set-0 layout, pipeline layout with push constants, pipeline with
+//! specialization constants): the one place that builds them, for the graph's executor and for
+//! the engine's standalone passes.
+
+use std::ffi::CString;
+
+use ash::vk;
+
+/// A compute pipeline and its layouts. Plain handles: call [`PipelineParts::destroy`] once.
+#[derive(Clone, Copy, Debug)]
+pub struct PipelineParts {
+    pub set_layout: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub pipeline: vk::Pipeline,
+}
+
+/// Why a pipeline could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error("`{name}`: invalid SPIR-V: {reason}")]
+    Spirv { name: String, reason: String },
+    #[error("`{name}`: {call} failed: {result}")]
+    Vk { name: String, call: &'static str, result: vk::Result },
+}
+
+impl PipelineParts {
+    /// Creates a compute pipeline from `spirv` (entry point `entry`) whose set 0 has one binding
+    /// of each of `bindings`, with `push_size` bytes of push constants and specialization
+    /// constants `spec` (ids 0, 1, …). Nothing leaks on failure.
+    pub fn create(
+        device: &ash::Device,
+        name: &str,
+        spirv: &[u8],
+        entry: &str,
+        bindings: &[vk::DescriptorType],
+        push_size: u32,
+        spec: &[u32],
+    ) -> Result<Self, PipelineError> {
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })?;
+        let vkerr = |call: &'static str| move |result| PipelineError::Vk { name: name.into(), call, result };
+        let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = bindings
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(*t).descriptor_count(1).stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        let entry = CString::new(entry).map_err(|_| PipelineError::Spirv { name: name.into(), reason: "entry point contains NUL".into() })?;
+        let mut parts = PipelineParts { set_layout: vk::DescriptorSetLayout::null(), layout: vk::PipelineLayout::null(), pipeline: vk::Pipeline::null() };
+        // SAFETY: every create call gets valid, fully initialised info structs; on any failure the
+        // objects made so far are destroyed before returning.
+        let result = unsafe {
+            (|| {
+                parts.set_layout = device
+                    .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None)
+                    .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
+                let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_size)];
+                let set_layouts = [parts.set_layout];
+                let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+                if push_size > 0 {
+                    li = li.push_constant_ranges(&ranges);
+                }
+                parts.layout = device.create_pipeline_layout(&li, None).map_err(vkerr("vkCreatePipelineLayout"))?;
+                let module = device
+                    .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
+                    .map_err(vkerr("vkCreateShaderModule"))?;
+                let entries: Vec<vk::SpecializationMapEntry> =
+                    (0..spec.len()).map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 }).collect();
+                let spec_bytes: Vec<u8> = spec.iter().flat_map(|c| c.to_ne_bytes()).collect();
+                let spec_info = vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
+                let stage = vk::PipelineShaderStageCreateInfo::default()
+                    .stage(vk::ShaderStageFlags::COMPUTE)
+                    .module(module)
+                    .name(&entry)
+                    .specialization_info(&spec_info);
+                let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(parts.layout)];
+                let made = device.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+                device.destroy_shader_module(module, None);
+                parts.pipeline = made.map_err(|(_, r)| vkerr("vkCreateComputePipelines")(r))?[0];
+                Ok(())
+            })()
+        };
+        match result {
+            Ok(()) => Ok(parts),
+            Err(e) => {
+                parts.destroy(device);
+                Err(e)
+            }
+        }
+    }
+
+    /// Destroys the pipeline and its layouts (null handles are skipped).
+    pub fn destroy(&self, device: &ash::Device) {
+        // SAFETY: the caller no longer uses these handles; destroying null handles is valid.
+        unsafe {
+            device.destroy_pipeline(self.pipeline, None);
+            device.destroy_pipeline_layout(self.layout, None);
+            device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
