@@ -64,7 +64,7 @@ fn main() {
     let compiled = compile(&g.build(), &[]).unwrap();
     let buf = ctx.upload_buffer("result", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 32]).unwrap();
     let imports = HashMap::from([("result".to_string(), Imported::Buffer(buf.raw()))]);
-    let mut ex = Executor::new(ctx.rg_device(), compiled, &imports).unwrap();
+    let mut ex = Executor::new(ctx.rg_device(), compiled, &imports, None).unwrap();
     let frames = 50;
     let mut record_ms = Vec::new();
     let mut gpu_ms = Vec::new();

@@ -107,7 +107,7 @@ fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize) -> (C
         ("counter".to_string(), Imported::Buffer(counter_buf.raw())),
         ("result".to_string(), Imported::Buffer(result_buf.raw())),
     ]);
-    let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports).unwrap();
+    let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports, None).unwrap();
     let mut results = Vec::new();
     let mut timings = FrameTimings::default();
     for _ in 0..frames {

@@ -165,6 +165,9 @@ pub struct Node {
     pub dispatch: Dispatch,
     /// Runs only when the compile features contain this name.
     pub feature: Option<String>,
+    /// Binds the engine's external descriptor set (scene data the graph does not own, such as
+    /// acceleration structures) as set 1.
+    pub external: bool,
 }
 
 impl Node {
@@ -296,6 +299,7 @@ impl GraphBuilder {
             uses: Vec::new(),
             dispatch: Dispatch::Fixed([1, 1, 1]),
             feature: None,
+            external: false,
         });
         let node = self.graph.nodes.len() - 1;
         NodeBuilder { graph: &mut self.graph, node }
@@ -351,6 +355,12 @@ impl NodeBuilder<'_> {
     /// Runs the node only when the compile features contain `feature`.
     pub fn feature(self, feature: &str) -> Self {
         self.graph.nodes[self.node].feature = Some(feature.into());
+        self
+    }
+
+    /// Binds the engine's external descriptor set as set 1.
+    pub fn external(self) -> Self {
+        self.graph.nodes[self.node].external = true;
         self
     }
 

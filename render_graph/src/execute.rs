@@ -29,6 +29,13 @@ pub struct RgDevice {
     pub keepalive: Arc<dyn Any + Send + Sync>,
 }
 
+/// An engine-owned descriptor set bound as set 1 of every node marked `external`.
+#[derive(Clone, Copy, Debug)]
+pub struct ExternalSet {
+    pub layout: vk::DescriptorSetLayout,
+    pub set: vk::DescriptorSet,
+}
+
 /// An engine-owned resource bound to an imported graph resource.
 #[derive(Clone, Copy, Debug)]
 pub enum Imported {
@@ -45,6 +52,8 @@ pub enum ExecuteError {
     Alloc { name: String, source: gpu_allocator::AllocationError },
     #[error("imported resource `{0}` was not provided")]
     MissingImport(String),
+    #[error("node `{0}` binds the external set, but none was provided")]
+    MissingExternal(String),
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
 }
@@ -86,6 +95,9 @@ pub struct Executor {
     pool: vk::DescriptorPool,
     queries: vk::QueryPool,
     frame: u64,
+    external: Option<ExternalSet>,
+    /// Per-node push constants set for the next frames (override the graph's).
+    push: Vec<Vec<u8>>,
     /// Resources with contents across frames, zeroed (and images laid out) on the first frame.
     persistent: Vec<ResourceId>,
 }
@@ -127,7 +139,12 @@ const IMAGE_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
 impl Executor {
     /// Creates every resource the compiled graph allocates and a pipeline per live node.
     /// `imports` binds each imported resource (by name) to an engine resource.
-    pub fn new(dev: RgDevice, compiled: CompiledGraph, imports: &HashMap<String, Imported>) -> Result<Self, ExecuteError> {
+    pub fn new(
+        dev: RgDevice,
+        compiled: CompiledGraph,
+        imports: &HashMap<String, Imported>,
+        external: Option<ExternalSet>,
+    ) -> Result<Self, ExecuteError> {
         let nres = compiled.graph.resources.len();
         let pool_sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32 },
@@ -153,6 +170,7 @@ impl Executor {
                 return Err(e);
             }
         };
+        let push = compiled_push(&compiled);
         let mut ex = Executor {
             dev,
             compiled,
@@ -164,11 +182,25 @@ impl Executor {
             pool,
             queries,
             frame: 0,
+            external,
+            push,
             persistent: Vec::new(),
         };
         ex.create_resources(imports)?;
         ex.create_pipelines()?;
         Ok(ex)
+    }
+
+    /// Replaces node `name`'s push constants from the next recorded frame on (same size as
+    /// declared). Returns false when no live node has that name.
+    pub fn set_push_constants(&mut self, name: &str, bytes: &[u8]) -> bool {
+        match self.compiled.order.iter().position(|&n| self.compiled.graph.nodes[n].name == name) {
+            Some(pos) if self.push[pos].len() == bytes.len() => {
+                self.push[pos] = bytes.to_vec();
+                true
+            }
+            _ => false,
+        }
     }
 
     fn allocate(&mut self, name: &str, req: vk::MemoryRequirements) -> Result<usize, ExecuteError> {
@@ -313,7 +345,12 @@ impl Executor {
         for (pos, &n) in self.compiled.order.clone().iter().enumerate() {
             let node = self.compiled.graph.nodes[n].clone();
             let types = self.compiled.layouts[pos].clone();
-            let parts = PipelineParts::create(&d, &node.name, node.shader.spirv, &node.entry_point, &types, node.push_constants.len() as u32, &node.spec_constants)?;
+            let extra: Vec<vk::DescriptorSetLayout> = match (node.external, self.external) {
+                (false, _) => Vec::new(),
+                (true, Some(x)) => vec![x.layout],
+                (true, None) => return Err(ExecuteError::MissingExternal(node.name.clone())),
+            };
+            let parts = PipelineParts::create(&d, &node.name, node.shader.spirv, &node.entry_point, &types, &extra, node.push_constants.len() as u32, &node.spec_constants)?;
             // Registered at once, so Drop cleans up whatever fails below.
             self.pipelines.push(NodePipeline { parts, sets: [vk::DescriptorSet::null(); 2] });
             let (set_layout, pipeline) = (parts.set_layout, parts.pipeline);
@@ -489,8 +526,11 @@ impl Executor {
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.queries, 2 * pos as u32);
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.pipeline);
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 0, &[p.sets[parity]], &[]);
-                if !node.push_constants.is_empty() {
-                    d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &node.push_constants);
+                if let (true, Some(x)) = (node.external, self.external) {
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 1, &[x.set], &[]);
+                }
+                if !self.push[pos].is_empty() {
+                    d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &self.push[pos]);
                 }
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
@@ -546,4 +586,8 @@ impl Executor {
 
 fn color_range() -> vk::ImageSubresourceRange {
     vk::ImageSubresourceRange { aspect_mask: vk::ImageAspectFlags::COLOR, base_mip_level: 0, level_count: 1, base_array_layer: 0, layer_count: 1 }
+}
+
+fn compiled_push(c: &CompiledGraph) -> Vec<Vec<u8>> {
+    c.order.iter().map(|&n| c.graph.nodes[n].push_constants.clone()).collect()
 }

@@ -24,6 +24,7 @@
 //! uses = [{ read = "values" }, { write = "image" }]   # binding order
 //! dispatch = { extent = "image", local = [8, 8] }     # or { fixed = [1, 1, 1] } or { indirect = "args", offset = 0 }
 //! feature = "gi"                   # optional
+//! external = true                  # binds the engine's set 1 (scene data)
 //! ```
 
 use std::collections::HashMap;
@@ -111,6 +112,8 @@ struct NodeFile {
     uses: Vec<UseFile>,
     dispatch: Option<toml::Value>,
     feature: Option<String>,
+    #[serde(default)]
+    external: bool,
 }
 
 fn parse_access(element: &str, s: &str) -> Result<Access, FileError> {
@@ -238,6 +241,7 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
             uses,
             dispatch,
             feature: n.feature.clone(),
+            external: n.external,
         });
     }
     let mut graph = b.build();

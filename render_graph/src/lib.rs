@@ -39,4 +39,4 @@ pub mod pipeline;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;
-pub use execute::{ExecuteError, Executor, FrameTimings, Imported, RgDevice};
+pub use execute::{ExecuteError, Executor, ExternalSet, FrameTimings, Imported, RgDevice};

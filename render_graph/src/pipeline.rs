@@ -26,13 +26,15 @@ pub enum PipelineError {
 impl PipelineParts {
     /// Creates a compute pipeline from `spirv` (entry point `entry`) whose set 0 has one binding
     /// of each of `bindings`, with `push_size` bytes of push constants and specialization
-    /// constants `spec` (ids 0, 1, …). Nothing leaks on failure.
+    /// constants `spec` (ids 0, 1, …). `extra_sets` become sets 1, 2, … (owned by the caller).
+    /// Nothing leaks on failure.
     pub fn create(
         device: &ash::Device,
         name: &str,
         spirv: &[u8],
         entry: &str,
         bindings: &[vk::DescriptorType],
+        extra_sets: &[vk::DescriptorSetLayout],
         push_size: u32,
         spec: &[u32],
     ) -> Result<Self, PipelineError> {
@@ -55,7 +57,7 @@ impl PipelineParts {
                     .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None)
                     .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
                 let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_size)];
-                let set_layouts = [parts.set_layout];
+                let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout).chain(extra_sets.iter().copied()).collect();
                 let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
                 if push_size > 0 {
                     li = li.push_constant_ranges(&ranges);

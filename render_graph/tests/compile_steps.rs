@@ -122,6 +122,7 @@ fn error_multiple_writers_and_cycle() {
         ],
         dispatch: Dispatch::Fixed([1, 1, 1]),
         feature: None,
+        external: false,
     };
     graph.nodes = vec![node("A", 1, 0), node("B", 0, 1)];
     graph.outputs = vec![(ResourceId(0), 1)];
@@ -250,6 +251,7 @@ fn barriers_for(desc: ResourceDesc, accesses: &[Access]) -> Vec<Vec<Barrier>> {
             uses: vec![Use { resource: ResourceId(0), version, access }],
             dispatch: Dispatch::Fixed([1, 1, 1]),
             feature: None,
+            external: false,
         });
         if access.writes() {
             version += 1;

@@ -73,7 +73,7 @@ impl ComputePipeline {
         spec: &[u32],
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
-        let parts = PipelineParts::create(&ctx.shared.device, name, spirv, "main", &types, push_size, spec).map_err(|e| match e {
+        let parts = PipelineParts::create(&ctx.shared.device, name, spirv, "main", &types, &[], push_size, spec).map_err(|e| match e {
             PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
             PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
         })?;
