@@ -31,7 +31,7 @@ void main() {
     h.b1 = 0.0;
     h.b2 = 0.0;
     h.t = -1.0;
-    h.pad = 0u;
+    h.lod = 0.0;
     if (rayQueryGetIntersectionTypeEXT(rq, true) == gl_RayQueryCommittedIntersectionTriangleEXT) {
         uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
         uint prim = uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true));

@@ -11,8 +11,11 @@
 pub mod accel;
 pub mod gpu;
 pub mod htex;
+pub mod os_htex;
 pub mod reference;
 pub mod scene;
+pub mod shading;
+pub mod virtual_texture;
 pub mod visibility;
 
 /// SPIR-V of every compute shader in `shaders_glsl/`, compiled by the build script.

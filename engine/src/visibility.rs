@@ -36,11 +36,12 @@ pub struct VisHit {
     pub b2: f32,
     /// Distance along the unit-length primary ray (−1 on a miss).
     pub t: f32,
-    pub _pad: u32,
+    /// Htex mip level of the pixel footprint (written by prez; 0 from the visibility pass).
+    pub lod: f32,
 }
 
 impl VisHit {
-    pub const MISS: VisHit = VisHit { instance: NO_HIT, triangle: NO_HIT, b1: 0.0, b2: 0.0, t: -1.0, _pad: 0 };
+    pub const MISS: VisHit = VisHit { instance: NO_HIT, triangle: NO_HIT, b1: 0.0, b2: 0.0, t: -1.0, lod: 0.0 };
 
     pub fn is_hit(&self) -> bool {
         self.instance != NO_HIT

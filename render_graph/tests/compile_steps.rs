@@ -416,3 +416,22 @@ uses = [{ read = "x@1" }, { write = "y@0" }]
     let bad = text.replace("buffer = { size = 16 }\n[[resource]]", "[[resource]]");
     assert!(matches!(file::load_toml(&bad, |_| Some(sh("s"))), Err(file::FileError::Invalid { .. })));
 }
+
+#[test]
+fn read_write_after_indirect_read_still_waits_for_the_write() {
+    // allocate writes args; the next node reads them as dispatch arguments and updates them.
+    let mut g = GraphBuilder::new();
+    let mut args = g.buffer("args", buf(64), Lifetime::Transient);
+    let mut out = g.buffer("out", buf(64), Lifetime::Transient);
+    g.node("write", sh("x")).write(&mut args);
+    g.node("update", sh("x")).write(&mut out).dispatch_indirect(&args, 0).read_write(&mut args);
+    g.output(&out);
+    g.output(&args);
+    let c = compile(&g.build(), &[]).unwrap();
+    let b = &c.sync.before[1];
+    let hz: Vec<(Hazard, vk::PipelineStageFlags2)> = b.iter().filter(|b| b.resource == args.id).map(|b| (b.hazard, b.dst_stage)).collect();
+    assert_eq!(hz, vec![(Hazard::ReadAfterWrite, vk::PipelineStageFlags2::DRAW_INDIRECT), (Hazard::ReadAfterWrite, vk::PipelineStageFlags2::COMPUTE_SHADER)]);
+    let shader_raw = b.iter().find(|b| b.resource == args.id && b.dst_stage == vk::PipelineStageFlags2::COMPUTE_SHADER).unwrap();
+    assert_eq!(shader_raw.src_access, vk::AccessFlags2::SHADER_STORAGE_WRITE);
+    assert!(shader_raw.src_stage.contains(vk::PipelineStageFlags2::DRAW_INDIRECT), "also orders after the indirect read");
+}

@@ -17,7 +17,7 @@ struct VisHit {
     float b1;             // barycentric weight of the triangle's second vertex
     float b2;             // ... and of its third
     float t;              // hit distance along the unit-length ray
-    uint pad;
+    float lod;            // Htex mip level of the pixel footprint (prez; 0 from visibility)
 };
 
 const uint NO_HIT = 0xffffffffu;

@@ -45,6 +45,21 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Frames to render (default: the scene's).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Indirect bounces (os-htex renders direct lighting only: 0).
+        #[arg(long)]
+        bounces: Option<u32>,
+        /// Light samples per texel per frame (os-htex).
+        #[arg(long, default_value_t = 2)]
+        samples: u32,
+        /// Physical pool size in shadel slots (os-htex; default: persistent layer + 16 per 64 pixels).
+        #[arg(long)]
+        pool: Option<u32>,
+        /// A layout baked by `shadel bake` (os-htex; default: built at load time).
+        #[arg(long)]
+        layout: Option<PathBuf>,
     },
 }
 
@@ -76,9 +91,12 @@ struct BakeArgs {
 enum Method {
     /// Primary visibility only: false-colour normals.
     Visibility,
+    /// Object-space shading on the virtualized Htex (direct lighting).
+    OsHtex,
 }
 
 mod bake;
+mod render;
 
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
@@ -96,7 +114,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Info => info(),
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
-        Command::Render { scene, method, size, out } => render(&config, &scene, method, size.as_deref(), &out),
+        Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout } => match method {
+            Method::Visibility => render(&config, &scene, method, size.as_deref(), &out),
+            Method::OsHtex => render::os_htex(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),
+        },
     }
 }
 
@@ -129,7 +150,7 @@ fn info() -> Result<()> {
     Ok(())
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
     let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--size {s:?}: expected WxH, e.g. 256x256"))?;
     let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=16384).contains(&n));
     match (parse(w), parse(h)) {

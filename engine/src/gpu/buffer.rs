@@ -225,6 +225,23 @@ impl GpuContext {
         Ok(s[..size].to_vec())
     }
 
+    /// Reads `size` bytes of a buffer made elsewhere (e.g. one the render graph owns) through a
+    /// staging copy.
+    pub fn read_raw(&self, buffer: vk::Buffer, size: u64) -> Result<Vec<u8>, GpuError> {
+        let staging = self.create_buffer(
+            "raw readback",
+            BufferDesc { size, usage: vk::BufferUsageFlags::TRANSFER_DST, location: MemoryLocationKey::GpuToCpu },
+        )?;
+        let region = [vk::BufferCopy { src_offset: 0, dst_offset: 0, size }];
+        self.submit_once(|cmd| {
+            self.full_barrier(cmd);
+            unsafe { self.shared.device.cmd_copy_buffer(cmd, buffer, staging.raw, &region) };
+            self.full_barrier(cmd);
+        })?;
+        let s = staging.allocation.as_ref().and_then(|a| a.mapped_slice()).ok_or_else(|| GpuError::Invalid("readback memory is not host-visible".into()))?;
+        Ok(s[..size as usize].to_vec())
+    }
+
     /// Reads the buffer back as a slice of plain-old-data values.
     pub fn read_pod<T: bytemuck::Pod>(&self, buf: &Buffer) -> Result<Vec<T>, GpuError> {
         let bytes = self.read_buffer(buf)?;

@@ -24,7 +24,7 @@ pub use accel::{Blas, Tlas, TlasInstance};
 pub use buffer::{Buffer, BufferDesc};
 pub use canary::Canary;
 pub use context::{probe_devices, DeviceLimits, DeviceReport, GpuConfig, GpuContext, GpuError, REQUIRED_DEVICE_EXTENSIONS};
-pub use pipeline::{Binding, BindingKind, ComputePipeline};
+pub use pipeline::{BindGroup, Binding, BindingKind, ComputePipeline};
 pub use timestamps::TimestampPool;
 
 pub use ash::vk;

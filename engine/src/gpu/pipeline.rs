@@ -151,6 +151,27 @@ impl ComputePipeline {
             }
             .vk("vkAllocateDescriptorSets")?[0]
         };
+        write_set(d, set, &self.kinds, bindings);
+        Ok(set)
+    }
+
+    /// Binds the pipeline and `set`, pushes `push` and dispatches `groups` workgroups.
+    pub fn dispatch(&self, cmd: vk::CommandBuffer, set: vk::DescriptorSet, push: &[u8], groups: [u32; 3]) {
+        let d = &self.shared.device;
+        assert!(push.len() as u32 <= self.push_size, "push constants of `{}` exceed its {} bytes", self.name, self.push_size);
+        unsafe {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.layout, 0, &[set], &[]);
+            if !push.is_empty() {
+                d.cmd_push_constants(cmd, self.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+            }
+            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+        }
+    }
+}
+
+/// Writes `bindings` into binding 0, 1, … of `set` (whose layout has `kinds`).
+fn write_set(d: &ash::Device, set: vk::DescriptorSet, kinds: &[BindingKind], bindings: &[Binding<'_>]) {
         let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
             .iter()
             .map(|b| match b {
@@ -173,7 +194,7 @@ impl ComputePipeline {
             .collect();
         let mut writes = Vec::with_capacity(bindings.len());
         for (i, (b, aw)) in bindings.iter().zip(accel_writes.iter_mut()).enumerate() {
-            let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(self.kinds[i].vk());
+            let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(kinds[i].vk());
             let w = match b {
                 Binding::Accel(_) => {
                     // ash does not set the count when the AS write is pushed (DESIGN §3).
@@ -185,21 +206,86 @@ impl ComputePipeline {
             };
             writes.push(w);
         }
-        unsafe { d.update_descriptor_sets(&writes, &[]) };
-        Ok(set)
+    unsafe { d.update_descriptor_sets(&writes, &[]) };
+}
+
+fn kind_of(b: &Binding<'_>) -> BindingKind {
+    match b {
+        Binding::Storage(_) => BindingKind::StorageBuffer,
+        Binding::Uniform(_) => BindingKind::UniformBuffer,
+        Binding::Accel(_) => BindingKind::AccelerationStructure,
+    }
+}
+
+/// A standalone descriptor set with its own layout and pool: scene data bound as the render
+/// graph's external set 1. Destroyed on drop; the resources it names must outlive its use.
+pub struct BindGroup {
+    shared: Arc<Shared>,
+    kinds: Vec<BindingKind>,
+    layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+}
+
+impl Drop for BindGroup {
+    fn drop(&mut self) {
+        unsafe {
+            self.shared.device.destroy_descriptor_pool(self.pool, None);
+            self.shared.device.destroy_descriptor_set_layout(self.layout, None);
+        }
+    }
+}
+
+impl BindGroup {
+    /// A set whose binding k holds `bindings[k]` (compute stage).
+    pub fn new(ctx: &GpuContext, name: &str, bindings: &[Binding<'_>]) -> Result<Self, GpuError> {
+        let d = &ctx.shared.device;
+        let kinds: Vec<BindingKind> = bindings.iter().map(kind_of).collect();
+        let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = kinds
+            .iter()
+            .enumerate()
+            .map(|(i, k)| vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(k.vk()).descriptor_count(1).stage_flags(vk::ShaderStageFlags::COMPUTE))
+            .collect();
+        let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
+        for k in &kinds {
+            match sizes.iter_mut().find(|s| s.ty == k.vk()) {
+                Some(s) => s.descriptor_count += 1,
+                None => sizes.push(vk::DescriptorPoolSize { ty: k.vk(), descriptor_count: 1 }),
+            }
+        }
+        unsafe {
+            let layout = d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None).vk("vkCreateDescriptorSetLayout")?;
+            let pool = match d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None).vk("vkCreateDescriptorPool") {
+                Ok(p) => p,
+                Err(e) => {
+                    d.destroy_descriptor_set_layout(layout, None);
+                    return Err(e);
+                }
+            };
+            let group = BindGroup { shared: ctx.shared.clone(), kinds, layout, pool, set: vk::DescriptorSet::null() };
+            let layouts = [layout];
+            let set = d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts)).vk("vkAllocateDescriptorSets")?[0];
+            let mut group = group;
+            group.set = set;
+            write_set(d, set, &group.kinds, bindings);
+            ctx.name_object(set, name);
+            Ok(group)
+        }
     }
 
-    /// Binds the pipeline and `set`, pushes `push` and dispatches `groups` workgroups.
-    pub fn dispatch(&self, cmd: vk::CommandBuffer, set: vk::DescriptorSet, push: &[u8], groups: [u32; 3]) {
-        let d = &self.shared.device;
-        assert!(push.len() as u32 <= self.push_size, "push constants of `{}` exceed its {} bytes", self.name, self.push_size);
-        unsafe {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.layout, 0, &[set], &[]);
-            if !push.is_empty() {
-                d.cmd_push_constants(cmd, self.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
-            }
-            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+    /// Rewrites every binding (same kinds, new resources), e.g. after a TLAS rebuild.
+    pub fn rewrite(&self, bindings: &[Binding<'_>]) -> Result<(), GpuError> {
+        if bindings.iter().map(kind_of).ne(self.kinds.iter().copied()) {
+            return Err(GpuError::Invalid("bind group rewritten with other binding kinds".into()));
         }
+        write_set(&self.shared.device, self.set, &self.kinds, bindings);
+        Ok(())
+    }
+
+    pub fn layout(&self) -> vk::DescriptorSetLayout {
+        self.layout
+    }
+    pub fn set(&self) -> vk::DescriptorSet {
+        self.set
     }
 }

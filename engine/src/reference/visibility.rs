@@ -53,7 +53,7 @@ impl CpuScene {
             return VisHit::MISS;
         }
         let (instance, triangle) = self.ids[self.bvh.primitive_indices[hit.primitive_id as usize] as usize];
-        VisHit { instance, triangle, b1: best.1, b2: best.2, t: best.0, _pad: 0 }
+        VisHit { instance, triangle, b1: best.1, b2: best.2, t: best.0, lod: 0.0 }
     }
 }
 

@@ -37,16 +37,17 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             .map(|m| -> Result<Material, SceneError> { Ok(Material {
                 name: m.name.clone(),
                 base_color: m.diffuse.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
-                emission: m
-                    .unknown_param
-                    .get("Ke")
-                    .map(|s| parse_vec3(s).ok_or_else(|| SceneError::Invalid {
-                        path: path.into(),
-                        element: format!("material `{}` Ke", m.name),
-                        message: format!("`{s}` is not three numbers"),
-                    }))
-                    .transpose()?
-                    .unwrap_or(Vec3::ZERO),
+                emission: match m.emissive {
+                    Some(e) if e.iter().all(|c| c.is_finite()) => Vec3::from(e),
+                    Some(e) => {
+                        return Err(SceneError::Invalid {
+                            path: path.into(),
+                            element: format!("material `{}` Ke", m.name),
+                            message: format!("{e:?} is not finite"),
+                        })
+                    }
+                    None => Vec3::ZERO,
+                },
                 double_sided: false,
                 base_color_texture: match &m.diffuse_texture {
                     Some(file) => {
@@ -89,11 +90,6 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
         return Err(SceneError::Invalid { path: path.into(), element: "mesh".into(), message: "contains no faces".into() });
     }
     Ok((meshes, out_materials, textures))
-}
-
-fn parse_vec3(s: &str) -> Option<Vec3> {
-    let v: Vec<f32> = s.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
-    (v.len() == 3).then(|| Vec3::new(v[0], v[1], v[2]))
 }
 
 /// The first line of an OBJ file whose `v` or `f` statement is malformed, and what is wrong.

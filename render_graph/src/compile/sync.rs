@@ -150,8 +150,13 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
                 dst_access: access,
                 layouts,
             };
+            let unseen_write = |st: &State| st.write.filter(|_| !(st.visible.contains(stage) && st.visible_access.contains(access & A::SHADER_STORAGE_READ)));
             let b = if u.access.writes() {
-                if st.read_stages != S::NONE {
+                if let (true, Some(w)) = (u.access.reads(), unseen_write(st)) {
+                    // A read-write after a write this stage has not seen: wait for the write
+                    // (and for any reads since, which also guards against WAR).
+                    Some(barrier(Hazard::ReadAfterWrite, (w.0 | st.read_stages, w.1)))
+                } else if st.read_stages != S::NONE {
                     Some(barrier(Hazard::WriteAfterRead, (st.read_stages, A::NONE)))
                 } else if let Some(w) = st.write {
                     Some(barrier(Hazard::WriteAfterWrite, w))

@@ -1,0 +1,137 @@
+//! Emissive triangles sampled by power, and the next-event estimator of irradiance.
+
+use glam::{Mat4, Vec3};
+
+use crate::scene::Scene;
+
+/// Rec.709 luminance.
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// One emissive triangle as the shaders see it. Mirrors `Light` in `sampling.glsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuLight {
+    /// p0.xyz, and the cumulative probability up to and including this light in w.
+    pub p0_cdf: [f32; 4],
+    /// p1 − p0, and this light's probability (pmf) in w.
+    pub e1_pmf: [f32; 4],
+    /// p2 − p0, and the area in w.
+    pub e2_area: [f32; 4],
+    /// Emitted radiance, and 1.0 when double-sided.
+    pub le_two_sided: [f32; 4],
+}
+
+/// A sampled point on a light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSample {
+    pub position: Vec3,
+    /// The light's unit normal (counter-clockwise side).
+    pub normal: Vec3,
+    pub le: Vec3,
+    pub two_sided: bool,
+    /// Probability density per unit area.
+    pub pdf_area: f32,
+}
+
+/// Every emissive triangle of a scene (world space) with a CDF by power (luminance × area).
+#[derive(Clone, Debug, Default)]
+pub struct LightList {
+    pub lights: Vec<GpuLight>,
+    pub total_power: f32,
+}
+
+impl LightList {
+    /// Collects the emissive triangles of `scene` with instances at `transforms`.
+    pub fn build(scene: &Scene, transforms: &[Mat4]) -> Self {
+        let mut lights = Vec::new();
+        let mut power = Vec::new();
+        for (inst, t) in scene.instances.iter().zip(transforms) {
+            let mesh = &scene.meshes[inst.mesh as usize];
+            for (k, tri) in mesh.triangles.iter().enumerate() {
+                let m = &scene.materials[mesh.material[k] as usize];
+                if luminance(m.emission) <= 0.0 || !m.emission.is_finite() {
+                    continue;
+                }
+                let [a, b, c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
+                let area = 0.5 * (b - a).cross(c - a).length();
+                if !(area > 0.0 && area.is_finite()) {
+                    continue;
+                }
+                let two = m.double_sided;
+                power.push(luminance(m.emission) * area * if two { 2.0 } else { 1.0 });
+                lights.push(GpuLight {
+                    p0_cdf: a.extend(0.0).to_array(),
+                    e1_pmf: (b - a).extend(0.0).to_array(),
+                    e2_area: (c - a).extend(area).to_array(),
+                    le_two_sided: m.emission.extend(if two { 1.0 } else { 0.0 }).to_array(),
+                });
+            }
+        }
+        let total: f32 = power.iter().sum();
+        let mut acc = 0.0;
+        for (l, p) in lights.iter_mut().zip(&power) {
+            acc += p / total;
+            l.p0_cdf[3] = acc;
+            l.e1_pmf[3] = p / total;
+        }
+        if let Some(last) = lights.last_mut() {
+            last.p0_cdf[3] = 1.0;
+        }
+        LightList { lights, total_power: total }
+    }
+
+    /// Picks a light by power with `u0` (binary search of the CDF, as in `sampling.glsl`) and a
+    /// uniform point on it with (`u1`, `u2`).
+    pub fn sample(&self, u0: f32, u1: f32, u2: f32) -> Option<LightSample> {
+        if self.lights.is_empty() {
+            return None;
+        }
+        let (mut lo, mut hi) = (0usize, self.lights.len() - 1);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if u0 < self.lights[mid].p0_cdf[3] {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        let l = &self.lights[lo];
+        let su = u1.sqrt();
+        let (b1, b2) = (su * (1.0 - u2), su * u2);
+        let p0 = Vec3::from_slice(&l.p0_cdf[..3]);
+        let e1 = Vec3::from_slice(&l.e1_pmf[..3]);
+        let e2 = Vec3::from_slice(&l.e2_area[..3]);
+        Some(LightSample {
+            position: p0 + b1 * e1 + b2 * e2,
+            normal: e1.cross(e2).normalize_or_zero(),
+            le: Vec3::from_slice(&l.le_two_sided[..3]),
+            two_sided: l.le_two_sided[3] > 0.5,
+            pdf_area: l.e1_pmf[3] / l.e2_area[3],
+        })
+    }
+
+    /// One next-event sample of irradiance at `p` with normal `n`: the unshadowed contribution
+    /// and the shadow ray (origin, unit direction, distance) the caller must test.
+    pub fn nee(&self, p: Vec3, n: Vec3, u: [f32; 3]) -> Option<(Vec3, Vec3, Vec3, f32)> {
+        let s = self.sample(u[0], u[1], u[2])?;
+        let d = s.position - p;
+        let dist2 = d.length_squared();
+        if !(dist2 > 0.0) {
+            return None;
+        }
+        let dist = dist2.sqrt();
+        let w = d / dist;
+        let cos_x = n.dot(w);
+        let cos_l = -s.normal.dot(w);
+        let cos_l = if s.two_sided { cos_l.abs() } else { cos_l };
+        if cos_x <= 0.0 || cos_l <= 0.0 || !(s.pdf_area > 0.0) {
+            return None;
+        }
+        let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));
+        let origin = super::offset_ray(p, n);
+        Some((contribution, origin, w, (s.position - origin).length() * (1.0 - 1e-4)))
+    }
+}

@@ -1,0 +1,197 @@
+//! The virtual texture (DESIGN §1): shadels (8×8 texels) in shadel groups (8×8 shadels, one
+//! 64-bit occupancy mask each), the footprint marking of the prez node, the binned chunk
+//! allocator that builds the page table, and the tables the shaders need (shadel owners,
+//! persistent layer). Every function here is the CPU twin of `shaders_glsl/include/vt.glsl`,
+//! `prez.comp` and `allocate.comp`.
+
+use crate::htex::chart::{halfedge_to_quad, to_next, to_prev, ChartPoint};
+use crate::htex::{level_resolution, AtlasLayout, HalfedgeMesh, ObjectLayout};
+use glam::Vec2;
+
+/// Texels per shadel side.
+pub const SHADEL: u32 = 8;
+/// Shadels per group side.
+pub const GROUP: u32 = 8;
+/// No slot / no owner.
+pub const INVALID: u32 = u32::MAX;
+/// Size classes of the allocator: 1, 2, 4, …, 64 slots.
+pub const CLASSES: usize = 7;
+
+/// The virtual texture's geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VtGeometry {
+    /// Side in texels (a multiple of 64).
+    pub extent: u32,
+}
+
+impl VtGeometry {
+    pub fn shadels_per_row(&self) -> u32 {
+        self.extent / SHADEL
+    }
+    pub fn groups_per_row(&self) -> u32 {
+        self.extent / (SHADEL * GROUP)
+    }
+    pub fn group_count(&self) -> u32 {
+        self.groups_per_row() * self.groups_per_row()
+    }
+    /// (group index, bit) of the shadel holding texel (tx, ty).
+    #[inline]
+    pub fn locate(&self, tx: u32, ty: u32) -> (u32, u32) {
+        let (sx, sy) = (tx / SHADEL, ty / SHADEL);
+        ((sy / GROUP) * self.groups_per_row() + sx / GROUP, (sy % GROUP) * GROUP + sx % GROUP)
+    }
+    /// Shadel coordinates of (group, bit).
+    #[inline]
+    pub fn shadel_of(&self, group: u32, bit: u32) -> (u32, u32) {
+        let g = self.groups_per_row();
+        ((group % g) * GROUP + bit % GROUP, (group / g) * GROUP + bit / GROUP)
+    }
+}
+
+/// The size class of a group with `count` marked shadels: slots = 1 << class.
+#[inline]
+pub fn class_of(count: u32) -> u32 {
+    count.max(1).next_power_of_two().trailing_zeros()
+}
+
+/// The levels the trilinear filter reads at `lod` (after bias), and the blend weight.
+#[inline]
+pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
+    let max = levels.saturating_sub(1) as f32;
+    let lod = if lod.is_finite() { lod.clamp(0.0, max) } else { 0.0 };
+    let l0 = lod.floor() as u32;
+    let t = lod - l0 as f32;
+    (l0, (t > 0.0 && l0 + 1 < levels).then_some(l0 + 1))
+}
+
+/// Calls `mark(group, bit)` for every shadel that the seamless filter reads at `p` with `lod`:
+/// the texels of nonzero bilinear weight in the quads of h, next(h), prev(h), on both trilinear
+/// levels. Mirrors `vt_mark_footprint` in `vt.glsl`.
+pub fn footprint(mesh: &HalfedgeMesh, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
+    let (l0, l1) = filter_levels(lod, layout.levels);
+    for level in std::iter::once(l0).chain(l1) {
+        let r = level_resolution(layout.quad_log2, level);
+        let charts = [p, ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) }, ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) }];
+        for c in charts {
+            let (e, xy) = halfedge_to_quad(mesh, c);
+            let s = xy * r as f32 - Vec2::splat(0.5);
+            let base = s.floor();
+            let f = s - base;
+            let (i0, j0) = (base.x as i64, base.y as i64);
+            for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
+                let j = j0 + dj;
+                if j < 0 || j >= r as i64 || wy <= 0.0 {
+                    continue;
+                }
+                for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
+                    let i = i0 + di;
+                    if i < 0 || i >= r as i64 || wx * wy <= 0.0 {
+                        continue;
+                    }
+                    let [tx, ty] = layout.texel_address(level, e, i as u32, j as u32);
+                    let (g, b) = vt.locate(tx, ty);
+                    mark(g, b);
+                }
+            }
+        }
+    }
+}
+
+/// For every shadel of the virtual texture: `(object << 4) | level` of the rectangle it belongs
+/// to, or [`INVALID`]. Lets the shade node find what a physical slot holds.
+pub fn shadel_owners(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u32> {
+    let spr = vt.shadels_per_row();
+    let mut owner = vec![INVALID; (spr * spr) as usize];
+    for (o, l) in atlas.objects.iter().enumerate() {
+        for level in 0..l.levels {
+            let [w, h] = l.level_size(level);
+            let [ox, oy] = l.level_origin[level as usize];
+            for sy in oy / SHADEL..(oy + h).div_ceil(SHADEL) {
+                for sx in ox / SHADEL..(ox + w).div_ceil(SHADEL) {
+                    if sx < spr && sy < spr {
+                        owner[(sy * spr + sx) as usize] = ((o as u32) << 4) | level;
+                    }
+                }
+            }
+        }
+    }
+    owner
+}
+
+/// The persistent layer: every shadel of every object's coarsest level, as group masks.
+pub fn persistent_occupancy(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u64> {
+    let mut occ = vec![0u64; vt.group_count() as usize];
+    for l in &atlas.objects {
+        let level = l.levels - 1;
+        let [w, h] = l.level_size(level);
+        let [ox, oy] = l.level_origin[level as usize];
+        for ty in (oy..oy + h).step_by(SHADEL as usize) {
+            for tx in (ox..ox + w).step_by(SHADEL as usize) {
+                let (g, b) = vt.locate(tx, ty);
+                occ[g as usize] |= 1 << b;
+            }
+        }
+    }
+    occ
+}
+
+/// The result of allocating physical slots for an occupancy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Allocation {
+    /// Per group: (base slot, mask); base = [`INVALID`] for empty groups.
+    pub page_table: Vec<(u32, u64)>,
+    /// Per slot: `(group << 6) | bit`, or [`INVALID`] for padding.
+    pub slots: Vec<u32>,
+    /// Slots used including class padding.
+    pub total: u32,
+    pub overflow: bool,
+}
+
+/// The binned chunk allocator (CPU twin of `allocate.comp`): each non-empty group gets a
+/// contiguous run of `1 << class_of(popcount)` slots; runs of one class lie together, classes in
+/// increasing order; within a class, groups in index order (the GPU's order within a class
+/// depends on scheduling, so tests compare properties, not placement).
+pub fn allocate(occupancy: &[u64], capacity: u32) -> Allocation {
+    let mut count = [0u32; CLASSES];
+    for &m in occupancy {
+        if m != 0 {
+            count[class_of(m.count_ones()) as usize] += 1;
+        }
+    }
+    let mut base = [0u32; CLASSES];
+    let mut total = 0u32;
+    for c in 0..CLASSES {
+        base[c] = total;
+        total += count[c] << c;
+    }
+    let overflow = total > capacity;
+    let mut page_table = vec![(INVALID, 0u64); occupancy.len()];
+    let mut slots = vec![INVALID; if overflow { 0 } else { total as usize }];
+    if !overflow {
+        let mut next = base;
+        for (g, &m) in occupancy.iter().enumerate() {
+            if m == 0 {
+                continue;
+            }
+            let c = class_of(m.count_ones()) as usize;
+            let b = next[c];
+            next[c] += 1 << c;
+            page_table[g] = (b, m);
+            let mut rank = 0;
+            for bit in 0..64 {
+                if m >> bit & 1 == 1 {
+                    slots[(b + rank) as usize] = ((g as u32) << 6) | bit;
+                    rank += 1;
+                }
+            }
+        }
+    }
+    Allocation { page_table, slots, total, overflow }
+}
+
+/// The physical slot of (group, bit) through a page-table entry, if resident.
+#[inline]
+pub fn slot_of(entry: (u32, u64), bit: u32) -> Option<u32> {
+    let (base, mask) = entry;
+    (base != INVALID && mask >> bit & 1 == 1).then(|| base + (mask & ((1u64 << bit) - 1)).count_ones())
+}

@@ -1,0 +1,15 @@
+#version 460
+// os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+layout(local_size_x = 64) in;
+layout(set = 0, binding = 0, std430) writeonly buffer Occupancy { uint occupancy[]; };
+layout(set = 0, binding = 1, std430) writeonly buffer FrameState { uint frame_state[]; };
+layout(set = 0, binding = 2, std430) writeonly buffer Stats { uint stats[]; };
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i < 2u * pc.group_count) occupancy[i] = 0u;
+    if (i < 4u) frame_state[i] = 0u;
+    if (i < 16u) stats[i] = 0u;
+}

@@ -1,0 +1,106 @@
+// Scene data of set 1 (engine-owned, static for a scene): acceleration structure, per-object
+// Htex topology and layout, render meshes, materials, lights, virtual-texture tables. Mirrors
+// engine/src/os_htex/scene_data.rs. Defines the HTEX_* macros through `g_obj`.
+#ifndef SHADEL_OBJECTS_GLSL
+#define SHADEL_OBJECTS_GLSL
+
+#include "scene.glsl"
+
+struct ObjectInfo {
+    mat4 to_world;
+    mat4 normal_to_world;
+    uint he_offset;        // halfedges (vert, twin, edge)
+    uint vertex_offset;    // Htex positions
+    uint edge_offset;      // edge owners
+    uint source_offset;    // per render triangle: source face and corner slots
+    uint face_offset;      // per Htex face: flip flag
+    uint tri_offset;       // render triangles (indices, material)
+    uint rvertex_offset;   // render positions
+    uint edge_count;
+    uint quad_log2;
+    uint levels;
+    uint cols;
+    uint pad;
+    uvec4 level_origin[4]; // (x, y) of levels 0..7, two per entry
+};
+
+// Mirrors `GpuLight` (engine/src/shading/lights.rs).
+struct Light {
+    vec4 p0_cdf;
+    vec4 e1_pmf;
+    vec4 e2_area;
+    vec4 le_two_sided;
+};
+
+struct MaterialInfo {
+    vec4 base_color;
+    vec4 emission_two_sided;
+};
+
+layout(set = 1, binding = 0) uniform accelerationStructureEXT tlas;
+layout(set = 1, binding = 1, std430) readonly buffer TrianglePerm { uint triangle_perm[]; };
+layout(set = 1, binding = 2, std430) readonly buffer Instances { InstanceInfo instances[]; };
+layout(set = 1, binding = 3, std430) readonly buffer Objects { ObjectInfo objects[]; };
+layout(set = 1, binding = 4, std430) readonly buffer HeVert { uint he_vert[]; };
+layout(set = 1, binding = 5, std430) readonly buffer HeTwin { uint he_twin[]; };
+layout(set = 1, binding = 6, std430) readonly buffer HeEdge { uint he_edge[]; };
+layout(set = 1, binding = 7, std430) readonly buffer EdgeOwner { uint edge_owner[]; };
+layout(set = 1, binding = 8, std430) readonly buffer HePositions { vec4 he_positions[]; };
+layout(set = 1, binding = 9, std430) readonly buffer SourceFace { uint source_face[]; };
+layout(set = 1, binding = 10, std430) readonly buffer SourceCorner { uint source_corner[]; };
+layout(set = 1, binding = 11, std430) readonly buffer FaceFlip { uint face_flip[]; };
+layout(set = 1, binding = 12, std430) readonly buffer RenderIndices { uint render_indices[]; };
+layout(set = 1, binding = 13, std430) readonly buffer RenderPositions { vec4 render_positions[]; };
+layout(set = 1, binding = 14, std430) readonly buffer TriMaterial { uint tri_material[]; };
+layout(set = 1, binding = 15, std430) readonly buffer Materials { MaterialInfo materials[]; };
+layout(set = 1, binding = 16, std430) readonly buffer Lights { Light lights[]; };
+layout(set = 1, binding = 17, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
+
+// The object the HTEX_* macros read.
+ObjectInfo g_obj;
+
+#define HTEX_VERT(h) he_vert[g_obj.he_offset + (h)]
+#define HTEX_TWIN(h) he_twin[g_obj.he_offset + (h)]
+#define HTEX_EDGE(h) he_edge[g_obj.he_offset + (h)]
+#define HTEX_EDGE_OWNER(e) edge_owner[g_obj.edge_offset + (e)]
+#define HTEX_POSITION(v) he_positions[g_obj.vertex_offset + (v)].xyz
+#ifndef HTEX_TEXEL
+#define HTEX_TEXEL(l, e, i, j) vec4(0.0)
+#endif
+#include "htex.glsl"
+#include "sampling.glsl"
+
+uvec2 obj_level_origin(uint level) {
+    uvec4 o = g_obj.level_origin[level / 2u];
+    return (level % 2u == 0u) ? o.xy : o.zw;
+}
+
+// Virtual texel of texel (i, j) of quad e at `level` of g_obj.
+uvec2 obj_texel_address(uint level, uint e, uint i, uint j) {
+    uint r = 1u << max(int(g_obj.quad_log2) - int(level), 1);
+    return obj_level_origin(level) + uvec2((e % g_obj.cols) * r + i, (e / g_obj.cols) * r + j);
+}
+
+// The Htex chart point of render triangle `tri` of g_obj at barycentrics (1 − b1 − b2, b1, b2).
+// False when the triangle was dropped (degenerate) from the Htex mesh.
+bool obj_chart_point(uint tri, vec2 bary, out uint h, out vec2 uv) {
+    uint f = source_face[g_obj.source_offset + tri];
+    if (f == 0xffffffffu) return false;
+    uint c = source_corner[g_obj.source_offset + tri];
+    htex_triangle_to_halfedge(f, uvec3(c & 3u, (c >> 2) & 3u, (c >> 4) & 3u), vec3(1.0 - bary.x - bary.y, bary.x, bary.y), h, uv);
+    return true;
+}
+
+// World-space unit normal of Htex face f of g_obj, on the side of its source triangle's
+// counter-clockwise normal.
+vec3 obj_face_normal(uint f) {
+    vec3 a = HTEX_POSITION(HTEX_VERT(3u * f));
+    vec3 b = HTEX_POSITION(HTEX_VERT(3u * f + 1u));
+    vec3 c = HTEX_POSITION(HTEX_VERT(3u * f + 2u));
+    vec3 n = mat3(g_obj.normal_to_world) * cross(b - a, c - a);
+    if (face_flip[g_obj.face_offset + f] != 0u) n = -n;
+    float l = length(n);
+    return l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
+}
+
+#endif

@@ -1,0 +1,80 @@
+// Random numbers, robust ray offsets, and light sampling by power: the GLSL twin of
+// engine/src/shading/{random,lights}.rs. Expects `struct Light` (objects.glsl) and a `lights[]`
+// buffer to be declared before it is included.
+#ifndef SHADEL_SAMPLING_GLSL
+#define SHADEL_SAMPLING_GLSL
+
+uint pcg_hash(uint v) {
+    uint state = v * 747796405u + 2891336453u;
+    uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+uint rng_seed(uint a, uint b, uint c) { return pcg_hash(a ^ pcg_hash(b ^ pcg_hash(c))); }
+
+float rng_next(inout uint s) {
+    s = pcg_hash(s);
+    return float(s >> 8) * (1.0 / 16777216.0);
+}
+
+// Wächter & Binder's integer-ULP offset along n (Ray Tracing Gems, ch. 6).
+vec3 offset_ray(vec3 p, vec3 n) {
+    const float origin = 1.0 / 32.0;
+    const float float_scale = 1.0 / 65536.0;
+    const float int_scale = 256.0;
+    ivec3 of_i = ivec3(int_scale * n);
+    vec3 p_i = vec3(intBitsToFloat(floatBitsToInt(p.x) + ((p.x < 0.0) ? -of_i.x : of_i.x)),
+                    intBitsToFloat(floatBitsToInt(p.y) + ((p.y < 0.0) ? -of_i.y : of_i.y)),
+                    intBitsToFloat(floatBitsToInt(p.z) + ((p.z < 0.0) ? -of_i.z : of_i.z)));
+    return vec3(abs(p.x) < origin ? p.x + float_scale * n.x : p_i.x,
+                abs(p.y) < origin ? p.y + float_scale * n.y : p_i.y,
+                abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
+}
+
+float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
+
+// Picks a light by power (binary search of the CDF) and a uniform point on it.
+// Returns false when there are no lights.
+bool sample_light(uint count, float u0, float u1, float u2, out vec3 pos, out vec3 nrm, out vec3 le, out bool two_sided, out float pdf_area) {
+    if (count == 0u) return false;
+    uint lo = 0u, hi = count - 1u;
+    while (lo < hi) {
+        uint mid = (lo + hi) / 2u;
+        if (u0 < lights[mid].p0_cdf.w) hi = mid; else lo = mid + 1u;
+    }
+    Light l = lights[lo];
+    float su = sqrt(u1);
+    float b1 = su * (1.0 - u2), b2 = su * u2;
+    pos = l.p0_cdf.xyz + b1 * l.e1_pmf.xyz + b2 * l.e2_area.xyz;
+    vec3 c = cross(l.e1_pmf.xyz, l.e2_area.xyz);
+    float cl = length(c);
+    nrm = cl > 0.0 ? c / cl : vec3(0.0);
+    le = l.le_two_sided.xyz;
+    two_sided = l.le_two_sided.w > 0.5;
+    pdf_area = l.e1_pmf.w / l.e2_area.w;
+    return true;
+}
+
+// One next-event sample at p (normal n): the unshadowed contribution and the shadow ray.
+bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax) {
+    vec3 lp, ln, le;
+    bool two;
+    float pdf;
+    if (!sample_light(count, u.x, u.y, u.z, lp, ln, le, two, pdf)) return false;
+    vec3 d = lp - p;
+    float dist2 = dot(d, d);
+    if (!(dist2 > 0.0)) return false;
+    float dist = sqrt(dist2);
+    vec3 w = d / dist;
+    float cos_x = dot(n, w);
+    float cos_l = -dot(ln, w);
+    if (two) cos_l = abs(cos_l);
+    if (cos_x <= 0.0 || cos_l <= 0.0 || !(pdf > 0.0)) return false;
+    contribution = le * (cos_x * cos_l / (dist2 * pdf));
+    origin = offset_ray(p, n);
+    dir = w;
+    tmax = length(lp - origin) * (1.0 - 1e-4);
+    return true;
+}
+
+#endif

@@ -1,0 +1,40 @@
+// Virtual-texture addressing: shadels, groups, page table, footprint marking. The GLSL twin of
+// engine/src/virtual_texture/mod.rs. HTEX_* macros (htex.glsl) must be defined and included.
+#ifndef SHADEL_VT_GLSL
+#define SHADEL_VT_GLSL
+
+const uint VT_SHADEL = 8u;
+const uint VT_GROUP = 8u;
+const uint VT_INVALID = 0xffffffffu;
+
+// (group, bit) of the shadel holding texel t, for a virtual texture of `extent` texels.
+uvec2 vt_locate(uvec2 t, uint extent) {
+    uint gpr = extent / (VT_SHADEL * VT_GROUP);
+    uvec2 s = t / VT_SHADEL;
+    return uvec2((s.y / VT_GROUP) * gpr + s.x / VT_GROUP, (s.y % VT_GROUP) * VT_GROUP + s.x % VT_GROUP);
+}
+
+uint vt_class_of(uint count) {
+    return count <= 1u ? 0u : uint(findMSB(count - 1u)) + 1u;
+}
+
+// Levels the trilinear filter reads at `lod`; l1 = VT_INVALID when only one.
+void vt_filter_levels(float lod, uint levels, out uint l0, out uint l1) {
+    float maxl = float(max(levels, 1u) - 1u);
+    lod = (isnan(lod) || isinf(lod)) ? 0.0 : clamp(lod, 0.0, maxl);
+    l0 = uint(floor(lod));
+    float t = lod - float(l0);
+    l1 = (t > 0.0 && l0 + 1u < levels) ? l0 + 1u : VT_INVALID;
+}
+
+// Physical slot of (group, bit) through a page-table entry (base, mask lo, mask hi), or VT_INVALID.
+uint vt_slot(uvec4 entry, uint bit) {
+    if (entry.x == VT_INVALID) return VT_INVALID;
+    uint lo = entry.y, hi = entry.z;
+    bool set = bit < 32u ? ((lo >> bit) & 1u) != 0u : ((hi >> (bit - 32u)) & 1u) != 0u;
+    if (!set) return VT_INVALID;
+    uint rank = bit < 32u ? bitCount(lo & ((1u << bit) - 1u)) : bitCount(lo) + bitCount(hi & ((1u << (bit - 32u)) - 1u));
+    return entry.x + rank;
+}
+
+#endif

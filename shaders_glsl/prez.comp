@@ -1,0 +1,88 @@
+#version 460
+// os-htex prez: one primary ray query per pixel writes the visibility buffer (with the Htex mip
+// level from ray differentials in `lod`), and marks the shadels the gather's filter will read.
+#extension GL_EXT_ray_query : require
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+#include "scene.glsl"
+#include "vt.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]; };
+layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
+layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
+
+#include "objects.glsl"
+#include "mark.glsl"
+
+vec3 ray_dir_at(vec2 p) {
+    float sx = 2.0 * p.x / float(pc.cam.size.x) - 1.0;
+    float sy = 1.0 - 2.0 * p.y / float(pc.cam.size.y);
+    return normalize(pc.cam.forward.xyz + sx * pc.cam.right.xyz + sy * pc.cam.up.xyz);
+}
+
+vec3 render_vertex(uint tri, uint k) {
+    uint v = render_indices[3u * (g_obj.tri_offset + tri) + k];
+    return (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + v].xyz, 1.0)).xyz;
+}
+
+// Mip level from the pixel footprint in quad coordinates (ray differentials onto the triangle's
+// plane, then into the sub-triangle's (u, v) basis by least squares).
+float htex_lod(uint tri, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
+    vec3 a = render_vertex(tri, 0u), b = render_vertex(tri, 1u), c = render_vertex(tri, 2u);
+    vec3 n = cross(b - a, c - a);
+    vec3 cf = (g_obj.to_world * vec4(htex_centroid(h / 3u), 1.0)).xyz;
+    vec3 e1 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(h)), 1.0)).xyz - cf;
+    vec3 e2 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(htex_next(h))), 1.0)).xyz - cf;
+    float g11 = dot(e1, e1), g12 = dot(e1, e2), g22 = dot(e2, e2);
+    float det = g11 * g22 - g12 * g12;
+    float fp = 0.0;
+    for (int k = 0; k < 2; ++k) {
+        vec3 d = ray_dir_at(pixel_center + (k == 0 ? vec2(1.0, 0.0) : vec2(0.0, 1.0)));
+        float dn = dot(d, n);
+        if (abs(dn) < 1e-30) return float(g_obj.levels);
+        vec3 dp = o + d * (dot(hit - o, n) / dn) - hit;
+        vec2 r = vec2(dot(e1, dp), dot(e2, dp));
+        vec2 duv = det > 0.0 ? vec2(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det : vec2(1e30);
+        fp = max(fp, length(duv));
+    }
+    float texels = fp * float(1u << g_obj.quad_log2);
+    return (isnan(texels) || texels > 1e30) ? float(g_obj.levels) : log2(max(texels, 1e-8));
+}
+
+void main() {
+    uvec2 pixel = gl_GlobalInvocationID.xy;
+    if (any(greaterThanEqual(pixel, pc.cam.size))) return;
+    vec3 o = pc.cam.origin.xyz;
+    vec3 dir = primary_ray_dir(pc.cam, pixel);
+    rayQueryEXT rq;
+    rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, o, 0.0, dir, 1e30);
+    while (rayQueryProceedEXT(rq)) {}
+
+    VisHit v;
+    v.instance = NO_HIT;
+    v.triangle = NO_HIT;
+    v.b1 = 0.0;
+    v.b2 = 0.0;
+    v.t = -1.0;
+    v.lod = 0.0;
+    if (rayQueryGetIntersectionTypeEXT(rq, true) == gl_RayQueryCommittedIntersectionTriangleEXT) {
+        uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
+        uint prim = uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true));
+        vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
+        v.instance = inst;
+        v.triangle = triangle_perm[instances[inst].perm_offset + prim];
+        v.b1 = bary.x;
+        v.b2 = bary.y;
+        v.t = rayQueryGetIntersectionTEXT(rq, true);
+        g_obj = objects[inst];
+        uint h;
+        vec2 uv;
+        if (obj_chart_point(v.triangle, bary, h, uv)) {
+            v.lod = htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5);
+            mark_footprint(h, uv, v.lod);
+        }
+        atomicAdd(stats[STAT_COVERED], 1u);
+    }
+    hits[pixel.y * pc.cam.size.x + pixel.x] = v;
+}

@@ -1,0 +1,29 @@
+#version 460
+// os-htex remap (runs only after an overflow): marks the footprints again with the mip bias the
+// allocator raised, from the visibility buffer prez wrote.
+#extension GL_EXT_ray_query : require
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+#include "scene.glsl"
+#include "vt.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(set = 0, binding = 0, std430) readonly buffer Visibility { VisHit hits[]; };
+layout(set = 0, binding = 1, std430) readonly buffer FrameState { uint frame_state[]; };
+layout(set = 0, binding = 2, std430) buffer Occupancy { uint occupancy[]; };
+
+#include "objects.glsl"
+#include "mark.glsl"
+
+void main() {
+    uvec2 pixel = gl_GlobalInvocationID.xy;
+    if (any(greaterThanEqual(pixel, pc.cam.size))) return;
+    VisHit v = hits[pixel.y * pc.cam.size.x + pixel.x];
+    if (v.instance == NO_HIT) return;
+    g_obj = objects[v.instance];
+    uint h;
+    vec2 uv;
+    if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
+        mark_footprint(h, uv, v.lod + float(frame_state[0]));
+    }
+}

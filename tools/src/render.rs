@@ -1,0 +1,145 @@
+//! `shadel render --method os-htex`: frames, the accumulated mean, images and stats.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use shadel_engine::gpu::{GpuConfig, GpuContext};
+use shadel_engine::htex::BakedLayout;
+use shadel_engine::os_htex::{OsHtex, OsHtexOptions};
+use shadel_engine::scene::Scene;
+
+pub struct RenderArgs {
+    pub scene: PathBuf,
+    pub size: Option<String>,
+    pub out: PathBuf,
+    pub frames: Option<u32>,
+    pub bounces: Option<u32>,
+    pub samples: u32,
+    pub pool: Option<u32>,
+    pub layout: Option<PathBuf>,
+}
+
+/// Writes an RGB EXR through a temporary file and a rename.
+pub fn write_exr(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
+    let tmp = path.with_extension("exr.tmp.exr");
+    exr::prelude::write_rgb_file(&tmp, w as usize, h as usize, |x, y| {
+        let p = rgb[y * w as usize + x];
+        (p[0], p[1], p[2])
+    })
+    .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+/// Linear → sRGB-encoded 8-bit PNG (clamped).
+pub fn write_png(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
+    let enc = |c: f32| {
+        let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
+        let s = if c <= 0.0031308 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+        (s * 255.0 + 0.5) as u8
+    };
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        let p = rgb[(y * w + x) as usize];
+        image::Rgb([enc(p[0]), enc(p[1]), enc(p[2])])
+    });
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    crate::write_atomic(path, &bytes)
+}
+
+pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let scene = Scene::load(&args.scene)?;
+    let (w, h) = match &args.size {
+        Some(s) => crate::parse_size(s)?,
+        None => (scene.settings.width, scene.settings.height),
+    };
+    let frames = args.frames.unwrap_or(scene.settings.frames).max(1);
+    let bounces = args.bounces.unwrap_or(0);
+    if bounces > 0 {
+        bail!("--bounces {bounces}: os-htex renders direct lighting only so far; use --bounces 0");
+    }
+    let layout = match &args.layout {
+        Some(p) => Some(BakedLayout::load(p)?),
+        None => None,
+    };
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let ctx = GpuContext::new(config)?;
+    let options = OsHtexOptions { width: w, height: h, samples: args.samples, pool_slots: args.pool, layout, ..Default::default() };
+    let mut r = OsHtex::new(&ctx, &scene, &options)?;
+    eprintln!("shadel: {} on {} ({} triangles, {w}x{h}, {frames} frames, pool {} slots)", scene.name, ctx.report().name, scene.triangle_count(), r.capacity);
+    let mut accum = vec![[0.0f64; 4]; (w * h) as usize];
+    let mut last = None;
+    let mut node_ms: Vec<(String, f64)> = Vec::new();
+    let mut max_bias = 0;
+    let mut sanitized = 0u64;
+    let mut misses = 0u64;
+    for f in 0..frames {
+        let out = r.render_frame()?;
+        for (a, p) in accum.iter_mut().zip(&out.image) {
+            for c in 0..3 {
+                a[c] += p[c] as f64;
+            }
+        }
+        if node_ms.is_empty() {
+            node_ms = out.timings.nodes.iter().map(|(n, _)| (n.clone(), 0.0)).collect();
+        }
+        for ((_, acc), (_, ms)) in node_ms.iter_mut().zip(&out.timings.nodes) {
+            *acc += ms / frames as f64;
+        }
+        max_bias = max_bias.max(out.stats.bias);
+        sanitized += out.stats.sanitized as u64;
+        misses += out.stats.gather_misses as u64;
+        eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, out.timings.total_ms);
+        last = Some(out);
+    }
+    eprintln!();
+    let last = last.unwrap();
+    let mean: Vec<[f32; 4]> = accum.iter().map(|a| [(a[0] / frames as f64) as f32, (a[1] / frames as f64) as f32, (a[2] / frames as f64) as f32, 1.0]).collect();
+    write_exr(&args.out.join("frame.exr"), w, h, &last.image)?;
+    write_png(&args.out.join("frame.png"), w, h, &last.image)?;
+    write_exr(&args.out.join("accum.exr"), w, h, &mean)?;
+    let s = last.stats;
+    let (pt_bytes, pool_bytes) = r.memory();
+    let total_ms: f64 = node_ms.iter().map(|(_, ms)| ms).sum();
+    let front: f64 = node_ms.iter().filter(|(n, _)| n == "prez" || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
+    let stats = serde_json::json!({
+        "scene": args.scene.display().to_string(),
+        "method": "os-htex",
+        "device": ctx.report().name,
+        "size": [w, h],
+        "frames": frames,
+        "bounces": bounces,
+        "samples_per_texel": args.samples,
+        "nodes_ms_mean": node_ms.iter().map(|(n, ms)| (n.clone(), serde_json::json!(ms))).collect::<serde_json::Map<_, _>>(),
+        "frame_ms_mean": total_ms,
+        "prez_allocate_remap_share": if total_ms > 0.0 { front / total_ms } else { 0.0 },
+        "covered_pixels": s.covered_pixels,
+        "shadels_marked": s.marked_shadels,
+        "shadels_allocated": s.allocated,
+        "shadels_shaded": s.shaded_shadels,
+        "pool_capacity": r.capacity,
+        "pool_use": s.allocated as f64 / r.capacity as f64,
+        "persistent_slots": r.persistent_slots,
+        "overshading": if s.covered_pixels > 0 { 64.0 * s.marked_shadels as f64 / s.covered_pixels as f64 } else { 0.0 },
+        "remap_bias": s.bias,
+        "remap_bias_max": max_bias,
+        "overflow_rounds_last_frame": s.overflows,
+        "sanitized": sanitized,
+        "gather_misses": misses,
+        "page_table_bytes": pt_bytes,
+        "pool_bytes": pool_bytes,
+        "fully_resident_bytes": r.resident_bytes(),
+        "graph": { "nodes": r.compiled().order.len(), "culled": r.compiled().culling.culled.len(), "barriers": r.compiled().barrier_count() },
+        "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
+    });
+    crate::write_atomic(&args.out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
+    if ctx.validation() {
+        let msgs = ctx.canary().messages();
+        if !msgs.is_empty() {
+            bail!("{} validation message(s):\n{}", msgs.len(), msgs.join("\n"));
+        }
+    }
+    eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, stats.json}} ({total_ms:.1} ms GPU per frame)", args.out.display());
+    Ok(())
+}
