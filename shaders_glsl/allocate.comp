@@ -31,6 +31,7 @@ shared bool overflow;
 
 void main() {
     uint lid = gl_LocalInvocationID.x;
+    if (lid == 0u && ROUND > 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
     if (lid < 8u) counts[lid] = 0u;
     if (lid == 0u) marked = 0u;
     barrier();

@@ -11,12 +11,14 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) readonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) readonly buffer FrameState { uint frame_state[]; };
 layout(set = 0, binding = 2, std430) buffer Occupancy { uint occupancy[]; };
+layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
 
 #include "objects.glsl"
 #include "mark.glsl"
 
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;
+    if (gl_LocalInvocationIndex == 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
     if (any(greaterThanEqual(pixel, pc.cam.size))) return;
     VisHit v = hits[pixel.y * pc.cam.size.x + pixel.x];
     if (v.instance == NO_HIT) return;

@@ -10,16 +10,272 @@ fn cornell() -> Scene {
     Scene::load(common::repo("scenes/cornell.toml")).unwrap()
 }
 
+/// Every scene in the repository renders with finite pixels, nothing sanitized and no texel the
+/// gather needed left unshaded.
 #[test]
-fn renders_a_frame() {
+fn every_scene_renders_clean() {
     let ctx = common::gpu();
-    let scene = cornell();
-    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 64, height: 64, ..Default::default() }).unwrap();
-    let f = r.render_frame().unwrap();
-    eprintln!("{:?}", f.stats);
-    eprintln!("{:?}", f.timings);
-    let mean: f32 = f.image.iter().map(|p| p[0] + p[1] + p[2]).sum::<f32>() / f.image.len() as f32;
-    eprintln!("mean {mean}");
+    let mut scenes: Vec<_> = std::fs::read_dir(common::repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    scenes.sort();
+    for path in scenes {
+        let scene = Scene::load(&path).unwrap();
+        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 32, height: 32, samples: 1, ..Default::default() }).unwrap();
+        let f = r.render_frame().unwrap();
+        eprintln!("{}: {:?}", path.display(), f.stats);
+        assert!(f.stats.covered_pixels > 0, "{}", path.display());
+        assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "{}", path.display());
+        assert!(f.image.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)), "{}", path.display());
+    }
     common::finish(ctx);
 }
 
+#[test]
+fn direct_lighting_matches_cpu_reference() {
+    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
+    let ctx = common::gpu();
+    let scene = cornell();
+    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 64, height: 64, samples: 4, ..Default::default() }).unwrap();
+    let frames = 16;
+    let mut accum = vec![[0.0f32; 4]; 64 * 64];
+    for _ in 0..frames {
+        let f = r.render_frame().unwrap();
+        assert_eq!(f.stats.gather_misses, 0);
+        for (a, p) in accum.iter_mut().zip(&f.image) {
+            for c in 0..3 {
+                a[c] += p[c] / frames as f32;
+            }
+        }
+    }
+    let frame = scene.camera.frame(64, 64);
+    let reference = render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &frame, 512, 1);
+    let e = rel_mse(&accum, &reference);
+    eprintln!("relMSE {e:.5}");
+    common::finish(ctx);
+    assert!(e <= 0.01, "relMSE {e}");
+}
+
+fn page_table(r: &OsHtex, previous: bool) -> Vec<(u32, u64)> {
+    let raw: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("page table", previous).unwrap());
+    raw.iter().map(|e| (e[0], e[1] as u64 | (e[2] as u64) << 32)).collect()
+}
+
+/// The page table's masks are exactly the Rust twin's footprint marks of prez's visibility
+/// buffer, plus the persistent layer; no remap work without overflow.
+#[test]
+fn prez_marking_matches_rust_twin() {
+    use shadel::engine::htex::chart::triangle_to_halfedge;
+    use shadel::engine::virtual_texture::{footprint, persistent_occupancy};
+    let ctx = common::gpu();
+    for scene in [cornell(), Scene::load(common::repo("scenes/table.toml")).unwrap()] {
+        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 48, height: 40, ..Default::default() }).unwrap();
+        let f = r.render_frame().unwrap();
+        assert_eq!((f.stats.bias, f.stats.overflows, f.stats.remap_work), (0, 0, 0), "no overflow, no remap work");
+        let vis = r.visibility().unwrap();
+        let mut occ = persistent_occupancy(&r.baked.atlas, &r.vt);
+        let mut lods = 0.0f64;
+        for v in vis.iter().filter(|v| v.is_hit()) {
+            let o = &r.baked.objects[v.instance as usize];
+            let Some(p) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) else { continue };
+            assert!(v.lod.is_finite());
+            lods += v.lod as f64;
+            footprint(&o.mesh, &o.layout, &r.vt, p, v.lod, |g, b| occ[g as usize] |= 1 << b);
+        }
+        let gpu = page_table(&r, false);
+        let mut differ = 0;
+        for (g, (&want, &(base, mask))) in occ.iter().zip(&gpu).enumerate() {
+            if want != mask {
+                differ += 1;
+                eprintln!("group {g}: rust {want:#x} gpu {mask:#x}");
+            }
+            assert_eq!(base == u32::MAX, mask == 0);
+        }
+        eprintln!("{}: {} groups, mean lod {:.2}, {} marked", scene.name, gpu.len(), lods / f.stats.covered_pixels as f64, f.stats.marked_shadels);
+        assert_eq!(differ, 0);
+        assert_eq!(f.stats.marked_shadels, occ.iter().map(|m| m.count_ones()).sum::<u32>());
+    }
+    common::finish(ctx);
+}
+
+/// The GPU allocator on random occupancy: every marked shadel gets a unique slot, runs never
+/// overlap, the slot list maps back, the total equals the twin's; too small a pool overflows
+/// cleanly (no page-table entry, occupancy cleared, bias raised, the next round scheduled).
+#[test]
+fn allocator_on_random_occupancy() {
+    use rand::{Rng, SeedableRng};
+    use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
+    use shadel::engine::os_htex::{FramePush, REMAP_ROUNDS};
+    use shadel::engine::virtual_texture::{allocate, class_of, slot_of};
+    use shadel::engine::visibility::GpuCameraFrame;
+    let ctx = common::gpu();
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let pipeline = ComputePipeline::new(&ctx, "allocate", shadel::engine::shaders::ALLOCATE, &[BindingKind::StorageBuffer; 8], std::mem::size_of::<FramePush>() as u32, &[0]).unwrap();
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(42);
+    let groups = 4096u32;
+    for (trial, density) in [0.002f64, 0.05, 0.5].into_iter().enumerate() {
+        let occ: Vec<u64> = (0..groups)
+            .map(|_| {
+                if rng.gen_bool((density * 20.0).min(1.0)) {
+                    (0..64).filter(|_| rng.gen_bool(density)).fold(0u64, |m, b| m | 1 << b) | if rng.gen_bool(0.1) { u64::MAX } else { 0 }
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let persistent: Vec<u64> = (0..groups).map(|g| if g % 97 == 0 { 1 << (g % 64) } else { 0 }).collect();
+        let union: Vec<u64> = occ.iter().zip(&persistent).map(|(a, b)| a | b).collect();
+        let twin = allocate(&union, u32::MAX);
+        for capacity in [twin.total + 5, twin.total.saturating_sub(1).max(1)] {
+            let up = |name: &str, bytes: &[u8]| ctx.upload_buffer(name, storage, bytes).unwrap();
+            let b_occ = up("occupancy", bytemuck::cast_slice(&occ));
+            let b_per = up("persistent", bytemuck::cast_slice(&persistent));
+            let b_scr = up("scratch", &vec![0u8; 4 * groups as usize]);
+            let b_pt = up("page table", &vec![0xabu8; 16 * groups as usize]);
+            let b_slots = up("slots", &vec![0xcdu8; 4 * capacity as usize + 4]);
+            let b_fs = up("frame state", &[0u8; 16]);
+            let b_args = up("args", &vec![0u8; 4 * (6 * REMAP_ROUNDS as usize + 4)]);
+            let b_stats = up("stats", &[0u8; 64]);
+            let bufs = [&b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats];
+            let set = pipeline.descriptor_set(&bufs.iter().map(|b| Binding::Storage(b)).collect::<Vec<_>>()).unwrap();
+            let cam = GpuCameraFrame { origin: [0.0; 4], forward: [0.0; 4], right: [0.0; 4], up: [0.0; 4], size: [64, 32], jitter: [0.0; 2] };
+            let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 0, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0 };
+            ctx.submit_once(|cmd| {
+                pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [1, 1, 1]);
+                ctx.full_barrier(cmd);
+            })
+            .unwrap();
+            let pt: Vec<[u32; 4]> = ctx.read_pod(&b_pt).unwrap();
+            let slots: Vec<u32> = ctx.read_pod(&b_slots).unwrap();
+            let args: Vec<u32> = ctx.read_pod(&b_args).unwrap();
+            let fs: Vec<u32> = ctx.read_pod(&b_fs).unwrap();
+            let shade = &args[6 * REMAP_ROUNDS as usize..6 * REMAP_ROUNDS as usize + 3];
+            if capacity >= twin.total {
+                assert_eq!(shade, &[twin.total, 1, 1], "trial {trial}: shade dispatch");
+                assert_eq!(args[0], 0, "no remap scheduled");
+                let mut owner = vec![u32::MAX; twin.total as usize];
+                let mut marked = 0u32;
+                for (g, e) in pt.iter().enumerate() {
+                    let mask = e[1] as u64 | (e[2] as u64) << 32;
+                    assert_eq!(mask, union[g], "group {g}: mask");
+                    if mask == 0 {
+                        assert_eq!(e[0], u32::MAX);
+                        continue;
+                    }
+                    let run = 1u32 << class_of(mask.count_ones());
+                    assert!(e[0] + run <= twin.total, "group {g}: run leaves the allocation");
+                    for k in 0..run {
+                        assert_eq!(owner[(e[0] + k) as usize], u32::MAX, "group {g}: slot {} taken twice", e[0] + k);
+                        owner[(e[0] + k) as usize] = g as u32;
+                    }
+                    for bit in 0..64 {
+                        if let Some(s) = slot_of((e[0], mask), bit) {
+                            assert_eq!(slots[s as usize], (g as u32) << 6 | bit, "slot list maps back");
+                            marked += 1;
+                        }
+                    }
+                }
+                assert_eq!(marked, union.iter().map(|m| m.count_ones()).sum::<u32>());
+                let valid = slots[..twin.total as usize].iter().filter(|&&s| s != u32::MAX).count() as u32;
+                assert_eq!(valid, marked, "padding slots are marked invalid");
+            } else {
+                assert_eq!(shade[0], 0, "trial {trial}: nothing shaded on overflow");
+                assert!(pt.iter().all(|e| e[0] == u32::MAX));
+                assert!(ctx.read_pod::<u64>(&b_occ).unwrap().iter().all(|&m| m == 0), "occupancy cleared for remap");
+                assert_eq!(fs[0], 1, "bias raised");
+                assert_eq!(&args[..6], &[8, 4, 1, 1, 1, 1], "remap round 0 scheduled over the 64×32 pixels (8×4 workgroups)");
+                assert!(args[6..6 * REMAP_ROUNDS as usize].chunks(3).all(|c| c[0] == 0), "later rounds stay off");
+            }
+        }
+    }
+    common::finish(ctx);
+}
+
+fn mean_image(r: &mut OsHtex, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::os_htex::FrameStats) {
+    let mut accum = vec![[0.0f32; 4]; (r.size().0 * r.size().1) as usize];
+    let mut stats = Default::default();
+    for _ in 0..frames {
+        let f = r.render_frame().unwrap();
+        stats = f.stats;
+        for (a, p) in accum.iter_mut().zip(&f.image) {
+            for c in 0..3 {
+                a[c] += p[c] / frames as f32;
+            }
+        }
+    }
+    (accum, stats)
+}
+
+/// A pool too small for the request: remap raises the mip bias until it fits, every covered pixel
+/// still gets shading, and the error against the reference grows by no more than the coarser
+/// texel spacing allows.
+///
+/// The bound: the gather interpolates irradiance from texels of spacing h; for smooth irradiance
+/// the interpolation error is O(h²), so in squared-error terms (relMSE) a bias of b levels
+/// (spacing 2^b·h) allows (4^b)² = 16^b times the full-pool error, plus the shading noise,
+/// which the bias does not raise (each texel gets the same samples).
+#[test]
+fn remap_fits_a_small_pool() {
+    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
+    let ctx = common::gpu();
+    let scene = cornell();
+    let (w, h) = (64, 64);
+    let frames = 8;
+    let mut full = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, ..Default::default() }).unwrap();
+    let (img_full, s_full) = mean_image(&mut full, frames);
+    assert_eq!((s_full.bias, s_full.remap_work), (0, 0));
+    // Just the persistent layer plus a quarter of what the full request needs.
+    let small = full.persistent_slots + (s_full.allocated - full.persistent_slots) / 4;
+    drop(full);
+    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, pool_slots: Some(small), ..Default::default() }).unwrap();
+    let (img_small, s) = mean_image(&mut r, frames);
+    eprintln!("full: {s_full:?}\nsmall pool {small}: {s:?}");
+    assert!(s.bias >= 1 && s.overflows >= 1 && s.remap_work > 0, "remap did not run");
+    assert!(s.allocated <= small, "allocation exceeds the pool");
+    assert_eq!(s.gather_misses, 0, "a covered pixel was left without shading");
+    assert_eq!(s.covered_pixels, s_full.covered_pixels);
+    let vis = r.visibility().unwrap();
+    for (p, v) in img_small.iter().zip(&vis) {
+        assert!(p.iter().all(|c| c.is_finite()));
+        if v.is_hit() {
+            assert!(p[0] + p[1] + p[2] >= 0.0);
+        }
+    }
+    let frame = scene.camera.frame(w, h);
+    let reference = render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &frame, 512, 1);
+    let (e_full, e_small, e_between) = (rel_mse(&img_full, &reference), rel_mse(&img_small, &reference), rel_mse(&img_small, &img_full));
+    let bound = 16f64.powi(s.bias as i32) * e_full;
+    eprintln!("relMSE full {e_full:.5}, small {e_small:.5}, small vs full {e_between:.5}, bound {bound:.5}");
+    assert!(e_small <= bound, "{e_small} > {bound}");
+    common::finish(ctx);
+}
+
+/// After two frames, the shadels of frame 1 are found again through the previous page table, in
+/// the previous pool, unchanged; this frame's table points into this frame's pool.
+#[test]
+fn previous_page_table_finds_last_frame() {
+    use shadel::engine::virtual_texture::slot_of;
+    let ctx = common::gpu();
+    let mut r = OsHtex::new(&ctx, &cornell(), &OsHtexOptions { width: 32, height: 32, ..Default::default() }).unwrap();
+    r.render_frame().unwrap();
+    let pt1 = page_table(&r, false);
+    let pool1: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+    r.render_frame().unwrap();
+    let prev_pt = page_table(&r, true);
+    let prev_pool: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", true).unwrap());
+    let pt2 = page_table(&r, false);
+    let pool2: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+    assert_eq!(prev_pt, pt1, "the history view is last frame's page table");
+    let mut found = 0;
+    for (g, (&e1, &e2)) in pt1.iter().zip(&pt2).enumerate() {
+        for bit in 0..64 {
+            let (Some(s1), Some(s2)) = (slot_of(e1, bit), slot_of(e2, bit)) else { continue };
+            let _ = g;
+            for t in 0..64 {
+                assert_eq!(prev_pool[(s1 * 64 + t) as usize], pool1[(s1 * 64 + t) as usize], "last frame's texel moved");
+                assert_eq!(pool2[(s2 * 64 + t) as usize][3], 1.0, "this frame's texel is shaded");
+            }
+            found += 1;
+        }
+    }
+    assert!(found > 10, "only {found} shadels resident in both frames");
+    common::finish(ctx);
+}

@@ -25,4 +25,5 @@ const uint STAT_OVERFLOWS = 4u;
 const uint STAT_SANITIZED = 5u;
 const uint STAT_GATHER_MISSES = 6u;
 const uint STAT_SHADED = 7u;
+const uint STAT_REMAP_WORK = 8u;  // workgroups the remap nodes ran (0 without overflow)
 #endif

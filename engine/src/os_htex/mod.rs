@@ -92,6 +92,8 @@ pub struct FrameStats {
     pub gather_misses: u32,
     /// Slots that held a shadel of some object (padding and empty shadels excluded).
     pub shaded_shadels: u32,
+    /// Workgroups the remap nodes ran: 0 unless something overflowed.
+    pub remap_work: u32,
 }
 
 /// One rendered frame.
@@ -116,7 +118,8 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
     let mut scratch = g.buffer("group ranks", RgBuffer { size: 4 * groups as u64 }, Lifetime::Transient);
     let mut frame_state = g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Transient);
     let mut stats = g.buffer("stats", RgBuffer { size: 64 }, import_out);
-    let mut vis = g.buffer("visibility", RgBuffer { size: pixels * std::mem::size_of::<VisHit>() as u64 }, Lifetime::Transient);
+    // Engine-owned, so tests and tools can read what prez saw.
+    let mut vis = g.buffer("visibility", RgBuffer { size: pixels * std::mem::size_of::<VisHit>() as u64 }, import_out);
     let mut page_table = g.buffer("page table", RgBuffer { size: 16 * groups as u64 }, Lifetime::Persistent { history: true });
     let mut slots = g.buffer("slot list", RgBuffer { size: 4 * capacity as u64 }, Lifetime::Transient);
     let mut pool = g.buffer("pool", RgBuffer { size: 64 * 16 * capacity as u64 }, Lifetime::Persistent { history: true });
@@ -142,6 +145,7 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
                 .read(&vis)
                 .read(&frame_state)
                 .read_write(&mut occupancy)
+                .read_write(&mut stats)
                 .external()
                 .dispatch_indirect(&args, 24 * (round - 1) as u64);
         }
@@ -181,6 +185,7 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
         .dispatch(pixel_groups);
     g.output(&image);
     g.output(&stats);
+    g.output(&vis);
     g.build()
 }
 
@@ -195,6 +200,7 @@ pub struct OsHtex {
     executor: Executor,
     stats: Buffer,
     image: Buffer,
+    visibility: Buffer,
     _persistent: Buffer,
     push: FramePush,
     width: u32,
@@ -236,12 +242,14 @@ impl OsHtex {
         let persistent_buf = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(&persistent))?;
         let stats = ctx.zeroed_buffer("stats", storage, 64)?;
         let image = ctx.zeroed_buffer("image", storage, 16 * options.width as u64 * options.height as u64)?;
+        let visibility = ctx.zeroed_buffer("visibility", storage, std::mem::size_of::<VisHit>() as u64 * options.width as u64 * options.height as u64)?;
         let g = graph(options.width, options.height, vt.group_count(), capacity);
         let compiled = compile(&g, &[]).map_err(|e| GpuError::Invalid(format!("os-htex graph: {e}")))?;
         let imports = HashMap::from([
             ("persistent layer".to_string(), Imported::Buffer(persistent_buf.raw())),
             ("stats".to_string(), Imported::Buffer(stats.raw())),
             ("image".to_string(), Imported::Buffer(image.raw())),
+            ("visibility".to_string(), Imported::Buffer(visibility.raw())),
         ]);
         let external = ExternalSet { layout: scene_data.bind_group.layout(), set: scene_data.bind_group.set() };
         let executor = Executor::new(ctx.rg_device(), compiled, &imports, Some(external)).map_err(|e| GpuError::Invalid(format!("os-htex graph: {e}")))?;
@@ -267,6 +275,7 @@ impl OsHtex {
             executor,
             stats,
             image,
+            visibility,
             _persistent: persistent_buf,
             push,
             width: options.width,
@@ -300,6 +309,7 @@ impl OsHtex {
             sanitized: s[5],
             gather_misses: s[6],
             shaded_shadels: s[7],
+            remap_work: s[8],
         };
         let image: Vec<[f32; 4]> = self.ctx.read_pod(&self.image)?;
         Ok(FrameOutput { image, stats, timings })
@@ -330,6 +340,11 @@ impl OsHtex {
         let which = if previous { name.to_string() } else { format!("{name}.history") };
         let buf = self.executor.buffer(&which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
         self.ctx.read_raw(buf, size)
+    }
+
+    /// The visibility buffer of the last frame (prez's, with the mip level in `lod`).
+    pub fn visibility(&self) -> Result<Vec<VisHit>, GpuError> {
+        self.ctx.read_pod(&self.visibility)
     }
 
     pub fn size(&self) -> (u32, u32) {

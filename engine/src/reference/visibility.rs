@@ -16,12 +16,14 @@ pub struct CpuScene {
 }
 
 impl CpuScene {
+    /// Flattens `scene` with its instances at frame 0.
     pub fn new(scene: &Scene) -> Self {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let mut ids = Vec::with_capacity(scene.triangle_count());
+        let transforms = scene.at_frame(0);
         for (i, inst) in scene.instances.iter().enumerate() {
             let mesh = &scene.meshes[inst.mesh as usize];
-            let world: Vec<Vec3A> = mesh.positions.iter().map(|p| inst.transform.transform_point3(*p).into()).collect();
+            let world: Vec<Vec3A> = mesh.positions.iter().map(|p| transforms[i].transform_point3(*p).into()).collect();
             for (t, tri) in mesh.triangles.iter().enumerate() {
                 triangles.push(Triangle { v0: world[tri[0] as usize], v1: world[tri[1] as usize], v2: world[tri[2] as usize] });
                 ids.push((i as u32, t as u32));
@@ -30,6 +32,16 @@ impl CpuScene {
         let mut build_time = std::time::Duration::ZERO;
         let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
         CpuScene { triangles, ids, bvh }
+    }
+
+    /// Whether anything lies along `dir` (unit) from `origin` closer than `tmax`.
+    pub fn occluded(&self, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
+        let ray = Ray::new(origin.into(), dir.into(), 0.0, tmax);
+        let mut hit = RayHit::none();
+        self.bvh.ray_traverse(ray, &mut hit, |r, id| {
+            let tri = &self.triangles[self.bvh.primitive_indices[id] as usize];
+            intersect(tri, r).map_or(f32::INFINITY, |(t, _, _)| t)
+        })
     }
 
     /// Closest hit along `dir` (unit) from `origin`, as a [`VisHit`].
