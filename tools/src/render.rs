@@ -99,6 +99,7 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     write_exr(&args.out.join("frame.exr"), w, h, &last.image)?;
     write_png(&args.out.join("frame.png"), w, h, &last.image)?;
     write_exr(&args.out.join("accum.exr"), w, h, &mean)?;
+    write_png(&args.out.join("accum.png"), w, h, &mean)?;
     let s = last.stats;
     let (pt_bytes, pool_bytes) = r.memory();
     let total_ms: f64 = node_ms.iter().map(|(_, ms)| ms).sum();
@@ -140,6 +141,6 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
             bail!("{} validation message(s):\n{}", msgs.len(), msgs.join("\n"));
         }
     }
-    eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, stats.json}} ({total_ms:.1} ms GPU per frame)", args.out.display());
+    eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({total_ms:.1} ms GPU per frame)", args.out.display());
     Ok(())
 }

@@ -1,0 +1,57 @@
+//! os-htex costs: per-node GPU ms and the share of prez + allocate + remap, over-shading at 128²
+//! and 256², and pool + page-table bytes against a fully resident atlas.
+//!
+//! `cargo bench --bench os_htex`
+
+use shadel::engine::gpu::{GpuConfig, GpuContext};
+use shadel::engine::os_htex::{OsHtex, OsHtexOptions};
+use shadel::engine::scene::Scene;
+
+fn main() {
+    let ctx = GpuContext::new(&GpuConfig::from_env()).expect("no Vulkan device with ray queries");
+    println!("device: {} ({})", ctx.report().name, ctx.report().driver);
+    println!("| scene | size | frame ms (GPU) | prez | allocate | remap (7 rounds) | shade | gather | prez+alloc+remap share | over-shading | pool + page table MiB | of which used | fully resident MiB | ratio (used / resident) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for scene_path in ["scenes/cornell.toml", "scenes/table.toml"] {
+        let scene = Scene::load(scene_path).unwrap();
+        for size in [128u32, 256] {
+            let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: size, height: size, ..Default::default() }).unwrap();
+            r.render_frame().unwrap(); // warm-up
+            let frames = 8;
+            let mut sums: Vec<(String, f64)> = Vec::new();
+            let mut stats = Default::default();
+            for _ in 0..frames {
+                let f = r.render_frame().unwrap();
+                if sums.is_empty() {
+                    sums = f.timings.nodes.iter().map(|(n, _)| (n.clone(), 0.0)).collect();
+                }
+                for ((_, s), (_, ms)) in sums.iter_mut().zip(&f.timings.nodes) {
+                    *s += ms / frames as f64;
+                }
+                stats = f.stats;
+            }
+            let get = |pred: &dyn Fn(&str) -> bool| sums.iter().filter(|(n, _)| pred(n)).map(|(_, ms)| ms).sum::<f64>();
+            let total = get(&|_| true);
+            let prez = get(&|n| n == "prez");
+            let alloc = get(&|n| n == "allocate");
+            let remap = get(&|n| n.starts_with("remap"));
+            let (pt, pool) = r.memory();
+            let resident = r.resident_bytes();
+            // Both copies of the page table and of the allocated part of the pool (1 KiB per slot).
+            let used = pt + 2 * 1024 * stats.allocated as u64;
+            let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+            let s: shadel::engine::os_htex::FrameStats = stats;
+            println!(
+                "| {scene_path} | {size}² | {total:.2} | {prez:.2} | {alloc:.2} | {remap:.2} | {:.2} | {:.2} | {:.0} % | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                get(&|n| n == "shade"),
+                get(&|n| n == "gather"),
+                100.0 * (prez + alloc + remap) / total,
+                64.0 * s.marked_shadels as f64 / s.covered_pixels.max(1) as f64,
+                mib(pt + pool),
+                mib(used),
+                mib(resident),
+                used as f64 / resident as f64
+            );
+        }
+    }
+}
