@@ -26,7 +26,8 @@ vec4 fetch_texel(uint l, uint e, uint i, uint j) {
     uvec2 gb = vt_locate(a, pc.extent);
     uint slot = vt_slot(page_table[gb.x], gb.y);
     if (slot == VT_INVALID || slot >= pc.capacity) return vec4(0.0);
-    return pool[slot * 64u + (a.y % 8u) * 8u + a.x % 8u];
+    // w = 1 marks residency (not what shade wrote), so the filter can tell missing texels.
+    return vec4(pool[slot * 64u + (a.y % 8u) * 8u + a.x % 8u].xyz, 1.0);
 }
 
 void main() {

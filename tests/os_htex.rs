@@ -279,3 +279,65 @@ fn previous_page_table_finds_last_frame() {
     assert!(found > 10, "only {found} shadels resident in both frames");
     common::finish(ctx);
 }
+
+/// prez's mip level against its Rust twin (`virtual_texture::pixel_lod`) on the hits prez saw.
+#[test]
+fn prez_lod_matches_rust_twin() {
+    use shadel::engine::htex::chart::triangle_to_halfedge;
+    use shadel::engine::virtual_texture::pixel_lod;
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/torus.toml")).unwrap();
+    let (w, h) = (40, 36);
+    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, ..Default::default() }).unwrap();
+    r.render_frame().unwrap();
+    let vis = r.visibility().unwrap();
+    let frame = scene.camera.frame(w, h);
+    // The ray through a pixel position given in pixel units (centre = +0.5).
+    let dir_at = |px: f32, py: f32| {
+        let sx = 2.0 * px / w as f32 - 1.0;
+        let sy = 1.0 - 2.0 * py / h as f32;
+        (frame.forward + sx * frame.right + sy * frame.up).normalize()
+    };
+    let mut worst = 0.0f32;
+    let mut n = 0;
+    for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
+        let o = &r.baked.objects[v.instance as usize];
+        let t = scene.instances[v.instance as usize].transform;
+        let mesh = &scene.meshes[scene.instances[v.instance as usize].mesh as usize];
+        let tri = mesh.triangles[v.triangle as usize].map(|k| t.transform_point3(mesh.positions[k as usize]));
+        let p = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]).unwrap();
+        let m = &o.mesh;
+        let cf = t.transform_point3(m.centroid(m.face(p.h)));
+        let (a, b) = (t.transform_point3(m.origin(p.h)), t.transform_point3(m.origin(m.next(p.h))));
+        let (x, y) = ((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
+        let d = dir_at(x, y);
+        let hit = frame.origin + d * v.t;
+        let lod = pixel_lod(tri, cf, a, b, frame.origin, hit, [dir_at(x + 1.0, y), dir_at(x, y + 1.0)], o.layout.quad_log2, o.layout.levels);
+        worst = worst.max((lod - v.lod).abs());
+        n += 1;
+    }
+    eprintln!("{n} hits, max |lod GPU − Rust| {worst:.2e}");
+    assert!(n > 200 && worst <= 1e-3, "{worst}");
+    common::finish(ctx);
+}
+
+/// Nodes the scene does not need are culled, and the compiled graph says why.
+#[test]
+fn graph_culls_what_the_scene_does_not_need() {
+    use shadel::rg::CullReason;
+    let ctx = common::gpu();
+    // The blob has no emitters: nothing to shade.
+    let blob = Scene::load(common::repo("scenes/blob.toml")).unwrap();
+    let r = OsHtex::new(&ctx, &blob, &OsHtexOptions { width: 16, height: 16, ..Default::default() }).unwrap();
+    let c = r.compiled();
+    assert!(!c.runs("shade"));
+    assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "shade" && *why == CullReason::FeatureMissing("lights".into())));
+    // The Cornell box needs as many remap rounds as its deepest mip chain allows, no more.
+    let r = OsHtex::new(&ctx, &cornell(), &OsHtexOptions { width: 16, height: 16, ..Default::default() }).unwrap();
+    let levels = r.baked.objects.iter().map(|o| o.layout.levels).max().unwrap();
+    let c = r.compiled();
+    let rounds = (0..shadel::engine::os_htex::REMAP_ROUNDS).filter(|k| c.runs(&format!("remap{k} allocate"))).count() as u32;
+    assert_eq!(rounds, levels - 1);
+    assert!(c.runs("shade"));
+    common::finish(ctx);
+}

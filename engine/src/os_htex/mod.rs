@@ -32,6 +32,27 @@ pub use scene_data::{GpuMaterial, GpuObjectInfo, SceneData};
 /// coarsest level of any object (at most 8 levels).
 pub const REMAP_ROUNDS: u32 = 7;
 
+/// Feature of the shade node: the scene has emissive triangles (without, irradiance is zero and
+/// the pool keeps its cleared contents).
+pub const FEATURE_LIGHTS: &str = "lights";
+
+/// Feature of remap round `r`: some object has more than `r + 1` levels, so raising the bias a
+/// (r + 1)-th time can still free memory.
+pub fn remap_feature(r: u32) -> String {
+    format!("remap-round-{r}")
+}
+
+/// The features a scene needs: lights if it has emitters, and as many remap rounds as its
+/// deepest mip chain can use.
+pub fn scene_features(baked: &BakedLayout, lights: usize) -> Vec<String> {
+    let max_levels = baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1);
+    let mut f: Vec<String> = (0..max_levels.saturating_sub(1).min(REMAP_ROUNDS)).map(remap_feature).collect();
+    if lights > 0 {
+        f.push(FEATURE_LIGHTS.into());
+    }
+    f
+}
+
 /// Push constants of every node. Mirrors `Frame` in `shaders_glsl/include/frame.glsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -139,8 +160,10 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };
+        let feature = (round > 0).then(|| remap_feature(round - 1));
         if round > 0 {
             g.node(&format!("remap{} mark", round - 1), sh("remap_mark", shaders::REMAP_MARK))
+                .feature(feature.as_deref().unwrap())
                 .push_constants(&push)
                 .read(&vis)
                 .read(&frame_state)
@@ -149,27 +172,32 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
                 .external()
                 .dispatch_indirect(&args, 24 * (round - 1) as u64);
         }
-        let mut n = g
-            .node(&name, sh("allocate", shaders::ALLOCATE))
-            .push_constants(&push)
-            .read_write(&mut occupancy)
-            .read(&persistent)
-            .write(&mut scratch)
-            .write(&mut page_table)
-            .write(&mut slots)
-            .read_write(&mut frame_state);
+        let mut n = g.node(&name, sh("allocate", shaders::ALLOCATE)).push_constants(&push).read_write(&mut occupancy).read(&persistent);
+        // Round 0 makes the allocation; a remap round updates it in place, so when the round is
+        // culled its readers see the allocation as the earlier rounds left it.
+        n = if round == 0 {
+            n.write(&mut scratch).write(&mut page_table).write(&mut slots)
+        } else {
+            n.read_write(&mut scratch).read_write(&mut page_table).read_write(&mut slots)
+        };
+        n = n.read_write(&mut frame_state);
         // A remap allocator reads its own dispatch arguments, then rewrites the later rounds'.
         n = if round == 0 {
             n.dispatch(Dispatch::Fixed([1, 1, 1])).write(&mut args)
         } else {
             n.dispatch_indirect(&args, 24 * (round - 1) as u64 + 12).read_write(&mut args)
         };
-        n.read_write(&mut stats).spec(&[round]);
+        n = n.read_write(&mut stats).spec(&[round]);
+        if let Some(f) = &feature {
+            n.feature(f);
+        }
     }
     g.node("shade", sh("shade", shaders::SHADE))
+        .feature(FEATURE_LIGHTS)
         .push_constants(&push)
         .read(&slots)
-        .write(&mut pool)
+        // In place: without lights the node is culled and the gather reads the cleared pool.
+        .read_write(&mut pool)
         .read_write(&mut stats)
         .external()
         .dispatch_indirect(&args, 24 * REMAP_ROUNDS as u64);
@@ -244,7 +272,9 @@ impl OsHtex {
         let image = ctx.zeroed_buffer("image", storage, 16 * options.width as u64 * options.height as u64)?;
         let visibility = ctx.zeroed_buffer("visibility", storage, std::mem::size_of::<VisHit>() as u64 * options.width as u64 * options.height as u64)?;
         let g = graph(options.width, options.height, vt.group_count(), capacity);
-        let compiled = compile(&g, &[]).map_err(|e| GpuError::Invalid(format!("os-htex graph: {e}")))?;
+        let features = scene_features(&baked, scene_data.lights.lights.len());
+        let features: Vec<&str> = features.iter().map(String::as_str).collect();
+        let compiled = compile(&g, &features).map_err(|e| GpuError::Invalid(format!("os-htex graph: {e}")))?;
         let imports = HashMap::from([
             ("persistent layer".to_string(), Imported::Buffer(persistent_buf.raw())),
             ("stats".to_string(), Imported::Buffer(stats.raw())),

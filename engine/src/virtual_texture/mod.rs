@@ -6,7 +6,7 @@
 
 use crate::htex::chart::{halfedge_to_quad, to_next, to_prev, ChartPoint};
 use crate::htex::{level_resolution, AtlasLayout, HalfedgeMesh, ObjectLayout};
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 /// Texels per shadel side.
 pub const SHADEL: u32 = 8;
@@ -133,6 +133,35 @@ pub fn persistent_occupancy(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u64> {
         }
     }
     occ
+}
+
+/// The Htex mip level of a pixel (prez's `htex_lod`): the pixel footprint, by ray differentials
+/// onto the hit triangle's plane (`tri`, world space), expressed in the sub-triangle basis
+/// (centroid `cf`, v(h) `a`, v(next h) `b`, world space) by least squares, in level-0 texels
+/// (2^`quad_log2` per unit); log2 of that. `dirs` are the rays through the pixel centre moved by
+/// one pixel in x and in y. Degenerate cases give `levels` (the coarsest).
+pub fn pixel_lod(tri: [Vec3; 3], cf: Vec3, a: Vec3, b: Vec3, origin: Vec3, hit: Vec3, dirs: [Vec3; 2], quad_log2: u32, levels: u32) -> f32 {
+    let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+    let (e1, e2) = (a - cf, b - cf);
+    let (g11, g12, g22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let det = g11 * g22 - g12 * g12;
+    let mut fp = 0.0f32;
+    for d in dirs {
+        let dn = d.dot(n);
+        if dn.abs() < 1e-30 {
+            return levels as f32;
+        }
+        let dp = origin + d * ((hit - origin).dot(n) / dn) - hit;
+        let r = Vec2::new(e1.dot(dp), e2.dot(dp));
+        let duv = if det > 0.0 { Vec2::new(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det } else { Vec2::splat(1e30) };
+        fp = fp.max(duv.length());
+    }
+    let texels = fp * (1u32 << quad_log2) as f32;
+    if texels.is_nan() || texels > 1e30 {
+        levels as f32
+    } else {
+        texels.max(1e-8).log2()
+    }
 }
 
 /// The result of allocating physical slots for an occupancy.
