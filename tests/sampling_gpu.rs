@@ -1,0 +1,84 @@
+//! `sampling.glsl` against `shadel_engine::shading` at random inputs: the PCG hash and RNG bit for
+//! bit, the integer-ULP ray offset bit for bit (at scales 1e-4 … 1e5), light sampling by power
+//! and the next-event contribution to 1e-5 relative.
+mod common;
+
+use glam::{Vec3, Vec4};
+use rand::{Rng as _, SeedableRng};
+use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
+use shadel::engine::scene::Scene;
+use shadel::engine::shading::{offset_ray, pcg_hash, LightList, Rng};
+use shadel::engine::shaders;
+
+#[test]
+fn glsl_sampling_matches_rust() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/table.toml")).unwrap();
+    let mut lights = LightList::build(&scene, &scene.at_frame(0));
+    // A second, double-sided light with other power, so the CDF has more than one step.
+    let mut extra = lights.lights[0];
+    extra.p0_cdf = [0.3, 1.5, -0.2, 0.0];
+    extra.le_two_sided = [3.0, 1.0, 0.5, 1.0];
+    lights.lights.push(extra);
+    let powers: Vec<f32> = lights.lights.iter().map(|l| shadel::engine::shading::luminance(Vec3::from_slice(&l.le_two_sided[..3])) * l.e2_area[3] * if l.le_two_sided[3] > 0.5 { 2.0 } else { 1.0 }).collect();
+    let total: f32 = powers.iter().sum();
+    let mut acc = 0.0;
+    for (l, p) in lights.lights.iter_mut().zip(&powers) {
+        acc += p / total;
+        l.p0_cdf[3] = acc;
+        l.e1_pmf[3] = p / total;
+    }
+    lights.lights.last_mut().unwrap().p0_cdf[3] = 1.0;
+
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(8);
+    let n = 4096usize;
+    let mut seeds = Vec::with_capacity(n);
+    let mut ps = Vec::with_capacity(n);
+    let mut ns = Vec::with_capacity(n);
+    for k in 0..n {
+        seeds.push([rng.gen::<u32>(), rng.gen::<u32>(), rng.gen::<u32>(), rng.gen::<u32>()]);
+        let scale = [1e-4f32, 1.0, 1e5][k % 3];
+        let p = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(0.0..1.2), rng.gen_range(-1.0..1.0)) * if k % 7 == 0 { scale } else { 1.0 };
+        let nrm = Vec3::new(rng.gen_range(-0.3..0.3), 1.0, rng.gen_range(-0.3..0.3)).normalize();
+        ps.push(p.extend(0.0).to_array());
+        ns.push(nrm.extend(0.0).to_array());
+    }
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let up = |name: &str, b: &[u8]| ctx.upload_buffer(name, storage, b).unwrap();
+    let bufs = [up("lights", bytemuck::cast_slice(&lights.lights)), up("seeds", bytemuck::cast_slice(&seeds)), up("points", bytemuck::cast_slice(&ps)), up("normals", bytemuck::cast_slice(&ns))];
+    let out = ctx.create_buffer("out", BufferDesc::gpu((n * 64) as u64, storage)).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "sampling_test", shaders::SAMPLING_TEST, &[BindingKind::StorageBuffer; 5], 8, &[]).unwrap();
+    let mut b: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
+    b.push(Binding::Storage(&out));
+    let set = pipeline.descriptor_set(&b).unwrap();
+    let push = [n as u32, lights.lights.len() as u32];
+    ctx.submit_once(|cmd| {
+        pipeline.dispatch(cmd, set, bytemuck::cast_slice(&push), [(n as u32).div_ceil(64), 1, 1]);
+        ctx.full_barrier(cmd);
+    })
+    .unwrap();
+    let got: Vec<Vec4> = ctx.read_pod(&out).unwrap();
+    let (mut worst, mut oks) = (0.0f32, 0);
+    for k in 0..n {
+        let g = &got[4 * k..4 * k + 4];
+        let s = seeds[k];
+        assert_eq!(g[0].x.to_bits(), pcg_hash(s[3]), "hash");
+        let mut r = Rng::new(s[0], s[1], s[2]);
+        let u = [r.next(), r.next(), r.next()];
+        assert_eq!([g[0].y, g[0].z, g[0].w], u, "rng");
+        let (p, nrm) = (Vec3::from_slice(&ps[k][..3]), Vec3::from_slice(&ns[k][..3]));
+        assert_eq!(g[1].truncate().to_array().map(f32::to_bits), offset_ray(p, nrm).to_array().map(f32::to_bits), "offset at {p}");
+        match lights.nee(p, nrm, u) {
+            Some((c, _o, d, tmax)) => {
+                assert_eq!(g[2].w, 1.0, "query {k}: GPU rejected a sample the CPU took");
+                let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element();
+                worst = worst.max(rel(g[2].truncate(), c)).max(rel(g[3].truncate(), d)).max((g[3].w - tmax).abs() / tmax.max(1e-6));
+                oks += 1;
+            }
+            None => assert_eq!(g[2].w, 0.0, "query {k}: GPU took a sample the CPU rejected"),
+        }
+    }
+    eprintln!("{oks}/{n} samples contributed; max relative difference {worst:.2e}");
+    assert!(oks > n / 4 && worst <= 1e-5, "{worst}");
+    common::finish(ctx);
+}
