@@ -284,7 +284,7 @@ fn previous_page_table_finds_last_frame() {
 #[test]
 fn prez_lod_matches_rust_twin() {
     use shadel::engine::htex::chart::triangle_to_halfedge;
-    use shadel::engine::virtual_texture::pixel_lod;
+    use shadel::engine::virtual_texture::{pixel_lod, PixelHit};
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/torus.toml")).unwrap();
     let (w, h) = (40, 36);
@@ -312,7 +312,8 @@ fn prez_lod_matches_rust_twin() {
         let (x, y) = ((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
         let d = dir_at(x, y);
         let hit = frame.origin + d * v.t;
-        let lod = pixel_lod(tri, cf, a, b, frame.origin, hit, [dir_at(x + 1.0, y), dir_at(x, y + 1.0)], o.layout.quad_log2, o.layout.levels);
+        let px = PixelHit { triangle: tri, chart: [cf, a, b], origin: frame.origin, hit, neighbours: [dir_at(x + 1.0, y), dir_at(x, y + 1.0)] };
+        let lod = pixel_lod(&px, o.layout.quad_log2, o.layout.levels);
         worst = worst.max((lod - v.lod).abs());
         n += 1;
     }

@@ -64,7 +64,7 @@ fn glsl_sampling_matches_rust() {
         let s = seeds[k];
         assert_eq!(g[0].x.to_bits(), pcg_hash(s[3]), "hash");
         let mut r = Rng::new(s[0], s[1], s[2]);
-        let u = [r.next(), r.next(), r.next()];
+        let u = [r.next_f32(), r.next_f32(), r.next_f32()];
         assert_eq!([g[0].y, g[0].z, g[0].w], u, "rng");
         let (p, nrm) = (Vec3::from_slice(&ps[k][..3]), Vec3::from_slice(&ns[k][..3]));
         assert_eq!(g[1].truncate().to_array().map(f32::to_bits), offset_ray(p, nrm).to_array().map(f32::to_bits), "offset at {p}");

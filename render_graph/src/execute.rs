@@ -15,7 +15,7 @@ use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, 
 use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
-use crate::pipeline::{PipelineError, PipelineParts};
+use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts};
 use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId};
 
 /// What the graph needs of the engine's device.
@@ -350,7 +350,18 @@ impl Executor {
                 (true, Some(x)) => vec![x.layout],
                 (true, None) => return Err(ExecuteError::MissingExternal(node.name.clone())),
             };
-            let parts = PipelineParts::create(&d, &node.name, node.shader.spirv, &node.entry_point, &types, &extra, node.push_constants.len() as u32, &node.spec_constants)?;
+            let parts = PipelineParts::create(
+                &d,
+                &PipelineDesc {
+                    name: &node.name,
+                    spirv: node.shader.spirv,
+                    entry: &node.entry_point,
+                    bindings: &types,
+                    extra_sets: &extra,
+                    push_size: node.push_constants.len() as u32,
+                    spec: &node.spec_constants,
+                },
+            )?;
             // Registered at once, so Drop cleans up whatever fails below.
             self.pipelines.push(NodePipeline { parts, sets: [vk::DescriptorSet::null(); 2] });
             let (set_layout, pipeline) = (parts.set_layout, parts.pipeline);

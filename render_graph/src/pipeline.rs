@@ -23,21 +23,25 @@ pub enum PipelineError {
     Vk { name: String, call: &'static str, result: vk::Result },
 }
 
+/// What a compute pipeline is made of.
+#[derive(Clone, Copy, Debug)]
+pub struct PipelineDesc<'a> {
+    pub name: &'a str,
+    pub spirv: &'a [u8],
+    pub entry: &'a str,
+    /// Set 0: one binding of each type, in order.
+    pub bindings: &'a [vk::DescriptorType],
+    /// Sets 1, 2, …: layouts owned by the caller.
+    pub extra_sets: &'a [vk::DescriptorSetLayout],
+    pub push_size: u32,
+    /// Specialization constants, ids 0, 1, ….
+    pub spec: &'a [u32],
+}
+
 impl PipelineParts {
-    /// Creates a compute pipeline from `spirv` (entry point `entry`) whose set 0 has one binding
-    /// of each of `bindings`, with `push_size` bytes of push constants and specialization
-    /// constants `spec` (ids 0, 1, …). `extra_sets` become sets 1, 2, … (owned by the caller).
-    /// Nothing leaks on failure.
-    pub fn create(
-        device: &ash::Device,
-        name: &str,
-        spirv: &[u8],
-        entry: &str,
-        bindings: &[vk::DescriptorType],
-        extra_sets: &[vk::DescriptorSetLayout],
-        push_size: u32,
-        spec: &[u32],
-    ) -> Result<Self, PipelineError> {
+    /// Creates the pipeline `desc` describes. Nothing leaks on failure.
+    pub fn create(device: &ash::Device, desc: &PipelineDesc<'_>) -> Result<Self, PipelineError> {
+        let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec } = *desc;
         let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })?;
         let vkerr = |call: &'static str| move |result| PipelineError::Vk { name: name.into(), call, result };
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = bindings

@@ -6,7 +6,7 @@ use ash::vk;
 
 use super::accel::Tlas;
 use super::buffer::Buffer;
-use shadel_rg::pipeline::{PipelineError, PipelineParts};
+use shadel_rg::pipeline::{PipelineDesc, PipelineError, PipelineParts};
 
 use super::context::{GpuContext, GpuError, Shared, VkResultExt};
 
@@ -73,7 +73,8 @@ impl ComputePipeline {
         spec: &[u32],
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
-        let parts = PipelineParts::create(&ctx.shared.device, name, spirv, "main", &types, &[], push_size, spec).map_err(|e| match e {
+        let desc = PipelineDesc { name, spirv, entry: "main", bindings: &types, extra_sets: &[], push_size, spec };
+        let parts = PipelineParts::create(&ctx.shared.device, &desc).map_err(|e| match e {
             PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
             PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
         })?;

@@ -38,7 +38,7 @@ pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &
                     let mut e = Vec3::ZERO;
                     let mut rng = Rng::new(idx as u32, seed, 0xd1ec7);
                     for _ in 0..spp {
-                        let u = [rng.next(), rng.next(), rng.next()];
+                        let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
                         if let Some((contribution, origin, w, tmax)) = lights.nee(p, n, u) {
                             if !cpu.occluded(origin, w, tmax) {
                                 e += contribution;

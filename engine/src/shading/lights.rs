@@ -119,7 +119,7 @@ impl LightList {
         let s = self.sample(u[0], u[1], u[2])?;
         let d = s.position - p;
         let dist2 = d.length_squared();
-        if !(dist2 > 0.0) {
+        if dist2.is_nan() || dist2 <= 0.0 {
             return None;
         }
         let dist = dist2.sqrt();
@@ -127,7 +127,7 @@ impl LightList {
         let cos_x = n.dot(w);
         let cos_l = -s.normal.dot(w);
         let cos_l = if s.two_sided { cos_l.abs() } else { cos_l };
-        if cos_x <= 0.0 || cos_l <= 0.0 || !(s.pdf_area > 0.0) {
+        if cos_x <= 0.0 || cos_l <= 0.0 || s.pdf_area.is_nan() || s.pdf_area <= 0.0 {
             return None;
         }
         let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));

@@ -21,7 +21,7 @@ impl Rng {
     }
     /// Uniform in [0, 1).
     #[inline]
-    pub fn next(&mut self) -> f32 {
+    pub fn next_f32(&mut self) -> f32 {
         self.0 = pcg_hash(self.0);
         (self.0 >> 8) as f32 * (1.0 / 16777216.0)
     }

@@ -135,18 +135,31 @@ pub fn persistent_occupancy(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u64> {
     occ
 }
 
+/// What prez knows about a pixel's hit, in world space.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelHit {
+    /// The hit render triangle.
+    pub triangle: [Vec3; 3],
+    /// The Htex sub-triangle: centroid, v(h), v(next h).
+    pub chart: [Vec3; 3],
+    pub origin: Vec3,
+    pub hit: Vec3,
+    /// Rays through the pixel centre moved by one pixel in x and in y.
+    pub neighbours: [Vec3; 2],
+}
+
 /// The Htex mip level of a pixel (prez's `htex_lod`): the pixel footprint, by ray differentials
-/// onto the hit triangle's plane (`tri`, world space), expressed in the sub-triangle basis
-/// (centroid `cf`, v(h) `a`, v(next h) `b`, world space) by least squares, in level-0 texels
-/// (2^`quad_log2` per unit); log2 of that. `dirs` are the rays through the pixel centre moved by
-/// one pixel in x and in y. Degenerate cases give `levels` (the coarsest).
-pub fn pixel_lod(tri: [Vec3; 3], cf: Vec3, a: Vec3, b: Vec3, origin: Vec3, hit: Vec3, dirs: [Vec3; 2], quad_log2: u32, levels: u32) -> f32 {
+/// onto the hit triangle's plane, expressed in the sub-triangle basis by least squares, in
+/// level-0 texels (2^`quad_log2` per unit); log2 of that. Degenerate cases give `levels` (the
+/// coarsest).
+pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32) -> f32 {
+    let (tri, [cf, a, b], origin, hit) = (p.triangle, p.chart, p.origin, p.hit);
     let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
     let (e1, e2) = (a - cf, b - cf);
     let (g11, g12, g22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
     let det = g11 * g22 - g12 * g12;
     let mut fp = 0.0f32;
-    for d in dirs {
+    for d in p.neighbours {
         let dn = d.dot(n);
         if dn.abs() < 1e-30 {
             return levels as f32;
