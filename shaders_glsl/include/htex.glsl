@@ -78,23 +78,38 @@ uint htex_level_resolution(uint base_log2, uint level) {
     return 1u << max(int(base_log2) - int(level), 1);
 }
 
-// Bilinear weights of quad e at xy, restricted to its own texels.
-void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, inout vec4 sum, inout float wsum) {
+// The texels of an r×r quad with nonzero bilinear weight at xy (at most 4): their (i, j) and
+// weights. Shared by the filter and by prez's footprint marking.
+uint htex_bilinear_taps(uint r, vec2 xy, out uvec2 ij[4], out float w[4]) {
     vec2 s = xy * float(r) - 0.5;
     vec2 base = floor(s);
     vec2 f = s - base;
     int i0 = int(base.x), j0 = int(base.y);
+    uint n = 0u;
     for (int dj = 0; dj < 2; ++dj) {
         int j = j0 + dj;
         float wy = dj == 0 ? 1.0 - f.y : f.y;
         if (j < 0 || j >= int(r) || wy <= 0.0) continue;
         for (int di = 0; di < 2; ++di) {
             int i = i0 + di;
-            float w = (di == 0 ? 1.0 - f.x : f.x) * wy;
-            if (i < 0 || i >= int(r) || w <= 0.0) continue;
-            sum += w * HTEX_TEXEL(level, e, uint(i), uint(j));
-            wsum += w;
+            float wt = (di == 0 ? 1.0 - f.x : f.x) * wy;
+            if (i < 0 || i >= int(r) || wt <= 0.0) continue;
+            ij[n] = uvec2(i, j);
+            w[n] = wt;
+            n += 1u;
         }
+    }
+    return n;
+}
+
+// Bilinear weights of quad e at xy, restricted to its own texels.
+void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, inout vec4 sum, inout float wsum) {
+    uvec2 ij[4];
+    float w[4];
+    uint n = htex_bilinear_taps(r, xy, ij, w);
+    for (uint k = 0u; k < n; ++k) {
+        sum += w[k] * HTEX_TEXEL(level, e, ij[k].x, ij[k].y);
+        wsum += w[k];
     }
 }
 

@@ -12,21 +12,10 @@ void mark_texel(uvec2 t) {
 }
 
 void mark_quad(uint level, uint r, uint e, vec2 xy) {
-    vec2 s = xy * float(r) - 0.5;
-    vec2 base = floor(s);
-    vec2 f = s - base;
-    int i0 = int(base.x), j0 = int(base.y);
-    for (int dj = 0; dj < 2; ++dj) {
-        int j = j0 + dj;
-        float wy = dj == 0 ? 1.0 - f.y : f.y;
-        if (j < 0 || j >= int(r) || wy <= 0.0) continue;
-        for (int di = 0; di < 2; ++di) {
-            int i = i0 + di;
-            float w = (di == 0 ? 1.0 - f.x : f.x) * wy;
-            if (i < 0 || i >= int(r) || w <= 0.0) continue;
-            mark_texel(obj_texel_address(level, e, uint(i), uint(j)));
-        }
-    }
+    uvec2 ij[4];
+    float w[4];
+    uint n = htex_bilinear_taps(r, xy, ij, w);
+    for (uint k = 0u; k < n; ++k) mark_texel(obj_texel_address(level, e, ij[k].x, ij[k].y));
 }
 
 void mark_footprint(uint h, vec2 uv, float lod) {

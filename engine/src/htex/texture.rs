@@ -19,28 +19,29 @@ pub fn level_resolution(base_log2: u32, level: u32) -> u32 {
     1 << base_log2.saturating_sub(level).max(1)
 }
 
-/// Adds the bilinear weights of quad `e` at `xy` (resolution `r`), restricted to its own texels.
-#[inline]
-fn accumulate_quad(r: u32, e: u32, xy: Vec2, fetch: &impl Fn(u32, u32, u32) -> Vec4, sum: &mut Vec4, wsum: &mut f32) {
+/// The texels of an `r`×`r` quad with nonzero bilinear weight at `xy` (at most 4), as
+/// (i, j, weight). Shared by the filter and by prez's footprint marking; mirrors
+/// `htex_bilinear_taps` in `htex.glsl`.
+pub fn bilinear_taps(r: u32, xy: Vec2) -> impl Iterator<Item = (u32, u32, f32)> {
     let s = xy * r as f32 - Vec2::splat(0.5);
     let base = s.floor();
     let f = s - base;
     let (i0, j0) = (base.x as i64, base.y as i64);
     let r = r as i64;
-    for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
-        let j = j0 + dj;
-        if j < 0 || j >= r || wy <= 0.0 {
-            continue;
-        }
-        for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
-            let i = i0 + di;
-            let w = wx * wy;
-            if i < 0 || i >= r || w <= 0.0 {
-                continue;
-            }
-            *sum += w * fetch(e, i as u32, j as u32);
-            *wsum += w;
-        }
+    [(0i64, 1.0 - f.y), (1, f.y)].into_iter().flat_map(move |(dj, wy)| {
+        [(0i64, 1.0 - f.x), (1, f.x)].into_iter().filter_map(move |(di, wx)| {
+            let (i, j, w) = (i0 + di, j0 + dj, wx * wy);
+            (i >= 0 && i < r && j >= 0 && j < r && wy > 0.0 && w > 0.0).then_some((i as u32, j as u32, w))
+        })
+    })
+}
+
+/// Adds the bilinear weights of quad `e` at `xy` (resolution `r`), restricted to its own texels.
+#[inline]
+fn accumulate_quad(r: u32, e: u32, xy: Vec2, fetch: &impl Fn(u32, u32, u32) -> Vec4, sum: &mut Vec4, wsum: &mut f32) {
+    for (i, j, w) in bilinear_taps(r, xy) {
+        *sum += w * fetch(e, i, j);
+        *wsum += w;
     }
 }
 

@@ -5,8 +5,10 @@
 //! `prez.comp` and `allocate.comp`.
 
 use crate::htex::chart::{halfedge_to_quad, to_next, to_prev, ChartPoint};
+use crate::htex::texture::bilinear_taps;
 use crate::htex::{level_resolution, AtlasLayout, HalfedgeMesh, ObjectLayout};
 use glam::{Vec2, Vec3};
+
 
 /// Texels per shadel side.
 pub const SHADEL: u32 = 8;
@@ -74,24 +76,10 @@ pub fn footprint(mesh: &HalfedgeMesh, layout: &ObjectLayout, vt: &VtGeometry, p:
         let charts = [p, ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) }, ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) }];
         for c in charts {
             let (e, xy) = halfedge_to_quad(mesh, c);
-            let s = xy * r as f32 - Vec2::splat(0.5);
-            let base = s.floor();
-            let f = s - base;
-            let (i0, j0) = (base.x as i64, base.y as i64);
-            for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
-                let j = j0 + dj;
-                if j < 0 || j >= r as i64 || wy <= 0.0 {
-                    continue;
-                }
-                for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
-                    let i = i0 + di;
-                    if i < 0 || i >= r as i64 || wx * wy <= 0.0 {
-                        continue;
-                    }
-                    let [tx, ty] = layout.texel_address(level, e, i as u32, j as u32);
-                    let (g, b) = vt.locate(tx, ty);
-                    mark(g, b);
-                }
+            for (i, j, _) in bilinear_taps(r, xy) {
+                let [tx, ty] = layout.texel_address(level, e, i, j);
+                let (g, b) = vt.locate(tx, ty);
+                mark(g, b);
             }
         }
     }
