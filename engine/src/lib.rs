@@ -18,6 +18,9 @@ pub mod shading;
 pub mod virtual_texture;
 pub mod visibility;
 
+/// The render graph crate, for users of the engine (`shadel graph`, custom graphs).
+pub use shadel_rg as rg;
+
 /// SPIR-V of every compute shader in `shaders_glsl/`, compiled by the build script.
 pub mod shaders {
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));

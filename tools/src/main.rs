@@ -33,6 +33,20 @@ enum Command {
         #[arg(long)]
         png: Option<PathBuf>,
     },
+    /// Print the compiled os-htex frame graph of a scene (nodes in order, culled nodes and why,
+    /// barriers, resources and aliasing).
+    Graph {
+        scene: PathBuf,
+        /// Graphviz dot instead of JSON.
+        #[arg(long)]
+        dot: bool,
+        /// JSON (the default).
+        #[arg(long, conflicts_with = "dot")]
+        json: bool,
+        /// Image size WxH (default: the scene's).
+        #[arg(long)]
+        size: Option<String>,
+    },
     /// Render a scene and write images and stats.
     Render {
         /// A scene file (TOML, see scenes/).
@@ -114,6 +128,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Info => info(),
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
+        Command::Graph { scene, dot, json: _, size } => render::graph(&scene, dot, size.as_deref()),
         Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout } => match method {
             Method::Visibility => render(&config, &scene, method, size.as_deref(), &out),
             Method::OsHtex => render::os_htex(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),

@@ -144,3 +144,21 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({total_ms:.1} ms GPU per frame)", args.out.display());
     Ok(())
 }
+
+/// `shadel graph`: compiles the os-htex graph for a scene, without a GPU.
+pub fn graph(scene_path: &Path, dot: bool, size: Option<&str>) -> Result<()> {
+    let scene = Scene::load(scene_path)?;
+    let (w, h) = match size {
+        Some(s) => crate::parse_size(s)?,
+        None => (scene.settings.width, scene.settings.height),
+    };
+    let plan = shadel_engine::os_htex::Plan::new(&scene, &OsHtexOptions { width: w, height: h, ..Default::default() })?;
+    let features: Vec<&str> = plan.features.iter().map(String::as_str).collect();
+    let compiled = shadel_engine::rg::compile(&plan.graph, &features)?;
+    if dot {
+        print!("{}", shadel_engine::rg::export::to_dot(&compiled));
+    } else {
+        println!("{}", serde_json::to_string_pretty(&shadel_engine::rg::export::to_json(&compiled))?);
+    }
+    Ok(())
+}

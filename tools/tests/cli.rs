@@ -65,3 +65,17 @@ fn bad_input_fails_with_a_message_and_leaves_no_output() {
     let o = shadel().arg("inspect").arg(&good).output().unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("checksum"));
 }
+
+#[test]
+fn graph_export_shows_culled_nodes() {
+    let o = shadel().arg("graph").arg(repo("scenes/blob.toml")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let culled: Vec<&str> = json["culled"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert!(culled.contains(&"shade"), "a scene without lights shades nothing: {culled:?}");
+    let nodes: Vec<&str> = json["nodes"].as_array().unwrap().iter().map(|n| n["name"].as_str().unwrap()).collect();
+    assert_eq!(nodes.first(), Some(&"clear"));
+    assert_eq!(nodes.last(), Some(&"gather"));
+    let dot = shadel().arg("graph").arg(repo("scenes/cornell.toml")).arg("--dot").output().unwrap();
+    assert!(String::from_utf8_lossy(&dot.stdout).starts_with("digraph"));
+}

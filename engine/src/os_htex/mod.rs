@@ -217,6 +217,52 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
     g.build()
 }
 
+/// Everything decided before touching the GPU: the layout, the virtual texture, the pool, the
+/// graph and the features the scene needs (for `shadel graph` and for [`OsHtex::new`]).
+pub struct Plan {
+    pub baked: BakedLayout,
+    pub vt: VtGeometry,
+    pub persistent: Vec<u64>,
+    pub persistent_slots: u32,
+    pub capacity: u32,
+    pub graph: Graph,
+    pub features: Vec<String>,
+}
+
+impl Plan {
+    pub fn new(scene: &Scene, options: &OsHtexOptions) -> Result<Self, GpuError> {
+        let baked = match &options.layout {
+            Some(b) => b.clone(),
+            None => {
+                let config = AtlasConfig {
+                    virtual_extent: options.virtual_extent,
+                    texel_density: options.texel_density.unwrap_or_else(|| auto_density(scene)),
+                    max_quad_resolution: options.max_quad_resolution,
+                    ..Default::default()
+                };
+                bake_scene(scene, &MeshOptions::default(), &config, |_, _, _| {}).map_err(|e| GpuError::Invalid(e.to_string()))?
+            }
+        };
+        let extent = baked.atlas.config.virtual_extent;
+        if !extent.is_multiple_of(64) {
+            return Err(GpuError::Invalid(format!("virtual extent {extent} is not a multiple of 64")));
+        }
+        let vt = VtGeometry { extent };
+        let persistent = persistent_occupancy(&baked.atlas, &vt);
+        let persistent_slots = allocate(&persistent, u32::MAX).total;
+        let capacity = options.pool_slots.unwrap_or(persistent_slots + 16 * (options.width * options.height).div_ceil(64));
+        if capacity < persistent_slots {
+            return Err(GpuError::Invalid(format!(
+                "a pool of {capacity} shadel slots cannot hold the persistent layer ({persistent_slots} slots); raise the pool size"
+            )));
+        }
+        let lights = crate::shading::LightList::build(scene, &scene.at_frame(0)).lights.len();
+        let features = scene_features(&baked, lights);
+        let graph = graph(options.width, options.height, vt.group_count(), capacity);
+        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, graph, features })
+    }
+}
+
 /// The os-htex renderer for one scene.
 pub struct OsHtex {
     ctx: GpuContext,
@@ -239,31 +285,8 @@ impl OsHtex {
     /// Bakes (or takes) the layout, uploads the scene at its frame-0 transforms and compiles
     /// the graph.
     pub fn new(ctx: &GpuContext, scene: &Scene, options: &OsHtexOptions) -> Result<Self, GpuError> {
-        let baked = match &options.layout {
-            Some(b) => b.clone(),
-            None => {
-                let config = AtlasConfig {
-                    virtual_extent: options.virtual_extent,
-                    texel_density: options.texel_density.unwrap_or_else(|| auto_density(scene)),
-                    max_quad_resolution: options.max_quad_resolution,
-                    ..Default::default()
-                };
-                bake_scene(scene, &MeshOptions::default(), &config, |_, _, _| {}).map_err(|e| GpuError::Invalid(e.to_string()))?
-            }
-        };
-        let extent = baked.atlas.config.virtual_extent;
-        if extent % 64 != 0 {
-            return Err(GpuError::Invalid(format!("virtual extent {extent} is not a multiple of 64")));
-        }
-        let vt = VtGeometry { extent };
-        let persistent = persistent_occupancy(&baked.atlas, &vt);
-        let persistent_slots = allocate(&persistent, u32::MAX).total;
-        let capacity = options.pool_slots.unwrap_or(persistent_slots + 16 * (options.width * options.height).div_ceil(64));
-        if capacity < persistent_slots {
-            return Err(GpuError::Invalid(format!(
-                "a pool of {capacity} shadel slots cannot hold the persistent layer ({persistent_slots} slots); raise the pool size"
-            )));
-        }
+        let Plan { baked, vt, persistent, persistent_slots, capacity, graph: g, features } = Plan::new(scene, options)?;
+        let extent = vt.extent;
         let transforms = scene.at_frame(0);
         let scene_data = SceneData::build(ctx, scene, &transforms, &baked, &vt)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -271,8 +294,6 @@ impl OsHtex {
         let stats = ctx.zeroed_buffer("stats", storage, 64)?;
         let image = ctx.zeroed_buffer("image", storage, 16 * options.width as u64 * options.height as u64)?;
         let visibility = ctx.zeroed_buffer("visibility", storage, std::mem::size_of::<VisHit>() as u64 * options.width as u64 * options.height as u64)?;
-        let g = graph(options.width, options.height, vt.group_count(), capacity);
-        let features = scene_features(&baked, scene_data.lights.lights.len());
         let features: Vec<&str> = features.iter().map(String::as_str).collect();
         let compiled = compile(&g, &features).map_err(|e| GpuError::Invalid(format!("os-htex graph: {e}")))?;
         let imports = HashMap::from([
