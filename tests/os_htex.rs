@@ -342,3 +342,24 @@ fn graph_culls_what_the_scene_does_not_need() {
     assert!(c.runs("shade"));
     common::finish(ctx);
 }
+
+/// Animated instances move between frames: the TLAS, transforms and lights follow.
+#[test]
+fn animated_scene_moves() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
+    let sphere = scene.animation[0].instance();
+    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 32, height: 32, samples: 1, ..Default::default() }).unwrap();
+    let mut footprints = Vec::new();
+    for _ in 0..3 {
+        let f = r.render_frame().unwrap();
+        assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0));
+        let vis = r.visibility().unwrap();
+        let pixels: Vec<usize> = vis.iter().enumerate().filter(|(_, v)| v.instance == sphere).map(|(i, _)| i).collect();
+        assert!(!pixels.is_empty(), "the sphere is in view");
+        footprints.push(pixels);
+    }
+    assert_ne!(footprints[0], footprints[1], "the sphere moved");
+    assert_ne!(footprints[1], footprints[2]);
+    common::finish(ctx);
+}

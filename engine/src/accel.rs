@@ -115,28 +115,8 @@ impl GpuScene {
             all_perm.extend_from_slice(&perm);
             mesh_perms.push(perm);
         }
-        let centres: Vec<Vec3> = scene
-            .instances
-            .iter()
-            .map(|inst| {
-                let (lo, hi) = crate::scene::bounds(&scene.meshes[inst.mesh as usize].positions);
-                (inst.transform * ((lo + hi) * 0.5).extend(1.0)).xyz()
-            })
-            .collect();
-        let instance_order = morton_order(&centres);
-        let instances: Vec<TlasInstance> = instance_order
-            .iter()
-            .map(|&i| {
-                let inst = &scene.instances[i as usize];
-                let m = inst.transform.transpose(); // rows of the 3×4 matrix
-                TlasInstance {
-                    blas_address: blas[inst.mesh as usize].address(),
-                    transform: [m.x_axis.to_array(), m.y_axis.to_array(), m.z_axis.to_array()],
-                    custom_index: i,
-                }
-            })
-            .collect();
-        let tlas = ctx.build_tlas("TLAS", &instances)?;
+        let transforms: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+        let tlas = build_tlas(ctx, scene, &blas, &transforms)?;
         let infos: Vec<GpuInstanceInfo> = scene
             .instances
             .iter()
@@ -156,6 +136,40 @@ impl GpuScene {
             mesh_perms,
             triangle_count: scene.triangle_count() as u32,
         })
+    }
+}
+
+/// The TLAS over `scene`'s instances placed at `transforms`, instances in Morton order of their
+/// world-space bound centres, custom index = scene instance id.
+fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam::Mat4]) -> Result<Tlas, GpuError> {
+    let centres: Vec<Vec3> = scene
+        .instances
+        .iter()
+        .zip(transforms)
+        .map(|(inst, t)| {
+            let (lo, hi) = crate::scene::bounds(&scene.meshes[inst.mesh as usize].positions);
+            (*t * ((lo + hi) * 0.5).extend(1.0)).xyz()
+        })
+        .collect();
+    let instances: Vec<TlasInstance> = morton_order(&centres)
+        .iter()
+        .map(|&i| {
+            let m = transforms[i as usize].transpose(); // rows of the 3×4 matrix
+            TlasInstance {
+                blas_address: blas[scene.instances[i as usize].mesh as usize].address(),
+                transform: [m.x_axis.to_array(), m.y_axis.to_array(), m.z_axis.to_array()],
+                custom_index: i,
+            }
+        })
+        .collect();
+    ctx.build_tlas("TLAS", &instances)
+}
+
+impl GpuScene {
+    /// Rebuilds the TLAS for new instance transforms (the BLASes stay).
+    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[glam::Mat4]) -> Result<(), GpuError> {
+        self.tlas = build_tlas(ctx, scene, &self.blas, transforms)?;
+        Ok(())
     }
 }
 

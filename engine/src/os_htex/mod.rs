@@ -279,6 +279,8 @@ pub struct OsHtex {
     push: FramePush,
     width: u32,
     height: u32,
+    /// Kept for animated scenes: instances move every frame.
+    scene: Option<Scene>,
 }
 
 impl OsHtex {
@@ -331,6 +333,7 @@ impl OsHtex {
             push,
             width: options.width,
             height: options.height,
+            scene: (!scene.animation.is_empty()).then(|| scene.clone()),
         })
     }
 
@@ -342,6 +345,12 @@ impl OsHtex {
     /// Renders the next frame and reads back the image and stats.
     pub fn render_frame(&mut self) -> Result<FrameOutput, GpuError> {
         self.push.frame = self.executor.frame() as u32;
+        if let Some(scene) = &self.scene {
+            if self.push.frame > 0 {
+                let transforms = scene.at_frame(self.push.frame);
+                self.scene_data.move_instances(&self.ctx, scene, &transforms)?;
+            }
+        }
         let bytes = bytemuck::bytes_of(&self.push).to_vec();
         let names: Vec<String> = self.executor.compiled().order.iter().map(|&n| self.executor.compiled().graph.nodes[n].name.clone()).collect();
         for n in names {

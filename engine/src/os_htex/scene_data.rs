@@ -52,9 +52,12 @@ pub struct SceneData {
     pub objects: Vec<GpuObjectInfo>,
     pub lights: LightList,
     pub bind_group: BindGroup,
-    /// Kept alive for the bind group.
-    _buffers: Vec<Buffer>,
+    /// Bound by the bind group, in binding order from binding 3 (objects first, lights 13th).
+    buffers: Vec<Buffer>,
 }
+
+const OBJECTS: usize = 0;
+const LIGHTS: usize = 13;
 
 impl SceneData {
     /// Uploads the scene with instances at `transforms` and the baked layout (one baked object
@@ -161,6 +164,32 @@ impl SceneData {
         ];
         bindings.extend(buffers.iter().map(Binding::Storage));
         let bind_group = BindGroup::new(ctx, "os-htex scene", &bindings)?;
-        Ok(SceneData { gpu_scene, objects, lights, bind_group, _buffers: buffers })
+        Ok(SceneData { gpu_scene, objects, lights, bind_group, buffers })
+    }
+
+    fn bindings(&self) -> Vec<Binding<'_>> {
+        let mut b = vec![Binding::Accel(&self.gpu_scene.tlas), Binding::Storage(&self.gpu_scene.triangle_perm), Binding::Storage(&self.gpu_scene.instance_info)];
+        b.extend(self.buffers.iter().map(Binding::Storage));
+        b
+    }
+
+    /// Moves the instances to `transforms`: rebuilds the TLAS, updates object transforms and
+    /// world-space lights, and rewrites the set. Call between frames (the GPU must be idle).
+    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[Mat4]) -> Result<(), GpuError> {
+        self.gpu_scene.move_instances(ctx, scene, transforms)?;
+        for (o, t) in self.objects.iter_mut().zip(transforms) {
+            o.to_world = t.to_cols_array_2d();
+            o.normal_to_world = t.inverse().transpose().to_cols_array_2d();
+        }
+        ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
+        let lights = LightList::build(scene, transforms);
+        if lights.lights.len() != self.lights.lights.len() {
+            return Err(GpuError::Invalid("the number of emissive triangles changed with the transforms".into()));
+        }
+        if !lights.lights.is_empty() {
+            ctx.write_buffer(&mut self.buffers[LIGHTS], 0, bytemuck::cast_slice(&lights.lights))?;
+        }
+        self.lights = lights;
+        self.bind_group.rewrite(&self.bindings())
     }
 }
