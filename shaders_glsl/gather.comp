@@ -54,8 +54,14 @@ void main() {
         vec3 c = render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz;
         vec3 ng = mat3(g_obj.normal_to_world) * cross(b - a, c - a);
         bool front = dot(ng, -primary_ray_dir(pc.cam, pixel)) > 0.0;
-        vec3 le = (front || m.emission_two_sided.w > 0.5) ? m.emission_two_sided.xyz : vec3(0.0);
-        color = le + m.base_color.xyz / 3.14159265358979 * e;
+        vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];
+        vec2 uv1 = render_uvs[g_obj.rvertex_offset + render_indices[base + 1u]];
+        vec2 uv2 = render_uvs[g_obj.rvertex_offset + render_indices[base + 2u]];
+        vec2 tuv = uv0 * (1.0 - v.b1 - v.b2) + uv1 * v.b1 + uv2 * v.b2;
+        vec3 albedo = m.base_color.xyz * sample_texture(m.textures.x, tuv);
+        vec3 emission = m.emission_two_sided.xyz * sample_texture(m.textures.y, tuv);
+        vec3 le = (front || m.emission_two_sided.w > 0.5) ? emission : vec3(0.0);
+        color = le + albedo / 3.14159265358979 * e;
     }
     image[p] = vec4(color, 1.0);
 }

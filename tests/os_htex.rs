@@ -363,3 +363,44 @@ fn animated_scene_moves() {
     assert_ne!(footprints[1], footprints[2]);
     common::finish(ctx);
 }
+
+/// Base-colour textures reach the gather: a checkered floor matches the CPU reference (which
+/// samples the same texture) and clearly differs from the untextured floor.
+#[test]
+fn textured_floor_matches_reference() {
+    use glam::{Mat4, Vec2, Vec3};
+    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
+    use shadel::engine::scene::{generate, Camera, Material, Mesh, Texture};
+    let ctx = common::gpu();
+    let n = 8u32;
+    let rgba8: Vec<u8> = (0..n * n).flat_map(|k| if (k % n + k / n) % 2 == 0 { [230, 230, 230, 255] } else { [40, 90, 200, 255] }).collect();
+    let mut scene = Scene::default();
+    let mut floor = generate::plane(4);
+    floor.uvs = floor.positions.iter().map(|p| Vec2::new(p.x * 0.5 + 0.5, p.z * 0.5 + 0.5)).collect();
+    let mut light = generate::plane(1);
+    light.triangles.iter_mut().for_each(|t| t.swap(1, 2)); // facing down
+    let mat = |base_color: Vec3, emission: Vec3, tex: Option<u32>| Material { base_color, emission, base_color_texture: tex, ..Default::default() };
+    scene.add(
+        vec![floor, light],
+        vec![mat(Vec3::ONE, Vec3::ZERO, Some(0)), mat(Vec3::splat(0.5), Vec3::splat(8.0), None)],
+        vec![Texture { name: "checker".into(), width: n, height: n, rgba8 }],
+        vec![(0, Mat4::IDENTITY), (1, Mat4::from_translation(Vec3::new(0.0, 1.5, 0.0)) * Mat4::from_scale(Vec3::splat(0.4)))],
+    );
+    scene.meshes[1].material = vec![1; 2];
+    scene.camera = Camera { eye: Vec3::new(0.0, 2.2, 1.8), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0 };
+    let (w, h) = (48, 48);
+    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, ..Default::default() }).unwrap();
+    let (img, s) = mean_image(&mut r, 8);
+    assert_eq!((s.sanitized, s.gather_misses), (0, 0));
+    let frame = scene.camera.frame(w, h);
+    let cpu = CpuScene::new(&scene);
+    let reference = render_direct(&scene, &cpu, &r.scene_data.lights, &frame, 128, 3);
+    let mut plain = scene.clone();
+    plain.materials[0].base_color_texture = None;
+    let untextured = render_direct(&plain, &cpu, &r.scene_data.lights, &frame, 32, 3);
+    let (e, e_plain) = (rel_mse(&img, &reference), rel_mse(&img, &untextured));
+    eprintln!("relMSE vs textured reference {e:.4}, vs untextured {e_plain:.4}");
+    assert!(e <= 0.02 && e_plain > 5.0 * e, "{e} / {e_plain}");
+    let _ = Mesh::default();
+    common::finish(ctx);
+}

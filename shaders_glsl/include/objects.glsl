@@ -35,6 +35,14 @@ struct Light {
 struct MaterialInfo {
     vec4 base_color;
     vec4 emission_two_sided;
+    uvec4 textures;        // base colour, emission texture ids (0xffffffff: none)
+};
+
+struct TextureInfo {
+    uint offset;           // first texel in `texels`
+    uint width;
+    uint height;
+    uint pad;
 };
 
 layout(set = 1, binding = 0) uniform accelerationStructureEXT tlas;
@@ -55,6 +63,9 @@ layout(set = 1, binding = 14, std430) readonly buffer TriMaterial { uint tri_mat
 layout(set = 1, binding = 15, std430) readonly buffer Materials { MaterialInfo materials[]; };
 layout(set = 1, binding = 16, std430) readonly buffer Lights { Light lights[]; };
 layout(set = 1, binding = 17, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
+layout(set = 1, binding = 18, std430) readonly buffer RenderUvs { vec2 render_uvs[]; };
+layout(set = 1, binding = 19, std430) readonly buffer Textures { TextureInfo textures[]; };
+layout(set = 1, binding = 20, std430) readonly buffer Texels { uint texels[]; };
 
 // The object the HTEX_* macros read.
 ObjectInfo g_obj;
@@ -101,6 +112,33 @@ vec3 obj_face_normal(uint f) {
     if (face_flip[g_obj.face_offset + f] != 0u) n = -n;
     float l = length(n);
     return l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
+}
+
+float srgb_to_linear(float c) {
+    return c <= 0.04045 ? c / 12.92 : pow((c + 0.055) / 1.055, 2.4);
+}
+
+vec3 texel_linear(TextureInfo t, int x, int y) {
+    int w = int(max(t.width, 1u)), h = int(max(t.height, 1u));
+    x = ((x % w) + w) % w;
+    y = ((y % h) + h) % h;
+    vec4 c = unpackUnorm4x8(texels[t.offset + uint(y * w + x)]);
+    return vec3(srgb_to_linear(c.x), srgb_to_linear(c.y), srgb_to_linear(c.z));
+}
+
+// Linear RGB of texture `id` at uv (wrapping, bilinear, sRGB decoded per texel); 1 without a
+// texture. Twin: `Texture::sample`.
+vec3 sample_texture(uint id, vec2 uv) {
+    if (id == 0xffffffffu) return vec3(1.0);
+    TextureInfo t = textures[id];
+    vec2 s = vec2(fract(uv.x) * float(t.width), fract(uv.y) * float(t.height)) - 0.5;
+    if (any(isnan(s)) || any(isinf(s))) s = vec2(0.0);
+    vec2 base = floor(s);
+    vec2 f = s - base;
+    int x0 = int(base.x), y0 = int(base.y);
+    vec3 a = mix(texel_linear(t, x0, y0), texel_linear(t, x0 + 1, y0), f.x);
+    vec3 b = mix(texel_linear(t, x0, y0 + 1), texel_linear(t, x0 + 1, y0 + 1), f.x);
+    return mix(a, b, f.y);
 }
 
 #endif

@@ -39,6 +39,18 @@ pub struct GpuObjectInfo {
 pub struct GpuMaterial {
     pub base_color: [f32; 4],
     pub emission_two_sided: [f32; 4],
+    /// Base-colour and emission texture ids (`u32::MAX`: none).
+    pub textures: [u32; 4],
+}
+
+/// A texture as the shaders see it: offset of its first texel in the texel buffer, and size.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuTexture {
+    pub offset: u32,
+    pub width: u32,
+    pub height: u32,
+    pub pad: u32,
 }
 
 /// Whether a corner map is an odd permutation (the face runs against its source triangle).
@@ -78,6 +90,7 @@ impl SceneData {
         let (mut vert, mut twin, mut edge, mut owner, mut hpos) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::<[f32; 4]>::new());
         let (mut source_face, mut source_corner, mut face_flip) = (Vec::new(), Vec::new(), Vec::new());
         let (mut rindex, mut rpos, mut tri_material) = (Vec::<u32>::new(), Vec::<[f32; 4]>::new(), Vec::new());
+        let mut ruv: Vec<[f32; 2]> = Vec::new();
         let mut objects = Vec::with_capacity(baked.objects.len());
         for (o, (inst, t)) in scene.instances.iter().zip(transforms).enumerate() {
             let b = &baked.objects[o];
@@ -125,6 +138,11 @@ impl SceneData {
             }));
             rindex.extend(render.triangles.iter().flatten());
             rpos.extend(render.positions.iter().map(|p| p.extend(0.0).to_array()));
+            if render.uvs.len() == render.positions.len() {
+                ruv.extend(render.uvs.iter().map(|t| t.to_array()));
+            } else {
+                ruv.extend(std::iter::repeat_n([0.0, 0.0], render.positions.len()));
+            }
             tri_material.extend_from_slice(&render.material);
         }
         let materials: Vec<GpuMaterial> = scene
@@ -133,6 +151,17 @@ impl SceneData {
             .map(|m| GpuMaterial {
                 base_color: m.base_color.extend(1.0).to_array(),
                 emission_two_sided: m.emission.extend(if m.double_sided { 1.0 } else { 0.0 }).to_array(),
+                textures: [m.base_color_texture.unwrap_or(u32::MAX), m.emission_texture.unwrap_or(u32::MAX), 0, 0],
+            })
+            .collect();
+        let mut texels: Vec<u8> = Vec::new();
+        let textures: Vec<GpuTexture> = scene
+            .textures
+            .iter()
+            .map(|t| {
+                let offset = (texels.len() / 4) as u32;
+                texels.extend_from_slice(&t.rgba8);
+                GpuTexture { offset, width: t.width, height: t.height, pad: 0 }
             })
             .collect();
         let lights = LightList::build(scene, transforms);
@@ -156,6 +185,9 @@ impl SceneData {
             up("materials", bytemuck::cast_slice(&materials))?,
             up("lights", bytemuck::cast_slice(&lights.lights))?,
             up("shadel_owner", bytemuck::cast_slice(&owners))?,
+            up("render_uvs", bytemuck::cast_slice(&ruv))?,
+            up("textures", bytemuck::cast_slice(&textures))?,
+            up("texels", &texels)?,
         ];
         let mut bindings = vec![
             Binding::Accel(&gpu_scene.tlas),

@@ -34,7 +34,7 @@ pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &
                     let [a, b, c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
                     let n = (b - a).cross(c - a).normalize_or_zero();
                     let p = a * (1.0 - hit.b1 - hit.b2) + b * hit.b1 + c * hit.b2;
-                    let m = &scene.materials[mesh.material[hit.triangle as usize] as usize];
+                    let (albedo, emission, double_sided) = scene.surface(inst.mesh, hit.triangle, hit.b1, hit.b2);
                     let mut e = Vec3::ZERO;
                     let mut rng = Rng::new(idx as u32, seed, 0xd1ec7);
                     for _ in 0..spp {
@@ -47,8 +47,8 @@ pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &
                     }
                     e /= spp.max(1) as f32;
                     let front = n.dot(-dir) > 0.0;
-                    let le = if front || m.double_sided { m.emission } else { Vec3::ZERO };
-                    let color = le + m.base_color / std::f32::consts::PI * e;
+                    let le = if front || double_sided { emission } else { Vec3::ZERO };
+                    let color = le + albedo / std::f32::consts::PI * e;
                     *px = [color.x, color.y, color.z, 1.0];
                 }
             });

@@ -67,6 +67,41 @@ pub struct Texture {
     pub rgba8: Vec<u8>,
 }
 
+/// sRGB-encoded [0, 1] → linear.
+#[inline]
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+impl Texture {
+    /// Linear RGB at `uv` (wrapping), bilinear between texel centres, each texel decoded from
+    /// sRGB first. Mirrors `sample_texture` in `gather.comp`.
+    pub fn sample(&self, uv: glam::Vec2) -> Vec3 {
+        let (w, h) = (self.width.max(1) as i64, self.height.max(1) as i64);
+        let s = glam::Vec2::new(uv.x.fract() * w as f32, uv.y.fract() * h as f32) - glam::Vec2::splat(0.5);
+        let s = if s.is_finite() { s } else { glam::Vec2::ZERO };
+        let base = s.floor();
+        let f = s - base;
+        let texel = |x: i64, y: i64| {
+            let (x, y) = (x.rem_euclid(w), y.rem_euclid(h));
+            let k = 4 * (y * w + x) as usize;
+            Vec3::new(
+                srgb_to_linear(self.rgba8[k] as f32 / 255.0),
+                srgb_to_linear(self.rgba8[k + 1] as f32 / 255.0),
+                srgb_to_linear(self.rgba8[k + 2] as f32 / 255.0),
+            )
+        };
+        let (x0, y0) = (base.x as i64, base.y as i64);
+        let a = texel(x0, y0).lerp(texel(x0 + 1, y0), f.x);
+        let b = texel(x0, y0 + 1).lerp(texel(x0 + 1, y0 + 1), f.x);
+        a.lerp(b, f.y)
+    }
+}
+
 impl Texture {
     /// Loads a PNG or JPEG file.
     pub fn load(path: &Path) -> Result<Texture, SceneError> {
@@ -231,6 +266,21 @@ impl Scene {
         };
         scene.camera = scene.framing_camera();
         scene
+    }
+
+    /// Base colour and emission of triangle `t` of mesh `mesh` at barycentrics (1 − b1 − b2, b1,
+    /// b2): the material's factors times its textures at the interpolated texture coordinates.
+    pub fn surface(&self, mesh: u32, t: u32, b1: f32, b2: f32) -> (Vec3, Vec3, bool) {
+        let m = &self.meshes[mesh as usize];
+        let mat = &self.materials[m.material[t as usize] as usize];
+        let uv = if m.uvs.is_empty() {
+            glam::Vec2::ZERO
+        } else {
+            let [a, b, c] = m.triangles[t as usize].map(|v| m.uvs[v as usize]);
+            a * (1.0 - b1 - b2) + b * b1 + c * b2
+        };
+        let tex = |i: Option<u32>| i.and_then(|i| self.textures.get(i as usize)).map_or(Vec3::ONE, |t| t.sample(uv));
+        (mat.base_color * tex(mat.base_color_texture), mat.emission * tex(mat.emission_texture), mat.double_sided)
     }
 
     /// The scene with every animated instance moved to `frame`.
