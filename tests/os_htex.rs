@@ -205,8 +205,8 @@ fn mean_image(r: &mut OsHtex, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::
 }
 
 /// A pool too small for the request: remap raises the mip bias until it fits, every covered pixel
-/// still gets shading, and the error against the reference grows by no more than the coarser
-/// texel spacing allows.
+/// still gets shading, and the image (against the reference and against the full-pool image)
+/// differs by no more than the coarser texel spacing allows.
 ///
 /// The bound: the gather interpolates irradiance from texels of spacing h; for smooth irradiance
 /// the interpolation error is O(h²), so in squared-error terms (relMSE) a bias of b levels
@@ -245,6 +245,9 @@ fn remap_fits_a_small_pool() {
     let bound = 16f64.powi(s.bias as i32) * e_full;
     eprintln!("relMSE full {e_full:.5}, small {e_small:.5}, small vs full {e_between:.5}, bound {bound:.5}");
     assert!(e_small <= bound, "{e_small} > {bound}");
+    // The same argument between the two images: both carry the full pool's noise and the biased
+    // one the coarser interpolation error.
+    assert!(e_between <= bound, "the small-pool image differs from the full-pool one by {e_between} > {bound}");
     common::finish(ctx);
 }
 
