@@ -15,8 +15,9 @@ layout(set = 0, binding = 5, std430) readonly buffer Texels { vec4 texels[]; };
 layout(set = 0, binding = 6, std430) readonly buffer Queries { uvec4 q_face[]; };
 layout(set = 0, binding = 7, std430) readonly buffer QueryBary { vec4 q_bary[]; };
 // Per query, 8 vec4: (h, e, 0, 0) bits, (u, v, x, y), position, bilinear, trilinear,
-// round-trip weights, quad→halfedge (h bits, u, v, 0), spare.
+// round-trip weights, quad→halfedge (h bits, u, v, 0), walk end (h bits, u, v, boundary).
 layout(set = 0, binding = 8, std430) writeonly buffer Out { vec4 outv[]; };
+layout(set = 0, binding = 9, std430) readonly buffer Deltas { vec4 q_delta[]; };
 
 layout(push_constant) uniform Push {
     uvec4 origin[4];     // level origins (xy) for up to 8 levels, two per uvec4
@@ -74,5 +75,8 @@ void main() {
     outv[o + 4u] = htex_filter_trilinear(pc.quad_log2, pc.levels, h, uv, lod);
     outv[o + 5u] = vec4(htex_halfedge_to_face_weights(h, uv), 0.0);
     outv[o + 6u] = vec4(uintBitsToFloat(h2), uv2, 0.0);
-    outv[o + 7u] = vec4(0.0);
+    uint hw = h;
+    vec2 uvw = uv;
+    bool stopped = htex_walk(hw, uvw, q_delta[q].xy);
+    outv[o + 7u] = vec4(uintBitsToFloat(hw), uvw, stopped ? 1.0 : 0.0);
 }

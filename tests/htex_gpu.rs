@@ -50,7 +50,7 @@ fn meshes() -> Vec<TestMesh> {
 fn glsl_htex_matches_rust() {
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let kinds = [BindingKind::StorageBuffer; 9];
+    let kinds = [BindingKind::StorageBuffer; 10];
     let pipeline = ComputePipeline::new(&ctx, "htex_test", shaders::HTEX_TEST, &kinds, std::mem::size_of::<Push>() as u32, &[]).unwrap();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(99);
     for (name, positions, faces) in meshes() {
@@ -85,6 +85,7 @@ fn glsl_htex_matches_rust() {
         let live: Vec<u32> = (0..faces.len() as u32).filter(|&t| mesh.source_face[t as usize] != NONE).collect();
         let mut q_face = Vec::with_capacity(n);
         let mut q_bary = Vec::with_capacity(n);
+        let mut q_delta: Vec<[f32; 4]> = Vec::with_capacity(n);
         for _ in 0..n {
             let t = live[rng.gen_range(0..live.len())];
             let (r1, r2): (f32, f32) = (rng.gen(), rng.gen());
@@ -95,6 +96,7 @@ fn glsl_htex_matches_rust() {
             let lod: f32 = rng.gen_range(-0.5..ol.levels as f32 + 0.5);
             q_face.push([mesh.source_face[t as usize], c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4, level, lod.to_bits()]);
             q_bary.push([b[0], b[1], b[2], t as f32]);
+            q_delta.push([rng.gen_range(-0.8..0.8), rng.gen_range(-0.8..0.8), 0.0, 0.0]);
         }
         let buf = |label: &str, bytes: &[u8]| ctx.upload_buffer(label, storage, bytes).unwrap();
         let pos4: Vec<[f32; 4]> = mesh.positions.iter().map(|p| p.extend(0.0).to_array()).collect();
@@ -111,6 +113,8 @@ fn glsl_htex_matches_rust() {
         let out = ctx.create_buffer("out", BufferDesc::gpu((n * 8 * 16) as u64, storage)).unwrap();
         let mut bindings: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
         bindings.push(Binding::Storage(&out));
+        let deltas = buf("deltas", bytemuck::cast_slice(&q_delta));
+        bindings.push(Binding::Storage(&deltas));
         let set = pipeline.descriptor_set(&bindings).unwrap();
         let mut origin = [[0u32; 4]; 4];
         for (l, o) in ol.level_origin.iter().enumerate() {
@@ -125,7 +129,7 @@ fn glsl_htex_matches_rust() {
         .unwrap();
         let got: Vec<Vec4> = ctx.read_pod(&out).unwrap();
 
-        let mut worst = [0.0f32; 5];
+        let mut worst = [0.0f32; 6];
         for k in 0..n {
             let g = &got[8 * k..8 * k + 8];
             let t = q_bary[k][3] as u32;
@@ -146,6 +150,10 @@ fn glsl_htex_matches_rust() {
                 (g[4] - tri).abs().max_element(),
                 (g[5].truncate() - Vec3::from(halfedge_to_face_weights(p))).abs().max_element().max((Vec2::new(g[6].y, g[6].z) - p2.uv).abs().max_element()),
             ];
+            let wend = shadel::engine::htex::walk::walk(&mesh, p, Vec2::new(q_delta[k][0], q_delta[k][1]));
+            assert_eq!(g[7].x.to_bits(), wend.point.h, "{name} query {k}: walk end halfedge");
+            assert_eq!(g[7].w == 1.0, wend.hit_boundary, "{name} query {k}: walk boundary stop");
+            let errs = [errs[0], errs[1], errs[2], errs[3], errs[4], (Vec2::new(g[7].y, g[7].z) - wend.point.uv).abs().max_element()];
             for (w, e) in worst.iter_mut().zip(errs) {
                 assert!(e.is_finite(), "{name} query {k}: non-finite result");
                 *w = w.max(e);
@@ -154,7 +162,7 @@ fn glsl_htex_matches_rust() {
             let back = shadel::engine::htex::chart::halfedge_to_triangle(&mesh, t, p);
             assert!((Vec3::from(back) - Vec3::from(b)).abs().max_element() < 1e-5);
         }
-        eprintln!("{name}: max |GPU − CPU| uv/xy {:.1e}, position {:.1e}, bilinear {:.1e}, trilinear {:.1e}, weights {:.1e}", worst[0], worst[1], worst[2], worst[3], worst[4]);
+        eprintln!("{name}: max |GPU − CPU| uv/xy {:.1e}, position {:.1e}, bilinear {:.1e}, trilinear {:.1e}, weights {:.1e}, walk {:.1e}", worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
         assert!(worst.iter().all(|&w| w <= 1e-5), "{name}: {worst:?}");
     }
     common::finish(ctx);

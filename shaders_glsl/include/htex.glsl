@@ -140,6 +140,37 @@ vec4 htex_filter_trilinear(uint base_log2, uint levels, uint h, vec2 uv, float l
     return a + t * (b - a);
 }
 
+// Walks from (h, uv) by delta in chart units, through the chart transitions; stops on a boundary
+// edge (returns true there). Twin: `htex::walk::walk`.
+bool htex_walk(inout uint h, inout vec2 uv, vec2 delta) {
+    vec2 d = delta;
+    for (uint crossings = 0u; crossings < 64u; ++crossings) {
+        vec2 end = uv + d;
+        float t_exit = 1e30;
+        uint side = 3u;
+        if (end.x < 0.0 && d.x < 0.0) { float t = -uv.x / d.x; if (t < t_exit) { t_exit = t; side = 0u; } }
+        if (end.y < 0.0 && d.y < 0.0) { float t = -uv.y / d.y; if (t < t_exit) { t_exit = t; side = 1u; } }
+        float s = d.x + d.y;
+        if (end.x + end.y > 1.0 && s > 0.0) { float t = (1.0 - uv.x - uv.y) / s; if (t < t_exit) { t_exit = t; side = 2u; } }
+        if (side == 3u) { uv = end; return false; }
+        float t = clamp(t_exit, 0.0, 1.0);
+        vec2 at = uv + t * d;
+        vec2 rest = (1.0 - t) * d;
+        if (side == 0u) {
+            h = htex_next(h); uv = htex_to_next(vec2(0.0, at.y)); d = vec2(rest.y, -rest.x);
+        } else if (side == 1u) {
+            h = htex_prev(h); uv = htex_to_prev(vec2(at.x, 0.0)); d = vec2(-rest.y, rest.x);
+        } else {
+            uint tw = HTEX_TWIN(h);
+            vec2 on_edge = vec2(at.x, 1.0 - at.x);
+            if (tw == HTEX_NONE) { uv = on_edge; return true; }
+            h = tw; uv = htex_to_twin(on_edge); d = -rest;
+        }
+    }
+    uv = clamp(uv, vec2(0.0), vec2(1.0));
+    return false;
+}
+
 // Virtual-texture texel of texel (i, j) of quad e at a level whose rectangle starts at `origin`.
 uvec2 htex_texel_address(uvec2 origin, uint cols, uint r, uint e, uint i, uint j) {
     return origin + uvec2((e % cols) * r + i, (e / cols) * r + j);

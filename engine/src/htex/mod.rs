@@ -10,6 +10,7 @@ pub mod layout_file;
 pub mod mesh;
 pub mod texture;
 pub mod verify;
+pub mod walk;
 
 pub use atlas::{auto_density, AtlasConfig, AtlasError, AtlasLayout, ObjectLayout};
 pub use bake::bake_scene;
