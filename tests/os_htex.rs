@@ -376,7 +376,7 @@ fn textured_floor_matches_reference() {
     use shadel::engine::scene::{generate, Camera, Material, Mesh, Texture};
     let ctx = common::gpu();
     let n = 8u32;
-    let rgba8: Vec<u8> = (0..n * n).flat_map(|k| if (k % n + k / n) % 2 == 0 { [230, 230, 230, 255] } else { [40, 90, 200, 255] }).collect();
+    let rgba8: Vec<u8> = (0..n * n).flat_map(|k| if (k % n + k / n).is_multiple_of(2) { [230, 230, 230, 255] } else { [40, 90, 200, 255] }).collect();
     let mut scene = Scene::default();
     let mut floor = generate::plane(4);
     floor.uvs = floor.positions.iter().map(|p| Vec2::new(p.x * 0.5 + 0.5, p.z * 0.5 + 0.5)).collect();

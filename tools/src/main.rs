@@ -47,6 +47,28 @@ enum Command {
         #[arg(long)]
         size: Option<String>,
     },
+    /// Render the CPU reference (path tracing with next-event estimation, all cores); cached by
+    /// a hash of scene and settings.
+    Reference {
+        scene: PathBuf,
+        /// Paths per pixel.
+        #[arg(long, default_value_t = 256)]
+        spp: u32,
+        /// Indirect bounces after direct lighting (default: the scene's).
+        #[arg(long)]
+        bounces: Option<u32>,
+        /// Image size WxH (default: the scene's).
+        #[arg(long)]
+        size: Option<String>,
+        #[arg(long, default_value_t = 1)]
+        seed: u32,
+        /// Output EXR.
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Render even when a cached result exists.
+        #[arg(long)]
+        no_cache: bool,
+    },
     /// Render a scene and write images and stats.
     Render {
         /// A scene file (TOML, see scenes/).
@@ -129,6 +151,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
         Command::Graph { scene, dot, json: _, size } => render::graph(&scene, dot, size.as_deref()),
+        Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
+            render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
+        }
         Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout } => match method {
             Method::Visibility => render(&config, &scene, method, size.as_deref(), &out),
             Method::OsHtex => render::os_htex(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),

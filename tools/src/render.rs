@@ -162,3 +162,61 @@ pub fn graph(scene_path: &Path, dot: bool, size: Option<&str>) -> Result<()> {
     }
     Ok(())
 }
+
+/// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
+/// ~/.cache/shadel.
+fn cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("SHADEL_CACHE_DIR") {
+        return PathBuf::from(d);
+    }
+    let base = std::env::var_os("XDG_CACHE_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")));
+    base.unwrap_or_else(std::env::temp_dir).join("shadel")
+}
+
+/// `shadel reference`: the CPU path-traced ground truth, with a progress bar and a cache.
+pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option<&str>, seed: u32, out: &Path, no_cache: bool) -> Result<()> {
+    use shadel_engine::reference::{cache_key, render_path, PathSettings};
+    let scene = Scene::load(scene_path)?;
+    let (width, height) = match size {
+        Some(s) => crate::parse_size(s)?,
+        None => (scene.settings.width, scene.settings.height),
+    };
+    let settings = PathSettings { width, height, spp: spp.max(1), bounces: bounces.unwrap_or(scene.settings.bounces), seed };
+    let key = cache_key(&scene, &settings);
+    let cached = cache_dir().join(format!("reference-{key:016x}.exr"));
+    if !no_cache && cached.exists() {
+        std::fs::copy(&cached, out).with_context(|| format!("cannot copy {} to {}", cached.display(), out.display()))?;
+        if let Ok(img) = exr::prelude::read_first_rgba_layer_from_file(
+            &cached,
+            |r, _| vec![[0.0f32; 4]; r.width() * r.height()],
+            move |px: &mut Vec<[f32; 4]>, p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * width as usize + p.x()] = [r, g, b, a],
+        ) {
+            write_png(&out.with_extension("png"), width, height, &img.layer_data.channel_data.pixels)?;
+        }
+        eprintln!("shadel: {} from the cache ({})", out.display(), cached.display());
+        return Ok(());
+    }
+    let t0 = Instant::now();
+    let image = render_path(&scene, &settings, |done, rows| {
+        let el = t0.elapsed().as_secs_f64();
+        let eta = el / done as f64 * (rows - done) as f64;
+        eprint!("\r[reference] {done}/{rows} rows ({:.0} %), {el:.0} s, about {eta:.0} s left\x1b[K", 100.0 * done as f64 / rows as f64);
+    });
+    eprintln!();
+    write_exr(out, width, height, &image)?;
+    write_png(&out.with_extension("png"), width, height, &image)?;
+    if std::fs::create_dir_all(cache_dir()).is_ok() {
+        let tmp = cached.with_extension("tmp.exr");
+        if std::fs::copy(out, &tmp).is_ok() {
+            let _ = std::fs::rename(&tmp, &cached);
+        }
+    }
+    eprintln!(
+        "shadel: wrote {} ({width}x{height}, {} spp, {} bounces) in {:.1} s",
+        out.display(),
+        settings.spp,
+        settings.bounces,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

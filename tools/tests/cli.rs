@@ -79,3 +79,24 @@ fn graph_export_shows_culled_nodes() {
     let dot = shadel().arg("graph").arg(repo("scenes/cornell.toml")).arg("--dot").output().unwrap();
     assert!(String::from_utf8_lossy(&dot.stdout).starts_with("digraph"));
 }
+
+#[test]
+fn reference_is_cached() {
+    let dir = tmpdir("reference");
+    let run = |out: &str| {
+        shadel()
+            .env("SHADEL_CACHE_DIR", dir.join("cache"))
+            .args(["reference", "--spp", "4", "--size", "16x16", "-o"])
+            .arg(dir.join(out))
+            .arg(repo("scenes/cornell.toml"))
+            .output()
+            .unwrap()
+    };
+    let first = run("a.exr");
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    assert!(String::from_utf8_lossy(&first.stderr).contains("[reference]"), "progress is shown");
+    let second = run("b.exr");
+    assert!(String::from_utf8_lossy(&second.stderr).contains("from the cache"));
+    assert_eq!(std::fs::read(dir.join("a.exr")).unwrap(), std::fs::read(dir.join("b.exr")).unwrap());
+    assert!(dir.join("b.png").exists());
+}

@@ -12,6 +12,8 @@ pub struct CpuScene {
     triangles: Vec<Triangle>,
     /// (instance, mesh triangle id) of each entry of `triangles`.
     ids: Vec<(u32, u32)>,
+    /// Index in `triangles` of each instance's first triangle.
+    first: Vec<u32>,
     bvh: obvhs::cwbvh::CwBvh,
 }
 
@@ -21,7 +23,9 @@ impl CpuScene {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let mut ids = Vec::with_capacity(scene.triangle_count());
         let transforms = scene.at_frame(0);
+        let mut first = Vec::with_capacity(scene.instances.len());
         for (i, inst) in scene.instances.iter().enumerate() {
+            first.push(triangles.len() as u32);
             let mesh = &scene.meshes[inst.mesh as usize];
             let world: Vec<Vec3A> = mesh.positions.iter().map(|p| transforms[i].transform_point3(*p).into()).collect();
             for (t, tri) in mesh.triangles.iter().enumerate() {
@@ -31,7 +35,23 @@ impl CpuScene {
         }
         let mut build_time = std::time::Duration::ZERO;
         let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
-        CpuScene { triangles, ids, bvh }
+        CpuScene { triangles, ids, first, bvh }
+    }
+
+    /// Geometric normal (counter-clockwise, world space), hit point, albedo, emission and
+    /// double-sidedness of a hit (textures applied).
+    pub fn surface(&self, scene: &Scene, hit: &VisHit, origin: Vec3, dir: Vec3) -> (Vec3, Vec3, Vec3, Vec3, bool) {
+        let k = self.index_of(hit);
+        let t = &self.triangles[k];
+        let n = Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)).normalize_or(Vec3::Y);
+        let p = origin + dir * hit.t;
+        let mesh = scene.instances[hit.instance as usize].mesh;
+        let (albedo, emission, two) = scene.surface(mesh, hit.triangle, hit.b1, hit.b2);
+        (n, p, albedo, emission, two)
+    }
+
+    fn index_of(&self, hit: &VisHit) -> usize {
+        self.first[hit.instance as usize] as usize + hit.triangle as usize
     }
 
     /// Whether anything lies along `dir` (unit) from `origin` closer than `tmax`.

@@ -1,0 +1,149 @@
+//! The CPU reference path tracer (obvhs BVH, all cores): per pixel centre, Le at the first hit,
+//! then at each of 1 + `bounces` vertices next-event estimation to the emitters (sampled by
+//! power, as on the GPU) and a cosine-sampled continuation. Emitters hit by continuation rays add
+//! nothing: next-event estimation already counted them (DESIGN §6), so every emitter is counted
+//! once. `bounces` = indirect bounces after direct lighting (0: direct only). Surfaces are
+//! one-sided along their counter-clockwise normal unless double-sided, as in os-htex.
+
+use glam::Vec3;
+
+use super::CpuScene;
+use crate::scene::{CameraFrame, Scene};
+use crate::shading::{LightList, Rng};
+
+/// Settings of a reference render; `Copy + Hash + Eq`, part of the cache key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct PathSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub bounces: u32,
+    pub seed: u32,
+}
+
+/// A unit vector in the hemisphere around `n`, cosine-distributed.
+pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
+    let r = u1.sqrt();
+    let phi = std::f32::consts::TAU * u2;
+    let (t, b) = n.any_orthonormal_pair();
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize_or(n)
+}
+
+/// Radiance along the primary ray through pixel `(x, y)`'s centre, one path.
+fn trace_path(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &CameraFrame, x: u32, y: u32, bounces: u32, rng: &mut Rng) -> Vec3 {
+    let mut origin = frame.origin;
+    let mut dir = frame.ray_dir(x, y, [0.0, 0.0]);
+    let mut throughput = Vec3::ONE;
+    let mut radiance = Vec3::ZERO;
+    for depth in 0..=bounces {
+        let hit = cpu.closest_hit(origin, dir);
+        if !hit.is_hit() {
+            break;
+        }
+        let (n, p, albedo, emission, two_sided) = cpu.surface(scene, &hit, origin, dir);
+        let front = n.dot(-dir) > 0.0;
+        if depth == 0 && (front || two_sided) {
+            radiance += emission;
+        }
+        // Surfaces are one-sided along the counter-clockwise normal (as os-htex shades them),
+        // unless the material is double-sided: a back face reflects nothing.
+        if !front && !two_sided {
+            break;
+        }
+        let n = if front { n } else { -n };
+        let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+        if let Some((contribution, o, w, tmax)) = lights.nee(p, n, u) {
+            if !cpu.occluded(o, w, tmax) {
+                radiance += throughput * albedo / std::f32::consts::PI * contribution;
+            }
+        }
+        if depth == bounces {
+            break;
+        }
+        // BRDF · cos / pdf = albedo for a cosine-sampled Lambertian bounce.
+        throughput *= albedo;
+        if throughput.max_element() <= 0.0 {
+            break;
+        }
+        dir = cosine_hemisphere(n, rng.next_f32(), rng.next_f32());
+        origin = crate::shading::offset_ray(p, n);
+    }
+    if radiance.is_finite() { radiance } else { Vec3::ZERO }
+}
+
+/// Renders the reference on all cores; `progress(rows_done, rows)` after each row.
+pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32, u32) + Sync) -> Vec<[f32; 4]> {
+    let cpu = CpuScene::new(scene);
+    let lights = LightList::build(scene, &scene.at_frame(0));
+    let frame = scene.camera.frame(settings.width, settings.height);
+    let (w, h) = (settings.width, settings.height);
+    let mut out = vec![[0.0f32; 4]; (w * h) as usize];
+    let next_row = std::sync::atomic::AtomicU32::new(0);
+    let done = std::sync::atomic::AtomicU32::new(0);
+    let rows: Vec<std::sync::Mutex<&mut [[f32; 4]]>> = out.chunks_mut(w as usize).map(std::sync::Mutex::new).collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let y = next_row.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if y >= h {
+                    break;
+                }
+                let mut row = rows[y as usize].lock().unwrap();
+                for x in 0..w {
+                    let mut rng = Rng::new(y * w + x, settings.seed, 0x9a7e);
+                    let mut sum = Vec3::ZERO;
+                    for _ in 0..settings.spp {
+                        sum += trace_path(scene, &cpu, &lights, &frame, x, y, settings.bounces, &mut rng);
+                    }
+                    let c = sum / settings.spp.max(1) as f32;
+                    row[x as usize] = [c.x, c.y, c.z, 1.0];
+                }
+                let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                progress(d, h);
+            });
+        }
+    });
+    drop(rows);
+    out
+}
+
+/// A 64-bit key of everything a reference depends on: geometry, materials, textures, camera,
+/// animation at frame 0, settings and the renderer's version.
+pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x100000001b3);
+        }
+    };
+    eat(b"shadel-reference-v1");
+    for t in scene.at_frame(0) {
+        eat(bytemuck::cast_slice(&t.to_cols_array()));
+    }
+    for i in &scene.instances {
+        let m = &scene.meshes[i.mesh as usize];
+        eat(bytemuck::cast_slice(&m.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        eat(bytemuck::cast_slice(&m.triangles));
+        eat(bytemuck::cast_slice(&m.material));
+        eat(bytemuck::cast_slice(&m.uvs.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+    }
+    for m in &scene.materials {
+        eat(bytemuck::cast_slice(&[m.base_color.to_array(), m.emission.to_array()]));
+        eat(&[m.double_sided as u8, m.base_color_texture.is_some() as u8, m.emission_texture.is_some() as u8]);
+        eat(&m.base_color_texture.unwrap_or(u32::MAX).to_le_bytes());
+        eat(&m.emission_texture.unwrap_or(u32::MAX).to_le_bytes());
+    }
+    for t in &scene.textures {
+        eat(&t.width.to_le_bytes());
+        eat(&t.rgba8);
+    }
+    let c = &scene.camera;
+    eat(bytemuck::cast_slice(&[c.eye.to_array(), c.target.to_array(), c.up.to_array()]));
+    eat(&c.fov_y_deg.to_le_bytes());
+    for v in [settings.width, settings.height, settings.spp, settings.bounces, settings.seed] {
+        eat(&v.to_le_bytes());
+    }
+    h
+}
