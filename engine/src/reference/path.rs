@@ -29,8 +29,18 @@ pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize_or(n)
 }
 
+/// What every path of one render shares.
+struct Tracer<'a> {
+    scene: &'a Scene,
+    cpu: CpuScene,
+    lights: LightList,
+    frame: CameraFrame,
+    bounces: u32,
+}
+
 /// Radiance along the primary ray through pixel `(x, y)`'s centre, one path.
-fn trace_path(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &CameraFrame, x: u32, y: u32, bounces: u32, rng: &mut Rng) -> Vec3 {
+fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
+    let (scene, cpu, lights, frame, bounces) = (tr.scene, &tr.cpu, &tr.lights, &tr.frame, tr.bounces);
     let mut origin = frame.origin;
     let mut dir = frame.ray_dir(x, y, [0.0, 0.0]);
     let mut throughput = Vec3::ONE;
@@ -73,9 +83,13 @@ fn trace_path(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &CameraF
 
 /// Renders the reference on all cores; `progress(rows_done, rows)` after each row.
 pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32, u32) + Sync) -> Vec<[f32; 4]> {
-    let cpu = CpuScene::new(scene);
-    let lights = LightList::build(scene, &scene.at_frame(0));
-    let frame = scene.camera.frame(settings.width, settings.height);
+    let tracer = Tracer {
+        scene,
+        cpu: CpuScene::new(scene),
+        lights: LightList::build(scene, &scene.at_frame(0)),
+        frame: scene.camera.frame(settings.width, settings.height),
+        bounces: settings.bounces,
+    };
     let (w, h) = (settings.width, settings.height);
     let mut out = vec![[0.0f32; 4]; (w * h) as usize];
     let next_row = std::sync::atomic::AtomicU32::new(0);
@@ -94,7 +108,7 @@ pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32
                     let mut rng = Rng::new(y * w + x, settings.seed, 0x9a7e);
                     let mut sum = Vec3::ZERO;
                     for _ in 0..settings.spp {
-                        sum += trace_path(scene, &cpu, &lights, &frame, x, y, settings.bounces, &mut rng);
+                        sum += trace_path(&tracer, x, y, &mut rng);
                     }
                     let c = sum / settings.spp.max(1) as f32;
                     row[x as usize] = [c.x, c.y, c.z, 1.0];
