@@ -12,6 +12,7 @@ pub mod accel;
 pub mod gpu;
 pub mod htex;
 pub mod os_htex;
+pub mod pt;
 pub mod reference;
 pub mod scene;
 pub mod shading;

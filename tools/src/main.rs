@@ -84,10 +84,10 @@ enum Command {
         /// Frames to render (default: the scene's).
         #[arg(long)]
         frames: Option<u32>,
-        /// Indirect bounces (os-htex renders direct lighting only: 0).
+        /// Indirect bounces after direct lighting (os-htex: 0 only so far; pt: default the scene's).
         #[arg(long)]
         bounces: Option<u32>,
-        /// Light samples per texel per frame (os-htex).
+        /// Light samples per texel per frame (os-htex), paths per pixel per frame (pt).
         #[arg(long, default_value_t = 2)]
         samples: u32,
         /// Physical pool size in shadel slots (os-htex; default: persistent layer + 16 per 64 pixels).
@@ -129,6 +129,8 @@ enum Method {
     Visibility,
     /// Object-space shading on the virtualized Htex (direct lighting).
     OsHtex,
+    /// Plain path tracing on the GPU (`--samples` paths per pixel per frame), accumulated.
+    Pt,
 }
 
 mod bake;
@@ -157,6 +159,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout } => match method {
             Method::Visibility => render(&config, &scene, method, size.as_deref(), &out),
             Method::OsHtex => render::os_htex(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),
+            Method::Pt => render::pt(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),
         },
     }
 }

@@ -95,7 +95,7 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     }
     eprintln!();
     let last = last.unwrap();
-    let mean: Vec<[f32; 4]> = accum.iter().map(|a| [(a[0] / frames as f64) as f32, (a[1] / frames as f64) as f32, (a[2] / frames as f64) as f32, 1.0]).collect();
+    let mean = mean_of(&accum, frames);
     write_exr(&args.out.join("frame.exr"), w, h, &last.image)?;
     write_png(&args.out.join("frame.png"), w, h, &last.image)?;
     write_exr(&args.out.join("accum.exr"), w, h, &mean)?;
@@ -218,5 +218,64 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
         settings.bounces,
         t0.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+/// The mean of `frames` images.
+fn mean_of(accum: &[[f64; 4]], frames: u32) -> Vec<[f32; 4]> {
+    accum.iter().map(|a| [(a[0] / frames as f64) as f32, (a[1] / frames as f64) as f32, (a[2] / frames as f64) as f32, 1.0]).collect()
+}
+
+/// `shadel render --method pt`: the GPU path-tracing baseline, accumulated over frames.
+pub fn pt(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let scene = Scene::load(&args.scene)?;
+    let (w, h) = match &args.size {
+        Some(s) => crate::parse_size(s)?,
+        None => (scene.settings.width, scene.settings.height),
+    };
+    let frames = args.frames.unwrap_or(scene.settings.frames).max(1);
+    let bounces = args.bounces.unwrap_or(scene.settings.bounces);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let ctx = GpuContext::new(config)?;
+    let mut tracer = shadel_engine::pt::PathTracer::new(&ctx, &scene, w, h, bounces, args.samples)?;
+    eprintln!("shadel: {} on {} (pt, {w}x{h}, {frames} frames × {} paths, {bounces} bounces)", scene.name, ctx.report().name, args.samples);
+    let mut accum = vec![[0.0f64; 4]; (w * h) as usize];
+    let (mut gpu_ms, mut sanitized, mut last) = (0.0, 0u64, Vec::new());
+    for f in 0..frames {
+        let out = tracer.render_frame()?;
+        for (a, p) in accum.iter_mut().zip(&out.image) {
+            for c in 0..3 {
+                a[c] += p[c] as f64;
+            }
+        }
+        gpu_ms += out.timings.total_ms / frames as f64;
+        sanitized += out.sanitized as u64;
+        eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, out.timings.total_ms);
+        last = out.image;
+    }
+    eprintln!();
+    let mean = mean_of(&accum, frames);
+    write_exr(&args.out.join("frame.exr"), w, h, &last)?;
+    write_png(&args.out.join("frame.png"), w, h, &last)?;
+    write_exr(&args.out.join("accum.exr"), w, h, &mean)?;
+    write_png(&args.out.join("accum.png"), w, h, &mean)?;
+    let stats = serde_json::json!({
+        "scene": args.scene.display().to_string(),
+        "method": "pt",
+        "device": ctx.report().name,
+        "size": [w, h],
+        "frames": frames,
+        "bounces": bounces,
+        "paths_per_pixel_per_frame": args.samples,
+        "frame_ms_mean": gpu_ms,
+        "sanitized": sanitized,
+        "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
+    });
+    crate::write_atomic(&args.out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
+    if ctx.validation() && !ctx.canary().messages().is_empty() {
+        bail!("validation messages:\n{}", ctx.canary().messages().join("\n"));
+    }
+    eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({gpu_ms:.1} ms GPU per frame)", args.out.display());
     Ok(())
 }

@@ -105,9 +105,11 @@ pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32
                 }
                 let mut row = rows[y as usize].lock().unwrap();
                 for x in 0..w {
-                    let mut rng = Rng::new(y * w + x, settings.seed, 0x9a7e);
                     let mut sum = Vec3::ZERO;
-                    for _ in 0..settings.spp {
+                    // Path k of pixel i draws from stream (i, seed·2^16 + k): the GPU path tracer
+                    // (`pt.comp`) uses the same streams, frame by frame.
+                    for k in 0..settings.spp {
+                        let mut rng = Rng::new(y * w + x, settings.seed.wrapping_mul(1 << 16).wrapping_add(k), 0x9a7e);
                         sum += trace_path(&tracer, x, y, &mut rng);
                     }
                     let c = sum / settings.spp.max(1) as f32;
