@@ -47,14 +47,38 @@ pub fn write_png(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
     crate::write_atomic(path, &bytes)
 }
 
-pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
-    let t0 = Instant::now();
+/// The scene, image size and frame count of a render, with the output folder made.
+fn prepare(args: &RenderArgs) -> Result<(Scene, u32, u32, u32)> {
     let scene = Scene::load(&args.scene)?;
     let (w, h) = match &args.size {
         Some(s) => crate::parse_size(s)?,
         None => (scene.settings.width, scene.settings.height),
     };
     let frames = args.frames.unwrap_or(scene.settings.frames).max(1);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    Ok((scene, w, h, frames))
+}
+
+/// Adds an image to the running sum.
+fn accumulate(accum: &mut [[f64; 4]], image: &[[f32; 4]]) {
+    for (a, p) in accum.iter_mut().zip(image) {
+        for c in 0..3 {
+            a[c] += p[c] as f64;
+        }
+    }
+}
+
+/// frame.exr/png (the last frame) and accum.exr/png (the mean).
+fn write_frames(out: &Path, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]) -> Result<()> {
+    write_exr(&out.join("frame.exr"), w, h, last)?;
+    write_png(&out.join("frame.png"), w, h, last)?;
+    write_exr(&out.join("accum.exr"), w, h, mean)?;
+    write_png(&out.join("accum.png"), w, h, mean)
+}
+
+pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let (scene, w, h, frames) = prepare(args)?;
     let bounces = args.bounces.unwrap_or(0);
     if bounces > 0 {
         bail!("--bounces {bounces}: os-htex renders direct lighting only so far; use --bounces 0");
@@ -63,7 +87,6 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
         Some(p) => Some(BakedLayout::load(p)?),
         None => None,
     };
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
     let ctx = GpuContext::new(config)?;
     let options = OsHtexOptions { width: w, height: h, samples: args.samples, pool_slots: args.pool, layout, ..Default::default() };
     let mut r = OsHtex::new(&ctx, &scene, &options)?;
@@ -76,11 +99,7 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     let mut misses = 0u64;
     for f in 0..frames {
         let out = r.render_frame()?;
-        for (a, p) in accum.iter_mut().zip(&out.image) {
-            for c in 0..3 {
-                a[c] += p[c] as f64;
-            }
-        }
+        accumulate(&mut accum, &out.image);
         if node_ms.is_empty() {
             node_ms = out.timings.nodes.iter().map(|(n, _)| (n.clone(), 0.0)).collect();
         }
@@ -95,11 +114,7 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     }
     eprintln!();
     let last = last.unwrap();
-    let mean = mean_of(&accum, frames);
-    write_exr(&args.out.join("frame.exr"), w, h, &last.image)?;
-    write_png(&args.out.join("frame.png"), w, h, &last.image)?;
-    write_exr(&args.out.join("accum.exr"), w, h, &mean)?;
-    write_png(&args.out.join("accum.png"), w, h, &mean)?;
+    write_frames(&args.out, w, h, &last.image, &mean_of(&accum, frames))?;
     let s = last.stats;
     let (pt_bytes, pool_bytes) = r.memory();
     let total_ms: f64 = node_ms.iter().map(|(_, ms)| ms).sum();
@@ -229,14 +244,8 @@ fn mean_of(accum: &[[f64; 4]], frames: u32) -> Vec<[f32; 4]> {
 /// `shadel render --method pt`: the GPU path-tracing baseline, accumulated over frames.
 pub fn pt(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     let t0 = Instant::now();
-    let scene = Scene::load(&args.scene)?;
-    let (w, h) = match &args.size {
-        Some(s) => crate::parse_size(s)?,
-        None => (scene.settings.width, scene.settings.height),
-    };
-    let frames = args.frames.unwrap_or(scene.settings.frames).max(1);
+    let (scene, w, h, frames) = prepare(args)?;
     let bounces = args.bounces.unwrap_or(scene.settings.bounces);
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
     let ctx = GpuContext::new(config)?;
     let mut tracer = shadel_engine::pt::PathTracer::new(&ctx, &scene, w, h, bounces, args.samples)?;
     eprintln!("shadel: {} on {} (pt, {w}x{h}, {frames} frames × {} paths, {bounces} bounces)", scene.name, ctx.report().name, args.samples);
@@ -244,22 +253,14 @@ pub fn pt(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     let (mut gpu_ms, mut sanitized, mut last) = (0.0, 0u64, Vec::new());
     for f in 0..frames {
         let out = tracer.render_frame()?;
-        for (a, p) in accum.iter_mut().zip(&out.image) {
-            for c in 0..3 {
-                a[c] += p[c] as f64;
-            }
-        }
+        accumulate(&mut accum, &out.image);
         gpu_ms += out.timings.total_ms / frames as f64;
         sanitized += out.sanitized as u64;
         eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, out.timings.total_ms);
         last = out.image;
     }
     eprintln!();
-    let mean = mean_of(&accum, frames);
-    write_exr(&args.out.join("frame.exr"), w, h, &last)?;
-    write_png(&args.out.join("frame.png"), w, h, &last)?;
-    write_exr(&args.out.join("accum.exr"), w, h, &mean)?;
-    write_png(&args.out.join("accum.png"), w, h, &mean)?;
+    write_frames(&args.out, w, h, &last, &mean_of(&accum, frames))?;
     let stats = serde_json::json!({
         "scene": args.scene.display().to_string(),
         "method": "pt",
