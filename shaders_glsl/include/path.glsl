@@ -1,0 +1,100 @@
+// Path tracing shared by the pt baseline and ReSTIR GI's initial samples (objects.glsl data).
+// Twin: engine/src/reference/path.rs.
+#ifndef SHADEL_PATH_GLSL
+#define SHADEL_PATH_GLSL
+
+bool occluded(vec3 origin, vec3 dir, float tmax) {
+    rayQueryEXT rq;
+    rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT | gl_RayFlagsTerminateOnFirstHitEXT, 0xff, origin, 0.0, dir, tmax);
+    while (rayQueryProceedEXT(rq)) {}
+    return rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionNoneEXT;
+}
+
+// glam's `any_orthonormal_pair` (Duff et al.), so the CPU twin samples the same directions.
+void orthonormal_pair(vec3 n, out vec3 t, out vec3 b) {
+    float s = n.z >= 0.0 ? 1.0 : -1.0;
+    float a = -1.0 / (s + n.z);
+    float c = n.x * n.y * a;
+    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
+    b = vec3(c, s + n.y * n.y * a, -n.y);
+}
+
+vec3 cosine_hemisphere(vec3 n, float u1, float u2) {
+    float r = sqrt(u1);
+    float phi = 6.28318530717958647 * u2;
+    vec3 t, b;
+    orthonormal_pair(n, t, b);
+    vec3 d = t * (r * cos(phi)) + b * (r * sin(phi)) + n * sqrt(max(1.0 - u1, 0.0));
+    float l = length(d);
+    return l > 0.0 ? d / l : n;
+}
+
+// The first vertex a path reached (for ReSTIR GI's reconnection).
+struct PathVertex {
+    bool hit;
+    vec3 position;
+    vec3 normal;      // on the side the path arrived from
+};
+
+// Radiance arriving along (origin, dir): next-event estimation at each of 1 + bounces vertices,
+// cosine-sampled continuations, one-sided surfaces unless double-sided. The first vertex's
+// emission counts only with `first_emission` (a camera ray; not a GI sample, whose emitter the
+// receiver's direct lighting already counted).
+vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout uint seed, out PathVertex first) {
+    first.hit = false;
+    first.position = vec3(0.0);
+    first.normal = vec3(0.0, 1.0, 0.0);
+    vec3 throughput = vec3(1.0);
+    vec3 radiance = vec3(0.0);
+    for (uint depth = 0u; depth <= bounces; ++depth) {
+        rayQueryEXT rq;
+        rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, origin, 0.0, dir, 1e30);
+        while (rayQueryProceedEXT(rq)) {}
+        if (rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionTriangleEXT) break;
+        uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
+        uint tri = triangle_perm[instances[inst].perm_offset + uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true))];
+        vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
+        float t = rayQueryGetIntersectionTEXT(rq, true);
+        g_obj = objects[inst];
+        uint base = 3u * (g_obj.tri_offset + tri);
+        vec3 a = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base]].xyz, 1.0)).xyz;
+        vec3 b = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 1u]].xyz, 1.0)).xyz;
+        vec3 c = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz, 1.0)).xyz;
+        vec3 cr = cross(b - a, c - a);
+        vec3 n = length(cr) > 0.0 ? normalize(cr) : vec3(0.0, 1.0, 0.0);
+        vec3 p = origin + dir * t;
+        MaterialInfo m = materials[tri_material[g_obj.tri_offset + tri]];
+        vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];
+        vec2 uv1 = render_uvs[g_obj.rvertex_offset + render_indices[base + 1u]];
+        vec2 uv2 = render_uvs[g_obj.rvertex_offset + render_indices[base + 2u]];
+        vec2 tuv = uv0 * (1.0 - bary.x - bary.y) + uv1 * bary.x + uv2 * bary.y;
+        vec3 albedo = m.base_color.xyz * sample_texture(m.textures.x, tuv);
+        vec3 emission = m.emission_two_sided.xyz * sample_texture(m.textures.y, tuv);
+        bool two_sided = m.emission_two_sided.w > 0.5;
+        bool front = dot(n, -dir) > 0.0;
+        if (depth == 0u && first_emission && (front || two_sided)) radiance += emission;
+        if (!front && !two_sided) break;
+        if (!front) n = -n;
+        if (depth == 0u) {
+            first.hit = true;
+            first.position = p;
+            first.normal = n;
+        }
+        vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
+        vec3 contribution, o, w;
+        float tmax;
+        if (nee_sample(pc.light_count, p, n, u, contribution, o, w, tmax) && !occluded(o, w, tmax)) {
+            radiance += throughput * albedo / 3.14159265358979 * contribution;
+        }
+        if (depth == bounces) break;
+        throughput *= albedo;
+        if (max(throughput.x, max(throughput.y, throughput.z)) <= 0.0) break;
+        float u1 = rng_next(seed);
+        float u2 = rng_next(seed);
+        dir = cosine_hemisphere(n, u1, u2);
+        origin = offset_ray(p, n);
+    }
+    return radiance;
+}
+
+#endif
