@@ -8,6 +8,8 @@
 #include "vt.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
+// Added to every pixel's mip level: −1 shades two texels per pixel footprint along each axis.
+layout(constant_id = 0) const float LOD_BIAS = -1.0;
 layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
@@ -79,7 +81,7 @@ void main() {
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, bary, h, uv)) {
-            v.lod = htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5);
+            v.lod = htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS;
             mark_footprint(h, uv, v.lod);
         }
         atomicAdd(stats[STAT_COVERED], 1u);

@@ -2,7 +2,10 @@
 // os-htex shade: one 8×8 workgroup per allocated slot. Each texel maps back to (object, level,
 // quad, texel) → (halfedge, u, v) → world position and normal, and gets direct irradiance by
 // next-event estimation to the emissive triangles (sampled by power) with shadow ray queries.
-// Stores irradiance without albedo (DESIGN §6), sanitized.
+// With bounces > 0 it also builds the texel's ReSTIR GI reservoir: one cosine-sampled initial
+// path, the same virtual texel's reservoir from last frame (found through last frame's page
+// table: no motion vectors), or, where the texel was not resident, the co-located reservoir of
+// the persistent layer. Stores irradiance without albedo (DESIGN §6), sanitized.
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -13,14 +16,25 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) readonly buffer SlotList { uint slot_list[]; };
 layout(set = 0, binding = 1, std430) writeonly buffer Pool { vec4 pool[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
+layout(set = 0, binding = 3, std430) writeonly buffer Reservoirs { uvec4 reservoirs[]; };
+layout(set = 0, binding = 4, std430) readonly buffer PrevReservoirs { uvec4 prev_reservoirs[]; };
+layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_page_table[]; };
 
 #include "objects.glsl"
+#include "path.glsl"
+#include "reservoir.glsl"
+#include "texel.glsl"
 
-bool occluded(vec3 origin, vec3 dir, float tmax) {
-    rayQueryEXT rq;
-    rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT | gl_RayFlagsTerminateOnFirstHitEXT, 0xff, origin, 0.0, dir, tmax);
-    while (rayQueryProceedEXT(rq)) {}
-    return rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionNoneEXT;
+const uint M_CAP = 20u;
+
+// Last frame's reservoir of virtual texel t, if it was resident.
+bool previous_reservoir(uvec2 t, out Reservoir r) {
+    uvec2 gb = vt_locate(t, pc.extent);
+    uint slot = vt_slot(prev_page_table[gb.x], gb.y);
+    if (slot == VT_INVALID || slot >= pc.capacity) return false;
+    uint k = 2u * (slot * 64u + (t.y % 8u) * 8u + t.x % 8u);
+    r = reservoir_unpack(prev_reservoirs[k], prev_reservoirs[k + 1u]);
+    return r.m > 0.0;
 }
 
 void main() {
@@ -29,41 +43,80 @@ void main() {
     uint out_index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return; // class padding
-    uint g = entry >> 6, bit = entry & 63u;
-    uint gpr = pc.extent / 64u, spr = pc.extent / 8u;
-    uvec2 s = uvec2((g % gpr) * 8u + bit % 8u, (g / gpr) * 8u + bit / 8u);
-    uvec2 t = s * 8u + l;
-    uint owner = shadel_owner[s.y * spr + s.x];
+    TexelPoint tp = decode_texel(slot_texel(entry, l));
     vec3 e_sum = vec3(0.0);
-    if (owner != VT_INVALID) {
-        g_obj = objects[owner >> 4];
-        uint level = owner & 15u;
-        uint r = htex_level_resolution(g_obj.quad_log2, level);
-        uvec2 d = t - obj_level_origin(level);
-        uint quad = (d.y / r) * g_obj.cols + d.x / r;
-        if (d.x < g_obj.cols * r && quad < g_obj.edge_count) {
-            vec2 xy = (vec2(d % r) + 0.5) / float(r);
-            uint h;
-            vec2 uv;
-            htex_quad_to_halfedge(quad, xy, h, uv);
-            vec3 p = (g_obj.to_world * vec4(htex_position(h, uv), 1.0)).xyz;
-            vec3 n = obj_face_normal(h / 3u);
-            uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
-            for (uint k = 0u; k < pc.samples; ++k) {
-                vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
-                vec3 contribution, origin, dir;
-                float tmax;
-                if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax) && !occluded(origin, dir, tmax)) {
-                    e_sum += contribution;
+    Reservoir res = reservoir_empty();
+    uint bounces = pc.flags & 0xffu;
+    if (tp.valid) {
+        vec3 p = tp.position, n = tp.normal;
+        uvec2 t = tp.virtual_texel;
+        uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
+        for (uint k = 0u; k < pc.samples; ++k) {
+            vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
+            vec3 contribution, origin, dir;
+            float tmax;
+            if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax) && !occluded(origin, dir, tmax)) {
+                e_sum += contribution;
+            }
+        }
+        e_sum /= float(max(pc.samples, 1u));
+        if (l == uvec2(0u)) atomicAdd(stats[STAT_SHADED], 1u);
+
+        if (bounces > 0u) {
+            res.receiver_normal = n;
+            float w_sum = 0.0;
+            // Initial candidate: a cosine-sampled path; the source pdf is cos/π.
+            float u1 = rng_next(seed), u2 = rng_next(seed);
+            vec3 dir = cosine_hemisphere(n, u1, u2);
+            PathVertex first;
+            vec3 lo = trace_path(offset_ray(p, n), dir, bounces - 1u, false, seed, first);
+            g_obj = objects[tp.object]; // the path moved it
+            Reservoir c = reservoir_empty();
+            c.position = first.position;
+            c.normal = first.normal;
+            c.radiance = lo;
+            float cos_d = dot(n, dir);
+            float w0 = first.hit && cos_d > 0.0 ? reservoir_target(p, n, c.position, c.normal, lo) / (cos_d / 3.14159265358979) : 0.0;
+            reservoir_add(res, w_sum, c, w0, 1.0, rng_next(seed));
+            // Temporal: this virtual texel last frame.
+            Reservoir prev;
+            bool have = previous_reservoir(t, prev) && dot(prev.receiver_normal, n) > 0.9;
+            float reconnect = 1.0;
+            if (!have && (pc.flags & 0x100u) == 0u && tp.level + 1u < g_obj.levels) {
+                // Persistent-layer fallback: the co-located texel of the coarsest level.
+                uint lc = g_obj.levels - 1u;
+                uint e;
+                vec2 xy;
+                htex_halfedge_to_quad(tp.h, tp.uv, e, xy);
+                uint rc = htex_level_resolution(g_obj.quad_log2, lc);
+                uvec2 ij = uvec2(clamp(xy * float(rc), vec2(0.0), vec2(float(rc) - 1.0)));
+                if (previous_reservoir(obj_texel_address(lc, e, ij.x, ij.y), prev)) {
+                    TexelPoint q;
+                    texel_surface(lc, e, ij, q);
+                    reconnect = reconnection_jacobian(q.position, p, prev.position, prev.normal);
+                    have = reconnect >= 0.1 && reconnect <= 10.0 && dot(q.normal, n) > 0.9;
                 }
             }
-            e_sum /= float(max(pc.samples, 1u));
-            if (l == uvec2(0u)) atomicAdd(stats[STAT_SHADED], 1u);
+            if (have) {
+                float mp = min(prev.m, float(M_CAP) - res.m);
+                float w = reservoir_target(p, n, prev.position, prev.normal, prev.radiance) * prev.w * mp * reconnect;
+                reservoir_add(res, w_sum, prev, w, mp, rng_next(seed));
+            }
+            float target = reservoir_target(p, n, res.position, res.normal, res.radiance);
+            res.w = target > 1e-20 ? w_sum / (res.m * target) : 0.0;
         }
     }
     if (any(isnan(e_sum)) || any(isinf(e_sum))) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_sum = vec3(0.0);
     }
+    if (isnan(res.w) || isinf(res.w) || any(isnan(res.radiance)) || any(isinf(res.radiance)) || any(isnan(res.position))) {
+        atomicAdd(stats[STAT_SANITIZED], 1u);
+        res = reservoir_empty();
+    }
     pool[out_index] = vec4(e_sum, 1.0);
+    uvec4 a, b;
+    reservoir_pack(res, a, b);
+    reservoirs[2u * out_index] = a;
+    reservoirs[2u * out_index + 1u] = b;
 }

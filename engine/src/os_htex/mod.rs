@@ -44,11 +44,14 @@ pub fn remap_feature(r: u32) -> String {
 
 /// The features a scene needs: lights if it has emitters, and as many remap rounds as its
 /// deepest mip chain can use.
-pub fn scene_features(baked: &BakedLayout, lights: usize) -> Vec<String> {
+pub fn scene_features(baked: &BakedLayout, lights: usize, bounces: u32) -> Vec<String> {
     let max_levels = baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1);
     let mut f: Vec<String> = (0..max_levels.saturating_sub(1).min(REMAP_ROUNDS)).map(remap_feature).collect();
     if lights > 0 {
         f.push(FEATURE_LIGHTS.into());
+        if bounces > 0 {
+            f.push(FEATURE_GI.into());
+        }
     }
     f
 }
@@ -83,6 +86,18 @@ pub struct OsHtexOptions {
     pub virtual_extent: u32,
     pub texel_density: Option<f32>,
     pub max_quad_resolution: u32,
+    /// ReSTIR GI: indirect bounces after direct lighting (0: direct lighting only).
+    pub bounces: u32,
+    /// Spatial neighbours per texel (at most 8).
+    pub spatial: u32,
+    /// Bias correction: `basic` (MIS-like normalization) when true, `none` (1/M) when false.
+    pub bias_basic: bool,
+    /// Take the persistent layer's co-located reservoir where a texel has no history.
+    pub fallback: bool,
+    /// Added to every pixel's Htex mip level. −1 (the default) shades 2×2 texels per pixel
+    /// footprint: on the Cornell box at 64² it halves the error of the texel-space
+    /// interpolation against the pixel-exact reference (BENCHMARKS.md), for ~4× the shadels.
+    pub lod_bias: f32,
 }
 
 impl Default for OsHtexOptions {
@@ -96,6 +111,11 @@ impl Default for OsHtexOptions {
             virtual_extent: 4096,
             texel_density: None,
             max_quad_resolution: 64,
+            bounces: 0,
+            spatial: 3,
+            bias_basic: true,
+            fallback: true,
+            lod_bias: -1.0,
         }
     }
 }
@@ -129,8 +149,15 @@ fn sh(name: &'static str, spirv: &'static [u8]) -> Shader {
     Shader { name, spirv }
 }
 
+/// Feature of the spatial-reuse node: ReSTIR GI is on (bounces > 0 and the scene has lights).
+pub const FEATURE_GI: &str = "gi";
+
+/// Bytes of one ReSTIR GI reservoir (`reservoir.glsl`).
+pub const RESERVOIR_BYTES: u64 = 32;
+
 /// Declares the os-htex frame graph. `groups`: shadel groups; `capacity`: pool slots.
-pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
+/// `lod_bias` is added to every pixel's mip level (prez's specialization constant).
+pub fn graph(width: u32, height: u32, groups: u32, capacity: u32, lod_bias: f32) -> Graph {
     let pixels = width as u64 * height as u64;
     let mut g = GraphBuilder::new();
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
@@ -144,6 +171,9 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
     let mut page_table = g.buffer("page table", RgBuffer { size: 16 * groups as u64 }, Lifetime::Persistent { history: true });
     let mut slots = g.buffer("slot list", RgBuffer { size: 4 * capacity as u64 }, Lifetime::Transient);
     let mut pool = g.buffer("pool", RgBuffer { size: 64 * 16 * capacity as u64 }, Lifetime::Persistent { history: true });
+    let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true });
+    let reservoirs_history = g.history(&reservoirs).expect("reservoirs keep history");
+    let page_table_history = g.history(&page_table).expect("the page table keeps history");
     let mut args = g.buffer("dispatch args", RgBuffer { size: 4 * (6 * REMAP_ROUNDS as u64 + 4) }, Lifetime::Transient);
     let mut image = g.buffer("image", RgBuffer { size: 16 * pixels }, import_out);
 
@@ -156,7 +186,7 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
         .write(&mut frame_state)
         .write(&mut stats)
         .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64), 1, 1]));
-    g.node("prez", sh("prez", shaders::PREZ)).push_constants(&push).write(&mut vis).read_write(&mut occupancy).read_write(&mut stats).external().dispatch(pixel_groups);
+    g.node("prez", sh("prez", shaders::PREZ)).push_constants(&push).spec(&[lod_bias.to_bits()]).write(&mut vis).read_write(&mut occupancy).read_write(&mut stats).external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };
@@ -197,6 +227,19 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32) -> Graph {
         .push_constants(&push)
         .read(&slots)
         // In place: without lights the node is culled and the gather reads the cleared pool.
+        .read_write(&mut pool)
+        .read_write(&mut stats)
+        .write(&mut reservoirs)
+        .read(&reservoirs_history)
+        .read(&page_table_history)
+        .external()
+        .dispatch_indirect(&args, 24 * REMAP_ROUNDS as u64);
+    g.node("spatial", sh("spatial", shaders::SPATIAL))
+        .feature(FEATURE_GI)
+        .push_constants(&push)
+        .read(&slots)
+        .read(&reservoirs)
+        .read(&page_table)
         .read_write(&mut pool)
         .read_write(&mut stats)
         .external()
@@ -257,8 +300,8 @@ impl Plan {
             )));
         }
         let lights = crate::shading::LightList::build(scene, &scene.at_frame(0)).lights.len();
-        let features = scene_features(&baked, lights);
-        let graph = graph(options.width, options.height, vt.group_count(), capacity);
+        let features = scene_features(&baked, lights, options.bounces);
+        let graph = graph(options.width, options.height, vt.group_count(), capacity, options.lod_bias);
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, graph, features })
     }
 }
@@ -316,7 +359,7 @@ impl OsHtex {
             samples: options.samples.max(1),
             group_count: vt.group_count(),
             rounds: REMAP_ROUNDS,
-            flags: 0,
+            flags: options.bounces.min(255) | (!options.fallback as u32) << 8 | (options.bias_basic as u32) << 9 | options.spatial.min(8) << 16,
         };
         Ok(OsHtex {
             ctx: ctx.clone(),
@@ -378,6 +421,11 @@ impl OsHtex {
     /// Bytes of the page table (both copies) and of the pool (both copies).
     pub fn memory(&self) -> (u64, u64) {
         (2 * 16 * self.vt.group_count() as u64, 2 * 64 * 16 * self.capacity as u64)
+    }
+
+    /// Bytes of the reservoirs (both copies; allocated even when GI is off).
+    pub fn reservoir_bytes(&self) -> u64 {
+        2 * 64 * RESERVOIR_BYTES * self.capacity as u64
     }
 
     /// Bytes a fully resident atlas would take at the pool's 16 B per texel.
