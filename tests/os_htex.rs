@@ -10,8 +10,9 @@ fn cornell() -> Scene {
     Scene::load(common::repo("scenes/cornell.toml")).unwrap()
 }
 
-/// Every scene in the repository renders with finite pixels, nothing sanitized and no texel the
-/// gather needed left unshaded.
+/// Every scene in the repository renders with finite pixels, nothing sanitized (ReSTIR GI on, two
+/// bounces, three frames so temporal and spatial reuse run) and no texel the gather needed left
+/// unshaded.
 #[test]
 fn every_scene_renders_clean() {
     let ctx = common::gpu();
@@ -19,8 +20,13 @@ fn every_scene_renders_clean() {
     scenes.sort();
     for path in scenes {
         let scene = Scene::load(&path).unwrap();
-        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 32, height: 32, samples: 1, ..Default::default() }).unwrap();
-        let f = r.render_frame().unwrap();
+        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 32, height: 32, samples: 1, bounces: 2, ..Default::default() }).unwrap();
+        let mut f = r.render_frame().unwrap();
+        for _ in 0..2 {
+            let next = r.render_frame().unwrap();
+            assert_eq!(next.stats.sanitized, 0, "{}", path.display());
+            f = next;
+        }
         eprintln!("{}: {:?}", path.display(), f.stats);
         assert!(f.stats.covered_pixels > 0, "{}", path.display());
         assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "{}", path.display());

@@ -23,7 +23,7 @@ fn gpu_path_tracer_matches_cpu_twin() {
                 }
             }
         }
-        let cpu = render_path(&scene, &PathSettings { width: w, height: h, spp: frames, bounces, seed: 0 }, |_, _| {});
+        let cpu = render_path(&scene, &PathSettings { width: w, height: h, spp: frames, bounces, seed: 0, frame: 0 }, |_, _| {});
         let close = gpu.iter().zip(&cpu).filter(|(a, b)| (0..3).all(|c| (a[c] - b[c]).abs() <= 1e-3 * (1.0 + b[c].abs()))).count();
         let e = rel_mse(&gpu, &cpu);
         eprintln!("{name}: {close}/{} pixels agree to 1e-3, relMSE {e:.2e}", w * h);

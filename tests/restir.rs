@@ -23,7 +23,7 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
-    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9 }, |_, _| {});
+    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
     let mut gi = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, bounces, spatial: 5, ..Default::default() }).unwrap();
     let mut imgs = Vec::new();
     for _ in 0..frames {
@@ -46,4 +46,63 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     eprintln!("GI share: reference {:.4}, os-htex {:.4}", 1.0 - lum(&dm) / lum(&reference), 1.0 - lum(&dm) / lum(&os));
     common::finish(ctx);
     assert!(e_os < e_pt, "os-htex {e_os} is not below pt {e_pt}");
+    // Measured 0.0029 here (lavapipe); the bound leaves room for another device's float order.
+    assert!(e_os <= 0.005, "relMSE {e_os} above the measured 0.0029 plus margin");
+}
+
+/// In `basic` mode the mean over many frames converges to the reference: the brightness matches
+/// within 1 % (pt's own mean after 32 frames is within 0.1 %; the rest is the texel-space
+/// interpolation of os-htex), and `none` (1/M) is darker, as expected of its bias.
+#[test]
+fn basic_bias_correction_converges_to_the_reference() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+    let (w, h, frames, bounces) = (48u32, 48u32, 32usize, 2u32);
+    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 4, frame: 0 }, |_, _| {});
+    let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
+    let mut ratios = Vec::new();
+    for basic in [true, false] {
+        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 2, bounces, bias_basic: basic, spatial: 5, ..Default::default() }).unwrap();
+        let imgs: Vec<_> = (0..frames).map(|_| r.render_frame().unwrap().image).collect();
+        ratios.push(lum(&mean_of(&imgs)) / lum(&reference));
+    }
+    eprintln!("mean / reference: basic {:.4}, none {:.4}", ratios[0], ratios[1]);
+    assert!((ratios[0] - 1.0).abs() <= 0.01, "basic mode is off by {:.2} %", 100.0 * (ratios[0] - 1.0));
+    assert!(ratios[1] < ratios[0], "none should be darker than basic");
+    common::finish(ctx);
+}
+
+/// On the moving-object scene with a fixed seed, the persistent-layer fallback lowers the error in
+/// the pixels the sphere uncovered this frame (both settings in one run).
+#[test]
+fn persistent_fallback_helps_disoccluded_pixels() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
+    let sphere = scene.animation[0].instance();
+    let (w, h, frames, bounces) = (48u32, 48u32, 12u32, 2u32);
+    let mut results = Vec::new();
+    let mut disoccluded: Vec<usize> = Vec::new();
+    for fallback in [true, false] {
+        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 2, bounces, fallback, ..Default::default() }).unwrap();
+        let mut prev_vis = Vec::new();
+        let mut last = Vec::new();
+        for _ in 0..frames {
+            last = r.render_frame().unwrap().image;
+            let vis = r.visibility().unwrap();
+            if fallback {
+                // Pixels that showed the sphere last frame and something else now.
+                disoccluded = vis.iter().zip(&prev_vis).enumerate().filter(|(_, (v, p)): &(usize, (&shadel::engine::visibility::VisHit, &shadel::engine::visibility::VisHit))| p.instance == sphere && v.instance != sphere && v.is_hit()).map(|(i, _)| i).collect();
+            }
+            prev_vis = vis;
+        }
+        results.push(last);
+    }
+    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 512, bounces, seed: 2, frame: frames - 1 }, |_, _| {});
+    let pick = |img: &[[f32; 4]]| disoccluded.iter().map(|&i| img[i]).collect::<Vec<_>>();
+    let r_ref = pick(&reference);
+    let (with, without) = (rel_mse(&pick(&results[0]), &r_ref), rel_mse(&pick(&results[1]), &r_ref));
+    eprintln!("{} disoccluded pixels: relMSE with fallback {with:.4}, without {without:.4}", disoccluded.len());
+    assert!(disoccluded.len() >= 10, "the sphere uncovered too few pixels");
+    assert!(with < without, "fallback {with} is not below no-fallback {without}");
+    common::finish(ctx);
 }

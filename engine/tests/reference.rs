@@ -18,7 +18,7 @@ fn mean(img: &[[f32; 4]]) -> f64 {
 #[test]
 fn zero_bounces_is_direct_lighting() {
     let scene = cornell();
-    let s = PathSettings { width: 32, height: 32, spp: 256, bounces: 0, seed: 1 };
+    let s = PathSettings { width: 32, height: 32, spp: 256, bounces: 0, seed: 1, frame: 0 };
     let path = render_path(&scene, &s, |_, _| {});
     let lights = LightList::build(&scene, &scene.at_frame(0));
     let direct = render_direct(&scene, &CpuScene::new(&scene), &lights, &scene.camera.frame(32, 32), 256, 7);
@@ -29,7 +29,7 @@ fn zero_bounces_is_direct_lighting() {
 #[test]
 fn bounces_add_light_and_seeds_are_deterministic() {
     let scene = cornell();
-    let s0 = PathSettings { width: 24, height: 24, spp: 64, bounces: 0, seed: 1 };
+    let s0 = PathSettings { width: 24, height: 24, spp: 64, bounces: 0, seed: 1, frame: 0 };
     let s2 = PathSettings { bounces: 2, ..s0 };
     let (i0, i2) = (render_path(&scene, &s0, |_, _| {}), render_path(&scene, &s2, |_, _| {}));
     let (m0, m2) = (mean(&i0), mean(&i2));
@@ -53,7 +53,7 @@ fn bounces_add_light_and_seeds_are_deterministic() {
 #[test]
 fn cache_key_follows_scene_and_settings() {
     let scene = cornell();
-    let s = PathSettings { width: 32, height: 32, spp: 16, bounces: 2, seed: 1 };
+    let s = PathSettings { width: 32, height: 32, spp: 16, bounces: 2, seed: 1, frame: 0 };
     let k = cache_key(&scene, &s);
     assert_eq!(k, cache_key(&cornell(), &s));
     assert_ne!(k, cache_key(&scene, &PathSettings { spp: 17, ..s }));

@@ -84,7 +84,7 @@ enum Command {
         /// Frames to render (default: the scene's).
         #[arg(long)]
         frames: Option<u32>,
-        /// Indirect bounces after direct lighting (os-htex: 0 only so far; pt: default the scene's).
+        /// Indirect bounces after direct lighting (default: the scene's; os-htex runs ReSTIR GI when > 0).
         #[arg(long)]
         bounces: Option<u32>,
         /// Light samples per texel per frame (os-htex), paths per pixel per frame (pt).
@@ -96,6 +96,15 @@ enum Command {
         /// A layout baked by `shadel bake` (os-htex; default: built at load time).
         #[arg(long)]
         layout: Option<PathBuf>,
+        /// ReSTIR GI bias correction (os-htex).
+        #[arg(long, value_enum, default_value_t = Bias::Basic)]
+        bias: Bias,
+        /// ReSTIR GI spatial neighbours per texel (os-htex, at most 8).
+        #[arg(long, default_value_t = 3)]
+        spatial: u32,
+        /// No persistent-layer fallback for texels without history (os-htex).
+        #[arg(long)]
+        no_fallback: bool,
     },
 }
 
@@ -121,6 +130,15 @@ struct BakeArgs {
     /// Weld tolerance relative to the bounding-box diagonal (0: exact matches only).
     #[arg(long, default_value_t = 1e-6)]
     weld: f32,
+}
+
+/// ReSTIR GI bias correction.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Bias {
+    /// 1/M normalization (as in the paper).
+    None,
+    /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
+    Basic,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -156,11 +174,14 @@ fn run(cli: Cli) -> Result<()> {
         Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
             render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
         }
-        Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout } => match method {
-            Method::Visibility => render(&config, &scene, method, size.as_deref(), &out),
-            Method::OsHtex => render::os_htex(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),
-            Method::Pt => render::pt(&config, &render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout }),
-        },
+        Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout, bias, spatial, no_fallback } => {
+            let args = render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout, bias_basic: bias == Bias::Basic, spatial, fallback: !no_fallback };
+            match method {
+                Method::Visibility => render(&config, &args.scene, method, args.size.as_deref(), &args.out),
+                Method::OsHtex => render::os_htex(&config, &args),
+                Method::Pt => render::pt(&config, &args),
+            }
+        }
     }
 }
 

@@ -18,6 +18,9 @@ pub struct RenderArgs {
     pub samples: u32,
     pub pool: Option<u32>,
     pub layout: Option<PathBuf>,
+    pub bias_basic: bool,
+    pub spatial: u32,
+    pub fallback: bool,
 }
 
 /// Writes an RGB EXR through a temporary file and a rename.
@@ -79,16 +82,24 @@ fn write_frames(out: &Path, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]
 pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
     let t0 = Instant::now();
     let (scene, w, h, frames) = prepare(args)?;
-    let bounces = args.bounces.unwrap_or(0);
-    if bounces > 0 {
-        bail!("--bounces {bounces}: os-htex renders direct lighting only so far; use --bounces 0");
-    }
+    let bounces = args.bounces.unwrap_or(scene.settings.bounces);
     let layout = match &args.layout {
         Some(p) => Some(BakedLayout::load(p)?),
         None => None,
     };
     let ctx = GpuContext::new(config)?;
-    let options = OsHtexOptions { width: w, height: h, samples: args.samples, pool_slots: args.pool, layout, ..Default::default() };
+    let options = OsHtexOptions {
+        width: w,
+        height: h,
+        samples: args.samples,
+        pool_slots: args.pool,
+        layout,
+        bounces,
+        spatial: args.spatial,
+        bias_basic: args.bias_basic,
+        fallback: args.fallback,
+        ..Default::default()
+    };
     let mut r = OsHtex::new(&ctx, &scene, &options)?;
     eprintln!("shadel: {} on {} ({} triangles, {w}x{h}, {frames} frames, pool {} slots)", scene.name, ctx.report().name, scene.triangle_count(), r.capacity);
     let mut accum = vec![[0.0f64; 4]; (w * h) as usize];
@@ -145,6 +156,9 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
         "gather_misses": misses,
         "page_table_bytes": pt_bytes,
         "pool_bytes": pool_bytes,
+        "reservoir_bytes": r.reservoir_bytes(),
+        "reservoir_bytes_per_texel": shadel_engine::os_htex::RESERVOIR_BYTES,
+        "restir": { "bounces": bounces, "spatial": args.spatial, "bias": if args.bias_basic { "basic" } else { "none" }, "fallback": args.fallback },
         "fully_resident_bytes": r.resident_bytes(),
         "graph": { "nodes": r.compiled().order.len(), "culled": r.compiled().culling.culled.len(), "barriers": r.compiled().barrier_count() },
         "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
@@ -196,7 +210,7 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
         Some(s) => crate::parse_size(s)?,
         None => (scene.settings.width, scene.settings.height),
     };
-    let settings = PathSettings { width, height, spp: spp.max(1), bounces: bounces.unwrap_or(scene.settings.bounces), seed };
+    let settings = PathSettings { width, height, spp: spp.max(1), bounces: bounces.unwrap_or(scene.settings.bounces), seed, frame: 0 };
     let key = cache_key(&scene, &settings);
     let cached = cache_dir().join(format!("reference-{key:016x}.exr"));
     if !no_cache && cached.exists() {

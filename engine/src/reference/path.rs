@@ -19,6 +19,8 @@ pub struct PathSettings {
     pub spp: u32,
     pub bounces: u32,
     pub seed: u32,
+    /// The animation frame the scene is rendered at.
+    pub frame: u32,
 }
 
 /// A unit vector in the hemisphere around `n`, cosine-distributed.
@@ -85,8 +87,8 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
 pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32, u32) + Sync) -> Vec<[f32; 4]> {
     let tracer = Tracer {
         scene,
-        cpu: CpuScene::new(scene),
-        lights: LightList::build(scene, &scene.at_frame(0)),
+        cpu: CpuScene::at_frame(scene, settings.frame),
+        lights: LightList::build(scene, &scene.at_frame(settings.frame)),
         frame: scene.camera.frame(settings.width, settings.height),
         bounces: settings.bounces,
     };
@@ -135,7 +137,7 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
         }
     };
     eat(b"shadel-reference-v1");
-    for t in scene.at_frame(0) {
+    for t in scene.at_frame(settings.frame) {
         eat(bytemuck::cast_slice(&t.to_cols_array()));
     }
     for i in &scene.instances {
@@ -158,7 +160,7 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
     let c = &scene.camera;
     eat(bytemuck::cast_slice(&[c.eye.to_array(), c.target.to_array(), c.up.to_array()]));
     eat(&c.fov_y_deg.to_le_bytes());
-    for v in [settings.width, settings.height, settings.spp, settings.bounces, settings.seed] {
+    for v in [settings.width, settings.height, settings.spp, settings.bounces, settings.seed, settings.frame] {
         eat(&v.to_le_bytes());
     }
     h

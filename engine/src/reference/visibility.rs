@@ -20,9 +20,14 @@ pub struct CpuScene {
 impl CpuScene {
     /// Flattens `scene` with its instances at frame 0.
     pub fn new(scene: &Scene) -> Self {
+        Self::at_frame(scene, 0)
+    }
+
+    /// Flattens `scene` with its instances at `frame` (animated scenes).
+    pub fn at_frame(scene: &Scene, frame: u32) -> Self {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let mut ids = Vec::with_capacity(scene.triangle_count());
-        let transforms = scene.at_frame(0);
+        let transforms = scene.at_frame(frame);
         let mut first = Vec::with_capacity(scene.instances.len());
         for (i, inst) in scene.instances.iter().enumerate() {
             first.push(triangles.len() as u32);
