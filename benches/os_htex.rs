@@ -10,7 +10,7 @@ use shadel::engine::scene::Scene;
 fn main() {
     let ctx = GpuContext::new(&GpuConfig::from_env()).expect("no Vulkan device with ray queries");
     println!("device: {} ({})", ctx.report().name, ctx.report().driver);
-    println!("| scene | size | frame ms (GPU) | prez | allocate | remap (7 rounds) | shade | gather | prez+alloc+remap share | over-shading | pool + page table MiB | of which used | fully resident MiB | ratio (used / resident) |");
+    println!("| scene | size | frame ms (GPU) | prez | allocate | remap | shade | gather | prez+alloc+remap share | over-shading | pool + page table MiB | of which used | fully resident MiB | ratio (used / resident) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for scene_path in ["scenes/cornell.toml", "scenes/table.toml"] {
         let scene = Scene::load(scene_path).unwrap();
