@@ -1,7 +1,7 @@
 // ReSTIR GI reservoirs, 32 bytes per texel (two uvec4), in the physical pool's slot order:
 //   x: sample position (xyz, f32), sample normal (oct, 2×16-bit snorm)
 //   y: radiance toward the receiver (rgb, 3×f16) and M (f16), W (f32), receiver normal (oct)
-// Mirrors `Reservoir` in engine/src/os_htex/restir.rs.
+// Mirrors engine/src/os_htex/restir.rs (tests/reservoir_gpu.rs compares them).
 #ifndef SHADEL_RESERVOIR_GLSL
 #define SHADEL_RESERVOIR_GLSL
 

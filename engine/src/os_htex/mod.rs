@@ -11,6 +11,7 @@
 //! println!("{} shadels allocated, {:.2} ms", frame.stats.allocated, frame.timings.total_ms);
 //! ```
 
+pub mod restir;
 mod scene_data;
 
 use std::collections::HashMap;
