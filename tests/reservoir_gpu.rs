@@ -70,9 +70,9 @@ fn glsl_reservoir_matches_rust() {
         worst = worst.max(rel(f(0), t)).max(rel(f(1), j));
         let mut s = Reservoir::EMPTY;
         let mut w_sum = 0.0;
-        for k in 0..4 {
+        for (k, (weight, u)) in v[6].to_array().into_iter().zip(v[7].to_array()).enumerate() {
             let c = Reservoir { position: Vec3::new(k as f32 + 1.0, 0.0, 0.0), ..Reservoir::EMPTY };
-            add(&mut s, &mut w_sum, &c, v[6][k], k as f32 + 1.0, v[7][k]);
+            add(&mut s, &mut w_sum, &c, weight, k as f32 + 1.0, u);
         }
         worst = worst.max(rel(f(2), w_sum));
         assert_eq!(f(3), s.m);
