@@ -25,7 +25,9 @@ fn glsl_reservoir_matches_rust() {
         inp.push(unit(&mut rng).extend(0.0));
         inp.push(x2.extend(0.0));
         inp.push(unit(&mut rng).extend(0.0));
-        inp.push(Vec3::new(rng.gen_range(0.0..20.0), rng.gen_range(0.0..5.0), rng.gen_range(0.0..1.0)).extend(rng.gen_range(1..21) as f32));
+        // Some radiance beyond the f16 range, to exercise the clamp.
+        let bright = if rng.gen_bool(0.05) { 1e6 } else { 1.0 };
+        inp.push((Vec3::new(rng.gen_range(0.0..20.0), rng.gen_range(0.0..5.0), rng.gen_range(0.0..1.0)) * bright).extend(rng.gen_range(1..21) as f32));
         inp.push((p + unit(&mut rng) * 0.1).extend(rng.gen_range(0.0..10.0)));
         inp.push(Vec4::new(rng.gen_range(0.0..2.0), if rng.gen_bool(0.2) { 0.0 } else { rng.gen_range(0.0..2.0) }, rng.gen_range(0.0..2.0), rng.gen_range(0.0..2.0)));
         inp.push(Vec4::new(rng.gen(), rng.gen(), rng.gen(), rng.gen()));

@@ -106,3 +106,30 @@ fn persistent_fallback_helps_disoccluded_pixels() {
     assert!(with < without, "fallback {with} is not below no-fallback {without}");
     common::finish(ctx);
 }
+
+/// Extreme radiance (emitters 1e7× and 1e-5× the Cornell light; f16 reservoir radiance clamps) and tiny and huge scene scales
+/// keep every output finite with nothing sanitized.
+#[test]
+fn extreme_radiance_and_scale_stay_finite() {
+    let ctx = common::gpu();
+    for (emission_scale, geometry_scale) in [(1e7f32, 1.0f32), (1e-5, 1.0), (1.0, 1e-4), (1.0, 1e4)] {
+        let mut scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+        for m in &mut scene.materials {
+            m.emission *= emission_scale;
+        }
+        for mesh in &mut scene.meshes {
+            mesh.positions.iter_mut().for_each(|p| *p *= geometry_scale);
+        }
+        scene.camera.eye *= geometry_scale;
+        scene.camera.target *= geometry_scale;
+        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 24, height: 24, samples: 1, bounces: 2, ..Default::default() }).unwrap();
+        for _ in 0..3 {
+            let f = r.render_frame().unwrap();
+            assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "emission ×{emission_scale}, scale ×{geometry_scale}");
+            assert!(f.image.iter().all(|p| p.iter().all(|c| c.is_finite())), "emission ×{emission_scale}, scale ×{geometry_scale}");
+            let lit = f.image.iter().filter(|p| p[0] + p[1] + p[2] > 0.0).count();
+            assert!(lit > 100, "emission ×{emission_scale}, scale ×{geometry_scale}: only {lit} lit pixels");
+        }
+    }
+    common::finish(ctx);
+}

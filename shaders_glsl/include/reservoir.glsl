@@ -38,9 +38,13 @@ Reservoir reservoir_empty() {
     return r;
 }
 
+// Largest finite f16: brighter radiance is clamped rather than stored as infinity.
+const float RESERVOIR_RADIANCE_MAX = 65504.0;
+
 void reservoir_pack(Reservoir r, out uvec4 a, out uvec4 b) {
     a = uvec4(floatBitsToUint(r.position), oct_encode(r.normal));
-    b = uvec4(packHalf2x16(r.radiance.xy), packHalf2x16(vec2(r.radiance.z, r.m)), floatBitsToUint(r.w), oct_encode(r.receiver_normal));
+    vec3 rad = min(r.radiance, vec3(RESERVOIR_RADIANCE_MAX));
+    b = uvec4(packHalf2x16(rad.xy), packHalf2x16(vec2(rad.z, r.m)), floatBitsToUint(r.w), oct_encode(r.receiver_normal));
 }
 
 Reservoir reservoir_unpack(uvec4 a, uvec4 b) {

@@ -64,15 +64,19 @@ fn unhalf2(u: u32) -> (f32, f32) {
     (half::f16::from_bits(u as u16).to_f32(), half::f16::from_bits((u >> 16) as u16).to_f32())
 }
 
+/// Largest finite f16: brighter radiance is clamped rather than stored as infinity.
+pub const RADIANCE_MAX: f32 = 65504.0;
+
 /// The 32 bytes (two `uvec4`) a reservoir is stored as.
 pub fn pack(r: &Reservoir) -> [u32; 8] {
+    let rad = r.radiance.min(Vec3::splat(RADIANCE_MAX));
     [
         r.position.x.to_bits(),
         r.position.y.to_bits(),
         r.position.z.to_bits(),
         oct_encode(r.normal),
-        half2(r.radiance.x, r.radiance.y),
-        half2(r.radiance.z, r.m),
+        half2(rad.x, rad.y),
+        half2(rad.z, r.m),
         r.w.to_bits(),
         oct_encode(r.receiver_normal),
     ]
