@@ -25,7 +25,8 @@ layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_
 #include "reservoir.glsl"
 #include "texel.glsl"
 
-const uint M_CAP = 20u;
+// Temporal M cap (specialization constant; 20 by default).
+layout(constant_id = 0) const uint M_CAP = 20u;
 
 // Last frame's reservoir of virtual texel t, if it was resident.
 bool previous_reservoir(uvec2 t, out Reservoir r) {

@@ -1,6 +1,6 @@
 #version 460
 // os-htex ReSTIR GI spatial reuse: each texel combines its (temporally reused) reservoir with
-// k neighbours found by random walks of radius `SPATIAL_RADIUS` texels in Htex space, crossing
+// k neighbours found by random walks of up to r texels (flags bits 24–31) in Htex space, crossing
 // quads through the chart transitions (no seams). Neighbour samples are reconnected to this
 // receiver (Jacobian rejected outside [0.1, 10], visibility traced). Bias correction: `none`
 // divides by the total M (1/M), `basic` only by the M of candidates whose receiver could have
@@ -23,7 +23,6 @@ layout(set = 0, binding = 4, std430) buffer Stats { uint stats[]; };
 #include "reservoir.glsl"
 #include "texel.glsl"
 
-const float SPATIAL_RADIUS = 6.0;
 const uint MAX_NEIGHBOURS = 8u;
 
 bool current_reservoir(uvec2 t, out Reservoir r) {
@@ -64,7 +63,8 @@ void main() {
     uint r_level = htex_level_resolution(g_obj.quad_log2, tp.level);
     for (uint k = 0u; k < k_count; ++k) {
         float a = 6.28318530717958647 * rng_next(seed);
-        float radius = SPATIAL_RADIUS * sqrt(rng_next(seed)) / float(r_level);
+        // The walk radius in texels of this level (push flags bits 24–31).
+        float radius = float((pc.flags >> 24) & 0xffu) * sqrt(rng_next(seed)) / float(r_level);
         uint h = tp.h;
         vec2 uv = tp.uv;
         g_obj = objects[tp.object];

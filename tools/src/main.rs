@@ -105,6 +105,12 @@ enum Command {
         /// No persistent-layer fallback for texels without history (os-htex).
         #[arg(long)]
         no_fallback: bool,
+        /// ReSTIR GI spatial walk radius in texels (os-htex).
+        #[arg(long, default_value_t = 6)]
+        spatial_radius: u32,
+        /// ReSTIR GI temporal M cap (os-htex).
+        #[arg(long, default_value_t = 20)]
+        m_cap: u32,
     },
 }
 
@@ -174,8 +180,22 @@ fn run(cli: Cli) -> Result<()> {
         Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
             render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
         }
-        Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout, bias, spatial, no_fallback } => {
-            let args = render::RenderArgs { scene, size, out, frames, bounces, samples, pool, layout, bias_basic: bias == Bias::Basic, spatial, fallback: !no_fallback };
+        Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout, bias, spatial, no_fallback, spatial_radius, m_cap } => {
+            let args = render::RenderArgs {
+                scene,
+                size,
+                out,
+                frames,
+                bounces,
+                samples,
+                pool,
+                layout,
+                bias_basic: bias == Bias::Basic,
+                spatial,
+                spatial_radius,
+                m_cap,
+                fallback: !no_fallback,
+            };
             match method {
                 Method::Visibility => render(&config, &args.scene, method, args.size.as_deref(), &args.out),
                 Method::OsHtex => render::os_htex(&config, &args),

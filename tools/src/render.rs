@@ -20,6 +20,8 @@ pub struct RenderArgs {
     pub layout: Option<PathBuf>,
     pub bias_basic: bool,
     pub spatial: u32,
+    pub spatial_radius: u32,
+    pub m_cap: u32,
     pub fallback: bool,
 }
 
@@ -96,6 +98,8 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
         layout,
         bounces,
         spatial: args.spatial,
+        spatial_radius: args.spatial_radius,
+        m_cap: args.m_cap,
         bias_basic: args.bias_basic,
         fallback: args.fallback,
         ..Default::default()
@@ -158,7 +162,14 @@ pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
         "pool_bytes": pool_bytes,
         "reservoir_bytes": r.reservoir_bytes(),
         "reservoir_bytes_per_texel": shadel_engine::os_htex::RESERVOIR_BYTES,
-        "restir": { "bounces": bounces, "spatial": args.spatial, "bias": if args.bias_basic { "basic" } else { "none" }, "fallback": args.fallback },
+        "restir": {
+            "bounces": bounces,
+            "spatial": args.spatial,
+            "spatial_radius_texels": args.spatial_radius,
+            "m_cap": args.m_cap,
+            "bias": if args.bias_basic { "basic" } else { "none" },
+            "fallback": args.fallback
+        },
         "fully_resident_bytes": r.resident_bytes(),
         "graph": { "nodes": r.compiled().order.len(), "culled": r.compiled().culling.culled.len(), "barriers": r.compiled().barrier_count() },
         "wall_ms": t0.elapsed().as_secs_f64() * 1e3,

@@ -91,6 +91,10 @@ pub struct OsHtexOptions {
     pub bounces: u32,
     /// Spatial neighbours per texel (at most 8).
     pub spatial: u32,
+    /// Radius of the spatial random walks, in texels of the texel's level (1..=255).
+    pub spatial_radius: u32,
+    /// Cap on a reservoir's M through temporal reuse.
+    pub m_cap: u32,
     /// Bias correction: `basic` (MIS-like normalization) when true, `none` (1/M) when false.
     pub bias_basic: bool,
     /// Take the persistent layer's co-located reservoir where a texel has no history.
@@ -114,6 +118,8 @@ impl Default for OsHtexOptions {
             max_quad_resolution: 64,
             bounces: 0,
             spatial: 3,
+            spatial_radius: 6,
+            m_cap: 20,
             bias_basic: true,
             fallback: true,
             lod_bias: -1.0,
@@ -157,8 +163,9 @@ pub const FEATURE_GI: &str = "gi";
 pub const RESERVOIR_BYTES: u64 = 32;
 
 /// Declares the os-htex frame graph. `groups`: shadel groups; `capacity`: pool slots.
-/// `lod_bias` is added to every pixel's mip level (prez's specialization constant).
-pub fn graph(width: u32, height: u32, groups: u32, capacity: u32, lod_bias: f32) -> Graph {
+/// `lod_bias` is added to every pixel's mip level (prez's specialization constant); `m_cap` caps
+/// a reservoir's M through temporal reuse (shade's).
+pub fn graph(width: u32, height: u32, groups: u32, capacity: u32, lod_bias: f32, m_cap: u32) -> Graph {
     let pixels = width as u64 * height as u64;
     let mut g = GraphBuilder::new();
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
@@ -226,6 +233,7 @@ pub fn graph(width: u32, height: u32, groups: u32, capacity: u32, lod_bias: f32)
     g.node("shade", sh("shade", shaders::SHADE))
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
+        .spec(&[m_cap.max(1)])
         .read(&slots)
         // In place: without lights the node is culled and the gather reads the cleared pool.
         .read_write(&mut pool)
@@ -302,7 +310,7 @@ impl Plan {
         }
         let lights = crate::shading::LightList::build(scene, &scene.at_frame(0)).lights.len();
         let features = scene_features(&baked, lights, options.bounces);
-        let graph = graph(options.width, options.height, vt.group_count(), capacity, options.lod_bias);
+        let graph = graph(options.width, options.height, vt.group_count(), capacity, options.lod_bias, options.m_cap);
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, graph, features })
     }
 }
@@ -360,7 +368,11 @@ impl OsHtex {
             samples: options.samples.max(1),
             group_count: vt.group_count(),
             rounds: REMAP_ROUNDS,
-            flags: options.bounces.min(255) | (!options.fallback as u32) << 8 | (options.bias_basic as u32) << 9 | options.spatial.min(8) << 16,
+            flags: options.bounces.min(255)
+                | (!options.fallback as u32) << 8
+                | (options.bias_basic as u32) << 9
+                | options.spatial.min(8) << 16
+                | options.spatial_radius.clamp(1, 255) << 24,
         };
         Ok(OsHtex {
             ctx: ctx.clone(),
