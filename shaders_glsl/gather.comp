@@ -22,12 +22,9 @@ vec4 fetch_texel(uint l, uint e, uint i, uint j);
 #include "objects.glsl"
 
 vec4 fetch_texel(uint l, uint e, uint i, uint j) {
-    uvec2 a = obj_texel_address(l, e, i, j);
-    uvec2 gb = vt_locate(a, pc.extent);
-    uint slot = vt_slot(page_table[gb.x], gb.y);
-    if (slot == VT_INVALID || slot >= pc.capacity) return vec4(0.0);
+    uint k = VT_POOL_INDEX(page_table, obj_texel_address(l, e, i, j), pc.extent, pc.capacity);
     // w = 1 marks residency (not what shade wrote), so the filter can tell missing texels.
-    return vec4(pool[slot * 64u + (a.y % 8u) * 8u + a.x % 8u].xyz, 1.0);
+    return k == VT_INVALID ? vec4(0.0) : vec4(pool[k].xyz, 1.0);
 }
 
 void main() {

@@ -30,10 +30,9 @@ layout(constant_id = 0) const uint M_CAP = 20u;
 
 // Last frame's reservoir of virtual texel t, if it was resident.
 bool previous_reservoir(uvec2 t, out Reservoir r) {
-    uvec2 gb = vt_locate(t, pc.extent);
-    uint slot = vt_slot(prev_page_table[gb.x], gb.y);
-    if (slot == VT_INVALID || slot >= pc.capacity) return false;
-    uint k = 2u * (slot * 64u + (t.y % 8u) * 8u + t.x % 8u);
+    uint k = VT_POOL_INDEX(prev_page_table, t, pc.extent, pc.capacity);
+    if (k == VT_INVALID) return false;
+    k *= 2u;
     r = reservoir_unpack(prev_reservoirs[k], prev_reservoirs[k + 1u]);
     return r.m > 0.0;
 }

@@ -26,10 +26,9 @@ layout(set = 0, binding = 4, std430) buffer Stats { uint stats[]; };
 const uint MAX_NEIGHBOURS = 8u;
 
 bool current_reservoir(uvec2 t, out Reservoir r) {
-    uvec2 gb = vt_locate(t, pc.extent);
-    uint slot = vt_slot(page_table[gb.x], gb.y);
-    if (slot == VT_INVALID || slot >= pc.capacity) return false;
-    uint k = 2u * (slot * 64u + (t.y % 8u) * 8u + t.x % 8u);
+    uint k = VT_POOL_INDEX(page_table, t, pc.extent, pc.capacity);
+    if (k == VT_INVALID) return false;
+    k *= 2u;
     r = reservoir_unpack(reservoirs[k], reservoirs[k + 1u]);
     return r.m > 0.0;
 }

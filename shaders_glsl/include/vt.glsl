@@ -37,4 +37,14 @@ uint vt_slot(uvec4 entry, uint bit) {
     return entry.x + rank;
 }
 
+// Index of virtual texel t in the physical pool (slot · 64 + texel within the shadel) through
+// a page table entry lookup, or VT_INVALID when t is not resident (or the slot is out of range).
+// `PT` is the page table array to read.
+#define VT_POOL_INDEX(PT, t, extent, capacity) vt_pool_index_of(PT[vt_locate(t, extent).x], t, extent, capacity)
+uint vt_pool_index_of(uvec4 entry, uvec2 t, uint extent, uint capacity) {
+    uint slot = vt_slot(entry, vt_locate(t, extent).y);
+    if (slot == VT_INVALID || slot >= capacity) return VT_INVALID;
+    return slot * 64u + (t.y % 8u) * 8u + t.x % 8u;
+}
+
 #endif

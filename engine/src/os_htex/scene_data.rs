@@ -189,20 +189,8 @@ impl SceneData {
             up("textures", bytemuck::cast_slice(&textures))?,
             up("texels", &texels)?,
         ];
-        let mut bindings = vec![
-            Binding::Accel(&gpu_scene.tlas),
-            Binding::Storage(&gpu_scene.triangle_perm),
-            Binding::Storage(&gpu_scene.instance_info),
-        ];
-        bindings.extend(buffers.iter().map(Binding::Storage));
-        let bind_group = BindGroup::new(ctx, "os-htex scene", &bindings)?;
+        let bind_group = BindGroup::new(ctx, "os-htex scene", &bindings_of(&gpu_scene, &buffers))?;
         Ok(SceneData { gpu_scene, objects, lights, bind_group, buffers })
-    }
-
-    fn bindings(&self) -> Vec<Binding<'_>> {
-        let mut b = vec![Binding::Accel(&self.gpu_scene.tlas), Binding::Storage(&self.gpu_scene.triangle_perm), Binding::Storage(&self.gpu_scene.instance_info)];
-        b.extend(self.buffers.iter().map(Binding::Storage));
-        b
     }
 
     /// Moves the instances to `transforms`: rebuilds the TLAS, updates object transforms and
@@ -222,6 +210,13 @@ impl SceneData {
             ctx.write_buffer(&mut self.buffers[LIGHTS], 0, bytemuck::cast_slice(&lights.lights))?;
         }
         self.lights = lights;
-        self.bind_group.rewrite(&self.bindings())
+        self.bind_group.rewrite(&bindings_of(&self.gpu_scene, &self.buffers))
     }
+}
+
+/// Set 1 in binding order (`objects.glsl`): the TLAS and id tables, then the scene buffers.
+fn bindings_of<'a>(gpu_scene: &'a GpuScene, buffers: &'a [Buffer]) -> Vec<Binding<'a>> {
+    let mut b = vec![Binding::Accel(&gpu_scene.tlas), Binding::Storage(&gpu_scene.triangle_perm), Binding::Storage(&gpu_scene.instance_info)];
+    b.extend(buffers.iter().map(Binding::Storage));
+    b
 }
