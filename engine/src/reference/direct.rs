@@ -10,51 +10,29 @@ use crate::shading::{LightList, Rng};
 
 /// Renders direct lighting with `spp` light samples per pixel on all cores.
 pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &CameraFrame, spp: u32, seed: u32) -> Vec<[f32; 4]> {
-    let (w, h) = (frame.width, frame.height);
-    let transforms = scene.at_frame(0);
-    let mut out = vec![[0.0f32; 4]; (w * h) as usize];
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let rows_per = (h as usize).div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        for (chunk_idx, chunk) in out.chunks_mut(rows_per * w as usize).enumerate() {
-            let transforms = &transforms;
-            s.spawn(move || {
-                for (k, px) in chunk.iter_mut().enumerate() {
-                    let idx = chunk_idx * rows_per * w as usize + k;
-                    let (x, y) = ((idx % w as usize) as u32, (idx / w as usize) as u32);
-                    let dir = frame.ray_dir(x, y, [0.0, 0.0]);
-                    let hit = cpu.closest_hit(frame.origin, dir);
-                    if !hit.is_hit() {
-                        continue;
-                    }
-                    let inst = &scene.instances[hit.instance as usize];
-                    let mesh = &scene.meshes[inst.mesh as usize];
-                    let t = transforms[hit.instance as usize];
-                    let tri = mesh.triangles[hit.triangle as usize];
-                    let [a, b, c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
-                    let n = (b - a).cross(c - a).normalize_or_zero();
-                    let p = a * (1.0 - hit.b1 - hit.b2) + b * hit.b1 + c * hit.b2;
-                    let (albedo, emission, double_sided) = scene.surface(inst.mesh, hit.triangle, hit.b1, hit.b2);
-                    let mut e = Vec3::ZERO;
-                    let mut rng = Rng::new(idx as u32, seed, 0xd1ec7);
-                    for _ in 0..spp {
-                        let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-                        if let Some((contribution, origin, w, tmax)) = lights.nee(p, n, u) {
-                            if !cpu.occluded(origin, w, tmax) {
-                                e += contribution;
-                            }
-                        }
-                    }
-                    e /= spp.max(1) as f32;
-                    let front = n.dot(-dir) > 0.0;
-                    let le = if front || double_sided { emission } else { Vec3::ZERO };
-                    let color = le + albedo / std::f32::consts::PI * e;
-                    *px = [color.x, color.y, color.z, 1.0];
-                }
-            });
+    let w = frame.width;
+    super::parallel_pixels(w, frame.height, [0.0f32; 4], |_, _| {}, |x, y| {
+        let dir = frame.ray_dir(x, y, [0.0, 0.0]);
+        let hit = cpu.closest_hit(frame.origin, dir);
+        if !hit.is_hit() {
+            return [0.0; 4];
         }
-    });
-    out
+        let (n, p, albedo, emission, double_sided) = cpu.surface(scene, &hit, frame.origin, dir);
+        let mut e = Vec3::ZERO;
+        let mut rng = Rng::new(y * w + x, seed, 0xd1ec7);
+        for _ in 0..spp {
+            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            if let Some((contribution, origin, wi, tmax)) = lights.nee(p, n, u) {
+                if !cpu.occluded(origin, wi, tmax) {
+                    e += contribution;
+                }
+            }
+        }
+        e /= spp.max(1) as f32;
+        let le = if n.dot(-dir) > 0.0 || double_sided { emission } else { Vec3::ZERO };
+        let color = le + albedo / std::f32::consts::PI * e;
+        [color.x, color.y, color.z, 1.0]
+    })
 }
 
 /// relMSE (DESIGN §9): mean over pixels and channels of (x − r)² / (r² + 0.01).

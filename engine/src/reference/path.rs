@@ -92,38 +92,18 @@ pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32
         frame: scene.camera.frame(settings.width, settings.height),
         bounces: settings.bounces,
     };
-    let (w, h) = (settings.width, settings.height);
-    let mut out = vec![[0.0f32; 4]; (w * h) as usize];
-    let next_row = std::sync::atomic::AtomicU32::new(0);
-    let done = std::sync::atomic::AtomicU32::new(0);
-    let rows: Vec<std::sync::Mutex<&mut [[f32; 4]]>> = out.chunks_mut(w as usize).map(std::sync::Mutex::new).collect();
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let y = next_row.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if y >= h {
-                    break;
-                }
-                let mut row = rows[y as usize].lock().unwrap();
-                for x in 0..w {
-                    let mut sum = Vec3::ZERO;
-                    // Path k of pixel i draws from stream (i, seed·2^16 + k): the GPU path tracer
-                    // (`pt.comp`) uses the same streams, frame by frame.
-                    for k in 0..settings.spp {
-                        let mut rng = Rng::new(y * w + x, settings.seed.wrapping_mul(1 << 16).wrapping_add(k), 0x9a7e);
-                        sum += trace_path(&tracer, x, y, &mut rng);
-                    }
-                    let c = sum / settings.spp.max(1) as f32;
-                    row[x as usize] = [c.x, c.y, c.z, 1.0];
-                }
-                let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                progress(d, h);
-            });
+    let w = settings.width;
+    super::parallel_pixels(w, settings.height, [0.0f32; 4], progress, |x, y| {
+        let mut sum = Vec3::ZERO;
+        // Path k of pixel i draws from stream (i, seed·2^16 + k): the GPU path tracer (`pt.comp`)
+        // uses the same streams, frame by frame.
+        for k in 0..settings.spp {
+            let mut rng = Rng::new(y * w + x, settings.seed.wrapping_mul(1 << 16).wrapping_add(k), 0x9a7e);
+            sum += trace_path(&tracer, x, y, &mut rng);
         }
-    });
-    drop(rows);
-    out
+        let c = sum / settings.spp.max(1) as f32;
+        [c.x, c.y, c.z, 1.0]
+    })
 }
 
 /// A 64-bit key of everything a reference depends on: geometry, materials, textures, camera,

@@ -125,20 +125,5 @@ fn intersect(tri: &Triangle, ray: &Ray) -> Option<(f32, f32, f32)> {
 
 /// Traces one primary ray per pixel of `frame` on all cores; row-major like the GPU buffer.
 pub fn trace_visibility(scene: &CpuScene, frame: &CameraFrame, jitter: [f32; 2]) -> Vec<VisHit> {
-    let (w, h) = (frame.width, frame.height);
-    let mut out = vec![VisHit::MISS; (w * h) as usize];
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let rows_per = (h as usize).div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        for (chunk_idx, chunk) in out.chunks_mut(rows_per * w as usize).enumerate() {
-            s.spawn(move || {
-                for (k, px) in chunk.iter_mut().enumerate() {
-                    let idx = chunk_idx * rows_per * w as usize + k;
-                    let (x, y) = ((idx % w as usize) as u32, (idx / w as usize) as u32);
-                    *px = scene.closest_hit(frame.origin, frame.ray_dir(x, y, jitter));
-                }
-            });
-        }
-    });
-    out
+    super::parallel_pixels(frame.width, frame.height, VisHit::MISS, |_, _| {}, |x, y| scene.closest_hit(frame.origin, frame.ray_dir(x, y, jitter)))
 }
