@@ -89,7 +89,7 @@ impl PathTracer {
                 self.scene_data.move_instances(&self.ctx, scene, &scene.at_frame(self.push.frame))?;
             }
         }
-        self.executor.set_push_constants("pt", bytemuck::bytes_of(&self.push));
+        self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
         self.ctx.write_buffer(&mut self.stats, 0, &[0u8; 64])?;
         let ex = &mut self.executor;
         self.ctx.submit_once(|cmd| ex.record(cmd))?;

@@ -203,6 +203,17 @@ impl Executor {
         }
     }
 
+    /// Replaces the push constants of every live node declared with `bytes.len()` bytes of them
+    /// (graphs whose nodes share one per-frame block). Returns how many nodes took them.
+    pub fn set_all_push_constants(&mut self, bytes: &[u8]) -> usize {
+        let mut n = 0;
+        for p in self.push.iter_mut().filter(|p| p.len() == bytes.len()) {
+            p.copy_from_slice(bytes);
+            n += 1;
+        }
+        n
+    }
+
     fn allocate(&mut self, name: &str, req: vk::MemoryRequirements) -> Result<usize, ExecuteError> {
         let a = self.dev.allocator.lock().unwrap().allocate(&AllocationCreateDesc {
             name,

@@ -407,11 +407,7 @@ impl OsHtex {
                 self.scene_data.move_instances(&self.ctx, scene, &transforms)?;
             }
         }
-        let bytes = bytemuck::bytes_of(&self.push).to_vec();
-        let names: Vec<String> = self.executor.compiled().order.iter().map(|&n| self.executor.compiled().graph.nodes[n].name.clone()).collect();
-        for n in names {
-            self.executor.set_push_constants(&n, &bytes);
-        }
+        self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
         let ex = &mut self.executor;
         self.ctx.submit_once(|cmd| ex.record(cmd))?;
         let timings = self.executor.timings().map_err(|e| GpuError::Invalid(e.to_string()))?;
