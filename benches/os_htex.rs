@@ -4,7 +4,8 @@
 //! `cargo bench --bench os_htex`
 
 use shadel::engine::gpu::{GpuConfig, GpuContext};
-use shadel::engine::os_htex::{OsHtex, OsHtexOptions};
+use shadel::engine::render::{Method, RenderOptions, Renderer};
+use shadel::engine::report::RenderLog;
 use shadel::engine::scene::Scene;
 
 fn main() {
@@ -15,32 +16,26 @@ fn main() {
     for scene_path in ["scenes/cornell.toml", "scenes/table.toml"] {
         let scene = Scene::load(scene_path).unwrap();
         for size in [128u32, 256] {
-            let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: size, height: size, ..Default::default() }).unwrap();
-            r.render_frame().unwrap(); // warm-up
-            let frames = 8;
-            let mut sums: Vec<(String, f64)> = Vec::new();
-            let mut stats = Default::default();
-            for _ in 0..frames {
-                let f = r.render_frame().unwrap();
-                if sums.is_empty() {
-                    sums = f.timings.nodes.iter().map(|(n, _)| (n.clone(), 0.0)).collect();
-                }
-                for ((_, s), (_, ms)) in sums.iter_mut().zip(&f.timings.nodes) {
-                    *s += ms / frames as f64;
-                }
-                stats = f.stats;
+            let options = RenderOptions { width: size, height: size, bounces: 0, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+            let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+            let mut log = RenderLog::new(&options); // leaves the warm-up frame out of the means
+            for _ in 0..9 {
+                log.push(&r.render_frame().unwrap());
             }
+            let stats = r.finish_frame().unwrap().stats;
+            let sums = log.node_ms_mean();
             let get = |pred: &dyn Fn(&str) -> bool| sums.iter().filter(|(n, _)| pred(n)).map(|(_, ms)| ms).sum::<f64>();
             let total = get(&|_| true);
             let prez = get(&|n| n == "prez");
             let alloc = get(&|n| n == "allocate");
             let remap = get(&|n| n.starts_with("remap"));
-            let (pt, pool) = r.memory();
-            let resident = r.resident_bytes();
+            let memory = r.memory();
+            let (pt, pool) = (memory.resource("page table"), memory.resource("pool"));
+            let resident = r.os_htex().unwrap().resident_bytes();
             // Both copies of the page table and of the allocated part of the pool (1 KiB per slot).
             let used = pt + 2 * 1024 * stats.allocated as u64;
             let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
-            let s: shadel::engine::os_htex::FrameStats = stats;
+            let s = stats;
             println!(
                 "| {scene_path} | {size}² | {total:.2} | {prez:.2} | {alloc:.2} | {remap:.2} | {:.2} | {:.2} | {:.0} % | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
                 get(&|n| n == "shade"),

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use shadel::engine::gpu::{vk, GpuConfig, GpuContext};
-use shadel::engine::shaders;
+use shadel::engine::test_shaders;
 use shadel::rg::*;
 
 /// A layered graph of `n` nodes, layers of 10: nine nodes that each read two buffers of the layer
@@ -38,7 +38,7 @@ fn layered(n: usize, shader: Shader) -> Graph {
 }
 
 fn main() {
-    let shader = Shader { name: "rg_test_bonus", spirv: shaders::RG_TEST_BONUS };
+    let shader = Shader { name: "rg_test_bonus", spirv: test_shaders::RG_TEST_BONUS };
     let g200 = layered(200, shader);
     let reps = 200;
     let t = Instant::now();
@@ -64,7 +64,7 @@ fn main() {
     let compiled = compile(&g.build(), &[]).unwrap();
     let buf = ctx.upload_buffer("result", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 32]).unwrap();
     let imports = HashMap::from([("result".to_string(), Imported::Buffer(buf.raw()))]);
-    let mut ex = Executor::new(ctx.rg_device(), compiled, &imports, None).unwrap();
+    let mut ex = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()).unwrap();
     let frames = 50;
     let mut record_ms = Vec::new();
     let mut gpu_ms = Vec::new();

@@ -8,8 +8,8 @@
 use std::io::Write;
 
 use shadel::engine::gpu::{GpuConfig, GpuContext};
-use shadel::engine::os_htex::{OsHtex, OsHtexOptions};
-use shadel::engine::pt::PathTracer;
+use shadel::engine::render::{Method, RenderOptions, Renderer};
+use shadel::engine::report::RenderLog;
 use shadel::engine::reference::{rel_mse, render_path, PathSettings};
 use shadel::engine::scene::Scene;
 
@@ -73,36 +73,29 @@ fn main() {
         let scene = Scene::load(scene_file).unwrap();
         let reference = |frame: u32| render_path(&scene, &PathSettings { width: w, height: h, spp: 512, bounces, seed: 11, frame }, |_, _| {});
         let static_ref = reference(0);
-        let mut os = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 2, bounces, ..Default::default() }).unwrap();
-        let mut pt = PathTracer::new(&ctx, &scene, w, h, bounces, 1).unwrap();
+        let options = |method, samples| RenderOptions { width: w, height: h, bounces, samples, ..RenderOptions::for_scene(&scene, method) };
+        let (os_options, pt_options) = (options(Method::OsHtex, 2), options(Method::Pt, 1));
+        let mut renderers = [Renderer::new(&ctx, &scene, &os_options).unwrap(), Renderer::new(&ctx, &scene, &pt_options).unwrap()];
+        let mut logs = [RenderLog::new(&os_options), RenderLog::new(&pt_options)];
         let mut curves = vec![Curve { name: "os-htex", points: Vec::new() }, Curve { name: "pt", points: Vec::new() }];
-        let mut accum = [vec![[0.0f32; 4]; (w * h) as usize], vec![[0.0f32; 4]; (w * h) as usize]];
-        let mut time = [0.0f64; 2];
         for f in 0..frames {
             let frame_ref = if moving { reference(f) } else { static_ref.clone() };
-            let o = os.render_frame().unwrap();
-            let p = pt.render_frame().unwrap();
-            for (k, (img, ms)) in [(o.image, o.timings.total_ms), (p.image, p.timings.total_ms)].into_iter().enumerate() {
-                time[k] += ms;
-                let e = if moving {
-                    rel_mse(&img, &frame_ref)
-                } else {
-                    for (a, x) in accum[k].iter_mut().zip(&img) {
-                        for c in 0..3 {
-                            a[c] = (a[c] * f as f32 + x[c]) / (f + 1) as f32;
-                        }
-                    }
-                    rel_mse(&accum[k], &frame_ref)
-                };
-                curves[k].points.push((time[k], e));
+            for k in 0..2 {
+                let frame = renderers[k].render_frame().unwrap();
+                logs[k].push(&frame);
+                // The first frame compiles every pipeline on lavapipe: cumulative time counts
+                // each frame at the steady mean (from frame 2 on).
+                let Some(mean) = logs[k].frame_ms_mean() else { continue };
+                let e = if moving { rel_mse(&frame.image, &frame_ref) } else { rel_mse(&logs[k].mean_image(), &frame_ref) };
+                curves[k].points.push((mean * (f + 1) as f64, e));
             }
         }
         let name = std::path::Path::new(scene_file).file_stem().unwrap().to_string_lossy().into_owned();
         let mut csv = std::fs::File::create(out_dir.join(format!("restir_{name}.csv"))).unwrap();
         writeln!(csv, "frame,os_htex_ms,os_htex_relmse,pt_ms,pt_relmse").unwrap();
-        for f in 0..frames as usize {
+        for f in 0..curves[0].points.len() {
             let (a, b) = (curves[0].points[f], curves[1].points[f]);
-            writeln!(csv, "{},{:.3},{:.6},{:.3},{:.6}", f + 1, a.0, a.1, b.0, b.1).unwrap();
+            writeln!(csv, "{},{:.3},{:.6},{:.3},{:.6}", f + 2, a.0, a.1, b.0, b.1).unwrap();
         }
         for c in &curves {
             let last = c.points.last().unwrap();

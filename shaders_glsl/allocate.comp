@@ -58,7 +58,7 @@ void main() {
         overflow = running > pc.capacity;
     }
     barrier();
-    uint shade_at = 6u * pc.rounds;
+    uint shade_at = args_shade();
     if (!overflow) {
         for (uint g = lid; g < pc.group_count; g += 256u) {
             uint rank_class = group_rank[g];
@@ -85,8 +85,8 @@ void main() {
             args[shade_at + 1u] = 1u;
             args[shade_at + 2u] = 1u;
             for (uint r = ROUND; r < pc.rounds; ++r) {
-                args[6u * r] = 0u; args[6u * r + 1u] = 1u; args[6u * r + 2u] = 1u;
-                args[6u * r + 3u] = 0u; args[6u * r + 4u] = 1u; args[6u * r + 5u] = 1u;
+                args[args_mark(r)] = 0u; args[args_mark(r) + 1u] = 1u; args[args_mark(r) + 2u] = 1u;
+                args[args_allocate(r)] = 0u; args[args_allocate(r) + 1u] = 1u; args[args_allocate(r) + 2u] = 1u;
             }
             stats[STAT_MARKED] = marked;
             stats[STAT_ALLOCATED] = total;
@@ -105,12 +105,12 @@ void main() {
             args[shade_at + 2u] = 1u;
             for (uint r = ROUND; r < pc.rounds; ++r) {
                 bool next = r == ROUND;
-                args[6u * r] = next ? (pc.cam.size.x + 7u) / 8u : 0u;
-                args[6u * r + 1u] = next ? (pc.cam.size.y + 7u) / 8u : 1u;
-                args[6u * r + 2u] = 1u;
-                args[6u * r + 3u] = next ? 1u : 0u;
-                args[6u * r + 4u] = 1u;
-                args[6u * r + 5u] = 1u;
+                args[args_mark(r)] = next ? (pc.cam.size.x + 7u) / 8u : 0u;
+                args[args_mark(r) + 1u] = next ? (pc.cam.size.y + 7u) / 8u : 1u;
+                args[args_mark(r) + 2u] = 1u;
+                args[args_allocate(r)] = next ? 1u : 0u;
+                args[args_allocate(r) + 1u] = 1u;
+                args[args_allocate(r) + 2u] = 1u;
             }
             stats[STAT_OVERFLOWS] += 1u;
             stats[STAT_BIAS] = frame_state[0];

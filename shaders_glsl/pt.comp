@@ -25,7 +25,7 @@ void main() {
     for (uint k = 0u; k < pc.samples; ++k) {
         uint seed = rng_seed(index, pc.frame * pc.samples + k, 0x9a7eu);
         PathVertex first;
-        vec3 l = trace_path(pc.cam.origin.xyz, primary_ray_dir(pc.cam, pixel), pc.flags, true, seed, first);
+        vec3 l = trace_path(pc.cam.origin.xyz, primary_ray_dir(pc.cam, pixel), frame_bounces(), true, seed, first);
         if (any(isnan(l)) || any(isinf(l))) {
             atomicAdd(stats[STAT_SANITIZED], 1u);
             l = vec3(0.0);

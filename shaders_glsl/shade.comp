@@ -5,7 +5,10 @@
 // With bounces > 0 it also builds the texel's ReSTIR GI reservoir: one cosine-sampled initial
 // path, the same virtual texel's reservoir from last frame (found through last frame's page
 // table: no motion vectors), or, where the texel was not resident, the co-located reservoir of
-// the persistent layer. Stores irradiance without albedo (DESIGN §6), sanitized.
+// the persistent layer. Stores irradiance without albedo (the gather applies it), sanitized.
+// The `shade_direct` variant (ReSTIR GI off) has no reservoir bindings, so a graph without GI
+// allocates no reservoirs.
+// variant: shade_direct -DSHADE_DIRECT_ONLY
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -16,9 +19,11 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) readonly buffer SlotList { uint slot_list[]; };
 layout(set = 0, binding = 1, std430) writeonly buffer Pool { vec4 pool[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
+#ifndef SHADE_DIRECT_ONLY
 layout(set = 0, binding = 3, std430) writeonly buffer Reservoirs { uvec4 reservoirs[]; };
 layout(set = 0, binding = 4, std430) readonly buffer PrevReservoirs { uvec4 prev_reservoirs[]; };
 layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_page_table[]; };
+#endif
 
 #include "objects.glsl"
 #include "path.glsl"
@@ -28,6 +33,7 @@ layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_
 // Temporal M cap (specialization constant; 20 by default).
 layout(constant_id = 0) const uint M_CAP = 20u;
 
+#ifndef SHADE_DIRECT_ONLY
 // Last frame's reservoir of virtual texel t, if it was resident.
 bool previous_reservoir(uvec2 t, out Reservoir r) {
     uint k = VT_POOL_INDEX(prev_page_table, t, pc.extent, pc.capacity);
@@ -36,6 +42,7 @@ bool previous_reservoir(uvec2 t, out Reservoir r) {
     r = reservoir_unpack(prev_reservoirs[k], prev_reservoirs[k + 1u]);
     return r.m > 0.0;
 }
+#endif
 
 void main() {
     uint slot = gl_WorkGroupID.x;
@@ -46,7 +53,7 @@ void main() {
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     vec3 e_sum = vec3(0.0);
     Reservoir res = reservoir_empty();
-    uint bounces = pc.flags & 0xffu;
+    uint bounces = frame_bounces();
     if (tp.valid) {
         vec3 p = tp.position, n = tp.normal;
         uvec2 t = tp.virtual_texel;
@@ -62,6 +69,7 @@ void main() {
         e_sum /= float(max(pc.samples, 1u));
         if (l == uvec2(0u)) atomicAdd(stats[STAT_SHADED], 1u);
 
+#ifndef SHADE_DIRECT_ONLY
         if (bounces > 0u) {
             res.receiver_normal = n;
             float w_sum = 0.0;
@@ -82,7 +90,7 @@ void main() {
             Reservoir prev;
             bool have = previous_reservoir(t, prev) && dot(prev.receiver_normal, n) > 0.9;
             float reconnect = 1.0;
-            if (!have && (pc.flags & 0x100u) == 0u && tp.level + 1u < g_obj.levels) {
+            if (!have && frame_fallback() && tp.level + 1u < g_obj.levels) {
                 // Persistent-layer fallback: the co-located texel of the coarsest level.
                 uint lc = g_obj.levels - 1u;
                 uint e;
@@ -105,6 +113,7 @@ void main() {
             float target = reservoir_target(p, n, res.position, res.normal, res.radiance);
             res.w = target > 1e-20 ? w_sum / (res.m * target) : 0.0;
         }
+#endif
     }
     if (any(isnan(e_sum)) || any(isinf(e_sum))) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
@@ -115,8 +124,10 @@ void main() {
         res = reservoir_empty();
     }
     pool[out_index] = vec4(e_sum, 1.0);
+#ifndef SHADE_DIRECT_ONLY
     uvec4 a, b;
     reservoir_pack(res, a, b);
     reservoirs[2u * out_index] = a;
     reservoirs[2u * out_index + 1u] = b;
+#endif
 }

@@ -45,8 +45,8 @@ void main() {
     uvec2 t = tp.virtual_texel;
     Reservoir own = reservoir_unpack(reservoirs[2u * index], reservoirs[2u * index + 1u]);
     uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x59a7u);
-    uint k_count = min((pc.flags >> 16) & 0xffu, MAX_NEIGHBOURS);
-    bool basic = (pc.flags & 0x200u) != 0u;
+    uint k_count = min(frame_spatial(), MAX_NEIGHBOURS);
+    bool basic = frame_bias_basic();
 
     Reservoir r = reservoir_empty();
     float w_sum = 0.0;
@@ -63,7 +63,7 @@ void main() {
     for (uint k = 0u; k < k_count; ++k) {
         float a = 6.28318530717958647 * rng_next(seed);
         // The walk radius in texels of this level (push flags bits 24–31).
-        float radius = float((pc.flags >> 24) & 0xffu) * sqrt(rng_next(seed)) / float(r_level);
+        float radius = float(frame_spatial_radius()) * sqrt(rng_next(seed)) / float(r_level);
         uint h = tp.h;
         vec2 uv = tp.uv;
         g_obj = objects[tp.object];

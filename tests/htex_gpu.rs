@@ -11,7 +11,7 @@ use shadel::engine::htex::chart::{halfedge_to_face_weights, halfedge_to_quad, po
 use shadel::engine::htex::verify::smooth_random;
 use shadel::engine::htex::{filter_bilinear, filter_trilinear, HalfedgeMesh, HtexTexture, MeshOptions, NONE};
 use shadel::engine::scene::generate;
-use shadel::engine::shaders;
+use shadel::engine::test_shaders;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -51,7 +51,7 @@ fn glsl_htex_matches_rust() {
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let kinds = [BindingKind::StorageBuffer; 10];
-    let pipeline = ComputePipeline::new(&ctx, "htex_test", shaders::HTEX_TEST, &kinds, std::mem::size_of::<Push>() as u32, &[]).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "htex_test", test_shaders::HTEX_TEST, &kinds, std::mem::size_of::<Push>() as u32, &[]).unwrap();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(99);
     for (name, positions, faces) in meshes() {
         let (mesh, report) = HalfedgeMesh::build(&positions, &faces, &MeshOptions::default());

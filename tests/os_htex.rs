@@ -3,7 +3,8 @@
 //! table, and direct lighting against the CPU reference.
 mod common;
 
-use shadel::engine::os_htex::{OsHtex, OsHtexOptions};
+use shadel::engine::os_htex::OsHtexOptions;
+use shadel::engine::render::Renderer;
 use shadel::engine::scene::Scene;
 
 fn cornell() -> Scene {
@@ -20,7 +21,7 @@ fn every_scene_renders_clean() {
     scenes.sort();
     for path in scenes {
         let scene = Scene::load(&path).unwrap();
-        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 32, height: 32, samples: 1, bounces: 2, ..Default::default() }).unwrap();
+        let mut r = common::os_htex(&ctx, &scene, 32, 32, |o| { o.samples = 1; o.bounces = 2; });
         let mut f = r.render_frame().unwrap();
         for _ in 0..2 {
             let next = r.render_frame().unwrap();
@@ -40,7 +41,7 @@ fn direct_lighting_matches_cpu_reference() {
     use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
     let ctx = common::gpu();
     let scene = cornell();
-    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 64, height: 64, samples: 4, ..Default::default() }).unwrap();
+    let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; });
     let frames = 16;
     let mut accum = vec![[0.0f32; 4]; 64 * 64];
     for _ in 0..frames {
@@ -60,7 +61,7 @@ fn direct_lighting_matches_cpu_reference() {
     assert!(e <= 0.01, "relMSE {e}");
 }
 
-fn page_table(r: &OsHtex, previous: bool) -> Vec<(u32, u64)> {
+fn page_table(r: &Renderer, previous: bool) -> Vec<(u32, u64)> {
     let raw: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("page table", previous).unwrap());
     raw.iter().map(|e| (e[0], e[1] as u64 | (e[2] as u64) << 32)).collect()
 }
@@ -73,18 +74,18 @@ fn prez_marking_matches_rust_twin() {
     use shadel::engine::virtual_texture::{footprint, persistent_occupancy};
     let ctx = common::gpu();
     for scene in [cornell(), Scene::load(common::repo("scenes/table.toml")).unwrap()] {
-        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 48, height: 40, ..Default::default() }).unwrap();
+        let mut r = common::os_htex(&ctx, &scene, 48, 40, |_| {});
         let f = r.render_frame().unwrap();
         assert_eq!((f.stats.bias, f.stats.overflows, f.stats.remap_work), (0, 0, 0), "no overflow, no remap work");
         let vis = r.visibility().unwrap();
-        let mut occ = persistent_occupancy(&r.baked.atlas, &r.vt);
+        let mut occ = persistent_occupancy(&r.os_htex().unwrap().baked.atlas, &r.os_htex().unwrap().vt);
         let mut lods = 0.0f64;
         for v in vis.iter().filter(|v| v.is_hit()) {
-            let o = &r.baked.objects[v.instance as usize];
+            let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
             let Some(p) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) else { continue };
             assert!(v.lod.is_finite());
             lods += v.lod as f64;
-            footprint(&o.mesh, &o.layout, &r.vt, p, v.lod, |g, b| occ[g as usize] |= 1 << b);
+            footprint(&o.mesh, &o.layout, &r.os_htex().unwrap().vt, p, v.lod, |g, b| occ[g as usize] |= 1 << b);
         }
         let gpu = page_table(&r, false);
         let mut differ = 0;
@@ -109,7 +110,8 @@ fn prez_marking_matches_rust_twin() {
 fn allocator_on_random_occupancy() {
     use rand::{Rng, SeedableRng};
     use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
-    use shadel::engine::os_htex::{FramePush, REMAP_ROUNDS};
+    use shadel::engine::frame::FramePush;
+    use shadel::engine::os_htex::REMAP_ROUNDS;
     use shadel::engine::virtual_texture::{allocate, class_of, slot_of};
     use shadel::engine::visibility::GpuCameraFrame;
     let ctx = common::gpu();
@@ -195,19 +197,9 @@ fn allocator_on_random_occupancy() {
     common::finish(ctx);
 }
 
-fn mean_image(r: &mut OsHtex, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::os_htex::FrameStats) {
-    let mut accum = vec![[0.0f32; 4]; (r.size().0 * r.size().1) as usize];
-    let mut stats = Default::default();
-    for _ in 0..frames {
-        let f = r.render_frame().unwrap();
-        stats = f.stats;
-        for (a, p) in accum.iter_mut().zip(&f.image) {
-            for c in 0..3 {
-                a[c] += p[c] / frames as f32;
-            }
-        }
-    }
-    (accum, stats)
+fn mean_image(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::frame::FrameStats) {
+    let (mean, stats, _) = common::render_mean(r, frames);
+    (mean, stats)
 }
 
 /// A pool too small for the request: remap raises the mip bias until it fits, every covered pixel
@@ -225,13 +217,13 @@ fn remap_fits_a_small_pool() {
     let scene = cornell();
     let (w, h) = (64, 64);
     let frames = 8;
-    let mut full = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, ..Default::default() }).unwrap();
+    let mut full = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; });
     let (img_full, s_full) = mean_image(&mut full, frames);
     assert_eq!((s_full.bias, s_full.remap_work), (0, 0));
     // Just the persistent layer plus a quarter of what the full request needs.
-    let small = full.persistent_slots + (s_full.allocated - full.persistent_slots) / 4;
+    let small = full.os_htex().unwrap().persistent_slots + (s_full.allocated - full.os_htex().unwrap().persistent_slots) / 4;
     drop(full);
-    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, pool_slots: Some(small), ..Default::default() }).unwrap();
+    let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.os_htex.pool_slots = Some(small); });
     let (img_small, s) = mean_image(&mut r, frames);
     eprintln!("full: {s_full:?}\nsmall pool {small}: {s:?}");
     assert!(s.bias >= 1 && s.overflows >= 1 && s.remap_work > 0, "remap did not run");
@@ -263,7 +255,7 @@ fn remap_fits_a_small_pool() {
 fn previous_page_table_finds_last_frame() {
     use shadel::engine::virtual_texture::slot_of;
     let ctx = common::gpu();
-    let mut r = OsHtex::new(&ctx, &cornell(), &OsHtexOptions { width: 32, height: 32, ..Default::default() }).unwrap();
+    let mut r = common::os_htex(&ctx, &cornell(), 32, 32, |_| {});
     r.render_frame().unwrap();
     let pt1 = page_table(&r, false);
     let pool1: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
@@ -297,7 +289,7 @@ fn prez_lod_matches_rust_twin() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/torus.toml")).unwrap();
     let (w, h) = (40, 36);
-    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, ..Default::default() }).unwrap();
+    let mut r = common::os_htex(&ctx, &scene, w, h, |_| {});
     r.render_frame().unwrap();
     let vis = r.visibility().unwrap();
     let frame = scene.camera.frame(w, h);
@@ -310,7 +302,7 @@ fn prez_lod_matches_rust_twin() {
     let mut worst = 0.0f32;
     let mut n = 0;
     for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
-        let o = &r.baked.objects[v.instance as usize];
+        let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
         let t = scene.instances[v.instance as usize].transform;
         let mesh = &scene.meshes[scene.instances[v.instance as usize].mesh as usize];
         let tri = mesh.triangles[v.triangle as usize].map(|k| t.transform_point3(mesh.positions[k as usize]));
@@ -338,13 +330,13 @@ fn graph_culls_what_the_scene_does_not_need() {
     let ctx = common::gpu();
     // The blob has no emitters: nothing to shade.
     let blob = Scene::load(common::repo("scenes/blob.toml")).unwrap();
-    let r = OsHtex::new(&ctx, &blob, &OsHtexOptions { width: 16, height: 16, ..Default::default() }).unwrap();
+    let r = common::os_htex(&ctx, &blob, 16, 16, |_| {});
     let c = r.compiled();
     assert!(!c.runs("shade"));
     assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "shade" && *why == CullReason::FeatureMissing("lights".into())));
     // The Cornell box needs as many remap rounds as its deepest mip chain allows, no more.
-    let r = OsHtex::new(&ctx, &cornell(), &OsHtexOptions { width: 16, height: 16, ..Default::default() }).unwrap();
-    let levels = r.baked.objects.iter().map(|o| o.layout.levels).max().unwrap();
+    let r = common::os_htex(&ctx, &cornell(), 16, 16, |_| {});
+    let levels = r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.levels).max().unwrap();
     let c = r.compiled();
     let rounds = (0..shadel::engine::os_htex::REMAP_ROUNDS).filter(|k| c.runs(&format!("remap{k} allocate"))).count() as u32;
     assert_eq!(rounds, levels - 1);
@@ -358,7 +350,7 @@ fn animated_scene_moves() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
     let sphere = scene.animation[0].instance();
-    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 32, height: 32, samples: 1, ..Default::default() }).unwrap();
+    let mut r = common::os_htex(&ctx, &scene, 32, 32, |o| { o.samples = 1; });
     let mut footprints = Vec::new();
     for _ in 0..3 {
         let f = r.render_frame().unwrap();
@@ -398,7 +390,7 @@ fn textured_floor_matches_reference() {
     scene.meshes[1].material = vec![1; 2];
     scene.camera = Camera { eye: Vec3::new(0.0, 2.2, 1.8), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0 };
     let (w, h) = (48, 48);
-    let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, ..Default::default() }).unwrap();
+    let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; });
     let (img, s) = mean_image(&mut r, 8);
     assert_eq!((s.sanitized, s.gather_misses), (0, 0));
     let frame = scene.camera.frame(w, h);

@@ -2,7 +2,6 @@
 //! paths, so the images agree pixel by pixel up to paths that diverge on float differences.
 mod common;
 
-use shadel::engine::pt::PathTracer;
 use shadel::engine::reference::{rel_mse, render_path, PathSettings};
 use shadel::engine::scene::Scene;
 
@@ -12,11 +11,11 @@ fn gpu_path_tracer_matches_cpu_twin() {
     for (name, bounces) in [("cornell.toml", 2u32), ("table.toml", 1)] {
         let scene = Scene::load(common::repo(&format!("scenes/{name}"))).unwrap();
         let (w, h, frames) = (32u32, 32u32, 16u32);
-        let mut pt = PathTracer::new(&ctx, &scene, w, h, bounces, 1).unwrap();
+        let mut pt = common::pt(&ctx, &scene, w, h, bounces, 1);
         let mut gpu = vec![[0.0f32; 4]; (w * h) as usize];
         for _ in 0..frames {
             let f = pt.render_frame().unwrap();
-            assert_eq!(f.sanitized, 0);
+            assert_eq!(f.stats.sanitized, 0);
             for (a, p) in gpu.iter_mut().zip(&f.image) {
                 for c in 0..3 {
                     a[c] += p[c] / frames as f32;

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 
 use rand::{Rng, SeedableRng};
 use shadel::engine::gpu::{vk, GpuContext};
-use shadel::engine::shaders;
+use shadel::engine::test_shaders;
 use shadel::rg::*;
 
 const N: u32 = 4096;
@@ -31,21 +31,21 @@ fn graph() -> Graph {
     let mut tick = g.buffer("tick", BufferDesc { size: 16 }, Lifetime::Persistent { history: true });
     let tick_history = g.history(&tick).unwrap();
 
-    g.node("scan", shader("rg_test_scan", shaders::RG_TEST_SCAN)).read(&values).write(&mut sums).spec(&[N]);
-    g.node("args", shader("rg_test_args", shaders::RG_TEST_ARGS))
+    g.node("scan", shader("rg_test_scan", test_shaders::RG_TEST_SCAN)).read(&values).write(&mut sums).spec(&[N]);
+    g.node("args", shader("rg_test_args", test_shaders::RG_TEST_ARGS))
         .read(&values)
         .read(&sums)
         .write(&mut args)
         .write(&mut acc)
         .spec(&[N]);
-    g.node("accumulate", shader("rg_test_accumulate", shaders::RG_TEST_ACCUMULATE))
+    g.node("accumulate", shader("rg_test_accumulate", test_shaders::RG_TEST_ACCUMULATE))
         .read(&values)
         .read_write(&mut acc)
         .spec(&[N])
         .dispatch_indirect(&args, 0);
-    g.node("debug", shader("rg_test_debug", shaders::RG_TEST_DEBUG)).read(&values).read_write(&mut counter).write(&mut scratch);
-    g.node("tick", shader("rg_test_tick", shaders::RG_TEST_TICK)).read(&tick_history).write(&mut tick);
-    g.node("reduce", shader("rg_test_reduce", shaders::RG_TEST_REDUCE))
+    g.node("debug", shader("rg_test_debug", test_shaders::RG_TEST_DEBUG)).read(&values).read_write(&mut counter).write(&mut scratch);
+    g.node("tick", shader("rg_test_tick", test_shaders::RG_TEST_TICK)).read(&tick_history).write(&mut tick);
+    g.node("reduce", shader("rg_test_reduce", test_shaders::RG_TEST_REDUCE))
         .read(&values)
         .read(&sums)
         .read(&args)
@@ -53,20 +53,20 @@ fn graph() -> Graph {
         .read(&tick)
         .write(&mut result)
         .spec(&[N]);
-    g.node("bonus", shader("rg_test_bonus", shaders::RG_TEST_BONUS)).read_write(&mut result).feature("bonus");
+    g.node("bonus", shader("rg_test_bonus", test_shaders::RG_TEST_BONUS)).read_write(&mut result).feature("bonus");
     g.output(&result);
     g.build()
 }
 
 fn shader_by_name(name: &str) -> Option<Shader> {
     let spirv: &'static [u8] = match name {
-        "rg_test_scan" => shaders::RG_TEST_SCAN,
-        "rg_test_args" => shaders::RG_TEST_ARGS,
-        "rg_test_accumulate" => shaders::RG_TEST_ACCUMULATE,
-        "rg_test_debug" => shaders::RG_TEST_DEBUG,
-        "rg_test_tick" => shaders::RG_TEST_TICK,
-        "rg_test_reduce" => shaders::RG_TEST_REDUCE,
-        "rg_test_bonus" => shaders::RG_TEST_BONUS,
+        "rg_test_scan" => test_shaders::RG_TEST_SCAN,
+        "rg_test_args" => test_shaders::RG_TEST_ARGS,
+        "rg_test_accumulate" => test_shaders::RG_TEST_ACCUMULATE,
+        "rg_test_debug" => test_shaders::RG_TEST_DEBUG,
+        "rg_test_tick" => test_shaders::RG_TEST_TICK,
+        "rg_test_reduce" => test_shaders::RG_TEST_REDUCE,
+        "rg_test_bonus" => test_shaders::RG_TEST_BONUS,
         _ => return None,
     };
     Some(Shader { name: [
@@ -107,7 +107,7 @@ fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize) -> (C
         ("counter".to_string(), Imported::Buffer(counter_buf.raw())),
         ("result".to_string(), Imported::Buffer(result_buf.raw())),
     ]);
-    let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports, None).unwrap();
+    let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports, Vec::new()).unwrap();
     let mut results = Vec::new();
     let mut timings = FrameTimings::default();
     for _ in 0..frames {

@@ -6,7 +6,7 @@ use glam::{Vec3, Vec4};
 use rand::{Rng, SeedableRng};
 use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
 use shadel::engine::os_htex::restir::{add, jacobian, pack, target, unpack, Reservoir};
-use shadel::engine::shaders;
+use shadel::engine::test_shaders;
 
 fn unit(rng: &mut impl Rng) -> Vec3 {
     Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)).normalize_or(Vec3::Y)
@@ -38,7 +38,7 @@ fn glsl_reservoir_matches_rust() {
     let input = ctx.upload_buffer("in", storage, bytemuck::cast_slice(&inp)).unwrap();
     let packed_buf = ctx.upload_buffer("packed", storage, bytemuck::cast_slice(&packed)).unwrap();
     let out = ctx.create_buffer("out", BufferDesc::gpu((n * 128) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "reservoir_test", shaders::RESERVOIR_TEST, &[BindingKind::StorageBuffer; 3], 4, &[]).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "reservoir_test", test_shaders::RESERVOIR_TEST, &[BindingKind::StorageBuffer; 3], 4, &[]).unwrap();
     let set = pipeline.descriptor_set(&[Binding::Storage(&input), Binding::Storage(&out), Binding::Storage(&packed_buf)]).unwrap();
     ctx.submit_once(|cmd| {
         pipeline.dispatch(cmd, set, &(n as u32).to_ne_bytes(), [(n as u32).div_ceil(64), 1, 1]);

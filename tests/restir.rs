@@ -1,21 +1,20 @@
 //! ReSTIR GI in Htex space against the CPU reference and the path-tracing baseline.
 mod common;
 
-use shadel::engine::os_htex::{OsHtex, OsHtexOptions};
-use shadel::engine::pt::PathTracer;
 use shadel::engine::reference::{rel_mse, render_path, PathSettings};
 use shadel::engine::scene::Scene;
 
+/// The mean of equally weighted images (the renders here keep every frame for other checks).
 fn mean_of(frames: &[Vec<[f32; 4]>]) -> Vec<[f32; 4]> {
-    let mut m = vec![[0.0f32; 4]; frames[0].len()];
+    let mut log = shadel::engine::report::RenderLog::new(&shadel::engine::render::RenderOptions {
+        width: frames[0].len() as u32,
+        height: 1,
+        ..shadel::engine::render::RenderOptions::for_scene(&Scene::default(), shadel::engine::render::Method::Pt)
+    });
     for f in frames {
-        for (a, p) in m.iter_mut().zip(f) {
-            for c in 0..3 {
-                a[c] += p[c] / frames.len() as f32;
-            }
-        }
+        log.push(&shadel::engine::render::FrameOutput { image: f.clone(), stats: Default::default(), timings: Default::default() });
     }
-    m
+    log.mean_image()
 }
 
 #[test]
@@ -24,7 +23,7 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
     let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
-    let mut gi = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 4, bounces, spatial: 5, ..Default::default() }).unwrap();
+    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.spatial = 5; });
     let mut imgs = Vec::new();
     for _ in 0..frames {
         let f = gi.render_frame().unwrap();
@@ -32,7 +31,7 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
         imgs.push(f.image);
     }
     let os = mean_of(&imgs);
-    let mut pt = PathTracer::new(&ctx, &scene, w, h, bounces, 1).unwrap();
+    let mut pt = common::pt(&ctx, &scene, w, h, bounces, 1);
     let pts: Vec<_> = (0..frames).map(|_| pt.render_frame().unwrap().image).collect();
     let ptm = mean_of(&pts);
     let (e_os, e_pt) = (rel_mse(&os, &reference), rel_mse(&ptm, &reference));
@@ -40,7 +39,7 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     eprintln!("relMSE after {frames} frames: os-htex {e_os:.4} (last frame alone {last:.4}), pt {e_pt:.4}");
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
     eprintln!("mean ratio to reference: os-htex {:.4}, pt {:.4}", lum(&os) / lum(&reference), lum(&ptm) / lum(&reference));
-    let mut direct = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 2, bounces: 0, ..Default::default() }).unwrap();
+    let mut direct = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = 0; });
     let d: Vec<_> = (0..8).map(|_| direct.render_frame().unwrap().image).collect();
     let dm = mean_of(&d);
     eprintln!("GI share: reference {:.4}, os-htex {:.4}", 1.0 - lum(&dm) / lum(&reference), 1.0 - lum(&dm) / lum(&os));
@@ -62,7 +61,7 @@ fn basic_bias_correction_converges_to_the_reference() {
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
     let mut ratios = Vec::new();
     for basic in [true, false] {
-        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 2, bounces, bias_basic: basic, spatial: 5, ..Default::default() }).unwrap();
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.os_htex.bias_basic = basic; o.os_htex.spatial = 5; });
         let imgs: Vec<_> = (0..frames).map(|_| r.render_frame().unwrap().image).collect();
         ratios.push(lum(&mean_of(&imgs)) / lum(&reference));
     }
@@ -83,7 +82,7 @@ fn persistent_fallback_helps_disoccluded_pixels() {
     let mut results = Vec::new();
     let mut disoccluded: Vec<usize> = Vec::new();
     for fallback in [true, false] {
-        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: w, height: h, samples: 2, bounces, fallback, ..Default::default() }).unwrap();
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.os_htex.fallback = fallback; });
         let mut prev_vis = Vec::new();
         let mut last = Vec::new();
         for _ in 0..frames {
@@ -122,7 +121,7 @@ fn extreme_radiance_and_scale_stay_finite() {
         }
         scene.camera.eye *= geometry_scale;
         scene.camera.target *= geometry_scale;
-        let mut r = OsHtex::new(&ctx, &scene, &OsHtexOptions { width: 24, height: 24, samples: 1, bounces: 2, ..Default::default() }).unwrap();
+        let mut r = common::os_htex(&ctx, &scene, 24, 24, |o| { o.samples = 1; o.bounces = 2; });
         for _ in 0..3 {
             let f = r.render_frame().unwrap();
             assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "emission ×{emission_scale}, scale ×{geometry_scale}");

@@ -8,7 +8,7 @@ use rand::{Rng as _, SeedableRng};
 use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
 use shadel::engine::scene::Scene;
 use shadel::engine::shading::{offset_ray, pcg_hash, LightList, Rng};
-use shadel::engine::shaders;
+use shadel::engine::test_shaders;
 
 #[test]
 fn glsl_sampling_matches_rust() {
@@ -47,7 +47,7 @@ fn glsl_sampling_matches_rust() {
     let up = |name: &str, b: &[u8]| ctx.upload_buffer(name, storage, b).unwrap();
     let bufs = [up("lights", bytemuck::cast_slice(&lights.lights)), up("seeds", bytemuck::cast_slice(&seeds)), up("points", bytemuck::cast_slice(&ps)), up("normals", bytemuck::cast_slice(&ns))];
     let out = ctx.create_buffer("out", BufferDesc::gpu((n * 64) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "sampling_test", shaders::SAMPLING_TEST, &[BindingKind::StorageBuffer; 5], 8, &[]).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "sampling_test", test_shaders::SAMPLING_TEST, &[BindingKind::StorageBuffer; 5], 8, &[]).unwrap();
     let mut b: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
     b.push(Binding::Storage(&out));
     let set = pipeline.descriptor_set(&b).unwrap();

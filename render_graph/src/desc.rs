@@ -165,8 +165,8 @@ pub struct Node {
     pub dispatch: Dispatch,
     /// Runs only when the compile features contain this name.
     pub feature: Option<String>,
-    /// Binds the engine's external descriptor set (scene data the graph does not own, such as
-    /// acceleration structures) as set 1.
+    /// Binds the engine's external descriptor sets (scene data the graph does not own, such as
+    /// acceleration structures) as sets 1, 2, ….
     pub external: bool,
 }
 
@@ -358,7 +358,7 @@ impl NodeBuilder<'_> {
         self
     }
 
-    /// Binds the engine's external descriptor set as set 1.
+    /// Binds the engine's external descriptor sets as sets 1, 2, ….
     pub fn external(self) -> Self {
         self.graph.nodes[self.node].external = true;
         self

@@ -29,11 +29,14 @@ pub struct RgDevice {
     pub keepalive: Arc<dyn Any + Send + Sync>,
 }
 
-/// An engine-owned descriptor set bound as set 1 of every node marked `external`.
-#[derive(Clone, Copy, Debug)]
+/// An engine-owned descriptor set. The executor's external sets are bound as sets 1, 2, … of
+/// every node marked `external`; `bindings` (the type of each binding) lets pipeline creation
+/// check them against what each shader uses.
+#[derive(Clone, Debug)]
 pub struct ExternalSet {
     pub layout: vk::DescriptorSetLayout,
     pub set: vk::DescriptorSet,
+    pub bindings: Vec<vk::DescriptorType>,
 }
 
 /// An engine-owned resource bound to an imported graph resource.
@@ -95,7 +98,7 @@ pub struct Executor {
     pool: vk::DescriptorPool,
     queries: vk::QueryPool,
     frame: u64,
-    external: Option<ExternalSet>,
+    external: Vec<ExternalSet>,
     /// Per-node push constants set for the next frames (override the graph's).
     push: Vec<Vec<u8>>,
     /// Resources with contents across frames, zeroed (and images laid out) on the first frame.
@@ -143,7 +146,7 @@ impl Executor {
         dev: RgDevice,
         compiled: CompiledGraph,
         imports: &HashMap<String, Imported>,
-        external: Option<ExternalSet>,
+        external: Vec<ExternalSet>,
     ) -> Result<Self, ExecuteError> {
         let nres = compiled.graph.resources.len();
         let pool_sizes = [
@@ -327,6 +330,7 @@ impl Executor {
                     self.phys[1][r] = p;
                 }
                 Lifetime::Persistent { .. } if res.history_of.is_some() => {} // made with its owner
+                Lifetime::Persistent { .. } if !self.compiled.allocates_id(r) => {} // no live node uses it
                 Lifetime::Persistent { history } => {
                     let mut a = self.make_object(res.desc)?;
                     let alloc = self.allocate(&res.name, self.requirements(&a, res.desc))?;
@@ -353,14 +357,17 @@ impl Executor {
 
     fn create_pipelines(&mut self) -> Result<(), ExecuteError> {
         let d = self.dev.device.clone();
+        let external = self.external.clone();
         for (pos, &n) in self.compiled.order.clone().iter().enumerate() {
             let node = self.compiled.graph.nodes[n].clone();
             let types = self.compiled.layouts[pos].clone();
-            let extra: Vec<vk::DescriptorSetLayout> = match (node.external, self.external) {
+            let extra: Vec<(vk::DescriptorSetLayout, &[vk::DescriptorType])> = match (node.external, external.is_empty()) {
                 (false, _) => Vec::new(),
-                (true, Some(x)) => vec![x.layout],
-                (true, None) => return Err(ExecuteError::MissingExternal(node.name.clone())),
+                (true, false) => external.iter().map(|x| (x.layout, x.bindings.as_slice())).collect(),
+                (true, true) => return Err(ExecuteError::MissingExternal(node.name.clone())),
             };
+            let names: Vec<String> = node.bound_uses().map(|u| self.compiled.graph.resources[u.resource.0 as usize].name.clone()).collect();
+            let names: Vec<&str> = names.iter().map(String::as_str).collect();
             let parts = PipelineParts::create(
                 &d,
                 &PipelineDesc {
@@ -368,7 +375,9 @@ impl Executor {
                     spirv: node.shader.spirv,
                     entry: &node.entry_point,
                     bindings: &types,
+                    binding_names: &names,
                     extra_sets: &extra,
+                    shader: node.shader.name,
                     push_size: node.push_constants.len() as u32,
                     spec: &node.spec_constants,
                 },
@@ -548,8 +557,9 @@ impl Executor {
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.queries, 2 * pos as u32);
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.pipeline);
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 0, &[p.sets[parity]], &[]);
-                if let (true, Some(x)) = (node.external, self.external) {
-                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 1, &[x.set], &[]);
+                if node.external && !self.external.is_empty() {
+                    let sets: Vec<vk::DescriptorSet> = self.external.iter().map(|x| x.set).collect();
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 1, &sets, &[]);
                 }
                 if !self.push[pos].is_empty() {
                     d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &self.push[pos]);

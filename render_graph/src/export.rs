@@ -101,7 +101,7 @@ pub fn to_json(c: &CompiledGraph) -> serde_json::Value {
                 "kind": match r.desc { ResourceDesc::Buffer(_) => "buffer", ResourceDesc::Image(_) => "image" },
                 "bytes": r.desc.bytes(),
                 "lifetime": lifetime_name(r.lifetime),
-                "allocated": c.aliasing.slot[i].is_some() || r.lifetime != Lifetime::Transient,
+                "allocated": c.allocates_id(i),
                 "slot": c.aliasing.slot[i],
             })
         })

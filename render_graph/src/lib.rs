@@ -36,6 +36,7 @@ pub mod execute;
 pub mod export;
 pub mod file;
 pub mod pipeline;
+pub mod reflect;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;

@@ -21,6 +21,9 @@ pub enum PipelineError {
     Spirv { name: String, reason: String },
     #[error("`{name}`: {call} failed: {result}")]
     Vk { name: String, call: &'static str, result: vk::Result },
+    /// The bindings a node (or pass) declares disagree with what its shader uses.
+    #[error("`{name}` and its shader `{shader}` disagree on set {set}, binding {binding}: {declared}, but the shader {found}")]
+    Binding { name: String, shader: String, set: u32, binding: u32, declared: String, found: String },
 }
 
 /// What a compute pipeline is made of.
@@ -31,8 +34,12 @@ pub struct PipelineDesc<'a> {
     pub entry: &'a str,
     /// Set 0: one binding of each type, in order.
     pub bindings: &'a [vk::DescriptorType],
-    /// Sets 1, 2, …: layouts owned by the caller.
-    pub extra_sets: &'a [vk::DescriptorSetLayout],
+    /// What each binding of set 0 is, for error messages (may be empty).
+    pub binding_names: &'a [&'a str],
+    /// Sets 1, 2, …: layouts owned by the caller, with the descriptor type of each binding.
+    pub extra_sets: &'a [(vk::DescriptorSetLayout, &'a [vk::DescriptorType])],
+    /// The shader's name, for error messages.
+    pub shader: &'a str,
     pub push_size: u32,
     /// Specialization constants, ids 0, 1, ….
     pub spec: &'a [u32],
@@ -41,7 +48,8 @@ pub struct PipelineDesc<'a> {
 impl PipelineParts {
     /// Creates the pipeline `desc` describes. Nothing leaks on failure.
     pub fn create(device: &ash::Device, desc: &PipelineDesc<'_>) -> Result<Self, PipelineError> {
-        let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec } = *desc;
+        let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec, .. } = *desc;
+        check_bindings(desc)?;
         let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })?;
         let vkerr = |call: &'static str| move |result| PipelineError::Vk { name: name.into(), call, result };
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = bindings
@@ -61,7 +69,7 @@ impl PipelineParts {
                     .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None)
                     .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
                 let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_size)];
-                let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout).chain(extra_sets.iter().copied()).collect();
+                let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout).chain(extra_sets.iter().map(|(l, _)| *l)).collect();
                 let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
                 if push_size > 0 {
                     li = li.push_constant_ranges(&ranges);
@@ -104,4 +112,71 @@ impl PipelineParts {
             device.destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
+}
+
+fn type_name(t: vk::DescriptorType) -> &'static str {
+    match t {
+        vk::DescriptorType::STORAGE_BUFFER => "a storage buffer",
+        vk::DescriptorType::UNIFORM_BUFFER => "a uniform buffer",
+        vk::DescriptorType::STORAGE_IMAGE => "a storage image",
+        vk::DescriptorType::ACCELERATION_STRUCTURE_KHR => "an acceleration structure",
+        vk::DescriptorType::COMBINED_IMAGE_SAMPLER => "a combined image sampler",
+        _ => "another descriptor type",
+    }
+}
+
+/// Checks the declared bindings against the SPIR-V's own (reflected): set 0 must match binding
+/// for binding (a node's declared uses are its whole set 0); sets 1, 2, … must provide every
+/// binding the shader uses, with its type. Empty SPIR-V (layout-only tests) is not checked.
+pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
+    if desc.spirv.is_empty() {
+        return Ok(());
+    }
+    let flat = crate::reflect::descriptor_bindings(desc.spirv).map_err(|reason| PipelineError::Spirv { name: desc.name.into(), reason: format!("cannot reflect descriptor bindings: {reason}") })?;
+    let mut reflected: std::collections::BTreeMap<u32, std::collections::BTreeMap<u32, crate::reflect::ReflectedBinding>> = Default::default();
+    for ((set, b), info) in flat {
+        reflected.entry(set).or_default().insert(b, info);
+    }
+    let mismatch = |set: u32, binding: u32, declared: String, found: String| PipelineError::Binding {
+        name: desc.name.into(),
+        shader: desc.shader.into(),
+        set,
+        binding,
+        declared,
+        found,
+    };
+    let shader_set = |s: u32| reflected.get(&s).cloned().unwrap_or_default();
+    let what = |set: u32, b: u32| if set == 0 { desc.binding_names.get(b as usize).map(|n| format!(" `{n}`")).unwrap_or_default() } else { String::new() };
+    // Set 0: exactly the declared bindings.
+    let set0 = shader_set(0);
+    for (i, t) in desc.bindings.iter().enumerate() {
+        let b = i as u32;
+        match set0.get(&b) {
+            None => return Err(mismatch(0, b, format!("it binds {}{}", type_name(*t), what(0, b)), "declares no such binding".into())),
+            Some(info) if info.ty != *t => {
+                return Err(mismatch(0, b, format!("it binds {}{}", type_name(*t), what(0, b)), format!("declares {} (`{}`)", type_name(info.ty), info.name)))
+            }
+            _ => {}
+        }
+    }
+    if let Some((&b, info)) = set0.iter().find(|(b, _)| **b as usize >= desc.bindings.len()) {
+        return Err(mismatch(0, b, format!("it declares only {} binding(s)", desc.bindings.len()), format!("uses `{}` there", info.name)));
+    }
+    // Sets 1…: everything the shader uses must be there.
+    for (&set, bindings) in reflected.iter().filter(|(s, _)| **s > 0) {
+        let provided = desc.extra_sets.get(set as usize - 1).map(|(_, t)| *t);
+        for (&b, info) in bindings {
+            let Some(types) = provided else {
+                return Err(mismatch(set, b, format!("it provides {} set(s) beyond set 0", desc.extra_sets.len()), format!("uses `{}` in set {set}", info.name)));
+            };
+            match types.get(b as usize) {
+                None => return Err(mismatch(set, b, format!("set {set} has {} binding(s)", types.len()), format!("uses `{}` there", info.name))),
+                Some(t) if *t != info.ty => {
+                    return Err(mismatch(set, b, format!("set {set} has {} there", type_name(*t)), format!("declares {} (`{}`)", type_name(info.ty), info.name)))
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(())
 }

@@ -1,5 +1,5 @@
-// Per-frame push constants shared by every node of the os-htex graph. Mirrors `FramePush` in
-// engine/src/os_htex/mod.rs.
+// Per-frame push constants shared by every node of every method's graph, the stats words and the
+// indirect-argument layout. Mirrors engine/src/frame.rs (checked by tests/contracts.rs).
 #ifndef SHADEL_FRAME_GLSL
 #define SHADEL_FRAME_GLSL
 #include "camera.glsl"
@@ -13,10 +13,30 @@ layout(push_constant) uniform Frame {
     uint samples;       // light samples per texel per frame
     uint group_count;   // shadel groups of the virtual texture
     uint rounds;        // remap rounds in the graph
-    uint flags;
+    uint flags;         // FLAG_*
 } pc;
 
-// Stats words (`stats[]`), mirrored by `FrameStats`.
+// Bits of `pc.flags` (`frame::flags`).
+const uint FLAG_BOUNCES_MASK = 0xffu;
+const uint FLAG_NO_FALLBACK = 0x100u;
+const uint FLAG_BIAS_BASIC = 0x200u;
+const uint FLAG_SPATIAL_SHIFT = 16u;
+const uint FLAG_RADIUS_SHIFT = 24u;
+
+uint frame_bounces() { return pc.flags & FLAG_BOUNCES_MASK; }
+bool frame_fallback() { return (pc.flags & FLAG_NO_FALLBACK) == 0u; }
+bool frame_bias_basic() { return (pc.flags & FLAG_BIAS_BASIC) != 0u; }
+uint frame_spatial() { return (pc.flags >> FLAG_SPATIAL_SHIFT) & 0xffu; }
+uint frame_spatial_radius() { return (pc.flags >> FLAG_RADIUS_SHIFT) & 0xffu; }
+
+// Indirect arguments (`frame::args`): per remap round r, the mark dispatch at word
+// ARGS_WORDS_PER_ROUND·r and the allocate dispatch 3 words later; shade after the last round.
+const uint ARGS_WORDS_PER_ROUND = 6u;
+uint args_mark(uint r) { return ARGS_WORDS_PER_ROUND * r; }
+uint args_allocate(uint r) { return ARGS_WORDS_PER_ROUND * r + 3u; }
+uint args_shade() { return ARGS_WORDS_PER_ROUND * pc.rounds; }
+
+// Stats words (`stats[]`), mirrored by `frame::Stat`.
 const uint STAT_COVERED = 0u;
 const uint STAT_MARKED = 1u;
 const uint STAT_ALLOCATED = 2u;

@@ -1,6 +1,6 @@
-// Scene data of set 1 (engine-owned, static for a scene): acceleration structure, per-object
-// Htex topology and layout, render meshes, materials, lights, virtual-texture tables. Mirrors
-// engine/src/os_htex/scene_data.rs. Defines the HTEX_* macros through `g_obj`.
+// Engine-owned scene data: set 1 (acceleration structure, objects, render meshes, materials,
+// lights, textures) for every method, set 2 (Htex topology, virtual-texture tables) for Htex
+// methods. Mirrors engine/src/scene_data.rs. Defines the HTEX_* macros through `g_obj`.
 #ifndef SHADEL_OBJECTS_GLSL
 #define SHADEL_OBJECTS_GLSL
 
@@ -45,27 +45,30 @@ struct TextureInfo {
     uint pad;
 };
 
+// Set 1: the scene, shared by every method (engine/src/scene_data.rs, `SCENE_BINDINGS`).
 layout(set = 1, binding = 0) uniform accelerationStructureEXT tlas;
 layout(set = 1, binding = 1, std430) readonly buffer TrianglePerm { uint triangle_perm[]; };
 layout(set = 1, binding = 2, std430) readonly buffer Instances { InstanceInfo instances[]; };
 layout(set = 1, binding = 3, std430) readonly buffer Objects { ObjectInfo objects[]; };
-layout(set = 1, binding = 4, std430) readonly buffer HeVert { uint he_vert[]; };
-layout(set = 1, binding = 5, std430) readonly buffer HeTwin { uint he_twin[]; };
-layout(set = 1, binding = 6, std430) readonly buffer HeEdge { uint he_edge[]; };
-layout(set = 1, binding = 7, std430) readonly buffer EdgeOwner { uint edge_owner[]; };
-layout(set = 1, binding = 8, std430) readonly buffer HePositions { vec4 he_positions[]; };
-layout(set = 1, binding = 9, std430) readonly buffer SourceFace { uint source_face[]; };
-layout(set = 1, binding = 10, std430) readonly buffer SourceCorner { uint source_corner[]; };
-layout(set = 1, binding = 11, std430) readonly buffer FaceFlip { uint face_flip[]; };
-layout(set = 1, binding = 12, std430) readonly buffer RenderIndices { uint render_indices[]; };
-layout(set = 1, binding = 13, std430) readonly buffer RenderPositions { vec4 render_positions[]; };
-layout(set = 1, binding = 14, std430) readonly buffer TriMaterial { uint tri_material[]; };
-layout(set = 1, binding = 15, std430) readonly buffer Materials { MaterialInfo materials[]; };
-layout(set = 1, binding = 16, std430) readonly buffer Lights { Light lights[]; };
-layout(set = 1, binding = 17, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
-layout(set = 1, binding = 18, std430) readonly buffer RenderUvs { vec2 render_uvs[]; };
-layout(set = 1, binding = 19, std430) readonly buffer Textures { TextureInfo textures[]; };
-layout(set = 1, binding = 20, std430) readonly buffer Texels { uint texels[]; };
+layout(set = 1, binding = 4, std430) readonly buffer RenderIndices { uint render_indices[]; };
+layout(set = 1, binding = 5, std430) readonly buffer RenderPositions { vec4 render_positions[]; };
+layout(set = 1, binding = 6, std430) readonly buffer TriMaterial { uint tri_material[]; };
+layout(set = 1, binding = 7, std430) readonly buffer Materials { MaterialInfo materials[]; };
+layout(set = 1, binding = 8, std430) readonly buffer Lights { Light lights[]; };
+layout(set = 1, binding = 9, std430) readonly buffer RenderUvs { vec2 render_uvs[]; };
+layout(set = 1, binding = 10, std430) readonly buffer Textures { TextureInfo textures[]; };
+layout(set = 1, binding = 11, std430) readonly buffer Texels { uint texels[]; };
+
+// Set 2: Htex topology and virtual-texture tables, bound for Htex methods only (`HTEX_BINDINGS`).
+layout(set = 2, binding = 0, std430) readonly buffer HeVert { uint he_vert[]; };
+layout(set = 2, binding = 1, std430) readonly buffer HeTwin { uint he_twin[]; };
+layout(set = 2, binding = 2, std430) readonly buffer HeEdge { uint he_edge[]; };
+layout(set = 2, binding = 3, std430) readonly buffer EdgeOwner { uint edge_owner[]; };
+layout(set = 2, binding = 4, std430) readonly buffer HePositions { vec4 he_positions[]; };
+layout(set = 2, binding = 5, std430) readonly buffer SourceFace { uint source_face[]; };
+layout(set = 2, binding = 6, std430) readonly buffer SourceCorner { uint source_corner[]; };
+layout(set = 2, binding = 7, std430) readonly buffer FaceFlip { uint face_flip[]; };
+layout(set = 2, binding = 8, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
 
 // The object the HTEX_* macros read.
 ObjectInfo g_obj;

@@ -29,3 +29,39 @@ pub fn finish(ctx: GpuContext) {
 pub fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
 }
+
+use shadel::engine::render::{Method, RenderOptions, Renderer};
+use shadel::engine::scene::Scene;
+
+/// os-htex options for a `w`×`h` test render: direct lighting and 2 light samples unless `edit`
+/// says otherwise.
+pub fn os_htex_options(scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> RenderOptions {
+    let mut o = RenderOptions { width: w, height: h, bounces: 0, samples: 2, ..RenderOptions::for_scene(scene, Method::OsHtex) };
+    edit(&mut o);
+    o
+}
+
+/// An os-htex renderer (see [`os_htex_options`]).
+pub fn os_htex(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> Renderer {
+    Renderer::new(ctx, scene, &os_htex_options(scene, w, h, edit)).unwrap_or_else(|e| panic!("os-htex on {}: {e}", scene.name))
+}
+
+/// A path tracer: `bounces` indirect bounces, `samples` paths per pixel per frame.
+pub fn pt(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, bounces: u32, samples: u32) -> Renderer {
+    let o = RenderOptions { width: w, height: h, bounces, samples, ..RenderOptions::for_scene(scene, Method::Pt) };
+    Renderer::new(ctx, scene, &o).unwrap_or_else(|e| panic!("pt on {}: {e}", scene.name))
+}
+
+/// Renders `frames` frames through the engine's one [`RenderLog`]: the mean image, the last
+/// frame's stats and the log (warm-up frames out of its means).
+pub fn render_mean(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::frame::FrameStats, shadel::engine::report::RenderLog) {
+    let mut log = shadel::engine::report::RenderLog::new(r.options());
+    let mut stats = Default::default();
+    for _ in 0..frames {
+        let f = r.render_frame().unwrap();
+        assert!(f.image.iter().all(|p| p.iter().all(|c| c.is_finite())), "non-finite pixel");
+        stats = f.stats;
+        log.push(&f);
+    }
+    (log.mean_image(), stats, log)
+}

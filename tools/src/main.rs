@@ -33,19 +33,20 @@ enum Command {
         #[arg(long)]
         png: Option<PathBuf>,
     },
-    /// Print the compiled os-htex frame graph of a scene (nodes in order, culled nodes and why,
-    /// barriers, resources and aliasing).
+    /// Print the compiled frame graph of a scene and method (nodes in order, culled nodes and
+    /// why, barriers, resources with their bytes, aliasing), exactly as `render` would run it.
     Graph {
         scene: PathBuf,
+        #[arg(long, value_enum, default_value_t = Method::OsHtex)]
+        method: Method,
         /// Graphviz dot instead of JSON.
         #[arg(long)]
         dot: bool,
         /// JSON (the default).
         #[arg(long, conflicts_with = "dot")]
         json: bool,
-        /// Image size WxH (default: the scene's).
-        #[arg(long)]
-        size: Option<String>,
+        #[command(flatten)]
+        flags: render::RenderFlags,
     },
     /// Render the CPU reference (path tracing with next-event estimation, all cores); cached by
     /// a hash of scene and settings.
@@ -75,42 +76,11 @@ enum Command {
         scene: PathBuf,
         #[arg(long, value_enum, default_value_t = Method::Visibility)]
         method: Method,
-        /// Image size WxH (default: the scene's).
-        #[arg(long)]
-        size: Option<String>,
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
-        /// Frames to render (default: the scene's).
-        #[arg(long)]
-        frames: Option<u32>,
-        /// Indirect bounces after direct lighting (default: the scene's; os-htex runs ReSTIR GI when > 0).
-        #[arg(long)]
-        bounces: Option<u32>,
-        /// Light samples per texel per frame (os-htex), paths per pixel per frame (pt).
-        #[arg(long, default_value_t = 2)]
-        samples: u32,
-        /// Physical pool size in shadel slots (os-htex; default: persistent layer + 16 per 64 pixels).
-        #[arg(long)]
-        pool: Option<u32>,
-        /// A layout baked by `shadel bake` (os-htex; default: built at load time).
-        #[arg(long)]
-        layout: Option<PathBuf>,
-        /// ReSTIR GI bias correction (os-htex).
-        #[arg(long, value_enum, default_value_t = Bias::Basic)]
-        bias: Bias,
-        /// ReSTIR GI spatial neighbours per texel (os-htex, at most 8).
-        #[arg(long, default_value_t = 3)]
-        spatial: u32,
-        /// No persistent-layer fallback for texels without history (os-htex).
-        #[arg(long)]
-        no_fallback: bool,
-        /// ReSTIR GI spatial walk radius in texels (os-htex).
-        #[arg(long, default_value_t = 6)]
-        spatial_radius: u32,
-        /// ReSTIR GI temporal M cap (os-htex).
-        #[arg(long, default_value_t = 20)]
-        m_cap: u32,
+        #[command(flatten)]
+        flags: render::RenderFlags,
     },
 }
 
@@ -138,20 +108,11 @@ struct BakeArgs {
     weld: f32,
 }
 
-/// ReSTIR GI bias correction.
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
-pub enum Bias {
-    /// 1/M normalization (as in the paper).
-    None,
-    /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
-    Basic,
-}
-
-#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
-enum Method {
+pub enum Method {
     /// Primary visibility only: false-colour normals.
     Visibility,
-    /// Object-space shading on the virtualized Htex (direct lighting).
+    /// Object-space shading on the virtualized Htex, with ReSTIR GI when bounces > 0.
     OsHtex,
     /// Plain path tracing on the GPU (`--samples` paths per pixel per frame), accumulated.
     Pt,
@@ -176,32 +137,14 @@ fn run(cli: Cli) -> Result<()> {
         Command::Info => info(),
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
-        Command::Graph { scene, dot, json: _, size } => render::graph(&scene, dot, size.as_deref()),
+        Command::Graph { scene, method, dot, json: _, flags } => render::graph(&scene, method, dot, &flags),
         Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
             render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
         }
-        Command::Render { scene, method, size, out, frames, bounces, samples, pool, layout, bias, spatial, no_fallback, spatial_radius, m_cap } => {
-            let args = render::RenderArgs {
-                scene,
-                size,
-                out,
-                frames,
-                bounces,
-                samples,
-                pool,
-                layout,
-                bias_basic: bias == Bias::Basic,
-                spatial,
-                spatial_radius,
-                m_cap,
-                fallback: !no_fallback,
-            };
-            match method {
-                Method::Visibility => render(&config, &args.scene, method, args.size.as_deref(), &args.out),
-                Method::OsHtex => render::os_htex(&config, &args),
-                Method::Pt => render::pt(&config, &args),
-            }
-        }
+        Command::Render { scene, method, out, flags } => match method {
+            Method::Visibility => render(&config, &scene, flags.size.as_deref(), &out),
+            _ => render::render(&config, &scene, method, &flags, &out),
+        },
     }
 }
 
@@ -251,7 +194,7 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
-fn render(config: &GpuConfig, scene_path: &Path, method: Method, size: Option<&str>, out: &Path) -> Result<()> {
+fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path) -> Result<()> {
     let t0 = Instant::now();
     let mut scene = Scene::load(scene_path)?;
     if let Some(s) = size {
@@ -275,7 +218,6 @@ fn render(config: &GpuConfig, scene_path: &Path, method: Method, size: Option<&s
     let pass = VisibilityPass::new(&ctx)?;
     let frame = scene.camera.frame(w, h);
     let vis = pass.run(&ctx, &gpu_scene, &frame, [0.0, 0.0])?;
-    assert_eq!(method, Method::Visibility);
 
     let png = normals_png(&scene, &vis.hits, w, h)?;
     write_atomic(&out.join("visibility.png"), &png)?;
@@ -295,12 +237,7 @@ fn render(config: &GpuConfig, scene_path: &Path, method: Method, size: Option<&s
         "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
     });
     write_atomic(&out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
-    if ctx.validation() {
-        let msgs = ctx.canary().messages();
-        if !msgs.is_empty() {
-            bail!("{} validation message(s):\n{}", msgs.len(), msgs.join("\n"));
-        }
-    }
+    ctx.canary().check()?;
     eprintln!(
         "shadel: wrote {}/visibility.png and stats.json (visibility {:.2} ms GPU, {covered} of {} pixels covered)",
         out.display(),

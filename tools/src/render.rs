@@ -1,28 +1,105 @@
-//! `shadel render --method os-htex`: frames, the accumulated mean, images and stats.
+//! `shadel render` and `shadel graph`: options resolved from the scene and the flags in one
+//! place ([`RenderFlags::options`]), frames through the engine's one [`RenderLog`], images and
+//! `stats.json`; and the CPU reference.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
+use clap::ValueEnum;
 use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
-use shadel_engine::os_htex::{OsHtex, OsHtexOptions};
+use shadel_engine::render::{Method as EngineMethod, RenderOptions, RenderPlan, Renderer};
+use shadel_engine::report::RenderLog;
 use shadel_engine::scene::Scene;
 
-pub struct RenderArgs {
-    pub scene: PathBuf,
+use crate::Method;
+
+/// ReSTIR GI bias correction.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Bias {
+    /// 1/M normalization (as in the paper).
+    None,
+    /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
+    Basic,
+}
+
+/// The flags `render` and `graph` share; each left out takes the scene's value or the default.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RenderFlags {
+    /// Image size WxH (default: the scene's).
+    #[arg(long)]
     pub size: Option<String>,
-    pub out: PathBuf,
+    /// Frames to render (default: the scene's).
+    #[arg(long)]
     pub frames: Option<u32>,
+    /// Indirect bounces after direct lighting (default: the scene's; os-htex runs ReSTIR GI when > 0).
+    #[arg(long)]
     pub bounces: Option<u32>,
+    /// Light samples per texel per frame (os-htex), paths per pixel per frame (pt).
+    #[arg(long, default_value_t = 2)]
     pub samples: u32,
+    /// Physical pool size in shadel slots (os-htex; default: persistent layer + 16 per 64 pixels).
+    #[arg(long)]
     pub pool: Option<u32>,
+    /// A layout baked by `shadel bake` (os-htex; default: built at load time).
+    #[arg(long)]
     pub layout: Option<PathBuf>,
-    pub bias_basic: bool,
+    /// ReSTIR GI bias correction (os-htex).
+    #[arg(long, value_enum, default_value_t = Bias::Basic)]
+    pub bias: Bias,
+    /// ReSTIR GI spatial neighbours per texel (os-htex, at most 8).
+    #[arg(long, default_value_t = 3)]
     pub spatial: u32,
+    /// No persistent-layer fallback for texels without history (os-htex).
+    #[arg(long)]
+    pub no_fallback: bool,
+    /// ReSTIR GI spatial walk radius in texels (os-htex).
+    #[arg(long, default_value_t = 6)]
     pub spatial_radius: u32,
+    /// ReSTIR GI temporal M cap (os-htex).
+    #[arg(long, default_value_t = 20)]
     pub m_cap: u32,
-    pub fallback: bool,
+    /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
+    #[arg(long, default_value_t = 1)]
+    pub warmup: u32,
+}
+
+impl RenderFlags {
+    /// The render options for `scene`: its own settings, then these flags.
+    pub fn options(&self, scene: &Scene, method: EngineMethod) -> Result<RenderOptions> {
+        let mut o = RenderOptions::for_scene(scene, method);
+        if let Some(s) = &self.size {
+            (o.width, o.height) = crate::parse_size(s)?;
+        }
+        if let Some(f) = self.frames {
+            anyhow::ensure!(f >= 1, "--frames {f}: at least 1");
+            o.frames = f;
+        }
+        o.bounces = self.bounces.unwrap_or(o.bounces);
+        o.samples = self.samples;
+        o.warmup_frames = self.warmup;
+        let h = &mut o.os_htex;
+        h.pool_slots = self.pool;
+        if let Some(p) = &self.layout {
+            h.layout = Some(BakedLayout::load(p)?);
+        }
+        h.bias_basic = self.bias == Bias::Basic;
+        h.spatial = self.spatial;
+        h.fallback = !self.no_fallback;
+        h.spatial_radius = self.spatial_radius;
+        h.m_cap = self.m_cap;
+        o.validate()?;
+        Ok(o)
+    }
+}
+
+fn engine_method(m: Method) -> EngineMethod {
+    match m {
+        Method::OsHtex => EngineMethod::OsHtex,
+        Method::Pt => EngineMethod::Pt,
+        Method::Visibility => unreachable!("the visibility pass is not a frame-graph method"),
+    }
 }
 
 /// Writes an RGB EXR through a temporary file and a rename.
@@ -52,155 +129,12 @@ pub fn write_png(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
     crate::write_atomic(path, &bytes)
 }
 
-/// The scene, image size and frame count of a render, with the output folder made.
-fn prepare(args: &RenderArgs) -> Result<(Scene, u32, u32, u32)> {
-    let scene = Scene::load(&args.scene)?;
-    let (w, h) = match &args.size {
-        Some(s) => crate::parse_size(s)?,
-        None => (scene.settings.width, scene.settings.height),
-    };
-    let frames = args.frames.unwrap_or(scene.settings.frames).max(1);
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
-    Ok((scene, w, h, frames))
-}
-
-/// Adds an image to the running sum.
-fn accumulate(accum: &mut [[f64; 4]], image: &[[f32; 4]]) {
-    for (a, p) in accum.iter_mut().zip(image) {
-        for c in 0..3 {
-            a[c] += p[c] as f64;
-        }
-    }
-}
-
 /// frame.exr/png (the last frame) and accum.exr/png (the mean).
 fn write_frames(out: &Path, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]) -> Result<()> {
     write_exr(&out.join("frame.exr"), w, h, last)?;
     write_png(&out.join("frame.png"), w, h, last)?;
     write_exr(&out.join("accum.exr"), w, h, mean)?;
     write_png(&out.join("accum.png"), w, h, mean)
-}
-
-pub fn os_htex(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
-    let t0 = Instant::now();
-    let (scene, w, h, frames) = prepare(args)?;
-    let bounces = args.bounces.unwrap_or(scene.settings.bounces);
-    let layout = match &args.layout {
-        Some(p) => Some(BakedLayout::load(p)?),
-        None => None,
-    };
-    let ctx = GpuContext::new(config)?;
-    let options = OsHtexOptions {
-        width: w,
-        height: h,
-        samples: args.samples,
-        pool_slots: args.pool,
-        layout,
-        bounces,
-        spatial: args.spatial,
-        spatial_radius: args.spatial_radius,
-        m_cap: args.m_cap,
-        bias_basic: args.bias_basic,
-        fallback: args.fallback,
-        ..Default::default()
-    };
-    let mut r = OsHtex::new(&ctx, &scene, &options)?;
-    eprintln!("shadel: {} on {} ({} triangles, {w}x{h}, {frames} frames, pool {} slots)", scene.name, ctx.report().name, scene.triangle_count(), r.capacity);
-    let mut accum = vec![[0.0f64; 4]; (w * h) as usize];
-    let mut last = None;
-    let mut node_ms: Vec<(String, f64)> = Vec::new();
-    let mut max_bias = 0;
-    let mut sanitized = 0u64;
-    let mut misses = 0u64;
-    for f in 0..frames {
-        let out = r.render_frame()?;
-        accumulate(&mut accum, &out.image);
-        if node_ms.is_empty() {
-            node_ms = out.timings.nodes.iter().map(|(n, _)| (n.clone(), 0.0)).collect();
-        }
-        for ((_, acc), (_, ms)) in node_ms.iter_mut().zip(&out.timings.nodes) {
-            *acc += ms / frames as f64;
-        }
-        max_bias = max_bias.max(out.stats.bias);
-        sanitized += out.stats.sanitized as u64;
-        misses += out.stats.gather_misses as u64;
-        eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, out.timings.total_ms);
-        last = Some(out);
-    }
-    eprintln!();
-    let last = last.unwrap();
-    write_frames(&args.out, w, h, &last.image, &mean_of(&accum, frames))?;
-    let s = last.stats;
-    let (pt_bytes, pool_bytes) = r.memory();
-    let total_ms: f64 = node_ms.iter().map(|(_, ms)| ms).sum();
-    let front: f64 = node_ms.iter().filter(|(n, _)| n == "prez" || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
-    let stats = serde_json::json!({
-        "scene": args.scene.display().to_string(),
-        "method": "os-htex",
-        "device": ctx.report().name,
-        "size": [w, h],
-        "frames": frames,
-        "bounces": bounces,
-        "samples_per_texel": args.samples,
-        "nodes_ms_mean": node_ms.iter().map(|(n, ms)| (n.clone(), serde_json::json!(ms))).collect::<serde_json::Map<_, _>>(),
-        "frame_ms_mean": total_ms,
-        "prez_allocate_remap_share": if total_ms > 0.0 { front / total_ms } else { 0.0 },
-        "covered_pixels": s.covered_pixels,
-        "shadels_marked": s.marked_shadels,
-        "shadels_allocated": s.allocated,
-        "shadels_shaded": s.shaded_shadels,
-        "pool_capacity": r.capacity,
-        "pool_use": s.allocated as f64 / r.capacity as f64,
-        "persistent_slots": r.persistent_slots,
-        "overshading": if s.covered_pixels > 0 { 64.0 * s.marked_shadels as f64 / s.covered_pixels as f64 } else { 0.0 },
-        "remap_bias": s.bias,
-        "remap_bias_max": max_bias,
-        "overflow_rounds_last_frame": s.overflows,
-        "sanitized": sanitized,
-        "gather_misses": misses,
-        "page_table_bytes": pt_bytes,
-        "pool_bytes": pool_bytes,
-        "reservoir_bytes": r.reservoir_bytes(),
-        "reservoir_bytes_per_texel": shadel_engine::os_htex::RESERVOIR_BYTES,
-        "restir": {
-            "bounces": bounces,
-            "spatial": args.spatial,
-            "spatial_radius_texels": args.spatial_radius,
-            "m_cap": args.m_cap,
-            "bias": if args.bias_basic { "basic" } else { "none" },
-            "fallback": args.fallback
-        },
-        "fully_resident_bytes": r.resident_bytes(),
-        "graph": { "nodes": r.compiled().order.len(), "culled": r.compiled().culling.culled.len(), "barriers": r.compiled().barrier_count() },
-        "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
-    });
-    crate::write_atomic(&args.out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
-    if ctx.validation() {
-        let msgs = ctx.canary().messages();
-        if !msgs.is_empty() {
-            bail!("{} validation message(s):\n{}", msgs.len(), msgs.join("\n"));
-        }
-    }
-    eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({total_ms:.1} ms GPU per frame)", args.out.display());
-    Ok(())
-}
-
-/// `shadel graph`: compiles the os-htex graph for a scene, without a GPU.
-pub fn graph(scene_path: &Path, dot: bool, size: Option<&str>) -> Result<()> {
-    let scene = Scene::load(scene_path)?;
-    let (w, h) = match size {
-        Some(s) => crate::parse_size(s)?,
-        None => (scene.settings.width, scene.settings.height),
-    };
-    let plan = shadel_engine::os_htex::Plan::new(&scene, &OsHtexOptions { width: w, height: h, ..Default::default() })?;
-    let features: Vec<&str> = plan.features.iter().map(String::as_str).collect();
-    let compiled = shadel_engine::rg::compile(&plan.graph, &features)?;
-    if dot {
-        print!("{}", shadel_engine::rg::export::to_dot(&compiled));
-    } else {
-        println!("{}", serde_json::to_string_pretty(&shadel_engine::rg::export::to_json(&compiled))?);
-    }
-    Ok(())
 }
 
 /// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
@@ -261,47 +195,66 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
     Ok(())
 }
 
-/// The mean of `frames` images.
-fn mean_of(accum: &[[f64; 4]], frames: u32) -> Vec<[f32; 4]> {
-    accum.iter().map(|a| [(a[0] / frames as f64) as f32, (a[1] / frames as f64) as f32, (a[2] / frames as f64) as f32, 1.0]).collect()
-}
-
-/// `shadel render --method pt`: the GPU path-tracing baseline, accumulated over frames.
-pub fn pt(config: &GpuConfig, args: &RenderArgs) -> Result<()> {
+/// `shadel render --method os-htex|pt`: frames, the accumulated mean, images and stats.
+pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &RenderFlags, out: &Path) -> Result<()> {
     let t0 = Instant::now();
-    let (scene, w, h, frames) = prepare(args)?;
-    let bounces = args.bounces.unwrap_or(scene.settings.bounces);
+    let scene = Scene::load(scene_path)?;
+    let options = flags.options(&scene, engine_method(method))?;
     let ctx = GpuContext::new(config)?;
-    let mut tracer = shadel_engine::pt::PathTracer::new(&ctx, &scene, w, h, bounces, args.samples)?;
-    eprintln!("shadel: {} on {} (pt, {w}x{h}, {frames} frames × {} paths, {bounces} bounces)", scene.name, ctx.report().name, args.samples);
-    let mut accum = vec![[0.0f64; 4]; (w * h) as usize];
-    let (mut gpu_ms, mut sanitized, mut last) = (0.0, 0u64, Vec::new());
+    let mut r = Renderer::new(&ctx, &scene, &options)?;
+    let (w, h, frames) = (options.width, options.height, options.frames);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    eprintln!(
+        "shadel: {} on {} ({}, {} triangles, {w}x{h}, {frames} frames, {} bounces)",
+        scene.name,
+        ctx.report().name,
+        options.method,
+        scene.triangle_count(),
+        options.bounces
+    );
+    let mut log = RenderLog::new(&options);
     for f in 0..frames {
-        let out = tracer.render_frame()?;
-        accumulate(&mut accum, &out.image);
-        gpu_ms += out.timings.total_ms / frames as f64;
-        sanitized += out.sanitized as u64;
-        eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, out.timings.total_ms);
-        last = out.image;
+        let frame = r.render_frame()?;
+        eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, frame.timings.total_ms);
+        log.push(&frame);
     }
     eprintln!();
-    write_frames(&args.out, w, h, &last, &mean_of(&accum, frames))?;
-    let stats = serde_json::json!({
-        "scene": args.scene.display().to_string(),
-        "method": "pt",
-        "device": ctx.report().name,
-        "size": [w, h],
-        "frames": frames,
-        "bounces": bounces,
-        "paths_per_pixel_per_frame": args.samples,
-        "frame_ms_mean": gpu_ms,
-        "sanitized": sanitized,
-        "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
-    });
-    crate::write_atomic(&args.out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
-    if ctx.validation() && !ctx.canary().messages().is_empty() {
-        bail!("validation messages:\n{}", ctx.canary().messages().join("\n"));
-    }
-    eprintln!("shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({gpu_ms:.1} ms GPU per frame)", args.out.display());
+    write_frames(out, w, h, log.last_image(), &log.mean_image())?;
+    let mut stats = log.stats_json(&r);
+    let m = stats.as_object_mut().expect("stats are an object");
+    m.insert("scene".into(), serde_json::json!(scene_path.display().to_string()));
+    m.insert("device".into(), serde_json::json!(ctx.report().name));
+    m.insert("wall_ms".into(), serde_json::json!(t0.elapsed().as_secs_f64() * 1e3));
+    crate::write_atomic(&out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
+    ctx.canary().check()?;
+    let steady = match log.frame_ms_mean() {
+        Some(ms) => format!("{ms:.1} ms GPU per steady frame over {} frames", log.steady_frames()),
+        None => "no steady frame (raise --frames above --warmup)".into(),
+    };
+    eprintln!(
+        "shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({steady}; warm-up {:.1} ms)",
+        out.display(),
+        log.warmup_ms()
+    );
     Ok(())
+}
+
+/// `shadel graph`: the compiled frame graph of a scene and method, without a GPU, from the same
+/// options `render` would use.
+pub fn graph(scene_path: &Path, method: Method, dot: bool, flags: &RenderFlags) -> Result<()> {
+    use std::io::Write;
+    anyhow::ensure!(method != Method::Visibility, "--method visibility has no frame graph; use os-htex or pt");
+    let scene = Scene::load(scene_path)?;
+    let plan = RenderPlan::new(&scene, &flags.options(&scene, engine_method(method))?)?;
+    let compiled = plan.compile()?;
+    let text = if dot {
+        shadel_engine::rg::export::to_dot(&compiled)
+    } else {
+        serde_json::to_string_pretty(&shadel_engine::rg::export::to_json(&compiled))? + "\n"
+    };
+    // A closed pipe (`| head`) is not an error worth a panic.
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.context("cannot write to standard output"),
+    }
 }

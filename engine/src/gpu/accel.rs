@@ -34,6 +34,11 @@ impl Blas {
     pub fn address(&self) -> vk::DeviceAddress {
         self.inner.address
     }
+
+    /// Bytes of the structure's storage.
+    pub fn bytes(&self) -> u64 {
+        self.inner._storage.size()
+    }
 }
 
 /// A top-level acceleration structure.
@@ -45,6 +50,11 @@ pub struct Tlas {
 impl Tlas {
     pub fn raw(&self) -> vk::AccelerationStructureKHR {
         self.inner.raw
+    }
+
+    /// Bytes of the structure's storage.
+    pub fn bytes(&self) -> u64 {
+        self.inner._storage.size()
     }
 }
 

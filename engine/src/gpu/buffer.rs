@@ -155,6 +155,12 @@ impl GpuContext {
         Ok(buf)
     }
 
+    /// Records a fill of `buf` with zeros into `cmd` (transfer stage; the reader's barrier is the
+    /// caller's, e.g. a render-graph import declared with `before: Transfer`).
+    pub fn cmd_zero_buffer(&self, cmd: vk::CommandBuffer, buf: &Buffer) {
+        unsafe { self.shared.device.cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0) };
+    }
+
     /// Creates a device-local buffer of `size` zero bytes.
     pub fn zeroed_buffer(&self, name: &str, usage: vk::BufferUsageFlags, size: u64) -> Result<Buffer, GpuError> {
         let buf = self.create_buffer(name, BufferDesc::gpu(size, usage))?;

@@ -20,10 +20,21 @@ impl Canary {
         std::mem::take(&mut *self.0.lock().unwrap())
     }
 
+    /// An error listing every recorded message, if there is any.
+    pub fn check(&self) -> Result<(), super::GpuError> {
+        let m = self.messages();
+        if m.is_empty() {
+            Ok(())
+        } else {
+            Err(super::GpuError::Invalid(format!("{} validation message(s):\n{}", m.len(), m.join("\n"))))
+        }
+    }
+
     /// Panics with every recorded message if there is any (for tests).
     pub fn assert_clean(&self) {
-        let m = self.messages();
-        assert!(m.is_empty(), "{} validation message(s):\n{}", m.len(), m.join("\n"));
+        if let Err(e) = self.check() {
+            panic!("{e}");
+        }
     }
 
     /// The raw pointer handed to the messenger as user data; valid while `self` lives.

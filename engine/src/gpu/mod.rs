@@ -23,7 +23,7 @@ mod timestamps;
 pub use accel::{Blas, Tlas, TlasInstance};
 pub use buffer::{Buffer, BufferDesc};
 pub use canary::Canary;
-pub use context::{probe_devices, DeviceLimits, DeviceReport, GpuConfig, GpuContext, GpuError, REQUIRED_DEVICE_EXTENSIONS};
+pub use context::{check_physical_device, probe_devices, DeviceLimits, DeviceReport, ExternalDevice, GpuConfig, GpuContext, GpuError, REQUIRED_DEVICE_EXTENSIONS, REQUIRED_FEATURES};
 pub use pipeline::{BindGroup, Binding, BindingKind, ComputePipeline};
 pub use timestamps::TimestampPool;
 

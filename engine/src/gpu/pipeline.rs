@@ -73,10 +73,11 @@ impl ComputePipeline {
         spec: &[u32],
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
-        let desc = PipelineDesc { name, spirv, entry: "main", bindings: &types, extra_sets: &[], push_size, spec };
+        let desc = PipelineDesc { name, spirv, entry: "main", bindings: &types, binding_names: &[], extra_sets: &[], push_size, spec, shader: name };
         let parts = PipelineParts::create(&ctx.shared.device, &desc).map_err(|e| match e {
             PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
             PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
+            e @ PipelineError::Binding { .. } => GpuError::Invalid(e.to_string()),
         })?;
         ctx.name_object(parts.pipeline, name);
         Ok(ComputePipeline {
@@ -285,6 +286,11 @@ impl BindGroup {
 
     pub fn layout(&self) -> vk::DescriptorSetLayout {
         self.layout
+    }
+
+    /// This set as an external set of the render graph (layout, set and binding types).
+    pub fn external_set(&self) -> shadel_rg::ExternalSet {
+        shadel_rg::ExternalSet { layout: self.layout, set: self.set, bindings: self.kinds.iter().map(|k| k.vk()).collect() }
     }
     pub fn set(&self) -> vk::DescriptorSet {
         self.set

@@ -42,10 +42,31 @@ impl CompiledGraph {
         self.order.iter().any(|&n| self.graph.nodes[n].name == name)
     }
 
-    /// Whether resource `name` gets memory (used by a live node, or not transient).
+    /// Whether resource `name` gets memory: a transient or persistent resource some live node
+    /// uses (a persistent resource and its history count as one), or an import.
     pub fn allocates(&self, name: &str) -> bool {
-        self.graph.resources.iter().enumerate().any(|(i, r)| {
-            r.name == name && (self.aliasing.slot[i].is_some() || r.lifetime != crate::desc::Lifetime::Transient)
+        self.graph.resources.iter().enumerate().any(|(i, r)| r.name == name && self.allocates_id(i))
+    }
+
+    /// [`CompiledGraph::allocates`] by resource index.
+    pub fn allocates_id(&self, r: usize) -> bool {
+        use crate::desc::Lifetime;
+        let res = &self.graph.resources[r];
+        match res.lifetime {
+            Lifetime::Transient => self.aliasing.slot[r].is_some(),
+            Lifetime::Imported { .. } => true,
+            Lifetime::Persistent { .. } => {
+                let owner = res.history_of.map_or(r, |o| o.0 as usize);
+                self.used(owner) || self.graph.history_of(crate::desc::ResourceId(owner as u32)).is_some_and(|h| self.used(h.0 as usize))
+            }
+        }
+    }
+
+    /// Whether a live node binds resource `r` or reads dispatch arguments from it.
+    pub fn used(&self, r: usize) -> bool {
+        self.order.iter().any(|&n| {
+            let node = &self.graph.nodes[n];
+            node.uses.iter().any(|u| u.resource.0 as usize == r) || matches!(node.dispatch, crate::desc::Dispatch::Indirect { buffer, .. } if buffer.0 as usize == r)
         })
     }
 

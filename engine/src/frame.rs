@@ -1,0 +1,163 @@
+//! The per-frame contract between Rust and every method's shaders
+//! (`shaders_glsl/include/frame.glsl`): the push-constant block, its packed flags, the stats
+//! words and the layout of the indirect dispatch arguments. Each number is named once here and
+//! once in `frame.glsl`; `tests/contracts.rs` checks that the two agree.
+
+use crate::visibility::GpuCameraFrame;
+
+/// Push constants of every node. Mirrors `Frame` in `frame.glsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct FramePush {
+    pub cam: GpuCameraFrame,
+    pub frame: u32,
+    /// Physical shadel slots in the pool (Htex methods).
+    pub capacity: u32,
+    /// Virtual texture side in texels (Htex methods).
+    pub extent: u32,
+    pub light_count: u32,
+    /// Light samples per texel (os-htex) or paths per pixel (pt) per frame.
+    pub samples: u32,
+    pub group_count: u32,
+    /// Remap rounds in the graph.
+    pub rounds: u32,
+    /// [`FrameFlags`], packed.
+    pub flags: u32,
+}
+
+const _: () = {
+    assert!(std::mem::size_of::<GpuCameraFrame>() == 80);
+    assert!(std::mem::size_of::<FramePush>() == 112);
+    assert!(std::mem::offset_of!(FramePush, flags) == 108);
+};
+
+/// Bit layout of [`FramePush::flags`] (`FLAG_*` in `frame.glsl`).
+pub mod flags {
+    /// Bits 0–7: indirect bounces (the shaders' own loop counter, so at most 255).
+    pub const BOUNCES_MASK: u32 = 0xff;
+    /// Bit 8: no persistent-layer fallback for texels without history.
+    pub const NO_FALLBACK: u32 = 1 << 8;
+    /// Bit 9: `basic` bias correction (else `none`).
+    pub const BIAS_BASIC: u32 = 1 << 9;
+    /// Bits 16–23: spatial neighbours.
+    pub const SPATIAL_SHIFT: u32 = 16;
+    /// Bits 24–31: spatial radius in texels.
+    pub const RADIUS_SHIFT: u32 = 24;
+}
+
+/// The unpacked [`FramePush::flags`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct FrameFlags {
+    pub bounces: u32,
+    pub fallback: bool,
+    pub bias_basic: bool,
+    pub spatial: u32,
+    pub spatial_radius: u32,
+}
+
+impl FrameFlags {
+    /// Packs the flags; each field must already be in its range (see [`crate::render::RenderOptions::validate`]).
+    pub fn pack(self) -> u32 {
+        debug_assert!(self.bounces <= flags::BOUNCES_MASK && self.spatial <= 0xff && self.spatial_radius <= 0xff);
+        (self.bounces & flags::BOUNCES_MASK)
+            | if self.fallback { 0 } else { flags::NO_FALLBACK }
+            | if self.bias_basic { flags::BIAS_BASIC } else { 0 }
+            | (self.spatial & 0xff) << flags::SPATIAL_SHIFT
+            | (self.spatial_radius & 0xff) << flags::RADIUS_SHIFT
+    }
+}
+
+/// Words of the stats buffer (`STAT_*` in `frame.glsl`), written by the shaders each frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum Stat {
+    Covered = 0,
+    Marked = 1,
+    Allocated = 2,
+    Bias = 3,
+    Overflows = 4,
+    Sanitized = 5,
+    GatherMisses = 6,
+    Shaded = 7,
+    RemapWork = 8,
+}
+
+impl Stat {
+    /// Every word, in index order, with the name `frame.glsl` gives it.
+    pub const ALL: [(Stat, &'static str); 9] = [
+        (Stat::Covered, "STAT_COVERED"),
+        (Stat::Marked, "STAT_MARKED"),
+        (Stat::Allocated, "STAT_ALLOCATED"),
+        (Stat::Bias, "STAT_BIAS"),
+        (Stat::Overflows, "STAT_OVERFLOWS"),
+        (Stat::Sanitized, "STAT_SANITIZED"),
+        (Stat::GatherMisses, "STAT_GATHER_MISSES"),
+        (Stat::Shaded, "STAT_SHADED"),
+        (Stat::RemapWork, "STAT_REMAP_WORK"),
+    ];
+}
+
+/// Bytes of the stats buffer.
+pub const STATS_BYTES: u64 = 64;
+
+/// What the shaders count per frame (the stats words, read back).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameStats {
+    pub covered_pixels: u32,
+    pub marked_shadels: u32,
+    /// Slots allocated, class padding included.
+    pub allocated: u32,
+    pub bias: u32,
+    pub overflows: u32,
+    pub sanitized: u32,
+    pub gather_misses: u32,
+    /// Slots that held a shadel of some object (padding and empty shadels excluded).
+    pub shaded_shadels: u32,
+    /// Workgroups the remap nodes ran: 0 unless something overflowed.
+    pub remap_work: u32,
+}
+
+impl FrameStats {
+    /// Decodes the stats words.
+    pub fn from_words(s: &[u32]) -> Self {
+        let w = |k: Stat| s.get(k as usize).copied().unwrap_or(0);
+        FrameStats {
+            covered_pixels: w(Stat::Covered),
+            marked_shadels: w(Stat::Marked),
+            allocated: w(Stat::Allocated),
+            bias: w(Stat::Bias),
+            overflows: w(Stat::Overflows),
+            sanitized: w(Stat::Sanitized),
+            gather_misses: w(Stat::GatherMisses),
+            shaded_shadels: w(Stat::Shaded),
+            remap_work: w(Stat::RemapWork),
+        }
+    }
+}
+
+/// Layout of os-htex's indirect dispatch arguments (`ARGS_*` in `frame.glsl`): per remap round
+/// r, the mark dispatch at word `ARGS_PER_ROUND·r` and its allocate dispatch 3 words later; the
+/// shade (and spatial) dispatch after the last round.
+pub mod args {
+    /// u32 words per remap round (two `VkDispatchIndirectCommand`s).
+    pub const WORDS_PER_ROUND: u32 = 6;
+    /// Bytes of one `VkDispatchIndirectCommand`.
+    pub const DISPATCH_BYTES: u64 = 12;
+
+    /// Byte offset of remap round `r`'s mark dispatch.
+    pub const fn mark(r: u32) -> u64 {
+        4 * (WORDS_PER_ROUND * r) as u64
+    }
+    /// Byte offset of remap round `r`'s allocate dispatch.
+    pub const fn allocate(r: u32) -> u64 {
+        mark(r) + DISPATCH_BYTES
+    }
+    /// Byte offset of the shade dispatch, after `rounds` remap rounds.
+    pub const fn shade(rounds: u32) -> u64 {
+        mark(rounds)
+    }
+    /// Bytes of the whole argument buffer.
+    pub const fn bytes(rounds: u32) -> u64 {
+        shade(rounds) + 16
+    }
+}

@@ -1,0 +1,509 @@
+//! One renderer for every method. Options are resolved from a scene in one place
+//! ([`RenderOptions::for_scene`]); [`RenderPlan`] decides everything that needs no GPU (the
+//! method's plan, the frame graph, the features it compiles with), so `shadel graph`, `shadel
+//! render`, the benchmarks and the tests see the same graph; [`Renderer`] makes it real on a
+//! [`GpuContext`] (its own, or one that wraps an engine's device) and records frames into a
+//! command buffer.
+//!
+//! A frame graph is assembled in one function, [`frame_graph`]: it declares the frame's inputs and
+//! outputs ([`FrameIo`]: the image and the stats words), lets the method declare its nodes
+//! (`os_htex::declare`, `pt::declare`), and, when the caller gave a storage image to render into,
+//! adds the node that writes it.
+//!
+//! ```no_run
+//! use shadel_engine::{gpu::{GpuConfig, GpuContext}, render::{Method, RenderOptions, Renderer}, scene::Scene};
+//! let ctx = GpuContext::new(&GpuConfig::from_env()).unwrap();
+//! let scene = Scene::load("scenes/cornell.toml").unwrap();
+//! let options = RenderOptions { width: 64, height: 64, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+//! let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+//! let frame = r.render_frame().unwrap();
+//! println!("{} shadels allocated, {:.2} ms", frame.stats.allocated, frame.timings.total_ms);
+//! ```
+
+use std::collections::HashMap;
+use std::fmt;
+
+use ash::vk;
+use glam::Mat4;
+use shadel_rg::{compile, Access, BufferDesc as RgBuffer, BufferHandle, CompiledGraph, Dispatch, Executor, FrameTimings, Graph, GraphBuilder, ImageDesc, Imported, Lifetime, Shader};
+
+use crate::frame::{FrameFlags, FramePush, FrameStats, STATS_BYTES};
+use crate::gpu::{Buffer, GpuContext, GpuError};
+use crate::os_htex::{self, OsHtexOptions, RESERVOIR_BYTES};
+use crate::scene::{Camera, Scene};
+use crate::scene_data::{SceneBytes, SceneData};
+use crate::shading::LightList;
+use crate::shaders;
+use crate::visibility::{GpuCameraFrame, VisHit};
+
+/// A shading method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Object-space shading on the virtualized Htex with ReSTIR GI.
+    OsHtex,
+    /// Plain path tracing, `samples` paths per pixel per frame.
+    Pt,
+}
+
+impl Method {
+    pub const ALL: [Method; 2] = [Method::OsHtex, Method::Pt];
+
+    /// The name the CLI and `stats.json` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::OsHtex => "os-htex",
+            Method::Pt => "pt",
+        }
+    }
+
+    /// Whether the method reads the Htex tables (set 2).
+    pub fn uses_htex(self) -> bool {
+        matches!(self, Method::OsHtex)
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Options that are out of range or do not fit the scene.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct OptionsError(pub String);
+
+/// Everything a render is set up with. Make it with [`RenderOptions::for_scene`], then change
+/// what the caller overrides.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub method: Method,
+    pub width: u32,
+    pub height: u32,
+    /// Frames a driver renders (the scene's by default).
+    pub frames: u32,
+    /// Indirect bounces after direct lighting (0: direct lighting only; os-htex runs ReSTIR GI
+    /// when > 0).
+    pub bounces: u32,
+    /// Light samples per texel (os-htex) or paths per pixel (pt) per frame.
+    pub samples: u32,
+    /// Frames at the start that means leave out (lavapipe compiles every pipeline at its first
+    /// dispatch); reported on their own as `warmup_ms`.
+    pub warmup_frames: u32,
+    pub os_htex: OsHtexOptions,
+}
+
+impl RenderOptions {
+    /// The scene's own settings (size, frames, bounces) and every other option at its default.
+    pub fn for_scene(scene: &Scene, method: Method) -> Self {
+        RenderOptions {
+            method,
+            width: scene.settings.width,
+            height: scene.settings.height,
+            frames: scene.settings.frames.max(1),
+            bounces: scene.settings.bounces,
+            samples: 2,
+            warmup_frames: 1,
+            os_htex: OsHtexOptions::default(),
+        }
+    }
+
+    /// Checks every option's range, naming the CLI flag.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        let err = |m: String| Err(OptionsError(m));
+        if !(1..=16384).contains(&self.width) || !(1..=16384).contains(&self.height) {
+            return err(format!("--size {}x{}: width and height must be in 1..=16384", self.width, self.height));
+        }
+        if !(1..=4096).contains(&self.samples) {
+            return err(format!("--samples {}: must be in 1..=4096", self.samples));
+        }
+        if self.bounces > 255 {
+            return err(format!("--bounces {}: the GPU methods trace at most 255 bounces", self.bounces));
+        }
+        let o = &self.os_htex;
+        if o.spatial > 8 {
+            return err(format!("--spatial {}: at most 8 neighbours", o.spatial));
+        }
+        if !(1..=255).contains(&o.spatial_radius) {
+            return err(format!("--spatial-radius {}: must be in 1..=255 texels", o.spatial_radius));
+        }
+        if o.m_cap == 0 || o.m_cap > 65504 {
+            return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", o.m_cap));
+        }
+        if !o.lod_bias.is_finite() {
+            return err("--lod-bias must be finite".into());
+        }
+        Ok(())
+    }
+
+    pub(crate) fn flags(&self) -> FrameFlags {
+        FrameFlags {
+            bounces: self.bounces,
+            fallback: self.os_htex.fallback,
+            bias_basic: self.os_htex.bias_basic,
+            spatial: self.os_htex.spatial,
+            spatial_radius: self.os_htex.spatial_radius,
+        }
+    }
+}
+
+/// The frame's inputs and outputs that every method shares: the image it writes (linear RGBA
+/// f32 per pixel, row 0 at the top) and the stats words it counts into.
+pub struct FrameIo {
+    pub size: (u32, u32),
+    pub image: BufferHandle,
+    pub stats: BufferHandle,
+}
+
+/// What a method decided before the GPU.
+#[derive(Clone)]
+pub enum MethodPlan {
+    OsHtex(os_htex::Plan),
+    Pt,
+}
+
+/// A storage image of the caller's that the renderer writes each frame (`R32G32B32A32_SFLOAT`,
+/// usage `STORAGE`). It must be in `GENERAL` layout or `UNDEFINED` (contents discarded) when a
+/// frame starts; the frame leaves it in `GENERAL`, its writes visible to transfers.
+#[derive(Clone, Copy, Debug)]
+pub struct TargetImage {
+    pub image: vk::Image,
+    pub view: vk::ImageView,
+}
+
+/// Name of the imported target image in the frame graph.
+const TARGET: &str = "target image";
+
+/// Assembles the frame graph: shared inputs and outputs, the method's nodes, and the node that
+/// writes the caller's image when there is one.
+pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool) -> Graph {
+    let (w, h) = (options.width, options.height);
+    let mut g = GraphBuilder::new();
+    let mut io = FrameIo {
+        size: (w, h),
+        image: g.buffer("image", RgBuffer { size: 16 * w as u64 * h as u64 }, Lifetime::Imported { before: Access::None, after: Access::Transfer }),
+        stats: g.buffer("stats", RgBuffer { size: STATS_BYTES }, Lifetime::Imported { before: Access::Transfer, after: Access::Transfer }),
+    };
+    match method {
+        MethodPlan::OsHtex(plan) => {
+            os_htex::declare(&mut g, &mut io, plan, &options.os_htex);
+        }
+        MethodPlan::Pt => crate::pt::declare(&mut g, &mut io),
+    }
+    if target {
+        let mut image = g.image(TARGET, ImageDesc { width: w, height: h, format: vk::Format::R32G32B32A32_SFLOAT }, Lifetime::Imported { before: Access::None, after: Access::Transfer });
+        g.node("write target", Shader { name: "to_image", spirv: shaders::TO_IMAGE })
+            .read(&io.image)
+            .write(&mut image)
+            .spec(&[w, h])
+            .dispatch(Dispatch::Fixed([w.div_ceil(8), h.div_ceil(8), 1]));
+        g.output(&image);
+    }
+    g.output(&io.image);
+    g.output(&io.stats);
+    g.build()
+}
+
+/// Everything decided before touching the GPU, for `shadel graph` and for [`Renderer::new`].
+pub struct RenderPlan {
+    pub options: RenderOptions,
+    pub method: MethodPlan,
+    pub graph: Graph,
+    pub features: Vec<String>,
+    /// Emissive triangles at frame 0.
+    pub lights: usize,
+}
+
+impl RenderPlan {
+    pub fn new(scene: &Scene, options: &RenderOptions) -> Result<Self, OptionsError> {
+        Self::with_target(scene, options, false)
+    }
+
+    fn with_target(scene: &Scene, options: &RenderOptions, target: bool) -> Result<Self, OptionsError> {
+        options.validate()?;
+        let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
+        let (method, features) = match options.method {
+            Method::OsHtex => {
+                let plan = os_htex::Plan::new(scene, &options.os_htex, (options.width, options.height), options.bounces, lights)?;
+                let features = plan.features(lights);
+                (MethodPlan::OsHtex(plan), features)
+            }
+            Method::Pt => (MethodPlan::Pt, Vec::new()),
+        };
+        let graph = frame_graph(options, &method, target);
+        Ok(RenderPlan { options: options.clone(), method, graph, features, lights })
+    }
+
+    /// Compiles the frame graph with the scene's features.
+    pub fn compile(&self) -> Result<CompiledGraph, shadel_rg::CompileError> {
+        let features: Vec<&str> = self.features.iter().map(String::as_str).collect();
+        compile(&self.graph, &features)
+    }
+}
+
+/// One rendered frame.
+pub struct FrameOutput {
+    /// Linear RGB per pixel, row 0 at the top (empty from [`Renderer::finish_frame`], which
+    /// does not read the image back).
+    pub image: Vec<[f32; 4]>,
+    pub stats: FrameStats,
+    pub timings: FrameTimings,
+}
+
+/// Bytes a renderer holds on the GPU, by resource class.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryReport {
+    pub scene: SceneBytes,
+    /// Every resource the compiled graph allocates (both copies of a resource with history),
+    /// and the engine-owned ones it imports, by name.
+    pub graph: Vec<(String, u64)>,
+    /// Transient bytes the graph saved by aliasing.
+    pub aliased_bytes_saved: u64,
+}
+
+impl MemoryReport {
+    /// Bytes of the graph resource `name` (0 when the graph has none).
+    pub fn resource(&self, name: &str) -> u64 {
+        self.graph.iter().filter(|(n, _)| n == name).map(|(_, b)| b).sum()
+    }
+}
+
+/// A method rendering one scene on one device.
+pub struct Renderer {
+    ctx: GpuContext,
+    options: RenderOptions,
+    method: MethodPlan,
+    scene: Scene,
+    pub scene_data: SceneData,
+    executor: Executor,
+    image: Buffer,
+    stats: Buffer,
+    visibility: Option<Buffer>,
+    _persistent: Option<Buffer>,
+    push: FramePush,
+    camera: Camera,
+    /// Transforms must be uploaded before the next frame.
+    moved: bool,
+}
+
+impl Renderer {
+    /// Plans, uploads the scene at its frame-0 transforms and compiles the graph; the image is
+    /// the renderer's own (read it back with [`Renderer::render_frame`]).
+    pub fn new(ctx: &GpuContext, scene: &Scene, options: &RenderOptions) -> Result<Self, GpuError> {
+        Self::build(ctx, scene, options, None)
+    }
+
+    /// Like [`Renderer::new`], and each frame also writes the caller's storage image.
+    pub fn with_target(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: TargetImage) -> Result<Self, GpuError> {
+        Self::build(ctx, scene, options, Some(target))
+    }
+
+    fn build(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: Option<TargetImage>) -> Result<Self, GpuError> {
+        let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
+        let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        let transforms = scene.at_frame(0);
+        let htex = match &plan.method {
+            MethodPlan::OsHtex(p) => Some((&p.baked, &p.vt)),
+            MethodPlan::Pt => None,
+        };
+        let scene_data = SceneData::build(ctx, scene, &transforms, htex)?;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let pixels = options.width as u64 * options.height as u64;
+        let image = ctx.zeroed_buffer("image", storage, 16 * pixels)?;
+        let stats = ctx.zeroed_buffer("stats", storage, STATS_BYTES)?;
+        let mut imports = HashMap::from([("image".to_string(), Imported::Buffer(image.raw())), ("stats".to_string(), Imported::Buffer(stats.raw()))]);
+        if let Some(t) = target {
+            imports.insert(TARGET.to_string(), Imported::Image { image: t.image, view: t.view });
+        }
+        let (mut visibility, mut persistent) = (None, None);
+        if let MethodPlan::OsHtex(p) = &plan.method {
+            let v = ctx.zeroed_buffer("visibility", storage, std::mem::size_of::<VisHit>() as u64 * pixels)?;
+            let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(&p.persistent))?;
+            imports.insert("visibility".into(), Imported::Buffer(v.raw()));
+            imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
+            (visibility, persistent) = (Some(v), Some(l));
+        }
+        let executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
+            .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        let (capacity, extent, group_count, rounds) = match &plan.method {
+            MethodPlan::OsHtex(p) => (p.capacity, p.vt.extent, p.vt.group_count(), os_htex::REMAP_ROUNDS),
+            MethodPlan::Pt => (0, 0, 0, 0),
+        };
+        let push = FramePush {
+            cam: GpuCameraFrame::new(&scene.camera.frame(options.width, options.height), [0.0, 0.0]),
+            frame: 0,
+            capacity,
+            extent,
+            light_count: scene_data.lights.lights.len() as u32,
+            samples: options.samples,
+            group_count,
+            rounds,
+            flags: options.flags().pack(),
+        };
+        Ok(Renderer {
+            ctx: ctx.clone(),
+            options: options.clone(),
+            method: plan.method,
+            scene: scene.clone(),
+            scene_data,
+            executor,
+            image,
+            stats,
+            visibility,
+            _persistent: persistent,
+            push,
+            camera: scene.camera,
+            moved: false,
+        })
+    }
+
+    /// The options this renderer was made with.
+    pub fn options(&self) -> &RenderOptions {
+        &self.options
+    }
+
+    /// What the method planned (os-htex: layout, pool).
+    pub fn method_plan(&self) -> &MethodPlan {
+        &self.method
+    }
+
+    /// The os-htex plan, if this is os-htex.
+    pub fn os_htex(&self) -> Option<&os_htex::Plan> {
+        match &self.method {
+            MethodPlan::OsHtex(p) => Some(p),
+            MethodPlan::Pt => None,
+        }
+    }
+
+    /// The compiled graph (for export and stats).
+    pub fn compiled(&self) -> &CompiledGraph {
+        self.executor.compiled()
+    }
+
+    /// Frames recorded so far.
+    pub fn frame(&self) -> u64 {
+        self.executor.frame()
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (self.options.width, self.options.height)
+    }
+
+    /// Moves the camera from the next frame on.
+    pub fn set_camera(&mut self, camera: &Camera) {
+        self.camera = *camera;
+    }
+
+    /// Places instance `instance` at `transform` (its base transform, under any animation of
+    /// the scene) from the next frame on: the TLAS, object transforms and lights are updated in
+    /// [`Renderer::prepare_frame`]; nothing else is rebuilt.
+    pub fn set_instance_transform(&mut self, instance: usize, transform: Mat4) -> Result<(), GpuError> {
+        let n = self.scene.instances.len();
+        let inst = self.scene.instances.get_mut(instance).ok_or_else(|| GpuError::Invalid(format!("instance {instance} does not exist (the scene has {n})")))?;
+        if !transform.is_finite() {
+            return Err(GpuError::Invalid(format!("instance {instance}: the transform is not finite")));
+        }
+        inst.transform = transform;
+        self.moved = true;
+        Ok(())
+    }
+
+    /// CPU-side work before recording the next frame: moves animated or re-placed instances
+    /// (TLAS rebuild, submitted and waited for on the context's queue) and sets the push
+    /// constants. Call while the GPU does not use this renderer's scene.
+    pub fn prepare_frame(&mut self) -> Result<(), GpuError> {
+        let frame = self.executor.frame() as u32;
+        if (!self.scene.animation.is_empty() && frame > 0) || self.moved {
+            let transforms = self.scene.at_frame(frame);
+            self.scene_data.move_instances(&self.ctx, &self.scene, &transforms)?;
+            self.moved = false;
+        }
+        self.push.frame = frame;
+        self.push.cam = GpuCameraFrame::new(&self.camera.frame(self.options.width, self.options.height), [0.0, 0.0]);
+        self.push.light_count = self.scene_data.lights.lights.len() as u32;
+        self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
+        Ok(())
+    }
+
+    /// Records the frame into `cmd` (the caller's command buffer, recording, on a queue family
+    /// with compute). Call [`Renderer::prepare_frame`] first.
+    pub fn record(&mut self, cmd: vk::CommandBuffer) {
+        self.ctx.cmd_zero_buffer(cmd, &self.stats);
+        self.executor.record(cmd);
+    }
+
+    /// After the recorded frame completed on the GPU: its timings and stats (not the image).
+    pub fn finish_frame(&self) -> Result<FrameOutput, GpuError> {
+        let timings = self.executor.timings().map_err(|e| GpuError::Invalid(e.to_string()))?;
+        let stats = FrameStats::from_words(&self.ctx.read_pod::<u32>(&self.stats)?);
+        Ok(FrameOutput { image: Vec::new(), stats, timings })
+    }
+
+    /// Prepares, records, submits and waits for one frame, then reads back image and stats.
+    pub fn render_frame(&mut self) -> Result<FrameOutput, GpuError> {
+        self.prepare_frame()?;
+        let ctx = self.ctx.clone();
+        ctx.submit_once(|cmd| self.record(cmd))?;
+        let mut out = self.finish_frame()?;
+        out.image = self.ctx.read_pod(&self.image)?;
+        Ok(out)
+    }
+
+    /// Reads a graph-owned buffer after a frame: the copy the frame wrote, or (`previous`) the
+    /// one it read as history.
+    pub fn read_graph_buffer(&self, name: &str, previous: bool) -> Result<Vec<u8>, GpuError> {
+        let g = &self.executor.compiled().graph;
+        let id = g.resources.iter().position(|r| r.name == name).ok_or_else(|| GpuError::Invalid(format!("no graph resource `{name}`")))?;
+        let size = g.resources[id].desc.bytes();
+        // After a frame the executor's "current" copy is the next frame's: the one just written
+        // is its history view.
+        let which = if previous { name.to_string() } else { format!("{name}.history") };
+        let buf = self.executor.buffer(&which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
+        self.ctx.read_raw(buf, size)
+    }
+
+    /// The visibility buffer of the last frame (os-htex's prez, with the mip level in `lod`).
+    pub fn visibility(&self) -> Result<Vec<VisHit>, GpuError> {
+        match &self.visibility {
+            Some(v) => self.ctx.read_pod(v),
+            None => Err(GpuError::Invalid(format!("{} has no visibility buffer", self.options.method))),
+        }
+    }
+
+    /// Bytes on the GPU by resource class.
+    pub fn memory(&self) -> MemoryReport {
+        let c = self.executor.compiled();
+        let g = &c.graph;
+        let mut graph: Vec<(String, u64)> = Vec::new();
+        for (r, res) in g.resources.iter().enumerate() {
+            let live = c.allocates(&res.name) || matches!(res.lifetime, Lifetime::Imported { .. }) && c.order.iter().any(|&n| g.nodes[n].uses.iter().any(|u| u.resource.0 as usize == r));
+            if !live {
+                continue;
+            }
+            let name = res.name.strip_suffix(".history").unwrap_or(&res.name);
+            match graph.iter_mut().find(|(n, _)| n == name) {
+                Some((_, b)) => *b += res.desc.bytes(),
+                None => graph.push((name.to_string(), res.desc.bytes())),
+            }
+        }
+        if let Some(p) = &self._persistent {
+            if let Some((_, b)) = graph.iter_mut().find(|(n, _)| n == "persistent layer") {
+                *b = p.size();
+            }
+        }
+        MemoryReport { scene: self.scene_data.bytes(), graph, aliased_bytes_saved: c.aliasing.bytes_saved() }
+    }
+
+    /// Bytes of the ReSTIR GI reservoirs (both copies; 0 without GI).
+    pub fn reservoir_bytes(&self) -> u64 {
+        self.memory().resource("reservoirs")
+    }
+
+    /// Bytes per reservoir.
+    pub const RESERVOIR_BYTES: u64 = RESERVOIR_BYTES;
+
+    /// The GPU context.
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+}

@@ -1,0 +1,209 @@
+//! What a run of frames measured, in one implementation for every method and every driver (the
+//! CLI, tests, benchmarks): the accumulated image, per-node GPU milliseconds with the warm-up
+//! frames left out of every mean (on lavapipe the first frame compiles every pipeline), the
+//! summed and extreme per-frame counters, memory by resource, and one `stats.json` schema in
+//! which a field that does not apply to a method is absent rather than zero.
+//!
+//! ```no_run
+//! use shadel_engine::{gpu::{GpuConfig, GpuContext}, render::{Method, RenderOptions, Renderer}, report::RenderLog, scene::Scene};
+//! let ctx = GpuContext::new(&GpuConfig::from_env()).unwrap();
+//! let scene = Scene::load("scenes/cornell.toml").unwrap();
+//! let options = RenderOptions { width: 64, height: 64, ..RenderOptions::for_scene(&scene, Method::Pt) };
+//! let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+//! let mut log = RenderLog::new(&options);
+//! for _ in 0..4 {
+//!     log.push(&r.render_frame().unwrap());
+//! }
+//! println!("{:.1} ms per steady frame, warm-up {:.1} ms", log.frame_ms_mean().unwrap(), log.warmup_ms());
+//! let stats = log.stats_json(&r);
+//! ```
+
+use serde_json::{json, Map, Value};
+
+use crate::frame::FrameStats;
+use crate::render::{FrameOutput, MethodPlan, RenderOptions, Renderer};
+
+/// Frames of one render, summarized as they arrive.
+#[derive(Clone, Debug)]
+pub struct RenderLog {
+    warmup_frames: u32,
+    frames: u32,
+    accum: Vec<[f64; 3]>,
+    last: Vec<[f32; 4]>,
+    /// Sums over the steady frames, by node name, in execution order.
+    node_ms: Vec<(String, f64)>,
+    steady_ms: f64,
+    warmup_ms: f64,
+    sanitized: u64,
+    gather_misses: u64,
+    max_bias: u32,
+    last_stats: FrameStats,
+}
+
+impl RenderLog {
+    pub fn new(options: &RenderOptions) -> Self {
+        RenderLog {
+            warmup_frames: options.warmup_frames,
+            frames: 0,
+            accum: vec![[0.0; 3]; options.width as usize * options.height as usize],
+            last: Vec::new(),
+            node_ms: Vec::new(),
+            steady_ms: 0.0,
+            warmup_ms: 0.0,
+            sanitized: 0,
+            gather_misses: 0,
+            max_bias: 0,
+            last_stats: FrameStats::default(),
+        }
+    }
+
+    /// Adds a frame: its image to the accumulation, its timings to the means (or to the warm-up),
+    /// its counters to the totals.
+    pub fn push(&mut self, frame: &FrameOutput) {
+        for (a, p) in self.accum.iter_mut().zip(&frame.image) {
+            for c in 0..3 {
+                a[c] += p[c] as f64;
+            }
+        }
+        if self.frames < self.warmup_frames {
+            self.warmup_ms += frame.timings.total_ms;
+        } else {
+            self.steady_ms += frame.timings.total_ms;
+            for (name, ms) in &frame.timings.nodes {
+                match self.node_ms.iter_mut().find(|(n, _)| n == name) {
+                    Some((_, sum)) => *sum += ms,
+                    None => self.node_ms.push((name.clone(), *ms)),
+                }
+            }
+        }
+        self.frames += 1;
+        self.sanitized += frame.stats.sanitized as u64;
+        self.gather_misses += frame.stats.gather_misses as u64;
+        self.max_bias = self.max_bias.max(frame.stats.bias);
+        self.last_stats = frame.stats;
+        self.last = frame.image.clone();
+    }
+
+    /// Frames pushed so far.
+    pub fn frames(&self) -> u32 {
+        self.frames
+    }
+
+    /// Frames that count in the means.
+    pub fn steady_frames(&self) -> u32 {
+        self.frames.saturating_sub(self.warmup_frames)
+    }
+
+    /// The last frame's image.
+    pub fn last_image(&self) -> &[[f32; 4]] {
+        &self.last
+    }
+
+    /// The mean of every frame's image.
+    pub fn mean_image(&self) -> Vec<[f32; 4]> {
+        let n = self.frames.max(1) as f64;
+        self.accum.iter().map(|a| [(a[0] / n) as f32, (a[1] / n) as f32, (a[2] / n) as f32, 1.0]).collect()
+    }
+
+    /// GPU milliseconds of the warm-up frames together.
+    pub fn warmup_ms(&self) -> f64 {
+        self.warmup_ms
+    }
+
+    /// Mean GPU milliseconds of a steady frame (None until one was pushed).
+    pub fn frame_ms_mean(&self) -> Option<f64> {
+        (self.steady_frames() > 0).then(|| self.steady_ms / self.steady_frames() as f64)
+    }
+
+    /// Mean GPU milliseconds of each node over the steady frames, in execution order.
+    pub fn node_ms_mean(&self) -> Vec<(String, f64)> {
+        let n = self.steady_frames().max(1) as f64;
+        self.node_ms.iter().map(|(name, ms)| (name.clone(), ms / n)).collect()
+    }
+
+    /// Sanitized (non-finite) values over all frames.
+    pub fn sanitized(&self) -> u64 {
+        self.sanitized
+    }
+
+    /// The `stats.json` object of this render (without the caller's `scene`, `device` or
+    /// `wall_ms`, which it adds).
+    pub fn stats_json(&self, r: &Renderer) -> Value {
+        let o = r.options();
+        let compiled = r.compiled();
+        let mut m = Map::new();
+        let mut put = |k: &str, v: Value| {
+            m.insert(k.to_string(), v);
+        };
+        put("method", json!(o.method.name()));
+        put("size", json!([o.width, o.height]));
+        put("frames", json!(self.frames));
+        put("warmup_frames", json!(self.frames.min(self.warmup_frames)));
+        put("bounces", json!(o.bounces));
+        put("samples", json!(o.samples));
+        if let Some(ms) = self.frame_ms_mean() {
+            put("frame_ms_mean", json!(ms));
+            put("nodes_ms_mean", Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
+        }
+        put("warmup_ms", json!(self.warmup_ms));
+        put("sanitized", json!(self.sanitized));
+        put("tlas_builds", json!(r.scene_data.tlas_builds));
+        let memory = r.memory();
+        put(
+            "memory_bytes",
+            json!({
+                "scene": memory.scene,
+                "graph": Value::Object(memory.graph.iter().map(|(n, b)| (n.clone(), json!(b))).collect()),
+                "graph_aliasing_saved": memory.aliased_bytes_saved,
+            }),
+        );
+        put(
+            "graph",
+            json!({
+                "nodes": compiled.order.iter().map(|&n| compiled.graph.nodes[n].name.clone()).collect::<Vec<_>>(),
+                "culled": compiled.culling.culled.iter().map(|(n, why)| json!({"name": compiled.graph.nodes[*n].name, "reason": why.to_string()})).collect::<Vec<_>>(),
+                "barriers": compiled.barrier_count(),
+            }),
+        );
+        if let MethodPlan::OsHtex(p) = r.method_plan() {
+            let s = self.last_stats;
+            let oh = &o.os_htex;
+            put("covered_pixels", json!(s.covered_pixels));
+            put("shadels_marked", json!(s.marked_shadels));
+            put("shadels_allocated", json!(s.allocated));
+            put("shadels_shaded", json!(s.shaded_shadels));
+            put("pool_capacity", json!(p.capacity));
+            put("pool_use", json!(s.allocated as f64 / p.capacity as f64));
+            put("persistent_slots", json!(p.persistent_slots));
+            if s.covered_pixels > 0 {
+                put("overshading", json!(64.0 * s.marked_shadels as f64 / s.covered_pixels as f64));
+            }
+            put("remap_bias", json!(s.bias));
+            put("remap_bias_max", json!(self.max_bias));
+            put("overflow_rounds_last_frame", json!(s.overflows));
+            put("gather_misses", json!(self.gather_misses));
+            put("page_table_bytes", json!(memory.resource("page table")));
+            put("pool_bytes", json!(memory.resource("pool")));
+            put("reservoir_bytes", json!(memory.resource("reservoirs")));
+            put("fully_resident_bytes", json!(p.resident_bytes()));
+            if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
+                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| n == "prez" || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
+                put("prez_allocate_remap_share", json!(front / ms));
+            }
+            if p.gi {
+                put(
+                    "restir",
+                    json!({
+                        "spatial": oh.spatial,
+                        "spatial_radius_texels": oh.spatial_radius,
+                        "m_cap": oh.m_cap,
+                        "bias": if oh.bias_basic { "basic" } else { "none" },
+                        "fallback": oh.fallback,
+                        "reservoir_bytes_per_texel": Renderer::RESERVOIR_BYTES,
+                    }),
+                );
+            }
+        }
+        Value::Object(m)
+    }
+}

@@ -1,0 +1,335 @@
+//! The scene on the GPU, shared by every method: acceleration structures, render meshes,
+//! materials, textures, lights and per-object transforms, bound as set 1
+//! (`shaders_glsl/include/objects.glsl`). Htex topology and the virtual-texture tables are an
+//! optional second part ([`HtexTables`], set 2) that only Htex methods ask for; the path tracer
+//! neither bakes nor uploads them.
+//!
+//! ```no_run
+//! use shadel_engine::{gpu::{GpuConfig, GpuContext}, scene::Scene, scene_data::SceneData};
+//! let ctx = GpuContext::new(&GpuConfig::from_env()).unwrap();
+//! let scene = Scene::load("scenes/cornell.toml").unwrap();
+//! let data = SceneData::build(&ctx, &scene, &scene.at_frame(0), None).unwrap();
+//! assert!(data.htex.is_none());
+//! println!("{:?}", data.bytes());
+//! ```
+
+use ash::vk;
+use glam::Mat4;
+
+use crate::accel::{GpuScene, TriangleOrder};
+use crate::gpu::{BindGroup, Binding, Buffer, GpuContext, GpuError};
+use crate::htex::{BakedLayout, NONE};
+use crate::scene::Scene;
+use crate::shading::LightList;
+use crate::virtual_texture::{shadel_owners, VtGeometry};
+
+/// One object as the shaders see it. Mirrors `ObjectInfo` in `objects.glsl`. The Htex fields
+/// are zero when the scene has no [`HtexTables`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuObjectInfo {
+    pub to_world: [[f32; 4]; 4],
+    pub normal_to_world: [[f32; 4]; 4],
+    pub he_offset: u32,
+    pub vertex_offset: u32,
+    pub edge_offset: u32,
+    pub source_offset: u32,
+    pub face_offset: u32,
+    pub tri_offset: u32,
+    pub rvertex_offset: u32,
+    pub edge_count: u32,
+    pub quad_log2: u32,
+    pub levels: u32,
+    pub cols: u32,
+    pub pad: u32,
+    pub level_origin: [[u32; 4]; 4],
+}
+
+/// A material as the shaders see it. Mirrors `MaterialInfo`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuMaterial {
+    pub base_color: [f32; 4],
+    pub emission_two_sided: [f32; 4],
+    /// Base-colour and emission texture ids (`u32::MAX`: none).
+    pub textures: [u32; 4],
+}
+
+/// A texture as the shaders see it: offset of its first texel in the texel buffer, and size.
+/// Mirrors `TextureInfo`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuTexture {
+    pub offset: u32,
+    pub width: u32,
+    pub height: u32,
+    pub pad: u32,
+}
+
+// The std430 layouts the shaders declare (objects.glsl): a change on either side must show here.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<GpuObjectInfo>() == 240);
+    assert!(offset_of!(GpuObjectInfo, he_offset) == 128);
+    assert!(offset_of!(GpuObjectInfo, tri_offset) == 148);
+    assert!(offset_of!(GpuObjectInfo, level_origin) == 176);
+    assert!(size_of::<GpuMaterial>() == 48);
+    assert!(offset_of!(GpuMaterial, textures) == 32);
+    assert!(size_of::<GpuTexture>() == 16);
+};
+
+/// Set 1's bindings, in binding order, by the block names `objects.glsl` gives them.
+pub const SCENE_BINDINGS: [&str; 12] = [
+    "tlas",
+    "TrianglePerm",
+    "Instances",
+    "Objects",
+    "RenderIndices",
+    "RenderPositions",
+    "TriMaterial",
+    "Materials",
+    "Lights",
+    "RenderUvs",
+    "Textures",
+    "Texels",
+];
+const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
+const LIGHTS: usize = 5;
+
+/// Set 2's bindings (Htex methods only), in binding order, by block name.
+pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
+
+/// Whether a corner map is an odd permutation (the face runs against its source triangle).
+fn is_odd(c: [u8; 3]) -> bool {
+    !matches!(c, [0, 1, 2] | [1, 2, 0] | [2, 0, 1])
+}
+
+/// Bytes the scene takes on the GPU, by class.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SceneBytes {
+    /// BLASes, TLAS and their id tables.
+    pub acceleration: u64,
+    /// Objects, render meshes, materials and lights.
+    pub geometry: u64,
+    /// Texture descriptors and texels (0 for a scene without textures).
+    pub textures: u64,
+    /// Htex topology and virtual-texture tables (0 without [`HtexTables`]).
+    pub htex: u64,
+}
+
+/// The Htex part of the scene (set 2): halfedge topology, the render-triangle → Htex-face maps
+/// and the shadel → object table of the virtual texture.
+pub struct HtexTables {
+    pub bind_group: BindGroup,
+    buffers: Vec<Buffer>,
+}
+
+impl HtexTables {
+    pub fn bytes(&self) -> u64 {
+        self.buffers.iter().map(Buffer::size).sum()
+    }
+}
+
+/// Everything set 1 binds (and set 2 where asked for), and the sets themselves.
+pub struct SceneData {
+    pub gpu_scene: GpuScene,
+    pub objects: Vec<GpuObjectInfo>,
+    pub lights: LightList,
+    pub bind_group: BindGroup,
+    pub htex: Option<HtexTables>,
+    /// TLAS builds since creation (1: the scene never moved).
+    pub tlas_builds: u32,
+    /// Bound by the bind group, in binding order from binding 3 (objects first).
+    buffers: Vec<Buffer>,
+    has_textures: bool,
+}
+
+/// Uploads `bytes` as a storage buffer; an empty array still gets a 16-byte buffer to bind.
+fn upload(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError> {
+    ctx.upload_buffer(name, vk::BufferUsageFlags::STORAGE_BUFFER, if bytes.is_empty() { &[0u8; 16] } else { bytes })
+}
+
+impl SceneData {
+    /// Uploads the scene with instances at `transforms`; with `htex`, also the baked layout's
+    /// tables (one baked object per instance, in instance order) as set 2.
+    pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], htex: Option<(&BakedLayout, &VtGeometry)>) -> Result<Self, GpuError> {
+        if let Some((baked, _)) = htex {
+            if baked.objects.len() != scene.instances.len() {
+                return Err(GpuError::Invalid(format!(
+                    "the layout has {} objects, the scene {} instances: bake the layout from this scene",
+                    baked.objects.len(),
+                    scene.instances.len()
+                )));
+            }
+        }
+        let mut placed = scene.clone();
+        for (inst, t) in placed.instances.iter_mut().zip(transforms) {
+            inst.transform = *t;
+        }
+        let gpu_scene = GpuScene::build(ctx, &placed, TriangleOrder::Morton)?;
+        let (mut vert, mut twin, mut edge, mut owner, mut hpos) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::<[f32; 4]>::new());
+        let (mut source_face, mut source_corner, mut face_flip) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut rindex, mut rpos, mut tri_material) = (Vec::<u32>::new(), Vec::<[f32; 4]>::new(), Vec::new());
+        let mut ruv: Vec<[f32; 2]> = Vec::new();
+        let mut objects = Vec::with_capacity(scene.instances.len());
+        for (o, (inst, t)) in scene.instances.iter().zip(transforms).enumerate() {
+            let render = &scene.meshes[inst.mesh as usize];
+            let mut info = GpuObjectInfo {
+                to_world: t.to_cols_array_2d(),
+                normal_to_world: t.inverse().transpose().to_cols_array_2d(),
+                tri_offset: tri_material.len() as u32,
+                rvertex_offset: rpos.len() as u32,
+                ..bytemuck::Zeroable::zeroed()
+            };
+            if let Some((baked, _)) = htex {
+                let b = &baked.objects[o];
+                let m = &b.mesh;
+                if m.source_face.len() != render.triangles.len() {
+                    return Err(GpuError::Invalid(format!("layout object {o} `{}` does not match the scene's mesh `{}`", b.name, render.name)));
+                }
+                let l = &b.layout;
+                if l.levels > 8 {
+                    return Err(GpuError::Invalid(format!("object `{}` has {} levels; at most 8 are supported", b.name, l.levels)));
+                }
+                for (k, org) in l.level_origin.iter().enumerate().take(8) {
+                    info.level_origin[k / 2][2 * (k % 2)] = org[0];
+                    info.level_origin[k / 2][2 * (k % 2) + 1] = org[1];
+                }
+                info.he_offset = vert.len() as u32;
+                info.vertex_offset = hpos.len() as u32;
+                info.edge_offset = owner.len() as u32;
+                info.source_offset = source_face.len() as u32;
+                info.face_offset = face_flip.len() as u32;
+                info.edge_count = m.edge_count() as u32;
+                info.quad_log2 = l.quad_log2;
+                info.levels = l.levels;
+                info.cols = l.cols;
+                vert.extend_from_slice(&m.vert);
+                twin.extend_from_slice(&m.twin);
+                edge.extend_from_slice(&m.edge);
+                owner.extend_from_slice(&m.edge_halfedge);
+                hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));
+                source_face.extend_from_slice(&m.source_face);
+                source_corner.extend(m.source_corner.iter().map(|c| c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4));
+                face_flip.extend(m.face_source.iter().map(|&src| {
+                    let f = m.source_face[src as usize];
+                    (f != NONE && is_odd(m.source_corner[src as usize])) as u32
+                }));
+            }
+            objects.push(info);
+            rindex.extend(render.triangles.iter().flatten());
+            rpos.extend(render.positions.iter().map(|p| p.extend(0.0).to_array()));
+            if render.uvs.len() == render.positions.len() {
+                ruv.extend(render.uvs.iter().map(|t| t.to_array()));
+            } else {
+                ruv.extend(std::iter::repeat_n([0.0, 0.0], render.positions.len()));
+            }
+            tri_material.extend_from_slice(&render.material);
+        }
+        let materials: Vec<GpuMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| GpuMaterial {
+                base_color: m.base_color.extend(1.0).to_array(),
+                emission_two_sided: m.emission.extend(if m.double_sided { 1.0 } else { 0.0 }).to_array(),
+                textures: [m.base_color_texture.unwrap_or(u32::MAX), m.emission_texture.unwrap_or(u32::MAX), 0, 0],
+            })
+            .collect();
+        let mut texels: Vec<u8> = Vec::new();
+        let textures: Vec<GpuTexture> = scene
+            .textures
+            .iter()
+            .map(|t| {
+                let offset = (texels.len() / 4) as u32;
+                texels.extend_from_slice(&t.rgba8);
+                GpuTexture { offset, width: t.width, height: t.height, pad: 0 }
+            })
+            .collect();
+        let lights = LightList::build(scene, transforms);
+        let buffers = vec![
+            upload(ctx, "objects", bytemuck::cast_slice(&objects))?,
+            upload(ctx, "render_indices", bytemuck::cast_slice(&rindex))?,
+            upload(ctx, "render_positions", bytemuck::cast_slice(&rpos))?,
+            upload(ctx, "tri_material", bytemuck::cast_slice(&tri_material))?,
+            upload(ctx, "materials", bytemuck::cast_slice(&materials))?,
+            upload(ctx, "lights", bytemuck::cast_slice(&lights.lights))?,
+            upload(ctx, "render_uvs", bytemuck::cast_slice(&ruv))?,
+            upload(ctx, "textures", bytemuck::cast_slice(&textures))?,
+            upload(ctx, "texels", &texels)?,
+        ];
+        debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
+        let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?;
+        let htex = match htex {
+            None => None,
+            Some((baked, vt)) => {
+                let owners = shadel_owners(&baked.atlas, vt);
+                let buffers = vec![
+                    upload(ctx, "he_vert", bytemuck::cast_slice(&vert))?,
+                    upload(ctx, "he_twin", bytemuck::cast_slice(&twin))?,
+                    upload(ctx, "he_edge", bytemuck::cast_slice(&edge))?,
+                    upload(ctx, "edge_owner", bytemuck::cast_slice(&owner))?,
+                    upload(ctx, "he_positions", bytemuck::cast_slice(&hpos))?,
+                    upload(ctx, "source_face", bytemuck::cast_slice(&source_face))?,
+                    upload(ctx, "source_corner", bytemuck::cast_slice(&source_corner))?,
+                    upload(ctx, "face_flip", bytemuck::cast_slice(&face_flip))?,
+                    upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?,
+                ];
+                debug_assert_eq!(buffers.len(), HTEX_BINDINGS.len());
+                let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
+                let bind_group = BindGroup::new(ctx, "Htex tables (set 2)", &bindings)?;
+                Some(HtexTables { bind_group, buffers })
+            }
+        };
+        Ok(SceneData { gpu_scene, objects, lights, bind_group, htex, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty() })
+    }
+
+    /// Moves the instances to `transforms`: rebuilds the TLAS (BLASes stay), updates object
+    /// transforms and world-space lights, and rewrites set 1. Call between frames, while the GPU
+    /// does not use the scene.
+    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[Mat4]) -> Result<(), GpuError> {
+        if transforms.len() != self.objects.len() {
+            return Err(GpuError::Invalid(format!("{} transforms for {} instances", transforms.len(), self.objects.len())));
+        }
+        self.gpu_scene.move_instances(ctx, scene, transforms)?;
+        self.tlas_builds += 1;
+        for (o, t) in self.objects.iter_mut().zip(transforms) {
+            o.to_world = t.to_cols_array_2d();
+            o.normal_to_world = t.inverse().transpose().to_cols_array_2d();
+        }
+        ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
+        let lights = LightList::build(scene, transforms);
+        if lights.lights.len() != self.lights.lights.len() {
+            return Err(GpuError::Invalid("the number of emissive triangles changed with the transforms".into()));
+        }
+        if !lights.lights.is_empty() {
+            ctx.write_buffer(&mut self.buffers[LIGHTS], 0, bytemuck::cast_slice(&lights.lights))?;
+        }
+        self.lights = lights;
+        self.bind_group.rewrite(&bindings_of(&self.gpu_scene, &self.buffers))
+    }
+
+    /// The render graph's external sets: set 1, and set 2 where the Htex tables exist.
+    pub fn external_sets(&self) -> Vec<shadel_rg::ExternalSet> {
+        let mut sets = vec![self.bind_group.external_set()];
+        if let Some(h) = &self.htex {
+            sets.push(h.bind_group.external_set());
+        }
+        sets
+    }
+
+    /// Bytes on the GPU, by class.
+    pub fn bytes(&self) -> SceneBytes {
+        let g = &self.gpu_scene;
+        let acceleration = g.blas.iter().map(|b| b.bytes()).sum::<u64>() + g.tlas.bytes() + g.triangle_perm.size() + g.instance_info.size();
+        let textures = if self.has_textures { self.buffers[7].size() + self.buffers[8].size() } else { 0 };
+        let geometry = self.buffers.iter().map(Buffer::size).sum::<u64>() - self.buffers[7].size() - self.buffers[8].size();
+        SceneBytes { acceleration, geometry, textures, htex: self.htex.as_ref().map_or(0, HtexTables::bytes) }
+    }
+}
+
+/// Set 1 in binding order (`objects.glsl`): the TLAS and id tables, then the scene buffers.
+fn bindings_of<'a>(gpu_scene: &'a GpuScene, buffers: &'a [Buffer]) -> Vec<Binding<'a>> {
+    let mut b = vec![Binding::Accel(&gpu_scene.tlas), Binding::Storage(&gpu_scene.triangle_perm), Binding::Storage(&gpu_scene.instance_info)];
+    b.extend(buffers.iter().map(Binding::Storage));
+    b
+}

@@ -1,0 +1,116 @@
+//! Descriptor reflection of SPIR-V: which (set, binding) a compute shader uses, with what
+//! descriptor type and name. Only what pipeline creation checks a node's declared bindings
+//! against. (rspirv-reflect 0.9 could not parse glslc's `OpExecutionModeId` for `LocalSizeId`,
+//! which `--target-env=vulkan1.3` emits, hence this small reader.)
+//!
+//! ```
+//! // A module with no descriptors reflects to an empty map.
+//! let words: [u32; 5] = [0x0723_0203, 0x0001_0600, 0, 1, 0];
+//! let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+//! assert!(shadel_rg::reflect::descriptor_bindings(&bytes).unwrap().is_empty());
+//! ```
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+use ash::vk;
+
+/// One descriptor a shader uses.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ReflectedBinding {
+    pub ty: vk::DescriptorType,
+    /// The variable's name, else its block's (may be empty).
+    pub name: String,
+}
+
+/// (set, binding) → descriptor, for the variables the entry points use (SPIR-V ≥ 1.4 lists
+/// them in `OpEntryPoint`; older modules: every descriptor variable).
+pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), ReflectedBinding>, String> {
+    if spirv.len() % 4 != 0 || spirv.len() < 20 {
+        return Err(format!("{} bytes is not a SPIR-V module", spirv.len()));
+    }
+    let words: Vec<u32> = spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    if words[0] != 0x0723_0203 {
+        return Err("bad SPIR-V magic number".into());
+    }
+    let version = words[1];
+    let (mut set, mut binding, mut buffer_block) = (HashMap::new(), HashMap::new(), HashSet::new());
+    let (mut names, mut pointers, mut types, mut vars) = (HashMap::new(), HashMap::new(), HashMap::new(), Vec::new());
+    let mut interface: Option<HashSet<u32>> = None;
+    let mut i = 5;
+    while i < words.len() {
+        let count = (words[i] >> 16) as usize;
+        let op = words[i] & 0xffff;
+        if count == 0 || i + count > words.len() {
+            return Err(format!("truncated instruction at word {i}"));
+        }
+        let w = &words[i + 1..i + count];
+        match op {
+            // OpName
+            5 if !w.is_empty() => {
+                let bytes: Vec<u8> = w[1..].iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
+                names.insert(w[0], String::from_utf8_lossy(&bytes).into_owned());
+            }
+            // OpEntryPoint: model, id, name (nul-terminated words), interface ids
+            15 if w.len() >= 2 => {
+                let name_words = w[2..].iter().position(|x| x.to_le_bytes().contains(&0)).map_or(w.len() - 2, |p| p + 1);
+                let ids = w[2 + name_words..].iter().copied();
+                interface.get_or_insert_with(HashSet::new).extend(ids);
+            }
+            // OpDecorate: DescriptorSet 34, Binding 33, BufferBlock 3
+            71 if w.len() >= 2 => match w[1] {
+                34 if w.len() >= 3 => {
+                    set.insert(w[0], w[2]);
+                }
+                33 if w.len() >= 3 => {
+                    binding.insert(w[0], w[2]);
+                }
+                3 => {
+                    buffer_block.insert(w[0]);
+                }
+                _ => {}
+            },
+            // OpTypePointer: id, storage class, pointee
+            32 if w.len() >= 3 => {
+                pointers.insert(w[0], (w[1], w[2]));
+            }
+            // Types a descriptor can point at: image 25, sampler 26, sampled image 27, array 28,
+            // runtime array 29, struct 30, acceleration structure 5341.
+            25..=30 | 5341 if !w.is_empty() => {
+                types.insert(w[0], (op, w.to_vec()));
+            }
+            // OpVariable: type, id, storage class
+            59 if w.len() >= 3 => vars.push((w[0], w[1], w[2])),
+            _ => {}
+        }
+        i += count;
+    }
+    let mut out = BTreeMap::new();
+    for (ptr, id, class) in vars {
+        let (Some(&s), Some(&b)) = (set.get(&id), binding.get(&id)) else { continue };
+        if version >= 0x0001_0400 && interface.as_ref().is_some_and(|ids| !ids.contains(&id)) {
+            continue;
+        }
+        let mut pointee = pointers.get(&ptr).map(|p| p.1).ok_or_else(|| format!("variable {id} has no pointer type"))?;
+        // Arrays of descriptors: look at the element.
+        while let Some((28 | 29, w)) = types.get(&pointee) {
+            pointee = w[1];
+        }
+        let ty = match class {
+            12 => vk::DescriptorType::STORAGE_BUFFER,
+            2 if buffer_block.contains(&pointee) => vk::DescriptorType::STORAGE_BUFFER,
+            2 => vk::DescriptorType::UNIFORM_BUFFER,
+            0 => match types.get(&pointee) {
+                Some((5341, _)) => vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+                Some((25, w)) if w.get(6) == Some(&2) => vk::DescriptorType::STORAGE_IMAGE,
+                Some((25, _)) => vk::DescriptorType::SAMPLED_IMAGE,
+                Some((26, _)) => vk::DescriptorType::SAMPLER,
+                Some((27, _)) => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                _ => return Err(format!("descriptor variable {id} (set {s}, binding {b}) has a type this reader does not know")),
+            },
+            _ => continue,
+        };
+        let name = names.get(&id).filter(|n| !n.is_empty()).or_else(|| names.get(&pointee)).cloned().unwrap_or_default();
+        out.insert((s, b), ReflectedBinding { ty, name });
+    }
+    Ok(out)
+}
