@@ -164,7 +164,9 @@ pub enum MethodPlan {
 
 /// A storage image of the caller's that the renderer writes each frame (`R32G32B32A32_SFLOAT`,
 /// usage `STORAGE`). It must be in `GENERAL` layout or `UNDEFINED` (contents discarded) when a
-/// frame starts; the frame leaves it in `GENERAL`, its writes visible to transfers.
+/// frame starts; the frame leaves it in `GENERAL`, written by compute-shader storage writes
+/// that are made visible to transfers (an engine that changes its layout waits on
+/// `COMPUTE_SHADER` / `SHADER_STORAGE_WRITE`).
 #[derive(Clone, Copy, Debug)]
 pub struct TargetImage {
     pub image: vk::Image,

@@ -435,3 +435,17 @@ fn read_write_after_indirect_read_still_waits_for_the_write() {
     assert_eq!(shader_raw.src_access, vk::AccessFlags2::SHADER_STORAGE_WRITE);
     assert!(shader_raw.src_stage.contains(vk::PipelineStageFlags2::DRAW_INDIRECT), "also orders after the indirect read");
 }
+
+#[test]
+fn an_import_written_by_transfers_is_waited_for_with_its_write_made_available() {
+    let mut g = GraphBuilder::new();
+    let mut counters = g.buffer("counters", buf(64), Lifetime::Imported { before: Access::Transfer, after: Access::Transfer });
+    g.node("clear", sh("x")).write(&mut counters);
+    let c = compile(&g.build(), &[]).unwrap();
+    let b = c.sync.before[0][0];
+    // A plain write after the engine's fill: a write-after-write with a memory dependency, not
+    // only an execution wait (synchronization validation reports the latter as a hazard).
+    assert_eq!(b.hazard, Hazard::WriteAfterWrite);
+    assert_eq!(b.src_stage, vk::PipelineStageFlags2::ALL_TRANSFER);
+    assert_eq!(b.src_access, vk::AccessFlags2::TRANSFER_WRITE);
+}

@@ -100,3 +100,60 @@ fn reference_is_cached() {
     assert_eq!(std::fs::read(dir.join("a.exr")).unwrap(), std::fs::read(dir.join("b.exr")).unwrap());
     assert!(dir.join("b.png").exists());
 }
+
+fn json_file(p: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+}
+
+fn names(v: &serde_json::Value, key: &str) -> Vec<String> {
+    v[key].as_array().unwrap_or_else(|| panic!("no `{key}` array")).iter().map(|n| n.as_str().map_or_else(|| n["name"].as_str().unwrap().to_string(), String::from)).collect()
+}
+
+/// `shadel graph` and `shadel render` resolve options in one place: for every scene (at its own
+/// bounces) they agree on the live nodes, and `render`'s stats follow the one schema —
+/// warm-up out of the means, nothing reported that the method does not have, no reservoirs
+/// without GI, no Htex bytes for pt, no TLAS rebuild for a static scene.
+#[test]
+fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
+    let dir = tmpdir("agree");
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    scenes.sort();
+    let mut runs: Vec<(PathBuf, &str, Vec<&str>)> = scenes.iter().map(|s| (s.clone(), "os-htex", vec![])).collect();
+    runs.push((repo("scenes/cornell.toml"), "os-htex", vec!["--bounces", "0"]));
+    runs.push((repo("scenes/cornell.toml"), "pt", vec![]));
+    runs.push((repo("scenes/moving.toml"), "pt", vec![]));
+    for (k, (scene, method, extra)) in runs.iter().enumerate() {
+        let what = format!("{} {method} {extra:?}", scene.display());
+        let g = shadel().arg("graph").arg(scene).args(["--method", method, "--size", "16x16"]).args(extra).output().unwrap();
+        assert!(g.status.success(), "{what}: {}", String::from_utf8_lossy(&g.stderr));
+        let graph: serde_json::Value = serde_json::from_slice(&g.stdout).unwrap();
+        let out = dir.join(format!("run{k}"));
+        let r = shadel().arg("--validation").arg("render").arg(scene).args(["--method", method, "--size", "16x16", "--frames", "2", "--out"]).arg(&out).args(extra).output().unwrap();
+        assert!(r.status.success(), "{what}: {}", String::from_utf8_lossy(&r.stderr));
+        let stats = json_file(&out.join("stats.json"));
+        assert_eq!(names(&stats["graph"], "nodes"), names(&graph, "nodes"), "{what}: live nodes");
+        assert_eq!(stats["method"], *method);
+        assert_eq!(stats["warmup_frames"], 1, "{what}");
+        assert!(stats["warmup_ms"].as_f64().unwrap() > 0.0 && stats["frame_ms_mean"].as_f64().unwrap() > 0.0, "{what}");
+        let animated = scene.ends_with("moving.toml");
+        assert_eq!(stats["tlas_builds"], if animated { 2 } else { 1 }, "{what}: a static scene never rebuilds its TLAS");
+        let htex_bytes = stats["memory_bytes"]["scene"]["htex"].as_u64().unwrap();
+        let textures = stats["memory_bytes"]["scene"]["textures"].as_u64().unwrap();
+        assert_eq!(textures, 0, "{what}: no scene here has textures, so none take memory");
+        if *method == "pt" {
+            assert_eq!(htex_bytes, 0, "{what}: pt bakes and uploads nothing of Htex");
+            for absent in ["reservoir_bytes", "pool_capacity", "page_table_bytes", "covered_pixels", "restir"] {
+                assert!(stats.get(absent).is_none(), "{what}: `{absent}` does not apply to pt");
+            }
+            assert_eq!(stats["memory_bytes"]["graph"].as_object().unwrap().len(), 2, "{what}: pt's graph holds the image and the stats only");
+        } else {
+            assert!(htex_bytes > 0, "{what}");
+            let gi = names(&graph, "nodes").iter().any(|n| n == "spatial");
+            let reservoirs = stats["reservoir_bytes"].as_u64().unwrap();
+            assert_eq!(reservoirs > 0, gi, "{what}: reservoirs exactly when ReSTIR GI runs ({reservoirs} B)");
+            assert_eq!(stats.get("restir").is_some(), gi, "{what}");
+            let graph_bytes: u64 = graph["resources"].as_array().unwrap().iter().filter(|r| r["name"] == "reservoirs").map(|r| r["bytes"].as_u64().unwrap()).sum();
+            assert_eq!(graph_bytes * 2, reservoirs, "{what}: `graph` shows the bytes `render` allocates");
+        }
+    }
+}

@@ -98,7 +98,9 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
                 let (s, a) = stage_access(before);
                 State {
                     write: before.writes().then_some((s, a & (A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE))),
-                    read_stages: if before.reads() { s } else { S::NONE },
+                    // A transfer-written import (`Transfer` reads and writes) counts as written:
+                    // its first user needs the write made available, not just an execution wait.
+                    read_stages: if before.reads() && !before.writes() { s } else { S::NONE },
                     visible: S::NONE,
                     visible_access: A::NONE,
                     layout: image_layout(before),

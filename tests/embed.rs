@@ -1,0 +1,46 @@
+//! `examples/embed.rs`, an engine that owns its Vulkan device and hands it to shadel, renders the
+//! same image as `shadel render` of the same scene, size, seed and frame count.
+
+mod common;
+
+use std::process::Command;
+
+fn cargo(args: &[&str]) -> std::process::Output {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    // The same profile as this test (the test build compiled the example and the tool already).
+    let mut c = Command::new(cargo);
+    c.current_dir(common::repo("")).arg("run").arg("--locked").arg("-q");
+    if !cfg!(debug_assertions) {
+        c.arg("--release");
+    }
+    c.args(args).env("SHADEL_VALIDATION", "1").output().unwrap()
+}
+
+fn load_exr(path: &std::path::Path) -> Vec<[f32; 4]> {
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
+        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    img.layer_data.channel_data.pixels.1
+}
+
+#[test]
+fn embedded_renderer_matches_the_cli() {
+    let dir = std::env::temp_dir().join(format!("shadel-embed-{}", std::process::id()));
+    let (embed_out, cli_out) = (dir.join("embed"), dir.join("cli"));
+    let e = cargo(&["--example", "embed", "--", "scenes/cornell.toml", embed_out.to_str().unwrap(), "3", "48"]);
+    assert!(e.status.success(), "embed failed:\n{}", String::from_utf8_lossy(&e.stderr));
+    let r = cargo(&["-p", "shadel-tools", "--bin", "shadel", "--", "render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--out", cli_out.to_str().unwrap()]);
+    assert!(r.status.success(), "shadel render failed:\n{}", String::from_utf8_lossy(&r.stderr));
+    let (a, b) = (load_exr(&embed_out.join("frame.exr")), load_exr(&cli_out.join("frame.exr")));
+    assert_eq!(a.len(), 48 * 48);
+    let lit = b.iter().filter(|p| p[0] + p[1] + p[2] > 0.0).count();
+    assert!(lit > a.len() / 2, "the CLI image is mostly black ({lit} lit pixels)");
+    // Same device, same code, same seeds: the two processes compute the same floats.
+    let differing = a.iter().zip(&b).filter(|(x, y)| x[..3] != y[..3]).count();
+    assert_eq!(differing, 0, "{differing} of {} pixels differ between the embedded renderer and the CLI", a.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
