@@ -1,0 +1,124 @@
+//! GPU ↔ Rust contracts: every number shared with GLSL is named once on each side, and these
+//! tests hold the two sides together; a node whose declared bindings disagree with its shader
+//! fails at pipeline creation with an error naming both.
+
+mod common;
+
+use shadel::engine::frame::{args, flags, Stat};
+use shadel::engine::scene_data::{HTEX_BINDINGS, SCENE_BINDINGS};
+use shadel::engine::{shaders, test_shaders};
+use shadel::rg::pipeline::{check_bindings, PipelineDesc};
+use shadel::rg::{compile, BufferDesc, Dispatch, Executor, GraphBuilder, Lifetime, Shader};
+
+fn glsl(path: &str) -> String {
+    std::fs::read_to_string(common::repo(path)).unwrap()
+}
+
+/// The value of `const uint NAME = V;` in GLSL source.
+fn glsl_const(src: &str, name: &str) -> u32 {
+    let line = src.lines().find(|l| l.contains(&format!("const uint {name} ="))).unwrap_or_else(|| panic!("frame.glsl has no {name}"));
+    let v = line.split('=').nth(1).unwrap().split(';').next().unwrap().trim().trim_end_matches('u');
+    if let Some(hex) = v.strip_prefix("0x") {
+        u32::from_str_radix(hex, 16).unwrap()
+    } else {
+        v.parse().unwrap()
+    }
+}
+
+#[test]
+fn frame_glsl_names_the_numbers_frame_rs_names() {
+    let src = glsl("shaders_glsl/include/frame.glsl");
+    for (stat, name) in Stat::ALL {
+        assert_eq!(glsl_const(&src, name), stat as u32, "{name}");
+    }
+    assert_eq!(glsl_const(&src, "FLAG_BOUNCES_MASK"), flags::BOUNCES_MASK);
+    assert_eq!(glsl_const(&src, "FLAG_NO_FALLBACK"), flags::NO_FALLBACK);
+    assert_eq!(glsl_const(&src, "FLAG_BIAS_BASIC"), flags::BIAS_BASIC);
+    assert_eq!(glsl_const(&src, "FLAG_SPATIAL_SHIFT"), flags::SPATIAL_SHIFT);
+    assert_eq!(glsl_const(&src, "FLAG_RADIUS_SHIFT"), flags::RADIUS_SHIFT);
+    assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);
+    assert_eq!(args::allocate(0), 12, "the allocate dispatch follows the mark dispatch");
+    // No shader packs flags or argument offsets by hand.
+    for (name, _) in shaders::ALL {
+        let file = name.strip_suffix("_direct").unwrap_or(name);
+        let s = glsl(&format!("shaders_glsl/{file}.comp"));
+        assert!(!s.contains("pc.flags"), "{file}.comp reads pc.flags directly; use the frame_* accessors");
+        assert!(!s.contains("6u * r"), "{file}.comp spells the argument layout out");
+    }
+}
+
+#[test]
+fn scene_sets_are_declared_in_the_order_scene_data_binds_them() {
+    let src = glsl("shaders_glsl/include/objects.glsl");
+    for (set, names) in [(1, &SCENE_BINDINGS[..]), (2, &HTEX_BINDINGS[..])] {
+        for (b, name) in names.iter().enumerate() {
+            let decl = format!("layout(set = {set}, binding = {b}");
+            let line = src.lines().find(|l| l.starts_with(&decl)).unwrap_or_else(|| panic!("objects.glsl declares no set {set} binding {b}"));
+            assert!(line.contains(&format!(" {name} ")) || line.ends_with(&format!(" {name};")), "set {set} binding {b}: `{line}` is not `{name}`");
+        }
+        assert!(!src.contains(&format!("layout(set = {set}, binding = {}", names.len())), "set {set} has more bindings than the Rust side binds");
+    }
+}
+
+#[test]
+fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
+    for (name, spirv) in shaders::ALL {
+        let b = shadel::rg::reflect::descriptor_bindings(spirv).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!b.is_empty(), "{name} binds nothing");
+        // Only the Htex methods' shaders read set 2.
+        if ["pt", "visibility", "to_image"].contains(name) {
+            assert!(b.keys().all(|(set, _)| *set < 2), "{name} reads Htex tables");
+        }
+    }
+    assert!(test_shaders::ALL.iter().all(|(n, _)| n.contains("test")));
+    assert!(shaders::ALL.iter().all(|(n, _)| !n.contains("test")), "a test kernel is in the production set");
+    // The direct-lighting shade variant binds no reservoirs.
+    let direct = shadel::rg::reflect::descriptor_bindings(shaders::SHADE_DIRECT).unwrap();
+    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 3);
+}
+
+#[test]
+fn binding_checks_name_the_node_the_shader_and_the_binding() {
+    use ash::vk::DescriptorType as T;
+    let desc = |bindings: &'static [T], names: &'static [&'static str]| PipelineDesc {
+        name: "scan",
+        spirv: test_shaders::RG_TEST_SCAN,
+        entry: "main",
+        bindings,
+        binding_names: names,
+        extra_sets: &[],
+        push_size: 0,
+        spec: &[],
+        shader: "rg_test_scan",
+    };
+    check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER], &["values", "sums"])).unwrap();
+    let missing = check_bindings(&desc(&[T::STORAGE_BUFFER], &["values"])).unwrap_err().to_string();
+    assert!(missing.contains("`scan`") && missing.contains("`rg_test_scan`") && missing.contains("binding 1"), "{missing}");
+    let extra = check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER], &["values", "sums", "spare"])).unwrap_err().to_string();
+    assert!(extra.contains("binding 2") && extra.contains("`spare`"), "{extra}");
+    let wrong = check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_IMAGE], &["values", "sums"])).unwrap_err().to_string();
+    assert!(wrong.contains("storage image") && wrong.contains("`sums`"), "{wrong}");
+    // A shader that reads scene set 1 needs it.
+    let pt = PipelineDesc { name: "pt", spirv: shaders::PT, shader: "pt", binding_names: &["image", "stats"], ..desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER], &[]) };
+    let no_scene = check_bindings(&pt).unwrap_err().to_string();
+    assert!(no_scene.contains("set 1"), "{no_scene}");
+}
+
+/// The same check through a graph on the GPU: the executor refuses the node before Vulkan sees it.
+#[test]
+fn a_graph_node_with_a_binding_its_shader_lacks_fails_to_build() {
+    let ctx = common::gpu();
+    let mut g = GraphBuilder::new();
+    let mut values = g.buffer("values", BufferDesc { size: 1024 }, Lifetime::Transient);
+    let mut sums = g.buffer("sums", BufferDesc { size: 1024 }, Lifetime::Imported { before: shadel::rg::Access::None, after: shadel::rg::Access::Transfer });
+    let mut junk = g.buffer("junk", BufferDesc { size: 64 }, Lifetime::Transient);
+    g.node("fill", Shader { name: "rg_test_bonus", spirv: test_shaders::RG_TEST_BONUS }).write(&mut values).dispatch(Dispatch::Fixed([1, 1, 1]));
+    g.node("scan", Shader { name: "rg_test_scan", spirv: test_shaders::RG_TEST_SCAN }).read(&values).write(&mut sums).write(&mut junk).spec(&[256]);
+    g.output(&sums);
+    let compiled = compile(&g.build(), &[]).unwrap();
+    let buf = ctx.zeroed_buffer("sums", ash::vk::BufferUsageFlags::STORAGE_BUFFER, 1024).unwrap();
+    let imports = std::collections::HashMap::from([("sums".to_string(), shadel::rg::Imported::Buffer(buf.raw()))]);
+    let err = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()).err().expect("a mismatched node must not build").to_string();
+    assert!(err.contains("`scan`") && err.contains("`rg_test_scan`") && err.contains("binding 2") && err.contains("`junk`"), "{err}");
+    common::finish(ctx);
+}
