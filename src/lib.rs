@@ -1,7 +1,7 @@
 //! shadel: object-space shading on a virtualized per-halfedge texture (Htex) with ReSTIR GI.
 //!
 //! This facade re-exports the workspace crates: [`engine`] (GPU context, scenes, passes) and
-//! [`rg`] (the render graph). See `README.md` and `DESIGN.md` for the picture.
+//! [`rg`] (the render graph). See `README.md` and `docs/ARCHITECTURE.md` for the picture.
 //!
 //! ```no_run
 //! use shadel::engine::{gpu::{GpuConfig, GpuContext}, scene::Scene};

@@ -5,15 +5,24 @@ mod common;
 
 use std::process::Command;
 
-fn cargo(args: &[&str]) -> std::process::Output {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    // The same profile as this test (the test build compiled the example and the tool already).
-    let mut c = Command::new(cargo);
-    c.current_dir(common::repo("")).arg("run").arg("--locked").arg("-q");
-    if !cfg!(debug_assertions) {
-        c.arg("--release");
-    }
-    c.args(args).env("SHADEL_VALIDATION", "1").output().unwrap()
+/// Runs a binary of this workspace: the one the test build made next to this test (the build of
+/// `cargo test`/`cargo nextest` compiles examples and the tool), else through `cargo run` in
+/// this test's profile.
+fn run(exe: &str, cargo_args: &[&str], args: &[&str]) -> std::process::Output {
+    let built = std::env::current_exe().ok().and_then(|t| t.parent()?.parent().map(|d| d.join(exe))).filter(|p| p.exists());
+    let mut c = match built {
+        Some(path) => Command::new(path),
+        None => {
+            let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+            c.args(["run", "--locked", "-q"]).args(cargo_args);
+            if !cfg!(debug_assertions) {
+                c.arg("--release");
+            }
+            c.arg("--");
+            c
+        }
+    };
+    c.current_dir(common::repo("")).args(args).env("SHADEL_VALIDATION", "1").output().unwrap()
 }
 
 fn load_exr(path: &std::path::Path) -> Vec<[f32; 4]> {
@@ -31,9 +40,9 @@ fn load_exr(path: &std::path::Path) -> Vec<[f32; 4]> {
 fn embedded_renderer_matches_the_cli() {
     let dir = std::env::temp_dir().join(format!("shadel-embed-{}", std::process::id()));
     let (embed_out, cli_out) = (dir.join("embed"), dir.join("cli"));
-    let e = cargo(&["--example", "embed", "--", "scenes/cornell.toml", embed_out.to_str().unwrap(), "3", "48"]);
+    let e = run("examples/embed", &["--example", "embed"], &["scenes/cornell.toml", embed_out.to_str().unwrap(), "3", "48"]);
     assert!(e.status.success(), "embed failed:\n{}", String::from_utf8_lossy(&e.stderr));
-    let r = cargo(&["-p", "shadel-tools", "--bin", "shadel", "--", "render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--out", cli_out.to_str().unwrap()]);
+    let r = run("shadel", &["-p", "shadel-tools", "--bin", "shadel"], &["render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--out", cli_out.to_str().unwrap()]);
     assert!(r.status.success(), "shadel render failed:\n{}", String::from_utf8_lossy(&r.stderr));
     let (a, b) = (load_exr(&embed_out.join("frame.exr")), load_exr(&cli_out.join("frame.exr")));
     assert_eq!(a.len(), 48 * 48);

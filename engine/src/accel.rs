@@ -1,7 +1,7 @@
 //! The scene on the GPU: one BLAS per mesh and one TLAS, with triangles and instances put in
 //! Morton order first.
 //!
-//! Lavapipe's BVH builder splits triangles by index order (DESIGN §3): shuffled triangles trace
+//! Lavapipe's BVH builder splits triangles by index order (ARCHITECTURE §3): shuffled triangles trace
 //! ~700× slower than Morton-ordered ones. So each mesh's triangles are sorted by the Morton code of
 //! their centroids before the BLAS build, and the permutation is uploaded next to it; shaders map
 //! `primitiveIndex` back through it, so every id a shader reports is the mesh's own triangle id.

@@ -199,7 +199,7 @@ fn write_set(d: &ash::Device, set: vk::DescriptorSet, kinds: &[BindingKind], bin
             let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(kinds[i].vk());
             let w = match b {
                 Binding::Accel(_) => {
-                    // ash does not set the count when the AS write is pushed (DESIGN §3).
+                    // ash does not set the count when the AS write is pushed (ARCHITECTURE §3).
                     let mut w = w.push_next(aw);
                     w.descriptor_count = 1;
                     w

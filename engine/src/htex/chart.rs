@@ -1,4 +1,4 @@
-//! Htex coordinates (DESIGN §5): (triangle, barycentrics) ↔ (halfedge, u, v) ↔ (edge quad, x, y),
+//! Htex coordinates (ARCHITECTURE §5): (triangle, barycentrics) ↔ (halfedge, u, v) ↔ (edge quad, x, y),
 //! and the chart transitions used to walk across sub-triangles and quads.
 //! `shaders_glsl/include/htex.glsl` mirrors every function here.
 

@@ -1,4 +1,4 @@
-//! Htex: per-halfedge textures (Barbier & Dupuy 2022) with the conventions of DESIGN §5 —
+//! Htex: per-halfedge textures (Barbier & Dupuy 2022) with the conventions of ARCHITECTURE §5 —
 //! robust halfedge meshes ([`HalfedgeMesh`]), chart coordinates and transitions ([`chart`]),
 //! texels and the seamless filter ([`HtexTexture`]), the atlas layout ([`atlas`]), baked layout
 //! files ([`layout_file`]) and seam verification ([`verify`]).

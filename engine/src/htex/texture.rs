@@ -1,5 +1,5 @@
 //! Htex texels on the CPU and the seamless filter (Barbier & Dupuy, with true fractional
-//! bilinear weights and consistent corners; DESIGN §5).
+//! bilinear weights and consistent corners; ARCHITECTURE §5).
 //!
 //! Every edge owns an R×R quad of texels per level (R = 2^(base − level), at least 2). Texel
 //! (i, j) of a quad has its centre at x = (i + ½)/R, y = (j + ½)/R. The filter evaluates a

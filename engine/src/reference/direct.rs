@@ -35,7 +35,7 @@ pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &
     })
 }
 
-/// relMSE (DESIGN §9): mean over pixels and channels of (x − r)² / (r² + 0.01).
+/// relMSE (ARCHITECTURE §9): mean over pixels and channels of (x − r)² / (r² + 0.01).
 pub fn rel_mse(x: &[[f32; 4]], r: &[[f32; 4]]) -> f64 {
     let mut sum = 0.0f64;
     for (a, b) in x.iter().zip(r) {

@@ -1,7 +1,7 @@
 //! The CPU reference path tracer (obvhs BVH, all cores): per pixel centre, Le at the first hit,
 //! then at each of 1 + `bounces` vertices next-event estimation to the emitters (sampled by
 //! power, as on the GPU) and a cosine-sampled continuation. Emitters hit by continuation rays add
-//! nothing: next-event estimation already counted them (DESIGN §6), so every emitter is counted
+//! nothing: next-event estimation already counted them (ARCHITECTURE §6), so every emitter is counted
 //! once. `bounces` = indirect bounces after direct lighting (0: direct only). Surfaces are
 //! one-sided along their counter-clockwise normal unless double-sided, as in os-htex.
 

@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 
-/// A pinhole camera: right-handed, looking from `eye` to `target` (DESIGN §6).
+/// A pinhole camera: right-handed, looking from `eye` to `target` (ARCHITECTURE §6).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: Vec3,

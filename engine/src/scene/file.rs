@@ -1,4 +1,4 @@
-//! The TOML scene format (DESIGN §7).
+//! The TOML scene format (ARCHITECTURE §7).
 //!
 //! ```toml
 //! [camera]

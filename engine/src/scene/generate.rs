@@ -37,7 +37,7 @@ pub enum Generator {
     Torus { resolution: u32, minor: f32 },
     /// An axis-aligned box [−1, 1]³ (12 triangles, outward).
     Cube,
-    /// The Cornell box of DESIGN §7 (McGuire's CornellBox-Original numbers, light included).
+    /// The Cornell box of ARCHITECTURE §7 (McGuire's CornellBox-Original numbers, light included).
     CornellBox,
     /// A table with plates, cups and fruit (several objects, as in Li & Guo's Figure 1).
     TableSet,

@@ -1,4 +1,4 @@
-//! Scenes: cameras, meshes, materials and instances, loaded from TOML scene files (DESIGN §7)
+//! Scenes: cameras, meshes, materials and instances, loaded from TOML scene files (ARCHITECTURE §7)
 //! with meshes from OBJ files or named generators.
 //!
 //! ```no_run
@@ -32,7 +32,7 @@ pub enum SceneError {
     Invalid { path: PathBuf, element: String, message: String },
 }
 
-/// A Lambertian material with emission (DESIGN §6): factor × texture for both.
+/// A Lambertian material with emission (ARCHITECTURE §6): factor × texture for both.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     pub name: String,
@@ -215,7 +215,7 @@ impl Animation {
 }
 
 impl Scene {
-    /// Loads a TOML scene file (DESIGN §7), or a glTF file (.gltf, .glb) as a scene by itself.
+    /// Loads a TOML scene file (ARCHITECTURE §7), or a glTF file (.gltf, .glb) as a scene by itself.
     pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
         let path = path.as_ref();
         match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {

@@ -1,4 +1,4 @@
-//! Light transport shared by the GPU kernels and their CPU twins (DESIGN §6): emissive-triangle
+//! Light transport shared by the GPU kernels and their CPU twins (ARCHITECTURE §6): emissive-triangle
 //! light lists sampled by power, next-event estimation, random numbers, robust ray offsets.
 //! `shaders_glsl/include/sampling.glsl` mirrors every function here.
 

@@ -1,4 +1,4 @@
-//! The virtual texture (DESIGN §1): shadels (8×8 texels) in shadel groups (8×8 shadels, one
+//! The virtual texture (ARCHITECTURE §1): shadels (8×8 texels) in shadel groups (8×8 shadels, one
 //! 64-bit occupancy mask each), the footprint marking of the prez node, the binned chunk
 //! allocator that builds the page table, and the tables the shaders need (shadel owners,
 //! persistent layer). Every function here is the CPU twin of `shaders_glsl/include/vt.glsl`,
