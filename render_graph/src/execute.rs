@@ -25,6 +25,8 @@ pub struct RgDevice {
     pub allocator: Arc<Mutex<Allocator>>,
     pub debug_utils: Option<ext::debug_utils::Device>,
     pub timestamp_period_ns: f32,
+    /// Valid bits of the queue's timestamps (`timestampValidBits`).
+    pub timestamp_valid_bits: u32,
     /// Keeps the engine's device alive as long as the graph's resources.
     pub keepalive: Arc<dyn Any + Send + Sync>,
 }
@@ -598,13 +600,13 @@ impl Executor {
             },
             "vkGetQueryPoolResults",
         )?;
-        let period = self.dev.timestamp_period_ns as f64 * 1e-6;
+        let (bits, period) = (self.dev.timestamp_valid_bits, self.dev.timestamp_period_ns);
         let nodes: Vec<(String, f64)> = self
             .compiled
             .order
             .iter()
             .enumerate()
-            .map(|(pos, &ni)| (self.compiled.graph.nodes[ni].name.clone(), raw[2 * pos + 1].saturating_sub(raw[2 * pos]) as f64 * period))
+            .map(|(pos, &ni)| (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(raw[2 * pos], raw[2 * pos + 1], bits, period)))
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
         Ok(FrameTimings { nodes, total_ms })
@@ -622,4 +624,11 @@ fn color_range() -> vk::ImageSubresourceRange {
 
 fn compiled_push(c: &CompiledGraph) -> Vec<Vec<u8>> {
     c.order.iter().map(|&n| c.graph.nodes[n].push_constants.clone()).collect()
+}
+
+/// Milliseconds between two timestamps of a queue with `valid_bits` valid bits (the counter
+/// wraps at 2^valid_bits) and a period of `period_ns` nanoseconds per tick.
+pub fn timestamp_ms(begin: u64, end: u64, valid_bits: u32, period_ns: f32) -> f64 {
+    let mask = if valid_bits >= 64 { u64::MAX } else { (1u64 << valid_bits) - 1 };
+    ((end & mask).wrapping_sub(begin & mask) & mask) as f64 * period_ns as f64 * 1e-6
 }

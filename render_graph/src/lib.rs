@@ -40,4 +40,4 @@ pub mod reflect;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;
-pub use execute::{ExecuteError, Executor, ExternalSet, FrameTimings, Imported, RgDevice};
+pub use execute::{timestamp_ms, ExecuteError, Executor, ExternalSet, FrameTimings, Imported, RgDevice};

@@ -449,3 +449,13 @@ fn an_import_written_by_transfers_is_waited_for_with_its_write_made_available() 
     assert_eq!(b.src_stage, vk::PipelineStageFlags2::ALL_TRANSFER);
     assert_eq!(b.src_access, vk::AccessFlags2::TRANSFER_WRITE);
 }
+
+#[test]
+fn timestamps_wrap_at_their_valid_bits() {
+    // A 36-bit counter that wrapped between the two writes: 16 ticks, not 2^64 − 2^36 + 16.
+    let (begin, end) = ((1u64 << 36) - 6, 10u64);
+    assert!((shadel_rg::timestamp_ms(begin, end, 36, 1e6) - 16.0).abs() < 1e-9);
+    // Bits above the valid ones are ignored.
+    assert!((shadel_rg::timestamp_ms(0xff00_0000_0000_0000, 0xff00_0000_0000_0004, 56, 1e6) - 4.0).abs() < 1e-9);
+    assert!((shadel_rg::timestamp_ms(5, 9, 64, 0.5) - 2e-6).abs() < 1e-12);
+}

@@ -62,12 +62,7 @@ impl TimestampPool {
             )
         }
         .vk("vkGetQueryPoolResults")?;
-        let bits = self.shared.timestamp_valid_bits;
-        let mask = if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 };
-        let period = self.shared.report.limits.timestamp_period_ns as f64;
-        Ok(raw
-            .chunks(2)
-            .map(|p| ((p[1] & mask).wrapping_sub(p[0] & mask) & mask) as f64 * period * 1e-6)
-            .collect())
+        let (bits, period) = (self.shared.timestamp_valid_bits, self.shared.report.limits.timestamp_period_ns);
+        Ok(raw.chunks(2).map(|p| shadel_rg::timestamp_ms(p[0], p[1], bits, period)).collect())
     }
 }

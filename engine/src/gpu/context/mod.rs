@@ -174,6 +174,7 @@ impl GpuContext {
             allocator: Arc::clone(&self.shared.allocator),
             debug_utils: self.shared.debug_device.clone(),
             timestamp_period_ns: self.shared.report.limits.timestamp_period_ns,
+            timestamp_valid_bits: self.shared.timestamp_valid_bits,
             keepalive: self.shared.clone(),
         }
     }
