@@ -405,3 +405,28 @@ fn textured_floor_matches_reference() {
     let _ = Mesh::default();
     common::finish(ctx);
 }
+
+/// Removing an instance rebuilds only the TLAS and the lights: it disappears from view, its
+/// emitters stop lighting the scene, and putting it back restores both.
+#[test]
+fn instances_are_removed_and_put_back_without_a_rebuild() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
+    let (sphere, light) = (3usize, 2usize);
+    let mut r = common::os_htex(&ctx, &scene, 32, 32, |_| {});
+    let seen = |r: &Renderer, i: usize| r.visibility().unwrap().iter().filter(|h| h.instance as usize == i).count();
+    r.render_frame().unwrap();
+    assert!(seen(&r, sphere) > 0, "the sphere is in view");
+    r.set_instance_visible(sphere, false).unwrap();
+    r.render_frame().unwrap();
+    assert_eq!(seen(&r, sphere), 0, "a removed instance is not hit");
+    r.set_instance_visible(light, false).unwrap();
+    let dark = r.render_frame().unwrap();
+    assert!(dark.image.iter().all(|p| p[..3] == [0.0; 3]), "without its only emitter the scene is black");
+    r.set_instance_visible(sphere, true).unwrap();
+    r.set_instance_visible(light, true).unwrap();
+    let lit = r.render_frame().unwrap();
+    assert!(seen(&r, sphere) > 0 && lit.image.iter().any(|p| p[0] > 0.0), "both are back");
+    assert!(r.set_instance_visible(99, false).is_err());
+    common::finish(ctx);
+}

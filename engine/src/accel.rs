@@ -116,7 +116,7 @@ impl GpuScene {
             mesh_perms.push(perm);
         }
         let transforms: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
-        let tlas = build_tlas(ctx, scene, &blas, &transforms)?;
+        let tlas = build_tlas(ctx, scene, &blas, &transforms, &vec![true; transforms.len()])?;
         let infos: Vec<GpuInstanceInfo> = scene
             .instances
             .iter()
@@ -139,9 +139,9 @@ impl GpuScene {
     }
 }
 
-/// The TLAS over `scene`'s instances placed at `transforms`, instances in Morton order of their
-/// world-space bound centres, custom index = scene instance id.
-fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam::Mat4]) -> Result<Tlas, GpuError> {
+/// The TLAS over `scene`'s visible instances placed at `transforms`, instances in Morton order
+/// of their world-space bound centres, custom index = scene instance id.
+fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam::Mat4], visible: &[bool]) -> Result<Tlas, GpuError> {
     let centres: Vec<Vec3> = scene
         .instances
         .iter()
@@ -153,6 +153,7 @@ fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam
         .collect();
     let instances: Vec<TlasInstance> = morton_order(&centres)
         .iter()
+        .filter(|&&i| visible[i as usize])
         .map(|&i| {
             let m = transforms[i as usize].transpose(); // rows of the 3×4 matrix
             TlasInstance {
@@ -166,9 +167,13 @@ fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam
 }
 
 impl GpuScene {
-    /// Rebuilds the TLAS for new instance transforms (the BLASes stay).
-    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[glam::Mat4]) -> Result<(), GpuError> {
-        self.tlas = build_tlas(ctx, scene, &self.blas, transforms)?;
+    /// Rebuilds the TLAS for new instance transforms over the visible instances (the BLASes and
+    /// every id table stay).
+    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[glam::Mat4], visible: &[bool]) -> Result<(), GpuError> {
+        if !visible.iter().any(|&v| v) {
+            return Err(GpuError::Invalid("every instance is hidden: at least one must stay visible".into()));
+        }
+        self.tlas = build_tlas(ctx, scene, &self.blas, transforms, visible)?;
         Ok(())
     }
 }

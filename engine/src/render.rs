@@ -284,7 +284,9 @@ pub struct Renderer {
     _persistent: Option<Buffer>,
     push: FramePush,
     camera: Camera,
-    /// Transforms must be uploaded before the next frame.
+    /// Instances left out of the TLAS and the lights (removed, for now or for good).
+    visible: Vec<bool>,
+    /// Transforms or visibility must be uploaded before the next frame.
     moved: bool,
 }
 
@@ -355,6 +357,7 @@ impl Renderer {
             _persistent: persistent,
             push,
             camera: scene.camera,
+            visible: vec![true; scene.instances.len()],
             moved: false,
         })
     }
@@ -410,6 +413,19 @@ impl Renderer {
         Ok(())
     }
 
+    /// Removes instance `instance` from the frame (`false`) or puts it back (`true`) from the next
+    /// frame on: only the TLAS and the light list are rebuilt; its mesh, tables and (os-htex)
+    /// layout stay, so putting it back costs the same.
+    pub fn set_instance_visible(&mut self, instance: usize, visible: bool) -> Result<(), GpuError> {
+        let n = self.visible.len();
+        let v = self.visible.get_mut(instance).ok_or_else(|| GpuError::Invalid(format!("instance {instance} does not exist (the scene has {n})")))?;
+        if *v != visible {
+            *v = visible;
+            self.moved = true;
+        }
+        Ok(())
+    }
+
     /// CPU-side work before recording the next frame: moves animated or re-placed instances
     /// (TLAS rebuild, submitted and waited for on the context's queue) and sets the push
     /// constants. Call while the GPU does not use this renderer's scene.
@@ -417,7 +433,7 @@ impl Renderer {
         let frame = self.executor.frame() as u32;
         if (!self.scene.animation.is_empty() && frame > 0) || self.moved {
             let transforms = self.scene.at_frame(frame);
-            self.scene_data.move_instances(&self.ctx, &self.scene, &transforms)?;
+            self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
             self.moved = false;
         }
         self.push.frame = frame;

@@ -283,26 +283,31 @@ impl SceneData {
         Ok(SceneData { gpu_scene, objects, lights, bind_group, htex, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty() })
     }
 
-    /// Moves the instances to `transforms`: rebuilds the TLAS (BLASes stay), updates object
-    /// transforms and world-space lights, and rewrites set 1. Call between frames, while the GPU
-    /// does not use the scene.
-    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[Mat4]) -> Result<(), GpuError> {
-        if transforms.len() != self.objects.len() {
-            return Err(GpuError::Invalid(format!("{} transforms for {} instances", transforms.len(), self.objects.len())));
+    /// Moves the instances to `transforms` and leaves the hidden ones out: rebuilds the TLAS
+    /// (BLASes, meshes and every id table stay), updates object transforms and world-space lights
+    /// (a hidden instance's emitters go too), and rewrites set 1. Call between frames, while the
+    /// GPU does not use the scene.
+    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], visible: &[bool]) -> Result<(), GpuError> {
+        if transforms.len() != self.objects.len() || visible.len() != self.objects.len() {
+            return Err(GpuError::Invalid(format!("{} transforms and {} visibility flags for {} instances", transforms.len(), visible.len(), self.objects.len())));
         }
-        self.gpu_scene.move_instances(ctx, scene, transforms)?;
+        self.gpu_scene.move_instances(ctx, scene, transforms, visible)?;
         self.tlas_builds += 1;
         for (o, t) in self.objects.iter_mut().zip(transforms) {
             o.to_world = t.to_cols_array_2d();
             o.normal_to_world = t.inverse().transpose().to_cols_array_2d();
         }
         ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
-        let lights = LightList::build(scene, transforms);
-        if lights.lights.len() != self.lights.lights.len() {
-            return Err(GpuError::Invalid("the number of emissive triangles changed with the transforms".into()));
-        }
-        if !lights.lights.is_empty() {
-            ctx.write_buffer(&mut self.buffers[LIGHTS], 0, bytemuck::cast_slice(&lights.lights))?;
+        let mut shown = scene.clone();
+        let keep = |i: usize| visible[i];
+        shown.instances = scene.instances.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, x)| x.clone()).collect();
+        let shown_transforms: Vec<Mat4> = transforms.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, t)| *t).collect();
+        let lights = LightList::build(&shown, &shown_transforms);
+        let bytes: &[u8] = bytemuck::cast_slice(&lights.lights);
+        if bytes.len() as u64 > self.buffers[LIGHTS].size() {
+            self.buffers[LIGHTS] = upload(ctx, "lights", bytes)?;
+        } else if !bytes.is_empty() {
+            ctx.write_buffer(&mut self.buffers[LIGHTS], 0, bytes)?;
         }
         self.lights = lights;
         self.bind_group.rewrite(&bindings_of(&self.gpu_scene, &self.buffers))
