@@ -7,16 +7,16 @@
 
 use std::any::Any;
 use std::collections::HashMap;
-use std::ffi::CString;
 use std::sync::{Arc, Mutex};
 
 use ash::{ext, vk};
-use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
+use gpu_allocator::vulkan::{Allocation, Allocator};
 use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
 use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts};
 use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId};
+use crate::vkutil::{self, DescriptorResource};
 
 /// What the graph needs of the engine's device.
 #[derive(Clone)]
@@ -220,14 +220,7 @@ impl Executor {
     }
 
     fn allocate(&mut self, name: &str, req: vk::MemoryRequirements) -> Result<usize, ExecuteError> {
-        let a = self.dev.allocator.lock().unwrap().allocate(&AllocationCreateDesc {
-            name,
-            requirements: req,
-            location: MemoryLocation::GpuOnly,
-            linear: true,
-            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-        });
-        let a = a.map_err(|source| ExecuteError::Alloc { name: name.into(), source })?;
+        let a = vkutil::allocate(&self.dev.allocator, name, req, MemoryLocation::GpuOnly).map_err(|source| ExecuteError::Alloc { name: name.into(), source })?;
         self.allocations.push(a);
         Ok(self.allocations.len() - 1)
     }
@@ -237,7 +230,7 @@ impl Executor {
         unsafe {
             Ok(match desc {
                 ResourceDesc::Buffer(b) => {
-                    let buffer = vkr(d.create_buffer(&vk::BufferCreateInfo::default().size(b.size).usage(BUFFER_USAGE), None), "vkCreateBuffer")?;
+                    let buffer = vkr(vkutil::create_buffer(d, b.size, BUFFER_USAGE), "vkCreateBuffer")?;
                     self.owned_buffers.push(buffer);
                     Phys { buffer, ..Default::default() }
                 }
@@ -394,40 +387,22 @@ impl Executor {
                     "vkAllocateDescriptorSets",
                 )?;
                 for (parity, &set) in sets.iter().enumerate() {
-                    let uses: Vec<_> = node.bound_uses().copied().collect();
-                    let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = uses
-                        .iter()
-                        .map(|u| [vk::DescriptorBufferInfo { buffer: self.phys[parity][u.resource.0 as usize].buffer, offset: 0, range: vk::WHOLE_SIZE }])
-                        .collect();
-                    let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = uses
-                        .iter()
-                        .map(|u| {
-                            [vk::DescriptorImageInfo {
-                                sampler: vk::Sampler::null(),
-                                image_view: self.phys[parity][u.resource.0 as usize].view,
-                                image_layout: vk::ImageLayout::GENERAL,
-                            }]
-                        })
-                        .collect();
-                    let writes: Vec<vk::WriteDescriptorSet> = types
-                        .iter()
-                        .enumerate()
-                        .map(|(i, t)| {
-                            let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(*t);
+                    let resources: Vec<DescriptorResource> = node
+                        .bound_uses()
+                        .zip(&types)
+                        .map(|(u, t)| {
+                            let p = self.phys[parity][u.resource.0 as usize];
                             if *t == vk::DescriptorType::STORAGE_IMAGE {
-                                w.image_info(&image_infos[i])
+                                DescriptorResource::StorageImage(p.view)
                             } else {
-                                w.buffer_info(&buffer_infos[i])
+                                DescriptorResource::StorageBuffer(p.buffer)
                             }
                         })
                         .collect();
-                    d.update_descriptor_sets(&writes, &[]);
+                    vkutil::write_descriptor_set(&d, set, &resources);
                 }
                 self.pipelines[pos].sets = [sets[0], sets[1]];
-                if let Some(du) = &self.dev.debug_utils {
-                    let name = CString::new(node.name.replace('\0', " ")).unwrap();
-                    let _ = du.set_debug_utils_object_name(&vk::DebugUtilsObjectNameInfoEXT::default().object_handle(pipeline).object_name(&name));
-                }
+                vkutil::name_object(self.dev.debug_utils.as_ref(), pipeline, &node.name);
             }
         }
         Ok(())
@@ -549,10 +524,7 @@ impl Executor {
         }
         for (pos, &ni) in self.compiled.order.iter().enumerate() {
             let node = &self.compiled.graph.nodes[ni];
-            let label = CString::new(node.name.replace('\0', " ")).unwrap();
-            if let Some(du) = &self.dev.debug_utils {
-                unsafe { du.cmd_begin_debug_utils_label(cmd, &vk::DebugUtilsLabelEXT::default().label_name(&label)) };
-            }
+            vkutil::begin_label(self.dev.debug_utils.as_ref(), cmd, &node.name);
             self.record_barriers(cmd, &self.compiled.sync.before[pos], parity);
             let p = &self.pipelines[pos];
             unsafe {
@@ -579,9 +551,7 @@ impl Executor {
                 }
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, 2 * pos as u32 + 1);
             }
-            if let Some(du) = &self.dev.debug_utils {
-                unsafe { du.cmd_end_debug_utils_label(cmd) };
-            }
+            vkutil::end_label(self.dev.debug_utils.as_ref(), cmd);
         }
         self.record_barriers(cmd, &self.compiled.sync.after_all, parity);
         self.frame += 1;

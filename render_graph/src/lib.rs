@@ -37,6 +37,7 @@ pub mod export;
 pub mod file;
 pub mod pipeline;
 pub mod reflect;
+pub mod vkutil;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use ash::vk;
-use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
 use super::context::{GpuContext, GpuError, Shared, VkResultExt};
@@ -108,18 +108,9 @@ impl GpuContext {
         }
         let d = &self.shared.device;
         unsafe {
-            let raw = d
-                .create_buffer(&vk::BufferCreateInfo::default().size(desc.size).usage(usage), None)
-                .vk("vkCreateBuffer")?;
+            let raw = shadel_rg::vkutil::create_buffer(d, desc.size, usage).vk("vkCreateBuffer")?;
             let requirements = d.get_buffer_memory_requirements(raw);
-            let allocation = self.shared.allocator.lock().unwrap().allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location: desc.location.into(),
-                linear: true,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            });
-            let allocation = match allocation {
+            let allocation = match shadel_rg::vkutil::allocate(&self.shared.allocator, name, requirements, desc.location.into()) {
                 Ok(a) => a,
                 Err(source) => {
                     d.destroy_buffer(raw, None);

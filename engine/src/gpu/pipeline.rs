@@ -7,6 +7,7 @@ use ash::vk;
 use super::accel::Tlas;
 use super::buffer::Buffer;
 use shadel_rg::pipeline::{PipelineDesc, PipelineError, PipelineParts};
+use shadel_rg::vkutil::DescriptorResource;
 
 use super::context::{GpuContext, GpuError, Shared, VkResultExt};
 
@@ -153,7 +154,7 @@ impl ComputePipeline {
             }
             .vk("vkAllocateDescriptorSets")?[0]
         };
-        write_set(d, set, &self.kinds, bindings);
+        write_set(d, set, bindings);
         Ok(set)
     }
 
@@ -172,43 +173,18 @@ impl ComputePipeline {
     }
 }
 
-/// Writes `bindings` into binding 0, 1, … of `set` (whose layout has `kinds`).
-fn write_set(d: &ash::Device, set: vk::DescriptorSet, kinds: &[BindingKind], bindings: &[Binding<'_>]) {
-        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
-            .iter()
-            .map(|b| match b {
-                Binding::Storage(buf) | Binding::Uniform(buf) => {
-                    [vk::DescriptorBufferInfo { buffer: buf.raw(), offset: 0, range: vk::WHOLE_SIZE }]
-                }
-                Binding::Accel(_) => [vk::DescriptorBufferInfo::default()],
-            })
-            .collect();
-        let accels: Vec<[vk::AccelerationStructureKHR; 1]> = bindings
-            .iter()
-            .map(|b| match b {
-                Binding::Accel(t) => [t.raw()],
-                _ => [vk::AccelerationStructureKHR::null()],
-            })
-            .collect();
-        let mut accel_writes: Vec<vk::WriteDescriptorSetAccelerationStructureKHR> = accels
-            .iter()
-            .map(|a| vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(a))
-            .collect();
-        let mut writes = Vec::with_capacity(bindings.len());
-        for (i, (b, aw)) in bindings.iter().zip(accel_writes.iter_mut()).enumerate() {
-            let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(kinds[i].vk());
-            let w = match b {
-                Binding::Accel(_) => {
-                    // ash does not set the count when the AS write is pushed (ARCHITECTURE §3).
-                    let mut w = w.push_next(aw);
-                    w.descriptor_count = 1;
-                    w
-                }
-                _ => w.buffer_info(&buffer_infos[i]),
-            };
-            writes.push(w);
-        }
-    unsafe { d.update_descriptor_sets(&writes, &[]) };
+/// Writes `bindings` into binding 0, 1, … of `set`.
+fn write_set(d: &ash::Device, set: vk::DescriptorSet, bindings: &[Binding<'_>]) {
+    let resources: Vec<DescriptorResource> = bindings
+        .iter()
+        .map(|b| match b {
+            Binding::Storage(buf) => DescriptorResource::StorageBuffer(buf.raw()),
+            Binding::Uniform(buf) => DescriptorResource::UniformBuffer(buf.raw()),
+            Binding::Accel(t) => DescriptorResource::AccelerationStructure(t.raw()),
+        })
+        .collect();
+    // SAFETY: the set's layout was made from the same kinds, and it is not in use.
+    unsafe { shadel_rg::vkutil::write_descriptor_set(d, set, &resources) };
 }
 
 fn kind_of(b: &Binding<'_>) -> BindingKind {
@@ -269,7 +245,7 @@ impl BindGroup {
             let set = d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts)).vk("vkAllocateDescriptorSets")?[0];
             let mut group = group;
             group.set = set;
-            write_set(d, set, &group.kinds, bindings);
+            write_set(d, set, bindings);
             ctx.name_object(set, name);
             Ok(group)
         }
@@ -280,7 +256,7 @@ impl BindGroup {
         if bindings.iter().map(kind_of).ne(self.kinds.iter().copied()) {
             return Err(GpuError::Invalid("bind group rewritten with other binding kinds".into()));
         }
-        write_set(&self.shared.device, self.set, &self.kinds, bindings);
+        write_set(&self.shared.device, self.set, bindings);
         Ok(())
     }
 

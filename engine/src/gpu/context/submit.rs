@@ -1,7 +1,5 @@
 //! One-shot submission, barriers, debug labels and object names.
 
-use std::ffi::CString;
-
 use ash::vk;
 
 use super::{GpuContext, GpuError, VkResultExt};
@@ -51,29 +49,17 @@ impl GpuContext {
 
     /// Opens a debug label (shown by RenderDoc, Nsight, validation messages) on `cmd`.
     pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
-        if let Some(du) = &self.shared.debug_device {
-            let name = CString::new(name.replace('\0', " ")).unwrap();
-            let label = vk::DebugUtilsLabelEXT::default().label_name(&name).color([0.3, 0.6, 0.9, 1.0]);
-            unsafe { du.cmd_begin_debug_utils_label(cmd, &label) };
-        }
+        shadel_rg::vkutil::begin_label(self.shared.debug_device.as_ref(), cmd, name);
     }
 
     /// Closes the label opened by [`GpuContext::begin_label`].
     pub fn end_label(&self, cmd: vk::CommandBuffer) {
-        if let Some(du) = &self.shared.debug_device {
-            unsafe { du.cmd_end_debug_utils_label(cmd) };
-        }
+        shadel_rg::vkutil::end_label(self.shared.debug_device.as_ref(), cmd);
     }
 
     /// Names a Vulkan object for debuggers and validation messages.
     pub(crate) fn name_object<H: vk::Handle>(&self, handle: H, name: &str) {
-        if let Some(du) = &self.shared.debug_device {
-            let name = CString::new(name.replace('\0', " ")).unwrap();
-            let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
-            unsafe {
-                let _ = du.set_debug_utils_object_name(&info);
-            }
-        }
+        shadel_rg::vkutil::name_object(self.shared.debug_device.as_ref(), handle, name);
     }
 
     /// A global memory barrier between two compute (or transfer / build) stages.
