@@ -1,12 +1,19 @@
 //! shadel-engine: object-space shading on a virtualized per-halfedge texture.
 //!
-//! Modules:
+//! Modules (the design: `docs/ARCHITECTURE.md`):
+//! - [`render`]: options resolved from a scene, the frame plan and graph, and the [`render::Renderer`]
+//!   that runs any method on its own device or an engine's.
+//! - [`os_htex`], [`pt`]: the methods; each declares its nodes into the frame graph.
+//! - [`report`]: one report (accumulation, warm-up-free means, `stats.json`) for every method.
+//! - [`scene_data`]: the scene on the GPU (set 1) and the optional Htex tables (set 2).
+//! - [`frame`]: the per-frame push constants, flags, stats words and argument layout shared with GLSL.
 //! - [`gpu`]: every `unsafe` Vulkan call (device, memory, acceleration structures, pipelines).
-//! - [`scene`]: scenes (TOML), meshes (OBJ, generators), cameras.
-//! - [`accel`]: Morton ordering of triangles and instances, and the GPU scene (BLAS/TLAS).
-//! - [`visibility`]: the primary-ray visibility pass.
-//! - [`reference`]: CPU twins (obvhs) of GPU passes.
-//! - [`shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp`.
+//! - [`scene`]: scenes (TOML), meshes (OBJ, glTF, generators), cameras.
+//! - [`htex`], [`virtual_texture`]: per-halfedge textures, atlas layouts, the virtual texture.
+//! - [`accel`]: Morton ordering of triangles and instances, and the BLAS/TLAS.
+//! - [`visibility`]: the standalone primary-ray visibility pass.
+//! - [`reference`]: CPU twins (obvhs) of GPU passes and the CPU path tracer.
+//! - [`shaders`], [`test_shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp` and `shaders_glsl/test/`.
 
 pub mod accel;
 pub mod frame;
