@@ -58,6 +58,7 @@ void main() {
     vec3 o = pc.cam.origin.xyz;
     vec3 dir = primary_ray_dir(pc.cam, pixel);
     rayQueryEXT rq;
+    g_rays += 1u;
     rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, o, 0.0, dir, 1e30);
     while (rayQueryProceedEXT(rq)) {}
 
@@ -87,4 +88,5 @@ void main() {
         atomicAdd(stats[STAT_COVERED], 1u);
     }
     hits[pixel.y * pc.cam.size.x + pixel.x] = v;
+    COUNT_RAYS();
 }

@@ -33,4 +33,5 @@ void main() {
         sum += l;
     }
     image[index] = vec4(sum / float(max(pc.samples, 1u)), 1.0);
+    COUNT_RAYS();
 }

@@ -29,6 +29,7 @@ layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_
 #include "path.glsl"
 #include "reservoir.glsl"
 #include "texel.glsl"
+#include "restir.glsl"
 
 // Temporal M cap (specialization constant; 20 by default).
 layout(constant_id = 0) const uint M_CAP = 20u;
@@ -73,19 +74,8 @@ void main() {
         if (bounces > 0u) {
             res.receiver_normal = n;
             float w_sum = 0.0;
-            // Initial candidate: a cosine-sampled path; the source pdf is cos/π.
-            float u1 = rng_next(seed), u2 = rng_next(seed);
-            vec3 dir = cosine_hemisphere(n, u1, u2);
-            PathVertex first;
-            vec3 lo = trace_path(offset_ray(p, n), dir, bounces - 1u, false, seed, first);
+            restir_initial(res, w_sum, p, n, bounces, seed);
             g_obj = objects[tp.object]; // the path moved it
-            Reservoir c = reservoir_empty();
-            c.position = first.position;
-            c.normal = first.normal;
-            c.radiance = lo;
-            float cos_d = dot(n, dir);
-            float w0 = first.hit && cos_d > 0.0 ? reservoir_target(p, n, c.position, c.normal, lo) / (cos_d / 3.14159265358979) : 0.0;
-            reservoir_add(res, w_sum, c, w0, 1.0, rng_next(seed));
             // Temporal: this virtual texel last frame.
             Reservoir prev;
             bool have = previous_reservoir(t, prev) && dot(prev.receiver_normal, n) > 0.9;
@@ -105,13 +95,8 @@ void main() {
                     have = reconnect >= 0.1 && reconnect <= 10.0 && dot(q.normal, n) > 0.9;
                 }
             }
-            if (have) {
-                float mp = min(prev.m, float(M_CAP) - res.m);
-                float w = reservoir_target(p, n, prev.position, prev.normal, prev.radiance) * prev.w * mp * reconnect;
-                reservoir_add(res, w_sum, prev, w, mp, rng_next(seed));
-            }
-            float target = reservoir_target(p, n, res.position, res.normal, res.radiance);
-            res.w = target > 1e-20 ? w_sum / (res.m * target) : 0.0;
+            if (have) restir_temporal(res, w_sum, prev, reconnect, p, n, M_CAP, seed);
+            restir_finish(res, w_sum, p, n);
         }
 #endif
     }
@@ -130,4 +115,5 @@ void main() {
     reservoirs[2u * out_index] = a;
     reservoirs[2u * out_index + 1u] = b;
 #endif
+    COUNT_RAYS();
 }

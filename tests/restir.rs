@@ -23,7 +23,7 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
     let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
-    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.spatial = 5; });
+    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.restir.spatial = 5; });
     let mut imgs = Vec::new();
     for _ in 0..frames {
         let f = gi.render_frame().unwrap();
@@ -61,7 +61,7 @@ fn basic_bias_correction_converges_to_the_reference() {
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
     let mut ratios = Vec::new();
     for basic in [true, false] {
-        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.os_htex.bias_basic = basic; o.os_htex.spatial = 5; });
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.restir.bias_basic = basic; o.restir.spatial = 5; });
         let imgs: Vec<_> = (0..frames).map(|_| r.render_frame().unwrap().image).collect();
         ratios.push(lum(&mean_of(&imgs)) / lum(&reference));
     }

@@ -80,11 +80,13 @@ pub enum Stat {
     GatherMisses = 6,
     Shaded = 7,
     RemapWork = 8,
+    Rays = 9,
+    Disoccluded = 10,
 }
 
 impl Stat {
     /// Every word, in index order, with the name `frame.glsl` gives it.
-    pub const ALL: [(Stat, &'static str); 9] = [
+    pub const ALL: [(Stat, &'static str); 11] = [
         (Stat::Covered, "STAT_COVERED"),
         (Stat::Marked, "STAT_MARKED"),
         (Stat::Allocated, "STAT_ALLOCATED"),
@@ -94,6 +96,8 @@ impl Stat {
         (Stat::GatherMisses, "STAT_GATHER_MISSES"),
         (Stat::Shaded, "STAT_SHADED"),
         (Stat::RemapWork, "STAT_REMAP_WORK"),
+        (Stat::Rays, "STAT_RAYS"),
+        (Stat::Disoccluded, "STAT_DISOCCLUDED"),
     ];
 }
 
@@ -115,6 +119,10 @@ pub struct FrameStats {
     pub shaded_shadels: u32,
     /// Workgroups the remap nodes ran: 0 unless something overflowed.
     pub remap_work: u32,
+    /// Ray queries traced (primary, shadow, path and visibility rays).
+    pub rays: u32,
+    /// Covered pixels whose reprojection was rejected (ss-restir).
+    pub disoccluded: u32,
 }
 
 impl FrameStats {
@@ -131,6 +139,8 @@ impl FrameStats {
             gather_misses: w(Stat::GatherMisses),
             shaded_shadels: w(Stat::Shaded),
             remap_work: w(Stat::RemapWork),
+            rays: w(Stat::Rays),
+            disoccluded: w(Stat::Disoccluded),
         }
     }
 }

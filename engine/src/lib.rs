@@ -3,7 +3,7 @@
 //! Modules (the design: `docs/ARCHITECTURE.md`):
 //! - [`render`]: options resolved from a scene, the frame plan and graph, and the [`render::Renderer`]
 //!   that runs any method on its own device or an engine's.
-//! - [`os_htex`], [`pt`]: the methods; each declares its nodes into the frame graph.
+//! - [`os_htex`], [`ss_restir`], [`pt`]: the methods; each declares its nodes into the frame graph.
 //! - [`report`]: one report (accumulation, warm-up-free means, `stats.json`) for every method.
 //! - [`scene_data`]: the scene on the GPU (set 1) and the optional Htex tables (set 2).
 //! - [`frame`]: the per-frame push constants, flags, stats words and argument layout shared with GLSL.
@@ -27,6 +27,7 @@ pub mod report;
 pub mod scene;
 pub mod scene_data;
 pub mod shading;
+pub mod ss_restir;
 pub mod virtual_texture;
 pub mod visibility;
 

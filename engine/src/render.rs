@@ -41,17 +41,20 @@ use crate::visibility::{GpuCameraFrame, VisHit};
 pub enum Method {
     /// Object-space shading on the virtualized Htex with ReSTIR GI.
     OsHtex,
+    /// Screen-space ReSTIR GI with motion-vector reprojection (the RTXDI-style baseline).
+    SsRestir,
     /// Plain path tracing, `samples` paths per pixel per frame.
     Pt,
 }
 
 impl Method {
-    pub const ALL: [Method; 2] = [Method::OsHtex, Method::Pt];
+    pub const ALL: [Method; 3] = [Method::OsHtex, Method::SsRestir, Method::Pt];
 
     /// The name the CLI and `stats.json` use.
     pub fn name(self) -> &'static str {
         match self {
             Method::OsHtex => "os-htex",
+            Method::SsRestir => "ss-restir",
             Method::Pt => "pt",
         }
     }
@@ -90,7 +93,40 @@ pub struct RenderOptions {
     /// Frames at the start that means leave out (lavapipe compiles every pipeline at its first
     /// dispatch); reported on their own as `warmup_ms`.
     pub warmup_frames: u32,
+    /// ReSTIR GI settings shared by the methods that run it.
+    pub restir: RestirOptions,
     pub os_htex: OsHtexOptions,
+}
+
+/// ReSTIR GI settings with one meaning in every method that runs it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestirOptions {
+    /// Spatial neighbours per receiver (at most 8).
+    pub spatial: u32,
+    /// Radius of the spatial search (os-htex: random walks in texels of the texel's level;
+    /// ss-restir: pixels). None: the method's default (6 texels, 32 pixels).
+    pub spatial_radius: Option<u32>,
+    /// Cap on a reservoir's M through temporal reuse.
+    pub m_cap: u32,
+    /// Bias correction: `basic` (normalization over the candidates whose receiver could have
+    /// produced the sample, visibility-checked) when true, `none` (1/M) when false.
+    pub bias_basic: bool,
+}
+
+impl Default for RestirOptions {
+    fn default() -> Self {
+        RestirOptions { spatial: 3, spatial_radius: None, m_cap: 20, bias_basic: true }
+    }
+}
+
+impl RestirOptions {
+    /// The spatial radius for `method` (its default when none was given).
+    pub fn radius(&self, method: Method) -> u32 {
+        self.spatial_radius.unwrap_or(match method {
+            Method::SsRestir => 32,
+            _ => 6,
+        })
+    }
 }
 
 impl RenderOptions {
@@ -104,6 +140,7 @@ impl RenderOptions {
             bounces: scene.settings.bounces,
             samples: 2,
             warmup_frames: 1,
+            restir: RestirOptions::default(),
             os_htex: OsHtexOptions::default(),
         }
     }
@@ -120,16 +157,18 @@ impl RenderOptions {
         if self.bounces > 255 {
             return err(format!("--bounces {}: the GPU methods trace at most 255 bounces", self.bounces));
         }
+        let r = &self.restir;
+        if r.spatial > 8 {
+            return err(format!("--spatial {}: at most 8 neighbours", r.spatial));
+        }
+        let radius = r.radius(self.method);
+        if !(1..=255).contains(&radius) {
+            return err(format!("--spatial-radius {radius}: must be in 1..=255"));
+        }
+        if r.m_cap == 0 || r.m_cap > 65504 {
+            return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", r.m_cap));
+        }
         let o = &self.os_htex;
-        if o.spatial > 8 {
-            return err(format!("--spatial {}: at most 8 neighbours", o.spatial));
-        }
-        if !(1..=255).contains(&o.spatial_radius) {
-            return err(format!("--spatial-radius {}: must be in 1..=255 texels", o.spatial_radius));
-        }
-        if o.m_cap == 0 || o.m_cap > 65504 {
-            return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", o.m_cap));
-        }
         if !o.lod_bias.is_finite() {
             return err("--lod-bias must be finite".into());
         }
@@ -140,9 +179,9 @@ impl RenderOptions {
         FrameFlags {
             bounces: self.bounces,
             fallback: self.os_htex.fallback,
-            bias_basic: self.os_htex.bias_basic,
-            spatial: self.os_htex.spatial,
-            spatial_radius: self.os_htex.spatial_radius,
+            bias_basic: self.restir.bias_basic,
+            spatial: self.restir.spatial,
+            spatial_radius: self.restir.radius(self.method),
         }
     }
 }
@@ -159,7 +198,21 @@ pub struct FrameIo {
 #[derive(Clone)]
 pub enum MethodPlan {
     OsHtex(os_htex::Plan),
+    /// `gi`: ReSTIR GI runs (bounces > 0 and the scene has lights).
+    SsRestir { gi: bool },
     Pt,
+}
+
+impl MethodPlan {
+    /// The engine-owned per-pixel outputs the method's graph writes (imported by name), with
+    /// their bytes per pixel: readable after a frame through [`Renderer::read_output`].
+    pub fn outputs(&self) -> Vec<(&'static str, u64)> {
+        match self {
+            MethodPlan::OsHtex(_) => vec![("visibility", std::mem::size_of::<VisHit>() as u64)],
+            MethodPlan::SsRestir { .. } => crate::ss_restir::OUTPUTS.to_vec(),
+            MethodPlan::Pt => Vec::new(),
+        }
+    }
 }
 
 /// A storage image of the caller's that the renderer writes each frame (`R32G32B32A32_SFLOAT`,
@@ -188,8 +241,9 @@ pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool) -
     };
     match method {
         MethodPlan::OsHtex(plan) => {
-            os_htex::declare(&mut g, &mut io, plan, &options.os_htex);
+            os_htex::declare(&mut g, &mut io, plan, &options.os_htex, &options.restir);
         }
+        MethodPlan::SsRestir { gi } => crate::ss_restir::declare(&mut g, &mut io, &options.restir, *gi),
         MethodPlan::Pt => crate::pt::declare(&mut g, &mut io),
     }
     if target {
@@ -229,6 +283,10 @@ impl RenderPlan {
                 let plan = os_htex::Plan::new(scene, &options.os_htex, (options.width, options.height), options.bounces, lights)?;
                 let features = plan.features(lights);
                 (MethodPlan::OsHtex(plan), features)
+            }
+            Method::SsRestir => {
+                let gi = options.bounces > 0 && lights > 0;
+                (MethodPlan::SsRestir { gi }, if gi { vec![crate::ss_restir::FEATURE_GI.to_string()] } else { Vec::new() })
             }
             Method::Pt => (MethodPlan::Pt, Vec::new()),
         };
@@ -280,7 +338,8 @@ pub struct Renderer {
     executor: Executor,
     image: Buffer,
     stats: Buffer,
-    visibility: Option<Buffer>,
+    /// The method's engine-owned outputs ([`MethodPlan::outputs`]).
+    outputs: Vec<(&'static str, Buffer)>,
     _persistent: Option<Buffer>,
     push: FramePush,
     camera: Camera,
@@ -308,7 +367,7 @@ impl Renderer {
         let transforms = scene.at_frame(0);
         let htex = match &plan.method {
             MethodPlan::OsHtex(p) => Some((&p.baked, &p.vt)),
-            MethodPlan::Pt => None,
+            _ => None,
         };
         let scene_data = SceneData::build(ctx, scene, &transforms, htex)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -319,19 +378,23 @@ impl Renderer {
         if let Some(t) = target {
             imports.insert(TARGET.to_string(), Imported::Image { image: t.image, view: t.view });
         }
-        let (mut visibility, mut persistent) = (None, None);
+        let mut outputs = Vec::new();
+        for (name, bytes) in plan.method.outputs() {
+            let b = ctx.zeroed_buffer(name, storage, bytes * pixels)?;
+            imports.insert(name.to_string(), Imported::Buffer(b.raw()));
+            outputs.push((name, b));
+        }
+        let mut persistent = None;
         if let MethodPlan::OsHtex(p) = &plan.method {
-            let v = ctx.zeroed_buffer("visibility", storage, std::mem::size_of::<VisHit>() as u64 * pixels)?;
             let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(&p.persistent))?;
-            imports.insert("visibility".into(), Imported::Buffer(v.raw()));
             imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
-            (visibility, persistent) = (Some(v), Some(l));
+            persistent = Some(l);
         }
         let executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
             .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         let (capacity, extent, group_count, rounds) = match &plan.method {
             MethodPlan::OsHtex(p) => (p.capacity, p.vt.extent, p.vt.group_count(), os_htex::REMAP_ROUNDS),
-            MethodPlan::Pt => (0, 0, 0, 0),
+            _ => (0, 0, 0, 0),
         };
         let push = FramePush {
             cam: GpuCameraFrame::new(&scene.camera.frame(options.width, options.height), [0.0, 0.0]),
@@ -353,7 +416,7 @@ impl Renderer {
             executor,
             image,
             stats,
-            visibility,
+            outputs,
             _persistent: persistent,
             push,
             camera: scene.camera,
@@ -376,7 +439,7 @@ impl Renderer {
     pub fn os_htex(&self) -> Option<&os_htex::Plan> {
         match &self.method {
             MethodPlan::OsHtex(p) => Some(p),
-            MethodPlan::Pt => None,
+            _ => None,
         }
     }
 
@@ -435,6 +498,8 @@ impl Renderer {
             let transforms = self.scene.at_frame(frame);
             self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
             self.moved = false;
+        } else {
+            self.scene_data.hold_still(&self.ctx)?;
         }
         self.push.frame = frame;
         self.push.cam = GpuCameraFrame::new(&self.camera.frame(self.options.width, self.options.height), [0.0, 0.0]);
@@ -482,9 +547,15 @@ impl Renderer {
 
     /// The visibility buffer of the last frame (os-htex's prez, with the mip level in `lod`).
     pub fn visibility(&self) -> Result<Vec<VisHit>, GpuError> {
-        match &self.visibility {
-            Some(v) => self.ctx.read_pod(v),
-            None => Err(GpuError::Invalid(format!("{} has no visibility buffer", self.options.method))),
+        self.read_output("visibility")
+    }
+
+    /// One of the method's per-pixel outputs of the last frame ([`MethodPlan::outputs`]: os-htex
+    /// `visibility`; ss-restir `motion`, `disocclusion`).
+    pub fn read_output<T: bytemuck::Pod>(&self, name: &str) -> Result<Vec<T>, GpuError> {
+        match self.outputs.iter().find(|(n, _)| *n == name) {
+            Some((_, b)) => self.ctx.read_pod(b),
+            None => Err(GpuError::Invalid(format!("{} has no output `{name}`", self.options.method))),
         }
     }
 

@@ -37,6 +37,9 @@ pub struct RenderLog {
     sanitized: u64,
     gather_misses: u64,
     max_bias: u32,
+    /// Rays and disoccluded pixels over the steady frames.
+    steady_rays: u64,
+    steady_disoccluded: u64,
     last_stats: FrameStats,
 }
 
@@ -53,6 +56,8 @@ impl RenderLog {
             sanitized: 0,
             gather_misses: 0,
             max_bias: 0,
+            steady_rays: 0,
+            steady_disoccluded: 0,
             last_stats: FrameStats::default(),
         }
     }
@@ -69,6 +74,8 @@ impl RenderLog {
             self.warmup_ms += frame.timings.total_ms;
         } else {
             self.steady_ms += frame.timings.total_ms;
+            self.steady_rays += frame.stats.rays as u64;
+            self.steady_disoccluded += frame.stats.disoccluded as u64;
             for (name, ms) in &frame.timings.nodes {
                 match self.node_ms.iter_mut().find(|(n, _)| n == name) {
                     Some((_, sum)) => *sum += ms,
@@ -121,6 +128,11 @@ impl RenderLog {
         self.node_ms.iter().map(|(name, ms)| (name.clone(), ms / n)).collect()
     }
 
+    /// Mean rays traced per steady frame (counted on the GPU).
+    pub fn rays_per_frame(&self) -> Option<f64> {
+        (self.steady_frames() > 0).then(|| self.steady_rays as f64 / self.steady_frames() as f64)
+    }
+
     /// Sanitized (non-finite) values over all frames.
     pub fn sanitized(&self) -> u64 {
         self.sanitized
@@ -146,6 +158,10 @@ impl RenderLog {
             put("nodes_ms_mean", Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
         }
         put("warmup_ms", json!(self.warmup_ms));
+        if let Some(rays) = self.rays_per_frame() {
+            put("rays_per_frame", json!(rays));
+            put("rays_per_pixel", json!(rays / (o.width as f64 * o.height as f64)));
+        }
         put("sanitized", json!(self.sanitized));
         put("tlas_builds", json!(r.scene_data.tlas_builds));
         let memory = r.memory();
@@ -165,9 +181,32 @@ impl RenderLog {
                 "barriers": compiled.barrier_count(),
             }),
         );
+        if let MethodPlan::SsRestir { gi } = r.method_plan() {
+            put("covered_pixels", json!(self.last_stats.covered_pixels));
+            put("disoccluded_pixels_last_frame", json!(self.last_stats.disoccluded));
+            if self.steady_frames() > 0 {
+                put("disoccluded_pixels_mean", json!(self.steady_disoccluded as f64 / self.steady_frames() as f64));
+            }
+            put("reservoir_bytes", json!(memory.resource("reservoirs")));
+            if *gi {
+                let rs = &o.restir;
+                put(
+                    "restir",
+                    json!({
+                        "spatial": rs.spatial,
+                        "spatial_radius_pixels": rs.radius(o.method),
+                        "m_cap": rs.m_cap,
+                        "bias": if rs.bias_basic { "basic" } else { "none" },
+                        "depth_threshold": crate::ss_restir::DEPTH_THRESHOLD,
+                        "normal_threshold": crate::ss_restir::NORMAL_THRESHOLD,
+                        "reservoir_bytes_per_pixel": Renderer::RESERVOIR_BYTES,
+                    }),
+                );
+            }
+        }
         if let MethodPlan::OsHtex(p) = r.method_plan() {
             let s = self.last_stats;
-            let oh = &o.os_htex;
+            let rs = &o.restir;
             put("covered_pixels", json!(s.covered_pixels));
             put("shadels_marked", json!(s.marked_shadels));
             put("shadels_allocated", json!(s.allocated));
@@ -194,11 +233,11 @@ impl RenderLog {
                 put(
                     "restir",
                     json!({
-                        "spatial": oh.spatial,
-                        "spatial_radius_texels": oh.spatial_radius,
-                        "m_cap": oh.m_cap,
-                        "bias": if oh.bias_basic { "basic" } else { "none" },
-                        "fallback": oh.fallback,
+                        "spatial": rs.spatial,
+                        "spatial_radius_texels": rs.radius(o.method),
+                        "m_cap": rs.m_cap,
+                        "bias": if rs.bias_basic { "basic" } else { "none" },
+                        "fallback": o.os_htex.fallback,
                         "reservoir_bytes_per_texel": Renderer::RESERVOIR_BYTES,
                     }),
                 );

@@ -79,7 +79,7 @@ const _: () = {
 };
 
 /// Set 1's bindings, in binding order, by the block names `objects.glsl` gives them.
-pub const SCENE_BINDINGS: [&str; 12] = [
+pub const SCENE_BINDINGS: [&str; 13] = [
     "tlas",
     "TrianglePerm",
     "Instances",
@@ -92,9 +92,11 @@ pub const SCENE_BINDINGS: [&str; 12] = [
     "RenderUvs",
     "Textures",
     "Texels",
+    "PrevTransforms",
 ];
 const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
 const LIGHTS: usize = 5;
+const PREV_TRANSFORMS: usize = 9;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
 pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
@@ -142,6 +144,8 @@ pub struct SceneData {
     /// Bound by the bind group, in binding order from binding 3 (objects first).
     buffers: Vec<Buffer>,
     has_textures: bool,
+    /// Whether `prev_transforms` equals the objects' current transforms (nothing moved last frame).
+    prev_is_current: bool,
 }
 
 /// Uploads `bytes` as a storage buffer; an empty array still gets a 16-byte buffer to bind.
@@ -256,6 +260,7 @@ impl SceneData {
             upload(ctx, "render_uvs", bytemuck::cast_slice(&ruv))?,
             upload(ctx, "textures", bytemuck::cast_slice(&textures))?,
             upload(ctx, "texels", &texels)?,
+            upload(ctx, "prev_transforms", bytemuck::cast_slice(&transforms.iter().map(|t| t.to_cols_array_2d()).collect::<Vec<_>>()))?,
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
         let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?;
@@ -280,7 +285,7 @@ impl SceneData {
                 Some(HtexTables { bind_group, buffers })
             }
         };
-        Ok(SceneData { gpu_scene, objects, lights, bind_group, htex, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty() })
+        Ok(SceneData { gpu_scene, objects, lights, bind_group, htex, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty(), prev_is_current: true })
     }
 
     /// Moves the instances to `transforms` and leaves the hidden ones out: rebuilds the TLAS
@@ -293,6 +298,10 @@ impl SceneData {
         }
         self.gpu_scene.move_instances(ctx, scene, transforms, visible)?;
         self.tlas_builds += 1;
+        // Last frame's transforms, for motion vectors.
+        let prev: Vec<[[f32; 4]; 4]> = self.objects.iter().map(|o| o.to_world).collect();
+        ctx.write_buffer(&mut self.buffers[PREV_TRANSFORMS], 0, bytemuck::cast_slice(&prev))?;
+        self.prev_is_current = false;
         for (o, t) in self.objects.iter_mut().zip(transforms) {
             o.to_world = t.to_cols_array_2d();
             o.normal_to_world = t.inverse().transpose().to_cols_array_2d();
@@ -311,6 +320,17 @@ impl SceneData {
         }
         self.lights = lights;
         self.bind_group.rewrite(&bindings_of(&self.gpu_scene, &self.buffers))
+    }
+
+    /// Called for a frame in which nothing moved: last frame's transforms become the current
+    /// ones (once), so motion vectors of a scene that stopped moving are zero.
+    pub fn hold_still(&mut self, ctx: &GpuContext) -> Result<(), GpuError> {
+        if !self.prev_is_current {
+            let now: Vec<[[f32; 4]; 4]> = self.objects.iter().map(|o| o.to_world).collect();
+            ctx.write_buffer(&mut self.buffers[PREV_TRANSFORMS], 0, bytemuck::cast_slice(&now))?;
+            self.prev_is_current = true;
+        }
+        Ok(())
     }
 
     /// The render graph's external sets: set 1, and set 2 where the Htex tables exist.

@@ -46,4 +46,10 @@ const uint STAT_SANITIZED = 5u;
 const uint STAT_GATHER_MISSES = 6u;
 const uint STAT_SHADED = 7u;
 const uint STAT_REMAP_WORK = 8u;  // workgroups the remap nodes ran (0 without overflow)
+const uint STAT_RAYS = 9u;        // ray queries traced this frame
+const uint STAT_DISOCCLUDED = 10u; // covered pixels whose reprojection was rejected (ss-restir)
+
+// Ray queries this invocation traced; COUNT_RAYS() adds them to the stats once, at the end.
+uint g_rays = 0u;
+#define COUNT_RAYS() if (g_rays > 0u) atomicAdd(stats[STAT_RAYS], g_rays)
 #endif

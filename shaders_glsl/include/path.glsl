@@ -4,6 +4,7 @@
 #define SHADEL_PATH_GLSL
 
 bool occluded(vec3 origin, vec3 dir, float tmax) {
+    g_rays += 1u;
     rayQueryEXT rq;
     rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT | gl_RayFlagsTerminateOnFirstHitEXT, 0xff, origin, 0.0, dir, tmax);
     while (rayQueryProceedEXT(rq)) {}
@@ -29,6 +30,37 @@ vec3 cosine_hemisphere(vec3 n, float u1, float u2) {
     return l > 0.0 ? d / l : n;
 }
 
+// What a path (or a primary ray) needs of the surface it hit.
+struct SurfaceHit {
+    vec3 n;          // world-space unit normal of the counter-clockwise winding (not flipped)
+    vec3 albedo;
+    vec3 emission;
+    bool two_sided;
+    bool front;      // the ray arrives on the side `n` points to
+};
+
+// The surface of render triangle `tri` of g_obj at barycentrics (1 − b1 − b2, b1, b2), seen
+// along `dir`.
+SurfaceHit surface_at(uint tri, vec2 bary, vec3 dir) {
+    SurfaceHit s;
+    uint base = 3u * (g_obj.tri_offset + tri);
+    vec3 a = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base]].xyz, 1.0)).xyz;
+    vec3 b = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 1u]].xyz, 1.0)).xyz;
+    vec3 c = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz, 1.0)).xyz;
+    vec3 cr = cross(b - a, c - a);
+    s.n = length(cr) > 0.0 ? normalize(cr) : vec3(0.0, 1.0, 0.0);
+    MaterialInfo m = materials[tri_material[g_obj.tri_offset + tri]];
+    vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];
+    vec2 uv1 = render_uvs[g_obj.rvertex_offset + render_indices[base + 1u]];
+    vec2 uv2 = render_uvs[g_obj.rvertex_offset + render_indices[base + 2u]];
+    vec2 tuv = uv0 * (1.0 - bary.x - bary.y) + uv1 * bary.x + uv2 * bary.y;
+    s.albedo = m.base_color.xyz * sample_texture(m.textures.x, tuv);
+    s.emission = m.emission_two_sided.xyz * sample_texture(m.textures.y, tuv);
+    s.two_sided = m.emission_two_sided.w > 0.5;
+    s.front = dot(s.n, -dir) > 0.0;
+    return s;
+}
+
 // The first vertex a path reached (for ReSTIR GI's reconnection).
 struct PathVertex {
     bool hit;
@@ -47,6 +79,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
     vec3 throughput = vec3(1.0);
     vec3 radiance = vec3(0.0);
     for (uint depth = 0u; depth <= bounces; ++depth) {
+        g_rays += 1u;
         rayQueryEXT rq;
         rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, origin, 0.0, dir, 1e30);
         while (rayQueryProceedEXT(rq)) {}
@@ -56,22 +89,10 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
         float t = rayQueryGetIntersectionTEXT(rq, true);
         g_obj = objects[inst];
-        uint base = 3u * (g_obj.tri_offset + tri);
-        vec3 a = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base]].xyz, 1.0)).xyz;
-        vec3 b = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 1u]].xyz, 1.0)).xyz;
-        vec3 c = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz, 1.0)).xyz;
-        vec3 cr = cross(b - a, c - a);
-        vec3 n = length(cr) > 0.0 ? normalize(cr) : vec3(0.0, 1.0, 0.0);
         vec3 p = origin + dir * t;
-        MaterialInfo m = materials[tri_material[g_obj.tri_offset + tri]];
-        vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];
-        vec2 uv1 = render_uvs[g_obj.rvertex_offset + render_indices[base + 1u]];
-        vec2 uv2 = render_uvs[g_obj.rvertex_offset + render_indices[base + 2u]];
-        vec2 tuv = uv0 * (1.0 - bary.x - bary.y) + uv1 * bary.x + uv2 * bary.y;
-        vec3 albedo = m.base_color.xyz * sample_texture(m.textures.x, tuv);
-        vec3 emission = m.emission_two_sided.xyz * sample_texture(m.textures.y, tuv);
-        bool two_sided = m.emission_two_sided.w > 0.5;
-        bool front = dot(n, -dir) > 0.0;
+        SurfaceHit s = surface_at(tri, bary, dir);
+        vec3 n = s.n, albedo = s.albedo, emission = s.emission;
+        bool two_sided = s.two_sided, front = s.front;
         if (depth == 0u && first_emission && (front || two_sided)) radiance += emission;
         if (!front && !two_sided) break;
         if (!front) n = -n;

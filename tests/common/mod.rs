@@ -65,3 +65,10 @@ pub fn render_mean(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::e
     }
     (log.mean_image(), stats, log)
 }
+
+/// A screen-space ReSTIR GI renderer.
+pub fn ss_restir(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> Renderer {
+    let mut o = RenderOptions { width: w, height: h, ..RenderOptions::for_scene(scene, Method::SsRestir) };
+    edit(&mut o);
+    Renderer::new(ctx, scene, &o).unwrap_or_else(|e| panic!("ss-restir on {}: {e}", scene.name))
+}

@@ -114,6 +114,8 @@ pub enum Method {
     Visibility,
     /// Object-space shading on the virtualized Htex, with ReSTIR GI when bounces > 0.
     OsHtex,
+    /// Screen-space ReSTIR GI with motion-vector reprojection (the RTXDI-style baseline).
+    SsRestir,
     /// Plain path tracing on the GPU (`--samples` paths per pixel per frame), accumulated.
     Pt,
 }

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::ValueEnum;
 use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
-use shadel_engine::render::{Method as EngineMethod, RenderOptions, RenderPlan, Renderer};
+use shadel_engine::render::{Method as EngineMethod, RenderOptions, RenderPlan, Renderer, RestirOptions};
 use shadel_engine::report::RenderLog;
 use shadel_engine::scene::Scene;
 
@@ -45,19 +45,20 @@ pub struct RenderFlags {
     /// A layout baked by `shadel bake` (os-htex; default: built at load time).
     #[arg(long)]
     pub layout: Option<PathBuf>,
-    /// ReSTIR GI bias correction (os-htex).
+    /// ReSTIR GI bias correction (os-htex, ss-restir).
     #[arg(long, value_enum, default_value_t = Bias::Basic)]
     pub bias: Bias,
-    /// ReSTIR GI spatial neighbours per texel (os-htex, at most 8).
+    /// ReSTIR GI spatial neighbours per receiver (os-htex, ss-restir; at most 8).
     #[arg(long, default_value_t = 3)]
     pub spatial: u32,
     /// No persistent-layer fallback for texels without history (os-htex).
     #[arg(long)]
     pub no_fallback: bool,
-    /// ReSTIR GI spatial walk radius in texels (os-htex).
-    #[arg(long, default_value_t = 6)]
-    pub spatial_radius: u32,
-    /// ReSTIR GI temporal M cap (os-htex).
+    /// ReSTIR GI spatial radius: texels of the random walks (os-htex, default 6), pixels
+    /// (ss-restir, default 32).
+    #[arg(long)]
+    pub spatial_radius: Option<u32>,
+    /// ReSTIR GI temporal M cap (os-htex, ss-restir).
     #[arg(long, default_value_t = 20)]
     pub m_cap: u32,
     /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
@@ -84,11 +85,8 @@ impl RenderFlags {
         if let Some(p) = &self.layout {
             h.layout = Some(BakedLayout::load(p)?);
         }
-        h.bias_basic = self.bias == Bias::Basic;
-        h.spatial = self.spatial;
         h.fallback = !self.no_fallback;
-        h.spatial_radius = self.spatial_radius;
-        h.m_cap = self.m_cap;
+        o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic };
         o.validate()?;
         Ok(o)
     }
@@ -97,6 +95,7 @@ impl RenderFlags {
 fn engine_method(m: Method) -> EngineMethod {
     match m {
         Method::OsHtex => EngineMethod::OsHtex,
+        Method::SsRestir => EngineMethod::SsRestir,
         Method::Pt => EngineMethod::Pt,
         Method::Visibility => unreachable!("the visibility pass is not a frame-graph method"),
     }

@@ -19,7 +19,7 @@ use shadel_rg::{Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBui
 
 use crate::frame::{args, FramePush};
 use crate::htex::{auto_density, bake_scene, AtlasConfig, BakedLayout, MeshOptions};
-use crate::render::{FrameIo, OptionsError};
+use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
 use crate::shaders;
 use crate::virtual_texture::{allocate, persistent_occupancy, VtGeometry};
@@ -63,14 +63,6 @@ pub struct OsHtexOptions {
     pub virtual_extent: u32,
     pub texel_density: Option<f32>,
     pub max_quad_resolution: u32,
-    /// Spatial neighbours per texel (at most 8).
-    pub spatial: u32,
-    /// Radius of the spatial random walks, in texels of the texel's level (1..=255).
-    pub spatial_radius: u32,
-    /// Cap on a reservoir's M through temporal reuse.
-    pub m_cap: u32,
-    /// Bias correction: `basic` (MIS-like normalization) when true, `none` (1/M) when false.
-    pub bias_basic: bool,
     /// Take the persistent layer's co-located reservoir where a texel has no history.
     pub fallback: bool,
     /// Added to every pixel's Htex mip level. −1 (the default) shades 2×2 texels per pixel
@@ -87,10 +79,6 @@ impl Default for OsHtexOptions {
             virtual_extent: 4096,
             texel_density: None,
             max_quad_resolution: 64,
-            spatial: 3,
-            spatial_radius: 6,
-            m_cap: 20,
-            bias_basic: true,
             fallback: true,
             lod_bias: -1.0,
         }
@@ -115,7 +103,7 @@ pub struct OsHtexOutputs {
 /// Declares os-htex's nodes into `g`: they read the scene (external sets 1 and 2), write
 /// `io.image` and count into `io.stats`. Without GI (`plan.gi` false) neither the spatial node
 /// nor any reservoir exists in the graph.
-pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &OsHtexOptions) -> OsHtexOutputs {
+pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &OsHtexOptions, restir: &RestirOptions) -> OsHtexOutputs {
     let (width, height) = io.size;
     let (groups, capacity) = (plan.vt.group_count(), plan.capacity);
     let pixels = width as u64 * height as u64;
@@ -184,7 +172,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
         g.node("shade", sh("shade", shaders::SHADE))
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
-            .spec(&[options.m_cap.max(1)])
+            .spec(&[restir.m_cap.max(1)])
             .read(&slots)
             // In place: without lights the node is culled and the gather reads the cleared pool.
             .read_write(&mut pool)
