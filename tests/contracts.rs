@@ -66,7 +66,7 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
         let b = shadel::rg::reflect::descriptor_bindings(spirv).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!b.is_empty(), "{name} binds nothing");
         // Only the Htex methods' shaders read set 2.
-        if ["pt", "visibility", "to_image"].contains(name) {
+        if ["pt", "visibility", "to_image"].contains(name) || name.starts_with("ss_") {
             assert!(b.keys().all(|(set, _)| *set < 2), "{name} reads Htex tables");
         }
     }

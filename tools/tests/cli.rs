@@ -118,7 +118,8 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
     let dir = tmpdir("agree");
     let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
     scenes.sort();
-    let mut runs: Vec<(PathBuf, &str, Vec<&str>)> = scenes.iter().map(|s| (s.clone(), "os-htex", vec![])).collect();
+    let mut runs: Vec<(PathBuf, &str, Vec<&str>)> = scenes.iter().flat_map(|s| [(s.clone(), "os-htex", vec![]), (s.clone(), "ss-restir", vec![])]).collect();
+    runs.push((repo("scenes/cornell.toml"), "ss-restir", vec!["--bounces", "0"]));
     runs.push((repo("scenes/cornell.toml"), "os-htex", vec!["--bounces", "0"]));
     runs.push((repo("scenes/cornell.toml"), "pt", vec![]));
     runs.push((repo("scenes/moving.toml"), "pt", vec![]));
@@ -133,6 +134,8 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         let stats = json_file(&out.join("stats.json"));
         assert_eq!(names(&stats["graph"], "nodes"), names(&graph, "nodes"), "{what}: live nodes");
         assert_eq!(stats["method"], *method);
+        assert_eq!(stats["sanitized"], 0, "{what}: nothing non-finite");
+        assert!(stats["rays_per_frame"].as_f64().unwrap() > 0.0, "{what}: rays are counted");
         assert_eq!(stats["warmup_frames"], 1, "{what}");
         assert!(stats["warmup_ms"].as_f64().unwrap() > 0.0 && stats["frame_ms_mean"].as_f64().unwrap() > 0.0, "{what}");
         let animated = scene.ends_with("moving.toml");
@@ -146,6 +149,11 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
                 assert!(stats.get(absent).is_none(), "{what}: `{absent}` does not apply to pt");
             }
             assert_eq!(stats["memory_bytes"]["graph"].as_object().unwrap().len(), 2, "{what}: pt's graph holds the image and the stats only");
+        } else if *method == "ss-restir" {
+            assert_eq!(htex_bytes, 0, "{what}: screen space needs no Htex");
+            let gi = names(&graph, "nodes").iter().any(|n| n == "ss spatial");
+            assert_eq!(stats["reservoir_bytes"].as_u64().unwrap() > 0, gi, "{what}: reservoirs exactly when ReSTIR GI runs");
+            assert!(stats["disoccluded_pixels_last_frame"].is_u64() && stats.get("pool_capacity").is_none(), "{what}");
         } else {
             assert!(htex_bytes > 0, "{what}");
             let gi = names(&graph, "nodes").iter().any(|n| n == "spatial");
