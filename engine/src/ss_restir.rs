@@ -153,7 +153,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
 pub fn camera_project(cam: &CameraFrame, x: Vec3) -> Option<Vec2> {
     let d = x - cam.origin;
     let z = d.dot(cam.forward);
-    if !(z > 0.0) {
+    if z.is_nan() || z <= 0.0 {
         return None;
     }
     let sx = d.dot(cam.right) / (z * cam.right.dot(cam.right));

@@ -25,7 +25,7 @@ pub struct ReflectedBinding {
 /// (set, binding) → descriptor, for the variables the entry points use (SPIR-V ≥ 1.4 lists
 /// them in `OpEntryPoint`; older modules: every descriptor variable).
 pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), ReflectedBinding>, String> {
-    if spirv.len() % 4 != 0 || spirv.len() < 20 {
+    if !spirv.len().is_multiple_of(4) || spirv.len() < 20 {
         return Err(format!("{} bytes is not a SPIR-V module", spirv.len()));
     }
     let words: Vec<u32> = spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();

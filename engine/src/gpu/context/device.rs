@@ -87,7 +87,8 @@ impl GpuContext {
                 guard.defuse();
                 Ok(ctx)
             }
-            Err((e, parts)) => {
+            Err(failed) => {
+                let (e, parts) = *failed;
                 // The allocator (if made) is gone; the device and messenger are ours to destroy.
                 unsafe { parts.device.destroy_device(None) };
                 destroy_debug(&parts.debug);
@@ -129,11 +130,11 @@ impl GpuContext {
             has_debug_utils,
             allocator: external.allocator,
         };
-        Self::finish(parts, Canary::default(), false, false).map_err(|(e, _)| e)
+        Self::finish(parts, Canary::default(), false, false).map_err(|failed| failed.0)
     }
 
     /// Makes the allocator (unless given) and command pool, and the context around them.
-    fn finish(p: DeviceParts, canary: Canary, force_staging: bool, owns_device: bool) -> Result<Self, (GpuError, DeviceParts)> {
+    fn finish(p: DeviceParts, canary: Canary, force_staging: bool, owns_device: bool) -> Result<Self, Box<(GpuError, DeviceParts)>> {
         let families = unsafe { p.instance.get_physical_device_queue_family_properties(p.physical) };
         let timestamp_valid_bits = families[p.queue_family as usize].timestamp_valid_bits;
         let allocator = match &p.allocator {
@@ -151,7 +152,7 @@ impl GpuContext {
         };
         let allocator = match allocator {
             Ok(a) => a,
-            Err(e) => return Err((e, p)),
+            Err(e) => return Err(Box::new((e, p))),
         };
         let pool = unsafe {
             p.device.create_command_pool(
@@ -165,7 +166,7 @@ impl GpuContext {
             Err(e) => {
                 // The allocator must go before the device.
                 drop(allocator);
-                return Err((e, p));
+                return Err(Box::new((e, p)));
             }
         };
         log::info!("shadel: using {}", p.report);
