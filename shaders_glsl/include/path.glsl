@@ -11,9 +11,10 @@ bool occluded(vec3 origin, vec3 dir, float tmax) {
     return rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionNoneEXT;
 }
 
-// glam's `any_orthonormal_pair` (Duff et al.), so the CPU twin samples the same directions.
+// glam's `any_orthonormal_pair` (Duff et al.), so the CPU twin samples the same directions. The
+// sign is the sign bit, like Rust's `signum` (−0.0 gives −1: axis-aligned surfaces hit it).
 void orthonormal_pair(vec3 n, out vec3 t, out vec3 b) {
-    float s = n.z >= 0.0 ? 1.0 : -1.0;
+    float s = (floatBitsToUint(n.z) & 0x80000000u) != 0u ? -1.0 : 1.0;
     float a = -1.0 / (s + n.z);
     float c = n.x * n.y * a;
     t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
