@@ -430,3 +430,29 @@ fn instances_are_removed_and_put_back_without_a_rebuild() {
     assert!(r.set_instance_visible(99, false).is_err());
     common::finish(ctx);
 }
+
+/// A mirrored instance (negative determinant) is lit like its mirror image: os-htex takes the
+/// normal of the transformed winding, as pt does.
+#[test]
+fn mirrored_instances_are_lit_like_their_mirror_image() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+    let mut mirrored = scene.clone();
+    for inst in &mut mirrored.instances {
+        inst.transform = glam::Mat4::from_scale(glam::Vec3::new(-1.0, 1.0, 1.0)) * inst.transform;
+    }
+    let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
+    let mean = |s: &Scene, pt: bool| {
+        let mut r = if pt { common::pt(&ctx, s, 32, 32, 0, 4) } else { common::os_htex(&ctx, s, 32, 32, |o| o.samples = 4) };
+        lum(&common::render_mean(&mut r, 8).0)
+    };
+    let (plain, mirror, pt_mirror) = (mean(&scene, false), mean(&mirrored, false), mean(&mirrored, true));
+    let settings = shadel::engine::reference::PathSettings { width: 32, height: 32, spp: 32, bounces: 0, seed: 3, frame: 0 };
+    let cpu_mirror = lum(&shadel::engine::reference::render_path(&mirrored, &settings, |_, _| {}));
+    eprintln!("os-htex plain {plain:.1}, mirrored {mirror:.1}; pt mirrored {pt_mirror:.1}; CPU reference mirrored {cpu_mirror:.1}");
+    assert!((cpu_mirror / pt_mirror - 1.0).abs() < 0.05, "the CPU reference {cpu_mirror} against pt {pt_mirror}");
+    // The box is symmetric under x → −x up to its two blocks: the totals agree within noise.
+    assert!((mirror / plain - 1.0).abs() < 0.05, "mirrored os-htex {mirror} against {plain}");
+    assert!((mirror / pt_mirror - 1.0).abs() < 0.05, "mirrored os-htex {mirror} against pt {pt_mirror}");
+    common::finish(ctx);
+}

@@ -29,6 +29,7 @@ use crate::virtual_texture::{shadel_owners, VtGeometry};
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuObjectInfo {
     pub to_world: [[f32; 4]; 4],
+    /// [`normal_matrix`] of `to_world`.
     pub normal_to_world: [[f32; 4]; 4],
     pub he_offset: u32,
     pub vertex_offset: u32,
@@ -41,7 +42,8 @@ pub struct GpuObjectInfo {
     pub quad_log2: u32,
     pub levels: u32,
     pub cols: u32,
-    pub pad: u32,
+    /// [`winding`] of `to_world`.
+    pub winding: f32,
     pub level_origin: [[u32; 4]; 4],
 }
 
@@ -100,6 +102,24 @@ const PREV_TRANSFORMS: usize = 9;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
 pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
+
+/// The matrix that takes an object-space winding normal to world space: the inverse transpose.
+/// Under a mirroring transform (det < 0) that is the *opposite* of the world-space winding, as
+/// glTF defines it (the determinant decides the winding), so a mirrored object keeps its front
+/// faces; methods that take normals from world-space edges multiply by [`winding`].
+pub fn normal_matrix(t: &Mat4) -> [[f32; 4]; 4] {
+    t.inverse().transpose().to_cols_array_2d()
+}
+
+/// +1, or −1 for a mirroring transform: the factor that turns the cross product of world-space
+/// triangle edges into the front-face normal (ARCHITECTURE §6).
+pub fn winding(t: &Mat4) -> f32 {
+    if t.determinant() < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
 
 /// Whether a corner map is an odd permutation (the face runs against its source triangle).
 fn is_odd(c: [u8; 3]) -> bool {
@@ -180,7 +200,8 @@ impl SceneData {
             let render = &scene.meshes[inst.mesh as usize];
             let mut info = GpuObjectInfo {
                 to_world: t.to_cols_array_2d(),
-                normal_to_world: t.inverse().transpose().to_cols_array_2d(),
+                normal_to_world: normal_matrix(t),
+                winding: winding(t),
                 tri_offset: tri_material.len() as u32,
                 rvertex_offset: rpos.len() as u32,
                 ..bytemuck::Zeroable::zeroed()
@@ -304,7 +325,8 @@ impl SceneData {
         self.prev_is_current = false;
         for (o, t) in self.objects.iter_mut().zip(transforms) {
             o.to_world = t.to_cols_array_2d();
-            o.normal_to_world = t.inverse().transpose().to_cols_array_2d();
+            o.normal_to_world = normal_matrix(t);
+            o.winding = winding(t);
         }
         ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
         let mut shown = scene.clone();

@@ -20,7 +20,7 @@ struct ObjectInfo {
     uint quad_log2;
     uint levels;
     uint cols;
-    uint pad;
+    float winding;         // −1 under a mirroring transform: world-edge normals point backwards
     uvec4 level_origin[4]; // (x, y) of levels 0..7, two per entry
 };
 

@@ -33,7 +33,7 @@ vec3 cosine_hemisphere(vec3 n, float u1, float u2) {
 
 // What a path (or a primary ray) needs of the surface it hit.
 struct SurfaceHit {
-    vec3 n;          // world-space unit normal of the counter-clockwise winding (not flipped)
+    vec3 n;          // world-space unit front-face normal (counter-clockwise, or clockwise under a mirroring transform)
     vec3 albedo;
     vec3 emission;
     bool two_sided;
@@ -48,7 +48,7 @@ SurfaceHit surface_at(uint tri, vec2 bary, vec3 dir) {
     vec3 a = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base]].xyz, 1.0)).xyz;
     vec3 b = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 1u]].xyz, 1.0)).xyz;
     vec3 c = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz, 1.0)).xyz;
-    vec3 cr = cross(b - a, c - a);
+    vec3 cr = cross(b - a, c - a) * g_obj.winding;
     s.n = length(cr) > 0.0 ? normalize(cr) : vec3(0.0, 1.0, 0.0);
     MaterialInfo m = materials[tri_material[g_obj.tri_offset + tri]];
     vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];

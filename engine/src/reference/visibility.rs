@@ -14,6 +14,8 @@ pub struct CpuScene {
     ids: Vec<(u32, u32)>,
     /// Index in `triangles` of each instance's first triangle.
     first: Vec<u32>,
+    /// −1 for instances under a mirroring transform (their front faces wind clockwise).
+    winding: Vec<f32>,
     bvh: obvhs::cwbvh::CwBvh,
 }
 
@@ -29,6 +31,7 @@ impl CpuScene {
         let mut ids = Vec::with_capacity(scene.triangle_count());
         let transforms = scene.at_frame(frame);
         let mut first = Vec::with_capacity(scene.instances.len());
+        let winding = transforms.iter().map(crate::scene_data::winding).collect();
         for (i, inst) in scene.instances.iter().enumerate() {
             first.push(triangles.len() as u32);
             let mesh = &scene.meshes[inst.mesh as usize];
@@ -40,15 +43,16 @@ impl CpuScene {
         }
         let mut build_time = std::time::Duration::ZERO;
         let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
-        CpuScene { triangles, ids, first, bvh }
+        CpuScene { triangles, ids, first, winding, bvh }
     }
 
-    /// Geometric normal (counter-clockwise, world space), hit point, albedo, emission and
+    /// Geometric front-face normal (counter-clockwise, clockwise under a mirroring transform;
+    /// world space), hit point, albedo, emission and
     /// double-sidedness of a hit (textures applied).
     pub fn surface(&self, scene: &Scene, hit: &VisHit, origin: Vec3, dir: Vec3) -> (Vec3, Vec3, Vec3, Vec3, bool) {
         let k = self.index_of(hit);
         let t = &self.triangles[k];
-        let n = Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)).normalize_or(Vec3::Y);
+        let n = (Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)) * self.winding[hit.instance as usize]).normalize_or(Vec3::Y);
         let p = origin + dir * hit.t;
         let mesh = scene.instances[hit.instance as usize].mesh;
         let (albedo, emission, two) = scene.surface(mesh, hit.triangle, hit.b1, hit.b2);

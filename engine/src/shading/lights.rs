@@ -55,7 +55,12 @@ impl LightList {
                 if luminance(m.emission) <= 0.0 || !m.emission.is_finite() {
                     continue;
                 }
-                let [a, b, c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
+                let [a, mut b, mut c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
+                if crate::scene_data::winding(t) < 0.0 {
+                    // A mirroring transform keeps front faces (glTF): the emitting side is
+                    // cross(c − a, b − a).
+                    std::mem::swap(&mut b, &mut c);
+                }
                 let area = 0.5 * (b - a).cross(c - a).length();
                 if !(area > 0.0 && area.is_finite()) {
                     continue;
