@@ -71,9 +71,15 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
     if (two) cos_l = abs(cos_l);
     if (cos_x <= 0.0 || cos_l <= 0.0 || !(pdf > 0.0)) return false;
     contribution = le * (cos_x * cos_l / (dist2 * pdf));
+    // Both ends offset off their surfaces (the light's towards p), and the direction and length
+    // taken between the offset points: far from the origin an offset of a few ULPs is larger
+    // than any fixed epsilon, and a ray aimed from the un-offset point would hit the light.
     origin = offset_ray(p, n);
-    dir = w;
-    tmax = length(lp - origin) * (1.0 - 1e-4);
+    vec3 target = offset_ray(lp, dot(ln, w) < 0.0 ? ln : -ln);
+    vec3 s = target - origin;
+    tmax = length(s);
+    if (!(tmax > 0.0)) return false;
+    dir = s / tmax;
     return true;
 }
 

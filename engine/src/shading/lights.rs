@@ -136,7 +136,14 @@ impl LightList {
             return None;
         }
         let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));
+        // Both ends offset (twin of `nee_sample` in sampling.glsl).
         let origin = super::offset_ray(p, n);
-        Some((contribution, origin, w, (s.position - origin).length() * (1.0 - 1e-4)))
+        let target = super::offset_ray(s.position, if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal });
+        let seg = target - origin;
+        let tmax = seg.length();
+        if tmax.is_nan() || tmax <= 0.0 {
+            return None;
+        }
+        Some((contribution, origin, seg / tmax, tmax))
     }
 }
