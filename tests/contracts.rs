@@ -31,7 +31,7 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     for (stat, name) in Stat::ALL {
         assert_eq!(glsl_const(&src, name), stat as u32, "{name}");
     }
-    assert_eq!(glsl_const(&src, "FLAG_BOUNCES_MASK"), flags::BOUNCES_MASK);
+    assert!(src.contains("uint bounces;"), "the push block carries the bounce count in a word of its own");
     assert_eq!(glsl_const(&src, "FLAG_NO_FALLBACK"), flags::NO_FALLBACK);
     assert_eq!(glsl_const(&src, "FLAG_BIAS_BASIC"), flags::BIAS_BASIC);
     assert_eq!(glsl_const(&src, "FLAG_SPATIAL_SHIFT"), flags::SPATIAL_SHIFT);

@@ -49,3 +49,87 @@ fn direct_light_does_not_change_far_from_the_origin() {
     assert!((far / near - 1.0).abs() < 0.02, "the CPU reference at translation 1e3: {far} against {near}");
     common::finish(ctx);
 }
+
+/// The inside of a closed cube whose every surface emits Le = 1 and reflects albedo ρ, seen from
+/// its centre (the cube's triangles turned to face inwards).
+fn furnace(rho: f32) -> Scene {
+    let dir = std::env::temp_dir().join(format!("shadel-furnace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("furnace-{rho}.toml"));
+    let toml = format!(
+        "[camera]\neye = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.0, -1.0]\nfov_y = 60.0\n\n[render]\nsize = [24, 24]\nframes = 4\nbounces = 2\n\n\
+         [[object]]\ngenerator = {{ kind = \"cube\" }}\nbase_color = [{rho}, {rho}, {rho}]\nemission = [1.0, 1.0, 1.0]\n"
+    );
+    std::fs::write(&path, toml).unwrap();
+    let mut s = Scene::load(&path).unwrap();
+    for m in &mut s.meshes {
+        for t in &mut m.triangles {
+            t.swap(1, 2);
+        }
+    }
+    s
+}
+
+/// Le·(1 − ρ^(B+2))/(1 − ρ): emission plus B + 1 reflections (direct light, then B bounces).
+fn furnace_radiance(rho: f64, bounces: u32) -> f64 {
+    if bounces == shadel::engine::shading::BOUNCES_UNBOUNDED {
+        1.0 / (1.0 - rho)
+    } else {
+        (1.0 - rho.powi(bounces as i32 + 2)) / (1.0 - rho)
+    }
+}
+
+fn furnace_mean(ctx: &shadel::engine::gpu::GpuContext, scene: &Scene, method: Method, bounces: u32, frames: usize) -> f64 {
+    let options = RenderOptions { width: 24, height: 24, bounces, samples: 2, ..RenderOptions::for_scene(scene, method) };
+    let mut r = Renderer::new(ctx, scene, &options).unwrap();
+    let (img, _, log) = common::render_mean(&mut r, frames);
+    assert_eq!(log.sanitized(), 0, "{method}");
+    img.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / img.len() as f64
+}
+
+/// Every method in a furnace at three albedos matches the closed form within 2 % (the first
+/// frame of the ReSTIR methods, with no history yet, included). Without MIS, next-event
+/// estimation near the cube's concave edges is heavy-tailed: 8 frames left pt 2.2 % high at
+/// ρ 0.5, 64 frames brought every method within 0.9 %; 32 frames are the compromise.
+#[test]
+fn every_method_matches_the_furnace_closed_form() {
+    let ctx = common::gpu();
+    for rho in [0.5f32, 0.95, 0.99] {
+        let scene = furnace(rho);
+        for (method, bounces) in [(Method::Pt, 0u32), (Method::Pt, 6), (Method::OsHtex, 0), (Method::OsHtex, 6), (Method::SsRestir, 6)] {
+            let got = furnace_mean(&ctx, &scene, method, bounces, 32);
+            let want = furnace_radiance(rho as f64, bounces);
+            eprintln!("ρ {rho}, {method}, {bounces} bounces: {got:.4} against {want:.4}");
+            assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}, {method}, {bounces} bounces: {got} against {want}");
+        }
+    }
+    common::finish(ctx);
+}
+
+/// Unbounded paths (Russian roulette) converge to Le/(1 − ρ), on the GPU and in the CPU reference,
+/// and a long bounded path (1000 bounces) is exact where the old 8-bit bounce count was not.
+#[test]
+fn unbounded_and_long_paths_reach_the_closed_form() {
+    use shadel::engine::reference::{render_path, PathSettings};
+    use shadel::engine::shading::BOUNCES_UNBOUNDED;
+    let ctx = common::gpu();
+    for rho in [0.5f32, 0.95, 0.99] {
+        let scene = furnace(rho);
+        let want = furnace_radiance(rho as f64, BOUNCES_UNBOUNDED);
+        // The path length is geometric (mean 1/(1 − ρ)): one path's relative spread is about 1,
+        // so tens of thousands of paths are needed for 2 %.
+        let got = furnace_mean(&ctx, &scene, Method::Pt, BOUNCES_UNBOUNDED, 96);
+        let settings = PathSettings { width: 24, height: 24, spp: 256, bounces: BOUNCES_UNBOUNDED, seed: 2, frame: 0 };
+        let img = render_path(&scene, &settings, |_, _| {});
+        let cpu = img.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / img.len() as f64;
+        eprintln!("ρ {rho}, unbounded: pt {got:.3}, CPU reference {cpu:.3}, closed form {want:.3}");
+        assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}: pt {got} against {want}");
+        assert!((cpu / want - 1.0).abs() <= 0.02, "ρ {rho}: CPU reference {cpu} against {want}");
+    }
+    let scene = furnace(0.99);
+    let got = furnace_mean(&ctx, &scene, Method::Pt, 1000, 2);
+    let want = furnace_radiance(0.99, 1000);
+    eprintln!("ρ 0.99, 1000 bounces: pt {got:.3} against {want:.3}");
+    assert!((got / want - 1.0).abs() <= 0.02);
+    common::finish(ctx);
+}

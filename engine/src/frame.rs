@@ -23,18 +23,18 @@ pub struct FramePush {
     pub rounds: u32,
     /// [`FrameFlags`], packed.
     pub flags: u32,
+    /// Indirect bounces after direct light ([`crate::shading::BOUNCES_UNBOUNDED`]: no limit).
+    pub bounces: u32,
 }
 
 const _: () = {
     assert!(std::mem::size_of::<GpuCameraFrame>() == 80);
-    assert!(std::mem::size_of::<FramePush>() == 112);
+    assert!(std::mem::size_of::<FramePush>() == 116);
     assert!(std::mem::offset_of!(FramePush, flags) == 108);
 };
 
 /// Bit layout of [`FramePush::flags`] (`FLAG_*` in `frame.glsl`).
 pub mod flags {
-    /// Bits 0–7: indirect bounces (the shaders' own loop counter, so at most 255).
-    pub const BOUNCES_MASK: u32 = 0xff;
     /// Bit 8: no persistent-layer fallback for texels without history.
     pub const NO_FALLBACK: u32 = 1 << 8;
     /// Bit 9: `basic` bias correction (else `none`).
@@ -48,7 +48,6 @@ pub mod flags {
 /// The unpacked [`FramePush::flags`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct FrameFlags {
-    pub bounces: u32,
     pub fallback: bool,
     pub bias_basic: bool,
     pub spatial: u32,
@@ -58,9 +57,8 @@ pub struct FrameFlags {
 impl FrameFlags {
     /// Packs the flags; each field must already be in its range (see [`crate::render::RenderOptions::validate`]).
     pub fn pack(self) -> u32 {
-        debug_assert!(self.bounces <= flags::BOUNCES_MASK && self.spatial <= 0xff && self.spatial_radius <= 0xff);
-        (self.bounces & flags::BOUNCES_MASK)
-            | if self.fallback { 0 } else { flags::NO_FALLBACK }
+        debug_assert!(self.spatial <= 0xff && self.spatial_radius <= 0xff);
+        (if self.fallback { 0 } else { flags::NO_FALLBACK })
             | if self.bias_basic { flags::BIAS_BASIC } else { 0 }
             | (self.spatial & 0xff) << flags::SPATIAL_SHIFT
             | (self.spatial_radius & 0xff) << flags::RADIUS_SHIFT

@@ -154,9 +154,6 @@ impl RenderOptions {
         if !(1..=4096).contains(&self.samples) {
             return err(format!("--samples {}: must be in 1..=4096", self.samples));
         }
-        if self.bounces > 255 {
-            return err(format!("--bounces {}: the GPU methods trace at most 255 bounces", self.bounces));
-        }
         let r = &self.restir;
         if r.spatial > 8 {
             return err(format!("--spatial {}: at most 8 neighbours", r.spatial));
@@ -177,7 +174,6 @@ impl RenderOptions {
 
     pub(crate) fn flags(&self) -> FrameFlags {
         FrameFlags {
-            bounces: self.bounces,
             fallback: self.os_htex.fallback,
             bias_basic: self.restir.bias_basic,
             spatial: self.restir.spatial,
@@ -406,6 +402,7 @@ impl Renderer {
             group_count,
             rounds,
             flags: options.flags().pack(),
+            bounces: options.bounces,
         };
         Ok(Renderer {
             ctx: ctx.clone(),

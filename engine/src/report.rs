@@ -151,7 +151,7 @@ impl RenderLog {
         put("size", json!([o.width, o.height]));
         put("frames", json!(self.frames));
         put("warmup_frames", json!(self.frames.min(self.warmup_frames)));
-        put("bounces", json!(o.bounces));
+        put("bounces", if o.bounces == crate::shading::BOUNCES_UNBOUNDED { json!("inf") } else { json!(o.bounces) });
         put("samples", json!(o.samples));
         if let Some(ms) = self.frame_ms_mean() {
             put("frame_ms_mean", json!(ms));

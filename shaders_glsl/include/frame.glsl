@@ -14,16 +14,16 @@ layout(push_constant) uniform Frame {
     uint group_count;   // shadel groups of the virtual texture
     uint rounds;        // remap rounds in the graph
     uint flags;         // FLAG_*
+    uint bounces;       // indirect bounces after direct light; 0xffffffff: unbounded (Russian roulette)
 } pc;
 
 // Bits of `pc.flags` (`frame::flags`).
-const uint FLAG_BOUNCES_MASK = 0xffu;
 const uint FLAG_NO_FALLBACK = 0x100u;
 const uint FLAG_BIAS_BASIC = 0x200u;
 const uint FLAG_SPATIAL_SHIFT = 16u;
 const uint FLAG_RADIUS_SHIFT = 24u;
 
-uint frame_bounces() { return pc.flags & FLAG_BOUNCES_MASK; }
+uint frame_bounces() { return pc.bounces; }
 bool frame_fallback() { return (pc.flags & FLAG_NO_FALLBACK) == 0u; }
 bool frame_bias_basic() { return (pc.flags & FLAG_BIAS_BASIC) != 0u; }
 uint frame_spatial() { return (pc.flags >> FLAG_SPATIAL_SHIFT) & 0xffu; }

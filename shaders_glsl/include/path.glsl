@@ -62,6 +62,18 @@ SurfaceHit surface_at(uint tri, vec2 bary, vec3 dir) {
     return s;
 }
 
+// Unbounded paths (bounces == BOUNCES_UNBOUNDED) end by Russian roulette from bounce RR_START on;
+// twins: `plays_roulette`, `russian_roulette` in engine/src/shading/mod.rs.
+const uint BOUNCES_UNBOUNDED = 0xffffffffu;
+const uint RR_START = 3u;
+bool plays_roulette(uint bounces, uint depth) { return bounces == BOUNCES_UNBOUNDED && depth >= RR_START; }
+bool russian_roulette(inout vec3 throughput, float u) {
+    float q = min(max(throughput.x, max(throughput.y, throughput.z)), 0.999);
+    if (u >= q) return false;
+    throughput /= q;
+    return true;
+}
+
 // The first vertex a path reached (for ReSTIR GI's reconnection).
 struct PathVertex {
     bool hit;
@@ -111,6 +123,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         if (depth == bounces) break;
         throughput *= albedo;
         if (max(throughput.x, max(throughput.y, throughput.z)) <= 0.0) break;
+        if (plays_roulette(bounces, depth) && !russian_roulette(throughput, rng_next(seed))) break;
         float u1 = rng_next(seed);
         float u2 = rng_next(seed);
         dir = cosine_hemisphere(n, u1, u2);

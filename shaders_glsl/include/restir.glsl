@@ -13,7 +13,7 @@ void restir_initial(inout Reservoir res, inout float w_sum, vec3 p, vec3 n, uint
     float u1 = rng_next(seed), u2 = rng_next(seed);
     vec3 dir = cosine_hemisphere(n, u1, u2);
     PathVertex first;
-    vec3 lo = trace_path(offset_ray(p, n), dir, bounces - 1u, false, seed, first);
+    vec3 lo = trace_path(offset_ray(p, n), dir, bounces == BOUNCES_UNBOUNDED ? bounces : bounces - 1u, false, seed, first);
     Reservoir c = reservoir_empty();
     c.position = first.position;
     c.normal = first.normal;

@@ -56,7 +56,7 @@ enum Command {
         #[arg(long, default_value_t = 256)]
         spp: u32,
         /// Indirect bounces after direct lighting (default: the scene's).
-        #[arg(long)]
+        #[arg(long, value_parser = render::parse_bounces)]
         bounces: Option<u32>,
         /// Image size WxH (default: the scene's).
         #[arg(long)]

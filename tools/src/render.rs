@@ -33,8 +33,9 @@ pub struct RenderFlags {
     /// Frames to render (default: the scene's).
     #[arg(long)]
     pub frames: Option<u32>,
-    /// Indirect bounces after direct lighting (default: the scene's; os-htex runs ReSTIR GI when > 0).
-    #[arg(long)]
+    /// Indirect bounces after direct lighting, or `inf` (paths end by Russian roulette) (default:
+    /// the scene's; os-htex and ss-restir run ReSTIR GI when > 0).
+    #[arg(long, value_parser = parse_bounces)]
     pub bounces: Option<u32>,
     /// Light samples per texel per frame (os-htex), paths per pixel per frame (pt).
     #[arg(long, default_value_t = 2)]
@@ -89,6 +90,17 @@ impl RenderFlags {
         o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic };
         o.validate()?;
         Ok(o)
+    }
+}
+
+/// `--bounces N` or `--bounces inf`.
+pub fn parse_bounces(s: &str) -> Result<u32, String> {
+    match s.trim() {
+        "inf" | "infinite" | "unbounded" => Ok(shadel_engine::shading::BOUNCES_UNBOUNDED),
+        v => match v.parse::<u32>() {
+            Ok(n) if n < shadel_engine::shading::BOUNCES_UNBOUNDED => Ok(n),
+            _ => Err(format!("{s:?}: expected a number of bounces or `inf`")),
+        },
     }
 }
 

@@ -9,7 +9,7 @@ use glam::Vec3;
 
 use super::CpuScene;
 use crate::scene::{CameraFrame, Scene};
-use crate::shading::{LightList, Rng};
+use crate::shading::{plays_roulette, russian_roulette, LightList, Rng};
 
 /// Settings of a reference render; `Copy + Hash + Eq`, part of the cache key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -75,6 +75,9 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         // BRDF · cos / pdf = albedo for a cosine-sampled Lambertian bounce.
         throughput *= albedo;
         if throughput.max_element() <= 0.0 {
+            break;
+        }
+        if plays_roulette(bounces, depth) && !russian_roulette(&mut throughput, rng.next_f32()) {
             break;
         }
         dir = cosine_hemisphere(n, rng.next_f32(), rng.next_f32());

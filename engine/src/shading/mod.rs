@@ -7,3 +7,29 @@ mod random;
 
 pub use lights::{luminance, GpuLight, LightList, LightSample};
 pub use random::{offset_ray, pcg_hash, Rng};
+
+/// `bounces` value that means no limit: paths end by Russian roulette.
+pub const BOUNCES_UNBOUNDED: u32 = u32::MAX;
+
+/// Bounces before Russian roulette starts, in unbounded mode.
+pub const RR_START: u32 = 3;
+
+/// Whether the path plays Russian roulette after the bounce at `depth`: unbounded mode only,
+/// from [`RR_START`] on (bounded paths stay exact and draw no extra random number).
+pub fn plays_roulette(bounces: u32, depth: u32) -> bool {
+    bounces == BOUNCES_UNBOUNDED && depth >= RR_START
+}
+
+/// Russian roulette: the path survives with probability q = min(max component of the
+/// throughput, 0.999), its throughput divided by q — so a path's throughput stays near 1 instead
+/// of growing (a cap well below the albedo, such as 0.95 at albedo 0.99, is unbiased but so
+/// heavy-tailed that 10⁵ paths still read 7 % low in a furnace). Returns false when the path
+/// ends. Twin of `russian_roulette` in `path.glsl`.
+pub fn russian_roulette(throughput: &mut glam::Vec3, u: f32) -> bool {
+    let q = throughput.max_element().min(0.999);
+    if u >= q {
+        return false;
+    }
+    *throughput /= q;
+    true
+}
