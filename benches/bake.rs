@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use shadel::engine::htex::atlas::{layout, quad_log2_for};
-use shadel::engine::htex::{auto_density, bake_scene, AtlasConfig, BakedLayout, BakedObject, HalfedgeMesh, MeshOptions};
+use shadel::engine::htex::{bake_scene, AtlasConfig, BakedLayout, BakedObject, DensityRule, HalfedgeMesh, MeshOptions};
 use shadel::engine::scene::{generate, Scene};
 
 fn main() {
@@ -52,8 +52,8 @@ fn main() {
     scenes.sort();
     for path in scenes {
         let scene = Scene::load(&path).unwrap();
-        let config = AtlasConfig { texel_density: auto_density(&scene), ..Default::default() };
-        let baked = bake_scene(&scene, &MeshOptions::default(), &config, |_, _, _| {}).unwrap();
+        let config = AtlasConfig::default();
+        let baked = bake_scene(&scene, &MeshOptions::default(), &config, DensityRule::PerObject, |_, _, _| {}).unwrap();
         let quads: usize = baked.objects.iter().map(|o| o.mesh.edge_count()).sum();
         println!(
             "| {} | {} | {quads} | {:.1} % | {} |",

@@ -456,3 +456,32 @@ fn mirrored_instances_are_lit_like_their_mirror_image() {
     assert!((mirror / pt_mirror - 1.0).abs() < 0.05, "mirrored os-htex {mirror} against pt {pt_mirror}");
     common::finish(ctx);
 }
+
+/// Each object gets its own texel density: a huge object far away leaves the others' quad
+/// resolutions, and so their error against the reference, as they are without it.
+#[test]
+fn a_large_distant_object_does_not_coarsen_the_others() {
+    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
+    let ctx = common::gpu();
+    let scene = cornell();
+    let mut with_far = scene.clone();
+    let far = shadel::engine::scene::generate::plane(2);
+    let grey = shadel::engine::scene::Material { name: "grey".into(), base_color: glam::Vec3::splat(0.5), ..Default::default() };
+    // 2 km wide, 1 km below the box, facing down: it neither shows nor lights nor shadows anything.
+    let transform = glam::Mat4::from_translation(glam::Vec3::new(0.0, -1000.0, 0.0)) * glam::Mat4::from_rotation_x(std::f32::consts::PI) * glam::Mat4::from_scale(glam::Vec3::splat(1000.0));
+    with_far.add(vec![far], vec![grey], Vec::new(), vec![(0, transform)]);
+    let (w, h) = (48u32, 48u32);
+    let error = |s: &Scene| {
+        let mut r = common::os_htex(&ctx, s, w, h, |o| o.samples = 4);
+        let quads: Vec<u32> = r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.quad_log2).collect();
+        let (img, _) = mean_image(&mut r, 8);
+        let reference = render_direct(s, &CpuScene::new(s), &r.scene_data.lights, &s.camera.frame(w, h), 256, 1);
+        (rel_mse(&img, &reference), quads)
+    };
+    let (e_plain, q_plain) = error(&scene);
+    let (e_far, q_far) = error(&with_far);
+    eprintln!("relMSE without the far object {e_plain:.4} (quads {q_plain:?}), with it {e_far:.4} (quads {q_far:?})");
+    assert_eq!(q_far[..q_plain.len()], q_plain[..], "the box's quad resolutions do not depend on the far object");
+    assert!(e_far <= 1.1 * e_plain + 1e-4, "with a far object {e_far} against {e_plain}");
+    common::finish(ctx);
+}

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use shadel_engine::htex::{bake_scene, AtlasConfig, BakedLayout, LayoutFileError, MeshOptions};
+use shadel_engine::htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, LayoutFileError, MeshOptions};
 use shadel_engine::scene::{load_obj, Scene, SceneError};
 
 fn tmp(name: &str, text: &str) -> PathBuf {
@@ -70,7 +70,7 @@ fn malformed_scene_names_the_element() {
 fn cornell_layout() -> BakedLayout {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
-    bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { texel_density: 16.0, ..Default::default() }, |_, _, _| {}).unwrap()
+    bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { texel_density: 16.0, ..Default::default() }, DensityRule::Fixed, |_, _, _| {}).unwrap()
 }
 
 #[test]
@@ -120,7 +120,7 @@ fn scene_too_large_for_the_virtual_texture() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
     let config = AtlasConfig { virtual_extent: 64, texel_density: 1000.0, ..Default::default() };
-    let e = bake_scene(&scene, &MeshOptions::default(), &config, |_, _, _| {}).unwrap_err();
+    let e = bake_scene(&scene, &MeshOptions::default(), &config, DensityRule::Fixed, |_, _, _| {}).unwrap_err();
     let s = e.to_string();
     assert!(s.contains("does not fit") && s.contains("64×64"), "{s}");
 }

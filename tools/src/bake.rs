@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use shadel_engine::htex::{auto_density, bake_scene, verify::verify_mesh, AtlasConfig, BakedLayout, MeshOptions};
+use shadel_engine::htex::{bake_scene, densities, verify::verify_mesh, AtlasConfig, BakedLayout, DensityRule, MeshOptions};
 use shadel_engine::scene::{load_obj, Instance, Scene};
 
 use crate::BakeArgs;
@@ -14,7 +14,7 @@ fn load_input(path: &Path) -> Result<Scene> {
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
         Some("obj") => {
             let (meshes, materials, textures) = load_obj(path)?;
-            let instances = (0..meshes.len() as u32).map(|m| Instance { mesh: m, transform: glam::Mat4::IDENTITY }).collect();
+            let instances = (0..meshes.len() as u32).map(|m| Instance { mesh: m, transform: glam::Mat4::IDENTITY, texel_density: None }).collect();
             Ok(Scene { name: path.display().to_string(), meshes, materials, textures, instances, ..Default::default() })
         }
         Some("toml") | Some("gltf") | Some("glb") => Ok(Scene::load(path)?),
@@ -25,19 +25,20 @@ fn load_input(path: &Path) -> Result<Scene> {
 pub fn bake(args: &BakeArgs) -> Result<()> {
     let t0 = Instant::now();
     let scene = load_input(&args.input)?;
-    let density = args.density.unwrap_or_else(|| auto_density(&scene));
-    let config = AtlasConfig { virtual_extent: args.extent, texel_density: density, max_quad_resolution: args.max_res, ..Default::default() };
+    let config = AtlasConfig { virtual_extent: args.extent, texel_density: args.density.unwrap_or(AtlasConfig::default().texel_density), max_quad_resolution: args.max_res, ..Default::default() };
+    let rule = if args.density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
+    let density = densities(&scene, &config, rule);
     let options = MeshOptions { weld_tolerance: args.weld, weld: args.weld > 0.0, ..Default::default() };
     let total_tris = scene.triangle_count();
-    let baked = bake_scene(&scene, &options, &config, |done, total, name| {
+    let baked = bake_scene(&scene, &options, &config, rule, |done, total, name| {
         eprint!("\r[bake] {done}/{total} objects ({name})\x1b[K");
     })?;
     eprintln!();
     let secs = t0.elapsed().as_secs_f64();
-    for o in &baked.objects {
+    for (o, d) in baked.objects.iter().zip(&density) {
         let r = &o.report;
         println!(
-            "object `{}`: {} faces, {} quads, quad resolution {}, {} levels; welded {}, dropped {} degenerate + {} duplicate + {} invalid faces, {} flipped, {} non-manifold edges, {} boundary edges, {} isolated vertices",
+            "object `{}`: texel density {d:.4} per unit (before any fit scaling), {} faces, {} quads, quad resolution {}, {} levels; welded {}, dropped {} degenerate + {} duplicate + {} invalid faces, {} flipped, {} non-manifold edges, {} boundary edges, {} isolated vertices",
             o.name, r.faces, r.edges, 1 << o.layout.quad_log2, o.layout.levels, r.welded_vertices, r.degenerate_faces,
             r.duplicate_faces, r.invalid_faces, r.flipped_faces, r.non_manifold_edges, r.boundary_edges, r.isolated_vertices
         );

@@ -89,8 +89,34 @@ pub enum AtlasError {
     Config(String),
 }
 
+/// Texels along an object's own bounding-box diagonal at the automatic density.
+pub const AUTO_TEXELS_PER_DIAGONAL: f32 = 1024.0;
+
+/// The automatic density of instance `i`: its own override, else 1024 texels along the diagonal
+/// of its own world-space bounding box — independent of the scene's units and of every other
+/// object (a large, distant object does not coarsen the others).
+pub fn object_density(scene: &crate::scene::Scene, i: usize) -> f32 {
+    let inst = &scene.instances[i];
+    if let Some(d) = inst.texel_density {
+        return d;
+    }
+    let mut lo = Vec3::splat(f32::MAX);
+    let mut hi = Vec3::splat(f32::MIN);
+    for p in &scene.meshes[inst.mesh as usize].positions {
+        let w = inst.transform.transform_point3(*p);
+        lo = lo.min(w);
+        hi = hi.max(w);
+    }
+    let diag = (hi - lo).length();
+    if diag.is_finite() && diag > 0.0 {
+        AUTO_TEXELS_PER_DIAGONAL / diag
+    } else {
+        AtlasConfig::default().texel_density
+    }
+}
+
 /// A texel density that does not depend on the scene's units: 1024 texels along the diagonal
-/// of the scene's world-space bounding box.
+/// of the scene's world-space bounding box (the single density `--density` replaces).
 pub fn auto_density(scene: &crate::scene::Scene) -> f32 {
     let mut lo = Vec3::splat(f32::MAX);
     let mut hi = Vec3::splat(f32::MIN);
@@ -111,6 +137,11 @@ pub fn auto_density(scene: &crate::scene::Scene) -> f32 {
 
 /// Level-0 quad resolution (log2) for `mesh` under `transform`, by the rule in the module docs.
 pub fn quad_log2_for(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig) -> u32 {
+    quad_log2_at(mesh, transform, config, config.texel_density)
+}
+
+/// [`quad_log2_for`] at texel density `density` instead of the config's.
+pub fn quad_log2_at(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig, density: f32) -> u32 {
     let world: Vec<Vec3> = mesh.positions.iter().map(|p| transform.transform_point3(*p)).collect();
     let mut largest = 0.0f64;
     for e in 0..mesh.edge_count() {
@@ -128,7 +159,7 @@ pub fn quad_log2_for(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig)
             largest = largest.max(area.sqrt());
         }
     }
-    let want = (largest * config.texel_density as f64).ceil().max(1.0);
+    let want = (largest * density as f64).ceil().max(1.0);
     let r = (want as u64).next_power_of_two().clamp(config.min_quad_resolution.max(2) as u64, config.max_quad_resolution.max(2) as u64);
     r.trailing_zeros()
 }

@@ -1,30 +1,71 @@
 //! Baking a scene's Htex layout: one halfedge mesh and one atlas rectangle set per instance.
 
-use super::atlas::{layout, quad_log2_for, AtlasConfig, AtlasError};
+use super::atlas::{layout, object_density, quad_log2_at, AtlasConfig, AtlasError};
 use super::layout_file::{BakedLayout, BakedObject};
 use super::mesh::{HalfedgeMesh, MeshOptions};
 use crate::scene::Scene;
 
-/// Builds the halfedge mesh and atlas layout of every instance of `scene`. `progress(done,
-/// total, name)` is called after each object.
+/// How the bake picks each object's texel density.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DensityRule {
+    /// Per object ([`object_density`]): the scene file's `texel_density`, else 1024 texels along
+    /// the object's own bounding-box diagonal.
+    PerObject,
+    /// The config's `texel_density` for every object without a scene-file override.
+    Fixed,
+}
+
+/// The texel density each instance of `scene` is baked at.
+pub fn densities(scene: &Scene, config: &AtlasConfig, rule: DensityRule) -> Vec<f32> {
+    (0..scene.instances.len())
+        .map(|i| match (rule, scene.instances[i].texel_density) {
+            (_, Some(d)) => d,
+            (DensityRule::Fixed, None) => config.texel_density,
+            (DensityRule::PerObject, None) => object_density(scene, i),
+        })
+        .collect()
+}
+
+/// Builds the halfedge mesh and atlas layout of every instance of `scene`, each at its
+/// [`densities`] value. `progress(done, total, name)` is called after each object.
 pub fn bake_scene(
     scene: &Scene,
     mesh_options: &MeshOptions,
     config: &AtlasConfig,
+    rule: DensityRule,
     mut progress: impl FnMut(usize, usize, &str),
 ) -> Result<BakedLayout, AtlasError> {
+    let density = densities(scene, config, rule);
     let mut objects = Vec::with_capacity(scene.instances.len());
-    let mut log2s = Vec::with_capacity(scene.instances.len());
     for (i, inst) in scene.instances.iter().enumerate() {
         let mesh = &scene.meshes[inst.mesh as usize];
         let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
         let (he, report) = HalfedgeMesh::build(&mesh.positions, &faces, mesh_options);
-        log2s.push(quad_log2_for(&he, inst.transform, config));
         objects.push((mesh.name.clone(), he, report));
         progress(i + 1, scene.instances.len(), &mesh.name);
     }
-    let pairs: Vec<(&HalfedgeMesh, u32)> = objects.iter().zip(&log2s).map(|((_, m, _), &l)| (m, l)).collect();
-    let atlas = layout(&pairs, config)?;
+    // The automatic densities always fit: halve those that are not the scene file's until the
+    // atlas fits the virtual texture (each halving drops a quad resolution by one level).
+    let mut scale = 1.0f32;
+    let atlas = loop {
+        let log2s: Vec<u32> = scene
+            .instances
+            .iter()
+            .enumerate()
+            .map(|(i, inst)| {
+                let d = if inst.texel_density.is_some() || rule == DensityRule::Fixed { density[i] } else { density[i] * scale };
+                quad_log2_at(&objects[i].1, inst.transform, config, d)
+            })
+            .collect();
+        let pairs: Vec<(&HalfedgeMesh, u32)> = objects.iter().zip(&log2s).map(|((_, m, _), &l)| (m, l)).collect();
+        match layout(&pairs, config) {
+            Err(AtlasError::DoesNotFit { .. }) if rule == DensityRule::PerObject && scale > 1.0 / 4096.0 && log2s.iter().any(|&l| l > config.min_quad_resolution.max(2).ilog2()) => scale *= 0.5,
+            r => break r?,
+        }
+    };
+    if scale < 1.0 {
+        log::warn!("bake: automatic texel densities scaled by {scale} to fit the {0}×{0} virtual texture", config.virtual_extent);
+    }
     let objects = objects
         .into_iter()
         .zip(&atlas.objects)

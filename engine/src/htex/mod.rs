@@ -12,8 +12,8 @@ pub mod texture;
 pub mod verify;
 pub mod walk;
 
-pub use atlas::{auto_density, AtlasConfig, AtlasError, AtlasLayout, ObjectLayout};
-pub use bake::bake_scene;
+pub use atlas::{auto_density, object_density, AtlasConfig, AtlasError, AtlasLayout, ObjectLayout};
+pub use bake::{bake_scene, densities, DensityRule};
 pub use chart::ChartPoint;
 pub use layout_file::{BakedLayout, BakedObject, LayoutFileError};
 pub use mesh::{HalfedgeMesh, MeshOptions, MeshReport, NONE};

@@ -18,7 +18,7 @@ pub mod restir;
 use shadel_rg::{Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::{args, FramePush};
-use crate::htex::{auto_density, bake_scene, AtlasConfig, BakedLayout, MeshOptions};
+use crate::htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, MeshOptions};
 use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
 use crate::shaders;
@@ -59,7 +59,7 @@ pub struct OsHtexOptions {
     pub pool_slots: Option<u32>,
     /// A layout baked by `shadel bake` (else one is built at load time).
     pub layout: Option<BakedLayout>,
-    /// Atlas settings for a layout built at load time (density None: `auto_density`).
+    /// Atlas settings for a layout built at load time (density None: per object, `htex::object_density`).
     pub virtual_extent: u32,
     pub texel_density: Option<f32>,
     pub max_quad_resolution: u32,
@@ -237,11 +237,12 @@ impl Plan {
             None => {
                 let config = AtlasConfig {
                     virtual_extent: options.virtual_extent,
-                    texel_density: options.texel_density.unwrap_or_else(|| auto_density(scene)),
+                    texel_density: options.texel_density.unwrap_or(AtlasConfig::default().texel_density),
                     max_quad_resolution: options.max_quad_resolution,
                     ..Default::default()
                 };
-                bake_scene(scene, &MeshOptions::default(), &config, |_, _, _| {}).map_err(|e| OptionsError(format!("os-htex: {e}")))?
+                let rule = if options.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
+                bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {}).map_err(|e| OptionsError(format!("os-htex: {e}")))?
             }
         };
         let extent = baked.atlas.config.virtual_extent;

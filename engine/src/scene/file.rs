@@ -22,6 +22,7 @@
 //! animation = { circle = { center = [0.0, 1.0, 0.0], radius = 0.5, period = 32 } }  # in the xy plane
 //! scale = 0.5
 //! base_color = [0.8, 0.8, 0.8]                # generators only
+//! texel_density = 256.0                       # Htex texels per world unit (default: per object)
 //! ```
 
 use std::path::Path;
@@ -97,6 +98,9 @@ struct ObjectFile {
     base_color: Option<[f32; 3]>,
     emission: Option<[f32; 3]>,
     animation: Option<AnimationFile>,
+    /// Htex texels per world unit along a level-0 quad for this object (default: the bake's
+    /// per-object rule).
+    texel_density: Option<f32>,
 }
 
 #[derive(Deserialize)]
@@ -185,6 +189,14 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                 }
             }
             _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
+        }
+        if let Some(d) = o.texel_density {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(invalid(format!("{element}.texel_density"), format!("{d} must be a positive number")));
+            }
+            for inst in &mut scene.instances[first_instance..] {
+                inst.texel_density = Some(d);
+            }
         }
         if let Some(AnimationFile::Circle { center, radius, period, axis_u, axis_v }) = &o.animation {
             if !(*period > 0.0 && radius.is_finite()) {

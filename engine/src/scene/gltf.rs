@@ -156,7 +156,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
         }
         if let Some(m) = node.mesh() {
             for &mesh in &primitive_meshes[m.index()] {
-                instances.push(Instance { mesh, transform: world });
+                instances.push(Instance { mesh, transform: world, texel_density: None });
             }
         }
         if let (None, Some(cam)) = (&camera, node.camera()) {

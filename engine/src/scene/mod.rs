@@ -169,6 +169,9 @@ impl Mesh {
 pub struct Instance {
     pub mesh: u32,
     pub transform: Mat4,
+    /// Htex texels per world unit along a level-0 quad, when the scene file sets one for this
+    /// object (`texel_density = …`); else the bake's rule decides.
+    pub texel_density: Option<f32>,
 }
 
 /// Everything a frame needs: geometry, materials, camera and render settings.
@@ -261,7 +264,7 @@ impl Scene {
             name: mesh.name.clone(),
             meshes: vec![mesh],
             materials,
-            instances: vec![Instance { mesh: 0, transform: Mat4::IDENTITY }],
+            instances: vec![Instance { mesh: 0, transform: Mat4::IDENTITY, texel_density: None }],
             ..Default::default()
         };
         scene.camera = scene.framing_camera();
@@ -308,7 +311,7 @@ impl Scene {
             m.material.iter_mut().for_each(|x| *x += material_base);
             m
         }));
-        self.instances.extend(instances.into_iter().map(|(m, transform)| Instance { mesh: mesh_base + m, transform }));
+        self.instances.extend(instances.into_iter().map(|(m, transform)| Instance { mesh: mesh_base + m, transform, texel_density: None }));
     }
 
     /// Triangles over all instances.
