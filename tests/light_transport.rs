@@ -133,3 +133,65 @@ fn unbounded_and_long_paths_reach_the_closed_form() {
     assert!((got / want - 1.0).abs() <= 0.02);
     common::finish(ctx);
 }
+
+/// Irradiance at `p` (normal `n`) from a uniform Lambertian polygon of radiance `le` with
+/// vertices `v`, by Lambert's formula: E = le/2 · Σ θ_i n·(r_i × r_i+1)/|r_i × r_i+1|.
+fn polygon_irradiance(p: Vec3, n: Vec3, v: &[Vec3], le: f64) -> f64 {
+    let mut sum = 0.0f64;
+    for i in 0..v.len() {
+        let (a, b) = ((v[i] - p).normalize(), (v[(i + 1) % v.len()] - p).normalize());
+        let c = a.cross(b);
+        let theta = a.dot(b).clamp(-1.0, 1.0).acos() as f64;
+        if c.length() > 0.0 {
+            sum += theta * n.dot(c.normalize()) as f64;
+        }
+    }
+    0.5 * le * sum.abs()
+}
+
+/// A square light over a floor: every method's direct lighting against the closed form —
+/// pt and the CPU reference within 1 % of the mean over the floor's pixels, os-htex within 2 %
+/// (its texels interpolate the irradiance bilinearly, which a function this smooth allows).
+#[test]
+fn direct_light_from_a_square_matches_lamberts_formula() {
+    use shadel::engine::reference::{render_path, PathSettings};
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/square-light.toml")).unwrap();
+    let (w, h) = (32u32, 32u32);
+    let cam = scene.camera.frame(w, h);
+    let corners = [Vec3::new(-0.25, 1.0, -0.25), Vec3::new(0.25, 1.0, -0.25), Vec3::new(0.25, 1.0, 0.25), Vec3::new(-0.25, 1.0, 0.25)];
+    // Analytic radiance of each pixel that sees the floor (ρ/π · E, ρ = 0.5, Le = 10).
+    let truth: Vec<Option<f64>> = (0..w * h)
+        .map(|i| {
+            let d = cam.ray_dir(i % w, i / w, [0.0, 0.0]);
+            let t = -cam.origin.y / d.y;
+            let p = cam.origin + t * d;
+            (t > 0.0 && p.x.abs() < 4.0 && p.z.abs() < 4.0).then(|| 0.5 / std::f64::consts::PI * polygon_irradiance(p, Vec3::Y, &corners, 10.0))
+        })
+        .collect();
+    let floor = truth.iter().filter(|t| t.is_some()).count();
+    assert!(floor > (w * h) as usize / 2, "the floor fills the view");
+    let ratio = |img: &[[f32; 4]]| {
+        let (mut got, mut want) = (0.0f64, 0.0f64);
+        for (p, t) in img.iter().zip(&truth) {
+            if let Some(t) = t {
+                got += (p[0] + p[1] + p[2]) as f64 / 3.0;
+                want += t;
+            }
+        }
+        got / want
+    };
+    for (method, bound) in [(Method::Pt, 0.01), (Method::SsRestir, 0.01), (Method::OsHtex, 0.02)] {
+        let options = RenderOptions { width: w, height: h, bounces: 0, samples: 16, ..RenderOptions::for_scene(&scene, method) };
+        let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+        let (img, _, _) = common::render_mean(&mut r, 8);
+        let q = ratio(&img);
+        eprintln!("{method}: mean over the floor / Lambert's formula = {q:.4}");
+        assert!((q - 1.0).abs() <= bound, "{method}: {q}");
+    }
+    let cpu = render_path(&scene, &PathSettings { width: w, height: h, spp: 128, bounces: 0, seed: 1, frame: 0 }, |_, _| {});
+    let q = ratio(&cpu);
+    eprintln!("CPU reference: {q:.4}");
+    assert!((q - 1.0).abs() <= 0.01, "CPU reference: {q}");
+    common::finish(ctx);
+}
