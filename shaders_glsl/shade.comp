@@ -62,8 +62,8 @@ void main() {
         for (uint k = 0u; k < pc.samples; ++k) {
             vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
             vec3 contribution, origin, dir;
-            float tmax;
-            if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax) && !occluded(origin, dir, tmax)) {
+            float tmax, pdf_light;
+            if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
                 e_sum += contribution;
             }
         }

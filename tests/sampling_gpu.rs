@@ -69,7 +69,9 @@ fn glsl_sampling_matches_rust() {
         let (p, nrm) = (Vec3::from_slice(&ps[k][..3]), Vec3::from_slice(&ns[k][..3]));
         assert_eq!(g[1].truncate().to_array().map(f32::to_bits), offset_ray(p, nrm).to_array().map(f32::to_bits), "offset at {p}");
         match lights.nee(p, nrm, u) {
-            Some((c, _o, d, tmax)) => {
+            Some(s) => {
+                let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
+                assert!((g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6), "query {k}: pdf {} against {}", g[1].w, s.pdf);
                 assert_eq!(g[2].w, 1.0, "query {k}: GPU rejected a sample the CPU took");
                 let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element();
                 worst = worst.max(rel(g[2].truncate(), c)).max(rel(g[3].truncate(), d)).max((g[3].w - tmax).abs() / tmax.max(1e-6));

@@ -81,7 +81,7 @@ const _: () = {
 };
 
 /// Set 1's bindings, in binding order, by the block names `objects.glsl` gives them.
-pub const SCENE_BINDINGS: [&str; 13] = [
+pub const SCENE_BINDINGS: [&str; 14] = [
     "tlas",
     "TrianglePerm",
     "Instances",
@@ -95,10 +95,12 @@ pub const SCENE_BINDINGS: [&str; 13] = [
     "Textures",
     "Texels",
     "PrevTransforms",
+    "TriLight",
 ];
 const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
 const LIGHTS: usize = 5;
 const PREV_TRANSFORMS: usize = 9;
+const TRI_LIGHT: usize = 10;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
 pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
@@ -282,6 +284,7 @@ impl SceneData {
             upload(ctx, "textures", bytemuck::cast_slice(&textures))?,
             upload(ctx, "texels", &texels)?,
             upload(ctx, "prev_transforms", bytemuck::cast_slice(&transforms.iter().map(|t| t.to_cols_array_2d()).collect::<Vec<_>>()))?,
+            upload(ctx, "tri_light", bytemuck::cast_slice(&lights.triangle_light))?,
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
         let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?;
@@ -329,11 +332,8 @@ impl SceneData {
             o.winding = winding(t);
         }
         ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
-        let mut shown = scene.clone();
-        let keep = |i: usize| visible[i];
-        shown.instances = scene.instances.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, x)| x.clone()).collect();
-        let shown_transforms: Vec<Mat4> = transforms.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, t)| *t).collect();
-        let lights = LightList::build(&shown, &shown_transforms);
+        let lights = LightList::build_visible(scene, transforms, visible);
+        ctx.write_buffer(&mut self.buffers[TRI_LIGHT], 0, bytemuck::cast_slice(&lights.triangle_light))?;
         let bytes: &[u8] = bytemuck::cast_slice(&lights.lights);
         if bytes.len() as u64 > self.buffers[LIGHTS].size() {
             self.buffers[LIGHTS] = upload(ctx, "lights", bytes)?;

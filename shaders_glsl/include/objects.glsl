@@ -59,6 +59,8 @@ layout(set = 1, binding = 9, std430) readonly buffer RenderUvs { vec2 render_uvs
 layout(set = 1, binding = 10, std430) readonly buffer Textures { TextureInfo textures[]; };
 layout(set = 1, binding = 11, std430) readonly buffer Texels { uint texels[]; };
 layout(set = 1, binding = 12, std430) readonly buffer PrevTransforms { mat4 prev_transforms[]; };
+layout(set = 1, binding = 13, std430) readonly buffer TriLight { uint tri_light[]; };
+const uint NO_LIGHT = 0xffffffffu;
 
 // Set 2: Htex topology and virtual-texture tables, bound for Htex methods only (`HTEX_BINDINGS`).
 layout(set = 2, binding = 0, std430) readonly buffer HeVert { uint he_vert[]; };

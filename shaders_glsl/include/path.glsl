@@ -82,15 +82,17 @@ struct PathVertex {
 };
 
 // Radiance arriving along (origin, dir): next-event estimation at each of 1 + bounces vertices,
-// cosine-sampled continuations, one-sided surfaces unless double-sided. The first vertex's
-// emission counts only with `first_emission` (a camera ray; not a GI sample, whose emitter the
-// receiver's direct lighting already counted).
+// cosine-sampled continuations, one-sided surfaces unless double-sided, the two strategies for
+// light reaching a vertex combined by MIS (power heuristic). The first vertex's emission counts
+// only with `first_emission` (a camera ray; not a GI sample, whose emitter the receiver's
+// unweighted direct lighting already counted).
 vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout uint seed, out PathVertex first) {
     first.hit = false;
     first.position = vec3(0.0);
     first.normal = vec3(0.0, 1.0, 0.0);
     vec3 throughput = vec3(1.0);
     vec3 radiance = vec3(0.0);
+    float pdf_bsdf = 0.0; // solid-angle pdf of the direction that reached the current vertex
     for (uint depth = 0u; depth <= bounces; ++depth) {
         g_rays += 1u;
         rayQueryEXT rq;
@@ -107,6 +109,12 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         vec3 n = s.n, albedo = s.albedo, emission = s.emission;
         bool two_sided = s.two_sided, front = s.front;
         if (depth == 0u && first_emission && (front || two_sided)) radiance += emission;
+        if (depth > 0u && (front || two_sided) && any(greaterThan(emission, vec3(0.0)))) {
+            // A BSDF-sampled ray hit an emitter: MIS against next-event estimation.
+            uint li = tri_light[g_obj.tri_offset + tri];
+            float w_b = li == NO_LIGHT ? 1.0 : mis_power(pdf_bsdf, light_pdf(li, dir, t));
+            radiance += throughput * emission * w_b;
+        }
         if (!front && !two_sided) break;
         if (!front) n = -n;
         if (depth == 0u) {
@@ -116,9 +124,11 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         }
         vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
         vec3 contribution, o, w;
-        float tmax;
-        if (nee_sample(pc.light_count, p, n, u, contribution, o, w, tmax) && !occluded(o, w, tmax)) {
-            radiance += throughput * albedo / 3.14159265358979 * contribution;
+        float tmax, pdf_light;
+        if (nee_sample(pc.light_count, p, n, u, contribution, o, w, tmax, pdf_light) && !occluded(o, w, tmax)) {
+            // The last vertex has no continuation to find the light by: full weight there.
+            float w_l = depth < bounces ? mis_power(pdf_light, max(dot(n, w), 0.0) / 3.14159265358979) : 1.0;
+            radiance += throughput * albedo / 3.14159265358979 * contribution * w_l;
         }
         if (depth == bounces) break;
         throughput *= albedo;
@@ -127,6 +137,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         float u1 = rng_next(seed);
         float u2 = rng_next(seed);
         dir = cosine_hemisphere(n, u1, u2);
+        pdf_bsdf = max(dot(n, dir), 0.0) / 3.14159265358979;
         origin = offset_ray(p, n);
     }
     return radiance;

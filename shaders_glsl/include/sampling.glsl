@@ -55,8 +55,9 @@ bool sample_light(uint count, float u0, float u1, float u2, out vec3 pos, out ve
     return true;
 }
 
-// One next-event sample at p (normal n): the unshadowed contribution and the shadow ray.
-bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax) {
+// One next-event sample at p (normal n): the unshadowed contribution, the shadow ray, and the
+// solid-angle pdf it was drawn with (for MIS).
+bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax, out float pdf_solid) {
     vec3 lp, ln, le;
     bool two;
     float pdf;
@@ -80,7 +81,26 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
     tmax = length(s);
     if (!(tmax > 0.0)) return false;
     dir = s / tmax;
+    pdf_solid = pdf * dist2 / cos_l;
     return true;
+}
+
+// The power heuristic's weight of a strategy with pdf a against one with pdf b (solid angle).
+// Twin: `mis_power` in engine/src/shading/lights.rs.
+float mis_power(float a, float b) {
+    float a2 = a * a, b2 = b * b;
+    if (a2 + b2 > 0.0 && !isinf(a2 + b2)) return a2 / (a2 + b2);
+    return isinf(a) ? 1.0 : 0.0;
+}
+
+// The solid-angle pdf with which next-event estimation would have picked the point at distance
+// t along dir on light l (a BSDF-sampled ray that hit it). Twin: `LightList::pdf_solid`.
+float light_pdf(uint l, vec3 dir, float t) {
+    vec3 c = cross(lights[l].e1_pmf.xyz, lights[l].e2_area.xyz);
+    float cl = length(c);
+    float cos_l = cl > 0.0 ? abs(dot(c / cl, dir)) : 0.0;
+    if (cos_l <= 0.0) return 1.0 / 0.0;
+    return lights[l].e1_pmf.w / lights[l].e2_area.w * t * t / cos_l;
 }
 
 #endif

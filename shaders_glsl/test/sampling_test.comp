@@ -29,10 +29,10 @@ void main() {
     float r0 = rng_next(seed), r1 = rng_next(seed), r2 = rng_next(seed);
     vec3 p = q_p[q].xyz, n = q_n[q].xyz;
     vec3 c, o, d;
-    float tmax;
-    bool ok = nee_sample(pc.light_count, p, n, vec3(r0, r1, r2), c, o, d, tmax);
+    float tmax, pdf;
+    bool ok = nee_sample(pc.light_count, p, n, vec3(r0, r1, r2), c, o, d, tmax, pdf);
     outv[4u * q] = vec4(uintBitsToFloat(pcg_hash(s.w)), r0, r1, r2);
-    outv[4u * q + 1u] = vec4(offset_ray(p, n), 0.0);
+    outv[4u * q + 1u] = vec4(offset_ray(p, n), ok ? pdf : 0.0);
     outv[4u * q + 2u] = ok ? vec4(c, 1.0) : vec4(0.0);
     outv[4u * q + 3u] = ok ? vec4(d, tmax) : vec4(0.0);
 }

@@ -22,9 +22,9 @@ pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &
         let mut rng = Rng::new(y * w + x, seed, 0xd1ec7);
         for _ in 0..spp {
             let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-            if let Some((contribution, origin, wi, tmax)) = lights.nee(p, n, u) {
-                if !cpu.occluded(origin, wi, tmax) {
-                    e += contribution;
+            if let Some(s) = lights.nee(p, n, u) {
+                if !cpu.occluded(s.origin, s.dir, s.tmax) {
+                    e += s.contribution;
                 }
             }
         }

@@ -9,7 +9,7 @@ use glam::Vec3;
 
 use super::CpuScene;
 use crate::scene::{CameraFrame, Scene};
-use crate::shading::{plays_roulette, russian_roulette, LightList, Rng};
+use crate::shading::{mis_power, plays_roulette, russian_roulette, LightList, Rng, NO_LIGHT};
 
 /// Settings of a reference render; `Copy + Hash + Eq`, part of the cache key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -47,6 +47,8 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
     let mut dir = frame.ray_dir(x, y, [0.0, 0.0]);
     let mut throughput = Vec3::ONE;
     let mut radiance = Vec3::ZERO;
+    // Solid-angle pdf of the direction that reached the current vertex (for MIS).
+    let mut pdf_bsdf = 0.0f32;
     for depth in 0..=bounces {
         let hit = cpu.closest_hit(origin, dir);
         if !hit.is_hit() {
@@ -57,6 +59,12 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         if depth == 0 && (front || two_sided) {
             radiance += emission;
         }
+        if depth > 0 && (front || two_sided) && emission.max_element() > 0.0 {
+            // A BSDF-sampled ray hit an emitter: MIS against next-event estimation.
+            let light = cpu.triangle_index(&hit).map_or(NO_LIGHT, |k| lights.triangle_light[k]);
+            let w_b = if light == NO_LIGHT { 1.0 } else { mis_power(pdf_bsdf, lights.pdf_solid(light, dir, hit.t)) };
+            radiance += throughput * emission * w_b;
+        }
         // Surfaces are one-sided along the counter-clockwise normal (as os-htex shades them),
         // unless the material is double-sided: a back face reflects nothing.
         if !front && !two_sided {
@@ -64,9 +72,11 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         }
         let n = if front { n } else { -n };
         let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-        if let Some((contribution, o, w, tmax)) = lights.nee(p, n, u) {
-            if !cpu.occluded(o, w, tmax) {
-                radiance += throughput * albedo / std::f32::consts::PI * contribution;
+        if let Some(s) = lights.nee(p, n, u) {
+            if !cpu.occluded(s.origin, s.dir, s.tmax) {
+                // The last vertex has no continuation to find the light by: full weight there.
+                let w_l = if depth < bounces { mis_power(s.pdf, n.dot(s.dir).max(0.0) / std::f32::consts::PI) } else { 1.0 };
+                radiance += throughput * albedo / std::f32::consts::PI * s.contribution * w_l;
             }
         }
         if depth == bounces {
@@ -81,6 +91,7 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
             break;
         }
         dir = cosine_hemisphere(n, rng.next_f32(), rng.next_f32());
+        pdf_bsdf = n.dot(dir).max(0.0) / std::f32::consts::PI;
         origin = crate::shading::offset_ray(p, n);
     }
     if radiance.is_finite() { radiance } else { Vec3::ZERO }

@@ -59,6 +59,12 @@ impl CpuScene {
         (n, p, albedo, emission, two)
     }
 
+    /// The hit triangle's index in the scene's flattening (instances in order, each instance's
+    /// triangles in mesh order), as `LightList::triangle_light` is indexed.
+    pub fn triangle_index(&self, hit: &VisHit) -> Option<usize> {
+        hit.is_hit().then(|| self.index_of(hit))
+    }
+
     fn index_of(&self, hit: &VisHit) -> usize {
         self.first[hit.instance as usize] as usize + hit.triangle as usize
     }

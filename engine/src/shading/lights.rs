@@ -41,18 +41,57 @@ pub struct LightSample {
 pub struct LightList {
     pub lights: Vec<GpuLight>,
     pub total_power: f32,
+    /// For every triangle of every instance (instances in order, each instance's triangles in
+    /// mesh order: the flattening of the objects' `tri_offset`), its light index, or
+    /// [`NO_LIGHT`] (for MIS: the pdf with which light sampling would have picked a triangle
+    /// that a BSDF-sampled ray hit).
+    pub triangle_light: Vec<u32>,
+}
+
+/// Marks a triangle that is not a light in [`LightList::triangle_light`].
+pub const NO_LIGHT: u32 = u32::MAX;
+
+/// One next-event sample: the unshadowed contribution, the shadow ray, and the solid-angle pdf
+/// with which it was drawn (for MIS).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NeeSample {
+    pub contribution: Vec3,
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub tmax: f32,
+    pub pdf: f32,
+}
+
+/// The power heuristic's weight of a strategy with pdf `a` against one with pdf `b` (both
+/// solid angle). Twin of `mis_power` in `sampling.glsl`.
+pub fn mis_power(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 && (a2 + b2).is_finite() {
+        a2 / (a2 + b2)
+    } else if a.is_infinite() {
+        1.0
+    } else {
+        0.0
+    }
 }
 
 impl LightList {
     /// Collects the emissive triangles of `scene` with instances at `transforms`.
     pub fn build(scene: &Scene, transforms: &[Mat4]) -> Self {
+        Self::build_visible(scene, transforms, &vec![true; scene.instances.len()])
+    }
+
+    /// Like [`LightList::build`], leaving out the emitters of instances that are not `visible`.
+    pub fn build_visible(scene: &Scene, transforms: &[Mat4], visible: &[bool]) -> Self {
         let mut lights = Vec::new();
         let mut power = Vec::new();
-        for (inst, t) in scene.instances.iter().zip(transforms) {
+        let mut triangle_light = Vec::with_capacity(scene.triangle_count());
+        for ((inst, t), &shown) in scene.instances.iter().zip(transforms).zip(visible) {
             let mesh = &scene.meshes[inst.mesh as usize];
             for (k, tri) in mesh.triangles.iter().enumerate() {
+                triangle_light.push(NO_LIGHT);
                 let m = &scene.materials[mesh.material[k] as usize];
-                if luminance(m.emission) <= 0.0 || !m.emission.is_finite() {
+                if !shown || luminance(m.emission) <= 0.0 || !m.emission.is_finite() {
                     continue;
                 }
                 let [a, mut b, mut c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
@@ -66,6 +105,7 @@ impl LightList {
                     continue;
                 }
                 let two = m.double_sided;
+                *triangle_light.last_mut().expect("pushed above") = lights.len() as u32;
                 power.push(luminance(m.emission) * area * if two { 2.0 } else { 1.0 });
                 lights.push(GpuLight {
                     p0_cdf: a.extend(0.0).to_array(),
@@ -85,7 +125,7 @@ impl LightList {
         if let Some(last) = lights.last_mut() {
             last.p0_cdf[3] = 1.0;
         }
-        LightList { lights, total_power: total }
+        LightList { lights, total_power: total, triangle_light }
     }
 
     /// Picks a light by power with `u0` (binary search of the CDF, as in `sampling.glsl`) and a
@@ -120,7 +160,7 @@ impl LightList {
 
     /// One next-event sample of irradiance at `p` with normal `n`: the unshadowed contribution
     /// and the shadow ray (origin, unit direction, distance) the caller must test.
-    pub fn nee(&self, p: Vec3, n: Vec3, u: [f32; 3]) -> Option<(Vec3, Vec3, Vec3, f32)> {
+    pub fn nee(&self, p: Vec3, n: Vec3, u: [f32; 3]) -> Option<NeeSample> {
         let s = self.sample(u[0], u[1], u[2])?;
         let d = s.position - p;
         let dist2 = d.length_squared();
@@ -144,6 +184,22 @@ impl LightList {
         if tmax.is_nan() || tmax <= 0.0 {
             return None;
         }
-        Some((contribution, origin, seg / tmax, tmax))
+        Some(NeeSample { contribution, origin, dir: seg / tmax, tmax, pdf: s.pdf_area * dist2 / cos_l })
+    }
+}
+
+impl LightList {
+    /// The solid-angle pdf with which next-event estimation from a point at distance `t` along
+    /// unit direction `dir` would have sampled the point on light `light` (a BSDF-sampled ray
+    /// that hit it). Twin of `light_pdf` in `sampling.glsl`.
+    pub fn pdf_solid(&self, light: u32, dir: Vec3, t: f32) -> f32 {
+        let l = &self.lights[light as usize];
+        let e1 = Vec3::from_slice(&l.e1_pmf[..3]);
+        let e2 = Vec3::from_slice(&l.e2_area[..3]);
+        let cos_l = e1.cross(e2).normalize_or_zero().dot(dir).abs();
+        if cos_l <= 0.0 {
+            return f32::INFINITY;
+        }
+        l.e1_pmf[3] / l.e2_area[3] * t * t / cos_l
     }
 }

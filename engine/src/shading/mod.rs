@@ -5,7 +5,7 @@
 mod lights;
 mod random;
 
-pub use lights::{luminance, GpuLight, LightList, LightSample};
+pub use lights::{luminance, mis_power, GpuLight, LightList, LightSample, NeeSample, NO_LIGHT};
 pub use random::{offset_ray, pcg_hash, Rng};
 
 /// `bounces` value that means no limit: paths end by Russian roulette.
