@@ -106,8 +106,9 @@ fn every_method_matches_the_furnace_closed_form() {
     common::finish(ctx);
 }
 
-/// Unbounded paths (Russian roulette) converge to Le/(1 − ρ), on the GPU and in the CPU reference,
-/// and a long bounded path (1000 bounces) is exact where the old 8-bit bounce count was not.
+/// Unbounded paths (Russian roulette) converge to Le/(1 − ρ) in every method and the CPU
+/// reference, and a long bounded path (1000 bounces) is exact where the old 8-bit bounce count
+/// was not.
 #[test]
 fn unbounded_and_long_paths_reach_the_closed_form() {
     use shadel::engine::reference::{render_path, PathSettings};
@@ -125,6 +126,17 @@ fn unbounded_and_long_paths_reach_the_closed_form() {
         eprintln!("ρ {rho}, unbounded: pt {got:.3}, CPU reference {cpu:.3}, closed form {want:.3}");
         assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}: pt {got} against {want}");
         assert!((cpu / want - 1.0).abs() <= 0.02, "ρ {rho}: CPU reference {cpu} against {want}");
+    }
+    for rho in [0.5f32, 0.95, 0.99] {
+        let scene = furnace(rho);
+        let want = furnace_radiance(rho as f64, BOUNCES_UNBOUNDED);
+        // The ReSTIR methods' GI samples are unbounded paths too (a texel or pixel per
+        // receiver; ss-restir's per-pixel reservoirs are noisier per frame, and cheaper).
+        for (method, frames) in [(Method::OsHtex, 16), (Method::SsRestir, 48)] {
+            let got = furnace_mean(&ctx, &scene, method, BOUNCES_UNBOUNDED, frames);
+            eprintln!("ρ {rho}, unbounded, {method}: {got:.3} against {want:.3}");
+            assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}, unbounded, {method}: {got} against {want}");
+        }
     }
     let scene = furnace(0.99);
     let got = furnace_mean(&ctx, &scene, Method::Pt, 1000, 2);
