@@ -10,6 +10,9 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 // Added to every pixel's mip level: −1 shades two texels per pixel footprint along each axis.
 layout(constant_id = 0) const float LOD_BIAS = -1.0;
+// The level follows max(major / MAX_ANISOTROPY, minor) of the footprint's axes, so a grazing view
+// does not pick a level coarse enough to blend across the surface's edges (twin: `pixel_lod`).
+layout(constant_id = 1) const float MAX_ANISOTROPY = 1.0;
 layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
@@ -38,7 +41,7 @@ float htex_lod(uint tri, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
     vec3 e2 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(htex_next(h))), 1.0)).xyz - cf;
     float g11 = dot(e1, e1), g12 = dot(e1, e2), g22 = dot(e2, e2);
     float det = g11 * g22 - g12 * g12;
-    float fp = 0.0;
+    float major = 0.0, minor = 1e38;
     for (int k = 0; k < 2; ++k) {
         vec3 d = ray_dir_at(pixel_center + (k == 0 ? vec2(1.0, 0.0) : vec2(0.0, 1.0)));
         float dn = dot(d, n);
@@ -46,8 +49,10 @@ float htex_lod(uint tri, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
         vec3 dp = o + d * (dot(hit - o, n) / dn) - hit;
         vec2 r = vec2(dot(e1, dp), dot(e2, dp));
         vec2 duv = det > 0.0 ? vec2(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det : vec2(1e30);
-        fp = max(fp, length(duv));
+        major = max(major, length(duv));
+        minor = min(minor, length(duv));
     }
+    float fp = max(major / max(MAX_ANISOTROPY, 1.0), minor);
     float texels = fp * float(1u << g_obj.quad_log2);
     return (isnan(texels) || texels > 1e30) ? float(g_obj.levels) : log2(max(texels, 1e-8));
 }

@@ -314,7 +314,7 @@ fn prez_lod_matches_rust_twin() {
         let d = dir_at(x, y);
         let hit = frame.origin + d * v.t;
         let px = PixelHit { triangle: tri, chart: [cf, a, b], origin: frame.origin, hit, neighbours: [dir_at(x + 1.0, y), dir_at(x, y + 1.0)] };
-        let lod = pixel_lod(&px, o.layout.quad_log2, o.layout.levels) + OsHtexOptions::default().lod_bias;
+        let lod = pixel_lod(&px, o.layout.quad_log2, o.layout.levels, OsHtexOptions::default().max_anisotropy) + OsHtexOptions::default().lod_bias;
         worst = worst.max((lod - v.lod).abs());
         n += 1;
     }

@@ -166,6 +166,9 @@ impl RenderOptions {
             return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", r.m_cap));
         }
         let o = &self.os_htex;
+        if !(o.max_anisotropy.is_finite() && o.max_anisotropy >= 1.0) {
+            return err(format!("max anisotropy {}: must be at least 1", o.max_anisotropy));
+        }
         if !o.lod_bias.is_finite() {
             return err("--lod-bias must be finite".into());
         }

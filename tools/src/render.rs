@@ -62,6 +62,11 @@ pub struct RenderFlags {
     /// ReSTIR GI temporal M cap (os-htex, ss-restir).
     #[arg(long, default_value_t = 20)]
     pub m_cap: u32,
+    /// os-htex: how far the pixel footprint's major axis may coarsen the mip level beyond its
+    /// minor axis (1: major axis; 2 stops light leaking across thin objects at grazing views, at
+    /// about twice the shadels).
+    #[arg(long, default_value_t = 1.0)]
+    pub max_anisotropy: f32,
     /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -87,6 +92,7 @@ impl RenderFlags {
             h.layout = Some(BakedLayout::load(p)?);
         }
         h.fallback = !self.no_fallback;
+        h.max_anisotropy = self.max_anisotropy;
         o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic };
         o.validate()?;
         Ok(o)

@@ -69,6 +69,13 @@ pub struct OsHtexOptions {
     /// footprint: on the Cornell box at 64² it halves the error of the texel-space
     /// interpolation against the pixel-exact reference (BENCHMARKS.md), for ~4× the shadels.
     pub lod_bias: f32,
+    /// How far the pixel footprint's major axis may coarsen the mip level beyond its minor axis
+    /// (1, the default: the major axis alone). 2 keeps texels at grazing views small enough not to
+    /// blend a thin object's two sides across its edges (thin-slab test: relMSE 0.0069 → 0.00004),
+    /// but more than doubles the shadels the repository's scenes request at 64², so the default
+    /// pool overflows and remap coarsens the image again; it stays opt-in until the pool rule and
+    /// a crease-aware footprint make it affordable.
+    pub max_anisotropy: f32,
 }
 
 impl Default for OsHtexOptions {
@@ -81,6 +88,7 @@ impl Default for OsHtexOptions {
             max_quad_resolution: 64,
             fallback: true,
             lod_bias: -1.0,
+            max_anisotropy: 1.0,
         }
     }
 }
@@ -130,7 +138,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
         .write(&mut frame_state)
         .write(stats)
         .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64), 1, 1]));
-    g.node("prez", sh("prez", shaders::PREZ)).push_constants(&push).spec(&[options.lod_bias.to_bits()]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
+    g.node("prez", sh("prez", shaders::PREZ)).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits()]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };

@@ -140,13 +140,18 @@ pub struct PixelHit {
 /// onto the hit triangle's plane, expressed in the sub-triangle basis by least squares, in
 /// level-0 texels (2^`quad_log2` per unit); log2 of that. Degenerate cases give `levels` (the
 /// coarsest).
-pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32) -> f32 {
+///
+/// `max_anisotropy` clamps how much the footprint's major axis may coarsen the level beyond its
+/// minor axis: the level follows max(major / max_anisotropy, minor), so a grazing view of a
+/// surface does not pick a level coarse enough to blend across the surface's edges (1: the
+/// major axis, as before).
+pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32) -> f32 {
     let (tri, [cf, a, b], origin, hit) = (p.triangle, p.chart, p.origin, p.hit);
     let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
     let (e1, e2) = (a - cf, b - cf);
     let (g11, g12, g22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
     let det = g11 * g22 - g12 * g12;
-    let mut fp = 0.0f32;
+    let (mut major, mut minor) = (0.0f32, f32::INFINITY);
     for d in p.neighbours {
         let dn = d.dot(n);
         if dn.abs() < 1e-30 {
@@ -155,8 +160,10 @@ pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32) -> f32 {
         let dp = origin + d * ((hit - origin).dot(n) / dn) - hit;
         let r = Vec2::new(e1.dot(dp), e2.dot(dp));
         let duv = if det > 0.0 { Vec2::new(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det } else { Vec2::splat(1e30) };
-        fp = fp.max(duv.length());
+        major = major.max(duv.length());
+        minor = minor.min(duv.length());
     }
+    let fp = (major / max_anisotropy.max(1.0)).max(minor);
     let texels = fp * (1u32 << quad_log2) as f32;
     if texels.is_nan() || texels > 1e30 {
         levels as f32
