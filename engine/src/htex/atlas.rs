@@ -92,20 +92,16 @@ pub enum AtlasError {
 /// Texels along an object's own bounding-box diagonal at the automatic density.
 pub const AUTO_TEXELS_PER_DIAGONAL: f32 = 1024.0;
 
-/// The automatic density of instance `i`: its own override, else 1024 texels along the diagonal
-/// of its own world-space bounding box — independent of the scene's units and of every other
-/// object (a large, distant object does not coarsen the others).
-pub fn object_density(scene: &crate::scene::Scene, i: usize) -> f32 {
-    let inst = &scene.instances[i];
-    if let Some(d) = inst.texel_density {
-        return d;
-    }
-    let mut lo = Vec3::splat(f32::MAX);
-    let mut hi = Vec3::splat(f32::MIN);
-    for p in &scene.meshes[inst.mesh as usize].positions {
-        let w = inst.transform.transform_point3(*p);
-        lo = lo.min(w);
-        hi = hi.max(w);
+/// 1024 texels along the diagonal of the world-space bounds of `instances` (the config's
+/// default for empty or degenerate bounds).
+fn density_over<'a>(scene: &crate::scene::Scene, instances: impl IntoIterator<Item = &'a crate::scene::Instance>) -> f32 {
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for inst in instances {
+        for p in &scene.meshes[inst.mesh as usize].positions {
+            let w = inst.transform.transform_point3(*p);
+            lo = lo.min(w);
+            hi = hi.max(w);
+        }
     }
     let diag = (hi - lo).length();
     if diag.is_finite() && diag > 0.0 {
@@ -115,24 +111,18 @@ pub fn object_density(scene: &crate::scene::Scene, i: usize) -> f32 {
     }
 }
 
+/// The automatic density of instance `i`: its own override, else 1024 texels along the diagonal
+/// of its own world-space bounding box — independent of the scene's units and of every other
+/// object (a large, distant object does not coarsen the others).
+pub fn object_density(scene: &crate::scene::Scene, i: usize) -> f32 {
+    let inst = &scene.instances[i];
+    inst.texel_density.unwrap_or_else(|| density_over(scene, [inst]))
+}
+
 /// A texel density that does not depend on the scene's units: 1024 texels along the diagonal
-/// of the scene's world-space bounding box (the single density `--density` replaces).
+/// of the scene's world-space bounding box (one density for every object).
 pub fn auto_density(scene: &crate::scene::Scene) -> f32 {
-    let mut lo = Vec3::splat(f32::MAX);
-    let mut hi = Vec3::splat(f32::MIN);
-    for inst in &scene.instances {
-        for p in &scene.meshes[inst.mesh as usize].positions {
-            let w = inst.transform.transform_point3(*p);
-            lo = lo.min(w);
-            hi = hi.max(w);
-        }
-    }
-    let diag = (hi - lo).length();
-    if diag.is_finite() && diag > 0.0 {
-        1024.0 / diag
-    } else {
-        AtlasConfig::default().texel_density
-    }
+    density_over(scene, &scene.instances)
 }
 
 /// Level-0 quad resolution (log2) for `mesh` under `transform`, by the rule in the module docs.
