@@ -148,3 +148,19 @@ fn missing_buffer_is_named() {
     assert!(matches!(e, SceneError::Invalid { .. }));
     assert!(s.contains("quad.gltf") && s.contains("buffer 0") && s.contains("gone.bin"), "{s}");
 }
+
+#[test]
+fn node_cycles_and_bad_cameras_are_errors_not_hangs() {
+    let d = dir("cycle");
+    let good = write_gltf(&d, "quad.bin");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let json = std::fs::read_to_string(&good).unwrap();
+    let cycle = d.join("cycle.gltf");
+    std::fs::write(&cycle, json.replace(r#"{ "scale": [2, 2, 2], "mesh": 0 }"#, r#"{ "scale": [2, 2, 2], "mesh": 0, "children": [0] }"#)).unwrap();
+    let e = load_gltf(&cycle).err().expect("a cycle must be an error").to_string();
+    assert!(e.contains("cycle.gltf") && e.contains("node") && e.contains("cycle"), "{e}");
+    let camera = d.join("camera.gltf");
+    std::fs::write(&camera, json.replace(r#""yfov": 0.7"#, r#""yfov": 0.0"#)).unwrap();
+    let e = load_gltf(&camera).err().expect("yfov 0 must be an error").to_string();
+    assert!(e.contains("camera 0") && e.contains("yfov"), "{e}");
+}

@@ -149,7 +149,17 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
         None => doc.nodes().collect(),
     };
     let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
+    // glTF nodes form trees: a node reached twice is a cycle (or a shared child), which would
+    // otherwise be walked forever.
+    let mut seen = vec![false; doc.nodes().count()];
     while let Some((node, parent)) = stack.pop() {
+        if std::mem::replace(&mut seen[node.index()], true) {
+            return Err(SceneError::Invalid {
+                path: path.into(),
+                element: format!("node {}", node.index()),
+                message: "is reached twice: the node hierarchy has a cycle or a node with two parents (glTF nodes form trees)".into(),
+            });
+        }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if !world.is_finite() {
             return Err(SceneError::Invalid { path: path.into(), element: format!("node {}", node.index()), message: "transform is not finite".into() });
@@ -161,6 +171,13 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
         }
         if let (None, Some(cam)) = (&camera, node.camera()) {
             if let gltf::camera::Projection::Perspective(p) = cam.projection() {
+                if !(p.yfov() > 0.0 && p.yfov() < std::f32::consts::PI) {
+                    return Err(SceneError::Invalid {
+                        path: path.into(),
+                        element: format!("camera {}", cam.index()),
+                        message: format!("yfov {} must be in (0, π) radians", p.yfov()),
+                    });
+                }
                 let eye = world.w_axis.xyz();
                 let forward = -world.z_axis.xyz().normalize_or(Vec3::Z);
                 camera = Some(Camera { eye, target: eye + forward, up: world.y_axis.xyz().normalize_or(Vec3::Y), fov_y_deg: p.yfov().to_degrees() });
