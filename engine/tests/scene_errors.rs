@@ -124,3 +124,30 @@ fn scene_too_large_for_the_virtual_texture() {
     let s = e.to_string();
     assert!(s.contains("does not fit") && s.contains("64×64"), "{s}");
 }
+
+const CAMERA: &str = "[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n\n";
+
+/// Materials follow one rule whatever the format: finite, non-negative albedo (above 1 clamped,
+/// with a warning) and finite, non-negative emission; the error names the file and the material.
+#[test]
+fn materials_are_validated_at_load() {
+    let scene = |name: &str, kd: &str| {
+        let dir = std::env::temp_dir().join(format!("shadel-test-{}-mat-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("m.mtl"), format!("newmtl paint\nKd {kd}\n")).unwrap();
+        std::fs::write(dir.join("m.obj"), "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\n").unwrap();
+        let toml = dir.join(format!("{name}.toml"));
+        std::fs::write(&toml, format!("{CAMERA}[[object]]\nmesh = \"m.obj\"\n")).unwrap();
+        Scene::load(&toml)
+    };
+    for (name, kd) in [("nan", "nan 0.5 0.5"), ("negative", "-1 0.5 0.5")] {
+        let e = scene(name, kd).err().unwrap_or_else(|| panic!("Kd {kd} must be an error")).to_string();
+        assert!(e.contains(&format!("{name}.toml")) && e.contains("material `paint`") && e.contains("base colour"), "{e}");
+    }
+    let bright = scene("bright", "1.5 0.5 0.5").unwrap();
+    let m = bright.materials.iter().find(|m| m.name == "paint").unwrap();
+    assert_eq!(m.base_color.to_array(), [1.0, 0.5, 0.5], "an albedo above 1 is clamped");
+    let p = tmp("emission.toml", &format!("{CAMERA}[[object]]\ngenerator = {{ kind = \"cube\" }}\nemission = [inf, 1.0, 1.0]\n"));
+    let e = Scene::load(&p).err().expect("infinite emission must be an error").to_string();
+    assert!(e.contains("emission.toml") && e.contains("emission"), "{e}");
+}

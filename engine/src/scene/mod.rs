@@ -217,10 +217,39 @@ impl Animation {
     }
 }
 
+impl Material {
+    /// The one material rule, for every format: base colour finite and ≥ 0 (components above 1
+    /// would create energy: clamped to 1 with a warning), emission finite and ≥ 0. `path` names
+    /// the file the material came from.
+    pub fn validate(&mut self, path: &Path) -> Result<(), SceneError> {
+        let invalid = |message: String| SceneError::Invalid { path: path.into(), element: format!("material `{}`", self.name), message };
+        if !self.base_color.is_finite() || self.base_color.min_element() < 0.0 {
+            return Err(invalid(format!("base colour {:?} must be finite and in [0, 1]", self.base_color.to_array())));
+        }
+        if !self.emission.is_finite() || self.emission.min_element() < 0.0 {
+            return Err(invalid(format!("emission {:?} must be finite and ≥ 0", self.emission.to_array())));
+        }
+        if self.base_color.max_element() > 1.0 {
+            log::warn!("{}: material `{}`: base colour {:?} reflects more than it receives; clamped to 1", path.display(), self.name, self.base_color.to_array());
+            self.base_color = self.base_color.min(Vec3::ONE);
+        }
+        Ok(())
+    }
+}
+
 impl Scene {
-    /// Loads a TOML scene file (ARCHITECTURE §7), or a glTF file (.gltf, .glb) as a scene by itself.
+    /// Loads a TOML scene file (ARCHITECTURE §7), or a glTF file (.gltf, .glb) as a scene by
+    /// itself. Every material passes [`Material::validate`].
     pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
         let path = path.as_ref();
+        let mut scene = Self::load_unchecked(path)?;
+        for m in &mut scene.materials {
+            m.validate(path)?;
+        }
+        Ok(scene)
+    }
+
+    fn load_unchecked(path: &Path) -> Result<Scene, SceneError> {
         match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
             Some("gltf") | Some("glb") => {
                 let g = load_gltf(path)?;
