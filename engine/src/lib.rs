@@ -16,6 +16,7 @@
 //! - [`shaders`], [`test_shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp` and `shaders_glsl/test/`.
 
 pub mod accel;
+pub mod atomic_file;
 pub mod frame;
 pub mod gpu;
 pub mod htex;

@@ -191,9 +191,7 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
 /// Writes `bytes` to `path` through a temporary file and a rename, so a failure never leaves a
 /// half-written output.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+    shadel_engine::atomic_file::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path) -> Result<()> {

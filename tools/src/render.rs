@@ -121,13 +121,14 @@ fn engine_method(m: Method) -> EngineMethod {
 
 /// Writes an RGB EXR through a temporary file and a rename.
 pub fn write_exr(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
-    let tmp = path.with_extension("exr.tmp.exr");
-    exr::prelude::write_rgb_file(&tmp, w as usize, h as usize, |x, y| {
-        let p = rgb[y * w as usize + x];
-        (p[0], p[1], p[2])
+    shadel_engine::atomic_file::write_with(path, |tmp| {
+        exr::prelude::write_rgb_file(tmp, w as usize, h as usize, |x, y| {
+            let p = rgb[y * w as usize + x];
+            (p[0], p[1], p[2])
+        })
+        .map_err(|e| anyhow::anyhow!("{e}"))
     })
-    .with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+    .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Linear → sRGB-encoded 8-bit PNG (clamped).
@@ -197,10 +198,8 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
     write_exr(out, width, height, &image)?;
     write_png(&out.with_extension("png"), width, height, &image)?;
     if std::fs::create_dir_all(cache_dir()).is_ok() {
-        let tmp = cached.with_extension("tmp.exr");
-        if std::fs::copy(out, &tmp).is_ok() {
-            let _ = std::fs::rename(&tmp, &cached);
-        }
+        // Best effort: a cache that cannot be written only costs the next run its time.
+        let _ = shadel_engine::atomic_file::write_with(&cached, |tmp| std::fs::copy(out, tmp).map(|_| ()));
     }
     eprintln!(
         "shadel: wrote {} ({width}x{height}, {} spp, {} bounces) in {:.1} s",

@@ -165,3 +165,27 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         }
     }
 }
+
+/// Outputs never replace something that is not a regular file, and two writers of one output
+/// do not collide on a shared temporary name.
+#[test]
+fn outputs_are_written_atomically_and_only_over_regular_files() {
+    let dir = tmpdir("atomic");
+    let scene = repo("scenes/torus.toml");
+    // A folder where the layout file should go is refused, and left alone.
+    let blocker = dir.join("layout.htexl");
+    std::fs::create_dir_all(&blocker).unwrap();
+    let o = shadel().arg("bake").arg(&scene).arg("-o").arg(&blocker).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a regular file"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(blocker.is_dir());
+    // Two bakes to one file at once both succeed and leave one valid file and no temporary files.
+    let out = dir.join("twice.htexl");
+    let a = shadel().arg("bake").arg(&scene).arg("-o").arg(&out).spawn().unwrap();
+    let b = shadel().arg("bake").arg(&scene).arg("-o").arg(&out).spawn().unwrap();
+    assert!(a.wait_with_output().unwrap().status.success() && b.wait_with_output().unwrap().status.success());
+    let i = shadel().arg("inspect").arg(&out).output().unwrap();
+    assert!(i.status.success(), "{}", String::from_utf8_lossy(&i.stderr));
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".tmp") || n.contains(".tmp.")).collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}

@@ -288,16 +288,11 @@ impl BakedLayout {
         Self::from_bytes(&bytes, path)
     }
 
-    /// Writes the file atomically (temporary file in the same folder, then rename).
+    /// Writes the file atomically ([`crate::atomic_file`]: a uniquely named temporary file in the
+    /// same folder, then a rename; a target that is not a regular file is refused).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
         let path = path.as_ref();
-        let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|n| n.to_str()).unwrap_or("layout")));
-        let io = |source| LayoutFileError::Io { path: path.into(), source };
-        std::fs::write(&tmp, self.to_bytes()).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
-        })
+        crate::atomic_file::write(path, &self.to_bytes()).map_err(|source| LayoutFileError::Io { path: path.into(), source })
     }
 }
 
