@@ -148,6 +148,6 @@ fn materials_are_validated_at_load() {
     let m = bright.materials.iter().find(|m| m.name == "paint").unwrap();
     assert_eq!(m.base_color.to_array(), [1.0, 0.5, 0.5], "an albedo above 1 is clamped");
     let p = tmp("emission.toml", &format!("{CAMERA}[[object]]\ngenerator = {{ kind = \"cube\" }}\nemission = [inf, 1.0, 1.0]\n"));
-    let e = Scene::load(&p).err().expect("infinite emission must be an error").to_string();
+    let e = Scene::load(&p).expect_err("infinite emission must be an error").to_string();
     assert!(e.contains("emission.toml") && e.contains("emission"), "{e}");
 }
