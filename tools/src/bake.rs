@@ -30,10 +30,12 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
     let density = densities(&scene, &config, rule);
     let options = MeshOptions { weld_tolerance: args.weld, weld: args.weld > 0.0, ..Default::default() };
     let total_tris = scene.triangle_count();
-    let baked = bake_scene(&scene, &options, &config, rule, |done, total, name| {
-        eprint!("\r[bake] {done}/{total} objects ({name})\x1b[K");
+    let bar = crate::progress(scene.instances.len() as u64, "bake");
+    let baked = bake_scene(&scene, &options, &config, rule, |done, _, name| {
+        bar.set_position(done as u64);
+        bar.set_message(name.to_string());
     })?;
-    eprintln!();
+    bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
     for (o, d) in baked.objects.iter().zip(&density) {
         let r = &o.report;
@@ -62,13 +64,14 @@ fn verify(baked: &BakedLayout) {
     let mut max = 0.0f64;
     let mut sum = 0.0f64;
     let mut pairs = 0u64;
+    let bar = crate::progress(baked.objects.len() as u64, "verify");
     for (k, o) in baked.objects.iter().enumerate() {
         // Continuity does not depend on the resolution (≥ 2); cap the texels baked.
         let mut log2 = o.layout.quad_log2.max(1);
         while log2 > 1 && (o.mesh.edge_count() as u64) << (2 * log2) > 4 << 20 {
             log2 -= 1;
         }
-        eprint!("\r[verify] {}/{} objects\x1b[K", k + 1, baked.objects.len());
+        bar.set_position(k as u64 + 1);
         for (level, s) in verify_mesh(&o.mesh, log2).iter().enumerate() {
             println!("verify `{}` level {level} (quad resolution {}): max {:.3e} mean {:.3e} over {} pairs", o.name, 1 << (log2 - level as u32).max(1), s.max, s.mean, s.pairs);
             max = max.max(s.max);
@@ -76,7 +79,7 @@ fn verify(baked: &BakedLayout) {
             pairs += s.pairs;
         }
     }
-    eprintln!();
+    bar.finish_and_clear();
     println!("max_discontinuity={max:.3e}");
     println!("mean_discontinuity={:.3e}", if pairs > 0 { sum / pairs as f64 } else { 0.0 });
 }

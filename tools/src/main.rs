@@ -179,6 +179,16 @@ fn info() -> Result<()> {
     Ok(())
 }
 
+/// A progress bar on stderr for `len` steps of long work; indicatif draws nothing (and writes no
+/// escape codes) when stderr is not a terminal, such as a log file.
+pub(crate) fn progress(len: u64, what: &'static str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::with_draw_target(Some(len), indicatif::ProgressDrawTarget::stderr());
+    let style = indicatif::ProgressStyle::with_template("[{prefix}] {bar:30} {pos}/{len} {msg} ({elapsed}, about {eta} left)").expect("a valid template");
+    bar.set_style(style);
+    bar.set_prefix(what);
+    bar
+}
+
 pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
     let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--size {s:?}: expected WxH, e.g. 256x256"))?;
     let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=16384).contains(&n));

@@ -189,12 +189,10 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
         return Ok(());
     }
     let t0 = Instant::now();
-    let image = render_path(&scene, &settings, |done, rows| {
-        let el = t0.elapsed().as_secs_f64();
-        let eta = el / done as f64 * (rows - done) as f64;
-        eprint!("\r[reference] {done}/{rows} rows ({:.0} %), {el:.0} s, about {eta:.0} s left\x1b[K", 100.0 * done as f64 / rows as f64);
-    });
-    eprintln!();
+    let bar = crate::progress(height as u64, "reference");
+    bar.set_message("rows");
+    let image = render_path(&scene, &settings, |done, _| bar.set_position(done as u64));
+    bar.finish_and_clear();
     write_exr(out, width, height, &image)?;
     write_png(&out.with_extension("png"), width, height, &image)?;
     if std::fs::create_dir_all(cache_dir()).is_ok() {
@@ -229,12 +227,14 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &Ren
         options.bounces
     );
     let mut log = RenderLog::new(&options);
-    for f in 0..frames {
+    let bar = crate::progress(frames as u64, "render");
+    for _ in 0..frames {
         let frame = r.render_frame()?;
-        eprint!("\r[render] frame {}/{frames}: {:.1} ms GPU\x1b[K", f + 1, frame.timings.total_ms);
+        bar.inc(1);
+        bar.set_message(format!("frames, last {:.1} ms GPU", frame.timings.total_ms));
         log.push(&frame);
     }
-    eprintln!();
+    bar.finish_and_clear();
     write_frames(out, w, h, log.last_image(), &log.mean_image())?;
     let mut stats = log.stats_json(&r);
     let m = stats.as_object_mut().expect("stats are an object");

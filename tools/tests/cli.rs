@@ -189,3 +189,15 @@ fn outputs_are_written_atomically_and_only_over_regular_files() {
     let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".tmp") || n.contains(".tmp.")).collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
+
+/// Progress goes through indicatif, which draws nothing into a log: piped stderr carries no
+/// carriage returns or terminal escape codes.
+#[test]
+fn progress_writes_no_escape_codes_into_logs() {
+    let dir = tmpdir("progress");
+    let out = dir.join("t.htexl");
+    let o = shadel().arg("bake").arg(repo("scenes/torus.toml")).arg("-o").arg(&out).arg("--verify").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains('\u{1b}') && !err.contains('\r'), "escape codes in a log: {err:?}");
+}
