@@ -94,7 +94,7 @@ fn reference_is_cached() {
     };
     let first = run("a.exr");
     assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
-    assert!(String::from_utf8_lossy(&first.stderr).contains("[reference]"), "progress is shown");
+    assert!(String::from_utf8_lossy(&first.stderr).contains("wrote"), "the first run renders and says so");
     let second = run("b.exr");
     assert!(String::from_utf8_lossy(&second.stderr).contains("from the cache"));
     assert_eq!(std::fs::read(dir.join("a.exr")).unwrap(), std::fs::read(dir.join("b.exr")).unwrap());
