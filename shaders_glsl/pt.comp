@@ -26,7 +26,7 @@ void main() {
         uint seed = rng_seed(index, pc.frame * pc.samples + k, 0x9a7eu);
         PathVertex first;
         vec3 l = trace_path(pc.cam.origin.xyz, primary_ray_dir(pc.cam, pixel), frame_bounces(), true, seed, first);
-        if (any(isnan(l)) || any(isinf(l))) {
+        if (!all_finite(l)) {
             atomicAdd(stats[STAT_SANITIZED], 1u);
             l = vec3(0.0);
         }

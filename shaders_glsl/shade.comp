@@ -59,15 +59,7 @@ void main() {
         vec3 p = tp.position, n = tp.normal;
         uvec2 t = tp.virtual_texel;
         uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
-        for (uint k = 0u; k < pc.samples; ++k) {
-            vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
-            vec3 contribution, origin, dir;
-            float tmax, pdf_light;
-            if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
-                e_sum += contribution;
-            }
-        }
-        e_sum /= float(max(pc.samples, 1u));
+        e_sum = direct_irradiance(p, n, seed);
         if (l == uvec2(0u)) atomicAdd(stats[STAT_SHADED], 1u);
 
 #ifndef SHADE_DIRECT_ONLY
@@ -100,11 +92,11 @@ void main() {
         }
 #endif
     }
-    if (any(isnan(e_sum)) || any(isinf(e_sum))) {
+    if (!all_finite(e_sum)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_sum = vec3(0.0);
     }
-    if (isnan(res.w) || isinf(res.w) || any(isnan(res.radiance)) || any(isinf(res.radiance)) || any(isnan(res.position))) {
+    if (!reservoir_finite(res)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         res = reservoir_empty();
     }

@@ -69,7 +69,7 @@ void main() {
         spatial_add(s, p, n, q, qp.position, qp.normal, seed);
     }
     vec3 e_gi = spatial_irradiance(s, p, n, basic);
-    if (any(isnan(e_gi)) || any(isinf(e_gi))) {
+    if (!all_finite(e_gi)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_gi = vec3(0.0);
     }

@@ -40,15 +40,7 @@ void main() {
     if (gpixel_shaded(g)) {
         vec3 p = g.position_depth.xyz, n = g.normal_shaded.xyz;
         uint seed = rng_seed(index, pc.frame, 0x55eedu);
-        for (uint k = 0u; k < pc.samples; ++k) {
-            vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
-            vec3 contribution, origin, dir;
-            float tmax, pdf_light;
-            if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
-                e_sum += contribution;
-            }
-        }
-        e_sum /= float(max(pc.samples, 1u));
+        e_sum = direct_irradiance(p, n, seed);
 #ifndef SHADE_DIRECT_ONLY
         uint bounces = frame_bounces();
         if (bounces > 0u) {
@@ -69,13 +61,13 @@ void main() {
         }
 #endif
     }
-    if (any(isnan(e_sum)) || any(isinf(e_sum))) {
+    if (!all_finite(e_sum)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_sum = vec3(0.0);
     }
     irradiance[index] = vec4(e_sum, 1.0);
 #ifndef SHADE_DIRECT_ONLY
-    if (isnan(res.w) || isinf(res.w) || any(isnan(res.radiance)) || any(isinf(res.radiance)) || any(isnan(res.position))) {
+    if (!reservoir_finite(res)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         res = reservoir_empty();
     }

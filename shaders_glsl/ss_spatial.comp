@@ -45,7 +45,7 @@ void main() {
         spatial_add(s, p, n, r, h.position_depth.xyz, h.normal_shaded.xyz, seed);
     }
     vec3 e_gi = spatial_irradiance(s, p, n, frame_bias_basic());
-    if (any(isnan(e_gi)) || any(isinf(e_gi))) {
+    if (!all_finite(e_gi)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_gi = vec3(0.0);
     }

@@ -4,19 +4,6 @@ mod common;
 use shadel::engine::reference::{rel_mse, render_path, PathSettings};
 use shadel::engine::scene::Scene;
 
-/// The mean of equally weighted images (the renders here keep every frame for other checks).
-fn mean_of(frames: &[Vec<[f32; 4]>]) -> Vec<[f32; 4]> {
-    let mut log = shadel::engine::report::RenderLog::new(&shadel::engine::render::RenderOptions {
-        width: frames[0].len() as u32,
-        height: 1,
-        ..shadel::engine::render::RenderOptions::for_scene(&Scene::default(), shadel::engine::render::Method::Pt)
-    });
-    for f in frames {
-        log.push(&shadel::engine::render::FrameOutput { image: f.clone(), stats: Default::default(), timings: Default::default() });
-    }
-    log.mean_image()
-}
-
 #[test]
 fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let ctx = common::gpu();
@@ -24,24 +11,17 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
     let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
     let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.restir.spatial = 5; });
-    let mut imgs = Vec::new();
-    for _ in 0..frames {
-        let f = gi.render_frame().unwrap();
-        assert_eq!(f.stats.sanitized, 0);
-        imgs.push(f.image);
-    }
-    let os = mean_of(&imgs);
+    let (os, _, log) = common::render_mean(&mut gi, frames);
+    assert_eq!(log.sanitized(), 0);
     let mut pt = common::pt(&ctx, &scene, w, h, bounces, 1);
-    let pts: Vec<_> = (0..frames).map(|_| pt.render_frame().unwrap().image).collect();
-    let ptm = mean_of(&pts);
+    let (ptm, _, _) = common::render_mean(&mut pt, frames);
     let (e_os, e_pt) = (rel_mse(&os, &reference), rel_mse(&ptm, &reference));
-    let last = rel_mse(imgs.last().unwrap(), &reference);
+    let last = rel_mse(log.last_image(), &reference);
     eprintln!("relMSE after {frames} frames: os-htex {e_os:.4} (last frame alone {last:.4}), pt {e_pt:.4}");
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
     eprintln!("mean ratio to reference: os-htex {:.4}, pt {:.4}", lum(&os) / lum(&reference), lum(&ptm) / lum(&reference));
     let mut direct = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = 0; });
-    let d: Vec<_> = (0..8).map(|_| direct.render_frame().unwrap().image).collect();
-    let dm = mean_of(&d);
+    let (dm, _, _) = common::render_mean(&mut direct, 8);
     eprintln!("GI share: reference {:.4}, os-htex {:.4}", 1.0 - lum(&dm) / lum(&reference), 1.0 - lum(&dm) / lum(&os));
     common::finish(ctx);
     assert!(e_os < e_pt, "os-htex {e_os} is not below pt {e_pt}");
@@ -62,8 +42,7 @@ fn basic_bias_correction_converges_to_the_reference() {
     let mut ratios = Vec::new();
     for basic in [true, false] {
         let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.restir.bias_basic = basic; o.restir.spatial = 5; });
-        let imgs: Vec<_> = (0..frames).map(|_| r.render_frame().unwrap().image).collect();
-        ratios.push(lum(&mean_of(&imgs)) / lum(&reference));
+        ratios.push(lum(&common::render_mean(&mut r, frames).0) / lum(&reference));
     }
     eprintln!("mean / reference: basic {:.4}, none {:.4}", ratios[0], ratios[1]);
     assert!((ratios[0] - 1.0).abs() <= 0.01, "basic mode is off by {:.2} %", 100.0 * (ratios[0] - 1.0));

@@ -59,10 +59,6 @@ impl Method {
         }
     }
 
-    /// Whether the method reads the Htex tables (set 2).
-    pub fn uses_htex(self) -> bool {
-        matches!(self, Method::OsHtex)
-    }
 }
 
 impl fmt::Display for Method {
@@ -70,6 +66,9 @@ impl fmt::Display for Method {
         f.write_str(self.name())
     }
 }
+
+/// Feature of the ReSTIR GI spatial nodes (both methods): bounces > 0 and the scene has lights.
+pub const FEATURE_GI: &str = "gi";
 
 /// Options that are out of range or do not fit the scene.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -265,8 +264,6 @@ pub struct RenderPlan {
     pub method: MethodPlan,
     pub graph: Graph,
     pub features: Vec<String>,
-    /// Emissive triangles at frame 0.
-    pub lights: usize,
 }
 
 impl RenderPlan {
@@ -277,20 +274,19 @@ impl RenderPlan {
     fn with_target(scene: &Scene, options: &RenderOptions, target: bool) -> Result<Self, OptionsError> {
         options.validate()?;
         let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
+        // ReSTIR GI runs for either method exactly when there are bounces and something emits.
+        let gi = options.bounces > 0 && lights > 0;
         let (method, features) = match options.method {
             Method::OsHtex => {
-                let plan = os_htex::Plan::new(scene, &options.os_htex, (options.width, options.height), options.bounces, lights)?;
+                let plan = os_htex::Plan::new(scene, &options.os_htex, (options.width, options.height), gi)?;
                 let features = plan.features(lights);
                 (MethodPlan::OsHtex(plan), features)
             }
-            Method::SsRestir => {
-                let gi = options.bounces > 0 && lights > 0;
-                (MethodPlan::SsRestir { gi }, if gi { vec![crate::ss_restir::FEATURE_GI.to_string()] } else { Vec::new() })
-            }
+            Method::SsRestir => (MethodPlan::SsRestir { gi }, if gi { vec![FEATURE_GI.to_string()] } else { Vec::new() }),
             Method::Pt => (MethodPlan::Pt, Vec::new()),
         };
         let graph = frame_graph(options, &method, target);
-        Ok(RenderPlan { options: options.clone(), method, graph, features, lights })
+        Ok(RenderPlan { options: options.clone(), method, graph, features })
     }
 
     /// Compiles the frame graph with the scene's features.
@@ -573,11 +569,6 @@ impl Renderer {
             match graph.iter_mut().find(|(n, _)| n == name) {
                 Some((_, b)) => *b += res.desc.bytes(),
                 None => graph.push((name.to_string(), res.desc.bytes())),
-            }
-        }
-        if let Some(p) = &self._persistent {
-            if let Some((_, b)) = graph.iter_mut().find(|(n, _)| n == "persistent layer") {
-                *b = p.size();
             }
         }
         MemoryReport { scene: self.scene_data.bytes(), graph, aliased_bytes_saved: c.aliasing.bytes_saved() }

@@ -181,33 +181,35 @@ impl RenderLog {
                 "barriers": compiled.barrier_count(),
             }),
         );
-        if let MethodPlan::SsRestir { gi } = r.method_plan() {
+        // Both ReSTIR methods: coverage, reservoir memory and, with GI on, the ReSTIR settings
+        // (receivers are texels in os-htex, pixels in ss-restir).
+        let (gi, receiver) = match r.method_plan() {
+            MethodPlan::OsHtex(p) => (p.gi, "texel"),
+            MethodPlan::SsRestir { gi } => (*gi, "pixel"),
+            MethodPlan::Pt => (false, ""),
+        };
+        let mut restir = Map::new();
+        if !receiver.is_empty() {
             put("covered_pixels", json!(self.last_stats.covered_pixels));
+            put("reservoir_bytes", json!(memory.resource("reservoirs")));
+            let rs = &o.restir;
+            restir.insert("spatial".into(), json!(rs.spatial));
+            restir.insert(format!("spatial_radius_{receiver}s"), json!(rs.radius(o.method)));
+            restir.insert("m_cap".into(), json!(rs.m_cap));
+            restir.insert("bias".into(), json!(if rs.bias_basic { "basic" } else { "none" }));
+            restir.insert(format!("reservoir_bytes_per_{receiver}"), json!(Renderer::RESERVOIR_BYTES));
+        }
+        if let MethodPlan::SsRestir { .. } = r.method_plan() {
             put("disoccluded_pixels_last_frame", json!(self.last_stats.disoccluded));
             if self.steady_frames() > 0 {
                 put("disoccluded_pixels_mean", json!(self.steady_disoccluded as f64 / self.steady_frames() as f64));
             }
-            put("reservoir_bytes", json!(memory.resource("reservoirs")));
-            if *gi {
-                let rs = &o.restir;
-                put(
-                    "restir",
-                    json!({
-                        "spatial": rs.spatial,
-                        "spatial_radius_pixels": rs.radius(o.method),
-                        "m_cap": rs.m_cap,
-                        "bias": if rs.bias_basic { "basic" } else { "none" },
-                        "depth_threshold": crate::ss_restir::DEPTH_THRESHOLD,
-                        "normal_threshold": crate::ss_restir::NORMAL_THRESHOLD,
-                        "reservoir_bytes_per_pixel": Renderer::RESERVOIR_BYTES,
-                    }),
-                );
-            }
+            restir.insert("depth_threshold".into(), json!(crate::ss_restir::DEPTH_THRESHOLD));
+            restir.insert("normal_threshold".into(), json!(crate::ss_restir::NORMAL_THRESHOLD));
         }
         if let MethodPlan::OsHtex(p) = r.method_plan() {
             let s = self.last_stats;
-            let rs = &o.restir;
-            put("covered_pixels", json!(s.covered_pixels));
+            restir.insert("fallback".into(), json!(o.os_htex.fallback));
             put("shadels_marked", json!(s.marked_shadels));
             put("shadels_allocated", json!(s.allocated));
             put("shadels_shaded", json!(s.shaded_shadels));
@@ -223,25 +225,14 @@ impl RenderLog {
             put("gather_misses", json!(self.gather_misses));
             put("page_table_bytes", json!(memory.resource("page table")));
             put("pool_bytes", json!(memory.resource("pool")));
-            put("reservoir_bytes", json!(memory.resource("reservoirs")));
             put("fully_resident_bytes", json!(p.resident_bytes()));
             if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
                 let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| n == "prez" || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
                 put("prez_allocate_remap_share", json!(front / ms));
             }
-            if p.gi {
-                put(
-                    "restir",
-                    json!({
-                        "spatial": rs.spatial,
-                        "spatial_radius_texels": rs.radius(o.method),
-                        "m_cap": rs.m_cap,
-                        "bias": if rs.bias_basic { "basic" } else { "none" },
-                        "fallback": o.os_htex.fallback,
-                        "reservoir_bytes_per_texel": Renderer::RESERVOIR_BYTES,
-                    }),
-                );
-            }
+        }
+        if gi {
+            put("restir", Value::Object(restir));
         }
         Value::Object(m)
     }

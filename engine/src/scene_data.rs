@@ -99,6 +99,8 @@ pub const SCENE_BINDINGS: [&str; 14] = [
 ];
 const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
 const LIGHTS: usize = 5;
+const TEXTURES: usize = 7;
+const TEXELS: usize = 8;
 const PREV_TRANSFORMS: usize = 9;
 const TRI_LIGHT: usize = 10;
 
@@ -323,8 +325,7 @@ impl SceneData {
         self.gpu_scene.move_instances(ctx, scene, transforms, visible)?;
         self.tlas_builds += 1;
         // Last frame's transforms, for motion vectors.
-        let prev: Vec<[[f32; 4]; 4]> = self.objects.iter().map(|o| o.to_world).collect();
-        ctx.write_buffer(&mut self.buffers[PREV_TRANSFORMS], 0, bytemuck::cast_slice(&prev))?;
+        self.write_prev_transforms(ctx)?;
         self.prev_is_current = false;
         for (o, t) in self.objects.iter_mut().zip(transforms) {
             o.to_world = t.to_cols_array_2d();
@@ -348,11 +349,16 @@ impl SceneData {
     /// ones (once), so motion vectors of a scene that stopped moving are zero.
     pub fn hold_still(&mut self, ctx: &GpuContext) -> Result<(), GpuError> {
         if !self.prev_is_current {
-            let now: Vec<[[f32; 4]; 4]> = self.objects.iter().map(|o| o.to_world).collect();
-            ctx.write_buffer(&mut self.buffers[PREV_TRANSFORMS], 0, bytemuck::cast_slice(&now))?;
+            self.write_prev_transforms(ctx)?;
             self.prev_is_current = true;
         }
         Ok(())
+    }
+
+    /// Writes the objects' transforms as they are now into `prev_transforms`.
+    fn write_prev_transforms(&mut self, ctx: &GpuContext) -> Result<(), GpuError> {
+        let now: Vec<[[f32; 4]; 4]> = self.objects.iter().map(|o| o.to_world).collect();
+        ctx.write_buffer(&mut self.buffers[PREV_TRANSFORMS], 0, bytemuck::cast_slice(&now))
     }
 
     /// The render graph's external sets: set 1, and set 2 where the Htex tables exist.
@@ -368,8 +374,9 @@ impl SceneData {
     pub fn bytes(&self) -> SceneBytes {
         let g = &self.gpu_scene;
         let acceleration = g.blas.iter().map(|b| b.bytes()).sum::<u64>() + g.tlas.bytes() + g.triangle_perm.size() + g.instance_info.size();
-        let textures = if self.has_textures { self.buffers[7].size() + self.buffers[8].size() } else { 0 };
-        let geometry = self.buffers.iter().map(Buffer::size).sum::<u64>() - self.buffers[7].size() - self.buffers[8].size();
+        let texture_buffers = self.buffers[TEXTURES].size() + self.buffers[TEXELS].size();
+        let textures = if self.has_textures { texture_buffers } else { 0 };
+        let geometry = self.buffers.iter().map(Buffer::size).sum::<u64>() - texture_buffers;
         SceneBytes { acceleration, geometry, textures, htex: self.htex.as_ref().map_or(0, HtexTables::bytes) }
     }
 }

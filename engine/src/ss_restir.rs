@@ -32,8 +32,7 @@ use crate::scene::{CameraFrame, Scene};
 use crate::shaders;
 use crate::visibility::GpuCameraFrame;
 
-/// Feature of the spatial node (and of everything GI needs).
-pub const FEATURE_GI: &str = "gi";
+pub use crate::render::FEATURE_GI;
 
 /// RTXDI's history rejection: relative depth difference and normal agreement.
 pub const DEPTH_THRESHOLD: f32 = 0.1;

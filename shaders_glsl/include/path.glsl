@@ -31,6 +31,22 @@ vec3 cosine_hemisphere(vec3 n, float u1, float u2) {
     return l > 0.0 ? d / l : n;
 }
 
+// Direct irradiance at receiver (p, n) from `pc.samples` next-event samples, unweighted: a ReSTIR
+// receiver's GI sample leaves its first vertex's emission out, so plain NEE counts every emitter
+// once. Shared by os-htex's texels and ss-restir's pixels.
+vec3 direct_irradiance(vec3 p, vec3 n, inout uint seed) {
+    vec3 e_sum = vec3(0.0);
+    for (uint k = 0u; k < pc.samples; ++k) {
+        vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
+        vec3 contribution, origin, dir;
+        float tmax, pdf_light;
+        if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
+            e_sum += contribution;
+        }
+    }
+    return e_sum / float(max(pc.samples, 1u));
+}
+
 // What a path (or a primary ray) needs of the surface it hit.
 struct SurfaceHit {
     vec3 n;          // world-space unit front-face normal (counter-clockwise, or clockwise under a mirroring transform)

@@ -95,4 +95,9 @@ void reservoir_add(inout Reservoir r, inout float w_sum, Reservoir c, float weig
         r.radiance = c.radiance;
     }
 }
+// Whether every field a shader reads back is finite (else the reservoir is sanitized).
+bool reservoir_finite(Reservoir r) {
+    return !isnan(r.w) && !isinf(r.w) && !any(isnan(r.radiance)) && !any(isinf(r.radiance)) && !any(isnan(r.position));
+}
+
 #endif

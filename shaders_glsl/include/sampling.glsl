@@ -33,6 +33,8 @@ vec3 offset_ray(vec3 p, vec3 n) {
 
 float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
 
+bool all_finite(vec3 v) { return !any(isnan(v)) && !any(isinf(v)); }
+
 // Picks a light by power (binary search of the CDF) and a uniform point on it.
 // Returns false when there are no lights.
 bool sample_light(uint count, float u0, float u1, float u2, out vec3 pos, out vec3 nrm, out vec3 le, out bool two_sided, out float pdf_area) {

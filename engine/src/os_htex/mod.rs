@@ -38,16 +38,16 @@ pub fn remap_feature(r: u32) -> String {
     format!("remap-round-{r}")
 }
 
-/// The features a scene needs: lights if it has emitters, and as many remap rounds as its
-/// deepest mip chain can use.
-pub fn scene_features(baked: &BakedLayout, lights: usize, bounces: u32) -> Vec<String> {
+/// The features a scene needs: lights if it has emitters, GI when ReSTIR GI runs, and as many
+/// remap rounds as its deepest mip chain can use.
+pub fn scene_features(baked: &BakedLayout, lights: usize, gi: bool) -> Vec<String> {
     let max_levels = baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1);
     let mut f: Vec<String> = (0..max_levels.saturating_sub(1).min(REMAP_ROUNDS)).map(remap_feature).collect();
     if lights > 0 {
         f.push(FEATURE_LIGHTS.into());
-        if bounces > 0 {
-            f.push(FEATURE_GI.into());
-        }
+    }
+    if gi {
+        f.push(FEATURE_GI.into());
     }
     f
 }
@@ -97,8 +97,7 @@ fn sh(name: &'static str, spirv: &'static [u8]) -> Shader {
     Shader { name, spirv }
 }
 
-/// Feature of the spatial-reuse node: ReSTIR GI is on (bounces > 0 and the scene has lights).
-pub const FEATURE_GI: &str = "gi";
+pub use crate::render::FEATURE_GI;
 
 /// Bytes of one ReSTIR GI reservoir (`reservoir.glsl`).
 pub const RESERVOIR_BYTES: u64 = 32;
@@ -238,8 +237,9 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image.
-    pub fn new(scene: &Scene, options: &OsHtexOptions, (width, height): (u32, u32), bounces: u32, lights: usize) -> Result<Self, OptionsError> {
+    /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
+    /// GI runs ([`crate::render::RenderPlan`] decides).
+    pub fn new(scene: &Scene, options: &OsHtexOptions, (width, height): (u32, u32), gi: bool) -> Result<Self, OptionsError> {
         let baked = match &options.layout {
             Some(b) => b.clone(),
             None => {
@@ -266,13 +266,13 @@ impl Plan {
                 "--pool {capacity}: a pool of {capacity} shadel slots cannot hold the persistent layer ({persistent_slots} slots); raise the pool size"
             )));
         }
-        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi: bounces > 0 && lights > 0 })
+        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
     }
 
     /// The compile features the scene needs: lights, GI, and as many remap rounds as its deepest
     /// mip chain can use.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        scene_features(&self.baked, lights, self.gi as u32)
+        scene_features(&self.baked, lights, self.gi)
     }
 
     /// Bytes a fully resident atlas would take at the pool's 16 B per texel.
