@@ -29,7 +29,7 @@ fn main() {
             let atlas = layout(&[(&he, log2)], &config).unwrap();
             let lay = t1.elapsed().as_secs_f64();
             let t2 = Instant::now();
-            let baked = BakedLayout { objects: vec![BakedObject { name: "blob".into(), mesh: he, report, layout: atlas.objects[0].clone() }], atlas };
+            let baked = BakedLayout { objects: vec![BakedObject { name: "blob".into(), source_hash: 0, mesh: he, report, layout: atlas.objects[0].clone() }], atlas };
             let bytes = baked.to_bytes();
             let enc = t2.elapsed().as_secs_f64();
             let total = build + lay + enc;

@@ -1,6 +1,7 @@
 //! The GLSL Htex functions (`shaders_glsl/include/htex.glsl`) against their Rust twins at random
 //! points on random meshes: chart mapping, quad mapping both ways, positions, texel addressing
-//! through the atlas, and the seamless bilinear and trilinear filters (≤ 1e-5).
+//! through the atlas, and the seamless bilinear and trilinear filters, with and without creases
+//! (≤ 1e-5).
 mod common;
 
 use glam::{Vec2, Vec3, Vec4};
@@ -9,7 +10,7 @@ use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline}
 use shadel::engine::htex::atlas::{layout, AtlasConfig};
 use shadel::engine::htex::chart::{halfedge_to_face_weights, halfedge_to_quad, position, quad_to_halfedge, triangle_to_halfedge};
 use shadel::engine::htex::verify::smooth_random;
-use shadel::engine::htex::{filter_bilinear, filter_trilinear, HalfedgeMesh, HtexTexture, MeshOptions, NONE};
+use shadel::engine::htex::{filter_bilinear, filter_trilinear, CreaseRule, HalfedgeMesh, HtexTexture, MeshOptions, NONE};
 use shadel::engine::scene::generate;
 use shadel::engine::test_shaders;
 
@@ -22,6 +23,7 @@ struct Push {
     levels: u32,
     cols: u32,
     extent: u32,
+    crease_cos: f32,
 }
 
 type TestMesh = (&'static str, Vec<Vec3>, Vec<Vec<u32>>);
@@ -53,7 +55,8 @@ fn glsl_htex_matches_rust() {
     let kinds = [BindingKind::StorageBuffer; 10];
     let pipeline = ComputePipeline::new(&ctx, "htex_test", test_shaders::HTEX_TEST, &kinds, std::mem::size_of::<Push>() as u32, &[]).unwrap();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(99);
-    for (name, positions, faces) in meshes() {
+    let mut creased_queries = 0;
+    for ((name, positions, faces), crease) in meshes().into_iter().flat_map(|m| [(m.clone(), CreaseRule::SMOOTH), (m, CreaseRule::from_degrees(30.0))]) {
         let (mesh, report) = HalfedgeMesh::build(&positions, &faces, &MeshOptions::default());
         mesh.check().unwrap();
         assert!(name != "blob" || report.flipped_faces > 0);
@@ -121,7 +124,7 @@ fn glsl_htex_matches_rust() {
             origin[l / 2][2 * (l % 2)] = o[0];
             origin[l / 2][2 * (l % 2) + 1] = o[1];
         }
-        let push = Push { origin, query_count: n as u32, quad_log2, levels: ol.levels, cols: ol.cols, extent };
+        let push = Push { origin, query_count: n as u32, quad_log2, levels: ol.levels, cols: ol.cols, extent, crease_cos: crease.cos };
         ctx.submit_once(|cmd| {
             pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [(n as u32).div_ceil(64), 1, 1]);
             ctx.full_barrier(cmd);
@@ -141,8 +144,11 @@ fn glsl_htex_matches_rust() {
             assert_eq!(g[6].x.to_bits(), p2.h, "{name} query {k}: quad → halfedge");
             let level = q_face[k][2];
             let lod = f32::from_bits(q_face[k][3]);
-            let bil = filter_bilinear(&mesh, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p);
-            let tri = filter_trilinear(&mesh, quad_log2, ol.levels, fetch, p, lod);
+            let bil = filter_bilinear(&mesh, crease, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p);
+            let tri = filter_trilinear(&mesh, crease, quad_log2, ol.levels, fetch, p, lod);
+            if (bil - filter_bilinear(&mesh, CreaseRule::SMOOTH, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p)).abs().max_element() > 1e-4 {
+                creased_queries += 1;
+            }
             let errs = [
                 (Vec2::new(g[1].x, g[1].y) - p.uv).abs().max_element().max((Vec2::new(g[1].z, g[1].w) - xy).abs().max_element()),
                 (g[2].truncate() - position(&mesh, p)).abs().max_element(),
@@ -162,8 +168,9 @@ fn glsl_htex_matches_rust() {
             let back = shadel::engine::htex::chart::halfedge_to_triangle(&mesh, t, p);
             assert!((Vec3::from(back) - Vec3::from(b)).abs().max_element() < 1e-5);
         }
-        eprintln!("{name}: max |GPU − CPU| uv/xy {:.1e}, position {:.1e}, bilinear {:.1e}, trilinear {:.1e}, weights {:.1e}, walk {:.1e}", worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
+        eprintln!("{name} (crease cos {:.2}): max |GPU − CPU| uv/xy {:.1e}, position {:.1e}, bilinear {:.1e}, trilinear {:.1e}, weights {:.1e}, walk {:.1e}", crease.cos, worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
         assert!(worst.iter().all(|&w| w <= 1e-5), "{name}: {worst:?}");
     }
+    assert!(creased_queries > 100, "the 30° crease rule should change the filter near many edges: {creased_queries} queries");
     common::finish(ctx);
 }

@@ -209,8 +209,9 @@ fn direct_light_from_a_square_matches_lamberts_formula() {
 }
 
 /// A thin slab lit on one side, seen at a grazing angle from its unlit side: with the mip level
-/// taken from the footprint's major axis the seamless filter blends the lit side's texels across
-/// the slab's edges into the dark side; the anisotropy clamp keeps the level fine enough.
+/// taken from the footprint's major axis and a filter that blends across every edge, the lit
+/// side's texels bleed across the slab's edges into the dark side. Either the crease-aware filter
+/// (the default) or the anisotropy clamp stops it.
 #[test]
 fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
     use shadel::engine::reference::{render_direct, CpuScene};
@@ -223,10 +224,11 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
     let lum = |p: &[f32; 4]| (p[0] + p[1] + p[2]) as f64 / 3.0;
     let reference = render_direct(&scene, &CpuScene::new(&scene), &shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0)), &scene.camera.frame(w, h), 64, 1);
     let mut leak = Vec::new();
-    for aniso in [1.0f32, 2.0] {
-        let options = RenderOptions { width: w, height: h, bounces: 0, samples: 4, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
-        let mut options = options;
+    let default_crease = RenderOptions::for_scene(&scene, Method::OsHtex).os_htex.crease_angle;
+    for (crease, aniso) in [(180.0f32, 1.0f32), (default_crease, 1.0), (180.0, 2.0)] {
+        let mut options = RenderOptions { width: w, height: h, bounces: 0, samples: 4, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
         options.os_htex.max_anisotropy = aniso;
+        options.os_htex.crease_angle = crease;
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let (img, _, _) = common::render_mean(&mut r, 4);
         let slab: Vec<usize> = r.visibility().unwrap().iter().enumerate().filter(|(_, v)| v.is_hit() && v.instance == 0).map(|(i, _)| i).collect();
@@ -234,11 +236,14 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
         let (got, want) = (slab.iter().map(|&i| lum(&img[i])).sum::<f64>() / slab.len() as f64, slab.iter().map(|&i| lum(&reference[i])).sum::<f64>() / slab.len() as f64);
         let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) = slab.iter().map(|&i| (img[i], reference[i])).unzip();
         let e = shadel::engine::reference::rel_mse(&a, &b);
-        eprintln!("max anisotropy {aniso}: mean radiance on the slab {got:.5} (reference {want:.5}, {} pixels), relMSE {e:.5}", slab.len());
+        eprintln!("crease angle {crease}°, max anisotropy {aniso}: mean radiance on the slab {got:.5} (reference {want:.5}, {} pixels), relMSE {e:.5}", slab.len());
         leak.push((got - want, e));
     }
-    assert!(leak[0].0 > 0.0, "the major-axis level leaks light into the slab: {leak:?}");
-    // Measured: relMSE on the slab 0.0069 at 1, 0.00004 at 2, 0.00002 at 4.
-    assert!(leak[1].0.abs() <= 0.5 * leak[0].0 && leak[1].1 < 0.05 * leak[0].1, "the anisotropy clamp should cut the leak: {leak:?}");
+    assert!(leak[0].0 > 0.0, "blending across every edge at the major-axis level leaks light into the slab: {leak:?}");
+    // Measured: relMSE on the slab 0.0069 blending across every edge; 0.00004 with creases at
+    // the default crease angle or with the anisotropy clamp at 2.
+    for (k, what) in [(1, "the crease-aware filter"), (2, "the anisotropy clamp")] {
+        assert!(leak[k].0.abs() <= 0.5 * leak[0].0 && leak[k].1 < 0.05 * leak[0].1, "{what} should cut the leak: {leak:?}");
+    }
     common::finish(ctx);
 }

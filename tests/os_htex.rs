@@ -85,7 +85,7 @@ fn prez_marking_matches_rust_twin() {
             let Some(p) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) else { continue };
             assert!(v.lod.is_finite());
             lods += v.lod as f64;
-            footprint(&o.mesh, &o.layout, &r.os_htex().unwrap().vt, p, v.lod, |g, b| occ[g as usize] |= 1 << b);
+            footprint(&o.mesh, shadel::engine::os_htex::OsHtexOptions::default().crease(), &o.layout, &r.os_htex().unwrap().vt, p, v.lod, |g, b| occ[g as usize] |= 1 << b);
         }
         let gpu = page_table(&r, false);
         let mut differ = 0;
@@ -145,7 +145,7 @@ fn allocator_on_random_occupancy() {
             let bufs = [&b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats];
             let set = pipeline.descriptor_set(&bufs.iter().map(|b| Binding::Storage(b)).collect::<Vec<_>>()).unwrap();
             let cam = GpuCameraFrame { origin: [0.0; 4], forward: [0.0; 4], right: [0.0; 4], up: [0.0; 4], size: [64, 32], jitter: [0.0; 2] };
-            let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 0, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0, bounces: 0 };
+            let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 0, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0, bounces: 0, crease_cos: -1.0 };
             ctx.submit_once(|cmd| {
                 pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [1, 1, 1]);
                 ctx.full_barrier(cmd);

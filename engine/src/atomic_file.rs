@@ -49,3 +49,95 @@ pub fn write_with<E: From<io::Error>>(path: &Path, write: impl FnOnce(&Path) -> 
 pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_with(path, |tmp| std::fs::write(tmp, bytes))
 }
+
+/// An output folder written as a unit: every file goes into a hidden staging folder beside the
+/// target, and [`OutputDir::commit`] moves them in together once all are written — a render that
+/// fails or is killed half-way leaves the previous outputs as they were, never a mix. Files of
+/// the previous run with names in `known` that this run did not write are removed on commit, so
+/// the folder describes one run. Other files in the folder are left alone.
+///
+/// ```
+/// use shadel_engine::atomic_file::OutputDir;
+/// let target = std::env::temp_dir().join(format!("shadel-outdir-doc-{}", std::process::id()));
+/// let out = OutputDir::new(&target).unwrap();
+/// std::fs::write(out.file("a.txt"), b"new").unwrap();
+/// assert!(!target.join("a.txt").exists(), "nothing is visible before the commit");
+/// out.commit(&["a.txt", "b.txt"]).unwrap();
+/// assert_eq!(std::fs::read(target.join("a.txt")).unwrap(), b"new");
+/// ```
+pub struct OutputDir {
+    target: PathBuf,
+    staging: PathBuf,
+    committed: bool,
+}
+
+impl OutputDir {
+    /// Prepares a staging folder for `target` (whose parent is created if missing). Staging
+    /// folders that killed processes left beside it are removed.
+    pub fn new(target: &Path) -> io::Result<Self> {
+        if let Ok(m) = std::fs::metadata(target) {
+            if !m.is_dir() {
+                return Err(io::Error::new(io::ErrorKind::AlreadyExists, format!("{} exists and is not a folder", target.display())));
+            }
+        }
+        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)?;
+        let prefix = format!(".{name}.staging.");
+        if let Ok(entries) = std::fs::read_dir(&parent) {
+            for e in entries.flatten() {
+                let file = e.file_name().to_string_lossy().into_owned();
+                let pid = file.strip_prefix(&prefix).and_then(|rest| rest.split('.').next()).and_then(|p| p.parse::<u32>().ok());
+                // Only folders of processes that no longer run (Linux: no /proc entry).
+                if pid.is_some_and(|p| p != std::process::id() && Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{p}")).exists()) {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let staging = parent.join(format!("{prefix}{}.{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
+        std::fs::create_dir(&staging)?;
+        Ok(OutputDir { target: target.to_path_buf(), staging, committed: false })
+    }
+
+    /// Where to write the output file `name` (in the staging folder).
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.staging.join(name)
+    }
+
+    /// Moves the staged files into the target: one rename of the whole folder when the target
+    /// does not exist, else one rename per file (each atomic), then removes the previous run's
+    /// files named in `known` that were not written this time.
+    pub fn commit(mut self, known: &[&str]) -> io::Result<()> {
+        self.committed = true;
+        if std::fs::rename(&self.staging, &self.target).is_ok() {
+            return Ok(());
+        }
+        let mut written = Vec::new();
+        for e in std::fs::read_dir(&self.staging)? {
+            let e = e?;
+            let dest = self.target.join(e.file_name());
+            check_target(&dest)?;
+            std::fs::rename(e.path(), &dest)?;
+            written.push(e.file_name().to_string_lossy().into_owned());
+        }
+        for name in known.iter().filter(|n| !written.iter().any(|w| w == *n)) {
+            let old = self.target.join(name);
+            if std::fs::symlink_metadata(&old).is_ok_and(|m| m.is_file()) {
+                std::fs::remove_file(&old)?;
+            }
+        }
+        std::fs::remove_dir_all(&self.staging)
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.committed || self.staging.exists() {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}

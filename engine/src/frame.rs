@@ -25,11 +25,13 @@ pub struct FramePush {
     pub flags: u32,
     /// Indirect bounces after direct light ([`crate::shading::BOUNCES_UNBOUNDED`]: no limit).
     pub bounces: u32,
+    /// Cosine of the crease angle of the Htex filter ([`crate::htex::CreaseRule`]; os-htex).
+    pub crease_cos: f32,
 }
 
 const _: () = {
     assert!(std::mem::size_of::<GpuCameraFrame>() == 80);
-    assert!(std::mem::size_of::<FramePush>() == 116);
+    assert!(std::mem::size_of::<FramePush>() == 120);
     assert!(std::mem::offset_of!(FramePush, flags) == 108);
 };
 

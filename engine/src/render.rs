@@ -168,6 +168,9 @@ impl RenderOptions {
         if !(o.max_anisotropy.is_finite() && o.max_anisotropy >= 1.0) {
             return err(format!("max anisotropy {}: must be at least 1", o.max_anisotropy));
         }
+        if !(0.0..=180.0).contains(&o.crease_angle) {
+            return err(format!("--crease-angle {}: must be in 0..=180 degrees", o.crease_angle));
+        }
         if !o.lod_bias.is_finite() {
             return err("--lod-bias must be finite".into());
         }
@@ -402,6 +405,7 @@ impl Renderer {
             rounds,
             flags: options.flags().pack(),
             bounces: options.bounces,
+            crease_cos: options.os_htex.crease().cos,
         };
         Ok(Renderer {
             ctx: ctx.clone(),

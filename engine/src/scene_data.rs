@@ -182,13 +182,7 @@ impl SceneData {
     /// tables (one baked object per instance, in instance order) as set 2.
     pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], htex: Option<(&BakedLayout, &VtGeometry)>) -> Result<Self, GpuError> {
         if let Some((baked, _)) = htex {
-            if baked.objects.len() != scene.instances.len() {
-                return Err(GpuError::Invalid(format!(
-                    "the layout has {} objects, the scene {} instances: bake the layout from this scene",
-                    baked.objects.len(),
-                    scene.instances.len()
-                )));
-            }
+            baked.check_scene(scene).map_err(GpuError::Invalid)?;
         }
         let mut placed = scene.clone();
         for (inst, t) in placed.instances.iter_mut().zip(transforms) {
@@ -213,9 +207,6 @@ impl SceneData {
             if let Some((baked, _)) = htex {
                 let b = &baked.objects[o];
                 let m = &b.mesh;
-                if m.source_face.len() != render.triangles.len() {
-                    return Err(GpuError::Invalid(format!("layout object {o} `{}` does not match the scene's mesh `{}`", b.name, render.name)));
-                }
                 let l = &b.layout;
                 if l.levels > 8 {
                     return Err(GpuError::Invalid(format!("object `{}` has {} levels; at most 8 are supported", b.name, l.levels)));

@@ -164,3 +164,21 @@ fn node_cycles_and_bad_cameras_are_errors_not_hangs() {
     let e = load_gltf(&camera).err().expect("yfov 0 must be an error").to_string();
     assert!(e.contains("camera 0") && e.contains("yfov"), "{e}");
 }
+
+/// An accessor or buffer view reaching past the data is named as such (the reader alone would
+/// just yield nothing, read as "no POSITION attribute").
+#[test]
+fn accessor_past_the_buffer_is_named() {
+    let d = dir("past");
+    let good = write_gltf(&d, "quad.bin");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let json = std::fs::read_to_string(&good).unwrap();
+    let count = d.join("count.gltf");
+    std::fs::write(&count, json.replace(r#""count": 4, "type": "VEC3""#, r#""count": 40, "type": "VEC3""#)).unwrap();
+    let e = load_gltf(&count).err().expect("must fail").to_string();
+    assert!(e.contains("count.gltf") && e.contains("POSITION") && e.contains("accessor 0") && e.contains("buffer view 0"), "{e}");
+    let view = d.join("view.gltf");
+    std::fs::write(&view, json.replace(r#"{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }"#, r#"{ "buffer": 0, "byteOffset": 96, "byteLength": 24 }"#)).unwrap();
+    let e = load_gltf(&view).err().expect("must fail").to_string();
+    assert!(e.contains("view.gltf") && e.contains("indices") && e.contains("buffer view 2"), "{e}");
+}

@@ -27,3 +27,59 @@ fn generated_meshes_are_seamless_at_every_level() {
     }
     let _ = Vec3::ZERO;
 }
+
+/// Two triangles folded by 90° along their shared edge, face A's texels 1 and face B's 0: across
+/// the crease each face reads only its own texels (A exactly 1, B exactly 0 everywhere, at every
+/// level); the plain seamless filter blends the two near the fold.
+#[test]
+fn the_crease_aware_filter_does_not_blend_across_a_fold() {
+    use glam::{Vec2, Vec4};
+    use shadel_engine::htex::chart::{quad_to_halfedge, ChartPoint};
+    use shadel_engine::htex::texture::{face_charts, filter_taps};
+    use shadel_engine::htex::{CreaseRule, HtexTexture};
+    let positions = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
+    // A = (0, 1, 2) in the z = 0 plane, B = (1, 0, 3) in the y = 0 plane, sharing edge 0–1.
+    let (m, _) = HalfedgeMesh::build(&positions, &[vec![0, 1, 2], vec![1, 0, 3]], &MeshOptions { weld: false, ..Default::default() });
+    m.check().unwrap();
+    let face_a = m.face_source.iter().position(|&s| s == 0).unwrap() as u32;
+    let base_log2 = 3;
+    let mut tex = HtexTexture::bake(&m, base_log2, |_| Vec4::ZERO);
+    for l in 0..tex.levels.len() as u32 {
+        let r = tex.resolution(l);
+        for e in 0..m.edge_count() as u32 {
+            for j in 0..r {
+                for i in 0..r {
+                    let xy = Vec2::new((i as f32 + 0.5) / r as f32, (j as f32 + 0.5) / r as f32);
+                    let on_a = m.face(quad_to_halfedge(&m, e, xy).h) == face_a;
+                    tex.levels[l as usize][((e * r + j) * r + i) as usize] = Vec4::splat(if on_a { 1.0 } else { 0.0 });
+                }
+            }
+        }
+    }
+    let mut blended = 0;
+    for l in 0..tex.levels.len() as u32 {
+        for h in 0..m.halfedge_count() as u32 {
+            for k in 0..64 {
+                let uv = Vec2::new((k % 8) as f32 + 0.5, (k / 8) as f32 + 0.5) / 8.0;
+                if uv.x + uv.y >= 1.0 {
+                    // On the edge itself (a measure-zero set both faces share) a face with no
+                    // tap in its own half reads both, like the smooth filter: never black.
+                    let p = ChartPoint { h, uv: uv / (uv.x + uv.y) };
+                    let charts = face_charts(&m, CreaseRule::from_degrees(45.0), p);
+                    assert!(filter_taps(&m, &charts, tex.resolution(l)).iter().count() > 0, "level {l}, halfedge {h}: no tap on the edge");
+                    continue;
+                }
+                let p = ChartPoint { h, uv };
+                let want = if m.face(h) == face_a { 1.0 } else { 0.0 };
+                let got = tex.sample(&m, CreaseRule::from_degrees(45.0), l, p).x;
+                assert_eq!(got, want, "level {l}, halfedge {h}, uv {uv}");
+                if (tex.sample(&m, CreaseRule::SMOOTH, l, p).x - want).abs() > 0.01 {
+                    blended += 1;
+                }
+            }
+        }
+    }
+    assert!(blended > 0, "the plain filter blends across the fold");
+    // At 45° a 90° fold is a crease; at 135° it is not.
+    assert!(CreaseRule::from_degrees(45.0).is_crease(Vec3::Z, Vec3::Y) && !CreaseRule::from_degrees(135.0).is_crease(Vec3::Z, Vec3::Y));
+}

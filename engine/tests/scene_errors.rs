@@ -151,3 +151,78 @@ fn materials_are_validated_at_load() {
     let e = Scene::load(&p).expect_err("infinite emission must be an error").to_string();
     assert!(e.contains("emission.toml") && e.contains("emission"), "{e}");
 }
+
+/// Faces need three corners; line and point elements are not surfaces (tobj would make `l a b c`
+/// a triangle and `f a b` a degenerate one); a non-UTF-8 byte in a comment is not an error.
+#[test]
+fn obj_lines_points_short_faces_and_latin1_comments() {
+    let quad = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n";
+    for (name, face) in [("two.obj", "f 1 2"), ("one.obj", "f 1")] {
+        let s = obj_err(name, &format!("{quad}f 1 2 3\n{face}\n"));
+        assert!(s.contains("line 6") && s.contains("fewer than 3 corners"), "{s}");
+    }
+    let p = tmp("lines.obj", &format!("{quad}l 1 2 3\nl 2 4\np 4\nf 1 2 3\n"));
+    let (meshes, _, _) = load_obj(&p).unwrap();
+    assert_eq!(meshes.iter().map(|m| m.triangles.len()).sum::<usize>(), 1, "only the face becomes a triangle");
+    let p = tmp("latin1.obj", "");
+    std::fs::write(&p, b"# caf\xe9 cr\xe8me\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    assert_eq!(load_obj(&p).unwrap().0[0].triangles.len(), 1);
+}
+
+/// An object whose every face is degenerate (here: collinear, and collapsed to a point in f32)
+/// is an error at bake time naming the object, not a layout with 0 faces.
+#[test]
+fn all_degenerate_object_is_an_error() {
+    for (name, text) in [("collinear.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"), ("point.obj", "v 1 1 1\nv 1.00000001 1 1\nv 1 1.00000001 1\nf 1 2 3\nf 3 2 1\n")] {
+        let p = tmp(name, text);
+        let (meshes, materials, textures) = load_obj(&p).unwrap();
+        let instances = vec![shadel_engine::scene::Instance { mesh: 0, transform: glam::Mat4::IDENTITY, texel_density: None }];
+        let scene = Scene { name: name.into(), meshes, materials, textures, instances, ..Default::default() };
+        let e = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig::default(), DensityRule::PerObject, |_, _, _| {}).unwrap_err().to_string();
+        assert!(e.contains("no face left to shade") && e.contains("degenerate"), "{name}: {e}");
+    }
+}
+
+/// Extents and resolutions are range-checked before any size is computed: 2^31 (which overflowed
+/// u32 sizes) and 2^20 (which allocated gigabytes) are errors, in a config and in a layout file.
+#[test]
+fn virtual_extent_and_resolutions_are_range_checked() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
+    for (config, what) in [
+        (AtlasConfig { virtual_extent: 1 << 31, ..Default::default() }, "virtual extent 2147483648"),
+        (AtlasConfig { virtual_extent: 1 << 20, ..Default::default() }, "virtual extent 1048576"),
+        (AtlasConfig { virtual_extent: 100, ..Default::default() }, "virtual extent 100"),
+        (AtlasConfig { max_quad_resolution: 1024, ..Default::default() }, "2..=1024"),
+        (AtlasConfig { max_quad_resolution: 48, ..Default::default() }, "2..=48"),
+    ] {
+        let e = bake_scene(&scene, &MeshOptions::default(), &config, DensityRule::PerObject, |_, _, _| {}).unwrap_err().to_string();
+        assert!(e.contains(what), "{e}");
+    }
+    // A layout file claiming 2^31 (checksum recomputed, so only the range check can catch it).
+    let baked = cornell_layout();
+    let mut bytes = baked.to_bytes();
+    const HEADER: usize = 32;
+    bytes[HEADER..HEADER + 4].copy_from_slice(&(1u32 << 31).to_le_bytes());
+    let sum = shadel_engine::htex::layout_file::fnv1a(&bytes[HEADER..]);
+    bytes[24..32].copy_from_slice(&sum.to_le_bytes());
+    let e = BakedLayout::from_bytes(&bytes, std::path::Path::new("big.htexl")).unwrap_err().to_string();
+    assert!(e.contains("big.htexl") && e.contains("virtual extent 2147483648"), "{e}");
+}
+
+/// A layout is tied to the geometry it was baked from: the same mesh with one vertex moved (same
+/// triangle count) is refused with an error naming the object.
+#[test]
+fn layout_from_other_geometry_is_refused() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
+    let baked = cornell_layout();
+    baked.check_scene(&scene).unwrap();
+    let m = scene.instances[3].mesh as usize;
+    scene.meshes[m].positions[0].y += 0.01;
+    let e = baked.check_scene(&scene).unwrap_err();
+    assert!(e.contains("layout object 3") && e.contains("other geometry") && e.contains(&scene.meshes[m].name), "{e}");
+    // Through the loaded file as well: the hash is part of what is saved.
+    let again = BakedLayout::from_bytes(&baked.to_bytes(), std::path::Path::new("c.htexl")).unwrap();
+    assert!(again.check_scene(&scene).is_err());
+}

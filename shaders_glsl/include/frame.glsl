@@ -15,6 +15,7 @@ layout(push_constant) uniform Frame {
     uint rounds;        // remap rounds in the graph
     uint flags;         // FLAG_*
     uint bounces;       // indirect bounces after direct light; 0xffffffff: unbounded (Russian roulette)
+    float crease_cos;   // the Htex filter does not blend across edges sharper than this (os-htex)
 } pc;
 
 // Bits of `pc.flags` (`frame::flags`).

@@ -7,6 +7,7 @@
 //   HTEX_EDGE_OWNER(e)       larger-id halfedge of edge e          (uint)
 //   HTEX_POSITION(v)         object-space position of vertex v     (vec3)
 //   HTEX_TEXEL(l, e, i, j)   texel (i, j) of quad e at level l     (vec4)
+//   HTEX_CREASE_COS          cosine of the crease angle            (float; −1: no creases)
 #ifndef SHADEL_HTEX_GLSL
 #define SHADEL_HTEX_GLSL
 
@@ -78,9 +79,44 @@ uint htex_level_resolution(uint base_log2, uint level) {
     return 1u << max(int(base_log2) - int(level), 1);
 }
 
-// The texels of an r×r quad with nonzero bilinear weight at xy (at most 4): their (i, j) and
-// weights. Shared by the filter and by prez's footprint marking.
-uint htex_bilinear_taps(uint r, vec2 xy, out uvec2 ij[4], out float w[4]) {
+// Which texels of a quad a chart reads (`htex::texture::QuadHalf`): all of them, or on a crease
+// edge only its own face's half — the owner's x + y ≤ 1 (the diagonal's texels are shaded on the
+// owner's face), the twin's x + y > 1 — so the filter never blends across a sharp edge.
+const uint HTEX_HALF_BOTH = 0u;
+const uint HTEX_HALF_OWNER = 1u;
+const uint HTEX_HALF_TWIN = 2u;
+
+// Unnormalized object-space normal of face f.
+vec3 htex_face_normal(uint f) {
+    vec3 a = HTEX_POSITION(HTEX_VERT(3u * f));
+    return cross(HTEX_POSITION(HTEX_VERT(3u * f + 1u)) - a, HTEX_POSITION(HTEX_VERT(3u * f + 2u)) - a);
+}
+
+// An interior edge whose faces' normals differ by more than the crease angle (object space).
+// Boundary edges are not creases: their missing half mirrors the present one.
+bool htex_is_crease(uint h) {
+    uint t = HTEX_TWIN(h);
+    if (t == HTEX_NONE) return false;
+    vec3 a = htex_face_normal(h / 3u), b = htex_face_normal(t / 3u);
+    return dot(a, b) < HTEX_CREASE_COS * (length(a) * length(b));
+}
+
+uint htex_quad_half(uint h) {
+    return !htex_is_crease(h) ? HTEX_HALF_BOTH : (htex_is_owner(h) ? HTEX_HALF_OWNER : HTEX_HALF_TWIN);
+}
+
+// The halves the three charts of h's face read (h, next(h), prev(h)).
+uvec3 htex_face_halves(uint h) {
+    return uvec3(htex_quad_half(h), htex_quad_half(htex_next(h)), htex_quad_half(htex_prev(h)));
+}
+
+bool htex_in_half(uint r, uint half_, int i, int j) {
+    return half_ == HTEX_HALF_BOTH || ((i + j <= int(r) - 1) == (half_ == HTEX_HALF_OWNER));
+}
+
+// The texels of an r×r quad with nonzero bilinear weight at xy (at most 4) in `half_`: their
+// (i, j) and weights. Shared by the filter and by prez's footprint marking.
+uint htex_bilinear_taps(uint r, vec2 xy, uint half_, out uvec2 ij[4], out float w[4]) {
     vec2 s = xy * float(r) - 0.5;
     vec2 base = floor(s);
     vec2 f = s - base;
@@ -93,7 +129,7 @@ uint htex_bilinear_taps(uint r, vec2 xy, out uvec2 ij[4], out float w[4]) {
         for (int di = 0; di < 2; ++di) {
             int i = i0 + di;
             float wt = (di == 0 ? 1.0 - f.x : f.x) * wy;
-            if (i < 0 || i >= int(r) || wt <= 0.0) continue;
+            if (i < 0 || i >= int(r) || wt <= 0.0 || !htex_in_half(r, half_, i, j)) continue;
             ij[n] = uvec2(i, j);
             w[n] = wt;
             n += 1u;
@@ -102,31 +138,40 @@ uint htex_bilinear_taps(uint r, vec2 xy, out uvec2 ij[4], out float w[4]) {
     return n;
 }
 
-// Bilinear weights of quad e at xy, restricted to its own texels.
-void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, inout vec4 sum, inout float wsum) {
+// Bilinear weights of quad e at xy, restricted to its own texels in `half_`.
+void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, uint half_, inout vec4 sum, inout float wsum) {
     uvec2 ij[4];
     float w[4];
-    uint n = htex_bilinear_taps(r, xy, ij, w);
+    uint n = htex_bilinear_taps(r, xy, half_, ij, w);
     for (uint k = 0u; k < n; ++k) {
         sum += w[k] * HTEX_TEXEL(level, e, ij[k].x, ij[k].y);
         wsum += w[k];
     }
 }
 
-// The seamless bilinear filter: quads of h, next(h), prev(h), normalized by the weight sum.
-vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
+// The seamless bilinear filter with the face's halves given: quads of h, next(h), prev(h),
+// normalized by the weight sum. A point exactly on a crease edge (on its twin's side) can have
+// no weight in its own half; it then reads both, as the smooth filter does.
+vec4 htex_filter_bilinear_halves(uint base_log2, uint level, uint h, vec2 uv, uvec3 halves) {
     uint r = htex_level_resolution(base_log2, level);
     vec4 sum = vec4(0.0);
     float wsum = 0.0;
-    uint e;
-    vec2 xy;
-    htex_halfedge_to_quad(h, uv, e, xy);
-    htex_accumulate_quad(level, r, e, xy, sum, wsum);
-    htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
-    htex_accumulate_quad(level, r, e, xy, sum, wsum);
-    htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
-    htex_accumulate_quad(level, r, e, xy, sum, wsum);
+    for (uint pass_ = 0u; pass_ < 2u && wsum == 0.0; ++pass_) {
+        uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
+        uint e;
+        vec2 xy;
+        htex_halfedge_to_quad(h, uv, e, xy);
+        htex_accumulate_quad(level, r, e, xy, hv.x, sum, wsum);
+        htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
+        htex_accumulate_quad(level, r, e, xy, hv.y, sum, wsum);
+        htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
+        htex_accumulate_quad(level, r, e, xy, hv.z, sum, wsum);
+    }
     return wsum > 0.0 ? sum / wsum : vec4(0.0);
+}
+
+vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
+    return htex_filter_bilinear_halves(base_log2, level, h, uv, htex_face_halves(h));
 }
 
 vec4 htex_filter_trilinear(uint base_log2, uint levels, uint h, vec2 uv, float lod) {
@@ -134,9 +179,10 @@ vec4 htex_filter_trilinear(uint base_log2, uint levels, uint h, vec2 uv, float l
     lod = (isnan(lod) || isinf(lod)) ? 0.0 : clamp(lod, 0.0, maxl);
     uint l0 = uint(floor(lod));
     float t = lod - float(l0);
-    vec4 a = htex_filter_bilinear(base_log2, l0, h, uv);
+    uvec3 halves = htex_face_halves(h);
+    vec4 a = htex_filter_bilinear_halves(base_log2, l0, h, uv, halves);
     if (t <= 0.0 || l0 + 1u >= levels) return a;
-    vec4 b = htex_filter_bilinear(base_log2, l0 + 1u, h, uv);
+    vec4 b = htex_filter_bilinear_halves(base_log2, l0 + 1u, h, uv, halves);
     return a + t * (b - a);
 }
 

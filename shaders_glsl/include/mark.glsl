@@ -1,6 +1,7 @@
 // Footprint marking: sets the occupancy bit of every shadel the seamless filter will read at
-// (h, uv) with `lod` — the quads of h, next(h), prev(h) on both trilinear levels — skipping the
-// atomic when the bit is already set. Twin: `virtual_texture::footprint`.
+// (h, uv) with `lod` — the quads of h, next(h), prev(h) on both trilinear levels, only the face's
+// own half across a crease — skipping the atomic when the bit is already set.
+// Twin: `virtual_texture::footprint`.
 #ifndef SHADEL_MARK_GLSL
 #define SHADEL_MARK_GLSL
 
@@ -11,28 +12,35 @@ void mark_texel(uvec2 t) {
     if ((occupancy[word] & bit) == 0u) atomicOr(occupancy[word], bit);
 }
 
-void mark_quad(uint level, uint r, uint e, vec2 xy) {
+uint mark_quad(uint level, uint r, uint e, vec2 xy, uint half_) {
     uvec2 ij[4];
     float w[4];
-    uint n = htex_bilinear_taps(r, xy, ij, w);
+    uint n = htex_bilinear_taps(r, xy, half_, ij, w);
     for (uint k = 0u; k < n; ++k) mark_texel(obj_texel_address(level, e, ij[k].x, ij[k].y));
+    return n;
 }
 
 void mark_footprint(uint h, vec2 uv, float lod) {
     uint l0, l1;
     vt_filter_levels(lod, g_obj.levels, l0, l1);
+    uvec3 halves = htex_face_halves(h);
     for (uint k = 0u; k < 2u; ++k) {
         uint level = k == 0u ? l0 : l1;
         if (level == VT_INVALID) break;
         uint r = htex_level_resolution(g_obj.quad_log2, level);
-        uint e;
-        vec2 xy;
-        htex_halfedge_to_quad(h, uv, e, xy);
-        mark_quad(level, r, e, xy);
-        htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
-        mark_quad(level, r, e, xy);
-        htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
-        mark_quad(level, r, e, xy);
+        // As the filter: both halves where the face's own have no tap (a point on a crease).
+        uint taps = 0u;
+        for (uint pass_ = 0u; pass_ < 2u && taps == 0u; ++pass_) {
+            uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
+            uint e;
+            vec2 xy;
+            htex_halfedge_to_quad(h, uv, e, xy);
+            taps += mark_quad(level, r, e, xy, hv.x);
+            htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
+            taps += mark_quad(level, r, e, xy, hv.y);
+            htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
+            taps += mark_quad(level, r, e, xy, hv.z);
+        }
     }
 }
 #endif

@@ -26,6 +26,7 @@ layout(push_constant) uniform Push {
     uint levels;
     uint cols;
     uint extent;
+    float crease_cos;
 } pc;
 
 uvec2 level_origin(uint l) {
@@ -45,6 +46,7 @@ vec4 fetch_texel(uint l, uint e, uint i, uint j) {
 #define HTEX_EDGE_OWNER(e) edge_owner[e]
 #define HTEX_POSITION(v) positions[v].xyz
 #define HTEX_TEXEL(l, e, i, j) fetch_texel(l, e, i, j)
+#define HTEX_CREASE_COS pc.crease_cos
 #include "htex.glsl"
 
 void main() {

@@ -34,7 +34,8 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
     let baked = bake_scene(&scene, &options, &config, rule, |done, _, name| {
         bar.set_position(done as u64);
         bar.set_message(name.to_string());
-    })?;
+    })
+    .with_context(|| format!("{}", args.input.display()))?;
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
     for (o, d) in baked.objects.iter().zip(&density) {

@@ -198,6 +198,10 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
     }
 }
 
+/// Every file `shadel render` may write into its `--out` folder: a run removes those of an
+/// earlier run that it does not write itself, so the folder always describes one run.
+pub(crate) const OUTPUT_FILES: &[&str] = &["frame.exr", "frame.png", "accum.exr", "accum.png", "stats.json", "visibility.png"];
+
 /// Writes `bytes` to `path` through a temporary file and a rename, so a failure never leaves a
 /// half-written output.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -218,7 +222,7 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path)
         inst.transform = t;
     }
     let (w, h) = (scene.settings.width, scene.settings.height);
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    let dir = shadel_engine::atomic_file::OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     let ctx = GpuContext::new(config)?;
     eprintln!("shadel: {} on {} ({} triangles, {w}x{h})", scene.name, ctx.report().name, scene.triangle_count());
 
@@ -230,7 +234,7 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path)
     let vis = pass.run(&ctx, &gpu_scene, &frame, [0.0, 0.0])?;
 
     let png = normals_png(&scene, &vis.hits, w, h)?;
-    write_atomic(&out.join("visibility.png"), &png)?;
+    write_atomic(&dir.file("visibility.png"), &png)?;
     let covered = vis.hits.iter().filter(|h| h.is_hit()).count();
     let stats = serde_json::json!({
         "scene": scene_path.display().to_string(),
@@ -246,8 +250,9 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path)
         "accel_build_ms_wall": build_ms,
         "wall_ms": t0.elapsed().as_secs_f64() * 1e3,
     });
-    write_atomic(&out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
+    write_atomic(&dir.file("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
     ctx.canary().check()?;
+    dir.commit(OUTPUT_FILES).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
     eprintln!(
         "shadel: wrote {}/visibility.png and stats.json (visibility {:.2} ms GPU, {covered} of {} pixels covered)",
         out.display(),

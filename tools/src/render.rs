@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
+use shadel_engine::atomic_file::OutputDir;
 use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
 use shadel_engine::render::{Method as EngineMethod, RenderOptions, RenderPlan, Renderer, RestirOptions};
@@ -63,10 +64,14 @@ pub struct RenderFlags {
     #[arg(long, default_value_t = 20)]
     pub m_cap: u32,
     /// os-htex: how far the pixel footprint's major axis may coarsen the mip level beyond its
-    /// minor axis (1: major axis; 2 stops light leaking across thin objects at grazing views, at
-    /// about twice the shadels).
+    /// minor axis (1: major axis; 2 shades finer texels at grazing views, at about twice the
+    /// shadels).
     #[arg(long, default_value_t = 1.0)]
     pub max_anisotropy: f32,
+    /// os-htex: edges sharper than this many degrees are creases the texel filter does not blend
+    /// across (180: blend across every edge).
+    #[arg(long, default_value_t = shadel_engine::os_htex::DEFAULT_CREASE_ANGLE)]
+    pub crease_angle: f32,
     /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -93,6 +98,7 @@ impl RenderFlags {
         }
         h.fallback = !self.no_fallback;
         h.max_anisotropy = self.max_anisotropy;
+        h.crease_angle = self.crease_angle;
         o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic };
         o.validate()?;
         Ok(o)
@@ -131,6 +137,19 @@ pub fn write_exr(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
     .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Reads an RGB(A) EXR: (width, height, pixels row by row).
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<[f32; 4]>)> {
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
+        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))
+    .with_context(|| format!("cannot read {}", path.display()))?;
+    let size = img.layer_data.size;
+    Ok((size.width() as u32, size.height() as u32, img.layer_data.channel_data.pixels.1))
+}
+
 /// Linear → sRGB-encoded 8-bit PNG (clamped).
 pub fn write_png(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
     let enc = |c: f32| {
@@ -148,11 +167,11 @@ pub fn write_png(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
 }
 
 /// frame.exr/png (the last frame) and accum.exr/png (the mean).
-fn write_frames(out: &Path, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]) -> Result<()> {
-    write_exr(&out.join("frame.exr"), w, h, last)?;
-    write_png(&out.join("frame.png"), w, h, last)?;
-    write_exr(&out.join("accum.exr"), w, h, mean)?;
-    write_png(&out.join("accum.png"), w, h, mean)
+fn write_frames(out: &OutputDir, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]) -> Result<()> {
+    write_exr(&out.file("frame.exr"), w, h, last)?;
+    write_png(&out.file("frame.png"), w, h, last)?;
+    write_exr(&out.file("accum.exr"), w, h, mean)?;
+    write_png(&out.file("accum.png"), w, h, mean)
 }
 
 /// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
@@ -174,19 +193,28 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
         None => (scene.settings.width, scene.settings.height),
     };
     let settings = PathSettings { width, height, spp: spp.max(1), bounces: bounces.unwrap_or(scene.settings.bounces), seed, frame: 0 };
+    if !out.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+        anyhow::bail!("-o {}: the reference is written as EXR (and a PNG beside it); name the output *.exr", out.display());
+    }
     let key = cache_key(&scene, &settings);
     let cached = cache_dir().join(format!("reference-{key:016x}.exr"));
     if !no_cache && cached.exists() {
-        std::fs::copy(&cached, out).with_context(|| format!("cannot copy {} to {}", cached.display(), out.display()))?;
-        if let Ok(img) = exr::prelude::read_first_rgba_layer_from_file(
-            &cached,
-            |r, _| vec![[0.0f32; 4]; r.width() * r.height()],
-            move |px: &mut Vec<[f32; 4]>, p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * width as usize + p.x()] = [r, g, b, a],
-        ) {
-            write_png(&out.with_extension("png"), width, height, &img.layer_data.channel_data.pixels)?;
+        // A cache entry is used only when it decodes to an image of the right size with finite
+        // pixels; a truncated or foreign file is rendered again.
+        match read_exr(&cached).and_then(|(w, h, px)| {
+            if (w, h) != (width, height) || px.iter().any(|p| p.iter().any(|c| !c.is_finite())) {
+                anyhow::bail!("{w}×{h}, expected {width}×{height} with finite pixels");
+            }
+            Ok(px)
+        }) {
+            Ok(image) => {
+                write_exr(out, width, height, &image)?;
+                write_png(&out.with_extension("png"), width, height, &image)?;
+                eprintln!("shadel: {} from the cache ({})", out.display(), cached.display());
+                return Ok(());
+            }
+            Err(e) => log::warn!("{}: damaged cache entry ({e:#}); rendering again", cached.display()),
         }
-        eprintln!("shadel: {} from the cache ({})", out.display(), cached.display());
-        return Ok(());
     }
     let t0 = Instant::now();
     let bar = crate::progress(height as u64, "reference");
@@ -197,7 +225,7 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
     write_png(&out.with_extension("png"), width, height, &image)?;
     if std::fs::create_dir_all(cache_dir()).is_ok() {
         // Best effort: a cache that cannot be written only costs the next run its time.
-        let _ = shadel_engine::atomic_file::write_with(&cached, |tmp| std::fs::copy(out, tmp).map(|_| ()));
+        let _ = write_exr(&cached, width, height, &image);
     }
     eprintln!(
         "shadel: wrote {} ({width}x{height}, {} spp, {} bounces) in {:.1} s",
@@ -217,7 +245,7 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &Ren
     let ctx = GpuContext::new(config)?;
     let mut r = Renderer::new(&ctx, &scene, &options)?;
     let (w, h, frames) = (options.width, options.height, options.frames);
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    let dir = OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     eprintln!(
         "shadel: {} on {} ({}, {} triangles, {w}x{h}, {frames} frames, {} bounces)",
         scene.name,
@@ -235,14 +263,15 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &Ren
         log.push(&frame);
     }
     bar.finish_and_clear();
-    write_frames(out, w, h, log.last_image(), &log.mean_image())?;
+    write_frames(&dir, w, h, log.last_image(), &log.mean_image())?;
     let mut stats = log.stats_json(&r);
     let m = stats.as_object_mut().expect("stats are an object");
     m.insert("scene".into(), serde_json::json!(scene_path.display().to_string()));
     m.insert("device".into(), serde_json::json!(ctx.report().name));
     m.insert("wall_ms".into(), serde_json::json!(t0.elapsed().as_secs_f64() * 1e3));
-    crate::write_atomic(&out.join("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
+    crate::write_atomic(&dir.file("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
     ctx.canary().check()?;
+    dir.commit(crate::OUTPUT_FILES).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
     let steady = match log.frame_ms_mean() {
         Some(ms) => format!("{ms:.1} ms GPU per steady frame over {} frames", log.steady_frames()),
         None => "no steady frame (raise --frames above --warmup)".into(),

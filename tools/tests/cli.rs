@@ -201,3 +201,31 @@ fn progress_writes_no_escape_codes_into_logs() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains('\u{1b}') && !err.contains('\r'), "escape codes in a log: {err:?}");
 }
+
+/// `--out` is written as a unit: a render killed half-way leaves the previous run's outputs
+/// untouched (no stray temporary files), and the next run cleans up what the killed one staged
+/// and removes the earlier run's outputs that it does not write itself.
+#[test]
+fn output_folder_is_written_as_a_unit() {
+    let dir = tmpdir("unit");
+    let out = dir.join("out");
+    let scene = repo("scenes/torus.toml");
+    let run = |args: &[&str]| shadel().arg("render").arg(&scene).args(["--size", "16x16", "--out"]).arg(&out).args(args).output().unwrap();
+    let o = run(&["--method", "pt", "--frames", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = std::fs::read(out.join("accum.exr")).unwrap();
+    let mut child = shadel().arg("render").arg(&scene).args(["--size", "16x16", "--method", "pt", "--frames", "100000", "--out"]).arg(&out).stderr(std::process::Stdio::null()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(std::fs::read(out.join("accum.exr")).unwrap(), before, "the killed run changed the outputs");
+    let names = |d: &std::path::Path| std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect::<Vec<_>>();
+    assert!(names(&out).iter().all(|n| !n.starts_with('.')), "temporary files inside the folder: {:?}", names(&out));
+    // The visibility pass writes visibility.png and stats.json only: the pt images go.
+    let o = run(&["--method", "visibility"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut now = names(&out);
+    now.sort();
+    assert_eq!(now, ["stats.json", "visibility.png"]);
+    assert!(names(&dir).iter().all(|n| !n.contains("staging")), "the killed run's staging folder stayed: {:?}", names(&dir));
+}

@@ -28,6 +28,32 @@ pub struct AtlasConfig {
     pub max_quad_resolution: u32,
 }
 
+/// The largest virtual extent: texel coordinates stay below 2^16, the shadel table ((extent / 8)²
+/// entries) and pool indices (slot · 64 + texel) within u32.
+pub const MAX_VIRTUAL_EXTENT: u32 = 65536;
+
+impl AtlasConfig {
+    /// Checks the ranges every size computation relies on.
+    pub fn validate(&self) -> Result<(), AtlasError> {
+        let bad = |m: String| Err(AtlasError::Config(m));
+        if self.virtual_extent == 0 || !self.virtual_extent.is_multiple_of(64) || self.virtual_extent > MAX_VIRTUAL_EXTENT {
+            return bad(format!("virtual extent {} must be a multiple of 64 in 64..={MAX_VIRTUAL_EXTENT}", self.virtual_extent));
+        }
+        if !(self.texel_density > 0.0 && self.texel_density.is_finite()) {
+            return bad(format!("texel density {} must be positive", self.texel_density));
+        }
+        // The shaders hold at most 8 levels per object: 2^8 at level 0.
+        let pow2 = |r: u32| r.is_power_of_two() && (2..=256).contains(&r);
+        if !pow2(self.min_quad_resolution) || !pow2(self.max_quad_resolution) || self.min_quad_resolution > self.max_quad_resolution {
+            return bad(format!(
+                "quad resolutions {}..={} must be powers of two in 2..=256, the smallest first",
+                self.min_quad_resolution, self.max_quad_resolution
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for AtlasConfig {
     fn default() -> Self {
         AtlasConfig { virtual_extent: 8192, texel_density: 64.0, min_quad_resolution: 2, max_quad_resolution: 64 }
@@ -87,6 +113,8 @@ pub enum AtlasError {
     DoesNotFit { needed_texels: u64, rects: usize, widest: u32, extent: u32, capacity: u64, density: f32 },
     #[error("invalid atlas configuration: {0}")]
     Config(String),
+    #[error("object `{object}` (instance {instance}) has no face left to shade: all {input} of its faces are degenerate, duplicate or invalid ({degenerate} degenerate, {duplicate} duplicate, {invalid} invalid)", input = report.input_faces, degenerate = report.degenerate_faces, duplicate = report.duplicate_faces, invalid = report.invalid_faces)]
+    Empty { object: String, instance: usize, report: super::mesh::MeshReport },
 }
 
 /// Texels along an object's own bounding-box diagonal at the automatic density.
@@ -221,12 +249,7 @@ impl Skyline {
 
 /// Lays out `objects` (each a mesh and the quad resolution log2 chosen for it).
 pub fn layout(objects: &[(&HalfedgeMesh, u32)], config: &AtlasConfig) -> Result<AtlasLayout, AtlasError> {
-    if config.virtual_extent == 0 || !config.virtual_extent.is_multiple_of(SHADEL) {
-        return Err(AtlasError::Config(format!("virtual extent {} is not a positive multiple of {SHADEL}", config.virtual_extent)));
-    }
-    if !(config.texel_density > 0.0 && config.texel_density.is_finite()) {
-        return Err(AtlasError::Config(format!("texel density {} must be positive", config.texel_density)));
-    }
+    config.validate()?;
     let extent_shadels = config.virtual_extent / SHADEL;
     let mut layouts: Vec<ObjectLayout> = objects
         .iter()

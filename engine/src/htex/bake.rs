@@ -1,7 +1,7 @@
 //! Baking a scene's Htex layout: one halfedge mesh and one atlas rectangle set per instance.
 
 use super::atlas::{layout, object_density, quad_log2_at, AtlasConfig, AtlasError};
-use super::layout_file::{BakedLayout, BakedObject};
+use super::layout_file::{source_hash, BakedLayout, BakedObject};
 use super::mesh::{HalfedgeMesh, MeshOptions};
 use crate::scene::Scene;
 
@@ -41,7 +41,10 @@ pub fn bake_scene(
         let mesh = &scene.meshes[inst.mesh as usize];
         let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
         let (he, report) = HalfedgeMesh::build(&mesh.positions, &faces, mesh_options);
-        objects.push((mesh.name.clone(), he, report));
+        if he.face_count() == 0 {
+            return Err(AtlasError::Empty { object: mesh.name.clone(), instance: i, report });
+        }
+        objects.push((mesh.name.clone(), source_hash(&mesh.positions, &mesh.triangles), he, report));
         progress(i + 1, scene.instances.len(), &mesh.name);
     }
     // The automatic densities always fit: halve those that are not the scene file's until the
@@ -54,10 +57,10 @@ pub fn bake_scene(
             .enumerate()
             .map(|(i, inst)| {
                 let d = if inst.texel_density.is_some() || rule == DensityRule::Fixed { density[i] } else { density[i] * scale };
-                quad_log2_at(&objects[i].1, inst.transform, config, d)
+                quad_log2_at(&objects[i].2, inst.transform, config, d)
             })
             .collect();
-        let pairs: Vec<(&HalfedgeMesh, u32)> = objects.iter().zip(&log2s).map(|((_, m, _), &l)| (m, l)).collect();
+        let pairs: Vec<(&HalfedgeMesh, u32)> = objects.iter().zip(&log2s).map(|((_, _, m, _), &l)| (m, l)).collect();
         match layout(&pairs, config) {
             Err(AtlasError::DoesNotFit { .. }) if rule == DensityRule::PerObject && scale > 1.0 / 4096.0 && log2s.iter().any(|&l| l > config.min_quad_resolution.max(2).ilog2()) => scale *= 0.5,
             r => break r?,
@@ -69,7 +72,7 @@ pub fn bake_scene(
     let objects = objects
         .into_iter()
         .zip(&atlas.objects)
-        .map(|((name, mesh, report), l)| BakedObject { name, mesh, report, layout: l.clone() })
+        .map(|((name, source_hash, mesh, report), l)| BakedObject { name, source_hash, mesh, report, layout: l.clone() })
         .collect();
     Ok(BakedLayout { atlas, objects })
 }

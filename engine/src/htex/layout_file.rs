@@ -2,7 +2,8 @@
 //!
 //! Format (little-endian): an 8-byte magic `SHDLHTEX`, u32 version, u32 reserved, u64 payload
 //! length, u64 FNV-1a checksum of the payload, then the payload: the atlas configuration and,
-//! per object, its name, halfedge topology, mesh report and layout. Loading checks magic,
+//! per object, its name, the hash of the geometry it was baked from ([`source_hash`]), halfedge
+//! topology, mesh report and layout. Loading checks magic,
 //! version, length and checksum, bounds every count by the bytes left, and validates the
 //! topology and layout, so a truncated, corrupted or old file is rejected with a clear error.
 //! Writing goes through a temporary file and a rename: an existing file is never damaged.
@@ -15,13 +16,16 @@ use super::atlas::{AtlasConfig, AtlasLayout, ObjectLayout};
 use super::mesh::{HalfedgeMesh, MeshReport, NONE};
 
 pub const MAGIC: [u8; 8] = *b"SHDLHTEX";
-pub const VERSION: u32 = 1;
+/// 2: each object carries the hash of its source geometry.
+pub const VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 4 + 8 + 8;
 
 /// One object of a baked layout.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BakedObject {
     pub name: String,
+    /// [`source_hash`] of the mesh it was baked from: a layout is used only with that geometry.
+    pub source_hash: u64,
     pub mesh: HalfedgeMesh,
     pub report: MeshReport,
     pub layout: ObjectLayout,
@@ -53,12 +57,23 @@ pub enum LayoutFileError {
 
 /// 64-bit FNV-1a.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
+    fnv1a_extend(0xcbf29ce484222325, bytes)
+}
+
+fn fnv1a_extend(mut h: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);
     }
     h
+}
+
+/// The identity of the geometry a layout object is baked from: FNV-1a of its object-space
+/// positions (bit patterns) and triangle indices. Another mesh with the same triangle count (or
+/// the same mesh edited) hashes differently, so its layout is refused instead of misused.
+pub fn source_hash(positions: &[Vec3], triangles: &[[u32; 3]]) -> u64 {
+    let h = fnv1a_extend(fnv1a(&(positions.len() as u64).to_le_bytes()), bytemuck::cast_slice(positions));
+    fnv1a_extend(fnv1a_extend(h, &(triangles.len() as u64).to_le_bytes()), bytemuck::cast_slice(triangles))
 }
 
 #[derive(Default)]
@@ -164,6 +179,7 @@ impl BakedLayout {
         w.u32(self.objects.len() as u32);
         for o in &self.objects {
             w.str(&o.name);
+            w.u64(o.source_hash);
             let m = &o.mesh;
             w.u32(m.positions.len() as u32);
             for p in &m.positions {
@@ -233,6 +249,7 @@ impl BakedLayout {
             min_quad_resolution: r.u32("min quad resolution")?,
             max_quad_resolution: r.u32("max quad resolution")?,
         };
+        config.validate().map_err(|e| LayoutFileError::Invalid { path: p(), what: e.to_string() })?;
         let packing_efficiency = r.f64("packing efficiency")?;
         let used_height = r.u32("used height")?;
         let n = r.count(16, "object count")?;
@@ -240,6 +257,7 @@ impl BakedLayout {
         for i in 0..n {
             let name = r.str(&format!("object {i} name"))?;
             let what = |s: &str| format!("object {i} `{name}` {s}");
+            let source_hash = r.u64(&what("source hash"))?;
             let nv = r.count(12, &what("positions"))?;
             let mut positions = Vec::with_capacity(nv);
             for _ in 0..nv {
@@ -272,13 +290,37 @@ impl BakedLayout {
             let mesh = HalfedgeMesh { positions, vert, twin, edge, edge_halfedge, face_source, source_face, source_corner };
             let layout = ObjectLayout { quad_log2, levels, cols, rows, level_origin };
             validate_object(&mesh, &layout, &config).map_err(|e| LayoutFileError::Invalid { path: p(), what: what(&e) })?;
-            objects.push(BakedObject { name, mesh, report: report_from(fields), layout });
+            objects.push(BakedObject { name, source_hash, mesh, report: report_from(fields), layout });
         }
         if r.at != payload.len() {
             return Err(LayoutFileError::Invalid { path: p(), what: "trailing bytes in the payload".into() });
         }
         let atlas = AtlasLayout { config, objects: objects.iter().map(|o| o.layout.clone()).collect(), packing_efficiency, used_height };
         Ok(BakedLayout { atlas, objects })
+    }
+
+    /// Whether this layout was baked from `scene`'s geometry: one object per instance, each with
+    /// the triangle count and [`source_hash`] of the instance's mesh. The error names the object.
+    pub fn check_scene(&self, scene: &crate::scene::Scene) -> Result<(), String> {
+        if self.objects.len() != scene.instances.len() {
+            return Err(format!("the layout has {} objects, the scene {} instances: bake the layout from this scene", self.objects.len(), scene.instances.len()));
+        }
+        for (o, (b, inst)) in self.objects.iter().zip(&scene.instances).enumerate() {
+            let mesh = &scene.meshes[inst.mesh as usize];
+            let hash = source_hash(&mesh.positions, &mesh.triangles);
+            if b.mesh.source_face.len() != mesh.triangles.len() || b.source_hash != hash {
+                return Err(format!(
+                    "layout object {o} `{}` was baked from other geometry than the scene's mesh `{}` ({} triangles, geometry hash {:016x}; the layout's: {} triangles, {:016x}): bake the layout from this scene",
+                    b.name,
+                    mesh.name,
+                    mesh.triangles.len(),
+                    hash,
+                    b.mesh.source_face.len(),
+                    b.source_hash
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Reads and validates a layout file.

@@ -17,4 +17,4 @@ pub use bake::{bake_scene, densities, DensityRule};
 pub use chart::ChartPoint;
 pub use layout_file::{BakedLayout, BakedObject, LayoutFileError};
 pub use mesh::{HalfedgeMesh, MeshOptions, MeshReport, NONE};
-pub use texture::{filter_bilinear, filter_trilinear, level_resolution, HtexTexture};
+pub use texture::{filter_bilinear, filter_trilinear, level_resolution, CreaseRule, HtexTexture, QuadHalf};

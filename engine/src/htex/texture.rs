@@ -7,6 +7,8 @@
 //! its own quad, and divides by the sum of the weights. Within half a texel of a vertex or a
 //! face centroid only corner texels carry weight, so making all corner texels around a vertex
 //! (and around a centroid) equal makes the filter continuous everywhere, at any valence.
+//! Across a crease ([`CreaseRule`]) each face reads only its own half of the edge's quad: the
+//! filter is then continuous within every smooth region and deliberately not across sharp edges.
 
 use glam::{Vec2, Vec3, Vec4};
 
@@ -19,46 +21,111 @@ pub fn level_resolution(base_log2: u32, level: u32) -> u32 {
     1 << base_log2.saturating_sub(level).max(1)
 }
 
-/// The texels of an `r`×`r` quad with nonzero bilinear weight at `xy` (at most 4), as
+/// When the filter treats an edge as sharp: its two faces' normals (object space) differ by more
+/// than `degrees`. Across such a crease the filter reads only the query face's half of the
+/// edge's quad, so light does not bleed around a corner (a thin object's lit side into its dark
+/// side at a grazing view, a red wall onto the floor it meets).
+///
+/// ```
+/// use shadel_engine::htex::CreaseRule;
+/// assert!(CreaseRule::from_degrees(45.0).is_crease(glam::Vec3::X, glam::Vec3::Y));
+/// assert!(!CreaseRule::SMOOTH.is_crease(glam::Vec3::X, -glam::Vec3::X));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CreaseRule {
+    /// Cosine of the crease angle; −1 (180°): no edge is a crease.
+    pub cos: f32,
+}
+
+impl CreaseRule {
+    /// The filter blends across every edge (the plain seamless filter).
+    pub const SMOOTH: CreaseRule = CreaseRule { cos: -1.0 };
+
+    pub fn from_degrees(degrees: f32) -> Self {
+        CreaseRule { cos: if degrees >= 180.0 { -1.0 } else { degrees.to_radians().cos() } }
+    }
+
+    /// Whether faces with (unnormalized) normals `a` and `b` meet at a crease. Mirrors
+    /// `htex_is_crease` in `htex.glsl`.
+    #[inline]
+    pub fn is_crease(self, a: Vec3, b: Vec3) -> bool {
+        a.dot(b) < self.cos * (a.length() * b.length())
+    }
+
+    /// Which half of h's quad the charts of h's face read. Mirrors `htex_quad_half`.
+    pub fn quad_half(self, mesh: &HalfedgeMesh, h: u32) -> QuadHalf {
+        let t = mesh.twin(h);
+        if t == NONE || !self.is_crease(face_normal(mesh, mesh.face(h)), face_normal(mesh, mesh.face(t))) {
+            QuadHalf::Both
+        } else if mesh.is_edge_owner(h) {
+            QuadHalf::Owner
+        } else {
+            QuadHalf::Twin
+        }
+    }
+}
+
+/// Unnormalized object-space normal of face `f` (`htex_face_normal`).
+fn face_normal(mesh: &HalfedgeMesh, f: u32) -> Vec3 {
+    let p = |k: u32| mesh.positions[mesh.vert[(3 * f + k) as usize] as usize];
+    (p(1) - p(0)).cross(p(2) - p(0))
+}
+
+/// The texels of a quad a chart may read (`HTEX_HALF_*` in `htex.glsl`): all, or across a
+/// crease only its own face's half — the owner's x + y ≤ 1 (the diagonal's texels are shaded on
+/// the owner's face), the twin's x + y > 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum QuadHalf {
+    Both,
+    Owner,
+    Twin,
+}
+
+impl QuadHalf {
+    #[inline]
+    fn contains(self, r: u32, i: i64, j: i64) -> bool {
+        match self {
+            QuadHalf::Both => true,
+            QuadHalf::Owner => i + j < r as i64,
+            QuadHalf::Twin => i + j >= r as i64,
+        }
+    }
+}
+
+/// The charts of p's face that the filter reads (p, next, prev) with the quad half each reads.
+pub fn face_charts(mesh: &HalfedgeMesh, crease: CreaseRule, p: ChartPoint) -> [(ChartPoint, QuadHalf); 3] {
+    [p, ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) }, ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) }]
+        .map(|c| (c, crease.quad_half(mesh, c.h)))
+}
+
+/// The texels of an `r`×`r` quad with nonzero bilinear weight at `xy` in `half` (at most 4), as
 /// (i, j, weight). Shared by the filter and by prez's footprint marking; mirrors
 /// `htex_bilinear_taps` in `htex.glsl`.
-pub fn bilinear_taps(r: u32, xy: Vec2) -> impl Iterator<Item = (u32, u32, f32)> {
+pub fn bilinear_taps(r: u32, xy: Vec2, half: QuadHalf) -> impl Iterator<Item = (u32, u32, f32)> {
     let s = xy * r as f32 - Vec2::splat(0.5);
     let base = s.floor();
     let f = s - base;
     let (i0, j0) = (base.x as i64, base.y as i64);
-    let r = r as i64;
+    let rr = r as i64;
     [(0i64, 1.0 - f.y), (1, f.y)].into_iter().flat_map(move |(dj, wy)| {
         [(0i64, 1.0 - f.x), (1, f.x)].into_iter().filter_map(move |(di, wx)| {
             let (i, j, w) = (i0 + di, j0 + dj, wx * wy);
-            (i >= 0 && i < r && j >= 0 && j < r && wy > 0.0 && w > 0.0).then_some((i as u32, j as u32, w))
+            (i >= 0 && i < rr && j >= 0 && j < rr && wy > 0.0 && w > 0.0 && half.contains(r, i, j)).then_some((i as u32, j as u32, w))
         })
     })
 }
 
-/// Adds the bilinear weights of quad `e` at `xy` (resolution `r`), restricted to its own texels.
-#[inline]
-fn accumulate_quad(r: u32, e: u32, xy: Vec2, fetch: &impl Fn(u32, u32, u32) -> Vec4, sum: &mut Vec4, wsum: &mut f32) {
-    for (i, j, w) in bilinear_taps(r, xy) {
-        *sum += w * fetch(e, i, j);
-        *wsum += w;
-    }
+/// The seamless bilinear filter at `p` on a level of resolution `r`, reading across an edge only
+/// where `crease` says it is smooth. `fetch(edge, i, j)` reads a texel. Mirrors
+/// `htex_filter_bilinear` in `htex.glsl`.
+pub fn filter_bilinear(mesh: &HalfedgeMesh, crease: CreaseRule, r: u32, fetch: impl Fn(u32, u32, u32) -> Vec4, p: ChartPoint) -> Vec4 {
+    filter_charts(mesh, &face_charts(mesh, crease, p), r, &fetch)
 }
 
-/// The seamless bilinear filter at `p` on a level of resolution `r`. `fetch(edge, i, j)` reads a
-/// texel. Mirrors `htex_filter_bilinear` in `htex.glsl`.
-pub fn filter_bilinear(mesh: &HalfedgeMesh, r: u32, fetch: impl Fn(u32, u32, u32) -> Vec4, p: ChartPoint) -> Vec4 {
-    let mut sum = Vec4::ZERO;
-    let mut wsum = 0.0f32;
-    let charts = [
-        p,
-        ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) },
-        ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) },
-    ];
-    for c in charts {
-        let (e, xy) = halfedge_to_quad(mesh, c);
-        accumulate_quad(r, e, xy, &fetch, &mut sum, &mut wsum);
-    }
+/// The filter over p's face charts: the weighted mean of [`filter_taps`].
+fn filter_charts(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r: u32, fetch: &impl Fn(u32, u32, u32) -> Vec4) -> Vec4 {
+    let taps = filter_taps(mesh, charts, r);
+    let (sum, wsum) = taps.iter().fold((Vec4::ZERO, 0.0f32), |(s, ws), &(e, i, j, w)| (s + w * fetch(e, i, j), ws + w));
     if wsum > 0.0 {
         sum / wsum
     } else {
@@ -66,9 +133,44 @@ pub fn filter_bilinear(mesh: &HalfedgeMesh, r: u32, fetch: impl Fn(u32, u32, u32
     }
 }
 
+/// The (edge, i, j, weight) taps the filter reads on a level of resolution `r` at p's face
+/// charts (at most 12), shared by the filter and prez's footprint marking. A point exactly on a
+/// crease edge (on its twin's side) can have no weight in its own half; it then reads both
+/// halves, as the smooth filter does.
+pub fn filter_taps(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r: u32) -> Taps {
+    let mut taps = Taps { n: 0, taps: [(0, 0, 0, 0.0); 12] };
+    for both in [false, true] {
+        for &(c, half) in charts {
+            let (e, xy) = halfedge_to_quad(mesh, c);
+            for (i, j, w) in bilinear_taps(r, xy, if both { QuadHalf::Both } else { half }) {
+                taps.taps[taps.n] = (e, i, j, w);
+                taps.n += 1;
+            }
+        }
+        if taps.n > 0 {
+            break;
+        }
+    }
+    taps
+}
+
+/// Up to 12 filter taps, without allocating.
+#[derive(Clone, Copy, Debug)]
+pub struct Taps {
+    n: usize,
+    taps: [(u32, u32, u32, f32); 12],
+}
+
+impl Taps {
+    pub fn iter(&self) -> std::slice::Iter<'_, (u32, u32, u32, f32)> {
+        self.taps[..self.n].iter()
+    }
+}
+
 /// Trilinear: bilinear on levels ⌊lod⌋ and ⌊lod⌋ + 1, blended. `fetch(level, edge, i, j)`.
 pub fn filter_trilinear(
     mesh: &HalfedgeMesh,
+    crease: CreaseRule,
     base_log2: u32,
     levels: u32,
     fetch: impl Fn(u32, u32, u32, u32) -> Vec4,
@@ -79,11 +181,12 @@ pub fn filter_trilinear(
     let lod = if lod.is_finite() { lod.clamp(0.0, max) } else { 0.0 };
     let l0 = lod.floor() as u32;
     let t = lod - l0 as f32;
-    let a = filter_bilinear(mesh, level_resolution(base_log2, l0), |e, i, j| fetch(l0, e, i, j), p);
+    let charts = face_charts(mesh, crease, p);
+    let a = filter_charts(mesh, &charts, level_resolution(base_log2, l0), &|e, i, j| fetch(l0, e, i, j));
     if t <= 0.0 || l0 + 1 >= levels {
         return a;
     }
-    let b = filter_bilinear(mesh, level_resolution(base_log2, l0 + 1), |e, i, j| fetch(l0 + 1, e, i, j), p);
+    let b = filter_charts(mesh, &charts, level_resolution(base_log2, l0 + 1), &|e, i, j| fetch(l0 + 1, e, i, j));
     a + t * (b - a)
 }
 
@@ -238,12 +341,12 @@ impl HtexTexture {
     }
 
     /// The seamless bilinear filter on `level`.
-    pub fn sample(&self, mesh: &HalfedgeMesh, level: u32, p: ChartPoint) -> Vec4 {
-        filter_bilinear(mesh, self.resolution(level), |e, i, j| self.texel(level, e, i, j), p)
+    pub fn sample(&self, mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, p: ChartPoint) -> Vec4 {
+        filter_bilinear(mesh, crease, self.resolution(level), |e, i, j| self.texel(level, e, i, j), p)
     }
 
     /// The seamless trilinear filter at `lod`.
-    pub fn sample_trilinear(&self, mesh: &HalfedgeMesh, p: ChartPoint, lod: f32) -> Vec4 {
-        filter_trilinear(mesh, self.base_log2, self.levels.len() as u32, |l, e, i, j| self.texel(l, e, i, j), p, lod)
+    pub fn sample_trilinear(&self, mesh: &HalfedgeMesh, crease: CreaseRule, p: ChartPoint, lod: f32) -> Vec4 {
+        filter_trilinear(mesh, crease, self.base_log2, self.levels.len() as u32, |l, e, i, j| self.texel(l, e, i, j), p, lod)
     }
 }

@@ -7,7 +7,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::chart::{to_next, ChartPoint};
 use super::mesh::{HalfedgeMesh, NONE};
-use super::texture::HtexTexture;
+use super::texture::{CreaseRule, HtexTexture};
 
 /// Largest and mean discontinuity found, relative to the signal's range (per channel, max over
 /// channels), and how many point pairs were compared.
@@ -79,29 +79,29 @@ pub fn check_level(mesh: &HalfedgeMesh, tex: &HtexTexture, level: u32, range: Ve
         }
         for &x in &params {
             let uv = Vec2::new(x, 1.0 - x);
-            cmp(tex.sample(mesh, level, ChartPoint { h, uv }), tex.sample(mesh, level, ChartPoint { h: t, uv: Vec2::ONE - uv }));
+            cmp(tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv }), tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: t, uv: Vec2::ONE - uv }));
         }
     }
     // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
     for h in 0..mesh.halfedge_count() as u32 {
         for &s in &params {
             let uv = Vec2::new(0.0, s);
-            cmp(tex.sample(mesh, level, ChartPoint { h, uv }), tex.sample(mesh, level, ChartPoint { h: mesh.next(h), uv: to_next(uv) }));
+            cmp(tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv }), tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.next(h), uv: to_next(uv) }));
         }
     }
     // Around vertices and centroids: every chart that reaches the point must agree.
     for h in 0..mesh.halfedge_count() as u32 {
         // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
-        let a = tex.sample(mesh, level, ChartPoint { h, uv: Vec2::X });
-        let b = tex.sample(mesh, level, ChartPoint { h: mesh.prev(h), uv: Vec2::Y });
+        let a = tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv: Vec2::X });
+        let b = tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.prev(h), uv: Vec2::Y });
         cmp(a, b);
         let t = mesh.twin(h);
         if t != NONE {
             // The same vertex seen from the neighbouring face across edge(h).
-            cmp(a, tex.sample(mesh, level, ChartPoint { h: mesh.next(t), uv: Vec2::X }));
+            cmp(a, tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.next(t), uv: Vec2::X }));
         }
         // The centroid from h and from next(h).
-        cmp(tex.sample(mesh, level, ChartPoint { h, uv: Vec2::ZERO }), tex.sample(mesh, level, ChartPoint { h: mesh.next(h), uv: Vec2::ZERO }));
+        cmp(tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv: Vec2::ZERO }), tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.next(h), uv: Vec2::ZERO }));
     }
     SeamStats { max, mean: if pairs == 0 { 0.0 } else { sum / pairs as f64 }, pairs }
 }

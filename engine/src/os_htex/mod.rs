@@ -18,7 +18,7 @@ pub mod restir;
 use shadel_rg::{Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::{args, FramePush};
-use crate::htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, MeshOptions};
+use crate::htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule, MeshOptions};
 use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
 use crate::shaders;
@@ -70,12 +70,29 @@ pub struct OsHtexOptions {
     /// interpolation against the pixel-exact reference (BENCHMARKS.md), for ~4× the shadels.
     pub lod_bias: f32,
     /// How far the pixel footprint's major axis may coarsen the mip level beyond its minor axis
-    /// (1, the default: the major axis alone). 2 keeps texels at grazing views small enough not to
-    /// blend a thin object's two sides across its edges (thin-slab test: relMSE 0.0069 → 0.00004),
-    /// but more than doubles the shadels the repository's scenes request at 64², so the default
-    /// pool overflows and remap coarsens the image again; it stays opt-in until the pool rule and
-    /// a crease-aware footprint make it affordable.
+    /// (1, the default: the major axis alone). 2 also keeps a thin object's two sides from
+    /// blending at grazing views (thin-slab test: relMSE 0.0069 → 0.00004), but the crease rule
+    /// does that already at 1, and 2 more than doubles the shadels the repository's scenes
+    /// request at 64² (the default pool then overflows and remap coarsens the image again).
     pub max_anisotropy: f32,
+    /// Edges whose faces' normals differ by more than this many degrees are creases: the Htex
+    /// filter (gather) and prez's footprint do not blend across them ([`CreaseRule`]). 180
+    /// blends across every edge.
+    pub crease_angle: f32,
+}
+
+/// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
+/// is discontinuous at every edge between faces that are not coplanar, and blending across any
+/// of them only adds error: on meshes lit in a box (64², direct light, `cargo bench --bench
+/// error_split`) the interpolation error falls steadily from 180° to 1° (bunny 0.0013 → 0.0003,
+/// spot 0.0009 → 0.0001, torus 0.0027 → 0, fandisk 0.012 → 0.0001). 1° leaves numerically noisy
+/// triangulations of one plane smooth.
+pub const DEFAULT_CREASE_ANGLE: f32 = 1.0;
+
+impl OsHtexOptions {
+    pub fn crease(&self) -> CreaseRule {
+        CreaseRule::from_degrees(self.crease_angle)
+    }
 }
 
 impl Default for OsHtexOptions {
@@ -89,6 +106,7 @@ impl Default for OsHtexOptions {
             fallback: true,
             lod_bias: -1.0,
             max_anisotropy: 1.0,
+            crease_angle: DEFAULT_CREASE_ANGLE,
         }
     }
 }
@@ -253,10 +271,10 @@ impl Plan {
                 bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {}).map_err(|e| OptionsError(format!("os-htex: {e}")))?
             }
         };
+        baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
+        // Loaded layouts are validated on load; this also covers layouts built in memory.
+        baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         let extent = baked.atlas.config.virtual_extent;
-        if !extent.is_multiple_of(64) {
-            return Err(OptionsError(format!("virtual extent {extent} is not a multiple of 64")));
-        }
         let vt = VtGeometry { extent };
         let persistent = persistent_occupancy(&baked.atlas, &vt);
         let persistent_slots = allocate(&persistent, u32::MAX).total;

@@ -59,6 +59,26 @@ fn to_texture(name: String, data: &gltf::image::Data) -> Option<Texture> {
     (rgba.len() == 4 * n).then_some(Texture { name, width: data.width, height: data.height, rgba8: rgba })
 }
 
+/// Checks that an accessor's elements lie inside its buffer view and the view inside its buffer
+/// (the reader silently yields nothing otherwise).
+fn check_accessor(a: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
+    let Some(view) = a.view() else { return Ok(()) }; // sparse-only: no bytes to bound
+    let elem = a.size() as u64;
+    let stride = view.stride().map_or(elem, |s| s as u64);
+    let count = a.count() as u64;
+    let end = if count == 0 { 0 } else { a.offset() as u64 + (count - 1) * stride + elem };
+    if end > view.length() as u64 {
+        return Err(format!("accessor {} ({count} elements of {elem} bytes) reads {end} bytes of buffer view {} which has {}", a.index(), view.index(), view.length()));
+    }
+    let buffer = view.buffer();
+    let have = buffers.get(buffer.index()).map_or(0, |d| d.0.len() as u64);
+    let view_end = view.offset() as u64 + view.length() as u64;
+    if view_end > have {
+        return Err(format!("buffer view {} ends at byte {view_end} of buffer {} which has {have}", view.index(), buffer.index()));
+    }
+    Ok(())
+}
+
 /// Loads a glTF (.gltf or .glb) file.
 pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
     if !path.exists() {
@@ -109,9 +129,16 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 log::warn!("{}: {element}: mode {:?} skipped (triangles only)", path.display(), prim.mode());
                 continue;
             }
+            let Some(position_accessor) = prim.get(&gltf::Semantic::Positions) else {
+                return Err(SceneError::Invalid { path: path.into(), element, message: "has no POSITION attribute".into() });
+            };
+            let used = [Some(("POSITION", position_accessor)), prim.indices().map(|a| ("indices", a)), prim.get(&gltf::Semantic::TexCoords(0)).map(|a| ("TEXCOORD_0", a))];
+            for (what, accessor) in used.into_iter().flatten() {
+                check_accessor(&accessor, &buffers).map_err(|m| SceneError::Invalid { path: path.into(), element: format!("{element} {what}"), message: m })?;
+            }
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(positions) = reader.read_positions() else {
-                return Err(SceneError::Invalid { path: path.into(), element, message: "has no POSITION attribute".into() });
+                return Err(SceneError::Invalid { path: path.into(), element, message: "POSITION could not be read".into() });
             };
             let positions: Vec<Vec3> = positions.map(Vec3::from).collect();
             let indices: Vec<u32> = match reader.read_indices() {

@@ -1,5 +1,6 @@
 //! Wavefront OBJ + MTL loading through tobj: one [`Mesh`] per OBJ object or group, with Kd and Ke
-//! materials. Polygons are fan-triangulated by tobj.
+//! materials. Polygons are fan-triangulated by tobj; line and point elements are skipped with a
+//! warning, faces with fewer than 3 corners and out-of-range indices are errors naming the line.
 
 use std::path::Path;
 
@@ -19,17 +20,21 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         });
     }
-    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, materials) = tobj::load_obj(path, &options).map_err(|e| {
-        // tobj does not say where; find the offending line ourselves.
-        let at = std::fs::read_to_string(path).ok().and_then(|t| find_obj_problem(&t));
-        let message = match at {
-            Some((line, what)) => format!("line {line}: {what} (OBJ: {e})"),
-            None => format!("OBJ: {e}"),
-        };
-        SceneError::Parse { path: path.into(), message }
-    })?;
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    // A stray non-UTF-8 byte (a Latin-1 comment, a name) must not fail the whole file.
+    let text = String::from_utf8_lossy(&bytes);
+    if let Some((line, what)) = find_obj_problem(&text) {
+        return Err(SceneError::Parse { path: path.into(), message: format!("line {line}: {what}") });
+    }
+    // Line and point elements are not surfaces: tobj would turn `l a b c` into a triangle.
+    let (text, skipped) = surfaces_only(&text);
+    if skipped > 0 {
+        log::warn!("{}: {skipped} line or point elements (`l`, `p`) ignored: only faces are shaded", path.display());
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
+    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |mtl| tobj::load_mtl(dir.join(mtl)))
+        .map_err(|e| SceneError::Parse { path: path.into(), message: format!("OBJ: {e}") })?;
     let mut textures: Vec<Texture> = Vec::new();
     let mut out_materials: Vec<Material> = match materials {
         Ok(ms) => ms
@@ -90,6 +95,21 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
         return Err(SceneError::Invalid { path: path.into(), element: "mesh".into(), message: "contains no faces".into() });
     }
     Ok((meshes, out_materials, textures))
+}
+
+/// The text without its `l` and `p` statements, and how many there were.
+fn surfaces_only(text: &str) -> (String, usize) {
+    let mut out = String::with_capacity(text.len());
+    let mut skipped = 0;
+    for line in text.lines() {
+        if matches!(line.split_whitespace().next(), Some("l") | Some("p")) {
+            skipped += 1;
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    (out, skipped)
 }
 
 /// The first line of an OBJ file whose `v` or `f` statement is malformed, and what is wrong.

@@ -4,9 +4,9 @@
 //! persistent layer). Every function here is the CPU twin of `shaders_glsl/include/vt.glsl`,
 //! `prez.comp` and `allocate.comp`.
 
-use crate::htex::chart::{halfedge_to_quad, to_next, to_prev, ChartPoint};
-use crate::htex::texture::bilinear_taps;
-use crate::htex::{level_resolution, AtlasLayout, HalfedgeMesh, ObjectLayout};
+use crate::htex::chart::ChartPoint;
+use crate::htex::texture::{face_charts, filter_taps};
+use crate::htex::{level_resolution, AtlasLayout, CreaseRule, HalfedgeMesh, ObjectLayout};
 use glam::{Vec2, Vec3};
 
 
@@ -68,19 +68,17 @@ pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
 
 /// Calls `mark(group, bit)` for every shadel that the seamless filter reads at `p` with `lod`:
 /// the texels of nonzero bilinear weight in the quads of h, next(h), prev(h), on both trilinear
-/// levels. Mirrors `vt_mark_footprint` in `vt.glsl`.
-pub fn footprint(mesh: &HalfedgeMesh, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
+/// levels, only the face's own half of a crease edge's quad. Mirrors `mark_footprint` in
+/// `mark.glsl`.
+pub fn footprint(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
     let (l0, l1) = filter_levels(lod, layout.levels);
+    let charts = face_charts(mesh, crease, p);
     for level in std::iter::once(l0).chain(l1) {
         let r = level_resolution(layout.quad_log2, level);
-        let charts = [p, ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) }, ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) }];
-        for c in charts {
-            let (e, xy) = halfedge_to_quad(mesh, c);
-            for (i, j, _) in bilinear_taps(r, xy) {
-                let [tx, ty] = layout.texel_address(level, e, i, j);
-                let (g, b) = vt.locate(tx, ty);
-                mark(g, b);
-            }
+        for &(e, i, j, _) in filter_taps(mesh, &charts, r).iter() {
+            let [tx, ty] = layout.texel_address(level, e, i, j);
+            let (g, b) = vt.locate(tx, ty);
+            mark(g, b);
         }
     }
 }
