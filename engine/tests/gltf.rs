@@ -182,3 +182,21 @@ fn accessor_past_the_buffer_is_named() {
     let e = load_gltf(&view).err().expect("must fail").to_string();
     assert!(e.contains("view.gltf") && e.contains("indices") && e.contains("buffer view 2"), "{e}");
 }
+
+/// Accessor references the glTF library itself would panic on: a POSITION index past the
+/// accessor list (its validation indexes first), indices that are not scalar integers.
+#[test]
+fn bad_accessor_references_are_errors_not_panics() {
+    let d = dir("refs");
+    let good = write_gltf(&d, "quad.bin");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let json = std::fs::read_to_string(&good).unwrap();
+    let missing = d.join("missing.gltf");
+    std::fs::write(&missing, json.replace(r#""POSITION": 0"#, r#""POSITION": 7"#)).unwrap();
+    let e = load_gltf(&missing).err().expect("must fail").to_string();
+    assert!(e.contains("missing.gltf") && e.contains("accessor 7"), "{e}");
+    let kind = d.join("kind.gltf");
+    std::fs::write(&kind, json.replace(r#""indices": 2"#, r#""indices": 0"#)).unwrap();
+    let e = load_gltf(&kind).err().expect("must fail").to_string();
+    assert!(e.contains("kind.gltf") && e.contains("indices") && e.contains("Vec3"), "{e}");
+}

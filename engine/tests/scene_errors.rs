@@ -226,3 +226,24 @@ fn layout_from_other_geometry_is_refused() {
     let again = BakedLayout::from_bytes(&baked.to_bytes(), std::path::Path::new("c.htexl")).unwrap();
     assert!(again.check_scene(&scene).is_err());
 }
+
+/// Geometry f32 cannot compute with is refused where it is read, naming the element: a vertex
+/// at 3.4e38 (edge products overflow; the BVH builder panicked), a subnormal scale (its bounds
+/// collapse), a NaN animation centre.
+#[test]
+fn coordinates_scales_and_animations_are_range_checked() {
+    let s = obj_err("huge.obj", "v 0 0 0\nv 3.4e38 0 0\nv 0 1 0\nf 1 2 3\n");
+    assert!(s.contains("vertex 1") && s.contains("beyond"), "{s}");
+    let scene = |name: &str, object: &str| {
+        let p = tmp(name, &format!("{CAMERA}[[object]]\ngenerator = {{ kind = \"sphere\", resolution = 6 }}\n{object}\n"));
+        Scene::load(&p).map(|_| ()).map_err(|e| e.to_string())
+    };
+    scene("fine.toml", "scale = 1e-4").unwrap();
+    scene("big.toml", "scale = 1e5").unwrap();
+    let e = scene("tiny.toml", "scale = 1e-39").unwrap_err();
+    assert!(e.contains("tiny.toml") && e.contains("object 0") && e.contains("scales its axes"), "{e}");
+    let e = scene("far.toml", "translate = [3e8, 0.0, 0.0]").unwrap_err();
+    assert!(e.contains("far.toml") && e.contains("object 0") && e.contains("world space"), "{e}");
+    let e = scene("nan.toml", "animation = { circle = { center = [nan, 0.5, 0.0], radius = 0.5, period = 8 } }").unwrap_err();
+    assert!(e.contains("nan.toml") && e.contains("animation 0"), "{e}");
+}

@@ -113,8 +113,8 @@ pub enum AtlasError {
     DoesNotFit { needed_texels: u64, rects: usize, widest: u32, extent: u32, capacity: u64, density: f32 },
     #[error("invalid atlas configuration: {0}")]
     Config(String),
-    #[error("object `{object}` (instance {instance}) has no face left to shade: all {input} of its faces are degenerate, duplicate or invalid ({degenerate} degenerate, {duplicate} duplicate, {invalid} invalid)", input = report.input_faces, degenerate = report.degenerate_faces, duplicate = report.duplicate_faces, invalid = report.invalid_faces)]
-    Empty { object: String, instance: usize, report: super::mesh::MeshReport },
+    #[error("object `{object}` (instance {instance}) has no face left to shade: all {input} of its faces are degenerate, duplicate or invalid ({degenerate} degenerate, {duplicate} duplicate, {invalid} invalid)")]
+    Empty { object: String, instance: usize, input: usize, degenerate: usize, duplicate: usize, invalid: usize },
 }
 
 /// Texels along an object's own bounding-box diagonal at the automatic density.

@@ -42,7 +42,8 @@ pub fn bake_scene(
         let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
         let (he, report) = HalfedgeMesh::build(&mesh.positions, &faces, mesh_options);
         if he.face_count() == 0 {
-            return Err(AtlasError::Empty { object: mesh.name.clone(), instance: i, report });
+            let r = &report;
+            return Err(AtlasError::Empty { object: mesh.name.clone(), instance: i, input: r.input_faces, degenerate: r.degenerate_faces, duplicate: r.duplicate_faces, invalid: r.invalid_faces });
         }
         objects.push((mesh.name.clone(), source_hash(&mesh.positions, &mesh.triangles), he, report));
         progress(i + 1, scene.instances.len(), &mesh.name);

@@ -59,9 +59,41 @@ fn to_texture(name: String, data: &gltf::image::Data) -> Option<Texture> {
     (rgba.len() == 4 * n).then_some(Texture { name, width: data.width, height: data.height, rgba8: rgba })
 }
 
+/// Every mesh primitive's attribute and index accessors exist (gltf-json's validation indexes
+/// the POSITION accessor before checking it, and panics on a bad index).
+fn check_accessor_indices(path: &Path) -> Result<(), SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    let Ok(g) = gltf::Gltf::from_slice_without_validation(&bytes) else { return Ok(()) }; // import reports it
+    let root = g.document.into_json();
+    let n = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (k, prim) in mesh.primitives.iter().enumerate() {
+            let used = prim.attributes.values().chain(prim.indices.iter());
+            if let Some(i) = used.map(|i| i.value()).find(|&i| i >= n) {
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element: format!("mesh {m} primitive {k}"),
+                    message: format!("uses accessor {i}, but the file has {n}"),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Checks that an accessor's elements lie inside its buffer view and the view inside its buffer
 /// (the reader silently yields nothing otherwise).
-fn check_accessor(a: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
+fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    // The reader assumes the types the specification allows (and panics on others).
+    let ok = match what {
+        "POSITION" => a.dimensions() == D::Vec3 && a.data_type() == T::F32,
+        "indices" => a.dimensions() == D::Scalar && matches!(a.data_type(), T::U8 | T::U16 | T::U32),
+        _ => a.dimensions() == D::Vec2 && matches!(a.data_type(), T::F32 | T::U8 | T::U16),
+    };
+    if !ok {
+        return Err(format!("accessor {} is {:?} of {:?}, which glTF does not allow here", a.index(), a.dimensions(), a.data_type()));
+    }
     let Some(view) = a.view() else { return Ok(()) }; // sparse-only: no bytes to bound
     let elem = a.size() as u64;
     let stride = view.stride().map_or(elem, |s| s as u64);
@@ -84,6 +116,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
     if !path.exists() {
         return Err(SceneError::Io { path: path.into(), source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file") });
     }
+    check_accessor_indices(path)?;
     check_external_files(path)?;
     let (doc, buffers, images) =
         gltf::import(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") })?;
@@ -134,7 +167,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
             };
             let used = [Some(("POSITION", position_accessor)), prim.indices().map(|a| ("indices", a)), prim.get(&gltf::Semantic::TexCoords(0)).map(|a| ("TEXCOORD_0", a))];
             for (what, accessor) in used.into_iter().flatten() {
-                check_accessor(&accessor, &buffers).map_err(|m| SceneError::Invalid { path: path.into(), element: format!("{element} {what}"), message: m })?;
+                check_accessor(what, &accessor, &buffers).map_err(|m| SceneError::Invalid { path: path.into(), element: format!("{element} {what}"), message: m })?;
             }
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(positions) = reader.read_positions() else {

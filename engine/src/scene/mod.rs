@@ -122,6 +122,14 @@ pub struct Mesh {
     pub uvs: Vec<glam::Vec2>,
 }
 
+/// The largest coordinate magnitude, in object and in world space: cross products and squared
+/// lengths of edges up to 2·10⁸ stay finite in f32 (and below it the BVH builders' bounds do).
+pub const MAX_COORDINATE: f32 = 1e8;
+
+/// The smallest scale an instance transform may apply along an axis (and 1/`MIN_SCALE` the
+/// largest): subnormal sizes make the BVH builders' bounds degenerate.
+pub const MIN_SCALE: f32 = 1e-8;
+
 impl Mesh {
     /// Checks that every index is in range and every position finite; `path` names the source.
     pub fn validate(&self, path: &Path) -> Result<(), SceneError> {
@@ -131,6 +139,9 @@ impl Mesh {
         }
         if let Some((i, p)) = self.positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
             return Err(invalid(format!("mesh `{}` vertex {i}", self.name), format!("is not finite: {p}")));
+        }
+        if let Some((i, p)) = self.positions.iter().enumerate().find(|(_, p)| p.abs().max_element() > MAX_COORDINATE) {
+            return Err(invalid(format!("mesh `{}` vertex {i}", self.name), format!("{p} lies beyond ±{MAX_COORDINATE:e}: areas and normals would overflow f32")));
         }
         let n = self.positions.len() as u32;
         if let Some((t, tri)) = self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i >= n)) {
@@ -246,7 +257,49 @@ impl Scene {
         for m in &mut scene.materials {
             m.validate(path)?;
         }
+        scene.check_world_extent(path)?;
         Ok(scene)
+    }
+
+    /// Every instance's transform scales by [`MIN_SCALE`]..=1/[`MIN_SCALE`], every instance (at
+    /// rest and along its animation) and the camera stay within [`MAX_COORDINATE`] in world space.
+    pub fn check_world_extent(&self, path: &Path) -> Result<(), SceneError> {
+        let too_far = |p: Vec3| !p.is_finite() || p.abs().max_element() > MAX_COORDINATE;
+        for (k, a) in self.animation.iter().enumerate() {
+            let Animation::Circle { instance, center, radius, axis_u, axis_v, period } = *a;
+            let fine = (instance as usize) < self.instances.len() && !too_far(center) && radius.is_finite() && radius.abs() <= MAX_COORDINATE && axis_u.is_finite() && axis_v.is_finite() && period.is_finite() && period > 0.0;
+            if !fine {
+                return Err(SceneError::Invalid { path: path.into(), element: format!("animation {k}"), message: format!("{a:?}: needs an existing instance, a finite centre and radius within ±{MAX_COORDINATE:e}, finite axes and a positive period") });
+            }
+        }
+        for (k, inst) in self.instances.iter().enumerate() {
+            let mesh = &self.meshes[inst.mesh as usize];
+            let scales = [inst.transform.x_axis, inst.transform.y_axis, inst.transform.z_axis].map(|c| c.truncate().length());
+            if scales.iter().any(|s| !(MIN_SCALE..=1.0 / MIN_SCALE).contains(s)) {
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element: format!("object {k} (`{}`)", mesh.name),
+                    message: format!("transform scales its axes by {scales:?}; each must be within [{MIN_SCALE:e}, {:e}] (f32 geometry below that collapses)", 1.0 / MIN_SCALE),
+                });
+            }
+            let (lo, hi) = mesh.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+            let reach = self.animation.iter().filter(|a| a.instance() == k as u32).map(|Animation::Circle { center, radius, .. }| center.abs().max_element() + radius.abs()).fold(0.0f32, f32::max);
+            for c in 0..8u32 {
+                let corner = Vec3::new(if c & 1 == 0 { lo.x } else { hi.x }, if c & 2 == 0 { lo.y } else { hi.y }, if c & 4 == 0 { lo.z } else { hi.z });
+                let w = inst.transform.transform_point3(corner);
+                if too_far(w) || too_far(w + Vec3::splat(reach)) {
+                    return Err(SceneError::Invalid {
+                        path: path.into(),
+                        element: format!("object {k} (`{}`)", mesh.name),
+                        message: format!("reaches {w} in world space, beyond ±{MAX_COORDINATE:e}: scale or move it closer"),
+                    });
+                }
+            }
+        }
+        if too_far(self.camera.eye) || too_far(self.camera.target) {
+            return Err(SceneError::Invalid { path: path.into(), element: "camera".into(), message: format!("eye {} or target {} beyond ±{MAX_COORDINATE:e}", self.camera.eye, self.camera.target) });
+        }
+        Ok(())
     }
 
     fn load_unchecked(path: &Path) -> Result<Scene, SceneError> {
