@@ -1,6 +1,6 @@
 //! `sampling.glsl` against `shadel_engine::shading` at random inputs: the PCG hash and RNG bit for
-//! bit, the integer-ULP ray offset bit for bit (at scales 1e-4 … 1e5), light sampling by power
-//! and the next-event contribution to 1e-5 relative.
+//! bit, the integer-ULP ray offset bit for bit (at scales 1e-4 … 1e5, with offset scales 1 and
+//! 1e-4), light sampling by power and the next-event contribution to 1e-5 relative.
 mod common;
 
 use glam::{Vec3, Vec4};
@@ -47,40 +47,43 @@ fn glsl_sampling_matches_rust() {
     let up = |name: &str, b: &[u8]| ctx.upload_buffer(name, storage, b).unwrap();
     let bufs = [up("lights", bytemuck::cast_slice(&lights.lights)), up("seeds", bytemuck::cast_slice(&seeds)), up("points", bytemuck::cast_slice(&ps)), up("normals", bytemuck::cast_slice(&ns))];
     let out = ctx.create_buffer("out", BufferDesc::gpu((n * 64) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "sampling_test", test_shaders::SAMPLING_TEST, &[BindingKind::StorageBuffer; 5], 8, &[]).unwrap();
-    let mut b: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
-    b.push(Binding::Storage(&out));
-    let set = pipeline.descriptor_set(&b).unwrap();
-    let push = [n as u32, lights.lights.len() as u32];
-    ctx.submit_once(|cmd| {
-        pipeline.dispatch(cmd, set, bytemuck::cast_slice(&push), [(n as u32).div_ceil(64), 1, 1]);
-        ctx.full_barrier(cmd);
-    })
-    .unwrap();
-    let got: Vec<Vec4> = ctx.read_pod(&out).unwrap();
-    let (mut worst, mut oks) = (0.0f32, 0);
-    for k in 0..n {
-        let g = &got[4 * k..4 * k + 4];
-        let s = seeds[k];
-        assert_eq!(g[0].x.to_bits(), pcg_hash(s[3]), "hash");
-        let mut r = Rng::new(s[0], s[1], s[2]);
-        let u = [r.next_f32(), r.next_f32(), r.next_f32()];
-        assert_eq!([g[0].y, g[0].z, g[0].w], u, "rng");
-        let (p, nrm) = (Vec3::from_slice(&ps[k][..3]), Vec3::from_slice(&ns[k][..3]));
-        assert_eq!(g[1].truncate().to_array().map(f32::to_bits), offset_ray(p, nrm).to_array().map(f32::to_bits), "offset at {p}");
-        match lights.nee(p, nrm, u) {
-            Some(s) => {
-                let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
-                assert!((g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6), "query {k}: pdf {} against {}", g[1].w, s.pdf);
-                assert_eq!(g[2].w, 1.0, "query {k}: GPU rejected a sample the CPU took");
-                let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element();
-                worst = worst.max(rel(g[2].truncate(), c)).max(rel(g[3].truncate(), d)).max((g[3].w - tmax).abs() / tmax.max(1e-6));
-                oks += 1;
+    let pipeline = ComputePipeline::new(&ctx, "sampling_test", test_shaders::SAMPLING_TEST, &[BindingKind::StorageBuffer; 5], 12, &[]).unwrap();
+    for offset_scale in [1.0f32, 1e-4] {
+        lights.offset_scale = offset_scale;
+        let mut b: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
+        b.push(Binding::Storage(&out));
+        let set = pipeline.descriptor_set(&b).unwrap();
+        let push = [n as u32, lights.lights.len() as u32, offset_scale.to_bits()];
+        ctx.submit_once(|cmd| {
+            pipeline.dispatch(cmd, set, bytemuck::cast_slice(&push), [(n as u32).div_ceil(64), 1, 1]);
+            ctx.full_barrier(cmd);
+        })
+        .unwrap();
+        let got: Vec<Vec4> = ctx.read_pod(&out).unwrap();
+        let (mut worst, mut oks) = (0.0f32, 0);
+        for k in 0..n {
+            let g = &got[4 * k..4 * k + 4];
+            let s = seeds[k];
+            assert_eq!(g[0].x.to_bits(), pcg_hash(s[3]), "hash");
+            let mut r = Rng::new(s[0], s[1], s[2]);
+            let u = [r.next_f32(), r.next_f32(), r.next_f32()];
+            assert_eq!([g[0].y, g[0].z, g[0].w], u, "rng");
+            let (p, nrm) = (Vec3::from_slice(&ps[k][..3]), Vec3::from_slice(&ns[k][..3]));
+            assert_eq!(g[1].truncate().to_array().map(f32::to_bits), offset_ray(p, nrm, offset_scale).to_array().map(f32::to_bits), "offset at {p}");
+            match lights.nee(p, nrm, u) {
+                Some(s) => {
+                    let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
+                    assert!((g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6), "query {k}: pdf {} against {}", g[1].w, s.pdf);
+                    assert_eq!(g[2].w, 1.0, "query {k}: GPU rejected a sample the CPU took");
+                    let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element();
+                    worst = worst.max(rel(g[2].truncate(), c)).max(rel(g[3].truncate(), d)).max((g[3].w - tmax).abs() / tmax.max(1e-6));
+                    oks += 1;
+                }
+                None => assert_eq!(g[2].w, 0.0, "query {k}: GPU took a sample the CPU rejected"),
             }
-            None => assert_eq!(g[2].w, 0.0, "query {k}: GPU took a sample the CPU rejected"),
         }
+        eprintln!("offset scale {offset_scale}: {oks}/{n} samples contributed; max relative difference {worst:.2e}");
+        assert!(oks > n / 4 && worst <= 1e-5, "{worst}");
     }
-    eprintln!("{oks}/{n} samples contributed; max relative difference {worst:.2e}");
-    assert!(oks > n / 4 && worst <= 1e-5, "{worst}");
     common::finish(ctx);
 }

@@ -27,11 +27,13 @@ pub struct FramePush {
     pub bounces: u32,
     /// Cosine of the crease angle of the Htex filter ([`crate::htex::CreaseRule`]; os-htex).
     pub crease_cos: f32,
+    /// Scale of the rays' absolute near-origin offsets ([`crate::shading::offset_scale`]).
+    pub offset_scale: f32,
 }
 
 const _: () = {
     assert!(std::mem::size_of::<GpuCameraFrame>() == 80);
-    assert!(std::mem::size_of::<FramePush>() == 120);
+    assert!(std::mem::size_of::<FramePush>() == 124);
     assert!(std::mem::offset_of!(FramePush, flags) == 108);
 };
 

@@ -406,6 +406,7 @@ impl Renderer {
             flags: options.flags().pack(),
             bounces: options.bounces,
             crease_cos: options.os_htex.crease().cos,
+            offset_scale: scene_data.lights.offset_scale,
         };
         Ok(Renderer {
             ctx: ctx.clone(),

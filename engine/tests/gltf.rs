@@ -199,4 +199,8 @@ fn bad_accessor_references_are_errors_not_panics() {
     std::fs::write(&kind, json.replace(r#""indices": 2"#, r#""indices": 0"#)).unwrap();
     let e = load_gltf(&kind).err().expect("must fail").to_string();
     assert!(e.contains("kind.gltf") && e.contains("indices") && e.contains("Vec3"), "{e}");
+    let empty = d.join("empty.gltf");
+    std::fs::write(&empty, json.replace(r#""count": 6, "type": "SCALAR""#, r#""count": 0, "type": "SCALAR""#)).unwrap();
+    let e = load_gltf(&empty).err().expect("must fail").to_string();
+    assert!(e.contains("empty.gltf") && e.contains("no elements"), "{e}");
 }

@@ -16,6 +16,7 @@ layout(push_constant) uniform Frame {
     uint flags;         // FLAG_*
     uint bounces;       // indirect bounces after direct light; 0xffffffff: unbounded (Russian roulette)
     float crease_cos;   // the Htex filter does not blend across edges sharper than this (os-htex)
+    float offset_scale; // scale of the rays' absolute near-origin offsets (`shading::offset_scale`)
 } pc;
 
 // Bits of `pc.flags` (`frame::flags`).

@@ -82,6 +82,7 @@ ObjectInfo g_obj;
 #define HTEX_EDGE_OWNER(e) edge_owner[g_obj.edge_offset + (e)]
 #define HTEX_POSITION(v) he_positions[g_obj.vertex_offset + (v)].xyz
 #define HTEX_CREASE_COS pc.crease_cos
+#define SHADEL_OFFSET_SCALE pc.offset_scale
 #ifndef HTEX_TEXEL
 #define HTEX_TEXEL(l, e, i, j) vec4(0.0)
 #endif

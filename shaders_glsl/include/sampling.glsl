@@ -17,10 +17,16 @@ float rng_next(inout uint s) {
     return float(s >> 8) * (1.0 / 16777216.0);
 }
 
-// Wächter & Binder's integer-ULP offset along n (Ray Tracing Gems, ch. 6).
+// The scene's offset scale (`shading::offset_scale`); the including shader may define it.
+#ifndef SHADEL_OFFSET_SCALE
+#define SHADEL_OFFSET_SCALE 1.0
+#endif
+
+// Wächter & Binder's integer-ULP offset along n (Ray Tracing Gems, ch. 6), with the absolute
+// near-origin offset scaled by the scene's size (twin: `shading::offset_ray`).
 vec3 offset_ray(vec3 p, vec3 n) {
-    const float origin = 1.0 / 32.0;
-    const float float_scale = 1.0 / 65536.0;
+    float origin = (1.0 / 32.0) * SHADEL_OFFSET_SCALE;
+    float float_scale = (1.0 / 65536.0) * SHADEL_OFFSET_SCALE;
     const float int_scale = 256.0;
     ivec3 of_i = ivec3(int_scale * n);
     vec3 p_i = vec3(intBitsToFloat(floatBitsToInt(p.x) + ((p.x < 0.0) ? -of_i.x : of_i.x)),

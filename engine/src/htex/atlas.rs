@@ -177,7 +177,8 @@ pub fn quad_log2_at(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig, 
             largest = largest.max(area.sqrt());
         }
     }
-    let want = (largest * density as f64).ceil().max(1.0);
+    // Clamped before the integer conversion: a huge density must not overflow it.
+    let want = (largest * density as f64).ceil().clamp(1.0, config.max_quad_resolution.max(2) as f64);
     let r = (want as u64).next_power_of_two().clamp(config.min_quad_resolution.max(2) as u64, config.max_quad_resolution.max(2) as u64);
     r.trailing_zeros()
 }

@@ -352,10 +352,16 @@ fn validate_object(mesh: &HalfedgeMesh, layout: &ObjectLayout, config: &AtlasCon
     if (layout.cols as u64) * (layout.rows as u64) < mesh.edge_count() as u64 {
         return Err(format!("{}×{} quads cannot hold {} edges", layout.cols, layout.rows, mesh.edge_count()));
     }
+    let r0 = 1u64 << layout.quad_log2.min(31);
+    if !(config.min_quad_resolution as u64..=config.max_quad_resolution as u64).contains(&r0) && layout.quad_log2 > 1 {
+        return Err(format!("quad resolution 2^{} outside the layout's {}..={}", layout.quad_log2, config.min_quad_resolution, config.max_quad_resolution));
+    }
     for l in 0..layout.levels {
-        let [w, h] = layout.level_size(l);
+        // In u64: a damaged file's columns times the resolution may not fit u32.
+        let r = layout.resolution(l) as u64;
+        let (w, h) = (layout.cols as u64 * r, layout.rows as u64 * r);
         let o = layout.level_origin[l as usize];
-        if o[0] as u64 + w as u64 > config.virtual_extent as u64 || o[1] as u64 + h as u64 > config.virtual_extent as u64 {
+        if o[0] as u64 + w > config.virtual_extent as u64 || o[1] as u64 + h > config.virtual_extent as u64 {
             return Err(format!("level {l} rectangle at {o:?} of {w}×{h} leaves the {0}×{0} virtual texture", config.virtual_extent));
         }
     }

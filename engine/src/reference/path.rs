@@ -92,7 +92,7 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         }
         dir = cosine_hemisphere(n, rng.next_f32(), rng.next_f32());
         pdf_bsdf = n.dot(dir).max(0.0) / std::f32::consts::PI;
-        origin = crate::shading::offset_ray(p, n);
+        origin = crate::shading::offset_ray(p, n, lights.offset_scale);
     }
     if radiance.is_finite() { radiance } else { Vec3::ZERO }
 }

@@ -94,9 +94,15 @@ fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]
     if !ok {
         return Err(format!("accessor {} is {:?} of {:?}, which glTF does not allow here", a.index(), a.dimensions(), a.data_type()));
     }
+    if a.count() == 0 {
+        return Err(format!("accessor {} has no elements", a.index()));
+    }
     let Some(view) = a.view() else { return Ok(()) }; // sparse-only: no bytes to bound
     let elem = a.size() as u64;
     let stride = view.stride().map_or(elem, |s| s as u64);
+    if stride < elem {
+        return Err(format!("buffer view {} has stride {stride}, less than accessor {}'s {elem}-byte elements", view.index(), a.index()));
+    }
     let count = a.count() as u64;
     let end = if count == 0 { 0 } else { a.offset() as u64 + (count - 1) * stride + elem };
     if end > view.length() as u64 {

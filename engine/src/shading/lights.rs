@@ -46,6 +46,8 @@ pub struct LightList {
     /// [`NO_LIGHT`] (for MIS: the pdf with which light sampling would have picked a triangle
     /// that a BSDF-sampled ray hit).
     pub triangle_light: Vec<u32>,
+    /// The scene's [`super::offset_scale`], for the shadow rays' offsets.
+    pub offset_scale: f32,
 }
 
 /// Marks a triangle that is not a light in [`LightList::triangle_light`].
@@ -125,7 +127,7 @@ impl LightList {
         if let Some(last) = lights.last_mut() {
             last.p0_cdf[3] = 1.0;
         }
-        LightList { lights, total_power: total, triangle_light }
+        LightList { lights, total_power: total, triangle_light, offset_scale: super::offset_scale(scene) }
     }
 
     /// Picks a light by power with `u0` (binary search of the CDF, as in `sampling.glsl`) and a
@@ -177,8 +179,8 @@ impl LightList {
         }
         let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));
         // Both ends offset (twin of `nee_sample` in sampling.glsl).
-        let origin = super::offset_ray(p, n);
-        let target = super::offset_ray(s.position, if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal });
+        let origin = super::offset_ray(p, n, self.offset_scale);
+        let target = super::offset_ray(s.position, if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal }, self.offset_scale);
         let seg = target - origin;
         let tmax = seg.length();
         if tmax.is_nan() || tmax <= 0.0 {

@@ -6,7 +6,7 @@ mod lights;
 mod random;
 
 pub use lights::{luminance, mis_power, GpuLight, LightList, LightSample, NeeSample, NO_LIGHT};
-pub use random::{offset_ray, pcg_hash, Rng};
+pub use random::{offset_ray, offset_scale, pcg_hash, Rng};
 
 /// `bounces` value that means no limit: paths end by Russian roulette.
 pub const BOUNCES_UNBOUNDED: u32 = u32::MAX;

@@ -1,0 +1,128 @@
+//! Stiff and extreme numerical cases: a tiny emitter of radiance 10⁶ above walls of albedo 10⁻⁶
+//! (GI sample radiance beyond f16), sliver triangles of aspect 10⁵, the scene at scales 10⁻⁴ and
+//! 10⁵, a floor seen at a grazing angle. Every method's every pixel stays finite, the sanitized
+//! count is reported, and where a closed answer or the CPU reference exists it is met.
+
+mod common;
+
+use glam::{Mat4, Vec3};
+use shadel::engine::gpu::GpuContext;
+use shadel::engine::reference::{render_path, PathSettings};
+use shadel::engine::render::{Method, RenderOptions, Renderer};
+use shadel::engine::scene::{Instance, Material, Mesh, Scene};
+
+const METHODS: [Method; 3] = [Method::OsHtex, Method::SsRestir, Method::Pt];
+
+fn mean_lum(img: &[[f32; 4]]) -> f64 {
+    img.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / img.len() as f64
+}
+
+/// Mean luminance and sanitized count of `frames` frames of `method` (finite pixels asserted by
+/// `render_mean`).
+fn render(ctx: &GpuContext, scene: &Scene, method: Method, size: u32, bounces: u32, frames: usize) -> (f64, u64) {
+    let options = RenderOptions { width: size, height: size, bounces, samples: 2, ..RenderOptions::for_scene(scene, method) };
+    let mut r = Renderer::new(ctx, scene, &options).unwrap_or_else(|e| panic!("{method}: {e}"));
+    let (img, _, log) = common::render_mean(&mut r, frames);
+    (mean_lum(&img), log.sanitized())
+}
+
+fn scene_file(name: &str, toml: &str) -> Scene {
+    let dir = std::env::temp_dir().join(format!("shadel-stiff-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, toml).unwrap();
+    Scene::load(&p).unwrap()
+}
+
+/// A room of albedo 10⁻⁶ with one grey floor, lit by a 2 cm emitter of radiance 10⁶: paths that
+/// hit the emitter carry radiance past f16's largest value (65504) into the reservoirs.
+#[test]
+fn a_tiny_bright_emitter_over_near_black_walls_stays_finite() {
+    let ctx = common::gpu();
+    let wall = |t: &str, r: &str| format!("[[object]]\ngenerator = {{ kind = \"plane\", resolution = 2 }}\n{t}\n{r}\nscale = 1.0\nbase_color = [1e-6, 1e-6, 1e-6]\n\n");
+    let mut toml = String::from("[camera]\neye = [0.0, 0.9, 0.95]\ntarget = [0.0, 0.3, 0.0]\nfov_y = 60.0\n\n");
+    toml += "[[object]]\ngenerator = { kind = \"plane\", resolution = 2 }\nbase_color = [0.5, 0.5, 0.5]\n\n";
+    toml += &wall("translate = [0.0, 2.0, 0.0]", "rotate_x = 180.0");
+    toml += &wall("translate = [0.0, 1.0, -1.0]", "rotate_x = 90.0");
+    toml += &wall("translate = [-1.0, 1.0, 0.0]", "rotate_z = -90.0");
+    toml += &wall("translate = [1.0, 1.0, 0.0]", "rotate_z = 90.0");
+    toml += "[[object]]\ngenerator = { kind = \"plane\", resolution = 1 }\nrotate_x = 180.0\ntranslate = [0.0, 1.2, 0.0]\nscale = 0.01\nemission = [1e6, 1e6, 1e6]\n";
+    let scene = scene_file("bright.toml", &toml);
+    let reference = mean_lum(&render_path(&scene, &PathSettings { width: 24, height: 24, spp: 256, bounces: 2, seed: 3, frame: 0 }, |_, _| {}));
+    for method in METHODS {
+        let (m, sanitized) = render(&ctx, &scene, method, 24, 2, 8);
+        eprintln!("{method}: mean {m:.4} against the CPU reference {reference:.4} (ratio {:.3}), sanitized {sanitized}", m / reference);
+        // The floor's direct light dominates; the walls add almost nothing back.
+        assert!((m / reference - 1.0).abs() < 0.1, "{method}: {m} against {reference}");
+    }
+    common::finish(ctx);
+}
+
+/// Slivers of aspect 10⁵ standing on a floor, in front of the camera.
+#[test]
+fn sliver_triangles_stay_finite() {
+    let ctx = common::gpu();
+    let mut scene = Scene::load(common::repo("scenes/square-light.toml")).unwrap();
+    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+    for k in 0..16 {
+        let x = -0.6 + 0.08 * k as f32;
+        let base = positions.len() as u32;
+        positions.extend([Vec3::new(x, 0.0, 0.0), Vec3::new(x + 1e-5, 0.0, 0.0), Vec3::new(x, 1.0, 0.0)]);
+        triangles.push([base, base + 1, base + 2]);
+        triangles.push([base, base + 2, base + 1]); // both sides face the camera once
+    }
+    let material = scene.materials.len() as u32;
+    scene.materials.push(Material { name: "sliver".into(), base_color: Vec3::splat(0.8), ..Material::default() });
+    scene.meshes.push(Mesh { name: "slivers".into(), material: vec![material; triangles.len()], positions, triangles, uvs: Vec::new() });
+    scene.instances.push(Instance { mesh: scene.meshes.len() as u32 - 1, transform: Mat4::IDENTITY, texel_density: None });
+    for method in METHODS {
+        let (m, sanitized) = render(&ctx, &scene, method, 32, 2, 4);
+        eprintln!("{method} with slivers: mean {m:.4}, sanitized {sanitized}");
+        assert!(m.is_finite() && m > 0.0);
+    }
+    common::finish(ctx);
+}
+
+/// Radiance does not depend on the scene's scale: the Cornell box shrunk to 10⁻⁴ and grown to
+/// 10⁵ (camera with it) renders what it renders at scale 1, in every method.
+#[test]
+fn tiny_and_huge_scales_render_alike() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+    let scaled = |s: f32| {
+        let mut c = scene.clone();
+        for inst in &mut c.instances {
+            inst.transform = Mat4::from_scale(Vec3::splat(s)) * inst.transform;
+        }
+        c.camera.eye *= s;
+        c.camera.target *= s;
+        c
+    };
+    for method in METHODS {
+        let (one, _) = render(&ctx, &scene, method, 24, 1, 6);
+        for s in [1e-4f32, 1e5] {
+            let (m, sanitized) = render(&ctx, &scaled(s), method, 24, 1, 6);
+            eprintln!("{method} at scale {s:e}: mean {m:.4} against {one:.4}, sanitized {sanitized}");
+            // Measured: within 0.3 % (−3 % at 1e5 and +3 % at 1e-4 before the ray offsets
+            // scaled with the scene).
+            assert!((m / one - 1.0).abs() < 0.01, "{method} at scale {s:e}: {m} against {one}");
+            assert_eq!(sanitized, 0, "{method} at scale {s:e}");
+        }
+    }
+    common::finish(ctx);
+}
+
+/// A floor seen at 89.5° from its normal: few pixels, extreme footprints; finite in every method.
+#[test]
+fn grazing_views_stay_finite() {
+    let ctx = common::gpu();
+    let mut scene = Scene::load(common::repo("scenes/square-light.toml")).unwrap();
+    scene.camera.eye = Vec3::new(0.0, 0.01, 3.0);
+    scene.camera.target = Vec3::new(0.0, 0.0, 0.0);
+    for method in METHODS {
+        let (m, sanitized) = render(&ctx, &scene, method, 32, 2, 4);
+        eprintln!("{method} at a grazing view: mean {m:.5}, sanitized {sanitized}");
+        assert!(m.is_finite());
+    }
+    common::finish(ctx);
+}
