@@ -1,5 +1,5 @@
 //! os-htex costs: per-node GPU ms and the share of prez + allocate + remap, over-shading at 128²
-//! and 256², and pool + page-table bytes against a fully resident atlas.
+//! and 256², and pool + page-table bytes against a fully resident atlas; the crease test's cost.
 //!
 //! `cargo bench --bench os_htex`
 
@@ -47,6 +47,29 @@ fn main() {
                 mib(resident),
                 used as f64 / resident as f64
             );
+        }
+    }
+    // What the crease test costs: prez and gather read both faces' positions per edge of the
+    // hit face. Alternating runs, each 9 frames (the first left out), in one process.
+    println!();
+    println!("| scene | size | crease angle | frame ms | prez ms | gather ms | marked shadels |");
+    println!("|---|---|---|---|---|---|---|");
+    for scene_path in ["scenes/cornell.toml", "scenes/table.toml", "scenes/torus.toml"] {
+        let scene = Scene::load(scene_path).unwrap();
+        for crease in [180.0f32, 1.0, 180.0, 1.0] {
+            let mut options = RenderOptions { width: 256, height: 256, bounces: 0, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+            options.os_htex.crease_angle = crease;
+            let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+            let mut log = RenderLog::new(&options);
+            let mut marked = 0;
+            for _ in 0..9 {
+                let f = r.render_frame().unwrap();
+                marked = f.stats.marked_shadels;
+                log.push(&f);
+            }
+            let sums = log.node_ms_mean();
+            let get = |name: &str| sums.iter().filter(|(n, _)| n == name).map(|(_, ms)| ms).sum::<f64>();
+            println!("| {scene_path} | 256² | {crease}° | {:.2} | {:.2} | {:.2} | {marked} |", log.frame_ms_mean().unwrap_or(f64::NAN), get("prez"), get("gather"));
         }
     }
 }

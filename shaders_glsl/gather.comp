@@ -2,7 +2,8 @@
 // os-htex gather: per pixel, the seamless Htex filter (trilinear, the level prez chose plus the
 // remap bias) reads shaded texels through the page table, each texel translated on its own so
 // the filter crosses shadel boundaries; non-resident texels get no weight (and are counted).
-// Pixel = Le + albedo / π · E.
+// Pixel = Le + albedo / π · E on the front of a surface (and on both sides of a two-sided one,
+// which then shows its front's irradiance on its back too).
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -57,8 +58,12 @@ void main() {
         vec2 tuv = uv0 * (1.0 - v.b1 - v.b2) + uv1 * v.b1 + uv2 * v.b2;
         vec3 albedo = m.base_color.xyz * sample_texture(m.textures.x, tuv);
         vec3 emission = m.emission_two_sided.xyz * sample_texture(m.textures.y, tuv);
-        vec3 le = (front || m.emission_two_sided.w > 0.5) ? emission : vec3(0.0);
-        color = le + albedo / 3.14159265358979 * e;
+        // One-sided surfaces neither emit nor reflect on their back (as in pt and the reference):
+        // the texels hold the front side's irradiance, which must not show through from inside
+        // a closed mesh.
+        bool two_sided = m.emission_two_sided.w > 0.5;
+        vec3 le = (front || two_sided) ? emission : vec3(0.0);
+        color = le + ((front || two_sided) ? albedo / 3.14159265358979 * e : vec3(0.0));
     }
     image[p] = vec4(color, 1.0);
 }

@@ -247,3 +247,28 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
     }
     common::finish(ctx);
 }
+
+/// A camera inside a closed sphere with the light outside sees nothing in any method: one-sided
+/// surfaces do not reflect on their back, so the texels' front-side irradiance must not show
+/// through (os-htex used to apply it to the inside).
+#[test]
+fn light_does_not_leak_into_a_closed_mesh() {
+    let ctx = common::gpu();
+    let dir = std::env::temp_dir().join(format!("shadel-inside-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("inside.toml");
+    std::fs::write(&path, "[camera]\neye = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.0, -1.0]\nfov_y = 60.0\n\n[[object]]\ngenerator = { kind = \"sphere\", resolution = 12 }\n\n[[object]]\ngenerator = { kind = \"plane\", resolution = 1 }\nrotate_x = 180.0\ntranslate = [0.0, 2.0, 0.0]\nemission = [10.0, 10.0, 10.0]\n").unwrap();
+    let scene = Scene::load(&path).unwrap();
+    for method in [Method::OsHtex, Method::SsRestir, Method::Pt] {
+        for bounces in [0u32, 2] {
+            let options = RenderOptions { width: 24, height: 24, bounces, ..RenderOptions::for_scene(&scene, method) };
+            let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+            let (img, stats, _) = common::render_mean(&mut r, 3);
+            let brightest = img.iter().map(|p| p[0].max(p[1]).max(p[2])).fold(0.0f32, f32::max);
+            eprintln!("{method}, {bounces} bounces: brightest pixel {brightest}");
+            assert!(stats.covered_pixels == 24 * 24 || method != Method::OsHtex, "the sphere fills the view");
+            assert_eq!(brightest, 0.0, "{method} at {bounces} bounces: light inside a closed sphere");
+        }
+    }
+    common::finish(ctx);
+}

@@ -40,28 +40,28 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
     let secs = t0.elapsed().as_secs_f64();
     for (o, d) in baked.objects.iter().zip(&density) {
         let r = &o.report;
-        println!(
+        outln!(
             "object `{}`: texel density {d:.4} per unit (before any fit scaling), {} faces, {} quads, quad resolution {}, {} levels; welded {}, dropped {} degenerate + {} duplicate + {} invalid faces, {} flipped, {} non-manifold edges, {} boundary edges, {} isolated vertices",
             o.name, r.faces, r.edges, 1 << o.layout.quad_log2, o.layout.levels, r.welded_vertices, r.degenerate_faces,
             r.duplicate_faces, r.invalid_faces, r.flipped_faces, r.non_manifold_edges, r.boundary_edges, r.isolated_vertices
-        );
+        )?;
     }
     baked.save(&args.out)?;
-    println!(
+    outln!(
         "wrote {}: {} objects, {total_tris} triangles in {secs:.2} s ({:.0} triangles/s), packing efficiency {:.1} %",
         args.out.display(),
         baked.objects.len(),
         total_tris as f64 / secs.max(1e-9),
         100.0 * baked.atlas.packing_efficiency
-    );
+    )?;
     if args.verify {
-        verify(&baked);
+        verify(&baked)?;
     }
     Ok(())
 }
 
 /// Bakes test signals at a resolution small enough to fit memory and prints the seam metrics.
-fn verify(baked: &BakedLayout) {
+fn verify(baked: &BakedLayout) -> Result<()> {
     let mut max = 0.0f64;
     let mut sum = 0.0f64;
     let mut pairs = 0u64;
@@ -74,41 +74,42 @@ fn verify(baked: &BakedLayout) {
         }
         bar.set_position(k as u64 + 1);
         for (level, s) in verify_mesh(&o.mesh, log2).iter().enumerate() {
-            println!("verify `{}` level {level} (quad resolution {}): max {:.3e} mean {:.3e} over {} pairs", o.name, 1 << (log2 - level as u32).max(1), s.max, s.mean, s.pairs);
+            outln!("verify `{}` level {level} (quad resolution {}): max {:.3e} mean {:.3e} over {} pairs", o.name, 1 << (log2 - level as u32).max(1), s.max, s.mean, s.pairs)?;
             max = max.max(s.max);
             sum += s.mean * s.pairs as f64;
             pairs += s.pairs;
         }
     }
     bar.finish_and_clear();
-    println!("max_discontinuity={max:.3e}");
-    println!("mean_discontinuity={:.3e}", if pairs > 0 { sum / pairs as f64 } else { 0.0 });
+    outln!("max_discontinuity={max:.3e}")?;
+    outln!("mean_discontinuity={:.3e}", if pairs > 0 { sum / pairs as f64 } else { 0.0 })?;
+    Ok(())
 }
 
 pub fn inspect(path: &Path, png: Option<&Path>) -> Result<()> {
     let baked = BakedLayout::load(path)?;
     let c = &baked.atlas.config;
-    println!("{}: {} objects", path.display(), baked.objects.len());
-    println!("virtual extent: {0}×{0} texels ({1}×{1} shadels), used height {2}", c.virtual_extent, c.virtual_extent / 8, baked.atlas.used_height);
-    println!("texel density: {} per unit, quad resolution {}..={}", c.texel_density, c.min_quad_resolution, c.max_quad_resolution);
-    println!("packing efficiency: {:.1} %", 100.0 * baked.atlas.packing_efficiency);
+    outln!("{}: {} objects", path.display(), baked.objects.len())?;
+    outln!("virtual extent: {0}×{0} texels ({1}×{1} shadels), used height {2}", c.virtual_extent, c.virtual_extent / 8, baked.atlas.used_height)?;
+    outln!("texel density: {} per unit, quad resolution {}..={}", c.texel_density, c.min_quad_resolution, c.max_quad_resolution)?;
+    outln!("packing efficiency: {:.1} %", 100.0 * baked.atlas.packing_efficiency)?;
     let mut resident_texels = 0u64;
     for o in &baked.objects {
         let l = &o.layout;
         let texels: u64 = (0..l.levels).map(|lv| (l.cols * l.rows) as u64 * (l.resolution(lv) as u64).pow(2)).sum();
         resident_texels += texels;
-        println!(
+        outln!(
             "  `{}`: {} faces, {} quads ({}×{}), quad resolution {}, levels {}, level-0 rectangle at {:?}, {} texels",
             o.name, o.mesh.face_count(), o.mesh.edge_count(), l.cols, l.rows, 1 << l.quad_log2, l.levels, l.level_origin[0], texels
-        );
+        )?;
     }
-    println!(
+    outln!(
         "fully resident atlas: {resident_texels} texels = {:.1} MiB at 8 B/texel (RGBA16F)",
         resident_texels as f64 * 8.0 / (1024.0 * 1024.0)
-    );
+    )?;
     if let Some(png) = png {
         draw_atlas(&baked, png)?;
-        println!("wrote {}", png.display());
+        outln!("wrote {}", png.display())?;
     }
     Ok(())
 }

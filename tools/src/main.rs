@@ -1,5 +1,26 @@
 //! The `shadel` command-line tool.
 
+/// `println!` that returns a failed write (a full disk) as an error instead of panicking; a
+/// closed pipe (`| head`) ends the output quietly.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        match writeln!(std::io::stdout().lock(), $($t)*) {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+            r => anyhow::Context::context(r, "cannot write to standard output"),
+        }
+    }};
+}
+
+/// `eprintln!` that never panics: when standard error cannot be written there is nowhere left
+/// to report it.
+macro_rules! errln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($t)*);
+    }};
+}
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -98,7 +119,7 @@ struct BakeArgs {
     #[arg(long)]
     density: Option<f32>,
     /// Side of the virtual texture in texels.
-    #[arg(long, default_value_t = 8192)]
+    #[arg(long, default_value_t = shadel_engine::htex::atlas::DEFAULT_VIRTUAL_EXTENT)]
     extent: u32,
     /// Largest quad resolution.
     #[arg(long, default_value_t = 64)]
@@ -127,7 +148,7 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     if let Err(e) = run(cli) {
-        eprintln!("error: {e:#}");
+        errln!("error: {e:#}");
         std::process::exit(1);
     }
 }
@@ -159,22 +180,22 @@ fn info() -> Result<()> {
     for (i, d) in devices.iter().enumerate() {
         let (a, b, c) = d.api_version;
         let l = &d.limits;
-        println!("device {i}: {}", d.name);
-        println!("  type: {}", d.device_type);
-        println!("  driver: {}", d.driver);
-        println!("  vulkan: {a}.{b}.{c}");
-        println!("  ray_query: {}", if d.ray_query { "yes" } else { "no" });
-        println!("  acceleration_structure: {}", if d.acceleration_structure { "yes" } else { "no" });
-        println!("  qualifies: {}", if d.qualifies() { "yes".to_string() } else { format!("no (lacks {})", d.missing.join(", ")) });
-        println!("  max_compute_workgroup_count: {:?}", l.max_compute_workgroup_count);
-        println!("  max_compute_workgroup_invocations: {}", l.max_compute_workgroup_invocations);
-        println!("  max_compute_shared_memory: {} B", l.max_compute_shared_memory);
-        println!("  max_storage_buffer_range: {:.0} MiB", mib(l.max_storage_buffer_range as u64));
-        println!("  max_push_constants: {} B", l.max_push_constants);
-        println!("  timestamp_period: {} ns", l.timestamp_period_ns);
-        println!("  max_instance_count: {}", l.max_instance_count);
-        println!("  max_primitive_count: {}", l.max_primitive_count);
-        println!("  device_local_memory: {:.0} MiB (host-visible: {})", mib(l.device_local_bytes), l.host_visible_device_local);
+        outln!("device {i}: {}", d.name)?;
+        outln!("  type: {}", d.device_type)?;
+        outln!("  driver: {}", d.driver)?;
+        outln!("  vulkan: {a}.{b}.{c}")?;
+        outln!("  ray_query: {}", if d.ray_query { "yes" } else { "no" })?;
+        outln!("  acceleration_structure: {}", if d.acceleration_structure { "yes" } else { "no" })?;
+        outln!("  qualifies: {}", if d.qualifies() { "yes".to_string() } else { format!("no (lacks {})", d.missing.join(", ")) })?;
+        outln!("  max_compute_workgroup_count: {:?}", l.max_compute_workgroup_count)?;
+        outln!("  max_compute_workgroup_invocations: {}", l.max_compute_workgroup_invocations)?;
+        outln!("  max_compute_shared_memory: {} B", l.max_compute_shared_memory)?;
+        outln!("  max_storage_buffer_range: {:.0} MiB", mib(l.max_storage_buffer_range as u64))?;
+        outln!("  max_push_constants: {} B", l.max_push_constants)?;
+        outln!("  timestamp_period: {} ns", l.timestamp_period_ns)?;
+        outln!("  max_instance_count: {}", l.max_instance_count)?;
+        outln!("  max_primitive_count: {}", l.max_primitive_count)?;
+        outln!("  device_local_memory: {:.0} MiB (host-visible: {})", mib(l.device_local_bytes), l.host_visible_device_local)?;
     }
     Ok(())
 }
@@ -224,7 +245,7 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path)
     let (w, h) = (scene.settings.width, scene.settings.height);
     let dir = shadel_engine::atomic_file::OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     let ctx = GpuContext::new(config)?;
-    eprintln!("shadel: {} on {} ({} triangles, {w}x{h})", scene.name, ctx.report().name, scene.triangle_count());
+    errln!("shadel: {} on {} ({} triangles, {w}x{h})", scene.name, ctx.report().name, scene.triangle_count());
 
     let t_build = Instant::now();
     let gpu_scene = GpuScene::build(&ctx, &scene, TriangleOrder::Morton)?;
@@ -253,7 +274,7 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path)
     write_atomic(&dir.file("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
     ctx.canary().check()?;
     dir.commit(OUTPUT_FILES).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
-    eprintln!(
+    errln!(
         "shadel: wrote {}/visibility.png and stats.json (visibility {:.2} ms GPU, {covered} of {} pixels covered)",
         out.display(),
         vis.gpu_ms,

@@ -210,7 +210,7 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
             Ok(image) => {
                 write_exr(out, width, height, &image)?;
                 write_png(&out.with_extension("png"), width, height, &image)?;
-                eprintln!("shadel: {} from the cache ({})", out.display(), cached.display());
+                errln!("shadel: {} from the cache ({})", out.display(), cached.display());
                 return Ok(());
             }
             Err(e) => log::warn!("{}: damaged cache entry ({e:#}); rendering again", cached.display()),
@@ -227,7 +227,7 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
         // Best effort: a cache that cannot be written only costs the next run its time.
         let _ = write_exr(&cached, width, height, &image);
     }
-    eprintln!(
+    errln!(
         "shadel: wrote {} ({width}x{height}, {} spp, {} bounces) in {:.1} s",
         out.display(),
         settings.spp,
@@ -246,7 +246,7 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &Ren
     let mut r = Renderer::new(&ctx, &scene, &options)?;
     let (w, h, frames) = (options.width, options.height, options.frames);
     let dir = OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
-    eprintln!(
+    errln!(
         "shadel: {} on {} ({}, {} triangles, {w}x{h}, {frames} frames, {} bounces)",
         scene.name,
         ctx.report().name,
@@ -276,7 +276,7 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &Ren
         Some(ms) => format!("{ms:.1} ms GPU per steady frame over {} frames", log.steady_frames()),
         None => "no steady frame (raise --frames above --warmup)".into(),
     };
-    eprintln!(
+    errln!(
         "shadel: wrote {}/{{frame.exr, frame.png, accum.exr, accum.png, stats.json}} ({steady}; warm-up {:.1} ms)",
         out.display(),
         log.warmup_ms()

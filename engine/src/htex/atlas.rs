@@ -28,6 +28,15 @@ pub struct AtlasConfig {
     pub max_quad_resolution: u32,
 }
 
+/// The virtual extent `shadel bake` and layouts built at load time use unless told otherwise.
+/// The paper's texture is 49152×32768, but what an extent costs grows with its square whatever
+/// the scene uses — the shadel owner table ((extent/8)² × 4 B) and the page table, and the
+/// allocator scans every shadel group each frame: at 49152² that is 144 MiB of tables, 54 MiB of
+/// graph resources and 18 ms of allocation per frame on lavapipe, against 4 MiB, 26 MiB and
+/// 0.6 ms at 8192² (`cargo bench --bench virtual_extent`). The automatic density always fits
+/// (it halves until the atlas does), so a larger extent only buys finer texels in big scenes.
+pub const DEFAULT_VIRTUAL_EXTENT: u32 = 8192;
+
 /// The largest virtual extent: texel coordinates stay below 2^16, the shadel table ((extent / 8)²
 /// entries) and pool indices (slot · 64 + texel) within u32.
 pub const MAX_VIRTUAL_EXTENT: u32 = 65536;
@@ -56,7 +65,7 @@ impl AtlasConfig {
 
 impl Default for AtlasConfig {
     fn default() -> Self {
-        AtlasConfig { virtual_extent: 8192, texel_density: 64.0, min_quad_resolution: 2, max_quad_resolution: 64 }
+        AtlasConfig { virtual_extent: DEFAULT_VIRTUAL_EXTENT, texel_density: 64.0, min_quad_resolution: 2, max_quad_resolution: 64 }
     }
 }
 

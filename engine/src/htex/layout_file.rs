@@ -41,7 +41,8 @@ pub struct BakedLayout {
 /// Why a layout file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum LayoutFileError {
-    #[error("{path}: {source}")]
+    // The io error is the source, not part of the message: `{:#}` prints it once.
+    #[error("{path}")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: not an Htex layout file (bad magic)")]
     BadMagic { path: PathBuf },

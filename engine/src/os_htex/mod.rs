@@ -100,7 +100,7 @@ impl Default for OsHtexOptions {
         OsHtexOptions {
             pool_slots: None,
             layout: None,
-            virtual_extent: 4096,
+            virtual_extent: crate::htex::atlas::DEFAULT_VIRTUAL_EXTENT,
             texel_density: None,
             max_quad_resolution: 64,
             fallback: true,

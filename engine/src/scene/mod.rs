@@ -24,7 +24,8 @@ pub use obj::{load_obj, ObjContent};
 /// Errors from loading a scene or mesh; each names the file and the element.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: cannot read: {source}")]
+    // The io error is the source, not part of the message: `{:#}` prints it once.
+    #[error("{path}: cannot read")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: {message}")]
     Parse { path: PathBuf, message: String },
