@@ -229,3 +229,21 @@ fn output_folder_is_written_as_a_unit() {
     assert_eq!(now, ["stats.json", "visibility.png"]);
     assert!(names(&dir).iter().all(|n| !n.contains("staging")), "the killed run's staging folder stayed: {:?}", names(&dir));
 }
+
+/// Output that cannot be written is an error, not a panic: a full disk (`/dev/full`) on stdout
+/// exits 1 with a message; standard error on a full disk does not stop a render.
+#[test]
+fn a_full_disk_is_an_error_not_a_panic() {
+    let dir = tmpdir("full");
+    let out = dir.join("t.htexl");
+    let o = shadel().arg("bake").arg(repo("scenes/torus.toml")).arg("-o").arg(&out).output().unwrap();
+    assert!(o.status.success());
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let o = shadel().arg("inspect").arg(&out).stdout(full).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("cannot write to standard output") && !err.contains("panicked"), "{err}");
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let o = shadel().arg("render").arg(repo("scenes/torus.toml")).args(["--method", "pt", "--frames", "1", "--size", "8x8", "--out"]).arg(dir.join("r")).stderr(full).output().unwrap();
+    assert!(o.status.success() && dir.join("r/stats.json").exists());
+}
