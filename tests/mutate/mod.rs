@@ -267,28 +267,20 @@ pub fn obj(cases: u32) -> Outcome {
 }
 
 pub fn scene(cases: u32) -> Outcome {
-    let outcome = Outcome::default();
-    let path = scratch("case.toml");
-    runner(cases)
-        .run(&edits(), |e| {
-            timed("scene", || {
-                std::fs::write(&path, apply(SCENE_SEED.as_bytes(), &e)).unwrap();
-                let Ok(scene) = Scene::load(&path) else { return Ok(false) };
-                exercise(&scene)?;
-                Ok(true)
-            }, &outcome)
-        })
-        .unwrap();
-    outcome
+    loaded_scene(cases, "case.toml", SCENE_SEED)
 }
 
 pub fn gltf(cases: u32) -> Outcome {
+    loaded_scene(cases, "case.gltf", &gltf_seed())
+}
+
+/// Mutations of `seed` saved as `file` and read by `Scene::load` (TOML or glTF by extension).
+fn loaded_scene(cases: u32, file: &str, seed: &str) -> Outcome {
     let outcome = Outcome::default();
-    let path = scratch("case.gltf");
-    let seed = gltf_seed();
+    let path = scratch(file);
     runner(cases)
         .run(&edits(), |e| {
-            timed("gltf", || {
+            timed(file, || {
                 std::fs::write(&path, apply(seed.as_bytes(), &e)).unwrap();
                 let Ok(scene) = Scene::load(&path) else { return Ok(false) };
                 exercise(&scene)?;
