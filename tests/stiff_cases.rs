@@ -126,3 +126,26 @@ fn grazing_views_stay_finite() {
     }
     common::finish(ctx);
 }
+
+/// The reconnection Jacobian at its limits (the GLSL twin is compared on random input in
+/// `reservoir_gpu.rs`): coincident points, a sample normal perpendicular to the old direction,
+/// distance ratios from 10⁻³⁰ to 10³⁰, subnormal offsets — always finite and ≥ 0, and 0 where it
+/// is undefined, so the [0.1, 10] rejection sees a number.
+#[test]
+fn reconnection_jacobians_at_their_limits_are_finite() {
+    use shadel::engine::os_htex::restir::jacobian;
+    let x2 = Vec3::ZERO;
+    let n2 = Vec3::Y;
+    let points = [Vec3::ZERO, Vec3::new(1e-30, 1e-30, 0.0), Vec3::new(1e-40, 1e-40, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(1e30, 1e30, 0.0), Vec3::new(0.3, 1e-7, 0.2), Vec3::splat(3e38)];
+    let mut defined = 0;
+    for q in points {
+        for r in points {
+            let j = jacobian(q, r, x2, n2);
+            assert!(j.is_finite() && j >= 0.0, "jacobian({q}, {r}) = {j}");
+            defined += (j > 0.0) as u32;
+        }
+    }
+    assert_eq!(jacobian(Vec3::X, Vec3::X, x2, n2), 0.0, "n2 ⟂ the direction: undefined, 0");
+    assert!((jacobian(Vec3::Y, Vec3::Y, x2, n2) - 1.0).abs() < 1e-6, "same receiver: 1");
+    assert!(defined >= 5, "{defined} pairs defined");
+}

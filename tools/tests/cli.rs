@@ -99,6 +99,17 @@ fn reference_is_cached() {
     assert!(String::from_utf8_lossy(&second.stderr).contains("from the cache"));
     assert_eq!(std::fs::read(dir.join("a.exr")).unwrap(), std::fs::read(dir.join("b.exr")).unwrap());
     assert!(dir.join("b.png").exists());
+    // The reference is EXR: another extension is refused before anything is rendered or cached.
+    let png = run("c.png");
+    assert!(!png.status.success() && String::from_utf8_lossy(&png.stderr).contains("name the output *.exr"), "{}", String::from_utf8_lossy(&png.stderr));
+    // A truncated cache entry is not copied out: it is rendered again.
+    let entry = std::fs::read_dir(dir.join("cache")).unwrap().next().unwrap().unwrap().path();
+    let bytes = std::fs::read(&entry).unwrap();
+    std::fs::write(&entry, &bytes[..bytes.len() / 2]).unwrap();
+    let third = run("d.exr");
+    let err = String::from_utf8_lossy(&third.stderr);
+    assert!(third.status.success() && err.contains("damaged cache entry") && err.contains("wrote"), "{err}");
+    assert_eq!(std::fs::read(dir.join("a.exr")).unwrap(), std::fs::read(dir.join("d.exr")).unwrap());
 }
 
 fn json_file(p: &std::path::Path) -> serde_json::Value {
