@@ -28,6 +28,7 @@ pub mod report;
 pub mod scene;
 pub mod scene_data;
 pub mod shading;
+pub mod uv_atlas;
 pub mod ss_restir;
 pub mod virtual_texture;
 pub mod visibility;
