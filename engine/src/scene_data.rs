@@ -181,8 +181,14 @@ impl SceneData {
     /// Uploads the scene with instances at `transforms`; with `htex`, also the baked layout's
     /// tables (one baked object per instance, in instance order) as set 2.
     pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], htex: Option<(&BakedLayout, &VtGeometry)>) -> Result<Self, GpuError> {
+        // What indexing below relies on; the layout's identity (a geometry hash) is checked once,
+        // by the os-htex plan that chose the layout.
         if let Some((baked, _)) = htex {
-            baked.check_scene(scene).map_err(GpuError::Invalid)?;
+            let counts_match = baked.objects.len() == scene.instances.len()
+                && baked.objects.iter().zip(&scene.instances).all(|(b, inst)| b.mesh.source_face.len() == scene.meshes[inst.mesh as usize].triangles.len());
+            if !counts_match {
+                return Err(GpuError::Invalid("the layout does not match the scene's instances and triangles: bake the layout from this scene".into()));
+            }
         }
         let mut placed = scene.clone();
         for (inst, t) in placed.instances.iter_mut().zip(transforms) {
@@ -324,7 +330,7 @@ impl SceneData {
             o.winding = winding(t);
         }
         ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
-        let lights = LightList::build_visible(scene, transforms, visible);
+        let lights = LightList::build_visible(scene, transforms, visible, self.lights.offset_scale);
         ctx.write_buffer(&mut self.buffers[TRI_LIGHT], 0, bytemuck::cast_slice(&lights.triangle_light))?;
         let bytes: &[u8] = bytemuck::cast_slice(&lights.lights);
         if bytes.len() as u64 > self.buffers[LIGHTS].size() {

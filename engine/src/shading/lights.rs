@@ -80,11 +80,13 @@ pub fn mis_power(a: f32, b: f32) -> f32 {
 impl LightList {
     /// Collects the emissive triangles of `scene` with instances at `transforms`.
     pub fn build(scene: &Scene, transforms: &[Mat4]) -> Self {
-        Self::build_visible(scene, transforms, &vec![true; scene.instances.len()])
+        Self::build_visible(scene, transforms, &vec![true; scene.instances.len()], super::offset_scale(scene))
     }
 
-    /// Like [`LightList::build`], leaving out the emitters of instances that are not `visible`.
-    pub fn build_visible(scene: &Scene, transforms: &[Mat4], visible: &[bool]) -> Self {
+    /// Like [`LightList::build`], leaving out the emitters of instances that are not `visible`,
+    /// with the scene's `offset_scale` already known (it is fixed for a renderer's life: the
+    /// scene's bounds at frame 0).
+    pub fn build_visible(scene: &Scene, transforms: &[Mat4], visible: &[bool], offset_scale: f32) -> Self {
         let mut lights = Vec::new();
         let mut power = Vec::new();
         let mut triangle_light = Vec::with_capacity(scene.triangle_count());
@@ -127,7 +129,7 @@ impl LightList {
         if let Some(last) = lights.last_mut() {
             last.p0_cdf[3] = 1.0;
         }
-        LightList { lights, total_power: total, triangle_light, offset_scale: super::offset_scale(scene) }
+        LightList { lights, total_power: total, triangle_light, offset_scale }
     }
 
     /// Picks a light by power with `u0` (binary search of the CDF, as in `sampling.glsl`) and a
