@@ -84,9 +84,9 @@ pub struct OsHtexOptions {
 /// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
 /// is discontinuous at every edge between faces that are not coplanar, and blending across any
 /// of them only adds error: on meshes lit in a box (64², direct light, `cargo bench --bench
-/// error_split`) the interpolation error falls steadily from 180° to 1° (bunny 0.0013 → 0.0003,
-/// spot 0.0009 → 0.0001, torus 0.0027 → 0, fandisk 0.012 → 0.0001). 1° leaves numerically noisy
-/// triangulations of one plane smooth.
+/// error_split`) the interpolation error falls steadily from 180° to 1° (bunny 0.00135 → 0.00019,
+/// spot 0.00094 → 0.00011, torus 0.0026 → 0.00001, fandisk 0.011 → none measurable). 1° leaves
+/// numerically noisy triangulations of one plane smooth.
 pub const DEFAULT_CREASE_ANGLE: f32 = 1.0;
 
 impl OsHtexOptions {
