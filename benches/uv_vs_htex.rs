@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use shadel::engine::htex::{bake_scene, AtlasConfig, DensityRule, MeshOptions};
 use shadel::engine::scene::{Mesh, Scene};
-use shadel::engine::uv_atlas::{parameterize, UvOptions, UvSource};
+use shadel::engine::uv_atlas::{density_matching_htex, parameterize, UvOptions, UvSource};
 
 fn main() {
     println!("| scene | objects | Htex bake ms | Htex level-0 texels | Htex packing | UV unwrap ms | UV atlas texels | UV utilisation | UV charts | gutter share |");
@@ -33,9 +33,9 @@ fn main() {
                     0.5 * (b - a).cross(c - a).length()
                 })
                 .sum();
-            let tpu = b.layout.resolution(0) as f64 * (b.mesh.edge_count() as f64 / area.max(1e-12)).sqrt();
+            let tpu = density_matching_htex(b.mesh.edge_count(), b.layout.resolution(0), area);
             let t1 = Instant::now();
-            let atlas = parameterize(&world, &UvOptions { source: UvSource::Unwrap, texels_per_unit: tpu as f32, ..Default::default() }).unwrap();
+            let atlas = parameterize(&world, &UvOptions { source: UvSource::Unwrap, texels_per_unit: tpu, ..Default::default() }).unwrap();
             let table = atlas.texel_table();
             uv_ms += t1.elapsed().as_secs_f64() * 1e3;
             let texels = atlas.width as u64 * atlas.height as u64;

@@ -94,6 +94,13 @@ impl TexelSurface {
     }
 }
 
+/// The UV texels per unit that shade as many texels per unit area as an Htex object with `edges`
+/// edges at level-0 quad resolution `quad_resolution` over `area` (world units²): Htex level 0
+/// holds E·R² texels, a UV atlas t² per unit area of chart.
+pub fn density_matching_htex(edges: usize, quad_resolution: u32, area: f64) -> f32 {
+    (quad_resolution as f64 * (edges as f64 / area.max(1e-30)).sqrt()) as f32
+}
+
 /// Barycentrics (b1, b2) of `p` in the UV triangle `t`, or None when degenerate.
 fn barycentric(t: &[Vec2; 3], p: Vec2) -> Option<(f32, f32)> {
     let (e1, e2, d) = (t[1] - t[0], t[2] - t[0], p - t[0]);

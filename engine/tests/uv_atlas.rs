@@ -98,3 +98,26 @@ fn mesh_uvs_are_validated() {
     let auto = parameterize(&folded, &UvOptions { source: UvSource::Auto, texels_per_unit: 16.0, ..Default::default() }).unwrap();
     assert!(!auto.from_mesh_uvs, "auto unwraps overlapping UVs");
 }
+
+/// At the density matching an Htex layout, a UV atlas's chart texels equal the Htex object's
+/// level-0 texels to within what rasterizing chart borders adds or drops (measured: ≤ 0.7 % on
+/// these meshes; uvunwrap keeps area distortion within 4×, on average 1).
+#[test]
+fn matched_density_shades_as_many_texels_as_htex() {
+    use shadel_engine::htex::{HalfedgeMesh, MeshOptions};
+    use shadel_engine::uv_atlas::density_matching_htex;
+    for mesh in meshes() {
+        let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
+        let (he, _) = HalfedgeMesh::build(&mesh.positions, &faces, &MeshOptions::default());
+        let area: f64 = (0..mesh.triangles.len()).map(|t| {
+            let [a, b, c] = mesh.triangles[t].map(|i| mesh.positions[i as usize].as_dvec3());
+            0.5 * (b - a).cross(c - a).length()
+        }).sum();
+        let r = 8;
+        let htex = he.edge_count() as f64 * (r * r) as f64;
+        let atlas = parameterize(&mesh, &UvOptions { texels_per_unit: density_matching_htex(he.edge_count(), r, area), source: UvSource::Unwrap, ..Default::default() }).unwrap();
+        let chart_texels = atlas.texel_table().iter().filter(|t| t.is_some_and(|s| !s.gutter)).count() as f64;
+        eprintln!("{}: Htex {htex} texels, UV chart texels {chart_texels} ({:.3}×)", mesh.name, chart_texels / htex);
+        assert!((chart_texels / htex - 1.0).abs() < 0.03, "{}: {chart_texels} against {htex}", mesh.name);
+    }
+}
