@@ -68,7 +68,6 @@ pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
 pub struct OutputDir {
     target: PathBuf,
     staging: PathBuf,
-    committed: bool,
 }
 
 impl OutputDir {
@@ -100,7 +99,7 @@ impl OutputDir {
         static COUNTER: AtomicU64 = AtomicU64::new(0);
         let staging = parent.join(format!("{prefix}{}.{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
         std::fs::create_dir(&staging)?;
-        Ok(OutputDir { target: target.to_path_buf(), staging, committed: false })
+        Ok(OutputDir { target: target.to_path_buf(), staging })
     }
 
     /// Where to write the output file `name` (in the staging folder).
@@ -111,8 +110,7 @@ impl OutputDir {
     /// Moves the staged files into the target: one rename of the whole folder when the target
     /// does not exist, else one rename per file (each atomic), then removes the previous run's
     /// files named in `known` that were not written this time.
-    pub fn commit(mut self, known: &[&str]) -> io::Result<()> {
-        self.committed = true;
+    pub fn commit(self, known: &[&str]) -> io::Result<()> {
         if std::fs::rename(&self.staging, &self.target).is_ok() {
             return Ok(());
         }
@@ -135,8 +133,9 @@ impl OutputDir {
 }
 
 impl Drop for OutputDir {
+    /// Whatever is still staged (a failed or abandoned run, a commit cut short) goes.
     fn drop(&mut self) {
-        if !self.committed || self.staging.exists() {
+        if self.staging.exists() {
             let _ = std::fs::remove_dir_all(&self.staging);
         }
     }

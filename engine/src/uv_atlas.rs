@@ -70,6 +70,8 @@ pub struct UvAtlas {
     pub utilization: f32,
     /// Whether the charts came from the mesh's own UVs.
     pub from_mesh_uvs: bool,
+    /// Empty texels kept around each chart ([`UvOptions::gutter`]); the texel table fills them.
+    pub gutter: u32,
     /// Per input triangle: its corners in texel units ((0, 0) the corner of texel (0, 0)).
     pub triangle_uv: Vec<[Vec2; 3]>,
     /// Per input triangle: its chart (`u32::MAX` for degenerate triangles without one).
@@ -203,6 +205,7 @@ pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError
         chart_count: atlas.chart_count,
         utilization: atlas.utilization,
         from_mesh_uvs: use_mesh_uvs,
+        gutter: options.gutter,
         triangle_uv,
         triangle_chart,
     })
@@ -210,9 +213,9 @@ pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError
 
 impl UvAtlas {
     /// For every texel (row by row, `width × height`): the surface point its centre shades. Chart
-    /// texels are those whose centre a triangle covers; each empty texel within `gutter` texels
+    /// texels are those whose centre a triangle covers; each empty texel within the gutter
     /// (Chebyshev distance) of a chart texel takes the nearest one's point, ring by ring.
-    pub fn texel_table_with_gutter(&self, gutter: u32) -> Vec<Option<TexelSurface>> {
+    pub fn texel_table(&self) -> Vec<Option<TexelSurface>> {
         let (w, h) = (self.width, self.height);
         let mut table: Vec<Option<TexelSurface>> = vec![None; (w * h) as usize];
         for (k, t) in self.triangle_uv.iter().enumerate() {
@@ -227,7 +230,7 @@ impl UvAtlas {
             }
         }
         // Dilation: each ring takes a filled 8-neighbour's point (the nearest chart texel's).
-        for _ in 0..gutter {
+        for _ in 0..self.gutter {
             let prev = table.clone();
             for y in 0..h {
                 for x in 0..w {
@@ -252,11 +255,6 @@ impl UvAtlas {
             }
         }
         table
-    }
-
-    /// [`UvAtlas::texel_table_with_gutter`] with the gutter the atlas was packed with (2).
-    pub fn texel_table(&self) -> Vec<Option<TexelSurface>> {
-        self.texel_table_with_gutter(UvOptions::default().gutter)
     }
 
     /// Where a surface point (triangle, barycentrics) lies in the atlas, in texel units.

@@ -20,8 +20,7 @@ pub struct GltfContent {
 }
 
 /// Checks that every external buffer and image the file names exists, naming the missing one.
-fn check_external_files(path: &Path) -> Result<(), SceneError> {
-    let doc = gltf::Gltf::open(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") })?;
+fn check_external_files(path: &Path, doc: &gltf::Document) -> Result<(), SceneError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let missing = |element: String, uri: &str| SceneError::Invalid {
         path: path.into(),
@@ -61,9 +60,8 @@ fn to_texture(name: String, data: &gltf::image::Data) -> Option<Texture> {
 
 /// Every mesh primitive's attribute and index accessors exist (gltf-json's validation indexes
 /// the POSITION accessor before checking it, and panics on a bad index).
-fn check_accessor_indices(path: &Path) -> Result<(), SceneError> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
-    let Ok(g) = gltf::Gltf::from_slice_without_validation(&bytes) else { return Ok(()) }; // import reports it
+fn check_accessor_indices(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    let Ok(g) = gltf::Gltf::from_slice_without_validation(bytes) else { return Ok(()) }; // the validating parse reports it
     let root = g.document.into_json();
     let n = root.accessors.len();
     for (m, mesh) in root.meshes.iter().enumerate() {
@@ -104,7 +102,7 @@ fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]
         return Err(format!("buffer view {} has stride {stride}, less than accessor {}'s {elem}-byte elements", view.index(), a.index()));
     }
     let count = a.count() as u64;
-    let end = if count == 0 { 0 } else { a.offset() as u64 + (count - 1) * stride + elem };
+    let end = a.offset() as u64 + (count - 1) * stride + elem;
     if end > view.length() as u64 {
         return Err(format!("accessor {} ({count} elements of {elem} bytes) reads {end} bytes of buffer view {} which has {}", a.index(), view.index(), view.length()));
     }
@@ -122,10 +120,15 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
     if !path.exists() {
         return Err(SceneError::Io { path: path.into(), source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file") });
     }
-    check_accessor_indices(path)?;
-    check_external_files(path)?;
-    let (doc, buffers, images) =
-        gltf::import(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") })?;
+    // Read once; parsed without validation for the checks the library would panic on, then with.
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    check_accessor_indices(path, &bytes)?;
+    let parse = |e: gltf::Error| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") };
+    let gltf::Gltf { document: doc, blob } = gltf::Gltf::from_slice(&bytes).map_err(parse)?;
+    check_external_files(path, &doc)?;
+    let base = Some(path.parent().unwrap_or(Path::new(".")));
+    let buffers = gltf::import_buffers(&doc, base, blob).map_err(parse)?;
+    let images = gltf::import_images(&doc, base, &buffers).map_err(parse)?;
 
     let textures: Vec<Texture> = images
         .iter()
