@@ -4,6 +4,9 @@
 // the filter crosses shadel boundaries; non-resident texels get no weight (and are counted).
 // Pixel = Le + albedo / π · E on the front of a surface (and on both sides of a two-sided one,
 // which then shows its front's irradiance on its back too).
+// The `gather_uv` variant (os-uv) filters bilinearly/trilinearly in the objects' UV atlases and
+// writes the seam mask: pixels whose footprint touches a chart boundary (counted).
+// variant: gather_uv -DUV_ATLAS
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -17,16 +20,58 @@ layout(set = 0, binding = 2, std430) readonly buffer Pool { vec4 pool[]; };
 layout(set = 0, binding = 3, std430) readonly buffer FrameState { uint frame_state[]; };
 layout(set = 0, binding = 4, std430) writeonly buffer Image { vec4 image[]; };
 layout(set = 0, binding = 5, std430) buffer Stats { uint stats[]; };
+#ifdef UV_ATLAS
+layout(set = 0, binding = 6, std430) writeonly buffer SeamMask { uint seam_mask[]; };
+#endif
 
 vec4 fetch_texel(uint l, uint e, uint i, uint j);
 #define HTEX_TEXEL(l, e, i, j) fetch_texel(l, e, i, j)
 #include "objects.glsl"
 
-vec4 fetch_texel(uint l, uint e, uint i, uint j) {
-    uint k = VT_POOL_INDEX(page_table, obj_texel_address(l, e, i, j), pc.extent, pc.capacity);
-    // w = 1 marks residency (not what shade wrote), so the filter can tell missing texels.
+// w = 1 marks residency (not what shade wrote), so the filter can tell missing texels.
+vec4 fetch_virtual(uvec2 t) {
+    uint k = VT_POOL_INDEX(page_table, t, pc.extent, pc.capacity);
     return k == VT_INVALID ? vec4(0.0) : vec4(pool[k].xyz, 1.0);
 }
+
+#ifdef UV_ATLAS
+#define UV_NO_TEXELS
+#include "uv_surface.glsl"
+
+// One level of the UV filter: (Σ w·E, Σ w·resident) / Σ w over the taps with a surface point.
+vec4 uv_filter_level(uint level, vec2 p0, uint chart, inout bool seam) {
+    ivec2 texel[4];
+    float weight[4];
+    uint n = uv_bilinear_taps(level, p0, chart, texel, weight, seam);
+    vec4 sum = vec4(0.0);
+    float total = 0.0;
+    for (uint k = 0u; k < n; ++k) {
+        sum += weight[k] * fetch_virtual(obj_level_origin(level) + uvec2(texel[k]));
+        total += weight[k];
+    }
+    return total > 0.0 ? sum / total : vec4(0.0);
+}
+
+// Trilinear in UV (twin: `os_uv::filter`), blending levels as the Htex filter does.
+vec4 uv_filter_trilinear(uint tri, vec2 bary, float lod, out bool seam) {
+    seam = false;
+    uint levels = g_obj.levels;
+    float maxl = float(max(levels, 1u) - 1u);
+    lod = (isnan(lod) || isinf(lod)) ? 0.0 : clamp(lod, 0.0, maxl);
+    uint l0 = uint(floor(lod));
+    float t = lod - float(l0);
+    vec2 p0 = uv_at(tri, bary);
+    uint chart = uv_chart[g_obj.tri_offset + tri];
+    vec4 a = uv_filter_level(l0, p0, chart, seam);
+    if (t <= 0.0 || l0 + 1u >= levels) return a;
+    vec4 b = uv_filter_level(l0 + 1u, p0, chart, seam);
+    return a + t * (b - a);
+}
+#else
+vec4 fetch_texel(uint l, uint e, uint i, uint j) {
+    return fetch_virtual(obj_texel_address(l, e, i, j));
+}
+#endif
 
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;
@@ -37,14 +82,26 @@ void main() {
     if (v.instance != NO_HIT) {
         g_obj = objects[v.instance];
         MaterialInfo m = materials[tri_material[g_obj.tri_offset + v.triangle]];
+        vec3 e = vec3(0.0);
+#ifdef UV_ATLAS
+        g_uv = uv_objects[v.instance];
+        bool seam = true;
+        if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) {
+            vec4 f = uv_filter_trilinear(v.triangle, vec2(v.b1, v.b2), v.lod + float(frame_state[0]), seam);
+            if (f.w < 0.999) atomicAdd(stats[STAT_GATHER_MISSES], 1u);
+            e = f.w > 0.0 ? f.xyz / f.w : vec3(0.0);
+        }
+        if (seam) atomicAdd(stats[STAT_SEAM], 1u);
+        seam_mask[p] = seam ? 1u : 0u;
+#else
         uint h;
         vec2 uv;
-        vec3 e = vec3(0.0);
         if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
             vec4 f = htex_filter_trilinear(g_obj.quad_log2, g_obj.levels, h, uv, v.lod + float(frame_state[0]));
             if (f.w < 0.999) atomicAdd(stats[STAT_GATHER_MISSES], 1u);
             e = f.w > 0.0 ? f.xyz / f.w : vec3(0.0);
         }
+#endif
         // Emission is one-sided along the counter-clockwise normal unless double-sided.
         uint base = 3u * (g_obj.tri_offset + v.triangle);
         vec3 a = render_positions[g_obj.rvertex_offset + render_indices[base]].xyz;
@@ -65,5 +122,10 @@ void main() {
         vec3 le = (front || two_sided) ? emission : vec3(0.0);
         color = le + ((front || two_sided) ? albedo / 3.14159265358979 * e : vec3(0.0));
     }
+#ifdef UV_ATLAS
+    else {
+        seam_mask[p] = 0u;
+    }
+#endif
     image[p] = vec4(color, 1.0);
 }

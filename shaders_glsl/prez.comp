@@ -1,6 +1,8 @@
 #version 460
 // os-htex prez: one primary ray query per pixel writes the visibility buffer (with the Htex mip
 // level from ray differentials in `lod`), and marks the shadels the gather's filter will read.
+// The `prez_uv` variant (os-uv) does the same in the objects' UV atlases.
+// variant: prez_uv -DUV_ATLAS
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -18,6 +20,9 @@ layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
 
 #include "objects.glsl"
+#ifdef UV_ATLAS
+#include "uv_surface.glsl"
+#endif
 #include "mark.glsl"
 
 vec3 ray_dir_at(vec2 p) {
@@ -31,6 +36,7 @@ vec3 render_vertex(uint tri, uint k) {
     return (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + v].xyz, 1.0)).xyz;
 }
 
+#ifndef UV_ATLAS
 // Mip level from the pixel footprint in quad coordinates (ray differentials onto the triangle's
 // plane, then into the sub-triangle's (u, v) basis by least squares).
 float htex_lod(uint tri, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
@@ -56,6 +62,7 @@ float htex_lod(uint tri, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
     float texels = fp * float(1u << g_obj.quad_log2);
     return (isnan(texels) || texels > 1e30) ? float(g_obj.levels) : log2(max(texels, 1e-8));
 }
+#endif
 
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;
@@ -83,6 +90,15 @@ void main() {
         v.b1 = bary.x;
         v.b2 = bary.y;
         v.t = rayQueryGetIntersectionTEXT(rq, true);
+#ifdef UV_ATLAS
+        uv_bind(inst);
+        if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) {
+            vec2 pc_ = vec2(pixel) + 0.5;
+            v.lod = uv_pixel_lod(v.triangle, render_vertex(v.triangle, 0u), render_vertex(v.triangle, 1u), render_vertex(v.triangle, 2u), o + v.t * dir, o,
+                                 ray_dir_at(pc_ + vec2(1.0, 0.0)), ray_dir_at(pc_ + vec2(0.0, 1.0)), MAX_ANISOTROPY) + LOD_BIAS;
+            uv_mark_footprint(v.triangle, bary, v.lod);
+        }
+#else
         g_obj = objects[inst];
         uint h;
         vec2 uv;
@@ -90,6 +106,7 @@ void main() {
             v.lod = htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS;
             mark_footprint(h, uv, v.lod);
         }
+#endif
         atomicAdd(stats[STAT_COVERED], 1u);
     }
     hits[pixel.y * pc.cam.size.x + pixel.x] = v;

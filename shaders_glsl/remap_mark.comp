@@ -1,6 +1,7 @@
 #version 460
 // os-htex remap (runs only after an overflow): marks the footprints again with the mip bias the
-// allocator raised, from the visibility buffer prez wrote.
+// allocator raised, from the visibility buffer prez wrote. `remap_mark_uv`: os-uv's.
+// variant: remap_mark_uv -DUV_ATLAS
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -14,6 +15,9 @@ layout(set = 0, binding = 2, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
 
 #include "objects.glsl"
+#ifdef UV_ATLAS
+#include "uv_surface.glsl"
+#endif
 #include "mark.glsl"
 
 void main() {
@@ -22,10 +26,15 @@ void main() {
     if (any(greaterThanEqual(pixel, pc.cam.size))) return;
     VisHit v = hits[pixel.y * pc.cam.size.x + pixel.x];
     if (v.instance == NO_HIT) return;
+#ifdef UV_ATLAS
+    uv_bind(v.instance);
+    if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) uv_mark_footprint(v.triangle, vec2(v.b1, v.b2), v.lod + float(frame_state[0]));
+#else
     g_obj = objects[v.instance];
     uint h;
     vec2 uv;
     if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
         mark_footprint(h, uv, v.lod + float(frame_state[0]));
     }
+#endif
 }

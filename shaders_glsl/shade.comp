@@ -8,7 +8,10 @@
 // the persistent layer. Stores irradiance without albedo (the gather applies it), sanitized.
 // The `shade_direct` variant (ReSTIR GI off) has no reservoir bindings, so a graph without GI
 // allocates no reservoirs.
+// The `_uv` variants shade os-uv's atlas texels (uv_surface.glsl) with the same code.
 // variant: shade_direct -DSHADE_DIRECT_ONLY
+// variant: shade_uv -DUV_ATLAS
+// variant: shade_direct_uv -DSHADE_DIRECT_ONLY -DUV_ATLAS
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -28,7 +31,11 @@ layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_
 #include "objects.glsl"
 #include "path.glsl"
 #include "reservoir.glsl"
+#ifdef UV_ATLAS
+#include "uv_surface.glsl"
+#else
 #include "texel.glsl"
+#endif
 #include "restir.glsl"
 
 // Temporal M cap (specialization constant; 20 by default).
@@ -68,21 +75,18 @@ void main() {
             float w_sum = 0.0;
             restir_initial(res, w_sum, p, n, bounces, seed);
             g_obj = objects[tp.object]; // the path moved it
+#ifdef UV_ATLAS
+            g_uv = uv_objects[tp.object];
+#endif
             // Temporal: this virtual texel last frame.
             Reservoir prev;
             bool have = previous_reservoir(t, prev) && dot(prev.receiver_normal, n) > 0.9;
             float reconnect = 1.0;
             if (!have && frame_fallback() && tp.level + 1u < g_obj.levels) {
                 // Persistent-layer fallback: the co-located texel of the coarsest level.
-                uint lc = g_obj.levels - 1u;
-                uint e;
-                vec2 xy;
-                htex_halfedge_to_quad(tp.h, tp.uv, e, xy);
-                uint rc = htex_level_resolution(g_obj.quad_log2, lc);
-                uvec2 ij = uvec2(clamp(xy * float(rc), vec2(0.0), vec2(float(rc) - 1.0)));
-                if (previous_reservoir(obj_texel_address(lc, e, ij.x, ij.y), prev)) {
-                    TexelPoint q;
-                    texel_surface(lc, e, ij, q);
+                uvec2 tc;
+                TexelPoint q;
+                if (persistent_texel(tp, tc, q) && previous_reservoir(tc, prev)) {
                     reconnect = reconnection_jacobian(q.position, p, prev.position, prev.normal);
                     have = reconnect >= 0.1 && reconnect <= 10.0 && dot(q.normal, n) > 0.9;
                 }

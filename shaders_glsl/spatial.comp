@@ -2,7 +2,10 @@
 // os-htex ReSTIR GI spatial reuse: each texel combines its (temporally reused) reservoir with
 // k neighbours found by random walks of up to r texels in Htex space, crossing quads through the
 // chart transitions (no seams); the combination (reconnection, visibility, bias correction) is
-// restir.glsl's. Adds the resulting irradiance to the pool.
+// restir.glsl's. Adds the resulting irradiance to the pool. The `spatial_uv` variant (os-uv) takes
+// neighbours at random offsets in the UV atlas instead (uv_surface.glsl): across a chart seam
+// they land wherever the atlas put them.
+// variant: spatial_uv -DUV_ATLAS
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -19,7 +22,11 @@ layout(set = 0, binding = 4, std430) buffer Stats { uint stats[]; };
 #include "objects.glsl"
 #include "path.glsl"
 #include "reservoir.glsl"
+#ifdef UV_ATLAS
+#include "uv_surface.glsl"
+#else
 #include "texel.glsl"
+#endif
 #include "restir.glsl"
 
 bool current_reservoir(uvec2 t, out Reservoir r) {
@@ -47,24 +54,12 @@ void main() {
 
     SpatialReuse s;
     spatial_begin(s, p, n, own, seed);
-    uint r_level = htex_level_resolution(g_obj.quad_log2, tp.level);
     for (uint k = 0u; k < k_count; ++k) {
-        float a = 6.28318530717958647 * rng_next(seed);
-        // The walk radius in texels of this level.
-        float radius = float(frame_spatial_radius()) * sqrt(rng_next(seed)) / float(r_level);
-        uint h = tp.h;
-        vec2 uv = tp.uv;
-        g_obj = objects[tp.object];
-        htex_walk(h, uv, radius * vec2(cos(a), sin(a)));
-        uint e;
-        vec2 xy;
-        htex_halfedge_to_quad(h, uv, e, xy);
-        uvec2 ij = uvec2(clamp(xy * float(r_level), vec2(0.0), vec2(float(r_level) - 1.0)));
-        uvec2 tq = obj_texel_address(tp.level, e, ij.x, ij.y);
+        uvec2 tq;
+        TexelPoint qp;
+        if (!spatial_neighbour(tp, seed, tq, qp)) continue;
         Reservoir q;
         if (!current_reservoir(tq, q)) continue;
-        TexelPoint qp;
-        texel_surface(tp.level, e, ij, qp);
         if (dot(qp.normal, n) < 0.9) continue;
         spatial_add(s, p, n, q, qp.position, qp.normal, seed);
     }

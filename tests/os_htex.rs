@@ -71,14 +71,14 @@ fn page_table(r: &Renderer, previous: bool) -> Vec<(u32, u64)> {
 #[test]
 fn prez_marking_matches_rust_twin() {
     use shadel::engine::htex::chart::triangle_to_halfedge;
-    use shadel::engine::virtual_texture::{footprint, persistent_occupancy};
+    use shadel::engine::virtual_texture::{footprint, htex_rects, persistent_occupancy};
     let ctx = common::gpu();
     for scene in [cornell(), Scene::load(common::repo("scenes/table.toml")).unwrap()] {
         let mut r = common::os_htex(&ctx, &scene, 48, 40, |_| {});
         let f = r.render_frame().unwrap();
         assert_eq!((f.stats.bias, f.stats.overflows, f.stats.remap_work), (0, 0, 0), "no overflow, no remap work");
         let vis = r.visibility().unwrap();
-        let mut occ = persistent_occupancy(&r.os_htex().unwrap().baked.atlas, &r.os_htex().unwrap().vt);
+        let mut occ = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
         let mut lods = 0.0f64;
         for v in vis.iter().filter(|v| v.is_hit()) {
             let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];

@@ -84,11 +84,12 @@ pub enum Stat {
     RemapWork = 8,
     Rays = 9,
     Disoccluded = 10,
+    Seam = 11,
 }
 
 impl Stat {
     /// Every word, in index order, with the name `frame.glsl` gives it.
-    pub const ALL: [(Stat, &'static str); 11] = [
+    pub const ALL: [(Stat, &'static str); 12] = [
         (Stat::Covered, "STAT_COVERED"),
         (Stat::Marked, "STAT_MARKED"),
         (Stat::Allocated, "STAT_ALLOCATED"),
@@ -100,6 +101,7 @@ impl Stat {
         (Stat::RemapWork, "STAT_REMAP_WORK"),
         (Stat::Rays, "STAT_RAYS"),
         (Stat::Disoccluded, "STAT_DISOCCLUDED"),
+        (Stat::Seam, "STAT_SEAM"),
     ];
 }
 
@@ -125,6 +127,8 @@ pub struct FrameStats {
     pub rays: u32,
     /// Covered pixels whose reprojection was rejected (ss-restir).
     pub disoccluded: u32,
+    /// Covered pixels whose gather footprint touches a UV chart boundary (os-uv's seam mask).
+    pub seam_pixels: u32,
 }
 
 impl FrameStats {
@@ -143,6 +147,7 @@ impl FrameStats {
             remap_work: w(Stat::RemapWork),
             rays: w(Stat::Rays),
             disoccluded: w(Stat::Disoccluded),
+            seam_pixels: w(Stat::Seam),
         }
     }
 }

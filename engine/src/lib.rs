@@ -21,6 +21,7 @@ pub mod frame;
 pub mod gpu;
 pub mod htex;
 pub mod os_htex;
+pub mod os_uv;
 pub mod pt;
 pub mod reference;
 pub mod render;

@@ -30,8 +30,9 @@ use shadel_rg::{compile, Access, BufferDesc as RgBuffer, BufferHandle, CompiledG
 use crate::frame::{FrameFlags, FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
 use crate::os_htex::{self, OsHtexOptions, RESERVOIR_BYTES};
+use crate::os_uv::{self, OsUvOptions};
 use crate::scene::{Camera, Scene};
-use crate::scene_data::{SceneBytes, SceneData};
+use crate::scene_data::{SceneBytes, SceneData, SurfaceSpace};
 use crate::shading::LightList;
 use crate::shaders;
 use crate::visibility::{GpuCameraFrame, VisHit};
@@ -45,10 +46,13 @@ pub enum Method {
     SsRestir,
     /// Plain path tracing, `samples` paths per pixel per frame.
     Pt,
+    /// Object-space shading in conventional UV (lightmap) atlases with ReSTIR GI: the baseline
+    /// os-htex improves on.
+    OsUv,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::OsHtex, Method::SsRestir, Method::Pt];
+    pub const ALL: [Method; 4] = [Method::OsHtex, Method::SsRestir, Method::Pt, Method::OsUv];
 
     /// The name the CLI and `stats.json` use.
     pub fn name(self) -> &'static str {
@@ -56,6 +60,7 @@ impl Method {
             Method::OsHtex => "os-htex",
             Method::SsRestir => "ss-restir",
             Method::Pt => "pt",
+            Method::OsUv => "os-uv",
         }
     }
 
@@ -94,7 +99,10 @@ pub struct RenderOptions {
     pub warmup_frames: u32,
     /// ReSTIR GI settings shared by the methods that run it.
     pub restir: RestirOptions,
+    /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
+    /// density, extent) apply to os-uv too.
     pub os_htex: OsHtexOptions,
+    pub os_uv: OsUvOptions,
 }
 
 /// ReSTIR GI settings with one meaning in every method that runs it.
@@ -141,6 +149,7 @@ impl RenderOptions {
             warmup_frames: 1,
             restir: RestirOptions::default(),
             os_htex: OsHtexOptions::default(),
+            os_uv: OsUvOptions::default(),
         }
     }
 
@@ -202,6 +211,7 @@ pub enum MethodPlan {
     /// `gi`: ReSTIR GI runs (bounces > 0 and the scene has lights).
     SsRestir { gi: bool },
     Pt,
+    OsUv(os_uv::Plan),
 }
 
 impl MethodPlan {
@@ -212,6 +222,7 @@ impl MethodPlan {
             MethodPlan::OsHtex(_) => vec![("visibility", std::mem::size_of::<VisHit>() as u64)],
             MethodPlan::SsRestir { .. } => crate::ss_restir::OUTPUTS.to_vec(),
             MethodPlan::Pt => Vec::new(),
+            MethodPlan::OsUv(_) => vec![("visibility", std::mem::size_of::<VisHit>() as u64), (os_htex::SEAM_MASK, 4)],
         }
     }
 }
@@ -242,7 +253,11 @@ pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool) -
     };
     match method {
         MethodPlan::OsHtex(plan) => {
-            os_htex::declare(&mut g, &mut io, plan, &options.os_htex, &options.restir);
+            os_htex::declare(&mut g, &mut io, &plan.frame(), &options.os_htex, &options.restir);
+        }
+        MethodPlan::OsUv(plan) => {
+            let frame = os_htex::VtFrame { vt: plan.vt, capacity: plan.capacity, gi: plan.gi, surface: os_htex::Surface::Uv };
+            os_htex::declare(&mut g, &mut io, &frame, &options.os_htex, &options.restir);
         }
         MethodPlan::SsRestir { gi } => crate::ss_restir::declare(&mut g, &mut io, &options.restir, *gi),
         MethodPlan::Pt => crate::pt::declare(&mut g, &mut io),
@@ -287,6 +302,11 @@ impl RenderPlan {
             }
             Method::SsRestir => (MethodPlan::SsRestir { gi }, if gi { vec![FEATURE_GI.to_string()] } else { Vec::new() }),
             Method::Pt => (MethodPlan::Pt, Vec::new()),
+            Method::OsUv => {
+                let plan = os_uv::Plan::new(scene, &options.os_htex, &options.os_uv, (options.width, options.height), gi)?;
+                let features = plan.features(lights);
+                (MethodPlan::OsUv(plan), features)
+            }
         };
         let graph = frame_graph(options, &method, target);
         Ok(RenderPlan { options: options.clone(), method, graph, features })
@@ -363,11 +383,12 @@ impl Renderer {
         let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
         let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         let transforms = scene.at_frame(0);
-        let htex = match &plan.method {
-            MethodPlan::OsHtex(p) => Some((&p.baked, &p.vt)),
-            _ => None,
+        let space = match &plan.method {
+            MethodPlan::OsHtex(p) => SurfaceSpace::Htex(&p.baked, &p.vt),
+            MethodPlan::OsUv(p) => SurfaceSpace::Uv(&p.layout),
+            _ => SurfaceSpace::None,
         };
-        let scene_data = SceneData::build(ctx, scene, &transforms, htex)?;
+        let scene_data = SceneData::build(ctx, scene, &transforms, space)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let pixels = options.width as u64 * options.height as u64;
         let image = ctx.zeroed_buffer("image", storage, 16 * pixels)?;
@@ -383,8 +404,13 @@ impl Renderer {
             outputs.push((name, b));
         }
         let mut persistent = None;
-        if let MethodPlan::OsHtex(p) = &plan.method {
-            let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(&p.persistent))?;
+        let persistent_layer = match &plan.method {
+            MethodPlan::OsHtex(p) => Some(&p.persistent),
+            MethodPlan::OsUv(p) => Some(&p.persistent),
+            _ => None,
+        };
+        if let Some(p) = persistent_layer {
+            let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(p))?;
             imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
             persistent = Some(l);
         }
@@ -392,6 +418,7 @@ impl Renderer {
             .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         let (capacity, extent, group_count, rounds) = match &plan.method {
             MethodPlan::OsHtex(p) => (p.capacity, p.vt.extent, p.vt.group_count(), os_htex::REMAP_ROUNDS),
+            MethodPlan::OsUv(p) => (p.capacity, p.vt.extent, p.vt.group_count(), os_htex::REMAP_ROUNDS),
             _ => (0, 0, 0, 0),
         };
         let push = FramePush {
@@ -434,6 +461,14 @@ impl Renderer {
     /// What the method planned (os-htex: layout, pool).
     pub fn method_plan(&self) -> &MethodPlan {
         &self.method
+    }
+
+    /// The os-uv plan, if this is os-uv.
+    pub fn os_uv(&self) -> Option<&os_uv::Plan> {
+        match &self.method {
+            MethodPlan::OsUv(p) => Some(p),
+            _ => None,
+        }
     }
 
     /// The os-htex plan, if this is os-htex.

@@ -40,6 +40,7 @@ pub struct RenderLog {
     /// Rays and disoccluded pixels over the steady frames.
     steady_rays: u64,
     steady_disoccluded: u64,
+    steady_seam: u64,
     last_stats: FrameStats,
 }
 
@@ -58,6 +59,7 @@ impl RenderLog {
             max_bias: 0,
             steady_rays: 0,
             steady_disoccluded: 0,
+            steady_seam: 0,
             last_stats: FrameStats::default(),
         }
     }
@@ -76,6 +78,7 @@ impl RenderLog {
             self.steady_ms += frame.timings.total_ms;
             self.steady_rays += frame.stats.rays as u64;
             self.steady_disoccluded += frame.stats.disoccluded as u64;
+            self.steady_seam += frame.stats.seam_pixels as u64;
             for (name, ms) in &frame.timings.nodes {
                 match self.node_ms.iter_mut().find(|(n, _)| n == name) {
                     Some((_, sum)) => *sum += ms,
@@ -185,6 +188,7 @@ impl RenderLog {
         // (receivers are texels in os-htex, pixels in ss-restir).
         let (gi, receiver) = match r.method_plan() {
             MethodPlan::OsHtex(p) => (p.gi, "texel"),
+            MethodPlan::OsUv(p) => (p.gi, "texel"),
             MethodPlan::SsRestir { gi } => (*gi, "pixel"),
             MethodPlan::Pt => (false, ""),
         };
@@ -207,15 +211,42 @@ impl RenderLog {
             restir.insert("depth_threshold".into(), json!(crate::ss_restir::DEPTH_THRESHOLD));
             restir.insert("normal_threshold".into(), json!(crate::ss_restir::NORMAL_THRESHOLD));
         }
-        if let MethodPlan::OsHtex(p) = r.method_plan() {
+        if let MethodPlan::OsUv(p) = r.method_plan() {
+            let l = &p.layout;
+            put("seam_pixels_last_frame", json!(self.last_stats.seam_pixels));
+            if self.steady_frames() > 0 {
+                put("seam_pixels_mean", json!(self.steady_seam as f64 / self.steady_frames() as f64));
+            }
+            let chart_texels: u64 = l.objects.iter().map(|o| o.chart_texels()).sum();
+            let gutter_texels: u64 = l.objects.iter().map(|o| o.gutter_texels()).sum();
+            let page_texels: u64 = l.objects.iter().map(|o| o.atlas.width as u64 * o.atlas.height as u64).sum();
+            put(
+                "uv_atlas",
+                json!({
+                    "charts": l.objects.iter().map(|o| o.atlas.chart_count as u64).sum::<u64>(),
+                    "level0_texels": page_texels,
+                    "chart_texels": chart_texels,
+                    "gutter_texels": gutter_texels,
+                    "utilization": chart_texels as f64 / page_texels.max(1) as f64,
+                    "gutter_share": gutter_texels as f64 / page_texels.max(1) as f64,
+                    "gutter": l.gutter,
+                }),
+            );
+        }
+        let vt = match r.method_plan() {
+            MethodPlan::OsHtex(p) => Some((p.capacity, p.persistent_slots, p.resident_bytes())),
+            MethodPlan::OsUv(p) => Some((p.capacity, p.persistent_slots, p.layout.table_texels() * 16)),
+            _ => None,
+        };
+        if let Some((capacity, persistent_slots, resident_bytes)) = vt {
             let s = self.last_stats;
             restir.insert("fallback".into(), json!(o.os_htex.fallback));
             put("shadels_marked", json!(s.marked_shadels));
             put("shadels_allocated", json!(s.allocated));
             put("shadels_shaded", json!(s.shaded_shadels));
-            put("pool_capacity", json!(p.capacity));
-            put("pool_use", json!(s.allocated as f64 / p.capacity as f64));
-            put("persistent_slots", json!(p.persistent_slots));
+            put("pool_capacity", json!(capacity));
+            put("pool_use", json!(s.allocated as f64 / capacity as f64));
+            put("persistent_slots", json!(persistent_slots));
             if s.covered_pixels > 0 {
                 put("overshading", json!(64.0 * s.marked_shadels as f64 / s.covered_pixels as f64));
             }
@@ -225,7 +256,7 @@ impl RenderLog {
             put("gather_misses", json!(self.gather_misses));
             put("page_table_bytes", json!(memory.resource("page table")));
             put("pool_bytes", json!(memory.resource("pool")));
-            put("fully_resident_bytes", json!(p.resident_bytes()));
+            put("fully_resident_bytes", json!(resident_bytes));
             if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
                 let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| n == "prez" || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
                 put("prez_allocate_remap_share", json!(front / ms));

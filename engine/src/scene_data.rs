@@ -1,15 +1,15 @@
 //! The scene on the GPU, shared by every method: acceleration structures, render meshes,
 //! materials, textures, lights and per-object transforms, bound as set 1
-//! (`shaders_glsl/include/objects.glsl`). Htex topology and the virtual-texture tables are an
-//! optional second part ([`HtexTables`], set 2) that only Htex methods ask for; the path tracer
-//! neither bakes nor uploads them.
+//! (`shaders_glsl/include/objects.glsl`). The tables of an object-space method are an optional
+//! second part ([`SurfaceTables`], set 2): Htex topology for os-htex, the UV atlases for os-uv,
+//! each with the virtual texture's shadel owners; the path tracer neither bakes nor uploads them.
 //!
 //! ```no_run
 //! use shadel_engine::{gpu::{GpuConfig, GpuContext}, scene::Scene, scene_data::SceneData};
 //! let ctx = GpuContext::new(&GpuConfig::from_env()).unwrap();
 //! let scene = Scene::load("scenes/cornell.toml").unwrap();
-//! let data = SceneData::build(&ctx, &scene, &scene.at_frame(0), None).unwrap();
-//! assert!(data.htex.is_none());
+//! let data = SceneData::build(&ctx, &scene, &scene.at_frame(0), SurfaceSpace::None).unwrap();
+//! assert!(data.surface.is_none());
 //! println!("{:?}", data.bytes());
 //! ```
 
@@ -19,9 +19,10 @@ use glam::Mat4;
 use crate::accel::{GpuScene, TriangleOrder};
 use crate::gpu::{BindGroup, Binding, Buffer, GpuContext, GpuError};
 use crate::htex::{BakedLayout, NONE};
+use crate::os_uv::UvLayout;
 use crate::scene::Scene;
 use crate::shading::LightList;
-use crate::virtual_texture::{shadel_owners, VtGeometry};
+use crate::virtual_texture::{htex_rects, shadel_owners, VtGeometry};
 
 /// One object as the shaders see it. Mirrors `ObjectInfo` in `objects.glsl`. The Htex fields
 /// are zero when the scene has no [`HtexTables`].
@@ -104,6 +105,9 @@ const TEXELS: usize = 8;
 const PREV_TRANSFORMS: usize = 9;
 const TRI_LIGHT: usize = 10;
 
+/// Set 2's bindings of os-uv, in binding order, by block name.
+pub const UV_BINDINGS: [&str; 5] = ["UvObjects", "UvCorners", "UvChart", "UvSurface", "ShadelOwner"];
+
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
 pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
 
@@ -139,18 +143,31 @@ pub struct SceneBytes {
     pub geometry: u64,
     /// Texture descriptors and texels (0 for a scene without textures).
     pub textures: u64,
-    /// Htex topology and virtual-texture tables (0 without [`HtexTables`]).
+    /// Htex topology and virtual-texture tables (os-htex; 0 otherwise).
     pub htex: u64,
+    /// UV corners, chart ids, texel → surface tables and shadel owners (os-uv; 0 otherwise).
+    pub uv: u64,
 }
 
-/// The Htex part of the scene (set 2): halfedge topology, the render-triangle → Htex-face maps
-/// and the shadel → object table of the virtual texture.
-pub struct HtexTables {
+/// Which object-space tables set 2 holds.
+#[derive(Clone, Copy)]
+pub enum SurfaceSpace<'a> {
+    None,
+    /// Halfedge topology, the render-triangle → Htex-face maps and the shadel owners.
+    Htex(&'a BakedLayout, &'a VtGeometry),
+    /// The UV atlases ([`UV_BINDINGS`]) and the shadel owners.
+    Uv(&'a UvLayout),
+}
+
+/// The object-space part of the scene (set 2).
+pub struct SurfaceTables {
     pub bind_group: BindGroup,
+    /// True for os-uv's tables, false for Htex's.
+    pub uv: bool,
     buffers: Vec<Buffer>,
 }
 
-impl HtexTables {
+impl SurfaceTables {
     pub fn bytes(&self) -> u64 {
         self.buffers.iter().map(Buffer::size).sum()
     }
@@ -162,7 +179,7 @@ pub struct SceneData {
     pub objects: Vec<GpuObjectInfo>,
     pub lights: LightList,
     pub bind_group: BindGroup,
-    pub htex: Option<HtexTables>,
+    pub surface: Option<SurfaceTables>,
     /// TLAS builds since creation (1: the scene never moved).
     pub tlas_builds: u32,
     /// Bound by the bind group, in binding order from binding 3 (objects first).
@@ -178,9 +195,24 @@ fn upload(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError
 }
 
 impl SceneData {
-    /// Uploads the scene with instances at `transforms`; with `htex`, also the baked layout's
-    /// tables (one baked object per instance, in instance order) as set 2.
-    pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], htex: Option<(&BakedLayout, &VtGeometry)>) -> Result<Self, GpuError> {
+    /// Uploads the scene with instances at `transforms`, and `space`'s tables (one layout object
+    /// per instance, in instance order) as set 2.
+    pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], space: SurfaceSpace) -> Result<Self, GpuError> {
+        let htex = match space {
+            SurfaceSpace::Htex(b, vt) => Some((b, vt)),
+            _ => None,
+        };
+        let uv = match space {
+            SurfaceSpace::Uv(u) => Some(u),
+            _ => None,
+        };
+        if let Some(u) = uv {
+            let counts_match = u.objects.len() == scene.instances.len()
+                && u.objects.iter().zip(&scene.instances).all(|(o, inst)| o.atlas.triangle_uv.len() == scene.meshes[inst.mesh as usize].triangles.len());
+            if !counts_match {
+                return Err(GpuError::Invalid("the UV layout does not match the scene's instances and triangles: bake it from this scene".into()));
+            }
+        }
         // What indexing below relies on; the layout's identity (a geometry hash) is checked once,
         // by the os-htex plan that chose the layout.
         if let Some((baked, _)) = htex {
@@ -242,6 +274,17 @@ impl SceneData {
                     (f != NONE && is_odd(m.source_corner[src as usize])) as u32
                 }));
             }
+            if let Some(u) = uv {
+                let obj = &u.objects[o];
+                if obj.levels() > 8 {
+                    return Err(GpuError::Invalid(format!("object `{}` has {} levels; at most 8 are supported", obj.name, obj.levels())));
+                }
+                for (k, org) in obj.level_origin.iter().enumerate() {
+                    info.level_origin[k / 2][2 * (k % 2)] = org[0];
+                    info.level_origin[k / 2][2 * (k % 2) + 1] = org[1];
+                }
+                info.levels = obj.levels();
+            }
             objects.push(info);
             rindex.extend(render.triangles.iter().flatten());
             rpos.extend(render.positions.iter().map(|p| p.extend(0.0).to_array()));
@@ -287,10 +330,11 @@ impl SceneData {
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
         let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?;
-        let htex = match htex {
-            None => None,
-            Some((baked, vt)) => {
-                let owners = shadel_owners(&baked.atlas, vt);
+        let surface = match (htex, uv) {
+            (None, None) => None,
+            (None, Some(u)) => Some(upload_uv_tables(ctx, u)?),
+            (Some((baked, vt)), _) => {
+                let owners = shadel_owners(&htex_rects(&baked.atlas), vt);
                 let buffers = vec![
                     upload(ctx, "he_vert", bytemuck::cast_slice(&vert))?,
                     upload(ctx, "he_twin", bytemuck::cast_slice(&twin))?,
@@ -305,10 +349,10 @@ impl SceneData {
                 debug_assert_eq!(buffers.len(), HTEX_BINDINGS.len());
                 let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
                 let bind_group = BindGroup::new(ctx, "Htex tables (set 2)", &bindings)?;
-                Some(HtexTables { bind_group, buffers })
+                Some(SurfaceTables { bind_group, uv: false, buffers })
             }
         };
-        Ok(SceneData { gpu_scene, objects, lights, bind_group, htex, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty(), prev_is_current: true })
+        Ok(SceneData { gpu_scene, objects, lights, bind_group, surface, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty(), prev_is_current: true })
     }
 
     /// Moves the instances to `transforms` and leaves the hidden ones out: rebuilds the TLAS
@@ -361,7 +405,7 @@ impl SceneData {
     /// The render graph's external sets: set 1, and set 2 where the Htex tables exist.
     pub fn external_sets(&self) -> Vec<shadel_rg::ExternalSet> {
         let mut sets = vec![self.bind_group.external_set()];
-        if let Some(h) = &self.htex {
+        if let Some(h) = &self.surface {
             sets.push(h.bind_group.external_set());
         }
         sets
@@ -374,8 +418,52 @@ impl SceneData {
         let texture_buffers = self.buffers[TEXTURES].size() + self.buffers[TEXELS].size();
         let textures = if self.has_textures { texture_buffers } else { 0 };
         let geometry = self.buffers.iter().map(Buffer::size).sum::<u64>() - texture_buffers;
-        SceneBytes { acceleration, geometry, textures, htex: self.htex.as_ref().map_or(0, HtexTables::bytes) }
+        let (mut htex, mut uv) = (0, 0);
+        if let Some(t) = &self.surface {
+            *(if t.uv { &mut uv } else { &mut htex }) = t.bytes();
+        }
+        SceneBytes { acceleration, geometry, textures, htex, uv }
     }
+}
+
+/// One object's atlas as the os-uv shaders see it. Mirrors `UvObjectInfo` in `objects.glsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuUvObject {
+    /// Level-0 width and height.
+    pub size: [u32; 4],
+    /// First entry of levels 0..7 in the surface table.
+    pub table_offset: [u32; 8],
+}
+
+const _: () = assert!(std::mem::size_of::<GpuUvObject>() == 48);
+
+/// os-uv's set 2 ([`UV_BINDINGS`]): per object its size and table offsets, per render triangle
+/// its UV corners (level-0 texels) and chart, every level's surface table, the shadel owners.
+fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, GpuError> {
+    let (mut infos, mut corners, mut charts, mut table) = (Vec::new(), Vec::<[f32; 2]>::new(), Vec::new(), Vec::new());
+    for o in &u.objects {
+        let mut info = GpuUvObject { size: [o.atlas.width, o.atlas.height, 0, 0], table_offset: [0; 8] };
+        for (l, t) in o.tables.iter().enumerate() {
+            info.table_offset[l] = u32::try_from(table.len()).map_err(|_| GpuError::Invalid("the UV surface tables exceed 2³² texels".into()))?;
+            table.extend_from_slice(t);
+        }
+        infos.push(info);
+        corners.extend(o.atlas.triangle_uv.iter().flat_map(|t| t.map(|c| c.to_array())));
+        charts.extend_from_slice(&o.atlas.triangle_chart);
+    }
+    let owners = shadel_owners(&u.vt_rects(), &u.vt());
+    let buffers = vec![
+        upload(ctx, "uv_objects", bytemuck::cast_slice(&infos))?,
+        upload(ctx, "uv_corners", bytemuck::cast_slice(&corners))?,
+        upload(ctx, "uv_chart", bytemuck::cast_slice(&charts))?,
+        upload(ctx, "uv_surface", bytemuck::cast_slice(&table))?,
+        upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?,
+    ];
+    debug_assert_eq!(buffers.len(), UV_BINDINGS.len());
+    let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
+    let bind_group = BindGroup::new(ctx, "UV atlas tables (set 2)", &bindings)?;
+    Ok(SurfaceTables { bind_group, uv: true, buffers })
 }
 
 /// Set 1 in binding order (`objects.glsl`): the TLAS and id tables, then the scene buffers.

@@ -211,50 +211,157 @@ pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError
     })
 }
 
+/// Levels of an atlas' mip chain at most (as many as the shaders' objects hold).
+pub const MAX_LEVELS: u32 = 8;
+/// A surface-table entry with no surface point (neither chart nor gutter).
+pub const TABLE_EMPTY: u32 = u32::MAX;
+/// Bit of a surface-table entry that marks a gutter texel (the rest is its triangle).
+pub const TABLE_GUTTER: u32 = 1 << 31;
+
+/// Barycentrics (b1, b2) of the point of UV triangle `t` nearest to `p` (Ericson's closest point
+/// on a triangle, in 2D): `p`'s own barycentrics when it lies inside. Twin of
+/// `uv_closest_barycentric` in `uv_surface.glsl`.
+pub fn closest_barycentric(t: &[Vec2; 3], p: Vec2) -> (f32, f32) {
+    let (a, b, c) = (t[0], t[1], t[2]);
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (1.0, 0.0);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return if v.is_finite() { (v, 0.0) } else { (0.0, 0.0) };
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (0.0, 1.0);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return if w.is_finite() { (0.0, w) } else { (0.0, 0.0) };
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return if w.is_finite() { (1.0 - w, w) } else { (0.0, 0.0) };
+    }
+    let denom = va + vb + vc;
+    if !(denom > 0.0) || !denom.is_finite() {
+        return (0.0, 0.0);
+    }
+    (vb / denom, vc / denom)
+}
+
 impl UvAtlas {
-    /// For every texel (row by row, `width × height`): the surface point its centre shades. Chart
-    /// texels are those whose centre a triangle covers; each empty texel within the gutter
-    /// (Chebyshev distance) of a chart texel takes the nearest one's point, ring by ring.
-    pub fn texel_table(&self) -> Vec<Option<TexelSurface>> {
-        let (w, h) = (self.width, self.height);
-        let mut table: Vec<Option<TexelSurface>> = vec![None; (w * h) as usize];
+    /// Levels of the mip chain: halving down to 8 texels along the longer side (one shadel),
+    /// at most [`MAX_LEVELS`].
+    pub fn levels(&self) -> u32 {
+        let side = self.width.max(self.height).max(1);
+        (1 + (side / 8).max(1).ilog2()).min(MAX_LEVELS)
+    }
+
+    /// Texels of `level` (each level halves, rounding up; its texel centres sit at
+    /// (i + ½)·2^level in level-0 texels).
+    pub fn level_size(&self, level: u32) -> [u32; 2] {
+        [self.width.div_ceil(1 << level).max(1), self.height.div_ceil(1 << level).max(1)]
+    }
+
+    /// The surface table of `level`, row by row: per texel [`TABLE_EMPTY`], a chart texel's
+    /// triangle, or a gutter texel's triangle | [`TABLE_GUTTER`]. A texel's surface point is
+    /// the point of its triangle nearest to its centre in UV ([`UvAtlas::surface_at`]): the
+    /// centre itself for chart texels.
+    ///
+    /// Chart texels are those whose centre a triangle covers (the first such triangle); a
+    /// triangle that covers no centre (smaller than a texel at coarse levels) takes the texel
+    /// under its centroid if that is still empty, so every chart is represented at every level.
+    /// Then `max(gutter, 1)` rings of dilation: each empty texel next to a filled one (edge
+    /// neighbours before diagonal ones) takes that texel's triangle, as lightmap bakers dilate.
+    pub fn surface_table(&self, level: u32) -> Vec<u32> {
+        let [w, h] = self.level_size(level);
+        let scale = 1.0 / (1u32 << level) as f32;
+        let mut table = vec![TABLE_EMPTY; w as usize * h as usize];
         for (k, t) in self.triangle_uv.iter().enumerate() {
             if self.triangle_chart[k] == u32::MAX {
                 continue;
             }
-            for (x, y, b1, b2) in covered_texels(t, w, h) {
+            let t = t.map(|c| c * scale);
+            let mut any = false;
+            for (x, y, _, _) in covered_texels(&t, w, h) {
+                any = true;
                 let slot = &mut table[(y * w + x) as usize];
-                if slot.is_none() {
-                    *slot = Some(TexelSurface { triangle: k as u32, b1, b2, gutter: false });
+                if *slot == TABLE_EMPTY {
+                    *slot = k as u32;
+                }
+            }
+            if !any {
+                let c = (t[0] + t[1] + t[2]) / 3.0;
+                if c.is_finite() && c.x >= 0.0 && c.y >= 0.0 && (c.x as u32) < w && (c.y as u32) < h {
+                    let slot = &mut table[(c.y as u32 * w + c.x as u32) as usize];
+                    if *slot == TABLE_EMPTY {
+                        *slot = k as u32;
+                    }
                 }
             }
         }
-        // Dilation: each ring takes a filled 8-neighbour's point (the nearest chart texel's).
-        for _ in 0..self.gutter {
-            let prev = table.clone();
-            for y in 0..h {
-                for x in 0..w {
-                    if prev[(y * w + x) as usize].is_some() {
+        // Dilation without a copy per ring: `ring` holds the ring each texel was filled in, and
+        // a texel of ring r only takes from texels of earlier rings.
+        let mut ring = table.iter().map(|&e| if e == TABLE_EMPTY { u8::MAX } else { 0 }).collect::<Vec<u8>>();
+        for r in 1..=self.gutter.max(1).min(200) as u8 {
+            for y in 0..h as i32 {
+                for x in 0..w as i32 {
+                    let i = (y as u32 * w + x as u32) as usize;
+                    if ring[i] != u8::MAX {
                         continue;
                     }
-                    let mut best: Option<(u32, TexelSurface)> = None;
+                    let mut best: Option<(i32, u32)> = None;
                     for (dx, dy) in [(-1i32, 0i32), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)] {
-                        let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                        let (nx, ny) = (x + dx, y + dy);
                         if nx < 0 || ny < 0 || nx >= w as i32 || ny >= h as i32 {
                             continue;
                         }
-                        if let Some(s) = prev[(ny as u32 * w + nx as u32) as usize] {
-                            let d = (dx * dx + dy * dy) as u32; // edge neighbours first
+                        let n = (ny as u32 * w + nx as u32) as usize;
+                        if ring[n] < r {
+                            let d = dx * dx + dy * dy;
                             if best.is_none_or(|(bd, _)| d < bd) {
-                                best = Some((d, TexelSurface { gutter: true, ..s }));
+                                best = Some((d, table[n] | TABLE_GUTTER));
                             }
                         }
                     }
-                    table[(y * w + x) as usize] = best.map(|(_, s)| s);
+                    if let Some((_, e)) = best {
+                        table[i] = e;
+                        ring[i] = r;
+                    }
                 }
             }
         }
         table
+    }
+
+    /// The surface point of texel (x, y) of `level` with surface-table entry `entry`.
+    pub fn surface_at(&self, level: u32, x: u32, y: u32, entry: u32) -> Option<TexelSurface> {
+        if entry == TABLE_EMPTY {
+            return None;
+        }
+        let triangle = entry & !TABLE_GUTTER;
+        let t = self.triangle_uv.get(triangle as usize)?;
+        let centre = (Vec2::new(x as f32, y as f32) + 0.5) * (1u32 << level) as f32;
+        let (b1, b2) = closest_barycentric(t, centre);
+        Some(TexelSurface { triangle, b1, b2, gutter: entry & TABLE_GUTTER != 0 })
+    }
+
+    /// For every level-0 texel (row by row, `width × height`): the surface point its centre
+    /// shades ([`UvAtlas::surface_table`] decoded).
+    pub fn texel_table(&self) -> Vec<Option<TexelSurface>> {
+        let w = self.width;
+        self.surface_table(0).iter().enumerate().map(|(i, &e)| self.surface_at(0, i as u32 % w, i as u32 / w, e)).collect()
     }
 
     /// Where a surface point (triangle, barycentrics) lies in the atlas, in texel units.

@@ -12,6 +12,24 @@ void mark_texel(uvec2 t) {
     if ((occupancy[word] & bit) == 0u) atomicOr(occupancy[word], bit);
 }
 
+#ifdef UV_ATLAS
+// os-uv: the bilinear taps of both trilinear levels in g_obj's atlas (twin: `os_uv::footprint`).
+void uv_mark_footprint(uint tri, vec2 bary, float lod) {
+    uint l0, l1;
+    vt_filter_levels(lod, g_obj.levels, l0, l1);
+    vec2 p0 = uv_at(tri, bary);
+    uint chart = uv_chart[g_obj.tri_offset + tri];
+    for (uint k = 0u; k < 2u; ++k) {
+        uint level = k == 0u ? l0 : l1;
+        if (level == VT_INVALID) break;
+        ivec2 texel[4];
+        float weight[4];
+        bool seam = false;
+        uint n = uv_bilinear_taps(level, p0, chart, texel, weight, seam);
+        for (uint i = 0u; i < n; ++i) mark_texel(obj_level_origin(level) + uvec2(texel[i]));
+    }
+}
+#else
 uint mark_quad(uint level, uint r, uint e, vec2 xy, uint half_) {
     uvec2 ij[4];
     float w[4];
@@ -43,4 +61,5 @@ void mark_footprint(uint h, vec2 uv, float lod) {
         }
     }
 }
+#endif
 #endif

@@ -62,6 +62,20 @@ layout(set = 1, binding = 12, std430) readonly buffer PrevTransforms { mat4 prev
 layout(set = 1, binding = 13, std430) readonly buffer TriLight { uint tri_light[]; };
 const uint NO_LIGHT = 0xffffffffu;
 
+#ifdef UV_ATLAS
+// Set 2 of os-uv: the UV atlases (`UV_BINDINGS`, engine/src/os_uv/mod.rs). Level origins and
+// counts are the objects' (`level_origin`, `levels`); here the level-0 size and the first
+// surface-table entry of each level.
+struct UvObjectInfo {
+    uvec4 size;            // level-0 width, height
+    uvec4 table_offset[2]; // first entry of levels 0..7 in `uv_surface`
+};
+layout(set = 2, binding = 0, std430) readonly buffer UvObjects { UvObjectInfo uv_objects[]; };
+layout(set = 2, binding = 1, std430) readonly buffer UvCorners { vec2 uv_corners[]; };
+layout(set = 2, binding = 2, std430) readonly buffer UvChart { uint uv_chart[]; };
+layout(set = 2, binding = 3, std430) readonly buffer UvSurface { uint uv_surface[]; };
+layout(set = 2, binding = 4, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
+#else
 // Set 2: Htex topology and virtual-texture tables, bound for Htex methods only (`HTEX_BINDINGS`).
 layout(set = 2, binding = 0, std430) readonly buffer HeVert { uint he_vert[]; };
 layout(set = 2, binding = 1, std430) readonly buffer HeTwin { uint he_twin[]; };
@@ -73,9 +87,12 @@ layout(set = 2, binding = 6, std430) readonly buffer SourceCorner { uint source_
 layout(set = 2, binding = 7, std430) readonly buffer FaceFlip { uint face_flip[]; };
 layout(set = 2, binding = 8, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
 
+#endif
+
 // The object the HTEX_* macros read.
 ObjectInfo g_obj;
 
+#ifndef UV_ATLAS
 #define HTEX_VERT(h) he_vert[g_obj.he_offset + (h)]
 #define HTEX_TWIN(h) he_twin[g_obj.he_offset + (h)]
 #define HTEX_EDGE(h) he_edge[g_obj.he_offset + (h)]
@@ -87,12 +104,16 @@ ObjectInfo g_obj;
 #define HTEX_TEXEL(l, e, i, j) vec4(0.0)
 #endif
 #include "htex.glsl"
+#endif
 #include "sampling.glsl"
 
+// Virtual texel of the top-left texel of `level` of g_obj.
 uvec2 obj_level_origin(uint level) {
     uvec4 o = g_obj.level_origin[level / 2u];
     return (level % 2u == 0u) ? o.xy : o.zw;
 }
+
+#ifndef UV_ATLAS
 
 // Virtual texel of texel (i, j) of quad e at `level` of g_obj.
 uvec2 obj_texel_address(uint level, uint e, uint i, uint j) {
@@ -121,6 +142,8 @@ vec3 obj_face_normal(uint f) {
     float l = length(n);
     return l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
 }
+
+#endif
 
 float srgb_to_linear(float c) {
     return c <= 0.04045 ? c / 12.92 : pow((c + 0.055) / 1.055, 2.4);

@@ -1,5 +1,6 @@
 // What a physical texel holds: slot + local texel → virtual texel → (object, level, quad, texel)
-// → Htex chart point → world position and normal. Shared by shade and spatial.
+// → Htex chart point → world position and normal; the persistent layer's co-located texel and
+// spatial neighbours. Shared by shade and spatial (os-uv's counterpart: uv_surface.glsl).
 #ifndef SHADEL_TEXEL_GLSL
 #define SHADEL_TEXEL_GLSL
 
@@ -44,11 +45,36 @@ TexelPoint decode_texel(uvec2 t) {
     return tp;
 }
 
-// Virtual texel of slot `slot`'s local texel l through a slot-list entry.
-uvec2 slot_texel(uint entry, uvec2 l) {
-    uint g = entry >> 6, bit = entry & 63u;
-    uint gpr = pc.extent / 64u;
-    uvec2 s = uvec2((g % gpr) * 8u + bit % 8u, (g / gpr) * 8u + bit / 8u);
-    return s * 8u + l;
+// The persistent layer's texel co-located with tp (the coarsest level of its object): its
+// virtual texel and surface point. Shade's fallback where tp has no history.
+bool persistent_texel(TexelPoint tp, out uvec2 tc, out TexelPoint q) {
+    uint lc = g_obj.levels - 1u;
+    uint e;
+    vec2 xy;
+    htex_halfedge_to_quad(tp.h, tp.uv, e, xy);
+    uint rc = htex_level_resolution(g_obj.quad_log2, lc);
+    uvec2 ij = uvec2(clamp(xy * float(rc), vec2(0.0), vec2(float(rc) - 1.0)));
+    tc = obj_texel_address(lc, e, ij.x, ij.y);
+    texel_surface(lc, e, ij, q);
+    return true;
+}
+
+// A spatial neighbour of tp: a random walk of up to the spatial radius (texels of tp's level)
+// across Htex charts, so neighbours lie on the surface whatever the quad (no seams).
+bool spatial_neighbour(TexelPoint tp, inout uint seed, out uvec2 tq, out TexelPoint qp) {
+    uint r_level = htex_level_resolution(g_obj.quad_log2, tp.level);
+    float a = 6.28318530717958647 * rng_next(seed);
+    float radius = float(frame_spatial_radius()) * sqrt(rng_next(seed)) / float(r_level);
+    uint h = tp.h;
+    vec2 uv = tp.uv;
+    g_obj = objects[tp.object];
+    htex_walk(h, uv, radius * vec2(cos(a), sin(a)));
+    uint e;
+    vec2 xy;
+    htex_halfedge_to_quad(h, uv, e, xy);
+    uvec2 ij = uvec2(clamp(xy * float(r_level), vec2(0.0), vec2(float(r_level) - 1.0)));
+    tq = obj_texel_address(tp.level, e, ij.x, ij.y);
+    texel_surface(tp.level, e, ij, qp);
+    return true;
 }
 #endif

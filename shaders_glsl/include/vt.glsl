@@ -1,5 +1,5 @@
 // Virtual-texture addressing: shadels, groups, page table, footprint marking. The GLSL twin of
-// engine/src/virtual_texture/mod.rs. HTEX_* macros (htex.glsl) must be defined and included.
+// engine/src/virtual_texture/mod.rs. Needs frame.glsl (`pc`).
 #ifndef SHADEL_VT_GLSL
 #define SHADEL_VT_GLSL
 
@@ -45,6 +45,14 @@ uint vt_pool_index_of(uvec4 entry, uvec2 t, uint extent, uint capacity) {
     uint slot = vt_slot(entry, vt_locate(t, extent).y);
     if (slot == VT_INVALID || slot >= capacity) return VT_INVALID;
     return slot * 64u + (t.y % 8u) * 8u + t.x % 8u;
+}
+
+// Virtual texel of local texel l of the slot with slot-list entry `entry` ((group << 6) | bit).
+uvec2 slot_texel(uint entry, uvec2 l) {
+    uint g = entry >> 6, bit = entry & 63u;
+    uint gpr = pc.extent / 64u;
+    uvec2 s = uvec2((g % gpr) * 8u + bit % 8u, (g / gpr) * 8u + bit / 8u);
+    return s * 8u + l;
 }
 
 #endif

@@ -45,9 +45,10 @@ struct Cli {
 enum Command {
     /// Print every Vulkan device: driver, version, ray-query support and the limits that matter.
     Info,
-    /// Bake the Htex layout of a mesh or scene into a layout file.
+    /// Bake the Htex layout (or, with `--param uv`, the UV layout) of a mesh or scene into a
+    /// layout file.
     Bake(BakeArgs),
-    /// Print what a layout file holds.
+    /// Print what a layout file holds (Htex or UV).
     Inspect {
         layout: PathBuf,
         /// Draw the atlas into this PNG.
@@ -127,6 +128,15 @@ struct BakeArgs {
     /// Weld tolerance relative to the bounding-box diagonal (0: exact matches only).
     #[arg(long, default_value_t = 1e-6)]
     weld: f32,
+    /// What to bake: the Htex layout or UV atlases (at the Htex layout's texels per unit area).
+    #[arg(long, value_enum, default_value_t = Param::Htex)]
+    param: Param,
+    /// `--param uv`: where the charts come from.
+    #[arg(long, value_enum, default_value_t = render::UvSourceArg::Auto)]
+    uv_source: render::UvSourceArg,
+    /// `--param uv`: gutter texels around each chart.
+    #[arg(long, default_value_t = 2)]
+    gutter: u32,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -139,6 +149,18 @@ pub enum Method {
     SsRestir,
     /// Plain path tracing on the GPU (`--samples` paths per pixel per frame), accumulated.
     Pt,
+    /// Object-space shading in UV (lightmap) atlases with ReSTIR GI: the baseline os-htex
+    /// improves on; also writes the seam mask.
+    OsUv,
+}
+
+/// The parameterization `shadel bake` writes.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Param {
+    /// The Htex layout (os-htex).
+    Htex,
+    /// UV atlases at the Htex layout's texel density (os-uv), with their texel → surface tables.
+    Uv,
 }
 
 mod bake;
@@ -221,7 +243,7 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 /// Every file `shadel render` may write into its `--out` folder: a run removes those of an
 /// earlier run that it does not write itself, so the folder always describes one run.
-pub(crate) const OUTPUT_FILES: &[&str] = &["frame.exr", "frame.png", "accum.exr", "accum.png", "stats.json", "visibility.png"];
+pub(crate) const OUTPUT_FILES: &[&str] = &["frame.exr", "frame.png", "accum.exr", "accum.png", "stats.json", "visibility.png", "seam.png"];
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so a failure never leaves a
 /// half-written output.

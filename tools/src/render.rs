@@ -10,6 +10,8 @@ use clap::ValueEnum;
 use shadel_engine::atomic_file::OutputDir;
 use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
+use shadel_engine::os_uv::UvLayout;
+use shadel_engine::uv_atlas::UvSource;
 use shadel_engine::render::{Method as EngineMethod, RenderOptions, RenderPlan, Renderer, RestirOptions};
 use shadel_engine::report::RenderLog;
 use shadel_engine::scene::Scene;
@@ -23,6 +25,27 @@ pub enum Bias {
     None,
     /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
     Basic,
+}
+
+/// Where os-uv's charts come from (`--uv-source`).
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum UvSourceArg {
+    /// The mesh's own UVs when valid and non-overlapping (repacked), else an automatic unwrap.
+    Auto,
+    /// The mesh's own UVs (an error when missing, degenerate or overlapping).
+    Mesh,
+    /// Always an automatic unwrap (uvunwrap).
+    Unwrap,
+}
+
+impl UvSourceArg {
+    pub fn engine(self) -> UvSource {
+        match self {
+            UvSourceArg::Auto => UvSource::Auto,
+            UvSourceArg::Mesh => UvSource::Mesh,
+            UvSourceArg::Unwrap => UvSource::Unwrap,
+        }
+    }
 }
 
 /// The flags `render` and `graph` share; each left out takes the scene's value or the default.
@@ -72,6 +95,15 @@ pub struct RenderFlags {
     /// across (180: blend across every edge).
     #[arg(long, default_value_t = shadel_engine::os_htex::DEFAULT_CREASE_ANGLE)]
     pub crease_angle: f32,
+    /// os-uv: a UV layout baked by `shadel bake --param uv` (default: built at load time).
+    #[arg(long)]
+    pub uv_layout: Option<PathBuf>,
+    /// os-uv: where the charts come from, for a layout built at load time.
+    #[arg(long, value_enum, default_value_t = UvSourceArg::Auto)]
+    pub uv_source: UvSourceArg,
+    /// os-uv: gutter texels around each chart, for a layout built at load time.
+    #[arg(long, default_value_t = 2)]
+    pub gutter: u32,
     /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -99,6 +131,13 @@ impl RenderFlags {
         h.fallback = !self.no_fallback;
         h.max_anisotropy = self.max_anisotropy;
         h.crease_angle = self.crease_angle;
+        let u = &mut o.os_uv;
+        if let Some(p) = &self.uv_layout {
+            anyhow::ensure!(method == EngineMethod::OsUv, "--uv-layout is for --method os-uv");
+            u.layout = Some(UvLayout::load(p)?);
+        }
+        u.source = self.uv_source.engine();
+        u.gutter = Some(self.gutter);
         o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic };
         o.validate()?;
         Ok(o)
@@ -121,6 +160,7 @@ fn engine_method(m: Method) -> EngineMethod {
         Method::OsHtex => EngineMethod::OsHtex,
         Method::SsRestir => EngineMethod::SsRestir,
         Method::Pt => EngineMethod::Pt,
+        Method::OsUv => EngineMethod::OsUv,
         Method::Visibility => unreachable!("the visibility pass is not a frame-graph method"),
     }
 }
@@ -264,6 +304,12 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: Method, flags: &Ren
     }
     bar.finish_and_clear();
     write_frames(&dir, w, h, log.last_image(), &log.mean_image())?;
+    if method == Method::OsUv {
+        // The seam mask of the last frame: white where the gather's footprint touches a chart boundary.
+        let seam: Vec<u32> = r.read_output(shadel_engine::os_htex::SEAM_MASK)?;
+        let px: Vec<[f32; 4]> = seam.iter().map(|&s| if s != 0 { [1.0; 4] } else { [0.0, 0.0, 0.0, 1.0] }).collect();
+        write_png(&dir.file("seam.png"), w, h, &px)?;
+    }
     let mut stats = log.stats_json(&r);
     let m = stats.as_object_mut().expect("stats are an object");
     m.insert("scene".into(), serde_json::json!(scene_path.display().to_string()));

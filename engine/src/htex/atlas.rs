@@ -193,19 +193,19 @@ pub fn quad_log2_at(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig, 
 }
 
 /// A skyline bottom-left packer over a `width`-wide strip of unlimited height.
-struct Skyline {
+pub(crate) struct Skyline {
     width: u32,
     /// (x, width, height) segments covering [0, width).
     segments: Vec<(u32, u32, u32)>,
 }
 
 impl Skyline {
-    fn new(width: u32) -> Self {
+    pub(crate) fn new(width: u32) -> Self {
         Skyline { width, segments: vec![(0, width, 0)] }
     }
 
     /// Places a w×h rectangle at the lowest position (then leftmost); returns its (x, y).
-    fn place(&mut self, w: u32, h: u32) -> Option<(u32, u32)> {
+    pub(crate) fn place(&mut self, w: u32, h: u32) -> Option<(u32, u32)> {
         if w > self.width {
             return None;
         }

@@ -44,10 +44,10 @@ pub enum LayoutFileError {
     // The io error is the source, not part of the message: `{:#}` prints it once.
     #[error("{path}")]
     Io { path: PathBuf, source: std::io::Error },
-    #[error("{path}: not an Htex layout file (bad magic)")]
-    BadMagic { path: PathBuf },
-    #[error("{path}: layout version {found}, this build reads version {VERSION}; bake it again with `shadel bake`")]
-    Version { path: PathBuf, found: u32 },
+    #[error("{path}: not {kind} (bad magic)")]
+    BadMagic { path: PathBuf, kind: &'static str },
+    #[error("{path}: layout version {found}, this build reads version {expected}; bake it again with `shadel bake`")]
+    Version { path: PathBuf, found: u32, expected: u32 },
     #[error("{path}: truncated: {what}")]
     Truncated { path: PathBuf, what: String },
     #[error("{path}: checksum mismatch (the file is corrupted); bake it again")]
@@ -77,40 +77,84 @@ pub fn source_hash(positions: &[Vec3], triangles: &[[u32; 3]]) -> u64 {
     fnv1a_extend(fnv1a_extend(h, &(triangles.len() as u64).to_le_bytes()), bytemuck::cast_slice(triangles))
 }
 
+/// A file's bytes: `magic`, `version`, a reserved word, the payload's length and FNV-1a
+/// checksum, then the payload (the container every baked layout file uses).
+pub(crate) fn seal(magic: [u8; 8], version: u32, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER + payload.len());
+    out.extend_from_slice(&magic);
+    out.extend_from_slice(&version.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// The payload of a [`seal`]ed file after checking magic, version, length and checksum; `kind`
+/// names what the file should be in the bad-magic error.
+pub(crate) fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: u32, kind: &'static str) -> Result<&'a [u8], LayoutFileError> {
+    let p = || path.to_path_buf();
+    if bytes.len() < 8 || bytes[..8] != magic {
+        return Err(LayoutFileError::BadMagic { path: p(), kind });
+    }
+    if bytes.len() < HEADER {
+        return Err(LayoutFileError::Truncated { path: p(), what: "header".into() });
+    }
+    let found = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if found != version {
+        return Err(LayoutFileError::Version { path: p(), found, expected: version });
+    }
+    let len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
+    let sum = u64::from_le_bytes(bytes[24..32].try_into().unwrap());
+    let payload = &bytes[HEADER..];
+    if (payload.len() as u64) < len {
+        return Err(LayoutFileError::Truncated { path: p(), what: format!("payload has {} of {len} bytes", payload.len()) });
+    }
+    if payload.len() as u64 != len {
+        return Err(LayoutFileError::Invalid { path: p(), what: format!("{} bytes after the payload", payload.len() as u64 - len) });
+    }
+    if fnv1a(payload) != sum {
+        return Err(LayoutFileError::Checksum { path: p() });
+    }
+    Ok(payload)
+}
+
+/// Builds a layout file's payload (little-endian).
 #[derive(Default)]
-struct Writer(Vec<u8>);
+pub(crate) struct Writer(pub(crate) Vec<u8>);
 
 impl Writer {
-    fn u32(&mut self, v: u32) {
+    pub(crate) fn u32(&mut self, v: u32) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn u64(&mut self, v: u64) {
+    pub(crate) fn u64(&mut self, v: u64) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn f32(&mut self, v: f32) {
+    pub(crate) fn f32(&mut self, v: f32) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn f64(&mut self, v: f64) {
+    pub(crate) fn f64(&mut self, v: f64) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn u32s(&mut self, v: &[u32]) {
+    pub(crate) fn u32s(&mut self, v: &[u32]) {
         self.u32(v.len() as u32);
         v.iter().for_each(|&x| self.u32(x));
     }
-    fn str(&mut self, s: &str) {
+    pub(crate) fn str(&mut self, s: &str) {
         self.u32(s.len() as u32);
         self.0.extend_from_slice(s.as_bytes());
     }
 }
 
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
-    path: &'a Path,
+/// Reads a payload with every count bounded by the bytes left; errors name the field and offset.
+pub(crate) struct Reader<'a> {
+    pub(crate) bytes: &'a [u8],
+    pub(crate) at: usize,
+    pub(crate) path: &'a Path,
 }
 
 impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], LayoutFileError> {
+    pub(crate) fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], LayoutFileError> {
         if self.bytes.len() - self.at < n {
             return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what} at byte {}", HEADER + self.at) });
         }
@@ -118,32 +162,32 @@ impl<'a> Reader<'a> {
         self.at += n;
         Ok(s)
     }
-    fn u32(&mut self, what: &str) -> Result<u32, LayoutFileError> {
+    pub(crate) fn u32(&mut self, what: &str) -> Result<u32, LayoutFileError> {
         Ok(u32::from_le_bytes(self.take(4, what)?.try_into().unwrap()))
     }
-    fn u64(&mut self, what: &str) -> Result<u64, LayoutFileError> {
+    pub(crate) fn u64(&mut self, what: &str) -> Result<u64, LayoutFileError> {
         Ok(u64::from_le_bytes(self.take(8, what)?.try_into().unwrap()))
     }
-    fn f32(&mut self, what: &str) -> Result<f32, LayoutFileError> {
+    pub(crate) fn f32(&mut self, what: &str) -> Result<f32, LayoutFileError> {
         Ok(f32::from_le_bytes(self.take(4, what)?.try_into().unwrap()))
     }
-    fn f64(&mut self, what: &str) -> Result<f64, LayoutFileError> {
+    pub(crate) fn f64(&mut self, what: &str) -> Result<f64, LayoutFileError> {
         Ok(f64::from_le_bytes(self.take(8, what)?.try_into().unwrap()))
     }
     /// A count of `elem`-byte items, checked against the bytes left before anything is allocated.
-    fn count(&mut self, elem: usize, what: &str) -> Result<usize, LayoutFileError> {
+    pub(crate) fn count(&mut self, elem: usize, what: &str) -> Result<usize, LayoutFileError> {
         let n = self.u32(what)? as usize;
         if n.saturating_mul(elem) > self.bytes.len() - self.at {
             return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what}: {n} items do not fit the file") });
         }
         Ok(n)
     }
-    fn u32s(&mut self, what: &str) -> Result<Vec<u32>, LayoutFileError> {
+    pub(crate) fn u32s(&mut self, what: &str) -> Result<Vec<u32>, LayoutFileError> {
         let n = self.count(4, what)?;
         let raw = self.take(4 * n, what)?;
         Ok(raw.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect())
     }
-    fn str(&mut self, what: &str) -> Result<String, LayoutFileError> {
+    pub(crate) fn str(&mut self, what: &str) -> Result<String, LayoutFileError> {
         let n = self.count(1, what)?;
         let raw = self.take(n, what)?;
         String::from_utf8(raw.to_vec()).map_err(|_| LayoutFileError::Invalid { path: self.path.into(), what: format!("{what} is not UTF-8") })
@@ -207,42 +251,13 @@ impl BakedLayout {
                 w.u32(o[1]);
             }
         }
-        let payload = w.0;
-        let mut out = Vec::with_capacity(HEADER + payload.len());
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&VERSION.to_le_bytes());
-        out.extend_from_slice(&0u32.to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
-        out.extend_from_slice(&payload);
-        out
+        seal(MAGIC, VERSION, &w.0)
     }
 
     /// Parses and validates a file's bytes; `path` only names the file in errors.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, LayoutFileError> {
         let p = || path.to_path_buf();
-        if bytes.len() < 8 || bytes[..8] != MAGIC {
-            return Err(LayoutFileError::BadMagic { path: p() });
-        }
-        if bytes.len() < HEADER {
-            return Err(LayoutFileError::Truncated { path: p(), what: "header".into() });
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-        if version != VERSION {
-            return Err(LayoutFileError::Version { path: p(), found: version });
-        }
-        let len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
-        let sum = u64::from_le_bytes(bytes[24..32].try_into().unwrap());
-        let payload = &bytes[HEADER..];
-        if (payload.len() as u64) < len {
-            return Err(LayoutFileError::Truncated { path: p(), what: format!("payload has {} of {len} bytes", payload.len()) });
-        }
-        if payload.len() as u64 != len {
-            return Err(LayoutFileError::Invalid { path: p(), what: format!("{} bytes after the payload", payload.len() as u64 - len) });
-        }
-        if fnv1a(payload) != sum {
-            return Err(LayoutFileError::Checksum { path: p() });
-        }
+        let payload = unseal(bytes, path, MAGIC, VERSION, "an Htex layout file")?;
         let mut r = Reader { bytes: payload, at: 0, path };
         let config = AtlasConfig {
             virtual_extent: r.u32("virtual extent")?,

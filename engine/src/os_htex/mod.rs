@@ -22,7 +22,7 @@ use crate::htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule,
 use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
 use crate::shaders;
-use crate::virtual_texture::{allocate, persistent_occupancy, VtGeometry};
+use crate::virtual_texture::{allocate, htex_rects, persistent_occupancy, VtGeometry};
 use crate::visibility::VisHit;
 /// Remap rounds unrolled in the graph: each raises the mip bias by one, so 7 rounds reach the
 /// coarsest level of any object (at most 8 levels).
@@ -123,12 +123,77 @@ pub const RESERVOIR_BYTES: u64 = 32;
 /// Handles of what os-htex's nodes produce that a caller may read after a frame.
 pub struct OsHtexOutputs {
     pub visibility: BufferHandle,
+    /// os-uv only: 1 per pixel whose footprint touches a chart boundary.
+    pub seam_mask: Option<BufferHandle>,
 }
 
-/// Declares os-htex's nodes into `g`: they read the scene (external sets 1 and 2), write
-/// `io.image` and count into `io.stats`. Without GI (`plan.gi` false) neither the spatial node
-/// nor any reservoir exists in the graph.
-pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &OsHtexOptions, restir: &RestirOptions) -> OsHtexOutputs {
+/// The parameterization an object-space frame shades in: the same nodes, with the kernels of
+/// Htex (os-htex) or of UV atlases (os-uv, the `_uv` variants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Surface {
+    Htex,
+    Uv,
+}
+
+/// The kernels of each node for a [`Surface`].
+struct Kernels {
+    prez: Shader,
+    remap_mark: Shader,
+    shade: Shader,
+    shade_direct: Shader,
+    spatial: Shader,
+    gather: Shader,
+}
+
+impl Surface {
+    fn kernels(self) -> Kernels {
+        match self {
+            Surface::Htex => Kernels {
+                prez: sh("prez", shaders::PREZ),
+                remap_mark: sh("remap_mark", shaders::REMAP_MARK),
+                shade: sh("shade", shaders::SHADE),
+                shade_direct: sh("shade_direct", shaders::SHADE_DIRECT),
+                spatial: sh("spatial", shaders::SPATIAL),
+                gather: sh("gather", shaders::GATHER),
+            },
+            Surface::Uv => Kernels {
+                prez: sh("prez_uv", shaders::PREZ_UV),
+                remap_mark: sh("remap_mark_uv", shaders::REMAP_MARK_UV),
+                shade: sh("shade_uv", shaders::SHADE_UV),
+                shade_direct: sh("shade_direct_uv", shaders::SHADE_DIRECT_UV),
+                spatial: sh("spatial_uv", shaders::SPATIAL_UV),
+                gather: sh("gather_uv", shaders::GATHER_UV),
+            },
+        }
+    }
+}
+
+/// What [`declare`] needs of a method's plan: the virtual texture, the pool and whether ReSTIR
+/// GI runs, and the parameterization.
+#[derive(Clone, Copy, Debug)]
+pub struct VtFrame {
+    pub vt: VtGeometry,
+    pub capacity: u32,
+    pub gi: bool,
+    pub surface: Surface,
+}
+
+impl Plan {
+    /// The frame this plan declares.
+    pub fn frame(&self) -> VtFrame {
+        VtFrame { vt: self.vt, capacity: self.capacity, gi: self.gi, surface: Surface::Htex }
+    }
+}
+
+/// Name of os-uv's seam-mask output (u32 per pixel).
+pub const SEAM_MASK: &str = "seam mask";
+
+/// Declares the object-space frame's nodes into `g`: they read the scene (external sets 1 and
+/// 2), write `io.image` and count into `io.stats`. Without GI (`frame.gi` false) neither the
+/// spatial node nor any reservoir exists in the graph.
+pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options: &OsHtexOptions, restir: &RestirOptions) -> OsHtexOutputs {
+    let plan = frame;
+    let k = frame.surface.kernels();
     let (width, height) = io.size;
     let (groups, capacity) = (plan.vt.group_count(), plan.capacity);
     let pixels = width as u64 * height as u64;
@@ -155,13 +220,13 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
         .write(&mut frame_state)
         .write(stats)
         .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64), 1, 1]));
-    g.node("prez", sh("prez", shaders::PREZ)).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits()]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
+    g.node("prez", k.prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits()]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };
         let feature = (round > 0).then(|| remap_feature(round - 1));
         if round > 0 {
-            g.node(&format!("remap{} mark", round - 1), sh("remap_mark", shaders::REMAP_MARK))
+            g.node(&format!("remap{} mark", round - 1), k.remap_mark)
                 .feature(feature.as_deref().unwrap())
                 .push_constants(&push)
                 .read(&vis)
@@ -194,7 +259,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
     if plan.gi {
         let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true });
         let reservoirs_history = g.history(&reservoirs).expect("reservoirs keep history");
-        g.node("shade", sh("shade", shaders::SHADE))
+        g.node("shade", k.shade)
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
             .spec(&[restir.m_cap.max(1)])
@@ -207,7 +272,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
             .read(&page_table_history)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
-        g.node("spatial", sh("spatial", shaders::SPATIAL))
+        g.node("spatial", k.spatial)
             .feature(FEATURE_GI)
             .push_constants(&push)
             .read(&slots)
@@ -218,7 +283,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
     } else {
-        g.node("shade", sh("shade_direct", shaders::SHADE_DIRECT))
+        g.node("shade", k.shade_direct)
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
             .read(&slots)
@@ -227,18 +292,17 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, plan: &Plan, options: &Os
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
     }
-    g.node("gather", sh("gather", shaders::GATHER))
-        .push_constants(&push)
-        .read(&vis)
-        .read(&page_table)
-        .read(&pool)
-        .read(&frame_state)
-        .write(&mut io.image)
-        .read_write(&mut io.stats)
-        .external()
-        .dispatch(pixel_groups);
+    let mut seam_mask = (frame.surface == Surface::Uv).then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
+    let mut gather = g.node("gather", k.gather).push_constants(&push).read(&vis).read(&page_table).read(&pool).read(&frame_state).write(&mut io.image).read_write(&mut io.stats);
+    if let Some(m) = &mut seam_mask {
+        gather = gather.write(m);
+    }
+    gather.external().dispatch(pixel_groups);
     g.output(&vis);
-    OsHtexOutputs { visibility: vis }
+    if let Some(m) = &seam_mask {
+        g.output(m);
+    }
+    OsHtexOutputs { visibility: vis, seam_mask }
 }
 
 /// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
@@ -276,7 +340,7 @@ impl Plan {
         baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         let extent = baked.atlas.config.virtual_extent;
         let vt = VtGeometry { extent };
-        let persistent = persistent_occupancy(&baked.atlas, &vt);
+        let persistent = persistent_occupancy(&htex_rects(&baked.atlas), &vt);
         let persistent_slots = allocate(&persistent, u32::MAX).total;
         let capacity = options.pool_slots.unwrap_or(persistent_slots + 16 * (width * height).div_ceil(64));
         if capacity < persistent_slots {

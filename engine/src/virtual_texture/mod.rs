@@ -83,20 +83,42 @@ pub fn footprint(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout,
     }
 }
 
-/// For every shadel of the virtual texture: `(object << 4) | level` of the rectangle it belongs
-/// to, or [`INVALID`]. Lets the shade node find what a physical slot holds.
-pub fn shadel_owners(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u32> {
-    let spr = vt.shadels_per_row();
-    let mut owner = vec![INVALID; (spr * spr) as usize];
+/// One (object, level) rectangle of the virtual texture: what the shadel owner table and the
+/// persistent layer are made of, for any parameterization (Htex quads or a UV atlas).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VtRect {
+    pub object: u32,
+    pub level: u32,
+    /// Top-left texel (a multiple of [`SHADEL`]).
+    pub origin: [u32; 2],
+    /// Texels.
+    pub size: [u32; 2],
+    /// The object's coarsest level (the persistent layer).
+    pub coarsest: bool,
+}
+
+/// The rectangles of an Htex atlas.
+pub fn htex_rects(atlas: &AtlasLayout) -> Vec<VtRect> {
+    let mut rects = Vec::new();
     for (o, l) in atlas.objects.iter().enumerate() {
         for level in 0..l.levels {
-            let [w, h] = l.level_size(level);
-            let [ox, oy] = l.level_origin[level as usize];
-            for sy in oy / SHADEL..(oy + h).div_ceil(SHADEL) {
-                for sx in ox / SHADEL..(ox + w).div_ceil(SHADEL) {
-                    if sx < spr && sy < spr {
-                        owner[(sy * spr + sx) as usize] = ((o as u32) << 4) | level;
-                    }
+            rects.push(VtRect { object: o as u32, level, origin: l.level_origin[level as usize], size: l.level_size(level), coarsest: level + 1 == l.levels });
+        }
+    }
+    rects
+}
+
+/// For every shadel of the virtual texture: `(object << 4) | level` of the rectangle it belongs
+/// to, or [`INVALID`]. Lets the shade node find what a physical slot holds.
+pub fn shadel_owners(rects: &[VtRect], vt: &VtGeometry) -> Vec<u32> {
+    let spr = vt.shadels_per_row();
+    let mut owner = vec![INVALID; (spr * spr) as usize];
+    for r in rects {
+        let ([ox, oy], [w, h]) = (r.origin, r.size);
+        for sy in oy / SHADEL..(oy + h).div_ceil(SHADEL) {
+            for sx in ox / SHADEL..(ox + w).div_ceil(SHADEL) {
+                if sx < spr && sy < spr {
+                    owner[(sy * spr + sx) as usize] = (r.object << 4) | r.level;
                 }
             }
         }
@@ -105,12 +127,10 @@ pub fn shadel_owners(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u32> {
 }
 
 /// The persistent layer: every shadel of every object's coarsest level, as group masks.
-pub fn persistent_occupancy(atlas: &AtlasLayout, vt: &VtGeometry) -> Vec<u64> {
+pub fn persistent_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
     let mut occ = vec![0u64; vt.group_count() as usize];
-    for l in &atlas.objects {
-        let level = l.levels - 1;
-        let [w, h] = l.level_size(level);
-        let [ox, oy] = l.level_origin[level as usize];
+    for r in rects.iter().filter(|r| r.coarsest) {
+        let ([ox, oy], [w, h]) = (r.origin, r.size);
         for ty in (oy..oy + h).step_by(SHADEL as usize) {
             for tx in (ox..ox + w).step_by(SHADEL as usize) {
                 let (g, b) = vt.locate(tx, ty);
