@@ -5,7 +5,7 @@
 mod common;
 
 use shadel::engine::frame::{args, flags, Stat};
-use shadel::engine::scene_data::{HTEX_BINDINGS, SCENE_BINDINGS};
+use shadel::engine::scene_data::{HTEX_BINDINGS, SCENE_BINDINGS, UV_BINDINGS};
 use shadel::engine::{shaders, test_shaders};
 use shadel::rg::pipeline::{check_bindings, PipelineDesc};
 use shadel::rg::{compile, BufferDesc, Dispatch, Executor, GraphBuilder, Lifetime, Shader};
@@ -40,7 +40,8 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(args::allocate(0), 12, "the allocate dispatch follows the mark dispatch");
     // No shader packs flags or argument offsets by hand.
     for (name, _) in shaders::ALL {
-        let file = name.strip_suffix("_direct").unwrap_or(name);
+        let file = name.strip_suffix("_uv").unwrap_or(name);
+        let file = file.strip_suffix("_direct").unwrap_or(file);
         let s = glsl(&format!("shaders_glsl/{file}.comp"));
         assert!(!s.contains("pc.flags"), "{file}.comp reads pc.flags directly; use the frame_* accessors");
         assert!(!s.contains("6u * r"), "{file}.comp spells the argument layout out");
@@ -49,8 +50,14 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
 
 #[test]
 fn scene_sets_are_declared_in_the_order_scene_data_binds_them() {
-    let src = glsl("shaders_glsl/include/objects.glsl");
-    for (set, names) in [(1, &SCENE_BINDINGS[..]), (2, &HTEX_BINDINGS[..])] {
+    let all = glsl("shaders_glsl/include/objects.glsl");
+    // Set 2 is os-uv's under `#ifdef UV_ATLAS` and Htex's in the `#else` branch.
+    let uv_start = all.find("#ifdef UV_ATLAS").expect("objects.glsl has os-uv's set 2");
+    let htex_start = uv_start + all[uv_start..].find("#else").expect("and Htex's after #else");
+    let htex_end = htex_start + all[htex_start..].find("#endif").unwrap();
+    let (uv, htex) = (all[uv_start..htex_start].to_string(), all[htex_start..htex_end].to_string());
+    let rest = format!("{}{}", &all[..uv_start], &all[htex_end..]);
+    for (set, names, src) in [(1, &SCENE_BINDINGS[..], &rest), (2, &HTEX_BINDINGS[..], &htex), (2, &UV_BINDINGS[..], &uv)] {
         for (b, name) in names.iter().enumerate() {
             let decl = format!("layout(set = {set}, binding = {b}");
             let line = src.lines().find(|l| l.starts_with(&decl)).unwrap_or_else(|| panic!("objects.glsl declares no set {set} binding {b}"));
@@ -65,7 +72,7 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     for (name, spirv) in shaders::ALL {
         let b = shadel::rg::reflect::descriptor_bindings(spirv).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!b.is_empty(), "{name} binds nothing");
-        // Only the Htex methods' shaders read set 2.
+        // Only the object-space methods' shaders read set 2.
         if ["pt", "visibility", "to_image"].contains(name) || name.starts_with("ss_") {
             assert!(b.keys().all(|(set, _)| *set < 2), "{name} reads Htex tables");
         }

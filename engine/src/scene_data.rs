@@ -106,7 +106,13 @@ const PREV_TRANSFORMS: usize = 9;
 const TRI_LIGHT: usize = 10;
 
 /// Set 2's bindings of os-uv, in binding order, by block name.
-pub const UV_BINDINGS: [&str; 5] = ["UvObjects", "UvCorners", "UvChart", "UvSurface", "ShadelOwner"];
+pub const UV_BINDINGS: [&str; 8] = ["UvObjects", "UvCorners", "UvChart", "UvSurface0", "UvSurface1", "UvSurface2", "UvSurface3", "ShadelOwner"];
+
+/// Entries per chunk of os-uv's surface table: 2^25 × 4 B = 128 MiB, the least
+/// `maxStorageBufferRange` Vulkan guarantees (`UV_CHUNK_LOG2` in `objects.glsl`).
+pub const UV_TABLE_CHUNK: usize = 1 << 25;
+/// Chunks of the surface table (`UvSurface0..3`).
+pub const UV_TABLE_CHUNKS: usize = 4;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
 pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
@@ -452,14 +458,26 @@ fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, Gpu
         corners.extend(o.atlas.triangle_uv.iter().flat_map(|t| t.map(|c| c.to_array())));
         charts.extend_from_slice(&o.atlas.triangle_chart);
     }
+    if table.len() > UV_TABLE_CHUNK * UV_TABLE_CHUNKS {
+        return Err(GpuError::Invalid(format!(
+            "the UV layout's surface tables hold {} texels, more than os-uv's {} ({} buffers of {} MiB): lower the texel density",
+            table.len(),
+            UV_TABLE_CHUNK * UV_TABLE_CHUNKS,
+            UV_TABLE_CHUNKS,
+            UV_TABLE_CHUNK * 4 >> 20
+        )));
+    }
     let owners = shadel_owners(&u.vt_rects(), &u.vt());
-    let buffers = vec![
+    let mut buffers = vec![
         upload(ctx, "uv_objects", bytemuck::cast_slice(&infos))?,
         upload(ctx, "uv_corners", bytemuck::cast_slice(&corners))?,
         upload(ctx, "uv_chart", bytemuck::cast_slice(&charts))?,
-        upload(ctx, "uv_surface", bytemuck::cast_slice(&table))?,
-        upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?,
     ];
+    for c in 0..UV_TABLE_CHUNKS {
+        let chunk = table.get(c * UV_TABLE_CHUNK..table.len().min((c + 1) * UV_TABLE_CHUNK)).unwrap_or(&[]);
+        buffers.push(upload(ctx, &format!("uv_surface{c}"), bytemuck::cast_slice(chunk))?);
+    }
+    buffers.push(upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?);
     debug_assert_eq!(buffers.len(), UV_BINDINGS.len());
     let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
     let bind_group = BindGroup::new(ctx, "UV atlas tables (set 2)", &bindings)?;

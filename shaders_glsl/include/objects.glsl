@@ -73,8 +73,21 @@ struct UvObjectInfo {
 layout(set = 2, binding = 0, std430) readonly buffer UvObjects { UvObjectInfo uv_objects[]; };
 layout(set = 2, binding = 1, std430) readonly buffer UvCorners { vec2 uv_corners[]; };
 layout(set = 2, binding = 2, std430) readonly buffer UvChart { uint uv_chart[]; };
-layout(set = 2, binding = 3, std430) readonly buffer UvSurface { uint uv_surface[]; };
-layout(set = 2, binding = 4, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
+// The texel → surface table in chunks of 2^25 entries: 128 MiB each, the least
+// maxStorageBufferRange Vulkan guarantees (a scene's table can exceed one buffer's range).
+layout(set = 2, binding = 3, std430) readonly buffer UvSurface0 { uint uv_surface0[]; };
+layout(set = 2, binding = 4, std430) readonly buffer UvSurface1 { uint uv_surface1[]; };
+layout(set = 2, binding = 5, std430) readonly buffer UvSurface2 { uint uv_surface2[]; };
+layout(set = 2, binding = 6, std430) readonly buffer UvSurface3 { uint uv_surface3[]; };
+layout(set = 2, binding = 7, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
+const uint UV_CHUNK_LOG2 = 25u;
+uint uv_surface(uint i) {
+    uint c = i >> UV_CHUNK_LOG2, k = i & ((1u << UV_CHUNK_LOG2) - 1u);
+    if (c == 0u) return uv_surface0[k];
+    if (c == 1u) return uv_surface1[k];
+    if (c == 2u) return uv_surface2[k];
+    return uv_surface3[k];
+}
 #else
 // Set 2: Htex topology and virtual-texture tables, bound for Htex methods only (`HTEX_BINDINGS`).
 layout(set = 2, binding = 0, std430) readonly buffer HeVert { uint he_vert[]; };

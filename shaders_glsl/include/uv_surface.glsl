@@ -26,7 +26,7 @@ uint uv_entry(uint level, ivec2 d) {
     uvec2 s = uv_level_size(level);
     if (any(lessThan(d, ivec2(0))) || any(greaterThanEqual(uvec2(d), s))) return UV_EMPTY;
     uvec4 o = g_uv.table_offset[level / 4u];
-    return uv_surface[o[level % 4u] + uint(d.y) * s.x + uint(d.x)];
+    return uv_surface(o[level % 4u] + uint(d.y) * s.x + uint(d.x));
 }
 
 vec2 uv_corner(uint tri, uint k) {

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use shadel_engine::htex::{bake_scene, densities, verify::verify_mesh, AtlasConfig, BakedLayout, DensityRule, MeshOptions};
+use shadel_engine::os_uv::{UvLayout, UvLayoutOptions, UvObject};
 use shadel_engine::scene::{load_obj, Instance, Scene};
 
 use crate::BakeArgs;
@@ -37,6 +38,9 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
     })
     .with_context(|| format!("{}", args.input.display()))?;
     bar.finish_and_clear();
+    if args.param == crate::Param::Uv {
+        return bake_uv(args, &scene, &baked, t0);
+    }
     let secs = t0.elapsed().as_secs_f64();
     for (o, d) in baked.objects.iter().zip(&density) {
         let r = &o.report;
@@ -57,6 +61,72 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
     if args.verify {
         verify(&baked)?;
     }
+    Ok(())
+}
+
+/// `shadel bake --param uv`: UV atlases at the texel density of the Htex layout just baked.
+fn bake_uv(args: &BakeArgs, scene: &Scene, htex: &BakedLayout, t0: Instant) -> Result<()> {
+    anyhow::ensure!(!args.verify, "--verify checks Htex seams; it does not apply to --param uv");
+    let options = UvLayoutOptions { source: args.uv_source.engine(), gutter: args.gutter, virtual_extent: args.extent };
+    let bar = crate::progress(scene.instances.len() as u64, "unwrap");
+    let layout = UvLayout::build(scene, htex, &options, |done, _| {
+        bar.set_position(done as u64);
+        bar.set_message(scene.meshes[scene.instances[done].mesh as usize].name.clone());
+    })
+    .with_context(|| format!("{}", args.input.display()))?;
+    bar.finish_and_clear();
+    let secs = t0.elapsed().as_secs_f64();
+    for o in &layout.objects {
+        print_uv_object(o)?;
+    }
+    layout.save(&args.out)?;
+    outln!(
+        "wrote {}: {} objects, {} triangles in {secs:.2} s, {} texels in all levels",
+        args.out.display(),
+        layout.objects.len(),
+        scene.triangle_count(),
+        layout.table_texels()
+    )?;
+    Ok(())
+}
+
+fn print_uv_object(o: &UvObject) -> Result<()> {
+    let a = &o.atlas;
+    let page = a.width as f64 * a.height as f64;
+    outln!(
+        "object `{}`: {}×{} texels at {:.2} per unit, {} charts ({}), utilisation {:.1} %, gutter share {:.1} %, {} levels, level 0 at {:?}",
+        o.name,
+        a.width,
+        a.height,
+        a.texels_per_unit,
+        a.chart_count,
+        if a.from_mesh_uvs { "the mesh's UVs" } else { "unwrapped" },
+        100.0 * o.chart_texels() as f64 / page,
+        100.0 * o.gutter_texels() as f64 / page,
+        o.levels(),
+        o.level_origin[0]
+    )
+}
+
+/// `shadel inspect` on a UV layout file.
+fn inspect_uv(path: &Path) -> Result<()> {
+    let layout = UvLayout::load(path)?;
+    outln!("{}: UV layout, {} objects, virtual extent {2}×{2} texels, gutter {3}", path.display(), layout.objects.len(), layout.extent, layout.gutter)?;
+    let (mut page, mut chart, mut gutter, mut charts) = (0u64, 0u64, 0u64, 0u64);
+    for o in &layout.objects {
+        print_uv_object(o)?;
+        page += o.atlas.width as u64 * o.atlas.height as u64;
+        chart += o.chart_texels();
+        gutter += o.gutter_texels();
+        charts += o.atlas.chart_count as u64;
+    }
+    outln!(
+        "charts: {charts}, level-0 texels: {page}, utilisation: {:.1} %, gutter share: {:.1} %, all levels: {} texels = {:.1} MiB of surface table",
+        100.0 * chart as f64 / page.max(1) as f64,
+        100.0 * gutter as f64 / page.max(1) as f64,
+        layout.table_texels(),
+        layout.table_texels() as f64 * 4.0 / (1024.0 * 1024.0)
+    )?;
     Ok(())
 }
 
@@ -87,6 +157,11 @@ fn verify(baked: &BakedLayout) -> Result<()> {
 }
 
 pub fn inspect(path: &Path, png: Option<&Path>) -> Result<()> {
+    let mut magic = [0u8; 8];
+    if std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic)).is_ok() && magic == shadel_engine::os_uv::layout::MAGIC {
+        anyhow::ensure!(png.is_none(), "--png draws Htex layouts only");
+        return inspect_uv(path);
+    }
     let baked = BakedLayout::load(path)?;
     let c = &baked.atlas.config;
     outln!("{}: {} objects", path.display(), baked.objects.len())?;
