@@ -5,7 +5,7 @@
 //! each with the virtual texture's shadel owners; the path tracer neither bakes nor uploads them.
 //!
 //! ```no_run
-//! use shadel_engine::{gpu::{GpuConfig, GpuContext}, scene::Scene, scene_data::SceneData};
+//! use shadel_engine::{gpu::{GpuConfig, GpuContext}, scene::Scene, scene_data::{SceneData, SurfaceSpace}};
 //! let ctx = GpuContext::new(&GpuConfig::from_env()).unwrap();
 //! let scene = Scene::load("scenes/cornell.toml").unwrap();
 //! let data = SceneData::build(&ctx, &scene, &scene.at_frame(0), SurfaceSpace::None).unwrap();

@@ -134,6 +134,9 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
     runs.push((repo("scenes/cornell.toml"), "os-htex", vec!["--bounces", "0"]));
     runs.push((repo("scenes/cornell.toml"), "pt", vec![]));
     runs.push((repo("scenes/moving.toml"), "pt", vec![]));
+    runs.push((repo("scenes/cornell.toml"), "os-uv", vec![]));
+    runs.push((repo("scenes/cornell.toml"), "os-uv", vec!["--bounces", "0"]));
+    runs.push((repo("scenes/moving.toml"), "os-uv", vec![]));
     for (k, (scene, method, extra)) in runs.iter().enumerate() {
         let what = format!("{} {method} {extra:?}", scene.display());
         let g = shadel().arg("graph").arg(scene).args(["--method", method, "--size", "16x16"]).args(extra).output().unwrap();
@@ -166,7 +169,14 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
             assert_eq!(stats["reservoir_bytes"].as_u64().unwrap() > 0, gi, "{what}: reservoirs exactly when ReSTIR GI runs");
             assert!(stats["disoccluded_pixels_last_frame"].is_u64() && stats.get("pool_capacity").is_none(), "{what}");
         } else {
-            assert!(htex_bytes > 0, "{what}");
+            let uv_bytes = stats["memory_bytes"]["scene"]["uv"].as_u64().unwrap();
+            if *method == "os-uv" {
+                assert!(htex_bytes == 0 && uv_bytes > 0, "{what}: os-uv uploads UV tables, no Htex");
+                assert!(stats["seam_pixels_last_frame"].is_u64() && stats["uv_atlas"]["charts"].as_u64().unwrap() > 0, "{what}");
+                assert!(out.join("seam.png").exists(), "{what}: the seam mask is written");
+            } else {
+                assert!(htex_bytes > 0 && uv_bytes == 0 && stats.get("seam_pixels_last_frame").is_none(), "{what}");
+            }
             let gi = names(&graph, "nodes").iter().any(|n| n == "spatial");
             let reservoirs = stats["reservoir_bytes"].as_u64().unwrap();
             assert_eq!(reservoirs > 0, gi, "{what}: reservoirs exactly when ReSTIR GI runs ({reservoirs} B)");
@@ -257,4 +267,33 @@ fn a_full_disk_is_an_error_not_a_panic() {
     let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
     let o = shadel().arg("render").arg(repo("scenes/torus.toml")).args(["--method", "pt", "--frames", "1", "--size", "8x8", "--out"]).arg(dir.join("r")).stderr(full).output().unwrap();
     assert!(o.status.success() && dir.join("r/stats.json").exists());
+}
+
+/// `bake --param uv` writes a UV layout that `inspect` describes and `render --method os-uv
+/// --uv-layout` uses; a damaged one is refused naming the file, and a layout baked from
+/// another scene is refused naming the object.
+#[test]
+fn uv_layouts_bake_inspect_and_render() {
+    let dir = tmpdir("uv");
+    let layout = dir.join("cornell.uvl");
+    let o = shadel().arg("bake").arg(repo("scenes/cornell.toml")).args(["--param", "uv", "-o"]).arg(&layout).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let i = shadel().arg("inspect").arg(&layout).output().unwrap();
+    let text = String::from_utf8_lossy(&i.stdout);
+    assert!(i.status.success() && text.contains("UV layout") && text.contains("charts:") && text.contains("gutter share"), "{text}");
+    let out = dir.join("render");
+    let r = shadel().arg("--validation").arg("render").arg(repo("scenes/cornell.toml")).args(["--method", "os-uv", "--size", "16x16", "--frames", "2", "--uv-layout"]).arg(&layout).arg("--out").arg(&out).output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(json_file(&out.join("stats.json"))["sanitized"], 0);
+    let mut bytes = std::fs::read(&layout).unwrap();
+    let n = bytes.len();
+    bytes[n - 3] ^= 0xff;
+    let damaged = dir.join("damaged.uvl");
+    std::fs::write(&damaged, &bytes).unwrap();
+    let r = shadel().arg("render").arg(repo("scenes/cornell.toml")).args(["--method", "os-uv", "--size", "16x16", "--uv-layout"]).arg(&damaged).arg("--out").arg(dir.join("bad")).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("damaged.uvl") && err.contains("checksum"), "{err}");
+    let r = shadel().arg("render").arg(repo("scenes/torus.toml")).args(["--method", "os-uv", "--size", "16x16", "--uv-layout"]).arg(&layout).arg("--out").arg(dir.join("other")).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("bake it from this scene"), "{err}");
 }
