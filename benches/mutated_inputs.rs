@@ -1,5 +1,5 @@
 //! The long run of the property-based robustness tests (`tests/mutated_inputs.rs`): 25 000
-//! mutated inputs per format (OBJ, scene TOML, glTF, layout), 100 000 in all; any panic, hang
+//! mutated inputs per format (OBJ, scene TOML, glTF, Htex layout, UV layout), 125 000 in all; any panic, hang
 //! (> 20 s) or non-finite reference pixel fails the run with the shrunk input. Cases are random
 //! (the tests run a fixed sequence).
 //!
@@ -15,5 +15,6 @@ fn main() {
     println!("scene:  {}", mutate::scene(cases).summary());
     println!("gltf:   {}", mutate::gltf(cases).summary());
     println!("layout: {}", mutate::layout(cases).summary());
-    println!("{} cases in {:.0} s", 4 * cases as u64, t.elapsed().as_secs_f64());
+    println!("uv layout: {}", mutate::uv_layout(cases).summary());
+    println!("{} cases in {:.0} s", 5 * cases as u64, t.elapsed().as_secs_f64());
 }

@@ -1,5 +1,5 @@
 //! Property-based robustness (a short run; `cargo bench --bench mutated_inputs` runs 100 000
-//! cases): mutated OBJ, glTF, scene and layout files never panic or hang, and whatever loads
+//! cases): mutated OBJ, glTF, scene and layout files (Htex and UV) never panic or hang, and whatever loads
 //! renders finite pixels. `SHADEL_PROPTEST_CASES` sets the cases per property (default 512, a fixed sequence).
 mod mutate;
 
@@ -28,6 +28,11 @@ fn mutated_layout_files() {
 }
 
 /// The mutator itself: edits change the input, and number replacement hits numbers.
+#[test]
+fn mutated_uv_layout_files() {
+    eprintln!("uv layout: {}", mutate::uv_layout(cases()).summary());
+}
+
 #[test]
 fn mutations_change_their_seed() {
     use mutate::{apply, Edit};

@@ -217,3 +217,58 @@ fn uv_layout_file_round_trip_and_refusals() {
     let err = shadel::engine::render::RenderPlan::new(&moved, &options).err().expect("refused").to_string();
     assert!(err.contains("other geometry") && err.contains(&layout.objects[0].name), "{err}");
 }
+
+/// `uv_closest_barycentric` (the texel → surface point of shade and spatial) against
+/// `uv_atlas::closest_barycentric` on random triangles — ordinary, slivers, degenerate — and
+/// points inside and around them: the points agree within 1e-5 of the triangle's size.
+#[test]
+fn closest_barycentric_matches_rust_twin() {
+    use glam::Vec2;
+    use rand::{Rng, SeedableRng};
+    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
+    use shadel::engine::uv_atlas::closest_barycentric;
+    let ctx = common::gpu();
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
+    let n = 8192usize;
+    let mut queries: Vec<[f32; 4]> = Vec::with_capacity(2 * n);
+    let mut tris = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut v = || Vec2::new(rng.gen_range(-50.0..50.0), rng.gen_range(-50.0..50.0));
+        let (a, b) = (v(), v());
+        let c = match k % 4 {
+            0 => v(),
+            1 => a + (b - a) * 0.37 + Vec2::new(1e-4, -1e-4), // sliver
+            2 => a,                                           // degenerate
+            _ => a + (b - a).perp() * 0.01,
+        };
+        let p = (a + b + c) / 3.0 + Vec2::new(rng.gen_range(-60.0..60.0), rng.gen_range(-60.0..60.0)) * if k % 3 == 0 { 0.01 } else { 1.0 };
+        queries.push([a.x, a.y, b.x, b.y]);
+        queries.push([c.x, c.y, p.x, p.y]);
+        tris.push(([a, b, c], p));
+    }
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let q = ctx.upload_buffer("queries", storage, bytemuck::cast_slice(&queries)).unwrap();
+    let out = ctx.create_buffer("out", BufferDesc::gpu((n * 8) as u64, storage)).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "uv_test", shadel::engine::test_shaders::UV_TEST, &[BindingKind::StorageBuffer; 2], 4, &[]).unwrap();
+    let set = pipeline.descriptor_set(&[Binding::Storage(&q), Binding::Storage(&out)]).unwrap();
+    ctx.submit_once(|cmd| {
+        pipeline.dispatch(cmd, set, bytemuck::bytes_of(&(n as u32)), [(n as u32).div_ceil(64), 1, 1]);
+        ctx.full_barrier(cmd);
+    })
+    .unwrap();
+    let gpu: Vec<[f32; 2]> = ctx.read_pod(&out).unwrap();
+    let mut worst = 0.0f32;
+    for ((t, p), g) in tris.iter().zip(&gpu) {
+        let point = |(b1, b2): (f32, f32)| t[0] + b1 * (t[1] - t[0]) + b2 * (t[2] - t[0]);
+        let (want, got) = (point(closest_barycentric(t, *p)), point((g[0], g[1])));
+        assert!(got.is_finite(), "{t:?} {p:?}");
+        let size = (t[1] - t[0]).length().max((t[2] - t[0]).length()).max(1e-6);
+        worst = worst.max((want - got).length() / size);
+        // The Rust point is the nearest: no corner or the GPU's point is closer to p.
+        let d = (want - *p).length();
+        assert!(t.iter().all(|c| (*c - *p).length() >= d - 1e-3 * size), "{t:?} {p:?}");
+    }
+    eprintln!("{n} queries, max |GPU − Rust| / size {worst:.2e}");
+    assert!(worst < 1e-5, "{worst}");
+    common::finish(ctx);
+}

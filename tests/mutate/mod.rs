@@ -324,3 +324,39 @@ pub fn layout(cases: u32) -> Outcome {
         .unwrap();
     outcome
 }
+
+/// Mutated UV layout files (edits behind a recomputed checksum): whatever loads and matches the
+/// scene plans and compiles without a panic.
+pub fn uv_layout(cases: u32) -> Outcome {
+    use shadel::engine::os_uv::{UvLayout, UvLayoutOptions};
+    let outcome = Outcome::default();
+    let seed_path = scratch("seed-uv.toml");
+    std::fs::write(&seed_path, SCENE_SEED).unwrap();
+    let scene = Scene::load(&seed_path).unwrap();
+    let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { virtual_extent: 1024, ..Default::default() }, DensityRule::PerObject, |_, _, _| {}).unwrap();
+    let uv = UvLayout::build(&scene, &baked, &UvLayoutOptions { virtual_extent: 1024, ..Default::default() }, |_, _| {}).unwrap();
+    let bytes = uv.to_bytes();
+    const HEADER: usize = 32;
+    runner(cases)
+        .run(&edits(), |e| {
+            timed("uv layout", || {
+                let payload = apply(&bytes[HEADER..], &e);
+                let mut file = bytes[..HEADER].to_vec();
+                file[16..24].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+                file[24..32].copy_from_slice(&fnv1a(&payload).to_le_bytes());
+                file.extend_from_slice(&payload);
+                let Ok(layout) = UvLayout::from_bytes(&file, Path::new("case.uvl")) else { return Ok(false) };
+                if layout.check_scene(&scene).is_err() {
+                    return Ok(false);
+                }
+                let mut options = RenderOptions { width: 16, height: 16, ..RenderOptions::for_scene(&scene, Method::OsUv) };
+                options.os_uv.layout = Some(layout);
+                if let Ok(plan) = RenderPlan::new(&scene, &options) {
+                    let _ = plan.compile();
+                }
+                Ok(true)
+            }, &outcome)
+        })
+        .unwrap();
+    outcome
+}
