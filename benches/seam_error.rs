@@ -18,18 +18,22 @@ struct Run {
     seam: Vec<u32>,
     frame_ms: f64,
     rays_per_pixel: f64,
+    covered: u32,
 }
 
 fn run(ctx: &GpuContext, scene: &Scene, method: Method, (w, h): (u32, u32), bounces: u32, frames: u32) -> Run {
     let options = RenderOptions { width: w, height: h, bounces, samples: 2, frames, ..RenderOptions::for_scene(scene, method) };
     let mut r = Renderer::new(ctx, scene, &options).unwrap();
     let mut log = RenderLog::new(&options);
+    let mut covered = 0;
     for _ in 0..frames {
-        log.push(&r.render_frame().unwrap());
+        let f = r.render_frame().unwrap();
+        covered = f.stats.covered_pixels;
+        log.push(&f);
     }
     assert_eq!(log.sanitized(), 0);
     let seam = if method == Method::OsUv { r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap() } else { Vec::new() };
-    Run { mean: log.mean_image(), seam, frame_ms: log.frame_ms_mean().unwrap_or(0.0), rays_per_pixel: log.rays_per_frame().unwrap_or(0.0) / (w * h) as f64 }
+    Run { mean: log.mean_image(), seam, frame_ms: log.frame_ms_mean().unwrap_or(0.0), rays_per_pixel: log.rays_per_frame().unwrap_or(0.0) / (w * h) as f64, covered }
 }
 
 /// relMSE over the pixels where `keep(i)`.
@@ -63,7 +67,7 @@ fn main() {
             let uv = run(&ctx, &scene, Method::OsUv, size, bounces, frames);
             let htex = run(&ctx, &scene, Method::OsHtex, size, bounces, frames);
             let on = |i: usize| uv.seam[i] != 0;
-            let covered = (0..uv.seam.len()).filter(|&i| reference[i][..3].iter().any(|&c| c > 0.0) || on(i)).count();
+            let covered = uv.covered;
             let cell = |x: &[[f32; 4]]| {
                 let (all, _) = rel_mse_where(x, &reference, |_| true);
                 let (s, n) = rel_mse_where(x, &reference, on);

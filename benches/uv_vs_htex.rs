@@ -1,20 +1,22 @@
 //! The two object-space parameterizations side by side on the repository's scenes: bake time,
-//! texels and utilisation of the Htex layout (`bake_scene`) and of a UV lightmap atlas per object
-//! (`uv_atlas::parameterize`, 2-texel gutters) at the same texel density per unit area — the
-//! Htex layout's level 0 holds E·R² texels for E edges at quad resolution R, so the UV atlas gets
-//! R·√(E / area) texels per unit.
+//! texels and utilisation of the Htex layout (`bake_scene`) and of os-uv's UV layout
+//! (`os_uv::UvLayout::build`: a lightmap atlas per instance with 2-texel gutters, its mip chain,
+//! texel → surface tables and virtual-texture placement) at the same texel density per unit
+//! area — the Htex layout's level 0 holds E·R² texels for E edges at quad resolution R, so the
+//! UV atlas gets R·√(E / area) texels per unit.
 //!
 //! `cargo bench --bench uv_vs_htex`
 
 use std::time::Instant;
 
 use shadel::engine::htex::{bake_scene, AtlasConfig, DensityRule, MeshOptions};
-use shadel::engine::scene::{Mesh, Scene};
-use shadel::engine::uv_atlas::{density_matching_htex, parameterize, UvOptions, UvSource};
+use shadel::engine::os_uv::{UvLayout, UvLayoutOptions};
+use shadel::engine::scene::Scene;
+use shadel::engine::uv_atlas::UvSource;
 
 fn main() {
-    println!("| scene | objects | Htex bake ms | Htex level-0 texels | Htex packing | UV unwrap ms | UV atlas texels | UV utilisation | UV charts | gutter share |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| scene | objects | triangles | Htex bake ms | Htex level-0 texels | Htex packing | UV bake ms | UV level-0 texels | UV chart texels | UV utilisation | UV charts | gutter share | UV tables MiB |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut paths: Vec<_> = std::fs::read_dir("scenes").unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
     paths.sort();
     for path in paths {
@@ -23,34 +25,22 @@ fn main() {
         let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig::default(), DensityRule::PerObject, |_, _, _| {}).unwrap();
         let htex_ms = t0.elapsed().as_secs_f64() * 1e3;
         let htex_texels: u64 = baked.objects.iter().map(|o| o.mesh.edge_count() as u64 * (o.layout.resolution(0) as u64).pow(2)).sum();
-        let (mut uv_ms, mut uv_texels, mut covered, mut charts, mut gutter) = (0.0f64, 0u64, 0.0f64, 0u32, 0u64);
-        for (inst, b) in scene.instances.iter().zip(&baked.objects) {
-            let m = &scene.meshes[inst.mesh as usize];
-            let world = Mesh { positions: m.positions.iter().map(|p| inst.transform.transform_point3(*p)).collect(), ..m.clone() };
-            let area: f64 = (0..world.triangles.len())
-                .map(|t| {
-                    let [a, b, c] = world.triangles[t].map(|i| world.positions[i as usize].as_dvec3());
-                    0.5 * (b - a).cross(c - a).length()
-                })
-                .sum();
-            let tpu = density_matching_htex(b.mesh.edge_count(), b.layout.resolution(0), area);
-            let t1 = Instant::now();
-            let atlas = parameterize(&world, &UvOptions { source: UvSource::Unwrap, texels_per_unit: tpu, ..Default::default() }).unwrap();
-            let table = atlas.texel_table();
-            uv_ms += t1.elapsed().as_secs_f64() * 1e3;
-            let texels = atlas.width as u64 * atlas.height as u64;
-            uv_texels += texels;
-            covered += atlas.utilization as f64 * texels as f64;
-            charts += atlas.chart_count;
-            gutter += table.iter().filter(|t| t.is_some_and(|s| s.gutter)).count() as u64;
-        }
+        let t1 = Instant::now();
+        let uv = UvLayout::build(&scene, &baked, &UvLayoutOptions { source: UvSource::Unwrap, ..Default::default() }, |_, _| {}).unwrap();
+        let uv_ms = t1.elapsed().as_secs_f64() * 1e3;
+        let page: u64 = uv.objects.iter().map(|o| o.atlas.width as u64 * o.atlas.height as u64).sum();
+        let chart: u64 = uv.objects.iter().map(|o| o.chart_texels()).sum();
+        let gutter: u64 = uv.objects.iter().map(|o| o.gutter_texels()).sum();
+        let charts: u32 = uv.objects.iter().map(|o| o.atlas.chart_count).sum();
         println!(
-            "| {} | {} | {htex_ms:.1} | {htex_texels} | {:.1} % | {uv_ms:.1} | {uv_texels} | {:.1} % | {charts} | {:.1} % |",
+            "| {} | {} | {} | {htex_ms:.1} | {htex_texels} | {:.1} % | {uv_ms:.1} | {page} | {chart} | {:.1} % | {charts} | {:.1} % | {:.1} |",
             path.file_stem().unwrap().to_string_lossy(),
             scene.instances.len(),
+            scene.triangle_count(),
             100.0 * baked.atlas.packing_efficiency,
-            100.0 * covered / uv_texels as f64,
-            100.0 * gutter as f64 / uv_texels as f64
+            100.0 * chart as f64 / page as f64,
+            100.0 * gutter as f64 / page as f64,
+            uv.table_texels() as f64 * 4.0 / (1 << 20) as f64
         );
     }
 }

@@ -261,6 +261,11 @@ pub fn closest_barycentric(t: &[Vec2; 3], p: Vec2) -> (f32, f32) {
 }
 
 impl UvAtlas {
+    /// An atlas of no triangles (a base for struct updates).
+    pub fn empty() -> Self {
+        UvAtlas { width: 1, height: 1, texels_per_unit: 1.0, chart_count: 0, utilization: 0.0, from_mesh_uvs: false, gutter: 0, triangle_uv: Vec::new(), triangle_chart: Vec::new() }
+    }
+
     /// Levels of the mip chain: halving down to 8 texels along the longer side (one shadel),
     /// at most [`MAX_LEVELS`].
     pub fn levels(&self) -> u32 {

@@ -20,7 +20,8 @@ use crate::uv_atlas::{parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_L
 use crate::virtual_texture::{VtGeometry, VtRect, SHADEL};
 
 pub const MAGIC: [u8; 8] = *b"SHDLUVAT";
-pub const VERSION: u32 = 1;
+/// 2: surface tables stored as runs.
+pub const VERSION: u32 = 2;
 
 /// One instance's atlas and where its levels lie in the virtual texture.
 #[derive(Clone, Debug, PartialEq)]
@@ -260,7 +261,7 @@ impl UvLayout {
                 w.u32(org[1]);
             }
             for t in &o.tables {
-                w.u32s(t);
+                write_runs(&mut w, t);
             }
         }
         seal(MAGIC, VERSION, &w.0)
@@ -306,8 +307,9 @@ impl UvLayout {
                 level_origin.push([r.u32(&what("level origin"))?, r.u32(&what("level origin"))?]);
             }
             let mut tables = Vec::with_capacity(levels as usize);
-            for _ in 0..levels {
-                tables.push(r.u32s(&what("surface table"))?);
+            for l in 0..levels {
+                let [lw, lh] = UvAtlas { width, height, ..UvAtlas::empty() }.level_size(l);
+                tables.push(read_runs(&mut r, lw as u64 * lh as u64, &what(&format!("level {l} surface table")))?);
             }
             let atlas = UvAtlas { width, height, texels_per_unit, chart_count, utilization, from_mesh_uvs, gutter: atlas_gutter, triangle_uv, triangle_chart };
             let object = UvObject { name: name.clone(), source_hash, atlas, level_origin, tables };
@@ -370,6 +372,39 @@ fn surface_area(m: &Mesh) -> f64 {
             0.5 * (b - a).cross(c - a).length()
         })
         .sum()
+}
+
+/// A surface table as runs of equal entries (count, entry): a triangle covers whole spans of a
+/// row, so the tables shrink ~20–50× (fandisk at the default density: 146 MB of entries).
+fn write_runs(w: &mut Writer, table: &[u32]) {
+    let mut runs: Vec<u32> = Vec::new();
+    let mut k = 0;
+    while k < table.len() {
+        let e = table[k];
+        let n = table[k..].iter().take_while(|&&x| x == e).count().min(u32::MAX as usize);
+        runs.push(n as u32);
+        runs.push(e);
+        k += n;
+    }
+    w.u32s(&runs);
+}
+
+/// Decodes [`write_runs`] into exactly `len` entries (a run past `len` is an error, not an
+/// allocation).
+fn read_runs(r: &mut Reader, len: u64, what: &str) -> Result<Vec<u32>, LayoutFileError> {
+    let runs = r.u32s(what)?;
+    if runs.len() % 2 != 0 {
+        return Err(LayoutFileError::Invalid { path: r.path.into(), what: format!("{what}: odd run list") });
+    }
+    let total: u64 = runs.chunks_exact(2).map(|c| c[0] as u64).sum();
+    if total != len {
+        return Err(LayoutFileError::Invalid { path: r.path.into(), what: format!("{what}: runs cover {total} texels of {len}") });
+    }
+    let mut table = Vec::with_capacity(len as usize);
+    for c in runs.chunks_exact(2) {
+        table.extend(std::iter::repeat_n(c[1], c[0] as usize));
+    }
+    Ok(table)
 }
 
 fn source_code(s: UvSource) -> u32 {
