@@ -89,7 +89,8 @@ impl Default for UvLayoutOptions {
 /// Why a UV layout could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum UvLayoutError {
-    #[error("instance {instance}: {source}")]
+    // The atlas error is the source, printed once by `{:#}`.
+    #[error("instance {instance}")]
     Atlas { instance: usize, source: UvError },
     #[error("the UV atlases do not fit the {extent}×{extent} virtual texture even at 1/{shrink} of the Htex density ({texels} texels): raise the virtual extent")]
     DoesNotFit { extent: u32, shrink: u32, texels: u64 },

@@ -72,7 +72,7 @@ impl Plan {
             None => {
                 let htex = htex_layout_for(scene, vt_options).map_err(err)?;
                 let opts = UvLayoutOptions { source: options.source, gutter: options.gutter(), virtual_extent: vt_options.virtual_extent };
-                UvLayout::build(scene, &htex, &opts, |_, _| {}).map_err(|e| err(e.to_string()))?
+                UvLayout::build(scene, &htex, &opts, |_, _| {}).map_err(|e| err(error_chain(&e)))?
             }
         };
         layout.check_scene(scene).map_err(err)?;
@@ -100,6 +100,17 @@ impl Plan {
         }
         f
     }
+}
+
+/// An error and its sources, joined by ": " (an [`OptionsError`] is one string).
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s = format!("{s}: {c}");
+        cause = c.source();
+    }
+    s
 }
 
 /// The Htex layout whose density os-uv matches: the one os-htex would build with `options`.
