@@ -97,6 +97,9 @@ pub struct RenderOptions {
     /// Frames at the start that means leave out (lavapipe compiles every pipeline at its first
     /// dispatch); reported on their own as `warmup_ms`.
     pub warmup_frames: u32,
+    /// Seeds every random stream of a render (0: the streams the CPU twins draw); renders with
+    /// different seeds are independent samples (the benchmark harness' seeds).
+    pub seed: u32,
     /// ReSTIR GI settings shared by the methods that run it.
     pub restir: RestirOptions,
     /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
@@ -147,6 +150,7 @@ impl RenderOptions {
             bounces: scene.settings.bounces,
             samples: 2,
             warmup_frames: 1,
+            seed: 0,
             restir: RestirOptions::default(),
             os_htex: OsHtexOptions::default(),
             os_uv: OsUvOptions::default(),
@@ -361,6 +365,8 @@ pub struct Renderer {
     _persistent: Option<Buffer>,
     push: FramePush,
     camera: Camera,
+    /// The camera follows the scene's camera path (until [`Renderer::set_camera`]).
+    follow_path: bool,
     /// Instances left out of the TLAS and the lights (removed, for now or for good).
     visible: Vec<bool>,
     /// Transforms or visibility must be uploaded before the next frame.
@@ -447,7 +453,8 @@ impl Renderer {
             outputs,
             _persistent: persistent,
             push,
-            camera: scene.camera,
+            camera: scene.camera_at(0),
+            follow_path: !scene.camera_path.is_empty(),
             visible: vec![true; scene.instances.len()],
             moved: false,
         })
@@ -493,9 +500,10 @@ impl Renderer {
         (self.options.width, self.options.height)
     }
 
-    /// Moves the camera from the next frame on.
+    /// Moves the camera from the next frame on (and stops following the scene's camera path).
     pub fn set_camera(&mut self, camera: &Camera) {
         self.camera = *camera;
+        self.follow_path = false;
     }
 
     /// Places instance `instance` at `transform` (its base transform, under any animation of
@@ -537,7 +545,11 @@ impl Renderer {
         } else {
             self.scene_data.hold_still(&self.ctx)?;
         }
-        self.push.frame = frame;
+        if self.follow_path {
+            self.camera = self.scene.camera_at(frame);
+        }
+        // The shaders use the frame number only to seed their random streams.
+        self.push.frame = frame.wrapping_add(self.options.seed.wrapping_mul(0x9e37_79b9));
         self.push.cam = GpuCameraFrame::new(&self.camera.frame(self.options.width, self.options.height), [0.0, 0.0]);
         self.push.light_count = self.scene_data.lights.lights.len() as u32;
         self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));

@@ -103,7 +103,7 @@ pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32
         scene,
         cpu: CpuScene::at_frame(scene, settings.frame),
         lights: LightList::build(scene, &scene.at_frame(settings.frame)),
-        frame: scene.camera.frame(settings.width, settings.height),
+        frame: scene.camera_at(settings.frame).frame(settings.width, settings.height),
         bounces: settings.bounces,
     };
     let w = settings.width;
@@ -151,7 +151,7 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
         eat(&t.width.to_le_bytes());
         eat(&t.rgba8);
     }
-    let c = &scene.camera;
+    let c = scene.camera_at(settings.frame);
     eat(bytemuck::cast_slice(&[c.eye.to_array(), c.target.to_array(), c.up.to_array()]));
     eat(&c.fov_y_deg.to_le_bytes());
     for v in [settings.width, settings.height, settings.spp, settings.bounces, settings.seed, settings.frame] {

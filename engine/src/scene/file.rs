@@ -7,6 +7,11 @@
 //! up = [0.0, 1.0, 0.0]
 //! fov_y = 39.3
 //!
+//! [[camera.key]]                              # optional camera path: linear between keys
+//! frame = 16
+//! eye = [0.5, 1.0, 3.9]
+//! target = [0.0, 1.0, 0.0]
+//!
 //! [render]
 //! size = [256, 256]
 //! frames = 16
@@ -65,6 +70,21 @@ struct CameraFile {
     #[serde(default = "default_up")]
     up: [f32; 3],
     fov_y: f32,
+    /// Keyframes of a camera path (`[[camera.key]]`).
+    #[serde(default)]
+    key: Vec<CameraKeyFile>,
+}
+
+/// `[[camera.key]] frame = 8, eye = [..], target = [..]` (`up` and `fov_y` default to the
+/// camera's).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraKeyFile {
+    frame: u32,
+    eye: [f32; 3],
+    target: [f32; 3],
+    up: Option<[f32; 3]>,
+    fov_y: Option<f32>,
 }
 
 fn default_up() -> [f32; 3] {
@@ -130,6 +150,18 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     if [camera.eye, camera.target, camera.up].iter().any(|v| !v.is_finite()) || camera.eye == camera.target {
         return Err(invalid("camera".into(), "eye, target and up must be finite, with eye != target".into()));
     }
+    let mut camera_path = Vec::with_capacity(c.key.len());
+    for (i, k) in c.key.iter().enumerate() {
+        let cam = Camera { eye: k.eye.into(), target: k.target.into(), up: k.up.unwrap_or(c.up).into(), fov_y_deg: k.fov_y.unwrap_or(c.fov_y) };
+        let element = format!("camera.key[{i}]");
+        if [cam.eye, cam.target, cam.up].iter().any(|v| !v.is_finite()) || cam.eye == cam.target || !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
+            return Err(invalid(element, "eye, target and up must be finite, with eye != target, and fov_y in (0, 180)".into()));
+        }
+        if camera_path.last().is_some_and(|p: &super::CameraKey| p.frame >= k.frame) {
+            return Err(invalid(element, format!("frame {} does not follow the previous key's", k.frame)));
+        }
+        camera_path.push(super::CameraKey { frame: k.frame, camera: cam });
+    }
     let d = RenderSettings::default();
     let [width, height] = file.render.size.unwrap_or([d.width, d.height]);
     if width == 0 || height == 0 || width > 16384 || height > 16384 {
@@ -145,6 +177,7 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     let mut scene = Scene {
         name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         camera,
+        camera_path,
         settings,
         ..Default::default()
     };

@@ -198,6 +198,44 @@ pub struct Scene {
     pub settings: RenderSettings,
     /// Per-instance motion (empty when the scene is static).
     pub animation: Vec<Animation>,
+    /// Keyframes of a moving camera, by increasing frame (empty: `camera` at every frame).
+    pub camera_path: Vec<CameraKey>,
+}
+
+/// A keyframe of the camera path: between keys eye, target, up and field of view are
+/// interpolated linearly; before the first and after the last the camera holds still.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraKey {
+    pub frame: u32,
+    pub camera: Camera,
+}
+
+impl Scene {
+    /// The camera at `frame`: the path's, or the scene's camera when it has no path.
+    pub fn camera_at(&self, frame: u32) -> Camera {
+        let keys = &self.camera_path;
+        let (Some(first), Some(last)) = (keys.first(), keys.last()) else { return self.camera };
+        if frame <= first.frame {
+            return first.camera;
+        }
+        if frame >= last.frame {
+            return last.camera;
+        }
+        let k = keys.windows(2).find(|w| frame < w[1].frame).expect("frame lies between two keys");
+        let (a, b) = (k[0], k[1]);
+        let t = (frame - a.frame) as f32 / (b.frame - a.frame) as f32;
+        Camera {
+            eye: a.camera.eye.lerp(b.camera.eye, t),
+            target: a.camera.target.lerp(b.camera.target, t),
+            up: a.camera.up.lerp(b.camera.up, t).normalize_or(a.camera.up),
+            fov_y_deg: a.camera.fov_y_deg + t * (b.camera.fov_y_deg - a.camera.fov_y_deg),
+        }
+    }
+
+    /// Whether anything moves from frame to frame (an animated instance or a camera path).
+    pub fn is_dynamic(&self) -> bool {
+        !self.animation.is_empty() || !self.camera_path.is_empty()
+    }
 }
 
 /// Motion of one instance over frames.
@@ -297,8 +335,11 @@ impl Scene {
                 }
             }
         }
-        if too_far(self.camera.eye) || too_far(self.camera.target) {
-            return Err(SceneError::Invalid { path: path.into(), element: "camera".into(), message: format!("eye {} or target {} beyond ±{MAX_COORDINATE:e}", self.camera.eye, self.camera.target) });
+        let cameras = std::iter::once(("camera".to_string(), self.camera)).chain(self.camera_path.iter().enumerate().map(|(i, k)| (format!("camera.key[{i}]"), k.camera)));
+        for (element, c) in cameras {
+            if too_far(c.eye) || too_far(c.target) {
+                return Err(SceneError::Invalid { path: path.into(), element, message: format!("eye {} or target {} beyond ±{MAX_COORDINATE:e}", c.eye, c.target) });
+            }
         }
         Ok(())
     }
