@@ -92,6 +92,18 @@ enum Command {
         #[arg(long)]
         no_cache: bool,
     },
+    /// Run a benchmark suite (scenes × methods × seeds against CPU references) and write
+    /// results.csv, report.md, plots, image strips and EXRs into --out.
+    Bench {
+        /// The suite (see benches/suite.toml).
+        suite: PathBuf,
+        /// The suite's [quick] settings: a smoke run.
+        #[arg(long)]
+        quick: bool,
+        /// Output folder (written as a unit).
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+    },
     /// Render a scene and write images and stats.
     Render {
         /// A scene file (TOML, see scenes/).
@@ -186,11 +198,32 @@ fn run(cli: Cli) -> Result<()> {
         Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
             render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
         }
+        Command::Bench { suite, quick, out } => bench(&config, &suite, quick, &out),
         Command::Render { scene, method, out, flags } => match method {
             Method::Visibility => render(&config, &scene, flags.size.as_deref(), &out),
             _ => render::render(&config, &scene, method, &flags, &out),
         },
     }
+}
+
+/// `shadel bench`: the suite with a progress bar, outputs staged and moved in as a unit.
+fn bench(config: &GpuConfig, suite_path: &Path, quick: bool, out: &Path) -> Result<()> {
+    let t0 = Instant::now();
+    let suite = shadel_bench::suite::Suite::load(suite_path, quick)?;
+    let ctx = GpuContext::new(config)?;
+    let dir = shadel_engine::atomic_file::OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
+    let bar = progress(1, "bench");
+    let results = shadel_bench::run::run_suite(&ctx, &suite, &mut |done, total, what| {
+        bar.set_length(total);
+        bar.set_position(done);
+        bar.set_message(what.to_string());
+    })?;
+    bar.finish_and_clear();
+    shadel_bench::report::write(&dir.file(""), &suite, &results, &ctx.report().name)?;
+    ctx.canary().check()?;
+    dir.commit(&[]).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
+    errln!("shadel: wrote {}/{{results.csv, report.md, plots, strips, EXRs}} in {:.0} s", out.display(), t0.elapsed().as_secs_f64());
+    Ok(())
 }
 
 fn info() -> Result<()> {

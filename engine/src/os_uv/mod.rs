@@ -214,6 +214,12 @@ pub fn footprint(object: &UvObject, vt: &VtGeometry, triangle: u32, b1: f32, b2:
     }
 }
 
+/// Whether the gather's footprint for a pixel on `triangle` at (b1, b2) with `lod` touches a
+/// chart boundary (the seam mask, without the fetches).
+pub fn touches_seam(object: &UvObject, triangle: u32, b1: f32, b2: f32, lod: f32) -> bool {
+    filter(object, triangle, b1, b2, lod, |_, _| None).2
+}
+
 /// The trilinear UV filter of the gather (`uv_filter_trilinear`): irradiance (already divided
 /// by the resident weight), the resident share of the weight, and whether the footprint touches
 /// a chart boundary. `fetch(level, texel)` is a texel's irradiance, None when not resident.

@@ -1,0 +1,72 @@
+//! Error metrics per region: relMSE (ARCHITECTURE §9) and FLIP (NVIDIA's perceptual difference,
+//! through the `nv-flip` crate, on images tone-mapped by an exposure multiplier and sRGB-encoded
+//! to 8 bits).
+
+use shadel_engine::reference::rel_mse;
+
+/// The regions every method is scored in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Region {
+    All,
+    Disoccluded,
+    Seams,
+    /// Neither disoccluded nor on a seam.
+    Rest,
+}
+
+impl Region {
+    pub const ALL: [Region; 4] = [Region::All, Region::Disoccluded, Region::Seams, Region::Rest];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Region::All => "all",
+            Region::Disoccluded => "disoccluded",
+            Region::Seams => "seams",
+            Region::Rest => "rest",
+        }
+    }
+
+    /// Whether pixel `i` is in this region.
+    pub fn contains(self, i: usize, disoccluded: &[bool], seams: &[bool]) -> bool {
+        match self {
+            Region::All => true,
+            Region::Disoccluded => disoccluded[i],
+            Region::Seams => seams[i],
+            Region::Rest => !disoccluded[i] && !seams[i],
+        }
+    }
+}
+
+/// relMSE over the pixels of a region, None when the region is empty.
+pub fn rel_mse_in(x: &[[f32; 4]], r: &[[f32; 4]], keep: impl Fn(usize) -> bool) -> Option<f64> {
+    let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) = (0..x.len()).filter(|&i| keep(i)).map(|i| (x[i], r[i])).unzip();
+    (!a.is_empty()).then(|| rel_mse(&a, &b))
+}
+
+/// Linear radiance × `exposure`, clamped, sRGB-encoded to 8 bits (the tone mapping of FLIP and
+/// of the image strips).
+pub fn tonemap(x: &[[f32; 4]], exposure: f32) -> Vec<u8> {
+    x.iter()
+        .flat_map(|p| {
+            [p[0], p[1], p[2]].map(|c| {
+                let c = if c.is_finite() { (c * exposure).clamp(0.0, 1.0) } else { 0.0 };
+                let s = if c <= 0.0031308 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+                (s * 255.0 + 0.5) as u8
+            })
+        })
+        .collect()
+}
+
+/// The FLIP error map of `x` against the reference `r` (both `w`×`h`, tone-mapped with
+/// `exposure`), one value in [0, 1] per pixel.
+pub fn flip_map(x: &[[f32; 4]], r: &[[f32; 4]], (w, h): (u32, u32), exposure: f32) -> Vec<f32> {
+    let test = nv_flip::FlipImageRgb8::with_data(w, h, &tonemap(x, exposure));
+    let reference = nv_flip::FlipImageRgb8::with_data(w, h, &tonemap(r, exposure));
+    nv_flip::flip(reference, test, nv_flip::DEFAULT_PIXELS_PER_DEGREE).to_vec()
+}
+
+/// Mean of a per-pixel map over a region, None when the region is empty.
+pub fn mean_in(map: &[f32], keep: impl Fn(usize) -> bool) -> Option<f64> {
+    let (sum, n) = (0..map.len()).filter(|&i| keep(i)).fold((0.0f64, 0usize), |(s, n), i| (s + map[i] as f64, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}

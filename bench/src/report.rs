@@ -1,0 +1,401 @@
+//! What a suite run leaves in its output folder: `results.csv` (tidy: one row per scene,
+//! method, seed, frame, region, metric), `report.md` (equal-time and equal-rays tables, time and
+//! rays to reach error thresholds, per-region errors, memory, over-shading, rays per pixel),
+//! SVG plots, image strips of the worst disoccluded and seam regions, and the final images and
+//! references as EXR.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Result;
+use plotters::prelude::*;
+
+use crate::image_io::{write_exr, write_png_rgb8};
+use crate::metrics::{tonemap, Region};
+use crate::run::{image_path, Run, SceneResult, METRICS};
+use crate::suite::Suite;
+
+/// The CSV's header.
+pub const CSV_HEADER: &str = "scene,method,seed,frame,region,metric,value";
+
+/// `results.csv`: errors per (region, metric) and cost (`ms`, `rays`, `cum_ms`, `cum_rays`,
+/// region `all`) per frame.
+pub fn csv(results: &[SceneResult]) -> String {
+    let mut s = String::from(CSV_HEADER);
+    s.push('\n');
+    for r in results {
+        for run in &r.runs {
+            for (f, (rec, (cum_ms, cum_rays))) in run.frames.iter().zip(run.cumulative()).enumerate() {
+                let mut row = |region: &str, metric: &str, v: f64| {
+                    let _ = writeln!(s, "{},{},{},{f},{region},{metric},{v:e}", r.name, run.label, run.seed);
+                };
+                row("all", "ms", rec.ms);
+                row("all", "rays", rec.rays as f64);
+                row("all", "cum_ms", cum_ms);
+                row("all", "cum_rays", cum_rays);
+                for region in Region::ALL {
+                    for metric in METRICS {
+                        if let Some(v) = rec.errors.get(&(region.name(), metric)) {
+                            row(region.name(), metric, *v);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    s
+}
+
+/// Log-log interpolation of a decreasing error curve (cost, error) at `budget`; None before the
+/// first point or after the last.
+pub fn error_at(curve: &[(f64, f64)], budget: f64) -> Option<f64> {
+    let k = curve.iter().position(|&(c, _)| c >= budget)?;
+    if k == 0 {
+        return (curve[0].0 == budget).then_some(curve[0].1);
+    }
+    let ((c0, e0), (c1, e1)) = (curve[k - 1], curve[k]);
+    let t = (budget.ln() - c0.ln()) / (c1.ln() - c0.ln()).max(1e-30);
+    Some((e0.max(1e-30).ln() + t * (e1.max(1e-30).ln() - e0.max(1e-30).ln())).exp())
+}
+
+/// The cost at which the curve first reaches `threshold` (log-log interpolation), None if never.
+pub fn cost_to_reach(curve: &[(f64, f64)], threshold: f64) -> Option<f64> {
+    let k = curve.iter().position(|&(_, e)| e <= threshold)?;
+    if k == 0 {
+        return Some(curve[0].0);
+    }
+    let ((c0, e0), (c1, e1)) = (curve[k - 1], curve[k]);
+    let t = (threshold.ln() - e0.ln()) / (e1.ln() - e0.ln()).min(-1e-30);
+    Some((c0.ln() + t * (c1.ln() - c0.ln())).exp())
+}
+
+/// Mean and min–max over seeds, or "—" when any seed has none.
+fn summary(values: &[Option<f64>], fmt: impl Fn(f64) -> String) -> String {
+    if values.is_empty() || values.iter().any(Option::is_none) {
+        return "—".into();
+    }
+    let v: Vec<f64> = values.iter().flatten().copied().collect();
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let (lo, hi) = v.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    if v.len() == 1 {
+        fmt(mean)
+    } else {
+        format!("{} ({}–{})", fmt(mean), fmt(lo), fmt(hi))
+    }
+}
+
+/// Three significant digits.
+fn sig(v: f64) -> String {
+    let d = (2 - v.abs().max(1e-30).log10().floor() as i32).max(0) as usize;
+    format!("{v:.d$}")
+}
+
+fn e(v: f64) -> String {
+    format!("{v:.4}")
+}
+
+fn labels(r: &SceneResult) -> Vec<String> {
+    let mut l: Vec<String> = Vec::new();
+    for run in &r.runs {
+        if !l.contains(&run.label) {
+            l.push(run.label.clone());
+        }
+    }
+    l
+}
+
+fn runs_of<'a>(r: &'a SceneResult, label: &str) -> Vec<&'a Run> {
+    r.runs.iter().filter(|x| x.label == label).collect()
+}
+
+/// The accumulated error curve of a run against cumulative time (`rays` false) or rays.
+fn curve(run: &Run, rays: bool) -> Vec<(f64, f64)> {
+    run.cumulative().iter().zip(run.series(Region::All, "relmse_accum")).filter_map(|(&(t, r), e)| e.map(|e| (if rays { r } else { t }, e))).collect()
+}
+
+/// `report.md`.
+pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# shadel benchmark: `{}`\n", suite.path.display());
+    let _ = writeln!(s, "Device: {device} (lavapipe = CPU: its times are CPU times; rays are what carries over to a GPU).");
+    let _ = writeln!(
+        s,
+        "Seeds {:?} (each value: mean over seeds, min–max in parentheses); references: CPU path tracer at {} spp per frame (static scenes: one); FLIP on images × {} exposure, sRGB 8-bit. Times are GPU timestamps per frame with the first (pipeline-compiling) frame counted at the steady mean. relMSE as ARCHITECTURE §9. Regions: all covered and uncovered pixels; disoccluded (the surface under the pixel was not visible in the previous frame); seams (the pixel's footprint touches a chart boundary of os-uv's UV atlas); rest.\n",
+        suite.seeds, suite.reference_spp, suite.exposure
+    );
+    for r in results {
+        let ls = labels(r);
+        let _ = writeln!(s, "## {} ({}×{}, {} frames, {})\n", r.name, r.size.0, r.size.1, r.frames, if r.dynamic { "dynamic: errors per frame" } else { "static: errors of the accumulated image" });
+        let _ = writeln!(s, "Disoccluded pixels: {:.1} % of covered per frame; seam pixels: {:.1} %.\n", 100.0 * r.disoccluded_share, 100.0 * r.seam_share);
+        // Cost and memory.
+        let _ = writeln!(s, "| method | frames | ms / frame | rays / frame | rays / pixel | memory MiB | over-shading | warm-up ms |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+        let px = (r.size.0 * r.size.1) as f64;
+        for l in &ls {
+            let rs = runs_of(r, l);
+            let per = |f: &dyn Fn(&Run) -> f64| rs.iter().map(|x| Some(f(x))).collect::<Vec<_>>();
+            let ms = per(&|x| x.frames.iter().map(|f| f.ms).sum::<f64>() / x.frames.len() as f64);
+            let rays = per(&|x| x.frames.iter().map(|f| f.rays as f64).sum::<f64>() / x.frames.len() as f64);
+            let _ = writeln!(
+                s,
+                "| {l} | {} | {} | {} | {} | {:.1} | {} | {} |",
+                rs[0].frames.len(),
+                summary(&ms, |v| format!("{v:.1}")),
+                summary(&rays, |v| format!("{v:.0}")),
+                summary(&rays.iter().map(|v| v.map(|v| v / px)).collect::<Vec<_>>(), |v| format!("{v:.1}")),
+                rs[0].memory_bytes as f64 / (1 << 20) as f64,
+                rs[0].overshading.map_or("—".into(), |o| format!("{o:.2}")),
+                summary(&per(&|x| x.warmup_ms), |v| format!("{v:.0}"))
+            );
+        }
+        let _ = writeln!(s);
+        // Errors per region.
+        let metric = if r.dynamic { "relmse" } else { "relmse_accum" };
+        let what = if r.dynamic { "mean per-frame relMSE (frames 1…)" } else { "relMSE of the accumulated image after the last frame" };
+        let _ = writeln!(s, "{what}, per region:\n");
+        let _ = writeln!(s, "| method | all | disoccluded | seams | rest | FLIP all |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        for l in &ls {
+            let rs = runs_of(r, l);
+            let value = |region: Region, m: &str| -> Vec<Option<f64>> {
+                rs.iter()
+                    .map(|x| {
+                        let v: Vec<f64> = x.series(region, m).into_iter().skip(if r.dynamic { 1 } else { 0 }).flatten().collect();
+                        if r.dynamic {
+                            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                        } else {
+                            x.series(region, m).last().copied().flatten()
+                        }
+                    })
+                    .collect()
+            };
+            let flip = if r.dynamic { "flip" } else { "flip_accum" };
+            let _ = writeln!(
+                s,
+                "| {l} | {} | {} | {} | {} | {} |",
+                summary(&value(Region::All, metric), e),
+                summary(&value(Region::Disoccluded, metric), e),
+                summary(&value(Region::Seams, metric), e),
+                summary(&value(Region::Rest, metric), e),
+                summary(&value(Region::All, flip), e)
+            );
+        }
+        let _ = writeln!(s);
+        if !r.dynamic {
+            for (rays, unit) in [(false, "ms"), (true, "rays")] {
+                let budgets: Vec<f64> = {
+                    let given = if rays { &suite.ray_budgets } else { &suite.time_budgets_ms };
+                    if !given.is_empty() {
+                        given.clone()
+                    } else {
+                        // Fractions of the shortest run (every method runs about as long: see
+                        // `run_suite`), so every method has a value at every budget.
+                        let shortest = r.runs.iter().map(|x| curve(x, rays).last().map_or(0.0, |c| c.0)).fold(f64::MAX, f64::min);
+                        [0.125, 0.25, 0.5, 1.0].iter().map(|f| f * shortest).collect()
+                    }
+                };
+                let _ = writeln!(s, "Equal {}: accumulated relMSE (all pixels) at a budget of cumulative {unit}:\n", if rays { "rays" } else { "time" });
+                let _ = writeln!(s, "| method | {} |", budgets.iter().map(|b| if rays { format!("{b:.3e} rays") } else { format!("{} ms", sig(*b)) }).collect::<Vec<_>>().join(" | "));
+                let _ = writeln!(s, "|---|{}", "---|".repeat(budgets.len()));
+                for l in &ls {
+                    let cells: Vec<String> = budgets.iter().map(|&b| summary(&runs_of(r, l).iter().map(|x| error_at(&curve(x, rays), b)).collect::<Vec<_>>(), e)).collect();
+                    let _ = writeln!(s, "| {l} | {} |", cells.join(" | "));
+                }
+                let _ = writeln!(s);
+                let _ = writeln!(s, "Cumulative {unit} to reach a relMSE threshold (— : not within the run):\n");
+                let _ = writeln!(s, "| method | {} |", suite.thresholds.iter().map(|t| format!("≤ {t}")).collect::<Vec<_>>().join(" | "));
+                let _ = writeln!(s, "|---|{}", "---|".repeat(suite.thresholds.len()));
+                for l in &ls {
+                    let cells: Vec<String> = suite
+                        .thresholds
+                        .iter()
+                        .map(|&t| summary(&runs_of(r, l).iter().map(|x| cost_to_reach(&curve(x, rays), t)).collect::<Vec<_>>(), |v| if rays { format!("{v:.3e}") } else { format!("{v:.0}") }))
+                        .collect();
+                    let _ = writeln!(s, "| {l} | {} |", cells.join(" | "));
+                }
+                let _ = writeln!(s);
+            }
+        }
+        let _ = writeln!(s, "Plots: {}. Strips (reference, then each method, first seed): `{}_strip_disoccluded.png`, `{}_strip_seams.png`.\n", plot_names(r).join(", "), r.name, r.name);
+    }
+    s
+}
+
+fn plot_names(r: &SceneResult) -> Vec<String> {
+    if r.dynamic {
+        vec![format!("`{}_error_per_frame.svg`", r.name), format!("`{}_regions.svg`", r.name)]
+    } else {
+        vec![format!("`{}_error_vs_time.svg`", r.name), format!("`{}_error_vs_rays.svg`", r.name), format!("`{}_regions.svg`", r.name)]
+    }
+}
+
+const COLORS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44), RGBColor(214, 39, 40), RGBColor(148, 103, 189), RGBColor(140, 86, 75)];
+
+/// A log-log (or, for `log_x` false, lin-log) line plot of one curve per method.
+fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[(String, Vec<(f64, f64)>)], log_x: bool) -> Result<()> {
+    let pts: Vec<(f64, f64)> = series.iter().flat_map(|(_, c)| c.iter().copied()).filter(|&(x, y)| x > 0.0 && y > 0.0).collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let (x0, x1) = pts.iter().fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.0), h.max(p.0)));
+    let (y0, y1) = pts.iter().fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.1), h.max(p.1)));
+    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut b = ChartBuilder::on(&root);
+    b.caption(title, ("sans-serif", 20)).margin(12).x_label_area_size(44).y_label_area_size(64);
+    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", path.display());
+    macro_rules! draw {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+            for (k, (name, c)) in series.iter().enumerate() {
+                let color = COLORS[k % COLORS.len()];
+                chart
+                    .draw_series(LineSeries::new(c.iter().copied().filter(|&(x, y)| x > 0.0 && y > 0.0), color.stroke_width(2)))
+                    .map_err(|e| err(&e))?
+                    .label(name.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            }
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+        }};
+    }
+    let ys = (y0 * 0.8)..(y1 * 1.25);
+    if log_x {
+        draw!(b.build_cartesian_2d(((x0 * 0.9)..(x1 * 1.1)).log_scale(), ys.log_scale()).map_err(|e| err(&e))?);
+    } else {
+        draw!(b.build_cartesian_2d(x0..x1.max(x0 + 1.0), ys.log_scale()).map_err(|e| err(&e))?);
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Grouped bars: per region, one bar per method (log scale).
+fn region_bars(path: &Path, title: &str, methods: &[String], values: &[[Option<f64>; 4]]) -> Result<()> {
+    let all: Vec<f64> = values.iter().flatten().flatten().copied().filter(|v| *v > 0.0).collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let (lo, hi) = all.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", path.display());
+    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let n = methods.len().max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..4.0f64, ((lo * 0.5)..(hi * 2.0)).log_scale())
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(4)
+        .x_label_formatter(&|x| Region::ALL.get(x.floor() as usize).map_or(String::new(), |r| r.name().to_string()))
+        .x_desc("region")
+        .y_desc("relMSE")
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (k, m) in methods.iter().enumerate() {
+        let color = COLORS[k % COLORS.len()];
+        let bars = (0..4).filter_map(|g| values[k][g].map(|v| (g, v))).map(|(g, v)| {
+            let x0 = g as f64 + 0.1 + 0.8 * k as f64 / n;
+            Rectangle::new([(x0, lo * 0.5), (x0 + 0.8 / n, v)], color.filled())
+        });
+        chart.draw_series(bars).map_err(|e| err(&e))?.label(m.clone()).legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Mean over seeds of a run's curve, point by point.
+fn mean_curve(runs: &[&Run], f: impl Fn(&Run) -> Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    let curves: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| f(r)).collect();
+    let n = curves.iter().map(Vec::len).min().unwrap_or(0);
+    (0..n).map(|i| {
+        let k = curves.len() as f64;
+        (curves.iter().map(|c| c[i].0).sum::<f64>() / k, curves.iter().map(|c| c[i].1).sum::<f64>() / k)
+    }).collect()
+}
+
+/// The square window (a quarter of the image's shorter side) holding most pixels of `mask`.
+fn worst_window(mask: &[bool], (w, h): (u32, u32)) -> Option<(u32, u32, u32)> {
+    let side = (w.min(h) / 4).max(4);
+    let mut best = (0usize, 0u32, 0u32);
+    for y in (0..=h.saturating_sub(side)).step_by((side / 4).max(1) as usize) {
+        for x in (0..=w.saturating_sub(side)).step_by((side / 4).max(1) as usize) {
+            let n = (y..y + side).flat_map(|yy| (x..x + side).map(move |xx| (yy * w + xx) as usize)).filter(|&i| mask[i]).count();
+            if n > best.0 {
+                best = (n, x, y);
+            }
+        }
+    }
+    (best.0 > 0).then_some((best.1, best.2, side))
+}
+
+/// A strip of crops: the reference, then every method's first-seed final image, 4× enlarged.
+fn strip(path: &Path, r: &SceneResult, window: (u32, u32, u32), exposure: f32) -> Result<()> {
+    let (x0, y0, side) = window;
+    let scale = 4u32;
+    let mut images: Vec<&[[f32; 4]]> = vec![&r.reference];
+    for l in labels(r) {
+        images.push(&runs_of(r, &l)[0].image);
+    }
+    let tile = side * scale;
+    let (w, h) = (images.len() as u32 * (tile + 2), tile);
+    let mut out = vec![255u8; (w * h * 3) as usize];
+    for (k, img) in images.iter().enumerate() {
+        let rgb = tonemap(img, exposure);
+        for y in 0..tile {
+            for x in 0..tile {
+                let (sx, sy) = (x0 + x / scale, y0 + y / scale);
+                let src = ((sy * r.size.0 + sx) * 3) as usize;
+                let dst = ((y * w + k as u32 * (tile + 2) + x) * 3) as usize;
+                out[dst..dst + 3].copy_from_slice(&rgb[src..src + 3]);
+            }
+        }
+    }
+    write_png_rgb8(path, w, h, out)
+}
+
+/// Writes everything into `dir` (which exists), flat: `results.csv`, `report.md`, per scene its
+/// plots (`.svg`), strips (`.png`), `{scene}_reference.exr` and `{scene}_{method}.exr`.
+pub fn write(dir: &Path, suite: &Suite, results: &[SceneResult], device: &str) -> Result<()> {
+    shadel_engine::atomic_file::write(&dir.join("results.csv"), csv(results).as_bytes())?;
+    shadel_engine::atomic_file::write(&dir.join("report.md"), markdown(suite, results, device).as_bytes())?;
+    for r in results {
+        let ls = labels(r);
+        if r.dynamic {
+            let series: Vec<(String, Vec<(f64, f64)>)> = ls.iter().map(|l| (l.clone(), mean_curve(&runs_of(r, l), |x| x.series(Region::All, "relmse").iter().enumerate().filter_map(|(f, e)| e.map(|e| (f as f64, e))).collect()))).collect();
+            line_plot(&dir.join(format!("{}_error_per_frame.svg", r.name)), &format!("{}: relMSE per frame", r.name), "frame", "relMSE (all pixels)", &series, false)?;
+        } else {
+            for (rays, file, x) in [(false, "error_vs_time", "cumulative GPU ms"), (true, "error_vs_rays", "cumulative rays")] {
+                let series: Vec<(String, Vec<(f64, f64)>)> = ls.iter().map(|l| (l.clone(), mean_curve(&runs_of(r, l), |x| curve(x, rays)))).collect();
+                line_plot(&dir.join(format!("{}_{file}.svg", r.name)), &format!("{}: accumulated relMSE", r.name), x, "relMSE (all pixels)", &series, true)?;
+            }
+        }
+        let metric = if r.dynamic { "relmse" } else { "relmse_accum" };
+        let values: Vec<[Option<f64>; 4]> = ls
+            .iter()
+            .map(|l| {
+                let rs = runs_of(r, l);
+                Region::ALL.map(|region| {
+                    let v: Vec<f64> = rs.iter().filter_map(|x| x.series(region, metric).into_iter().skip(r.dynamic as usize).flatten().last()).collect();
+                    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                })
+            })
+            .collect();
+        region_bars(&dir.join(format!("{}_regions.svg", r.name)), &format!("{}: relMSE per region (last frame)", r.name), &ls, &values)?;
+        for (mask, name) in [(&r.disoccluded, "disoccluded"), (&r.seams, "seams")] {
+            if let Some(win) = worst_window(mask, r.size) {
+                strip(&dir.join(format!("{}_strip_{name}.png", r.name)), r, win, suite.exposure)?;
+            }
+        }
+        write_exr(&dir.join(format!("{}_reference.exr", r.name)), r.size.0, r.size.1, &r.reference)?;
+        for l in &ls {
+            write_exr(&image_path(dir, &r.name, l), r.size.0, r.size.1, &runs_of(r, l)[0].image)?;
+        }
+    }
+    Ok(())
+}

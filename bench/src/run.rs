@@ -1,0 +1,249 @@
+//! Running a suite: per scene the references (CPU path tracer, cached) and the method-independent
+//! masks, then every method × seed for the scene's frames, recording cost (GPU time from
+//! timestamps with the warm-up frame left out, rays counted on the GPU, memory) and error per
+//! frame and region.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use shadel_engine::gpu::GpuContext;
+use shadel_engine::os_uv::{htex_layout_for, UvLayout, UvLayoutOptions};
+use shadel_engine::reference::{cache_key, render_path, CpuScene, PathSettings};
+use shadel_engine::render::Renderer;
+use shadel_engine::scene::Scene;
+
+use crate::image_io::{read_exr, write_exr};
+use crate::masks;
+use crate::metrics::{flip_map, mean_in, rel_mse_in, Region};
+use crate::suite::Suite;
+
+/// The error metrics recorded per frame and region.
+pub const METRICS: [&str; 4] = ["relmse", "flip", "relmse_accum", "flip_accum"];
+
+/// One frame of one run.
+#[derive(Clone, Debug, Default)]
+pub struct FrameRecord {
+    /// GPU milliseconds (the warm-up frame: the steady mean, its own time is `warmup_ms`).
+    pub ms: f64,
+    pub rays: u64,
+    /// (region, metric) → value; a region with no pixel has no value.
+    pub errors: BTreeMap<(&'static str, &'static str), f64>,
+}
+
+/// One method and seed on one scene.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub label: String,
+    pub seed: u32,
+    pub frames: Vec<FrameRecord>,
+    pub warmup_ms: f64,
+    pub memory_bytes: u64,
+    /// Shaded texels per covered pixel (object-space methods).
+    pub overshading: Option<f64>,
+    /// The final image: accumulated (static scenes) or the last frame (dynamic ones).
+    pub image: Vec<[f32; 4]>,
+}
+
+impl Run {
+    /// Cumulative GPU ms and rays after each frame.
+    pub fn cumulative(&self) -> Vec<(f64, f64)> {
+        let (mut t, mut r) = (0.0, 0.0);
+        self.frames.iter().map(|f| {
+            t += f.ms;
+            r += f.rays as f64;
+            (t, r)
+        }).collect()
+    }
+
+    /// `metric` in `region` per frame (None where the region was empty).
+    pub fn series(&self, region: Region, metric: &str) -> Vec<Option<f64>> {
+        self.frames.iter().map(|f| f.errors.iter().find(|((r, m), _)| *r == region.name() && *m == metric).map(|(_, v)| *v)).collect()
+    }
+}
+
+/// Everything measured on one scene.
+#[derive(Clone, Debug)]
+pub struct SceneResult {
+    pub name: String,
+    pub path: PathBuf,
+    pub size: (u32, u32),
+    pub frames: u32,
+    /// Anything moves (camera path or animation): errors are per frame, not accumulated.
+    pub dynamic: bool,
+    pub runs: Vec<Run>,
+    /// The last frame's reference and masks.
+    pub reference: Vec<[f32; 4]>,
+    pub disoccluded: Vec<bool>,
+    pub seams: Vec<bool>,
+    /// Mean over frames of the share of covered pixels in each mask.
+    pub disoccluded_share: f64,
+    pub seam_share: f64,
+}
+
+/// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
+/// ~/.cache/shadel (the same cache `shadel reference` uses).
+pub fn cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("SHADEL_CACHE_DIR") {
+        return PathBuf::from(d);
+    }
+    let base = std::env::var_os("XDG_CACHE_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")));
+    base.unwrap_or_else(std::env::temp_dir).join("shadel")
+}
+
+/// The CPU reference of `frame`, from the cache when a valid entry exists.
+pub fn reference(scene: &Scene, settings: &PathSettings, progress: &(dyn Fn(u32, u32) + Sync)) -> Result<Vec<[f32; 4]>> {
+    let cached = cache_dir().join(format!("reference-{:016x}.exr", cache_key(scene, settings)));
+    if let Ok((w, h, px)) = read_exr(&cached) {
+        if (w, h) == (settings.width, settings.height) && px.iter().all(|p| p.iter().all(|c| c.is_finite())) {
+            return Ok(px);
+        }
+    }
+    let image = render_path(scene, settings, progress);
+    if std::fs::create_dir_all(cache_dir()).is_ok() {
+        // Best effort: a cache that cannot be written only costs the next run its time.
+        let _ = write_exr(&cached, settings.width, settings.height, &image);
+    }
+    Ok(image)
+}
+
+/// Progress of a suite: (step done, steps, what).
+pub type Progress<'a> = &'a mut dyn FnMut(u64, u64, &str);
+
+/// Runs every scene, method and seed of `suite` on `ctx`.
+pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<Vec<SceneResult>> {
+    let total: u64 = suite.scenes.iter().map(|s| (s.frames.unwrap_or(suite.frames) as u64) * (1 + (suite.methods.len() * suite.seeds.len()) as u64)).sum();
+    let mut done = 0u64;
+    let mut results = Vec::new();
+    for entry in &suite.scenes {
+        let scene = Scene::load(&entry.path).with_context(|| format!("suite {}", suite.path.display()))?;
+        let name = entry.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let frames = entry.frames.unwrap_or(suite.frames);
+        let size = entry.size.map_or(suite.size, |s| (s[0], s[1]));
+        let dynamic = scene.is_dynamic();
+        let bounces = suite.bounces.unwrap_or(scene.settings.bounces);
+        // The seam mask is os-uv's, whatever methods run: its layout at the suite's settings.
+        let vt = shadel_engine::os_htex::OsHtexOptions::default();
+        let htex = htex_layout_for(&scene, &vt).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        let uv = UvLayout::build(&scene, &htex, &UvLayoutOptions::default(), |_, _| {}).with_context(|| format!("{name}: the UV layout of the seam mask"))?;
+        // References and masks per frame (one reference for a static scene).
+        let mut refs: Vec<Vec<[f32; 4]>> = Vec::new();
+        let mut disocc: Vec<Vec<bool>> = Vec::new();
+        let mut seams: Vec<Vec<bool>> = Vec::new();
+        let mut previous = CpuScene::at_frame(&scene, 0);
+        let (mut d_share, mut s_share) = (0.0, 0.0);
+        for f in 0..if dynamic { frames } else { 1 } {
+            progress(done, total, &format!("{name}: reference and masks, frame {f}"));
+            if f == 0 || dynamic {
+                let settings = PathSettings { width: size.0, height: size.1, spp: suite.reference_spp, bounces, seed: 1, frame: f };
+                refs.push(reference(&scene, &settings, &|_, _| {})?);
+            }
+            let cpu = if dynamic { CpuScene::at_frame(&scene, f) } else { CpuScene::at_frame(&scene, 0) };
+            let hits = masks::primary_hits(&scene, f, size, &cpu);
+            let covered = hits.iter().filter(|h| h.is_hit()).count().max(1) as f64;
+            let d = if dynamic { masks::disocclusion(&scene, f, size, &hits, &previous) } else { vec![false; hits.len()] };
+            let s = masks::seams(&scene, &uv, f, size, &hits, vt.lod_bias, vt.max_anisotropy);
+            let n = if dynamic { frames as f64 } else { 1.0 };
+            d_share += d.iter().filter(|&&x| x).count() as f64 / covered / n;
+            s_share += s.iter().filter(|&&x| x).count() as f64 / covered / n;
+            disocc.push(d);
+            seams.push(s);
+            previous = cpu;
+            done += 1;
+        }
+        // Equal time needs every method to run as long: on a static scene each method runs as
+        // many frames as take it the time (and the rays) the most expensive one spends in
+        // `frames` frames, measured by a short probe (at least `frames`, at most 64× as many).
+        let mut frame_counts = vec![frames; suite.methods.len()];
+        if !dynamic {
+            let mut probes = Vec::new();
+            for m in &suite.methods {
+                progress(done, total, &format!("{name}: probing {}", m.label()));
+                let options = m.options(&scene, size, 4, Some(bounces), suite.seeds[0])?;
+                let mut r = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
+                let steady: Vec<(f64, f64)> = (0..4).map(|_| r.render_frame().map(|o| (o.timings.total_ms, o.stats.rays as f64))).collect::<Result<Vec<_>, _>>()?.split_off(1);
+                probes.push((steady.iter().map(|p| p.0).sum::<f64>() / 3.0, steady.iter().map(|p| p.1).sum::<f64>() / 3.0));
+            }
+            let (max_ms, max_rays) = probes.iter().fold((0.0f64, 0.0f64), |(t, r), p| (t.max(p.0), r.max(p.1)));
+            for (k, p) in probes.iter().enumerate() {
+                let need = (frames as f64 * max_ms / p.0.max(1e-6)).max(frames as f64 * max_rays / p.1.max(1.0));
+                frame_counts[k] = (need.ceil() as u32).clamp(frames, 64 * frames);
+            }
+        }
+        let mut runs = Vec::new();
+        for (m, &frames) in suite.methods.iter().zip(&frame_counts) {
+            for &seed in &suite.seeds {
+                progress(done, total, &format!("{name}: {} seed {seed}, {frames} frames", m.label()));
+                let options = m.options(&scene, size, frames, Some(bounces), seed)?;
+                let mut r = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
+                let mut records = Vec::with_capacity(frames as usize);
+                let mut accum = vec![[0.0f32; 4]; (size.0 * size.1) as usize];
+                let (mut warmup_ms, mut last_image, mut overshading) = (0.0, Vec::new(), None);
+                for f in 0..frames {
+                    let out = r.render_frame()?;
+                    let k = if dynamic { f as usize } else { 0 };
+                    let (reference, d, s) = (&refs[k], &disocc[k], &seams[k]);
+                    for (a, p) in accum.iter_mut().zip(&out.image) {
+                        for c in 0..4 {
+                            a[c] += (p[c] - a[c]) / (f + 1) as f32;
+                        }
+                    }
+                    let mut rec = FrameRecord { ms: out.timings.total_ms, rays: out.stats.rays as u64, ..Default::default() };
+                    if f == 0 {
+                        warmup_ms = out.timings.total_ms;
+                    }
+                    let flip = flip_map(&out.image, reference, size, suite.exposure);
+                    let flip_acc = (!dynamic).then(|| flip_map(&accum, reference, size, suite.exposure));
+                    for region in Region::ALL {
+                        let keep = |i: usize| region.contains(i, d, s);
+                        let mut put = |metric: &'static str, v: Option<f64>| {
+                            if let Some(v) = v {
+                                rec.errors.insert((region.name(), metric), v);
+                            }
+                        };
+                        put("relmse", rel_mse_in(&out.image, reference, keep));
+                        put("flip", mean_in(&flip, keep));
+                        if let Some(fa) = &flip_acc {
+                            put("relmse_accum", rel_mse_in(&accum, reference, keep));
+                            put("flip_accum", mean_in(fa, keep));
+                        }
+                    }
+                    if out.stats.covered_pixels > 0 && out.stats.marked_shadels > 0 {
+                        overshading = Some(64.0 * out.stats.marked_shadels as f64 / out.stats.covered_pixels as f64);
+                    }
+                    last_image = out.image;
+                    records.push(rec);
+                    done += 1;
+                }
+                // The warm-up frame's time (pipeline compilation) is not the method's cost: it
+                // counts as a steady frame.
+                let steady: Vec<f64> = records.iter().skip(1).map(|r| r.ms).collect();
+                records[0].ms = steady.iter().sum::<f64>() / steady.len().max(1) as f64;
+                let memory = r.memory();
+                let memory_bytes = memory.graph.iter().map(|(_, b)| b).sum::<u64>() + memory.scene.acceleration + memory.scene.geometry + memory.scene.textures + memory.scene.htex + memory.scene.uv;
+                ctx.canary().check().with_context(|| format!("{name}: {} seed {seed}", m.label()))?;
+                runs.push(Run { label: m.label(), seed, frames: records, warmup_ms, memory_bytes, overshading, image: if dynamic { last_image } else { accum } });
+            }
+        }
+        results.push(SceneResult {
+            name,
+            path: entry.path.clone(),
+            size,
+            frames,
+            dynamic,
+            runs,
+            reference: refs.pop().unwrap_or_default(),
+            disoccluded: disocc.pop().unwrap_or_default(),
+            seams: seams.pop().unwrap_or_default(),
+            disoccluded_share: d_share,
+            seam_share: s_share,
+        });
+    }
+    progress(total, total, "done");
+    Ok(results)
+}
+
+/// The first seed's final image of `label`, as the report saves it.
+pub fn image_path(dir: &Path, scene: &str, label: &str) -> PathBuf {
+    dir.join(format!("{scene}_{label}.exr"))
+}

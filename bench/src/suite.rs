@@ -1,0 +1,210 @@
+//! Benchmark suites (`benches/suite.toml`): which scenes, which methods with which options, at
+//! what size, for how many frames, with which seeds, against references at what spp.
+//!
+//! ```toml
+//! size = [64, 64]
+//! frames = 24
+//! seeds = [1, 2, 3, 4]
+//! reference_spp = 1024
+//! exposure = 1.0
+//! time_budgets_ms = [50, 100, 200, 400]     # optional: else fractions of the fastest run
+//!
+//! [quick]                                   # `--quick`: overrides for a smoke run
+//! size = [24, 24]
+//! frames = 4
+//! seeds = [1, 2]
+//! reference_spp = 16
+//! scenes = ["cornell", "moving"]
+//!
+//! [[scene]]
+//! path = "../scenes/cornell.toml"            # relative to the suite file
+//!
+//! [[method]]
+//! method = "os-htex"
+//! samples = 2
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use shadel_engine::render::{Method, RenderOptions};
+use shadel_engine::scene::Scene;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SuiteFile {
+    size: [u32; 2],
+    frames: u32,
+    seeds: Vec<u32>,
+    reference_spp: u32,
+    #[serde(default = "one")]
+    exposure: f32,
+    #[serde(default)]
+    bounces: Option<u32>,
+    #[serde(default)]
+    time_budgets_ms: Vec<f64>,
+    #[serde(default)]
+    ray_budgets: Vec<f64>,
+    #[serde(default)]
+    thresholds: Vec<f64>,
+    quick: Option<QuickFile>,
+    scene: Vec<SceneEntry>,
+    method: Vec<MethodEntry>,
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct QuickFile {
+    size: Option<[u32; 2]>,
+    frames: Option<u32>,
+    seeds: Option<Vec<u32>>,
+    reference_spp: Option<u32>,
+    scenes: Option<Vec<String>>,
+}
+
+/// One scene of a suite.
+#[derive(Deserialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct SceneEntry {
+    pub path: PathBuf,
+    /// Frames (default: the suite's).
+    pub frames: Option<u32>,
+    pub size: Option<[u32; 2]>,
+}
+
+/// One method of a suite with its options (each left out takes the engine's default).
+#[derive(Deserialize, Clone, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MethodEntry {
+    pub method: String,
+    /// A name for the report (default: the method's).
+    pub label: Option<String>,
+    pub samples: Option<u32>,
+    pub spatial: Option<u32>,
+    pub spatial_radius: Option<u32>,
+    pub m_cap: Option<u32>,
+    pub bias: Option<String>,
+    pub lod_bias: Option<f32>,
+    pub pool: Option<u32>,
+}
+
+impl MethodEntry {
+    pub fn label(&self) -> String {
+        self.label.clone().unwrap_or_else(|| self.method.clone())
+    }
+
+    pub fn engine_method(&self) -> Result<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == self.method).with_context(|| {
+            format!("method `{}`: expected one of {}", self.method, Method::ALL.map(|m| m.name()).join(", "))
+        })
+    }
+
+    /// The render options of this method on `scene`.
+    pub fn options(&self, scene: &Scene, (width, height): (u32, u32), frames: u32, bounces: Option<u32>, seed: u32) -> Result<RenderOptions> {
+        let mut o = RenderOptions { width, height, frames, seed, ..RenderOptions::for_scene(scene, self.engine_method()?) };
+        if let Some(b) = bounces {
+            o.bounces = b;
+        }
+        if let Some(s) = self.samples {
+            o.samples = s;
+        }
+        if let Some(s) = self.spatial {
+            o.restir.spatial = s;
+        }
+        o.restir.spatial_radius = self.spatial_radius.or(o.restir.spatial_radius);
+        if let Some(m) = self.m_cap {
+            o.restir.m_cap = m;
+        }
+        match self.bias.as_deref() {
+            None | Some("basic") => {}
+            Some("none") => o.restir.bias_basic = false,
+            Some(b) => bail!("method `{}`: bias `{b}`: expected basic or none", self.label()),
+        }
+        if let Some(l) = self.lod_bias {
+            o.os_htex.lod_bias = l;
+        }
+        o.os_htex.pool_slots = self.pool.or(o.os_htex.pool_slots);
+        o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
+        Ok(o)
+    }
+}
+
+/// A loaded suite (after `--quick` overrides).
+#[derive(Clone, Debug)]
+pub struct Suite {
+    pub path: PathBuf,
+    pub size: (u32, u32),
+    pub frames: u32,
+    pub seeds: Vec<u32>,
+    pub reference_spp: u32,
+    /// Tone-mapping exposure (a multiplier before sRGB encoding) for FLIP and the image strips.
+    pub exposure: f32,
+    pub bounces: Option<u32>,
+    pub time_budgets_ms: Vec<f64>,
+    pub ray_budgets: Vec<f64>,
+    /// relMSE thresholds of the time-and-rays-to-reach table.
+    pub thresholds: Vec<f64>,
+    pub scenes: Vec<SceneEntry>,
+    pub methods: Vec<MethodEntry>,
+}
+
+impl Suite {
+    /// Reads `path`; `quick` applies its `[quick]` table.
+    pub fn load(path: &Path, quick: bool) -> Result<Suite> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let f: SuiteFile = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut scenes: Vec<SceneEntry> = f.scene.iter().map(|s| SceneEntry { path: dir.join(&s.path), ..s.clone() }).collect();
+        let (mut size, mut frames, mut seeds, mut spp) = (f.size, f.frames, f.seeds, f.reference_spp);
+        if quick {
+            let q = f.quick.as_ref().with_context(|| format!("{}: --quick needs a [quick] table", path.display()))?;
+            size = q.size.unwrap_or(size);
+            frames = q.frames.unwrap_or(frames);
+            seeds = q.seeds.clone().unwrap_or(seeds);
+            spp = q.reference_spp.unwrap_or(spp);
+            if let Some(names) = &q.scenes {
+                scenes.retain(|s| names.iter().any(|n| s.path.file_stem().is_some_and(|f| f == n.as_str())));
+                for s in scenes.iter_mut() {
+                    s.frames = None;
+                    s.size = None;
+                }
+            }
+        }
+        let what = |m: &str| format!("{}: {m}", path.display());
+        if size[0] == 0 || size[1] == 0 || frames < 2 || seeds.is_empty() || spp == 0 || scenes.is_empty() || f.method.is_empty() {
+            bail!(what("needs a size, at least 2 frames, a seed, a reference spp, a scene and a method"));
+        }
+        if !(f.exposure.is_finite() && f.exposure > 0.0) {
+            bail!(what("exposure must be positive"));
+        }
+        for m in &f.method {
+            m.engine_method().with_context(|| what("bad method"))?;
+        }
+        let mut labels: Vec<String> = f.method.iter().map(|m| m.label()).collect();
+        labels.sort();
+        labels.dedup();
+        if labels.len() != f.method.len() {
+            bail!(what("two methods share a label; give one a `label`"));
+        }
+        let thresholds = if f.thresholds.is_empty() { vec![0.1, 0.03, 0.01, 0.003] } else { f.thresholds };
+        Ok(Suite {
+            path: path.into(),
+            size: (size[0], size[1]),
+            frames,
+            seeds,
+            reference_spp: spp,
+            exposure: f.exposure,
+            bounces: f.bounces,
+            time_budgets_ms: f.time_budgets_ms,
+            ray_budgets: f.ray_budgets,
+            thresholds,
+            scenes,
+            methods: f.method,
+        })
+    }
+}
