@@ -216,7 +216,13 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                 let _ = writeln!(s);
             }
         }
-        let _ = writeln!(s, "Plots: {}. Strips (reference, then each method, first seed): `{}_strip_disoccluded.png`, `{}_strip_seams.png`.\n", plot_names(r).join(", "), r.name, r.name);
+        let strips: Vec<String> = [(&r.disoccluded, "disoccluded"), (&r.seams, "seams")]
+            .iter()
+            .filter(|(m, _)| worst_window(m, r.size).is_some())
+            .map(|(_, n)| format!("`{}_strip_{n}.png`", r.name))
+            .collect();
+        let strips = if strips.is_empty() { "none (no disoccluded or seam pixel)".to_string() } else { strips.join(", ") };
+        let _ = writeln!(s, "Plots: {}. Strips of the worst window (reference, then each method, first seed): {strips}.\n", plot_names(r).join(", "));
     }
     s
 }

@@ -293,6 +293,18 @@ fn loaded_scene(cases: u32, file: &str, seed: &str) -> Outcome {
 
 /// Layout files: edits inside the payload with length and checksum recomputed, so the structural
 /// checks behind the checksum are what must catch them.
+/// A layout file with `edit` applied to its payload behind a recomputed length and checksum (so
+/// the edit reaches the parser's validation instead of the checksum).
+fn reseal(bytes: &[u8], edit: &[Edit]) -> Vec<u8> {
+    const HEADER: usize = 32;
+    let payload = apply(&bytes[HEADER..], edit);
+    let mut file = bytes[..HEADER].to_vec();
+    file[16..24].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+    file[24..32].copy_from_slice(&fnv1a(&payload).to_le_bytes());
+    file.extend_from_slice(&payload);
+    file
+}
+
 pub fn layout(cases: u32) -> Outcome {
     let outcome = Outcome::default();
     let seed_path = scratch("seed.toml");
@@ -300,15 +312,10 @@ pub fn layout(cases: u32) -> Outcome {
     let scene = Scene::load(&seed_path).unwrap();
     let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { virtual_extent: 1024, ..Default::default() }, DensityRule::PerObject, |_, _, _| {}).unwrap();
     let bytes = baked.to_bytes();
-    const HEADER: usize = 32;
     runner(cases)
         .run(&edits(), |e| {
             timed("layout", || {
-                let payload = apply(&bytes[HEADER..], &e);
-                let mut file = bytes[..HEADER].to_vec();
-                file[16..24].copy_from_slice(&(payload.len() as u64).to_le_bytes());
-                file[24..32].copy_from_slice(&fnv1a(&payload).to_le_bytes());
-                file.extend_from_slice(&payload);
+                let file = reseal(&bytes, &e);
                 let Ok(layout) = BakedLayout::from_bytes(&file, Path::new("case.htexl")) else { return Ok(false) };
                 if layout.check_scene(&scene).is_err() {
                     return Ok(false);
@@ -336,15 +343,10 @@ pub fn uv_layout(cases: u32) -> Outcome {
     let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { virtual_extent: 1024, ..Default::default() }, DensityRule::PerObject, |_, _, _| {}).unwrap();
     let uv = UvLayout::build(&scene, &baked, &UvLayoutOptions { virtual_extent: 1024, ..Default::default() }, |_, _| {}).unwrap();
     let bytes = uv.to_bytes();
-    const HEADER: usize = 32;
     runner(cases)
         .run(&edits(), |e| {
             timed("uv layout", || {
-                let payload = apply(&bytes[HEADER..], &e);
-                let mut file = bytes[..HEADER].to_vec();
-                file[16..24].copy_from_slice(&(payload.len() as u64).to_le_bytes());
-                file[24..32].copy_from_slice(&fnv1a(&payload).to_le_bytes());
-                file.extend_from_slice(&payload);
+                let file = reseal(&bytes, &e);
                 let Ok(layout) = UvLayout::from_bytes(&file, Path::new("case.uvl")) else { return Ok(false) };
                 if layout.check_scene(&scene).is_err() {
                     return Ok(false);

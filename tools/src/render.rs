@@ -7,6 +7,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
+use shadel_bench::image_io::{read_exr, write_exr, write_png};
+use shadel_bench::run::cache_dir;
 use shadel_engine::atomic_file::OutputDir;
 use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
@@ -165,63 +167,12 @@ fn engine_method(m: Method) -> EngineMethod {
     }
 }
 
-/// Writes an RGB EXR through a temporary file and a rename.
-pub fn write_exr(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
-    shadel_engine::atomic_file::write_with(path, |tmp| {
-        exr::prelude::write_rgb_file(tmp, w as usize, h as usize, |x, y| {
-            let p = rgb[y * w as usize + x];
-            (p[0], p[1], p[2])
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))
-    })
-    .with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// Reads an RGB(A) EXR: (width, height, pixels row by row).
-pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<[f32; 4]>)> {
-    let img = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
-    )
-    .map_err(|e| anyhow::anyhow!("{e}"))
-    .with_context(|| format!("cannot read {}", path.display()))?;
-    let size = img.layer_data.size;
-    Ok((size.width() as u32, size.height() as u32, img.layer_data.channel_data.pixels.1))
-}
-
-/// Linear → sRGB-encoded 8-bit PNG (clamped).
-pub fn write_png(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
-    let enc = |c: f32| {
-        let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
-        let s = if c <= 0.0031308 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
-        (s * 255.0 + 0.5) as u8
-    };
-    let img = image::RgbImage::from_fn(w, h, |x, y| {
-        let p = rgb[(y * w + x) as usize];
-        image::Rgb([enc(p[0]), enc(p[1]), enc(p[2])])
-    });
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-    crate::write_atomic(path, &bytes)
-}
-
 /// frame.exr/png (the last frame) and accum.exr/png (the mean).
 fn write_frames(out: &OutputDir, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]) -> Result<()> {
     write_exr(&out.file("frame.exr"), w, h, last)?;
     write_png(&out.file("frame.png"), w, h, last)?;
     write_exr(&out.file("accum.exr"), w, h, mean)?;
     write_png(&out.file("accum.png"), w, h, mean)
-}
-
-/// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
-/// ~/.cache/shadel.
-fn cache_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("SHADEL_CACHE_DIR") {
-        return PathBuf::from(d);
-    }
-    let base = std::env::var_os("XDG_CACHE_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")));
-    base.unwrap_or_else(std::env::temp_dir).join("shadel")
 }
 
 /// `shadel reference`: the CPU path-traced ground truth, with a progress bar and a cache.

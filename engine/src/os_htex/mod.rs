@@ -41,7 +41,11 @@ pub fn remap_feature(r: u32) -> String {
 /// The features a scene needs: lights if it has emitters, GI when ReSTIR GI runs, and as many
 /// remap rounds as its deepest mip chain can use.
 pub fn scene_features(baked: &BakedLayout, lights: usize, gi: bool) -> Vec<String> {
-    let max_levels = baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1);
+    features_for(baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1), lights, gi)
+}
+
+/// The features of an object-space frame whose deepest mip chain has `max_levels` levels.
+pub fn features_for(max_levels: u32, lights: usize, gi: bool) -> Vec<String> {
     let mut f: Vec<String> = (0..max_levels.saturating_sub(1).min(REMAP_ROUNDS)).map(remap_feature).collect();
     if lights > 0 {
         f.push(FEATURE_LIGHTS.into());
@@ -305,6 +309,19 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     OsHtexOutputs { visibility: vis, seam_mask }
 }
 
+/// The persistent layer's slots and the pool's capacity: `pool_slots`, or the persistent layer
+/// plus 16 slots per 64 pixels; too small a pool for the persistent layer is an error.
+pub fn pool_size(persistent: &[u64], pool_slots: Option<u32>, (width, height): (u32, u32), method: &str) -> Result<(u32, u32), OptionsError> {
+    let persistent_slots = allocate(persistent, u32::MAX).total;
+    let capacity = pool_slots.unwrap_or(persistent_slots + 16 * (width * height).div_ceil(64));
+    if capacity < persistent_slots {
+        return Err(OptionsError(format!(
+            "--pool {capacity}: a pool of {capacity} shadel slots cannot hold {method}'s persistent layer ({persistent_slots} slots); raise the pool size"
+        )));
+    }
+    Ok((persistent_slots, capacity))
+}
+
 /// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
 /// and whether ReSTIR GI runs.
 #[derive(Clone)]
@@ -341,13 +358,7 @@ impl Plan {
         let extent = baked.atlas.config.virtual_extent;
         let vt = VtGeometry { extent };
         let persistent = persistent_occupancy(&htex_rects(&baked.atlas), &vt);
-        let persistent_slots = allocate(&persistent, u32::MAX).total;
-        let capacity = options.pool_slots.unwrap_or(persistent_slots + 16 * (width * height).div_ceil(64));
-        if capacity < persistent_slots {
-            return Err(OptionsError(format!(
-                "--pool {capacity}: a pool of {capacity} shadel slots cannot hold the persistent layer ({persistent_slots} slots); raise the pool size"
-            )));
-        }
+        let (persistent_slots, capacity) = pool_size(&persistent, options.pool_slots, (width, height), "os-htex")?;
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
     }
 

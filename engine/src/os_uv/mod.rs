@@ -26,11 +26,11 @@ use glam::{Vec2, Vec3};
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject};
 
 use crate::htex::{bake_scene, AtlasConfig, DensityRule, MeshOptions};
-use crate::os_htex::{remap_feature, OsHtexOptions, FEATURE_GI, FEATURE_LIGHTS, REMAP_ROUNDS};
+use crate::os_htex::{features_for, pool_size, OsHtexOptions};
 use crate::render::OptionsError;
 use crate::scene::Scene;
 use crate::uv_atlas::{closest_barycentric, UvSource, TABLE_EMPTY, TABLE_GUTTER};
-use crate::virtual_texture::{allocate, filter_levels, persistent_occupancy, VtGeometry};
+use crate::virtual_texture::{filter_levels, persistent_occupancy, VtGeometry};
 
 /// Settings of os-uv's parameterization. The virtual-texture settings (pool, lod bias, max
 /// anisotropy, fallback, density, virtual extent) are os-htex's ([`OsHtexOptions`]), so both
@@ -78,27 +78,13 @@ impl Plan {
         layout.check_scene(scene).map_err(err)?;
         let vt = layout.vt();
         let persistent = persistent_occupancy(&layout.vt_rects(), &vt);
-        let persistent_slots = allocate(&persistent, u32::MAX).total;
-        let capacity = vt_options.pool_slots.unwrap_or(persistent_slots + 16 * (width * height).div_ceil(64));
-        if capacity < persistent_slots {
-            return Err(OptionsError(format!(
-                "--pool {capacity}: a pool of {capacity} shadel slots cannot hold os-uv's persistent layer ({persistent_slots} slots); raise the pool size"
-            )));
-        }
+        let (persistent_slots, capacity) = pool_size(&persistent, vt_options.pool_slots, (width, height), "os-uv")?;
         Ok(Plan { layout, vt, persistent, persistent_slots, capacity, gi })
     }
 
     /// Lights, GI, and as many remap rounds as the deepest mip chain can use.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        let max_levels = self.layout.objects.iter().map(|o| o.levels()).max().unwrap_or(1);
-        let mut f: Vec<String> = (0..max_levels.saturating_sub(1).min(REMAP_ROUNDS)).map(remap_feature).collect();
-        if lights > 0 {
-            f.push(FEATURE_LIGHTS.into());
-        }
-        if self.gi {
-            f.push(FEATURE_GI.into());
-        }
-        f
+        features_for(self.layout.objects.iter().map(|o| o.levels()).max().unwrap_or(1), lights, self.gi)
     }
 }
 
