@@ -181,6 +181,34 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             );
         }
         let _ = writeln!(s);
+        if r.dynamic {
+            // Each frame is a new image: a method cannot buy error with more frames, so the
+            // comparison at equal cost is error × cost per frame (for noise that falls as 1/cost,
+            // the same at any sample count; lower is better).
+            let _ = writeln!(s, "Equal cost per frame: mean per-frame relMSE (all pixels) × cost per frame (lower is better):\n");
+            let _ = writeln!(s, "| method | relMSE × ms | relMSE × rays | disoccluded relMSE × ms |");
+            let _ = writeln!(s, "|---|---|---|---|");
+            for l in &ls {
+                let rs = runs_of(r, l);
+                let product = |region: Region, rays: bool| -> Vec<Option<f64>> {
+                    rs.iter()
+                        .map(|x| {
+                            let v: Vec<f64> = x.series(region, "relmse").into_iter().skip(1).flatten().collect();
+                            let cost = x.frames.iter().map(|f| if rays { f.rays as f64 } else { f.ms }).sum::<f64>() / x.frames.len() as f64;
+                            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64 * cost)
+                        })
+                        .collect()
+                };
+                let _ = writeln!(
+                    s,
+                    "| {l} | {} | {} | {} |",
+                    summary(&product(Region::All, false), |v| format!("{v:.3}")),
+                    summary(&product(Region::All, true), |v| format!("{v:.0}")),
+                    summary(&product(Region::Disoccluded, false), |v| format!("{v:.3}"))
+                );
+            }
+            let _ = writeln!(s);
+        }
         if !r.dynamic {
             for (rays, unit) in [(false, "ms"), (true, "rays")] {
                 let budgets: Vec<f64> = {
@@ -296,8 +324,9 @@ fn region_bars(path: &Path, title: &str, methods: &[String], values: &[[Option<f
     chart
         .configure_mesh()
         .disable_x_mesh()
-        .x_labels(4)
-        .x_label_formatter(&|x| Region::ALL.get(x.floor() as usize).map_or(String::new(), |r| r.name().to_string()))
+        .x_labels(9)
+        // A label at each group's centre only.
+        .x_label_formatter(&|x| if (x.fract() - 0.5).abs() < 0.01 { Region::ALL.get(x.floor() as usize).map_or(String::new(), |r| r.name().to_string()) } else { String::new() })
         .x_desc("region")
         .y_desc("relMSE")
         .draw()
