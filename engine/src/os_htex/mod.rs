@@ -97,6 +97,23 @@ impl OsHtexOptions {
     pub fn crease(&self) -> CreaseRule {
         CreaseRule::from_degrees(self.crease_angle)
     }
+
+    /// The Htex layout these options give `scene`: the baked one, else one built now (the
+    /// scene file's or the per-object density, fitted to the virtual extent). os-uv matches its
+    /// density.
+    pub fn layout_for(&self, scene: &Scene) -> Result<BakedLayout, crate::htex::AtlasError> {
+        if let Some(b) = &self.layout {
+            return Ok(b.clone());
+        }
+        let config = AtlasConfig {
+            virtual_extent: self.virtual_extent,
+            texel_density: self.texel_density.unwrap_or(AtlasConfig::default().texel_density),
+            max_quad_resolution: self.max_quad_resolution,
+            ..Default::default()
+        };
+        let rule = if self.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
+        bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {})
+    }
 }
 
 impl Default for OsHtexOptions {
@@ -339,19 +356,7 @@ impl Plan {
     /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
     /// GI runs ([`crate::render::RenderPlan`] decides).
     pub fn new(scene: &Scene, options: &OsHtexOptions, (width, height): (u32, u32), gi: bool) -> Result<Self, OptionsError> {
-        let baked = match &options.layout {
-            Some(b) => b.clone(),
-            None => {
-                let config = AtlasConfig {
-                    virtual_extent: options.virtual_extent,
-                    texel_density: options.texel_density.unwrap_or(AtlasConfig::default().texel_density),
-                    max_quad_resolution: options.max_quad_resolution,
-                    ..Default::default()
-                };
-                let rule = if options.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
-                bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {}).map_err(|e| OptionsError(format!("os-htex: {e}")))?
-            }
-        };
+        let baked = options.layout_for(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         // Loaded layouts are validated on load; this also covers layouts built in memory.
         baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;

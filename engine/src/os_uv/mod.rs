@@ -25,7 +25,6 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject};
 
-use crate::htex::{bake_scene, AtlasConfig, DensityRule, MeshOptions};
 use crate::os_htex::{features_for, pool_size, OsHtexOptions};
 use crate::render::OptionsError;
 use crate::scene::Scene;
@@ -99,19 +98,9 @@ fn error_chain(e: &dyn std::error::Error) -> String {
     s
 }
 
-/// The Htex layout whose density os-uv matches: the one os-htex would build with `options`.
+/// The Htex layout whose density os-uv matches: the one os-htex would use with `options`.
 pub fn htex_layout_for(scene: &Scene, options: &OsHtexOptions) -> Result<crate::htex::BakedLayout, String> {
-    if let Some(b) = &options.layout {
-        return Ok(b.clone());
-    }
-    let config = AtlasConfig {
-        virtual_extent: options.virtual_extent,
-        texel_density: options.texel_density.unwrap_or(AtlasConfig::default().texel_density),
-        max_quad_resolution: options.max_quad_resolution,
-        ..Default::default()
-    };
-    let rule = if options.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
-    bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {}).map_err(|e| e.to_string())
+    options.layout_for(scene).map_err(|e| e.to_string())
 }
 
 /// The mip level of a pixel (prez's `uv_pixel_lod`): the footprint of the rays through the
