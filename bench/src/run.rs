@@ -174,7 +174,13 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         for (m, &frames) in suite.methods.iter().zip(&frame_counts) {
             for &seed in &suite.seeds {
                 progress(done, total, &format!("{name}: {} seed {seed}, {frames} frames", m.label()));
-                let options = m.options(&scene, size, frames, Some(bounces), seed)?;
+                let mut options = m.options(&scene, size, frames, Some(bounces), seed)?;
+                // The layouts made for the masks are the ones these methods would build (same
+                // settings): build them once per scene, not once per seed.
+                if m.gutter.is_none() {
+                    options.os_uv.layout = Some(uv.clone());
+                }
+                options.os_htex.layout = Some(htex.clone());
                 let mut r = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
                 let mut records = Vec::with_capacity(frames as usize);
                 let mut accum = vec![[0.0f32; 4]; (size.0 * size.1) as usize];
