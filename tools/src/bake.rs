@@ -23,9 +23,29 @@ fn load_input(path: &Path) -> Result<Scene> {
     }
 }
 
+/// `shadel bake`: one input to one file, or several inputs into a folder (one process, one file
+/// per input, each written atomically; the first failure stops the run and names its input).
 pub fn bake(args: &BakeArgs) -> Result<()> {
+    let folder = args.inputs.len() > 1 || args.out.is_dir() || args.out.as_os_str().to_string_lossy().ends_with('/');
+    if !folder {
+        return bake_one(args, &args.inputs[0], &args.out);
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let ext = if args.param == crate::Param::Uv { "uvl" } else { "htexl" };
+    let mut names: Vec<String> = Vec::new();
+    for input in &args.inputs {
+        let stem = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "layout".into());
+        anyhow::ensure!(!names.contains(&stem), "{}: a second input named `{stem}` would overwrite the first's layout", input.display());
+        names.push(stem.clone());
+        bake_one(args, input, &args.out.join(format!("{stem}.{ext}"))).with_context(|| format!("baking {}", input.display()))?;
+    }
+    Ok(())
+}
+
+fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
+    let args = &BakeArgs { out: out.to_path_buf(), ..args.clone() };
     let t0 = Instant::now();
-    let scene = load_input(&args.input)?;
+    let scene = load_input(input)?;
     let config = AtlasConfig { virtual_extent: args.extent, texel_density: args.density.unwrap_or(AtlasConfig::default().texel_density), max_quad_resolution: args.max_res, ..Default::default() };
     let rule = if args.density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
     let density = densities(&scene, &config, rule);
@@ -36,10 +56,10 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
         bar.set_position(done as u64);
         bar.set_message(name.to_string());
     })
-    .with_context(|| format!("{}", args.input.display()))?;
+    .with_context(|| format!("{}", input.display()))?;
     bar.finish_and_clear();
     if args.param == crate::Param::Uv {
-        return bake_uv(args, &scene, &baked, t0);
+        return bake_uv(args, input, &scene, &baked, t0);
     }
     let secs = t0.elapsed().as_secs_f64();
     for (o, d) in baked.objects.iter().zip(&density) {
@@ -65,7 +85,7 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
 }
 
 /// `shadel bake --param uv`: UV atlases at the texel density of the Htex layout just baked.
-fn bake_uv(args: &BakeArgs, scene: &Scene, htex: &BakedLayout, t0: Instant) -> Result<()> {
+fn bake_uv(args: &BakeArgs, input: &Path, scene: &Scene, htex: &BakedLayout, t0: Instant) -> Result<()> {
     anyhow::ensure!(!args.verify, "--verify checks Htex seams; it does not apply to --param uv");
     let options = UvLayoutOptions { source: args.uv_source.engine(), gutter: args.gutter, virtual_extent: args.extent };
     let bar = crate::progress(scene.instances.len() as u64, "unwrap");
@@ -73,7 +93,7 @@ fn bake_uv(args: &BakeArgs, scene: &Scene, htex: &BakedLayout, t0: Instant) -> R
         bar.set_position(done as u64);
         bar.set_message(scene.meshes[scene.instances[done].mesh as usize].name.clone());
     })
-    .with_context(|| format!("{}", args.input.display()))?;
+    .with_context(|| format!("{}", input.display()))?;
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
     for o in &layout.objects {

@@ -118,11 +118,13 @@ enum Command {
     },
 }
 
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone)]
 struct BakeArgs {
-    /// A mesh (OBJ, glTF) or a scene (TOML).
-    input: PathBuf,
-    /// The layout file to write.
+    /// Meshes (OBJ, glTF) or scenes (TOML); several are baked in one process.
+    #[arg(required = true, num_args = 1..)]
+    inputs: Vec<PathBuf>,
+    /// The layout file to write; with several inputs (or an existing folder, or a path ending
+    /// in `/`) a folder that gets one `NAME.htexl` (`.uvl` with `--param uv`) per input.
     #[arg(short, long)]
     out: PathBuf,
     /// Bake smooth test signals and report the largest seam discontinuity.

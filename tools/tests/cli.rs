@@ -297,3 +297,28 @@ fn uv_layouts_bake_inspect_and_render() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("bake it from this scene"), "{err}");
 }
+
+/// Several inputs bake into a folder in one process, one file per input, byte for byte the
+/// files a single-input bake writes; two runs write identical bytes (Htex and UV layouts).
+#[test]
+fn many_inputs_bake_into_a_folder_deterministically() {
+    let dir = tmpdir("many");
+    let inputs = [repo("scenes/torus.toml"), repo("scenes/cornell.toml")];
+    for (param, ext) in [("htex", "htexl"), ("uv", "uvl")] {
+        let mut runs = Vec::new();
+        for run in 0..2 {
+            let out = dir.join(format!("{param}{run}"));
+            let o = shadel().arg("bake").args(&inputs).args(["--param", param, "-o"]).arg(&out).output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            runs.push(["torus", "cornell"].map(|n| std::fs::read(out.join(format!("{n}.{ext}"))).unwrap()));
+        }
+        assert!(runs[0] == runs[1], "{param}: two runs differ");
+        let single = dir.join(format!("single.{ext}"));
+        let o = shadel().arg("bake").arg(&inputs[0]).args(["--param", param, "-o"]).arg(&single).output().unwrap();
+        assert!(o.status.success());
+        assert!(std::fs::read(&single).unwrap() == runs[0][0], "{param}: the folder's file equals a single bake");
+    }
+    // Two inputs with one name would overwrite each other: refused, naming the input.
+    let o = shadel().arg("bake").arg(&inputs[0]).arg(&inputs[0]).arg("-o").arg(dir.join("dup")).output().unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("torus"));
+}

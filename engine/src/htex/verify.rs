@@ -56,54 +56,67 @@ fn edge_params(r: u32) -> Vec<f32> {
     s
 }
 
-/// Checks every seam of `tex` on `level`. `range` is the per-channel range of the signal.
+/// Running totals of compared pairs (merged across threads).
+#[derive(Clone, Copy, Default)]
+struct Acc {
+    max: f64,
+    sum: f64,
+    pairs: u64,
+}
+
+impl Acc {
+    fn add(&mut self, d: f64) {
+        self.max = self.max.max(d);
+        self.sum += d;
+        self.pairs += 1;
+    }
+    fn merge(self, o: Acc) -> Acc {
+        Acc { max: self.max.max(o.max), sum: self.sum + o.sum, pairs: self.pairs + o.pairs }
+    }
+}
+
+/// Checks every seam of `tex` on `level` (in parallel over edges and halfedges). `range` is
+/// the per-channel range of the signal.
 pub fn check_level(mesh: &HalfedgeMesh, tex: &HtexTexture, level: u32, range: Vec4) -> SeamStats {
+    use rayon::prelude::*;
     let r = tex.resolution(level);
     let inv = Vec4::ONE / range.max(Vec4::splat(1e-30));
-    let mut max = 0.0f64;
-    let mut sum = 0.0f64;
-    let mut pairs = 0u64;
-    let mut cmp = |a: Vec4, b: Vec4| {
-        let d = ((a - b).abs() * inv).max_element() as f64;
-        max = max.max(d);
-        sum += d;
-        pairs += 1;
-    };
+    let diff = |a: Vec4, b: Vec4| ((a - b).abs() * inv).max_element() as f64;
+    let sample = |h: u32, uv: Vec2| tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv });
     let params = edge_params(r);
     // Across every mesh edge: the owner's chart at (x, 1 − x) and the twin's at (1 − x, x).
-    for e in 0..mesh.edge_count() as u32 {
+    let edges = (0..mesh.edge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, e| {
         let h = mesh.edge_halfedge[e as usize];
         let t = mesh.twin(h);
-        if t == NONE {
-            continue;
+        if t != NONE {
+            for &x in &params {
+                let uv = Vec2::new(x, 1.0 - x);
+                acc.add(diff(sample(h, uv), sample(t, Vec2::ONE - uv)));
+            }
         }
-        for &x in &params {
-            let uv = Vec2::new(x, 1.0 - x);
-            cmp(tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv }), tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: t, uv: Vec2::ONE - uv }));
-        }
-    }
-    // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
-    for h in 0..mesh.halfedge_count() as u32 {
+        acc
+    });
+    let halfedges = (0..mesh.halfedge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, h| {
+        // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
         for &s in &params {
             let uv = Vec2::new(0.0, s);
-            cmp(tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv }), tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.next(h), uv: to_next(uv) }));
+            acc.add(diff(sample(h, uv), sample(mesh.next(h), to_next(uv))));
         }
-    }
-    // Around vertices and centroids: every chart that reaches the point must agree.
-    for h in 0..mesh.halfedge_count() as u32 {
+        // Around vertices and centroids: every chart that reaches the point must agree.
         // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
-        let a = tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv: Vec2::X });
-        let b = tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.prev(h), uv: Vec2::Y });
-        cmp(a, b);
+        let a = sample(h, Vec2::X);
+        acc.add(diff(a, sample(mesh.prev(h), Vec2::Y)));
         let t = mesh.twin(h);
         if t != NONE {
             // The same vertex seen from the neighbouring face across edge(h).
-            cmp(a, tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.next(t), uv: Vec2::X }));
+            acc.add(diff(a, sample(mesh.next(t), Vec2::X)));
         }
         // The centroid from h and from next(h).
-        cmp(tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv: Vec2::ZERO }), tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h: mesh.next(h), uv: Vec2::ZERO }));
-    }
-    SeamStats { max, mean: if pairs == 0 { 0.0 } else { sum / pairs as f64 }, pairs }
+        acc.add(diff(sample(h, Vec2::ZERO), sample(mesh.next(h), Vec2::ZERO)));
+        acc
+    });
+    let acc = edges.chain(halfedges).reduce(Acc::default, Acc::merge);
+    SeamStats { max: acc.max, mean: if acc.pairs == 0 { 0.0 } else { acc.sum / acc.pairs as f64 }, pairs: acc.pairs }
 }
 
 /// Bakes world position and a smooth random function at 2^`base_log2` and checks every level.
