@@ -26,7 +26,9 @@ fn load_input(path: &Path) -> Result<Scene> {
 /// `shadel bake`: one input to one file, or several inputs into a folder (one process, one file
 /// per input, each written atomically; the first failure stops the run and names its input).
 pub fn bake(args: &BakeArgs) -> Result<()> {
-    let folder = args.inputs.len() > 1 || args.out.is_dir() || args.out.as_os_str().to_string_lossy().ends_with('/');
+    // One input goes to the file named (an existing folder there is refused, not written into,
+    // unless the path says it is a folder with a trailing `/`).
+    let folder = args.inputs.len() > 1 || args.out.as_os_str().to_string_lossy().ends_with('/');
     if !folder {
         return bake_one(args, &args.inputs[0], &args.out);
     }

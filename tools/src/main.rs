@@ -123,8 +123,8 @@ struct BakeArgs {
     /// Meshes (OBJ, glTF) or scenes (TOML); several are baked in one process.
     #[arg(required = true, num_args = 1..)]
     inputs: Vec<PathBuf>,
-    /// The layout file to write; with several inputs (or an existing folder, or a path ending
-    /// in `/`) a folder that gets one `NAME.htexl` (`.uvl` with `--param uv`) per input.
+    /// The layout file to write; with several inputs (or a path ending in `/`) a folder that
+    /// gets one `NAME.htexl` (`.uvl` with `--param uv`) per input.
     #[arg(short, long)]
     out: PathBuf,
     /// Bake smooth test signals and report the largest seam discontinuity.
