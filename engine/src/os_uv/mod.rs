@@ -28,7 +28,7 @@ pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject};
 use crate::os_htex::{features_for, pool_size, OsHtexOptions};
 use crate::render::OptionsError;
 use crate::scene::Scene;
-use crate::uv_atlas::{closest_barycentric, UvSource, TABLE_EMPTY, TABLE_GUTTER};
+use crate::uv_atlas::{UvSource, TABLE_EMPTY, TABLE_GUTTER};
 use crate::virtual_texture::{filter_levels, persistent_occupancy, VtGeometry};
 
 /// Settings of os-uv's parameterization. The virtual-texture settings (pool, lod bias, max
@@ -235,22 +235,4 @@ pub fn filter(object: &UvObject, triangle: u32, b1: f32, b2: f32, lod: f32, fetc
     }
     let irradiance = if w > 0.0 { e / w } else { Vec3::ZERO };
     (irradiance, w, seam)
-}
-
-/// The world-space surface point and front normal a texel (x, y) of `level` of instance
-/// `object` shades (`uv_texel_surface`), with the instance at `transform`; None for empty texels.
-pub fn texel_point(scene: &Scene, layout: &UvLayout, object: usize, transform: glam::Mat4, level: u32, x: u32, y: u32) -> Option<(Vec3, Vec3)> {
-    let o = &layout.objects[object];
-    let s = o.atlas.surface_at(level, x, y, o.entry(level, x, y))?;
-    let mesh = &scene.meshes[scene.instances[object].mesh as usize];
-    let [a, b, c] = mesh.triangles[s.triangle as usize].map(|i| mesh.positions[i as usize]);
-    let p = transform.transform_point3(a + s.b1 * (b - a) + s.b2 * (c - a));
-    let n = (glam::Mat3::from_mat4(transform).inverse().transpose() * (b - a).cross(c - a)).normalize_or(Vec3::Y);
-    Some((p, n))
-}
-
-/// The point of `triangle` (UV corners in level-0 texels) nearest to texel (x, y)'s centre at
-/// `level`, as barycentrics (b1, b2).
-pub fn texel_barycentrics(uv: &[Vec2; 3], level: u32, x: u32, y: u32) -> (f32, f32) {
-    closest_barycentric(uv, (Vec2::new(x as f32, y as f32) + 0.5) * (1u32 << level) as f32)
 }
