@@ -229,6 +229,27 @@ impl MethodPlan {
             MethodPlan::OsUv(_) => vec![("visibility", std::mem::size_of::<VisHit>() as u64), (os_htex::SEAM_MASK, 4)],
         }
     }
+
+    /// What the object-space methods (os-htex, os-uv) plan alike; None for the others.
+    pub fn object_space(&self) -> Option<ObjectSpace<'_>> {
+        match self {
+            MethodPlan::OsHtex(p) => Some(ObjectSpace { frame: p.frame(), persistent: &p.persistent, persistent_slots: p.persistent_slots, resident_bytes: p.resident_bytes() }),
+            MethodPlan::OsUv(p) => Some(ObjectSpace { frame: p.frame(), persistent: &p.persistent, persistent_slots: p.persistent_slots, resident_bytes: p.resident_bytes() }),
+            _ => None,
+        }
+    }
+}
+
+/// The plan of an object-space method, whatever its parameterization.
+#[derive(Clone, Copy, Debug)]
+pub struct ObjectSpace<'a> {
+    /// Virtual texture, pool, GI, parameterization.
+    pub frame: os_htex::VtFrame,
+    /// The persistent layer's group masks and the slots it takes.
+    pub persistent: &'a [u64],
+    pub persistent_slots: u32,
+    /// Bytes of a fully resident texture at the pool's 16 B per texel.
+    pub resident_bytes: u64,
 }
 
 /// A storage image of the caller's that the renderer writes each frame (`R32G32B32A32_SFLOAT`,
@@ -256,12 +277,9 @@ pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool) -
         stats: g.buffer("stats", RgBuffer { size: STATS_BYTES }, Lifetime::Imported { before: Access::Transfer, after: Access::Transfer }),
     };
     match method {
-        MethodPlan::OsHtex(plan) => {
-            os_htex::declare(&mut g, &mut io, &plan.frame(), &options.os_htex, &options.restir);
-        }
-        MethodPlan::OsUv(plan) => {
-            let frame = os_htex::VtFrame { vt: plan.vt, capacity: plan.capacity, gi: plan.gi, surface: os_htex::Surface::Uv };
-            os_htex::declare(&mut g, &mut io, &frame, &options.os_htex, &options.restir);
+        MethodPlan::OsHtex(_) | MethodPlan::OsUv(_) => {
+            let space = method.object_space().expect("an object-space method");
+            os_htex::declare(&mut g, &mut io, &space.frame, &options.os_htex, &options.restir);
         }
         MethodPlan::SsRestir { gi } => crate::ss_restir::declare(&mut g, &mut io, &options.restir, *gi),
         MethodPlan::Pt => crate::pt::declare(&mut g, &mut io),
@@ -410,22 +428,17 @@ impl Renderer {
             outputs.push((name, b));
         }
         let mut persistent = None;
-        let persistent_layer = match &plan.method {
-            MethodPlan::OsHtex(p) => Some(&p.persistent),
-            MethodPlan::OsUv(p) => Some(&p.persistent),
-            _ => None,
-        };
-        if let Some(p) = persistent_layer {
-            let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(p))?;
+        let object_space = plan.method.object_space();
+        if let Some(space) = object_space {
+            let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(space.persistent))?;
             imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
             persistent = Some(l);
         }
         let executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
             .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
-        let (capacity, extent, group_count, rounds) = match &plan.method {
-            MethodPlan::OsHtex(p) => (p.capacity, p.vt.extent, p.vt.group_count(), os_htex::REMAP_ROUNDS),
-            MethodPlan::OsUv(p) => (p.capacity, p.vt.extent, p.vt.group_count(), os_htex::REMAP_ROUNDS),
-            _ => (0, 0, 0, 0),
+        let (capacity, extent, group_count, rounds) = match object_space {
+            Some(ObjectSpace { frame: f, .. }) => (f.capacity, f.vt.extent, f.vt.group_count(), os_htex::REMAP_ROUNDS),
+            None => (0, 0, 0, 0),
         };
         let push = FramePush {
             cam: GpuCameraFrame::new(&scene.camera.frame(options.width, options.height), [0.0, 0.0]),

@@ -186,11 +186,10 @@ impl RenderLog {
         );
         // Both ReSTIR methods: coverage, reservoir memory and, with GI on, the ReSTIR settings
         // (receivers are texels in os-htex, pixels in ss-restir).
-        let (gi, receiver) = match r.method_plan() {
-            MethodPlan::OsHtex(p) => (p.gi, "texel"),
-            MethodPlan::OsUv(p) => (p.gi, "texel"),
-            MethodPlan::SsRestir { gi } => (*gi, "pixel"),
-            MethodPlan::Pt => (false, ""),
+        let (gi, receiver) = match (r.method_plan(), r.method_plan().object_space()) {
+            (_, Some(space)) => (space.frame.gi, "texel"),
+            (MethodPlan::SsRestir { gi }, _) => (*gi, "pixel"),
+            _ => (false, ""),
         };
         let mut restir = Map::new();
         if !receiver.is_empty() {
@@ -233,12 +232,8 @@ impl RenderLog {
                 }),
             );
         }
-        let vt = match r.method_plan() {
-            MethodPlan::OsHtex(p) => Some((p.capacity, p.persistent_slots, p.resident_bytes())),
-            MethodPlan::OsUv(p) => Some((p.capacity, p.persistent_slots, p.layout.table_texels() * 16)),
-            _ => None,
-        };
-        if let Some((capacity, persistent_slots, resident_bytes)) = vt {
+        if let Some(space) = r.method_plan().object_space() {
+            let (capacity, persistent_slots, resident_bytes) = (space.frame.capacity, space.persistent_slots, space.resident_bytes);
             let s = self.last_stats;
             restir.insert("fallback".into(), json!(o.os_htex.fallback));
             put("shadels_marked", json!(s.marked_shadels));

@@ -25,7 +25,7 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject};
 
-use crate::os_htex::{features_for, pool_size, OsHtexOptions};
+use crate::os_htex::{features_for, pool_size, OsHtexOptions, Surface, VtFrame};
 use crate::render::OptionsError;
 use crate::scene::Scene;
 use crate::uv_atlas::{UvSource, TABLE_EMPTY, TABLE_GUTTER};
@@ -79,6 +79,17 @@ impl Plan {
         let persistent = persistent_occupancy(&layout.vt_rects(), &vt);
         let (persistent_slots, capacity) = pool_size(&persistent, vt_options.pool_slots, (width, height), "os-uv")?;
         Ok(Plan { layout, vt, persistent, persistent_slots, capacity, gi })
+    }
+
+    /// The frame this plan declares (os-htex's nodes with the UV kernels).
+    pub fn frame(&self) -> VtFrame {
+        VtFrame { vt: self.vt, capacity: self.capacity, gi: self.gi, surface: Surface::Uv }
+    }
+
+    /// Bytes a fully resident atlas (every level of every object) would take at the pool's 16 B
+    /// per texel.
+    pub fn resident_bytes(&self) -> u64 {
+        self.layout.table_texels() * 16
     }
 
     /// Lights, GI, and as many remap rounds as the deepest mip chain can use.
