@@ -28,18 +28,16 @@ fn main() {
         let t1 = Instant::now();
         let uv = UvLayout::build(&scene, &baked, &UvLayoutOptions { source: UvSource::Unwrap, ..Default::default() }, |_, _| {}).unwrap();
         let uv_ms = t1.elapsed().as_secs_f64() * 1e3;
-        let page: u64 = uv.objects.iter().map(|o| o.atlas.width as u64 * o.atlas.height as u64).sum();
-        let chart: u64 = uv.objects.iter().map(|o| o.chart_texels()).sum();
-        let gutter: u64 = uv.objects.iter().map(|o| o.gutter_texels()).sum();
-        let charts: u32 = uv.objects.iter().map(|o| o.atlas.chart_count).sum();
+        let u = uv.summary();
+        let (page, chart, charts) = (u.page_texels, u.chart_texels, u.charts);
         println!(
             "| {} | {} | {} | {htex_ms:.1} | {htex_texels} | {:.1} % | {uv_ms:.1} | {page} | {chart} | {:.1} % | {charts} | {:.1} % | {:.1} |",
             path.file_stem().unwrap().to_string_lossy(),
             scene.instances.len(),
             scene.triangle_count(),
             100.0 * baked.atlas.packing_efficiency,
-            100.0 * chart as f64 / page as f64,
-            100.0 * gutter as f64 / page as f64,
+            100.0 * u.utilization(),
+            100.0 * u.gutter_share(),
             uv.table_texels() as f64 * 4.0 / (1 << 20) as f64
         );
     }

@@ -216,18 +216,16 @@ impl RenderLog {
             if self.steady_frames() > 0 {
                 put("seam_pixels_mean", json!(self.steady_seam as f64 / self.steady_frames() as f64));
             }
-            let chart_texels: u64 = l.objects.iter().map(|o| o.chart_texels()).sum();
-            let gutter_texels: u64 = l.objects.iter().map(|o| o.gutter_texels()).sum();
-            let page_texels: u64 = l.objects.iter().map(|o| o.atlas.width as u64 * o.atlas.height as u64).sum();
+            let u = l.summary();
             put(
                 "uv_atlas",
                 json!({
-                    "charts": l.objects.iter().map(|o| o.atlas.chart_count as u64).sum::<u64>(),
-                    "level0_texels": page_texels,
-                    "chart_texels": chart_texels,
-                    "gutter_texels": gutter_texels,
-                    "utilization": chart_texels as f64 / page_texels.max(1) as f64,
-                    "gutter_share": gutter_texels as f64 / page_texels.max(1) as f64,
+                    "charts": u.charts,
+                    "level0_texels": u.page_texels,
+                    "chart_texels": u.chart_texels,
+                    "gutter_texels": u.gutter_texels,
+                    "utilization": u.utilization(),
+                    "gutter_share": u.gutter_share(),
                     "gutter": l.gutter,
                 }),
             );

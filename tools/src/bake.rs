@@ -113,18 +113,17 @@ fn bake_uv(args: &BakeArgs, input: &Path, scene: &Scene, htex: &BakedLayout, t0:
 }
 
 fn print_uv_object(o: &UvObject) -> Result<()> {
-    let a = &o.atlas;
-    let page = a.width as f64 * a.height as f64;
+    let (a, u) = (&o.atlas, o.summary());
     outln!(
         "object `{}`: {}×{} texels at {:.2} per unit, {} charts ({}), utilisation {:.1} %, gutter share {:.1} %, {} levels, level 0 at {:?}",
         o.name,
         a.width,
         a.height,
         a.texels_per_unit,
-        a.chart_count,
+        u.charts,
         if a.from_mesh_uvs { "the mesh's UVs" } else { "unwrapped" },
-        100.0 * o.chart_texels() as f64 / page,
-        100.0 * o.gutter_texels() as f64 / page,
+        100.0 * u.utilization(),
+        100.0 * u.gutter_share(),
         o.levels(),
         o.level_origin[0]
     )
@@ -134,18 +133,16 @@ fn print_uv_object(o: &UvObject) -> Result<()> {
 fn inspect_uv(path: &Path) -> Result<()> {
     let layout = UvLayout::load(path)?;
     outln!("{}: UV layout, {} objects, virtual extent {2}×{2} texels, gutter {3}", path.display(), layout.objects.len(), layout.extent, layout.gutter)?;
-    let (mut page, mut chart, mut gutter, mut charts) = (0u64, 0u64, 0u64, 0u64);
     for o in &layout.objects {
         print_uv_object(o)?;
-        page += o.atlas.width as u64 * o.atlas.height as u64;
-        chart += o.chart_texels();
-        gutter += o.gutter_texels();
-        charts += o.atlas.chart_count as u64;
     }
+    let u = layout.summary();
     outln!(
-        "charts: {charts}, level-0 texels: {page}, utilisation: {:.1} %, gutter share: {:.1} %, all levels: {} texels = {:.1} MiB of surface table",
-        100.0 * chart as f64 / page.max(1) as f64,
-        100.0 * gutter as f64 / page.max(1) as f64,
+        "charts: {}, level-0 texels: {}, utilisation: {:.1} %, gutter share: {:.1} %, all levels: {} texels = {:.1} MiB of surface table",
+        u.charts,
+        u.page_texels,
+        100.0 * u.utilization(),
+        100.0 * u.gutter_share(),
         layout.table_texels(),
         layout.table_texels() as f64 * 4.0 / (1024.0 * 1024.0)
     )?;

@@ -50,14 +50,40 @@ impl UvObject {
         self.tables[level as usize][(y * w + x) as usize]
     }
 
-    /// Texels that are chart texels (not gutter, not empty) at level 0.
-    pub fn chart_texels(&self) -> u64 {
-        self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY && e & TABLE_GUTTER == 0).count() as u64
+    /// Charts and level-0 texels by kind (one pass over the level-0 table).
+    pub fn summary(&self) -> UvSummary {
+        let gutter = self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY && e & TABLE_GUTTER != 0).count() as u64;
+        let filled = self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY).count() as u64;
+        UvSummary { charts: self.atlas.chart_count as u64, page_texels: self.atlas.width as u64 * self.atlas.height as u64, chart_texels: filled - gutter, gutter_texels: gutter }
+    }
+}
+
+/// Charts and level-0 texels of an atlas or a whole layout: page (the atlas rectangle), chart
+/// (a triangle covers the centre) and gutter (dilated) texels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct UvSummary {
+    pub charts: u64,
+    pub page_texels: u64,
+    pub chart_texels: u64,
+    pub gutter_texels: u64,
+}
+
+impl UvSummary {
+    /// Share of the page that charts cover.
+    pub fn utilization(&self) -> f64 {
+        self.chart_texels as f64 / self.page_texels.max(1) as f64
     }
 
-    /// Gutter texels at level 0.
-    pub fn gutter_texels(&self) -> u64 {
-        self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY && e & TABLE_GUTTER != 0).count() as u64
+    /// Share of the page that gutters take.
+    pub fn gutter_share(&self) -> f64 {
+        self.gutter_texels as f64 / self.page_texels.max(1) as f64
+    }
+}
+
+impl std::ops::Add for UvSummary {
+    type Output = UvSummary;
+    fn add(self, o: UvSummary) -> UvSummary {
+        UvSummary { charts: self.charts + o.charts, page_texels: self.page_texels + o.page_texels, chart_texels: self.chart_texels + o.chart_texels, gutter_texels: self.gutter_texels + o.gutter_texels }
     }
 }
 
@@ -200,6 +226,11 @@ impl UvLayout {
             }
         }
         rects
+    }
+
+    /// Charts and level-0 texels of all objects together.
+    pub fn summary(&self) -> UvSummary {
+        self.objects.iter().map(UvObject::summary).fold(UvSummary::default(), |a, b| a + b)
     }
 
     /// Texels of every level of every object.

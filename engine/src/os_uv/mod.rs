@@ -23,7 +23,7 @@ pub mod layout;
 
 use glam::{Vec2, Vec3};
 
-pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject};
+pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
 use crate::os_htex::{features_for, pool_size, OsHtexOptions, Surface, VtFrame};
 use crate::render::OptionsError;
