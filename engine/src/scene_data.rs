@@ -48,6 +48,22 @@ pub struct GpuObjectInfo {
     pub level_origin: [[u32; 4]; 4],
 }
 
+impl GpuObjectInfo {
+    /// Sets the object's levels and their virtual-texture origins (two per `uvec4`), for any
+    /// parameterization; more than the 8 the shaders hold is an error naming the object.
+    fn set_levels(&mut self, name: &str, origins: &[[u32; 2]]) -> Result<(), GpuError> {
+        if origins.len() > 8 {
+            return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most 8 are supported", origins.len())));
+        }
+        for (k, org) in origins.iter().enumerate() {
+            self.level_origin[k / 2][2 * (k % 2)] = org[0];
+            self.level_origin[k / 2][2 * (k % 2) + 1] = org[1];
+        }
+        self.levels = origins.len() as u32;
+        Ok(())
+    }
+}
+
 /// A material as the shaders see it. Mirrors `MaterialInfo`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -252,13 +268,7 @@ impl SceneData {
                 let b = &baked.objects[o];
                 let m = &b.mesh;
                 let l = &b.layout;
-                if l.levels > 8 {
-                    return Err(GpuError::Invalid(format!("object `{}` has {} levels; at most 8 are supported", b.name, l.levels)));
-                }
-                for (k, org) in l.level_origin.iter().enumerate().take(8) {
-                    info.level_origin[k / 2][2 * (k % 2)] = org[0];
-                    info.level_origin[k / 2][2 * (k % 2) + 1] = org[1];
-                }
+                info.set_levels(&b.name, &l.level_origin)?;
                 info.he_offset = vert.len() as u32;
                 info.vertex_offset = hpos.len() as u32;
                 info.edge_offset = owner.len() as u32;
@@ -266,7 +276,6 @@ impl SceneData {
                 info.face_offset = face_flip.len() as u32;
                 info.edge_count = m.edge_count() as u32;
                 info.quad_log2 = l.quad_log2;
-                info.levels = l.levels;
                 info.cols = l.cols;
                 vert.extend_from_slice(&m.vert);
                 twin.extend_from_slice(&m.twin);
@@ -282,14 +291,7 @@ impl SceneData {
             }
             if let Some(u) = uv {
                 let obj = &u.objects[o];
-                if obj.levels() > 8 {
-                    return Err(GpuError::Invalid(format!("object `{}` has {} levels; at most 8 are supported", obj.name, obj.levels())));
-                }
-                for (k, org) in obj.level_origin.iter().enumerate() {
-                    info.level_origin[k / 2][2 * (k % 2)] = org[0];
-                    info.level_origin[k / 2][2 * (k % 2) + 1] = org[1];
-                }
-                info.levels = obj.levels();
+                info.set_levels(&obj.name, &obj.level_origin)?;
             }
             objects.push(info);
             rindex.extend(render.triangles.iter().flatten());
