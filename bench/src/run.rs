@@ -91,12 +91,22 @@ pub fn cache_dir() -> PathBuf {
     base.unwrap_or_else(std::env::temp_dir).join("shadel")
 }
 
-/// The CPU reference of `frame`, from the cache when a valid entry exists.
-pub fn reference(scene: &Scene, settings: &PathSettings, progress: &(dyn Fn(u32, u32) + Sync)) -> Result<Vec<[f32; 4]>> {
+/// The CPU reference for `settings`, and the cache entry it came from (None: rendered now, with
+/// `progress(rows_done, rows)`, and stored in the cache). With `use_cache` false it is always
+/// rendered. An entry is used only when it decodes to an image of the right size with finite
+/// pixels; a truncated or foreign one is reported and rendered again.
+pub fn reference(scene: &Scene, settings: &PathSettings, use_cache: bool, progress: &(dyn Fn(u32, u32) + Sync)) -> Result<(Vec<[f32; 4]>, Option<PathBuf>)> {
     let cached = cache_dir().join(format!("reference-{:016x}.exr", cache_key(scene, settings)));
-    if let Ok((w, h, px)) = read_exr(&cached) {
-        if (w, h) == (settings.width, settings.height) && px.iter().all(|p| p.iter().all(|c| c.is_finite())) {
-            return Ok(px);
+    if use_cache && cached.exists() {
+        let (width, height) = (settings.width, settings.height);
+        match read_exr(&cached).and_then(|(w, h, px)| {
+            if (w, h) != (width, height) || px.iter().any(|p| p.iter().any(|c| !c.is_finite())) {
+                anyhow::bail!("{w}×{h}, expected {width}×{height} with finite pixels");
+            }
+            Ok(px)
+        }) {
+            Ok(image) => return Ok((image, Some(cached))),
+            Err(e) => log::warn!("{}: damaged cache entry ({e:#}); rendering again", cached.display()),
         }
     }
     let image = render_path(scene, settings, progress);
@@ -104,7 +114,7 @@ pub fn reference(scene: &Scene, settings: &PathSettings, progress: &(dyn Fn(u32,
         // Best effort: a cache that cannot be written only costs the next run its time.
         let _ = write_exr(&cached, settings.width, settings.height, &image);
     }
-    Ok(image)
+    Ok((image, None))
 }
 
 /// Progress of a suite: (step done, steps, what).
@@ -136,7 +146,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
             progress(done, total, &format!("{name}: reference and masks, frame {f}"));
             if f == 0 || dynamic {
                 let settings = PathSettings { width: size.0, height: size.1, spp: suite.reference_spp, bounces, seed: 1, frame: f };
-                refs.push(reference(&scene, &settings, &|_, _| {})?);
+                refs.push(reference(&scene, &settings, true, &|_, _| {})?.0);
             }
             let cpu = if dynamic { CpuScene::at_frame(&scene, f) } else { CpuScene::at_frame(&scene, 0) };
             let hits = masks::primary_hits(&scene, f, size, &cpu);

@@ -7,8 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
-use shadel_bench::image_io::{read_exr, write_exr, write_png};
-use shadel_bench::run::cache_dir;
+use shadel_bench::image_io::{write_exr, write_png};
 use shadel_engine::atomic_file::OutputDir;
 use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
@@ -177,7 +176,7 @@ fn write_frames(out: &OutputDir, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32
 
 /// `shadel reference`: the CPU path-traced ground truth, with a progress bar and a cache.
 pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option<&str>, seed: u32, out: &Path, no_cache: bool) -> Result<()> {
-    use shadel_engine::reference::{cache_key, render_path, PathSettings};
+    use shadel_engine::reference::PathSettings;
     let scene = Scene::load(scene_path)?;
     let (width, height) = match size {
         Some(s) => crate::parse_size(s)?,
@@ -187,36 +186,16 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
     if !out.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
         anyhow::bail!("-o {}: the reference is written as EXR (and a PNG beside it); name the output *.exr", out.display());
     }
-    let key = cache_key(&scene, &settings);
-    let cached = cache_dir().join(format!("reference-{key:016x}.exr"));
-    if !no_cache && cached.exists() {
-        // A cache entry is used only when it decodes to an image of the right size with finite
-        // pixels; a truncated or foreign file is rendered again.
-        match read_exr(&cached).and_then(|(w, h, px)| {
-            if (w, h) != (width, height) || px.iter().any(|p| p.iter().any(|c| !c.is_finite())) {
-                anyhow::bail!("{w}×{h}, expected {width}×{height} with finite pixels");
-            }
-            Ok(px)
-        }) {
-            Ok(image) => {
-                write_exr(out, width, height, &image)?;
-                write_png(&out.with_extension("png"), width, height, &image)?;
-                errln!("shadel: {} from the cache ({})", out.display(), cached.display());
-                return Ok(());
-            }
-            Err(e) => log::warn!("{}: damaged cache entry ({e:#}); rendering again", cached.display()),
-        }
-    }
     let t0 = Instant::now();
     let bar = crate::progress(height as u64, "reference");
     bar.set_message("rows");
-    let image = render_path(&scene, &settings, |done, _| bar.set_position(done as u64));
+    let (image, cached) = shadel_bench::run::reference(&scene, &settings, !no_cache, &|done, _| bar.set_position(done as u64))?;
     bar.finish_and_clear();
     write_exr(out, width, height, &image)?;
     write_png(&out.with_extension("png"), width, height, &image)?;
-    if std::fs::create_dir_all(cache_dir()).is_ok() {
-        // Best effort: a cache that cannot be written only costs the next run its time.
-        let _ = write_exr(&cached, width, height, &image);
+    if let Some(entry) = cached {
+        errln!("shadel: {} from the cache ({})", out.display(), entry.display());
+        return Ok(());
     }
     errln!(
         "shadel: wrote {} ({width}x{height}, {} spp, {} bounces) in {:.1} s",
