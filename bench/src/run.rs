@@ -140,7 +140,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         let mut refs: Vec<Vec<[f32; 4]>> = Vec::new();
         let mut disocc: Vec<Vec<bool>> = Vec::new();
         let mut seams: Vec<Vec<bool>> = Vec::new();
-        let mut previous = CpuScene::at_frame(&scene, 0);
+        let mut previous: Option<CpuScene> = None;
         let (mut d_share, mut s_share) = (0.0, 0.0);
         for f in 0..if dynamic { frames } else { 1 } {
             progress(done, total, &format!("{name}: reference and masks, frame {f}"));
@@ -148,17 +148,18 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                 let settings = PathSettings { width: size.0, height: size.1, spp: suite.reference_spp, bounces, seed: 1, frame: f };
                 refs.push(reference(&scene, &settings, true, &|_, _| {})?.0);
             }
-            let cpu = if dynamic { CpuScene::at_frame(&scene, f) } else { CpuScene::at_frame(&scene, 0) };
+            let cpu = CpuScene::at_frame(&scene, f);
             let hits = masks::primary_hits(&scene, f, size, &cpu);
             let covered = hits.iter().filter(|h| h.is_hit()).count().max(1) as f64;
-            let d = if dynamic { masks::disocclusion(&scene, f, size, &hits, &previous) } else { vec![false; hits.len()] };
+            // Frame 0 has no previous frame (`disocclusion` does not trace then).
+            let d = if dynamic { masks::disocclusion(&scene, f, size, &hits, previous.as_ref().unwrap_or(&cpu)) } else { vec![false; hits.len()] };
             let s = masks::seams(&scene, &uv, f, size, &hits, vt.lod_bias, vt.max_anisotropy);
             let n = if dynamic { frames as f64 } else { 1.0 };
             d_share += d.iter().filter(|&&x| x).count() as f64 / covered / n;
             s_share += s.iter().filter(|&&x| x).count() as f64 / covered / n;
             disocc.push(d);
             seams.push(s);
-            previous = cpu;
+            previous = Some(cpu);
             done += 1;
         }
         // Equal time needs every method to run as long: on a static scene each method runs as

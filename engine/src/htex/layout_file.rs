@@ -119,6 +119,16 @@ pub(crate) fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: 
     Ok(payload)
 }
 
+/// A layout file's bytes, the io error naming the file.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LayoutFileError> {
+    std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })
+}
+
+/// Writes a layout file atomically, the io error naming the file.
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), LayoutFileError> {
+    crate::atomic_file::write(path, bytes).map_err(|source| LayoutFileError::Io { path: path.into(), source })
+}
+
 /// Builds a layout file's payload (little-endian).
 #[derive(Default)]
 pub(crate) struct Writer(pub(crate) Vec<u8>);
@@ -342,15 +352,13 @@ impl BakedLayout {
     /// Reads and validates a layout file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, LayoutFileError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })?;
-        Self::from_bytes(&bytes, path)
+        Self::from_bytes(&read_file(path)?, path)
     }
 
     /// Writes the file atomically ([`crate::atomic_file`]: a uniquely named temporary file in the
     /// same folder, then a rename; a target that is not a regular file is refused).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
-        let path = path.as_ref();
-        crate::atomic_file::write(path, &self.to_bytes()).map_err(|source| LayoutFileError::Io { path: path.into(), source })
+        write_file(path.as_ref(), &self.to_bytes())
     }
 }
 

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use glam::Vec2;
 
-use crate::htex::layout_file::{seal, source_hash, unseal, LayoutFileError, Reader, Writer};
+use crate::htex::layout_file::{read_file, seal, source_hash, unseal, write_file, LayoutFileError, Reader, Writer};
 use crate::htex::atlas::Skyline;
 use crate::htex::AtlasConfig;
 use crate::scene::{Mesh, Scene};
@@ -377,14 +377,12 @@ impl UvLayout {
     /// Reads and validates a UV layout file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, LayoutFileError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })?;
-        Self::from_bytes(&bytes, path)
+        Self::from_bytes(&read_file(path)?, path)
     }
 
     /// Writes the file atomically.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
-        let path = path.as_ref();
-        crate::atomic_file::write(path, &self.to_bytes()).map_err(|source| LayoutFileError::Io { path: path.into(), source })
+        write_file(path.as_ref(), &self.to_bytes())
     }
 }
 
