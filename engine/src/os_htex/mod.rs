@@ -213,10 +213,9 @@ pub const SEAM_MASK: &str = "seam mask";
 /// 2), write `io.image` and count into `io.stats`. Without GI (`frame.gi` false) neither the
 /// spatial node nor any reservoir exists in the graph.
 pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options: &OsHtexOptions, restir: &RestirOptions) -> OsHtexOutputs {
-    let plan = frame;
     let k = frame.surface.kernels();
     let (width, height) = io.size;
-    let (groups, capacity) = (plan.vt.group_count(), plan.capacity);
+    let (groups, capacity) = (frame.vt.group_count(), frame.capacity);
     let pixels = width as u64 * height as u64;
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
     let mut occupancy = g.buffer("occupancy", RgBuffer { size: 8 * groups as u64 }, Lifetime::Transient);
@@ -277,7 +276,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             n.feature(f);
         }
     }
-    if plan.gi {
+    if frame.gi {
         let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true });
         let reservoirs_history = g.history(&reservoirs).expect("reservoirs keep history");
         g.node("shade", k.shade)
