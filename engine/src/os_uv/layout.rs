@@ -173,16 +173,16 @@ impl UvLayout {
         while estimate / (shrink as f64).powi(2) > capacity && shrink < 1 << 16 {
             shrink *= 2;
         }
+        // Instances of one mesh under one linear transform share their atlas and its tables.
+        let linear = |k: usize| glam::Mat3::from_mat4(scene.instances[k].transform);
+        let shares: Vec<Option<usize>> = (0..scene.instances.len()).map(|i| (0..i).find(|&j| scene.instances[j].mesh == scene.instances[i].mesh && linear(j) == linear(i))).collect();
         loop {
             let mut atlases: Vec<UvAtlas> = Vec::with_capacity(scene.instances.len());
             let mut too_big = false;
-            for (i, inst) in scene.instances.iter().enumerate() {
+            for i in 0..scene.instances.len() {
                 progress(i, scene.instances.len());
                 let opts = UvOptions { source: options.source, gutter: options.gutter, texels_per_unit: density[i] / shrink as f32 };
-                // Instances of one mesh under one linear transform share their atlas.
-                let linear = |k: usize| glam::Mat3::from_mat4(scene.instances[k].transform);
-                let earlier = (0..i).find(|&j| scene.instances[j].mesh == inst.mesh && linear(j) == linear(i));
-                let atlas = match earlier {
+                let atlas = match shares[i] {
                     Some(j) => atlases[j].clone(),
                     None => parameterize(&world[i], &opts).map_err(|source| UvLayoutError::Atlas { instance: i, source })?,
                 };
@@ -191,17 +191,19 @@ impl UvLayout {
             }
             let placed = if too_big { None } else { place(&atlases.iter().collect::<Vec<_>>(), extent) };
             if let Some(origins) = placed {
-                let objects = scene
-                    .instances
-                    .iter()
-                    .zip(atlases)
-                    .zip(origins)
-                    .map(|((inst, atlas), level_origin)| {
-                        let mesh = &scene.meshes[inst.mesh as usize];
-                        let tables = (0..atlas.levels()).map(|l| atlas.surface_table(l)).collect();
-                        UvObject { name: mesh.name.clone(), source_hash: source_hash(&mesh.positions, &mesh.triangles), atlas, level_origin, tables }
-                    })
-                    .collect();
+                let mut objects: Vec<UvObject> = Vec::with_capacity(atlases.len());
+                for (i, (atlas, level_origin)) in atlases.into_iter().zip(origins).enumerate() {
+                    let mesh = &scene.meshes[scene.instances[i].mesh as usize];
+                    let tables = match shares[i] {
+                        Some(j) => objects[j].tables.clone(),
+                        None => (0..atlas.levels()).map(|l| atlas.surface_table(l)).collect(),
+                    };
+                    let hash = match shares[i] {
+                        Some(j) => objects[j].source_hash,
+                        None => source_hash(&mesh.positions, &mesh.triangles),
+                    };
+                    objects.push(UvObject { name: mesh.name.clone(), source_hash: hash, atlas, level_origin, tables });
+                }
                 return Ok(UvLayout { extent, source: options.source, gutter: options.gutter, objects });
             }
             if shrink >= 1 << 12 {
