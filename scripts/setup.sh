@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what shadel needs on Debian 12 (bookworm), idempotently: checks first, installs only
 # what is missing. Needs: lavapipe with ray queries (Mesa from bookworm-backports), the Vulkan
-# loader, glslc, spirv-tools, validation layers, and a Rust toolchain (cargo).
+# loader, glslc, spirv-tools, validation layers, Xvfb and the X libraries the viewer loads, and a
+# Rust toolchain (cargo).
 set -euo pipefail
 
 log() { printf '[setup] %s\n' "$*" >&2; }
@@ -43,7 +44,10 @@ if command -v apt-get >/dev/null 2>&1; then
     $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq -t bookworm-backports mesa-vulkan-drivers >/dev/null
   fi
   missing=()
-  for p in libvulkan1 libvulkan-dev glslc spirv-tools vulkan-tools vulkan-validationlayers; do
+  # The viewer's window (winit loads the X libraries at run time) and a virtual X server for
+  # its tests (xvfb-run needs xauth).
+  for p in libvulkan1 libvulkan-dev glslc spirv-tools vulkan-tools vulkan-validationlayers \
+           xvfb xauth libx11-xcb1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6; do
     have_pkg "$p" || missing+=("$p")
   done
   if [ "${#missing[@]}" -gt 0 ]; then

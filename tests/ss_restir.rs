@@ -101,3 +101,25 @@ fn direct_lighting_matches_os_htex_budget_and_leaves_out_gi() {
     assert!(f.stats.rays >= f.stats.covered_pixels && f.stats.rays <= f.stats.covered_pixels * 3 + 32 * 32, "{} rays", f.stats.rays);
     common::finish(ctx);
 }
+
+/// `Renderer::hold_animation` freezes the scene where it is: while held, the moving scene
+/// reprojects onto itself (no pixel disoccluded after the first frame); released, it moves again.
+#[test]
+fn held_animation_stands_still_and_plays_again() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
+    let mut r = common::ss_restir(&ctx, &scene, 48, 48, |o| o.samples = 1);
+    r.hold_animation(Some(2));
+    assert_eq!(r.scene_frame(), 2);
+    let mut held = Vec::new();
+    for _ in 0..4 {
+        held.push(r.render_frame().unwrap().stats.disoccluded);
+    }
+    assert!(held[0] > 0, "the first frame has no history");
+    assert_eq!(&held[1..], &[0, 0, 0], "held: nothing moves");
+    r.hold_animation(None);
+    assert_eq!(r.scene_frame(), 4);
+    let moving: Vec<u32> = (0..3).map(|_| r.render_frame().unwrap().stats.disoccluded).collect();
+    assert!(moving.iter().all(|&d| d > 0), "playing again, the sphere disoccludes pixels: {moving:?}");
+    common::finish(ctx);
+}

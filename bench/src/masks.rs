@@ -39,15 +39,21 @@ pub fn disocclusion(scene: &Scene, frame: u32, (w, h): (u32, u32), hits: &[VisHi
     if frame == 0 {
         return hits.iter().map(|v| v.is_hit()).collect();
     }
-    let prev_t = scene.at_frame(frame - 1);
-    let cam = scene.camera_at(frame - 1).frame(w, h);
+    disocclusion_since(scene, &scene.at_frame(frame - 1), &scene.camera_at(frame - 1).frame(w, h), hits, previous)
+}
+
+/// [`disocclusion`] against any earlier view: the instances at `previous_transforms` (as in
+/// `previous`, the CPU scene built at them) seen by `previous_camera` (for an interactive
+/// camera that follows no path).
+pub fn disocclusion_since(scene: &Scene, previous_transforms: &[glam::Mat4], previous_camera: &CameraFrame, hits: &[VisHit], previous: &CpuScene) -> Vec<bool> {
+    let cam = previous_camera;
     hits.iter()
         .map(|v| {
             if !v.is_hit() {
                 return false;
             }
-            let p = hit_point(scene, &prev_t, v);
-            if !on_screen(&cam, p) {
+            let p = hit_point(scene, previous_transforms, v);
+            if !on_screen(cam, p) {
                 return true;
             }
             let d = p - cam.origin;

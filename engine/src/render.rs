@@ -389,6 +389,8 @@ pub struct Renderer {
     visible: Vec<bool>,
     /// Transforms or visibility must be uploaded before the next frame.
     moved: bool,
+    /// The animation (instances and camera path) held at this frame (None: it plays).
+    held_at: Option<u32>,
 }
 
 impl Renderer {
@@ -470,6 +472,7 @@ impl Renderer {
             follow_path: !scene.camera_path.is_empty(),
             visible: vec![true; scene.instances.len()],
             moved: false,
+            held_at: None,
         })
     }
 
@@ -546,20 +549,36 @@ impl Renderer {
         Ok(())
     }
 
+    /// Holds the scene's animation (instance transforms and camera path) at scene frame `at`, or
+    /// lets it play again from the renderer's frame count (`None`, the default). Frames still
+    /// advance, so temporal reuse and random streams go on.
+    pub fn hold_animation(&mut self, at: Option<u32>) {
+        if self.held_at != at {
+            self.held_at = at;
+            self.moved = true;
+        }
+    }
+
+    /// The scene frame the next frame shows (the held one, or the frame count).
+    pub fn scene_frame(&self) -> u32 {
+        self.held_at.unwrap_or(self.executor.frame() as u32)
+    }
+
     /// CPU-side work before recording the next frame: moves animated or re-placed instances
     /// (TLAS rebuild, submitted and waited for on the context's queue) and sets the push
     /// constants. Call while the GPU does not use this renderer's scene.
     pub fn prepare_frame(&mut self) -> Result<(), GpuError> {
         let frame = self.executor.frame() as u32;
-        if (!self.scene.animation.is_empty() && frame > 0) || self.moved {
-            let transforms = self.scene.at_frame(frame);
+        let scene_frame = self.held_at.unwrap_or(frame);
+        if (!self.scene.animation.is_empty() && frame > 0 && self.held_at.is_none()) || self.moved {
+            let transforms = self.scene.at_frame(scene_frame);
             self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
             self.moved = false;
         } else {
             self.scene_data.hold_still(&self.ctx)?;
         }
         if self.follow_path {
-            self.camera = self.scene.camera_at(frame);
+            self.camera = self.scene.camera_at(scene_frame);
         }
         // The shaders use the frame number only to seed their random streams.
         self.push.frame = frame.wrapping_add(self.options.seed.wrapping_mul(0x9e37_79b9));

@@ -104,6 +104,33 @@ enum Command {
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
     },
+    /// Open a window on the live render: switch method, settings and debug views in the panel;
+    /// orbit (drag, scroll) or fly (W/A/S/D/Q/E); F12 saves a screenshot. With `--frames N
+    /// --screenshot FILE` it renders N frames, saves the window (panel included) and closes.
+    View {
+        /// A scene file (TOML, see scenes/).
+        scene: PathBuf,
+        #[arg(long, value_enum, default_value_t = Method::OsHtex)]
+        method: Method,
+        /// Internal render width, upscaled to the window (default: 256 on a CPU device, 512 on
+        /// a GPU); the height follows the scene's aspect.
+        #[arg(long)]
+        size: Option<u32>,
+        /// Window size WxH in pixels.
+        #[arg(long, default_value = "1280x720")]
+        window: String,
+        /// Close after this many frames.
+        #[arg(long)]
+        frames: Option<u32>,
+        /// With --frames: save the last frame's window contents (PNG) and its layout (.json).
+        #[arg(long, requires = "frames")]
+        screenshot: Option<PathBuf>,
+        /// `FRAME:KEY=VALUE`: before frame FRAME, change a setting as the panel does (method,
+        /// view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples,
+        /// accumulate, play, exposure). Repeatable.
+        #[arg(long = "at", value_parser = parse_at)]
+        at: Vec<(u32, shadel_viewer::state::Action)>,
+    },
     /// Render a scene and write images and stats.
     Render {
         /// A scene file (TOML, see scenes/).
@@ -201,11 +228,33 @@ fn run(cli: Cli) -> Result<()> {
             render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
         }
         Command::Bench { suite, quick, out } => bench(&config, &suite, quick, &out),
+        Command::View { scene, method, size, window, frames, screenshot, at } => {
+            if method == Method::Visibility {
+                bail!("--method visibility is not a frame-graph method: view one of os-htex, ss-restir, pt, os-uv");
+            }
+            let (w, h) = window.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?))).filter(|&(w, h): &(u32, u32)| w > 0 && h > 0).with_context(|| format!("--window {window:?}: expected WxH, e.g. 1280x720"))?;
+            let mut o = shadel_viewer::ViewOptions::new(scene);
+            o.method = render::engine_method(method);
+            o.size = size;
+            o.window = [w, h];
+            o.frames = frames;
+            o.screenshot = screenshot;
+            o.script = at;
+            o.gpu = config;
+            Ok(shadel_viewer::run(o)?)
+        }
         Command::Render { scene, method, out, flags } => match method {
             Method::Visibility => render(&config, &scene, flags.size.as_deref(), &out),
             _ => render::render(&config, &scene, method, &flags, &out),
         },
     }
+}
+
+/// `FRAME:KEY=VALUE` of `shadel view --at`.
+fn parse_at(s: &str) -> Result<(u32, shadel_viewer::state::Action), String> {
+    let (frame, action) = s.split_once(':').ok_or_else(|| format!("{s:?}: expected FRAME:KEY=VALUE, e.g. 2:method=ss-restir"))?;
+    let frame = frame.parse().map_err(|_| format!("{s:?}: `{frame}` is not a frame number"))?;
+    Ok((frame, action.parse()?))
 }
 
 /// `shadel bench`: the suite with a progress bar, outputs staged and moved in as a unit.

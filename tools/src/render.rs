@@ -156,7 +156,7 @@ pub fn parse_bounces(s: &str) -> Result<u32, String> {
     }
 }
 
-fn engine_method(m: Method) -> EngineMethod {
+pub(crate) fn engine_method(m: Method) -> EngineMethod {
     match m {
         Method::OsHtex => EngineMethod::OsHtex,
         Method::SsRestir => EngineMethod::SsRestir,

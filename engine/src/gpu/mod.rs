@@ -18,6 +18,8 @@ mod buffer;
 mod canary;
 mod context;
 mod pipeline;
+#[cfg(feature = "present")]
+mod present;
 mod timestamps;
 
 pub use accel::{Blas, Tlas, TlasInstance};
@@ -25,6 +27,8 @@ pub use buffer::{Buffer, BufferDesc};
 pub use canary::Canary;
 pub use context::{check_physical_device, probe_devices, DeviceLimits, DeviceReport, ExternalDevice, GpuConfig, GpuContext, GpuError, REQUIRED_DEVICE_EXTENSIONS, REQUIRED_FEATURES};
 pub use pipeline::{BindGroup, Binding, BindingKind, ComputePipeline};
+#[cfg(feature = "present")]
+pub use present::{Presenter, Screenshot};
 pub use timestamps::TimestampPool;
 
 pub use ash::vk;

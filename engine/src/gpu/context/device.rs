@@ -18,9 +18,18 @@ impl GpuContext {
     /// `config.device_filter` names). When none qualifies, the error lists every device found
     /// and what each lacks.
     pub fn new(config: &GpuConfig) -> Result<Self, GpuError> {
+        Self::create(config, None).map(|(ctx, _)| ctx)
+    }
+
+    /// [`GpuContext::new`], optionally for a window: the instance gets the window's surface
+    /// extensions, the surface is made (and owned by the context, destroyed with it), and only a
+    /// device with one queue family for graphics, compute and presenting to it qualifies; the
+    /// device gets `VK_KHR_swapchain` and dynamic rendering.
+    pub(crate) fn create(config: &GpuConfig, window: Option<&WindowRequest<'_>>) -> Result<(Self, vk::SurfaceKHR), GpuError> {
         let entry = load_entry()?;
         let canary = Canary::default();
-        let (instance, has_debug_utils) = create_instance(&entry, config.validation, &canary)?;
+        let extra = window.map_or(&[][..], |w| w.instance_extensions);
+        let (instance, has_debug_utils) = create_instance(&entry, config.validation, &canary, extra)?;
         // From here on, failures must destroy the instance.
         let guard = scopeguard(instance.clone());
         let debug = if config.validation && has_debug_utils {
@@ -31,44 +40,77 @@ impl GpuContext {
         } else {
             None
         };
-        let destroy_debug = |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
-            if let Some((l, m)) = debug {
-                unsafe { l.destroy_debug_utils_messenger(*m, None) };
+        let surface = match window {
+            Some(w) => match (w.create_surface)(&entry, &instance) {
+                Ok(s) => Some((khr::surface::Instance::new(&entry, &instance), s)),
+                Err(e) => {
+                    destroy_debug(&debug);
+                    return Err(e);
+                }
+            },
+            None => None,
+        };
+        // Undoes the messenger and surface on an early return (the guard takes the instance).
+        let cleanup = |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>, surface: &Option<(khr::surface::Instance, vk::SurfaceKHR)>| {
+            if let Some((l, s)) = surface {
+                unsafe { l.destroy_surface(*s, None) };
             }
+            destroy_debug(debug);
         };
 
         let pds = match unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices") {
             Ok(p) => p,
             Err(e) => {
-                destroy_debug(&debug);
+                cleanup(&debug, &surface);
                 return Err(e);
             }
         };
-        let reports: Vec<(vk::PhysicalDevice, DeviceReport)> = pds.into_iter().map(|pd| (pd, probe(&instance, pd))).collect();
+        // The queue family shadel uses: compute (and, for a window, graphics and presenting).
+        let family_of = |pd: vk::PhysicalDevice| -> Option<u32> {
+            let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+            families.iter().enumerate().position(|(i, f)| match &surface {
+                None => f.queue_flags.contains(vk::QueueFlags::COMPUTE),
+                Some((loader, s)) => {
+                    f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
+                        && unsafe { loader.get_physical_device_surface_support(pd, i as u32, *s) }.unwrap_or(false)
+                }
+            }).map(|i| i as u32)
+        };
+        let mut reports: Vec<(vk::PhysicalDevice, DeviceReport)> = pds.into_iter().map(|pd| (pd, probe(&instance, pd))).collect();
+        if surface.is_some() {
+            for (pd, r) in &mut reports {
+                if r.qualifies() && family_of(*pd).is_none() {
+                    r.missing.push("a queue family with graphics and compute that presents to the window".into());
+                }
+            }
+        }
         let filter = config.device_filter.as_ref().map(|f| f.to_lowercase());
         let chosen = reports.iter().find(|(_, r)| {
             r.qualifies() && filter.as_ref().is_none_or(|f| r.name.to_lowercase().contains(f))
         });
         let Some((physical, report)) = chosen.cloned() else {
-            destroy_debug(&debug);
+            cleanup(&debug, &surface);
             return Err(GpuError::NoSuitableDevice {
                 filter: config.device_filter.clone(),
                 devices: reports.into_iter().map(|(_, r)| r).collect(),
             });
         };
 
-        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
-        let Some(queue_family) = families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE)) else {
-            destroy_debug(&debug);
+        let Some(queue_family) = family_of(physical) else {
+            cleanup(&debug, &surface);
             return Err(GpuError::Invalid(format!("{} has no compute queue", report.name)));
         };
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(queue_family as u32)
+            .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let ext_ptrs: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS.iter().map(|e| e.as_ptr()).collect();
+        let mut ext_ptrs: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS.iter().map(|e| e.as_ptr()).collect();
         let mut chain = FeatureChain::new();
         chain.enable_required();
+        if surface.is_some() {
+            ext_ptrs.push(khr::swapchain::NAME.as_ptr());
+            chain.enable_dynamic_rendering();
+        }
         let mut info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&ext_ptrs);
@@ -76,22 +118,23 @@ impl GpuContext {
         let device = match unsafe { instance.create_device(physical, &info, None) }.vk("vkCreateDevice") {
             Ok(d) => d,
             Err(e) => {
-                destroy_debug(&debug);
+                cleanup(&debug, &surface);
                 return Err(e);
             }
         };
-        let queue = unsafe { device.get_device_queue(queue_family as u32, 0) };
-        let parts = DeviceParts { entry, instance, physical, device, queue, queue_family: queue_family as u32, report, debug, has_debug_utils, allocator: None };
+        let queue = unsafe { device.get_device_queue(queue_family, 0) };
+        let raw_surface = surface.as_ref().map_or(vk::SurfaceKHR::null(), |(_, s)| *s);
+        let parts = DeviceParts { entry, instance, physical, device, queue, queue_family, report, debug, has_debug_utils, allocator: None, surface };
         match Self::finish(parts, canary, config.force_staging, true) {
             Ok(ctx) => {
                 guard.defuse();
-                Ok(ctx)
+                Ok((ctx, raw_surface))
             }
             Err(failed) => {
                 let (e, parts) = *failed;
-                // The allocator (if made) is gone; the device and messenger are ours to destroy.
+                // The allocator (if made) is gone; the device, surface and messenger are ours.
                 unsafe { parts.device.destroy_device(None) };
-                destroy_debug(&parts.debug);
+                cleanup(&parts.debug, &parts.surface);
                 Err(e)
             }
         }
@@ -129,6 +172,7 @@ impl GpuContext {
             debug: None,
             has_debug_utils,
             allocator: external.allocator,
+            surface: None,
         };
         Self::finish(parts, Canary::default(), false, false).map_err(|failed| failed.0)
     }
@@ -190,6 +234,7 @@ impl GpuContext {
                 force_staging,
                 timestamp_valid_bits,
                 owns_device,
+                surface: p.surface,
             }),
         })
     }
@@ -207,6 +252,20 @@ struct DeviceParts {
     debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     has_debug_utils: bool,
     allocator: Option<Arc<Mutex<Allocator>>>,
+    surface: Option<(khr::surface::Instance, vk::SurfaceKHR)>,
+}
+
+fn destroy_debug(debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
+    if let Some((l, m)) = debug {
+        unsafe { l.destroy_debug_utils_messenger(*m, None) };
+    }
+}
+
+/// What [`GpuContext::create`] needs for a window: its instance extensions and a way to make its
+/// surface on the new instance.
+pub(crate) struct WindowRequest<'a> {
+    pub instance_extensions: &'a [*const c_char],
+    pub create_surface: &'a dyn Fn(&ash::Entry, &ash::Instance) -> Result<vk::SurfaceKHR, GpuError>,
 }
 
 /// An engine's own Vulkan objects, for [`GpuContext::from_external`].

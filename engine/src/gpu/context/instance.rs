@@ -14,7 +14,8 @@ pub(super) fn load_entry() -> Result<ash::Entry, GpuError> {
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))
 }
 
-pub(super) fn create_instance(entry: &ash::Entry, validation: bool, canary: &Canary) -> Result<(ash::Instance, bool), GpuError> {
+/// `extra_extensions`: instance extensions a caller needs besides debug utils (window surfaces).
+pub(super) fn create_instance(entry: &ash::Entry, validation: bool, canary: &Canary, extra_extensions: &[*const c_char]) -> Result<(ash::Instance, bool), GpuError> {
     unsafe {
         let layers = entry.enumerate_instance_layer_properties().vk("vkEnumerateInstanceLayerProperties")?;
         let has_validation = layers.iter().any(|l| cstr_array(&l.layer_name).as_bytes() == VALIDATION_LAYER.to_bytes());
@@ -29,7 +30,8 @@ pub(super) fn create_instance(entry: &ash::Entry, validation: bool, canary: &Can
             .engine_name(c"shadel")
             .api_version(vk::API_VERSION_1_3);
         let layer_ptrs: Vec<*const c_char> = if validation { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
-        let ext_ptrs: Vec<*const c_char> = if has_debug_utils { vec![ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        let mut ext_ptrs: Vec<*const c_char> = if has_debug_utils { vec![ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        ext_ptrs.extend_from_slice(extra_extensions);
         let enables = [
             vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION,
         ];

@@ -16,6 +16,8 @@ use gpu_allocator::vulkan::Allocator;
 use super::canary::Canary;
 
 pub use device::ExternalDevice;
+#[cfg_attr(not(feature = "present"), allow(unused_imports))]
+pub(crate) use device::WindowRequest;
 pub use probe::{check_physical_device, probe_devices, DeviceLimits, DeviceReport, REQUIRED_DEVICE_EXTENSIONS, REQUIRED_FEATURES};
 
 /// Errors from the GPU layer.
@@ -103,6 +105,8 @@ pub(crate) struct Shared {
     pub timestamp_valid_bits: u32,
     /// Whether shadel created the instance and device (and destroys them), or wraps an engine's.
     pub owns_device: bool,
+    /// The window surface of a context made for one (destroyed after the device).
+    pub surface: Option<(khr::surface::Instance, vk::SurfaceKHR)>,
 }
 
 impl Drop for Shared {
@@ -115,6 +119,9 @@ impl Drop for Shared {
                 return;
             }
             self.device.destroy_device(None);
+            if let Some((loader, surface)) = self.surface.take() {
+                loader.destroy_surface(surface, None);
+            }
             if let Some((loader, messenger)) = self.debug.take() {
                 loader.destroy_debug_utils_messenger(messenger, None);
             }

@@ -148,6 +148,11 @@ impl FeatureChain {
         };
         self.ray_query = vk::PhysicalDeviceRayQueryFeaturesKHR { ray_query: on, p_next: pr, ..Default::default() };
     }
+
+    /// Also turns on dynamic rendering (core in 1.3), which drawing into a window needs.
+    pub(super) fn enable_dynamic_rendering(&mut self) {
+        self.v13.dynamic_rendering = vk::TRUE;
+    }
 }
 
 pub(super) fn cstr_array(raw: &[c_char]) -> String {
@@ -234,7 +239,7 @@ pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceR
 /// Every physical device with what it offers and lacks (for `shadel info` and for error messages).
 pub fn probe_devices() -> Result<Vec<DeviceReport>, GpuError> {
     let entry = load_entry()?;
-    let (instance, _) = create_instance(&entry, false, &Canary::default())?;
+    let (instance, _) = create_instance(&entry, false, &Canary::default(), &[])?;
     let reports = unsafe { instance.enumerate_physical_devices() }
         .vk("vkEnumeratePhysicalDevices")
         .map(|pds| pds.into_iter().map(|pd| probe(&instance, pd)).collect());
