@@ -9,6 +9,10 @@
 // The `shade_direct` variant (ReSTIR GI off) has no reservoir bindings, so a graph without GI
 // allocates no reservoirs.
 // The `_uv` variants shade os-uv's atlas texels (uv_surface.glsl) with the same code.
+// With a shade interval N > 1 each shadel is shaded once every N frames (staggered per shadel,
+// vt_shaded_in_frame); in the other frames a shadel that was resident last frame carries its
+// texels' final irradiance and reservoirs from last frame's pool through last frame's page
+// table, traces nothing, and is flagged (pool w = 2) so that spatial reuse leaves it alone.
 // variant: shade_direct -DSHADE_DIRECT_ONLY
 // variant: shade_uv -DUV_ATLAS
 // variant: shade_direct_uv -DSHADE_DIRECT_ONLY -DUV_ATLAS
@@ -26,6 +30,10 @@ layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
 layout(set = 0, binding = 3, std430) writeonly buffer Reservoirs { uvec4 reservoirs[]; };
 layout(set = 0, binding = 4, std430) readonly buffer PrevReservoirs { uvec4 prev_reservoirs[]; };
 layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_page_table[]; };
+layout(set = 0, binding = 6, std430) readonly buffer PrevPool { vec4 prev_pool[]; };
+#else
+layout(set = 0, binding = 3, std430) readonly buffer PrevPageTable { uvec4 prev_page_table[]; };
+layout(set = 0, binding = 4, std430) readonly buffer PrevPool { vec4 prev_pool[]; };
 #endif
 
 #include "objects.glsl"
@@ -40,6 +48,23 @@ layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_
 
 // Temporal M cap (specialization constant; 20 by default).
 layout(constant_id = 0) const uint M_CAP = 20u;
+// Frames between two shadings of a shadel (1: every frame).
+layout(constant_id = 1) const uint SHADE_INTERVAL = 1u;
+
+// Carries local texel `l` of the slot with entry `entry` from last frame when this frame is not
+// the shadel's turn and it was resident last frame; false when it must be shaded.
+bool carry_from_last_frame(uint entry, uint out_index, uvec2 l) {
+    if (vt_shaded_in_frame(entry, pc.frame, SHADE_INTERVAL)) return false;
+    uint prev = vt_slot(prev_page_table[entry >> 6], entry & 63u);
+    if (prev == VT_INVALID || prev >= pc.capacity) return false;
+    uint k = prev * 64u + l.y * 8u + l.x;
+    pool[out_index] = vec4(prev_pool[k].xyz, 2.0);
+#ifndef SHADE_DIRECT_ONLY
+    reservoirs[2u * out_index] = prev_reservoirs[2u * k];
+    reservoirs[2u * out_index + 1u] = prev_reservoirs[2u * k + 1u];
+#endif
+    return true;
+}
 
 #ifndef SHADE_DIRECT_ONLY
 // Last frame's reservoir of virtual texel t, if it was resident.
@@ -58,6 +83,10 @@ void main() {
     uint out_index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return; // class padding
+    if (carry_from_last_frame(entry, out_index, l)) {
+        if (l == uvec2(0u)) atomicAdd(stats[STAT_CARRIED], 1u);
+        return;
+    }
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     vec3 e_sum = vec3(0.0);
     Reservoir res = reservoir_empty();

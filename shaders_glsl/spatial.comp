@@ -43,6 +43,8 @@ void main() {
     uint index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return;
+    // Carried from last frame by shade (shade interval > 1): its irradiance already holds GI.
+    if (pool[index].w > 1.5) return;
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     if (!tp.valid) return;
     vec3 p = tp.position, n = tp.normal;

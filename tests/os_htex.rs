@@ -485,3 +485,63 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
     assert!(e_far <= 1.1 * e_plain + 1e-4, "with a far object {e_far} against {e_plain}");
     common::finish(ctx);
 }
+
+/// With a shade interval N each frame shades the shadels whose turn it is and carries every
+/// other shadel that was resident last frame: the GPU's carried count equals the Rust twin's
+/// (`shaded_in_frame` over this and last frame's page tables) in every frame, with and without
+/// GI; the shading rays fall by about N; and direct lighting still converges to the reference.
+#[test]
+fn shade_interval_carries_exactly_the_twins_shadels() {
+    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
+    use shadel::engine::virtual_texture::{shaded_in_frame, slot_of, INVALID};
+    let ctx = common::gpu();
+    let scene = cornell();
+    let interval = 3;
+    for bounces in [0, 1] {
+        let mut rays = [0u64; 2];
+        let mut images = Vec::new();
+        for (k, n) in [1, interval].into_iter().enumerate() {
+            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; });
+            let capacity = r.os_htex().unwrap().capacity;
+            let frames = 12u32;
+            let mut accum = vec![[0.0f32; 4]; 64 * 64];
+            for frame in 0..frames {
+                let f = r.render_frame().unwrap();
+                assert_eq!((f.stats.gather_misses, f.stats.sanitized), (0, 0));
+                let (now, before) = (page_table(&r, false), page_table(&r, true));
+                let mut want = 0;
+                for (g, &(base, mask)) in now.iter().enumerate() {
+                    for bit in (0..64).filter(|b| base != INVALID && mask >> b & 1 == 1) {
+                        let entry = (g as u32) << 6 | bit;
+                        let was_resident = slot_of(before[g], bit).is_some_and(|s| s < capacity);
+                        want += u32::from(!shaded_in_frame(entry, frame, n) && was_resident);
+                    }
+                }
+                assert_eq!(f.stats.carried, want, "bounces {bounces}, interval {n}, frame {frame}");
+                if n > 1 && frame > 0 {
+                    assert!(want > 0, "a static view carries shadels");
+                }
+                if frame > 0 {
+                    rays[k] += f.stats.rays as u64;
+                }
+                for (a, p) in accum.iter_mut().zip(&f.image) {
+                    for c in 0..3 {
+                        a[c] += p[c] / frames as f32;
+                    }
+                }
+            }
+            images.push(accum);
+        }
+        let ratio = rays[1] as f64 / rays[0] as f64;
+        eprintln!("bounces {bounces}: rays at interval {interval} / every frame = {ratio:.3}");
+        assert!(ratio < 1.5 / interval as f64, "rays ratio {ratio}");
+        if bounces == 0 {
+            let lights = shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0));
+            let reference = render_direct(&scene, &CpuScene::new(&scene), &lights, &scene.camera.frame(64, 64), 512, 1);
+            let (e1, en) = (rel_mse(&images[0], &reference), rel_mse(&images[1], &reference));
+            eprintln!("direct relMSE: every frame {e1:.5}, interval {interval} {en:.5}");
+            assert!(en <= 0.02, "relMSE {en} at interval {interval}");
+        }
+    }
+    common::finish(ctx);
+}

@@ -91,6 +91,8 @@ pub struct MethodEntry {
     pub bias: Option<String>,
     pub lod_bias: Option<f32>,
     pub pool: Option<u32>,
+    /// os-htex, os-uv: frames between two shadings of a shadel.
+    pub shade_interval: Option<u32>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
 }
@@ -131,6 +133,7 @@ impl MethodEntry {
             o.os_htex.lod_bias = l;
         }
         o.os_htex.pool_slots = self.pool.or(o.os_htex.pool_slots);
+        o.os_htex.shade_interval = self.shade_interval.unwrap_or(o.os_htex.shade_interval);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)

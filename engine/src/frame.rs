@@ -85,11 +85,12 @@ pub enum Stat {
     Rays = 9,
     Disoccluded = 10,
     Seam = 11,
+    Carried = 12,
 }
 
 impl Stat {
     /// Every word, in index order, with the name `frame.glsl` gives it.
-    pub const ALL: [(Stat, &'static str); 12] = [
+    pub const ALL: [(Stat, &'static str); 13] = [
         (Stat::Covered, "STAT_COVERED"),
         (Stat::Marked, "STAT_MARKED"),
         (Stat::Allocated, "STAT_ALLOCATED"),
@@ -102,6 +103,7 @@ impl Stat {
         (Stat::Rays, "STAT_RAYS"),
         (Stat::Disoccluded, "STAT_DISOCCLUDED"),
         (Stat::Seam, "STAT_SEAM"),
+        (Stat::Carried, "STAT_CARRIED"),
     ];
 }
 
@@ -129,6 +131,8 @@ pub struct FrameStats {
     pub disoccluded: u32,
     /// Covered pixels whose gather footprint touches a UV chart boundary (os-uv's seam mask).
     pub seam_pixels: u32,
+    /// Slots whose texels were carried from last frame instead of shaded (shade interval > 1).
+    pub carried: u32,
 }
 
 impl FrameStats {
@@ -148,6 +152,7 @@ impl FrameStats {
             rays: w(Stat::Rays),
             disoccluded: w(Stat::Disoccluded),
             seam_pixels: w(Stat::Seam),
+            carried: w(Stat::Carried),
         }
     }
 }

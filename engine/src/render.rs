@@ -187,6 +187,9 @@ impl RenderOptions {
         if !o.lod_bias.is_finite() {
             return err("--lod-bias must be finite".into());
         }
+        if !(1..=16).contains(&o.shade_interval) {
+            return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
+        }
         Ok(())
     }
 

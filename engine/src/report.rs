@@ -237,6 +237,8 @@ impl RenderLog {
             put("shadels_marked", json!(s.marked_shadels));
             put("shadels_allocated", json!(s.allocated));
             put("shadels_shaded", json!(s.shaded_shadels));
+            put("slots_carried", json!(s.carried));
+            put("shade_interval", json!(o.os_htex.shade_interval));
             put("pool_capacity", json!(capacity));
             put("pool_use", json!(s.allocated as f64 / capacity as f64));
             put("persistent_slots", json!(persistent_slots));

@@ -47,6 +47,19 @@ uint vt_pool_index_of(uvec4 entry, uvec2 t, uint extent, uint capacity) {
     return slot * 64u + (t.y % 8u) * 8u + t.x % 8u;
 }
 
+// Whether the shadel with slot-list entry `entry` ((group << 6) | bit) is shaded in frame `frame`
+// when every shadel is shaded once per `interval` frames, the frames staggered by a hash of the
+// shadel so that each frame shades about 1/interval of them (Rust twin:
+// virtual_texture::shaded_in_frame).
+bool vt_shaded_in_frame(uint entry, uint frame, uint interval) {
+    if (interval <= 1u) return true;
+    uint h = entry * 0x9e3779b9u;
+    h ^= h >> 16;
+    h *= 0x85ebca6bu;
+    h ^= h >> 13;
+    return (frame + h) % interval == 0u;
+}
+
 // Virtual texel of local texel l of the slot with slot-list entry `entry` ((group << 6) | bit).
 uvec2 slot_texel(uint entry, uvec2 l) {
     uint g = entry >> 6, bit = entry & 63u;

@@ -105,6 +105,10 @@ pub struct RenderFlags {
     /// os-uv: gutter texels around each chart, for a layout built at load time.
     #[arg(long, default_value_t = 2)]
     pub gutter: u32,
+    /// os-htex, os-uv: shade each shadel once every N frames (staggered), carrying its texels
+    /// from last frame in between (1: every frame).
+    #[arg(long, default_value_t = 1)]
+    pub shade_interval: u32,
     /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -132,6 +136,7 @@ impl RenderFlags {
         h.fallback = !self.no_fallback;
         h.max_anisotropy = self.max_anisotropy;
         h.crease_angle = self.crease_angle;
+        h.shade_interval = self.shade_interval;
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {
             anyhow::ensure!(method == EngineMethod::OsUv, "--uv-layout is for --method os-uv");

@@ -35,6 +35,8 @@ pub struct Settings {
     /// Pool slots (None: sized from the render size).
     pub pool: Option<u32>,
     pub samples: u32,
+    /// Frames between two shadings of a shadel (object-space methods).
+    pub shade_interval: u32,
     pub accumulate: bool,
     pub exposure: f32,
     pub view: View,
@@ -58,6 +60,7 @@ impl Settings {
             lod_bias: o.os_htex.lod_bias,
             pool: o.os_htex.pool_slots,
             samples: o.samples,
+            shade_interval: o.os_htex.shade_interval,
             accumulate: false,
             exposure: 1.0,
             view: View::Render,
@@ -79,6 +82,7 @@ impl Settings {
         o.restir.m_cap = self.m_cap;
         o.os_htex.lod_bias = self.lod_bias;
         o.os_htex.pool_slots = self.pool;
+        o.os_htex.shade_interval = self.shade_interval;
         o
     }
 
@@ -100,6 +104,7 @@ pub enum Action {
     LodBias(f32),
     Pool(Option<u32>),
     Samples(u32),
+    ShadeInterval(u32),
     Accumulate(bool),
     Exposure(f32),
     View(View),
@@ -143,10 +148,11 @@ impl FromStr for Action {
             "lod-bias" => Action::LodBias(real(v)?),
             "pool" => Action::Pool(if v == "auto" { None } else { Some(num(v)?) }),
             "samples" => Action::Samples(num(v)?),
+            "shade-interval" => Action::ShadeInterval(num(v)?),
             "accumulate" => Action::Accumulate(flag(v)?),
             "play" => Action::Play(flag(v)?),
             "exposure" => Action::Exposure(real(v)?),
-            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, accumulate, play, exposure)")),
+            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, shade-interval, accumulate, play, exposure)")),
         })
     }
 }
@@ -294,6 +300,7 @@ impl Viewer {
             Action::LodBias(b) => next.lod_bias = b,
             Action::Pool(p) => next.pool = p,
             Action::Samples(s) => next.samples = s,
+            Action::ShadeInterval(n) => next.shade_interval = n,
             Action::Accumulate(a) => next.accumulate = a,
             Action::Exposure(e) => next.exposure = e.max(0.0),
             Action::View(v) => next.view = v,

@@ -84,6 +84,7 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                 };
                 int(ui, "bounces", s.bounces, 0..=4, Action::Bounces);
                 int(ui, "samples", s.samples, 1..=8, Action::Samples);
+                int(ui, "shade every N frames", s.shade_interval, 1..=8, Action::ShadeInterval);
                 int(ui, "neighbours", s.spatial, 0..=8, Action::Spatial);
                 int(ui, "M cap", s.m_cap, 1..=64, Action::MCap);
                 int(ui, "radius (0 = default)", s.spatial_radius.unwrap_or(0), 0..=64, |r| Action::SpatialRadius((r > 0).then_some(r)));

@@ -13,8 +13,8 @@
 //! let (display, window) = window_handles(); // from winit: window.display_handle()?.as_raw(), …
 //! let mut presenter = Presenter::new(&GpuConfig::from_env(), display, window, [800, 600]).unwrap();
 //! let egui_ctx = egui::Context::default();
-//! let out = egui_ctx.run(egui::RawInput::default(), |ctx| {
-//!     egui::CentralPanel::default().show(ctx, |ui| ui.label("hello"));
+//! let out = egui_ctx.run_ui(egui::RawInput::default(), |root| {
+//!     egui::CentralPanel::default().show(root, |ui| ui.label("hello"));
 //! });
 //! let primitives = egui_ctx.tessellate(out.shapes, out.pixels_per_point);
 //! let shot = presenter.draw(out.textures_delta, &primitives, out.pixels_per_point, true).unwrap();

@@ -83,6 +83,11 @@ pub struct OsHtexOptions {
     /// filter (gather) and prez's footprint do not blend across them ([`CreaseRule`]). 180
     /// blends across every edge.
     pub crease_angle: f32,
+    /// Frames between two shadings of a shadel (1: every frame). With N > 1 each frame shades
+    /// about 1/N of the resident shadels (staggered per shadel) and carries the others' texels
+    /// from last frame through last frame's page table (shadels not resident last frame are
+    /// always shaded): about 1/N of the shading rays, with irradiance up to N − 1 frames old.
+    pub shade_interval: u32,
 }
 
 /// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
@@ -128,6 +133,7 @@ impl Default for OsHtexOptions {
             lod_bias: -1.0,
             max_anisotropy: 1.0,
             crease_angle: DEFAULT_CREASE_ANGLE,
+            shade_interval: 1,
         }
     }
 }
@@ -228,6 +234,8 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let mut slots = g.buffer("slot list", RgBuffer { size: 4 * capacity as u64 }, Lifetime::Transient);
     let mut pool = g.buffer("pool", RgBuffer { size: 64 * 16 * capacity as u64 }, Lifetime::Persistent { history: true });
     let page_table_history = g.history(&page_table).expect("the page table keeps history");
+    let pool_history = g.history(&pool).expect("the pool keeps history");
+    let interval = options.shade_interval.max(1);
     let mut args = g.buffer("dispatch args", RgBuffer { size: args::bytes(REMAP_ROUNDS) }, Lifetime::Transient);
     let stats = &mut io.stats;
 
@@ -282,7 +290,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         g.node("shade", k.shade)
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
-            .spec(&[restir.m_cap.max(1)])
+            .spec(&[restir.m_cap.max(1), interval])
             .read(&slots)
             // In place: without lights the node is culled and the gather reads the cleared pool.
             .read_write(&mut pool)
@@ -290,6 +298,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             .write(&mut reservoirs)
             .read(&reservoirs_history)
             .read(&page_table_history)
+            .read(&pool_history)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
         g.node("spatial", k.spatial)
@@ -306,9 +315,12 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         g.node("shade", k.shade_direct)
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
+            .spec(&[restir.m_cap.max(1), interval])
             .read(&slots)
             .read_write(&mut pool)
             .read_write(stats)
+            .read(&page_table_history)
+            .read(&pool_history)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
     }

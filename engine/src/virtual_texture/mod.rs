@@ -244,6 +244,21 @@ pub fn allocate(occupancy: &[u64], capacity: u32) -> Allocation {
     Allocation { page_table, slots, total, overflow }
 }
 
+/// Whether the shadel with slot-list entry `entry` (`(group << 6) | bit`) is shaded in frame
+/// `frame` (the push constants' frame number) when each shadel is shaded once per `interval`
+/// frames, staggered by a hash of the shadel (twin of `vt_shaded_in_frame`).
+#[inline]
+pub fn shaded_in_frame(entry: u32, frame: u32, interval: u32) -> bool {
+    if interval <= 1 {
+        return true;
+    }
+    let mut h = entry.wrapping_mul(0x9e37_79b9);
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85eb_ca6b);
+    h ^= h >> 13;
+    frame.wrapping_add(h) % interval == 0
+}
+
 /// The physical slot of (group, bit) through a page-table entry, if resident.
 #[inline]
 pub fn slot_of(entry: (u32, u64), bit: u32) -> Option<u32> {
