@@ -20,8 +20,6 @@ layout(set = 0, binding = 5, std430) buffer FrameState { uint frame_state[]; };
 layout(set = 0, binding = 6, std430) buffer Args { uint args[]; };
 layout(set = 0, binding = 7, std430) buffer Stats { uint stats[]; };
 
-// This allocator's round (0 = the first allocation after prez).
-layout(constant_id = 0) const uint ROUND = 0;
 
 shared uint counts[8];
 shared uint bases[8];
@@ -31,7 +29,11 @@ shared bool overflow;
 
 void main() {
     uint lid = gl_LocalInvocationID.x;
-    if (lid == 0u && ROUND > 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
+    // This allocator's round (0: the first allocation after prez): round r runs only after r
+    // overflows, each of which raised the bias in frame_state[0] by one. Read before the first
+    // barrier, written (on overflow) only after the last; one pipeline serves every round.
+    uint round = frame_state[0];
+    if (lid == 0u && round > 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
     if (lid < 8u) counts[lid] = 0u;
     if (lid == 0u) marked = 0u;
     barrier();
@@ -84,7 +86,7 @@ void main() {
             args[shade_at] = total;
             args[shade_at + 1u] = 1u;
             args[shade_at + 2u] = 1u;
-            for (uint r = ROUND; r < pc.rounds; ++r) {
+            for (uint r = round; r < pc.rounds; ++r) {
                 args[args_mark(r)] = 0u; args[args_mark(r) + 1u] = 1u; args[args_mark(r) + 2u] = 1u;
                 args[args_allocate(r)] = 0u; args[args_allocate(r) + 1u] = 1u; args[args_allocate(r) + 2u] = 1u;
             }
@@ -103,8 +105,8 @@ void main() {
             args[shade_at] = 0u;
             args[shade_at + 1u] = 1u;
             args[shade_at + 2u] = 1u;
-            for (uint r = ROUND; r < pc.rounds; ++r) {
-                bool next = r == ROUND;
+            for (uint r = round; r < pc.rounds; ++r) {
+                bool next = r == round;
                 args[args_mark(r)] = next ? (pc.cam.size.x + 7u) / 8u : 0u;
                 args[args_mark(r) + 1u] = next ? (pc.cam.size.y + 7u) / 8u : 1u;
                 args[args_mark(r) + 2u] = 1u;

@@ -279,7 +279,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         } else {
             n.dispatch_indirect(&args, args::allocate(round - 1)).read_write(&mut args)
         };
-        n = n.read_write(stats).spec(&[round]);
+        n = n.read_write(stats);
         if let Some(f) = &feature {
             n.feature(f);
         }
