@@ -192,6 +192,10 @@ impl Suite {
             m.engine_method().with_context(|| what("bad method"))?;
         }
         let mut labels: Vec<String> = f.method.iter().map(|m| m.label()).collect();
+        // Labels name output files and CSV rows.
+        if let Some(bad) = labels.iter().find(|l| l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))) {
+            bail!(what(&format!("method label {bad:?}: use letters, digits, '-', '_' and '.' only")));
+        }
         labels.sort();
         labels.dedup();
         if labels.len() != f.method.len() {

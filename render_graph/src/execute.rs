@@ -27,6 +27,8 @@ pub struct RgDevice {
     pub timestamp_period_ns: f32,
     /// Valid bits of the queue's timestamps (`timestampValidBits`).
     pub timestamp_valid_bits: u32,
+    /// Every pipeline is created through it (may be null).
+    pub pipeline_cache: vk::PipelineCache,
     /// Keeps the engine's device alive as long as the graph's resources.
     pub keepalive: Arc<dyn Any + Send + Sync>,
 }
@@ -365,6 +367,7 @@ impl Executor {
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
             let parts = PipelineParts::create(
                 &d,
+                self.dev.pipeline_cache,
                 &PipelineDesc {
                     name: &node.name,
                     spirv: node.shader.spirv,

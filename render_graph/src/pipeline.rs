@@ -46,8 +46,9 @@ pub struct PipelineDesc<'a> {
 }
 
 impl PipelineParts {
-    /// Creates the pipeline `desc` describes. Nothing leaks on failure.
-    pub fn create(device: &ash::Device, desc: &PipelineDesc<'_>) -> Result<Self, PipelineError> {
+    /// Creates the pipeline `desc` describes through `cache` (may be null). Nothing leaks on
+    /// failure.
+    pub fn create(device: &ash::Device, cache: vk::PipelineCache, desc: &PipelineDesc<'_>) -> Result<Self, PipelineError> {
         let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec, .. } = *desc;
         check_bindings(desc)?;
         let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })?;
@@ -88,7 +89,7 @@ impl PipelineParts {
                     .name(&entry)
                     .specialization_info(&spec_info);
                 let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(parts.layout)];
-                let made = device.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+                let made = device.create_compute_pipelines(cache, &info, None);
                 device.destroy_shader_module(module, None);
                 parts.pipeline = made.map_err(|(_, r)| vkerr("vkCreateComputePipelines")(r))?[0];
                 Ok(())

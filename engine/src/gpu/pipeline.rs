@@ -75,7 +75,7 @@ impl ComputePipeline {
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
         let desc = PipelineDesc { name, spirv, entry: "main", bindings: &types, binding_names: &[], extra_sets: &[], push_size, spec, shader: name };
-        let parts = PipelineParts::create(&ctx.shared.device, &desc).map_err(|e| match e {
+        let parts = PipelineParts::create(&ctx.shared.device, ctx.shared.pipeline_cache, &desc).map_err(|e| match e {
             PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
             PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
             e @ PipelineError::Binding { .. } => GpuError::Invalid(e.to_string()),

@@ -214,6 +214,9 @@ impl GpuContext {
             }
         };
         log::info!("shadel: using {}", p.report);
+        let props = unsafe { p.instance.get_physical_device_properties(p.physical) };
+        let pipeline_cache_path = super::pipeline_cache::cache_path(&props);
+        let pipeline_cache = super::pipeline_cache::create(&p.device, &props, pipeline_cache_path.as_deref());
         let accel = khr::acceleration_structure::Device::new(&p.instance, &p.device);
         let debug_device = p.has_debug_utils.then(|| ext::debug_utils::Device::new(&p.instance, &p.device));
         Ok(GpuContext {
@@ -234,6 +237,8 @@ impl GpuContext {
                 force_staging,
                 timestamp_valid_bits,
                 owns_device,
+                pipeline_cache,
+                pipeline_cache_path,
                 surface: p.surface,
             }),
         })

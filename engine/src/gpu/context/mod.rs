@@ -4,6 +4,7 @@
 
 mod device;
 mod instance;
+mod pipeline_cache;
 mod probe;
 mod submit;
 
@@ -105,6 +106,9 @@ pub(crate) struct Shared {
     pub timestamp_valid_bits: u32,
     /// Whether shadel created the instance and device (and destroys them), or wraps an engine's.
     pub owns_device: bool,
+    /// Shared by every pipeline made on this context; written back to its file on drop.
+    pub pipeline_cache: vk::PipelineCache,
+    pub pipeline_cache_path: Option<std::path::PathBuf>,
     /// The window surface of a context made for one (destroyed after the device).
     pub surface: Option<(khr::surface::Instance, vk::SurfaceKHR)>,
 }
@@ -114,6 +118,8 @@ impl Drop for Shared {
         unsafe {
             let _ = self.device.device_wait_idle();
             self.device.destroy_command_pool(*self.command_pool.get_mut().unwrap(), None);
+            pipeline_cache::save(&self.device, self.pipeline_cache, self.pipeline_cache_path.as_deref());
+            self.device.destroy_pipeline_cache(self.pipeline_cache, None);
             ManuallyDrop::drop(&mut self.allocator);
             if !self.owns_device {
                 return;
@@ -168,6 +174,16 @@ impl GpuContext {
         &self.shared.accel
     }
 
+    /// The file the pipeline cache is loaded from and saved to (None: memory only).
+    pub fn pipeline_cache_path(&self) -> Option<&std::path::Path> {
+        self.shared.pipeline_cache_path.as_deref()
+    }
+
+    /// Writes the pipeline cache to its file now (it is also written when the context goes).
+    pub fn save_pipeline_cache(&self) {
+        pipeline_cache::save(&self.shared.device, self.shared.pipeline_cache, self.pipeline_cache_path());
+    }
+
     /// Whether the queue writes timestamps.
     pub fn has_timestamps(&self) -> bool {
         self.shared.timestamp_valid_bits > 0
@@ -182,6 +198,7 @@ impl GpuContext {
             debug_utils: self.shared.debug_device.clone(),
             timestamp_period_ns: self.shared.report.limits.timestamp_period_ns,
             timestamp_valid_bits: self.shared.timestamp_valid_bits,
+            pipeline_cache: self.shared.pipeline_cache,
             keepalive: self.shared.clone(),
         }
     }
