@@ -1,7 +1,9 @@
 //! ss-restir against os-htex (and pt for scale): steady GPU time per frame and rays per pixel per
 //! frame (counted on the GPU) at 64², 128², 256² on the Cornell box, the table scene and the
-//! moving scene, every variant in one process. lavapipe times are CPU times: compare the ratios
-//! and the rays, which carry over to a GPU.
+//! moving scene, every variant in one process: os-htex at its defaults, os-htex shading every
+//! frame with trilinear marking (the defaults before issue 15), and os-htex at issue 15's cheapest
+//! setting (each shadel every 4 frames, lod bias 0, nearest level). lavapipe times are CPU times:
+//! compare the ratios and the rays, which carry over to a GPU.
 //!
 //! `cargo bench --bench methods`
 
@@ -10,27 +12,57 @@ use shadel::engine::render::{Method, RenderOptions, Renderer};
 use shadel::engine::report::RenderLog;
 use shadel::engine::scene::Scene;
 
+/// A column: a method with its options edited.
+struct Variant {
+    label: &'static str,
+    method: Method,
+    edit: fn(&mut RenderOptions),
+}
+
 fn main() {
     let ctx = GpuContext::new(&GpuConfig::from_env()).expect("no Vulkan device with ray queries");
     println!("device: {} ({}); lavapipe = CPU", ctx.report().name, ctx.report().driver);
-    println!("| scene | size | os-htex ms | ss-restir ms | pt ms | ss-restir / os-htex time | os-htex rays/px | ss-restir rays/px | pt rays/px |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    let variants = [
+        Variant { label: "os-htex", method: Method::OsHtex, edit: |_| {} },
+        Variant { label: "os-htex every frame, trilinear", method: Method::OsHtex, edit: |o| { o.os_htex.shade_interval = 1; o.os_htex.trilinear = true; } },
+        Variant { label: "os-htex every 4, lod 0, nearest", method: Method::OsHtex, edit: |o| { o.os_htex.shade_interval = 4; o.os_htex.lod_bias = 0.0; o.os_htex.trilinear = false; } },
+        Variant { label: "ss-restir", method: Method::SsRestir, edit: |_| {} },
+        Variant { label: "pt", method: Method::Pt, edit: |o| o.samples = 1 },
+    ];
+    let ss = variants.iter().position(|v| v.method == Method::SsRestir).unwrap();
+    print!("| scene | size |");
+    for v in &variants {
+        print!(" {} ms (rays/px) |", v.label);
+    }
+    for v in variants.iter().filter(|v| v.method != Method::SsRestir) {
+        print!(" {} / ss-restir time |", v.label);
+    }
+    println!();
+    println!("|---|---|{}", "---|".repeat(2 * variants.len() - 1));
     for scene_path in ["scenes/cornell.toml", "scenes/table.toml", "scenes/moving.toml"] {
         let scene = Scene::load(scene_path).unwrap();
         for size in [64u32, 128, 256] {
             let mut cells = Vec::new();
-            for method in [Method::OsHtex, Method::SsRestir, Method::Pt] {
-                let options = RenderOptions { width: size, height: size, samples: if method == Method::Pt { 1 } else { 2 }, ..RenderOptions::for_scene(&scene, method) };
+            for v in &variants {
+                let mut options = RenderOptions { width: size, height: size, samples: 2, ..RenderOptions::for_scene(&scene, v.method) };
+                (v.edit)(&mut options);
                 let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
                 let mut log = RenderLog::new(&options); // the first (pipeline-compiling) frame is left out
-                for _ in 0..6 {
+                for _ in 0..8 {
                     log.push(&r.render_frame().unwrap());
                 }
                 let rays = log.rays_per_frame().unwrap() / (size * size) as f64;
                 cells.push((log.frame_ms_mean().unwrap(), rays));
             }
-            let [(os, os_r), (ss, ss_r), (pt, pt_r)] = [cells[0], cells[1], cells[2]];
-            println!("| {scene_path} | {size}² | {os:.1} | {ss:.1} | {pt:.1} | {:.2} | {os_r:.2} | {ss_r:.2} | {pt_r:.2} |", ss / os);
+            print!("| {scene_path} | {size}² |");
+            for (ms, rays) in &cells {
+                print!(" {ms:.1} ({rays:.2}) |");
+            }
+            for (i, (ms, _)) in cells.iter().enumerate().filter(|&(i, _)| i != ss) {
+                let _ = i;
+                print!(" {:.2} |", ms / cells[ss].0);
+            }
+            println!();
         }
     }
 }

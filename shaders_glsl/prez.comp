@@ -15,6 +15,12 @@ layout(constant_id = 0) const float LOD_BIAS = -1.0;
 // The level follows max(major / MAX_ANISOTROPY, minor) of the footprint's axes, so a grazing view
 // does not pick a level coarse enough to blend across the surface's edges (twin: `pixel_lod`).
 layout(constant_id = 1) const float MAX_ANISOTROPY = 1.0;
+// 0: the pixel's level is rounded to the nearest whole level, so marking and gather read one
+// level instead of two (twin: `virtual_texture::texel_lod`).
+layout(constant_id = 2) const uint TRILINEAR = 1u;
+float texel_lod(float lod) {
+    return TRILINEAR != 0u ? lod : floor(lod + 0.5);
+}
 layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
@@ -96,6 +102,7 @@ void main() {
             vec2 pc_ = vec2(pixel) + 0.5;
             v.lod = uv_pixel_lod(v.triangle, render_vertex(v.triangle, 0u), render_vertex(v.triangle, 1u), render_vertex(v.triangle, 2u), o + v.t * dir, o,
                                  ray_dir_at(pc_ + vec2(1.0, 0.0)), ray_dir_at(pc_ + vec2(0.0, 1.0)), MAX_ANISOTROPY) + LOD_BIAS;
+            v.lod = texel_lod(v.lod);
             uv_mark_footprint(v.triangle, bary, v.lod);
         }
 #else
@@ -103,7 +110,7 @@ void main() {
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, bary, h, uv)) {
-            v.lod = htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS;
+            v.lod = texel_lod(htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS);
             mark_footprint(h, uv, v.lod);
         }
 #endif

@@ -54,7 +54,7 @@ layout(constant_id = 1) const uint SHADE_INTERVAL = 1u;
 // Carries local texel `l` of the slot with entry `entry` from last frame when this frame is not
 // the shadel's turn and it was resident last frame; false when it must be shaded.
 bool carry_from_last_frame(uint entry, uint out_index, uvec2 l) {
-    if (vt_shaded_in_frame(entry, pc.frame, SHADE_INTERVAL)) return false;
+    if (frame_shade_all() || vt_shaded_in_frame(entry, pc.frame, SHADE_INTERVAL)) return false;
     uint prev = vt_slot(prev_page_table[entry >> 6], entry & 63u);
     if (prev == VT_INVALID || prev >= pc.capacity) return false;
     uint k = prev * 64u + l.y * 8u + l.x;

@@ -34,6 +34,7 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert!(src.contains("uint bounces;"), "the push block carries the bounce count in a word of its own");
     assert_eq!(glsl_const(&src, "FLAG_NO_FALLBACK"), flags::NO_FALLBACK);
     assert_eq!(glsl_const(&src, "FLAG_BIAS_BASIC"), flags::BIAS_BASIC);
+    assert_eq!(glsl_const(&src, "FLAG_SHADE_ALL"), flags::SHADE_ALL);
     assert_eq!(glsl_const(&src, "FLAG_SPATIAL_SHIFT"), flags::SPATIAL_SHIFT);
     assert_eq!(glsl_const(&src, "FLAG_RADIUS_SHIFT"), flags::RADIUS_SHIFT);
     assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);
@@ -79,9 +80,12 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     }
     assert!(test_shaders::ALL.iter().all(|(n, _)| n.contains("test")));
     assert!(shaders::ALL.iter().all(|(n, _)| !n.contains("test")), "a test kernel is in the production set");
-    // The direct-lighting shade variant binds no reservoirs.
+    // The direct-lighting shade variant binds no reservoirs: slots, pool, stats, and last
+    // frame's page table and pool (for carried shadels).
     let direct = shadel::rg::reflect::descriptor_bindings(shaders::SHADE_DIRECT).unwrap();
-    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 3);
+    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 5);
+    let gi = shadel::rg::reflect::descriptor_bindings(shaders::SHADE).unwrap();
+    assert_eq!(gi.keys().filter(|(s, _)| *s == 0).count(), 7);
 }
 
 #[test]

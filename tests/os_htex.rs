@@ -269,10 +269,11 @@ fn previous_page_table_finds_last_frame() {
     for (g, (&e1, &e2)) in pt1.iter().zip(&pt2).enumerate() {
         for bit in 0..64 {
             let (Some(s1), Some(s2)) = (slot_of(e1, bit), slot_of(e2, bit)) else { continue };
-            let _ = g;
             for t in 0..64 {
                 assert_eq!(prev_pool[(s1 * 64 + t) as usize], pool1[(s1 * 64 + t) as usize], "last frame's texel moved");
-                assert_eq!(pool2[(s2 * 64 + t) as usize][3], 1.0, "this frame's texel is shaded");
+                // Shaded this frame (w = 1), or carried from last frame's texel unchanged (w = 2).
+                let (now, before) = (pool2[(s2 * 64 + t) as usize], prev_pool[(s1 * 64 + t) as usize]);
+                assert!(now[3] == 1.0 || now == [before[0], before[1], before[2], 2.0], "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})");
             }
             found += 1;
         }
@@ -285,11 +286,12 @@ fn previous_page_table_finds_last_frame() {
 #[test]
 fn prez_lod_matches_rust_twin() {
     use shadel::engine::htex::chart::triangle_to_halfedge;
-    use shadel::engine::virtual_texture::{pixel_lod, PixelHit};
+    use shadel::engine::virtual_texture::{pixel_lod, texel_lod, PixelHit};
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/torus.toml")).unwrap();
     let (w, h) = (40, 36);
-    let mut r = common::os_htex(&ctx, &scene, w, h, |_| {});
+    for trilinear in [true, false] {
+    let mut r = common::os_htex(&ctx, &scene, w, h, |o| o.os_htex.trilinear = trilinear);
     r.render_frame().unwrap();
     let vis = r.visibility().unwrap();
     let frame = scene.camera.frame(w, h);
@@ -314,12 +316,22 @@ fn prez_lod_matches_rust_twin() {
         let d = dir_at(x, y);
         let hit = frame.origin + d * v.t;
         let px = PixelHit { triangle: tri, chart: [cf, a, b], origin: frame.origin, hit, neighbours: [dir_at(x + 1.0, y), dir_at(x, y + 1.0)] };
-        let lod = pixel_lod(&px, o.layout.quad_log2, o.layout.levels, OsHtexOptions::default().max_anisotropy) + OsHtexOptions::default().lod_bias;
+        let raw = pixel_lod(&px, o.layout.quad_log2, o.layout.levels, OsHtexOptions::default().max_anisotropy) + OsHtexOptions::default().lod_bias;
+        let lod = texel_lod(raw, trilinear);
+        // Nearest level: whole levels only, and a raw level within rounding of a half level may
+        // round either way, so only the others are compared.
+        if !trilinear {
+            assert_eq!(v.lod, v.lod.round(), "nearest level: whole levels only");
+            if ((raw + 0.5).rem_euclid(1.0) - 0.5).abs() > 0.499 {
+                continue;
+            }
+        }
         worst = worst.max((lod - v.lod).abs());
         n += 1;
     }
-    eprintln!("{n} hits, max |lod GPU − Rust| {worst:.2e}");
+    eprintln!("trilinear {trilinear}: {n} hits, max |lod GPU − Rust| {worst:.2e}");
     assert!(n > 200 && worst <= 1e-3, "{worst}");
+    }
     common::finish(ctx);
 }
 

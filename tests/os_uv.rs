@@ -58,7 +58,7 @@ fn every_scene_renders_clean() {
 /// `os_uv::footprint` marks of prez's visibility buffer plus the persistent layer, exactly.
 #[test]
 fn prez_lod_and_marking_match_rust_twins() {
-    use shadel::engine::virtual_texture::persistent_occupancy;
+    use shadel::engine::virtual_texture::{persistent_occupancy, texel_lod};
     let ctx = common::gpu();
     for scene in [cornell(), Scene::load(common::repo("scenes/torus.toml")).unwrap()] {
         let (w, h) = (48, 40);
@@ -83,10 +83,14 @@ fn prez_lod_and_marking_match_rust_twins() {
             let tri = mesh.triangles[v.triangle as usize].map(|k| inst.transform.transform_point3(mesh.positions[k as usize]));
             let (x, y) = ((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
             let d = dir_at(x, y);
-            let lod = os_uv::pixel_lod(tri, o.atlas.triangle_uv[v.triangle as usize], frame.origin, frame.origin + d * v.t, [dir_at(x + 1.0, y), dir_at(x, y + 1.0)], o.levels(), options.max_anisotropy) + options.lod_bias;
-            worst = worst.max((lod - v.lod).abs());
-            n += 1;
+            let raw = os_uv::pixel_lod(tri, o.atlas.triangle_uv[v.triangle as usize], frame.origin, frame.origin + d * v.t, [dir_at(x + 1.0, y), dir_at(x, y + 1.0)], o.levels(), options.max_anisotropy) + options.lod_bias;
             os_uv::footprint(o, &plan.vt, v.triangle, v.b1, v.b2, v.lod, |g, b| occ[g as usize] |= 1 << b);
+            // Nearest level: a raw level within rounding of a half level may round either way.
+            if !options.trilinear && ((raw + 0.5).rem_euclid(1.0) - 0.5).abs() > 0.499 {
+                continue;
+            }
+            worst = worst.max((texel_lod(raw, options.trilinear) - v.lod).abs());
+            n += 1;
         }
         eprintln!("{}: {n} hits, max |lod GPU − Rust| {worst:.2e}", scene.name);
         assert!(n > 200 && worst <= 1e-3, "{worst}");

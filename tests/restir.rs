@@ -61,7 +61,9 @@ fn persistent_fallback_helps_disoccluded_pixels() {
     let mut results = Vec::new();
     let mut disoccluded: Vec<usize> = Vec::new();
     for fallback in [true, false] {
-        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.os_htex.fallback = fallback; });
+        // The mechanism alone: every shadel shaded every frame (carried shadels never take the
+        // fallback), trilinear as when the fallback was measured.
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.os_htex.fallback = fallback; o.os_htex.shade_interval = 1; o.os_htex.trilinear = true; });
         let mut prev_vis = Vec::new();
         let mut last = Vec::new();
         for _ in 0..frames {

@@ -153,7 +153,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
             let covered = hits.iter().filter(|h| h.is_hit()).count().max(1) as f64;
             // Frame 0 has no previous frame (`disocclusion` does not trace then).
             let d = if dynamic { masks::disocclusion(&scene, f, size, &hits, previous.as_ref().unwrap_or(&cpu)) } else { vec![false; hits.len()] };
-            let s = masks::seams(&scene, &uv, f, size, &hits, vt.lod_bias, vt.max_anisotropy);
+            let s = masks::seams(&scene, &uv, f, size, &hits, &vt);
             let n = if dynamic { frames as f64 } else { 1.0 };
             d_share += d.iter().filter(|&&x| x).count() as f64 / covered / n;
             s_share += s.iter().filter(|&&x| x).count() as f64 / covered / n;

@@ -93,6 +93,8 @@ pub struct MethodEntry {
     pub pool: Option<u32>,
     /// os-htex, os-uv: frames between two shadings of a shadel.
     pub shade_interval: Option<u32>,
+    /// os-htex, os-uv: false marks and filters only each pixel's nearest mip level.
+    pub trilinear: Option<bool>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
 }
@@ -134,6 +136,7 @@ impl MethodEntry {
         }
         o.os_htex.pool_slots = self.pool.or(o.os_htex.pool_slots);
         o.os_htex.shade_interval = self.shade_interval.unwrap_or(o.os_htex.shade_interval);
+        o.os_htex.trilinear = self.trilinear.unwrap_or(o.os_htex.trilinear);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)

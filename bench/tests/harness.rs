@@ -145,7 +145,7 @@ fn seam_mask_marks_the_pixels_next_to_a_cubes_edges() {
     let gpu_seams: Vec<u32> = r.read_output(shadel_engine::os_htex::SEAM_MASK).unwrap();
     let cpu = CpuScene::new(&scene);
     let hits = masks::primary_hits(&scene, 0, size, &cpu);
-    let marks = masks::seam_footprints(&scene, &layout, 0, size, &hits, o.os_htex.lod_bias, o.os_htex.max_anisotropy);
+    let marks = masks::seam_footprints(&scene, &layout, 0, size, &hits, &o.os_htex);
     let (mut near, mut near_marked, mut far, mut gpu_differ, mut covered) = (0, 0, 0, 0, 0);
     for (i, (h, m)) in hits.iter().zip(&marks).enumerate() {
         let Some((seam, lod)) = *m else { continue };

@@ -43,6 +43,9 @@ pub mod flags {
     pub const NO_FALLBACK: u32 = 1 << 8;
     /// Bit 9: `basic` bias correction (else `none`).
     pub const BIAS_BASIC: u32 = 1 << 9;
+    /// Bit 10: shade every shadel this frame, carrying nothing from the last (set by the
+    /// renderer for the frame after instances were moved or removed through its API).
+    pub const SHADE_ALL: u32 = 1 << 10;
     /// Bits 16–23: spatial neighbours.
     pub const SPATIAL_SHIFT: u32 = 16;
     /// Bits 24–31: spatial radius in texels.

@@ -573,6 +573,9 @@ impl Renderer {
     pub fn prepare_frame(&mut self) -> Result<(), GpuError> {
         let frame = self.executor.frame() as u32;
         let scene_frame = self.held_at.unwrap_or(frame);
+        // After a change through the API (an instance moved, removed or put back, the
+        // animation held or released) nothing is carried from last frame.
+        let shade_all = self.moved;
         if (!self.scene.animation.is_empty() && frame > 0 && self.held_at.is_none()) || self.moved {
             let transforms = self.scene.at_frame(scene_frame);
             self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
@@ -587,6 +590,8 @@ impl Renderer {
         self.push.frame = frame.wrapping_add(self.options.seed.wrapping_mul(0x9e37_79b9));
         self.push.cam = GpuCameraFrame::new(&self.camera.frame(self.options.width, self.options.height), [0.0, 0.0]);
         self.push.light_count = self.scene_data.lights.lights.len() as u32;
+        let flags = self.options.flags().pack();
+        self.push.flags = if shade_all { flags | crate::frame::flags::SHADE_ALL } else { flags };
         self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
         Ok(())
     }

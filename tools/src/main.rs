@@ -127,7 +127,7 @@ enum Command {
         screenshot: Option<PathBuf>,
         /// `FRAME:KEY=VALUE`: before frame FRAME, change a setting as the panel does (method,
         /// view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples,
-        /// shade-interval, accumulate, play, exposure). Repeatable.
+        /// shade-interval, trilinear, accumulate, play, exposure). Repeatable.
         #[arg(long = "at", value_parser = parse_at)]
         at: Vec<(u32, shadel_viewer::state::Action)>,
     },

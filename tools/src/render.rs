@@ -107,8 +107,12 @@ pub struct RenderFlags {
     pub gutter: u32,
     /// os-htex, os-uv: shade each shadel once every N frames (staggered), carrying its texels
     /// from last frame in between (1: every frame).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = shadel_engine::os_htex::DEFAULT_SHADE_INTERVAL)]
     pub shade_interval: u32,
+    /// os-htex, os-uv: mark and filter the two mip levels around each pixel's level (default:
+    /// only the nearest level).
+    #[arg(long)]
+    pub trilinear: bool,
     /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -137,6 +141,7 @@ impl RenderFlags {
         h.max_anisotropy = self.max_anisotropy;
         h.crease_angle = self.crease_angle;
         h.shade_interval = self.shade_interval;
+        h.trilinear = self.trilinear || shadel_engine::os_htex::DEFAULT_TRILINEAR;
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {
             anyhow::ensure!(method == EngineMethod::OsUv, "--uv-layout is for --method os-uv");

@@ -37,6 +37,8 @@ pub struct Settings {
     pub samples: u32,
     /// Frames between two shadings of a shadel (object-space methods).
     pub shade_interval: u32,
+    /// Trilinear (two levels) or nearest-level marking and filtering.
+    pub trilinear: bool,
     pub accumulate: bool,
     pub exposure: f32,
     pub view: View,
@@ -61,6 +63,7 @@ impl Settings {
             pool: o.os_htex.pool_slots,
             samples: o.samples,
             shade_interval: o.os_htex.shade_interval,
+            trilinear: o.os_htex.trilinear,
             accumulate: false,
             exposure: 1.0,
             view: View::Render,
@@ -83,6 +86,7 @@ impl Settings {
         o.os_htex.lod_bias = self.lod_bias;
         o.os_htex.pool_slots = self.pool;
         o.os_htex.shade_interval = self.shade_interval;
+        o.os_htex.trilinear = self.trilinear;
         o
     }
 
@@ -105,6 +109,7 @@ pub enum Action {
     Pool(Option<u32>),
     Samples(u32),
     ShadeInterval(u32),
+    Trilinear(bool),
     Accumulate(bool),
     Exposure(f32),
     View(View),
@@ -149,10 +154,11 @@ impl FromStr for Action {
             "pool" => Action::Pool(if v == "auto" { None } else { Some(num(v)?) }),
             "samples" => Action::Samples(num(v)?),
             "shade-interval" => Action::ShadeInterval(num(v)?),
+            "trilinear" => Action::Trilinear(flag(v)?),
             "accumulate" => Action::Accumulate(flag(v)?),
             "play" => Action::Play(flag(v)?),
             "exposure" => Action::Exposure(real(v)?),
-            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, shade-interval, accumulate, play, exposure)")),
+            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, shade-interval, trilinear, accumulate, play, exposure)")),
         })
     }
 }
@@ -301,6 +307,7 @@ impl Viewer {
             Action::Pool(p) => next.pool = p,
             Action::Samples(s) => next.samples = s,
             Action::ShadeInterval(n) => next.shade_interval = n,
+            Action::Trilinear(t) => next.trilinear = t,
             Action::Accumulate(a) => next.accumulate = a,
             Action::Exposure(e) => next.exposure = e.max(0.0),
             Action::View(v) => next.view = v,

@@ -96,6 +96,12 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     req.actions.push(Action::BiasBasic(basic));
                 }
                 ui.end_row();
+                ui.label("mip filter");
+                let mut tri = s.trilinear;
+                if ui.checkbox(&mut tri, "trilinear (off: nearest level)").changed() {
+                    req.actions.push(Action::Trilinear(tri));
+                }
+                ui.end_row();
                 ui.label("lod bias");
                 let mut bias = s.lod_bias;
                 if ui.add(egui::Slider::new(&mut bias, -3.0..=2.0).step_by(0.25)).changed() && bias != s.lod_bias {

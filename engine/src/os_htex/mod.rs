@@ -83,12 +83,28 @@ pub struct OsHtexOptions {
     /// filter (gather) and prez's footprint do not blend across them ([`CreaseRule`]). 180
     /// blends across every edge.
     pub crease_angle: f32,
-    /// Frames between two shadings of a shadel (1: every frame). With N > 1 each frame shades
-    /// about 1/N of the resident shadels (staggered per shadel) and carries the others' texels
-    /// from last frame through last frame's page table (shadels not resident last frame are
-    /// always shaded): about 1/N of the shading rays, with irradiance up to N − 1 frames old.
+    /// Frames between two shadings of a shadel ([`DEFAULT_SHADE_INTERVAL`]; 1: every frame).
+    /// With N > 1 each frame shades about 1/N of the resident shadels (staggered per shadel) and
+    /// carries the others' texels from last frame through last frame's page table (shadels not
+    /// resident last frame are always shaded): about 1/N of the shading rays, with irradiance up
+    /// to N − 1 frames old.
     pub shade_interval: u32,
+    /// Mark and filter the two mip levels around each pixel's level (true), or only the nearest
+    /// whole level ([`DEFAULT_TRILINEAR`]): 0.55–0.8× the shadels, with steps where the level
+    /// changes.
+    pub trilinear: bool,
 }
+
+/// Default [`OsHtexOptions::shade_interval`]: chosen with the harness at equal time
+/// (`benches/shade_interval.toml`, BENCHMARKS.md): shading each shadel every 2 frames lowers
+/// relMSE × ms per frame by 0.6–0.7× on the moving scenes and the error at equal time on the
+/// static Cornell box at budgets up to 400 ms, and ties at longer budgets.
+pub const DEFAULT_SHADE_INTERVAL: u32 = 2;
+
+/// Default [`OsHtexOptions::trilinear`]: nearest-level marking and filtering wins at equal time
+/// on every scene of the harness' sweep (BENCHMARKS.md) and lowers the static Cornell box's
+/// converged error too (0.0020 → 0.0017); per-frame error on moving scenes rises 1.1–1.5×.
+pub const DEFAULT_TRILINEAR: bool = false;
 
 /// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
 /// is discontinuous at every edge between faces that are not coplanar, and blending across any
@@ -133,7 +149,8 @@ impl Default for OsHtexOptions {
             lod_bias: -1.0,
             max_anisotropy: 1.0,
             crease_angle: DEFAULT_CREASE_ANGLE,
-            shade_interval: 1,
+            shade_interval: DEFAULT_SHADE_INTERVAL,
+            trilinear: DEFAULT_TRILINEAR,
         }
     }
 }
@@ -248,7 +265,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .write(&mut frame_state)
         .write(stats)
         .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64), 1, 1]));
-    g.node("prez", k.prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits()]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
+    g.node("prez", k.prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };

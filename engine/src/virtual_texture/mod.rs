@@ -56,6 +56,18 @@ pub fn class_of(count: u32) -> u32 {
     count.max(1).next_power_of_two().trailing_zeros()
 }
 
+/// The level prez stores for a pixel whose biased footprint level is `lod`: itself (trilinear:
+/// the filter blends the two levels around it), or with `trilinear` off the nearest whole level,
+/// so that marking and gather read one level (twin of prez's `texel_lod`).
+#[inline]
+pub fn texel_lod(lod: f32, trilinear: bool) -> f32 {
+    if trilinear {
+        lod
+    } else {
+        (lod + 0.5).floor()
+    }
+}
+
 /// The levels the trilinear filter reads at `lod` (after bias), and the blend weight.
 #[inline]
 pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
