@@ -10,7 +10,8 @@
 // allocates no reservoirs.
 // The `_uv` variants shade os-uv's atlas texels (uv_surface.glsl) with the same code.
 // With a shade interval N > 1 each shadel is shaded once every N frames (staggered per shadel,
-// vt_shaded_in_frame); in the other frames a shadel that was resident last frame carries its
+// vt_shaded_in_frame; shadels only the persistent layer holds, which no pixel reads this frame,
+// every P frames); in the other frames a shadel that was resident last frame carries its
 // texels' final irradiance and reservoirs from last frame's pool through last frame's page
 // table, traces nothing, and is flagged (pool w = 2) so that spatial reuse leaves it alone.
 // variant: shade_direct -DSHADE_DIRECT_ONLY
@@ -31,9 +32,11 @@ layout(set = 0, binding = 3, std430) writeonly buffer Reservoirs { uvec4 reservo
 layout(set = 0, binding = 4, std430) readonly buffer PrevReservoirs { uvec4 prev_reservoirs[]; };
 layout(set = 0, binding = 5, std430) readonly buffer PrevPageTable { uvec4 prev_page_table[]; };
 layout(set = 0, binding = 6, std430) readonly buffer PrevPool { vec4 prev_pool[]; };
+layout(set = 0, binding = 7, std430) readonly buffer Occupancy { uint occupancy[]; };
 #else
 layout(set = 0, binding = 3, std430) readonly buffer PrevPageTable { uvec4 prev_page_table[]; };
 layout(set = 0, binding = 4, std430) readonly buffer PrevPool { vec4 prev_pool[]; };
+layout(set = 0, binding = 5, std430) readonly buffer Occupancy { uint occupancy[]; };
 #endif
 
 #include "objects.glsl"
@@ -48,13 +51,23 @@ layout(set = 0, binding = 4, std430) readonly buffer PrevPool { vec4 prev_pool[]
 
 // Temporal M cap (specialization constant; 20 by default).
 layout(constant_id = 0) const uint M_CAP = 20u;
-// Frames between two shadings of a shadel (1: every frame).
+// Frames between two shadings of a shadel this frame's pixels read (1: every frame), and of one
+// resident only for the persistent layer (no pixel reads it: unseen).
 layout(constant_id = 1) const uint SHADE_INTERVAL = 1u;
+layout(constant_id = 2) const uint PERSISTENT_INTERVAL = 1u;
+
+// The interval of the shadel with slot-list entry `entry`: whether this frame's footprints
+// marked it (the occupancy prez and remap left), or only the persistent layer holds it.
+uint shade_interval_of(uint entry) {
+    uint g = entry >> 6, bit = entry & 63u;
+    bool seen = ((occupancy[2u * g + (bit >> 5)] >> (bit & 31u)) & 1u) != 0u;
+    return seen ? SHADE_INTERVAL : PERSISTENT_INTERVAL;
+}
 
 // Carries local texel `l` of the slot with entry `entry` from last frame when this frame is not
 // the shadel's turn and it was resident last frame; false when it must be shaded.
 bool carry_from_last_frame(uint entry, uint out_index, uvec2 l) {
-    if (frame_shade_all() || vt_shaded_in_frame(entry, pc.frame, SHADE_INTERVAL)) return false;
+    if (frame_shade_all() || vt_shaded_in_frame(entry, pc.frame, shade_interval_of(entry))) return false;
     uint prev = vt_slot(prev_page_table[entry >> 6], entry & 63u);
     if (prev == VT_INVALID || prev >= pc.capacity) return false;
     uint k = prev * 64u + l.y * 8u + l.x;

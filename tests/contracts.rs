@@ -80,12 +80,12 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     }
     assert!(test_shaders::ALL.iter().all(|(n, _)| n.contains("test")));
     assert!(shaders::ALL.iter().all(|(n, _)| !n.contains("test")), "a test kernel is in the production set");
-    // The direct-lighting shade variant binds no reservoirs: slots, pool, stats, and last
-    // frame's page table and pool (for carried shadels).
+    // The direct-lighting shade variant binds no reservoirs: slots, pool, stats, last frame's
+    // page table and pool (for carried shadels) and the frame's marks (occupancy).
     let direct = shadel::rg::reflect::descriptor_bindings(shaders::SHADE_DIRECT).unwrap();
-    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 5);
+    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 6);
     let gi = shadel::rg::reflect::descriptor_bindings(shaders::SHADE).unwrap();
-    assert_eq!(gi.keys().filter(|(s, _)| *s == 0).count(), 7);
+    assert_eq!(gi.keys().filter(|(s, _)| *s == 0).count(), 8);
 }
 
 #[test]

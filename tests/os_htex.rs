@@ -498,22 +498,26 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
     common::finish(ctx);
 }
 
-/// With a shade interval N each frame shades the shadels whose turn it is and carries every
-/// other shadel that was resident last frame: the GPU's carried count equals the Rust twin's
-/// (`shaded_in_frame` over this and last frame's page tables) in every frame, with and without
-/// GI; the shading rays fall by about N; and direct lighting still converges to the reference.
+/// With a shade interval N (and P for shadels only the persistent layer holds) each frame shades
+/// the shadels whose turn it is and carries every other shadel that was resident last frame: the
+/// GPU's carried count equals the Rust twin's (`shaded_in_frame` over this and last frame's page
+/// tables, a shadel's interval by whether the footprint twin marks it for this frame's pixels) in
+/// every frame, with and without GI; the shading rays fall by about N; and direct lighting still
+/// converges to the reference.
 #[test]
 fn shade_interval_carries_exactly_the_twins_shadels() {
     use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
-    use shadel::engine::virtual_texture::{shaded_in_frame, slot_of, INVALID};
+    use shadel::engine::htex::chart::triangle_to_halfedge;
+    use shadel::engine::virtual_texture::{footprint, shaded_in_frame, slot_of, INVALID};
     let ctx = common::gpu();
     let scene = cornell();
-    let interval = 3;
+    let (interval, persistent) = (3, 5);
     for bounces in [0, 1] {
         let mut rays = [0u64; 2];
         let mut images = Vec::new();
         for (k, n) in [1, interval].into_iter().enumerate() {
-            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; });
+            let p = if n == 1 { 1 } else { persistent };
+            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; o.os_htex.persistent_interval = p; });
             let capacity = r.os_htex().unwrap().capacity;
             let frames = 12u32;
             let mut accum = vec![[0.0f32; 4]; 64 * 64];
@@ -521,12 +525,22 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
                 let f = r.render_frame().unwrap();
                 assert_eq!((f.stats.gather_misses, f.stats.sanitized), (0, 0));
                 let (now, before) = (page_table(&r, false), page_table(&r, true));
+                // This frame's marks: the footprint twin over prez's visibility buffer.
+                let plan = r.os_htex().unwrap();
+                let mut seen = vec![0u64; now.len()];
+                for v in r.visibility().unwrap().iter().filter(|v| v.is_hit()) {
+                    let o = &plan.baked.objects[v.instance as usize];
+                    if let Some(at) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) {
+                        footprint(&o.mesh, r.options().os_htex.crease(), &o.layout, &plan.vt, at, v.lod, |g, b| seen[g as usize] |= 1 << b);
+                    }
+                }
                 let mut want = 0;
                 for (g, &(base, mask)) in now.iter().enumerate() {
                     for bit in (0..64).filter(|b| base != INVALID && mask >> b & 1 == 1) {
                         let entry = (g as u32) << 6 | bit;
+                        let every = if seen[g] >> bit & 1 == 1 { n } else { p };
                         let was_resident = slot_of(before[g], bit).is_some_and(|s| s < capacity);
-                        want += u32::from(!shaded_in_frame(entry, frame, n) && was_resident);
+                        want += u32::from(!shaded_in_frame(entry, frame, every) && was_resident);
                     }
                 }
                 assert_eq!(f.stats.carried, want, "bounces {bounces}, interval {n}, frame {frame}");

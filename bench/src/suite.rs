@@ -93,6 +93,8 @@ pub struct MethodEntry {
     pub pool: Option<u32>,
     /// os-htex, os-uv: frames between two shadings of a shadel.
     pub shade_interval: Option<u32>,
+    /// os-htex, os-uv: frames between two shadings of a shadel only the persistent layer holds.
+    pub persistent_interval: Option<u32>,
     /// os-htex, os-uv: false marks and filters only each pixel's nearest mip level.
     pub trilinear: Option<bool>,
     /// os-uv: gutter texels around each chart.
@@ -136,6 +138,7 @@ impl MethodEntry {
         }
         o.os_htex.pool_slots = self.pool.or(o.os_htex.pool_slots);
         o.os_htex.shade_interval = self.shade_interval.unwrap_or(o.os_htex.shade_interval);
+        o.os_htex.persistent_interval = self.persistent_interval.unwrap_or(o.os_htex.persistent_interval);
         o.os_htex.trilinear = self.trilinear.unwrap_or(o.os_htex.trilinear);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;

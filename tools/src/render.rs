@@ -109,6 +109,10 @@ pub struct RenderFlags {
     /// from last frame in between (1: every frame).
     #[arg(long, default_value_t = shadel_engine::os_htex::DEFAULT_SHADE_INTERVAL)]
     pub shade_interval: u32,
+    /// os-htex, os-uv: shade each shadel only the persistent layer holds (no pixel reads it this
+    /// frame) once every N frames.
+    #[arg(long, default_value_t = shadel_engine::os_htex::DEFAULT_PERSISTENT_INTERVAL)]
+    pub persistent_interval: u32,
     /// os-htex, os-uv: mark and filter the two mip levels around each pixel's level (default:
     /// only the nearest level).
     #[arg(long)]
@@ -141,6 +145,7 @@ impl RenderFlags {
         h.max_anisotropy = self.max_anisotropy;
         h.crease_angle = self.crease_angle;
         h.shade_interval = self.shade_interval;
+        h.persistent_interval = self.persistent_interval;
         h.trilinear = self.trilinear || shadel_engine::os_htex::DEFAULT_TRILINEAR;
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {

@@ -89,6 +89,10 @@ pub struct OsHtexOptions {
     /// resident last frame are always shaded): about 1/N of the shading rays, with irradiance up
     /// to N − 1 frames old.
     pub shade_interval: u32,
+    /// Frames between two shadings of a shadel that only the persistent layer holds (no pixel
+    /// reads it this frame: it serves disocclusions and temporal fallback)
+    /// ([`DEFAULT_PERSISTENT_INTERVAL`]).
+    pub persistent_interval: u32,
     /// Mark and filter the two mip levels around each pixel's level (true), or only the nearest
     /// whole level ([`DEFAULT_TRILINEAR`]): 0.55–0.8× the shadels, with steps where the level
     /// changes.
@@ -100,6 +104,9 @@ pub struct OsHtexOptions {
 /// relMSE × ms per frame by 0.6–0.7× on the moving scenes and the error at equal time on the
 /// static Cornell box at budgets up to 400 ms, and ties at longer budgets.
 pub const DEFAULT_SHADE_INTERVAL: u32 = 2;
+
+/// Default [`OsHtexOptions::persistent_interval`] (BENCHMARKS.md, issue 15).
+pub const DEFAULT_PERSISTENT_INTERVAL: u32 = 8;
 
 /// Default [`OsHtexOptions::trilinear`]: nearest-level marking and filtering wins at equal time
 /// on every scene of the harness' sweep (BENCHMARKS.md) and lowers the static Cornell box's
@@ -150,6 +157,7 @@ impl Default for OsHtexOptions {
             max_anisotropy: 1.0,
             crease_angle: DEFAULT_CREASE_ANGLE,
             shade_interval: DEFAULT_SHADE_INTERVAL,
+            persistent_interval: DEFAULT_PERSISTENT_INTERVAL,
             trilinear: DEFAULT_TRILINEAR,
         }
     }
@@ -253,6 +261,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let page_table_history = g.history(&page_table).expect("the page table keeps history");
     let pool_history = g.history(&pool).expect("the pool keeps history");
     let interval = options.shade_interval.max(1);
+    let persistent_interval = options.persistent_interval.max(1);
     let mut args = g.buffer("dispatch args", RgBuffer { size: args::bytes(REMAP_ROUNDS) }, Lifetime::Transient);
     let stats = &mut io.stats;
 
@@ -307,7 +316,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         g.node("shade", k.shade)
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
-            .spec(&[restir.m_cap.max(1), interval])
+            .spec(&[restir.m_cap.max(1), interval, persistent_interval])
             .read(&slots)
             // In place: without lights the node is culled and the gather reads the cleared pool.
             .read_write(&mut pool)
@@ -316,6 +325,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             .read(&reservoirs_history)
             .read(&page_table_history)
             .read(&pool_history)
+            .read(&occupancy)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
         g.node("spatial", k.spatial)
@@ -332,12 +342,13 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         g.node("shade", k.shade_direct)
             .feature(FEATURE_LIGHTS)
             .push_constants(&push)
-            .spec(&[restir.m_cap.max(1), interval])
+            .spec(&[restir.m_cap.max(1), interval, persistent_interval])
             .read(&slots)
             .read_write(&mut pool)
             .read_write(stats)
             .read(&page_table_history)
             .read(&pool_history)
+            .read(&occupancy)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
     }
