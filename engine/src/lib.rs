@@ -19,6 +19,7 @@ pub mod accel;
 pub mod atomic_file;
 pub mod frame;
 pub mod gpu;
+pub mod hashing;
 pub mod htex;
 pub mod os_htex;
 pub mod os_uv;
@@ -29,8 +30,8 @@ pub mod report;
 pub mod scene;
 pub mod scene_data;
 pub mod shading;
-pub mod uv_atlas;
 pub mod ss_restir;
+pub mod uv_atlas;
 pub mod virtual_texture;
 pub mod visibility;
 

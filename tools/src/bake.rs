@@ -48,6 +48,7 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
     let args = &BakeArgs { out: out.to_path_buf(), ..args.clone() };
     let t0 = Instant::now();
     let scene = load_input(input)?;
+    let t_load = t0.elapsed().as_secs_f64();
     let config = AtlasConfig { virtual_extent: args.extent, texel_density: args.density.unwrap_or(AtlasConfig::default().texel_density), max_quad_resolution: args.max_res, ..Default::default() };
     let rule = if args.density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
     let density = densities(&scene, &config, rule);
@@ -63,7 +64,7 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
     if args.param == crate::Param::Uv {
         return bake_uv(args, input, &scene, &baked, t0);
     }
-    let secs = t0.elapsed().as_secs_f64();
+    let t_build = t0.elapsed().as_secs_f64() - t_load;
     for (o, d) in baked.objects.iter().zip(&density) {
         let r = &o.report;
         outln!(
@@ -73,11 +74,13 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
         )?;
     }
     baked.save(&args.out)?;
+    let secs = t0.elapsed().as_secs_f64();
     outln!(
-        "wrote {}: {} objects, {total_tris} triangles in {secs:.2} s ({:.0} triangles/s), packing efficiency {:.1} %",
+        "wrote {}: {} objects, {total_tris} triangles in {secs:.2} s ({:.0} triangles/s; load {t_load:.2} s, halfedges and layout {t_build:.2} s, write {:.2} s), packing efficiency {:.1} %",
         args.out.display(),
         baked.objects.len(),
         total_tris as f64 / secs.max(1e-9),
+        secs - t_load - t_build,
         100.0 * baked.atlas.packing_efficiency
     )?;
     if args.verify {

@@ -39,8 +39,7 @@ pub fn bake_scene(
     let mut objects = Vec::with_capacity(scene.instances.len());
     for (i, inst) in scene.instances.iter().enumerate() {
         let mesh = &scene.meshes[inst.mesh as usize];
-        let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
-        let (he, report) = HalfedgeMesh::build(&mesh.positions, &faces, mesh_options);
+        let (he, report) = HalfedgeMesh::build(&mesh.positions, &mesh.triangles, mesh_options);
         if he.face_count() == 0 {
             let r = &report;
             return Err(AtlasError::Empty { object: mesh.name.clone(), instance: i, input: r.input_faces, degenerate: r.degenerate_faces, duplicate: r.duplicate_faces, invalid: r.invalid_faces });

@@ -12,6 +12,9 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
+pub use crate::hashing::fnv1a;
+use crate::hashing::fnv1a_extend;
+
 use super::atlas::{AtlasConfig, AtlasLayout, ObjectLayout};
 use super::mesh::{HalfedgeMesh, MeshReport, NONE};
 
@@ -56,19 +59,6 @@ pub enum LayoutFileError {
     Invalid { path: PathBuf, what: String },
 }
 
-/// 64-bit FNV-1a.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    fnv1a_extend(0xcbf29ce484222325, bytes)
-}
-
-fn fnv1a_extend(mut h: u64, bytes: &[u8]) -> u64 {
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    h
-}
-
 /// The identity of the geometry a layout object is baked from: FNV-1a of its object-space
 /// positions (bit patterns) and triangle indices. Another mesh with the same triangle count (or
 /// the same mesh edited) hashes differently, so its layout is refused instead of misused.
@@ -77,17 +67,54 @@ pub fn source_hash(positions: &[Vec3], triangles: &[[u32; 3]]) -> u64 {
     fnv1a_extend(fnv1a_extend(h, &(triangles.len() as u64).to_le_bytes()), bytemuck::cast_slice(triangles))
 }
 
-/// A file's bytes: `magic`, `version`, a reserved word, the payload's length and FNV-1a
-/// checksum, then the payload (the container every baked layout file uses).
+/// The header of a sealed file: `magic`, `version`, a reserved word, the payload's length and
+/// FNV-1a checksum.
+fn header(magic: [u8; 8], version: u32, payload_len: usize, checksum: u64) -> [u8; HEADER] {
+    let mut h = [0u8; HEADER];
+    h[..8].copy_from_slice(&magic);
+    h[8..12].copy_from_slice(&version.to_le_bytes());
+    h[16..24].copy_from_slice(&(payload_len as u64).to_le_bytes());
+    h[24..32].copy_from_slice(&checksum.to_le_bytes());
+    h
+}
+
+/// A file's bytes: the [`header`], then the payload (the container every baked layout file uses).
 pub(crate) fn seal(magic: [u8; 8], version: u32, payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + payload.len());
-    out.extend_from_slice(&magic);
-    out.extend_from_slice(&version.to_le_bytes());
-    out.extend_from_slice(&0u32.to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out.extend_from_slice(&header(magic, version, payload.len(), fnv1a(payload)));
     out.extend_from_slice(payload);
     out
+}
+
+/// Writes the bytes [`seal`] would make to `path`, atomically, without copying the payload: the
+/// checksum is computed on one core while the payload is written on another (a 2 M-triangle
+/// layout is 118 MB), then the header goes in front.
+pub(crate) fn write_sealed(
+    path: &Path,
+    magic: [u8; 8],
+    version: u32,
+    payload: &[u8],
+) -> Result<(), LayoutFileError> {
+    use std::io::{Seek, SeekFrom, Write};
+    crate::atomic_file::write_with(path, |tmp| -> std::io::Result<()> {
+        let mut file = std::fs::File::create(tmp)?;
+        let (checksum, written) = rayon::join(
+            || fnv1a(payload),
+            || -> std::io::Result<std::fs::File> {
+                file.seek(SeekFrom::Start(HEADER as u64))?;
+                file.write_all(payload)?;
+                Ok(file)
+            },
+        );
+        let mut file = written?;
+        file.seek(SeekFrom::Start(0))?;
+        file.write_all(&header(magic, version, payload.len(), checksum))?;
+        file.flush()
+    })
+    .map_err(|source| LayoutFileError::Io {
+        path: path.into(),
+        source,
+    })
 }
 
 /// The payload of a [`seal`]ed file after checking magic, version, length and checksum; `kind`
@@ -124,11 +151,6 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LayoutFileError> {
     std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })
 }
 
-/// Writes a layout file atomically, the io error naming the file.
-pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), LayoutFileError> {
-    crate::atomic_file::write(path, bytes).map_err(|source| LayoutFileError::Io { path: path.into(), source })
-}
-
 /// Builds a layout file's payload (little-endian).
 #[derive(Default)]
 pub(crate) struct Writer(pub(crate) Vec<u8>);
@@ -148,7 +170,19 @@ impl Writer {
     }
     pub(crate) fn u32s(&mut self, v: &[u32]) {
         self.u32(v.len() as u32);
-        v.iter().for_each(|&x| self.u32(x));
+        self.le_words(v);
+    }
+    /// `v`'s words in little-endian order, in one copy where the machine is little-endian.
+    pub(crate) fn le_words<T: bytemuck::Pod>(&mut self, v: &[T]) {
+        let bytes: &[u8] = bytemuck::cast_slice(v);
+        if cfg!(target_endian = "little") {
+            self.0.extend_from_slice(bytes);
+        } else {
+            // Every type written this way is made of 4-byte words (u32, f32, Vec3).
+            bytes
+                .chunks_exact(4)
+                .for_each(|c| self.0.extend(c.iter().rev()));
+        }
     }
     pub(crate) fn str(&mut self, s: &str) {
         self.u32(s.len() as u32);
@@ -223,6 +257,11 @@ fn report_from(f: [usize; 16]) -> MeshReport {
 impl BakedLayout {
     /// The file's bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
+        seal(MAGIC, VERSION, &self.payload())
+    }
+
+    /// The bytes after the header.
+    fn payload(&self) -> Vec<u8> {
         let mut w = Writer::default();
         let c = &self.atlas.config;
         w.u32(c.virtual_extent);
@@ -237,9 +276,7 @@ impl BakedLayout {
             w.u64(o.source_hash);
             let m = &o.mesh;
             w.u32(m.positions.len() as u32);
-            for p in &m.positions {
-                p.to_array().iter().for_each(|&x| w.f32(x));
-            }
+            w.le_words(&m.positions);
             w.u32s(&m.vert);
             w.u32s(&m.twin);
             w.u32s(&m.edge);
@@ -247,9 +284,7 @@ impl BakedLayout {
             w.u32s(&m.face_source);
             w.u32s(&m.source_face);
             w.u32(m.source_corner.len() as u32);
-            for c in &m.source_corner {
-                w.0.extend_from_slice(c);
-            }
+            w.0.extend_from_slice(bytemuck::cast_slice(&m.source_corner));
             report_fields(&o.report).iter().for_each(|&x| w.u64(x as u64));
             let l = &o.layout;
             w.u32(l.quad_log2);
@@ -261,7 +296,7 @@ impl BakedLayout {
                 w.u32(o[1]);
             }
         }
-        seal(MAGIC, VERSION, &w.0)
+        w.0
     }
 
     /// Parses and validates a file's bytes; `path` only names the file in errors.
@@ -358,7 +393,7 @@ impl BakedLayout {
     /// Writes the file atomically ([`crate::atomic_file`]: a uniquely named temporary file in the
     /// same folder, then a rename; a target that is not a regular file is refused).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
-        write_file(path.as_ref(), &self.to_bytes())
+        write_sealed(path.as_ref(), MAGIC, VERSION, &self.payload())
     }
 }
 

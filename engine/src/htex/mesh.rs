@@ -15,40 +15,9 @@
 //! assert_eq!(mesh.edge_count(), 5);
 //! ```
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
-
-/// A small multiply-rotate hasher (as in rustc's FxHash): the keys here are vertex ids and grid
-/// cells, not attacker-controlled, and SipHash would dominate the build time.
-#[derive(Default)]
-struct FastHasher(u64);
-
-impl Hasher for FastHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
-        }
-    }
-    fn write_u32(&mut self, v: u32) {
-        self.write_u64(v as u64);
-    }
-    fn write_u64(&mut self, v: u64) {
-        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-    fn write_i32(&mut self, v: i32) {
-        self.write_u64(v as u32 as u64);
-    }
-    fn write_usize(&mut self, v: usize) {
-        self.write_u64(v as u64);
-    }
-}
-
-type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
-
+use crate::hashing::FastMap;
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 /// No twin: the halfedge lies on a boundary.
 pub const NONE: u32 = u32::MAX;
@@ -172,7 +141,7 @@ impl HalfedgeMesh {
 
     /// Builds a halfedge mesh from `faces` (polygons of ≥ 3 indices into `positions`).
     /// Never panics: bad faces are dropped and counted in the report.
-    pub fn build(positions: &[Vec3], faces: &[Vec<u32>], options: &MeshOptions) -> (HalfedgeMesh, MeshReport) {
+    pub fn build<F: AsRef<[u32]> + Sync>(positions: &[Vec3], faces: &[F], options: &MeshOptions) -> (HalfedgeMesh, MeshReport) {
         let mut report = MeshReport { input_vertices: positions.len(), input_faces: faces.len(), ..Default::default() };
 
         // 1. Weld: map every input vertex to a representative.
@@ -184,60 +153,117 @@ impl HalfedgeMesh {
             ((hi - lo).as_dvec3().length()).max(f64::MIN_POSITIVE)
         };
         let area_eps = 1e-14 * diag * diag;
-        let mut tris: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
-        let mut source: Vec<u32> = Vec::with_capacity(faces.len());
-        let mut seen: FastMap<[u32; 3], u32> = FastMap::with_capacity_and_hasher(faces.len(), Default::default());
-        // Input face → (kept triangle, the triangle's corners as remapped vertices).
-        let mut source_tri: Vec<(u32, [u32; 3])> = vec![(NONE, [0; 3]); faces.len()];
-        for (fi, f) in faces.iter().enumerate() {
-            if f.len() < 3 || f.iter().any(|&i| i as usize >= positions.len()) {
-                report.invalid_faces += 1;
-                continue;
-            }
-            if f.len() > 3 {
-                report.polygons_triangulated += 1;
-            }
-            for k in 1..f.len() - 1 {
-                let t = [remap[f[0] as usize], remap[f[k] as usize], remap[f[k + 1] as usize]];
-                if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-                    report.degenerate_faces += 1;
-                    continue;
-                }
-                let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
-                let area2 = (b - a).cross(c - a).length();
-                if area2.is_nan() || area2 <= area_eps {
-                    report.degenerate_faces += 1;
-                    continue;
-                }
-                let mut key = t;
+        // Candidate triangles in input order (each polygon's fan) with their corners after
+        // welding, and whether they have an area: found in parallel, one entry per fan triangle.
+        let in_range =
+            |f: &[u32]| f.len() >= 3 && f.iter().all(|&i| (i as usize) < positions.len());
+        let candidates: Vec<(u32, [u32; 3], bool)> = faces
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(fi, f)| {
+                let f = f.as_ref();
+                let fans = if in_range(f) { f.len() - 2 } else { 0 };
+                let remap = &remap;
+                (1..fans + 1).map(move |k| {
+                    let t = [
+                        remap[f[0] as usize],
+                        remap[f[k] as usize],
+                        remap[f[k + 1] as usize],
+                    ];
+                    let distinct = t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
+                    let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
+                    let area2 = (b - a).cross(c - a).length();
+                    (
+                        fi as u32,
+                        t,
+                        distinct && !area2.is_nan() && area2 > area_eps,
+                    )
+                })
+            })
+            .collect();
+        report.invalid_faces = faces.par_iter().filter(|f| !in_range(f.as_ref())).count();
+        report.polygons_triangulated = faces
+            .par_iter()
+            .filter(|f| in_range(f.as_ref()) && f.as_ref().len() > 3)
+            .count();
+        // Duplicates (the same three vertices in any order): sorted by (vertex set, candidate),
+        // the first candidate of each set is kept and the others point at it.
+        let mut keyed: Vec<([u32; 3], u32)> = candidates
+            .par_iter()
+            .enumerate()
+            .filter(|(_, c)| c.2)
+            .map(|(ci, c)| {
+                let mut key = c.1;
                 key.sort_unstable();
-                if let Some(&kept) = seen.get(&key) {
-                    report.duplicate_faces += 1;
-                    if source_tri[fi].0 == NONE {
-                        source_tri[fi] = (kept, t);
-                    }
-                    continue;
-                }
-                seen.insert(key, tris.len() as u32);
-                if source_tri[fi].0 == NONE {
-                    source_tri[fi] = (tris.len() as u32, t);
-                }
-                tris.push(t);
-                source.push(fi as u32);
+                (key, ci as u32)
+            })
+            .collect();
+        keyed.par_sort_unstable();
+        let mut duplicate_of = vec![NONE; candidates.len()];
+        for group in keyed.chunk_by(|a, b| a.0 == b.0) {
+            for &(_, ci) in &group[1..] {
+                duplicate_of[ci as usize] = group[0].1;
             }
         }
+        drop(keyed);
+        let mut tris: Vec<[u32; 3]> = Vec::with_capacity(candidates.len());
+        let mut source: Vec<u32> = Vec::with_capacity(candidates.len());
+        // Input face → (kept triangle, the triangle's corners as remapped vertices).
+        let mut source_tri: Vec<(u32, [u32; 3])> = vec![(NONE, [0; 3]); faces.len()];
+        let mut triangle_of = vec![NONE; candidates.len()];
+        for (ci, &(fi, t, has_area)) in candidates.iter().enumerate() {
+            if !has_area {
+                report.degenerate_faces += 1;
+                continue;
+            }
+            let kept = match duplicate_of[ci] {
+                NONE => {
+                    tris.push(t);
+                    source.push(fi);
+                    tris.len() as u32 - 1
+                }
+                first => {
+                    report.duplicate_faces += 1;
+                    triangle_of[first as usize]
+                }
+            };
+            triangle_of[ci] = kept;
+            if source_tri[fi as usize].0 == NONE {
+                source_tri[fi as usize] = (kept, t);
+            }
+        }
+        drop((candidates, duplicate_of, triangle_of));
 
         // Every face-edge as (undirected key, face·3 + k), sorted: the uses of one edge are
         // contiguous. Sorting beats hashing here (one allocation, cache-friendly).
         let nf = tris.len();
         let key = |a: u32, b: u32| ((a.min(b) as u64) << 32) | a.max(b) as u64;
-        let mut uses: Vec<(u64, u32)> = Vec::with_capacity(3 * nf);
-        for (f, t) in tris.iter().enumerate() {
+        // A counting sort by the edge's smaller vertex (the key's high word), then each vertex's
+        // few uses sorted by key: the order of one full sort of (key, face-edge), in linear time.
+        let mut bucket = vec![0u32; positions.len() + 1];
+        for t in &tris {
             for k in 0..3 {
-                uses.push((key(t[k], t[(k + 1) % 3]), (3 * f + k) as u32));
+                bucket[t[k].min(t[(k + 1) % 3]) as usize + 1] += 1;
             }
         }
-        uses.sort_unstable();
+        for v in 1..bucket.len() {
+            bucket[v] += bucket[v - 1];
+        }
+        let mut uses: Vec<(u64, u32)> = vec![(0, 0); 3 * nf];
+        let mut fill = bucket.clone();
+        for (f, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let slot = &mut fill[a.min(b) as usize];
+                uses[*slot as usize] = (key(a, b), (3 * f + k) as u32);
+                *slot += 1;
+            }
+        }
+        drop(fill);
+        for v in 0..positions.len() {
+            uses[bucket[v] as usize..bucket[v + 1] as usize].sort_unstable();
+        }
+        drop(bucket);
         let groups: Vec<(usize, usize)> = {
             let mut g = Vec::with_capacity(3 * nf / 2 + 1);
             let mut start = 0;
@@ -466,45 +492,162 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             parent[i] = r;
         }
     } else {
-        // Cells of side `tol`, packed into one key; vertices sorted by cell so that each cell is
-        // a range, found through one map lookup.
-        let cell = |p: DVec3| ((p - lo.as_dvec3()) / tol).floor().as_ivec3().clamp(glam::IVec3::splat(-1), glam::IVec3::splat((1 << 20) - 2));
-        let pack = |c: glam::IVec3| (((c.x + 1) as u64) << 42) | (((c.y + 1) as u64) << 21) | (c.z + 1) as u64;
-        let mut order: Vec<(u64, u32)> =
-            positions.iter().enumerate().filter(|(_, p)| finite(p)).map(|(i, p)| (pack(cell(p.as_dvec3())), i as u32)).collect();
-        order.sort_unstable();
-        let mut ranges: FastMap<u64, (u32, u32)> = FastMap::with_capacity_and_hasher(order.len(), Default::default());
-        let mut start = 0;
-        for i in 1..=order.len() {
-            if i == order.len() || order[i].0 != order[start].0 {
-                ranges.insert(order[start].0, (start as u32, i as u32));
-                start = i;
-            }
+        // Cells of side 2·tol, packed into one key: a ball of radius tol then meets at most two
+        // cells per axis (its own and the nearer neighbour), eight in all. Vertices sorted by
+        // cell make each cell a range, found through one map lookup.
+        let width = 2.0 * tol;
+        let max_cell = (1i64 << 20) - 2;
+        let lo = lo.as_dvec3();
+        let pack = |c: [i64; 3]| {
+            (((c[0] + 1) as u64) << 42) | (((c[1] + 1) as u64) << 21) | (c[2] + 1) as u64
+        };
+        let raw_cell = |p: DVec3| ((p - lo) / width).floor();
+        let cell = |r: DVec3| r.to_array().map(|x| (x as i64).clamp(-1, max_cell));
+        let mut order: Vec<(u64, u32)> = positions
+            .par_iter()
+            .enumerate()
+            .filter(|(_, p)| finite(p))
+            .map(|(i, p)| (pack(cell(raw_cell(p.as_dvec3()))), i as u32))
+            .collect();
+        order.par_sort_unstable();
+        let mut ranges: FastMap<u64, (u32, u32)> =
+            FastMap::with_capacity_and_hasher(order.len(), Default::default());
+        for run in order.chunk_by(|a, b| a.0 == b.0) {
+            let start = (run.as_ptr() as usize - order.as_ptr() as usize)
+                / std::mem::size_of::<(u64, u32)>();
+            ranges.insert(run[0].0, (start as u32, (start + run.len()) as u32));
         }
-        for &(_, i) in &order {
-            let p = positions[i as usize].as_dvec3();
-            let c = cell(p);
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let Some(&(a, b)) = ranges.get(&pack(c + glam::IVec3::new(dx, dy, dz))) else { continue };
-                        for &(_, j) in &order[a as usize..b as usize] {
-                            if j >= i {
-                                continue;
-                            }
-                            if (positions[j as usize].as_dvec3() - p).length() <= tol {
-                                let (ra, rb) = (find(&mut parent, i), find(&mut parent, j));
-                                if ra != rb {
-                                    parent[ra.max(rb) as usize] = ra.min(rb);
+        // Pairs (j < i) closer than tol, found in parallel; joined below in one pass.
+        let pairs: Vec<Vec<(u32, u32)>> = order
+            .par_chunks(4096)
+            .map(|chunk| {
+                let mut found = Vec::new();
+                for &(_, i) in chunk {
+                    let p = positions[i as usize].as_dvec3();
+                    let raw = raw_cell(p);
+                    let c = cell(raw);
+                    // Per axis: the own cell and the nearer neighbour (both near the middle,
+                    // against rounding; both where the cell was clamped, far outside the box).
+                    let axis = |a: usize| -> ([i64; 3], usize) {
+                        let r = raw.to_array()[a];
+                        let frac = (p.to_array()[a] - lo.to_array()[a]) / width - r;
+                        match ((r as i64) != c[a], frac < 0.51, frac > 0.49) {
+                            (true, _, _) | (false, true, true) => ([0, -1, 1], 3),
+                            (false, true, false) => ([0, -1, 0], 2),
+                            _ => ([0, 1, 0], 2),
+                        }
+                    };
+                    let [(xs, nx), (ys, ny), (zs, nz)] = [0, 1, 2].map(axis);
+                    for &dz in &zs[..nz] {
+                        for &dy in &ys[..ny] {
+                            for &dx in &xs[..nx] {
+                                let Some(&(a, b)) =
+                                    ranges.get(&pack([c[0] + dx, c[1] + dy, c[2] + dz]))
+                                else {
+                                    continue;
+                                };
+                                for &(_, j) in &order[a as usize..b as usize] {
+                                    if j < i
+                                        && (positions[j as usize].as_dvec3() - p).length() <= tol
+                                    {
+                                        found.push((i, j));
+                                    }
                                 }
                             }
                         }
                     }
                 }
+                found
+            })
+            .collect();
+        for &(i, j) in pairs.iter().flatten() {
+            let (ra, rb) = (find(&mut parent, i), find(&mut parent, j));
+            if ra != rb {
+                parent[ra.max(rb) as usize] = ra.min(rb);
             }
         }
     }
     let out: Vec<u32> = (0..n as u32).map(|i| find(&mut parent, i)).collect();
     report.welded_vertices = out.iter().enumerate().filter(|(i, &r)| *i as u32 != r).count();
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The weld joins exactly the pairs closer than the tolerance (transitively, each vertex to
+    /// its component's lowest index): checked against all pairs on clustered random points,
+    /// some just inside and some just outside the tolerance, across cell boundaries.
+    #[test]
+    fn weld_matches_all_pairs() {
+        let mut state = 0x1234_5678_9abc_def1u64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for case in 0..20 {
+            let tolerance = 1e-3f32;
+            let mut positions: Vec<Vec3> = (0..300)
+                .map(|_| Vec3::new(unit(), unit(), if case % 2 == 0 { 0.5 } else { unit() }))
+                .collect();
+            positions.extend_from_slice(&[Vec3::ZERO, Vec3::ONE]); // the box: diagonal √3
+            let diag = 3f64.sqrt();
+            let tol = tolerance as f64 * diag;
+            // Neighbours at 0.5–1.5 tolerances from earlier points, in random directions.
+            for i in 0..200 {
+                let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::X);
+                positions.push(positions[i] + dir * (tol as f32) * (0.5 + unit()));
+            }
+            let mut report = MeshReport::default();
+            let got = weld(&positions, tolerance, &mut report);
+            let (lo, hi) = crate::scene::bounds(&positions);
+            let tol = tolerance as f64 * (hi - lo).as_dvec3().length();
+            let mut parent: Vec<u32> = (0..positions.len() as u32).collect();
+            fn root(p: &[u32], mut x: u32) -> u32 {
+                while p[x as usize] != x {
+                    x = p[x as usize];
+                }
+                x
+            }
+            for i in 0..positions.len() {
+                for j in 0..i {
+                    if (positions[i].as_dvec3() - positions[j].as_dvec3()).length() <= tol {
+                        let (a, b) = (root(&parent, i as u32), root(&parent, j as u32));
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
+            }
+            let want: Vec<u32> = (0..positions.len() as u32)
+                .map(|i| root(&parent, i))
+                .collect();
+            assert_eq!(got, want, "case {case}");
+            assert!(
+                report.welded_vertices > 0,
+                "case {case}: the test places points within the tolerance"
+            );
+        }
+    }
+
+    /// Packed cell keys of a flat grid (one z cell) spread over the table's buckets: before the
+    /// final mix they all shared their low bits, and welding a flat 1 M-vertex grid never ended.
+    #[test]
+    fn fast_hash_spreads_flat_grid_cells() {
+        use std::hash::BuildHasher;
+        let build = std::hash::BuildHasherDefault::<crate::hashing::FastHasher>::default();
+        let mut buckets = std::collections::HashSet::new();
+        for y in 0..256u64 {
+            for x in 0..256u64 {
+                let key = ((x + 1) << 42) | ((y + 1) << 21) | 1;
+                buckets.insert(build.hash_one(key) & 0xffff);
+            }
+        }
+        assert!(
+            buckets.len() > 30_000,
+            "{} of 65536 buckets used",
+            buckets.len()
+        );
+    }
 }

@@ -12,8 +12,8 @@ use std::path::Path;
 
 use glam::Vec2;
 
-use crate::htex::layout_file::{read_file, seal, source_hash, unseal, write_file, LayoutFileError, Reader, Writer};
 use crate::htex::atlas::Skyline;
+use crate::htex::layout_file::{read_file, seal, source_hash, unseal, write_sealed, LayoutFileError, Reader, Writer};
 use crate::htex::AtlasConfig;
 use crate::scene::{Mesh, Scene};
 use crate::uv_atlas::{parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_LEVELS, TABLE_EMPTY, TABLE_GUTTER};
@@ -265,6 +265,11 @@ impl UvLayout {
 
     /// The file's bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
+        seal(MAGIC, VERSION, &self.payload())
+    }
+
+    /// The bytes after the header.
+    fn payload(&self) -> Vec<u8> {
         let mut w = Writer::default();
         w.u32(self.extent);
         w.u32(source_code(self.source));
@@ -298,7 +303,7 @@ impl UvLayout {
                 write_runs(&mut w, t);
             }
         }
-        seal(MAGIC, VERSION, &w.0)
+        w.0
     }
 
     /// Parses and validates a file's bytes; `path` only names the file in errors.
@@ -384,7 +389,7 @@ impl UvLayout {
 
     /// Writes the file atomically.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
-        write_file(path.as_ref(), &self.to_bytes())
+        write_sealed(path.as_ref(), MAGIC, VERSION, &self.payload())
     }
 }
 

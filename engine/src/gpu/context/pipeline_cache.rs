@@ -11,6 +11,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::hashing::fnv1a;
 use ash::vk;
 
 const MAGIC: &[u8; 8] = b"SHDLPCv1";
@@ -29,10 +30,6 @@ pub(crate) fn cache_path(props: &vk::PhysicalDeviceProperties) -> Option<PathBuf
     };
     let uuid: String = props.pipeline_cache_uuid.iter().map(|b| format!("{b:02x}")).collect();
     Some(dir.join(format!("pipelines-{:04x}-{:04x}-{uuid}.bin", props.vendor_id, props.device_id)))
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 /// The file's framing around the driver's data.
