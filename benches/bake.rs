@@ -1,4 +1,4 @@
-//! Bake throughput (triangles/s) for 10 k, 100 k and 1 M triangles — halfedge build (one core),
+//! Bake throughput (triangles/s) for 10 k, 100 k and 1 M triangles — halfedge build (all cores),
 //! atlas layout and layout-file encoding — and packing efficiency on the repository's scenes.
 //!
 //! `cargo bench --bench bake`
@@ -10,7 +10,7 @@ use shadel::engine::htex::{bake_scene, AtlasConfig, BakedLayout, BakedObject, De
 use shadel::engine::scene::{generate, Scene};
 
 fn main() {
-    println!("| triangles | input | halfedge build ms (1 core) | layout ms | encode ms | total triangles/s |");
+    println!("| triangles | input | halfedge build ms (all cores) | layout ms | encode ms | total triangles/s |");
     println!("|---|---|---|---|---|---|");
     for res in [71u32, 224, 707] {
         let mesh = generate::blob(res);
