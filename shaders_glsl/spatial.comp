@@ -65,7 +65,7 @@ void main() {
         if (dot(qp.normal, n) < 0.9) continue;
         spatial_add(s, p, n, q, qp.position, qp.normal, seed);
     }
-    vec3 e_gi = spatial_irradiance(s, p, n, basic);
+    vec3 e_gi = spatial_irradiance(s, p, n, basic, frame_retrace_chosen());
     if (!all_finite(e_gi)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_gi = vec3(0.0);

@@ -44,7 +44,7 @@ void main() {
         if (r.m <= 0.0) continue;
         spatial_add(s, p, n, r, h.position_depth.xyz, h.normal_shaded.xyz, seed);
     }
-    vec3 e_gi = spatial_irradiance(s, p, n, frame_bias_basic());
+    vec3 e_gi = spatial_irradiance(s, p, n, frame_bias_basic(), frame_retrace_chosen());
     if (!all_finite(e_gi)) {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         e_gi = vec3(0.0);

@@ -31,7 +31,8 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
 
 /// In `basic` mode the mean over many frames converges to the reference: the brightness matches
 /// within 1 % (pt's own mean after 32 frames is within 0.1 %; the rest is the texel-space
-/// interpolation of os-htex), and `none` (1/M) is darker, as expected of its bias.
+/// interpolation of os-htex), and `none` (1/M) is darker, as expected of its bias. Not tracing
+/// the chosen candidate's visibility again (the default) saves rays and converges the same.
 #[test]
 fn basic_bias_correction_converges_to_the_reference() {
     let ctx = common::gpu();
@@ -39,14 +40,27 @@ fn basic_bias_correction_converges_to_the_reference() {
     let (w, h, frames, bounces) = (48u32, 48u32, 32usize, 2u32);
     let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 4, frame: 0 }, |_, _| {});
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
-    let mut ratios = Vec::new();
-    for basic in [true, false] {
-        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.restir.bias_basic = basic; o.restir.spatial = 5; });
-        ratios.push(lum(&common::render_mean(&mut r, frames).0) / lum(&reference));
+    let (mut ratios, mut rays) = (Vec::new(), Vec::new());
+    for (basic, retrace) in [(true, false), (false, false), (true, true)] {
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
+            o.samples = 2;
+            o.bounces = bounces;
+            o.restir.bias_basic = basic;
+            o.restir.retrace_chosen = retrace;
+            o.restir.spatial = 5;
+        });
+        let (mean, _, log) = common::render_mean(&mut r, frames);
+        ratios.push(lum(&mean) / lum(&reference));
+        rays.push(log.rays_per_frame().unwrap());
     }
-    eprintln!("mean / reference: basic {:.4}, none {:.4}", ratios[0], ratios[1]);
+    eprintln!("mean / reference: basic {:.4}, none {:.4}, basic retracing the chosen {:.4}", ratios[0], ratios[1], ratios[2]);
+    eprintln!("rays per frame: basic {:.0}, none {:.0}, basic retracing the chosen {:.0}", rays[0], rays[1], rays[2]);
     assert!((ratios[0] - 1.0).abs() <= 0.01, "basic mode is off by {:.2} %", 100.0 * (ratios[0] - 1.0));
+    assert!((ratios[2] - 1.0).abs() <= 0.01, "basic mode retracing the chosen is off by {:.2} %", 100.0 * (ratios[2] - 1.0));
+    assert!((ratios[0] - ratios[2]).abs() <= 0.003, "skipping the chosen candidate's ray moved the mean: {ratios:?}");
     assert!(ratios[1] < ratios[0], "none should be darker than basic");
+    assert!(rays[0] < 0.97 * rays[2], "skipping the chosen candidate's ray should save rays: {rays:?}");
+    assert!(rays[1] < rays[0], "none traces no correction rays: {rays:?}");
     common::finish(ctx);
 }
 

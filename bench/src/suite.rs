@@ -89,6 +89,8 @@ pub struct MethodEntry {
     pub spatial_radius: Option<u32>,
     pub m_cap: Option<u32>,
     pub bias: Option<String>,
+    /// With `basic`: also trace the chosen sample's visibility from its own receiver.
+    pub retrace_chosen: Option<bool>,
     pub lod_bias: Option<f32>,
     pub pool: Option<u32>,
     /// os-htex, os-uv: frames between two shadings of a shadel.
@@ -133,6 +135,7 @@ impl MethodEntry {
             Some("none") => o.restir.bias_basic = false,
             Some(b) => bail!("method `{}`: bias `{b}`: expected basic or none", self.label()),
         }
+        o.restir.retrace_chosen = self.retrace_chosen.unwrap_or(o.restir.retrace_chosen);
         if let Some(l) = self.lod_bias {
             o.os_htex.lod_bias = l;
         }

@@ -46,6 +46,8 @@ pub mod flags {
     /// Bit 10: shade every shadel this frame, carrying nothing from the last (set by the
     /// renderer for the frame after instances were moved or removed through its API).
     pub const SHADE_ALL: u32 = 1 << 10;
+    /// Bit 11: the `basic` correction traces the chosen candidate's visibility too.
+    pub const RETRACE_CHOSEN: u32 = 1 << 11;
     /// Bits 16–23: spatial neighbours.
     pub const SPATIAL_SHIFT: u32 = 16;
     /// Bits 24–31: spatial radius in texels.
@@ -57,6 +59,7 @@ pub mod flags {
 pub struct FrameFlags {
     pub fallback: bool,
     pub bias_basic: bool,
+    pub retrace_chosen: bool,
     pub spatial: u32,
     pub spatial_radius: u32,
 }
@@ -67,6 +70,7 @@ impl FrameFlags {
         debug_assert!(self.spatial <= 0xff && self.spatial_radius <= 0xff);
         (if self.fallback { 0 } else { flags::NO_FALLBACK })
             | if self.bias_basic { flags::BIAS_BASIC } else { 0 }
+            | if self.retrace_chosen { flags::RETRACE_CHOSEN } else { 0 }
             | (self.spatial & 0xff) << flags::SPATIAL_SHIFT
             | (self.spatial_radius & 0xff) << flags::RADIUS_SHIFT
     }

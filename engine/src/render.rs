@@ -121,11 +121,15 @@ pub struct RestirOptions {
     /// Bias correction: `basic` (normalization over the candidates whose receiver could have
     /// produced the sample, visibility-checked) when true, `none` (1/M) when false.
     pub bias_basic: bool,
+    /// With `basic`: trace the visibility of the chosen sample from the receiver it came from
+    /// too. Off by default: that receiver saw the sample when it made it, and the ray costs
+    /// ~0.6 of spatial reuse's ~4.8 rays per texel (`BENCHMARKS.md`).
+    pub retrace_chosen: bool,
 }
 
 impl Default for RestirOptions {
     fn default() -> Self {
-        RestirOptions { spatial: 3, spatial_radius: None, m_cap: 20, bias_basic: true }
+        RestirOptions { spatial: 3, spatial_radius: None, m_cap: 20, bias_basic: true, retrace_chosen: false }
     }
 }
 
@@ -200,6 +204,7 @@ impl RenderOptions {
         FrameFlags {
             fallback: self.os_htex.fallback,
             bias_basic: self.restir.bias_basic,
+            retrace_chosen: self.restir.retrace_chosen,
             spatial: self.restir.spatial,
             spatial_radius: self.restir.radius(self.method),
         }

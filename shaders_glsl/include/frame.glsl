@@ -23,6 +23,7 @@ layout(push_constant) uniform Frame {
 const uint FLAG_NO_FALLBACK = 0x100u;
 const uint FLAG_BIAS_BASIC = 0x200u;
 const uint FLAG_SHADE_ALL = 0x400u;
+const uint FLAG_RETRACE_CHOSEN = 0x800u;
 const uint FLAG_SPATIAL_SHIFT = 16u;
 const uint FLAG_RADIUS_SHIFT = 24u;
 
@@ -30,6 +31,7 @@ uint frame_bounces() { return pc.bounces; }
 bool frame_fallback() { return (pc.flags & FLAG_NO_FALLBACK) == 0u; }
 bool frame_bias_basic() { return (pc.flags & FLAG_BIAS_BASIC) != 0u; }
 bool frame_shade_all() { return (pc.flags & FLAG_SHADE_ALL) != 0u; }
+bool frame_retrace_chosen() { return (pc.flags & FLAG_RETRACE_CHOSEN) != 0u; }
 uint frame_spatial() { return (pc.flags >> FLAG_SPATIAL_SHIFT) & 0xffu; }
 uint frame_spatial_radius() { return (pc.flags >> FLAG_RADIUS_SHIFT) & 0xffu; }
 

@@ -82,10 +82,10 @@ float reconnection_jacobian(vec3 q, vec3 r, vec3 x2, vec3 n2) {
 }
 
 // Streams candidate `c` with resampling weight `weight` into (r, w_sum).
-void reservoir_add(inout Reservoir r, inout float w_sum, Reservoir c, float weight, float m, float u) {
+bool reservoir_add(inout Reservoir r, inout float w_sum, Reservoir c, float weight, float m, float u) {
     if (!(weight > 0.0) || isinf(weight)) {
         r.m += m;
-        return;
+        return false;
     }
     w_sum += weight;
     r.m += m;
@@ -93,7 +93,9 @@ void reservoir_add(inout Reservoir r, inout float w_sum, Reservoir c, float weig
         r.position = c.position;
         r.normal = c.normal;
         r.radiance = c.radiance;
+        return true;
     }
+    return false;
 }
 // Whether every field a shader reads back is finite (else the reservoir is sanitized).
 bool reservoir_finite(Reservoir r) {

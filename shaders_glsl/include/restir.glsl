@@ -43,6 +43,7 @@ struct SpatialReuse {
     Reservoir r;
     float w_sum;
     uint used;
+    uint chosen; // the candidate whose sample the reservoir holds (0: the texel's own)
     vec3 rq[RESTIR_MAX_NEIGHBOURS + 1u];
     vec3 rn[RESTIR_MAX_NEIGHBOURS + 1u];
     float rm[RESTIR_MAX_NEIGHBOURS + 1u];
@@ -56,6 +57,7 @@ void spatial_begin(out SpatialReuse s, vec3 p, vec3 n, Reservoir own, inout uint
     s.rn[0] = n;
     s.rm[0] = own.m;
     s.used = 1u;
+    s.chosen = 0u;
 }
 
 // Neighbour reservoir q, made for receiver (qp, qn), reconnected to receiver (p, n): rejected
@@ -70,7 +72,7 @@ bool spatial_add(inout SpatialReuse s, vec3 p, vec3 n, Reservoir q, vec3 qp, vec
         float dl = length(d);
         if (occluded(o, d / dl, dl * (1.0 - 1e-3))) target = 0.0;
     }
-    reservoir_add(s.r, s.w_sum, q, target * q.w * q.m * jac, q.m, rng_next(seed));
+    if (reservoir_add(s.r, s.w_sum, q, target * q.w * q.m * jac, q.m, rng_next(seed))) s.chosen = s.used;
     s.rq[s.used] = qp;
     s.rn[s.used] = qn;
     s.rm[s.used] = q.m;
@@ -80,8 +82,9 @@ bool spatial_add(inout SpatialReuse s, vec3 p, vec3 n, Reservoir q, vec3 qp, vec
 
 // The irradiance the combined reservoir estimates at (p, n). `basic` divides by the M of the
 // candidates whose receiver could have produced the chosen sample (it must see it), `none` by
-// the total M.
-vec3 spatial_irradiance(SpatialReuse s, vec3 p, vec3 n, bool basic) {
+// the total M. The chosen sample is the chosen candidate's own, which its receiver saw when it
+// was made: its visibility is traced again only with `retrace_chosen`.
+vec3 spatial_irradiance(SpatialReuse s, vec3 p, vec3 n, bool basic, bool retrace_chosen) {
     Reservoir r = s.r;
     float target = reservoir_target(p, n, r.position, r.normal, r.radiance);
     float z = r.m;
@@ -89,7 +92,7 @@ vec3 spatial_irradiance(SpatialReuse s, vec3 p, vec3 n, bool basic) {
         z = 0.0;
         for (uint i = 0u; i < s.used; ++i) {
             if (reservoir_target(s.rq[i], s.rn[i], r.position, r.normal, r.radiance) <= 0.0) continue;
-            if (i > 0u) {
+            if (i > 0u && (i != s.chosen || retrace_chosen)) {
                 vec3 o = offset_ray(s.rq[i], s.rn[i]);
                 vec3 dd = r.position - o;
                 float dl = length(dd);

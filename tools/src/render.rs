@@ -74,6 +74,10 @@ pub struct RenderFlags {
     /// ReSTIR GI bias correction (os-htex, ss-restir).
     #[arg(long, value_enum, default_value_t = Bias::Basic)]
     pub bias: Bias,
+    /// With `--bias basic`: also trace the visibility of the chosen sample from the receiver it
+    /// came from (that receiver saw it when it made it; off saves about one ray in eight).
+    #[arg(long)]
+    pub retrace_chosen: bool,
     /// ReSTIR GI spatial neighbours per receiver (os-htex, ss-restir; at most 8).
     #[arg(long, default_value_t = 3)]
     pub spatial: u32,
@@ -154,7 +158,7 @@ impl RenderFlags {
         }
         u.source = self.uv_source.engine();
         u.gutter = Some(self.gutter);
-        o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic };
+        o.restir = RestirOptions { spatial: self.spatial, spatial_radius: self.spatial_radius, m_cap: self.m_cap, bias_basic: self.bias == Bias::Basic, retrace_chosen: self.retrace_chosen };
         o.validate()?;
         Ok(o)
     }

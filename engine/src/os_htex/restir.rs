@@ -127,11 +127,12 @@ pub fn jacobian(q: Vec3, r: Vec3, x2: Vec3, n2: Vec3) -> f32 {
 }
 
 /// Streams candidate `c` with resampling weight `weight` (counting `m` candidates) into
-/// (`r`, `w_sum`), selecting it when `u · w_sum < weight` (`reservoir_add`).
-pub fn add(r: &mut Reservoir, w_sum: &mut f32, c: &Reservoir, weight: f32, m: f32, u: f32) {
+/// (`r`, `w_sum`), selecting it when `u · w_sum < weight` (`reservoir_add`); true when it was
+/// selected (spatial reuse remembers which candidate's sample it holds).
+pub fn add(r: &mut Reservoir, w_sum: &mut f32, c: &Reservoir, weight: f32, m: f32, u: f32) -> bool {
     if weight.is_nan() || weight <= 0.0 || weight.is_infinite() {
         r.m += m;
-        return;
+        return false;
     }
     *w_sum += weight;
     r.m += m;
@@ -139,5 +140,7 @@ pub fn add(r: &mut Reservoir, w_sum: &mut f32, c: &Reservoir, weight: f32, m: f3
         r.position = c.position;
         r.normal = c.normal;
         r.radiance = c.radiance;
+        return true;
     }
+    false
 }
