@@ -169,23 +169,35 @@ pub fn quad_log2_for(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig)
 
 /// [`quad_log2_for`] at texel density `density` instead of the config's.
 pub fn quad_log2_at(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig, density: f32) -> u32 {
-    let world: Vec<Vec3> = mesh.positions.iter().map(|p| transform.transform_point3(*p)).collect();
-    let mut largest = 0.0f64;
-    for e in 0..mesh.edge_count() {
-        let h = mesh.edge_halfedge[e];
-        let mut area = 0.0f64;
-        for x in [h, mesh.twin(h)] {
-            if x == NONE {
-                continue;
+    quad_log2_of(largest_quad(mesh, transform), config, density)
+}
+
+/// The world size (square root of the area) of the largest quad of `mesh` under `transform`,
+/// the input of the quad resolution rule (computed once per object; in parallel over edges).
+pub fn largest_quad(mesh: &HalfedgeMesh, transform: Mat4) -> f64 {
+    use rayon::prelude::*;
+    let world: Vec<Vec3> = mesh.positions.par_iter().map(|p| transform.transform_point3(*p)).collect();
+    (0..mesh.edge_count())
+        .into_par_iter()
+        .map(|e| {
+            let h = mesh.edge_halfedge[e];
+            let mut area = 0.0f64;
+            for x in [h, mesh.twin(h)] {
+                if x == NONE {
+                    continue;
+                }
+                let f = 3 * (x / 3) as usize;
+                let [a, b, c] = [0, 1, 2].map(|k| world[mesh.vert[f + k] as usize].as_dvec3());
+                area += (b - a).cross(c - a).length() / 6.0; // a third of the face
             }
-            let f = 3 * (x / 3) as usize;
-            let [a, b, c] = [0, 1, 2].map(|k| world[mesh.vert[f + k] as usize].as_dvec3());
-            area += (b - a).cross(c - a).length() / 6.0; // a third of the face
-        }
-        if area.is_finite() {
-            largest = largest.max(area.sqrt());
-        }
-    }
+            if area.is_finite() { area.sqrt() } else { 0.0 }
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+/// The level-0 quad resolution (log2) for an object whose largest quad is `largest` world units
+/// across, at texel density `density` (the rule in the module docs).
+pub fn quad_log2_of(largest: f64, config: &AtlasConfig, density: f32) -> u32 {
     // Clamped before the integer conversion: a huge density must not overflow it.
     let want = (largest * density as f64).ceil().clamp(1.0, config.max_quad_resolution.max(2) as f64);
     let r = (want as u64).next_power_of_two().clamp(config.min_quad_resolution.max(2) as u64, config.max_quad_resolution.max(2) as u64);

@@ -1,6 +1,6 @@
 //! Baking a scene's Htex layout: one halfedge mesh and one atlas rectangle set per instance.
 
-use super::atlas::{layout, object_density, quad_log2_at, AtlasConfig, AtlasError};
+use super::atlas::{largest_quad, layout, object_density, quad_log2_of, AtlasConfig, AtlasError};
 use super::layout_file::{source_hash, BakedLayout, BakedObject};
 use super::mesh::{HalfedgeMesh, MeshOptions};
 use crate::scene::Scene;
@@ -36,19 +36,31 @@ pub fn bake_scene(
     mut progress: impl FnMut(usize, usize, &str),
 ) -> Result<BakedLayout, AtlasError> {
     let density = densities(scene, config, rule);
-    let mut objects = Vec::with_capacity(scene.instances.len());
+    let mut objects: Vec<(String, u64, HalfedgeMesh, super::mesh::MeshReport)> = Vec::with_capacity(scene.instances.len());
+    // Instances of one mesh share its halfedge build (the first instance's, cloned).
+    let mut built: Vec<Option<usize>> = vec![None; scene.meshes.len()];
     for (i, inst) in scene.instances.iter().enumerate() {
         let mesh = &scene.meshes[inst.mesh as usize];
-        let (he, report) = HalfedgeMesh::build(&mesh.positions, &mesh.triangles, mesh_options);
+        if let Some(first) = built[inst.mesh as usize] {
+            let copy = objects[first].clone();
+            objects.push(copy);
+            progress(i + 1, scene.instances.len(), &mesh.name);
+            continue;
+        }
+        // The source hash is one sequential pass: it runs beside the (parallel) build.
+        let ((he, report), hash) =
+            rayon::join(|| HalfedgeMesh::build(&mesh.positions, &mesh.triangles, mesh_options), || source_hash(&mesh.positions, &mesh.triangles));
         if he.face_count() == 0 {
             let r = &report;
             return Err(AtlasError::Empty { object: mesh.name.clone(), instance: i, input: r.input_faces, degenerate: r.degenerate_faces, duplicate: r.duplicate_faces, invalid: r.invalid_faces });
         }
-        objects.push((mesh.name.clone(), source_hash(&mesh.positions, &mesh.triangles), he, report));
+        built[inst.mesh as usize] = Some(objects.len());
+        objects.push((mesh.name.clone(), hash, he, report));
         progress(i + 1, scene.instances.len(), &mesh.name);
     }
     // The automatic densities always fit: halve those that are not the scene file's until the
     // atlas fits the virtual texture (each halving drops a quad resolution by one level).
+    let largest: Vec<f64> = scene.instances.iter().zip(&objects).map(|(inst, o)| largest_quad(&o.2, inst.transform)).collect();
     let mut scale = 1.0f32;
     let atlas = loop {
         let log2s: Vec<u32> = scene
@@ -57,7 +69,7 @@ pub fn bake_scene(
             .enumerate()
             .map(|(i, inst)| {
                 let d = if inst.texel_density.is_some() || rule == DensityRule::Fixed { density[i] } else { density[i] * scale };
-                quad_log2_at(&objects[i].2, inst.transform, config, d)
+                quad_log2_of(largest[i], config, d)
             })
             .collect();
         let pairs: Vec<(&HalfedgeMesh, u32)> = objects.iter().zip(&log2s).map(|((_, _, m, _), &l)| (m, l)).collect();
