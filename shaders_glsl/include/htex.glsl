@@ -96,7 +96,9 @@ vec3 htex_face_normal(uint f) {
 // Boundary edges are not creases: their missing half mirrors the present one.
 bool htex_is_crease(uint h) {
     uint t = HTEX_TWIN(h);
-    if (t == HTEX_NONE) return false;
+    // −1 (180°): no edge is a crease, without the normals (rounding could make an exactly
+    // folded pair one).
+    if (t == HTEX_NONE || HTEX_CREASE_COS <= -1.0) return false;
     vec3 a = htex_face_normal(h / 3u), b = htex_face_normal(t / 3u);
     return dot(a, b) < HTEX_CREASE_COS * (length(a) * length(b));
 }

@@ -55,7 +55,8 @@ impl CreaseRule {
     /// Which half of h's quad the charts of h's face read. Mirrors `htex_quad_half`.
     pub fn quad_half(self, mesh: &HalfedgeMesh, h: u32) -> QuadHalf {
         let t = mesh.twin(h);
-        if t == NONE || !self.is_crease(face_normal(mesh, mesh.face(h)), face_normal(mesh, mesh.face(t))) {
+        // −1 (180°): no edge is a crease, without the normals (as `htex_is_crease`).
+        if t == NONE || self.cos <= -1.0 || !self.is_crease(face_normal(mesh, mesh.face(h)), face_normal(mesh, mesh.face(t))) {
             QuadHalf::Both
         } else if mesh.is_edge_owner(h) {
             QuadHalf::Owner
@@ -343,6 +344,23 @@ impl HtexTexture {
     /// The seamless bilinear filter on `level`.
     pub fn sample(&self, mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, p: ChartPoint) -> Vec4 {
         filter_bilinear(mesh, crease, self.resolution(level), |e, i, j| self.texel(level, e, i, j), p)
+    }
+
+    /// [`HtexTexture::sample`] of several textures baked on one mesh at one resolution, at one
+    /// point: the filter's taps are found once for all of them.
+    pub fn sample_each<const N: usize>(textures: [&HtexTexture; N], mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, p: ChartPoint) -> [Vec4; N] {
+        let r = textures[0].resolution(level);
+        debug_assert!(textures.iter().all(|t| t.resolution(level) == r), "textures of one resolution");
+        let taps = filter_taps(mesh, &face_charts(mesh, crease, p), r);
+        let wsum: f32 = taps.iter().map(|t| t.3).sum();
+        textures.map(|t| {
+            let sum = taps.iter().fold(Vec4::ZERO, |s, &(e, i, j, w)| s + w * t.texel(level, e, i, j));
+            if wsum > 0.0 {
+                sum / wsum
+            } else {
+                Vec4::ZERO
+            }
+        })
     }
 
     /// The seamless trilinear filter at `lod`.

@@ -75,14 +75,21 @@ impl Acc {
     }
 }
 
-/// Checks every seam of `tex` on `level` (in parallel over edges and halfedges). `range` is
-/// the per-channel range of the signal.
-pub fn check_level(mesh: &HalfedgeMesh, tex: &HtexTexture, level: u32, range: Vec4) -> SeamStats {
+/// Checks every seam of each texture on `level` (in parallel over edges and halfedges), each
+/// with the per-channel range of its signal. The textures are baked on `mesh` at one resolution
+/// and read together: the filter's taps are found once per point for all of them.
+pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture, Vec4); N], level: u32) -> SeamStats {
     use rayon::prelude::*;
-    let r = tex.resolution(level);
-    let inv = Vec4::ONE / range.max(Vec4::splat(1e-30));
-    let diff = |a: Vec4, b: Vec4| ((a - b).abs() * inv).max_element() as f64;
-    let sample = |h: u32, uv: Vec2| tex.sample(mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv });
+    let r = textures[0].0.resolution(level);
+    let texs = textures.map(|(t, _)| t);
+    let inv = textures.map(|(_, range)| Vec4::ONE / range.max(Vec4::splat(1e-30)));
+    let sample = |h: u32, uv: Vec2| HtexTexture::sample_each(texs, mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv });
+    // One compared pair per texture.
+    let add = |acc: &mut Acc, a: [Vec4; N], b: [Vec4; N]| {
+        for k in 0..N {
+            acc.add(((a[k] - b[k]).abs() * inv[k]).max_element() as f64);
+        }
+    };
     let params = edge_params(r);
     // Across every mesh edge: the owner's chart at (x, 1 − x) and the twin's at (1 − x, x).
     let edges = (0..mesh.edge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, e| {
@@ -91,7 +98,7 @@ pub fn check_level(mesh: &HalfedgeMesh, tex: &HtexTexture, level: u32, range: Ve
         if t != NONE {
             for &x in &params {
                 let uv = Vec2::new(x, 1.0 - x);
-                acc.add(diff(sample(h, uv), sample(t, Vec2::ONE - uv)));
+                add(&mut acc, sample(h, uv), sample(t, Vec2::ONE - uv));
             }
         }
         acc
@@ -100,19 +107,19 @@ pub fn check_level(mesh: &HalfedgeMesh, tex: &HtexTexture, level: u32, range: Ve
         // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
         for &s in &params {
             let uv = Vec2::new(0.0, s);
-            acc.add(diff(sample(h, uv), sample(mesh.next(h), to_next(uv))));
+            add(&mut acc, sample(h, uv), sample(mesh.next(h), to_next(uv)));
         }
         // Around vertices and centroids: every chart that reaches the point must agree.
         // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
         let a = sample(h, Vec2::X);
-        acc.add(diff(a, sample(mesh.prev(h), Vec2::Y)));
+        add(&mut acc, a, sample(mesh.prev(h), Vec2::Y));
         let t = mesh.twin(h);
         if t != NONE {
             // The same vertex seen from the neighbouring face across edge(h).
-            acc.add(diff(a, sample(mesh.next(t), Vec2::X)));
+            add(&mut acc, a, sample(mesh.next(t), Vec2::X));
         }
         // The centroid from h and from next(h).
-        acc.add(diff(sample(h, Vec2::ZERO), sample(mesh.next(h), Vec2::ZERO)));
+        add(&mut acc, sample(h, Vec2::ZERO), sample(mesh.next(h), Vec2::ZERO));
         acc
     });
     let acc = edges.chain(halfedges).reduce(Acc::default, Acc::merge);
@@ -130,6 +137,6 @@ pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
     let a = HtexTexture::bake(mesh, base_log2, pos);
     let b = HtexTexture::bake(mesh, base_log2, rnd);
     (0..a.levels.len() as u32)
-        .map(|l| check_level(mesh, &a, l, range_pos).merge(check_level(mesh, &b, l, Vec4::splat(2.0))))
+        .map(|l| check_level(mesh, [(&a, range_pos), (&b, Vec4::splat(2.0))], l))
         .collect()
 }
