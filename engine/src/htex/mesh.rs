@@ -181,11 +181,10 @@ impl HalfedgeMesh {
                 })
             })
             .collect();
-        report.invalid_faces = faces.par_iter().filter(|f| !in_range(f.as_ref())).count();
-        report.polygons_triangulated = faces
+        (report.invalid_faces, report.polygons_triangulated) = faces
             .par_iter()
-            .filter(|f| in_range(f.as_ref()) && f.as_ref().len() > 3)
-            .count();
+            .map(|f| if in_range(f.as_ref()) { (0, (f.as_ref().len() > 3) as usize) } else { (1, 0) })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
         // Duplicates (the same three vertices in any order): sorted by (vertex set, candidate),
         // the first candidate of each set is kept and the others point at it.
         let mut keyed: Vec<([u32; 3], u32)> = candidates

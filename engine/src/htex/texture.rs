@@ -125,13 +125,7 @@ pub fn filter_bilinear(mesh: &HalfedgeMesh, crease: CreaseRule, r: u32, fetch: i
 
 /// The filter over p's face charts: the weighted mean of [`filter_taps`].
 fn filter_charts(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r: u32, fetch: &impl Fn(u32, u32, u32) -> Vec4) -> Vec4 {
-    let taps = filter_taps(mesh, charts, r);
-    let (sum, wsum) = taps.iter().fold((Vec4::ZERO, 0.0f32), |(s, ws), &(e, i, j, w)| (s + w * fetch(e, i, j), ws + w));
-    if wsum > 0.0 {
-        sum / wsum
-    } else {
-        Vec4::ZERO
-    }
+    filter_taps(mesh, charts, r).mean(fetch)
 }
 
 /// The (edge, i, j, weight) taps the filter reads on a level of resolution `r` at p's face
@@ -165,6 +159,16 @@ pub struct Taps {
 impl Taps {
     pub fn iter(&self) -> std::slice::Iter<'_, (u32, u32, u32, f32)> {
         self.taps[..self.n].iter()
+    }
+
+    /// The weighted mean of `fetch(edge, i, j)` over the taps (zero when none has weight).
+    pub fn mean(&self, fetch: &impl Fn(u32, u32, u32) -> Vec4) -> Vec4 {
+        let (sum, wsum) = self.iter().fold((Vec4::ZERO, 0.0f32), |(s, ws), &(e, i, j, w)| (s + w * fetch(e, i, j), ws + w));
+        if wsum > 0.0 {
+            sum / wsum
+        } else {
+            Vec4::ZERO
+        }
     }
 }
 
@@ -352,15 +356,7 @@ impl HtexTexture {
         let r = textures[0].resolution(level);
         debug_assert!(textures.iter().all(|t| t.resolution(level) == r), "textures of one resolution");
         let taps = filter_taps(mesh, &face_charts(mesh, crease, p), r);
-        let wsum: f32 = taps.iter().map(|t| t.3).sum();
-        textures.map(|t| {
-            let sum = taps.iter().fold(Vec4::ZERO, |s, &(e, i, j, w)| s + w * t.texel(level, e, i, j));
-            if wsum > 0.0 {
-                sum / wsum
-            } else {
-                Vec4::ZERO
-            }
-        })
+        textures.map(|t| taps.mean(&|e, i, j| t.texel(level, e, i, j)))
     }
 
     /// The seamless trilinear filter at `lod`.
