@@ -1,5 +1,6 @@
 //! `examples/embed.rs`, an engine that owns its Vulkan device and hands it to shadel, renders the
-//! same image as `shadel render` of the same scene, size, seed and frame count.
+//! same image as `shadel render` of the same scene, size, seed and frame count (and the CLI the
+//! same with and without the warm-up at creation).
 
 mod common;
 
@@ -51,5 +52,16 @@ fn embedded_renderer_matches_the_cli() {
     // Same device, same code, same seeds: the two processes compute the same floats.
     let differing = a.iter().zip(&b).filter(|(x, y)| x[..3] != y[..3]).count();
     assert_eq!(differing, 0, "{differing} of {} pixels differ between the embedded renderer and the CLI", a.len());
+    // The warm-up at creation (zero-workgroup dispatches, histories zeroed) changes no pixel.
+    let cold_out = dir.join("cold");
+    let c = run(
+        "shadel",
+        &["-p", "shadel-tools", "--bin", "shadel"],
+        &["render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--no-warm-up", "--out", cold_out.to_str().unwrap()],
+    );
+    assert!(c.status.success(), "shadel render --no-warm-up failed:\n{}", String::from_utf8_lossy(&c.stderr));
+    let cold = load_exr(&cold_out.join("frame.exr"));
+    let differing = cold.iter().zip(&b).filter(|(x, y)| x[..3] != y[..3]).count();
+    assert_eq!(differing, 0, "{differing} of {} pixels differ with and without the warm-up", b.len());
     let _ = std::fs::remove_dir_all(&dir);
 }

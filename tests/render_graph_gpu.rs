@@ -96,7 +96,8 @@ struct Run {
     timings: FrameTimings,
 }
 
-fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize) -> (CompiledGraph, Run) {
+/// `warm_up`: submit the executor's warm-up (zero-workgroup dispatches, persistent zeroing) first.
+fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_up: bool) -> (CompiledGraph, Run) {
     let compiled = compile(&graph(), features).unwrap();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let values_buf = ctx.upload_buffer("values", storage, bytemuck::cast_slice(values)).unwrap();
@@ -108,6 +109,9 @@ fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize) -> (C
         ("result".to_string(), Imported::Buffer(result_buf.raw())),
     ]);
     let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports, Vec::new()).unwrap();
+    if warm_up {
+        ctx.submit_once(|cmd| ex.record_warm_up(cmd)).unwrap();
+    }
     let mut results = Vec::new();
     let mut timings = FrameTimings::default();
     for _ in 0..frames {
@@ -133,7 +137,9 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         let acc: u32 = (0..groups * 64).map(|i| values[(i % N) as usize]).sum();
         let half: u32 = values[..(N / 2) as usize].iter().sum();
 
-        let (compiled, r) = run(&ctx, &["bonus"], &values, 3);
+        // Trials 1 and 2 warm up first: its dispatches run no workgroup (the history counter
+        // still starts at 1) and leave every result as it is without them.
+        let (compiled, r) = run(&ctx, &["bonus"], &values, 3, trial > 0);
         for (frame, res) in r.results.iter().enumerate() {
             assert_eq!(res[0], total, "trial {trial} frame {frame}: reduce");
             assert_eq!(res[2], total, "prefix sum total");
@@ -154,7 +160,7 @@ fn six_node_graph_computes_right_numbers_and_culls() {
 
     // Feature off: the bonus node disappears and result[5] keeps the reduce value.
     let values: Vec<u32> = (0..N).map(|i| i % 17).collect();
-    let (compiled, r) = run(&ctx, &[], &values, 1);
+    let (compiled, r) = run(&ctx, &[], &values, 1, false);
     assert!(!compiled.runs("bonus"));
     assert_eq!(compiled.culling.culled.iter().map(|(n, _)| compiled.graph.nodes[*n].name.as_str()).collect::<Vec<_>>(), ["debug", "bonus"]);
     assert_eq!(r.results[0][5], 0);

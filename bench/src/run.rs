@@ -232,8 +232,8 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                     records.push(rec);
                     done += 1;
                 }
-                // The warm-up frame's time (pipeline compilation) is not the method's cost: it
-                // counts as a steady frame.
+                // The first frame's time (it shades every shadel; without the renderer's warm-up
+                // it also compiles) is not the method's steady cost: it counts as a steady frame.
                 let steady: Vec<f64> = records.iter().skip(1).map(|r| r.ms).collect();
                 records[0].ms = steady.iter().sum::<f64>() / steady.len().max(1) as f64;
                 let memory = r.memory();

@@ -94,9 +94,13 @@ pub struct RenderOptions {
     pub bounces: u32,
     /// Light samples per texel (os-htex) or paths per pixel (pt) per frame.
     pub samples: u32,
-    /// Frames at the start that means leave out (lavapipe compiles every pipeline at its first
-    /// dispatch); reported on their own as `warmup_ms`.
+    /// Frames at the start that means leave out (the first shades every shadel: nothing is
+    /// carried yet); reported on their own as `warmup_ms`.
     pub warmup_frames: u32,
+    /// Warm up when the renderer is made (default): every pipeline dispatched once with zero
+    /// workgroups, so a driver that compiles at the first dispatch (lavapipe) compiles then and
+    /// not in the first frame, and the histories zeroed. Off: the first frame pays for both.
+    pub warm_up: bool,
     /// Seeds every random stream of a render (0: the streams the CPU twins draw); renders with
     /// different seeds are independent samples (the benchmark harness' seeds).
     pub seed: u32,
@@ -154,6 +158,7 @@ impl RenderOptions {
             bounces: scene.settings.bounces,
             samples: 2,
             warmup_frames: 1,
+            warm_up: true,
             seed: 0,
             restir: RestirOptions::default(),
             os_htex: OsHtexOptions::default(),
@@ -447,8 +452,11 @@ impl Renderer {
             imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
             persistent = Some(l);
         }
-        let executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
+        let mut executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
             .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        if options.warm_up {
+            ctx.submit_once(|cmd| executor.record_warm_up(cmd))?;
+        }
         let (capacity, extent, group_count, rounds) = match object_space {
             Some(ObjectSpace { frame: f, .. }) => (f.capacity, f.vt.extent, f.vt.group_count(), os_htex::REMAP_ROUNDS),
             None => (0, 0, 0, 0),

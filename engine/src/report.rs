@@ -1,6 +1,6 @@
 //! What a run of frames measured, in one implementation for every method and every driver (the
 //! CLI, tests, benchmarks): the accumulated image, per-node GPU milliseconds with the warm-up
-//! frames left out of every mean (on lavapipe the first frame compiles every pipeline), the
+//! frames left out of every mean (the first frame shades everything: nothing is carried yet), the
 //! summed and extreme per-frame counters, memory by resource, and one `stats.json` schema in
 //! which a field that does not apply to a method is absent rather than zero.
 //!

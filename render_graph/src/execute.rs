@@ -107,6 +107,8 @@ pub struct Executor {
     push: Vec<Vec<u8>>,
     /// Resources with contents across frames, zeroed (and images laid out) on the first frame.
     persistent: Vec<ResourceId>,
+    /// Whether the persistent resources were initialized (by the warm-up or the first frame).
+    initialized: bool,
 }
 
 impl Drop for Executor {
@@ -192,6 +194,7 @@ impl Executor {
             external,
             push,
             persistent: Vec::new(),
+            initialized: false,
         };
         ex.create_resources(imports)?;
         ex.create_pipelines()?;
@@ -515,6 +518,70 @@ impl Executor {
         }
     }
 
+    /// Records what a first frame would otherwise pay for once: the persistent resources are
+    /// zeroed, the other images laid out GENERAL (each frame lays them out again), and every
+    /// node's pipeline is dispatched with zero workgroups (sets and push constants bound), so a
+    /// driver that compiles at the first dispatch (lavapipe does) compiles here. A closing
+    /// barrier orders it before whatever the queue runs next. Submit it once, before the first
+    /// frame; without it the first frame does the zeroing and the driver the compiling.
+    pub fn record_warm_up(&mut self, cmd: vk::CommandBuffer) {
+        let d = self.dev.device.clone();
+        if !self.initialized {
+            self.initialize_persistent(cmd);
+            self.initialized = true;
+        }
+        let persistent: Vec<vk::Image> = self.persistent.iter().map(|r| self.phys[0][r.0 as usize].image).collect();
+        let mut images: Vec<vk::Image> =
+            self.phys.iter().flatten().map(|p| p.image).filter(|&i| i != vk::Image::null() && !persistent.contains(&i)).collect();
+        images.sort_unstable_by_key(|i| vk::Handle::as_raw(*i));
+        images.dedup();
+        let layouts: Vec<vk::ImageMemoryBarrier2> = images
+            .iter()
+            .map(|&image| {
+                vk::ImageMemoryBarrier2::default()
+                    .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+                    .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                    .old_layout(vk::ImageLayout::UNDEFINED)
+                    .new_layout(vk::ImageLayout::GENERAL)
+                    .image(image)
+                    .subresource_range(color_range())
+            })
+            .collect();
+        let all = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .src_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .dst_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)];
+        unsafe {
+            if !layouts.is_empty() {
+                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&layouts));
+            }
+            for (pos, &ni) in self.compiled.order.iter().enumerate() {
+                self.bind_node(cmd, pos, &self.compiled.graph.nodes[ni], 0);
+                d.cmd_dispatch(cmd, 0, 0, 0);
+                // Synchronization validation counts a dispatch's bound storage as accessed,
+                // workgroups or not.
+                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&all));
+            }
+        }
+    }
+
+    /// Binds node `pos`'s pipeline, its sets for `parity`, the external sets and its push
+    /// constants.
+    unsafe fn bind_node(&self, cmd: vk::CommandBuffer, pos: usize, node: &crate::desc::Node, parity: usize) {
+        let d = &self.dev.device;
+        let p = &self.pipelines[pos];
+        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.pipeline);
+        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 0, &[p.sets[parity]], &[]);
+        if node.external && !self.external.is_empty() {
+            let sets: Vec<vk::DescriptorSet> = self.external.iter().map(|x| x.set).collect();
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 1, &sets, &[]);
+        }
+        if !self.push[pos].is_empty() {
+            d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &self.push[pos]);
+        }
+    }
+
     /// Records one frame into `cmd`. Read the timings with [`Executor::timings`] once the
     /// submission has completed.
     pub fn record(&mut self, cmd: vk::CommandBuffer) {
@@ -522,25 +589,17 @@ impl Executor {
         let parity = (self.frame % 2) as usize;
         let n = self.compiled.order.len() as u32;
         unsafe { d.cmd_reset_query_pool(cmd, self.queries, 0, 2 * n.max(1)) };
-        if self.frame == 0 {
+        if !self.initialized {
             self.initialize_persistent(cmd);
+            self.initialized = true;
         }
         for (pos, &ni) in self.compiled.order.iter().enumerate() {
             let node = &self.compiled.graph.nodes[ni];
             vkutil::begin_label(self.dev.debug_utils.as_ref(), cmd, &node.name);
             self.record_barriers(cmd, &self.compiled.sync.before[pos], parity);
-            let p = &self.pipelines[pos];
             unsafe {
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.queries, 2 * pos as u32);
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.pipeline);
-                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 0, &[p.sets[parity]], &[]);
-                if node.external && !self.external.is_empty() {
-                    let sets: Vec<vk::DescriptorSet> = self.external.iter().map(|x| x.set).collect();
-                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 1, &sets, &[]);
-                }
-                if !self.push[pos].is_empty() {
-                    d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &self.push[pos]);
-                }
+                self.bind_node(cmd, pos, node, parity);
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
                     Dispatch::FromExtent { resource, local, element_bytes } => {

@@ -121,9 +121,13 @@ pub struct RenderFlags {
     /// only the nearest level).
     #[arg(long)]
     pub trilinear: bool,
-    /// Frames left out of every mean as warm-up (lavapipe compiles pipelines in the first).
+    /// Frames left out of every mean as warm-up (the first shades every shadel).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
+    /// Do not warm up when the renderer is made: the first frame then also compiles the
+    /// pipelines (on drivers that compile at the first dispatch) and zeroes the histories.
+    #[arg(long)]
+    pub no_warm_up: bool,
 }
 
 impl RenderFlags {
@@ -140,6 +144,7 @@ impl RenderFlags {
         o.bounces = self.bounces.unwrap_or(o.bounces);
         o.samples = self.samples;
         o.warmup_frames = self.warmup;
+        o.warm_up = !self.no_warm_up;
         let h = &mut o.os_htex;
         h.pool_slots = self.pool;
         if let Some(p) = &self.layout {

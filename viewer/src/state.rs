@@ -189,7 +189,7 @@ impl Mean {
 pub struct Statistics {
     /// Frames rendered since the renderer was built.
     pub frames: u32,
-    /// The first frame's GPU time (pipeline compilation on lavapipe), kept out of the means.
+    /// The first frame's GPU time (it shades every shadel), kept out of the means.
     pub warmup_ms: Option<f64>,
     /// Per node, in graph order: mean GPU ms over steady frames.
     pub nodes: Vec<(String, Mean)>,
