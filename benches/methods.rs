@@ -1,8 +1,9 @@
 //! ss-restir against os-htex (and pt for scale): steady GPU time per frame and rays per pixel per
 //! frame (counted on the GPU) at 64², 128², 256² on the Cornell box, the table scene and the
-//! moving scene, every variant in one process: os-htex at its defaults, os-htex shading every
-//! frame with trilinear marking (the defaults before issue 15), and os-htex at issue 15's cheapest
-//! setting (each shadel every 4 frames, lod bias 0, nearest level). lavapipe times are CPU times:
+//! moving scene, every variant in one process: os-htex at its defaults, os-htex at lod bias −1
+//! (2×2 texels per pixel footprint, the default before the lod-bias sweep), os-htex shading every
+//! frame with trilinear marking at lod bias −1 (the defaults before issue 15), and os-htex at
+//! issue 15's cheapest setting (each shadel every 4 frames). lavapipe times are CPU times:
 //! compare the ratios and the rays, which carry over to a GPU.
 //!
 //! `cargo bench --bench methods`
@@ -24,8 +25,9 @@ fn main() {
     println!("device: {} ({}); lavapipe = CPU", ctx.report().name, ctx.report().driver);
     let variants = [
         Variant { label: "os-htex", method: Method::OsHtex, edit: |_| {} },
-        Variant { label: "os-htex every frame, trilinear", method: Method::OsHtex, edit: |o| { o.os_htex.shade_interval = 1; o.os_htex.trilinear = true; } },
-        Variant { label: "os-htex every 4, lod 0, nearest", method: Method::OsHtex, edit: |o| { o.os_htex.shade_interval = 4; o.os_htex.lod_bias = 0.0; o.os_htex.trilinear = false; } },
+        Variant { label: "os-htex lod -1", method: Method::OsHtex, edit: |o| o.os_htex.lod_bias = -1.0 },
+        Variant { label: "os-htex every frame, trilinear, lod -1", method: Method::OsHtex, edit: |o| { o.os_htex.shade_interval = 1; o.os_htex.trilinear = true; o.os_htex.lod_bias = -1.0; } },
+        Variant { label: "os-htex every 4", method: Method::OsHtex, edit: |o| o.os_htex.shade_interval = 4 },
         Variant { label: "ss-restir", method: Method::SsRestir, edit: |_| {} },
         Variant { label: "pt", method: Method::Pt, edit: |o| o.samples = 1 },
     ];

@@ -10,8 +10,9 @@
 #include "vt.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-// Added to every pixel's mip level: −1 shades two texels per pixel footprint along each axis.
-layout(constant_id = 0) const float LOD_BIAS = -1.0;
+// Added to every pixel's mip level (`OsHtexOptions::lod_bias`): 0 shades one texel per pixel
+// footprint, −1 two along each axis.
+layout(constant_id = 0) const float LOD_BIAS = 0.0;
 // The level follows max(major / MAX_ANISOTROPY, minor) of the footprint's axes, so a grazing view
 // does not pick a level coarse enough to blend across the surface's edges (twin: `pixel_lod`).
 layout(constant_id = 1) const float MAX_ANISOTROPY = 1.0;

@@ -132,7 +132,10 @@ fn unbounded_and_long_paths_reach_the_closed_form() {
         let want = furnace_radiance(rho as f64, BOUNCES_UNBOUNDED);
         // The ReSTIR methods' GI samples are unbounded paths too (a texel or pixel per
         // receiver; ss-restir's per-pixel reservoirs are noisier per frame, and cheaper).
-        for (method, frames) in [(Method::OsHtex, 16), (Method::SsRestir, 48)] {
+        // os-htex shades about one texel per pixel footprint (lod bias 0) every other frame:
+        // ~300 heavy-tailed paths a frame, whose mean approaches the closed form from below
+        // (ρ 0.95: 3.9 % low after 48 frames, 1.1 % after 160).
+        for (method, frames) in [(Method::OsHtex, 160), (Method::SsRestir, 48)] {
             let got = furnace_mean(&ctx, &scene, method, BOUNCES_UNBOUNDED, frames);
             eprintln!("ρ {rho}, unbounded, {method}: {got:.3} against {want:.3}");
             assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}, unbounded, {method}: {got} against {want}");
@@ -225,10 +228,15 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
     let reference = render_direct(&scene, &CpuScene::new(&scene), &shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0)), &scene.camera.frame(w, h), 64, 1);
     let mut leak = Vec::new();
     let default_crease = RenderOptions::for_scene(&scene, Method::OsHtex).os_htex.crease_angle;
-    for (crease, aniso) in [(180.0f32, 1.0f32), (default_crease, 1.0), (180.0, 2.0)] {
+    // (crease angle, max anisotropy, lod bias): the crease filter at the default footprint, and
+    // the anisotropy clamp at the 2×2-texel footprint it was measured at, each against blending
+    // across every edge at the same footprint.
+    let default_lod = RenderOptions::for_scene(&scene, Method::OsHtex).os_htex.lod_bias;
+    for (crease, aniso, lod) in [(180.0f32, 1.0f32, default_lod), (default_crease, 1.0, default_lod), (180.0, 1.0, -1.0), (180.0, 2.0, -1.0)] {
         let mut options = RenderOptions { width: w, height: h, bounces: 0, samples: 4, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
         options.os_htex.max_anisotropy = aniso;
         options.os_htex.crease_angle = crease;
+        options.os_htex.lod_bias = lod;
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let (img, _, _) = common::render_mean(&mut r, 4);
         let slab: Vec<usize> = r.visibility().unwrap().iter().enumerate().filter(|(_, v)| v.is_hit() && v.instance == 0).map(|(i, _)| i).collect();
@@ -236,14 +244,17 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
         let (got, want) = (slab.iter().map(|&i| lum(&img[i])).sum::<f64>() / slab.len() as f64, slab.iter().map(|&i| lum(&reference[i])).sum::<f64>() / slab.len() as f64);
         let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) = slab.iter().map(|&i| (img[i], reference[i])).unzip();
         let e = shadel::engine::reference::rel_mse(&a, &b);
-        eprintln!("crease angle {crease}°, max anisotropy {aniso}: mean radiance on the slab {got:.5} (reference {want:.5}, {} pixels), relMSE {e:.5}", slab.len());
+        eprintln!("crease angle {crease}°, max anisotropy {aniso}, lod bias {lod}: mean radiance on the slab {got:.5} (reference {want:.5}, {} pixels), relMSE {e:.5}", slab.len());
         leak.push((got - want, e));
     }
-    assert!(leak[0].0 > 0.0, "blending across every edge at the major-axis level leaks light into the slab: {leak:?}");
-    // Measured: relMSE on the slab 0.0069 blending across every edge; 0.00004 with creases at
-    // the default crease angle or with the anisotropy clamp at 2.
-    for (k, what) in [(1, "the crease-aware filter"), (2, "the anisotropy clamp")] {
-        assert!(leak[k].0.abs() <= 0.5 * leak[0].0 && leak[k].1 < 0.05 * leak[0].1, "{what} should cut the leak: {leak:?}");
+    for base in [0, 2] {
+        assert!(leak[base].0 > 0.0, "blending across every edge at the major-axis level leaks light into the slab: {leak:?}");
+    }
+    // Measured at lod bias −1: relMSE on the slab 0.0069 blending across every edge; 0.00004
+    // with creases at the default crease angle or with the anisotropy clamp at 2. At lod bias 0
+    // the crease filter still cuts it to 9e-5 of 0.19; the clamp at 2 only to 0.02.
+    for (k, base, what) in [(1, 0, "the crease-aware filter"), (3, 2, "the anisotropy clamp")] {
+        assert!(leak[k].0.abs() <= 0.5 * leak[base].0 && leak[k].1 < 0.05 * leak[base].1, "{what} should cut the leak: {leak:?}");
     }
     common::finish(ctx);
 }

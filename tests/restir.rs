@@ -10,7 +10,9 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
     let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
-    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.restir.spatial = 5; });
+    // At 2×2 texels per pixel footprint (lod bias −1): at 64² one texel per footprint (the
+    // default) converges to 0.0045, its texel-space interpolation error, about pt's 32 frames.
+    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.restir.spatial = 5; o.os_htex.lod_bias = -1.0; });
     let (os, _, log) = common::render_mean(&mut gi, frames);
     assert_eq!(log.sanitized(), 0);
     let mut pt = common::pt(&ctx, &scene, w, h, bounces, 1);
@@ -76,8 +78,16 @@ fn persistent_fallback_helps_disoccluded_pixels() {
     let mut disoccluded: Vec<usize> = Vec::new();
     for fallback in [true, false] {
         // The mechanism alone: every shadel shaded every frame (carried shadels never take the
-        // fallback), trilinear as when the fallback was measured.
-        let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = bounces; o.os_htex.fallback = fallback; o.os_htex.shade_interval = 1; o.os_htex.trilinear = true; });
+        // fallback), trilinear and at lod bias −1 as when the fallback was measured (at 48² and
+        // lod bias 0 the uncovered wall is read at its persistent level, which needs none).
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
+            o.samples = 2;
+            o.bounces = bounces;
+            o.os_htex.fallback = fallback;
+            o.os_htex.shade_interval = 1;
+            o.os_htex.trilinear = true;
+            o.os_htex.lod_bias = -1.0;
+        });
         let mut prev_vis = Vec::new();
         let mut last = Vec::new();
         for _ in 0..frames {

@@ -91,6 +91,10 @@ pub struct RenderFlags {
     /// ReSTIR GI temporal M cap (os-htex, ss-restir).
     #[arg(long, default_value_t = 20)]
     pub m_cap: u32,
+    /// os-htex, os-uv: added to every pixel's mip level (0: one texel per pixel footprint; −1:
+    /// 2×2 texels, for 2–4× the shadels).
+    #[arg(long, default_value_t = shadel_engine::os_htex::DEFAULT_LOD_BIAS, allow_negative_numbers = true)]
+    pub lod_bias: f32,
     /// os-htex: how far the pixel footprint's major axis may coarsen the mip level beyond its
     /// minor axis (1: major axis; 2 shades finer texels at grazing views, at about twice the
     /// shadels).
@@ -152,6 +156,7 @@ impl RenderFlags {
         }
         h.fallback = !self.no_fallback;
         h.max_anisotropy = self.max_anisotropy;
+        h.lod_bias = self.lod_bias;
         h.crease_angle = self.crease_angle;
         h.shade_interval = self.shade_interval;
         h.persistent_interval = self.persistent_interval;

@@ -69,9 +69,8 @@ pub struct OsHtexOptions {
     pub max_quad_resolution: u32,
     /// Take the persistent layer's co-located reservoir where a texel has no history.
     pub fallback: bool,
-    /// Added to every pixel's Htex mip level. −1 (the default) shades 2×2 texels per pixel
-    /// footprint: on the Cornell box at 64² it halves the error of the texel-space
-    /// interpolation against the pixel-exact reference (BENCHMARKS.md), for ~4× the shadels.
+    /// Added to every pixel's Htex mip level ([`DEFAULT_LOD_BIAS`]: one texel per pixel
+    /// footprint; −1 shades 2×2 texels per footprint, for 2–4× the shadels).
     pub lod_bias: f32,
     /// How far the pixel footprint's major axis may coarsen the mip level beyond its minor axis
     /// (1, the default: the major axis alone). 2 also keeps a thin object's two sides from
@@ -104,6 +103,13 @@ pub struct OsHtexOptions {
 /// relMSE × ms per frame by 0.6–0.7× on the moving scenes and the error at equal time on the
 /// static Cornell box at budgets up to 400 ms, and ties at longer budgets.
 pub const DEFAULT_SHADE_INTERVAL: u32 = 2;
+
+/// Default [`OsHtexOptions::lod_bias`]: chosen with the harness at equal time
+/// (`benches/lod_bias.toml`, BENCHMARKS.md): against −1, at 128² and 256², 0.5–0.7× the frame
+/// time and 0.35–0.6× the rays on the Cornell box and the moving scene, a lower error at equal
+/// time on the Cornell box (and a lower converged error: 0.0046 → 0.0038 at 256²), 0.47–0.52×
+/// the relMSE × ms on the moving scene, with 1.08–1.10× its per-frame relMSE; a tie on the table.
+pub const DEFAULT_LOD_BIAS: f32 = 0.0;
 
 /// Default [`OsHtexOptions::persistent_interval`] (BENCHMARKS.md, issue 15).
 pub const DEFAULT_PERSISTENT_INTERVAL: u32 = 8;
@@ -153,7 +159,7 @@ impl Default for OsHtexOptions {
             texel_density: None,
             max_quad_resolution: 64,
             fallback: true,
-            lod_bias: -1.0,
+            lod_bias: DEFAULT_LOD_BIAS,
             max_anisotropy: 1.0,
             crease_angle: DEFAULT_CREASE_ANGLE,
             shade_interval: DEFAULT_SHADE_INTERVAL,
