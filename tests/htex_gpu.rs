@@ -52,7 +52,7 @@ fn meshes() -> Vec<TestMesh> {
 fn glsl_htex_matches_rust() {
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let kinds = [BindingKind::StorageBuffer; 10];
+    let kinds = [BindingKind::StorageBuffer; 11];
     let pipeline = ComputePipeline::new(&ctx, "htex_test", test_shaders::HTEX_TEST, &kinds, std::mem::size_of::<Push>() as u32, &[]).unwrap();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(99);
     let mut creased_queries = 0;
@@ -118,6 +118,8 @@ fn glsl_htex_matches_rust() {
         bindings.push(Binding::Storage(&out));
         let deltas = buf("deltas", bytemuck::cast_slice(&q_delta));
         bindings.push(Binding::Storage(&deltas));
+        let edge_cos = buf("edge cos", bytemuck::cast_slice(&shadel::engine::htex::texture::edge_cos_table(&mesh)));
+        bindings.push(Binding::Storage(&edge_cos));
         let set = pipeline.descriptor_set(&bindings).unwrap();
         let mut origin = [[0u32; 4]; 4];
         for (l, o) in ol.level_origin.iter().enumerate() {

@@ -131,7 +131,7 @@ pub const UV_TABLE_CHUNK: usize = 1 << 25;
 pub const UV_TABLE_CHUNKS: usize = 4;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
-pub const HTEX_BINDINGS: [&str; 9] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner"];
+pub const HTEX_BINDINGS: [&str; 10] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner", "EdgeCos"];
 
 /// The matrix that takes an object-space winding normal to world space: the inverse transpose.
 /// Under a mirroring transform (det < 0) that is the *opposite* of the world-space winding, as
@@ -250,6 +250,7 @@ impl SceneData {
         }
         let gpu_scene = GpuScene::build(ctx, &placed, TriangleOrder::Morton)?;
         let (mut vert, mut twin, mut edge, mut owner, mut hpos) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::<[f32; 4]>::new());
+        let mut edge_cos: Vec<f32> = Vec::new();
         let (mut source_face, mut source_corner, mut face_flip) = (Vec::new(), Vec::new(), Vec::new());
         let (mut rindex, mut rpos, mut tri_material) = (Vec::<u32>::new(), Vec::<[f32; 4]>::new(), Vec::new());
         let mut ruv: Vec<[f32; 2]> = Vec::new();
@@ -281,6 +282,7 @@ impl SceneData {
                 twin.extend_from_slice(&m.twin);
                 edge.extend_from_slice(&m.edge);
                 owner.extend_from_slice(&m.edge_halfedge);
+                edge_cos.extend(crate::htex::texture::edge_cos_table(m));
                 hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));
                 source_face.extend_from_slice(&m.source_face);
                 source_corner.extend(m.source_corner.iter().map(|c| c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4));
@@ -353,6 +355,7 @@ impl SceneData {
                     upload(ctx, "source_corner", bytemuck::cast_slice(&source_corner))?,
                     upload(ctx, "face_flip", bytemuck::cast_slice(&face_flip))?,
                     upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?,
+                    upload(ctx, "edge_cos", bytemuck::cast_slice(&edge_cos))?,
                 ];
                 debug_assert_eq!(buffers.len(), HTEX_BINDINGS.len());
                 let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();

@@ -6,6 +6,7 @@
 //   HTEX_EDGE(h)             edge of h                             (uint)
 //   HTEX_EDGE_OWNER(e)       larger-id halfedge of edge e          (uint)
 //   HTEX_POSITION(v)         object-space position of vertex v     (vec3)
+//   HTEX_EDGE_COS(e)         cosine between edge e's face normals  (float; 1 on a boundary)
 //   HTEX_TEXEL(l, e, i, j)   texel (i, j) of quad e at level l     (vec4)
 //   HTEX_CREASE_COS          cosine of the crease angle            (float; −1: no creases)
 #ifndef SHADEL_HTEX_GLSL
@@ -87,20 +88,13 @@ const uint HTEX_HALF_OWNER = 1u;
 const uint HTEX_HALF_TWIN = 2u;
 
 // Unnormalized object-space normal of face f.
-vec3 htex_face_normal(uint f) {
-    vec3 a = HTEX_POSITION(HTEX_VERT(3u * f));
-    return cross(HTEX_POSITION(HTEX_VERT(3u * f + 1u)) - a, HTEX_POSITION(HTEX_VERT(3u * f + 2u)) - a);
-}
-
-// An interior edge whose faces' normals differ by more than the crease angle (object space).
-// Boundary edges are not creases: their missing half mirrors the present one.
+// An interior edge whose faces' normals differ by more than the crease angle (object space):
+// HTEX_EDGE_COS is the cosine between them, 1 on a boundary (its missing half mirrors the
+// present one), tabled per edge at upload (twin: `htex::texture::edge_cos`).
 bool htex_is_crease(uint h) {
-    uint t = HTEX_TWIN(h);
-    // −1 (180°): no edge is a crease, without the normals (rounding could make an exactly
-    // folded pair one).
-    if (t == HTEX_NONE || HTEX_CREASE_COS <= -1.0) return false;
-    vec3 a = htex_face_normal(h / 3u), b = htex_face_normal(t / 3u);
-    return dot(a, b) < HTEX_CREASE_COS * (length(a) * length(b));
+    // −1 (180°): no edge is a crease (an exactly folded pair's cosine may round below −1).
+    if (HTEX_CREASE_COS <= -1.0) return false;
+    return HTEX_EDGE_COS(HTEX_EDGE(h)) < HTEX_CREASE_COS;
 }
 
 uint htex_quad_half(uint h) {

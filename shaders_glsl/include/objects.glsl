@@ -99,6 +99,7 @@ layout(set = 2, binding = 5, std430) readonly buffer SourceFace { uint source_fa
 layout(set = 2, binding = 6, std430) readonly buffer SourceCorner { uint source_corner[]; };
 layout(set = 2, binding = 7, std430) readonly buffer FaceFlip { uint face_flip[]; };
 layout(set = 2, binding = 8, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
+layout(set = 2, binding = 9, std430) readonly buffer EdgeCos { float edge_cos[]; };
 
 #endif
 
@@ -110,6 +111,7 @@ ObjectInfo g_obj;
 #define HTEX_TWIN(h) he_twin[g_obj.he_offset + (h)]
 #define HTEX_EDGE(h) he_edge[g_obj.he_offset + (h)]
 #define HTEX_EDGE_OWNER(e) edge_owner[g_obj.edge_offset + (e)]
+#define HTEX_EDGE_COS(e) edge_cos[g_obj.edge_offset + (e)]
 #define HTEX_POSITION(v) he_positions[g_obj.vertex_offset + (v)].xyz
 #define HTEX_CREASE_COS pc.crease_cos
 #define SHADEL_OFFSET_SCALE pc.offset_scale

@@ -18,6 +18,7 @@ layout(set = 0, binding = 7, std430) readonly buffer QueryBary { vec4 q_bary[]; 
 // round-trip weights, quad→halfedge (h bits, u, v, 0), walk end (h bits, u, v, boundary).
 layout(set = 0, binding = 8, std430) writeonly buffer Out { vec4 outv[]; };
 layout(set = 0, binding = 9, std430) readonly buffer Deltas { vec4 q_delta[]; };
+layout(set = 0, binding = 10, std430) readonly buffer EdgeCos { float edge_cos[]; };
 
 layout(push_constant) uniform Push {
     uvec4 origin[4];     // level origins (xy) for up to 8 levels, two per uvec4
@@ -44,6 +45,7 @@ vec4 fetch_texel(uint l, uint e, uint i, uint j) {
 #define HTEX_TWIN(h) he_twin[h]
 #define HTEX_EDGE(h) he_edge[h]
 #define HTEX_EDGE_OWNER(e) edge_owner[e]
+#define HTEX_EDGE_COS(e) edge_cos[e]
 #define HTEX_POSITION(v) positions[v].xyz
 #define HTEX_TEXEL(l, e, i, j) fetch_texel(l, e, i, j)
 #define HTEX_CREASE_COS pc.crease_cos

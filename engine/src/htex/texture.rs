@@ -45,18 +45,20 @@ impl CreaseRule {
         CreaseRule { cos: if degrees >= 180.0 { -1.0 } else { degrees.to_radians().cos() } }
     }
 
-    /// Whether faces with (unnormalized) normals `a` and `b` meet at a crease. Mirrors
-    /// `htex_is_crease` in `htex.glsl`.
+    /// Whether faces with (unnormalized) normals `a` and `b` meet at a crease.
     #[inline]
     pub fn is_crease(self, a: Vec3, b: Vec3) -> bool {
-        a.dot(b) < self.cos * (a.length() * b.length())
+        normals_cos(a, b) < self.cos
     }
 
-    /// Which half of h's quad the charts of h's face read. Mirrors `htex_quad_half`.
+    /// Which half of h's quad the charts of h's face read. Mirrors `htex_quad_half`, which reads
+    /// the same [`edge_cos`] from a table made when the scene is uploaded.
     pub fn quad_half(self, mesh: &HalfedgeMesh, h: u32) -> QuadHalf {
-        let t = mesh.twin(h);
-        // −1 (180°): no edge is a crease, without the normals (as `htex_is_crease`).
-        if t == NONE || self.cos <= -1.0 || !self.is_crease(face_normal(mesh, mesh.face(h)), face_normal(mesh, mesh.face(t))) {
+        // −1 (180°): no edge is a crease, without reading the mesh (as `htex_is_crease`).
+        if self.cos <= -1.0 {
+            return QuadHalf::Both;
+        }
+        if !(edge_cos(mesh, mesh.edge[h as usize]) < self.cos) {
             QuadHalf::Both
         } else if mesh.is_edge_owner(h) {
             QuadHalf::Owner
@@ -66,10 +68,39 @@ impl CreaseRule {
     }
 }
 
-/// Unnormalized object-space normal of face `f` (`htex_face_normal`).
+/// Unnormalized object-space normal of face `f`.
 fn face_normal(mesh: &HalfedgeMesh, f: u32) -> Vec3 {
     let p = |k: u32| mesh.positions[mesh.vert[(3 * f + k) as usize] as usize];
     (p(1) - p(0)).cross(p(2) - p(0))
+}
+
+/// Cosine of the angle between two (unnormalized) normals; 1 where one is degenerate.
+#[inline]
+fn normals_cos(a: Vec3, b: Vec3) -> f32 {
+    let l = a.length() * b.length();
+    if l > 0.0 {
+        a.dot(b) / l
+    } else {
+        1.0
+    }
+}
+
+/// Cosine of the angle between the object-space normals of edge `e`'s two faces (1 on a
+/// boundary: a boundary edge is no crease, its missing half mirrors the present one). The
+/// crease rule compares it with its own cosine; the GPU reads it per edge from a table
+/// (`HTEX_EDGE_COS`) instead of computing four face normals per pixel.
+pub fn edge_cos(mesh: &HalfedgeMesh, e: u32) -> f32 {
+    let h = mesh.edge_halfedge[e as usize];
+    match mesh.twin(h) {
+        NONE => 1.0,
+        t => normals_cos(face_normal(mesh, mesh.face(h)), face_normal(mesh, mesh.face(t))),
+    }
+}
+
+/// [`edge_cos`] of every edge, in edge order (in parallel: it is read at scene upload).
+pub fn edge_cos_table(mesh: &HalfedgeMesh) -> Vec<f32> {
+    use rayon::prelude::*;
+    (0..mesh.edge_count() as u32).into_par_iter().map(|e| edge_cos(mesh, e)).collect()
 }
 
 /// The texels of a quad a chart may read (`HTEX_HALF_*` in `htex.glsl`): all, or across a
