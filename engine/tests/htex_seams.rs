@@ -83,3 +83,51 @@ fn the_crease_aware_filter_does_not_blend_across_a_fold() {
     // At 45° a 90° fold is a crease; at 135° it is not.
     assert!(CreaseRule::from_degrees(45.0).is_crease(Vec3::Z, Vec3::Y) && !CreaseRule::from_degrees(135.0).is_crease(Vec3::Z, Vec3::Y));
 }
+
+/// The seam check's per-chart filter (`FaceFilter`, quads looked up once per chart) gives the
+/// plain filter's values bit for bit, at random points of every chart, on every level, smooth
+/// and with creases, on a closed, an open and a folded mesh, points on edges and corners included.
+#[test]
+fn face_filter_equals_the_filter_bit_for_bit() {
+    use glam::{Vec2, Vec4};
+    use rand::{Rng, SeedableRng};
+    use shadel_engine::htex::chart::ChartPoint;
+    use shadel_engine::htex::texture::FaceFilter;
+    use shadel_engine::htex::verify::smooth_random;
+    use shadel_engine::htex::{CreaseRule, HtexTexture};
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
+    let mut compared = 0;
+    for (mesh, log2) in [(generate::sphere("sphere", 5, 9, |_| 1.0), 3), (generate::plane(3), 2), (generate::blob(6), 3)] {
+        let m = halfedge(&mesh);
+        let a = HtexTexture::bake(&m, log2, |p| p.extend(1.0));
+        let b = HtexTexture::bake(&m, log2, smooth_random(3, 2.0));
+        for crease in [CreaseRule::SMOOTH, CreaseRule::from_degrees(20.0)] {
+            for level in 0..a.levels.len() as u32 {
+                for _ in 0..3000 {
+                    let h = rng.gen_range(0..m.halfedge_count() as u32);
+                    // Interior points, points on the chart's edges and its corners.
+                    let uv = match rng.gen_range(0..4) {
+                        0 => Vec2::new(0.0, rng.gen()),
+                        1 => [Vec2::ZERO, Vec2::X, Vec2::Y][rng.gen_range(0..3)],
+                        2 => {
+                            let x: f32 = rng.gen();
+                            Vec2::new(x, 1.0 - x)
+                        }
+                        _ => {
+                            let (u, v): (f32, f32) = (rng.gen(), rng.gen());
+                            if u + v > 1.0 { Vec2::new(1.0 - u, 1.0 - v) } else { Vec2::new(u, v) }
+                        }
+                    };
+                    let want = HtexTexture::sample_each([&a, &b], &m, crease, level, ChartPoint { h, uv });
+                    let got = FaceFilter::new([&a, &b], &m, crease, level, h).sample(uv);
+                    for (g, w) in got.iter().zip(&want) {
+                        assert_eq!(g.to_array().map(f32::to_bits), w.to_array().map(f32::to_bits), "level {level}, h {h}, uv {uv}: {got:?} against {want:?}");
+                    }
+                    assert!(want[0] != Vec4::ZERO, "every point has taps");
+                    compared += 1;
+                }
+            }
+        }
+    }
+    assert!(compared > 20_000);
+}

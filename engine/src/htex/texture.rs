@@ -134,17 +134,49 @@ pub fn face_charts(mesh: &HalfedgeMesh, crease: CreaseRule, p: ChartPoint) -> [(
 /// (i, j, weight). Shared by the filter and by prez's footprint marking; mirrors
 /// `htex_bilinear_taps` in `htex.glsl`.
 pub fn bilinear_taps(r: u32, xy: Vec2, half: QuadHalf) -> impl Iterator<Item = (u32, u32, f32)> {
+    let (taps, n) = bilinear_taps_array(r, xy, half);
+    taps.into_iter().take(n)
+}
+
+/// [`bilinear_taps`] into a fixed array, in the same order.
+#[inline(always)]
+fn bilinear_taps_array(r: u32, xy: Vec2, half: QuadHalf) -> ([(u32, u32, f32); 4], usize) {
     let s = xy * r as f32 - Vec2::splat(0.5);
-    let base = s.floor();
+    let rr = r as i64;
+    let mut out = [(0, 0, 0.0); 4];
+    let mut n = 0;
+    // No texel within reach (most of a point's other two charts): nothing to weigh. Written so
+    // that NaN goes on (and finds no tap below).
+    if s.x < -1.0 || s.y < -1.0 || s.x >= r as f32 || s.y >= r as f32 {
+        return (out, n);
+    }
+    let base = Vec2::new(floor(s.x), floor(s.y));
     let f = s - base;
     let (i0, j0) = (base.x as i64, base.y as i64);
-    let rr = r as i64;
-    [(0i64, 1.0 - f.y), (1, f.y)].into_iter().flat_map(move |(dj, wy)| {
-        [(0i64, 1.0 - f.x), (1, f.x)].into_iter().filter_map(move |(di, wx)| {
+    for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
+        for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
             let (i, j, w) = (i0 + di, j0 + dj, wx * wy);
-            (i >= 0 && i < rr && j >= 0 && j < rr && wy > 0.0 && w > 0.0 && half.contains(r, i, j)).then_some((i as u32, j as u32, w))
-        })
-    })
+            if i >= 0 && i < rr && j >= 0 && j < rr && wy > 0.0 && w > 0.0 && half.contains(r, i, j) {
+                out[n] = (i as u32, j as u32, w);
+                n += 1;
+            }
+        }
+    }
+    (out, n)
+}
+
+/// ⌊x⌋ without a libm call (baseline x86-64 has no rounding instruction), for |x| < 2⁶³;
+/// NaN stays NaN.
+#[inline]
+fn floor(x: f32) -> f32 {
+    let t = x as i64 as f32;
+    if t > x {
+        t - 1.0
+    } else if x.is_nan() {
+        x
+    } else {
+        t
+    }
 }
 
 /// The seamless bilinear filter at `p` on a level of resolution `r`, reading across an edge only
@@ -224,6 +256,63 @@ pub fn filter_trilinear(
     }
     let b = filter_charts(mesh, &charts, level_resolution(base_log2, l0 + 1), &|e, i, j| fetch(l0 + 1, e, i, j));
     a + t * (b - a)
+}
+
+/// The seamless bilinear filter of several textures (one mesh, one resolution) at many points of
+/// one face chart h: the three quads it reads, their owner flags and halves are looked up once,
+/// not per point. Each [`FaceFilter::sample`] equals [`HtexTexture::sample_each`] at (h, uv) bit
+/// for bit (same taps, same order of sums); the seam check evaluates hundreds of millions of
+/// points this way.
+pub struct FaceFilter<'a, const N: usize> {
+    r: u32,
+    /// Per chart (h, next(h), prev(h)): the edge's quad holds its x + y ≤ 1 half (the owner's).
+    owner: [bool; 3],
+    half: [QuadHalf; 3],
+    /// Per chart and texture: the quad's r × r texels.
+    quads: [[&'a [Vec4]; N]; 3],
+}
+
+impl<'a, const N: usize> FaceFilter<'a, N> {
+    pub fn new(textures: [&'a HtexTexture; N], mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, h: u32) -> Self {
+        let r = textures[0].resolution(level);
+        debug_assert!(textures.iter().all(|t| t.resolution(level) == r), "textures of one resolution");
+        let hs = [h, mesh.next(h), mesh.prev(h)];
+        let n = (r * r) as usize;
+        FaceFilter {
+            r,
+            owner: hs.map(|c| mesh.is_edge_owner(c)),
+            half: hs.map(|c| crease.quad_half(mesh, c)),
+            quads: hs.map(|c| {
+                let e = mesh.edge[c as usize] as usize;
+                textures.map(|t| &t.levels[level as usize][e * n..(e + 1) * n])
+            }),
+        }
+    }
+
+    /// The filtered values of every texture at `uv` of h's chart.
+    pub fn sample(&self, uv: Vec2) -> [Vec4; N] {
+        let charts = [uv, to_next(uv), to_prev(uv)];
+        let mut sum = [Vec4::ZERO; N];
+        let mut wsum = 0.0f32;
+        // As `filter_taps`: both halves only where the face's own have no tap.
+        for both in [false, true] {
+            for k in 0..3 {
+                let xy = if self.owner[k] { charts[k] } else { super::chart::to_twin(charts[k]) };
+                let (taps, n) = bilinear_taps_array(self.r, xy, if both { QuadHalf::Both } else { self.half[k] });
+                for &(i, j, w) in &taps[..n] {
+                    let at = (j * self.r + i) as usize;
+                    for (s, q) in sum.iter_mut().zip(&self.quads[k]) {
+                        *s += w * q[at];
+                    }
+                    wsum += w;
+                }
+            }
+            if wsum > 0.0 {
+                return sum.map(|s| s / wsum);
+            }
+        }
+        [Vec4::ZERO; N]
+    }
 }
 
 /// Texel (i, j) of the corner of a quad at quad coordinates `xy` ∈ {0, 1}².

@@ -5,9 +5,9 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::chart::{to_next, ChartPoint};
+use super::chart::to_next;
 use super::mesh::{HalfedgeMesh, NONE};
-use super::texture::{CreaseRule, HtexTexture};
+use super::texture::{CreaseRule, FaceFilter, HtexTexture};
 
 /// Largest and mean discontinuity found, relative to the signal's range (per channel, max over
 /// channels), and how many point pairs were compared.
@@ -83,7 +83,8 @@ pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture
     let r = textures[0].0.resolution(level);
     let texs = textures.map(|(t, _)| t);
     let inv = textures.map(|(_, range)| Vec4::ONE / range.max(Vec4::splat(1e-30)));
-    let sample = |h: u32, uv: Vec2| HtexTexture::sample_each(texs, mesh, CreaseRule::SMOOTH, level, ChartPoint { h, uv });
+    // Each face chart's quads are looked up once for all the points sampled in it.
+    let filter = |h: u32| FaceFilter::new(texs, mesh, CreaseRule::SMOOTH, level, h);
     // One compared pair per texture.
     let add = |acc: &mut Acc, a: [Vec4; N], b: [Vec4; N]| {
         for k in 0..N {
@@ -96,30 +97,32 @@ pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture
         let h = mesh.edge_halfedge[e as usize];
         let t = mesh.twin(h);
         if t != NONE {
+            let (fh, ft) = (filter(h), filter(t));
             for &x in &params {
                 let uv = Vec2::new(x, 1.0 - x);
-                add(&mut acc, sample(h, uv), sample(t, Vec2::ONE - uv));
+                add(&mut acc, fh.sample(uv), ft.sample(Vec2::ONE - uv));
             }
         }
         acc
     });
     let halfedges = (0..mesh.halfedge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, h| {
+        let (fh, fnext) = (filter(h), filter(mesh.next(h)));
         // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
         for &s in &params {
             let uv = Vec2::new(0.0, s);
-            add(&mut acc, sample(h, uv), sample(mesh.next(h), to_next(uv)));
+            add(&mut acc, fh.sample(uv), fnext.sample(to_next(uv)));
         }
         // Around vertices and centroids: every chart that reaches the point must agree.
         // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
-        let a = sample(h, Vec2::X);
-        add(&mut acc, a, sample(mesh.prev(h), Vec2::Y));
+        let a = fh.sample(Vec2::X);
+        add(&mut acc, a, filter(mesh.prev(h)).sample(Vec2::Y));
         let t = mesh.twin(h);
         if t != NONE {
             // The same vertex seen from the neighbouring face across edge(h).
-            add(&mut acc, a, sample(mesh.next(t), Vec2::X));
+            add(&mut acc, a, filter(mesh.next(t)).sample(Vec2::X));
         }
         // The centroid from h and from next(h).
-        add(&mut acc, sample(h, Vec2::ZERO), sample(mesh.next(h), Vec2::ZERO));
+        add(&mut acc, fh.sample(Vec2::ZERO), fnext.sample(Vec2::ZERO));
         acc
     });
     let acc = edges.chain(halfedges).reduce(Acc::default, Acc::merge);
