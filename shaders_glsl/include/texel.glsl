@@ -60,14 +60,15 @@ bool persistent_texel(TexelPoint tp, out uvec2 tc, out TexelPoint q) {
 }
 
 // A spatial neighbour of tp: a random walk of up to the spatial radius (texels of tp's level)
-// across Htex charts, so neighbours lie on the surface whatever the quad (no seams).
+// across Htex charts, so neighbours lie on the surface whatever the quad (no seams). g_obj must
+// be tp's object (decode_texel set it; spatial reuse traces no path that would move it): loading
+// the object again per neighbour is a 240-byte gather per lane on a CPU driver.
 bool spatial_neighbour(TexelPoint tp, inout uint seed, out uvec2 tq, out TexelPoint qp) {
     uint r_level = htex_level_resolution(g_obj.quad_log2, tp.level);
     float a = 6.28318530717958647 * rng_next(seed);
     float radius = float(frame_spatial_radius()) * sqrt(rng_next(seed)) / float(r_level);
     uint h = tp.h;
     vec2 uv = tp.uv;
-    g_obj = objects[tp.object];
     htex_walk(h, uv, radius * vec2(cos(a), sin(a)));
     uint e;
     vec2 xy;
