@@ -115,16 +115,19 @@ void main() {
         if (bounces > 0u) {
             res.receiver_normal = n;
             float w_sum = 0.0;
+            uint levels = g_obj.levels;
             restir_initial(res, w_sum, p, n, bounces, seed);
-            g_obj = objects[tp.object]; // the path moved it
-#ifdef UV_ATLAS
-            g_uv = uv_objects[tp.object];
-#endif
             // Temporal: this virtual texel last frame.
             Reservoir prev;
             bool have = previous_reservoir(t, prev) && dot(prev.receiver_normal, n) > 0.9;
             float reconnect = 1.0;
-            if (!have && frame_fallback() && tp.level + 1u < g_obj.levels) {
+            if (!have && frame_fallback() && tp.level + 1u < levels) {
+                // The path moved g_obj; loaded again only here (a 240-byte gather per lane on
+                // a CPU driver), where the texel has no history.
+                g_obj = objects[tp.object];
+#ifdef UV_ATLAS
+                g_uv = uv_objects[tp.object];
+#endif
                 // Persistent-layer fallback: the co-located texel of the coarsest level.
                 uvec2 tc;
                 TexelPoint q;
