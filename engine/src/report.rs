@@ -243,7 +243,10 @@ impl RenderLog {
             put("pool_use", json!(s.allocated as f64 / capacity as f64));
             put("persistent_slots", json!(persistent_slots));
             if s.covered_pixels > 0 {
+                // Resident texels per covered pixel (the shadels the pixels' footprints marked), and
+                // the ones shaded this frame (the rest are carried or wait for their turn).
                 put("overshading", json!(64.0 * s.marked_shadels as f64 / s.covered_pixels as f64));
+                put("shaded_texels_per_pixel", json!(64.0 * s.shaded_shadels as f64 / s.covered_pixels as f64));
             }
             put("remap_bias", json!(s.bias));
             put("remap_bias_max", json!(self.max_bias));
