@@ -524,15 +524,27 @@ impl Executor {
     /// driver that compiles at the first dispatch (lavapipe does) compiles here. A closing
     /// barrier orders it before whatever the queue runs next. Submit it once, before the first
     /// frame; without it the first frame does the zeroing and the driver the compiling.
+    ///
+    /// Imported images whose contents the engine hands in (`before` other than `Access::None`)
+    /// are left as they are, and the nodes that bind one are not warmed up (they compile at
+    /// their first dispatch).
     pub fn record_warm_up(&mut self, cmd: vk::CommandBuffer) {
         let d = self.dev.device.clone();
         if !self.initialized {
             self.initialize_persistent(cmd);
             self.initialized = true;
         }
-        let persistent: Vec<vk::Image> = self.persistent.iter().map(|r| self.phys[0][r.0 as usize].image).collect();
-        let mut images: Vec<vk::Image> =
-            self.phys.iter().flatten().map(|p| p.image).filter(|&i| i != vk::Image::null() && !persistent.contains(&i)).collect();
+        let g = &self.compiled.graph;
+        let held = |r: ResourceId| {
+            let res = g.resource(r);
+            matches!(res.desc, ResourceDesc::Image(_)) && matches!(res.lifetime, Lifetime::Imported { before, .. } if before != crate::desc::Access::None)
+        };
+        let skip: Vec<vk::Image> = (0..g.resources.len() as u32)
+            .map(ResourceId)
+            .filter(|&r| held(r) || self.persistent.contains(&r))
+            .flat_map(|r| [self.phys[0][r.0 as usize].image, self.phys[1][r.0 as usize].image])
+            .collect();
+        let mut images: Vec<vk::Image> = self.phys.iter().flatten().map(|p| p.image).filter(|&i| i != vk::Image::null() && !skip.contains(&i)).collect();
         images.sort_unstable_by_key(|i| vk::Handle::as_raw(*i));
         images.dedup();
         let layouts: Vec<vk::ImageMemoryBarrier2> = images
@@ -557,7 +569,11 @@ impl Executor {
                 d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&layouts));
             }
             for (pos, &ni) in self.compiled.order.iter().enumerate() {
-                self.bind_node(cmd, pos, &self.compiled.graph.nodes[ni], 0);
+                let node = &g.nodes[ni];
+                if node.bound_uses().any(|u| held(u.resource)) {
+                    continue;
+                }
+                self.bind_node(cmd, pos, node, 0);
                 d.cmd_dispatch(cmd, 0, 0, 0);
                 // Synchronization validation counts a dispatch's bound storage as accessed,
                 // workgroups or not.
