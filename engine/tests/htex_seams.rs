@@ -118,7 +118,7 @@ fn face_filter_equals_the_filter_bit_for_bit() {
                             if u + v > 1.0 { Vec2::new(1.0 - u, 1.0 - v) } else { Vec2::new(u, v) }
                         }
                     };
-                    let want = HtexTexture::sample_each([&a, &b], &m, crease, level, ChartPoint { h, uv });
+                    let want = [&a, &b].map(|t| t.sample(&m, crease, level, ChartPoint { h, uv }));
                     let got = FaceFilter::new([&a, &b], &m, crease, level, h).sample(uv);
                     for (g, w) in got.iter().zip(&want) {
                         assert_eq!(g.to_array().map(f32::to_bits), w.to_array().map(f32::to_bits), "level {level}, h {h}, uv {uv}: {got:?} against {want:?}");

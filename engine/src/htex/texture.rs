@@ -139,20 +139,15 @@ pub fn bilinear_taps(r: u32, xy: Vec2, half: QuadHalf) -> impl Iterator<Item = (
 }
 
 /// [`bilinear_taps`] into a fixed array, in the same order.
-#[inline(always)]
+#[inline]
 fn bilinear_taps_array(r: u32, xy: Vec2, half: QuadHalf) -> ([(u32, u32, f32); 4], usize) {
     let s = xy * r as f32 - Vec2::splat(0.5);
+    let base = s.floor();
+    let f = s - base;
+    let (i0, j0) = (base.x as i64, base.y as i64);
     let rr = r as i64;
     let mut out = [(0, 0, 0.0); 4];
     let mut n = 0;
-    // No texel within reach (most of a point's other two charts): nothing to weigh. Written so
-    // that NaN goes on (and finds no tap below).
-    if s.x < -1.0 || s.y < -1.0 || s.x >= r as f32 || s.y >= r as f32 {
-        return (out, n);
-    }
-    let base = Vec2::new(floor(s.x), floor(s.y));
-    let f = s - base;
-    let (i0, j0) = (base.x as i64, base.y as i64);
     for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
         for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
             let (i, j, w) = (i0 + di, j0 + dj, wx * wy);
@@ -163,20 +158,6 @@ fn bilinear_taps_array(r: u32, xy: Vec2, half: QuadHalf) -> ([(u32, u32, f32); 4
         }
     }
     (out, n)
-}
-
-/// ⌊x⌋ without a libm call (baseline x86-64 has no rounding instruction), for |x| < 2⁶³;
-/// NaN stays NaN.
-#[inline]
-fn floor(x: f32) -> f32 {
-    let t = x as i64 as f32;
-    if t > x {
-        t - 1.0
-    } else if x.is_nan() {
-        x
-    } else {
-        t
-    }
 }
 
 /// The seamless bilinear filter at `p` on a level of resolution `r`, reading across an edge only
@@ -260,9 +241,9 @@ pub fn filter_trilinear(
 
 /// The seamless bilinear filter of several textures (one mesh, one resolution) at many points of
 /// one face chart h: the three quads it reads, their owner flags and halves are looked up once,
-/// not per point. Each [`FaceFilter::sample`] equals [`HtexTexture::sample_each`] at (h, uv) bit
-/// for bit (same taps, same order of sums); the seam check evaluates hundreds of millions of
-/// points this way.
+/// not per point. Each [`FaceFilter::sample`] equals [`HtexTexture::sample`] of each texture at
+/// (h, uv) bit for bit (same taps, same order of sums); the seam check evaluates hundreds of
+/// millions of points this way.
 pub struct FaceFilter<'a, const N: usize> {
     r: u32,
     /// Per chart (h, next(h), prev(h)): the edge's quad holds its x + y ≤ 1 half (the owner's).
@@ -468,15 +449,6 @@ impl HtexTexture {
     /// The seamless bilinear filter on `level`.
     pub fn sample(&self, mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, p: ChartPoint) -> Vec4 {
         filter_bilinear(mesh, crease, self.resolution(level), |e, i, j| self.texel(level, e, i, j), p)
-    }
-
-    /// [`HtexTexture::sample`] of several textures baked on one mesh at one resolution, at one
-    /// point: the filter's taps are found once for all of them.
-    pub fn sample_each<const N: usize>(textures: [&HtexTexture; N], mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, p: ChartPoint) -> [Vec4; N] {
-        let r = textures[0].resolution(level);
-        debug_assert!(textures.iter().all(|t| t.resolution(level) == r), "textures of one resolution");
-        let taps = filter_taps(mesh, &face_charts(mesh, crease, p), r);
-        textures.map(|t| taps.mean(&|e, i, j| t.texel(level, e, i, j)))
     }
 
     /// The seamless trilinear filter at `lod`.
