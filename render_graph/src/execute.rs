@@ -500,15 +500,7 @@ impl Executor {
                         .size(vk::WHOLE_SIZE),
                 );
             } else {
-                images.push(
-                    vk::ImageMemoryBarrier2::default()
-                        .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-                        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
-                        .old_layout(vk::ImageLayout::UNDEFINED)
-                        .new_layout(vk::ImageLayout::GENERAL)
-                        .image(p.image)
-                        .subresource_range(color_range()),
-                );
+                images.push(to_general(p.image));
             }
         }
         if !barriers.is_empty() || !images.is_empty() {
@@ -547,18 +539,7 @@ impl Executor {
         let mut images: Vec<vk::Image> = self.phys.iter().flatten().map(|p| p.image).filter(|&i| i != vk::Image::null() && !skip.contains(&i)).collect();
         images.sort_unstable_by_key(|i| vk::Handle::as_raw(*i));
         images.dedup();
-        let layouts: Vec<vk::ImageMemoryBarrier2> = images
-            .iter()
-            .map(|&image| {
-                vk::ImageMemoryBarrier2::default()
-                    .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-                    .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
-                    .old_layout(vk::ImageLayout::UNDEFINED)
-                    .new_layout(vk::ImageLayout::GENERAL)
-                    .image(image)
-                    .subresource_range(color_range())
-            })
-            .collect();
+        let layouts: Vec<vk::ImageMemoryBarrier2> = images.into_iter().map(to_general).collect();
         let all = [vk::MemoryBarrier2::default()
             .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
             .src_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)
@@ -664,6 +645,17 @@ impl Executor {
     pub fn frame(&self) -> u64 {
         self.frame
     }
+}
+
+/// `image` from UNDEFINED (contents discarded) to GENERAL for compute reads and writes.
+fn to_general(image: vk::Image) -> vk::ImageMemoryBarrier2<'static> {
+    vk::ImageMemoryBarrier2::default()
+        .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
+        .old_layout(vk::ImageLayout::UNDEFINED)
+        .new_layout(vk::ImageLayout::GENERAL)
+        .image(image)
+        .subresource_range(color_range())
 }
 
 fn color_range() -> vk::ImageSubresourceRange {

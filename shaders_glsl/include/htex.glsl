@@ -87,7 +87,6 @@ const uint HTEX_HALF_BOTH = 0u;
 const uint HTEX_HALF_OWNER = 1u;
 const uint HTEX_HALF_TWIN = 2u;
 
-// Unnormalized object-space normal of face f.
 // An interior edge whose faces' normals differ by more than the crease angle (object space):
 // HTEX_EDGE_COS is the cosine between them, 1 on a boundary (its missing half mirrors the
 // present one), tabled per edge at upload (twin: `htex::texture::edge_cos`).
