@@ -79,30 +79,33 @@ fn header(magic: [u8; 8], version: u32, payload_len: usize, checksum: u64) -> [u
 }
 
 /// A file's bytes: the [`header`], then the payload (the container every baked layout file uses).
-pub(crate) fn seal(magic: [u8; 8], version: u32, payload: &[u8]) -> Vec<u8> {
+pub(crate) fn seal(magic: [u8; 8], version: u32, payload: &Writer) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + payload.len());
-    out.extend_from_slice(&header(magic, version, payload.len(), fnv1a(payload)));
-    out.extend_from_slice(payload);
+    out.extend_from_slice(&header(magic, version, payload.len(), payload.checksum()));
+    payload.parts.iter().for_each(|part| out.extend_from_slice(part));
     out
 }
 
-/// Writes the bytes [`seal`] would make to `path`, atomically, without copying the payload: the
-/// checksum is computed on one core while the payload is written on another (a 2 M-triangle
-/// layout is 118 MB), then the header goes in front.
+/// Writes the bytes [`seal`] would make to `path`, atomically, without gathering the payload
+/// into one buffer (a 2 M-triangle layout is 118 MB, mostly the mesh's own arrays): the checksum
+/// runs on one core while the payload's parts are written on another, then the header goes in
+/// front.
 pub(crate) fn write_sealed(
     path: &Path,
     magic: [u8; 8],
     version: u32,
-    payload: &[u8],
+    payload: &Writer,
 ) -> Result<(), LayoutFileError> {
     use std::io::{Seek, SeekFrom, Write};
     crate::atomic_file::write_with(path, |tmp| -> std::io::Result<()> {
         let mut file = std::fs::File::create(tmp)?;
         let (checksum, written) = rayon::join(
-            || fnv1a(payload),
+            || payload.checksum(),
             || -> std::io::Result<std::fs::File> {
                 file.seek(SeekFrom::Start(HEADER as u64))?;
-                file.write_all(payload)?;
+                for part in &payload.parts {
+                    crate::atomic_file::write_all_chunked(&mut file, part)?;
+                }
                 Ok(file)
             },
         );
@@ -151,42 +154,73 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LayoutFileError> {
     std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })
 }
 
-/// Builds a layout file's payload (little-endian).
+/// Builds a layout file's payload (little-endian) as a list of parts: small fields gathered in
+/// owned parts, large arrays borrowed from their owner where the machine is little-endian (no
+/// copy of the mesh's arrays).
 #[derive(Default)]
-pub(crate) struct Writer(pub(crate) Vec<u8>);
+pub(crate) struct Writer<'a> {
+    parts: Vec<std::borrow::Cow<'a, [u8]>>,
+}
 
-impl Writer {
+impl<'a> Writer<'a> {
+    /// Appends `bytes` to the last part when it is owned, else starts an owned part.
+    fn put(&mut self, bytes: &[u8]) {
+        match self.parts.last_mut() {
+            Some(std::borrow::Cow::Owned(last)) => last.extend_from_slice(bytes),
+            _ => self.parts.push(std::borrow::Cow::Owned(bytes.to_vec())),
+        }
+    }
     pub(crate) fn u32(&mut self, v: u32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
     pub(crate) fn u64(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
     pub(crate) fn f32(&mut self, v: f32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
     pub(crate) fn f64(&mut self, v: f64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
-    pub(crate) fn u32s(&mut self, v: &[u32]) {
+    pub(crate) fn u32s(&mut self, v: &'a [u32]) {
         self.u32(v.len() as u32);
         self.le_words(v);
     }
-    /// `v`'s words in little-endian order, in one copy where the machine is little-endian.
-    pub(crate) fn le_words<T: bytemuck::Pod>(&mut self, v: &[T]) {
+    /// `v`'s words in little-endian order, borrowed where the machine is little-endian.
+    pub(crate) fn le_words<T: bytemuck::Pod>(&mut self, v: &'a [T]) {
         let bytes: &[u8] = bytemuck::cast_slice(v);
         if cfg!(target_endian = "little") {
-            self.0.extend_from_slice(bytes);
+            self.bytes(bytes);
         } else {
             // Every type written this way is made of 4-byte words (u32, f32, Vec3).
-            bytes
-                .chunks_exact(4)
-                .for_each(|c| self.0.extend(c.iter().rev()));
+            let swapped: Vec<u8> = bytes.chunks_exact(4).flat_map(|c| [c[3], c[2], c[1], c[0]]).collect();
+            self.parts.push(swapped.into());
+        }
+    }
+    /// Like [`Writer::u32s`], for words made for the file.
+    pub(crate) fn u32s_owned(&mut self, v: Vec<u32>) {
+        self.u32(v.len() as u32);
+        let bytes: Vec<u8> = v.iter().flat_map(|w| w.to_le_bytes()).collect();
+        self.parts.push(bytes.into());
+    }
+    /// Raw bytes, borrowed when large.
+    pub(crate) fn bytes(&mut self, bytes: &'a [u8]) {
+        if bytes.len() >= 4096 {
+            self.parts.push(bytes.into());
+        } else {
+            self.put(bytes);
         }
     }
     pub(crate) fn str(&mut self, s: &str) {
         self.u32(s.len() as u32);
-        self.0.extend_from_slice(s.as_bytes());
+        self.put(s.as_bytes());
+    }
+    pub(crate) fn len(&self) -> usize {
+        self.parts.iter().map(|p| p.len()).sum()
+    }
+    /// FNV-1a of the parts in order (the checksum of their concatenation).
+    pub(crate) fn checksum(&self) -> u64 {
+        self.parts.iter().fold(fnv1a(&[]), |h, part| fnv1a_extend(h, part))
     }
 }
 
@@ -261,7 +295,7 @@ impl BakedLayout {
     }
 
     /// The bytes after the header.
-    fn payload(&self) -> Vec<u8> {
+    fn payload(&self) -> Writer<'_> {
         let mut w = Writer::default();
         let c = &self.atlas.config;
         w.u32(c.virtual_extent);
@@ -284,7 +318,7 @@ impl BakedLayout {
             w.u32s(&m.face_source);
             w.u32s(&m.source_face);
             w.u32(m.source_corner.len() as u32);
-            w.0.extend_from_slice(bytemuck::cast_slice(&m.source_corner));
+            w.bytes(bytemuck::cast_slice(&m.source_corner));
             report_fields(&o.report).iter().for_each(|&x| w.u64(x as u64));
             let l = &o.layout;
             w.u32(l.quad_log2);
@@ -296,7 +330,7 @@ impl BakedLayout {
                 w.u32(o[1]);
             }
         }
-        w.0
+        w
     }
 
     /// Parses and validates a file's bytes; `path` only names the file in errors.

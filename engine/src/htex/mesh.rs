@@ -464,7 +464,7 @@ impl HalfedgeMesh {
 }
 
 /// Maps each vertex to the lowest-index vertex within `tolerance · diagonal` (transitively, by
-/// union-find over a hash grid of cell size = tolerance).
+/// union-find over a grid of cells 64 tolerances wide).
 fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32> {
     let n = positions.len();
     let (lo, hi) = crate::scene::bounds(positions);
@@ -491,10 +491,12 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             parent[i] = r;
         }
     } else {
-        // Cells of side 2·tol, packed into one key: a ball of radius tol then meets at most two
-        // cells per axis (its own and the nearer neighbour), eight in all. Vertices sorted by
-        // cell make each cell a range, found through one map lookup.
-        let width = 2.0 * tol;
+        // Cells of side 2·K·tol, packed into one key: a ball of radius tol then meets at most
+        // two cells per axis (its own and the nearer neighbour), and only a vertex within tol of
+        // a cell's face needs the neighbour at all (about 1/K of them per axis). Vertices sorted
+        // by cell make each cell a run of `order`; a neighbour cell is found by binary search.
+        const K: f64 = 32.0;
+        let width = 2.0 * K * tol;
         let max_cell = (1i64 << 20) - 2;
         let lo = lo.as_dvec3();
         let pack = |c: [i64; 3]| {
@@ -502,55 +504,64 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
         };
         let raw_cell = |p: DVec3| ((p - lo) / width).floor();
         let cell = |r: DVec3| r.to_array().map(|x| (x as i64).clamp(-1, max_cell));
+        // Points that are not finite are never welded: their key (which no cell packs to)
+        // sorts them last, where they are cut off.
         let mut order: Vec<(u64, u32)> = positions
             .par_iter()
             .enumerate()
-            .filter(|(_, p)| finite(p))
-            .map(|(i, p)| (pack(cell(raw_cell(p.as_dvec3()))), i as u32))
+            .map(|(i, p)| (if finite(p) { pack(cell(raw_cell(p.as_dvec3()))) } else { u64::MAX }, i as u32))
             .collect();
         order.par_sort_unstable();
-        let mut ranges: FastMap<u64, (u32, u32)> =
-            FastMap::with_capacity_and_hasher(order.len(), Default::default());
-        for run in order.chunk_by(|a, b| a.0 == b.0) {
-            let start = (run.as_ptr() as usize - order.as_ptr() as usize)
-                / std::mem::size_of::<(u64, u32)>();
-            ranges.insert(run[0].0, (start as u32, (start + run.len()) as u32));
-        }
+        order.truncate(order.partition_point(|o| o.0 != u64::MAX));
+        let runs: Vec<(u32, u32)> = {
+            let mut runs = Vec::new();
+            let mut start = 0;
+            for i in 1..=order.len() {
+                if i == order.len() || order[i].0 != order[start].0 {
+                    runs.push((start as u32, i as u32));
+                    start = i;
+                }
+            }
+            runs
+        };
+        // The fraction of a cell within tol of its face, with a margin against rounding.
+        let near = 0.5 / K + 1e-3;
         // Pairs (j < i) closer than tol, found in parallel; joined below in one pass.
-        let pairs: Vec<Vec<(u32, u32)>> = order
-            .par_chunks(4096)
+        let close = |i: u32, j: u32, p: DVec3| j < i && (positions[j as usize].as_dvec3() - p).length() <= tol;
+        let pairs: Vec<Vec<(u32, u32)>> = runs
+            .par_chunks(1024)
             .map(|chunk| {
                 let mut found = Vec::new();
-                for &(_, i) in chunk {
-                    let p = positions[i as usize].as_dvec3();
-                    let raw = raw_cell(p);
-                    let c = cell(raw);
-                    // Per axis: the own cell and the nearer neighbour (both near the middle,
-                    // against rounding; both where the cell was clamped, far outside the box).
-                    let axis = |a: usize| -> ([i64; 3], usize) {
-                        let r = raw.to_array()[a];
-                        let frac = (p.to_array()[a] - lo.to_array()[a]) / width - r;
-                        match ((r as i64) != c[a], frac < 0.51, frac > 0.49) {
-                            (true, _, _) | (false, true, true) => ([0, -1, 1], 3),
-                            (false, true, false) => ([0, -1, 0], 2),
-                            _ => ([0, 1, 0], 2),
-                        }
-                    };
-                    let [(xs, nx), (ys, ny), (zs, nz)] = [0, 1, 2].map(axis);
-                    for &dz in &zs[..nz] {
-                        for &dy in &ys[..ny] {
-                            for &dx in &xs[..nx] {
-                                let Some(&(a, b)) =
-                                    ranges.get(&pack([c[0] + dx, c[1] + dy, c[2] + dz]))
-                                else {
-                                    continue;
-                                };
-                                for &(_, j) in &order[a as usize..b as usize] {
-                                    if j < i
-                                        && (positions[j as usize].as_dvec3() - p).length() <= tol
-                                    {
-                                        found.push((i, j));
+                for &(a, b) in chunk {
+                    let run = &order[a as usize..b as usize];
+                    for &(_, i) in run {
+                        let p = positions[i as usize].as_dvec3();
+                        found.extend(run.iter().filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)));
+                        let raw = raw_cell(p);
+                        let c = cell(raw);
+                        // Per axis: the own cell, and the neighbour on a side within reach
+                        // (both sides where the cell was clamped, far outside the box).
+                        let axis = |a: usize| -> ([i64; 3], usize) {
+                            let r = raw.to_array()[a];
+                            let frac = (p.to_array()[a] - lo.to_array()[a]) / width - r;
+                            match ((r as i64) != c[a], frac < near, frac > 1.0 - near) {
+                                (true, _, _) | (false, true, true) => ([0, -1, 1], 3),
+                                (false, true, false) => ([0, -1, 0], 2),
+                                (false, false, true) => ([0, 1, 0], 2),
+                                (false, false, false) => ([0, 0, 0], 1),
+                            }
+                        };
+                        let [(xs, nx), (ys, ny), (zs, nz)] = [0, 1, 2].map(axis);
+                        for &dz in &zs[..nz] {
+                            for &dy in &ys[..ny] {
+                                for &dx in &xs[..nx] {
+                                    if (dx, dy, dz) == (0, 0, 0) {
+                                        continue;
                                     }
+                                    let key = pack([c[0] + dx, c[1] + dy, c[2] + dz]);
+                                    let from = order.partition_point(|o| o.0 < key);
+                                    let other = order[from..].iter().take_while(|o| o.0 == key);
+                                    found.extend(other.filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)));
                                 }
                             }
                         }

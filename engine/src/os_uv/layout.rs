@@ -269,7 +269,7 @@ impl UvLayout {
     }
 
     /// The bytes after the header.
-    fn payload(&self) -> Vec<u8> {
+    fn payload(&self) -> Writer<'_> {
         let mut w = Writer::default();
         w.u32(self.extent);
         w.u32(source_code(self.source));
@@ -303,7 +303,7 @@ impl UvLayout {
                 write_runs(&mut w, t);
             }
         }
-        w.0
+        w
     }
 
     /// Parses and validates a file's bytes; `path` only names the file in errors.
@@ -423,7 +423,7 @@ fn write_runs(w: &mut Writer, table: &[u32]) {
         runs.push(e);
         k += n;
     }
-    w.u32s(&runs);
+    w.u32s_owned(runs);
 }
 
 /// Decodes [`write_runs`] into exactly `len` entries (a run past `len` is an error, not an
