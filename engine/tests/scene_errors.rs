@@ -204,7 +204,7 @@ fn virtual_extent_and_resolutions_are_range_checked() {
     let mut bytes = baked.to_bytes();
     const HEADER: usize = 32;
     bytes[HEADER..HEADER + 4].copy_from_slice(&(1u32 << 31).to_le_bytes());
-    let sum = shadel_engine::htex::layout_file::fnv1a(&bytes[HEADER..]);
+    let sum = shadel_engine::htex::layout_file::checksum(&bytes[HEADER..]);
     bytes[24..32].copy_from_slice(&sum.to_le_bytes());
     let e = BakedLayout::from_bytes(&bytes, std::path::Path::new("big.htexl")).unwrap_err().to_string();
     assert!(e.contains("big.htexl") && e.contains("virtual extent 2147483648"), "{e}");

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
-use shadel::engine::htex::layout_file::fnv1a;
+use shadel::engine::htex::layout_file::checksum;
 use shadel::engine::htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, MeshOptions};
 use shadel::engine::reference::{render_path, PathSettings};
 use shadel::engine::render::{Method, RenderOptions, RenderPlan};
@@ -300,7 +300,7 @@ fn reseal(bytes: &[u8], edit: &[Edit]) -> Vec<u8> {
     let payload = apply(&bytes[HEADER..], edit);
     let mut file = bytes[..HEADER].to_vec();
     file[16..24].copy_from_slice(&(payload.len() as u64).to_le_bytes());
-    file[24..32].copy_from_slice(&fnv1a(&payload).to_le_bytes());
+    file[24..32].copy_from_slice(&checksum(&payload).to_le_bytes());
     file.extend_from_slice(&payload);
     file
 }

@@ -1,7 +1,7 @@
 //! Baked Htex layouts (`*.htexl`): what `shadel bake` writes and the renderer loads.
 //!
 //! Format (little-endian): an 8-byte magic `SHDLHTEX`, u32 version, u32 reserved, u64 payload
-//! length, u64 FNV-1a checksum of the payload, then the payload: the atlas configuration and,
+//! length, u64 [`Checksum`](crate::hashing::Checksum) of the payload, then the payload: the atlas configuration and,
 //! per object, its name, the hash of the geometry it was baked from ([`source_hash`]), halfedge
 //! topology, mesh report and layout. Loading checks magic,
 //! version, length and checksum, bounds every count by the bytes left, and validates the
@@ -12,15 +12,16 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-pub use crate::hashing::fnv1a;
-use crate::hashing::fnv1a_extend;
+pub use crate::hashing::checksum;
+use crate::hashing::Checksum;
 
 use super::atlas::{AtlasConfig, AtlasLayout, ObjectLayout};
 use super::mesh::{HalfedgeMesh, MeshReport, NONE};
 
 pub const MAGIC: [u8; 8] = *b"SHDLHTEX";
-/// 2: each object carries the hash of its source geometry.
-pub const VERSION: u32 = 2;
+/// 2: each object carries the hash of its source geometry. 3: word-wise checksum and source
+/// hash ([`Checksum`]) in place of FNV-1a.
+pub const VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 4 + 8 + 8;
 
 /// One object of a baked layout.
@@ -59,16 +60,20 @@ pub enum LayoutFileError {
     Invalid { path: PathBuf, what: String },
 }
 
-/// The identity of the geometry a layout object is baked from: FNV-1a of its object-space
+/// The identity of the geometry a layout object is baked from: the [`Checksum`] of its object-space
 /// positions (bit patterns) and triangle indices. Another mesh with the same triangle count (or
 /// the same mesh edited) hashes differently, so its layout is refused instead of misused.
 pub fn source_hash(positions: &[Vec3], triangles: &[[u32; 3]]) -> u64 {
-    let h = fnv1a_extend(fnv1a(&(positions.len() as u64).to_le_bytes()), bytemuck::cast_slice(positions));
-    fnv1a_extend(fnv1a_extend(h, &(triangles.len() as u64).to_le_bytes()), bytemuck::cast_slice(triangles))
+    let mut c = Checksum::default();
+    c.update(&(positions.len() as u64).to_le_bytes());
+    c.update(bytemuck::cast_slice(positions));
+    c.update(&(triangles.len() as u64).to_le_bytes());
+    c.update(bytemuck::cast_slice(triangles));
+    c.finish()
 }
 
 /// The header of a sealed file: `magic`, `version`, a reserved word, the payload's length and
-/// FNV-1a checksum.
+/// checksum.
 fn header(magic: [u8; 8], version: u32, payload_len: usize, checksum: u64) -> [u8; HEADER] {
     let mut h = [0u8; HEADER];
     h[..8].copy_from_slice(&magic);
@@ -143,7 +148,7 @@ pub(crate) fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: 
     if payload.len() as u64 != len {
         return Err(LayoutFileError::Invalid { path: p(), what: format!("{} bytes after the payload", payload.len() as u64 - len) });
     }
-    if fnv1a(payload) != sum {
+    if checksum(payload) != sum {
         return Err(LayoutFileError::Checksum { path: p() });
     }
     Ok(payload)
@@ -218,9 +223,11 @@ impl<'a> Writer<'a> {
     pub(crate) fn len(&self) -> usize {
         self.parts.iter().map(|p| p.len()).sum()
     }
-    /// FNV-1a of the parts in order (the checksum of their concatenation).
+    /// The [`Checksum`] of the parts' concatenation.
     pub(crate) fn checksum(&self) -> u64 {
-        self.parts.iter().fold(fnv1a(&[]), |h, part| fnv1a_extend(h, part))
+        let mut c = Checksum::default();
+        self.parts.iter().for_each(|part| c.update(part));
+        c.finish()
     }
 }
 

@@ -3,8 +3,8 @@
 //! where each level lies in the virtual texture. `shadel bake --param uv` writes it; os-uv loads
 //! it or builds it at load time.
 //!
-//! The file uses the Htex layouts' container (magic `SHDLUVAT`, version, length, FNV-1a
-//! checksum; written atomically) and is validated on load: counts bounded by the bytes left,
+//! The file uses the Htex layouts' container (magic `SHDLUVAT`, version, length,
+//! [`Checksum`](crate::hashing::Checksum); written atomically) and is validated on load: counts bounded by the bytes left,
 //! every table entry naming a triangle of its object, every level rectangle inside the virtual
 //! texture and disjoint from the others.
 
@@ -20,8 +20,9 @@ use crate::uv_atlas::{parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_L
 use crate::virtual_texture::{VtGeometry, VtRect, SHADEL};
 
 pub const MAGIC: [u8; 8] = *b"SHDLUVAT";
-/// 2: surface tables stored as runs.
-pub const VERSION: u32 = 2;
+/// 2: surface tables stored as runs. 3: word-wise checksum and source hash
+/// ([`crate::hashing::Checksum`]).
+pub const VERSION: u32 = 3;
 
 /// One instance's atlas and where its levels lie in the virtual texture.
 #[derive(Clone, Debug, PartialEq)]

@@ -45,17 +45,25 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         });
     }
+    let tt = std::time::Instant::now();
     let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
         path: path.into(),
         source,
     })?;
-    // A stray non-UTF-8 byte (a Latin-1 comment, a name) must not fail the whole file.
-    let text = String::from_utf8_lossy(&bytes);
+    eprintln!("TT read {:.3}", tt.elapsed().as_secs_f64());
+    // A stray non-UTF-8 byte (a Latin-1 comment, a name) must not fail the whole file. (The
+    // strict check first: it is several times faster than the lossy one on valid text.)
+    let text = match std::str::from_utf8(&bytes) {
+        Ok(text) => std::borrow::Cow::Borrowed(text),
+        Err(_) => String::from_utf8_lossy(&bytes),
+    };
     let parse_error = |(line, what): (usize, String)| SceneError::Parse {
         path: path.into(),
         message: format!("line {line}: {what}"),
     };
+    eprintln!("TT utf8 {:.3}", tt.elapsed().as_secs_f64());
     let chunks = parse_chunks(&text).map_err(parse_error)?;
+    eprintln!("TT parse {:.3}", tt.elapsed().as_secs_f64());
     let skipped: usize = chunks.iter().map(|c| c.skipped).sum();
     if skipped > 0 {
         log::warn!(
@@ -152,6 +160,7 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
     let default_material = out_materials.len() as u32;
     out_materials.push(Material::default());
 
+    eprintln!("TT models {:.3}", tt.elapsed().as_secs_f64());
     let positions: Vec<&[Vec3]> = chunks.iter().map(|c| c.positions.as_slice()).collect();
     let texcoords: Vec<&[Vec2]> = chunks.iter().map(|c| c.texcoords.as_slice()).collect();
     let (positions, texcoords) = (Concat::new(&positions), Concat::new(&texcoords));
@@ -168,6 +177,7 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             Ok(mesh)
         })
         .collect::<Result<_, SceneError>>()?;
+    eprintln!("TT meshes {:.3}", tt.elapsed().as_secs_f64());
     if meshes.is_empty() {
         return Err(SceneError::Invalid {
             path: path.into(),
@@ -365,31 +375,15 @@ struct Counts {
     vn: usize,
 }
 
-/// The statement keyword of a line (its first word).
-fn keyword(line: &str) -> &str {
-    line.split_ascii_whitespace().next().unwrap_or("")
-}
-
 /// Cuts `text` into chunks of whole lines (a few per core) and parses them in parallel; the
 /// error is the first bad line of the file.
 fn parse_chunks(text: &str) -> Result<Vec<Chunk<'_>>, (usize, String)> {
     let pieces = split_lines(text, 8 * rayon::current_num_threads());
     let counts: Vec<Counts> = pieces
         .par_iter()
-        .map(|piece| {
-            let mut c = Counts::default();
-            for line in piece.lines() {
-                c.lines += 1;
-                match keyword(line) {
-                    "v" => c.v += 1,
-                    "vt" => c.vt += 1,
-                    "vn" => c.vn += 1,
-                    _ => {}
-                }
-            }
-            c
-        })
+        .map(|piece| count_piece(piece.as_bytes()))
         .collect();
+    let tc = std::time::Instant::now();
     let mut before = Vec::with_capacity(counts.len());
     let mut total = Counts::default();
     for c in &counts {
@@ -401,11 +395,37 @@ fn parse_chunks(text: &str) -> Result<Vec<Chunk<'_>>, (usize, String)> {
             vn: total.vn + c.vn,
         };
     }
+    eprintln!("TT   counts at {:?}", tc);
     pieces
         .par_iter()
         .zip(before)
         .map(|(piece, start)| parse_chunk(piece, start))
         .collect()
+}
+
+/// The lines of `piece` (as `str::lines` counts them) and how many of them define a position,
+/// a texture coordinate and a normal: a byte scan, as the parse's first pass over the file.
+fn count_piece(piece: &[u8]) -> Counts {
+    let mut c = Counts::default();
+    let ws = |b: u8| b.is_ascii_whitespace();
+    for line in piece.split(|&b| b == b'\n') {
+        c.lines += 1;
+        // The keyword: the first word, ended by whitespace or the line's end.
+        let Some(at) = line.iter().position(|&b| !ws(b)) else { continue };
+        let word = &line[at..];
+        let ends = |k: usize| word.get(k).is_none_or(|&b| ws(b));
+        match (word[0], word.get(1)) {
+            (b'v', _) if ends(1) => c.v += 1,
+            (b'v', Some(b't')) if ends(2) => c.vt += 1,
+            (b'v', Some(b'n')) if ends(2) => c.vn += 1,
+            _ => {}
+        }
+    }
+    // `split` yields an empty piece after a final line break; `lines` does not count it.
+    if piece.last() == Some(&b'\n') {
+        c.lines -= 1;
+    }
+    c
 }
 
 /// `text` in about `n` pieces, each ending at a line break.
@@ -439,20 +459,19 @@ fn parse_chunk(text: &str, start: Counts) -> Result<Chunk<'_>, (usize, String)> 
         let rest = || line.trim_start_matches(|c: char| c.is_ascii_whitespace())[kw.len()..].trim();
         match kw {
             "v" => {
-                let xyz: Vec<f32> = words
-                    .by_ref()
-                    .take(3)
-                    .map_while(|w| w.parse::<f32>().ok())
-                    .collect();
-                if xyz.len() < 3 {
-                    return fail(format!("vertex `{}` needs three numbers", line.trim()));
+                let mut xyz = [0f32; 3];
+                for c in &mut xyz {
+                    match words.next().map(str::parse::<f32>) {
+                        Some(Ok(x)) => *c = x,
+                        _ => return fail(format!("vertex `{}` needs three numbers", line.trim())),
+                    }
                 }
-                let p = Vec3::from_slice(&xyz);
-                let extra: Vec<&str> = words.collect();
+                let p = Vec3::from_array(xyz);
+                let first_extra = words.next();
                 // x y z, x y z w (homogeneous) or x y z r g b (the colour is not used).
-                let p = match extra.len() {
-                    0 | 3 => p,
-                    1 => match extra[0].parse::<f32>() {
+                let p = match (first_extra, words.count()) {
+                    (None, _) | (Some(_), 2) => p,
+                    (Some(w), 0) => match w.parse::<f32>() {
                         Ok(w) if w != 0.0 => p / w,
                         _ => {
                             return fail(format!(

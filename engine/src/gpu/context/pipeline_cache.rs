@@ -6,15 +6,15 @@
 //!
 //! The file lives in `SHADEL_PIPELINE_CACHE` when set (a folder; `off` or empty: memory only),
 //! else `$XDG_CACHE_HOME/shadel/` or `~/.cache/shadel/`, named `pipelines-VENDOR-DEVICE-UUID.bin`.
-//! It is framed (magic, length, FNV-1a checksum) and written atomically; a file that is damaged,
+//! It is framed (magic, length, checksum) and written atomically; a file that is damaged,
 //! truncated or made by another driver is ignored with a warning, never handed to the driver.
 
 use std::path::{Path, PathBuf};
 
-use crate::hashing::fnv1a;
+use crate::hashing::checksum;
 use ash::vk;
 
-const MAGIC: &[u8; 8] = b"SHDLPCv1";
+const MAGIC: &[u8; 8] = b"SHDLPCv2";
 const HEADER: usize = 8 + 8 + 8;
 
 /// Where the cache of a device with these properties lives (None: memory only).
@@ -37,7 +37,7 @@ pub(crate) fn frame(data: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + data.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&(data.len() as u64).to_le_bytes());
-    out.extend_from_slice(&fnv1a(data).to_le_bytes());
+    out.extend_from_slice(&checksum(data).to_le_bytes());
     out.extend_from_slice(data);
     out
 }
@@ -54,7 +54,7 @@ pub(crate) fn unframe<'a>(file: &'a [u8], props: &vk::PhysicalDeviceProperties) 
     if data.len() != len {
         return Err(format!("truncated ({} of {len} bytes)", data.len()));
     }
-    if fnv1a(data) != sum {
+    if checksum(data) != sum {
         return Err("checksum mismatch".into());
     }
     let word = |i: usize| data.get(4 * i..4 * i + 4).map(|w| u32::from_le_bytes(w.try_into().unwrap()));
