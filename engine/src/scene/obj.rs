@@ -45,12 +45,10 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         });
     }
-    let tt = std::time::Instant::now();
     let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
         path: path.into(),
         source,
     })?;
-    eprintln!("TT read {:.3}", tt.elapsed().as_secs_f64());
     // A stray non-UTF-8 byte (a Latin-1 comment, a name) must not fail the whole file. (The
     // strict check first: it is several times faster than the lossy one on valid text.)
     let text = match std::str::from_utf8(&bytes) {
@@ -61,9 +59,7 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
         path: path.into(),
         message: format!("line {line}: {what}"),
     };
-    eprintln!("TT utf8 {:.3}", tt.elapsed().as_secs_f64());
     let chunks = parse_chunks(&text).map_err(parse_error)?;
-    eprintln!("TT parse {:.3}", tt.elapsed().as_secs_f64());
     let skipped: usize = chunks.iter().map(|c| c.skipped).sum();
     if skipped > 0 {
         log::warn!(
@@ -160,7 +156,6 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
     let default_material = out_materials.len() as u32;
     out_materials.push(Material::default());
 
-    eprintln!("TT models {:.3}", tt.elapsed().as_secs_f64());
     let positions: Vec<&[Vec3]> = chunks.iter().map(|c| c.positions.as_slice()).collect();
     let texcoords: Vec<&[Vec2]> = chunks.iter().map(|c| c.texcoords.as_slice()).collect();
     let (positions, texcoords) = (Concat::new(&positions), Concat::new(&texcoords));
@@ -177,7 +172,6 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             Ok(mesh)
         })
         .collect::<Result<_, SceneError>>()?;
-    eprintln!("TT meshes {:.3}", tt.elapsed().as_secs_f64());
     if meshes.is_empty() {
         return Err(SceneError::Invalid {
             path: path.into(),
@@ -383,7 +377,6 @@ fn parse_chunks(text: &str) -> Result<Vec<Chunk<'_>>, (usize, String)> {
         .par_iter()
         .map(|piece| count_piece(piece.as_bytes()))
         .collect();
-    let tc = std::time::Instant::now();
     let mut before = Vec::with_capacity(counts.len());
     let mut total = Counts::default();
     for c in &counts {
@@ -395,7 +388,6 @@ fn parse_chunks(text: &str) -> Result<Vec<Chunk<'_>>, (usize, String)> {
             vn: total.vn + c.vn,
         };
     }
-    eprintln!("TT   counts at {:?}", tc);
     pieces
         .par_iter()
         .zip(before)
