@@ -233,12 +233,11 @@ impl HalfedgeMesh {
         }
         drop((candidates, duplicate_of, triangle_of));
 
-        // Every face-edge as (undirected key, face·3 + k), sorted: the uses of one edge are
-        // contiguous. Sorting beats hashing here (one allocation, cache-friendly).
+        // Every face-edge as (the edge's larger vertex, face·3 + k), bucketed by its smaller
+        // vertex with a counting sort and sorted within each bucket: the order of one full sort
+        // by (undirected edge, face-edge), in linear time, and the uses of one edge contiguous.
+        // Sorting beats hashing here (one allocation, cache-friendly).
         let nf = tris.len();
-        let key = |a: u32, b: u32| ((a.min(b) as u64) << 32) | a.max(b) as u64;
-        // A counting sort by the edge's smaller vertex (the key's high word), then each vertex's
-        // few uses sorted by key: the order of one full sort of (key, face-edge), in linear time.
         let mut bucket = vec![0u32; positions.len() + 1];
         for t in &tris {
             for k in 0..3 {
@@ -248,37 +247,38 @@ impl HalfedgeMesh {
         for v in 1..bucket.len() {
             bucket[v] += bucket[v - 1];
         }
-        let mut uses: Vec<(u64, u32)> = vec![(0, 0); 3 * nf];
+        let mut uses: Vec<(u32, u32)> = vec![(0, 0); 3 * nf];
         let mut fill = bucket.clone();
         for (f, t) in tris.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
                 let slot = &mut fill[a.min(b) as usize];
-                uses[*slot as usize] = (key(a, b), (3 * f + k) as u32);
+                uses[*slot as usize] = (a.max(b), (3 * f + k) as u32);
                 *slot += 1;
             }
         }
         drop(fill);
+        // One edge's uses: a run of equal larger vertices within a bucket.
+        let mut groups: Vec<(u32, u32)> = Vec::with_capacity(3 * nf / 2 + 1);
         for v in 0..positions.len() {
-            uses[bucket[v] as usize..bucket[v + 1] as usize].sort_unstable();
-        }
-        drop(bucket);
-        let groups: Vec<(usize, usize)> = {
-            let mut g = Vec::with_capacity(3 * nf / 2 + 1);
+            let (lo, hi) = (bucket[v] as usize, bucket[v + 1] as usize);
+            let uses = &mut uses[lo..hi];
+            uses.sort_unstable();
             let mut start = 0;
             for i in 1..=uses.len() {
                 if i == uses.len() || uses[i].0 != uses[start].0 {
-                    g.push((start, i));
+                    groups.push(((lo + start) as u32, (lo + i) as u32));
                     start = i;
                 }
             }
-            g
-        };
+        }
+        drop(bucket);
 
         // 3. Orientation: breadth-first over faces sharing a two-face edge, flipping disagreeing
         // ones. `across[3f + k]`: the face-edge on the other side of face-edge k of f.
         let mut across = vec![NONE; 3 * nf];
         for &(a, b) in &groups {
+            let (a, b) = (a as usize, b as usize);
             if b - a == 2 {
                 across[uses[a].1 as usize] = uses[a + 1].1;
                 across[uses[a + 1].1 as usize] = uses[a].1;
@@ -354,6 +354,7 @@ impl HalfedgeMesh {
         let mut hs: Vec<u32> = Vec::new();
         let mut used: Vec<bool> = Vec::new();
         for &(a, b) in &groups {
+            let (a, b) = (a as usize, b as usize);
             hs.clear();
             hs.extend(uses[a..b].iter().map(|u| halfedge_of(u.1)));
             hs.sort_unstable();
