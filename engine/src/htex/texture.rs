@@ -303,8 +303,29 @@ fn corner_texel(r: u32, xy: Vec2) -> (u32, u32) {
 }
 
 /// The sets of corner texels that must agree: one per vertex fan (corners around a vertex
-/// reachable through shared edges) and one per face centroid. Each entry is (edge, corner xy).
-pub fn corner_groups(mesh: &HalfedgeMesh) -> Vec<Vec<(u32, Vec2)>> {
+/// reachable through shared edges) and one per face centroid. Each entry is (edge, corner xy);
+/// group `g` is `entries[starts[g]..starts[g + 1]]`.
+pub struct CornerGroups {
+    pub starts: Vec<u32>,
+    pub entries: Vec<(u32, Vec2)>,
+}
+
+impl CornerGroups {
+    pub fn len(&self) -> usize {
+        self.starts.len() - 1
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    pub fn group(&self, g: usize) -> &[(u32, Vec2)] {
+        &self.entries[self.starts[g] as usize..self.starts[g + 1] as usize]
+    }
+}
+
+/// The [`CornerGroups`] of `mesh`: vertex fans ordered by their lowest halfedge, then the faces.
+/// One flat array, filled by counting (a map of a million small lists cost seconds on the 2 M
+/// grid, most of it in the allocator and in first touches of fresh memory).
+pub fn corner_groups(mesh: &HalfedgeMesh) -> CornerGroups {
     let nh = mesh.halfedge_count();
     // Union-find over halfedges: h and next(twin(h)) leave the same vertex through one fan.
     let mut parent: Vec<u32> = (0..nh as u32).collect();
@@ -325,24 +346,60 @@ pub fn corner_groups(mesh: &HalfedgeMesh) -> Vec<Vec<(u32, Vec2)>> {
             }
         }
     }
-    let mut groups: std::collections::HashMap<u32, Vec<(u32, Vec2)>> = std::collections::HashMap::new();
+    // Each fan's root is its lowest halfedge; two candidate entries per halfedge, in halfedge
+    // order, the repeats (a quad's corner seen from both of its halfedges) dropped.
+    let root: Vec<u32> = (0..nh as u32).map(|h| find(&mut parent, h)).collect();
+    let mut slot = vec![NONE; nh];
+    let mut capacity: Vec<u32> = Vec::new();
+    for h in 0..nh {
+        if root[h] == h as u32 {
+            slot[h] = capacity.len() as u32;
+            capacity.push(0);
+        }
+    }
+    for h in 0..nh {
+        capacity[slot[root[h] as usize] as usize] += 2;
+    }
+    let mut begin = Vec::with_capacity(capacity.len() + 1);
+    let mut total = 0u32;
+    for &c in &capacity {
+        begin.push(total);
+        total += c;
+    }
+    begin.push(total);
+    let mut filled = vec![0u32; capacity.len()];
+    let mut scratch = vec![(0u32, Vec2::ZERO); total as usize];
     for h in 0..nh as u32 {
-        let root = find(&mut parent, h);
-        let g = groups.entry(root).or_default();
+        let g = slot[root[h as usize] as usize] as usize;
         // The vertex v(h) is corner (1, 0) of h's chart and (0, 1) of prev(h)'s chart.
         for c in [ChartPoint { h, uv: Vec2::X }, ChartPoint { h: mesh.prev(h), uv: Vec2::Y }] {
-            let (e, xy) = halfedge_to_quad(mesh, c);
-            if !g.contains(&(e, xy)) {
-                g.push((e, xy));
+            let entry = halfedge_to_quad(mesh, c);
+            let at = begin[g] as usize;
+            let group = &mut scratch[at..at + filled[g] as usize + 1];
+            let (last, seen) = group.split_last_mut().unwrap();
+            if !seen.contains(&entry) {
+                *last = entry;
+                filled[g] += 1;
             }
         }
     }
-    let mut out: Vec<Vec<(u32, Vec2)>> = groups.into_values().collect();
-    out.sort_by_key(|g| (g[0].0, (g[0].1.x * 2.0 + g[0].1.y) as u32));
-    for f in 0..mesh.face_count() as u32 {
-        out.push((0..3).map(|k| halfedge_to_quad(mesh, ChartPoint { h: 3 * f + k, uv: Vec2::ZERO })).collect());
+    // Compacted in place (each group moves down or stays): fresh memory is what costs here.
+    let mut starts = Vec::with_capacity(capacity.len() + mesh.face_count() + 1);
+    let mut entries = scratch;
+    let mut end = 0;
+    for g in 0..capacity.len() {
+        starts.push(end as u32);
+        let at = begin[g] as usize;
+        entries.copy_within(at..at + filled[g] as usize, end);
+        end += filled[g] as usize;
     }
-    out
+    entries.truncate(end);
+    for f in 0..mesh.face_count() as u32 {
+        starts.push(entries.len() as u32);
+        entries.extend((0..3).map(|k| halfedge_to_quad(mesh, ChartPoint { h: 3 * f + k, uv: Vec2::ZERO })));
+    }
+    starts.push(entries.len() as u32);
+    CornerGroups { starts, entries }
 }
 
 /// Texels of one object at every level: `levels[l][(edge · R_l + j) · R_l + i]`.
@@ -378,6 +435,11 @@ impl HtexTexture {
     /// Bakes `signal(object-space position)` into every texel of every level, then makes corners
     /// consistent and boundary halves mirror their present halves.
     pub fn bake(mesh: &HalfedgeMesh, base_log2: u32, signal: impl Fn(Vec3) -> Vec4 + Sync) -> Self {
+        Self::bake_with_groups(mesh, &corner_groups(mesh), base_log2, signal)
+    }
+
+    /// [`HtexTexture::bake`] with `mesh`'s [`corner_groups`] made once for several textures.
+    pub fn bake_with_groups(mesh: &HalfedgeMesh, groups: &CornerGroups, base_log2: u32, signal: impl Fn(Vec3) -> Vec4 + Sync) -> Self {
         let nlevels = Self::level_count(base_log2);
         let ne = mesh.edge_count() as u32;
         let mut levels = Vec::with_capacity(nlevels as usize);
@@ -403,23 +465,23 @@ impl HtexTexture {
             levels.push(data);
         }
         let mut tex = HtexTexture { base_log2, levels };
-        tex.make_corners_consistent(mesh);
+        tex.make_corners_consistent(groups);
         tex.mirror_boundaries(mesh);
         tex
     }
 
     /// Sets every corner texel of each vertex fan and each face centroid to the group's mean.
-    pub fn make_corners_consistent(&mut self, mesh: &HalfedgeMesh) {
-        let groups = corner_groups(mesh);
+    pub fn make_corners_consistent(&mut self, groups: &CornerGroups) {
         for l in 0..self.levels.len() as u32 {
             let r = self.resolution(l);
-            for g in &groups {
-                let texels: Vec<(u32, u32, u32)> = g.iter().map(|&(e, xy)| {
+            for g in 0..groups.len() {
+                let group = groups.group(g);
+                let texel = |&(e, xy): &(u32, Vec2)| {
                     let (i, j) = corner_texel(r, xy);
                     (e, i, j)
-                }).collect();
-                let mean = texels.iter().map(|&(e, i, j)| self.texel(l, e, i, j)).sum::<Vec4>() / texels.len() as f32;
-                for (e, i, j) in texels {
+                };
+                let mean = group.iter().map(texel).map(|(e, i, j)| self.texel(l, e, i, j)).sum::<Vec4>() / group.len() as f32;
+                for (e, i, j) in group.iter().map(texel) {
                     *self.texel_mut(l, e, i, j) = mean;
                 }
             }

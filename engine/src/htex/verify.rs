@@ -7,7 +7,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::chart::to_next;
 use super::mesh::{HalfedgeMesh, NONE};
-use super::texture::{CreaseRule, FaceFilter, HtexTexture};
+use super::texture::{corner_groups, CreaseRule, FaceFilter, HtexTexture};
 
 /// Largest and mean discontinuity found, relative to the signal's range (per channel, max over
 /// channels), and how many point pairs were compared.
@@ -47,12 +47,15 @@ pub fn smooth_random(seed: u64, scale: f32) -> impl Fn(Vec3) -> Vec4 + Sync {
 }
 
 /// Parameters along an edge (quad coordinate from one end) where samples are taken: dense within
-/// a texel of the ends, where corner handling matters.
+/// a texel of the ends, where corner handling matters. Each once: at coarse levels the texel
+/// marks meet the fixed ones (at 2 texels per quad 26 are 19 points).
 fn edge_params(r: u32) -> Vec<f32> {
     let t = 1.0 / r as f32;
     let mut s = vec![0.0, 1e-4, 0.1 * t, 0.25 * t, 0.49 * t, 0.5 * t, 0.51 * t, 0.75 * t, t, 1.5 * t, 0.3, 0.5, 0.7];
     let mirrored: Vec<f32> = s.iter().map(|x| 1.0 - x).collect();
     s.extend(mirrored);
+    s.sort_by(f32::total_cmp);
+    s.dedup();
     s
 }
 
@@ -137,8 +140,10 @@ pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
     let rnd = smooth_random(17, extent);
     // One range for all three coordinates: a flat mesh has a zero range along its normal.
     let range_pos = Vec4::splat(extent);
-    let a = HtexTexture::bake(mesh, base_log2, pos);
-    let b = HtexTexture::bake(mesh, base_log2, rnd);
+    let groups = corner_groups(mesh);
+    let a = HtexTexture::bake_with_groups(mesh, &groups, base_log2, pos);
+    let b = HtexTexture::bake_with_groups(mesh, &groups, base_log2, rnd);
+    drop(groups);
     (0..a.levels.len() as u32)
         .map(|l| check_level(mesh, [(&a, range_pos), (&b, Vec4::splat(2.0))], l))
         .collect()
