@@ -355,6 +355,28 @@ impl HalfedgeMesh {
         let mut used: Vec<bool> = Vec::new();
         for &(a, b) in &groups {
             let (a, b) = (a as usize, b as usize);
+            // The common case, an edge of two faces: its halfedges pair if they run opposite
+            // ways (the general rule below on two uses, without its scratch lists).
+            if b - a == 2 {
+                let (h0, h1) = (halfedge_of(uses[a].1), halfedge_of(uses[a + 1].1));
+                let (lo, hi) = (h0.min(h1) as usize, h0.max(h1) as usize);
+                let e = edge_halfedge.len() as u32;
+                if vert[lo] == vert[next(hi)] && vert[hi] == vert[next(lo)] {
+                    twin[lo] = hi as u32;
+                    twin[hi] = lo as u32;
+                    edge[lo] = e;
+                    edge[hi] = e;
+                    edge_halfedge.push(hi as u32);
+                } else {
+                    // Counted per halfedge, as the general rule counts them.
+                    report.orientation_conflicts += 2;
+                    report.boundary_edges += 2;
+                    edge[lo] = e;
+                    edge[hi] = e + 1;
+                    edge_halfedge.extend_from_slice(&[lo as u32, hi as u32]);
+                }
+                continue;
+            }
             hs.clear();
             hs.extend(uses[a..b].iter().map(|u| halfedge_of(u.1)));
             hs.sort_unstable();

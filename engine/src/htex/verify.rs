@@ -95,6 +95,7 @@ pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture
         }
     };
     let params = edge_params(r);
+    let inner: Vec<f32> = params.iter().copied().filter(|&s| s != 0.0 && s != 1.0).collect();
     // Across every mesh edge: the owner's chart at (x, 1 − x) and the twin's at (1 − x, x).
     let edges = (0..mesh.edge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, e| {
         let h = mesh.edge_halfedge[e as usize];
@@ -111,7 +112,8 @@ pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture
     let halfedges = (0..mesh.halfedge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, h| {
         let (fh, fnext) = (filter(h), filter(mesh.next(h)));
         // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
-        for &s in &params {
+        // (Their ends are the centroid and vertex pairs compared below.)
+        for &s in &inner {
             let uv = Vec2::new(0.0, s);
             add(&mut acc, fh.sample(uv), fnext.sample(to_next(uv)));
         }
