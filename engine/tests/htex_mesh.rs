@@ -126,6 +126,50 @@ fn flipped_faces_are_reoriented() {
     assert_seamless(&m, "reoriented sphere");
 }
 
+/// Two faces that run their shared edge the same way, kept as they are (no reorientation): the
+/// edge cannot pair, so each side becomes a boundary edge of its own, and both halfedges count
+/// as a conflict. A Möbius strip, which no orientation fixes, gets the same treatment at one
+/// edge while the rest of its edges pair.
+#[test]
+fn edges_run_the_same_way_become_two_boundaries() {
+    let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, -Vec3::Y];
+    let faces = vec![vec![0, 1, 2], vec![0, 1, 3]];
+    let keep = MeshOptions { fix_orientation: false, ..Default::default() };
+    let (m, r) = HalfedgeMesh::build(&positions, &faces, &keep);
+    m.check().unwrap();
+    assert_eq!((r.orientation_conflicts, r.boundary_edges, m.edge_count()), (2, 6, 6));
+    assert!((0..6).all(|h| m.twin(h) == u32::MAX), "no halfedge pairs");
+    // Reoriented, the same faces pair at the shared edge.
+    let (m, r) = build(&positions, &faces);
+    assert_eq!((r.flipped_faces, r.orientation_conflicts, r.boundary_edges, m.edge_count()), (1, 0, 4, 5));
+
+    // A Möbius strip of 8 quads (16 triangles): one edge stays in conflict whichever way the
+    // faces are turned.
+    let n = 8u32;
+    let mut positions = Vec::new();
+    for i in 0..n {
+        let a = i as f32 / n as f32 * std::f32::consts::TAU;
+        let (w, t) = (0.3f32, a / 2.0);
+        let c = Vec3::new(a.cos(), a.sin(), 0.0);
+        let d = Vec3::new(a.cos() * t.cos(), a.sin() * t.cos(), t.sin()) * w;
+        positions.extend([c - d, c + d]);
+    }
+    let mut faces = Vec::new();
+    for i in 0..n {
+        let (a0, a1) = (2 * i, 2 * i + 1);
+        // The last quad joins the first one's rows swapped: the half twist.
+        let (b0, b1) = if i + 1 == n { (1, 0) } else { (2 * i + 2, 2 * i + 3) };
+        faces.push(vec![a0, b0, b1]);
+        faces.push(vec![a0, b1, a1]);
+    }
+    let (m, r) = build(&positions, &faces);
+    assert_eq!(r.orientation_conflicts, 2, "{r:?}");
+    assert_eq!(r.non_manifold_edges, 0);
+    // The strip's one boundary loop (2n edges) and the conflicted edge's two sides.
+    assert_eq!(r.boundary_edges, 2 * n as usize + 2, "{r:?}");
+    assert_eq!(m.edge_count(), 3 * 2 * n as usize / 2 + n as usize + 1, "{r:?}");
+}
+
 #[test]
 fn unwelded_soup_welds_back_to_a_closed_mesh() {
     let s = generate::sphere("s", 6, 10, |_| 1.0);

@@ -360,13 +360,14 @@ impl Chunk<'_> {
     }
 }
 
-/// How many of each element a chunk defines, and its lines.
+/// How many of each element a chunk defines, and its lines (and faces, to size its arrays).
 #[derive(Clone, Copy, Default)]
 struct Counts {
     lines: usize,
     v: usize,
     vt: usize,
     vn: usize,
+    f: usize,
 }
 
 /// Cuts `text` into chunks of whole lines (a few per core) and parses them in parallel; the
@@ -386,17 +387,19 @@ fn parse_chunks(text: &str) -> Result<Vec<Chunk<'_>>, (usize, String)> {
             v: total.v + c.v,
             vt: total.vt + c.vt,
             vn: total.vn + c.vn,
+            f: total.f + c.f,
         };
     }
     pieces
         .par_iter()
         .zip(before)
-        .map(|(piece, start)| parse_chunk(piece, start))
+        .zip(counts)
+        .map(|((piece, start), own)| parse_chunk(piece, start, own))
         .collect()
 }
 
 /// The lines of `piece` (as `str::lines` counts them) and how many of them define a position,
-/// a texture coordinate and a normal: a byte scan, as the parse's first pass over the file.
+/// a texture coordinate, a normal and a face: a byte scan, as the parse's first pass over the file.
 fn count_piece(piece: &[u8]) -> Counts {
     let mut c = Counts::default();
     let ws = |b: u8| b.is_ascii_whitespace();
@@ -410,6 +413,7 @@ fn count_piece(piece: &[u8]) -> Counts {
             (b'v', _) if ends(1) => c.v += 1,
             (b'v', Some(b't')) if ends(2) => c.vt += 1,
             (b'v', Some(b'n')) if ends(2) => c.vn += 1,
+            (b'f', _) if ends(1) => c.f += 1,
             _ => {}
         }
     }
@@ -439,8 +443,16 @@ fn split_lines(text: &str, n: usize) -> Vec<&str> {
     pieces
 }
 
-fn parse_chunk(text: &str, start: Counts) -> Result<Chunk<'_>, (usize, String)> {
-    let mut chunk = Chunk::default();
+/// Parses one piece of the file; `start` counts what came before it, `own` what it holds (its
+/// arrays are sized once, as triangles where faces have more corners).
+fn parse_chunk(text: &str, start: Counts, own: Counts) -> Result<Chunk<'_>, (usize, String)> {
+    let mut chunk = Chunk {
+        positions: Vec::with_capacity(own.v),
+        texcoords: Vec::with_capacity(own.vt),
+        corners: Vec::with_capacity(3 * own.f),
+        face_ends: Vec::with_capacity(own.f),
+        ..Default::default()
+    };
     let mut normals = 0usize;
     for (n, line) in text.lines().enumerate() {
         let number = start.lines + n + 1;
