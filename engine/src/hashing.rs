@@ -54,9 +54,9 @@ pub type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
 
 /// A 64-bit checksum of a byte stream, fed in pieces of any size: four independent lanes over
 /// 8-byte little-endian words (each step `(lane ^ word) · K`, rotated, a bijection of the lane,
-/// so any change to one word changes the result), mixed with the length at the end. It reads
-/// about 8 bytes per multiply where FNV-1a read one: a 118 MB layout's checksum went from a core
-/// busy for 0.15 s to a memory-bound pass.
+/// so any change to one word changes the result), mixed with the length at the end. It takes
+/// 8 bytes per multiply where FNV-1a took one: FNV-1a's serial chain was 9 % of a 2 M-triangle
+/// bake's CPU time (118 MB of layout, 36 MB of geometry hashed).
 #[derive(Clone, Copy, Debug)]
 pub struct Checksum {
     lanes: [u64; 4],
