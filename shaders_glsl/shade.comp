@@ -13,7 +13,8 @@
 // vt_shaded_in_frame; shadels only the persistent layer holds, which no pixel reads this frame,
 // every P frames); in the other frames a shadel that was resident last frame carries its
 // texels' final irradiance and reservoirs from last frame's pool through last frame's page
-// table, traces nothing, and is flagged (pool w = 2) so that spatial reuse leaves it alone.
+// table, traces nothing, and is flagged (pool w = 2) so that spatial reuse leaves it alone. A
+// new shadel only the persistent layer holds waits for its turn (pool w = 0: never shaded).
 // variant: shade_direct -DSHADE_DIRECT_ONLY
 // variant: shade_uv -DUV_ATLAS
 // variant: shade_direct_uv -DSHADE_DIRECT_ONLY -DUV_ATLAS
@@ -56,27 +57,43 @@ layout(constant_id = 0) const uint M_CAP = 20u;
 layout(constant_id = 1) const uint SHADE_INTERVAL = 1u;
 layout(constant_id = 2) const uint PERSISTENT_INTERVAL = 1u;
 
-// The interval of the shadel with slot-list entry `entry`: whether this frame's footprints
-// marked it (the occupancy prez and remap left), or only the persistent layer holds it.
-uint shade_interval_of(uint entry) {
+// Whether this frame's footprints marked the shadel with slot-list entry `entry` (the occupancy
+// prez and remap left); if not, only the persistent layer holds it (no pixel reads it).
+bool shadel_seen(uint entry) {
     uint g = entry >> 6, bit = entry & 63u;
-    bool seen = ((occupancy[2u * g + (bit >> 5)] >> (bit & 31u)) & 1u) != 0u;
-    return seen ? SHADE_INTERVAL : PERSISTENT_INTERVAL;
+    return ((occupancy[2u * g + (bit >> 5)] >> (bit & 31u)) & 1u) != 0u;
 }
 
+// What shade does with a slot's texels when it is not the shadel's turn.
+const uint SHADE_NOW = 0u, CARRY = 1u, WAIT = 2u;
+
 // Carries local texel `l` of the slot with entry `entry` from last frame when this frame is not
-// the shadel's turn and it was resident last frame; false when it must be shaded.
-bool carry_from_last_frame(uint entry, uint out_index, uvec2 l) {
-    if (frame_shade_all() || vt_shaded_in_frame(entry, pc.frame, shade_interval_of(entry))) return false;
+// the shadel's turn and it was resident last frame. A shadel only the persistent layer holds
+// waits for its turn even when it is new (else the first frame would shade the whole persistent
+// layer): it is written never shaded (pool w = 0, an empty reservoir), carried so until its
+// turn, and shaded at once when a pixel reads it first.
+uint carry_from_last_frame(uint entry, uint out_index, uvec2 l) {
+    if (frame_shade_all()) return SHADE_NOW;
+    bool seen = shadel_seen(entry);
+    if (vt_shaded_in_frame(entry, pc.frame, seen ? SHADE_INTERVAL : PERSISTENT_INTERVAL)) return SHADE_NOW;
     uint prev = vt_slot(prev_page_table[entry >> 6], entry & 63u);
-    if (prev == VT_INVALID || prev >= pc.capacity) return false;
+    bool resident = prev != VT_INVALID && prev < pc.capacity;
     uint k = prev * 64u + l.y * 8u + l.x;
-    pool[out_index] = vec4(prev_pool[k].xyz, 2.0);
+    vec4 last = resident ? prev_pool[k] : vec4(0.0);
+    if (seen && last.w == 0.0) return SHADE_NOW;
+    pool[out_index] = vec4(last.xyz, last.w == 0.0 ? 0.0 : 2.0);
 #ifndef SHADE_DIRECT_ONLY
-    reservoirs[2u * out_index] = prev_reservoirs[2u * k];
-    reservoirs[2u * out_index + 1u] = prev_reservoirs[2u * k + 1u];
+    if (resident) {
+        reservoirs[2u * out_index] = prev_reservoirs[2u * k];
+        reservoirs[2u * out_index + 1u] = prev_reservoirs[2u * k + 1u];
+    } else {
+        uvec4 a, b;
+        reservoir_pack(reservoir_empty(), a, b);
+        reservoirs[2u * out_index] = a;
+        reservoirs[2u * out_index + 1u] = b;
+    }
 #endif
-    return true;
+    return resident ? CARRY : WAIT;
 }
 
 #ifndef SHADE_DIRECT_ONLY
@@ -96,8 +113,9 @@ void main() {
     uint out_index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return; // class padding
-    if (carry_from_last_frame(entry, out_index, l)) {
-        if (l == uvec2(0u)) atomicAdd(stats[STAT_CARRIED], 1u);
+    uint carry = carry_from_last_frame(entry, out_index, l);
+    if (carry != SHADE_NOW) {
+        if (carry == CARRY && l == uvec2(0u)) atomicAdd(stats[STAT_CARRIED], 1u);
         return;
     }
     TexelPoint tp = decode_texel(slot_texel(entry, l));

@@ -43,8 +43,9 @@ void main() {
     uint index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return;
-    // Carried from last frame by shade (shade interval > 1): its irradiance already holds GI.
-    if (pool[index].w > 1.5) return;
+    // Carried from last frame by shade (shade interval > 1, w = 2): its irradiance already
+    // holds GI; or never shaded yet (w = 0, a persistent-layer shadel waiting for its turn).
+    if (pool[index].w != 1.0) return;
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     if (!tp.valid) return;
     vec3 p = tp.position, n = tp.normal;

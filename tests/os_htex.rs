@@ -271,9 +271,11 @@ fn previous_page_table_finds_last_frame() {
             let (Some(s1), Some(s2)) = (slot_of(e1, bit), slot_of(e2, bit)) else { continue };
             for t in 0..64 {
                 assert_eq!(prev_pool[(s1 * 64 + t) as usize], pool1[(s1 * 64 + t) as usize], "last frame's texel moved");
-                // Shaded this frame (w = 1), or carried from last frame's texel unchanged (w = 2).
+                // Shaded this frame (w = 1), carried from last frame's texel unchanged (w = 2), or
+                // a persistent-layer texel still waiting for its first turn (w = 0 both frames).
                 let (now, before) = (pool2[(s2 * 64 + t) as usize], prev_pool[(s1 * 64 + t) as usize]);
-                assert!(now[3] == 1.0 || now == [before[0], before[1], before[2], 2.0], "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})");
+                let waiting = before[3] == 0.0 && now == [0.0; 4];
+                assert!(now[3] == 1.0 || now == [before[0], before[1], before[2], 2.0] || waiting, "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})");
             }
             found += 1;
         }
@@ -499,11 +501,13 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
 }
 
 /// With a shade interval N (and P for shadels only the persistent layer holds) each frame shades
-/// the shadels whose turn it is and carries every other shadel that was resident last frame: the
-/// GPU's carried count equals the Rust twin's (`shaded_in_frame` over this and last frame's page
-/// tables, a shadel's interval by whether the footprint twin marks it for this frame's pixels) in
-/// every frame, with and without GI; the shading rays fall by about N; and direct lighting still
-/// converges to the reference.
+/// the shadels whose turn it is and carries every other shadel that was resident last frame; a
+/// new persistent-layer shadel waits for its turn, and one a pixel reads before it was ever
+/// shaded is shaded at once. The GPU's carried count equals the Rust twin's (`shaded_in_frame`
+/// over this and last frame's page tables, a shadel's interval by whether the footprint twin
+/// marks it for this frame's pixels, and which shadels were shaded since they became resident)
+/// in every frame, with and without GI; the first frame shades fewer shadels than are resident;
+/// the shading rays fall by about N; and direct lighting still converges to the reference.
 #[test]
 fn shade_interval_carries_exactly_the_twins_shadels() {
     use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
@@ -521,6 +525,8 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
             let capacity = r.os_htex().unwrap().capacity;
             let frames = 12u32;
             let mut accum = vec![[0.0f32; 4]; 64 * 64];
+            // Shadels shaded at least once since they became resident (the twin of pool w ≠ 0).
+            let mut shaded_once = std::collections::HashSet::new();
             for frame in 0..frames {
                 let f = r.render_frame().unwrap();
                 assert_eq!((f.stats.gather_misses, f.stats.sanitized), (0, 0));
@@ -534,16 +540,35 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
                         footprint(&o.mesh, r.options().os_htex.crease(), &o.layout, &plan.vt, at, v.lod, |g, b| seen[g as usize] |= 1 << b);
                     }
                 }
-                let mut want = 0;
+                let (mut want, mut resident, mut shaded) = (0, 0, 0);
                 for (g, &(base, mask)) in now.iter().enumerate() {
                     for bit in (0..64).filter(|b| base != INVALID && mask >> b & 1 == 1) {
                         let entry = (g as u32) << 6 | bit;
-                        let every = if seen[g] >> bit & 1 == 1 { n } else { p };
+                        let is_seen = seen[g] >> bit & 1 == 1;
+                        let every = if is_seen { n } else { p };
                         let was_resident = slot_of(before[g], bit).is_some_and(|s| s < capacity);
-                        want += u32::from(!shaded_in_frame(entry, frame, every) && was_resident);
+                        if !was_resident {
+                            shaded_once.remove(&entry);
+                        }
+                        resident += 1;
+                        // Shaded on its turn, or when a pixel reads it and it never was;
+                        // otherwise carried (resident last frame) or left waiting (new).
+                        if shaded_in_frame(entry, frame, every) || (is_seen && !shaded_once.contains(&entry)) {
+                            shaded_once.insert(entry);
+                            shaded += 1;
+                        } else {
+                            want += u32::from(was_resident);
+                        }
                     }
                 }
                 assert_eq!(f.stats.carried, want, "bounces {bounces}, interval {n}, frame {frame}");
+                if frame == 0 {
+                    // (The GPU counts a shadel whose first texel lies on the surface.)
+                    assert!(f.stats.shaded_shadels <= shaded && f.stats.shaded_shadels > 0, "interval {n}: {} shaded on the GPU, {shaded} by the twin", f.stats.shaded_shadels);
+                    if n > 1 {
+                        assert!(shaded < resident, "the first frame leaves persistent-layer shadels to their turns ({shaded} of {resident})");
+                    }
+                }
                 if n > 1 && frame > 0 {
                     assert!(want > 0, "a static view carries shadels");
                 }
