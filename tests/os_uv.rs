@@ -205,6 +205,12 @@ fn uv_layout_file_round_trip_and_refusals() {
     let path = std::path::Path::new("cornell.uvl");
     let bytes = layout.to_bytes();
     assert_eq!(UvLayout::from_bytes(&bytes, path).unwrap(), layout);
+    // `save` (the payload written part by part) writes what `to_bytes` gathers.
+    let dir = std::env::temp_dir().join(format!("shadel-uvl-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    layout.save(dir.join("cornell.uvl")).unwrap();
+    assert!(std::fs::read(dir.join("cornell.uvl")).unwrap() == bytes, "saved bytes differ from to_bytes");
+    std::fs::remove_dir_all(&dir).unwrap();
     let mut flipped = bytes.clone();
     flipped[bytes.len() / 2] ^= 0x10;
     assert!(matches!(UvLayout::from_bytes(&flipped, path), Err(LayoutFileError::Checksum { .. })));

@@ -79,6 +79,13 @@ fn layout_file_round_trips_and_rejects_damage() {
     let bytes = baked.to_bytes();
     let path = std::path::Path::new("cornell.htexl");
     assert_eq!(BakedLayout::from_bytes(&bytes, path).unwrap(), baked);
+    // `save` writes the payload's parts (borrowed arrays, checksummed piece by piece): the same
+    // bytes as `to_bytes`, which gathers them.
+    let dir = std::env::temp_dir().join(format!("shadel-layout-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    baked.save(dir.join("cornell.htexl")).unwrap();
+    assert!(std::fs::read(dir.join("cornell.htexl")).unwrap() == bytes, "saved bytes differ from to_bytes");
+    std::fs::remove_dir_all(&dir).unwrap();
     // Every truncation is rejected.
     for cut in [0, 7, 20, 31, 32, bytes.len() / 2, bytes.len() - 1] {
         assert!(BakedLayout::from_bytes(&bytes[..cut], path).is_err(), "truncated at {cut} accepted");
