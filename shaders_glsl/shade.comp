@@ -14,7 +14,8 @@
 // every P frames); in the other frames a shadel that was resident last frame carries its
 // texels' final irradiance and reservoirs from last frame's pool through last frame's page
 // table, traces nothing, and is flagged (pool w = 2) so that spatial reuse leaves it alone. A
-// new shadel only the persistent layer holds waits for its turn (pool w = 0: never shaded).
+// new shadel only the persistent layer holds waits for its turn (pool w = 0: never shaded); one
+// shaded while no pixel reads it gets its reservoirs only (w = 3: no direct light, no spatial).
 // variant: shade_direct -DSHADE_DIRECT_ONLY
 // variant: shade_uv -DUV_ATLAS
 // variant: shade_direct_uv -DSHADE_DIRECT_ONLY -DUV_ATLAS
@@ -67,21 +68,26 @@ bool shadel_seen(uint entry) {
 // What shade does with a slot's texels when it is not the shadel's turn.
 const uint SHADE_NOW = 0u, CARRY = 1u, WAIT = 2u;
 
+// Pool w: what a texel holds. A shadel no pixel reads needs only its reservoirs (the persistent
+// layer's fallback), so shade leaves out its direct light and spatial reuse skips it.
+const float POOL_NEVER_SHADED = 0.0, POOL_SHADED = 1.0, POOL_CARRIED = 2.0, POOL_RESERVOIRS_ONLY = 3.0;
+
 // Carries local texel `l` of the slot with entry `entry` from last frame when this frame is not
 // the shadel's turn and it was resident last frame. A shadel only the persistent layer holds
 // waits for its turn even when it is new (else the first frame would shade the whole persistent
-// layer): it is written never shaded (pool w = 0, an empty reservoir), carried so until its
-// turn, and shaded at once when a pixel reads it first.
-uint carry_from_last_frame(uint entry, uint out_index, uvec2 l) {
+// layer): it is written never shaded (an empty reservoir), carried so until its turn. A shadel
+// a pixel reads whose texels hold no final irradiance (never shaded, or last shaded while no
+// pixel read it) is shaded at once.
+uint carry_from_last_frame(uint entry, bool seen, uint out_index, uvec2 l) {
     if (frame_shade_all()) return SHADE_NOW;
-    bool seen = shadel_seen(entry);
     if (vt_shaded_in_frame(entry, pc.frame, seen ? SHADE_INTERVAL : PERSISTENT_INTERVAL)) return SHADE_NOW;
     uint prev = vt_slot(prev_page_table[entry >> 6], entry & 63u);
     bool resident = prev != VT_INVALID && prev < pc.capacity;
     uint k = prev * 64u + l.y * 8u + l.x;
     vec4 last = resident ? prev_pool[k] : vec4(0.0);
-    if (seen && last.w == 0.0) return SHADE_NOW;
-    pool[out_index] = vec4(last.xyz, last.w == 0.0 ? 0.0 : 2.0);
+    bool final_ = last.w == POOL_SHADED || last.w == POOL_CARRIED;
+    if (seen && !final_) return SHADE_NOW;
+    pool[out_index] = vec4(last.xyz, final_ ? POOL_CARRIED : last.w);
 #ifndef SHADE_DIRECT_ONLY
     if (resident) {
         reservoirs[2u * out_index] = prev_reservoirs[2u * k];
@@ -113,7 +119,8 @@ void main() {
     uint out_index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return; // class padding
-    uint carry = carry_from_last_frame(entry, out_index, l);
+    bool seen = shadel_seen(entry);
+    uint carry = carry_from_last_frame(entry, seen, out_index, l);
     if (carry != SHADE_NOW) {
         if (carry == CARRY && l == uvec2(0u)) atomicAdd(stats[STAT_CARRIED], 1u);
         return;
@@ -126,7 +133,7 @@ void main() {
         vec3 p = tp.position, n = tp.normal;
         uvec2 t = tp.virtual_texel;
         uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
-        e_sum = direct_irradiance(p, n, seed);
+        if (seen) e_sum = direct_irradiance(p, n, seed);
         if (l == uvec2(0u)) atomicAdd(stats[STAT_SHADED], 1u);
 
 #ifndef SHADE_DIRECT_ONLY
@@ -167,7 +174,7 @@ void main() {
         atomicAdd(stats[STAT_SANITIZED], 1u);
         res = reservoir_empty();
     }
-    pool[out_index] = vec4(e_sum, 1.0);
+    pool[out_index] = vec4(e_sum, seen ? POOL_SHADED : POOL_RESERVOIRS_ONLY);
 #ifndef SHADE_DIRECT_ONLY
     uvec4 a, b;
     reservoir_pack(res, a, b);

@@ -43,8 +43,8 @@ void main() {
     uint index = slot * 64u + l.y * 8u + l.x;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return;
-    // Carried from last frame by shade (shade interval > 1, w = 2): its irradiance already
-    // holds GI; or never shaded yet (w = 0, a persistent-layer shadel waiting for its turn).
+    // Only texels shade just shaded for a pixel (w = 1): a carried one (w = 2) already holds GI;
+    // one no pixel reads (w = 0 never shaded, 3 reservoirs only) needs no irradiance.
     if (pool[index].w != 1.0) return;
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     if (!tp.valid) return;

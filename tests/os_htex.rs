@@ -271,11 +271,12 @@ fn previous_page_table_finds_last_frame() {
             let (Some(s1), Some(s2)) = (slot_of(e1, bit), slot_of(e2, bit)) else { continue };
             for t in 0..64 {
                 assert_eq!(prev_pool[(s1 * 64 + t) as usize], pool1[(s1 * 64 + t) as usize], "last frame's texel moved");
-                // Shaded this frame (w = 1), carried from last frame's texel unchanged (w = 2), or
-                // a persistent-layer texel still waiting for its first turn (w = 0 both frames).
+                // Shaded this frame for a pixel (w = 1) or for the persistent layer alone (w = 3,
+                // no irradiance), carried from last frame's texel unchanged (final irradiance
+                // w = 2), or carried as it was: never shaded (w = 0) or reservoirs only (w = 3).
                 let (now, before) = (pool2[(s2 * 64 + t) as usize], prev_pool[(s1 * 64 + t) as usize]);
-                let waiting = before[3] == 0.0 && now == [0.0; 4];
-                assert!(now[3] == 1.0 || now == [before[0], before[1], before[2], 2.0] || waiting, "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})");
+                let as_it_was = (before[3] == 0.0 || before[3] == 3.0) && now == before;
+                assert!(now[3] == 1.0 || now == [0.0, 0.0, 0.0, 3.0] || now == [before[0], before[1], before[2], 2.0] || as_it_was, "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})");
             }
             found += 1;
         }
@@ -502,10 +503,11 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
 
 /// With a shade interval N (and P for shadels only the persistent layer holds) each frame shades
 /// the shadels whose turn it is and carries every other shadel that was resident last frame; a
-/// new persistent-layer shadel waits for its turn, and one a pixel reads before it was ever
-/// shaded is shaded at once. The GPU's carried count equals the Rust twin's (`shaded_in_frame`
-/// over this and last frame's page tables, a shadel's interval by whether the footprint twin
-/// marks it for this frame's pixels, and which shadels were shaded since they became resident)
+/// new persistent-layer shadel waits for its turn, and one a pixel reads that holds no final
+/// irradiance (never shaded, or shaded last while no pixel read it) is shaded at once. The GPU's
+/// carried count equals the Rust twin's (`shaded_in_frame` over this and last frame's page
+/// tables, a shadel's interval by whether the footprint twin marks it for this frame's pixels,
+/// and which shadels hold final irradiance)
 /// in every frame, with and without GI; the first frame shades fewer shadels than are resident;
 /// the shading rays fall by about N; and direct lighting still converges to the reference.
 #[test]
@@ -525,7 +527,8 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
             let capacity = r.os_htex().unwrap().capacity;
             let frames = 12u32;
             let mut accum = vec![[0.0f32; 4]; 64 * 64];
-            // Shadels shaded at least once since they became resident (the twin of pool w ≠ 0).
+            // Shadels whose texels hold final irradiance: last shaded for a pixel, since they
+            // became resident (the twin of pool w = 1 or 2).
             let mut shaded_once = std::collections::HashSet::new();
             for frame in 0..frames {
                 let f = r.render_frame().unwrap();
@@ -554,7 +557,11 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
                         // Shaded on its turn, or when a pixel reads it and it never was;
                         // otherwise carried (resident last frame) or left waiting (new).
                         if shaded_in_frame(entry, frame, every) || (is_seen && !shaded_once.contains(&entry)) {
-                            shaded_once.insert(entry);
+                            if is_seen {
+                                shaded_once.insert(entry);
+                            } else {
+                                shaded_once.remove(&entry);
+                            }
                             shaded += 1;
                         } else {
                             want += u32::from(was_resident);
