@@ -555,11 +555,33 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             .par_chunks(1024)
             .map(|chunk| {
                 let mut found = Vec::new();
+                let mut by_x: Vec<(f64, u32)> = Vec::new();
                 for &(a, b) in chunk {
                     let run = &order[a as usize..b as usize];
+                    // Pairs within the cell: all of them in a small cell; in a crowded one (a
+                    // detailed part far smaller than the scene, many vertices per cell) a sweep
+                    // along x compares only vertices less than tol apart in x.
+                    if run.len() <= 32 {
+                        for &(_, i) in run {
+                            let p = positions[i as usize].as_dvec3();
+                            found.extend(run.iter().filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)));
+                        }
+                    } else {
+                        by_x.clear();
+                        by_x.extend(run.iter().map(|&(_, i)| (positions[i as usize].x as f64, i)));
+                        by_x.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+                        for (k, &(x, i)) in by_x.iter().enumerate() {
+                            let p = positions[i as usize].as_dvec3();
+                            for &(_, j) in by_x[k + 1..].iter().take_while(|o| o.0 - x <= tol) {
+                                let (hi, lo) = (i.max(j), i.min(j));
+                                if close(hi, lo, if hi == i { p } else { positions[j as usize].as_dvec3() }) {
+                                    found.push((hi, lo));
+                                }
+                            }
+                        }
+                    }
                     for &(_, i) in run {
                         let p = positions[i as usize].as_dvec3();
-                        found.extend(run.iter().filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)));
                         let raw = raw_cell(p);
                         let c = cell(raw);
                         // Per axis: the own cell, and the neighbour on a side within reach
@@ -633,6 +655,13 @@ mod tests {
             for i in 0..200 {
                 let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::X);
                 positions.push(positions[i] + dir * (tol as f32) * (0.5 + unit()));
+            }
+            if case % 5 == 4 {
+                // A crowded cell: a thousand points within a few tolerances of each other.
+                let c = Vec3::new(unit(), unit(), unit());
+                for _ in 0..1000 {
+                    positions.push(c + Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * (8.0 * tol as f32));
+                }
             }
             let mut report = MeshReport::default();
             let got = weld(&positions, tolerance, &mut report);
