@@ -66,48 +66,58 @@ fn basic_bias_correction_converges_to_the_reference() {
     common::finish(ctx);
 }
 
-/// On the moving-object scene with a fixed seed, the persistent-layer fallback lowers the error in
-/// the pixels the sphere uncovered this frame (both settings in one run).
+/// On the moving-object scene, the persistent-layer fallback lowers the error in the pixels the
+/// sphere uncovered this frame (both settings in one run, the error summed over four seeds).
 #[test]
 fn persistent_fallback_helps_disoccluded_pixels() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
     let sphere = scene.animation[0].instance();
     let (w, h, frames, bounces) = (48u32, 48u32, 12u32, 2u32);
-    let mut results = Vec::new();
-    let mut disoccluded: Vec<usize> = Vec::new();
-    for fallback in [true, false] {
-        // The mechanism alone: every shadel shaded every frame (carried shadels never take the
-        // fallback), trilinear and at lod bias −1 as when the fallback was measured (at 48² and
-        // lod bias 0 the uncovered wall is read at its persistent level, which needs none).
-        let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
-            o.samples = 2;
-            o.bounces = bounces;
-            o.os_htex.fallback = fallback;
-            o.os_htex.shade_interval = 1;
-            o.os_htex.trilinear = true;
-            o.os_htex.lod_bias = -1.0;
-        });
-        let mut prev_vis = Vec::new();
-        let mut last = Vec::new();
-        for _ in 0..frames {
-            last = r.render_frame().unwrap().image;
-            let vis = r.visibility().unwrap();
-            if fallback {
-                // Pixels that showed the sphere last frame and something else now.
-                disoccluded = vis.iter().zip(&prev_vis).enumerate().filter(|(_, (v, p)): &(usize, (&shadel::engine::visibility::VisHit, &shadel::engine::visibility::VisHit))| p.instance == sphere && v.instance != sphere && v.is_hit()).map(|(i, _)| i).collect();
-            }
-            prev_vis = vis;
-        }
-        results.push(last);
-    }
     let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 512, bounces, seed: 2, frame: frames - 1 }, |_, _| {});
-    let pick = |img: &[[f32; 4]]| disoccluded.iter().map(|&i| img[i]).collect::<Vec<_>>();
-    let r_ref = pick(&reference);
-    let (with, without) = (rel_mse(&pick(&results[0]), &r_ref), rel_mse(&pick(&results[1]), &r_ref));
-    eprintln!("{} disoccluded pixels: relMSE with fallback {with:.4}, without {without:.4}", disoccluded.len());
-    assert!(disoccluded.len() >= 10, "the sphere uncovered too few pixels");
-    assert!(with < without, "fallback {with} is not below no-fallback {without}");
+    let mut errors = [0.0f64; 2];
+    for seed in 0..4u32 {
+        let mut results = Vec::new();
+        let mut disoccluded: Vec<usize> = Vec::new();
+        for fallback in [true, false] {
+            // The mechanism alone: every shadel shaded every frame, the persistent layer too
+            // (carried shadels never take the fallback), no spatial reuse (its neighbours bring
+            // the history the fallback would, which hides the fallback in the noise of 26 pixels),
+            // trilinear and at lod bias −1 as when the fallback was measured (at 48² and lod bias
+            // 0 the uncovered wall is read at its persistent level, which needs none).
+            let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
+                o.samples = 2;
+                o.bounces = bounces;
+                o.seed = seed;
+                o.restir.spatial = 0;
+                o.os_htex.fallback = fallback;
+                o.os_htex.shade_interval = 1;
+                o.os_htex.persistent_interval = 1;
+                o.os_htex.trilinear = true;
+                o.os_htex.lod_bias = -1.0;
+            });
+            let mut prev_vis = Vec::new();
+            let mut last = Vec::new();
+            for _ in 0..frames {
+                last = r.render_frame().unwrap().image;
+                let vis = r.visibility().unwrap();
+                if fallback {
+                    // Pixels that showed the sphere last frame and something else now.
+                    disoccluded = vis.iter().zip(&prev_vis).enumerate().filter(|(_, (v, p)): &(usize, (&shadel::engine::visibility::VisHit, &shadel::engine::visibility::VisHit))| p.instance == sphere && v.instance != sphere && v.is_hit()).map(|(i, _)| i).collect();
+                }
+                prev_vis = vis;
+            }
+            results.push(last);
+        }
+        let pick = |img: &[[f32; 4]]| disoccluded.iter().map(|&i| img[i]).collect::<Vec<_>>();
+        let r_ref = pick(&reference);
+        let (with, without) = (rel_mse(&pick(&results[0]), &r_ref), rel_mse(&pick(&results[1]), &r_ref));
+        eprintln!("seed {seed}: {} disoccluded pixels: relMSE with fallback {with:.4}, without {without:.4}", disoccluded.len());
+        assert!(disoccluded.len() >= 10, "the sphere uncovered too few pixels");
+        errors[0] += with;
+        errors[1] += without;
+    }
+    assert!(errors[0] < errors[1], "fallback {} is not below no-fallback {} (summed over seeds)", errors[0], errors[1]);
     common::finish(ctx);
 }
 
