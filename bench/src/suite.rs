@@ -99,6 +99,9 @@ pub struct MethodEntry {
     pub persistent_interval: Option<u32>,
     /// os-htex, os-uv: false marks and filters only each pixel's nearest mip level.
     pub trilinear: Option<bool>,
+    /// os-htex, os-uv: false leaves out the persistent layer's reservoir where a texel has no
+    /// history (`--no-fallback`).
+    pub fallback: Option<bool>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
 }
@@ -143,6 +146,7 @@ impl MethodEntry {
         o.os_htex.shade_interval = self.shade_interval.unwrap_or(o.os_htex.shade_interval);
         o.os_htex.persistent_interval = self.persistent_interval.unwrap_or(o.os_htex.persistent_interval);
         o.os_htex.trilinear = self.trilinear.unwrap_or(o.os_htex.trilinear);
+        o.os_htex.fallback = self.fallback.unwrap_or(o.os_htex.fallback);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)
