@@ -68,10 +68,6 @@ bool shadel_seen(uint entry) {
 // What shade does with a slot's texels when it is not the shadel's turn.
 const uint SHADE_NOW = 0u, CARRY = 1u, WAIT = 2u;
 
-// Pool w: what a texel holds. A shadel no pixel reads needs only its reservoirs (the persistent
-// layer's fallback), so shade leaves out its direct light and spatial reuse skips it.
-const float POOL_NEVER_SHADED = 0.0, POOL_SHADED = 1.0, POOL_CARRIED = 2.0, POOL_RESERVOIRS_ONLY = 3.0;
-
 // Carries local texel `l` of the slot with entry `entry` from last frame when this frame is not
 // the shadel's turn and it was resident last frame. A shadel only the persistent layer holds
 // waits for its turn even when it is new (else the first frame would shade the whole persistent
@@ -84,7 +80,7 @@ uint carry_from_last_frame(uint entry, bool seen, uint out_index, uvec2 l) {
     uint prev = vt_slot(prev_page_table[entry >> 6], entry & 63u);
     bool resident = prev != VT_INVALID && prev < pc.capacity;
     uint k = prev * 64u + l.y * 8u + l.x;
-    vec4 last = resident ? prev_pool[k] : vec4(0.0);
+    vec4 last = resident ? prev_pool[k] : vec4(vec3(0.0), POOL_NEVER_SHADED);
     bool final_ = last.w == POOL_SHADED || last.w == POOL_CARRIED;
     if (seen && !final_) return SHADE_NOW;
     pool[out_index] = vec4(last.xyz, final_ ? POOL_CARRIED : last.w);

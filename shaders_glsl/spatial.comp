@@ -45,7 +45,7 @@ void main() {
     if (entry == VT_INVALID) return;
     // Only texels shade just shaded for a pixel (w = 1): a carried one (w = 2) already holds GI;
     // one no pixel reads (w = 0 never shaded, 3 reservoirs only) needs no irradiance.
-    if (pool[index].w != 1.0) return;
+    if (pool[index].w != POOL_SHADED) return;
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     if (!tp.valid) return;
     vec3 p = tp.position, n = tp.normal;

@@ -47,6 +47,10 @@ uint vt_pool_index_of(uvec4 entry, uvec2 t, uint extent, uint capacity) {
     return slot * 64u + (t.y % 8u) * 8u + t.x % 8u;
 }
 
+// Pool w: what a texel holds (shade writes it, spatial reuse reads it). A shadel no pixel reads
+// needs only its reservoirs (the persistent layer's fallback): no direct light, no spatial reuse.
+const float POOL_NEVER_SHADED = 0.0, POOL_SHADED = 1.0, POOL_CARRIED = 2.0, POOL_RESERVOIRS_ONLY = 3.0;
+
 // Whether the shadel with slot-list entry `entry` ((group << 6) | bit) is shaded in frame `frame`
 // when every shadel is shaded once per `interval` frames, the frames staggered by a hash of the
 // shadel so that each frame shades about 1/interval of them (Rust twin:

@@ -197,16 +197,13 @@ impl<'a> Writer<'a> {
         if cfg!(target_endian = "little") {
             self.bytes(bytes);
         } else {
-            // Every type written this way is made of 4-byte words (u32, f32, Vec3).
-            let swapped: Vec<u8> = bytes.chunks_exact(4).flat_map(|c| [c[3], c[2], c[1], c[0]]).collect();
-            self.parts.push(swapped.into());
+            self.parts.push(le_copy(bytes).into());
         }
     }
     /// Like [`Writer::u32s`], for words made for the file.
     pub(crate) fn u32s_owned(&mut self, v: Vec<u32>) {
         self.u32(v.len() as u32);
-        let bytes: Vec<u8> = v.iter().flat_map(|w| w.to_le_bytes()).collect();
-        self.parts.push(bytes.into());
+        self.parts.push(le_copy(bytemuck::cast_slice(&v)).into());
     }
     /// Raw bytes, borrowed when large.
     pub(crate) fn bytes(&mut self, bytes: &'a [u8]) {
@@ -228,6 +225,16 @@ impl<'a> Writer<'a> {
         let mut c = Checksum::default();
         self.parts.iter().for_each(|part| c.update(part));
         c.finish()
+    }
+}
+
+/// A copy of `bytes`, 4-byte words in native order, in little-endian order. Every type written
+/// as words is made of them (u32, f32, Vec3).
+fn le_copy(bytes: &[u8]) -> Vec<u8> {
+    if cfg!(target_endian = "little") {
+        bytes.to_vec()
+    } else {
+        bytes.chunks_exact(4).flat_map(|c| [c[3], c[2], c[1], c[0]]).collect()
     }
 }
 

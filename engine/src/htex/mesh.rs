@@ -262,15 +262,8 @@ impl HalfedgeMesh {
         let mut groups: Vec<(u32, u32)> = Vec::with_capacity(3 * nf / 2 + 1);
         for v in 0..positions.len() {
             let (lo, hi) = (bucket[v] as usize, bucket[v + 1] as usize);
-            let uses = &mut uses[lo..hi];
-            uses.sort_unstable();
-            let mut start = 0;
-            for i in 1..=uses.len() {
-                if i == uses.len() || uses[i].0 != uses[start].0 {
-                    groups.push(((lo + start) as u32, (lo + i) as u32));
-                    start = i;
-                }
-            }
+            uses[lo..hi].sort_unstable();
+            push_runs(&uses[lo..hi], lo, &mut groups);
         }
         drop(bucket);
 
@@ -486,6 +479,14 @@ impl HalfedgeMesh {
     }
 }
 
+/// Appends the runs of equal keys (`.0`) of sorted `items` as index ranges, offset by `at`.
+fn push_runs<K: PartialEq, V>(items: &[(K, V)], mut at: usize, out: &mut Vec<(u32, u32)>) {
+    for run in items.chunk_by(|a, b| a.0 == b.0) {
+        out.push((at as u32, (at + run.len()) as u32));
+        at += run.len();
+    }
+}
+
 /// Maps each vertex to the lowest-index vertex within `tolerance · diagonal` (transitively, by
 /// union-find over a grid of cells 64 tolerances wide).
 fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32> {
@@ -536,17 +537,8 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             .collect();
         order.par_sort_unstable();
         order.truncate(order.partition_point(|o| o.0 != u64::MAX));
-        let runs: Vec<(u32, u32)> = {
-            let mut runs = Vec::new();
-            let mut start = 0;
-            for i in 1..=order.len() {
-                if i == order.len() || order[i].0 != order[start].0 {
-                    runs.push((start as u32, i as u32));
-                    start = i;
-                }
-            }
-            runs
-        };
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        push_runs(&order, 0, &mut runs);
         // The fraction of a cell within tol of its face, with a margin against rounding.
         let near = 0.5 / K + 1e-3;
         // Pairs (j < i) closer than tol, found in parallel; joined below in one pass.
@@ -573,9 +565,8 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
                         for (k, &(x, i)) in by_x.iter().enumerate() {
                             let p = positions[i as usize].as_dvec3();
                             for &(_, j) in by_x[k + 1..].iter().take_while(|o| o.0 - x <= tol) {
-                                let (hi, lo) = (i.max(j), i.min(j));
-                                if close(hi, lo, if hi == i { p } else { positions[j as usize].as_dvec3() }) {
-                                    found.push((hi, lo));
+                                if (positions[j as usize].as_dvec3() - p).length() <= tol {
+                                    found.push((i.max(j), i.min(j)));
                                 }
                             }
                         }
