@@ -1,8 +1,18 @@
 #version 460
 // os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
+// `clear_texel_mask`: the slots' texel masks (two words per slot), before mark_texels.
+// variant: clear_texel_mask -DTEXEL_MASK
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 layout(local_size_x = 64) in;
+#ifdef TEXEL_MASK
+layout(set = 0, binding = 0, std430) writeonly buffer TexelMask { uint texel_mask[]; };
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i < 2u * pc.capacity) texel_mask[i] = 0u;
+}
+#else
 layout(set = 0, binding = 0, std430) writeonly buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 1, std430) writeonly buffer FrameState { uint frame_state[]; };
 layout(set = 0, binding = 2, std430) writeonly buffer Stats { uint stats[]; };
@@ -13,3 +23,4 @@ void main() {
     if (i < 4u) frame_state[i] = 0u;
     if (i < 16u) stats[i] = 0u;
 }
+#endif

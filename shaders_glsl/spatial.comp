@@ -37,15 +37,31 @@ bool current_reservoir(uvec2 t, out Reservoir r) {
     return r.m > 0.0;
 }
 
+// The slot's texels to resample (a bit per local texel), and the k-th of them: compacted to the
+// first invocations, as in shade.
+shared uint s_now[2];
+shared uint s_order[64];
+
 void main() {
     uint slot = gl_WorkGroupID.x;
-    uvec2 l = gl_LocalInvocationID.xy;
-    uint index = slot * 64u + l.y * 8u + l.x;
+    uint local = gl_LocalInvocationIndex;
     uint entry = slot_list[slot];
-    if (entry == VT_INVALID) return;
+    if (entry == VT_INVALID) return; // class padding (the whole workgroup)
+    if (local < 2u) s_now[local] = 0u;
+    barrier();
     // Only texels shade just shaded for a pixel (w = 1): a carried one (w = 2) already holds GI;
     // one no pixel reads (w = 0 never shaded, 3 reservoirs only) needs no irradiance.
-    if (pool[index].w != POOL_SHADED) return;
+    bool now = pool[slot * 64u + local].w == POOL_SHADED;
+    if (now) atomicOr(s_now[local >> 5], 1u << (local & 31u));
+    barrier();
+    uint lo = s_now[0], hi = s_now[1];
+    uint count = bitCount(lo) + bitCount(hi);
+    if (now) s_order[vt_rank64(lo, hi, local)] = local;
+    barrier();
+    if (local >= count) return;
+    uint texel = s_order[local];
+    uvec2 l = uvec2(texel % 8u, texel / 8u);
+    uint index = slot * 64u + texel;
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     if (!tp.valid) return;
     vec3 p = tp.position, n = tp.normal;

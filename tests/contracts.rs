@@ -41,10 +41,11 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);
     assert_eq!(args::allocate(0), 12, "the allocate dispatch follows the mark dispatch");
     // No shader packs flags or argument offsets by hand.
+    let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "comp")).map(|p| std::fs::read_to_string(p).unwrap()).collect();
     for (name, _) in shaders::ALL {
-        let file = name.strip_suffix("_uv").unwrap_or(name);
-        let file = file.strip_suffix("_direct").unwrap_or(file);
-        let s = glsl(&format!("shaders_glsl/{file}.comp"));
+        // The shader's own file, or the one that declares it as a variant.
+        let s = sources.iter().find(|s| s.contains(&format!("// variant: {name} "))).cloned().unwrap_or_else(|| glsl(&format!("shaders_glsl/{name}.comp")));
+        let file = name;
         assert!(!s.contains("pc.flags"), "{file}.comp reads pc.flags directly; use the frame_* accessors");
         assert!(!s.contains("6u * r"), "{file}.comp spells the argument layout out");
     }
@@ -82,11 +83,11 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     assert!(test_shaders::ALL.iter().all(|(n, _)| n.contains("test")));
     assert!(shaders::ALL.iter().all(|(n, _)| !n.contains("test")), "a test kernel is in the production set");
     // The direct-lighting shade variant binds no reservoirs: slots, pool, stats, last frame's
-    // page table and pool (for carried shadels) and the frame's marks (occupancy).
+    // page table and pool (for carried texels), the texel mask and the persistent layer.
     let direct = shadel::rg::reflect::descriptor_bindings(shaders::SHADE_DIRECT).unwrap();
-    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 6);
+    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 7);
     let gi = shadel::rg::reflect::descriptor_bindings(shaders::SHADE).unwrap();
-    assert_eq!(gi.keys().filter(|(s, _)| *s == 0).count(), 8);
+    assert_eq!(gi.keys().filter(|(s, _)| *s == 0).count(), 9);
 }
 
 #[test]

@@ -501,20 +501,20 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
     common::finish(ctx);
 }
 
-/// With a shade interval N (and P for shadels only the persistent layer holds) each frame shades
-/// the shadels whose turn it is and carries every other shadel that was resident last frame; a
-/// new persistent-layer shadel waits for its turn, and one a pixel reads that holds no final
-/// irradiance (never shaded, or shaded last while no pixel read it) is shaded at once. The GPU's
-/// carried count equals the Rust twin's (`shaded_in_frame` over this and last frame's page
-/// tables, a shadel's interval by whether the footprint twin marks it for this frame's pixels,
-/// and which shadels hold final irradiance)
-/// in every frame, with and without GI; the first frame shades fewer shadels than are resident;
+/// With a shade interval N (and P for the persistent layer's texels no pixel reads) each frame
+/// shades the texels a pixel reads whose shadel's turn it is, and carries every other texel that
+/// was resident last frame; a new texel no pixel reads waits, and one a pixel reads that holds no
+/// final irradiance is shaded at once. Every pool texel's state (w) after each frame, with and
+/// without GI, equals the Rust twin's (`texel_action` over this and last frame's page tables,
+/// the texels the footprint twin reads, the persistent layer and last frame's states), and so do
+/// the carried and marked texel counts; the first frame shades fewer texels than are resident;
 /// the shading rays fall by about N; and direct lighting still converges to the reference.
 #[test]
-fn shade_interval_carries_exactly_the_twins_shadels() {
+fn shade_interval_carries_exactly_the_twins_texels() {
     use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
     use shadel::engine::htex::chart::triangle_to_halfedge;
-    use shadel::engine::virtual_texture::{footprint, shaded_in_frame, slot_of, INVALID};
+    use shadel::engine::virtual_texture::{footprint_texels, htex_rects, persistent_occupancy, slot_of, texel_action, TexelAction, TexelState, INVALID};
+    use std::collections::{HashMap, HashSet};
     let ctx = common::gpu();
     let scene = cornell();
     let (interval, persistent) = (3, 5);
@@ -525,62 +525,77 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
             let p = if n == 1 { 1 } else { persistent };
             let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; o.os_htex.persistent_interval = p; });
             let capacity = r.os_htex().unwrap().capacity;
+            let layer = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
             let frames = 12u32;
             let mut accum = vec![[0.0f32; 4]; 64 * 64];
-            // Shadels whose texels hold final irradiance: last shaded for a pixel, since they
-            // became resident (the twin of pool w = 1 or 2).
-            let mut shaded_once = std::collections::HashSet::new();
+            // The twin's state of every resident virtual texel after the last frame.
+            let mut states: HashMap<(u32, u32), TexelState> = HashMap::new();
             for frame in 0..frames {
                 let f = r.render_frame().unwrap();
-                assert_eq!((f.stats.gather_misses, f.stats.sanitized), (0, 0));
+                assert_eq!((f.stats.gather_misses, f.stats.sanitized, f.stats.bias), (0, 0, 0));
                 let (now, before) = (page_table(&r, false), page_table(&r, true));
-                // This frame's marks: the footprint twin over prez's visibility buffer.
+                let pool: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+                // This frame's reads: the footprint twin over prez's visibility buffer.
                 let plan = r.os_htex().unwrap();
-                let mut seen = vec![0u64; now.len()];
+                let mut seen = HashSet::new();
                 for v in r.visibility().unwrap().iter().filter(|v| v.is_hit()) {
                     let o = &plan.baked.objects[v.instance as usize];
                     if let Some(at) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) {
-                        footprint(&o.mesh, r.options().os_htex.crease(), &o.layout, &plan.vt, at, v.lod, |g, b| seen[g as usize] |= 1 << b);
+                        footprint_texels(&o.mesh, r.options().os_htex.crease(), &o.layout, at, v.lod, |x, y| {
+                            seen.insert((x, y));
+                        });
                     }
                 }
-                let (mut want, mut resident, mut shaded) = (0, 0, 0);
+                let gpr = plan.vt.extent / 64;
+                let (mut want, mut resident, mut shaded, mut marked, mut differ) = (0, 0, 0, 0, 0);
+                let mut next = HashMap::new();
                 for (g, &(base, mask)) in now.iter().enumerate() {
-                    for bit in (0..64).filter(|b| base != INVALID && mask >> b & 1 == 1) {
+                    for bit in (0..64u32).filter(|b| base != INVALID && mask >> b & 1 == 1) {
                         let entry = (g as u32) << 6 | bit;
-                        let is_seen = seen[g] >> bit & 1 == 1;
-                        let every = if is_seen { n } else { p };
+                        let slot = slot_of((base, mask), bit).unwrap();
                         let was_resident = slot_of(before[g], bit).is_some_and(|s| s < capacity);
-                        if !was_resident {
-                            shaded_once.remove(&entry);
-                        }
-                        resident += 1;
-                        // Shaded on its turn, or when a pixel reads it and it never was;
-                        // otherwise carried (resident last frame) or left waiting (new).
-                        if shaded_in_frame(entry, frame, every) || (is_seen && !shaded_once.contains(&entry)) {
-                            if is_seen {
-                                shaded_once.insert(entry);
-                            } else {
-                                shaded_once.remove(&entry);
+                        let in_layer = layer[g] >> bit & 1 == 1;
+                        let (sx, sy) = ((g as u32 % gpr) * 8 + bit % 8, (g as u32 / gpr) * 8 + bit / 8);
+                        for texel in 0..64u32 {
+                            let t = (sx * 8 + texel % 8, sy * 8 + texel / 8);
+                            let is_seen = seen.contains(&t);
+                            let last = was_resident.then(|| states[&t]);
+                            let (action, state) = texel_action(entry, frame, is_seen, in_layer, last, (n, p), false);
+                            resident += 1;
+                            marked += u32::from(is_seen);
+                            match action {
+                                TexelAction::Shade => shaded += 1,
+                                TexelAction::Carry => want += 1,
+                                TexelAction::Wait => {}
                             }
-                            shaded += 1;
-                        } else {
-                            want += u32::from(was_resident);
+                            let gpu = TexelState::from_pool_w(pool[(slot * 64 + texel) as usize][3]);
+                            if gpu != Some(state) {
+                                differ += 1;
+                                if differ <= 5 {
+                                    eprintln!("frame {frame}: texel {t:?} (seen {is_seen}, persistent {in_layer}, last {last:?}): twin {state:?}, gpu {gpu:?}");
+                                }
+                            }
+                            next.insert(t, state);
                         }
                     }
                 }
+                states = next;
+                assert_eq!(differ, 0, "bounces {bounces}, interval {n}, frame {frame}: texel states differ");
                 assert_eq!(f.stats.carried, want, "bounces {bounces}, interval {n}, frame {frame}");
+                assert_eq!(f.stats.marked_texels, marked, "the texels the pixels read");
                 if frame == 0 {
-                    // (The GPU counts a shadel whose first texel lies on the surface.)
-                    assert!(f.stats.shaded_shadels <= shaded && f.stats.shaded_shadels > 0, "interval {n}: {} shaded on the GPU, {shaded} by the twin", f.stats.shaded_shadels);
+                    // (The GPU counts the texels on some object's surface.)
+                    assert!(f.stats.shaded_texels <= shaded && f.stats.shaded_texels > 0, "interval {n}: {} shaded on the GPU, {shaded} by the twin", f.stats.shaded_texels);
                     if n > 1 {
-                        assert!(shaded < resident, "the first frame leaves persistent-layer shadels to their turns ({shaded} of {resident})");
+                        assert!(shaded < resident, "the first frame leaves texels to their turns ({shaded} of {resident})");
                     }
                 }
                 if n > 1 && frame > 0 {
-                    assert!(want > 0, "a static view carries shadels");
+                    assert!(want > 0, "a static view carries texels");
                 }
                 if frame > 0 {
-                    rays[k] += f.stats.rays as u64;
+                    // Shading rays: less prez's primary ray per pixel.
+                    rays[k] += f.stats.rays as u64 - 64 * 64;
                 }
                 for (a, p) in accum.iter_mut().zip(&f.image) {
                     for c in 0..3 {
@@ -591,7 +606,7 @@ fn shade_interval_carries_exactly_the_twins_shadels() {
             images.push(accum);
         }
         let ratio = rays[1] as f64 / rays[0] as f64;
-        eprintln!("bounces {bounces}: rays at interval {interval} / every frame = {ratio:.3}");
+        eprintln!("bounces {bounces}: shading rays at interval {interval} / every frame = {ratio:.3}");
         assert!(ratio < 1.5 / interval as f64, "rays ratio {ratio}");
         if bounces == 0 {
             let lights = shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0));

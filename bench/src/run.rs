@@ -225,8 +225,8 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                             put("flip_accum", mean_in(fa, keep));
                         }
                     }
-                    if out.stats.covered_pixels > 0 && out.stats.marked_shadels > 0 {
-                        overshading = Some(64.0 * out.stats.marked_shadels as f64 / out.stats.covered_pixels as f64);
+                    if let Some(o) = out.stats.over_shading() {
+                        overshading = Some(o);
                     }
                     last_image = out.image;
                     records.push(rec);

@@ -102,6 +102,9 @@ pub struct MethodEntry {
     /// os-htex, os-uv: false leaves out the persistent layer's reservoir where a texel has no
     /// history (`--no-fallback`).
     pub fallback: Option<bool>,
+    /// os-htex, os-uv: true shades every texel of a shadel a pixel reads, not only the texels
+    /// the pixels read (`--whole-shadels`).
+    pub whole_shadels: Option<bool>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
 }
@@ -147,6 +150,7 @@ impl MethodEntry {
         o.os_htex.persistent_interval = self.persistent_interval.unwrap_or(o.os_htex.persistent_interval);
         o.os_htex.trilinear = self.trilinear.unwrap_or(o.os_htex.trilinear);
         o.os_htex.fallback = self.fallback.unwrap_or(o.os_htex.fallback);
+        o.os_htex.whole_shadels = self.whole_shadels.unwrap_or(o.os_htex.whole_shadels);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)

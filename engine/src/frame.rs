@@ -93,11 +93,13 @@ pub enum Stat {
     Disoccluded = 10,
     Seam = 11,
     Carried = 12,
+    ShadedTexels = 13,
+    MarkedTexels = 14,
 }
 
 impl Stat {
     /// Every word, in index order, with the name `frame.glsl` gives it.
-    pub const ALL: [(Stat, &'static str); 13] = [
+    pub const ALL: [(Stat, &'static str); 15] = [
         (Stat::Covered, "STAT_COVERED"),
         (Stat::Marked, "STAT_MARKED"),
         (Stat::Allocated, "STAT_ALLOCATED"),
@@ -111,6 +113,8 @@ impl Stat {
         (Stat::Disoccluded, "STAT_DISOCCLUDED"),
         (Stat::Seam, "STAT_SEAM"),
         (Stat::Carried, "STAT_CARRIED"),
+        (Stat::ShadedTexels, "STAT_SHADED_TEXELS"),
+        (Stat::MarkedTexels, "STAT_MARKED_TEXELS"),
     ];
 }
 
@@ -128,7 +132,7 @@ pub struct FrameStats {
     pub overflows: u32,
     pub sanitized: u32,
     pub gather_misses: u32,
-    /// Slots that held a shadel of some object (padding and empty shadels excluded).
+    /// Slots with at least one texel shaded this frame.
     pub shaded_shadels: u32,
     /// Workgroups the remap nodes ran: 0 unless something overflowed.
     pub remap_work: u32,
@@ -138,11 +142,28 @@ pub struct FrameStats {
     pub disoccluded: u32,
     /// Covered pixels whose gather footprint touches a UV chart boundary (os-uv's seam mask).
     pub seam_pixels: u32,
-    /// Slots whose texels were carried from last frame instead of shaded (shade interval > 1).
+    /// Texels carried from last frame instead of shaded (shade interval > 1, or no pixel reads
+    /// them).
     pub carried: u32,
+    /// Texels shade traced rays for (on some object's surface).
+    pub shaded_texels: u32,
+    /// Texels the pixels' filters read this frame (every texel of a read shadel with
+    /// `whole_shadels`): what is shaded once per shade interval.
+    pub marked_texels: u32,
 }
 
 impl FrameStats {
+    /// Over-shading: texels the pixels' filters read (what is shaded once per shade interval)
+    /// per covered pixel; None when nothing is shaded (no lights) or no pixel is covered.
+    pub fn over_shading(&self) -> Option<f64> {
+        (self.covered_pixels > 0 && self.marked_texels > 0).then(|| self.marked_texels as f64 / self.covered_pixels as f64)
+    }
+
+    /// Texels of the shadels the pixels' footprints marked (resident for them) per covered pixel.
+    pub fn resident_texels_per_pixel(&self) -> Option<f64> {
+        (self.covered_pixels > 0).then(|| 64.0 * self.marked_shadels as f64 / self.covered_pixels as f64)
+    }
+
     /// Decodes the stats words.
     pub fn from_words(s: &[u32]) -> Self {
         let w = |k: Stat| s.get(k as usize).copied().unwrap_or(0);
@@ -160,6 +181,8 @@ impl FrameStats {
             disoccluded: w(Stat::Disoccluded),
             seam_pixels: w(Stat::Seam),
             carried: w(Stat::Carried),
+            shaded_texels: w(Stat::ShadedTexels),
+            marked_texels: w(Stat::MarkedTexels),
         }
     }
 }

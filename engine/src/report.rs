@@ -237,16 +237,21 @@ impl RenderLog {
             put("shadels_marked", json!(s.marked_shadels));
             put("shadels_allocated", json!(s.allocated));
             put("shadels_shaded", json!(s.shaded_shadels));
-            put("slots_carried", json!(s.carried));
+            put("texels_carried", json!(s.carried));
             put("shade_interval", json!(o.os_htex.shade_interval));
+            put("whole_shadels", json!(o.os_htex.whole_shadels));
             put("pool_capacity", json!(capacity));
             put("pool_use", json!(s.allocated as f64 / capacity as f64));
             put("persistent_slots", json!(persistent_slots));
-            if s.covered_pixels > 0 {
-                // Resident texels per covered pixel (the shadels the pixels' footprints marked), and
-                // the ones shaded this frame (the rest are carried or wait for their turn).
-                put("overshading", json!(64.0 * s.marked_shadels as f64 / s.covered_pixels as f64));
-                put("shaded_texels_per_pixel", json!(64.0 * s.shaded_shadels as f64 / s.covered_pixels as f64));
+            // Texels of the shadels the footprints marked (what is resident for the pixels), the
+            // texels the pixels' filters read (what is shaded once per shade interval: the
+            // over-shading), and the texels shaded this frame (the rest are carried or wait).
+            if let Some(r) = s.resident_texels_per_pixel() {
+                put("resident_texels_per_pixel", json!(r));
+                put("shaded_texels_per_pixel", json!(s.shaded_texels as f64 / s.covered_pixels as f64));
+            }
+            if let Some(o) = s.over_shading() {
+                put("overshading", json!(o));
             }
             put("remap_bias", json!(s.bias));
             put("remap_bias_max", json!(self.max_bias));

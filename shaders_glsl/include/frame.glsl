@@ -55,7 +55,9 @@ const uint STAT_REMAP_WORK = 8u;  // workgroups the remap nodes ran (0 without o
 const uint STAT_RAYS = 9u;        // ray queries traced this frame
 const uint STAT_DISOCCLUDED = 10u; // covered pixels whose reprojection was rejected (ss-restir)
 const uint STAT_SEAM = 11u;        // covered pixels whose footprint touches a UV chart boundary (os-uv)
-const uint STAT_CARRIED = 12u;     // slots whose texels were carried from last frame, not shaded (shade interval > 1)
+const uint STAT_CARRIED = 12u;     // texels carried from last frame, not shaded (shade interval > 1)
+const uint STAT_SHADED_TEXELS = 13u; // texels shade traced rays for (os-htex, os-uv)
+const uint STAT_MARKED_TEXELS = 14u; // texels the pixels' filters read (their bits in the texel masks)
 
 // Ray queries this invocation traced; COUNT_RAYS() adds them to the stats once, at the end.
 uint g_rays = 0u;

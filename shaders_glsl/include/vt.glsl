@@ -64,6 +64,12 @@ bool vt_shaded_in_frame(uint entry, uint frame, uint interval) {
     return (frame + h) % interval == 0u;
 }
 
+// Place of bit `i` among the set bits of the 64-bit mask (lo, hi): where a texel with work goes
+// when a slot's texels with work are compacted to the first invocations of its workgroup.
+uint vt_rank64(uint lo, uint hi, uint i) {
+    return i < 32u ? bitCount(lo & ((1u << i) - 1u)) : bitCount(lo) + bitCount(hi & ((1u << (i - 32u)) - 1u));
+}
+
 // Virtual texel of local texel l of the slot with slot-list entry `entry` ((group << 6) | bit).
 uvec2 slot_texel(uint entry, uvec2 l) {
     uint g = entry >> 6, bit = entry & 63u;

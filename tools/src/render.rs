@@ -125,6 +125,10 @@ pub struct RenderFlags {
     /// only the nearest level).
     #[arg(long)]
     pub trilinear: bool,
+    /// os-htex, os-uv: shade every texel of a shadel a pixel reads (default: only the texels the
+    /// pixels' filters read).
+    #[arg(long)]
+    pub whole_shadels: bool,
     /// Frames left out of every mean as warm-up (the first shades every shadel).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -161,6 +165,7 @@ impl RenderFlags {
         h.shade_interval = self.shade_interval;
         h.persistent_interval = self.persistent_interval;
         h.trilinear = self.trilinear || shadel_engine::os_htex::DEFAULT_TRILINEAR;
+        h.whole_shadels = self.whole_shadels || shadel_engine::os_htex::DEFAULT_WHOLE_SHADELS;
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {
             anyhow::ensure!(method == EngineMethod::OsUv, "--uv-layout is for --method os-uv");

@@ -201,17 +201,19 @@ pub struct Statistics {
     pub allocated: u32,
     pub capacity: u32,
     pub marked_shadels: u32,
+    /// Texels the pixels' filters read (the over-shading's numerator).
+    pub marked_texels: u32,
     pub bias: u32,
     pub memory: MemoryReport,
 }
 
 impl Statistics {
-    /// Shaded texels per covered pixel (64 texels per marked shadel).
+    /// Texels the pixels read (what is shaded once per shade interval) per covered pixel.
     pub fn over_shading(&self) -> f64 {
         if self.covered_pixels == 0 {
             0.0
         } else {
-            64.0 * self.marked_shadels as f64 / self.covered_pixels as f64
+            self.marked_texels as f64 / self.covered_pixels as f64
         }
     }
 }
@@ -429,6 +431,7 @@ impl Viewer {
         s.covered_pixels = out.stats.covered_pixels;
         s.allocated = out.stats.allocated;
         s.marked_shadels = out.stats.marked_shadels;
+        s.marked_texels = out.stats.marked_texels;
         s.bias = out.stats.bias;
         s.capacity = r.method_plan().object_space().map_or(0, |o| o.frame.capacity);
     }

@@ -96,7 +96,13 @@ pub struct OsHtexOptions {
     /// whole level ([`DEFAULT_TRILINEAR`]): 0.55–0.8× the shadels, with steps where the level
     /// changes.
     pub trilinear: bool,
+    /// Shade every texel of a shadel a pixel reads (true), or only the texels the pixels'
+    /// filters read ([`DEFAULT_WHOLE_SHADELS`]: the texel masks of `mark_texels`).
+    pub whole_shadels: bool,
 }
+
+/// Default [`OsHtexOptions::whole_shadels`] (BENCHMARKS.md, issue 15).
+pub const DEFAULT_WHOLE_SHADELS: bool = false;
 
 /// Default [`OsHtexOptions::shade_interval`]: chosen with the harness at equal time
 /// (`benches/shade_interval.toml`, BENCHMARKS.md): shading each shadel every 2 frames lowers
@@ -165,6 +171,7 @@ impl Default for OsHtexOptions {
             shade_interval: DEFAULT_SHADE_INTERVAL,
             persistent_interval: DEFAULT_PERSISTENT_INTERVAL,
             trilinear: DEFAULT_TRILINEAR,
+            whole_shadels: DEFAULT_WHOLE_SHADELS,
         }
     }
 }
@@ -197,6 +204,7 @@ pub enum Surface {
 struct Kernels {
     prez: Shader,
     remap_mark: Shader,
+    mark_texels: Shader,
     shade: Shader,
     shade_direct: Shader,
     spatial: Shader,
@@ -209,6 +217,7 @@ impl Surface {
             Surface::Htex => Kernels {
                 prez: sh("prez", shaders::PREZ),
                 remap_mark: sh("remap_mark", shaders::REMAP_MARK),
+                mark_texels: sh("mark_texels", shaders::MARK_TEXELS),
                 shade: sh("shade", shaders::SHADE),
                 shade_direct: sh("shade_direct", shaders::SHADE_DIRECT),
                 spatial: sh("spatial", shaders::SPATIAL),
@@ -217,6 +226,7 @@ impl Surface {
             Surface::Uv => Kernels {
                 prez: sh("prez_uv", shaders::PREZ_UV),
                 remap_mark: sh("remap_mark_uv", shaders::REMAP_MARK_UV),
+                mark_texels: sh("mark_texels_uv", shaders::MARK_TEXELS_UV),
                 shade: sh("shade_uv", shaders::SHADE_UV),
                 shade_direct: sh("shade_direct_uv", shaders::SHADE_DIRECT_UV),
                 spatial: sh("spatial_uv", shaders::SPATIAL_UV),
@@ -316,6 +326,25 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             n.feature(f);
         }
     }
+    // The texels the gather will read, per slot (shade traces rays for these only); culled with
+    // shade when the scene has no lights.
+    let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
+    g.node("clear texel mask", sh("clear_texel_mask", shaders::CLEAR_TEXEL_MASK))
+        .feature(FEATURE_LIGHTS)
+        .push_constants(&push)
+        .write(&mut texel_mask)
+        .dispatch(Dispatch::Fixed([(2 * capacity).max(1).div_ceil(64), 1, 1]));
+    g.node("mark texels", k.mark_texels)
+        .feature(FEATURE_LIGHTS)
+        .push_constants(&push)
+        .spec(&[options.whole_shadels as u32])
+        .read(&vis)
+        .read(&frame_state)
+        .read(&page_table)
+        .read_write(&mut texel_mask)
+        .read_write(stats)
+        .external()
+        .dispatch(pixel_groups);
     if frame.gi {
         let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true });
         let reservoirs_history = g.history(&reservoirs).expect("reservoirs keep history");
@@ -331,7 +360,8 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             .read(&reservoirs_history)
             .read(&page_table_history)
             .read(&pool_history)
-            .read(&occupancy)
+            .read(&texel_mask)
+            .read(&persistent)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
         g.node("spatial", k.spatial)
@@ -354,7 +384,8 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             .read_write(stats)
             .read(&page_table_history)
             .read(&pool_history)
-            .read(&occupancy)
+            .read(&texel_mask)
+            .read(&persistent)
             .external()
             .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
     }

@@ -83,14 +83,23 @@ pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
 /// levels, only the face's own half of a crease edge's quad. Mirrors `mark_footprint` in
 /// `mark.glsl`.
 pub fn footprint(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
+    footprint_texels(mesh, crease, layout, p, lod, |tx, ty| {
+        let (g, b) = vt.locate(tx, ty);
+        mark(g, b)
+    });
+}
+
+/// Calls `mark(x, y)` for every virtual texel the seamless filter reads at `p` with `lod` (the
+/// texels of [`footprint`]'s shadels that it reads; a texel may come more than once). Mirrors
+/// `mark_footprint` with `MARK_TEXELS` (the `mark_texels` node).
+pub fn footprint_texels(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
     let (l0, l1) = filter_levels(lod, layout.levels);
     let charts = face_charts(mesh, crease, p);
     for level in std::iter::once(l0).chain(l1) {
         let r = level_resolution(layout.quad_log2, level);
         for &(e, i, j, _) in filter_taps(mesh, &charts, r).iter() {
             let [tx, ty] = layout.texel_address(level, e, i, j);
-            let (g, b) = vt.locate(tx, ty);
-            mark(g, b);
+            mark(tx, ty);
         }
     }
 }
@@ -269,6 +278,75 @@ pub fn shaded_in_frame(entry: u32, frame: u32, interval: u32) -> bool {
     h = h.wrapping_mul(0x85eb_ca6b);
     h ^= h >> 13;
     frame.wrapping_add(h) % interval == 0
+}
+
+/// What a pool texel holds (its w; `POOL_*` in `vt.glsl`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexelState {
+    /// No reservoir, no irradiance: waiting for its first shading.
+    NeverShaded = 0,
+    /// Shaded this frame for a pixel: final irradiance, resampled by spatial reuse.
+    Shaded = 1,
+    /// Final irradiance and reservoir carried from last frame.
+    Carried = 2,
+    /// A reservoir, but no irradiance a pixel may show (shaded while no pixel read it).
+    ReservoirsOnly = 3,
+}
+
+impl TexelState {
+    /// The state pool w `w` encodes.
+    pub fn from_pool_w(w: f32) -> Option<TexelState> {
+        [TexelState::NeverShaded, TexelState::Shaded, TexelState::Carried, TexelState::ReservoirsOnly].into_iter().find(|s| *s as u32 as f32 == w)
+    }
+
+    /// Whether a pixel may show the texel's irradiance without shading it first.
+    pub fn is_final(self) -> bool {
+        matches!(self, TexelState::Shaded | TexelState::Carried)
+    }
+}
+
+/// What shade does with a texel in a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexelAction {
+    /// Traces its rays (direct light only when seen).
+    Shade,
+    /// Copies last frame's texel (no rays).
+    Carry,
+    /// Not resident last frame and not shaded: written never shaded.
+    Wait,
+}
+
+/// The shading rule for one texel of the shadel with slot-list entry `entry` in frame `frame`
+/// (twin of shade.comp's `carry_from_last_frame`): `seen` when a pixel's filter reads it,
+/// `persistent` when its shadel is in the persistent layer, `last` its state last frame (None:
+/// not resident then). Returns the action and the state it leaves.
+///
+/// A seen texel is shaded on its shadel's turn (once per `shade_interval` frames) and whenever it
+/// holds no final irradiance; an unseen one of the persistent layer gets its reservoirs on its
+/// turn (once per `persistent_interval`); any other is carried or waits. An unseen texel outside
+/// the persistent layer is never shaded: on its shadel's turn its irradiance stops being final,
+/// so no pixel ever shows irradiance older than `shade_interval` frames.
+///
+/// ```
+/// use shadel_engine::virtual_texture::{texel_action, TexelAction, TexelState};
+/// // Every frame is every shadel's turn at interval 1: a seen texel is shaded.
+/// assert_eq!(texel_action(7, 3, true, false, Some(TexelState::Carried), (1, 8), false), (TexelAction::Shade, TexelState::Shaded));
+/// // A texel nobody reads outside the persistent layer is carried, its irradiance no longer final.
+/// assert_eq!(texel_action(7, 3, false, false, Some(TexelState::Shaded), (1, 8), false), (TexelAction::Carry, TexelState::ReservoirsOnly));
+/// ```
+pub fn texel_action(entry: u32, frame: u32, seen: bool, persistent: bool, last: Option<TexelState>, (shade_interval, persistent_interval): (u32, u32), shade_all: bool) -> (TexelAction, TexelState) {
+    let shaded = if seen { TexelState::Shaded } else { TexelState::ReservoirsOnly };
+    let turn = shaded_in_frame(entry, frame, if seen || !persistent { shade_interval } else { persistent_interval });
+    let held = last.unwrap_or(TexelState::NeverShaded);
+    if shade_all || (turn && (seen || persistent)) || (seen && !held.is_final()) {
+        return (TexelAction::Shade, shaded);
+    }
+    let state = match (held.is_final(), turn) {
+        (true, true) => TexelState::ReservoirsOnly,
+        (true, false) => TexelState::Carried,
+        (false, _) => held,
+    };
+    (if last.is_some() { TexelAction::Carry } else { TexelAction::Wait }, state)
 }
 
 /// The physical slot of (group, bit) through a page-table entry, if resident.
