@@ -93,6 +93,7 @@ fn persistent_fallback_helps_disoccluded_pixels() {
                 o.os_htex.fallback = fallback;
                 o.os_htex.shade_interval = 1;
                 o.os_htex.persistent_interval = 1;
+                o.os_htex.persistent_refresh_per_pixel = None;
                 o.os_htex.trilinear = true;
                 o.os_htex.lod_bias = -1.0;
             });

@@ -199,7 +199,7 @@ impl RenderOptions {
         if !(1..=16).contains(&o.shade_interval) {
             return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
         }
-        if !(1..=64).contains(&o.persistent_interval) {
+        if !(1..=crate::os_htex::MAX_PERSISTENT_INTERVAL).contains(&o.persistent_interval) {
             return err(format!("--persistent-interval {}: must be in 1..=64 frames", o.persistent_interval));
         }
         Ok(())

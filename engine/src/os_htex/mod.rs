@@ -88,10 +88,13 @@ pub struct OsHtexOptions {
     /// resident last frame are always shaded): about 1/N of the shading rays, with irradiance up
     /// to N − 1 frames old.
     pub shade_interval: u32,
-    /// Frames between two shadings of a shadel that only the persistent layer holds (no pixel
-    /// reads it this frame: it serves disocclusions and temporal fallback)
-    /// ([`DEFAULT_PERSISTENT_INTERVAL`]).
+    /// Frames between two shadings of a texel of the persistent layer no pixel reads this frame
+    /// (it serves disocclusions and temporal fallback) ([`DEFAULT_PERSISTENT_INTERVAL`]); longer
+    /// where the layer is large against the image ([`persistent_interval_for`]).
     pub persistent_interval: u32,
+    /// The most texels of the persistent layer per image pixel a frame refreshes
+    /// ([`PERSISTENT_REFRESH_PER_PIXEL`]); None: `persistent_interval` as it is.
+    pub persistent_refresh_per_pixel: Option<f64>,
     /// Mark and filter the two mip levels around each pixel's level (true), or only the nearest
     /// whole level ([`DEFAULT_TRILINEAR`]): 0.55–0.8× the shadels, with steps where the level
     /// changes.
@@ -119,6 +122,34 @@ pub const DEFAULT_LOD_BIAS: f32 = 0.0;
 
 /// Default [`OsHtexOptions::persistent_interval`] (BENCHMARKS.md, issue 15).
 pub const DEFAULT_PERSISTENT_INTERVAL: u32 = 8;
+
+/// The longest [`OsHtexOptions::persistent_interval`].
+pub const MAX_PERSISTENT_INTERVAL: u32 = 64;
+
+/// Default [`OsHtexOptions::persistent_refresh_per_pixel`]: at most this many texels of the
+/// persistent layer per image pixel get their reservoirs in a frame, so a persistent layer large
+/// against the image is refreshed less often than `persistent_interval` (the table at 64²: 15
+/// layer texels per covered pixel, which at interval 8 cost more rays than everything else in
+/// the frame; BENCHMARKS.md, issue 15).
+pub const PERSISTENT_REFRESH_PER_PIXEL: f64 = 0.5;
+
+/// The persistent interval a frame of `pixels` pixels runs with: `requested`, or longer where
+/// the layer's `persistent_shadels` would refresh more than `refresh_per_pixel` texels per pixel
+/// per frame (at most [`MAX_PERSISTENT_INTERVAL`]).
+///
+/// ```
+/// use shadel_engine::os_htex::persistent_interval_for;
+/// assert_eq!(persistent_interval_for(8, Some(0.5), 100, 64 * 64), 8);
+/// // 512 shadels of 64 texels against 0.5 × 4096 pixels: once every 16 frames.
+/// assert_eq!(persistent_interval_for(8, Some(0.5), 512, 64 * 64), 16);
+/// assert_eq!(persistent_interval_for(1, None, 512, 64 * 64), 1);
+/// ```
+pub fn persistent_interval_for(requested: u32, refresh_per_pixel: Option<f64>, persistent_shadels: u32, pixels: u64) -> u32 {
+    let Some(per_pixel) = refresh_per_pixel else { return requested.max(1) };
+    let budget = (per_pixel * pixels as f64).max(1.0);
+    let needed = (64.0 * persistent_shadels as f64 / budget).ceil().min(MAX_PERSISTENT_INTERVAL as f64) as u32;
+    requested.max(1).max(needed)
+}
 
 /// Default [`OsHtexOptions::trilinear`]: nearest-level marking and filtering wins at equal time
 /// on every scene of the harness' sweep (BENCHMARKS.md) and lowers the static Cornell box's
@@ -170,6 +201,7 @@ impl Default for OsHtexOptions {
             crease_angle: DEFAULT_CREASE_ANGLE,
             shade_interval: DEFAULT_SHADE_INTERVAL,
             persistent_interval: DEFAULT_PERSISTENT_INTERVAL,
+            persistent_refresh_per_pixel: Some(PERSISTENT_REFRESH_PER_PIXEL),
             trilinear: DEFAULT_TRILINEAR,
             whole_shadels: DEFAULT_WHOLE_SHADELS,
         }
@@ -242,6 +274,8 @@ impl Surface {
 pub struct VtFrame {
     pub vt: VtGeometry,
     pub capacity: u32,
+    /// Shadels of the persistent layer.
+    pub persistent_shadels: u32,
     pub gi: bool,
     pub surface: Surface,
 }
@@ -249,7 +283,7 @@ pub struct VtFrame {
 impl Plan {
     /// The frame this plan declares.
     pub fn frame(&self) -> VtFrame {
-        VtFrame { vt: self.vt, capacity: self.capacity, gi: self.gi, surface: Surface::Htex }
+        VtFrame { vt: self.vt, capacity: self.capacity, persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(), gi: self.gi, surface: Surface::Htex }
     }
 }
 
@@ -277,7 +311,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let page_table_history = g.history(&page_table).expect("the page table keeps history");
     let pool_history = g.history(&pool).expect("the pool keeps history");
     let interval = options.shade_interval.max(1);
-    let persistent_interval = options.persistent_interval.max(1);
+    let persistent_interval = persistent_interval_for(options.persistent_interval, options.persistent_refresh_per_pixel, frame.persistent_shadels, pixels);
     let mut args = g.buffer("dispatch args", RgBuffer { size: args::bytes(REMAP_ROUNDS) }, Lifetime::Transient);
     let stats = &mut io.stats;
 

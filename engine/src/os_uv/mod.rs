@@ -83,7 +83,7 @@ impl Plan {
 
     /// The frame this plan declares (os-htex's nodes with the UV kernels).
     pub fn frame(&self) -> VtFrame {
-        VtFrame { vt: self.vt, capacity: self.capacity, gi: self.gi, surface: Surface::Uv }
+        VtFrame { vt: self.vt, capacity: self.capacity, persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(), gi: self.gi, surface: Surface::Uv }
     }
 
     /// Bytes a fully resident atlas (every level of every object) would take at the pool's 16 B
