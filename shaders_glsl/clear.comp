@@ -1,16 +1,24 @@
 #version 460
 // os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
-// `clear_texel_mask`: the slots' texel masks (two words per slot), before mark_texels.
+// `clear_texel_mask`: the slots' texel masks (two words per slot), before mark_texels, and the
+// shade list's header.
 // variant: clear_texel_mask -DTEXEL_MASK
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 layout(local_size_x = 64) in;
 #ifdef TEXEL_MASK
+#include "vt.glsl"
 layout(set = 0, binding = 0, std430) writeonly buffer TexelMask { uint texel_mask[]; };
+layout(set = 0, binding = 1, std430) writeonly buffer ShadeList { uint shade_list[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
     if (i < 2u * pc.capacity) texel_mask[i] = 0u;
+    // The shade list's header: empty, both dispatches of zero workgroups.
+    if (i < SHADE_LIST_HEADER) {
+        bool x = i == SHADE_LIST_SHADE_ARGS || i == SHADE_LIST_SPATIAL_ARGS;
+        shade_list[i] = (i < SHADE_LIST_SHADE_ARGS || x) ? 0u : 1u;
+    }
 }
 #else
 layout(set = 0, binding = 0, std430) writeonly buffer Occupancy { uint occupancy[]; };

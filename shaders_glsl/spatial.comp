@@ -12,12 +12,13 @@
 #include "scene.glsl"
 #include "vt.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = 64) in;
 layout(set = 0, binding = 0, std430) readonly buffer SlotList { uint slot_list[]; };
 layout(set = 0, binding = 1, std430) readonly buffer Reservoirs { uvec4 reservoirs[]; };
 layout(set = 0, binding = 2, std430) readonly buffer PageTable { uvec4 page_table[]; };
 layout(set = 0, binding = 3, std430) buffer Pool { vec4 pool[]; };
 layout(set = 0, binding = 4, std430) buffer Stats { uint stats[]; };
+layout(set = 0, binding = 5, std430) readonly buffer ShadeList { uint shade_list[]; };
 
 #include "objects.glsl"
 #include "path.glsl"
@@ -37,31 +38,15 @@ bool current_reservoir(uvec2 t, out Reservoir r) {
     return r.m > 0.0;
 }
 
-// The slot's texels to resample (a bit per local texel), and the k-th of them: compacted to the
-// first invocations, as in shade.
-shared uint s_now[2];
-shared uint s_order[64];
-
 void main() {
-    uint slot = gl_WorkGroupID.x;
-    uint local = gl_LocalInvocationIndex;
-    uint entry = slot_list[slot];
-    if (entry == VT_INVALID) return; // class padding (the whole workgroup)
-    if (local < 2u) s_now[local] = 0u;
-    barrier();
-    // Only texels shade just shaded for a pixel (w = 1): a carried one (w = 2) already holds GI;
-    // one no pixel reads (w = 0 never shaded, 3 reservoirs only) needs no irradiance.
-    bool now = pool[slot * 64u + local].w == POOL_SHADED;
-    if (now) atomicOr(s_now[local >> 5], 1u << (local & 31u));
-    barrier();
-    uint lo = s_now[0], hi = s_now[1];
-    uint count = bitCount(lo) + bitCount(hi);
-    if (now) s_order[vt_rank64(lo, hi, local)] = local;
-    barrier();
-    if (local >= count) return;
-    uint texel = s_order[local];
-    uvec2 l = uvec2(texel % 8u, texel / 8u);
-    uint index = slot * 64u + texel;
+    // The shade list's seen texels (shade_select), one per invocation: each was just shaded for a
+    // pixel (w = 1); a carried one (w = 2) already holds GI and one no pixel reads needs none.
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= shade_list[SHADE_LIST_SEEN]) return;
+    uint index = shade_list[SHADE_LIST_HEADER + i];
+    if (pool[index].w != POOL_SHADED) return;
+    uint entry = slot_list[index / 64u];
+    uvec2 l = uvec2(index % 8u, (index % 64u) / 8u);
     TexelPoint tp = decode_texel(slot_texel(entry, l));
     if (!tp.valid) return;
     vec3 p = tp.position, n = tp.normal;

@@ -4,7 +4,7 @@
 
 mod common;
 
-use shadel::engine::frame::{args, flags, Stat};
+use shadel::engine::frame::{args, flags, shade_list, Stat};
 use shadel::engine::scene_data::{HTEX_BINDINGS, SCENE_BINDINGS, UV_BINDINGS};
 use shadel::engine::{shaders, test_shaders};
 use shadel::rg::pipeline::{check_bindings, PipelineDesc};
@@ -82,12 +82,21 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     }
     assert!(test_shaders::ALL.iter().all(|(n, _)| n.contains("test")));
     assert!(shaders::ALL.iter().all(|(n, _)| !n.contains("test")), "a test kernel is in the production set");
-    // The direct-lighting shade variant binds no reservoirs: slots, pool, stats, last frame's
-    // page table and pool (for carried texels), the texel mask and the persistent layer.
-    let direct = shadel::rg::reflect::descriptor_bindings(shaders::SHADE_DIRECT).unwrap();
-    assert_eq!(direct.keys().filter(|(s, _)| *s == 0).count(), 7);
-    let gi = shadel::rg::reflect::descriptor_bindings(shaders::SHADE).unwrap();
-    assert_eq!(gi.keys().filter(|(s, _)| *s == 0).count(), 9);
+    // The direct-lighting shade variants bind no reservoirs: shade binds slots, pool, stats and
+    // the shade list; its selection also last frame's page table and pool (for carried texels),
+    // the texel mask and the persistent layer.
+    let count = |spirv| shadel::rg::reflect::descriptor_bindings(spirv).unwrap().keys().filter(|(s, _)| *s == 0).count();
+    assert_eq!(count(shaders::SHADE_DIRECT), 4);
+    assert_eq!(count(shaders::SHADE_SELECT_DIRECT), 8);
+    assert_eq!(count(shaders::SHADE), 7);
+    assert_eq!(count(shaders::SHADE_SELECT), 10);
+    // The shade list's header is laid out alike on both sides.
+    let vt = glsl("shaders_glsl/include/vt.glsl");
+    assert_eq!(glsl_const(&vt, "SHADE_LIST_HEADER"), shade_list::HEADER_WORDS);
+    assert_eq!(glsl_const(&vt, "SHADE_LIST_SEEN"), shade_list::SEEN);
+    assert_eq!(glsl_const(&vt, "SHADE_LIST_UNSEEN"), shade_list::UNSEEN);
+    assert_eq!(4 * glsl_const(&vt, "SHADE_LIST_SHADE_ARGS") as u64, shade_list::SHADE_ARGS);
+    assert_eq!(4 * glsl_const(&vt, "SHADE_LIST_SPATIAL_ARGS") as u64, shade_list::SPATIAL_ARGS);
 }
 
 #[test]

@@ -187,6 +187,27 @@ impl FrameStats {
     }
 }
 
+/// Layout of os-htex's shade list (`SHADE_LIST_*` in `vt.glsl`): shade_select lists the texels
+/// shade traces rays for — seen texels from the front, the persistent layer's unseen ones from
+/// the back — after a header with both counts and the indirect dispatches of shade and spatial.
+pub mod shade_list {
+    /// u32 words before the entries.
+    pub const HEADER_WORDS: u32 = 8;
+    /// Word of the seen texels' count.
+    pub const SEEN: u32 = 0;
+    /// Word of the unseen texels' count.
+    pub const UNSEEN: u32 = 1;
+    /// Byte offset of shade's `VkDispatchIndirectCommand` (64-texel blocks of both lists).
+    pub const SHADE_ARGS: u64 = 8;
+    /// Byte offset of spatial's (blocks of the seen list).
+    pub const SPATIAL_ARGS: u64 = 20;
+
+    /// Bytes of the list for a pool of `capacity` slots (one entry per pool texel).
+    pub const fn bytes(capacity: u32) -> u64 {
+        4 * (HEADER_WORDS as u64 + 64 * capacity as u64)
+    }
+}
+
 /// Layout of os-htex's indirect dispatch arguments (`ARGS_*` in `frame.glsl`): per remap round
 /// r, the mark dispatch at word `ARGS_PER_ROUND·r` and its allocate dispatch 3 words later; the
 /// shade (and spatial) dispatch after the last round.

@@ -4,6 +4,7 @@
 // Mirrors engine/src/os_htex/restir.rs (tests/reservoir_gpu.rs compares them).
 #ifndef SHADEL_RESERVOIR_GLSL
 #define SHADEL_RESERVOIR_GLSL
+#include "color.glsl"
 
 struct Reservoir {
     vec3 position;   // the reconnection vertex x2

@@ -3,6 +3,7 @@
 // buffer to be declared before it is included.
 #ifndef SHADEL_SAMPLING_GLSL
 #define SHADEL_SAMPLING_GLSL
+#include "color.glsl"
 
 uint pcg_hash(uint v) {
     uint state = v * 747796405u + 2891336453u;
@@ -37,7 +38,6 @@ vec3 offset_ray(vec3 p, vec3 n) {
                 abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
 }
 
-float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
 
 bool all_finite(vec3 v) { return !any(isnan(v)) && !any(isinf(v)); }
 

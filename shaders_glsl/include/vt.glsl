@@ -64,6 +64,16 @@ bool vt_shaded_in_frame(uint entry, uint frame, uint interval) {
     return (frame + h) % interval == 0u;
 }
 
+// The shade list (shade_select writes it, shade and spatial run over it): a header, then one pool
+// index per texel to shade, the seen texels from the front, the persistent layer's unseen ones
+// from the back (64 · capacity entries). Header words: the two counts, then the indirect
+// dispatches of shade (blocks of 64 of both) and spatial (of the seen). Rust: frame::shade_list.
+const uint SHADE_LIST_SEEN = 0u;
+const uint SHADE_LIST_UNSEEN = 1u;
+const uint SHADE_LIST_SHADE_ARGS = 2u;
+const uint SHADE_LIST_SPATIAL_ARGS = 5u;
+const uint SHADE_LIST_HEADER = 8u;
+
 // Place of bit `i` among the set bits of the 64-bit mask (lo, hi): where a texel with work goes
 // when a slot's texels with work are compacted to the first invocations of its workgroup.
 uint vt_rank64(uint lo, uint hi, uint i) {

@@ -11,7 +11,6 @@ layout(set = 0, binding = 1, std430) writeonly buffer Out { uvec4 outv[]; };
 layout(set = 0, binding = 2, std430) readonly buffer Packed { uvec4 packed_in[]; };
 layout(push_constant) uniform Push { uint count; } pc;
 
-float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
 #include "reservoir.glsl"
 
 void main() {

@@ -17,7 +17,7 @@ pub mod restir;
 
 use shadel_rg::{Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
 
-use crate::frame::{args, FramePush};
+use crate::frame::{args, shade_list, FramePush};
 use crate::htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule, MeshOptions};
 use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
@@ -360,14 +360,16 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             n.feature(f);
         }
     }
-    // The texels the gather will read, per slot (shade traces rays for these only); culled with
-    // shade when the scene has no lights.
+    // The texels the gather will read, per slot (shade traces rays for these only), and the
+    // list of texels to shade; culled with shade when the scene has no lights.
     let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
+    let mut shade_list = g.buffer("shade list", RgBuffer { size: shade_list::bytes(capacity) }, Lifetime::Transient);
     g.node("clear texel mask", sh("clear_texel_mask", shaders::CLEAR_TEXEL_MASK))
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
         .write(&mut texel_mask)
-        .dispatch(Dispatch::Fixed([(2 * capacity).max(1).div_ceil(64), 1, 1]));
+        .write(&mut shade_list)
+        .dispatch(Dispatch::Fixed([(2 * capacity).max(shade_list::HEADER_WORDS).div_ceil(64), 1, 1]));
     g.node("mark texels", k.mark_texels)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
@@ -379,49 +381,45 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .read_write(stats)
         .external()
         .dispatch(pixel_groups);
-    if frame.gi {
-        let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true });
-        let reservoirs_history = g.history(&reservoirs).expect("reservoirs keep history");
-        g.node("shade", k.shade)
-            .feature(FEATURE_LIGHTS)
-            .push_constants(&push)
-            .spec(&[restir.m_cap.max(1), interval, persistent_interval])
-            .read(&slots)
-            // In place: without lights the node is culled and the gather reads the cleared pool.
-            .read_write(&mut pool)
-            .read_write(stats)
-            .write(&mut reservoirs)
-            .read(&reservoirs_history)
-            .read(&page_table_history)
-            .read(&pool_history)
-            .read(&texel_mask)
-            .read(&persistent)
-            .external()
-            .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
+    let select = if frame.gi { sh("shade_select", shaders::SHADE_SELECT) } else { sh("shade_select_direct", shaders::SHADE_SELECT_DIRECT) };
+    let shade = if frame.gi { k.shade } else { k.shade_direct };
+    let mut reservoirs = frame.gi.then(|| g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true }));
+    let reservoirs_history = reservoirs.as_ref().map(|r| g.history(r).expect("reservoirs keep history"));
+    // Carries or parks every texel not shaded this frame and lists the others for shade.
+    let mut n = g.node("shade select", select)
+        .feature(FEATURE_LIGHTS)
+        .push_constants(&push)
+        .spec(&[interval, persistent_interval])
+        .read(&slots)
+        // In place: without lights the node is culled and the gather reads the cleared pool.
+        .read_write(&mut pool)
+        .read_write(stats);
+    if let (Some(r), Some(h)) = (&mut reservoirs, &reservoirs_history) {
+        n = n.write(r).read(h);
+    }
+    n.read(&page_table_history)
+        .read(&pool_history)
+        .read(&texel_mask)
+        .read(&persistent)
+        .read_write(&mut shade_list)
+        .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
+    let mut n = g.node("shade", shade).feature(FEATURE_LIGHTS).push_constants(&push).spec(&[restir.m_cap.max(1)]).read(&slots).read_write(&mut pool).read_write(stats);
+    if let (Some(r), Some(h)) = (&mut reservoirs, &reservoirs_history) {
+        n = n.read_write(r).read(h).read(&page_table_history);
+    }
+    n.read(&shade_list).external().dispatch_indirect(&shade_list, shade_list::SHADE_ARGS);
+    if let Some(r) = &reservoirs {
         g.node("spatial", k.spatial)
             .feature(FEATURE_GI)
             .push_constants(&push)
             .read(&slots)
-            .read(&reservoirs)
+            .read(r)
             .read(&page_table)
             .read_write(&mut pool)
             .read_write(stats)
+            .read(&shade_list)
             .external()
-            .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
-    } else {
-        g.node("shade", k.shade_direct)
-            .feature(FEATURE_LIGHTS)
-            .push_constants(&push)
-            .spec(&[restir.m_cap.max(1), interval, persistent_interval])
-            .read(&slots)
-            .read_write(&mut pool)
-            .read_write(stats)
-            .read(&page_table_history)
-            .read(&pool_history)
-            .read(&texel_mask)
-            .read(&persistent)
-            .external()
-            .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
+            .dispatch_indirect(&shade_list, shade_list::SPATIAL_ARGS);
     }
     let mut seam_mask = (frame.surface == Surface::Uv).then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
     let mut gather = g.node("gather", k.gather).push_constants(&push).read(&vis).read(&page_table).read(&pool).read(&frame_state).write(&mut io.image).read_write(&mut io.stats);
