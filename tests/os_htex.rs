@@ -563,6 +563,8 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                             let is_seen = seen.contains(&t);
                             let last = was_resident.then(|| states[&t]);
                             let (action, state) = texel_action(entry, frame, is_seen, in_layer, last, (n, p), false);
+                            // What the gather reads always holds final irradiance.
+                            assert!(!is_seen || state.is_final(), "a texel a pixel reads is left {state:?}");
                             resident += 1;
                             marked += u32::from(is_seen);
                             match action {
