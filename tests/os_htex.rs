@@ -505,7 +505,7 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
 /// shades the texels a pixel reads whose shadel's turn it is, and carries every other texel that
 /// was resident last frame; a new texel no pixel reads waits, and one a pixel reads that holds no
 /// final irradiance is shaded at once. Every pool texel's state (w) after each frame, with and
-/// without GI, equals the Rust twin's (`texel_action` over this and last frame's page tables,
+/// without GI and with the whole-shadel rule, equals the Rust twin's (`texel_action` over this and last frame's page tables,
 /// the texels the footprint twin reads, the persistent layer and last frame's states), and so do
 /// the carried and marked texel counts; the first frame shades fewer texels than are resident;
 /// the shading rays fall by about N; and direct lighting still converges to the reference.
@@ -518,12 +518,13 @@ fn shade_interval_carries_exactly_the_twins_texels() {
     let ctx = common::gpu();
     let scene = cornell();
     let (interval, persistent) = (3, 5);
-    for bounces in [0, 1] {
+    // (The whole-shadel rule marks every texel of a shadel a pixel reads.)
+    for (bounces, whole) in [(0, false), (1, false), (1, true)] {
         let mut rays = [0u64; 2];
         let mut images = Vec::new();
         for (k, n) in [1, interval].into_iter().enumerate() {
             let p = if n == 1 { 1 } else { persistent };
-            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; o.os_htex.persistent_interval = p; });
+            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; o.os_htex.persistent_interval = p; o.os_htex.whole_shadels = whole; });
             let capacity = r.os_htex().unwrap().capacity;
             let layer = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
             // The interval the frame runs with (longer where the layer is large for the image).
@@ -544,7 +545,12 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                     let o = &plan.baked.objects[v.instance as usize];
                     if let Some(at) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) {
                         footprint_texels(&o.mesh, r.options().os_htex.crease(), &o.layout, at, v.lod, |x, y| {
-                            seen.insert((x, y));
+                            if whole {
+                                let (sx, sy) = (x / 8 * 8, y / 8 * 8);
+                                seen.extend((0..64).map(|t| (sx + t % 8, sy + t / 8)));
+                            } else {
+                                seen.insert((x, y));
+                            }
                         });
                     }
                 }
@@ -584,7 +590,7 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                     }
                 }
                 states = next;
-                assert_eq!(differ, 0, "bounces {bounces}, interval {n}, frame {frame}: texel states differ");
+                assert_eq!(differ, 0, "bounces {bounces}, whole shadels {whole}, interval {n}, frame {frame}: texel states differ");
                 assert_eq!(f.stats.carried, want, "bounces {bounces}, interval {n}, frame {frame}");
                 assert_eq!(f.stats.marked_texels, marked, "the texels the pixels read");
                 if frame == 0 {
