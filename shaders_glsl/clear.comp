@@ -6,6 +6,8 @@
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 layout(local_size_x = 64) in;
+// Each invocation clears every (workgroups · 64)-th word: a few workgroups, since a CPU driver
+// pays per workgroup (CLEAR_WORKGROUPS in os_htex::declare).
 #ifdef TEXEL_MASK
 #include "vt.glsl"
 layout(set = 0, binding = 0, std430) writeonly buffer TexelMask { uint texel_mask[]; };
@@ -13,7 +15,8 @@ layout(set = 0, binding = 1, std430) writeonly buffer ShadeList { uint shade_lis
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
-    if (i < 2u * pc.capacity) texel_mask[i] = 0u;
+    uint stride = gl_NumWorkGroups.x * 64u;
+    for (uint k = i; k < 2u * pc.capacity; k += stride) texel_mask[k] = 0u;
     // The shade list's header: empty, both dispatches of zero workgroups.
     if (i < SHADE_LIST_HEADER) {
         bool x = i == SHADE_LIST_SHADE_ARGS || i == SHADE_LIST_SPATIAL_ARGS;
@@ -27,7 +30,8 @@ layout(set = 0, binding = 2, std430) writeonly buffer Stats { uint stats[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
-    if (i < 2u * pc.group_count) occupancy[i] = 0u;
+    uint stride = gl_NumWorkGroups.x * 64u;
+    for (uint k = i; k < 2u * pc.group_count; k += stride) occupancy[k] = 0u;
     if (i < 4u) frame_state[i] = 0u;
     if (i < 16u) stats[i] = 0u;
 }

@@ -287,6 +287,10 @@ impl Plan {
     }
 }
 
+/// Workgroups of 64 that the clear nodes run at most, each invocation clearing a strided run of
+/// words: lavapipe pays per workgroup (512 of them for the occupancy took 0.25–0.35 ms).
+const CLEAR_WORKGROUPS: u32 = 16;
+
 /// Name of os-uv's seam-mask output (u32 per pixel).
 pub const SEAM_MASK: &str = "seam mask";
 
@@ -323,7 +327,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .write(&mut occupancy)
         .write(&mut frame_state)
         .write(stats)
-        .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64), 1, 1]));
+        .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
     g.node("prez", k.prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
@@ -369,7 +373,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .push_constants(&push)
         .write(&mut texel_mask)
         .write(&mut shade_list)
-        .dispatch(Dispatch::Fixed([(2 * capacity).max(shade_list::HEADER_WORDS).div_ceil(64), 1, 1]));
+        .dispatch(Dispatch::Fixed([(2 * capacity).max(shade_list::HEADER_WORDS).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
     g.node("mark texels", k.mark_texels)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
