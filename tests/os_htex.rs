@@ -628,3 +628,25 @@ fn shade_interval_carries_exactly_the_twins_texels() {
     }
     common::finish(ctx);
 }
+
+/// An image whose buffers exceed the device's largest storage buffer is refused before anything
+/// is allocated, naming the buffer (4K: the 24-byte-per-pixel visibility buffer); the pool stops
+/// at the slots any device can dispatch and bind, so 1080p plans within the limits.
+#[test]
+fn buffers_beyond_the_device_limits_are_refused_by_name() {
+    use shadel::engine::os_htex::MAX_POOL_SLOTS;
+    let ctx = common::gpu();
+    let scene = cornell();
+    let limit = ctx.report().limits.max_storage_buffer_range as u64;
+    let o = common::os_htex_options(&scene, 3840, 2160, |_| {});
+    if 24 * 3840 * 2160 > limit {
+        let e = Renderer::new(&ctx, &scene, &o).err().expect("a 4K visibility buffer exceeds this device's maxStorageBufferRange");
+        let msg = e.to_string();
+        assert!(msg.contains("`visibility`") && msg.contains("maxStorageBufferRange"), "{msg}");
+    }
+    let plan = shadel::engine::render::RenderPlan::new(&scene, &common::os_htex_options(&scene, 1920, 1080, |_| {})).unwrap();
+    let space = plan.method.object_space().unwrap();
+    assert_eq!(space.frame.capacity, MAX_POOL_SLOTS);
+    assert!(64 * 32 * space.frame.capacity as u64 <= 1 << 27, "the reservoirs fit the least maxStorageBufferRange");
+    common::finish(ctx);
+}

@@ -424,6 +424,17 @@ impl Renderer {
     fn build(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: Option<TargetImage>) -> Result<Self, GpuError> {
         let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
         let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        // Every graph buffer is bound whole as a storage buffer: one larger than the device's
+        // maxStorageBufferRange would be read out of range, so refuse it by name.
+        let max_range = ctx.report().limits.max_storage_buffer_range as u64;
+        let pixels = options.width as u64 * options.height as u64;
+        let too_big = compiled.graph.resources.iter().map(|r| (r.name.as_str(), r.desc.bytes())).chain(plan.method.outputs().into_iter().map(|(n, b)| (n, b * pixels))).find(|(_, bytes)| *bytes > max_range);
+        if let Some((name, bytes)) = too_big {
+            return Err(GpuError::Invalid(format!(
+                "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size",
+                options.method, options.width, options.height
+            )));
+        }
         let transforms = scene.at_frame(0);
         let space = match &plan.method {
             MethodPlan::OsHtex(p) => SurfaceSpace::Htex(&p.baked, &p.vt),
@@ -432,7 +443,6 @@ impl Renderer {
         };
         let scene_data = SceneData::build(ctx, scene, &transforms, space)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let pixels = options.width as u64 * options.height as u64;
         let image = ctx.zeroed_buffer("image", storage, 16 * pixels)?;
         let stats = ctx.zeroed_buffer("stats", storage, STATS_BYTES)?;
         let mut imports = HashMap::from([("image".to_string(), Imported::Buffer(image.raw())), ("stats".to_string(), Imported::Buffer(stats.raw()))]);

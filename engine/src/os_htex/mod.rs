@@ -438,11 +438,33 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     OsHtexOutputs { visibility: vis, seam_mask }
 }
 
+/// The most slots a pool may have on any Vulkan device: shade select dispatches a workgroup per
+/// allocated slot (`maxComputeWorkGroupCount[0]` is at least 65535), and the reservoirs take
+/// 2 KiB per slot in one storage buffer (`maxStorageBufferRange` is at least 2^27 bytes).
+pub const MAX_POOL_SLOTS: u32 = 65535;
+
 /// The persistent layer's slots and the pool's capacity: `pool_slots`, or the persistent layer
-/// plus 16 slots per 64 pixels; too small a pool for the persistent layer is an error.
+/// plus 16 slots per 64 pixels, at most [`MAX_POOL_SLOTS`] (remap coarsens what does not fit);
+/// too small a pool for the persistent layer, or too large a one for any device, is an error.
+///
+/// ```
+/// use shadel_engine::os_htex::{pool_size, MAX_POOL_SLOTS};
+/// // 1920×1080 would ask for 518 400 slots by the pixel rule: the pool stops at the limit.
+/// assert_eq!(pool_size(&[0xff], None, (1920, 1080), "os-htex").unwrap(), (8, MAX_POOL_SLOTS));
+/// assert!(pool_size(&[0xff], Some(100_000), (64, 64), "os-htex").is_err());
+/// ```
 pub fn pool_size(persistent: &[u64], pool_slots: Option<u32>, (width, height): (u32, u32), method: &str) -> Result<(u32, u32), OptionsError> {
     let persistent_slots = allocate(persistent, u32::MAX).total;
-    let capacity = pool_slots.unwrap_or(persistent_slots + 16 * (width * height).div_ceil(64));
+    if persistent_slots > MAX_POOL_SLOTS {
+        return Err(OptionsError(format!(
+            "{method}'s persistent layer needs {persistent_slots} shadel slots, more than a pool can have ({MAX_POOL_SLOTS}); lower the scene's texel density"
+        )));
+    }
+    let by_pixels = persistent_slots as u64 + 16 * (width as u64 * height as u64).div_ceil(64);
+    let capacity = pool_slots.unwrap_or(by_pixels.min(MAX_POOL_SLOTS as u64) as u32);
+    if capacity > MAX_POOL_SLOTS {
+        return Err(OptionsError(format!("--pool {capacity}: more shadel slots than a pool can have ({MAX_POOL_SLOTS})")));
+    }
     if capacity < persistent_slots {
         return Err(OptionsError(format!(
             "--pool {capacity}: a pool of {capacity} shadel slots cannot hold {method}'s persistent layer ({persistent_slots} slots); raise the pool size"
