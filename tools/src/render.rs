@@ -65,7 +65,7 @@ pub struct RenderFlags {
     /// Light samples per texel per frame (os-htex), paths per pixel per frame (pt).
     #[arg(long, default_value_t = 2)]
     pub samples: u32,
-    /// Physical pool size in shadel slots (os-htex; default: persistent layer + 16 per 64 pixels).
+    /// Physical pool size in shadel slots (os-htex; default: persistent layer + 16 per 64 pixels, at most 65 535).
     #[arg(long)]
     pub pool: Option<u32>,
     /// A layout baked by `shadel bake` (os-htex; default: built at load time).

@@ -59,7 +59,8 @@ pub fn features_for(max_levels: u32, lights: usize, gi: bool) -> Vec<String> {
 /// Settings of os-htex (the method-independent ones live in [`crate::render::RenderOptions`]).
 #[derive(Clone, Debug)]
 pub struct OsHtexOptions {
-    /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels.
+    /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels, at most
+    /// [`MAX_POOL_SLOTS`].
     pub pool_slots: Option<u32>,
     /// A layout baked by `shadel bake` (else one is built at load time).
     pub layout: Option<BakedLayout>,
