@@ -3,7 +3,7 @@
 // allocator raised, from the visibility buffer prez wrote. `remap_mark_uv`: os-uv's.
 // The `mark_texels` variants run after the last allocation, at the final bias: they mark every
 // texel the gather's filter will read in its slot's texel mask, so that shade traces rays only
-// for texels a pixel reads (shade.comp).
+// for texels a pixel reads (shade_select.comp).
 // variant: remap_mark_uv -DUV_ATLAS
 // variant: mark_texels -DMARK_TEXELS
 // variant: mark_texels_uv -DMARK_TEXELS -DUV_ATLAS

@@ -64,9 +64,10 @@ bool in_persistent_layer(uint entry) {
 // What shade does with a texel this frame.
 const uint SHADE_NOW = 0u, CARRY = 1u, WAIT = 2u;
 
-// Decides for local texel `l` (pool index `out_index`) of the slot with entry `entry`; unless it
-// is shaded now, writes it: carried from last frame (resident then) or waiting, never shaded.
-uint carry_from_last_frame(uint entry, bool seen, bool persistent_, uint out_index, uvec2 l) {
+// Decides for local texel `l` (pool index `out_index`) of the slot with entry `entry` (twin:
+// virtual_texture::texel_action); unless it is shaded now, writes it: carried from last frame
+// (resident then) or waiting, never shaded.
+uint texel_action(uint entry, bool seen, bool persistent_, uint out_index, uvec2 l) {
     if (frame_shade_all()) return SHADE_NOW;
     bool turn = vt_shaded_in_frame(entry, pc.frame, (seen || !persistent_) ? SHADE_INTERVAL : PERSISTENT_INTERVAL);
     if (turn && (seen || persistent_)) return SHADE_NOW;
@@ -112,7 +113,7 @@ void main() {
     barrier();
     uint here = slot * 64u + local;
     bool seen = texel_seen(here);
-    uint action = carry_from_last_frame(entry, seen, in_persistent_layer(entry), here, uvec2(local % 8u, local / 8u));
+    uint action = texel_action(entry, seen, in_persistent_layer(entry), here, uvec2(local % 8u, local / 8u));
     uint which = seen ? 0u : 1u;
     if (action == SHADE_NOW) atomicOr(s_shade[which][local >> 5], 1u << (local & 31u));
     if (action == CARRY) atomicAdd(s_carried, 1u);

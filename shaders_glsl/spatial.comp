@@ -40,11 +40,11 @@ bool current_reservoir(uvec2 t, out Reservoir r) {
 
 void main() {
     // The shade list's seen texels (shade_select), one per invocation: each was just shaded for a
-    // pixel (w = 1); a carried one (w = 2) already holds GI and one no pixel reads needs none.
+    // pixel (w = 1); a carried one (w = 2) already holds GI and one no pixel reads needs none, so
+    // neither is listed.
     uint i = gl_GlobalInvocationID.x;
     if (i >= shade_list[SHADE_LIST_SEEN]) return;
     uint index = shade_list[SHADE_LIST_HEADER + i];
-    if (pool[index].w != POOL_SHADED) return;
     uint entry = slot_list[index / 64u];
     uvec2 l = uvec2(index % 8u, (index % 64u) / 8u);
     TexelPoint tp = decode_texel(slot_texel(entry, l));

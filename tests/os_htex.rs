@@ -528,7 +528,7 @@ fn shade_interval_carries_exactly_the_twins_texels() {
             let capacity = r.os_htex().unwrap().capacity;
             let layer = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
             // The interval the frame runs with (longer where the layer is large for the image).
-            let p = shadel::engine::os_htex::persistent_interval_for(p, r.options().os_htex.persistent_refresh_per_pixel, layer.iter().map(|m| m.count_ones()).sum(), 64 * 64);
+            let p = r.options().os_htex.persistent_interval_at(layer.iter().map(|m| m.count_ones()).sum(), 64 * 64);
             let frames = 12u32;
             let mut accum = vec![[0.0f32; 4]; 64 * 64];
             // The twin's state of every resident virtual texel after the last frame.

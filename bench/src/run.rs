@@ -225,9 +225,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                             put("flip_accum", mean_in(fa, keep));
                         }
                     }
-                    if let Some(o) = out.stats.over_shading() {
-                        overshading = Some(o);
-                    }
+                    overshading = out.stats.over_shading().or(overshading);
                     last_image = out.image;
                     records.push(rec);
                     done += 1;

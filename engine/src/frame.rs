@@ -210,7 +210,8 @@ pub mod shade_list {
 
 /// Layout of os-htex's indirect dispatch arguments (`ARGS_*` in `frame.glsl`): per remap round
 /// r, the mark dispatch at word `ARGS_PER_ROUND·r` and its allocate dispatch 3 words later; the
-/// shade (and spatial) dispatch after the last round.
+/// dispatch of a workgroup per allocated slot (shade select) after the last round; shade and
+/// spatial dispatch from the [`shade_list`] instead.
 pub mod args {
     /// u32 words per remap round (two `VkDispatchIndirectCommand`s).
     pub const WORDS_PER_ROUND: u32 = 6;
@@ -225,7 +226,7 @@ pub mod args {
     pub const fn allocate(r: u32) -> u64 {
         mark(r) + DISPATCH_BYTES
     }
-    /// Byte offset of the shade dispatch, after `rounds` remap rounds.
+    /// Byte offset of the per-slot dispatch (shade select), after `rounds` remap rounds.
     pub const fn shade(rounds: u32) -> u64 {
         mark(rounds)
     }

@@ -424,11 +424,12 @@ impl Renderer {
     fn build(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: Option<TargetImage>) -> Result<Self, GpuError> {
         let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
         let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
-        // Every graph buffer is bound whole as a storage buffer: one larger than the device's
-        // maxStorageBufferRange would be read out of range, so refuse it by name.
+        // Every graph buffer (the imported image and outputs too) is bound whole as a storage
+        // buffer: one larger than the device's maxStorageBufferRange would be read out of range,
+        // so refuse it by name.
         let max_range = ctx.report().limits.max_storage_buffer_range as u64;
         let pixels = options.width as u64 * options.height as u64;
-        let too_big = compiled.graph.resources.iter().map(|r| (r.name.as_str(), r.desc.bytes())).chain(plan.method.outputs().into_iter().map(|(n, b)| (n, b * pixels))).find(|(_, bytes)| *bytes > max_range);
+        let too_big = (0..compiled.graph.resources.len()).filter(|&i| compiled.allocates_id(i)).map(|i| &compiled.graph.resources[i]).map(|r| (r.name.as_str(), r.desc.bytes())).find(|(_, bytes)| *bytes > max_range);
         if let Some((name, bytes)) = too_big {
             return Err(GpuError::Invalid(format!(
                 "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size",

@@ -239,8 +239,7 @@ impl RenderLog {
             put("shadels_shaded", json!(s.shaded_shadels));
             put("texels_carried", json!(s.carried));
             put("shade_interval", json!(o.os_htex.shade_interval));
-            let pixels = o.width as u64 * o.height as u64;
-            put("persistent_interval", json!(crate::os_htex::persistent_interval_for(o.os_htex.persistent_interval, o.os_htex.persistent_refresh_per_pixel, space.frame.persistent_shadels, pixels)));
+            put("persistent_interval", json!(o.os_htex.persistent_interval_at(space.frame.persistent_shadels, o.width as u64 * o.height as u64)));
             put("whole_shadels", json!(o.os_htex.whole_shadels));
             put("pool_capacity", json!(capacity));
             put("pool_use", json!(s.allocated as f64 / capacity as f64));

@@ -36,7 +36,8 @@ uint frame_spatial() { return (pc.flags >> FLAG_SPATIAL_SHIFT) & 0xffu; }
 uint frame_spatial_radius() { return (pc.flags >> FLAG_RADIUS_SHIFT) & 0xffu; }
 
 // Indirect arguments (`frame::args`): per remap round r, the mark dispatch at word
-// ARGS_WORDS_PER_ROUND·r and the allocate dispatch 3 words later; shade after the last round.
+// ARGS_WORDS_PER_ROUND·r and the allocate dispatch 3 words later; the per-slot dispatch (shade
+// select) after the last round.
 const uint ARGS_WORDS_PER_ROUND = 6u;
 uint args_mark(uint r) { return ARGS_WORDS_PER_ROUND * r; }
 uint args_allocate(uint r) { return ARGS_WORDS_PER_ROUND * r + 3u; }

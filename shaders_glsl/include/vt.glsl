@@ -47,8 +47,9 @@ uint vt_pool_index_of(uvec4 entry, uvec2 t, uint extent, uint capacity) {
     return slot * 64u + (t.y % 8u) * 8u + t.x % 8u;
 }
 
-// Pool w: what a texel holds (shade writes it, spatial reuse reads it). A shadel no pixel reads
-// needs only its reservoirs (the persistent layer's fallback): no direct light, no spatial reuse.
+// Pool w: what a texel holds (shade select and shade write it; virtual_texture::TexelState). A
+// texel no pixel reads needs only its reservoirs (the persistent layer's fallback): no direct
+// light, no spatial reuse.
 const float POOL_NEVER_SHADED = 0.0, POOL_SHADED = 1.0, POOL_CARRIED = 2.0, POOL_RESERVOIRS_ONLY = 3.0;
 
 // Whether the shadel with slot-list entry `entry` ((group << 6) | bit) is shaded in frame `frame`
@@ -74,8 +75,8 @@ const uint SHADE_LIST_SHADE_ARGS = 2u;
 const uint SHADE_LIST_SPATIAL_ARGS = 5u;
 const uint SHADE_LIST_HEADER = 8u;
 
-// Place of bit `i` among the set bits of the 64-bit mask (lo, hi): where a texel with work goes
-// when a slot's texels with work are compacted to the first invocations of its workgroup.
+// Place of bit `i` among the set bits of the 64-bit mask (lo, hi): where shade select puts a
+// slot's texel to shade within the slot's run of the shade list.
 uint vt_rank64(uint lo, uint hi, uint i) {
     return i < 32u ? bitCount(lo & ((1u << i) - 1u)) : bitCount(lo) + bitCount(hi & ((1u << (i - 32u)) - 1u));
 }

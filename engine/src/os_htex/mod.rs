@@ -166,6 +166,12 @@ pub const DEFAULT_TRILINEAR: bool = false;
 pub const DEFAULT_CREASE_ANGLE: f32 = 1.0;
 
 impl OsHtexOptions {
+    /// The persistent interval a frame of `pixels` pixels runs with, for a persistent layer of
+    /// `persistent_shadels` ([`persistent_interval_for`]).
+    pub fn persistent_interval_at(&self, persistent_shadels: u32, pixels: u64) -> u32 {
+        persistent_interval_for(self.persistent_interval, self.persistent_refresh_per_pixel, persistent_shadels, pixels)
+    }
+
     pub fn crease(&self) -> CreaseRule {
         CreaseRule::from_degrees(self.crease_angle)
     }
@@ -316,7 +322,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let page_table_history = g.history(&page_table).expect("the page table keeps history");
     let pool_history = g.history(&pool).expect("the pool keeps history");
     let interval = options.shade_interval.max(1);
-    let persistent_interval = persistent_interval_for(options.persistent_interval, options.persistent_refresh_per_pixel, frame.persistent_shadels, pixels);
+    let persistent_interval = options.persistent_interval_at(frame.persistent_shadels, pixels);
     let mut args = g.buffer("dispatch args", RgBuffer { size: args::bytes(REMAP_ROUNDS) }, Lifetime::Transient);
     let stats = &mut io.stats;
 

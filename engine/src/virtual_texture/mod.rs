@@ -317,7 +317,7 @@ pub enum TexelAction {
 }
 
 /// The shading rule for one texel of the shadel with slot-list entry `entry` in frame `frame`
-/// (twin of shade.comp's `carry_from_last_frame`): `seen` when a pixel's filter reads it,
+/// (twin of shade_select.comp's `texel_action`): `seen` when a pixel's filter reads it,
 /// `persistent` when its shadel is in the persistent layer, `last` its state last frame (None:
 /// not resident then). Returns the action and the state it leaves.
 ///
