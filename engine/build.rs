@@ -1,4 +1,5 @@
-//! Compiles the shaders to SPIR-V with glslc: `shaders_glsl/*.comp` (the production set) into
+//! Compiles the shaders to SPIR-V with glslc: `shaders_glsl/*.comp`, `*.vert` and `*.frag` (the
+//! production set; a vertex or fragment shader's name ends in `_vert` or `_frag`) into
 //! `shaders.rs`, `shaders_glsl/test/*.comp` (kernels that exist only for tests) into
 //! `test_shaders.rs`, each embedding `pub const NAME: &[u8]` and a list `ALL`. A line
 //! `// variant: NAME -DMACRO[=VALUE]` in a shader compiles it a second time with that macro, as
@@ -10,7 +11,7 @@ fn comp_files(dir: &Path) -> Vec<PathBuf> {
     for entry in fs::read_dir(dir).unwrap_or_else(|e| panic!("{} is missing: {e}", dir.display())) {
         let p = entry.unwrap().path();
         println!("cargo:rerun-if-changed={}", p.display());
-        if p.extension().is_some_and(|e| e == "comp") {
+        if p.extension().is_some_and(|e| e == "comp" || e == "vert" || e == "frag") {
             files.push(p);
         }
     }
@@ -18,9 +19,22 @@ fn comp_files(dir: &Path) -> Vec<PathBuf> {
     files
 }
 
+/// glslc's name of the file's shader stage.
+fn stage(src: &Path) -> &'static str {
+    match src.extension().and_then(|e| e.to_str()) {
+        Some("vert") => "vertex",
+        Some("frag") => "fragment",
+        _ => "compute",
+    }
+}
+
 /// (name, extra glslc arguments) for the shader itself and each of its declared variants.
 fn variants(src: &Path) -> Vec<(String, Vec<String>)> {
     let stem = src.file_stem().unwrap().to_str().unwrap().to_string();
+    let stem = match stage(src) {
+        "compute" => stem,
+        other => format!("{stem}_{}", &other[..4]),
+    };
     let text = fs::read_to_string(src).unwrap();
     let mut v = vec![(stem, Vec::new())];
     for line in text.lines() {
@@ -40,7 +54,7 @@ fn compile_set(glslc: &str, include: &Path, files: &[PathBuf], out: &Path, modul
         for (stem, defines) in variants(src) {
             let spv = out.join(format!("{stem}.spv"));
             let output = Command::new(glslc)
-                .args(["--target-env=vulkan1.3", "-O", "-Werror", "-fshader-stage=compute"])
+                .args(["--target-env=vulkan1.3", "-O", "-Werror", &format!("-fshader-stage={}", stage(src))])
                 .args(&defines)
                 .arg("-I")
                 .arg(include)

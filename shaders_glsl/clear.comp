@@ -3,12 +3,21 @@
 // `clear_texel_mask`: the slots' texel masks (two words per slot), before mark_texels, and the
 // shade list's header.
 // variant: clear_texel_mask -DTEXEL_MASK
+// `clear_raster`: the rasterized visibility (two words per pixel), before the raster draw.
+// variant: clear_raster -DRASTER
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 layout(local_size_x = 64) in;
 // Each invocation clears every (workgroups · 64)-th word: a few workgroups, since a CPU driver
 // pays per workgroup (CLEAR_WORKGROUPS in os_htex::declare).
-#ifdef TEXEL_MASK
+#if defined(RASTER)
+layout(set = 0, binding = 0, std430) writeonly buffer RasterHits { uint raster_hits[]; };
+
+void main() {
+    uint stride = gl_NumWorkGroups.x * 64u;
+    for (uint k = gl_GlobalInvocationID.x; k < 2u * pc.cam.size.x * pc.cam.size.y; k += stride) raster_hits[k] = 0u;
+}
+#elif defined(TEXEL_MASK)
 #include "vt.glsl"
 layout(set = 0, binding = 0, std430) writeonly buffer TexelMask { uint texel_mask[]; };
 layout(set = 0, binding = 1, std430) writeonly buffer ShadeList { uint shade_list[]; };

@@ -1,9 +1,13 @@
 #version 460
 // os-htex prez: one primary ray query per pixel writes the visibility buffer (with the Htex mip
 // level from ray differentials in `lod`), and marks the shadels the gather's filter will read.
-// The `prez_uv` variant (os-uv) does the same in the objects' UV atlases.
+// The `prez_uv` variant (os-uv) does the same in the objects' UV atlases. The `_raster` variants
+// read the pixel's hit from the rasterized visibility (raster.glsl) instead of tracing it.
 // variant: prez_uv -DUV_ATLAS
+// variant: prez_raster -DRASTER_PRIMARY
+// variant: prez_uv_raster -DUV_ATLAS -DRASTER_PRIMARY
 #extension GL_EXT_ray_query : require
+#extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 #include "scene.glsl"
@@ -25,8 +29,12 @@ float texel_lod(float lod) {
 layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
+#ifdef RASTER_PRIMARY
+layout(set = 0, binding = 3, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+#endif
 
 #include "objects.glsl"
+#include "raster.glsl"
 #ifdef UV_ATLAS
 #include "uv_surface.glsl"
 #endif
@@ -76,27 +84,14 @@ void main() {
     if (any(greaterThanEqual(pixel, pc.cam.size))) return;
     vec3 o = pc.cam.origin.xyz;
     vec3 dir = primary_ray_dir(pc.cam, pixel);
-    rayQueryEXT rq;
-    g_rays += 1u;
-    rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, o, 0.0, dir, 1e30);
-    while (rayQueryProceedEXT(rq)) {}
-
+    uint inst;
+    vec2 bary;
     VisHit v;
-    v.instance = NO_HIT;
-    v.triangle = NO_HIT;
-    v.b1 = 0.0;
-    v.b2 = 0.0;
-    v.t = -1.0;
     v.lod = 0.0;
-    if (rayQueryGetIntersectionTypeEXT(rq, true) == gl_RayQueryCommittedIntersectionTriangleEXT) {
-        uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
-        uint prim = uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true));
-        vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
+    if (primary_hit(pixel, o, dir, inst, v.triangle, bary, v.t)) {
         v.instance = inst;
-        v.triangle = triangle_perm[instances[inst].perm_offset + prim];
         v.b1 = bary.x;
         v.b2 = bary.y;
-        v.t = rayQueryGetIntersectionTEXT(rq, true);
 #ifdef UV_ATLAS
         uv_bind(inst);
         if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) {
@@ -116,6 +111,10 @@ void main() {
         }
 #endif
         atomicAdd(stats[STAT_COVERED], 1u);
+    } else {
+        v.instance = NO_HIT;
+        v.b1 = 0.0;
+        v.b2 = 0.0;
     }
     hits[pixel.y * pc.cam.size.x + pixel.x] = v;
     COUNT_RAYS();

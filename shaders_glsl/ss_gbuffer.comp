@@ -2,8 +2,11 @@
 // ss-restir G-buffer: one primary ray query per pixel writes position, depth, normal (facing the
 // camera), albedo, emission and ids; then the pixel's motion (where last frame's camera saw the
 // same object-space point, through last frame's instance transform) and whether that history
-// pixel is usable (RTXDI's depth and normal test) — else the pixel is disoccluded.
+// pixel is usable (RTXDI's depth and normal test) — else the pixel is disoccluded. The
+// `ss_gbuffer_raster` variant reads the hit from the rasterized visibility (raster.glsl).
+// variant: ss_gbuffer_raster -DRASTER_PRIMARY
 #extension GL_EXT_ray_query : require
+#extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 #include "scene.glsl"
@@ -17,9 +20,13 @@ layout(set = 0, binding = 3, std430) readonly buffer PrevGBuffer { GPixel gbuffe
 layout(set = 0, binding = 4, std430) writeonly buffer Motion { vec2 motion[]; };
 layout(set = 0, binding = 5, std430) writeonly buffer Disocclusion { uint disoccluded[]; };
 layout(set = 0, binding = 6, std430) buffer Stats { uint stats[]; };
+#ifdef RASTER_PRIMARY
+layout(set = 0, binding = 7, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+#endif
 
 #include "objects.glsl"
 #include "path.glsl"
+#include "raster.glsl"
 
 // No history: a motion the reprojection never lands on.
 const vec2 NO_MOTION = vec2(1e30);
@@ -31,10 +38,10 @@ void main() {
     uint index = pixel.y * pc.cam.size.x + pixel.x;
     vec3 o = pc.cam.origin.xyz;
     vec3 dir = primary_ray_dir(pc.cam, pixel);
-    g_rays += 1u;
-    rayQueryEXT rq;
-    rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, o, 0.0, dir, 1e30);
-    while (rayQueryProceedEXT(rq)) {}
+    uint inst, tri;
+    vec2 bary;
+    float t;
+    bool hit = primary_hit(pixel, o, dir, inst, tri, bary, t);
     GPixel g;
     g.position_depth = vec4(0.0, 0.0, 0.0, -1.0);
     g.normal_shaded = vec4(0.0, 1.0, 0.0, 0.0);
@@ -42,11 +49,7 @@ void main() {
     g.emission_tri = vec4(0.0, 0.0, 0.0, uintBitsToFloat(NO_HIT));
     vec2 m = NO_MOTION;
     uint lost = 0u;
-    if (rayQueryGetIntersectionTypeEXT(rq, true) == gl_RayQueryCommittedIntersectionTriangleEXT) {
-        uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
-        uint tri = triangle_perm[instances[inst].perm_offset + uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true))];
-        vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
-        float t = rayQueryGetIntersectionTEXT(rq, true);
+    if (hit) {
         g_obj = objects[inst];
         SurfaceHit s = surface_at(tri, bary, dir);
         vec3 p = o + dir * t;

@@ -44,7 +44,12 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "comp")).map(|p| std::fs::read_to_string(p).unwrap()).collect();
     for (name, _) in shaders::ALL {
         // The shader's own file, or the one that declares it as a variant.
-        let s = sources.iter().find(|s| s.contains(&format!("// variant: {name} "))).cloned().unwrap_or_else(|| glsl(&format!("shaders_glsl/{name}.comp")));
+        let own = match (name.strip_suffix("_vert"), name.strip_suffix("_frag")) {
+            (Some(stem), _) => format!("shaders_glsl/{stem}.vert"),
+            (_, Some(stem)) => format!("shaders_glsl/{stem}.frag"),
+            _ => format!("shaders_glsl/{name}.comp"),
+        };
+        let s = sources.iter().find(|s| s.contains(&format!("// variant: {name} "))).cloned().unwrap_or_else(|| glsl(&own));
         let file = name;
         assert!(!s.contains("pc.flags"), "{file}.comp reads pc.flags directly; use the frame_* accessors");
         assert!(!s.contains("6u * r"), "{file}.comp spells the argument layout out");
@@ -105,6 +110,7 @@ fn binding_checks_name_the_node_the_shader_and_the_binding() {
     let desc = |bindings: &'static [T], names: &'static [&'static str]| PipelineDesc {
         name: "scan",
         spirv: test_shaders::RG_TEST_SCAN,
+        raster: None,
         entry: "main",
         bindings,
         binding_names: names,

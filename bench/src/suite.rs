@@ -107,6 +107,9 @@ pub struct MethodEntry {
     pub whole_shadels: Option<bool>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
+    /// os-htex, os-uv, ss-restir: `raster` (default) or `ray`, how each pixel's primary hit is
+    /// found (`--primary`).
+    pub primary: Option<String>,
 }
 
 impl MethodEntry {
@@ -152,6 +155,11 @@ impl MethodEntry {
         o.os_htex.fallback = self.fallback.unwrap_or(o.os_htex.fallback);
         o.os_htex.whole_shadels = self.whole_shadels.unwrap_or(o.os_htex.whole_shadels);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
+        match self.primary.as_deref() {
+            None | Some("raster") => {}
+            Some("ray") => o.primary = shadel_engine::raster::Primary::Ray,
+            Some(p) => bail!("method `{}`: primary `{p}`: expected raster or ray", self.label()),
+        }
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)
     }

@@ -80,8 +80,10 @@ pub struct GpuInstanceInfo {
     /// Offset of this instance's mesh in the global triangle-permutation buffer.
     pub perm_offset: u32,
     pub mesh: u32,
+    /// Triangles the raster draws of it: its mesh's, 0 while it is hidden.
     pub triangle_count: u32,
-    pub _pad: u32,
+    /// Its first triangle in the raster draw (the instances' triangles in instance order).
+    pub draw_offset: u32,
 }
 
 /// The scene's acceleration structures and the tables that map GPU ids back to scene ids.
@@ -94,6 +96,8 @@ pub struct GpuScene {
     pub instance_info: Buffer,
     /// The permutation per mesh, as uploaded (for tests and the CPU side).
     pub mesh_perms: Vec<Vec<u32>>,
+    /// Where each mesh's permutation starts in `triangle_perm`.
+    perm_offsets: Vec<u32>,
     pub triangle_count: u32,
 }
 
@@ -117,16 +121,7 @@ impl GpuScene {
         }
         let transforms: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
         let tlas = build_tlas(ctx, scene, &blas, &transforms, &vec![true; transforms.len()])?;
-        let infos: Vec<GpuInstanceInfo> = scene
-            .instances
-            .iter()
-            .map(|inst| GpuInstanceInfo {
-                perm_offset: perm_offsets[inst.mesh as usize],
-                mesh: inst.mesh,
-                triangle_count: scene.meshes[inst.mesh as usize].triangles.len() as u32,
-                _pad: 0,
-            })
-            .collect();
+        let infos = instance_infos(scene, &perm_offsets, &vec![true; transforms.len()]);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(GpuScene {
             blas,
@@ -134,6 +129,7 @@ impl GpuScene {
             triangle_perm: ctx.upload_buffer("triangle permutation", storage, bytemuck::cast_slice(&all_perm))?,
             instance_info: ctx.upload_buffer("instance info", storage, bytemuck::cast_slice(&infos))?,
             mesh_perms,
+            perm_offsets,
             triangle_count: scene.triangle_count() as u32,
         })
     }
@@ -166,6 +162,23 @@ fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam
     ctx.build_tlas("TLAS", &instances)
 }
 
+/// The instances' id tables: where each one's mesh starts in the permutation, and its run of the
+/// raster draw (empty while hidden; the offsets stay, so draw triangle ids do not move).
+fn instance_infos(scene: &Scene, perm_offsets: &[u32], visible: &[bool]) -> Vec<GpuInstanceInfo> {
+    let mut draw_offset = 0u32;
+    scene
+        .instances
+        .iter()
+        .zip(visible)
+        .map(|(inst, &shown)| {
+            let triangles = scene.meshes[inst.mesh as usize].triangles.len() as u32;
+            let info = GpuInstanceInfo { perm_offset: perm_offsets[inst.mesh as usize], mesh: inst.mesh, triangle_count: if shown { triangles } else { 0 }, draw_offset };
+            draw_offset = draw_offset.wrapping_add(triangles);
+            info
+        })
+        .collect()
+}
+
 impl GpuScene {
     /// Rebuilds the TLAS for new instance transforms over the visible instances (the BLASes and
     /// every id table stay).
@@ -174,7 +187,9 @@ impl GpuScene {
             return Err(GpuError::Invalid("every instance is hidden: at least one must stay visible".into()));
         }
         self.tlas = build_tlas(ctx, scene, &self.blas, transforms, visible)?;
-        Ok(())
+        // The raster draws no triangles of a hidden instance.
+        let infos = instance_infos(scene, &self.perm_offsets, visible);
+        ctx.write_buffer(&mut self.instance_info, 0, bytemuck::cast_slice(&infos))
     }
 }
 

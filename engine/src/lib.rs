@@ -11,6 +11,7 @@
 //! - [`scene`]: scenes (TOML), meshes (OBJ, glTF, generators), cameras.
 //! - [`htex`], [`virtual_texture`]: per-halfedge textures, atlas layouts, the virtual texture.
 //! - [`accel`]: Morton ordering of triangles and instances, and the BLAS/TLAS.
+//! - [`raster`]: rasterized primary visibility, the frame's first nodes (no primary rays).
 //! - [`visibility`]: the standalone primary-ray visibility pass.
 //! - [`reference`]: CPU twins (obvhs) of GPU passes and the CPU path tracer.
 //! - [`shaders`], [`test_shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp` and `shaders_glsl/test/`.
@@ -24,6 +25,7 @@ pub mod htex;
 pub mod os_htex;
 pub mod os_uv;
 pub mod pt;
+pub mod raster;
 pub mod reference;
 pub mod render;
 pub mod report;
@@ -38,7 +40,7 @@ pub mod visibility;
 /// The render graph crate, for users of the engine (`shadel graph`, custom graphs).
 pub use shadel_rg as rg;
 
-/// SPIR-V of every production compute shader in `shaders_glsl/`, compiled by the build script.
+/// SPIR-V of every production shader in `shaders_glsl/` (compute, and the raster's vertex and fragment), compiled by the build script.
 pub mod shaders {
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 }

@@ -31,6 +31,7 @@ use crate::frame::{FrameFlags, FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
 use crate::os_htex::{self, OsHtexOptions, RESERVOIR_BYTES};
 use crate::os_uv::{self, OsUvOptions};
+pub use crate::raster::Primary;
 use crate::scene::{Camera, Scene};
 use crate::scene_data::{SceneBytes, SceneData, SurfaceSpace};
 use crate::shading::LightList;
@@ -106,6 +107,9 @@ pub struct RenderOptions {
     pub seed: u32,
     /// ReSTIR GI settings shared by the methods that run it.
     pub restir: RestirOptions,
+    /// How the frame finds each pixel's primary hit (os-htex, os-uv, ss-restir; pt traces its
+    /// paths from the eye): rasterized (default) or one ray query per pixel.
+    pub primary: Primary,
     /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
     /// density, extent) apply to os-uv too.
     pub os_htex: OsHtexOptions,
@@ -161,6 +165,7 @@ impl RenderOptions {
             warm_up: true,
             seed: 0,
             restir: RestirOptions::default(),
+            primary: Primary::default(),
             os_htex: OsHtexOptions::default(),
             os_uv: OsUvOptions::default(),
         }
@@ -217,11 +222,13 @@ impl RenderOptions {
 }
 
 /// The frame's inputs and outputs that every method shares: the image it writes (linear RGBA
-/// f32 per pixel, row 0 at the top) and the stats words it counts into.
+/// f32 per pixel, row 0 at the top), the stats words it counts into, and the rasterized
+/// visibility its first pass reads (when the frame rasterizes, [`crate::raster`]).
 pub struct FrameIo {
     pub size: (u32, u32),
     pub image: BufferHandle,
     pub stats: BufferHandle,
+    pub raster: Option<BufferHandle>,
 }
 
 /// What a method decided before the GPU.
@@ -282,16 +289,21 @@ pub struct TargetImage {
 /// Name of the imported target image in the frame graph.
 const TARGET: &str = "target image";
 
-/// Assembles the frame graph: shared inputs and outputs, the method's nodes, and the node that
-/// writes the caller's image when there is one.
-pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool) -> Graph {
+/// Assembles the frame graph: shared inputs and outputs, the rasterized visibility (a draw of
+/// `draw_triangles`, [`crate::raster::draw_triangles`]) when the method reads one, the method's
+/// nodes, and the node that writes the caller's image when there is one.
+pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool, draw_triangles: u32) -> Graph {
     let (w, h) = (options.width, options.height);
     let mut g = GraphBuilder::new();
     let mut io = FrameIo {
         size: (w, h),
         image: g.buffer("image", RgBuffer { size: 16 * w as u64 * h as u64 }, Lifetime::Imported { before: Access::None, after: Access::Transfer }),
         stats: g.buffer("stats", RgBuffer { size: STATS_BYTES }, Lifetime::Imported { before: Access::Transfer, after: Access::Transfer }),
+        raster: None,
     };
+    if options.primary == Primary::Raster && !matches!(method, MethodPlan::Pt) {
+        io.raster = Some(crate::raster::declare(&mut g, &io, draw_triangles));
+    }
     match method {
         MethodPlan::OsHtex(_) | MethodPlan::OsUv(_) => {
             let space = method.object_space().expect("an object-space method");
@@ -346,7 +358,11 @@ impl RenderPlan {
                 (MethodPlan::OsUv(plan), features)
             }
         };
-        let graph = frame_graph(options, &method, target);
+        let triangles = match options.primary {
+            Primary::Raster => crate::raster::draw_triangles(scene)?,
+            Primary::Ray => 0,
+        };
+        let graph = frame_graph(options, &method, target, triangles);
         Ok(RenderPlan { options: options.clone(), method, graph, features })
     }
 
@@ -424,6 +440,9 @@ impl Renderer {
     fn build(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: Option<TargetImage>) -> Result<Self, GpuError> {
         let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
         let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        if compiled.runs("rasterize") && !ctx.queue_has_graphics() {
+            return Err(GpuError::Invalid(format!("{}: the rasterized visibility needs a queue with graphics; this one has compute only (use --primary ray)", options.method)));
+        }
         // Every graph buffer (the imported image and outputs too) is bound whole as a storage
         // buffer: one larger than the device's maxStorageBufferRange would be read out of range,
         // so refuse it by name.

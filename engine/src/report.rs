@@ -152,6 +152,8 @@ impl RenderLog {
         };
         put("method", json!(o.method.name()));
         put("size", json!([o.width, o.height]));
+        // pt traces its paths from the eye whatever the option says.
+        put("primary", json!(if o.method == crate::render::Method::Pt { "ray" } else { o.primary.name() }));
         put("frames", json!(self.frames));
         put("warmup_frames", json!(self.frames.min(self.warmup_frames)));
         put("bounces", if o.bounces == crate::shading::BOUNCES_UNBOUNDED { json!("inf") } else { json!(o.bounces) });
@@ -262,7 +264,7 @@ impl RenderLog {
             put("pool_bytes", json!(memory.resource("pool")));
             put("fully_resident_bytes", json!(resident_bytes));
             if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
-                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| n == "prez" || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
+                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| ["prez", "rasterize", "clear raster"].contains(&n.as_str()) || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
                 put("prez_allocate_remap_share", json!(front / ms));
             }
         }

@@ -97,7 +97,9 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     let mut irradiance = g.buffer("irradiance", RgBuffer { size: 16 * pixels }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
     let pixel_groups = Dispatch::Fixed([w.div_ceil(8), h.div_ceil(8), 1]);
-    g.node("ss gbuffer", sh("ss_gbuffer", shaders::SS_GBUFFER))
+    let shader = if io.raster.is_some() { sh("ss_gbuffer_raster", shaders::SS_GBUFFER_RASTER) } else { sh("ss_gbuffer", shaders::SS_GBUFFER) };
+    let mut n = g
+        .node("ss gbuffer", shader)
         .push_constants(&push)
         .write(&mut gbuffer)
         .write(&mut camera)
@@ -105,9 +107,11 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
         .read(&gbuffer_prev)
         .write(&mut motion)
         .write(&mut disocclusion)
-        .read_write(&mut io.stats)
-        .external()
-        .dispatch(pixel_groups);
+        .read_write(&mut io.stats);
+    if let Some(hits) = &io.raster {
+        n = n.read(hits);
+    }
+    n.external().dispatch(pixel_groups);
     if gi {
         let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 32 * pixels }, Lifetime::Persistent { history: true });
         let reservoirs_prev = g.history(&reservoirs).expect("reservoirs keep history");

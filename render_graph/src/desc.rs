@@ -142,6 +142,11 @@ pub enum Dispatch {
     /// `VkDispatchIndirectCommand` at `offset` in a buffer an earlier node writes (the node must
     /// also list it with [`Access::IndirectRead`]).
     Indirect { buffer: ResourceId, offset: u64 },
+    /// A raster node (one with a [`Node::fragment`] shader): one draw of `vertices` vertices as a
+    /// triangle list over an `extent`-sized render area with no attachments. The vertex shader
+    /// pulls its data from storage buffers and the fragment shader writes its results to them
+    /// (a visibility buffer by 64-bit atomics, say), so the graph tracks buffers only.
+    Draw { vertices: u32, extent: [u32; 2] },
 }
 
 /// A compute shader: a name (for errors, labels and caches) and its SPIR-V.
@@ -151,11 +156,15 @@ pub struct Shader {
     pub spirv: &'static [u8],
 }
 
-/// A compute node.
+/// A compute node, or a raster node when it has a fragment shader.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Node {
     pub name: String,
+    /// The compute shader, or a raster node's vertex shader.
     pub shader: Shader,
+    /// A raster node's fragment shader (its dispatch is [`Dispatch::Draw`]). Both shaders share
+    /// set 0, the push constants and the specialization constants.
+    pub fragment: Option<Shader>,
     pub entry_point: String,
     /// Specialization constants, ids 0, 1, … in order.
     pub spec_constants: Vec<u32>,
@@ -174,6 +183,22 @@ impl Node {
     /// The uses that become descriptor bindings (everything but indirect-argument reads).
     pub fn bound_uses(&self) -> impl Iterator<Item = &Use> {
         self.uses.iter().filter(|u| u.access != Access::IndirectRead)
+    }
+
+    /// The shader stages that see its bindings and push constants.
+    pub fn shader_stages(&self) -> vk::ShaderStageFlags {
+        match self.fragment {
+            Some(_) => vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            None => vk::ShaderStageFlags::COMPUTE,
+        }
+    }
+
+    /// The pipeline stages its shader accesses happen in (for barriers).
+    pub fn pipeline_stages(&self) -> vk::PipelineStageFlags2 {
+        match self.fragment {
+            Some(_) => vk::PipelineStageFlags2::VERTEX_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            None => vk::PipelineStageFlags2::COMPUTE_SHADER,
+        }
     }
 }
 
@@ -293,6 +318,7 @@ impl GraphBuilder {
         self.graph.nodes.push(Node {
             name: name.into(),
             shader,
+            fragment: None,
             entry_point: "main".into(),
             spec_constants: Vec::new(),
             push_constants: Vec::new(),
@@ -368,6 +394,13 @@ impl NodeBuilder<'_> {
     pub fn dispatch(self, dispatch: Dispatch) -> Self {
         self.graph.nodes[self.node].dispatch = dispatch;
         self
+    }
+
+    /// Makes it a raster node: `shader` becomes the vertex shader of one draw of `vertices`
+    /// vertices (a triangle list) over an `extent`-sized render area, shaded by `fragment`.
+    pub fn draw(self, fragment: Shader, vertices: u32, extent: [u32; 2]) -> Self {
+        self.graph.nodes[self.node].fragment = Some(fragment);
+        self.dispatch(Dispatch::Draw { vertices, extent })
     }
 
     /// Dispatches indirectly from `args` at `offset` (adds the indirect-argument read).

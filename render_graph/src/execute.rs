@@ -14,7 +14,7 @@ use gpu_allocator::vulkan::{Allocation, Allocator};
 use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
-use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts};
+use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts, RasterDesc};
 use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId};
 use crate::vkutil::{self, DescriptorResource};
 
@@ -64,6 +64,10 @@ pub enum ExecuteError {
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
 }
+
+/// Timestamps per node: its start, its end, and one that makes the start resolve on time
+/// (see [`Executor::record`]).
+const QUERIES_PER_NODE: u32 = 3;
 
 fn vkr<T>(r: Result<T, vk::Result>, call: &'static str) -> Result<T, ExecuteError> {
     r.map_err(|result| ExecuteError::Vk { call, result })
@@ -168,7 +172,7 @@ impl Executor {
         let pool = vkr(pool, "vkCreateDescriptorPool")?;
         let queries = unsafe {
             dev.device.create_query_pool(
-                &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * compiled.order.len().max(1) as u32),
+                &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(QUERIES_PER_NODE * compiled.order.len().max(1) as u32),
                 None,
             )
         };
@@ -374,6 +378,10 @@ impl Executor {
                 &PipelineDesc {
                     name: &node.name,
                     spirv: node.shader.spirv,
+                    raster: match (node.fragment, node.dispatch) {
+                        (Some(f), Dispatch::Draw { extent, .. }) => Some(RasterDesc { fragment: f.spirv, fragment_shader: f.name, extent }),
+                        _ => None,
+                    },
                     entry: &node.entry_point,
                     bindings: &types,
                     binding_names: &names,
@@ -555,7 +563,10 @@ impl Executor {
                     continue;
                 }
                 self.bind_node(cmd, pos, node, 0);
-                d.cmd_dispatch(cmd, 0, 0, 0);
+                match node.dispatch {
+                    Dispatch::Draw { extent, .. } => self.draw(cmd, extent, 0),
+                    _ => d.cmd_dispatch(cmd, 0, 0, 0),
+                }
                 // Synchronization validation counts a dispatch's bound storage as accessed,
                 // workgroups or not.
                 d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&all));
@@ -568,15 +579,26 @@ impl Executor {
     unsafe fn bind_node(&self, cmd: vk::CommandBuffer, pos: usize, node: &crate::desc::Node, parity: usize) {
         let d = &self.dev.device;
         let p = &self.pipelines[pos];
-        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.pipeline);
-        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 0, &[p.sets[parity]], &[]);
+        let point = if node.fragment.is_some() { vk::PipelineBindPoint::GRAPHICS } else { vk::PipelineBindPoint::COMPUTE };
+        d.cmd_bind_pipeline(cmd, point, p.parts.pipeline);
+        d.cmd_bind_descriptor_sets(cmd, point, p.parts.layout, 0, &[p.sets[parity]], &[]);
         if node.external && !self.external.is_empty() {
             let sets: Vec<vk::DescriptorSet> = self.external.iter().map(|x| x.set).collect();
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, p.parts.layout, 1, &sets, &[]);
+            d.cmd_bind_descriptor_sets(cmd, point, p.parts.layout, 1, &sets, &[]);
         }
         if !self.push[pos].is_empty() {
-            d.cmd_push_constants(cmd, p.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, &self.push[pos]);
+            d.cmd_push_constants(cmd, p.parts.layout, node.shader_stages(), 0, &self.push[pos]);
         }
+    }
+
+    /// One draw of `vertices` vertices over an `extent` render area with no attachments (the
+    /// raster node's pipeline is bound).
+    unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], vertices: u32) {
+        let d = &self.dev.device;
+        let area = vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: extent[0], height: extent[1] } };
+        d.cmd_begin_rendering(cmd, &vk::RenderingInfo::default().render_area(area).layer_count(1));
+        d.cmd_draw(cmd, vertices, 1, 0, 0);
+        d.cmd_end_rendering(cmd);
     }
 
     /// Records one frame into `cmd`. Read the timings with [`Executor::timings`] once the
@@ -585,7 +607,7 @@ impl Executor {
         let d = self.dev.device.clone();
         let parity = (self.frame % 2) as usize;
         let n = self.compiled.order.len() as u32;
-        unsafe { d.cmd_reset_query_pool(cmd, self.queries, 0, 2 * n.max(1)) };
+        unsafe { d.cmd_reset_query_pool(cmd, self.queries, 0, QUERIES_PER_NODE * n.max(1)) };
         if !self.initialized {
             self.initialize_persistent(cmd);
             self.initialized = true;
@@ -595,7 +617,14 @@ impl Executor {
             vkutil::begin_label(self.dev.debug_utils.as_ref(), cmd, &node.name);
             self.record_barriers(cmd, &self.compiled.sync.before[pos], parity);
             unsafe {
-                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.queries, 2 * pos as u32);
+                let q = QUERIES_PER_NODE * pos as u32;
+                // Both timestamps wait for everything before them, and a third one right after
+                // the first: lavapipe resolves a timestamp only when it next flushes once a draw
+                // has bound a framebuffer (its timestamps join the rasterizer's bins), and a
+                // timestamp at any stage but the top of the pipe flushes first. So the first is
+                // resolved before the node's work starts and the second right after it ends.
+                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q);
+                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 2);
                 self.bind_node(cmd, pos, node, parity);
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
@@ -607,8 +636,9 @@ impl Executor {
                         d.cmd_dispatch(cmd, w.div_ceil(local[0].max(1)), h.div_ceil(local[1].max(1)), 1)
                     }
                     Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(cmd, self.phys[parity][buffer.0 as usize].buffer, offset),
+                    Dispatch::Draw { vertices, extent } => self.draw(cmd, extent, vertices),
                 }
-                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, 2 * pos as u32 + 1);
+                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 1);
             }
             vkutil::end_label(self.dev.debug_utils.as_ref(), cmd);
         }
@@ -622,7 +652,7 @@ impl Executor {
         if n == 0 {
             return Ok(FrameTimings::default());
         }
-        let mut raw = vec![0u64; 2 * n];
+        let mut raw = vec![0u64; QUERIES_PER_NODE as usize * n];
         vkr(
             unsafe {
                 self.dev.device.get_query_pool_results(self.queries, 0, &mut raw, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
@@ -635,7 +665,7 @@ impl Executor {
             .order
             .iter()
             .enumerate()
-            .map(|(pos, &ni)| (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(raw[2 * pos], raw[2 * pos + 1], bits, period)))
+            .map(|(pos, &ni)| (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(raw[3 * pos], raw[3 * pos + 1], bits, period)))
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
         Ok(FrameTimings { nodes, total_ms })

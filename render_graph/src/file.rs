@@ -235,6 +235,7 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
         graph_nodes.push(Node {
             name: n.name.clone(),
             shader: sh,
+            fragment: None,
             entry_point: n.entry_point.clone().unwrap_or_else(|| "main".into()),
             spec_constants: n.spec.clone(),
             push_constants: Vec::new(),

@@ -1,6 +1,7 @@
-//! Compute pipeline objects (set-0 layout, pipeline layout with push constants, pipeline with
+//! Pipeline objects (set-0 layout, pipeline layout with push constants, pipeline with
 //! specialization constants): the one place that builds them, for the graph's executor and for
-//! the engine's standalone passes.
+//! the engine's standalone passes. Compute pipelines, and the graph's raster pipelines: a vertex
+//! and a fragment shader drawing triangles with no attachments and no vertex input.
 
 use std::ffi::CString;
 
@@ -26,11 +27,23 @@ pub enum PipelineError {
     Binding { name: String, shader: String, set: u32, binding: u32, declared: String, found: String },
 }
 
-/// What a compute pipeline is made of.
+/// What makes a pipeline a raster one: its fragment shader and the render area.
+#[derive(Clone, Copy, Debug)]
+pub struct RasterDesc<'a> {
+    pub fragment: &'a [u8],
+    /// The fragment shader's name, for error messages.
+    pub fragment_shader: &'a str,
+    pub extent: [u32; 2],
+}
+
+/// What a pipeline is made of.
 #[derive(Clone, Copy, Debug)]
 pub struct PipelineDesc<'a> {
     pub name: &'a str,
+    /// The compute shader, or the vertex shader of a raster pipeline.
     pub spirv: &'a [u8],
+    /// Set for a raster pipeline (the `spirv` is then its vertex shader).
+    pub raster: Option<RasterDesc<'a>>,
     pub entry: &'a str,
     /// Set 0: one binding of each type, in order.
     pub bindings: &'a [vk::DescriptorType],
@@ -45,20 +58,31 @@ pub struct PipelineDesc<'a> {
     pub spec: &'a [u32],
 }
 
+impl PipelineDesc<'_> {
+    /// The stages that see set 0 and the push constants.
+    pub fn stages(&self) -> vk::ShaderStageFlags {
+        match self.raster {
+            Some(_) => vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            None => vk::ShaderStageFlags::COMPUTE,
+        }
+    }
+}
+
 impl PipelineParts {
     /// Creates the pipeline `desc` describes through `cache` (may be null). Nothing leaks on
     /// failure.
     pub fn create(device: &ash::Device, cache: vk::PipelineCache, desc: &PipelineDesc<'_>) -> Result<Self, PipelineError> {
         let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec, .. } = *desc;
         check_bindings(desc)?;
-        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })?;
+        let read = |spirv: &[u8]| ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() });
+        let words = read(spirv)?;
+        let fragment_words = desc.raster.map(|r| read(r.fragment)).transpose()?;
         let vkerr = |call: &'static str| move |result| PipelineError::Vk { name: name.into(), call, result };
+        let stages = desc.stages();
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = bindings
             .iter()
             .enumerate()
-            .map(|(i, t)| {
-                vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(*t).descriptor_count(1).stage_flags(vk::ShaderStageFlags::COMPUTE)
-            })
+            .map(|(i, t)| vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(*t).descriptor_count(1).stage_flags(stages))
             .collect();
         let entry = CString::new(entry).map_err(|_| PipelineError::Spirv { name: name.into(), reason: "entry point contains NUL".into() })?;
         let mut parts = PipelineParts { set_layout: vk::DescriptorSetLayout::null(), layout: vk::PipelineLayout::null(), pipeline: vk::Pipeline::null() };
@@ -69,29 +93,37 @@ impl PipelineParts {
                 parts.set_layout = device
                     .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None)
                     .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
-                let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_size)];
+                let ranges = [vk::PushConstantRange::default().stage_flags(stages).size(push_size)];
                 let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout).chain(extra_sets.iter().map(|(l, _)| *l)).collect();
                 let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
                 if push_size > 0 {
                     li = li.push_constant_ranges(&ranges);
                 }
                 parts.layout = device.create_pipeline_layout(&li, None).map_err(vkerr("vkCreatePipelineLayout"))?;
-                let module = device
-                    .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
-                    .map_err(vkerr("vkCreateShaderModule"))?;
                 let entries: Vec<vk::SpecializationMapEntry> =
                     (0..spec.len()).map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 }).collect();
                 let spec_bytes: Vec<u8> = spec.iter().flat_map(|c| c.to_ne_bytes()).collect();
                 let spec_info = vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
-                let stage = vk::PipelineShaderStageCreateInfo::default()
-                    .stage(vk::ShaderStageFlags::COMPUTE)
-                    .module(module)
-                    .name(&entry)
-                    .specialization_info(&spec_info);
-                let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(parts.layout)];
-                let made = device.create_compute_pipelines(cache, &info, None);
+                let module = device
+                    .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
+                    .map_err(vkerr("vkCreateShaderModule"))?;
+                let stage = |stage, module| vk::PipelineShaderStageCreateInfo::default().stage(stage).module(module).name(&entry).specialization_info(&spec_info);
+                let made = match (desc.raster, &fragment_words) {
+                    (Some(r), Some(fw)) => match device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(fw), None) {
+                        Ok(fragment) => {
+                            let made = create_raster(device, cache, parts.layout, r.extent, [stage(vk::ShaderStageFlags::VERTEX, module), stage(vk::ShaderStageFlags::FRAGMENT, fragment)]);
+                            device.destroy_shader_module(fragment, None);
+                            made.map_err(vkerr("vkCreateGraphicsPipelines"))
+                        }
+                        Err(e) => Err(vkerr("vkCreateShaderModule")(e)),
+                    },
+                    _ => {
+                        let info = [vk::ComputePipelineCreateInfo::default().stage(stage(vk::ShaderStageFlags::COMPUTE, module)).layout(parts.layout)];
+                        device.create_compute_pipelines(cache, &info, None).map(|p| p[0]).map_err(|(_, r)| vkerr("vkCreateComputePipelines")(r))
+                    }
+                };
                 device.destroy_shader_module(module, None);
-                parts.pipeline = made.map_err(|(_, r)| vkerr("vkCreateComputePipelines")(r))?[0];
+                parts.pipeline = made?;
                 Ok(())
             })()
         };
@@ -115,6 +147,44 @@ impl PipelineParts {
     }
 }
 
+/// A triangle-list pipeline with no vertex input, no culling, one sample and no attachments
+/// (dynamic rendering): its fragment shader's storage writes are its only output.
+///
+/// # Safety
+/// `layout` and the stages' modules are valid.
+unsafe fn create_raster(
+    device: &ash::Device,
+    cache: vk::PipelineCache,
+    layout: vk::PipelineLayout,
+    extent: [u32; 2],
+    stages: [vk::PipelineShaderStageCreateInfo<'_>; 2],
+) -> Result<vk::Pipeline, vk::Result> {
+    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
+    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewports = [vk::Viewport { x: 0.0, y: 0.0, width: extent[0] as f32, height: extent[1] as f32, min_depth: 0.0, max_depth: 1.0 }];
+    let scissors = [vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: extent[0], height: extent[1] } }];
+    let viewport = vk::PipelineViewportStateCreateInfo::default().viewports(&viewports).scissors(&scissors);
+    let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(vk::CullModeFlags::NONE)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(1.0);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let blend = vk::PipelineColorBlendStateCreateInfo::default();
+    let mut rendering = vk::PipelineRenderingCreateInfo::default();
+    let info = [vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stages)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .color_blend_state(&blend)
+        .layout(layout)
+        .push_next(&mut rendering)];
+    device.create_graphics_pipelines(cache, &info, None).map(|p| p[0]).map_err(|(_, r)| r)
+}
+
 fn type_name(t: vk::DescriptorType) -> &'static str {
     match t {
         vk::DescriptorType::STORAGE_BUFFER => "a storage buffer",
@@ -133,7 +203,12 @@ pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
     if desc.spirv.is_empty() {
         return Ok(());
     }
-    let flat = crate::reflect::descriptor_bindings(desc.spirv).map_err(|reason| PipelineError::Spirv { name: desc.name.into(), reason: format!("cannot reflect descriptor bindings: {reason}") })?;
+    let reflect = |spirv| crate::reflect::descriptor_bindings(spirv).map_err(|reason| PipelineError::Spirv { name: desc.name.into(), reason: format!("cannot reflect descriptor bindings: {reason}") });
+    // A raster pipeline's stages share the layout: what either uses must be there.
+    let mut flat = reflect(desc.spirv)?;
+    if let Some(r) = desc.raster {
+        flat.extend(reflect(r.fragment)?);
+    }
     let mut reflected: std::collections::BTreeMap<u32, std::collections::BTreeMap<u32, crate::reflect::ReflectedBinding>> = Default::default();
     for ((set, b), info) in flat {
         reflected.entry(set).or_default().insert(b, info);

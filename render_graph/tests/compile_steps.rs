@@ -113,6 +113,7 @@ fn error_multiple_writers_and_cycle() {
     let node = |name: &str, read: u32, write: u32| Node {
         name: name.into(),
         shader: sh("x"),
+        fragment: None,
         entry_point: "main".into(),
         spec_constants: vec![],
         push_constants: vec![],
@@ -245,6 +246,7 @@ fn barriers_for(desc: ResourceDesc, accesses: &[Access]) -> Vec<Vec<Barrier>> {
         graph.nodes.push(Node {
             name: format!("n{i}"),
             shader: sh("x"),
+            fragment: None,
             entry_point: "main".into(),
             spec_constants: vec![],
             push_constants: vec![],

@@ -6,8 +6,8 @@
 struct InstanceInfo {
     uint perm_offset;     // offset of this instance's mesh in the triangle permutation
     uint mesh;
-    uint triangle_count;
-    uint pad;
+    uint triangle_count;  // triangles the raster draws of it: its mesh's, 0 while hidden
+    uint draw_offset;     // its first triangle in the raster draw (raster.glsl)
 };
 
 // Mirrors `VisHit` in engine/src/visibility.rs. instance == NO_HIT marks a miss.

@@ -28,6 +28,24 @@ pub enum Bias {
     Basic,
 }
 
+/// How a frame finds each pixel's primary hit (`--primary`).
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum PrimaryArg {
+    /// Rasterize the instances: no primary rays.
+    Raster,
+    /// One ray query per pixel.
+    Ray,
+}
+
+impl PrimaryArg {
+    pub fn engine(self) -> shadel_engine::raster::Primary {
+        match self {
+            PrimaryArg::Raster => shadel_engine::raster::Primary::Raster,
+            PrimaryArg::Ray => shadel_engine::raster::Primary::Ray,
+        }
+    }
+}
+
 /// Where os-uv's charts come from (`--uv-source`).
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum UvSourceArg {
@@ -129,6 +147,10 @@ pub struct RenderFlags {
     /// pixels' filters read).
     #[arg(long)]
     pub whole_shadels: bool,
+    /// os-htex, os-uv, ss-restir: how each pixel's primary hit is found (pt traces its paths
+    /// from the eye either way).
+    #[arg(long, value_enum, default_value_t = PrimaryArg::Raster)]
+    pub primary: PrimaryArg,
     /// Frames left out of every mean as warm-up (the first shades every shadel).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -153,6 +175,7 @@ impl RenderFlags {
         o.samples = self.samples;
         o.warmup_frames = self.warmup;
         o.warm_up = !self.no_warm_up;
+        o.primary = self.primary.engine();
         let h = &mut o.os_htex;
         h.pool_slots = self.pool;
         if let Some(p) = &self.layout {

@@ -74,7 +74,7 @@ impl ComputePipeline {
         spec: &[u32],
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
-        let desc = PipelineDesc { name, spirv, entry: "main", bindings: &types, binding_names: &[], extra_sets: &[], push_size, spec, shader: name };
+        let desc = PipelineDesc { name, spirv, raster: None, entry: "main", bindings: &types, binding_names: &[], extra_sets: &[], push_size, spec, shader: name };
         let parts = PipelineParts::create(&ctx.shared.device, ctx.shared.pipeline_cache, &desc).map_err(|e| match e {
             PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
             PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
@@ -214,15 +214,20 @@ impl Drop for BindGroup {
     }
 }
 
+/// The stages a [`BindGroup`]'s bindings are visible to.
+const SET_STAGES: vk::ShaderStageFlags =
+    vk::ShaderStageFlags::from_raw(vk::ShaderStageFlags::COMPUTE.as_raw() | vk::ShaderStageFlags::VERTEX.as_raw() | vk::ShaderStageFlags::FRAGMENT.as_raw());
+
 impl BindGroup {
-    /// A set whose binding k holds `bindings[k]` (compute stage).
+    /// A set whose binding k holds `bindings[k]`, visible to compute shaders and to the raster
+    /// nodes' vertex and fragment shaders.
     pub fn new(ctx: &GpuContext, name: &str, bindings: &[Binding<'_>]) -> Result<Self, GpuError> {
         let d = &ctx.shared.device;
         let kinds: Vec<BindingKind> = bindings.iter().map(kind_of).collect();
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = kinds
             .iter()
             .enumerate()
-            .map(|(i, k)| vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(k.vk()).descriptor_count(1).stage_flags(vk::ShaderStageFlags::COMPUTE))
+            .map(|(i, k)| vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(k.vk()).descriptor_count(1).stage_flags(SET_STAGES))
             .collect();
         let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
         for k in &kinds {

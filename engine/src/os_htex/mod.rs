@@ -335,7 +335,16 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .write(&mut frame_state)
         .write(stats)
         .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
-    g.node("prez", k.prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(stats).external().dispatch(pixel_groups);
+    let prez = match (io.raster.is_some(), frame.surface) {
+        (false, _) => k.prez,
+        (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),
+        (true, Surface::Uv) => sh("prez_uv_raster", shaders::PREZ_UV_RASTER),
+    };
+    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(stats);
+    if let Some(hits) = &io.raster {
+        n = n.read(hits);
+    }
+    n.external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };

@@ -118,8 +118,12 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
     let mut sync = Synchronization::default();
     for &n in order {
         let mut barriers: Vec<Barrier> = Vec::new();
-        for u in &graph.nodes[n].uses {
-            let (stage, access) = stage_access(u.access);
+        let node = &graph.nodes[n];
+        for u in &node.uses {
+            let (mut stage, access) = stage_access(u.access);
+            if stage == S::COMPUTE_SHADER {
+                stage = node.pipeline_stages();
+            }
             let first_use = !std::mem::replace(&mut touched[u.resource.0 as usize], true);
             if let (true, Some(slot)) = (first_use, slot_of(u.resource)) {
                 let (prev_stages, prev_writes) = slot_use[slot];

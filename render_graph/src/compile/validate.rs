@@ -33,6 +33,9 @@ pub enum CompileError {
     OutputNotProduced { resource: String, version: u32 },
     #[error("node `{node}` uses `{resource}` with access {access:?}, which a node cannot use")]
     BadAccess { node: String, resource: String, access: Access },
+    /// A raster node needs a fragment shader and a draw; a compute node neither.
+    #[error("node `{node}`: {message}")]
+    BadRaster { node: String, message: String },
 }
 
 /// Which node produces version `v` of each resource (the node whose writing use reads `v − 1`).
@@ -110,15 +113,26 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
         let res_ids = node.uses.iter().map(|u| u.resource).chain(match node.dispatch {
             Dispatch::FromExtent { resource, .. } => Some(resource),
             Dispatch::Indirect { buffer, .. } => Some(buffer),
-            Dispatch::Fixed(_) => None,
+            Dispatch::Fixed(_) | Dispatch::Draw { .. } => None,
         });
         for r in res_ids {
             if r.0 >= count {
                 return Err(CompileError::UnknownResource { node: node.name.clone(), index: r.0 });
             }
         }
+        let bad_raster = |message: &str| Err(CompileError::BadRaster { node: node.name.clone(), message: message.into() });
+        match (node.fragment.is_some(), node.dispatch) {
+            (true, Dispatch::Draw { extent, .. }) if extent.contains(&0) => return bad_raster("its draw has an empty render area"),
+            (true, Dispatch::Draw { .. }) | (false, Dispatch::Fixed(_) | Dispatch::FromExtent { .. } | Dispatch::Indirect { .. }) => {}
+            (true, _) => return bad_raster("it has a fragment shader but dispatches instead of drawing"),
+            (false, _) => return bad_raster("it draws but has no fragment shader"),
+        }
         for u in &node.uses {
             let res = graph.resource(u.resource);
+            // Barriers across frames and imports assume compute work on either side.
+            if node.fragment.is_some() && (res.lifetime != Lifetime::Transient || res.desc.kind() != ResourceKind::Buffer) {
+                return bad_raster(&format!("a raster node may use transient buffers only, and `{}` is not one", res.name));
+            }
             if u.access == Access::None || u.access == Access::Transfer {
                 return Err(CompileError::BadAccess { node: node.name.clone(), resource: res.name.clone(), access: u.access });
             }

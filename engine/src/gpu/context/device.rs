@@ -65,11 +65,12 @@ impl GpuContext {
                 return Err(e);
             }
         };
-        // The queue family shadel uses: compute (and, for a window, graphics and presenting).
+        // The queue family shadel uses: compute and graphics (the rasterized visibility), and for
+        // a window presenting.
         let family_of = |pd: vk::PhysicalDevice| -> Option<u32> {
             let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
             families.iter().enumerate().position(|(i, f)| match &surface {
-                None => f.queue_flags.contains(vk::QueueFlags::COMPUTE),
+                None => f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS),
                 Some((loader, s)) => {
                     f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
                         && unsafe { loader.get_physical_device_surface_support(pd, i as u32, *s) }.unwrap_or(false)
@@ -98,7 +99,7 @@ impl GpuContext {
 
         let Some(queue_family) = family_of(physical) else {
             cleanup(&debug, &surface);
-            return Err(GpuError::Invalid(format!("{} has no compute queue", report.name)));
+            return Err(GpuError::Invalid(format!("{} has no queue for both compute and graphics", report.name)));
         };
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
@@ -109,7 +110,6 @@ impl GpuContext {
         chain.enable_required();
         if surface.is_some() {
             ext_ptrs.push(khr::swapchain::NAME.as_ptr());
-            chain.enable_dynamic_rendering();
         }
         let mut info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
@@ -150,7 +150,8 @@ impl GpuContext {
     /// The handles must be valid and stay valid while the context or anything made from it
     /// lives; `device` must have been created from `physical_device` with every extension in
     /// [`REQUIRED_DEVICE_EXTENSIONS`] and every feature in [`super::REQUIRED_FEATURES`] enabled;
-    /// `queue` must belong to `queue_family`, which must support compute; and the engine must
+    /// `queue` must belong to `queue_family`, which must support compute (and graphics, for the
+    /// default rasterized visibility: [`crate::raster::Primary`]); and the engine must
     /// not use `queue` from another thread while shadel submits to it (shadel locks it only
     /// against itself).
     pub unsafe fn from_external(external: ExternalDevice) -> Result<Self, GpuError> {

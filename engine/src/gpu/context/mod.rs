@@ -91,11 +91,9 @@ pub(crate) struct Shared {
     pub instance: ash::Instance,
     pub debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     pub debug_device: Option<ext::debug_utils::Device>,
-    #[allow(dead_code)]
     pub physical: vk::PhysicalDevice,
     pub device: ash::Device,
     pub queue: Mutex<vk::Queue>,
-    #[allow(dead_code)]
     pub queue_family: u32,
     pub accel: khr::acceleration_structure::Device,
     pub allocator: ManuallyDrop<Arc<Mutex<Allocator>>>,
@@ -147,6 +145,14 @@ impl GpuContext {
     /// The device's description and limits.
     pub fn report(&self) -> &DeviceReport {
         &self.shared.report
+    }
+
+    /// Whether the queue shadel submits to runs graphics work (the rasterized visibility draws;
+    /// an engine's compute-only queue needs [`crate::raster::Primary::Ray`]).
+    pub fn queue_has_graphics(&self) -> bool {
+        let s = &self.shared;
+        let families = unsafe { s.instance.get_physical_device_queue_family_properties(s.physical) };
+        families.get(s.queue_family as usize).is_some_and(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
     }
 
     /// The validation messages recorded so far (empty unless validation is on).

@@ -9,11 +9,24 @@ use super::instance::{create_instance, load_entry};
 use super::{GpuError, VkResultExt};
 use crate::gpu::canary::Canary;
 
-/// Device features shadel needs enabled (Vulkan 1.0 `shaderInt64`; 1.2 `bufferDeviceAddress`,
-/// `scalarBlockLayout`, `hostQueryReset`; 1.3 `synchronization2`, `maintenance4`;
-/// `accelerationStructure`; `rayQuery`), by their Vulkan names.
-pub const REQUIRED_FEATURES: [&str; 8] =
-    ["shaderInt64", "bufferDeviceAddress", "scalarBlockLayout", "hostQueryReset", "synchronization2", "maintenance4", "accelerationStructure", "rayQuery"];
+/// Device features shadel needs enabled (Vulkan 1.0 `shaderInt64`, `fragmentStoresAndAtomics`;
+/// 1.2 `bufferDeviceAddress`, `scalarBlockLayout`, `hostQueryReset`, `shaderBufferInt64Atomics`;
+/// 1.3 `synchronization2`, `maintenance4`, `dynamicRendering`; `accelerationStructure`;
+/// `rayQuery`), by their Vulkan names. The rasterized visibility needs the fragment stores,
+/// 64-bit atomics and dynamic rendering.
+pub const REQUIRED_FEATURES: [&str; 11] = [
+    "shaderInt64",
+    "fragmentStoresAndAtomics",
+    "bufferDeviceAddress",
+    "scalarBlockLayout",
+    "hostQueryReset",
+    "shaderBufferInt64Atomics",
+    "synchronization2",
+    "maintenance4",
+    "dynamicRendering",
+    "accelerationStructure",
+    "rayQuery",
+];
 
 /// What `physical_device` offers, or an error naming everything shadel needs that it lacks
 /// (Vulkan 1.3, [`REQUIRED_DEVICE_EXTENSIONS`], [`REQUIRED_FEATURES`]).
@@ -112,11 +125,14 @@ impl FeatureChain {
         let t = |b: vk::Bool32| b == vk::TRUE;
         let have = [
             t(self.f2.features.shader_int64),
+            t(self.f2.features.fragment_stores_and_atomics),
             t(self.v12.buffer_device_address),
             t(self.v12.scalar_block_layout),
             t(self.v12.host_query_reset),
+            t(self.v12.shader_buffer_int64_atomics),
             t(self.v13.synchronization2),
             t(self.v13.maintenance4),
+            t(self.v13.dynamic_rendering),
             t(self.accel.acceleration_structure),
             t(self.ray_query.ray_query),
         ];
@@ -126,18 +142,20 @@ impl FeatureChain {
     /// Turns on exactly the features shadel needs.
     pub(super) fn enable_required(&mut self) {
         let on = vk::TRUE;
-        self.f2.features = vk::PhysicalDeviceFeatures { shader_int64: on, ..Default::default() };
+        self.f2.features = vk::PhysicalDeviceFeatures { shader_int64: on, fragment_stores_and_atomics: on, ..Default::default() };
         let (p12, p13, pa, pr) = (self.v12.p_next, self.v13.p_next, self.accel.p_next, self.ray_query.p_next);
         self.v12 = vk::PhysicalDeviceVulkan12Features {
             buffer_device_address: on,
             scalar_block_layout: on,
             host_query_reset: on,
+            shader_buffer_int64_atomics: on,
             p_next: p12,
             ..Default::default()
         };
         self.v13 = vk::PhysicalDeviceVulkan13Features {
             synchronization2: on,
             maintenance4: on,
+            dynamic_rendering: on,
             p_next: p13,
             ..Default::default()
         };
@@ -147,11 +165,6 @@ impl FeatureChain {
             ..Default::default()
         };
         self.ray_query = vk::PhysicalDeviceRayQueryFeaturesKHR { ray_query: on, p_next: pr, ..Default::default() };
-    }
-
-    /// Also turns on dynamic rendering (core in 1.3), which drawing into a window needs.
-    pub(super) fn enable_dynamic_rendering(&mut self) {
-        self.v13.dynamic_rendering = vk::TRUE;
     }
 }
 
