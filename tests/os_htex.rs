@@ -604,8 +604,8 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                     assert!(want > 0, "a static view carries texels");
                 }
                 if frame > 0 {
-                    // Shading rays: less prez's primary ray per pixel.
-                    rays[k] += f.stats.rays as u64 - 64 * 64;
+                    // Shading rays only: prez reads the rasterized visibility.
+                    rays[k] += f.stats.rays as u64;
                 }
                 for (a, p) in accum.iter_mut().zip(&f.image) {
                     for c in 0..3 {

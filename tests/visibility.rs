@@ -6,6 +6,7 @@ use rand::{seq::SliceRandom, SeedableRng};
 use shadel::engine::accel::{GpuScene, TriangleOrder};
 use shadel::engine::reference::{trace_visibility, CpuScene};
 use shadel::engine::scene::{generate, CameraFrame, Material, Scene};
+use shadel::engine::raster::Primary;
 use shadel::engine::visibility::{VisHit, VisibilityPass};
 
 struct Agreement {
@@ -144,6 +145,138 @@ fn triangle_order_does_not_change_reported_ids() {
     for other in &runs[1..] {
         let a = compare(&scene, &frame, [0.0; 2], &runs[0], other);
         assert!(a.same_id as f64 >= 0.999 * a.pixels as f64, "{}/{} agree", a.same_id, a.pixels);
+    }
+    common::finish(ctx);
+}
+
+/// The rasterized visibility that prez reads (the default `Primary::Raster`) against the CPU
+/// twin's rays: the same triangle on ≥ 99.8 % of pixels (a pixel centre on a shared edge may go
+/// to either side), barycentrics and distance as close as the ray query's, on the Cornell box
+/// (two sizes) and a 100 k-triangle mesh in random order.
+#[test]
+fn rasterized_visibility_matches_cpu_twin() {
+    let ctx = common::gpu();
+    let cornell = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+    let mut mesh = generate::blob(224);
+    mesh.triangles.shuffle(&mut rand::rngs::SmallRng::seed_from_u64(6));
+    let mut blob = Scene::from_mesh(mesh, vec![Material::default()]);
+    blob.camera.eye = glam::Vec3::new(0.0, 0.3, 2.6);
+    for (scene, w, h) in [(&cornell, 128, 128), (&cornell, 97, 61), (&blob, 128, 128)] {
+        let mut r = common::os_htex(&ctx, scene, w, h, |o| o.bounces = 0);
+        assert_eq!(r.options().primary, Primary::Raster, "rasterized visibility is the default");
+        r.render_frame().unwrap();
+        let gpu: Vec<VisHit> = r.read_output("visibility").unwrap();
+        let frame = scene.camera.frame(w, h);
+        let cpu = trace_visibility(&CpuScene::new(scene), &frame, [0.0, 0.0]);
+        let a = compare(scene, &frame, [0.0, 0.0], &gpu, &cpu);
+        eprintln!(
+            "raster {} {w}×{h}: {}/{} same id, {} covered, max bary err {:.2e} ({} grazing: err·cos {:.2e}), max t rel err {:.2e}",
+            scene.name, a.same_id, a.pixels, a.covered, a.max_bary_err, a.grazing, a.max_grazing_bary_err_cos, a.max_t_rel_err
+        );
+        assert!(a.covered as f64 > 0.5 * a.pixels as f64, "the camera sees too little of {}", scene.name);
+        assert!(a.same_id as f64 >= 0.998 * a.pixels as f64, "{}: only {}/{} pixels agree", scene.name, a.same_id, a.pixels);
+        // The barycentrics come from a world-space intersection (the ray query's from its
+        // object space): small triangles far from the eye lose a little more.
+        assert!(a.max_bary_err <= 2e-4, "barycentric error {}", a.max_bary_err);
+        assert!(a.max_grazing_bary_err_cos <= 1e-5, "grazing barycentric error·cos {}", a.max_grazing_bary_err_cos);
+        assert!(a.max_t_rel_err <= 1e-4, "distance error {}", a.max_t_rel_err);
+    }
+    common::finish(ctx);
+}
+
+/// A hidden instance draws nothing: with a box hidden, the rasterized visibility agrees with the
+/// ray query's (whose TLAS leaves it out) and never names it; shown again, it is back. And the
+/// rasterized frame traces one ray per pixel fewer (prez's).
+#[test]
+fn rasterized_visibility_leaves_out_hidden_instances() {
+    let ctx = common::gpu();
+    let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+    let box_instance = (0..scene.instances.len()).find(|&i| scene.meshes[scene.instances[i].mesh as usize].name.contains("box")).unwrap_or(5);
+    let mut rasterized = common::os_htex(&ctx, &scene, 64, 64, |o| o.bounces = 0);
+    let mut traced = common::os_htex(&ctx, &scene, 64, 64, |o| {
+        o.bounces = 0;
+        o.primary = Primary::Ray;
+    });
+    let names = |hits: &[VisHit]| hits.iter().filter(|h| h.is_hit() && h.instance as usize == box_instance).count();
+    for visible in [false, true] {
+        rasterized.set_instance_visible(box_instance, visible).unwrap();
+        traced.set_instance_visible(box_instance, visible).unwrap();
+        let rays_rasterized = rasterized.render_frame().unwrap().stats.rays as f64;
+        let rays_traced = traced.render_frame().unwrap().stats.rays as f64;
+        let saved = (rays_traced - rays_rasterized) / (64.0 * 64.0);
+        assert!((0.98..=1.02).contains(&saved), "visible {visible}: {saved} rays per pixel fewer rasterized");
+        let (r, t): (Vec<VisHit>, Vec<VisHit>) = (rasterized.read_output("visibility").unwrap(), traced.read_output("visibility").unwrap());
+        let same = r.iter().zip(&t).filter(|(a, b)| same_triangle(&scene, a, b)).count();
+        assert!(same as f64 >= 0.998 * r.len() as f64, "visible {visible}: {same}/{} pixels agree", r.len());
+        assert_eq!(names(&r) > 0, visible, "visible {visible}: the raster shows the box on {} pixels", names(&r));
+        assert!(names(&t) > 0 || !visible);
+    }
+    common::finish(ctx);
+}
+
+/// `raster.glsl`'s instance search and hit resolve against their Rust twins on random input:
+/// the instance exactly, barycentrics and distance to 1e-5 (relative to the triangle's size),
+/// edge-on triangles (the centroid) included.
+#[test]
+fn glsl_raster_resolve_matches_rust() {
+    use rand::Rng as _;
+    use shadel::engine::accel::GpuInstanceInfo;
+    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
+    use shadel::engine::raster::{instance_of, resolve_hit};
+    let ctx = common::gpu();
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(12);
+    // Runs of random length, empty ones (hidden or triangle-less instances) among them.
+    let mut offsets = vec![0u32];
+    for _ in 0..40 {
+        let last = *offsets.last().unwrap();
+        offsets.push(last + if rng.gen_bool(0.2) { 0 } else { rng.gen_range(1..500) });
+    }
+    let total = *offsets.last().unwrap();
+    let infos: Vec<GpuInstanceInfo> = offsets[..40].iter().map(|&o| GpuInstanceInfo { perm_offset: 0, mesh: 0, triangle_count: 0, draw_offset: o }).collect();
+    let n = 4096usize;
+    let mut queries: Vec<[f32; 4]> = Vec::with_capacity(5 * n);
+    for k in 0..n {
+        let scale = [1e-3f32, 1.0, 1e3][k % 3];
+        let v = |rng: &mut rand::rngs::SmallRng| glam::Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-3.0..-1.0)) * scale;
+        let (a, b, mut c) = (v(&mut rng), v(&mut rng), v(&mut rng));
+        if k % 50 == 0 {
+            c = a; // degenerate: seen edge-on from anywhere
+        }
+        let o = glam::Vec3::ZERO;
+        let target = a + (b - a) * rng.gen_range(-0.2..1.2) + (c - a) * rng.gen_range(-0.2..1.2);
+        let dir = (target - o).normalize();
+        let g = rng.gen_range(0..total.max(1));
+        queries.push(a.extend(f32::from_bits(g)).to_array());
+        for p in [b, c, o, dir] {
+            queries.push(p.extend(0.0).to_array());
+        }
+    }
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let inst = ctx.upload_buffer("instances", storage, bytemuck::cast_slice(&infos)).unwrap();
+    let q = ctx.upload_buffer("queries", storage, bytemuck::cast_slice(&queries)).unwrap();
+    let out = ctx.create_buffer("out", BufferDesc::gpu((16 * n) as u64, storage)).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "raster_test", shadel::engine::test_shaders::RASTER_TEST, &[BindingKind::StorageBuffer; 3], 4, &[]).unwrap();
+    let set = pipeline.descriptor_set(&[Binding::Storage(&inst), Binding::Storage(&q), Binding::Storage(&out)]).unwrap();
+    ctx.submit_once(|cmd| {
+        pipeline.dispatch(cmd, set, bytemuck::cast_slice(&[n as u32]), [(n as u32).div_ceil(64), 1, 1]);
+        ctx.full_barrier(cmd);
+    })
+    .unwrap();
+    let got: Vec<[f32; 4]> = ctx.read_pod(&out).unwrap();
+    for k in 0..n {
+        let p = |i: usize| [queries[5 * k + i][0], queries[5 * k + i][1], queries[5 * k + i][2]];
+        let g = queries[5 * k][3].to_bits();
+        assert_eq!(got[k][3].to_bits() as usize, instance_of(&offsets[..40], g), "query {k}: instance of draw triangle {g}");
+        let ([b1, b2], t) = resolve_hit(p(0), p(1), p(2), p(3), p(4));
+        let size = (glam::Vec3::from(p(1)) - glam::Vec3::from(p(0))).length().max((glam::Vec3::from(p(2)) - glam::Vec3::from(p(0))).length());
+        assert!((got[k][0] - b1).abs() <= 1e-5 && (got[k][1] - b2).abs() <= 1e-5, "query {k}: barycentrics {:?} against {:?}", &got[k][..2], [b1, b2]);
+        assert!((got[k][2] - t).abs() <= 1e-5 * size.max(t.abs()), "query {k}: distance {} against {t}", got[k][2]);
+        assert!(b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 + 1e-6 && t.is_finite(), "query {k}: ({b1}, {b2}, {t}) is not in the triangle");
+    }
+    // The search picks the last instance starting at or before g: an empty run never holds one.
+    for g in 0..total {
+        let i = instance_of(&offsets[..40], g);
+        assert!(offsets[i] <= g && g < offsets[i + 1], "draw triangle {g} in instance {i}");
     }
     common::finish(ctx);
 }

@@ -461,3 +461,48 @@ fn timestamps_wrap_at_their_valid_bits() {
     assert!((shadel_rg::timestamp_ms(0xff00_0000_0000_0000, 0xff00_0000_0000_0004, 56, 1e6) - 4.0).abs() < 1e-9);
     assert!((shadel_rg::timestamp_ms(5, 9, 64, 0.5) - 2e-6).abs() < 1e-12);
 }
+
+#[test]
+fn raster_nodes_sync_at_the_graphics_stages_and_use_transient_buffers_only() {
+    use vk::PipelineStageFlags2 as S;
+    let mut g = GraphBuilder::new();
+    let mut hits = g.buffer("hits", buf(64), Lifetime::Transient);
+    let mut out = g.buffer("out", buf(64), Lifetime::Transient);
+    g.node("clear", sh("x")).write(&mut hits);
+    g.node("draw", sh("vert")).read_write(&mut hits).draw(sh("frag"), 3, [4, 4]);
+    g.node("resolve", sh("x")).read(&hits).write(&mut out);
+    g.output(&out);
+    let graph = g.build();
+    let c = compile(&graph, &[]).unwrap();
+    assert_eq!(c.order, vec![0, 1, 2]);
+    let graphics = S::VERTEX_SHADER | S::FRAGMENT_SHADER;
+    let into_draw = &c.sync.before[1];
+    assert_eq!(into_draw.len(), 1);
+    assert_eq!((into_draw[0].src_stage, into_draw[0].dst_stage), (S::COMPUTE_SHADER, graphics));
+    let into_resolve: Vec<&Barrier> = c.sync.before[2].iter().filter(|b| b.resource == hits.id).collect();
+    assert_eq!(into_resolve.len(), 1);
+    assert_eq!((into_resolve[0].src_stage, into_resolve[0].dst_stage), (graphics, S::COMPUTE_SHADER));
+    assert_eq!(graph.nodes[1].shader_stages(), vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
+
+    // A draw without a fragment shader, a fragment shader that dispatches, an empty area, and a
+    // persistent resource in a raster node are refused by name.
+    let bad = |edit: &dyn Fn(&mut Node)| {
+        let mut gr = graph.clone();
+        edit(&mut gr.nodes[1]);
+        match err(&gr) {
+            CompileError::BadRaster { node, message } => {
+                assert_eq!(node, "draw");
+                message
+            }
+            other => panic!("{other}"),
+        }
+    };
+    assert!(bad(&|n| n.fragment = None).contains("no fragment shader"));
+    assert!(bad(&|n| n.dispatch = Dispatch::Fixed([1, 1, 1])).contains("dispatches"));
+    assert!(bad(&|n| n.dispatch = Dispatch::Draw { vertices: 3, extent: [0, 4] }).contains("empty"));
+    let mut g = GraphBuilder::new();
+    let mut kept = g.buffer("kept", buf(64), Lifetime::Persistent { history: false });
+    g.node("draw", sh("vert")).read_write(&mut kept).draw(sh("frag"), 3, [4, 4]);
+    g.output(&kept);
+    assert!(matches!(err(&g.build()), CompileError::BadRaster { message, .. } if message.contains("`kept`")));
+}

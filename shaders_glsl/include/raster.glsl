@@ -1,7 +1,7 @@
 // Rasterized primary visibility (`raster_visibility.vert` / `.frag`, engine/src/raster.rs): each
 // pixel keeps its nearest fragment as one 64-bit word, (1/w) << 32 | draw triangle, where the
 // draw's triangles are every instance's in instance order (`InstanceInfo::draw_offset`). Needs
-// objects.glsl.
+// objects.glsl (or, with RASTER_PURE, only an `instances` buffer: the test kernel's twins).
 #ifndef SHADEL_RASTER_GLSL
 #define SHADEL_RASTER_GLSL
 
@@ -14,12 +14,6 @@ uint raster_instance(uint g) {
         if (instances[mid].draw_offset <= g) lo = mid; else hi = mid;
     }
     return lo;
-}
-
-// World-space corner k of an instance's triangle.
-vec3 raster_corner(uint inst, uint tri, uint k) {
-    uint v = render_indices[3u * (objects[inst].tri_offset + tri) + k];
-    return (objects[inst].to_world * vec4(render_positions[objects[inst].rvertex_offset + v].xyz, 1.0)).xyz;
 }
 
 // The hit a ray query would report for the ray o + t·dir (dir unit length) on the triangle the
@@ -40,6 +34,13 @@ void raster_resolve(vec3 a, vec3 b, vec3 c, vec3 o, vec3 dir, out vec2 bary, out
     uv = max(uv, vec2(0.0));
     float sum = uv.x + uv.y;
     bary = sum > 1.0 ? uv / sum : uv;
+}
+
+#ifndef RASTER_PURE
+// World-space corner k of an instance's triangle.
+vec3 raster_corner(uint inst, uint tri, uint k) {
+    uint v = render_indices[3u * (objects[inst].tri_offset + tri) + k];
+    return (objects[inst].to_world * vec4(render_positions[objects[inst].rvertex_offset + v].xyz, 1.0)).xyz;
 }
 
 #ifdef RASTER_PRIMARY
@@ -77,6 +78,7 @@ bool primary_hit(uvec2 pixel, vec3 o, vec3 dir, out uint inst, out uint tri, out
     t = rayQueryGetIntersectionTEXT(rq, true);
     return true;
 }
+#endif
 #endif
 
 #endif

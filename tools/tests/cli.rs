@@ -74,7 +74,8 @@ fn graph_export_shows_culled_nodes() {
     let culled: Vec<&str> = json["culled"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
     assert!(culled.contains(&"shade"), "a scene without lights shades nothing: {culled:?}");
     let nodes: Vec<&str> = json["nodes"].as_array().unwrap().iter().map(|n| n["name"].as_str().unwrap()).collect();
-    assert_eq!(nodes.first(), Some(&"clear"));
+    assert_eq!(nodes.first(), Some(&"clear raster"), "the rasterized visibility comes first");
+    assert!(nodes.contains(&"rasterize") && nodes.contains(&"prez"));
     assert_eq!(nodes.last(), Some(&"gather"));
     let dot = shadel().arg("graph").arg(repo("scenes/cornell.toml")).arg("--dot").output().unwrap();
     assert!(String::from_utf8_lossy(&dot.stdout).starts_with("digraph"));
@@ -137,6 +138,8 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
     runs.push((repo("scenes/cornell.toml"), "os-uv", vec![]));
     runs.push((repo("scenes/cornell.toml"), "os-uv", vec!["--bounces", "0"]));
     runs.push((repo("scenes/moving.toml"), "os-uv", vec![]));
+    runs.push((repo("scenes/moving.toml"), "os-htex", vec!["--primary", "ray"]));
+    runs.push((repo("scenes/moving.toml"), "ss-restir", vec!["--primary", "ray"]));
     for (k, (scene, method, extra)) in runs.iter().enumerate() {
         let what = format!("{} {method} {extra:?}", scene.display());
         let g = shadel().arg("graph").arg(scene).args(["--method", method, "--size", "16x16"]).args(extra).output().unwrap();
@@ -149,7 +152,12 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         assert_eq!(names(&stats["graph"], "nodes"), names(&graph, "nodes"), "{what}: live nodes");
         assert_eq!(stats["method"], *method);
         assert_eq!(stats["sanitized"], 0, "{what}: nothing non-finite");
-        assert!(stats["rays_per_frame"].as_f64().unwrap() > 0.0, "{what}: rays are counted");
+        // An unlit scene shades nothing, and prez reads the rasterized visibility: no ray at all.
+        let primary = if *method == "pt" || extra.contains(&"ray") { "ray" } else { "raster" };
+        assert_eq!(stats["primary"], primary, "{what}");
+        assert_eq!(names(&stats["graph"], "nodes").contains(&"rasterize".to_string()), primary == "raster", "{what}: the raster node runs");
+        let unlit = scene.ends_with("blob.toml") && primary == "raster";
+        assert_eq!(stats["rays_per_frame"].as_f64().unwrap() > 0.0, !unlit, "{what}: rays are counted");
         assert_eq!(stats["warmup_frames"], 1, "{what}");
         assert!(stats["warmup_ms"].as_f64().unwrap() > 0.0 && stats["frame_ms_mean"].as_f64().unwrap() > 0.0, "{what}");
         let animated = scene.ends_with("moving.toml");
