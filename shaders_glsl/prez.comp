@@ -8,6 +8,7 @@
 // variant: prez_uv_raster -DUV_ATLAS -DRASTER_PRIMARY
 #extension GL_EXT_ray_query : require
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 #include "scene.glsl"
@@ -46,17 +47,11 @@ vec3 ray_dir_at(vec2 p) {
     return normalize(pc.cam.forward.xyz + sx * pc.cam.right.xyz + sy * pc.cam.up.xyz);
 }
 
-vec3 render_vertex(uint tri, uint k) {
-    uint v = render_indices[3u * (g_obj.tri_offset + tri) + k];
-    return (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + v].xyz, 1.0)).xyz;
-}
-
 #ifndef UV_ATLAS
 // Mip level from the pixel footprint in quad coordinates (ray differentials onto the triangle's
 // plane, then into the sub-triangle's (u, v) basis by least squares).
-float htex_lod(uint tri, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
-    vec3 a = render_vertex(tri, 0u), b = render_vertex(tri, 1u), c = render_vertex(tri, 2u);
-    vec3 n = cross(b - a, c - a);
+float htex_lod(vec3 corner[3], uint h, vec3 hit, vec3 o, vec2 pixel_center) {
+    vec3 n = cross(corner[1] - corner[0], corner[2] - corner[0]);
     vec3 cf = (g_obj.to_world * vec4(htex_centroid(h / 3u), 1.0)).xyz;
     vec3 e1 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(h)), 1.0)).xyz - cf;
     vec3 e2 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(htex_next(h))), 1.0)).xyz - cf;
@@ -86,9 +81,10 @@ void main() {
     vec3 dir = primary_ray_dir(pc.cam, pixel);
     uint inst;
     vec2 bary;
+    vec3 corner[3];
     VisHit v;
     v.lod = 0.0;
-    if (primary_hit(pixel, o, dir, inst, v.triangle, bary, v.t)) {
+    if (primary_hit(pixel, o, dir, inst, v.triangle, bary, v.t, corner)) {
         v.instance = inst;
         v.b1 = bary.x;
         v.b2 = bary.y;
@@ -96,7 +92,7 @@ void main() {
         uv_bind(inst);
         if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) {
             vec2 pc_ = vec2(pixel) + 0.5;
-            v.lod = uv_pixel_lod(v.triangle, render_vertex(v.triangle, 0u), render_vertex(v.triangle, 1u), render_vertex(v.triangle, 2u), o + v.t * dir, o,
+            v.lod = uv_pixel_lod(v.triangle, corner[0], corner[1], corner[2], o + v.t * dir, o,
                                  ray_dir_at(pc_ + vec2(1.0, 0.0)), ray_dir_at(pc_ + vec2(0.0, 1.0)), MAX_ANISOTROPY) + LOD_BIAS;
             v.lod = texel_lod(v.lod);
             uv_mark_footprint(v.triangle, bary, v.lod);
@@ -106,16 +102,18 @@ void main() {
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, bary, h, uv)) {
-            v.lod = texel_lod(htex_lod(v.triangle, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS);
+            v.lod = texel_lod(htex_lod(corner, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS);
             mark_footprint(h, uv, v.lod);
         }
 #endif
-        atomicAdd(stats[STAT_COVERED], 1u);
     } else {
         v.instance = NO_HIT;
         v.b1 = 0.0;
         v.b2 = 0.0;
     }
     hits[pixel.y * pc.cam.size.x + pixel.x] = v;
+    // One atomic per subgroup, not per pixel (a CPU driver pays for each).
+    uint covered = subgroupBallotBitCount(subgroupBallot(v.instance != NO_HIT));
+    if (subgroupElect() && covered > 0u) atomicAdd(stats[STAT_COVERED], covered);
     COUNT_RAYS();
 }

@@ -52,4 +52,7 @@ void main() {
         mark_footprint(h, uv, v.lod + float(frame_state[0]));
     }
 #endif
+#ifdef MARK_TEXELS
+    COUNT_STAT(STAT_MARKED_TEXELS, g_marked_texels);
+#endif
 }

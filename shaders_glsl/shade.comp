@@ -75,7 +75,7 @@ void main() {
         uvec2 t = tp.virtual_texel;
         uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
         if (seen) e_sum = direct_irradiance(p, n, seed);
-        atomicAdd(stats[STAT_SHADED_TEXELS], 1u);
+        COUNT_STAT(STAT_SHADED_TEXELS, 1u);
 
 #ifndef SHADE_DIRECT_ONLY
         if (bounces > 0u) {

@@ -41,7 +41,8 @@ void main() {
     uint inst, tri;
     vec2 bary;
     float t;
-    bool hit = primary_hit(pixel, o, dir, inst, tri, bary, t);
+    vec3 corner[3];
+    bool hit = primary_hit(pixel, o, dir, inst, tri, bary, t, corner);
     GPixel g;
     g.position_depth = vec4(0.0, 0.0, 0.0, -1.0);
     g.normal_shaded = vec4(0.0, 1.0, 0.0, 0.0);

@@ -2,6 +2,7 @@
 // indirect-argument layout. Mirrors engine/src/frame.rs (checked by tests/contracts.rs).
 #ifndef SHADEL_FRAME_GLSL
 #define SHADEL_FRAME_GLSL
+#extension GL_KHR_shader_subgroup_arithmetic : require
 #include "camera.glsl"
 
 layout(push_constant) uniform Frame {
@@ -43,6 +44,9 @@ uint args_mark(uint r) { return ARGS_WORDS_PER_ROUND * r; }
 uint args_allocate(uint r) { return ARGS_WORDS_PER_ROUND * r + 3u; }
 uint args_shade() { return ARGS_WORDS_PER_ROUND * pc.rounds; }
 
+// Adds n to stats word w, one atomic per subgroup (the including shader declares `stats`).
+#define COUNT_STAT(w, n) { uint n_ = subgroupAdd(n); if (subgroupElect() && n_ > 0u) atomicAdd(stats[w], n_); }
+
 // Stats words (`stats[]`), mirrored by `frame::Stat`.
 const uint STAT_COVERED = 0u;
 const uint STAT_MARKED = 1u;
@@ -60,7 +64,8 @@ const uint STAT_CARRIED = 12u;     // texels carried from last frame, not shaded
 const uint STAT_SHADED_TEXELS = 13u; // texels shade traced rays for (os-htex, os-uv)
 const uint STAT_MARKED_TEXELS = 14u; // texels the pixels' filters read (their bits in the texel masks)
 
-// Ray queries this invocation traced; COUNT_RAYS() adds them to the stats once, at the end.
+// Ray queries this invocation traced; COUNT_RAYS() adds them to the stats once, at the end:
+// one atomic per subgroup (a CPU driver pays for each, and they all hit one word).
 uint g_rays = 0u;
-#define COUNT_RAYS() if (g_rays > 0u) atomicAdd(stats[STAT_RAYS], g_rays)
+#define COUNT_RAYS() COUNT_STAT(STAT_RAYS, g_rays)
 #endif

@@ -7,6 +7,9 @@
 #define SHADEL_MARK_GLSL
 
 #ifdef MARK_TEXELS
+// Texels this invocation marked first (added to the stats once, by the caller: COUNT_STAT).
+uint g_marked_texels = 0u;
+
 // After the last allocation: the texel's bit in its slot's texel mask (slot · 64 + texel within
 // the shadel, as the pool), counting each texel once; a non-resident texel is left to the
 // gather, which counts it as a miss. With WHOLE_SHADELS the slot's every texel.
@@ -17,12 +20,12 @@ void mark_texel(uvec2 t) {
         uint w = 2u * (k / 64u);
         if (texel_mask[w] == 0u && atomicOr(texel_mask[w], ~0u) == 0u) {
             texel_mask[w + 1u] = ~0u;
-            atomicAdd(stats[STAT_MARKED_TEXELS], 64u);
+            g_marked_texels += 64u;
         }
         return;
     }
     uint word = k >> 5, bit = 1u << (k & 31u);
-    if ((texel_mask[word] & bit) == 0u && (atomicOr(texel_mask[word], bit) & bit) == 0u) atomicAdd(stats[STAT_MARKED_TEXELS], 1u);
+    if ((texel_mask[word] & bit) == 0u && (atomicOr(texel_mask[word], bit) & bit) == 0u) g_marked_texels += 1u;
 }
 #else
 void mark_texel(uvec2 t) {
