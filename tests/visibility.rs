@@ -22,6 +22,24 @@ struct Agreement {
     max_t_rel_err: f32,
 }
 
+impl Agreement {
+    /// Prints the agreement and asserts it: most of the view covered, the same triangle on at
+    /// least `same` of the pixels, barycentrics within `bary` (grazing hits within 1e-5 / cos θ),
+    /// distance within 1e-4 relative.
+    fn check(&self, what: &str, same: f64, bary: f32) {
+        let a = self;
+        eprintln!(
+            "{what}: {}/{} same id, {} covered, max bary err {:.2e} ({} grazing hits: max err·cos {:.2e}), max t rel err {:.2e}",
+            a.same_id, a.pixels, a.covered, a.max_bary_err, a.grazing, a.max_grazing_bary_err_cos, a.max_t_rel_err
+        );
+        assert!(a.covered as f64 > 0.5 * a.pixels as f64, "{what}: the camera sees too little");
+        assert!(a.same_id as f64 >= same * a.pixels as f64, "{what}: only {}/{} pixels agree", a.same_id, a.pixels);
+        assert!(a.max_bary_err <= bary, "{what}: barycentric error {}", a.max_bary_err);
+        assert!(a.max_grazing_bary_err_cos <= 1e-5, "{what}: grazing barycentric error·cos {}", a.max_grazing_bary_err_cos);
+        assert!(a.max_t_rel_err <= 1e-4, "{what}: distance error {}", a.max_t_rel_err);
+    }
+}
+
 /// Incidence below which (θ > 87°) a hit counts as grazing.
 const GRAZING_COS: f32 = 0.05;
 
@@ -90,16 +108,7 @@ fn check(scene: &Scene, order: TriangleOrder, w: u32, h: u32, jitter: [f32; 2]) 
     let frame = scene.camera.frame(w, h);
     let gpu = VisibilityPass::new(&ctx).unwrap().run(&ctx, &gs, &frame, jitter).unwrap().hits;
     let cpu = trace_visibility(&CpuScene::new(scene), &frame, jitter);
-    let a = compare(scene, &frame, jitter, &gpu, &cpu);
-    eprintln!(
-        "{}: {}/{} same id, {} covered, max bary err {:.2e} ({} grazing hits: max err·cos {:.2e}), max t rel err {:.2e}",
-        scene.name, a.same_id, a.pixels, a.covered, a.max_bary_err, a.grazing, a.max_grazing_bary_err_cos, a.max_t_rel_err
-    );
-    assert!(a.covered as f64 > 0.5 * a.pixels as f64, "the camera sees too little of {}", scene.name);
-    assert!(a.same_id as f64 >= 0.999 * a.pixels as f64, "only {}/{} pixels agree", a.same_id, a.pixels);
-    assert!(a.max_bary_err <= 1e-4, "barycentric error {}", a.max_bary_err);
-    assert!(a.max_grazing_bary_err_cos <= 1e-5, "grazing barycentric error·cos {}", a.max_grazing_bary_err_cos);
-    assert!(a.max_t_rel_err <= 1e-4, "distance error {}", a.max_t_rel_err);
+    compare(scene, &frame, jitter, &gpu, &cpu).check(&scene.name, 0.999, 1e-4);
     common::finish(ctx);
 }
 
@@ -168,18 +177,9 @@ fn rasterized_visibility_matches_cpu_twin() {
         let gpu: Vec<VisHit> = r.read_output("visibility").unwrap();
         let frame = scene.camera.frame(w, h);
         let cpu = trace_visibility(&CpuScene::new(scene), &frame, [0.0, 0.0]);
-        let a = compare(scene, &frame, [0.0, 0.0], &gpu, &cpu);
-        eprintln!(
-            "raster {} {w}×{h}: {}/{} same id, {} covered, max bary err {:.2e} ({} grazing: err·cos {:.2e}), max t rel err {:.2e}",
-            scene.name, a.same_id, a.pixels, a.covered, a.max_bary_err, a.grazing, a.max_grazing_bary_err_cos, a.max_t_rel_err
-        );
-        assert!(a.covered as f64 > 0.5 * a.pixels as f64, "the camera sees too little of {}", scene.name);
-        assert!(a.same_id as f64 >= 0.998 * a.pixels as f64, "{}: only {}/{} pixels agree", scene.name, a.same_id, a.pixels);
         // The barycentrics come from a world-space intersection (the ray query's from its
         // object space): small triangles far from the eye lose a little more.
-        assert!(a.max_bary_err <= 2e-4, "barycentric error {}", a.max_bary_err);
-        assert!(a.max_grazing_bary_err_cos <= 1e-5, "grazing barycentric error·cos {}", a.max_grazing_bary_err_cos);
-        assert!(a.max_t_rel_err <= 1e-4, "distance error {}", a.max_t_rel_err);
+        compare(scene, &frame, [0.0, 0.0], &gpu, &cpu).check(&format!("raster {} {w}×{h}", scene.name), 0.998, 2e-4);
     }
     common::finish(ctx);
 }
