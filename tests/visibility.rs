@@ -161,7 +161,8 @@ fn triangle_order_does_not_change_reported_ids() {
 /// The rasterized visibility that prez reads (the default `Primary::Raster`) against the CPU
 /// twin's rays: the same triangle on ≥ 99.8 % of pixels (a pixel centre on a shared edge may go
 /// to either side), barycentrics and distance as close as the ray query's, on the Cornell box
-/// (two sizes) and a 100 k-triangle mesh in random order.
+/// (two sizes), a 100 k-triangle mesh in random order, and a room seen from inside (its walls'
+/// triangles reach behind the eye: the draw has no near plane to clip them at).
 #[test]
 fn rasterized_visibility_matches_cpu_twin() {
     let ctx = common::gpu();
@@ -170,7 +171,8 @@ fn rasterized_visibility_matches_cpu_twin() {
     mesh.triangles.shuffle(&mut rand::rngs::SmallRng::seed_from_u64(6));
     let mut blob = Scene::from_mesh(mesh, vec![Material::default()]);
     blob.camera.eye = glam::Vec3::new(0.0, 0.3, 2.6);
-    for (scene, w, h) in [(&cornell, 128, 128), (&cornell, 97, 61), (&blob, 128, 128)] {
+    let room = Scene::load(common::repo("scenes/stiff-room.toml")).unwrap();
+    for (scene, w, h) in [(&cornell, 128, 128), (&cornell, 97, 61), (&blob, 128, 128), (&room, 96, 64)] {
         let mut r = common::os_htex(&ctx, scene, w, h, |o| o.bounces = 0);
         assert_eq!(r.options().primary, Primary::Raster, "rasterized visibility is the default");
         r.render_frame().unwrap();
