@@ -8,7 +8,6 @@
 // variant: prez_uv_raster -DUV_ATLAS -DRASTER_PRIMARY
 #extension GL_EXT_ray_query : require
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
-#extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 #include "scene.glsl"
@@ -84,10 +83,11 @@ void main() {
     vec3 corner[3];
     VisHit v;
     v.lod = 0.0;
-    if (primary_hit(pixel, o, dir, inst, v.triangle, bary, v.t, corner)) {
-        v.instance = inst;
-        v.b1 = bary.x;
-        v.b2 = bary.y;
+    bool hit = primary_hit(pixel, o, dir, inst, v.triangle, bary, v.t, corner);
+    v.instance = inst;
+    v.b1 = bary.x;
+    v.b2 = bary.y;
+    if (hit) {
 #ifdef UV_ATLAS
         uv_bind(inst);
         if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) {
@@ -106,14 +106,8 @@ void main() {
             mark_footprint(h, uv, v.lod);
         }
 #endif
-    } else {
-        v.instance = NO_HIT;
-        v.b1 = 0.0;
-        v.b2 = 0.0;
     }
     hits[pixel.y * pc.cam.size.x + pixel.x] = v;
-    // One atomic per subgroup, not per pixel (a CPU driver pays for each).
-    uint covered = subgroupBallotBitCount(subgroupBallot(v.instance != NO_HIT));
-    if (subgroupElect() && covered > 0u) atomicAdd(stats[STAT_COVERED], covered);
+    COUNT_STAT(STAT_COVERED, hit ? 1u : 0u);
     COUNT_RAYS();
 }

@@ -75,8 +75,8 @@ void main() {
             GPixel h = gbuffer_prev[qp.y * camera_prev.size.x + qp.x];
             if (reflects && history_matches(h, length(p_prev - camera_prev.origin.xyz), n)) lost = 0u;
         }
-        if (lost != 0u) atomicAdd(stats[STAT_DISOCCLUDED], 1u);
-        atomicAdd(stats[STAT_COVERED], 1u);
+        COUNT_STAT(STAT_DISOCCLUDED, lost);
+        COUNT_STAT(STAT_COVERED, 1u);
     }
     gbuffer[index] = g;
     motion[index] = m;

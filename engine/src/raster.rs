@@ -65,7 +65,7 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32) -> BufferHand
     let mut hits = g.buffer("raster visibility", RgBuffer { size: 8 * w as u64 * h as u64 }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
     // A few workgroups, each invocation clearing a strided run (a CPU driver pays per workgroup).
-    let groups = (2 * w as u64 * h as u64).div_ceil(64).clamp(1, 16) as u32;
+    let groups = (2 * w as u64 * h as u64).div_ceil(64).clamp(1, crate::os_htex::CLEAR_WORKGROUPS as u64) as u32;
     g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).push_constants(&push).write(&mut hits).dispatch(Dispatch::Fixed([groups, 1, 1]));
     g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT })
         .push_constants(&push)

@@ -665,7 +665,10 @@ impl Executor {
             .order
             .iter()
             .enumerate()
-            .map(|(pos, &ni)| (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(raw[3 * pos], raw[3 * pos + 1], bits, period)))
+            .map(|(pos, &ni)| {
+                let q = QUERIES_PER_NODE as usize * pos;
+                (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(raw[q], raw[q + 1], bits, period))
+            })
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
         Ok(FrameTimings { nodes, total_ms })

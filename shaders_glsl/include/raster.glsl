@@ -43,46 +43,39 @@ vec3 raster_corner(uint inst, uint tri, uint k) {
     return (objects[inst].to_world * vec4(render_positions[objects[inst].rvertex_offset + v].xyz, 1.0)).xyz;
 }
 
-#ifdef RASTER_PRIMARY
-// The including shader declares `raster_hits` (uint64_t per pixel, 0: nothing covers it).
-// Returns whether the pixel is covered, with its instance, the mesh's own triangle id,
-// barycentrics, hit distance and the triangle's world-space corners.
+// The pixel's primary hit, with its instance, the mesh's own triangle id, barycentrics, hit
+// distance and the triangle's world-space corners; false on a miss. RASTER_PRIMARY: from the
+// rasterized visibility (the including shader declares `raster_hits`, uint64_t per pixel, 0:
+// nothing covers it); else from one ray query (counted in g_rays).
 bool primary_hit(uvec2 pixel, vec3 o, vec3 dir, out uint inst, out uint tri, out vec2 bary, out float t, out vec3 corner[3]) {
-    uint64_t key = raster_hits[pixel.y * pc.cam.size.x + pixel.x];
     inst = NO_HIT;
     tri = NO_HIT;
     bary = vec2(0.0);
     t = -1.0;
     corner = vec3[3](vec3(0.0), vec3(0.0), vec3(0.0));
+#ifdef RASTER_PRIMARY
+    uint64_t key = raster_hits[pixel.y * pc.cam.size.x + pixel.x];
     if (key == 0ul) return false;
     uint g = uint(key & 0xfffffffful);
     inst = raster_instance(g);
     tri = g - instances[inst].draw_offset;
-    for (uint k = 0u; k < 3u; ++k) corner[k] = raster_corner(inst, tri, k);
-    raster_resolve(corner[0], corner[1], corner[2], o, dir, bary, t);
-    return true;
-}
 #else
-// The same from one ray query (counted in g_rays).
-bool primary_hit(uvec2 pixel, vec3 o, vec3 dir, out uint inst, out uint tri, out vec2 bary, out float t, out vec3 corner[3]) {
     g_rays += 1u;
     rayQueryEXT rq;
     rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, o, 0.0, dir, 1e30);
     while (rayQueryProceedEXT(rq)) {}
-    inst = NO_HIT;
-    tri = NO_HIT;
-    bary = vec2(0.0);
-    t = -1.0;
-    corner = vec3[3](vec3(0.0), vec3(0.0), vec3(0.0));
     if (rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionTriangleEXT) return false;
     inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
     tri = triangle_perm[instances[inst].perm_offset + uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true))];
     bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
     t = rayQueryGetIntersectionTEXT(rq, true);
+#endif
     for (uint k = 0u; k < 3u; ++k) corner[k] = raster_corner(inst, tri, k);
+#ifdef RASTER_PRIMARY
+    raster_resolve(corner[0], corner[1], corner[2], o, dir, bary, t);
+#endif
     return true;
 }
-#endif
 #endif
 
 #endif

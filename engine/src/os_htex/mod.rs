@@ -296,7 +296,7 @@ impl Plan {
 
 /// Workgroups of 64 that the clear nodes run at most, each invocation clearing a strided run of
 /// words: lavapipe pays per workgroup (512 of them for the occupancy took 0.25–0.35 ms).
-const CLEAR_WORKGROUPS: u32 = 16;
+pub(crate) const CLEAR_WORKGROUPS: u32 = 16;
 
 /// Name of os-uv's seam-mask output (u32 per pixel).
 pub const SEAM_MASK: &str = "seam mask";
