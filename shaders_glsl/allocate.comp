@@ -3,8 +3,11 @@
 // (occupancy | persistent layer) gets a contiguous run of 1 << class slots (class = ⌈log2
 // popcount⌉), runs of one class together, classes in increasing order. Writes the page table
 // (group → base slot, mask), the slot list for shade, and the indirect arguments of shade and
-// of the next remap round. On overflow: raises the mip bias, clears the occupancy for the
-// remap marking, and schedules the next round. Twin: `virtual_texture::allocate`.
+// of the next remap round, and moves each marked shadel's footprint mask into its slot's texel
+// mask (shade traces rays only for the texels a pixel reads: shade_select.comp), zeroing the
+// footprint mask for the next frame. On overflow: raises the mip bias, clears the occupancy and
+// the footprint mask for the remap marking, and schedules the next round.
+// Twin: `virtual_texture::allocate`.
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 #include "vt.glsl"
@@ -19,11 +22,16 @@ layout(set = 0, binding = 5, std430) buffer FrameState { uint frame_state[]; };
 // Rounds × (mark x, y, z, allocate x, y, z), then shade (x, y, z).
 layout(set = 0, binding = 6, std430) buffer Args { uint args[]; };
 layout(set = 0, binding = 7, std430) buffer Stats { uint stats[]; };
+layout(set = 0, binding = 8, std430) buffer FootprintMask { uint footprint_mask[]; };
+layout(set = 0, binding = 9, std430) writeonly buffer TexelMask { uint texel_mask[]; };
+// 1: every texel of a shadel a pixel reads is shaded (`OsHtexOptions::whole_shadels`).
+layout(constant_id = 0) const uint WHOLE_SHADELS = 0u;
 
 
 shared uint counts[8];
 shared uint bases[8];
 shared uint marked;
+shared uint marked_texels;
 shared uint total;
 shared bool overflow;
 
@@ -35,7 +43,10 @@ void main() {
     uint round = frame_state[0];
     if (lid == 0u && round > 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
     if (lid < 8u) counts[lid] = 0u;
-    if (lid == 0u) marked = 0u;
+    if (lid == 0u) {
+        marked = 0u;
+        marked_texels = 0u;
+    }
     barrier();
     for (uint g = lid; g < pc.group_count; g += 256u) {
         uvec2 m = uvec2(occupancy[2u * g] | persistent_occ[2u * g], occupancy[2u * g + 1u] | persistent_occ[2u * g + 1u]);
@@ -72,16 +83,29 @@ void main() {
             uint base = bases[c] + ((rank_class & 0xffffffu) << c);
             uvec2 m = uvec2(occupancy[2u * g] | persistent_occ[2u * g], occupancy[2u * g + 1u] | persistent_occ[2u * g + 1u]);
             page_table[g] = uvec4(base, m.x, m.y, 0u);
-            uint rank = 0u;
+            uint rank = 0u, texels = 0u;
             for (uint bit = 0u; bit < 64u; ++bit) {
                 bool set = bit < 32u ? ((m.x >> bit) & 1u) != 0u : ((m.y >> (bit - 32u)) & 1u) != 0u;
                 if (set) {
-                    slot_list[base + rank] = (g << 6) | bit;
+                    uint slot = base + rank;
+                    slot_list[slot] = (g << 6) | bit;
+                    // Only a shadel in the occupancy has footprint bits (a persistent-only one
+                    // is unseen: all zero).
+                    uint f = 2u * (g * 64u + bit);
+                    uvec2 mask = uvec2(footprint_mask[f], footprint_mask[f + 1u]);
+                    if (WHOLE_SHADELS != 0u && (mask.x | mask.y) != 0u) mask = uvec2(~0u);
+                    texel_mask[2u * slot] = mask.x;
+                    texel_mask[2u * slot + 1u] = mask.y;
+                    footprint_mask[f] = 0u;
+                    footprint_mask[f + 1u] = 0u;
+                    texels += bitCount(mask.x) + bitCount(mask.y);
                     rank += 1u;
                 }
             }
             for (uint k = rank; k < (1u << c); ++k) slot_list[base + k] = VT_INVALID;
+            if (texels > 0u) atomicAdd(marked_texels, texels);
         }
+        barrier();
         if (lid == 0u) {
             args[shade_at] = total;
             args[shade_at + 1u] = 1u;
@@ -91,12 +115,21 @@ void main() {
                 args[args_allocate(r)] = 0u; args[args_allocate(r) + 1u] = 1u; args[args_allocate(r) + 2u] = 1u;
             }
             stats[STAT_MARKED] = marked;
+            stats[STAT_MARKED_TEXELS] = marked_texels;
             stats[STAT_ALLOCATED] = total;
             stats[STAT_BIAS] = frame_state[0];
         }
     } else {
         for (uint g = lid; g < pc.group_count; g += 256u) {
             page_table[g] = uvec4(VT_INVALID, 0u, 0u, 0u);
+            uvec2 m = uvec2(occupancy[2u * g], occupancy[2u * g + 1u]);
+            for (uint bit = 0u; bit < 64u && (m.x | m.y) != 0u; ++bit) {
+                bool set = bit < 32u ? ((m.x >> bit) & 1u) != 0u : ((m.y >> (bit - 32u)) & 1u) != 0u;
+                if (set) {
+                    footprint_mask[2u * (g * 64u + bit)] = 0u;
+                    footprint_mask[2u * (g * 64u + bit) + 1u] = 0u;
+                }
+            }
             occupancy[2u * g] = 0u;
             occupancy[2u * g + 1u] = 0u;
         }

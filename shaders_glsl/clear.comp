@@ -1,8 +1,7 @@
 #version 460
 // os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
-// `clear_texel_mask`: the slots' texel masks (two words per slot), before mark_texels, and the
-// shade list's header.
-// variant: clear_texel_mask -DTEXEL_MASK
+// `clear_shade_list`: the shade list's header, before shade select.
+// variant: clear_shade_list -DSHADE_LIST
 // `clear_raster`: the rasterized visibility (two words per pixel), before the raster draw.
 // variant: clear_raster -DRASTER
 #extension GL_GOOGLE_include_directive : require
@@ -17,16 +16,13 @@ void main() {
     uint stride = gl_NumWorkGroups.x * 64u;
     for (uint k = gl_GlobalInvocationID.x; k < 2u * pc.cam.size.x * pc.cam.size.y; k += stride) raster_hits[k] = 0u;
 }
-#elif defined(TEXEL_MASK)
+#elif defined(SHADE_LIST)
 #include "vt.glsl"
-layout(set = 0, binding = 0, std430) writeonly buffer TexelMask { uint texel_mask[]; };
-layout(set = 0, binding = 1, std430) writeonly buffer ShadeList { uint shade_list[]; };
+layout(set = 0, binding = 0, std430) writeonly buffer ShadeList { uint shade_list[]; };
 
 void main() {
+    // Empty, both dispatches of zero workgroups.
     uint i = gl_GlobalInvocationID.x;
-    uint stride = gl_NumWorkGroups.x * 64u;
-    for (uint k = i; k < 2u * pc.capacity; k += stride) texel_mask[k] = 0u;
-    // The shade list's header: empty, both dispatches of zero workgroups.
     if (i < SHADE_LIST_HEADER) {
         bool x = i == SHADE_LIST_SHADE_ARGS || i == SHADE_LIST_SPATIAL_ARGS;
         shade_list[i] = (i < SHADE_LIST_SHADE_ARGS || x) ? 0u : 1u;

@@ -1,6 +1,7 @@
 #version 460
 // os-htex prez: one primary ray query per pixel writes the visibility buffer (with the Htex mip
-// level from ray differentials in `lod`), and marks the shadels the gather's filter will read.
+// level from ray differentials in `lod`), and marks the texels the gather's filter will read
+// (mark.glsl: their shadels in the occupancy, the texels in the footprint mask).
 // The `prez_uv` variant (os-uv) does the same in the objects' UV atlases. The `_raster` variants
 // read the pixel's hit from the rasterized visibility (raster.glsl) instead of tracing it.
 // variant: prez_uv -DUV_ATLAS
@@ -28,9 +29,10 @@ float texel_lod(float lod) {
 }
 layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
-layout(set = 0, binding = 2, std430) buffer Stats { uint stats[]; };
+layout(set = 0, binding = 2, std430) buffer FootprintMask { uint footprint_mask[]; };
+layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
 #ifdef RASTER_PRIMARY
-layout(set = 0, binding = 3, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 4, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
 #endif
 
 #include "objects.glsl"

@@ -1,12 +1,8 @@
 #version 460
 // os-htex remap (runs only after an overflow): marks the footprints again with the mip bias the
-// allocator raised, from the visibility buffer prez wrote. `remap_mark_uv`: os-uv's.
-// The `mark_texels` variants run after the last allocation, at the final bias: they mark every
-// texel the gather's filter will read in its slot's texel mask, so that shade traces rays only
-// for texels a pixel reads (shade_select.comp).
+// allocator raised, from the visibility buffer prez wrote (the overflowing allocator cleared
+// the occupancy and the footprint mask). `remap_mark_uv`: os-uv's.
 // variant: remap_mark_uv -DUV_ATLAS
-// variant: mark_texels -DMARK_TEXELS
-// variant: mark_texels_uv -DMARK_TEXELS -DUV_ATLAS
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -16,16 +12,9 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) readonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) readonly buffer FrameState { uint frame_state[]; };
-#ifdef MARK_TEXELS
-// 1: mark whole shadels (every texel of a slot a pixel reads), as before texel masks.
-layout(constant_id = 0) const uint WHOLE_SHADELS = 0u;
-layout(set = 0, binding = 2, std430) readonly buffer PageTable { uvec4 page_table[]; };
-layout(set = 0, binding = 3, std430) buffer TexelMask { uint texel_mask[]; };
-layout(set = 0, binding = 4, std430) buffer Stats { uint stats[]; };
-#else
 layout(set = 0, binding = 2, std430) buffer Occupancy { uint occupancy[]; };
-layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
-#endif
+layout(set = 0, binding = 3, std430) buffer FootprintMask { uint footprint_mask[]; };
+layout(set = 0, binding = 4, std430) buffer Stats { uint stats[]; };
 
 #include "objects.glsl"
 #ifdef UV_ATLAS
@@ -35,9 +24,7 @@ layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
 
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;
-#ifndef MARK_TEXELS
     if (gl_LocalInvocationIndex == 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
-#endif
     if (any(greaterThanEqual(pixel, pc.cam.size))) return;
     VisHit v = hits[pixel.y * pc.cam.size.x + pixel.x];
     if (v.instance == NO_HIT) return;
@@ -51,8 +38,5 @@ void main() {
     if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
         mark_footprint(h, uv, v.lod + float(frame_state[0]));
     }
-#endif
-#ifdef MARK_TEXELS
-    COUNT_STAT(STAT_MARKED_TEXELS, g_marked_texels);
 #endif
 }

@@ -9,7 +9,7 @@
 // driver runs 8 lanes at a time, a GPU 32 or 64.
 //
 // Only texels a pixel reads are shaded for pixels: *seen* texels, their bits in the slot's texel
-// mask (mark_texels). With a shade interval N > 1 a seen texel is shaded once every N frames
+// mask (allocate moved them there from prez's footprint mask). With a shade interval N > 1 a seen texel is shaded once every N frames
 // (staggered per shadel, vt_shaded_in_frame), a texel of the persistent layer no pixel reads
 // every P frames (its reservoirs only: w = 3, no direct light, no spatial reuse); in the other
 // frames a texel that was resident last frame carries its final irradiance and reservoir from
@@ -50,7 +50,7 @@ layout(set = 0, binding = 7, std430) buffer ShadeList { uint shade_list[]; };
 layout(constant_id = 0) const uint SHADE_INTERVAL = 1u;
 layout(constant_id = 1) const uint PERSISTENT_INTERVAL = 1u;
 
-// Whether a pixel's filter reads pool texel `index` this frame (mark_texels set its bit).
+// Whether a pixel's filter reads pool texel `index` this frame (allocate set its bit).
 bool texel_seen(uint index) {
     return ((texel_mask[index >> 5] >> (index & 31u)) & 1u) != 0u;
 }

@@ -104,8 +104,10 @@ fn prez_marking_matches_rust_twin() {
 }
 
 /// The GPU allocator on random occupancy: every marked shadel gets a unique slot, runs never
-/// overlap, the slot list maps back, the total equals the twin's; too small a pool overflows
-/// cleanly (no page-table entry, occupancy cleared, bias raised, the next round scheduled).
+/// overlap, the slot list maps back, the total equals the twin's, each slot's texel mask is its
+/// shadel's footprint mask (all ones with whole shadels, none for the persistent layer's alone)
+/// and the footprint mask is left zero; too small a pool overflows cleanly (no page-table entry,
+/// occupancy and footprint mask cleared, bias raised, the next round scheduled).
 #[test]
 fn allocator_on_random_occupancy() {
     use rand::{Rng, SeedableRng};
@@ -116,7 +118,7 @@ fn allocator_on_random_occupancy() {
     use shadel::engine::visibility::GpuCameraFrame;
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let pipeline = ComputePipeline::new(&ctx, "allocate", shadel::engine::shaders::ALLOCATE, &[BindingKind::StorageBuffer; 8], std::mem::size_of::<FramePush>() as u32, &[0]).unwrap();
+    let pipelines = [0, 1].map(|whole| ComputePipeline::new(&ctx, "allocate", shadel::engine::shaders::ALLOCATE, &[BindingKind::StorageBuffer; 10], std::mem::size_of::<FramePush>() as u32, &[whole]).unwrap());
     let mut rng = rand::rngs::SmallRng::seed_from_u64(42);
     let groups = 4096u32;
     for (trial, density) in [0.002f64, 0.05, 0.5].into_iter().enumerate() {
@@ -131,7 +133,11 @@ fn allocator_on_random_occupancy() {
             .collect();
         let persistent: Vec<u64> = (0..groups).map(|g| if g % 97 == 0 { 1 << (g % 64) } else { 0 }).collect();
         let union: Vec<u64> = occ.iter().zip(&persistent).map(|(a, b)| a | b).collect();
+        // Prez's texel bits: some for every shadel in the occupancy, none elsewhere.
+        let footprint: Vec<u64> = (0..64 * groups as usize).map(|i| if occ[i / 64] >> (i % 64) & 1 == 1 { rng.gen::<u64>() | 1 << rng.gen_range(0..64) } else { 0 }).collect();
         let twin = allocate(&union, u32::MAX);
+        let whole = trial == 1;
+        let pipeline = &pipelines[whole as usize];
         for capacity in [twin.total + 5, twin.total.saturating_sub(1).max(1)] {
             let up = |name: &str, bytes: &[u8]| ctx.upload_buffer(name, storage, bytes).unwrap();
             let b_occ = up("occupancy", bytemuck::cast_slice(&occ));
@@ -142,7 +148,9 @@ fn allocator_on_random_occupancy() {
             let b_fs = up("frame state", &[0u8; 16]);
             let b_args = up("args", &vec![0u8; 4 * (6 * REMAP_ROUNDS as usize + 4)]);
             let b_stats = up("stats", &[0u8; 64]);
-            let bufs = [&b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats];
+            let b_foot = up("footprint mask", bytemuck::cast_slice(&footprint));
+            let b_mask = up("texel mask", &vec![0xefu8; 8 * capacity as usize]);
+            let bufs = [&b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats, &b_foot, &b_mask];
             let set = pipeline.descriptor_set(&bufs.iter().map(|b| Binding::Storage(b)).collect::<Vec<_>>()).unwrap();
             let cam = GpuCameraFrame { origin: [0.0; 4], forward: [0.0; 4], right: [0.0; 4], up: [0.0; 4], size: [64, 32], jitter: [0.0; 2] };
             let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 0, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0, bounces: 0, crease_cos: -1.0, offset_scale: 1.0 };
@@ -155,12 +163,15 @@ fn allocator_on_random_occupancy() {
             let slots: Vec<u32> = ctx.read_pod(&b_slots).unwrap();
             let args: Vec<u32> = ctx.read_pod(&b_args).unwrap();
             let fs: Vec<u32> = ctx.read_pod(&b_fs).unwrap();
+            let stats: Vec<u32> = ctx.read_pod(&b_stats).unwrap();
+            let texel_mask: Vec<u64> = ctx.read_pod(&b_mask).unwrap();
+            assert!(ctx.read_pod::<u64>(&b_foot).unwrap().iter().all(|&m| m == 0), "trial {trial}: footprint mask left zero");
             let shade = &args[6 * REMAP_ROUNDS as usize..6 * REMAP_ROUNDS as usize + 3];
             if capacity >= twin.total {
                 assert_eq!(shade, &[twin.total, 1, 1], "trial {trial}: shade dispatch");
                 assert_eq!(args[0], 0, "no remap scheduled");
                 let mut owner = vec![u32::MAX; twin.total as usize];
-                let mut marked = 0u32;
+                let (mut marked, mut marked_texels) = (0u32, 0u32);
                 for (g, e) in pt.iter().enumerate() {
                     let mask = e[1] as u64 | (e[2] as u64) << 32;
                     assert_eq!(mask, union[g], "group {g}: mask");
@@ -177,6 +188,10 @@ fn allocator_on_random_occupancy() {
                     for bit in 0..64 {
                         if let Some(s) = slot_of((e[0], mask), bit) {
                             assert_eq!(slots[s as usize], (g as u32) << 6 | bit, "slot list maps back");
+                            let f = footprint[g * 64 + bit as usize];
+                            let want = if whole && f != 0 { u64::MAX } else { f };
+                            assert_eq!(texel_mask[s as usize], want, "group {g} bit {bit}: texel mask (whole shadels {whole})");
+                            marked_texels += want.count_ones();
                             marked += 1;
                         }
                     }
@@ -184,6 +199,7 @@ fn allocator_on_random_occupancy() {
                 assert_eq!(marked, union.iter().map(|m| m.count_ones()).sum::<u32>());
                 let valid = slots[..twin.total as usize].iter().filter(|&&s| s != u32::MAX).count() as u32;
                 assert_eq!(valid, marked, "padding slots are marked invalid");
+                assert_eq!(stats[shadel::engine::frame::Stat::MarkedTexels as usize], marked_texels, "marked texels counted");
             } else {
                 assert_eq!(shade[0], 0, "trial {trial}: nothing shaded on overflow");
                 assert!(pt.iter().all(|e| e[0] == u32::MAX));
@@ -220,6 +236,9 @@ fn remap_fits_a_small_pool() {
     let mut full = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; });
     let (img_full, s_full) = mean_image(&mut full, frames);
     assert_eq!((s_full.bias, s_full.remap_work), (0, 0));
+    // Allocate zeroes the footprint mask it moved into the slots (or, on overflow, cleared).
+    let footprint_left = |r: &Renderer| bytemuck::pod_collect_to_vec::<u8, u64>(&r.read_graph_buffer("footprint mask", false).unwrap()).iter().filter(|&&m| m != 0).count();
+    assert_eq!(footprint_left(&full), 0, "footprint mask left set after a frame");
     // Just the persistent layer plus a quarter of what the full request needs.
     let small = full.os_htex().unwrap().persistent_slots + (s_full.allocated - full.os_htex().unwrap().persistent_slots) / 4;
     drop(full);
@@ -228,6 +247,7 @@ fn remap_fits_a_small_pool() {
     eprintln!("full: {s_full:?}\nsmall pool {small}: {s:?}");
     assert!(s.bias >= 1 && s.overflows >= 1 && s.remap_work > 0, "remap did not run");
     assert!(s.allocated <= small, "allocation exceeds the pool");
+    assert_eq!(footprint_left(&r), 0, "footprint mask left set after remap");
     assert_eq!(s.gather_misses, 0, "a covered pixel was left without shading");
     assert_eq!(s.covered_pixels, s_full.covered_pixels);
     let vis = r.visibility().unwrap();

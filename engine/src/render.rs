@@ -451,7 +451,7 @@ impl Renderer {
         let too_big = (0..compiled.graph.resources.len()).filter(|&i| compiled.allocates_id(i)).map(|i| &compiled.graph.resources[i]).map(|r| (r.name.as_str(), r.desc.bytes())).find(|(_, bytes)| *bytes > max_range);
         if let Some((name, bytes)) = too_big {
             return Err(GpuError::Invalid(format!(
-                "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size",
+                "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size (or, for the virtual texture's tables, a smaller virtual extent)",
                 options.method, options.width, options.height
             )));
         }
@@ -667,15 +667,17 @@ impl Renderer {
     }
 
     /// Reads a graph-owned buffer after a frame: the copy the frame wrote, or (`previous`) the
-    /// one it read as history.
+    /// one it read as history. A buffer without history has one copy, which `previous` reads too.
     pub fn read_graph_buffer(&self, name: &str, previous: bool) -> Result<Vec<u8>, GpuError> {
         let g = &self.executor.compiled().graph;
         let id = g.resources.iter().position(|r| r.name == name).ok_or_else(|| GpuError::Invalid(format!("no graph resource `{name}`")))?;
         let size = g.resources[id].desc.bytes();
         // After a frame the executor's "current" copy is the next frame's: the one just written
         // is its history view.
-        let which = if previous { name.to_string() } else { format!("{name}.history") };
-        let buf = self.executor.buffer(&which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
+        let history = format!("{name}.history");
+        let has_history = g.resources.iter().any(|r| r.name == history);
+        let which = if previous || !has_history { name } else { history.as_str() };
+        let buf = self.executor.buffer(which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
         self.ctx.read_raw(buf, size)
     }
 

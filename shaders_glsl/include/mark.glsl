@@ -1,40 +1,21 @@
-// Footprint marking: sets the occupancy bit of every shadel the seamless filter will read at
-// (h, uv) with `lod` — the quads of h, next(h), prev(h) on both trilinear levels, only the face's
-// own half across a crease — skipping the atomic when the bit is already set; with MARK_TEXELS
-// the bit of every texel it reads in the texel mask of its slot instead.
-// Twin: `virtual_texture::footprint`.
+// Footprint marking: every texel the seamless filter will read at (h, uv) with `lod` — the quads
+// of h, next(h), prev(h) on both trilinear levels, only the face's own half across a crease —
+// gets its bit in the footprint mask and its shadel's bit in the occupancy, skipping the atomic
+// when the bit is already set. Twins: `virtual_texture::footprint`, `footprint_texels`.
 #ifndef SHADEL_MARK_GLSL
 #define SHADEL_MARK_GLSL
 
-#ifdef MARK_TEXELS
-// Texels this invocation marked first (added to the stats once, by the caller: COUNT_STAT).
-uint g_marked_texels = 0u;
-
-// After the last allocation: the texel's bit in its slot's texel mask (slot · 64 + texel within
-// the shadel, as the pool), counting each texel once; a non-resident texel is left to the
-// gather, which counts it as a miss. With WHOLE_SHADELS the slot's every texel.
-void mark_texel(uvec2 t) {
-    uint k = VT_POOL_INDEX(page_table, t, pc.extent, pc.capacity);
-    if (k == VT_INVALID) return;
-    if (WHOLE_SHADELS != 0u) {
-        uint w = 2u * (k / 64u);
-        if (texel_mask[w] == 0u && atomicOr(texel_mask[w], ~0u) == 0u) {
-            texel_mask[w + 1u] = ~0u;
-            g_marked_texels += 64u;
-        }
-        return;
-    }
-    uint word = k >> 5, bit = 1u << (k & 31u);
-    if ((texel_mask[word] & bit) == 0u && (atomicOr(texel_mask[word], bit) & bit) == 0u) g_marked_texels += 1u;
-}
-#else
+// The texel's bit in its shadel's footprint mask (two words per virtual shadel, group-major as
+// the occupancy: allocate moves them into the slots' texel masks and zeroes them again), and the
+// shadel's occupancy bit, set by the one invocation that sees the mask word leave zero.
 void mark_texel(uvec2 t) {
     uvec2 gb = vt_locate(t, pc.extent);
-    uint word = 2u * gb.x + (gb.y >> 5);
-    uint bit = 1u << (gb.y & 31u);
-    if ((occupancy[word] & bit) == 0u) atomicOr(occupancy[word], bit);
+    uint local = (t.y % 8u) * 8u + t.x % 8u;
+    uint word = 2u * (gb.x * 64u + gb.y) + (local >> 5);
+    uint bit = 1u << (local & 31u);
+    if ((footprint_mask[word] & bit) != 0u) return;
+    if (atomicOr(footprint_mask[word], bit) == 0u) atomicOr(occupancy[2u * gb.x + (gb.y >> 5)], 1u << (gb.y & 31u));
 }
-#endif
 
 #ifdef UV_ATLAS
 // os-uv: the bilinear taps of both trilinear levels in g_obj's atlas (twin: `os_uv::footprint`).

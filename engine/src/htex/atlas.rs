@@ -30,9 +30,10 @@ pub struct AtlasConfig {
 
 /// The virtual extent `shadel bake` and layouts built at load time use unless told otherwise.
 /// The paper's texture is 49152×32768, but what an extent costs grows with its square whatever
-/// the scene uses — the shadel owner table ((extent/8)² × 4 B) and the page table, and the
+/// the scene uses — the shadel owner table ((extent/8)² × 4 B), the page table and prez's
+/// footprint mask (one bit per virtual texel: 8 MiB at 8192², 288 MiB at 49152²), and the
 /// allocator scans every shadel group each frame: at 49152² that is 144 MiB of tables, 54 MiB of
-/// graph resources and 18 ms of allocation per frame on lavapipe, against 4 MiB, 26 MiB and
+/// other graph resources and 18 ms of allocation per frame on lavapipe, against 4 MiB, 26 MiB and
 /// 0.6 ms at 8192² (`cargo bench --bench virtual_extent`). The automatic density always fits
 /// (it halves until the atlas does), so a larger extent only buys finer texels in big scenes.
 pub const DEFAULT_VIRTUAL_EXTENT: u32 = 8192;

@@ -101,7 +101,8 @@ pub struct OsHtexOptions {
     /// changes.
     pub trilinear: bool,
     /// Shade every texel of a shadel a pixel reads (true), or only the texels the pixels'
-    /// filters read ([`DEFAULT_WHOLE_SHADELS`]: the texel masks of `mark_texels`).
+    /// filters read ([`DEFAULT_WHOLE_SHADELS`]: the texel masks prez marks and allocate moves into
+    /// the slots).
     pub whole_shadels: bool,
 }
 
@@ -243,7 +244,6 @@ pub enum Surface {
 struct Kernels {
     prez: Shader,
     remap_mark: Shader,
-    mark_texels: Shader,
     shade: Shader,
     shade_direct: Shader,
     spatial: Shader,
@@ -256,7 +256,6 @@ impl Surface {
             Surface::Htex => Kernels {
                 prez: sh("prez", shaders::PREZ),
                 remap_mark: sh("remap_mark", shaders::REMAP_MARK),
-                mark_texels: sh("mark_texels", shaders::MARK_TEXELS),
                 shade: sh("shade", shaders::SHADE),
                 shade_direct: sh("shade_direct", shaders::SHADE_DIRECT),
                 spatial: sh("spatial", shaders::SPATIAL),
@@ -265,7 +264,6 @@ impl Surface {
             Surface::Uv => Kernels {
                 prez: sh("prez_uv", shaders::PREZ_UV),
                 remap_mark: sh("remap_mark_uv", shaders::REMAP_MARK_UV),
-                mark_texels: sh("mark_texels_uv", shaders::MARK_TEXELS_UV),
                 shade: sh("shade_uv", shaders::SHADE_UV),
                 shade_direct: sh("shade_direct_uv", shaders::SHADE_DIRECT_UV),
                 spatial: sh("spatial_uv", shaders::SPATIAL_UV),
@@ -311,6 +309,12 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let pixels = width as u64 * height as u64;
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
     let mut occupancy = g.buffer("occupancy", RgBuffer { size: 8 * groups as u64 }, Lifetime::Transient);
+    // Prez's texel bits per virtual shadel (64 shadels of 64 bits per group). It lives across
+    // frames because allocate zeroes only what was marked: clearing all of it would cost a frame
+    // 512 bytes per group of the virtual texture.
+    let mut footprint_mask = g.buffer("footprint mask", RgBuffer { size: 512 * groups as u64 }, Lifetime::Persistent { history: false });
+    // The footprint mask of each allocated slot: the texels shade traces rays for.
+    let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
     let persistent = g.buffer("persistent layer", RgBuffer { size: 8 * groups as u64 }, Lifetime::Imported { before: Access::Transfer, after: Access::None });
     let mut scratch = g.buffer("group ranks", RgBuffer { size: 4 * groups as u64 }, Lifetime::Transient);
     let mut frame_state = g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Transient);
@@ -340,7 +344,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),
         (true, Surface::Uv) => sh("prez_uv_raster", shaders::PREZ_UV_RASTER),
     };
-    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(stats);
+    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats);
     if let Some(hits) = &io.raster {
         n = n.read(hits);
     }
@@ -356,11 +360,12 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
                 .read(&vis)
                 .read(&frame_state)
                 .read_write(&mut occupancy)
+                .read_write(&mut footprint_mask)
                 .read_write(stats)
                 .external()
                 .dispatch_indirect(&args, args::mark(round - 1));
         }
-        let mut n = g.node(&name, sh("allocate", shaders::ALLOCATE)).push_constants(&push).read_write(&mut occupancy).read(&persistent);
+        let mut n = g.node(&name, sh("allocate", shaders::ALLOCATE)).push_constants(&push).spec(&[options.whole_shadels as u32]).read_write(&mut occupancy).read(&persistent);
         // Round 0 makes the allocation; a remap round updates it in place, so when the round is
         // culled its readers see the allocation as the earlier rounds left it.
         n = if round == 0 {
@@ -375,32 +380,19 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         } else {
             n.dispatch_indirect(&args, args::allocate(round - 1)).read_write(&mut args)
         };
-        n = n.read_write(stats);
+        n = n.read_write(stats).read_write(&mut footprint_mask);
+        n = if round == 0 { n.write(&mut texel_mask) } else { n.read_write(&mut texel_mask) };
         if let Some(f) = &feature {
             n.feature(f);
         }
     }
-    // The texels the gather will read, per slot (shade traces rays for these only), and the
-    // list of texels to shade; culled with shade when the scene has no lights.
-    let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
+    // The list of texels to shade; culled with shade when the scene has no lights.
     let mut shade_list = g.buffer("shade list", RgBuffer { size: shade_list::bytes(capacity) }, Lifetime::Transient);
-    g.node("clear texel mask", sh("clear_texel_mask", shaders::CLEAR_TEXEL_MASK))
+    g.node("clear shade list", sh("clear_shade_list", shaders::CLEAR_SHADE_LIST))
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
-        .write(&mut texel_mask)
         .write(&mut shade_list)
-        .dispatch(Dispatch::Fixed([(2 * capacity).max(shade_list::HEADER_WORDS).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
-    g.node("mark texels", k.mark_texels)
-        .feature(FEATURE_LIGHTS)
-        .push_constants(&push)
-        .spec(&[options.whole_shadels as u32])
-        .read(&vis)
-        .read(&frame_state)
-        .read(&page_table)
-        .read_write(&mut texel_mask)
-        .read_write(stats)
-        .external()
-        .dispatch(pixel_groups);
+        .dispatch(Dispatch::Fixed([1, 1, 1]));
     let select = if frame.gi { sh("shade_select", shaders::SHADE_SELECT) } else { sh("shade_select_direct", shaders::SHADE_SELECT_DIRECT) };
     let shade = if frame.gi { k.shade } else { k.shade_direct };
     let mut reservoirs = frame.gi.then(|| g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true }));

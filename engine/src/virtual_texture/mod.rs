@@ -91,7 +91,7 @@ pub fn footprint(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout,
 
 /// Calls `mark(x, y)` for every virtual texel the seamless filter reads at `p` with `lod` (the
 /// texels of [`footprint`]'s shadels that it reads; a texel may come more than once). Mirrors
-/// `mark_footprint` with `MARK_TEXELS` (the `mark_texels` node).
+/// prez's `mark_footprint`, which sets these texels' bits in the footprint mask.
 pub fn footprint_texels(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
     let (l0, l1) = filter_levels(lod, layout.levels);
     let charts = face_charts(mesh, crease, p);
