@@ -1,7 +1,8 @@
 #version 460
 // os-htex gather: per pixel, the seamless Htex filter (trilinear, the level prez chose plus the
-// remap bias) reads shaded texels through the page table, each texel translated on its own so
-// the filter crosses shadel boundaries; non-resident texels get no weight (and are counted).
+// remap bias; where that level is past the coarsest, one tap drawn by weight, with
+// FLAG_COARSE_STOCHASTIC) reads shaded texels through the page table, each texel translated on
+// its own so the filter crosses shadel boundaries; non-resident texels get no weight (and are counted).
 // Pixel = Le + albedo / π · E on the front of a surface (and on both sides of a two-sided one,
 // which then shows its front's irradiance on its back too).
 // The `gather_uv` variant (os-uv) filters bilinearly/trilinearly in the objects' UV atlases and
@@ -97,7 +98,15 @@ void main() {
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
-            vec4 f = htex_filter_trilinear(g_obj.quad_log2, g_obj.levels, h, uv, v.lod + float(frame_state[0]));
+            float lod = v.lod + float(frame_state[0]);
+            vec4 f = vec4(0.0);
+            uint qe, lc = g_obj.levels - 1u;
+            uvec2 ij;
+            if (!frame_coarse_stochastic() || !htex_coarse_one_tap(g_obj.levels, lod)) {
+                f = htex_filter_trilinear(g_obj.quad_log2, g_obj.levels, h, uv, lod);
+            } else if (htex_stochastic_tap(g_obj.quad_log2, lc, h, uv, frame_pixel_random(pixel), qe, ij)) {
+                f = fetch_texel(lc, qe, ij.x, ij.y);
+            }
             if (f.w < 0.999) atomicAdd(stats[STAT_GATHER_MISSES], 1u);
             e = f.w > 0.0 ? f.xyz / f.w : vec3(0.0);
         }

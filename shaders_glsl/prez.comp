@@ -49,9 +49,10 @@ vec3 ray_dir_at(vec2 p) {
 }
 
 #ifndef UV_ATLAS
-// Mip level from the pixel footprint in quad coordinates (ray differentials onto the triangle's
-// plane, then into the sub-triangle's (u, v) basis by least squares).
-float htex_lod(vec3 corner[3], uint h, vec3 hit, vec3 o, vec2 pixel_center) {
+// Mip levels from the pixel footprint in quad coordinates (ray differentials onto the triangle's
+// plane, then into the sub-triangle's (u, v) basis by least squares): x the filter's, following
+// max(major / MAX_ANISOTROPY, minor); y the minor axis's alone (twin: `pixel_lod`).
+vec2 htex_lod(vec3 corner[3], uint h, vec3 hit, vec3 o, vec2 pixel_center) {
     vec3 n = cross(corner[1] - corner[0], corner[2] - corner[0]);
     vec3 cf = (g_obj.to_world * vec4(htex_centroid(h / 3u), 1.0)).xyz;
     vec3 e1 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(h)), 1.0)).xyz - cf;
@@ -62,16 +63,27 @@ float htex_lod(vec3 corner[3], uint h, vec3 hit, vec3 o, vec2 pixel_center) {
     for (int k = 0; k < 2; ++k) {
         vec3 d = ray_dir_at(pixel_center + (k == 0 ? vec2(1.0, 0.0) : vec2(0.0, 1.0)));
         float dn = dot(d, n);
-        if (abs(dn) < 1e-30) return float(g_obj.levels);
+        if (abs(dn) < 1e-30) return vec2(float(g_obj.levels));
         vec3 dp = o + d * (dot(hit - o, n) / dn) - hit;
         vec2 r = vec2(dot(e1, dp), dot(e2, dp));
         vec2 duv = det > 0.0 ? vec2(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det : vec2(1e30);
         major = max(major, length(duv));
         minor = min(minor, length(duv));
     }
-    float fp = max(major / max(MAX_ANISOTROPY, 1.0), minor);
-    float texels = fp * float(1u << g_obj.quad_log2);
-    return (isnan(texels) || texels > 1e30) ? float(g_obj.levels) : log2(max(texels, 1e-8));
+    vec2 texels = vec2(max(major / max(MAX_ANISOTROPY, 1.0), minor), minor) * float(1u << g_obj.quad_log2);
+    return vec2((isnan(texels.x) || texels.x > 1e30) ? float(g_obj.levels) : log2(max(texels.x, 1e-8)),
+                (isnan(texels.y) || texels.y > 1e30) ? float(g_obj.levels) : log2(max(texels.y, 1e-8)));
+}
+
+// The level prez stores from biased `lods` (htex_lod): `levels` where even the footprint's minor
+// axis spans one or more of the coarsest texels (every axis is past the coarsest level: the
+// pixel reads one tap drawn by the filter's weights, htex_coarse_one_tap, instead of taps its
+// neighbours do not share); else the filter's level, at most the coarsest, so that the major
+// axis alone (a grazing view) does not make the gather draw one tap (twin:
+// `virtual_texture::stored_lod`).
+float stored_lod(vec2 lods, uint levels) {
+    if (frame_coarse_stochastic() && lods.y >= float(levels) - 1.0) return float(levels);
+    return min(texel_lod(lods.x), float(max(levels, 1u) - 1u));
 }
 #endif
 
@@ -104,8 +116,8 @@ void main() {
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, bary, h, uv)) {
-            v.lod = texel_lod(htex_lod(corner, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS);
-            mark_footprint(h, uv, v.lod);
+            v.lod = stored_lod(htex_lod(corner, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS, g_obj.levels);
+            mark_footprint(h, uv, v.lod, pixel);
         }
 #endif
     }

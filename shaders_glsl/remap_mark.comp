@@ -36,7 +36,7 @@ void main() {
     uint h;
     vec2 uv;
     if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
-        mark_footprint(h, uv, v.lod + float(frame_state[0]));
+        mark_footprint(h, uv, v.lod + float(frame_state[0]), pixel);
     }
 #endif
 }

@@ -99,7 +99,7 @@ fn glsl_htex_matches_rust() {
             let lod: f32 = rng.gen_range(-0.5..ol.levels as f32 + 0.5);
             q_face.push([mesh.source_face[t as usize], c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4, level, lod.to_bits()]);
             q_bary.push([b[0], b[1], b[2], t as f32]);
-            q_delta.push([rng.gen_range(-0.8..0.8), rng.gen_range(-0.8..0.8), 0.0, 0.0]);
+            q_delta.push([rng.gen_range(-0.8..0.8), rng.gen_range(-0.8..0.8), rng.gen(), 0.0]);
         }
         let buf = |label: &str, bytes: &[u8]| ctx.upload_buffer(label, storage, bytes).unwrap();
         let pos4: Vec<[f32; 4]> = mesh.positions.iter().map(|p| p.extend(0.0).to_array()).collect();
@@ -135,6 +135,7 @@ fn glsl_htex_matches_rust() {
         let got: Vec<Vec4> = ctx.read_pod(&out).unwrap();
 
         let mut worst = [0.0f32; 6];
+        let mut pick_differ = 0usize;
         for k in 0..n {
             let g = &got[8 * k..8 * k + 8];
             let t = q_bary[k][3] as u32;
@@ -146,6 +147,12 @@ fn glsl_htex_matches_rust() {
             assert_eq!(g[6].x.to_bits(), p2.h, "{name} query {k}: quad → halfedge");
             let level = q_face[k][2];
             let lod = f32::from_bits(q_face[k][3]);
+            // The stochastic tap at u = delta.z: the same texel unless u falls within rounding of
+            // a boundary between two taps' weights.
+            let pick = shadel::engine::htex::texture::filter_taps(&mesh, &shadel::engine::htex::texture::face_charts(&mesh, crease, p), ol.resolution(level)).pick(q_delta[k][2]);
+            let gpu_pick = (g[0].z.to_bits() != u32::MAX).then(|| (g[0].z.to_bits(), g[0].w.to_bits() & 0xffff, g[0].w.to_bits() >> 16));
+            assert_eq!(pick.is_some(), gpu_pick.is_some(), "{name} query {k}: a stochastic tap on one side only");
+            pick_differ += usize::from(pick != gpu_pick);
             let bil = filter_bilinear(&mesh, crease, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p);
             let tri = filter_trilinear(&mesh, crease, quad_log2, ol.levels, fetch, p, lod);
             if (bil - filter_bilinear(&mesh, CreaseRule::SMOOTH, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p)).abs().max_element() > 1e-4 {
@@ -172,6 +179,7 @@ fn glsl_htex_matches_rust() {
         }
         eprintln!("{name} (crease cos {:.2}): max |GPU − CPU| uv/xy {:.1e}, position {:.1e}, bilinear {:.1e}, trilinear {:.1e}, weights {:.1e}, walk {:.1e}", crease.cos, worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
         assert!(worst.iter().all(|&w| w <= 1e-5), "{name}: {worst:?}");
+        assert!(pick_differ * 200 <= n, "{name}: stochastic tap differs on {pick_differ} of {n} queries");
     }
     assert!(creased_queries > 100, "the 30° crease rule should change the filter near many edges: {creased_queries} queries");
     common::finish(ctx);

@@ -71,6 +71,7 @@ fn page_table(r: &Renderer, previous: bool) -> Vec<(u32, u64)> {
 #[test]
 fn prez_marking_matches_rust_twin() {
     use shadel::engine::htex::chart::triangle_to_halfedge;
+    use shadel::engine::frame::pixel_random;
     use shadel::engine::virtual_texture::{footprint, htex_rects, persistent_occupancy};
     let ctx = common::gpu();
     for scene in [cornell(), Scene::load(common::repo("scenes/table.toml")).unwrap()] {
@@ -80,12 +81,13 @@ fn prez_marking_matches_rust_twin() {
         let vis = r.visibility().unwrap();
         let mut occ = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
         let mut lods = 0.0f64;
-        for v in vis.iter().filter(|v| v.is_hit()) {
+        for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
             let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
             let Some(p) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) else { continue };
             assert!(v.lod.is_finite());
             lods += v.lod as f64;
-            footprint(&o.mesh, shadel::engine::os_htex::OsHtexOptions::default().crease(), &o.layout, &r.os_htex().unwrap().vt, p, v.lod, |g, b| occ[g as usize] |= 1 << b);
+            let u = pixel_random([i as u32 % 48, i as u32 / 48], 48, r.frame_seed());
+            footprint(&o.mesh, shadel::engine::os_htex::OsHtexOptions::default().pixel_filter(), &o.layout, &r.os_htex().unwrap().vt, p, v.lod, u, |g, b| occ[g as usize] |= 1 << b);
         }
         let gpu = page_table(&r, false);
         let mut differ = 0;
@@ -309,7 +311,7 @@ fn previous_page_table_finds_last_frame() {
 #[test]
 fn prez_lod_matches_rust_twin() {
     use shadel::engine::htex::chart::triangle_to_halfedge;
-    use shadel::engine::virtual_texture::{pixel_lod, texel_lod, PixelHit};
+    use shadel::engine::virtual_texture::{pixel_lod, stored_lod, PixelHit};
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/torus.toml")).unwrap();
     let (w, h) = (40, 36);
@@ -325,7 +327,7 @@ fn prez_lod_matches_rust_twin() {
         (frame.forward + sx * frame.right + sy * frame.up).normalize()
     };
     let mut worst = 0.0f32;
-    let mut n = 0;
+    let (mut n, mut coarse) = (0, 0);
     for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
         let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
         let t = scene.instances[v.instance as usize].transform;
@@ -339,8 +341,15 @@ fn prez_lod_matches_rust_twin() {
         let d = dir_at(x, y);
         let hit = frame.origin + d * v.t;
         let px = PixelHit { triangle: tri, chart: [cf, a, b], origin: frame.origin, hit, neighbours: [dir_at(x + 1.0, y), dir_at(x, y + 1.0)] };
-        let raw = pixel_lod(&px, o.layout.quad_log2, o.layout.levels, OsHtexOptions::default().max_anisotropy) + OsHtexOptions::default().lod_bias;
-        let lod = texel_lod(raw, trilinear);
+        let bias = OsHtexOptions::default().lod_bias;
+        let (raw, minor) = pixel_lod(&px, o.layout.quad_log2, o.layout.levels, OsHtexOptions::default().max_anisotropy);
+        let (raw, minor) = (raw + bias, minor + bias);
+        let lod = stored_lod((raw, minor), o.layout.levels, trilinear, OsHtexOptions::default().coarse_stochastic);
+        // The minor axis within rounding of the coarse-stochastic threshold may go either way.
+        if (minor - (o.layout.levels as f32 - 1.0)).abs() < 1e-3 {
+            continue;
+        }
+        coarse += u32::from(lod == o.layout.levels as f32);
         // Nearest level: whole levels only, and a raw level within rounding of a half level may
         // round either way, so only the others are compared.
         if !trilinear {
@@ -352,7 +361,7 @@ fn prez_lod_matches_rust_twin() {
         worst = worst.max((lod - v.lod).abs());
         n += 1;
     }
-    eprintln!("trilinear {trilinear}: {n} hits, max |lod GPU − Rust| {worst:.2e}");
+    eprintln!("trilinear {trilinear}: {n} hits ({coarse} past the coarsest level), max |lod GPU − Rust| {worst:.2e}");
     assert!(n > 200 && worst <= 1e-3, "{worst}");
     }
     common::finish(ctx);
@@ -561,10 +570,11 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                 // This frame's reads: the footprint twin over prez's visibility buffer.
                 let plan = r.os_htex().unwrap();
                 let mut seen = HashSet::new();
-                for v in r.visibility().unwrap().iter().filter(|v| v.is_hit()) {
+                for (i, v) in r.visibility().unwrap().iter().enumerate().filter(|(_, v)| v.is_hit()) {
                     let o = &plan.baked.objects[v.instance as usize];
+                    let u = shadel::engine::frame::pixel_random([i as u32 % 64, i as u32 / 64], 64, r.frame_seed());
                     if let Some(at) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) {
-                        footprint_texels(&o.mesh, r.options().os_htex.crease(), &o.layout, at, v.lod, |x, y| {
+                        footprint_texels(&o.mesh, r.options().os_htex.pixel_filter(), &o.layout, at, v.lod, u, |x, y| {
                             if whole {
                                 let (sx, sy) = (x / 8 * 8, y / 8 * 8);
                                 seen.extend((0..64).map(|t| (sx + t % 8, sy + t / 8)));

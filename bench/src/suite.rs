@@ -105,6 +105,9 @@ pub struct MethodEntry {
     /// os-htex, os-uv: true shades every texel of a shadel a pixel reads, not only the texels
     /// the pixels read (`--whole-shadels`).
     pub whole_shadels: Option<bool>,
+    /// os-htex: false filters every pixel, also past an object's coarsest level
+    /// (`--no-coarse-stochastic`).
+    pub coarse_stochastic: Option<bool>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
     /// os-htex, os-uv, ss-restir: `raster` (default) or `ray`, how each pixel's primary hit is
@@ -154,6 +157,7 @@ impl MethodEntry {
         o.os_htex.trilinear = self.trilinear.unwrap_or(o.os_htex.trilinear);
         o.os_htex.fallback = self.fallback.unwrap_or(o.os_htex.fallback);
         o.os_htex.whole_shadels = self.whole_shadels.unwrap_or(o.os_htex.whole_shadels);
+        o.os_htex.coarse_stochastic = self.coarse_stochastic.unwrap_or(o.os_htex.coarse_stochastic);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         match self.primary.as_deref() {
             None | Some("raster") => {}

@@ -48,10 +48,31 @@ pub mod flags {
     pub const SHADE_ALL: u32 = 1 << 10;
     /// Bit 11: the `basic` correction traces the chosen candidate's visibility too.
     pub const RETRACE_CHOSEN: u32 = 1 << 11;
+    /// Bit 12: a pixel past an object's coarsest level reads one tap drawn by the filter's weights (os-htex).
+    pub const COARSE_STOCHASTIC: u32 = 1 << 12;
     /// Bits 16–23: spatial neighbours.
     pub const SPATIAL_SHIFT: u32 = 16;
     /// Bits 24–31: spatial radius in texels.
     pub const RADIUS_SHIFT: u32 = 24;
+}
+
+/// Uniform in [0, 1) per pixel and frame (`frame_pixel_random` in `frame.glsl`): the tap a
+/// coarse pixel's stochastic filter reads (`htex::texture::Taps::pick`). `frame` is
+/// [`FramePush::frame`], `width` the image's.
+///
+/// ```
+/// use shadel_engine::frame::pixel_random;
+/// let u = pixel_random([3, 5], 64, 7);
+/// assert!((0.0..1.0).contains(&u) && u != pixel_random([3, 5], 64, 8));
+/// ```
+pub fn pixel_random([x, y]: [u32; 2], width: u32, frame: u32) -> f32 {
+    let mut v = (y.wrapping_mul(width).wrapping_add(x)).wrapping_mul(0x9e37_79b9) ^ frame.wrapping_mul(0x85eb_ca6b).wrapping_add(0x68e3_1da4);
+    v ^= v >> 16;
+    v = v.wrapping_mul(0x7feb_352d);
+    v ^= v >> 15;
+    v = v.wrapping_mul(0x846c_a68b);
+    v ^= v >> 16;
+    (v >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// The unpacked [`FramePush::flags`].
@@ -60,6 +81,7 @@ pub struct FrameFlags {
     pub fallback: bool,
     pub bias_basic: bool,
     pub retrace_chosen: bool,
+    pub coarse_stochastic: bool,
     pub spatial: u32,
     pub spatial_radius: u32,
 }
@@ -71,6 +93,7 @@ impl FrameFlags {
         (if self.fallback { 0 } else { flags::NO_FALLBACK })
             | if self.bias_basic { flags::BIAS_BASIC } else { 0 }
             | if self.retrace_chosen { flags::RETRACE_CHOSEN } else { 0 }
+            | if self.coarse_stochastic { flags::COARSE_STOCHASTIC } else { 0 }
             | (self.spatial & 0xff) << flags::SPATIAL_SHIFT
             | (self.spatial_radius & 0xff) << flags::RADIUS_SHIFT
     }

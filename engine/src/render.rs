@@ -215,6 +215,7 @@ impl RenderOptions {
             fallback: self.os_htex.fallback,
             bias_basic: self.restir.bias_basic,
             retrace_chosen: self.restir.retrace_chosen,
+            coarse_stochastic: self.os_htex.coarse_stochastic,
             spatial: self.restir.spatial,
             spatial_radius: self.restir.radius(self.method),
         }
@@ -679,6 +680,12 @@ impl Renderer {
         let which = if previous || !has_history { name } else { history.as_str() };
         let buf = self.executor.buffer(which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
         self.ctx.read_raw(buf, size)
+    }
+
+    /// The frame number the last frame's shaders saw (`FramePush::frame`: the frame index mixed
+    /// with the seed), which seeds their random streams ([`crate::frame::pixel_random`]).
+    pub fn frame_seed(&self) -> u32 {
+        self.push.frame
     }
 
     /// The visibility buffer of the last frame (os-htex's prez, with the mip level in `lod`).

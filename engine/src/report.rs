@@ -243,6 +243,7 @@ impl RenderLog {
             put("shade_interval", json!(o.os_htex.shade_interval));
             put("persistent_interval", json!(o.os_htex.persistent_interval_at(space.frame.persistent_shadels, o.width as u64 * o.height as u64)));
             put("whole_shadels", json!(o.os_htex.whole_shadels));
+            put("coarse_stochastic", json!(o.os_htex.coarse_stochastic));
             put("pool_capacity", json!(capacity));
             put("pool_use", json!(s.allocated as f64 / capacity as f64));
             put("persistent_slots", json!(persistent_slots));

@@ -25,6 +25,7 @@ const uint FLAG_NO_FALLBACK = 0x100u;
 const uint FLAG_BIAS_BASIC = 0x200u;
 const uint FLAG_SHADE_ALL = 0x400u;
 const uint FLAG_RETRACE_CHOSEN = 0x800u;
+const uint FLAG_COARSE_STOCHASTIC = 0x1000u;
 const uint FLAG_SPATIAL_SHIFT = 16u;
 const uint FLAG_RADIUS_SHIFT = 24u;
 
@@ -33,8 +34,22 @@ bool frame_fallback() { return (pc.flags & FLAG_NO_FALLBACK) == 0u; }
 bool frame_bias_basic() { return (pc.flags & FLAG_BIAS_BASIC) != 0u; }
 bool frame_shade_all() { return (pc.flags & FLAG_SHADE_ALL) != 0u; }
 bool frame_retrace_chosen() { return (pc.flags & FLAG_RETRACE_CHOSEN) != 0u; }
+bool frame_coarse_stochastic() { return (pc.flags & FLAG_COARSE_STOCHASTIC) != 0u; }
 uint frame_spatial() { return (pc.flags >> FLAG_SPATIAL_SHIFT) & 0xffu; }
 uint frame_spatial_radius() { return (pc.flags >> FLAG_RADIUS_SHIFT) & 0xffu; }
+
+// Uniform in [0, 1) per pixel and frame, the same in every node that asks: the tap a coarse
+// pixel's stochastic filter reads (prez and remap mark it, the gather reads it; htex.glsl's
+// htex_stochastic_tap). Twin: `frame::pixel_random`.
+float frame_pixel_random(uvec2 pixel) {
+    uint v = (pixel.y * pc.cam.size.x + pixel.x) * 0x9e3779b9u ^ (pc.frame * 0x85ebca6bu + 0x68e31da4u);
+    v ^= v >> 16;
+    v *= 0x7feb352du;
+    v ^= v >> 15;
+    v *= 0x846ca68bu;
+    v ^= v >> 16;
+    return float(v >> 8) * (1.0 / 16777216.0);
+}
 
 // Indirect arguments (`frame::args`): per remap round r, the mark dispatch at word
 // ARGS_WORDS_PER_ROUND·r and the allocate dispatch 3 words later; the per-slot dispatch (shade

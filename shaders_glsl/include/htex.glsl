@@ -165,6 +165,61 @@ vec4 htex_filter_bilinear_halves(uint base_log2, uint level, uint h, vec2 uv, uv
     return wsum > 0.0 ? sum / wsum : vec4(0.0);
 }
 
+// Whether a pixel at `lod` (after every bias) reads one texel instead of filtering: prez stores
+// `levels` where the pixel's footprint spans at least one of the coarsest texels along every
+// axis, so that the jittered accumulation over frames can do the filter's averaging. Twin:
+// `htex::texture::coarse_one_tap`.
+bool htex_coarse_one_tap(uint levels, float lod) {
+    return lod >= float(max(levels, 1u));
+}
+
+// Stochastic filtering: the seamless filter's tap at (h, uv) on `level` that u in [0, 1) draws
+// with probability proportional to its weight (the first whose running weight exceeds
+// u · Σ weight, in the filter's order), so a pixel reads one texel and its mean over frames is
+// the filter's. Twin: `Taps::pick`.
+bool htex_stochastic_tap(uint base_log2, uint level, uint h, vec2 uv, float u, out uint e_pick, out uvec2 ij_pick) {
+    uint r = htex_level_resolution(base_log2, level);
+    uvec3 halves = htex_face_halves(h);
+    uint te[12];
+    uvec2 tij[12];
+    float tw[12];
+    uint n = 0u;
+    float total = 0.0;
+    for (uint pass_ = 0u; pass_ < 2u && n == 0u; ++pass_) {
+        uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
+        for (uint k = 0u; k < 3u; ++k) {
+            uint e;
+            vec2 xy;
+            if (k == 0u) htex_halfedge_to_quad(h, uv, e, xy);
+            else if (k == 1u) htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
+            else htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
+            uvec2 ij[4];
+            float w[4];
+            uint m = htex_bilinear_taps(r, xy, hv[k], ij, w);
+            for (uint t = 0u; t < m; ++t) {
+                te[n] = e;
+                tij[n] = ij[t];
+                tw[n] = w[t];
+                total += w[t];
+                n += 1u;
+            }
+        }
+    }
+    if (n == 0u) return false;
+    float target = u * total, running = 0.0;
+    e_pick = te[n - 1u];
+    ij_pick = tij[n - 1u];
+    for (uint t = 0u; t < n; ++t) {
+        running += tw[t];
+        if (target < running) {
+            e_pick = te[t];
+            ij_pick = tij[t];
+            break;
+        }
+    }
+    return true;
+}
+
 vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
     return htex_filter_bilinear_halves(base_log2, level, h, uv, htex_face_halves(h));
 }

@@ -14,7 +14,7 @@ layout(set = 0, binding = 5, std430) readonly buffer Texels { vec4 texels[]; };
 // Per query: (source face, packed corner slots, level, lod bits) and (b0, b1, b2, 0).
 layout(set = 0, binding = 6, std430) readonly buffer Queries { uvec4 q_face[]; };
 layout(set = 0, binding = 7, std430) readonly buffer QueryBary { vec4 q_bary[]; };
-// Per query, 8 vec4: (h, e, 0, 0) bits, (u, v, x, y), position, bilinear, trilinear,
+// Per query, 8 vec4: (h, e, the stochastic tap's e, i | j << 16 at u = delta.z) bits, (u, v, x, y), position, bilinear, trilinear,
 // round-trip weights, quad→halfedge (h bits, u, v, 0), walk end (h bits, u, v, boundary).
 layout(set = 0, binding = 8, std430) writeonly buffer Out { vec4 outv[]; };
 layout(set = 0, binding = 9, std430) readonly buffer Deltas { vec4 q_delta[]; };
@@ -72,7 +72,10 @@ void main() {
     htex_quad_to_halfedge(e, xy, h2, uv2);
 
     uint o = 8u * q;
-    outv[o + 0u] = vec4(uintBitsToFloat(h), uintBitsToFloat(e), 0.0, 0.0);
+    uint ne;
+    uvec2 nij;
+    bool near = htex_stochastic_tap(pc.quad_log2, level, h, uv, q_delta[q].z, ne, nij);
+    outv[o + 0u] = vec4(uintBitsToFloat(h), uintBitsToFloat(e), uintBitsToFloat(near ? ne : 0xffffffffu), uintBitsToFloat(nij.x | nij.y << 16));
     outv[o + 1u] = vec4(uv, xy);
     outv[o + 2u] = vec4(htex_position(h, uv), 0.0);
     outv[o + 3u] = htex_filter_bilinear(pc.quad_log2, level, h, uv);

@@ -147,6 +147,10 @@ pub struct RenderFlags {
     /// pixels' filters read).
     #[arg(long)]
     pub whole_shadels: bool,
+    /// os-htex: filter every pixel, also where its footprint is past an object's coarsest level
+    /// (default: such a pixel reads one of the filter's taps, drawn by weight each frame).
+    #[arg(long)]
+    pub no_coarse_stochastic: bool,
     /// os-htex, os-uv, ss-restir: how each pixel's primary hit is found (pt traces its paths
     /// from the eye either way).
     #[arg(long, value_enum, default_value_t = PrimaryArg::Raster)]
@@ -189,6 +193,7 @@ impl RenderFlags {
         h.persistent_interval = self.persistent_interval;
         h.trilinear = self.trilinear || shadel_engine::os_htex::DEFAULT_TRILINEAR;
         h.whole_shadels = self.whole_shadels || shadel_engine::os_htex::DEFAULT_WHOLE_SHADELS;
+        h.coarse_stochastic = !self.no_coarse_stochastic && shadel_engine::os_htex::DEFAULT_COARSE_STOCHASTIC;
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {
             anyhow::ensure!(method == EngineMethod::OsUv, "--uv-layout is for --method os-uv");

@@ -551,7 +551,8 @@ fn first_shadel(r: &Renderer, v: &VisHit) -> Option<(u32, u32)> {
         MethodPlan::OsHtex(p) => {
             let o = p.baked.objects.get(v.instance as usize)?;
             let at = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2])?;
-            footprint(&o.mesh, r.options().os_htex.crease(), &o.layout, &p.vt, at, v.lod, &mut mark);
+            // u = 0: a coarse pixel's first tap, whatever it draws this frame.
+            footprint(&o.mesh, r.options().os_htex.pixel_filter(), &o.layout, &p.vt, at, v.lod, 0.0, &mut mark);
         }
         MethodPlan::OsUv(p) => os_uv::footprint(p.layout.objects.get(v.instance as usize)?, &p.vt, v.triangle, v.b1, v.b2, v.lod, &mut mark),
         _ => {}

@@ -193,6 +193,62 @@ pub fn filter_taps(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r:
     taps
 }
 
+/// Whether a pixel at `lod` (after every bias; prez stores `levels` for such a pixel,
+/// [`crate::virtual_texture::stored_lod`]) reads one texel instead of filtering: its footprint
+/// spans at least one of the object's coarsest texels along every axis, so the jittered
+/// accumulation over frames can do the filter's averaging. Mirrors `htex_coarse_one_tap`.
+///
+/// ```
+/// use shadel_engine::htex::texture::coarse_one_tap;
+/// assert!(!coarse_one_tap(3, 2.9) && coarse_one_tap(3, 3.0) && !coarse_one_tap(3, f32::NAN));
+/// ```
+#[inline]
+pub fn coarse_one_tap(levels: u32, lod: f32) -> bool {
+    lod >= levels.max(1) as f32
+}
+
+/// How a pixel reads an object's Htex: which edges the seamless filter does not blend across,
+/// and whether a pixel past the coarsest level ([`coarse_one_tap`]) reads one of the filter's
+/// taps drawn by weight (stochastic filtering: over frames its mean is the filter's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelFilter {
+    pub crease: CreaseRule,
+    pub coarse_stochastic: bool,
+}
+
+impl PixelFilter {
+    /// The (level, edge, i, j) texels a pixel at `p` with `lod` reads: the filter's taps on its
+    /// one or two trilinear levels, or the coarsest level's tap that `u` (uniform in [0, 1), per
+    /// pixel and frame) draws. Mirrors prez's `mark_footprint` and the gather.
+    pub fn texels(&self, mesh: &HalfedgeMesh, base_log2: u32, levels: u32, p: ChartPoint, lod: f32, u: f32, mut read: impl FnMut(u32, u32, u32, u32)) {
+        let charts = face_charts(mesh, self.crease, p);
+        if self.coarse_stochastic && coarse_one_tap(levels, lod) {
+            let lc = levels.saturating_sub(1);
+            if let Some((e, i, j)) = filter_taps(mesh, &charts, level_resolution(base_log2, lc)).pick(u) {
+                read(lc, e, i, j);
+            }
+            return;
+        }
+        let (l0, l1) = crate::virtual_texture::filter_levels(lod, levels);
+        for level in std::iter::once(l0).chain(l1) {
+            for &(e, i, j, _) in filter_taps(mesh, &charts, level_resolution(base_log2, level)).iter() {
+                read(level, e, i, j);
+            }
+        }
+    }
+
+    /// What the gather shows at `p` with `lod` and draw `u`: [`filter_trilinear`], or the one
+    /// coarsest texel drawn. `fetch(level, edge, i, j)`.
+    pub fn sample(&self, mesh: &HalfedgeMesh, base_log2: u32, levels: u32, fetch: impl Fn(u32, u32, u32, u32) -> Vec4, p: ChartPoint, lod: f32, u: f32) -> Vec4 {
+        if !(self.coarse_stochastic && coarse_one_tap(levels, lod)) {
+            return filter_trilinear(mesh, self.crease, base_log2, levels, fetch, p, lod);
+        }
+        let mut v = Vec4::ZERO;
+        self.texels(mesh, base_log2, levels, p, lod, u, |l, e, i, j| v = fetch(l, e, i, j));
+        v
+    }
+}
+
 /// Up to 12 filter taps, without allocating.
 #[derive(Clone, Copy, Debug)]
 pub struct Taps {
@@ -203,6 +259,22 @@ pub struct Taps {
 impl Taps {
     pub fn iter(&self) -> std::slice::Iter<'_, (u32, u32, u32, f32)> {
         self.taps[..self.n].iter()
+    }
+
+    /// The (edge, i, j) that `u` in [0, 1) draws with probability proportional to its weight:
+    /// the first tap whose running weight exceeds u · Σ weight, summed in the taps' order
+    /// (`htex_stochastic_tap`); None without taps.
+    pub fn pick(&self, u: f32) -> Option<(u32, u32, u32)> {
+        let total: f32 = self.iter().map(|t| t.3).sum();
+        let target = u * total;
+        let mut running = 0.0f32;
+        for &(e, i, j, w) in self.iter() {
+            running += w;
+            if target < running {
+                return Some((e, i, j));
+            }
+        }
+        self.iter().last().map(|&(e, i, j, _)| (e, i, j))
     }
 
     /// The weighted mean of `fetch(edge, i, j)` over the taps (zero when none has weight).

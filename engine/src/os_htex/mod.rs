@@ -104,7 +104,16 @@ pub struct OsHtexOptions {
     /// filters read ([`DEFAULT_WHOLE_SHADELS`]: the texel masks prez marks and allocate moves into
     /// the slots).
     pub whole_shadels: bool,
+    /// Where a pixel's footprint spans at least one of an object's coarsest texels along every
+    /// axis, read one of the filter's taps, drawn by weight per pixel and frame, instead of all
+    /// of them ([`DEFAULT_COARSE_STOCHASTIC`]; stochastic filtering: its mean over frames is the
+    /// filter's; `htex::texture::coarse_one_tap`, `virtual_texture::stored_lod`): a mesh of
+    /// triangles smaller than a pixel then shades about one texel per pixel.
+    pub coarse_stochastic: bool,
 }
+
+/// Default [`OsHtexOptions::coarse_stochastic`] (BENCHMARKS.md, issue 15).
+pub const DEFAULT_COARSE_STOCHASTIC: bool = true;
 
 /// Default [`OsHtexOptions::whole_shadels`] (BENCHMARKS.md, issue 15).
 pub const DEFAULT_WHOLE_SHADELS: bool = false;
@@ -177,6 +186,11 @@ impl OsHtexOptions {
         CreaseRule::from_degrees(self.crease_angle)
     }
 
+    /// How prez marks and the gather reads each pixel's texels.
+    pub fn pixel_filter(&self) -> crate::htex::texture::PixelFilter {
+        crate::htex::texture::PixelFilter { crease: self.crease(), coarse_stochastic: self.coarse_stochastic }
+    }
+
     /// The Htex layout these options give `scene`: the baked one, else one built now (the
     /// scene file's or the per-object density, fitted to the virtual extent). os-uv matches its
     /// density.
@@ -212,6 +226,7 @@ impl Default for OsHtexOptions {
             persistent_refresh_per_pixel: Some(PERSISTENT_REFRESH_PER_PIXEL),
             trilinear: DEFAULT_TRILINEAR,
             whole_shadels: DEFAULT_WHOLE_SHADELS,
+            coarse_stochastic: DEFAULT_COARSE_STOCHASTIC,
         }
     }
 }

@@ -5,8 +5,8 @@
 //! `prez.comp` and `allocate.comp`.
 
 use crate::htex::chart::ChartPoint;
-use crate::htex::texture::{face_charts, filter_taps};
-use crate::htex::{level_resolution, AtlasLayout, CreaseRule, HalfedgeMesh, ObjectLayout};
+use crate::htex::texture::PixelFilter;
+use crate::htex::{AtlasLayout, HalfedgeMesh, ObjectLayout};
 use glam::{Vec2, Vec3};
 
 
@@ -78,30 +78,25 @@ pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
     (l0, (t > 0.0 && l0 + 1 < levels).then_some(l0 + 1))
 }
 
-/// Calls `mark(group, bit)` for every shadel that the seamless filter reads at `p` with `lod`:
-/// the texels of nonzero bilinear weight in the quads of h, next(h), prev(h), on both trilinear
-/// levels, only the face's own half of a crease edge's quad. Mirrors `mark_footprint` in
-/// `mark.glsl`.
-pub fn footprint(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
-    footprint_texels(mesh, crease, layout, p, lod, |tx, ty| {
+/// Calls `mark(group, bit)` for every shadel that a pixel at `p` with `lod` reads: the texels of
+/// nonzero bilinear weight in the quads of h, next(h), prev(h), on both trilinear levels, only
+/// the face's own half of a crease edge's quad (or, past the coarsest level, the one texel that
+/// the pixel's draw `u` picks, [`PixelFilter`]). Mirrors `mark_footprint` in `mark.glsl`.
+pub fn footprint(mesh: &HalfedgeMesh, filter: PixelFilter, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, u: f32, mut mark: impl FnMut(u32, u32)) {
+    footprint_texels(mesh, filter, layout, p, lod, u, |tx, ty| {
         let (g, b) = vt.locate(tx, ty);
         mark(g, b)
     });
 }
 
-/// Calls `mark(x, y)` for every virtual texel the seamless filter reads at `p` with `lod` (the
-/// texels of [`footprint`]'s shadels that it reads; a texel may come more than once). Mirrors
-/// prez's `mark_footprint`, which sets these texels' bits in the footprint mask.
-pub fn footprint_texels(mesh: &HalfedgeMesh, crease: CreaseRule, layout: &ObjectLayout, p: ChartPoint, lod: f32, mut mark: impl FnMut(u32, u32)) {
-    let (l0, l1) = filter_levels(lod, layout.levels);
-    let charts = face_charts(mesh, crease, p);
-    for level in std::iter::once(l0).chain(l1) {
-        let r = level_resolution(layout.quad_log2, level);
-        for &(e, i, j, _) in filter_taps(mesh, &charts, r).iter() {
-            let [tx, ty] = layout.texel_address(level, e, i, j);
-            mark(tx, ty);
-        }
-    }
+/// Calls `mark(x, y)` for every virtual texel a pixel at `p` with `lod` reads (the texels of
+/// [`footprint`]'s shadels that it reads; a texel may come more than once). Mirrors prez's
+/// `mark_footprint`, which sets these texels' bits in the footprint mask.
+pub fn footprint_texels(mesh: &HalfedgeMesh, filter: PixelFilter, layout: &ObjectLayout, p: ChartPoint, lod: f32, u: f32, mut mark: impl FnMut(u32, u32)) {
+    filter.texels(mesh, layout.quad_log2, layout.levels, p, lod, u, |level, e, i, j| {
+        let [tx, ty] = layout.texel_address(level, e, i, j);
+        mark(tx, ty);
+    });
 }
 
 /// One (object, level) rectangle of the virtual texture: what the shadel owner table and the
@@ -183,8 +178,8 @@ pub struct PixelHit {
 /// `max_anisotropy` clamps how much the footprint's major axis may coarsen the level beyond its
 /// minor axis: the level follows max(major / max_anisotropy, minor), so a grazing view of a
 /// surface does not pick a level coarse enough to blend across the surface's edges (1: the
-/// major axis, as before).
-pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32) -> f32 {
+/// major axis, as before). The second value is the minor axis's level alone.
+pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32) -> (f32, f32) {
     let (tri, [cf, a, b], origin, hit) = (p.triangle, p.chart, p.origin, p.hit);
     let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
     let (e1, e2) = (a - cf, b - cf);
@@ -194,7 +189,7 @@ pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32)
     for d in p.neighbours {
         let dn = d.dot(n);
         if dn.abs() < 1e-30 {
-            return levels as f32;
+            return (levels as f32, levels as f32);
         }
         let dp = origin + d * ((hit - origin).dot(n) / dn) - hit;
         let r = Vec2::new(e1.dot(dp), e2.dot(dp));
@@ -202,13 +197,30 @@ pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32)
         major = major.max(duv.length());
         minor = minor.min(duv.length());
     }
-    let fp = (major / max_anisotropy.max(1.0)).max(minor);
-    let texels = fp * (1u32 << quad_log2) as f32;
-    if texels.is_nan() || texels > 1e30 {
-        levels as f32
-    } else {
-        texels.max(1e-8).log2()
+    let scale = (1u32 << quad_log2) as f32;
+    let level = |texels: f32| if texels.is_nan() || texels > 1e30 { levels as f32 } else { texels.max(1e-8).log2() };
+    (level((major / max_anisotropy.max(1.0)).max(minor) * scale), level(minor * scale))
+}
+
+/// The level prez stores for a pixel from its biased [`pixel_lod`] pair: `levels` where
+/// `coarse_stochastic` and even the footprint's minor axis spans one or more of the coarsest
+/// texels (every axis is past the coarsest level: the pixel reads one texel drawn by the
+/// filter's weights, `htex::texture::coarse_one_tap`, instead of taps its neighbours do not
+/// share); else the filter's level ([`texel_lod`]), at most the coarsest, so that the major axis
+/// alone (a grazing view) does not make the gather draw one tap. Mirrors prez's `stored_lod`.
+///
+/// ```
+/// use shadel_engine::virtual_texture::stored_lod;
+/// assert_eq!(stored_lod((5.2, 3.0), 4, false, true), 4.0);
+/// assert_eq!(stored_lod((5.2, 2.9), 4, false, true), 3.0);
+/// assert_eq!(stored_lod((5.2, 3.0), 4, false, false), 3.0);
+/// assert_eq!(stored_lod((1.4, 0.2), 4, false, true), 1.0);
+/// ```
+pub fn stored_lod((lod, minor): (f32, f32), levels: u32, trilinear: bool, coarse_stochastic: bool) -> f32 {
+    if coarse_stochastic && minor >= levels as f32 - 1.0 {
+        return levels as f32;
     }
+    texel_lod(lod, trilinear).min(levels.max(1) as f32 - 1.0)
 }
 
 /// The result of allocating physical slots for an occupancy.
