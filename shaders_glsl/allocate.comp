@@ -115,7 +115,8 @@ void main() {
                 args[args_allocate(r)] = 0u; args[args_allocate(r) + 1u] = 1u; args[args_allocate(r) + 2u] = 1u;
             }
             stats[STAT_MARKED] = marked;
-            stats[STAT_MARKED_TEXELS] = marked_texels;
+            // What shade will trace rays for: nothing in a scene without lights (shade is culled).
+            stats[STAT_MARKED_TEXELS] = pc.light_count > 0u ? marked_texels : 0u;
             stats[STAT_ALLOCATED] = total;
             stats[STAT_BIAS] = frame_state[0];
         }

@@ -155,7 +155,7 @@ fn allocator_on_random_occupancy() {
             let bufs = [&b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats, &b_foot, &b_mask];
             let set = pipeline.descriptor_set(&bufs.iter().map(|b| Binding::Storage(b)).collect::<Vec<_>>()).unwrap();
             let cam = GpuCameraFrame { origin: [0.0; 4], forward: [0.0; 4], right: [0.0; 4], up: [0.0; 4], size: [64, 32], jitter: [0.0; 2] };
-            let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 0, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0, bounces: 0, crease_cos: -1.0, offset_scale: 1.0 };
+            let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 1, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0, bounces: 0, crease_cos: -1.0, offset_scale: 1.0 };
             ctx.submit_once(|cmd| {
                 pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [1, 1, 1]);
                 ctx.full_barrier(cmd);

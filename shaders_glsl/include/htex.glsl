@@ -173,19 +173,17 @@ bool htex_coarse_one_tap(uint levels, float lod) {
     return lod >= float(max(levels, 1u));
 }
 
-// Stochastic filtering: the seamless filter's tap at (h, uv) on `level` that u in [0, 1) draws
-// with probability proportional to its weight (the first whose running weight exceeds
-// u · Σ weight, in the filter's order), so a pixel reads one texel and its mean over frames is
-// the filter's. Twin: `Taps::pick`.
-bool htex_stochastic_tap(uint base_log2, uint level, uint h, vec2 uv, float u, out uint e_pick, out uvec2 ij_pick) {
-    uint r = htex_level_resolution(base_log2, level);
+// Walks the seamless filter's taps on a level of resolution r at (h, uv) in the filter's order
+// (both halves where the face's own have no tap), summing their weights: the sum is returned,
+// and (e_pick, ij_pick) is left at the first tap whose running weight exceeds `target`, else at
+// the last. No arrays: a CPU driver would keep them on the stack for every invocation.
+float htex_walk_taps(uint r, uint h, vec2 uv, float target, out uint e_pick, out uvec2 ij_pick) {
     uvec3 halves = htex_face_halves(h);
-    uint te[12];
-    uvec2 tij[12];
-    float tw[12];
-    uint n = 0u;
-    float total = 0.0;
-    for (uint pass_ = 0u; pass_ < 2u && n == 0u; ++pass_) {
+    float running = 0.0;
+    bool picked = false;
+    e_pick = 0u;
+    ij_pick = uvec2(0u);
+    for (uint pass_ = 0u; pass_ < 2u && running == 0.0; ++pass_) {
         uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
         for (uint k = 0u; k < 3u; ++k) {
             uint e;
@@ -197,26 +195,27 @@ bool htex_stochastic_tap(uint base_log2, uint level, uint h, vec2 uv, float u, o
             float w[4];
             uint m = htex_bilinear_taps(r, xy, hv[k], ij, w);
             for (uint t = 0u; t < m; ++t) {
-                te[n] = e;
-                tij[n] = ij[t];
-                tw[n] = w[t];
-                total += w[t];
-                n += 1u;
+                running += w[t];
+                if (!picked) {
+                    e_pick = e;
+                    ij_pick = ij[t];
+                    picked = target < running;
+                }
             }
         }
     }
-    if (n == 0u) return false;
-    float target = u * total, running = 0.0;
-    e_pick = te[n - 1u];
-    ij_pick = tij[n - 1u];
-    for (uint t = 0u; t < n; ++t) {
-        running += tw[t];
-        if (target < running) {
-            e_pick = te[t];
-            ij_pick = tij[t];
-            break;
-        }
-    }
+    return running;
+}
+
+// Stochastic filtering: the seamless filter's tap at (h, uv) on `level` that u in [0, 1) draws
+// with probability proportional to its weight (the first whose running weight exceeds
+// u · Σ weight, in the filter's order), so a pixel reads one texel and its mean over frames is
+// the filter's. Twin: `Taps::pick`.
+bool htex_stochastic_tap(uint base_log2, uint level, uint h, vec2 uv, float u, out uint e_pick, out uvec2 ij_pick) {
+    uint r = htex_level_resolution(base_log2, level);
+    float total = htex_walk_taps(r, h, uv, 1e38, e_pick, ij_pick);
+    if (total <= 0.0) return false;
+    htex_walk_taps(r, h, uv, u * total, e_pick, ij_pick);
     return true;
 }
 

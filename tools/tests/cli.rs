@@ -185,6 +185,8 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
             } else {
                 assert!(htex_bytes > 0 && uv_bytes == 0 && stats.get("seam_pixels_last_frame").is_none(), "{what}");
             }
+            // Texels are shaded, and over-shading reported, only where shade runs.
+            assert_eq!(stats.get("overshading").is_some(), names(&graph, "nodes").iter().any(|n| n == "shade"), "{what}: over-shading");
             let gi = names(&graph, "nodes").iter().any(|n| n == "spatial");
             let reservoirs = stats["reservoir_bytes"].as_u64().unwrap();
             assert_eq!(reservoirs > 0, gi, "{what}: reservoirs exactly when ReSTIR GI runs ({reservoirs} B)");
