@@ -28,6 +28,11 @@ layout(set = 0, binding = 9, std430) writeonly buffer TexelMask { uint texel_mas
 layout(constant_id = 0) const uint WHOLE_SHADELS = 0u;
 
 
+// Bit `bit` of the 64-bit mask (lo, hi).
+bool mask_bit(uvec2 m, uint bit) {
+    return bit < 32u ? ((m.x >> bit) & 1u) != 0u : ((m.y >> (bit - 32u)) & 1u) != 0u;
+}
+
 shared uint counts[8];
 shared uint bases[8];
 shared uint marked;
@@ -85,8 +90,7 @@ void main() {
             page_table[g] = uvec4(base, m.x, m.y, 0u);
             uint rank = 0u, texels = 0u;
             for (uint bit = 0u; bit < 64u; ++bit) {
-                bool set = bit < 32u ? ((m.x >> bit) & 1u) != 0u : ((m.y >> (bit - 32u)) & 1u) != 0u;
-                if (set) {
+                if (mask_bit(m, bit)) {
                     uint slot = base + rank;
                     slot_list[slot] = (g << 6) | bit;
                     // Only a shadel in the occupancy has footprint bits (a persistent-only one
@@ -125,8 +129,7 @@ void main() {
             page_table[g] = uvec4(VT_INVALID, 0u, 0u, 0u);
             uvec2 m = uvec2(occupancy[2u * g], occupancy[2u * g + 1u]);
             for (uint bit = 0u; bit < 64u && (m.x | m.y) != 0u; ++bit) {
-                bool set = bit < 32u ? ((m.x >> bit) & 1u) != 0u : ((m.y >> (bit - 32u)) & 1u) != 0u;
-                if (set) {
+                if (mask_bit(m, bit)) {
                     footprint_mask[2u * (g * 64u + bit)] = 0u;
                     footprint_mask[2u * (g * 64u + bit) + 1u] = 0u;
                 }

@@ -2,7 +2,8 @@
 // os-htex gather: per pixel, the seamless Htex filter (trilinear, the level prez chose plus the
 // remap bias; where that level is past the coarsest, one tap drawn by weight, with
 // FLAG_COARSE_STOCHASTIC) reads shaded texels through the page table, each texel translated on
-// its own so the filter crosses shadel boundaries; non-resident texels get no weight (and are counted).
+// its own so the filter crosses shadel boundaries; non-resident texels get no weight (and are
+// counted).
 // Pixel = Le + albedo / π · E on the front of a surface (and on both sides of a two-sided one,
 // which then shows its front's irradiance on its back too).
 // The `gather_uv` variant (os-uv) filters bilinearly/trilinearly in the objects' UV atlases and

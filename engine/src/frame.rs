@@ -48,7 +48,8 @@ pub mod flags {
     pub const SHADE_ALL: u32 = 1 << 10;
     /// Bit 11: the `basic` correction traces the chosen candidate's visibility too.
     pub const RETRACE_CHOSEN: u32 = 1 << 11;
-    /// Bit 12: a pixel past an object's coarsest level reads one tap drawn by the filter's weights (os-htex).
+    /// Bit 12: a pixel past an object's coarsest level reads one tap drawn by the filter's
+    /// weights (os-htex).
     pub const COARSE_STOCHASTIC: u32 = 1 << 12;
     /// Bits 16–23: spatial neighbours.
     pub const SPATIAL_SHIFT: u32 = 16;

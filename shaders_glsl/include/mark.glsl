@@ -1,9 +1,9 @@
 // Footprint marking: every texel the seamless filter will read at (h, uv) with `lod` — the quads
 // of h, next(h), prev(h) on both trilinear levels, only the face's own half across a crease —
 // gets its bit in the footprint mask and its shadel's bit in the occupancy, skipping the atomic
-// when the bit is already set; the one texel the pixel's stochastic filter draws where its level
-// is past the coarsest (`htex_coarse_one_tap`, with FLAG_COARSE_STOCHASTIC). Twins: `virtual_texture::footprint`,
-// `footprint_texels`.
+// when the bit is already set; where the pixel's level is past the coarsest
+// (`htex_coarse_one_tap`, with FLAG_COARSE_STOCHASTIC), only the one texel its stochastic filter
+// draws. Twins: `virtual_texture::footprint`, `footprint_texels`.
 #ifndef SHADEL_MARK_GLSL
 #define SHADEL_MARK_GLSL
 
@@ -49,7 +49,9 @@ void mark_footprint(uint h, vec2 uv, float lod, uvec2 pixel) {
     if (frame_coarse_stochastic() && htex_coarse_one_tap(g_obj.levels, lod)) {
         uint lc = g_obj.levels - 1u, e;
         uvec2 ij;
-        if (htex_stochastic_tap(g_obj.quad_log2, lc, h, uv, frame_pixel_random(pixel), e, ij)) mark_texel(obj_texel_address(lc, e, ij.x, ij.y));
+        if (htex_stochastic_tap(g_obj.quad_log2, lc, h, uv, frame_pixel_random(pixel), e, ij)) {
+            mark_texel(obj_texel_address(lc, e, ij.x, ij.y));
+        }
         return;
     }
     uint l0, l1;
