@@ -52,11 +52,17 @@ vec3 ray_dir_at(vec2 p) {
 // Mip levels from the pixel footprint in quad coordinates (ray differentials onto the triangle's
 // plane, then into the sub-triangle's (u, v) basis by least squares): x the filter's, following
 // max(major / MAX_ANISOTROPY, minor); y the minor axis's alone (twin: `pixel_lod`).
-vec2 htex_lod(vec3 corner[3], uint h, vec3 hit, vec3 o, vec2 pixel_center) {
+// The sub-triangle's corners come from the hit triangle's world-space corners (`slots`: the
+// face slot of each, as obj_chart_point reads them) rather than from the Htex positions again.
+vec2 htex_lod(vec3 corner[3], uint slots, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
     vec3 n = cross(corner[1] - corner[0], corner[2] - corner[0]);
-    vec3 cf = (g_obj.to_world * vec4(htex_centroid(h / 3u), 1.0)).xyz;
-    vec3 e1 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(h)), 1.0)).xyz - cf;
-    vec3 e2 = (g_obj.to_world * vec4(HTEX_POSITION(HTEX_VERT(htex_next(h))), 1.0)).xyz - cf;
+    vec3 at_slot[3];
+    at_slot[slots & 3u] = corner[0];
+    at_slot[(slots >> 2) & 3u] = corner[1];
+    at_slot[(slots >> 4) & 3u] = corner[2];
+    vec3 cf = (corner[0] + corner[1] + corner[2]) / 3.0;
+    vec3 e1 = at_slot[h % 3u] - cf;
+    vec3 e2 = at_slot[(h % 3u + 1u) % 3u] - cf;
     float g11 = dot(e1, e1), g12 = dot(e1, e2), g22 = dot(e2, e2);
     float det = g11 * g22 - g12 * g12;
     float major = 0.0, minor = 1e38;
@@ -116,7 +122,8 @@ void main() {
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, bary, h, uv)) {
-            v.lod = stored_lod(htex_lod(corner, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS, g_obj.levels);
+            uint slots = source_corner[g_obj.source_offset + v.triangle];
+            v.lod = stored_lod(htex_lod(corner, slots, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS, g_obj.levels);
             mark_footprint(h, uv, v.lod, pixel);
         }
 #endif

@@ -314,7 +314,9 @@ fn prez_lod_matches_rust_twin() {
     use shadel::engine::virtual_texture::{pixel_lod, stored_lod, PixelHit};
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/torus.toml")).unwrap();
-    let (w, h) = (40, 36);
+    // Large enough that most pixels' levels lie inside the mip chain (at 40×36 nearly every
+    // pixel of the torus is past its coarsest level).
+    let (w, h) = (160, 144);
     for trilinear in [true, false] {
     let mut r = common::os_htex(&ctx, &scene, w, h, |o| o.os_htex.trilinear = trilinear);
     r.render_frame().unwrap();
@@ -327,7 +329,7 @@ fn prez_lod_matches_rust_twin() {
         (frame.forward + sx * frame.right + sy * frame.up).normalize()
     };
     let mut worst = 0.0f32;
-    let (mut n, mut coarse) = (0, 0);
+    let (mut n, mut coarse, mut inside) = (0, 0, 0);
     for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
         let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
         let t = scene.instances[v.instance as usize].transform;
@@ -350,6 +352,7 @@ fn prez_lod_matches_rust_twin() {
             continue;
         }
         coarse += u32::from(lod == o.layout.levels as f32);
+        inside += u32::from(lod > 0.0 && lod < o.layout.levels as f32 - 1.0);
         // Nearest level: whole levels only, and a raw level within rounding of a half level may
         // round either way, so only the others are compared.
         if !trilinear {
@@ -361,8 +364,9 @@ fn prez_lod_matches_rust_twin() {
         worst = worst.max((lod - v.lod).abs());
         n += 1;
     }
-    eprintln!("trilinear {trilinear}: {n} hits ({coarse} past the coarsest level), max |lod GPU − Rust| {worst:.2e}");
+    eprintln!("trilinear {trilinear}: {n} hits ({coarse} past the coarsest level, {inside} inside the chain), max |lod GPU − Rust| {worst:.2e}");
     assert!(n > 200 && worst <= 1e-3, "{worst}");
+    assert!(coarse > 20 && inside > 200, "the levels cover both rules: {coarse} coarse, {inside} inside");
     }
     common::finish(ctx);
 }

@@ -162,7 +162,8 @@ pub fn persistent_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
 pub struct PixelHit {
     /// The hit render triangle.
     pub triangle: [Vec3; 3],
-    /// The Htex sub-triangle: centroid, v(h), v(next h).
+    /// The Htex sub-triangle: centroid, v(h), v(next h) (prez takes them from the hit
+    /// triangle's world-space corners, the same points).
     pub chart: [Vec3; 3],
     pub origin: Vec3,
     pub hit: Vec3,
