@@ -39,6 +39,8 @@ pub struct Settings {
     pub shade_interval: u32,
     /// Trilinear (two levels) or nearest-level marking and filtering.
     pub trilinear: bool,
+    /// One tap drawn by weight where a pixel is past an object's coarsest level (os-htex).
+    pub coarse_stochastic: bool,
     pub accumulate: bool,
     pub exposure: f32,
     pub view: View,
@@ -64,6 +66,7 @@ impl Settings {
             samples: o.samples,
             shade_interval: o.os_htex.shade_interval,
             trilinear: o.os_htex.trilinear,
+            coarse_stochastic: o.os_htex.coarse_stochastic,
             accumulate: false,
             exposure: 1.0,
             view: View::Render,
@@ -87,6 +90,7 @@ impl Settings {
         o.os_htex.pool_slots = self.pool;
         o.os_htex.shade_interval = self.shade_interval;
         o.os_htex.trilinear = self.trilinear;
+        o.os_htex.coarse_stochastic = self.coarse_stochastic;
         o
     }
 
@@ -110,6 +114,7 @@ pub enum Action {
     Samples(u32),
     ShadeInterval(u32),
     Trilinear(bool),
+    CoarseStochastic(bool),
     Accumulate(bool),
     Exposure(f32),
     View(View),
@@ -155,10 +160,11 @@ impl FromStr for Action {
             "samples" => Action::Samples(num(v)?),
             "shade-interval" => Action::ShadeInterval(num(v)?),
             "trilinear" => Action::Trilinear(flag(v)?),
+            "coarse-stochastic" => Action::CoarseStochastic(flag(v)?),
             "accumulate" => Action::Accumulate(flag(v)?),
             "play" => Action::Play(flag(v)?),
             "exposure" => Action::Exposure(real(v)?),
-            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, shade-interval, trilinear, accumulate, play, exposure)")),
+            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, shade-interval, trilinear, coarse-stochastic, accumulate, play, exposure)")),
         })
     }
 }
@@ -310,6 +316,7 @@ impl Viewer {
             Action::Samples(s) => next.samples = s,
             Action::ShadeInterval(n) => next.shade_interval = n,
             Action::Trilinear(t) => next.trilinear = t,
+            Action::CoarseStochastic(c) => next.coarse_stochastic = c,
             Action::Accumulate(a) => next.accumulate = a,
             Action::Exposure(e) => next.exposure = e.max(0.0),
             Action::View(v) => next.view = v,
@@ -640,6 +647,7 @@ mod tests {
         assert_eq!("pool=auto".parse::<Action>().unwrap(), Action::Pool(None));
         assert_eq!("radius=12".parse::<Action>().unwrap(), Action::SpatialRadius(Some(12)));
         assert_eq!("play=off".parse::<Action>().unwrap(), Action::Play(false));
+        assert_eq!("coarse-stochastic=off".parse::<Action>().unwrap(), Action::CoarseStochastic(false));
         assert!("method=rtx".parse::<Action>().unwrap_err().contains("os-htex"));
         assert!("bounces=two".parse::<Action>().unwrap_err().contains("not a whole number"));
         assert!("lod-bias=nan".parse::<Action>().unwrap_err().contains("not a number"));
@@ -658,6 +666,9 @@ mod tests {
         assert!(!t.rebuilds(&s));
         t.bounces += 1;
         assert!(t.rebuilds(&s));
+        let mut c = s.clone();
+        c.coarse_stochastic = !s.coarse_stochastic;
+        assert!(c.rebuilds(&s), "the filter rule is the renderer's");
     }
 
     #[test]

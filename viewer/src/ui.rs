@@ -102,6 +102,12 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     req.actions.push(Action::Trilinear(tri));
                 }
                 ui.end_row();
+                ui.label("past the coarsest level");
+                let mut coarse = s.coarse_stochastic;
+                if ui.checkbox(&mut coarse, "one tap drawn by weight (off: filter)").changed() {
+                    req.actions.push(Action::CoarseStochastic(coarse));
+                }
+                ui.end_row();
                 ui.label("lod bias");
                 let mut bias = s.lod_bias;
                 if ui.add(egui::Slider::new(&mut bias, -3.0..=2.0).step_by(0.25)).changed() && bias != s.lod_bias {
