@@ -675,9 +675,8 @@ impl Renderer {
         let size = g.resources[id].desc.bytes();
         // After a frame the executor's "current" copy is the next frame's: the one just written
         // is its history view.
-        let history = format!("{name}.history");
-        let has_history = g.resources.iter().any(|r| r.name == history);
-        let which = if previous || !has_history { name } else { history.as_str() };
+        let history = g.history_of(shadel_rg::ResourceId(id as u32)).map(|h| g.resource(h).name.as_str());
+        let which = history.filter(|_| !previous).unwrap_or(name);
         let buf = self.executor.buffer(which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
         self.ctx.read_raw(buf, size)
     }

@@ -133,6 +133,14 @@ uint htex_bilinear_taps(uint r, vec2 xy, uint half_, out uvec2 ij[4], out float 
     return n;
 }
 
+// The k-th chart the seamless filter reads at (h, uv) — 0: h, 1: next(h), 2: prev(h) — as its
+// quad e and the point xy in it.
+void htex_face_quad(uint h, vec2 uv, uint k, out uint e, out vec2 xy) {
+    if (k == 0u) htex_halfedge_to_quad(h, uv, e, xy);
+    else if (k == 1u) htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
+    else htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
+}
+
 // Bilinear weights of quad e at xy, restricted to its own texels in `half_`.
 void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, uint half_, inout vec4 sum, inout float wsum) {
     uvec2 ij[4];
@@ -153,21 +161,19 @@ vec4 htex_filter_bilinear_halves(uint base_log2, uint level, uint h, vec2 uv, uv
     float wsum = 0.0;
     for (uint pass_ = 0u; pass_ < 2u && wsum == 0.0; ++pass_) {
         uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
-        uint e;
-        vec2 xy;
-        htex_halfedge_to_quad(h, uv, e, xy);
-        htex_accumulate_quad(level, r, e, xy, hv.x, sum, wsum);
-        htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
-        htex_accumulate_quad(level, r, e, xy, hv.y, sum, wsum);
-        htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
-        htex_accumulate_quad(level, r, e, xy, hv.z, sum, wsum);
+        for (uint k = 0u; k < 3u; ++k) {
+            uint e;
+            vec2 xy;
+            htex_face_quad(h, uv, k, e, xy);
+            htex_accumulate_quad(level, r, e, xy, hv[k], sum, wsum);
+        }
     }
     return wsum > 0.0 ? sum / wsum : vec4(0.0);
 }
 
 // Whether a pixel at `lod` (after every bias) reads one texel instead of filtering: prez stores
 // `levels` where the pixel's footprint spans at least one of the coarsest texels along every
-// axis, so that the jittered accumulation over frames can do the filter's averaging. Twin:
+// axis, so that one tap drawn by weight each frame averages to the filter over frames. Twin:
 // `htex::texture::coarse_one_tap`.
 bool htex_coarse_one_tap(uint levels, float lod) {
     return lod >= float(max(levels, 1u));
@@ -188,9 +194,7 @@ float htex_walk_taps(uint r, uint h, vec2 uv, float target, out uint e_pick, out
         for (uint k = 0u; k < 3u; ++k) {
             uint e;
             vec2 xy;
-            if (k == 0u) htex_halfedge_to_quad(h, uv, e, xy);
-            else if (k == 1u) htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
-            else htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
+            htex_face_quad(h, uv, k, e, xy);
             uvec2 ij[4];
             float w[4];
             uint m = htex_bilinear_taps(r, xy, hv[k], ij, w);

@@ -65,14 +65,12 @@ void mark_footprint(uint h, vec2 uv, float lod, uvec2 pixel) {
         uint taps = 0u;
         for (uint pass_ = 0u; pass_ < 2u && taps == 0u; ++pass_) {
             uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
-            uint e;
-            vec2 xy;
-            htex_halfedge_to_quad(h, uv, e, xy);
-            taps += mark_quad(level, r, e, xy, hv.x);
-            htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
-            taps += mark_quad(level, r, e, xy, hv.y);
-            htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
-            taps += mark_quad(level, r, e, xy, hv.z);
+            for (uint c = 0u; c < 3u; ++c) {
+                uint e;
+                vec2 xy;
+                htex_face_quad(h, uv, c, e, xy);
+                taps += mark_quad(level, r, e, xy, hv[c]);
+            }
         }
     }
 }

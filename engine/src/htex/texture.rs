@@ -195,8 +195,9 @@ pub fn filter_taps(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r:
 
 /// Whether a pixel at `lod` (after every bias; prez stores `levels` for such a pixel,
 /// [`crate::virtual_texture::stored_lod`]) reads one texel instead of filtering: its footprint
-/// spans at least one of the object's coarsest texels along every axis, so the jittered
-/// accumulation over frames can do the filter's averaging. Mirrors `htex_coarse_one_tap`.
+/// spans at least one of the object's coarsest texels along every axis, so one tap drawn by
+/// the filter's weights each frame ([`Taps::pick`]) averages to the filter over frames. Mirrors
+/// `htex_coarse_one_tap`.
 ///
 /// ```
 /// use shadel_engine::htex::texture::coarse_one_tap;
@@ -235,17 +236,6 @@ impl PixelFilter {
                 read(level, e, i, j);
             }
         }
-    }
-
-    /// What the gather shows at `p` with `lod` and draw `u`: [`filter_trilinear`], or the one
-    /// coarsest texel drawn. `fetch(level, edge, i, j)`.
-    pub fn sample(&self, mesh: &HalfedgeMesh, base_log2: u32, levels: u32, fetch: impl Fn(u32, u32, u32, u32) -> Vec4, p: ChartPoint, lod: f32, u: f32) -> Vec4 {
-        if !(self.coarse_stochastic && coarse_one_tap(levels, lod)) {
-            return filter_trilinear(mesh, self.crease, base_log2, levels, fetch, p, lod);
-        }
-        let mut v = Vec4::ZERO;
-        self.texels(mesh, base_log2, levels, p, lod, u, |l, e, i, j| v = fetch(l, e, i, j));
-        v
     }
 }
 
