@@ -49,6 +49,12 @@ vec3 ray_dir_at(vec2 p) {
 }
 
 #ifndef UV_ATLAS
+// The hit triangle's corner that sits in face slot `slot` (`slots`: 2 bits per corner). Selects
+// rather than a slot-indexed array, which a CPU driver would keep on the stack.
+vec3 corner_at_slot(vec3 corner[3], uint slots, uint slot) {
+    return (slots & 3u) == slot ? corner[0] : (((slots >> 2) & 3u) == slot ? corner[1] : corner[2]);
+}
+
 // Mip levels from the pixel footprint in quad coordinates (ray differentials onto the triangle's
 // plane, then into the sub-triangle's (u, v) basis by least squares): x the filter's, following
 // max(major / MAX_ANISOTROPY, minor); y the minor axis's alone (twin: `pixel_lod`).
@@ -56,13 +62,9 @@ vec3 ray_dir_at(vec2 p) {
 // face slot of each, as obj_chart_point reads them) rather than from the Htex positions again.
 vec2 htex_lod(vec3 corner[3], uint slots, uint h, vec3 hit, vec3 o, vec2 pixel_center) {
     vec3 n = cross(corner[1] - corner[0], corner[2] - corner[0]);
-    vec3 at_slot[3];
-    at_slot[slots & 3u] = corner[0];
-    at_slot[(slots >> 2) & 3u] = corner[1];
-    at_slot[(slots >> 4) & 3u] = corner[2];
     vec3 cf = (corner[0] + corner[1] + corner[2]) / 3.0;
-    vec3 e1 = at_slot[h % 3u] - cf;
-    vec3 e2 = at_slot[(h % 3u + 1u) % 3u] - cf;
+    vec3 e1 = corner_at_slot(corner, slots, h % 3u) - cf;
+    vec3 e2 = corner_at_slot(corner, slots, (h % 3u + 1u) % 3u) - cf;
     float g11 = dot(e1, e1), g12 = dot(e1, e2), g22 = dot(e2, e2);
     float det = g11 * g22 - g12 * g12;
     float major = 0.0, minor = 1e38;

@@ -109,28 +109,34 @@ bool htex_in_half(uint r, uint half_, int i, int j) {
     return half_ == HTEX_HALF_BOTH || ((i + j <= int(r) - 1) == (half_ == HTEX_HALF_OWNER));
 }
 
-// The texels of an r×r quad with nonzero bilinear weight at xy (at most 4) in `half_`: their
-// (i, j) and weights. Shared by the filter and by prez's footprint marking.
-uint htex_bilinear_taps(uint r, vec2 xy, uint half_, out uvec2 ij[4], out float w[4]) {
+// The bilinear neighbourhood of xy on an r×r quad: tap k (0..3, the filter's order) is texel
+// htex_tap_texel(q, k) with weight htex_tap_weight(q, k), 0 where the tap is off the quad, has
+// no weight or lies outside `half_`. Shared by the filter, the stochastic tap and prez's
+// marking. No arrays: with k a constant (the callers' loops unroll) a CPU driver keeps
+// everything in registers instead of on a per-invocation stack.
+struct HtexTaps {
+    ivec2 base;  // texel of tap 0
+    vec2 f;      // bilinear fraction towards tap 3
+    uint r;
+    uint half_;
+};
+
+HtexTaps htex_quad_taps(uint r, vec2 xy, uint half_) {
     vec2 s = xy * float(r) - 0.5;
     vec2 base = floor(s);
-    vec2 f = s - base;
-    int i0 = int(base.x), j0 = int(base.y);
-    uint n = 0u;
-    for (int dj = 0; dj < 2; ++dj) {
-        int j = j0 + dj;
-        float wy = dj == 0 ? 1.0 - f.y : f.y;
-        if (j < 0 || j >= int(r) || wy <= 0.0) continue;
-        for (int di = 0; di < 2; ++di) {
-            int i = i0 + di;
-            float wt = (di == 0 ? 1.0 - f.x : f.x) * wy;
-            if (i < 0 || i >= int(r) || wt <= 0.0 || !htex_in_half(r, half_, i, j)) continue;
-            ij[n] = uvec2(i, j);
-            w[n] = wt;
-            n += 1u;
-        }
-    }
-    return n;
+    return HtexTaps(ivec2(base), s - base, r, half_);
+}
+
+uvec2 htex_tap_texel(HtexTaps q, uint k) {
+    return uvec2(q.base + ivec2(k & 1u, k >> 1));
+}
+
+float htex_tap_weight(HtexTaps q, uint k) {
+    int i = q.base.x + int(k & 1u), j = q.base.y + int(k >> 1);
+    float wy = (k >> 1) == 0u ? 1.0 - q.f.y : q.f.y;
+    float wt = ((k & 1u) == 0u ? 1.0 - q.f.x : q.f.x) * wy;
+    bool inside = i >= 0 && i < int(q.r) && j >= 0 && j < int(q.r) && wy > 0.0 && wt > 0.0;
+    return inside && htex_in_half(q.r, q.half_, i, j) ? wt : 0.0;
 }
 
 // The k-th chart the seamless filter reads at (h, uv) — 0: h, 1: next(h), 2: prev(h) — as its
@@ -143,12 +149,13 @@ void htex_face_quad(uint h, vec2 uv, uint k, out uint e, out vec2 xy) {
 
 // Bilinear weights of quad e at xy, restricted to its own texels in `half_`.
 void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, uint half_, inout vec4 sum, inout float wsum) {
-    uvec2 ij[4];
-    float w[4];
-    uint n = htex_bilinear_taps(r, xy, half_, ij, w);
-    for (uint k = 0u; k < n; ++k) {
-        sum += w[k] * HTEX_TEXEL(level, e, ij[k].x, ij[k].y);
-        wsum += w[k];
+    HtexTaps q = htex_quad_taps(r, xy, half_);
+    for (uint k = 0u; k < 4u; ++k) {
+        float w = htex_tap_weight(q, k);
+        if (w <= 0.0) continue;
+        uvec2 ij = htex_tap_texel(q, k);
+        sum += w * HTEX_TEXEL(level, e, ij.x, ij.y);
+        wsum += w;
     }
 }
 
@@ -182,7 +189,7 @@ bool htex_coarse_one_tap(uint levels, float lod) {
 // Walks the seamless filter's taps on a level of resolution r at (h, uv) in the filter's order
 // (both halves where the face's own have no tap), summing their weights: the sum is returned,
 // and (e_pick, ij_pick) is left at the first tap whose running weight exceeds `target`, else at
-// the last. No arrays: a CPU driver would keep them on the stack for every invocation.
+// the last.
 float htex_walk_taps(uint r, uint h, vec2 uv, float target, out uint e_pick, out uvec2 ij_pick) {
     uvec3 halves = htex_face_halves(h);
     float running = 0.0;
@@ -195,14 +202,14 @@ float htex_walk_taps(uint r, uint h, vec2 uv, float target, out uint e_pick, out
             uint e;
             vec2 xy;
             htex_face_quad(h, uv, k, e, xy);
-            uvec2 ij[4];
-            float w[4];
-            uint m = htex_bilinear_taps(r, xy, hv[k], ij, w);
-            for (uint t = 0u; t < m; ++t) {
-                running += w[t];
+            HtexTaps q = htex_quad_taps(r, xy, hv[k]);
+            for (uint t = 0u; t < 4u; ++t) {
+                float w = htex_tap_weight(q, t);
+                if (w <= 0.0) continue;
+                running += w;
                 if (!picked) {
                     e_pick = e;
-                    ij_pick = ij[t];
+                    ij_pick = htex_tap_texel(q, t);
                     picked = target < running;
                 }
             }

@@ -38,10 +38,14 @@ void uv_mark_footprint(uint tri, vec2 bary, float lod) {
 }
 #else
 uint mark_quad(uint level, uint r, uint e, vec2 xy, uint half_) {
-    uvec2 ij[4];
-    float w[4];
-    uint n = htex_bilinear_taps(r, xy, half_, ij, w);
-    for (uint k = 0u; k < n; ++k) mark_texel(obj_texel_address(level, e, ij[k].x, ij[k].y));
+    HtexTaps q = htex_quad_taps(r, xy, half_);
+    uvec2 quad = obj_texel_address(level, e, 0u, 0u);
+    uint n = 0u;
+    for (uint k = 0u; k < 4u; ++k) {
+        if (htex_tap_weight(q, k) <= 0.0) continue;
+        mark_texel(quad + htex_tap_texel(q, k));
+        n += 1u;
+    }
     return n;
 }
 

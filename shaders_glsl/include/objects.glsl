@@ -124,7 +124,10 @@ ObjectInfo g_obj;
 
 // Virtual texel of the top-left texel of `level` of g_obj.
 uvec2 obj_level_origin(uint level) {
-    uvec4 o = g_obj.level_origin[level / 2u];
+    // Constant indices only: a dynamic one would keep g_obj's array on a CPU driver's
+    // per-invocation stack and read it lane by lane.
+    uint i = level / 2u;
+    uvec4 o = i == 0u ? g_obj.level_origin[0] : (i == 1u ? g_obj.level_origin[1] : (i == 2u ? g_obj.level_origin[2] : g_obj.level_origin[3]));
     return (level % 2u == 0u) ? o.xy : o.zw;
 }
 
