@@ -28,9 +28,12 @@ layout(set = 0, binding = 9, std430) writeonly buffer TexelMask { uint texel_mas
 layout(constant_id = 0) const uint WHOLE_SHADELS = 0u;
 
 
-// Bit `bit` of the 64-bit mask (lo, hi).
-bool mask_bit(uvec2 m, uint bit) {
-    return bit < 32u ? ((m.x >> bit) & 1u) != 0u : ((m.y >> (bit - 32u)) & 1u) != 0u;
+// The lowest set bit of the non-zero 64-bit mask (lo, hi), and the mask without it.
+uint lowest_bit(uvec2 m) {
+    return m.x != 0u ? uint(findLSB(m.x)) : 32u + uint(findLSB(m.y));
+}
+uvec2 next_bit(uvec2 m) {
+    return m.x != 0u ? uvec2(m.x & (m.x - 1u), m.y) : uvec2(0u, m.y & (m.y - 1u));
 }
 
 shared uint counts[8];
@@ -89,22 +92,23 @@ void main() {
             uvec2 m = uvec2(occupancy[2u * g] | persistent_occ[2u * g], occupancy[2u * g + 1u] | persistent_occ[2u * g + 1u]);
             page_table[g] = uvec4(base, m.x, m.y, 0u);
             uint rank = 0u, texels = 0u;
-            for (uint bit = 0u; bit < 64u; ++bit) {
-                if (mask_bit(m, bit)) {
-                    uint slot = base + rank;
-                    slot_list[slot] = (g << 6) | bit;
-                    // Only a shadel in the occupancy has footprint bits (a persistent-only one
-                    // is unseen: all zero).
-                    uint f = 2u * (g * 64u + bit);
-                    uvec2 mask = uvec2(footprint_mask[f], footprint_mask[f + 1u]);
-                    if (WHOLE_SHADELS != 0u && (mask.x | mask.y) != 0u) mask = uvec2(~0u);
-                    texel_mask[2u * slot] = mask.x;
-                    texel_mask[2u * slot + 1u] = mask.y;
-                    footprint_mask[f] = 0u;
-                    footprint_mask[f + 1u] = 0u;
-                    texels += bitCount(mask.x) + bitCount(mask.y);
-                    rank += 1u;
-                }
+            // The set bits in increasing order, one iteration each (not 64 per group: a CPU
+            // driver runs a group's lanes until the fullest is done).
+            for (uvec2 left = m; (left.x | left.y) != 0u; left = next_bit(left)) {
+                uint bit = lowest_bit(left);
+                uint slot = base + rank;
+                slot_list[slot] = (g << 6) | bit;
+                // Only a shadel in the occupancy has footprint bits (a persistent-only one is
+                // unseen: all zero).
+                uint f = 2u * (g * 64u + bit);
+                uvec2 mask = uvec2(footprint_mask[f], footprint_mask[f + 1u]);
+                if (WHOLE_SHADELS != 0u && (mask.x | mask.y) != 0u) mask = uvec2(~0u);
+                texel_mask[2u * slot] = mask.x;
+                texel_mask[2u * slot + 1u] = mask.y;
+                footprint_mask[f] = 0u;
+                footprint_mask[f + 1u] = 0u;
+                texels += bitCount(mask.x) + bitCount(mask.y);
+                rank += 1u;
             }
             for (uint k = rank; k < (1u << c); ++k) slot_list[base + k] = VT_INVALID;
             if (texels > 0u) atomicAdd(marked_texels, texels);
@@ -128,11 +132,10 @@ void main() {
         for (uint g = lid; g < pc.group_count; g += 256u) {
             page_table[g] = uvec4(VT_INVALID, 0u, 0u, 0u);
             uvec2 m = uvec2(occupancy[2u * g], occupancy[2u * g + 1u]);
-            for (uint bit = 0u; bit < 64u && (m.x | m.y) != 0u; ++bit) {
-                if (mask_bit(m, bit)) {
-                    footprint_mask[2u * (g * 64u + bit)] = 0u;
-                    footprint_mask[2u * (g * 64u + bit) + 1u] = 0u;
-                }
+            for (uvec2 left = m; (left.x | left.y) != 0u; left = next_bit(left)) {
+                uint f = 2u * (g * 64u + lowest_bit(left));
+                footprint_mask[f] = 0u;
+                footprint_mask[f + 1u] = 0u;
             }
             occupancy[2u * g] = 0u;
             occupancy[2u * g + 1u] = 0u;

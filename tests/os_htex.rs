@@ -72,7 +72,7 @@ fn page_table(r: &Renderer, previous: bool) -> Vec<(u32, u64)> {
 fn prez_marking_matches_rust_twin() {
     use shadel::engine::htex::chart::triangle_to_halfedge;
     use shadel::engine::frame::pixel_random;
-    use shadel::engine::virtual_texture::{footprint, htex_rects, persistent_occupancy};
+    use shadel::engine::virtual_texture::{footprint, htex_rects, persistent_occupancy, used_groups};
     let ctx = common::gpu();
     for scene in [cornell(), Scene::load(common::repo("scenes/table.toml")).unwrap()] {
         let mut r = common::os_htex(&ctx, &scene, 48, 40, |_| {});
@@ -90,13 +90,18 @@ fn prez_marking_matches_rust_twin() {
             footprint(&o.mesh, shadel::engine::os_htex::OsHtexOptions::default().pixel_filter(), &o.layout, &r.os_htex().unwrap().vt, p, v.lod, u, |g, b| occ[g as usize] |= 1 << b);
         }
         let gpu = page_table(&r, false);
+        // The allocator visits the groups of the atlas's rows; the others hold nothing.
+        let used = used_groups(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt) as usize;
+        assert!(0 < used && used < gpu.len(), "{used} of {} groups", gpu.len());
         let mut differ = 0;
         for (g, (&want, &(base, mask))) in occ.iter().zip(&gpu).enumerate() {
             if want != mask {
                 differ += 1;
                 eprintln!("group {g}: rust {want:#x} gpu {mask:#x}");
             }
-            assert_eq!(base == u32::MAX, mask == 0);
+            if g < used {
+                assert_eq!(base == u32::MAX, mask == 0);
+            }
         }
         eprintln!("{}: {} groups, mean lod {:.2}, {} marked", scene.name, gpu.len(), lods / f.stats.covered_pixels as f64, f.stats.marked_shadels);
         assert_eq!(differ, 0);

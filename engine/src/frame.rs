@@ -18,6 +18,7 @@ pub struct FramePush {
     pub light_count: u32,
     /// Light samples per texel (os-htex) or paths per pixel (pt) per frame.
     pub samples: u32,
+    /// Shadel groups the atlas uses (`VtFrame::groups`): the clear and the allocator visit these.
     pub group_count: u32,
     /// Remap rounds in the graph.
     pub rounds: u32,

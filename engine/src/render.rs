@@ -489,7 +489,7 @@ impl Renderer {
             ctx.submit_once(|cmd| executor.record_warm_up(cmd))?;
         }
         let (capacity, extent, group_count, rounds) = match object_space {
-            Some(ObjectSpace { frame: f, .. }) => (f.capacity, f.vt.extent, f.vt.group_count(), os_htex::REMAP_ROUNDS),
+            Some(ObjectSpace { frame: f, .. }) => (f.capacity, f.vt.extent, f.groups, os_htex::REMAP_ROUNDS),
             None => (0, 0, 0, 0),
         };
         let push = FramePush {

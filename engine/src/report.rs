@@ -245,6 +245,8 @@ impl RenderLog {
             put("whole_shadels", json!(o.os_htex.whole_shadels));
             put("coarse_stochastic", json!(o.os_htex.coarse_stochastic));
             put("pool_capacity", json!(capacity));
+            put("groups_used", json!(space.frame.groups));
+            put("groups_virtual", json!(space.frame.vt.group_count()));
             put("pool_use", json!(s.allocated as f64 / capacity as f64));
             put("persistent_slots", json!(persistent_slots));
             // Texels of the shadels the footprints marked (what is resident for the pixels), the

@@ -12,7 +12,7 @@ layout(push_constant) uniform Frame {
     uint extent;        // virtual texture side in texels
     uint light_count;
     uint samples;       // light samples per texel per frame
-    uint group_count;   // shadel groups of the virtual texture
+    uint group_count;   // shadel groups the atlas uses (its first rows of groups)
     uint rounds;        // remap rounds in the graph
     uint flags;         // FLAG_*
     uint bounces;       // indirect bounces after direct light; 0xffffffff: unbounded (Russian roulette)

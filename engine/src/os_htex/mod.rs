@@ -22,7 +22,7 @@ use crate::htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule,
 use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
 use crate::shaders;
-use crate::virtual_texture::{allocate, htex_rects, persistent_occupancy, VtGeometry};
+use crate::virtual_texture::{allocate, htex_rects, persistent_occupancy, used_groups, VtGeometry};
 use crate::visibility::VisHit;
 /// Remap rounds unrolled in the graph: each raises the mip bias by one, so 7 rounds reach the
 /// coarsest level of any object (at most 8 levels).
@@ -293,6 +293,9 @@ impl Surface {
 #[derive(Clone, Copy, Debug)]
 pub struct VtFrame {
     pub vt: VtGeometry,
+    /// The groups the atlas uses ([`used_groups`]): what the clear and the allocator visit, and
+    /// what the occupancy, the footprint mask and the group ranks hold.
+    pub groups: u32,
     pub capacity: u32,
     /// Shadels of the persistent layer.
     pub persistent_shadels: u32,
@@ -303,7 +306,14 @@ pub struct VtFrame {
 impl Plan {
     /// The frame this plan declares.
     pub fn frame(&self) -> VtFrame {
-        VtFrame { vt: self.vt, capacity: self.capacity, persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(), gi: self.gi, surface: Surface::Htex }
+        VtFrame {
+            vt: self.vt,
+            groups: used_groups(&htex_rects(&self.baked.atlas), &self.vt),
+            capacity: self.capacity,
+            persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(),
+            gi: self.gi,
+            surface: Surface::Htex,
+        }
     }
 }
 
@@ -321,17 +331,19 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let k = frame.surface.kernels();
     let (width, height) = io.size;
     let (groups, capacity) = (frame.vt.group_count(), frame.capacity);
+    // What prez, remap and the allocator touch: the groups of the atlas's rows.
+    let used = frame.groups.max(1) as u64;
     let pixels = width as u64 * height as u64;
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
-    let mut occupancy = g.buffer("occupancy", RgBuffer { size: 8 * groups as u64 }, Lifetime::Transient);
+    let mut occupancy = g.buffer("occupancy", RgBuffer { size: 8 * used }, Lifetime::Transient);
     // Prez's texel bits per virtual shadel (64 shadels of 64 bits per group). It lives across
     // frames because allocate zeroes only what was marked: clearing all of it would cost a frame
-    // 512 bytes per group of the virtual texture.
-    let mut footprint_mask = g.buffer("footprint mask", RgBuffer { size: 512 * groups as u64 }, Lifetime::Persistent { history: false });
+    // 512 bytes per group the atlas uses.
+    let mut footprint_mask = g.buffer("footprint mask", RgBuffer { size: 512 * used }, Lifetime::Persistent { history: false });
     // The footprint mask of each allocated slot: the texels shade traces rays for.
     let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
     let persistent = g.buffer("persistent layer", RgBuffer { size: 8 * groups as u64 }, Lifetime::Imported { before: Access::Transfer, after: Access::None });
-    let mut scratch = g.buffer("group ranks", RgBuffer { size: 4 * groups as u64 }, Lifetime::Transient);
+    let mut scratch = g.buffer("group ranks", RgBuffer { size: 4 * used }, Lifetime::Transient);
     let mut frame_state = g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Transient);
     // Engine-owned, so tests and tools can read what prez saw.
     let mut vis = g.buffer("visibility", RgBuffer { size: pixels * std::mem::size_of::<VisHit>() as u64 }, import_out);
@@ -353,7 +365,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .write(&mut occupancy)
         .write(&mut frame_state)
         .write(stats)
-        .dispatch(Dispatch::Fixed([(2 * groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
+        .dispatch(Dispatch::Fixed([(2 * frame.groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
     let prez = match (io.raster.is_some(), frame.surface) {
         (false, _) => k.prez,
         (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),

@@ -29,7 +29,7 @@ use crate::os_htex::{features_for, pool_size, OsHtexOptions, Surface, VtFrame};
 use crate::render::OptionsError;
 use crate::scene::Scene;
 use crate::uv_atlas::{UvSource, TABLE_EMPTY, TABLE_GUTTER};
-use crate::virtual_texture::{filter_levels, persistent_occupancy, VtGeometry};
+use crate::virtual_texture::{filter_levels, persistent_occupancy, used_groups, VtGeometry};
 
 /// Settings of os-uv's parameterization. The virtual-texture settings (pool, lod bias, max
 /// anisotropy, fallback, density, virtual extent) are os-htex's ([`OsHtexOptions`]), so both
@@ -83,7 +83,14 @@ impl Plan {
 
     /// The frame this plan declares (os-htex's nodes with the UV kernels).
     pub fn frame(&self) -> VtFrame {
-        VtFrame { vt: self.vt, capacity: self.capacity, persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(), gi: self.gi, surface: Surface::Uv }
+        VtFrame {
+            vt: self.vt,
+            groups: used_groups(&self.layout.vt_rects(), &self.vt),
+            capacity: self.capacity,
+            persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(),
+            gi: self.gi,
+            surface: Surface::Uv,
+        }
     }
 
     /// Bytes a fully resident atlas (every level of every object) would take at the pool's 16 B

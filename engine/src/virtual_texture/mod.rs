@@ -157,6 +157,21 @@ pub fn persistent_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
     occ
 }
 
+/// Groups of the first rows of groups that hold every rectangle: the per-group passes (clear,
+/// allocate) stop there, since no shadel below the atlas's last row can be marked.
+///
+/// ```
+/// use shadel_engine::virtual_texture::{used_groups, VtGeometry, VtRect};
+/// let vt = VtGeometry { extent: 1024 }; // 16 × 16 groups of 64 × 64 texels
+/// let r = VtRect { object: 0, level: 0, origin: [0, 64], size: [512, 80], coarsest: true };
+/// assert_eq!(used_groups(&[r], &vt), 3 * 16); // rows 64..144 end in the third row of groups
+/// assert_eq!(used_groups(&[], &vt), 0);
+/// ```
+pub fn used_groups(rects: &[VtRect], vt: &VtGeometry) -> u32 {
+    let rows = rects.iter().map(|r| r.origin[1] + r.size[1]).max().unwrap_or(0);
+    rows.div_ceil(SHADEL * GROUP).min(vt.groups_per_row()) * vt.groups_per_row()
+}
+
 /// What prez knows about a pixel's hit, in world space.
 #[derive(Clone, Copy, Debug)]
 pub struct PixelHit {
