@@ -82,7 +82,7 @@ void main() {
     VisHit v = hits[p];
     vec3 color = vec3(0.0);
     if (v.instance != NO_HIT) {
-        g_obj = objects[v.instance];
+        obj_bind(v.instance);
         MaterialInfo m = materials[tri_material[g_obj.tri_offset + v.triangle]];
         vec3 e = vec3(0.0);
 #ifdef UV_ATLAS

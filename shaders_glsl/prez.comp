@@ -42,10 +42,12 @@ layout(set = 0, binding = 4, std430) readonly buffer RasterHits { uint64_t raste
 #endif
 #include "mark.glsl"
 
+// The direction (not unit length) of the ray through pixel position p: the footprint's rays
+// only meet a plane, which does not care for their length.
 vec3 ray_dir_at(vec2 p) {
     float sx = 2.0 * p.x / float(pc.cam.size.x) - 1.0;
     float sy = 1.0 - 2.0 * p.y / float(pc.cam.size.y);
-    return normalize(pc.cam.forward.xyz + sx * pc.cam.right.xyz + sy * pc.cam.up.xyz);
+    return pc.cam.forward.xyz + sx * pc.cam.right.xyz + sy * pc.cam.up.xyz;
 }
 
 #ifndef UV_ATLAS
@@ -67,6 +69,7 @@ vec2 htex_lod(vec3 corner[3], uint slots, uint h, vec3 hit, vec3 o, vec2 pixel_c
     vec3 e2 = corner_at_slot(corner, slots, (h % 3u + 1u) % 3u) - cf;
     float g11 = dot(e1, e1), g12 = dot(e1, e2), g22 = dot(e2, e2);
     float det = g11 * g22 - g12 * g12;
+    float inv_det = det > 0.0 ? 1.0 / det : 0.0;
     float major = 0.0, minor = 1e38;
     for (int k = 0; k < 2; ++k) {
         vec3 d = ray_dir_at(pixel_center + (k == 0 ? vec2(1.0, 0.0) : vec2(0.0, 1.0)));
@@ -74,7 +77,7 @@ vec2 htex_lod(vec3 corner[3], uint slots, uint h, vec3 hit, vec3 o, vec2 pixel_c
         if (abs(dn) < 1e-30) return vec2(float(g_obj.levels));
         vec3 dp = o + d * (dot(hit - o, n) / dn) - hit;
         vec2 r = vec2(dot(e1, dp), dot(e2, dp));
-        vec2 duv = det > 0.0 ? vec2(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det : vec2(1e30);
+        vec2 duv = det > 0.0 ? vec2(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) * inv_det : vec2(1e30);
         major = max(major, length(duv));
         minor = min(minor, length(duv));
     }
@@ -120,7 +123,7 @@ void main() {
             uv_mark_footprint(v.triangle, bary, v.lod);
         }
 #else
-        g_obj = objects[inst];
+        obj_bind(inst);
         uint h;
         vec2 uv;
         if (obj_chart_point(v.triangle, bary, h, uv)) {

@@ -32,7 +32,7 @@ void main() {
     uv_bind(v.instance);
     if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) uv_mark_footprint(v.triangle, vec2(v.b1, v.b2), v.lod + float(frame_state[0]));
 #else
-    g_obj = objects[v.instance];
+    obj_bind(v.instance);
     uint h;
     vec2 uv;
     if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {

@@ -90,7 +90,7 @@ void main() {
             if (!have && frame_fallback() && tp.level + 1u < levels) {
                 // The path moved g_obj; loaded again only here (a 240-byte gather per lane on
                 // a CPU driver), where the texel has no history.
-                g_obj = objects[tp.object];
+                obj_bind(tp.object);
 #ifdef UV_ATLAS
                 g_uv = uv_objects[tp.object];
 #endif

@@ -51,7 +51,7 @@ void main() {
     vec2 m = NO_MOTION;
     uint lost = 0u;
     if (hit) {
-        g_obj = objects[inst];
+        obj_bind(inst);
         SurfaceHit s = surface_at(tri, bary, dir);
         vec3 p = o + dir * t;
         bool reflects = s.front || s.two_sided;

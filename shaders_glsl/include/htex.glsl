@@ -100,9 +100,17 @@ uint htex_quad_half(uint h) {
     return !htex_is_crease(h) ? HTEX_HALF_BOTH : (htex_is_owner(h) ? HTEX_HALF_OWNER : HTEX_HALF_TWIN);
 }
 
-// The halves the three charts of h's face read (h, next(h), prev(h)).
-uvec3 htex_face_halves(uint h) {
-    return uvec3(htex_quad_half(h), htex_quad_half(htex_next(h)), htex_quad_half(htex_prev(h)));
+// The half chart k of h's face (0: h, 1: next(h), 2: prev(h)) reads in the filter's first pass.
+uint htex_chart_half(uint h, uint k) {
+    return htex_quad_half(k == 0u ? h : (k == 1u ? htex_next(h) : htex_prev(h)));
+}
+
+// Whether chart k at (h, uv) can hold a tap on a level of resolution r: next(h)'s quad only
+// within half a texel of the edge it shares with h's (uv.x < 0.5 / r), prev(h)'s likewise
+// (uv.y < 0.5 / r), h's own always. Exact (a skipped chart has no tap, in either half or
+// orientation); it spares most points the other two charts' topology reads and taps.
+bool htex_chart_reaches(uint r, vec2 uv, uint k) {
+    return k == 0u || (k == 1u ? uv.x : uv.y) * float(r) < 0.5;
 }
 
 bool htex_in_half(uint r, uint half_, int i, int j) {
@@ -159,20 +167,20 @@ void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, uint half_, inout
     }
 }
 
-// The seamless bilinear filter with the face's halves given: quads of h, next(h), prev(h),
-// normalized by the weight sum. A point exactly on a crease edge (on its twin's side) can have
-// no weight in its own half; it then reads both, as the smooth filter does.
-vec4 htex_filter_bilinear_halves(uint base_log2, uint level, uint h, vec2 uv, uvec3 halves) {
+// The seamless bilinear filter: quads of h, next(h), prev(h), normalized by the weight sum. A
+// point exactly on a crease edge (on its twin's side) can have no weight in its own half; it
+// then reads both, as the smooth filter does.
+vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
     uint r = htex_level_resolution(base_log2, level);
     vec4 sum = vec4(0.0);
     float wsum = 0.0;
     for (uint pass_ = 0u; pass_ < 2u && wsum == 0.0; ++pass_) {
-        uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
         for (uint k = 0u; k < 3u; ++k) {
+            if (!htex_chart_reaches(r, uv, k)) continue;
             uint e;
             vec2 xy;
             htex_face_quad(h, uv, k, e, xy);
-            htex_accumulate_quad(level, r, e, xy, hv[k], sum, wsum);
+            htex_accumulate_quad(level, r, e, xy, pass_ == 0u ? htex_chart_half(h, k) : HTEX_HALF_BOTH, sum, wsum);
         }
     }
     return wsum > 0.0 ? sum / wsum : vec4(0.0);
@@ -191,18 +199,17 @@ bool htex_coarse_one_tap(uint levels, float lod) {
 // and (e_pick, ij_pick) is left at the first tap whose running weight exceeds `target`, else at
 // the last.
 float htex_walk_taps(uint r, uint h, vec2 uv, float target, out uint e_pick, out uvec2 ij_pick) {
-    uvec3 halves = htex_face_halves(h);
     float running = 0.0;
     bool picked = false;
     e_pick = 0u;
     ij_pick = uvec2(0u);
     for (uint pass_ = 0u; pass_ < 2u && running == 0.0; ++pass_) {
-        uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
         for (uint k = 0u; k < 3u; ++k) {
+            if (!htex_chart_reaches(r, uv, k)) continue;
             uint e;
             vec2 xy;
             htex_face_quad(h, uv, k, e, xy);
-            HtexTaps q = htex_quad_taps(r, xy, hv[k]);
+            HtexTaps q = htex_quad_taps(r, xy, pass_ == 0u ? htex_chart_half(h, k) : HTEX_HALF_BOTH);
             for (uint t = 0u; t < 4u; ++t) {
                 float w = htex_tap_weight(q, t);
                 if (w <= 0.0) continue;
@@ -230,19 +237,14 @@ bool htex_stochastic_tap(uint base_log2, uint level, uint h, vec2 uv, float u, o
     return true;
 }
 
-vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
-    return htex_filter_bilinear_halves(base_log2, level, h, uv, htex_face_halves(h));
-}
-
 vec4 htex_filter_trilinear(uint base_log2, uint levels, uint h, vec2 uv, float lod) {
     float maxl = float(max(levels, 1u) - 1u);
     lod = (isnan(lod) || isinf(lod)) ? 0.0 : clamp(lod, 0.0, maxl);
     uint l0 = uint(floor(lod));
     float t = lod - float(l0);
-    uvec3 halves = htex_face_halves(h);
-    vec4 a = htex_filter_bilinear_halves(base_log2, l0, h, uv, halves);
+    vec4 a = htex_filter_bilinear(base_log2, l0, h, uv);
     if (t <= 0.0 || l0 + 1u >= levels) return a;
-    vec4 b = htex_filter_bilinear_halves(base_log2, l0 + 1u, h, uv, halves);
+    vec4 b = htex_filter_bilinear(base_log2, l0 + 1u, h, uv);
     return a + t * (b - a);
 }
 

@@ -60,7 +60,6 @@ void mark_footprint(uint h, vec2 uv, float lod, uvec2 pixel) {
     }
     uint l0, l1;
     vt_filter_levels(lod, g_obj.levels, l0, l1);
-    uvec3 halves = htex_face_halves(h);
     for (uint k = 0u; k < 2u; ++k) {
         uint level = k == 0u ? l0 : l1;
         if (level == VT_INVALID) break;
@@ -68,12 +67,12 @@ void mark_footprint(uint h, vec2 uv, float lod, uvec2 pixel) {
         // As the filter: both halves where the face's own have no tap (a point on a crease).
         uint taps = 0u;
         for (uint pass_ = 0u; pass_ < 2u && taps == 0u; ++pass_) {
-            uvec3 hv = pass_ == 0u ? halves : uvec3(HTEX_HALF_BOTH);
             for (uint c = 0u; c < 3u; ++c) {
+                if (!htex_chart_reaches(r, uv, c)) continue;
                 uint e;
                 vec2 xy;
                 htex_face_quad(h, uv, c, e, xy);
-                taps += mark_quad(level, r, e, xy, hv[c]);
+                taps += mark_quad(level, r, e, xy, pass_ == 0u ? htex_chart_half(h, c) : HTEX_HALF_BOTH);
             }
         }
     }

@@ -103,8 +103,14 @@ layout(set = 2, binding = 9, std430) readonly buffer EdgeCos { float edge_cos[];
 
 #endif
 
-// The object the HTEX_* macros read.
+// The object the HTEX_* macros read (its fields as loaded by obj_bind), and its index.
 ObjectInfo g_obj;
+uint g_inst;
+
+void obj_bind(uint inst) {
+    g_inst = inst;
+    g_obj = objects[inst];
+}
 
 #ifndef UV_ATLAS
 #define HTEX_VERT(h) he_vert[g_obj.he_offset + (h)]
@@ -124,10 +130,9 @@ ObjectInfo g_obj;
 
 // Virtual texel of the top-left texel of `level` of g_obj.
 uvec2 obj_level_origin(uint level) {
-    // Constant indices only: a dynamic one would keep g_obj's array on a CPU driver's
-    // per-invocation stack and read it lane by lane.
-    uint i = level / 2u;
-    uvec4 o = i == 0u ? g_obj.level_origin[0] : (i == 1u ? g_obj.level_origin[1] : (i == 2u ? g_obj.level_origin[2] : g_obj.level_origin[3]));
+    // From the buffer, not g_obj's copy: an array indexed at run time in a copy lives on a CPU
+    // driver's per-invocation stack, and selecting among constant indices loads all four.
+    uvec4 o = objects[g_inst].level_origin[level / 2u];
     return (level % 2u == 0u) ? o.xy : o.zw;
 }
 

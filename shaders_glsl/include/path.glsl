@@ -119,7 +119,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         uint tri = triangle_perm[instances[inst].perm_offset + uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true))];
         vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
         float t = rayQueryGetIntersectionTEXT(rq, true);
-        g_obj = objects[inst];
+        obj_bind(inst);
         vec3 p = origin + dir * t;
         SurfaceHit s = surface_at(tri, bary, dir);
         vec3 n = s.n, albedo = s.albedo, emission = s.emission;

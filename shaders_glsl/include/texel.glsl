@@ -35,7 +35,7 @@ TexelPoint decode_texel(uvec2 t) {
     if (owner == VT_INVALID) return tp;
     tp.object = owner >> 4;
     tp.level = owner & 15u;
-    g_obj = objects[tp.object];
+    obj_bind(tp.object);
     uint r = htex_level_resolution(g_obj.quad_log2, tp.level);
     uvec2 d = t - obj_level_origin(tp.level);
     uint quad = (d.y / r) * g_obj.cols + d.x / r;

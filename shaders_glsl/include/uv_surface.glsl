@@ -14,7 +14,7 @@ const uint UV_GUTTER = 0x80000000u;
 UvObjectInfo g_uv;
 
 void uv_bind(uint object) {
-    g_obj = objects[object];
+    obj_bind(object);
     g_uv = uv_objects[object];
 }
 
