@@ -173,8 +173,10 @@ fn rasterized_visibility_matches_cpu_twin() {
     blob.camera.eye = glam::Vec3::new(0.0, 0.3, 2.6);
     let room = Scene::load(common::repo("scenes/stiff-room.toml")).unwrap();
     for (scene, w, h) in [(&cornell, 128, 128), (&cornell, 97, 61), (&blob, 128, 128), (&room, 96, 64)] {
-        let mut r = common::os_htex(&ctx, scene, w, h, |o| o.bounces = 0);
-        assert_eq!(r.options().primary, Primary::Raster, "rasterized visibility is the default");
+        let mut r = common::os_htex(&ctx, scene, w, h, |o| {
+            o.bounces = 0;
+            o.primary = Primary::Raster;
+        });
         r.render_frame().unwrap();
         let gpu: Vec<VisHit> = r.read_output("visibility").unwrap();
         let frame = scene.camera.frame(w, h);
@@ -183,6 +185,31 @@ fn rasterized_visibility_matches_cpu_twin() {
         // object space): small triangles far from the eye lose a little more.
         compare(scene, &frame, [0.0, 0.0], &gpu, &cpu).check(&format!("raster {} {w}×{h}", scene.name), 0.998, 2e-4);
     }
+    common::finish(ctx);
+}
+
+/// The default primary visibility rasterizes a scene with few triangles per pixel and traces a
+/// dense one (the draw costs per triangle, the rays per pixel); the plan, the graph and the
+/// renderer carry the resolved choice.
+#[test]
+fn auto_primary_rasterizes_coarse_scenes_and_traces_dense_ones() {
+    use shadel::engine::render::{Method, RenderOptions, RenderPlan};
+    let cornell = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
+    let blob = Scene::load(common::repo("scenes/blob.toml")).unwrap();
+    for (scene, size, want) in [(&cornell, 128, Primary::Raster), (&cornell, 8, Primary::Ray), (&blob, 128, Primary::Ray)] {
+        for method in [Method::OsHtex, Method::SsRestir] {
+            let o = RenderOptions { width: size, height: size, ..RenderOptions::for_scene(scene, method) };
+            assert_eq!(o.primary, Primary::Auto, "auto is the default");
+            let plan = RenderPlan::new(scene, &o).unwrap();
+            assert_eq!(plan.options.primary, want, "{} at {size}² with {method:?}", scene.name);
+            let compiled = plan.compile().unwrap();
+            assert_eq!(compiled.runs("rasterize"), want == Primary::Raster, "{} at {size}²", scene.name);
+        }
+    }
+    let ctx = common::gpu();
+    let r = common::os_htex(&ctx, &blob, 32, 32, |o| o.bounces = 0);
+    assert_eq!(r.options().primary, Primary::Ray, "the renderer reports what it runs");
+    drop(r);
     common::finish(ctx);
 }
 

@@ -110,8 +110,8 @@ pub struct MethodEntry {
     pub coarse_stochastic: Option<bool>,
     /// os-uv: gutter texels around each chart.
     pub gutter: Option<u32>,
-    /// os-htex, os-uv, ss-restir: `raster` (default) or `ray`, how each pixel's primary hit is
-    /// found (`--primary`).
+    /// os-htex, os-uv, ss-restir: `auto` (default), `raster` or `ray`, how each pixel's primary
+    /// hit is found (`--primary`).
     pub primary: Option<String>,
 }
 
@@ -160,9 +160,10 @@ impl MethodEntry {
         o.os_htex.coarse_stochastic = self.coarse_stochastic.unwrap_or(o.os_htex.coarse_stochastic);
         o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
         match self.primary.as_deref() {
-            None | Some("raster") => {}
+            None | Some("auto") => {}
+            Some("raster") => o.primary = shadel_engine::raster::Primary::Raster,
             Some("ray") => o.primary = shadel_engine::raster::Primary::Ray,
-            Some(p) => bail!("method `{}`: primary `{p}`: expected raster or ray", self.label()),
+            Some(p) => bail!("method `{}`: primary `{p}`: expected auto, raster or ray", self.label()),
         }
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)

@@ -30,27 +30,58 @@ use crate::shaders;
 /// How a frame finds each pixel's primary hit.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Primary {
-    /// Rasterize the instances (no rays).
+    /// Whichever of the two costs less for the scene at the frame's size ([`Primary::resolve`]).
     #[default]
+    Auto,
+    /// Rasterize the instances (no rays).
     Raster,
     /// One ray query per pixel.
     Ray,
 }
 
+/// Pixels per drawn triangle below which [`Primary::Auto`] traces instead of rasterizing. On
+/// lavapipe the draw costs about 1 µs per triangle (setup and binning, one thread) and a primary
+/// ray 0.2–0.6 µs per pixel: 100 k triangles took 97 ms to draw at 128² against 10 ms of rays.
+pub const PIXELS_PER_RASTER_TRIANGLE: u64 = 4;
+
 impl Primary {
     /// The name the CLI, the suites and `stats.json` use.
     pub fn name(self) -> &'static str {
         match self {
+            Primary::Auto => "auto",
             Primary::Raster => "raster",
             Primary::Ray => "ray",
         }
     }
+
+    /// The choice for a scene drawing `triangles` triangles into `pixels` pixels: `Auto`
+    /// rasterizes when there are at least [`PIXELS_PER_RASTER_TRIANGLE`] pixels per triangle and
+    /// traces otherwise; the others stay as they are.
+    ///
+    /// ```
+    /// use shadel_engine::raster::Primary;
+    /// assert_eq!(Primary::Auto.resolve(36, 128 * 128), Primary::Raster); // the Cornell box
+    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128), Primary::Ray); // a scanned bust
+    /// assert_eq!(Primary::Raster.resolve(100_000, 128 * 128), Primary::Raster);
+    /// ```
+    pub fn resolve(self, triangles: u64, pixels: u64) -> Primary {
+        match self {
+            Primary::Auto if triangles.saturating_mul(PIXELS_PER_RASTER_TRIANGLE) <= pixels => Primary::Raster,
+            Primary::Auto => Primary::Ray,
+            chosen => chosen,
+        }
+    }
+}
+
+/// Triangles the raster draw would hold: every instance's mesh, hidden ones too.
+pub fn scene_triangles(scene: &Scene) -> u64 {
+    scene.instances.iter().map(|i| scene.meshes[i.mesh as usize].triangles.len() as u64).sum()
 }
 
 /// Triangles of the raster draw: every instance's mesh, hidden instances too (they draw nothing
 /// but keep their run, so the draw's triangle ids do not move).
 pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
-    let n: u64 = scene.instances.iter().map(|i| scene.meshes[i.mesh as usize].triangles.len() as u64).sum();
+    let n = scene_triangles(scene);
     // Three vertices each in one draw, and ids in the visibility word's low 32 bits.
     if 3 * n > u32::MAX as u64 {
         return Err(OptionsError(format!("the scene's instances hold {n} triangles; rasterized visibility draws at most {} (use --primary ray)", u32::MAX / 3)));

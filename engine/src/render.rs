@@ -108,7 +108,8 @@ pub struct RenderOptions {
     /// ReSTIR GI settings shared by the methods that run it.
     pub restir: RestirOptions,
     /// How the frame finds each pixel's primary hit (os-htex, os-uv, ss-restir; pt traces its
-    /// paths from the eye): rasterized (default) or one ray query per pixel.
+    /// paths from the eye): rasterized, one ray query per pixel, or (default) whichever costs
+    /// less for the scene at this size ([`Primary::resolve`]).
     pub primary: Primary,
     /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
     /// density, extent) apply to os-uv too.
@@ -342,6 +343,10 @@ impl RenderPlan {
 
     fn with_target(scene: &Scene, options: &RenderOptions, target: bool) -> Result<Self, OptionsError> {
         options.validate()?;
+        // The plan (and the renderer, and stats.json) carry the resolved choice.
+        let mut resolved = options.clone();
+        resolved.primary = options.primary.resolve(crate::raster::scene_triangles(scene), options.width as u64 * options.height as u64);
+        let options = &resolved;
         let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
         // ReSTIR GI runs for either method exactly when there are bounces and something emits.
         let gi = options.bounces > 0 && lights > 0;
@@ -361,7 +366,7 @@ impl RenderPlan {
         };
         let triangles = match options.primary {
             Primary::Raster => crate::raster::draw_triangles(scene)?,
-            Primary::Ray => 0,
+            Primary::Ray | Primary::Auto => 0,
         };
         let graph = frame_graph(options, &method, target, triangles);
         Ok(RenderPlan { options: options.clone(), method, graph, features })
@@ -439,6 +444,12 @@ impl Renderer {
     }
 
     fn build(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: Option<TargetImage>) -> Result<Self, GpuError> {
+        // A compute-only queue cannot draw: the default traces there.
+        let mut options = options.clone();
+        if options.primary == Primary::Auto && !ctx.queue_has_graphics() {
+            options.primary = Primary::Ray;
+        }
+        let options = &options;
         let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
         let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         if compiled.runs("rasterize") && !ctx.queue_has_graphics() {
@@ -508,7 +519,7 @@ impl Renderer {
         };
         Ok(Renderer {
             ctx: ctx.clone(),
-            options: options.clone(),
+            options: plan.options.clone(),
             method: plan.method,
             scene: scene.clone(),
             scene_data,

@@ -31,6 +31,9 @@ pub enum Bias {
 /// How a frame finds each pixel's primary hit (`--primary`).
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum PrimaryArg {
+    /// Rasterize when the scene has at least 4 pixels per triangle, else trace (on lavapipe a
+    /// drawn triangle costs about what 4 primary rays do).
+    Auto,
     /// Rasterize the instances: no primary rays.
     Raster,
     /// One ray query per pixel.
@@ -40,6 +43,7 @@ pub enum PrimaryArg {
 impl PrimaryArg {
     pub fn engine(self) -> shadel_engine::raster::Primary {
         match self {
+            PrimaryArg::Auto => shadel_engine::raster::Primary::Auto,
             PrimaryArg::Raster => shadel_engine::raster::Primary::Raster,
             PrimaryArg::Ray => shadel_engine::raster::Primary::Ray,
         }
@@ -153,7 +157,7 @@ pub struct RenderFlags {
     pub no_coarse_stochastic: bool,
     /// os-htex, os-uv, ss-restir: how each pixel's primary hit is found (pt traces its paths
     /// from the eye either way).
-    #[arg(long, value_enum, default_value_t = PrimaryArg::Raster)]
+    #[arg(long, value_enum, default_value_t = PrimaryArg::Auto)]
     pub primary: PrimaryArg,
     /// Frames left out of every mean as warm-up (the first shades every shadel).
     #[arg(long, default_value_t = 1)]

@@ -68,7 +68,8 @@ fn bad_input_fails_with_a_message_and_leaves_no_output() {
 
 #[test]
 fn graph_export_shows_culled_nodes() {
-    let o = shadel().arg("graph").arg(repo("scenes/blob.toml")).output().unwrap();
+    // 100 k triangles at 256²: the default traces the primary hits, so ask for the draw.
+    let o = shadel().arg("graph").arg(repo("scenes/blob.toml")).args(["--primary", "raster"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let culled: Vec<&str> = json["culled"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
@@ -153,7 +154,10 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         assert_eq!(stats["method"], *method);
         assert_eq!(stats["sanitized"], 0, "{what}: nothing non-finite");
         // An unlit scene shades nothing, and prez reads the rasterized visibility: no ray at all.
-        let primary = if *method == "pt" || extra.contains(&"ray") { "ray" } else { "raster" };
+        // The default rasterizes where the scene has 4 pixels (of 256) per triangle.
+        let loaded = shadel_engine::scene::Scene::load(scene).unwrap();
+        let auto = shadel_engine::raster::Primary::Auto.resolve(shadel_engine::raster::scene_triangles(&loaded), 16 * 16).name();
+        let primary = if *method == "pt" || extra.contains(&"ray") { "ray" } else { auto };
         assert_eq!(stats["primary"], primary, "{what}");
         assert_eq!(names(&stats["graph"], "nodes").contains(&"rasterize".to_string()), primary == "raster", "{what}: the raster node runs");
         let unlit = scene.ends_with("blob.toml") && primary == "raster";
