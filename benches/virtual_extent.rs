@@ -28,6 +28,7 @@ fn main() {
         }
         let m = r.memory();
         let graph: u64 = m.graph.iter().map(|(_, b)| b).sum();
+        let frame = r.method_plan().object_space().unwrap().frame;
         let allocate: f64 = log.node_ms_mean().iter().filter(|(n, _)| n.starts_with("allocate")).map(|(_, ms)| ms).sum();
         println!(
             "| {extent}² | {:.1} | {:.1} | {:.2} | {:.2} | {} of {} | {:.1} | {:.2} | {allocate:.2} |",
@@ -35,8 +36,8 @@ fn main() {
             mib(m.resource("page table")),
             mib(m.resource("occupancy")),
             mib(m.resource("footprint mask")),
-            r.method_plan().object_space().unwrap().frame.groups,
-            r.method_plan().object_space().unwrap().frame.vt.group_count(),
+            frame.groups,
+            frame.vt.group_count(),
             mib(graph),
             log.frame_ms_mean().unwrap_or(f64::NAN)
         );
