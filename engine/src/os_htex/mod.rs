@@ -317,6 +317,10 @@ impl Plan {
     }
 }
 
+/// Workgroups of 64 that the clear nodes run at most, each invocation clearing a strided run of
+/// words: lavapipe pays per workgroup (512 of them for the occupancy took 0.25–0.35 ms).
+pub(crate) const CLEAR_WORKGROUPS: u32 = 16;
+
 /// Name of os-uv's seam-mask output (u32 per pixel).
 pub const SEAM_MASK: &str = "seam mask";
 
@@ -356,14 +360,18 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let pixel_groups = Dispatch::Fixed([width.div_ceil(8), height.div_ceil(8), 1]);
     // Every node takes the frame's push constants (set per frame by the renderer).
     let push = [0u8; std::mem::size_of::<FramePush>()];
-    // No clearing node: prez gets the occupancy and round 0's allocator the frame state zeroed
-    // (fills inside those nodes), and the renderer zeroes the stats before the frame.
+    g.node("clear", sh("clear", shaders::CLEAR))
+        .push_constants(&push)
+        .write(&mut occupancy)
+        .write(&mut frame_state)
+        .write(stats)
+        .dispatch(Dispatch::Fixed([(2 * frame.groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
     let prez = match (io.raster.is_some(), frame.surface) {
         (false, _) => k.prez,
         (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),
         (true, Surface::Uv) => sh("prez_uv_raster", shaders::PREZ_UV_RASTER),
     };
-    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).zeroed(&mut occupancy).read_write(&mut footprint_mask).read_write(stats);
+    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats);
     if let Some(hits) = &io.raster {
         n = n.read(hits);
     }
@@ -392,7 +400,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         } else {
             n.read_write(&mut scratch).read_write(&mut page_table).read_write(&mut slots)
         };
-        n = if round == 0 { n.zeroed(&mut frame_state) } else { n.read_write(&mut frame_state) };
+        n = n.read_write(&mut frame_state);
         // A remap allocator reads its own dispatch arguments, then rewrites the later rounds'.
         n = if round == 0 {
             n.dispatch(Dispatch::Fixed([1, 1, 1])).write(&mut args)

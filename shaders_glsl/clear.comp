@@ -1,0 +1,34 @@
+#version 460
+// os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
+// `clear_shade_list`: the shade list's header, before shade select.
+// variant: clear_shade_list -DSHADE_LIST
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+layout(local_size_x = 64) in;
+// Each invocation clears every (workgroups · 64)-th word: a few workgroups, since a CPU driver
+// pays per workgroup (CLEAR_WORKGROUPS in os_htex::declare).
+#if defined(SHADE_LIST)
+#include "vt.glsl"
+layout(set = 0, binding = 0, std430) writeonly buffer ShadeList { uint shade_list[]; };
+
+void main() {
+    // Empty, both dispatches of zero workgroups.
+    uint i = gl_GlobalInvocationID.x;
+    if (i < SHADE_LIST_HEADER) {
+        bool x = i == SHADE_LIST_SHADE_ARGS || i == SHADE_LIST_SPATIAL_ARGS;
+        shade_list[i] = (i < SHADE_LIST_SHADE_ARGS || x) ? 0u : 1u;
+    }
+}
+#else
+layout(set = 0, binding = 0, std430) writeonly buffer Occupancy { uint occupancy[]; };
+layout(set = 0, binding = 1, std430) writeonly buffer FrameState { uint frame_state[]; };
+layout(set = 0, binding = 2, std430) writeonly buffer Stats { uint stats[]; };
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    uint stride = gl_NumWorkGroups.x * 64u;
+    for (uint k = i; k < 2u * pc.group_count; k += stride) occupancy[k] = 0u;
+    if (i < 4u) frame_state[i] = 0u;
+    if (i < 16u) stats[i] = 0u;
+}
+#endif
