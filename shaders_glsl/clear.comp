@@ -2,12 +2,21 @@
 // os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
 // `clear_shade_list`: the shade list's header, before shade select.
 // variant: clear_shade_list -DSHADE_LIST
+// `clear_raster`: the rasterized visibility (two words per pixel), before the raster draw.
+// variant: clear_raster -DRASTER
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 layout(local_size_x = 64) in;
 // Each invocation clears every (workgroups · 64)-th word: a few workgroups, since a CPU driver
 // pays per workgroup (CLEAR_WORKGROUPS in os_htex::declare).
-#if defined(SHADE_LIST)
+#if defined(RASTER)
+layout(set = 0, binding = 0, std430) writeonly buffer RasterHits { uint raster_hits[]; };
+
+void main() {
+    uint stride = gl_NumWorkGroups.x * 64u;
+    for (uint k = gl_GlobalInvocationID.x; k < 2u * pc.cam.size.x * pc.cam.size.y; k += stride) raster_hits[k] = 0u;
+}
+#elif defined(SHADE_LIST)
 #include "vt.glsl"
 layout(set = 0, binding = 0, std430) writeonly buffer ShadeList { uint shade_list[]; };
 

@@ -1,7 +1,6 @@
 //! The render graph on lavapipe with synchronization validation: a six-node compute graph
-//! (scan → indirect arguments → indirect dispatch into a zeroed accumulator → tick with history
-//! → reduce, plus a feature node and a dead node) gives the right numbers for random inputs,
-//! every frame (the accumulator does not keep last frame's sum); history holds last frame's
+//! (scan → indirect arguments → indirect dispatch → tick with history → reduce, plus a feature
+//! node and a dead node) gives the right numbers for random inputs; history holds last frame's
 //! value; the dead node does not run and its resources are not allocated; the feature node
 //! disappears when its feature is off.
 mod common;
@@ -37,10 +36,11 @@ fn graph() -> Graph {
         .read(&values)
         .read(&sums)
         .write(&mut args)
+        .write(&mut acc)
         .spec(&[N]);
     g.node("accumulate", shader("rg_test_accumulate", test_shaders::RG_TEST_ACCUMULATE))
         .read(&values)
-        .zeroed(&mut acc)
+        .read_write(&mut acc)
         .spec(&[N])
         .dispatch_indirect(&args, 0);
     g.node("debug", shader("rg_test_debug", test_shaders::RG_TEST_DEBUG)).read(&values).read_write(&mut counter).write(&mut scratch);

@@ -1,16 +1,26 @@
-//! Rasterized primary visibility, the frame's first node under [`Primary::Raster`]: `rasterize`
-//! draws every instance's triangles (`raster_visibility.vert` / `.frag`) into one 64-bit word per
-//! pixel, each pixel keeping its nearest fragment as (1/w) << 32 | draw triangle. The methods'
-//! first pass (os-htex's and os-uv's prez, ss-restir's G-buffer) then reads each pixel's hit from
-//! there (`raster.glsl`) instead of tracing a primary ray: on lavapipe a ray costs the same in
-//! every pass, and a primary ray per pixel was a third of all the rays of a frame.
+//! Rasterized primary visibility, the frame's first nodes under [`Primary::Raster`] (the
+//! default): `clear raster` zeroes one 64-bit word per pixel and `rasterize` draws every
+//! instance's triangles into them (`raster_visibility.vert` / `.frag`), each pixel keeping its
+//! nearest fragment as (1/w) << 32 | draw triangle. The methods' first pass (os-htex's and os-uv's
+//! prez, ss-restir's G-buffer) then reads each pixel's hit from there (`raster.glsl`) instead of
+//! tracing a primary ray: on lavapipe a ray costs the same in every pass, and a primary ray per
+//! pixel was a third of all the rays of a frame.
 //!
-//! The draw's node zeroes the words itself before drawing ([`shadel_rg::Access::ZeroedWrite`]):
-//! a clearing node of its own cost 0.15–0.3 ms on lavapipe, where every node costs a fixed time
-//! whatever its work.
+//! The draw's triangles are the instances' in instance order ([`crate::accel::GpuInstanceInfo`]'s
+//! `draw_offset`); the barycentrics and distance come from intersecting the pixel's ray with the
+//! kept triangle, as the ray query would report them. The CPU twins: [`instance_of`] and
+//! [`resolve_hit`].
+//!
+//! ```
+//! use shadel_engine::raster::{instance_of, resolve_hit};
+//! // Instances of 4, 0 and 6 triangles: draw triangle 5 is the third one's second.
+//! assert_eq!(instance_of(&[0, 4, 4], 5), 2);
+//! let ([b1, b2], t) = resolve_hit([0.0, 0.0, -2.0], [1.0, 0.0, -2.0], [0.0, 1.0, -2.0], [0.0; 3], [0.0, 0.0, -1.0]);
+//! assert_eq!((b1, b2, t), (0.0, 0.0, 2.0));
+//! ```
 
 use glam::Vec3;
-use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, GraphBuilder, Lifetime, Shader};
+use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::FramePush;
 use crate::render::{FrameIo, OptionsError};
@@ -79,15 +89,18 @@ pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
     Ok(n as u32)
 }
 
-/// Declares `rasterize` for a `triangles`-triangle draw at the frame's size; returns the
-/// visibility words the methods' first pass reads.
+/// Declares `clear raster` and `rasterize` for a `triangles`-triangle draw at the frame's size;
+/// returns the visibility words the methods' first pass reads.
 pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32) -> BufferHandle {
     let (w, h) = io.size;
     let mut hits = g.buffer("raster visibility", RgBuffer { size: 8 * w as u64 * h as u64 }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
+    // A few workgroups, each invocation clearing a strided run (a CPU driver pays per workgroup).
+    let groups = (2 * w as u64 * h as u64).div_ceil(64).clamp(1, crate::os_htex::CLEAR_WORKGROUPS as u64) as u32;
+    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).push_constants(&push).write(&mut hits).dispatch(Dispatch::Fixed([groups, 1, 1]));
     g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT })
         .push_constants(&push)
-        .zeroed(&mut hits)
+        .read_write(&mut hits)
         .external()
         .draw(Shader { name: "raster_visibility_frag", spirv: shaders::RASTER_VISIBILITY_FRAG }, 3 * triangles, [w, h]);
     hits

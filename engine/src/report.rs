@@ -267,7 +267,7 @@ impl RenderLog {
             put("pool_bytes", json!(memory.resource("pool")));
             put("fully_resident_bytes", json!(resident_bytes));
             if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
-                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| ["prez", "rasterize"].contains(&n.as_str()) || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
+                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| ["prez", "rasterize", "clear raster"].contains(&n.as_str()) || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
                 put("prez_allocate_remap_share", json!(front / ms));
             }
         }

@@ -95,10 +95,6 @@ pub enum Access {
     ShaderWrite,
     /// Read and written by a compute shader (in-place update: reads version v, makes v + 1).
     ShaderReadWrite,
-    /// A buffer the executor zeroes at the node's start (a fill inside the node), then read and
-    /// written by its shaders: previous contents not needed, and no clearing node of its own (on
-    /// a CPU driver every node costs a fixed time, whatever its work).
-    ZeroedWrite,
     /// Read as indirect dispatch arguments.
     IndirectRead,
     /// Read or written by transfers, or read by the host (for imports).
@@ -112,7 +108,7 @@ impl Access {
         matches!(self, Access::ShaderRead | Access::ShaderReadWrite | Access::IndirectRead | Access::Transfer)
     }
     pub fn writes(self) -> bool {
-        matches!(self, Access::ShaderWrite | Access::ShaderReadWrite | Access::ZeroedWrite | Access::Transfer)
+        matches!(self, Access::ShaderWrite | Access::ShaderReadWrite | Access::Transfer)
     }
 }
 
@@ -359,22 +355,6 @@ impl NodeBuilder<'_> {
     /// Binds `h` for writing; `h` now names the new version.
     pub fn write<T>(mut self, h: &mut Handle<T>) -> Self {
         self.push(h.id, h.version, Access::ShaderWrite);
-        h.version += 1;
-        self
-    }
-
-    /// Binds buffer `h` zeroed: the executor fills it with zeros at the node's start, then the
-    /// node's shaders read and write it ([`Access::ZeroedWrite`]); `h` now names the new version.
-    ///
-    /// ```
-    /// use shadel_rg::{BufferDesc, GraphBuilder, Lifetime, Shader};
-    /// let mut g = GraphBuilder::new();
-    /// let mut counts = g.buffer("counts", BufferDesc { size: 1024 }, Lifetime::Transient);
-    /// g.node("count", Shader { name: "count", spirv: &[] }).zeroed(&mut counts);
-    /// assert_eq!(counts.version, 1);
-    /// ```
-    pub fn zeroed(mut self, h: &mut BufferHandle) -> Self {
-        self.push(h.id, h.version, Access::ZeroedWrite);
         h.version += 1;
         self
     }

@@ -591,25 +591,6 @@ impl Executor {
         }
     }
 
-    /// Zeroes the node's [`crate::desc::Access::ZeroedWrite`] buffers, for its shaders (the
-    /// graph's barrier before the node waited for their earlier users).
-    unsafe fn zero_fill(&self, cmd: vk::CommandBuffer, node: &crate::desc::Node, parity: usize) {
-        let d = &self.dev.device;
-        let buffers: Vec<vk::Buffer> = node.uses.iter().filter(|u| u.access == crate::desc::Access::ZeroedWrite).map(|u| self.phys[parity][u.resource.0 as usize].buffer).collect();
-        if buffers.is_empty() {
-            return;
-        }
-        for &b in &buffers {
-            d.cmd_fill_buffer(cmd, b, 0, vk::WHOLE_SIZE, 0);
-        }
-        let filled = [vk::MemoryBarrier2::default()
-            .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
-            .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-            .dst_stage_mask(node.pipeline_stages())
-            .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)];
-        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&filled));
-    }
-
     /// One draw of `vertices` vertices over an `extent` render area with no attachments (the
     /// raster node's pipeline is bound).
     unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], vertices: u32) {
@@ -645,7 +626,6 @@ impl Executor {
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q);
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 2);
                 self.bind_node(cmd, pos, node, parity);
-                self.zero_fill(cmd, node, parity);
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
                     Dispatch::FromExtent { resource, local, element_bytes } => {

@@ -21,7 +21,7 @@
 //! name = "scan"
 //! shader = "rg_test_scan"          # resolved by the caller
 //! spec = [4096]
-//! uses = [{ read = "values" }, { write = "image" }]   # binding order; also read_write, zeroed
+//! uses = [{ read = "values" }, { write = "image" }]   # binding order
 //! dispatch = { extent = "image", local = [8, 8] }     # or { fixed = [1, 1, 1] } or { indirect = "args", offset = 0 }
 //! feature = "gi"                   # optional
 //! external = true                  # binds the engine's set 1 (scene data)
@@ -90,7 +90,6 @@ enum UseFile {
     Read(String),
     Write(String),
     ReadWrite(String),
-    Zeroed(String),
 }
 
 #[derive(Deserialize)]
@@ -202,7 +201,6 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
                 UseFile::Read(s) => (s, Access::ShaderRead),
                 UseFile::Write(s) => (s, Access::ShaderWrite),
                 UseFile::ReadWrite(s) => (s, Access::ShaderReadWrite),
-                UseFile::Zeroed(s) => (s, Access::ZeroedWrite),
             };
             let (id, v) = resolve(&element, s, &version)?;
             uses.push(Use { resource: id, version: v, access });

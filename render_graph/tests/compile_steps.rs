@@ -291,40 +291,6 @@ fn barriers_raw_war_waw_rar_on_buffers() {
 }
 
 #[test]
-fn a_zeroed_use_waits_for_earlier_users_at_the_fill_and_is_waited_for_as_a_write() {
-    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
-    use Access::*;
-    let b = barriers_for(ResourceDesc::Buffer(buf(64)), &[ShaderWrite, ShaderRead, ZeroedWrite, ShaderRead, ZeroedWrite]);
-    let hazards: Vec<Vec<Hazard>> = b.iter().map(|v| v.iter().map(|b| b.hazard).collect()).collect();
-    assert_eq!(hazards, vec![vec![], vec![Hazard::ReadAfterWrite], vec![Hazard::WriteAfterRead], vec![Hazard::ReadAfterWrite], vec![Hazard::WriteAfterRead]]);
-    // The fill is a transfer: the wait before it covers the transfer stage as well as the shader.
-    let war = b[2][0];
-    assert_eq!(war.dst_stage, S::ALL_TRANSFER | S::COMPUTE_SHADER);
-    assert!(war.dst_access.contains(A::TRANSFER_WRITE | A::SHADER_STORAGE_WRITE));
-    // Its reader waits for the fill's and the shader's writes.
-    let raw = b[3][0];
-    assert_eq!(raw.src_stage, S::ALL_TRANSFER | S::COMPUTE_SHADER);
-    assert_eq!(raw.src_access, A::TRANSFER_WRITE | A::SHADER_STORAGE_WRITE);
-    // A zeroed use does not read the version before it: the node writing that version is dead.
-    let mut g = GraphBuilder::new();
-    let mut acc = g.buffer("acc", buf(64), Lifetime::Transient);
-    let mut out = g.buffer("out", buf(64), Lifetime::Transient);
-    g.node("fill first", sh("x")).write(&mut acc);
-    g.node("count", sh("x")).zeroed(&mut acc);
-    g.node("sum", sh("x")).read(&acc).write(&mut out);
-    g.output(&out);
-    let c = compile(&g.build(), &[]).unwrap();
-    assert!(!c.runs("fill first") && c.runs("count"));
-    // Images cannot be zeroed.
-    let mut g = GraphBuilder::new();
-    let mut img = g.image("img", IMG, Lifetime::Transient);
-    g.node("n", sh("x")).write(&mut img);
-    let mut graph = g.build();
-    graph.nodes[0].uses[0].access = ZeroedWrite;
-    assert!(matches!(err(&graph), CompileError::BadAccess { access: ZeroedWrite, .. }));
-}
-
-#[test]
 fn barriers_raw_war_waw_rar_on_images_with_layouts() {
     use Access::*;
     let b = barriers_for(ResourceDesc::Image(IMG), &[ShaderWrite, ShaderRead, ShaderRead, ShaderReadWrite, ShaderWrite]);

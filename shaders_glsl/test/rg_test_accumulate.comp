@@ -1,6 +1,5 @@
 #version 460
-// Render-graph test node (dispatched indirectly): every invocation adds one value to the
-// accumulator, which the executor zeroes at the node's start (a `zeroed` use).
+// Render-graph test node (dispatched indirectly): every invocation adds one value.
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint N = 4096;
 layout(set = 0, binding = 0, std430) readonly buffer Values { uint values[]; };

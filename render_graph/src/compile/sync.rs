@@ -39,8 +39,6 @@ pub fn stage_access(a: Access) -> (vk::PipelineStageFlags2, vk::AccessFlags2) {
         Access::ShaderRead => (S::COMPUTE_SHADER, A::SHADER_STORAGE_READ),
         Access::ShaderWrite => (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
         Access::ShaderReadWrite => (S::COMPUTE_SHADER, A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE),
-        // The fill, then the node's shaders (`synchronize` adds the node's shader stages).
-        Access::ZeroedWrite => (S::ALL_TRANSFER, A::TRANSFER_WRITE | A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE),
         Access::IndirectRead => (S::DRAW_INDIRECT, A::INDIRECT_COMMAND_READ),
         Access::Transfer => (S::ALL_TRANSFER, A::TRANSFER_READ | A::TRANSFER_WRITE),
         Access::None => (S::NONE, A::NONE),
@@ -125,8 +123,6 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
             let (mut stage, access) = stage_access(u.access);
             if stage == S::COMPUTE_SHADER {
                 stage = node.pipeline_stages();
-            } else if u.access == Access::ZeroedWrite {
-                stage |= node.pipeline_stages();
             }
             let first_use = !std::mem::replace(&mut touched[u.resource.0 as usize], true);
             if let (true, Some(slot)) = (first_use, slot_of(u.resource)) {

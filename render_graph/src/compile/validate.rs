@@ -31,7 +31,7 @@ pub enum CompileError {
     EmptyResource { resource: String },
     #[error("output `{resource}` version {version} is never produced")]
     OutputNotProduced { resource: String, version: u32 },
-    #[error("node `{node}` uses `{resource}` with access {access:?}, which a node cannot use on it")]
+    #[error("node `{node}` uses `{resource}` with access {access:?}, which a node cannot use")]
     BadAccess { node: String, resource: String, access: Access },
     /// A raster node needs a fragment shader and a draw; a compute node neither.
     #[error("node `{node}`: {message}")]
@@ -138,9 +138,6 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
             }
             if u.access.writes() && res.history_of.is_some() {
                 return Err(CompileError::WriteToHistory { node: node.name.clone(), resource: res.name.clone() });
-            }
-            if u.access == Access::ZeroedWrite && res.desc.kind() != ResourceKind::Buffer {
-                return Err(CompileError::BadAccess { node: node.name.clone(), resource: res.name.clone(), access: u.access });
             }
             if u.access == Access::IndirectRead && res.desc.kind() != ResourceKind::Buffer {
                 return Err(CompileError::KindMismatch {
