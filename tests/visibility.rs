@@ -188,6 +188,44 @@ fn rasterized_visibility_matches_cpu_twin() {
     common::finish(ctx);
 }
 
+/// Culling the back faces of closed meshes changes no pixel: the table's plates, fruit and top
+/// (closed, seen from outside) and a closed box seen from inside with a ball in it (the box
+/// drawn whole, the ball culled) give the same visibility as drawing every face, word for word.
+#[test]
+fn back_face_culling_of_closed_meshes_changes_no_pixel() {
+    let ctx = common::gpu();
+    let table = Scene::load(common::repo("scenes/table.toml")).unwrap();
+    let mut room = Scene::from_mesh(generate::cuboid("room", glam::Vec3::splat(-2.0), glam::Vec3::splat(2.0)), vec![Material::default()]);
+    room.meshes.push(generate::sphere("ball", 12, 24, |_| 0.5));
+    room.instances.push(shadel::engine::scene::Instance { mesh: 1, transform: glam::Mat4::from_translation(glam::Vec3::new(0.3, -0.2, -1.0)), texel_density: None });
+    room.camera.eye = glam::Vec3::new(0.0, 0.5, 1.5);
+    room.camera.target = glam::Vec3::new(0.0, -0.5, -2.0);
+    let ball = room.meshes[1].triangles.len() as u64;
+    for (scene, want) in [(&table, None), (&room, Some(ball))] {
+        let mut runs = Vec::new();
+        for cull in [true, false] {
+            let mut r = common::os_htex(&ctx, scene, 96, 96, |o| {
+                o.primary = Primary::Raster;
+                o.raster_cull = cull;
+            });
+            r.render_frame().unwrap();
+            let culled = r.raster_culled_triangles();
+            let vis: Vec<VisHit> = r.read_output("visibility").unwrap();
+            runs.push((culled, bytemuck::cast_slice::<VisHit, u32>(&vis).to_vec()));
+        }
+        let (culled, off) = (runs[0].0, runs[1].0);
+        assert_eq!(off, 0, "{}: nothing culled when asked not to", scene.name);
+        match want {
+            Some(n) => assert_eq!(culled, n, "{}: only the ball (the eye is inside the box)", scene.name),
+            None => assert!(culled > scene.meshes.iter().map(|m| m.triangles.len() as u64).sum::<u64>() / 2, "{}: most triangles are closed", scene.name),
+        }
+        let differing = runs[0].1.iter().zip(&runs[1].1).filter(|(a, b)| a != b).count();
+        assert_eq!(differing, 0, "{}: culling changed {differing} visibility words", scene.name);
+        assert!(runs[0].1.chunks(6).any(|h| h[0] != u32::MAX), "{}: something is seen", scene.name);
+    }
+    common::finish(ctx);
+}
+
 /// The default primary visibility rasterizes a scene with few triangles per pixel and traces a
 /// dense one (the draw costs per triangle, the rays per pixel); the plan, the graph and the
 /// renderer carry the resolved choice.

@@ -113,6 +113,9 @@ pub struct MethodEntry {
     /// os-htex, os-uv, ss-restir: `auto` (default), `raster` or `ray`, how each pixel's primary
     /// hit is found (`--primary`).
     pub primary: Option<String>,
+    /// os-htex, os-uv, ss-restir: false draws the back faces of closed meshes too
+    /// (`--no-raster-cull`).
+    pub raster_cull: Option<bool>,
 }
 
 impl MethodEntry {
@@ -165,6 +168,7 @@ impl MethodEntry {
             Some("ray") => o.primary = shadel_engine::raster::Primary::Ray,
             Some(p) => bail!("method `{}`: primary `{p}`: expected auto, raster or ray", self.label()),
         }
+        o.raster_cull = self.raster_cull.unwrap_or(o.raster_cull);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)
     }

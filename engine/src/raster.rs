@@ -19,12 +19,14 @@
 //! assert_eq!((b1, b2, t), (0.0, 0.0, 2.0));
 //! ```
 
-use glam::Vec3;
-use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
+use std::collections::HashMap;
+
+use glam::{Mat4, Vec3};
+use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, RasterDraw, Shader};
 
 use crate::frame::FramePush;
 use crate::render::{FrameIo, OptionsError};
-use crate::scene::Scene;
+use crate::scene::{Mesh, Scene};
 use crate::shaders;
 
 /// How a frame finds each pixel's primary hit.
@@ -106,6 +108,101 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32) -> BufferHand
     hits
 }
 
+/// Whether a mesh is a closed solid facing outward, seen from outside of which every back face
+/// lies behind a front face of the same mesh: with vertices welded by position (and triangles
+/// that collapse to a line or point left out), every edge is run once in each direction, and
+/// every connected part encloses a positive volume (so a part facing inward, even a cavity's
+/// shell, makes the mesh refused). The draw may then cull the mesh's back
+/// faces wherever the eye is outside its bounds ([`draws`]), leaving each pixel's nearest
+/// triangle as it was.
+///
+/// ```
+/// use shadel_engine::raster::closed_outward;
+/// use shadel_engine::scene::generate;
+/// assert!(closed_outward(&generate::cuboid("box", [-1.0; 3].into(), [1.0; 3].into())));
+/// assert!(!closed_outward(&generate::plane(1))); // open
+/// ```
+pub fn closed_outward(mesh: &Mesh) -> bool {
+    let mut welded: HashMap<[u32; 3], u32> = HashMap::new();
+    let ids: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let next = welded.len() as u32;
+            *welded.entry(p.to_array().map(f32::to_bits)).or_insert(next)
+        })
+        .collect();
+    // (runs a → b with a < b, runs b → a) per undirected edge, and the parts by union-find.
+    let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::new();
+    let mut parent: Vec<u32> = (0..welded.len() as u32).collect();
+    fn root(parent: &mut [u32], mut v: u32) -> u32 {
+        while parent[v as usize] != v {
+            parent[v as usize] = parent[parent[v as usize] as usize];
+            v = parent[v as usize];
+        }
+        v
+    }
+    let mut kept = Vec::with_capacity(mesh.triangles.len());
+    for t in &mesh.triangles {
+        let Some(v) = t.iter().map(|&i| ids.get(i as usize).copied()).collect::<Option<Vec<u32>>>() else { return false };
+        if v[0] == v[1] || v[1] == v[2] || v[2] == v[0] {
+            continue;
+        }
+        for k in 0..3 {
+            let (a, b) = (v[k], v[(k + 1) % 3]);
+            let e = edges.entry((a.min(b), a.max(b))).or_default();
+            if a < b { e.0 += 1 } else { e.1 += 1 }
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            parent[ra as usize] = rb;
+        }
+        kept.push([t[0], t[1], t[2], v[0]]);
+    }
+    if kept.is_empty() || edges.values().any(|&(f, b)| (f, b) != (1, 1)) {
+        return false;
+    }
+    // Six times each part's signed volume, in f64 about the mesh's first vertex.
+    let origin = mesh.positions[kept[0][0] as usize].as_dvec3();
+    let mut volume: HashMap<u32, f64> = HashMap::new();
+    for [a, b, c, v0] in kept {
+        let p = |i: u32| mesh.positions[i as usize].as_dvec3() - origin;
+        *volume.entry(root(&mut parent, v0)).or_default() += p(a).dot(p(b).cross(p(c)));
+    }
+    volume.values().all(|&v| v > 0.0)
+}
+
+/// The raster node's draws for one frame: each shown instance's run of the draw (hidden ones
+/// draw nothing), culling back faces where its mesh is `closed` ([`closed_outward`]), its
+/// transform keeps orientation and `eye` is outside its world bounds; consecutive runs alike
+/// are merged into one draw. `transforms`: each instance's this frame.
+pub fn draws(scene: &Scene, closed: &[bool], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<RasterDraw> {
+    let mut out: Vec<RasterDraw> = Vec::new();
+    let mut first = 0u32;
+    for (i, inst) in scene.instances.iter().enumerate() {
+        let mesh = &scene.meshes[inst.mesh as usize];
+        let count = 3 * mesh.triangles.len() as u32;
+        let t = transforms.get(i).copied().unwrap_or(inst.transform);
+        if visible.get(i).copied().unwrap_or(true) && count > 0 {
+            let cull = closed.get(inst.mesh as usize).copied().unwrap_or(false) && t.determinant() > 0.0 && !inside_bounds(mesh, t, eye);
+            match out.last_mut() {
+                Some(d) if d.cull_back_faces == cull && d.first_vertex + d.vertex_count == first => d.vertex_count += count,
+                _ => out.push(RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull }),
+            }
+        }
+        first += count;
+    }
+    out
+}
+
+/// Whether `eye` is in (or within a ten-thousandth of its size of) the world bounds of `mesh`
+/// placed by `t`.
+fn inside_bounds(mesh: &Mesh, t: Mat4, eye: Vec3) -> bool {
+    let (lo, hi) = mesh.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let corners = (0..8).map(|k| t.transform_point3(Vec3::new([lo.x, hi.x][k & 1], [lo.y, hi.y][(k >> 1) & 1], [lo.z, hi.z][k >> 2])));
+    let (wlo, whi) = corners.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
+    let margin = 1e-4 * (whi - wlo).max_element() + f32::MIN_POSITIVE;
+    !(eye.cmplt(wlo - margin).any() || eye.cmpgt(whi + margin).any())
+}
+
 /// Twin of `raster_instance` (raster.glsl): the instance whose run of the draw holds draw
 /// triangle `g`, given each instance's first draw triangle (non-decreasing).
 pub fn instance_of(draw_offsets: &[u32], g: u32) -> usize {
@@ -138,4 +235,85 @@ pub fn resolve_hit(a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3], dir: [f32
     let sum = u + v;
     let bary = if sum > 1.0 { [u / sum, v / sum] } else { [u, v] };
     (bary, t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{generate, Instance};
+
+    fn cube() -> Mesh {
+        generate::cuboid("cube", Vec3::splat(-1.0), Vec3::splat(1.0))
+    }
+
+    #[test]
+    fn closed_outward_accepts_solids_and_refuses_open_inverted_or_broken_meshes() {
+        assert!(closed_outward(&cube()));
+        // Poles of repeated vertices collapse triangles, which are left out.
+        assert!(closed_outward(&generate::sphere("ball", 8, 16, |_| 1.0)));
+        assert!(closed_outward(&generate::cylinder("plate", 12, 0.3, 0.05, false)));
+        assert!(!closed_outward(&generate::cylinder("cup", 12, 0.1, 0.2, true)), "open top");
+        let mut hole = cube();
+        hole.triangles.pop();
+        assert!(!closed_outward(&hole), "a missing triangle leaves a boundary");
+        let mut inverted = cube();
+        inverted.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+        assert!(!closed_outward(&inverted), "faces inward");
+        let mut flipped = cube();
+        flipped.triangles[0].swap(1, 2);
+        assert!(!closed_outward(&flipped), "one triangle against its neighbours");
+        // A part facing inward is refused even where the total volume is positive: a separate
+        // one could be seen from outside; a cavity's shell could not, but is refused too.
+        let inner = generate::cuboid("inner", Vec3::splat(-0.5), Vec3::splat(0.5));
+        let mut hollow = cube();
+        hollow.positions.extend(&inner.positions);
+        hollow.triangles.extend(inner.triangles.iter().map(|t| [t[0] + 8, t[2] + 8, t[1] + 8]));
+        assert!(!closed_outward(&hollow), "a cavity's shell: refused (conservative)");
+        let mut pair = cube();
+        pair.positions.extend(inner.positions.iter().map(|p| *p + Vec3::new(5.0, 0.0, 0.0)));
+        pair.triangles.extend(inner.triangles.iter().map(|t| [t[0] + 8, t[1] + 8, t[2] + 8]));
+        assert!(closed_outward(&pair), "two solids facing outward");
+        let mut two = cube();
+        two.positions.extend(inner.positions.iter().map(|p| *p + Vec3::new(5.0, 0.0, 0.0)));
+        two.triangles.extend(inner.triangles.iter().map(|t| [t[0] + 8, t[2] + 8, t[1] + 8]));
+        assert!(!closed_outward(&two), "a separate part facing inward");
+        let mut broken = cube();
+        broken.triangles[3][0] = 99;
+        assert!(!closed_outward(&broken), "an index out of range");
+        // Unwelded corners (a box of 24 vertices) are welded by position.
+        let mut unwelded = cube();
+        let old = std::mem::take(&mut unwelded.positions);
+        for t in unwelded.triangles.iter_mut() {
+            for v in t.iter_mut() {
+                unwelded.positions.push(old[*v as usize]);
+                *v = unwelded.positions.len() as u32 - 1;
+            }
+        }
+        assert!(closed_outward(&unwelded));
+    }
+
+    #[test]
+    fn draws_cull_closed_instances_seen_from_outside_and_merge_runs() {
+        let mut scene = Scene::from_mesh(cube(), vec![Default::default()]);
+        scene.meshes.push(generate::plane(1));
+        let at = |x: f32| Mat4::from_translation(Vec3::new(x, 0.0, 0.0));
+        scene.instances = vec![
+            Instance { mesh: 0, transform: at(0.0), texel_density: None },
+            Instance { mesh: 0, transform: at(4.0), texel_density: None },
+            Instance { mesh: 1, transform: at(8.0), texel_density: None },
+            Instance { mesh: 0, transform: at(12.0) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)), texel_density: None },
+        ];
+        let closed: Vec<bool> = scene.meshes.iter().map(closed_outward).collect();
+        assert_eq!(closed, [true, false]);
+        let transforms: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+        let (cube_v, plane_v) = (36, 3 * scene.meshes[1].triangles.len() as u32);
+        let d = |first, count, cull| RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull };
+        // From outside everything: both cubes culled (one draw), the plane and the mirrored cube not.
+        let eye = Vec3::new(0.0, 0.0, 10.0);
+        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], eye), [d(0, 2 * cube_v, true), d(2 * cube_v, plane_v + cube_v, false)]);
+        // From inside the first cube: that one is drawn whole.
+        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [d(0, cube_v, false), d(cube_v, cube_v, true), d(2 * cube_v, plane_v + cube_v, false)]);
+        // Hidden instances draw nothing; the others keep their runs.
+        assert_eq!(draws(&scene, &closed, &transforms, &[false, true, false, true], eye), [d(cube_v, cube_v, true), d(2 * cube_v + plane_v, cube_v, false)]);
+    }
 }

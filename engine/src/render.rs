@@ -111,6 +111,10 @@ pub struct RenderOptions {
     /// paths from the eye): rasterized, one ray query per pixel, or (default) whichever costs
     /// less for the scene at this size ([`Primary::resolve`]).
     pub primary: Primary,
+    /// Rasterized visibility: cull the back faces of closed, outward meshes while the eye is
+    /// outside their bounds (default; `raster::closed_outward`), which leaves every pixel's
+    /// nearest triangle as it is and spares the draw about half of their triangles.
+    pub raster_cull: bool,
     /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
     /// density, extent) apply to os-uv too.
     pub os_htex: OsHtexOptions,
@@ -167,6 +171,7 @@ impl RenderOptions {
             seed: 0,
             restir: RestirOptions::default(),
             primary: Primary::default(),
+            raster_cull: true,
             os_htex: OsHtexOptions::default(),
             os_uv: OsUvOptions::default(),
         }
@@ -429,6 +434,12 @@ pub struct Renderer {
     moved: bool,
     /// The animation (instances and camera path) held at this frame (None: it plays).
     held_at: Option<u32>,
+    /// Per mesh, whether the draw may cull its back faces (empty: no culling, or no draw).
+    raster_closed: Vec<bool>,
+    /// Each instance's transform in the frame being prepared.
+    transforms: Vec<Mat4>,
+    /// Triangles the next frame draws with back faces culled.
+    culled_triangles: u64,
 }
 
 impl Renderer {
@@ -468,6 +479,8 @@ impl Renderer {
             )));
         }
         let transforms = scene.at_frame(0);
+        // Which meshes the draw may cull the back faces of (none when nothing is drawn).
+        let raster_closed: Vec<bool> = if compiled.runs("rasterize") && options.raster_cull { scene.meshes.iter().map(crate::raster::closed_outward).collect() } else { Vec::new() };
         let space = match &plan.method {
             MethodPlan::OsHtex(p) => SurfaceSpace::Htex(&p.baked, &p.vt),
             MethodPlan::OsUv(p) => SurfaceSpace::Uv(&p.layout),
@@ -534,7 +547,16 @@ impl Renderer {
             visible: vec![true; scene.instances.len()],
             moved: false,
             held_at: None,
+            raster_closed,
+            transforms,
+            culled_triangles: 0,
         })
+    }
+
+    /// Triangles the prepared frame draws with their back faces culled (`RenderOptions::raster_cull`;
+    /// 0 when it traces its primary hits).
+    pub fn raster_culled_triangles(&self) -> u64 {
+        self.culled_triangles
     }
 
     /// The options this renderer was made with.
@@ -635,14 +657,21 @@ impl Renderer {
         // animation held or released) nothing is carried from last frame.
         let shade_all = self.moved;
         if (!self.scene.animation.is_empty() && frame > 0 && self.held_at.is_none()) || self.moved {
-            let transforms = self.scene.at_frame(scene_frame);
-            self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
+            self.transforms = self.scene.at_frame(scene_frame);
+            self.scene_data.move_instances(&self.ctx, &self.scene, &self.transforms, &self.visible)?;
             self.moved = false;
         } else {
             self.scene_data.hold_still(&self.ctx)?;
         }
         if self.follow_path {
             self.camera = self.scene.camera_at(scene_frame);
+        }
+        if !self.raster_closed.is_empty() {
+            let draws = crate::raster::draws(&self.scene, &self.raster_closed, &self.transforms, &self.visible, self.camera.eye);
+            self.culled_triangles = draws.iter().filter(|d| d.cull_back_faces).map(|d| d.vertex_count as u64 / 3).sum();
+            if !self.executor.set_draws("rasterize", &draws) {
+                return Err(GpuError::Invalid("the raster draws do not fit the declared draw".into()));
+            }
         }
         // The shaders use the frame number only to seed their random streams.
         self.push.frame = frame.wrapping_add(self.options.seed.wrapping_mul(0x9e37_79b9));

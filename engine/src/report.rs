@@ -154,6 +154,10 @@ impl RenderLog {
         put("size", json!([o.width, o.height]));
         // pt traces its paths from the eye whatever the option says.
         put("primary", json!(if o.method == crate::render::Method::Pt { "ray" } else { o.primary.name() }));
+        // Triangles of the last frame's draw whose back faces were culled (raster::draws).
+        if compiled.runs("rasterize") {
+            put("raster_culled_triangles", json!(r.raster_culled_triangles()));
+        }
         put("frames", json!(self.frames));
         put("warmup_frames", json!(self.frames.min(self.warmup_frames)));
         put("bounces", if o.bounces == crate::shading::BOUNCES_UNBOUNDED { json!("inf") } else { json!(o.bounces) });

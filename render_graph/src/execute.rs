@@ -73,6 +73,16 @@ fn vkr<T>(r: Result<T, vk::Result>, call: &'static str) -> Result<T, ExecuteErro
     r.map_err(|result| ExecuteError::Vk { call, result })
 }
 
+/// One draw of a raster node's frame: a run of its declared vertices, with or without culling
+/// back faces (counter-clockwise in the framebuffer is front). By default a raster node makes
+/// one draw of all its vertices, culling nothing; [`Executor::set_draws`] replaces that.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct RasterDraw {
+    pub first_vertex: u32,
+    pub vertex_count: u32,
+    pub cull_back_faces: bool,
+}
+
 /// GPU milliseconds of one frame, per node in execution order.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameTimings {
@@ -109,6 +119,8 @@ pub struct Executor {
     external: Vec<ExternalSet>,
     /// Per-node push constants set for the next frames (override the graph's).
     push: Vec<Vec<u8>>,
+    /// Per-node draws set for the next frames (raster nodes; None: the declared single draw).
+    draws: Vec<Option<Vec<RasterDraw>>>,
     /// Resources with contents across frames, zeroed (and images laid out) on the first frame.
     persistent: Vec<ResourceId>,
     /// Whether the persistent resources were initialized (by the warm-up or the first frame).
@@ -184,6 +196,7 @@ impl Executor {
             }
         };
         let push = compiled_push(&compiled);
+        let draws = vec![None; compiled.order.len()];
         let mut ex = Executor {
             dev,
             compiled,
@@ -197,6 +210,7 @@ impl Executor {
             frame: 0,
             external,
             push,
+            draws,
             persistent: Vec::new(),
             initialized: false,
         };
@@ -215,6 +229,29 @@ impl Executor {
             }
             _ => false,
         }
+    }
+
+    /// Replaces raster node `name`'s draws from the next recorded frame on: runs of its declared
+    /// vertices, each culling back faces or not (an empty list draws nothing). Returns false,
+    /// changing nothing, when no live raster node has that name or a run ends past its vertices.
+    ///
+    /// ```no_run
+    /// # fn f(ex: &mut shadel_rg::Executor) {
+    /// use shadel_rg::RasterDraw;
+    /// // Triangles 0–99 as they are, 100–199 without their back faces.
+    /// let draws = [RasterDraw { first_vertex: 0, vertex_count: 300, cull_back_faces: false },
+    ///              RasterDraw { first_vertex: 300, vertex_count: 300, cull_back_faces: true }];
+    /// assert!(ex.set_draws("rasterize", &draws));
+    /// # }
+    /// ```
+    pub fn set_draws(&mut self, name: &str, draws: &[RasterDraw]) -> bool {
+        let Some(pos) = self.compiled.order.iter().position(|&n| self.compiled.graph.nodes[n].name == name) else { return false };
+        let Dispatch::Draw { vertices, .. } = self.compiled.graph.nodes[self.compiled.order[pos]].dispatch else { return false };
+        if draws.iter().any(|d| d.first_vertex as u64 + d.vertex_count as u64 > vertices as u64) {
+            return false;
+        }
+        self.draws[pos] = Some(draws.to_vec());
+        true
     }
 
     /// Replaces the push constants of every live node declared with `bytes.len()` bytes of them
@@ -564,7 +601,7 @@ impl Executor {
                 }
                 self.bind_node(cmd, pos, node, 0);
                 match node.dispatch {
-                    Dispatch::Draw { extent, .. } => self.draw(cmd, extent, 0),
+                    Dispatch::Draw { extent, .. } => self.draw(cmd, extent, &[]),
                     _ => d.cmd_dispatch(cmd, 0, 0, 0),
                 }
                 // Synchronization validation counts a dispatch's bound storage as accessed,
@@ -591,13 +628,20 @@ impl Executor {
         }
     }
 
-    /// One draw of `vertices` vertices over an `extent` render area with no attachments (the
+    /// `draws` over an `extent` render area with no attachments, in one rendering pass (the
     /// raster node's pipeline is bound).
-    unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], vertices: u32) {
+    unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], draws: &[RasterDraw]) {
         let d = &self.dev.device;
         let area = vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: extent[0], height: extent[1] } };
         d.cmd_begin_rendering(cmd, &vk::RenderingInfo::default().render_area(area).layer_count(1));
-        d.cmd_draw(cmd, vertices, 1, 0, 0);
+        let mut culling = None;
+        for draw in draws.iter().filter(|d| d.vertex_count > 0) {
+            if culling != Some(draw.cull_back_faces) {
+                d.cmd_set_cull_mode(cmd, if draw.cull_back_faces { vk::CullModeFlags::BACK } else { vk::CullModeFlags::NONE });
+                culling = Some(draw.cull_back_faces);
+            }
+            d.cmd_draw(cmd, draw.vertex_count, 1, draw.first_vertex, 0);
+        }
         d.cmd_end_rendering(cmd);
     }
 
@@ -636,7 +680,10 @@ impl Executor {
                         d.cmd_dispatch(cmd, w.div_ceil(local[0].max(1)), h.div_ceil(local[1].max(1)), 1)
                     }
                     Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(cmd, self.phys[parity][buffer.0 as usize].buffer, offset),
-                    Dispatch::Draw { vertices, extent } => self.draw(cmd, extent, vertices),
+                    Dispatch::Draw { vertices, extent } => {
+                        let whole = [RasterDraw { first_vertex: 0, vertex_count: vertices, cull_back_faces: false }];
+                        self.draw(cmd, extent, self.draws[pos].as_deref().unwrap_or(&whole))
+                    }
                 }
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 1);
             }

@@ -147,8 +147,9 @@ impl PipelineParts {
     }
 }
 
-/// A triangle-list pipeline with no vertex input, no culling, one sample and no attachments
-/// (dynamic rendering): its fragment shader's storage writes are its only output.
+/// A triangle-list pipeline with no vertex input, one sample and no attachments (dynamic
+/// rendering): its fragment shader's storage writes are its only output. The cull mode is dynamic
+/// state, set per draw by the executor ([`crate::execute::RasterDraw`]).
 ///
 /// # Safety
 /// `layout` and the stages' modules are valid.
@@ -171,6 +172,7 @@ unsafe fn create_raster(
         .line_width(1.0);
     let multisample = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
     let blend = vk::PipelineColorBlendStateCreateInfo::default();
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&[vk::DynamicState::CULL_MODE]);
     let mut rendering = vk::PipelineRenderingCreateInfo::default();
     let info = [vk::GraphicsPipelineCreateInfo::default()
         .stages(&stages)
@@ -180,6 +182,7 @@ unsafe fn create_raster(
         .rasterization_state(&raster)
         .multisample_state(&multisample)
         .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
         .layout(layout)
         .push_next(&mut rendering)];
     device.create_graphics_pipelines(cache, &info, None).map(|p| p[0]).map_err(|(_, r)| r)

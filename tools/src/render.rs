@@ -159,6 +159,10 @@ pub struct RenderFlags {
     /// from the eye either way).
     #[arg(long, value_enum, default_value_t = PrimaryArg::Auto)]
     pub primary: PrimaryArg,
+    /// Rasterized visibility: draw the back faces of closed meshes too (default: culled while
+    /// the eye is outside the mesh's bounds, which changes no pixel).
+    #[arg(long)]
+    pub no_raster_cull: bool,
     /// Frames left out of every mean as warm-up (the first shades every shadel).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -184,6 +188,7 @@ impl RenderFlags {
         o.warmup_frames = self.warmup;
         o.warm_up = !self.no_warm_up;
         o.primary = self.primary.engine();
+        o.raster_cull = !self.no_raster_cull;
         let h = &mut o.os_htex;
         h.pool_slots = self.pool;
         if let Some(p) = &self.layout {
