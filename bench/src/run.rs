@@ -1,5 +1,6 @@
 //! Running a suite: per scene the references (CPU path tracer, cached) and the method-independent
-//! masks, then every method × seed for the scene's frames, recording cost (GPU time from
+//! masks, then per seed every method for the scene's frames (interleaved frame by frame, so
+//! that the machine's drift falls on every method alike), recording cost (GPU time from
 //! timestamps with the warm-up frame left out, rays counted on the GPU, memory) and error per
 //! frame and region.
 
@@ -167,24 +168,38 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         // `frames` frames, measured by a short probe (at least `frames`, at most 64× as many).
         let mut frame_counts = vec![frames; suite.methods.len()];
         if !dynamic {
-            let mut probes = Vec::new();
+            // Interleaved like the runs: 4 frames each, the first left out.
+            progress(done, total, &format!("{name}: probing"));
+            let mut probers = Vec::new();
             for m in &suite.methods {
-                progress(done, total, &format!("{name}: probing {}", m.label()));
                 let options = m.options(&scene, size, 4, Some(bounces), suite.seeds[0])?;
-                let mut r = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
-                let steady: Vec<(f64, f64)> = (0..4).map(|_| r.render_frame().map(|o| (o.timings.total_ms, o.stats.rays as f64))).collect::<Result<Vec<_>, _>>()?.split_off(1);
-                probes.push((steady.iter().map(|p| p.0).sum::<f64>() / 3.0, steady.iter().map(|p| p.1).sum::<f64>() / 3.0));
+                probers.push(Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?);
             }
+            let mut probes = vec![(0.0f64, 0.0f64); probers.len()];
+            for f in 0..4 {
+                for k in 0..probers.len() {
+                    let i = (k + f) % probers.len();
+                    let o = probers[i].render_frame()?;
+                    if f > 0 {
+                        probes[i].0 += o.timings.total_ms / 3.0;
+                        probes[i].1 += o.stats.rays as f64 / 3.0;
+                    }
+                }
+            }
+            drop(probers);
             let (max_ms, max_rays) = probes.iter().fold((0.0f64, 0.0f64), |(t, r), p| (t.max(p.0), r.max(p.1)));
             for (k, p) in probes.iter().enumerate() {
                 let need = (frames as f64 * max_ms / p.0.max(1e-6)).max(frames as f64 * max_rays / p.1.max(1.0));
                 frame_counts[k] = (need.ceil() as u32).clamp(frames, 64 * frames);
             }
         }
-        let mut runs = Vec::new();
-        for (m, &frames) in suite.methods.iter().zip(&frame_counts) {
-            for &seed in &suite.seeds {
-                progress(done, total, &format!("{name}: {} seed {seed}, {frames} frames", m.label()));
+        // Per seed, every method's renderer at once, their frames interleaved (the order turning
+        // each frame): the machine's speed drifts within a run (±20 % over minutes on a shared
+        // CPU), and interleaving spreads the drift over every method alike.
+        let mut runs_by_method: Vec<Vec<Run>> = vec![Vec::new(); suite.methods.len()];
+        for &seed in &suite.seeds {
+            let mut live = Vec::with_capacity(suite.methods.len());
+            for (m, &frames) in suite.methods.iter().zip(&frame_counts) {
                 let mut options = m.options(&scene, size, frames, Some(bounces), seed)?;
                 // The layouts made for the masks are the ones these methods would build (same
                 // settings): build them once per scene, not once per seed.
@@ -192,54 +207,36 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                     options.os_uv.layout = Some(uv.clone());
                 }
                 options.os_htex.layout = Some(htex.clone());
-                let mut r = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
-                let mut records = Vec::with_capacity(frames as usize);
-                let mut accum = vec![[0.0f32; 4]; (size.0 * size.1) as usize];
-                let (mut warmup_ms, mut last_image, mut overshading) = (0.0, Vec::new(), None);
-                for f in 0..frames {
-                    let out = r.render_frame()?;
-                    let k = if dynamic { f as usize } else { 0 };
-                    let (reference, d, s) = (&refs[k], &disocc[k], &seams[k]);
-                    for (a, p) in accum.iter_mut().zip(&out.image) {
-                        for c in 0..4 {
-                            a[c] += (p[c] - a[c]) / (f + 1) as f32;
-                        }
+                let renderer = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
+                live.push(Live { renderer, frames, records: Vec::with_capacity(frames as usize), accum: vec![[0.0f32; 4]; (size.0 * size.1) as usize], warmup_ms: 0.0, last_image: Vec::new(), overshading: None });
+            }
+            let most = frame_counts.iter().copied().max().unwrap_or(0);
+            for f in 0..most {
+                progress(done, total, &format!("{name}: seed {seed}, frame {}/{most}", f + 1));
+                for k in 0..live.len() {
+                    let l = &mut live[(k + f as usize) % frame_counts.len()];
+                    if f >= l.frames {
+                        continue;
                     }
-                    let mut rec = FrameRecord { ms: out.timings.total_ms, rays: out.stats.rays as u64, ..Default::default() };
-                    if f == 0 {
-                        warmup_ms = out.timings.total_ms;
-                    }
-                    let flip = flip_map(&out.image, reference, size, suite.exposure);
-                    let flip_acc = (!dynamic).then(|| flip_map(&accum, reference, size, suite.exposure));
-                    for region in Region::ALL {
-                        let keep = |i: usize| region.contains(i, d, s);
-                        let mut put = |metric: &'static str, v: Option<f64>| {
-                            if let Some(v) = v {
-                                rec.errors.insert((region.name(), metric), v);
-                            }
-                        };
-                        put("relmse", rel_mse_in(&out.image, reference, keep));
-                        put("flip", mean_in(&flip, keep));
-                        if let Some(fa) = &flip_acc {
-                            put("relmse_accum", rel_mse_in(&accum, reference, keep));
-                            put("flip_accum", mean_in(fa, keep));
-                        }
-                    }
-                    overshading = out.stats.over_shading().or(overshading);
-                    last_image = out.image;
-                    records.push(rec);
+                    let out = l.renderer.render_frame()?;
+                    let i = if dynamic { f as usize } else { 0 };
+                    l.record(f, out, (&refs[i], &disocc[i], &seams[i]), size, suite.exposure, dynamic);
                     done += 1;
                 }
+            }
+            for (k, (m, mut l)) in suite.methods.iter().zip(live).enumerate() {
                 // The first frame's time (it shades every shadel; without the renderer's warm-up
                 // it also compiles) is not the method's steady cost: it counts as a steady frame.
-                let steady: Vec<f64> = records.iter().skip(1).map(|r| r.ms).collect();
-                records[0].ms = steady.iter().sum::<f64>() / steady.len().max(1) as f64;
-                let memory = r.memory();
+                let steady: Vec<f64> = l.records.iter().skip(1).map(|r| r.ms).collect();
+                l.records[0].ms = steady.iter().sum::<f64>() / steady.len().max(1) as f64;
+                let memory = l.renderer.memory();
                 let memory_bytes = memory.graph.iter().map(|(_, b)| b).sum::<u64>() + memory.scene.acceleration + memory.scene.geometry + memory.scene.textures + memory.scene.htex + memory.scene.uv;
                 ctx.canary().check().with_context(|| format!("{name}: {} seed {seed}", m.label()))?;
-                runs.push(Run { label: m.label(), seed, frames: records, warmup_ms, memory_bytes, overshading, image: if dynamic { last_image } else { accum } });
+                let image = if dynamic { l.last_image } else { l.accum };
+                runs_by_method[k].push(Run { label: m.label(), seed, frames: l.records, warmup_ms: l.warmup_ms, memory_bytes, overshading: l.overshading, image });
             }
         }
+        let runs: Vec<Run> = runs_by_method.into_iter().flatten().collect();
         results.push(SceneResult {
             name,
             path: entry.path.clone(),
@@ -256,6 +253,53 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
     }
     progress(total, total, "done");
     Ok(results)
+}
+
+/// One method's renderer and what its frames recorded so far, while a seed's methods run
+/// interleaved.
+struct Live {
+    renderer: Renderer,
+    frames: u32,
+    records: Vec<FrameRecord>,
+    accum: Vec<[f32; 4]>,
+    warmup_ms: f64,
+    last_image: Vec<[f32; 4]>,
+    overshading: Option<f64>,
+}
+
+impl Live {
+    /// Records frame `f`'s cost and its error per region against `(reference, disoccluded,
+    /// seams)`.
+    fn record(&mut self, f: u32, out: shadel_engine::render::FrameOutput, (reference, d, s): (&[[f32; 4]], &[bool], &[bool]), size: (u32, u32), exposure: f32, dynamic: bool) {
+        for (a, p) in self.accum.iter_mut().zip(&out.image) {
+            for c in 0..4 {
+                a[c] += (p[c] - a[c]) / (f + 1) as f32;
+            }
+        }
+        let mut rec = FrameRecord { ms: out.timings.total_ms, rays: out.stats.rays as u64, ..Default::default() };
+        if f == 0 {
+            self.warmup_ms = out.timings.total_ms;
+        }
+        let flip = flip_map(&out.image, reference, size, exposure);
+        let flip_acc = (!dynamic).then(|| flip_map(&self.accum, reference, size, exposure));
+        for region in Region::ALL {
+            let keep = |i: usize| region.contains(i, d, s);
+            let mut put = |metric: &'static str, v: Option<f64>| {
+                if let Some(v) = v {
+                    rec.errors.insert((region.name(), metric), v);
+                }
+            };
+            put("relmse", rel_mse_in(&out.image, reference, keep));
+            put("flip", mean_in(&flip, keep));
+            if let Some(fa) = &flip_acc {
+                put("relmse_accum", rel_mse_in(&self.accum, reference, keep));
+                put("flip_accum", mean_in(fa, keep));
+            }
+        }
+        self.overshading = out.stats.over_shading().or(self.overshading);
+        self.last_image = out.image;
+        self.records.push(rec);
+    }
 }
 
 /// The first seed's final image of `label`, as the report saves it.
