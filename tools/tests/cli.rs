@@ -265,6 +265,22 @@ fn output_folder_is_written_as_a_unit() {
     assert!(names(&dir).iter().all(|n| !n.contains("staging")), "the killed run's staging folder stayed: {:?}", names(&dir));
 }
 
+/// Two renders with the same arguments write the same EXR bytes (os-htex with ReSTIR GI, whose
+/// compute work runs on several threads; the EXR encoder, compressing its six 64×64 blocks in parallel, stores them in order).
+#[test]
+fn renders_are_reproducible_byte_for_byte() {
+    let dir = tmpdir("reproducible");
+    let files: Vec<(Vec<u8>, Vec<u8>)> = (0..3)
+        .map(|k| {
+            let out = dir.join(format!("out{k}"));
+            let o = shadel().arg("render").arg(repo("scenes/cornell.toml")).args(["--method", "os-htex", "--size", "160x96", "--frames", "3", "--out"]).arg(&out).output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            (std::fs::read(out.join("frame.exr")).unwrap(), std::fs::read(out.join("accum.exr")).unwrap())
+        })
+        .collect();
+    assert!(files.iter().all(|f| *f == files[0]), "the same render wrote different EXR bytes");
+}
+
 /// Output that cannot be written is an error, not a panic: a full disk (`/dev/full`) on stdout
 /// exits 1 with a message; standard error on a full disk does not stop a render.
 #[test]
