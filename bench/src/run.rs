@@ -213,8 +213,9 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
             let most = frame_counts.iter().copied().max().unwrap_or(0);
             for f in 0..most {
                 progress(done, total, &format!("{name}: seed {seed}, frame {}/{most}", f + 1));
-                for k in 0..live.len() {
-                    let l = &mut live[(k + f as usize) % frame_counts.len()];
+                let n = live.len();
+                for k in 0..n {
+                    let l = &mut live[(k + f as usize) % n];
                     if f >= l.frames {
                         continue;
                     }

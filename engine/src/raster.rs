@@ -170,11 +170,18 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
     volume.values().all(|&v| v > 0.0)
 }
 
+/// A mesh's object-space bounds if the draw may cull its back faces ([`closed_outward`]): what
+/// [`draws`] needs of it each frame, found once.
+pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
+    closed_outward(mesh).then(|| crate::scene::bounds(&mesh.positions))
+}
+
 /// The raster node's draws for one frame: each shown instance's run of the draw (hidden ones
-/// draw nothing), culling back faces where its mesh is `closed` ([`closed_outward`]), its
-/// transform keeps orientation and `eye` is outside its world bounds; consecutive runs alike
-/// are merged into one draw. `transforms`: each instance's this frame.
-pub fn draws(scene: &Scene, closed: &[bool], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<RasterDraw> {
+/// draw nothing), culling back faces where its mesh has `cullable` bounds ([`cullable_bounds`],
+/// per mesh), its transform keeps orientation and `eye` is outside those bounds placed in the
+/// world; consecutive runs alike are merged into one draw. `transforms`: each instance's this
+/// frame.
+pub fn draws(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<RasterDraw> {
     let mut out: Vec<RasterDraw> = Vec::new();
     let mut first = 0u32;
     for (i, inst) in scene.instances.iter().enumerate() {
@@ -182,7 +189,10 @@ pub fn draws(scene: &Scene, closed: &[bool], transforms: &[Mat4], visible: &[boo
         let count = 3 * mesh.triangles.len() as u32;
         let t = transforms.get(i).copied().unwrap_or(inst.transform);
         if visible.get(i).copied().unwrap_or(true) && count > 0 {
-            let cull = closed.get(inst.mesh as usize).copied().unwrap_or(false) && t.determinant() > 0.0 && !inside_bounds(mesh, t, eye);
+            let cull = match cullable.get(inst.mesh as usize).copied().flatten() {
+                Some(object) => t.determinant() > 0.0 && !inside_bounds(object, t, eye),
+                None => false,
+            };
             match out.last_mut() {
                 Some(d) if d.cull_back_faces == cull && d.first_vertex + d.vertex_count == first => d.vertex_count += count,
                 _ => out.push(RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull }),
@@ -193,10 +203,9 @@ pub fn draws(scene: &Scene, closed: &[bool], transforms: &[Mat4], visible: &[boo
     out
 }
 
-/// Whether `eye` is in (or within a ten-thousandth of its size of) the world bounds of `mesh`
-/// placed by `t`.
-fn inside_bounds(mesh: &Mesh, t: Mat4, eye: Vec3) -> bool {
-    let (lo, hi) = mesh.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+/// Whether `eye` is in (or within a ten-thousandth of their size of) the world bounds of the
+/// object-space box `(lo, hi)` placed by `t`.
+fn inside_bounds((lo, hi): (Vec3, Vec3), t: Mat4, eye: Vec3) -> bool {
     let corners = (0..8).map(|k| t.transform_point3(Vec3::new([lo.x, hi.x][k & 1], [lo.y, hi.y][(k >> 1) & 1], [lo.z, hi.z][k >> 2])));
     let (wlo, whi) = corners.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
     let margin = 1e-4 * (whi - wlo).max_element() + f32::MIN_POSITIVE;
@@ -303,8 +312,8 @@ mod tests {
             Instance { mesh: 1, transform: at(8.0), texel_density: None },
             Instance { mesh: 0, transform: at(12.0) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)), texel_density: None },
         ];
-        let closed: Vec<bool> = scene.meshes.iter().map(closed_outward).collect();
-        assert_eq!(closed, [true, false]);
+        let closed: Vec<Option<(Vec3, Vec3)>> = scene.meshes.iter().map(cullable_bounds).collect();
+        assert_eq!(closed, [Some((Vec3::splat(-1.0), Vec3::splat(1.0))), None]);
         let transforms: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
         let (cube_v, plane_v) = (36, 3 * scene.meshes[1].triangles.len() as u32);
         let d = |first, count, cull| RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull };

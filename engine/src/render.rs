@@ -434,8 +434,9 @@ pub struct Renderer {
     moved: bool,
     /// The animation (instances and camera path) held at this frame (None: it plays).
     held_at: Option<u32>,
-    /// Per mesh, whether the draw may cull its back faces (empty: no culling, or no draw).
-    raster_closed: Vec<bool>,
+    /// Per mesh, its object bounds where the draw may cull its back faces (`raster::cullable_bounds`;
+    /// empty: no culling, or no draw).
+    raster_cullable: Vec<Option<(glam::Vec3, glam::Vec3)>>,
     /// Each instance's transform in the frame being prepared.
     transforms: Vec<Mat4>,
     /// Triangles the next frame draws with back faces culled.
@@ -480,7 +481,7 @@ impl Renderer {
         }
         let transforms = scene.at_frame(0);
         // Which meshes the draw may cull the back faces of (none when nothing is drawn).
-        let raster_closed: Vec<bool> = if compiled.runs("rasterize") && options.raster_cull { scene.meshes.iter().map(crate::raster::closed_outward).collect() } else { Vec::new() };
+        let raster_cullable = if compiled.runs("rasterize") && options.raster_cull { scene.meshes.iter().map(crate::raster::cullable_bounds).collect() } else { Vec::new() };
         let space = match &plan.method {
             MethodPlan::OsHtex(p) => SurfaceSpace::Htex(&p.baked, &p.vt),
             MethodPlan::OsUv(p) => SurfaceSpace::Uv(&p.layout),
@@ -547,7 +548,7 @@ impl Renderer {
             visible: vec![true; scene.instances.len()],
             moved: false,
             held_at: None,
-            raster_closed,
+            raster_cullable,
             transforms,
             culled_triangles: 0,
         })
@@ -666,8 +667,8 @@ impl Renderer {
         if self.follow_path {
             self.camera = self.scene.camera_at(scene_frame);
         }
-        if !self.raster_closed.is_empty() {
-            let draws = crate::raster::draws(&self.scene, &self.raster_closed, &self.transforms, &self.visible, self.camera.eye);
+        if !self.raster_cullable.is_empty() {
+            let draws = crate::raster::draws(&self.scene, &self.raster_cullable, &self.transforms, &self.visible, self.camera.eye);
             self.culled_triangles = draws.iter().filter(|d| d.cull_back_faces).map(|d| d.vertex_count as u64 / 3).sum();
             if !self.executor.set_draws("rasterize", &draws) {
                 return Err(GpuError::Invalid("the raster draws do not fit the declared draw".into()));
