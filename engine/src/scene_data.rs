@@ -280,7 +280,11 @@ impl SceneData {
                 info.cols = l.cols;
                 vert.extend_from_slice(&m.vert);
                 twin.extend_from_slice(&m.twin);
-                edge.extend_from_slice(&m.edge);
+                // Bit 31 flags the edge's owner, so that one read gives a shader both (objects.glsl).
+                if m.edge_count() >= 1 << 31 {
+                    return Err(GpuError::Invalid(format!("object `{}`: {} edges, more than the 2^31 a halfedge's edge word holds", b.name, m.edge_count())));
+                }
+                edge.extend(m.edge.iter().enumerate().map(|(h, &e)| e | u32::from(m.edge_halfedge[e as usize] == h as u32) << 31));
                 owner.extend_from_slice(&m.edge_halfedge);
                 edge_cos.extend(crate::htex::texture::edge_cos_table(m));
                 hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));

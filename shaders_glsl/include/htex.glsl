@@ -5,6 +5,7 @@
 //   HTEX_TWIN(h)             twin of h, or HTEX_NONE               (uint)
 //   HTEX_EDGE(h)             edge of h                             (uint)
 //   HTEX_EDGE_OWNER(e)       larger-id halfedge of edge e          (uint)
+//   HTEX_IS_OWNER(h)         optional: whether h owns its edge     (bool; else from the two above)
 //   HTEX_POSITION(v)         object-space position of vertex v     (vec3)
 //   HTEX_EDGE_COS(e)         cosine between edge e's face normals  (float; 1 on a boundary)
 //   HTEX_TEXEL(l, e, i, j)   texel (i, j) of quad e at level l     (vec4)
@@ -21,7 +22,10 @@ vec2 htex_to_next(vec2 uv) { return vec2(uv.y, -uv.x); }
 vec2 htex_to_prev(vec2 uv) { return vec2(-uv.y, uv.x); }
 vec2 htex_to_twin(vec2 uv) { return vec2(1.0) - uv; }
 
-bool htex_is_owner(uint h) { return HTEX_EDGE_OWNER(HTEX_EDGE(h)) == h; }
+#ifndef HTEX_IS_OWNER
+#define HTEX_IS_OWNER(h) (HTEX_EDGE_OWNER(HTEX_EDGE(h)) == (h))
+#endif
+bool htex_is_owner(uint h) { return HTEX_IS_OWNER(h); }
 
 // (h, uv) → (edge, xy): the owner keeps (u, v), the other halfedge gets (1 − u, 1 − v).
 void htex_halfedge_to_quad(uint h, vec2 uv, out uint e, out vec2 xy) {

@@ -115,7 +115,10 @@ void obj_bind(uint inst) {
 #ifndef UV_ATLAS
 #define HTEX_VERT(h) he_vert[g_obj.he_offset + (h)]
 #define HTEX_TWIN(h) he_twin[g_obj.he_offset + (h)]
-#define HTEX_EDGE(h) he_edge[g_obj.he_offset + (h)]
+// he_edge holds the edge in bits 0..30 and whether h owns it in bit 31 (scene_data.rs): one read
+// for both, where the owner table would be a second, dependent one.
+#define HTEX_EDGE(h) (he_edge[g_obj.he_offset + (h)] & 0x7fffffffu)
+#define HTEX_IS_OWNER(h) ((he_edge[g_obj.he_offset + (h)] >> 31) != 0u)
 #define HTEX_EDGE_OWNER(e) edge_owner[g_obj.edge_offset + (e)]
 #define HTEX_EDGE_COS(e) edge_cos[g_obj.edge_offset + (e)]
 #define HTEX_POSITION(v) he_positions[g_obj.vertex_offset + (v)].xyz
