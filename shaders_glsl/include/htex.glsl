@@ -94,19 +94,22 @@ const uint HTEX_HALF_TWIN = 2u;
 // An interior edge whose faces' normals differ by more than the crease angle (object space):
 // HTEX_EDGE_COS is the cosine between them, 1 on a boundary (its missing half mirrors the
 // present one), tabled per edge at upload (twin: `htex::texture::edge_cos`).
-bool htex_is_crease(uint h) {
+bool htex_is_crease_edge(uint e) {
     // −1 (180°): no edge is a crease (an exactly folded pair's cosine may round below −1).
     if (HTEX_CREASE_COS <= -1.0) return false;
-    return HTEX_EDGE_COS(HTEX_EDGE(h)) < HTEX_CREASE_COS;
+    return HTEX_EDGE_COS(e) < HTEX_CREASE_COS;
 }
 
-uint htex_quad_half(uint h) {
-    return !htex_is_crease(h) ? HTEX_HALF_BOTH : (htex_is_owner(h) ? HTEX_HALF_OWNER : HTEX_HALF_TWIN);
-}
-
-// The half chart k of h's face (0: h, 1: next(h), 2: prev(h)) reads in the filter's first pass.
-uint htex_chart_half(uint h, uint k) {
-    return htex_quad_half(k == 0u ? h : (k == 1u ? htex_next(h) : htex_prev(h)));
+// Chart k of h's face — 0: h, 1: next(h), 2: prev(h) — at (h, uv): its quad e, the point xy in
+// the quad, and the half the filter's first pass reads there. One function for the three so the
+// halfedge's edge word is read once (a CPU driver pays per read, lane by lane).
+void htex_chart(uint h, vec2 uv, uint k, out uint e, out vec2 xy, out uint half_) {
+    uint hk = k == 0u ? h : (k == 1u ? htex_next(h) : htex_prev(h));
+    vec2 uk = k == 0u ? uv : (k == 1u ? htex_to_next(uv) : htex_to_prev(uv));
+    e = HTEX_EDGE(hk);
+    bool owner = htex_is_owner(hk);
+    xy = owner ? uk : htex_to_twin(uk);
+    half_ = !htex_is_crease_edge(e) ? HTEX_HALF_BOTH : (owner ? HTEX_HALF_OWNER : HTEX_HALF_TWIN);
 }
 
 // Whether chart k at (h, uv) can hold a tap on a level of resolution r: next(h)'s quad only
@@ -151,14 +154,6 @@ float htex_tap_weight(HtexTaps q, uint k) {
     return inside && htex_in_half(q.r, q.half_, i, j) ? wt : 0.0;
 }
 
-// The k-th chart the seamless filter reads at (h, uv) — 0: h, 1: next(h), 2: prev(h) — as its
-// quad e and the point xy in it.
-void htex_face_quad(uint h, vec2 uv, uint k, out uint e, out vec2 xy) {
-    if (k == 0u) htex_halfedge_to_quad(h, uv, e, xy);
-    else if (k == 1u) htex_halfedge_to_quad(htex_next(h), htex_to_next(uv), e, xy);
-    else htex_halfedge_to_quad(htex_prev(h), htex_to_prev(uv), e, xy);
-}
-
 // Bilinear weights of quad e at xy, restricted to its own texels in `half_`.
 void htex_accumulate_quad(uint level, uint r, uint e, vec2 xy, uint half_, inout vec4 sum, inout float wsum) {
     HtexTaps q = htex_quad_taps(r, xy, half_);
@@ -181,10 +176,10 @@ vec4 htex_filter_bilinear(uint base_log2, uint level, uint h, vec2 uv) {
     for (uint pass_ = 0u; pass_ < 2u && wsum == 0.0; ++pass_) {
         for (uint k = 0u; k < 3u; ++k) {
             if (!htex_chart_reaches(r, uv, k)) continue;
-            uint e;
+            uint e, half_;
             vec2 xy;
-            htex_face_quad(h, uv, k, e, xy);
-            htex_accumulate_quad(level, r, e, xy, pass_ == 0u ? htex_chart_half(h, k) : HTEX_HALF_BOTH, sum, wsum);
+            htex_chart(h, uv, k, e, xy, half_);
+            htex_accumulate_quad(level, r, e, xy, pass_ == 0u ? half_ : HTEX_HALF_BOTH, sum, wsum);
         }
     }
     return wsum > 0.0 ? sum / wsum : vec4(0.0);
@@ -210,10 +205,10 @@ float htex_walk_taps(uint r, uint h, vec2 uv, float target, out uint e_pick, out
     for (uint pass_ = 0u; pass_ < 2u && running == 0.0; ++pass_) {
         for (uint k = 0u; k < 3u; ++k) {
             if (!htex_chart_reaches(r, uv, k)) continue;
-            uint e;
+            uint e, half_;
             vec2 xy;
-            htex_face_quad(h, uv, k, e, xy);
-            HtexTaps q = htex_quad_taps(r, xy, pass_ == 0u ? htex_chart_half(h, k) : HTEX_HALF_BOTH);
+            htex_chart(h, uv, k, e, xy, half_);
+            HtexTaps q = htex_quad_taps(r, xy, pass_ == 0u ? half_ : HTEX_HALF_BOTH);
             for (uint t = 0u; t < 4u; ++t) {
                 float w = htex_tap_weight(q, t);
                 if (w <= 0.0) continue;

@@ -37,9 +37,9 @@ void uv_mark_footprint(uint tri, vec2 bary, float lod) {
     }
 }
 #else
-uint mark_quad(uint level, uint r, uint e, vec2 xy, uint half_) {
+uint mark_quad(uvec2 origin, uint r, uint e, vec2 xy, uint half_) {
     HtexTaps q = htex_quad_taps(r, xy, half_);
-    uvec2 quad = obj_texel_address(level, e, 0u, 0u);
+    uvec2 quad = htex_texel_address(origin, g_obj.cols, r, e, 0u, 0u);
     uint n = 0u;
     for (uint k = 0u; k < 4u; ++k) {
         if (htex_tap_weight(q, k) <= 0.0) continue;
@@ -64,15 +64,16 @@ void mark_footprint(uint h, vec2 uv, float lod, uvec2 pixel) {
         uint level = k == 0u ? l0 : l1;
         if (level == VT_INVALID) break;
         uint r = htex_level_resolution(g_obj.quad_log2, level);
+        uvec2 origin = obj_level_origin(level);
         // As the filter: both halves where the face's own have no tap (a point on a crease).
         uint taps = 0u;
         for (uint pass_ = 0u; pass_ < 2u && taps == 0u; ++pass_) {
             for (uint c = 0u; c < 3u; ++c) {
                 if (!htex_chart_reaches(r, uv, c)) continue;
-                uint e;
+                uint e, half_;
                 vec2 xy;
-                htex_face_quad(h, uv, c, e, xy);
-                taps += mark_quad(level, r, e, xy, pass_ == 0u ? htex_chart_half(h, c) : HTEX_HALF_BOTH);
+                htex_chart(h, uv, c, e, xy, half_);
+                taps += mark_quad(origin, r, e, xy, pass_ == 0u ? half_ : HTEX_HALF_BOTH);
             }
         }
     }

@@ -51,10 +51,10 @@ impl CreaseRule {
         normals_cos(a, b) < self.cos
     }
 
-    /// Which half of h's quad the charts of h's face read. Mirrors `htex_quad_half`, which reads
+    /// Which half of h's quad the charts of h's face read. Mirrors `htex_chart`'s half, which reads
     /// the same [`edge_cos`] from a table made when the scene is uploaded.
     pub fn quad_half(self, mesh: &HalfedgeMesh, h: u32) -> QuadHalf {
-        // −1 (180°): no edge is a crease, without reading the mesh (as `htex_is_crease`).
+        // −1 (180°): no edge is a crease, without reading the mesh (as `htex_is_crease_edge`).
         if self.cos <= -1.0 {
             return QuadHalf::Both;
         }
