@@ -96,9 +96,9 @@ void main() {
         if (seam) atomicAdd(stats[STAT_SEAM], 1u);
         seam_mask[p] = seam ? 1u : 0u;
 #else
-        uint h;
+        uint h, slots;
         vec2 uv;
-        if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
+        if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv, slots)) {
             float lod = v.lod + float(frame_state[0]);
             vec4 f = vec4(0.0);
             uint qe, lc = g_obj.levels - 1u;

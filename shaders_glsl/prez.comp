@@ -126,8 +126,8 @@ void main() {
         obj_bind(inst);
         uint h;
         vec2 uv;
-        if (obj_chart_point(v.triangle, bary, h, uv)) {
-            uint slots = source_corner[g_obj.source_offset + v.triangle];
+        uint slots;
+        if (obj_chart_point(v.triangle, bary, h, uv, slots)) {
             v.lod = stored_lod(htex_lod(corner, slots, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS, g_obj.levels);
             mark_footprint(h, uv, v.lod, pixel);
         }

@@ -33,9 +33,9 @@ void main() {
     if (uv_chart[g_obj.tri_offset + v.triangle] != VT_INVALID) uv_mark_footprint(v.triangle, vec2(v.b1, v.b2), v.lod + float(frame_state[0]));
 #else
     obj_bind(v.instance);
-    uint h;
+    uint h, slots;
     vec2 uv;
-    if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv)) {
+    if (obj_chart_point(v.triangle, vec2(v.b1, v.b2), h, uv, slots)) {
         mark_footprint(h, uv, v.lod + float(frame_state[0]), pixel);
     }
 #endif

@@ -147,13 +147,15 @@ uvec2 obj_texel_address(uint level, uint e, uint i, uint j) {
     return obj_level_origin(level) + uvec2((e % g_obj.cols) * r + i, (e / g_obj.cols) * r + j);
 }
 
-// The Htex chart point of render triangle `tri` of g_obj at barycentrics (1 − b1 − b2, b1, b2).
-// False when the triangle was dropped (degenerate) from the Htex mesh.
-bool obj_chart_point(uint tri, vec2 bary, out uint h, out vec2 uv) {
+// The Htex chart point of render triangle `tri` of g_obj at barycentrics (1 − b1 − b2, b1, b2),
+// and the face slot of each of the triangle's corners (`slots`: 2 bits each). False when the
+// triangle was dropped (degenerate) from the Htex mesh.
+bool obj_chart_point(uint tri, vec2 bary, out uint h, out vec2 uv, out uint slots) {
     uint f = source_face[g_obj.source_offset + tri];
+    slots = 0u;
     if (f == 0xffffffffu) return false;
-    uint c = source_corner[g_obj.source_offset + tri];
-    htex_triangle_to_halfedge(f, uvec3(c & 3u, (c >> 2) & 3u, (c >> 4) & 3u), vec3(1.0 - bary.x - bary.y, bary.x, bary.y), h, uv);
+    slots = source_corner[g_obj.source_offset + tri];
+    htex_triangle_to_halfedge(f, uvec3(slots & 3u, (slots >> 2) & 3u, (slots >> 4) & 3u), vec3(1.0 - bary.x - bary.y, bary.x, bary.y), h, uv);
     return true;
 }
 
