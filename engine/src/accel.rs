@@ -165,16 +165,18 @@ fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam
 /// The instances' id tables: where each one's mesh starts in the permutation, and its run of the
 /// raster draw (empty while hidden; the offsets stay, so draw triangle ids do not move).
 fn instance_infos(scene: &Scene, perm_offsets: &[u32], visible: &[bool]) -> Vec<GpuInstanceInfo> {
-    let mut draw_offset = 0u32;
+    // Offsets past u32 only arise where the draw is refused (raster::draw_triangles); traced
+    // frames do not read them.
     scene
         .instances
         .iter()
+        .zip(scene.triangle_runs())
         .zip(visible)
-        .map(|(inst, &shown)| {
-            let triangles = scene.meshes[inst.mesh as usize].triangles.len() as u32;
-            let info = GpuInstanceInfo { perm_offset: perm_offsets[inst.mesh as usize], mesh: inst.mesh, triangle_count: if shown { triangles } else { 0 }, draw_offset };
-            draw_offset = draw_offset.wrapping_add(triangles);
-            info
+        .map(|((inst, (first, count)), &shown)| GpuInstanceInfo {
+            perm_offset: perm_offsets[inst.mesh as usize],
+            mesh: inst.mesh,
+            triangle_count: if shown { count as u32 } else { 0 },
+            draw_offset: first as u32,
         })
         .collect()
 }

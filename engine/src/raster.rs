@@ -75,15 +75,10 @@ impl Primary {
     }
 }
 
-/// Triangles the raster draw would hold: every instance's mesh, hidden ones too.
-pub fn scene_triangles(scene: &Scene) -> u64 {
-    scene.instances.iter().map(|i| scene.meshes[i.mesh as usize].triangles.len() as u64).sum()
-}
-
 /// Triangles of the raster draw: every instance's mesh, hidden instances too (they draw nothing
 /// but keep their run, so the draw's triangle ids do not move).
 pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
-    let n = scene_triangles(scene);
+    let n = scene.triangle_count() as u64;
     // Three vertices each in one draw, and ids in the visibility word's low 32 bits.
     if 3 * n > u32::MAX as u64 {
         return Err(OptionsError(format!("the scene's instances hold {n} triangles; rasterized visibility draws at most {} (use --primary ray)", u32::MAX / 3)));
@@ -183,10 +178,9 @@ pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
 /// frame.
 pub fn draws(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<RasterDraw> {
     let mut out: Vec<RasterDraw> = Vec::new();
-    let mut first = 0u32;
-    for (i, inst) in scene.instances.iter().enumerate() {
-        let mesh = &scene.meshes[inst.mesh as usize];
-        let count = 3 * mesh.triangles.len() as u32;
+    for (i, (inst, (first, triangles))) in scene.instances.iter().zip(scene.triangle_runs()).enumerate() {
+        // Vertices: the draw holds at most u32::MAX of them (draw_triangles).
+        let (first, count) = ((3 * first) as u32, (3 * triangles) as u32);
         let t = transforms.get(i).copied().unwrap_or(inst.transform);
         if visible.get(i).copied().unwrap_or(true) && count > 0 {
             let cull = match cullable.get(inst.mesh as usize).copied().flatten() {
@@ -198,7 +192,6 @@ pub fn draws(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat
                 _ => out.push(RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull }),
             }
         }
-        first += count;
     }
     out
 }

@@ -350,7 +350,7 @@ impl RenderPlan {
         options.validate()?;
         // The plan (and the renderer, and stats.json) carry the resolved choice.
         let mut resolved = options.clone();
-        resolved.primary = options.primary.resolve(crate::raster::scene_triangles(scene), options.width as u64 * options.height as u64);
+        resolved.primary = options.primary.resolve(scene.triangle_count() as u64, options.width as u64 * options.height as u64);
         let options = &resolved;
         let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
         // ReSTIR GI runs for either method exactly when there are bounces and something emits.

@@ -156,7 +156,7 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         // An unlit scene shades nothing, and prez reads the rasterized visibility: no ray at all.
         // The default rasterizes where the scene has 4 pixels (of 256) per triangle.
         let loaded = shadel_engine::scene::Scene::load(scene).unwrap();
-        let auto = shadel_engine::raster::Primary::Auto.resolve(shadel_engine::raster::scene_triangles(&loaded), 16 * 16).name();
+        let auto = shadel_engine::raster::Primary::Auto.resolve(loaded.triangle_count() as u64, 16 * 16).name();
         let primary = if *method == "pt" || extra.contains(&"ray") { "ray" } else { auto };
         assert_eq!(stats["primary"], primary, "{what}");
         assert_eq!(names(&stats["graph"], "nodes").contains(&"rasterize".to_string()), primary == "raster", "{what}: the raster node runs");

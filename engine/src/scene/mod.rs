@@ -442,6 +442,18 @@ impl Scene {
     pub fn triangle_count(&self) -> usize {
         self.instances.iter().map(|i| self.meshes[i.mesh as usize].triangles.len()).sum()
     }
+
+    /// Each instance's run of the scene's triangles, in instance order, as (first, count): the
+    /// numbering the raster draw and the instances' `draw_offset` share. A hidden instance keeps
+    /// its run, so the other ids do not move.
+    pub fn triangle_runs(&self) -> impl Iterator<Item = (u64, u64)> + '_ {
+        self.instances.iter().scan(0u64, |first, i| {
+            let count = self.meshes[i.mesh as usize].triangles.len() as u64;
+            let run = (*first, count);
+            *first += count;
+            Some(run)
+        })
+    }
 }
 
 /// Axis-aligned bounds of a point set (zero box for an empty set).
