@@ -151,6 +151,16 @@ pub fn winding(t: &Mat4) -> f32 {
     }
 }
 
+/// The shaders' `he_edge` words: each halfedge's edge in bits 0..30 and, in bit 31, whether the
+/// halfedge owns the edge (`HTEX_IS_OWNER` in objects.glsl: one read gives both). None where
+/// the mesh has 2^31 edges or more.
+pub fn edge_words(mesh: &crate::htex::HalfedgeMesh) -> Option<Vec<u32>> {
+    if mesh.edge_count() >= 1 << 31 {
+        return None;
+    }
+    Some(mesh.edge.iter().enumerate().map(|(h, &e)| e | u32::from(mesh.is_edge_owner(h as u32)) << 31).collect())
+}
+
 /// Whether a corner map is an odd permutation (the face runs against its source triangle).
 fn is_odd(c: [u8; 3]) -> bool {
     !matches!(c, [0, 1, 2] | [1, 2, 0] | [2, 0, 1])
@@ -280,11 +290,8 @@ impl SceneData {
                 info.cols = l.cols;
                 vert.extend_from_slice(&m.vert);
                 twin.extend_from_slice(&m.twin);
-                // Bit 31 flags the edge's owner, so that one read gives a shader both (objects.glsl).
-                if m.edge_count() >= 1 << 31 {
-                    return Err(GpuError::Invalid(format!("object `{}`: {} edges, more than the 2^31 a halfedge's edge word holds", b.name, m.edge_count())));
-                }
-                edge.extend(m.edge.iter().enumerate().map(|(h, &e)| e | u32::from(m.edge_halfedge[e as usize] == h as u32) << 31));
+                let words = edge_words(m).ok_or_else(|| GpuError::Invalid(format!("object `{}`: {} edges, more than the 2^31 a halfedge's edge word holds", b.name, m.edge_count())))?;
+                edge.extend(words);
                 owner.extend_from_slice(&m.edge_halfedge);
                 edge_cos.extend(crate::htex::texture::edge_cos_table(m));
                 hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));

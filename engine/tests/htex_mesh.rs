@@ -233,3 +233,23 @@ fn tiny_and_huge_scales_are_seamless() {
         assert_seamless(&m, &format!("blob ×{scale}"));
     }
 }
+
+#[test]
+fn edge_words_carry_each_halfedges_edge_and_one_owner_per_edge() {
+    let s = generate::sphere("s", 6, 12, |_| 1.0);
+    let p = generate::plane(4);
+    for (what, mesh) in [("sphere", &s), ("plane", &p)] {
+        let (m, _) = build(&mesh.positions, &tris(mesh));
+        let words = shadel_engine::scene_data::edge_words(&m).expect("few edges");
+        assert_eq!(words.len(), m.halfedge_count(), "{what}");
+        let mut owners = vec![0u32; m.edge_count()];
+        for (h, &w) in words.iter().enumerate() {
+            assert_eq!(w & 0x7fff_ffff, m.edge[h], "{what}: halfedge {h}'s edge");
+            let owns = w >> 31 == 1;
+            assert_eq!(owns, m.is_edge_owner(h as u32), "{what}: halfedge {h}'s owner flag");
+            owners[m.edge[h] as usize] += u32::from(owns);
+        }
+        // The shaders read a quad's texels on its owner's side: exactly one halfedge per edge.
+        assert!(owners.iter().all(|&n| n == 1), "{what}: an edge without exactly one owner");
+    }
+}
