@@ -437,8 +437,6 @@ pub struct Renderer {
     /// Per mesh, its object bounds where the draw may cull its back faces (`raster::cullable_bounds`;
     /// empty: no culling, or no draw).
     raster_cullable: Vec<Option<(glam::Vec3, glam::Vec3)>>,
-    /// Each instance's transform in the frame being prepared.
-    transforms: Vec<Mat4>,
     /// Triangles the next frame draws with back faces culled.
     culled_triangles: u64,
 }
@@ -549,7 +547,6 @@ impl Renderer {
             moved: false,
             held_at: None,
             raster_cullable,
-            transforms,
             culled_triangles: 0,
         })
     }
@@ -658,8 +655,8 @@ impl Renderer {
         // animation held or released) nothing is carried from last frame.
         let shade_all = self.moved;
         if (!self.scene.animation.is_empty() && frame > 0 && self.held_at.is_none()) || self.moved {
-            self.transforms = self.scene.at_frame(scene_frame);
-            self.scene_data.move_instances(&self.ctx, &self.scene, &self.transforms, &self.visible)?;
+            let transforms = self.scene.at_frame(scene_frame);
+            self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
             self.moved = false;
         } else {
             self.scene_data.hold_still(&self.ctx)?;
@@ -668,7 +665,7 @@ impl Renderer {
             self.camera = self.scene.camera_at(scene_frame);
         }
         if !self.raster_cullable.is_empty() {
-            let draws = crate::raster::draws(&self.scene, &self.raster_cullable, &self.transforms, &self.visible, self.camera.eye);
+            let draws = crate::raster::draws(&self.scene, &self.raster_cullable, &self.scene_data.transforms(), &self.visible, self.camera.eye);
             self.culled_triangles = draws.iter().filter(|d| d.cull_back_faces).map(|d| d.vertex_count as u64 / 3).sum();
             if !self.executor.set_draws("rasterize", &draws) {
                 return Err(GpuError::Invalid("the raster draws do not fit the declared draw".into()));

@@ -227,6 +227,11 @@ fn upload(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError
 }
 
 impl SceneData {
+    /// Each instance's transform as last placed ([`SceneData::build`], [`SceneData::move_instances`]).
+    pub fn transforms(&self) -> Vec<Mat4> {
+        self.objects.iter().map(|o| Mat4::from_cols_array_2d(&o.to_world)).collect()
+    }
+
     /// Uploads the scene with instances at `transforms`, and `space`'s tables (one layout object
     /// per instance, in instance order) as set 2.
     pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], space: SurfaceSpace) -> Result<Self, GpuError> {
