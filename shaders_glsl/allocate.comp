@@ -5,8 +5,8 @@
 // (group → base slot, mask), the slot list for shade, and the indirect arguments of shade and
 // of the next remap round, and moves each marked shadel's footprint mask into its slot's texel
 // mask (shade traces rays only for the texels a pixel reads: shade_select.comp), zeroing the
-// footprint mask for the next frame. On overflow: raises the mip bias, clears the occupancy and
-// the footprint mask for the remap marking, and schedules the next round.
+// footprint mask for the next frame. On overflow: raises the mip bias (vt_remap_bias), clears
+// the occupancy and the footprint mask for the remap marking, and schedules the next round.
 // Twin: `virtual_texture::allocate`.
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -40,25 +40,32 @@ shared uint counts[8];
 shared uint bases[8];
 shared uint marked;
 shared uint marked_texels;
+shared uint persistent_total;
 shared uint total;
 shared bool overflow;
 
 void main() {
     uint lid = gl_LocalInvocationID.x;
-    // This allocator's round (0: the first allocation after prez): round r runs only after r
-    // overflows, each of which raised the bias in frame_state[0] by one. Read before the first
+    // This allocator's round (0: the first allocation after prez, r + 1: remap round r, which runs
+    // only after round r overflowed) and the mip bias its marking used. Read before the first
     // barrier, written (on overflow) only after the last; one pipeline serves every round.
-    uint round = frame_state[0];
+    uint bias = frame_state[0];
+    uint round = frame_state[1];
     if (lid == 0u && round > 0u) atomicAdd(stats[STAT_REMAP_WORK], 1u);
     if (lid < 8u) counts[lid] = 0u;
     if (lid == 0u) {
         marked = 0u;
         marked_texels = 0u;
+        persistent_total = 0u;
     }
     barrier();
     for (uint g = lid; g < pc.group_count; g += 256u) {
-        uvec2 m = uvec2(occupancy[2u * g] | persistent_occ[2u * g], occupancy[2u * g + 1u] | persistent_occ[2u * g + 1u]);
+        uvec2 p = uvec2(persistent_occ[2u * g], persistent_occ[2u * g + 1u]);
+        uvec2 m = uvec2(occupancy[2u * g], occupancy[2u * g + 1u]) | p;
         uint n = bitCount(m.x) + bitCount(m.y);
+        // The slots the persistent layer alone would take (vt_remap_bias keeps them).
+        uint np = bitCount(p.x) + bitCount(p.y);
+        if (np > 0u) atomicAdd(persistent_total, 1u << vt_class_of(np));
         if (n > 0u) {
             uint c = vt_class_of(n);
             uint idx = atomicAdd(counts[c], 1u);
@@ -126,7 +133,7 @@ void main() {
             // What shade will trace rays for: nothing in a scene without lights (shade is culled).
             stats[STAT_MARKED_TEXELS] = pc.light_count > 0u ? marked_texels : 0u;
             stats[STAT_ALLOCATED] = total;
-            stats[STAT_BIAS] = frame_state[0];
+            stats[STAT_BIAS] = bias;
         }
     } else {
         for (uint g = lid; g < pc.group_count; g += 256u) {
@@ -141,7 +148,9 @@ void main() {
             occupancy[2u * g + 1u] = 0u;
         }
         if (lid == 0u) {
-            frame_state[0] += 1u;
+            uint next_bias = vt_remap_bias(bias, round, pc.rounds, total, persistent_total, pc.capacity);
+            frame_state[0] = next_bias;
+            frame_state[1] = round + 1u;
             args[shade_at] = 0u;
             args[shade_at + 1u] = 1u;
             args[shade_at + 2u] = 1u;
@@ -155,7 +164,7 @@ void main() {
                 args[args_allocate(r) + 2u] = 1u;
             }
             stats[STAT_OVERFLOWS] += 1u;
-            stats[STAT_BIAS] = frame_state[0];
+            stats[STAT_BIAS] = next_bias;
             stats[STAT_MARKED] = marked;
             stats[STAT_ALLOCATED] = 0u;
         }

@@ -114,20 +114,22 @@ fn prez_marking_matches_rust_twin() {
 /// overlap, the slot list maps back, the total equals the twin's, each slot's texel mask is its
 /// shadel's footprint mask (all ones with whole shadels, none for the persistent layer's alone)
 /// and the footprint mask is left zero; too small a pool overflows cleanly (no page-table entry,
-/// occupancy and footprint mask cleared, bias raised, the next round scheduled).
+/// occupancy and footprint mask cleared, the bias raised as its twin says, the next round
+/// scheduled, none after the last).
 #[test]
 fn allocator_on_random_occupancy() {
     use rand::{Rng, SeedableRng};
     use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
     use shadel::engine::frame::FramePush;
     use shadel::engine::os_htex::REMAP_ROUNDS;
-    use shadel::engine::virtual_texture::{allocate, class_of, slot_of};
+    use shadel::engine::virtual_texture::{allocate, class_of, remap_bias, slot_of, REMAP_FINAL_BIAS};
     use shadel::engine::visibility::GpuCameraFrame;
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let pipelines = [0, 1].map(|whole| ComputePipeline::new(&ctx, "allocate", shadel::engine::shaders::ALLOCATE, &[BindingKind::StorageBuffer; 10], std::mem::size_of::<FramePush>() as u32, &[whole]).unwrap());
     let mut rng = rand::rngs::SmallRng::seed_from_u64(42);
     let groups = 4096u32;
+    let mut jumps = Vec::new();
     for (trial, density) in [0.002f64, 0.05, 0.5].into_iter().enumerate() {
         let occ: Vec<u64> = (0..groups)
             .map(|_| {
@@ -145,14 +147,20 @@ fn allocator_on_random_occupancy() {
         let twin = allocate(&union, u32::MAX);
         let whole = trial == 1;
         let pipeline = &pipelines[whole as usize];
-        for capacity in [twin.total + 5, twin.total.saturating_sub(1).max(1)] {
+        let persistent_slots = allocate(&persistent, u32::MAX).total;
+        // (capacity, allocation round): a fit, overflows by one slot and by twentyfold in the
+        // first round, and by one slot in the later rounds.
+        let small = persistent_slots + (twin.total - persistent_slots) / 20;
+        let over = twin.total.saturating_sub(1).max(1);
+        for (capacity, round) in [(twin.total + 5, 0), (over, 0), (small.max(1), 0), (over, 1), (over, REMAP_ROUNDS)] {
             let up = |name: &str, bytes: &[u8]| ctx.upload_buffer(name, storage, bytes).unwrap();
             let b_occ = up("occupancy", bytemuck::cast_slice(&occ));
             let b_per = up("persistent", bytemuck::cast_slice(&persistent));
             let b_scr = up("scratch", &vec![0u8; 4 * groups as usize]);
             let b_pt = up("page table", &vec![0xabu8; 16 * groups as usize]);
             let b_slots = up("slots", &vec![0xcdu8; 4 * capacity as usize + 4]);
-            let b_fs = up("frame state", &[0u8; 16]);
+            let bias = 3 * round;
+            let b_fs = up("frame state", bytemuck::cast_slice(&[bias, round, 0, 0]));
             let b_args = up("args", &vec![0u8; 4 * (6 * REMAP_ROUNDS as usize + 4)]);
             let b_stats = up("stats", &[0u8; 64]);
             let b_foot = up("footprint mask", bytemuck::cast_slice(&footprint));
@@ -211,12 +219,22 @@ fn allocator_on_random_occupancy() {
                 assert_eq!(shade[0], 0, "trial {trial}: nothing shaded on overflow");
                 assert!(pt.iter().all(|e| e[0] == u32::MAX));
                 assert!(ctx.read_pod::<u64>(&b_occ).unwrap().iter().all(|&m| m == 0), "occupancy cleared for remap");
-                assert_eq!(fs[0], 1, "bias raised");
-                assert_eq!(&args[..6], &[8, 4, 1, 1, 1, 1], "remap round 0 scheduled over the 64×32 pixels (8×4 workgroups)");
-                assert!(args[6..6 * REMAP_ROUNDS as usize].chunks(3).all(|c| c[0] == 0), "later rounds stay off");
+                let want = remap_bias(bias, round, REMAP_ROUNDS, twin.total, persistent_slots, capacity);
+                assert_eq!((fs[0], fs[1]), (want, round + 1), "trial {trial}, capacity {capacity}, round {round}: bias raised as the twin does");
+                assert!(want > bias && (round + 1 < REMAP_ROUNDS || want == REMAP_FINAL_BIAS), "round {round}: bias {bias} → {want}");
+                jumps.push(want - bias);
+                for (r, a) in args[..6 * REMAP_ROUNDS as usize].chunks(6).enumerate() {
+                    let r = r as u32;
+                    // Earlier rounds are left as they were (zero here); remap round `round` is
+                    // scheduled over the 64×32 pixels (8×4 workgroups), later ones stay off.
+                    let expected: &[u32] = if r < round { &[0; 6] } else if r == round { &[8, 4, 1, 1, 1, 1] } else { &[0, 1, 1, 0, 1, 1] };
+                    assert_eq!(a, expected, "trial {trial}, round {round}: remap round {r}'s dispatches");
+                }
             }
         }
     }
+    // The first round's estimate took more than one level for the twentyfold overflows.
+    assert!(jumps.iter().any(|&j| (2..REMAP_FINAL_BIAS).contains(&j)), "jumps {jumps:?}");
     common::finish(ctx);
 }
 
@@ -253,6 +271,9 @@ fn remap_fits_a_small_pool() {
     let (img_small, s) = mean_image(&mut r, frames);
     eprintln!("full: {s_full:?}\nsmall pool {small}: {s:?}");
     assert!(s.bias >= 1 && s.overflows >= 1 && s.remap_work > 0, "remap did not run");
+    // A quarter of the request fits one or two levels up: the first round's estimate, not the
+    // last round's fall back to the coarsest level.
+    assert!(s.bias <= 2 && s.overflows == 1, "bias {} after {} overflows", s.bias, s.overflows);
     assert!(s.allocated <= small, "allocation exceeds the pool");
     assert_eq!(footprint_left(&r), 0, "footprint mask left set after remap");
     assert_eq!(s.gather_misses, 0, "a covered pixel was left without shading");
@@ -387,12 +408,13 @@ fn graph_culls_what_the_scene_does_not_need() {
     let c = r.compiled();
     assert!(!c.runs("shade"));
     assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "shade" && *why == CullReason::FeatureMissing("lights".into())));
-    // The Cornell box needs as many remap rounds as its deepest mip chain allows, no more.
+    // The Cornell box's mip chains have several levels: both remap rounds are in its graph.
     let r = common::os_htex(&ctx, &cornell(), 16, 16, |_| {});
     let levels = r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.levels).max().unwrap();
     let c = r.compiled();
     let rounds = (0..shadel::engine::os_htex::REMAP_ROUNDS).filter(|k| c.runs(&format!("remap{k} allocate"))).count() as u32;
-    assert_eq!(rounds, levels - 1);
+    assert!(levels > 1);
+    assert_eq!(rounds, shadel::engine::os_htex::REMAP_ROUNDS);
     assert!(c.runs("shade"));
     common::finish(ctx);
 }

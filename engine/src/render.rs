@@ -204,8 +204,8 @@ impl RenderOptions {
         if !(0.0..=180.0).contains(&o.crease_angle) {
             return err(format!("--crease-angle {}: must be in 0..=180 degrees", o.crease_angle));
         }
-        if !o.lod_bias.is_finite() {
-            return err("--lod-bias must be finite".into());
+        if !(o.lod_bias.is_finite() && o.lod_bias.abs() <= crate::virtual_texture::MAX_LOD_BIAS) {
+            return err(format!("--lod-bias {}: must be within ±{} levels", o.lod_bias, crate::virtual_texture::MAX_LOD_BIAS));
         }
         if !(1..=16).contains(&o.shade_interval) {
             return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));

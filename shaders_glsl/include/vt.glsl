@@ -18,6 +18,27 @@ uint vt_class_of(uint count) {
     return count <= 1u ? 0u : uint(findMSB(count - 1u)) + 1u;
 }
 
+// The mip bias past every object's coarsest level for any pixel (prez's levels are at least
+// −27 + the lod bias, which is at most 16 levels): marking there touches only the persistent
+// layer, which always fits.
+const uint VT_REMAP_FINAL_BIAS = 64u;
+
+// The mip bias the remap round after an overflowing allocation round `round` (0: the one at
+// prez's levels, r + 1: remap round r) marks with, when `total` slots at `bias` were asked of
+// `capacity`, `persistent` of them the persistent layer's: past the coarsest level if it is the
+// last of `rounds`; else raised by the fewest levels j ≥ 1 for which the rest of the request,
+// shrunk 4^j-fold, fits beside the persistent layer (a lower bound: quads smaller than a shadel
+// shrink less, so the next round may overflow again). Twin: `virtual_texture::remap_bias`.
+uint vt_remap_bias(uint bias, uint round, uint rounds, uint total, uint persistent, uint capacity) {
+    if (round + 1u >= rounds) return VT_REMAP_FINAL_BIAS;
+    uint need = total - min(persistent, total);
+    uint room = max(capacity - min(persistent, capacity), 1u);
+    // need > room·4^j exactly as integers: (need − 1) >> 2j ≥ room.
+    uint j = 1u;
+    while (j < 15u && ((max(need, 1u) - 1u) >> (2u * j)) >= room) j += 1u;
+    return min(bias + j, VT_REMAP_FINAL_BIAS);
+}
+
 // Levels the trilinear filter reads at `lod`; l1 = VT_INVALID when only one.
 void vt_filter_levels(float lod, uint levels, out uint l0, out uint l1) {
     float maxl = float(max(levels, 1u) - 1u);

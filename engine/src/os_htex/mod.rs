@@ -24,29 +24,41 @@ use crate::scene::Scene;
 use crate::shaders;
 use crate::virtual_texture::{allocate, htex_rects, persistent_occupancy, used_groups, VtGeometry};
 use crate::visibility::VisHit;
-/// Remap rounds unrolled in the graph: each raises the mip bias by one, so 7 rounds reach the
-/// coarsest level of any object (at most 8 levels).
-pub const REMAP_ROUNDS: u32 = 7;
+/// Remap rounds unrolled in the graph (each runs only after the allocation before it overflowed):
+/// the first raises the mip bias by as many levels as the overflow asks for
+/// ([`crate::virtual_texture::remap_bias`]), the second, should that still not fit, moves every
+/// pixel to its object's coarsest level, where only the always-resident persistent layer is
+/// marked. Two rounds bound the remap work whatever the mip chain; a round costs two nodes even
+/// when it dispatches nothing (about 0.04 ms each on lavapipe).
+pub const REMAP_ROUNDS: u32 = 2;
 
 /// Feature of the shade node: the scene has emissive triangles (without, irradiance is zero and
 /// the pool keeps its cleared contents).
 pub const FEATURE_LIGHTS: &str = "lights";
 
-/// Feature of remap round `r`: some object has more than `r + 1` levels, so raising the bias a
-/// (r + 1)-th time can still free memory.
+/// Feature of remap round `r`: some object has more than one level, so raising the bias can free
+/// memory.
 pub fn remap_feature(r: u32) -> String {
     format!("remap-round-{r}")
 }
 
-/// The features a scene needs: lights if it has emitters, GI when ReSTIR GI runs, and as many
-/// remap rounds as its deepest mip chain can use.
+/// The features a scene needs: lights if it has emitters, GI when ReSTIR GI runs, and the remap
+/// rounds if some object has more than one level.
 pub fn scene_features(baked: &BakedLayout, lights: usize, gi: bool) -> Vec<String> {
     features_for(baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1), lights, gi)
 }
 
 /// The features of an object-space frame whose deepest mip chain has `max_levels` levels.
+///
+/// ```
+/// use shadel_engine::os_htex::features_for;
+/// assert!(features_for(1, 0, false).is_empty()); // one level, no lights: nothing to add
+/// assert_eq!(features_for(6, 2, true), ["remap-round-0", "remap-round-1", "lights", "gi"]);
+/// ```
 pub fn features_for(max_levels: u32, lights: usize, gi: bool) -> Vec<String> {
-    let mut f: Vec<String> = (0..max_levels.saturating_sub(1).min(REMAP_ROUNDS)).map(remap_feature).collect();
+    // One level: the persistent layer is everything a pixel can mark, and it always fits.
+    let rounds = if max_levels > 1 { REMAP_ROUNDS } else { 0 };
+    let mut f: Vec<String> = (0..rounds).map(remap_feature).collect();
     if lights > 0 {
         f.push(FEATURE_LIGHTS.into());
     }
@@ -536,8 +548,8 @@ impl Plan {
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
     }
 
-    /// The compile features the scene needs: lights, GI, and as many remap rounds as its deepest
-    /// mip chain can use.
+    /// The compile features the scene needs: lights, GI, and the remap rounds where the mip chains
+    /// have more than one level.
     pub fn features(&self, lights: usize) -> Vec<String> {
         scene_features(&self.baked, lights, self.gi)
     }

@@ -99,7 +99,7 @@ impl Plan {
         self.layout.table_texels() * 16
     }
 
-    /// Lights, GI, and as many remap rounds as the deepest mip chain can use.
+    /// Lights, GI, and the remap rounds where the mip chains have more than one level.
     pub fn features(&self, lights: usize) -> Vec<String> {
         features_for(self.layout.objects.iter().map(|o| o.levels()).max().unwrap_or(1), lights, self.gi)
     }

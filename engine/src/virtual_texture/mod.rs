@@ -56,6 +56,40 @@ pub fn class_of(count: u32) -> u32 {
     count.max(1).next_power_of_two().trailing_zeros()
 }
 
+/// The mip bias past every object's coarsest level for any pixel (prez's levels are at least
+/// −27 plus the lod bias, which is at most [`MAX_LOD_BIAS`] levels): marking there touches only
+/// the persistent layer, which always fits (`VT_REMAP_FINAL_BIAS` in `vt.glsl`).
+pub const REMAP_FINAL_BIAS: u32 = 64;
+
+/// The largest lod bias, either way, that [`REMAP_FINAL_BIAS`] still covers.
+pub const MAX_LOD_BIAS: f32 = 16.0;
+
+/// The mip bias of the remap round after allocation round `round` (0: the allocation at prez's
+/// levels, r + 1: remap round r) overflowed at `bias`, asking `total` slots of `capacity`,
+/// `persistent` of them the persistent layer's: [`REMAP_FINAL_BIAS`] if that round is the last of
+/// `rounds`; else the bias raised by the fewest levels j ≥ 1 for which the rest of the request,
+/// shrunk 4^j-fold, fits beside the persistent layer. A lower bound (quads smaller than a shadel
+/// shrink less), so two rounds always end in a fit. Twin of `vt_remap_bias`.
+///
+/// ```
+/// use shadel_engine::virtual_texture::{remap_bias, REMAP_FINAL_BIAS};
+/// assert_eq!(remap_bias(0, 0, 2, 150, 50, 120), 1); // 100 slots into 70: one level
+/// assert_eq!(remap_bias(0, 0, 2, 1050, 50, 120), 2); // 1 000 into 70: two (÷16)
+/// assert_eq!(remap_bias(1, 1, 2, 150, 50, 120), REMAP_FINAL_BIAS); // the last round
+/// ```
+pub fn remap_bias(bias: u32, round: u32, rounds: u32, total: u32, persistent: u32, capacity: u32) -> u32 {
+    if round + 1 >= rounds {
+        return REMAP_FINAL_BIAS;
+    }
+    let need = total - persistent.min(total);
+    let room = (capacity - persistent.min(capacity)).max(1);
+    let mut j = 1;
+    while j < 15 && (need.max(1) - 1) >> (2 * j) >= room {
+        j += 1;
+    }
+    (bias + j).min(REMAP_FINAL_BIAS)
+}
+
 /// The level prez stores for a pixel whose biased footprint level is `lod`: itself (trilinear:
 /// the filter blends the two levels around it), or with `trilinear` off the nearest whole level,
 /// so that marking and gather read one level (twin of prez's `texel_lod`).
