@@ -64,6 +64,12 @@ fn bad_input_fails_with_a_message_and_leaves_no_output() {
     std::fs::write(&good, &bytes).unwrap();
     let o = shadel().arg("inspect").arg(&good).output().unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("checksum"));
+    // An option out of range names the flag and writes nothing.
+    let render_out = dir.join("biased");
+    let o = shadel().args(["render", "--method", "os-htex", "--lod-bias", "40", "--frames", "1", "--size", "8x8", "--out"]).arg(&render_out).arg(repo("scenes/torus.toml")).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--lod-bias 40"), "{err}");
+    assert!(!render_out.exists(), "a refused render left its folder");
 }
 
 #[test]
