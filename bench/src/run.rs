@@ -178,7 +178,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
             let mut probes = vec![(0.0f64, 0.0f64); probers.len()];
             for f in 0..4 {
                 for k in 0..probers.len() {
-                    let i = (k + f) % probers.len();
+                    let i = turn(k, f, probers.len());
                     let o = probers[i].render_frame()?;
                     if f > 0 {
                         probes[i].0 += o.timings.total_ms / 3.0;
@@ -215,7 +215,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                 progress(done, total, &format!("{name}: seed {seed}, frame {}/{most}", f + 1));
                 let n = live.len();
                 for k in 0..n {
-                    let l = &mut live[(k + f as usize) % n];
+                    let l = &mut live[turn(k, f as usize, n)];
                     if f >= l.frames {
                         continue;
                     }
@@ -303,7 +303,32 @@ impl Live {
     }
 }
 
+/// Which of `n` interleaved renderers runs `k`-th in frame `f`: the order turns by one each
+/// frame, so that no method always runs first (after the harness's own work on the CPU) or last.
+fn turn(k: usize, f: usize, n: usize) -> usize {
+    (k + f) % n
+}
+
 /// The first seed's final image of `label`, as the report saves it.
 pub fn image_path(dir: &Path, scene: &str, label: &str) -> PathBuf {
     dir.join(format!("{scene}_{label}.exr"))
+}
+
+#[cfg(test)]
+mod tests {
+    /// Over n frames every renderer runs in every position once, and every frame runs each once.
+    #[test]
+    fn the_order_turns_through_every_position() {
+        let n = 4;
+        for k in 0..n {
+            let mut who: Vec<usize> = (0..n).map(|f| super::turn(k, f, n)).collect();
+            who.sort();
+            assert_eq!(who, (0..n).collect::<Vec<_>>(), "position {k}");
+        }
+        for f in 0..n {
+            let mut who: Vec<usize> = (0..n).map(|k| super::turn(k, f, n)).collect();
+            who.sort();
+            assert_eq!(who, (0..n).collect::<Vec<_>>(), "frame {f}");
+        }
+    }
 }

@@ -33,6 +33,7 @@ pub mod scene;
 pub mod scene_data;
 pub mod shading;
 pub mod ss_restir;
+pub mod union_find;
 pub mod uv_atlas;
 pub mod virtual_texture;
 pub mod visibility;

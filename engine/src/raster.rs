@@ -28,6 +28,7 @@ use crate::frame::FramePush;
 use crate::render::{FrameIo, OptionsError};
 use crate::scene::{Mesh, Scene};
 use crate::shaders;
+use crate::union_find::DisjointSets;
 
 /// How a frame finds each pixel's primary hit.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -129,14 +130,7 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
         .collect();
     // (runs a → b with a < b, runs b → a) per undirected edge, and the parts by union-find.
     let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::new();
-    let mut parent: Vec<u32> = (0..welded.len() as u32).collect();
-    fn root(parent: &mut [u32], mut v: u32) -> u32 {
-        while parent[v as usize] != v {
-            parent[v as usize] = parent[parent[v as usize] as usize];
-            v = parent[v as usize];
-        }
-        v
-    }
+    let mut parts = DisjointSets::new(welded.len());
     let mut kept = Vec::with_capacity(mesh.triangles.len());
     for t in &mesh.triangles {
         let Some(v) = t.iter().map(|&i| ids.get(i as usize).copied()).collect::<Option<Vec<u32>>>() else { return false };
@@ -147,8 +141,7 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
             let (a, b) = (v[k], v[(k + 1) % 3]);
             let e = edges.entry((a.min(b), a.max(b))).or_default();
             if a < b { e.0 += 1 } else { e.1 += 1 }
-            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
-            parent[ra as usize] = rb;
+            parts.union(a, b);
         }
         kept.push([t[0], t[1], t[2], v[0]]);
     }
@@ -160,7 +153,7 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
     let mut volume: HashMap<u32, f64> = HashMap::new();
     for [a, b, c, v0] in kept {
         let p = |i: u32| mesh.positions[i as usize].as_dvec3() - origin;
-        *volume.entry(root(&mut parent, v0)).or_default() += p(a).dot(p(b).cross(p(c)));
+        *volume.entry(parts.find(v0)).or_default() += p(a).dot(p(b).cross(p(c)));
     }
     volume.values().all(|&v| v > 0.0)
 }

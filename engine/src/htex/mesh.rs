@@ -16,6 +16,7 @@
 //! ```
 
 use crate::hashing::FastMap;
+use crate::union_find::DisjointSets;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -494,14 +495,7 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
     let (lo, hi) = crate::scene::bounds(positions);
     let diag = (hi - lo).as_dvec3().length();
     let tol = tolerance.max(0.0) as f64 * diag;
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
+    let mut sets = DisjointSets::new(n);
     let finite = |p: &Vec3| p.is_finite();
     if tol <= 0.0 || !tol.is_finite() {
         // Exact matches only.
@@ -512,7 +506,7 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             }
             let key = p.to_array().map(|c| (c + 0.0).to_bits()); // +0.0 folds −0 into 0
             let r = *exact.entry(key).or_insert(i as u32);
-            parent[i] = r;
+            sets.union(i as u32, r);
         }
     } else {
         // Cells of side 2·K·tol, packed into one key: a ball of radius tol then meets at most
@@ -607,13 +601,10 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
             })
             .collect();
         for &(i, j) in pairs.iter().flatten() {
-            let (ra, rb) = (find(&mut parent, i), find(&mut parent, j));
-            if ra != rb {
-                parent[ra.max(rb) as usize] = ra.min(rb);
-            }
+            sets.union(i, j);
         }
     }
-    let out: Vec<u32> = (0..n as u32).map(|i| find(&mut parent, i)).collect();
+    let out: Vec<u32> = (0..n as u32).map(|i| sets.find(i)).collect();
     report.welded_vertices = out.iter().enumerate().filter(|(i, &r)| *i as u32 != r).count();
     out
 }

@@ -14,6 +14,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::chart::{halfedge_to_quad, position, quad_to_halfedge, to_next, to_prev, ChartPoint};
 use super::mesh::{HalfedgeMesh, NONE};
+use crate::union_find::DisjointSets;
 
 /// Resolution of level `level` for base resolution 2^`base_log2` (never below 2).
 #[inline]
@@ -390,27 +391,17 @@ impl CornerGroups {
 pub fn corner_groups(mesh: &HalfedgeMesh) -> CornerGroups {
     let nh = mesh.halfedge_count();
     // Union-find over halfedges: h and next(twin(h)) leave the same vertex through one fan.
-    let mut parent: Vec<u32> = (0..nh as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
+    let mut fans = DisjointSets::new(nh);
     for h in 0..nh as u32 {
         let t = mesh.twin(h);
         if t != NONE {
             let o = mesh.next(t);
-            let (a, b) = (find(&mut parent, h), find(&mut parent, o));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
-            }
+            fans.union(h, o);
         }
     }
     // Each fan's root is its lowest halfedge; two candidate entries per halfedge, in halfedge
     // order, the repeats (a quad's corner seen from both of its halfedges) dropped.
-    let root: Vec<u32> = (0..nh as u32).map(|h| find(&mut parent, h)).collect();
+    let root: Vec<u32> = (0..nh as u32).map(|h| fans.find(h)).collect();
     let mut slot = vec![NONE; nh];
     let mut capacity: Vec<u32> = Vec::new();
     for h in 0..nh {
