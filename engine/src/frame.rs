@@ -153,7 +153,10 @@ pub struct FrameStats {
     pub marked_shadels: u32,
     /// Slots allocated, class padding included.
     pub allocated: u32,
+    /// Mip levels the remap raised every pixel by (0 without an overflow;
+    /// [`crate::virtual_texture::REMAP_FINAL_BIAS`]: every pixel at its object's coarsest level).
     pub bias: u32,
+    /// Allocation rounds that overflowed (at most [`crate::os_htex::REMAP_ROUNDS`]).
     pub overflows: u32,
     pub sanitized: u32,
     pub gather_misses: u32,
