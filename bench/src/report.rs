@@ -18,8 +18,8 @@ use crate::suite::Suite;
 /// The CSV's header.
 pub const CSV_HEADER: &str = "scene,method,seed,frame,region,metric,value";
 
-/// `results.csv`: errors per (region, metric) and cost (`ms`, `rays`, `cum_ms`, `cum_rays`,
-/// region `all`) per frame.
+/// `results.csv`: errors per (region, metric) and cost (`ms`, `front_ms`, `draw_ms`, `rays`,
+/// `cum_ms`, `cum_rays`, region `all`) per frame.
 pub fn csv(results: &[SceneResult]) -> String {
     let mut s = String::from(CSV_HEADER);
     s.push('\n');
@@ -30,6 +30,8 @@ pub fn csv(results: &[SceneResult]) -> String {
                     let _ = writeln!(s, "{},{},{},{f},{region},{metric},{v:e}", r.name, run.label, run.seed);
                 };
                 row("all", "ms", rec.ms);
+                row("all", "front_ms", rec.front_ms);
+                row("all", "draw_ms", rec.draw_ms);
                 row("all", "rays", rec.rays as f64);
                 row("all", "cum_ms", cum_ms);
                 row("all", "cum_rays", cum_rays);
@@ -128,17 +130,22 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         let _ = writeln!(s, "## {} ({}×{}, {} frames, {})\n", r.name, r.size.0, r.size.1, r.frames, if r.dynamic { "dynamic: errors per frame" } else { "static: errors of the accumulated image" });
         let _ = writeln!(s, "Disoccluded pixels: {:.1} % of covered per frame; seam pixels: {:.1} %.\n", 100.0 * r.disoccluded_share, 100.0 * r.seam_share);
         // Cost and memory.
-        let _ = writeln!(s, "| method | frames | ms / frame | rays / frame | rays / pixel | memory MiB | over-shading | warm-up ms |");
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+        // The front: the draw, prez, allocate and remap (the draw alone in parentheses, which
+        // ss-restir runs too), as a share of the steady frames' time.
+        let _ = writeln!(s, "| method | frames | ms / frame | front % (draw %) | rays / frame | rays / pixel | memory MiB | over-shading | warm-up ms |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
         let px = (r.size.0 * r.size.1) as f64;
         for l in &ls {
             let rs = runs_of(r, l);
             let per = |f: &dyn Fn(&Run) -> f64| rs.iter().map(|x| Some(f(x))).collect::<Vec<_>>();
             let ms = per(&|x| x.frames.iter().map(|f| f.ms).sum::<f64>() / x.frames.len() as f64);
             let rays = per(&|x| x.frames.iter().map(|f| f.rays as f64).sum::<f64>() / x.frames.len() as f64);
+            // Means over the seeds (the range would crowd the column).
+            let (front, draw) = rs.iter().map(|x| x.front_share()).fold((0.0, 0.0), |(f, d), (a, b)| (f + a / rs.len() as f64, d + b / rs.len() as f64));
+            let front = if front == 0.0 { "—".to_string() } else { format!("{:.1} ({:.1})", 100.0 * front, 100.0 * draw) };
             let _ = writeln!(
                 s,
-                "| {l} | {} | {} | {} | {} | {:.1} | {} | {} |",
+                "| {l} | {} | {} | {front} | {} | {} | {:.1} | {} | {} |",
                 rs[0].frames.len(),
                 summary(&ms, |v| format!("{v:.1}")),
                 summary(&rays, |v| format!("{v:.0}")),

@@ -27,6 +27,10 @@ pub const METRICS: [&str; 4] = ["relmse", "flip", "relmse_accum", "flip_accum"];
 pub struct FrameRecord {
     /// GPU milliseconds (the warm-up frame: the steady mean, its own time is `warmup_ms`).
     pub ms: f64,
+    /// GPU milliseconds of the front ([`shadel_engine::report::is_front_node`]: the draw, prez,
+    /// allocate and remap) and of the draw alone ([`shadel_engine::report::is_draw_node`]).
+    pub front_ms: f64,
+    pub draw_ms: f64,
     pub rays: u64,
     /// (region, metric) → value; a region with no pixel has no value.
     pub errors: BTreeMap<(&'static str, &'static str), f64>,
@@ -55,6 +59,14 @@ impl Run {
             r += f.rays as f64;
             (t, r)
         }).collect()
+    }
+
+    /// The front's and the draw's shares of the frame time over the steady frames (the first
+    /// left out, unless it is the only one): (Σ front ms / Σ ms, Σ draw ms / Σ ms).
+    pub fn front_share(&self) -> (f64, f64) {
+        let steady = &self.frames[(self.frames.len() > 1) as usize..];
+        let ms: f64 = steady.iter().map(|f| f.ms).sum::<f64>().max(1e-9);
+        (steady.iter().map(|f| f.front_ms).sum::<f64>() / ms, steady.iter().map(|f| f.draw_ms).sum::<f64>() / ms)
     }
 
     /// `metric` in `region` per frame (None where the region was empty).
@@ -277,7 +289,9 @@ impl Live {
                 a[c] += (p[c] - a[c]) / (f + 1) as f32;
             }
         }
-        let mut rec = FrameRecord { ms: out.timings.total_ms, rays: out.stats.rays as u64, ..Default::default() };
+        let nodes_ms = |keep: fn(&str) -> bool| out.timings.nodes.iter().filter(|(n, _)| keep(n)).map(|(_, ms)| ms).sum::<f64>();
+        let (front_ms, draw_ms) = (nodes_ms(shadel_engine::report::is_front_node), nodes_ms(shadel_engine::report::is_draw_node));
+        let mut rec = FrameRecord { ms: out.timings.total_ms, front_ms, draw_ms, rays: out.stats.rays as u64, ..Default::default() };
         if f == 0 {
             self.warmup_ms = out.timings.total_ms;
         }

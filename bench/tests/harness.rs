@@ -42,7 +42,7 @@ fn quick_suite_writes_a_consistent_report() {
     assert_eq!(lines.next(), Some(CSV_HEADER));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     let regions = ["all", "disoccluded", "seams", "rest"];
-    let metrics: Vec<&str> = METRICS.iter().copied().chain(["ms", "rays", "cum_ms", "cum_rays"]).collect();
+    let metrics: Vec<&str> = METRICS.iter().copied().chain(["ms", "front_ms", "draw_ms", "rays", "cum_ms", "cum_rays"]).collect();
     for r in &rows {
         assert_eq!(r.len(), 7, "{r:?}");
         assert!(regions.contains(&r[4]) && metrics.contains(&r[5]), "{r:?}");
@@ -63,6 +63,14 @@ fn quick_suite_writes_a_consistent_report() {
             }
             if s.dynamic {
                 assert!(mine.iter().any(|r| r[4] == "disoccluded"), "{}: disoccluded rows", s.name);
+            }
+            // The front: prez and the allocator for the object-space methods (and the draw where
+            // they rasterize), the draw alone for ss-restir, nothing for the path tracer.
+            let (front, draw) = run.front_share();
+            match run.label.as_str() {
+                "pt" => assert_eq!((front, draw), (0.0, 0.0), "{}: pt has no front", s.name),
+                "ss-restir" => assert_eq!(front, draw, "{}: ss-restir's front is its draw", s.name),
+                _ => assert!(front > draw && front < 1.0, "{} {}: front {front}, draw {draw}", s.name, run.label),
             }
         }
         // Recompute from the EXRs: the first seed's final image against the saved reference.

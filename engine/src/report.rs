@@ -23,6 +23,26 @@ use serde_json::{json, Map, Value};
 use crate::frame::FrameStats;
 use crate::render::{FrameOutput, MethodPlan, RenderOptions, Renderer};
 
+/// Whether graph node `name` is the rasterized visibility: the draw and the clear of its words.
+/// ss-restir runs the same two nodes.
+pub fn is_draw_node(name: &str) -> bool {
+    name == "rasterize" || name == "clear raster"
+}
+
+/// Whether graph node `name` belongs to an object-space frame's front, what
+/// `prez_allocate_remap_share` in `stats.json` sums: the draw ([`is_draw_node`]), prez, the
+/// allocation and the remap rounds' marking and allocation.
+///
+/// ```
+/// use shadel_engine::report::{is_draw_node, is_front_node};
+/// assert!(["rasterize", "prez", "allocate", "remap1 mark", "remap1 allocate"].iter().all(|n| is_front_node(n)));
+/// assert!(!is_front_node("shade select") && !is_front_node("gather") && !is_front_node("clear"));
+/// assert!(is_draw_node("clear raster") && !is_draw_node("prez"));
+/// ```
+pub fn is_front_node(name: &str) -> bool {
+    is_draw_node(name) || name == "prez" || name.contains("allocate") || name.contains("mark")
+}
+
 /// Frames of one render, summarized as they arrive.
 #[derive(Clone, Debug)]
 pub struct RenderLog {
@@ -271,7 +291,7 @@ impl RenderLog {
             put("pool_bytes", json!(memory.resource("pool")));
             put("fully_resident_bytes", json!(resident_bytes));
             if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
-                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| ["prez", "rasterize", "clear raster"].contains(&n.as_str()) || n.contains("allocate") || n.contains("mark")).map(|(_, ms)| ms).sum();
+                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| is_front_node(n)).map(|(_, ms)| ms).sum();
                 put("prez_allocate_remap_share", json!(front / ms));
             }
         }
