@@ -189,8 +189,9 @@ fn rasterized_visibility_matches_cpu_twin() {
 }
 
 /// Culling the back faces of closed meshes changes no pixel: the table's plates, fruit and top
-/// (closed, seen from outside) and a closed box seen from inside with a ball in it (the box
-/// drawn whole, the ball culled) give the same visibility as drawing every face, word for word.
+/// (closed, seen from outside) and a closed box seen from inside with two balls in it, one of
+/// them mirrored (the box drawn whole, the balls culled, the mirrored one by its front faces on
+/// screen) give the same visibility as drawing every face, word for word.
 #[test]
 fn back_face_culling_of_closed_meshes_changes_no_pixel() {
     let ctx = common::gpu();
@@ -198,10 +199,12 @@ fn back_face_culling_of_closed_meshes_changes_no_pixel() {
     let mut room = Scene::from_mesh(generate::cuboid("room", glam::Vec3::splat(-2.0), glam::Vec3::splat(2.0)), vec![Material::default()]);
     room.meshes.push(generate::sphere("ball", 12, 24, |_| 0.5));
     room.instances.push(shadel::engine::scene::Instance { mesh: 1, transform: glam::Mat4::from_translation(glam::Vec3::new(0.3, -0.2, -1.0)), texel_density: None });
+    let mirrored = glam::Mat4::from_translation(glam::Vec3::new(-0.8, -0.3, -0.8)) * glam::Mat4::from_scale(glam::Vec3::new(-0.8, 0.8, 0.8));
+    room.instances.push(shadel::engine::scene::Instance { mesh: 1, transform: mirrored, texel_density: None });
     room.camera.eye = glam::Vec3::new(0.0, 0.5, 1.5);
     room.camera.target = glam::Vec3::new(0.0, -0.5, -2.0);
     let ball = room.meshes[1].triangles.len() as u64;
-    for (scene, want) in [(&table, None), (&room, Some(ball))] {
+    for (scene, want) in [(&table, None), (&room, Some(2 * ball))] {
         let mut runs = Vec::new();
         for cull in [true, false] {
             let mut r = common::os_htex(&ctx, scene, 96, 96, |o| {
@@ -216,7 +219,7 @@ fn back_face_culling_of_closed_meshes_changes_no_pixel() {
         let (culled, off) = (runs[0].0, runs[1].0);
         assert_eq!(off, 0, "{}: nothing culled when asked not to", scene.name);
         match want {
-            Some(n) => assert_eq!(culled, n, "{}: only the ball (the eye is inside the box)", scene.name),
+            Some(n) => assert_eq!(culled, n, "{}: only the balls (the eye is inside the box)", scene.name),
             None => assert!(culled > scene.meshes.iter().map(|m| m.triangles.len() as u64).sum::<u64>() / 2, "{}: most triangles are closed", scene.name),
         }
         let differing = runs[0].1.iter().zip(&runs[1].1).filter(|(a, b)| a != b).count();

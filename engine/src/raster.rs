@@ -22,7 +22,7 @@
 use std::collections::HashMap;
 
 use glam::{Mat4, Vec3};
-use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, RasterDraw, Shader};
+use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, FaceCull, GraphBuilder, Lifetime, RasterDraw, Shader};
 
 use crate::frame::FramePush;
 use crate::render::{FrameIo, OptionsError};
@@ -166,9 +166,10 @@ pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
 
 /// The raster node's draws for one frame: each shown instance's run of the draw (hidden ones
 /// draw nothing), culling back faces where its mesh has `cullable` bounds ([`cullable_bounds`],
-/// per mesh), its transform keeps orientation and `eye` is outside those bounds placed in the
-/// world; consecutive runs alike are merged into one draw. `transforms`: each instance's this
-/// frame.
+/// per mesh) and `eye` is outside those bounds placed in the world: [`FaceCull::Back`] under a
+/// transform that keeps orientation, [`FaceCull::Front`] under a mirroring one (its back faces
+/// turn counter-clockwise on screen). Consecutive runs alike are merged into one draw.
+/// `transforms`: each instance's this frame.
 pub fn draws(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<RasterDraw> {
     let mut out: Vec<RasterDraw> = Vec::new();
     for (i, (inst, (first, triangles))) in scene.instances.iter().zip(scene.triangle_runs()).enumerate() {
@@ -176,13 +177,20 @@ pub fn draws(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat
         let (first, count) = ((3 * first) as u32, (3 * triangles) as u32);
         let t = transforms.get(i).copied().unwrap_or(inst.transform);
         if visible.get(i).copied().unwrap_or(true) && count > 0 {
+            let det = t.determinant();
             let cull = match cullable.get(inst.mesh as usize).copied().flatten() {
-                Some(object) => t.determinant() > 0.0 && !inside_bounds(object, t, eye),
-                None => false,
+                Some(object) if det != 0.0 && det.is_finite() && !inside_bounds(object, t, eye) => {
+                    if det > 0.0 {
+                        FaceCull::Back
+                    } else {
+                        FaceCull::Front
+                    }
+                }
+                _ => FaceCull::None,
             };
             match out.last_mut() {
-                Some(d) if d.cull_back_faces == cull && d.first_vertex + d.vertex_count == first => d.vertex_count += count,
-                _ => out.push(RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull }),
+                Some(d) if d.cull == cull && d.first_vertex + d.vertex_count == first => d.vertex_count += count,
+                _ => out.push(RasterDraw { first_vertex: first, vertex_count: count, cull }),
             }
         }
     }
@@ -302,13 +310,18 @@ mod tests {
         assert_eq!(closed, [Some((Vec3::splat(-1.0), Vec3::splat(1.0))), None]);
         let transforms: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
         let (cube_v, plane_v) = (36, 3 * scene.meshes[1].triangles.len() as u32);
-        let d = |first, count, cull| RasterDraw { first_vertex: first, vertex_count: count, cull_back_faces: cull };
-        // From outside everything: both cubes culled (one draw), the plane and the mirrored cube not.
+        let d = |first, count, cull| RasterDraw { first_vertex: first, vertex_count: count, cull };
+        let (none, back, front) = (FaceCull::None, FaceCull::Back, FaceCull::Front);
+        // From outside everything: both cubes culled (one draw), the plane not, the mirrored cube
+        // by its front faces.
         let eye = Vec3::new(0.0, 0.0, 10.0);
-        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], eye), [d(0, 2 * cube_v, true), d(2 * cube_v, plane_v + cube_v, false)]);
+        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], eye), [d(0, 2 * cube_v, back), d(2 * cube_v, plane_v, none), d(2 * cube_v + plane_v, cube_v, front)]);
         // From inside the first cube: that one is drawn whole.
-        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [d(0, cube_v, false), d(cube_v, cube_v, true), d(2 * cube_v, plane_v + cube_v, false)]);
+        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [d(0, cube_v, none), d(cube_v, cube_v, back), d(2 * cube_v, plane_v, none), d(2 * cube_v + plane_v, cube_v, front)]);
         // Hidden instances draw nothing; the others keep their runs.
-        assert_eq!(draws(&scene, &closed, &transforms, &[false, true, false, true], eye), [d(cube_v, cube_v, true), d(2 * cube_v + plane_v, cube_v, false)]);
+        assert_eq!(draws(&scene, &closed, &transforms, &[false, true, false, true], eye), [d(cube_v, cube_v, back), d(2 * cube_v + plane_v, cube_v, front)]);
+        // A flattened (singular) placement culls nothing.
+        let flat = [transforms[0], transforms[1], transforms[2], Mat4::from_scale(Vec3::new(1.0, 0.0, 1.0))];
+        assert_eq!(draws(&scene, &closed, &flat, &[false, false, false, true], eye), [d(2 * cube_v + plane_v, cube_v, none)]);
     }
 }

@@ -666,7 +666,7 @@ impl Renderer {
         }
         if !self.raster_cullable.is_empty() {
             let draws = crate::raster::draws(&self.scene, &self.raster_cullable, &self.scene_data.transforms(), &self.visible, self.camera.eye);
-            self.culled_triangles = draws.iter().filter(|d| d.cull_back_faces).map(|d| d.vertex_count as u64 / 3).sum();
+            self.culled_triangles = draws.iter().filter(|d| d.cull != shadel_rg::FaceCull::None).map(|d| d.vertex_count as u64 / 3).sum();
             if !self.executor.set_draws("rasterize", &draws) {
                 return Err(GpuError::Invalid("the raster draws do not fit the declared draw".into()));
             }

@@ -73,14 +73,36 @@ fn vkr<T>(r: Result<T, vk::Result>, call: &'static str) -> Result<T, ExecuteErro
     r.map_err(|result| ExecuteError::Vk { call, result })
 }
 
-/// One draw of a raster node's frame: a run of its declared vertices, with or without culling
-/// back faces (counter-clockwise in the framebuffer is front). By default a raster node makes
-/// one draw of all its vertices, culling nothing; [`Executor::set_draws`] replaces that.
+/// Which faces a [`RasterDraw`] culls (counter-clockwise in the framebuffer is front).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum FaceCull {
+    /// Draw every triangle.
+    #[default]
+    None,
+    /// Drop clockwise triangles.
+    Back,
+    /// Drop counter-clockwise triangles: the back faces of a mesh placed by a mirroring transform.
+    Front,
+}
+
+impl FaceCull {
+    fn flags(self) -> vk::CullModeFlags {
+        match self {
+            FaceCull::None => vk::CullModeFlags::NONE,
+            FaceCull::Back => vk::CullModeFlags::BACK,
+            FaceCull::Front => vk::CullModeFlags::FRONT,
+        }
+    }
+}
+
+/// One draw of a raster node's frame: a run of its declared vertices and the faces it culls. By
+/// default a raster node makes one draw of all its vertices, culling nothing;
+/// [`Executor::set_draws`] replaces that.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct RasterDraw {
     pub first_vertex: u32,
     pub vertex_count: u32,
-    pub cull_back_faces: bool,
+    pub cull: FaceCull,
 }
 
 /// GPU milliseconds of one frame, per node in execution order.
@@ -237,10 +259,10 @@ impl Executor {
     ///
     /// ```no_run
     /// # fn f(ex: &mut shadel_rg::Executor) {
-    /// use shadel_rg::RasterDraw;
+    /// use shadel_rg::{FaceCull, RasterDraw};
     /// // Triangles 0–99 as they are, 100–199 without their back faces.
-    /// let draws = [RasterDraw { first_vertex: 0, vertex_count: 300, cull_back_faces: false },
-    ///              RasterDraw { first_vertex: 300, vertex_count: 300, cull_back_faces: true }];
+    /// let draws = [RasterDraw { first_vertex: 0, vertex_count: 300, cull: FaceCull::None },
+    ///              RasterDraw { first_vertex: 300, vertex_count: 300, cull: FaceCull::Back }];
     /// assert!(ex.set_draws("rasterize", &draws));
     /// # }
     /// ```
@@ -636,9 +658,9 @@ impl Executor {
         d.cmd_begin_rendering(cmd, &vk::RenderingInfo::default().render_area(area).layer_count(1));
         let mut culling = None;
         for draw in draws.iter().filter(|d| d.vertex_count > 0) {
-            if culling != Some(draw.cull_back_faces) {
-                d.cmd_set_cull_mode(cmd, if draw.cull_back_faces { vk::CullModeFlags::BACK } else { vk::CullModeFlags::NONE });
-                culling = Some(draw.cull_back_faces);
+            if culling != Some(draw.cull) {
+                d.cmd_set_cull_mode(cmd, draw.cull.flags());
+                culling = Some(draw.cull);
             }
             d.cmd_draw(cmd, draw.vertex_count, 1, draw.first_vertex, 0);
         }
@@ -681,7 +703,7 @@ impl Executor {
                     }
                     Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(cmd, self.phys[parity][buffer.0 as usize].buffer, offset),
                     Dispatch::Draw { vertices, extent } => {
-                        let whole = [RasterDraw { first_vertex: 0, vertex_count: vertices, cull_back_faces: false }];
+                        let whole = [RasterDraw { first_vertex: 0, vertex_count: vertices, cull: FaceCull::None }];
                         self.draw(cmd, extent, self.draws[pos].as_deref().unwrap_or(&whole))
                     }
                 }
