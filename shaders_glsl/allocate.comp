@@ -5,8 +5,9 @@
 // (group → base slot, mask), the slot list for shade, and the indirect arguments of shade and
 // of the next remap round, and moves each marked shadel's footprint mask into its slot's texel
 // mask (shade traces rays only for the texels a pixel reads: shade_select.comp), zeroing the
-// footprint mask for the next frame. On overflow: raises the mip bias (vt_remap_bias), clears
-// the occupancy and the footprint mask for the remap marking, and schedules the next round.
+// footprint mask for the next frame, and records whether the next frame may start a level finer
+// (vt_finer_fits). On overflow: raises the mip bias (vt_remap_bias), clears the occupancy and
+// the footprint mask for the remap marking, and schedules the next round.
 // Twin: `virtual_texture::allocate`.
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -134,6 +135,8 @@ void main() {
             stats[STAT_MARKED_TEXELS] = pc.light_count > 0u ? marked_texels : 0u;
             stats[STAT_ALLOCATED] = total;
             stats[STAT_BIAS] = bias;
+            // Tells the next frame's clear whether to try a level finer (vt_start_bias).
+            frame_state[2] = vt_finer_fits(total, persistent_total, pc.capacity) ? 1u : 0u;
         }
     } else {
         for (uint g = lid; g < pc.group_count; g += 256u) {
@@ -151,6 +154,8 @@ void main() {
             uint next_bias = vt_remap_bias(bias, round, pc.rounds, total, persistent_total, pc.capacity);
             frame_state[0] = next_bias;
             frame_state[1] = round + 1u;
+            // The frame's start bias did not fit: later frames avoid it for a while.
+            if (round == 0u) frame_state[3] = (bias << 8) | VT_FINER_HOLD;
             args[shade_at] = 0u;
             args[shade_at + 1u] = 1u;
             args[shade_at + 2u] = 1u;

@@ -1,5 +1,6 @@
 #version 460
-// os-htex: clears the occupancy, the frame state and the stats at the start of a frame.
+// os-htex: clears the occupancy and the stats at the start of a frame, and starts the frame state
+// (kept across frames) from the last frame's.
 // `clear_shade_list`: the shade list's header, before shade select.
 // variant: clear_shade_list -DSHADE_LIST
 // `clear_raster`: the rasterized visibility (two words per pixel), before the raster draw.
@@ -29,15 +30,24 @@ void main() {
     }
 }
 #else
+#include "vt.glsl"
 layout(set = 0, binding = 0, std430) writeonly buffer Occupancy { uint occupancy[]; };
-layout(set = 0, binding = 1, std430) writeonly buffer FrameState { uint frame_state[]; };
+layout(set = 0, binding = 1, std430) buffer FrameState { uint frame_state[]; };
 layout(set = 0, binding = 2, std430) writeonly buffer Stats { uint stats[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
     uint stride = gl_NumWorkGroups.x * 64u;
     for (uint k = i; k < 2u * pc.group_count; k += stride) occupancy[k] = 0u;
-    if (i < 4u) frame_state[i] = 0u;
+    // The frame state lives across frames: this frame starts at a bias derived from the last
+    // one's (vt_start_bias), in allocation round 0.
+    if (i == 0u) {
+        uint hold = frame_state[3];
+        frame_state[0] = vt_start_bias(frame_state[0], frame_state[2] != 0u, hold);
+        frame_state[1] = 0u;
+        frame_state[2] = 0u;
+        frame_state[3] = hold;
+    }
     if (i < 16u) stats[i] = 0u;
 }
 #endif

@@ -31,8 +31,11 @@ layout(set = 0, binding = 0, std430) writeonly buffer Visibility { VisHit hits[]
 layout(set = 0, binding = 1, std430) buffer Occupancy { uint occupancy[]; };
 layout(set = 0, binding = 2, std430) buffer FootprintMask { uint footprint_mask[]; };
 layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
+// frame_state[0]: the mip bias this frame marks with (the last frame's, or a level finer:
+// vt_start_bias in clear.comp); the stored levels stay unbiased, as remap and gather add it.
+layout(set = 0, binding = 4, std430) readonly buffer FrameState { uint frame_state[]; };
 #ifdef RASTER_PRIMARY
-layout(set = 0, binding = 4, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 5, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
 #endif
 
 #include "objects.glsl"
@@ -120,7 +123,7 @@ void main() {
             v.lod = uv_pixel_lod(v.triangle, corner[0], corner[1], corner[2], o + v.t * dir, o,
                                  ray_dir_at(pc_ + vec2(1.0, 0.0)), ray_dir_at(pc_ + vec2(0.0, 1.0)), MAX_ANISOTROPY) + LOD_BIAS;
             v.lod = texel_lod(v.lod);
-            uv_mark_footprint(v.triangle, bary, v.lod);
+            uv_mark_footprint(v.triangle, bary, v.lod + float(frame_state[0]));
         }
 #else
         obj_bind(inst);
@@ -129,7 +132,7 @@ void main() {
         uint slots;
         if (obj_chart_point(v.triangle, bary, h, uv, slots)) {
             v.lod = stored_lod(htex_lod(corner, slots, h, o + v.t * dir, o, vec2(pixel) + 0.5) + LOD_BIAS, g_obj.levels);
-            mark_footprint(h, uv, v.lod, pixel);
+            mark_footprint(h, uv, v.lod + float(frame_state[0]), pixel);
         }
 #endif
     }

@@ -96,8 +96,11 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     assert_eq!(count(shaders::SHADE_SELECT_DIRECT), 8);
     assert_eq!(count(shaders::SHADE), 7);
     assert_eq!(count(shaders::SHADE_SELECT), 10);
-    // The shade list's header is laid out alike on both sides.
+    // The remap's constants and the shade list's header are alike on both sides.
     let vt = glsl("shaders_glsl/include/vt.glsl");
+    assert_eq!(glsl_const(&vt, "VT_MAX_LEVELS"), shadel::engine::virtual_texture::MAX_LEVELS);
+    assert_eq!(glsl_const(&vt, "VT_REMAP_FINAL_BIAS"), shadel::engine::virtual_texture::REMAP_FINAL_BIAS);
+    assert_eq!(glsl_const(&vt, "VT_FINER_HOLD"), shadel::engine::virtual_texture::FINER_HOLD);
     assert_eq!(glsl_const(&vt, "SHADE_LIST_HEADER"), shade_list::HEADER_WORDS);
     assert_eq!(glsl_const(&vt, "SHADE_LIST_SEEN"), shade_list::SEEN);
     assert_eq!(glsl_const(&vt, "SHADE_LIST_UNSEEN"), shade_list::UNSEEN);

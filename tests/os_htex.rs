@@ -122,14 +122,14 @@ fn allocator_on_random_occupancy() {
     use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
     use shadel::engine::frame::FramePush;
     use shadel::engine::os_htex::REMAP_ROUNDS;
-    use shadel::engine::virtual_texture::{allocate, class_of, remap_bias, slot_of, REMAP_FINAL_BIAS};
+    use shadel::engine::virtual_texture::{allocate, class_of, finer_fits, remap_bias, slot_of, FINER_HOLD, REMAP_FINAL_BIAS};
     use shadel::engine::visibility::GpuCameraFrame;
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let pipelines = [0, 1].map(|whole| ComputePipeline::new(&ctx, "allocate", shadel::engine::shaders::ALLOCATE, &[BindingKind::StorageBuffer; 10], std::mem::size_of::<FramePush>() as u32, &[whole]).unwrap());
     let mut rng = rand::rngs::SmallRng::seed_from_u64(42);
     let groups = 4096u32;
-    let mut jumps = Vec::new();
+    let (mut jumps, mut finer) = (Vec::new(), Vec::new());
     for (trial, density) in [0.002f64, 0.05, 0.5].into_iter().enumerate() {
         let occ: Vec<u64> = (0..groups)
             .map(|_| {
@@ -148,11 +148,12 @@ fn allocator_on_random_occupancy() {
         let whole = trial == 1;
         let pipeline = &pipelines[whole as usize];
         let persistent_slots = allocate(&persistent, u32::MAX).total;
-        // (capacity, allocation round): a fit, overflows by one slot and by twentyfold in the
-        // first round, and by one slot in the later rounds.
+        // (capacity, allocation round): a fit and a fit with room for a level finer, overflows by
+        // one slot and by twentyfold in the first round, and by one slot in the later rounds.
         let small = persistent_slots + (twin.total - persistent_slots) / 20;
         let over = twin.total.saturating_sub(1).max(1);
-        for (capacity, round) in [(twin.total + 5, 0), (over, 0), (small.max(1), 0), (over, 1), (over, REMAP_ROUNDS)] {
+        let roomy = persistent_slots + 4 * (twin.total - persistent_slots) + 1;
+        for (capacity, round) in [(twin.total + 5, 0), (roomy, 0), (over, 0), (small.max(1), 0), (over, 1), (over, REMAP_ROUNDS)] {
             let up = |name: &str, bytes: &[u8]| ctx.upload_buffer(name, storage, bytes).unwrap();
             let b_occ = up("occupancy", bytemuck::cast_slice(&occ));
             let b_per = up("persistent", bytemuck::cast_slice(&persistent));
@@ -184,6 +185,9 @@ fn allocator_on_random_occupancy() {
             let shade = &args[6 * REMAP_ROUNDS as usize..6 * REMAP_ROUNDS as usize + 3];
             if capacity >= twin.total {
                 assert_eq!(shade, &[twin.total, 1, 1], "trial {trial}: shade dispatch");
+                let want = finer_fits(twin.total, persistent_slots, capacity);
+                assert_eq!(fs[2], want as u32, "trial {trial}, capacity {capacity}: whether a level finer would fit");
+                finer.push(want);
                 assert_eq!(args[0], 0, "no remap scheduled");
                 let mut owner = vec![u32::MAX; twin.total as usize];
                 let (mut marked, mut marked_texels) = (0u32, 0u32);
@@ -221,6 +225,8 @@ fn allocator_on_random_occupancy() {
                 assert!(ctx.read_pod::<u64>(&b_occ).unwrap().iter().all(|&m| m == 0), "occupancy cleared for remap");
                 let want = remap_bias(bias, round, REMAP_ROUNDS, twin.total, persistent_slots, capacity);
                 assert_eq!((fs[0], fs[1]), (want, round + 1), "trial {trial}, capacity {capacity}, round {round}: bias raised as the twin does");
+                // A frame's first allocation that overflows holds its start bias off.
+                assert_eq!(fs[3], if round == 0 { bias << 8 | FINER_HOLD } else { 0 }, "trial {trial}, round {round}: hold");
                 assert!(want > bias && (round + 1 < REMAP_ROUNDS || want == REMAP_FINAL_BIAS), "round {round}: bias {bias} → {want}");
                 jumps.push(want - bias);
                 for (r, a) in args[..6 * REMAP_ROUNDS as usize].chunks(6).enumerate() {
@@ -235,6 +241,7 @@ fn allocator_on_random_occupancy() {
     }
     // The first round's estimate took more than one level for the twentyfold overflows.
     assert!(jumps.iter().any(|&j| (2..REMAP_FINAL_BIAS).contains(&j)), "jumps {jumps:?}");
+    assert!(finer.contains(&true) && finer.contains(&false), "finer {finer:?}");
     common::finish(ctx);
 }
 
@@ -243,9 +250,10 @@ fn mean_image(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::engine
     (mean, stats)
 }
 
-/// A pool too small for the request: remap raises the mip bias until it fits, every covered pixel
-/// still gets shading, and the image (against the reference and against the full-pool image)
-/// differs by no more than the coarser texel spacing allows.
+/// A pool too small for the request: remap raises the mip bias until it fits (in the first frame;
+/// the later ones start at that bias and do not overflow), every covered pixel still gets
+/// shading, and the image (against the reference and against the full-pool image) differs by no
+/// more than the coarser texel spacing allows.
 ///
 /// The bound: the gather interpolates irradiance from texels of spacing h; for smooth irradiance
 /// the interpolation error is O(h²), so in squared-error terms (relMSE) a bias of b levels
@@ -268,12 +276,21 @@ fn remap_fits_a_small_pool() {
     let small = full.os_htex().unwrap().persistent_slots + (s_full.allocated - full.os_htex().unwrap().persistent_slots) / 4;
     drop(full);
     let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.os_htex.pool_slots = Some(small); });
-    let (img_small, s) = mean_image(&mut r, frames);
-    eprintln!("full: {s_full:?}\nsmall pool {small}: {s:?}");
-    assert!(s.bias >= 1 && s.overflows >= 1 && s.remap_work > 0, "remap did not run");
-    // A quarter of the request fits one or two levels up: the first round's estimate, not the
-    // last round's fall back to the coarsest level.
-    assert!(s.bias <= 2 && s.overflows == 1, "bias {} after {} overflows", s.bias, s.overflows);
+    // A quarter of the request fits one or two levels up: the first frame overflows once, to the
+    // first round's estimate (not the last round's fall back to the coarsest level).
+    let first = r.render_frame().unwrap().stats;
+    assert!(first.overflows == 1 && first.remap_work > 0 && (1..=2).contains(&first.bias), "remap did not run as expected: {first:?}");
+    let mut log = shadel::engine::report::RenderLog::new(r.options());
+    let mut later = Vec::new();
+    for _ in 0..frames {
+        let f = r.render_frame().unwrap();
+        later.push(f.stats);
+        log.push(&f);
+    }
+    let (img_small, s) = (log.mean_image(), *later.last().unwrap());
+    eprintln!("full: {s_full:?}\nsmall pool {small}, first frame: {first:?}\nlater: {:?}", later.iter().map(|s| (s.bias, s.overflows)).collect::<Vec<_>>());
+    // The later frames start at that bias: no overflow, no remap work.
+    assert!(later.iter().all(|l| (l.bias, l.overflows, l.remap_work) == (first.bias, 0, 0)), "later frames overflow again");
     assert!(s.allocated <= small, "allocation exceeds the pool");
     assert_eq!(footprint_left(&r), 0, "footprint mask left set after remap");
     assert_eq!(s.gather_misses, 0, "a covered pixel was left without shading");
@@ -294,6 +311,41 @@ fn remap_fits_a_small_pool() {
     // The same argument between the two images: both carry the full pool's noise and the biased
     // one the coarser interpolation error.
     assert!(e_between <= bound, "the small-pool image differs from the full-pool one by {e_between} > {bound}");
+    common::finish(ctx);
+}
+
+/// A pool of the persistent layer and one slot: every frame still shades every covered pixel;
+/// a frame whose allocation would have fit a level finer makes the next start a level finer
+/// (`virtual_texture::start_bias`, from the coarsest level after a fall back to it), so the bias
+/// steps down frame by frame to where the pool holds it, and stays there.
+#[test]
+fn a_tiny_pool_steps_down_to_the_bias_it_holds() {
+    use shadel::engine::virtual_texture::{start_bias, MAX_LEVELS};
+    let ctx = common::gpu();
+    let scene = cornell();
+    let probe = common::os_htex(&ctx, &scene, 64, 64, |_| {});
+    let tiny = probe.os_htex().unwrap().persistent_slots + 1;
+    drop(probe);
+    let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 1; o.os_htex.pool_slots = Some(tiny); });
+    let stats: Vec<_> = (0..16).map(|_| r.render_frame().unwrap().stats).collect();
+    eprintln!("pool {tiny}: {:?}", stats.iter().map(|s| (s.bias, s.overflows, s.allocated)).collect::<Vec<_>>());
+    for (f, s) in stats.iter().enumerate() {
+        assert_eq!(s.gather_misses, 0, "frame {f}: a covered pixel was left without shading");
+        assert!(s.allocated <= tiny, "frame {f}: allocation exceeds the pool");
+    }
+    // Each frame starts where start_bias says, from the last one's final bias: a level finer
+    // only while one more would have fit (the bias then never rises again without an overflow).
+    for w in stats.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b.overflows == 0 {
+            assert!(b.bias == a.bias || b.bias == start_bias(a.bias, true, 0).0, "bias {} → {} without an overflow", a.bias, b.bias);
+        }
+    }
+    // A start that overflowed is held off for FINER_HOLD frames: at most one overflow in the
+    // frames after the first ones.
+    let overflowing = stats[4..].iter().filter(|s| s.overflows > 0).count();
+    assert!(overflowing <= 1, "{overflowing} overflowing frames of {}", stats.len() - 4);
+    assert!(stats.last().unwrap().bias < MAX_LEVELS, "stepped back from the fall back to the coarsest level");
     common::finish(ctx);
 }
 

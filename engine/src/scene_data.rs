@@ -52,8 +52,8 @@ impl GpuObjectInfo {
     /// Sets the object's levels and their virtual-texture origins (two per `uvec4`), for any
     /// parameterization; more than the 8 the shaders hold is an error naming the object.
     fn set_levels(&mut self, name: &str, origins: &[[u32; 2]]) -> Result<(), GpuError> {
-        if origins.len() > 8 {
-            return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most 8 are supported", origins.len())));
+        if origins.len() > crate::virtual_texture::MAX_LEVELS as usize {
+            return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most {} are supported", origins.len(), crate::virtual_texture::MAX_LEVELS)));
         }
         for (k, org) in origins.iter().enumerate() {
             self.level_origin[k / 2][2 * (k % 2)] = org[0];

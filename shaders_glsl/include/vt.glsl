@@ -39,6 +39,39 @@ uint vt_remap_bias(uint bias, uint round, uint rounds, uint total, uint persiste
     return min(bias + j, VT_REMAP_FINAL_BIAS);
 }
 
+// Levels an object's mip chain has at most (scene_data.rs refuses more).
+const uint VT_MAX_LEVELS = 8u;
+
+// Whether an allocation that fit, `total` slots of `capacity` with `persistent` of them the
+// persistent layer's, would still fit one level finer: the rest of the request grown fourfold
+// (at most what a level finer asks) beside the persistent layer. Twin:
+// `virtual_texture::finer_fits`.
+bool vt_finer_fits(uint total, uint persistent, uint capacity) {
+    uint need = total - min(persistent, total);
+    uint room = capacity - min(persistent, capacity);
+    return need <= room / 4u;
+}
+
+// Frames a start bias that overflowed is not tried again (`virtual_texture::FINER_HOLD`).
+const uint VT_FINER_HOLD = 16u;
+
+// The mip bias a frame's prez marks with, from the last frame's final bias, whether that
+// allocation would have fit one level finer, and `hold` ((bias that last overflowed at the
+// frame's start) << 8 | frames left to avoid it): one level finer (from at most the deepest
+// chain's coarsest, VT_MAX_LEVELS − 1) when it would fit and is not held, else the same. A pool
+// too small for the view so overflows when the view needs more, not every frame, and where the
+// estimate is wrong (a request that is all persistent layer says nothing of the level below) at
+// most once per VT_FINER_HOLD frames. Returns the bias; `hold` counts down. Twin:
+// `virtual_texture::start_bias`.
+uint vt_start_bias(uint last, bool finer_fits, inout uint hold) {
+    uint failed = hold >> 8, frames = hold & 0xffu;
+    frames = frames > 0u ? frames - 1u : 0u;
+    hold = (failed << 8) | frames;
+    if (!finer_fits || last == 0u) return last;
+    uint finer = min(last, VT_MAX_LEVELS) - 1u;
+    return (frames > 0u && finer <= failed) ? last : finer;
+}
+
 // Levels the trilinear filter reads at `lod`; l1 = VT_INVALID when only one.
 void vt_filter_levels(float lod, uint levels, out uint l0, out uint l1) {
     float maxl = float(max(levels, 1u) - 1u);

@@ -356,7 +356,9 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
     let persistent = g.buffer("persistent layer", RgBuffer { size: 8 * groups as u64 }, Lifetime::Imported { before: Access::Transfer, after: Access::None });
     let mut scratch = g.buffer("group ranks", RgBuffer { size: 4 * used }, Lifetime::Transient);
-    let mut frame_state = g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Transient);
+    // The mip bias and allocation round; across frames, since a frame starts from the last
+    // one's bias (`virtual_texture::start_bias`).
+    let mut frame_state = g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Persistent { history: false });
     // Engine-owned, so tests and tools can read what prez saw.
     let mut vis = g.buffer("visibility", RgBuffer { size: pixels * std::mem::size_of::<VisHit>() as u64 }, import_out);
     let mut page_table = g.buffer("page table", RgBuffer { size: 16 * groups as u64 }, Lifetime::Persistent { history: true });
@@ -375,7 +377,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     g.node("clear", sh("clear", shaders::CLEAR))
         .push_constants(&push)
         .write(&mut occupancy)
-        .write(&mut frame_state)
+        .read_write(&mut frame_state)
         .write(stats)
         .dispatch(Dispatch::Fixed([(2 * frame.groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
     let prez = match (io.raster.is_some(), frame.surface) {
@@ -383,7 +385,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),
         (true, Surface::Uv) => sh("prez_uv_raster", shaders::PREZ_UV_RASTER),
     };
-    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats);
+    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats).read(&frame_state);
     if let Some(hits) = &io.raster {
         n = n.read(hits);
     }

@@ -90,6 +90,58 @@ pub fn remap_bias(bias: u32, round: u32, rounds: u32, total: u32, persistent: u3
     (bias + j).min(REMAP_FINAL_BIAS)
 }
 
+/// Levels an object's mip chain has at most (`VT_MAX_LEVELS`; `scene_data` refuses more).
+pub const MAX_LEVELS: u32 = 8;
+
+/// Whether an allocation that fit, `total` slots of `capacity` with `persistent` of them the
+/// persistent layer's, would still fit one level finer: the rest of the request grown fourfold
+/// (at most what a level finer asks) beside the persistent layer. Twin of `vt_finer_fits`.
+///
+/// ```
+/// use shadel_engine::virtual_texture::finer_fits;
+/// assert!(finer_fits(60, 50, 100)); // 10 slots, 4 × 10 ≤ 50 free
+/// assert!(!finer_fits(70, 50, 100)); // 20 slots: 80 would not fit
+/// ```
+pub fn finer_fits(total: u32, persistent: u32, capacity: u32) -> bool {
+    let need = total - persistent.min(total);
+    let room = capacity - persistent.min(capacity);
+    need <= room / 4
+}
+
+/// Frames a start bias that overflowed is not tried again ([`start_bias`]).
+pub const FINER_HOLD: u32 = 16;
+
+/// The mip bias a frame's prez marks with, from the last frame's final bias, whether that
+/// allocation would have fit a level finer ([`finer_fits`]), and `hold`: (the start bias that
+/// last overflowed) << 8 | frames left to avoid it, which the allocator sets to [`FINER_HOLD`]
+/// when a frame's first allocation overflows. One level finer (from at most
+/// [`MAX_LEVELS`]` − 1`, so that [`REMAP_FINAL_BIAS`] steps back at once) when it would fit and
+/// is not held, else the same. A pool too small for the view thus overflows when the view needs
+/// more, not every frame; where the estimate is wrong (a request that is all persistent layer
+/// says nothing of the level below) at most once per [`FINER_HOLD`] frames. Returns the bias and
+/// the hold counted down. Twin of `vt_start_bias`.
+///
+/// ```
+/// use shadel_engine::virtual_texture::{start_bias, REMAP_FINAL_BIAS};
+/// assert_eq!(start_bias(0, true, 0), (0, 0));
+/// assert_eq!(start_bias(3, false, 0), (3, 0));
+/// assert_eq!(start_bias(3, true, 0), (2, 0));
+/// assert_eq!(start_bias(REMAP_FINAL_BIAS, true, 0), (7, 0));
+/// // Bias 2 overflowed 16 frames ago at most: 3 stays, 4 may still step to 3.
+/// assert_eq!(start_bias(3, true, 2 << 8 | 16), (3, 2 << 8 | 15));
+/// assert_eq!(start_bias(4, true, 2 << 8 | 16), (3, 2 << 8 | 15));
+/// assert_eq!(start_bias(3, true, 2 << 8 | 1), (2, 2 << 8));
+/// ```
+pub fn start_bias(last: u32, finer_fits: bool, hold: u32) -> (u32, u32) {
+    let (failed, frames) = (hold >> 8, (hold & 0xff).saturating_sub(1));
+    let hold = failed << 8 | frames;
+    if !finer_fits || last == 0 {
+        return (last, hold);
+    }
+    let finer = last.min(MAX_LEVELS) - 1;
+    (if frames > 0 && finer <= failed { last } else { finer }, hold)
+}
+
 /// The level prez stores for a pixel whose biased footprint level is `lod`: itself (trilinear:
 /// the filter blends the two levels around it), or with `trilinear` off the nearest whole level,
 /// so that marking and gather read one level (twin of prez's `texel_lod`).
