@@ -27,8 +27,10 @@ const uint VT_REMAP_FINAL_BIAS = 64u;
 // prez's levels, r + 1: remap round r) marks with, when `total` slots at `bias` were asked of
 // `capacity`, `persistent` of them the persistent layer's: past the coarsest level if it is the
 // last of `rounds`; else raised by the fewest levels j ≥ 1 for which the rest of the request,
-// shrunk 4^j-fold, fits beside the persistent layer (a lower bound: quads smaller than a shadel
-// shrink less, so the next round may overflow again). Twin: `virtual_texture::remap_bias`.
+// shrunk 4^j-fold, fits beside the persistent layer. Mostly a lower bound (quads smaller than a
+// shadel shrink less, so the next round may overflow again); where the request reaches the
+// coarsest levels it shrinks faster, all the way to the persistent layer, and j can be a level
+// more than needed (the next frame steps back: vt_start_bias). Twin: `virtual_texture::remap_bias`.
 uint vt_remap_bias(uint bias, uint round, uint rounds, uint total, uint persistent, uint capacity) {
     if (round + 1u >= rounds) return VT_REMAP_FINAL_BIAS;
     uint need = total - min(persistent, total);

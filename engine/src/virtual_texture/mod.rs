@@ -68,8 +68,10 @@ pub const MAX_LOD_BIAS: f32 = 16.0;
 /// levels, r + 1: remap round r) overflowed at `bias`, asking `total` slots of `capacity`,
 /// `persistent` of them the persistent layer's: [`REMAP_FINAL_BIAS`] if that round is the last of
 /// `rounds`; else the bias raised by the fewest levels j ≥ 1 for which the rest of the request,
-/// shrunk 4^j-fold, fits beside the persistent layer. A lower bound (quads smaller than a shadel
-/// shrink less), so two rounds always end in a fit. Twin of `vt_remap_bias`.
+/// shrunk 4^j-fold, fits beside the persistent layer. Mostly a lower bound (quads smaller than a
+/// shadel shrink less, so the last round may still be needed); where the request reaches the
+/// coarsest levels it shrinks faster, all the way to the persistent layer, and j can be a level
+/// more than needed (the next frame steps back: [`start_bias`]). Twin of `vt_remap_bias`.
 ///
 /// ```
 /// use shadel_engine::virtual_texture::{remap_bias, REMAP_FINAL_BIAS};
