@@ -155,7 +155,7 @@ void main() {
             frame_state[0] = next_bias;
             frame_state[1] = round + 1u;
             // The frame's start bias did not fit: later frames avoid it for a while.
-            if (round == 0u) frame_state[3] = (bias << 8) | VT_FINER_HOLD;
+            if (round == 0u) frame_state[3] = vt_finer_hold(bias);
             args[shade_at] = 0u;
             args[shade_at + 1u] = 1u;
             args[shade_at + 2u] = 1u;

@@ -122,7 +122,7 @@ fn allocator_on_random_occupancy() {
     use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
     use shadel::engine::frame::FramePush;
     use shadel::engine::os_htex::REMAP_ROUNDS;
-    use shadel::engine::virtual_texture::{allocate, class_of, finer_fits, remap_bias, slot_of, FINER_HOLD, REMAP_FINAL_BIAS};
+    use shadel::engine::virtual_texture::{allocate, class_of, finer_fits, finer_hold, remap_bias, slot_of, REMAP_FINAL_BIAS};
     use shadel::engine::visibility::GpuCameraFrame;
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -226,7 +226,7 @@ fn allocator_on_random_occupancy() {
                 let want = remap_bias(bias, round, REMAP_ROUNDS, twin.total, persistent_slots, capacity);
                 assert_eq!((fs[0], fs[1]), (want, round + 1), "trial {trial}, capacity {capacity}, round {round}: bias raised as the twin does");
                 // A frame's first allocation that overflows holds its start bias off.
-                assert_eq!(fs[3], if round == 0 { bias << 8 | FINER_HOLD } else { 0 }, "trial {trial}, round {round}: hold");
+                assert_eq!(fs[3], if round == 0 { finer_hold(bias) } else { 0 }, "trial {trial}, round {round}: hold");
                 assert!(want > bias && (round + 1 < REMAP_ROUNDS || want == REMAP_FINAL_BIAS), "round {round}: bias {bias} → {want}");
                 jumps.push(want - bias);
                 for (r, a) in args[..6 * REMAP_ROUNDS as usize].chunks(6).enumerate() {

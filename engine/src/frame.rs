@@ -153,8 +153,10 @@ pub struct FrameStats {
     pub marked_shadels: u32,
     /// Slots allocated, class padding included.
     pub allocated: u32,
-    /// Mip levels the remap raised every pixel by (0 without an overflow;
-    /// [`crate::virtual_texture::REMAP_FINAL_BIAS`]: every pixel at its object's coarsest level).
+    /// Mip levels every pixel was raised by: the bias the frame started at (the last frame's, or a
+    /// level finer: [`crate::virtual_texture::start_bias`]) or the remap's after an overflow; 0
+    /// while the pool never overflowed; [`crate::virtual_texture::REMAP_FINAL_BIAS`]: every pixel
+    /// at its object's coarsest level.
     pub bias: u32,
     /// Allocation rounds that overflowed (at most [`crate::os_htex::REMAP_ROUNDS`]).
     pub overflows: u32,

@@ -102,7 +102,9 @@ bool htex_is_crease_edge(uint e) {
 
 // Chart k of h's face — 0: h, 1: next(h), 2: prev(h) — at (h, uv): its quad e, the point xy in
 // the quad, and the half the filter's first pass reads there. One function for the three so the
-// halfedge's edge word is read once (a CPU driver pays per read, lane by lane).
+// halfedge's edge word is read once (a CPU driver pays per read, lane by lane); it does not
+// call htex_halfedge_to_quad, whose owner test would be a second read of the same word
+// (lavapipe does not merge them: prez 2.5 → 2.9 ms on the Cornell box at 128²).
 void htex_chart(uint h, vec2 uv, uint k, out uint e, out vec2 xy, out uint half_) {
     uint hk = k == 0u ? h : (k == 1u ? htex_next(h) : htex_prev(h));
     vec2 uk = k == 0u ? uv : (k == 1u ? htex_to_next(uv) : htex_to_prev(uv));

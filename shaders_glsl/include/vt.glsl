@@ -23,6 +23,12 @@ uint vt_class_of(uint count) {
 // layer, which always fits.
 const uint VT_REMAP_FINAL_BIAS = 64u;
 
+// (need, room): the slots of an allocation of `total` beyond the persistent layer's
+// `persistent`, and the slots of `capacity` beside it. Twin: `virtual_texture::beside_persistent`.
+uvec2 vt_beside_persistent(uint total, uint persistent, uint capacity) {
+    return uvec2(total - min(persistent, total), capacity - min(persistent, capacity));
+}
+
 // The mip bias the remap round after an overflowing allocation round `round` (0: the one at
 // prez's levels, r + 1: remap round r) marks with, when `total` slots at `bias` were asked of
 // `capacity`, `persistent` of them the persistent layer's: past the coarsest level if it is the
@@ -33,8 +39,8 @@ const uint VT_REMAP_FINAL_BIAS = 64u;
 // more than needed (the next frame steps back: vt_start_bias). Twin: `virtual_texture::remap_bias`.
 uint vt_remap_bias(uint bias, uint round, uint rounds, uint total, uint persistent, uint capacity) {
     if (round + 1u >= rounds) return VT_REMAP_FINAL_BIAS;
-    uint need = total - min(persistent, total);
-    uint room = max(capacity - min(persistent, capacity), 1u);
+    uvec2 b = vt_beside_persistent(total, persistent, capacity);
+    uint need = b.x, room = max(b.y, 1u);
     // need > room·4^j exactly as integers: (need − 1) >> 2j ≥ room.
     uint j = 1u;
     while (j < 15u && ((max(need, 1u) - 1u) >> (2u * j)) >= room) j += 1u;
@@ -49,13 +55,18 @@ const uint VT_MAX_LEVELS = 8u;
 // (at most what a level finer asks) beside the persistent layer. Twin:
 // `virtual_texture::finer_fits`.
 bool vt_finer_fits(uint total, uint persistent, uint capacity) {
-    uint need = total - min(persistent, total);
-    uint room = capacity - min(persistent, capacity);
-    return need <= room / 4u;
+    uvec2 b = vt_beside_persistent(total, persistent, capacity);
+    return b.x <= b.y / 4u;
 }
 
 // Frames a start bias that overflowed is not tried again (`virtual_texture::FINER_HOLD`).
 const uint VT_FINER_HOLD = 16u;
+
+// The hold the allocator leaves when a frame's start bias `bias` overflowed (vt_start_bias reads
+// it). Twin: `virtual_texture::finer_hold`.
+uint vt_finer_hold(uint bias) {
+    return (bias << 8) | VT_FINER_HOLD;
+}
 
 // The mip bias a frame's prez marks with, from the last frame's final bias, whether that
 // allocation would have fit one level finer, and `hold` ((bias that last overflowed at the

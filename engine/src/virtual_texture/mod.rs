@@ -64,6 +64,13 @@ pub const REMAP_FINAL_BIAS: u32 = 64;
 /// The largest lod bias, either way, that [`REMAP_FINAL_BIAS`] still covers.
 pub const MAX_LOD_BIAS: f32 = 16.0;
 
+/// (need, room): the slots of an allocation of `total` beyond the persistent layer's
+/// `persistent`, and the slots of `capacity` beside it; what [`remap_bias`] and [`finer_fits`]
+/// weigh. Twin of `vt_beside_persistent`.
+fn beside_persistent(total: u32, persistent: u32, capacity: u32) -> (u32, u32) {
+    (total - persistent.min(total), capacity - persistent.min(capacity))
+}
+
 /// The mip bias of the remap round after allocation round `round` (0: the allocation at prez's
 /// levels, r + 1: remap round r) overflowed at `bias`, asking `total` slots of `capacity`,
 /// `persistent` of them the persistent layer's: [`REMAP_FINAL_BIAS`] if that round is the last of
@@ -83,8 +90,8 @@ pub fn remap_bias(bias: u32, round: u32, rounds: u32, total: u32, persistent: u3
     if round + 1 >= rounds {
         return REMAP_FINAL_BIAS;
     }
-    let need = total - persistent.min(total);
-    let room = (capacity - persistent.min(capacity)).max(1);
+    let (need, room) = beside_persistent(total, persistent, capacity);
+    let room = room.max(1);
     let mut j = 1;
     while j < 15 && (need.max(1) - 1) >> (2 * j) >= room {
         j += 1;
@@ -105,18 +112,23 @@ pub const MAX_LEVELS: u32 = 8;
 /// assert!(!finer_fits(70, 50, 100)); // 20 slots: 80 would not fit
 /// ```
 pub fn finer_fits(total: u32, persistent: u32, capacity: u32) -> bool {
-    let need = total - persistent.min(total);
-    let room = capacity - persistent.min(capacity);
+    let (need, room) = beside_persistent(total, persistent, capacity);
     need <= room / 4
 }
 
 /// Frames a start bias that overflowed is not tried again ([`start_bias`]).
 pub const FINER_HOLD: u32 = 16;
 
+/// The hold the allocator leaves when a frame's start bias `bias` overflowed: `bias` << 8 |
+/// [`FINER_HOLD`] frames ([`start_bias`] reads it). Twin of `vt_finer_hold`.
+pub fn finer_hold(bias: u32) -> u32 {
+    bias << 8 | FINER_HOLD
+}
+
 /// The mip bias a frame's prez marks with, from the last frame's final bias, whether that
 /// allocation would have fit a level finer ([`finer_fits`]), and `hold`: (the start bias that
-/// last overflowed) << 8 | frames left to avoid it, which the allocator sets to [`FINER_HOLD`]
-/// when a frame's first allocation overflows. One level finer (from at most
+/// last overflowed) << 8 | frames left to avoid it, as [`finer_hold`] sets it when a frame's
+/// first allocation overflows. One level finer (from at most
 /// [`MAX_LEVELS`]` − 1`, so that [`REMAP_FINAL_BIAS`] steps back at once) when it would fit and
 /// is not held, else the same. A pool too small for the view thus overflows when the view needs
 /// more, not every frame; where the estimate is wrong (a request that is all persistent layer
@@ -124,14 +136,14 @@ pub const FINER_HOLD: u32 = 16;
 /// the hold counted down. Twin of `vt_start_bias`.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::{start_bias, REMAP_FINAL_BIAS};
+/// use shadel_engine::virtual_texture::{finer_hold, start_bias, REMAP_FINAL_BIAS};
 /// assert_eq!(start_bias(0, true, 0), (0, 0));
 /// assert_eq!(start_bias(3, false, 0), (3, 0));
 /// assert_eq!(start_bias(3, true, 0), (2, 0));
 /// assert_eq!(start_bias(REMAP_FINAL_BIAS, true, 0), (7, 0));
 /// // Bias 2 overflowed 16 frames ago at most: 3 stays, 4 may still step to 3.
-/// assert_eq!(start_bias(3, true, 2 << 8 | 16), (3, 2 << 8 | 15));
-/// assert_eq!(start_bias(4, true, 2 << 8 | 16), (3, 2 << 8 | 15));
+/// assert_eq!(start_bias(3, true, finer_hold(2)), (3, 2 << 8 | 15));
+/// assert_eq!(start_bias(4, true, finer_hold(2)), (3, 2 << 8 | 15));
 /// assert_eq!(start_bias(3, true, 2 << 8 | 1), (2, 2 << 8));
 /// ```
 pub fn start_bias(last: u32, finer_fits: bool, hold: u32) -> (u32, u32) {
