@@ -3,7 +3,8 @@
 // (kept across frames) from the last frame's.
 // `clear_shade_list`: the shade list's header, before shade select.
 // variant: clear_shade_list -DSHADE_LIST
-// `clear_raster`: the rasterized visibility (two words per pixel), before the raster draw.
+// `clear_raster`: the rasterized visibility (two words per pixel) and the draw's list of
+// triangles (empty: an indirect draw of no vertices), before the raster draw.
 // variant: clear_raster -DRASTER
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -12,10 +13,13 @@ layout(local_size_x = 64) in;
 // pays per workgroup (CLEAR_WORKGROUPS in os_htex::declare).
 #if defined(RASTER)
 layout(set = 0, binding = 0, std430) writeonly buffer RasterHits { uint raster_hits[]; };
+layout(set = 0, binding = 1, std430) writeonly buffer RasterList { uint raster_list[]; };
 
 void main() {
     uint stride = gl_NumWorkGroups.x * 64u;
     for (uint k = gl_GlobalInvocationID.x; k < 2u * pc.cam.size.x * pc.cam.size.y; k += stride) raster_hits[k] = 0u;
+    // VkDrawIndirectCommand: no vertices, one instance.
+    if (gl_GlobalInvocationID.x < 4u) raster_list[gl_GlobalInvocationID.x] = gl_GlobalInvocationID.x == 1u ? 1u : 0u;
 }
 #elif defined(SHADE_LIST)
 #include "vt.glsl"

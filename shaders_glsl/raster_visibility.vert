@@ -4,6 +4,9 @@
 // where the pixel's primary ray (`primary_ray_dir`, jitter included) would meet it. Clip z is 0
 // and w the distance along the view axis, so everything in front of the eye is kept (no near or
 // far plane) and the fragment stage compares depth by 1/w.
+// variant: raster_listed_vert -DLISTED
+// `raster_listed_vert`: the draw's triangle g is the k-th that `raster_small.comp` listed,
+// k = gl_VertexIndex / 3, in an indirect draw of as many.
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -11,9 +14,16 @@
 #include "raster.glsl"
 
 layout(location = 0) flat out uint v_triangle;
+#ifdef LISTED
+layout(set = 0, binding = 1, std430) readonly buffer RasterList { uint raster_list[]; };
+#endif
 
 void main() {
+#ifdef LISTED
+    uint g = raster_list[RASTER_LIST_HEADER + uint(gl_VertexIndex) / 3u];
+#else
     uint g = uint(gl_VertexIndex) / 3u;
+#endif
     uint inst = raster_instance(g);
     uint tri = g - instances[inst].draw_offset;
     v_triangle = g;

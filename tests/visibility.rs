@@ -237,7 +237,7 @@ fn auto_primary_rasterizes_coarse_scenes_and_traces_dense_ones() {
     use shadel::engine::render::{Method, RenderOptions, RenderPlan};
     let cornell = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let blob = Scene::load(common::repo("scenes/blob.toml")).unwrap();
-    for (scene, size, want) in [(&cornell, 128, Primary::Raster), (&cornell, 8, Primary::Ray), (&blob, 128, Primary::Ray)] {
+    for (scene, size, want) in [(&cornell, 128, Primary::Raster), (&cornell, 8, Primary::Raster), (&blob, 128, Primary::Raster), (&blob, 32, Primary::Ray)] {
         for method in [Method::OsHtex, Method::SsRestir] {
             let o = RenderOptions { width: size, height: size, ..RenderOptions::for_scene(scene, method) };
             assert_eq!(o.primary, Primary::Auto, "auto is the default");
@@ -248,7 +248,7 @@ fn auto_primary_rasterizes_coarse_scenes_and_traces_dense_ones() {
         }
     }
     let ctx = common::gpu();
-    let r = common::os_htex(&ctx, &blob, 32, 32, |o| o.bounces = 0);
+    let r = common::os_htex(&ctx, &blob, 24, 24, |o| o.bounces = 0);
     assert_eq!(r.options().primary, Primary::Ray, "the renderer reports what it runs");
     drop(r);
     common::finish(ctx);
@@ -347,6 +347,123 @@ fn glsl_raster_resolve_matches_rust() {
     for g in 0..total {
         let i = instance_of(&offsets[..40], g);
         assert!(offsets[i] <= g && g < offsets[i + 1], "draw triangle {g} in instance {i}");
+    }
+    common::finish(ctx);
+}
+
+/// `raster.glsl`'s screen projection and coverage test (what `raster small` rasterizes with)
+/// against their Rust twins on random input: positions to 1e-5 relative, areas' signs, the
+/// coverage decision wherever the pixel centre is not within 1e-4 pixel of the slack's edge, and
+/// the weights to 1e-4.
+#[test]
+fn glsl_raster_coverage_matches_rust() {
+    use rand::Rng as _;
+    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
+    use shadel::engine::raster::{covers, screen_area, screen_point, Cover};
+    let ctx = common::gpu();
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(21);
+    let n = 8192usize;
+    let mut queries: Vec<[f32; 4]> = Vec::with_capacity(6 * n);
+    for k in 0..n {
+        let mut pt = |rng: &mut rand::rngs::SmallRng| {
+            let p: [f32; 2] = [rng.gen_range(0.0..6.0), rng.gen_range(0.0..6.0)];
+            if k % 3 == 0 { p.map(|x| x.floor() + 0.5) } else { p }
+        };
+        let (a, b, c) = (pt(&mut rng), pt(&mut rng), pt(&mut rng));
+        let p = [rng.gen_range(0..6) as f32 + 0.5, rng.gen_range(0..6) as f32 + 0.5];
+        let v = |rng: &mut rand::rngs::SmallRng, s: f32| glam::Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s));
+        let scale = [1e-3f32, 1.0, 1e3][k % 3];
+        let (d, f, r, u) = (v(&mut rng, scale), v(&mut rng, 1.0), v(&mut rng, 1.0), v(&mut rng, 1.0));
+        let (size, jitter) = ([rng.gen_range(1..512) as f32, rng.gen_range(1..512) as f32], [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)]);
+        queries.extend([[a[0], a[1], b[0], b[1]], [c[0], c[1], p[0], p[1]], d.extend(jitter[1]).to_array(), f.extend(size[0]).to_array(), r.extend(size[1]).to_array(), u.extend(jitter[0]).to_array()]);
+    }
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let q = ctx.upload_buffer("queries", storage, bytemuck::cast_slice(&queries)).unwrap();
+    let out = ctx.create_buffer("out", BufferDesc::gpu((32 * n) as u64, storage)).unwrap();
+    let pipeline = ComputePipeline::new(&ctx, "raster_cover_test", shadel::engine::test_shaders::RASTER_COVER_TEST, &[BindingKind::StorageBuffer; 2], 4, &[]).unwrap();
+    let set = pipeline.descriptor_set(&[Binding::Storage(&q), Binding::Storage(&out)]).unwrap();
+    ctx.submit_once(|cmd| {
+        pipeline.dispatch(cmd, set, bytemuck::cast_slice(&[n as u32]), [(n as u32).div_ceil(64), 1, 1]);
+        ctx.full_barrier(cmd);
+    })
+    .unwrap();
+    let got: Vec<[f32; 4]> = ctx.read_pod(&out).unwrap();
+    let (mut decided, mut covered) = (0, 0);
+    for k in 0..n {
+        let q = &queries[6 * k..6 * k + 6];
+        let (a, b, c, p) = ([q[0][0], q[0][1]], [q[0][2], q[0][3]], [q[1][0], q[1][1]], [q[1][2], q[1][3]]);
+        let xyz = |v: [f32; 4]| glam::Vec3::new(v[0], v[1], v[2]);
+        let s = screen_point(xyz(q[2]), xyz(q[3]), xyz(q[4]), xyz(q[5]), [q[3][3], q[4][3]], [q[5][3], q[2][3]]);
+        let (gs, garea) = (&got[2 * k + 1], got[2 * k + 1][3]);
+        for i in 0..3 {
+            let tol = 1e-5 * s[i].abs().max(1.0) * if i < 2 { 1.0 + s[2].abs().recip().min(1e6) } else { 1.0 };
+            assert!((gs[i] - s[i]).abs() <= tol || !s[i].is_finite(), "query {k}: screen {:?} against {s:?}", &gs[..3]);
+        }
+        let area = screen_area(a, b, c);
+        assert_eq!(garea.signum(), area.signum(), "query {k}: area {garea} against {area}");
+        if area == 0.0 {
+            continue;
+        }
+        // How far p is inside the slack's edges, in pixels (negative: outside).
+        let margin = [(b, c), (c, a), (a, b)]
+            .iter()
+            .map(|&(u, v)| {
+                let len = ((v[0] - u[0]).powi(2) + (v[1] - u[1]).powi(2)).sqrt().max(1e-6);
+                let l1 = (v[0] - u[0]).abs() + (v[1] - u[1]).abs();
+                (area.signum() * screen_area(u, v, p) + l1 / 64.0) / len
+            })
+            .fold(f32::INFINITY, f32::min);
+        // And how far inside the edges themselves.
+        let inner = [(b, c), (c, a), (a, b)].iter().map(|&(u, v)| area.signum() * screen_area(u, v, p) / ((v[0] - u[0]).powi(2) + (v[1] - u[1]).powi(2)).sqrt().max(1e-6)).fold(f32::INFINITY, f32::min);
+        let (kind, weights) = match covers(a, b, c, area, p) {
+            Cover::Outside => (0.0, None),
+            Cover::NearEdge(l) => (1.0, Some(l)),
+            Cover::Inside(l) => (2.0, Some(l)),
+        };
+        if margin.abs() > 1e-4 && inner.abs() > 1e-4 {
+            decided += 1;
+            assert_eq!(got[2 * k][0], kind, "query {k}: coverage of {p:?} by {a:?} {b:?} {c:?} (margins {margin}, {inner})");
+        }
+        if let (Some(l), true) = (weights, got[2 * k][0] == kind) {
+            covered += 1;
+            assert!((0..3).all(|i| (got[2 * k][1 + i] - l[i]).abs() <= 1e-4), "query {k}: weights {:?} against {l:?}", &got[2 * k][1..]);
+        }
+    }
+    assert!(decided > n * 9 / 10 && covered > n / 10, "{decided} decided, {covered} covered of {n}");
+    common::finish(ctx);
+}
+
+/// Rasterizing small triangles in compute (`raster small`, the default) leaves no pixel out
+/// that the draw alone covers, and keeps each pixel's nearest triangle: on the table (closed
+/// meshes culled in compute), a 100 k-triangle mesh and the moving scene, against a draw of
+/// every triangle (`raster_small_pixels` 0).
+#[test]
+fn small_triangles_in_compute_keep_the_draws_visibility() {
+    let ctx = common::gpu();
+    let table = Scene::load(common::repo("scenes/table.toml")).unwrap();
+    let moving = Scene::load(common::repo("scenes/moving.toml")).unwrap();
+    let mut blob = Scene::from_mesh(generate::blob(224), vec![Material::default()]);
+    blob.camera.eye = glam::Vec3::new(0.0, 0.3, 2.6);
+    for scene in [&table, &blob, &moving] {
+        let runs: Vec<Vec<VisHit>> = [0, shadel::engine::raster::SMALL_TRIANGLE_PIXELS]
+            .into_iter()
+            .map(|small| {
+                let mut r = common::os_htex(&ctx, scene, 96, 80, |o| {
+                    o.bounces = 0;
+                    o.primary = Primary::Raster;
+                    o.raster_small_pixels = small;
+                });
+                r.render_frame().unwrap();
+                r.read_output("visibility").unwrap()
+            })
+            .collect();
+        let (drawn, small) = (&runs[0], &runs[1]);
+        let lost = drawn.iter().zip(small).filter(|(d, s)| d.is_hit() && !s.is_hit()).count();
+        assert_eq!(lost, 0, "{}: {lost} pixels the draw covers are left out", scene.name);
+        let same = drawn.iter().zip(small).filter(|(d, s)| same_triangle(scene, d, s)).count();
+        eprintln!("{}: {same}/{} pixels keep their triangle", scene.name, drawn.len());
+        assert!(same as f64 >= 0.995 * drawn.len() as f64, "{}: only {same}/{} pixels keep their triangle", scene.name, drawn.len());
+        assert!(drawn.iter().filter(|h| h.is_hit()).count() > drawn.len() / 4, "{}: something is seen", scene.name);
     }
     common::finish(ctx);
 }

@@ -116,6 +116,9 @@ pub struct MethodEntry {
     /// os-htex, os-uv, ss-restir: false draws the back faces of closed meshes too
     /// (`--no-raster-cull`).
     pub raster_cull: Option<bool>,
+    /// os-htex, os-uv, ss-restir: pixel centres up to which a triangle is rasterized in compute
+    /// rather than by the draw, 0 for none (`--raster-small`).
+    pub raster_small: Option<u32>,
 }
 
 impl MethodEntry {
@@ -169,6 +172,7 @@ impl MethodEntry {
             Some(p) => bail!("method `{}`: primary `{p}`: expected auto, raster or ray", self.label()),
         }
         o.raster_cull = self.raster_cull.unwrap_or(o.raster_cull);
+        o.raster_small_pixels = self.raster_small.unwrap_or(o.raster_small_pixels);
         o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)
     }

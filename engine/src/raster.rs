@@ -22,7 +22,7 @@
 use std::collections::HashMap;
 
 use glam::{Mat4, Vec3};
-use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, FaceCull, GraphBuilder, Lifetime, RasterDraw, Shader};
+use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, FaceCull, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::FramePush;
 use crate::render::{FrameIo, OptionsError};
@@ -42,10 +42,17 @@ pub enum Primary {
     Ray,
 }
 
-/// Pixels per drawn triangle below which [`Primary::Auto`] traces instead of rasterizing. On
-/// lavapipe the draw costs about 1 µs per triangle (setup and binning, one thread) and a primary
-/// ray 0.2–0.6 µs per pixel: 100 k triangles took 97 ms to draw at 128² against 10 ms of rays.
+/// Pixels per triangle below which [`Primary::Auto`] traces instead of rasterizing when the draw
+/// rasterizes every triangle (`raster_small_pixels` 0). On lavapipe the draw costs about 1 µs
+/// per triangle (setup and binning, one thread) and a primary ray 0.2–2 µs per pixel: 100 k
+/// triangles took 97 ms to draw at 128² against 10–50 ms of rays.
 pub const PIXELS_PER_RASTER_TRIANGLE: u64 = 4;
+
+/// Triangles per pixel above which [`Primary::Auto`] traces instead of rasterizing when small
+/// triangles are rasterized in compute (the default): `raster small` costs about 0.1 µs per
+/// triangle on lavapipe, so 100 k triangles cost what 64² primary rays through their BVH do
+/// (12.6 against 15.7 ms, 24 triangles per pixel), and 0.2× at 256².
+pub const RASTER_TRIANGLES_PER_PIXEL: u64 = 16;
 
 impl Primary {
     /// The name the CLI, the suites and `stats.json` use.
@@ -57,19 +64,28 @@ impl Primary {
         }
     }
 
-    /// The choice for a scene drawing `triangles` triangles into `pixels` pixels: `Auto`
-    /// rasterizes when there are at least [`PIXELS_PER_RASTER_TRIANGLE`] pixels per triangle and
-    /// traces otherwise; the others stay as they are.
+    /// The choice for a scene drawing `triangles` triangles into `pixels` pixels, small
+    /// triangles rasterized in compute unless `small_pixels` is 0
+    /// (`RenderOptions::raster_small_pixels`): `Auto` rasterizes when there are at most
+    /// [`RASTER_TRIANGLES_PER_PIXEL`] triangles per pixel (with `small_pixels` 0: at least
+    /// [`PIXELS_PER_RASTER_TRIANGLE`] pixels per triangle) and traces otherwise; the others stay
+    /// as they are.
     ///
     /// ```
     /// use shadel_engine::raster::Primary;
-    /// assert_eq!(Primary::Auto.resolve(36, 128 * 128), Primary::Raster); // the Cornell box
-    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128), Primary::Ray); // a scanned bust
-    /// assert_eq!(Primary::Raster.resolve(100_000, 128 * 128), Primary::Raster);
+    /// assert_eq!(Primary::Auto.resolve(36, 128 * 128, 16), Primary::Raster); // the Cornell box
+    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128, 16), Primary::Raster); // a scanned bust
+    /// assert_eq!(Primary::Auto.resolve(100_000, 32 * 32, 16), Primary::Ray); // ... in a thumbnail
+    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128, 0), Primary::Ray); // ... drawn whole
+    /// assert_eq!(Primary::Raster.resolve(100_000, 32 * 32, 16), Primary::Raster);
     /// ```
-    pub fn resolve(self, triangles: u64, pixels: u64) -> Primary {
+    pub fn resolve(self, triangles: u64, pixels: u64, small_pixels: u32) -> Primary {
+        let raster = match small_pixels {
+            0 => triangles.saturating_mul(PIXELS_PER_RASTER_TRIANGLE) <= pixels,
+            _ => triangles <= pixels.saturating_mul(RASTER_TRIANGLES_PER_PIXEL),
+        };
         match self {
-            Primary::Auto if triangles.saturating_mul(PIXELS_PER_RASTER_TRIANGLE) <= pixels => Primary::Raster,
+            Primary::Auto if raster => Primary::Raster,
             Primary::Auto => Primary::Ray,
             chosen => chosen,
         }
@@ -87,22 +103,41 @@ pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
     Ok(n as u32)
 }
 
-/// Declares `clear raster` and `rasterize` for a `triangles`-triangle draw at the frame's size;
-/// returns the visibility words the methods' first pass reads.
-pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32) -> BufferHandle {
+/// Pixel centres in a triangle's screen bounds up to which `raster small` rasterizes it in
+/// compute rather than the draw (`RenderOptions::raster_small_pixels`'s default): on lavapipe
+/// the draw's per-triangle setup runs on one thread, the compute pass on all of them.
+pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
+
+/// Declares `clear raster`, `raster small` and `rasterize` for a `triangles`-triangle draw at the
+/// frame's size, triangles of up to `small_pixels` pixel centres in their bounds rasterized in
+/// compute (0: all of them drawn); returns the visibility words the methods' first pass reads.
+pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels: u32) -> BufferHandle {
     let (w, h) = io.size;
     let mut hits = g.buffer("raster visibility", RgBuffer { size: 8 * w as u64 * h as u64 }, Lifetime::Transient);
+    // The draw's VkDrawIndirectCommand, then the triangles it draws (`raster_small.comp`).
+    let mut list = g.buffer("raster list", RgBuffer { size: 4 * (RASTER_LIST_HEADER + triangles as u64) }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
     // A few workgroups, each invocation clearing a strided run (a CPU driver pays per workgroup).
     let groups = (2 * w as u64 * h as u64).div_ceil(64).clamp(1, crate::os_htex::CLEAR_WORKGROUPS as u64) as u32;
-    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).push_constants(&push).write(&mut hits).dispatch(Dispatch::Fixed([groups, 1, 1]));
-    g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT })
+    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).push_constants(&push).write(&mut hits).write(&mut list).dispatch(Dispatch::Fixed([groups, 1, 1]));
+    g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL })
+        .spec(&[small_pixels])
         .push_constants(&push)
         .read_write(&mut hits)
+        .read_write(&mut list)
         .external()
-        .draw(Shader { name: "raster_visibility_frag", spirv: shaders::RASTER_VISIBILITY_FRAG }, 3 * triangles, [w, h]);
+        .dispatch(Dispatch::Fixed([triangles.div_ceil(64).max(1), 1, 1]));
+    g.node("rasterize", Shader { name: "raster_listed_vert", spirv: shaders::RASTER_LISTED_VERT })
+        .push_constants(&push)
+        .read_write(&mut hits)
+        .read(&list)
+        .external()
+        .draw_indirect(Shader { name: "raster_visibility_frag", spirv: shaders::RASTER_VISIBILITY_FRAG }, &list, 0, [w, h]);
     hits
 }
+
+/// Words before the listed triangles in `raster list` (`RASTER_LIST_HEADER` in `raster.glsl`).
+const RASTER_LIST_HEADER: u64 = 4;
 
 /// Whether a mesh is a closed solid facing outward, seen from outside of which every back face
 /// lies behind a front face of the same mesh: with vertices welded by position (and triangles
@@ -164,37 +199,38 @@ pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
     closed_outward(mesh).then(|| crate::scene::bounds(&mesh.positions))
 }
 
-/// The raster node's draws for one frame: each shown instance's run of the draw (hidden ones
-/// draw nothing), culling back faces where its mesh has `cullable` bounds ([`cullable_bounds`],
-/// per mesh) and `eye` is outside those bounds placed in the world: [`FaceCull::Back`] under a
-/// transform that keeps orientation, [`FaceCull::Front`] under a mirroring one (its back faces
-/// turn counter-clockwise on screen). Consecutive runs alike are merged into one draw.
-/// `transforms`: each instance's this frame.
-pub fn draws(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<RasterDraw> {
-    let mut out: Vec<RasterDraw> = Vec::new();
-    for (i, (inst, (first, triangles))) in scene.instances.iter().zip(scene.triangle_runs()).enumerate() {
-        // Vertices: the draw holds at most u32::MAX of them (draw_triangles).
-        let (first, count) = ((3 * first) as u32, (3 * triangles) as u32);
+/// The faces the raster culls of each instance this frame: [`FaceCull::Back`] where its mesh has
+/// `cullable` bounds ([`cullable_bounds`], per mesh), `eye` is outside those bounds placed in the
+/// world and its transform keeps orientation, [`FaceCull::Front`] under a mirroring transform
+/// (its back faces turn counter-clockwise on screen), else [`FaceCull::None`]. Hidden instances
+/// draw nothing and get `None`. `transforms`: each instance's this frame. The GPU reads them as
+/// `raster_cull` ([`cull_word`]).
+pub fn cull_modes(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<FaceCull> {
+    let modes = scene.instances.iter().enumerate().map(|(i, inst)| {
         let t = transforms.get(i).copied().unwrap_or(inst.transform);
-        if visible.get(i).copied().unwrap_or(true) && count > 0 {
-            let det = t.determinant();
-            let cull = match cullable.get(inst.mesh as usize).copied().flatten() {
-                Some(object) if det != 0.0 && det.is_finite() && !inside_bounds(object, t, eye) => {
-                    if det > 0.0 {
-                        FaceCull::Back
-                    } else {
-                        FaceCull::Front
-                    }
+        let det = t.determinant();
+        match cullable.get(inst.mesh as usize).copied().flatten() {
+            _ if !visible.get(i).copied().unwrap_or(true) => FaceCull::None,
+            Some(object) if det != 0.0 && det.is_finite() && !inside_bounds(object, t, eye) => {
+                if det > 0.0 {
+                    FaceCull::Back
+                } else {
+                    FaceCull::Front
                 }
-                _ => FaceCull::None,
-            };
-            match out.last_mut() {
-                Some(d) if d.cull == cull && d.first_vertex + d.vertex_count == first => d.vertex_count += count,
-                _ => out.push(RasterDraw { first_vertex: first, vertex_count: count, cull }),
             }
+            _ => FaceCull::None,
         }
+    });
+    modes.collect()
+}
+
+/// A cull mode as `raster_cull` holds it (`RASTER_CULL_*` in `objects.glsl`).
+pub fn cull_word(cull: FaceCull) -> u32 {
+    match cull {
+        FaceCull::None => 0,
+        FaceCull::Back => 1,
+        FaceCull::Front => 2,
     }
-    out
 }
 
 /// Whether `eye` is in (or within a ten-thousandth of their size of) the world bounds of the
@@ -238,6 +274,76 @@ pub fn resolve_hit(a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3], dir: [f32
     let sum = u + v;
     let bary = if sum > 1.0 { [u / sum, v / sum] } else { [u, v] };
     (bary, t)
+}
+
+/// Twin of `raster_screen` (raster.glsl): the framebuffer position (pixel centres at k + 0.5)
+/// and view-axis distance w of the camera-relative point `d`, for a camera of axes `f`, `r`, `u`
+/// (`GpuCameraFrame`'s forward, right, up), a `size`-pixel frame and `jitter`.
+pub fn screen_point(d: Vec3, f: Vec3, r: Vec3, u: Vec3, size: [f32; 2], jitter: [f32; 2]) -> [f32; 3] {
+    let w = d.dot(f) / f.dot(f);
+    let (sx, sy) = (d.dot(r) / r.dot(r) / w, -d.dot(u) / u.dot(u) / w);
+    [(sx + 1.0) * 0.5 * size[0] - jitter[0], (sy + 1.0) * 0.5 * size[1] - jitter[1], w]
+}
+
+/// Twin of `raster_area`: twice the signed area of screen triangle (a, b, c), positive where it
+/// turns clockwise on screen (y down): a back face to the draw's counter-clockwise front face.
+pub fn screen_area(a: [f32; 2], b: [f32; 2], c: [f32; 2]) -> f32 {
+    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+}
+
+/// Twin of `raster_edge`: the edge function of (a, b) at p, from the lesser endpoint, so that an
+/// edge shared by two triangles gives them exactly opposite values.
+fn edge(a: [f32; 2], b: [f32; 2], p: [f32; 2]) -> f32 {
+    let swap = a[0] > b[0] || (a[0] == b[0] && a[1] > b[1]);
+    let (lo, hi) = if swap { (b, a) } else { (a, b) };
+    let e = (hi[0] - lo[0]) * (p[1] - lo[1]) - (hi[1] - lo[1]) * (p[0] - lo[0]);
+    if swap {
+        -e
+    } else {
+        e
+    }
+}
+
+/// How a triangle covers a pixel centre ([`covers`]; `RASTER_*` in `raster.glsl`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cover {
+    Outside,
+    /// Outside, but within 1/64 pixel of the edges: `raster small` keeps it at half its depth's
+    /// 1/w, to fill a pixel nothing else covers.
+    NearEdge([f32; 3]),
+    /// Inside or on every edge, with the point's barycentric weights.
+    Inside([f32; 3]),
+}
+
+/// Twin of `raster_covers`: how screen triangle (a, b, c) of non-zero double area `area`
+/// ([`screen_area`]) covers pixel centre `p`: inside (every edge function ≥ 0), near an edge
+/// (inside with each edge moved out by 1/64 pixel, in L1 length) or outside, with p's
+/// barycentric weights of a, b, c clamped to the triangle.
+///
+/// ```
+/// use shadel_engine::raster::{covers, screen_area, Cover};
+/// let (a, b, c) = ([0.0, 0.0], [4.0, 0.0], [0.0, 4.0]);
+/// let area = screen_area(a, b, c);
+/// assert_eq!(covers(a, b, c, area, [1.0, 1.0]), Cover::Inside([0.5, 0.25, 0.25]));
+/// assert_eq!(covers(a, b, c, area, [2.0, 2.0]), Cover::Inside([0.0, 0.5, 0.5])); // on the long edge
+/// assert!(matches!(covers(a, b, c, area, [2.01, 2.0]), Cover::NearEdge(l) if l[0] == 0.0));
+/// assert_eq!(covers(a, b, c, area, [2.5, 2.5]), Cover::Outside);
+/// ```
+pub fn covers(a: [f32; 2], b: [f32; 2], c: [f32; 2], area: f32, p: [f32; 2]) -> Cover {
+    let sgn = if area > 0.0 { 1.0 } else { -1.0 };
+    let e = [edge(b, c, p) * sgn, edge(c, a, p) * sgn, edge(a, b, p) * sgn];
+    let l1 = |x: [f32; 2], y: [f32; 2]| (y[0] - x[0]).abs() + (y[1] - x[1]).abs();
+    let slack = [l1(b, c), l1(c, a), l1(a, b)].map(|s| s * (-1.0 / 64.0));
+    let l = e.map(|x| x.max(0.0));
+    let sum = (l[0] + l[1] + l[2]).max(1e-30);
+    let l = l.map(|x| x / sum);
+    if e.iter().all(|&x| x >= 0.0) {
+        Cover::Inside(l)
+    } else if (0..3).all(|k| e[k] >= slack[k]) {
+        Cover::NearEdge(l)
+    } else {
+        Cover::Outside
+    }
 }
 
 #[cfg(test)]
@@ -295,8 +401,54 @@ mod tests {
         assert!(closed_outward(&unwelded));
     }
 
+    /// Two triangles sharing an edge leave no pixel centre between them out, whatever the
+    /// edge's direction (pixel centres exactly on it included), and a point the slack takes in
+    /// lies within 1/64 pixel of the triangle.
     #[test]
-    fn draws_cull_closed_instances_seen_from_outside_and_merge_runs() {
+    fn triangles_sharing_an_edge_cover_every_pixel_centre_between_them() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
+        for k in 0..400 {
+            // Corners on a pixel-centre grid half the time, so that edges run through centres.
+            let mut pt = || {
+                let p: [f32; 2] = [rng.gen_range(0.0..8.0), rng.gen_range(0.0..8.0)];
+                if k % 2 == 0 { p.map(|x| x.floor() + 0.5) } else { p }
+            };
+            let (a, b, c, d) = (pt(), pt(), pt(), pt());
+            // (a, b, c) and (b, a, d) share edge ab; d on the other side of it from c.
+            let (ac, ad) = (screen_area(a, b, c), screen_area(b, a, d));
+            if ac == 0.0 || ad == 0.0 || (ac > 0.0) != (ad > 0.0) {
+                continue;
+            }
+            for y in 0..8 {
+                for x in 0..8 {
+                    let p = [x as f32 + 0.5, y as f32 + 0.5];
+                    let weights = |c: Cover| match c {
+                        Cover::Inside(l) => Some((l, true)),
+                        Cover::NearEdge(l) => Some((l, false)),
+                        Cover::Outside => None,
+                    };
+                    let (in_c, in_d) = (weights(covers(a, b, c, ac, p)), weights(covers(b, a, d, ad, p)));
+                    // Inside the quad (a, c, b, d) exactly: the union of the two triangles.
+                    let exact = |t: [[f32; 2]; 3], area: f32| {
+                        let s = area.signum();
+                        [(t[1], t[2]), (t[2], t[0]), (t[0], t[1])].iter().all(|&(u, v)| s * screen_area(u, v, p) >= 0.0)
+                    };
+                    if exact([a, b, c], ac) || exact([b, a, d], ad) {
+                        // Without the slack: the edge functions alone leave no centre out.
+                        let inside = |x: Option<([f32; 3], bool)>| x.is_some_and(|(_, inside)| inside);
+                        assert!(inside(in_c) || inside(in_d), "case {k}: pixel centre {p:?} between {a:?} {b:?} {c:?} {d:?} left out");
+                    }
+                    if let Some((l, _)) = in_c {
+                        assert!((l.iter().sum::<f32>() - 1.0).abs() < 1e-5 && l.iter().all(|&w| w >= 0.0), "case {k}: weights {l:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn closed_instances_seen_from_outside_cull_their_back_faces() {
         let mut scene = Scene::from_mesh(cube(), vec![Default::default()]);
         scene.meshes.push(generate::plane(1));
         let at = |x: f32| Mat4::from_translation(Vec3::new(x, 0.0, 0.0));
@@ -309,19 +461,15 @@ mod tests {
         let closed: Vec<Option<(Vec3, Vec3)>> = scene.meshes.iter().map(cullable_bounds).collect();
         assert_eq!(closed, [Some((Vec3::splat(-1.0), Vec3::splat(1.0))), None]);
         let transforms: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
-        let (cube_v, plane_v) = (36, 3 * scene.meshes[1].triangles.len() as u32);
-        let d = |first, count, cull| RasterDraw { first_vertex: first, vertex_count: count, cull };
         let (none, back, front) = (FaceCull::None, FaceCull::Back, FaceCull::Front);
-        // From outside everything: both cubes culled (one draw), the plane not, the mirrored cube
-        // by its front faces.
+        // From outside everything: both cubes culled, the plane not, the mirrored cube by its
+        // front faces.
         let eye = Vec3::new(0.0, 0.0, 10.0);
-        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], eye), [d(0, 2 * cube_v, back), d(2 * cube_v, plane_v, none), d(2 * cube_v + plane_v, cube_v, front)]);
+        assert_eq!(cull_modes(&scene, &closed, &transforms, &[true; 4], eye), [back, back, none, front]);
         // From inside the first cube: that one is drawn whole.
-        assert_eq!(draws(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [d(0, cube_v, none), d(cube_v, cube_v, back), d(2 * cube_v, plane_v, none), d(2 * cube_v + plane_v, cube_v, front)]);
-        // Hidden instances draw nothing; the others keep their runs.
-        assert_eq!(draws(&scene, &closed, &transforms, &[false, true, false, true], eye), [d(cube_v, cube_v, back), d(2 * cube_v + plane_v, cube_v, front)]);
-        // A flattened (singular) placement culls nothing.
-        let flat = [transforms[0], transforms[1], transforms[2], Mat4::from_scale(Vec3::new(1.0, 0.0, 1.0))];
-        assert_eq!(draws(&scene, &closed, &flat, &[false, false, false, true], eye), [d(2 * cube_v + plane_v, cube_v, none)]);
+        assert_eq!(cull_modes(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [none, back, none, front]);
+        // Hidden instances draw nothing.
+        assert_eq!(cull_modes(&scene, &closed, &transforms, &[false, true, false, true], eye), [none, back, none, front]);
+        assert_eq!([none, back, front].map(cull_word), [0, 1, 2]);
     }
 }

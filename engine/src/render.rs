@@ -115,6 +115,11 @@ pub struct RenderOptions {
     /// outside their bounds (default; `raster::closed_outward`), which leaves every pixel's
     /// nearest triangle as it is and spares the draw about half of their triangles.
     pub raster_cull: bool,
+    /// Rasterized visibility: triangles with at most this many pixel centres in their screen
+    /// bounds are rasterized by a compute pass (`raster small`) instead of the draw (default
+    /// [`crate::raster::SMALL_TRIANGLE_PIXELS`]; 0: the draw rasterizes every triangle). The
+    /// visibility is the same either way, but for pixel centres within 1/64 pixel of an edge.
+    pub raster_small_pixels: u32,
     /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
     /// density, extent) apply to os-uv too.
     pub os_htex: OsHtexOptions,
@@ -172,6 +177,7 @@ impl RenderOptions {
             restir: RestirOptions::default(),
             primary: Primary::default(),
             raster_cull: true,
+            raster_small_pixels: crate::raster::SMALL_TRIANGLE_PIXELS,
             os_htex: OsHtexOptions::default(),
             os_uv: OsUvOptions::default(),
         }
@@ -309,7 +315,7 @@ pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool, d
         raster: None,
     };
     if options.primary == Primary::Raster && !matches!(method, MethodPlan::Pt) {
-        io.raster = Some(crate::raster::declare(&mut g, &io, draw_triangles));
+        io.raster = Some(crate::raster::declare(&mut g, &io, draw_triangles, options.raster_small_pixels));
     }
     match method {
         MethodPlan::OsHtex(_) | MethodPlan::OsUv(_) => {
@@ -350,7 +356,7 @@ impl RenderPlan {
         options.validate()?;
         // The plan (and the renderer, and stats.json) carry the resolved choice.
         let mut resolved = options.clone();
-        resolved.primary = options.primary.resolve(scene.triangle_count() as u64, options.width as u64 * options.height as u64);
+        resolved.primary = options.primary.resolve(scene.triangle_count() as u64, options.width as u64 * options.height as u64, options.raster_small_pixels);
         let options = &resolved;
         let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
         // ReSTIR GI runs for either method exactly when there are bounces and something emits.
@@ -665,11 +671,10 @@ impl Renderer {
             self.camera = self.scene.camera_at(scene_frame);
         }
         if !self.raster_cullable.is_empty() {
-            let draws = crate::raster::draws(&self.scene, &self.raster_cullable, &self.scene_data.transforms(), &self.visible, self.camera.eye);
-            self.culled_triangles = draws.iter().filter(|d| d.cull != shadel_rg::FaceCull::None).map(|d| d.vertex_count as u64 / 3).sum();
-            if !self.executor.set_draws("rasterize", &draws) {
-                return Err(GpuError::Invalid("the raster draws do not fit the declared draw".into()));
-            }
+            let cull = crate::raster::cull_modes(&self.scene, &self.raster_cullable, &self.scene_data.transforms(), &self.visible, self.camera.eye);
+            let triangles = self.scene.triangle_runs().map(|(_, n)| n as u64);
+            self.culled_triangles = cull.iter().zip(triangles).filter(|(c, _)| **c != shadel_rg::FaceCull::None).map(|(_, n)| n).sum();
+            self.scene_data.set_raster_cull(&self.ctx, &cull)?;
         }
         // The shaders use the frame number only to seed their random streams.
         self.push.frame = frame.wrapping_add(self.options.seed.wrapping_mul(0x9e37_79b9));

@@ -26,7 +26,7 @@ use crate::render::{FrameOutput, MethodPlan, RenderOptions, Renderer};
 /// Whether graph node `name` is the rasterized visibility: the draw and the clear of its words.
 /// ss-restir runs the same two nodes.
 pub fn is_draw_node(name: &str) -> bool {
-    name == "rasterize" || name == "clear raster"
+    name == "rasterize" || name == "clear raster" || name == "raster small"
 }
 
 /// Whether graph node `name` belongs to an object-space frame's front, what

@@ -98,7 +98,7 @@ const _: () = {
 };
 
 /// Set 1's bindings, in binding order, by the block names `objects.glsl` gives them.
-pub const SCENE_BINDINGS: [&str; 14] = [
+pub const SCENE_BINDINGS: [&str; 15] = [
     "tlas",
     "TrianglePerm",
     "Instances",
@@ -113,6 +113,7 @@ pub const SCENE_BINDINGS: [&str; 14] = [
     "Texels",
     "PrevTransforms",
     "TriLight",
+    "RasterCull",
 ];
 const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
 const LIGHTS: usize = 5;
@@ -120,6 +121,7 @@ const TEXTURES: usize = 7;
 const TEXELS: usize = 8;
 const PREV_TRANSFORMS: usize = 9;
 const TRI_LIGHT: usize = 10;
+const RASTER_CULL: usize = 11;
 
 /// Set 2's bindings of os-uv, in binding order, by block name.
 pub const UV_BINDINGS: [&str; 8] = ["UvObjects", "UvCorners", "UvChart", "UvSurface0", "UvSurface1", "UvSurface2", "UvSurface3", "ShadelOwner"];
@@ -219,6 +221,8 @@ pub struct SceneData {
     has_textures: bool,
     /// Whether `prev_transforms` equals the objects' current transforms (nothing moved last frame).
     prev_is_current: bool,
+    /// Per instance, the faces the raster culls ([`SceneData::set_raster_cull`]).
+    raster_cull: Vec<u32>,
 }
 
 /// Uploads `bytes` as a storage buffer; an empty array still gets a 16-byte buffer to bind.
@@ -353,6 +357,7 @@ impl SceneData {
             upload(ctx, "texels", &texels)?,
             upload(ctx, "prev_transforms", bytemuck::cast_slice(&transforms.iter().map(|t| t.to_cols_array_2d()).collect::<Vec<_>>()))?,
             upload(ctx, "tri_light", bytemuck::cast_slice(&lights.triangle_light))?,
+            upload(ctx, "raster_cull", bytemuck::cast_slice(&vec![0u32; scene.instances.len()]))?,
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
         let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?;
@@ -379,7 +384,7 @@ impl SceneData {
                 Some(SurfaceTables { bind_group, uv: false, buffers })
             }
         };
-        Ok(SceneData { gpu_scene, objects, lights, bind_group, surface, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty(), prev_is_current: true })
+        Ok(SceneData { gpu_scene, objects, lights, bind_group, surface, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty(), prev_is_current: true, raster_cull: vec![0; scene.instances.len()] })
     }
 
     /// Moves the instances to `transforms` and leaves the hidden ones out: rebuilds the TLAS
@@ -411,6 +416,20 @@ impl SceneData {
         }
         self.lights = lights;
         self.bind_group.rewrite(&bindings_of(&self.gpu_scene, &self.buffers))
+    }
+
+    /// Sets the faces the raster culls per instance (`raster_cull` in `objects.glsl`: 0 none, 1
+    /// back faces, 2 front faces; [`crate::raster::cull_modes`]), writing only when they changed.
+    pub fn set_raster_cull(&mut self, ctx: &GpuContext, cull: &[shadel_rg::FaceCull]) -> Result<(), GpuError> {
+        let words: Vec<u32> = cull.iter().map(|c| crate::raster::cull_word(*c)).collect();
+        if words.len() != self.raster_cull.len() {
+            return Err(GpuError::Invalid(format!("{} cull modes for {} instances", words.len(), self.raster_cull.len())));
+        }
+        if words != self.raster_cull {
+            ctx.write_buffer(&mut self.buffers[RASTER_CULL], 0, bytemuck::cast_slice(&words))?;
+            self.raster_cull = words;
+        }
+        Ok(())
     }
 
     /// Called for a frame in which nothing moved: last frame's transforms become the current

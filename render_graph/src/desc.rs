@@ -147,6 +147,27 @@ pub enum Dispatch {
     /// pulls its data from storage buffers and the fragment shader writes its results to them
     /// (a visibility buffer by 64-bit atomics, say), so the graph tracks buffers only.
     Draw { vertices: u32, extent: [u32; 2] },
+    /// A raster node whose one draw takes its `VkDrawIndirectCommand` at `offset` in a buffer an
+    /// earlier node writes (the node must also list it with [`Access::IndirectRead`]).
+    DrawIndirect { buffer: ResourceId, offset: u64, extent: [u32; 2] },
+}
+
+impl Dispatch {
+    /// The buffer it reads its arguments from, if indirect.
+    pub fn indirect_buffer(&self) -> Option<ResourceId> {
+        match *self {
+            Dispatch::Indirect { buffer, .. } | Dispatch::DrawIndirect { buffer, .. } => Some(buffer),
+            _ => None,
+        }
+    }
+
+    /// The render area of a draw; None for a dispatch.
+    pub fn draw_extent(&self) -> Option<[u32; 2]> {
+        match *self {
+            Dispatch::Draw { extent, .. } | Dispatch::DrawIndirect { extent, .. } => Some(extent),
+            _ => None,
+        }
+    }
 }
 
 /// A compute shader: a name (for errors, labels and caches) and its SPIR-V.
@@ -401,6 +422,14 @@ impl NodeBuilder<'_> {
     pub fn draw(self, fragment: Shader, vertices: u32, extent: [u32; 2]) -> Self {
         self.graph.nodes[self.node].fragment = Some(fragment);
         self.dispatch(Dispatch::Draw { vertices, extent })
+    }
+
+    /// Makes it a raster node like [`NodeBuilder::draw`], drawing the `VkDrawIndirectCommand` at
+    /// `offset` in `args` (adds the indirect-argument read).
+    pub fn draw_indirect(mut self, fragment: Shader, args: &BufferHandle, offset: u64, extent: [u32; 2]) -> Self {
+        self.push(args.id, args.version, Access::IndirectRead);
+        self.graph.nodes[self.node].fragment = Some(fragment);
+        self.dispatch(Dispatch::DrawIndirect { buffer: args.id, offset, extent })
     }
 
     /// Dispatches indirectly from `args` at `offset` (adds the indirect-argument read).

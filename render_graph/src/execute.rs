@@ -105,6 +105,14 @@ pub struct RasterDraw {
     pub cull: FaceCull,
 }
 
+/// What a raster node's frame draws.
+#[derive(Clone, Copy)]
+enum Draws<'a> {
+    Direct(&'a [RasterDraw]),
+    /// One `VkDrawIndirectCommand` at an offset in a buffer, culling nothing.
+    Indirect(vk::Buffer, u64),
+}
+
 /// GPU milliseconds of one frame, per node in execution order.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameTimings {
@@ -437,8 +445,8 @@ impl Executor {
                 &PipelineDesc {
                     name: &node.name,
                     spirv: node.shader.spirv,
-                    raster: match (node.fragment, node.dispatch) {
-                        (Some(f), Dispatch::Draw { extent, .. }) => Some(RasterDesc { fragment: f.spirv, fragment_shader: f.name, extent }),
+                    raster: match (node.fragment, node.dispatch.draw_extent()) {
+                        (Some(f), Some(extent)) => Some(RasterDesc { fragment: f.spirv, fragment_shader: f.name, extent }),
                         _ => None,
                     },
                     entry: &node.entry_point,
@@ -622,9 +630,9 @@ impl Executor {
                     continue;
                 }
                 self.bind_node(cmd, pos, node, 0);
-                match node.dispatch {
-                    Dispatch::Draw { extent, .. } => self.draw(cmd, extent, &[]),
-                    _ => d.cmd_dispatch(cmd, 0, 0, 0),
+                match node.dispatch.draw_extent() {
+                    Some(extent) => self.draw(cmd, extent, Draws::Direct(&[])),
+                    None => d.cmd_dispatch(cmd, 0, 0, 0),
                 }
                 // Synchronization validation counts a dispatch's bound storage as accessed,
                 // workgroups or not.
@@ -652,17 +660,25 @@ impl Executor {
 
     /// `draws` over an `extent` render area with no attachments, in one rendering pass (the
     /// raster node's pipeline is bound).
-    unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], draws: &[RasterDraw]) {
+    unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], draws: Draws) {
         let d = &self.dev.device;
         let area = vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: extent[0], height: extent[1] } };
         d.cmd_begin_rendering(cmd, &vk::RenderingInfo::default().render_area(area).layer_count(1));
-        let mut culling = None;
-        for draw in draws.iter().filter(|d| d.vertex_count > 0) {
-            if culling != Some(draw.cull) {
-                d.cmd_set_cull_mode(cmd, draw.cull.flags());
-                culling = Some(draw.cull);
+        match draws {
+            Draws::Direct(draws) => {
+                let mut culling = None;
+                for draw in draws.iter().filter(|d| d.vertex_count > 0) {
+                    if culling != Some(draw.cull) {
+                        d.cmd_set_cull_mode(cmd, draw.cull.flags());
+                        culling = Some(draw.cull);
+                    }
+                    d.cmd_draw(cmd, draw.vertex_count, 1, draw.first_vertex, 0);
+                }
             }
-            d.cmd_draw(cmd, draw.vertex_count, 1, draw.first_vertex, 0);
+            Draws::Indirect(buffer, offset) => {
+                d.cmd_set_cull_mode(cmd, vk::CullModeFlags::NONE);
+                d.cmd_draw_indirect(cmd, buffer, offset, 1, 16);
+            }
         }
         d.cmd_end_rendering(cmd);
     }
@@ -704,8 +720,9 @@ impl Executor {
                     Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(cmd, self.phys[parity][buffer.0 as usize].buffer, offset),
                     Dispatch::Draw { vertices, extent } => {
                         let whole = [RasterDraw { first_vertex: 0, vertex_count: vertices, cull: FaceCull::None }];
-                        self.draw(cmd, extent, self.draws[pos].as_deref().unwrap_or(&whole))
+                        self.draw(cmd, extent, Draws::Direct(self.draws[pos].as_deref().unwrap_or(&whole)))
                     }
+                    Dispatch::DrawIndirect { buffer, offset, extent } => self.draw(cmd, extent, Draws::Indirect(self.phys[parity][buffer.0 as usize].buffer, offset)),
                 }
                 d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 1);
             }

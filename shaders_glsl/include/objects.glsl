@@ -60,6 +60,11 @@ layout(set = 1, binding = 10, std430) readonly buffer Textures { TextureInfo tex
 layout(set = 1, binding = 11, std430) readonly buffer Texels { uint texels[]; };
 layout(set = 1, binding = 12, std430) readonly buffer PrevTransforms { mat4 prev_transforms[]; };
 layout(set = 1, binding = 13, std430) readonly buffer TriLight { uint tri_light[]; };
+// Per instance, the faces the raster culls this frame (`raster::cull_modes`): RASTER_CULL_*.
+layout(set = 1, binding = 14, std430) readonly buffer RasterCull { uint raster_cull[]; };
+const uint RASTER_CULL_NONE = 0u;
+const uint RASTER_CULL_BACK = 1u;
+const uint RASTER_CULL_FRONT = 2u;
 const uint NO_LIGHT = 0xffffffffu;
 
 #ifdef UV_ATLAS

@@ -5,6 +5,9 @@
 #ifndef SHADEL_RASTER_GLSL
 #define SHADEL_RASTER_GLSL
 
+// Words before the listed triangles in `raster_list`: the draw's VkDrawIndirectCommand.
+const uint RASTER_LIST_HEADER = 4u;
+
 // The instance whose run of the draw holds draw triangle `g`: the last one starting at or before
 // it (twin: `raster::instance_of`).
 uint raster_instance(uint g) {
@@ -34,6 +37,51 @@ void raster_resolve(vec3 a, vec3 b, vec3 c, vec3 o, vec3 dir, out vec2 bary, out
     uv = max(uv, vec2(0.0));
     float sum = uv.x + uv.y;
     bary = sum > 1.0 ? uv / sum : uv;
+}
+
+// Triangles the draw leaves to `raster_small.comp` (engine/src/raster.rs, "Small triangles"):
+// the framebuffer position of a camera-relative point `d` (pixel centres at k + 0.5, x right, y
+// down, the jitter taken out as the vertex stage does) and its distance w along the view axis
+// (twin: `raster::screen_point`).
+vec3 raster_screen(vec3 d, vec3 f, vec3 r, vec3 u, vec2 size, vec2 jitter) {
+    float w = dot(d, f) / dot(f, f);
+    vec2 s = vec2(dot(d, r) / dot(r, r), -dot(d, u) / dot(u, u)) / w;
+    return vec3((s + 1.0) * 0.5 * size - jitter, w);
+}
+
+// Twice the signed area of a screen triangle, positive where it turns clockwise on screen (y
+// down), the faces Vulkan's counter-clockwise front face calls back faces.
+float raster_area(vec2 a, vec2 b, vec2 c) {
+    return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+}
+
+// Edge function of (a, b) at p, evaluated from the lesser endpoint so that a shared edge gives
+// exactly opposite values to its two triangles: a pixel centre on it is never missed by both.
+float raster_edge(vec2 a, vec2 b, vec2 p) {
+    bool swap_ = a.x > b.x || (a.x == b.x && a.y > b.y);
+    vec2 lo = swap_ ? b : a, hi = swap_ ? a : b;
+    float e = (hi.x - lo.x) * (p.y - lo.y) - (hi.y - lo.y) * (p.x - lo.x);
+    return swap_ ? -e : e;
+}
+
+// How screen triangle (a, b, c), of signed double area `area` (non-zero), covers pixel centre p:
+// RASTER_INSIDE where every edge function is ≥ 0, RASTER_NEAR_EDGE where it is not but p is
+// inside with each edge moved out by 1/64 pixel (L1 length; more than the draw's 1/256-pixel
+// vertex snapping can move an edge, so that a pixel centre on an edge this pass shares with a
+// drawn triangle is never missed by both), else RASTER_OUTSIDE. `l`: p's barycentric weights of
+// a, b, c, clamped to the triangle (twin: `raster::covers`).
+const uint RASTER_OUTSIDE = 0u;
+const uint RASTER_NEAR_EDGE = 1u;
+const uint RASTER_INSIDE = 2u;
+uint raster_covers(vec2 a, vec2 b, vec2 c, float area, vec2 p, out vec3 l) {
+    float sgn = area > 0.0 ? 1.0 : -1.0;
+    vec3 e = vec3(raster_edge(b, c, p), raster_edge(c, a, p), raster_edge(a, b, p)) * sgn;
+    vec2 bc = abs(c - b), ca = abs(a - c), ab = abs(b - a);
+    vec3 slack = vec3(bc.x + bc.y, ca.x + ca.y, ab.x + ab.y) * (-1.0 / 64.0);
+    l = max(e, vec3(0.0));
+    l /= max(l.x + l.y + l.z, 1e-30);
+    if (all(greaterThanEqual(e, vec3(0.0)))) return RASTER_INSIDE;
+    return all(greaterThanEqual(e, slack)) ? RASTER_NEAR_EDGE : RASTER_OUTSIDE;
 }
 
 #ifndef RASTER_PURE

@@ -163,6 +163,11 @@ pub struct RenderFlags {
     /// the eye is outside the mesh's bounds, which changes no pixel).
     #[arg(long)]
     pub no_raster_cull: bool,
+    /// Rasterized visibility: triangles with at most this many pixel centres in their screen
+    /// bounds are rasterized in a compute pass rather than by the draw (0: the draw rasterizes
+    /// every triangle).
+    #[arg(long, default_value_t = shadel_engine::raster::SMALL_TRIANGLE_PIXELS)]
+    pub raster_small: u32,
     /// Frames left out of every mean as warm-up (the first shades every shadel).
     #[arg(long, default_value_t = 1)]
     pub warmup: u32,
@@ -189,6 +194,7 @@ impl RenderFlags {
         o.warm_up = !self.no_warm_up;
         o.primary = self.primary.engine();
         o.raster_cull = !self.no_raster_cull;
+        o.raster_small_pixels = self.raster_small;
         let h = &mut o.os_htex;
         h.pool_slots = self.pool;
         if let Some(p) = &self.layout {

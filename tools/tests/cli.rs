@@ -160,9 +160,9 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         assert_eq!(stats["method"], *method);
         assert_eq!(stats["sanitized"], 0, "{what}: nothing non-finite");
         // An unlit scene shades nothing, and prez reads the rasterized visibility: no ray at all.
-        // The default rasterizes where the scene has 4 pixels (of 256) per triangle.
+        // The default rasterizes where the scene has at most 16 triangles per pixel (of 256).
         let loaded = shadel_engine::scene::Scene::load(scene).unwrap();
-        let auto = shadel_engine::raster::Primary::Auto.resolve(loaded.triangle_count() as u64, 16 * 16).name();
+        let auto = shadel_engine::raster::Primary::Auto.resolve(loaded.triangle_count() as u64, 16 * 16, shadel_engine::raster::SMALL_TRIANGLE_PIXELS).name();
         let primary = if *method == "pt" || extra.contains(&"ray") { "ray" } else { auto };
         assert_eq!(stats["primary"], primary, "{what}");
         assert_eq!(names(&stats["graph"], "nodes").contains(&"rasterize".to_string()), primary == "raster", "{what}: the raster node runs");

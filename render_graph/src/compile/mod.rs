@@ -66,7 +66,7 @@ impl CompiledGraph {
     pub fn used(&self, r: usize) -> bool {
         self.order.iter().any(|&n| {
             let node = &self.graph.nodes[n];
-            node.uses.iter().any(|u| u.resource.0 as usize == r) || matches!(node.dispatch, crate::desc::Dispatch::Indirect { buffer, .. } if buffer.0 as usize == r)
+            node.uses.iter().any(|u| u.resource.0 as usize == r) || node.dispatch.indirect_buffer().is_some_and(|b| b.0 as usize == r)
         })
     }
 

@@ -112,8 +112,7 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
     for node in &graph.nodes {
         let res_ids = node.uses.iter().map(|u| u.resource).chain(match node.dispatch {
             Dispatch::FromExtent { resource, .. } => Some(resource),
-            Dispatch::Indirect { buffer, .. } => Some(buffer),
-            Dispatch::Fixed(_) | Dispatch::Draw { .. } => None,
+            other => other.indirect_buffer(),
         });
         for r in res_ids {
             if r.0 >= count {
@@ -121,11 +120,11 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
             }
         }
         let bad_raster = |message: &str| Err(CompileError::BadRaster { node: node.name.clone(), message: message.into() });
-        match (node.fragment.is_some(), node.dispatch) {
-            (true, Dispatch::Draw { extent, .. }) if extent.contains(&0) => return bad_raster("its draw has an empty render area"),
-            (true, Dispatch::Draw { .. }) | (false, Dispatch::Fixed(_) | Dispatch::FromExtent { .. } | Dispatch::Indirect { .. }) => {}
-            (true, _) => return bad_raster("it has a fragment shader but dispatches instead of drawing"),
-            (false, _) => return bad_raster("it draws but has no fragment shader"),
+        match (node.fragment.is_some(), node.dispatch.draw_extent()) {
+            (true, Some(extent)) if extent.contains(&0) => return bad_raster("its draw has an empty render area"),
+            (true, Some(_)) | (false, None) => {}
+            (true, None) => return bad_raster("it has a fragment shader but dispatches instead of drawing"),
+            (false, Some(_)) => return bad_raster("it draws but has no fragment shader"),
         }
         for u in &node.uses {
             let res = graph.resource(u.resource);
@@ -148,7 +147,7 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
                 });
             }
         }
-        if let Dispatch::Indirect { buffer, offset } = node.dispatch {
+        if let Dispatch::Indirect { buffer, offset } | Dispatch::DrawIndirect { buffer, offset, .. } = node.dispatch {
             let res = graph.resource(buffer);
             let ResourceDesc::Buffer(b) = res.desc else {
                 return Err(CompileError::KindMismatch {
@@ -158,7 +157,8 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
                     found: ResourceKind::Image,
                 });
             };
-            let needed = offset + 12;
+            // VkDispatchIndirectCommand: 3 words; VkDrawIndirectCommand: 4.
+            let needed = offset + if matches!(node.dispatch, Dispatch::DrawIndirect { .. }) { 16 } else { 12 };
             if b.size < needed {
                 return Err(CompileError::IndirectTooSmall {
                     node: node.name.clone(),
