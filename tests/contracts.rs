@@ -42,7 +42,7 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);
     assert_eq!(args::allocate(0), 12, "the allocate dispatch follows the mark dispatch");
     // No shader packs flags or argument offsets by hand.
-    let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "comp")).map(|p| std::fs::read_to_string(p).unwrap()).collect();
+    let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "comp" || x == "vert" || x == "frag")).map(|p| std::fs::read_to_string(p).unwrap()).collect();
     for (name, _) in shaders::ALL {
         // The shader's own file, or the one that declares it as a variant.
         let own = match (name.strip_suffix("_vert"), name.strip_suffix("_frag")) {

@@ -365,7 +365,7 @@ fn glsl_raster_coverage_matches_rust() {
     let n = 8192usize;
     let mut queries: Vec<[f32; 4]> = Vec::with_capacity(6 * n);
     for k in 0..n {
-        let mut pt = |rng: &mut rand::rngs::SmallRng| {
+        let pt = |rng: &mut rand::rngs::SmallRng| {
             let p: [f32; 2] = [rng.gen_range(0.0..6.0), rng.gen_range(0.0..6.0)];
             if k % 3 == 0 { p.map(|x| x.floor() + 0.5) } else { p }
         };

@@ -174,7 +174,7 @@ impl RenderLog {
         put("size", json!([o.width, o.height]));
         // pt traces its paths from the eye whatever the option says.
         put("primary", json!(if o.method == crate::render::Method::Pt { "ray" } else { o.primary.name() }));
-        // Triangles of the last frame's draw whose back faces were culled (raster::draws).
+        // Triangles of the last frame's instances whose back faces were culled (raster::cull_modes).
         if compiled.runs("rasterize") {
             put("raster_culled_triangles", json!(r.raster_culled_triangles()));
         }

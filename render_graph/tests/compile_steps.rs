@@ -157,6 +157,24 @@ fn error_kind_mismatch_and_indirect_checks() {
         err(&g.build()),
         CompileError::IndirectTooSmall { node: "run".into(), resource: "args".into(), offset: 8, needed: 20, size: 16 }
     );
+    // An indirect draw needs a whole VkDrawIndirectCommand (16 bytes) and its barrier names the
+    // indirect stage.
+    for (offset, fits) in [(0u64, true), (4, false)] {
+        let mut g = GraphBuilder::new();
+        let mut args = g.buffer("args", buf(16), Lifetime::Transient);
+        let mut out = g.buffer("out", buf(16), Lifetime::Transient);
+        g.node("write args", sh("x")).write(&mut args);
+        g.node("draw", sh("v")).write(&mut out).draw_indirect(sh("f"), &args, offset, [4, 4]);
+        g.output(&out);
+        match compile(&g.build(), &[]) {
+            Ok(c) if fits => {
+                let indirect = c.sync.before.iter().flatten().find(|b| b.dst_access.contains(vk::AccessFlags2::INDIRECT_COMMAND_READ));
+                assert!(indirect.is_some_and(|b| b.dst_stage.contains(vk::PipelineStageFlags2::DRAW_INDIRECT)), "the draw waits for its arguments");
+            }
+            Err(e) if !fits => assert_eq!(e, CompileError::IndirectTooSmall { node: "draw".into(), resource: "args".into(), offset: 4, needed: 20, size: 16 }),
+            other => panic!("offset {offset}: {:?}", other.map(|_| ())),
+        }
+    }
     // Indirect dispatch without declaring the read.
     let mut g = GraphBuilder::new();
     let mut args = g.buffer("args", buf(16), Lifetime::Transient);
