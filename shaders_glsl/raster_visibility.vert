@@ -1,12 +1,11 @@
 #version 460
-// Rasterized primary visibility, vertex stage: vertex k of draw triangle g = gl_VertexIndex / 3
-// is corner k of its instance's triangle (no vertex buffers: it pulls the render mesh), placed
+// Rasterized primary visibility, vertex stage: vertex k of the i-th listed triangle
+// (i = gl_VertexIndex / 3; `raster_small.comp` lists, for one indirect draw, the triangles it
+// leaves to the draw, none of them a hidden instance's) is corner k of its draw triangle g (no
+// vertex buffers: it pulls the render mesh), placed
 // where the pixel's primary ray (`primary_ray_dir`, jitter included) would meet it. Clip z is 0
 // and w the distance along the view axis, so everything in front of the eye is kept (no near or
 // far plane) and the fragment stage compares depth by 1/w.
-// variant: raster_listed_vert -DLISTED
-// `raster_listed_vert`: the draw's triangle g is the k-th that `raster_small.comp` listed,
-// k = gl_VertexIndex / 3, in an indirect draw of as many.
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -14,24 +13,13 @@
 #include "raster.glsl"
 
 layout(location = 0) flat out uint v_triangle;
-#ifdef LISTED
 layout(set = 0, binding = 1, std430) readonly buffer RasterList { uint raster_list[]; };
-#endif
 
 void main() {
-#ifdef LISTED
     uint g = raster_list[RASTER_LIST_HEADER + uint(gl_VertexIndex) / 3u];
-#else
-    uint g = uint(gl_VertexIndex) / 3u;
-#endif
     uint inst = raster_instance(g);
     uint tri = g - instances[inst].draw_offset;
     v_triangle = g;
-    if (tri >= instances[inst].triangle_count) {
-        // A hidden instance (it draws no triangles): w < 0 puts the triangle outside the clip volume.
-        gl_Position = vec4(0.0, 0.0, 0.0, -1.0);
-        return;
-    }
     vec3 d = raster_corner(inst, tri, uint(gl_VertexIndex) % 3u) - pc.cam.origin.xyz;
     vec3 f = pc.cam.forward.xyz, r = pc.cam.right.xyz, u = pc.cam.up.xyz;
     // Camera coordinates: a point on the ray through screen (sx, sy) has x = sx·w, y = sy·w.

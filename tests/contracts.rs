@@ -41,6 +41,13 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(glsl_const(&src, "FLAG_RADIUS_SHIFT"), flags::RADIUS_SHIFT);
     assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);
     assert_eq!(args::allocate(0), 12, "the allocate dispatch follows the mark dispatch");
+    // The raster's list header and per-instance cull words (raster.glsl, objects.glsl).
+    let raster = glsl("shaders_glsl/include/raster.glsl");
+    assert_eq!(glsl_const(&raster, "RASTER_LIST_HEADER") as u64, shadel::engine::raster::RASTER_LIST_HEADER);
+    let objects = glsl("shaders_glsl/include/objects.glsl");
+    for (name, cull) in [("RASTER_CULL_NONE", shadel::rg::FaceCull::None), ("RASTER_CULL_BACK", shadel::rg::FaceCull::Back), ("RASTER_CULL_FRONT", shadel::rg::FaceCull::Front)] {
+        assert_eq!(glsl_const(&objects, name), shadel::engine::raster::cull_word(cull), "{name}");
+    }
     // No shader packs flags or argument offsets by hand.
     let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "comp" || x == "vert" || x == "frag")).map(|p| std::fs::read_to_string(p).unwrap()).collect();
     for (name, _) in shaders::ALL {

@@ -127,7 +127,7 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels:
         .read_write(&mut list)
         .external()
         .dispatch(Dispatch::Fixed([triangles.div_ceil(64).max(1), 1, 1]));
-    g.node("rasterize", Shader { name: "raster_listed_vert", spirv: shaders::RASTER_LISTED_VERT })
+    g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT })
         .push_constants(&push)
         .read_write(&mut hits)
         .read(&list)
@@ -136,8 +136,9 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels:
     hits
 }
 
-/// Words before the listed triangles in `raster list` (`RASTER_LIST_HEADER` in `raster.glsl`).
-const RASTER_LIST_HEADER: u64 = 4;
+/// Words before the listed triangles in `raster list` (`RASTER_LIST_HEADER` in `raster.glsl`):
+/// the draw's `VkDrawIndirectCommand`.
+pub const RASTER_LIST_HEADER: u64 = 4;
 
 /// Whether a mesh is a closed solid facing outward, seen from outside of which every back face
 /// lies behind a front face of the same mesh: with vertices welded by position (and triangles
@@ -207,10 +208,12 @@ pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
 /// `raster_cull` ([`cull_word`]).
 pub fn cull_modes(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<FaceCull> {
     let modes = scene.instances.iter().enumerate().map(|(i, inst)| {
+        if !visible.get(i).copied().unwrap_or(true) {
+            return FaceCull::None;
+        }
         let t = transforms.get(i).copied().unwrap_or(inst.transform);
         let det = t.determinant();
         match cullable.get(inst.mesh as usize).copied().flatten() {
-            _ if !visible.get(i).copied().unwrap_or(true) => FaceCull::None,
             Some(object) if det != 0.0 && det.is_finite() && !inside_bounds(object, t, eye) => {
                 if det > 0.0 {
                     FaceCull::Back
@@ -470,6 +473,9 @@ mod tests {
         assert_eq!(cull_modes(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [none, back, none, front]);
         // Hidden instances draw nothing.
         assert_eq!(cull_modes(&scene, &closed, &transforms, &[false, true, false, true], eye), [none, back, none, front]);
+        // A flattened (singular) placement culls nothing.
+        let flat = [transforms[0], transforms[1], transforms[2], Mat4::from_scale(Vec3::new(1.0, 0.0, 1.0))];
+        assert_eq!(cull_modes(&scene, &closed, &flat, &[false, false, false, true], eye), [none, none, none, none]);
         assert_eq!([none, back, front].map(cull_word), [0, 1, 2]);
     }
 }
