@@ -9,15 +9,18 @@
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 layout(local_size_x = 64) in;
-// Each invocation clears every (workgroups · 64)-th word: a few workgroups, since a CPU driver
-// pays per workgroup (CLEAR_WORKGROUPS in os_htex::declare).
+// Each invocation clears every (workgroups · 64)-th element (a word; for the raster words, two
+// pixels' 16 bytes): a few workgroups, since a CPU driver pays per workgroup (CLEAR_WORKGROUPS in
+// os_htex::declare).
 #if defined(RASTER)
-layout(set = 0, binding = 0, std430) writeonly buffer RasterHits { uint raster_hits[]; };
+layout(set = 0, binding = 0, std430) writeonly buffer RasterHits { uvec4 raster_hits[]; };
 layout(set = 0, binding = 1, std430) writeonly buffer RasterList { uint raster_list[]; };
 
 void main() {
     uint stride = gl_NumWorkGroups.x * 64u;
-    for (uint k = gl_GlobalInvocationID.x; k < 2u * pc.cam.size.x * pc.cam.size.y; k += stride) raster_hits[k] = 0u;
+    // Two pixels' words per store (the buffer is rounded up to them).
+    uint n = (pc.cam.size.x * pc.cam.size.y + 1u) / 2u;
+    for (uint k = gl_GlobalInvocationID.x; k < n; k += stride) raster_hits[k] = uvec4(0u);
     // VkDrawIndirectCommand: no vertices, one instance.
     if (gl_GlobalInvocationID.x < 4u) raster_list[gl_GlobalInvocationID.x] = gl_GlobalInvocationID.x == 1u ? 1u : 0u;
 }

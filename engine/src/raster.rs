@@ -113,12 +113,13 @@ pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
 /// compute (0: all of them drawn); returns the visibility words the methods' first pass reads.
 pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels: u32) -> BufferHandle {
     let (w, h) = io.size;
-    let mut hits = g.buffer("raster visibility", RgBuffer { size: 8 * w as u64 * h as u64 }, Lifetime::Transient);
+    // Rounded up to whole 16-byte words, which `clear raster` writes.
+    let mut hits = g.buffer("raster visibility", RgBuffer { size: 16 * (w as u64 * h as u64).div_ceil(2) }, Lifetime::Transient);
     // The draw's VkDrawIndirectCommand, then the triangles it draws (`raster_small.comp`).
     let mut list = g.buffer("raster list", RgBuffer { size: 4 * (RASTER_LIST_HEADER + triangles as u64) }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
     // A few workgroups, each invocation clearing a strided run (a CPU driver pays per workgroup).
-    let groups = (2 * w as u64 * h as u64).div_ceil(64).clamp(1, crate::os_htex::CLEAR_WORKGROUPS as u64) as u32;
+    let groups = (w as u64 * h as u64).div_ceil(2 * 64).clamp(1, crate::os_htex::CLEAR_WORKGROUPS as u64) as u32;
     g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).push_constants(&push).write(&mut hits).write(&mut list).dispatch(Dispatch::Fixed([groups, 1, 1]));
     g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL })
         .spec(&[small_pixels])
