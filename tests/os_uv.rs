@@ -235,7 +235,6 @@ fn uv_layout_file_round_trip_and_refusals() {
 fn closest_barycentric_matches_rust_twin() {
     use glam::Vec2;
     use rand::{Rng, SeedableRng};
-    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
     use shadel::engine::uv_atlas::closest_barycentric;
     let ctx = common::gpu();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
@@ -256,17 +255,7 @@ fn closest_barycentric_matches_rust_twin() {
         queries.push([c.x, c.y, p.x, p.y]);
         tris.push(([a, b, c], p));
     }
-    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let q = ctx.upload_buffer("queries", storage, bytemuck::cast_slice(&queries)).unwrap();
-    let out = ctx.create_buffer("out", BufferDesc::gpu((n * 8) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "uv_test", shadel::engine::test_shaders::UV_TEST, &[BindingKind::StorageBuffer; 2], 4, &[]).unwrap();
-    let set = pipeline.descriptor_set(&[Binding::Storage(&q), Binding::Storage(&out)]).unwrap();
-    ctx.submit_once(|cmd| {
-        pipeline.dispatch(cmd, set, bytemuck::bytes_of(&(n as u32)), [(n as u32).div_ceil(64), 1, 1]);
-        ctx.full_barrier(cmd);
-    })
-    .unwrap();
-    let gpu: Vec<[f32; 2]> = ctx.read_pod(&out).unwrap();
+    let gpu: Vec<[f32; 2]> = common::run_test_kernel(&ctx, "uv_test", shadel::engine::test_shaders::UV_TEST, &[bytemuck::cast_slice(&queries)], (n * 8) as u64, n);
     let mut worst = 0.0f32;
     for ((t, p), g) in tris.iter().zip(&gpu) {
         let point = |(b1, b2): (f32, f32)| t[0] + b1 * (t[1] - t[0]) + b2 * (t[2] - t[0]);

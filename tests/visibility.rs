@@ -291,7 +291,6 @@ fn rasterized_visibility_leaves_out_hidden_instances() {
 fn glsl_raster_resolve_matches_rust() {
     use rand::Rng as _;
     use shadel::engine::accel::GpuInstanceInfo;
-    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
     use shadel::engine::raster::{instance_of, resolve_hit};
     let ctx = common::gpu();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(12);
@@ -321,18 +320,7 @@ fn glsl_raster_resolve_matches_rust() {
             queries.push(p.extend(0.0).to_array());
         }
     }
-    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let inst = ctx.upload_buffer("instances", storage, bytemuck::cast_slice(&infos)).unwrap();
-    let q = ctx.upload_buffer("queries", storage, bytemuck::cast_slice(&queries)).unwrap();
-    let out = ctx.create_buffer("out", BufferDesc::gpu((16 * n) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "raster_test", shadel::engine::test_shaders::RASTER_TEST, &[BindingKind::StorageBuffer; 3], 4, &[]).unwrap();
-    let set = pipeline.descriptor_set(&[Binding::Storage(&inst), Binding::Storage(&q), Binding::Storage(&out)]).unwrap();
-    ctx.submit_once(|cmd| {
-        pipeline.dispatch(cmd, set, bytemuck::cast_slice(&[n as u32]), [(n as u32).div_ceil(64), 1, 1]);
-        ctx.full_barrier(cmd);
-    })
-    .unwrap();
-    let got: Vec<[f32; 4]> = ctx.read_pod(&out).unwrap();
+    let got: Vec<[f32; 4]> = common::run_test_kernel(&ctx, "raster_test", shadel::engine::test_shaders::RASTER_TEST, &[bytemuck::cast_slice(&infos), bytemuck::cast_slice(&queries)], (16 * n) as u64, n);
     for k in 0..n {
         let p = |i: usize| [queries[5 * k + i][0], queries[5 * k + i][1], queries[5 * k + i][2]];
         let g = queries[5 * k][3].to_bits();
@@ -358,7 +346,6 @@ fn glsl_raster_resolve_matches_rust() {
 #[test]
 fn glsl_raster_coverage_matches_rust() {
     use rand::Rng as _;
-    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
     use shadel::engine::raster::{covers, screen_area, screen_point, Cover};
     let ctx = common::gpu();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(21);
@@ -377,17 +364,7 @@ fn glsl_raster_coverage_matches_rust() {
         let (size, jitter) = ([rng.gen_range(1..512) as f32, rng.gen_range(1..512) as f32], [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)]);
         queries.extend([[a[0], a[1], b[0], b[1]], [c[0], c[1], p[0], p[1]], d.extend(jitter[1]).to_array(), f.extend(size[0]).to_array(), r.extend(size[1]).to_array(), u.extend(jitter[0]).to_array()]);
     }
-    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let q = ctx.upload_buffer("queries", storage, bytemuck::cast_slice(&queries)).unwrap();
-    let out = ctx.create_buffer("out", BufferDesc::gpu((32 * n) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "raster_cover_test", shadel::engine::test_shaders::RASTER_COVER_TEST, &[BindingKind::StorageBuffer; 2], 4, &[]).unwrap();
-    let set = pipeline.descriptor_set(&[Binding::Storage(&q), Binding::Storage(&out)]).unwrap();
-    ctx.submit_once(|cmd| {
-        pipeline.dispatch(cmd, set, bytemuck::cast_slice(&[n as u32]), [(n as u32).div_ceil(64), 1, 1]);
-        ctx.full_barrier(cmd);
-    })
-    .unwrap();
-    let got: Vec<[f32; 4]> = ctx.read_pod(&out).unwrap();
+    let got: Vec<[f32; 4]> = common::run_test_kernel(&ctx, "raster_cover_test", shadel::engine::test_shaders::RASTER_COVER_TEST, &[bytemuck::cast_slice(&queries)], (32 * n) as u64, n);
     let (mut decided, mut covered) = (0, 0);
     for k in 0..n {
         let q = &queries[6 * k..6 * k + 6];

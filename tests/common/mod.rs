@@ -72,3 +72,21 @@ pub fn ss_restir(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnO
     edit(&mut o);
     Renderer::new(ctx, scene, &o).unwrap_or_else(|e| panic!("ss-restir on {}: {e}", scene.name))
 }
+
+/// Runs a test kernel (a twin check's GLSL side) once: `inputs` uploaded as its storage buffers
+/// in binding order, then an output of `out_bytes` bound last, `n` (the query count) as its push
+/// constant and one invocation per query, 64 to a workgroup. Returns the output read back.
+pub fn run_test_kernel<T: bytemuck::Pod>(ctx: &GpuContext, name: &str, spirv: &[u8], inputs: &[&[u8]], out_bytes: u64, n: usize) -> Vec<T> {
+    use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let mut buffers: Vec<_> = inputs.iter().enumerate().map(|(i, b)| ctx.upload_buffer(&format!("input {i}"), storage, b).unwrap()).collect();
+    buffers.push(ctx.create_buffer("out", BufferDesc::gpu(out_bytes, storage)).unwrap());
+    let pipeline = ComputePipeline::new(ctx, name, spirv, &vec![BindingKind::StorageBuffer; buffers.len()], 4, &[]).unwrap();
+    let set = pipeline.descriptor_set(&buffers.iter().map(Binding::Storage).collect::<Vec<_>>()).unwrap();
+    ctx.submit_once(|cmd| {
+        pipeline.dispatch(cmd, set, &(n as u32).to_ne_bytes(), [(n as u32).div_ceil(64), 1, 1]);
+        ctx.full_barrier(cmd);
+    })
+    .unwrap();
+    ctx.read_pod(buffers.last().unwrap()).unwrap()
+}
