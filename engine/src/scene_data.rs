@@ -45,20 +45,17 @@ pub struct GpuObjectInfo {
     pub cols: u32,
     /// [`winding`] of `to_world`.
     pub winding: f32,
-    pub level_origin: [[u32; 4]; 4],
+    pub level_origin: [[u32; 2]; 8],
 }
 
 impl GpuObjectInfo {
-    /// Sets the object's levels and their virtual-texture origins (two per `uvec4`), for any
+    /// Sets the object's levels and their virtual-texture origins, for any
     /// parameterization; more than the 8 the shaders hold is an error naming the object.
     fn set_levels(&mut self, name: &str, origins: &[[u32; 2]]) -> Result<(), GpuError> {
         if origins.len() > crate::virtual_texture::MAX_LEVELS as usize {
             return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most {} are supported", origins.len(), crate::virtual_texture::MAX_LEVELS)));
         }
-        for (k, org) in origins.iter().enumerate() {
-            self.level_origin[k / 2][2 * (k % 2)] = org[0];
-            self.level_origin[k / 2][2 * (k % 2) + 1] = org[1];
-        }
+        self.level_origin[..origins.len()].copy_from_slice(origins);
         self.levels = origins.len() as u32;
         Ok(())
     }

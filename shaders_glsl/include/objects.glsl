@@ -21,7 +21,7 @@ struct ObjectInfo {
     uint levels;
     uint cols;
     float winding;         // −1 under a mirroring transform: world-edge normals point backwards
-    uvec4 level_origin[4]; // (x, y) of levels 0..7, two per entry
+    uvec2 level_origin[8]; // (x, y) of levels 0..7
 };
 
 // Mirrors `GpuLight` (engine/src/shading/lights.rs).
@@ -139,9 +139,8 @@ void obj_bind(uint inst) {
 // Virtual texel of the top-left texel of `level` of g_obj.
 uvec2 obj_level_origin(uint level) {
     // From the buffer, not g_obj's copy: an array indexed at run time in a copy lives on a CPU
-    // driver's per-invocation stack, and selecting among constant indices loads all four.
-    uvec4 o = objects[g_inst].level_origin[level / 2u];
-    return (level % 2u == 0u) ? o.xy : o.zw;
+    // driver's per-invocation stack.
+    return objects[g_inst].level_origin[level];
 }
 
 #ifndef UV_ATLAS
