@@ -2,10 +2,10 @@
 // Rasterized primary visibility, vertex stage: vertex k of the i-th listed triangle
 // (i = gl_VertexIndex / 3; `raster_small.comp` lists, for one indirect draw, the triangles it
 // leaves to the draw, none of them a hidden instance's) is corner k of its draw triangle g (no
-// vertex buffers: it pulls the render mesh), placed
-// where the pixel's primary ray (`primary_ray_dir`, jitter included) would meet it. Clip z is 0
-// and w the distance along the view axis, so everything in front of the eye is kept (no near or
-// far plane) and the fragment stage compares depth by 1/w.
+// vertex buffers: it pulls the render mesh), placed where the pixel's primary ray
+// (`primary_ray_dir`, jitter included) would meet it. Clip z is 0 and w the distance along the
+// view axis, so everything in front of the eye is kept (no near or far plane) and the fragment
+// stage compares depth by 1/w.
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"

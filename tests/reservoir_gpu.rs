@@ -4,7 +4,6 @@ mod common;
 
 use glam::{Vec3, Vec4};
 use rand::{Rng, SeedableRng};
-use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
 use shadel::engine::os_htex::restir::{add, jacobian, pack, target, unpack, Reservoir};
 use shadel::engine::test_shaders;
 
@@ -34,18 +33,7 @@ fn glsl_reservoir_matches_rust() {
     }
     let reservoir_of = |v: &[Vec4]| Reservoir { position: v[2].truncate(), normal: v[3].truncate(), radiance: v[4].truncate(), m: v[4].w, w: v[5].w, receiver_normal: v[1].truncate() };
     let packed: Vec<[u32; 8]> = (0..n).map(|q| pack(&reservoir_of(&inp[8 * q..8 * q + 8]))).collect();
-    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let input = ctx.upload_buffer("in", storage, bytemuck::cast_slice(&inp)).unwrap();
-    let packed_buf = ctx.upload_buffer("packed", storage, bytemuck::cast_slice(&packed)).unwrap();
-    let out = ctx.create_buffer("out", BufferDesc::gpu((n * 128) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "reservoir_test", test_shaders::RESERVOIR_TEST, &[BindingKind::StorageBuffer; 3], 4, &[]).unwrap();
-    let set = pipeline.descriptor_set(&[Binding::Storage(&input), Binding::Storage(&out), Binding::Storage(&packed_buf)]).unwrap();
-    ctx.submit_once(|cmd| {
-        pipeline.dispatch(cmd, set, &(n as u32).to_ne_bytes(), [(n as u32).div_ceil(64), 1, 1]);
-        ctx.full_barrier(cmd);
-    })
-    .unwrap();
-    let got: Vec<[u32; 4]> = ctx.read_pod(&out).unwrap();
+    let got: Vec<[u32; 4]> = common::run_test_kernel(&ctx, "reservoir_test", test_shaders::RESERVOIR_TEST, &[bytemuck::cast_slice(&inp), bytemuck::cast_slice(&packed)], (n * 128) as u64, n);
     let mut worst = 0.0f32;
     let mut packed_bits_differ = 0;
     for q in 0..n {

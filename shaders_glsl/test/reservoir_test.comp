@@ -4,11 +4,11 @@
 layout(local_size_x = 64) in;
 // Per query, 8 vec4: p, n, x2, n2, (radiance, m), (q, w), candidate weights, candidate u.
 layout(set = 0, binding = 0, std430) readonly buffer In { vec4 inp[]; };
+// Per query: a reservoir packed by the CPU twin, to unpack here (2 uvec4).
+layout(set = 0, binding = 1, std430) readonly buffer Packed { uvec4 packed_in[]; };
 // Per query: packed reservoir (2 uvec4), (target, jacobian, w_sum, m), (selected x2, 0), then
 // the CPU-packed reservoir unpacked: (position, m), (normal, w), (radiance, 0), (receiver normal).
-layout(set = 0, binding = 1, std430) writeonly buffer Out { uvec4 outv[]; };
-// Per query: a reservoir packed by the CPU twin, to unpack here (2 uvec4).
-layout(set = 0, binding = 2, std430) readonly buffer Packed { uvec4 packed_in[]; };
+layout(set = 0, binding = 2, std430) writeonly buffer Out { uvec4 outv[]; };
 layout(push_constant) uniform Push { uint count; } pc;
 
 #include "reservoir.glsl"
