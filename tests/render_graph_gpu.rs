@@ -156,6 +156,11 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         assert!(compiled.aliasing.unused.iter().any(|&i| compiled.graph.resources[i].name == "debug scratch"));
         assert_eq!(r.timings.nodes.len(), 6);
         assert!(r.timings.nodes.iter().all(|(_, ms)| ms.is_finite() && *ms >= 0.0));
+        // Node times run to the next node's start: they add up to the frame, which holds the
+        // time between nodes too. A wrapped or reversed timestamp pair would break both.
+        let sum: f64 = r.timings.nodes.iter().map(|(_, ms)| ms).sum();
+        assert!((sum - r.timings.total_ms).abs() <= 1e-9 * sum.max(1.0), "{sum} vs {}", r.timings.total_ms);
+        assert!(r.timings.between_ms >= 0.0 && r.timings.between_ms <= r.timings.total_ms && r.timings.total_ms < 1e4, "{:?}", r.timings);
     }
 
     // Feature off: the bonus node disappears and result[5] keeps the reduce value.

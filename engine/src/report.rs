@@ -30,17 +30,19 @@ pub fn is_draw_node(name: &str) -> bool {
 }
 
 /// Whether graph node `name` belongs to an object-space frame's front, what
-/// `prez_allocate_remap_share` in `stats.json` sums: the draw ([`is_draw_node`]), prez, the
-/// allocation and the remap rounds' marking and allocation.
+/// `prez_allocate_remap_share` in `stats.json` sums: the draw ([`is_draw_node`]), the clear of
+/// the occupancy prez marks, prez, the allocation and the remap rounds' marking and allocation.
+/// These nodes run first and in a row, so with [`shadel_rg::FrameTimings`]' node times their sum
+/// is the frame's start to the start of the first node after them.
 ///
 /// ```
 /// use shadel_engine::report::{is_draw_node, is_front_node};
-/// assert!(["rasterize", "prez", "allocate", "remap1 mark", "remap1 allocate"].iter().all(|n| is_front_node(n)));
-/// assert!(!is_front_node("shade select") && !is_front_node("gather") && !is_front_node("clear"));
+/// assert!(["rasterize", "clear", "prez", "allocate", "remap1 mark", "remap1 allocate"].iter().all(|n| is_front_node(n)));
+/// assert!(!is_front_node("shade select") && !is_front_node("gather") && !is_front_node("clear shade list"));
 /// assert!(is_draw_node("clear raster") && !is_draw_node("prez"));
 /// ```
 pub fn is_front_node(name: &str) -> bool {
-    is_draw_node(name) || name == "prez" || name.contains("allocate") || name.contains("mark")
+    is_draw_node(name) || name == "clear" || name == "prez" || name.contains("allocate") || name.contains("mark")
 }
 
 /// Frames of one render, summarized as they arrive.
@@ -53,6 +55,8 @@ pub struct RenderLog {
     /// Sums over the steady frames, by node name, in execution order.
     node_ms: Vec<(String, f64)>,
     steady_ms: f64,
+    /// Of `steady_ms`, the time between nodes (FrameTimings::between_ms).
+    steady_between_ms: f64,
     warmup_ms: f64,
     sanitized: u64,
     gather_misses: u64,
@@ -73,6 +77,7 @@ impl RenderLog {
             last: Vec::new(),
             node_ms: Vec::new(),
             steady_ms: 0.0,
+            steady_between_ms: 0.0,
             warmup_ms: 0.0,
             sanitized: 0,
             gather_misses: 0,
@@ -96,6 +101,7 @@ impl RenderLog {
             self.warmup_ms += frame.timings.total_ms;
         } else {
             self.steady_ms += frame.timings.total_ms;
+            self.steady_between_ms += frame.timings.between_ms;
             self.steady_rays += frame.stats.rays as u64;
             self.steady_disoccluded += frame.stats.disoccluded as u64;
             self.steady_seam += frame.stats.seam_pixels as u64;
@@ -184,6 +190,7 @@ impl RenderLog {
         put("samples", json!(o.samples));
         if let Some(ms) = self.frame_ms_mean() {
             put("frame_ms_mean", json!(ms));
+            put("between_nodes_ms_mean", json!(self.steady_between_ms / self.steady_frames() as f64));
             put("nodes_ms_mean", Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
         }
         put("warmup_ms", json!(self.warmup_ms));

@@ -114,10 +114,26 @@ enum Draws<'a> {
 }
 
 /// GPU milliseconds of one frame, per node in execution order.
+///
+/// A node's time runs from its start to the next node's start (the last node's to its end), so
+/// the node times add up to the frame's. That charges each node with the barrier the next one
+/// waits at. On a CPU device (lavapipe) a barrier flushes and waits for the rasterizer's
+/// threads, and these waits are a quarter to a half of an object-space frame; timing each node
+/// from its own start to its own end would leave them out of every total.
+///
+/// ```
+/// use shadel_rg::FrameTimings;
+/// let t = FrameTimings { nodes: vec![("a".into(), 1.5), ("b".into(), 2.0)], total_ms: 3.5, between_ms: 0.25 };
+/// assert_eq!(t.nodes.iter().map(|(_, ms)| ms).sum::<f64>(), t.total_ms);
+/// ```
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameTimings {
     pub nodes: Vec<(String, f64)>,
+    /// The first node's start to the last node's end.
     pub total_ms: f64,
+    /// The part of `total_ms` between one node's end and the next one's start: barriers and the
+    /// device's hand-offs, not any node's own work.
+    pub between_ms: f64,
 }
 
 #[derive(Clone, Copy, Default)]
@@ -746,18 +762,21 @@ impl Executor {
             "vkGetQueryPoolResults",
         )?;
         let (bits, period) = (self.dev.timestamp_valid_bits, self.dev.timestamp_period_ns);
+        let start = |pos: usize| raw[QUERIES_PER_NODE as usize * pos];
+        let end = |pos: usize| raw[QUERIES_PER_NODE as usize * pos + 1];
         let nodes: Vec<(String, f64)> = self
             .compiled
             .order
             .iter()
             .enumerate()
             .map(|(pos, &ni)| {
-                let q = QUERIES_PER_NODE as usize * pos;
-                (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(raw[q], raw[q + 1], bits, period))
+                let until = if pos + 1 < n { start(pos + 1) } else { end(pos) };
+                (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(start(pos), until, bits, period))
             })
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
-        Ok(FrameTimings { nodes, total_ms })
+        let own_ms: f64 = (0..n).map(|pos| timestamp_ms(start(pos), end(pos), bits, period)).sum();
+        Ok(FrameTimings { nodes, total_ms, between_ms: (total_ms - own_ms).max(0.0) })
     }
 
     /// Frames recorded so far.
