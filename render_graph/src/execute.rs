@@ -118,7 +118,7 @@ enum Draws<'a> {
 /// A node's time runs from its start to the next node's start (the last node's to its end), so
 /// the node times add up to the frame's. That charges each node with the barrier the next one
 /// waits at. On a CPU device (lavapipe) a barrier flushes and waits for the rasterizer's
-/// threads, and these waits are a quarter to a half of an object-space frame; timing each node
+/// threads, and these waits are a sixth to a half of an object-space frame; timing each node
 /// from its own start to its own end would leave them out of every total.
 ///
 /// ```
