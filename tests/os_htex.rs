@@ -468,6 +468,24 @@ fn graph_culls_what_the_scene_does_not_need() {
     assert!(levels > 1);
     assert_eq!(rounds, shadel::engine::os_htex::REMAP_ROUNDS);
     assert!(c.runs("shade"));
+    // A pool that holds every shadel of every level cannot overflow: the remap rounds go, and
+    // one slot fewer brings them back.
+    use shadel::engine::virtual_texture::{allocate, full_occupancy, htex_rects};
+    let plan = r.os_htex().unwrap();
+    let everything = allocate(&full_occupancy(&htex_rects(&plan.baked.atlas), &plan.vt), u32::MAX).total;
+    assert!(everything > plan.capacity, "the 16×16 default pool is smaller than the whole texture");
+    for (slots, remap) in [(everything, false), (everything - 1, true)] {
+        let mut r = common::os_htex(&ctx, &cornell(), 16, 16, |o| o.os_htex.pool_slots = Some(slots));
+        let c = r.compiled();
+        assert_eq!(c.runs("remap0 mark") && c.runs("remap1 allocate"), remap, "pool of {slots} slots");
+        if !remap {
+            assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "remap0 allocate" && *why == CullReason::FeatureMissing("remap-round-0".into())));
+        }
+        for _ in 0..2 {
+            let f = r.render_frame().unwrap();
+            assert_eq!((f.stats.overflows, f.stats.gather_misses), (0, 0), "pool of {slots} slots");
+        }
+    }
     common::finish(ctx);
 }
 

@@ -22,7 +22,7 @@ use crate::htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule,
 use crate::render::{FrameIo, OptionsError, RestirOptions};
 use crate::scene::Scene;
 use crate::shaders;
-use crate::virtual_texture::{allocate, htex_rects, persistent_occupancy, used_groups, VtGeometry};
+use crate::virtual_texture::{allocate, full_occupancy, htex_rects, persistent_occupancy, used_groups, VtGeometry, VtRect};
 use crate::visibility::VisHit;
 /// Remap rounds unrolled in the graph (each runs only after the allocation before it overflowed):
 /// the first raises the mip bias by as many levels as the overflow asks for
@@ -36,28 +36,41 @@ pub const REMAP_ROUNDS: u32 = 2;
 /// the pool keeps its cleared contents).
 pub const FEATURE_LIGHTS: &str = "lights";
 
-/// Feature of remap round `r`: some object has more than one level, so raising the bias can free
-/// memory.
+/// Feature of remap round `r`: a frame can mark more shadels than the pool holds
+/// ([`can_overflow`]), so raising the bias may be needed to free memory.
 pub fn remap_feature(r: u32) -> String {
     format!("remap-round-{r}")
 }
 
-/// The features a scene needs: lights if it has emitters, GI when ReSTIR GI runs, and the remap
-/// rounds if some object has more than one level.
-pub fn scene_features(baked: &BakedLayout, lights: usize, gi: bool) -> Vec<String> {
-    features_for(baked.objects.iter().map(|o| o.layout.levels).max().unwrap_or(1), lights, gi)
+/// Whether a frame can mark more shadels than a pool of `capacity` slots holds: not when every
+/// shadel of every level of `rects` fits at once (the allocator's slot count only grows with the
+/// marks), as when every object has one level, whose persistent layer always fits. Where it
+/// cannot, the remap rounds would never dispatch anything and their nodes are culled.
+///
+/// ```
+/// use shadel_engine::os_htex::can_overflow;
+/// use shadel_engine::virtual_texture::{VtGeometry, VtRect};
+/// let vt = VtGeometry { extent: 1024 };
+/// let fine = VtRect { object: 0, level: 0, origin: [0, 0], size: [256, 256], coarsest: false }; // 32 × 32 shadels
+/// let coarse = VtRect { object: 0, level: 1, origin: [256, 0], size: [128, 128], coarsest: true };
+/// assert!(!can_overflow(&[fine, coarse], &vt, 1280));
+/// assert!(can_overflow(&[fine, coarse], &vt, 1100));
+/// assert!(!can_overflow(&[coarse], &vt, 256)); // one level: only the persistent layer
+/// ```
+pub fn can_overflow(rects: &[VtRect], vt: &VtGeometry, capacity: u32) -> bool {
+    allocate(&full_occupancy(rects, vt), u32::MAX).total > capacity
 }
 
-/// The features of an object-space frame whose deepest mip chain has `max_levels` levels.
+/// The features of an object-space frame: the remap rounds where a frame can overflow the pool
+/// ([`can_overflow`]), lights if the scene has emitters, GI when ReSTIR GI runs.
 ///
 /// ```
 /// use shadel_engine::os_htex::features_for;
-/// assert!(features_for(1, 0, false).is_empty()); // one level, no lights: nothing to add
-/// assert_eq!(features_for(6, 2, true), ["remap-round-0", "remap-round-1", "lights", "gi"]);
+/// assert!(features_for(false, 0, false).is_empty()); // nothing can overflow, no lights: nothing to add
+/// assert_eq!(features_for(true, 2, true), ["remap-round-0", "remap-round-1", "lights", "gi"]);
 /// ```
-pub fn features_for(max_levels: u32, lights: usize, gi: bool) -> Vec<String> {
-    // One level: the persistent layer is everything a pixel can mark, and it always fits.
-    let rounds = if max_levels > 1 { REMAP_ROUNDS } else { 0 };
+pub fn features_for(remap: bool, lights: usize, gi: bool) -> Vec<String> {
+    let rounds = if remap { REMAP_ROUNDS } else { 0 };
     let mut f: Vec<String> = (0..rounds).map(remap_feature).collect();
     if lights > 0 {
         f.push(FEATURE_LIGHTS.into());
@@ -550,10 +563,10 @@ impl Plan {
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
     }
 
-    /// The compile features the scene needs: lights, GI, and the remap rounds where the mip chains
-    /// have more than one level.
+    /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
+    /// overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        scene_features(&self.baked, lights, self.gi)
+        features_for(can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.capacity), lights, self.gi)
     }
 
     /// Bytes a fully resident atlas would take at the pool's 16 B per texel.

@@ -25,7 +25,7 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
-use crate::os_htex::{features_for, pool_size, OsHtexOptions, Surface, VtFrame};
+use crate::os_htex::{can_overflow, features_for, pool_size, OsHtexOptions, Surface, VtFrame};
 use crate::render::OptionsError;
 use crate::scene::Scene;
 use crate::uv_atlas::{UvSource, TABLE_EMPTY, TABLE_GUTTER};
@@ -99,9 +99,9 @@ impl Plan {
         self.layout.table_texels() * 16
     }
 
-    /// Lights, GI, and the remap rounds where the mip chains have more than one level.
+    /// Lights, GI, and the remap rounds where a frame can overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        features_for(self.layout.objects.iter().map(|o| o.levels()).max().unwrap_or(1), lights, self.gi)
+        features_for(can_overflow(&self.layout.vt_rects(), &self.vt, self.capacity), lights, self.gi)
     }
 }
 

@@ -242,6 +242,31 @@ pub fn shadel_owners(rects: &[VtRect], vt: &VtGeometry) -> Vec<u32> {
     owner
 }
 
+/// Every shadel that holds a texel of one of `rects`, as group masks: what a frame would mark if
+/// it read every level of every object at once.
+///
+/// ```
+/// use shadel_engine::virtual_texture::{full_occupancy, VtGeometry, VtRect};
+/// let vt = VtGeometry { extent: 1024 };
+/// // 20 × 4 texels from (4, 0): shadel columns 0..=2 of the first row, all in group 0.
+/// let r = VtRect { object: 0, level: 0, origin: [4, 0], size: [20, 4], coarsest: false };
+/// assert_eq!(full_occupancy(&[r], &vt).iter().map(|m| m.count_ones()).sum::<u32>(), 3);
+/// ```
+pub fn full_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
+    let mut occ = vec![0u64; vt.group_count() as usize];
+    let spr = vt.shadels_per_row();
+    for r in rects {
+        let ([ox, oy], [w, h]) = (r.origin, r.size);
+        for sy in oy / SHADEL..(oy + h).div_ceil(SHADEL).min(spr) {
+            for sx in ox / SHADEL..(ox + w).div_ceil(SHADEL).min(spr) {
+                let (g, b) = vt.locate(sx * SHADEL, sy * SHADEL);
+                occ[g as usize] |= 1 << b;
+            }
+        }
+    }
+    occ
+}
+
 /// The persistent layer: every shadel of every object's coarsest level, as group masks.
 pub fn persistent_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
     let mut occ = vec![0u64; vt.group_count() as usize];
