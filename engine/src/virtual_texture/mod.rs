@@ -269,17 +269,8 @@ pub fn full_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
 
 /// The persistent layer: every shadel of every object's coarsest level, as group masks.
 pub fn persistent_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
-    let mut occ = vec![0u64; vt.group_count() as usize];
-    for r in rects.iter().filter(|r| r.coarsest) {
-        let ([ox, oy], [w, h]) = (r.origin, r.size);
-        for ty in (oy..oy + h).step_by(SHADEL as usize) {
-            for tx in (ox..ox + w).step_by(SHADEL as usize) {
-                let (g, b) = vt.locate(tx, ty);
-                occ[g as usize] |= 1 << b;
-            }
-        }
-    }
-    occ
+    let coarsest: Vec<VtRect> = rects.iter().filter(|r| r.coarsest).copied().collect();
+    full_occupancy(&coarsest, vt)
 }
 
 /// Groups of the first rows of groups that hold every rectangle: the per-group passes (clear,
