@@ -29,7 +29,8 @@ use crate::visibility::VisHit;
 /// ([`crate::virtual_texture::remap_bias`]), the second, should that still not fit, moves every
 /// pixel to its object's coarsest level, where only the always-resident persistent layer is
 /// marked. Two rounds bound the remap work whatever the mip chain; a round costs two nodes even
-/// when it dispatches nothing (about 0.04 ms each on lavapipe).
+/// when it dispatches nothing (0.15–0.2 ms each on lavapipe, barrier waits included), so the
+/// rounds are culled where no frame can overflow the pool ([`can_overflow`]).
 pub const REMAP_ROUNDS: u32 = 2;
 
 /// Feature of the shade node: the scene has emissive triangles (without, irradiance is zero and
