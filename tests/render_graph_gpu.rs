@@ -97,7 +97,7 @@ struct Run {
 }
 
 /// `warm_up`: submit the executor's warm-up (zero-workgroup dispatches, persistent zeroing) first.
-fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_up: bool) -> (CompiledGraph, Run) {
+fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_up: bool, timing: Timing) -> (CompiledGraph, Run) {
     let compiled = compile(&graph(), features).unwrap();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let values_buf = ctx.upload_buffer("values", storage, bytemuck::cast_slice(values)).unwrap();
@@ -109,6 +109,7 @@ fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_
         ("result".to_string(), Imported::Buffer(result_buf.raw())),
     ]);
     let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports, Vec::new()).unwrap();
+    ex.set_timing(timing);
     if warm_up {
         ctx.submit_once(|cmd| ex.record_warm_up(cmd)).unwrap();
     }
@@ -126,6 +127,15 @@ fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_
     (compiled, run)
 }
 
+/// Two phases for [`Timing::Phases`]: the scan and the indirect arguments, then the rest.
+fn test_phase(node: &str) -> &'static str {
+    if matches!(node, "scan" | "args") {
+        "prepare"
+    } else {
+        "work"
+    }
+}
+
 #[test]
 fn six_node_graph_computes_right_numbers_and_culls() {
     let ctx = common::gpu();
@@ -139,7 +149,9 @@ fn six_node_graph_computes_right_numbers_and_culls() {
 
         // Trials 1 and 2 warm up first: its dispatches run no workgroup (the history counter
         // still starts at 1) and leave every result as it is without them.
-        let (compiled, r) = run(&ctx, &["bonus"], &values, 3, trial > 0);
+        // Trial 2 times phases of the frame instead of every node.
+        let timing = if trial == 2 { Timing::Phases(test_phase) } else { Timing::EveryNode };
+        let (compiled, r) = run(&ctx, &["bonus"], &values, 3, trial > 0, timing);
         for (frame, res) in r.results.iter().enumerate() {
             assert_eq!(res[0], total, "trial {trial} frame {frame}: reduce");
             assert_eq!(res[2], total, "prefix sum total");
@@ -154,18 +166,29 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         assert_eq!(r.counter, 0, "a culled node ran");
         assert!(!compiled.allocates("debug scratch"));
         assert!(compiled.aliasing.unused.iter().any(|&i| compiled.graph.resources[i].name == "debug scratch"));
-        assert_eq!(r.timings.nodes.len(), 6);
         assert!(r.timings.nodes.iter().all(|(_, ms)| ms.is_finite() && *ms >= 0.0));
         // Node times run to the next node's start: they add up to the frame, which holds the
         // time between nodes too. A wrapped or reversed timestamp pair would break both.
         let sum: f64 = r.timings.nodes.iter().map(|(_, ms)| ms).sum();
         assert!((sum - r.timings.total_ms).abs() <= 1e-9 * sum.max(1.0), "{sum} vs {}", r.timings.total_ms);
-        assert!(r.timings.between_ms >= 0.0 && r.timings.between_ms <= r.timings.total_ms && r.timings.total_ms < 1e4, "{:?}", r.timings);
+        assert!(r.timings.total_ms > 0.0 && r.timings.total_ms < 1e4, "{:?}", r.timings);
+        if trial == 2 {
+            // One entry per run of nodes in one phase, named as the phase, in execution order.
+            let phases: Vec<&str> = compiled.order.iter().map(|&n| test_phase(&compiled.graph.nodes[n].name)).collect();
+            let mut runs = phases.clone();
+            runs.dedup();
+            assert_eq!(r.timings.nodes.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), runs, "{phases:?}");
+            assert_eq!(r.timings.between_ms, None);
+        } else {
+            assert_eq!(r.timings.nodes.len(), 6);
+            let between = r.timings.between_ms.expect("every node timed");
+            assert!(between >= 0.0 && between <= r.timings.total_ms, "{:?}", r.timings);
+        }
     }
 
     // Feature off: the bonus node disappears and result[5] keeps the reduce value.
     let values: Vec<u32> = (0..N).map(|i| i % 17).collect();
-    let (compiled, r) = run(&ctx, &[], &values, 1, false);
+    let (compiled, r) = run(&ctx, &[], &values, 1, false, Timing::EveryNode);
     assert!(!compiled.runs("bonus"));
     assert_eq!(compiled.culling.culled.iter().map(|(n, _)| compiled.graph.nodes[*n].name.as_str()).collect::<Vec<_>>(), ["debug", "bonus"]);
     assert_eq!(r.results[0][5], 0);

@@ -124,6 +124,57 @@ pub struct RenderOptions {
     /// density, extent) apply to os-uv too.
     pub os_htex: OsHtexOptions,
     pub os_uv: OsUvOptions,
+    /// What each frame's GPU timings break down: the frame's phases (default) or every node.
+    pub timing: FrameTiming,
+}
+
+/// What [`FrameOutput::timings`] holds (`RenderOptions::timing`).
+///
+/// On lavapipe every timestamp after the draw costs a pass of the rasterizer's threads, so
+/// timing every node adds a tenth to a sixth to an os-htex frame and next to nothing to a
+/// ss-restir one (`shadel_rg::Timing`). Frame times that are compared come from `Phases`.
+///
+/// ```
+/// use shadel_engine::render::FrameTiming;
+/// assert_eq!(FrameTiming::default(), FrameTiming::Phases);
+/// assert_eq!("nodes".parse::<FrameTiming>().unwrap(), FrameTiming::Nodes);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum FrameTiming {
+    /// The runs of nodes in each of [`crate::report::phase_of`]'s phases: the draw, the rest of
+    /// the front, shading (three or four timestamps per frame).
+    #[default]
+    Phases,
+    /// Every node, and the time between nodes (three timestamps per node).
+    Nodes,
+}
+
+impl FrameTiming {
+    /// The name the CLI takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameTiming::Phases => "phases",
+            FrameTiming::Nodes => "nodes",
+        }
+    }
+
+    fn graph_timing(self) -> shadel_rg::Timing {
+        match self {
+            FrameTiming::Phases => shadel_rg::Timing::Phases(crate::report::phase_of),
+            FrameTiming::Nodes => shadel_rg::Timing::EveryNode,
+        }
+    }
+}
+
+impl std::str::FromStr for FrameTiming {
+    type Err = OptionsError;
+    fn from_str(s: &str) -> Result<Self, OptionsError> {
+        match s {
+            "phases" => Ok(FrameTiming::Phases),
+            "nodes" => Ok(FrameTiming::Nodes),
+            _ => Err(OptionsError(format!("--timing {s}: expected `phases` or `nodes`"))),
+        }
+    }
 }
 
 /// ReSTIR GI settings with one meaning in every method that runs it.
@@ -180,6 +231,7 @@ impl RenderOptions {
             raster_small_pixels: crate::raster::SMALL_TRIANGLE_PIXELS,
             os_htex: OsHtexOptions::default(),
             os_uv: OsUvOptions::default(),
+            timing: FrameTiming::default(),
         }
     }
 
@@ -514,6 +566,7 @@ impl Renderer {
         }
         let mut executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
             .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        executor.set_timing(options.timing.graph_timing());
         if options.warm_up {
             ctx.submit_once(|cmd| executor.record_warm_up(cmd))?;
         }

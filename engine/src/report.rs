@@ -23,13 +23,39 @@ use serde_json::{json, Map, Value};
 use crate::frame::FrameStats;
 use crate::render::{FrameOutput, MethodPlan, RenderOptions, Renderer};
 
-/// Whether graph node `name` is the rasterized visibility: the draw and the clear of its words.
-/// ss-restir runs the same two nodes.
-pub fn is_draw_node(name: &str) -> bool {
-    name == "rasterize" || name == "clear raster" || name == "raster small"
+/// The phase of a frame that holds the rasterized visibility's nodes ([`phase_of`]).
+pub const DRAW_PHASE: &str = "draw";
+/// The phase that holds the rest of an object-space frame's front: the occupancy's clear, prez,
+/// the allocation and the remap rounds.
+pub const FRONT_PHASE: &str = "prez, allocate, remap";
+/// The phase that holds every other node: shading, reuse, the gather.
+pub const SHADING_PHASE: &str = "shading";
+
+/// The phase graph node `name` belongs to, by which `FrameTiming::Phases` times a frame.
+///
+/// ```
+/// use shadel_engine::report::{is_draw_node, is_front_node, phase_of, DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
+/// assert_eq!([phase_of("rasterize"), phase_of("remap0 mark"), phase_of("gather")], [DRAW_PHASE, FRONT_PHASE, SHADING_PHASE]);
+/// // A phase's time classifies as its nodes do.
+/// assert!(is_draw_node(DRAW_PHASE) && is_front_node(FRONT_PHASE) && !is_front_node(SHADING_PHASE));
+/// ```
+pub fn phase_of(name: &str) -> &'static str {
+    if is_draw_node(name) {
+        DRAW_PHASE
+    } else if is_front_node(name) {
+        FRONT_PHASE
+    } else {
+        SHADING_PHASE
+    }
 }
 
-/// Whether graph node `name` belongs to an object-space frame's front, what
+/// Whether graph node (or phase) `name` is the rasterized visibility: the draw and the clear of
+/// its words. ss-restir runs the same two nodes.
+pub fn is_draw_node(name: &str) -> bool {
+    name == "rasterize" || name == "clear raster" || name == "raster small" || name == DRAW_PHASE
+}
+
+/// Whether graph node (or phase) `name` belongs to an object-space frame's front, what
 /// `prez_allocate_remap_share` in `stats.json` sums: the draw ([`is_draw_node`]), the clear of
 /// the occupancy prez marks, prez, the allocation and the remap rounds' marking and allocation.
 /// These nodes run first and in a row, so with [`shadel_rg::FrameTimings`]' node times their sum
@@ -42,7 +68,7 @@ pub fn is_draw_node(name: &str) -> bool {
 /// assert!(is_draw_node("clear raster") && !is_draw_node("prez"));
 /// ```
 pub fn is_front_node(name: &str) -> bool {
-    is_draw_node(name) || name == "clear" || name == "prez" || name.contains("allocate") || name.contains("mark")
+    is_draw_node(name) || name == FRONT_PHASE || name == "clear" || name == "prez" || name.contains("allocate") || name.contains("mark")
 }
 
 /// Frames of one render, summarized as they arrive.
@@ -52,11 +78,13 @@ pub struct RenderLog {
     frames: u32,
     accum: Vec<[f64; 3]>,
     last: Vec<[f32; 4]>,
-    /// Sums over the steady frames, by node name, in execution order.
+    /// Sums over the steady frames, by node (or phase) name, in execution order.
     node_ms: Vec<(String, f64)>,
+    timing: crate::render::FrameTiming,
     steady_ms: f64,
-    /// Of `steady_ms`, the time between nodes (FrameTimings::between_ms).
-    steady_between_ms: f64,
+    /// Of `steady_ms`, the time between nodes (FrameTimings::between_ms; None where a frame did
+    /// not measure it).
+    steady_between_ms: Option<f64>,
     warmup_ms: f64,
     sanitized: u64,
     gather_misses: u64,
@@ -76,8 +104,9 @@ impl RenderLog {
             accum: vec![[0.0; 3]; options.width as usize * options.height as usize],
             last: Vec::new(),
             node_ms: Vec::new(),
+            timing: options.timing,
             steady_ms: 0.0,
-            steady_between_ms: 0.0,
+            steady_between_ms: Some(0.0),
             warmup_ms: 0.0,
             sanitized: 0,
             gather_misses: 0,
@@ -101,7 +130,7 @@ impl RenderLog {
             self.warmup_ms += frame.timings.total_ms;
         } else {
             self.steady_ms += frame.timings.total_ms;
-            self.steady_between_ms += frame.timings.between_ms;
+            self.steady_between_ms = self.steady_between_ms.zip(frame.timings.between_ms).map(|(a, b)| a + b);
             self.steady_rays += frame.stats.rays as u64;
             self.steady_disoccluded += frame.stats.disoccluded as u64;
             self.steady_seam += frame.stats.seam_pixels as u64;
@@ -151,7 +180,8 @@ impl RenderLog {
         (self.steady_frames() > 0).then(|| self.steady_ms / self.steady_frames() as f64)
     }
 
-    /// Mean GPU milliseconds of each node over the steady frames, in execution order.
+    /// Mean GPU milliseconds of each node (or phase, with `FrameTiming::Phases`) over the steady
+    /// frames, in execution order.
     pub fn node_ms_mean(&self) -> Vec<(String, f64)> {
         let n = self.steady_frames().max(1) as f64;
         self.node_ms.iter().map(|(name, ms)| (name.clone(), ms / n)).collect()
@@ -190,8 +220,15 @@ impl RenderLog {
         put("samples", json!(o.samples));
         if let Some(ms) = self.frame_ms_mean() {
             put("frame_ms_mean", json!(ms));
-            put("between_nodes_ms_mean", json!(self.steady_between_ms / self.steady_frames() as f64));
-            put("nodes_ms_mean", Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
+            put("timing", json!(self.timing.name()));
+            if let Some(between) = self.steady_between_ms {
+                put("between_nodes_ms_mean", json!(between / self.steady_frames() as f64));
+            }
+            let key = match self.timing {
+                crate::render::FrameTiming::Nodes => "nodes_ms_mean",
+                crate::render::FrameTiming::Phases => "phases_ms_mean",
+            };
+            put(key, Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
         }
         put("warmup_ms", json!(self.warmup_ms));
         if let Some(rays) = self.rays_per_frame() {

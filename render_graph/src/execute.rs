@@ -113,7 +113,7 @@ enum Draws<'a> {
     Indirect(vk::Buffer, u64),
 }
 
-/// GPU milliseconds of one frame, per node in execution order.
+/// GPU milliseconds of one frame, per node (or per phase, see [`Timing`]) in execution order.
 ///
 /// A node's time runs from its start to the next node's start (the last node's to its end), so
 /// the node times add up to the frame's. That charges each node with the barrier the next one
@@ -123,17 +123,44 @@ enum Draws<'a> {
 ///
 /// ```
 /// use shadel_rg::FrameTimings;
-/// let t = FrameTimings { nodes: vec![("a".into(), 1.5), ("b".into(), 2.0)], total_ms: 3.5, between_ms: 0.25 };
+/// let t = FrameTimings { nodes: vec![("a".into(), 1.5), ("b".into(), 2.0)], total_ms: 3.5, between_ms: Some(0.25) };
 /// assert_eq!(t.nodes.iter().map(|(_, ms)| ms).sum::<f64>(), t.total_ms);
 /// ```
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameTimings {
+    /// Per node, named as the node, with [`Timing::EveryNode`]; per run of nodes in one phase,
+    /// named as the phase, with [`Timing::Phases`].
     pub nodes: Vec<(String, f64)>,
     /// The first node's start to the last node's end.
     pub total_ms: f64,
     /// The part of `total_ms` between one node's end and the next one's start: barriers and the
-    /// device's hand-offs, not any node's own work.
-    pub between_ms: f64,
+    /// device's hand-offs, not any node's own work. Only [`Timing::EveryNode`] measures it.
+    pub between_ms: Option<f64>,
+}
+
+/// What [`Executor::record`] times.
+///
+/// On lavapipe every timestamp written after a draw joins the rasterizer's bins, so resolving
+/// it costs a pass of the rasterizer's threads (0.1–0.4 ms on 2 cores). Timing each node then
+/// adds a tenth to a sixth to an object-space frame (15 nodes, 12 after the draw) and next to
+/// nothing to a screen-space one (7 nodes): `Phases` keeps that out of frame times that are
+/// compared.
+///
+/// ```
+/// use shadel_rg::Timing;
+/// // The draw, then everything else: two entries per frame.
+/// let phases = Timing::Phases(|node| if node == "rasterize" { "draw" } else { "rest" });
+/// assert!(matches!(phases, Timing::Phases(_)) && matches!(Timing::default(), Timing::EveryNode));
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub enum Timing {
+    /// Each node: three timestamps per node (its start, its end, and one that makes the start
+    /// resolve on time), so [`FrameTimings`] has every node's time and the time between nodes.
+    #[default]
+    EveryNode,
+    /// Runs of consecutive nodes the function puts in the same phase (it is given node names):
+    /// one timestamp where each run starts and one at the end.
+    Phases(fn(&str) -> &'static str),
 }
 
 #[derive(Clone, Copy, Default)]
@@ -171,6 +198,12 @@ pub struct Executor {
     persistent: Vec<ResourceId>,
     /// Whether the persistent resources were initialized (by the warm-up or the first frame).
     initialized: bool,
+    timing: Timing,
+    /// With [`Timing::Phases`]: where each run of nodes starts (a position in the order) and its
+    /// phase; the run's timestamp is its index, the end's is the run count.
+    runs: Vec<(usize, &'static str)>,
+    /// The runs the last recorded frame was timed by (None: every node).
+    recorded_runs: Option<Vec<(usize, &'static str)>>,
 }
 
 impl Drop for Executor {
@@ -259,6 +292,9 @@ impl Executor {
             draws,
             persistent: Vec::new(),
             initialized: false,
+            timing: Timing::EveryNode,
+            runs: Vec::new(),
+            recorded_runs: None,
         };
         ex.create_resources(imports)?;
         ex.create_pipelines()?;
@@ -274,6 +310,20 @@ impl Executor {
                 true
             }
             _ => false,
+        }
+    }
+
+    /// Times the next recorded frames as `timing` says ([`Timing::EveryNode`] by default).
+    pub fn set_timing(&mut self, timing: Timing) {
+        self.timing = timing;
+        self.runs.clear();
+        if let Timing::Phases(phase) = timing {
+            for (pos, &n) in self.compiled.order.iter().enumerate() {
+                let p = phase(&self.compiled.graph.nodes[n].name);
+                if self.runs.last().is_none_or(|&(_, last)| last != p) {
+                    self.runs.push((pos, p));
+                }
+            }
         }
     }
 
@@ -710,9 +760,24 @@ impl Executor {
             self.initialize_persistent(cmd);
             self.initialized = true;
         }
+        let phases = matches!(self.timing, Timing::Phases(_));
         for (pos, &ni) in self.compiled.order.iter().enumerate() {
             let node = &self.compiled.graph.nodes[ni];
             vkutil::begin_label(self.dev.debug_utils.as_ref(), cmd, &node.name);
+            if let Some(run) = self.runs.iter().position(|&(start, _)| phases && start == pos) {
+                // The run's start waits for everything before it; on lavapipe it resolves at the
+                // next barrier, so a node without one gets an execution dependency here, or the
+                // timestamp would resolve after the node's work.
+                unsafe {
+                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, run as u32);
+                    if self.compiled.sync.before[pos].is_empty() {
+                        let wait = [vk::MemoryBarrier2::default()
+                            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+                            .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
+                        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&wait));
+                    }
+                }
+            }
             self.record_barriers(cmd, &self.compiled.sync.before[pos], parity);
             unsafe {
                 let q = QUERIES_PER_NODE * pos as u32;
@@ -721,8 +786,10 @@ impl Executor {
                 // has bound a framebuffer (its timestamps join the rasterizer's bins), and a
                 // timestamp at any stage but the top of the pipe flushes first. So the first is
                 // resolved before the node's work starts and the second right after it ends.
-                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q);
-                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 2);
+                if !phases {
+                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q);
+                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 2);
+                }
                 self.bind_node(cmd, pos, node, parity);
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
@@ -740,11 +807,16 @@ impl Executor {
                     }
                     Dispatch::DrawIndirect { buffer, offset, extent } => self.draw(cmd, extent, Draws::Indirect(self.phys[parity][buffer.0 as usize].buffer, offset)),
                 }
-                d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 1);
+                if !phases {
+                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 1);
+                } else if pos + 1 == n as usize {
+                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, self.runs.len() as u32);
+                }
             }
             vkutil::end_label(self.dev.debug_utils.as_ref(), cmd);
         }
         self.record_barriers(cmd, &self.compiled.sync.after_all, parity);
+        self.recorded_runs = phases.then(|| self.runs.clone());
         self.frame += 1;
     }
 
@@ -754,14 +826,22 @@ impl Executor {
         if n == 0 {
             return Ok(FrameTimings::default());
         }
-        let mut raw = vec![0u64; QUERIES_PER_NODE as usize * n];
-        vkr(
-            unsafe {
-                self.dev.device.get_query_pool_results(self.queries, 0, &mut raw, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
-            },
-            "vkGetQueryPoolResults",
-        )?;
         let (bits, period) = (self.dev.timestamp_valid_bits, self.dev.timestamp_period_ns);
+        let read = |raw: &mut [u64]| {
+            vkr(
+                unsafe { self.dev.device.get_query_pool_results(self.queries, 0, raw, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT) },
+                "vkGetQueryPoolResults",
+            )
+        };
+        if let Some(runs) = &self.recorded_runs {
+            let mut raw = vec![0u64; runs.len() + 1];
+            read(&mut raw)?;
+            let nodes: Vec<(String, f64)> = runs.iter().enumerate().map(|(k, &(_, phase))| (phase.to_string(), timestamp_ms(raw[k], raw[k + 1], bits, period))).collect();
+            let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
+            return Ok(FrameTimings { nodes, total_ms, between_ms: None });
+        }
+        let mut raw = vec![0u64; QUERIES_PER_NODE as usize * n];
+        read(&mut raw)?;
         let start = |pos: usize| raw[QUERIES_PER_NODE as usize * pos];
         let end = |pos: usize| raw[QUERIES_PER_NODE as usize * pos + 1];
         let nodes: Vec<(String, f64)> = self
@@ -776,7 +856,7 @@ impl Executor {
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
         let own_ms: f64 = (0..n).map(|pos| timestamp_ms(start(pos), end(pos), bits, period)).sum();
-        Ok(FrameTimings { nodes, total_ms, between_ms: (total_ms - own_ms).max(0.0) })
+        Ok(FrameTimings { nodes, total_ms, between_ms: Some((total_ms - own_ms).max(0.0)) })
     }
 
     /// Frames recorded so far.

@@ -13,7 +13,7 @@ use shadel_engine::gpu::{GpuConfig, GpuContext};
 use shadel_engine::htex::BakedLayout;
 use shadel_engine::os_uv::UvLayout;
 use shadel_engine::uv_atlas::UvSource;
-use shadel_engine::render::{Method as EngineMethod, RenderOptions, RenderPlan, Renderer, RestirOptions};
+use shadel_engine::render::{FrameTiming, Method as EngineMethod, RenderOptions, RenderPlan, Renderer, RestirOptions};
 use shadel_engine::report::RenderLog;
 use shadel_engine::scene::Scene;
 
@@ -26,6 +26,17 @@ pub enum Bias {
     None,
     /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
     Basic,
+}
+
+/// What `stats.json`'s GPU times break down (`--timing`).
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum TimingArg {
+    /// The frame's phases: the draw, prez + allocate + remap, shading (three or four
+    /// timestamps per frame, `phases_ms_mean`)
+    Phases,
+    /// Every node (`nodes_ms_mean`) and the time between nodes: on lavapipe the timestamps add a
+    /// tenth to a sixth to an os-htex frame
+    Nodes,
 }
 
 /// How a frame finds each pixel's primary hit (`--primary`).
@@ -175,6 +186,9 @@ pub struct RenderFlags {
     /// pipelines (on drivers that compile at the first dispatch) and zeroes the histories.
     #[arg(long)]
     pub no_warm_up: bool,
+    /// What the GPU times in `stats.json` break down.
+    #[arg(long, value_enum, default_value_t = TimingArg::Phases)]
+    pub timing: TimingArg,
 }
 
 impl RenderFlags {
@@ -192,6 +206,10 @@ impl RenderFlags {
         o.samples = self.samples;
         o.warmup_frames = self.warmup;
         o.warm_up = !self.no_warm_up;
+        o.timing = match self.timing {
+            TimingArg::Phases => FrameTiming::Phases,
+            TimingArg::Nodes => FrameTiming::Nodes,
+        };
         o.primary = self.primary.engine();
         o.raster_cull = !self.no_raster_cull;
         o.raster_small_pixels = self.raster_small;

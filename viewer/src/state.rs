@@ -78,6 +78,8 @@ impl Settings {
     /// The renderer's options for these settings.
     pub fn options(&self, scene: &Scene) -> RenderOptions {
         let mut o = RenderOptions::for_scene(scene, self.method);
+        // The timings panel shows every node; its frame time pays for their timestamps.
+        o.timing = shadel_engine::render::FrameTiming::Nodes;
         o.width = self.size[0];
         o.height = self.size[1];
         o.bounces = self.bounces;
