@@ -147,6 +147,8 @@ pub enum FrameTiming {
     Phases,
     /// Every node, and the time between nodes (three timestamps per node).
     Nodes,
+    /// The frame alone (two timestamps): what the other two cost is measured against it.
+    Frame,
 }
 
 impl FrameTiming {
@@ -155,6 +157,7 @@ impl FrameTiming {
         match self {
             FrameTiming::Phases => "phases",
             FrameTiming::Nodes => "nodes",
+            FrameTiming::Frame => "frame",
         }
     }
 
@@ -162,6 +165,7 @@ impl FrameTiming {
         match self {
             FrameTiming::Phases => shadel_rg::Timing::Phases(crate::report::phase_of),
             FrameTiming::Nodes => shadel_rg::Timing::EveryNode,
+            FrameTiming::Frame => shadel_rg::Timing::Phases(|_| "frame"),
         }
     }
 }
@@ -172,7 +176,8 @@ impl std::str::FromStr for FrameTiming {
         match s {
             "phases" => Ok(FrameTiming::Phases),
             "nodes" => Ok(FrameTiming::Nodes),
-            _ => Err(OptionsError(format!("--timing {s}: expected `phases` or `nodes`"))),
+            "frame" => Ok(FrameTiming::Frame),
+            _ => Err(OptionsError(format!("--timing {s}: expected `phases`, `nodes` or `frame`"))),
         }
     }
 }

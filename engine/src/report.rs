@@ -226,7 +226,7 @@ impl RenderLog {
             }
             let key = match self.timing {
                 crate::render::FrameTiming::Nodes => "nodes_ms_mean",
-                crate::render::FrameTiming::Phases => "phases_ms_mean",
+                crate::render::FrameTiming::Phases | crate::render::FrameTiming::Frame => "phases_ms_mean",
             };
             put(key, Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
         }
@@ -334,7 +334,8 @@ impl RenderLog {
             put("page_table_bytes", json!(memory.resource("page table")));
             put("pool_bytes", json!(memory.resource("pool")));
             put("fully_resident_bytes", json!(resident_bytes));
-            if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0) {
+            // A frame timed whole has no front to report.
+            if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0 && self.timing != crate::render::FrameTiming::Frame) {
                 let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| is_front_node(n)).map(|(_, ms)| ms).sum();
                 put("prez_allocate_remap_share", json!(front / ms));
             }

@@ -37,6 +37,8 @@ pub enum TimingArg {
     /// Every node (`nodes_ms_mean`) and the time between nodes: on lavapipe the timestamps add a
     /// tenth to a sixth to an os-htex frame
     Nodes,
+    /// The frame alone (two timestamps)
+    Frame,
 }
 
 /// How a frame finds each pixel's primary hit (`--primary`).
@@ -209,6 +211,7 @@ impl RenderFlags {
         o.timing = match self.timing {
             TimingArg::Phases => FrameTiming::Phases,
             TimingArg::Nodes => FrameTiming::Nodes,
+            TimingArg::Frame => FrameTiming::Frame,
         };
         o.primary = self.primary.engine();
         o.raster_cull = !self.no_raster_cull;
