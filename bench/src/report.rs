@@ -122,7 +122,7 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
     let _ = writeln!(s, "Device: {device} (lavapipe = CPU: its times are CPU times; rays are what carries over to a GPU).");
     let _ = writeln!(
         s,
-        "Seeds {:?} (each value: mean over seeds, min–max in parentheses); references: CPU path tracer at {} spp per frame (static scenes: one); FLIP on images × {} exposure, sRGB 8-bit. Times are GPU time per frame, from its first node's start to its last node's end (the waits at barriers between nodes included), with the first (pipeline-compiling) frame counted at the steady mean. relMSE as ARCHITECTURE §9. Regions: all covered and uncovered pixels; disoccluded (the surface under the pixel was not visible in the previous frame); seams (the pixel's footprint touches a chart boundary of os-uv's UV atlas); rest.\n",
+        "Seeds {:?} (each value: mean over seeds, min–max in parentheses); references: CPU path tracer at {} spp per frame (static scenes: one); FLIP on images × {} exposure, sRGB 8-bit. Times are GPU time per frame, from its first node's start to its last node's end (the waits at barriers between nodes included), timed by phase (a timestamp where the draw, the front and shading start: on lavapipe timing every node would add up to a sixth to an os-htex frame), with the first (pipeline-compiling) frame counted at the steady mean. relMSE as ARCHITECTURE §9. Regions: all covered and uncovered pixels; disoccluded (the surface under the pixel was not visible in the previous frame); seams (the pixel's footprint touches a chart boundary of os-uv's UV atlas); rest.\n",
         suite.seeds, suite.reference_spp, suite.exposure
     );
     for r in results {

@@ -131,7 +131,7 @@ pub struct RenderOptions {
 /// What [`FrameOutput::timings`] holds (`RenderOptions::timing`).
 ///
 /// On lavapipe every timestamp after the draw costs a pass of the rasterizer's threads, so
-/// timing every node adds a tenth to a sixth to an os-htex frame and next to nothing to a
+/// timing every node adds 3–15 % to an os-htex frame and next to nothing to a
 /// ss-restir one (`shadel_rg::Timing`). Frame times that are compared come from `Phases`.
 ///
 /// ```

@@ -1,5 +1,6 @@
 //! Execute: owns the physical resources and pipelines of a [`CompiledGraph`] and records a frame
-//! into the engine's command buffer, with a debug label and a timestamp pair per node.
+//! into the engine's command buffer, with a debug label per node and timestamps per node or per
+//! phase ([`Timing`]).
 //!
 //! Transients in one aliasing slot share one memory block; a persistent resource with history
 //! gets two buffers (or images) that swap roles every frame, so the history view reads last
@@ -142,7 +143,7 @@ pub struct FrameTimings {
 ///
 /// On lavapipe every timestamp written after a draw joins the rasterizer's bins, so resolving
 /// it costs a pass of the rasterizer's threads (0.1–0.4 ms on 2 cores). Timing each node then
-/// adds a tenth to a sixth to an object-space frame (15 nodes, 12 after the draw) and next to
+/// adds 3–15 % to an object-space frame (15 nodes, 12 after the draw) and next to
 /// nothing to a screen-space one (7 nodes): `Phases` keeps that out of frame times that are
 /// compared.
 ///

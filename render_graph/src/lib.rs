@@ -6,8 +6,8 @@
 //! condition). [`compile`] turns it into a schedule in named, separately tested steps: validate,
 //! cull, order, alias, synchronize, descriptor layouts. [`export`] writes the schedule as
 //! Graphviz dot or JSON. [`Executor`] makes the resources and pipelines and records frames into
-//! the engine's command buffer with a debug label and a timestamp pair per node, returning
-//! [`FrameTimings`]. The crate knows nothing about scenes or Htex.
+//! the engine's command buffer with a debug label per node and timestamps per node or per phase
+//! ([`Timing`]), returning [`FrameTimings`]. The crate knows nothing about scenes or Htex.
 //!
 //! ```
 //! use shadel_rg::*;

@@ -34,8 +34,8 @@ pub enum TimingArg {
     /// The frame's phases: the draw, prez + allocate + remap, shading (three or four
     /// timestamps per frame, `phases_ms_mean`)
     Phases,
-    /// Every node (`nodes_ms_mean`) and the time between nodes: on lavapipe the timestamps add a
-    /// tenth to a sixth to an os-htex frame
+    /// Every node (`nodes_ms_mean`) and the time between nodes: on lavapipe the timestamps add
+    /// 3–15 % to an os-htex frame
     Nodes,
     /// The frame alone (two timestamps)
     Frame,
