@@ -170,6 +170,21 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         assert_eq!(stats["rays_per_frame"].as_f64().unwrap() > 0.0, !unlit, "{what}: rays are counted");
         assert_eq!(stats["warmup_frames"], 1, "{what}");
         assert!(stats["warmup_ms"].as_f64().unwrap() > 0.0 && stats["frame_ms_mean"].as_f64().unwrap() > 0.0, "{what}");
+        // Timed by phase (the default): the phases' times add up to the frame, the draw's phase
+        // exactly when it rasterizes, and no per-node times.
+        assert_eq!(stats["timing"], "phases", "{what}");
+        let phases = stats["phases_ms_mean"].as_object().unwrap();
+        use shadel_engine::report::{DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
+        assert!(phases.keys().all(|k| [DRAW_PHASE, FRONT_PHASE, SHADING_PHASE].contains(&k.as_str())), "{what}: {phases:?}");
+        assert_eq!(phases.contains_key(DRAW_PHASE), primary == "raster", "{what}: {phases:?}");
+        let sum: f64 = phases.values().map(|v| v.as_f64().unwrap()).sum();
+        let frame = stats["frame_ms_mean"].as_f64().unwrap();
+        assert!((sum - frame).abs() <= 1e-6 * frame, "{what}: {sum} vs {frame}");
+        assert!(stats.get("nodes_ms_mean").is_none() && stats.get("between_nodes_ms_mean").is_none(), "{what}");
+        if let Some(share) = stats.get("prez_allocate_remap_share") {
+            let front = phases.get(DRAW_PHASE).map_or(0.0, |v| v.as_f64().unwrap()) + phases[FRONT_PHASE].as_f64().unwrap();
+            assert!((share.as_f64().unwrap() - front / frame).abs() < 1e-9, "{what}: the front is the draw and prez + allocate + remap");
+        }
         let animated = scene.ends_with("moving.toml");
         assert_eq!(stats["tlas_builds"], if animated { 2 } else { 1 }, "{what}: a static scene never rebuilds its TLAS");
         let htex_bytes = stats["memory_bytes"]["scene"]["htex"].as_u64().unwrap();
