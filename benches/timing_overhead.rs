@@ -9,7 +9,7 @@
 
 use shadel::engine::gpu::{GpuConfig, GpuContext};
 use shadel::engine::render::{FrameTiming, Method, RenderOptions, Renderer};
-use shadel::engine::report::{is_front_node, RenderLog};
+use shadel::engine::report::RenderLog;
 use shadel::engine::scene::Scene;
 
 const TIMINGS: [FrameTiming; 3] = [FrameTiming::Frame, FrameTiming::Phases, FrameTiming::Nodes];
@@ -36,10 +36,7 @@ fn main() {
                     }
                 }
                 let ms: Vec<f64> = runs.iter().map(|(_, log)| log.frame_ms_mean().unwrap()).collect();
-                let front = |log: &RenderLog| {
-                    let f: f64 = log.node_ms_mean().iter().filter(|(n, _)| is_front_node(n)).map(|(_, ms)| ms).sum();
-                    100.0 * f / log.frame_ms_mean().unwrap()
-                };
+                let front = |log: &RenderLog| 100.0 * log.front_share().unwrap();
                 println!(
                     "| {name} | {size}² | {} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.1} | {:.1} |",
                     method.name(),

@@ -137,7 +137,7 @@ pub struct RenderOptions {
 /// ```
 /// use shadel_engine::render::FrameTiming;
 /// assert_eq!(FrameTiming::default(), FrameTiming::Phases);
-/// assert_eq!("nodes".parse::<FrameTiming>().unwrap(), FrameTiming::Nodes);
+/// assert_eq!(FrameTiming::Nodes.name(), "nodes");
 /// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum FrameTiming {
@@ -170,17 +170,6 @@ impl FrameTiming {
     }
 }
 
-impl std::str::FromStr for FrameTiming {
-    type Err = OptionsError;
-    fn from_str(s: &str) -> Result<Self, OptionsError> {
-        match s {
-            "phases" => Ok(FrameTiming::Phases),
-            "nodes" => Ok(FrameTiming::Nodes),
-            "frame" => Ok(FrameTiming::Frame),
-            _ => Err(OptionsError(format!("--timing {s}: expected `phases`, `nodes` or `frame`"))),
-        }
-    }
-}
 
 /// ReSTIR GI settings with one meaning in every method that runs it.
 #[derive(Clone, Debug, PartialEq)]

@@ -187,6 +187,13 @@ impl RenderLog {
         self.node_ms.iter().map(|(name, ms)| (name.clone(), ms / n)).collect()
     }
 
+    /// The front's share of a mean steady frame: its nodes' (or phases') time ([`is_front_node`])
+    /// over the frame's. None before a steady frame, or when frames are timed whole.
+    pub fn front_share(&self) -> Option<f64> {
+        let ms = self.frame_ms_mean().filter(|ms| *ms > 0.0 && self.timing != crate::render::FrameTiming::Frame)?;
+        Some(self.node_ms_mean().iter().filter(|(n, _)| is_front_node(n)).map(|(_, ms)| ms).sum::<f64>() / ms)
+    }
+
     /// Mean rays traced per steady frame (counted on the GPU).
     pub fn rays_per_frame(&self) -> Option<f64> {
         (self.steady_frames() > 0).then(|| self.steady_rays as f64 / self.steady_frames() as f64)
@@ -334,10 +341,8 @@ impl RenderLog {
             put("page_table_bytes", json!(memory.resource("page table")));
             put("pool_bytes", json!(memory.resource("pool")));
             put("fully_resident_bytes", json!(resident_bytes));
-            // A frame timed whole has no front to report.
-            if let Some(ms) = self.frame_ms_mean().filter(|ms| *ms > 0.0 && self.timing != crate::render::FrameTiming::Frame) {
-                let front: f64 = self.node_ms_mean().iter().filter(|(n, _)| is_front_node(n)).map(|(_, ms)| ms).sum();
-                put("prez_allocate_remap_share", json!(front / ms));
+            if let Some(share) = self.front_share() {
+                put("prez_allocate_remap_share", json!(share));
             }
         }
         if gi {

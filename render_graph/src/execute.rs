@@ -199,9 +199,8 @@ pub struct Executor {
     persistent: Vec<ResourceId>,
     /// Whether the persistent resources were initialized (by the warm-up or the first frame).
     initialized: bool,
-    timing: Timing,
     /// With [`Timing::Phases`]: where each run of nodes starts (a position in the order) and its
-    /// phase; the run's timestamp is its index, the end's is the run count.
+    /// phase; the run's timestamp is its index, the end's is the run count. Empty: every node.
     runs: Vec<(usize, &'static str)>,
     /// The runs the last recorded frame was timed by (None: every node).
     recorded_runs: Option<Vec<(usize, &'static str)>>,
@@ -293,7 +292,6 @@ impl Executor {
             draws,
             persistent: Vec::new(),
             initialized: false,
-            timing: Timing::EveryNode,
             runs: Vec::new(),
             recorded_runs: None,
         };
@@ -316,7 +314,6 @@ impl Executor {
 
     /// Times the next recorded frames as `timing` says ([`Timing::EveryNode`] by default).
     pub fn set_timing(&mut self, timing: Timing) {
-        self.timing = timing;
         self.runs.clear();
         if let Timing::Phases(phase) = timing {
             for (pos, &n) in self.compiled.order.iter().enumerate() {
@@ -761,11 +758,11 @@ impl Executor {
             self.initialize_persistent(cmd);
             self.initialized = true;
         }
-        let phases = matches!(self.timing, Timing::Phases(_));
+        let phases = !self.runs.is_empty();
         for (pos, &ni) in self.compiled.order.iter().enumerate() {
             let node = &self.compiled.graph.nodes[ni];
             vkutil::begin_label(self.dev.debug_utils.as_ref(), cmd, &node.name);
-            if let Some(run) = self.runs.iter().position(|&(start, _)| phases && start == pos) {
+            if let Some(run) = self.runs.iter().position(|&(start, _)| start == pos) {
                 // The run's start waits for everything before it; on lavapipe it resolves at the
                 // next barrier, so a node without one gets an execution dependency here, or the
                 // timestamp would resolve after the node's work.
