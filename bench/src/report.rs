@@ -122,7 +122,7 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
     let _ = writeln!(s, "Device: {device} (lavapipe = CPU: its times are CPU times; rays are what carries over to a GPU).");
     let _ = writeln!(
         s,
-        "Seeds {:?} (each value: mean over seeds, min–max in parentheses); references: CPU path tracer at {} spp per frame (static scenes: one); FLIP on images × {} exposure, sRGB 8-bit. Times are GPU time per frame, from its first node's start to its last node's end (the waits at barriers between nodes included), timed by phase (a timestamp where the draw, the front and shading start: on lavapipe timing every node would add up to a sixth to an os-htex frame), with the first (pipeline-compiling) frame counted at the steady mean. relMSE as ARCHITECTURE §9. Regions: all covered and uncovered pixels; disoccluded (the surface under the pixel was not visible in the previous frame); seams (the pixel's footprint touches a chart boundary of os-uv's UV atlas); rest.\n",
+        "Seeds {:?} (each value: mean over seeds, min–max in parentheses); references: CPU path tracer at {} spp per frame (static scenes: one); FLIP on images × {} exposure, sRGB 8-bit. Times are GPU time per frame, from its first node's start to its last node's end (the waits at barriers between nodes included), timed by phase (a timestamp where the draw, the front and shading start: on lavapipe timing every node would add up to a sixth to an os-htex frame), with the first frame (pipelines compiled before it, but no history to carry: `warm-up ms`, and `warm-up / steady` against the same run's steady mean) counted at the steady mean. relMSE as ARCHITECTURE §9. Regions: all covered and uncovered pixels; disoccluded (the surface under the pixel was not visible in the previous frame); seams (the pixel's footprint touches a chart boundary of os-uv's UV atlas); rest.\n",
         suite.seeds, suite.reference_spp, suite.exposure
     );
     for r in results {
@@ -132,27 +132,32 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         // Cost and memory.
         // The front: the draw, prez, allocate and remap (the draw alone in parentheses, which
         // ss-restir runs too), as a share of the steady frames' time.
-        let _ = writeln!(s, "| method | frames | ms / frame | front % (draw %) | rays / frame | rays / pixel | memory MiB | over-shading | warm-up ms |");
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "| method | frames | ms / frame | front % (draw %) | rays / frame | rays / pixel | memory MiB | over-shading | warm-up ms | warm-up / steady |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         let px = (r.size.0 * r.size.1) as f64;
         for l in &ls {
             let rs = runs_of(r, l);
             let per = |f: &dyn Fn(&Run) -> f64| rs.iter().map(|x| Some(f(x))).collect::<Vec<_>>();
             let ms = per(&|x| x.frames.iter().map(|f| f.ms).sum::<f64>() / x.frames.len() as f64);
             let rays = per(&|x| x.frames.iter().map(|f| f.rays as f64).sum::<f64>() / x.frames.len() as f64);
+            // The first frame against the same run's steady mean: what the frame after a reset costs
+            // (no history to carry: with a shade interval N it shades about N× what a steady frame
+            // does; its pipelines are compiled before it).
+            let warmup_ratio: Vec<Option<f64>> = rs.iter().zip(&ms).map(|(x, m)| m.filter(|&m| m > 0.0).map(|m| x.warmup_ms / m)).collect();
             // Means over the seeds (the range would crowd the column).
             let (front, draw) = rs.iter().map(|x| x.front_share()).fold((0.0, 0.0), |(f, d), (a, b)| (f + a / rs.len() as f64, d + b / rs.len() as f64));
             let front = if front == 0.0 { "—".to_string() } else { format!("{:.1} ({:.1})", 100.0 * front, 100.0 * draw) };
             let _ = writeln!(
                 s,
-                "| {l} | {} | {} | {front} | {} | {} | {:.1} | {} | {} |",
+                "| {l} | {} | {} | {front} | {} | {} | {:.1} | {} | {} | {} |",
                 rs[0].frames.len(),
                 summary(&ms, |v| format!("{v:.1}")),
                 summary(&rays, |v| format!("{v:.0}")),
                 summary(&rays.iter().map(|v| v.map(|v| v / px)).collect::<Vec<_>>(), |v| format!("{v:.1}")),
                 rs[0].memory_bytes as f64 / (1 << 20) as f64,
                 rs[0].overshading.map_or("—".into(), |o| format!("{o:.2}")),
-                summary(&per(&|x| x.warmup_ms), |v| format!("{v:.0}"))
+                summary(&per(&|x| x.warmup_ms), |v| format!("{v:.0}")),
+                summary(&warmup_ratio, |v| format!("{v:.2}"))
             );
         }
         let _ = writeln!(s);

@@ -52,6 +52,7 @@ fn quick_suite_writes_a_consistent_report() {
         r[3].parse::<u32>().unwrap();
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("| warm-up ms | warm-up / steady |"), "the cost table sets the first frame against the steady ones");
     for s in &results {
         assert!(report.contains(&format!("## {}", s.name)));
         for run in &s.runs {
@@ -64,6 +65,8 @@ fn quick_suite_writes_a_consistent_report() {
             if s.dynamic {
                 assert!(mine.iter().any(|r| r[4] == "disoccluded"), "{}: disoccluded rows", s.name);
             }
+            // The first frame's own time, which the report sets against the steady mean.
+            assert!(run.warmup_ms.is_finite() && run.warmup_ms > 0.0, "{} {}: warm-up {} ms", s.name, run.label, run.warmup_ms);
             // The front: prez and the allocator for the object-space methods (and the draw where
             // they rasterize), the draw alone for ss-restir, nothing for the path tracer.
             let (front, draw) = run.front_share();
