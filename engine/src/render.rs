@@ -170,7 +170,6 @@ impl FrameTiming {
     }
 }
 
-
 /// ReSTIR GI settings with one meaning in every method that runs it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RestirOptions {

@@ -41,6 +41,16 @@ pub enum TimingArg {
     Frame,
 }
 
+impl TimingArg {
+    pub fn engine(self) -> FrameTiming {
+        match self {
+            TimingArg::Phases => FrameTiming::Phases,
+            TimingArg::Nodes => FrameTiming::Nodes,
+            TimingArg::Frame => FrameTiming::Frame,
+        }
+    }
+}
+
 /// How a frame finds each pixel's primary hit (`--primary`).
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum PrimaryArg {
@@ -208,11 +218,7 @@ impl RenderFlags {
         o.samples = self.samples;
         o.warmup_frames = self.warmup;
         o.warm_up = !self.no_warm_up;
-        o.timing = match self.timing {
-            TimingArg::Phases => FrameTiming::Phases,
-            TimingArg::Nodes => FrameTiming::Nodes,
-            TimingArg::Frame => FrameTiming::Frame,
-        };
+        o.timing = self.timing.engine();
         o.primary = self.primary.engine();
         o.raster_cull = !self.no_raster_cull;
         o.raster_small_pixels = self.raster_small;
