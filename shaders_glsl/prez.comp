@@ -36,6 +36,7 @@ layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
 layout(set = 0, binding = 4, std430) readonly buffer FrameState { uint frame_state[]; };
 #ifdef RASTER_PRIMARY
 layout(set = 0, binding = 5, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 6, std430) readonly buffer RasterCorners { uvec4 raster_corners[]; };
 #endif
 
 #include "objects.glsl"

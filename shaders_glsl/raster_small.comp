@@ -19,8 +19,18 @@ layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint SMALL_PIXELS = 16u;
 layout(set = 0, binding = 0, std430) buffer RasterHits { uint64_t raster_hits[]; };
 layout(set = 0, binding = 1, std430) buffer RasterList { uint raster_list[]; };
+// Per draw triangle that can keep a pixel, its corners for the first pass (`raster_corners` in
+// raster.glsl): written for every triangle listed for the draw or rasterized here.
+layout(set = 0, binding = 2, std430) writeonly buffer RasterCorners { uvec4 raster_corners[]; };
 
-void list_for_draw(uint g) {
+void keep_corners(uint g, uint inst, uint tri, vec3 c[3]) {
+    raster_corners[3u * g] = uvec4(floatBitsToUint(c[0]), inst);
+    raster_corners[3u * g + 1u] = uvec4(floatBitsToUint(c[1]), tri);
+    raster_corners[3u * g + 2u] = uvec4(floatBitsToUint(c[2]), 0u);
+}
+
+void list_for_draw(uint g, uint inst, uint tri, vec3 c[3]) {
+    keep_corners(g, inst, tri, c);
     uint k = atomicAdd(raster_list[0], 3u) / 3u;
     raster_list[RASTER_LIST_HEADER + k] = g;
 }
@@ -32,14 +42,15 @@ void main() {
     if (tri >= instances[inst].triangle_count) return;
     vec3 f = pc.cam.forward.xyz, r = pc.cam.right.xyz, u = pc.cam.up.xyz, o = pc.cam.origin.xyz;
     vec2 size = vec2(pc.cam.size);
-    vec3 p0 = raster_screen(raster_corner(inst, tri, 0u) - o, f, r, u, size, pc.cam.jitter);
-    vec3 p1 = raster_screen(raster_corner(inst, tri, 1u) - o, f, r, u, size, pc.cam.jitter);
-    vec3 p2 = raster_screen(raster_corner(inst, tri, 2u) - o, f, r, u, size, pc.cam.jitter);
+    vec3 c[3] = vec3[3](raster_corner(inst, tri, 0u), raster_corner(inst, tri, 1u), raster_corner(inst, tri, 2u));
+    vec3 p0 = raster_screen(c[0] - o, f, r, u, size, pc.cam.jitter);
+    vec3 p1 = raster_screen(c[1] - o, f, r, u, size, pc.cam.jitter);
+    vec3 p2 = raster_screen(c[2] - o, f, r, u, size, pc.cam.jitter);
     vec3 w = vec3(p0.z, p1.z, p2.z);
     vec2 lo = min(min(p0.xy, p1.xy), p2.xy), hi = max(max(p0.xy, p1.xy), p2.xy);
     // Behind or beside the eye, or not finite: the draw clips it.
     if (!all(greaterThan(w, vec3(0.0))) || any(isnan(lo)) || any(isinf(lo)) || any(isnan(hi)) || any(isinf(hi))) {
-        list_for_draw(g);
+        list_for_draw(g, inst, tri, c);
         return;
     }
     float area = raster_area(p0.xy, p1.xy, p2.xy);
@@ -52,9 +63,10 @@ void main() {
     if (any(greaterThan(first, last))) return;
     vec2 span = last - first + 1.0;
     if (span.x * span.y > float(SMALL_PIXELS)) {
-        list_for_draw(g);
+        list_for_draw(g, inst, tri, c);
         return;
     }
+    keep_corners(g, inst, tri, c);
     vec3 inv_w = 1.0 / w;
     uvec2 a = uvec2(first), b = uvec2(last);
     for (uint y = a.y; y <= b.y; ++y) {

@@ -108,13 +108,31 @@ pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
 /// the draw's per-triangle setup runs on one thread, the compute pass on all of them.
 pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
 
+/// What the rasterized visibility leaves for the methods' first pass (`raster.glsl`'s
+/// `primary_hit` reads both).
+#[derive(Debug)]
+pub struct RasterVisibility {
+    /// One 64-bit word per pixel: (1/w) << 32 | draw triangle, 0 where nothing covers it.
+    pub hits: BufferHandle,
+    /// Per draw triangle that can keep a pixel, its world-space corners as three 16-byte words
+    /// (x, y, z bits, then its instance, its mesh's triangle id, 0), written by `raster small`
+    /// from the same arithmetic the draw places them by: the first pass reads three words per
+    /// pixel where it would otherwise search the instances and read and transform the corners
+    /// (on lavapipe about 25 reads, each done lane by lane).
+    pub corners: BufferHandle,
+}
+
+/// Bytes of [`RasterVisibility::corners`] per draw triangle.
+pub const CORNER_RECORD_BYTES: u64 = 48;
+
 /// Declares `clear raster`, `raster small` and `rasterize` for a `triangles`-triangle draw at the
 /// frame's size, triangles of up to `small_pixels` pixel centres in their bounds rasterized in
-/// compute (0: all of them drawn); returns the visibility words the methods' first pass reads.
-pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels: u32) -> BufferHandle {
+/// compute (0: all of them drawn); returns what the methods' first pass reads.
+pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels: u32) -> RasterVisibility {
     let (w, h) = io.size;
     // Rounded up to whole 16-byte words, which `clear raster` writes.
     let mut hits = g.buffer("raster visibility", RgBuffer { size: 16 * (w as u64 * h as u64).div_ceil(2) }, Lifetime::Transient);
+    let mut corners = g.buffer("raster corners", RgBuffer { size: CORNER_RECORD_BYTES * triangles.max(1) as u64 }, Lifetime::Transient);
     // The draw's VkDrawIndirectCommand, then the triangles it draws (`raster_small.comp`).
     let mut list = g.buffer("raster list", RgBuffer { size: 4 * (RASTER_LIST_HEADER + triangles as u64) }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
@@ -126,6 +144,7 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels:
         .push_constants(&push)
         .read_write(&mut hits)
         .read_write(&mut list)
+        .write(&mut corners)
         .external()
         .dispatch(Dispatch::Fixed([triangles.div_ceil(64).max(1), 1, 1]));
     g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT })
@@ -134,7 +153,7 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels:
         .read(&list)
         .external()
         .draw_indirect(Shader { name: "raster_visibility_frag", spirv: shaders::RASTER_VISIBILITY_FRAG }, &list, 0, [w, h]);
-    hits
+    RasterVisibility { hits, corners }
 }
 
 /// Words before the listed triangles in `raster list` (`RASTER_LIST_HEADER` in `raster.glsl`):

@@ -286,7 +286,7 @@ pub struct FrameIo {
     pub size: (u32, u32),
     pub image: BufferHandle,
     pub stats: BufferHandle,
-    pub raster: Option<BufferHandle>,
+    pub raster: Option<crate::raster::RasterVisibility>,
 }
 
 /// What a method decided before the GPU.

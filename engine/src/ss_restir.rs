@@ -108,8 +108,8 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
         .write(&mut motion)
         .write(&mut disocclusion)
         .read_write(&mut io.stats);
-    if let Some(hits) = &io.raster {
-        n = n.read(hits);
+    if let Some(raster) = &io.raster {
+        n = n.read(&raster.hits).read(&raster.corners);
     }
     n.external().dispatch(pixel_groups);
     if gi {

@@ -94,7 +94,9 @@ vec3 raster_corner(uint inst, uint tri, uint k) {
 // The pixel's primary hit, with its instance, the mesh's own triangle id, barycentrics, hit
 // distance and the triangle's world-space corners; false on a miss. RASTER_PRIMARY: from the
 // rasterized visibility (the including shader declares `raster_hits`, uint64_t per pixel, 0:
-// nothing covers it); else from one ray query (counted in g_rays).
+// nothing covers it, and `raster_corners`, three uvec4 per draw triangle that `raster small`
+// wrote for every triangle that can keep a pixel: each corner's bits, then the instance and the
+// triangle id, raster::RasterVisibility); else from one ray query (counted in g_rays).
 bool primary_hit(uvec2 pixel, vec3 o, vec3 dir, out uint inst, out uint tri, out vec2 bary, out float t, out vec3 corner[3]) {
     inst = NO_HIT;
     tri = NO_HIT;
@@ -105,8 +107,11 @@ bool primary_hit(uvec2 pixel, vec3 o, vec3 dir, out uint inst, out uint tri, out
     uint64_t key = raster_hits[pixel.y * pc.cam.size.x + pixel.x];
     if (key == 0ul) return false;
     uint g = uint(key & 0xfffffffful);
-    inst = raster_instance(g);
-    tri = g - instances[inst].draw_offset;
+    uvec4 c0 = raster_corners[3u * g], c1 = raster_corners[3u * g + 1u], c2 = raster_corners[3u * g + 2u];
+    inst = c0.w;
+    tri = c1.w;
+    corner = vec3[3](uintBitsToFloat(c0.xyz), uintBitsToFloat(c1.xyz), uintBitsToFloat(c2.xyz));
+    raster_resolve(corner[0], corner[1], corner[2], o, dir, bary, t);
 #else
     g_rays += 1u;
     rayQueryEXT rq;
@@ -117,10 +122,7 @@ bool primary_hit(uvec2 pixel, vec3 o, vec3 dir, out uint inst, out uint tri, out
     tri = triangle_perm[instances[inst].perm_offset + uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true))];
     bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);
     t = rayQueryGetIntersectionTEXT(rq, true);
-#endif
     for (uint k = 0u; k < 3u; ++k) corner[k] = raster_corner(inst, tri, k);
-#ifdef RASTER_PRIMARY
-    raster_resolve(corner[0], corner[1], corner[2], o, dir, bary, t);
 #endif
     return true;
 }
