@@ -8,8 +8,9 @@
 //!
 //! The draw's triangles are the instances' in instance order ([`crate::accel::GpuInstanceInfo`]'s
 //! `draw_offset`); the barycentrics and distance come from intersecting the pixel's ray with the
-//! kept triangle, as the ray query would report them. The CPU twins: [`instance_of`] and
-//! [`resolve_hit`].
+//! kept triangle, as the ray query would report them, its corners read from the record
+//! `raster small` keeps for it ([`RasterVisibility::corners`]). The CPU twins: [`instance_of`]
+//! and [`resolve_hit`].
 //!
 //! ```
 //! use shadel_engine::raster::{instance_of, resolve_hit};
