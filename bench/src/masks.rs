@@ -24,7 +24,7 @@ fn hit_point(scene: &Scene, transforms: &[glam::Mat4], hit: &VisHit) -> Vec3 {
 fn on_screen(cam: &CameraFrame, p: Vec3) -> bool {
     let d = p - cam.origin;
     let a = d.dot(cam.forward);
-    if !(a > 0.0) {
+    if a.is_nan() || a <= 0.0 {
         return false;
     }
     let sx = d.dot(cam.right) / (cam.right.length_squared() * a);

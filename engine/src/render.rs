@@ -718,7 +718,7 @@ impl Renderer {
         }
         if !self.raster_cullable.is_empty() {
             let cull = crate::raster::cull_modes(&self.scene, &self.raster_cullable, &self.scene_data.transforms(), &self.visible, self.camera.eye);
-            let triangles = self.scene.triangle_runs().map(|(_, n)| n as u64);
+            let triangles = self.scene.triangle_runs().map(|(_, n)| n);
             self.culled_triangles = cull.iter().zip(triangles).filter(|(c, _)| **c != shadel_rg::FaceCull::None).map(|(_, n)| n).sum();
             self.scene_data.set_raster_cull(&self.ctx, &cull)?;
         }

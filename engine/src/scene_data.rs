@@ -501,7 +501,7 @@ fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, Gpu
             table.len(),
             UV_TABLE_CHUNK * UV_TABLE_CHUNKS,
             UV_TABLE_CHUNKS,
-            UV_TABLE_CHUNK * 4 >> 20
+            (UV_TABLE_CHUNK * 4) >> 20
         )));
     }
     let owners = shadel_owners(&u.vt_rects(), &u.vt());

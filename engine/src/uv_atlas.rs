@@ -259,7 +259,7 @@ pub fn closest_barycentric(t: &[Vec2; 3], p: Vec2) -> (f32, f32) {
         return if w.is_finite() { (1.0 - w, w) } else { (0.0, 0.0) };
     }
     let denom = va + vb + vc;
-    if !(denom > 0.0) || !denom.is_finite() {
+    if !denom.is_finite() || denom <= 0.0 {
         return (0.0, 0.0);
     }
     (vb / denom, vc / denom)
@@ -324,7 +324,7 @@ impl UvAtlas {
         // Dilation without a copy per ring: `ring` holds the ring each texel was filled in, and
         // a texel of ring r only takes from texels of earlier rings.
         let mut ring = table.iter().map(|&e| if e == TABLE_EMPTY { u8::MAX } else { 0 }).collect::<Vec<u8>>();
-        for r in 1..=self.gutter.max(1).min(200) as u8 {
+        for r in 1..=self.gutter.clamp(1, 200) as u8 {
             for y in 0..h as i32 {
                 for x in 0..w as i32 {
                     let i = (y as u32 * w + x as u32) as usize;

@@ -249,7 +249,7 @@ impl ApplicationHandler for App {
 /// Writes the PNG and its report, each atomically (a temporary file renamed into place).
 fn save_screenshot(path: &Path, shot: &Screenshot, report: &ScreenshotReport) -> Result<(), ViewError> {
     let err = |m: String| ViewError::Screenshot { path: path.to_path_buf(), message: m };
-    let img = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba.iter().copied().collect()).ok_or_else(|| err("wrong pixel count".into()))?;
+    let img = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba.to_vec()).ok_or_else(|| err("wrong pixel count".into()))?;
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| err(e.to_string()))?;
     shadel_engine::atomic_file::write(path, &png).map_err(|e| err(e.to_string()))?;

@@ -450,7 +450,7 @@ impl Viewer {
         let r = self.renderer.as_ref().expect("a renderer");
         let [w, h] = self.settings.size;
         let view = self.settings.view;
-        view.available(self.settings.method, self.gi()).map_err(|e| format!("{e}"))?;
+        view.available(self.settings.method, self.gi()).map_err(|e| e.to_string())?;
         let image = |rgba: Vec<[u8; 4]>| Ok(DisplayImage { width: w, height: h, rgba });
         let e = |e: GpuError| e.to_string();
         match view {

@@ -89,7 +89,6 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                 int(ui, "M cap", s.m_cap, 1..=64, Action::MCap);
                 int(ui, "radius (0 = default)", s.spatial_radius.unwrap_or(0), 0..=64, |r| Action::SpatialRadius((r > 0).then_some(r)));
                 int(ui, "pool (0 = auto)", s.pool.unwrap_or(0), 0..=65536, |p| Action::Pool((p > 0).then_some(p)));
-                drop(int);
                 ui.label("bias");
                 let mut basic = s.bias_basic;
                 if ui.checkbox(&mut basic, "basic (off: none)").changed() {
@@ -188,7 +187,7 @@ fn statistics(ui: &mut egui::Ui, v: &Viewer) {
                 rows.push((name.into(), bytes));
             }
         }
-        rows.sort_by(|a, b| b.1.cmp(&a.1));
+        rows.sort_by_key(|row| std::cmp::Reverse(row.1));
         for (name, bytes) in rows {
             ui.label(RichText::new(format!("{:9.2} MiB  {name}", bytes as f64 / (1 << 20) as f64)).monospace().size(11.0));
         }

@@ -59,7 +59,8 @@ impl CreaseRule {
         if self.cos <= -1.0 {
             return QuadHalf::Both;
         }
-        if !(edge_cos(mesh, mesh.edge[h as usize]) < self.cos) {
+        // Not a crease unless strictly below the threshold (a NaN cosine is no crease).
+        if edge_cos(mesh, mesh.edge[h as usize]).partial_cmp(&self.cos) != Some(std::cmp::Ordering::Less) {
             QuadHalf::Both
         } else if mesh.is_edge_owner(h) {
             QuadHalf::Owner
@@ -222,6 +223,8 @@ impl PixelFilter {
     /// The (level, edge, i, j) texels a pixel at `p` with `lod` reads: the filter's taps on its
     /// one or two trilinear levels, or the coarsest level's tap that `u` (uniform in [0, 1), per
     /// pixel and frame) draws. Mirrors prez's `mark_footprint` and the gather.
+    // The arguments are the GPU function's, one for one.
+    #[allow(clippy::too_many_arguments)]
     pub fn texels(&self, mesh: &HalfedgeMesh, base_log2: u32, levels: u32, p: ChartPoint, lod: f32, u: f32, mut read: impl FnMut(u32, u32, u32, u32)) {
         let charts = face_charts(mesh, self.crease, p);
         if self.coarse_stochastic && coarse_one_tap(levels, lod) {
@@ -340,8 +343,8 @@ impl<'a, const N: usize> FaceFilter<'a, N> {
         let mut wsum = 0.0f32;
         // As `filter_taps`: both halves only where the face's own have no tap.
         for both in [false, true] {
-            for k in 0..3 {
-                let xy = if self.owner[k] { charts[k] } else { super::chart::to_twin(charts[k]) };
+            for (k, &chart) in charts.iter().enumerate() {
+                let xy = if self.owner[k] { chart } else { super::chart::to_twin(chart) };
                 let (taps, n) = bilinear_taps_array(self.r, xy, if both { QuadHalf::Both } else { self.half[k] });
                 for &(i, j, w) in &taps[..n] {
                     let at = (j * self.r + i) as usize;

@@ -172,7 +172,7 @@ pub fn bilinear_taps(object: &UvObject, level: u32, p0: Vec2, chart: u32) -> (Ve
     for k in 0..4u32 {
         let (dx, dy) = (k & 1, k >> 1);
         let w = (if dx == 1 { f.x } else { 1.0 - f.x }) * (if dy == 1 { f.y } else { 1.0 - f.y });
-        if !(w > 0.0) {
+        if w.is_nan() || w <= 0.0 {
             continue;
         }
         let (x, y) = (base.x as i32 + dx as i32, base.y as i32 + dy as i32);

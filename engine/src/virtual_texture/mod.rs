@@ -182,6 +182,8 @@ pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
 /// nonzero bilinear weight in the quads of h, next(h), prev(h), on both trilinear levels, only
 /// the face's own half of a crease edge's quad (or, past the coarsest level, the one texel that
 /// the pixel's draw `u` picks, [`PixelFilter`]). Mirrors `mark_footprint` in `mark.glsl`.
+// The arguments are the GPU function's, one for one.
+#[allow(clippy::too_many_arguments)]
 pub fn footprint(mesh: &HalfedgeMesh, filter: PixelFilter, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, u: f32, mut mark: impl FnMut(u32, u32)) {
     footprint_texels(mesh, filter, layout, p, lod, u, |tx, ty| {
         let (g, b) = vt.locate(tx, ty);
@@ -421,7 +423,7 @@ pub fn shaded_in_frame(entry: u32, frame: u32, interval: u32) -> bool {
     h ^= h >> 16;
     h = h.wrapping_mul(0x85eb_ca6b);
     h ^= h >> 13;
-    frame.wrapping_add(h) % interval == 0
+    frame.wrapping_add(h).is_multiple_of(interval)
 }
 
 /// What a pool texel holds (its w; `POOL_*` in `vt.glsl`).
