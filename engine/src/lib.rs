@@ -13,7 +13,7 @@
 //! - [`accel`]: Morton ordering of triangles and instances, and the BLAS/TLAS.
 //! - [`raster`]: rasterized primary visibility, the frame's first nodes (no primary rays).
 //! - [`visibility`]: the standalone primary-ray visibility pass.
-//! - [`reference`]: CPU twins (obvhs) of GPU passes and the CPU path tracer.
+//! - [`reference`](mod@reference): CPU twins (obvhs) of GPU passes and the CPU path tracer.
 //! - [`shaders`], [`test_shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp` and `shaders_glsl/test/`.
 
 pub mod accel;

@@ -166,7 +166,7 @@ pub const RASTER_LIST_HEADER: u64 = 4;
 /// that collapse to a line or point left out), every edge is run once in each direction, and
 /// every connected part encloses a positive volume (so a part facing inward, even a cavity's
 /// shell, makes the mesh refused). The draw may then cull the mesh's back
-/// faces wherever the eye is outside its bounds ([`draws`]), leaving each pixel's nearest
+/// faces wherever the eye is outside its bounds ([`cull_modes`]), leaving each pixel's nearest
 /// triangle as it was.
 ///
 /// ```
@@ -216,7 +216,7 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
 }
 
 /// A mesh's object-space bounds if the draw may cull its back faces ([`closed_outward`]): what
-/// [`draws`] needs of it each frame, found once.
+/// [`cull_modes`] needs of it each frame, found once.
 pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
     closed_outward(mesh).then(|| crate::scene::bounds(&mesh.positions))
 }

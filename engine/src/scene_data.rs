@@ -25,7 +25,7 @@ use crate::shading::LightList;
 use crate::virtual_texture::{htex_rects, shadel_owners, VtGeometry};
 
 /// One object as the shaders see it. Mirrors `ObjectInfo` in `objects.glsl`. The Htex fields
-/// are zero when the scene has no [`HtexTables`].
+/// are zero when the scene has no Htex tables (set 2).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuObjectInfo {

@@ -3,7 +3,7 @@
 //! A graph is data ([`Graph`]): resources (buffers and images; transient, persistent with an
 //! optional history, or imported from the engine) and compute nodes (shader, specialization and
 //! push constants, bindings as (resource, version, access), a dispatch size, an optional feature
-//! condition). [`compile`] turns it into a schedule in named, separately tested steps: validate,
+//! condition). [`compile`](fn@compile) turns it into a schedule in named, separately tested steps: validate,
 //! cull, order, alias, synchronize, descriptor layouts. [`export`] writes the schedule as
 //! Graphviz dot or JSON. [`Executor`] makes the resources and pipelines and records frames into
 //! the engine's command buffer with a debug label per node and timestamps per node or per phase

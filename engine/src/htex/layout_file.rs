@@ -1,7 +1,7 @@
 //! Baked Htex layouts (`*.htexl`): what `shadel bake` writes and the renderer loads.
 //!
 //! Format (little-endian): an 8-byte magic `SHDLHTEX`, u32 version, u32 reserved, u64 payload
-//! length, u64 [`Checksum`](crate::hashing::Checksum) of the payload, then the payload: the atlas configuration and,
+//! length, u64 [`Checksum`] of the payload, then the payload: the atlas configuration and,
 //! per object, its name, the hash of the geometry it was baked from ([`source_hash`]), halfedge
 //! topology, mesh report and layout. Loading checks magic,
 //! version, length and checksum, bounds every count by the bytes left, and validates the

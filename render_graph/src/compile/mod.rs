@@ -1,5 +1,5 @@
 //! `compile(graph, features)`: named steps, each a plain function tested on its own —
-//! [`validate`], [`cull`], [`order`](order::topological), [`alias`], [`synchronize`],
+//! [`validate`](fn@validate), [`cull`](fn@cull), [`order`](order::topological), [`alias`](fn@alias), [`synchronize`],
 //! [`descriptor_layouts`].
 
 pub mod alias;
