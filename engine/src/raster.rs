@@ -23,7 +23,7 @@
 use std::collections::HashMap;
 
 use glam::{Mat4, Vec3};
-use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, FaceCull, GraphBuilder, Lifetime, Shader};
+use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, FaceCull, GraphBuilder, Lifetime, NodeBuilder, Shader};
 
 use crate::frame::FramePush;
 use crate::render::{FrameIo, OptionsError};
@@ -121,6 +121,14 @@ pub struct RasterVisibility {
     /// pixel where it would otherwise search the instances and read and transform the corners
     /// (on lavapipe about 25 reads, each done lane by lane).
     pub corners: BufferHandle,
+}
+
+impl RasterVisibility {
+    /// Has the methods' first pass read both, as the two bindings after its own that
+    /// `raster.glsl` expects (`raster_hits`, then `raster_corners`).
+    pub fn read_by<'g>(&self, node: NodeBuilder<'g>) -> NodeBuilder<'g> {
+        node.read(&self.hits).read(&self.corners)
+    }
 }
 
 /// Bytes of [`RasterVisibility::corners`] per draw triangle.

@@ -109,7 +109,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
         .write(&mut disocclusion)
         .read_write(&mut io.stats);
     if let Some(raster) = &io.raster {
-        n = n.read(&raster.hits).read(&raster.corners);
+        n = raster.read_by(n);
     }
     n.external().dispatch(pixel_groups);
     if gi {

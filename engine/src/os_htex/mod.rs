@@ -401,7 +401,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     };
     let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats).read(&frame_state);
     if let Some(raster) = &io.raster {
-        n = n.read(&raster.hits).read(&raster.corners);
+        n = raster.read_by(n);
     }
     n.external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
