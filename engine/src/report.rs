@@ -71,6 +71,21 @@ pub fn is_front_node(name: &str) -> bool {
     is_draw_node(name) || name == FRONT_PHASE || name == "clear" || name == "prez" || name.contains("allocate") || name.contains("mark")
 }
 
+/// The median of `v` (the mean of the middle two for an even count); None when empty.
+///
+/// ```
+/// use shadel_engine::report::median;
+/// assert_eq!(median(&[3.0, 1.0, 40.0]), Some(3.0));
+/// assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
+/// assert_eq!(median(&[]), None);
+/// ```
+pub fn median(v: &[f64]) -> Option<f64> {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    (n > 0).then(|| if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) })
+}
+
 /// Frames of one render, summarized as they arrive.
 #[derive(Clone, Debug)]
 pub struct RenderLog {
@@ -78,10 +93,12 @@ pub struct RenderLog {
     frames: u32,
     accum: Vec<[f64; 3]>,
     last: Vec<[f32; 4]>,
-    /// Sums over the steady frames, by node (or phase) name, in execution order.
-    node_ms: Vec<(String, f64)>,
+    /// Each steady frame's time, by node (or phase) name, in execution order.
+    node_ms: Vec<(String, Vec<f64>)>,
     timing: crate::render::FrameTiming,
     steady_ms: f64,
+    /// Each steady frame's time: the medians stand where a busy host stretches a few frames.
+    steady_frame_ms: Vec<f64>,
     /// Of `steady_ms`, the time between nodes (FrameTimings::between_ms; None where a frame did
     /// not measure it).
     steady_between_ms: Option<f64>,
@@ -106,6 +123,7 @@ impl RenderLog {
             node_ms: Vec::new(),
             timing: options.timing,
             steady_ms: 0.0,
+            steady_frame_ms: Vec::new(),
             steady_between_ms: Some(0.0),
             warmup_ms: 0.0,
             sanitized: 0,
@@ -130,14 +148,15 @@ impl RenderLog {
             self.warmup_ms += frame.timings.total_ms;
         } else {
             self.steady_ms += frame.timings.total_ms;
+            self.steady_frame_ms.push(frame.timings.total_ms);
             self.steady_between_ms = self.steady_between_ms.zip(frame.timings.between_ms).map(|(a, b)| a + b);
             self.steady_rays += frame.stats.rays as u64;
             self.steady_disoccluded += frame.stats.disoccluded as u64;
             self.steady_seam += frame.stats.seam_pixels as u64;
             for (name, ms) in &frame.timings.nodes {
                 match self.node_ms.iter_mut().find(|(n, _)| n == name) {
-                    Some((_, sum)) => *sum += ms,
-                    None => self.node_ms.push((name.clone(), *ms)),
+                    Some((_, runs)) => runs.push(*ms),
+                    None => self.node_ms.push((name.clone(), vec![*ms])),
                 }
             }
         }
@@ -184,7 +203,19 @@ impl RenderLog {
     /// frames, in execution order.
     pub fn node_ms_mean(&self) -> Vec<(String, f64)> {
         let n = self.steady_frames().max(1) as f64;
-        self.node_ms.iter().map(|(name, ms)| (name.clone(), ms / n)).collect()
+        self.node_ms.iter().map(|(name, ms)| (name.clone(), ms.iter().sum::<f64>() / n)).collect()
+    }
+
+    /// Median GPU milliseconds of a steady frame (None until one was pushed). On a shared host
+    /// a few frames can take several times the others; the median leaves them out.
+    pub fn frame_ms_median(&self) -> Option<f64> {
+        median(&self.steady_frame_ms)
+    }
+
+    /// Median GPU milliseconds of each node (or phase) over the steady frames that ran it, in
+    /// execution order.
+    pub fn node_ms_median(&self) -> Vec<(String, f64)> {
+        self.node_ms.iter().filter_map(|(name, ms)| Some((name.clone(), median(ms)?))).collect()
     }
 
     /// The front's share of a mean steady frame: its nodes' (or phases') time ([`is_front_node`])
@@ -236,6 +267,8 @@ impl RenderLog {
                 crate::render::FrameTiming::Phases | crate::render::FrameTiming::Frame => "phases_ms_mean",
             };
             put(key, Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
+            put("frame_ms_median", json!(self.frame_ms_median()));
+            put(&key.replace("mean", "median"), Value::Object(self.node_ms_median().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
         }
         put("warmup_ms", json!(self.warmup_ms));
         if let Some(rays) = self.rays_per_frame() {
@@ -349,5 +382,30 @@ impl RenderLog {
             put("restir", Value::Object(restir));
         }
         Value::Object(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shadel_rg::FrameTimings;
+
+    /// A steady frame the host stretched moves the means but not the medians; the warm-up frame
+    /// is in neither.
+    #[test]
+    fn medians_leave_out_a_stretched_frame() {
+        let scene = crate::scene::Scene::default();
+        let options = RenderOptions { width: 1, height: 1, warmup_frames: 1, ..RenderOptions::for_scene(&scene, crate::render::Method::Pt) };
+        let mut log = RenderLog::new(&options);
+        for (k, prez) in [50.0, 2.0, 2.2, 9.0, 1.8].into_iter().enumerate() {
+            let timings = FrameTimings { nodes: vec![("prez".into(), prez), ("shade".into(), 10.0)], total_ms: prez + 10.0, between_ms: Some(0.0) };
+            log.push(&FrameOutput { image: vec![[0.0; 4]], stats: FrameStats::default(), timings });
+            assert_eq!(log.frames(), k as u32 + 1);
+        }
+        assert_eq!(log.frame_ms_median(), Some(12.1));
+        assert_eq!(log.node_ms_median(), vec![("prez".to_string(), 2.1), ("shade".to_string(), 10.0)]);
+        let mean = log.node_ms_mean();
+        assert!((mean[0].1 - 3.75).abs() < 1e-12, "{mean:?}");
+        assert!((log.frame_ms_mean().unwrap() - 13.75).abs() < 1e-12);
     }
 }
