@@ -1,6 +1,7 @@
 //! What a suite run leaves in its output folder: `results.csv` (tidy: one row per scene,
 //! method, seed, frame, region, metric), `report.md` (equal-time and equal-rays tables, time and
-//! rays to reach error thresholds, per-region errors, memory, over-shading, rays per pixel),
+//! rays to reach error thresholds, per-region errors, memory, over-shading, rays per pixel, and
+//! each method's frame and front times against the first method's frame by frame),
 //! SVG plots, image strips of the worst disoccluded and seam regions, and the final images and
 //! references as EXR.
 
@@ -115,6 +116,41 @@ fn curve(run: &Run, rays: bool) -> Vec<(f64, f64)> {
     run.cumulative().iter().zip(run.series(Region::All, "relmse_accum")).filter_map(|(&(t, r), e)| e.map(|e| (if rays { r } else { t }, e))).collect()
 }
 
+/// Frames of `other` set against the frames of `base` rendered beside them: the same seed and
+/// frame index (a seed's methods run in one process with their frames interleaved, so the pair
+/// saw the same machine speed), the first frame left out. Returns the pairs and the medians of
+/// other / base for the frame's time and the front's (None where either has no front).
+///
+/// ```
+/// use shadel_bench::report::paired_ratios;
+/// use shadel_bench::run::{FrameRecord, Run};
+/// let run = |label: &str, ms: &[f64]| Run {
+///     label: label.into(), seed: 1, warmup_ms: 0.0, memory_bytes: 0, overshading: None, image: Vec::new(),
+///     frames: ms.iter().map(|&ms| FrameRecord { ms, front_ms: ms / 10.0, ..Default::default() }).collect(),
+/// };
+/// // The machine slowed down 3× at frame 2: both methods saw it, the ratio did not.
+/// let (a, b) = (run("a", &[9.0, 10.0, 30.0, 10.0]), run("b", &[1.0, 8.0, 24.0, 8.0, 8.0]));
+/// let (pairs, ms, front) = paired_ratios(&[&a], &[&b]);
+/// assert_eq!(pairs, 3);
+/// assert!((ms.unwrap() - 0.8).abs() < 1e-12 && (front.unwrap() - 0.8).abs() < 1e-12);
+/// ```
+pub fn paired_ratios(base: &[&Run], other: &[&Run]) -> (usize, Option<f64>, Option<f64>) {
+    let (mut ms, mut front) = (Vec::new(), Vec::new());
+    for o in other {
+        let Some(b) = base.iter().find(|b| b.seed == o.seed) else { continue };
+        for (fb, fo) in b.frames.iter().zip(&o.frames).skip(1) {
+            if fb.ms > 0.0 {
+                ms.push(fo.ms / fb.ms);
+            }
+            // (pt has no front.)
+            if fb.front_ms > 0.0 && fo.front_ms > 0.0 {
+                front.push(fo.front_ms / fb.front_ms);
+            }
+        }
+    }
+    (ms.len(), shadel_engine::report::median(&ms), shadel_engine::report::median(&front))
+}
+
 /// `report.md`.
 pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String {
     let mut s = String::new();
@@ -161,6 +197,21 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             );
         }
         let _ = writeln!(s);
+        // The ratios above compare means of separate runs; a whole process can run up to 2×
+        // faster or slower than another on a shared host, but the frames of one seed's methods
+        // are interleaved in one process, so frame by frame they saw the same speed.
+        if ls.len() > 1 {
+            let base = runs_of(r, &ls[0]);
+            let _ = writeln!(s, "Against `{}` frame by frame (medians over the pairs of frames rendered beside each other, first frames left out):\n", ls[0]);
+            let _ = writeln!(s, "| method | frame pairs | ms / frame ratio | front ms ratio |");
+            let _ = writeln!(s, "|---|---|---|---|");
+            for l in &ls[1..] {
+                let (pairs, ms, front) = paired_ratios(&base, &runs_of(r, l));
+                let ratio = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
+                let _ = writeln!(s, "| {l} | {pairs} | {} | {} |", ratio(ms), ratio(front));
+            }
+            let _ = writeln!(s);
+        }
         // Errors per region.
         let metric = if r.dynamic { "relmse" } else { "relmse_accum" };
         let what = if r.dynamic { "mean per-frame relMSE (frames 1…)" } else { "relMSE of the accumulated image after the last frame" };

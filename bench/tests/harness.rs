@@ -53,8 +53,16 @@ fn quick_suite_writes_a_consistent_report() {
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.contains("| warm-up ms | warm-up / steady |"), "the cost table sets the first frame against the steady ones");
+    assert!(suite.methods.len() > 1 && report.contains("| method | frame pairs | ms / frame ratio | front ms ratio |"), "the methods are set against the first frame by frame");
     for s in &results {
         assert!(report.contains(&format!("## {}", s.name)));
+        let first: Vec<&shadel_bench::run::Run> = s.runs.iter().filter(|r| r.label == s.runs[0].label).collect();
+        for other in s.runs.iter().filter(|r| r.label != s.runs[0].label && r.seed == s.runs[0].seed) {
+            let (pairs, ms, _) = shadel_bench::report::paired_ratios(&first, &s.runs.iter().filter(|r| r.label == other.label).collect::<Vec<_>>());
+            let want: usize = s.runs.iter().filter(|r| r.label == other.label).map(|o| first.iter().find(|b| b.seed == o.seed).map_or(0, |b| b.frames.len().min(o.frames.len()) - 1)).sum();
+            assert!(pairs == want && pairs > 0, "{} {}: {pairs} pairs, one per steady frame both ran ({want})", s.name, other.label);
+            assert!(ms.is_some_and(|m| m.is_finite() && m > 0.0), "{} {}: {ms:?}", s.name, other.label);
+        }
         for run in &s.runs {
             let mine: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == s.name && r[1] == run.label && r[2] == run.seed.to_string()).collect();
             let frames: std::collections::BTreeSet<u32> = mine.iter().map(|r| r[3].parse().unwrap()).collect();
