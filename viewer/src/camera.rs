@@ -143,9 +143,7 @@ mod tests {
     use super::*;
 
     fn scene() -> Scene {
-        let mut s = Scene::default();
-        s.camera = Camera { eye: Vec3::new(1.0, 2.0, 5.0), target: Vec3::new(0.0, 1.0, 0.0), up: Vec3::Y, fov_y_deg: 45.0 };
-        s
+        Scene { camera: Camera { eye: Vec3::new(1.0, 2.0, 5.0), target: Vec3::new(0.0, 1.0, 0.0), up: Vec3::Y, fov_y_deg: 45.0 }, ..Default::default() }
     }
 
     fn close(a: Vec3, b: Vec3) -> bool {
