@@ -179,7 +179,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         // many frames as take it the time (and the rays) the most expensive one spends in
         // `frames` frames, measured by a short probe (at least `frames`, at most 64× as many).
         let mut frame_counts = vec![frames; suite.methods.len()];
-        if !dynamic {
+        if !dynamic && !suite.same_frames {
             // Interleaved like the runs: 4 frames each, the first left out.
             progress(done, total, &format!("{name}: probing"));
             let mut probers = Vec::new();

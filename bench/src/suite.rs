@@ -48,6 +48,8 @@ struct SuiteFile {
     ray_budgets: Vec<f64>,
     #[serde(default)]
     thresholds: Vec<f64>,
+    #[serde(default)]
+    same_frames: bool,
     quick: Option<QuickFile>,
     scene: Vec<SceneEntry>,
     method: Vec<MethodEntry>,
@@ -193,6 +195,11 @@ pub struct Suite {
     pub ray_budgets: Vec<f64>,
     /// relMSE thresholds of the time-and-rays-to-reach table.
     pub thresholds: Vec<f64>,
+    /// Every method runs `frames` frames, also on static scenes, where each would otherwise run
+    /// as many as take it the slowest one's time and rays. For judging a variant's cost (the
+    /// frame-by-frame table) in a fraction of the time: the equal-time errors then compare
+    /// different budgets.
+    pub same_frames: bool,
     pub scenes: Vec<SceneEntry>,
     pub methods: Vec<MethodEntry>,
 }
@@ -251,6 +258,7 @@ impl Suite {
             time_budgets_ms: f.time_budgets_ms,
             ray_budgets: f.ray_budgets,
             thresholds,
+            same_frames: f.same_frames,
             scenes,
             methods: f.method,
         })

@@ -203,3 +203,31 @@ fn seam_mask_marks_the_pixels_next_to_a_cubes_edges() {
     ctx.canary().assert_clean();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `same_frames = true`: on a static scene a method four times cheaper per frame runs the suite's
+/// frame count, not the probe's equal-time count; without it, it runs more.
+#[test]
+fn same_frames_runs_every_method_the_suites_frames() {
+    let ctx = gpu();
+    let dir = std::env::temp_dir().join(format!("shadel-bench-same-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = repo("scenes/cornell.toml");
+    let frame_counts = |same: bool| {
+        let path = dir.join(format!("same-{same}.toml"));
+        let text = format!(
+            "size = [24, 24]\nframes = 3\nseeds = [1]\nreference_spp = 4\nsame_frames = {same}\n\n[[scene]]\npath = {scene:?}\n\n[[method]]\nmethod = \"os-htex\"\nshade_interval = 1\n\n[[method]]\nmethod = \"pt\"\nlabel = \"pt\"\nsamples = 1\n"
+        );
+        std::fs::write(&path, text).unwrap();
+        let suite = Suite::load(&path, false).unwrap();
+        assert_eq!(suite.same_frames, same);
+        let results = run_suite(&ctx, &suite, &mut |_, _, _| {}).unwrap();
+        results[0].runs.iter().map(|r| (r.label.clone(), r.frames.len())).collect::<Vec<_>>()
+    };
+    let same = frame_counts(true);
+    assert!(same.iter().all(|(_, n)| *n == 3), "{same:?}");
+    let equal_time = frame_counts(false);
+    let pt = equal_time.iter().find(|(l, _)| l == "pt").unwrap().1;
+    assert!(pt > 3, "pt (one path per pixel) is cheaper than os-htex, so equal time gives it more frames: {equal_time:?}");
+    ctx.canary().assert_clean();
+    let _ = std::fs::remove_dir_all(&dir);
+}
