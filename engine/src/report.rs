@@ -96,10 +96,10 @@ pub struct RenderLog {
     /// Each steady frame's time, by node (or phase) name, in execution order.
     node_ms: Vec<(String, Vec<f64>)>,
     timing: crate::render::FrameTiming,
-    steady_ms: f64,
-    /// Each steady frame's time: the medians stand where a busy host stretches a few frames.
+    /// Each steady frame's time (its mean, and its median, which a few frames stretched by a busy
+    /// host do not move).
     steady_frame_ms: Vec<f64>,
-    /// Of `steady_ms`, the time between nodes (FrameTimings::between_ms; None where a frame did
+    /// Of the steady frames' time, the time between nodes (FrameTimings::between_ms; None where a frame did
     /// not measure it).
     steady_between_ms: Option<f64>,
     warmup_ms: f64,
@@ -122,7 +122,6 @@ impl RenderLog {
             last: Vec::new(),
             node_ms: Vec::new(),
             timing: options.timing,
-            steady_ms: 0.0,
             steady_frame_ms: Vec::new(),
             steady_between_ms: Some(0.0),
             warmup_ms: 0.0,
@@ -147,7 +146,6 @@ impl RenderLog {
         if self.frames < self.warmup_frames {
             self.warmup_ms += frame.timings.total_ms;
         } else {
-            self.steady_ms += frame.timings.total_ms;
             self.steady_frame_ms.push(frame.timings.total_ms);
             self.steady_between_ms = self.steady_between_ms.zip(frame.timings.between_ms).map(|(a, b)| a + b);
             self.steady_rays += frame.stats.rays as u64;
@@ -196,7 +194,7 @@ impl RenderLog {
 
     /// Mean GPU milliseconds of a steady frame (None until one was pushed).
     pub fn frame_ms_mean(&self) -> Option<f64> {
-        (self.steady_frames() > 0).then(|| self.steady_ms / self.steady_frames() as f64)
+        (self.steady_frames() > 0).then(|| self.steady_frame_ms.iter().sum::<f64>() / self.steady_frames() as f64)
     }
 
     /// Mean GPU milliseconds of each node (or phase, with `FrameTiming::Phases`) over the steady
@@ -262,13 +260,14 @@ impl RenderLog {
             if let Some(between) = self.steady_between_ms {
                 put("between_nodes_ms_mean", json!(between / self.steady_frames() as f64));
             }
-            let key = match self.timing {
-                crate::render::FrameTiming::Nodes => "nodes_ms_mean",
-                crate::render::FrameTiming::Phases | crate::render::FrameTiming::Frame => "phases_ms_mean",
+            let (mean_key, median_key) = match self.timing {
+                crate::render::FrameTiming::Nodes => ("nodes_ms_mean", "nodes_ms_median"),
+                crate::render::FrameTiming::Phases | crate::render::FrameTiming::Frame => ("phases_ms_mean", "phases_ms_median"),
             };
-            put(key, Value::Object(self.node_ms_mean().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
+            let by_name = |v: Vec<(String, f64)>| Value::Object(v.into_iter().map(|(n, ms)| (n, json!(ms))).collect());
+            put(mean_key, by_name(self.node_ms_mean()));
             put("frame_ms_median", json!(self.frame_ms_median()));
-            put(&key.replace("mean", "median"), Value::Object(self.node_ms_median().into_iter().map(|(n, ms)| (n, json!(ms))).collect()));
+            put(median_key, by_name(self.node_ms_median()));
         }
         put("warmup_ms", json!(self.warmup_ms));
         if let Some(rays) = self.rays_per_frame() {
