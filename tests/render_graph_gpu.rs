@@ -31,8 +31,11 @@ fn graph() -> Graph {
     let mut tick = g.buffer("tick", BufferDesc { size: 16 }, Lifetime::Persistent { history: true });
     let tick_history = g.history(&tick).unwrap();
 
-    g.node("scan", shader("rg_test_scan", test_shaders::RG_TEST_SCAN)).read(&values).write(&mut sums).spec(&[N]);
+    // Two phases for `Timing::Phases`: the scan and the indirect arguments, then the rest
+    // (left to the default phase).
+    g.node("scan", shader("rg_test_scan", test_shaders::RG_TEST_SCAN)).read(&values).write(&mut sums).spec(&[N]).phase("prepare");
     g.node("args", shader("rg_test_args", test_shaders::RG_TEST_ARGS))
+        .phase("prepare")
         .read(&values)
         .read(&sums)
         .write(&mut args)
@@ -127,15 +130,6 @@ fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_
     (compiled, run)
 }
 
-/// Two phases for [`Timing::Phases`]: the scan and the indirect arguments, then the rest.
-fn test_phase(node: &str) -> &'static str {
-    if matches!(node, "scan" | "args") {
-        "prepare"
-    } else {
-        "work"
-    }
-}
-
 #[test]
 fn six_node_graph_computes_right_numbers_and_culls() {
     let ctx = common::gpu();
@@ -150,7 +144,7 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         // Trials 1 and 2 warm up first: its dispatches run no workgroup (the history counter
         // still starts at 1) and leave every result as it is without them.
         // Trial 2 times phases of the frame instead of every node.
-        let timing = if trial == 2 { Timing::Phases(test_phase) } else { Timing::EveryNode };
+        let timing = if trial == 2 { Timing::Phases } else { Timing::EveryNode };
         let (compiled, r) = run(&ctx, &["bonus"], &values, 3, trial > 0, timing);
         for (frame, res) in r.results.iter().enumerate() {
             assert_eq!(res[0], total, "trial {trial} frame {frame}: reduce");
@@ -174,13 +168,22 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         assert!(r.timings.total_ms > 0.0 && r.timings.total_ms < 1e4, "{:?}", r.timings);
         if trial == 2 {
             // One entry per run of nodes in one phase, named as the phase, in execution order.
-            let phases: Vec<&str> = compiled.order.iter().map(|&n| test_phase(&compiled.graph.nodes[n].name)).collect();
+            let phases: Vec<&str> = compiled.order.iter().map(|&n| compiled.graph.nodes[n].phase()).collect();
             let mut runs = phases.clone();
             runs.dedup();
             assert_eq!(r.timings.nodes.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), runs, "{phases:?}");
             assert_eq!(r.timings.between_ms, None);
-        } else {
+        }
+        // Per phase, in every mode: the phases' times are the frame's, split as the nodes declared.
+        let mut declared: Vec<&str> = r.timings.phases.iter().map(|(p, _)| p.as_str()).collect();
+        declared.sort();
+        assert_eq!(declared, ["frame", "prepare"]);
+        let by_phase: f64 = r.timings.phases.iter().map(|(_, ms)| ms).sum();
+        assert!((by_phase - r.timings.total_ms).abs() <= 1e-9 * by_phase.max(1.0), "{:?}", r.timings);
+        if trial != 2 {
             assert_eq!(r.timings.nodes.len(), 6);
+            let prepare: f64 = r.timings.nodes.iter().filter(|(n, _)| n == "scan" || n == "args").map(|(_, ms)| ms).sum();
+            assert!((r.timings.phase_ms("prepare") - prepare).abs() <= 1e-9 * prepare.max(1.0), "{:?}", r.timings);
             let between = r.timings.between_ms.expect("every node timed");
             assert!(between >= 0.0 && between <= r.timings.total_ms, "{:?}", r.timings);
         }

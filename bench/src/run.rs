@@ -27,8 +27,9 @@ pub const METRICS: [&str; 4] = ["relmse", "flip", "relmse_accum", "flip_accum"];
 pub struct FrameRecord {
     /// GPU milliseconds (the warm-up frame: the steady mean, its own time is `warmup_ms`).
     pub ms: f64,
-    /// GPU milliseconds of the front ([`shadel_engine::report::is_front_node`]: the draw, prez,
-    /// allocate and remap) and of the draw alone ([`shadel_engine::report::is_draw_node`]).
+    /// GPU milliseconds of the front (the nodes in [`shadel_engine::method::DRAW_PHASE`] and
+    /// [`shadel_engine::method::FRONT_PHASE`]: the draw, prez, allocate and remap) and of the
+    /// draw alone.
     pub front_ms: f64,
     pub draw_ms: f64,
     pub rays: u64,
@@ -289,8 +290,9 @@ impl Live {
                 a[c] += (p[c] - a[c]) / (f + 1) as f32;
             }
         }
-        let nodes_ms = |keep: fn(&str) -> bool| out.timings.nodes.iter().filter(|(n, _)| keep(n)).map(|(_, ms)| ms).sum::<f64>();
-        let (front_ms, draw_ms) = (nodes_ms(shadel_engine::report::is_front_node), nodes_ms(shadel_engine::report::is_draw_node));
+        use shadel_engine::method::{DRAW_PHASE, FRONT_PHASE};
+        let draw_ms = out.timings.phase_ms(DRAW_PHASE);
+        let front_ms = draw_ms + out.timings.phase_ms(FRONT_PHASE);
         let mut rec = FrameRecord { ms: out.timings.total_ms, front_ms, draw_ms, rays: out.stats.rays as u64, ..Default::default() };
         if f == 0 {
             self.warmup_ms = out.timings.total_ms;

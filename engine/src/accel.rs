@@ -19,7 +19,7 @@ use glam::{Vec3, Vec4Swizzles};
 use rand::{seq::SliceRandom, SeedableRng};
 
 use crate::gpu::{Blas, Buffer, GpuContext, GpuError, Tlas, TlasInstance};
-use crate::scene::Scene;
+use shadel_scene::Scene;
 
 /// The order in which triangles are handed to the BLAS builder.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -53,7 +53,7 @@ pub fn morton_code(p: Vec3, lo: Vec3, hi: Vec3) -> u32 {
 /// The permutation that sorts `points` by Morton code (stable for equal codes):
 /// `order[k]` is the index of the point that goes to position `k`.
 pub fn morton_order(points: &[Vec3]) -> Vec<u32> {
-    let (lo, hi) = crate::scene::bounds(points);
+    let (lo, hi) = shadel_scene::bounds(points);
     let mut keyed: Vec<(u32, u32)> = points.iter().enumerate().map(|(i, p)| (morton_code(*p, lo, hi), i as u32)).collect();
     keyed.sort_unstable();
     keyed.into_iter().map(|(_, i)| i).collect()
@@ -143,7 +143,7 @@ fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam
         .iter()
         .zip(transforms)
         .map(|(inst, t)| {
-            let (lo, hi) = crate::scene::bounds(&scene.meshes[inst.mesh as usize].positions);
+            let (lo, hi) = shadel_scene::bounds(&scene.meshes[inst.mesh as usize].positions);
             (*t * ((lo + hi) * 0.5).extend(1.0)).xyz()
         })
         .collect();
@@ -230,7 +230,7 @@ mod tests {
             }
         }
         let perm = morton_order(&pts);
-        let (lo, hi) = crate::scene::bounds(&pts);
+        let (lo, hi) = shadel_scene::bounds(&pts);
         let codes: Vec<u32> = perm.iter().map(|&i| morton_code(pts[i as usize], lo, hi)).collect();
         assert!(codes.windows(2).all(|w| w[0] <= w[1]), "Morton order is not sorted");
     }

@@ -5,6 +5,11 @@
 
 use crate::visibility::GpuCameraFrame;
 
+/// Workgroups of 64 that the clear nodes (`clear.comp`: os-htex's clear, the raster's) run at
+/// most, each invocation clearing a strided run of words: lavapipe pays per workgroup (512 of
+/// them for the occupancy took 0.25–0.35 ms).
+pub const CLEAR_WORKGROUPS: u32 = 16;
+
 /// Push constants of every node. Mirrors `Frame` in `frame.glsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -26,7 +31,7 @@ pub struct FramePush {
     pub flags: u32,
     /// Indirect bounces after direct light ([`crate::shading::BOUNCES_UNBOUNDED`]: no limit).
     pub bounces: u32,
-    /// Cosine of the crease angle of the Htex filter ([`crate::htex::CreaseRule`]; os-htex).
+    /// Cosine of the crease angle of the Htex filter ([`shadel_htex::CreaseRule`]; os-htex).
     pub crease_cos: f32,
     /// Scale of the rays' absolute near-origin offsets ([`crate::shading::offset_scale`]).
     pub offset_scale: f32,
@@ -89,7 +94,7 @@ pub struct FrameFlags {
 }
 
 impl FrameFlags {
-    /// Packs the flags; each field must already be in its range (see [`crate::render::RenderOptions::validate`]).
+    /// Packs the flags; each field must already be in its range (see `RenderOptions::validate`).
     pub fn pack(self) -> u32 {
         debug_assert!(self.spatial <= 0xff && self.spatial_radius <= 0xff);
         (if self.fallback { 0 } else { flags::NO_FALLBACK })
@@ -154,11 +159,11 @@ pub struct FrameStats {
     /// Slots allocated, class padding included.
     pub allocated: u32,
     /// Mip levels every pixel was raised by: the bias the frame started at (the last frame's, or a
-    /// level finer: [`crate::virtual_texture::start_bias`]) or the remap's after an overflow; 0
-    /// while the pool never overflowed; [`crate::virtual_texture::REMAP_FINAL_BIAS`]: every pixel
+    /// level finer: [`shadel_htex::virtual_texture::start_bias`]) or the remap's after an overflow; 0
+    /// while the pool never overflowed; [`shadel_htex::virtual_texture::REMAP_FINAL_BIAS`]: every pixel
     /// at its object's coarsest level.
     pub bias: u32,
-    /// Allocation rounds that overflowed (at most [`crate::os_htex::REMAP_ROUNDS`]).
+    /// Allocation rounds that overflowed (at most os-htex's `REMAP_ROUNDS`).
     pub overflows: u32,
     pub sanitized: u32,
     pub gather_misses: u32,

@@ -8,8 +8,9 @@
 //! - [`scene_data`]: the scene on the GPU (set 1) and the optional Htex tables (set 2).
 //! - [`frame`]: the per-frame push constants, flags, stats words and argument layout shared with GLSL.
 //! - [`gpu`]: every `unsafe` Vulkan call (device, memory, acceleration structures, pipelines).
-//! - [`scene`]: scenes (TOML), meshes (OBJ, glTF, generators), cameras.
-//! - [`htex`], [`virtual_texture`]: per-halfedge textures, atlas layouts, the virtual texture.
+//! - [`scene`] (the `shadel-scene` crate): scenes (TOML), meshes (OBJ, glTF, generators), cameras.
+//! - [`htex`] (the `shadel-htex` crate), [`virtual_texture`]: per-halfedge textures, atlas
+//!   layouts, the virtual texture's CPU model.
 //! - [`accel`]: Morton ordering of triangles and instances, and the BLAS/TLAS.
 //! - [`raster`]: rasterized primary visibility, the frame's first nodes (no primary rays).
 //! - [`visibility`]: the standalone primary-ray visibility pass.
@@ -17,11 +18,10 @@
 //! - [`shaders`], [`test_shaders`]: the embedded SPIR-V of `shaders_glsl/*.comp` and `shaders_glsl/test/`.
 
 pub mod accel;
-pub mod atomic_file;
 pub mod frame;
 pub mod gpu;
-pub mod hashing;
-pub mod htex;
+pub mod method;
+pub mod options;
 pub mod os_htex;
 pub mod os_uv;
 pub mod pt;
@@ -29,14 +29,17 @@ pub mod raster;
 pub mod reference;
 pub mod render;
 pub mod report;
-pub mod scene;
 pub mod scene_data;
 pub mod shading;
 pub mod ss_restir;
-pub mod union_find;
-pub mod uv_atlas;
-pub mod virtual_texture;
 pub mod visibility;
+
+// The CPU crates below the engine, under the names the engine's users have always had.
+pub use shadel_htex as htex;
+pub use shadel_htex::{union_find, virtual_texture};
+pub use shadel_scene as scene;
+pub use shadel_scene::{atomic_file, hashing};
+pub use shadel_uv::atlas as uv_atlas;
 
 /// The render graph crate, for users of the engine (`shadel graph`, custom graphs).
 pub use shadel_rg as rg;

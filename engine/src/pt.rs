@@ -16,14 +16,14 @@
 use shadel_rg::{Dispatch, GraphBuilder, Shader};
 
 use crate::frame::FramePush;
-use crate::render::FrameIo;
+use crate::method::{FrameIo, SHADING_PHASE};
 use crate::shaders;
 
 /// Declares the path tracer's one node into `g`: it reads the scene (set 1), writes `io.image`
 /// and counts sanitized samples into `io.stats`.
 pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo) {
     let (width, height) = io.size;
-    g.node("pt", Shader { name: "pt", spirv: shaders::PT })
+    g.node("pt", Shader { name: "pt", spirv: shaders::PT }).phase(SHADING_PHASE)
         .push_constants(&[0u8; std::mem::size_of::<FramePush>()])
         .write(&mut io.image)
         .read_write(&mut io.stats)

@@ -23,75 +23,17 @@
 use std::collections::HashMap;
 
 use glam::{Mat4, Vec3};
-use shadel_rg::{BufferDesc as RgBuffer, BufferHandle, Dispatch, FaceCull, GraphBuilder, Lifetime, NodeBuilder, Shader};
+use shadel_rg::{BufferDesc as RgBuffer, Dispatch, FaceCull, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::FramePush;
-use crate::render::{FrameIo, OptionsError};
-use crate::scene::{Mesh, Scene};
+use crate::frame::CLEAR_WORKGROUPS;
+pub use crate::method::RasterVisibility;
+use crate::method::DRAW_PHASE;
+pub use crate::options::{Primary, PIXELS_PER_RASTER_TRIANGLE, RASTER_TRIANGLES_PER_PIXEL, SMALL_TRIANGLE_PIXELS};
+use crate::options::OptionsError;
+use shadel_scene::{Mesh, Scene};
 use crate::shaders;
-use crate::union_find::DisjointSets;
-
-/// How a frame finds each pixel's primary hit.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Primary {
-    /// Whichever of the two costs less for the scene at the frame's size ([`Primary::resolve`]).
-    #[default]
-    Auto,
-    /// Rasterize the instances (no rays).
-    Raster,
-    /// One ray query per pixel.
-    Ray,
-}
-
-/// Pixels per triangle below which [`Primary::Auto`] traces instead of rasterizing when the draw
-/// rasterizes every triangle (`raster_small_pixels` 0). On lavapipe the draw costs about 1 µs
-/// per triangle (setup and binning, one thread) and a primary ray 0.2–2 µs per pixel: 100 k
-/// triangles took 97 ms to draw at 128² against 10–50 ms of rays.
-pub const PIXELS_PER_RASTER_TRIANGLE: u64 = 4;
-
-/// Triangles per pixel above which [`Primary::Auto`] traces instead of rasterizing when small
-/// triangles are rasterized in compute (the default): `raster small` costs about 0.1 µs per
-/// triangle on lavapipe, so 100 k triangles cost what 64² primary rays through their BVH do
-/// (12.6 against 15.7 ms, 24 triangles per pixel), and 0.2× at 256².
-pub const RASTER_TRIANGLES_PER_PIXEL: u64 = 16;
-
-impl Primary {
-    /// The name the CLI, the suites and `stats.json` use.
-    pub fn name(self) -> &'static str {
-        match self {
-            Primary::Auto => "auto",
-            Primary::Raster => "raster",
-            Primary::Ray => "ray",
-        }
-    }
-
-    /// The choice for a scene drawing `triangles` triangles into `pixels` pixels, small
-    /// triangles rasterized in compute unless `small_pixels` is 0
-    /// (`RenderOptions::raster_small_pixels`): `Auto` rasterizes when there are at most
-    /// [`RASTER_TRIANGLES_PER_PIXEL`] triangles per pixel (with `small_pixels` 0: at least
-    /// [`PIXELS_PER_RASTER_TRIANGLE`] pixels per triangle) and traces otherwise; the others stay
-    /// as they are.
-    ///
-    /// ```
-    /// use shadel_engine::raster::Primary;
-    /// assert_eq!(Primary::Auto.resolve(36, 128 * 128, 16), Primary::Raster); // the Cornell box
-    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128, 16), Primary::Raster); // a scanned bust
-    /// assert_eq!(Primary::Auto.resolve(100_000, 32 * 32, 16), Primary::Ray); // ... in a thumbnail
-    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128, 0), Primary::Ray); // ... drawn whole
-    /// assert_eq!(Primary::Raster.resolve(100_000, 32 * 32, 16), Primary::Raster);
-    /// ```
-    pub fn resolve(self, triangles: u64, pixels: u64, small_pixels: u32) -> Primary {
-        let raster = match small_pixels {
-            0 => triangles.saturating_mul(PIXELS_PER_RASTER_TRIANGLE) <= pixels,
-            _ => triangles <= pixels.saturating_mul(RASTER_TRIANGLES_PER_PIXEL),
-        };
-        match self {
-            Primary::Auto if raster => Primary::Raster,
-            Primary::Auto => Primary::Ray,
-            chosen => chosen,
-        }
-    }
-}
+use shadel_htex::union_find::DisjointSets;
 
 /// Triangles of the raster draw: every instance's mesh, hidden instances too (they draw nothing
 /// but keep their run, so the draw's triangle ids do not move).
@@ -104,32 +46,6 @@ pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
     Ok(n as u32)
 }
 
-/// Pixel centres in a triangle's screen bounds up to which `raster small` rasterizes it in
-/// compute rather than the draw (`RenderOptions::raster_small_pixels`'s default): on lavapipe
-/// the draw's per-triangle setup runs on one thread, the compute pass on all of them.
-pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
-
-/// What the rasterized visibility leaves for the methods' first pass (`raster.glsl`'s
-/// `primary_hit` reads both).
-#[derive(Debug)]
-pub struct RasterVisibility {
-    /// One 64-bit word per pixel: (1/w) << 32 | draw triangle, 0 where nothing covers it.
-    pub hits: BufferHandle,
-    /// Per draw triangle that can keep a pixel, its world-space corners as three 16-byte words
-    /// (x, y, z bits, then its instance, its mesh's triangle id, 0), written by `raster small`
-    /// from the same arithmetic the draw places them by: the first pass reads three words per
-    /// pixel where it would otherwise search the instances and read and transform the corners
-    /// (on lavapipe about 25 reads, each done lane by lane).
-    pub corners: BufferHandle,
-}
-
-impl RasterVisibility {
-    /// Has the methods' first pass read both, as the two bindings after its own that
-    /// `raster.glsl` expects (`raster_hits`, then `raster_corners`).
-    pub fn read_by<'g>(&self, node: NodeBuilder<'g>) -> NodeBuilder<'g> {
-        node.read(&self.hits).read(&self.corners)
-    }
-}
 
 /// Bytes of [`RasterVisibility::corners`] per draw triangle.
 pub const CORNER_RECORD_BYTES: u64 = 48;
@@ -137,8 +53,7 @@ pub const CORNER_RECORD_BYTES: u64 = 48;
 /// Declares `clear raster`, `raster small` and `rasterize` for a `triangles`-triangle draw at the
 /// frame's size, triangles of up to `small_pixels` pixel centres in their bounds rasterized in
 /// compute (0: all of them drawn); returns what the methods' first pass reads.
-pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels: u32) -> RasterVisibility {
-    let (w, h) = io.size;
+pub fn declare(g: &mut GraphBuilder, (w, h): (u32, u32), triangles: u32, small_pixels: u32) -> RasterVisibility {
     // Rounded up to whole 16-byte words, which `clear raster` writes.
     let mut hits = g.buffer("raster visibility", RgBuffer { size: 16 * (w as u64 * h as u64).div_ceil(2) }, Lifetime::Transient);
     let mut corners = g.buffer("raster corners", RgBuffer { size: CORNER_RECORD_BYTES * triangles.max(1) as u64 }, Lifetime::Transient);
@@ -146,9 +61,9 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels:
     let mut list = g.buffer("raster list", RgBuffer { size: 4 * (RASTER_LIST_HEADER + triangles as u64) }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
     // A few workgroups, each invocation clearing a strided run (a CPU driver pays per workgroup).
-    let groups = (w as u64 * h as u64).div_ceil(2 * 64).clamp(1, crate::os_htex::CLEAR_WORKGROUPS as u64) as u32;
-    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).push_constants(&push).write(&mut hits).write(&mut list).dispatch(Dispatch::Fixed([groups, 1, 1]));
-    g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL })
+    let groups = (w as u64 * h as u64).div_ceil(2 * 64).clamp(1, CLEAR_WORKGROUPS as u64) as u32;
+    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).phase(DRAW_PHASE).push_constants(&push).write(&mut hits).write(&mut list).dispatch(Dispatch::Fixed([groups, 1, 1]));
+    g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL }).phase(DRAW_PHASE)
         .spec(&[small_pixels])
         .push_constants(&push)
         .read_write(&mut hits)
@@ -156,7 +71,7 @@ pub fn declare(g: &mut GraphBuilder, io: &FrameIo, triangles: u32, small_pixels:
         .write(&mut corners)
         .external()
         .dispatch(Dispatch::Fixed([triangles.div_ceil(64).max(1), 1, 1]));
-    g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT })
+    g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT }).phase(DRAW_PHASE)
         .push_constants(&push)
         .read_write(&mut hits)
         .read(&list)
@@ -226,7 +141,7 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
 /// A mesh's object-space bounds if the draw may cull its back faces ([`closed_outward`]): what
 /// [`cull_modes`] needs of it each frame, found once.
 pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
-    closed_outward(mesh).then(|| crate::scene::bounds(&mesh.positions))
+    closed_outward(mesh).then(|| shadel_scene::bounds(&mesh.positions))
 }
 
 /// The faces the raster culls of each instance this frame: [`FaceCull::Back`] where its mesh has
@@ -381,7 +296,7 @@ pub fn covers(a: [f32; 2], b: [f32; 2], c: [f32; 2], area: f32, p: [f32; 2]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{generate, Instance};
+    use shadel_scene::{generate, Instance};
 
     fn cube() -> Mesh {
         generate::cuboid("cube", Vec3::splat(-1.0), Vec3::splat(1.0))

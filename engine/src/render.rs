@@ -21,273 +21,22 @@
 //! ```
 
 use std::collections::HashMap;
-use std::fmt;
 
 use ash::vk;
 use glam::Mat4;
-use shadel_rg::{compile, Access, BufferDesc as RgBuffer, BufferHandle, CompiledGraph, Dispatch, Executor, FrameTimings, Graph, GraphBuilder, ImageDesc, Imported, Lifetime, Shader};
+use shadel_rg::{compile, Access, BufferDesc as RgBuffer, CompiledGraph, Dispatch, Executor, FrameTimings, Graph, GraphBuilder, ImageDesc, Imported, Lifetime, Shader};
 
-use crate::frame::{FrameFlags, FramePush, FrameStats, STATS_BYTES};
+use crate::frame::{FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
-use crate::os_htex::{self, OsHtexOptions, RESERVOIR_BYTES};
-use crate::os_uv::{self, OsUvOptions};
-pub use crate::raster::Primary;
-use crate::scene::{Camera, Scene};
+use crate::method::{FrameIo, FEATURE_GI, SHADING_PHASE};
+pub use crate::options::{FrameTiming, Method, OptionsError, OsHtexOptions, OsUvOptions, Primary, RenderOptions, RestirOptions};
+use crate::os_htex::{self, RESERVOIR_BYTES};
+use crate::os_uv;
+use shadel_scene::{Camera, Scene};
 use crate::scene_data::{SceneBytes, SceneData, SurfaceSpace};
 use crate::shading::LightList;
 use crate::shaders;
 use crate::visibility::{GpuCameraFrame, VisHit};
-
-/// A shading method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Method {
-    /// Object-space shading on the virtualized Htex with ReSTIR GI.
-    OsHtex,
-    /// Screen-space ReSTIR GI with motion-vector reprojection (the RTXDI-style baseline).
-    SsRestir,
-    /// Plain path tracing, `samples` paths per pixel per frame.
-    Pt,
-    /// Object-space shading in conventional UV (lightmap) atlases with ReSTIR GI: the baseline
-    /// os-htex improves on.
-    OsUv,
-}
-
-impl Method {
-    pub const ALL: [Method; 4] = [Method::OsHtex, Method::SsRestir, Method::Pt, Method::OsUv];
-
-    /// The name the CLI and `stats.json` use.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::OsHtex => "os-htex",
-            Method::SsRestir => "ss-restir",
-            Method::Pt => "pt",
-            Method::OsUv => "os-uv",
-        }
-    }
-
-}
-
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Feature of the ReSTIR GI spatial nodes (both methods): bounces > 0 and the scene has lights.
-pub const FEATURE_GI: &str = "gi";
-
-/// Options that are out of range or do not fit the scene.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct OptionsError(pub String);
-
-/// Everything a render is set up with. Make it with [`RenderOptions::for_scene`], then change
-/// what the caller overrides.
-#[derive(Clone, Debug)]
-pub struct RenderOptions {
-    pub method: Method,
-    pub width: u32,
-    pub height: u32,
-    /// Frames a driver renders (the scene's by default).
-    pub frames: u32,
-    /// Indirect bounces after direct lighting (0: direct lighting only; os-htex runs ReSTIR GI
-    /// when > 0).
-    pub bounces: u32,
-    /// Light samples per texel (os-htex) or paths per pixel (pt) per frame.
-    pub samples: u32,
-    /// Frames at the start that means leave out (the first shades every shadel: nothing is
-    /// carried yet); reported on their own as `warmup_ms`.
-    pub warmup_frames: u32,
-    /// Warm up when the renderer is made (default): every pipeline dispatched once with zero
-    /// workgroups, so a driver that compiles at the first dispatch (lavapipe) compiles then and
-    /// not in the first frame, and the histories zeroed. Off: the first frame pays for both.
-    pub warm_up: bool,
-    /// Seeds every random stream of a render (0: the streams the CPU twins draw); renders with
-    /// different seeds are independent samples (the benchmark harness' seeds).
-    pub seed: u32,
-    /// ReSTIR GI settings shared by the methods that run it.
-    pub restir: RestirOptions,
-    /// How the frame finds each pixel's primary hit (os-htex, os-uv, ss-restir; pt traces its
-    /// paths from the eye): rasterized, one ray query per pixel, or (default) whichever costs
-    /// less for the scene at this size ([`Primary::resolve`]).
-    pub primary: Primary,
-    /// Rasterized visibility: cull the back faces of closed, outward meshes while the eye is
-    /// outside their bounds (default; `raster::closed_outward`), which leaves every pixel's
-    /// nearest triangle as it is and spares the draw about half of their triangles.
-    pub raster_cull: bool,
-    /// Rasterized visibility: triangles with at most this many pixel centres in their screen
-    /// bounds are rasterized by a compute pass (`raster small`) instead of the draw (default
-    /// [`crate::raster::SMALL_TRIANGLE_PIXELS`]; 0: the draw rasterizes every triangle). The
-    /// visibility is the same either way, but for pixel centres within 1/64 pixel of an edge.
-    pub raster_small_pixels: u32,
-    /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
-    /// density, extent) apply to os-uv too.
-    pub os_htex: OsHtexOptions,
-    pub os_uv: OsUvOptions,
-    /// What each frame's GPU timings break down: the frame's phases (default) or every node.
-    pub timing: FrameTiming,
-}
-
-/// What [`FrameOutput::timings`] holds (`RenderOptions::timing`).
-///
-/// On lavapipe every timestamp after the draw costs a pass of the rasterizer's threads, so
-/// timing every node adds 3–15 % to an os-htex frame and next to nothing to a
-/// ss-restir one (`shadel_rg::Timing`). Frame times that are compared come from `Phases`.
-///
-/// ```
-/// use shadel_engine::render::FrameTiming;
-/// assert_eq!(FrameTiming::default(), FrameTiming::Phases);
-/// assert_eq!(FrameTiming::Nodes.name(), "nodes");
-/// ```
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum FrameTiming {
-    /// The runs of nodes in each of [`crate::report::phase_of`]'s phases: the draw, the rest of
-    /// the front, shading (three or four timestamps per frame).
-    #[default]
-    Phases,
-    /// Every node, and the time between nodes (three timestamps per node).
-    Nodes,
-    /// The frame alone (two timestamps): what the other two cost is measured against it.
-    Frame,
-}
-
-impl FrameTiming {
-    /// The name the CLI takes.
-    pub fn name(self) -> &'static str {
-        match self {
-            FrameTiming::Phases => "phases",
-            FrameTiming::Nodes => "nodes",
-            FrameTiming::Frame => "frame",
-        }
-    }
-
-    fn graph_timing(self) -> shadel_rg::Timing {
-        match self {
-            FrameTiming::Phases => shadel_rg::Timing::Phases(crate::report::phase_of),
-            FrameTiming::Nodes => shadel_rg::Timing::EveryNode,
-            FrameTiming::Frame => shadel_rg::Timing::Phases(|_| "frame"),
-        }
-    }
-}
-
-/// ReSTIR GI settings with one meaning in every method that runs it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RestirOptions {
-    /// Spatial neighbours per receiver (at most 8).
-    pub spatial: u32,
-    /// Radius of the spatial search (os-htex: random walks in texels of the texel's level;
-    /// ss-restir: pixels). None: the method's default (6 texels, 32 pixels).
-    pub spatial_radius: Option<u32>,
-    /// Cap on a reservoir's M through temporal reuse.
-    pub m_cap: u32,
-    /// Bias correction: `basic` (normalization over the candidates whose receiver could have
-    /// produced the sample, visibility-checked) when true, `none` (1/M) when false.
-    pub bias_basic: bool,
-    /// With `basic`: trace the visibility of the chosen sample from the receiver it came from
-    /// too. Off by default: that receiver saw the sample when it made it, and the ray costs
-    /// ~0.6 of spatial reuse's ~4.8 rays per texel (`BENCHMARKS.md`).
-    pub retrace_chosen: bool,
-}
-
-impl Default for RestirOptions {
-    fn default() -> Self {
-        RestirOptions { spatial: 3, spatial_radius: None, m_cap: 20, bias_basic: true, retrace_chosen: false }
-    }
-}
-
-impl RestirOptions {
-    /// The spatial radius for `method` (its default when none was given).
-    pub fn radius(&self, method: Method) -> u32 {
-        self.spatial_radius.unwrap_or(match method {
-            Method::SsRestir => 32,
-            _ => 6,
-        })
-    }
-}
-
-impl RenderOptions {
-    /// The scene's own settings (size, frames, bounces) and every other option at its default.
-    pub fn for_scene(scene: &Scene, method: Method) -> Self {
-        RenderOptions {
-            method,
-            width: scene.settings.width,
-            height: scene.settings.height,
-            frames: scene.settings.frames.max(1),
-            bounces: scene.settings.bounces,
-            samples: 2,
-            warmup_frames: 1,
-            warm_up: true,
-            seed: 0,
-            restir: RestirOptions::default(),
-            primary: Primary::default(),
-            raster_cull: true,
-            raster_small_pixels: crate::raster::SMALL_TRIANGLE_PIXELS,
-            os_htex: OsHtexOptions::default(),
-            os_uv: OsUvOptions::default(),
-            timing: FrameTiming::default(),
-        }
-    }
-
-    /// Checks every option's range, naming the CLI flag.
-    pub fn validate(&self) -> Result<(), OptionsError> {
-        let err = |m: String| Err(OptionsError(m));
-        if !(1..=16384).contains(&self.width) || !(1..=16384).contains(&self.height) {
-            return err(format!("--size {}x{}: width and height must be in 1..=16384", self.width, self.height));
-        }
-        if !(1..=4096).contains(&self.samples) {
-            return err(format!("--samples {}: must be in 1..=4096", self.samples));
-        }
-        let r = &self.restir;
-        if r.spatial > 8 {
-            return err(format!("--spatial {}: at most 8 neighbours", r.spatial));
-        }
-        let radius = r.radius(self.method);
-        if !(1..=255).contains(&radius) {
-            return err(format!("--spatial-radius {radius}: must be in 1..=255"));
-        }
-        if r.m_cap == 0 || r.m_cap > 65504 {
-            return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", r.m_cap));
-        }
-        let o = &self.os_htex;
-        if !(o.max_anisotropy.is_finite() && o.max_anisotropy >= 1.0) {
-            return err(format!("max anisotropy {}: must be at least 1", o.max_anisotropy));
-        }
-        if !(0.0..=180.0).contains(&o.crease_angle) {
-            return err(format!("--crease-angle {}: must be in 0..=180 degrees", o.crease_angle));
-        }
-        if !(o.lod_bias.is_finite() && o.lod_bias.abs() <= crate::virtual_texture::MAX_LOD_BIAS) {
-            return err(format!("--lod-bias {}: must be within ±{} levels", o.lod_bias, crate::virtual_texture::MAX_LOD_BIAS));
-        }
-        if !(1..=16).contains(&o.shade_interval) {
-            return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
-        }
-        if !(1..=crate::os_htex::MAX_PERSISTENT_INTERVAL).contains(&o.persistent_interval) {
-            return err(format!("--persistent-interval {}: must be in 1..=64 frames", o.persistent_interval));
-        }
-        Ok(())
-    }
-
-    pub(crate) fn flags(&self) -> FrameFlags {
-        FrameFlags {
-            fallback: self.os_htex.fallback,
-            bias_basic: self.restir.bias_basic,
-            retrace_chosen: self.restir.retrace_chosen,
-            coarse_stochastic: self.os_htex.coarse_stochastic,
-            spatial: self.restir.spatial,
-            spatial_radius: self.restir.radius(self.method),
-        }
-    }
-}
-
-/// The frame's inputs and outputs that every method shares: the image it writes (linear RGBA
-/// f32 per pixel, row 0 at the top), the stats words it counts into, and the rasterized
-/// visibility its first pass reads (when the frame rasterizes, [`crate::raster`]).
-pub struct FrameIo {
-    pub size: (u32, u32),
-    pub image: BufferHandle,
-    pub stats: BufferHandle,
-    pub raster: Option<crate::raster::RasterVisibility>,
-}
 
 /// What a method decided before the GPU.
 #[derive(Clone)]
@@ -360,7 +109,7 @@ pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool, d
         raster: None,
     };
     if options.primary == Primary::Raster && !matches!(method, MethodPlan::Pt) {
-        io.raster = Some(crate::raster::declare(&mut g, &io, draw_triangles, options.raster_small_pixels));
+        io.raster = Some(crate::raster::declare(&mut g, (w, h), draw_triangles, options.raster_small_pixels));
     }
     match method {
         MethodPlan::OsHtex(_) | MethodPlan::OsUv(_) => {
@@ -372,7 +121,7 @@ pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool, d
     }
     if target {
         let mut image = g.image(TARGET, ImageDesc { width: w, height: h, format: vk::Format::R32G32B32A32_SFLOAT }, Lifetime::Imported { before: Access::None, after: Access::Transfer });
-        g.node("write target", Shader { name: "to_image", spirv: shaders::TO_IMAGE })
+        g.node("write target", Shader { name: "to_image", spirv: shaders::TO_IMAGE }).phase(SHADING_PHASE)
             .read(&io.image)
             .write(&mut image)
             .spec(&[w, h])

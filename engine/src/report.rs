@@ -23,53 +23,8 @@ use serde_json::{json, Map, Value};
 use crate::frame::FrameStats;
 use crate::render::{FrameOutput, MethodPlan, RenderOptions, Renderer};
 
-/// The phase of a frame that holds the rasterized visibility's nodes ([`phase_of`]).
-pub const DRAW_PHASE: &str = "draw";
-/// The phase that holds the rest of an object-space frame's front: the occupancy's clear, prez,
-/// the allocation and the remap rounds.
-pub const FRONT_PHASE: &str = "prez, allocate, remap";
-/// The phase that holds every other node: shading, reuse, the gather.
-pub const SHADING_PHASE: &str = "shading";
-
-/// The phase graph node `name` belongs to, by which `FrameTiming::Phases` times a frame.
-///
-/// ```
-/// use shadel_engine::report::{is_draw_node, is_front_node, phase_of, DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
-/// assert_eq!([phase_of("rasterize"), phase_of("remap0 mark"), phase_of("gather")], [DRAW_PHASE, FRONT_PHASE, SHADING_PHASE]);
-/// // A phase's time classifies as its nodes do.
-/// assert!(is_draw_node(DRAW_PHASE) && is_front_node(FRONT_PHASE) && !is_front_node(SHADING_PHASE));
-/// ```
-pub fn phase_of(name: &str) -> &'static str {
-    if is_draw_node(name) {
-        DRAW_PHASE
-    } else if is_front_node(name) {
-        FRONT_PHASE
-    } else {
-        SHADING_PHASE
-    }
-}
-
-/// Whether graph node (or phase) `name` is the rasterized visibility: the draw and the clear of
-/// its words. ss-restir runs the same two nodes.
-pub fn is_draw_node(name: &str) -> bool {
-    name == "rasterize" || name == "clear raster" || name == "raster small" || name == DRAW_PHASE
-}
-
-/// Whether graph node (or phase) `name` belongs to an object-space frame's front, what
-/// `prez_allocate_remap_share` in `stats.json` sums: the draw ([`is_draw_node`]), the clear of
-/// the occupancy prez marks, prez, the allocation and the remap rounds' marking and allocation.
-/// These nodes run first and in a row, so with [`shadel_rg::FrameTimings`]' node times their sum
-/// is the frame's start to the start of the first node after them.
-///
-/// ```
-/// use shadel_engine::report::{is_draw_node, is_front_node};
-/// assert!(["rasterize", "clear", "prez", "allocate", "remap1 mark", "remap1 allocate"].iter().all(|n| is_front_node(n)));
-/// assert!(!is_front_node("shade select") && !is_front_node("gather") && !is_front_node("clear shade list"));
-/// assert!(is_draw_node("clear raster") && !is_draw_node("prez"));
-/// ```
-pub fn is_front_node(name: &str) -> bool {
-    is_draw_node(name) || name == FRONT_PHASE || name == "clear" || name == "prez" || name.contains("allocate") || name.contains("mark")
-}
+/// The phases a frame's nodes declare: where `stats.json`'s `phases_ms_*` keys come from.
+pub use crate::method::{is_front_phase, DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
 
 /// The median of `v` (the mean of the middle two for an even count); None when empty.
 ///
@@ -95,7 +50,10 @@ pub struct RenderLog {
     last: Vec<[f32; 4]>,
     /// Each steady frame's time, by node (or phase) name, in execution order.
     node_ms: Vec<(String, Vec<f64>)>,
-    timing: crate::render::FrameTiming,
+    /// The steady frames' front time together (the draw and the front phase, as the nodes
+    /// declared them).
+    steady_front_ms: f64,
+    timing: crate::options::FrameTiming,
     /// Each steady frame's time (its mean, and its median, which a few frames stretched by a busy
     /// host do not move).
     steady_frame_ms: Vec<f64>,
@@ -121,6 +79,7 @@ impl RenderLog {
             accum: vec![[0.0; 3]; options.width as usize * options.height as usize],
             last: Vec::new(),
             node_ms: Vec::new(),
+            steady_front_ms: 0.0,
             timing: options.timing,
             steady_frame_ms: Vec::new(),
             steady_between_ms: Some(0.0),
@@ -151,6 +110,7 @@ impl RenderLog {
             self.steady_rays += frame.stats.rays as u64;
             self.steady_disoccluded += frame.stats.disoccluded as u64;
             self.steady_seam += frame.stats.seam_pixels as u64;
+            self.steady_front_ms += frame.timings.phases.iter().filter(|(p, _)| is_front_phase(p)).map(|(_, ms)| ms).sum::<f64>();
             for (name, ms) in &frame.timings.nodes {
                 match self.node_ms.iter_mut().find(|(n, _)| n == name) {
                     Some((_, runs)) => runs.push(*ms),
@@ -216,11 +176,12 @@ impl RenderLog {
         self.node_ms.iter().filter_map(|(name, ms)| Some((name.clone(), median(ms)?))).collect()
     }
 
-    /// The front's share of a mean steady frame: its nodes' (or phases') time ([`is_front_node`])
-    /// over the frame's. None before a steady frame, or when frames are timed whole.
+    /// The front's share of the steady frames: the time of the nodes that declared the draw or
+    /// the front phase ([`is_front_phase`]) over the frames'. None before a steady frame, or when
+    /// frames are timed whole.
     pub fn front_share(&self) -> Option<f64> {
-        let ms = self.frame_ms_mean().filter(|ms| *ms > 0.0 && self.timing != crate::render::FrameTiming::Frame)?;
-        Some(self.node_ms_mean().iter().filter(|(n, _)| is_front_node(n)).map(|(_, ms)| ms).sum::<f64>() / ms)
+        let ms: f64 = self.steady_frame_ms.iter().sum();
+        (ms > 0.0 && self.timing != crate::options::FrameTiming::Frame).then(|| self.steady_front_ms / ms)
     }
 
     /// Mean rays traced per steady frame (counted on the GPU).
@@ -393,11 +354,13 @@ mod tests {
     /// is in neither.
     #[test]
     fn medians_leave_out_a_stretched_frame() {
-        let scene = crate::scene::Scene::default();
+        let scene = shadel_scene::Scene::default();
         let options = RenderOptions { width: 1, height: 1, warmup_frames: 1, ..RenderOptions::for_scene(&scene, crate::render::Method::Pt) };
         let mut log = RenderLog::new(&options);
         for (k, prez) in [50.0, 2.0, 2.2, 9.0, 1.8].into_iter().enumerate() {
-            let timings = FrameTimings { nodes: vec![("prez".into(), prez), ("shade".into(), 10.0)], total_ms: prez + 10.0, between_ms: Some(0.0) };
+            let nodes = vec![("prez".into(), prez), ("shade".into(), 10.0)];
+            let phases = vec![(FRONT_PHASE.into(), prez), (SHADING_PHASE.into(), 10.0)];
+            let timings = FrameTimings { nodes, phases, total_ms: prez + 10.0, between_ms: Some(0.0) };
             log.push(&FrameOutput { image: vec![[0.0; 4]], stats: FrameStats::default(), timings });
             assert_eq!(log.frames(), k as u32 + 1);
         }
@@ -406,5 +369,7 @@ mod tests {
         let mean = log.node_ms_mean();
         assert!((mean[0].1 - 3.75).abs() < 1e-12, "{mean:?}");
         assert!((log.frame_ms_mean().unwrap() - 13.75).abs() < 1e-12);
+        // The front's share: the front phase's steady time over the steady frames' (15 / 55).
+        assert!((log.front_share().unwrap() - 15.0 / 55.0).abs() < 1e-12, "{:?}", log.front_share());
     }
 }

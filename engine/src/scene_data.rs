@@ -18,11 +18,11 @@ use glam::Mat4;
 
 use crate::accel::{GpuScene, TriangleOrder};
 use crate::gpu::{BindGroup, Binding, Buffer, GpuContext, GpuError};
-use crate::htex::{BakedLayout, NONE};
+use shadel_htex::{BakedLayout, NONE};
 use crate::os_uv::UvLayout;
-use crate::scene::Scene;
+use shadel_scene::Scene;
 use crate::shading::LightList;
-use crate::virtual_texture::{htex_rects, shadel_owners, VtGeometry};
+use shadel_htex::virtual_texture::{htex_rects, shadel_owners, VtGeometry};
 
 /// One object as the shaders see it. Mirrors `ObjectInfo` in `objects.glsl`. The Htex fields
 /// are zero when the scene has no Htex tables (set 2).
@@ -52,8 +52,8 @@ impl GpuObjectInfo {
     /// Sets the object's levels and their virtual-texture origins, for any
     /// parameterization; more than the 8 the shaders hold is an error naming the object.
     fn set_levels(&mut self, name: &str, origins: &[[u32; 2]]) -> Result<(), GpuError> {
-        if origins.len() > crate::virtual_texture::MAX_LEVELS as usize {
-            return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most {} are supported", origins.len(), crate::virtual_texture::MAX_LEVELS)));
+        if origins.len() > shadel_htex::virtual_texture::MAX_LEVELS as usize {
+            return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most {} are supported", origins.len(), shadel_htex::virtual_texture::MAX_LEVELS)));
         }
         self.level_origin[..origins.len()].copy_from_slice(origins);
         self.levels = origins.len() as u32;
@@ -140,20 +140,12 @@ pub fn normal_matrix(t: &Mat4) -> [[f32; 4]; 4] {
     t.inverse().transpose().to_cols_array_2d()
 }
 
-/// +1, or −1 for a mirroring transform: the factor that turns the cross product of world-space
-/// triangle edges into the front-face normal (ARCHITECTURE §6).
-pub fn winding(t: &Mat4) -> f32 {
-    if t.determinant() < 0.0 {
-        -1.0
-    } else {
-        1.0
-    }
-}
+pub use crate::shading::winding;
 
 /// The shaders' `he_edge` words: each halfedge's edge in bits 0..30 and, in bit 31, whether the
 /// halfedge owns the edge (`HTEX_IS_OWNER` in objects.glsl: one read gives both). None where
 /// the mesh has 2^31 edges or more.
-pub fn edge_words(mesh: &crate::htex::HalfedgeMesh) -> Option<Vec<u32>> {
+pub fn edge_words(mesh: &shadel_htex::HalfedgeMesh) -> Option<Vec<u32>> {
     if mesh.edge_count() >= 1 << 31 {
         return None;
     }
@@ -299,7 +291,7 @@ impl SceneData {
                 let words = edge_words(m).ok_or_else(|| GpuError::Invalid(format!("object `{}`: {} edges, more than the 2^31 a halfedge's edge word holds", b.name, m.edge_count())))?;
                 edge.extend(words);
                 owner.extend_from_slice(&m.edge_halfedge);
-                edge_cos.extend(crate::htex::texture::edge_cos_table(m));
+                edge_cos.extend(shadel_htex::texture::edge_cos_table(m));
                 hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));
                 source_face.extend_from_slice(&m.source_face);
                 source_corner.extend(m.source_corner.iter().map(|c| c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4));

@@ -27,12 +27,13 @@ use glam::{Mat4, Vec2, Vec3};
 use shadel_rg::{Access, BufferDesc as RgBuffer, Dispatch, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::FramePush;
-use crate::render::{FrameIo, RestirOptions};
-use crate::scene::{CameraFrame, Scene};
+use crate::method::{FrameIo, SHADING_PHASE};
+use crate::options::RestirOptions;
+use shadel_scene::{CameraFrame, Scene};
 use crate::shaders;
 use crate::visibility::GpuCameraFrame;
 
-pub use crate::render::FEATURE_GI;
+pub use crate::method::FEATURE_GI;
 
 /// RTXDI's history rejection: relative depth difference and normal agreement.
 pub const DEPTH_THRESHOLD: f32 = 0.1;
@@ -99,7 +100,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     let pixel_groups = Dispatch::Fixed([w.div_ceil(8), h.div_ceil(8), 1]);
     let shader = if io.raster.is_some() { sh("ss_gbuffer_raster", shaders::SS_GBUFFER_RASTER) } else { sh("ss_gbuffer", shaders::SS_GBUFFER) };
     let mut n = g
-        .node("ss gbuffer", shader)
+        .node("ss gbuffer", shader).phase(SHADING_PHASE)
         .push_constants(&push)
         .write(&mut gbuffer)
         .write(&mut camera)
@@ -115,7 +116,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     if gi {
         let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 32 * pixels }, Lifetime::Persistent { history: true });
         let reservoirs_prev = g.history(&reservoirs).expect("reservoirs keep history");
-        g.node("ss shade", sh("ss_shade", shaders::SS_SHADE))
+        g.node("ss shade", sh("ss_shade", shaders::SS_SHADE)).phase(SHADING_PHASE)
             .push_constants(&push)
             .spec(&[restir.m_cap.max(1)])
             .read(&gbuffer)
@@ -128,7 +129,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .read(&gbuffer_prev)
             .external()
             .dispatch(pixel_groups);
-        g.node("ss spatial", sh("ss_spatial", shaders::SS_SPATIAL))
+        g.node("ss spatial", sh("ss_spatial", shaders::SS_SPATIAL)).phase(SHADING_PHASE)
             .feature(FEATURE_GI)
             .push_constants(&push)
             .read(&gbuffer)
@@ -138,7 +139,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .external()
             .dispatch(pixel_groups);
     } else {
-        g.node("ss shade", sh("ss_shade_direct", shaders::SS_SHADE_DIRECT))
+        g.node("ss shade", sh("ss_shade_direct", shaders::SS_SHADE_DIRECT)).phase(SHADING_PHASE)
             .push_constants(&push)
             .read(&gbuffer)
             .write(&mut irradiance)
@@ -146,7 +147,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .external()
             .dispatch(pixel_groups);
     }
-    g.node("ss resolve", sh("ss_resolve", shaders::SS_RESOLVE)).push_constants(&push).read(&gbuffer).read(&irradiance).write(&mut io.image).dispatch(pixel_groups);
+    g.node("ss resolve", sh("ss_resolve", shaders::SS_RESOLVE)).phase(SHADING_PHASE).push_constants(&push).read(&gbuffer).read(&irradiance).write(&mut io.image).dispatch(pixel_groups);
     g.output(&motion);
     g.output(&disocclusion);
 }

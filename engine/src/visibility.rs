@@ -1,5 +1,5 @@
 //! The visibility pass: one primary ray query per pixel (`shaders_glsl/visibility.comp`),
-//! writing a [`VisHit`] per pixel. Its CPU twin is [`crate::reference::trace_visibility`].
+//! writing a [`VisHit`] per pixel. Its CPU twin is `reference::trace_visibility`.
 //!
 //! ```no_run
 //! use shadel_engine::{accel::{GpuScene, TriangleOrder}, gpu::{GpuConfig, GpuContext}, scene::Scene,
@@ -17,7 +17,7 @@ use ash::vk;
 
 use crate::accel::GpuScene;
 use crate::gpu::{Binding, BindingKind, ComputePipeline, GpuContext, GpuError, TimestampPool};
-use crate::scene::CameraFrame;
+use shadel_scene::CameraFrame;
 use crate::shaders;
 
 /// Marks a miss in [`VisHit::instance`].

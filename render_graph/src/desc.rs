@@ -198,9 +198,20 @@ pub struct Node {
     /// Binds the engine's external descriptor sets (scene data the graph does not own, such as
     /// acceleration structures) as sets 1, 2, ….
     pub external: bool,
+    /// The part of the frame the node belongs to ([`crate::Timing::Phases`] times runs of nodes
+    /// by it; [`crate::FrameTimings::phases`] sums by it). None: [`DEFAULT_PHASE`].
+    pub phase: Option<String>,
 }
 
+/// The phase of a node that declares none.
+pub const DEFAULT_PHASE: &str = "frame";
+
 impl Node {
+    /// The phase the node declared ([`DEFAULT_PHASE`] when none).
+    pub fn phase(&self) -> &str {
+        self.phase.as_deref().unwrap_or(DEFAULT_PHASE)
+    }
+
     /// The uses that become descriptor bindings (everything but indirect-argument reads).
     pub fn bound_uses(&self) -> impl Iterator<Item = &Use> {
         self.uses.iter().filter(|u| u.access != Access::IndirectRead)
@@ -224,7 +235,7 @@ impl Node {
 }
 
 /// A whole graph: data, nothing more. Build it with [`GraphBuilder`], load it from a file with
-/// [`crate::file`], or write the fields directly.
+/// the `file` module (TOML), or write the fields directly.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Graph {
     pub resources: Vec<Resource>,
@@ -347,6 +358,7 @@ impl GraphBuilder {
             dispatch: Dispatch::Fixed([1, 1, 1]),
             feature: None,
             external: false,
+            phase: None,
         });
         let node = self.graph.nodes.len() - 1;
         NodeBuilder { graph: &mut self.graph, node }
@@ -402,6 +414,12 @@ impl NodeBuilder<'_> {
     /// Runs the node only when the compile features contain `feature`.
     pub fn feature(self, feature: &str) -> Self {
         self.graph.nodes[self.node].feature = Some(feature.into());
+        self
+    }
+
+    /// Puts the node in phase `phase` (what [`crate::Timing::Phases`] times it with).
+    pub fn phase(self, phase: &str) -> Self {
+        self.graph.nodes[self.node].phase = Some(phase.into());
         self
     }
 

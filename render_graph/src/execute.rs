@@ -16,7 +16,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
 use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts, RasterDesc};
-use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId};
+use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId, DEFAULT_PHASE};
 use crate::vkutil::{self, DescriptorResource};
 
 /// What the graph needs of the engine's device.
@@ -124,19 +124,47 @@ enum Draws<'a> {
 ///
 /// ```
 /// use shadel_rg::FrameTimings;
-/// let t = FrameTimings { nodes: vec![("a".into(), 1.5), ("b".into(), 2.0)], total_ms: 3.5, between_ms: Some(0.25) };
+/// let t = FrameTimings {
+///     nodes: vec![("a".into(), 1.5), ("b".into(), 2.0)],
+///     phases: vec![("front".into(), 1.5), ("shading".into(), 2.0)],
+///     total_ms: 3.5,
+///     between_ms: Some(0.25),
+/// };
 /// assert_eq!(t.nodes.iter().map(|(_, ms)| ms).sum::<f64>(), t.total_ms);
+/// assert_eq!(t.phase_ms("front"), 1.5);
 /// ```
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameTimings {
     /// Per node, named as the node, with [`Timing::EveryNode`]; per run of nodes in one phase,
-    /// named as the phase, with [`Timing::Phases`].
+    /// named as the phase, with [`Timing::Phases`]; one entry with [`Timing::Frame`].
     pub nodes: Vec<(String, f64)>,
+    /// Per phase the nodes declared ([`crate::Node::phase`]), in the order phases first run:
+    /// the sum of its nodes' (or runs') times. Empty with [`Timing::Frame`].
+    pub phases: Vec<(String, f64)>,
     /// The first node's start to the last node's end.
     pub total_ms: f64,
     /// The part of `total_ms` between one node's end and the next one's start: barriers and the
     /// device's hand-offs, not any node's own work. Only [`Timing::EveryNode`] measures it.
     pub between_ms: Option<f64>,
+}
+
+impl FrameTimings {
+    /// Milliseconds of phase `phase` (0 when no node of it ran or the frame was timed whole).
+    pub fn phase_ms(&self, phase: &str) -> f64 {
+        self.phases.iter().filter(|(p, _)| p == phase).map(|(_, ms)| ms).sum()
+    }
+}
+
+/// Sums `(phase, ms)` pairs by phase, in the order the phases first appear.
+fn sum_by_phase<'a>(parts: impl Iterator<Item = (&'a str, f64)>) -> Vec<(String, f64)> {
+    let mut out: Vec<(String, f64)> = Vec::new();
+    for (phase, ms) in parts {
+        match out.iter_mut().find(|(p, _)| p == phase) {
+            Some((_, sum)) => *sum += ms,
+            None => out.push((phase.to_string(), ms)),
+        }
+    }
+    out
 }
 
 /// What [`Executor::record`] times.
@@ -149,19 +177,19 @@ pub struct FrameTimings {
 ///
 /// ```
 /// use shadel_rg::Timing;
-/// // The draw, then everything else: two entries per frame.
-/// let phases = Timing::Phases(|node| if node == "rasterize" { "draw" } else { "rest" });
-/// assert!(matches!(phases, Timing::Phases(_)) && matches!(Timing::default(), Timing::EveryNode));
+/// assert_eq!(Timing::default(), Timing::EveryNode);
 /// ```
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Timing {
     /// Each node: three timestamps per node (its start, its end, and one that makes the start
     /// resolve on time), so [`FrameTimings`] has every node's time and the time between nodes.
     #[default]
     EveryNode,
-    /// Runs of consecutive nodes the function puts in the same phase (it is given node names):
+    /// Runs of consecutive nodes that declared the same phase ([`crate::NodeBuilder::phase`]):
     /// one timestamp where each run starts and one at the end.
-    Phases(fn(&str) -> &'static str),
+    Phases,
+    /// The frame as one run: two timestamps.
+    Frame,
 }
 
 #[derive(Clone, Copy, Default)]
@@ -199,11 +227,15 @@ pub struct Executor {
     persistent: Vec<ResourceId>,
     /// Whether the persistent resources were initialized (by the warm-up or the first frame).
     initialized: bool,
-    /// With [`Timing::Phases`]: where each run of nodes starts (a position in the order) and its
-    /// phase; the run's timestamp is its index, the end's is the run count. Empty: every node.
-    runs: Vec<(usize, &'static str)>,
-    /// The runs the last recorded frame was timed by (None: every node).
-    recorded_runs: Option<Vec<(usize, &'static str)>>,
+    /// With [`Timing::Phases`] or [`Timing::Frame`]: where each run of nodes starts (a position
+    /// in the order) and its name; the run's timestamp is its index, the end's is the run count.
+    /// Empty: every node.
+    runs: Vec<(usize, String)>,
+    /// With [`Timing::Frame`], the frame is one run and no phases are reported.
+    whole_frame: bool,
+    /// The runs the last recorded frame was timed by (None: every node) and whether it was timed
+    /// whole.
+    recorded_runs: Option<(Vec<(usize, String)>, bool)>,
 }
 
 impl Drop for Executor {
@@ -293,6 +325,7 @@ impl Executor {
             persistent: Vec::new(),
             initialized: false,
             runs: Vec::new(),
+            whole_frame: false,
             recorded_runs: None,
         };
         ex.create_resources(imports)?;
@@ -315,11 +348,16 @@ impl Executor {
     /// Times the next recorded frames as `timing` says ([`Timing::EveryNode`] by default).
     pub fn set_timing(&mut self, timing: Timing) {
         self.runs.clear();
-        if let Timing::Phases(phase) = timing {
-            for (pos, &n) in self.compiled.order.iter().enumerate() {
-                let p = phase(&self.compiled.graph.nodes[n].name);
-                if self.runs.last().is_none_or(|&(_, last)| last != p) {
-                    self.runs.push((pos, p));
+        self.whole_frame = timing == Timing::Frame;
+        match timing {
+            Timing::EveryNode => {}
+            Timing::Frame => self.runs.push((0, DEFAULT_PHASE.to_string())),
+            Timing::Phases => {
+                for (pos, &n) in self.compiled.order.iter().enumerate() {
+                    let p = self.compiled.graph.nodes[n].phase();
+                    if self.runs.last().is_none_or(|(_, last)| last != p) {
+                        self.runs.push((pos, p.to_string()));
+                    }
                 }
             }
         }
@@ -762,7 +800,7 @@ impl Executor {
         for (pos, &ni) in self.compiled.order.iter().enumerate() {
             let node = &self.compiled.graph.nodes[ni];
             vkutil::begin_label(self.dev.debug_utils.as_ref(), cmd, &node.name);
-            if let Some(run) = self.runs.iter().position(|&(start, _)| start == pos) {
+            if let Some(run) = self.runs.iter().position(|(start, _)| *start == pos) {
                 // The run's start waits for everything before it; on lavapipe it resolves at the
                 // next barrier, so a node without one gets an execution dependency here, or the
                 // timestamp would resolve after the node's work.
@@ -814,7 +852,7 @@ impl Executor {
             vkutil::end_label(self.dev.debug_utils.as_ref(), cmd);
         }
         self.record_barriers(cmd, &self.compiled.sync.after_all, parity);
-        self.recorded_runs = phases.then(|| self.runs.clone());
+        self.recorded_runs = phases.then(|| (self.runs.clone(), self.whole_frame));
         self.frame += 1;
     }
 
@@ -831,12 +869,13 @@ impl Executor {
                 "vkGetQueryPoolResults",
             )
         };
-        if let Some(runs) = &self.recorded_runs {
+        if let Some((runs, whole_frame)) = &self.recorded_runs {
             let mut raw = vec![0u64; runs.len() + 1];
             read(&mut raw)?;
-            let nodes: Vec<(String, f64)> = runs.iter().enumerate().map(|(k, &(_, phase))| (phase.to_string(), timestamp_ms(raw[k], raw[k + 1], bits, period))).collect();
+            let nodes: Vec<(String, f64)> = runs.iter().enumerate().map(|(k, (_, phase))| (phase.clone(), timestamp_ms(raw[k], raw[k + 1], bits, period))).collect();
             let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
-            return Ok(FrameTimings { nodes, total_ms, between_ms: None });
+            let phases = if *whole_frame { Vec::new() } else { sum_by_phase(nodes.iter().map(|(p, ms)| (p.as_str(), *ms))) };
+            return Ok(FrameTimings { nodes, phases, total_ms, between_ms: None });
         }
         let mut raw = vec![0u64; QUERIES_PER_NODE as usize * n];
         read(&mut raw)?;
@@ -854,7 +893,8 @@ impl Executor {
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
         let own_ms: f64 = (0..n).map(|pos| timestamp_ms(start(pos), end(pos), bits, period)).sum();
-        Ok(FrameTimings { nodes, total_ms, between_ms: Some((total_ms - own_ms).max(0.0)) })
+        let phases = sum_by_phase(self.compiled.order.iter().zip(&nodes).map(|(&ni, (_, ms))| (self.compiled.graph.nodes[ni].phase(), *ms)));
+        Ok(FrameTimings { nodes, phases, total_ms, between_ms: Some((total_ms - own_ms).max(0.0)) })
     }
 
     /// Frames recorded so far.

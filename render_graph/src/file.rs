@@ -24,6 +24,7 @@
 //! uses = [{ read = "values" }, { write = "image" }]   # binding order
 //! dispatch = { extent = "image", local = [8, 8] }     # or { fixed = [1, 1, 1] } or { indirect = "args", offset = 0 }
 //! feature = "gi"                   # optional
+//! phase = "front"                  # optional: what phase timing groups it in
 //! external = true                  # binds the engine's set 1 (scene data)
 //! ```
 
@@ -114,6 +115,7 @@ struct NodeFile {
     feature: Option<String>,
     #[serde(default)]
     external: bool,
+    phase: Option<String>,
 }
 
 fn parse_access(element: &str, s: &str) -> Result<Access, FileError> {
@@ -243,6 +245,7 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
             dispatch,
             feature: n.feature.clone(),
             external: n.external,
+            phase: n.phase.clone(),
         });
     }
     let mut graph = b.build();

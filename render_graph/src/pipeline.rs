@@ -149,7 +149,7 @@ impl PipelineParts {
 
 /// A triangle-list pipeline with no vertex input, one sample and no attachments (dynamic
 /// rendering): its fragment shader's storage writes are its only output. The cull mode is dynamic
-/// state, set per draw by the executor ([`crate::execute::RasterDraw`]).
+/// state, set per draw by the executor (`RasterDraw`).
 ///
 /// # Safety
 /// `layout` and the stages' modules are valid.

@@ -124,6 +124,7 @@ fn error_multiple_writers_and_cycle() {
         dispatch: Dispatch::Fixed([1, 1, 1]),
         feature: None,
         external: false,
+        phase: None,
     };
     graph.nodes = vec![node("A", 1, 0), node("B", 0, 1)];
     graph.outputs = vec![(ResourceId(0), 1)];
@@ -272,6 +273,7 @@ fn barriers_for(desc: ResourceDesc, accesses: &[Access]) -> Vec<Vec<Barrier>> {
             dispatch: Dispatch::Fixed([1, 1, 1]),
             feature: None,
             external: false,
+            phase: None,
         });
         if access.writes() {
             version += 1;

@@ -4,21 +4,18 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use shadel_engine::htex::{bake_scene, densities, verify::verify_mesh, AtlasConfig, BakedLayout, DensityRule, MeshOptions};
+use shadel_engine::htex::bake::{self as htex_bake, BakeSettings};
+use shadel_engine::htex::verify::{verify_layout, SeamStats};
+use shadel_engine::htex::{densities, BakedLayout};
 use shadel_engine::os_uv::{UvLayout, UvLayoutOptions, UvObject};
-use shadel_engine::scene::{load_obj, Instance, Scene};
+use shadel_engine::scene::Scene;
 
 use crate::BakeArgs;
 
 /// Loads an OBJ (every group an object, identity transform), a glTF file or a TOML scene.
 fn load_input(path: &Path) -> Result<Scene> {
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
-        Some("obj") => {
-            let (meshes, materials, textures) = load_obj(path)?;
-            let instances = (0..meshes.len() as u32).map(|m| Instance { mesh: m, transform: glam::Mat4::IDENTITY, texel_density: None }).collect();
-            Ok(Scene { name: path.display().to_string(), meshes, materials, textures, instances, ..Default::default() })
-        }
-        Some("toml") | Some("gltf") | Some("glb") => Ok(Scene::load(path)?),
+        Some("obj") | Some("toml") | Some("gltf") | Some("glb") => Ok(Scene::load(path)?),
         _ => bail!("{}: expected a mesh (.obj, .gltf, .glb) or a scene (.toml)", path.display()),
     }
 }
@@ -49,13 +46,11 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
     let t0 = Instant::now();
     let scene = load_input(input)?;
     let t_load = t0.elapsed().as_secs_f64();
-    let config = AtlasConfig { virtual_extent: args.extent, texel_density: args.density.unwrap_or(AtlasConfig::default().texel_density), max_quad_resolution: args.max_res, ..Default::default() };
-    let rule = if args.density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
-    let density = densities(&scene, &config, rule);
-    let options = MeshOptions { weld_tolerance: args.weld, weld: args.weld > 0.0, ..Default::default() };
+    let settings = BakeSettings { virtual_extent: args.extent, texel_density: args.density, max_quad_resolution: args.max_res, weld_tolerance: args.weld };
+    let density = densities(&scene, &settings.atlas_config(), settings.density_rule());
     let total_tris = scene.triangle_count();
     let bar = crate::progress(scene.instances.len() as u64, "bake");
-    let baked = bake_scene(&scene, &options, &config, rule, |done, _, name| {
+    let baked = htex_bake::bake(&scene, &settings, |done, _, name| {
         bar.set_position(done as u64);
         bar.set_message(name.to_string());
     })
@@ -154,27 +149,18 @@ fn inspect_uv(path: &Path) -> Result<()> {
 
 /// Bakes test signals at a resolution small enough to fit memory and prints the seam metrics.
 fn verify(baked: &BakedLayout) -> Result<()> {
-    let mut max = 0.0f64;
-    let mut sum = 0.0f64;
-    let mut pairs = 0u64;
     let bar = crate::progress(baked.objects.len() as u64, "verify");
-    for (k, o) in baked.objects.iter().enumerate() {
-        // Continuity does not depend on the resolution (≥ 2); cap the texels baked.
-        let mut log2 = o.layout.quad_log2.max(1);
-        while log2 > 1 && (o.mesh.edge_count() as u64) << (2 * log2) > 4 << 20 {
-            log2 -= 1;
-        }
-        bar.set_position(k as u64 + 1);
-        for (level, s) in verify_mesh(&o.mesh, log2).iter().enumerate() {
-            outln!("verify `{}` level {level} (quad resolution {}): max {:.3e} mean {:.3e} over {} pairs", o.name, 1 << (log2 - level as u32).max(1), s.max, s.mean, s.pairs)?;
-            max = max.max(s.max);
-            sum += s.mean * s.pairs as f64;
-            pairs += s.pairs;
-        }
-    }
+    let objects = verify_layout(baked, |done| bar.set_position(done as u64));
     bar.finish_and_clear();
-    outln!("max_discontinuity={max:.3e}")?;
-    outln!("mean_discontinuity={:.3e}", if pairs > 0 { sum / pairs as f64 } else { 0.0 })?;
+    let mut all = SeamStats::default();
+    for o in &objects {
+        for (level, s) in o.levels.iter().enumerate() {
+            outln!("verify `{}` level {level} (quad resolution {}): max {:.3e} mean {:.3e} over {} pairs", o.name, 1 << (o.base_log2 - level as u32).max(1), s.max, s.mean, s.pairs)?;
+        }
+        all = all.merge(o.total());
+    }
+    outln!("max_discontinuity={:.3e}", all.max)?;
+    outln!("mean_discontinuity={:.3e}", all.mean)?;
     Ok(())
 }
 

@@ -1,6 +1,6 @@
 //! Bottom- and top-level acceleration structures, built on the device.
 //!
-//! The caller decides the order of triangles and instances (see `crate::accel` for the Morton
+//! The caller decides the order of triangles and instances (see the engine's `accel` module for the Morton
 //! ordering that lavapipe's builder needs); this module only builds what it is given.
 
 use std::sync::Arc;

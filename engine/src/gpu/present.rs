@@ -2,7 +2,7 @@
 //! window's surface, its swapchain, egui drawn into each swapchain image, and screenshots of
 //! exactly what was presented (the panel included).
 //!
-//! The caller renders with a [`crate::render::Renderer`] on [`Presenter::context`] as usual and
+//! The caller renders with a `render::Renderer` on [`Presenter::context`] as usual and
 //! shows the result as an egui texture; the presenter owns everything about the swapchain:
 //! sizing, recreation when the window changes, and the frame's synchronization (one frame in
 //! flight: [`Presenter::draw`] waits for the previous frame before it records the next).

@@ -2,7 +2,7 @@
 //! frame's nodes ([`declare`]): clear → prez → allocate → (remap: mark + allocate, run only
 //! after an overflow) × rounds → shade → spatial → gather, and plans what they need before any
 //! GPU work ([`Plan`]: the layout, the virtual texture, the pool). The renderer that runs it is
-//! [`crate::render::Renderer`].
+//! `render::Renderer`.
 //!
 //! ```
 //! use shadel_engine::{render::{Method, RenderOptions, RenderPlan}, scene::Scene};
@@ -17,16 +17,21 @@ pub mod restir;
 
 use shadel_rg::{Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
 
-use crate::frame::{args, shade_list, FramePush};
-use crate::htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule, MeshOptions};
-use crate::render::{FrameIo, OptionsError, RestirOptions};
-use crate::scene::Scene;
+use crate::frame::{args, shade_list, FramePush, CLEAR_WORKGROUPS};
+use shadel_htex::BakedLayout;
+use crate::method::{FrameIo, FRONT_PHASE, SHADING_PHASE};
+use crate::options::{OptionsError, RestirOptions};
+pub use crate::options::{
+    persistent_interval_for, OsHtexOptions, DEFAULT_COARSE_STOCHASTIC, DEFAULT_CREASE_ANGLE, DEFAULT_LOD_BIAS, DEFAULT_PERSISTENT_INTERVAL, DEFAULT_SHADE_INTERVAL, DEFAULT_TRILINEAR,
+    DEFAULT_WHOLE_SHADELS, MAX_PERSISTENT_INTERVAL, PERSISTENT_REFRESH_PER_PIXEL,
+};
+use shadel_scene::Scene;
 use crate::shaders;
-use crate::virtual_texture::{allocate, full_occupancy, htex_rects, persistent_occupancy, used_groups, VtGeometry, VtRect};
+use shadel_htex::virtual_texture::{allocate, full_occupancy, htex_rects, persistent_occupancy, used_groups, VtGeometry, VtRect};
 use crate::visibility::VisHit;
 /// Remap rounds unrolled in the graph (each runs only after the allocation before it overflowed):
 /// the first raises the mip bias by as many levels as the overflow asks for
-/// ([`crate::virtual_texture::remap_bias`]), the second, should that still not fit, moves every
+/// ([`shadel_htex::virtual_texture::remap_bias`]), the second, should that still not fit, moves every
 /// pixel to its object's coarsest level, where only the always-resident persistent layer is
 /// marked. Two rounds bound the remap work whatever the mip chain; a round costs two nodes even
 /// when it dispatches nothing (0.15–0.2 ms each on lavapipe, barrier waits included), so the
@@ -82,186 +87,11 @@ pub fn features_for(remap: bool, lights: usize, gi: bool) -> Vec<String> {
     f
 }
 
-/// Settings of os-htex (the method-independent ones live in [`crate::render::RenderOptions`]).
-#[derive(Clone, Debug)]
-pub struct OsHtexOptions {
-    /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels, at most
-    /// [`MAX_POOL_SLOTS`].
-    pub pool_slots: Option<u32>,
-    /// A layout baked by `shadel bake` (else one is built at load time).
-    pub layout: Option<BakedLayout>,
-    /// Atlas settings for a layout built at load time (density None: per object, `htex::object_density`).
-    pub virtual_extent: u32,
-    pub texel_density: Option<f32>,
-    pub max_quad_resolution: u32,
-    /// Take the persistent layer's co-located reservoir where a texel has no history.
-    pub fallback: bool,
-    /// Added to every pixel's Htex mip level ([`DEFAULT_LOD_BIAS`]: one texel per pixel
-    /// footprint; −1 shades 2×2 texels per footprint, for 2–4× the shadels).
-    pub lod_bias: f32,
-    /// How far the pixel footprint's major axis may coarsen the mip level beyond its minor axis
-    /// (1, the default: the major axis alone). 2 also keeps a thin object's two sides from
-    /// blending at grazing views (thin-slab test: relMSE 0.0069 → 0.00004), but the crease rule
-    /// does that already at 1, and 2 more than doubles the shadels the repository's scenes
-    /// request at 64² (the default pool then overflows and remap coarsens the image again).
-    pub max_anisotropy: f32,
-    /// Edges whose faces' normals differ by more than this many degrees are creases: the Htex
-    /// filter (gather) and prez's footprint do not blend across them ([`CreaseRule`]). 180
-    /// blends across every edge.
-    pub crease_angle: f32,
-    /// Frames between two shadings of a shadel ([`DEFAULT_SHADE_INTERVAL`]; 1: every frame).
-    /// With N > 1 each frame shades about 1/N of the resident shadels (staggered per shadel) and
-    /// carries the others' texels from last frame through last frame's page table (shadels not
-    /// resident last frame are always shaded): about 1/N of the shading rays, with irradiance up
-    /// to N − 1 frames old.
-    pub shade_interval: u32,
-    /// Frames between two shadings of a texel of the persistent layer no pixel reads this frame
-    /// (it serves disocclusions and temporal fallback) ([`DEFAULT_PERSISTENT_INTERVAL`]); longer
-    /// where the layer is large against the image ([`persistent_interval_for`]).
-    pub persistent_interval: u32,
-    /// The most texels of the persistent layer per image pixel a frame refreshes
-    /// ([`PERSISTENT_REFRESH_PER_PIXEL`]); None: `persistent_interval` as it is.
-    pub persistent_refresh_per_pixel: Option<f64>,
-    /// Mark and filter the two mip levels around each pixel's level (true), or only the nearest
-    /// whole level ([`DEFAULT_TRILINEAR`]): 0.55–0.8× the shadels, with steps where the level
-    /// changes.
-    pub trilinear: bool,
-    /// Shade every texel of a shadel a pixel reads (true), or only the texels the pixels'
-    /// filters read ([`DEFAULT_WHOLE_SHADELS`]: the texel masks prez marks and allocate moves into
-    /// the slots).
-    pub whole_shadels: bool,
-    /// Where a pixel's footprint spans at least one of an object's coarsest texels along every
-    /// axis, read one of the filter's taps, drawn by weight per pixel and frame, instead of all
-    /// of them ([`DEFAULT_COARSE_STOCHASTIC`]; stochastic filtering: its mean over frames is the
-    /// filter's; `htex::texture::coarse_one_tap`, `virtual_texture::stored_lod`): a mesh of
-    /// triangles smaller than a pixel then shades about one texel per pixel.
-    pub coarse_stochastic: bool,
-}
-
-/// Default [`OsHtexOptions::coarse_stochastic`] (BENCHMARKS.md, issue 15).
-pub const DEFAULT_COARSE_STOCHASTIC: bool = true;
-
-/// Default [`OsHtexOptions::whole_shadels`] (BENCHMARKS.md, issue 15).
-pub const DEFAULT_WHOLE_SHADELS: bool = false;
-
-/// Default [`OsHtexOptions::shade_interval`]: chosen with the harness at equal time
-/// (`benches/shade_interval.toml`, BENCHMARKS.md): shading each shadel every 2 frames lowers
-/// relMSE × ms per frame by 0.6–0.7× on the moving scenes and the error at equal time on the
-/// static Cornell box at budgets up to 400 ms, and ties at longer budgets.
-pub const DEFAULT_SHADE_INTERVAL: u32 = 2;
-
-/// Default [`OsHtexOptions::lod_bias`]: chosen with the harness at equal time
-/// (`benches/lod_bias.toml`, BENCHMARKS.md): against −1, at 128² and 256², 0.5–0.7× the frame
-/// time and 0.35–0.6× the rays on the Cornell box and the moving scene, a lower error at equal
-/// time on the Cornell box (and a lower converged error: 0.0046 → 0.0038 at 256²), 0.47–0.52×
-/// the relMSE × ms on the moving scene, with 1.08–1.10× its per-frame relMSE; a tie on the table.
-pub const DEFAULT_LOD_BIAS: f32 = 0.0;
-
-/// Default [`OsHtexOptions::persistent_interval`] (BENCHMARKS.md, issue 15).
-pub const DEFAULT_PERSISTENT_INTERVAL: u32 = 8;
-
-/// The longest [`OsHtexOptions::persistent_interval`].
-pub const MAX_PERSISTENT_INTERVAL: u32 = 64;
-
-/// Default [`OsHtexOptions::persistent_refresh_per_pixel`]: at most this many texels of the
-/// persistent layer per image pixel get their reservoirs in a frame, so a persistent layer large
-/// against the image is refreshed less often than `persistent_interval` (the table at 64²: 15
-/// layer texels per covered pixel, which at interval 8 cost more rays than everything else in
-/// the frame; BENCHMARKS.md, issue 15).
-pub const PERSISTENT_REFRESH_PER_PIXEL: f64 = 0.5;
-
-/// The persistent interval a frame of `pixels` pixels runs with: `requested`, or longer where
-/// the layer's `persistent_shadels` would refresh more than `refresh_per_pixel` texels per pixel
-/// per frame (at most [`MAX_PERSISTENT_INTERVAL`]).
-///
-/// ```
-/// use shadel_engine::os_htex::persistent_interval_for;
-/// assert_eq!(persistent_interval_for(8, Some(0.5), 100, 64 * 64), 8);
-/// // 512 shadels of 64 texels against 0.5 × 4096 pixels: once every 16 frames.
-/// assert_eq!(persistent_interval_for(8, Some(0.5), 512, 64 * 64), 16);
-/// assert_eq!(persistent_interval_for(1, None, 512, 64 * 64), 1);
-/// ```
-pub fn persistent_interval_for(requested: u32, refresh_per_pixel: Option<f64>, persistent_shadels: u32, pixels: u64) -> u32 {
-    let Some(per_pixel) = refresh_per_pixel else { return requested.max(1) };
-    let budget = (per_pixel * pixels as f64).max(1.0);
-    let needed = (64.0 * persistent_shadels as f64 / budget).ceil().min(MAX_PERSISTENT_INTERVAL as f64) as u32;
-    requested.max(1).max(needed)
-}
-
-/// Default [`OsHtexOptions::trilinear`]: nearest-level marking and filtering wins at equal time
-/// on every scene of the harness' sweep (BENCHMARKS.md) and lowers the static Cornell box's
-/// converged error too (0.0020 → 0.0017); per-frame error on moving scenes rises 1.1–1.5×.
-pub const DEFAULT_TRILINEAR: bool = false;
-
-/// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
-/// is discontinuous at every edge between faces that are not coplanar, and blending across any
-/// of them only adds error: on meshes lit in a box (64², direct light, `cargo bench --bench
-/// error_split`) the interpolation error falls steadily from 180° to 1° (bunny 0.00135 → 0.00019,
-/// spot 0.00094 → 0.00011, torus 0.0026 → 0.00001, fandisk 0.011 → none measurable). 1° leaves
-/// numerically noisy triangulations of one plane smooth.
-pub const DEFAULT_CREASE_ANGLE: f32 = 1.0;
-
-impl OsHtexOptions {
-    /// The persistent interval a frame of `pixels` pixels runs with, for a persistent layer of
-    /// `persistent_shadels` ([`persistent_interval_for`]).
-    pub fn persistent_interval_at(&self, persistent_shadels: u32, pixels: u64) -> u32 {
-        persistent_interval_for(self.persistent_interval, self.persistent_refresh_per_pixel, persistent_shadels, pixels)
-    }
-
-    pub fn crease(&self) -> CreaseRule {
-        CreaseRule::from_degrees(self.crease_angle)
-    }
-
-    /// How prez marks and the gather reads each pixel's texels.
-    pub fn pixel_filter(&self) -> crate::htex::texture::PixelFilter {
-        crate::htex::texture::PixelFilter { crease: self.crease(), coarse_stochastic: self.coarse_stochastic }
-    }
-
-    /// The Htex layout these options give `scene`: the baked one, else one built now (the
-    /// scene file's or the per-object density, fitted to the virtual extent). os-uv matches its
-    /// density.
-    pub fn layout_for(&self, scene: &Scene) -> Result<BakedLayout, crate::htex::AtlasError> {
-        if let Some(b) = &self.layout {
-            return Ok(b.clone());
-        }
-        let config = AtlasConfig {
-            virtual_extent: self.virtual_extent,
-            texel_density: self.texel_density.unwrap_or(AtlasConfig::default().texel_density),
-            max_quad_resolution: self.max_quad_resolution,
-            ..Default::default()
-        };
-        let rule = if self.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
-        bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {})
-    }
-}
-
-impl Default for OsHtexOptions {
-    fn default() -> Self {
-        OsHtexOptions {
-            pool_slots: None,
-            layout: None,
-            virtual_extent: crate::htex::atlas::DEFAULT_VIRTUAL_EXTENT,
-            texel_density: None,
-            max_quad_resolution: 64,
-            fallback: true,
-            lod_bias: DEFAULT_LOD_BIAS,
-            max_anisotropy: 1.0,
-            crease_angle: DEFAULT_CREASE_ANGLE,
-            shade_interval: DEFAULT_SHADE_INTERVAL,
-            persistent_interval: DEFAULT_PERSISTENT_INTERVAL,
-            persistent_refresh_per_pixel: Some(PERSISTENT_REFRESH_PER_PIXEL),
-            trilinear: DEFAULT_TRILINEAR,
-            whole_shadels: DEFAULT_WHOLE_SHADELS,
-            coarse_stochastic: DEFAULT_COARSE_STOCHASTIC,
-        }
-    }
-}
-
 fn sh(name: &'static str, spirv: &'static [u8]) -> Shader {
     Shader { name, spirv }
 }
 
-pub use crate::render::FEATURE_GI;
+pub use crate::method::FEATURE_GI;
 
 /// Bytes of one ReSTIR GI reservoir (`reservoir.glsl`).
 pub const RESERVOIR_BYTES: u64 = 32;
@@ -343,9 +173,6 @@ impl Plan {
     }
 }
 
-/// Workgroups of 64 that the clear nodes run at most, each invocation clearing a strided run of
-/// words: lavapipe pays per workgroup (512 of them for the occupancy took 0.25–0.35 ms).
-pub(crate) const CLEAR_WORKGROUPS: u32 = 16;
 
 /// Name of os-uv's seam-mask output (u32 per pixel).
 pub const SEAM_MASK: &str = "seam mask";
@@ -388,7 +215,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let pixel_groups = Dispatch::Fixed([width.div_ceil(8), height.div_ceil(8), 1]);
     // Every node takes the frame's push constants (set per frame by the renderer).
     let push = [0u8; std::mem::size_of::<FramePush>()];
-    g.node("clear", sh("clear", shaders::CLEAR))
+    g.node("clear", sh("clear", shaders::CLEAR)).phase(FRONT_PHASE)
         .push_constants(&push)
         .write(&mut occupancy)
         .read_write(&mut frame_state)
@@ -399,7 +226,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),
         (true, Surface::Uv) => sh("prez_uv_raster", shaders::PREZ_UV_RASTER),
     };
-    let mut n = g.node("prez", prez).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats).read(&frame_state);
+    let mut n = g.node("prez", prez).phase(FRONT_PHASE).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats).read(&frame_state);
     if let Some(raster) = &io.raster {
         n = raster.read_by(n);
     }
@@ -409,7 +236,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };
         let feature = (round > 0).then(|| remap_feature(round - 1));
         if round > 0 {
-            g.node(&format!("remap{} mark", round - 1), k.remap_mark)
+            g.node(&format!("remap{} mark", round - 1), k.remap_mark).phase(FRONT_PHASE)
                 .feature(feature.as_deref().unwrap())
                 .push_constants(&push)
                 .read(&vis)
@@ -420,7 +247,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
                 .external()
                 .dispatch_indirect(&args, args::mark(round - 1));
         }
-        let mut n = g.node(&name, sh("allocate", shaders::ALLOCATE)).push_constants(&push).spec(&[options.whole_shadels as u32]).read_write(&mut occupancy).read(&persistent);
+        let mut n = g.node(&name, sh("allocate", shaders::ALLOCATE)).phase(FRONT_PHASE).push_constants(&push).spec(&[options.whole_shadels as u32]).read_write(&mut occupancy).read(&persistent);
         // Round 0 makes the allocation; a remap round updates it in place, so when the round is
         // culled its readers see the allocation as the earlier rounds left it.
         n = if round == 0 {
@@ -443,7 +270,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     }
     // The list of texels to shade; culled with shade when the scene has no lights.
     let mut shade_list = g.buffer("shade list", RgBuffer { size: shade_list::bytes(capacity) }, Lifetime::Transient);
-    g.node("clear shade list", sh("clear_shade_list", shaders::CLEAR_SHADE_LIST))
+    g.node("clear shade list", sh("clear_shade_list", shaders::CLEAR_SHADE_LIST)).phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
         .write(&mut shade_list)
@@ -453,7 +280,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     let mut reservoirs = frame.gi.then(|| g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true }));
     let reservoirs_history = reservoirs.as_ref().map(|r| g.history(r).expect("reservoirs keep history"));
     // Carries or parks every texel not shaded this frame and lists the others for shade.
-    let mut n = g.node("shade select", select)
+    let mut n = g.node("shade select", select).phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
         .spec(&[interval, persistent_interval])
@@ -470,13 +297,13 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .read(&persistent)
         .read_write(&mut shade_list)
         .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
-    let mut n = g.node("shade", shade).feature(FEATURE_LIGHTS).push_constants(&push).spec(&[restir.m_cap.max(1)]).read(&slots).read_write(&mut pool).read_write(stats);
+    let mut n = g.node("shade", shade).phase(SHADING_PHASE).feature(FEATURE_LIGHTS).push_constants(&push).spec(&[restir.m_cap.max(1)]).read(&slots).read_write(&mut pool).read_write(stats);
     if let (Some(r), Some(h)) = (&mut reservoirs, &reservoirs_history) {
         n = n.read_write(r).read(h).read(&page_table_history);
     }
     n.read(&shade_list).external().dispatch_indirect(&shade_list, shade_list::SHADE_ARGS);
     if let Some(r) = &reservoirs {
-        g.node("spatial", k.spatial)
+        g.node("spatial", k.spatial).phase(SHADING_PHASE)
             .feature(FEATURE_GI)
             .push_constants(&push)
             .read(&slots)
@@ -489,7 +316,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             .dispatch_indirect(&shade_list, shade_list::SPATIAL_ARGS);
     }
     let mut seam_mask = (frame.surface == Surface::Uv).then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
-    let mut gather = g.node("gather", k.gather).push_constants(&push).read(&vis).read(&page_table).read(&pool).read(&frame_state).write(&mut io.image).read_write(&mut io.stats);
+    let mut gather = g.node("gather", k.gather).phase(SHADING_PHASE).push_constants(&push).read(&vis).read(&page_table).read(&pool).read(&frame_state).write(&mut io.image).read_write(&mut io.stats);
     if let Some(m) = &mut seam_mask {
         gather = gather.write(m);
     }
@@ -551,7 +378,7 @@ pub struct Plan {
 
 impl Plan {
     /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
-    /// GI runs ([`crate::render::RenderPlan`] decides).
+    /// GI runs (`render::RenderPlan` decides).
     pub fn new(scene: &Scene, options: &OsHtexOptions, (width, height): (u32, u32), gi: bool) -> Result<Self, OptionsError> {
         let baked = options.layout_for(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;

@@ -19,36 +19,19 @@
 //! assert!(compiled.runs("prez") && compiled.runs("spatial"));
 //! ```
 
-pub mod layout;
+pub use shadel_uv::layout;
 
 use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
-use crate::os_htex::{can_overflow, features_for, pool_size, OsHtexOptions, Surface, VtFrame};
-use crate::render::OptionsError;
-use crate::scene::Scene;
-use crate::uv_atlas::{UvSource, TABLE_EMPTY, TABLE_GUTTER};
-use crate::virtual_texture::{filter_levels, persistent_occupancy, used_groups, VtGeometry};
-
-/// Settings of os-uv's parameterization. The virtual-texture settings (pool, lod bias, max
-/// anisotropy, fallback, density, virtual extent) are os-htex's ([`OsHtexOptions`]), so both
-/// methods run at the same ones.
-#[derive(Clone, Debug, Default)]
-pub struct OsUvOptions {
-    /// A layout baked by `shadel bake --param uv` (else one is built at load time).
-    pub layout: Option<UvLayout>,
-    /// Where the charts come from (`--uv-source`).
-    pub source: UvSource,
-    /// Gutter texels around each chart (`--gutter`; None: 2).
-    pub gutter: Option<u32>,
-}
-
-impl OsUvOptions {
-    pub fn gutter(&self) -> u32 {
-        self.gutter.unwrap_or(2)
-    }
-}
+use crate::os_htex::{can_overflow, features_for, pool_size, Surface, VtFrame};
+pub use crate::options::OsUvOptions;
+use crate::options::{OptionsError, OsHtexOptions};
+use shadel_scene::Scene;
+use shadel_uv::atlas::{TABLE_EMPTY, TABLE_GUTTER};
+use shadel_htex::texture::filter_levels;
+use shadel_htex::virtual_texture::{persistent_occupancy, used_groups, VtGeometry};
 
 /// Everything os-uv decides before touching the GPU.
 #[derive(Clone)]
@@ -117,7 +100,7 @@ fn error_chain(e: &dyn std::error::Error) -> String {
 }
 
 /// The Htex layout whose density os-uv matches: the one os-htex would use with `options`.
-pub fn htex_layout_for(scene: &Scene, options: &OsHtexOptions) -> Result<crate::htex::BakedLayout, String> {
+pub fn htex_layout_for(scene: &Scene, options: &OsHtexOptions) -> Result<shadel_htex::BakedLayout, String> {
     options.layout_for(scene).map_err(|e| e.to_string())
 }
 

@@ -5,7 +5,7 @@
 use glam::Vec3;
 
 use super::CpuScene;
-use crate::scene::{CameraFrame, Scene};
+use shadel_scene::{CameraFrame, Scene};
 use crate::shading::{LightList, Rng};
 
 /// Renders direct lighting with `spp` light samples per pixel on all cores.

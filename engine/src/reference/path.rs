@@ -8,7 +8,7 @@
 use glam::Vec3;
 
 use super::CpuScene;
-use crate::scene::{CameraFrame, Scene};
+use shadel_scene::{CameraFrame, Scene};
 use crate::shading::{mis_power, plays_roulette, russian_roulette, LightList, Rng, NO_LIGHT};
 
 /// Settings of a reference render; `Copy + Hash + Eq`, part of the cache key.

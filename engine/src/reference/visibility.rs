@@ -4,7 +4,7 @@
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::{cwbvh::builder::build_cwbvh_from_tris, ray::{Ray, RayHit}, triangle::Triangle, BvhBuildParams};
 
-use crate::scene::{CameraFrame, Scene};
+use shadel_scene::{CameraFrame, Scene};
 use crate::visibility::VisHit;
 
 /// The scene flattened to world-space triangles with one BVH over all of them.
@@ -31,7 +31,7 @@ impl CpuScene {
         let mut ids = Vec::with_capacity(scene.triangle_count());
         let transforms = scene.at_frame(frame);
         let mut first = Vec::with_capacity(scene.instances.len());
-        let winding = transforms.iter().map(crate::scene_data::winding).collect();
+        let winding = transforms.iter().map(crate::shading::winding).collect();
         for (i, inst) in scene.instances.iter().enumerate() {
             first.push(triangles.len() as u32);
             let mesh = &scene.meshes[inst.mesh as usize];

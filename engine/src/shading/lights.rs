@@ -2,7 +2,7 @@
 
 use glam::{Mat4, Vec3};
 
-use crate::scene::Scene;
+use shadel_scene::Scene;
 
 /// Rec.709 luminance.
 #[inline]
@@ -99,7 +99,7 @@ impl LightList {
                     continue;
                 }
                 let [a, mut b, mut c] = tri.map(|v| t.transform_point3(mesh.positions[v as usize]));
-                if crate::scene_data::winding(t) < 0.0 {
+                if super::winding(t) < 0.0 {
                     // A mirroring transform keeps front faces (glTF): the emitting side is
                     // cross(c − a, b − a).
                     std::mem::swap(&mut b, &mut c);

@@ -8,6 +8,16 @@ mod random;
 pub use lights::{luminance, mis_power, GpuLight, LightList, LightSample, NeeSample, NO_LIGHT};
 pub use random::{offset_ray, offset_scale, pcg_hash, Rng};
 
+/// +1, or −1 for a mirroring transform: the factor that turns the cross product of world-space
+/// triangle edges into the front-face normal (ARCHITECTURE §6).
+pub fn winding(t: &glam::Mat4) -> f32 {
+    if t.determinant() < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
 /// `bounces` value that means no limit: paths end by Russian roulette.
 pub const BOUNCES_UNBOUNDED: u32 = u32::MAX;
 

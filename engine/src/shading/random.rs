@@ -53,7 +53,7 @@ pub fn offset_ray(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
 /// from 10⁻⁴ to 10⁵ (`tests/stiff_cases.rs`; with the constants fixed, −3 % at 10⁵ and +3 % at
 /// 10⁻⁴). The price: in a scene that spans far more than its objects (a unit object at the origin
 /// beside one 10⁴ away) the near-origin offsets grow with the span.
-pub fn offset_scale(scene: &crate::scene::Scene) -> f32 {
+pub fn offset_scale(scene: &shadel_scene::Scene) -> f32 {
     let (mut lo, mut hi) = (scene.camera.eye, scene.camera.eye);
     for (inst, t) in scene.instances.iter().zip(scene.at_frame(0)) {
         for p in &scene.meshes[inst.mesh as usize].positions {

@@ -4,11 +4,17 @@ use std::ffi::{c_char, CStr};
 
 use ash::{ext, vk};
 
-use super::probe::cstr_array;
 use super::{GpuError, VkResultExt};
 use crate::gpu::canary::{debug_callback, Canary};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// A name from one of Vulkan's fixed-size, NUL-terminated `char` arrays (layer, extension and
+/// device names), read up to its NUL or, should a driver leave none, to the array's end.
+pub(super) fn cstr_array(raw: &[c_char]) -> String {
+    let bytes: Vec<u8> = raw.iter().take_while(|&&c| c != 0).map(|&c| c as u8).collect();
+    String::from_utf8_lossy(&bytes).into_owned()
+}
 
 pub(super) fn load_entry() -> Result<ash::Entry, GpuError> {
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))

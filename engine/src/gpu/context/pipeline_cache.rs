@@ -11,7 +11,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::hashing::checksum;
+use shadel_scene::hashing::checksum;
 use ash::vk;
 
 const MAGIC: &[u8; 8] = b"SHDLPCv2";
@@ -97,7 +97,7 @@ pub(crate) fn save(device: &ash::Device, cache: vk::PipelineCache, path: Option<
         Ok(d) if !d.is_empty() => d,
         _ => return,
     };
-    let written = path.parent().map_or(Ok(()), std::fs::create_dir_all).and_then(|_| crate::atomic_file::write(path, &frame(&data)));
+    let written = path.parent().map_or(Ok(()), std::fs::create_dir_all).and_then(|_| shadel_scene::atomic_file::write(path, &frame(&data)));
     if let Err(e) = written {
         log::warn!("pipeline cache {} not written: {e}", path.display());
     }

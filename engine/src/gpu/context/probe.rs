@@ -1,11 +1,11 @@
 //! What a physical device offers and lacks for shadel: extensions, features, limits.
 
-use std::ffi::{c_char, CStr};
+use std::ffi::CStr;
 use std::fmt;
 
 use ash::{khr, vk};
 
-use super::instance::{create_instance, load_entry};
+use super::instance::{create_instance, cstr_array, load_entry};
 use super::{GpuError, VkResultExt};
 use crate::gpu::canary::Canary;
 
@@ -166,10 +166,6 @@ impl FeatureChain {
         };
         self.ray_query = vk::PhysicalDeviceRayQueryFeaturesKHR { ray_query: on, p_next: pr, ..Default::default() };
     }
-}
-
-pub(super) fn cstr_array(raw: &[c_char]) -> String {
-    unsafe { CStr::from_ptr(raw.as_ptr()) }.to_string_lossy().into_owned()
 }
 
 /// Inspects one physical device: name, driver, API version, extensions, features and limits.

@@ -7,9 +7,9 @@
 //! let dir = std::env::temp_dir().join(format!("shadel-atomic-doc-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir).unwrap();
 //! let path = dir.join("out.txt");
-//! shadel_engine::atomic_file::write(&path, b"hello").unwrap();
+//! shadel_scene::atomic_file::write(&path, b"hello").unwrap();
 //! assert_eq!(std::fs::read(&path).unwrap(), b"hello");
-//! assert!(shadel_engine::atomic_file::write(&dir, b"x").is_err(), "a folder is not replaced");
+//! assert!(shadel_scene::atomic_file::write(&dir, b"x").is_err(), "a folder is not replaced");
 //! ```
 
 use std::io;
@@ -67,7 +67,7 @@ pub fn write_all_chunked(file: &mut impl io::Write, bytes: &[u8]) -> io::Result<
 /// the folder describes one run. Other files in the folder are left alone.
 ///
 /// ```
-/// use shadel_engine::atomic_file::OutputDir;
+/// use shadel_scene::atomic_file::OutputDir;
 /// let target = std::env::temp_dir().join(format!("shadel-outdir-doc-{}", std::process::id()));
 /// let out = OutputDir::new(&target).unwrap();
 /// std::fs::write(out.file("a.txt"), b"new").unwrap();

@@ -2,10 +2,10 @@
 //! vertex, at every level, on generated meshes (closed, open, high valence).
 
 use glam::Vec3;
-use shadel_engine::htex::{verify::verify_mesh, HalfedgeMesh, MeshOptions};
-use shadel_engine::scene::generate;
+use shadel_htex::{verify::verify_mesh, HalfedgeMesh, MeshOptions};
+use shadel_scene::generate;
 
-fn halfedge(mesh: &shadel_engine::scene::Mesh) -> HalfedgeMesh {
+fn halfedge(mesh: &shadel_scene::Mesh) -> HalfedgeMesh {
     let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
     let (m, _) = HalfedgeMesh::build(&mesh.positions, &faces, &MeshOptions::default());
     m.check().unwrap();
@@ -34,9 +34,9 @@ fn generated_meshes_are_seamless_at_every_level() {
 #[test]
 fn the_crease_aware_filter_does_not_blend_across_a_fold() {
     use glam::{Vec2, Vec4};
-    use shadel_engine::htex::chart::{quad_to_halfedge, ChartPoint};
-    use shadel_engine::htex::texture::{face_charts, filter_taps};
-    use shadel_engine::htex::{CreaseRule, HtexTexture};
+    use shadel_htex::chart::{quad_to_halfedge, ChartPoint};
+    use shadel_htex::texture::{face_charts, filter_taps};
+    use shadel_htex::{CreaseRule, HtexTexture};
     let positions = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
     // A = (0, 1, 2) in the z = 0 plane, B = (1, 0, 3) in the y = 0 plane, sharing edge 0–1.
     let (m, _) = HalfedgeMesh::build(&positions, &[vec![0, 1, 2], vec![1, 0, 3]], &MeshOptions { weld: false, ..Default::default() });
@@ -91,10 +91,10 @@ fn the_crease_aware_filter_does_not_blend_across_a_fold() {
 fn face_filter_equals_the_filter_bit_for_bit() {
     use glam::{Vec2, Vec4};
     use rand::{Rng, SeedableRng};
-    use shadel_engine::htex::chart::ChartPoint;
-    use shadel_engine::htex::texture::FaceFilter;
-    use shadel_engine::htex::verify::smooth_random;
-    use shadel_engine::htex::{CreaseRule, HtexTexture};
+    use shadel_htex::chart::ChartPoint;
+    use shadel_htex::texture::FaceFilter;
+    use shadel_htex::verify::smooth_random;
+    use shadel_htex::{CreaseRule, HtexTexture};
     let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
     let mut compared = 0;
     for (mesh, log2) in [(generate::sphere("sphere", 5, 9, |_| 1.0), 3), (generate::plane(3), 2), (generate::blob(6), 3)] {

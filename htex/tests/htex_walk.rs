@@ -4,14 +4,14 @@
 
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
-use shadel_engine::htex::chart::{position, ChartPoint};
-use shadel_engine::htex::walk::walk;
-use shadel_engine::htex::{HalfedgeMesh, MeshOptions};
-use shadel_engine::scene::generate;
+use shadel_htex::chart::{position, ChartPoint};
+use shadel_htex::walk::walk;
+use shadel_htex::{HalfedgeMesh, MeshOptions};
+use shadel_scene::generate;
 
 fn meshes() -> Vec<(&'static str, HalfedgeMesh)> {
     let build = |positions: &[Vec3], faces: Vec<Vec<u32>>| HalfedgeMesh::build(positions, &faces, &MeshOptions::default()).0;
-    let tris = |m: &shadel_engine::scene::Mesh| m.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>();
+    let tris = |m: &shadel_scene::Mesh| m.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>();
     let sphere = generate::sphere("s", 8, 16, |_| 1.0);
     let plane = generate::plane(4);
     let n = 1000u32;

@@ -1,10 +1,15 @@
-//! Scenes: cameras, meshes, materials and instances, loaded from TOML scene files (ARCHITECTURE §7)
-//! with meshes from OBJ files or named generators.
+//! shadel-scene: scenes on the CPU. Cameras, meshes, materials and instances, loaded from TOML
+//! scene files (`docs/ARCHITECTURE.md` §7) with meshes from OBJ or glTF files or named
+//! generators; plus the two small services every crate above needs for files: content hashes
+//! ([`hashing`]) and outputs written atomically ([`atomic_file`]). Nothing here links Vulkan.
 //!
 //! ```no_run
-//! let scene = shadel_engine::scene::Scene::load("scenes/cornell.toml").unwrap();
+//! let scene = shadel_scene::Scene::load("scenes/cornell.toml").unwrap();
 //! println!("{} instances, {} triangles", scene.instances.len(), scene.triangle_count());
 //! ```
+
+pub mod atomic_file;
+pub mod hashing;
 
 mod camera;
 mod file;
@@ -288,8 +293,9 @@ impl Material {
 }
 
 impl Scene {
-    /// Loads a TOML scene file (ARCHITECTURE §7), or a glTF file (.gltf, .glb) as a scene by
-    /// itself. Every material passes [`Material::validate`].
+    /// Loads a TOML scene file (ARCHITECTURE §7), or a mesh file as a scene by itself: glTF
+    /// (.gltf, .glb) with its nodes, or OBJ (.obj) with every group an object at the identity
+    /// transform (camera framing the bounds). Every material passes [`Material::validate`].
     pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
         let path = path.as_ref();
         let mut scene = Self::load_unchecked(path)?;
@@ -361,6 +367,14 @@ impl Scene {
                     ..Default::default()
                 };
                 scene.camera = camera.unwrap_or_else(|| scene.framing_camera());
+                Ok(scene)
+            }
+            Some("obj") => {
+                let (meshes, materials, textures) = load_obj(path)?;
+                let instances = (0..meshes.len() as u32).map(|mesh| Instance { mesh, transform: Mat4::IDENTITY, texel_density: None }).collect();
+                let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let mut scene = Scene { name, meshes, materials, textures, instances, ..Default::default() };
+                scene.camera = scene.framing_camera();
                 Ok(scene)
             }
             _ => file::load_scene(path),

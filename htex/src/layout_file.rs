@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-pub use crate::hashing::checksum;
-use crate::hashing::Checksum;
+pub use shadel_scene::hashing::checksum;
+use shadel_scene::hashing::Checksum;
 
 use super::atlas::{AtlasConfig, AtlasLayout, ObjectLayout};
 use super::mesh::{HalfedgeMesh, MeshReport, NONE};
@@ -84,7 +84,7 @@ fn header(magic: [u8; 8], version: u32, payload_len: usize, checksum: u64) -> [u
 }
 
 /// A file's bytes: the [`header`], then the payload (the container every baked layout file uses).
-pub(crate) fn seal(magic: [u8; 8], version: u32, payload: &Writer) -> Vec<u8> {
+pub fn seal(magic: [u8; 8], version: u32, payload: &Writer) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + payload.len());
     out.extend_from_slice(&header(magic, version, payload.len(), payload.checksum()));
     payload.parts.iter().for_each(|part| out.extend_from_slice(part));
@@ -95,21 +95,21 @@ pub(crate) fn seal(magic: [u8; 8], version: u32, payload: &Writer) -> Vec<u8> {
 /// into one buffer (a 2 M-triangle layout is 118 MB, mostly the mesh's own arrays): the checksum
 /// runs on one core while the payload's parts are written on another, then the header goes in
 /// front.
-pub(crate) fn write_sealed(
+pub fn write_sealed(
     path: &Path,
     magic: [u8; 8],
     version: u32,
     payload: &Writer,
 ) -> Result<(), LayoutFileError> {
     use std::io::{Seek, SeekFrom, Write};
-    crate::atomic_file::write_with(path, |tmp| -> std::io::Result<()> {
+    shadel_scene::atomic_file::write_with(path, |tmp| -> std::io::Result<()> {
         let mut file = std::fs::File::create(tmp)?;
         let (checksum, written) = rayon::join(
             || payload.checksum(),
             || -> std::io::Result<std::fs::File> {
                 file.seek(SeekFrom::Start(HEADER as u64))?;
                 for part in &payload.parts {
-                    crate::atomic_file::write_all_chunked(&mut file, part)?;
+                    shadel_scene::atomic_file::write_all_chunked(&mut file, part)?;
                 }
                 Ok(file)
             },
@@ -127,7 +127,7 @@ pub(crate) fn write_sealed(
 
 /// The payload of a [`seal`]ed file after checking magic, version, length and checksum; `kind`
 /// names what the file should be in the bad-magic error.
-pub(crate) fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: u32, kind: &'static str) -> Result<&'a [u8], LayoutFileError> {
+pub fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: u32, kind: &'static str) -> Result<&'a [u8], LayoutFileError> {
     let p = || path.to_path_buf();
     if bytes.len() < 8 || bytes[..8] != magic {
         return Err(LayoutFileError::BadMagic { path: p(), kind });
@@ -155,7 +155,7 @@ pub(crate) fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: 
 }
 
 /// A layout file's bytes, the io error naming the file.
-pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LayoutFileError> {
+pub fn read_file(path: &Path) -> Result<Vec<u8>, LayoutFileError> {
     std::fs::read(path).map_err(|source| LayoutFileError::Io { path: path.into(), source })
 }
 
@@ -163,7 +163,7 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LayoutFileError> {
 /// owned parts, large arrays borrowed from their owner where the machine is little-endian (no
 /// copy of the mesh's arrays).
 #[derive(Default)]
-pub(crate) struct Writer<'a> {
+pub struct Writer<'a> {
     parts: Vec<std::borrow::Cow<'a, [u8]>>,
 }
 
@@ -175,24 +175,24 @@ impl<'a> Writer<'a> {
             _ => self.parts.push(std::borrow::Cow::Owned(bytes.to_vec())),
         }
     }
-    pub(crate) fn u32(&mut self, v: u32) {
+    pub fn u32(&mut self, v: u32) {
         self.put(&v.to_le_bytes());
     }
-    pub(crate) fn u64(&mut self, v: u64) {
+    pub fn u64(&mut self, v: u64) {
         self.put(&v.to_le_bytes());
     }
-    pub(crate) fn f32(&mut self, v: f32) {
+    pub fn f32(&mut self, v: f32) {
         self.put(&v.to_le_bytes());
     }
-    pub(crate) fn f64(&mut self, v: f64) {
+    pub fn f64(&mut self, v: f64) {
         self.put(&v.to_le_bytes());
     }
-    pub(crate) fn u32s(&mut self, v: &'a [u32]) {
+    pub fn u32s(&mut self, v: &'a [u32]) {
         self.u32(v.len() as u32);
         self.le_words(v);
     }
     /// `v`'s words in little-endian order, borrowed where the machine is little-endian.
-    pub(crate) fn le_words<T: bytemuck::Pod>(&mut self, v: &'a [T]) {
+    pub fn le_words<T: bytemuck::Pod>(&mut self, v: &'a [T]) {
         let bytes: &[u8] = bytemuck::cast_slice(v);
         if cfg!(target_endian = "little") {
             self.bytes(bytes);
@@ -201,27 +201,27 @@ impl<'a> Writer<'a> {
         }
     }
     /// Like [`Writer::u32s`], for words made for the file.
-    pub(crate) fn u32s_owned(&mut self, v: Vec<u32>) {
+    pub fn u32s_owned(&mut self, v: Vec<u32>) {
         self.u32(v.len() as u32);
         self.parts.push(le_copy(bytemuck::cast_slice(&v)).into());
     }
     /// Raw bytes, borrowed when large.
-    pub(crate) fn bytes(&mut self, bytes: &'a [u8]) {
+    pub fn bytes(&mut self, bytes: &'a [u8]) {
         if bytes.len() >= 4096 {
             self.parts.push(bytes.into());
         } else {
             self.put(bytes);
         }
     }
-    pub(crate) fn str(&mut self, s: &str) {
+    pub fn str(&mut self, s: &str) {
         self.u32(s.len() as u32);
         self.put(s.as_bytes());
     }
-    pub(crate) fn len(&self) -> usize {
+    pub fn len(&self) -> usize {
         self.parts.iter().map(|p| p.len()).sum()
     }
     /// The [`Checksum`] of the parts' concatenation.
-    pub(crate) fn checksum(&self) -> u64 {
+    pub fn checksum(&self) -> u64 {
         let mut c = Checksum::default();
         self.parts.iter().for_each(|part| c.update(part));
         c.finish()
@@ -239,14 +239,14 @@ fn le_copy(bytes: &[u8]) -> Vec<u8> {
 }
 
 /// Reads a payload with every count bounded by the bytes left; errors name the field and offset.
-pub(crate) struct Reader<'a> {
-    pub(crate) bytes: &'a [u8],
-    pub(crate) at: usize,
-    pub(crate) path: &'a Path,
+pub struct Reader<'a> {
+    pub bytes: &'a [u8],
+    pub at: usize,
+    pub path: &'a Path,
 }
 
 impl<'a> Reader<'a> {
-    pub(crate) fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], LayoutFileError> {
+    pub fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], LayoutFileError> {
         if self.bytes.len() - self.at < n {
             return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what} at byte {}", HEADER + self.at) });
         }
@@ -254,32 +254,32 @@ impl<'a> Reader<'a> {
         self.at += n;
         Ok(s)
     }
-    pub(crate) fn u32(&mut self, what: &str) -> Result<u32, LayoutFileError> {
+    pub fn u32(&mut self, what: &str) -> Result<u32, LayoutFileError> {
         Ok(u32::from_le_bytes(self.take(4, what)?.try_into().unwrap()))
     }
-    pub(crate) fn u64(&mut self, what: &str) -> Result<u64, LayoutFileError> {
+    pub fn u64(&mut self, what: &str) -> Result<u64, LayoutFileError> {
         Ok(u64::from_le_bytes(self.take(8, what)?.try_into().unwrap()))
     }
-    pub(crate) fn f32(&mut self, what: &str) -> Result<f32, LayoutFileError> {
+    pub fn f32(&mut self, what: &str) -> Result<f32, LayoutFileError> {
         Ok(f32::from_le_bytes(self.take(4, what)?.try_into().unwrap()))
     }
-    pub(crate) fn f64(&mut self, what: &str) -> Result<f64, LayoutFileError> {
+    pub fn f64(&mut self, what: &str) -> Result<f64, LayoutFileError> {
         Ok(f64::from_le_bytes(self.take(8, what)?.try_into().unwrap()))
     }
     /// A count of `elem`-byte items, checked against the bytes left before anything is allocated.
-    pub(crate) fn count(&mut self, elem: usize, what: &str) -> Result<usize, LayoutFileError> {
+    pub fn count(&mut self, elem: usize, what: &str) -> Result<usize, LayoutFileError> {
         let n = self.u32(what)? as usize;
         if n.saturating_mul(elem) > self.bytes.len() - self.at {
             return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what}: {n} items do not fit the file") });
         }
         Ok(n)
     }
-    pub(crate) fn u32s(&mut self, what: &str) -> Result<Vec<u32>, LayoutFileError> {
+    pub fn u32s(&mut self, what: &str) -> Result<Vec<u32>, LayoutFileError> {
         let n = self.count(4, what)?;
         let raw = self.take(4 * n, what)?;
         Ok(raw.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect())
     }
-    pub(crate) fn str(&mut self, what: &str) -> Result<String, LayoutFileError> {
+    pub fn str(&mut self, what: &str) -> Result<String, LayoutFileError> {
         let n = self.count(1, what)?;
         let raw = self.take(n, what)?;
         String::from_utf8(raw.to_vec()).map_err(|_| LayoutFileError::Invalid { path: self.path.into(), what: format!("{what} is not UTF-8") })
@@ -410,7 +410,7 @@ impl BakedLayout {
 
     /// Whether this layout was baked from `scene`'s geometry: one object per instance, each with
     /// the triangle count and [`source_hash`] of the instance's mesh. The error names the object.
-    pub fn check_scene(&self, scene: &crate::scene::Scene) -> Result<(), String> {
+    pub fn check_scene(&self, scene: &shadel_scene::Scene) -> Result<(), String> {
         if self.objects.len() != scene.instances.len() {
             return Err(format!("the layout has {} objects, the scene {} instances: bake the layout from this scene", self.objects.len(), scene.instances.len()));
         }
@@ -438,7 +438,7 @@ impl BakedLayout {
         Self::from_bytes(&read_file(path)?, path)
     }
 
-    /// Writes the file atomically ([`crate::atomic_file`]: a uniquely named temporary file in the
+    /// Writes the file atomically ([`shadel_scene::atomic_file`]: a uniquely named temporary file in the
     /// same folder, then a rename; a target that is not a regular file is refused).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LayoutFileError> {
         write_sealed(path.as_ref(), MAGIC, VERSION, &self.payload())

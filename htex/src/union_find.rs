@@ -2,7 +2,7 @@
 //! and corner fans and the raster's closed-solid test group vertices and halfedges with it.
 //!
 //! ```
-//! use shadel_engine::union_find::DisjointSets;
+//! use shadel_htex::union_find::DisjointSets;
 //! let mut sets = DisjointSets::new(5);
 //! sets.union(3, 1);
 //! sets.union(4, 3);

@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use shadel_engine::htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, LayoutFileError, MeshOptions};
-use shadel_engine::scene::{load_obj, Scene, SceneError};
+use shadel_htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, LayoutFileError, MeshOptions};
+use shadel_scene::{load_obj, Scene, SceneError};
 
 fn tmp(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("shadel-test-{}-{name}", std::process::id()));
@@ -183,7 +183,7 @@ fn all_degenerate_object_is_an_error() {
     for (name, text) in [("collinear.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"), ("point.obj", "v 1 1 1\nv 1.00000001 1 1\nv 1 1.00000001 1\nf 1 2 3\nf 3 2 1\n")] {
         let p = tmp(name, text);
         let (meshes, materials, textures) = load_obj(&p).unwrap();
-        let instances = vec![shadel_engine::scene::Instance { mesh: 0, transform: glam::Mat4::IDENTITY, texel_density: None }];
+        let instances = vec![shadel_scene::Instance { mesh: 0, transform: glam::Mat4::IDENTITY, texel_density: None }];
         let scene = Scene { name: name.into(), meshes, materials, textures, instances, ..Default::default() };
         let e = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig::default(), DensityRule::PerObject, |_, _, _| {}).unwrap_err().to_string();
         assert!(e.contains("no face left to shade") && e.contains("degenerate"), "{name}: {e}");
@@ -211,7 +211,7 @@ fn virtual_extent_and_resolutions_are_range_checked() {
     let mut bytes = baked.to_bytes();
     const HEADER: usize = 32;
     bytes[HEADER..HEADER + 4].copy_from_slice(&(1u32 << 31).to_le_bytes());
-    let sum = shadel_engine::htex::layout_file::checksum(&bytes[HEADER..]);
+    let sum = shadel_htex::layout_file::checksum(&bytes[HEADER..]);
     bytes[24..32].copy_from_slice(&sum.to_le_bytes());
     let e = BakedLayout::from_bytes(&bytes, std::path::Path::new("big.htexl")).unwrap_err().to_string();
     assert!(e.contains("big.htexl") && e.contains("virtual extent 2147483648"), "{e}");

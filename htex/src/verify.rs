@@ -6,6 +6,7 @@
 use glam::{Vec2, Vec3, Vec4};
 
 use super::chart::to_next;
+use super::layout_file::BakedLayout;
 use super::mesh::{HalfedgeMesh, NONE};
 use super::texture::{corner_groups, CreaseRule, FaceFilter, HtexTexture};
 
@@ -134,9 +135,22 @@ pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture
     SeamStats { max: acc.max, mean: if acc.pairs == 0 { 0.0 } else { acc.sum / acc.pairs as f64 }, pairs: acc.pairs }
 }
 
-/// Bakes world position and a smooth random function at 2^`base_log2` and checks every level.
+/// Bakes position and a smooth random function at 2^`base_log2` and checks every level.
+///
+/// The mesh is checked moved to its bounds' centre: continuity does not depend on where the mesh
+/// lies, but f32 does. A small mesh far from the origin (a 0.1-unit sphere at 10⁴) would
+/// otherwise interpolate its surface points to a few ULPs of 10⁴, 1 % of its own size, and
+/// report that as a seam.
 pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
-    let (lo, hi) = crate::scene::bounds(&mesh.positions);
+    let (lo, hi) = shadel_scene::bounds(&mesh.positions);
+    let centre = 0.5 * (lo + hi);
+    let centred;
+    let mesh = if centre.abs().max_element() > 0.0 && centre.is_finite() {
+        centred = HalfedgeMesh { positions: mesh.positions.iter().map(|&p| p - centre).collect(), ..mesh.clone() };
+        &centred
+    } else {
+        mesh
+    };
     let extent = (hi - lo).max_element().max(1e-30);
     let pos = |p: Vec3| p.extend(0.0);
     let rnd = smooth_random(17, extent);
@@ -149,4 +163,37 @@ pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
     (0..a.levels.len() as u32)
         .map(|l| check_level(mesh, [(&a, range_pos), (&b, Vec4::splat(2.0))], l))
         .collect()
+}
+
+/// The seam check of one object of a baked layout ([`verify_layout`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectSeams {
+    pub name: String,
+    /// The quad resolution checked at level 0 (log2): the object's own, capped so that the test
+    /// signals fit a few million texels (continuity does not depend on the resolution ≥ 2).
+    pub base_log2: u32,
+    /// Per level, finest first.
+    pub levels: Vec<SeamStats>,
+}
+
+impl ObjectSeams {
+    /// All levels together.
+    pub fn total(&self) -> SeamStats {
+        self.levels.iter().fold(SeamStats::default(), |a, &b| a.merge(b))
+    }
+}
+
+/// Checks every object of `layout` (what `shadel bake --verify` prints); `progress(done)` is
+/// called after each object.
+pub fn verify_layout(layout: &BakedLayout, mut progress: impl FnMut(usize)) -> Vec<ObjectSeams> {
+    let mut out = Vec::with_capacity(layout.objects.len());
+    for (k, o) in layout.objects.iter().enumerate() {
+        let mut base_log2 = o.layout.quad_log2.max(1);
+        while base_log2 > 1 && (o.mesh.edge_count() as u64) << (2 * base_log2) > 4 << 20 {
+            base_log2 -= 1;
+        }
+        out.push(ObjectSeams { name: o.name.clone(), base_log2, levels: verify_mesh(&o.mesh, base_log2) });
+        progress(k + 1);
+    }
+    out
 }

@@ -4,9 +4,9 @@
 //! persistent layer). Every function here is the CPU twin of `shaders_glsl/include/vt.glsl`,
 //! `prez.comp` and `allocate.comp`.
 
-use crate::htex::chart::ChartPoint;
-use crate::htex::texture::PixelFilter;
-use crate::htex::{AtlasLayout, HalfedgeMesh, ObjectLayout};
+use crate::chart::ChartPoint;
+use crate::texture::PixelFilter;
+use crate::{AtlasLayout, HalfedgeMesh, ObjectLayout};
 use glam::{Vec2, Vec3};
 
 
@@ -81,7 +81,7 @@ fn beside_persistent(total: u32, persistent: u32, capacity: u32) -> (u32, u32) {
 /// more than needed (the next frame steps back: [`start_bias`]). Twin of `vt_remap_bias`.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::{remap_bias, REMAP_FINAL_BIAS};
+/// use shadel_htex::virtual_texture::{remap_bias, REMAP_FINAL_BIAS};
 /// assert_eq!(remap_bias(0, 0, 2, 150, 50, 120), 1); // 100 slots into 70: one level
 /// assert_eq!(remap_bias(0, 0, 2, 1050, 50, 120), 2); // 1 000 into 70: two (÷16)
 /// assert_eq!(remap_bias(1, 1, 2, 150, 50, 120), REMAP_FINAL_BIAS); // the last round
@@ -107,7 +107,7 @@ pub const MAX_LEVELS: u32 = 8;
 /// (at most what a level finer asks) beside the persistent layer. Twin of `vt_finer_fits`.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::finer_fits;
+/// use shadel_htex::virtual_texture::finer_fits;
 /// assert!(finer_fits(60, 50, 100)); // 10 slots, 4 × 10 ≤ 50 free
 /// assert!(!finer_fits(70, 50, 100)); // 20 slots: 80 would not fit
 /// ```
@@ -136,7 +136,7 @@ pub fn finer_hold(bias: u32) -> u32 {
 /// the hold counted down. Twin of `vt_start_bias`.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::{finer_hold, start_bias, REMAP_FINAL_BIAS};
+/// use shadel_htex::virtual_texture::{finer_hold, start_bias, REMAP_FINAL_BIAS};
 /// assert_eq!(start_bias(0, true, 0), (0, 0));
 /// assert_eq!(start_bias(3, false, 0), (3, 0));
 /// assert_eq!(start_bias(3, true, 0), (2, 0));
@@ -166,16 +166,6 @@ pub fn texel_lod(lod: f32, trilinear: bool) -> f32 {
     } else {
         (lod + 0.5).floor()
     }
-}
-
-/// The levels the trilinear filter reads at `lod` (after bias), and the blend weight.
-#[inline]
-pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
-    let max = levels.saturating_sub(1) as f32;
-    let lod = if lod.is_finite() { lod.clamp(0.0, max) } else { 0.0 };
-    let l0 = lod.floor() as u32;
-    let t = lod - l0 as f32;
-    (l0, (t > 0.0 && l0 + 1 < levels).then_some(l0 + 1))
 }
 
 /// Calls `mark(group, bit)` for every shadel that a pixel at `p` with `lod` reads: the texels of
@@ -248,7 +238,7 @@ pub fn shadel_owners(rects: &[VtRect], vt: &VtGeometry) -> Vec<u32> {
 /// it read every level of every object at once.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::{full_occupancy, VtGeometry, VtRect};
+/// use shadel_htex::virtual_texture::{full_occupancy, VtGeometry, VtRect};
 /// let vt = VtGeometry { extent: 1024 };
 /// // 20 × 4 texels from (4, 0): shadel columns 0..=2 of the first row, all in group 0.
 /// let r = VtRect { object: 0, level: 0, origin: [4, 0], size: [20, 4], coarsest: false };
@@ -279,7 +269,7 @@ pub fn persistent_occupancy(rects: &[VtRect], vt: &VtGeometry) -> Vec<u64> {
 /// allocate) stop there, since no shadel below the atlas's last row can be marked.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::{used_groups, VtGeometry, VtRect};
+/// use shadel_htex::virtual_texture::{used_groups, VtGeometry, VtRect};
 /// let vt = VtGeometry { extent: 1024 }; // 16 × 16 groups of 64 × 64 texels
 /// let r = VtRect { object: 0, level: 0, origin: [0, 64], size: [512, 80], coarsest: true };
 /// assert_eq!(used_groups(&[r], &vt), 3 * 16); // rows 64..144 end in the third row of groups
@@ -344,7 +334,7 @@ pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32)
 /// alone (a grazing view) does not make the gather draw one tap. Mirrors prez's `stored_lod`.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::stored_lod;
+/// use shadel_htex::virtual_texture::stored_lod;
 /// assert_eq!(stored_lod((5.2, 3.0), 4, false, true), 4.0);
 /// assert_eq!(stored_lod((5.2, 2.9), 4, false, true), 3.0);
 /// assert_eq!(stored_lod((5.2, 3.0), 4, false, false), 3.0);
@@ -474,7 +464,7 @@ pub enum TexelAction {
 /// so no pixel ever shows irradiance older than `shade_interval` frames.
 ///
 /// ```
-/// use shadel_engine::virtual_texture::{texel_action, TexelAction, TexelState};
+/// use shadel_htex::virtual_texture::{texel_action, TexelAction, TexelState};
 /// // Every frame is every shadel's turn at interval 1: a seen texel is shaded.
 /// assert_eq!(texel_action(7, 3, true, false, Some(TexelState::Carried), (1, 8), false), (TexelAction::Shade, TexelState::Shaded));
 /// // A texel nobody reads outside the persistent layer is carried, its irradiance no longer final.

@@ -28,7 +28,7 @@ pub fn level_resolution(base_log2: u32, level: u32) -> u32 {
 /// side at a grazing view, a red wall onto the floor it meets).
 ///
 /// ```
-/// use shadel_engine::htex::CreaseRule;
+/// use shadel_htex::CreaseRule;
 /// assert!(CreaseRule::from_degrees(45.0).is_crease(glam::Vec3::X, glam::Vec3::Y));
 /// assert!(!CreaseRule::SMOOTH.is_crease(glam::Vec3::X, -glam::Vec3::X));
 /// ```
@@ -195,14 +195,25 @@ pub fn filter_taps(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r:
     taps
 }
 
+/// The levels the trilinear filter reads at `lod` (after bias): the level below it and, where
+/// `lod` is not a whole level, the one above.
+#[inline]
+pub fn filter_levels(lod: f32, levels: u32) -> (u32, Option<u32>) {
+    let max = levels.saturating_sub(1) as f32;
+    let lod = if lod.is_finite() { lod.clamp(0.0, max) } else { 0.0 };
+    let l0 = lod.floor() as u32;
+    let t = lod - l0 as f32;
+    (l0, (t > 0.0 && l0 + 1 < levels).then_some(l0 + 1))
+}
+
 /// Whether a pixel at `lod` (after every bias; prez stores `levels` for such a pixel,
-/// [`crate::virtual_texture::stored_lod`]) reads one texel instead of filtering: its footprint
+/// `virtual_texture::stored_lod`) reads one texel instead of filtering: its footprint
 /// spans at least one of the object's coarsest texels along every axis, so one tap drawn by
 /// the filter's weights each frame ([`Taps::pick`]) averages to the filter over frames. Mirrors
 /// `htex_coarse_one_tap`.
 ///
 /// ```
-/// use shadel_engine::htex::texture::coarse_one_tap;
+/// use shadel_htex::texture::coarse_one_tap;
 /// assert!(!coarse_one_tap(3, 2.9) && coarse_one_tap(3, 3.0) && !coarse_one_tap(3, f32::NAN));
 /// ```
 #[inline]
@@ -234,7 +245,7 @@ impl PixelFilter {
             }
             return;
         }
-        let (l0, l1) = crate::virtual_texture::filter_levels(lod, levels);
+        let (l0, l1) = filter_levels(lod, levels);
         for level in std::iter::once(l0).chain(l1) {
             for &(e, i, j, _) in filter_taps(mesh, &charts, level_resolution(base_log2, level)).iter() {
                 read(level, e, i, j);

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
-use shadel_engine::scene::load_obj;
+use shadel_scene::load_obj;
 
 /// A small deterministic generator (no dependency): xorshift64*.
 struct Rng(u64);

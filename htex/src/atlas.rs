@@ -132,7 +132,7 @@ pub const AUTO_TEXELS_PER_DIAGONAL: f32 = 1024.0;
 
 /// 1024 texels along the diagonal of the world-space bounds of `instances` (the config's
 /// default for empty or degenerate bounds).
-fn density_over<'a>(scene: &crate::scene::Scene, instances: impl IntoIterator<Item = &'a crate::scene::Instance>) -> f32 {
+fn density_over<'a>(scene: &shadel_scene::Scene, instances: impl IntoIterator<Item = &'a shadel_scene::Instance>) -> f32 {
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for inst in instances {
         for p in &scene.meshes[inst.mesh as usize].positions {
@@ -152,14 +152,14 @@ fn density_over<'a>(scene: &crate::scene::Scene, instances: impl IntoIterator<It
 /// The automatic density of instance `i`: its own override, else 1024 texels along the diagonal
 /// of its own world-space bounding box — independent of the scene's units and of every other
 /// object (a large, distant object does not coarsen the others).
-pub fn object_density(scene: &crate::scene::Scene, i: usize) -> f32 {
+pub fn object_density(scene: &shadel_scene::Scene, i: usize) -> f32 {
     let inst = &scene.instances[i];
     inst.texel_density.unwrap_or_else(|| density_over(scene, [inst]))
 }
 
 /// A texel density that does not depend on the scene's units: 1024 texels along the diagonal
 /// of the scene's world-space bounding box (one density for every object).
-pub fn auto_density(scene: &crate::scene::Scene) -> f32 {
+pub fn auto_density(scene: &shadel_scene::Scene) -> f32 {
     density_over(scene, &scene.instances)
 }
 
@@ -206,19 +206,19 @@ pub fn quad_log2_of(largest: f64, config: &AtlasConfig, density: f32) -> u32 {
 }
 
 /// A skyline bottom-left packer over a `width`-wide strip of unlimited height.
-pub(crate) struct Skyline {
+pub struct Skyline {
     width: u32,
     /// (x, width, height) segments covering [0, width).
     segments: Vec<(u32, u32, u32)>,
 }
 
 impl Skyline {
-    pub(crate) fn new(width: u32) -> Self {
+    pub fn new(width: u32) -> Self {
         Skyline { width, segments: vec![(0, width, 0)] }
     }
 
     /// Places a w×h rectangle at the lowest position (then leftmost); returns its (x, y).
-    pub(crate) fn place(&mut self, w: u32, h: u32) -> Option<(u32, u32)> {
+    pub fn place(&mut self, w: u32, h: u32) -> Option<(u32, u32)> {
         if w > self.width {
             return None;
         }

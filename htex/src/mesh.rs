@@ -6,7 +6,7 @@
 //! time (hash maps keyed by quantized positions and by vertex pairs).
 //!
 //! ```
-//! use shadel_engine::htex::{HalfedgeMesh, MeshOptions};
+//! use shadel_htex::{HalfedgeMesh, MeshOptions};
 //! use glam::Vec3;
 //! let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::ONE];
 //! let (mesh, report) = HalfedgeMesh::build(&positions, &[vec![0, 1, 2], vec![2, 1, 3]], &MeshOptions::default());
@@ -15,7 +15,7 @@
 //! assert_eq!(mesh.edge_count(), 5);
 //! ```
 
-use crate::hashing::FastMap;
+use shadel_scene::hashing::FastMap;
 use crate::union_find::DisjointSets;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -150,7 +150,7 @@ impl HalfedgeMesh {
 
         // 2. Triangulate, drop invalid / degenerate / duplicate faces.
         let diag = {
-            let (lo, hi) = crate::scene::bounds(positions);
+            let (lo, hi) = shadel_scene::bounds(positions);
             ((hi - lo).as_dvec3().length()).max(f64::MIN_POSITIVE)
         };
         let area_eps = 1e-14 * diag * diag;
@@ -492,7 +492,7 @@ fn push_runs<K: PartialEq, V>(items: &[(K, V)], mut at: usize, out: &mut Vec<(u3
 /// union-find over a grid of cells 64 tolerances wide).
 fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32> {
     let n = positions.len();
-    let (lo, hi) = crate::scene::bounds(positions);
+    let (lo, hi) = shadel_scene::bounds(positions);
     let diag = (hi - lo).as_dvec3().length();
     let tol = tolerance.max(0.0) as f64 * diag;
     let mut sets = DisjointSets::new(n);
@@ -647,7 +647,7 @@ mod tests {
             }
             let mut report = MeshReport::default();
             let got = weld(&positions, tolerance, &mut report);
-            let (lo, hi) = crate::scene::bounds(&positions);
+            let (lo, hi) = shadel_scene::bounds(&positions);
             let tol = tolerance as f64 * (hi - lo).as_dvec3().length();
             let mut parent: Vec<u32> = (0..positions.len() as u32).collect();
             fn root(p: &[u32], mut x: u32) -> u32 {
@@ -680,7 +680,7 @@ mod tests {
     #[test]
     fn fast_hash_spreads_flat_grid_cells() {
         use std::hash::BuildHasher;
-        let build = std::hash::BuildHasherDefault::<crate::hashing::FastHasher>::default();
+        let build = std::hash::BuildHasherDefault::<shadel_scene::hashing::FastHasher>::default();
         let mut buckets = std::collections::HashSet::new();
         for y in 0..256u64 {
             for x in 0..256u64 {

@@ -1,10 +1,10 @@
-//! The UV layout of a scene (`*.uvl`): one UV atlas per instance ([`crate::uv_atlas`]) at the
+//! The UV layout of a scene (`*.uvl`): one UV atlas per instance ([`crate::atlas`]) at the
 //! texel density of the Htex layout, its mip chain, every level's texel → surface table, and
 //! where each level lies in the virtual texture. `shadel bake --param uv` writes it; os-uv loads
 //! it or builds it at load time.
 //!
 //! The file uses the Htex layouts' container (magic `SHDLUVAT`, version, length,
-//! [`Checksum`](crate::hashing::Checksum); written atomically) and is validated on load: counts bounded by the bytes left,
+//! [`Checksum`](shadel_scene::hashing::Checksum); written atomically) and is validated on load: counts bounded by the bytes left,
 //! every table entry naming a triangle of its object, every level rectangle inside the virtual
 //! texture and disjoint from the others.
 
@@ -12,16 +12,16 @@ use std::path::Path;
 
 use glam::Vec2;
 
-use crate::htex::atlas::Skyline;
-use crate::htex::layout_file::{read_file, seal, source_hash, unseal, write_sealed, LayoutFileError, Reader, Writer};
-use crate::htex::AtlasConfig;
-use crate::scene::{Mesh, Scene};
-use crate::uv_atlas::{parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_LEVELS, TABLE_EMPTY, TABLE_GUTTER};
-use crate::virtual_texture::{VtGeometry, VtRect, SHADEL};
+use shadel_htex::atlas::Skyline;
+use shadel_htex::layout_file::{read_file, seal, source_hash, unseal, write_sealed, LayoutFileError, Reader, Writer};
+use shadel_htex::AtlasConfig;
+use shadel_scene::{Mesh, Scene};
+use crate::atlas::{parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_LEVELS, TABLE_EMPTY, TABLE_GUTTER};
+use shadel_htex::virtual_texture::{VtGeometry, VtRect, SHADEL};
 
 pub const MAGIC: [u8; 8] = *b"SHDLUVAT";
 /// 2: surface tables stored as runs. 3: word-wise checksum and source hash
-/// ([`crate::hashing::Checksum`]).
+/// ([`shadel_scene::hashing::Checksum`]).
 pub const VERSION: u32 = 3;
 
 /// One instance's atlas and where its levels lie in the virtual texture.
@@ -109,7 +109,7 @@ pub struct UvLayoutOptions {
 
 impl Default for UvLayoutOptions {
     fn default() -> Self {
-        UvLayoutOptions { source: UvSource::Auto, gutter: 2, virtual_extent: crate::htex::atlas::DEFAULT_VIRTUAL_EXTENT }
+        UvLayoutOptions { source: UvSource::Auto, gutter: 2, virtual_extent: shadel_htex::atlas::DEFAULT_VIRTUAL_EXTENT }
     }
 }
 
@@ -155,7 +155,7 @@ impl UvLayout {
     /// texels per area), then its mip chain and tables, placed in the virtual texture. When the
     /// atlases do not fit, every density is halved together (as the Htex bake does).
     /// `progress(instance, count)` is called before each instance's unwrap.
-    pub fn build(scene: &Scene, htex: &crate::htex::BakedLayout, options: &UvLayoutOptions, mut progress: impl FnMut(usize, usize)) -> Result<Self, UvLayoutError> {
+    pub fn build(scene: &Scene, htex: &shadel_htex::BakedLayout, options: &UvLayoutOptions, mut progress: impl FnMut(usize, usize)) -> Result<Self, UvLayoutError> {
         AtlasConfig { virtual_extent: options.virtual_extent, ..Default::default() }.validate().map_err(|e| UvLayoutError::Config(e.to_string()))?;
         if htex.objects.len() != scene.instances.len() {
             return Err(UvLayoutError::Config(format!("the Htex layout has {} objects, the scene {} instances", htex.objects.len(), scene.instances.len())));
@@ -166,7 +166,7 @@ impl UvLayout {
         // over the instance's area.
         let world: Vec<Mesh> = scene.instances.iter().map(|inst| world_mesh(scene, inst)).collect();
         let area: Vec<f64> = world.iter().map(surface_area).collect();
-        let density: Vec<f32> = htex.objects.iter().zip(&area).map(|(b, &a)| crate::uv_atlas::density_matching_htex(b.mesh.edge_count(), 1 << b.layout.quad_log2, a)).collect();
+        let density: Vec<f32> = htex.objects.iter().zip(&area).map(|(b, &a)| crate::atlas::density_matching_htex(b.mesh.edge_count(), 1 << b.layout.quad_log2, a)).collect();
         // Start at a density whose estimated texels (charts fill ~60 % of a page, mips 4/3) fit.
         let estimate: f64 = area.iter().zip(&density).map(|(&a, &d)| a * (d as f64).powi(2) / 0.6 * 4.0 / 3.0).sum();
         let capacity = extent as f64 * extent as f64;
@@ -395,7 +395,7 @@ impl UvLayout {
 }
 
 /// The instance's mesh under its transform (animations only move instances: the shape is this).
-fn world_mesh(scene: &Scene, inst: &crate::scene::Instance) -> Mesh {
+fn world_mesh(scene: &Scene, inst: &shadel_scene::Instance) -> Mesh {
     let m = &scene.meshes[inst.mesh as usize];
     let t = inst.transform;
     Mesh { positions: m.positions.iter().map(|p| t.transform_point3(*p)).collect(), ..m.clone() }

@@ -1,9 +1,22 @@
 //! Baking a scene's Htex layout: one halfedge mesh and one atlas rectangle set per instance.
+//!
+//! [`BakeSettings`] are the knobs `shadel bake` has; [`bake`] turns a scene into a
+//! [`BakedLayout`] with them, so any program that bakes with the same settings writes the same
+//! bytes as the CLI:
+//!
+//! ```
+//! use shadel_htex::bake::{bake, BakeSettings};
+//! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/cornell/CornellBox-Original.obj");
+//! let scene = shadel_scene::Scene::load(&path).unwrap();
+//! let baked = bake(&scene, &BakeSettings::default(), |_, _, _| {}).unwrap();
+//! assert_eq!(baked.objects.len(), scene.instances.len());
+//! assert!(BakeSettings { weld_tolerance: -1.0, ..Default::default() }.mesh_options().is_err());
+//! ```
 
-use super::atlas::{largest_quad, layout, object_density, quad_log2_of, AtlasConfig, AtlasError};
+use super::atlas::{largest_quad, layout, object_density, quad_log2_of, AtlasConfig, AtlasError, DEFAULT_VIRTUAL_EXTENT};
 use super::layout_file::{source_hash, BakedLayout, BakedObject};
 use super::mesh::{HalfedgeMesh, MeshOptions};
-use crate::scene::Scene;
+use shadel_scene::Scene;
 
 /// How the bake picks each object's texel density.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -13,6 +26,63 @@ pub enum DensityRule {
     PerObject,
     /// The config's `texel_density` for every object without a scene-file override.
     Fixed,
+}
+
+/// What a bake is set up with: `shadel bake`'s flags, one for one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BakeSettings {
+    /// Side of the square virtual texture, in texels (`--extent`).
+    pub virtual_extent: u32,
+    /// Texels per world unit along a quad at level 0 for every object without a scene-file
+    /// override (`--density`); `None`: per object, 1024 along its own diagonal
+    /// ([`DensityRule::PerObject`]).
+    pub texel_density: Option<f32>,
+    /// The largest quad resolution (`--max-res`).
+    pub max_quad_resolution: u32,
+    /// Weld tolerance relative to the bounding-box diagonal (`--weld`; 0: no welding).
+    pub weld_tolerance: f32,
+}
+
+impl Default for BakeSettings {
+    fn default() -> Self {
+        let atlas = AtlasConfig::default();
+        BakeSettings { virtual_extent: DEFAULT_VIRTUAL_EXTENT, texel_density: None, max_quad_resolution: atlas.max_quad_resolution, weld_tolerance: MeshOptions::default().weld_tolerance }
+    }
+}
+
+impl BakeSettings {
+    /// The atlas configuration (validated when the layout is built).
+    pub fn atlas_config(&self) -> AtlasConfig {
+        let defaults = AtlasConfig::default();
+        AtlasConfig { virtual_extent: self.virtual_extent, texel_density: self.texel_density.unwrap_or(defaults.texel_density), max_quad_resolution: self.max_quad_resolution, ..defaults }
+    }
+
+    /// How each object's density is chosen.
+    pub fn density_rule(&self) -> DensityRule {
+        if self.texel_density.is_some() {
+            DensityRule::Fixed
+        } else {
+            DensityRule::PerObject
+        }
+    }
+
+    /// The halfedge build's options; a weld tolerance that is negative or not finite is an
+    /// error naming the flag (a NaN would weld nothing and say nothing).
+    pub fn mesh_options(&self) -> Result<MeshOptions, AtlasError> {
+        let w = self.weld_tolerance;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(AtlasError::Config(format!("--weld {w}: the weld tolerance must be a finite number >= 0 (0: no welding)")));
+        }
+        Ok(MeshOptions { weld_tolerance: w, weld: w > 0.0, ..Default::default() })
+    }
+}
+
+/// Bakes `scene` with `settings` (what `shadel bake` does before it writes the file).
+/// `progress(done, total, name)` is called after each object.
+pub fn bake(scene: &Scene, settings: &BakeSettings, progress: impl FnMut(usize, usize, &str)) -> Result<BakedLayout, AtlasError> {
+    let config = settings.atlas_config();
+    config.validate()?;
+    bake_scene(scene, &settings.mesh_options()?, &config, settings.density_rule(), progress)
 }
 
 /// The texel density each instance of `scene` is baked at.

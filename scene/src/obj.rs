@@ -35,7 +35,7 @@ const UNNAMED: &str = "unnamed_object";
 /// std::fs::create_dir_all(&dir).unwrap();
 /// let path = dir.join("quad.obj");
 /// std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\no quad\nf 1 2 3 4\n").unwrap();
-/// let (meshes, _materials, _textures) = shadel_engine::scene::load_obj(&path).unwrap();
+/// let (meshes, _materials, _textures) = shadel_scene::load_obj(&path).unwrap();
 /// assert_eq!((meshes[0].name.as_str(), meshes[0].triangles.len()), ("quad", 2));
 /// ```
 pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {

@@ -4,8 +4,8 @@
 
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
-use shadel_engine::scene::{generate, Mesh};
-use shadel_engine::uv_atlas::{parameterize, UvError, UvOptions, UvSource};
+use shadel_scene::{generate, Mesh};
+use shadel_uv::atlas::{parameterize, UvError, UvOptions, UvSource};
 
 fn meshes() -> Vec<Mesh> {
     vec![generate::sphere("sphere", 8, 16, |_| 1.0), generate::blob(12), generate::torus(16, 24, 0.3), generate::cuboid("cube", Vec3::ZERO, Vec3::new(1.0, 2.0, 0.5))]
@@ -104,8 +104,8 @@ fn mesh_uvs_are_validated() {
 /// these meshes; uvunwrap keeps area distortion within 4×, on average 1).
 #[test]
 fn matched_density_shades_as_many_texels_as_htex() {
-    use shadel_engine::htex::{HalfedgeMesh, MeshOptions};
-    use shadel_engine::uv_atlas::density_matching_htex;
+    use shadel_htex::{HalfedgeMesh, MeshOptions};
+    use shadel_uv::atlas::density_matching_htex;
     for mesh in meshes() {
         let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
         let (he, _) = HalfedgeMesh::build(&mesh.positions, &faces, &MeshOptions::default());

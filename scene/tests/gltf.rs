@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
-use shadel_engine::scene::{load_gltf, Scene, SceneError};
+use shadel_scene::{load_gltf, Scene, SceneError};
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("shadel-gltf-{}-{name}", std::process::id()));

@@ -6,8 +6,8 @@
 //! blocks (as for block-compressed lightmaps), so two charts share no texel down to mip level 2.
 //!
 //! ```
-//! use shadel_engine::scene::generate;
-//! use shadel_engine::uv_atlas::{parameterize, UvOptions};
+//! use shadel_scene::generate;
+//! use shadel_uv::atlas::{parameterize, UvOptions};
 //! let cube = generate::cuboid("cube", glam::Vec3::ZERO, glam::Vec3::ONE);
 //! let atlas = parameterize(&cube, &UvOptions { texels_per_unit: 32.0, ..Default::default() }).unwrap();
 //! assert_eq!(atlas.chart_count, 6, "one chart per side");
@@ -17,7 +17,7 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::scene::Mesh;
+use shadel_scene::Mesh;
 
 /// Where the charts' UVs come from (`--uv-source`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

@@ -3,7 +3,7 @@
 //! layout and pipeline-cache files and the identity of a mesh's geometry.
 //!
 //! ```
-//! use shadel_engine::hashing::{checksum, Checksum, FastMap};
+//! use shadel_scene::hashing::{checksum, Checksum, FastMap};
 //! let mut m: FastMap<[u32; 3], u32> = FastMap::default();
 //! m.insert([1, 2, 3], 7);
 //! assert_eq!(m[&[1, 2, 3]], 7);

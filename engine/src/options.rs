@@ -1,0 +1,523 @@
+//! Everything a render is set up with, in one place: [`RenderOptions`] and the option types
+//! of every method ([`OsHtexOptions`], [`OsUvOptions`], [`RestirOptions`], [`Primary`],
+//! [`FrameTiming`]), their defaults and why they are what they are, and their validation. The
+//! methods, the renderer and every front end (CLI, harness, viewer) read options from here;
+//! nothing here depends on a method.
+//!
+//! ```
+//! use shadel_engine::options::{Method, RenderOptions};
+//! let scene = shadel_engine::scene::Scene::default();
+//! let mut options = RenderOptions::for_scene(&scene, Method::OsHtex);
+//! options.restir.spatial = 9;
+//! assert!(options.validate().unwrap_err().to_string().contains("--spatial 9"));
+//! ```
+
+use std::fmt;
+
+use shadel_htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule, MeshOptions};
+use shadel_scene::Scene;
+
+use crate::frame::FrameFlags;
+use shadel_uv::atlas::UvSource;
+use shadel_uv::layout::UvLayout;
+
+/// A shading method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Object-space shading on the virtualized Htex with ReSTIR GI.
+    OsHtex,
+    /// Screen-space ReSTIR GI with motion-vector reprojection (the RTXDI-style baseline).
+    SsRestir,
+    /// Plain path tracing, `samples` paths per pixel per frame.
+    Pt,
+    /// Object-space shading in conventional UV (lightmap) atlases with ReSTIR GI: the baseline
+    /// os-htex improves on.
+    OsUv,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [Method::OsHtex, Method::SsRestir, Method::Pt, Method::OsUv];
+
+    /// The name the CLI and `stats.json` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::OsHtex => "os-htex",
+            Method::SsRestir => "ss-restir",
+            Method::Pt => "pt",
+            Method::OsUv => "os-uv",
+        }
+    }
+
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Options that are out of range or do not fit the scene.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct OptionsError(pub String);
+
+/// Everything a render is set up with. Make it with [`RenderOptions::for_scene`], then change
+/// what the caller overrides.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub method: Method,
+    pub width: u32,
+    pub height: u32,
+    /// Frames a driver renders (the scene's by default).
+    pub frames: u32,
+    /// Indirect bounces after direct lighting (0: direct lighting only; os-htex runs ReSTIR GI
+    /// when > 0).
+    pub bounces: u32,
+    /// Light samples per texel (os-htex) or paths per pixel (pt) per frame.
+    pub samples: u32,
+    /// Frames at the start that means leave out (the first shades every shadel: nothing is
+    /// carried yet); reported on their own as `warmup_ms`.
+    pub warmup_frames: u32,
+    /// Warm up when the renderer is made (default): every pipeline dispatched once with zero
+    /// workgroups, so a driver that compiles at the first dispatch (lavapipe) compiles then and
+    /// not in the first frame, and the histories zeroed. Off: the first frame pays for both.
+    pub warm_up: bool,
+    /// Seeds every random stream of a render (0: the streams the CPU twins draw); renders with
+    /// different seeds are independent samples (the benchmark harness' seeds).
+    pub seed: u32,
+    /// ReSTIR GI settings shared by the methods that run it.
+    pub restir: RestirOptions,
+    /// How the frame finds each pixel's primary hit (os-htex, os-uv, ss-restir; pt traces its
+    /// paths from the eye): rasterized, one ray query per pixel, or (default) whichever costs
+    /// less for the scene at this size ([`Primary::resolve`]).
+    pub primary: Primary,
+    /// Rasterized visibility: cull the back faces of closed, outward meshes while the eye is
+    /// outside their bounds (default; `raster::closed_outward`), which leaves every pixel's
+    /// nearest triangle as it is and spares the draw about half of their triangles.
+    pub raster_cull: bool,
+    /// Rasterized visibility: triangles with at most this many pixel centres in their screen
+    /// bounds are rasterized by a compute pass (`raster small`) instead of the draw (default
+    /// [`SMALL_TRIANGLE_PIXELS`]; 0: the draw rasterizes every triangle). The
+    /// visibility is the same either way, but for pixel centres within 1/64 pixel of an edge.
+    pub raster_small_pixels: u32,
+    /// os-htex's settings; the virtual-texture ones (pool, lod bias, anisotropy, fallback,
+    /// density, extent) apply to os-uv too.
+    pub os_htex: OsHtexOptions,
+    pub os_uv: OsUvOptions,
+    /// What each frame's GPU timings break down: the frame's phases (default) or every node.
+    pub timing: FrameTiming,
+}
+
+/// What [`FrameOutput::timings`] holds (`RenderOptions::timing`).
+///
+/// On lavapipe every timestamp after the draw costs a pass of the rasterizer's threads, so
+/// timing every node adds 3–15 % to an os-htex frame and next to nothing to a
+/// ss-restir one (`shadel_rg::Timing`). Frame times that are compared come from `Phases`.
+///
+/// ```
+/// use shadel_engine::options::FrameTiming;
+/// assert_eq!(FrameTiming::default(), FrameTiming::Phases);
+/// assert_eq!(FrameTiming::Nodes.name(), "nodes");
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum FrameTiming {
+    /// The runs of nodes in each phase the nodes declare ([`crate::method`]): the draw, the rest
+    /// of the front, shading (three or four timestamps per frame).
+    #[default]
+    Phases,
+    /// Every node, and the time between nodes (three timestamps per node).
+    Nodes,
+    /// The frame alone (two timestamps): what the other two cost is measured against it.
+    Frame,
+}
+
+impl FrameTiming {
+    /// The name the CLI takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameTiming::Phases => "phases",
+            FrameTiming::Nodes => "nodes",
+            FrameTiming::Frame => "frame",
+        }
+    }
+
+    /// What the render graph's executor times.
+    pub fn graph_timing(self) -> shadel_rg::Timing {
+        match self {
+            FrameTiming::Phases => shadel_rg::Timing::Phases,
+            FrameTiming::Nodes => shadel_rg::Timing::EveryNode,
+            FrameTiming::Frame => shadel_rg::Timing::Frame,
+        }
+    }
+}
+
+/// ReSTIR GI settings with one meaning in every method that runs it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestirOptions {
+    /// Spatial neighbours per receiver (at most 8).
+    pub spatial: u32,
+    /// Radius of the spatial search (os-htex: random walks in texels of the texel's level;
+    /// ss-restir: pixels). None: the method's default (6 texels, 32 pixels).
+    pub spatial_radius: Option<u32>,
+    /// Cap on a reservoir's M through temporal reuse.
+    pub m_cap: u32,
+    /// Bias correction: `basic` (normalization over the candidates whose receiver could have
+    /// produced the sample, visibility-checked) when true, `none` (1/M) when false.
+    pub bias_basic: bool,
+    /// With `basic`: trace the visibility of the chosen sample from the receiver it came from
+    /// too. Off by default: that receiver saw the sample when it made it, and the ray costs
+    /// ~0.6 of spatial reuse's ~4.8 rays per texel (`BENCHMARKS.md`).
+    pub retrace_chosen: bool,
+}
+
+impl Default for RestirOptions {
+    fn default() -> Self {
+        RestirOptions { spatial: 3, spatial_radius: None, m_cap: 20, bias_basic: true, retrace_chosen: false }
+    }
+}
+
+impl RestirOptions {
+    /// The spatial radius for `method` (its default when none was given).
+    pub fn radius(&self, method: Method) -> u32 {
+        self.spatial_radius.unwrap_or(match method {
+            Method::SsRestir => 32,
+            _ => 6,
+        })
+    }
+}
+
+impl RenderOptions {
+    /// The scene's own settings (size, frames, bounces) and every other option at its default.
+    pub fn for_scene(scene: &Scene, method: Method) -> Self {
+        RenderOptions {
+            method,
+            width: scene.settings.width,
+            height: scene.settings.height,
+            frames: scene.settings.frames.max(1),
+            bounces: scene.settings.bounces,
+            samples: 2,
+            warmup_frames: 1,
+            warm_up: true,
+            seed: 0,
+            restir: RestirOptions::default(),
+            primary: Primary::default(),
+            raster_cull: true,
+            raster_small_pixels: SMALL_TRIANGLE_PIXELS,
+            os_htex: OsHtexOptions::default(),
+            os_uv: OsUvOptions::default(),
+            timing: FrameTiming::default(),
+        }
+    }
+
+    /// Checks every option's range, naming the CLI flag.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        let err = |m: String| Err(OptionsError(m));
+        if !(1..=16384).contains(&self.width) || !(1..=16384).contains(&self.height) {
+            return err(format!("--size {}x{}: width and height must be in 1..=16384", self.width, self.height));
+        }
+        if !(1..=4096).contains(&self.samples) {
+            return err(format!("--samples {}: must be in 1..=4096", self.samples));
+        }
+        let r = &self.restir;
+        if r.spatial > 8 {
+            return err(format!("--spatial {}: at most 8 neighbours", r.spatial));
+        }
+        let radius = r.radius(self.method);
+        if !(1..=255).contains(&radius) {
+            return err(format!("--spatial-radius {radius}: must be in 1..=255"));
+        }
+        if r.m_cap == 0 || r.m_cap > 65504 {
+            return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", r.m_cap));
+        }
+        let o = &self.os_htex;
+        if !(o.max_anisotropy.is_finite() && o.max_anisotropy >= 1.0) {
+            return err(format!("max anisotropy {}: must be at least 1", o.max_anisotropy));
+        }
+        if !(0.0..=180.0).contains(&o.crease_angle) {
+            return err(format!("--crease-angle {}: must be in 0..=180 degrees", o.crease_angle));
+        }
+        if !(o.lod_bias.is_finite() && o.lod_bias.abs() <= shadel_htex::virtual_texture::MAX_LOD_BIAS) {
+            return err(format!("--lod-bias {}: must be within ±{} levels", o.lod_bias, shadel_htex::virtual_texture::MAX_LOD_BIAS));
+        }
+        if !(1..=16).contains(&o.shade_interval) {
+            return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
+        }
+        if !(1..=MAX_PERSISTENT_INTERVAL).contains(&o.persistent_interval) {
+            return err(format!("--persistent-interval {}: must be in 1..=64 frames", o.persistent_interval));
+        }
+        Ok(())
+    }
+
+    pub(crate) fn flags(&self) -> FrameFlags {
+        FrameFlags {
+            fallback: self.os_htex.fallback,
+            bias_basic: self.restir.bias_basic,
+            retrace_chosen: self.restir.retrace_chosen,
+            coarse_stochastic: self.os_htex.coarse_stochastic,
+            spatial: self.restir.spatial,
+            spatial_radius: self.restir.radius(self.method),
+        }
+    }
+}
+
+/// How a frame finds each pixel's primary hit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Primary {
+    /// Whichever of the two costs less for the scene at the frame's size ([`Primary::resolve`]).
+    #[default]
+    Auto,
+    /// Rasterize the instances (no rays).
+    Raster,
+    /// One ray query per pixel.
+    Ray,
+}
+
+/// Pixels per triangle below which [`Primary::Auto`] traces instead of rasterizing when the draw
+/// rasterizes every triangle (`raster_small_pixels` 0). On lavapipe the draw costs about 1 µs
+/// per triangle (setup and binning, one thread) and a primary ray 0.2–2 µs per pixel: 100 k
+/// triangles took 97 ms to draw at 128² against 10–50 ms of rays.
+pub const PIXELS_PER_RASTER_TRIANGLE: u64 = 4;
+
+/// Triangles per pixel above which [`Primary::Auto`] traces instead of rasterizing when small
+/// triangles are rasterized in compute (the default): `raster small` costs about 0.1 µs per
+/// triangle on lavapipe, so 100 k triangles cost what 64² primary rays through their BVH do
+/// (12.6 against 15.7 ms, 24 triangles per pixel), and 0.2× at 256².
+pub const RASTER_TRIANGLES_PER_PIXEL: u64 = 16;
+
+impl Primary {
+    /// The name the CLI, the suites and `stats.json` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Primary::Auto => "auto",
+            Primary::Raster => "raster",
+            Primary::Ray => "ray",
+        }
+    }
+
+    /// The choice for a scene drawing `triangles` triangles into `pixels` pixels, small
+    /// triangles rasterized in compute unless `small_pixels` is 0
+    /// (`RenderOptions::raster_small_pixels`): `Auto` rasterizes when there are at most
+    /// [`RASTER_TRIANGLES_PER_PIXEL`] triangles per pixel (with `small_pixels` 0: at least
+    /// [`PIXELS_PER_RASTER_TRIANGLE`] pixels per triangle) and traces otherwise; the others stay
+    /// as they are.
+    ///
+    /// ```
+    /// use shadel_engine::options::Primary;
+    /// assert_eq!(Primary::Auto.resolve(36, 128 * 128, 16), Primary::Raster); // the Cornell box
+    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128, 16), Primary::Raster); // a scanned bust
+    /// assert_eq!(Primary::Auto.resolve(100_000, 32 * 32, 16), Primary::Ray); // ... in a thumbnail
+    /// assert_eq!(Primary::Auto.resolve(100_000, 128 * 128, 0), Primary::Ray); // ... drawn whole
+    /// assert_eq!(Primary::Raster.resolve(100_000, 32 * 32, 16), Primary::Raster);
+    /// ```
+    pub fn resolve(self, triangles: u64, pixels: u64, small_pixels: u32) -> Primary {
+        let raster = match small_pixels {
+            0 => triangles.saturating_mul(PIXELS_PER_RASTER_TRIANGLE) <= pixels,
+            _ => triangles <= pixels.saturating_mul(RASTER_TRIANGLES_PER_PIXEL),
+        };
+        match self {
+            Primary::Auto if raster => Primary::Raster,
+            Primary::Auto => Primary::Ray,
+            chosen => chosen,
+        }
+    }
+}
+
+/// Pixel centres in a triangle's screen bounds up to which `raster small` rasterizes it in
+/// compute rather than the draw (`RenderOptions::raster_small_pixels`'s default): on lavapipe
+/// the draw's per-triangle setup runs on one thread, the compute pass on all of them.
+pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
+
+/// Settings of os-htex (the method-independent ones live in [`RenderOptions`]); the
+/// virtual-texture ones apply to os-uv too.
+#[derive(Clone, Debug)]
+pub struct OsHtexOptions {
+    /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels, at most
+    /// [`MAX_POOL_SLOTS`].
+    pub pool_slots: Option<u32>,
+    /// A layout baked by `shadel bake` (else one is built at load time).
+    pub layout: Option<BakedLayout>,
+    /// Atlas settings for a layout built at load time (density None: per object, `htex::object_density`).
+    pub virtual_extent: u32,
+    pub texel_density: Option<f32>,
+    pub max_quad_resolution: u32,
+    /// Take the persistent layer's co-located reservoir where a texel has no history.
+    pub fallback: bool,
+    /// Added to every pixel's Htex mip level ([`DEFAULT_LOD_BIAS`]: one texel per pixel
+    /// footprint; −1 shades 2×2 texels per footprint, for 2–4× the shadels).
+    pub lod_bias: f32,
+    /// How far the pixel footprint's major axis may coarsen the mip level beyond its minor axis
+    /// (1, the default: the major axis alone). 2 also keeps a thin object's two sides from
+    /// blending at grazing views (thin-slab test: relMSE 0.0069 → 0.00004), but the crease rule
+    /// does that already at 1, and 2 more than doubles the shadels the repository's scenes
+    /// request at 64² (the default pool then overflows and remap coarsens the image again).
+    pub max_anisotropy: f32,
+    /// Edges whose faces' normals differ by more than this many degrees are creases: the Htex
+    /// filter (gather) and prez's footprint do not blend across them ([`CreaseRule`]). 180
+    /// blends across every edge.
+    pub crease_angle: f32,
+    /// Frames between two shadings of a shadel ([`DEFAULT_SHADE_INTERVAL`]; 1: every frame).
+    /// With N > 1 each frame shades about 1/N of the resident shadels (staggered per shadel) and
+    /// carries the others' texels from last frame through last frame's page table (shadels not
+    /// resident last frame are always shaded): about 1/N of the shading rays, with irradiance up
+    /// to N − 1 frames old.
+    pub shade_interval: u32,
+    /// Frames between two shadings of a texel of the persistent layer no pixel reads this frame
+    /// (it serves disocclusions and temporal fallback) ([`DEFAULT_PERSISTENT_INTERVAL`]); longer
+    /// where the layer is large against the image ([`persistent_interval_for`]).
+    pub persistent_interval: u32,
+    /// The most texels of the persistent layer per image pixel a frame refreshes
+    /// ([`PERSISTENT_REFRESH_PER_PIXEL`]); None: `persistent_interval` as it is.
+    pub persistent_refresh_per_pixel: Option<f64>,
+    /// Mark and filter the two mip levels around each pixel's level (true), or only the nearest
+    /// whole level ([`DEFAULT_TRILINEAR`]): 0.55–0.8× the shadels, with steps where the level
+    /// changes.
+    pub trilinear: bool,
+    /// Shade every texel of a shadel a pixel reads (true), or only the texels the pixels'
+    /// filters read ([`DEFAULT_WHOLE_SHADELS`]: the texel masks prez marks and allocate moves into
+    /// the slots).
+    pub whole_shadels: bool,
+    /// Where a pixel's footprint spans at least one of an object's coarsest texels along every
+    /// axis, read one of the filter's taps, drawn by weight per pixel and frame, instead of all
+    /// of them ([`DEFAULT_COARSE_STOCHASTIC`]; stochastic filtering: its mean over frames is the
+    /// filter's; `htex::texture::coarse_one_tap`, `virtual_texture::stored_lod`): a mesh of
+    /// triangles smaller than a pixel then shades about one texel per pixel.
+    pub coarse_stochastic: bool,
+}
+
+/// Default [`OsHtexOptions::coarse_stochastic`] (BENCHMARKS.md, issue 15).
+pub const DEFAULT_COARSE_STOCHASTIC: bool = true;
+
+/// Default [`OsHtexOptions::whole_shadels`] (BENCHMARKS.md, issue 15).
+pub const DEFAULT_WHOLE_SHADELS: bool = false;
+
+/// Default [`OsHtexOptions::shade_interval`]: chosen with the harness at equal time
+/// (`benches/shade_interval.toml`, BENCHMARKS.md): shading each shadel every 2 frames lowers
+/// relMSE × ms per frame by 0.6–0.7× on the moving scenes and the error at equal time on the
+/// static Cornell box at budgets up to 400 ms, and ties at longer budgets.
+pub const DEFAULT_SHADE_INTERVAL: u32 = 2;
+
+/// Default [`OsHtexOptions::lod_bias`]: chosen with the harness at equal time
+/// (`benches/lod_bias.toml`, BENCHMARKS.md): against −1, at 128² and 256², 0.5–0.7× the frame
+/// time and 0.35–0.6× the rays on the Cornell box and the moving scene, a lower error at equal
+/// time on the Cornell box (and a lower converged error: 0.0046 → 0.0038 at 256²), 0.47–0.52×
+/// the relMSE × ms on the moving scene, with 1.08–1.10× its per-frame relMSE; a tie on the table.
+pub const DEFAULT_LOD_BIAS: f32 = 0.0;
+
+/// Default [`OsHtexOptions::persistent_interval`] (BENCHMARKS.md, issue 15).
+pub const DEFAULT_PERSISTENT_INTERVAL: u32 = 8;
+
+/// The longest [`OsHtexOptions::persistent_interval`].
+pub const MAX_PERSISTENT_INTERVAL: u32 = 64;
+
+/// Default [`OsHtexOptions::persistent_refresh_per_pixel`]: at most this many texels of the
+/// persistent layer per image pixel get their reservoirs in a frame, so a persistent layer large
+/// against the image is refreshed less often than `persistent_interval` (the table at 64²: 15
+/// layer texels per covered pixel, which at interval 8 cost more rays than everything else in
+/// the frame; BENCHMARKS.md, issue 15).
+pub const PERSISTENT_REFRESH_PER_PIXEL: f64 = 0.5;
+
+/// The persistent interval a frame of `pixels` pixels runs with: `requested`, or longer where
+/// the layer's `persistent_shadels` would refresh more than `refresh_per_pixel` texels per pixel
+/// per frame (at most [`MAX_PERSISTENT_INTERVAL`]).
+///
+/// ```
+/// use shadel_engine::options::persistent_interval_for;
+/// assert_eq!(persistent_interval_for(8, Some(0.5), 100, 64 * 64), 8);
+/// // 512 shadels of 64 texels against 0.5 × 4096 pixels: once every 16 frames.
+/// assert_eq!(persistent_interval_for(8, Some(0.5), 512, 64 * 64), 16);
+/// assert_eq!(persistent_interval_for(1, None, 512, 64 * 64), 1);
+/// ```
+pub fn persistent_interval_for(requested: u32, refresh_per_pixel: Option<f64>, persistent_shadels: u32, pixels: u64) -> u32 {
+    let Some(per_pixel) = refresh_per_pixel else { return requested.max(1) };
+    let budget = (per_pixel * pixels as f64).max(1.0);
+    let needed = (64.0 * persistent_shadels as f64 / budget).ceil().min(MAX_PERSISTENT_INTERVAL as f64) as u32;
+    requested.max(1).max(needed)
+}
+
+/// Default [`OsHtexOptions::trilinear`]: nearest-level marking and filtering wins at equal time
+/// on every scene of the harness' sweep (BENCHMARKS.md) and lowers the static Cornell box's
+/// converged error too (0.0020 → 0.0017); per-frame error on moving scenes rises 1.1–1.5×.
+pub const DEFAULT_TRILINEAR: bool = false;
+
+/// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
+/// is discontinuous at every edge between faces that are not coplanar, and blending across any
+/// of them only adds error: on meshes lit in a box (64², direct light, `cargo bench --bench
+/// error_split`) the interpolation error falls steadily from 180° to 1° (bunny 0.00135 → 0.00019,
+/// spot 0.00094 → 0.00011, torus 0.0026 → 0.00001, fandisk 0.011 → none measurable). 1° leaves
+/// numerically noisy triangulations of one plane smooth.
+pub const DEFAULT_CREASE_ANGLE: f32 = 1.0;
+
+impl OsHtexOptions {
+    /// The persistent interval a frame of `pixels` pixels runs with, for a persistent layer of
+    /// `persistent_shadels` ([`persistent_interval_for`]).
+    pub fn persistent_interval_at(&self, persistent_shadels: u32, pixels: u64) -> u32 {
+        persistent_interval_for(self.persistent_interval, self.persistent_refresh_per_pixel, persistent_shadels, pixels)
+    }
+
+    pub fn crease(&self) -> CreaseRule {
+        CreaseRule::from_degrees(self.crease_angle)
+    }
+
+    /// How prez marks and the gather reads each pixel's texels.
+    pub fn pixel_filter(&self) -> shadel_htex::texture::PixelFilter {
+        shadel_htex::texture::PixelFilter { crease: self.crease(), coarse_stochastic: self.coarse_stochastic }
+    }
+
+    /// The Htex layout these options give `scene`: the baked one, else one built now (the
+    /// scene file's or the per-object density, fitted to the virtual extent). os-uv matches its
+    /// density.
+    pub fn layout_for(&self, scene: &Scene) -> Result<BakedLayout, shadel_htex::AtlasError> {
+        if let Some(b) = &self.layout {
+            return Ok(b.clone());
+        }
+        let config = AtlasConfig {
+            virtual_extent: self.virtual_extent,
+            texel_density: self.texel_density.unwrap_or(AtlasConfig::default().texel_density),
+            max_quad_resolution: self.max_quad_resolution,
+            ..Default::default()
+        };
+        let rule = if self.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
+        bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {})
+    }
+}
+
+impl Default for OsHtexOptions {
+    fn default() -> Self {
+        OsHtexOptions {
+            pool_slots: None,
+            layout: None,
+            virtual_extent: shadel_htex::atlas::DEFAULT_VIRTUAL_EXTENT,
+            texel_density: None,
+            max_quad_resolution: 64,
+            fallback: true,
+            lod_bias: DEFAULT_LOD_BIAS,
+            max_anisotropy: 1.0,
+            crease_angle: DEFAULT_CREASE_ANGLE,
+            shade_interval: DEFAULT_SHADE_INTERVAL,
+            persistent_interval: DEFAULT_PERSISTENT_INTERVAL,
+            persistent_refresh_per_pixel: Some(PERSISTENT_REFRESH_PER_PIXEL),
+            trilinear: DEFAULT_TRILINEAR,
+            whole_shadels: DEFAULT_WHOLE_SHADELS,
+            coarse_stochastic: DEFAULT_COARSE_STOCHASTIC,
+        }
+    }
+}
+
+/// Settings of os-uv's parameterization. The virtual-texture settings (pool, lod bias, max
+/// anisotropy, fallback, density, virtual extent) are os-htex's ([`OsHtexOptions`]), so both
+/// methods run at the same ones.
+#[derive(Clone, Debug, Default)]
+pub struct OsUvOptions {
+    /// A layout baked by `shadel bake --param uv` (else one is built at load time).
+    pub layout: Option<UvLayout>,
+    /// Where the charts come from (`--uv-source`).
+    pub source: UvSource,
+    /// Gutter texels around each chart (`--gutter`; None: 2).
+    pub gutter: Option<u32>,
+}
+
+impl OsUvOptions {
+    pub fn gutter(&self) -> u32 {
+        self.gutter.unwrap_or(2)
+    }
+}
