@@ -216,7 +216,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                 let mut options = m.options(&scene, size, frames, Some(bounces), seed)?;
                 // The layouts made for the masks are the ones these methods would build (same
                 // settings): build them once per scene, not once per seed.
-                if m.gutter.is_none() {
+                if m.options.gutter.is_none() {
                     options.os_uv.layout = Some(uv.clone());
                 }
                 options.os_htex.layout = Some(htex.clone());

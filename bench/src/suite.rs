@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
-use shadel_engine::render::{Method, RenderOptions};
+use shadel_engine::options::{Method, RenderOptions, RenderOverrides};
 use shadel_engine::scene::Scene;
 
 #[derive(Deserialize)]
@@ -79,103 +79,51 @@ pub struct SceneEntry {
     pub size: Option<[u32; 2]>,
 }
 
-/// One method of a suite with its options (each left out takes the engine's default).
-#[derive(Deserialize, Clone, Debug, Default)]
-#[serde(deny_unknown_fields)]
+/// One method of a suite: the method, a label for the report, and its options under the names
+/// the CLI takes ([`RenderOverrides`]: `lod_bias = -1.0`, `primary = "ray"`, `fallback = false`;
+/// each left out takes the scene's value or the engine's default). Size, frames and seed are the
+/// suite's, not a method's.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(try_from = "toml::Table")]
 pub struct MethodEntry {
-    pub method: String,
+    pub method: Method,
     /// A name for the report (default: the method's).
     pub label: Option<String>,
-    pub samples: Option<u32>,
-    pub spatial: Option<u32>,
-    pub spatial_radius: Option<u32>,
-    pub m_cap: Option<u32>,
-    pub bias: Option<String>,
-    /// With `basic`: also trace the chosen sample's visibility from its own receiver.
-    pub retrace_chosen: Option<bool>,
-    pub lod_bias: Option<f32>,
-    pub pool: Option<u32>,
-    /// os-htex, os-uv: frames between two shadings of a shadel.
-    pub shade_interval: Option<u32>,
-    /// os-htex, os-uv: frames between two shadings of a shadel only the persistent layer holds.
-    pub persistent_interval: Option<u32>,
-    /// os-htex, os-uv: false marks and filters only each pixel's nearest mip level.
-    pub trilinear: Option<bool>,
-    /// os-htex, os-uv: false leaves out the persistent layer's reservoir where a texel has no
-    /// history (`--no-fallback`).
-    pub fallback: Option<bool>,
-    /// os-htex, os-uv: true shades every texel of a shadel a pixel reads, not only the texels
-    /// the pixels read (`--whole-shadels`).
-    pub whole_shadels: Option<bool>,
-    /// os-htex: false filters every pixel, also past an object's coarsest level
-    /// (`--no-coarse-stochastic`).
-    pub coarse_stochastic: Option<bool>,
-    /// os-uv: gutter texels around each chart.
-    pub gutter: Option<u32>,
-    /// os-htex, os-uv, ss-restir: `auto` (default), `raster` or `ray`, how each pixel's primary
-    /// hit is found (`--primary`).
-    pub primary: Option<String>,
-    /// os-htex, os-uv, ss-restir: false draws the back faces of closed meshes too
-    /// (`--no-raster-cull`).
-    pub raster_cull: Option<bool>,
-    /// os-htex, os-uv, ss-restir: pixel centres up to which a triangle is rasterized in compute
-    /// rather than by the draw, 0 for none (`--raster-small`).
-    pub raster_small: Option<u32>,
+    pub options: RenderOverrides,
+}
+
+impl TryFrom<toml::Table> for MethodEntry {
+    type Error = String;
+    fn try_from(mut t: toml::Table) -> Result<Self, String> {
+        let method = match t.remove("method") {
+            Some(toml::Value::String(m)) => m.parse::<Method>().map_err(|e| e.to_string())?,
+            _ => return Err("a [[method]] needs `method = \"NAME\"`".into()),
+        };
+        let label = match t.remove("label") {
+            None => None,
+            Some(toml::Value::String(l)) => Some(l),
+            Some(v) => return Err(format!("label {v}: expected a string")),
+        };
+        if let Some(key) = ["size", "frames", "seed"].into_iter().find(|k| t.contains_key(*k)) {
+            return Err(format!("method `{}`: `{key}` is set for the whole suite (or per scene), not per method", label.as_deref().unwrap_or(method.name())));
+        }
+        let options = toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| format!("method `{}`: {}", label.as_deref().unwrap_or(method.name()), e.message()))?;
+        Ok(MethodEntry { method, label, options })
+    }
 }
 
 impl MethodEntry {
     pub fn label(&self) -> String {
-        self.label.clone().unwrap_or_else(|| self.method.clone())
-    }
-
-    pub fn engine_method(&self) -> Result<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == self.method).with_context(|| {
-            format!("method `{}`: expected one of {}", self.method, Method::ALL.map(|m| m.name()).join(", "))
-        })
+        self.label.clone().unwrap_or_else(|| self.method.name().to_string())
     }
 
     /// The render options of this method on `scene`.
     pub fn options(&self, scene: &Scene, (width, height): (u32, u32), frames: u32, bounces: Option<u32>, seed: u32) -> Result<RenderOptions> {
-        let mut o = RenderOptions { width, height, frames, seed, ..RenderOptions::for_scene(scene, self.engine_method()?) };
+        let mut o = RenderOptions { width, height, frames, seed, ..RenderOptions::for_scene(scene, self.method) };
         if let Some(b) = bounces {
             o.bounces = b;
         }
-        if let Some(s) = self.samples {
-            o.samples = s;
-        }
-        if let Some(s) = self.spatial {
-            o.restir.spatial = s;
-        }
-        o.restir.spatial_radius = self.spatial_radius.or(o.restir.spatial_radius);
-        if let Some(m) = self.m_cap {
-            o.restir.m_cap = m;
-        }
-        match self.bias.as_deref() {
-            None | Some("basic") => {}
-            Some("none") => o.restir.bias_basic = false,
-            Some(b) => bail!("method `{}`: bias `{b}`: expected basic or none", self.label()),
-        }
-        o.restir.retrace_chosen = self.retrace_chosen.unwrap_or(o.restir.retrace_chosen);
-        if let Some(l) = self.lod_bias {
-            o.os_htex.lod_bias = l;
-        }
-        o.os_htex.pool_slots = self.pool.or(o.os_htex.pool_slots);
-        o.os_htex.shade_interval = self.shade_interval.unwrap_or(o.os_htex.shade_interval);
-        o.os_htex.persistent_interval = self.persistent_interval.unwrap_or(o.os_htex.persistent_interval);
-        o.os_htex.trilinear = self.trilinear.unwrap_or(o.os_htex.trilinear);
-        o.os_htex.fallback = self.fallback.unwrap_or(o.os_htex.fallback);
-        o.os_htex.whole_shadels = self.whole_shadels.unwrap_or(o.os_htex.whole_shadels);
-        o.os_htex.coarse_stochastic = self.coarse_stochastic.unwrap_or(o.os_htex.coarse_stochastic);
-        o.os_uv.gutter = self.gutter.or(o.os_uv.gutter);
-        match self.primary.as_deref() {
-            None | Some("auto") => {}
-            Some("raster") => o.primary = shadel_engine::raster::Primary::Raster,
-            Some("ray") => o.primary = shadel_engine::raster::Primary::Ray,
-            Some(p) => bail!("method `{}`: primary `{p}`: expected auto, raster or ray", self.label()),
-        }
-        o.raster_cull = self.raster_cull.unwrap_or(o.raster_cull);
-        o.raster_small_pixels = self.raster_small.unwrap_or(o.raster_small_pixels);
-        o.validate().map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
+        self.options.apply(&mut o).map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)
     }
 }
@@ -232,9 +180,6 @@ impl Suite {
         }
         if !(f.exposure.is_finite() && f.exposure > 0.0) {
             bail!(what("exposure must be positive"));
-        }
-        for m in &f.method {
-            m.engine_method().with_context(|| what("bad method"))?;
         }
         let mut labels: Vec<String> = f.method.iter().map(|m| m.label()).collect();
         // Labels name output files and CSV rows.

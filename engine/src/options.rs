@@ -22,7 +22,8 @@ use shadel_uv::atlas::UvSource;
 use shadel_uv::layout::UvLayout;
 
 /// A shading method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Object-space shading on the virtualized Htex with ReSTIR GI.
     OsHtex,
@@ -48,6 +49,13 @@ impl Method {
         }
     }
 
+}
+
+impl std::str::FromStr for Method {
+    type Err = OptionsError;
+    fn from_str(s: &str) -> Result<Self, OptionsError> {
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| OptionsError(format!("method `{s}`: expected one of {}", Method::ALL.map(|m| m.name()).join(", "))))
+    }
 }
 
 impl fmt::Display for Method {
@@ -119,10 +127,11 @@ pub struct RenderOptions {
 /// assert_eq!(FrameTiming::default(), FrameTiming::Phases);
 /// assert_eq!(FrameTiming::Nodes.name(), "nodes");
 /// ```
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum FrameTiming {
-    /// The runs of nodes in each phase the nodes declare ([`crate::method`]): the draw, the rest
-    /// of the front, shading (three or four timestamps per frame).
+    /// The frame's phases, as its nodes declare them: the draw, the rest of the front, shading
+    /// (three or four timestamps per frame; `phases_ms_mean` in `stats.json`).
     #[default]
     Phases,
     /// Every node, and the time between nodes (three timestamps per node).
@@ -261,9 +270,11 @@ impl RenderOptions {
 }
 
 /// How a frame finds each pixel's primary hit.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Primary {
-    /// Whichever of the two costs less for the scene at the frame's size ([`Primary::resolve`]).
+    /// Rasterize where the scene has at most 16 triangles per pixel (triangles of up to 16 pixels
+    /// in a compute pass, the rest by the draw), else one ray query per pixel (`Primary::resolve`).
     #[default]
     Auto,
     /// Rasterize the instances (no rays).
@@ -519,5 +530,361 @@ pub struct OsUvOptions {
 impl OsUvOptions {
     pub fn gutter(&self) -> u32 {
         self.gutter.unwrap_or(2)
+    }
+}
+
+/// ReSTIR GI bias correction (`RestirOptions::bias_basic`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Bias {
+    /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
+    Basic,
+    /// 1/M normalization (as in the paper).
+    None,
+}
+
+/// `--bounces N` or `--bounces inf`.
+///
+/// ```
+/// use shadel_engine::options::parse_bounces;
+/// assert_eq!(parse_bounces("3"), Ok(3));
+/// assert_eq!(parse_bounces("inf"), Ok(shadel_engine::shading::BOUNCES_UNBOUNDED));
+/// assert!(parse_bounces("-1").is_err());
+/// ```
+pub fn parse_bounces(s: &str) -> Result<u32, String> {
+    match s.trim() {
+        "inf" | "infinite" | "unbounded" => Ok(crate::shading::BOUNCES_UNBOUNDED),
+        v => match v.parse::<u32>() {
+            Ok(n) if n < crate::shading::BOUNCES_UNBOUNDED => Ok(n),
+            _ => Err(format!("{s:?}: expected a number of bounces or `inf`")),
+        },
+    }
+}
+
+/// `--size WxH`, each side in 1..=16384.
+///
+/// ```
+/// use shadel_engine::options::parse_size;
+/// assert_eq!(parse_size("256x128"), Ok([256, 128]));
+/// assert!(parse_size("0x8").is_err() && parse_size("big").is_err());
+/// ```
+pub fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("{s:?}: expected WxH, e.g. 256x256"))?;
+    let side = |v: &str| v.trim().parse::<u32>().ok().filter(|n| (1..=16384).contains(n));
+    match (side(w), side(h)) {
+        (Some(w), Some(h)) => Ok([w, h]),
+        _ => Err(format!("{s:?}: width and height must be whole numbers in 1..=16384")),
+    }
+}
+
+fn parse_uv_source(s: &str) -> Result<UvSource, String> {
+    s.parse()
+}
+
+/// The options a caller changes, each `None` where it keeps the scene's value or the default:
+/// the one description of every render option's name, type and help. The CLI takes it as
+/// flags (`--lod-bias -1`, `--trilinear`, `--fallback=false`), a bench suite's `[[method]]` and
+/// the viewer's `--at` lines as keys (`lod_bias = -1.0`, `lod-bias=-1`), and `stats.json` echoes
+/// it resolved ([`RenderOverrides::resolved`]). [`RenderOverrides::apply`] is the only place
+/// that writes them into [`RenderOptions`].
+///
+/// ```
+/// use shadel_engine::options::{Method, RenderOptions, RenderOverrides};
+/// let scene = shadel_engine::scene::Scene::default();
+/// let given: RenderOverrides = toml::from_str("lod_bias = -1.0\ntrilinear = true").unwrap();
+/// let given = given.with("shade-interval", "4").unwrap();
+/// let mut options = RenderOptions::for_scene(&scene, Method::OsHtex);
+/// given.apply(&mut options).unwrap();
+/// assert_eq!((options.os_htex.lod_bias, options.os_htex.trilinear, options.os_htex.shade_interval), (-1.0, true, 4));
+/// assert!(given.with("lod-bais", "1").unwrap_err().to_string().contains("unknown option `lod_bais`"));
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, clap::Args, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderOverrides {
+    /// Image size WxH (default: the scene's).
+    #[arg(long, value_parser = parse_size, value_name = "WxH")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub size: Option<[u32; 2]>,
+    /// Frames to render (default: the scene's).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frames: Option<u32>,
+    /// Indirect bounces after direct lighting, or `inf` (paths end by Russian roulette)
+    /// (default: the scene's; os-htex, os-uv and ss-restir run ReSTIR GI when > 0).
+    #[arg(long, value_parser = parse_bounces, value_name = "N|inf")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounces: Option<u32>,
+    /// Light samples per texel per frame (os-htex, os-uv, ss-restir per pixel), paths per pixel
+    /// per frame (pt) (default 2).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub samples: Option<u32>,
+    /// Seeds every random stream; renders with different seeds are independent (default 0).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u32>,
+    /// Frames left out of every mean as warm-up: the first shades every shadel (default 1).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warmup: Option<u32>,
+    /// Warm up when the renderer is made, so the first frame compiles no pipeline (default
+    /// true; false: the first frame also compiles and zeroes the histories).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warm_up: Option<bool>,
+    /// What the GPU times in `stats.json` break down (default phases).
+    #[arg(long, value_enum)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timing: Option<FrameTiming>,
+    /// os-htex, os-uv, ss-restir: how each pixel's primary hit is found (pt traces its paths from
+    /// the eye either way) (default auto).
+    #[arg(long, value_enum)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub primary: Option<Primary>,
+    /// Rasterized visibility: cull the back faces of closed meshes while the eye is outside
+    /// their bounds, which changes no pixel (default true).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub raster_cull: Option<bool>,
+    /// Rasterized visibility: triangles with at most this many pixel centres in their screen
+    /// bounds are rasterized in a compute pass rather than by the draw (default 16; 0: the draw
+    /// rasterizes every triangle).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub raster_small: Option<u32>,
+    /// ReSTIR GI spatial neighbours per receiver, at most 8 (default 3).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spatial: Option<u32>,
+    /// ReSTIR GI spatial radius: texels of the random walks (os-htex, default 6), pixels
+    /// (ss-restir, default 32).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spatial_radius: Option<u32>,
+    /// ReSTIR GI temporal M cap (default 20).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub m_cap: Option<u32>,
+    /// ReSTIR GI bias correction (default basic).
+    #[arg(long, value_enum)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias: Option<Bias>,
+    /// With `--bias basic`: also trace the visibility of the chosen sample from the receiver it
+    /// came from (that receiver saw it when it made it; default false, which saves about one
+    /// ray in eight).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub retrace_chosen: Option<bool>,
+    /// os-htex, os-uv: physical pool size in shadel slots (default: the persistent layer plus 16
+    /// per 64 pixels, at most 65 535).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pool: Option<u32>,
+    /// os-htex: a layout baked by `shadel bake` (default: built at load time).
+    #[arg(long, value_name = "FILE.htexl")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layout: Option<std::path::PathBuf>,
+    /// os-htex, os-uv: take the persistent layer's reservoir where a texel has no history
+    /// (default true).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<bool>,
+    /// os-htex, os-uv: added to every pixel's mip level (default 0: one texel per pixel
+    /// footprint; −1: 2×2 texels, for 2–4× the shadels).
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lod_bias: Option<f32>,
+    /// os-htex: how far the pixel footprint's major axis may coarsen the mip level beyond its
+    /// minor axis (default 1: the major axis; 2 shades finer texels at grazing views, at about
+    /// twice the shadels).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_anisotropy: Option<f32>,
+    /// os-htex: edges sharper than this many degrees are creases the texel filter does not blend
+    /// across (default 1; 180: blend across every edge).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crease_angle: Option<f32>,
+    /// os-htex, os-uv: shade each shadel once every N frames (staggered), carrying its texels
+    /// from last frame in between (default 2; 1: every frame).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shade_interval: Option<u32>,
+    /// os-htex, os-uv: shade a shadel only the persistent layer holds (no pixel reads it this
+    /// frame) once every N frames (default 8, longer where the layer is large against the image).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub persistent_interval: Option<u32>,
+    /// os-htex, os-uv: mark and filter the two mip levels around each pixel's level (default
+    /// false: only the nearest level).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trilinear: Option<bool>,
+    /// os-htex, os-uv: shade every texel of a shadel a pixel reads (default false: only the
+    /// texels the pixels' filters read).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub whole_shadels: Option<bool>,
+    /// os-htex: where a pixel's footprint is past an object's coarsest level, read one of the
+    /// filter's taps drawn by weight each frame (default true; false: filter every pixel).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coarse_stochastic: Option<bool>,
+    /// os-uv: a UV layout baked by `shadel bake --param uv` (default: built at load time).
+    #[arg(long, value_name = "FILE.uvl")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uv_layout: Option<std::path::PathBuf>,
+    /// os-uv: where the charts come from, for a layout built at load time: auto (the mesh's UVs
+    /// when valid, else an unwrap), mesh, unwrap (default auto).
+    #[arg(long, value_parser = parse_uv_source, value_name = "auto|mesh|unwrap")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uv_source: Option<UvSource>,
+    /// os-uv: gutter texels around each chart, for a layout built at load time (default 2).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gutter: Option<u32>,
+}
+
+impl RenderOverrides {
+    /// Writes every option given into `o` (the layout files are read here), then validates the
+    /// result.
+    pub fn apply(&self, o: &mut RenderOptions) -> Result<(), OptionsError> {
+        fn set<T: Copy>(to: &mut T, from: &Option<T>) {
+            if let Some(v) = from {
+                *to = *v;
+            }
+        }
+        if let Some([w, h]) = self.size {
+            (o.width, o.height) = (w, h);
+        }
+        if self.frames == Some(0) {
+            return Err(OptionsError("--frames 0: at least 1".into()));
+        }
+        set(&mut o.frames, &self.frames);
+        set(&mut o.bounces, &self.bounces);
+        set(&mut o.samples, &self.samples);
+        set(&mut o.seed, &self.seed);
+        set(&mut o.warmup_frames, &self.warmup);
+        set(&mut o.warm_up, &self.warm_up);
+        set(&mut o.timing, &self.timing);
+        set(&mut o.primary, &self.primary);
+        set(&mut o.raster_cull, &self.raster_cull);
+        set(&mut o.raster_small_pixels, &self.raster_small);
+        let r = &mut o.restir;
+        set(&mut r.spatial, &self.spatial);
+        r.spatial_radius = self.spatial_radius.or(r.spatial_radius);
+        set(&mut r.m_cap, &self.m_cap);
+        if let Some(b) = self.bias {
+            r.bias_basic = b == Bias::Basic;
+        }
+        set(&mut r.retrace_chosen, &self.retrace_chosen);
+        let h = &mut o.os_htex;
+        h.pool_slots = self.pool.or(h.pool_slots);
+        if let Some(p) = &self.layout {
+            h.layout = Some(BakedLayout::load(p).map_err(|e| OptionsError(format!("--layout: {e}")))?);
+        }
+        set(&mut h.fallback, &self.fallback);
+        set(&mut h.lod_bias, &self.lod_bias);
+        set(&mut h.max_anisotropy, &self.max_anisotropy);
+        set(&mut h.crease_angle, &self.crease_angle);
+        set(&mut h.shade_interval, &self.shade_interval);
+        set(&mut h.persistent_interval, &self.persistent_interval);
+        set(&mut h.trilinear, &self.trilinear);
+        set(&mut h.whole_shadels, &self.whole_shadels);
+        set(&mut h.coarse_stochastic, &self.coarse_stochastic);
+        let u = &mut o.os_uv;
+        if let Some(p) = &self.uv_layout {
+            if o.method != Method::OsUv {
+                return Err(OptionsError("--uv-layout is for --method os-uv".into()));
+            }
+            u.layout = Some(UvLayout::load(p).map_err(|e| OptionsError(format!("--uv-layout: {e}")))?);
+        }
+        set(&mut u.source, &self.uv_source);
+        u.gutter = self.gutter.or(u.gutter);
+        o.validate()
+    }
+
+    /// Every option as `o` resolved it (what `stats.json` echoes): all `Some`, but the layout
+    /// files, which `RenderOptions` holds loaded, not by name.
+    pub fn resolved(o: &RenderOptions) -> Self {
+        let (r, h, u) = (&o.restir, &o.os_htex, &o.os_uv);
+        RenderOverrides {
+            size: Some([o.width, o.height]),
+            frames: Some(o.frames),
+            bounces: Some(o.bounces),
+            samples: Some(o.samples),
+            seed: Some(o.seed),
+            warmup: Some(o.warmup_frames),
+            warm_up: Some(o.warm_up),
+            timing: Some(o.timing),
+            primary: Some(o.primary),
+            raster_cull: Some(o.raster_cull),
+            raster_small: Some(o.raster_small_pixels),
+            spatial: Some(r.spatial),
+            spatial_radius: Some(r.radius(o.method)),
+            m_cap: Some(r.m_cap),
+            bias: Some(if r.bias_basic { Bias::Basic } else { Bias::None }),
+            retrace_chosen: Some(r.retrace_chosen),
+            pool: h.pool_slots,
+            layout: None,
+            fallback: Some(h.fallback),
+            lod_bias: Some(h.lod_bias),
+            max_anisotropy: Some(h.max_anisotropy),
+            crease_angle: Some(h.crease_angle),
+            shade_interval: Some(h.shade_interval),
+            persistent_interval: Some(h.persistent_interval),
+            trilinear: Some(h.trilinear),
+            whole_shadels: Some(h.whole_shadels),
+            coarse_stochastic: Some(h.coarse_stochastic),
+            uv_layout: None,
+            uv_source: Some(u.source),
+            gutter: Some(u.gutter()),
+        }
+    }
+
+    /// These overrides with `other`'s given ones on top.
+    pub fn merged(&self, other: &RenderOverrides) -> RenderOverrides {
+        let mut table = self.to_table();
+        table.extend(other.to_table());
+        Self::from_table(table).expect("two valid overrides merge into a valid one")
+    }
+
+    /// These overrides with option `key` (its flag's name, `lod-bias`, or its suite key,
+    /// `lod_bias`) set to `value` as text (`-1`, `true`, `raster`); `default` takes the
+    /// override away. An unknown key or a value of the wrong type is an error naming both.
+    pub fn with(&self, key: &str, value: &str) -> Result<RenderOverrides, OptionsError> {
+        let key = key.trim().replace('-', "_");
+        if !Self::names().contains(&key) {
+            return Err(OptionsError(format!("unknown option `{key}` (one of {})", Self::names().join(", "))));
+        }
+        let mut table = self.to_table();
+        if value.trim() == "default" {
+            table.remove(&key);
+        } else {
+            // A number, a boolean or an array as TOML reads it; anything else is a string.
+            let v = value.trim();
+            let parsed = match key.as_str() {
+                "size" => parse_size(v).map(|[w, h]| toml::Value::Array(vec![(w as i64).into(), (h as i64).into()])).map_err(OptionsError)?,
+                "bounces" => toml::Value::Integer(parse_bounces(v).map_err(OptionsError)? as i64),
+                _ => toml::from_str::<toml::Table>(&format!("v = {v}")).ok().and_then(|mut t| t.remove("v")).unwrap_or_else(|| toml::Value::String(v.to_string())),
+            };
+            table.insert(key.clone(), parsed);
+        }
+        Self::from_table(table).map_err(|e| OptionsError(format!("option `{key}` = `{value}`: {e}")))
+    }
+
+    /// Every option's name as a suite key (`lod_bias`; the flag is `--lod-bias`), in the
+    /// order `--help` lists them.
+    pub fn names() -> Vec<String> {
+        use clap::Args;
+        Self::augment_args(clap::Command::new("options")).get_arguments().map(|a| a.get_id().to_string()).collect()
+    }
+
+    fn to_table(&self) -> toml::Table {
+        toml::Table::try_from(self).expect("overrides serialize to a table")
+    }
+
+    fn from_table(table: toml::Table) -> Result<Self, toml::de::Error> {
+        toml::Value::Table(table).try_into()
     }
 }

@@ -211,6 +211,9 @@ impl RenderLog {
         if compiled.runs("rasterize") {
             put("raster_culled_triangles", json!(r.raster_culled_triangles()));
         }
+        // Every option as the render resolved it, under the names the CLI, the suites and the
+        // viewer's `--at` take (`RenderOverrides`).
+        put("options", serde_json::to_value(crate::options::RenderOverrides::resolved(o)).expect("options serialize"));
         put("frames", json!(self.frames));
         put("warmup_frames", json!(self.frames.min(self.warmup_frames)));
         put("bounces", if o.bounces == crate::shading::BOUNCES_UNBOUNDED { json!("inf") } else { json!(o.bounces) });

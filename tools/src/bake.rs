@@ -87,7 +87,7 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
 /// `shadel bake --param uv`: UV atlases at the texel density of the Htex layout just baked.
 fn bake_uv(args: &BakeArgs, input: &Path, scene: &Scene, htex: &BakedLayout, t0: Instant) -> Result<()> {
     anyhow::ensure!(!args.verify, "--verify checks Htex seams; it does not apply to --param uv");
-    let options = UvLayoutOptions { source: args.uv_source.engine(), gutter: args.gutter, virtual_extent: args.extent };
+    let options = UvLayoutOptions { source: args.uv_source, gutter: args.gutter, virtual_extent: args.extent };
     let bar = crate::progress(scene.instances.len() as u64, "unwrap");
     let layout = UvLayout::build(scene, htex, &options, |done, _| {
         bar.set_position(done as u64);

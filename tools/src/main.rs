@@ -25,9 +25,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
+use clap::builder::TypedValueParser as _;
 use clap::{Parser, Subcommand, ValueEnum};
 use shadel_engine::accel::{GpuScene, TriangleOrder};
 use shadel_engine::gpu::{probe_devices, GpuConfig, GpuContext};
+use shadel_engine::options::{Method as EngineMethod, RenderOverrides};
 use shadel_engine::scene::Scene;
 use shadel_engine::visibility::{VisHit, VisibilityPass};
 
@@ -59,8 +61,8 @@ enum Command {
     /// why, barriers, resources with their bytes, aliasing), exactly as `render` would run it.
     Graph {
         scene: PathBuf,
-        #[arg(long, value_enum, default_value_t = Method::OsHtex)]
-        method: Method,
+        #[arg(long, value_enum, default_value_t = EngineMethod::OsHtex)]
+        method: EngineMethod,
         /// Graphviz dot instead of JSON.
         #[arg(long)]
         dot: bool,
@@ -68,7 +70,7 @@ enum Command {
         #[arg(long, conflicts_with = "dot")]
         json: bool,
         #[command(flatten)]
-        flags: render::RenderFlags,
+        flags: RenderOverrides,
     },
     /// Render the CPU reference (path tracing with next-event estimation, all cores); cached by
     /// a hash of scene and settings.
@@ -78,11 +80,11 @@ enum Command {
         #[arg(long, default_value_t = 256)]
         spp: u32,
         /// Indirect bounces after direct lighting (default: the scene's).
-        #[arg(long, value_parser = render::parse_bounces)]
+        #[arg(long, value_parser = shadel_engine::options::parse_bounces)]
         bounces: Option<u32>,
         /// Image size WxH (default: the scene's).
-        #[arg(long)]
-        size: Option<String>,
+        #[arg(long, value_parser = shadel_engine::options::parse_size, value_name = "WxH")]
+        size: Option<[u32; 2]>,
         #[arg(long, default_value_t = 1)]
         seed: u32,
         /// Output EXR.
@@ -110,8 +112,8 @@ enum Command {
     View {
         /// A scene file (TOML, see scenes/).
         scene: PathBuf,
-        #[arg(long, value_enum, default_value_t = Method::OsHtex)]
-        method: Method,
+        #[arg(long, value_enum, default_value_t = EngineMethod::OsHtex)]
+        method: EngineMethod,
         /// Internal render width, upscaled to the window (default: 256 on a CPU device, 512 on
         /// a GPU); the height follows the scene's aspect.
         #[arg(long)]
@@ -125,9 +127,10 @@ enum Command {
         /// With --frames: save the last frame's window contents (PNG) and its layout (.json).
         #[arg(long, requires = "frames")]
         screenshot: Option<PathBuf>,
-        /// `FRAME:KEY=VALUE`: before frame FRAME, change a setting as the panel does (method,
-        /// view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples,
-        /// shade-interval, trilinear, accumulate, play, exposure). Repeatable.
+        /// `FRAME:KEY=VALUE`: before frame FRAME, change a setting as the panel does: the viewer's
+        /// own (method, view, camera, accumulate, play, exposure) or any render option under its
+        /// flag's name (`lod-bias=-1`, `trilinear=true`, `pool=default` to take a change back).
+        /// Repeatable.
         #[arg(long = "at", value_parser = parse_at)]
         at: Vec<(u32, shadel_viewer::state::Action)>,
     },
@@ -135,13 +138,15 @@ enum Command {
     Render {
         /// A scene file (TOML, see scenes/).
         scene: PathBuf,
-        #[arg(long, value_enum, default_value_t = Method::Visibility)]
-        method: Method,
+        /// visibility (primary visibility only: false-colour normals), os-htex, ss-restir, pt
+        /// (accumulated) or os-uv (also writes the seam mask).
+        #[arg(long, default_value = "visibility", value_parser = render::method_parser())]
+        method: render::RenderMethod,
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
         #[command(flatten)]
-        flags: render::RenderFlags,
+        flags: RenderOverrides,
     },
 }
 
@@ -166,33 +171,19 @@ struct BakeArgs {
     /// Largest quad resolution.
     #[arg(long, default_value_t = 64)]
     max_res: u32,
-    /// Weld tolerance relative to the bounding-box diagonal (0: exact matches only).
-    #[arg(long, default_value_t = 1e-6)]
+    /// Weld tolerance relative to the bounding-box diagonal (0: exact matches only; negative
+    /// or not a number: refused).
+    #[arg(long, default_value_t = 1e-6, allow_negative_numbers = true)]
     weld: f32,
     /// What to bake: the Htex layout or UV atlases (at the Htex layout's texels per unit area).
     #[arg(long, value_enum, default_value_t = Param::Htex)]
     param: Param,
     /// `--param uv`: where the charts come from.
-    #[arg(long, value_enum, default_value_t = render::UvSourceArg::Auto)]
-    uv_source: render::UvSourceArg,
+    #[arg(long, default_value = "auto", value_parser = clap::builder::PossibleValuesParser::new(["auto", "mesh", "unwrap"]).map(|s| s.parse::<shadel_engine::uv_atlas::UvSource>().expect("a listed source")))]
+    uv_source: shadel_engine::uv_atlas::UvSource,
     /// `--param uv`: gutter texels around each chart.
     #[arg(long, default_value_t = 2)]
     gutter: u32,
-}
-
-#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
-pub enum Method {
-    /// Primary visibility only: false-colour normals.
-    Visibility,
-    /// Object-space shading on the virtualized Htex, with ReSTIR GI when bounces > 0.
-    OsHtex,
-    /// Screen-space ReSTIR GI with motion-vector reprojection (the RTXDI-style baseline).
-    SsRestir,
-    /// Plain path tracing on the GPU (`--samples` paths per pixel per frame), accumulated.
-    Pt,
-    /// Object-space shading in UV (lightmap) atlases with ReSTIR GI: the baseline os-htex
-    /// improves on; also writes the seam mask.
-    OsUv,
 }
 
 /// The parameterization `shadel bake` writes.
@@ -224,17 +215,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
         Command::Graph { scene, method, dot, json: _, flags } => render::graph(&scene, method, dot, &flags),
-        Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
-            render::reference(&scene, spp, bounces, size.as_deref(), seed, &out, no_cache)
-        }
+        Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => render::reference(&scene, spp, bounces, size, seed, &out, no_cache),
         Command::Bench { suite, quick, out } => bench(&config, &suite, quick, &out),
         Command::View { scene, method, size, window, frames, screenshot, at } => {
-            if method == Method::Visibility {
-                bail!("--method visibility is not a frame-graph method: view one of os-htex, ss-restir, pt, os-uv");
-            }
             let (w, h) = window.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?))).filter(|&(w, h): &(u32, u32)| w > 0 && h > 0).with_context(|| format!("--window {window:?}: expected WxH, e.g. 1280x720"))?;
             let mut o = shadel_viewer::ViewOptions::new(scene);
-            o.method = render::engine_method(method);
+            o.method = method;
             o.size = size;
             o.window = [w, h];
             o.frames = frames;
@@ -244,8 +230,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(shadel_viewer::run(o)?)
         }
         Command::Render { scene, method, out, flags } => match method {
-            Method::Visibility => render(&config, &scene, flags.size.as_deref(), &out),
-            _ => render::render(&config, &scene, method, &flags, &out),
+            render::RenderMethod::Visibility => render(&config, &scene, flags.size, &out),
+            render::RenderMethod::Frame(m) => render::render(&config, &scene, m, &flags, &out),
         },
     }
 }
@@ -316,15 +302,6 @@ pub(crate) fn progress(len: u64, what: &'static str) -> indicatif::ProgressBar {
     bar
 }
 
-pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--size {s:?}: expected WxH, e.g. 256x256"))?;
-    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=16384).contains(&n));
-    match (parse(w), parse(h)) {
-        (Some(w), Some(h)) => Ok((w, h)),
-        _ => bail!("--size {s:?}: width and height must be integers in 1..=16384"),
-    }
-}
-
 /// Every file `shadel render` may write into its `--out` folder: a run removes those of an
 /// earlier run that it does not write itself, so the folder always describes one run.
 pub(crate) const OUTPUT_FILES: &[&str] = &["frame.exr", "frame.png", "accum.exr", "accum.png", "stats.json", "visibility.png", "seam.png"];
@@ -335,11 +312,10 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     shadel_engine::atomic_file::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn render(config: &GpuConfig, scene_path: &Path, size: Option<&str>, out: &Path) -> Result<()> {
+fn render(config: &GpuConfig, scene_path: &Path, size: Option<[u32; 2]>, out: &Path) -> Result<()> {
     let t0 = Instant::now();
     let mut scene = Scene::load(scene_path)?;
-    if let Some(s) = size {
-        let (w, h) = parse_size(s)?;
+    if let Some([w, h]) = size {
         scene.settings.width = w;
         scene.settings.height = h;
     }

@@ -12,10 +12,9 @@ fn repo(p: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(p)
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shadel-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder, removed with everything in it when the returned guard drops.
+fn tmpdir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("shadel-cli-{name}-")).tempdir().unwrap()
 }
 
 fn value(stdout: &str, key: &str) -> f64 {
@@ -25,7 +24,8 @@ fn value(stdout: &str, key: &str) -> f64 {
 
 #[test]
 fn bake_verify_every_scene_is_seamless() {
-    let dir = tmpdir("bake");
+    let dir_guard = tmpdir("bake");
+    let dir = dir_guard.path();
     let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
     scenes.sort();
     assert!(scenes.len() >= 5);
@@ -45,9 +45,41 @@ fn bake_verify_every_scene_is_seamless() {
     }
 }
 
+/// What the library bakes (`shadel_htex::bake`, as `shadel-htex`'s `examples/bake.rs` calls it,
+/// with no Vulkan linked) is byte for byte what `shadel bake` writes.
+#[test]
+fn the_library_bakes_what_the_cli_writes() {
+    use shadel_engine::htex::bake::{bake, BakeSettings};
+    let dir_guard = tmpdir("library");
+    let dir = dir_guard.path();
+    for mesh in ["scenes/spot/spot.obj", "scenes/cornell/CornellBox-Original.obj", "scenes/table.toml"] {
+        let out = dir.join("cli.htexl");
+        let o = shadel().arg("bake").arg(repo(mesh)).arg("-o").arg(&out).output().unwrap();
+        assert!(o.status.success(), "{mesh}: {}", String::from_utf8_lossy(&o.stderr));
+        let scene = shadel_engine::scene::Scene::load(repo(mesh)).unwrap();
+        let baked = bake(&scene, &BakeSettings::default(), |_, _, _| {}).unwrap();
+        assert!(baked.to_bytes() == std::fs::read(&out).unwrap(), "{mesh}: the library's bytes differ from the CLI's");
+    }
+}
+
+/// A weld tolerance that is negative or not a number is refused, naming the flag, before any work.
+#[test]
+fn bake_refuses_a_negative_or_nan_weld() {
+    let dir_guard = tmpdir("weld");
+    let dir = dir_guard.path();
+    for weld in ["-1", "NaN", "inf"] {
+        let out = dir.join("w.htexl");
+        let o = shadel().arg("bake").arg(repo("scenes/torus.toml")).arg("-o").arg(&out).arg("--weld").arg(weld).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("--weld"), "--weld {weld}: {err}");
+        assert!(!out.exists(), "--weld {weld} wrote a layout");
+    }
+}
+
 #[test]
 fn bad_input_fails_with_a_message_and_leaves_no_output() {
-    let dir = tmpdir("bad");
+    let dir_guard = tmpdir("bad");
+    let dir = dir_guard.path();
     let obj = dir.join("broken.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
     let out = dir.join("broken.htexl");
@@ -90,7 +122,8 @@ fn graph_export_shows_culled_nodes() {
 
 #[test]
 fn reference_is_cached() {
-    let dir = tmpdir("reference");
+    let dir_guard = tmpdir("reference");
+    let dir = dir_guard.path();
     let run = |out: &str| {
         shadel()
             .env("SHADEL_CACHE_DIR", dir.join("cache"))
@@ -134,7 +167,8 @@ fn names(v: &serde_json::Value, key: &str) -> Vec<String> {
 /// without GI, no Htex bytes for pt, no TLAS rebuild for a static scene.
 #[test]
 fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
-    let dir = tmpdir("agree");
+    let dir_guard = tmpdir("agree");
+    let dir = dir_guard.path();
     let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
     scenes.sort();
     let mut runs: Vec<(PathBuf, &str, Vec<&str>)> = scenes.iter().flat_map(|s| [(s.clone(), "os-htex", vec![]), (s.clone(), "ss-restir", vec![])]).collect();
@@ -226,7 +260,8 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
 /// do not collide on a shared temporary name.
 #[test]
 fn outputs_are_written_atomically_and_only_over_regular_files() {
-    let dir = tmpdir("atomic");
+    let dir_guard = tmpdir("atomic");
+    let dir = dir_guard.path();
     let scene = repo("scenes/torus.toml");
     // A folder where the layout file should go is refused, and left alone.
     let blocker = dir.join("layout.htexl");
@@ -250,7 +285,8 @@ fn outputs_are_written_atomically_and_only_over_regular_files() {
 /// carriage returns or terminal escape codes.
 #[test]
 fn progress_writes_no_escape_codes_into_logs() {
-    let dir = tmpdir("progress");
+    let dir_guard = tmpdir("progress");
+    let dir = dir_guard.path();
     let out = dir.join("t.htexl");
     let o = shadel().arg("bake").arg(repo("scenes/torus.toml")).arg("-o").arg(&out).arg("--verify").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -263,7 +299,8 @@ fn progress_writes_no_escape_codes_into_logs() {
 /// and removes the earlier run's outputs that it does not write itself.
 #[test]
 fn output_folder_is_written_as_a_unit() {
-    let dir = tmpdir("unit");
+    let dir_guard = tmpdir("unit");
+    let dir = dir_guard.path();
     let out = dir.join("out");
     let scene = repo("scenes/torus.toml");
     let run = |args: &[&str]| shadel().arg("render").arg(&scene).args(["--size", "16x16", "--out"]).arg(&out).args(args).output().unwrap();
@@ -290,7 +327,8 @@ fn output_folder_is_written_as_a_unit() {
 /// compute work runs on several threads; the EXR encoder, compressing its six 64×64 blocks in parallel, stores them in order).
 #[test]
 fn renders_are_reproducible_byte_for_byte() {
-    let dir = tmpdir("reproducible");
+    let dir_guard = tmpdir("reproducible");
+    let dir = dir_guard.path();
     let files: Vec<(Vec<u8>, Vec<u8>)> = (0..3)
         .map(|k| {
             let out = dir.join(format!("out{k}"));
@@ -306,7 +344,8 @@ fn renders_are_reproducible_byte_for_byte() {
 /// exits 1 with a message; standard error on a full disk does not stop a render.
 #[test]
 fn a_full_disk_is_an_error_not_a_panic() {
-    let dir = tmpdir("full");
+    let dir_guard = tmpdir("full");
+    let dir = dir_guard.path();
     let out = dir.join("t.htexl");
     let o = shadel().arg("bake").arg(repo("scenes/torus.toml")).arg("-o").arg(&out).output().unwrap();
     assert!(o.status.success());
@@ -325,7 +364,8 @@ fn a_full_disk_is_an_error_not_a_panic() {
 /// another scene is refused naming the object.
 #[test]
 fn uv_layouts_bake_inspect_and_render() {
-    let dir = tmpdir("uv");
+    let dir_guard = tmpdir("uv");
+    let dir = dir_guard.path();
     let layout = dir.join("cornell.uvl");
     let o = shadel().arg("bake").arg(repo("scenes/cornell.toml")).args(["--param", "uv", "-o"]).arg(&layout).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -353,7 +393,8 @@ fn uv_layouts_bake_inspect_and_render() {
 /// files a single-input bake writes; two runs write identical bytes (Htex and UV layouts).
 #[test]
 fn many_inputs_bake_into_a_folder_deterministically() {
-    let dir = tmpdir("many");
+    let dir_guard = tmpdir("many");
+    let dir = dir_guard.path();
     let inputs = [repo("scenes/torus.toml"), repo("scenes/cornell.toml")];
     for (param, ext) in [("htex", "htexl"), ("uv", "uvl")] {
         let mut runs = Vec::new();

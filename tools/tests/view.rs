@@ -9,10 +9,9 @@ fn repo(p: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(p)
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shadel-view-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder, removed with everything in it when the returned guard drops.
+fn tmpdir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("shadel-view-{name}-")).tempdir().unwrap()
 }
 
 /// `shadel ARGS` in a fresh virtual X server.
@@ -51,7 +50,8 @@ fn region(r: &serde_json::Value, key: &str) -> [u32; 4] {
 
 #[test]
 fn viewer_switches_method_and_view_and_saves_a_screenshot() {
-    let dir = tmpdir("shot");
+    let dir_guard = tmpdir("shot");
+    let dir = dir_guard.path();
     let shot = dir.join("cornell.png");
     let scene = repo("scenes/cornell.toml");
     let o = under_xvfb(&[

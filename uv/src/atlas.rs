@@ -19,8 +19,16 @@ use glam::{Vec2, Vec3};
 
 use shadel_scene::Mesh;
 
-/// Where the charts' UVs come from (`--uv-source`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+/// Where the charts' UVs come from (`--uv-source`; named `auto`, `mesh`, `unwrap`).
+///
+/// ```
+/// use shadel_uv::atlas::UvSource;
+/// assert_eq!("mesh".parse::<UvSource>(), Ok(UvSource::Mesh));
+/// assert_eq!(UvSource::Unwrap.name(), "unwrap");
+/// assert!("charts".parse::<UvSource>().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum UvSource {
     /// The mesh's own UVs when they are valid and non-overlapping (repacked at the atlas'
     /// density), else an automatic unwrap.
@@ -30,6 +38,26 @@ pub enum UvSource {
     Mesh,
     /// Always an automatic unwrap.
     Unwrap,
+}
+
+impl UvSource {
+    pub const ALL: [UvSource; 3] = [UvSource::Auto, UvSource::Mesh, UvSource::Unwrap];
+
+    /// The name the CLI, the suites and `stats.json` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            UvSource::Auto => "auto",
+            UvSource::Mesh => "mesh",
+            UvSource::Unwrap => "unwrap",
+        }
+    }
+}
+
+impl std::str::FromStr for UvSource {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        UvSource::ALL.into_iter().find(|u| u.name() == s).ok_or_else(|| format!("`{s}`: expected auto, mesh or unwrap"))
+    }
 }
 
 /// How to build a UV atlas.

@@ -11,6 +11,7 @@ use shadel_engine::gpu::{GpuContext, GpuError};
 use shadel_engine::htex::chart::triangle_to_halfedge;
 use shadel_engine::os_htex::restir::unpack;
 use shadel_engine::reference::{trace_visibility, CpuScene};
+use shadel_engine::options::{OptionsError, RenderOverrides};
 use shadel_engine::render::{FrameOutput, MemoryReport, Method, MethodPlan, RenderOptions, Renderer};
 use shadel_engine::scene::{CameraFrame, Scene};
 use shadel_engine::virtual_texture::{class_of, footprint, slot_of, VtGeometry, INVALID};
@@ -21,26 +22,13 @@ use crate::camera::{CameraMode, CameraRig};
 use crate::views::{id_colour, overlay, ramp, tonemap, DisplayImage, View, BACKGROUND};
 
 /// The settings the panel changes; a change to any but `exposure`, `accumulate`, `view` and
-/// `playing` rebuilds the renderer.
+/// `playing` rebuilds the renderer. The render options are the engine's one options type:
+/// whatever the panel or a `--at` line changed, on top of the scene's own settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     pub method: Method,
-    pub bounces: u32,
-    pub bias_basic: bool,
-    pub spatial: u32,
-    /// None: the method's default radius.
-    pub spatial_radius: Option<u32>,
-    pub m_cap: u32,
-    pub lod_bias: f32,
-    /// Pool slots (None: sized from the render size).
-    pub pool: Option<u32>,
-    pub samples: u32,
-    /// Frames between two shadings of a shadel (object-space methods).
-    pub shade_interval: u32,
-    /// Trilinear (two levels) or nearest-level marking and filtering.
-    pub trilinear: bool,
-    /// One tap drawn by weight where a pixel is past an object's coarsest level (os-htex).
-    pub coarse_stochastic: bool,
+    /// The render options changed from the scene's and the engine's defaults.
+    pub render: RenderOverrides,
     pub accumulate: bool,
     pub exposure: f32,
     pub view: View,
@@ -52,48 +40,19 @@ pub struct Settings {
 
 impl Settings {
     /// The scene's own render settings for `method` at `size`.
-    pub fn for_scene(scene: &Scene, method: Method, size: [u32; 2]) -> Self {
-        let o = RenderOptions::for_scene(scene, method);
-        Settings {
-            method,
-            bounces: o.bounces,
-            bias_basic: o.restir.bias_basic,
-            spatial: o.restir.spatial,
-            spatial_radius: o.restir.spatial_radius,
-            m_cap: o.restir.m_cap,
-            lod_bias: o.os_htex.lod_bias,
-            pool: o.os_htex.pool_slots,
-            samples: o.samples,
-            shade_interval: o.os_htex.shade_interval,
-            trilinear: o.os_htex.trilinear,
-            coarse_stochastic: o.os_htex.coarse_stochastic,
-            accumulate: false,
-            exposure: 1.0,
-            view: View::Render,
-            playing: true,
-            size,
-        }
+    pub fn for_scene(_scene: &Scene, method: Method, size: [u32; 2]) -> Self {
+        Settings { method, render: RenderOverrides::default(), accumulate: false, exposure: 1.0, view: View::Render, playing: true, size }
     }
 
-    /// The renderer's options for these settings.
-    pub fn options(&self, scene: &Scene) -> RenderOptions {
+    /// The renderer's options for these settings; an option the scene cannot take is an error.
+    pub fn options(&self, scene: &Scene) -> Result<RenderOptions, OptionsError> {
         let mut o = RenderOptions::for_scene(scene, self.method);
         // The timings panel shows every node; its frame time pays for their timestamps.
         o.timing = shadel_engine::render::FrameTiming::Nodes;
+        self.render.apply(&mut o)?;
         o.width = self.size[0];
         o.height = self.size[1];
-        o.bounces = self.bounces;
-        o.samples = self.samples;
-        o.restir.bias_basic = self.bias_basic;
-        o.restir.spatial = self.spatial;
-        o.restir.spatial_radius = self.spatial_radius;
-        o.restir.m_cap = self.m_cap;
-        o.os_htex.lod_bias = self.lod_bias;
-        o.os_htex.pool_slots = self.pool;
-        o.os_htex.shade_interval = self.shade_interval;
-        o.os_htex.trilinear = self.trilinear;
-        o.os_htex.coarse_stochastic = self.coarse_stochastic;
-        o
+        Ok(o)
     }
 
     fn rebuilds(&self, other: &Settings) -> bool {
@@ -106,17 +65,10 @@ impl Settings {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
     Method(Method),
-    Bounces(u32),
-    BiasBasic(bool),
-    Spatial(u32),
-    SpatialRadius(Option<u32>),
-    MCap(u32),
-    LodBias(f32),
-    Pool(Option<u32>),
-    Samples(u32),
-    ShadeInterval(u32),
-    Trilinear(bool),
-    CoarseStochastic(bool),
+    /// Render options to change (those given; the others stay as they are).
+    Set(RenderOverrides),
+    /// A render option back to the scene's value or the default (its name, as in `--at`).
+    Reset(String),
     Accumulate(bool),
     Exposure(f32),
     View(View),
@@ -130,14 +82,16 @@ pub enum Action {
     Fly(Vec3, f32),
 }
 
+/// The viewer's own keys of `--at KEY=VALUE` (every other key is a render option).
+const VIEWER_KEYS: [&str; 6] = ["method", "view", "camera", "accumulate", "play", "exposure"];
+
 impl FromStr for Action {
     type Err = String;
-    /// `KEY=VALUE`: method, view, camera (scene|path|orbit|fly), bounces, bias (basic|none),
-    /// spatial, radius (N|default), m-cap, lod-bias, pool (N|auto), samples, accumulate, play
-    /// (on|off), exposure.
+    /// `KEY=VALUE`: the viewer's own keys (method, view, camera (scene|path|orbit|fly),
+    /// accumulate, play (on|off), exposure), or any render option under its flag's name
+    /// (`lod-bias=-1`, `trilinear=true`, `primary=ray`; `KEY=default` takes a change back).
     fn from_str(s: &str) -> Result<Self, String> {
         let (k, v) = s.split_once('=').ok_or_else(|| format!("`{s}`: expected KEY=VALUE"))?;
-        let num = |v: &str| v.parse::<u32>().map_err(|_| format!("`{s}`: `{v}` is not a whole number"));
         let real = |v: &str| v.parse::<f32>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("`{s}`: `{v}` is not a number"));
         let flag = |v: &str| match v {
             "on" | "true" | "1" => Ok(true),
@@ -145,28 +99,22 @@ impl FromStr for Action {
             _ => Err(format!("`{s}`: `{v}` is not on or off")),
         };
         Ok(match k {
-            "method" => Action::Method(Method::ALL.into_iter().find(|m| m.name() == v).ok_or_else(|| format!("unknown method `{v}` (os-htex, ss-restir, pt, os-uv)"))?),
+            "method" => Action::Method(v.parse().map_err(|e: shadel_engine::options::OptionsError| e.0)?),
             "view" => Action::View(v.parse()?),
             "camera" => Action::Camera(CameraMode::ALL.into_iter().find(|m| m.name() == v).ok_or_else(|| format!("unknown camera `{v}` (scene, path, orbit, fly)"))?),
-            "bounces" => Action::Bounces(num(v)?),
-            "bias" => Action::BiasBasic(match v {
-                "basic" => true,
-                "none" => false,
-                _ => return Err(format!("`{s}`: bias is basic or none")),
-            }),
-            "spatial" => Action::Spatial(num(v)?),
-            "radius" => Action::SpatialRadius(if v == "default" { None } else { Some(num(v)?) }),
-            "m-cap" => Action::MCap(num(v)?),
-            "lod-bias" => Action::LodBias(real(v)?),
-            "pool" => Action::Pool(if v == "auto" { None } else { Some(num(v)?) }),
-            "samples" => Action::Samples(num(v)?),
-            "shade-interval" => Action::ShadeInterval(num(v)?),
-            "trilinear" => Action::Trilinear(flag(v)?),
-            "coarse-stochastic" => Action::CoarseStochastic(flag(v)?),
             "accumulate" => Action::Accumulate(flag(v)?),
             "play" => Action::Play(flag(v)?),
             "exposure" => Action::Exposure(real(v)?),
-            _ => return Err(format!("unknown setting `{k}` (method, view, camera, bounces, bias, spatial, radius, m-cap, lod-bias, pool, samples, shade-interval, trilinear, coarse-stochastic, accumulate, play, exposure)")),
+            _ => {
+                // Checked now, so a typo fails before the window opens.
+                let unknown = |e: OptionsError| if e.0.starts_with("unknown option") { format!("unknown setting `{k}`: the viewer's are {}; {e}", VIEWER_KEYS.join(", ")) } else { e.0 };
+                let set = RenderOverrides::default().with(k, v).map_err(unknown)?;
+                if v.trim() == "default" {
+                    Action::Reset(k.to_string())
+                } else {
+                    Action::Set(set)
+                }
+            }
         })
     }
 }
@@ -308,17 +256,8 @@ impl Viewer {
         let scene_frame = self.scene_frame();
         match action {
             Action::Method(m) => next.method = m,
-            Action::Bounces(b) => next.bounces = b,
-            Action::BiasBasic(b) => next.bias_basic = b,
-            Action::Spatial(n) => next.spatial = n,
-            Action::SpatialRadius(r) => next.spatial_radius = r,
-            Action::MCap(m) => next.m_cap = m,
-            Action::LodBias(b) => next.lod_bias = b,
-            Action::Pool(p) => next.pool = p,
-            Action::Samples(s) => next.samples = s,
-            Action::ShadeInterval(n) => next.shade_interval = n,
-            Action::Trilinear(t) => next.trilinear = t,
-            Action::CoarseStochastic(c) => next.coarse_stochastic = c,
+            Action::Set(o) => next.render = next.render.merged(&o),
+            Action::Reset(key) => next.render = next.render.with(&key, "default").map_err(|e| StateError::Setting(e.0))?,
             Action::Accumulate(a) => next.accumulate = a,
             Action::Exposure(e) => next.exposure = e.max(0.0),
             Action::View(v) => next.view = v,
@@ -358,8 +297,7 @@ impl Viewer {
     }
 
     fn rebuild(&mut self) -> Result<(), StateError> {
-        let options = self.settings.options(&self.scene);
-        options.validate().map_err(|e| StateError::Setting(e.0))?;
+        let options = self.settings.options(&self.scene).map_err(|e| StateError::Setting(e.0))?;
         // The old renderer's memory goes first: a device may not hold both.
         let scene_frame = self.scene_frame();
         self.renderer = None;
@@ -477,7 +415,7 @@ impl Viewer {
             View::ReservoirM => {
                 let raw = r.read_graph_buffer("reservoirs", false).map_err(e)?;
                 let m: Vec<f32> = raw.chunks_exact(32).map(|c| unpack(&bytemuck::pod_read_unaligned::<[u32; 8]>(c)).m).collect();
-                let cap = self.settings.m_cap.max(1) as f32;
+                let cap = r.options().restir.m_cap.max(1) as f32;
                 if self.settings.method == Method::SsRestir {
                     return image(m.iter().map(|&m| ramp(m / cap)).collect());
                 }
@@ -634,7 +572,11 @@ pub fn page_table_image(vt: VtGeometry, table: &[(u32, u64)], persistent: &[u64]
 
 impl fmt::Display for Settings {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} {}×{}, {} bounces, view {}", self.method, self.size[0], self.size[1], self.bounces, self.view)
+        write!(f, "{} {}×{}, view {}", self.method, self.size[0], self.size[1], self.view)?;
+        match toml::to_string(&self.render) {
+            Ok(t) if !t.is_empty() => write!(f, ", {}", t.trim().replace('\n', ", ")),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -646,13 +588,15 @@ mod tests {
     fn actions_parse_with_clear_errors() {
         assert_eq!("method=ss-restir".parse::<Action>().unwrap(), Action::Method(Method::SsRestir));
         assert_eq!("view=seams".parse::<Action>().unwrap(), Action::View(View::Seams));
-        assert_eq!("pool=auto".parse::<Action>().unwrap(), Action::Pool(None));
-        assert_eq!("radius=12".parse::<Action>().unwrap(), Action::SpatialRadius(Some(12)));
+        assert_eq!("pool=default".parse::<Action>().unwrap(), Action::Reset("pool".into()));
+        let set = |o: RenderOverrides| Action::Set(o);
+        assert_eq!("spatial-radius=12".parse::<Action>().unwrap(), set(RenderOverrides { spatial_radius: Some(12), ..Default::default() }));
         assert_eq!("play=off".parse::<Action>().unwrap(), Action::Play(false));
-        assert_eq!("coarse-stochastic=off".parse::<Action>().unwrap(), Action::CoarseStochastic(false));
+        assert_eq!("coarse-stochastic=false".parse::<Action>().unwrap(), set(RenderOverrides { coarse_stochastic: Some(false), ..Default::default() }));
+        assert_eq!("primary=ray".parse::<Action>().unwrap(), set(RenderOverrides { primary: Some(shadel_engine::options::Primary::Ray), ..Default::default() }));
         assert!("method=rtx".parse::<Action>().unwrap_err().contains("os-htex"));
-        assert!("bounces=two".parse::<Action>().unwrap_err().contains("not a whole number"));
-        assert!("lod-bias=nan".parse::<Action>().unwrap_err().contains("not a number"));
+        assert!("bounces=two".parse::<Action>().unwrap_err().contains("bounces"));
+        assert!("lod-bias=fast".parse::<Action>().unwrap_err().contains("lod_bias"));
         assert!("colour=red".parse::<Action>().unwrap_err().contains("unknown setting"));
         assert!("method".parse::<Action>().unwrap_err().contains("KEY=VALUE"));
     }
@@ -666,10 +610,10 @@ mod tests {
         t.accumulate = true;
         t.playing = false;
         assert!(!t.rebuilds(&s));
-        t.bounces += 1;
+        t.render.bounces = Some(1);
         assert!(t.rebuilds(&s));
         let mut c = s.clone();
-        c.coarse_stochastic = !s.coarse_stochastic;
+        c.render.coarse_stochastic = Some(false);
         assert!(c.rebuilds(&s), "the filter rule is the renderer's");
     }
 

@@ -3,7 +3,8 @@
 //! itself.
 
 use egui::{Color32, RichText};
-use shadel_engine::render::Method;
+use shadel_engine::options::{Bias, RenderOverrides};
+use shadel_engine::render::{Method, RenderOptions};
 
 use crate::camera::CameraMode;
 use crate::state::{Action, Viewer};
@@ -74,6 +75,8 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     }
                     ui.end_row();
                 }
+                // What the renderer runs with: the scene's settings and the changes on top.
+                let o = s.options(&v.scene).unwrap_or_else(|_| RenderOptions::for_scene(&v.scene, s.method));
                 let mut int = |ui: &mut egui::Ui, label: &str, value: u32, range: std::ops::RangeInclusive<u32>, make: fn(u32) -> Action| {
                     ui.label(label);
                     let mut x = value;
@@ -82,35 +85,42 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     }
                     ui.end_row();
                 };
-                int(ui, "bounces", s.bounces, 0..=4, Action::Bounces);
-                int(ui, "samples", s.samples, 1..=8, Action::Samples);
-                int(ui, "shade every N frames", s.shade_interval, 1..=8, Action::ShadeInterval);
-                int(ui, "neighbours", s.spatial, 0..=8, Action::Spatial);
-                int(ui, "M cap", s.m_cap, 1..=64, Action::MCap);
-                int(ui, "radius (0 = default)", s.spatial_radius.unwrap_or(0), 0..=64, |r| Action::SpatialRadius((r > 0).then_some(r)));
-                int(ui, "pool (0 = auto)", s.pool.unwrap_or(0), 0..=65536, |p| Action::Pool((p > 0).then_some(p)));
+                let set = |o: RenderOverrides| Action::Set(o);
+                int(ui, "bounces", o.bounces, 0..=4, |x| Action::Set(RenderOverrides { bounces: Some(x), ..Default::default() }));
+                int(ui, "samples", o.samples, 1..=8, |x| Action::Set(RenderOverrides { samples: Some(x), ..Default::default() }));
+                int(ui, "shade every N frames", o.os_htex.shade_interval, 1..=8, |x| Action::Set(RenderOverrides { shade_interval: Some(x), ..Default::default() }));
+                int(ui, "neighbours", o.restir.spatial, 0..=8, |x| Action::Set(RenderOverrides { spatial: Some(x), ..Default::default() }));
+                int(ui, "M cap", o.restir.m_cap, 1..=64, |x| Action::Set(RenderOverrides { m_cap: Some(x), ..Default::default() }));
+                int(ui, "radius (0 = default)", s.render.spatial_radius.unwrap_or(0), 0..=64, |r| match r {
+                    0 => Action::Reset("spatial_radius".into()),
+                    r => Action::Set(RenderOverrides { spatial_radius: Some(r), ..Default::default() }),
+                });
+                int(ui, "pool (0 = auto)", s.render.pool.unwrap_or(0), 0..=65536, |p| match p {
+                    0 => Action::Reset("pool".into()),
+                    p => Action::Set(RenderOverrides { pool: Some(p), ..Default::default() }),
+                });
                 ui.label("bias");
-                let mut basic = s.bias_basic;
+                let mut basic = o.restir.bias_basic;
                 if ui.checkbox(&mut basic, "basic (off: none)").changed() {
-                    req.actions.push(Action::BiasBasic(basic));
+                    req.actions.push(set(RenderOverrides { bias: Some(if basic { Bias::Basic } else { Bias::None }), ..Default::default() }));
                 }
                 ui.end_row();
                 ui.label("mip filter");
-                let mut tri = s.trilinear;
+                let mut tri = o.os_htex.trilinear;
                 if ui.checkbox(&mut tri, "trilinear (off: nearest level)").changed() {
-                    req.actions.push(Action::Trilinear(tri));
+                    req.actions.push(set(RenderOverrides { trilinear: Some(tri), ..Default::default() }));
                 }
                 ui.end_row();
                 ui.label("past the coarsest level");
-                let mut coarse = s.coarse_stochastic;
+                let mut coarse = o.os_htex.coarse_stochastic;
                 if ui.checkbox(&mut coarse, "one tap drawn by weight (off: filter)").changed() {
-                    req.actions.push(Action::CoarseStochastic(coarse));
+                    req.actions.push(set(RenderOverrides { coarse_stochastic: Some(coarse), ..Default::default() }));
                 }
                 ui.end_row();
                 ui.label("lod bias");
-                let mut bias = s.lod_bias;
-                if ui.add(egui::Slider::new(&mut bias, -3.0..=2.0).step_by(0.25)).changed() && bias != s.lod_bias {
-                    req.actions.push(Action::LodBias(bias));
+                let mut bias = o.os_htex.lod_bias;
+                if ui.add(egui::Slider::new(&mut bias, -3.0..=2.0).step_by(0.25)).changed() && bias != o.os_htex.lod_bias {
+                    req.actions.push(set(RenderOverrides { lod_bias: Some(bias), ..Default::default() }));
                 }
                 ui.end_row();
                 ui.label("exposure");

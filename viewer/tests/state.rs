@@ -60,7 +60,7 @@ fn every_available_view_of_every_method_renders() {
     assert!(marked > 0 && marked < v.display.rgba.len() / 2, "{marked} disoccluded pixels after a turn");
     // A setting the scene cannot take keeps the old renderer and says why.
     let before = v.settings().clone();
-    assert!(v.apply(Action::Pool(Some(1))).is_err());
+    assert!(v.apply(Action::Set(shadel_engine::options::RenderOverrides { pool: Some(1), ..Default::default() })).is_err());
     assert_eq!(v.settings(), &before);
     v.step().unwrap();
     assert!(ctx.canary().messages().is_empty(), "{:?}", ctx.canary().messages());
