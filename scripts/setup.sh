@@ -64,4 +64,15 @@ if ! command -v cargo >/dev/null 2>&1; then
     log "cargo not found: install Rust (rustup) first"; exit 1
   fi
 fi
+# The test command checks formatting and lints.
+for tool in fmt clippy; do
+  if ! cargo "$tool" --version >/dev/null 2>&1; then
+    if command -v rustup >/dev/null 2>&1; then
+      log "installing the Rust components rustfmt and clippy"
+      rustup component add rustfmt clippy >/dev/null 2>&1 || { log "cargo $tool is missing and rustup could not add it"; exit 1; }
+    else
+      log "cargo $tool is missing: install the rustfmt and clippy components"; exit 1
+    fi
+  fi
+done
 log "ok"

@@ -57,9 +57,9 @@ fn embedded_renderer_matches_the_cli() {
     let c = run(
         "shadel",
         &["-p", "shadel-tools", "--bin", "shadel"],
-        &["render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--no-warm-up", "--out", cold_out.to_str().unwrap()],
+        &["render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--warm-up=false", "--out", cold_out.to_str().unwrap()],
     );
-    assert!(c.status.success(), "shadel render --no-warm-up failed:\n{}", String::from_utf8_lossy(&c.stderr));
+    assert!(c.status.success(), "shadel render --warm-up=false failed:\n{}", String::from_utf8_lossy(&c.stderr));
     let cold = load_exr(&cold_out.join("frame.exr"));
     let differing = cold.iter().zip(&b).filter(|(x, y)| x[..3] != y[..3]).count();
     assert_eq!(differing, 0, "{differing} of {} pixels differ with and without the warm-up", b.len());

@@ -231,3 +231,28 @@ fn same_frames_runs_every_method_the_suites_frames() {
     ctx.canary().assert_clean();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every committed suite loads: its methods' keys are the engine's option names
+/// (`RenderOverrides`), and each method's options apply to each of its scenes. A key the engine
+/// does not know, or a per-method `size`, is refused naming the method.
+#[test]
+fn every_committed_suite_loads_with_the_engines_option_names() {
+    let mut suites: Vec<PathBuf> = std::fs::read_dir(repo("benches")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    suites.sort();
+    assert!(suites.len() >= 10, "{suites:?}");
+    for path in &suites {
+        let suite = Suite::load(path, false).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+        let scene = Scene::load(&suite.scenes[0].path).unwrap();
+        for m in &suite.methods {
+            m.options(&scene, suite.size, suite.frames, suite.bounces, 1).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo("scenes/cornell.toml");
+    for (method, wanted) in [("lod_bais = 1.0", "lod_bais"), ("size = [8, 8]", "`size` is set for the whole suite"), ("primary = \"sideways\"", "sideways")] {
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, format!("size = [8, 8]\nframes = 2\nseeds = [1]\nreference_spp = 1\n\n[[scene]]\npath = {scene:?}\n\n[[method]]\nmethod = \"os-htex\"\n{method}\n")).unwrap();
+        let err = format!("{:#}", Suite::load(&path, false).map(|_| ()).unwrap_err());
+        assert!(err.contains(wanted) && err.contains("os-htex"), "{method}: {err}");
+    }
+}

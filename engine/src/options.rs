@@ -626,7 +626,7 @@ pub struct RenderOverrides {
     /// Frames left out of every mean as warm-up: the first shades every shadel (default 1).
     #[arg(long)]
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub warmup: Option<u32>,
+    pub warmup_frames: Option<u32>,
     /// Warm up when the renderer is made, so the first frame compiles no pipeline (default
     /// true; false: the first frame also compiles and zeroes the histories).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
@@ -764,7 +764,7 @@ impl RenderOverrides {
         set(&mut o.bounces, &self.bounces);
         set(&mut o.samples, &self.samples);
         set(&mut o.seed, &self.seed);
-        set(&mut o.warmup_frames, &self.warmup);
+        set(&mut o.warmup_frames, &self.warmup_frames);
         set(&mut o.warm_up, &self.warm_up);
         set(&mut o.timing, &self.timing);
         set(&mut o.primary, &self.primary);
@@ -814,7 +814,7 @@ impl RenderOverrides {
             bounces: Some(o.bounces),
             samples: Some(o.samples),
             seed: Some(o.seed),
-            warmup: Some(o.warmup_frames),
+            warmup_frames: Some(o.warmup_frames),
             warm_up: Some(o.warm_up),
             timing: Some(o.timing),
             primary: Some(o.primary),

@@ -45,6 +45,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Print the Markdown reference of every command and flag (what `docs/cli.md` holds).
+    #[command(hide = true)]
+    CliReference,
     /// Print every Vulkan device: driver, version, ray-query support and the limits that matter.
     Info,
     /// Bake the Htex layout (or, with `--param uv`, the UV layout) of a mesh or scene into a
@@ -196,6 +199,7 @@ pub enum Param {
 }
 
 mod bake;
+mod cli_doc;
 mod render;
 
 fn main() {
@@ -211,6 +215,10 @@ fn run(cli: Cli) -> Result<()> {
     let mut config = GpuConfig::from_env();
     config.validation |= cli.validation;
     match cli.command {
+        Command::CliReference => {
+            use clap::CommandFactory;
+            outln!("{}", cli_doc::markdown(&Cli::command()).trim_end())
+        }
         Command::Info => info(),
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),

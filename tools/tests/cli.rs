@@ -62,6 +62,20 @@ fn the_library_bakes_what_the_cli_writes() {
     }
 }
 
+/// `docs/cli.md` is what the binary prints of its own flags (`shadel cli-reference`): a flag
+/// added, renamed or re-documented without regenerating it fails here.
+#[test]
+fn cli_reference_matches_the_code() {
+    let o = shadel().arg("cli-reference").output().unwrap();
+    assert!(o.status.success());
+    let printed = String::from_utf8(o.stdout).unwrap();
+    let committed = std::fs::read_to_string(repo("docs/cli.md")).unwrap();
+    assert!(printed.trim_end() == committed.trim_end(), "docs/cli.md is stale: run `shadel cli-reference > docs/cli.md`");
+    for flag in ["--lod-bias", "--primary", "--weld", "--trilinear", "--uv-layout"] {
+        assert!(committed.contains(&format!("`{flag}`")), "{flag} is not in docs/cli.md");
+    }
+}
+
 /// A weld tolerance that is negative or not a number is refused, naming the flag, before any work.
 #[test]
 fn bake_refuses_a_negative_or_nan_weld() {
@@ -181,6 +195,7 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
     runs.push((repo("scenes/moving.toml"), "os-uv", vec![]));
     runs.push((repo("scenes/moving.toml"), "os-htex", vec!["--primary", "ray"]));
     runs.push((repo("scenes/moving.toml"), "ss-restir", vec!["--primary", "ray"]));
+    let mut keys_seen = std::collections::BTreeSet::new();
     for (k, (scene, method, extra)) in runs.iter().enumerate() {
         let what = format!("{} {method} {extra:?}", scene.display());
         let g = shadel().arg("graph").arg(scene).args(["--method", method, "--size", "16x16"]).args(extra).output().unwrap();
@@ -190,6 +205,10 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         let r = shadel().arg("--validation").arg("render").arg(scene).args(["--method", method, "--size", "16x16", "--frames", "2", "--out"]).arg(&out).args(extra).output().unwrap();
         assert!(r.status.success(), "{what}: {}", String::from_utf8_lossy(&r.stderr));
         let stats = json_file(&out.join("stats.json"));
+        keys_seen.extend(stats.as_object().unwrap().keys().cloned());
+        // The options echoed as the render resolved them, under the flags' names.
+        assert_eq!(stats["options"]["size"], serde_json::json!([16, 16]), "{what}");
+        assert_eq!(stats["options"]["primary"].as_str().is_some(), true, "{what}");
         assert_eq!(names(&stats["graph"], "nodes"), names(&graph, "nodes"), "{what}: live nodes");
         assert_eq!(stats["method"], *method);
         assert_eq!(stats["sanitized"], 0, "{what}: nothing non-finite");
@@ -254,6 +273,17 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
             assert_eq!(graph_bytes * 2, reservoirs, "{what}: `graph` shows the bytes `render` allocates");
         }
     }
+    // docs/stats.md lists exactly the keys these renders wrote (every method, with and without
+    // GI, rasterized and traced; `--timing nodes` adds the per-node keys, checked below).
+    let doc = std::fs::read_to_string(repo("docs/stats.md")).unwrap();
+    let documented: std::collections::BTreeSet<String> = doc.lines().filter_map(|l| l.strip_prefix("| `")).filter_map(|l| l.split('`').next()).map(String::from).collect();
+    let timed_by_node = ["nodes_ms_mean", "nodes_ms_median", "between_nodes_ms_mean"];
+    let r = shadel().arg("render").arg(repo("scenes/cornell.toml")).args(["--method", "pt", "--size", "8x8", "--frames", "2", "--timing", "nodes", "--out"]).arg(dir.join("nodes")).output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    keys_seen.extend(json_file(&dir.join("nodes/stats.json")).as_object().unwrap().keys().filter(|k| timed_by_node.contains(&k.as_str())).cloned());
+    let undocumented: Vec<&String> = keys_seen.difference(&documented).collect();
+    let unseen: Vec<&String> = documented.difference(&keys_seen).collect();
+    assert!(undocumented.is_empty() && unseen.is_empty(), "docs/stats.md: keys written but not documented {undocumented:?}; documented but never written {unseen:?}");
 }
 
 /// Outputs never replace something that is not a regular file, and two writers of one output

@@ -95,7 +95,7 @@ fn viewer_without_a_display_says_so() {
 
 #[test]
 fn viewer_rejects_bad_script_lines() {
-    for (arg, want) in [("1:method=rtx", "unknown method"), ("x:view=mip", "not a frame number"), ("2:view", "KEY=VALUE"), ("2:colour=red", "unknown setting")] {
+    for (arg, want) in [("1:method=rtx", "method `rtx`"), ("x:view=mip", "not a frame number"), ("2:view", "KEY=VALUE"), ("2:colour=red", "unknown setting")] {
         let o = Command::new(env!("CARGO_BIN_EXE_shadel")).args(["view", "scenes/cornell.toml", "--frames", "3", "--at", arg]).output().unwrap();
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && stderr.contains(want), "--at {arg}: {stderr}");
