@@ -22,8 +22,22 @@ struct Split {
     last: f64,
 }
 
-fn split(ctx: &GpuContext, scene: &Scene, reference: &[[f32; 4]], (w, h): (u32, u32), bounces: u32, lod_bias: f32, crease: f32) -> Split {
-    let mut options = RenderOptions { width: w, height: h, bounces, samples: 2, ..RenderOptions::for_scene(scene, Method::OsHtex) };
+fn split(
+    ctx: &GpuContext,
+    scene: &Scene,
+    reference: &[[f32; 4]],
+    (w, h): (u32, u32),
+    bounces: u32,
+    lod_bias: f32,
+    crease: f32,
+) -> Split {
+    let mut options = RenderOptions {
+        width: w,
+        height: h,
+        bounces,
+        samples: 2,
+        ..RenderOptions::for_scene(scene, Method::OsHtex)
+    };
     options.os_htex.lod_bias = lod_bias;
     options.os_htex.crease_angle = crease;
     let mut r = Renderer::new(ctx, scene, &options).unwrap();
@@ -41,7 +55,8 @@ fn split(ctx: &GpuContext, scene: &Scene, reference: &[[f32; 4]], (w, h): (u32, 
     // Least squares of e = a + b·x with x = 1/N.
     let k = points.len() as f64;
     let (sx, sy) = points.iter().fold((0.0, 0.0), |(sx, sy), (n, e)| (sx + 1.0 / n, sy + e));
-    let (sxx, sxy) = points.iter().fold((0.0, 0.0), |(sxx, sxy), (n, e)| (sxx + 1.0 / (n * n), sxy + e / n));
+    let (sxx, sxy) =
+        points.iter().fold((0.0, 0.0), |(sxx, sxy), (n, e)| (sxx + 1.0 / (n * n), sxy + e / n));
     let b = (k * sxy - sx * sy) / (k * sxx - sx * sx);
     let a = (sy - b * sx) / k;
     Split { allocated, a, b, last: points.last().unwrap().1 }
@@ -58,23 +73,55 @@ fn main() {
     let size = (64u32, 64u32);
     let scene = Scene::load("scenes/cornell.toml").unwrap();
     let direct = direct_reference(&scene, size);
-    let gi = shadel::engine::reference::render_path(&scene, &shadel::engine::reference::PathSettings { width: size.0, height: size.1, spp: 4096, bounces: 2, seed: 7, frame: 0 }, |_, _| {});
+    let gi = shadel::engine::reference::render_path(
+        &scene,
+        &shadel::engine::reference::PathSettings {
+            width: size.0,
+            height: size.1,
+            spp: 4096,
+            bounces: 2,
+            seed: 7,
+            frame: 0,
+        },
+        |_, _| {},
+    );
     println!("| bounces | lod bias | crease angle | shadels allocated | interpolation part a | noise b (relMSE·frames) | relMSE at 64 frames | noise share at 64 |");
     println!("|---|---|---|---|---|---|---|---|");
     let default_crease = shadel::engine::os_htex::DEFAULT_CREASE_ANGLE;
     let settings = [(0u32, 0.0f32), (0, -1.0), (2, 0.0), (2, -1.0)];
-    for (bounces, lod_bias, crease) in settings.into_iter().flat_map(|(b, l)| [(b, l, 180.0f32), (b, l, default_crease)]) {
-        let s = split(&ctx, &scene, if bounces == 0 { &direct } else { &gi }, size, bounces, lod_bias, crease);
-        println!("| {bounces} | {lod_bias} | {crease}° | {} | {:.5} | {:.4} | {:.5} | {:.0} % |", s.allocated, s.a, s.b, s.last, 100.0 * (s.b / 64.0) / s.last);
+    for (bounces, lod_bias, crease) in
+        settings.into_iter().flat_map(|(b, l)| [(b, l, 180.0f32), (b, l, default_crease)])
+    {
+        let s = split(
+            &ctx,
+            &scene,
+            if bounces == 0 { &direct } else { &gi },
+            size,
+            bounces,
+            lod_bias,
+            crease,
+        );
+        println!(
+            "| {bounces} | {lod_bias} | {crease}° | {} | {:.5} | {:.4} | {:.5} | {:.0} % |",
+            s.allocated,
+            s.a,
+            s.b,
+            s.last,
+            100.0 * (s.b / 64.0) / s.last
+        );
     }
     // The crease angle on curved and mixed surfaces (direct light, lod bias −1). Shading uses face
     // normals, so irradiance really is discontinuous at every edge between non-coplanar faces.
     println!();
-    println!("| scene | crease angle | shadels allocated | interpolation part a | relMSE at 64 frames |");
+    println!(
+        "| scene | crease angle | shadels allocated | interpolation part a | relMSE at 64 frames |"
+    );
     println!("|---|---|---|---|---|");
     // Scene files given after `--` join the sweep (e.g. a scanned mesh in a lit box).
     let extra: Vec<String> = std::env::args().skip(1).filter(|a| a.ends_with(".toml")).collect();
-    for path in ["scenes/table.toml".to_string(), "scenes/torus.toml".to_string()].into_iter().chain(extra) {
+    for path in
+        ["scenes/table.toml".to_string(), "scenes/torus.toml".to_string()].into_iter().chain(extra)
+    {
         let scene = Scene::load(&path).unwrap();
         let name = scene.name.clone();
         let direct = direct_reference(&scene, size);

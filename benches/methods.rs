@@ -25,9 +25,25 @@ fn main() {
     println!("device: {} ({}); lavapipe = CPU", ctx.report().name, ctx.report().driver);
     let variants = [
         Variant { label: "os-htex", method: Method::OsHtex, edit: |_| {} },
-        Variant { label: "os-htex lod -1", method: Method::OsHtex, edit: |o| o.os_htex.lod_bias = -1.0 },
-        Variant { label: "os-htex every frame, trilinear, lod -1", method: Method::OsHtex, edit: |o| { o.os_htex.shade_interval = 1; o.os_htex.trilinear = true; o.os_htex.lod_bias = -1.0; } },
-        Variant { label: "os-htex every 4", method: Method::OsHtex, edit: |o| o.os_htex.shade_interval = 4 },
+        Variant {
+            label: "os-htex lod -1",
+            method: Method::OsHtex,
+            edit: |o| o.os_htex.lod_bias = -1.0,
+        },
+        Variant {
+            label: "os-htex every frame, trilinear, lod -1",
+            method: Method::OsHtex,
+            edit: |o| {
+                o.os_htex.shade_interval = 1;
+                o.os_htex.trilinear = true;
+                o.os_htex.lod_bias = -1.0;
+            },
+        },
+        Variant {
+            label: "os-htex every 4",
+            method: Method::OsHtex,
+            edit: |o| o.os_htex.shade_interval = 4,
+        },
         Variant { label: "ss-restir", method: Method::SsRestir, edit: |_| {} },
         Variant { label: "pt", method: Method::Pt, edit: |o| o.samples = 1 },
     ];
@@ -46,7 +62,12 @@ fn main() {
         for size in [64u32, 128, 256] {
             let mut cells = Vec::new();
             for v in &variants {
-                let mut options = RenderOptions { width: size, height: size, samples: 2, ..RenderOptions::for_scene(&scene, v.method) };
+                let mut options = RenderOptions {
+                    width: size,
+                    height: size,
+                    samples: 2,
+                    ..RenderOptions::for_scene(&scene, v.method)
+                };
                 (v.edit)(&mut options);
                 let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
                 let mut log = RenderLog::new(&options); // the first (pipeline-compiling) frame is left out

@@ -16,7 +16,12 @@ fn main() {
     for scene_path in ["scenes/cornell.toml", "scenes/table.toml"] {
         let scene = Scene::load(scene_path).unwrap();
         for size in [128u32, 256] {
-            let options = RenderOptions { width: size, height: size, bounces: 0, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+            let options = RenderOptions {
+                width: size,
+                height: size,
+                bounces: 0,
+                ..RenderOptions::for_scene(&scene, Method::OsHtex)
+            };
             let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
             let mut log = RenderLog::new(&options); // leaves the warm-up frame out of the means
             for _ in 0..9 {
@@ -24,7 +29,9 @@ fn main() {
             }
             let stats = r.finish_frame().unwrap().stats;
             let sums = log.node_ms_mean();
-            let get = |pred: &dyn Fn(&str) -> bool| sums.iter().filter(|(n, _)| pred(n)).map(|(_, ms)| ms).sum::<f64>();
+            let get = |pred: &dyn Fn(&str) -> bool| {
+                sums.iter().filter(|(n, _)| pred(n)).map(|(_, ms)| ms).sum::<f64>()
+            };
             let total = get(&|_| true);
             let prez = get(&|n| n == "prez");
             let alloc = get(&|n| n == "allocate");
@@ -57,7 +64,12 @@ fn main() {
     for scene_path in ["scenes/cornell.toml", "scenes/table.toml", "scenes/torus.toml"] {
         let scene = Scene::load(scene_path).unwrap();
         for crease in [180.0f32, 1.0, 180.0, 1.0] {
-            let mut options = RenderOptions { width: 256, height: 256, bounces: 0, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+            let mut options = RenderOptions {
+                width: 256,
+                height: 256,
+                bounces: 0,
+                ..RenderOptions::for_scene(&scene, Method::OsHtex)
+            };
             options.os_htex.crease_angle = crease;
             let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
             let mut log = RenderLog::new(&options);
@@ -68,8 +80,14 @@ fn main() {
                 log.push(&f);
             }
             let sums = log.node_ms_mean();
-            let get = |name: &str| sums.iter().filter(|(n, _)| n == name).map(|(_, ms)| ms).sum::<f64>();
-            println!("| {scene_path} | 256² | {crease}° | {:.2} | {:.2} | {:.2} | {marked} |", log.frame_ms_mean().unwrap_or(f64::NAN), get("prez"), get("gather"));
+            let get =
+                |name: &str| sums.iter().filter(|(n, _)| n == name).map(|(_, ms)| ms).sum::<f64>();
+            println!(
+                "| {scene_path} | 256² | {crease}° | {:.2} | {:.2} | {:.2} | {marked} |",
+                log.frame_ms_mean().unwrap_or(f64::NAN),
+                get("prez"),
+                get("gather")
+            );
         }
     }
 }

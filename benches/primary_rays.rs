@@ -19,7 +19,8 @@ fn main() {
     let ctx = GpuContext::new(&GpuConfig::from_env()).expect("no Vulkan device with ray queries");
     let scene = match std::env::var("SHADEL_BENCH_MESH") {
         Ok(path) => {
-            let (meshes, materials, _) = load_obj(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
+            let (meshes, materials, _) =
+                load_obj(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
             let mut merged = meshes[0].clone();
             for m in &meshes[1..] {
                 let base = merged.positions.len() as u32;
@@ -39,8 +40,14 @@ fn main() {
     let pass = VisibilityPass::new(&ctx).unwrap();
     let rays = (w * h) as f64;
     println!("device: {} ({})", ctx.report().name, ctx.report().driver);
-    println!("mesh: {} triangles, image {w}x{h} ({} rays per frame)", scene.triangle_count(), w * h);
-    println!("| order | BLAS build ms (wall) | frame ms (GPU, median) | Mrays/s | time / Morton time |");
+    println!(
+        "mesh: {} triangles, image {w}x{h} ({} rays per frame)",
+        scene.triangle_count(),
+        w * h
+    );
+    println!(
+        "| order | BLAS build ms (wall) | frame ms (GPU, median) | Mrays/s | time / Morton time |"
+    );
     println!("|---|---|---|---|---|");
     let mut morton_ms = None;
     for (label, order, reps) in [
@@ -52,7 +59,8 @@ fn main() {
         let gs = GpuScene::build(&ctx, &scene, order).unwrap();
         let build_ms = t.elapsed().as_secs_f64() * 1e3;
         pass.run(&ctx, &gs, &frame, [0.0, 0.0]).unwrap(); // warm-up
-        let mut ms: Vec<f64> = (0..reps).map(|_| pass.run(&ctx, &gs, &frame, [0.0, 0.0]).unwrap().gpu_ms).collect();
+        let mut ms: Vec<f64> =
+            (0..reps).map(|_| pass.run(&ctx, &gs, &frame, [0.0, 0.0]).unwrap().gpu_ms).collect();
         ms.sort_by(f64::total_cmp);
         let median = ms[ms.len() / 2];
         let base = *morton_ms.get_or_insert(median);

@@ -20,7 +20,8 @@ fn layered(n: usize, shader: Shader) -> Graph {
         let mut cur = Vec::new();
         for k in 0..9 {
             let i = layer * 10 + k;
-            let mut out = g.buffer(&format!("b{i}"), BufferDesc { size: 4096 }, Lifetime::Transient);
+            let mut out =
+                g.buffer(&format!("b{i}"), BufferDesc { size: 4096 }, Lifetime::Transient);
             let mut node = g.node(&format!("n{i}"), shader);
             if !prev.is_empty() {
                 node = node.read(&prev[k % prev.len()]).read(&prev[(k + 3) % prev.len()]);
@@ -28,7 +29,9 @@ fn layered(n: usize, shader: Shader) -> Graph {
             node.write(&mut out);
             cur.push(out);
         }
-        g.node(&format!("optional{layer}"), shader).read_write(&mut cur[layer % 9]).feature("optional");
+        g.node(&format!("optional{layer}"), shader)
+            .read_write(&mut cur[layer % 9])
+            .feature("optional");
         prev = cur;
     }
     for h in &prev {
@@ -51,18 +54,27 @@ fn main() {
     println!("compile, 200 nodes: {per:.3} ms per compile (CPU, mean of {reps}); {} live, {} culled, {} barriers", c.order.len(), c.culling.culled.len(), c.barrier_count());
 
     let off = compile(&g200, &[]).unwrap();
-    println!("  with the feature off: {} live, {} culled", off.order.len(), off.culling.culled.len());
+    println!(
+        "  with the feature off: {} live, {} culled",
+        off.order.len(),
+        off.culling.culled.len()
+    );
 
     let ctx = GpuContext::new(&GpuConfig::from_env()).expect("no Vulkan device with ray queries");
     // 20 nodes, each updating one imported 32-byte buffer in place: recording cost dominates.
     let mut g = GraphBuilder::new();
-    let mut result = g.buffer("result", BufferDesc { size: 32 }, Lifetime::Imported { before: Access::None, after: Access::Transfer });
+    let mut result = g.buffer(
+        "result",
+        BufferDesc { size: 32 },
+        Lifetime::Imported { before: Access::None, after: Access::Transfer },
+    );
     for i in 0..20 {
         g.node(&format!("n{i}"), shader).read_write(&mut result);
     }
     g.output(&result);
     let compiled = compile(&g.build(), &[]).unwrap();
-    let buf = ctx.upload_buffer("result", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 32]).unwrap();
+    let buf =
+        ctx.upload_buffer("result", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 32]).unwrap();
     let imports = HashMap::from([("result".to_string(), Imported::Buffer(buf.raw()))]);
     let mut ex = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()).unwrap();
     let frames = 50;

@@ -19,13 +19,20 @@ fn main() {
     println!("| method | frames | size | non-finite pixels | sanitized | frame ms (mean, warm-up excluded) | rays per frame |");
     println!("|---|---|---|---|---|---|---|");
     for method in [Method::OsHtex, Method::SsRestir, Method::Pt] {
-        let options = RenderOptions { width: size, height: size, bounces: 2, frames, ..RenderOptions::for_scene(&scene, method) };
+        let options = RenderOptions {
+            width: size,
+            height: size,
+            bounces: 2,
+            frames,
+            ..RenderOptions::for_scene(&scene, method)
+        };
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let mut log = RenderLog::new(&options);
         let mut non_finite = 0u64;
         for _ in 0..frames {
             let f = r.render_frame().unwrap();
-            non_finite += f.image.iter().filter(|p| p.iter().any(|c| !c.is_finite())).count() as u64;
+            non_finite +=
+                f.image.iter().filter(|p| p.iter().any(|c| !c.is_finite())).count() as u64;
             log.push(&f);
         }
         println!(

@@ -26,7 +26,13 @@ fn main() {
                 let mut runs: Vec<(Renderer, RenderLog)> = TIMINGS
                     .iter()
                     .map(|&timing| {
-                        let options = RenderOptions { width: size, height: size, frames, timing, ..RenderOptions::for_scene(&scene, method) };
+                        let options = RenderOptions {
+                            width: size,
+                            height: size,
+                            frames,
+                            timing,
+                            ..RenderOptions::for_scene(&scene, method)
+                        };
                         (Renderer::new(&ctx, &scene, &options).unwrap(), RenderLog::new(&options))
                     })
                     .collect();
@@ -35,7 +41,8 @@ fn main() {
                         log.push(&r.render_frame().unwrap());
                     }
                 }
-                let ms: Vec<f64> = runs.iter().map(|(_, log)| log.frame_ms_mean().unwrap()).collect();
+                let ms: Vec<f64> =
+                    runs.iter().map(|(_, log)| log.frame_ms_mean().unwrap()).collect();
                 let front = |log: &RenderLog| 100.0 * log.front_share().unwrap();
                 println!(
                     "| {name} | {size}² | {} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.1} | {:.1} |",

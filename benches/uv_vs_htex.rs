@@ -17,16 +17,37 @@ use shadel::engine::uv_atlas::UvSource;
 fn main() {
     println!("| scene | objects | triangles | Htex bake ms | Htex level-0 texels | Htex packing | UV bake ms | UV level-0 texels | UV chart texels | UV utilisation | UV charts | gutter share | UV tables MiB |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let mut paths: Vec<_> = std::fs::read_dir("scenes").unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut paths: Vec<_> = std::fs::read_dir("scenes")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     paths.sort();
     for path in paths {
         let scene = Scene::load(&path).unwrap();
         let t0 = Instant::now();
-        let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig::default(), DensityRule::PerObject, |_, _, _| {}).unwrap();
+        let baked = bake_scene(
+            &scene,
+            &MeshOptions::default(),
+            &AtlasConfig::default(),
+            DensityRule::PerObject,
+            |_, _, _| {},
+        )
+        .unwrap();
         let htex_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let htex_texels: u64 = baked.objects.iter().map(|o| o.mesh.edge_count() as u64 * (o.layout.resolution(0) as u64).pow(2)).sum();
+        let htex_texels: u64 = baked
+            .objects
+            .iter()
+            .map(|o| o.mesh.edge_count() as u64 * (o.layout.resolution(0) as u64).pow(2))
+            .sum();
         let t1 = Instant::now();
-        let uv = UvLayout::build(&scene, &baked, &UvLayoutOptions { source: UvSource::Unwrap, ..Default::default() }, |_, _| {}).unwrap();
+        let uv = UvLayout::build(
+            &scene,
+            &baked,
+            &UvLayoutOptions { source: UvSource::Unwrap, ..Default::default() },
+            |_, _| {},
+        )
+        .unwrap();
         let uv_ms = t1.elapsed().as_secs_f64() * 1e3;
         let u = uv.summary();
         let (page, chart, charts) = (u.page_texels, u.chart_texels, u.charts);

@@ -19,7 +19,12 @@ fn main() {
     println!("|---|---|---|---|---|---|---|---|---|");
     let mib = |b: u64| b as f64 / (1 << 20) as f64;
     for extent in [4096u32, 8192, 16384, 32768, 49152, 65536] {
-        let mut options = RenderOptions { width: 128, height: 128, bounces: 2, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+        let mut options = RenderOptions {
+            width: 128,
+            height: 128,
+            bounces: 2,
+            ..RenderOptions::for_scene(&scene, Method::OsHtex)
+        };
         options.os_htex.virtual_extent = extent;
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let mut log = RenderLog::new(&options);
@@ -29,7 +34,12 @@ fn main() {
         let m = r.memory();
         let graph: u64 = m.graph.iter().map(|(_, b)| b).sum();
         let frame = r.method_plan().object_space().unwrap().frame;
-        let allocate: f64 = log.node_ms_mean().iter().filter(|(n, _)| n.starts_with("allocate")).map(|(_, ms)| ms).sum();
+        let allocate: f64 = log
+            .node_ms_mean()
+            .iter()
+            .filter(|(n, _)| n.starts_with("allocate"))
+            .map(|(_, ms)| ms)
+            .sum();
         println!(
             "| {extent}² | {:.1} | {:.1} | {:.2} | {:.2} | {} of {} | {:.1} | {:.2} | {allocate:.2} |",
             mib(m.scene.htex),
@@ -44,7 +54,14 @@ fn main() {
         if extent == 65536 {
             let mut big: Vec<_> = m.graph.clone();
             big.sort_by_key(|(_, b)| std::cmp::Reverse(*b));
-            println!("\nlargest resources at 65536²: {}", big.iter().take(5).map(|(n, b)| format!("{n} {:.1} MiB", mib(*b))).collect::<Vec<_>>().join(", "));
+            println!(
+                "\nlargest resources at 65536²: {}",
+                big.iter()
+                    .take(5)
+                    .map(|(n, b)| format!("{n} {:.1} MiB", mib(*b)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
         }
     }
 }

@@ -16,7 +16,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{bail, Context, Result};
 use ash::vk;
-use shadel::engine::gpu::{check_physical_device, ExternalDevice, GpuContext, REQUIRED_DEVICE_EXTENSIONS};
+use shadel::engine::gpu::{
+    check_physical_device, ExternalDevice, GpuContext, REQUIRED_DEVICE_EXTENSIONS,
+};
 use shadel::engine::render::{Method, RenderOptions, Renderer, TargetImage};
 use shadel::engine::scene::Scene;
 
@@ -28,7 +30,10 @@ unsafe extern "system" fn on_message(
     data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
     _: *mut c_void,
 ) -> vk::Bool32 {
-    if severity.intersects(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
+    if severity.intersects(
+        vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+            | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+    ) {
         VALIDATION_MESSAGES.fetch_add(1, Ordering::SeqCst);
         let msg = unsafe { CStr::from_ptr((*data).p_message) };
         eprintln!("validation: {}", msg.to_string_lossy());
@@ -45,10 +50,17 @@ struct Target {
     readback_memory: vk::DeviceMemory,
 }
 
-fn memory_type(instance: &ash::Instance, pd: vk::PhysicalDevice, bits: u32, flags: vk::MemoryPropertyFlags) -> Result<u32> {
+fn memory_type(
+    instance: &ash::Instance,
+    pd: vk::PhysicalDevice,
+    bits: u32,
+    flags: vk::MemoryPropertyFlags,
+) -> Result<u32> {
     let props = unsafe { instance.get_physical_device_memory_properties(pd) };
     (0..props.memory_type_count)
-        .find(|&i| bits & (1 << i) != 0 && props.memory_types[i as usize].property_flags.contains(flags))
+        .find(|&i| {
+            bits & (1 << i) != 0 && props.memory_types[i as usize].property_flags.contains(flags)
+        })
         .context("no suitable memory type")
 }
 
@@ -56,7 +68,8 @@ fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scene_path = args.first().map_or("scenes/cornell.toml", String::as_str);
     let out = std::path::PathBuf::from(args.get(1).map_or("out/embed", String::as_str));
-    let frames: u32 = args.get(2).map_or(Ok(3), |s| s.parse()).context("FRAMES must be a number")?;
+    let frames: u32 =
+        args.get(2).map_or(Ok(3), |s| s.parse()).context("FRAMES must be a number")?;
     let size: u32 = args.get(3).map_or(Ok(64), |s| s.parse()).context("SIZE must be a number")?;
     let validation = std::env::var("SHADEL_VALIDATION").is_ok_and(|v| !v.is_empty() && v != "0");
     let scene = Scene::load(scene_path)?;
@@ -68,17 +81,28 @@ fn main() -> Result<()> {
         let layers = [c"VK_LAYER_KHRONOS_validation".as_ptr()];
         let extensions = [ash::ext::debug_utils::NAME.as_ptr()];
         let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+        let mut features =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
         let mut info = vk::InstanceCreateInfo::default().application_info(&app);
         if validation {
-            info = info.enabled_layer_names(&layers).enabled_extension_names(&extensions).push_next(&mut features);
+            info = info
+                .enabled_layer_names(&layers)
+                .enabled_extension_names(&extensions)
+                .push_next(&mut features);
         }
         let instance = entry.create_instance(&info, None).context("vkCreateInstance")?;
         let messenger = if validation {
             let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let mi = vk::DebugUtilsMessengerCreateInfoEXT::default()
-                .message_severity(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
-                .message_type(vk::DebugUtilsMessageTypeFlagsEXT::GENERAL | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE)
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
                 .pfn_user_callback(Some(on_message));
             Some((du.create_debug_utils_messenger(&mi, None)?, du))
         } else {
@@ -100,18 +124,35 @@ fn main() -> Result<()> {
         let family = instance
             .get_physical_device_queue_family_properties(pd)
             .iter()
-            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS))
+            .position(|f| {
+                f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
+            })
             .context("no queue for compute and graphics")? as u32;
 
         // The engine's device, with the extensions and features shadel needs enabled.
-        let mut f12 = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true).scalar_block_layout(true).host_query_reset(true).shader_buffer_int64_atomics(true);
-        let mut f13 = vk::PhysicalDeviceVulkan13Features::default().synchronization2(true).maintenance4(true).dynamic_rendering(true);
-        let mut accel = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut f12 = vk::PhysicalDeviceVulkan12Features::default()
+            .buffer_device_address(true)
+            .scalar_block_layout(true)
+            .host_query_reset(true)
+            .shader_buffer_int64_atomics(true);
+        let mut f13 = vk::PhysicalDeviceVulkan13Features::default()
+            .synchronization2(true)
+            .maintenance4(true)
+            .dynamic_rendering(true);
+        let mut accel = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default()
+            .acceleration_structure(true);
         let mut ray_query = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
-        let mut f2 = vk::PhysicalDeviceFeatures2::default().features(vk::PhysicalDeviceFeatures::default().shader_int64(true).fragment_stores_and_atomics(true));
-        let ext_names: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS.iter().map(|e| e.as_ptr()).collect();
+        let mut f2 = vk::PhysicalDeviceFeatures2::default().features(
+            vk::PhysicalDeviceFeatures::default()
+                .shader_int64(true)
+                .fragment_stores_and_atomics(true),
+        );
+        let ext_names: Vec<*const c_char> =
+            REQUIRED_DEVICE_EXTENSIONS.iter().map(|e| e.as_ptr()).collect();
         let priorities = [1.0f32];
-        let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+        let queues = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(family)
+            .queue_priorities(&priorities)];
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
             .enabled_extension_names(&ext_names)
@@ -139,21 +180,43 @@ fn main() -> Result<()> {
         )?;
         let req = device.get_image_memory_requirements(image);
         let memory = device.allocate_memory(
-            &vk::MemoryAllocateInfo::default().allocation_size(req.size).memory_type_index(memory_type(&instance, pd, req.memory_type_bits, vk::MemoryPropertyFlags::DEVICE_LOCAL)?),
+            &vk::MemoryAllocateInfo::default().allocation_size(req.size).memory_type_index(
+                memory_type(
+                    &instance,
+                    pd,
+                    req.memory_type_bits,
+                    vk::MemoryPropertyFlags::DEVICE_LOCAL,
+                )?,
+            ),
             None,
         )?;
         device.bind_image_memory(image, memory, 0)?;
-        let range = vk::ImageSubresourceRange { aspect_mask: vk::ImageAspectFlags::COLOR, base_mip_level: 0, level_count: 1, base_array_layer: 0, layer_count: 1 };
+        let range = vk::ImageSubresourceRange {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            base_mip_level: 0,
+            level_count: 1,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
         let view = device.create_image_view(
-            &vk::ImageViewCreateInfo::default().image(image).view_type(vk::ImageViewType::TYPE_2D).format(vk::Format::R32G32B32A32_SFLOAT).subresource_range(range),
+            &vk::ImageViewCreateInfo::default()
+                .image(image)
+                .view_type(vk::ImageViewType::TYPE_2D)
+                .format(vk::Format::R32G32B32A32_SFLOAT)
+                .subresource_range(range),
             None,
         )?;
         let bytes = 16 * w as u64 * h as u64;
-        let readback = device.create_buffer(&vk::BufferCreateInfo::default().size(bytes).usage(vk::BufferUsageFlags::TRANSFER_DST), None)?;
+        let readback = device.create_buffer(
+            &vk::BufferCreateInfo::default().size(bytes).usage(vk::BufferUsageFlags::TRANSFER_DST),
+            None,
+        )?;
         let req = device.get_buffer_memory_requirements(readback);
         let host = vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
         let readback_memory = device.allocate_memory(
-            &vk::MemoryAllocateInfo::default().allocation_size(req.size).memory_type_index(memory_type(&instance, pd, req.memory_type_bits, host)?),
+            &vk::MemoryAllocateInfo::default()
+                .allocation_size(req.size)
+                .memory_type_index(memory_type(&instance, pd, req.memory_type_bits, host)?),
             None,
         )?;
         device.bind_buffer_memory(readback, readback_memory, 0)?;
@@ -170,16 +233,37 @@ fn main() -> Result<()> {
             allocator: None,
             debug_utils: validation,
         })?;
-        let options = RenderOptions { width: w, height: h, frames, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
-        let mut renderer = Renderer::with_target(&ctx, &scene, &options, TargetImage { image: target.image, view: target.view })?;
+        let options = RenderOptions {
+            width: w,
+            height: h,
+            frames,
+            ..RenderOptions::for_scene(&scene, Method::OsHtex)
+        };
+        let mut renderer = Renderer::with_target(
+            &ctx,
+            &scene,
+            &options,
+            TargetImage { image: target.image, view: target.view },
+        )?;
 
         // The engine's frame loop: its own command pool, buffer and fence.
-        let pool = device.create_command_pool(&vk::CommandPoolCreateInfo::default().queue_family_index(family).flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER), None)?;
-        let cmd = device.allocate_command_buffers(&vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1))?[0];
+        let pool = device.create_command_pool(
+            &vk::CommandPoolCreateInfo::default()
+                .queue_family_index(family)
+                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+            None,
+        )?;
+        let cmd = device.allocate_command_buffers(
+            &vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1),
+        )?[0];
         let fence = device.create_fence(&vk::FenceCreateInfo::default(), None)?;
         for frame in 0..frames {
             renderer.prepare_frame()?;
-            device.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT))?;
+            device.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
             renderer.record(cmd);
             if frame + 1 == frames {
                 // shadel leaves the image in GENERAL, written by compute shaders; the engine moves
@@ -193,27 +277,55 @@ fn main() -> Result<()> {
                     .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
                     .image(target.image)
                     .subresource_range(range)];
-                device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_copy));
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
+                );
                 let region = vk::BufferImageCopy::default()
-                    .image_subresource(vk::ImageSubresourceLayers { aspect_mask: vk::ImageAspectFlags::COLOR, mip_level: 0, base_array_layer: 0, layer_count: 1 })
+                    .image_subresource(vk::ImageSubresourceLayers {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        mip_level: 0,
+                        base_array_layer: 0,
+                        layer_count: 1,
+                    })
                     .image_extent(vk::Extent3D { width: w, height: h, depth: 1 });
-                device.cmd_copy_image_to_buffer(cmd, target.image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, target.readback, &[region]);
+                device.cmd_copy_image_to_buffer(
+                    cmd,
+                    target.image,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    target.readback,
+                    &[region],
+                );
                 let to_host = [vk::MemoryBarrier2::default()
                     .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
                     .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
                     .dst_stage_mask(vk::PipelineStageFlags2::HOST)
                     .dst_access_mask(vk::AccessFlags2::HOST_READ)];
-                device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&to_host));
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().memory_barriers(&to_host),
+                );
             }
             device.end_command_buffer(cmd)?;
             let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
-            device.queue_submit2(queue, &[vk::SubmitInfo2::default().command_buffer_infos(&cmds)], fence)?;
+            device.queue_submit2(
+                queue,
+                &[vk::SubmitInfo2::default().command_buffer_infos(&cmds)],
+                fence,
+            )?;
             device.wait_for_fences(&[fence], true, u64::MAX)?;
             device.reset_fences(&[fence])?;
             let done = renderer.finish_frame()?;
-            eprintln!("[embed] frame {}/{frames}: {:.1} ms GPU, {} shadels", frame + 1, done.timings.total_ms, done.stats.allocated);
+            eprintln!(
+                "[embed] frame {}/{frames}: {:.1} ms GPU, {} shadels",
+                frame + 1,
+                done.timings.total_ms,
+                done.stats.allocated
+            );
         }
-        let mapped = device.map_memory(target.readback_memory, 0, bytes, vk::MemoryMapFlags::empty())? as *const [f32; 4];
+        let mapped =
+            device.map_memory(target.readback_memory, 0, bytes, vk::MemoryMapFlags::empty())?
+                as *const [f32; 4];
         let pixels: Vec<[f32; 4]> = std::slice::from_raw_parts(mapped, (w * h) as usize).to_vec();
         device.unmap_memory(target.readback_memory);
 
@@ -224,7 +336,8 @@ fn main() -> Result<()> {
         })?;
         let srgb = |c: f32| {
             let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
-            ((if c <= 0.0031308 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }) * 255.0 + 0.5) as u8
+            ((if c <= 0.0031308 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }) * 255.0
+                + 0.5) as u8
         };
         image::RgbImage::from_fn(w, h, |x, y| {
             let p = pixels[(y * w + x) as usize];
@@ -253,6 +366,9 @@ fn main() -> Result<()> {
     if n > 0 {
         bail!("{n} validation message(s)");
     }
-    eprintln!("[embed] wrote {}/frame.exr and frame.png ({frames} frames, {size}x{size})", out.display());
+    eprintln!(
+        "[embed] wrote {}/frame.exr and frame.png ({frames} frames, {size}x{size})",
+        out.display()
+    );
     Ok(())
 }

@@ -7,7 +7,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// Every crate of the workspace, by its folder.
-const CRATES: [&str; 8] = ["render_graph", "scene", "htex", "uv", "engine", "bench", "viewer", "tools"];
+const CRATES: [&str; 8] =
+    ["render_graph", "scene", "htex", "uv", "engine", "bench", "viewer", "tools"];
 
 /// The crates an asset pipeline or a build farm runs without a GPU: none may depend on Vulkan,
 /// directly or through another workspace crate.
@@ -59,7 +60,8 @@ fn named_paths(text: &str, module: &[String]) -> Vec<Vec<String>> {
             if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
                 continue; // `$crate::`, `mycrate::`
             }
-            let tail: String = rest.chars().take_while(|c| c.is_alphanumeric() || "_:{}, ".contains(*c)).collect();
+            let tail: String =
+                rest.chars().take_while(|c| c.is_alphanumeric() || "_:{}, ".contains(*c)).collect();
             let tail = tail.trim_end_matches([',', ' ', ':']);
             let mut paths: Vec<String> = Vec::new();
             if let Some(open) = tail.find('{') {
@@ -68,7 +70,11 @@ fn named_paths(text: &str, module: &[String]) -> Vec<Vec<String>> {
                 for item in inner.split(',') {
                     let item = item.trim();
                     if !item.is_empty() {
-                        paths.push(if head.is_empty() { item.to_string() } else { format!("{head}::{item}") });
+                        paths.push(if head.is_empty() {
+                            item.to_string()
+                        } else {
+                            format!("{head}::{item}")
+                        });
                     }
                 }
             } else {
@@ -76,7 +82,9 @@ fn named_paths(text: &str, module: &[String]) -> Vec<Vec<String>> {
             }
             for p in paths {
                 let mut full = base.clone();
-                full.extend(p.split("::").filter(|s| !s.is_empty() && *s != "self").map(str::to_string));
+                full.extend(
+                    p.split("::").filter(|s| !s.is_empty() && *s != "self").map(str::to_string),
+                );
                 out.push(full);
             }
         }
@@ -113,14 +121,20 @@ fn module_graph(crate_dir: &str) -> BTreeMap<Vec<String>, BTreeSet<Vec<String>>>
 
 /// A loop of modules, when there is one (depth-first search for a back edge).
 fn find_cycle(graph: &BTreeMap<Vec<String>, BTreeSet<Vec<String>>>) -> Option<Vec<String>> {
-    fn visit(n: &Vec<String>, g: &BTreeMap<Vec<String>, BTreeSet<Vec<String>>>, state: &mut BTreeMap<Vec<String>, u8>, stack: &mut Vec<Vec<String>>) -> Option<Vec<String>> {
+    fn visit(
+        n: &Vec<String>,
+        g: &BTreeMap<Vec<String>, BTreeSet<Vec<String>>>,
+        state: &mut BTreeMap<Vec<String>, u8>,
+        stack: &mut Vec<Vec<String>>,
+    ) -> Option<Vec<String>> {
         state.insert(n.clone(), 1);
         stack.push(n.clone());
         for m in g.get(n).into_iter().flatten() {
             match state.get(m).copied().unwrap_or(0) {
                 1 => {
                     let from = stack.iter().position(|s| s == m).unwrap();
-                    let mut names: Vec<String> = stack[from..].iter().map(|p| p.join("::")).collect();
+                    let mut names: Vec<String> =
+                        stack[from..].iter().map(|p| p.join("::")).collect();
                     names.push(m.join("::"));
                     return Some(names);
                 }
@@ -165,22 +179,46 @@ fn the_cycle_check_finds_a_loop() {
     let a = named_paths("use crate::b::Thing;", &["a".into()]);
     let b = named_paths("/// see [`crate::a::f`]\nfn g() {}", &["b".into()]);
     let mut graph = BTreeMap::new();
-    graph.insert(vec!["a".to_string()], a.iter().filter_map(|p| resolve(&modules, p)).collect::<BTreeSet<_>>());
-    graph.insert(vec!["b".to_string()], b.iter().filter_map(|p| resolve(&modules, p)).collect::<BTreeSet<_>>());
+    graph.insert(
+        vec!["a".to_string()],
+        a.iter().filter_map(|p| resolve(&modules, p)).collect::<BTreeSet<_>>(),
+    );
+    graph.insert(
+        vec!["b".to_string()],
+        b.iter().filter_map(|p| resolve(&modules, p)).collect::<BTreeSet<_>>(),
+    );
     assert_eq!(find_cycle(&graph), Some(vec!["a".to_string(), "b".to_string(), "a".to_string()]));
     graph.get_mut(&vec!["b".to_string()]).unwrap().clear();
     assert_eq!(find_cycle(&graph), None);
     // Braces and `super::` resolve too.
-    assert_eq!(named_paths("use crate::{x, y::z};", &[]), [vec!["x".to_string()], vec!["y".to_string(), "z".to_string()]]);
-    assert_eq!(named_paths("use super::mesh::HalfedgeMesh;", &["gpu".into(), "pipeline".into()]), [vec!["gpu".to_string(), "mesh".into(), "HalfedgeMesh".into()]]);
+    assert_eq!(
+        named_paths("use crate::{x, y::z};", &[]),
+        [vec!["x".to_string()], vec!["y".to_string(), "z".to_string()]]
+    );
+    assert_eq!(
+        named_paths("use super::mesh::HalfedgeMesh;", &["gpu".into(), "pipeline".into()]),
+        [vec!["gpu".to_string(), "mesh".into(), "HalfedgeMesh".into()]]
+    );
 }
 
 /// The workspace crates `crate_dir` depends on, and whether it names a Vulkan crate itself.
 fn manifest_deps(crate_dir: &str) -> (Vec<String>, Vec<String>) {
     let text = std::fs::read_to_string(root().join(crate_dir).join("Cargo.toml")).unwrap();
     let deps = text.split("[dependencies]").nth(1).unwrap_or("").split("\n[").next().unwrap_or("");
-    let names: Vec<String> = deps.lines().filter_map(|l| l.split(['=', '.']).next()).map(|n| n.trim().to_string()).filter(|n| !n.is_empty() && !n.starts_with('#')).collect();
-    let vulkan = names.iter().filter(|n| ["ash", "ash-window", "gpu-allocator", "shadel-rg", "shadel-engine"].contains(&n.as_str())).cloned().collect();
+    let names: Vec<String> = deps
+        .lines()
+        .filter_map(|l| l.split(['=', '.']).next())
+        .map(|n| n.trim().to_string())
+        .filter(|n| !n.is_empty() && !n.starts_with('#'))
+        .collect();
+    let vulkan = names
+        .iter()
+        .filter(|n| {
+            ["ash", "ash-window", "gpu-allocator", "shadel-rg", "shadel-engine"]
+                .contains(&n.as_str())
+        })
+        .cloned()
+        .collect();
     let workspace = names.into_iter().filter(|n| n.starts_with("shadel-")).collect();
     (workspace, vulkan)
 }

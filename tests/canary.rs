@@ -6,7 +6,8 @@ mod common;
 fn canary_is_silent_on_valid_work() {
     let ctx = common::gpu();
     assert!(ctx.validation(), "tests must run with validation on");
-    let buf = ctx.upload_buffer("ok", ash::vk::BufferUsageFlags::STORAGE_BUFFER, &[7u8; 64]).unwrap();
+    let buf =
+        ctx.upload_buffer("ok", ash::vk::BufferUsageFlags::STORAGE_BUFFER, &[7u8; 64]).unwrap();
     assert_eq!(ctx.read_buffer(&buf).unwrap(), vec![7u8; 64]);
     drop(buf);
     common::finish(ctx);

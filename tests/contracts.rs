@@ -16,7 +16,10 @@ fn glsl(path: &str) -> String {
 
 /// The value of `const uint NAME = V;` in GLSL source.
 fn glsl_const(src: &str, name: &str) -> u32 {
-    let line = src.lines().find(|l| l.contains(&format!("const uint {name} ="))).unwrap_or_else(|| panic!("frame.glsl has no {name}"));
+    let line = src
+        .lines()
+        .find(|l| l.contains(&format!("const uint {name} =")))
+        .unwrap_or_else(|| panic!("frame.glsl has no {name}"));
     let v = line.split('=').nth(1).unwrap().split(';').next().unwrap().trim().trim_end_matches('u');
     if let Some(hex) = v.strip_prefix("0x") {
         u32::from_str_radix(hex, 16).unwrap()
@@ -31,7 +34,10 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     for (stat, name) in Stat::ALL {
         assert_eq!(glsl_const(&src, name), stat as u32, "{name}");
     }
-    assert!(src.contains("uint bounces;"), "the push block carries the bounce count in a word of its own");
+    assert!(
+        src.contains("uint bounces;"),
+        "the push block carries the bounce count in a word of its own"
+    );
     assert_eq!(glsl_const(&src, "FLAG_NO_FALLBACK"), flags::NO_FALLBACK);
     assert_eq!(glsl_const(&src, "FLAG_BIAS_BASIC"), flags::BIAS_BASIC);
     assert_eq!(glsl_const(&src, "FLAG_SHADE_ALL"), flags::SHADE_ALL);
@@ -43,13 +49,25 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(args::allocate(0), 12, "the allocate dispatch follows the mark dispatch");
     // The raster's list header and per-instance cull words (raster.glsl, objects.glsl).
     let raster = glsl("shaders_glsl/include/raster.glsl");
-    assert_eq!(glsl_const(&raster, "RASTER_LIST_HEADER") as u64, shadel::engine::raster::RASTER_LIST_HEADER);
+    assert_eq!(
+        glsl_const(&raster, "RASTER_LIST_HEADER") as u64,
+        shadel::engine::raster::RASTER_LIST_HEADER
+    );
     let objects = glsl("shaders_glsl/include/objects.glsl");
-    for (name, cull) in [("RASTER_CULL_NONE", shadel::rg::FaceCull::None), ("RASTER_CULL_BACK", shadel::rg::FaceCull::Back), ("RASTER_CULL_FRONT", shadel::rg::FaceCull::Front)] {
+    for (name, cull) in [
+        ("RASTER_CULL_NONE", shadel::rg::FaceCull::None),
+        ("RASTER_CULL_BACK", shadel::rg::FaceCull::Back),
+        ("RASTER_CULL_FRONT", shadel::rg::FaceCull::Front),
+    ] {
         assert_eq!(glsl_const(&objects, name), shadel::engine::raster::cull_word(cull), "{name}");
     }
     // No shader packs flags or argument offsets by hand.
-    let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "comp" || x == "vert" || x == "frag")).map(|p| std::fs::read_to_string(p).unwrap()).collect();
+    let sources: Vec<String> = std::fs::read_dir(common::repo("shaders_glsl"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "comp" || x == "vert" || x == "frag"))
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect();
     for (name, _) in shaders::ALL {
         // The shader's own file, or the one that declares it as a variant.
         let own = match (name.strip_suffix("_vert"), name.strip_suffix("_frag")) {
@@ -57,9 +75,16 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
             (_, Some(stem)) => format!("shaders_glsl/{stem}.frag"),
             _ => format!("shaders_glsl/{name}.comp"),
         };
-        let s = sources.iter().find(|s| s.contains(&format!("// variant: {name} "))).cloned().unwrap_or_else(|| glsl(&own));
+        let s = sources
+            .iter()
+            .find(|s| s.contains(&format!("// variant: {name} ")))
+            .cloned()
+            .unwrap_or_else(|| glsl(&own));
         let file = name;
-        assert!(!s.contains("pc.flags"), "{file}.comp reads pc.flags directly; use the frame_* accessors");
+        assert!(
+            !s.contains("pc.flags"),
+            "{file}.comp reads pc.flags directly; use the frame_* accessors"
+        );
         assert!(!s.contains("6u * r"), "{file}.comp spells the argument layout out");
     }
 }
@@ -73,20 +98,34 @@ fn scene_sets_are_declared_in_the_order_scene_data_binds_them() {
     let htex_end = htex_start + all[htex_start..].find("#endif").unwrap();
     let (uv, htex) = (all[uv_start..htex_start].to_string(), all[htex_start..htex_end].to_string());
     let rest = format!("{}{}", &all[..uv_start], &all[htex_end..]);
-    for (set, names, src) in [(1, &SCENE_BINDINGS[..], &rest), (2, &HTEX_BINDINGS[..], &htex), (2, &UV_BINDINGS[..], &uv)] {
+    for (set, names, src) in [
+        (1, &SCENE_BINDINGS[..], &rest),
+        (2, &HTEX_BINDINGS[..], &htex),
+        (2, &UV_BINDINGS[..], &uv),
+    ] {
         for (b, name) in names.iter().enumerate() {
             let decl = format!("layout(set = {set}, binding = {b}");
-            let line = src.lines().find(|l| l.starts_with(&decl)).unwrap_or_else(|| panic!("objects.glsl declares no set {set} binding {b}"));
-            assert!(line.contains(&format!(" {name} ")) || line.ends_with(&format!(" {name};")), "set {set} binding {b}: `{line}` is not `{name}`");
+            let line = src
+                .lines()
+                .find(|l| l.starts_with(&decl))
+                .unwrap_or_else(|| panic!("objects.glsl declares no set {set} binding {b}"));
+            assert!(
+                line.contains(&format!(" {name} ")) || line.ends_with(&format!(" {name};")),
+                "set {set} binding {b}: `{line}` is not `{name}`"
+            );
         }
-        assert!(!src.contains(&format!("layout(set = {set}, binding = {}", names.len())), "set {set} has more bindings than the Rust side binds");
+        assert!(
+            !src.contains(&format!("layout(set = {set}, binding = {}", names.len())),
+            "set {set} has more bindings than the Rust side binds"
+        );
     }
 }
 
 #[test]
 fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     for (name, spirv) in shaders::ALL {
-        let b = shadel::rg::reflect::descriptor_bindings(spirv).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let b = shadel::rg::reflect::descriptor_bindings(spirv)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!b.is_empty(), "{name} binds nothing");
         // Only the object-space methods' shaders read set 2.
         if ["pt", "visibility", "to_image"].contains(name) || name.starts_with("ss_") {
@@ -94,11 +133,20 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
         }
     }
     assert!(test_shaders::ALL.iter().all(|(n, _)| n.contains("test")));
-    assert!(shaders::ALL.iter().all(|(n, _)| !n.contains("test")), "a test kernel is in the production set");
+    assert!(
+        shaders::ALL.iter().all(|(n, _)| !n.contains("test")),
+        "a test kernel is in the production set"
+    );
     // The direct-lighting shade variants bind no reservoirs: shade binds slots, pool, stats and
     // the shade list; its selection also last frame's page table and pool (for carried texels),
     // the texel mask and the persistent layer.
-    let count = |spirv| shadel::rg::reflect::descriptor_bindings(spirv).unwrap().keys().filter(|(s, _)| *s == 0).count();
+    let count = |spirv| {
+        shadel::rg::reflect::descriptor_bindings(spirv)
+            .unwrap()
+            .keys()
+            .filter(|(s, _)| *s == 0)
+            .count()
+    };
     assert_eq!(count(shaders::SHADE_DIRECT), 4);
     assert_eq!(count(shaders::SHADE_SELECT_DIRECT), 8);
     assert_eq!(count(shaders::SHADE), 7);
@@ -106,7 +154,10 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     // The remap's constants and the shade list's header are alike on both sides.
     let vt = glsl("shaders_glsl/include/vt.glsl");
     assert_eq!(glsl_const(&vt, "VT_MAX_LEVELS"), shadel::engine::virtual_texture::MAX_LEVELS);
-    assert_eq!(glsl_const(&vt, "VT_REMAP_FINAL_BIAS"), shadel::engine::virtual_texture::REMAP_FINAL_BIAS);
+    assert_eq!(
+        glsl_const(&vt, "VT_REMAP_FINAL_BIAS"),
+        shadel::engine::virtual_texture::REMAP_FINAL_BIAS
+    );
     assert_eq!(glsl_const(&vt, "VT_FINER_HOLD"), shadel::engine::virtual_texture::FINER_HOLD);
     assert_eq!(glsl_const(&vt, "SHADE_LIST_HEADER"), shade_list::HEADER_WORDS);
     assert_eq!(glsl_const(&vt, "SHADE_LIST_SEEN"), shade_list::SEEN);
@@ -132,13 +183,31 @@ fn binding_checks_name_the_node_the_shader_and_the_binding() {
     };
     check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER], &["values", "sums"])).unwrap();
     let missing = check_bindings(&desc(&[T::STORAGE_BUFFER], &["values"])).unwrap_err().to_string();
-    assert!(missing.contains("`scan`") && missing.contains("`rg_test_scan`") && missing.contains("binding 1"), "{missing}");
-    let extra = check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER], &["values", "sums", "spare"])).unwrap_err().to_string();
+    assert!(
+        missing.contains("`scan`")
+            && missing.contains("`rg_test_scan`")
+            && missing.contains("binding 1"),
+        "{missing}"
+    );
+    let extra = check_bindings(&desc(
+        &[T::STORAGE_BUFFER, T::STORAGE_BUFFER, T::STORAGE_BUFFER],
+        &["values", "sums", "spare"],
+    ))
+    .unwrap_err()
+    .to_string();
     assert!(extra.contains("binding 2") && extra.contains("`spare`"), "{extra}");
-    let wrong = check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_IMAGE], &["values", "sums"])).unwrap_err().to_string();
+    let wrong = check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_IMAGE], &["values", "sums"]))
+        .unwrap_err()
+        .to_string();
     assert!(wrong.contains("storage image") && wrong.contains("`sums`"), "{wrong}");
     // A shader that reads scene set 1 needs it.
-    let pt = PipelineDesc { name: "pt", spirv: shaders::PT, shader: "pt", binding_names: &["image", "stats"], ..desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER], &[]) };
+    let pt = PipelineDesc {
+        name: "pt",
+        spirv: shaders::PT,
+        shader: "pt",
+        binding_names: &["image", "stats"],
+        ..desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER], &[])
+    };
     let no_scene = check_bindings(&pt).unwrap_err().to_string();
     assert!(no_scene.contains("set 1"), "{no_scene}");
 }
@@ -149,15 +218,40 @@ fn a_graph_node_with_a_binding_its_shader_lacks_fails_to_build() {
     let ctx = common::gpu();
     let mut g = GraphBuilder::new();
     let mut values = g.buffer("values", BufferDesc { size: 1024 }, Lifetime::Transient);
-    let mut sums = g.buffer("sums", BufferDesc { size: 1024 }, Lifetime::Imported { before: shadel::rg::Access::None, after: shadel::rg::Access::Transfer });
+    let mut sums = g.buffer(
+        "sums",
+        BufferDesc { size: 1024 },
+        Lifetime::Imported {
+            before: shadel::rg::Access::None,
+            after: shadel::rg::Access::Transfer,
+        },
+    );
     let mut junk = g.buffer("junk", BufferDesc { size: 64 }, Lifetime::Transient);
-    g.node("fill", Shader { name: "rg_test_bonus", spirv: test_shaders::RG_TEST_BONUS }).write(&mut values).dispatch(Dispatch::Fixed([1, 1, 1]));
-    g.node("scan", Shader { name: "rg_test_scan", spirv: test_shaders::RG_TEST_SCAN }).read(&values).write(&mut sums).write(&mut junk).spec(&[256]);
+    g.node("fill", Shader { name: "rg_test_bonus", spirv: test_shaders::RG_TEST_BONUS })
+        .write(&mut values)
+        .dispatch(Dispatch::Fixed([1, 1, 1]));
+    g.node("scan", Shader { name: "rg_test_scan", spirv: test_shaders::RG_TEST_SCAN })
+        .read(&values)
+        .write(&mut sums)
+        .write(&mut junk)
+        .spec(&[256]);
     g.output(&sums);
     let compiled = compile(&g.build(), &[]).unwrap();
     let buf = ctx.zeroed_buffer("sums", ash::vk::BufferUsageFlags::STORAGE_BUFFER, 1024).unwrap();
-    let imports = std::collections::HashMap::from([("sums".to_string(), shadel::rg::Imported::Buffer(buf.raw()))]);
-    let err = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()).err().expect("a mismatched node must not build").to_string();
-    assert!(err.contains("`scan`") && err.contains("`rg_test_scan`") && err.contains("binding 2") && err.contains("`junk`"), "{err}");
+    let imports = std::collections::HashMap::from([(
+        "sums".to_string(),
+        shadel::rg::Imported::Buffer(buf.raw()),
+    )]);
+    let err = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new())
+        .err()
+        .expect("a mismatched node must not build")
+        .to_string();
+    assert!(
+        err.contains("`scan`")
+            && err.contains("`rg_test_scan`")
+            && err.contains("binding 2")
+            && err.contains("`junk`"),
+        "{err}"
+    );
     common::finish(ctx);
 }

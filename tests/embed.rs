@@ -10,7 +10,10 @@ use std::process::Command;
 /// `cargo test`/`cargo nextest` compiles examples and the tool), else through `cargo run` in
 /// this test's profile.
 fn run(exe: &str, cargo_args: &[&str], args: &[&str]) -> std::process::Output {
-    let built = std::env::current_exe().ok().and_then(|t| t.parent()?.parent().map(|d| d.join(exe))).filter(|p| p.exists());
+    let built = std::env::current_exe()
+        .ok()
+        .and_then(|t| t.parent()?.parent().map(|d| d.join(exe)))
+        .filter(|p| p.exists());
     let mut c = match built {
         Some(path) => Command::new(path),
         None => {
@@ -31,7 +34,9 @@ fn load_exr(path: &std::path::Path) -> Vec<[f32; 4]> {
     let img = read_first_rgba_layer_from_file(
         path,
         |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
+        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| {
+            px[p.y() * *w + p.x()] = [r, g, b, a]
+        },
     )
     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     img.layer_data.channel_data.pixels.1
@@ -41,9 +46,28 @@ fn load_exr(path: &std::path::Path) -> Vec<[f32; 4]> {
 fn embedded_renderer_matches_the_cli() {
     let dir = std::env::temp_dir().join(format!("shadel-embed-{}", std::process::id()));
     let (embed_out, cli_out) = (dir.join("embed"), dir.join("cli"));
-    let e = run("examples/embed", &["--example", "embed"], &["scenes/cornell.toml", embed_out.to_str().unwrap(), "3", "48"]);
+    let e = run(
+        "examples/embed",
+        &["--example", "embed"],
+        &["scenes/cornell.toml", embed_out.to_str().unwrap(), "3", "48"],
+    );
     assert!(e.status.success(), "embed failed:\n{}", String::from_utf8_lossy(&e.stderr));
-    let r = run("shadel", &["-p", "shadel-tools", "--bin", "shadel"], &["render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--out", cli_out.to_str().unwrap()]);
+    let r = run(
+        "shadel",
+        &["-p", "shadel-tools", "--bin", "shadel"],
+        &[
+            "render",
+            "scenes/cornell.toml",
+            "--method",
+            "os-htex",
+            "--frames",
+            "3",
+            "--size",
+            "48x48",
+            "--out",
+            cli_out.to_str().unwrap(),
+        ],
+    );
     assert!(r.status.success(), "shadel render failed:\n{}", String::from_utf8_lossy(&r.stderr));
     let (a, b) = (load_exr(&embed_out.join("frame.exr")), load_exr(&cli_out.join("frame.exr")));
     assert_eq!(a.len(), 48 * 48);
@@ -51,17 +75,43 @@ fn embedded_renderer_matches_the_cli() {
     assert!(lit > a.len() / 2, "the CLI image is mostly black ({lit} lit pixels)");
     // Same device, same code, same seeds: the two processes compute the same floats.
     let differing = a.iter().zip(&b).filter(|(x, y)| x[..3] != y[..3]).count();
-    assert_eq!(differing, 0, "{differing} of {} pixels differ between the embedded renderer and the CLI", a.len());
+    assert_eq!(
+        differing,
+        0,
+        "{differing} of {} pixels differ between the embedded renderer and the CLI",
+        a.len()
+    );
     // The warm-up at creation (zero-workgroup dispatches, histories zeroed) changes no pixel.
     let cold_out = dir.join("cold");
     let c = run(
         "shadel",
         &["-p", "shadel-tools", "--bin", "shadel"],
-        &["render", "scenes/cornell.toml", "--method", "os-htex", "--frames", "3", "--size", "48x48", "--warm-up=false", "--out", cold_out.to_str().unwrap()],
+        &[
+            "render",
+            "scenes/cornell.toml",
+            "--method",
+            "os-htex",
+            "--frames",
+            "3",
+            "--size",
+            "48x48",
+            "--warm-up=false",
+            "--out",
+            cold_out.to_str().unwrap(),
+        ],
     );
-    assert!(c.status.success(), "shadel render --warm-up=false failed:\n{}", String::from_utf8_lossy(&c.stderr));
+    assert!(
+        c.status.success(),
+        "shadel render --warm-up=false failed:\n{}",
+        String::from_utf8_lossy(&c.stderr)
+    );
     let cold = load_exr(&cold_out.join("frame.exr"));
     let differing = cold.iter().zip(&b).filter(|(x, y)| x[..3] != y[..3]).count();
-    assert_eq!(differing, 0, "{differing} of {} pixels differ with and without the warm-up", b.len());
+    assert_eq!(
+        differing,
+        0,
+        "{differing} of {} pixels differ with and without the warm-up",
+        b.len()
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -8,9 +8,13 @@ use glam::{Vec2, Vec3, Vec4};
 use rand::{seq::SliceRandom, Rng, SeedableRng};
 use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
 use shadel::engine::htex::atlas::{layout, AtlasConfig};
-use shadel::engine::htex::chart::{halfedge_to_face_weights, halfedge_to_quad, position, quad_to_halfedge, triangle_to_halfedge};
+use shadel::engine::htex::chart::{
+    halfedge_to_face_weights, halfedge_to_quad, position, quad_to_halfedge, triangle_to_halfedge,
+};
 use shadel::engine::htex::verify::smooth_random;
-use shadel::engine::htex::{filter_bilinear, filter_trilinear, CreaseRule, HalfedgeMesh, HtexTexture, MeshOptions, NONE};
+use shadel::engine::htex::{
+    filter_bilinear, filter_trilinear, CreaseRule, HalfedgeMesh, HtexTexture, MeshOptions, NONE,
+};
 use shadel::engine::scene::generate;
 use shadel::engine::test_shaders;
 
@@ -30,7 +34,9 @@ type TestMesh = (&'static str, Vec<Vec3>, Vec<Vec<u32>>);
 
 fn meshes() -> Vec<TestMesh> {
     let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
-    let as_faces = |m: &shadel::engine::scene::Mesh| m.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>();
+    let as_faces = |m: &shadel::engine::scene::Mesh| {
+        m.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>()
+    };
     let blob = generate::blob(12);
     let mut blob_faces = as_faces(&blob);
     blob_faces.shuffle(&mut rng);
@@ -45,7 +51,11 @@ fn meshes() -> Vec<TestMesh> {
     let mut plane_faces = as_faces(&plane);
     plane_faces.push(plane_faces[0].clone()); // a duplicate
     let sphere = generate::sphere("s", 4, 6, |_| 1.0);
-    vec![("blob", blob.positions.clone(), blob_faces), ("plane", plane.positions.clone(), plane_faces), ("sphere", sphere.positions.clone(), as_faces(&sphere))]
+    vec![
+        ("blob", blob.positions.clone(), blob_faces),
+        ("plane", plane.positions.clone(), plane_faces),
+        ("sphere", sphere.positions.clone(), as_faces(&sphere)),
+    ]
 }
 
 #[test]
@@ -53,10 +63,21 @@ fn glsl_htex_matches_rust() {
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let kinds = [BindingKind::StorageBuffer; 11];
-    let pipeline = ComputePipeline::new(&ctx, "htex_test", test_shaders::HTEX_TEST, &kinds, std::mem::size_of::<Push>() as u32, &[]).unwrap();
+    let pipeline = ComputePipeline::new(
+        &ctx,
+        "htex_test",
+        test_shaders::HTEX_TEST,
+        &kinds,
+        std::mem::size_of::<Push>() as u32,
+        &[],
+    )
+    .unwrap();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(99);
     let mut creased_queries = 0;
-    for ((name, positions, faces), crease) in meshes().into_iter().flat_map(|m| [(m.clone(), CreaseRule::SMOOTH), (m, CreaseRule::from_degrees(30.0))]) {
+    for ((name, positions, faces), crease) in meshes()
+        .into_iter()
+        .flat_map(|m| [(m.clone(), CreaseRule::SMOOTH), (m, CreaseRule::from_degrees(30.0))])
+    {
         let (mesh, report) = HalfedgeMesh::build(&positions, &faces, &MeshOptions::default());
         mesh.check().unwrap();
         assert!(name != "blob" || report.flipped_faces > 0);
@@ -85,7 +106,8 @@ fn glsl_htex_matches_rust() {
         };
 
         let n = 2000usize;
-        let live: Vec<u32> = (0..faces.len() as u32).filter(|&t| mesh.source_face[t as usize] != NONE).collect();
+        let live: Vec<u32> =
+            (0..faces.len() as u32).filter(|&t| mesh.source_face[t as usize] != NONE).collect();
         let mut q_face = Vec::with_capacity(n);
         let mut q_bary = Vec::with_capacity(n);
         let mut q_delta: Vec<[f32; 4]> = Vec::with_capacity(n);
@@ -97,7 +119,12 @@ fn glsl_htex_matches_rust() {
             let c = mesh.source_corner[t as usize];
             let level = rng.gen_range(0..ol.levels);
             let lod: f32 = rng.gen_range(-0.5..ol.levels as f32 + 0.5);
-            q_face.push([mesh.source_face[t as usize], c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4, level, lod.to_bits()]);
+            q_face.push([
+                mesh.source_face[t as usize],
+                c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4,
+                level,
+                lod.to_bits(),
+            ]);
             q_bary.push([b[0], b[1], b[2], t as f32]);
             q_delta.push([rng.gen_range(-0.8..0.8), rng.gen_range(-0.8..0.8), rng.gen(), 0.0]);
         }
@@ -118,7 +145,10 @@ fn glsl_htex_matches_rust() {
         bindings.push(Binding::Storage(&out));
         let deltas = buf("deltas", bytemuck::cast_slice(&q_delta));
         bindings.push(Binding::Storage(&deltas));
-        let edge_cos = buf("edge cos", bytemuck::cast_slice(&shadel::engine::htex::texture::edge_cos_table(&mesh)));
+        let edge_cos = buf(
+            "edge cos",
+            bytemuck::cast_slice(&shadel::engine::htex::texture::edge_cos_table(&mesh)),
+        );
         bindings.push(Binding::Storage(&edge_cos));
         let set = pipeline.descriptor_set(&bindings).unwrap();
         let mut origin = [[0u32; 4]; 4];
@@ -126,7 +156,15 @@ fn glsl_htex_matches_rust() {
             origin[l / 2][2 * (l % 2)] = o[0];
             origin[l / 2][2 * (l % 2) + 1] = o[1];
         }
-        let push = Push { origin, query_count: n as u32, quad_log2, levels: ol.levels, cols: ol.cols, extent, crease_cos: crease.cos };
+        let push = Push {
+            origin,
+            query_count: n as u32,
+            quad_log2,
+            levels: ol.levels,
+            cols: ol.cols,
+            extent,
+            crease_cos: crease.cos,
+        };
         ctx.submit_once(|cmd| {
             pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [(n as u32).div_ceil(64), 1, 1]);
             ctx.full_barrier(cmd);
@@ -143,32 +181,77 @@ fn glsl_htex_matches_rust() {
             let p = triangle_to_halfedge(&mesh, t, b).unwrap();
             let (e, xy) = halfedge_to_quad(&mesh, p);
             let p2 = quad_to_halfedge(&mesh, e, xy);
-            assert_eq!((g[0].x.to_bits(), g[0].y.to_bits()), (p.h, e), "{name} query {k}: halfedge / edge");
+            assert_eq!(
+                (g[0].x.to_bits(), g[0].y.to_bits()),
+                (p.h, e),
+                "{name} query {k}: halfedge / edge"
+            );
             assert_eq!(g[6].x.to_bits(), p2.h, "{name} query {k}: quad → halfedge");
             let level = q_face[k][2];
             let lod = f32::from_bits(q_face[k][3]);
             // The stochastic tap at u = delta.z: the same texel unless u falls within rounding of
             // a boundary between two taps' weights.
-            let pick = shadel::engine::htex::texture::filter_taps(&mesh, &shadel::engine::htex::texture::face_charts(&mesh, crease, p), ol.resolution(level)).pick(q_delta[k][2]);
-            let gpu_pick = (g[0].z.to_bits() != u32::MAX).then(|| (g[0].z.to_bits(), g[0].w.to_bits() & 0xffff, g[0].w.to_bits() >> 16));
-            assert_eq!(pick.is_some(), gpu_pick.is_some(), "{name} query {k}: a stochastic tap on one side only");
+            let pick = shadel::engine::htex::texture::filter_taps(
+                &mesh,
+                &shadel::engine::htex::texture::face_charts(&mesh, crease, p),
+                ol.resolution(level),
+            )
+            .pick(q_delta[k][2]);
+            let gpu_pick = (g[0].z.to_bits() != u32::MAX)
+                .then(|| (g[0].z.to_bits(), g[0].w.to_bits() & 0xffff, g[0].w.to_bits() >> 16));
+            assert_eq!(
+                pick.is_some(),
+                gpu_pick.is_some(),
+                "{name} query {k}: a stochastic tap on one side only"
+            );
             pick_differ += usize::from(pick != gpu_pick);
-            let bil = filter_bilinear(&mesh, crease, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p);
+            let bil = filter_bilinear(
+                &mesh,
+                crease,
+                ol.resolution(level),
+                |e, i, j| fetch(level, e, i, j),
+                p,
+            );
             let tri = filter_trilinear(&mesh, crease, quad_log2, ol.levels, fetch, p, lod);
-            if (bil - filter_bilinear(&mesh, CreaseRule::SMOOTH, ol.resolution(level), |e, i, j| fetch(level, e, i, j), p)).abs().max_element() > 1e-4 {
+            if (bil
+                - filter_bilinear(
+                    &mesh,
+                    CreaseRule::SMOOTH,
+                    ol.resolution(level),
+                    |e, i, j| fetch(level, e, i, j),
+                    p,
+                ))
+            .abs()
+            .max_element()
+                > 1e-4
+            {
                 creased_queries += 1;
             }
             let errs = [
-                (Vec2::new(g[1].x, g[1].y) - p.uv).abs().max_element().max((Vec2::new(g[1].z, g[1].w) - xy).abs().max_element()),
+                (Vec2::new(g[1].x, g[1].y) - p.uv)
+                    .abs()
+                    .max_element()
+                    .max((Vec2::new(g[1].z, g[1].w) - xy).abs().max_element()),
                 (g[2].truncate() - position(&mesh, p)).abs().max_element(),
                 (g[3] - bil).abs().max_element(),
                 (g[4] - tri).abs().max_element(),
-                (g[5].truncate() - Vec3::from(halfedge_to_face_weights(p))).abs().max_element().max((Vec2::new(g[6].y, g[6].z) - p2.uv).abs().max_element()),
+                (g[5].truncate() - Vec3::from(halfedge_to_face_weights(p)))
+                    .abs()
+                    .max_element()
+                    .max((Vec2::new(g[6].y, g[6].z) - p2.uv).abs().max_element()),
             ];
-            let wend = shadel::engine::htex::walk::walk(&mesh, p, Vec2::new(q_delta[k][0], q_delta[k][1]));
+            let wend =
+                shadel::engine::htex::walk::walk(&mesh, p, Vec2::new(q_delta[k][0], q_delta[k][1]));
             assert_eq!(g[7].x.to_bits(), wend.point.h, "{name} query {k}: walk end halfedge");
             assert_eq!(g[7].w == 1.0, wend.hit_boundary, "{name} query {k}: walk boundary stop");
-            let errs = [errs[0], errs[1], errs[2], errs[3], errs[4], (Vec2::new(g[7].y, g[7].z) - wend.point.uv).abs().max_element()];
+            let errs = [
+                errs[0],
+                errs[1],
+                errs[2],
+                errs[3],
+                errs[4],
+                (Vec2::new(g[7].y, g[7].z) - wend.point.uv).abs().max_element(),
+            ];
             for (w, e) in worst.iter_mut().zip(errs) {
                 assert!(e.is_finite(), "{name} query {k}: non-finite result");
                 *w = w.max(e);
@@ -179,8 +262,14 @@ fn glsl_htex_matches_rust() {
         }
         eprintln!("{name} (crease cos {:.2}): max |GPU − CPU| uv/xy {:.1e}, position {:.1e}, bilinear {:.1e}, trilinear {:.1e}, weights {:.1e}, walk {:.1e}", crease.cos, worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
         assert!(worst.iter().all(|&w| w <= 1e-5), "{name}: {worst:?}");
-        assert!(pick_differ * 200 <= n, "{name}: stochastic tap differs on {pick_differ} of {n} queries");
+        assert!(
+            pick_differ * 200 <= n,
+            "{name}: stochastic tap differs on {pick_differ} of {n} queries"
+        );
     }
-    assert!(creased_queries > 100, "the 30° crease rule should change the filter near many edges: {creased_queries} queries");
+    assert!(
+        creased_queries > 100,
+        "the 30° crease rule should change the filter near many edges: {creased_queries} queries"
+    );
     common::finish(ctx);
 }

@@ -19,7 +19,13 @@ fn translated(scene: &Scene, by: Vec3) -> Scene {
 }
 
 fn mean_luminance(ctx: &shadel::engine::gpu::GpuContext, scene: &Scene, method: Method) -> f64 {
-    let options = RenderOptions { width: 32, height: 32, bounces: 0, samples: 4, ..RenderOptions::for_scene(scene, method) };
+    let options = RenderOptions {
+        width: 32,
+        height: 32,
+        bounces: 0,
+        samples: 4,
+        ..RenderOptions::for_scene(scene, method)
+    };
     let mut r = Renderer::new(ctx, scene, &options).unwrap();
     let (img, _, log) = common::render_mean(&mut r, 6);
     assert_eq!(log.sanitized(), 0);
@@ -31,7 +37,14 @@ fn direct_light_does_not_change_far_from_the_origin() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let cpu = |s: &Scene| {
-        let settings = shadel::engine::reference::PathSettings { width: 32, height: 32, spp: 24, bounces: 0, seed: 5, frame: 0 };
+        let settings = shadel::engine::reference::PathSettings {
+            width: 32,
+            height: 32,
+            spp: 24,
+            bounces: 0,
+            seed: 5,
+            frame: 0,
+        };
         let img = shadel::engine::reference::render_path(s, &settings, |_, _| {});
         img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>() / img.len() as f64
     };
@@ -41,12 +54,18 @@ fn direct_light_does_not_change_far_from_the_origin() {
             let far = mean_luminance(&ctx, &translated(&scene, Vec3::new(d, 0.5 * d, -d)), method);
             eprintln!("{method} at |t| ≈ {d:e}: mean {far:.4} against {at_origin:.4}");
             // Same random streams; only float positions differ: within 2 %.
-            assert!((far / at_origin - 1.0).abs() < 0.02, "{method} at translation {d:e}: {far} against {at_origin}");
+            assert!(
+                (far / at_origin - 1.0).abs() < 0.02,
+                "{method} at translation {d:e}: {far} against {at_origin}"
+            );
         }
     }
     let (near, far) = (cpu(&scene), cpu(&translated(&scene, Vec3::splat(1e3))));
     eprintln!("CPU reference: {far:.4} against {near:.4}");
-    assert!((far / near - 1.0).abs() < 0.02, "the CPU reference at translation 1e3: {far} against {near}");
+    assert!(
+        (far / near - 1.0).abs() < 0.02,
+        "the CPU reference at translation 1e3: {far} against {near}"
+    );
     common::finish(ctx);
 }
 
@@ -79,8 +98,20 @@ fn furnace_radiance(rho: f64, bounces: u32) -> f64 {
     }
 }
 
-fn furnace_mean(ctx: &shadel::engine::gpu::GpuContext, scene: &Scene, method: Method, bounces: u32, frames: usize) -> f64 {
-    let options = RenderOptions { width: 24, height: 24, bounces, samples: 2, ..RenderOptions::for_scene(scene, method) };
+fn furnace_mean(
+    ctx: &shadel::engine::gpu::GpuContext,
+    scene: &Scene,
+    method: Method,
+    bounces: u32,
+    frames: usize,
+) -> f64 {
+    let options = RenderOptions {
+        width: 24,
+        height: 24,
+        bounces,
+        samples: 2,
+        ..RenderOptions::for_scene(scene, method)
+    };
     let mut r = Renderer::new(ctx, scene, &options).unwrap();
     let (img, _, log) = common::render_mean(&mut r, frames);
     assert_eq!(log.sanitized(), 0, "{method}");
@@ -96,11 +127,20 @@ fn every_method_matches_the_furnace_closed_form() {
     let ctx = common::gpu();
     for rho in [0.5f32, 0.95, 0.99] {
         let scene = furnace(rho);
-        for (method, bounces) in [(Method::Pt, 0u32), (Method::Pt, 6), (Method::OsHtex, 0), (Method::OsHtex, 6), (Method::SsRestir, 6)] {
+        for (method, bounces) in [
+            (Method::Pt, 0u32),
+            (Method::Pt, 6),
+            (Method::OsHtex, 0),
+            (Method::OsHtex, 6),
+            (Method::SsRestir, 6),
+        ] {
             let got = furnace_mean(&ctx, &scene, method, bounces, 32);
             let want = furnace_radiance(rho as f64, bounces);
             eprintln!("ρ {rho}, {method}, {bounces} bounces: {got:.4} against {want:.4}");
-            assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}, {method}, {bounces} bounces: {got} against {want}");
+            assert!(
+                (got / want - 1.0).abs() <= 0.02,
+                "ρ {rho}, {method}, {bounces} bounces: {got} against {want}"
+            );
         }
     }
     common::finish(ctx);
@@ -120,9 +160,17 @@ fn unbounded_and_long_paths_reach_the_closed_form() {
         // The path length is geometric (mean 1/(1 − ρ)): one path's relative spread is about 1,
         // so tens of thousands of paths are needed for 2 %.
         let got = furnace_mean(&ctx, &scene, Method::Pt, BOUNCES_UNBOUNDED, 96);
-        let settings = PathSettings { width: 24, height: 24, spp: 256, bounces: BOUNCES_UNBOUNDED, seed: 2, frame: 0 };
+        let settings = PathSettings {
+            width: 24,
+            height: 24,
+            spp: 256,
+            bounces: BOUNCES_UNBOUNDED,
+            seed: 2,
+            frame: 0,
+        };
         let img = render_path(&scene, &settings, |_, _| {});
-        let cpu = img.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / img.len() as f64;
+        let cpu =
+            img.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / img.len() as f64;
         eprintln!("ρ {rho}, unbounded: pt {got:.3}, CPU reference {cpu:.3}, closed form {want:.3}");
         assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}: pt {got} against {want}");
         assert!((cpu / want - 1.0).abs() <= 0.02, "ρ {rho}: CPU reference {cpu} against {want}");
@@ -138,7 +186,10 @@ fn unbounded_and_long_paths_reach_the_closed_form() {
         for (method, frames) in [(Method::OsHtex, 160), (Method::SsRestir, 48)] {
             let got = furnace_mean(&ctx, &scene, method, BOUNCES_UNBOUNDED, frames);
             eprintln!("ρ {rho}, unbounded, {method}: {got:.3} against {want:.3}");
-            assert!((got / want - 1.0).abs() <= 0.02, "ρ {rho}, unbounded, {method}: {got} against {want}");
+            assert!(
+                (got / want - 1.0).abs() <= 0.02,
+                "ρ {rho}, unbounded, {method}: {got} against {want}"
+            );
         }
     }
     let scene = furnace(0.99);
@@ -174,14 +225,21 @@ fn direct_light_from_a_square_matches_lamberts_formula() {
     let scene = Scene::load(common::repo("scenes/square-light.toml")).unwrap();
     let (w, h) = (32u32, 32u32);
     let cam = scene.camera.frame(w, h);
-    let corners = [Vec3::new(-0.25, 1.0, -0.25), Vec3::new(0.25, 1.0, -0.25), Vec3::new(0.25, 1.0, 0.25), Vec3::new(-0.25, 1.0, 0.25)];
+    let corners = [
+        Vec3::new(-0.25, 1.0, -0.25),
+        Vec3::new(0.25, 1.0, -0.25),
+        Vec3::new(0.25, 1.0, 0.25),
+        Vec3::new(-0.25, 1.0, 0.25),
+    ];
     // Analytic radiance of each pixel that sees the floor (ρ/π · E, ρ = 0.5, Le = 10).
     let truth: Vec<Option<f64>> = (0..w * h)
         .map(|i| {
             let d = cam.ray_dir(i % w, i / w, [0.0, 0.0]);
             let t = -cam.origin.y / d.y;
             let p = cam.origin + t * d;
-            (t > 0.0 && p.x.abs() < 4.0 && p.z.abs() < 4.0).then(|| 0.5 / std::f64::consts::PI * polygon_irradiance(p, Vec3::Y, &corners, 10.0))
+            (t > 0.0 && p.x.abs() < 4.0 && p.z.abs() < 4.0).then(|| {
+                0.5 / std::f64::consts::PI * polygon_irradiance(p, Vec3::Y, &corners, 10.0)
+            })
         })
         .collect();
     let floor = truth.iter().filter(|t| t.is_some()).count();
@@ -197,14 +255,24 @@ fn direct_light_from_a_square_matches_lamberts_formula() {
         got / want
     };
     for (method, bound) in [(Method::Pt, 0.01), (Method::SsRestir, 0.01), (Method::OsHtex, 0.02)] {
-        let options = RenderOptions { width: w, height: h, bounces: 0, samples: 16, ..RenderOptions::for_scene(&scene, method) };
+        let options = RenderOptions {
+            width: w,
+            height: h,
+            bounces: 0,
+            samples: 16,
+            ..RenderOptions::for_scene(&scene, method)
+        };
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let (img, _, _) = common::render_mean(&mut r, 8);
         let q = ratio(&img);
         eprintln!("{method}: mean over the floor / Lambert's formula = {q:.4}");
         assert!((q - 1.0).abs() <= bound, "{method}: {q}");
     }
-    let cpu = render_path(&scene, &PathSettings { width: w, height: h, spp: 128, bounces: 0, seed: 1, frame: 0 }, |_, _| {});
+    let cpu = render_path(
+        &scene,
+        &PathSettings { width: w, height: h, spp: 128, bounces: 0, seed: 1, frame: 0 },
+        |_, _| {},
+    );
     let q = ratio(&cpu);
     eprintln!("CPU reference: {q:.4}");
     assert!((q - 1.0).abs() <= 0.01, "CPU reference: {q}");
@@ -225,24 +293,53 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
     }
     let (w, h) = (48u32, 48u32);
     let lum = |p: &[f32; 4]| (p[0] + p[1] + p[2]) as f64 / 3.0;
-    let reference = render_direct(&scene, &CpuScene::new(&scene), &shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0)), &scene.camera.frame(w, h), 64, 1);
+    let reference = render_direct(
+        &scene,
+        &CpuScene::new(&scene),
+        &shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0)),
+        &scene.camera.frame(w, h),
+        64,
+        1,
+    );
     let mut leak = Vec::new();
     let default_crease = RenderOptions::for_scene(&scene, Method::OsHtex).os_htex.crease_angle;
     // (crease angle, max anisotropy, lod bias): the crease filter at the default footprint, and
     // the anisotropy clamp at the 2×2-texel footprint it was measured at, each against blending
     // across every edge at the same footprint.
     let default_lod = RenderOptions::for_scene(&scene, Method::OsHtex).os_htex.lod_bias;
-    for (crease, aniso, lod) in [(180.0f32, 1.0f32, default_lod), (default_crease, 1.0, default_lod), (180.0, 1.0, -1.0), (180.0, 2.0, -1.0)] {
-        let mut options = RenderOptions { width: w, height: h, bounces: 0, samples: 4, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+    for (crease, aniso, lod) in [
+        (180.0f32, 1.0f32, default_lod),
+        (default_crease, 1.0, default_lod),
+        (180.0, 1.0, -1.0),
+        (180.0, 2.0, -1.0),
+    ] {
+        let mut options = RenderOptions {
+            width: w,
+            height: h,
+            bounces: 0,
+            samples: 4,
+            ..RenderOptions::for_scene(&scene, Method::OsHtex)
+        };
         options.os_htex.max_anisotropy = aniso;
         options.os_htex.crease_angle = crease;
         options.os_htex.lod_bias = lod;
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let (img, _, _) = common::render_mean(&mut r, 4);
-        let slab: Vec<usize> = r.visibility().unwrap().iter().enumerate().filter(|(_, v)| v.is_hit() && v.instance == 0).map(|(i, _)| i).collect();
+        let slab: Vec<usize> = r
+            .visibility()
+            .unwrap()
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_hit() && v.instance == 0)
+            .map(|(i, _)| i)
+            .collect();
         assert!(slab.len() > 100, "the slab's dark side fills part of the view");
-        let (got, want) = (slab.iter().map(|&i| lum(&img[i])).sum::<f64>() / slab.len() as f64, slab.iter().map(|&i| lum(&reference[i])).sum::<f64>() / slab.len() as f64);
-        let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) = slab.iter().map(|&i| (img[i], reference[i])).unzip();
+        let (got, want) = (
+            slab.iter().map(|&i| lum(&img[i])).sum::<f64>() / slab.len() as f64,
+            slab.iter().map(|&i| lum(&reference[i])).sum::<f64>() / slab.len() as f64,
+        );
+        let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) =
+            slab.iter().map(|&i| (img[i], reference[i])).unzip();
         let e = shadel::engine::reference::rel_mse(&a, &b);
         eprintln!("crease angle {crease}°, max anisotropy {aniso}, lod bias {lod}: mean radiance on the slab {got:.5} (reference {want:.5}, {} pixels), relMSE {e:.5}", slab.len());
         leak.push((got - want, e));
@@ -254,7 +351,10 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
     // with creases at the default crease angle or with the anisotropy clamp at 2. At lod bias 0
     // the crease filter still cuts it to 9e-5 of 0.19; the clamp at 2 only to 0.02.
     for (k, base, what) in [(1, 0, "the crease-aware filter"), (3, 2, "the anisotropy clamp")] {
-        assert!(leak[k].0.abs() <= 0.5 * leak[base].0 && leak[k].1 < 0.05 * leak[base].1, "{what} should cut the leak: {leak:?}");
+        assert!(
+            leak[k].0.abs() <= 0.5 * leak[base].0 && leak[k].1 < 0.05 * leak[base].1,
+            "{what} should cut the leak: {leak:?}"
+        );
     }
     common::finish(ctx);
 }
@@ -272,13 +372,24 @@ fn light_does_not_leak_into_a_closed_mesh() {
     let scene = Scene::load(&path).unwrap();
     for method in [Method::OsHtex, Method::SsRestir, Method::Pt] {
         for bounces in [0u32, 2] {
-            let options = RenderOptions { width: 24, height: 24, bounces, ..RenderOptions::for_scene(&scene, method) };
+            let options = RenderOptions {
+                width: 24,
+                height: 24,
+                bounces,
+                ..RenderOptions::for_scene(&scene, method)
+            };
             let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
             let (img, stats, _) = common::render_mean(&mut r, 3);
             let brightest = img.iter().map(|p| p[0].max(p[1]).max(p[2])).fold(0.0f32, f32::max);
             eprintln!("{method}, {bounces} bounces: brightest pixel {brightest}");
-            assert!(stats.covered_pixels == 24 * 24 || method != Method::OsHtex, "the sphere fills the view");
-            assert_eq!(brightest, 0.0, "{method} at {bounces} bounces: light inside a closed sphere");
+            assert!(
+                stats.covered_pixels == 24 * 24 || method != Method::OsHtex,
+                "the sphere fills the view"
+            );
+            assert_eq!(
+                brightest, 0.0,
+                "{method} at {bounces} bounces: light inside a closed sphere"
+            );
         }
     }
     common::finish(ctx);

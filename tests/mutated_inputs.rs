@@ -41,4 +41,3 @@ fn mutations_change_their_seed() {
     assert_eq!(apply(seed, &[Edit::DuplicateLine { at: 1 }]), b"v 1 2 3\nf 1 2 3\nf 1 2 3\n");
     assert_eq!(apply(seed, &[Edit::Truncate { at: 3 }]), b"v 1");
 }
-

@@ -17,11 +17,18 @@ fn cornell() -> Scene {
 #[test]
 fn every_scene_renders_clean() {
     let ctx = common::gpu();
-    let mut scenes: Vec<_> = std::fs::read_dir(common::repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut scenes: Vec<_> = std::fs::read_dir(common::repo("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     scenes.sort();
     for path in scenes {
         let scene = Scene::load(&path).unwrap();
-        let mut r = common::os_htex(&ctx, &scene, 32, 32, |o| { o.samples = 1; o.bounces = 2; });
+        let mut r = common::os_htex(&ctx, &scene, 32, 32, |o| {
+            o.samples = 1;
+            o.bounces = 2;
+        });
         let mut f = r.render_frame().unwrap();
         for _ in 0..2 {
             let next = r.render_frame().unwrap();
@@ -31,7 +38,11 @@ fn every_scene_renders_clean() {
         eprintln!("{}: {:?}", path.display(), f.stats);
         assert!(f.stats.covered_pixels > 0, "{}", path.display());
         assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "{}", path.display());
-        assert!(f.image.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)), "{}", path.display());
+        assert!(
+            f.image.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)),
+            "{}",
+            path.display()
+        );
     }
     common::finish(ctx);
 }
@@ -41,7 +52,9 @@ fn direct_lighting_matches_cpu_reference() {
     use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
     let ctx = common::gpu();
     let scene = cornell();
-    let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; });
+    let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| {
+        o.samples = 4;
+    });
     let frames = 16;
     let mut accum = vec![[0.0f32; 4]; 64 * 64];
     for _ in 0..frames {
@@ -54,7 +67,8 @@ fn direct_lighting_matches_cpu_reference() {
         }
     }
     let frame = scene.camera.frame(64, 64);
-    let reference = render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &frame, 512, 1);
+    let reference =
+        render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &frame, 512, 1);
     let e = rel_mse(&accum, &reference);
     eprintln!("relMSE {e:.5}");
     common::finish(ctx);
@@ -62,7 +76,8 @@ fn direct_lighting_matches_cpu_reference() {
 }
 
 fn page_table(r: &Renderer, previous: bool) -> Vec<(u32, u64)> {
-    let raw: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("page table", previous).unwrap());
+    let raw: Vec<[u32; 4]> =
+        bytemuck::pod_collect_to_vec(&r.read_graph_buffer("page table", previous).unwrap());
     raw.iter().map(|e| (e[0], e[1] as u64 | (e[2] as u64) << 32)).collect()
 }
 
@@ -70,28 +85,52 @@ fn page_table(r: &Renderer, previous: bool) -> Vec<(u32, u64)> {
 /// buffer, plus the persistent layer; no remap work without overflow.
 #[test]
 fn prez_marking_matches_rust_twin() {
-    use shadel::engine::htex::chart::triangle_to_halfedge;
     use shadel::engine::frame::pixel_random;
-    use shadel::engine::virtual_texture::{footprint, htex_rects, persistent_occupancy, used_groups};
+    use shadel::engine::htex::chart::triangle_to_halfedge;
+    use shadel::engine::virtual_texture::{
+        footprint, htex_rects, persistent_occupancy, used_groups,
+    };
     let ctx = common::gpu();
     for scene in [cornell(), Scene::load(common::repo("scenes/table.toml")).unwrap()] {
         let mut r = common::os_htex(&ctx, &scene, 48, 40, |_| {});
         let f = r.render_frame().unwrap();
-        assert_eq!((f.stats.bias, f.stats.overflows, f.stats.remap_work), (0, 0, 0), "no overflow, no remap work");
+        assert_eq!(
+            (f.stats.bias, f.stats.overflows, f.stats.remap_work),
+            (0, 0, 0),
+            "no overflow, no remap work"
+        );
         let vis = r.visibility().unwrap();
-        let mut occ = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
+        let mut occ = persistent_occupancy(
+            &htex_rects(&r.os_htex().unwrap().baked.atlas),
+            &r.os_htex().unwrap().vt,
+        );
         let mut lods = 0.0f64;
         for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
             let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
-            let Some(p) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) else { continue };
+            let Some(p) =
+                triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2])
+            else {
+                continue;
+            };
             assert!(v.lod.is_finite());
             lods += v.lod as f64;
             let u = pixel_random([i as u32 % 48, i as u32 / 48], 48, r.frame_seed());
-            footprint(&o.mesh, shadel::engine::os_htex::OsHtexOptions::default().pixel_filter(), &o.layout, &r.os_htex().unwrap().vt, p, v.lod, u, |g, b| occ[g as usize] |= 1 << b);
+            footprint(
+                &o.mesh,
+                shadel::engine::os_htex::OsHtexOptions::default().pixel_filter(),
+                &o.layout,
+                &r.os_htex().unwrap().vt,
+                p,
+                v.lod,
+                u,
+                |g, b| occ[g as usize] |= 1 << b,
+            );
         }
         let gpu = page_table(&r, false);
         // The allocator visits the groups of the atlas's rows; the others hold nothing.
-        let used = used_groups(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt) as usize;
+        let used =
+            used_groups(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt)
+                as usize;
         assert!(0 < used && used < gpu.len(), "{used} of {} groups", gpu.len());
         let mut differ = 0;
         for (g, (&want, &(base, mask))) in occ.iter().zip(&gpu).enumerate() {
@@ -103,7 +142,13 @@ fn prez_marking_matches_rust_twin() {
                 assert_eq!(base == u32::MAX, mask == 0);
             }
         }
-        eprintln!("{}: {} groups, mean lod {:.2}, {} marked", scene.name, gpu.len(), lods / f.stats.covered_pixels as f64, f.stats.marked_shadels);
+        eprintln!(
+            "{}: {} groups, mean lod {:.2}, {} marked",
+            scene.name,
+            gpu.len(),
+            lods / f.stats.covered_pixels as f64,
+            f.stats.marked_shadels
+        );
         assert_eq!(differ, 0);
         assert_eq!(f.stats.marked_shadels, occ.iter().map(|m| m.count_ones()).sum::<u32>());
     }
@@ -119,14 +164,26 @@ fn prez_marking_matches_rust_twin() {
 #[test]
 fn allocator_on_random_occupancy() {
     use rand::{Rng, SeedableRng};
-    use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
     use shadel::engine::frame::FramePush;
+    use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
     use shadel::engine::os_htex::REMAP_ROUNDS;
-    use shadel::engine::virtual_texture::{allocate, class_of, finer_fits, finer_hold, remap_bias, slot_of, REMAP_FINAL_BIAS};
+    use shadel::engine::virtual_texture::{
+        allocate, class_of, finer_fits, finer_hold, remap_bias, slot_of, REMAP_FINAL_BIAS,
+    };
     use shadel::engine::visibility::GpuCameraFrame;
     let ctx = common::gpu();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let pipelines = [0, 1].map(|whole| ComputePipeline::new(&ctx, "allocate", shadel::engine::shaders::ALLOCATE, &[BindingKind::StorageBuffer; 10], std::mem::size_of::<FramePush>() as u32, &[whole]).unwrap());
+    let pipelines = [0, 1].map(|whole| {
+        ComputePipeline::new(
+            &ctx,
+            "allocate",
+            shadel::engine::shaders::ALLOCATE,
+            &[BindingKind::StorageBuffer; 10],
+            std::mem::size_of::<FramePush>() as u32,
+            &[whole],
+        )
+        .unwrap()
+    });
     let mut rng = rand::rngs::SmallRng::seed_from_u64(42);
     let groups = 4096u32;
     let (mut jumps, mut finer) = (Vec::new(), Vec::new());
@@ -134,16 +191,26 @@ fn allocator_on_random_occupancy() {
         let occ: Vec<u64> = (0..groups)
             .map(|_| {
                 if rng.gen_bool((density * 20.0).min(1.0)) {
-                    (0..64).filter(|_| rng.gen_bool(density)).fold(0u64, |m, b| m | 1 << b) | if rng.gen_bool(0.1) { u64::MAX } else { 0 }
+                    (0..64).filter(|_| rng.gen_bool(density)).fold(0u64, |m, b| m | 1 << b)
+                        | if rng.gen_bool(0.1) { u64::MAX } else { 0 }
                 } else {
                     0
                 }
             })
             .collect();
-        let persistent: Vec<u64> = (0..groups).map(|g| if g % 97 == 0 { 1 << (g % 64) } else { 0 }).collect();
+        let persistent: Vec<u64> =
+            (0..groups).map(|g| if g % 97 == 0 { 1 << (g % 64) } else { 0 }).collect();
         let union: Vec<u64> = occ.iter().zip(&persistent).map(|(a, b)| a | b).collect();
         // Prez's texel bits: some for every shadel in the occupancy, none elsewhere.
-        let footprint: Vec<u64> = (0..64 * groups as usize).map(|i| if occ[i / 64] >> (i % 64) & 1 == 1 { rng.gen::<u64>() | 1 << rng.gen_range(0..64) } else { 0 }).collect();
+        let footprint: Vec<u64> = (0..64 * groups as usize)
+            .map(|i| {
+                if occ[i / 64] >> (i % 64) & 1 == 1 {
+                    rng.gen::<u64>() | 1 << rng.gen_range(0..64)
+                } else {
+                    0
+                }
+            })
+            .collect();
         let twin = allocate(&union, u32::MAX);
         let whole = trial == 1;
         let pipeline = &pipelines[whole as usize];
@@ -153,7 +220,14 @@ fn allocator_on_random_occupancy() {
         let small = persistent_slots + (twin.total - persistent_slots) / 20;
         let over = twin.total.saturating_sub(1).max(1);
         let roomy = persistent_slots + 4 * (twin.total - persistent_slots) + 1;
-        for (capacity, round) in [(twin.total + 5, 0), (roomy, 0), (over, 0), (small.max(1), 0), (over, 1), (over, REMAP_ROUNDS)] {
+        for (capacity, round) in [
+            (twin.total + 5, 0),
+            (roomy, 0),
+            (over, 0),
+            (small.max(1), 0),
+            (over, 1),
+            (over, REMAP_ROUNDS),
+        ] {
             let up = |name: &str, bytes: &[u8]| ctx.upload_buffer(name, storage, bytes).unwrap();
             let b_occ = up("occupancy", bytemuck::cast_slice(&occ));
             let b_per = up("persistent", bytemuck::cast_slice(&persistent));
@@ -166,10 +240,34 @@ fn allocator_on_random_occupancy() {
             let b_stats = up("stats", &[0u8; 64]);
             let b_foot = up("footprint mask", bytemuck::cast_slice(&footprint));
             let b_mask = up("texel mask", &vec![0xefu8; 8 * capacity as usize]);
-            let bufs = [&b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats, &b_foot, &b_mask];
-            let set = pipeline.descriptor_set(&bufs.iter().map(|b| Binding::Storage(b)).collect::<Vec<_>>()).unwrap();
-            let cam = GpuCameraFrame { origin: [0.0; 4], forward: [0.0; 4], right: [0.0; 4], up: [0.0; 4], size: [64, 32], jitter: [0.0; 2] };
-            let push = FramePush { cam, frame: 0, capacity, extent: 4096, light_count: 1, samples: 1, group_count: groups, rounds: REMAP_ROUNDS, flags: 0, bounces: 0, crease_cos: -1.0, offset_scale: 1.0 };
+            let bufs = [
+                &b_occ, &b_per, &b_scr, &b_pt, &b_slots, &b_fs, &b_args, &b_stats, &b_foot, &b_mask,
+            ];
+            let set = pipeline
+                .descriptor_set(&bufs.iter().map(|b| Binding::Storage(b)).collect::<Vec<_>>())
+                .unwrap();
+            let cam = GpuCameraFrame {
+                origin: [0.0; 4],
+                forward: [0.0; 4],
+                right: [0.0; 4],
+                up: [0.0; 4],
+                size: [64, 32],
+                jitter: [0.0; 2],
+            };
+            let push = FramePush {
+                cam,
+                frame: 0,
+                capacity,
+                extent: 4096,
+                light_count: 1,
+                samples: 1,
+                group_count: groups,
+                rounds: REMAP_ROUNDS,
+                flags: 0,
+                bounces: 0,
+                crease_cos: -1.0,
+                offset_scale: 1.0,
+            };
             ctx.submit_once(|cmd| {
                 pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [1, 1, 1]);
                 ctx.full_barrier(cmd);
@@ -181,12 +279,18 @@ fn allocator_on_random_occupancy() {
             let fs: Vec<u32> = ctx.read_pod(&b_fs).unwrap();
             let stats: Vec<u32> = ctx.read_pod(&b_stats).unwrap();
             let texel_mask: Vec<u64> = ctx.read_pod(&b_mask).unwrap();
-            assert!(ctx.read_pod::<u64>(&b_foot).unwrap().iter().all(|&m| m == 0), "trial {trial}: footprint mask left zero");
+            assert!(
+                ctx.read_pod::<u64>(&b_foot).unwrap().iter().all(|&m| m == 0),
+                "trial {trial}: footprint mask left zero"
+            );
             let shade = &args[6 * REMAP_ROUNDS as usize..6 * REMAP_ROUNDS as usize + 3];
             if capacity >= twin.total {
                 assert_eq!(shade, &[twin.total, 1, 1], "trial {trial}: shade dispatch");
                 let want = finer_fits(twin.total, persistent_slots, capacity);
-                assert_eq!(fs[2], want as u32, "trial {trial}, capacity {capacity}: whether a level finer would fit");
+                assert_eq!(
+                    fs[2], want as u32,
+                    "trial {trial}, capacity {capacity}: whether a level finer would fit"
+                );
                 finer.push(want);
                 assert_eq!(args[0], 0, "no remap scheduled");
                 let mut owner = vec![u32::MAX; twin.total as usize];
@@ -201,40 +305,77 @@ fn allocator_on_random_occupancy() {
                     let run = 1u32 << class_of(mask.count_ones());
                     assert!(e[0] + run <= twin.total, "group {g}: run leaves the allocation");
                     for k in 0..run {
-                        assert_eq!(owner[(e[0] + k) as usize], u32::MAX, "group {g}: slot {} taken twice", e[0] + k);
+                        assert_eq!(
+                            owner[(e[0] + k) as usize],
+                            u32::MAX,
+                            "group {g}: slot {} taken twice",
+                            e[0] + k
+                        );
                         owner[(e[0] + k) as usize] = g as u32;
                     }
                     for bit in 0..64 {
                         if let Some(s) = slot_of((e[0], mask), bit) {
-                            assert_eq!(slots[s as usize], (g as u32) << 6 | bit, "slot list maps back");
+                            assert_eq!(
+                                slots[s as usize],
+                                (g as u32) << 6 | bit,
+                                "slot list maps back"
+                            );
                             let f = footprint[g * 64 + bit as usize];
                             let want = if whole && f != 0 { u64::MAX } else { f };
-                            assert_eq!(texel_mask[s as usize], want, "group {g} bit {bit}: texel mask (whole shadels {whole})");
+                            assert_eq!(
+                                texel_mask[s as usize], want,
+                                "group {g} bit {bit}: texel mask (whole shadels {whole})"
+                            );
                             marked_texels += want.count_ones();
                             marked += 1;
                         }
                     }
                 }
                 assert_eq!(marked, union.iter().map(|m| m.count_ones()).sum::<u32>());
-                let valid = slots[..twin.total as usize].iter().filter(|&&s| s != u32::MAX).count() as u32;
+                let valid =
+                    slots[..twin.total as usize].iter().filter(|&&s| s != u32::MAX).count() as u32;
                 assert_eq!(valid, marked, "padding slots are marked invalid");
-                assert_eq!(stats[shadel::engine::frame::Stat::MarkedTexels as usize], marked_texels, "marked texels counted");
+                assert_eq!(
+                    stats[shadel::engine::frame::Stat::MarkedTexels as usize],
+                    marked_texels,
+                    "marked texels counted"
+                );
             } else {
                 assert_eq!(shade[0], 0, "trial {trial}: nothing shaded on overflow");
                 assert!(pt.iter().all(|e| e[0] == u32::MAX));
-                assert!(ctx.read_pod::<u64>(&b_occ).unwrap().iter().all(|&m| m == 0), "occupancy cleared for remap");
-                let want = remap_bias(bias, round, REMAP_ROUNDS, twin.total, persistent_slots, capacity);
+                assert!(
+                    ctx.read_pod::<u64>(&b_occ).unwrap().iter().all(|&m| m == 0),
+                    "occupancy cleared for remap"
+                );
+                let want =
+                    remap_bias(bias, round, REMAP_ROUNDS, twin.total, persistent_slots, capacity);
                 assert_eq!((fs[0], fs[1]), (want, round + 1), "trial {trial}, capacity {capacity}, round {round}: bias raised as the twin does");
                 // A frame's first allocation that overflows holds its start bias off.
-                assert_eq!(fs[3], if round == 0 { finer_hold(bias) } else { 0 }, "trial {trial}, round {round}: hold");
-                assert!(want > bias && (round + 1 < REMAP_ROUNDS || want == REMAP_FINAL_BIAS), "round {round}: bias {bias} → {want}");
+                assert_eq!(
+                    fs[3],
+                    if round == 0 { finer_hold(bias) } else { 0 },
+                    "trial {trial}, round {round}: hold"
+                );
+                assert!(
+                    want > bias && (round + 1 < REMAP_ROUNDS || want == REMAP_FINAL_BIAS),
+                    "round {round}: bias {bias} → {want}"
+                );
                 jumps.push(want - bias);
                 for (r, a) in args[..6 * REMAP_ROUNDS as usize].chunks(6).enumerate() {
                     let r = r as u32;
                     // Earlier rounds are left as they were (zero here); remap round `round` is
                     // scheduled over the 64×32 pixels (8×4 workgroups), later ones stay off.
-                    let expected: &[u32] = if r < round { &[0; 6] } else if r == round { &[8, 4, 1, 1, 1, 1] } else { &[0, 1, 1, 0, 1, 1] };
-                    assert_eq!(a, expected, "trial {trial}, round {round}: remap round {r}'s dispatches");
+                    let expected: &[u32] = if r < round {
+                        &[0; 6]
+                    } else if r == round {
+                        &[8, 4, 1, 1, 1, 1]
+                    } else {
+                        &[0, 1, 1, 0, 1, 1]
+                    };
+                    assert_eq!(
+                        a, expected,
+                        "trial {trial}, round {round}: remap round {r}'s dispatches"
+                    );
                 }
             }
         }
@@ -245,7 +386,10 @@ fn allocator_on_random_occupancy() {
     common::finish(ctx);
 }
 
-fn mean_image(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::frame::FrameStats) {
+fn mean_image(
+    r: &mut Renderer,
+    frames: usize,
+) -> (Vec<[f32; 4]>, shadel::engine::frame::FrameStats) {
     let (mean, stats, _) = common::render_mean(r, frames);
     (mean, stats)
 }
@@ -266,20 +410,36 @@ fn remap_fits_a_small_pool() {
     let scene = cornell();
     let (w, h) = (64, 64);
     let frames = 8;
-    let mut full = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; });
+    let mut full = common::os_htex(&ctx, &scene, w, h, |o| {
+        o.samples = 4;
+    });
     let (img_full, s_full) = mean_image(&mut full, frames);
     assert_eq!((s_full.bias, s_full.remap_work), (0, 0));
     // Allocate zeroes the footprint mask it moved into the slots (or, on overflow, cleared).
-    let footprint_left = |r: &Renderer| bytemuck::pod_collect_to_vec::<u8, u64>(&r.read_graph_buffer("footprint mask", false).unwrap()).iter().filter(|&&m| m != 0).count();
+    let footprint_left = |r: &Renderer| {
+        bytemuck::pod_collect_to_vec::<u8, u64>(
+            &r.read_graph_buffer("footprint mask", false).unwrap(),
+        )
+        .iter()
+        .filter(|&&m| m != 0)
+        .count()
+    };
     assert_eq!(footprint_left(&full), 0, "footprint mask left set after a frame");
     // Just the persistent layer plus a quarter of what the full request needs.
-    let small = full.os_htex().unwrap().persistent_slots + (s_full.allocated - full.os_htex().unwrap().persistent_slots) / 4;
+    let small = full.os_htex().unwrap().persistent_slots
+        + (s_full.allocated - full.os_htex().unwrap().persistent_slots) / 4;
     drop(full);
-    let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.os_htex.pool_slots = Some(small); });
+    let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
+        o.samples = 4;
+        o.os_htex.pool_slots = Some(small);
+    });
     // A quarter of the request fits one or two levels up: the first frame overflows once, to the
     // first round's estimate (not the last round's fall back to the coarsest level).
     let first = r.render_frame().unwrap().stats;
-    assert!(first.overflows == 1 && first.remap_work > 0 && (1..=2).contains(&first.bias), "remap did not run as expected: {first:?}");
+    assert!(
+        first.overflows == 1 && first.remap_work > 0 && (1..=2).contains(&first.bias),
+        "remap did not run as expected: {first:?}"
+    );
     let mut log = shadel::engine::report::RenderLog::new(r.options());
     let mut later = Vec::new();
     for _ in 0..frames {
@@ -288,9 +448,15 @@ fn remap_fits_a_small_pool() {
         log.push(&f);
     }
     let (img_small, s) = (log.mean_image(), *later.last().unwrap());
-    eprintln!("full: {s_full:?}\nsmall pool {small}, first frame: {first:?}\nlater: {:?}", later.iter().map(|s| (s.bias, s.overflows)).collect::<Vec<_>>());
+    eprintln!(
+        "full: {s_full:?}\nsmall pool {small}, first frame: {first:?}\nlater: {:?}",
+        later.iter().map(|s| (s.bias, s.overflows)).collect::<Vec<_>>()
+    );
     // The later frames start at that bias: no overflow, no remap work.
-    assert!(later.iter().all(|l| (l.bias, l.overflows, l.remap_work) == (first.bias, 0, 0)), "later frames overflow again");
+    assert!(
+        later.iter().all(|l| (l.bias, l.overflows, l.remap_work) == (first.bias, 0, 0)),
+        "later frames overflow again"
+    );
     assert!(s.allocated <= small, "allocation exceeds the pool");
     assert_eq!(footprint_left(&r), 0, "footprint mask left set after remap");
     assert_eq!(s.gather_misses, 0, "a covered pixel was left without shading");
@@ -303,14 +469,22 @@ fn remap_fits_a_small_pool() {
         }
     }
     let frame = scene.camera.frame(w, h);
-    let reference = render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &frame, 512, 1);
-    let (e_full, e_small, e_between) = (rel_mse(&img_full, &reference), rel_mse(&img_small, &reference), rel_mse(&img_small, &img_full));
+    let reference =
+        render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &frame, 512, 1);
+    let (e_full, e_small, e_between) = (
+        rel_mse(&img_full, &reference),
+        rel_mse(&img_small, &reference),
+        rel_mse(&img_small, &img_full),
+    );
     let bound = 16f64.powi(s.bias as i32) * e_full;
     eprintln!("relMSE full {e_full:.5}, small {e_small:.5}, small vs full {e_between:.5}, bound {bound:.5}");
     assert!(e_small <= bound, "{e_small} > {bound}");
     // The same argument between the two images: both carry the full pool's noise and the biased
     // one the coarser interpolation error.
-    assert!(e_between <= bound, "the small-pool image differs from the full-pool one by {e_between} > {bound}");
+    assert!(
+        e_between <= bound,
+        "the small-pool image differs from the full-pool one by {e_between} > {bound}"
+    );
     common::finish(ctx);
 }
 
@@ -326,9 +500,15 @@ fn a_tiny_pool_steps_down_to_the_bias_it_holds() {
     let probe = common::os_htex(&ctx, &scene, 64, 64, |_| {});
     let tiny = probe.os_htex().unwrap().persistent_slots + 1;
     drop(probe);
-    let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 1; o.os_htex.pool_slots = Some(tiny); });
+    let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| {
+        o.samples = 1;
+        o.os_htex.pool_slots = Some(tiny);
+    });
     let stats: Vec<_> = (0..16).map(|_| r.render_frame().unwrap().stats).collect();
-    eprintln!("pool {tiny}: {:?}", stats.iter().map(|s| (s.bias, s.overflows, s.allocated)).collect::<Vec<_>>());
+    eprintln!(
+        "pool {tiny}: {:?}",
+        stats.iter().map(|s| (s.bias, s.overflows, s.allocated)).collect::<Vec<_>>()
+    );
     for (f, s) in stats.iter().enumerate() {
         assert_eq!(s.gather_misses, 0, "frame {f}: a covered pixel was left without shading");
         assert!(s.allocated <= tiny, "frame {f}: allocation exceeds the pool");
@@ -338,14 +518,22 @@ fn a_tiny_pool_steps_down_to_the_bias_it_holds() {
     for w in stats.windows(2) {
         let (a, b) = (w[0], w[1]);
         if b.overflows == 0 {
-            assert!(b.bias == a.bias || b.bias == start_bias(a.bias, true, 0).0, "bias {} → {} without an overflow", a.bias, b.bias);
+            assert!(
+                b.bias == a.bias || b.bias == start_bias(a.bias, true, 0).0,
+                "bias {} → {} without an overflow",
+                a.bias,
+                b.bias
+            );
         }
     }
     // A start that overflowed is held off for FINER_HOLD frames: at most one overflow in the
     // frames after the first ones.
     let overflowing = stats[4..].iter().filter(|s| s.overflows > 0).count();
     assert!(overflowing <= 1, "{overflowing} overflowing frames of {}", stats.len() - 4);
-    assert!(stats.last().unwrap().bias < MAX_LEVELS, "stepped back from the fall back to the coarsest level");
+    assert!(
+        stats.last().unwrap().bias < MAX_LEVELS,
+        "stepped back from the fall back to the coarsest level"
+    );
     common::finish(ctx);
 }
 
@@ -358,25 +546,39 @@ fn previous_page_table_finds_last_frame() {
     let mut r = common::os_htex(&ctx, &cornell(), 32, 32, |_| {});
     r.render_frame().unwrap();
     let pt1 = page_table(&r, false);
-    let pool1: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+    let pool1: Vec<[f32; 4]> =
+        bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
     r.render_frame().unwrap();
     let prev_pt = page_table(&r, true);
-    let prev_pool: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", true).unwrap());
+    let prev_pool: Vec<[f32; 4]> =
+        bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", true).unwrap());
     let pt2 = page_table(&r, false);
-    let pool2: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+    let pool2: Vec<[f32; 4]> =
+        bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
     assert_eq!(prev_pt, pt1, "the history view is last frame's page table");
     let mut found = 0;
     for (g, (&e1, &e2)) in pt1.iter().zip(&pt2).enumerate() {
         for bit in 0..64 {
             let (Some(s1), Some(s2)) = (slot_of(e1, bit), slot_of(e2, bit)) else { continue };
             for t in 0..64 {
-                assert_eq!(prev_pool[(s1 * 64 + t) as usize], pool1[(s1 * 64 + t) as usize], "last frame's texel moved");
+                assert_eq!(
+                    prev_pool[(s1 * 64 + t) as usize],
+                    pool1[(s1 * 64 + t) as usize],
+                    "last frame's texel moved"
+                );
                 // Shaded this frame for a pixel (w = 1) or for the persistent layer alone (w = 3,
                 // no irradiance), carried from last frame's texel unchanged (final irradiance
                 // w = 2), or carried as it was: never shaded (w = 0) or reservoirs only (w = 3).
-                let (now, before) = (pool2[(s2 * 64 + t) as usize], prev_pool[(s1 * 64 + t) as usize]);
+                let (now, before) =
+                    (pool2[(s2 * 64 + t) as usize], prev_pool[(s1 * 64 + t) as usize]);
                 let as_it_was = (before[3] == 0.0 || before[3] == 3.0) && now == before;
-                assert!(now[3] == 1.0 || now == [0.0, 0.0, 0.0, 3.0] || now == [before[0], before[1], before[2], 2.0] || as_it_was, "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})");
+                assert!(
+                    now[3] == 1.0
+                        || now == [0.0, 0.0, 0.0, 3.0]
+                        || now == [before[0], before[1], before[2], 2.0]
+                        || as_it_was,
+                    "texel {t} of shadel ({g}, {bit}): {now:?} (last frame {before:?})"
+                );
             }
             found += 1;
         }
@@ -396,55 +598,77 @@ fn prez_lod_matches_rust_twin() {
     // pixel of the torus is past its coarsest level).
     let (w, h) = (160, 144);
     for trilinear in [true, false] {
-    let mut r = common::os_htex(&ctx, &scene, w, h, |o| o.os_htex.trilinear = trilinear);
-    r.render_frame().unwrap();
-    let vis = r.visibility().unwrap();
-    let frame = scene.camera.frame(w, h);
-    // The ray through a pixel position given in pixel units (centre = +0.5).
-    let dir_at = |px: f32, py: f32| {
-        let sx = 2.0 * px / w as f32 - 1.0;
-        let sy = 1.0 - 2.0 * py / h as f32;
-        (frame.forward + sx * frame.right + sy * frame.up).normalize()
-    };
-    let mut worst = 0.0f32;
-    let (mut n, mut coarse, mut inside) = (0, 0, 0);
-    for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
-        let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
-        let t = scene.instances[v.instance as usize].transform;
-        let mesh = &scene.meshes[scene.instances[v.instance as usize].mesh as usize];
-        let tri = mesh.triangles[v.triangle as usize].map(|k| t.transform_point3(mesh.positions[k as usize]));
-        let p = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]).unwrap();
-        let m = &o.mesh;
-        let cf = t.transform_point3(m.centroid(m.face(p.h)));
-        let (a, b) = (t.transform_point3(m.origin(p.h)), t.transform_point3(m.origin(m.next(p.h))));
-        let (x, y) = ((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
-        let d = dir_at(x, y);
-        let hit = frame.origin + d * v.t;
-        let px = PixelHit { triangle: tri, chart: [cf, a, b], origin: frame.origin, hit, neighbours: [dir_at(x + 1.0, y), dir_at(x, y + 1.0)] };
-        let bias = OsHtexOptions::default().lod_bias;
-        let (raw, minor) = pixel_lod(&px, o.layout.quad_log2, o.layout.levels, OsHtexOptions::default().max_anisotropy);
-        let (raw, minor) = (raw + bias, minor + bias);
-        let lod = stored_lod((raw, minor), o.layout.levels, trilinear, OsHtexOptions::default().coarse_stochastic);
-        // The minor axis within rounding of the coarse-stochastic threshold may go either way.
-        if (minor - (o.layout.levels as f32 - 1.0)).abs() < 1e-3 {
-            continue;
-        }
-        coarse += u32::from(lod == o.layout.levels as f32);
-        inside += u32::from(lod > 0.0 && lod < o.layout.levels as f32 - 1.0);
-        // Nearest level: whole levels only, and a raw level within rounding of a half level may
-        // round either way, so only the others are compared.
-        if !trilinear {
-            assert_eq!(v.lod, v.lod.round(), "nearest level: whole levels only");
-            if ((raw + 0.5).rem_euclid(1.0) - 0.5).abs() > 0.499 {
+        let mut r = common::os_htex(&ctx, &scene, w, h, |o| o.os_htex.trilinear = trilinear);
+        r.render_frame().unwrap();
+        let vis = r.visibility().unwrap();
+        let frame = scene.camera.frame(w, h);
+        // The ray through a pixel position given in pixel units (centre = +0.5).
+        let dir_at = |px: f32, py: f32| {
+            let sx = 2.0 * px / w as f32 - 1.0;
+            let sy = 1.0 - 2.0 * py / h as f32;
+            (frame.forward + sx * frame.right + sy * frame.up).normalize()
+        };
+        let mut worst = 0.0f32;
+        let (mut n, mut coarse, mut inside) = (0, 0, 0);
+        for (i, v) in vis.iter().enumerate().filter(|(_, v)| v.is_hit()) {
+            let o = &r.os_htex().unwrap().baked.objects[v.instance as usize];
+            let t = scene.instances[v.instance as usize].transform;
+            let mesh = &scene.meshes[scene.instances[v.instance as usize].mesh as usize];
+            let tri = mesh.triangles[v.triangle as usize]
+                .map(|k| t.transform_point3(mesh.positions[k as usize]));
+            let p =
+                triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]).unwrap();
+            let m = &o.mesh;
+            let cf = t.transform_point3(m.centroid(m.face(p.h)));
+            let (a, b) =
+                (t.transform_point3(m.origin(p.h)), t.transform_point3(m.origin(m.next(p.h))));
+            let (x, y) = ((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
+            let d = dir_at(x, y);
+            let hit = frame.origin + d * v.t;
+            let px = PixelHit {
+                triangle: tri,
+                chart: [cf, a, b],
+                origin: frame.origin,
+                hit,
+                neighbours: [dir_at(x + 1.0, y), dir_at(x, y + 1.0)],
+            };
+            let bias = OsHtexOptions::default().lod_bias;
+            let (raw, minor) = pixel_lod(
+                &px,
+                o.layout.quad_log2,
+                o.layout.levels,
+                OsHtexOptions::default().max_anisotropy,
+            );
+            let (raw, minor) = (raw + bias, minor + bias);
+            let lod = stored_lod(
+                (raw, minor),
+                o.layout.levels,
+                trilinear,
+                OsHtexOptions::default().coarse_stochastic,
+            );
+            // The minor axis within rounding of the coarse-stochastic threshold may go either way.
+            if (minor - (o.layout.levels as f32 - 1.0)).abs() < 1e-3 {
                 continue;
             }
+            coarse += u32::from(lod == o.layout.levels as f32);
+            inside += u32::from(lod > 0.0 && lod < o.layout.levels as f32 - 1.0);
+            // Nearest level: whole levels only, and a raw level within rounding of a half level may
+            // round either way, so only the others are compared.
+            if !trilinear {
+                assert_eq!(v.lod, v.lod.round(), "nearest level: whole levels only");
+                if ((raw + 0.5).rem_euclid(1.0) - 0.5).abs() > 0.499 {
+                    continue;
+                }
+            }
+            worst = worst.max((lod - v.lod).abs());
+            n += 1;
         }
-        worst = worst.max((lod - v.lod).abs());
-        n += 1;
-    }
-    eprintln!("trilinear {trilinear}: {n} hits ({coarse} past the coarsest level, {inside} inside the chain), max |lod GPU − Rust| {worst:.2e}");
-    assert!(n > 200 && worst <= 1e-3, "{worst}");
-    assert!(coarse > 20 && inside > 200, "the levels cover both rules: {coarse} coarse, {inside} inside");
+        eprintln!("trilinear {trilinear}: {n} hits ({coarse} past the coarsest level, {inside} inside the chain), max |lod GPU − Rust| {worst:.2e}");
+        assert!(n > 200 && worst <= 1e-3, "{worst}");
+        assert!(
+            coarse > 20 && inside > 200,
+            "the levels cover both rules: {coarse} coarse, {inside} inside"
+        );
     }
     common::finish(ctx);
 }
@@ -459,12 +683,15 @@ fn graph_culls_what_the_scene_does_not_need() {
     let r = common::os_htex(&ctx, &blob, 16, 16, |_| {});
     let c = r.compiled();
     assert!(!c.runs("shade"));
-    assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "shade" && *why == CullReason::FeatureMissing("lights".into())));
+    assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "shade"
+        && *why == CullReason::FeatureMissing("lights".into())));
     // The Cornell box's mip chains have several levels: both remap rounds are in its graph.
     let r = common::os_htex(&ctx, &cornell(), 16, 16, |_| {});
     let levels = r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.levels).max().unwrap();
     let c = r.compiled();
-    let rounds = (0..shadel::engine::os_htex::REMAP_ROUNDS).filter(|k| c.runs(&format!("remap{k} allocate"))).count() as u32;
+    let rounds = (0..shadel::engine::os_htex::REMAP_ROUNDS)
+        .filter(|k| c.runs(&format!("remap{k} allocate")))
+        .count() as u32;
     assert!(levels > 1);
     assert_eq!(rounds, shadel::engine::os_htex::REMAP_ROUNDS);
     assert!(c.runs("shade"));
@@ -472,14 +699,25 @@ fn graph_culls_what_the_scene_does_not_need() {
     // one slot fewer brings them back.
     use shadel::engine::virtual_texture::{allocate, full_occupancy, htex_rects};
     let plan = r.os_htex().unwrap();
-    let everything = allocate(&full_occupancy(&htex_rects(&plan.baked.atlas), &plan.vt), u32::MAX).total;
+    let everything =
+        allocate(&full_occupancy(&htex_rects(&plan.baked.atlas), &plan.vt), u32::MAX).total;
     assert!(everything > plan.capacity, "the 16×16 default pool is smaller than the whole texture");
     for (slots, remap) in [(everything, false), (everything - 1, true)] {
-        let mut r = common::os_htex(&ctx, &cornell(), 16, 16, |o| o.os_htex.pool_slots = Some(slots));
+        let mut r =
+            common::os_htex(&ctx, &cornell(), 16, 16, |o| o.os_htex.pool_slots = Some(slots));
         let c = r.compiled();
-        assert_eq!(c.runs("remap0 mark") && c.runs("remap1 allocate"), remap, "pool of {slots} slots");
+        assert_eq!(
+            c.runs("remap0 mark") && c.runs("remap1 allocate"),
+            remap,
+            "pool of {slots} slots"
+        );
         if !remap {
-            assert!(c.culling.culled.iter().any(|(n, why)| c.graph.nodes[*n].name == "remap0 allocate" && *why == CullReason::FeatureMissing("remap-round-0".into())));
+            assert!(c
+                .culling
+                .culled
+                .iter()
+                .any(|(n, why)| c.graph.nodes[*n].name == "remap0 allocate"
+                    && *why == CullReason::FeatureMissing("remap-round-0".into())));
         }
         for _ in 0..2 {
             let f = r.render_frame().unwrap();
@@ -495,13 +733,16 @@ fn animated_scene_moves() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
     let sphere = scene.animation[0].instance();
-    let mut r = common::os_htex(&ctx, &scene, 32, 32, |o| { o.samples = 1; });
+    let mut r = common::os_htex(&ctx, &scene, 32, 32, |o| {
+        o.samples = 1;
+    });
     let mut footprints = Vec::new();
     for _ in 0..3 {
         let f = r.render_frame().unwrap();
         assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0));
         let vis = r.visibility().unwrap();
-        let pixels: Vec<usize> = vis.iter().enumerate().filter(|(_, v)| v.instance == sphere).map(|(i, _)| i).collect();
+        let pixels: Vec<usize> =
+            vis.iter().enumerate().filter(|(_, v)| v.instance == sphere).map(|(i, _)| i).collect();
         assert!(!pixels.is_empty(), "the sphere is in view");
         footprints.push(pixels);
     }
@@ -519,23 +760,47 @@ fn textured_floor_matches_reference() {
     use shadel::engine::scene::{generate, Camera, Material, Mesh, Texture};
     let ctx = common::gpu();
     let n = 8u32;
-    let rgba8: Vec<u8> = (0..n * n).flat_map(|k| if (k % n + k / n).is_multiple_of(2) { [230, 230, 230, 255] } else { [40, 90, 200, 255] }).collect();
+    let rgba8: Vec<u8> = (0..n * n)
+        .flat_map(|k| {
+            if (k % n + k / n).is_multiple_of(2) {
+                [230, 230, 230, 255]
+            } else {
+                [40, 90, 200, 255]
+            }
+        })
+        .collect();
     let mut scene = Scene::default();
     let mut floor = generate::plane(4);
-    floor.uvs = floor.positions.iter().map(|p| Vec2::new(p.x * 0.5 + 0.5, p.z * 0.5 + 0.5)).collect();
+    floor.uvs =
+        floor.positions.iter().map(|p| Vec2::new(p.x * 0.5 + 0.5, p.z * 0.5 + 0.5)).collect();
     let mut light = generate::plane(1);
     light.triangles.iter_mut().for_each(|t| t.swap(1, 2)); // facing down
-    let mat = |base_color: Vec3, emission: Vec3, tex: Option<u32>| Material { base_color, emission, base_color_texture: tex, ..Default::default() };
+    let mat = |base_color: Vec3, emission: Vec3, tex: Option<u32>| Material {
+        base_color,
+        emission,
+        base_color_texture: tex,
+        ..Default::default()
+    };
     scene.add(
         vec![floor, light],
         vec![mat(Vec3::ONE, Vec3::ZERO, Some(0)), mat(Vec3::splat(0.5), Vec3::splat(8.0), None)],
         vec![Texture { name: "checker".into(), width: n, height: n, rgba8 }],
-        vec![(0, Mat4::IDENTITY), (1, Mat4::from_translation(Vec3::new(0.0, 1.5, 0.0)) * Mat4::from_scale(Vec3::splat(0.4)))],
+        vec![
+            (0, Mat4::IDENTITY),
+            (
+                1,
+                Mat4::from_translation(Vec3::new(0.0, 1.5, 0.0))
+                    * Mat4::from_scale(Vec3::splat(0.4)),
+            ),
+        ],
     );
     scene.meshes[1].material = vec![1; 2];
-    scene.camera = Camera { eye: Vec3::new(0.0, 2.2, 1.8), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0 };
+    scene.camera =
+        Camera { eye: Vec3::new(0.0, 2.2, 1.8), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0 };
     let (w, h) = (48, 48);
-    let mut r = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; });
+    let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
+        o.samples = 4;
+    });
     let (img, s) = mean_image(&mut r, 8);
     assert_eq!((s.sanitized, s.gather_misses), (0, 0));
     let frame = scene.camera.frame(w, h);
@@ -559,7 +824,9 @@ fn instances_are_removed_and_put_back_without_a_rebuild() {
     let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
     let (sphere, light) = (3usize, 2usize);
     let mut r = common::os_htex(&ctx, &scene, 32, 32, |_| {});
-    let seen = |r: &Renderer, i: usize| r.visibility().unwrap().iter().filter(|h| h.instance as usize == i).count();
+    let seen = |r: &Renderer, i: usize| {
+        r.visibility().unwrap().iter().filter(|h| h.instance as usize == i).count()
+    };
     r.render_frame().unwrap();
     assert!(seen(&r, sphere) > 0, "the sphere is in view");
     r.set_instance_visible(sphere, false).unwrap();
@@ -567,7 +834,10 @@ fn instances_are_removed_and_put_back_without_a_rebuild() {
     assert_eq!(seen(&r, sphere), 0, "a removed instance is not hit");
     r.set_instance_visible(light, false).unwrap();
     let dark = r.render_frame().unwrap();
-    assert!(dark.image.iter().all(|p| p[..3] == [0.0; 3]), "without its only emitter the scene is black");
+    assert!(
+        dark.image.iter().all(|p| p[..3] == [0.0; 3]),
+        "without its only emitter the scene is black"
+    );
     r.set_instance_visible(sphere, true).unwrap();
     r.set_instance_visible(light, true).unwrap();
     let lit = r.render_frame().unwrap();
@@ -588,17 +858,35 @@ fn mirrored_instances_are_lit_like_their_mirror_image() {
     }
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
     let mean = |s: &Scene, pt: bool| {
-        let mut r = if pt { common::pt(&ctx, s, 32, 32, 0, 4) } else { common::os_htex(&ctx, s, 32, 32, |o| o.samples = 4) };
+        let mut r = if pt {
+            common::pt(&ctx, s, 32, 32, 0, 4)
+        } else {
+            common::os_htex(&ctx, s, 32, 32, |o| o.samples = 4)
+        };
         lum(&common::render_mean(&mut r, 8).0)
     };
-    let (plain, mirror, pt_mirror) = (mean(&scene, false), mean(&mirrored, false), mean(&mirrored, true));
-    let settings = shadel::engine::reference::PathSettings { width: 32, height: 32, spp: 32, bounces: 0, seed: 3, frame: 0 };
+    let (plain, mirror, pt_mirror) =
+        (mean(&scene, false), mean(&mirrored, false), mean(&mirrored, true));
+    let settings = shadel::engine::reference::PathSettings {
+        width: 32,
+        height: 32,
+        spp: 32,
+        bounces: 0,
+        seed: 3,
+        frame: 0,
+    };
     let cpu_mirror = lum(&shadel::engine::reference::render_path(&mirrored, &settings, |_, _| {}));
     eprintln!("os-htex plain {plain:.1}, mirrored {mirror:.1}; pt mirrored {pt_mirror:.1}; CPU reference mirrored {cpu_mirror:.1}");
-    assert!((cpu_mirror / pt_mirror - 1.0).abs() < 0.05, "the CPU reference {cpu_mirror} against pt {pt_mirror}");
+    assert!(
+        (cpu_mirror / pt_mirror - 1.0).abs() < 0.05,
+        "the CPU reference {cpu_mirror} against pt {pt_mirror}"
+    );
     // The box is symmetric under x → −x up to its two blocks: the totals agree within noise.
     assert!((mirror / plain - 1.0).abs() < 0.05, "mirrored os-htex {mirror} against {plain}");
-    assert!((mirror / pt_mirror - 1.0).abs() < 0.05, "mirrored os-htex {mirror} against pt {pt_mirror}");
+    assert!(
+        (mirror / pt_mirror - 1.0).abs() < 0.05,
+        "mirrored os-htex {mirror} against pt {pt_mirror}"
+    );
     common::finish(ctx);
 }
 
@@ -611,22 +899,40 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
     let scene = cornell();
     let mut with_far = scene.clone();
     let far = shadel::engine::scene::generate::plane(2);
-    let grey = shadel::engine::scene::Material { name: "grey".into(), base_color: glam::Vec3::splat(0.5), ..Default::default() };
+    let grey = shadel::engine::scene::Material {
+        name: "grey".into(),
+        base_color: glam::Vec3::splat(0.5),
+        ..Default::default()
+    };
     // 2 km wide, 1 km below the box, facing down: it neither shows nor lights nor shadows anything.
-    let transform = glam::Mat4::from_translation(glam::Vec3::new(0.0, -1000.0, 0.0)) * glam::Mat4::from_rotation_x(std::f32::consts::PI) * glam::Mat4::from_scale(glam::Vec3::splat(1000.0));
+    let transform = glam::Mat4::from_translation(glam::Vec3::new(0.0, -1000.0, 0.0))
+        * glam::Mat4::from_rotation_x(std::f32::consts::PI)
+        * glam::Mat4::from_scale(glam::Vec3::splat(1000.0));
     with_far.add(vec![far], vec![grey], Vec::new(), vec![(0, transform)]);
     let (w, h) = (48u32, 48u32);
     let error = |s: &Scene| {
         let mut r = common::os_htex(&ctx, s, w, h, |o| o.samples = 4);
-        let quads: Vec<u32> = r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.quad_log2).collect();
+        let quads: Vec<u32> =
+            r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.quad_log2).collect();
         let (img, _) = mean_image(&mut r, 8);
-        let reference = render_direct(s, &CpuScene::new(s), &r.scene_data.lights, &s.camera.frame(w, h), 256, 1);
+        let reference = render_direct(
+            s,
+            &CpuScene::new(s),
+            &r.scene_data.lights,
+            &s.camera.frame(w, h),
+            256,
+            1,
+        );
         (rel_mse(&img, &reference), quads)
     };
     let (e_plain, q_plain) = error(&scene);
     let (e_far, q_far) = error(&with_far);
     eprintln!("relMSE without the far object {e_plain:.4} (quads {q_plain:?}), with it {e_far:.4} (quads {q_far:?})");
-    assert_eq!(q_far[..q_plain.len()], q_plain[..], "the box's quad resolutions do not depend on the far object");
+    assert_eq!(
+        q_far[..q_plain.len()],
+        q_plain[..],
+        "the box's quad resolutions do not depend on the far object"
+    );
     assert!(e_far <= 1.1 * e_plain + 1e-4, "with a far object {e_far} against {e_plain}");
     common::finish(ctx);
 }
@@ -641,9 +947,12 @@ fn a_large_distant_object_does_not_coarsen_the_others() {
 /// the shading rays fall by about N; and direct lighting still converges to the reference.
 #[test]
 fn shade_interval_carries_exactly_the_twins_texels() {
-    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
     use shadel::engine::htex::chart::triangle_to_halfedge;
-    use shadel::engine::virtual_texture::{footprint_texels, htex_rects, persistent_occupancy, slot_of, texel_action, TexelAction, TexelState, INVALID};
+    use shadel::engine::reference::{rel_mse, render_direct, CpuScene};
+    use shadel::engine::virtual_texture::{
+        footprint_texels, htex_rects, persistent_occupancy, slot_of, texel_action, TexelAction,
+        TexelState, INVALID,
+    };
     use std::collections::{HashMap, HashSet};
     let ctx = common::gpu();
     let scene = cornell();
@@ -654,11 +963,23 @@ fn shade_interval_carries_exactly_the_twins_texels() {
         let mut images = Vec::new();
         for (k, n) in [1, interval].into_iter().enumerate() {
             let p = if n == 1 { 1 } else { persistent };
-            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| { o.samples = 4; o.bounces = bounces; o.os_htex.shade_interval = n; o.os_htex.persistent_interval = p; o.os_htex.whole_shadels = whole; });
+            let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| {
+                o.samples = 4;
+                o.bounces = bounces;
+                o.os_htex.shade_interval = n;
+                o.os_htex.persistent_interval = p;
+                o.os_htex.whole_shadels = whole;
+            });
             let capacity = r.os_htex().unwrap().capacity;
-            let layer = persistent_occupancy(&htex_rects(&r.os_htex().unwrap().baked.atlas), &r.os_htex().unwrap().vt);
+            let layer = persistent_occupancy(
+                &htex_rects(&r.os_htex().unwrap().baked.atlas),
+                &r.os_htex().unwrap().vt,
+            );
             // The interval the frame runs with (longer where the layer is large for the image).
-            let p = r.options().os_htex.persistent_interval_at(layer.iter().map(|m| m.count_ones()).sum(), 64 * 64);
+            let p = r
+                .options()
+                .os_htex
+                .persistent_interval_at(layer.iter().map(|m| m.count_ones()).sum(), 64 * 64);
             let frames = 12u32;
             let mut accum = vec![[0.0f32; 4]; 64 * 64];
             // The twin's state of every resident virtual texel after the last frame.
@@ -667,22 +988,38 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                 let f = r.render_frame().unwrap();
                 assert_eq!((f.stats.gather_misses, f.stats.sanitized, f.stats.bias), (0, 0, 0));
                 let (now, before) = (page_table(&r, false), page_table(&r, true));
-                let pool: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+                let pool: Vec<[f32; 4]> =
+                    bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
                 // This frame's reads: the footprint twin over prez's visibility buffer.
                 let plan = r.os_htex().unwrap();
                 let mut seen = HashSet::new();
-                for (i, v) in r.visibility().unwrap().iter().enumerate().filter(|(_, v)| v.is_hit()) {
+                for (i, v) in r.visibility().unwrap().iter().enumerate().filter(|(_, v)| v.is_hit())
+                {
                     let o = &plan.baked.objects[v.instance as usize];
-                    let u = shadel::engine::frame::pixel_random([i as u32 % 64, i as u32 / 64], 64, r.frame_seed());
-                    if let Some(at) = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]) {
-                        footprint_texels(&o.mesh, r.options().os_htex.pixel_filter(), &o.layout, at, v.lod, u, |x, y| {
-                            if whole {
-                                let (sx, sy) = (x / 8 * 8, y / 8 * 8);
-                                seen.extend((0..64).map(|t| (sx + t % 8, sy + t / 8)));
-                            } else {
-                                seen.insert((x, y));
-                            }
-                        });
+                    let u = shadel::engine::frame::pixel_random(
+                        [i as u32 % 64, i as u32 / 64],
+                        64,
+                        r.frame_seed(),
+                    );
+                    if let Some(at) =
+                        triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2])
+                    {
+                        footprint_texels(
+                            &o.mesh,
+                            r.options().os_htex.pixel_filter(),
+                            &o.layout,
+                            at,
+                            v.lod,
+                            u,
+                            |x, y| {
+                                if whole {
+                                    let (sx, sy) = (x / 8 * 8, y / 8 * 8);
+                                    seen.extend((0..64).map(|t| (sx + t % 8, sy + t / 8)));
+                                } else {
+                                    seen.insert((x, y));
+                                }
+                            },
+                        );
                     }
                 }
                 let gpr = plan.vt.extent / 64;
@@ -694,14 +1031,19 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                         let slot = slot_of((base, mask), bit).unwrap();
                         let was_resident = slot_of(before[g], bit).is_some_and(|s| s < capacity);
                         let in_layer = layer[g] >> bit & 1 == 1;
-                        let (sx, sy) = ((g as u32 % gpr) * 8 + bit % 8, (g as u32 / gpr) * 8 + bit / 8);
+                        let (sx, sy) =
+                            ((g as u32 % gpr) * 8 + bit % 8, (g as u32 / gpr) * 8 + bit / 8);
                         for texel in 0..64u32 {
                             let t = (sx * 8 + texel % 8, sy * 8 + texel / 8);
                             let is_seen = seen.contains(&t);
                             let last = was_resident.then(|| states[&t]);
-                            let (action, state) = texel_action(entry, frame, is_seen, in_layer, last, (n, p), false);
+                            let (action, state) =
+                                texel_action(entry, frame, is_seen, in_layer, last, (n, p), false);
                             // What the gather reads always holds final irradiance.
-                            assert!(!is_seen || state.is_final(), "a texel a pixel reads is left {state:?}");
+                            assert!(
+                                !is_seen || state.is_final(),
+                                "a texel a pixel reads is left {state:?}"
+                            );
                             resident += 1;
                             marked += u32::from(is_seen);
                             match action {
@@ -709,7 +1051,8 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                                 TexelAction::Carry => want += 1,
                                 TexelAction::Wait => {}
                             }
-                            let gpu = TexelState::from_pool_w(pool[(slot * 64 + texel) as usize][3]);
+                            let gpu =
+                                TexelState::from_pool_w(pool[(slot * 64 + texel) as usize][3]);
                             if gpu != Some(state) {
                                 differ += 1;
                                 if differ <= 5 {
@@ -726,9 +1069,16 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                 assert_eq!(f.stats.marked_texels, marked, "the texels the pixels read");
                 if frame == 0 {
                     // (The GPU counts the texels on some object's surface.)
-                    assert!(f.stats.shaded_texels <= shaded && f.stats.shaded_texels > 0, "interval {n}: {} shaded on the GPU, {shaded} by the twin", f.stats.shaded_texels);
+                    assert!(
+                        f.stats.shaded_texels <= shaded && f.stats.shaded_texels > 0,
+                        "interval {n}: {} shaded on the GPU, {shaded} by the twin",
+                        f.stats.shaded_texels
+                    );
                     if n > 1 {
-                        assert!(shaded < resident, "the first frame leaves texels to their turns ({shaded} of {resident})");
+                        assert!(
+                            shaded < resident,
+                            "the first frame leaves texels to their turns ({shaded} of {resident})"
+                        );
                     }
                 }
                 if n > 1 && frame > 0 {
@@ -747,11 +1097,20 @@ fn shade_interval_carries_exactly_the_twins_texels() {
             images.push(accum);
         }
         let ratio = rays[1] as f64 / rays[0] as f64;
-        eprintln!("bounces {bounces}: shading rays at interval {interval} / every frame = {ratio:.3}");
+        eprintln!(
+            "bounces {bounces}: shading rays at interval {interval} / every frame = {ratio:.3}"
+        );
         assert!(ratio < 1.5 / interval as f64, "rays ratio {ratio}");
         if bounces == 0 {
             let lights = shadel::engine::shading::LightList::build(&scene, &scene.at_frame(0));
-            let reference = render_direct(&scene, &CpuScene::new(&scene), &lights, &scene.camera.frame(64, 64), 512, 1);
+            let reference = render_direct(
+                &scene,
+                &CpuScene::new(&scene),
+                &lights,
+                &scene.camera.frame(64, 64),
+                512,
+                1,
+            );
             let (e1, en) = (rel_mse(&images[0], &reference), rel_mse(&images[1], &reference));
             eprintln!("direct relMSE: every frame {e1:.5}, interval {interval} {en:.5}");
             assert!(en <= 0.02, "relMSE {en} at interval {interval}");
@@ -771,13 +1130,22 @@ fn buffers_beyond_the_device_limits_are_refused_by_name() {
     let limit = ctx.report().limits.max_storage_buffer_range as u64;
     let o = common::os_htex_options(&scene, 3840, 2160, |_| {});
     if 24 * 3840 * 2160 > limit {
-        let e = Renderer::new(&ctx, &scene, &o).err().expect("a 4K visibility buffer exceeds this device's maxStorageBufferRange");
+        let e = Renderer::new(&ctx, &scene, &o)
+            .err()
+            .expect("a 4K visibility buffer exceeds this device's maxStorageBufferRange");
         let msg = e.to_string();
         assert!(msg.contains("`visibility`") && msg.contains("maxStorageBufferRange"), "{msg}");
     }
-    let plan = shadel::engine::render::RenderPlan::new(&scene, &common::os_htex_options(&scene, 1920, 1080, |_| {})).unwrap();
+    let plan = shadel::engine::render::RenderPlan::new(
+        &scene,
+        &common::os_htex_options(&scene, 1920, 1080, |_| {}),
+    )
+    .unwrap();
     let space = plan.method.object_space().unwrap();
     assert_eq!(space.frame.capacity, MAX_POOL_SLOTS);
-    assert!(64 * 32 * space.frame.capacity as u64 <= 1 << 27, "the reservoirs fit the least maxStorageBufferRange");
+    assert!(
+        64 * 32 * space.frame.capacity as u64 <= 1 << 27,
+        "the reservoirs fit the least maxStorageBufferRange"
+    );
     common::finish(ctx);
 }

@@ -8,8 +8,20 @@ use shadel::engine::os_uv::{self, UvLayout};
 use shadel::engine::render::{Method, RenderOptions, Renderer};
 use shadel::engine::scene::Scene;
 
-fn os_uv(ctx: &shadel::engine::gpu::GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> Renderer {
-    let mut o = RenderOptions { width: w, height: h, bounces: 0, samples: 2, ..RenderOptions::for_scene(scene, Method::OsUv) };
+fn os_uv(
+    ctx: &shadel::engine::gpu::GpuContext,
+    scene: &Scene,
+    w: u32,
+    h: u32,
+    edit: impl FnOnce(&mut RenderOptions),
+) -> Renderer {
+    let mut o = RenderOptions {
+        width: w,
+        height: h,
+        bounces: 0,
+        samples: 2,
+        ..RenderOptions::for_scene(scene, Method::OsUv)
+    };
     edit(&mut o);
     Renderer::new(ctx, scene, &o).unwrap_or_else(|e| panic!("os-uv on {}: {e}", scene.name))
 }
@@ -19,7 +31,8 @@ fn cornell() -> Scene {
 }
 
 fn page_table(r: &Renderer) -> Vec<(u32, u64)> {
-    let raw: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("page table", false).unwrap());
+    let raw: Vec<[u32; 4]> =
+        bytemuck::pod_collect_to_vec(&r.read_graph_buffer("page table", false).unwrap());
     raw.iter().map(|e| (e[0], e[1] as u64 | (e[2] as u64) << 32)).collect()
 }
 
@@ -29,7 +42,11 @@ fn page_table(r: &Renderer) -> Vec<(u32, u64)> {
 #[test]
 fn every_scene_renders_clean() {
     let ctx = common::gpu();
-    let mut scenes: Vec<_> = std::fs::read_dir(common::repo("scenes")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut scenes: Vec<_> = std::fs::read_dir(common::repo("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     scenes.sort();
     for path in scenes {
         let scene = Scene::load(&path).unwrap();
@@ -47,9 +64,18 @@ fn every_scene_renders_clean() {
         assert!(f.stats.covered_pixels > 0, "{}", path.display());
         assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "{}", path.display());
         assert!(f.stats.seam_pixels < f.stats.covered_pixels, "{}", path.display());
-        assert!(f.image.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)), "{}", path.display());
+        assert!(
+            f.image.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)),
+            "{}",
+            path.display()
+        );
         let seam: Vec<u32> = r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap();
-        assert_eq!(seam.iter().filter(|&&s| s != 0).count() as u32, f.stats.seam_pixels, "{}: mask and count agree", path.display());
+        assert_eq!(
+            seam.iter().filter(|&&s| s != 0).count() as u32,
+            f.stats.seam_pixels,
+            "{}: mask and count agree",
+            path.display()
+        );
     }
     common::finish(ctx);
 }
@@ -64,7 +90,11 @@ fn prez_lod_and_marking_match_rust_twins() {
         let (w, h) = (48, 40);
         let mut r = os_uv(&ctx, &scene, w, h, |_| {});
         let f = r.render_frame().unwrap();
-        assert_eq!((f.stats.bias, f.stats.overflows, f.stats.remap_work), (0, 0, 0), "no overflow, no remap work");
+        assert_eq!(
+            (f.stats.bias, f.stats.overflows, f.stats.remap_work),
+            (0, 0, 0),
+            "no overflow, no remap work"
+        );
         let plan = r.os_uv().unwrap().clone();
         let vis = r.visibility().unwrap();
         let frame = scene.camera.frame(w, h);
@@ -80,11 +110,22 @@ fn prez_lod_and_marking_match_rust_twins() {
             let inst = &scene.instances[v.instance as usize];
             let mesh = &scene.meshes[inst.mesh as usize];
             let o = &plan.layout.objects[v.instance as usize];
-            let tri = mesh.triangles[v.triangle as usize].map(|k| inst.transform.transform_point3(mesh.positions[k as usize]));
+            let tri = mesh.triangles[v.triangle as usize]
+                .map(|k| inst.transform.transform_point3(mesh.positions[k as usize]));
             let (x, y) = ((i % w as usize) as f32 + 0.5, (i / w as usize) as f32 + 0.5);
             let d = dir_at(x, y);
-            let raw = os_uv::pixel_lod(tri, o.atlas.triangle_uv[v.triangle as usize], frame.origin, frame.origin + d * v.t, [dir_at(x + 1.0, y), dir_at(x, y + 1.0)], o.levels(), options.max_anisotropy) + options.lod_bias;
-            os_uv::footprint(o, &plan.vt, v.triangle, v.b1, v.b2, v.lod, |g, b| occ[g as usize] |= 1 << b);
+            let raw = os_uv::pixel_lod(
+                tri,
+                o.atlas.triangle_uv[v.triangle as usize],
+                frame.origin,
+                frame.origin + d * v.t,
+                [dir_at(x + 1.0, y), dir_at(x, y + 1.0)],
+                o.levels(),
+                options.max_anisotropy,
+            ) + options.lod_bias;
+            os_uv::footprint(o, &plan.vt, v.triangle, v.b1, v.b2, v.lod, |g, b| {
+                occ[g as usize] |= 1 << b
+            });
             // Nearest level: a raw level within rounding of a half level may round either way.
             if !options.trilinear && ((raw + 0.5).rem_euclid(1.0) - 0.5).abs() > 0.499 {
                 continue;
@@ -118,7 +159,8 @@ fn gather_matches_rust_twin() {
     let vt: VtGeometry = plan.vt;
     let vis = r.visibility().unwrap();
     let seam: Vec<u32> = r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap();
-    let pool: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
+    let pool: Vec<[f32; 4]> =
+        bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
     let pt = page_table(&r);
     let frame = scene.camera.frame(w, h);
     let (mut worst, mut checked, mut seams) = (0.0f32, 0, 0);
@@ -142,13 +184,22 @@ fn gather_matches_rust_twin() {
         assert_eq!(seam[i] != 0, s, "pixel {i}: seam");
         seams += s as u32;
         let m = &scene.materials[mesh.material[v.triangle as usize] as usize];
-        let [a, b, c] = mesh.triangles[v.triangle as usize].map(|k| inst.transform.transform_point3(mesh.positions[k as usize]));
+        let [a, b, c] = mesh.triangles[v.triangle as usize]
+            .map(|k| inst.transform.transform_point3(mesh.positions[k as usize]));
         let (x, y) = ((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5);
-        let d = (frame.forward + (2.0 * x / w as f32 - 1.0) * frame.right + (1.0 - 2.0 * y / h as f32) * frame.up).normalize();
+        let d = (frame.forward
+            + (2.0 * x / w as f32 - 1.0) * frame.right
+            + (1.0 - 2.0 * y / h as f32) * frame.up)
+            .normalize();
         let front = (b - a).cross(c - a).dot(-d) > 0.0;
-        let want = if front || m.double_sided { m.emission + m.base_color / std::f32::consts::PI * e } else { glam::Vec3::ZERO };
+        let want = if front || m.double_sided {
+            m.emission + m.base_color / std::f32::consts::PI * e
+        } else {
+            glam::Vec3::ZERO
+        };
         let got = glam::Vec3::from_slice(&f.image[i][..3]);
-        worst = worst.max(((got - want).abs() / (want.abs() + glam::Vec3::splat(1e-3))).max_element());
+        worst =
+            worst.max(((got - want).abs() / (want.abs() + glam::Vec3::splat(1e-3))).max_element());
         checked += 1;
     }
     eprintln!("{checked} pixels, {seams} on seams, max relative |GPU − Rust| {worst:.2e}");
@@ -178,12 +229,28 @@ fn direct_lighting_converges_away_from_seams() {
         }
     }
     let seam: Vec<u32> = r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap();
-    let reference = render_direct(&scene, &CpuScene::new(&scene), &r.scene_data.lights, &scene.camera.frame(w, h), 512, 1);
-    let split = |want: bool| -> (Vec<[f32; 4]>, Vec<[f32; 4]>) { (0..accum.len()).filter(|&i| (seam[i] != 0) == want).map(|i| (accum[i], reference[i])).unzip() };
+    let reference = render_direct(
+        &scene,
+        &CpuScene::new(&scene),
+        &r.scene_data.lights,
+        &scene.camera.frame(w, h),
+        512,
+        1,
+    );
+    let split = |want: bool| -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+        (0..accum.len())
+            .filter(|&i| (seam[i] != 0) == want)
+            .map(|i| (accum[i], reference[i]))
+            .unzip()
+    };
     let (away, away_ref) = split(false);
     let (on, on_ref) = split(true);
     let (e_away, e_on) = (rel_mse(&away, &away_ref), rel_mse(&on, &on_ref));
-    eprintln!("relMSE away from seams {e_away:.5} ({} px), on seams {e_on:.5} ({} px)", away.len(), on.len());
+    eprintln!(
+        "relMSE away from seams {e_away:.5} ({} px), on seams {e_on:.5} ({} px)",
+        away.len(),
+        on.len()
+    );
     common::finish(ctx);
     assert!(on.len() > 20 && away.len() > 3000);
     // Measured: 0.0002 away from seams, 0.003 on them (16 frames of 4 light samples); the bound
@@ -209,22 +276,41 @@ fn uv_layout_file_round_trip_and_refusals() {
     let dir = std::env::temp_dir().join(format!("shadel-uvl-save-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     layout.save(dir.join("cornell.uvl")).unwrap();
-    assert!(std::fs::read(dir.join("cornell.uvl")).unwrap() == bytes, "saved bytes differ from to_bytes");
+    assert!(
+        std::fs::read(dir.join("cornell.uvl")).unwrap() == bytes,
+        "saved bytes differ from to_bytes"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
     let mut flipped = bytes.clone();
     flipped[bytes.len() / 2] ^= 0x10;
     assert!(matches!(UvLayout::from_bytes(&flipped, path), Err(LayoutFileError::Checksum { .. })));
-    assert!(matches!(UvLayout::from_bytes(&bytes[..bytes.len() - 5], path), Err(LayoutFileError::Truncated { .. })));
-    assert!(matches!(UvLayout::from_bytes(&htex.to_bytes(), path), Err(LayoutFileError::BadMagic { .. })));
+    assert!(matches!(
+        UvLayout::from_bytes(&bytes[..bytes.len() - 5], path),
+        Err(LayoutFileError::Truncated { .. })
+    ));
+    assert!(matches!(
+        UvLayout::from_bytes(&htex.to_bytes(), path),
+        Err(LayoutFileError::BadMagic { .. })
+    ));
     let mut old = bytes.clone();
     old[8] = 0;
     let e = UvLayout::from_bytes(&old, path).unwrap_err();
-    assert!(matches!(e, LayoutFileError::Version { found: 0, .. }) && e.to_string().contains("cornell.uvl"), "{e}");
+    assert!(
+        matches!(e, LayoutFileError::Version { found: 0, .. })
+            && e.to_string().contains("cornell.uvl"),
+        "{e}"
+    );
     // Same triangle counts, one vertex moved: the geometry hash differs.
     let mut moved = scene.clone();
     moved.meshes[0].positions[0].x += 0.01;
-    let options = RenderOptions { os_uv: os_uv::OsUvOptions { layout: Some(layout.clone()), ..Default::default() }, ..RenderOptions::for_scene(&moved, Method::OsUv) };
-    let err = shadel::engine::render::RenderPlan::new(&moved, &options).err().expect("refused").to_string();
+    let options = RenderOptions {
+        os_uv: os_uv::OsUvOptions { layout: Some(layout.clone()), ..Default::default() },
+        ..RenderOptions::for_scene(&moved, Method::OsUv)
+    };
+    let err = shadel::engine::render::RenderPlan::new(&moved, &options)
+        .err()
+        .expect("refused")
+        .to_string();
     assert!(err.contains("other geometry") && err.contains(&layout.objects[0].name), "{err}");
 }
 
@@ -250,12 +336,21 @@ fn closest_barycentric_matches_rust_twin() {
             2 => a,                                           // degenerate
             _ => a + (b - a).perp() * 0.01,
         };
-        let p = (a + b + c) / 3.0 + Vec2::new(rng.gen_range(-60.0..60.0), rng.gen_range(-60.0..60.0)) * if k % 3 == 0 { 0.01 } else { 1.0 };
+        let p = (a + b + c) / 3.0
+            + Vec2::new(rng.gen_range(-60.0..60.0), rng.gen_range(-60.0..60.0))
+                * if k % 3 == 0 { 0.01 } else { 1.0 };
         queries.push([a.x, a.y, b.x, b.y]);
         queries.push([c.x, c.y, p.x, p.y]);
         tris.push(([a, b, c], p));
     }
-    let gpu: Vec<[f32; 2]> = common::run_test_kernel(&ctx, "uv_test", shadel::engine::test_shaders::UV_TEST, &[bytemuck::cast_slice(&queries)], (n * 8) as u64, n);
+    let gpu: Vec<[f32; 2]> = common::run_test_kernel(
+        &ctx,
+        "uv_test",
+        shadel::engine::test_shaders::UV_TEST,
+        &[bytemuck::cast_slice(&queries)],
+        (n * 8) as u64,
+        n,
+    );
     let mut worst = 0.0f32;
     for ((t, p), g) in tris.iter().zip(&gpu) {
         let point = |(b1, b2): (f32, f32)| t[0] + b1 * (t[1] - t[0]) + b2 * (t[2] - t[0]);

@@ -6,7 +6,8 @@ mod common;
 use shadel::engine::scene::Scene;
 
 fn framed_length(bytes: &[u8]) -> Option<u64> {
-    (bytes.len() >= 24 && &bytes[..8] == b"SHDLPCv2").then(|| u64::from_le_bytes(bytes[8..16].try_into().unwrap()))
+    (bytes.len() >= 24 && &bytes[..8] == b"SHDLPCv2")
+        .then(|| u64::from_le_bytes(bytes[8..16].try_into().unwrap()))
 }
 
 #[test]

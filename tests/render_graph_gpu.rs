@@ -21,19 +21,30 @@ fn shader(name: &'static str, spirv: &'static [u8]) -> Shader {
 fn graph() -> Graph {
     let mut g = GraphBuilder::new();
     let import = |before, after| Lifetime::Imported { before, after };
-    let values = g.buffer("values", BufferDesc { size: 4 * N as u64 }, import(Access::Transfer, Access::None));
-    let mut counter = g.buffer("counter", BufferDesc { size: 16 }, import(Access::Transfer, Access::None));
-    let mut result = g.buffer("result", BufferDesc { size: 32 }, import(Access::None, Access::Transfer));
+    let values = g.buffer(
+        "values",
+        BufferDesc { size: 4 * N as u64 },
+        import(Access::Transfer, Access::None),
+    );
+    let mut counter =
+        g.buffer("counter", BufferDesc { size: 16 }, import(Access::Transfer, Access::None));
+    let mut result =
+        g.buffer("result", BufferDesc { size: 32 }, import(Access::None, Access::Transfer));
     let mut sums = g.buffer("sums", BufferDesc { size: 4 * N as u64 }, Lifetime::Transient);
     let mut args = g.buffer("args", BufferDesc { size: 16 }, Lifetime::Transient);
     let mut acc = g.buffer("acc", BufferDesc { size: 16 }, Lifetime::Transient);
     let mut scratch = g.buffer("debug scratch", BufferDesc { size: 1 << 20 }, Lifetime::Transient);
-    let mut tick = g.buffer("tick", BufferDesc { size: 16 }, Lifetime::Persistent { history: true });
+    let mut tick =
+        g.buffer("tick", BufferDesc { size: 16 }, Lifetime::Persistent { history: true });
     let tick_history = g.history(&tick).unwrap();
 
     // Two phases for `Timing::Phases`: the scan and the indirect arguments, then the rest
     // (left to the default phase).
-    g.node("scan", shader("rg_test_scan", test_shaders::RG_TEST_SCAN)).read(&values).write(&mut sums).spec(&[N]).phase("prepare");
+    g.node("scan", shader("rg_test_scan", test_shaders::RG_TEST_SCAN))
+        .read(&values)
+        .write(&mut sums)
+        .spec(&[N])
+        .phase("prepare");
     g.node("args", shader("rg_test_args", test_shaders::RG_TEST_ARGS))
         .phase("prepare")
         .read(&values)
@@ -46,8 +57,13 @@ fn graph() -> Graph {
         .read_write(&mut acc)
         .spec(&[N])
         .dispatch_indirect(&args, 0);
-    g.node("debug", shader("rg_test_debug", test_shaders::RG_TEST_DEBUG)).read(&values).read_write(&mut counter).write(&mut scratch);
-    g.node("tick", shader("rg_test_tick", test_shaders::RG_TEST_TICK)).read(&tick_history).write(&mut tick);
+    g.node("debug", shader("rg_test_debug", test_shaders::RG_TEST_DEBUG))
+        .read(&values)
+        .read_write(&mut counter)
+        .write(&mut scratch);
+    g.node("tick", shader("rg_test_tick", test_shaders::RG_TEST_TICK))
+        .read(&tick_history)
+        .write(&mut tick);
     g.node("reduce", shader("rg_test_reduce", test_shaders::RG_TEST_REDUCE))
         .read(&values)
         .read(&sums)
@@ -56,7 +72,9 @@ fn graph() -> Graph {
         .read(&tick)
         .write(&mut result)
         .spec(&[N]);
-    g.node("bonus", shader("rg_test_bonus", test_shaders::RG_TEST_BONUS)).read_write(&mut result).feature("bonus");
+    g.node("bonus", shader("rg_test_bonus", test_shaders::RG_TEST_BONUS))
+        .read_write(&mut result)
+        .feature("bonus");
     g.output(&result);
     g.build()
 }
@@ -72,9 +90,20 @@ fn shader_by_name(name: &str) -> Option<Shader> {
         "rg_test_bonus" => test_shaders::RG_TEST_BONUS,
         _ => return None,
     };
-    Some(Shader { name: [
-        "rg_test_scan", "rg_test_args", "rg_test_accumulate", "rg_test_debug", "rg_test_tick", "rg_test_reduce", "rg_test_bonus",
-    ].into_iter().find(|n| *n == name)?, spirv })
+    Some(Shader {
+        name: [
+            "rg_test_scan",
+            "rg_test_args",
+            "rg_test_accumulate",
+            "rg_test_debug",
+            "rg_test_tick",
+            "rg_test_reduce",
+            "rg_test_bonus",
+        ]
+        .into_iter()
+        .find(|n| *n == name)?,
+        spirv,
+    })
 }
 
 /// The same graph declared in a file loads to exactly the data the builder makes.
@@ -84,12 +113,18 @@ fn graph_file_matches_builder() {
     let from_file = file::load_toml(&text, shader_by_name).unwrap();
     assert_eq!(from_file, graph());
     // Errors name the element.
-    let bad = text.replace("{ read = \"sums\" }, { write = \"args\" }", "{ read = \"sumz\" }, { write = \"args\" }");
+    let bad = text.replace(
+        "{ read = \"sums\" }, { write = \"args\" }",
+        "{ read = \"sumz\" }, { write = \"args\" }",
+    );
     let e = file::load_toml(&bad, shader_by_name).unwrap_err();
     assert!(e.to_string().contains("node[1] `args`") && e.to_string().contains("`sumz`"), "{e}");
     let e = file::load_toml(&text.replace("rg_test_tick", "nope"), shader_by_name).unwrap_err();
     assert!(e.to_string().contains("unknown shader `nope`"), "{e}");
-    assert!(matches!(file::load_toml("[[node]]\nname = 1", shader_by_name), Err(file::FileError::Syntax(_))));
+    assert!(matches!(
+        file::load_toml("[[node]]\nname = 1", shader_by_name),
+        Err(file::FileError::Syntax(_))
+    ));
 }
 
 struct Run {
@@ -100,7 +135,14 @@ struct Run {
 }
 
 /// `warm_up`: submit the executor's warm-up (zero-workgroup dispatches, persistent zeroing) first.
-fn run(ctx: &GpuContext, features: &[&str], values: &[u32], frames: usize, warm_up: bool, timing: Timing) -> (CompiledGraph, Run) {
+fn run(
+    ctx: &GpuContext,
+    features: &[&str],
+    values: &[u32],
+    frames: usize,
+    warm_up: bool,
+    timing: Timing,
+) -> (CompiledGraph, Run) {
     let compiled = compile(&graph(), features).unwrap();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let values_buf = ctx.upload_buffer("values", storage, bytemuck::cast_slice(values)).unwrap();
@@ -159,19 +201,32 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         assert!(!compiled.runs("debug"));
         assert_eq!(r.counter, 0, "a culled node ran");
         assert!(!compiled.allocates("debug scratch"));
-        assert!(compiled.aliasing.unused.iter().any(|&i| compiled.graph.resources[i].name == "debug scratch"));
+        assert!(compiled
+            .aliasing
+            .unused
+            .iter()
+            .any(|&i| compiled.graph.resources[i].name == "debug scratch"));
         assert!(r.timings.nodes.iter().all(|(_, ms)| ms.is_finite() && *ms >= 0.0));
         // Node times run to the next node's start: they add up to the frame, which holds the
         // time between nodes too. A wrapped or reversed timestamp pair would break both.
         let sum: f64 = r.timings.nodes.iter().map(|(_, ms)| ms).sum();
-        assert!((sum - r.timings.total_ms).abs() <= 1e-9 * sum.max(1.0), "{sum} vs {}", r.timings.total_ms);
+        assert!(
+            (sum - r.timings.total_ms).abs() <= 1e-9 * sum.max(1.0),
+            "{sum} vs {}",
+            r.timings.total_ms
+        );
         assert!(r.timings.total_ms > 0.0 && r.timings.total_ms < 1e4, "{:?}", r.timings);
         if trial == 2 {
             // One entry per run of nodes in one phase, named as the phase, in execution order.
-            let phases: Vec<&str> = compiled.order.iter().map(|&n| compiled.graph.nodes[n].phase()).collect();
+            let phases: Vec<&str> =
+                compiled.order.iter().map(|&n| compiled.graph.nodes[n].phase()).collect();
             let mut runs = phases.clone();
             runs.dedup();
-            assert_eq!(r.timings.nodes.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), runs, "{phases:?}");
+            assert_eq!(
+                r.timings.nodes.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
+                runs,
+                "{phases:?}"
+            );
             assert_eq!(r.timings.between_ms, None);
         }
         // Per phase, in every mode: the phases' times are the frame's, split as the nodes declared.
@@ -179,11 +234,25 @@ fn six_node_graph_computes_right_numbers_and_culls() {
         declared.sort();
         assert_eq!(declared, ["frame", "prepare"]);
         let by_phase: f64 = r.timings.phases.iter().map(|(_, ms)| ms).sum();
-        assert!((by_phase - r.timings.total_ms).abs() <= 1e-9 * by_phase.max(1.0), "{:?}", r.timings);
+        assert!(
+            (by_phase - r.timings.total_ms).abs() <= 1e-9 * by_phase.max(1.0),
+            "{:?}",
+            r.timings
+        );
         if trial != 2 {
             assert_eq!(r.timings.nodes.len(), 6);
-            let prepare: f64 = r.timings.nodes.iter().filter(|(n, _)| n == "scan" || n == "args").map(|(_, ms)| ms).sum();
-            assert!((r.timings.phase_ms("prepare") - prepare).abs() <= 1e-9 * prepare.max(1.0), "{:?}", r.timings);
+            let prepare: f64 = r
+                .timings
+                .nodes
+                .iter()
+                .filter(|(n, _)| n == "scan" || n == "args")
+                .map(|(_, ms)| ms)
+                .sum();
+            assert!(
+                (r.timings.phase_ms("prepare") - prepare).abs() <= 1e-9 * prepare.max(1.0),
+                "{:?}",
+                r.timings
+            );
             let between = r.timings.between_ms.expect("every node timed");
             assert!(between >= 0.0 && between <= r.timings.total_ms, "{:?}", r.timings);
         }
@@ -193,7 +262,15 @@ fn six_node_graph_computes_right_numbers_and_culls() {
     let values: Vec<u32> = (0..N).map(|i| i % 17).collect();
     let (compiled, r) = run(&ctx, &[], &values, 1, false, Timing::EveryNode);
     assert!(!compiled.runs("bonus"));
-    assert_eq!(compiled.culling.culled.iter().map(|(n, _)| compiled.graph.nodes[*n].name.as_str()).collect::<Vec<_>>(), ["debug", "bonus"]);
+    assert_eq!(
+        compiled
+            .culling
+            .culled
+            .iter()
+            .map(|(n, _)| compiled.graph.nodes[*n].name.as_str())
+            .collect::<Vec<_>>(),
+        ["debug", "bonus"]
+    );
     assert_eq!(r.results[0][5], 0);
     assert_eq!(r.results[0][0], values.iter().sum::<u32>());
     assert_eq!(r.timings.nodes.len(), 5);

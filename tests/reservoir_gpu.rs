@@ -8,7 +8,8 @@ use shadel::engine::os_htex::restir::{add, jacobian, pack, target, unpack, Reser
 use shadel::engine::test_shaders;
 
 fn unit(rng: &mut impl Rng) -> Vec3 {
-    Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)).normalize_or(Vec3::Y)
+    Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
+        .normalize_or(Vec3::Y)
 }
 
 #[test]
@@ -18,7 +19,8 @@ fn glsl_reservoir_matches_rust() {
     let n = 4096usize;
     let mut inp: Vec<Vec4> = Vec::with_capacity(8 * n);
     for _ in 0..n {
-        let p = Vec3::new(rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0));
+        let p =
+            Vec3::new(rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0));
         let x2 = p + unit(&mut rng) * rng.gen_range(0.05..3.0);
         inp.push(p.extend(0.0));
         inp.push(unit(&mut rng).extend(0.0));
@@ -26,14 +28,38 @@ fn glsl_reservoir_matches_rust() {
         inp.push(unit(&mut rng).extend(0.0));
         // Some radiance beyond the f16 range, to exercise the clamp.
         let bright = if rng.gen_bool(0.05) { 1e6 } else { 1.0 };
-        inp.push((Vec3::new(rng.gen_range(0.0..20.0), rng.gen_range(0.0..5.0), rng.gen_range(0.0..1.0)) * bright).extend(rng.gen_range(1..21) as f32));
+        inp.push(
+            (Vec3::new(rng.gen_range(0.0..20.0), rng.gen_range(0.0..5.0), rng.gen_range(0.0..1.0))
+                * bright)
+                .extend(rng.gen_range(1..21) as f32),
+        );
         inp.push((p + unit(&mut rng) * 0.1).extend(rng.gen_range(0.0..10.0)));
-        inp.push(Vec4::new(rng.gen_range(0.0..2.0), if rng.gen_bool(0.2) { 0.0 } else { rng.gen_range(0.0..2.0) }, rng.gen_range(0.0..2.0), rng.gen_range(0.0..2.0)));
+        inp.push(Vec4::new(
+            rng.gen_range(0.0..2.0),
+            if rng.gen_bool(0.2) { 0.0 } else { rng.gen_range(0.0..2.0) },
+            rng.gen_range(0.0..2.0),
+            rng.gen_range(0.0..2.0),
+        ));
         inp.push(Vec4::new(rng.gen(), rng.gen(), rng.gen(), rng.gen()));
     }
-    let reservoir_of = |v: &[Vec4]| Reservoir { position: v[2].truncate(), normal: v[3].truncate(), radiance: v[4].truncate(), m: v[4].w, w: v[5].w, receiver_normal: v[1].truncate() };
-    let packed: Vec<[u32; 8]> = (0..n).map(|q| pack(&reservoir_of(&inp[8 * q..8 * q + 8]))).collect();
-    let got: Vec<[u32; 4]> = common::run_test_kernel(&ctx, "reservoir_test", test_shaders::RESERVOIR_TEST, &[bytemuck::cast_slice(&inp), bytemuck::cast_slice(&packed)], (n * 128) as u64, n);
+    let reservoir_of = |v: &[Vec4]| Reservoir {
+        position: v[2].truncate(),
+        normal: v[3].truncate(),
+        radiance: v[4].truncate(),
+        m: v[4].w,
+        w: v[5].w,
+        receiver_normal: v[1].truncate(),
+    };
+    let packed: Vec<[u32; 8]> =
+        (0..n).map(|q| pack(&reservoir_of(&inp[8 * q..8 * q + 8]))).collect();
+    let got: Vec<[u32; 4]> = common::run_test_kernel(
+        &ctx,
+        "reservoir_test",
+        test_shaders::RESERVOIR_TEST,
+        &[bytemuck::cast_slice(&inp), bytemuck::cast_slice(&packed)],
+        (n * 128) as u64,
+        n,
+    );
     let mut worst = 0.0f32;
     let mut packed_bits_differ = 0;
     for q in 0..n {
@@ -46,16 +72,46 @@ fn glsl_reservoir_matches_rust() {
         // Packing: the GPU's bits decode to the same values, to the encodings' precision.
         let (a, b) = (unpack(&gp), unpack(&cp));
         assert_eq!(a.position, b.position);
-        assert!((a.normal - b.normal).length() < 1e-4 && (a.receiver_normal - b.receiver_normal).length() < 1e-4);
-        assert!((a.radiance - b.radiance).abs().max_element() <= 1e-3 * b.radiance.abs().max_element().max(1.0) && a.m == b.m && a.w == b.w);
-        assert!((b.normal - r.normal).length() < 2e-4, "oct encoding loses too much: {} vs {}", b.normal, r.normal);
+        assert!(
+            (a.normal - b.normal).length() < 1e-4
+                && (a.receiver_normal - b.receiver_normal).length() < 1e-4
+        );
+        assert!(
+            (a.radiance - b.radiance).abs().max_element()
+                <= 1e-3 * b.radiance.abs().max_element().max(1.0)
+                && a.m == b.m
+                && a.w == b.w
+        );
+        assert!(
+            (b.normal - r.normal).length() < 2e-4,
+            "oct encoding loses too much: {} vs {}",
+            b.normal,
+            r.normal
+        );
         // Unpacking: the GPU reads the CPU's bits as the CPU does.
-        let f4 = |k: usize| Vec4::new(f32::from_bits(g[k][0]), f32::from_bits(g[k][1]), f32::from_bits(g[k][2]), f32::from_bits(g[k][3]));
-        assert_eq!((f4(4).truncate(), f4(4).w, f4(5).w, f4(6).truncate()), (b.position, b.m, b.w, b.radiance), "query {q}: unpack");
-        assert!((f4(5).truncate() - b.normal).length() < 1e-6 && (f4(7).truncate() - b.receiver_normal).length() < 1e-6);
+        let f4 = |k: usize| {
+            Vec4::new(
+                f32::from_bits(g[k][0]),
+                f32::from_bits(g[k][1]),
+                f32::from_bits(g[k][2]),
+                f32::from_bits(g[k][3]),
+            )
+        };
+        assert_eq!(
+            (f4(4).truncate(), f4(4).w, f4(5).w, f4(6).truncate()),
+            (b.position, b.m, b.w, b.radiance),
+            "query {q}: unpack"
+        );
+        assert!(
+            (f4(5).truncate() - b.normal).length() < 1e-6
+                && (f4(7).truncate() - b.receiver_normal).length() < 1e-6
+        );
         // Target, Jacobian, streaming.
         let f = |k: usize| f32::from_bits(g[2][k]);
-        let (t, j) = (target(v[0].truncate(), v[1].truncate(), r.position, r.normal, r.radiance), jacobian(v[5].truncate(), v[0].truncate(), v[2].truncate(), v[3].truncate()));
+        let (t, j) = (
+            target(v[0].truncate(), v[1].truncate(), r.position, r.normal, r.radiance),
+            jacobian(v[5].truncate(), v[0].truncate(), v[2].truncate(), v[3].truncate()),
+        );
         let rel = |x: f32, y: f32| (x - y).abs() / y.abs().max(1e-3);
         worst = worst.max(rel(f(0), t)).max(rel(f(1), j));
         let mut s = Reservoir::EMPTY;

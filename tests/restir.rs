@@ -9,10 +9,19 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
-    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
+    let reference = render_path(
+        &scene,
+        &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 },
+        |_, _| {},
+    );
     // At 2×2 texels per pixel footprint (lod bias −1): at 64² one texel per footprint (the
     // default) converges to 0.0045, its texel-space interpolation error, about pt's 32 frames.
-    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 4; o.bounces = bounces; o.restir.spatial = 5; o.os_htex.lod_bias = -1.0; });
+    let mut gi = common::os_htex(&ctx, &scene, w, h, |o| {
+        o.samples = 4;
+        o.bounces = bounces;
+        o.restir.spatial = 5;
+        o.os_htex.lod_bias = -1.0;
+    });
     let (os, _, log) = common::render_mean(&mut gi, frames);
     assert_eq!(log.sanitized(), 0);
     let mut pt = common::pt(&ctx, &scene, w, h, bounces, 1);
@@ -21,10 +30,21 @@ fn cornell_gi_beats_path_tracing_at_equal_frames() {
     let last = rel_mse(log.last_image(), &reference);
     eprintln!("relMSE after {frames} frames: os-htex {e_os:.4} (last frame alone {last:.4}), pt {e_pt:.4}");
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
-    eprintln!("mean ratio to reference: os-htex {:.4}, pt {:.4}", lum(&os) / lum(&reference), lum(&ptm) / lum(&reference));
-    let mut direct = common::os_htex(&ctx, &scene, w, h, |o| { o.samples = 2; o.bounces = 0; });
+    eprintln!(
+        "mean ratio to reference: os-htex {:.4}, pt {:.4}",
+        lum(&os) / lum(&reference),
+        lum(&ptm) / lum(&reference)
+    );
+    let mut direct = common::os_htex(&ctx, &scene, w, h, |o| {
+        o.samples = 2;
+        o.bounces = 0;
+    });
     let (dm, _, _) = common::render_mean(&mut direct, 8);
-    eprintln!("GI share: reference {:.4}, os-htex {:.4}", 1.0 - lum(&dm) / lum(&reference), 1.0 - lum(&dm) / lum(&os));
+    eprintln!(
+        "GI share: reference {:.4}, os-htex {:.4}",
+        1.0 - lum(&dm) / lum(&reference),
+        1.0 - lum(&dm) / lum(&os)
+    );
     common::finish(ctx);
     assert!(e_os < e_pt, "os-htex {e_os} is not below pt {e_pt}");
     // Measured 0.0029 here (lavapipe); the bound leaves room for another device's float order.
@@ -40,7 +60,11 @@ fn basic_bias_correction_converges_to_the_reference() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (48u32, 48u32, 32usize, 2u32);
-    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 4, frame: 0 }, |_, _| {});
+    let reference = render_path(
+        &scene,
+        &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 4, frame: 0 },
+        |_, _| {},
+    );
     let lum = |img: &[[f32; 4]]| img.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>();
     let (mut ratios, mut rays) = (Vec::new(), Vec::new());
     for (basic, retrace) in [(true, false), (false, false), (true, true)] {
@@ -55,13 +79,33 @@ fn basic_bias_correction_converges_to_the_reference() {
         ratios.push(lum(&mean) / lum(&reference));
         rays.push(log.rays_per_frame().unwrap());
     }
-    eprintln!("mean / reference: basic {:.4}, none {:.4}, basic retracing the chosen {:.4}", ratios[0], ratios[1], ratios[2]);
-    eprintln!("rays per frame: basic {:.0}, none {:.0}, basic retracing the chosen {:.0}", rays[0], rays[1], rays[2]);
-    assert!((ratios[0] - 1.0).abs() <= 0.01, "basic mode is off by {:.2} %", 100.0 * (ratios[0] - 1.0));
-    assert!((ratios[2] - 1.0).abs() <= 0.01, "basic mode retracing the chosen is off by {:.2} %", 100.0 * (ratios[2] - 1.0));
-    assert!((ratios[0] - ratios[2]).abs() <= 0.003, "skipping the chosen candidate's ray moved the mean: {ratios:?}");
+    eprintln!(
+        "mean / reference: basic {:.4}, none {:.4}, basic retracing the chosen {:.4}",
+        ratios[0], ratios[1], ratios[2]
+    );
+    eprintln!(
+        "rays per frame: basic {:.0}, none {:.0}, basic retracing the chosen {:.0}",
+        rays[0], rays[1], rays[2]
+    );
+    assert!(
+        (ratios[0] - 1.0).abs() <= 0.01,
+        "basic mode is off by {:.2} %",
+        100.0 * (ratios[0] - 1.0)
+    );
+    assert!(
+        (ratios[2] - 1.0).abs() <= 0.01,
+        "basic mode retracing the chosen is off by {:.2} %",
+        100.0 * (ratios[2] - 1.0)
+    );
+    assert!(
+        (ratios[0] - ratios[2]).abs() <= 0.003,
+        "skipping the chosen candidate's ray moved the mean: {ratios:?}"
+    );
     assert!(ratios[1] < ratios[0], "none should be darker than basic");
-    assert!(rays[0] < 0.97 * rays[2], "skipping the chosen candidate's ray should save rays: {rays:?}");
+    assert!(
+        rays[0] < 0.97 * rays[2],
+        "skipping the chosen candidate's ray should save rays: {rays:?}"
+    );
     assert!(rays[1] < rays[0], "none traces no correction rays: {rays:?}");
     common::finish(ctx);
 }
@@ -74,7 +118,11 @@ fn persistent_fallback_helps_disoccluded_pixels() {
     let scene = Scene::load(common::repo("scenes/moving.toml")).unwrap();
     let sphere = scene.animation[0].instance();
     let (w, h, frames, bounces) = (48u32, 48u32, 12u32, 2u32);
-    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 512, bounces, seed: 2, frame: frames - 1 }, |_, _| {});
+    let reference = render_path(
+        &scene,
+        &PathSettings { width: w, height: h, spp: 512, bounces, seed: 2, frame: frames - 1 },
+        |_, _| {},
+    );
     let mut errors = [0.0f64; 2];
     for seed in 0..4u32 {
         let mut results = Vec::new();
@@ -104,7 +152,23 @@ fn persistent_fallback_helps_disoccluded_pixels() {
                 let vis = r.visibility().unwrap();
                 if fallback {
                     // Pixels that showed the sphere last frame and something else now.
-                    disoccluded = vis.iter().zip(&prev_vis).enumerate().filter(|(_, (v, p)): &(usize, (&shadel::engine::visibility::VisHit, &shadel::engine::visibility::VisHit))| p.instance == sphere && v.instance != sphere && v.is_hit()).map(|(i, _)| i).collect();
+                    disoccluded = vis
+                        .iter()
+                        .zip(&prev_vis)
+                        .enumerate()
+                        .filter(
+                            |(_, (v, p)): &(
+                                usize,
+                                (
+                                    &shadel::engine::visibility::VisHit,
+                                    &shadel::engine::visibility::VisHit,
+                                ),
+                            )| {
+                                p.instance == sphere && v.instance != sphere && v.is_hit()
+                            },
+                        )
+                        .map(|(i, _)| i)
+                        .collect();
                 }
                 prev_vis = vis;
             }
@@ -112,13 +176,19 @@ fn persistent_fallback_helps_disoccluded_pixels() {
         }
         let pick = |img: &[[f32; 4]]| disoccluded.iter().map(|&i| img[i]).collect::<Vec<_>>();
         let r_ref = pick(&reference);
-        let (with, without) = (rel_mse(&pick(&results[0]), &r_ref), rel_mse(&pick(&results[1]), &r_ref));
+        let (with, without) =
+            (rel_mse(&pick(&results[0]), &r_ref), rel_mse(&pick(&results[1]), &r_ref));
         eprintln!("seed {seed}: {} disoccluded pixels: relMSE with fallback {with:.4}, without {without:.4}", disoccluded.len());
         assert!(disoccluded.len() >= 10, "the sphere uncovered too few pixels");
         errors[0] += with;
         errors[1] += without;
     }
-    assert!(errors[0] < errors[1], "fallback {} is not below no-fallback {} (summed over seeds)", errors[0], errors[1]);
+    assert!(
+        errors[0] < errors[1],
+        "fallback {} is not below no-fallback {} (summed over seeds)",
+        errors[0],
+        errors[1]
+    );
     common::finish(ctx);
 }
 
@@ -127,7 +197,8 @@ fn persistent_fallback_helps_disoccluded_pixels() {
 #[test]
 fn extreme_radiance_and_scale_stay_finite() {
     let ctx = common::gpu();
-    for (emission_scale, geometry_scale) in [(1e7f32, 1.0f32), (1e-5, 1.0), (1.0, 1e-4), (1.0, 1e4)] {
+    for (emission_scale, geometry_scale) in [(1e7f32, 1.0f32), (1e-5, 1.0), (1.0, 1e-4), (1.0, 1e4)]
+    {
         let mut scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
         for m in &mut scene.materials {
             m.emission *= emission_scale;
@@ -137,13 +208,26 @@ fn extreme_radiance_and_scale_stay_finite() {
         }
         scene.camera.eye *= geometry_scale;
         scene.camera.target *= geometry_scale;
-        let mut r = common::os_htex(&ctx, &scene, 24, 24, |o| { o.samples = 1; o.bounces = 2; });
+        let mut r = common::os_htex(&ctx, &scene, 24, 24, |o| {
+            o.samples = 1;
+            o.bounces = 2;
+        });
         for _ in 0..3 {
             let f = r.render_frame().unwrap();
-            assert_eq!((f.stats.sanitized, f.stats.gather_misses), (0, 0), "emission ×{emission_scale}, scale ×{geometry_scale}");
-            assert!(f.image.iter().all(|p| p.iter().all(|c| c.is_finite())), "emission ×{emission_scale}, scale ×{geometry_scale}");
+            assert_eq!(
+                (f.stats.sanitized, f.stats.gather_misses),
+                (0, 0),
+                "emission ×{emission_scale}, scale ×{geometry_scale}"
+            );
+            assert!(
+                f.image.iter().all(|p| p.iter().all(|c| c.is_finite())),
+                "emission ×{emission_scale}, scale ×{geometry_scale}"
+            );
             let lit = f.image.iter().filter(|p| p[0] + p[1] + p[2] > 0.0).count();
-            assert!(lit > 100, "emission ×{emission_scale}, scale ×{geometry_scale}: only {lit} lit pixels");
+            assert!(
+                lit > 100,
+                "emission ×{emission_scale}, scale ×{geometry_scale}: only {lit} lit pixels"
+            );
         }
     }
     common::finish(ctx);

@@ -20,7 +20,15 @@ fn glsl_sampling_matches_rust() {
     extra.p0_cdf = [0.3, 1.5, -0.2, 0.0];
     extra.le_two_sided = [3.0, 1.0, 0.5, 1.0];
     lights.lights.push(extra);
-    let powers: Vec<f32> = lights.lights.iter().map(|l| shadel::engine::shading::luminance(Vec3::from_slice(&l.le_two_sided[..3])) * l.e2_area[3] * if l.le_two_sided[3] > 0.5 { 2.0 } else { 1.0 }).collect();
+    let powers: Vec<f32> = lights
+        .lights
+        .iter()
+        .map(|l| {
+            shadel::engine::shading::luminance(Vec3::from_slice(&l.le_two_sided[..3]))
+                * l.e2_area[3]
+                * if l.le_two_sided[3] > 0.5 { 2.0 } else { 1.0 }
+        })
+        .collect();
     let total: f32 = powers.iter().sum();
     let mut acc = 0.0;
     for (l, p) in lights.lights.iter_mut().zip(&powers) {
@@ -38,16 +46,31 @@ fn glsl_sampling_matches_rust() {
     for k in 0..n {
         seeds.push([rng.gen::<u32>(), rng.gen::<u32>(), rng.gen::<u32>(), rng.gen::<u32>()]);
         let scale = [1e-4f32, 1.0, 1e5][k % 3];
-        let p = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(0.0..1.2), rng.gen_range(-1.0..1.0)) * if k % 7 == 0 { scale } else { 1.0 };
+        let p =
+            Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(0.0..1.2), rng.gen_range(-1.0..1.0))
+                * if k % 7 == 0 { scale } else { 1.0 };
         let nrm = Vec3::new(rng.gen_range(-0.3..0.3), 1.0, rng.gen_range(-0.3..0.3)).normalize();
         ps.push(p.extend(0.0).to_array());
         ns.push(nrm.extend(0.0).to_array());
     }
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let up = |name: &str, b: &[u8]| ctx.upload_buffer(name, storage, b).unwrap();
-    let bufs = [up("lights", bytemuck::cast_slice(&lights.lights)), up("seeds", bytemuck::cast_slice(&seeds)), up("points", bytemuck::cast_slice(&ps)), up("normals", bytemuck::cast_slice(&ns))];
+    let bufs = [
+        up("lights", bytemuck::cast_slice(&lights.lights)),
+        up("seeds", bytemuck::cast_slice(&seeds)),
+        up("points", bytemuck::cast_slice(&ps)),
+        up("normals", bytemuck::cast_slice(&ns)),
+    ];
     let out = ctx.create_buffer("out", BufferDesc::gpu((n * 64) as u64, storage)).unwrap();
-    let pipeline = ComputePipeline::new(&ctx, "sampling_test", test_shaders::SAMPLING_TEST, &[BindingKind::StorageBuffer; 5], 12, &[]).unwrap();
+    let pipeline = ComputePipeline::new(
+        &ctx,
+        "sampling_test",
+        test_shaders::SAMPLING_TEST,
+        &[BindingKind::StorageBuffer; 5],
+        12,
+        &[],
+    )
+    .unwrap();
     for offset_scale in [1.0f32, 1e-4] {
         lights.offset_scale = offset_scale;
         let mut b: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
@@ -55,7 +78,12 @@ fn glsl_sampling_matches_rust() {
         let set = pipeline.descriptor_set(&b).unwrap();
         let push = [n as u32, lights.lights.len() as u32, offset_scale.to_bits()];
         ctx.submit_once(|cmd| {
-            pipeline.dispatch(cmd, set, bytemuck::cast_slice(&push), [(n as u32).div_ceil(64), 1, 1]);
+            pipeline.dispatch(
+                cmd,
+                set,
+                bytemuck::cast_slice(&push),
+                [(n as u32).div_ceil(64), 1, 1],
+            );
             ctx.full_barrier(cmd);
         })
         .unwrap();
@@ -69,14 +97,28 @@ fn glsl_sampling_matches_rust() {
             let u = [r.next_f32(), r.next_f32(), r.next_f32()];
             assert_eq!([g[0].y, g[0].z, g[0].w], u, "rng");
             let (p, nrm) = (Vec3::from_slice(&ps[k][..3]), Vec3::from_slice(&ns[k][..3]));
-            assert_eq!(g[1].truncate().to_array().map(f32::to_bits), offset_ray(p, nrm, offset_scale).to_array().map(f32::to_bits), "offset at {p}");
+            assert_eq!(
+                g[1].truncate().to_array().map(f32::to_bits),
+                offset_ray(p, nrm, offset_scale).to_array().map(f32::to_bits),
+                "offset at {p}"
+            );
             match lights.nee(p, nrm, u) {
                 Some(s) => {
                     let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
-                    assert!((g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6), "query {k}: pdf {} against {}", g[1].w, s.pdf);
+                    assert!(
+                        (g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6),
+                        "query {k}: pdf {} against {}",
+                        g[1].w,
+                        s.pdf
+                    );
                     assert_eq!(g[2].w, 1.0, "query {k}: GPU rejected a sample the CPU took");
-                    let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element();
-                    worst = worst.max(rel(g[2].truncate(), c)).max(rel(g[3].truncate(), d)).max((g[3].w - tmax).abs() / tmax.max(1e-6));
+                    let rel = |a: Vec3, b: Vec3| {
+                        ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element()
+                    };
+                    worst = worst
+                        .max(rel(g[2].truncate(), c))
+                        .max(rel(g[3].truncate(), d))
+                        .max((g[3].w - tmax).abs() / tmax.max(1e-6));
                     oks += 1;
                 }
                 None => assert_eq!(g[2].w, 0.0, "query {k}: GPU took a sample the CPU rejected"),

@@ -25,13 +25,24 @@ fn reprojection_matches_its_cpu_twin_on_the_moving_scene() {
             assert_eq!(gpu_mask.iter().filter(|&&m| m != 0).count() as u32, stats.covered_pixels);
             continue;
         }
-        let current: Vec<GPixel> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("gbuffer", false).unwrap());
-        let previous: Vec<GPixel> = bytemuck::pod_collect_to_vec(&r.read_graph_buffer("gbuffer", true).unwrap());
-        let twin = reproject(&scene, &scene.at_frame(f), &scene.at_frame(f - 1), &current, &previous, &cam);
+        let current: Vec<GPixel> =
+            bytemuck::pod_collect_to_vec(&r.read_graph_buffer("gbuffer", false).unwrap());
+        let previous: Vec<GPixel> =
+            bytemuck::pod_collect_to_vec(&r.read_graph_buffer("gbuffer", true).unwrap());
+        let twin = reproject(
+            &scene,
+            &scene.at_frame(f),
+            &scene.at_frame(f - 1),
+            &current,
+            &previous,
+            &cam,
+        );
         for (i, t) in twin.iter().enumerate() {
             let gpu = gpu_mask[i] != 0;
             match t {
-                Reprojected::Empty => assert!(!gpu, "pixel {i}: an empty pixel is never disoccluded"),
+                Reprojected::Empty => {
+                    assert!(!gpu, "pixel {i}: an empty pixel is never disoccluded")
+                }
                 Reprojected::Disoccluded => {
                     disoccluded += 1;
                     mismatched += !gpu as usize;
@@ -39,7 +50,10 @@ fn reprojection_matches_its_cpu_twin_on_the_moving_scene() {
                 Reprojected::History(q) => {
                     mismatched += gpu as usize;
                     // The motion vector points at the same history pixel.
-                    let (x, y) = ((i as u32 % w) as f32 + 0.5 - motion[i][0], (i as u32 / w) as f32 + 0.5 - motion[i][1]);
+                    let (x, y) = (
+                        (i as u32 % w) as f32 + 0.5 - motion[i][0],
+                        (i as u32 / w) as f32 + 0.5 - motion[i][1],
+                    );
                     if !gpu {
                         let q_gpu = y as u32 * w + x as u32;
                         mismatched += (q_gpu != *q) as usize;
@@ -64,7 +78,11 @@ fn cornell_basic_converges_and_beats_path_tracing_at_equal_frames() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let (w, h, frames, bounces) = (64u32, 64u32, 32usize, 2u32);
-    let reference = render_path(&scene, &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 }, |_, _| {});
+    let reference = render_path(
+        &scene,
+        &PathSettings { width: w, height: h, spp: 1024, bounces, seed: 9, frame: 0 },
+        |_, _| {},
+    );
     // RTXDI's 32-pixel spatial radius is meant for frames hundreds of pixels wide; on a 64² image
     // it reaches across the whole box and spreads each bright sample over much of it for many
     // frames (accumulated relMSE 0.009 at 32 px, 0.0031 at 4 px; BENCHMARKS.md). 4 px is the same
@@ -85,8 +103,15 @@ fn cornell_basic_converges_and_beats_path_tracing_at_equal_frames() {
     eprintln!("relMSE after {frames} frames: ss-restir {e_ss:.4}, pt {e_pt:.4}; mean / reference {ratio:.4}");
     // The reference's own noise at 1024 spp and the basic mode's residual bias (temporal reuse
     // of visibility-stale samples) stay well inside 2 % of the mean; `none` is darker.
-    assert!((ratio - 1.0).abs() <= 0.02, "ss-restir's mean is off by {:.2} %", 100.0 * (ratio - 1.0));
-    assert!(e_ss < e_pt, "ss-restir {e_ss} should beat 1-spp path tracing {e_pt} at {frames} frames");
+    assert!(
+        (ratio - 1.0).abs() <= 0.02,
+        "ss-restir's mean is off by {:.2} %",
+        100.0 * (ratio - 1.0)
+    );
+    assert!(
+        e_ss < e_pt,
+        "ss-restir {e_ss} should beat 1-spp path tracing {e_pt} at {frames} frames"
+    );
     common::finish(ctx);
 }
 
@@ -95,10 +120,18 @@ fn direct_lighting_matches_os_htex_budget_and_leaves_out_gi() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let mut ss = common::ss_restir(&ctx, &scene, 32, 32, |o| o.bounces = 0);
-    assert!(!ss.compiled().runs("ss spatial") && ss.reservoir_bytes() == 0, "no GI: no spatial node, no reservoirs");
+    assert!(
+        !ss.compiled().runs("ss spatial") && ss.reservoir_bytes() == 0,
+        "no GI: no spatial node, no reservoirs"
+    );
     let f = ss.render_frame().unwrap();
     // One primary ray and `samples` shadow rays per shaded pixel, like os-htex per texel.
-    assert!(f.stats.rays >= f.stats.covered_pixels && f.stats.rays <= f.stats.covered_pixels * 3 + 32 * 32, "{} rays", f.stats.rays);
+    assert!(
+        f.stats.rays >= f.stats.covered_pixels
+            && f.stats.rays <= f.stats.covered_pixels * 3 + 32 * 32,
+        "{} rays",
+        f.stats.rays
+    );
     common::finish(ctx);
 }
 
@@ -120,6 +153,9 @@ fn held_animation_stands_still_and_plays_again() {
     r.hold_animation(None);
     assert_eq!(r.scene_frame(), 4);
     let moving: Vec<u32> = (0..3).map(|_| r.render_frame().unwrap().stats.disoccluded).collect();
-    assert!(moving.iter().all(|&d| d > 0), "playing again, the sphere disoccludes pixels: {moving:?}");
+    assert!(
+        moving.iter().all(|&d| d > 0),
+        "playing again, the sphere disoccludes pixels: {moving:?}"
+    );
     common::finish(ctx);
 }

@@ -15,7 +15,8 @@ fn forced_staging_round_trips_random_bytes() {
     let mut rng = rand::rngs::SmallRng::seed_from_u64(11);
     for len in [4usize, 1000, 1 << 20] {
         let data: Vec<u8> = (0..len).map(|_| rng.gen()).collect();
-        let mut buf = ctx.upload_buffer("random", vk::BufferUsageFlags::STORAGE_BUFFER, &data).unwrap();
+        let mut buf =
+            ctx.upload_buffer("random", vk::BufferUsageFlags::STORAGE_BUFFER, &data).unwrap();
         assert_eq!(ctx.read_buffer(&buf).unwrap(), data, "round trip of {len} bytes");
         // A partial write at an offset lands where it should.
         let patch: Vec<u8> = (0..len / 2).map(|_| rng.gen()).collect();
@@ -25,7 +26,8 @@ fn forced_staging_round_trips_random_bytes() {
         assert_eq!(ctx.read_buffer(&buf).unwrap(), expect);
     }
     // Out-of-range writes are refused, not performed.
-    let mut small = ctx.upload_buffer("small", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 16]).unwrap();
+    let mut small =
+        ctx.upload_buffer("small", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 16]).unwrap();
     assert!(ctx.write_buffer(&mut small, 8, &[1u8; 16]).is_err());
     common::finish(ctx);
 }

@@ -19,8 +19,21 @@ fn mean_lum(img: &[[f32; 4]]) -> f64 {
 
 /// Mean luminance and sanitized count of `frames` frames of `method` (finite pixels asserted by
 /// `render_mean`).
-fn render(ctx: &GpuContext, scene: &Scene, method: Method, size: u32, bounces: u32, frames: usize) -> (f64, u64) {
-    let options = RenderOptions { width: size, height: size, bounces, samples: 2, ..RenderOptions::for_scene(scene, method) };
+fn render(
+    ctx: &GpuContext,
+    scene: &Scene,
+    method: Method,
+    size: u32,
+    bounces: u32,
+    frames: usize,
+) -> (f64, u64) {
+    let options = RenderOptions {
+        width: size,
+        height: size,
+        bounces,
+        samples: 2,
+        ..RenderOptions::for_scene(scene, method)
+    };
     let mut r = Renderer::new(ctx, scene, &options).unwrap_or_else(|e| panic!("{method}: {e}"));
     let (img, _, log) = common::render_mean(&mut r, frames);
     (mean_lum(&img), log.sanitized())
@@ -39,8 +52,12 @@ fn scene_file(name: &str, toml: &str) -> Scene {
 #[test]
 fn a_tiny_bright_emitter_over_near_black_walls_stays_finite() {
     let ctx = common::gpu();
-    let wall = |t: &str, r: &str| format!("[[object]]\ngenerator = {{ kind = \"plane\", resolution = 2 }}\n{t}\n{r}\nscale = 1.0\nbase_color = [1e-6, 1e-6, 1e-6]\n\n");
-    let mut toml = String::from("[camera]\neye = [0.0, 0.9, 0.95]\ntarget = [0.0, 0.3, 0.0]\nfov_y = 60.0\n\n");
+    let wall = |t: &str, r: &str| {
+        format!("[[object]]\ngenerator = {{ kind = \"plane\", resolution = 2 }}\n{t}\n{r}\nscale = 1.0\nbase_color = [1e-6, 1e-6, 1e-6]\n\n")
+    };
+    let mut toml = String::from(
+        "[camera]\neye = [0.0, 0.9, 0.95]\ntarget = [0.0, 0.3, 0.0]\nfov_y = 60.0\n\n",
+    );
     toml += "[[object]]\ngenerator = { kind = \"plane\", resolution = 2 }\nbase_color = [0.5, 0.5, 0.5]\n\n";
     toml += &wall("translate = [0.0, 2.0, 0.0]", "rotate_x = 180.0");
     toml += &wall("translate = [0.0, 1.0, -1.0]", "rotate_x = 90.0");
@@ -48,7 +65,11 @@ fn a_tiny_bright_emitter_over_near_black_walls_stays_finite() {
     toml += &wall("translate = [1.0, 1.0, 0.0]", "rotate_z = 90.0");
     toml += "[[object]]\ngenerator = { kind = \"plane\", resolution = 1 }\nrotate_x = 180.0\ntranslate = [0.0, 1.2, 0.0]\nscale = 0.01\nemission = [1e6, 1e6, 1e6]\n";
     let scene = scene_file("bright.toml", &toml);
-    let reference = mean_lum(&render_path(&scene, &PathSettings { width: 24, height: 24, spp: 256, bounces: 2, seed: 3, frame: 0 }, |_, _| {}));
+    let reference = mean_lum(&render_path(
+        &scene,
+        &PathSettings { width: 24, height: 24, spp: 256, bounces: 2, seed: 3, frame: 0 },
+        |_, _| {},
+    ));
     for method in METHODS {
         let (m, sanitized) = render(&ctx, &scene, method, 24, 2, 8);
         eprintln!("{method}: mean {m:.4} against the CPU reference {reference:.4} (ratio {:.3}), sanitized {sanitized}", m / reference);
@@ -67,14 +88,32 @@ fn sliver_triangles_stay_finite() {
     for k in 0..16 {
         let x = -0.6 + 0.08 * k as f32;
         let base = positions.len() as u32;
-        positions.extend([Vec3::new(x, 0.0, 0.0), Vec3::new(x + 1e-5, 0.0, 0.0), Vec3::new(x, 1.0, 0.0)]);
+        positions.extend([
+            Vec3::new(x, 0.0, 0.0),
+            Vec3::new(x + 1e-5, 0.0, 0.0),
+            Vec3::new(x, 1.0, 0.0),
+        ]);
         triangles.push([base, base + 1, base + 2]);
         triangles.push([base, base + 2, base + 1]); // both sides face the camera once
     }
     let material = scene.materials.len() as u32;
-    scene.materials.push(Material { name: "sliver".into(), base_color: Vec3::splat(0.8), ..Material::default() });
-    scene.meshes.push(Mesh { name: "slivers".into(), material: vec![material; triangles.len()], positions, triangles, uvs: Vec::new() });
-    scene.instances.push(Instance { mesh: scene.meshes.len() as u32 - 1, transform: Mat4::IDENTITY, texel_density: None });
+    scene.materials.push(Material {
+        name: "sliver".into(),
+        base_color: Vec3::splat(0.8),
+        ..Material::default()
+    });
+    scene.meshes.push(Mesh {
+        name: "slivers".into(),
+        material: vec![material; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    });
+    scene.instances.push(Instance {
+        mesh: scene.meshes.len() as u32 - 1,
+        transform: Mat4::IDENTITY,
+        texel_density: None,
+    });
     for method in METHODS {
         let (m, sanitized) = render(&ctx, &scene, method, 32, 2, 4);
         eprintln!("{method} with slivers: mean {m:.4}, sanitized {sanitized}");
@@ -102,7 +141,9 @@ fn tiny_and_huge_scales_render_alike() {
         let (one, _) = render(&ctx, &scene, method, 24, 1, 6);
         for s in [1e-4f32, 1e5] {
             let (m, sanitized) = render(&ctx, &scaled(s), method, 24, 1, 6);
-            eprintln!("{method} at scale {s:e}: mean {m:.4} against {one:.4}, sanitized {sanitized}");
+            eprintln!(
+                "{method} at scale {s:e}: mean {m:.4} against {one:.4}, sanitized {sanitized}"
+            );
             // Measured: within 0.3 % (−3 % at 1e5 and +3 % at 1e-4 before the ray offsets
             // scaled with the scene).
             assert!((m / one - 1.0).abs() < 0.01, "{method} at scale {s:e}: {m} against {one}");
@@ -136,7 +177,16 @@ fn reconnection_jacobians_at_their_limits_are_finite() {
     use shadel::engine::os_htex::restir::jacobian;
     let x2 = Vec3::ZERO;
     let n2 = Vec3::Y;
-    let points = [Vec3::ZERO, Vec3::new(1e-30, 1e-30, 0.0), Vec3::new(1e-40, 1e-40, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(1e30, 1e30, 0.0), Vec3::new(0.3, 1e-7, 0.2), Vec3::splat(3e38)];
+    let points = [
+        Vec3::ZERO,
+        Vec3::new(1e-30, 1e-30, 0.0),
+        Vec3::new(1e-40, 1e-40, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(1e30, 1e30, 0.0),
+        Vec3::new(0.3, 1e-7, 0.2),
+        Vec3::splat(3e38),
+    ];
     let mut defined = 0;
     for q in points {
         for r in points {

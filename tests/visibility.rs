@@ -4,9 +4,9 @@ mod common;
 
 use rand::{seq::SliceRandom, SeedableRng};
 use shadel::engine::accel::{GpuScene, TriangleOrder};
+use shadel::engine::raster::Primary;
 use shadel::engine::reference::{trace_visibility, CpuScene};
 use shadel::engine::scene::{generate, CameraFrame, Material, Scene};
-use shadel::engine::raster::Primary;
 use shadel::engine::visibility::{VisHit, VisibilityPass};
 
 struct Agreement {
@@ -33,9 +33,18 @@ impl Agreement {
             a.same_id, a.pixels, a.covered, a.max_bary_err, a.grazing, a.max_grazing_bary_err_cos, a.max_t_rel_err
         );
         assert!(a.covered as f64 > 0.5 * a.pixels as f64, "{what}: the camera sees too little");
-        assert!(a.same_id as f64 >= same * a.pixels as f64, "{what}: only {}/{} pixels agree", a.same_id, a.pixels);
+        assert!(
+            a.same_id as f64 >= same * a.pixels as f64,
+            "{what}: only {}/{} pixels agree",
+            a.same_id,
+            a.pixels
+        );
         assert!(a.max_bary_err <= bary, "{what}: barycentric error {}", a.max_bary_err);
-        assert!(a.max_grazing_bary_err_cos <= 1e-5, "{what}: grazing barycentric error·cos {}", a.max_grazing_bary_err_cos);
+        assert!(
+            a.max_grazing_bary_err_cos <= 1e-5,
+            "{what}: grazing barycentric error·cos {}",
+            a.max_grazing_bary_err_cos
+        );
         assert!(a.max_t_rel_err <= 1e-4, "{what}: distance error {}", a.max_t_rel_err);
     }
 }
@@ -54,7 +63,8 @@ fn same_triangle(scene: &Scene, a: &VisHit, b: &VisHit) -> bool {
     }
     let mesh = &scene.meshes[scene.instances[a.instance as usize].mesh as usize];
     let verts = |t: u32| {
-        let mut v = mesh.triangles[t as usize].map(|i| mesh.positions[i as usize].to_array().map(f32::to_bits));
+        let mut v = mesh.triangles[t as usize]
+            .map(|i| mesh.positions[i as usize].to_array().map(f32::to_bits));
         v.sort();
         v
     };
@@ -65,11 +75,18 @@ fn same_triangle(scene: &Scene, a: &VisHit, b: &VisHit) -> bool {
 fn incidence_cos(scene: &Scene, dir: glam::Vec3, h: &VisHit) -> f32 {
     let inst = &scene.instances[h.instance as usize];
     let mesh = &scene.meshes[inst.mesh as usize];
-    let [a, b, c] = mesh.triangles[h.triangle as usize].map(|i| inst.transform.transform_point3(mesh.positions[i as usize]));
+    let [a, b, c] = mesh.triangles[h.triangle as usize]
+        .map(|i| inst.transform.transform_point3(mesh.positions[i as usize]));
     (b - a).cross(c - a).normalize_or_zero().dot(dir).abs()
 }
 
-fn compare(scene: &Scene, frame: &CameraFrame, jitter: [f32; 2], gpu: &[VisHit], cpu: &[VisHit]) -> Agreement {
+fn compare(
+    scene: &Scene,
+    frame: &CameraFrame,
+    jitter: [f32; 2],
+    gpu: &[VisHit],
+    cpu: &[VisHit],
+) -> Agreement {
     assert_eq!(gpu.len(), cpu.len());
     let mut a = Agreement {
         pixels: gpu.len(),
@@ -140,17 +157,18 @@ fn triangle_order_does_not_change_reported_ids() {
     let ctx = common::gpu();
     let frame = scene.camera.frame(64, 64);
     let pass = VisibilityPass::new(&ctx).unwrap();
-    let runs: Vec<Vec<VisHit>> = [TriangleOrder::Morton, TriangleOrder::Mesh, TriangleOrder::Shuffled(9)]
-        .into_iter()
-        .map(|o| {
-            let gs = GpuScene::build(&ctx, &scene, o).unwrap();
-            // The uploaded permutation is a permutation of the mesh's triangles.
-            let mut p = gs.mesh_perms[0].clone();
-            p.sort_unstable();
-            assert!(p.iter().enumerate().all(|(i, &v)| v as usize == i));
-            pass.run(&ctx, &gs, &frame, [0.0, 0.0]).unwrap().hits
-        })
-        .collect();
+    let runs: Vec<Vec<VisHit>> =
+        [TriangleOrder::Morton, TriangleOrder::Mesh, TriangleOrder::Shuffled(9)]
+            .into_iter()
+            .map(|o| {
+                let gs = GpuScene::build(&ctx, &scene, o).unwrap();
+                // The uploaded permutation is a permutation of the mesh's triangles.
+                let mut p = gs.mesh_perms[0].clone();
+                p.sort_unstable();
+                assert!(p.iter().enumerate().all(|(i, &v)| v as usize == i));
+                pass.run(&ctx, &gs, &frame, [0.0, 0.0]).unwrap().hits
+            })
+            .collect();
     for other in &runs[1..] {
         let a = compare(&scene, &frame, [0.0; 2], &runs[0], other);
         assert!(a.same_id as f64 >= 0.999 * a.pixels as f64, "{}/{} agree", a.same_id, a.pixels);
@@ -172,7 +190,9 @@ fn rasterized_visibility_matches_cpu_twin() {
     let mut blob = Scene::from_mesh(mesh, vec![Material::default()]);
     blob.camera.eye = glam::Vec3::new(0.0, 0.3, 2.6);
     let room = Scene::load(common::repo("scenes/stiff-room.toml")).unwrap();
-    for (scene, w, h) in [(&cornell, 128, 128), (&cornell, 97, 61), (&blob, 128, 128), (&room, 96, 64)] {
+    for (scene, w, h) in
+        [(&cornell, 128, 128), (&cornell, 97, 61), (&blob, 128, 128), (&room, 96, 64)]
+    {
         let mut r = common::os_htex(&ctx, scene, w, h, |o| {
             o.bounces = 0;
             o.primary = Primary::Raster;
@@ -183,7 +203,11 @@ fn rasterized_visibility_matches_cpu_twin() {
         let cpu = trace_visibility(&CpuScene::new(scene), &frame, [0.0, 0.0]);
         // The barycentrics come from a world-space intersection (the ray query's from its
         // object space): small triangles far from the eye lose a little more.
-        compare(scene, &frame, [0.0, 0.0], &gpu, &cpu).check(&format!("raster {} {w}×{h}", scene.name), 0.998, 2e-4);
+        compare(scene, &frame, [0.0, 0.0], &gpu, &cpu).check(
+            &format!("raster {} {w}×{h}", scene.name),
+            0.998,
+            2e-4,
+        );
     }
     common::finish(ctx);
 }
@@ -196,11 +220,23 @@ fn rasterized_visibility_matches_cpu_twin() {
 fn back_face_culling_of_closed_meshes_changes_no_pixel() {
     let ctx = common::gpu();
     let table = Scene::load(common::repo("scenes/table.toml")).unwrap();
-    let mut room = Scene::from_mesh(generate::cuboid("room", glam::Vec3::splat(-2.0), glam::Vec3::splat(2.0)), vec![Material::default()]);
+    let mut room = Scene::from_mesh(
+        generate::cuboid("room", glam::Vec3::splat(-2.0), glam::Vec3::splat(2.0)),
+        vec![Material::default()],
+    );
     room.meshes.push(generate::sphere("ball", 12, 24, |_| 0.5));
-    room.instances.push(shadel::engine::scene::Instance { mesh: 1, transform: glam::Mat4::from_translation(glam::Vec3::new(0.3, -0.2, -1.0)), texel_density: None });
-    let mirrored = glam::Mat4::from_translation(glam::Vec3::new(-0.8, -0.3, -0.8)) * glam::Mat4::from_scale(glam::Vec3::new(-0.8, 0.8, 0.8));
-    room.instances.push(shadel::engine::scene::Instance { mesh: 1, transform: mirrored, texel_density: None });
+    room.instances.push(shadel::engine::scene::Instance {
+        mesh: 1,
+        transform: glam::Mat4::from_translation(glam::Vec3::new(0.3, -0.2, -1.0)),
+        texel_density: None,
+    });
+    let mirrored = glam::Mat4::from_translation(glam::Vec3::new(-0.8, -0.3, -0.8))
+        * glam::Mat4::from_scale(glam::Vec3::new(-0.8, 0.8, 0.8));
+    room.instances.push(shadel::engine::scene::Instance {
+        mesh: 1,
+        transform: mirrored,
+        texel_density: None,
+    });
     room.camera.eye = glam::Vec3::new(0.0, 0.5, 1.5);
     room.camera.target = glam::Vec3::new(0.0, -0.5, -2.0);
     let ball = room.meshes[1].triangles.len() as u64;
@@ -219,8 +255,14 @@ fn back_face_culling_of_closed_meshes_changes_no_pixel() {
         let (culled, off) = (runs[0].0, runs[1].0);
         assert_eq!(off, 0, "{}: nothing culled when asked not to", scene.name);
         match want {
-            Some(n) => assert_eq!(culled, n, "{}: only the balls (the eye is inside the box)", scene.name),
-            None => assert!(culled > scene.meshes.iter().map(|m| m.triangles.len() as u64).sum::<u64>() / 2, "{}: most triangles are closed", scene.name),
+            Some(n) => {
+                assert_eq!(culled, n, "{}: only the balls (the eye is inside the box)", scene.name)
+            }
+            None => assert!(
+                culled > scene.meshes.iter().map(|m| m.triangles.len() as u64).sum::<u64>() / 2,
+                "{}: most triangles are closed",
+                scene.name
+            ),
         }
         let differing = runs[0].1.iter().zip(&runs[1].1).filter(|(a, b)| a != b).count();
         assert_eq!(differing, 0, "{}: culling changed {differing} visibility words", scene.name);
@@ -237,14 +279,28 @@ fn auto_primary_rasterizes_coarse_scenes_and_traces_dense_ones() {
     use shadel::engine::render::{Method, RenderOptions, RenderPlan};
     let cornell = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
     let blob = Scene::load(common::repo("scenes/blob.toml")).unwrap();
-    for (scene, size, want) in [(&cornell, 128, Primary::Raster), (&cornell, 8, Primary::Raster), (&blob, 128, Primary::Raster), (&blob, 32, Primary::Ray)] {
+    for (scene, size, want) in [
+        (&cornell, 128, Primary::Raster),
+        (&cornell, 8, Primary::Raster),
+        (&blob, 128, Primary::Raster),
+        (&blob, 32, Primary::Ray),
+    ] {
         for method in [Method::OsHtex, Method::SsRestir] {
-            let o = RenderOptions { width: size, height: size, ..RenderOptions::for_scene(scene, method) };
+            let o = RenderOptions {
+                width: size,
+                height: size,
+                ..RenderOptions::for_scene(scene, method)
+            };
             assert_eq!(o.primary, Primary::Auto, "auto is the default");
             let plan = RenderPlan::new(scene, &o).unwrap();
             assert_eq!(plan.options.primary, want, "{} at {size}² with {method:?}", scene.name);
             let compiled = plan.compile().unwrap();
-            assert_eq!(compiled.runs("rasterize"), want == Primary::Raster, "{} at {size}²", scene.name);
+            assert_eq!(
+                compiled.runs("rasterize"),
+                want == Primary::Raster,
+                "{} at {size}²",
+                scene.name
+            );
         }
     }
     let ctx = common::gpu();
@@ -261,24 +317,43 @@ fn auto_primary_rasterizes_coarse_scenes_and_traces_dense_ones() {
 fn rasterized_visibility_leaves_out_hidden_instances() {
     let ctx = common::gpu();
     let scene = Scene::load(common::repo("scenes/cornell.toml")).unwrap();
-    let box_instance = (0..scene.instances.len()).find(|&i| scene.meshes[scene.instances[i].mesh as usize].name.contains("box")).unwrap_or(5);
+    let box_instance = (0..scene.instances.len())
+        .find(|&i| scene.meshes[scene.instances[i].mesh as usize].name.contains("box"))
+        .unwrap_or(5);
     let mut rasterized = common::os_htex(&ctx, &scene, 64, 64, |o| o.bounces = 0);
     let mut traced = common::os_htex(&ctx, &scene, 64, 64, |o| {
         o.bounces = 0;
         o.primary = Primary::Ray;
     });
-    let names = |hits: &[VisHit]| hits.iter().filter(|h| h.is_hit() && h.instance as usize == box_instance).count();
+    let names = |hits: &[VisHit]| {
+        hits.iter().filter(|h| h.is_hit() && h.instance as usize == box_instance).count()
+    };
     for visible in [false, true] {
         rasterized.set_instance_visible(box_instance, visible).unwrap();
         traced.set_instance_visible(box_instance, visible).unwrap();
         let rays_rasterized = rasterized.render_frame().unwrap().stats.rays as f64;
         let rays_traced = traced.render_frame().unwrap().stats.rays as f64;
         let saved = (rays_traced - rays_rasterized) / (64.0 * 64.0);
-        assert!((0.98..=1.02).contains(&saved), "visible {visible}: {saved} rays per pixel fewer rasterized");
-        let (r, t): (Vec<VisHit>, Vec<VisHit>) = (rasterized.read_output("visibility").unwrap(), traced.read_output("visibility").unwrap());
+        assert!(
+            (0.98..=1.02).contains(&saved),
+            "visible {visible}: {saved} rays per pixel fewer rasterized"
+        );
+        let (r, t): (Vec<VisHit>, Vec<VisHit>) = (
+            rasterized.read_output("visibility").unwrap(),
+            traced.read_output("visibility").unwrap(),
+        );
         let same = r.iter().zip(&t).filter(|(a, b)| same_triangle(&scene, a, b)).count();
-        assert!(same as f64 >= 0.998 * r.len() as f64, "visible {visible}: {same}/{} pixels agree", r.len());
-        assert_eq!(names(&r) > 0, visible, "visible {visible}: the raster shows the box on {} pixels", names(&r));
+        assert!(
+            same as f64 >= 0.998 * r.len() as f64,
+            "visible {visible}: {same}/{} pixels agree",
+            r.len()
+        );
+        assert_eq!(
+            names(&r) > 0,
+            visible,
+            "visible {visible}: the raster shows the box on {} pixels",
+            names(&r)
+        );
         assert!(names(&t) > 0 || !visible);
     }
     common::finish(ctx);
@@ -301,12 +376,21 @@ fn glsl_raster_resolve_matches_rust() {
         offsets.push(last + if rng.gen_bool(0.2) { 0 } else { rng.gen_range(1..500) });
     }
     let total = *offsets.last().unwrap();
-    let infos: Vec<GpuInstanceInfo> = offsets[..40].iter().map(|&o| GpuInstanceInfo { perm_offset: 0, mesh: 0, triangle_count: 0, draw_offset: o }).collect();
+    let infos: Vec<GpuInstanceInfo> = offsets[..40]
+        .iter()
+        .map(|&o| GpuInstanceInfo { perm_offset: 0, mesh: 0, triangle_count: 0, draw_offset: o })
+        .collect();
     let n = 4096usize;
     let mut queries: Vec<[f32; 4]> = Vec::with_capacity(5 * n);
     for k in 0..n {
         let scale = [1e-3f32, 1.0, 1e3][k % 3];
-        let v = |rng: &mut rand::rngs::SmallRng| glam::Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-3.0..-1.0)) * scale;
+        let v = |rng: &mut rand::rngs::SmallRng| {
+            glam::Vec3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-3.0..-1.0),
+            ) * scale
+        };
         let (a, b, mut c) = (v(&mut rng), v(&mut rng), v(&mut rng));
         if k % 50 == 0 {
             c = a; // degenerate: seen edge-on from anywhere
@@ -320,16 +404,41 @@ fn glsl_raster_resolve_matches_rust() {
             queries.push(p.extend(0.0).to_array());
         }
     }
-    let got: Vec<[f32; 4]> = common::run_test_kernel(&ctx, "raster_test", shadel::engine::test_shaders::RASTER_TEST, &[bytemuck::cast_slice(&infos), bytemuck::cast_slice(&queries)], (16 * n) as u64, n);
+    let got: Vec<[f32; 4]> = common::run_test_kernel(
+        &ctx,
+        "raster_test",
+        shadel::engine::test_shaders::RASTER_TEST,
+        &[bytemuck::cast_slice(&infos), bytemuck::cast_slice(&queries)],
+        (16 * n) as u64,
+        n,
+    );
     for k in 0..n {
         let p = |i: usize| [queries[5 * k + i][0], queries[5 * k + i][1], queries[5 * k + i][2]];
         let g = queries[5 * k][3].to_bits();
-        assert_eq!(got[k][3].to_bits() as usize, instance_of(&offsets[..40], g), "query {k}: instance of draw triangle {g}");
+        assert_eq!(
+            got[k][3].to_bits() as usize,
+            instance_of(&offsets[..40], g),
+            "query {k}: instance of draw triangle {g}"
+        );
         let ([b1, b2], t) = resolve_hit(p(0), p(1), p(2), p(3), p(4));
-        let size = (glam::Vec3::from(p(1)) - glam::Vec3::from(p(0))).length().max((glam::Vec3::from(p(2)) - glam::Vec3::from(p(0))).length());
-        assert!((got[k][0] - b1).abs() <= 1e-5 && (got[k][1] - b2).abs() <= 1e-5, "query {k}: barycentrics {:?} against {:?}", &got[k][..2], [b1, b2]);
-        assert!((got[k][2] - t).abs() <= 1e-5 * size.max(t.abs()), "query {k}: distance {} against {t}", got[k][2]);
-        assert!(b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 + 1e-6 && t.is_finite(), "query {k}: ({b1}, {b2}, {t}) is not in the triangle");
+        let size = (glam::Vec3::from(p(1)) - glam::Vec3::from(p(0)))
+            .length()
+            .max((glam::Vec3::from(p(2)) - glam::Vec3::from(p(0))).length());
+        assert!(
+            (got[k][0] - b1).abs() <= 1e-5 && (got[k][1] - b2).abs() <= 1e-5,
+            "query {k}: barycentrics {:?} against {:?}",
+            &got[k][..2],
+            [b1, b2]
+        );
+        assert!(
+            (got[k][2] - t).abs() <= 1e-5 * size.max(t.abs()),
+            "query {k}: distance {} against {t}",
+            got[k][2]
+        );
+        assert!(
+            b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 + 1e-6 && t.is_finite(),
+            "query {k}: ({b1}, {b2}, {t}) is not in the triangle"
+        );
     }
     // The search picks the last instance starting at or before g: an empty run never holds one.
     for g in 0..total {
@@ -354,27 +463,65 @@ fn glsl_raster_coverage_matches_rust() {
     for k in 0..n {
         let pt = |rng: &mut rand::rngs::SmallRng| {
             let p: [f32; 2] = [rng.gen_range(0.0..6.0), rng.gen_range(0.0..6.0)];
-            if k % 3 == 0 { p.map(|x| x.floor() + 0.5) } else { p }
+            if k % 3 == 0 {
+                p.map(|x| x.floor() + 0.5)
+            } else {
+                p
+            }
         };
         let (a, b, c) = (pt(&mut rng), pt(&mut rng), pt(&mut rng));
         let p = [rng.gen_range(0..6) as f32 + 0.5, rng.gen_range(0..6) as f32 + 0.5];
-        let v = |rng: &mut rand::rngs::SmallRng, s: f32| glam::Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s));
+        let v = |rng: &mut rand::rngs::SmallRng, s: f32| {
+            glam::Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s))
+        };
         let scale = [1e-3f32, 1.0, 1e3][k % 3];
-        let (d, f, r, u) = (v(&mut rng, scale), v(&mut rng, 1.0), v(&mut rng, 1.0), v(&mut rng, 1.0));
-        let (size, jitter) = ([rng.gen_range(1..512) as f32, rng.gen_range(1..512) as f32], [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)]);
-        queries.extend([[a[0], a[1], b[0], b[1]], [c[0], c[1], p[0], p[1]], d.extend(jitter[1]).to_array(), f.extend(size[0]).to_array(), r.extend(size[1]).to_array(), u.extend(jitter[0]).to_array()]);
+        let (d, f, r, u) =
+            (v(&mut rng, scale), v(&mut rng, 1.0), v(&mut rng, 1.0), v(&mut rng, 1.0));
+        let (size, jitter) = (
+            [rng.gen_range(1..512) as f32, rng.gen_range(1..512) as f32],
+            [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)],
+        );
+        queries.extend([
+            [a[0], a[1], b[0], b[1]],
+            [c[0], c[1], p[0], p[1]],
+            d.extend(jitter[1]).to_array(),
+            f.extend(size[0]).to_array(),
+            r.extend(size[1]).to_array(),
+            u.extend(jitter[0]).to_array(),
+        ]);
     }
-    let got: Vec<[f32; 4]> = common::run_test_kernel(&ctx, "raster_cover_test", shadel::engine::test_shaders::RASTER_COVER_TEST, &[bytemuck::cast_slice(&queries)], (32 * n) as u64, n);
+    let got: Vec<[f32; 4]> = common::run_test_kernel(
+        &ctx,
+        "raster_cover_test",
+        shadel::engine::test_shaders::RASTER_COVER_TEST,
+        &[bytemuck::cast_slice(&queries)],
+        (32 * n) as u64,
+        n,
+    );
     let (mut decided, mut covered) = (0, 0);
     for k in 0..n {
         let q = &queries[6 * k..6 * k + 6];
-        let (a, b, c, p) = ([q[0][0], q[0][1]], [q[0][2], q[0][3]], [q[1][0], q[1][1]], [q[1][2], q[1][3]]);
+        let (a, b, c, p) =
+            ([q[0][0], q[0][1]], [q[0][2], q[0][3]], [q[1][0], q[1][1]], [q[1][2], q[1][3]]);
         let xyz = |v: [f32; 4]| glam::Vec3::new(v[0], v[1], v[2]);
-        let s = screen_point(xyz(q[2]), xyz(q[3]), xyz(q[4]), xyz(q[5]), [q[3][3], q[4][3]], [q[5][3], q[2][3]]);
+        let s = screen_point(
+            xyz(q[2]),
+            xyz(q[3]),
+            xyz(q[4]),
+            xyz(q[5]),
+            [q[3][3], q[4][3]],
+            [q[5][3], q[2][3]],
+        );
         let (gs, garea) = (&got[2 * k + 1], got[2 * k + 1][3]);
         for i in 0..3 {
-            let tol = 1e-5 * s[i].abs().max(1.0) * if i < 2 { 1.0 + s[2].abs().recip().min(1e6) } else { 1.0 };
-            assert!((gs[i] - s[i]).abs() <= tol || !s[i].is_finite(), "query {k}: screen {:?} against {s:?}", &gs[..3]);
+            let tol = 1e-5
+                * s[i].abs().max(1.0)
+                * if i < 2 { 1.0 + s[2].abs().recip().min(1e6) } else { 1.0 };
+            assert!(
+                (gs[i] - s[i]).abs() <= tol || !s[i].is_finite(),
+                "query {k}: screen {:?} against {s:?}",
+                &gs[..3]
+            );
         }
         let area = screen_area(a, b, c);
         assert_eq!(garea.signum(), area.signum(), "query {k}: area {garea} against {area}");
@@ -391,7 +538,13 @@ fn glsl_raster_coverage_matches_rust() {
             })
             .fold(f32::INFINITY, f32::min);
         // And how far inside the edges themselves.
-        let inner = [(b, c), (c, a), (a, b)].iter().map(|&(u, v)| area.signum() * screen_area(u, v, p) / ((v[0] - u[0]).powi(2) + (v[1] - u[1]).powi(2)).sqrt().max(1e-6)).fold(f32::INFINITY, f32::min);
+        let inner = [(b, c), (c, a), (a, b)]
+            .iter()
+            .map(|&(u, v)| {
+                area.signum() * screen_area(u, v, p)
+                    / ((v[0] - u[0]).powi(2) + (v[1] - u[1]).powi(2)).sqrt().max(1e-6)
+            })
+            .fold(f32::INFINITY, f32::min);
         let (kind, weights) = match covers(a, b, c, area, p) {
             Cover::Outside => (0.0, None),
             Cover::NearEdge(l) => (1.0, Some(l)),
@@ -399,14 +552,25 @@ fn glsl_raster_coverage_matches_rust() {
         };
         if margin.abs() > 1e-4 && inner.abs() > 1e-4 {
             decided += 1;
-            assert_eq!(got[2 * k][0], kind, "query {k}: coverage of {p:?} by {a:?} {b:?} {c:?} (margins {margin}, {inner})");
+            assert_eq!(
+                got[2 * k][0],
+                kind,
+                "query {k}: coverage of {p:?} by {a:?} {b:?} {c:?} (margins {margin}, {inner})"
+            );
         }
         if let (Some(l), true) = (weights, got[2 * k][0] == kind) {
             covered += 1;
-            assert!((0..3).all(|i| (got[2 * k][1 + i] - l[i]).abs() <= 1e-4), "query {k}: weights {:?} against {l:?}", &got[2 * k][1..]);
+            assert!(
+                (0..3).all(|i| (got[2 * k][1 + i] - l[i]).abs() <= 1e-4),
+                "query {k}: weights {:?} against {l:?}",
+                &got[2 * k][1..]
+            );
         }
     }
-    assert!(decided > n * 9 / 10 && covered > n / 10, "{decided} decided, {covered} covered of {n}");
+    assert!(
+        decided > n * 9 / 10 && covered > n / 10,
+        "{decided} decided, {covered} covered of {n}"
+    );
     common::finish(ctx);
 }
 
@@ -439,8 +603,17 @@ fn small_triangles_in_compute_keep_the_draws_visibility() {
         assert_eq!(lost, 0, "{}: {lost} pixels the draw covers are left out", scene.name);
         let same = drawn.iter().zip(small).filter(|(d, s)| same_triangle(scene, d, s)).count();
         eprintln!("{}: {same}/{} pixels keep their triangle", scene.name, drawn.len());
-        assert!(same as f64 >= 0.995 * drawn.len() as f64, "{}: only {same}/{} pixels keep their triangle", scene.name, drawn.len());
-        assert!(drawn.iter().filter(|h| h.is_hit()).count() > drawn.len() / 4, "{}: something is seen", scene.name);
+        assert!(
+            same as f64 >= 0.995 * drawn.len() as f64,
+            "{}: only {same}/{} pixels keep their triangle",
+            scene.name,
+            drawn.len()
+        );
+        assert!(
+            drawn.iter().filter(|h| h.is_hit()).count() > drawn.len() / 4,
+            "{}: something is seen",
+            scene.name
+        );
     }
     common::finish(ctx);
 }

@@ -14,9 +14,12 @@ pub fn write_exr(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
         (p[0], p[1], p[2])
     });
     let mut image = Image::from_channels((w as usize, h as usize), channels);
-    image.layer_data.encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
-    shadel_engine::atomic_file::write_with(path, |tmp| image.write().to_file(tmp).map_err(|e| anyhow::anyhow!("{e}")))
-        .with_context(|| format!("cannot write {}", path.display()))
+    image.layer_data.encoding =
+        Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
+    shadel_engine::atomic_file::write_with(path, |tmp| {
+        image.write().to_file(tmp).map_err(|e| anyhow::anyhow!("{e}"))
+    })
+    .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Reads an RGB(A) EXR: (width, height, pixels row by row).
@@ -24,7 +27,9 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<[f32; 4]>)> {
     let img = exr::prelude::read_first_rgba_layer_from_file(
         path,
         |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
+        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| {
+            px[p.y() * *w + p.x()] = [r, g, b, a]
+        },
     )
     .map_err(|e| anyhow::anyhow!("{e}"))
     .with_context(|| format!("cannot read {}", path.display()))?;
@@ -37,7 +42,8 @@ pub fn write_png_rgb8(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
     let img = image::RgbImage::from_raw(w, h, rgb).context("image size")?;
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-    shadel_engine::atomic_file::write(path, &bytes).with_context(|| format!("cannot write {}", path.display()))
+    shadel_engine::atomic_file::write(path, &bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Linear → sRGB-encoded 8-bit PNG (clamped).
@@ -52,7 +58,9 @@ mod tests {
     #[test]
     fn the_same_pixels_write_the_same_exr_bytes_and_read_back() {
         let (w, h) = (300u32, 130u32); // several 64×64 blocks, partial ones at the edges
-        let rgb: Vec<[f32; 4]> = (0..w * h).map(|i| [(i % 97) as f32 * 0.37, (i % 13) as f32 * 1e-3, (i / w) as f32, 1.0]).collect();
+        let rgb: Vec<[f32; 4]> = (0..w * h)
+            .map(|i| [(i % 97) as f32 * 0.37, (i % 13) as f32 * 1e-3, (i / w) as f32, 1.0])
+            .collect();
         let dir = std::env::temp_dir().join(format!("shadel-exr-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let files: Vec<Vec<u8>> = (0..4)
@@ -62,7 +70,10 @@ mod tests {
                 std::fs::read(&p).unwrap()
             })
             .collect();
-        assert!(files.iter().all(|f| *f == files[0]), "the bytes of an EXR changed between writes of the same pixels");
+        assert!(
+            files.iter().all(|f| *f == files[0]),
+            "the bytes of an EXR changed between writes of the same pixels"
+        );
         let (rw, rh, back) = read_exr(&dir.join("0.exr")).unwrap();
         assert_eq!((rw, rh), (w, h));
         assert!(back.iter().zip(&rgb).all(|(a, b)| a[..3] == b[..3]));

@@ -39,7 +39,8 @@ impl Region {
 
 /// relMSE over the pixels of a region, None when the region is empty.
 pub fn rel_mse_in(x: &[[f32; 4]], r: &[[f32; 4]], keep: impl Fn(usize) -> bool) -> Option<f64> {
-    let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) = (0..x.len()).filter(|&i| keep(i)).map(|i| (x[i], r[i])).unzip();
+    let (a, b): (Vec<[f32; 4]>, Vec<[f32; 4]>) =
+        (0..x.len()).filter(|&i| keep(i)).map(|i| (x[i], r[i])).unzip();
     (!a.is_empty()).then(|| rel_mse(&a, &b))
 }
 
@@ -67,6 +68,8 @@ pub fn flip_map(x: &[[f32; 4]], r: &[[f32; 4]], (w, h): (u32, u32), exposure: f3
 
 /// Mean of a per-pixel map over a region, None when the region is empty.
 pub fn mean_in(map: &[f32], keep: impl Fn(usize) -> bool) -> Option<f64> {
-    let (sum, n) = (0..map.len()).filter(|&i| keep(i)).fold((0.0f64, 0usize), |(s, n), i| (s + map[i] as f64, n + 1));
+    let (sum, n) = (0..map.len())
+        .filter(|&i| keep(i))
+        .fold((0.0f64, 0usize), |(s, n), i| (s + map[i] as f64, n + 1));
     (n > 0).then(|| sum / n as f64)
 }

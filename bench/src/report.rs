@@ -26,9 +26,15 @@ pub fn csv(results: &[SceneResult]) -> String {
     s.push('\n');
     for r in results {
         for run in &r.runs {
-            for (f, (rec, (cum_ms, cum_rays))) in run.frames.iter().zip(run.cumulative()).enumerate() {
+            for (f, (rec, (cum_ms, cum_rays))) in
+                run.frames.iter().zip(run.cumulative()).enumerate()
+            {
                 let mut row = |region: &str, metric: &str, v: f64| {
-                    let _ = writeln!(s, "{},{},{},{f},{region},{metric},{v:e}", r.name, run.label, run.seed);
+                    let _ = writeln!(
+                        s,
+                        "{},{},{},{f},{region},{metric},{v:e}",
+                        r.name, run.label, run.seed
+                    );
                 };
                 row("all", "ms", rec.ms);
                 row("all", "front_ms", rec.front_ms);
@@ -113,7 +119,11 @@ fn runs_of<'a>(r: &'a SceneResult, label: &str) -> Vec<&'a Run> {
 
 /// The accumulated error curve of a run against cumulative time (`rays` false) or rays.
 fn curve(run: &Run, rays: bool) -> Vec<(f64, f64)> {
-    run.cumulative().iter().zip(run.series(Region::All, "relmse_accum")).filter_map(|(&(t, r), e)| e.map(|e| (if rays { r } else { t }, e))).collect()
+    run.cumulative()
+        .iter()
+        .zip(run.series(Region::All, "relmse_accum"))
+        .filter_map(|(&(t, r), e)| e.map(|e| (if rays { r } else { t }, e)))
+        .collect()
 }
 
 /// Frames of `other` set against the frames of `base` rendered beside them: the same seed and
@@ -163,8 +173,25 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
     );
     for r in results {
         let ls = labels(r);
-        let _ = writeln!(s, "## {} ({}×{}, {} frames, {})\n", r.name, r.size.0, r.size.1, r.frames, if r.dynamic { "dynamic: errors per frame" } else { "static: errors of the accumulated image" });
-        let _ = writeln!(s, "Disoccluded pixels: {:.1} % of covered per frame; seam pixels: {:.1} %.\n", 100.0 * r.disoccluded_share, 100.0 * r.seam_share);
+        let _ = writeln!(
+            s,
+            "## {} ({}×{}, {} frames, {})\n",
+            r.name,
+            r.size.0,
+            r.size.1,
+            r.frames,
+            if r.dynamic {
+                "dynamic: errors per frame"
+            } else {
+                "static: errors of the accumulated image"
+            }
+        );
+        let _ = writeln!(
+            s,
+            "Disoccluded pixels: {:.1} % of covered per frame; seam pixels: {:.1} %.\n",
+            100.0 * r.disoccluded_share,
+            100.0 * r.seam_share
+        );
         // Cost and memory.
         // The front: the draw, prez, allocate and remap (the draw alone in parentheses, which
         // ss-restir runs too), as a share of the steady frames' time.
@@ -175,21 +202,36 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             let rs = runs_of(r, l);
             let per = |f: &dyn Fn(&Run) -> f64| rs.iter().map(|x| Some(f(x))).collect::<Vec<_>>();
             let ms = per(&|x| x.frames.iter().map(|f| f.ms).sum::<f64>() / x.frames.len() as f64);
-            let rays = per(&|x| x.frames.iter().map(|f| f.rays as f64).sum::<f64>() / x.frames.len() as f64);
+            let rays = per(&|x| {
+                x.frames.iter().map(|f| f.rays as f64).sum::<f64>() / x.frames.len() as f64
+            });
             // The first frame against the same run's steady mean: what the frame after a reset costs
             // (no history to carry: with a shade interval N it shades about N× what a steady frame
             // does; its pipelines are compiled before it).
-            let warmup_ratio: Vec<Option<f64>> = rs.iter().zip(&ms).map(|(x, m)| m.filter(|&m| m > 0.0).map(|m| x.warmup_ms / m)).collect();
+            let warmup_ratio: Vec<Option<f64>> = rs
+                .iter()
+                .zip(&ms)
+                .map(|(x, m)| m.filter(|&m| m > 0.0).map(|m| x.warmup_ms / m))
+                .collect();
             // Means over the seeds (the range would crowd the column).
-            let (front, draw) = rs.iter().map(|x| x.front_share()).fold((0.0, 0.0), |(f, d), (a, b)| (f + a / rs.len() as f64, d + b / rs.len() as f64));
-            let front = if front == 0.0 { "—".to_string() } else { format!("{:.1} ({:.1})", 100.0 * front, 100.0 * draw) };
+            let (front, draw) =
+                rs.iter().map(|x| x.front_share()).fold((0.0, 0.0), |(f, d), (a, b)| {
+                    (f + a / rs.len() as f64, d + b / rs.len() as f64)
+                });
+            let front = if front == 0.0 {
+                "—".to_string()
+            } else {
+                format!("{:.1} ({:.1})", 100.0 * front, 100.0 * draw)
+            };
             let _ = writeln!(
                 s,
                 "| {l} | {} | {} | {front} | {} | {} | {:.1} | {} | {} | {} |",
                 rs[0].frames.len(),
                 summary(&ms, |v| format!("{v:.1}")),
                 summary(&rays, |v| format!("{v:.0}")),
-                summary(&rays.iter().map(|v| v.map(|v| v / px)).collect::<Vec<_>>(), |v| format!("{v:.1}")),
+                summary(&rays.iter().map(|v| v.map(|v| v / px)).collect::<Vec<_>>(), |v| format!(
+                    "{v:.1}"
+                )),
                 rs[0].memory_bytes as f64 / (1 << 20) as f64,
                 rs[0].overshading.map_or("—".into(), |o| format!("{o:.2}")),
                 summary(&per(&|x| x.warmup_ms), |v| format!("{v:.0}")),
@@ -214,7 +256,11 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         }
         // Errors per region.
         let metric = if r.dynamic { "relmse" } else { "relmse_accum" };
-        let what = if r.dynamic { "mean per-frame relMSE (frames 1…)" } else { "relMSE of the accumulated image after the last frame" };
+        let what = if r.dynamic {
+            "mean per-frame relMSE (frames 1…)"
+        } else {
+            "relMSE of the accumulated image after the last frame"
+        };
         let _ = writeln!(s, "{what}, per region:\n");
         let _ = writeln!(s, "| method | all | disoccluded | seams | rest | FLIP all |");
         let _ = writeln!(s, "|---|---|---|---|---|---|");
@@ -223,7 +269,12 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             let value = |region: Region, m: &str| -> Vec<Option<f64>> {
                 rs.iter()
                     .map(|x| {
-                        let v: Vec<f64> = x.series(region, m).into_iter().skip(if r.dynamic { 1 } else { 0 }).flatten().collect();
+                        let v: Vec<f64> = x
+                            .series(region, m)
+                            .into_iter()
+                            .skip(if r.dynamic { 1 } else { 0 })
+                            .flatten()
+                            .collect();
                         if r.dynamic {
                             (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
                         } else {
@@ -249,15 +300,22 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             // comparison at equal cost is error × cost per frame (for noise that falls as 1/cost,
             // the same at any sample count; lower is better).
             let _ = writeln!(s, "Equal cost per frame: mean per-frame relMSE (all pixels) × cost per frame (lower is better):\n");
-            let _ = writeln!(s, "| method | relMSE × ms | relMSE × rays | disoccluded relMSE × ms |");
+            let _ =
+                writeln!(s, "| method | relMSE × ms | relMSE × rays | disoccluded relMSE × ms |");
             let _ = writeln!(s, "|---|---|---|---|");
             for l in &ls {
                 let rs = runs_of(r, l);
                 let product = |region: Region, rays: bool| -> Vec<Option<f64>> {
                     rs.iter()
                         .map(|x| {
-                            let v: Vec<f64> = x.series(region, "relmse").into_iter().skip(1).flatten().collect();
-                            let cost = x.frames.iter().map(|f| if rays { f.rays as f64 } else { f.ms }).sum::<f64>() / x.frames.len() as f64;
+                            let v: Vec<f64> =
+                                x.series(region, "relmse").into_iter().skip(1).flatten().collect();
+                            let cost = x
+                                .frames
+                                .iter()
+                                .map(|f| if rays { f.rays as f64 } else { f.ms })
+                                .sum::<f64>()
+                                / x.frames.len() as f64;
                             (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64 * cost)
                         })
                         .collect()
@@ -281,26 +339,77 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                     } else {
                         // Fractions of the shortest run (every method runs about as long: see
                         // `run_suite`), so every method has a value at every budget.
-                        let shortest = r.runs.iter().map(|x| curve(x, rays).last().map_or(0.0, |c| c.0)).fold(f64::MAX, f64::min);
+                        let shortest = r
+                            .runs
+                            .iter()
+                            .map(|x| curve(x, rays).last().map_or(0.0, |c| c.0))
+                            .fold(f64::MAX, f64::min);
                         [0.125, 0.25, 0.5, 1.0].iter().map(|f| f * shortest).collect()
                     }
                 };
-                let _ = writeln!(s, "Equal {}: accumulated relMSE (all pixels) at a budget of cumulative {unit}:\n", if rays { "rays" } else { "time" });
-                let _ = writeln!(s, "| method | {} |", budgets.iter().map(|b| if rays { format!("{b:.3e} rays") } else { format!("{} ms", sig(*b)) }).collect::<Vec<_>>().join(" | "));
+                let _ = writeln!(
+                    s,
+                    "Equal {}: accumulated relMSE (all pixels) at a budget of cumulative {unit}:\n",
+                    if rays { "rays" } else { "time" }
+                );
+                let _ = writeln!(
+                    s,
+                    "| method | {} |",
+                    budgets
+                        .iter()
+                        .map(|b| if rays {
+                            format!("{b:.3e} rays")
+                        } else {
+                            format!("{} ms", sig(*b))
+                        })
+                        .collect::<Vec<_>>()
+                        .join(" | ")
+                );
                 let _ = writeln!(s, "|---|{}", "---|".repeat(budgets.len()));
                 for l in &ls {
-                    let cells: Vec<String> = budgets.iter().map(|&b| summary(&runs_of(r, l).iter().map(|x| error_at(&curve(x, rays), b)).collect::<Vec<_>>(), e)).collect();
+                    let cells: Vec<String> = budgets
+                        .iter()
+                        .map(|&b| {
+                            summary(
+                                &runs_of(r, l)
+                                    .iter()
+                                    .map(|x| error_at(&curve(x, rays), b))
+                                    .collect::<Vec<_>>(),
+                                e,
+                            )
+                        })
+                        .collect();
                     let _ = writeln!(s, "| {l} | {} |", cells.join(" | "));
                 }
                 let _ = writeln!(s);
-                let _ = writeln!(s, "Cumulative {unit} to reach a relMSE threshold (— : not within the run):\n");
-                let _ = writeln!(s, "| method | {} |", suite.thresholds.iter().map(|t| format!("≤ {t}")).collect::<Vec<_>>().join(" | "));
+                let _ = writeln!(
+                    s,
+                    "Cumulative {unit} to reach a relMSE threshold (— : not within the run):\n"
+                );
+                let _ = writeln!(
+                    s,
+                    "| method | {} |",
+                    suite
+                        .thresholds
+                        .iter()
+                        .map(|t| format!("≤ {t}"))
+                        .collect::<Vec<_>>()
+                        .join(" | ")
+                );
                 let _ = writeln!(s, "|---|{}", "---|".repeat(suite.thresholds.len()));
                 for l in &ls {
                     let cells: Vec<String> = suite
                         .thresholds
                         .iter()
-                        .map(|&t| summary(&runs_of(r, l).iter().map(|x| cost_to_reach(&curve(x, rays), t)).collect::<Vec<_>>(), |v| if rays { format!("{v:.3e}") } else { format!("{v:.0}") }))
+                        .map(|&t| {
+                            summary(
+                                &runs_of(r, l)
+                                    .iter()
+                                    .map(|x| cost_to_reach(&curve(x, rays), t))
+                                    .collect::<Vec<_>>(),
+                                |v| if rays { format!("{v:.3e}") } else { format!("{v:.0}") },
+                            )
+                        })
                         .collect();
                     let _ = writeln!(s, "| {l} | {} |", cells.join(" | "));
                 }
@@ -312,7 +421,11 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             .filter(|(m, _)| worst_window(m, r.size).is_some())
             .map(|(_, n)| format!("`{}_strip_{n}.png`", r.name))
             .collect();
-        let strips = if strips.is_empty() { "none (no disoccluded or seam pixel)".to_string() } else { strips.join(", ") };
+        let strips = if strips.is_empty() {
+            "none (no disoccluded or seam pixel)".to_string()
+        } else {
+            strips.join(", ")
+        };
         let _ = writeln!(s, "Plots: {}. Strips of the worst window (reference, then each method, first seed): {strips}.\n", plot_names(r).join(", "));
     }
     s
@@ -322,15 +435,37 @@ fn plot_names(r: &SceneResult) -> Vec<String> {
     if r.dynamic {
         vec![format!("`{}_error_per_frame.svg`", r.name), format!("`{}_regions.svg`", r.name)]
     } else {
-        vec![format!("`{}_error_vs_time.svg`", r.name), format!("`{}_error_vs_rays.svg`", r.name), format!("`{}_regions.svg`", r.name)]
+        vec![
+            format!("`{}_error_vs_time.svg`", r.name),
+            format!("`{}_error_vs_rays.svg`", r.name),
+            format!("`{}_regions.svg`", r.name),
+        ]
     }
 }
 
-const COLORS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44), RGBColor(214, 39, 40), RGBColor(148, 103, 189), RGBColor(140, 86, 75)];
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
 
 /// A log-log (or, for `log_x` false, lin-log) line plot of one curve per method.
-fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[(String, Vec<(f64, f64)>)], log_x: bool) -> Result<()> {
-    let pts: Vec<(f64, f64)> = series.iter().flat_map(|(_, c)| c.iter().copied()).filter(|&(x, y)| x > 0.0 && y > 0.0).collect();
+fn line_plot(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    log_x: bool,
+) -> Result<()> {
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|(_, c)| c.iter().copied())
+        .filter(|&(x, y)| x > 0.0 && y > 0.0)
+        .collect();
     if pts.is_empty() {
         return Ok(());
     }
@@ -348,17 +483,29 @@ fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[(
             for (k, (name, c)) in series.iter().enumerate() {
                 let color = COLORS[k % COLORS.len()];
                 chart
-                    .draw_series(LineSeries::new(c.iter().copied().filter(|&(x, y)| x > 0.0 && y > 0.0), color.stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        c.iter().copied().filter(|&(x, y)| x > 0.0 && y > 0.0),
+                        color.stroke_width(2),
+                    ))
                     .map_err(|e| err(&e))?
                     .label(name.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
             }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| err(&e))?;
         }};
     }
     let ys = (y0 * 0.8)..(y1 * 1.25);
     if log_x {
-        draw!(b.build_cartesian_2d(((x0 * 0.9)..(x1 * 1.1)).log_scale(), ys.log_scale()).map_err(|e| err(&e))?);
+        draw!(b
+            .build_cartesian_2d(((x0 * 0.9)..(x1 * 1.1)).log_scale(), ys.log_scale())
+            .map_err(|e| err(&e))?);
     } else {
         draw!(b.build_cartesian_2d(x0..x1.max(x0 + 1.0), ys.log_scale()).map_err(|e| err(&e))?);
     }
@@ -367,7 +514,12 @@ fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[(
 }
 
 /// Grouped bars: per region, one bar per method (log scale).
-fn region_bars(path: &Path, title: &str, methods: &[String], values: &[[Option<f64>; 4]]) -> Result<()> {
+fn region_bars(
+    path: &Path,
+    title: &str,
+    methods: &[String],
+    values: &[[Option<f64>; 4]],
+) -> Result<()> {
     let all: Vec<f64> = values.iter().flatten().flatten().copied().filter(|v| *v > 0.0).collect();
     if all.is_empty() {
         return Ok(());
@@ -389,7 +541,13 @@ fn region_bars(path: &Path, title: &str, methods: &[String], values: &[[Option<f
         .disable_x_mesh()
         .x_labels(9)
         // A label at each group's centre only.
-        .x_label_formatter(&|x| if (x.fract() - 0.5).abs() < 0.01 { Region::ALL.get(x.floor() as usize).map_or(String::new(), |r| r.name().to_string()) } else { String::new() })
+        .x_label_formatter(&|x| {
+            if (x.fract() - 0.5).abs() < 0.01 {
+                Region::ALL.get(x.floor() as usize).map_or(String::new(), |r| r.name().to_string())
+            } else {
+                String::new()
+            }
+        })
         .x_desc("region")
         .y_desc("relMSE")
         .draw()
@@ -400,9 +558,18 @@ fn region_bars(path: &Path, title: &str, methods: &[String], values: &[[Option<f
             let x0 = g as f64 + 0.1 + 0.8 * k as f64 / n;
             Rectangle::new([(x0, lo * 0.5), (x0 + 0.8 / n, v)], color.filled())
         });
-        chart.draw_series(bars).map_err(|e| err(&e))?.label(m.clone()).legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+        chart
+            .draw_series(bars)
+            .map_err(|e| err(&e))?
+            .label(m.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
@@ -411,10 +578,15 @@ fn region_bars(path: &Path, title: &str, methods: &[String], values: &[[Option<f
 fn mean_curve(runs: &[&Run], f: impl Fn(&Run) -> Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     let curves: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| f(r)).collect();
     let n = curves.iter().map(Vec::len).min().unwrap_or(0);
-    (0..n).map(|i| {
-        let k = curves.len() as f64;
-        (curves.iter().map(|c| c[i].0).sum::<f64>() / k, curves.iter().map(|c| c[i].1).sum::<f64>() / k)
-    }).collect()
+    (0..n)
+        .map(|i| {
+            let k = curves.len() as f64;
+            (
+                curves.iter().map(|c| c[i].0).sum::<f64>() / k,
+                curves.iter().map(|c| c[i].1).sum::<f64>() / k,
+            )
+        })
+        .collect()
 }
 
 /// The square window (a quarter of the image's shorter side) holding most pixels of `mask`.
@@ -423,7 +595,10 @@ fn worst_window(mask: &[bool], (w, h): (u32, u32)) -> Option<(u32, u32, u32)> {
     let mut best = (0usize, 0u32, 0u32);
     for y in (0..=h.saturating_sub(side)).step_by((side / 4).max(1) as usize) {
         for x in (0..=w.saturating_sub(side)).step_by((side / 4).max(1) as usize) {
-            let n = (y..y + side).flat_map(|yy| (x..x + side).map(move |xx| (yy * w + xx) as usize)).filter(|&i| mask[i]).count();
+            let n = (y..y + side)
+                .flat_map(|yy| (x..x + side).map(move |xx| (yy * w + xx) as usize))
+                .filter(|&i| mask[i])
+                .count();
             if n > best.0 {
                 best = (n, x, y);
             }
@@ -461,16 +636,53 @@ fn strip(path: &Path, r: &SceneResult, window: (u32, u32, u32), exposure: f32) -
 /// plots (`.svg`), strips (`.png`), `{scene}_reference.exr` and `{scene}_{method}.exr`.
 pub fn write(dir: &Path, suite: &Suite, results: &[SceneResult], device: &str) -> Result<()> {
     shadel_engine::atomic_file::write(&dir.join("results.csv"), csv(results).as_bytes())?;
-    shadel_engine::atomic_file::write(&dir.join("report.md"), markdown(suite, results, device).as_bytes())?;
+    shadel_engine::atomic_file::write(
+        &dir.join("report.md"),
+        markdown(suite, results, device).as_bytes(),
+    )?;
     for r in results {
         let ls = labels(r);
         if r.dynamic {
-            let series: Vec<(String, Vec<(f64, f64)>)> = ls.iter().map(|l| (l.clone(), mean_curve(&runs_of(r, l), |x| x.series(Region::All, "relmse").iter().enumerate().filter_map(|(f, e)| e.map(|e| (f as f64, e))).collect()))).collect();
-            line_plot(&dir.join(format!("{}_error_per_frame.svg", r.name)), &format!("{}: relMSE per frame", r.name), "frame", "relMSE (all pixels)", &series, false)?;
+            let series: Vec<(String, Vec<(f64, f64)>)> = ls
+                .iter()
+                .map(|l| {
+                    (
+                        l.clone(),
+                        mean_curve(&runs_of(r, l), |x| {
+                            x.series(Region::All, "relmse")
+                                .iter()
+                                .enumerate()
+                                .filter_map(|(f, e)| e.map(|e| (f as f64, e)))
+                                .collect()
+                        }),
+                    )
+                })
+                .collect();
+            line_plot(
+                &dir.join(format!("{}_error_per_frame.svg", r.name)),
+                &format!("{}: relMSE per frame", r.name),
+                "frame",
+                "relMSE (all pixels)",
+                &series,
+                false,
+            )?;
         } else {
-            for (rays, file, x) in [(false, "error_vs_time", "cumulative GPU ms"), (true, "error_vs_rays", "cumulative rays")] {
-                let series: Vec<(String, Vec<(f64, f64)>)> = ls.iter().map(|l| (l.clone(), mean_curve(&runs_of(r, l), |x| curve(x, rays)))).collect();
-                line_plot(&dir.join(format!("{}_{file}.svg", r.name)), &format!("{}: accumulated relMSE", r.name), x, "relMSE (all pixels)", &series, true)?;
+            for (rays, file, x) in [
+                (false, "error_vs_time", "cumulative GPU ms"),
+                (true, "error_vs_rays", "cumulative rays"),
+            ] {
+                let series: Vec<(String, Vec<(f64, f64)>)> = ls
+                    .iter()
+                    .map(|l| (l.clone(), mean_curve(&runs_of(r, l), |x| curve(x, rays))))
+                    .collect();
+                line_plot(
+                    &dir.join(format!("{}_{file}.svg", r.name)),
+                    &format!("{}: accumulated relMSE", r.name),
+                    x,
+                    "relMSE (all pixels)",
+                    &series,
+                    true,
+                )?;
             }
         }
         let metric = if r.dynamic { "relmse" } else { "relmse_accum" };
@@ -479,18 +691,37 @@ pub fn write(dir: &Path, suite: &Suite, results: &[SceneResult], device: &str) -
             .map(|l| {
                 let rs = runs_of(r, l);
                 Region::ALL.map(|region| {
-                    let v: Vec<f64> = rs.iter().filter_map(|x| x.series(region, metric).into_iter().skip(r.dynamic as usize).flatten().last()).collect();
+                    let v: Vec<f64> = rs
+                        .iter()
+                        .filter_map(|x| {
+                            x.series(region, metric)
+                                .into_iter()
+                                .skip(r.dynamic as usize)
+                                .flatten()
+                                .last()
+                        })
+                        .collect();
                     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
                 })
             })
             .collect();
-        region_bars(&dir.join(format!("{}_regions.svg", r.name)), &format!("{}: relMSE per region (last frame)", r.name), &ls, &values)?;
+        region_bars(
+            &dir.join(format!("{}_regions.svg", r.name)),
+            &format!("{}: relMSE per region (last frame)", r.name),
+            &ls,
+            &values,
+        )?;
         for (mask, name) in [(&r.disoccluded, "disoccluded"), (&r.seams, "seams")] {
             if let Some(win) = worst_window(mask, r.size) {
                 strip(&dir.join(format!("{}_strip_{name}.png", r.name)), r, win, suite.exposure)?;
             }
         }
-        write_exr(&dir.join(format!("{}_reference.exr", r.name)), r.size.0, r.size.1, &r.reference)?;
+        write_exr(
+            &dir.join(format!("{}_reference.exr", r.name)),
+            r.size.0,
+            r.size.1,
+            &r.reference,
+        )?;
         for l in &ls {
             write_exr(&image_path(dir, &r.name, l), r.size.0, r.size.1, &runs_of(r, l)[0].image)?;
         }

@@ -55,11 +55,14 @@ impl Run {
     /// Cumulative GPU ms and rays after each frame.
     pub fn cumulative(&self) -> Vec<(f64, f64)> {
         let (mut t, mut r) = (0.0, 0.0);
-        self.frames.iter().map(|f| {
-            t += f.ms;
-            r += f.rays as f64;
-            (t, r)
-        }).collect()
+        self.frames
+            .iter()
+            .map(|f| {
+                t += f.ms;
+                r += f.rays as f64;
+                (t, r)
+            })
+            .collect()
     }
 
     /// The front's and the draw's shares of the frame time over the steady frames (the first
@@ -67,12 +70,23 @@ impl Run {
     pub fn front_share(&self) -> (f64, f64) {
         let steady = &self.frames[(self.frames.len() > 1) as usize..];
         let ms: f64 = steady.iter().map(|f| f.ms).sum::<f64>().max(1e-9);
-        (steady.iter().map(|f| f.front_ms).sum::<f64>() / ms, steady.iter().map(|f| f.draw_ms).sum::<f64>() / ms)
+        (
+            steady.iter().map(|f| f.front_ms).sum::<f64>() / ms,
+            steady.iter().map(|f| f.draw_ms).sum::<f64>() / ms,
+        )
     }
 
     /// `metric` in `region` per frame (None where the region was empty).
     pub fn series(&self, region: Region, metric: &str) -> Vec<Option<f64>> {
-        self.frames.iter().map(|f| f.errors.iter().find(|((r, m), _)| *r == region.name() && *m == metric).map(|(_, v)| *v)).collect()
+        self.frames
+            .iter()
+            .map(|f| {
+                f.errors
+                    .iter()
+                    .find(|((r, m), _)| *r == region.name() && *m == metric)
+                    .map(|(_, v)| *v)
+            })
+            .collect()
     }
 }
 
@@ -101,7 +115,9 @@ pub fn cache_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("SHADEL_CACHE_DIR") {
         return PathBuf::from(d);
     }
-    let base = std::env::var_os("XDG_CACHE_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")));
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")));
     base.unwrap_or_else(std::env::temp_dir).join("shadel")
 }
 
@@ -109,7 +125,12 @@ pub fn cache_dir() -> PathBuf {
 /// `progress(rows_done, rows)`, and stored in the cache). With `use_cache` false it is always
 /// rendered. An entry is used only when it decodes to an image of the right size with finite
 /// pixels; a truncated or foreign one is reported and rendered again.
-pub fn reference(scene: &Scene, settings: &PathSettings, use_cache: bool, progress: &(dyn Fn(u32, u32) + Sync)) -> Result<(Vec<[f32; 4]>, Option<PathBuf>)> {
+pub fn reference(
+    scene: &Scene,
+    settings: &PathSettings,
+    use_cache: bool,
+    progress: &(dyn Fn(u32, u32) + Sync),
+) -> Result<(Vec<[f32; 4]>, Option<PathBuf>)> {
     let cached = cache_dir().join(format!("reference-{:016x}.exr", cache_key(scene, settings)));
     if use_cache && cached.exists() {
         let (width, height) = (settings.width, settings.height);
@@ -120,7 +141,9 @@ pub fn reference(scene: &Scene, settings: &PathSettings, use_cache: bool, progre
             Ok(px)
         }) {
             Ok(image) => return Ok((image, Some(cached))),
-            Err(e) => log::warn!("{}: damaged cache entry ({e:#}); rendering again", cached.display()),
+            Err(e) => {
+                log::warn!("{}: damaged cache entry ({e:#}); rendering again", cached.display())
+            }
         }
     }
     let image = render_path(scene, settings, progress);
@@ -136,12 +159,21 @@ pub type Progress<'a> = &'a mut dyn FnMut(u64, u64, &str);
 
 /// Runs every scene, method and seed of `suite` on `ctx`.
 pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<Vec<SceneResult>> {
-    let total: u64 = suite.scenes.iter().map(|s| (s.frames.unwrap_or(suite.frames) as u64) * (1 + (suite.methods.len() * suite.seeds.len()) as u64)).sum();
+    let total: u64 = suite
+        .scenes
+        .iter()
+        .map(|s| {
+            (s.frames.unwrap_or(suite.frames) as u64)
+                * (1 + (suite.methods.len() * suite.seeds.len()) as u64)
+        })
+        .sum();
     let mut done = 0u64;
     let mut results = Vec::new();
     for entry in &suite.scenes {
-        let scene = Scene::load(&entry.path).with_context(|| format!("suite {}", suite.path.display()))?;
-        let name = entry.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let scene =
+            Scene::load(&entry.path).with_context(|| format!("suite {}", suite.path.display()))?;
+        let name =
+            entry.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let frames = entry.frames.unwrap_or(suite.frames);
         let size = entry.size.map_or(suite.size, |s| (s[0], s[1]));
         let dynamic = scene.is_dynamic();
@@ -149,7 +181,8 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         // The seam mask is os-uv's, whatever methods run: its layout at the suite's settings.
         let vt = shadel_engine::os_htex::OsHtexOptions::default();
         let htex = htex_layout_for(&scene, &vt).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-        let uv = UvLayout::build(&scene, &htex, &UvLayoutOptions::default(), |_, _| {}).with_context(|| format!("{name}: the UV layout of the seam mask"))?;
+        let uv = UvLayout::build(&scene, &htex, &UvLayoutOptions::default(), |_, _| {})
+            .with_context(|| format!("{name}: the UV layout of the seam mask"))?;
         // References and masks per frame (one reference for a static scene).
         let mut refs: Vec<Vec<[f32; 4]>> = Vec::new();
         let mut disocc: Vec<Vec<bool>> = Vec::new();
@@ -159,14 +192,25 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         for f in 0..if dynamic { frames } else { 1 } {
             progress(done, total, &format!("{name}: reference and masks, frame {f}"));
             if f == 0 || dynamic {
-                let settings = PathSettings { width: size.0, height: size.1, spp: suite.reference_spp, bounces, seed: 1, frame: f };
+                let settings = PathSettings {
+                    width: size.0,
+                    height: size.1,
+                    spp: suite.reference_spp,
+                    bounces,
+                    seed: 1,
+                    frame: f,
+                };
                 refs.push(reference(&scene, &settings, true, &|_, _| {})?.0);
             }
             let cpu = CpuScene::at_frame(&scene, f);
             let hits = masks::primary_hits(&scene, f, size, &cpu);
             let covered = hits.iter().filter(|h| h.is_hit()).count().max(1) as f64;
             // Frame 0 has no previous frame (`disocclusion` does not trace then).
-            let d = if dynamic { masks::disocclusion(&scene, f, size, &hits, previous.as_ref().unwrap_or(&cpu)) } else { vec![false; hits.len()] };
+            let d = if dynamic {
+                masks::disocclusion(&scene, f, size, &hits, previous.as_ref().unwrap_or(&cpu))
+            } else {
+                vec![false; hits.len()]
+            };
             let s = masks::seams(&scene, &uv, f, size, &hits, &vt);
             let n = if dynamic { frames as f64 } else { 1.0 };
             d_share += d.iter().filter(|&&x| x).count() as f64 / covered / n;
@@ -186,7 +230,10 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
             let mut probers = Vec::new();
             for m in &suite.methods {
                 let options = m.options(&scene, size, 4, Some(bounces), suite.seeds[0])?;
-                probers.push(Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?);
+                probers.push(
+                    Renderer::new(ctx, &scene, &options)
+                        .with_context(|| format!("{name}: {}", m.label()))?,
+                );
             }
             let mut probes = vec![(0.0f64, 0.0f64); probers.len()];
             for f in 0..4 {
@@ -200,9 +247,11 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                 }
             }
             drop(probers);
-            let (max_ms, max_rays) = probes.iter().fold((0.0f64, 0.0f64), |(t, r), p| (t.max(p.0), r.max(p.1)));
+            let (max_ms, max_rays) =
+                probes.iter().fold((0.0f64, 0.0f64), |(t, r), p| (t.max(p.0), r.max(p.1)));
             for (k, p) in probes.iter().enumerate() {
-                let need = (frames as f64 * max_ms / p.0.max(1e-6)).max(frames as f64 * max_rays / p.1.max(1.0));
+                let need = (frames as f64 * max_ms / p.0.max(1e-6))
+                    .max(frames as f64 * max_rays / p.1.max(1.0));
                 frame_counts[k] = (need.ceil() as u32).clamp(frames, 64 * frames);
             }
         }
@@ -220,8 +269,17 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                     options.os_uv.layout = Some(uv.clone());
                 }
                 options.os_htex.layout = Some(htex.clone());
-                let renderer = Renderer::new(ctx, &scene, &options).with_context(|| format!("{name}: {}", m.label()))?;
-                live.push(Live { renderer, frames, records: Vec::with_capacity(frames as usize), accum: vec![[0.0f32; 4]; (size.0 * size.1) as usize], warmup_ms: 0.0, last_image: Vec::new(), overshading: None });
+                let renderer = Renderer::new(ctx, &scene, &options)
+                    .with_context(|| format!("{name}: {}", m.label()))?;
+                live.push(Live {
+                    renderer,
+                    frames,
+                    records: Vec::with_capacity(frames as usize),
+                    accum: vec![[0.0f32; 4]; (size.0 * size.1) as usize],
+                    warmup_ms: 0.0,
+                    last_image: Vec::new(),
+                    overshading: None,
+                });
             }
             let most = frame_counts.iter().copied().max().unwrap_or(0);
             for f in 0..most {
@@ -234,7 +292,14 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                     }
                     let out = l.renderer.render_frame()?;
                     let i = if dynamic { f as usize } else { 0 };
-                    l.record(f, out, (&refs[i], &disocc[i], &seams[i]), size, suite.exposure, dynamic);
+                    l.record(
+                        f,
+                        out,
+                        (&refs[i], &disocc[i], &seams[i]),
+                        size,
+                        suite.exposure,
+                        dynamic,
+                    );
                     done += 1;
                 }
             }
@@ -244,10 +309,25 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                 let steady: Vec<f64> = l.records.iter().skip(1).map(|r| r.ms).collect();
                 l.records[0].ms = steady.iter().sum::<f64>() / steady.len().max(1) as f64;
                 let memory = l.renderer.memory();
-                let memory_bytes = memory.graph.iter().map(|(_, b)| b).sum::<u64>() + memory.scene.acceleration + memory.scene.geometry + memory.scene.textures + memory.scene.htex + memory.scene.uv;
-                ctx.canary().check().with_context(|| format!("{name}: {} seed {seed}", m.label()))?;
+                let memory_bytes = memory.graph.iter().map(|(_, b)| b).sum::<u64>()
+                    + memory.scene.acceleration
+                    + memory.scene.geometry
+                    + memory.scene.textures
+                    + memory.scene.htex
+                    + memory.scene.uv;
+                ctx.canary()
+                    .check()
+                    .with_context(|| format!("{name}: {} seed {seed}", m.label()))?;
                 let image = if dynamic { l.last_image } else { l.accum };
-                runs_by_method[k].push(Run { label: m.label(), seed, frames: l.records, warmup_ms: l.warmup_ms, memory_bytes, overshading: l.overshading, image });
+                runs_by_method[k].push(Run {
+                    label: m.label(),
+                    seed,
+                    frames: l.records,
+                    warmup_ms: l.warmup_ms,
+                    memory_bytes,
+                    overshading: l.overshading,
+                    image,
+                });
             }
         }
         let runs: Vec<Run> = runs_by_method.into_iter().flatten().collect();
@@ -284,7 +364,15 @@ struct Live {
 impl Live {
     /// Records frame `f`'s cost and its error per region against `(reference, disoccluded,
     /// seams)`.
-    fn record(&mut self, f: u32, out: shadel_engine::render::FrameOutput, (reference, d, s): (&[[f32; 4]], &[bool], &[bool]), size: (u32, u32), exposure: f32, dynamic: bool) {
+    fn record(
+        &mut self,
+        f: u32,
+        out: shadel_engine::render::FrameOutput,
+        (reference, d, s): (&[[f32; 4]], &[bool], &[bool]),
+        size: (u32, u32),
+        exposure: f32,
+        dynamic: bool,
+    ) {
         for (a, p) in self.accum.iter_mut().zip(&out.image) {
             for c in 0..4 {
                 a[c] += (p[c] - a[c]) / (f + 1) as f32;
@@ -293,7 +381,13 @@ impl Live {
         use shadel_engine::method::{DRAW_PHASE, FRONT_PHASE};
         let draw_ms = out.timings.phase_ms(DRAW_PHASE);
         let front_ms = draw_ms + out.timings.phase_ms(FRONT_PHASE);
-        let mut rec = FrameRecord { ms: out.timings.total_ms, front_ms, draw_ms, rays: out.stats.rays as u64, ..Default::default() };
+        let mut rec = FrameRecord {
+            ms: out.timings.total_ms,
+            front_ms,
+            draw_ms,
+            rays: out.stats.rays as u64,
+            ..Default::default()
+        };
         if f == 0 {
             self.warmup_ms = out.timings.total_ms;
         }

@@ -105,9 +105,14 @@ impl TryFrom<toml::Table> for MethodEntry {
             Some(v) => return Err(format!("label {v}: expected a string")),
         };
         if let Some(key) = ["size", "frames", "seed"].into_iter().find(|k| t.contains_key(*k)) {
-            return Err(format!("method `{}`: `{key}` is set for the whole suite (or per scene), not per method", label.as_deref().unwrap_or(method.name())));
+            return Err(format!(
+                "method `{}`: `{key}` is set for the whole suite (or per scene), not per method",
+                label.as_deref().unwrap_or(method.name())
+            ));
         }
-        let options = toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| format!("method `{}`: {}", label.as_deref().unwrap_or(method.name()), e.message()))?;
+        let options = toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| {
+            format!("method `{}`: {}", label.as_deref().unwrap_or(method.name()), e.message())
+        })?;
         Ok(MethodEntry { method, label, options })
     }
 }
@@ -118,12 +123,27 @@ impl MethodEntry {
     }
 
     /// The render options of this method on `scene`.
-    pub fn options(&self, scene: &Scene, (width, height): (u32, u32), frames: u32, bounces: Option<u32>, seed: u32) -> Result<RenderOptions> {
-        let mut o = RenderOptions { width, height, frames, seed, ..RenderOptions::for_scene(scene, self.method) };
+    pub fn options(
+        &self,
+        scene: &Scene,
+        (width, height): (u32, u32),
+        frames: u32,
+        bounces: Option<u32>,
+        seed: u32,
+    ) -> Result<RenderOptions> {
+        let mut o = RenderOptions {
+            width,
+            height,
+            frames,
+            seed,
+            ..RenderOptions::for_scene(scene, self.method)
+        };
         if let Some(b) = bounces {
             o.bounces = b;
         }
-        self.options.apply(&mut o).map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
+        self.options
+            .apply(&mut o)
+            .map_err(|e| anyhow::anyhow!("method `{}`: {e}", self.label()))?;
         Ok(o)
     }
 }
@@ -155,19 +175,27 @@ pub struct Suite {
 impl Suite {
     /// Reads `path`; `quick` applies its `[quick]` table.
     pub fn load(path: &Path, quick: bool) -> Result<Suite> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
         let f: SuiteFile = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let mut scenes: Vec<SceneEntry> = f.scene.iter().map(|s| SceneEntry { path: dir.join(&s.path), ..s.clone() }).collect();
-        let (mut size, mut frames, mut seeds, mut spp) = (f.size, f.frames, f.seeds, f.reference_spp);
+        let mut scenes: Vec<SceneEntry> =
+            f.scene.iter().map(|s| SceneEntry { path: dir.join(&s.path), ..s.clone() }).collect();
+        let (mut size, mut frames, mut seeds, mut spp) =
+            (f.size, f.frames, f.seeds, f.reference_spp);
         if quick {
-            let q = f.quick.as_ref().with_context(|| format!("{}: --quick needs a [quick] table", path.display()))?;
+            let q = f
+                .quick
+                .as_ref()
+                .with_context(|| format!("{}: --quick needs a [quick] table", path.display()))?;
             size = q.size.unwrap_or(size);
             frames = q.frames.unwrap_or(frames);
             seeds = q.seeds.clone().unwrap_or(seeds);
             spp = q.reference_spp.unwrap_or(spp);
             if let Some(names) = &q.scenes {
-                scenes.retain(|s| names.iter().any(|n| s.path.file_stem().is_some_and(|f| f == n.as_str())));
+                scenes.retain(|s| {
+                    names.iter().any(|n| s.path.file_stem().is_some_and(|f| f == n.as_str()))
+                });
                 for s in scenes.iter_mut() {
                     s.frames = None;
                     s.size = None;
@@ -175,23 +203,37 @@ impl Suite {
             }
         }
         let what = |m: &str| format!("{}: {m}", path.display());
-        if size[0] == 0 || size[1] == 0 || frames < 2 || seeds.is_empty() || spp == 0 || scenes.is_empty() || f.method.is_empty() {
-            bail!(what("needs a size, at least 2 frames, a seed, a reference spp, a scene and a method"));
+        if size[0] == 0
+            || size[1] == 0
+            || frames < 2
+            || seeds.is_empty()
+            || spp == 0
+            || scenes.is_empty()
+            || f.method.is_empty()
+        {
+            bail!(what(
+                "needs a size, at least 2 frames, a seed, a reference spp, a scene and a method"
+            ));
         }
         if !(f.exposure.is_finite() && f.exposure > 0.0) {
             bail!(what("exposure must be positive"));
         }
         let mut labels: Vec<String> = f.method.iter().map(|m| m.label()).collect();
         // Labels name output files and CSV rows.
-        if let Some(bad) = labels.iter().find(|l| l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))) {
-            bail!(what(&format!("method label {bad:?}: use letters, digits, '-', '_' and '.' only")));
+        if let Some(bad) = labels.iter().find(|l| {
+            l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        }) {
+            bail!(what(&format!(
+                "method label {bad:?}: use letters, digits, '-', '_' and '.' only"
+            )));
         }
         labels.sort();
         labels.dedup();
         if labels.len() != f.method.len() {
             bail!(what("two methods share a label; give one a `label`"));
         }
-        let thresholds = if f.thresholds.is_empty() { vec![0.1, 0.03, 0.01, 0.003] } else { f.thresholds };
+        let thresholds =
+            if f.thresholds.is_empty() { vec![0.1, 0.03, 0.01, 0.003] } else { f.thresholds };
         Ok(Suite {
             path: path.into(),
             size: (size[0], size[1]),

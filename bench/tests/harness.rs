@@ -19,7 +19,8 @@ fn repo(p: &str) -> PathBuf {
 }
 
 fn gpu() -> GpuContext {
-    GpuContext::new(&GpuConfig { validation: true, ..GpuConfig::from_env() }).expect("a Vulkan device (run scripts/setup.sh)")
+    GpuContext::new(&GpuConfig { validation: true, ..GpuConfig::from_env() })
+        .expect("a Vulkan device (run scripts/setup.sh)")
 }
 
 /// `--quick` on the default suite: every (scene, method, seed) has rows for every frame, the
@@ -42,7 +43,11 @@ fn quick_suite_writes_a_consistent_report() {
     assert_eq!(lines.next(), Some(CSV_HEADER));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     let regions = ["all", "disoccluded", "seams", "rest"];
-    let metrics: Vec<&str> = METRICS.iter().copied().chain(["ms", "front_ms", "draw_ms", "rays", "cum_ms", "cum_rays"]).collect();
+    let metrics: Vec<&str> = METRICS
+        .iter()
+        .copied()
+        .chain(["ms", "front_ms", "draw_ms", "rays", "cum_ms", "cum_rays"])
+        .collect();
     for r in &rows {
         assert_eq!(r.len(), 7, "{r:?}");
         assert!(regions.contains(&r[4]) && metrics.contains(&r[5]), "{r:?}");
@@ -52,36 +57,96 @@ fn quick_suite_writes_a_consistent_report() {
         r[3].parse::<u32>().unwrap();
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    assert!(report.contains("| warm-up ms | warm-up / steady |"), "the cost table sets the first frame against the steady ones");
-    assert!(suite.methods.len() > 1 && report.contains("| method | frame pairs | ms / frame ratio | front ms ratio |"), "the methods are set against the first frame by frame");
+    assert!(
+        report.contains("| warm-up ms | warm-up / steady |"),
+        "the cost table sets the first frame against the steady ones"
+    );
+    assert!(
+        suite.methods.len() > 1
+            && report.contains("| method | frame pairs | ms / frame ratio | front ms ratio |"),
+        "the methods are set against the first frame by frame"
+    );
     for s in &results {
         assert!(report.contains(&format!("## {}", s.name)));
-        let first: Vec<&shadel_bench::run::Run> = s.runs.iter().filter(|r| r.label == s.runs[0].label).collect();
-        for other in s.runs.iter().filter(|r| r.label != s.runs[0].label && r.seed == s.runs[0].seed) {
-            let (pairs, ms, _) = shadel_bench::report::paired_ratios(&first, &s.runs.iter().filter(|r| r.label == other.label).collect::<Vec<_>>());
-            let want: usize = s.runs.iter().filter(|r| r.label == other.label).map(|o| first.iter().find(|b| b.seed == o.seed).map_or(0, |b| b.frames.len().min(o.frames.len()) - 1)).sum();
-            assert!(pairs == want && pairs > 0, "{} {}: {pairs} pairs, one per steady frame both ran ({want})", s.name, other.label);
-            assert!(ms.is_some_and(|m| m.is_finite() && m > 0.0), "{} {}: {ms:?}", s.name, other.label);
+        let first: Vec<&shadel_bench::run::Run> =
+            s.runs.iter().filter(|r| r.label == s.runs[0].label).collect();
+        for other in
+            s.runs.iter().filter(|r| r.label != s.runs[0].label && r.seed == s.runs[0].seed)
+        {
+            let (pairs, ms, _) = shadel_bench::report::paired_ratios(
+                &first,
+                &s.runs.iter().filter(|r| r.label == other.label).collect::<Vec<_>>(),
+            );
+            let want: usize = s
+                .runs
+                .iter()
+                .filter(|r| r.label == other.label)
+                .map(|o| {
+                    first
+                        .iter()
+                        .find(|b| b.seed == o.seed)
+                        .map_or(0, |b| b.frames.len().min(o.frames.len()) - 1)
+                })
+                .sum();
+            assert!(
+                pairs == want && pairs > 0,
+                "{} {}: {pairs} pairs, one per steady frame both ran ({want})",
+                s.name,
+                other.label
+            );
+            assert!(
+                ms.is_some_and(|m| m.is_finite() && m > 0.0),
+                "{} {}: {ms:?}",
+                s.name,
+                other.label
+            );
         }
         for run in &s.runs {
-            let mine: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == s.name && r[1] == run.label && r[2] == run.seed.to_string()).collect();
-            let frames: std::collections::BTreeSet<u32> = mine.iter().map(|r| r[3].parse().unwrap()).collect();
-            assert_eq!(frames.len(), run.frames.len(), "{} {} seed {}: a row set per frame", s.name, run.label, run.seed);
+            let mine: Vec<&Vec<&str>> = rows
+                .iter()
+                .filter(|r| r[0] == s.name && r[1] == run.label && r[2] == run.seed.to_string())
+                .collect();
+            let frames: std::collections::BTreeSet<u32> =
+                mine.iter().map(|r| r[3].parse().unwrap()).collect();
+            assert_eq!(
+                frames.len(),
+                run.frames.len(),
+                "{} {} seed {}: a row set per frame",
+                s.name,
+                run.label,
+                run.seed
+            );
             for region in ["all", "seams", "rest"] {
-                assert!(mine.iter().any(|r| r[4] == region && r[5] == "relmse"), "{} {}: region {region}", s.name, run.label);
+                assert!(
+                    mine.iter().any(|r| r[4] == region && r[5] == "relmse"),
+                    "{} {}: region {region}",
+                    s.name,
+                    run.label
+                );
             }
             if s.dynamic {
                 assert!(mine.iter().any(|r| r[4] == "disoccluded"), "{}: disoccluded rows", s.name);
             }
             // The first frame's own time, which the report sets against the steady mean.
-            assert!(run.warmup_ms.is_finite() && run.warmup_ms > 0.0, "{} {}: warm-up {} ms", s.name, run.label, run.warmup_ms);
+            assert!(
+                run.warmup_ms.is_finite() && run.warmup_ms > 0.0,
+                "{} {}: warm-up {} ms",
+                s.name,
+                run.label,
+                run.warmup_ms
+            );
             // The front: prez and the allocator for the object-space methods (and the draw where
             // they rasterize), the draw alone for ss-restir, nothing for the path tracer.
             let (front, draw) = run.front_share();
             match run.label.as_str() {
                 "pt" => assert_eq!((front, draw), (0.0, 0.0), "{}: pt has no front", s.name),
                 "ss-restir" => assert_eq!(front, draw, "{}: ss-restir's front is its draw", s.name),
-                _ => assert!(front > draw && front < 1.0, "{} {}: front {front}, draw {draw}", s.name, run.label),
+                _ => assert!(
+                    front > draw && front < 1.0,
+                    "{} {}: front {front}, draw {draw}",
+                    s.name,
+                    run.label
+                ),
             }
         }
         // Recompute from the EXRs: the first seed's final image against the saved reference.
@@ -91,13 +156,32 @@ fn quick_suite_writes_a_consistent_report() {
             let run = s.runs.iter().find(|r| r.label == label).unwrap();
             let last = run.frames.len() - 1;
             let metric = if s.dynamic { "relmse" } else { "relmse_accum" };
-            let row = rows.iter().find(|r| r[0] == s.name && r[1] == label && r[2] == run.seed.to_string() && r[3] == last.to_string() && r[4] == "all" && r[5] == metric).unwrap();
+            let row = rows
+                .iter()
+                .find(|r| {
+                    r[0] == s.name
+                        && r[1] == label
+                        && r[2] == run.seed.to_string()
+                        && r[3] == last.to_string()
+                        && r[4] == "all"
+                        && r[5] == metric
+                })
+                .unwrap();
             let csv_value: f64 = row[6].parse().unwrap();
             let recomputed = rel_mse(&image, &reference);
-            assert!((recomputed - csv_value).abs() <= 1e-6 * csv_value.max(1e-12), "{} {label}: CSV {csv_value}, from the EXRs {recomputed}", s.name);
+            assert!(
+                (recomputed - csv_value).abs() <= 1e-6 * csv_value.max(1e-12),
+                "{} {label}: CSV {csv_value}, from the EXRs {recomputed}",
+                s.name
+            );
         }
     }
-    for f in ["cornell_error_vs_time.svg", "cornell_error_vs_rays.svg", "moving_error_per_frame.svg", "moving_strip_disoccluded.png"] {
+    for f in [
+        "cornell_error_vs_time.svg",
+        "cornell_error_vs_rays.svg",
+        "moving_error_per_frame.svg",
+        "moving_strip_disoccluded.png",
+    ] {
         assert!(std::fs::metadata(dir.join(f)).is_ok_and(|m| m.len() > 100), "{f}");
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -112,7 +196,13 @@ fn disocclusion_mask_matches_its_cpu_twin() {
     for name in ["moving", "cornell-camera"] {
         let scene = Scene::load(repo(&format!("scenes/{name}.toml"))).unwrap();
         let size = (48, 48);
-        let o = RenderOptions { width: size.0, height: size.1, bounces: 0, samples: 1, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
+        let o = RenderOptions {
+            width: size.0,
+            height: size.1,
+            bounces: 0,
+            samples: 1,
+            ..RenderOptions::for_scene(&scene, Method::OsHtex)
+        };
         let mut r = Renderer::new(&ctx, &scene, &o).unwrap();
         let mut previous = CpuScene::at_frame(&scene, 0);
         let (mut disoccluded, mut differ, mut covered) = (0, 0, 0);
@@ -157,7 +247,13 @@ fn seam_mask_marks_the_pixels_next_to_a_cubes_edges() {
     let scene = Scene::load(&path).unwrap();
     let size = (64, 64);
     let ctx = gpu();
-    let o = RenderOptions { width: size.0, height: size.1, bounces: 0, samples: 1, ..RenderOptions::for_scene(&scene, Method::OsUv) };
+    let o = RenderOptions {
+        width: size.0,
+        height: size.1,
+        bounces: 0,
+        samples: 1,
+        ..RenderOptions::for_scene(&scene, Method::OsUv)
+    };
     let mut r = Renderer::new(&ctx, &scene, &o).unwrap();
     r.render_frame().unwrap();
     let layout = r.os_uv().unwrap().layout.clone();
@@ -182,10 +278,14 @@ fn seam_mask_marks_the_pixels_next_to_a_cubes_edges() {
         let d = along.iter().fold(f32::MAX, |m, &x| m.min(x));
         // World size of a texel of the coarser and the finer trilinear level.
         let tpu = layout.objects[0].atlas.texels_per_unit;
-        let (coarse, fine) = (2f32.powf(lod.max(0.0).ceil()) / tpu, 2f32.powf(lod.max(0.0).floor()) / tpu);
+        let (coarse, fine) =
+            (2f32.powf(lod.max(0.0).ceil()) / tpu, 2f32.powf(lod.max(0.0).floor()) / tpu);
         // A bilinear tap lies less than one texel (plus the gutter's rounding) from the point.
         if seam {
-            assert!(d < 1.5 * coarse, "pixel {i}: marked {d} from the nearest edge (texel {coarse})");
+            assert!(
+                d < 1.5 * coarse,
+                "pixel {i}: marked {d} from the nearest edge (texel {coarse})"
+            );
         }
         if d > 2.5 * coarse {
             far += 1;
@@ -198,7 +298,10 @@ fn seam_mask_marks_the_pixels_next_to_a_cubes_edges() {
     }
     eprintln!("{covered} cube pixels: {near} within half a texel of an edge ({near_marked} marked), {far} far from every edge, {gpu_differ} differ from the GPU's mask");
     assert!(near > 20 && far > 200, "{near} near, {far} far");
-    assert!(near_marked * 5 >= near * 3, "only {near_marked} of {near} pixels next to an edge are marked");
+    assert!(
+        near_marked * 5 >= near * 3,
+        "only {near_marked} of {near} pixels next to an edge are marked"
+    );
     assert!(gpu_differ * 100 <= covered, "{gpu_differ} of {covered} differ from the GPU's mask");
     ctx.canary().assert_clean();
     let _ = std::fs::remove_dir_all(&dir);
@@ -237,19 +340,29 @@ fn same_frames_runs_every_method_the_suites_frames() {
 /// does not know, or a per-method `size`, is refused naming the method.
 #[test]
 fn every_committed_suite_loads_with_the_engines_option_names() {
-    let mut suites: Vec<PathBuf> = std::fs::read_dir(repo("benches")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut suites: Vec<PathBuf> = std::fs::read_dir(repo("benches"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     suites.sort();
     assert!(suites.len() >= 10, "{suites:?}");
     for path in &suites {
-        let suite = Suite::load(path, false).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+        let suite =
+            Suite::load(path, false).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
         let scene = Scene::load(&suite.scenes[0].path).unwrap();
         for m in &suite.methods {
-            m.options(&scene, suite.size, suite.frames, suite.bounces, 1).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            m.options(&scene, suite.size, suite.frames, suite.bounces, 1)
+                .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
         }
     }
     let dir = tempfile::tempdir().unwrap();
     let scene = repo("scenes/cornell.toml");
-    for (method, wanted) in [("lod_bais = 1.0", "lod_bais"), ("size = [8, 8]", "`size` is set for the whole suite"), ("primary = \"sideways\"", "sideways")] {
+    for (method, wanted) in [
+        ("lod_bais = 1.0", "lod_bais"),
+        ("size = [8, 8]", "`size` is set for the whole suite"),
+        ("primary = \"sideways\"", "sideways"),
+    ] {
         let path = dir.path().join("bad.toml");
         std::fs::write(&path, format!("size = [8, 8]\nframes = 2\nseeds = [1]\nreference_spp = 1\n\n[[scene]]\npath = {scene:?}\n\n[[method]]\nmethod = \"os-htex\"\n{method}\n")).unwrap();
         let err = format!("{:#}", Suite::load(&path, false).map(|_| ()).unwrap_err());

@@ -47,14 +47,17 @@ pub fn morton_code(p: Vec3, lo: Vec3, hi: Vec3) -> u32 {
     let extent = (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
     let q = ((p - lo) / extent * 1023.0).clamp(Vec3::ZERO, Vec3::splat(1023.0));
     let q = if q.is_finite() { q } else { Vec3::ZERO };
-    (spread_bits_10(q.x as u32) << 2) | (spread_bits_10(q.y as u32) << 1) | spread_bits_10(q.z as u32)
+    (spread_bits_10(q.x as u32) << 2)
+        | (spread_bits_10(q.y as u32) << 1)
+        | spread_bits_10(q.z as u32)
 }
 
 /// The permutation that sorts `points` by Morton code (stable for equal codes):
 /// `order[k]` is the index of the point that goes to position `k`.
 pub fn morton_order(points: &[Vec3]) -> Vec<u32> {
     let (lo, hi) = shadel_scene::bounds(points);
-    let mut keyed: Vec<(u32, u32)> = points.iter().enumerate().map(|(i, p)| (morton_code(*p, lo, hi), i as u32)).collect();
+    let mut keyed: Vec<(u32, u32)> =
+        points.iter().enumerate().map(|(i, p)| (morton_code(*p, lo, hi), i as u32)).collect();
     keyed.sort_unstable();
     keyed.into_iter().map(|(_, i)| i).collect()
 }
@@ -110,7 +113,8 @@ impl GpuScene {
         let mut perm_offsets = Vec::with_capacity(scene.meshes.len());
         let mut all_perm: Vec<u32> = Vec::new();
         for mesh in &scene.meshes {
-            let centroids: Vec<Vec3> = (0..mesh.triangles.len()).map(|t| mesh.centroid(t)).collect();
+            let centroids: Vec<Vec3> =
+                (0..mesh.triangles.len()).map(|t| mesh.centroid(t)).collect();
             let perm = triangle_order(&centroids, order);
             let sorted: Vec<[u32; 3]> = perm.iter().map(|&t| mesh.triangles[t as usize]).collect();
             let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
@@ -126,8 +130,16 @@ impl GpuScene {
         Ok(GpuScene {
             blas,
             tlas,
-            triangle_perm: ctx.upload_buffer("triangle permutation", storage, bytemuck::cast_slice(&all_perm))?,
-            instance_info: ctx.upload_buffer("instance info", storage, bytemuck::cast_slice(&infos))?,
+            triangle_perm: ctx.upload_buffer(
+                "triangle permutation",
+                storage,
+                bytemuck::cast_slice(&all_perm),
+            )?,
+            instance_info: ctx.upload_buffer(
+                "instance info",
+                storage,
+                bytemuck::cast_slice(&infos),
+            )?,
             mesh_perms,
             perm_offsets,
             triangle_count: scene.triangle_count() as u32,
@@ -137,7 +149,13 @@ impl GpuScene {
 
 /// The TLAS over `scene`'s visible instances placed at `transforms`, instances in Morton order
 /// of their world-space bound centres, custom index = scene instance id.
-fn build_tlas(ctx: &GpuContext, scene: &Scene, blas: &[Blas], transforms: &[glam::Mat4], visible: &[bool]) -> Result<Tlas, GpuError> {
+fn build_tlas(
+    ctx: &GpuContext,
+    scene: &Scene,
+    blas: &[Blas],
+    transforms: &[glam::Mat4],
+    visible: &[bool],
+) -> Result<Tlas, GpuError> {
     let centres: Vec<Vec3> = scene
         .instances
         .iter()
@@ -184,9 +202,17 @@ fn instance_infos(scene: &Scene, perm_offsets: &[u32], visible: &[bool]) -> Vec<
 impl GpuScene {
     /// Rebuilds the TLAS for new instance transforms over the visible instances (the BLASes and
     /// every id table stay).
-    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[glam::Mat4], visible: &[bool]) -> Result<(), GpuError> {
+    pub fn move_instances(
+        &mut self,
+        ctx: &GpuContext,
+        scene: &Scene,
+        transforms: &[glam::Mat4],
+        visible: &[bool],
+    ) -> Result<(), GpuError> {
         if !visible.iter().any(|&v| v) {
-            return Err(GpuError::Invalid("every instance is hidden: at least one must stay visible".into()));
+            return Err(GpuError::Invalid(
+                "every instance is hidden: at least one must stay visible".into(),
+            ));
         }
         self.tlas = build_tlas(ctx, scene, &self.blas, transforms, visible)?;
         // The raster draws no triangles of a hidden instance.
@@ -207,7 +233,10 @@ mod tests {
         assert_eq!(morton_code(lo, lo, hi), 0);
         assert_eq!(morton_code(hi, lo, hi), (1 << 30) - 1);
         // x is the most significant axis of each triple.
-        assert!(morton_code(Vec3::new(0.6, 0.0, 0.0), lo, hi) > morton_code(Vec3::new(0.0, 0.6, 0.6), lo, hi));
+        assert!(
+            morton_code(Vec3::new(0.6, 0.0, 0.0), lo, hi)
+                > morton_code(Vec3::new(0.0, 0.6, 0.6), lo, hi)
+        );
         assert_eq!(morton_code(Vec3::splat(f32::NAN), lo, hi), 0);
     }
 
@@ -215,7 +244,8 @@ mod tests {
     fn every_order_is_a_permutation_that_round_trips() {
         let mut rng = rand::rngs::SmallRng::seed_from_u64(7);
         let tris: Vec<[u32; 3]> = (0..5000).map(|_| [rng.gen(), rng.gen(), rng.gen()]).collect();
-        let pts: Vec<Vec3> = (0..tris.len()).map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen())).collect();
+        let pts: Vec<Vec3> =
+            (0..tris.len()).map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen())).collect();
         for order in [TriangleOrder::Morton, TriangleOrder::Mesh, TriangleOrder::Shuffled(3)] {
             let perm = triangle_order(&pts, order);
             let mut seen = vec![false; tris.len()];

@@ -73,7 +73,8 @@ pub mod flags {
 /// assert!((0.0..1.0).contains(&u) && u != pixel_random([3, 5], 64, 8));
 /// ```
 pub fn pixel_random([x, y]: [u32; 2], width: u32, frame: u32) -> f32 {
-    let mut v = (y.wrapping_mul(width).wrapping_add(x)).wrapping_mul(0x9e37_79b9) ^ frame.wrapping_mul(0x85eb_ca6b).wrapping_add(0x68e3_1da4);
+    let mut v = (y.wrapping_mul(width).wrapping_add(x)).wrapping_mul(0x9e37_79b9)
+        ^ frame.wrapping_mul(0x85eb_ca6b).wrapping_add(0x68e3_1da4);
     v ^= v >> 16;
     v = v.wrapping_mul(0x7feb_352d);
     v ^= v >> 15;
@@ -191,12 +192,14 @@ impl FrameStats {
     /// Over-shading: texels the pixels' filters read (what is shaded once per shade interval)
     /// per covered pixel; None when nothing is shaded (no lights) or no pixel is covered.
     pub fn over_shading(&self) -> Option<f64> {
-        (self.covered_pixels > 0 && self.marked_texels > 0).then(|| self.marked_texels as f64 / self.covered_pixels as f64)
+        (self.covered_pixels > 0 && self.marked_texels > 0)
+            .then(|| self.marked_texels as f64 / self.covered_pixels as f64)
     }
 
     /// Texels of the shadels the pixels' footprints marked (resident for them) per covered pixel.
     pub fn resident_texels_per_pixel(&self) -> Option<f64> {
-        (self.covered_pixels > 0).then(|| 64.0 * self.marked_shadels as f64 / self.covered_pixels as f64)
+        (self.covered_pixels > 0)
+            .then(|| 64.0 * self.marked_shadels as f64 / self.covered_pixels as f64)
     }
 
     /// Decodes the stats words.

@@ -40,7 +40,6 @@ pub struct FrameIo {
     pub raster: Option<RasterVisibility>,
 }
 
-
 /// What the rasterized visibility leaves for the methods' first pass (`raster.glsl`'s
 /// `primary_hit` reads both).
 #[derive(Debug)]
@@ -62,4 +61,3 @@ impl RasterVisibility {
         node.read(&self.hits).read(&self.corners)
     }
 }
-

@@ -22,7 +22,9 @@ use shadel_uv::atlas::UvSource;
 use shadel_uv::layout::UvLayout;
 
 /// A shading method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Object-space shading on the virtualized Htex with ReSTIR GI.
@@ -48,13 +50,17 @@ impl Method {
             Method::OsUv => "os-uv",
         }
     }
-
 }
 
 impl std::str::FromStr for Method {
     type Err = OptionsError;
     fn from_str(s: &str) -> Result<Self, OptionsError> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| OptionsError(format!("method `{s}`: expected one of {}", Method::ALL.map(|m| m.name()).join(", "))))
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            OptionsError(format!(
+                "method `{s}`: expected one of {}",
+                Method::ALL.map(|m| m.name()).join(", ")
+            ))
+        })
     }
 }
 
@@ -127,7 +133,18 @@ pub struct RenderOptions {
 /// assert_eq!(FrameTiming::default(), FrameTiming::Phases);
 /// assert_eq!(FrameTiming::Nodes.name(), "nodes");
 /// ```
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum FrameTiming {
     /// The frame's phases, as its nodes declare them: the draw, the rest of the front, shading
@@ -181,7 +198,13 @@ pub struct RestirOptions {
 
 impl Default for RestirOptions {
     fn default() -> Self {
-        RestirOptions { spatial: 3, spatial_radius: None, m_cap: 20, bias_basic: true, retrace_chosen: false }
+        RestirOptions {
+            spatial: 3,
+            spatial_radius: None,
+            m_cap: 20,
+            bias_basic: true,
+            retrace_chosen: false,
+        }
     }
 }
 
@@ -222,7 +245,10 @@ impl RenderOptions {
     pub fn validate(&self) -> Result<(), OptionsError> {
         let err = |m: String| Err(OptionsError(m));
         if !(1..=16384).contains(&self.width) || !(1..=16384).contains(&self.height) {
-            return err(format!("--size {}x{}: width and height must be in 1..=16384", self.width, self.height));
+            return err(format!(
+                "--size {}x{}: width and height must be in 1..=16384",
+                self.width, self.height
+            ));
         }
         if !(1..=4096).contains(&self.samples) {
             return err(format!("--samples {}: must be in 1..=4096", self.samples));
@@ -236,7 +262,10 @@ impl RenderOptions {
             return err(format!("--spatial-radius {radius}: must be in 1..=255"));
         }
         if r.m_cap == 0 || r.m_cap > 65504 {
-            return err(format!("--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)", r.m_cap));
+            return err(format!(
+                "--m-cap {}: must be in 1..=65504 (reservoir M is stored as f16)",
+                r.m_cap
+            ));
         }
         let o = &self.os_htex;
         if !(o.max_anisotropy.is_finite() && o.max_anisotropy >= 1.0) {
@@ -245,14 +274,23 @@ impl RenderOptions {
         if !(0.0..=180.0).contains(&o.crease_angle) {
             return err(format!("--crease-angle {}: must be in 0..=180 degrees", o.crease_angle));
         }
-        if !(o.lod_bias.is_finite() && o.lod_bias.abs() <= shadel_htex::virtual_texture::MAX_LOD_BIAS) {
-            return err(format!("--lod-bias {}: must be within ±{} levels", o.lod_bias, shadel_htex::virtual_texture::MAX_LOD_BIAS));
+        if !(o.lod_bias.is_finite()
+            && o.lod_bias.abs() <= shadel_htex::virtual_texture::MAX_LOD_BIAS)
+        {
+            return err(format!(
+                "--lod-bias {}: must be within ±{} levels",
+                o.lod_bias,
+                shadel_htex::virtual_texture::MAX_LOD_BIAS
+            ));
         }
         if !(1..=16).contains(&o.shade_interval) {
             return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
         }
         if !(1..=MAX_PERSISTENT_INTERVAL).contains(&o.persistent_interval) {
-            return err(format!("--persistent-interval {}: must be in 1..=64 frames", o.persistent_interval));
+            return err(format!(
+                "--persistent-interval {}: must be in 1..=64 frames",
+                o.persistent_interval
+            ));
         }
         Ok(())
     }
@@ -270,7 +308,18 @@ impl RenderOptions {
 }
 
 /// How a frame finds each pixel's primary hit.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Primary {
     /// Rasterize where the scene has at most 16 triangles per pixel (triangles of up to 16 pixels
@@ -438,10 +487,17 @@ pub const PERSISTENT_REFRESH_PER_PIXEL: f64 = 0.5;
 /// assert_eq!(persistent_interval_for(8, Some(0.5), 512, 64 * 64), 16);
 /// assert_eq!(persistent_interval_for(1, None, 512, 64 * 64), 1);
 /// ```
-pub fn persistent_interval_for(requested: u32, refresh_per_pixel: Option<f64>, persistent_shadels: u32, pixels: u64) -> u32 {
+pub fn persistent_interval_for(
+    requested: u32,
+    refresh_per_pixel: Option<f64>,
+    persistent_shadels: u32,
+    pixels: u64,
+) -> u32 {
     let Some(per_pixel) = refresh_per_pixel else { return requested.max(1) };
     let budget = (per_pixel * pixels as f64).max(1.0);
-    let needed = (64.0 * persistent_shadels as f64 / budget).ceil().min(MAX_PERSISTENT_INTERVAL as f64) as u32;
+    let needed = (64.0 * persistent_shadels as f64 / budget)
+        .ceil()
+        .min(MAX_PERSISTENT_INTERVAL as f64) as u32;
     requested.max(1).max(needed)
 }
 
@@ -462,7 +518,12 @@ impl OsHtexOptions {
     /// The persistent interval a frame of `pixels` pixels runs with, for a persistent layer of
     /// `persistent_shadels` ([`persistent_interval_for`]).
     pub fn persistent_interval_at(&self, persistent_shadels: u32, pixels: u64) -> u32 {
-        persistent_interval_for(self.persistent_interval, self.persistent_refresh_per_pixel, persistent_shadels, pixels)
+        persistent_interval_for(
+            self.persistent_interval,
+            self.persistent_refresh_per_pixel,
+            persistent_shadels,
+            pixels,
+        )
     }
 
     pub fn crease(&self) -> CreaseRule {
@@ -471,7 +532,10 @@ impl OsHtexOptions {
 
     /// How prez marks and the gather reads each pixel's texels.
     pub fn pixel_filter(&self) -> shadel_htex::texture::PixelFilter {
-        shadel_htex::texture::PixelFilter { crease: self.crease(), coarse_stochastic: self.coarse_stochastic }
+        shadel_htex::texture::PixelFilter {
+            crease: self.crease(),
+            coarse_stochastic: self.coarse_stochastic,
+        }
     }
 
     /// The Htex layout these options give `scene`: the baked one, else one built now (the
@@ -487,7 +551,8 @@ impl OsHtexOptions {
             max_quad_resolution: self.max_quad_resolution,
             ..Default::default()
         };
-        let rule = if self.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
+        let rule =
+            if self.texel_density.is_some() { DensityRule::Fixed } else { DensityRule::PerObject };
         bake_scene(scene, &MeshOptions::default(), &config, rule, |_, _, _| {})
     }
 }
@@ -534,7 +599,9 @@ impl OsUvOptions {
 }
 
 /// ReSTIR GI bias correction (`RestirOptions::bias_basic`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Bias {
     /// MIS-like normalization over the candidates that could have produced the sample (RTXDI).
@@ -569,7 +636,8 @@ pub fn parse_bounces(s: &str) -> Result<u32, String> {
 /// assert!(parse_size("0x8").is_err() && parse_size("big").is_err());
 /// ```
 pub fn parse_size(s: &str) -> Result<[u32; 2], String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("{s:?}: expected WxH, e.g. 256x256"))?;
+    let (w, h) =
+        s.split_once(['x', 'X']).ok_or_else(|| format!("{s:?}: expected WxH, e.g. 256x256"))?;
     let side = |v: &str| v.trim().parse::<u32>().ok().filter(|n| (1..=16384).contains(n));
     match (side(w), side(h)) {
         (Some(w), Some(h)) => Ok([w, h]),
@@ -781,7 +849,8 @@ impl RenderOverrides {
         let h = &mut o.os_htex;
         h.pool_slots = self.pool.or(h.pool_slots);
         if let Some(p) = &self.layout {
-            h.layout = Some(BakedLayout::load(p).map_err(|e| OptionsError(format!("--layout: {e}")))?);
+            h.layout =
+                Some(BakedLayout::load(p).map_err(|e| OptionsError(format!("--layout: {e}")))?);
         }
         set(&mut h.fallback, &self.fallback);
         set(&mut h.lod_bias, &self.lod_bias);
@@ -797,7 +866,8 @@ impl RenderOverrides {
             if o.method != Method::OsUv {
                 return Err(OptionsError("--uv-layout is for --method os-uv".into()));
             }
-            u.layout = Some(UvLayout::load(p).map_err(|e| OptionsError(format!("--uv-layout: {e}")))?);
+            u.layout =
+                Some(UvLayout::load(p).map_err(|e| OptionsError(format!("--uv-layout: {e}")))?);
         }
         set(&mut u.source, &self.uv_source);
         u.gutter = self.gutter.or(u.gutter);
@@ -855,7 +925,10 @@ impl RenderOverrides {
     pub fn with(&self, key: &str, value: &str) -> Result<RenderOverrides, OptionsError> {
         let key = key.trim().replace('-', "_");
         if !Self::names().contains(&key) {
-            return Err(OptionsError(format!("unknown option `{key}` (one of {})", Self::names().join(", "))));
+            return Err(OptionsError(format!(
+                "unknown option `{key}` (one of {})",
+                Self::names().join(", ")
+            )));
         }
         let mut table = self.to_table();
         if value.trim() == "default" {
@@ -864,20 +937,29 @@ impl RenderOverrides {
             // A number, a boolean or an array as TOML reads it; anything else is a string.
             let v = value.trim();
             let parsed = match key.as_str() {
-                "size" => parse_size(v).map(|[w, h]| toml::Value::Array(vec![(w as i64).into(), (h as i64).into()])).map_err(OptionsError)?,
+                "size" => parse_size(v)
+                    .map(|[w, h]| toml::Value::Array(vec![(w as i64).into(), (h as i64).into()]))
+                    .map_err(OptionsError)?,
                 "bounces" => toml::Value::Integer(parse_bounces(v).map_err(OptionsError)? as i64),
-                _ => toml::from_str::<toml::Table>(&format!("v = {v}")).ok().and_then(|mut t| t.remove("v")).unwrap_or_else(|| toml::Value::String(v.to_string())),
+                _ => toml::from_str::<toml::Table>(&format!("v = {v}"))
+                    .ok()
+                    .and_then(|mut t| t.remove("v"))
+                    .unwrap_or_else(|| toml::Value::String(v.to_string())),
             };
             table.insert(key.clone(), parsed);
         }
-        Self::from_table(table).map_err(|e| OptionsError(format!("option `{key}` = `{value}`: {e}")))
+        Self::from_table(table)
+            .map_err(|e| OptionsError(format!("option `{key}` = `{value}`: {e}")))
     }
 
     /// Every option's name as a suite key (`lod_bias`; the flag is `--lod-bias`), in the
     /// order `--help` lists them.
     pub fn names() -> Vec<String> {
         use clap::Args;
-        Self::augment_args(clap::Command::new("options")).get_arguments().map(|a| a.get_id().to_string()).collect()
+        Self::augment_args(clap::Command::new("options"))
+            .get_arguments()
+            .map(|a| a.get_id().to_string())
+            .collect()
     }
 
     fn to_table(&self) -> toml::Table {

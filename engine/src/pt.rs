@@ -23,7 +23,8 @@ use crate::shaders;
 /// and counts sanitized samples into `io.stats`.
 pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo) {
     let (width, height) = io.size;
-    g.node("pt", Shader { name: "pt", spirv: shaders::PT }).phase(SHADING_PHASE)
+    g.node("pt", Shader { name: "pt", spirv: shaders::PT })
+        .phase(SHADING_PHASE)
         .push_constants(&[0u8; std::mem::size_of::<FramePush>()])
         .write(&mut io.image)
         .read_write(&mut io.stats)

@@ -29,11 +29,13 @@ use crate::frame::FramePush;
 use crate::frame::CLEAR_WORKGROUPS;
 pub use crate::method::RasterVisibility;
 use crate::method::DRAW_PHASE;
-pub use crate::options::{Primary, PIXELS_PER_RASTER_TRIANGLE, RASTER_TRIANGLES_PER_PIXEL, SMALL_TRIANGLE_PIXELS};
 use crate::options::OptionsError;
-use shadel_scene::{Mesh, Scene};
+pub use crate::options::{
+    Primary, PIXELS_PER_RASTER_TRIANGLE, RASTER_TRIANGLES_PER_PIXEL, SMALL_TRIANGLE_PIXELS,
+};
 use crate::shaders;
 use shadel_htex::union_find::DisjointSets;
+use shadel_scene::{Mesh, Scene};
 
 /// Triangles of the raster draw: every instance's mesh, hidden instances too (they draw nothing
 /// but keep their run, so the draw's triangle ids do not move).
@@ -46,24 +48,46 @@ pub fn draw_triangles(scene: &Scene) -> Result<u32, OptionsError> {
     Ok(n as u32)
 }
 
-
 /// Bytes of [`RasterVisibility::corners`] per draw triangle.
 pub const CORNER_RECORD_BYTES: u64 = 48;
 
 /// Declares `clear raster`, `raster small` and `rasterize` for a `triangles`-triangle draw at the
 /// frame's size, triangles of up to `small_pixels` pixel centres in their bounds rasterized in
 /// compute (0: all of them drawn); returns what the methods' first pass reads.
-pub fn declare(g: &mut GraphBuilder, (w, h): (u32, u32), triangles: u32, small_pixels: u32) -> RasterVisibility {
+pub fn declare(
+    g: &mut GraphBuilder,
+    (w, h): (u32, u32),
+    triangles: u32,
+    small_pixels: u32,
+) -> RasterVisibility {
     // Rounded up to whole 16-byte words, which `clear raster` writes.
-    let mut hits = g.buffer("raster visibility", RgBuffer { size: 16 * (w as u64 * h as u64).div_ceil(2) }, Lifetime::Transient);
-    let mut corners = g.buffer("raster corners", RgBuffer { size: CORNER_RECORD_BYTES * triangles.max(1) as u64 }, Lifetime::Transient);
+    let mut hits = g.buffer(
+        "raster visibility",
+        RgBuffer { size: 16 * (w as u64 * h as u64).div_ceil(2) },
+        Lifetime::Transient,
+    );
+    let mut corners = g.buffer(
+        "raster corners",
+        RgBuffer { size: CORNER_RECORD_BYTES * triangles.max(1) as u64 },
+        Lifetime::Transient,
+    );
     // The draw's VkDrawIndirectCommand, then the triangles it draws (`raster_small.comp`).
-    let mut list = g.buffer("raster list", RgBuffer { size: 4 * (RASTER_LIST_HEADER + triangles as u64) }, Lifetime::Transient);
+    let mut list = g.buffer(
+        "raster list",
+        RgBuffer { size: 4 * (RASTER_LIST_HEADER + triangles as u64) },
+        Lifetime::Transient,
+    );
     let push = [0u8; std::mem::size_of::<FramePush>()];
     // A few workgroups, each invocation clearing a strided run (a CPU driver pays per workgroup).
     let groups = (w as u64 * h as u64).div_ceil(2 * 64).clamp(1, CLEAR_WORKGROUPS as u64) as u32;
-    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER }).phase(DRAW_PHASE).push_constants(&push).write(&mut hits).write(&mut list).dispatch(Dispatch::Fixed([groups, 1, 1]));
-    g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL }).phase(DRAW_PHASE)
+    g.node("clear raster", Shader { name: "clear_raster", spirv: shaders::CLEAR_RASTER })
+        .phase(DRAW_PHASE)
+        .push_constants(&push)
+        .write(&mut hits)
+        .write(&mut list)
+        .dispatch(Dispatch::Fixed([groups, 1, 1]));
+    g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL })
+        .phase(DRAW_PHASE)
         .spec(&[small_pixels])
         .push_constants(&push)
         .read_write(&mut hits)
@@ -71,12 +95,21 @@ pub fn declare(g: &mut GraphBuilder, (w, h): (u32, u32), triangles: u32, small_p
         .write(&mut corners)
         .external()
         .dispatch(Dispatch::Fixed([triangles.div_ceil(64).max(1), 1, 1]));
-    g.node("rasterize", Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT }).phase(DRAW_PHASE)
-        .push_constants(&push)
-        .read_write(&mut hits)
-        .read(&list)
-        .external()
-        .draw_indirect(Shader { name: "raster_visibility_frag", spirv: shaders::RASTER_VISIBILITY_FRAG }, &list, 0, [w, h]);
+    g.node(
+        "rasterize",
+        Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT },
+    )
+    .phase(DRAW_PHASE)
+    .push_constants(&push)
+    .read_write(&mut hits)
+    .read(&list)
+    .external()
+    .draw_indirect(
+        Shader { name: "raster_visibility_frag", spirv: shaders::RASTER_VISIBILITY_FRAG },
+        &list,
+        0,
+        [w, h],
+    );
     RasterVisibility { hits, corners }
 }
 
@@ -113,14 +146,21 @@ pub fn closed_outward(mesh: &Mesh) -> bool {
     let mut parts = DisjointSets::new(welded.len());
     let mut kept = Vec::with_capacity(mesh.triangles.len());
     for t in &mesh.triangles {
-        let Some(v) = t.iter().map(|&i| ids.get(i as usize).copied()).collect::<Option<Vec<u32>>>() else { return false };
+        let Some(v) = t.iter().map(|&i| ids.get(i as usize).copied()).collect::<Option<Vec<u32>>>()
+        else {
+            return false;
+        };
         if v[0] == v[1] || v[1] == v[2] || v[2] == v[0] {
             continue;
         }
         for k in 0..3 {
             let (a, b) = (v[k], v[(k + 1) % 3]);
             let e = edges.entry((a.min(b), a.max(b))).or_default();
-            if a < b { e.0 += 1 } else { e.1 += 1 }
+            if a < b {
+                e.0 += 1
+            } else {
+                e.1 += 1
+            }
             parts.union(a, b);
         }
         kept.push([t[0], t[1], t[2], v[0]]);
@@ -150,7 +190,13 @@ pub fn cullable_bounds(mesh: &Mesh) -> Option<(Vec3, Vec3)> {
 /// (its back faces turn counter-clockwise on screen), else [`FaceCull::None`]. Hidden instances
 /// draw nothing and get `None`. `transforms`: each instance's this frame. The GPU reads them as
 /// `raster_cull` ([`cull_word`]).
-pub fn cull_modes(scene: &Scene, cullable: &[Option<(Vec3, Vec3)>], transforms: &[Mat4], visible: &[bool], eye: Vec3) -> Vec<FaceCull> {
+pub fn cull_modes(
+    scene: &Scene,
+    cullable: &[Option<(Vec3, Vec3)>],
+    transforms: &[Mat4],
+    visible: &[bool],
+    eye: Vec3,
+) -> Vec<FaceCull> {
     let modes = scene.instances.iter().enumerate().map(|(i, inst)| {
         if !visible.get(i).copied().unwrap_or(true) {
             return FaceCull::None;
@@ -183,8 +229,15 @@ pub fn cull_word(cull: FaceCull) -> u32 {
 /// Whether `eye` is in (or within a ten-thousandth of their size of) the world bounds of the
 /// object-space box `(lo, hi)` placed by `t`.
 fn inside_bounds((lo, hi): (Vec3, Vec3), t: Mat4, eye: Vec3) -> bool {
-    let corners = (0..8).map(|k| t.transform_point3(Vec3::new([lo.x, hi.x][k & 1], [lo.y, hi.y][(k >> 1) & 1], [lo.z, hi.z][k >> 2])));
-    let (wlo, whi) = corners.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
+    let corners = (0..8).map(|k| {
+        t.transform_point3(Vec3::new(
+            [lo.x, hi.x][k & 1],
+            [lo.y, hi.y][(k >> 1) & 1],
+            [lo.z, hi.z][k >> 2],
+        ))
+    });
+    let (wlo, whi) =
+        corners.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
     let margin = 1e-4 * (whi - wlo).max_element() + f32::MIN_POSITIVE;
     !(eye.cmplt(wlo - margin).any() || eye.cmpgt(whi + margin).any())
 }
@@ -207,8 +260,15 @@ pub fn instance_of(draw_offsets: &[u32], g: u32) -> usize {
 /// Twin of `raster_resolve` (raster.glsl): the barycentrics (of the second and third corner)
 /// and distance a ray query would report for the ray `o + t·dir` (unit `dir`) on triangle
 /// (a, b, c), clamped into the triangle; the centroid for a triangle seen edge-on.
-pub fn resolve_hit(a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3], dir: [f32; 3]) -> ([f32; 2], f32) {
-    let (a, b, c, o, dir) = (Vec3::from(a), Vec3::from(b), Vec3::from(c), Vec3::from(o), Vec3::from(dir));
+pub fn resolve_hit(
+    a: [f32; 3],
+    b: [f32; 3],
+    c: [f32; 3],
+    o: [f32; 3],
+    dir: [f32; 3],
+) -> ([f32; 2], f32) {
+    let (a, b, c, o, dir) =
+        (Vec3::from(a), Vec3::from(b), Vec3::from(c), Vec3::from(o), Vec3::from(dir));
     let (e1, e2, s) = (b - a, c - a, o - a);
     let (p, q) = (dir.cross(e2), s.cross(e1));
     let inv = 1.0 / e1.dot(p);
@@ -226,7 +286,14 @@ pub fn resolve_hit(a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3], dir: [f32
 /// Twin of `raster_screen` (raster.glsl): the framebuffer position (pixel centres at k + 0.5)
 /// and view-axis distance w of the camera-relative point `d`, for a camera of axes `f`, `r`, `u`
 /// (`GpuCameraFrame`'s forward, right, up), a `size`-pixel frame and `jitter`.
-pub fn screen_point(d: Vec3, f: Vec3, r: Vec3, u: Vec3, size: [f32; 2], jitter: [f32; 2]) -> [f32; 3] {
+pub fn screen_point(
+    d: Vec3,
+    f: Vec3,
+    r: Vec3,
+    u: Vec3,
+    size: [f32; 2],
+    jitter: [f32; 2],
+) -> [f32; 3] {
     let w = d.dot(f) / f.dot(f);
     let (sx, sy) = (d.dot(r) / r.dot(r) / w, -d.dot(u) / u.dot(u) / w);
     [(sx + 1.0) * 0.5 * size[0] - jitter[0], (sy + 1.0) * 0.5 * size[1] - jitter[1], w]
@@ -359,7 +426,11 @@ mod tests {
             // Corners on a pixel-centre grid half the time, so that edges run through centres.
             let mut pt = || {
                 let p: [f32; 2] = [rng.gen_range(0.0..8.0), rng.gen_range(0.0..8.0)];
-                if k % 2 == 0 { p.map(|x| x.floor() + 0.5) } else { p }
+                if k % 2 == 0 {
+                    p.map(|x| x.floor() + 0.5)
+                } else {
+                    p
+                }
             };
             let (a, b, c, d) = (pt(), pt(), pt(), pt());
             // (a, b, c) and (b, a, d) share edge ab; d on the other side of it from c.
@@ -375,19 +446,30 @@ mod tests {
                         Cover::NearEdge(l) => Some((l, false)),
                         Cover::Outside => None,
                     };
-                    let (in_c, in_d) = (weights(covers(a, b, c, ac, p)), weights(covers(b, a, d, ad, p)));
+                    let (in_c, in_d) =
+                        (weights(covers(a, b, c, ac, p)), weights(covers(b, a, d, ad, p)));
                     // Inside the quad (a, c, b, d) exactly: the union of the two triangles.
                     let exact = |t: [[f32; 2]; 3], area: f32| {
                         let s = area.signum();
-                        [(t[1], t[2]), (t[2], t[0]), (t[0], t[1])].iter().all(|&(u, v)| s * screen_area(u, v, p) >= 0.0)
+                        [(t[1], t[2]), (t[2], t[0]), (t[0], t[1])]
+                            .iter()
+                            .all(|&(u, v)| s * screen_area(u, v, p) >= 0.0)
                     };
                     if exact([a, b, c], ac) || exact([b, a, d], ad) {
                         // Without the slack: the edge functions alone leave no centre out.
-                        let inside = |x: Option<([f32; 3], bool)>| x.is_some_and(|(_, inside)| inside);
-                        assert!(inside(in_c) || inside(in_d), "case {k}: pixel centre {p:?} between {a:?} {b:?} {c:?} {d:?} left out");
+                        let inside =
+                            |x: Option<([f32; 3], bool)>| x.is_some_and(|(_, inside)| inside);
+                        assert!(
+                            inside(in_c) || inside(in_d),
+                            "case {k}: pixel centre {p:?} between {a:?} {b:?} {c:?} {d:?} left out"
+                        );
                     }
                     if let Some((l, _)) = in_c {
-                        assert!((l.iter().sum::<f32>() - 1.0).abs() < 1e-5 && l.iter().all(|&w| w >= 0.0), "case {k}: weights {l:?}");
+                        assert!(
+                            (l.iter().sum::<f32>() - 1.0).abs() < 1e-5
+                                && l.iter().all(|&w| w >= 0.0),
+                            "case {k}: weights {l:?}"
+                        );
                     }
                 }
             }
@@ -403,7 +485,11 @@ mod tests {
             Instance { mesh: 0, transform: at(0.0), texel_density: None },
             Instance { mesh: 0, transform: at(4.0), texel_density: None },
             Instance { mesh: 1, transform: at(8.0), texel_density: None },
-            Instance { mesh: 0, transform: at(12.0) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)), texel_density: None },
+            Instance {
+                mesh: 0,
+                transform: at(12.0) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+                texel_density: None,
+            },
         ];
         let closed: Vec<Option<(Vec3, Vec3)>> = scene.meshes.iter().map(cullable_bounds).collect();
         assert_eq!(closed, [Some((Vec3::splat(-1.0), Vec3::splat(1.0))), None]);
@@ -412,14 +498,31 @@ mod tests {
         // From outside everything: both cubes culled, the plane not, the mirrored cube by its
         // front faces.
         let eye = Vec3::new(0.0, 0.0, 10.0);
-        assert_eq!(cull_modes(&scene, &closed, &transforms, &[true; 4], eye), [back, back, none, front]);
+        assert_eq!(
+            cull_modes(&scene, &closed, &transforms, &[true; 4], eye),
+            [back, back, none, front]
+        );
         // From inside the first cube: that one is drawn whole.
-        assert_eq!(cull_modes(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO), [none, back, none, front]);
+        assert_eq!(
+            cull_modes(&scene, &closed, &transforms, &[true; 4], Vec3::ZERO),
+            [none, back, none, front]
+        );
         // Hidden instances draw nothing.
-        assert_eq!(cull_modes(&scene, &closed, &transforms, &[false, true, false, true], eye), [none, back, none, front]);
+        assert_eq!(
+            cull_modes(&scene, &closed, &transforms, &[false, true, false, true], eye),
+            [none, back, none, front]
+        );
         // A flattened (singular) placement culls nothing.
-        let flat = [transforms[0], transforms[1], transforms[2], Mat4::from_scale(Vec3::new(1.0, 0.0, 1.0))];
-        assert_eq!(cull_modes(&scene, &closed, &flat, &[false, false, false, true], eye), [none, none, none, none]);
+        let flat = [
+            transforms[0],
+            transforms[1],
+            transforms[2],
+            Mat4::from_scale(Vec3::new(1.0, 0.0, 1.0)),
+        ];
+        assert_eq!(
+            cull_modes(&scene, &closed, &flat, &[false, false, false, true], eye),
+            [none, none, none, none]
+        );
         assert_eq!([none, back, front].map(cull_word), [0, 1, 2]);
     }
 }

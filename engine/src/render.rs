@@ -24,26 +24,34 @@ use std::collections::HashMap;
 
 use ash::vk;
 use glam::Mat4;
-use shadel_rg::{compile, Access, BufferDesc as RgBuffer, CompiledGraph, Dispatch, Executor, FrameTimings, Graph, GraphBuilder, ImageDesc, Imported, Lifetime, Shader};
+use shadel_rg::{
+    compile, Access, BufferDesc as RgBuffer, CompiledGraph, Dispatch, Executor, FrameTimings,
+    Graph, GraphBuilder, ImageDesc, Imported, Lifetime, Shader,
+};
 
 use crate::frame::{FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
 use crate::method::{FrameIo, FEATURE_GI, SHADING_PHASE};
-pub use crate::options::{FrameTiming, Method, OptionsError, OsHtexOptions, OsUvOptions, Primary, RenderOptions, RestirOptions};
+pub use crate::options::{
+    FrameTiming, Method, OptionsError, OsHtexOptions, OsUvOptions, Primary, RenderOptions,
+    RestirOptions,
+};
 use crate::os_htex::{self, RESERVOIR_BYTES};
 use crate::os_uv;
-use shadel_scene::{Camera, Scene};
 use crate::scene_data::{SceneBytes, SceneData, SurfaceSpace};
-use crate::shading::LightList;
 use crate::shaders;
+use crate::shading::LightList;
 use crate::visibility::{GpuCameraFrame, VisHit};
+use shadel_scene::{Camera, Scene};
 
 /// What a method decided before the GPU.
 #[derive(Clone)]
 pub enum MethodPlan {
     OsHtex(os_htex::Plan),
     /// `gi`: ReSTIR GI runs (bounces > 0 and the scene has lights).
-    SsRestir { gi: bool },
+    SsRestir {
+        gi: bool,
+    },
     Pt,
     OsUv(os_uv::Plan),
 }
@@ -56,15 +64,27 @@ impl MethodPlan {
             MethodPlan::OsHtex(_) => vec![("visibility", std::mem::size_of::<VisHit>() as u64)],
             MethodPlan::SsRestir { .. } => crate::ss_restir::OUTPUTS.to_vec(),
             MethodPlan::Pt => Vec::new(),
-            MethodPlan::OsUv(_) => vec![("visibility", std::mem::size_of::<VisHit>() as u64), (os_htex::SEAM_MASK, 4)],
+            MethodPlan::OsUv(_) => {
+                vec![("visibility", std::mem::size_of::<VisHit>() as u64), (os_htex::SEAM_MASK, 4)]
+            }
         }
     }
 
     /// What the object-space methods (os-htex, os-uv) plan alike; None for the others.
     pub fn object_space(&self) -> Option<ObjectSpace<'_>> {
         match self {
-            MethodPlan::OsHtex(p) => Some(ObjectSpace { frame: p.frame(), persistent: &p.persistent, persistent_slots: p.persistent_slots, resident_bytes: p.resident_bytes() }),
-            MethodPlan::OsUv(p) => Some(ObjectSpace { frame: p.frame(), persistent: &p.persistent, persistent_slots: p.persistent_slots, resident_bytes: p.resident_bytes() }),
+            MethodPlan::OsHtex(p) => Some(ObjectSpace {
+                frame: p.frame(),
+                persistent: &p.persistent,
+                persistent_slots: p.persistent_slots,
+                resident_bytes: p.resident_bytes(),
+            }),
+            MethodPlan::OsUv(p) => Some(ObjectSpace {
+                frame: p.frame(),
+                persistent: &p.persistent,
+                persistent_slots: p.persistent_slots,
+                resident_bytes: p.resident_bytes(),
+            }),
             _ => None,
         }
     }
@@ -99,29 +119,54 @@ const TARGET: &str = "target image";
 /// Assembles the frame graph: shared inputs and outputs, the rasterized visibility (a draw of
 /// `draw_triangles`, [`crate::raster::draw_triangles`]) when the method reads one, the method's
 /// nodes, and the node that writes the caller's image when there is one.
-pub fn frame_graph(options: &RenderOptions, method: &MethodPlan, target: bool, draw_triangles: u32) -> Graph {
+pub fn frame_graph(
+    options: &RenderOptions,
+    method: &MethodPlan,
+    target: bool,
+    draw_triangles: u32,
+) -> Graph {
     let (w, h) = (options.width, options.height);
     let mut g = GraphBuilder::new();
     let mut io = FrameIo {
         size: (w, h),
-        image: g.buffer("image", RgBuffer { size: 16 * w as u64 * h as u64 }, Lifetime::Imported { before: Access::None, after: Access::Transfer }),
-        stats: g.buffer("stats", RgBuffer { size: STATS_BYTES }, Lifetime::Imported { before: Access::Transfer, after: Access::Transfer }),
+        image: g.buffer(
+            "image",
+            RgBuffer { size: 16 * w as u64 * h as u64 },
+            Lifetime::Imported { before: Access::None, after: Access::Transfer },
+        ),
+        stats: g.buffer(
+            "stats",
+            RgBuffer { size: STATS_BYTES },
+            Lifetime::Imported { before: Access::Transfer, after: Access::Transfer },
+        ),
         raster: None,
     };
     if options.primary == Primary::Raster && !matches!(method, MethodPlan::Pt) {
-        io.raster = Some(crate::raster::declare(&mut g, (w, h), draw_triangles, options.raster_small_pixels));
+        io.raster = Some(crate::raster::declare(
+            &mut g,
+            (w, h),
+            draw_triangles,
+            options.raster_small_pixels,
+        ));
     }
     match method {
         MethodPlan::OsHtex(_) | MethodPlan::OsUv(_) => {
             let space = method.object_space().expect("an object-space method");
             os_htex::declare(&mut g, &mut io, &space.frame, &options.os_htex, &options.restir);
         }
-        MethodPlan::SsRestir { gi } => crate::ss_restir::declare(&mut g, &mut io, &options.restir, *gi),
+        MethodPlan::SsRestir { gi } => {
+            crate::ss_restir::declare(&mut g, &mut io, &options.restir, *gi)
+        }
         MethodPlan::Pt => crate::pt::declare(&mut g, &mut io),
     }
     if target {
-        let mut image = g.image(TARGET, ImageDesc { width: w, height: h, format: vk::Format::R32G32B32A32_SFLOAT }, Lifetime::Imported { before: Access::None, after: Access::Transfer });
-        g.node("write target", Shader { name: "to_image", spirv: shaders::TO_IMAGE }).phase(SHADING_PHASE)
+        let mut image = g.image(
+            TARGET,
+            ImageDesc { width: w, height: h, format: vk::Format::R32G32B32A32_SFLOAT },
+            Lifetime::Imported { before: Access::None, after: Access::Transfer },
+        );
+        g.node("write target", Shader { name: "to_image", spirv: shaders::TO_IMAGE })
+            .phase(SHADING_PHASE)
             .read(&io.image)
             .write(&mut image)
             .spec(&[w, h])
@@ -146,25 +191,47 @@ impl RenderPlan {
         Self::with_target(scene, options, false)
     }
 
-    fn with_target(scene: &Scene, options: &RenderOptions, target: bool) -> Result<Self, OptionsError> {
+    fn with_target(
+        scene: &Scene,
+        options: &RenderOptions,
+        target: bool,
+    ) -> Result<Self, OptionsError> {
         options.validate()?;
         // The plan (and the renderer, and stats.json) carry the resolved choice.
         let mut resolved = options.clone();
-        resolved.primary = options.primary.resolve(scene.triangle_count() as u64, options.width as u64 * options.height as u64, options.raster_small_pixels);
+        resolved.primary = options.primary.resolve(
+            scene.triangle_count() as u64,
+            options.width as u64 * options.height as u64,
+            options.raster_small_pixels,
+        );
         let options = &resolved;
         let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
         // ReSTIR GI runs for either method exactly when there are bounces and something emits.
         let gi = options.bounces > 0 && lights > 0;
         let (method, features) = match options.method {
             Method::OsHtex => {
-                let plan = os_htex::Plan::new(scene, &options.os_htex, (options.width, options.height), gi)?;
+                let plan = os_htex::Plan::new(
+                    scene,
+                    &options.os_htex,
+                    (options.width, options.height),
+                    gi,
+                )?;
                 let features = plan.features(lights);
                 (MethodPlan::OsHtex(plan), features)
             }
-            Method::SsRestir => (MethodPlan::SsRestir { gi }, if gi { vec![FEATURE_GI.to_string()] } else { Vec::new() }),
+            Method::SsRestir => (
+                MethodPlan::SsRestir { gi },
+                if gi { vec![FEATURE_GI.to_string()] } else { Vec::new() },
+            ),
             Method::Pt => (MethodPlan::Pt, Vec::new()),
             Method::OsUv => {
-                let plan = os_uv::Plan::new(scene, &options.os_htex, &options.os_uv, (options.width, options.height), gi)?;
+                let plan = os_uv::Plan::new(
+                    scene,
+                    &options.os_htex,
+                    &options.os_uv,
+                    (options.width, options.height),
+                    gi,
+                )?;
                 let features = plan.features(lights);
                 (MethodPlan::OsUv(plan), features)
             }
@@ -249,19 +316,32 @@ impl Renderer {
     }
 
     /// Like [`Renderer::new`], and each frame also writes the caller's storage image.
-    pub fn with_target(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: TargetImage) -> Result<Self, GpuError> {
+    pub fn with_target(
+        ctx: &GpuContext,
+        scene: &Scene,
+        options: &RenderOptions,
+        target: TargetImage,
+    ) -> Result<Self, GpuError> {
         Self::build(ctx, scene, options, Some(target))
     }
 
-    fn build(ctx: &GpuContext, scene: &Scene, options: &RenderOptions, target: Option<TargetImage>) -> Result<Self, GpuError> {
+    fn build(
+        ctx: &GpuContext,
+        scene: &Scene,
+        options: &RenderOptions,
+        target: Option<TargetImage>,
+    ) -> Result<Self, GpuError> {
         // A compute-only queue cannot draw: the default traces there.
         let mut options = options.clone();
         if options.primary == Primary::Auto && !ctx.queue_has_graphics() {
             options.primary = Primary::Ray;
         }
         let options = &options;
-        let plan = RenderPlan::with_target(scene, options, target.is_some()).map_err(|e| GpuError::Invalid(e.0))?;
-        let compiled = plan.compile().map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        let plan = RenderPlan::with_target(scene, options, target.is_some())
+            .map_err(|e| GpuError::Invalid(e.0))?;
+        let compiled = plan
+            .compile()
+            .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         if compiled.runs("rasterize") && !ctx.queue_has_graphics() {
             return Err(GpuError::Invalid(format!("{}: the rasterized visibility needs a queue with graphics; this one has compute only (use --primary ray)", options.method)));
         }
@@ -270,7 +350,11 @@ impl Renderer {
         // so refuse it by name.
         let max_range = ctx.report().limits.max_storage_buffer_range as u64;
         let pixels = options.width as u64 * options.height as u64;
-        let too_big = (0..compiled.graph.resources.len()).filter(|&i| compiled.allocates_id(i)).map(|i| &compiled.graph.resources[i]).map(|r| (r.name.as_str(), r.desc.bytes())).find(|(_, bytes)| *bytes > max_range);
+        let too_big = (0..compiled.graph.resources.len())
+            .filter(|&i| compiled.allocates_id(i))
+            .map(|i| &compiled.graph.resources[i])
+            .map(|r| (r.name.as_str(), r.desc.bytes()))
+            .find(|(_, bytes)| *bytes > max_range);
         if let Some((name, bytes)) = too_big {
             return Err(GpuError::Invalid(format!(
                 "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size (or, for the virtual texture's tables, a smaller virtual extent)",
@@ -279,7 +363,11 @@ impl Renderer {
         }
         let transforms = scene.at_frame(0);
         // Which meshes the draw may cull the back faces of (none when nothing is drawn).
-        let raster_cullable = if compiled.runs("rasterize") && options.raster_cull { scene.meshes.iter().map(crate::raster::cullable_bounds).collect() } else { Vec::new() };
+        let raster_cullable = if compiled.runs("rasterize") && options.raster_cull {
+            scene.meshes.iter().map(crate::raster::cullable_bounds).collect()
+        } else {
+            Vec::new()
+        };
         let space = match &plan.method {
             MethodPlan::OsHtex(p) => SurfaceSpace::Htex(&p.baked, &p.vt),
             MethodPlan::OsUv(p) => SurfaceSpace::Uv(&p.layout),
@@ -289,7 +377,10 @@ impl Renderer {
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let image = ctx.zeroed_buffer("image", storage, 16 * pixels)?;
         let stats = ctx.zeroed_buffer("stats", storage, STATS_BYTES)?;
-        let mut imports = HashMap::from([("image".to_string(), Imported::Buffer(image.raw())), ("stats".to_string(), Imported::Buffer(stats.raw()))]);
+        let mut imports = HashMap::from([
+            ("image".to_string(), Imported::Buffer(image.raw())),
+            ("stats".to_string(), Imported::Buffer(stats.raw())),
+        ]);
         if let Some(t) = target {
             imports.insert(TARGET.to_string(), Imported::Image { image: t.image, view: t.view });
         }
@@ -302,22 +393,32 @@ impl Renderer {
         let mut persistent = None;
         let object_space = plan.method.object_space();
         if let Some(space) = object_space {
-            let l = ctx.upload_buffer("persistent layer", storage, bytemuck::cast_slice(space.persistent))?;
+            let l = ctx.upload_buffer(
+                "persistent layer",
+                storage,
+                bytemuck::cast_slice(space.persistent),
+            )?;
             imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
             persistent = Some(l);
         }
-        let mut executor = Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
-            .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        let mut executor =
+            Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
+                .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         executor.set_timing(options.timing.graph_timing());
         if options.warm_up {
             ctx.submit_once(|cmd| executor.record_warm_up(cmd))?;
         }
         let (capacity, extent, group_count, rounds) = match object_space {
-            Some(ObjectSpace { frame: f, .. }) => (f.capacity, f.vt.extent, f.groups, os_htex::REMAP_ROUNDS),
+            Some(ObjectSpace { frame: f, .. }) => {
+                (f.capacity, f.vt.extent, f.groups, os_htex::REMAP_ROUNDS)
+            }
             None => (0, 0, 0, 0),
         };
         let push = FramePush {
-            cam: GpuCameraFrame::new(&scene.camera.frame(options.width, options.height), [0.0, 0.0]),
+            cam: GpuCameraFrame::new(
+                &scene.camera.frame(options.width, options.height),
+                [0.0, 0.0],
+            ),
             frame: 0,
             capacity,
             extent,
@@ -407,11 +508,19 @@ impl Renderer {
     /// Places instance `instance` at `transform` (its base transform, under any animation of
     /// the scene) from the next frame on: the TLAS, object transforms and lights are updated in
     /// [`Renderer::prepare_frame`]; nothing else is rebuilt.
-    pub fn set_instance_transform(&mut self, instance: usize, transform: Mat4) -> Result<(), GpuError> {
+    pub fn set_instance_transform(
+        &mut self,
+        instance: usize,
+        transform: Mat4,
+    ) -> Result<(), GpuError> {
         let n = self.scene.instances.len();
-        let inst = self.scene.instances.get_mut(instance).ok_or_else(|| GpuError::Invalid(format!("instance {instance} does not exist (the scene has {n})")))?;
+        let inst = self.scene.instances.get_mut(instance).ok_or_else(|| {
+            GpuError::Invalid(format!("instance {instance} does not exist (the scene has {n})"))
+        })?;
         if !transform.is_finite() {
-            return Err(GpuError::Invalid(format!("instance {instance}: the transform is not finite")));
+            return Err(GpuError::Invalid(format!(
+                "instance {instance}: the transform is not finite"
+            )));
         }
         inst.transform = transform;
         self.moved = true;
@@ -423,7 +532,9 @@ impl Renderer {
     /// layout stay, so putting it back costs the same.
     pub fn set_instance_visible(&mut self, instance: usize, visible: bool) -> Result<(), GpuError> {
         let n = self.visible.len();
-        let v = self.visible.get_mut(instance).ok_or_else(|| GpuError::Invalid(format!("instance {instance} does not exist (the scene has {n})")))?;
+        let v = self.visible.get_mut(instance).ok_or_else(|| {
+            GpuError::Invalid(format!("instance {instance} does not exist (the scene has {n})"))
+        })?;
         if *v != visible {
             *v = visible;
             self.moved = true;
@@ -466,14 +577,28 @@ impl Renderer {
             self.camera = self.scene.camera_at(scene_frame);
         }
         if !self.raster_cullable.is_empty() {
-            let cull = crate::raster::cull_modes(&self.scene, &self.raster_cullable, &self.scene_data.transforms(), &self.visible, self.camera.eye);
+            let cull = crate::raster::cull_modes(
+                &self.scene,
+                &self.raster_cullable,
+                &self.scene_data.transforms(),
+                &self.visible,
+                self.camera.eye,
+            );
             let triangles = self.scene.triangle_runs().map(|(_, n)| n);
-            self.culled_triangles = cull.iter().zip(triangles).filter(|(c, _)| **c != shadel_rg::FaceCull::None).map(|(_, n)| n).sum();
+            self.culled_triangles = cull
+                .iter()
+                .zip(triangles)
+                .filter(|(c, _)| **c != shadel_rg::FaceCull::None)
+                .map(|(_, n)| n)
+                .sum();
             self.scene_data.set_raster_cull(&self.ctx, &cull)?;
         }
         // The shaders use the frame number only to seed their random streams.
         self.push.frame = frame.wrapping_add(self.options.seed.wrapping_mul(0x9e37_79b9));
-        self.push.cam = GpuCameraFrame::new(&self.camera.frame(self.options.width, self.options.height), [0.0, 0.0]);
+        self.push.cam = GpuCameraFrame::new(
+            &self.camera.frame(self.options.width, self.options.height),
+            [0.0, 0.0],
+        );
         self.push.light_count = self.scene_data.lights.lights.len() as u32;
         let flags = self.options.flags().pack();
         self.push.flags = if shade_all { flags | crate::frame::flags::SHADE_ALL } else { flags };
@@ -509,13 +634,21 @@ impl Renderer {
     /// one it read as history. A buffer without history has one copy, which `previous` reads too.
     pub fn read_graph_buffer(&self, name: &str, previous: bool) -> Result<Vec<u8>, GpuError> {
         let g = &self.executor.compiled().graph;
-        let id = g.resources.iter().position(|r| r.name == name).ok_or_else(|| GpuError::Invalid(format!("no graph resource `{name}`")))?;
+        let id = g
+            .resources
+            .iter()
+            .position(|r| r.name == name)
+            .ok_or_else(|| GpuError::Invalid(format!("no graph resource `{name}`")))?;
         let size = g.resources[id].desc.bytes();
         // After a frame the executor's "current" copy is the next frame's: the one just written
         // is its history view.
-        let history = g.history_of(shadel_rg::ResourceId(id as u32)).map(|h| g.resource(h).name.as_str());
+        let history =
+            g.history_of(shadel_rg::ResourceId(id as u32)).map(|h| g.resource(h).name.as_str());
         let which = history.filter(|_| !previous).unwrap_or(name);
-        let buf = self.executor.buffer(which).ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
+        let buf = self
+            .executor
+            .buffer(which)
+            .ok_or_else(|| GpuError::Invalid(format!("`{which}` has no buffer")))?;
         self.ctx.read_raw(buf, size)
     }
 
@@ -535,7 +668,9 @@ impl Renderer {
     pub fn read_output<T: bytemuck::Pod>(&self, name: &str) -> Result<Vec<T>, GpuError> {
         match self.outputs.iter().find(|(n, _)| *n == name) {
             Some((_, b)) => self.ctx.read_pod(b),
-            None => Err(GpuError::Invalid(format!("{} has no output `{name}`", self.options.method))),
+            None => {
+                Err(GpuError::Invalid(format!("{} has no output `{name}`", self.options.method)))
+            }
         }
     }
 
@@ -545,7 +680,11 @@ impl Renderer {
         let g = &c.graph;
         let mut graph: Vec<(String, u64)> = Vec::new();
         for (r, res) in g.resources.iter().enumerate() {
-            let live = c.allocates(&res.name) || matches!(res.lifetime, Lifetime::Imported { .. }) && c.order.iter().any(|&n| g.nodes[n].uses.iter().any(|u| u.resource.0 as usize == r));
+            let live = c.allocates(&res.name)
+                || matches!(res.lifetime, Lifetime::Imported { .. })
+                    && c.order
+                        .iter()
+                        .any(|&n| g.nodes[n].uses.iter().any(|u| u.resource.0 as usize == r));
             if !live {
                 continue;
             }
@@ -555,7 +694,11 @@ impl Renderer {
                 None => graph.push((name.to_string(), res.desc.bytes())),
             }
         }
-        MemoryReport { scene: self.scene_data.bytes(), graph, aliased_bytes_saved: c.aliasing.bytes_saved() }
+        MemoryReport {
+            scene: self.scene_data.bytes(),
+            graph,
+            aliased_bytes_saved: c.aliasing.bytes_saved(),
+        }
     }
 
     /// Bytes of the ReSTIR GI reservoirs (both copies; 0 without GI).

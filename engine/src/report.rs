@@ -106,11 +106,18 @@ impl RenderLog {
             self.warmup_ms += frame.timings.total_ms;
         } else {
             self.steady_frame_ms.push(frame.timings.total_ms);
-            self.steady_between_ms = self.steady_between_ms.zip(frame.timings.between_ms).map(|(a, b)| a + b);
+            self.steady_between_ms =
+                self.steady_between_ms.zip(frame.timings.between_ms).map(|(a, b)| a + b);
             self.steady_rays += frame.stats.rays as u64;
             self.steady_disoccluded += frame.stats.disoccluded as u64;
             self.steady_seam += frame.stats.seam_pixels as u64;
-            self.steady_front_ms += frame.timings.phases.iter().filter(|(p, _)| is_front_phase(p)).map(|(_, ms)| ms).sum::<f64>();
+            self.steady_front_ms += frame
+                .timings
+                .phases
+                .iter()
+                .filter(|(p, _)| is_front_phase(p))
+                .map(|(_, ms)| ms)
+                .sum::<f64>();
             for (name, ms) in &frame.timings.nodes {
                 match self.node_ms.iter_mut().find(|(n, _)| n == name) {
                     Some((_, runs)) => runs.push(*ms),
@@ -144,7 +151,10 @@ impl RenderLog {
     /// The mean of every frame's image.
     pub fn mean_image(&self) -> Vec<[f32; 4]> {
         let n = self.frames.max(1) as f64;
-        self.accum.iter().map(|a| [(a[0] / n) as f32, (a[1] / n) as f32, (a[2] / n) as f32, 1.0]).collect()
+        self.accum
+            .iter()
+            .map(|a| [(a[0] / n) as f32, (a[1] / n) as f32, (a[2] / n) as f32, 1.0])
+            .collect()
     }
 
     /// GPU milliseconds of the warm-up frames together.
@@ -154,7 +164,8 @@ impl RenderLog {
 
     /// Mean GPU milliseconds of a steady frame (None until one was pushed).
     pub fn frame_ms_mean(&self) -> Option<f64> {
-        (self.steady_frames() > 0).then(|| self.steady_frame_ms.iter().sum::<f64>() / self.steady_frames() as f64)
+        (self.steady_frames() > 0)
+            .then(|| self.steady_frame_ms.iter().sum::<f64>() / self.steady_frames() as f64)
     }
 
     /// Mean GPU milliseconds of each node (or phase, with `FrameTiming::Phases`) over the steady
@@ -181,7 +192,8 @@ impl RenderLog {
     /// frames are timed whole.
     pub fn front_share(&self) -> Option<f64> {
         let ms: f64 = self.steady_frame_ms.iter().sum();
-        (ms > 0.0 && self.timing != crate::options::FrameTiming::Frame).then(|| self.steady_front_ms / ms)
+        (ms > 0.0 && self.timing != crate::options::FrameTiming::Frame)
+            .then(|| self.steady_front_ms / ms)
     }
 
     /// Mean rays traced per steady frame (counted on the GPU).
@@ -206,17 +218,31 @@ impl RenderLog {
         put("method", json!(o.method.name()));
         put("size", json!([o.width, o.height]));
         // pt traces its paths from the eye whatever the option says.
-        put("primary", json!(if o.method == crate::render::Method::Pt { "ray" } else { o.primary.name() }));
+        put(
+            "primary",
+            json!(if o.method == crate::render::Method::Pt { "ray" } else { o.primary.name() }),
+        );
         // Triangles of the last frame's instances whose back faces were culled (raster::cull_modes).
         if compiled.runs("rasterize") {
             put("raster_culled_triangles", json!(r.raster_culled_triangles()));
         }
         // Every option as the render resolved it, under the names the CLI, the suites and the
         // viewer's `--at` take (`RenderOverrides`).
-        put("options", serde_json::to_value(crate::options::RenderOverrides::resolved(o)).expect("options serialize"));
+        put(
+            "options",
+            serde_json::to_value(crate::options::RenderOverrides::resolved(o))
+                .expect("options serialize"),
+        );
         put("frames", json!(self.frames));
         put("warmup_frames", json!(self.frames.min(self.warmup_frames)));
-        put("bounces", if o.bounces == crate::shading::BOUNCES_UNBOUNDED { json!("inf") } else { json!(o.bounces) });
+        put(
+            "bounces",
+            if o.bounces == crate::shading::BOUNCES_UNBOUNDED {
+                json!("inf")
+            } else {
+                json!(o.bounces)
+            },
+        );
         put("samples", json!(o.samples));
         if let Some(ms) = self.frame_ms_mean() {
             put("frame_ms_mean", json!(ms));
@@ -226,9 +252,13 @@ impl RenderLog {
             }
             let (mean_key, median_key) = match self.timing {
                 crate::render::FrameTiming::Nodes => ("nodes_ms_mean", "nodes_ms_median"),
-                crate::render::FrameTiming::Phases | crate::render::FrameTiming::Frame => ("phases_ms_mean", "phases_ms_median"),
+                crate::render::FrameTiming::Phases | crate::render::FrameTiming::Frame => {
+                    ("phases_ms_mean", "phases_ms_median")
+                }
             };
-            let by_name = |v: Vec<(String, f64)>| Value::Object(v.into_iter().map(|(n, ms)| (n, json!(ms))).collect());
+            let by_name = |v: Vec<(String, f64)>| {
+                Value::Object(v.into_iter().map(|(n, ms)| (n, json!(ms))).collect())
+            };
             put(mean_key, by_name(self.node_ms_mean()));
             put("frame_ms_median", json!(self.frame_ms_median()));
             put(median_key, by_name(self.node_ms_median()));
@@ -273,12 +303,18 @@ impl RenderLog {
             restir.insert(format!("spatial_radius_{receiver}s"), json!(rs.radius(o.method)));
             restir.insert("m_cap".into(), json!(rs.m_cap));
             restir.insert("bias".into(), json!(if rs.bias_basic { "basic" } else { "none" }));
-            restir.insert(format!("reservoir_bytes_per_{receiver}"), json!(Renderer::RESERVOIR_BYTES));
+            restir.insert(
+                format!("reservoir_bytes_per_{receiver}"),
+                json!(Renderer::RESERVOIR_BYTES),
+            );
         }
         if let MethodPlan::SsRestir { .. } = r.method_plan() {
             put("disoccluded_pixels_last_frame", json!(self.last_stats.disoccluded));
             if self.steady_frames() > 0 {
-                put("disoccluded_pixels_mean", json!(self.steady_disoccluded as f64 / self.steady_frames() as f64));
+                put(
+                    "disoccluded_pixels_mean",
+                    json!(self.steady_disoccluded as f64 / self.steady_frames() as f64),
+                );
             }
             restir.insert("depth_threshold".into(), json!(crate::ss_restir::DEPTH_THRESHOLD));
             restir.insert("normal_threshold".into(), json!(crate::ss_restir::NORMAL_THRESHOLD));
@@ -287,7 +323,10 @@ impl RenderLog {
             let l = &p.layout;
             put("seam_pixels_last_frame", json!(self.last_stats.seam_pixels));
             if self.steady_frames() > 0 {
-                put("seam_pixels_mean", json!(self.steady_seam as f64 / self.steady_frames() as f64));
+                put(
+                    "seam_pixels_mean",
+                    json!(self.steady_seam as f64 / self.steady_frames() as f64),
+                );
             }
             let u = l.summary();
             put(
@@ -304,7 +343,8 @@ impl RenderLog {
             );
         }
         if let Some(space) = r.method_plan().object_space() {
-            let (capacity, persistent_slots, resident_bytes) = (space.frame.capacity, space.persistent_slots, space.resident_bytes);
+            let (capacity, persistent_slots, resident_bytes) =
+                (space.frame.capacity, space.persistent_slots, space.resident_bytes);
             let s = self.last_stats;
             restir.insert("fallback".into(), json!(o.os_htex.fallback));
             put("shadels_marked", json!(s.marked_shadels));
@@ -312,7 +352,13 @@ impl RenderLog {
             put("shadels_shaded", json!(s.shaded_shadels));
             put("texels_carried", json!(s.carried));
             put("shade_interval", json!(o.os_htex.shade_interval));
-            put("persistent_interval", json!(o.os_htex.persistent_interval_at(space.frame.persistent_shadels, o.width as u64 * o.height as u64)));
+            put(
+                "persistent_interval",
+                json!(o.os_htex.persistent_interval_at(
+                    space.frame.persistent_shadels,
+                    o.width as u64 * o.height as u64
+                )),
+            );
             put("whole_shadels", json!(o.os_htex.whole_shadels));
             put("coarse_stochastic", json!(o.os_htex.coarse_stochastic));
             put("pool_capacity", json!(capacity));
@@ -325,7 +371,10 @@ impl RenderLog {
             // over-shading), and the texels shaded this frame (the rest are carried or wait).
             if let Some(r) = s.resident_texels_per_pixel() {
                 put("resident_texels_per_pixel", json!(r));
-                put("shaded_texels_per_pixel", json!(s.shaded_texels as f64 / s.covered_pixels as f64));
+                put(
+                    "shaded_texels_per_pixel",
+                    json!(s.shaded_texels as f64 / s.covered_pixels as f64),
+                );
             }
             if let Some(o) = s.over_shading() {
                 put("overshading", json!(o));
@@ -358,21 +407,34 @@ mod tests {
     #[test]
     fn medians_leave_out_a_stretched_frame() {
         let scene = shadel_scene::Scene::default();
-        let options = RenderOptions { width: 1, height: 1, warmup_frames: 1, ..RenderOptions::for_scene(&scene, crate::render::Method::Pt) };
+        let options = RenderOptions {
+            width: 1,
+            height: 1,
+            warmup_frames: 1,
+            ..RenderOptions::for_scene(&scene, crate::render::Method::Pt)
+        };
         let mut log = RenderLog::new(&options);
         for (k, prez) in [50.0, 2.0, 2.2, 9.0, 1.8].into_iter().enumerate() {
             let nodes = vec![("prez".into(), prez), ("shade".into(), 10.0)];
             let phases = vec![(FRONT_PHASE.into(), prez), (SHADING_PHASE.into(), 10.0)];
-            let timings = FrameTimings { nodes, phases, total_ms: prez + 10.0, between_ms: Some(0.0) };
+            let timings =
+                FrameTimings { nodes, phases, total_ms: prez + 10.0, between_ms: Some(0.0) };
             log.push(&FrameOutput { image: vec![[0.0; 4]], stats: FrameStats::default(), timings });
             assert_eq!(log.frames(), k as u32 + 1);
         }
         assert_eq!(log.frame_ms_median(), Some(12.1));
-        assert_eq!(log.node_ms_median(), vec![("prez".to_string(), 2.1), ("shade".to_string(), 10.0)]);
+        assert_eq!(
+            log.node_ms_median(),
+            vec![("prez".to_string(), 2.1), ("shade".to_string(), 10.0)]
+        );
         let mean = log.node_ms_mean();
         assert!((mean[0].1 - 3.75).abs() < 1e-12, "{mean:?}");
         assert!((log.frame_ms_mean().unwrap() - 13.75).abs() < 1e-12);
         // The front's share: the front phase's steady time over the steady frames' (15 / 55).
-        assert!((log.front_share().unwrap() - 15.0 / 55.0).abs() < 1e-12, "{:?}", log.front_share());
+        assert!(
+            (log.front_share().unwrap() - 15.0 / 55.0).abs() < 1e-12,
+            "{:?}",
+            log.front_share()
+        );
     }
 }

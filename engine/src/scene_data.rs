@@ -18,11 +18,11 @@ use glam::Mat4;
 
 use crate::accel::{GpuScene, TriangleOrder};
 use crate::gpu::{BindGroup, Binding, Buffer, GpuContext, GpuError};
-use shadel_htex::{BakedLayout, NONE};
 use crate::os_uv::UvLayout;
-use shadel_scene::Scene;
 use crate::shading::LightList;
 use shadel_htex::virtual_texture::{htex_rects, shadel_owners, VtGeometry};
+use shadel_htex::{BakedLayout, NONE};
+use shadel_scene::Scene;
 
 /// One object as the shaders see it. Mirrors `ObjectInfo` in `objects.glsl`. The Htex fields
 /// are zero when the scene has no Htex tables (set 2).
@@ -53,7 +53,11 @@ impl GpuObjectInfo {
     /// parameterization; more than the 8 the shaders hold is an error naming the object.
     fn set_levels(&mut self, name: &str, origins: &[[u32; 2]]) -> Result<(), GpuError> {
         if origins.len() > shadel_htex::virtual_texture::MAX_LEVELS as usize {
-            return Err(GpuError::Invalid(format!("object `{name}` has {} levels; at most {} are supported", origins.len(), shadel_htex::virtual_texture::MAX_LEVELS)));
+            return Err(GpuError::Invalid(format!(
+                "object `{name}` has {} levels; at most {} are supported",
+                origins.len(),
+                shadel_htex::virtual_texture::MAX_LEVELS
+            )));
         }
         self.level_origin[..origins.len()].copy_from_slice(origins);
         self.levels = origins.len() as u32;
@@ -121,7 +125,16 @@ const TRI_LIGHT: usize = 10;
 const RASTER_CULL: usize = 11;
 
 /// Set 2's bindings of os-uv, in binding order, by block name.
-pub const UV_BINDINGS: [&str; 8] = ["UvObjects", "UvCorners", "UvChart", "UvSurface0", "UvSurface1", "UvSurface2", "UvSurface3", "ShadelOwner"];
+pub const UV_BINDINGS: [&str; 8] = [
+    "UvObjects",
+    "UvCorners",
+    "UvChart",
+    "UvSurface0",
+    "UvSurface1",
+    "UvSurface2",
+    "UvSurface3",
+    "ShadelOwner",
+];
 
 /// Entries per chunk of os-uv's surface table: 2^25 × 4 B = 128 MiB, the least
 /// `maxStorageBufferRange` Vulkan guarantees (`UV_CHUNK_LOG2` in `objects.glsl`).
@@ -130,7 +143,18 @@ pub const UV_TABLE_CHUNK: usize = 1 << 25;
 pub const UV_TABLE_CHUNKS: usize = 4;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
-pub const HTEX_BINDINGS: [&str; 10] = ["HeVert", "HeTwin", "HeEdge", "EdgeOwner", "HePositions", "SourceFace", "SourceCorner", "FaceFlip", "ShadelOwner", "EdgeCos"];
+pub const HTEX_BINDINGS: [&str; 10] = [
+    "HeVert",
+    "HeTwin",
+    "HeEdge",
+    "EdgeOwner",
+    "HePositions",
+    "SourceFace",
+    "SourceCorner",
+    "FaceFlip",
+    "ShadelOwner",
+    "EdgeCos",
+];
 
 /// The matrix that takes an object-space winding normal to world space: the inverse transpose.
 /// Under a mirroring transform (det < 0) that is the *opposite* of the world-space winding, as
@@ -149,7 +173,13 @@ pub fn edge_words(mesh: &shadel_htex::HalfedgeMesh) -> Option<Vec<u32>> {
     if mesh.edge_count() >= 1 << 31 {
         return None;
     }
-    Some(mesh.edge.iter().enumerate().map(|(h, &e)| e | u32::from(mesh.is_edge_owner(h as u32)) << 31).collect())
+    Some(
+        mesh.edge
+            .iter()
+            .enumerate()
+            .map(|(h, &e)| e | u32::from(mesh.is_edge_owner(h as u32)) << 31)
+            .collect(),
+    )
 }
 
 /// Whether a corner map is an odd permutation (the face runs against its source triangle).
@@ -216,7 +246,11 @@ pub struct SceneData {
 
 /// Uploads `bytes` as a storage buffer; an empty array still gets a 16-byte buffer to bind.
 fn upload(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError> {
-    ctx.upload_buffer(name, vk::BufferUsageFlags::STORAGE_BUFFER, if bytes.is_empty() { &[0u8; 16] } else { bytes })
+    ctx.upload_buffer(
+        name,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        if bytes.is_empty() { &[0u8; 16] } else { bytes },
+    )
 }
 
 impl SceneData {
@@ -227,7 +261,12 @@ impl SceneData {
 
     /// Uploads the scene with instances at `transforms`, and `space`'s tables (one layout object
     /// per instance, in instance order) as set 2.
-    pub fn build(ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], space: SurfaceSpace) -> Result<Self, GpuError> {
+    pub fn build(
+        ctx: &GpuContext,
+        scene: &Scene,
+        transforms: &[Mat4],
+        space: SurfaceSpace,
+    ) -> Result<Self, GpuError> {
         let htex = match space {
             SurfaceSpace::Htex(b, vt) => Some((b, vt)),
             _ => None,
@@ -238,7 +277,9 @@ impl SceneData {
         };
         if let Some(u) = uv {
             let counts_match = u.objects.len() == scene.instances.len()
-                && u.objects.iter().zip(&scene.instances).all(|(o, inst)| o.atlas.triangle_uv.len() == scene.meshes[inst.mesh as usize].triangles.len());
+                && u.objects.iter().zip(&scene.instances).all(|(o, inst)| {
+                    o.atlas.triangle_uv.len() == scene.meshes[inst.mesh as usize].triangles.len()
+                });
             if !counts_match {
                 return Err(GpuError::Invalid("the UV layout does not match the scene's instances and triangles: bake it from this scene".into()));
             }
@@ -247,7 +288,9 @@ impl SceneData {
         // by the os-htex plan that chose the layout.
         if let Some((baked, _)) = htex {
             let counts_match = baked.objects.len() == scene.instances.len()
-                && baked.objects.iter().zip(&scene.instances).all(|(b, inst)| b.mesh.source_face.len() == scene.meshes[inst.mesh as usize].triangles.len());
+                && baked.objects.iter().zip(&scene.instances).all(|(b, inst)| {
+                    b.mesh.source_face.len() == scene.meshes[inst.mesh as usize].triangles.len()
+                });
             if !counts_match {
                 return Err(GpuError::Invalid("the layout does not match the scene's instances and triangles: bake the layout from this scene".into()));
             }
@@ -257,10 +300,13 @@ impl SceneData {
             inst.transform = *t;
         }
         let gpu_scene = GpuScene::build(ctx, &placed, TriangleOrder::Morton)?;
-        let (mut vert, mut twin, mut edge, mut owner, mut hpos) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::<[f32; 4]>::new());
+        let (mut vert, mut twin, mut edge, mut owner, mut hpos) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::<[f32; 4]>::new());
         let mut edge_cos: Vec<f32> = Vec::new();
-        let (mut source_face, mut source_corner, mut face_flip) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut rindex, mut rpos, mut tri_material) = (Vec::<u32>::new(), Vec::<[f32; 4]>::new(), Vec::new());
+        let (mut source_face, mut source_corner, mut face_flip) =
+            (Vec::new(), Vec::new(), Vec::new());
+        let (mut rindex, mut rpos, mut tri_material) =
+            (Vec::<u32>::new(), Vec::<[f32; 4]>::new(), Vec::new());
         let mut ruv: Vec<[f32; 2]> = Vec::new();
         let mut objects = Vec::with_capacity(scene.instances.len());
         for (o, (inst, t)) in scene.instances.iter().zip(transforms).enumerate() {
@@ -288,13 +334,23 @@ impl SceneData {
                 info.cols = l.cols;
                 vert.extend_from_slice(&m.vert);
                 twin.extend_from_slice(&m.twin);
-                let words = edge_words(m).ok_or_else(|| GpuError::Invalid(format!("object `{}`: {} edges, more than the 2^31 a halfedge's edge word holds", b.name, m.edge_count())))?;
+                let words = edge_words(m).ok_or_else(|| {
+                    GpuError::Invalid(format!(
+                        "object `{}`: {} edges, more than the 2^31 a halfedge's edge word holds",
+                        b.name,
+                        m.edge_count()
+                    ))
+                })?;
                 edge.extend(words);
                 owner.extend_from_slice(&m.edge_halfedge);
                 edge_cos.extend(shadel_htex::texture::edge_cos_table(m));
                 hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));
                 source_face.extend_from_slice(&m.source_face);
-                source_corner.extend(m.source_corner.iter().map(|c| c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4));
+                source_corner.extend(
+                    m.source_corner
+                        .iter()
+                        .map(|c| c[0] as u32 | (c[1] as u32) << 2 | (c[2] as u32) << 4),
+                );
                 face_flip.extend(m.face_source.iter().map(|&src| {
                     let f = m.source_face[src as usize];
                     (f != NONE && is_odd(m.source_corner[src as usize])) as u32
@@ -319,8 +375,16 @@ impl SceneData {
             .iter()
             .map(|m| GpuMaterial {
                 base_color: m.base_color.extend(1.0).to_array(),
-                emission_two_sided: m.emission.extend(if m.double_sided { 1.0 } else { 0.0 }).to_array(),
-                textures: [m.base_color_texture.unwrap_or(u32::MAX), m.emission_texture.unwrap_or(u32::MAX), 0, 0],
+                emission_two_sided: m
+                    .emission
+                    .extend(if m.double_sided { 1.0 } else { 0.0 })
+                    .to_array(),
+                textures: [
+                    m.base_color_texture.unwrap_or(u32::MAX),
+                    m.emission_texture.unwrap_or(u32::MAX),
+                    0,
+                    0,
+                ],
             })
             .collect();
         let mut texels: Vec<u8> = Vec::new();
@@ -344,7 +408,13 @@ impl SceneData {
             upload(ctx, "render_uvs", bytemuck::cast_slice(&ruv))?,
             upload(ctx, "textures", bytemuck::cast_slice(&textures))?,
             upload(ctx, "texels", &texels)?,
-            upload(ctx, "prev_transforms", bytemuck::cast_slice(&transforms.iter().map(|t| t.to_cols_array_2d()).collect::<Vec<_>>()))?,
+            upload(
+                ctx,
+                "prev_transforms",
+                bytemuck::cast_slice(
+                    &transforms.iter().map(|t| t.to_cols_array_2d()).collect::<Vec<_>>(),
+                ),
+            )?,
             upload(ctx, "tri_light", bytemuck::cast_slice(&lights.triangle_light))?,
             upload(ctx, "raster_cull", bytemuck::cast_slice(&vec![0u32; scene.instances.len()]))?,
         ];
@@ -373,16 +443,38 @@ impl SceneData {
                 Some(SurfaceTables { bind_group, uv: false, buffers })
             }
         };
-        Ok(SceneData { gpu_scene, objects, lights, bind_group, surface, tlas_builds: 1, buffers, has_textures: !scene.textures.is_empty(), prev_is_current: true, raster_cull: vec![0; scene.instances.len()] })
+        Ok(SceneData {
+            gpu_scene,
+            objects,
+            lights,
+            bind_group,
+            surface,
+            tlas_builds: 1,
+            buffers,
+            has_textures: !scene.textures.is_empty(),
+            prev_is_current: true,
+            raster_cull: vec![0; scene.instances.len()],
+        })
     }
 
     /// Moves the instances to `transforms` and leaves the hidden ones out: rebuilds the TLAS
     /// (BLASes, meshes and every id table stay), updates object transforms and world-space lights
     /// (a hidden instance's emitters go too), and rewrites set 1. Call between frames, while the
     /// GPU does not use the scene.
-    pub fn move_instances(&mut self, ctx: &GpuContext, scene: &Scene, transforms: &[Mat4], visible: &[bool]) -> Result<(), GpuError> {
+    pub fn move_instances(
+        &mut self,
+        ctx: &GpuContext,
+        scene: &Scene,
+        transforms: &[Mat4],
+        visible: &[bool],
+    ) -> Result<(), GpuError> {
         if transforms.len() != self.objects.len() || visible.len() != self.objects.len() {
-            return Err(GpuError::Invalid(format!("{} transforms and {} visibility flags for {} instances", transforms.len(), visible.len(), self.objects.len())));
+            return Err(GpuError::Invalid(format!(
+                "{} transforms and {} visibility flags for {} instances",
+                transforms.len(),
+                visible.len(),
+                self.objects.len()
+            )));
         }
         self.gpu_scene.move_instances(ctx, scene, transforms, visible)?;
         self.tlas_builds += 1;
@@ -396,7 +488,11 @@ impl SceneData {
         }
         ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
         let lights = LightList::build_visible(scene, transforms, visible, self.lights.offset_scale);
-        ctx.write_buffer(&mut self.buffers[TRI_LIGHT], 0, bytemuck::cast_slice(&lights.triangle_light))?;
+        ctx.write_buffer(
+            &mut self.buffers[TRI_LIGHT],
+            0,
+            bytemuck::cast_slice(&lights.triangle_light),
+        )?;
         let bytes: &[u8] = bytemuck::cast_slice(&lights.lights);
         if bytes.len() as u64 > self.buffers[LIGHTS].size() {
             self.buffers[LIGHTS] = upload(ctx, "lights", bytes)?;
@@ -409,10 +505,18 @@ impl SceneData {
 
     /// Sets the faces the raster culls per instance (`raster_cull` in `objects.glsl`: 0 none, 1
     /// back faces, 2 front faces; [`crate::raster::cull_modes`]), writing only when they changed.
-    pub fn set_raster_cull(&mut self, ctx: &GpuContext, cull: &[shadel_rg::FaceCull]) -> Result<(), GpuError> {
+    pub fn set_raster_cull(
+        &mut self,
+        ctx: &GpuContext,
+        cull: &[shadel_rg::FaceCull],
+    ) -> Result<(), GpuError> {
         let words: Vec<u32> = cull.iter().map(|c| crate::raster::cull_word(*c)).collect();
         if words.len() != self.raster_cull.len() {
-            return Err(GpuError::Invalid(format!("{} cull modes for {} instances", words.len(), self.raster_cull.len())));
+            return Err(GpuError::Invalid(format!(
+                "{} cull modes for {} instances",
+                words.len(),
+                self.raster_cull.len()
+            )));
         }
         if words != self.raster_cull {
             ctx.write_buffer(&mut self.buffers[RASTER_CULL], 0, bytemuck::cast_slice(&words))?;
@@ -449,7 +553,10 @@ impl SceneData {
     /// Bytes on the GPU, by class.
     pub fn bytes(&self) -> SceneBytes {
         let g = &self.gpu_scene;
-        let acceleration = g.blas.iter().map(|b| b.bytes()).sum::<u64>() + g.tlas.bytes() + g.triangle_perm.size() + g.instance_info.size();
+        let acceleration = g.blas.iter().map(|b| b.bytes()).sum::<u64>()
+            + g.tlas.bytes()
+            + g.triangle_perm.size()
+            + g.instance_info.size();
         let texture_buffers = self.buffers[TEXTURES].size() + self.buffers[TEXELS].size();
         let textures = if self.has_textures { texture_buffers } else { 0 };
         let geometry = self.buffers.iter().map(Buffer::size).sum::<u64>() - texture_buffers;
@@ -476,11 +583,14 @@ const _: () = assert!(std::mem::size_of::<GpuUvObject>() == 48);
 /// os-uv's set 2 ([`UV_BINDINGS`]): per object its size and table offsets, per render triangle
 /// its UV corners (level-0 texels) and chart, every level's surface table, the shadel owners.
 fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, GpuError> {
-    let (mut infos, mut corners, mut charts, mut table) = (Vec::new(), Vec::<[f32; 2]>::new(), Vec::new(), Vec::new());
+    let (mut infos, mut corners, mut charts, mut table) =
+        (Vec::new(), Vec::<[f32; 2]>::new(), Vec::new(), Vec::new());
     for o in &u.objects {
-        let mut info = GpuUvObject { size: [o.atlas.width, o.atlas.height, 0, 0], table_offset: [0; 8] };
+        let mut info =
+            GpuUvObject { size: [o.atlas.width, o.atlas.height, 0, 0], table_offset: [0; 8] };
         for (l, t) in o.tables.iter().enumerate() {
-            info.table_offset[l] = u32::try_from(table.len()).map_err(|_| GpuError::Invalid("the UV surface tables exceed 2³² texels".into()))?;
+            info.table_offset[l] = u32::try_from(table.len())
+                .map_err(|_| GpuError::Invalid("the UV surface tables exceed 2³² texels".into()))?;
             table.extend_from_slice(t);
         }
         infos.push(info);
@@ -503,7 +613,8 @@ fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, Gpu
         upload(ctx, "uv_chart", bytemuck::cast_slice(&charts))?,
     ];
     for c in 0..UV_TABLE_CHUNKS {
-        let chunk = table.get(c * UV_TABLE_CHUNK..table.len().min((c + 1) * UV_TABLE_CHUNK)).unwrap_or(&[]);
+        let chunk =
+            table.get(c * UV_TABLE_CHUNK..table.len().min((c + 1) * UV_TABLE_CHUNK)).unwrap_or(&[]);
         buffers.push(upload(ctx, &format!("uv_surface{c}"), bytemuck::cast_slice(chunk))?);
     }
     buffers.push(upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?);
@@ -515,7 +626,11 @@ fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, Gpu
 
 /// Set 1 in binding order (`objects.glsl`): the TLAS and id tables, then the scene buffers.
 fn bindings_of<'a>(gpu_scene: &'a GpuScene, buffers: &'a [Buffer]) -> Vec<Binding<'a>> {
-    let mut b = vec![Binding::Accel(&gpu_scene.tlas), Binding::Storage(&gpu_scene.triangle_perm), Binding::Storage(&gpu_scene.instance_info)];
+    let mut b = vec![
+        Binding::Accel(&gpu_scene.tlas),
+        Binding::Storage(&gpu_scene.triangle_perm),
+        Binding::Storage(&gpu_scene.instance_info),
+    ];
     b.extend(buffers.iter().map(Binding::Storage));
     b
 }

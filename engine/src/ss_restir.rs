@@ -29,9 +29,9 @@ use shadel_rg::{Access, BufferDesc as RgBuffer, Dispatch, GraphBuilder, Lifetime
 use crate::frame::FramePush;
 use crate::method::{FrameIo, SHADING_PHASE};
 use crate::options::RestirOptions;
-use shadel_scene::{CameraFrame, Scene};
 use crate::shaders;
 use crate::visibility::GpuCameraFrame;
+use shadel_scene::{CameraFrame, Scene};
 
 pub use crate::method::FEATURE_GI;
 
@@ -89,18 +89,30 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     let (w, h) = io.size;
     let pixels = w as u64 * h as u64;
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
-    let mut gbuffer = g.buffer("gbuffer", RgBuffer { size: 64 * pixels }, Lifetime::Persistent { history: true });
+    let mut gbuffer =
+        g.buffer("gbuffer", RgBuffer { size: 64 * pixels }, Lifetime::Persistent { history: true });
     let gbuffer_prev = g.history(&gbuffer).expect("the G-buffer keeps history");
-    let mut camera = g.buffer("camera", RgBuffer { size: std::mem::size_of::<GpuCameraFrame>() as u64 }, Lifetime::Persistent { history: true });
+    let mut camera = g.buffer(
+        "camera",
+        RgBuffer { size: std::mem::size_of::<GpuCameraFrame>() as u64 },
+        Lifetime::Persistent { history: true },
+    );
     let camera_prev = g.history(&camera).expect("the camera keeps history");
     let mut motion = g.buffer("motion", RgBuffer { size: OUTPUTS[0].1 * pixels }, import_out);
-    let mut disocclusion = g.buffer("disocclusion", RgBuffer { size: OUTPUTS[1].1 * pixels }, import_out);
-    let mut irradiance = g.buffer("irradiance", RgBuffer { size: 16 * pixels }, Lifetime::Transient);
+    let mut disocclusion =
+        g.buffer("disocclusion", RgBuffer { size: OUTPUTS[1].1 * pixels }, import_out);
+    let mut irradiance =
+        g.buffer("irradiance", RgBuffer { size: 16 * pixels }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
     let pixel_groups = Dispatch::Fixed([w.div_ceil(8), h.div_ceil(8), 1]);
-    let shader = if io.raster.is_some() { sh("ss_gbuffer_raster", shaders::SS_GBUFFER_RASTER) } else { sh("ss_gbuffer", shaders::SS_GBUFFER) };
+    let shader = if io.raster.is_some() {
+        sh("ss_gbuffer_raster", shaders::SS_GBUFFER_RASTER)
+    } else {
+        sh("ss_gbuffer", shaders::SS_GBUFFER)
+    };
     let mut n = g
-        .node("ss gbuffer", shader).phase(SHADING_PHASE)
+        .node("ss gbuffer", shader)
+        .phase(SHADING_PHASE)
         .push_constants(&push)
         .write(&mut gbuffer)
         .write(&mut camera)
@@ -114,9 +126,14 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     }
     n.external().dispatch(pixel_groups);
     if gi {
-        let mut reservoirs = g.buffer("reservoirs", RgBuffer { size: 32 * pixels }, Lifetime::Persistent { history: true });
+        let mut reservoirs = g.buffer(
+            "reservoirs",
+            RgBuffer { size: 32 * pixels },
+            Lifetime::Persistent { history: true },
+        );
         let reservoirs_prev = g.history(&reservoirs).expect("reservoirs keep history");
-        g.node("ss shade", sh("ss_shade", shaders::SS_SHADE)).phase(SHADING_PHASE)
+        g.node("ss shade", sh("ss_shade", shaders::SS_SHADE))
+            .phase(SHADING_PHASE)
             .push_constants(&push)
             .spec(&[restir.m_cap.max(1)])
             .read(&gbuffer)
@@ -129,7 +146,8 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .read(&gbuffer_prev)
             .external()
             .dispatch(pixel_groups);
-        g.node("ss spatial", sh("ss_spatial", shaders::SS_SPATIAL)).phase(SHADING_PHASE)
+        g.node("ss spatial", sh("ss_spatial", shaders::SS_SPATIAL))
+            .phase(SHADING_PHASE)
             .feature(FEATURE_GI)
             .push_constants(&push)
             .read(&gbuffer)
@@ -139,7 +157,8 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .external()
             .dispatch(pixel_groups);
     } else {
-        g.node("ss shade", sh("ss_shade_direct", shaders::SS_SHADE_DIRECT)).phase(SHADING_PHASE)
+        g.node("ss shade", sh("ss_shade_direct", shaders::SS_SHADE_DIRECT))
+            .phase(SHADING_PHASE)
             .push_constants(&push)
             .read(&gbuffer)
             .write(&mut irradiance)
@@ -147,7 +166,13 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .external()
             .dispatch(pixel_groups);
     }
-    g.node("ss resolve", sh("ss_resolve", shaders::SS_RESOLVE)).phase(SHADING_PHASE).push_constants(&push).read(&gbuffer).read(&irradiance).write(&mut io.image).dispatch(pixel_groups);
+    g.node("ss resolve", sh("ss_resolve", shaders::SS_RESOLVE))
+        .phase(SHADING_PHASE)
+        .push_constants(&push)
+        .read(&gbuffer)
+        .read(&irradiance)
+        .write(&mut io.image)
+        .dispatch(pixel_groups);
     g.output(&motion);
     g.output(&disocclusion);
 }
@@ -168,7 +193,9 @@ pub fn camera_project(cam: &CameraFrame, x: Vec3) -> Option<Vec2> {
 
 /// RTXDI's test of a history pixel for a receiver at `expected_depth` with normal `n`.
 pub fn history_matches(prev: &GPixel, expected_depth: f32, n: Vec3) -> bool {
-    prev.shaded() && (prev.position_depth[3] - expected_depth).abs() <= DEPTH_THRESHOLD * expected_depth && prev.normal().dot(n) >= NORMAL_THRESHOLD
+    prev.shaded()
+        && (prev.position_depth[3] - expected_depth).abs() <= DEPTH_THRESHOLD * expected_depth
+        && prev.normal().dot(n) >= NORMAL_THRESHOLD
 }
 
 /// What the reprojection decided for one pixel.
@@ -185,7 +212,14 @@ pub enum Reprojected {
 /// CPU twin of the G-buffer pass's reprojection and rejection: each pixel of `current` (the
 /// G-buffer of a frame whose instances were at `transforms`) through last frame's transforms
 /// `prev_transforms` and camera `prev_cam` into last frame's G-buffer `previous`.
-pub fn reproject(scene: &Scene, transforms: &[Mat4], prev_transforms: &[Mat4], current: &[GPixel], previous: &[GPixel], prev_cam: &CameraFrame) -> Vec<Reprojected> {
+pub fn reproject(
+    scene: &Scene,
+    transforms: &[Mat4],
+    prev_transforms: &[Mat4],
+    current: &[GPixel],
+    previous: &[GPixel],
+    prev_cam: &CameraFrame,
+) -> Vec<Reprojected> {
     current
         .iter()
         .map(|g| {
@@ -198,10 +232,17 @@ pub fn reproject(scene: &Scene, transforms: &[Mat4], prev_transforms: &[Mat4], c
             // The G-buffer keeps the world position, not the barycentrics: recover them.
             let [a, b, c] = local.map(|p| transforms[i].transform_point3(p));
             let (b1, b2) = barycentrics(g.position(), a, b, c);
-            let p_prev = prev_transforms[i].transform_point3(local[0] * (1.0 - b1 - b2) + local[1] * b1 + local[2] * b2);
+            let p_prev = prev_transforms[i]
+                .transform_point3(local[0] * (1.0 - b1 - b2) + local[1] * b1 + local[2] * b2);
             let Some(q) = camera_project(prev_cam, p_prev) else { return Reprojected::Disoccluded };
             let qi = q.y as u32 * prev_cam.width + q.x as u32;
-            if g.shaded() && history_matches(&previous[qi as usize], (p_prev - prev_cam.origin).length(), g.normal()) {
+            if g.shaded()
+                && history_matches(
+                    &previous[qi as usize],
+                    (p_prev - prev_cam.origin).length(),
+                    g.normal(),
+                )
+            {
                 Reprojected::History(qi)
             } else {
                 Reprojected::Disoccluded

@@ -17,8 +17,8 @@ use ash::vk;
 
 use crate::accel::GpuScene;
 use crate::gpu::{Binding, BindingKind, ComputePipeline, GpuContext, GpuError, TimestampPool};
-use shadel_scene::CameraFrame;
 use crate::shaders;
+use shadel_scene::CameraFrame;
 
 /// Marks a miss in [`VisHit::instance`].
 pub const NO_HIT: u32 = u32::MAX;
@@ -41,7 +41,8 @@ pub struct VisHit {
 }
 
 impl VisHit {
-    pub const MISS: VisHit = VisHit { instance: NO_HIT, triangle: NO_HIT, b1: 0.0, b2: 0.0, t: -1.0, lod: 0.0 };
+    pub const MISS: VisHit =
+        VisHit { instance: NO_HIT, triangle: NO_HIT, b1: 0.0, b2: 0.0, t: -1.0, lod: 0.0 };
 
     pub fn is_hit(&self) -> bool {
         self.instance != NO_HIT
@@ -104,11 +105,20 @@ impl VisibilityPass {
     }
 
     /// Traces one primary ray per pixel of `frame` and reads the visibility buffer back.
-    pub fn run(&self, ctx: &GpuContext, scene: &GpuScene, frame: &CameraFrame, jitter: [f32; 2]) -> Result<VisibilityOutput, GpuError> {
+    pub fn run(
+        &self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        frame: &CameraFrame,
+        jitter: [f32; 2],
+    ) -> Result<VisibilityOutput, GpuError> {
         let n = frame.width as u64 * frame.height as u64;
         let out = ctx.create_buffer(
             "visibility buffer",
-            crate::gpu::BufferDesc::gpu(n * std::mem::size_of::<VisHit>() as u64, vk::BufferUsageFlags::STORAGE_BUFFER),
+            crate::gpu::BufferDesc::gpu(
+                n * std::mem::size_of::<VisHit>() as u64,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            ),
         )?;
         let set = self.pipeline.descriptor_set(&[
             Binding::Accel(&scene.tlas),
@@ -121,7 +131,12 @@ impl VisibilityPass {
         ctx.submit_once(|cmd| {
             ctx.begin_label(cmd, "visibility");
             timestamps.write(cmd, 0, false);
-            self.pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [frame.width.div_ceil(8), frame.height.div_ceil(8), 1]);
+            self.pipeline.dispatch(
+                cmd,
+                set,
+                bytemuck::bytes_of(&push),
+                [frame.width.div_ceil(8), frame.height.div_ceil(8), 1],
+            );
             timestamps.write(cmd, 0, true);
             ctx.end_label(cmd);
             ctx.full_barrier(cmd);

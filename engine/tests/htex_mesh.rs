@@ -26,7 +26,10 @@ fn tris(m: &shadel_engine::scene::Mesh) -> Vec<Vec<u32>> {
 fn closed_sphere_has_no_boundary_and_one_component() {
     let s = generate::sphere("s", 8, 16, |_| 1.0);
     let (m, r) = build(&s.positions, &tris(&s));
-    assert_eq!((r.boundary_edges, r.non_manifold_edges, r.flipped_faces, r.components), (0, 0, 0, 1));
+    assert_eq!(
+        (r.boundary_edges, r.non_manifold_edges, r.flipped_faces, r.components),
+        (0, 0, 0, 1)
+    );
     assert_eq!(m.edge_count() * 2, m.halfedge_count());
     // Euler characteristic of a sphere.
     assert_eq!(m.positions.len() as i64 - m.edge_count() as i64 + m.face_count() as i64, 2);
@@ -141,7 +144,10 @@ fn edges_run_the_same_way_become_two_boundaries() {
     assert!((0..6).all(|h| m.twin(h) == u32::MAX), "no halfedge pairs");
     // Reoriented, the same faces pair at the shared edge.
     let (m, r) = build(&positions, &faces);
-    assert_eq!((r.flipped_faces, r.orientation_conflicts, r.boundary_edges, m.edge_count()), (1, 0, 4, 5));
+    assert_eq!(
+        (r.flipped_faces, r.orientation_conflicts, r.boundary_edges, m.edge_count()),
+        (1, 0, 4, 5)
+    );
 
     // A Möbius strip of 8 quads (16 triangles): one edge stays in conflict whichever way the
     // faces are turned.
@@ -188,7 +194,8 @@ fn unwelded_soup_welds_back_to_a_closed_mesh() {
     assert_eq!((r.boundary_edges, r.components), (0, 1));
     assert_eq!(m.positions.len(), s.positions.len());
     // Without welding it stays a soup of separate triangles.
-    let (_, r2) = HalfedgeMesh::build(&positions, &faces, &MeshOptions { weld: false, ..Default::default() });
+    let (_, r2) =
+        HalfedgeMesh::build(&positions, &faces, &MeshOptions { weld: false, ..Default::default() });
     assert_eq!(r2.boundary_edges, 3 * faces.len());
     assert_seamless(&m, "welded soup");
 }

@@ -3,7 +3,9 @@
 
 use std::path::PathBuf;
 
-use shadel_engine::reference::{cache_key, rel_mse, render_direct, render_path, CpuScene, PathSettings};
+use shadel_engine::reference::{
+    cache_key, rel_mse, render_direct, render_path, CpuScene, PathSettings,
+};
 use shadel_engine::scene::Scene;
 use shadel_engine::shading::LightList;
 
@@ -21,7 +23,8 @@ fn zero_bounces_is_direct_lighting() {
     let s = PathSettings { width: 32, height: 32, spp: 256, bounces: 0, seed: 1, frame: 0 };
     let path = render_path(&scene, &s, |_, _| {});
     let lights = LightList::build(&scene, &scene.at_frame(0));
-    let direct = render_direct(&scene, &CpuScene::new(&scene), &lights, &scene.camera.frame(32, 32), 256, 7);
+    let direct =
+        render_direct(&scene, &CpuScene::new(&scene), &lights, &scene.camera.frame(32, 32), 256, 7);
     let e = rel_mse(&path, &direct);
     assert!(e < 0.01, "relMSE {e}");
 }
@@ -37,7 +40,11 @@ fn bounces_add_light_and_seeds_are_deterministic() {
     assert!(m2 > 1.1 * m0, "indirect light missing: {m0} → {m2}");
     // Pixels in full shadow of the light (not the background: it stays black) are lit only by
     // bounces.
-    let lit_by_bounces = i0.iter().zip(&i2).filter(|(a, b)| a[0] + a[1] + a[2] < 1e-4 && b[0] + b[1] + b[2] > 1e-3).count();
+    let lit_by_bounces = i0
+        .iter()
+        .zip(&i2)
+        .filter(|(a, b)| a[0] + a[1] + a[2] < 1e-4 && b[0] + b[1] + b[2] > 1e-3)
+        .count();
     assert!(lit_by_bounces > 5, "only {lit_by_bounces} shadowed pixels gained light");
     let a = render_path(&scene, &s2, |_, _| {});
     let b = render_path(&scene, &s2, |_, _| {});

@@ -28,7 +28,9 @@ fn main() -> ExitCode {
         }
     };
     // `shadel bake`'s defaults: per-object density, the default virtual extent and welding.
-    let baked = match bake(&scene, &BakeSettings::default(), |done, total, name| eprint!("\rbaking {done}/{total} `{name}`   ")) {
+    let baked = match bake(&scene, &BakeSettings::default(), |done, total, name| {
+        eprint!("\rbaking {done}/{total} `{name}`   ")
+    }) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("\nerror: {}: {e}", input.display());
@@ -40,7 +42,17 @@ fn main() -> ExitCode {
         eprintln!("error: {e}");
         return ExitCode::FAILURE;
     }
-    let seams = verify_layout(&baked, |_| {}).iter().fold(SeamStats::default(), |all, o| all.merge(o.total()));
-    println!("wrote {}: {} objects, {} triangles; seams: max {:.3e}, mean {:.3e} over {} pairs", output.display(), baked.objects.len(), scene.triangle_count(), seams.max, seams.mean, seams.pairs);
+    let seams = verify_layout(&baked, |_| {})
+        .iter()
+        .fold(SeamStats::default(), |all, o| all.merge(o.total()));
+    println!(
+        "wrote {}: {} objects, {} triangles; seams: max {:.3e}, mean {:.3e} over {} pairs",
+        output.display(),
+        baked.objects.len(),
+        scene.triangle_count(),
+        seams.max,
+        seams.mean,
+        seams.pairs
+    );
     ExitCode::SUCCESS
 }

@@ -46,15 +46,24 @@ impl AtlasConfig {
     /// Checks the ranges every size computation relies on.
     pub fn validate(&self) -> Result<(), AtlasError> {
         let bad = |m: String| Err(AtlasError::Config(m));
-        if self.virtual_extent == 0 || !self.virtual_extent.is_multiple_of(64) || self.virtual_extent > MAX_VIRTUAL_EXTENT {
-            return bad(format!("virtual extent {} must be a multiple of 64 in 64..={MAX_VIRTUAL_EXTENT}", self.virtual_extent));
+        if self.virtual_extent == 0
+            || !self.virtual_extent.is_multiple_of(64)
+            || self.virtual_extent > MAX_VIRTUAL_EXTENT
+        {
+            return bad(format!(
+                "virtual extent {} must be a multiple of 64 in 64..={MAX_VIRTUAL_EXTENT}",
+                self.virtual_extent
+            ));
         }
         if !(self.texel_density > 0.0 && self.texel_density.is_finite()) {
             return bad(format!("texel density {} must be positive", self.texel_density));
         }
         // The shaders hold at most 8 levels per object: 2^8 at level 0.
         let pow2 = |r: u32| r.is_power_of_two() && (2..=256).contains(&r);
-        if !pow2(self.min_quad_resolution) || !pow2(self.max_quad_resolution) || self.min_quad_resolution > self.max_quad_resolution {
+        if !pow2(self.min_quad_resolution)
+            || !pow2(self.max_quad_resolution)
+            || self.min_quad_resolution > self.max_quad_resolution
+        {
             return bad(format!(
                 "quad resolutions {}..={} must be powers of two in 2..=256, the smallest first",
                 self.min_quad_resolution, self.max_quad_resolution
@@ -66,7 +75,12 @@ impl AtlasConfig {
 
 impl Default for AtlasConfig {
     fn default() -> Self {
-        AtlasConfig { virtual_extent: DEFAULT_VIRTUAL_EXTENT, texel_density: 64.0, min_quad_resolution: 2, max_quad_resolution: 64 }
+        AtlasConfig {
+            virtual_extent: DEFAULT_VIRTUAL_EXTENT,
+            texel_density: 64.0,
+            min_quad_resolution: 2,
+            max_quad_resolution: 64,
+        }
     }
 }
 
@@ -120,11 +134,25 @@ pub struct AtlasLayout {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AtlasError {
     #[error("the scene does not fit the virtual texture: {needed_texels} texels requested ({rects} rectangles, widest {widest} texels), the {extent}×{extent} virtual texture holds {capacity}; lower the texel density (now {density} texels per unit) or raise the virtual extent")]
-    DoesNotFit { needed_texels: u64, rects: usize, widest: u32, extent: u32, capacity: u64, density: f32 },
+    DoesNotFit {
+        needed_texels: u64,
+        rects: usize,
+        widest: u32,
+        extent: u32,
+        capacity: u64,
+        density: f32,
+    },
     #[error("invalid atlas configuration: {0}")]
     Config(String),
     #[error("object `{object}` (instance {instance}) has no face left to shade: all {input} of its faces are degenerate, duplicate or invalid ({degenerate} degenerate, {duplicate} duplicate, {invalid} invalid)")]
-    Empty { object: String, instance: usize, input: usize, degenerate: usize, duplicate: usize, invalid: usize },
+    Empty {
+        object: String,
+        instance: usize,
+        input: usize,
+        degenerate: usize,
+        duplicate: usize,
+        invalid: usize,
+    },
 }
 
 /// Texels along an object's own bounding-box diagonal at the automatic density.
@@ -132,7 +160,10 @@ pub const AUTO_TEXELS_PER_DIAGONAL: f32 = 1024.0;
 
 /// 1024 texels along the diagonal of the world-space bounds of `instances` (the config's
 /// default for empty or degenerate bounds).
-fn density_over<'a>(scene: &shadel_scene::Scene, instances: impl IntoIterator<Item = &'a shadel_scene::Instance>) -> f32 {
+fn density_over<'a>(
+    scene: &shadel_scene::Scene,
+    instances: impl IntoIterator<Item = &'a shadel_scene::Instance>,
+) -> f32 {
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for inst in instances {
         for p in &scene.meshes[inst.mesh as usize].positions {
@@ -169,7 +200,12 @@ pub fn quad_log2_for(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig)
 }
 
 /// [`quad_log2_for`] at texel density `density` instead of the config's.
-pub fn quad_log2_at(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig, density: f32) -> u32 {
+pub fn quad_log2_at(
+    mesh: &HalfedgeMesh,
+    transform: Mat4,
+    config: &AtlasConfig,
+    density: f32,
+) -> u32 {
     quad_log2_of(largest_quad(mesh, transform), config, density)
 }
 
@@ -177,7 +213,8 @@ pub fn quad_log2_at(mesh: &HalfedgeMesh, transform: Mat4, config: &AtlasConfig, 
 /// the input of the quad resolution rule (computed once per object; in parallel over edges).
 pub fn largest_quad(mesh: &HalfedgeMesh, transform: Mat4) -> f64 {
     use rayon::prelude::*;
-    let world: Vec<Vec3> = mesh.positions.par_iter().map(|p| transform.transform_point3(*p)).collect();
+    let world: Vec<Vec3> =
+        mesh.positions.par_iter().map(|p| transform.transform_point3(*p)).collect();
     (0..mesh.edge_count())
         .into_par_iter()
         .map(|e| {
@@ -191,7 +228,11 @@ pub fn largest_quad(mesh: &HalfedgeMesh, transform: Mat4) -> f64 {
                 let [a, b, c] = [0, 1, 2].map(|k| world[mesh.vert[f + k] as usize].as_dvec3());
                 area += (b - a).cross(c - a).length() / 6.0; // a third of the face
             }
-            if area.is_finite() { area.sqrt() } else { 0.0 }
+            if area.is_finite() {
+                area.sqrt()
+            } else {
+                0.0
+            }
         })
         .reduce(|| 0.0, f64::max)
 }
@@ -200,8 +241,11 @@ pub fn largest_quad(mesh: &HalfedgeMesh, transform: Mat4) -> f64 {
 /// across, at texel density `density` (the rule in the module docs).
 pub fn quad_log2_of(largest: f64, config: &AtlasConfig, density: f32) -> u32 {
     // Clamped before the integer conversion: a huge density must not overflow it.
-    let want = (largest * density as f64).ceil().clamp(1.0, config.max_quad_resolution.max(2) as f64);
-    let r = (want as u64).next_power_of_two().clamp(config.min_quad_resolution.max(2) as u64, config.max_quad_resolution.max(2) as u64);
+    let want =
+        (largest * density as f64).ceil().clamp(1.0, config.max_quad_resolution.max(2) as f64);
+    let r = (want as u64)
+        .next_power_of_two()
+        .clamp(config.min_quad_resolution.max(2) as u64, config.max_quad_resolution.max(2) as u64);
     r.trailing_zeros()
 }
 
@@ -271,7 +315,10 @@ impl Skyline {
 }
 
 /// Lays out `objects` (each a mesh and the quad resolution log2 chosen for it).
-pub fn layout(objects: &[(&HalfedgeMesh, u32)], config: &AtlasConfig) -> Result<AtlasLayout, AtlasError> {
+pub fn layout(
+    objects: &[(&HalfedgeMesh, u32)],
+    config: &AtlasConfig,
+) -> Result<AtlasLayout, AtlasError> {
     config.validate()?;
     let extent_shadels = config.virtual_extent / SHADEL;
     let mut layouts: Vec<ObjectLayout> = objects
@@ -281,7 +328,13 @@ pub fn layout(objects: &[(&HalfedgeMesh, u32)], config: &AtlasConfig) -> Result<
             let cols = (n as f64).sqrt().ceil() as u32;
             let rows = n.div_ceil(cols);
             let levels = quad_log2.max(1);
-            ObjectLayout { quad_log2, levels, cols, rows, level_origin: vec![[0, 0]; levels as usize] }
+            ObjectLayout {
+                quad_log2,
+                levels,
+                cols,
+                rows,
+                level_origin: vec![[0, 0]; levels as usize],
+            }
         })
         .collect();
     // Every (object, level) rectangle in shadels, tallest first.
@@ -293,7 +346,8 @@ pub fn layout(objects: &[(&HalfedgeMesh, u32)], config: &AtlasConfig) -> Result<
         }
     }
     rects.sort_by_key(|&(o, l, w, h)| (std::cmp::Reverse(h), std::cmp::Reverse(w), o, l));
-    let needed: u64 = rects.iter().map(|r| r.2 as u64 * r.3 as u64 * (SHADEL * SHADEL) as u64).sum();
+    let needed: u64 =
+        rects.iter().map(|r| r.2 as u64 * r.3 as u64 * (SHADEL * SHADEL) as u64).sum();
     let fail = |rects: &[(usize, u32, u32, u32)]| AtlasError::DoesNotFit {
         needed_texels: needed,
         rects: rects.len(),

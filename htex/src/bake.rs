@@ -13,7 +13,10 @@
 //! assert!(BakeSettings { weld_tolerance: -1.0, ..Default::default() }.mesh_options().is_err());
 //! ```
 
-use super::atlas::{largest_quad, layout, object_density, quad_log2_of, AtlasConfig, AtlasError, DEFAULT_VIRTUAL_EXTENT};
+use super::atlas::{
+    largest_quad, layout, object_density, quad_log2_of, AtlasConfig, AtlasError,
+    DEFAULT_VIRTUAL_EXTENT,
+};
 use super::layout_file::{source_hash, BakedLayout, BakedObject};
 use super::mesh::{HalfedgeMesh, MeshOptions};
 use shadel_scene::Scene;
@@ -46,7 +49,12 @@ pub struct BakeSettings {
 impl Default for BakeSettings {
     fn default() -> Self {
         let atlas = AtlasConfig::default();
-        BakeSettings { virtual_extent: DEFAULT_VIRTUAL_EXTENT, texel_density: None, max_quad_resolution: atlas.max_quad_resolution, weld_tolerance: MeshOptions::default().weld_tolerance }
+        BakeSettings {
+            virtual_extent: DEFAULT_VIRTUAL_EXTENT,
+            texel_density: None,
+            max_quad_resolution: atlas.max_quad_resolution,
+            weld_tolerance: MeshOptions::default().weld_tolerance,
+        }
     }
 }
 
@@ -54,7 +62,12 @@ impl BakeSettings {
     /// The atlas configuration (validated when the layout is built).
     pub fn atlas_config(&self) -> AtlasConfig {
         let defaults = AtlasConfig::default();
-        AtlasConfig { virtual_extent: self.virtual_extent, texel_density: self.texel_density.unwrap_or(defaults.texel_density), max_quad_resolution: self.max_quad_resolution, ..defaults }
+        AtlasConfig {
+            virtual_extent: self.virtual_extent,
+            texel_density: self.texel_density.unwrap_or(defaults.texel_density),
+            max_quad_resolution: self.max_quad_resolution,
+            ..defaults
+        }
     }
 
     /// How each object's density is chosen.
@@ -71,7 +84,9 @@ impl BakeSettings {
     pub fn mesh_options(&self) -> Result<MeshOptions, AtlasError> {
         let w = self.weld_tolerance;
         if !(w.is_finite() && w >= 0.0) {
-            return Err(AtlasError::Config(format!("--weld {w}: the weld tolerance must be a finite number >= 0 (0: no welding)")));
+            return Err(AtlasError::Config(format!(
+                "--weld {w}: the weld tolerance must be a finite number >= 0 (0: no welding)"
+            )));
         }
         Ok(MeshOptions { weld_tolerance: w, weld: w > 0.0, ..Default::default() })
     }
@@ -79,7 +94,11 @@ impl BakeSettings {
 
 /// Bakes `scene` with `settings` (what `shadel bake` does before it writes the file).
 /// `progress(done, total, name)` is called after each object.
-pub fn bake(scene: &Scene, settings: &BakeSettings, progress: impl FnMut(usize, usize, &str)) -> Result<BakedLayout, AtlasError> {
+pub fn bake(
+    scene: &Scene,
+    settings: &BakeSettings,
+    progress: impl FnMut(usize, usize, &str),
+) -> Result<BakedLayout, AtlasError> {
     let config = settings.atlas_config();
     config.validate()?;
     bake_scene(scene, &settings.mesh_options()?, &config, settings.density_rule(), progress)
@@ -106,7 +125,8 @@ pub fn bake_scene(
     mut progress: impl FnMut(usize, usize, &str),
 ) -> Result<BakedLayout, AtlasError> {
     let density = densities(scene, config, rule);
-    let mut objects: Vec<(String, u64, HalfedgeMesh, super::mesh::MeshReport)> = Vec::with_capacity(scene.instances.len());
+    let mut objects: Vec<(String, u64, HalfedgeMesh, super::mesh::MeshReport)> =
+        Vec::with_capacity(scene.instances.len());
     // Instances of one mesh share its halfedge build (the first instance's, cloned).
     let mut built: Vec<Option<usize>> = vec![None; scene.meshes.len()];
     for (i, inst) in scene.instances.iter().enumerate() {
@@ -118,11 +138,20 @@ pub fn bake_scene(
             continue;
         }
         // The source hash is one sequential pass: it runs beside the (parallel) build.
-        let ((he, report), hash) =
-            rayon::join(|| HalfedgeMesh::build(&mesh.positions, &mesh.triangles, mesh_options), || source_hash(&mesh.positions, &mesh.triangles));
+        let ((he, report), hash) = rayon::join(
+            || HalfedgeMesh::build(&mesh.positions, &mesh.triangles, mesh_options),
+            || source_hash(&mesh.positions, &mesh.triangles),
+        );
         if he.face_count() == 0 {
             let r = &report;
-            return Err(AtlasError::Empty { object: mesh.name.clone(), instance: i, input: r.input_faces, degenerate: r.degenerate_faces, duplicate: r.duplicate_faces, invalid: r.invalid_faces });
+            return Err(AtlasError::Empty {
+                object: mesh.name.clone(),
+                instance: i,
+                input: r.input_faces,
+                degenerate: r.degenerate_faces,
+                duplicate: r.duplicate_faces,
+                invalid: r.invalid_faces,
+            });
         }
         built[inst.mesh as usize] = Some(objects.len());
         objects.push((mesh.name.clone(), hash, he, report));
@@ -130,7 +159,12 @@ pub fn bake_scene(
     }
     // The automatic densities always fit: halve those that are not the scene file's until the
     // atlas fits the virtual texture (each halving drops a quad resolution by one level).
-    let largest: Vec<f64> = scene.instances.iter().zip(&objects).map(|(inst, o)| largest_quad(&o.2, inst.transform)).collect();
+    let largest: Vec<f64> = scene
+        .instances
+        .iter()
+        .zip(&objects)
+        .map(|(inst, o)| largest_quad(&o.2, inst.transform))
+        .collect();
     let mut scale = 1.0f32;
     let atlas = loop {
         let log2s: Vec<u32> = scene
@@ -138,23 +172,43 @@ pub fn bake_scene(
             .iter()
             .enumerate()
             .map(|(i, inst)| {
-                let d = if inst.texel_density.is_some() || rule == DensityRule::Fixed { density[i] } else { density[i] * scale };
+                let d = if inst.texel_density.is_some() || rule == DensityRule::Fixed {
+                    density[i]
+                } else {
+                    density[i] * scale
+                };
                 quad_log2_of(largest[i], config, d)
             })
             .collect();
-        let pairs: Vec<(&HalfedgeMesh, u32)> = objects.iter().zip(&log2s).map(|((_, _, m, _), &l)| (m, l)).collect();
+        let pairs: Vec<(&HalfedgeMesh, u32)> =
+            objects.iter().zip(&log2s).map(|((_, _, m, _), &l)| (m, l)).collect();
         match layout(&pairs, config) {
-            Err(AtlasError::DoesNotFit { .. }) if rule == DensityRule::PerObject && scale > 1.0 / 4096.0 && log2s.iter().any(|&l| l > config.min_quad_resolution.max(2).ilog2()) => scale *= 0.5,
+            Err(AtlasError::DoesNotFit { .. })
+                if rule == DensityRule::PerObject
+                    && scale > 1.0 / 4096.0
+                    && log2s.iter().any(|&l| l > config.min_quad_resolution.max(2).ilog2()) =>
+            {
+                scale *= 0.5
+            }
             r => break r?,
         }
     };
     if scale < 1.0 {
-        log::warn!("bake: automatic texel densities scaled by {scale} to fit the {0}×{0} virtual texture", config.virtual_extent);
+        log::warn!(
+            "bake: automatic texel densities scaled by {scale} to fit the {0}×{0} virtual texture",
+            config.virtual_extent
+        );
     }
     let objects = objects
         .into_iter()
         .zip(&atlas.objects)
-        .map(|((name, source_hash, mesh, report), l)| BakedObject { name, source_hash, mesh, report, layout: l.clone() })
+        .map(|((name, source_hash, mesh, report), l)| BakedObject {
+            name,
+            source_hash,
+            mesh,
+            report,
+            layout: l.clone(),
+        })
         .collect();
     Ok(BakedLayout { atlas, objects })
 }

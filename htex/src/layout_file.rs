@@ -119,15 +119,18 @@ pub fn write_sealed(
         file.write_all(&header(magic, version, payload.len(), checksum))?;
         file.flush()
     })
-    .map_err(|source| LayoutFileError::Io {
-        path: path.into(),
-        source,
-    })
+    .map_err(|source| LayoutFileError::Io { path: path.into(), source })
 }
 
 /// The payload of a [`seal`]ed file after checking magic, version, length and checksum; `kind`
 /// names what the file should be in the bad-magic error.
-pub fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: u32, kind: &'static str) -> Result<&'a [u8], LayoutFileError> {
+pub fn unseal<'a>(
+    bytes: &'a [u8],
+    path: &Path,
+    magic: [u8; 8],
+    version: u32,
+    kind: &'static str,
+) -> Result<&'a [u8], LayoutFileError> {
     let p = || path.to_path_buf();
     if bytes.len() < 8 || bytes[..8] != magic {
         return Err(LayoutFileError::BadMagic { path: p(), kind });
@@ -143,10 +146,16 @@ pub fn unseal<'a>(bytes: &'a [u8], path: &Path, magic: [u8; 8], version: u32, ki
     let sum = u64::from_le_bytes(bytes[24..32].try_into().unwrap());
     let payload = &bytes[HEADER..];
     if (payload.len() as u64) < len {
-        return Err(LayoutFileError::Truncated { path: p(), what: format!("payload has {} of {len} bytes", payload.len()) });
+        return Err(LayoutFileError::Truncated {
+            path: p(),
+            what: format!("payload has {} of {len} bytes", payload.len()),
+        });
     }
     if payload.len() as u64 != len {
-        return Err(LayoutFileError::Invalid { path: p(), what: format!("{} bytes after the payload", payload.len() as u64 - len) });
+        return Err(LayoutFileError::Invalid {
+            path: p(),
+            what: format!("{} bytes after the payload", payload.len() as u64 - len),
+        });
     }
     if checksum(payload) != sum {
         return Err(LayoutFileError::Checksum { path: p() });
@@ -217,8 +226,13 @@ impl<'a> Writer<'a> {
         self.u32(s.len() as u32);
         self.put(s.as_bytes());
     }
+    /// Bytes of the payload so far.
     pub fn len(&self) -> usize {
         self.parts.iter().map(|p| p.len()).sum()
+    }
+    /// Whether nothing was written yet.
+    pub fn is_empty(&self) -> bool {
+        self.parts.iter().all(|p| p.is_empty())
     }
     /// The [`Checksum`] of the parts' concatenation.
     pub fn checksum(&self) -> u64 {
@@ -248,7 +262,10 @@ pub struct Reader<'a> {
 impl<'a> Reader<'a> {
     pub fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], LayoutFileError> {
         if self.bytes.len() - self.at < n {
-            return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what} at byte {}", HEADER + self.at) });
+            return Err(LayoutFileError::Truncated {
+                path: self.path.into(),
+                what: format!("{what} at byte {}", HEADER + self.at),
+            });
         }
         let s = &self.bytes[self.at..self.at + n];
         self.at += n;
@@ -270,7 +287,10 @@ impl<'a> Reader<'a> {
     pub fn count(&mut self, elem: usize, what: &str) -> Result<usize, LayoutFileError> {
         let n = self.u32(what)? as usize;
         if n.saturating_mul(elem) > self.bytes.len() - self.at {
-            return Err(LayoutFileError::Truncated { path: self.path.into(), what: format!("{what}: {n} items do not fit the file") });
+            return Err(LayoutFileError::Truncated {
+                path: self.path.into(),
+                what: format!("{what}: {n} items do not fit the file"),
+            });
         }
         Ok(n)
     }
@@ -282,23 +302,52 @@ impl<'a> Reader<'a> {
     pub fn str(&mut self, what: &str) -> Result<String, LayoutFileError> {
         let n = self.count(1, what)?;
         let raw = self.take(n, what)?;
-        String::from_utf8(raw.to_vec()).map_err(|_| LayoutFileError::Invalid { path: self.path.into(), what: format!("{what} is not UTF-8") })
+        String::from_utf8(raw.to_vec()).map_err(|_| LayoutFileError::Invalid {
+            path: self.path.into(),
+            what: format!("{what} is not UTF-8"),
+        })
     }
 }
 
 fn report_fields(r: &MeshReport) -> [usize; 16] {
     [
-        r.input_vertices, r.input_faces, r.welded_vertices, r.isolated_vertices, r.polygons_triangulated, r.degenerate_faces,
-        r.duplicate_faces, r.invalid_faces, r.flipped_faces, r.non_manifold_edges, r.orientation_conflicts, r.boundary_edges,
-        r.faces, r.vertices, r.edges, r.components,
+        r.input_vertices,
+        r.input_faces,
+        r.welded_vertices,
+        r.isolated_vertices,
+        r.polygons_triangulated,
+        r.degenerate_faces,
+        r.duplicate_faces,
+        r.invalid_faces,
+        r.flipped_faces,
+        r.non_manifold_edges,
+        r.orientation_conflicts,
+        r.boundary_edges,
+        r.faces,
+        r.vertices,
+        r.edges,
+        r.components,
     ]
 }
 
 fn report_from(f: [usize; 16]) -> MeshReport {
     MeshReport {
-        input_vertices: f[0], input_faces: f[1], welded_vertices: f[2], isolated_vertices: f[3], polygons_triangulated: f[4],
-        degenerate_faces: f[5], duplicate_faces: f[6], invalid_faces: f[7], flipped_faces: f[8], non_manifold_edges: f[9],
-        orientation_conflicts: f[10], boundary_edges: f[11], faces: f[12], vertices: f[13], edges: f[14], components: f[15],
+        input_vertices: f[0],
+        input_faces: f[1],
+        welded_vertices: f[2],
+        isolated_vertices: f[3],
+        polygons_triangulated: f[4],
+        degenerate_faces: f[5],
+        duplicate_faces: f[6],
+        invalid_faces: f[7],
+        flipped_faces: f[8],
+        non_manifold_edges: f[9],
+        orientation_conflicts: f[10],
+        boundary_edges: f[11],
+        faces: f[12],
+        vertices: f[13],
+        edges: f[14],
+        components: f[15],
     }
 }
 
@@ -358,7 +407,9 @@ impl BakedLayout {
             min_quad_resolution: r.u32("min quad resolution")?,
             max_quad_resolution: r.u32("max quad resolution")?,
         };
-        config.validate().map_err(|e| LayoutFileError::Invalid { path: p(), what: e.to_string() })?;
+        config
+            .validate()
+            .map_err(|e| LayoutFileError::Invalid { path: p(), what: e.to_string() })?;
         let packing_efficiency = r.f64("packing efficiency")?;
         let used_height = r.u32("used height")?;
         let n = r.count(16, "object count")?;
@@ -370,7 +421,11 @@ impl BakedLayout {
             let nv = r.count(12, &what("positions"))?;
             let mut positions = Vec::with_capacity(nv);
             for _ in 0..nv {
-                positions.push(Vec3::new(r.f32(&what("positions"))?, r.f32(&what("positions"))?, r.f32(&what("positions"))?));
+                positions.push(Vec3::new(
+                    r.f32(&what("positions"))?,
+                    r.f32(&what("positions"))?,
+                    r.f32(&what("positions"))?,
+                ));
             }
             let vert = r.u32s(&what("vertices"))?;
             let twin = r.u32s(&what("twins"))?;
@@ -390,21 +445,48 @@ impl BakedLayout {
             let cols = r.u32(&what("columns"))?;
             let rows = r.u32(&what("rows"))?;
             if levels > 16 || quad_log2 > 16 {
-                return Err(LayoutFileError::Invalid { path: p(), what: what(&format!("has {levels} levels of 2^{quad_log2}")) });
+                return Err(LayoutFileError::Invalid {
+                    path: p(),
+                    what: what(&format!("has {levels} levels of 2^{quad_log2}")),
+                });
             }
             let mut level_origin = Vec::with_capacity(levels as usize);
             for _ in 0..levels {
                 level_origin.push([r.u32(&what("level origin"))?, r.u32(&what("level origin"))?]);
             }
-            let mesh = HalfedgeMesh { positions, vert, twin, edge, edge_halfedge, face_source, source_face, source_corner };
+            let mesh = HalfedgeMesh {
+                positions,
+                vert,
+                twin,
+                edge,
+                edge_halfedge,
+                face_source,
+                source_face,
+                source_corner,
+            };
             let layout = ObjectLayout { quad_log2, levels, cols, rows, level_origin };
-            validate_object(&mesh, &layout, &config).map_err(|e| LayoutFileError::Invalid { path: p(), what: what(&e) })?;
-            objects.push(BakedObject { name, source_hash, mesh, report: report_from(fields), layout });
+            validate_object(&mesh, &layout, &config)
+                .map_err(|e| LayoutFileError::Invalid { path: p(), what: what(&e) })?;
+            objects.push(BakedObject {
+                name,
+                source_hash,
+                mesh,
+                report: report_from(fields),
+                layout,
+            });
         }
         if r.at != payload.len() {
-            return Err(LayoutFileError::Invalid { path: p(), what: "trailing bytes in the payload".into() });
+            return Err(LayoutFileError::Invalid {
+                path: p(),
+                what: "trailing bytes in the payload".into(),
+            });
         }
-        let atlas = AtlasLayout { config, objects: objects.iter().map(|o| o.layout.clone()).collect(), packing_efficiency, used_height };
+        let atlas = AtlasLayout {
+            config,
+            objects: objects.iter().map(|o| o.layout.clone()).collect(),
+            packing_efficiency,
+            used_height,
+        };
         Ok(BakedLayout { atlas, objects })
     }
 
@@ -446,7 +528,11 @@ impl BakedLayout {
 }
 
 /// The checks a loaded object must pass before any of its indices is trusted.
-fn validate_object(mesh: &HalfedgeMesh, layout: &ObjectLayout, config: &AtlasConfig) -> Result<(), String> {
+fn validate_object(
+    mesh: &HalfedgeMesh,
+    layout: &ObjectLayout,
+    config: &AtlasConfig,
+) -> Result<(), String> {
     mesh.check()?;
     for &f in &mesh.source_face {
         if f != NONE && f as usize >= mesh.face_count() {
@@ -457,19 +543,34 @@ fn validate_object(mesh: &HalfedgeMesh, layout: &ObjectLayout, config: &AtlasCon
         return Err(format!("{} levels for quad resolution 2^{}", layout.levels, layout.quad_log2));
     }
     if (layout.cols as u64) * (layout.rows as u64) < mesh.edge_count() as u64 {
-        return Err(format!("{}×{} quads cannot hold {} edges", layout.cols, layout.rows, mesh.edge_count()));
+        return Err(format!(
+            "{}×{} quads cannot hold {} edges",
+            layout.cols,
+            layout.rows,
+            mesh.edge_count()
+        ));
     }
     let r0 = 1u64 << layout.quad_log2.min(31);
-    if !(config.min_quad_resolution as u64..=config.max_quad_resolution as u64).contains(&r0) && layout.quad_log2 > 1 {
-        return Err(format!("quad resolution 2^{} outside the layout's {}..={}", layout.quad_log2, config.min_quad_resolution, config.max_quad_resolution));
+    if !(config.min_quad_resolution as u64..=config.max_quad_resolution as u64).contains(&r0)
+        && layout.quad_log2 > 1
+    {
+        return Err(format!(
+            "quad resolution 2^{} outside the layout's {}..={}",
+            layout.quad_log2, config.min_quad_resolution, config.max_quad_resolution
+        ));
     }
     for l in 0..layout.levels {
         // In u64: a damaged file's columns times the resolution may not fit u32.
         let r = layout.resolution(l) as u64;
         let (w, h) = (layout.cols as u64 * r, layout.rows as u64 * r);
         let o = layout.level_origin[l as usize];
-        if o[0] as u64 + w > config.virtual_extent as u64 || o[1] as u64 + h > config.virtual_extent as u64 {
-            return Err(format!("level {l} rectangle at {o:?} of {w}×{h} leaves the {0}×{0} virtual texture", config.virtual_extent));
+        if o[0] as u64 + w > config.virtual_extent as u64
+            || o[1] as u64 + h > config.virtual_extent as u64
+        {
+            return Err(format!(
+                "level {l} rectangle at {o:?} of {w}×{h} leaves the {0}×{0} virtual texture",
+                config.virtual_extent
+            ));
         }
     }
     Ok(())

@@ -31,4 +31,6 @@ pub use bake::{bake_scene, densities, DensityRule};
 pub use chart::ChartPoint;
 pub use layout_file::{BakedLayout, BakedObject, LayoutFileError};
 pub use mesh::{HalfedgeMesh, MeshOptions, MeshReport, NONE};
-pub use texture::{filter_bilinear, filter_trilinear, level_resolution, CreaseRule, HtexTexture, QuadHalf};
+pub use texture::{
+    filter_bilinear, filter_trilinear, level_resolution, CreaseRule, HtexTexture, QuadHalf,
+};

@@ -15,10 +15,10 @@
 //! assert_eq!(mesh.edge_count(), 5);
 //! ```
 
-use shadel_scene::hashing::FastMap;
 use crate::union_find::DisjointSets;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
+use shadel_scene::hashing::FastMap;
 
 /// No twin: the halfedge lies on a boundary.
 pub const NONE: u32 = u32::MAX;
@@ -136,17 +136,31 @@ impl HalfedgeMesh {
     /// Centroid of face `f`.
     pub fn centroid(&self, f: u32) -> Vec3 {
         let h = 3 * f as usize;
-        (self.positions[self.vert[h] as usize] + self.positions[self.vert[h + 1] as usize] + self.positions[self.vert[h + 2] as usize])
+        (self.positions[self.vert[h] as usize]
+            + self.positions[self.vert[h + 1] as usize]
+            + self.positions[self.vert[h + 2] as usize])
             / 3.0
     }
 
     /// Builds a halfedge mesh from `faces` (polygons of ≥ 3 indices into `positions`).
     /// Never panics: bad faces are dropped and counted in the report.
-    pub fn build<F: AsRef<[u32]> + Sync>(positions: &[Vec3], faces: &[F], options: &MeshOptions) -> (HalfedgeMesh, MeshReport) {
-        let mut report = MeshReport { input_vertices: positions.len(), input_faces: faces.len(), ..Default::default() };
+    pub fn build<F: AsRef<[u32]> + Sync>(
+        positions: &[Vec3],
+        faces: &[F],
+        options: &MeshOptions,
+    ) -> (HalfedgeMesh, MeshReport) {
+        let mut report = MeshReport {
+            input_vertices: positions.len(),
+            input_faces: faces.len(),
+            ..Default::default()
+        };
 
         // 1. Weld: map every input vertex to a representative.
-        let remap = if options.weld { weld(positions, options.weld_tolerance, &mut report) } else { (0..positions.len() as u32).collect() };
+        let remap = if options.weld {
+            weld(positions, options.weld_tolerance, &mut report)
+        } else {
+            (0..positions.len() as u32).collect()
+        };
 
         // 2. Triangulate, drop invalid / degenerate / duplicate faces.
         let diag = {
@@ -166,26 +180,25 @@ impl HalfedgeMesh {
                 let fans = if in_range(f) { f.len() - 2 } else { 0 };
                 let remap = &remap;
                 (1..fans + 1).map(move |k| {
-                    let t = [
-                        remap[f[0] as usize],
-                        remap[f[k] as usize],
-                        remap[f[k + 1] as usize],
-                    ];
+                    let t = [remap[f[0] as usize], remap[f[k] as usize], remap[f[k + 1] as usize]];
                     let distinct = t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
                     let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
                     let area2 = (b - a).cross(c - a).length();
-                    (
-                        fi as u32,
-                        t,
-                        distinct && !area2.is_nan() && area2 > area_eps,
-                    )
+                    (fi as u32, t, distinct && !area2.is_nan() && area2 > area_eps)
                 })
             })
             .collect();
-        (report.invalid_faces, report.polygons_triangulated) = faces
-            .par_iter()
-            .map(|f| if in_range(f.as_ref()) { (0, (f.as_ref().len() > 3) as usize) } else { (1, 0) })
-            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        (report.invalid_faces, report.polygons_triangulated) =
+            faces
+                .par_iter()
+                .map(|f| {
+                    if in_range(f.as_ref()) {
+                        (0, (f.as_ref().len() > 3) as usize)
+                    } else {
+                        (1, 0)
+                    }
+                })
+                .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
         // Duplicates (the same three vertices in any order): sorted by (vertex set, candidate),
         // the first candidate of each set is kept and the others point at it.
         let mut keyed: Vec<([u32; 3], u32)> = candidates
@@ -337,7 +350,8 @@ impl HalfedgeMesh {
                 source_corner.push([0, 1, 2]);
                 continue;
             }
-            let slots = corners.map(|v| (0..3u8).find(|&j| vert[3 * f as usize + j as usize] == v).unwrap_or(0));
+            let slots = corners
+                .map(|v| (0..3u8).find(|&j| vert[3 * f as usize + j as usize] == v).unwrap_or(0));
             source_face.push(f);
             source_corner.push(slots);
         }
@@ -429,7 +443,16 @@ impl HalfedgeMesh {
         report.faces = nf;
         report.vertices = out_positions.len();
         report.edges = edge_halfedge.len();
-        let mesh = HalfedgeMesh { positions: out_positions, vert, twin, edge, edge_halfedge, face_source: source, source_face, source_corner };
+        let mesh = HalfedgeMesh {
+            positions: out_positions,
+            vert,
+            twin,
+            edge,
+            edge_halfedge,
+            face_source: source,
+            source_face,
+            source_corner,
+        };
         (mesh, report)
     }
 
@@ -459,7 +482,9 @@ impl HalfedgeMesh {
                 if t as usize >= nh || self.twin(t) != h {
                     return Err(format!("halfedge {h}: twin {t} is not mutual"));
                 }
-                if self.vert[t as usize] != self.vert[self.next(h) as usize] || self.edge[t as usize] != e {
+                if self.vert[t as usize] != self.vert[self.next(h) as usize]
+                    || self.edge[t as usize] != e
+                {
                     return Err(format!("halfedge {h}: twin {t} is not the reversed edge"));
                 }
             }
@@ -499,7 +524,8 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
     let finite = |p: &Vec3| p.is_finite();
     if tol <= 0.0 || !tol.is_finite() {
         // Exact matches only.
-        let mut exact: FastMap<[u32; 3], u32> = FastMap::with_capacity_and_hasher(n, Default::default());
+        let mut exact: FastMap<[u32; 3], u32> =
+            FastMap::with_capacity_and_hasher(n, Default::default());
         for (i, p) in positions.iter().enumerate() {
             if !finite(p) {
                 continue;
@@ -527,7 +553,9 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
         let mut order: Vec<(u64, u32)> = positions
             .par_iter()
             .enumerate()
-            .map(|(i, p)| (if finite(p) { pack(cell(raw_cell(p.as_dvec3()))) } else { u64::MAX }, i as u32))
+            .map(|(i, p)| {
+                (if finite(p) { pack(cell(raw_cell(p.as_dvec3()))) } else { u64::MAX }, i as u32)
+            })
             .collect();
         order.par_sort_unstable();
         order.truncate(order.partition_point(|o| o.0 != u64::MAX));
@@ -536,7 +564,9 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
         // The fraction of a cell within tol of its face, with a margin against rounding.
         let near = 0.5 / K + 1e-3;
         // Pairs (j < i) closer than tol, found in parallel; joined below in one pass.
-        let close = |i: u32, j: u32, p: DVec3| j < i && (positions[j as usize].as_dvec3() - p).length() <= tol;
+        let close = |i: u32, j: u32, p: DVec3| {
+            j < i && (positions[j as usize].as_dvec3() - p).length() <= tol
+        };
         let pairs: Vec<Vec<(u32, u32)>> = runs
             .par_chunks(1024)
             .map(|chunk| {
@@ -550,7 +580,9 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
                     if run.len() <= 32 {
                         for &(_, i) in run {
                             let p = positions[i as usize].as_dvec3();
-                            found.extend(run.iter().filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)));
+                            found.extend(
+                                run.iter().filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)),
+                            );
                         }
                     } else {
                         by_x.clear();
@@ -591,7 +623,11 @@ fn weld(positions: &[Vec3], tolerance: f32, report: &mut MeshReport) -> Vec<u32>
                                     let key = pack([c[0] + dx, c[1] + dy, c[2] + dz]);
                                     let from = order.partition_point(|o| o.0 < key);
                                     let other = order[from..].iter().take_while(|o| o.0 == key);
-                                    found.extend(other.filter(|&&(_, j)| close(i, j, p)).map(|&(_, j)| (i, j)));
+                                    found.extend(
+                                        other
+                                            .filter(|&&(_, j)| close(i, j, p))
+                                            .map(|&(_, j)| (i, j)),
+                                    );
                                 }
                             }
                         }
@@ -642,7 +678,10 @@ mod tests {
                 // A crowded cell: a thousand points within a few tolerances of each other.
                 let c = Vec3::new(unit(), unit(), unit());
                 for _ in 0..1000 {
-                    positions.push(c + Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * (8.0 * tol as f32));
+                    positions.push(
+                        c + Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5)
+                            * (8.0 * tol as f32),
+                    );
                 }
             }
             let mut report = MeshReport::default();
@@ -664,9 +703,7 @@ mod tests {
                     }
                 }
             }
-            let want: Vec<u32> = (0..positions.len() as u32)
-                .map(|i| root(&parent, i))
-                .collect();
+            let want: Vec<u32> = (0..positions.len() as u32).map(|i| root(&parent, i)).collect();
             assert_eq!(got, want, "case {case}");
             assert!(
                 report.welded_vertices > 0,
@@ -688,10 +725,6 @@ mod tests {
                 buckets.insert(build.hash_one(key) & 0xffff);
             }
         }
-        assert!(
-            buckets.len() > 30_000,
-            "{} of 65536 buckets used",
-            buckets.len()
-        );
+        assert!(buckets.len() > 30_000, "{} of 65536 buckets used", buckets.len());
     }
 }

@@ -60,7 +60,9 @@ impl CreaseRule {
             return QuadHalf::Both;
         }
         // Not a crease unless strictly below the threshold (a NaN cosine is no crease).
-        if edge_cos(mesh, mesh.edge[h as usize]).partial_cmp(&self.cos) != Some(std::cmp::Ordering::Less) {
+        if edge_cos(mesh, mesh.edge[h as usize]).partial_cmp(&self.cos)
+            != Some(std::cmp::Ordering::Less)
+        {
             QuadHalf::Both
         } else if mesh.is_edge_owner(h) {
             QuadHalf::Owner
@@ -127,9 +129,17 @@ impl QuadHalf {
 }
 
 /// The charts of p's face that the filter reads (p, next, prev) with the quad half each reads.
-pub fn face_charts(mesh: &HalfedgeMesh, crease: CreaseRule, p: ChartPoint) -> [(ChartPoint, QuadHalf); 3] {
-    [p, ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) }, ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) }]
-        .map(|c| (c, crease.quad_half(mesh, c.h)))
+pub fn face_charts(
+    mesh: &HalfedgeMesh,
+    crease: CreaseRule,
+    p: ChartPoint,
+) -> [(ChartPoint, QuadHalf); 3] {
+    [
+        p,
+        ChartPoint { h: mesh.next(p.h), uv: to_next(p.uv) },
+        ChartPoint { h: mesh.prev(p.h), uv: to_prev(p.uv) },
+    ]
+    .map(|c| (c, crease.quad_half(mesh, c.h)))
 }
 
 /// The texels of an `r`×`r` quad with nonzero bilinear weight at `xy` in `half` (at most 4), as
@@ -153,7 +163,8 @@ fn bilinear_taps_array(r: u32, xy: Vec2, half: QuadHalf) -> ([(u32, u32, f32); 4
     for (dj, wy) in [(0i64, 1.0 - f.y), (1, f.y)] {
         for (di, wx) in [(0i64, 1.0 - f.x), (1, f.x)] {
             let (i, j, w) = (i0 + di, j0 + dj, wx * wy);
-            if i >= 0 && i < rr && j >= 0 && j < rr && wy > 0.0 && w > 0.0 && half.contains(r, i, j) {
+            if i >= 0 && i < rr && j >= 0 && j < rr && wy > 0.0 && w > 0.0 && half.contains(r, i, j)
+            {
                 out[n] = (i as u32, j as u32, w);
                 n += 1;
             }
@@ -165,12 +176,23 @@ fn bilinear_taps_array(r: u32, xy: Vec2, half: QuadHalf) -> ([(u32, u32, f32); 4
 /// The seamless bilinear filter at `p` on a level of resolution `r`, reading across an edge only
 /// where `crease` says it is smooth. `fetch(edge, i, j)` reads a texel. Mirrors
 /// `htex_filter_bilinear` in `htex.glsl`.
-pub fn filter_bilinear(mesh: &HalfedgeMesh, crease: CreaseRule, r: u32, fetch: impl Fn(u32, u32, u32) -> Vec4, p: ChartPoint) -> Vec4 {
+pub fn filter_bilinear(
+    mesh: &HalfedgeMesh,
+    crease: CreaseRule,
+    r: u32,
+    fetch: impl Fn(u32, u32, u32) -> Vec4,
+    p: ChartPoint,
+) -> Vec4 {
     filter_charts(mesh, &face_charts(mesh, crease, p), r, &fetch)
 }
 
 /// The filter over p's face charts: the weighted mean of [`filter_taps`].
-fn filter_charts(mesh: &HalfedgeMesh, charts: &[(ChartPoint, QuadHalf); 3], r: u32, fetch: &impl Fn(u32, u32, u32) -> Vec4) -> Vec4 {
+fn filter_charts(
+    mesh: &HalfedgeMesh,
+    charts: &[(ChartPoint, QuadHalf); 3],
+    r: u32,
+    fetch: &impl Fn(u32, u32, u32) -> Vec4,
+) -> Vec4 {
     filter_taps(mesh, charts, r).mean(fetch)
 }
 
@@ -236,18 +258,31 @@ impl PixelFilter {
     /// pixel and frame) draws. Mirrors prez's `mark_footprint` and the gather.
     // The arguments are the GPU function's, one for one.
     #[allow(clippy::too_many_arguments)]
-    pub fn texels(&self, mesh: &HalfedgeMesh, base_log2: u32, levels: u32, p: ChartPoint, lod: f32, u: f32, mut read: impl FnMut(u32, u32, u32, u32)) {
+    pub fn texels(
+        &self,
+        mesh: &HalfedgeMesh,
+        base_log2: u32,
+        levels: u32,
+        p: ChartPoint,
+        lod: f32,
+        u: f32,
+        mut read: impl FnMut(u32, u32, u32, u32),
+    ) {
         let charts = face_charts(mesh, self.crease, p);
         if self.coarse_stochastic && coarse_one_tap(levels, lod) {
             let lc = levels.saturating_sub(1);
-            if let Some((e, i, j)) = filter_taps(mesh, &charts, level_resolution(base_log2, lc)).pick(u) {
+            if let Some((e, i, j)) =
+                filter_taps(mesh, &charts, level_resolution(base_log2, lc)).pick(u)
+            {
                 read(lc, e, i, j);
             }
             return;
         }
         let (l0, l1) = filter_levels(lod, levels);
         for level in std::iter::once(l0).chain(l1) {
-            for &(e, i, j, _) in filter_taps(mesh, &charts, level_resolution(base_log2, level)).iter() {
+            for &(e, i, j, _) in
+                filter_taps(mesh, &charts, level_resolution(base_log2, level)).iter()
+            {
                 read(level, e, i, j);
             }
         }
@@ -284,7 +319,9 @@ impl Taps {
 
     /// The weighted mean of `fetch(edge, i, j)` over the taps (zero when none has weight).
     pub fn mean(&self, fetch: &impl Fn(u32, u32, u32) -> Vec4) -> Vec4 {
-        let (sum, wsum) = self.iter().fold((Vec4::ZERO, 0.0f32), |(s, ws), &(e, i, j, w)| (s + w * fetch(e, i, j), ws + w));
+        let (sum, wsum) = self
+            .iter()
+            .fold((Vec4::ZERO, 0.0f32), |(s, ws), &(e, i, j, w)| (s + w * fetch(e, i, j), ws + w));
         if wsum > 0.0 {
             sum / wsum
         } else {
@@ -308,11 +345,15 @@ pub fn filter_trilinear(
     let l0 = lod.floor() as u32;
     let t = lod - l0 as f32;
     let charts = face_charts(mesh, crease, p);
-    let a = filter_charts(mesh, &charts, level_resolution(base_log2, l0), &|e, i, j| fetch(l0, e, i, j));
+    let a = filter_charts(mesh, &charts, level_resolution(base_log2, l0), &|e, i, j| {
+        fetch(l0, e, i, j)
+    });
     if t <= 0.0 || l0 + 1 >= levels {
         return a;
     }
-    let b = filter_charts(mesh, &charts, level_resolution(base_log2, l0 + 1), &|e, i, j| fetch(l0 + 1, e, i, j));
+    let b = filter_charts(mesh, &charts, level_resolution(base_log2, l0 + 1), &|e, i, j| {
+        fetch(l0 + 1, e, i, j)
+    });
     a + t * (b - a)
 }
 
@@ -331,9 +372,18 @@ pub struct FaceFilter<'a, const N: usize> {
 }
 
 impl<'a, const N: usize> FaceFilter<'a, N> {
-    pub fn new(textures: [&'a HtexTexture; N], mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, h: u32) -> Self {
+    pub fn new(
+        textures: [&'a HtexTexture; N],
+        mesh: &HalfedgeMesh,
+        crease: CreaseRule,
+        level: u32,
+        h: u32,
+    ) -> Self {
         let r = textures[0].resolution(level);
-        debug_assert!(textures.iter().all(|t| t.resolution(level) == r), "textures of one resolution");
+        debug_assert!(
+            textures.iter().all(|t| t.resolution(level) == r),
+            "textures of one resolution"
+        );
         let hs = [h, mesh.next(h), mesh.prev(h)];
         let n = (r * r) as usize;
         FaceFilter {
@@ -356,7 +406,11 @@ impl<'a, const N: usize> FaceFilter<'a, N> {
         for both in [false, true] {
             for (k, &chart) in charts.iter().enumerate() {
                 let xy = if self.owner[k] { chart } else { super::chart::to_twin(chart) };
-                let (taps, n) = bilinear_taps_array(self.r, xy, if both { QuadHalf::Both } else { self.half[k] });
+                let (taps, n) = bilinear_taps_array(
+                    self.r,
+                    xy,
+                    if both { QuadHalf::Both } else { self.half[k] },
+                );
                 for &(i, j, w) in &taps[..n] {
                     let at = (j * self.r + i) as usize;
                     for (s, q) in sum.iter_mut().zip(&self.quads[k]) {
@@ -463,7 +517,9 @@ pub fn corner_groups(mesh: &HalfedgeMesh) -> CornerGroups {
     entries.truncate(end);
     for f in 0..mesh.face_count() as u32 {
         starts.push(entries.len() as u32);
-        entries.extend((0..3).map(|k| halfedge_to_quad(mesh, ChartPoint { h: 3 * f + k, uv: Vec2::ZERO })));
+        entries.extend(
+            (0..3).map(|k| halfedge_to_quad(mesh, ChartPoint { h: 3 * f + k, uv: Vec2::ZERO })),
+        );
     }
     starts.push(entries.len() as u32);
     CornerGroups { starts, entries }
@@ -506,7 +562,12 @@ impl HtexTexture {
     }
 
     /// [`HtexTexture::bake`] with `mesh`'s [`corner_groups`] made once for several textures.
-    pub fn bake_with_groups(mesh: &HalfedgeMesh, groups: &CornerGroups, base_log2: u32, signal: impl Fn(Vec3) -> Vec4 + Sync) -> Self {
+    pub fn bake_with_groups(
+        mesh: &HalfedgeMesh,
+        groups: &CornerGroups,
+        base_log2: u32,
+        signal: impl Fn(Vec3) -> Vec4 + Sync,
+    ) -> Self {
         let nlevels = Self::level_count(base_log2);
         let ne = mesh.edge_count() as u32;
         let mut levels = Vec::with_capacity(nlevels as usize);
@@ -523,7 +584,8 @@ impl HtexTexture {
                             let idx = (chunk_idx * per + k) as u32;
                             let (e, rem) = (idx / (r * r), idx % (r * r));
                             let (i, j) = (rem % r, rem / r);
-                            let xy = Vec2::new((i as f32 + 0.5) / r as f32, (j as f32 + 0.5) / r as f32);
+                            let xy =
+                                Vec2::new((i as f32 + 0.5) / r as f32, (j as f32 + 0.5) / r as f32);
                             *out = signal(position(mesh, quad_to_halfedge(mesh, e, xy)));
                         }
                     });
@@ -547,7 +609,9 @@ impl HtexTexture {
                     let (i, j) = corner_texel(r, xy);
                     (e, i, j)
                 };
-                let mean = group.iter().map(texel).map(|(e, i, j)| self.texel(l, e, i, j)).sum::<Vec4>() / group.len() as f32;
+                let mean =
+                    group.iter().map(texel).map(|(e, i, j)| self.texel(l, e, i, j)).sum::<Vec4>()
+                        / group.len() as f32;
                 for (e, i, j) in group.iter().map(texel) {
                     *self.texel_mut(l, e, i, j) = mean;
                 }
@@ -576,12 +640,38 @@ impl HtexTexture {
     }
 
     /// The seamless bilinear filter on `level`.
-    pub fn sample(&self, mesh: &HalfedgeMesh, crease: CreaseRule, level: u32, p: ChartPoint) -> Vec4 {
-        filter_bilinear(mesh, crease, self.resolution(level), |e, i, j| self.texel(level, e, i, j), p)
+    pub fn sample(
+        &self,
+        mesh: &HalfedgeMesh,
+        crease: CreaseRule,
+        level: u32,
+        p: ChartPoint,
+    ) -> Vec4 {
+        filter_bilinear(
+            mesh,
+            crease,
+            self.resolution(level),
+            |e, i, j| self.texel(level, e, i, j),
+            p,
+        )
     }
 
     /// The seamless trilinear filter at `lod`.
-    pub fn sample_trilinear(&self, mesh: &HalfedgeMesh, crease: CreaseRule, p: ChartPoint, lod: f32) -> Vec4 {
-        filter_trilinear(mesh, crease, self.base_log2, self.levels.len() as u32, |l, e, i, j| self.texel(l, e, i, j), p, lod)
+    pub fn sample_trilinear(
+        &self,
+        mesh: &HalfedgeMesh,
+        crease: CreaseRule,
+        p: ChartPoint,
+        lod: f32,
+    ) -> Vec4 {
+        filter_trilinear(
+            mesh,
+            crease,
+            self.base_log2,
+            self.levels.len() as u32,
+            |l, e, i, j| self.texel(l, e, i, j),
+            p,
+            lod,
+        )
     }
 }

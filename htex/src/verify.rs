@@ -23,7 +23,11 @@ impl SeamStats {
     /// Combines two results.
     pub fn merge(self, o: SeamStats) -> SeamStats {
         let pairs = self.pairs + o.pairs;
-        let mean = if pairs == 0 { 0.0 } else { (self.mean * self.pairs as f64 + o.mean * o.pairs as f64) / pairs as f64 };
+        let mean = if pairs == 0 {
+            0.0
+        } else {
+            (self.mean * self.pairs as f64 + o.mean * o.pairs as f64) / pairs as f64
+        };
         SeamStats { max: self.max.max(o.max), mean, pairs }
     }
 }
@@ -37,7 +41,11 @@ pub fn smooth_random(seed: u64, scale: f32) -> impl Fn(Vec3) -> Vec4 + Sync {
         s ^= s << 17;
         (s >> 11) as f32 / (1u64 << 53) as f32
     };
-    let waves: Vec<(Vec3, f32)> = (0..12).map(|_| (Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 6.0 / scale.max(1e-30), rnd() * 6.3)).collect();
+    let waves: Vec<(Vec3, f32)> = (0..12)
+        .map(|_| {
+            (Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 6.0 / scale.max(1e-30), rnd() * 6.3)
+        })
+        .collect();
     move |p: Vec3| {
         let mut out = [0.0f32; 4];
         for (k, (w, ph)) in waves.iter().enumerate() {
@@ -52,7 +60,21 @@ pub fn smooth_random(seed: u64, scale: f32) -> impl Fn(Vec3) -> Vec4 + Sync {
 /// marks meet the fixed ones (at 2 texels per quad 26 are 19 points).
 fn edge_params(r: u32) -> Vec<f32> {
     let t = 1.0 / r as f32;
-    let mut s = vec![0.0, 1e-4, 0.1 * t, 0.25 * t, 0.49 * t, 0.5 * t, 0.51 * t, 0.75 * t, t, 1.5 * t, 0.3, 0.5, 0.7];
+    let mut s = vec![
+        0.0,
+        1e-4,
+        0.1 * t,
+        0.25 * t,
+        0.49 * t,
+        0.5 * t,
+        0.51 * t,
+        0.75 * t,
+        t,
+        1.5 * t,
+        0.3,
+        0.5,
+        0.7,
+    ];
     let mirrored: Vec<f32> = s.iter().map(|x| 1.0 - x).collect();
     s.extend(mirrored);
     s.sort_by(f32::total_cmp);
@@ -82,7 +104,11 @@ impl Acc {
 /// Checks every seam of each texture on `level` (in parallel over edges and halfedges), each
 /// with the per-channel range of its signal. The textures are baked on `mesh` at one resolution
 /// and read together: the filter's taps are found once per point for all of them.
-pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture, Vec4); N], level: u32) -> SeamStats {
+pub fn check_level<const N: usize>(
+    mesh: &HalfedgeMesh,
+    textures: [(&HtexTexture, Vec4); N],
+    level: u32,
+) -> SeamStats {
     use rayon::prelude::*;
     let r = textures[0].0.resolution(level);
     let texs = textures.map(|(t, _)| t);
@@ -110,29 +136,34 @@ pub fn check_level<const N: usize>(mesh: &HalfedgeMesh, textures: [(&HtexTexture
         }
         acc
     });
-    let halfedges = (0..mesh.halfedge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, h| {
-        let (fh, fnext) = (filter(h), filter(mesh.next(h)));
-        // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
-        // (Their ends are the centroid and vertex pairs compared below.)
-        for &s in &inner {
-            let uv = Vec2::new(0.0, s);
-            add(&mut acc, fh.sample(uv), fnext.sample(to_next(uv)));
-        }
-        // Around vertices and centroids: every chart that reaches the point must agree.
-        // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
-        let a = fh.sample(Vec2::X);
-        add(&mut acc, a, filter(mesh.prev(h)).sample(Vec2::Y));
-        let t = mesh.twin(h);
-        if t != NONE {
-            // The same vertex seen from the neighbouring face across edge(h).
-            add(&mut acc, a, filter(mesh.next(t)).sample(Vec2::X));
-        }
-        // The centroid from h and from next(h).
-        add(&mut acc, fh.sample(Vec2::ZERO), fnext.sample(Vec2::ZERO));
-        acc
-    });
+    let halfedges =
+        (0..mesh.halfedge_count() as u32).into_par_iter().fold(Acc::default, |mut acc, h| {
+            let (fh, fnext) = (filter(h), filter(mesh.next(h)));
+            // Across the centroid-to-vertex lines inside faces: (0, s) in h is (s, 0) in next(h).
+            // (Their ends are the centroid and vertex pairs compared below.)
+            for &s in &inner {
+                let uv = Vec2::new(0.0, s);
+                add(&mut acc, fh.sample(uv), fnext.sample(to_next(uv)));
+            }
+            // Around vertices and centroids: every chart that reaches the point must agree.
+            // v(h) from h (1, 0) and from prev(h) (0, 1); against the fan's first halfedge.
+            let a = fh.sample(Vec2::X);
+            add(&mut acc, a, filter(mesh.prev(h)).sample(Vec2::Y));
+            let t = mesh.twin(h);
+            if t != NONE {
+                // The same vertex seen from the neighbouring face across edge(h).
+                add(&mut acc, a, filter(mesh.next(t)).sample(Vec2::X));
+            }
+            // The centroid from h and from next(h).
+            add(&mut acc, fh.sample(Vec2::ZERO), fnext.sample(Vec2::ZERO));
+            acc
+        });
     let acc = edges.chain(halfedges).reduce(Acc::default, Acc::merge);
-    SeamStats { max: acc.max, mean: if acc.pairs == 0 { 0.0 } else { acc.sum / acc.pairs as f64 }, pairs: acc.pairs }
+    SeamStats {
+        max: acc.max,
+        mean: if acc.pairs == 0 { 0.0 } else { acc.sum / acc.pairs as f64 },
+        pairs: acc.pairs,
+    }
 }
 
 /// Bakes position and a smooth random function at 2^`base_log2` and checks every level.
@@ -146,7 +177,10 @@ pub fn verify_mesh(mesh: &HalfedgeMesh, base_log2: u32) -> Vec<SeamStats> {
     let centre = 0.5 * (lo + hi);
     let centred;
     let mesh = if centre.abs().max_element() > 0.0 && centre.is_finite() {
-        centred = HalfedgeMesh { positions: mesh.positions.iter().map(|&p| p - centre).collect(), ..mesh.clone() };
+        centred = HalfedgeMesh {
+            positions: mesh.positions.iter().map(|&p| p - centre).collect(),
+            ..mesh.clone()
+        };
         &centred
     } else {
         mesh
@@ -192,7 +226,11 @@ pub fn verify_layout(layout: &BakedLayout, mut progress: impl FnMut(usize)) -> V
         while base_log2 > 1 && (o.mesh.edge_count() as u64) << (2 * base_log2) > 4 << 20 {
             base_log2 -= 1;
         }
-        out.push(ObjectSeams { name: o.name.clone(), base_log2, levels: verify_mesh(&o.mesh, base_log2) });
+        out.push(ObjectSeams {
+            name: o.name.clone(),
+            base_log2,
+            levels: verify_mesh(&o.mesh, base_log2),
+        });
         progress(k + 1);
     }
     out

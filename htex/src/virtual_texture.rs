@@ -9,7 +9,6 @@ use crate::texture::PixelFilter;
 use crate::{AtlasLayout, HalfedgeMesh, ObjectLayout};
 use glam::{Vec2, Vec3};
 
-
 /// Texels per shadel side.
 pub const SHADEL: u32 = 8;
 /// Shadels per group side.
@@ -86,7 +85,14 @@ fn beside_persistent(total: u32, persistent: u32, capacity: u32) -> (u32, u32) {
 /// assert_eq!(remap_bias(0, 0, 2, 1050, 50, 120), 2); // 1 000 into 70: two (÷16)
 /// assert_eq!(remap_bias(1, 1, 2, 150, 50, 120), REMAP_FINAL_BIAS); // the last round
 /// ```
-pub fn remap_bias(bias: u32, round: u32, rounds: u32, total: u32, persistent: u32, capacity: u32) -> u32 {
+pub fn remap_bias(
+    bias: u32,
+    round: u32,
+    rounds: u32,
+    total: u32,
+    persistent: u32,
+    capacity: u32,
+) -> u32 {
     if round + 1 >= rounds {
         return REMAP_FINAL_BIAS;
     }
@@ -174,7 +180,16 @@ pub fn texel_lod(lod: f32, trilinear: bool) -> f32 {
 /// the pixel's draw `u` picks, [`PixelFilter`]). Mirrors `mark_footprint` in `mark.glsl`.
 // The arguments are the GPU function's, one for one.
 #[allow(clippy::too_many_arguments)]
-pub fn footprint(mesh: &HalfedgeMesh, filter: PixelFilter, layout: &ObjectLayout, vt: &VtGeometry, p: ChartPoint, lod: f32, u: f32, mut mark: impl FnMut(u32, u32)) {
+pub fn footprint(
+    mesh: &HalfedgeMesh,
+    filter: PixelFilter,
+    layout: &ObjectLayout,
+    vt: &VtGeometry,
+    p: ChartPoint,
+    lod: f32,
+    u: f32,
+    mut mark: impl FnMut(u32, u32),
+) {
     footprint_texels(mesh, filter, layout, p, lod, u, |tx, ty| {
         let (g, b) = vt.locate(tx, ty);
         mark(g, b)
@@ -184,7 +199,15 @@ pub fn footprint(mesh: &HalfedgeMesh, filter: PixelFilter, layout: &ObjectLayout
 /// Calls `mark(x, y)` for every virtual texel a pixel at `p` with `lod` reads (the texels of
 /// [`footprint`]'s shadels that it reads; a texel may come more than once). Mirrors prez's
 /// `mark_footprint`, which sets these texels' bits in the footprint mask.
-pub fn footprint_texels(mesh: &HalfedgeMesh, filter: PixelFilter, layout: &ObjectLayout, p: ChartPoint, lod: f32, u: f32, mut mark: impl FnMut(u32, u32)) {
+pub fn footprint_texels(
+    mesh: &HalfedgeMesh,
+    filter: PixelFilter,
+    layout: &ObjectLayout,
+    p: ChartPoint,
+    lod: f32,
+    u: f32,
+    mut mark: impl FnMut(u32, u32),
+) {
     filter.texels(mesh, layout.quad_log2, layout.levels, p, lod, u, |level, e, i, j| {
         let [tx, ty] = layout.texel_address(level, e, i, j);
         mark(tx, ty);
@@ -210,7 +233,13 @@ pub fn htex_rects(atlas: &AtlasLayout) -> Vec<VtRect> {
     let mut rects = Vec::new();
     for (o, l) in atlas.objects.iter().enumerate() {
         for level in 0..l.levels {
-            rects.push(VtRect { object: o as u32, level, origin: l.level_origin[level as usize], size: l.level_size(level), coarsest: level + 1 == l.levels });
+            rects.push(VtRect {
+                object: o as u32,
+                level,
+                origin: l.level_origin[level as usize],
+                size: l.level_size(level),
+                coarsest: level + 1 == l.levels,
+            });
         }
     }
     rects
@@ -317,12 +346,22 @@ pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32)
         }
         let dp = origin + d * ((hit - origin).dot(n) / dn) - hit;
         let r = Vec2::new(e1.dot(dp), e2.dot(dp));
-        let duv = if det > 0.0 { Vec2::new(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det } else { Vec2::splat(1e30) };
+        let duv = if det > 0.0 {
+            Vec2::new(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det
+        } else {
+            Vec2::splat(1e30)
+        };
         major = major.max(duv.length());
         minor = minor.min(duv.length());
     }
     let scale = (1u32 << quad_log2) as f32;
-    let level = |texels: f32| if texels.is_nan() || texels > 1e30 { levels as f32 } else { texels.max(1e-8).log2() };
+    let level = |texels: f32| {
+        if texels.is_nan() || texels > 1e30 {
+            levels as f32
+        } else {
+            texels.max(1e-8).log2()
+        }
+    };
     (level((major / max_anisotropy.max(1.0)).max(minor) * scale), level(minor * scale))
 }
 
@@ -340,7 +379,12 @@ pub fn pixel_lod(p: &PixelHit, quad_log2: u32, levels: u32, max_anisotropy: f32)
 /// assert_eq!(stored_lod((5.2, 3.0), 4, false, false), 3.0);
 /// assert_eq!(stored_lod((1.4, 0.2), 4, false, true), 1.0);
 /// ```
-pub fn stored_lod((lod, minor): (f32, f32), levels: u32, trilinear: bool, coarse_stochastic: bool) -> f32 {
+pub fn stored_lod(
+    (lod, minor): (f32, f32),
+    levels: u32,
+    trilinear: bool,
+    coarse_stochastic: bool,
+) -> f32 {
     if coarse_stochastic && minor >= levels as f32 - 1.0 {
         return levels as f32;
     }
@@ -432,7 +476,14 @@ pub enum TexelState {
 impl TexelState {
     /// The state pool w `w` encodes.
     pub fn from_pool_w(w: f32) -> Option<TexelState> {
-        [TexelState::NeverShaded, TexelState::Shaded, TexelState::Carried, TexelState::ReservoirsOnly].into_iter().find(|s| *s as u32 as f32 == w)
+        [
+            TexelState::NeverShaded,
+            TexelState::Shaded,
+            TexelState::Carried,
+            TexelState::ReservoirsOnly,
+        ]
+        .into_iter()
+        .find(|s| *s as u32 as f32 == w)
     }
 
     /// Whether a pixel may show the texel's irradiance without shading it first.
@@ -470,9 +521,21 @@ pub enum TexelAction {
 /// // A texel nobody reads outside the persistent layer is carried, its irradiance no longer final.
 /// assert_eq!(texel_action(7, 3, false, false, Some(TexelState::Shaded), (1, 8), false), (TexelAction::Carry, TexelState::ReservoirsOnly));
 /// ```
-pub fn texel_action(entry: u32, frame: u32, seen: bool, persistent: bool, last: Option<TexelState>, (shade_interval, persistent_interval): (u32, u32), shade_all: bool) -> (TexelAction, TexelState) {
+pub fn texel_action(
+    entry: u32,
+    frame: u32,
+    seen: bool,
+    persistent: bool,
+    last: Option<TexelState>,
+    (shade_interval, persistent_interval): (u32, u32),
+    shade_all: bool,
+) -> (TexelAction, TexelState) {
     let shaded = if seen { TexelState::Shaded } else { TexelState::ReservoirsOnly };
-    let turn = shaded_in_frame(entry, frame, if seen || !persistent { shade_interval } else { persistent_interval });
+    let turn = shaded_in_frame(
+        entry,
+        frame,
+        if seen || !persistent { shade_interval } else { persistent_interval },
+    );
     let held = last.unwrap_or(TexelState::NeverShaded);
     if shade_all || (turn && (seen || persistent)) || (seen && !held.is_final()) {
         return (TexelAction::Shade, shaded);
@@ -489,5 +552,6 @@ pub fn texel_action(entry: u32, frame: u32, seen: bool, persistent: bool, last: 
 #[inline]
 pub fn slot_of(entry: (u32, u64), bit: u32) -> Option<u32> {
     let (base, mask) = entry;
-    (base != INVALID && mask >> bit & 1 == 1).then(|| base + (mask & ((1u64 << bit) - 1)).count_ones())
+    (base != INVALID && mask >> bit & 1 == 1)
+        .then(|| base + (mask & ((1u64 << bit) - 1)).count_ones())
 }

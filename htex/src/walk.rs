@@ -64,7 +64,12 @@ pub fn walk(mesh: &HalfedgeMesh, p: ChartPoint, delta: Vec2) -> WalkEnd {
             }
         }
         if side == 3 {
-            return WalkEnd { point: ChartPoint { h, uv: end }, direction: dir, hit_boundary: false, crossings };
+            return WalkEnd {
+                point: ChartPoint { h, uv: end },
+                direction: dir,
+                hit_boundary: false,
+                crossings,
+            };
         }
         let t = t_exit.clamp(0.0, 1.0);
         let at = uv + t * d;
@@ -73,22 +78,34 @@ pub fn walk(mesh: &HalfedgeMesh, p: ChartPoint, delta: Vec2) -> WalkEnd {
         match side {
             // u = 0: the line c_f → v(next h), shared with next(h).
             0 => {
-                (h, uv, d, dir) = (mesh.next(h), to_next(Vec2::new(0.0, at.y)), next_dir(rest), next_dir(dir));
+                (h, uv, d, dir) =
+                    (mesh.next(h), to_next(Vec2::new(0.0, at.y)), next_dir(rest), next_dir(dir));
             }
             // v = 0: the line c_f → v(h), shared with prev(h).
             1 => {
-                (h, uv, d, dir) = (mesh.prev(h), to_prev(Vec2::new(at.x, 0.0)), prev_dir(rest), prev_dir(dir));
+                (h, uv, d, dir) =
+                    (mesh.prev(h), to_prev(Vec2::new(at.x, 0.0)), prev_dir(rest), prev_dir(dir));
             }
             // u + v = 1: the mesh edge, shared with the twin.
             _ => {
                 let tw = mesh.twin(h);
                 let on_edge = Vec2::new(at.x, 1.0 - at.x);
                 if tw == NONE {
-                    return WalkEnd { point: ChartPoint { h, uv: on_edge }, direction: dir, hit_boundary: true, crossings };
+                    return WalkEnd {
+                        point: ChartPoint { h, uv: on_edge },
+                        direction: dir,
+                        hit_boundary: true,
+                        crossings,
+                    };
                 }
                 (h, uv, d, dir) = (tw, to_twin(on_edge), -rest, -dir);
             }
         }
     }
-    WalkEnd { point: ChartPoint { h, uv: uv.clamp(Vec2::ZERO, Vec2::ONE) }, direction: dir, hit_boundary: false, crossings }
+    WalkEnd {
+        point: ChartPoint { h, uv: uv.clamp(Vec2::ZERO, Vec2::ONE) },
+        direction: dir,
+        hit_boundary: false,
+        crossings,
+    }
 }

@@ -21,7 +21,10 @@ fn generated_meshes_are_seamless_at_every_level() {
     ] {
         let m = halfedge(&mesh);
         for (level, s) in verify_mesh(&m, log2).iter().enumerate() {
-            eprintln!("{name} level {level}: max {:.3e} mean {:.3e} over {} pairs", s.max, s.mean, s.pairs);
+            eprintln!(
+                "{name} level {level}: max {:.3e} mean {:.3e} over {} pairs",
+                s.max, s.mean, s.pairs
+            );
             assert!(s.max <= 1e-4, "{name} level {level}: discontinuity {}", s.max);
         }
     }
@@ -39,7 +42,11 @@ fn the_crease_aware_filter_does_not_blend_across_a_fold() {
     use shadel_htex::{CreaseRule, HtexTexture};
     let positions = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
     // A = (0, 1, 2) in the z = 0 plane, B = (1, 0, 3) in the y = 0 plane, sharing edge 0–1.
-    let (m, _) = HalfedgeMesh::build(&positions, &[vec![0, 1, 2], vec![1, 0, 3]], &MeshOptions { weld: false, ..Default::default() });
+    let (m, _) = HalfedgeMesh::build(
+        &positions,
+        &[vec![0, 1, 2], vec![1, 0, 3]],
+        &MeshOptions { weld: false, ..Default::default() },
+    );
     m.check().unwrap();
     let face_a = m.face_source.iter().position(|&s| s == 0).unwrap() as u32;
     let base_log2 = 3;
@@ -51,7 +58,8 @@ fn the_crease_aware_filter_does_not_blend_across_a_fold() {
                 for i in 0..r {
                     let xy = Vec2::new((i as f32 + 0.5) / r as f32, (j as f32 + 0.5) / r as f32);
                     let on_a = m.face(quad_to_halfedge(&m, e, xy).h) == face_a;
-                    tex.levels[l as usize][((e * r + j) * r + i) as usize] = Vec4::splat(if on_a { 1.0 } else { 0.0 });
+                    tex.levels[l as usize][((e * r + j) * r + i) as usize] =
+                        Vec4::splat(if on_a { 1.0 } else { 0.0 });
                 }
             }
         }
@@ -66,7 +74,10 @@ fn the_crease_aware_filter_does_not_blend_across_a_fold() {
                     // tap in its own half reads both, like the smooth filter: never black.
                     let p = ChartPoint { h, uv: uv / (uv.x + uv.y) };
                     let charts = face_charts(&m, CreaseRule::from_degrees(45.0), p);
-                    assert!(filter_taps(&m, &charts, tex.resolution(l)).iter().count() > 0, "level {l}, halfedge {h}: no tap on the edge");
+                    assert!(
+                        filter_taps(&m, &charts, tex.resolution(l)).iter().count() > 0,
+                        "level {l}, halfedge {h}: no tap on the edge"
+                    );
                     continue;
                 }
                 let p = ChartPoint { h, uv };
@@ -81,7 +92,10 @@ fn the_crease_aware_filter_does_not_blend_across_a_fold() {
     }
     assert!(blended > 0, "the plain filter blends across the fold");
     // At 45° a 90° fold is a crease; at 135° it is not.
-    assert!(CreaseRule::from_degrees(45.0).is_crease(Vec3::Z, Vec3::Y) && !CreaseRule::from_degrees(135.0).is_crease(Vec3::Z, Vec3::Y));
+    assert!(
+        CreaseRule::from_degrees(45.0).is_crease(Vec3::Z, Vec3::Y)
+            && !CreaseRule::from_degrees(135.0).is_crease(Vec3::Z, Vec3::Y)
+    );
 }
 
 /// The seam check's per-chart filter (`FaceFilter`, quads looked up once per chart) gives the
@@ -97,7 +111,11 @@ fn face_filter_equals_the_filter_bit_for_bit() {
     use shadel_htex::{CreaseRule, HtexTexture};
     let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
     let mut compared = 0;
-    for (mesh, log2) in [(generate::sphere("sphere", 5, 9, |_| 1.0), 3), (generate::plane(3), 2), (generate::blob(6), 3)] {
+    for (mesh, log2) in [
+        (generate::sphere("sphere", 5, 9, |_| 1.0), 3),
+        (generate::plane(3), 2),
+        (generate::blob(6), 3),
+    ] {
         let m = halfedge(&mesh);
         let a = HtexTexture::bake(&m, log2, |p| p.extend(1.0));
         let b = HtexTexture::bake(&m, log2, smooth_random(3, 2.0));
@@ -115,13 +133,21 @@ fn face_filter_equals_the_filter_bit_for_bit() {
                         }
                         _ => {
                             let (u, v): (f32, f32) = (rng.gen(), rng.gen());
-                            if u + v > 1.0 { Vec2::new(1.0 - u, 1.0 - v) } else { Vec2::new(u, v) }
+                            if u + v > 1.0 {
+                                Vec2::new(1.0 - u, 1.0 - v)
+                            } else {
+                                Vec2::new(u, v)
+                            }
                         }
                     };
                     let want = [&a, &b].map(|t| t.sample(&m, crease, level, ChartPoint { h, uv }));
                     let got = FaceFilter::new([&a, &b], &m, crease, level, h).sample(uv);
                     for (g, w) in got.iter().zip(&want) {
-                        assert_eq!(g.to_array().map(f32::to_bits), w.to_array().map(f32::to_bits), "level {level}, h {h}, uv {uv}: {got:?} against {want:?}");
+                        assert_eq!(
+                            g.to_array().map(f32::to_bits),
+                            w.to_array().map(f32::to_bits),
+                            "level {level}, h {h}, uv {uv}: {got:?} against {want:?}"
+                        );
                     }
                     assert!(want[0] != Vec4::ZERO, "every point has taps");
                     compared += 1;

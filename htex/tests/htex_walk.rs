@@ -10,7 +10,9 @@ use shadel_htex::{HalfedgeMesh, MeshOptions};
 use shadel_scene::generate;
 
 fn meshes() -> Vec<(&'static str, HalfedgeMesh)> {
-    let build = |positions: &[Vec3], faces: Vec<Vec<u32>>| HalfedgeMesh::build(positions, &faces, &MeshOptions::default()).0;
+    let build = |positions: &[Vec3], faces: Vec<Vec<u32>>| {
+        HalfedgeMesh::build(positions, &faces, &MeshOptions::default()).0
+    };
     let tris = |m: &shadel_scene::Mesh| m.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>();
     let sphere = generate::sphere("s", 8, 16, |_| 1.0);
     let plane = generate::plane(4);
@@ -31,7 +33,9 @@ fn meshes() -> Vec<(&'static str, HalfedgeMesh)> {
 }
 
 fn max_leg(m: &HalfedgeMesh) -> f32 {
-    (0..m.halfedge_count() as u32).map(|h| (m.origin(h) - m.centroid(m.face(h))).length()).fold(0.0, f32::max)
+    (0..m.halfedge_count() as u32)
+        .map(|h| (m.origin(h) - m.centroid(m.face(h))).length())
+        .fold(0.0, f32::max)
 }
 
 #[test]
@@ -45,14 +49,23 @@ fn short_walks_land_nearby_and_walk_back() {
             let (a, b): (f32, f32) = (rng.gen(), rng.gen());
             let uv = if a + b > 1.0 { Vec2::new(1.0 - a, 1.0 - b) } else { Vec2::new(a, b) };
             let start = ChartPoint { h, uv };
-            let delta = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)) * rng.gen_range(0.0..0.6);
+            let delta = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
+                * rng.gen_range(0.0..0.6);
             let end = walk(&m, start, delta);
             let (ps, pe) = (position(&m, start), position(&m, end.point));
             // A walk of chart length |δ| moves at most |δ|·(longest leg)·√2 in space.
             let bound = delta.length() * leg * 1.5 + 1e-5;
-            assert!((pe - ps).length() <= bound, "{name}: walked {} for δ {delta} (bound {bound})", (pe - ps).length());
+            assert!(
+                (pe - ps).length() <= bound,
+                "{name}: walked {} for δ {delta} (bound {bound})",
+                (pe - ps).length()
+            );
             let (u, v) = (end.point.uv.x, end.point.uv.y);
-            assert!(u >= -1e-5 && v >= -1e-5 && u + v <= 1.0 + 1e-5, "{name}: ended outside its sub-triangle: {:?}", end.point);
+            assert!(
+                u >= -1e-5 && v >= -1e-5 && u + v <= 1.0 + 1e-5,
+                "{name}: ended outside its sub-triangle: {:?}",
+                end.point
+            );
             crossed += (end.crossings > 0) as u32;
             if end.hit_boundary {
                 boundary += 1;

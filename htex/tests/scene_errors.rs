@@ -3,7 +3,9 @@
 
 use std::path::PathBuf;
 
-use shadel_htex::{bake_scene, AtlasConfig, BakedLayout, DensityRule, LayoutFileError, MeshOptions};
+use shadel_htex::{
+    bake_scene, AtlasConfig, BakedLayout, DensityRule, LayoutFileError, MeshOptions,
+};
 use shadel_scene::{load_obj, Scene, SceneError};
 
 fn tmp(name: &str, text: &str) -> PathBuf {
@@ -70,7 +72,14 @@ fn malformed_scene_names_the_element() {
 fn cornell_layout() -> BakedLayout {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
-    bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { texel_density: 16.0, ..Default::default() }, DensityRule::Fixed, |_, _, _| {}).unwrap()
+    bake_scene(
+        &scene,
+        &MeshOptions::default(),
+        &AtlasConfig { texel_density: 16.0, ..Default::default() },
+        DensityRule::Fixed,
+        |_, _, _| {},
+    )
+    .unwrap()
 }
 
 #[test]
@@ -84,11 +93,17 @@ fn layout_file_round_trips_and_rejects_damage() {
     let dir = std::env::temp_dir().join(format!("shadel-layout-save-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     baked.save(dir.join("cornell.htexl")).unwrap();
-    assert!(std::fs::read(dir.join("cornell.htexl")).unwrap() == bytes, "saved bytes differ from to_bytes");
+    assert!(
+        std::fs::read(dir.join("cornell.htexl")).unwrap() == bytes,
+        "saved bytes differ from to_bytes"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
     // Every truncation is rejected.
     for cut in [0, 7, 20, 31, 32, bytes.len() / 2, bytes.len() - 1] {
-        assert!(BakedLayout::from_bytes(&bytes[..cut], path).is_err(), "truncated at {cut} accepted");
+        assert!(
+            BakedLayout::from_bytes(&bytes[..cut], path).is_err(),
+            "truncated at {cut} accepted"
+        );
     }
     // Flipping any single bit is rejected (magic, version, length or checksum catches it).
     let mut rng = 12345u64;
@@ -103,7 +118,10 @@ fn layout_file_round_trips_and_rejects_damage() {
     }
     let mut old = bytes.clone();
     old[8] = 0;
-    assert!(matches!(BakedLayout::from_bytes(&old, path), Err(LayoutFileError::Version { found: 0, .. })));
+    assert!(matches!(
+        BakedLayout::from_bytes(&old, path),
+        Err(LayoutFileError::Version { found: 0, .. })
+    ));
     let e = BakedLayout::from_bytes(&bytes[..bytes.len() - 3], path).unwrap_err();
     assert!(e.to_string().contains("cornell.htexl") && e.to_string().contains("truncated"), "{e}");
 }
@@ -127,7 +145,8 @@ fn scene_too_large_for_the_virtual_texture() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
     let config = AtlasConfig { virtual_extent: 64, texel_density: 1000.0, ..Default::default() };
-    let e = bake_scene(&scene, &MeshOptions::default(), &config, DensityRule::Fixed, |_, _, _| {}).unwrap_err();
+    let e = bake_scene(&scene, &MeshOptions::default(), &config, DensityRule::Fixed, |_, _, _| {})
+        .unwrap_err();
     let s = e.to_string();
     assert!(s.contains("does not fit") && s.contains("64×64"), "{s}");
 }
@@ -139,22 +158,38 @@ const CAMERA: &str = "[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\
 #[test]
 fn materials_are_validated_at_load() {
     let scene = |name: &str, kd: &str| {
-        let dir = std::env::temp_dir().join(format!("shadel-test-{}-mat-{name}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("shadel-test-{}-mat-{name}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("m.mtl"), format!("newmtl paint\nKd {kd}\n")).unwrap();
-        std::fs::write(dir.join("m.obj"), "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\n").unwrap();
+        std::fs::write(
+            dir.join("m.obj"),
+            "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\n",
+        )
+        .unwrap();
         let toml = dir.join(format!("{name}.toml"));
         std::fs::write(&toml, format!("{CAMERA}[[object]]\nmesh = \"m.obj\"\n")).unwrap();
         Scene::load(&toml)
     };
     for (name, kd) in [("nan", "nan 0.5 0.5"), ("negative", "-1 0.5 0.5")] {
-        let e = scene(name, kd).err().unwrap_or_else(|| panic!("Kd {kd} must be an error")).to_string();
-        assert!(e.contains(&format!("{name}.toml")) && e.contains("material `paint`") && e.contains("base colour"), "{e}");
+        let e =
+            scene(name, kd).err().unwrap_or_else(|| panic!("Kd {kd} must be an error")).to_string();
+        assert!(
+            e.contains(&format!("{name}.toml"))
+                && e.contains("material `paint`")
+                && e.contains("base colour"),
+            "{e}"
+        );
     }
     let bright = scene("bright", "1.5 0.5 0.5").unwrap();
     let m = bright.materials.iter().find(|m| m.name == "paint").unwrap();
     assert_eq!(m.base_color.to_array(), [1.0, 0.5, 0.5], "an albedo above 1 is clamped");
-    let p = tmp("emission.toml", &format!("{CAMERA}[[object]]\ngenerator = {{ kind = \"cube\" }}\nemission = [inf, 1.0, 1.0]\n"));
+    let p = tmp(
+        "emission.toml",
+        &format!(
+            "{CAMERA}[[object]]\ngenerator = {{ kind = \"cube\" }}\nemission = [inf, 1.0, 1.0]\n"
+        ),
+    );
     let e = Scene::load(&p).expect_err("infinite emission must be an error").to_string();
     assert!(e.contains("emission.toml") && e.contains("emission"), "{e}");
 }
@@ -170,7 +205,11 @@ fn obj_lines_points_short_faces_and_latin1_comments() {
     }
     let p = tmp("lines.obj", &format!("{quad}l 1 2 3\nl 2 4\np 4\nf 1 2 3\n"));
     let (meshes, _, _) = load_obj(&p).unwrap();
-    assert_eq!(meshes.iter().map(|m| m.triangles.len()).sum::<usize>(), 1, "only the face becomes a triangle");
+    assert_eq!(
+        meshes.iter().map(|m| m.triangles.len()).sum::<usize>(),
+        1,
+        "only the face becomes a triangle"
+    );
     let p = tmp("latin1.obj", "");
     std::fs::write(&p, b"# caf\xe9 cr\xe8me\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     assert_eq!(load_obj(&p).unwrap().0[0].triangles.len(), 1);
@@ -180,12 +219,34 @@ fn obj_lines_points_short_faces_and_latin1_comments() {
 /// is an error at bake time naming the object, not a layout with 0 faces.
 #[test]
 fn all_degenerate_object_is_an_error() {
-    for (name, text) in [("collinear.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"), ("point.obj", "v 1 1 1\nv 1.00000001 1 1\nv 1 1.00000001 1\nf 1 2 3\nf 3 2 1\n")] {
+    for (name, text) in [
+        ("collinear.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"),
+        ("point.obj", "v 1 1 1\nv 1.00000001 1 1\nv 1 1.00000001 1\nf 1 2 3\nf 3 2 1\n"),
+    ] {
         let p = tmp(name, text);
         let (meshes, materials, textures) = load_obj(&p).unwrap();
-        let instances = vec![shadel_scene::Instance { mesh: 0, transform: glam::Mat4::IDENTITY, texel_density: None }];
-        let scene = Scene { name: name.into(), meshes, materials, textures, instances, ..Default::default() };
-        let e = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig::default(), DensityRule::PerObject, |_, _, _| {}).unwrap_err().to_string();
+        let instances = vec![shadel_scene::Instance {
+            mesh: 0,
+            transform: glam::Mat4::IDENTITY,
+            texel_density: None,
+        }];
+        let scene = Scene {
+            name: name.into(),
+            meshes,
+            materials,
+            textures,
+            instances,
+            ..Default::default()
+        };
+        let e = bake_scene(
+            &scene,
+            &MeshOptions::default(),
+            &AtlasConfig::default(),
+            DensityRule::PerObject,
+            |_, _, _| {},
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("no face left to shade") && e.contains("degenerate"), "{name}: {e}");
     }
 }
@@ -197,13 +258,24 @@ fn virtual_extent_and_resolutions_are_range_checked() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
     for (config, what) in [
-        (AtlasConfig { virtual_extent: 1 << 31, ..Default::default() }, "virtual extent 2147483648"),
+        (
+            AtlasConfig { virtual_extent: 1 << 31, ..Default::default() },
+            "virtual extent 2147483648",
+        ),
         (AtlasConfig { virtual_extent: 1 << 20, ..Default::default() }, "virtual extent 1048576"),
         (AtlasConfig { virtual_extent: 100, ..Default::default() }, "virtual extent 100"),
         (AtlasConfig { max_quad_resolution: 1024, ..Default::default() }, "2..=1024"),
         (AtlasConfig { max_quad_resolution: 48, ..Default::default() }, "2..=48"),
     ] {
-        let e = bake_scene(&scene, &MeshOptions::default(), &config, DensityRule::PerObject, |_, _, _| {}).unwrap_err().to_string();
+        let e = bake_scene(
+            &scene,
+            &MeshOptions::default(),
+            &config,
+            DensityRule::PerObject,
+            |_, _, _| {},
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains(what), "{e}");
     }
     // A layout file claiming 2^31 (checksum recomputed, so only the range check can catch it).
@@ -213,7 +285,8 @@ fn virtual_extent_and_resolutions_are_range_checked() {
     bytes[HEADER..HEADER + 4].copy_from_slice(&(1u32 << 31).to_le_bytes());
     let sum = shadel_htex::layout_file::checksum(&bytes[HEADER..]);
     bytes[24..32].copy_from_slice(&sum.to_le_bytes());
-    let e = BakedLayout::from_bytes(&bytes, std::path::Path::new("big.htexl")).unwrap_err().to_string();
+    let e =
+        BakedLayout::from_bytes(&bytes, std::path::Path::new("big.htexl")).unwrap_err().to_string();
     assert!(e.contains("big.htexl") && e.contains("virtual extent 2147483648"), "{e}");
 }
 
@@ -228,9 +301,15 @@ fn layout_from_other_geometry_is_refused() {
     let m = scene.instances[3].mesh as usize;
     scene.meshes[m].positions[0].y += 0.01;
     let e = baked.check_scene(&scene).unwrap_err();
-    assert!(e.contains("layout object 3") && e.contains("other geometry") && e.contains(&scene.meshes[m].name), "{e}");
+    assert!(
+        e.contains("layout object 3")
+            && e.contains("other geometry")
+            && e.contains(&scene.meshes[m].name),
+        "{e}"
+    );
     // Through the loaded file as well: the hash is part of what is saved.
-    let again = BakedLayout::from_bytes(&baked.to_bytes(), std::path::Path::new("c.htexl")).unwrap();
+    let again =
+        BakedLayout::from_bytes(&baked.to_bytes(), std::path::Path::new("c.htexl")).unwrap();
     assert!(again.check_scene(&scene).is_err());
 }
 
@@ -248,9 +327,16 @@ fn coordinates_scales_and_animations_are_range_checked() {
     scene("fine.toml", "scale = 1e-4").unwrap();
     scene("big.toml", "scale = 1e5").unwrap();
     let e = scene("tiny.toml", "scale = 1e-39").unwrap_err();
-    assert!(e.contains("tiny.toml") && e.contains("object 0") && e.contains("scales its axes"), "{e}");
+    assert!(
+        e.contains("tiny.toml") && e.contains("object 0") && e.contains("scales its axes"),
+        "{e}"
+    );
     let e = scene("far.toml", "translate = [3e8, 0.0, 0.0]").unwrap_err();
     assert!(e.contains("far.toml") && e.contains("object 0") && e.contains("world space"), "{e}");
-    let e = scene("nan.toml", "animation = { circle = { center = [nan, 0.5, 0.0], radius = 0.5, period = 8 } }").unwrap_err();
+    let e = scene(
+        "nan.toml",
+        "animation = { circle = { center = [nan, 0.5, 0.0], radius = 0.5, period = 8 } }",
+    )
+    .unwrap_err();
     assert!(e.contains("nan.toml") && e.contains("animation 0"), "{e}");
 }

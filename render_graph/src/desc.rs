@@ -32,7 +32,9 @@ impl ImageDesc {
     pub fn texel_bytes(&self) -> Option<u64> {
         Some(match self.format {
             vk::Format::R32_UINT | vk::Format::R32_SFLOAT | vk::Format::R8G8B8A8_UNORM => 4,
-            vk::Format::R32G32_UINT | vk::Format::R32G32_SFLOAT | vk::Format::R16G16B16A16_SFLOAT => 8,
+            vk::Format::R32G32_UINT
+            | vk::Format::R32G32_SFLOAT
+            | vk::Format::R16G16B16A16_SFLOAT => 8,
             vk::Format::R32G32B32A32_UINT | vk::Format::R32G32B32A32_SFLOAT => 16,
             _ => return None,
         })
@@ -105,7 +107,10 @@ pub enum Access {
 
 impl Access {
     pub fn reads(self) -> bool {
-        matches!(self, Access::ShaderRead | Access::ShaderReadWrite | Access::IndirectRead | Access::Transfer)
+        matches!(
+            self,
+            Access::ShaderRead | Access::ShaderReadWrite | Access::IndirectRead | Access::Transfer
+        )
     }
     pub fn writes(self) -> bool {
         matches!(self, Access::ShaderWrite | Access::ShaderReadWrite | Access::Transfer)
@@ -138,25 +143,41 @@ pub enum Dispatch {
     Fixed([u32; 3]),
     /// Enough `local`-sized workgroups to cover an image's extent or a buffer's element count
     /// (`size / element_bytes` along x).
-    FromExtent { resource: ResourceId, local: [u32; 2], element_bytes: u32 },
+    FromExtent {
+        resource: ResourceId,
+        local: [u32; 2],
+        element_bytes: u32,
+    },
     /// `VkDispatchIndirectCommand` at `offset` in a buffer an earlier node writes (the node must
     /// also list it with [`Access::IndirectRead`]).
-    Indirect { buffer: ResourceId, offset: u64 },
+    Indirect {
+        buffer: ResourceId,
+        offset: u64,
+    },
     /// A raster node (one with a [`Node::fragment`] shader): one draw of `vertices` vertices as a
     /// triangle list over an `extent`-sized render area with no attachments. The vertex shader
     /// pulls its data from storage buffers and the fragment shader writes its results to them
     /// (a visibility buffer by 64-bit atomics, say), so the graph tracks buffers only.
-    Draw { vertices: u32, extent: [u32; 2] },
+    Draw {
+        vertices: u32,
+        extent: [u32; 2],
+    },
     /// A raster node whose one draw takes its `VkDrawIndirectCommand` at `offset` in a buffer an
     /// earlier node writes (the node must also list it with [`Access::IndirectRead`]).
-    DrawIndirect { buffer: ResourceId, offset: u64, extent: [u32; 2] },
+    DrawIndirect {
+        buffer: ResourceId,
+        offset: u64,
+        extent: [u32; 2],
+    },
 }
 
 impl Dispatch {
     /// The buffer it reads its arguments from, if indirect.
     pub fn indirect_buffer(&self) -> Option<ResourceId> {
         match *self {
-            Dispatch::Indirect { buffer, .. } | Dispatch::DrawIndirect { buffer, .. } => Some(buffer),
+            Dispatch::Indirect { buffer, .. } | Dispatch::DrawIndirect { buffer, .. } => {
+                Some(buffer)
+            }
             _ => None,
         }
     }
@@ -228,7 +249,9 @@ impl Node {
     /// The pipeline stages its shader accesses happen in (for barriers).
     pub fn pipeline_stages(&self) -> vk::PipelineStageFlags2 {
         match self.fragment {
-            Some(_) => vk::PipelineStageFlags2::VERTEX_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            Some(_) => {
+                vk::PipelineStageFlags2::VERTEX_SHADER | vk::PipelineStageFlags2::FRAGMENT_SHADER
+            }
             None => vk::PipelineStageFlags2::COMPUTE_SHADER,
         }
     }
@@ -444,7 +467,13 @@ impl NodeBuilder<'_> {
 
     /// Makes it a raster node like [`NodeBuilder::draw`], drawing the `VkDrawIndirectCommand` at
     /// `offset` in `args` (adds the indirect-argument read).
-    pub fn draw_indirect(mut self, fragment: Shader, args: &BufferHandle, offset: u64, extent: [u32; 2]) -> Self {
+    pub fn draw_indirect(
+        mut self,
+        fragment: Shader,
+        args: &BufferHandle,
+        offset: u64,
+        extent: [u32; 2],
+    ) -> Self {
         self.push(args.id, args.version, Access::IndirectRead);
         self.graph.nodes[self.node].fragment = Some(fragment);
         self.dispatch(Dispatch::DrawIndirect { buffer: args.id, offset, extent })

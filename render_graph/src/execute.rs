@@ -15,8 +15,8 @@ use gpu_allocator::vulkan::{Allocation, Allocator};
 use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
-use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts, RasterDesc};
 use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId, DEFAULT_PHASE};
+use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts, RasterDesc};
 use crate::vkutil::{self, DescriptorResource};
 
 /// What the graph needs of the engine's device.
@@ -269,7 +269,9 @@ const BUFFER_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
         | vk::BufferUsageFlags::TRANSFER_DST.as_raw(),
 );
 const IMAGE_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
-    vk::ImageUsageFlags::STORAGE.as_raw() | vk::ImageUsageFlags::TRANSFER_SRC.as_raw() | vk::ImageUsageFlags::TRANSFER_DST.as_raw(),
+    vk::ImageUsageFlags::STORAGE.as_raw()
+        | vk::ImageUsageFlags::TRANSFER_SRC.as_raw()
+        | vk::ImageUsageFlags::TRANSFER_DST.as_raw(),
 );
 
 impl Executor {
@@ -283,19 +285,29 @@ impl Executor {
     ) -> Result<Self, ExecuteError> {
         let nres = compiled.graph.resources.len();
         let pool_sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_IMAGE, descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32 },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_BUFFER,
+                descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_IMAGE,
+                descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32,
+            },
         ];
         let pool = unsafe {
             dev.device.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default().max_sets(2 * compiled.order.len().max(1) as u32).pool_sizes(&pool_sizes),
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(2 * compiled.order.len().max(1) as u32)
+                    .pool_sizes(&pool_sizes),
                 None,
             )
         };
         let pool = vkr(pool, "vkCreateDescriptorPool")?;
         let queries = unsafe {
             dev.device.create_query_pool(
-                &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(QUERIES_PER_NODE * compiled.order.len().max(1) as u32),
+                &vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count(QUERIES_PER_NODE * compiled.order.len().max(1) as u32),
                 None,
             )
         };
@@ -377,8 +389,16 @@ impl Executor {
     /// # }
     /// ```
     pub fn set_draws(&mut self, name: &str, draws: &[RasterDraw]) -> bool {
-        let Some(pos) = self.compiled.order.iter().position(|&n| self.compiled.graph.nodes[n].name == name) else { return false };
-        let Dispatch::Draw { vertices, .. } = self.compiled.graph.nodes[self.compiled.order[pos]].dispatch else { return false };
+        let Some(pos) =
+            self.compiled.order.iter().position(|&n| self.compiled.graph.nodes[n].name == name)
+        else {
+            return false;
+        };
+        let Dispatch::Draw { vertices, .. } =
+            self.compiled.graph.nodes[self.compiled.order[pos]].dispatch
+        else {
+            return false;
+        };
         if draws.iter().any(|d| d.first_vertex as u64 + d.vertex_count as u64 > vertices as u64) {
             return false;
         }
@@ -398,7 +418,8 @@ impl Executor {
     }
 
     fn allocate(&mut self, name: &str, req: vk::MemoryRequirements) -> Result<usize, ExecuteError> {
-        let a = vkutil::allocate(&self.dev.allocator, name, req, MemoryLocation::GpuOnly).map_err(|source| ExecuteError::Alloc { name: name.into(), source })?;
+        let a = vkutil::allocate(&self.dev.allocator, name, req, MemoryLocation::GpuOnly)
+            .map_err(|source| ExecuteError::Alloc { name: name.into(), source })?;
         self.allocations.push(a);
         Ok(self.allocations.len() - 1)
     }
@@ -408,7 +429,8 @@ impl Executor {
         unsafe {
             Ok(match desc {
                 ResourceDesc::Buffer(b) => {
-                    let buffer = vkr(vkutil::create_buffer(d, b.size, BUFFER_USAGE), "vkCreateBuffer")?;
+                    let buffer =
+                        vkr(vkutil::create_buffer(d, b.size, BUFFER_USAGE), "vkCreateBuffer")?;
                     self.owned_buffers.push(buffer);
                     Phys { buffer, ..Default::default() }
                 }
@@ -436,7 +458,10 @@ impl Executor {
         let a = &self.allocations[alloc];
         unsafe {
             match desc {
-                ResourceDesc::Buffer(_) => vkr(d.bind_buffer_memory(p.buffer, a.memory(), a.offset()), "vkBindBufferMemory"),
+                ResourceDesc::Buffer(_) => vkr(
+                    d.bind_buffer_memory(p.buffer, a.memory(), a.offset()),
+                    "vkBindBufferMemory",
+                ),
                 ResourceDesc::Image(i) => {
                     vkr(d.bind_image_memory(p.image, a.memory(), a.offset()), "vkBindImageMemory")?;
                     let view = vkr(
@@ -451,7 +476,9 @@ impl Executor {
                         "vkCreateImageView",
                     )?;
                     p.view = view;
-                    if let Some(slot) = self.owned_images.iter_mut().find(|(img, _)| *img == p.image) {
+                    if let Some(slot) =
+                        self.owned_images.iter_mut().find(|(img, _)| *img == p.image)
+                    {
                         slot.1 = view;
                     }
                     Ok(())
@@ -469,7 +496,10 @@ impl Executor {
         }
     }
 
-    fn create_resources(&mut self, imports: &HashMap<String, Imported>) -> Result<(), ExecuteError> {
+    fn create_resources(
+        &mut self,
+        imports: &HashMap<String, Imported>,
+    ) -> Result<(), ExecuteError> {
         let g = self.compiled.graph.clone();
         // Aliasing slots: one memory block for all residents.
         for slot in self.compiled.aliasing.slots.clone() {
@@ -483,7 +513,10 @@ impl Executor {
                 req.memory_type_bits &= q.memory_type_bits;
                 objs.push((r, p));
             }
-            let alloc = self.allocate(&format!("aliasing slot of {}", g.resources[slot.residents[0].0].name), req)?;
+            let alloc = self.allocate(
+                &format!("aliasing slot of {}", g.resources[slot.residents[0].0].name),
+                req,
+            )?;
             for (r, mut p) in objs {
                 self.bind(&mut p, g.resources[r].desc, alloc)?;
                 self.phys[0][r] = p;
@@ -494,10 +527,14 @@ impl Executor {
             match res.lifetime {
                 Lifetime::Transient => {}
                 Lifetime::Imported { .. } => {
-                    let imp = imports.get(&res.name).ok_or_else(|| ExecuteError::MissingImport(res.name.clone()))?;
+                    let imp = imports
+                        .get(&res.name)
+                        .ok_or_else(|| ExecuteError::MissingImport(res.name.clone()))?;
                     let p = match *imp {
                         Imported::Buffer(buffer) => Phys { buffer, ..Default::default() },
-                        Imported::Image { image, view } => Phys { image, view, ..Default::default() },
+                        Imported::Image { image, view } => {
+                            Phys { image, view, ..Default::default() }
+                        }
                     };
                     self.phys[0][r] = p;
                     self.phys[1][r] = p;
@@ -512,9 +549,11 @@ impl Executor {
                     self.phys[0][r] = a;
                     self.phys[1][r] = a;
                     if history {
-                        let h = g.history_of(ResourceId(r as u32)).expect("history view").0 as usize;
+                        let h =
+                            g.history_of(ResourceId(r as u32)).expect("history view").0 as usize;
                         let mut b = self.make_object(res.desc)?;
-                        let alloc = self.allocate(&g.resources[h].name, self.requirements(&b, res.desc))?;
+                        let alloc =
+                            self.allocate(&g.resources[h].name, self.requirements(&b, res.desc))?;
                         self.bind(&mut b, res.desc, alloc)?;
                         self.persistent.push(ResourceId(h as u32));
                         // Even frames write `a` and read `b` as history; odd frames swap.
@@ -534,12 +573,18 @@ impl Executor {
         for (pos, &n) in self.compiled.order.clone().iter().enumerate() {
             let node = self.compiled.graph.nodes[n].clone();
             let types = self.compiled.layouts[pos].clone();
-            let extra: Vec<(vk::DescriptorSetLayout, &[vk::DescriptorType])> = match (node.external, external.is_empty()) {
-                (false, _) => Vec::new(),
-                (true, false) => external.iter().map(|x| (x.layout, x.bindings.as_slice())).collect(),
-                (true, true) => return Err(ExecuteError::MissingExternal(node.name.clone())),
-            };
-            let names: Vec<String> = node.bound_uses().map(|u| self.compiled.graph.resources[u.resource.0 as usize].name.clone()).collect();
+            let extra: Vec<(vk::DescriptorSetLayout, &[vk::DescriptorType])> =
+                match (node.external, external.is_empty()) {
+                    (false, _) => Vec::new(),
+                    (true, false) => {
+                        external.iter().map(|x| (x.layout, x.bindings.as_slice())).collect()
+                    }
+                    (true, true) => return Err(ExecuteError::MissingExternal(node.name.clone())),
+                };
+            let names: Vec<String> = node
+                .bound_uses()
+                .map(|u| self.compiled.graph.resources[u.resource.0 as usize].name.clone())
+                .collect();
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
             let parts = PipelineParts::create(
                 &d,
@@ -548,7 +593,9 @@ impl Executor {
                     name: &node.name,
                     spirv: node.shader.spirv,
                     raster: match (node.fragment, node.dispatch.draw_extent()) {
-                        (Some(f), Some(extent)) => Some(RasterDesc { fragment: f.spirv, fragment_shader: f.name, extent }),
+                        (Some(f), Some(extent)) => {
+                            Some(RasterDesc { fragment: f.spirv, fragment_shader: f.name, extent })
+                        }
                         _ => None,
                     },
                     entry: &node.entry_point,
@@ -566,7 +613,11 @@ impl Executor {
             unsafe {
                 let layouts = [set_layout, set_layout];
                 let sets = vkr(
-                    d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts)),
+                    d.allocate_descriptor_sets(
+                        &vk::DescriptorSetAllocateInfo::default()
+                            .descriptor_pool(self.pool)
+                            .set_layouts(&layouts),
+                    ),
                     "vkAllocateDescriptorSets",
                 )?;
                 for (parity, &set) in sets.iter().enumerate() {
@@ -653,7 +704,9 @@ impl Executor {
         unsafe {
             self.dev.device.cmd_pipeline_barrier2(
                 cmd,
-                &vk::DependencyInfo::default().buffer_memory_barriers(&buffers).image_memory_barriers(&images),
+                &vk::DependencyInfo::default()
+                    .buffer_memory_barriers(&buffers)
+                    .image_memory_barriers(&images),
             )
         };
     }
@@ -672,7 +725,10 @@ impl Executor {
                         .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
                         .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
                         .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-                        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                        .dst_access_mask(
+                            vk::AccessFlags2::SHADER_STORAGE_READ
+                                | vk::AccessFlags2::SHADER_STORAGE_WRITE,
+                        )
                         .buffer(p.buffer)
                         .size(vk::WHOLE_SIZE),
                 );
@@ -682,7 +738,12 @@ impl Executor {
         }
         if !barriers.is_empty() || !images.is_empty() {
             unsafe {
-                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&barriers).image_memory_barriers(&images))
+                d.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default()
+                        .buffer_memory_barriers(&barriers)
+                        .image_memory_barriers(&images),
+                )
             };
         }
     }
@@ -706,14 +767,21 @@ impl Executor {
         let g = &self.compiled.graph;
         let held = |r: ResourceId| {
             let res = g.resource(r);
-            matches!(res.desc, ResourceDesc::Image(_)) && matches!(res.lifetime, Lifetime::Imported { before, .. } if before != crate::desc::Access::None)
+            matches!(res.desc, ResourceDesc::Image(_))
+                && matches!(res.lifetime, Lifetime::Imported { before, .. } if before != crate::desc::Access::None)
         };
         let skip: Vec<vk::Image> = (0..g.resources.len() as u32)
             .map(ResourceId)
             .filter(|&r| held(r) || self.persistent.contains(&r))
             .flat_map(|r| [self.phys[0][r.0 as usize].image, self.phys[1][r.0 as usize].image])
             .collect();
-        let mut images: Vec<vk::Image> = self.phys.iter().flatten().map(|p| p.image).filter(|&i| i != vk::Image::null() && !skip.contains(&i)).collect();
+        let mut images: Vec<vk::Image> = self
+            .phys
+            .iter()
+            .flatten()
+            .map(|p| p.image)
+            .filter(|&i| i != vk::Image::null() && !skip.contains(&i))
+            .collect();
         images.sort_unstable_by_key(|i| vk::Handle::as_raw(*i));
         images.dedup();
         let layouts: Vec<vk::ImageMemoryBarrier2> = images.into_iter().map(to_general).collect();
@@ -724,7 +792,10 @@ impl Executor {
             .dst_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)];
         unsafe {
             if !layouts.is_empty() {
-                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&layouts));
+                d.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&layouts),
+                );
             }
             for (pos, &ni) in self.compiled.order.iter().enumerate() {
                 let node = &g.nodes[ni];
@@ -745,10 +816,20 @@ impl Executor {
 
     /// Binds node `pos`'s pipeline, its sets for `parity`, the external sets and its push
     /// constants.
-    unsafe fn bind_node(&self, cmd: vk::CommandBuffer, pos: usize, node: &crate::desc::Node, parity: usize) {
+    unsafe fn bind_node(
+        &self,
+        cmd: vk::CommandBuffer,
+        pos: usize,
+        node: &crate::desc::Node,
+        parity: usize,
+    ) {
         let d = &self.dev.device;
         let p = &self.pipelines[pos];
-        let point = if node.fragment.is_some() { vk::PipelineBindPoint::GRAPHICS } else { vk::PipelineBindPoint::COMPUTE };
+        let point = if node.fragment.is_some() {
+            vk::PipelineBindPoint::GRAPHICS
+        } else {
+            vk::PipelineBindPoint::COMPUTE
+        };
         d.cmd_bind_pipeline(cmd, point, p.parts.pipeline);
         d.cmd_bind_descriptor_sets(cmd, point, p.parts.layout, 0, &[p.sets[parity]], &[]);
         if node.external && !self.external.is_empty() {
@@ -764,7 +845,10 @@ impl Executor {
     /// raster node's pipeline is bound).
     unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], draws: Draws) {
         let d = &self.dev.device;
-        let area = vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: extent[0], height: extent[1] } };
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent: vk::Extent2D { width: extent[0], height: extent[1] },
+        };
         d.cmd_begin_rendering(cmd, &vk::RenderingInfo::default().render_area(area).layer_count(1));
         match draws {
             Draws::Direct(draws) => {
@@ -805,12 +889,20 @@ impl Executor {
                 // next barrier, so a node without one gets an execution dependency here, or the
                 // timestamp would resolve after the node's work.
                 unsafe {
-                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, run as u32);
+                    d.cmd_write_timestamp2(
+                        cmd,
+                        vk::PipelineStageFlags2::ALL_COMMANDS,
+                        self.queries,
+                        run as u32,
+                    );
                     if self.compiled.sync.before[pos].is_empty() {
                         let wait = [vk::MemoryBarrier2::default()
                             .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
                             .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
-                        d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&wait));
+                        d.cmd_pipeline_barrier2(
+                            cmd,
+                            &vk::DependencyInfo::default().memory_barriers(&wait),
+                        );
                     }
                 }
             }
@@ -823,8 +915,18 @@ impl Executor {
                 // timestamp at any stage but the top of the pipe flushes first. So the first is
                 // resolved before the node's work starts and the second right after it ends.
                 if !phases {
-                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q);
-                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 2);
+                    d.cmd_write_timestamp2(
+                        cmd,
+                        vk::PipelineStageFlags2::ALL_COMMANDS,
+                        self.queries,
+                        q,
+                    );
+                    d.cmd_write_timestamp2(
+                        cmd,
+                        vk::PipelineStageFlags2::ALL_COMMANDS,
+                        self.queries,
+                        q + 2,
+                    );
                 }
                 self.bind_node(cmd, pos, node, parity);
                 match node.dispatch {
@@ -832,21 +934,54 @@ impl Executor {
                     Dispatch::FromExtent { resource, local, element_bytes } => {
                         let (w, h) = match self.compiled.graph.resource(resource).desc {
                             ResourceDesc::Image(i) => (i.width, i.height),
-                            ResourceDesc::Buffer(b) => ((b.size / element_bytes.max(1) as u64) as u32, 1),
+                            ResourceDesc::Buffer(b) => {
+                                ((b.size / element_bytes.max(1) as u64) as u32, 1)
+                            }
                         };
-                        d.cmd_dispatch(cmd, w.div_ceil(local[0].max(1)), h.div_ceil(local[1].max(1)), 1)
+                        d.cmd_dispatch(
+                            cmd,
+                            w.div_ceil(local[0].max(1)),
+                            h.div_ceil(local[1].max(1)),
+                            1,
+                        )
                     }
-                    Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(cmd, self.phys[parity][buffer.0 as usize].buffer, offset),
+                    Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(
+                        cmd,
+                        self.phys[parity][buffer.0 as usize].buffer,
+                        offset,
+                    ),
                     Dispatch::Draw { vertices, extent } => {
-                        let whole = [RasterDraw { first_vertex: 0, vertex_count: vertices, cull: FaceCull::None }];
-                        self.draw(cmd, extent, Draws::Direct(self.draws[pos].as_deref().unwrap_or(&whole)))
+                        let whole = [RasterDraw {
+                            first_vertex: 0,
+                            vertex_count: vertices,
+                            cull: FaceCull::None,
+                        }];
+                        self.draw(
+                            cmd,
+                            extent,
+                            Draws::Direct(self.draws[pos].as_deref().unwrap_or(&whole)),
+                        )
                     }
-                    Dispatch::DrawIndirect { buffer, offset, extent } => self.draw(cmd, extent, Draws::Indirect(self.phys[parity][buffer.0 as usize].buffer, offset)),
+                    Dispatch::DrawIndirect { buffer, offset, extent } => self.draw(
+                        cmd,
+                        extent,
+                        Draws::Indirect(self.phys[parity][buffer.0 as usize].buffer, offset),
+                    ),
                 }
                 if !phases {
-                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, q + 1);
+                    d.cmd_write_timestamp2(
+                        cmd,
+                        vk::PipelineStageFlags2::ALL_COMMANDS,
+                        self.queries,
+                        q + 1,
+                    );
                 } else if pos + 1 == n as usize {
-                    d.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.queries, self.runs.len() as u32);
+                    d.cmd_write_timestamp2(
+                        cmd,
+                        vk::PipelineStageFlags2::ALL_COMMANDS,
+                        self.queries,
+                        self.runs.len() as u32,
+                    );
                 }
             }
             vkutil::end_label(self.dev.debug_utils.as_ref(), cmd);
@@ -865,16 +1000,33 @@ impl Executor {
         let (bits, period) = (self.dev.timestamp_valid_bits, self.dev.timestamp_period_ns);
         let read = |raw: &mut [u64]| {
             vkr(
-                unsafe { self.dev.device.get_query_pool_results(self.queries, 0, raw, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT) },
+                unsafe {
+                    self.dev.device.get_query_pool_results(
+                        self.queries,
+                        0,
+                        raw,
+                        vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                    )
+                },
                 "vkGetQueryPoolResults",
             )
         };
         if let Some((runs, whole_frame)) = &self.recorded_runs {
             let mut raw = vec![0u64; runs.len() + 1];
             read(&mut raw)?;
-            let nodes: Vec<(String, f64)> = runs.iter().enumerate().map(|(k, (_, phase))| (phase.clone(), timestamp_ms(raw[k], raw[k + 1], bits, period))).collect();
+            let nodes: Vec<(String, f64)> = runs
+                .iter()
+                .enumerate()
+                .map(|(k, (_, phase))| {
+                    (phase.clone(), timestamp_ms(raw[k], raw[k + 1], bits, period))
+                })
+                .collect();
             let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
-            let phases = if *whole_frame { Vec::new() } else { sum_by_phase(nodes.iter().map(|(p, ms)| (p.as_str(), *ms))) };
+            let phases = if *whole_frame {
+                Vec::new()
+            } else {
+                sum_by_phase(nodes.iter().map(|(p, ms)| (p.as_str(), *ms)))
+            };
             return Ok(FrameTimings { nodes, phases, total_ms, between_ms: None });
         }
         let mut raw = vec![0u64; QUERIES_PER_NODE as usize * n];
@@ -888,12 +1040,21 @@ impl Executor {
             .enumerate()
             .map(|(pos, &ni)| {
                 let until = if pos + 1 < n { start(pos + 1) } else { end(pos) };
-                (self.compiled.graph.nodes[ni].name.clone(), timestamp_ms(start(pos), until, bits, period))
+                (
+                    self.compiled.graph.nodes[ni].name.clone(),
+                    timestamp_ms(start(pos), until, bits, period),
+                )
             })
             .collect();
         let total_ms = nodes.iter().map(|(_, ms)| ms).sum();
         let own_ms: f64 = (0..n).map(|pos| timestamp_ms(start(pos), end(pos), bits, period)).sum();
-        let phases = sum_by_phase(self.compiled.order.iter().zip(&nodes).map(|(&ni, (_, ms))| (self.compiled.graph.nodes[ni].phase(), *ms)));
+        let phases = sum_by_phase(
+            self.compiled
+                .order
+                .iter()
+                .zip(&nodes)
+                .map(|(&ni, (_, ms))| (self.compiled.graph.nodes[ni].phase(), *ms)),
+        );
         Ok(FrameTimings { nodes, phases, total_ms, between_ms: Some((total_ms - own_ms).max(0.0)) })
     }
 
@@ -907,7 +1068,9 @@ impl Executor {
 fn to_general(image: vk::Image) -> vk::ImageMemoryBarrier2<'static> {
     vk::ImageMemoryBarrier2::default()
         .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-        .dst_access_mask(vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE)
+        .dst_access_mask(
+            vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE,
+        )
         .old_layout(vk::ImageLayout::UNDEFINED)
         .new_layout(vk::ImageLayout::GENERAL)
         .image(image)
@@ -915,7 +1078,13 @@ fn to_general(image: vk::Image) -> vk::ImageMemoryBarrier2<'static> {
 }
 
 fn color_range() -> vk::ImageSubresourceRange {
-    vk::ImageSubresourceRange { aspect_mask: vk::ImageAspectFlags::COLOR, base_mip_level: 0, level_count: 1, base_array_layer: 0, layer_count: 1 }
+    vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::COLOR,
+        base_mip_level: 0,
+        level_count: 1,
+        base_array_layer: 0,
+        layer_count: 1,
+    }
 }
 
 fn compiled_push(c: &CompiledGraph) -> Vec<Vec<u8>> {

@@ -23,13 +23,24 @@ fn escape(s: &str) -> String {
 /// for reads and writes labelled with the version.
 pub fn to_dot(c: &CompiledGraph) -> String {
     let g = &c.graph;
-    let mut s = String::from("digraph render_graph {\n  rankdir=LR;\n  node [fontname=\"monospace\"];\n");
+    let mut s =
+        String::from("digraph render_graph {\n  rankdir=LR;\n  node [fontname=\"monospace\"];\n");
     for (pos, &n) in c.order.iter().enumerate() {
         let barriers = c.sync.before[pos].len();
-        let _ = writeln!(s, "  n{n} [shape=box, label=\"{}. {}\\n{barriers} barrier(s)\"];", pos, escape(&g.nodes[n].name));
+        let _ = writeln!(
+            s,
+            "  n{n} [shape=box, label=\"{}. {}\\n{barriers} barrier(s)\"];",
+            pos,
+            escape(&g.nodes[n].name)
+        );
     }
     for (n, why) in &c.culling.culled {
-        let _ = writeln!(s, "  n{n} [shape=box, style=dashed, color=gray, label=\"{}\\nculled: {}\"];", escape(&g.nodes[*n].name), escape(&why.to_string()));
+        let _ = writeln!(
+            s,
+            "  n{n} [shape=box, style=dashed, color=gray, label=\"{}\\nculled: {}\"];",
+            escape(&g.nodes[*n].name),
+            escape(&why.to_string())
+        );
     }
     for (i, r) in g.resources.iter().enumerate() {
         let style = if c.aliasing.unused.contains(&i) { ", style=dashed, color=gray" } else { "" };

@@ -145,7 +145,12 @@ fn parse_format(element: &str, s: &str) -> Result<vk::Format, FileError> {
         "rgba16f" => vk::Format::R16G16B16A16_SFLOAT,
         "rgba32ui" => vk::Format::R32G32B32A32_UINT,
         "rgba32f" => vk::Format::R32G32B32A32_SFLOAT,
-        other => return Err(FileError::Invalid { element: element.into(), message: format!("unknown image format `{other}`") }),
+        other => {
+            return Err(FileError::Invalid {
+                element: element.into(),
+                message: format!("unknown image format `{other}`"),
+            })
+        }
     })
 }
 
@@ -165,15 +170,30 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
                 before: parse_access(&element, r.before.as_deref().unwrap_or("none"))?,
                 after: parse_access(&element, r.after.as_deref().unwrap_or("none"))?,
             },
-            other => return Err(FileError::Invalid { element, message: format!("unknown lifetime `{other}`") }),
+            other => {
+                return Err(FileError::Invalid {
+                    element,
+                    message: format!("unknown lifetime `{other}`"),
+                })
+            }
         };
         let id = match (&r.buffer, &r.image) {
             (Some(buf), None) => b.buffer(&r.name, BufferDesc { size: buf.size }, lifetime).id,
             (None, Some(img)) => {
                 let format = parse_format(&element, &img.format)?;
-                b.image(&r.name, ImageDesc { width: img.width, height: img.height, format }, lifetime).id
+                b.image(
+                    &r.name,
+                    ImageDesc { width: img.width, height: img.height, format },
+                    lifetime,
+                )
+                .id
             }
-            _ => return Err(FileError::Invalid { element, message: "needs exactly one of `buffer` or `image`".into() }),
+            _ => {
+                return Err(FileError::Invalid {
+                    element,
+                    message: "needs exactly one of `buffer` or `image`".into(),
+                })
+            }
         };
         ids.insert(r.name.clone(), id);
         if lifetime == (Lifetime::Persistent { history: true }) {
@@ -181,21 +201,33 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
         }
     }
     // "name" → latest version; "name@N" → version N.
-    let resolve = |element: &str, s: &str, version: &HashMap<ResourceId, u32>| -> Result<(ResourceId, u32), FileError> {
+    let resolve = |element: &str,
+                   s: &str,
+                   version: &HashMap<ResourceId, u32>|
+     -> Result<(ResourceId, u32), FileError> {
         let (name, explicit) = match s.rsplit_once('@') {
             Some((n, v)) => {
-                let v = v.parse::<u32>().map_err(|_| FileError::Invalid { element: element.into(), message: format!("bad version in `{s}`") })?;
+                let v = v.parse::<u32>().map_err(|_| FileError::Invalid {
+                    element: element.into(),
+                    message: format!("bad version in `{s}`"),
+                })?;
                 (n, Some(v))
             }
             None => (s, None),
         };
-        let id = *ids.get(name).ok_or_else(|| FileError::Invalid { element: element.into(), message: format!("no resource named `{name}`") })?;
+        let id = *ids.get(name).ok_or_else(|| FileError::Invalid {
+            element: element.into(),
+            message: format!("no resource named `{name}`"),
+        })?;
         Ok((id, explicit.unwrap_or_else(|| version.get(&id).copied().unwrap_or(0))))
     };
     let mut graph_nodes = Vec::new();
     for (i, n) in file.node.iter().enumerate() {
         let element = format!("node[{i}] `{}`", n.name);
-        let sh = shader(&n.shader).ok_or_else(|| FileError::Invalid { element: element.clone(), message: format!("unknown shader `{}`", n.shader) })?;
+        let sh = shader(&n.shader).ok_or_else(|| FileError::Invalid {
+            element: element.clone(),
+            message: format!("unknown shader `{}`", n.shader),
+        })?;
         let mut uses = Vec::new();
         let mut bumps = Vec::new();
         for u in &n.uses {
@@ -221,7 +253,11 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
                     DispatchFile::Fixed { fixed } => Dispatch::Fixed(fixed),
                     DispatchFile::Extent { extent, local, element_bytes } => {
                         let (id, _) = resolve(&element, &extent, &version)?;
-                        Dispatch::FromExtent { resource: id, local, element_bytes: element_bytes.unwrap_or(4) }
+                        Dispatch::FromExtent {
+                            resource: id,
+                            local,
+                            element_bytes: element_bytes.unwrap_or(4),
+                        }
                     }
                     DispatchFile::Indirect { indirect, offset } => {
                         let (id, v) = resolve(&element, &indirect, &version)?;

@@ -41,4 +41,7 @@ pub mod vkutil;
 
 pub use compile::{compile, Barrier, CompileError, CompiledGraph, CullReason, Hazard};
 pub use desc::*;
-pub use execute::{timestamp_ms, ExecuteError, Executor, ExternalSet, FaceCull, FrameTimings, Imported, RasterDraw, RgDevice, Timing};
+pub use execute::{
+    timestamp_ms, ExecuteError, Executor, ExternalSet, FaceCull, FrameTimings, Imported,
+    RasterDraw, RgDevice, Timing,
+};

@@ -24,7 +24,14 @@ pub enum PipelineError {
     Vk { name: String, call: &'static str, result: vk::Result },
     /// The bindings a node (or pass) declares disagree with what its shader uses.
     #[error("`{name}` and its shader `{shader}` disagree on set {set}, binding {binding}: {declared}, but the shader {found}")]
-    Binding { name: String, shader: String, set: u32, binding: u32, declared: String, found: String },
+    Binding {
+        name: String,
+        shader: String,
+        set: u32,
+        binding: u32,
+        declared: String,
+        found: String,
+    },
 }
 
 /// What makes a pipeline a raster one: its fragment shader and the render area.
@@ -71,55 +78,112 @@ impl PipelineDesc<'_> {
 impl PipelineParts {
     /// Creates the pipeline `desc` describes through `cache` (may be null). Nothing leaks on
     /// failure.
-    pub fn create(device: &ash::Device, cache: vk::PipelineCache, desc: &PipelineDesc<'_>) -> Result<Self, PipelineError> {
+    pub fn create(
+        device: &ash::Device,
+        cache: vk::PipelineCache,
+        desc: &PipelineDesc<'_>,
+    ) -> Result<Self, PipelineError> {
         let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec, .. } = *desc;
         check_bindings(desc)?;
-        let read = |spirv: &[u8]| ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() });
+        let read = |spirv: &[u8]| {
+            ash::util::read_spv(&mut std::io::Cursor::new(spirv))
+                .map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })
+        };
         let words = read(spirv)?;
         let fragment_words = desc.raster.map(|r| read(r.fragment)).transpose()?;
-        let vkerr = |call: &'static str| move |result| PipelineError::Vk { name: name.into(), call, result };
+        let vkerr = |call: &'static str| {
+            move |result| PipelineError::Vk { name: name.into(), call, result }
+        };
         let stages = desc.stages();
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = bindings
             .iter()
             .enumerate()
-            .map(|(i, t)| vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(*t).descriptor_count(1).stage_flags(stages))
+            .map(|(i, t)| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i as u32)
+                    .descriptor_type(*t)
+                    .descriptor_count(1)
+                    .stage_flags(stages)
+            })
             .collect();
-        let entry = CString::new(entry).map_err(|_| PipelineError::Spirv { name: name.into(), reason: "entry point contains NUL".into() })?;
-        let mut parts = PipelineParts { set_layout: vk::DescriptorSetLayout::null(), layout: vk::PipelineLayout::null(), pipeline: vk::Pipeline::null() };
+        let entry = CString::new(entry).map_err(|_| PipelineError::Spirv {
+            name: name.into(),
+            reason: "entry point contains NUL".into(),
+        })?;
+        let mut parts = PipelineParts {
+            set_layout: vk::DescriptorSetLayout::null(),
+            layout: vk::PipelineLayout::null(),
+            pipeline: vk::Pipeline::null(),
+        };
         // SAFETY: every create call gets valid, fully initialised info structs; on any failure the
         // objects made so far are destroyed before returning.
         let result = unsafe {
             (|| {
                 parts.set_layout = device
-                    .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None)
+                    .create_descriptor_set_layout(
+                        &vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings),
+                        None,
+                    )
                     .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
                 let ranges = [vk::PushConstantRange::default().stage_flags(stages).size(push_size)];
-                let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout).chain(extra_sets.iter().map(|(l, _)| *l)).collect();
+                let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout)
+                    .chain(extra_sets.iter().map(|(l, _)| *l))
+                    .collect();
                 let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
                 if push_size > 0 {
                     li = li.push_constant_ranges(&ranges);
                 }
-                parts.layout = device.create_pipeline_layout(&li, None).map_err(vkerr("vkCreatePipelineLayout"))?;
-                let entries: Vec<vk::SpecializationMapEntry> =
-                    (0..spec.len()).map(|i| vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 }).collect();
+                parts.layout = device
+                    .create_pipeline_layout(&li, None)
+                    .map_err(vkerr("vkCreatePipelineLayout"))?;
+                let entries: Vec<vk::SpecializationMapEntry> = (0..spec.len())
+                    .map(|i| vk::SpecializationMapEntry {
+                        constant_id: i as u32,
+                        offset: 4 * i as u32,
+                        size: 4,
+                    })
+                    .collect();
                 let spec_bytes: Vec<u8> = spec.iter().flat_map(|c| c.to_ne_bytes()).collect();
-                let spec_info = vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
+                let spec_info =
+                    vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
                 let module = device
                     .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
                     .map_err(vkerr("vkCreateShaderModule"))?;
-                let stage = |stage, module| vk::PipelineShaderStageCreateInfo::default().stage(stage).module(module).name(&entry).specialization_info(&spec_info);
+                let stage = |stage, module| {
+                    vk::PipelineShaderStageCreateInfo::default()
+                        .stage(stage)
+                        .module(module)
+                        .name(&entry)
+                        .specialization_info(&spec_info)
+                };
                 let made = match (desc.raster, &fragment_words) {
-                    (Some(r), Some(fw)) => match device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(fw), None) {
+                    (Some(r), Some(fw)) => match device
+                        .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(fw), None)
+                    {
                         Ok(fragment) => {
-                            let made = create_raster(device, cache, parts.layout, r.extent, [stage(vk::ShaderStageFlags::VERTEX, module), stage(vk::ShaderStageFlags::FRAGMENT, fragment)]);
+                            let made = create_raster(
+                                device,
+                                cache,
+                                parts.layout,
+                                r.extent,
+                                [
+                                    stage(vk::ShaderStageFlags::VERTEX, module),
+                                    stage(vk::ShaderStageFlags::FRAGMENT, fragment),
+                                ],
+                            );
                             device.destroy_shader_module(fragment, None);
                             made.map_err(vkerr("vkCreateGraphicsPipelines"))
                         }
                         Err(e) => Err(vkerr("vkCreateShaderModule")(e)),
                     },
                     _ => {
-                        let info = [vk::ComputePipelineCreateInfo::default().stage(stage(vk::ShaderStageFlags::COMPUTE, module)).layout(parts.layout)];
-                        device.create_compute_pipelines(cache, &info, None).map(|p| p[0]).map_err(|(_, r)| vkerr("vkCreateComputePipelines")(r))
+                        let info = [vk::ComputePipelineCreateInfo::default()
+                            .stage(stage(vk::ShaderStageFlags::COMPUTE, module))
+                            .layout(parts.layout)];
+                        device
+                            .create_compute_pipelines(cache, &info, None)
+                            .map(|p| p[0])
+                            .map_err(|(_, r)| vkerr("vkCreateComputePipelines")(r))
                     }
                 };
                 device.destroy_shader_module(module, None);
@@ -161,18 +225,32 @@ unsafe fn create_raster(
     stages: [vk::PipelineShaderStageCreateInfo<'_>; 2],
 ) -> Result<vk::Pipeline, vk::Result> {
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
-    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-    let viewports = [vk::Viewport { x: 0.0, y: 0.0, width: extent[0] as f32, height: extent[1] as f32, min_depth: 0.0, max_depth: 1.0 }];
-    let scissors = [vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: extent[0], height: extent[1] } }];
-    let viewport = vk::PipelineViewportStateCreateInfo::default().viewports(&viewports).scissors(&scissors);
+    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewports = [vk::Viewport {
+        x: 0.0,
+        y: 0.0,
+        width: extent[0] as f32,
+        height: extent[1] as f32,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    }];
+    let scissors = [vk::Rect2D {
+        offset: vk::Offset2D::default(),
+        extent: vk::Extent2D { width: extent[0], height: extent[1] },
+    }];
+    let viewport =
+        vk::PipelineViewportStateCreateInfo::default().viewports(&viewports).scissors(&scissors);
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
         .cull_mode(vk::CullModeFlags::NONE)
         .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
         .line_width(1.0);
-    let multisample = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
     let blend = vk::PipelineColorBlendStateCreateInfo::default();
-    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&[vk::DynamicState::CULL_MODE]);
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default()
+        .dynamic_states(&[vk::DynamicState::CULL_MODE]);
     let mut rendering = vk::PipelineRenderingCreateInfo::default();
     let info = [vk::GraphicsPipelineCreateInfo::default()
         .stages(&stages)
@@ -206,52 +284,101 @@ pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
     if desc.spirv.is_empty() {
         return Ok(());
     }
-    let reflect = |spirv| crate::reflect::descriptor_bindings(spirv).map_err(|reason| PipelineError::Spirv { name: desc.name.into(), reason: format!("cannot reflect descriptor bindings: {reason}") });
+    let reflect = |spirv| {
+        crate::reflect::descriptor_bindings(spirv).map_err(|reason| PipelineError::Spirv {
+            name: desc.name.into(),
+            reason: format!("cannot reflect descriptor bindings: {reason}"),
+        })
+    };
     // A raster pipeline's stages share the layout: what either uses must be there.
     let mut flat = reflect(desc.spirv)?;
     if let Some(r) = desc.raster {
         flat.extend(reflect(r.fragment)?);
     }
-    let mut reflected: std::collections::BTreeMap<u32, std::collections::BTreeMap<u32, crate::reflect::ReflectedBinding>> = Default::default();
+    let mut reflected: std::collections::BTreeMap<
+        u32,
+        std::collections::BTreeMap<u32, crate::reflect::ReflectedBinding>,
+    > = Default::default();
     for ((set, b), info) in flat {
         reflected.entry(set).or_default().insert(b, info);
     }
-    let mismatch = |set: u32, binding: u32, declared: String, found: String| PipelineError::Binding {
-        name: desc.name.into(),
-        shader: desc.shader.into(),
-        set,
-        binding,
-        declared,
-        found,
-    };
+    let mismatch =
+        |set: u32, binding: u32, declared: String, found: String| PipelineError::Binding {
+            name: desc.name.into(),
+            shader: desc.shader.into(),
+            set,
+            binding,
+            declared,
+            found,
+        };
     let shader_set = |s: u32| reflected.get(&s).cloned().unwrap_or_default();
-    let what = |set: u32, b: u32| if set == 0 { desc.binding_names.get(b as usize).map(|n| format!(" `{n}`")).unwrap_or_default() } else { String::new() };
+    let what = |set: u32, b: u32| {
+        if set == 0 {
+            desc.binding_names.get(b as usize).map(|n| format!(" `{n}`")).unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
     // Set 0: exactly the declared bindings.
     let set0 = shader_set(0);
     for (i, t) in desc.bindings.iter().enumerate() {
         let b = i as u32;
         match set0.get(&b) {
-            None => return Err(mismatch(0, b, format!("it binds {}{}", type_name(*t), what(0, b)), "declares no such binding".into())),
+            None => {
+                return Err(mismatch(
+                    0,
+                    b,
+                    format!("it binds {}{}", type_name(*t), what(0, b)),
+                    "declares no such binding".into(),
+                ))
+            }
             Some(info) if info.ty != *t => {
-                return Err(mismatch(0, b, format!("it binds {}{}", type_name(*t), what(0, b)), format!("declares {} (`{}`)", type_name(info.ty), info.name)))
+                return Err(mismatch(
+                    0,
+                    b,
+                    format!("it binds {}{}", type_name(*t), what(0, b)),
+                    format!("declares {} (`{}`)", type_name(info.ty), info.name),
+                ))
             }
             _ => {}
         }
     }
     if let Some((&b, info)) = set0.iter().find(|(b, _)| **b as usize >= desc.bindings.len()) {
-        return Err(mismatch(0, b, format!("it declares only {} binding(s)", desc.bindings.len()), format!("uses `{}` there", info.name)));
+        return Err(mismatch(
+            0,
+            b,
+            format!("it declares only {} binding(s)", desc.bindings.len()),
+            format!("uses `{}` there", info.name),
+        ));
     }
     // Sets 1…: everything the shader uses must be there.
     for (&set, bindings) in reflected.iter().filter(|(s, _)| **s > 0) {
         let provided = desc.extra_sets.get(set as usize - 1).map(|(_, t)| *t);
         for (&b, info) in bindings {
             let Some(types) = provided else {
-                return Err(mismatch(set, b, format!("it provides {} set(s) beyond set 0", desc.extra_sets.len()), format!("uses `{}` in set {set}", info.name)));
+                return Err(mismatch(
+                    set,
+                    b,
+                    format!("it provides {} set(s) beyond set 0", desc.extra_sets.len()),
+                    format!("uses `{}` in set {set}", info.name),
+                ));
             };
             match types.get(b as usize) {
-                None => return Err(mismatch(set, b, format!("set {set} has {} binding(s)", types.len()), format!("uses `{}` there", info.name))),
+                None => {
+                    return Err(mismatch(
+                        set,
+                        b,
+                        format!("set {set} has {} binding(s)", types.len()),
+                        format!("uses `{}` there", info.name),
+                    ))
+                }
                 Some(t) if *t != info.ty => {
-                    return Err(mismatch(set, b, format!("set {set} has {} there", type_name(*t)), format!("declares {} (`{}`)", type_name(info.ty), info.name)))
+                    return Err(mismatch(
+                        set,
+                        b,
+                        format!("set {set} has {} there", type_name(*t)),
+                        format!("declares {} (`{}`)", type_name(info.ty), info.name),
+                    ))
                 }
                 _ => {}
             }

@@ -28,13 +28,15 @@ pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), Reflecte
     if !spirv.len().is_multiple_of(4) || spirv.len() < 20 {
         return Err(format!("{} bytes is not a SPIR-V module", spirv.len()));
     }
-    let words: Vec<u32> = spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let words: Vec<u32> =
+        spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
     if words[0] != 0x0723_0203 {
         return Err("bad SPIR-V magic number".into());
     }
     let version = words[1];
     let (mut set, mut binding, mut buffer_block) = (HashMap::new(), HashMap::new(), HashSet::new());
-    let (mut names, mut pointers, mut types, mut vars) = (HashMap::new(), HashMap::new(), HashMap::new(), Vec::new());
+    let (mut names, mut pointers, mut types, mut vars) =
+        (HashMap::new(), HashMap::new(), HashMap::new(), Vec::new());
     let mut interface: Option<HashSet<u32>> = None;
     let mut i = 5;
     while i < words.len() {
@@ -47,12 +49,16 @@ pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), Reflecte
         match op {
             // OpName
             5 if !w.is_empty() => {
-                let bytes: Vec<u8> = w[1..].iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
+                let bytes: Vec<u8> =
+                    w[1..].iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
                 names.insert(w[0], String::from_utf8_lossy(&bytes).into_owned());
             }
             // OpEntryPoint: model, id, name (nul-terminated words), interface ids
             15 if w.len() >= 2 => {
-                let name_words = w[2..].iter().position(|x| x.to_le_bytes().contains(&0)).map_or(w.len() - 2, |p| p + 1);
+                let name_words = w[2..]
+                    .iter()
+                    .position(|x| x.to_le_bytes().contains(&0))
+                    .map_or(w.len() - 2, |p| p + 1);
                 let ids = w[2 + name_words..].iter().copied();
                 interface.get_or_insert_with(HashSet::new).extend(ids);
             }
@@ -90,7 +96,10 @@ pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), Reflecte
         if version >= 0x0001_0400 && interface.as_ref().is_some_and(|ids| !ids.contains(&id)) {
             continue;
         }
-        let mut pointee = pointers.get(&ptr).map(|p| p.1).ok_or_else(|| format!("variable {id} has no pointer type"))?;
+        let mut pointee = pointers
+            .get(&ptr)
+            .map(|p| p.1)
+            .ok_or_else(|| format!("variable {id} has no pointer type"))?;
         // Arrays of descriptors: look at the element.
         while let Some((28 | 29, w)) = types.get(&pointee) {
             pointee = w[1];
@@ -109,7 +118,12 @@ pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), Reflecte
             },
             _ => continue,
         };
-        let name = names.get(&id).filter(|n| !n.is_empty()).or_else(|| names.get(&pointee)).cloned().unwrap_or_default();
+        let name = names
+            .get(&id)
+            .filter(|n| !n.is_empty())
+            .or_else(|| names.get(&pointee))
+            .cloned()
+            .unwrap_or_default();
         out.insert((s, b), ReflectedBinding { ty, name });
     }
     Ok(out)

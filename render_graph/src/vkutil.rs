@@ -20,13 +20,28 @@ use gpu_allocator::MemoryLocation;
 ///
 /// # Safety
 /// `device` must be a valid device; the caller destroys the buffer.
-pub unsafe fn create_buffer(device: &ash::Device, size: u64, usage: vk::BufferUsageFlags) -> Result<vk::Buffer, vk::Result> {
+pub unsafe fn create_buffer(
+    device: &ash::Device,
+    size: u64,
+    usage: vk::BufferUsageFlags,
+) -> Result<vk::Buffer, vk::Result> {
     unsafe { device.create_buffer(&vk::BufferCreateInfo::default().size(size).usage(usage), None) }
 }
 
 /// Allocates memory for `requirements` at `location` (linear, allocator-managed).
-pub fn allocate(allocator: &Mutex<Allocator>, name: &str, requirements: vk::MemoryRequirements, location: MemoryLocation) -> Result<Allocation, gpu_allocator::AllocationError> {
-    allocator.lock().unwrap().allocate(&AllocationCreateDesc { name, requirements, location, linear: true, allocation_scheme: AllocationScheme::GpuAllocatorManaged })
+pub fn allocate(
+    allocator: &Mutex<Allocator>,
+    name: &str,
+    requirements: vk::MemoryRequirements,
+    location: MemoryLocation,
+) -> Result<Allocation, gpu_allocator::AllocationError> {
+    allocator.lock().unwrap().allocate(&AllocationCreateDesc {
+        name,
+        requirements,
+        location,
+        linear: true,
+        allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+    })
 }
 
 /// What one descriptor binding holds.
@@ -45,7 +60,9 @@ impl DescriptorResource {
             DescriptorResource::StorageBuffer(_) => vk::DescriptorType::STORAGE_BUFFER,
             DescriptorResource::UniformBuffer(_) => vk::DescriptorType::UNIFORM_BUFFER,
             DescriptorResource::StorageImage(_) => vk::DescriptorType::STORAGE_IMAGE,
-            DescriptorResource::AccelerationStructure(_) => vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+            DescriptorResource::AccelerationStructure(_) => {
+                vk::DescriptorType::ACCELERATION_STRUCTURE_KHR
+            }
         }
     }
 }
@@ -55,18 +72,28 @@ impl DescriptorResource {
 /// # Safety
 /// `set` must be a valid set whose layout has these types at these bindings, not in use by the
 /// GPU; the resources must be valid.
-pub unsafe fn write_descriptor_set(device: &ash::Device, set: vk::DescriptorSet, resources: &[DescriptorResource]) {
+pub unsafe fn write_descriptor_set(
+    device: &ash::Device,
+    set: vk::DescriptorSet,
+    resources: &[DescriptorResource],
+) {
     let buffers: Vec<[vk::DescriptorBufferInfo; 1]> = resources
         .iter()
         .map(|r| match r {
-            DescriptorResource::StorageBuffer(b) | DescriptorResource::UniformBuffer(b) => [vk::DescriptorBufferInfo { buffer: *b, offset: 0, range: vk::WHOLE_SIZE }],
+            DescriptorResource::StorageBuffer(b) | DescriptorResource::UniformBuffer(b) => {
+                [vk::DescriptorBufferInfo { buffer: *b, offset: 0, range: vk::WHOLE_SIZE }]
+            }
             _ => [vk::DescriptorBufferInfo::default()],
         })
         .collect();
     let images: Vec<[vk::DescriptorImageInfo; 1]> = resources
         .iter()
         .map(|r| match r {
-            DescriptorResource::StorageImage(v) => [vk::DescriptorImageInfo { sampler: vk::Sampler::null(), image_view: *v, image_layout: vk::ImageLayout::GENERAL }],
+            DescriptorResource::StorageImage(v) => [vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: *v,
+                image_layout: vk::ImageLayout::GENERAL,
+            }],
             _ => [vk::DescriptorImageInfo::default()],
         })
         .collect();
@@ -77,11 +104,18 @@ pub unsafe fn write_descriptor_set(device: &ash::Device, set: vk::DescriptorSet,
             _ => [vk::AccelerationStructureKHR::null()],
         })
         .collect();
-    let mut accel_writes: Vec<vk::WriteDescriptorSetAccelerationStructureKHR> =
-        accels.iter().map(|a| vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(a)).collect();
+    let mut accel_writes: Vec<vk::WriteDescriptorSetAccelerationStructureKHR> = accels
+        .iter()
+        .map(|a| {
+            vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(a)
+        })
+        .collect();
     let mut writes = Vec::with_capacity(resources.len());
     for (i, (r, aw)) in resources.iter().zip(accel_writes.iter_mut()).enumerate() {
-        let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(i as u32).descriptor_type(r.descriptor_type());
+        let w = vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(i as u32)
+            .descriptor_type(r.descriptor_type());
         writes.push(match r {
             DescriptorResource::AccelerationStructure(_) => {
                 // ash does not set the count when the acceleration-structure write is pushed
@@ -103,7 +137,11 @@ fn c_name(name: &str) -> CString {
 
 /// Opens a debug label (RenderDoc, Nsight, validation messages) on `cmd`; no-op without
 /// `VK_EXT_debug_utils`.
-pub fn begin_label(debug_utils: Option<&ext::debug_utils::Device>, cmd: vk::CommandBuffer, name: &str) {
+pub fn begin_label(
+    debug_utils: Option<&ext::debug_utils::Device>,
+    cmd: vk::CommandBuffer,
+    name: &str,
+) {
     if let Some(du) = debug_utils {
         let name = c_name(name);
         let label = vk::DebugUtilsLabelEXT::default().label_name(&name).color([0.3, 0.6, 0.9, 1.0]);
@@ -121,10 +159,15 @@ pub fn end_label(debug_utils: Option<&ext::debug_utils::Device>, cmd: vk::Comman
 }
 
 /// Names a Vulkan object for debuggers and validation messages; no-op without debug utils.
-pub fn name_object<H: vk::Handle>(debug_utils: Option<&ext::debug_utils::Device>, handle: H, name: &str) {
+pub fn name_object<H: vk::Handle>(
+    debug_utils: Option<&ext::debug_utils::Device>,
+    handle: H,
+    name: &str,
+) {
     if let Some(du) = debug_utils {
         let name = c_name(name);
-        let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
+        let info =
+            vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
         // SAFETY: `handle` is a live object of this device; naming has no other effect.
         unsafe {
             let _ = du.set_debug_utils_object_name(&info);

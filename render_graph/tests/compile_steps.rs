@@ -4,7 +4,9 @@
 use std::collections::HashSet;
 
 use ash::vk;
-use shadel_rg::compile::{alias, cull, descriptor_layouts, order, synchronize, validate, CullReason};
+use shadel_rg::compile::{
+    alias, cull, descriptor_layouts, order, synchronize, validate, CullReason,
+};
 use shadel_rg::*;
 
 static NO_SPIRV: [u8; 0] = [];
@@ -64,7 +66,11 @@ fn error_unknown_resource_and_bad_access() {
     let mut a = g.buffer("a", buf(4), Lifetime::Transient);
     g.node("n", sh("x")).write(&mut a);
     let mut graph = g.build();
-    graph.nodes[0].uses.push(Use { resource: ResourceId(9), version: 0, access: Access::ShaderRead });
+    graph.nodes[0].uses.push(Use {
+        resource: ResourceId(9),
+        version: 0,
+        access: Access::ShaderRead,
+    });
     assert_eq!(err(&graph), CompileError::UnknownResource { node: "n".into(), index: 9 });
     graph.nodes[0].uses[1] = Use { resource: ResourceId(0), version: 0, access: Access::Transfer };
     assert!(matches!(err(&graph), CompileError::BadAccess { access: Access::Transfer, .. }));
@@ -78,12 +84,19 @@ fn error_read_without_writer() {
     g.node("reader", sh("x")).read(&a).write(&mut b);
     g.output(&b);
     let e = err(&g.build());
-    assert_eq!(e, CompileError::ReadWithoutWriter { node: "reader".into(), resource: "a".into(), version: 0 });
+    assert_eq!(
+        e,
+        CompileError::ReadWithoutWriter { node: "reader".into(), resource: "a".into(), version: 0 }
+    );
     assert!(e.to_string().contains("`reader`") && e.to_string().contains("`a`"));
     // Persistent and imported resources have a version 0: reading it is fine.
     let mut g = GraphBuilder::new();
     let p = g.buffer("p", buf(4), Lifetime::Persistent { history: false });
-    let i = g.buffer("i", buf(4), Lifetime::Imported { before: Access::ShaderWrite, after: Access::None });
+    let i = g.buffer(
+        "i",
+        buf(4),
+        Lifetime::Imported { before: Access::ShaderWrite, after: Access::None },
+    );
     let mut b = g.buffer("b", buf(4), Lifetime::Transient);
     g.node("reader", sh("x")).read(&p).read(&i).write(&mut b);
     g.output(&b);
@@ -102,13 +115,23 @@ fn error_multiple_writers_and_cycle() {
     graph.nodes.push(second);
     assert_eq!(
         err(&graph),
-        CompileError::MultipleWriters { resource: "a".into(), version: 1, first: "w1".into(), second: "w2".into() }
+        CompileError::MultipleWriters {
+            resource: "a".into(),
+            version: 1,
+            first: "w1".into(),
+            second: "w2".into()
+        }
     );
 
     // A cycle written as data: A reads y@1 and makes x@1; B reads x@1 and makes y@1.
     let mut graph = Graph::default();
     for name in ["x", "y"] {
-        graph.resources.push(Resource { name: name.into(), desc: ResourceDesc::Buffer(buf(4)), lifetime: Lifetime::Transient, history_of: None });
+        graph.resources.push(Resource {
+            name: name.into(),
+            desc: ResourceDesc::Buffer(buf(4)),
+            lifetime: Lifetime::Transient,
+            history_of: None,
+        });
     }
     let node = |name: &str, read: u32, write: u32| Node {
         name: name.into(),
@@ -145,7 +168,14 @@ fn error_kind_mismatch_and_indirect_checks() {
         g.build()
     };
     graph.nodes[1].uses.push(Use { resource: img.id, version: 1, access: Access::IndirectRead });
-    assert!(matches!(err(&graph), CompileError::KindMismatch { expected: ResourceKind::Buffer, found: ResourceKind::Image, .. }));
+    assert!(matches!(
+        err(&graph),
+        CompileError::KindMismatch {
+            expected: ResourceKind::Buffer,
+            found: ResourceKind::Image,
+            ..
+        }
+    ));
 
     // Indirect arguments too small for the offset.
     let mut g = GraphBuilder::new();
@@ -156,7 +186,13 @@ fn error_kind_mismatch_and_indirect_checks() {
     g.output(&out);
     assert_eq!(
         err(&g.build()),
-        CompileError::IndirectTooSmall { node: "run".into(), resource: "args".into(), offset: 8, needed: 20, size: 16 }
+        CompileError::IndirectTooSmall {
+            node: "run".into(),
+            resource: "args".into(),
+            offset: 8,
+            needed: 20,
+            size: 16
+        }
     );
     // An indirect draw needs a whole VkDrawIndirectCommand (16 bytes) and its barrier names the
     // indirect stage.
@@ -169,10 +205,29 @@ fn error_kind_mismatch_and_indirect_checks() {
         g.output(&out);
         match compile(&g.build(), &[]) {
             Ok(c) if fits => {
-                let indirect = c.sync.before.iter().flatten().find(|b| b.dst_access.contains(vk::AccessFlags2::INDIRECT_COMMAND_READ));
-                assert!(indirect.is_some_and(|b| b.dst_stage.contains(vk::PipelineStageFlags2::DRAW_INDIRECT)), "the draw waits for its arguments");
+                let indirect = c
+                    .sync
+                    .before
+                    .iter()
+                    .flatten()
+                    .find(|b| b.dst_access.contains(vk::AccessFlags2::INDIRECT_COMMAND_READ));
+                assert!(
+                    indirect.is_some_and(|b| b
+                        .dst_stage
+                        .contains(vk::PipelineStageFlags2::DRAW_INDIRECT)),
+                    "the draw waits for its arguments"
+                );
             }
-            Err(e) if !fits => assert_eq!(e, CompileError::IndirectTooSmall { node: "draw".into(), resource: "args".into(), offset: 4, needed: 20, size: 16 }),
+            Err(e) if !fits => assert_eq!(
+                e,
+                CompileError::IndirectTooSmall {
+                    node: "draw".into(),
+                    resource: "args".into(),
+                    offset: 4,
+                    needed: 20,
+                    size: 16
+                }
+            ),
             other => panic!("offset {offset}: {:?}", other.map(|_| ())),
         }
     }
@@ -181,7 +236,9 @@ fn error_kind_mismatch_and_indirect_checks() {
     let mut args = g.buffer("args", buf(16), Lifetime::Transient);
     let mut out = g.buffer("out", buf(16), Lifetime::Transient);
     g.node("write args", sh("x")).write(&mut args);
-    g.node("run", sh("x")).write(&mut out).dispatch(Dispatch::Indirect { buffer: args.id, offset: 0 });
+    g.node("run", sh("x"))
+        .write(&mut out)
+        .dispatch(Dispatch::Indirect { buffer: args.id, offset: 0 });
     g.output(&out);
     assert!(matches!(err(&g.build()), CompileError::IndirectNotDeclared { .. }));
 }
@@ -192,10 +249,17 @@ fn error_history_write_format_empty_and_output() {
     let p = g.buffer("p", buf(4), Lifetime::Persistent { history: true });
     let mut h = g.history(&p).unwrap();
     g.node("bad", sh("x")).write(&mut h);
-    assert_eq!(err(&g.build()), CompileError::WriteToHistory { node: "bad".into(), resource: "p.history".into() });
+    assert_eq!(
+        err(&g.build()),
+        CompileError::WriteToHistory { node: "bad".into(), resource: "p.history".into() }
+    );
 
     let mut g = GraphBuilder::new();
-    g.image("i", ImageDesc { width: 4, height: 4, format: vk::Format::R8_SNORM }, Lifetime::Transient);
+    g.image(
+        "i",
+        ImageDesc { width: 4, height: 4, format: vk::Format::R8_SNORM },
+        Lifetime::Transient,
+    );
     assert!(matches!(err(&g.build()), CompileError::UnsupportedFormat { .. }));
 
     let mut g = GraphBuilder::new();
@@ -207,7 +271,10 @@ fn error_history_write_format_empty_and_output() {
     g.output(&a);
     a.version += 0;
     g.node("w", sh("x")).write(&mut a);
-    assert_eq!(err(&g.build()), CompileError::OutputNotProduced { resource: "a".into(), version: 0 });
+    assert_eq!(
+        err(&g.build()),
+        CompileError::OutputNotProduced { resource: "a".into(), version: 0 }
+    );
 }
 
 #[test]
@@ -242,8 +309,15 @@ fn cull_unused_outputs_and_missing_features() {
     );
     assert!(!c.allocates("debug") && !c.allocates("gi") && c.allocates("a"));
     // The step on its own.
-    let producers: std::collections::HashMap<_, _> =
-        [((a.id, 1), 0usize), ((b.id, 1), 1), ((dbg.id, 1), 2), ((gi.id, 1), 3), ((b.id, 2), 4), ((state.id, 1), 5)].into();
+    let producers: std::collections::HashMap<_, _> = [
+        ((a.id, 1), 0usize),
+        ((b.id, 1), 1),
+        ((dbg.id, 1), 2),
+        ((gi.id, 1), 3),
+        ((b.id, 2), 4),
+        ((state.id, 1), 5),
+    ]
+    .into();
     let direct = cull(&graph, &producers, &HashSet::from(["gi".to_string()]));
     assert_eq!(direct.live, vec![true, true, false, true, true, true]);
 
@@ -253,13 +327,21 @@ fn cull_unused_outputs_and_missing_features() {
     g.node("base", sh("x")).write(&mut out);
     g.node("overwrite", sh("x")).write(&mut out).feature("fancy");
     g.output(&out);
-    assert_eq!(compile(&g.build(), &[]).unwrap_err(), CompileError::OutputNotProduced { resource: "out".into(), version: 2 });
+    assert_eq!(
+        compile(&g.build(), &[]).unwrap_err(),
+        CompileError::OutputNotProduced { resource: "out".into(), version: 2 }
+    );
 }
 
 /// One node per access, in order, all on one resource: returns the barriers before each.
 fn barriers_for(desc: ResourceDesc, accesses: &[Access]) -> Vec<Vec<Barrier>> {
     let mut graph = Graph::default();
-    graph.resources.push(Resource { name: "r".into(), desc, lifetime: Lifetime::Transient, history_of: None });
+    graph.resources.push(Resource {
+        name: "r".into(),
+        desc,
+        lifetime: Lifetime::Transient,
+        history_of: None,
+    });
     let mut version = 0;
     for (i, &access) in accesses.iter().enumerate() {
         graph.nodes.push(Node {
@@ -286,21 +368,28 @@ fn barriers_for(desc: ResourceDesc, accesses: &[Access]) -> Vec<Vec<Barrier>> {
 #[test]
 fn barriers_raw_war_waw_rar_on_buffers() {
     use Access::*;
-    let b = barriers_for(ResourceDesc::Buffer(buf(64)), &[ShaderWrite, ShaderRead, ShaderRead, ShaderWrite, ShaderWrite, IndirectRead]);
-    let hazards: Vec<Vec<Hazard>> = b.iter().map(|v| v.iter().map(|b| b.hazard).collect()).collect();
+    let b = barriers_for(
+        ResourceDesc::Buffer(buf(64)),
+        &[ShaderWrite, ShaderRead, ShaderRead, ShaderWrite, ShaderWrite, IndirectRead],
+    );
+    let hazards: Vec<Vec<Hazard>> =
+        b.iter().map(|v| v.iter().map(|b| b.hazard).collect()).collect();
     assert_eq!(
         hazards,
         vec![
-            vec![],                          // first write of a transient buffer: nothing to wait for
-            vec![Hazard::ReadAfterWrite],    // RAW
-            vec![],                          // RAR: no barrier
-            vec![Hazard::WriteAfterRead],    // WAR
-            vec![Hazard::WriteAfterWrite],   // WAW
-            vec![Hazard::ReadAfterWrite],    // indirect read after write
+            vec![],                        // first write of a transient buffer: nothing to wait for
+            vec![Hazard::ReadAfterWrite],  // RAW
+            vec![],                        // RAR: no barrier
+            vec![Hazard::WriteAfterRead],  // WAR
+            vec![Hazard::WriteAfterWrite], // WAW
+            vec![Hazard::ReadAfterWrite],  // indirect read after write
         ]
     );
     let raw = b[1][0];
-    assert_eq!((raw.src_stage, raw.src_access), (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE));
+    assert_eq!(
+        (raw.src_stage, raw.src_access),
+        (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE)
+    );
     assert_eq!(raw.dst_access, vk::AccessFlags2::SHADER_STORAGE_READ);
     assert!(raw.layouts.is_none());
     let war = b[3][0];
@@ -313,11 +402,21 @@ fn barriers_raw_war_waw_rar_on_buffers() {
 #[test]
 fn barriers_raw_war_waw_rar_on_images_with_layouts() {
     use Access::*;
-    let b = barriers_for(ResourceDesc::Image(IMG), &[ShaderWrite, ShaderRead, ShaderRead, ShaderReadWrite, ShaderWrite]);
-    let hazards: Vec<Vec<Hazard>> = b.iter().map(|v| v.iter().map(|b| b.hazard).collect()).collect();
+    let b = barriers_for(
+        ResourceDesc::Image(IMG),
+        &[ShaderWrite, ShaderRead, ShaderRead, ShaderReadWrite, ShaderWrite],
+    );
+    let hazards: Vec<Vec<Hazard>> =
+        b.iter().map(|v| v.iter().map(|b| b.hazard).collect()).collect();
     assert_eq!(
         hazards,
-        vec![vec![Hazard::Layout], vec![Hazard::ReadAfterWrite], vec![], vec![Hazard::WriteAfterRead], vec![Hazard::WriteAfterWrite]]
+        vec![
+            vec![Hazard::Layout],
+            vec![Hazard::ReadAfterWrite],
+            vec![],
+            vec![Hazard::WriteAfterRead],
+            vec![Hazard::WriteAfterWrite]
+        ]
     );
     assert_eq!(b[0][0].layouts, Some((vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL)));
     assert!(b[1..].iter().flatten().all(|b| b.layouts.is_none()), "storage images stay in GENERAL");
@@ -326,10 +425,17 @@ fn barriers_raw_war_waw_rar_on_images_with_layouts() {
 #[test]
 fn imported_resources_are_acquired_and_released() {
     let mut g = GraphBuilder::new();
-    let mut img = g.image("target", IMG, Lifetime::Imported { before: Access::None, after: Access::Transfer });
+    let mut img = g.image(
+        "target",
+        IMG,
+        Lifetime::Imported { before: Access::None, after: Access::Transfer },
+    );
     g.node("draw", sh("x")).write(&mut img);
     let c = compile(&g.build(), &[]).unwrap();
-    assert_eq!(c.sync.before[0][0].layouts, Some((vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL)));
+    assert_eq!(
+        c.sync.before[0][0].layouts,
+        Some((vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL))
+    );
     let release = c.sync.after_all[0];
     assert_eq!(release.hazard, Hazard::Release);
     assert_eq!(release.dst_stage, vk::PipelineStageFlags2::ALL_TRANSFER);
@@ -369,13 +475,19 @@ fn transients_with_disjoint_lifetimes_alias() {
     assert_eq!(al.slot[a.id.0 as usize], al.slot[c.id.0 as usize]);
     assert_ne!(al.slot[a.id.0 as usize], al.slot[b.id.0 as usize]);
     assert_eq!(al.slot[d.id.0 as usize], al.slot[b.id.0 as usize]);
-    assert_ne!(al.slots[al.slot[i1.id.0 as usize].unwrap()].kind, ResourceKind::Buffer, "images alias only images");
+    assert_ne!(
+        al.slots[al.slot[i1.id.0 as usize].unwrap()].kind,
+        ResourceKind::Buffer,
+        "images alias only images"
+    );
     assert_eq!(al.bytes_unaliased, 1000 + 600 + 800 + 100 + IMG.bytes());
     assert_eq!(al.bytes_aliased, 1000 + 600 + IMG.bytes());
     assert_eq!(al.bytes_saved(), 900);
     // Reusing a's memory for c gets a barrier against a's readers and writers.
     let sync = synchronize(&graph, &order, Some(&al));
-    assert!(sync.before[2].iter().any(|b| b.resource == c.id && b.hazard == Hazard::WriteAfterWrite));
+    assert!(sync.before[2]
+        .iter()
+        .any(|b| b.resource == c.id && b.hazard == Hazard::WriteAfterWrite));
     let sync_plain = synchronize(&graph, &order, None);
     assert!(!sync_plain.before[2].iter().any(|b| b.resource == c.id));
 }
@@ -390,7 +502,10 @@ fn descriptor_layouts_follow_bindings() {
     g.output(&img);
     let graph = g.build();
     let layouts = descriptor_layouts(&graph, &[0, 1]);
-    assert_eq!(layouts, vec![vec![vk::DescriptorType::STORAGE_BUFFER], vec![vk::DescriptorType::STORAGE_IMAGE]]);
+    assert_eq!(
+        layouts,
+        vec![vec![vk::DescriptorType::STORAGE_BUFFER], vec![vk::DescriptorType::STORAGE_IMAGE]]
+    );
 }
 
 #[test]
@@ -434,9 +549,15 @@ shader = "s"
 uses = [{ read = "x@1" }, { write = "y@0" }]
 "#;
     let g = file::load_toml(text, |_| Some(sh("s"))).unwrap();
-    assert_eq!(compile(&g, &[]).unwrap_err(), CompileError::Cycle { nodes: vec!["A".into(), "B".into()] });
+    assert_eq!(
+        compile(&g, &[]).unwrap_err(),
+        CompileError::Cycle { nodes: vec!["A".into(), "B".into()] }
+    );
     let bad = text.replace("buffer = { size = 16 }\n[[resource]]", "[[resource]]");
-    assert!(matches!(file::load_toml(&bad, |_| Some(sh("s"))), Err(file::FileError::Invalid { .. })));
+    assert!(matches!(
+        file::load_toml(&bad, |_| Some(sh("s"))),
+        Err(file::FileError::Invalid { .. })
+    ));
 }
 
 #[test]
@@ -451,17 +572,34 @@ fn read_write_after_indirect_read_still_waits_for_the_write() {
     g.output(&args);
     let c = compile(&g.build(), &[]).unwrap();
     let b = &c.sync.before[1];
-    let hz: Vec<(Hazard, vk::PipelineStageFlags2)> = b.iter().filter(|b| b.resource == args.id).map(|b| (b.hazard, b.dst_stage)).collect();
-    assert_eq!(hz, vec![(Hazard::ReadAfterWrite, vk::PipelineStageFlags2::DRAW_INDIRECT), (Hazard::ReadAfterWrite, vk::PipelineStageFlags2::COMPUTE_SHADER)]);
-    let shader_raw = b.iter().find(|b| b.resource == args.id && b.dst_stage == vk::PipelineStageFlags2::COMPUTE_SHADER).unwrap();
+    let hz: Vec<(Hazard, vk::PipelineStageFlags2)> =
+        b.iter().filter(|b| b.resource == args.id).map(|b| (b.hazard, b.dst_stage)).collect();
+    assert_eq!(
+        hz,
+        vec![
+            (Hazard::ReadAfterWrite, vk::PipelineStageFlags2::DRAW_INDIRECT),
+            (Hazard::ReadAfterWrite, vk::PipelineStageFlags2::COMPUTE_SHADER)
+        ]
+    );
+    let shader_raw = b
+        .iter()
+        .find(|b| b.resource == args.id && b.dst_stage == vk::PipelineStageFlags2::COMPUTE_SHADER)
+        .unwrap();
     assert_eq!(shader_raw.src_access, vk::AccessFlags2::SHADER_STORAGE_WRITE);
-    assert!(shader_raw.src_stage.contains(vk::PipelineStageFlags2::DRAW_INDIRECT), "also orders after the indirect read");
+    assert!(
+        shader_raw.src_stage.contains(vk::PipelineStageFlags2::DRAW_INDIRECT),
+        "also orders after the indirect read"
+    );
 }
 
 #[test]
 fn an_import_written_by_transfers_is_waited_for_with_its_write_made_available() {
     let mut g = GraphBuilder::new();
-    let mut counters = g.buffer("counters", buf(64), Lifetime::Imported { before: Access::Transfer, after: Access::Transfer });
+    let mut counters = g.buffer(
+        "counters",
+        buf(64),
+        Lifetime::Imported { before: Access::Transfer, after: Access::Transfer },
+    );
     g.node("clear", sh("x")).write(&mut counters);
     let c = compile(&g.build(), &[]).unwrap();
     let b = c.sync.before[0][0];
@@ -478,7 +616,11 @@ fn timestamps_wrap_at_their_valid_bits() {
     let (begin, end) = ((1u64 << 36) - 6, 10u64);
     assert!((shadel_rg::timestamp_ms(begin, end, 36, 1e6) - 16.0).abs() < 1e-9);
     // Bits above the valid ones are ignored.
-    assert!((shadel_rg::timestamp_ms(0xff00_0000_0000_0000, 0xff00_0000_0000_0004, 56, 1e6) - 4.0).abs() < 1e-9);
+    assert!(
+        (shadel_rg::timestamp_ms(0xff00_0000_0000_0000, 0xff00_0000_0000_0004, 56, 1e6) - 4.0)
+            .abs()
+            < 1e-9
+    );
     assert!((shadel_rg::timestamp_ms(5, 9, 64, 0.5) - 2e-6).abs() < 1e-12);
 }
 
@@ -499,10 +641,17 @@ fn raster_nodes_sync_at_the_graphics_stages_and_use_transient_buffers_only() {
     let into_draw = &c.sync.before[1];
     assert_eq!(into_draw.len(), 1);
     assert_eq!((into_draw[0].src_stage, into_draw[0].dst_stage), (S::COMPUTE_SHADER, graphics));
-    let into_resolve: Vec<&Barrier> = c.sync.before[2].iter().filter(|b| b.resource == hits.id).collect();
+    let into_resolve: Vec<&Barrier> =
+        c.sync.before[2].iter().filter(|b| b.resource == hits.id).collect();
     assert_eq!(into_resolve.len(), 1);
-    assert_eq!((into_resolve[0].src_stage, into_resolve[0].dst_stage), (graphics, S::COMPUTE_SHADER));
-    assert_eq!(graph.nodes[1].shader_stages(), vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
+    assert_eq!(
+        (into_resolve[0].src_stage, into_resolve[0].dst_stage),
+        (graphics, S::COMPUTE_SHADER)
+    );
+    assert_eq!(
+        graph.nodes[1].shader_stages(),
+        vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT
+    );
 
     // A draw without a fragment shader, a fragment shader that dispatches, an empty area, and a
     // persistent resource in a raster node are refused by name.
@@ -524,5 +673,7 @@ fn raster_nodes_sync_at_the_graphics_stages_and_use_transient_buffers_only() {
     let mut kept = g.buffer("kept", buf(64), Lifetime::Persistent { history: false });
     g.node("draw", sh("vert")).read_write(&mut kept).draw(sh("frag"), 3, [4, 4]);
     g.output(&kept);
-    assert!(matches!(err(&g.build()), CompileError::BadRaster { message, .. } if message.contains("`kept`")));
+    assert!(
+        matches!(err(&g.build()), CompileError::BadRaster { message, .. } if message.contains("`kept`"))
+    );
 }

@@ -19,7 +19,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// Refuses a target that exists and is not a regular file.
 fn check_target(path: &Path) -> io::Result<()> {
     match std::fs::metadata(path) {
-        Ok(m) if !m.is_file() => Err(io::Error::new(io::ErrorKind::AlreadyExists, format!("{} exists and is not a regular file; not replacing it", path.display()))),
+        Ok(m) if !m.is_file() => Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!("{} exists and is not a regular file; not replacing it", path.display()),
+        )),
         _ => Ok(()),
     }
 }
@@ -27,15 +30,25 @@ fn check_target(path: &Path) -> io::Result<()> {
 /// A temporary path beside `path`, unique to this process and call.
 fn temporary(path: &Path) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "output".into());
     let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
     // The target's extension stays last: some writers (EXR) choose their format by it.
-    path.with_file_name(format!(".{name}.{}.{}.tmp{ext}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)))
+    path.with_file_name(format!(
+        ".{name}.{}.{}.tmp{ext}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ))
 }
 
 /// Lets `write` fill a temporary file, then renames it over `path`; the temporary file is
 /// removed on any failure.
-pub fn write_with<E: From<io::Error>>(path: &Path, write: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), E> {
+pub fn write_with<E: From<io::Error>>(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
     check_target(path)?;
     let tmp = temporary(path);
     let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(E::from));
@@ -86,10 +99,16 @@ impl OutputDir {
     pub fn new(target: &Path) -> io::Result<Self> {
         if let Ok(m) = std::fs::metadata(target) {
             if !m.is_dir() {
-                return Err(io::Error::new(io::ErrorKind::AlreadyExists, format!("{} exists and is not a folder", target.display())));
+                return Err(io::Error::new(
+                    io::ErrorKind::AlreadyExists,
+                    format!("{} exists and is not a folder", target.display()),
+                ));
             }
         }
-        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
         let parent = match target.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
@@ -99,15 +118,26 @@ impl OutputDir {
         if let Ok(entries) = std::fs::read_dir(&parent) {
             for e in entries.flatten() {
                 let file = e.file_name().to_string_lossy().into_owned();
-                let pid = file.strip_prefix(&prefix).and_then(|rest| rest.split('.').next()).and_then(|p| p.parse::<u32>().ok());
+                let pid = file
+                    .strip_prefix(&prefix)
+                    .and_then(|rest| rest.split('.').next())
+                    .and_then(|p| p.parse::<u32>().ok());
                 // Only folders of processes that no longer run (Linux: no /proc entry).
-                if pid.is_some_and(|p| p != std::process::id() && Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{p}")).exists()) {
+                if pid.is_some_and(|p| {
+                    p != std::process::id()
+                        && Path::new("/proc/self").exists()
+                        && !Path::new(&format!("/proc/{p}")).exists()
+                }) {
                     let _ = std::fs::remove_dir_all(e.path());
                 }
             }
         }
         static COUNTER: AtomicU64 = AtomicU64::new(0);
-        let staging = parent.join(format!("{prefix}{}.{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
+        let staging = parent.join(format!(
+            "{prefix}{}.{}",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
         std::fs::create_dir(&staging)?;
         Ok(OutputDir { target: target.to_path_buf(), staging })
     }

@@ -39,7 +39,14 @@ impl Camera {
         let up = right.cross(forward);
         let t = (self.fov_y_deg.to_radians() * 0.5).tan();
         let aspect = width as f32 / height.max(1) as f32;
-        CameraFrame { origin: self.eye, forward, right: right * (t * aspect), up: up * t, width, height }
+        CameraFrame {
+            origin: self.eye,
+            forward,
+            right: right * (t * aspect),
+            up: up * t,
+            width,
+            height,
+        }
     }
 }
 

@@ -128,7 +128,13 @@ struct ObjectFile {
 enum AnimationFile {
     /// `animation = { circle = { center = [x, y, z], radius = r, period = frames } }` — a circle in
     /// the xy plane (optionally `axis_u`, `axis_v`).
-    Circle { center: [f32; 3], radius: f32, period: f32, axis_u: Option<[f32; 3]>, axis_v: Option<[f32; 3]> },
+    Circle {
+        center: [f32; 3],
+        radius: f32,
+        period: f32,
+        axis_u: Option<[f32; 3]>,
+        axis_v: Option<[f32; 3]>,
+    },
 }
 
 fn one() -> f32 {
@@ -136,36 +142,68 @@ fn one() -> f32 {
 }
 
 pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
-    let file: SceneFile =
-        toml::from_str(&text).map_err(|e| SceneError::Parse { path: path.into(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| SceneError::Io { path: path.into(), source })?;
+    let file: SceneFile = toml::from_str(&text)
+        .map_err(|e| SceneError::Parse { path: path.into(), message: e.to_string() })?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let invalid = |element: String, message: String| SceneError::Invalid { path: path.into(), element, message };
+    let invalid = |element: String, message: String| SceneError::Invalid {
+        path: path.into(),
+        element,
+        message,
+    };
 
     let c = &file.camera;
     if !(c.fov_y > 0.0 && c.fov_y < 180.0) {
-        return Err(invalid("camera.fov_y".into(), format!("{} is not in (0, 180) degrees", c.fov_y)));
+        return Err(invalid(
+            "camera.fov_y".into(),
+            format!("{} is not in (0, 180) degrees", c.fov_y),
+        ));
     }
-    let camera = Camera { eye: c.eye.into(), target: c.target.into(), up: c.up.into(), fov_y_deg: c.fov_y };
-    if [camera.eye, camera.target, camera.up].iter().any(|v| !v.is_finite()) || camera.eye == camera.target {
-        return Err(invalid("camera".into(), "eye, target and up must be finite, with eye != target".into()));
+    let camera =
+        Camera { eye: c.eye.into(), target: c.target.into(), up: c.up.into(), fov_y_deg: c.fov_y };
+    if [camera.eye, camera.target, camera.up].iter().any(|v| !v.is_finite())
+        || camera.eye == camera.target
+    {
+        return Err(invalid(
+            "camera".into(),
+            "eye, target and up must be finite, with eye != target".into(),
+        ));
     }
     let mut camera_path = Vec::with_capacity(c.key.len());
     for (i, k) in c.key.iter().enumerate() {
-        let cam = Camera { eye: k.eye.into(), target: k.target.into(), up: k.up.unwrap_or(c.up).into(), fov_y_deg: k.fov_y.unwrap_or(c.fov_y) };
+        let cam = Camera {
+            eye: k.eye.into(),
+            target: k.target.into(),
+            up: k.up.unwrap_or(c.up).into(),
+            fov_y_deg: k.fov_y.unwrap_or(c.fov_y),
+        };
         let element = format!("camera.key[{i}]");
-        if [cam.eye, cam.target, cam.up].iter().any(|v| !v.is_finite()) || cam.eye == cam.target || !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
-            return Err(invalid(element, "eye, target and up must be finite, with eye != target, and fov_y in (0, 180)".into()));
+        if [cam.eye, cam.target, cam.up].iter().any(|v| !v.is_finite())
+            || cam.eye == cam.target
+            || !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0)
+        {
+            return Err(invalid(
+                element,
+                "eye, target and up must be finite, with eye != target, and fov_y in (0, 180)"
+                    .into(),
+            ));
         }
         if camera_path.last().is_some_and(|p: &super::CameraKey| p.frame >= k.frame) {
-            return Err(invalid(element, format!("frame {} does not follow the previous key's", k.frame)));
+            return Err(invalid(
+                element,
+                format!("frame {} does not follow the previous key's", k.frame),
+            ));
         }
         camera_path.push(super::CameraKey { frame: k.frame, camera: cam });
     }
     let d = RenderSettings::default();
     let [width, height] = file.render.size.unwrap_or([d.width, d.height]);
     if width == 0 || height == 0 || width > 16384 || height > 16384 {
-        return Err(invalid("render.size".into(), format!("{width}x{height} is not within 1..=16384")));
+        return Err(invalid(
+            "render.size".into(),
+            format!("{width}x{height} is not within 1..=16384"),
+        ));
     }
     let settings = RenderSettings {
         width,
@@ -188,7 +226,9 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         let element = format!("object[{i}]");
         let transform = Mat4::from_scale_rotation_translation(
             Vec3::splat(o.scale),
-            Quat::from_rotation_z(o.rotate_z.to_radians()) * Quat::from_rotation_y(o.rotate_y.to_radians()) * Quat::from_rotation_x(o.rotate_x.to_radians()),
+            Quat::from_rotation_z(o.rotate_z.to_radians())
+                * Quat::from_rotation_y(o.rotate_y.to_radians())
+                * Quat::from_rotation_x(o.rotate_x.to_radians()),
             o.translate.into(),
         );
         if !transform.is_finite() || o.scale == 0.0 {
@@ -204,10 +244,16 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         match (&o.mesh, &o.generator) {
             (Some(m), None) => {
                 let mesh_path = dir.join(m);
-                let ext = mesh_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+                let ext =
+                    mesh_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
                 if matches!(ext.as_deref(), Some("gltf") | Some("glb")) {
                     let g = super::gltf::load_gltf(&mesh_path)?;
-                    scene.add(g.meshes, g.materials, g.textures, g.instances.iter().map(|i| (i.mesh, transform * i.transform)).collect());
+                    scene.add(
+                        g.meshes,
+                        g.materials,
+                        g.textures,
+                        g.instances.iter().map(|i| (i.mesh, transform * i.transform)).collect(),
+                    );
                 } else {
                     let (meshes, materials, textures) = obj::load_obj(&mesh_path)?;
                     let placed = (0..meshes.len() as u32).map(|k| (k, transform)).collect();
@@ -215,25 +261,38 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                 }
             }
             (None, Some(g)) => {
-                let objects = g.generate().map_err(|m| invalid(format!("{element}.generator"), m))?;
+                let objects =
+                    g.generate().map_err(|m| invalid(format!("{element}.generator"), m))?;
                 for obj in objects {
                     let material = obj.material.unwrap_or_else(override_material);
-                    scene.add(vec![obj.mesh], vec![material], Vec::new(), vec![(0, transform * obj.transform)]);
+                    scene.add(
+                        vec![obj.mesh],
+                        vec![material],
+                        Vec::new(),
+                        vec![(0, transform * obj.transform)],
+                    );
                 }
             }
             _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
         }
         if let Some(d) = o.texel_density {
             if !(d.is_finite() && d > 0.0) {
-                return Err(invalid(format!("{element}.texel_density"), format!("{d} must be a positive number")));
+                return Err(invalid(
+                    format!("{element}.texel_density"),
+                    format!("{d} must be a positive number"),
+                ));
             }
             for inst in &mut scene.instances[first_instance..] {
                 inst.texel_density = Some(d);
             }
         }
-        if let Some(AnimationFile::Circle { center, radius, period, axis_u, axis_v }) = &o.animation {
+        if let Some(AnimationFile::Circle { center, radius, period, axis_u, axis_v }) = &o.animation
+        {
             if !(*period > 0.0 && radius.is_finite()) {
-                return Err(invalid(format!("{element}.animation"), "needs a positive period and a finite radius".into()));
+                return Err(invalid(
+                    format!("{element}.animation"),
+                    "needs a positive period and a finite radius".into(),
+                ));
             }
             for instance in first_instance..scene.instances.len() {
                 scene.animation.push(Animation::Circle {

@@ -117,7 +117,13 @@ pub fn sphere(name: &str, rings: u32, segments: u32, radius: impl Fn(Vec3) -> f3
     for s in 0..segments {
         triangles.push([south, ring(rings - 1, s + 1), ring(rings - 1, s)]);
     }
-    Mesh { name: name.into(), material: vec![0; triangles.len()], positions, triangles, uvs: Vec::new() }
+    Mesh {
+        name: name.into(),
+        material: vec![0; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    }
 }
 
 /// A bumpy sphere with about 2·resolution² triangles: many small triangles at varying depth,
@@ -126,7 +132,9 @@ pub fn blob(resolution: u32) -> Mesh {
     let segments = resolution;
     // 2·segments·(rings−1) ≈ 2·resolution² triangles.
     let rings = resolution + 1;
-    sphere("blob", rings, segments, |d| 1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() * (6.0 * d.z + 1.0).sin())
+    sphere("blob", rings, segments, |d| {
+        1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() * (6.0 * d.z + 1.0).sin()
+    })
 }
 
 /// A square [−1, 1]² in the xz plane at y = 0, facing +y.
@@ -147,7 +155,13 @@ pub fn plane(resolution: u32) -> Mesh {
             triangles.push([v(i, j), v(i + 1, j + 1), v(i + 1, j)]);
         }
     }
-    Mesh { name: "plane".into(), material: vec![0; triangles.len()], positions, triangles, uvs: Vec::new() }
+    Mesh {
+        name: "plane".into(),
+        material: vec![0; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    }
 }
 
 /// A torus around +y with ring radius 1 and tube radius `minor`.
@@ -170,16 +184,38 @@ pub fn torus(rings: u32, segments: u32, minor: f32) -> Mesh {
             triangles.push([a, d, c]);
         }
     }
-    Mesh { name: "torus".into(), material: vec![0; triangles.len()], positions, triangles, uvs: Vec::new() }
+    Mesh {
+        name: "torus".into(),
+        material: vec![0; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    }
 }
 
 /// An axis-aligned box from `lo` to `hi`, faces outward, 8 shared vertices.
 pub fn cuboid(name: &str, lo: Vec3, hi: Vec3) -> Mesh {
-    let positions: Vec<Vec3> = (0..8).map(|i| Vec3::new(if i & 1 == 0 { lo.x } else { hi.x }, if i & 2 == 0 { lo.y } else { hi.y }, if i & 4 == 0 { lo.z } else { hi.z })).collect();
+    let positions: Vec<Vec3> = (0..8)
+        .map(|i| {
+            Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
     // Quads (counter-clockwise seen from outside): −x, +x, −y, +y, −z, +z.
-    let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-    let triangles: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-    Mesh { name: name.into(), material: vec![0; triangles.len()], positions, triangles, uvs: Vec::new() }
+    let quads =
+        [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
+    let triangles: Vec<[u32; 3]> =
+        quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    Mesh {
+        name: name.into(),
+        material: vec![0; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    }
 }
 
 /// A closed cylinder along +y from y = 0 to `height`, radius `radius`, with an optional open top
@@ -203,7 +239,13 @@ pub fn cylinder(name: &str, segments: u32, radius: f32, height: f32, open_top: b
             triangles.push([1, hi(s), hi(s + 1)]);
         }
     }
-    Mesh { name: name.into(), material: vec![0; triangles.len()], positions, triangles, uvs: Vec::new() }
+    Mesh {
+        name: name.into(),
+        material: vec![0; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    }
 }
 
 /// A closed prism over a convex footprint in the xz plane, from y = 0 to `height`, outward.
@@ -222,7 +264,13 @@ pub fn prism(name: &str, footprint: [[f32; 2]; 4], height: f32) -> Mesh {
         triangles.push([k, n, 4 + n]);
         triangles.push([k, 4 + n, 4 + k]);
     }
-    Mesh { name: name.into(), material: vec![0; triangles.len()], positions, triangles, uvs: Vec::new() }
+    Mesh {
+        name: name.into(),
+        material: vec![0; triangles.len()],
+        positions,
+        triangles,
+        uvs: Vec::new(),
+    }
 }
 
 fn quad_mesh(name: &str, corners: [[f32; 3]; 4]) -> Mesh {
@@ -243,21 +291,56 @@ fn lambert(name: &str, rgb: [f32; 3]) -> Material {
 pub fn cornell_box() -> Vec<GeneratedObject> {
     let white = [0.725, 0.71, 0.68];
     let mut out = vec![
-        ("floor", [[-1.01, 0.0, 0.99], [1.0, 0.0, 0.99], [1.0, 0.0, -1.04], [-0.99, 0.0, -1.04]], lambert("floor", white)),
-        ("ceiling", [[-1.02, 1.99, 0.99], [-1.02, 1.99, -1.04], [1.0, 1.99, -1.04], [1.0, 1.99, 0.99]], lambert("ceiling", white)),
-        ("backWall", [[-0.99, 0.0, -1.04], [1.0, 0.0, -1.04], [1.0, 1.99, -1.04], [-1.02, 1.99, -1.04]], lambert("backWall", white)),
-        ("rightWall", [[1.0, 0.0, -1.04], [1.0, 0.0, 0.99], [1.0, 1.99, 0.99], [1.0, 1.99, -1.04]], lambert("rightWall", [0.14, 0.45, 0.091])),
-        ("leftWall", [[-1.01, 0.0, 0.99], [-0.99, 0.0, -1.04], [-1.02, 1.99, -1.04], [-1.02, 1.99, 0.99]], lambert("leftWall", [0.63, 0.065, 0.05])),
-        ("light", [[-0.24, 1.98, 0.16], [-0.24, 1.98, -0.22], [0.23, 1.98, -0.22], [0.23, 1.98, 0.16]], Material { emission: Vec3::new(17.0, 12.0, 4.0), ..lambert("light", [0.78, 0.78, 0.78]) }),
+        (
+            "floor",
+            [[-1.01, 0.0, 0.99], [1.0, 0.0, 0.99], [1.0, 0.0, -1.04], [-0.99, 0.0, -1.04]],
+            lambert("floor", white),
+        ),
+        (
+            "ceiling",
+            [[-1.02, 1.99, 0.99], [-1.02, 1.99, -1.04], [1.0, 1.99, -1.04], [1.0, 1.99, 0.99]],
+            lambert("ceiling", white),
+        ),
+        (
+            "backWall",
+            [[-0.99, 0.0, -1.04], [1.0, 0.0, -1.04], [1.0, 1.99, -1.04], [-1.02, 1.99, -1.04]],
+            lambert("backWall", white),
+        ),
+        (
+            "rightWall",
+            [[1.0, 0.0, -1.04], [1.0, 0.0, 0.99], [1.0, 1.99, 0.99], [1.0, 1.99, -1.04]],
+            lambert("rightWall", [0.14, 0.45, 0.091]),
+        ),
+        (
+            "leftWall",
+            [[-1.01, 0.0, 0.99], [-0.99, 0.0, -1.04], [-1.02, 1.99, -1.04], [-1.02, 1.99, 0.99]],
+            lambert("leftWall", [0.63, 0.065, 0.05]),
+        ),
+        (
+            "light",
+            [[-0.24, 1.98, 0.16], [-0.24, 1.98, -0.22], [0.23, 1.98, -0.22], [0.23, 1.98, 0.16]],
+            Material {
+                emission: Vec3::new(17.0, 12.0, 4.0),
+                ..lambert("light", [0.78, 0.78, 0.78])
+            },
+        ),
     ]
     .into_iter()
-    .map(|(n, c, m)| GeneratedObject { mesh: quad_mesh(n, c), material: Some(m), transform: Mat4::IDENTITY })
+    .map(|(n, c, m)| GeneratedObject {
+        mesh: quad_mesh(n, c),
+        material: Some(m),
+        transform: Mat4::IDENTITY,
+    })
     .collect::<Vec<_>>();
     // The boxes: prisms over the OBJ's footprints.
     let short = [[0.53, 0.75], [0.70, 0.17], [0.13, 0.0], [-0.05, 0.57]];
     let tall = [[-0.53, 0.09], [0.04, -0.09], [-0.14, -0.67], [-0.71, -0.49]];
     for (name, footprint, height) in [("shortBox", short, 0.6), ("tallBox", tall, 1.2)] {
-        out.push(GeneratedObject { mesh: prism(name, footprint, height), material: Some(lambert(name, white)), transform: Mat4::IDENTITY });
+        out.push(GeneratedObject {
+            mesh: prism(name, footprint, height),
+            material: Some(lambert(name, white)),
+            transform: Mat4::IDENTITY,
+        });
     }
     out
 }
@@ -269,14 +352,35 @@ pub fn table_set() -> Vec<GeneratedObject> {
         let m = lambert(&mesh.name.clone(), rgb);
         out.push(GeneratedObject { mesh, material: Some(m), transform: t });
     };
-    add(cuboid("tabletop", Vec3::new(-1.2, -0.05, -0.8), Vec3::new(1.2, 0.0, 0.8)), [0.55, 0.35, 0.2], Mat4::IDENTITY);
+    add(
+        cuboid("tabletop", Vec3::new(-1.2, -0.05, -0.8), Vec3::new(1.2, 0.0, 0.8)),
+        [0.55, 0.35, 0.2],
+        Mat4::IDENTITY,
+    );
     for (k, x) in [-0.55f32, 0.55].into_iter().enumerate() {
-        add(cylinder(&format!("plate{k}"), 48, 0.32, 0.03, false), [0.9, 0.9, 0.88], Mat4::from_translation(Vec3::new(x, 0.0, 0.1)));
-        add(cylinder(&format!("cup{k}"), 32, 0.09, 0.2, true), [0.2, 0.35, 0.7], Mat4::from_translation(Vec3::new(x + 0.38, 0.0, -0.35)));
+        add(
+            cylinder(&format!("plate{k}"), 48, 0.32, 0.03, false),
+            [0.9, 0.9, 0.88],
+            Mat4::from_translation(Vec3::new(x, 0.0, 0.1)),
+        );
+        add(
+            cylinder(&format!("cup{k}"), 32, 0.09, 0.2, true),
+            [0.2, 0.35, 0.7],
+            Mat4::from_translation(Vec3::new(x + 0.38, 0.0, -0.35)),
+        );
     }
-    let fruit = [([-0.6, 0.13, 0.1], 0.1, [0.85, 0.15, 0.1]), ([0.5, 0.12, 0.05], 0.09, [0.95, 0.6, 0.1]), ([0.65, 0.11, 0.2], 0.08, [0.4, 0.75, 0.15])];
+    let fruit = [
+        ([-0.6, 0.13, 0.1], 0.1, [0.85, 0.15, 0.1]),
+        ([0.5, 0.12, 0.05], 0.09, [0.95, 0.6, 0.1]),
+        ([0.65, 0.11, 0.2], 0.08, [0.4, 0.75, 0.15]),
+    ];
     for (k, (c, r, rgb)) in fruit.into_iter().enumerate() {
-        add(sphere(&format!("fruit{k}"), 16, 32, |_| 1.0), rgb, Mat4::from_translation(Vec3::from(c) + Vec3::new(0.0, 0.03, 0.0)) * Mat4::from_scale(Vec3::splat(r)));
+        add(
+            sphere(&format!("fruit{k}"), 16, 32, |_| 1.0),
+            rgb,
+            Mat4::from_translation(Vec3::from(c) + Vec3::new(0.0, 0.03, 0.0))
+                * Mat4::from_scale(Vec3::splat(r)),
+        );
     }
     out
 }

@@ -55,7 +55,12 @@ fn to_texture(name: String, data: &gltf::image::Data) -> Option<Texture> {
         Format::R8 => px.iter().flat_map(|&c| [c, c, c, 255]).collect(),
         _ => return None,
     };
-    (rgba.len() == 4 * n).then_some(Texture { name, width: data.width, height: data.height, rgba8: rgba })
+    (rgba.len() == 4 * n).then_some(Texture {
+        name,
+        width: data.width,
+        height: data.height,
+        rgba8: rgba,
+    })
 }
 
 /// Every mesh primitive's attribute and index accessors exist (gltf-json's validation indexes
@@ -81,16 +86,27 @@ fn check_accessor_indices(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
 
 /// Checks that an accessor's elements lie inside its buffer view and the view inside its buffer
 /// (the reader silently yields nothing otherwise).
-fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
+fn check_accessor(
+    what: &str,
+    a: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+) -> Result<(), String> {
     use gltf::accessor::{DataType as T, Dimensions as D};
     // The reader assumes the types the specification allows (and panics on others).
     let ok = match what {
         "POSITION" => a.dimensions() == D::Vec3 && a.data_type() == T::F32,
-        "indices" => a.dimensions() == D::Scalar && matches!(a.data_type(), T::U8 | T::U16 | T::U32),
+        "indices" => {
+            a.dimensions() == D::Scalar && matches!(a.data_type(), T::U8 | T::U16 | T::U32)
+        }
         _ => a.dimensions() == D::Vec2 && matches!(a.data_type(), T::F32 | T::U8 | T::U16),
     };
     if !ok {
-        return Err(format!("accessor {} is {:?} of {:?}, which glTF does not allow here", a.index(), a.dimensions(), a.data_type()));
+        return Err(format!(
+            "accessor {} is {:?} of {:?}, which glTF does not allow here",
+            a.index(),
+            a.dimensions(),
+            a.data_type()
+        ));
     }
     if a.count() == 0 {
         return Err(format!("accessor {} has no elements", a.index()));
@@ -99,7 +115,11 @@ fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]
     let elem = a.size() as u64;
     let stride = view.stride().map_or(elem, |s| s as u64);
     if stride < elem {
-        return Err(format!("buffer view {} has stride {stride}, less than accessor {}'s {elem}-byte elements", view.index(), a.index()));
+        return Err(format!(
+            "buffer view {} has stride {stride}, less than accessor {}'s {elem}-byte elements",
+            view.index(),
+            a.index()
+        ));
     }
     let count = a.count() as u64;
     let end = a.offset() as u64 + (count - 1) * stride + elem;
@@ -110,7 +130,11 @@ fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]
     let have = buffers.get(buffer.index()).map_or(0, |d| d.0.len() as u64);
     let view_end = view.offset() as u64 + view.length() as u64;
     if view_end > have {
-        return Err(format!("buffer view {} ends at byte {view_end} of buffer {} which has {have}", view.index(), buffer.index()));
+        return Err(format!(
+            "buffer view {} ends at byte {view_end} of buffer {} which has {have}",
+            view.index(),
+            buffer.index()
+        ));
     }
     Ok(())
 }
@@ -118,12 +142,17 @@ fn check_accessor(what: &str, a: &gltf::Accessor, buffers: &[gltf::buffer::Data]
 /// Loads a glTF (.gltf or .glb) file.
 pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
     if !path.exists() {
-        return Err(SceneError::Io { path: path.into(), source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file") });
+        return Err(SceneError::Io {
+            path: path.into(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        });
     }
     // Read once; parsed without validation for the checks the library would panic on, then with.
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    let bytes =
+        std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
     check_accessor_indices(path, &bytes)?;
-    let parse = |e: gltf::Error| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") };
+    let parse =
+        |e: gltf::Error| SceneError::Parse { path: path.into(), message: format!("glTF: {e}") };
     let gltf::Gltf { document: doc, blob } = gltf::Gltf::from_slice(&bytes).map_err(parse)?;
     check_external_files(path, &doc)?;
     let base = Some(path.parent().unwrap_or(Path::new(".")));
@@ -137,11 +166,15 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
             to_texture(format!("image {i}"), d).ok_or_else(|| SceneError::Invalid {
                 path: path.into(),
                 element: format!("image {i}"),
-                message: format!("pixel format {:?} is not supported (8-bit R, RG, RGB, RGBA)", d.format),
+                message: format!(
+                    "pixel format {:?} is not supported (8-bit R, RG, RGB, RGBA)",
+                    d.format
+                ),
             })
         })
         .collect::<Result<_, _>>()?;
-    let texture_of = |info: Option<gltf::texture::Info>| info.map(|i| i.texture().source().index() as u32);
+    let texture_of =
+        |info: Option<gltf::texture::Info>| info.map(|i| i.texture().source().index() as u32);
     let mut materials: Vec<Material> = doc
         .materials()
         .map(|m| {
@@ -168,19 +201,39 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
         for prim in mesh.primitives() {
             let element = format!("mesh {} primitive {}", mesh.index(), prim.index());
             if prim.mode() != gltf::mesh::Mode::Triangles {
-                log::warn!("{}: {element}: mode {:?} skipped (triangles only)", path.display(), prim.mode());
+                log::warn!(
+                    "{}: {element}: mode {:?} skipped (triangles only)",
+                    path.display(),
+                    prim.mode()
+                );
                 continue;
             }
             let Some(position_accessor) = prim.get(&gltf::Semantic::Positions) else {
-                return Err(SceneError::Invalid { path: path.into(), element, message: "has no POSITION attribute".into() });
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element,
+                    message: "has no POSITION attribute".into(),
+                });
             };
-            let used = [Some(("POSITION", position_accessor)), prim.indices().map(|a| ("indices", a)), prim.get(&gltf::Semantic::TexCoords(0)).map(|a| ("TEXCOORD_0", a))];
+            let used = [
+                Some(("POSITION", position_accessor)),
+                prim.indices().map(|a| ("indices", a)),
+                prim.get(&gltf::Semantic::TexCoords(0)).map(|a| ("TEXCOORD_0", a)),
+            ];
             for (what, accessor) in used.into_iter().flatten() {
-                check_accessor(what, &accessor, &buffers).map_err(|m| SceneError::Invalid { path: path.into(), element: format!("{element} {what}"), message: m })?;
+                check_accessor(what, &accessor, &buffers).map_err(|m| SceneError::Invalid {
+                    path: path.into(),
+                    element: format!("{element} {what}"),
+                    message: m,
+                })?;
             }
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(positions) = reader.read_positions() else {
-                return Err(SceneError::Invalid { path: path.into(), element, message: "POSITION could not be read".into() });
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element,
+                    message: "POSITION could not be read".into(),
+                });
             };
             let positions: Vec<Vec3> = positions.map(Vec3::from).collect();
             let indices: Vec<u32> = match reader.read_indices() {
@@ -188,20 +241,33 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 None => (0..positions.len() as u32).collect(),
             };
             if !indices.len().is_multiple_of(3) {
-                return Err(SceneError::Invalid { path: path.into(), element, message: format!("{} indices is not a multiple of 3", indices.len()) });
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element,
+                    message: format!("{} indices is not a multiple of 3", indices.len()),
+                });
             }
-            let uvs: Vec<Vec2> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect()).unwrap_or_default();
-            let triangles: Vec<[u32; 3]> = indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+            let uvs: Vec<Vec2> = reader
+                .read_tex_coords(0)
+                .map(|t| t.into_f32().map(Vec2::from).collect())
+                .unwrap_or_default();
+            let triangles: Vec<[u32; 3]> =
+                indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
             let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
             let m = Mesh {
-                name: mesh.name().map(str::to_string).unwrap_or_else(|| format!("mesh {}", mesh.index())),
+                name: mesh
+                    .name()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| format!("mesh {}", mesh.index())),
                 material: vec![material; triangles.len()],
                 uvs: if uvs.len() == positions.len() { uvs } else { Vec::new() },
                 positions,
                 triangles,
             };
             m.validate(path).map_err(|e| match e {
-                SceneError::Invalid { path, message, element: inner } => SceneError::Invalid { path, element: format!("{element}: {inner}"), message },
+                SceneError::Invalid { path, message, element: inner } => {
+                    SceneError::Invalid { path, element: format!("{element}: {inner}"), message }
+                }
                 other => other,
             })?;
             ids.push(meshes.len() as u32);
@@ -217,7 +283,8 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
         Some(s) => s.nodes().collect(),
         None => doc.nodes().collect(),
     };
-    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut stack: Vec<(gltf::Node, Mat4)> =
+        roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
     // glTF nodes form trees: a node reached twice is a cycle (or a shared child), which would
     // otherwise be walked forever.
     let mut seen = vec![false; doc.nodes().count()];
@@ -231,7 +298,11 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if !world.is_finite() {
-            return Err(SceneError::Invalid { path: path.into(), element: format!("node {}", node.index()), message: "transform is not finite".into() });
+            return Err(SceneError::Invalid {
+                path: path.into(),
+                element: format!("node {}", node.index()),
+                message: "transform is not finite".into(),
+            });
         }
         if let Some(m) = node.mesh() {
             for &mesh in &primitive_meshes[m.index()] {
@@ -249,7 +320,12 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 }
                 let eye = world.w_axis.xyz();
                 let forward = -world.z_axis.xyz().normalize_or(Vec3::Z);
-                camera = Some(Camera { eye, target: eye + forward, up: world.y_axis.xyz().normalize_or(Vec3::Y), fov_y_deg: p.yfov().to_degrees() });
+                camera = Some(Camera {
+                    eye,
+                    target: eye + forward,
+                    up: world.y_axis.xyz().normalize_or(Vec3::Y),
+                    fov_y_deg: p.yfov().to_degrees(),
+                });
             }
         }
         for child in node.children() {

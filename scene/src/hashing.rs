@@ -70,7 +70,12 @@ const CHECKSUM_K: u64 = 0x9e37_79b9_7f4a_7c15;
 impl Default for Checksum {
     fn default() -> Self {
         Checksum {
-            lanes: [0x243f_6a88_85a3_08d3, 0x1319_8a2e_0370_7344, 0xa409_3822_299f_31d0, 0x082e_fa98_ec4e_6c89],
+            lanes: [
+                0x243f_6a88_85a3_08d3,
+                0x1319_8a2e_0370_7344,
+                0xa409_3822_299f_31d0,
+                0x082e_fa98_ec4e_6c89,
+            ],
             pending: [0; 32],
             pending_len: 0,
             len: 0,

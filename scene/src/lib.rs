@@ -88,7 +88,8 @@ impl Texture {
     /// sRGB first. Mirrors `sample_texture` in `gather.comp`.
     pub fn sample(&self, uv: glam::Vec2) -> Vec3 {
         let (w, h) = (self.width.max(1) as i64, self.height.max(1) as i64);
-        let s = glam::Vec2::new(uv.x.fract() * w as f32, uv.y.fract() * h as f32) - glam::Vec2::splat(0.5);
+        let s = glam::Vec2::new(uv.x.fract() * w as f32, uv.y.fract() * h as f32)
+            - glam::Vec2::splat(0.5);
         let s = if s.is_finite() { s } else { glam::Vec2::ZERO };
         let base = s.floor();
         let f = s - base;
@@ -111,9 +112,15 @@ impl Texture {
 impl Texture {
     /// Loads a PNG or JPEG file.
     pub fn load(path: &Path) -> Result<Texture, SceneError> {
-        let img = image::open(path).map_err(|e| SceneError::Parse { path: path.into(), message: format!("image: {e}") })?;
+        let img = image::open(path)
+            .map_err(|e| SceneError::Parse { path: path.into(), message: format!("image: {e}") })?;
         let rgba = img.to_rgba8();
-        Ok(Texture { name: path.display().to_string(), width: rgba.width(), height: rgba.height(), rgba8: rgba.into_raw() })
+        Ok(Texture {
+            name: path.display().to_string(),
+            width: rgba.width(),
+            height: rgba.height(),
+            rgba8: rgba.into_raw(),
+        })
     }
 }
 
@@ -139,31 +146,56 @@ pub const MIN_SCALE: f32 = 1e-8;
 impl Mesh {
     /// Checks that every index is in range and every position finite; `path` names the source.
     pub fn validate(&self, path: &Path) -> Result<(), SceneError> {
-        let invalid = |element: String, message: String| SceneError::Invalid { path: path.into(), element, message };
+        let invalid = |element: String, message: String| SceneError::Invalid {
+            path: path.into(),
+            element,
+            message,
+        };
         if self.triangles.is_empty() {
             return Err(invalid(format!("mesh `{}`", self.name), "has no triangles".into()));
         }
         if let Some((i, p)) = self.positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
-            return Err(invalid(format!("mesh `{}` vertex {i}", self.name), format!("is not finite: {p}")));
+            return Err(invalid(
+                format!("mesh `{}` vertex {i}", self.name),
+                format!("is not finite: {p}"),
+            ));
         }
-        if let Some((i, p)) = self.positions.iter().enumerate().find(|(_, p)| p.abs().max_element() > MAX_COORDINATE) {
-            return Err(invalid(format!("mesh `{}` vertex {i}", self.name), format!("{p} lies beyond ±{MAX_COORDINATE:e}: areas and normals would overflow f32")));
+        if let Some((i, p)) =
+            self.positions.iter().enumerate().find(|(_, p)| p.abs().max_element() > MAX_COORDINATE)
+        {
+            return Err(invalid(
+                format!("mesh `{}` vertex {i}", self.name),
+                format!(
+                    "{p} lies beyond ±{MAX_COORDINATE:e}: areas and normals would overflow f32"
+                ),
+            ));
         }
         let n = self.positions.len() as u32;
-        if let Some((t, tri)) = self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i >= n)) {
+        if let Some((t, tri)) =
+            self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i >= n))
+        {
             return Err(invalid(
                 format!("mesh `{}` triangle {t}", self.name),
                 format!("index {tri:?} out of range (mesh has {n} vertices)"),
             ));
         }
         if self.material.len() != self.triangles.len() {
-            return Err(invalid(format!("mesh `{}`", self.name), "material list does not match triangle count".into()));
+            return Err(invalid(
+                format!("mesh `{}`", self.name),
+                "material list does not match triangle count".into(),
+            ));
         }
         if !self.uvs.is_empty() && self.uvs.len() != self.positions.len() {
-            return Err(invalid(format!("mesh `{}`", self.name), "texture coordinates do not match vertex count".into()));
+            return Err(invalid(
+                format!("mesh `{}`", self.name),
+                "texture coordinates do not match vertex count".into(),
+            ));
         }
         if let Some((i, _)) = self.uvs.iter().enumerate().find(|(_, t)| !t.is_finite()) {
-            return Err(invalid(format!("mesh `{}` texture coordinate {i}", self.name), "is not finite".into()));
+            return Err(invalid(
+                format!("mesh `{}` texture coordinate {i}", self.name),
+                "is not finite".into(),
+            ));
         }
         Ok(())
     }
@@ -277,15 +309,30 @@ impl Material {
     /// would create energy: clamped to 1 with a warning), emission finite and ≥ 0. `path` names
     /// the file the material came from.
     pub fn validate(&mut self, path: &Path) -> Result<(), SceneError> {
-        let invalid = |message: String| SceneError::Invalid { path: path.into(), element: format!("material `{}`", self.name), message };
+        let invalid = |message: String| SceneError::Invalid {
+            path: path.into(),
+            element: format!("material `{}`", self.name),
+            message,
+        };
         if !self.base_color.is_finite() || self.base_color.min_element() < 0.0 {
-            return Err(invalid(format!("base colour {:?} must be finite and in [0, 1]", self.base_color.to_array())));
+            return Err(invalid(format!(
+                "base colour {:?} must be finite and in [0, 1]",
+                self.base_color.to_array()
+            )));
         }
         if !self.emission.is_finite() || self.emission.min_element() < 0.0 {
-            return Err(invalid(format!("emission {:?} must be finite and ≥ 0", self.emission.to_array())));
+            return Err(invalid(format!(
+                "emission {:?} must be finite and ≥ 0",
+                self.emission.to_array()
+            )));
         }
         if self.base_color.max_element() > 1.0 {
-            log::warn!("{}: material `{}`: base colour {:?} reflects more than it receives; clamped to 1", path.display(), self.name, self.base_color.to_array());
+            log::warn!(
+                "{}: material `{}`: base colour {:?} reflects more than it receives; clamped to 1",
+                path.display(),
+                self.name,
+                self.base_color.to_array()
+            );
             self.base_color = self.base_color.min(Vec3::ONE);
         }
         Ok(())
@@ -312,14 +359,22 @@ impl Scene {
         let too_far = |p: Vec3| !p.is_finite() || p.abs().max_element() > MAX_COORDINATE;
         for (k, a) in self.animation.iter().enumerate() {
             let Animation::Circle { instance, center, radius, axis_u, axis_v, period } = *a;
-            let fine = (instance as usize) < self.instances.len() && !too_far(center) && radius.is_finite() && radius.abs() <= MAX_COORDINATE && axis_u.is_finite() && axis_v.is_finite() && period.is_finite() && period > 0.0;
+            let fine = (instance as usize) < self.instances.len()
+                && !too_far(center)
+                && radius.is_finite()
+                && radius.abs() <= MAX_COORDINATE
+                && axis_u.is_finite()
+                && axis_v.is_finite()
+                && period.is_finite()
+                && period > 0.0;
             if !fine {
                 return Err(SceneError::Invalid { path: path.into(), element: format!("animation {k}"), message: format!("{a:?}: needs an existing instance, a finite centre and radius within ±{MAX_COORDINATE:e}, finite axes and a positive period") });
             }
         }
         for (k, inst) in self.instances.iter().enumerate() {
             let mesh = &self.meshes[inst.mesh as usize];
-            let scales = [inst.transform.x_axis, inst.transform.y_axis, inst.transform.z_axis].map(|c| c.truncate().length());
+            let scales = [inst.transform.x_axis, inst.transform.y_axis, inst.transform.z_axis]
+                .map(|c| c.truncate().length());
             if scales.iter().any(|s| !(MIN_SCALE..=1.0 / MIN_SCALE).contains(s)) {
                 return Err(SceneError::Invalid {
                     path: path.into(),
@@ -327,10 +382,26 @@ impl Scene {
                     message: format!("transform scales its axes by {scales:?}; each must be within [{MIN_SCALE:e}, {:e}] (f32 geometry below that collapses)", 1.0 / MIN_SCALE),
                 });
             }
-            let (lo, hi) = mesh.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &p| (lo.min(p), hi.max(p)));
-            let reach = self.animation.iter().filter(|a| a.instance() == k as u32).map(|Animation::Circle { center, radius, .. }| center.abs().max_element() + radius.abs()).fold(0.0f32, f32::max);
+            let (lo, hi) = mesh
+                .positions
+                .iter()
+                .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &p| {
+                    (lo.min(p), hi.max(p))
+                });
+            let reach = self
+                .animation
+                .iter()
+                .filter(|a| a.instance() == k as u32)
+                .map(|Animation::Circle { center, radius, .. }| {
+                    center.abs().max_element() + radius.abs()
+                })
+                .fold(0.0f32, f32::max);
             for c in 0..8u32 {
-                let corner = Vec3::new(if c & 1 == 0 { lo.x } else { hi.x }, if c & 2 == 0 { lo.y } else { hi.y }, if c & 4 == 0 { lo.z } else { hi.z });
+                let corner = Vec3::new(
+                    if c & 1 == 0 { lo.x } else { hi.x },
+                    if c & 2 == 0 { lo.y } else { hi.y },
+                    if c & 4 == 0 { lo.z } else { hi.z },
+                );
                 let w = inst.transform.transform_point3(corner);
                 if too_far(w) || too_far(w + Vec3::splat(reach)) {
                     return Err(SceneError::Invalid {
@@ -341,10 +412,22 @@ impl Scene {
                 }
             }
         }
-        let cameras = std::iter::once(("camera".to_string(), self.camera)).chain(self.camera_path.iter().enumerate().map(|(i, k)| (format!("camera.key[{i}]"), k.camera)));
+        let cameras = std::iter::once(("camera".to_string(), self.camera)).chain(
+            self.camera_path
+                .iter()
+                .enumerate()
+                .map(|(i, k)| (format!("camera.key[{i}]"), k.camera)),
+        );
         for (element, c) in cameras {
             if too_far(c.eye) || too_far(c.target) {
-                return Err(SceneError::Invalid { path: path.into(), element, message: format!("eye {} or target {} beyond ±{MAX_COORDINATE:e}", c.eye, c.target) });
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element,
+                    message: format!(
+                        "eye {} or target {} beyond ±{MAX_COORDINATE:e}",
+                        c.eye, c.target
+                    ),
+                });
             }
         }
         Ok(())
@@ -355,11 +438,18 @@ impl Scene {
             Some("gltf") | Some("glb") => {
                 let g = load_gltf(path)?;
                 if g.instances.is_empty() {
-                    return Err(SceneError::Invalid { path: path.into(), element: "scene".into(), message: "has no mesh nodes".into() });
+                    return Err(SceneError::Invalid {
+                        path: path.into(),
+                        element: "scene".into(),
+                        message: "has no mesh nodes".into(),
+                    });
                 }
                 let camera = g.camera;
                 let mut scene = Scene {
-                    name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+                    name: path
+                        .file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
                     meshes: g.meshes,
                     materials: g.materials,
                     textures: g.textures,
@@ -371,9 +461,13 @@ impl Scene {
             }
             Some("obj") => {
                 let (meshes, materials, textures) = load_obj(path)?;
-                let instances = (0..meshes.len() as u32).map(|mesh| Instance { mesh, transform: Mat4::IDENTITY, texel_density: None }).collect();
-                let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-                let mut scene = Scene { name, meshes, materials, textures, instances, ..Default::default() };
+                let instances = (0..meshes.len() as u32)
+                    .map(|mesh| Instance { mesh, transform: Mat4::IDENTITY, texel_density: None })
+                    .collect();
+                let name =
+                    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let mut scene =
+                    Scene { name, meshes, materials, textures, instances, ..Default::default() };
                 scene.camera = scene.framing_camera();
                 Ok(scene)
             }
@@ -386,14 +480,24 @@ impl Scene {
         let pts: Vec<Vec3> = self
             .instances
             .iter()
-            .flat_map(|i| self.meshes[i.mesh as usize].positions.iter().map(move |p| i.transform.transform_point3(*p)))
+            .flat_map(|i| {
+                self.meshes[i.mesh as usize]
+                    .positions
+                    .iter()
+                    .map(move |p| i.transform.transform_point3(*p))
+            })
             .collect();
         let (lo, hi) = bounds(&pts);
         let center = (lo + hi) * 0.5;
         let radius = ((hi - lo).length() * 0.5).max(1e-6);
         let fov_y = 40.0f32;
         let dist = radius / (fov_y.to_radians() * 0.5).sin();
-        Camera { eye: center + Vec3::new(0.0, 0.0, dist), target: center, up: Vec3::Y, fov_y_deg: fov_y }
+        Camera {
+            eye: center + Vec3::new(0.0, 0.0, dist),
+            target: center,
+            up: Vec3::Y,
+            fov_y_deg: fov_y,
+        }
     }
 
     /// A scene holding one mesh with an identity transform and a camera that frames it.
@@ -420,8 +524,14 @@ impl Scene {
             let [a, b, c] = m.triangles[t as usize].map(|v| m.uvs[v as usize]);
             a * (1.0 - b1 - b2) + b * b1 + c * b2
         };
-        let tex = |i: Option<u32>| i.and_then(|i| self.textures.get(i as usize)).map_or(Vec3::ONE, |t| t.sample(uv));
-        (mat.base_color * tex(mat.base_color_texture), mat.emission * tex(mat.emission_texture), mat.double_sided)
+        let tex = |i: Option<u32>| {
+            i.and_then(|i| self.textures.get(i as usize)).map_or(Vec3::ONE, |t| t.sample(uv))
+        };
+        (
+            mat.base_color * tex(mat.base_color_texture),
+            mat.emission * tex(mat.emission_texture),
+            mat.double_sided,
+        )
     }
 
     /// The scene with every animated instance moved to `frame`.
@@ -437,8 +547,15 @@ impl Scene {
 
     /// Appends meshes with their materials and textures (indices local to the arguments) and
     /// instances `(local mesh, transform)`.
-    pub fn add(&mut self, meshes: Vec<Mesh>, materials: Vec<Material>, textures: Vec<Texture>, instances: Vec<(u32, Mat4)>) {
-        let (mesh_base, material_base, texture_base) = (self.meshes.len() as u32, self.materials.len() as u32, self.textures.len() as u32);
+    pub fn add(
+        &mut self,
+        meshes: Vec<Mesh>,
+        materials: Vec<Material>,
+        textures: Vec<Texture>,
+        instances: Vec<(u32, Mat4)>,
+    ) {
+        let (mesh_base, material_base, texture_base) =
+            (self.meshes.len() as u32, self.materials.len() as u32, self.textures.len() as u32);
         self.textures.extend(textures);
         self.materials.extend(materials.into_iter().map(|mut m| {
             m.base_color_texture = m.base_color_texture.map(|t| t + texture_base);
@@ -449,7 +566,11 @@ impl Scene {
             m.material.iter_mut().for_each(|x| *x += material_base);
             m
         }));
-        self.instances.extend(instances.into_iter().map(|(m, transform)| Instance { mesh: mesh_base + m, transform, texel_density: None }));
+        self.instances.extend(instances.into_iter().map(|(m, transform)| Instance {
+            mesh: mesh_base + m,
+            transform,
+            texel_density: None,
+        }));
     }
 
     /// Triangles over all instances.
@@ -475,5 +596,7 @@ pub fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
     if points.is_empty() {
         return (Vec3::ZERO, Vec3::ZERO);
     }
-    points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+    points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| {
+        (lo.min(*p), hi.max(*p))
+    })
 }

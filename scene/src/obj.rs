@@ -45,10 +45,8 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         });
     }
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
-        path: path.into(),
-        source,
-    })?;
+    let bytes =
+        std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
     // A stray non-UTF-8 byte (a Latin-1 comment, a name) must not fail the whole file. (The
     // strict check first: it is several times faster than the lossy one on valid text.)
     let text = match std::str::from_utf8(&bytes) {
@@ -72,11 +70,7 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut library = MaterialLibrary::default();
     let mut models: Vec<Model> = Vec::new();
-    let mut current = Model {
-        name: UNNAMED.into(),
-        material: None,
-        spans: Vec::new(),
-    };
+    let mut current = Model { name: UNNAMED.into(), material: None, spans: Vec::new() };
     for (ci, chunk) in chunks.iter().enumerate() {
         let mut cursor = 0;
         for (at, event) in &chunk.events {
@@ -89,11 +83,7 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
                     if current.has_faces() {
                         models.push(current.split());
                     }
-                    current.name = if name.is_empty() {
-                        UNNAMED.into()
-                    } else {
-                        name.to_string()
-                    };
+                    current.name = if name.is_empty() { UNNAMED.into() } else { name.to_string() };
                 }
                 Event::UseMtl(name) => {
                     let material = library.index.get(*name).copied();
@@ -117,10 +107,7 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
         models.push(current);
     }
     if let (true, Some(e)) = (library.materials.is_empty(), &library.error) {
-        log::warn!(
-            "{}: materials not loaded ({e}); using the default material",
-            path.display()
-        );
+        log::warn!("{}: materials not loaded ({e}); using the default material", path.display());
     }
 
     let mut textures: Vec<Texture> = Vec::new();
@@ -197,8 +184,7 @@ impl MaterialLibrary {
             Ok((materials, names)) => {
                 let offset = self.materials.len();
                 self.materials.extend(materials);
-                self.index
-                    .extend(names.into_iter().map(|(name, i)| (name, i + offset)));
+                self.index.extend(names.into_iter().map(|(name, i)| (name, i + offset)));
             }
             Err(e) => self.error = Some(e),
         }
@@ -219,11 +205,7 @@ impl Model {
 
     /// This model, and a new empty one with the same name and material in its place.
     fn split(&mut self) -> Model {
-        let next = Model {
-            name: self.name.clone(),
-            material: self.material,
-            spans: Vec::new(),
-        };
+        let next = Model { name: self.name.clone(), material: self.material, spans: Vec::new() };
         std::mem::replace(self, next)
     }
 
@@ -236,19 +218,13 @@ impl Model {
         texcoords: &Concat<Vec2>,
         material: u32,
     ) -> Mesh {
-        let corners_total: usize = self
-            .spans
-            .iter()
-            .map(|(c, r)| chunks[*c].corner_range(r.clone()).len())
-            .sum();
+        let corners_total: usize =
+            self.spans.iter().map(|(c, r)| chunks[*c].corner_range(r.clone()).len()).sum();
         // Most corners are told apart by their position index alone: a dense table by `v` when
         // the mesh uses a good share of the file's positions, a map for the rest.
         let dense = corners_total.saturating_mul(4) >= positions.len();
-        let mut first_by_v: Vec<u32> = if dense {
-            vec![ABSENT; positions.len()]
-        } else {
-            Vec::new()
-        };
+        let mut first_by_v: Vec<u32> =
+            if dense { vec![ABSENT; positions.len()] } else { Vec::new() };
         let mut others: FastMap<[u32; 3], u32> = FastMap::default();
         let mut vertices: Vec<[u32; 3]> = Vec::new();
         let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(corners_total);
@@ -351,11 +327,7 @@ struct Chunk<'a> {
 
 impl Chunk<'_> {
     fn corner_range(&self, faces: std::ops::Range<usize>) -> std::ops::Range<usize> {
-        let start = if faces.start == 0 {
-            0
-        } else {
-            self.face_ends[faces.start - 1] as usize
-        };
+        let start = if faces.start == 0 { 0 } else { self.face_ends[faces.start - 1] as usize };
         start..self.face_ends[faces.end - 1] as usize
     }
 }
@@ -374,10 +346,8 @@ struct Counts {
 /// error is the first bad line of the file.
 fn parse_chunks(text: &str) -> Result<Vec<Chunk<'_>>, (usize, String)> {
     let pieces = split_lines(text, 8 * rayon::current_num_threads());
-    let counts: Vec<Counts> = pieces
-        .par_iter()
-        .map(|piece| count_piece(piece.as_bytes()))
-        .collect();
+    let counts: Vec<Counts> =
+        pieces.par_iter().map(|piece| count_piece(piece.as_bytes())).collect();
     let mut before = Vec::with_capacity(counts.len());
     let mut total = Counts::default();
     for c in &counts {
@@ -433,9 +403,7 @@ fn split_lines(text: &str, n: usize) -> Vec<&str> {
         let cut = if rest.len() <= target {
             rest.len()
         } else {
-            rest[target..]
-                .find('\n')
-                .map_or(rest.len(), |i| target + i + 1)
+            rest[target..].find('\n').map_or(rest.len(), |i| target + i + 1)
         };
         pieces.push(&rest[..cut]);
         rest = &rest[cut..];
@@ -543,9 +511,7 @@ fn parse_chunk(text: &str, start: Counts, own: Counts) -> Result<Chunk<'_>, (usi
                         c[slot] = resolved as u32;
                     }
                     if parts.next().is_some() {
-                        return fail(format!(
-                            "face corner `{corner}` has more than three indices"
-                        ));
+                        return fail(format!("face corner `{corner}` has more than three indices"));
                     }
                     chunk.corners.push(c);
                 }
@@ -556,18 +522,12 @@ fn parse_chunk(text: &str, start: Counts, own: Counts) -> Result<Chunk<'_>, (usi
             }
             // Line and point elements are not surfaces.
             "l" | "p" => chunk.skipped += 1,
-            "o" | "g" => chunk
-                .events
-                .push((chunk.face_ends.len(), Event::Object(rest()))),
+            "o" | "g" => chunk.events.push((chunk.face_ends.len(), Event::Object(rest()))),
             "usemtl" => match rest() {
                 "" => return fail("`usemtl` names no material".into()),
-                name => chunk
-                    .events
-                    .push((chunk.face_ends.len(), Event::UseMtl(name))),
+                name => chunk.events.push((chunk.face_ends.len(), Event::UseMtl(name))),
             },
-            "mtllib" => chunk
-                .events
-                .push((chunk.face_ends.len(), Event::MtlLib(rest()))),
+            "mtllib" => chunk.events.push((chunk.face_ends.len(), Event::MtlLib(rest()))),
             _ => {} // comments, smoothing groups, curves: not used
         }
     }

@@ -14,7 +14,8 @@ fn dir(name: &str) -> PathBuf {
 }
 
 fn buffer_bytes() -> Vec<u8> {
-    let positions: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let positions: [[f32; 3]; 4] =
+        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
     let uvs: [[f32; 2]; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
     let indices: [u32; 6] = [0, 1, 2, 0, 2, 3];
     let mut b = Vec::new();
@@ -32,7 +33,9 @@ fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::new();
     for c in data.chunks(3) {
-        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
         for k in 0..4 {
             if k <= c.len() {
                 out.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
@@ -45,7 +48,8 @@ fn base64(data: &[u8]) -> String {
 }
 
 fn write_gltf(d: &Path, buffer_uri: &str) -> PathBuf {
-    let tex = image::RgbaImage::from_fn(2, 2, |x, y| image::Rgba([255 * x as u8, 255 * y as u8, 0, 255]));
+    let tex =
+        image::RgbaImage::from_fn(2, 2, |x, y| image::Rgba([255 * x as u8, 255 * y as u8, 0, 255]));
     tex.save(d.join("tex.png")).unwrap();
     let json = format!(
         r#"{{
@@ -91,7 +95,8 @@ fn check(path: &Path) {
     let g = load_gltf(path).unwrap();
     assert_eq!((g.meshes.len(), g.instances.len()), (1, 1));
     let inst = &g.instances[0];
-    let world: Vec<Vec3> = g.meshes[0].positions.iter().map(|p| inst.transform.transform_point3(*p)).collect();
+    let world: Vec<Vec3> =
+        g.meshes[0].positions.iter().map(|p| inst.transform.transform_point3(*p)).collect();
     assert_eq!(world[2], Vec3::new(2.0, 3.0, 0.0), "parent translation then child scale");
     assert_eq!(g.meshes[0].triangles, vec![[0, 1, 2], [0, 2, 3]]);
     assert_eq!(g.meshes[0].uvs[2], Vec2::new(1.0, 1.0));
@@ -118,7 +123,10 @@ fn external_buffer() {
 #[test]
 fn embedded_buffer() {
     let d = dir("embedded");
-    check(&write_gltf(&d, &format!("data:application/octet-stream;base64,{}", base64(&buffer_bytes()))));
+    check(&write_gltf(
+        &d,
+        &format!("data:application/octet-stream;base64,{}", base64(&buffer_bytes())),
+    ));
 }
 
 #[test]
@@ -156,7 +164,14 @@ fn node_cycles_and_bad_cameras_are_errors_not_hangs() {
     std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
     let json = std::fs::read_to_string(&good).unwrap();
     let cycle = d.join("cycle.gltf");
-    std::fs::write(&cycle, json.replace(r#"{ "scale": [2, 2, 2], "mesh": 0 }"#, r#"{ "scale": [2, 2, 2], "mesh": 0, "children": [0] }"#)).unwrap();
+    std::fs::write(
+        &cycle,
+        json.replace(
+            r#"{ "scale": [2, 2, 2], "mesh": 0 }"#,
+            r#"{ "scale": [2, 2, 2], "mesh": 0, "children": [0] }"#,
+        ),
+    )
+    .unwrap();
     let e = load_gltf(&cycle).err().expect("a cycle must be an error").to_string();
     assert!(e.contains("cycle.gltf") && e.contains("node") && e.contains("cycle"), "{e}");
     let camera = d.join("camera.gltf");
@@ -174,11 +189,28 @@ fn accessor_past_the_buffer_is_named() {
     std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
     let json = std::fs::read_to_string(&good).unwrap();
     let count = d.join("count.gltf");
-    std::fs::write(&count, json.replace(r#""count": 4, "type": "VEC3""#, r#""count": 40, "type": "VEC3""#)).unwrap();
+    std::fs::write(
+        &count,
+        json.replace(r#""count": 4, "type": "VEC3""#, r#""count": 40, "type": "VEC3""#),
+    )
+    .unwrap();
     let e = load_gltf(&count).err().expect("must fail").to_string();
-    assert!(e.contains("count.gltf") && e.contains("POSITION") && e.contains("accessor 0") && e.contains("buffer view 0"), "{e}");
+    assert!(
+        e.contains("count.gltf")
+            && e.contains("POSITION")
+            && e.contains("accessor 0")
+            && e.contains("buffer view 0"),
+        "{e}"
+    );
     let view = d.join("view.gltf");
-    std::fs::write(&view, json.replace(r#"{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }"#, r#"{ "buffer": 0, "byteOffset": 96, "byteLength": 24 }"#)).unwrap();
+    std::fs::write(
+        &view,
+        json.replace(
+            r#"{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }"#,
+            r#"{ "buffer": 0, "byteOffset": 96, "byteLength": 24 }"#,
+        ),
+    )
+    .unwrap();
     let e = load_gltf(&view).err().expect("must fail").to_string();
     assert!(e.contains("view.gltf") && e.contains("indices") && e.contains("buffer view 2"), "{e}");
 }
@@ -200,7 +232,11 @@ fn bad_accessor_references_are_errors_not_panics() {
     let e = load_gltf(&kind).err().expect("must fail").to_string();
     assert!(e.contains("kind.gltf") && e.contains("indices") && e.contains("Vec3"), "{e}");
     let empty = d.join("empty.gltf");
-    std::fs::write(&empty, json.replace(r#""count": 6, "type": "SCALAR""#, r#""count": 0, "type": "SCALAR""#)).unwrap();
+    std::fs::write(
+        &empty,
+        json.replace(r#""count": 6, "type": "SCALAR""#, r#""count": 0, "type": "SCALAR""#),
+    )
+    .unwrap();
     let e = load_gltf(&empty).err().expect("must fail").to_string();
     assert!(e.contains("empty.gltf") && e.contains("no elements"), "{e}");
 }

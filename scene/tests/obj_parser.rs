@@ -28,11 +28,8 @@ impl Rng {
 
 /// A random OBJ file and its MTL library; `big` makes it span many parser chunks.
 fn random_obj(rng: &mut Rng, dir: &Path, big: bool) -> PathBuf {
-    std::fs::write(
-        dir.join("lib.mtl"),
-        "newmtl red\nKd 1 0 0\nnewmtl lamp\nKd 1 1 1\nKe 4 4 4\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("lib.mtl"), "newmtl red\nKd 1 0 0\nnewmtl lamp\nKd 1 1 1\nKe 4 4 4\n")
+        .unwrap();
     let mut text = String::from("# random\nmtllib lib.mtl\n");
     let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
     let statements = if big { 60_000 } else { 40 + rng.below(200) };
@@ -50,11 +47,8 @@ fn random_obj(rng: &mut Rng, dir: &Path, big: bool) -> PathBuf {
                 v += 1;
             }
             7..=8 if with_vt => {
-                text += &format!(
-                    "vt {} {}\n",
-                    rng.below(5) as f32 * 0.25,
-                    rng.below(5) as f32 * 0.25
-                );
+                text +=
+                    &format!("vt {} {}\n", rng.below(5) as f32 * 0.25, rng.below(5) as f32 * 0.25);
                 vt += 1;
             }
             9 if with_vn => {
@@ -87,11 +81,8 @@ fn random_obj(rng: &mut Rng, dir: &Path, big: bool) -> PathBuf {
                 text += "\n";
             }
             16 => {
-                text += &format!(
-                    "{} part{}\n",
-                    if rng.chance(0.5) { "o" } else { "g" },
-                    rng.below(4)
-                )
+                text +=
+                    &format!("{} part{}\n", if rng.chance(0.5) { "o" } else { "g" }, rng.below(4))
             }
             17 => {
                 text += ["usemtl red\n", "usemtl lamp\n", "usemtl missing\n"][rng.below(3) as usize]
@@ -117,31 +108,18 @@ fn tobj_reference(path: &Path) -> Reference {
         .map(|l| format!("{l}\n"))
         .collect();
     let dir = path.parent().unwrap().to_path_buf();
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ..Default::default()
-    };
-    let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |m| {
-        tobj::load_mtl(dir.join(m))
-    })
-    .unwrap();
+    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, _) =
+        tobj::load_obj_buf(&mut text.as_bytes(), &options, |m| tobj::load_mtl(dir.join(m)))
+            .unwrap();
     models
         .into_iter()
         .filter(|m| !m.mesh.indices.is_empty())
         .map(|m| {
-            let m_positions: Vec<Vec3> = m
-                .mesh
-                .positions
-                .chunks_exact(3)
-                .map(Vec3::from_slice)
-                .collect();
+            let m_positions: Vec<Vec3> =
+                m.mesh.positions.chunks_exact(3).map(Vec3::from_slice).collect();
             let uvs = if m.mesh.texcoords.len() == 2 * m_positions.len() {
-                m.mesh
-                    .texcoords
-                    .chunks_exact(2)
-                    .map(|t| Vec2::new(t[0], 1.0 - t[1]))
-                    .collect()
+                m.mesh.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], 1.0 - t[1])).collect()
             } else {
                 Vec::new()
             };
@@ -149,11 +127,7 @@ fn tobj_reference(path: &Path) -> Reference {
                 m.name,
                 m.mesh.material_id,
                 m_positions,
-                m.mesh
-                    .indices
-                    .chunks_exact(3)
-                    .map(|t| [t[0], t[1], t[2]])
-                    .collect(),
+                m.mesh.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
                 uvs,
             )
         })
@@ -163,12 +137,7 @@ fn tobj_reference(path: &Path) -> Reference {
 fn compare(path: &Path) {
     let reference = tobj_reference(path);
     let (meshes, materials, _) = load_obj(path).unwrap();
-    assert_eq!(
-        meshes.len(),
-        reference.len(),
-        "{}: mesh count",
-        path.display()
-    );
+    assert_eq!(meshes.len(), reference.len(), "{}: mesh count", path.display());
     let default = materials.len() as u32 - 1;
     for (m, (name, material, positions, triangles, uvs)) in meshes.iter().zip(&reference) {
         assert_eq!(&m.name, name);

@@ -17,7 +17,8 @@ pub fn gpu_staging() -> GpuContext {
 }
 
 fn gpu_with(config: GpuConfig) -> GpuContext {
-    GpuContext::new(&config).unwrap_or_else(|e| panic!("cannot create a Vulkan context (run scripts/setup.sh): {e}"))
+    GpuContext::new(&config)
+        .unwrap_or_else(|e| panic!("cannot create a Vulkan context (run scripts/setup.sh): {e}"))
 }
 
 /// Fails the test if the validation layers reported anything.
@@ -35,26 +36,53 @@ use shadel::engine::scene::Scene;
 
 /// os-htex options for a `w`×`h` test render: direct lighting and 2 light samples unless `edit`
 /// says otherwise.
-pub fn os_htex_options(scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> RenderOptions {
-    let mut o = RenderOptions { width: w, height: h, bounces: 0, samples: 2, ..RenderOptions::for_scene(scene, Method::OsHtex) };
+pub fn os_htex_options(
+    scene: &Scene,
+    w: u32,
+    h: u32,
+    edit: impl FnOnce(&mut RenderOptions),
+) -> RenderOptions {
+    let mut o = RenderOptions {
+        width: w,
+        height: h,
+        bounces: 0,
+        samples: 2,
+        ..RenderOptions::for_scene(scene, Method::OsHtex)
+    };
     edit(&mut o);
     o
 }
 
 /// An os-htex renderer (see [`os_htex_options`]).
-pub fn os_htex(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> Renderer {
-    Renderer::new(ctx, scene, &os_htex_options(scene, w, h, edit)).unwrap_or_else(|e| panic!("os-htex on {}: {e}", scene.name))
+pub fn os_htex(
+    ctx: &GpuContext,
+    scene: &Scene,
+    w: u32,
+    h: u32,
+    edit: impl FnOnce(&mut RenderOptions),
+) -> Renderer {
+    Renderer::new(ctx, scene, &os_htex_options(scene, w, h, edit))
+        .unwrap_or_else(|e| panic!("os-htex on {}: {e}", scene.name))
 }
 
 /// A path tracer: `bounces` indirect bounces, `samples` paths per pixel per frame.
 pub fn pt(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, bounces: u32, samples: u32) -> Renderer {
-    let o = RenderOptions { width: w, height: h, bounces, samples, ..RenderOptions::for_scene(scene, Method::Pt) };
+    let o = RenderOptions {
+        width: w,
+        height: h,
+        bounces,
+        samples,
+        ..RenderOptions::for_scene(scene, Method::Pt)
+    };
     Renderer::new(ctx, scene, &o).unwrap_or_else(|e| panic!("pt on {}: {e}", scene.name))
 }
 
 /// Renders `frames` frames through the engine's one [`RenderLog`]: the mean image, the last
 /// frame's stats and the log (warm-up frames out of its means).
-pub fn render_mean(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::engine::frame::FrameStats, shadel::engine::report::RenderLog) {
+pub fn render_mean(
+    r: &mut Renderer,
+    frames: usize,
+) -> (Vec<[f32; 4]>, shadel::engine::frame::FrameStats, shadel::engine::report::RenderLog) {
     let mut log = shadel::engine::report::RenderLog::new(r.options());
     let mut stats = Default::default();
     for _ in 0..frames {
@@ -67,8 +95,15 @@ pub fn render_mean(r: &mut Renderer, frames: usize) -> (Vec<[f32; 4]>, shadel::e
 }
 
 /// A screen-space ReSTIR GI renderer.
-pub fn ss_restir(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnOnce(&mut RenderOptions)) -> Renderer {
-    let mut o = RenderOptions { width: w, height: h, ..RenderOptions::for_scene(scene, Method::SsRestir) };
+pub fn ss_restir(
+    ctx: &GpuContext,
+    scene: &Scene,
+    w: u32,
+    h: u32,
+    edit: impl FnOnce(&mut RenderOptions),
+) -> Renderer {
+    let mut o =
+        RenderOptions { width: w, height: h, ..RenderOptions::for_scene(scene, Method::SsRestir) };
     edit(&mut o);
     Renderer::new(ctx, scene, &o).unwrap_or_else(|e| panic!("ss-restir on {}: {e}", scene.name))
 }
@@ -76,13 +111,33 @@ pub fn ss_restir(ctx: &GpuContext, scene: &Scene, w: u32, h: u32, edit: impl FnO
 /// Runs a test kernel (a twin check's GLSL side) once: `inputs` uploaded as its storage buffers
 /// in binding order, then an output of `out_bytes` bound last, `n` (the query count) as its push
 /// constant and one invocation per query, 64 to a workgroup. Returns the output read back.
-pub fn run_test_kernel<T: bytemuck::Pod>(ctx: &GpuContext, name: &str, spirv: &[u8], inputs: &[&[u8]], out_bytes: u64, n: usize) -> Vec<T> {
+pub fn run_test_kernel<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    name: &str,
+    spirv: &[u8],
+    inputs: &[&[u8]],
+    out_bytes: u64,
+    n: usize,
+) -> Vec<T> {
     use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let mut buffers: Vec<_> = inputs.iter().enumerate().map(|(i, b)| ctx.upload_buffer(&format!("input {i}"), storage, b).unwrap()).collect();
+    let mut buffers: Vec<_> = inputs
+        .iter()
+        .enumerate()
+        .map(|(i, b)| ctx.upload_buffer(&format!("input {i}"), storage, b).unwrap())
+        .collect();
     buffers.push(ctx.create_buffer("out", BufferDesc::gpu(out_bytes, storage)).unwrap());
-    let pipeline = ComputePipeline::new(ctx, name, spirv, &vec![BindingKind::StorageBuffer; buffers.len()], 4, &[]).unwrap();
-    let set = pipeline.descriptor_set(&buffers.iter().map(Binding::Storage).collect::<Vec<_>>()).unwrap();
+    let pipeline = ComputePipeline::new(
+        ctx,
+        name,
+        spirv,
+        &vec![BindingKind::StorageBuffer; buffers.len()],
+        4,
+        &[],
+    )
+    .unwrap();
+    let set =
+        pipeline.descriptor_set(&buffers.iter().map(Binding::Storage).collect::<Vec<_>>()).unwrap();
     ctx.submit_once(|cmd| {
         pipeline.dispatch(cmd, set, &(n as u32).to_ne_bytes(), [(n as u32).div_ceil(64), 1, 1]);
         ctx.full_barrier(cmd);

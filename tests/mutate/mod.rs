@@ -21,9 +21,47 @@ use shadel::engine::scene::{load_obj, Instance, Scene};
 const HANG: Duration = Duration::from_secs(20);
 
 /// Numbers that break naive code.
-const NUMBERS: &[&str] = &["nan", "inf", "-inf", "-1", "0", "-0", "1e39", "-1e39", "1e-39", "3.4e38", "4294967295", "4294967296", "2147483648", "65536", "1e6", "0.5", "3"];
+const NUMBERS: &[&str] = &[
+    "nan",
+    "inf",
+    "-inf",
+    "-1",
+    "0",
+    "-0",
+    "1e39",
+    "-1e39",
+    "1e-39",
+    "3.4e38",
+    "4294967295",
+    "4294967296",
+    "2147483648",
+    "65536",
+    "1e6",
+    "0.5",
+    "3",
+];
 /// Fragments that change structure.
-const FRAGMENTS: &[&str] = &["\n", " ", "/", "#", "f 1 2 3\n", "f -1 -2 -3\n", "v 0 0 0\n", "l 1 2\n", "o x\n", "[", "]", "{", "}", "=", "\"", ",", "[[object]]\n", "\u{0}", "é"];
+const FRAGMENTS: &[&str] = &[
+    "\n",
+    " ",
+    "/",
+    "#",
+    "f 1 2 3\n",
+    "f -1 -2 -3\n",
+    "v 0 0 0\n",
+    "l 1 2\n",
+    "o x\n",
+    "[",
+    "]",
+    "{",
+    "}",
+    "=",
+    "\"",
+    ",",
+    "[[object]]\n",
+    "\u{0}",
+    "é",
+];
 
 #[derive(Clone, Debug)]
 pub enum Edit {
@@ -39,13 +77,16 @@ pub enum Edit {
 fn edit() -> impl Strategy<Value = Edit> {
     prop_oneof![
         (any::<u32>(), 1u8..16).prop_map(|(at, len)| Edit::Delete { at, len }),
-        (any::<u32>(), proptest::sample::select(FRAGMENTS)).prop_map(|(at, text)| Edit::Insert { at, text }),
+        (any::<u32>(), proptest::sample::select(FRAGMENTS))
+            .prop_map(|(at, text)| Edit::Insert { at, text }),
         (any::<u32>(), any::<u8>()).prop_map(|(at, byte)| Edit::InsertByte { at, byte }),
         any::<u32>().prop_map(|at| Edit::Truncate { at }),
         (any::<u32>(), 0u8..8).prop_map(|(at, bit)| Edit::FlipBit { at, bit }),
         any::<u32>().prop_map(|at| Edit::DuplicateLine { at }),
-        (any::<u32>(), proptest::sample::select(NUMBERS)).prop_map(|(k, with)| Edit::ReplaceNumber { k, with }),
-        (any::<u32>(), proptest::sample::select(NUMBERS)).prop_map(|(k, with)| Edit::ReplaceNumber { k, with }),
+        (any::<u32>(), proptest::sample::select(NUMBERS))
+            .prop_map(|(k, with)| Edit::ReplaceNumber { k, with }),
+        (any::<u32>(), proptest::sample::select(NUMBERS))
+            .prop_map(|(k, with)| Edit::ReplaceNumber { k, with }),
     ]
 }
 
@@ -59,11 +100,14 @@ fn numbers(b: &[u8]) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < b.len() {
-        let starts = b[i].is_ascii_digit() || (b[i] == b'-' && b.get(i + 1).is_some_and(|c| c.is_ascii_digit()));
+        let starts = b[i].is_ascii_digit()
+            || (b[i] == b'-' && b.get(i + 1).is_some_and(|c| c.is_ascii_digit()));
         if starts && (i == 0 || !b[i - 1].is_ascii_alphanumeric()) {
             let s = i;
             i += 1;
-            while i < b.len() && (b[i].is_ascii_digit() || matches!(b[i], b'.' | b'e' | b'E' | b'+' | b'-')) {
+            while i < b.len()
+                && (b[i].is_ascii_digit() || matches!(b[i], b'.' | b'e' | b'E' | b'+' | b'-'))
+            {
                 i += 1;
             }
             out.push((s, i));
@@ -100,7 +144,10 @@ pub fn apply(seed: &[u8], edits: &[Edit]) -> Vec<u8> {
                 }
             }
             Edit::DuplicateLine { at: a } => {
-                let lines: Vec<usize> = std::iter::once(0).chain(b.iter().enumerate().filter(|(_, &c)| c == b'\n').map(|(i, _)| i + 1)).filter(|&i| i < b.len()).collect();
+                let lines: Vec<usize> = std::iter::once(0)
+                    .chain(b.iter().enumerate().filter(|(_, &c)| c == b'\n').map(|(i, _)| i + 1))
+                    .filter(|&i| i < b.len())
+                    .collect();
                 if !lines.is_empty() {
                     let s = lines[a as usize % lines.len()];
                     let e = b[s..].iter().position(|&c| c == b'\n').map_or(b.len(), |p| s + p + 1);
@@ -159,14 +206,17 @@ emission = [10.0, 10.0, 9.0]
 
 /// Positions (4 × vec3), indices (6 × u32) of a quad, base64 in a data URI.
 fn gltf_seed() -> String {
-    let positions: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let positions: [[f32; 3]; 4] =
+        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
     let indices: [u32; 6] = [0, 1, 2, 0, 2, 3];
     let mut bytes: Vec<u8> = bytemuck::cast_slice(&positions).to_vec();
     bytes.extend_from_slice(bytemuck::cast_slice(&indices));
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut b64 = String::new();
     for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
         for k in 0..4 {
             b64.push(if k <= c.len() { T[(n >> (18 - 6 * k) & 63) as usize] as char } else { '=' });
         }
@@ -200,7 +250,12 @@ impl Outcome {
         if ok { &self.accepted } else { &self.rejected }.fetch_add(1, Ordering::Relaxed);
     }
     pub fn summary(&self) -> String {
-        format!("{} cases: {} accepted, {} rejected with an error, 0 panics, 0 hangs", self.cases.load(Ordering::Relaxed), self.accepted.load(Ordering::Relaxed), self.rejected.load(Ordering::Relaxed))
+        format!(
+            "{} cases: {} accepted, {} rejected with an error, 0 panics, 0 hangs",
+            self.cases.load(Ordering::Relaxed),
+            self.accepted.load(Ordering::Relaxed),
+            self.rejected.load(Ordering::Relaxed)
+        )
     }
 }
 
@@ -213,16 +268,28 @@ fn scratch(name: &str) -> PathBuf {
 /// What every loaded scene must survive: the os-htex plan (bake, pool, graph) and the CPU
 /// reference at 8×8, 1 spp, with finite pixels.
 fn exercise(scene: &Scene) -> Result<(), TestCaseError> {
-    let options = RenderOptions { width: 16, height: 16, ..RenderOptions::for_scene(scene, Method::OsHtex) };
+    let options =
+        RenderOptions { width: 16, height: 16, ..RenderOptions::for_scene(scene, Method::OsHtex) };
     if let Ok(plan) = RenderPlan::new(scene, &options) {
         let _ = plan.compile();
     }
-    let image = render_path(scene, &PathSettings { width: 8, height: 8, spp: 1, bounces: 2, seed: 1, frame: 1 }, |_, _| {});
-    prop_assert!(image.iter().all(|p| p.iter().all(|c| c.is_finite())), "non-finite reference pixel");
+    let image = render_path(
+        scene,
+        &PathSettings { width: 8, height: 8, spp: 1, bounces: 2, seed: 1, frame: 1 },
+        |_, _| {},
+    );
+    prop_assert!(
+        image.iter().all(|p| p.iter().all(|c| c.is_finite())),
+        "non-finite reference pixel"
+    );
     Ok(())
 }
 
-fn timed(what: &str, f: impl FnOnce() -> Result<bool, TestCaseError>, outcome: &Outcome) -> Result<(), TestCaseError> {
+fn timed(
+    what: &str,
+    f: impl FnOnce() -> Result<bool, TestCaseError>,
+    outcome: &Outcome,
+) -> Result<(), TestCaseError> {
     let t = Instant::now();
     let ok = f()?;
     prop_assert!(t.elapsed() < HANG, "{what}: one case took {:?}", t.elapsed());
@@ -248,19 +315,57 @@ pub fn obj(cases: u32) -> Outcome {
     let path = scratch("case.obj");
     runner(cases)
         .run(&edits(), |e| {
-            timed("obj", || {
-                std::fs::write(&path, apply(OBJ_SEED.as_bytes(), &e)).unwrap();
-                let Ok((meshes, materials, textures)) = load_obj(&path) else { return Ok(false) };
-                let instances = (0..meshes.len() as u32).map(|m| Instance { mesh: m, transform: glam::Mat4::IDENTITY, texel_density: None }).collect();
-                let scene = Scene { name: "case".into(), meshes, materials, textures, instances, ..Default::default() };
-                if let Ok(baked) = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { virtual_extent: 2048, ..Default::default() }, DensityRule::PerObject, |_, _, _| {}) {
-                    let again = BakedLayout::from_bytes(&baked.to_bytes(), Path::new("case.htexl")).map_err(|e| TestCaseError::fail(e.to_string()))?;
-                    prop_assert!(again == baked && again.check_scene(&scene).is_ok());
-                }
-                let image = render_path(&scene, &PathSettings { width: 8, height: 8, spp: 1, bounces: 1, seed: 1, frame: 0 }, |_, _| {});
-                prop_assert!(image.iter().all(|p| p.iter().all(|c| c.is_finite())));
-                Ok(true)
-            }, &outcome)
+            timed(
+                "obj",
+                || {
+                    std::fs::write(&path, apply(OBJ_SEED.as_bytes(), &e)).unwrap();
+                    let Ok((meshes, materials, textures)) = load_obj(&path) else {
+                        return Ok(false);
+                    };
+                    let instances = (0..meshes.len() as u32)
+                        .map(|m| Instance {
+                            mesh: m,
+                            transform: glam::Mat4::IDENTITY,
+                            texel_density: None,
+                        })
+                        .collect();
+                    let scene = Scene {
+                        name: "case".into(),
+                        meshes,
+                        materials,
+                        textures,
+                        instances,
+                        ..Default::default()
+                    };
+                    if let Ok(baked) = bake_scene(
+                        &scene,
+                        &MeshOptions::default(),
+                        &AtlasConfig { virtual_extent: 2048, ..Default::default() },
+                        DensityRule::PerObject,
+                        |_, _, _| {},
+                    ) {
+                        let again =
+                            BakedLayout::from_bytes(&baked.to_bytes(), Path::new("case.htexl"))
+                                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                        prop_assert!(again == baked && again.check_scene(&scene).is_ok());
+                    }
+                    let image = render_path(
+                        &scene,
+                        &PathSettings {
+                            width: 8,
+                            height: 8,
+                            spp: 1,
+                            bounces: 1,
+                            seed: 1,
+                            frame: 0,
+                        },
+                        |_, _| {},
+                    );
+                    prop_assert!(image.iter().all(|p| p.iter().all(|c| c.is_finite())));
+                    Ok(true)
+                },
+                &outcome,
+            )
         })
         .unwrap();
     outcome
@@ -280,12 +385,16 @@ fn loaded_scene(cases: u32, file: &str, seed: &str) -> Outcome {
     let path = scratch(file);
     runner(cases)
         .run(&edits(), |e| {
-            timed(file, || {
-                std::fs::write(&path, apply(seed.as_bytes(), &e)).unwrap();
-                let Ok(scene) = Scene::load(&path) else { return Ok(false) };
-                exercise(&scene)?;
-                Ok(true)
-            }, &outcome)
+            timed(
+                file,
+                || {
+                    std::fs::write(&path, apply(seed.as_bytes(), &e)).unwrap();
+                    let Ok(scene) = Scene::load(&path) else { return Ok(false) };
+                    exercise(&scene)?;
+                    Ok(true)
+                },
+                &outcome,
+            )
         })
         .unwrap();
     outcome
@@ -310,23 +419,40 @@ pub fn layout(cases: u32) -> Outcome {
     let seed_path = scratch("seed.toml");
     std::fs::write(&seed_path, SCENE_SEED).unwrap();
     let scene = Scene::load(&seed_path).unwrap();
-    let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { virtual_extent: 1024, ..Default::default() }, DensityRule::PerObject, |_, _, _| {}).unwrap();
+    let baked = bake_scene(
+        &scene,
+        &MeshOptions::default(),
+        &AtlasConfig { virtual_extent: 1024, ..Default::default() },
+        DensityRule::PerObject,
+        |_, _, _| {},
+    )
+    .unwrap();
     let bytes = baked.to_bytes();
     runner(cases)
         .run(&edits(), |e| {
-            timed("layout", || {
-                let file = reseal(&bytes, &e);
-                let Ok(layout) = BakedLayout::from_bytes(&file, Path::new("case.htexl")) else { return Ok(false) };
-                if layout.check_scene(&scene).is_err() {
-                    return Ok(false);
-                }
-                let mut options = RenderOptions { width: 16, height: 16, ..RenderOptions::for_scene(&scene, Method::OsHtex) };
-                options.os_htex.layout = Some(layout);
-                if let Ok(plan) = RenderPlan::new(&scene, &options) {
-                    let _ = plan.compile();
-                }
-                Ok(true)
-            }, &outcome)
+            timed(
+                "layout",
+                || {
+                    let file = reseal(&bytes, &e);
+                    let Ok(layout) = BakedLayout::from_bytes(&file, Path::new("case.htexl")) else {
+                        return Ok(false);
+                    };
+                    if layout.check_scene(&scene).is_err() {
+                        return Ok(false);
+                    }
+                    let mut options = RenderOptions {
+                        width: 16,
+                        height: 16,
+                        ..RenderOptions::for_scene(&scene, Method::OsHtex)
+                    };
+                    options.os_htex.layout = Some(layout);
+                    if let Ok(plan) = RenderPlan::new(&scene, &options) {
+                        let _ = plan.compile();
+                    }
+                    Ok(true)
+                },
+                &outcome,
+            )
         })
         .unwrap();
     outcome
@@ -340,24 +466,47 @@ pub fn uv_layout(cases: u32) -> Outcome {
     let seed_path = scratch("seed-uv.toml");
     std::fs::write(&seed_path, SCENE_SEED).unwrap();
     let scene = Scene::load(&seed_path).unwrap();
-    let baked = bake_scene(&scene, &MeshOptions::default(), &AtlasConfig { virtual_extent: 1024, ..Default::default() }, DensityRule::PerObject, |_, _, _| {}).unwrap();
-    let uv = UvLayout::build(&scene, &baked, &UvLayoutOptions { virtual_extent: 1024, ..Default::default() }, |_, _| {}).unwrap();
+    let baked = bake_scene(
+        &scene,
+        &MeshOptions::default(),
+        &AtlasConfig { virtual_extent: 1024, ..Default::default() },
+        DensityRule::PerObject,
+        |_, _, _| {},
+    )
+    .unwrap();
+    let uv = UvLayout::build(
+        &scene,
+        &baked,
+        &UvLayoutOptions { virtual_extent: 1024, ..Default::default() },
+        |_, _| {},
+    )
+    .unwrap();
     let bytes = uv.to_bytes();
     runner(cases)
         .run(&edits(), |e| {
-            timed("uv layout", || {
-                let file = reseal(&bytes, &e);
-                let Ok(layout) = UvLayout::from_bytes(&file, Path::new("case.uvl")) else { return Ok(false) };
-                if layout.check_scene(&scene).is_err() {
-                    return Ok(false);
-                }
-                let mut options = RenderOptions { width: 16, height: 16, ..RenderOptions::for_scene(&scene, Method::OsUv) };
-                options.os_uv.layout = Some(layout);
-                if let Ok(plan) = RenderPlan::new(&scene, &options) {
-                    let _ = plan.compile();
-                }
-                Ok(true)
-            }, &outcome)
+            timed(
+                "uv layout",
+                || {
+                    let file = reseal(&bytes, &e);
+                    let Ok(layout) = UvLayout::from_bytes(&file, Path::new("case.uvl")) else {
+                        return Ok(false);
+                    };
+                    if layout.check_scene(&scene).is_err() {
+                        return Ok(false);
+                    }
+                    let mut options = RenderOptions {
+                        width: 16,
+                        height: 16,
+                        ..RenderOptions::for_scene(&scene, Method::OsUv)
+                    };
+                    options.os_uv.layout = Some(layout);
+                    if let Ok(plan) = RenderPlan::new(&scene, &options) {
+                        let _ = plan.compile();
+                    }
+                    Ok(true)
+                },
+                &outcome,
+            )
         })
         .unwrap();
     outcome

@@ -29,14 +29,23 @@ pub fn bake(args: &BakeArgs) -> Result<()> {
     if !folder {
         return bake_one(args, &args.inputs[0], &args.out);
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let ext = if args.param == crate::Param::Uv { "uvl" } else { "htexl" };
     let mut names: Vec<String> = Vec::new();
     for input in &args.inputs {
-        let stem = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "layout".into());
-        anyhow::ensure!(!names.contains(&stem), "{}: a second input named `{stem}` would overwrite the first's layout", input.display());
+        let stem = input
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "layout".into());
+        anyhow::ensure!(
+            !names.contains(&stem),
+            "{}: a second input named `{stem}` would overwrite the first's layout",
+            input.display()
+        );
         names.push(stem.clone());
-        bake_one(args, input, &args.out.join(format!("{stem}.{ext}"))).with_context(|| format!("baking {}", input.display()))?;
+        bake_one(args, input, &args.out.join(format!("{stem}.{ext}")))
+            .with_context(|| format!("baking {}", input.display()))?;
     }
     Ok(())
 }
@@ -46,7 +55,12 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
     let t0 = Instant::now();
     let scene = load_input(input)?;
     let t_load = t0.elapsed().as_secs_f64();
-    let settings = BakeSettings { virtual_extent: args.extent, texel_density: args.density, max_quad_resolution: args.max_res, weld_tolerance: args.weld };
+    let settings = BakeSettings {
+        virtual_extent: args.extent,
+        texel_density: args.density,
+        max_quad_resolution: args.max_res,
+        weld_tolerance: args.weld,
+    };
     let density = densities(&scene, &settings.atlas_config(), settings.density_rule());
     let total_tris = scene.triangle_count();
     let bar = crate::progress(scene.instances.len() as u64, "bake");
@@ -85,9 +99,19 @@ fn bake_one(args: &BakeArgs, input: &Path, out: &Path) -> Result<()> {
 }
 
 /// `shadel bake --param uv`: UV atlases at the texel density of the Htex layout just baked.
-fn bake_uv(args: &BakeArgs, input: &Path, scene: &Scene, htex: &BakedLayout, t0: Instant) -> Result<()> {
+fn bake_uv(
+    args: &BakeArgs,
+    input: &Path,
+    scene: &Scene,
+    htex: &BakedLayout,
+    t0: Instant,
+) -> Result<()> {
     anyhow::ensure!(!args.verify, "--verify checks Htex seams; it does not apply to --param uv");
-    let options = UvLayoutOptions { source: args.uv_source, gutter: args.gutter, virtual_extent: args.extent };
+    let options = UvLayoutOptions {
+        source: args.uv_source,
+        gutter: args.gutter,
+        virtual_extent: args.extent,
+    };
     let bar = crate::progress(scene.instances.len() as u64, "unwrap");
     let layout = UvLayout::build(scene, htex, &options, |done, _| {
         bar.set_position(done as u64);
@@ -130,7 +154,13 @@ fn print_uv_object(o: &UvObject) -> Result<()> {
 /// `shadel inspect` on a UV layout file.
 fn inspect_uv(path: &Path) -> Result<()> {
     let layout = UvLayout::load(path)?;
-    outln!("{}: UV layout, {} objects, virtual extent {2}×{2} texels, gutter {3}", path.display(), layout.objects.len(), layout.extent, layout.gutter)?;
+    outln!(
+        "{}: UV layout, {} objects, virtual extent {2}×{2} texels, gutter {3}",
+        path.display(),
+        layout.objects.len(),
+        layout.extent,
+        layout.gutter
+    )?;
     for o in &layout.objects {
         print_uv_object(o)?;
     }
@@ -166,20 +196,36 @@ fn verify(baked: &BakedLayout) -> Result<()> {
 
 pub fn inspect(path: &Path, png: Option<&Path>) -> Result<()> {
     let mut magic = [0u8; 8];
-    if std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic)).is_ok() && magic == shadel_engine::os_uv::layout::MAGIC {
+    if std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
+        .is_ok()
+        && magic == shadel_engine::os_uv::layout::MAGIC
+    {
         anyhow::ensure!(png.is_none(), "--png draws Htex layouts only");
         return inspect_uv(path);
     }
     let baked = BakedLayout::load(path)?;
     let c = &baked.atlas.config;
     outln!("{}: {} objects", path.display(), baked.objects.len())?;
-    outln!("virtual extent: {0}×{0} texels ({1}×{1} shadels), used height {2}", c.virtual_extent, c.virtual_extent / 8, baked.atlas.used_height)?;
-    outln!("texel density: {} per unit, quad resolution {}..={}", c.texel_density, c.min_quad_resolution, c.max_quad_resolution)?;
+    outln!(
+        "virtual extent: {0}×{0} texels ({1}×{1} shadels), used height {2}",
+        c.virtual_extent,
+        c.virtual_extent / 8,
+        baked.atlas.used_height
+    )?;
+    outln!(
+        "texel density: {} per unit, quad resolution {}..={}",
+        c.texel_density,
+        c.min_quad_resolution,
+        c.max_quad_resolution
+    )?;
     outln!("packing efficiency: {:.1} %", 100.0 * baked.atlas.packing_efficiency)?;
     let mut resident_texels = 0u64;
     for o in &baked.objects {
         let l = &o.layout;
-        let texels: u64 = (0..l.levels).map(|lv| (l.cols * l.rows) as u64 * (l.resolution(lv) as u64).pow(2)).sum();
+        let texels: u64 = (0..l.levels)
+            .map(|lv| (l.cols * l.rows) as u64 * (l.resolution(lv) as u64).pow(2))
+            .sum();
         resident_texels += texels;
         outln!(
             "  `{}`: {} faces, {} quads ({}×{}), quad resolution {}, levels {}, level-0 rectangle at {:?}, {} texels",
@@ -204,7 +250,10 @@ fn draw_atlas(baked: &BakedLayout, path: &Path) -> Result<()> {
     let extent = baked
         .objects
         .iter()
-        .flat_map(|o| (0..o.layout.levels).map(|l| o.layout.level_origin[l as usize][0] + o.layout.level_size(l)[0]))
+        .flat_map(|o| {
+            (0..o.layout.levels)
+                .map(|l| o.layout.level_origin[l as usize][0] + o.layout.level_size(l)[0])
+        })
         .max()
         .unwrap_or(8)
         .max(8);
@@ -220,9 +269,13 @@ fn draw_atlas(baked: &BakedLayout, path: &Path) -> Result<()> {
                 let [x0, y0] = l.texel_address(level, e, 0, 0);
                 let hash = (k as u32).wrapping_mul(2654435761) ^ e.wrapping_mul(40503);
                 let shade = 1.0 - 0.5 * level as f32 / l.levels.max(1) as f32;
-                let rgb = [hash & 255, (hash >> 8) & 255, (hash >> 16) & 255].map(|c| ((80 + c % 176) as f32 * shade) as u8);
+                let rgb = [hash & 255, (hash >> 8) & 255, (hash >> 16) & 255]
+                    .map(|c| ((80 + c % 176) as f32 * shade) as u8);
                 let (px0, py0) = ((x0 as f64 / scale) as u32, (y0 as f64 / scale) as u32);
-                let (px1, py1) = (((x0 + r) as f64 / scale).ceil() as u32, ((y0 + r) as f64 / scale).ceil() as u32);
+                let (px1, py1) = (
+                    ((x0 + r) as f64 / scale).ceil() as u32,
+                    ((y0 + r) as f64 / scale).ceil() as u32,
+                );
                 for y in py0..py1.min(h) {
                     for x in px0..px1.min(w) {
                         img.put_pixel(x, y, image::Rgb(rgb));
@@ -232,6 +285,7 @@ fn draw_atlas(baked: &BakedLayout, path: &Path) -> Result<()> {
         }
     }
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding the atlas PNG")?;
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .context("encoding the atlas PNG")?;
     crate::write_atomic(path, &bytes)
 }

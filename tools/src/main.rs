@@ -34,7 +34,11 @@ use shadel_engine::scene::Scene;
 use shadel_engine::visibility::{VisHit, VisibilityPass};
 
 #[derive(Parser)]
-#[command(name = "shadel", version, about = "Object-space shading on a virtualized per-halfedge texture")]
+#[command(
+    name = "shadel",
+    version,
+    about = "Object-space shading on a virtualized per-halfedge texture"
+)]
 struct Cli {
     /// Turn on Vulkan validation (also SHADEL_VALIDATION=1).
     #[arg(long, global = true)]
@@ -222,11 +226,19 @@ fn run(cli: Cli) -> Result<()> {
         Command::Info => info(),
         Command::Bake(args) => bake::bake(&args),
         Command::Inspect { layout, png } => bake::inspect(&layout, png.as_deref()),
-        Command::Graph { scene, method, dot, json: _, flags } => render::graph(&scene, method, dot, &flags),
-        Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => render::reference(&scene, spp, bounces, size, seed, &out, no_cache),
+        Command::Graph { scene, method, dot, json: _, flags } => {
+            render::graph(&scene, method, dot, &flags)
+        }
+        Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
+            render::reference(&scene, spp, bounces, size, seed, &out, no_cache)
+        }
         Command::Bench { suite, quick, out } => bench(&config, &suite, quick, &out),
         Command::View { scene, method, size, window, frames, screenshot, at } => {
-            let (w, h) = window.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?))).filter(|&(w, h): &(u32, u32)| w > 0 && h > 0).with_context(|| format!("--window {window:?}: expected WxH, e.g. 1280x720"))?;
+            let (w, h) = window
+                .split_once('x')
+                .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+                .filter(|&(w, h): &(u32, u32)| w > 0 && h > 0)
+                .with_context(|| format!("--window {window:?}: expected WxH, e.g. 1280x720"))?;
             let mut o = shadel_viewer::ViewOptions::new(scene);
             o.method = method;
             o.size = size;
@@ -246,7 +258,9 @@ fn run(cli: Cli) -> Result<()> {
 
 /// `FRAME:KEY=VALUE` of `shadel view --at`.
 fn parse_at(s: &str) -> Result<(u32, shadel_viewer::state::Action), String> {
-    let (frame, action) = s.split_once(':').ok_or_else(|| format!("{s:?}: expected FRAME:KEY=VALUE, e.g. 2:method=ss-restir"))?;
+    let (frame, action) = s
+        .split_once(':')
+        .ok_or_else(|| format!("{s:?}: expected FRAME:KEY=VALUE, e.g. 2:method=ss-restir"))?;
     let frame = frame.parse().map_err(|_| format!("{s:?}: `{frame}` is not a frame number"))?;
     Ok((frame, action.parse()?))
 }
@@ -256,7 +270,8 @@ fn bench(config: &GpuConfig, suite_path: &Path, quick: bool, out: &Path) -> Resu
     let t0 = Instant::now();
     let suite = shadel_bench::suite::Suite::load(suite_path, quick)?;
     let ctx = GpuContext::new(config)?;
-    let dir = shadel_engine::atomic_file::OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
+    let dir = shadel_engine::atomic_file::OutputDir::new(out)
+        .with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     let bar = progress(1, "bench");
     let results = shadel_bench::run::run_suite(&ctx, &suite, &mut |done, total, what| {
         bar.set_length(total);
@@ -267,7 +282,11 @@ fn bench(config: &GpuConfig, suite_path: &Path, quick: bool, out: &Path) -> Resu
     shadel_bench::report::write(&dir.file(""), &suite, &results, &ctx.report().name)?;
     ctx.canary().check()?;
     dir.commit(&[]).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
-    errln!("shadel: wrote {}/{{results.csv, report.md, plots, strips, EXRs}} in {:.0} s", out.display(), t0.elapsed().as_secs_f64());
+    errln!(
+        "shadel: wrote {}/{{results.csv, report.md, plots, strips, EXRs}} in {:.0} s",
+        out.display(),
+        t0.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 
@@ -285,8 +304,18 @@ fn info() -> Result<()> {
         outln!("  driver: {}", d.driver)?;
         outln!("  vulkan: {a}.{b}.{c}")?;
         outln!("  ray_query: {}", if d.ray_query { "yes" } else { "no" })?;
-        outln!("  acceleration_structure: {}", if d.acceleration_structure { "yes" } else { "no" })?;
-        outln!("  qualifies: {}", if d.qualifies() { "yes".to_string() } else { format!("no (lacks {})", d.missing.join(", ")) })?;
+        outln!(
+            "  acceleration_structure: {}",
+            if d.acceleration_structure { "yes" } else { "no" }
+        )?;
+        outln!(
+            "  qualifies: {}",
+            if d.qualifies() {
+                "yes".to_string()
+            } else {
+                format!("no (lacks {})", d.missing.join(", "))
+            }
+        )?;
         outln!("  max_compute_workgroup_count: {:?}", l.max_compute_workgroup_count)?;
         outln!("  max_compute_workgroup_invocations: {}", l.max_compute_workgroup_invocations)?;
         outln!("  max_compute_shared_memory: {} B", l.max_compute_shared_memory)?;
@@ -295,7 +324,11 @@ fn info() -> Result<()> {
         outln!("  timestamp_period: {} ns", l.timestamp_period_ns)?;
         outln!("  max_instance_count: {}", l.max_instance_count)?;
         outln!("  max_primitive_count: {}", l.max_primitive_count)?;
-        outln!("  device_local_memory: {:.0} MiB (host-visible: {})", mib(l.device_local_bytes), l.host_visible_device_local)?;
+        outln!(
+            "  device_local_memory: {:.0} MiB (host-visible: {})",
+            mib(l.device_local_bytes),
+            l.host_visible_device_local
+        )?;
     }
     Ok(())
 }
@@ -303,8 +336,14 @@ fn info() -> Result<()> {
 /// A progress bar on stderr for `len` steps of long work; indicatif draws nothing (and writes no
 /// escape codes) when stderr is not a terminal, such as a log file.
 pub(crate) fn progress(len: u64, what: &'static str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::with_draw_target(Some(len), indicatif::ProgressDrawTarget::stderr());
-    let style = indicatif::ProgressStyle::with_template("[{prefix}] {bar:30} {pos}/{len} {msg} ({elapsed}, about {eta} left)").expect("a valid template");
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    let style = indicatif::ProgressStyle::with_template(
+        "[{prefix}] {bar:30} {pos}/{len} {msg} ({elapsed}, about {eta} left)",
+    )
+    .expect("a valid template");
     bar.set_style(style);
     bar.set_prefix(what);
     bar
@@ -312,12 +351,21 @@ pub(crate) fn progress(len: u64, what: &'static str) -> indicatif::ProgressBar {
 
 /// Every file `shadel render` may write into its `--out` folder: a run removes those of an
 /// earlier run that it does not write itself, so the folder always describes one run.
-pub(crate) const OUTPUT_FILES: &[&str] = &["frame.exr", "frame.png", "accum.exr", "accum.png", "stats.json", "visibility.png", "seam.png"];
+pub(crate) const OUTPUT_FILES: &[&str] = &[
+    "frame.exr",
+    "frame.png",
+    "accum.exr",
+    "accum.png",
+    "stats.json",
+    "visibility.png",
+    "seam.png",
+];
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so a failure never leaves a
 /// half-written output.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    shadel_engine::atomic_file::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    shadel_engine::atomic_file::write(path, bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn render(config: &GpuConfig, scene_path: &Path, size: Option<[u32; 2]>, out: &Path) -> Result<()> {
@@ -333,9 +381,15 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<[u32; 2]>, out: &P
         inst.transform = t;
     }
     let (w, h) = (scene.settings.width, scene.settings.height);
-    let dir = shadel_engine::atomic_file::OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
+    let dir = shadel_engine::atomic_file::OutputDir::new(out)
+        .with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     let ctx = GpuContext::new(config)?;
-    errln!("shadel: {} on {} ({} triangles, {w}x{h})", scene.name, ctx.report().name, scene.triangle_count());
+    errln!(
+        "shadel: {} on {} ({} triangles, {w}x{h})",
+        scene.name,
+        ctx.report().name,
+        scene.triangle_count()
+    );
 
     let t_build = Instant::now();
     let gpu_scene = GpuScene::build(&ctx, &scene, TriangleOrder::Morton)?;
@@ -363,7 +417,8 @@ fn render(config: &GpuConfig, scene_path: &Path, size: Option<[u32; 2]>, out: &P
     });
     write_atomic(&dir.file("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
     ctx.canary().check()?;
-    dir.commit(OUTPUT_FILES).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
+    dir.commit(OUTPUT_FILES)
+        .with_context(|| format!("cannot move the outputs into {}", out.display()))?;
     errln!(
         "shadel: wrote {}/visibility.png and stats.json (visibility {:.2} ms GPU, {covered} of {} pixels covered)",
         out.display(),
@@ -382,10 +437,15 @@ fn normals_png(scene: &Scene, hits: &[VisHit], w: u32, h: u32) -> Result<Vec<u8>
         }
         let inst = &scene.instances[hit.instance as usize];
         let mesh = &scene.meshes[inst.mesh as usize];
-        let [a, b, c] = mesh.triangles[hit.triangle as usize].map(|v| inst.transform.transform_point3(mesh.positions[v as usize]));
+        let [a, b, c] = mesh.triangles[hit.triangle as usize]
+            .map(|v| inst.transform.transform_point3(mesh.positions[v as usize]));
         let n = (b - a).cross(c - a).normalize_or_zero();
         let rgb = (n * 0.5 + 0.5).clamp(glam::Vec3::ZERO, glam::Vec3::ONE) * 255.0;
-        img.put_pixel(i as u32 % w, i as u32 / w, image::Rgb([rgb.x as u8, rgb.y as u8, rgb.z as u8]));
+        img.put_pixel(
+            i as u32 % w,
+            i as u32 / w,
+            image::Rgb([rgb.x as u8, rgb.y as u8, rgb.z as u8]),
+        );
     }
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;

@@ -25,7 +25,8 @@ pub enum RenderMethod {
 
 /// `--method`: `visibility` or an engine method's name (`os-htex`, `ss-restir`, `pt`, `os-uv`).
 pub fn method_parser() -> impl clap::builder::TypedValueParser<Value = RenderMethod> {
-    let names: Vec<&'static str> = std::iter::once("visibility").chain(EngineMethod::ALL.map(|m| m.name())).collect();
+    let names: Vec<&'static str> =
+        std::iter::once("visibility").chain(EngineMethod::ALL.map(|m| m.name())).collect();
     clap::builder::PossibleValuesParser::new(names).map(|s| match s.as_str() {
         "visibility" => RenderMethod::Visibility,
         m => RenderMethod::Frame(m.parse().expect("a listed method")),
@@ -33,14 +34,24 @@ pub fn method_parser() -> impl clap::builder::TypedValueParser<Value = RenderMet
 }
 
 /// The render options for `scene` and `method`: the scene's own settings, then the flags.
-pub fn options(scene: &Scene, method: EngineMethod, flags: &RenderOverrides) -> Result<RenderOptions> {
+pub fn options(
+    scene: &Scene,
+    method: EngineMethod,
+    flags: &RenderOverrides,
+) -> Result<RenderOptions> {
     let mut o = RenderOptions::for_scene(scene, method);
     flags.apply(&mut o)?;
     Ok(o)
 }
 
 /// frame.exr/png (the last frame) and accum.exr/png (the mean).
-fn write_frames(out: &OutputDir, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32; 4]]) -> Result<()> {
+fn write_frames(
+    out: &OutputDir,
+    w: u32,
+    h: u32,
+    last: &[[f32; 4]],
+    mean: &[[f32; 4]],
+) -> Result<()> {
     write_exr(&out.file("frame.exr"), w, h, last)?;
     write_png(&out.file("frame.png"), w, h, last)?;
     write_exr(&out.file("accum.exr"), w, h, mean)?;
@@ -48,18 +59,39 @@ fn write_frames(out: &OutputDir, w: u32, h: u32, last: &[[f32; 4]], mean: &[[f32
 }
 
 /// `shadel reference`: the CPU path-traced ground truth, with a progress bar and a cache.
-pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option<[u32; 2]>, seed: u32, out: &Path, no_cache: bool) -> Result<()> {
+pub fn reference(
+    scene_path: &Path,
+    spp: u32,
+    bounces: Option<u32>,
+    size: Option<[u32; 2]>,
+    seed: u32,
+    out: &Path,
+    no_cache: bool,
+) -> Result<()> {
     use shadel_engine::reference::PathSettings;
     let scene = Scene::load(scene_path)?;
     let [width, height] = size.unwrap_or([scene.settings.width, scene.settings.height]);
-    let settings = PathSettings { width, height, spp: spp.max(1), bounces: bounces.unwrap_or(scene.settings.bounces), seed, frame: 0 };
+    let settings = PathSettings {
+        width,
+        height,
+        spp: spp.max(1),
+        bounces: bounces.unwrap_or(scene.settings.bounces),
+        seed,
+        frame: 0,
+    };
     if !out.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
-        anyhow::bail!("-o {}: the reference is written as EXR (and a PNG beside it); name the output *.exr", out.display());
+        anyhow::bail!(
+            "-o {}: the reference is written as EXR (and a PNG beside it); name the output *.exr",
+            out.display()
+        );
     }
     let t0 = Instant::now();
     let bar = crate::progress(height as u64, "reference");
     bar.set_message("rows");
-    let (image, cached) = shadel_bench::run::reference(&scene, &settings, !no_cache, &|done, _| bar.set_position(done as u64))?;
+    let (image, cached) =
+        shadel_bench::run::reference(&scene, &settings, !no_cache, &|done, _| {
+            bar.set_position(done as u64)
+        })?;
     bar.finish_and_clear();
     write_exr(out, width, height, &image)?;
     write_png(&out.with_extension("png"), width, height, &image)?;
@@ -78,14 +110,21 @@ pub fn reference(scene_path: &Path, spp: u32, bounces: Option<u32>, size: Option
 }
 
 /// `shadel render --method os-htex|pt`: frames, the accumulated mean, images and stats.
-pub fn render(config: &GpuConfig, scene_path: &Path, method: EngineMethod, flags: &RenderOverrides, out: &Path) -> Result<()> {
+pub fn render(
+    config: &GpuConfig,
+    scene_path: &Path,
+    method: EngineMethod,
+    flags: &RenderOverrides,
+    out: &Path,
+) -> Result<()> {
     let t0 = Instant::now();
     let scene = Scene::load(scene_path)?;
     let options = options(&scene, method, flags)?;
     let ctx = GpuContext::new(config)?;
     let mut r = Renderer::new(&ctx, &scene, &options)?;
     let (w, h, frames) = (options.width, options.height, options.frames);
-    let dir = OutputDir::new(out).with_context(|| format!("cannot prepare output folder {}", out.display()))?;
+    let dir = OutputDir::new(out)
+        .with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     errln!(
         "shadel: {} on {} ({}, {} triangles, {w}x{h}, {frames} frames, {} bounces)",
         scene.name,
@@ -107,7 +146,8 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: EngineMethod, flags
     if method == EngineMethod::OsUv {
         // The seam mask of the last frame: white where the gather's footprint touches a chart boundary.
         let seam: Vec<u32> = r.read_output(shadel_engine::os_htex::SEAM_MASK)?;
-        let px: Vec<[f32; 4]> = seam.iter().map(|&s| if s != 0 { [1.0; 4] } else { [0.0, 0.0, 0.0, 1.0] }).collect();
+        let px: Vec<[f32; 4]> =
+            seam.iter().map(|&s| if s != 0 { [1.0; 4] } else { [0.0, 0.0, 0.0, 1.0] }).collect();
         write_png(&dir.file("seam.png"), w, h, &px)?;
     }
     let mut stats = log.stats_json(&r);
@@ -117,7 +157,8 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: EngineMethod, flags
     m.insert("wall_ms".into(), serde_json::json!(t0.elapsed().as_secs_f64() * 1e3));
     crate::write_atomic(&dir.file("stats.json"), serde_json::to_string_pretty(&stats)?.as_bytes())?;
     ctx.canary().check()?;
-    dir.commit(crate::OUTPUT_FILES).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
+    dir.commit(crate::OUTPUT_FILES)
+        .with_context(|| format!("cannot move the outputs into {}", out.display()))?;
     let steady = match log.frame_ms_mean() {
         Some(ms) => format!("{ms:.1} ms GPU per steady frame over {} frames", log.steady_frames()),
         None => "no steady frame (raise --frames above --warmup)".into(),
@@ -132,7 +173,12 @@ pub fn render(config: &GpuConfig, scene_path: &Path, method: EngineMethod, flags
 
 /// `shadel graph`: the compiled frame graph of a scene and method, without a GPU, from the same
 /// options `render` would use.
-pub fn graph(scene_path: &Path, method: EngineMethod, dot: bool, flags: &RenderOverrides) -> Result<()> {
+pub fn graph(
+    scene_path: &Path,
+    method: EngineMethod,
+    dot: bool,
+    flags: &RenderOverrides,
+) -> Result<()> {
     use std::io::Write;
     let scene = Scene::load(scene_path)?;
     let plan = RenderPlan::new(&scene, &options(&scene, method, flags)?)?;

@@ -44,7 +44,8 @@ fn report(png: &Path) -> serde_json::Value {
 }
 
 fn region(r: &serde_json::Value, key: &str) -> [u32; 4] {
-    let v: Vec<u32> = r[key].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as u32).collect();
+    let v: Vec<u32> =
+        r[key].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as u32).collect();
     [v[0], v[1], v[2], v[3]]
 }
 
@@ -55,19 +56,37 @@ fn viewer_switches_method_and_view_and_saves_a_screenshot() {
     let shot = dir.join("cornell.png");
     let scene = repo("scenes/cornell.toml");
     let o = under_xvfb(&[
-        "view", scene.to_str().unwrap(), "--size", "64", "--frames", "5",
-        "--at", "1:method=ss-restir", "--at", "2:camera=orbit", "--at", "3:view=disocclusion",
-        "--screenshot", shot.to_str().unwrap(),
+        "view",
+        scene.to_str().unwrap(),
+        "--size",
+        "64",
+        "--frames",
+        "5",
+        "--at",
+        "1:method=ss-restir",
+        "--at",
+        "2:camera=orbit",
+        "--at",
+        "3:view=disocclusion",
+        "--screenshot",
+        shot.to_str().unwrap(),
     ]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "shadel view failed:\n{stderr}");
     assert!(!stderr.contains("validation"), "validation messages:\n{stderr}");
     let r = report(&shot);
-    assert_eq!((r["method"].as_str(), r["view"].as_str(), r["frame"].as_u64()), (Some("ss-restir"), Some("disocclusion"), Some(4)), "{r}");
+    assert_eq!(
+        (r["method"].as_str(), r["view"].as_str(), r["frame"].as_u64()),
+        (Some("ss-restir"), Some("disocclusion"), Some(4)),
+        "{r}"
+    );
     assert!(r["error"].is_null(), "the panel showed an error: {r}");
     assert!(r["rays"].as_u64().unwrap() > 0);
     let img = image::open(&shot).unwrap().to_rgba8();
-    assert_eq!([img.width(), img.height()], [r["size"][0].as_u64().unwrap() as u32, r["size"][1].as_u64().unwrap() as u32]);
+    assert_eq!(
+        [img.width(), img.height()],
+        [r["size"][0].as_u64().unwrap() as u32, r["size"][1].as_u64().unwrap() as u32]
+    );
     let (render, panel) = (region(&r, "render_region"), region(&r, "panel_region"));
     assert!(render[2] <= panel[0], "render region {render:?} overlaps the panel {panel:?}");
     // Non-blank: the render region holds the dimmed Cornell box (walls, light), the panel text
@@ -95,8 +114,16 @@ fn viewer_without_a_display_says_so() {
 
 #[test]
 fn viewer_rejects_bad_script_lines() {
-    for (arg, want) in [("1:method=rtx", "method `rtx`"), ("x:view=mip", "not a frame number"), ("2:view", "KEY=VALUE"), ("2:colour=red", "unknown setting")] {
-        let o = Command::new(env!("CARGO_BIN_EXE_shadel")).args(["view", "scenes/cornell.toml", "--frames", "3", "--at", arg]).output().unwrap();
+    for (arg, want) in [
+        ("1:method=rtx", "method `rtx`"),
+        ("x:view=mip", "not a frame number"),
+        ("2:view", "KEY=VALUE"),
+        ("2:colour=red", "unknown setting"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_shadel"))
+            .args(["view", "scenes/cornell.toml", "--frames", "3", "--at", arg])
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && stderr.contains(want), "--at {arg}: {stderr}");
     }

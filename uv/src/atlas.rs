@@ -27,7 +27,9 @@ use shadel_scene::Mesh;
 /// assert_eq!(UvSource::Unwrap.name(), "unwrap");
 /// assert!("charts".parse::<UvSource>().is_err());
 /// ```
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum UvSource {
     /// The mesh's own UVs when they are valid and non-overlapping (repacked at the atlas'
@@ -56,7 +58,10 @@ impl UvSource {
 impl std::str::FromStr for UvSource {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        UvSource::ALL.into_iter().find(|u| u.name() == s).ok_or_else(|| format!("`{s}`: expected auto, mesh or unwrap"))
+        UvSource::ALL
+            .into_iter()
+            .find(|u| u.name() == s)
+            .ok_or_else(|| format!("`{s}`: expected auto, mesh or unwrap"))
     }
 }
 
@@ -143,11 +148,18 @@ fn barycentric(t: &[Vec2; 3], p: Vec2) -> Option<(f32, f32)> {
 }
 
 /// The texel centres a UV triangle covers (centre inside or on its edges), with barycentrics.
-fn covered_texels(t: &[Vec2; 3], width: u32, height: u32) -> impl Iterator<Item = (u32, u32, f32, f32)> + '_ {
+fn covered_texels(
+    t: &[Vec2; 3],
+    width: u32,
+    height: u32,
+) -> impl Iterator<Item = (u32, u32, f32, f32)> + '_ {
     let lo = t[0].min(t[1]).min(t[2]);
     let hi = t[0].max(t[1]).max(t[2]);
     let (x0, y0) = ((lo.x - 0.5).ceil().max(0.0) as u32, (lo.y - 0.5).ceil().max(0.0) as u32);
-    let (x1, y1) = (((hi.x - 0.5).floor().max(-1.0) + 1.0).min(width as f32) as u32, ((hi.y - 0.5).floor().max(-1.0) + 1.0).min(height as f32) as u32);
+    let (x1, y1) = (
+        ((hi.x - 0.5).floor().max(-1.0) + 1.0).min(width as f32) as u32,
+        ((hi.y - 0.5).floor().max(-1.0) + 1.0).min(height as f32) as u32,
+    );
     (y0..y1).flat_map(move |y| (x0..x1).map(move |x| (x, y))).filter_map(move |(x, y)| {
         let (b1, b2) = barycentric(t, Vec2::new(x as f32 + 0.5, y as f32 + 0.5))?;
         const EPS: f32 = -1e-5;
@@ -164,7 +176,10 @@ fn check_mesh_uvs(mesh: &Mesh) -> Result<(), String> {
     if let Some(i) = mesh.uvs.iter().position(|t| !t.is_finite()) {
         return Err(format!("texture coordinate {i} is not finite"));
     }
-    let (lo, hi) = mesh.uvs.iter().fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(l, h), &t| (l.min(t), h.max(t)));
+    let (lo, hi) = mesh
+        .uvs
+        .iter()
+        .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(l, h), &t| (l.min(t), h.max(t)));
     let size = (hi - lo).max(Vec2::splat(1e-30));
     const R: u32 = 512;
     let mut owner = vec![u32::MAX; (R * R) as usize];
@@ -195,7 +210,10 @@ fn check_mesh_uvs(mesh: &Mesh) -> Result<(), String> {
 pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError> {
     let invalid = |what: String| UvError::Invalid { mesh: mesh.name.clone(), what };
     if !(options.texels_per_unit.is_finite() && options.texels_per_unit > 0.0) {
-        return Err(invalid(format!("texels per unit {} must be positive", options.texels_per_unit)));
+        return Err(invalid(format!(
+            "texels per unit {} must be positive",
+            options.texels_per_unit
+        )));
     }
     if options.gutter > 64 {
         return Err(invalid(format!("gutter {} texels: at most 64", options.gutter)));
@@ -203,7 +221,8 @@ pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError
     let use_mesh_uvs = match options.source {
         UvSource::Unwrap => false,
         UvSource::Mesh => {
-            check_mesh_uvs(mesh).map_err(|what| UvError::BadMeshUvs { mesh: mesh.name.clone(), what })?;
+            check_mesh_uvs(mesh)
+                .map_err(|what| UvError::BadMeshUvs { mesh: mesh.name.clone(), what })?;
             true
         }
         UvSource::Auto => check_mesh_uvs(mesh).is_ok(),
@@ -211,9 +230,15 @@ pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError
     let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
     let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
-    let input = uvunwrap::MeshInput { existing_uvs: use_mesh_uvs.then_some(&uvs[..]), ..uvunwrap::MeshInput::new(&positions, &indices) };
+    let input = uvunwrap::MeshInput {
+        existing_uvs: use_mesh_uvs.then_some(&uvs[..]),
+        ..uvunwrap::MeshInput::new(&positions, &indices)
+    };
     let unwrap_options = uvunwrap::Options {
-        density: uvunwrap::Density::Fixed { texels_per_unit: options.texels_per_unit, page_size: None },
+        density: uvunwrap::Density::Fixed {
+            texels_per_unit: options.texels_per_unit,
+            page_size: None,
+        },
         padding: options.gutter,
         // Charts on whole 4×4 blocks that no other chart shares (as block-compressed lightmaps
         // are packed): at mip levels 1 and 2 no two charts share a texel. Measured on Spot in a
@@ -221,7 +246,8 @@ pub fn parameterize(mesh: &Mesh, options: &UvOptions) -> Result<UvAtlas, UvError
         block_align: true,
         ..Default::default()
     };
-    let atlas = uvunwrap::generate(&[input], &unwrap_options).map_err(|source| UvError::Unwrap { mesh: mesh.name.clone(), source })?;
+    let atlas = uvunwrap::generate(&[input], &unwrap_options)
+        .map_err(|source| UvError::Unwrap { mesh: mesh.name.clone(), source })?;
     let out = &atlas.meshes[0];
     let texel = Vec2::new(atlas.width as f32, atlas.height as f32);
     let mut triangle_uv = Vec::with_capacity(mesh.triangles.len());
@@ -296,7 +322,17 @@ pub fn closest_barycentric(t: &[Vec2; 3], p: Vec2) -> (f32, f32) {
 impl UvAtlas {
     /// An atlas of no triangles (a base for struct updates).
     pub fn empty() -> Self {
-        UvAtlas { width: 1, height: 1, texels_per_unit: 1.0, chart_count: 0, utilization: 0.0, from_mesh_uvs: false, gutter: 0, triangle_uv: Vec::new(), triangle_chart: Vec::new() }
+        UvAtlas {
+            width: 1,
+            height: 1,
+            texels_per_unit: 1.0,
+            chart_count: 0,
+            utilization: 0.0,
+            from_mesh_uvs: false,
+            gutter: 0,
+            triangle_uv: Vec::new(),
+            triangle_chart: Vec::new(),
+        }
     }
 
     /// Levels of the mip chain: halving down to 8 texels along the longer side (one shadel),
@@ -341,7 +377,8 @@ impl UvAtlas {
             }
             if !any {
                 let c = (t[0] + t[1] + t[2]) / 3.0;
-                if c.is_finite() && c.x >= 0.0 && c.y >= 0.0 && (c.x as u32) < w && (c.y as u32) < h {
+                if c.is_finite() && c.x >= 0.0 && c.y >= 0.0 && (c.x as u32) < w && (c.y as u32) < h
+                {
                     let slot = &mut table[(c.y as u32 * w + c.x as u32) as usize];
                     if *slot == TABLE_EMPTY {
                         *slot = k as u32;
@@ -351,7 +388,8 @@ impl UvAtlas {
         }
         // Dilation without a copy per ring: `ring` holds the ring each texel was filled in, and
         // a texel of ring r only takes from texels of earlier rings.
-        let mut ring = table.iter().map(|&e| if e == TABLE_EMPTY { u8::MAX } else { 0 }).collect::<Vec<u8>>();
+        let mut ring =
+            table.iter().map(|&e| if e == TABLE_EMPTY { u8::MAX } else { 0 }).collect::<Vec<u8>>();
         for r in 1..=self.gutter.clamp(1, 200) as u8 {
             for y in 0..h as i32 {
                 for x in 0..w as i32 {
@@ -360,7 +398,9 @@ impl UvAtlas {
                         continue;
                     }
                     let mut best: Option<(i32, u32)> = None;
-                    for (dx, dy) in [(-1i32, 0i32), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)] {
+                    for (dx, dy) in
+                        [(-1i32, 0i32), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
+                    {
                         let (nx, ny) = (x + dx, y + dy);
                         if nx < 0 || ny < 0 || nx >= w as i32 || ny >= h as i32 {
                             continue;
@@ -399,7 +439,11 @@ impl UvAtlas {
     /// shades ([`UvAtlas::surface_table`] decoded).
     pub fn texel_table(&self) -> Vec<Option<TexelSurface>> {
         let w = self.width;
-        self.surface_table(0).iter().enumerate().map(|(i, &e)| self.surface_at(0, i as u32 % w, i as u32 / w, e)).collect()
+        self.surface_table(0)
+            .iter()
+            .enumerate()
+            .map(|(i, &e)| self.surface_at(0, i as u32 % w, i as u32 / w, e))
+            .collect()
     }
 
     /// Where a surface point (triangle, barycentrics) lies in the atlas, in texel units.
@@ -416,13 +460,17 @@ impl UvAtlas {
             if x < 0 || y < 0 || x >= w || y >= h {
                 return None;
             }
-            table[(y * w + x) as usize].filter(|s| !s.gutter).map(|s| self.triangle_chart[s.triangle as usize])
+            table[(y * w + x) as usize]
+                .filter(|s| !s.gutter)
+                .map(|s| self.triangle_chart[s.triangle as usize])
         };
         (0..h)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .map(|(x, y)| match chart(x, y) {
                 None => false,
-                Some(c) => [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dy)| chart(x + dx, y + dy) != Some(c)),
+                Some(c) => [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|&(dx, dy)| chart(x + dx, y + dy) != Some(c)),
             })
             .collect()
     }

@@ -12,12 +12,16 @@ use std::path::Path;
 
 use glam::Vec2;
 
+use crate::atlas::{
+    parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_LEVELS, TABLE_EMPTY, TABLE_GUTTER,
+};
 use shadel_htex::atlas::Skyline;
-use shadel_htex::layout_file::{read_file, seal, source_hash, unseal, write_sealed, LayoutFileError, Reader, Writer};
+use shadel_htex::layout_file::{
+    read_file, seal, source_hash, unseal, write_sealed, LayoutFileError, Reader, Writer,
+};
+use shadel_htex::virtual_texture::{VtGeometry, VtRect, SHADEL};
 use shadel_htex::AtlasConfig;
 use shadel_scene::{Mesh, Scene};
-use crate::atlas::{parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_LEVELS, TABLE_EMPTY, TABLE_GUTTER};
-use shadel_htex::virtual_texture::{VtGeometry, VtRect, SHADEL};
 
 pub const MAGIC: [u8; 8] = *b"SHDLUVAT";
 /// 2: surface tables stored as runs. 3: word-wise checksum and source hash
@@ -53,9 +57,16 @@ impl UvObject {
 
     /// Charts and level-0 texels by kind (one pass over the level-0 table).
     pub fn summary(&self) -> UvSummary {
-        let gutter = self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY && e & TABLE_GUTTER != 0).count() as u64;
+        let gutter =
+            self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY && e & TABLE_GUTTER != 0).count()
+                as u64;
         let filled = self.tables[0].iter().filter(|&&e| e != TABLE_EMPTY).count() as u64;
-        UvSummary { charts: self.atlas.chart_count as u64, page_texels: self.atlas.width as u64 * self.atlas.height as u64, chart_texels: filled - gutter, gutter_texels: gutter }
+        UvSummary {
+            charts: self.atlas.chart_count as u64,
+            page_texels: self.atlas.width as u64 * self.atlas.height as u64,
+            chart_texels: filled - gutter,
+            gutter_texels: gutter,
+        }
     }
 }
 
@@ -84,7 +95,12 @@ impl UvSummary {
 impl std::ops::Add for UvSummary {
     type Output = UvSummary;
     fn add(self, o: UvSummary) -> UvSummary {
-        UvSummary { charts: self.charts + o.charts, page_texels: self.page_texels + o.page_texels, chart_texels: self.chart_texels + o.chart_texels, gutter_texels: self.gutter_texels + o.gutter_texels }
+        UvSummary {
+            charts: self.charts + o.charts,
+            page_texels: self.page_texels + o.page_texels,
+            chart_texels: self.chart_texels + o.chart_texels,
+            gutter_texels: self.gutter_texels + o.gutter_texels,
+        }
     }
 }
 
@@ -109,7 +125,11 @@ pub struct UvLayoutOptions {
 
 impl Default for UvLayoutOptions {
     fn default() -> Self {
-        UvLayoutOptions { source: UvSource::Auto, gutter: 2, virtual_extent: shadel_htex::atlas::DEFAULT_VIRTUAL_EXTENT }
+        UvLayoutOptions {
+            source: UvSource::Auto,
+            gutter: 2,
+            virtual_extent: shadel_htex::atlas::DEFAULT_VIRTUAL_EXTENT,
+        }
     }
 }
 
@@ -138,7 +158,8 @@ fn place(objects: &[&UvAtlas], extent: u32) -> Option<Vec<Vec<[u32; 2]>>> {
     rects.sort_by_key(|&(o, l, w, h)| (std::cmp::Reverse(h), std::cmp::Reverse(w), o, l));
     let side = extent / SHADEL;
     let mut sky = Skyline::new(side);
-    let mut origins: Vec<Vec<[u32; 2]>> = objects.iter().map(|a| vec![[0, 0]; a.levels() as usize]).collect();
+    let mut origins: Vec<Vec<[u32; 2]>> =
+        objects.iter().map(|a| vec![[0, 0]; a.levels() as usize]).collect();
     for &(o, level, w, h) in &rects {
         let (x, y) = sky.place(w, h)?;
         if y + h > side {
@@ -155,10 +176,21 @@ impl UvLayout {
     /// texels per area), then its mip chain and tables, placed in the virtual texture. When the
     /// atlases do not fit, every density is halved together (as the Htex bake does).
     /// `progress(instance, count)` is called before each instance's unwrap.
-    pub fn build(scene: &Scene, htex: &shadel_htex::BakedLayout, options: &UvLayoutOptions, mut progress: impl FnMut(usize, usize)) -> Result<Self, UvLayoutError> {
-        AtlasConfig { virtual_extent: options.virtual_extent, ..Default::default() }.validate().map_err(|e| UvLayoutError::Config(e.to_string()))?;
+    pub fn build(
+        scene: &Scene,
+        htex: &shadel_htex::BakedLayout,
+        options: &UvLayoutOptions,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Self, UvLayoutError> {
+        AtlasConfig { virtual_extent: options.virtual_extent, ..Default::default() }
+            .validate()
+            .map_err(|e| UvLayoutError::Config(e.to_string()))?;
         if htex.objects.len() != scene.instances.len() {
-            return Err(UvLayoutError::Config(format!("the Htex layout has {} objects, the scene {} instances", htex.objects.len(), scene.instances.len())));
+            return Err(UvLayoutError::Config(format!(
+                "the Htex layout has {} objects, the scene {} instances",
+                htex.objects.len(),
+                scene.instances.len()
+            )));
         }
         let extent = options.virtual_extent;
         // Unwrapped in world space (under the instances' transforms), so a non-uniform
@@ -166,9 +198,20 @@ impl UvLayout {
         // over the instance's area.
         let world: Vec<Mesh> = scene.instances.iter().map(|inst| world_mesh(scene, inst)).collect();
         let area: Vec<f64> = world.iter().map(surface_area).collect();
-        let density: Vec<f32> = htex.objects.iter().zip(&area).map(|(b, &a)| crate::atlas::density_matching_htex(b.mesh.edge_count(), 1 << b.layout.quad_log2, a)).collect();
+        let density: Vec<f32> = htex
+            .objects
+            .iter()
+            .zip(&area)
+            .map(|(b, &a)| {
+                crate::atlas::density_matching_htex(b.mesh.edge_count(), 1 << b.layout.quad_log2, a)
+            })
+            .collect();
         // Start at a density whose estimated texels (charts fill ~60 % of a page, mips 4/3) fit.
-        let estimate: f64 = area.iter().zip(&density).map(|(&a, &d)| a * (d as f64).powi(2) / 0.6 * 4.0 / 3.0).sum();
+        let estimate: f64 = area
+            .iter()
+            .zip(&density)
+            .map(|(&a, &d)| a * (d as f64).powi(2) / 0.6 * 4.0 / 3.0)
+            .sum();
         let capacity = extent as f64 * extent as f64;
         let mut shrink = 1u32;
         while estimate / (shrink as f64).powi(2) > capacity && shrink < 1 << 16 {
@@ -176,21 +219,33 @@ impl UvLayout {
         }
         // Instances of one mesh under one linear transform share their atlas and its tables.
         let linear = |k: usize| glam::Mat3::from_mat4(scene.instances[k].transform);
-        let shares: Vec<Option<usize>> = (0..scene.instances.len()).map(|i| (0..i).find(|&j| scene.instances[j].mesh == scene.instances[i].mesh && linear(j) == linear(i))).collect();
+        let shares: Vec<Option<usize>> = (0..scene.instances.len())
+            .map(|i| {
+                (0..i).find(|&j| {
+                    scene.instances[j].mesh == scene.instances[i].mesh && linear(j) == linear(i)
+                })
+            })
+            .collect();
         loop {
             let mut atlases: Vec<UvAtlas> = Vec::with_capacity(scene.instances.len());
             let mut too_big = false;
             for i in 0..scene.instances.len() {
                 progress(i, scene.instances.len());
-                let opts = UvOptions { source: options.source, gutter: options.gutter, texels_per_unit: density[i] / shrink as f32 };
+                let opts = UvOptions {
+                    source: options.source,
+                    gutter: options.gutter,
+                    texels_per_unit: density[i] / shrink as f32,
+                };
                 let atlas = match shares[i] {
                     Some(j) => atlases[j].clone(),
-                    None => parameterize(&world[i], &opts).map_err(|source| UvLayoutError::Atlas { instance: i, source })?,
+                    None => parameterize(&world[i], &opts)
+                        .map_err(|source| UvLayoutError::Atlas { instance: i, source })?,
                 };
                 too_big |= atlas.width > extent || atlas.height > extent;
                 atlases.push(atlas);
             }
-            let placed = if too_big { None } else { place(&atlases.iter().collect::<Vec<_>>(), extent) };
+            let placed =
+                if too_big { None } else { place(&atlases.iter().collect::<Vec<_>>(), extent) };
             if let Some(origins) = placed {
                 let mut objects: Vec<UvObject> = Vec::with_capacity(atlases.len());
                 for (i, (atlas, level_origin)) in atlases.into_iter().zip(origins).enumerate() {
@@ -203,9 +258,20 @@ impl UvLayout {
                         Some(j) => objects[j].source_hash,
                         None => source_hash(&mesh.positions, &mesh.triangles),
                     };
-                    objects.push(UvObject { name: mesh.name.clone(), source_hash: hash, atlas, level_origin, tables });
+                    objects.push(UvObject {
+                        name: mesh.name.clone(),
+                        source_hash: hash,
+                        atlas,
+                        level_origin,
+                        tables,
+                    });
                 }
-                return Ok(UvLayout { extent, source: options.source, gutter: options.gutter, objects });
+                return Ok(UvLayout {
+                    extent,
+                    source: options.source,
+                    gutter: options.gutter,
+                    objects,
+                });
             }
             if shrink >= 1 << 12 {
                 let texels = atlases.iter().map(|a| a.width as u64 * a.height as u64).sum();
@@ -225,7 +291,13 @@ impl UvLayout {
         let mut rects = Vec::new();
         for (o, obj) in self.objects.iter().enumerate() {
             for level in 0..obj.levels() {
-                rects.push(VtRect { object: o as u32, level, origin: obj.level_origin[level as usize], size: obj.atlas.level_size(level), coarsest: level + 1 == obj.levels() });
+                rects.push(VtRect {
+                    object: o as u32,
+                    level,
+                    origin: obj.level_origin[level as usize],
+                    size: obj.atlas.level_size(level),
+                    coarsest: level + 1 == obj.levels(),
+                });
             }
         }
         rects
@@ -245,7 +317,11 @@ impl UvLayout {
     /// triangle count and geometry hash); the error names the object.
     pub fn check_scene(&self, scene: &Scene) -> Result<(), String> {
         if self.objects.len() != scene.instances.len() {
-            return Err(format!("the UV layout has {} objects, the scene {} instances: bake it from this scene", self.objects.len(), scene.instances.len()));
+            return Err(format!(
+                "the UV layout has {} objects, the scene {} instances: bake it from this scene",
+                self.objects.len(),
+                scene.instances.len()
+            ));
         }
         for (o, (u, inst)) in self.objects.iter().zip(&scene.instances).enumerate() {
             let mesh = &scene.meshes[inst.mesh as usize];
@@ -313,8 +389,11 @@ impl UvLayout {
         let invalid = |what: String| LayoutFileError::Invalid { path: path.into(), what };
         let mut r = Reader { bytes: payload, at: 0, path };
         let extent = r.u32("virtual extent")?;
-        AtlasConfig { virtual_extent: extent, ..Default::default() }.validate().map_err(|e| invalid(e.to_string()))?;
-        let source = source_from(r.u32("UV source")?).ok_or_else(|| invalid("unknown UV source".into()))?;
+        AtlasConfig { virtual_extent: extent, ..Default::default() }
+            .validate()
+            .map_err(|e| invalid(e.to_string()))?;
+        let source =
+            source_from(r.u32("UV source")?).ok_or_else(|| invalid("unknown UV source".into()))?;
         let gutter = r.u32("gutter")?;
         let n = r.count(16, "object count")?;
         let mut objects = Vec::with_capacity(n);
@@ -349,9 +428,23 @@ impl UvLayout {
             let mut tables = Vec::with_capacity(levels as usize);
             for l in 0..levels {
                 let [lw, lh] = UvAtlas { width, height, ..UvAtlas::empty() }.level_size(l);
-                tables.push(read_runs(&mut r, lw as u64 * lh as u64, &what(&format!("level {l} surface table")))?);
+                tables.push(read_runs(
+                    &mut r,
+                    lw as u64 * lh as u64,
+                    &what(&format!("level {l} surface table")),
+                )?);
             }
-            let atlas = UvAtlas { width, height, texels_per_unit, chart_count, utilization, from_mesh_uvs, gutter: atlas_gutter, triangle_uv, triangle_chart };
+            let atlas = UvAtlas {
+                width,
+                height,
+                texels_per_unit,
+                chart_count,
+                utilization,
+                from_mesh_uvs,
+                gutter: atlas_gutter,
+                triangle_uv,
+                triangle_chart,
+            };
             let object = UvObject { name: name.clone(), source_hash, atlas, level_origin, tables };
             validate_object(&object, extent).map_err(|e| invalid(what(&e)))?;
             objects.push(object);
@@ -373,7 +466,10 @@ impl UvLayout {
                 for sx in r.origin[0] / SHADEL..(r.origin[0] + r.size[0]).div_ceil(SHADEL) {
                     let o = &mut owner[sy as usize * spr + sx as usize];
                     if *o != u32::MAX {
-                        return Err(format!("object {} level {} overlaps another level in the virtual texture", r.object, r.level));
+                        return Err(format!(
+                            "object {} level {} overlaps another level in the virtual texture",
+                            r.object, r.level
+                        ));
                     }
                     *o = k as u32;
                 }
@@ -432,11 +528,17 @@ fn write_runs(w: &mut Writer, table: &[u32]) {
 fn read_runs(r: &mut Reader, len: u64, what: &str) -> Result<Vec<u32>, LayoutFileError> {
     let runs = r.u32s(what)?;
     if runs.len() % 2 != 0 {
-        return Err(LayoutFileError::Invalid { path: r.path.into(), what: format!("{what}: odd run list") });
+        return Err(LayoutFileError::Invalid {
+            path: r.path.into(),
+            what: format!("{what}: odd run list"),
+        });
     }
     let total: u64 = runs.chunks_exact(2).map(|c| c[0] as u64).sum();
     if total != len {
-        return Err(LayoutFileError::Invalid { path: r.path.into(), what: format!("{what}: runs cover {total} texels of {len}") });
+        return Err(LayoutFileError::Invalid {
+            path: r.path.into(),
+            what: format!("{what}: runs cover {total} texels of {len}"),
+        });
     }
     let mut table = Vec::with_capacity(len as usize);
     for c in runs.chunks_exact(2) {
@@ -461,22 +563,42 @@ fn source_from(c: u32) -> Option<UvSource> {
 fn validate_object(o: &UvObject, extent: u32) -> Result<(), String> {
     let a = &o.atlas;
     if a.width == 0 || a.height == 0 || a.width > extent || a.height > extent {
-        return Err(format!("atlas {}×{} does not fit the {extent}² virtual texture", a.width, a.height));
+        return Err(format!(
+            "atlas {}×{} does not fit the {extent}² virtual texture",
+            a.width, a.height
+        ));
     }
     if !(a.texels_per_unit.is_finite() && a.texels_per_unit > 0.0) {
         return Err(format!("texels per unit {}", a.texels_per_unit));
     }
     if o.levels() != a.levels() {
-        return Err(format!("{} levels for a {}×{} atlas (expected {})", o.levels(), a.width, a.height, a.levels()));
+        return Err(format!(
+            "{} levels for a {}×{} atlas (expected {})",
+            o.levels(),
+            a.width,
+            a.height,
+            a.levels()
+        ));
     }
     if a.triangle_chart.len() != a.triangle_uv.len() {
-        return Err(format!("{} chart ids for {} triangles", a.triangle_chart.len(), a.triangle_uv.len()));
+        return Err(format!(
+            "{} chart ids for {} triangles",
+            a.triangle_chart.len(),
+            a.triangle_uv.len()
+        ));
     }
-    if let Some(t) = a.triangle_uv.iter().position(|t| !t.iter().all(|c| c.is_finite() && c.abs().max_element() <= 1e7)) {
+    if let Some(t) = a
+        .triangle_uv
+        .iter()
+        .position(|t| !t.iter().all(|c| c.is_finite() && c.abs().max_element() <= 1e7))
+    {
         return Err(format!("triangle {t} has non-finite or out-of-range UVs"));
     }
     if let Some(t) = a.triangle_chart.iter().position(|&c| c != u32::MAX && c >= a.chart_count) {
-        return Err(format!("triangle {t} names chart {} of {}", a.triangle_chart[t], a.chart_count));
+        return Err(format!(
+            "triangle {t} names chart {} of {}",
+            a.triangle_chart[t], a.chart_count
+        ));
     }
     let triangles = a.triangle_uv.len() as u64;
     for (l, (table, org)) in o.tables.iter().zip(&o.level_origin).enumerate() {
@@ -484,11 +606,23 @@ fn validate_object(o: &UvObject, extent: u32) -> Result<(), String> {
         if table.len() as u64 != w as u64 * h as u64 {
             return Err(format!("level {l}: {} table entries for {w}×{h} texels", table.len()));
         }
-        if org[0] % SHADEL != 0 || org[1] % SHADEL != 0 || org[0] as u64 + w as u64 > extent as u64 || org[1] as u64 + h as u64 > extent as u64 {
-            return Err(format!("level {l} at ({}, {}) is not shadel-aligned inside the virtual texture", org[0], org[1]));
+        if org[0] % SHADEL != 0
+            || org[1] % SHADEL != 0
+            || org[0] as u64 + w as u64 > extent as u64
+            || org[1] as u64 + h as u64 > extent as u64
+        {
+            return Err(format!(
+                "level {l} at ({}, {}) is not shadel-aligned inside the virtual texture",
+                org[0], org[1]
+            ));
         }
-        if let Some(k) = table.iter().position(|&e| e != TABLE_EMPTY && (e & !TABLE_GUTTER) as u64 >= triangles) {
-            return Err(format!("level {l} texel {k} names triangle {} of {triangles}", table[k] & !TABLE_GUTTER));
+        if let Some(k) =
+            table.iter().position(|&e| e != TABLE_EMPTY && (e & !TABLE_GUTTER) as u64 >= triangles)
+        {
+            return Err(format!(
+                "level {l} texel {k} names triangle {} of {triangles}",
+                table[k] & !TABLE_GUTTER
+            ));
         }
     }
     Ok(())

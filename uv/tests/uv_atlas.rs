@@ -8,7 +8,12 @@ use shadel_scene::{generate, Mesh};
 use shadel_uv::atlas::{parameterize, UvError, UvOptions, UvSource};
 
 fn meshes() -> Vec<Mesh> {
-    vec![generate::sphere("sphere", 8, 16, |_| 1.0), generate::blob(12), generate::torus(16, 24, 0.3), generate::cuboid("cube", Vec3::ZERO, Vec3::new(1.0, 2.0, 0.5))]
+    vec![
+        generate::sphere("sphere", 8, 16, |_| 1.0),
+        generate::blob(12),
+        generate::torus(16, 24, 0.3),
+        generate::cuboid("cube", Vec3::ZERO, Vec3::new(1.0, 2.0, 0.5)),
+    ]
 }
 
 /// Random chart texels: the centre's surface point, mapped back through its triangle's UVs, lands
@@ -18,7 +23,11 @@ fn meshes() -> Vec<Mesh> {
 fn texel_surface_round_trip() {
     let mut rng = rand::rngs::SmallRng::seed_from_u64(11);
     for mesh in meshes() {
-        let atlas = parameterize(&mesh, &UvOptions { texels_per_unit: 48.0, source: UvSource::Unwrap, ..Default::default() }).unwrap();
+        let atlas = parameterize(
+            &mesh,
+            &UvOptions { texels_per_unit: 48.0, source: UvSource::Unwrap, ..Default::default() },
+        )
+        .unwrap();
         let table = atlas.texel_table();
         let filled: Vec<usize> = (0..table.len()).filter(|&i| table[i].is_some()).collect();
         let chart_texels = filled.iter().filter(|&&i| !table[i].unwrap().gutter).count();
@@ -27,7 +36,10 @@ fn texel_surface_round_trip() {
         for _ in 0..2000 {
             let i = filled[rng.gen_range(0..filled.len())];
             let s = table[i].unwrap();
-            let centre = Vec2::new((i as u32 % atlas.width) as f32 + 0.5, (i as u32 / atlas.width) as f32 + 0.5);
+            let centre = Vec2::new(
+                (i as u32 % atlas.width) as f32 + 0.5,
+                (i as u32 / atlas.width) as f32 + 0.5,
+            );
             let back = atlas.uv_of(s.triangle, s.b1, s.b2);
             let d = (back - centre).abs().max_element();
             assert!(s.position(&mesh).is_finite());
@@ -39,7 +51,11 @@ fn texel_surface_round_trip() {
         }
         eprintln!("{}: {}×{} texels, {} charts, utilization {:.2}, max |back − centre| {worst:.2e} (gutter {worst_gutter:.2})", mesh.name, atlas.width, atlas.height, atlas.chart_count, atlas.utilization);
         assert!(worst < 1e-3, "{}: chart texel maps back {worst} texels away", mesh.name);
-        assert!(worst_gutter <= 2.0 * 2f32.sqrt() + 0.5, "{}: gutter texel {worst_gutter} texels from its chart point", mesh.name);
+        assert!(
+            worst_gutter <= 2.0 * 2f32.sqrt() + 0.5,
+            "{}: gutter texel {worst_gutter} texels from its chart point",
+            mesh.name
+        );
     }
 }
 
@@ -48,11 +64,18 @@ fn texel_surface_round_trip() {
 #[test]
 fn a_cubes_charts_are_its_sides() {
     let mesh = generate::cuboid("cube", Vec3::ZERO, Vec3::ONE);
-    let atlas = parameterize(&mesh, &UvOptions { texels_per_unit: 32.0, ..Default::default() }).unwrap();
+    let atlas =
+        parameterize(&mesh, &UvOptions { texels_per_unit: 32.0, ..Default::default() }).unwrap();
     assert_eq!(atlas.chart_count, 6);
     for c in 0..6 {
-        let normals: Vec<Vec3> = (0..mesh.triangles.len()).filter(|&t| atlas.triangle_chart[t] == c).map(|t| mesh.face_normal(t)).collect();
-        assert!(!normals.is_empty() && normals.iter().all(|n| n.dot(normals[0]) > 0.9999), "chart {c} is one side");
+        let normals: Vec<Vec3> = (0..mesh.triangles.len())
+            .filter(|&t| atlas.triangle_chart[t] == c)
+            .map(|t| mesh.face_normal(t))
+            .collect();
+        assert!(
+            !normals.is_empty() && normals.iter().all(|n| n.dot(normals[0]) > 0.9999),
+            "chart {c} is one side"
+        );
     }
     let table = atlas.texel_table();
     let boundary = atlas.boundary_texels(&table);
@@ -78,13 +101,19 @@ fn a_cubes_charts_are_its_sides() {
 fn mesh_uvs_are_validated() {
     let mut quad = generate::plane(2);
     quad.uvs = quad.positions.iter().map(|p| Vec2::new(p.x, p.z)).collect();
-    let mesh_source = UvOptions { source: UvSource::Mesh, texels_per_unit: 16.0, ..Default::default() };
+    let mesh_source =
+        UvOptions { source: UvSource::Mesh, texels_per_unit: 16.0, ..Default::default() };
     let ok = parameterize(&quad, &mesh_source).unwrap();
     assert!(ok.from_mesh_uvs);
     let mut none = quad.clone();
     none.uvs.clear();
     let e = parameterize(&none, &mesh_source).unwrap_err();
-    assert!(matches!(e, UvError::BadMeshUvs { .. }) && e.to_string().contains("no texture coordinates") && e.to_string().contains(&quad.name), "{e}");
+    assert!(
+        matches!(e, UvError::BadMeshUvs { .. })
+            && e.to_string().contains("no texture coordinates")
+            && e.to_string().contains(&quad.name),
+        "{e}"
+    );
     // The left half mirrored onto the right: every triangle valid, halves overlapping.
     let mut folded = quad.clone();
     folded.uvs = quad.uvs.iter().map(|t| Vec2::new(t.x.abs(), t.y)).collect();
@@ -95,7 +124,11 @@ fn mesh_uvs_are_validated() {
     flat.uvs = quad.uvs.iter().map(|t| Vec2::new(t.x.min(0.0), t.y)).collect();
     let e = parameterize(&flat, &mesh_source).unwrap_err().to_string();
     assert!(e.contains("no area"), "{e}");
-    let auto = parameterize(&folded, &UvOptions { source: UvSource::Auto, texels_per_unit: 16.0, ..Default::default() }).unwrap();
+    let auto = parameterize(
+        &folded,
+        &UvOptions { source: UvSource::Auto, texels_per_unit: 16.0, ..Default::default() },
+    )
+    .unwrap();
     assert!(!auto.from_mesh_uvs, "auto unwraps overlapping UVs");
 }
 
@@ -109,15 +142,34 @@ fn matched_density_shades_as_many_texels_as_htex() {
     for mesh in meshes() {
         let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
         let (he, _) = HalfedgeMesh::build(&mesh.positions, &faces, &MeshOptions::default());
-        let area: f64 = (0..mesh.triangles.len()).map(|t| {
-            let [a, b, c] = mesh.triangles[t].map(|i| mesh.positions[i as usize].as_dvec3());
-            0.5 * (b - a).cross(c - a).length()
-        }).sum();
+        let area: f64 = (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.triangles[t].map(|i| mesh.positions[i as usize].as_dvec3());
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum();
         let r = 8;
         let htex = he.edge_count() as f64 * (r * r) as f64;
-        let atlas = parameterize(&mesh, &UvOptions { texels_per_unit: density_matching_htex(he.edge_count(), r, area), source: UvSource::Unwrap, ..Default::default() }).unwrap();
-        let chart_texels = atlas.texel_table().iter().filter(|t| t.is_some_and(|s| !s.gutter)).count() as f64;
-        eprintln!("{}: Htex {htex} texels, UV chart texels {chart_texels} ({:.3}×)", mesh.name, chart_texels / htex);
-        assert!((chart_texels / htex - 1.0).abs() < 0.03, "{}: {chart_texels} against {htex}", mesh.name);
+        let atlas = parameterize(
+            &mesh,
+            &UvOptions {
+                texels_per_unit: density_matching_htex(he.edge_count(), r, area),
+                source: UvSource::Unwrap,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let chart_texels =
+            atlas.texel_table().iter().filter(|t| t.is_some_and(|s| !s.gutter)).count() as f64;
+        eprintln!(
+            "{}: Htex {htex} texels, UV chart texels {chart_texels} ({:.3}×)",
+            mesh.name,
+            chart_texels / htex
+        );
+        assert!(
+            (chart_texels / htex - 1.0).abs() < 0.03,
+            "{}: {chart_texels} against {htex}",
+            mesh.name
+        );
     }
 }

@@ -39,7 +39,16 @@ pub struct ViewOptions {
 
 impl ViewOptions {
     pub fn new(scene: impl Into<PathBuf>) -> Self {
-        ViewOptions { scene: scene.into(), method: Method::OsHtex, size: None, window: [1280, 720], frames: None, screenshot: None, script: Vec::new(), gpu: GpuConfig::from_env() }
+        ViewOptions {
+            scene: scene.into(),
+            method: Method::OsHtex,
+            size: None,
+            window: [1280, 720],
+            frames: None,
+            screenshot: None,
+            script: Vec::new(),
+            gpu: GpuConfig::from_env(),
+        }
     }
 }
 
@@ -80,11 +89,21 @@ pub fn run(options: ViewOptions) -> Result<(), ViewError> {
         return Err(ViewError::NoDisplay("DISPLAY is not set (run from a desktop session, or headless under `xvfb-run -a shadel view …`)".into()));
     }
     let scene = Scene::load(&options.scene)?;
-    if let Some((frame, a)) = options.script.iter().find(|(f, _)| options.frames.is_some_and(|n| *f >= n)) {
-        return Err(ViewError::State(StateError::Setting(format!("--at {frame}:{a:?} is at or after the last frame"))));
+    if let Some((frame, a)) =
+        options.script.iter().find(|(f, _)| options.frames.is_some_and(|n| *f >= n))
+    {
+        return Err(ViewError::State(StateError::Setting(format!(
+            "--at {frame}:{a:?} is at or after the last frame"
+        ))));
     }
-    let event_loop = EventLoop::new().map_err(|e| ViewError::NoDisplay(format!("{e} (DISPLAY={:?})", std::env::var("DISPLAY").unwrap_or_default())))?;
-    let mut app = App { options, scene: Some(scene), live: None, error: None, frame: 0, screenshots: 0 };
+    let event_loop = EventLoop::new().map_err(|e| {
+        ViewError::NoDisplay(format!(
+            "{e} (DISPLAY={:?})",
+            std::env::var("DISPLAY").unwrap_or_default()
+        ))
+    })?;
+    let mut app =
+        App { options, scene: Some(scene), live: None, error: None, frame: 0, screenshots: 0 };
     event_loop.run_app(&mut app).map_err(|e| ViewError::Window(e.to_string()))?;
     match app.error {
         Some(e) => Err(e),
@@ -118,20 +137,37 @@ impl App {
         let attrs = Window::default_attributes()
             .with_title(format!("shadel view — {}", scene.name))
             .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
-        let window = Arc::new(event_loop.create_window(attrs).map_err(|e| ViewError::Window(e.to_string()))?);
-        let display = window.display_handle().map_err(|e| ViewError::Window(e.to_string()))?.as_raw();
+        let window = Arc::new(
+            event_loop.create_window(attrs).map_err(|e| ViewError::Window(e.to_string()))?,
+        );
+        let display =
+            window.display_handle().map_err(|e| ViewError::Window(e.to_string()))?.as_raw();
         let handle = window.window_handle().map_err(|e| ViewError::Window(e.to_string()))?.as_raw();
         let size = window.inner_size();
-        let presenter = Presenter::new(&self.options.gpu, display, handle, [size.width, size.height])?;
+        let presenter =
+            Presenter::new(&self.options.gpu, display, handle, [size.width, size.height])?;
         let ctx = presenter.context().clone();
-        let width = self.options.size.unwrap_or(if ctx.report().device_type == "cpu" { 256 } else { 512 });
+        let width =
+            self.options.size.unwrap_or(if ctx.report().device_type == "cpu" { 256 } else { 512 });
         let o = RenderOptions::for_scene(&scene, self.options.method);
-        let height = ((width as f64 * o.height as f64 / o.width.max(1) as f64).round() as u32).max(1);
+        let height =
+            ((width as f64 * o.height as f64 / o.width.max(1) as f64).round() as u32).max(1);
         let settings = Settings::for_scene(&scene, self.options.method, [width, height]);
         let viewer = Viewer::new(&ctx, scene, settings)?;
         let egui_ctx = egui::Context::default();
-        let egui = egui_winit::State::new(egui_ctx.clone(), egui::ViewportId::ROOT, &window, Some(window.scale_factor() as f32), None, None);
-        let texture = egui_ctx.load_texture("render", egui::ColorImage::new([1, 1], vec![egui::Color32::BLACK]), egui::TextureOptions::NEAREST);
+        let egui = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            None,
+        );
+        let texture = egui_ctx.load_texture(
+            "render",
+            egui::ColorImage::new([1, 1], vec![egui::Color32::BLACK]),
+            egui::TextureOptions::NEAREST,
+        );
         self.live = Some(Live { viewer, texture, egui, presenter, window });
         Ok(())
     }
@@ -146,8 +182,15 @@ impl App {
         live.viewer.step()?;
         let d = &live.viewer.display;
         let rgba: Vec<u8> = d.rgba.iter().flatten().copied().collect();
-        let filter = if live.viewer.settings().view == View::Render { egui::TextureOptions::LINEAR } else { egui::TextureOptions::NEAREST };
-        live.texture.set(egui::ColorImage::from_rgba_unmultiplied([d.width as usize, d.height as usize], &rgba), filter);
+        let filter = if live.viewer.settings().view == View::Render {
+            egui::TextureOptions::LINEAR
+        } else {
+            egui::TextureOptions::NEAREST
+        };
+        live.texture.set(
+            egui::ColorImage::from_rgba_unmultiplied([d.width as usize, d.height as usize], &rgba),
+            filter,
+        );
 
         let input = live.egui.take_egui_input(&live.window);
         let egui_ctx = live.egui.egui_ctx().clone();
@@ -172,8 +215,18 @@ impl App {
                     PathBuf::from(format!("shadel-view-{}.png", self.screenshots))
                 }
             };
-            let px = |r: egui::Rect| [(r.min.x * ppp).round() as u32, (r.min.y * ppp).round() as u32, (r.max.x * ppp).round() as u32, (r.max.y * ppp).round() as u32];
-            let panel = egui::Rect::from_min_max(egui::pos2(shot.width as f32 / ppp - ui::PANEL_WIDTH, 0.0), egui::pos2(shot.width as f32 / ppp, shot.height as f32 / ppp));
+            let px = |r: egui::Rect| {
+                [
+                    (r.min.x * ppp).round() as u32,
+                    (r.min.y * ppp).round() as u32,
+                    (r.max.x * ppp).round() as u32,
+                    (r.max.y * ppp).round() as u32,
+                ]
+            };
+            let panel = egui::Rect::from_min_max(
+                egui::pos2(shot.width as f32 / ppp - ui::PANEL_WIDTH, 0.0),
+                egui::pos2(shot.width as f32 / ppp, shot.height as f32 / ppp),
+            );
             let st = &live.viewer.stats;
             let report = ScreenshotReport {
                 size: [shot.width, shot.height],
@@ -247,13 +300,20 @@ impl ApplicationHandler for App {
 }
 
 /// Writes the PNG and its report, each atomically (a temporary file renamed into place).
-fn save_screenshot(path: &Path, shot: &Screenshot, report: &ScreenshotReport) -> Result<(), ViewError> {
+fn save_screenshot(
+    path: &Path,
+    shot: &Screenshot,
+    report: &ScreenshotReport,
+) -> Result<(), ViewError> {
     let err = |m: String| ViewError::Screenshot { path: path.to_path_buf(), message: m };
-    let img = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba.to_vec()).ok_or_else(|| err("wrong pixel count".into()))?;
+    let img = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba.to_vec())
+        .ok_or_else(|| err("wrong pixel count".into()))?;
     let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| err(e.to_string()))?;
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| err(e.to_string()))?;
     shadel_engine::atomic_file::write(path, &png).map_err(|e| err(e.to_string()))?;
     let json = serde_json::to_string_pretty(report).map_err(|e| err(e.to_string()))?;
-    shadel_engine::atomic_file::write(&path.with_extension("json"), json.as_bytes()).map_err(|e| err(e.to_string()))?;
+    shadel_engine::atomic_file::write(&path.with_extension("json"), json.as_bytes())
+        .map_err(|e| err(e.to_string()))?;
     Ok(())
 }

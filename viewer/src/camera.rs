@@ -18,7 +18,8 @@ pub enum CameraMode {
 }
 
 impl CameraMode {
-    pub const ALL: [CameraMode; 4] = [CameraMode::Scene, CameraMode::Path, CameraMode::Orbit, CameraMode::Fly];
+    pub const ALL: [CameraMode; 4] =
+        [CameraMode::Scene, CameraMode::Path, CameraMode::Orbit, CameraMode::Fly];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -53,7 +54,16 @@ fn direction(yaw: f32, pitch: f32) -> Vec3 {
 impl CameraRig {
     /// Starts from the scene's camera; the path preset when the scene has a camera path.
     pub fn new(scene: &Scene) -> Self {
-        let mut rig = CameraRig { mode: CameraMode::Scene, target: Vec3::ZERO, distance: 1.0, eye: Vec3::ZERO, yaw: 0.0, pitch: 0.0, fov_y_deg: 40.0, speed: 1.0 };
+        let mut rig = CameraRig {
+            mode: CameraMode::Scene,
+            target: Vec3::ZERO,
+            distance: 1.0,
+            eye: Vec3::ZERO,
+            yaw: 0.0,
+            pitch: 0.0,
+            fov_y_deg: 40.0,
+            speed: 1.0,
+        };
         rig.take(&scene.camera_at(0));
         rig.mode = if scene.camera_path.is_empty() { CameraMode::Scene } else { CameraMode::Path };
         rig
@@ -81,7 +91,12 @@ impl CameraRig {
                 let eye = self.target - self.distance * direction(self.yaw, self.pitch);
                 Camera { eye, target: self.target, up: Vec3::Y, fov_y_deg: self.fov_y_deg }
             }
-            CameraMode::Fly => Camera { eye: self.eye, target: self.eye + direction(self.yaw, self.pitch), up: Vec3::Y, fov_y_deg: self.fov_y_deg },
+            CameraMode::Fly => Camera {
+                eye: self.eye,
+                target: self.eye + direction(self.yaw, self.pitch),
+                up: Vec3::Y,
+                fov_y_deg: self.fov_y_deg,
+            },
         }
     }
 
@@ -100,7 +115,8 @@ impl CameraRig {
         if matches!(self.mode, CameraMode::Scene | CameraMode::Path) {
             self.set_mode(CameraMode::Orbit, scene, scene_frame);
         }
-        let (dyaw, dpitch) = (delta.x * std::f32::consts::PI, -delta.y * std::f32::consts::FRAC_PI_2);
+        let (dyaw, dpitch) =
+            (delta.x * std::f32::consts::PI, -delta.y * std::f32::consts::FRAC_PI_2);
         match self.mode {
             CameraMode::Orbit => {
                 self.yaw += dyaw;
@@ -143,7 +159,15 @@ mod tests {
     use super::*;
 
     fn scene() -> Scene {
-        Scene { camera: Camera { eye: Vec3::new(1.0, 2.0, 5.0), target: Vec3::new(0.0, 1.0, 0.0), up: Vec3::Y, fov_y_deg: 45.0 }, ..Default::default() }
+        Scene {
+            camera: Camera {
+                eye: Vec3::new(1.0, 2.0, 5.0),
+                target: Vec3::new(0.0, 1.0, 0.0),
+                up: Vec3::Y,
+                fov_y_deg: 45.0,
+            },
+            ..Default::default()
+        }
     }
 
     fn close(a: Vec3, b: Vec3) -> bool {
@@ -168,7 +192,10 @@ mod tests {
         rig.drag(Vec2::new(0.25, 0.1), &s, 0);
         let c = rig.camera(&s, 0);
         assert!(close(c.target, cam.target));
-        assert!(((c.eye - c.target).length() - (cam.eye - cam.target).length()).abs() < 1e-4, "orbiting keeps the distance");
+        assert!(
+            ((c.eye - c.target).length() - (cam.eye - cam.target).length()).abs() < 1e-4,
+            "orbiting keeps the distance"
+        );
         assert!(!close(c.eye, cam.eye), "the drag moved the eye");
     }
 
@@ -189,6 +216,10 @@ mod tests {
         assert_eq!(rig.mode, CameraMode::Fly);
         let after = rig.camera(&s, 0);
         let moved = after.eye - before.eye;
-        assert!(moved.length() > 0.0 && moved.normalize().dot((before.target - before.eye).normalize()) > 0.999, "forward moves along the view");
+        assert!(
+            moved.length() > 0.0
+                && moved.normalize().dot((before.target - before.eye).normalize()) > 0.999,
+            "forward moves along the view"
+        );
     }
 }

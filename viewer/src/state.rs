@@ -9,10 +9,12 @@ use std::str::FromStr;
 use glam::{Mat4, Vec2, Vec3};
 use shadel_engine::gpu::{GpuContext, GpuError};
 use shadel_engine::htex::chart::triangle_to_halfedge;
+use shadel_engine::options::{OptionsError, RenderOverrides};
 use shadel_engine::os_htex::restir::unpack;
 use shadel_engine::reference::{trace_visibility, CpuScene};
-use shadel_engine::options::{OptionsError, RenderOverrides};
-use shadel_engine::render::{FrameOutput, MemoryReport, Method, MethodPlan, RenderOptions, Renderer};
+use shadel_engine::render::{
+    FrameOutput, MemoryReport, Method, MethodPlan, RenderOptions, Renderer,
+};
 use shadel_engine::scene::{CameraFrame, Scene};
 use shadel_engine::virtual_texture::{class_of, footprint, slot_of, VtGeometry, INVALID};
 use shadel_engine::visibility::VisHit;
@@ -41,7 +43,15 @@ pub struct Settings {
 impl Settings {
     /// The scene's own render settings for `method` at `size`.
     pub fn for_scene(_scene: &Scene, method: Method, size: [u32; 2]) -> Self {
-        Settings { method, render: RenderOverrides::default(), accumulate: false, exposure: 1.0, view: View::Render, playing: true, size }
+        Settings {
+            method,
+            render: RenderOverrides::default(),
+            accumulate: false,
+            exposure: 1.0,
+            view: View::Render,
+            playing: true,
+            size,
+        }
     }
 
     /// The renderer's options for these settings; an option the scene cannot take is an error.
@@ -56,7 +66,13 @@ impl Settings {
     }
 
     fn rebuilds(&self, other: &Settings) -> bool {
-        let strip = |s: &Settings| Settings { accumulate: false, exposure: 1.0, view: View::Render, playing: true, ..s.clone() };
+        let strip = |s: &Settings| Settings {
+            accumulate: false,
+            exposure: 1.0,
+            view: View::Render,
+            playing: true,
+            ..s.clone()
+        };
         strip(self) != strip(other)
     }
 }
@@ -92,22 +108,43 @@ impl FromStr for Action {
     /// (`lod-bias=-1`, `trilinear=true`, `primary=ray`; `KEY=default` takes a change back).
     fn from_str(s: &str) -> Result<Self, String> {
         let (k, v) = s.split_once('=').ok_or_else(|| format!("`{s}`: expected KEY=VALUE"))?;
-        let real = |v: &str| v.parse::<f32>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("`{s}`: `{v}` is not a number"));
+        let real = |v: &str| {
+            v.parse::<f32>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("`{s}`: `{v}` is not a number"))
+        };
         let flag = |v: &str| match v {
             "on" | "true" | "1" => Ok(true),
             "off" | "false" | "0" => Ok(false),
             _ => Err(format!("`{s}`: `{v}` is not on or off")),
         };
         Ok(match k {
-            "method" => Action::Method(v.parse().map_err(|e: shadel_engine::options::OptionsError| e.0)?),
+            "method" => {
+                Action::Method(v.parse().map_err(|e: shadel_engine::options::OptionsError| e.0)?)
+            }
             "view" => Action::View(v.parse()?),
-            "camera" => Action::Camera(CameraMode::ALL.into_iter().find(|m| m.name() == v).ok_or_else(|| format!("unknown camera `{v}` (scene, path, orbit, fly)"))?),
+            "camera" => Action::Camera(
+                CameraMode::ALL
+                    .into_iter()
+                    .find(|m| m.name() == v)
+                    .ok_or_else(|| format!("unknown camera `{v}` (scene, path, orbit, fly)"))?,
+            ),
             "accumulate" => Action::Accumulate(flag(v)?),
             "play" => Action::Play(flag(v)?),
             "exposure" => Action::Exposure(real(v)?),
             _ => {
                 // Checked now, so a typo fails before the window opens.
-                let unknown = |e: OptionsError| if e.0.starts_with("unknown option") { format!("unknown setting `{k}`: the viewer's are {}; {e}", VIEWER_KEYS.join(", ")) } else { e.0 };
+                let unknown = |e: OptionsError| {
+                    if e.0.starts_with("unknown option") {
+                        format!(
+                            "unknown setting `{k}`: the viewer's are {}; {e}",
+                            VIEWER_KEYS.join(", ")
+                        )
+                    } else {
+                        e.0
+                    }
+                };
                 let set = RenderOverrides::default().with(k, v).map_err(unknown)?;
                 if v.trim() == "default" {
                     Action::Reset(k.to_string())
@@ -257,7 +294,10 @@ impl Viewer {
         match action {
             Action::Method(m) => next.method = m,
             Action::Set(o) => next.render = next.render.merged(&o),
-            Action::Reset(key) => next.render = next.render.with(&key, "default").map_err(|e| StateError::Setting(e.0))?,
+            Action::Reset(key) => {
+                next.render =
+                    next.render.with(&key, "default").map_err(|e| StateError::Setting(e.0))?
+            }
             Action::Accumulate(a) => next.accumulate = a,
             Action::Exposure(e) => next.exposure = e.max(0.0),
             Action::View(v) => next.view = v,
@@ -320,7 +360,9 @@ impl Viewer {
         let camera = self.camera.camera(&self.scene, scene_frame);
         let playing = self.settings.playing;
         let paused_at = self.paused_at;
-        let r = self.renderer.as_mut().ok_or_else(|| StateError::Setting(self.error.clone().unwrap_or_else(|| "no renderer".into())))?;
+        let r = self.renderer.as_mut().ok_or_else(|| {
+            StateError::Setting(self.error.clone().unwrap_or_else(|| "no renderer".into()))
+        })?;
         r.hold_animation((!playing).then_some(paused_at));
         r.set_camera(&camera);
         let out = r.render_frame()?;
@@ -329,7 +371,9 @@ impl Viewer {
         let cam = camera.frame(w, h);
         let view_key = (cam, scene_frame);
         // A static scene looks the same at every scene frame; an animated one only at the same one.
-        let still = self.last_view.is_some_and(|(c, f)| same_camera(&c, &cam) && (self.scene.animation.is_empty() || f == scene_frame));
+        let still = self.last_view.is_some_and(|(c, f)| {
+            same_camera(&c, &cam) && (self.scene.animation.is_empty() || f == scene_frame)
+        });
         let previous_view = self.last_view.replace(view_key);
         self.record_stats(&out);
         // Accumulation: a running mean while neither camera, scene nor settings change.
@@ -384,7 +428,11 @@ impl Viewer {
     }
 
     /// The image of the current view, from what the renderer wrote this frame.
-    fn view_image(&self, rendered: &[[u8; 4]], previous: Option<(CameraFrame, u32)>) -> Result<DisplayImage, String> {
+    fn view_image(
+        &self,
+        rendered: &[[u8; 4]],
+        previous: Option<(CameraFrame, u32)>,
+    ) -> Result<DisplayImage, String> {
         let r = self.renderer.as_ref().expect("a renderer");
         let [w, h] = self.settings.size;
         let view = self.settings.view;
@@ -395,18 +443,34 @@ impl Viewer {
             View::Render => image(rendered.to_vec()),
             View::MipLevel => {
                 let levels = max_levels(r.method_plan()) as f32;
-                image(r.visibility().map_err(e)?.iter().map(|v| if v.is_hit() { ramp(v.lod / (levels - 1.0).max(1.0)) } else { BACKGROUND }).collect())
+                image(
+                    r.visibility()
+                        .map_err(e)?
+                        .iter()
+                        .map(|v| {
+                            if v.is_hit() {
+                                ramp(v.lod / (levels - 1.0).max(1.0))
+                            } else {
+                                BACKGROUND
+                            }
+                        })
+                        .collect(),
+                )
             }
             View::Shadels => {
                 let table = page_table(r)?;
                 let vis = r.visibility().map_err(e)?;
-                image(vis.iter().map(|v| match first_shadel(r, v) {
-                    None => BACKGROUND,
-                    Some((g, bit)) => match slot_of(table[g as usize], bit) {
-                        Some(slot) => id_colour(slot),
-                        None => [255, 0, 0, 255],
-                    },
-                }).collect())
+                image(
+                    vis.iter()
+                        .map(|v| match first_shadel(r, v) {
+                            None => BACKGROUND,
+                            Some((g, bit)) => match slot_of(table[g as usize], bit) {
+                                Some(slot) => id_colour(slot),
+                                None => [255, 0, 0, 255],
+                            },
+                        })
+                        .collect(),
+                )
             }
             View::PageTable => {
                 let space = r.method_plan().object_space().expect("an object-space method");
@@ -414,29 +478,55 @@ impl Viewer {
             }
             View::ReservoirM => {
                 let raw = r.read_graph_buffer("reservoirs", false).map_err(e)?;
-                let m: Vec<f32> = raw.chunks_exact(32).map(|c| unpack(&bytemuck::pod_read_unaligned::<[u32; 8]>(c)).m).collect();
+                let m: Vec<f32> = raw
+                    .chunks_exact(32)
+                    .map(|c| unpack(&bytemuck::pod_read_unaligned::<[u32; 8]>(c)).m)
+                    .collect();
                 let cap = r.options().restir.m_cap.max(1) as f32;
                 if self.settings.method == Method::SsRestir {
                     return image(m.iter().map(|&m| ramp(m / cap)).collect());
                 }
                 let table = page_table(r)?;
                 let vis = r.visibility().map_err(e)?;
-                image(vis.iter().map(|v| match first_shadel(r, v).and_then(|(g, bit)| slot_of(table[g as usize], bit)) {
-                    None => BACKGROUND,
-                    Some(slot) => {
-                        let texels = m.get(64 * slot as usize..64 * (slot as usize + 1)).unwrap_or(&[]);
-                        ramp(texels.iter().sum::<f32>() / texels.len().max(1) as f32 / cap)
-                    }
-                }).collect())
+                image(
+                    vis.iter()
+                        .map(|v| {
+                            match first_shadel(r, v)
+                                .and_then(|(g, bit)| slot_of(table[g as usize], bit))
+                            {
+                                None => BACKGROUND,
+                                Some(slot) => {
+                                    let texels = m
+                                        .get(64 * slot as usize..64 * (slot as usize + 1))
+                                        .unwrap_or(&[]);
+                                    ramp(
+                                        texels.iter().sum::<f32>()
+                                            / texels.len().max(1) as f32
+                                            / cap,
+                                    )
+                                }
+                            }
+                        })
+                        .collect(),
+                )
             }
             View::Disocclusion => {
                 let mask: Vec<bool> = match self.settings.method {
-                    Method::SsRestir => r.read_output::<u32>("disocclusion").map_err(e)?.iter().map(|&d| d != 0).collect(),
+                    Method::SsRestir => r
+                        .read_output::<u32>("disocclusion")
+                        .map_err(e)?
+                        .iter()
+                        .map(|&d| d != 0)
+                        .collect(),
                     method => {
                         let frame = self.scene_frame();
                         let hits = if method == Method::Pt {
                             let cam = self.camera.camera(&self.scene, frame).frame(w, h);
-                            trace_visibility(&CpuScene::at_frame(&self.scene, frame), &cam, [0.0, 0.0])
+                            trace_visibility(
+                                &CpuScene::at_frame(&self.scene, frame),
+                                &cam,
+                                [0.0, 0.0],
+                            )
                         } else {
                             r.visibility().map_err(e)?
                         };
@@ -444,7 +534,13 @@ impl Viewer {
                             None => hits.iter().map(VisHit::is_hit).collect(),
                             Some((cam, prev_frame)) => {
                                 let transforms: Vec<Mat4> = self.scene.at_frame(prev_frame);
-                                shadel_bench::masks::disocclusion_since(&self.scene, &transforms, &cam, &hits, &CpuScene::at_frame(&self.scene, prev_frame))
+                                shadel_bench::masks::disocclusion_since(
+                                    &self.scene,
+                                    &transforms,
+                                    &cam,
+                                    &hits,
+                                    &CpuScene::at_frame(&self.scene, prev_frame),
+                                )
                             }
                         }
                     }
@@ -452,12 +548,25 @@ impl Viewer {
                 image(overlay(rendered, &mask))
             }
             View::Seams => {
-                let mask: Vec<bool> = r.read_output::<u32>(os_htex::SEAM_MASK).map_err(e)?.iter().map(|&s| s != 0).collect();
+                let mask: Vec<bool> = r
+                    .read_output::<u32>(os_htex::SEAM_MASK)
+                    .map_err(e)?
+                    .iter()
+                    .map(|&s| s != 0)
+                    .collect();
                 image(overlay(rendered, &mask))
             }
             View::Charts => {
                 let vis = r.visibility().map_err(e)?;
-                image(vis.iter().map(|v| chart_of(r, v).map_or(BACKGROUND, |c| id_colour(c ^ v.instance.wrapping_mul(0x01000193)))).collect())
+                image(
+                    vis.iter()
+                        .map(|v| {
+                            chart_of(r, v).map_or(BACKGROUND, |c| {
+                                id_colour(c ^ v.instance.wrapping_mul(0x01000193))
+                            })
+                        })
+                        .collect(),
+                )
             }
         }
     }
@@ -479,10 +588,13 @@ fn max_levels(plan: &MethodPlan) -> u32 {
 /// The page table the last frame wrote: (base slot, mask) per group.
 fn page_table(r: &Renderer) -> Result<Vec<(u32, u64)>, String> {
     let raw = r.read_graph_buffer("page table", false).map_err(|e| e.to_string())?;
-    Ok(raw.chunks_exact(16).map(|c| {
-        let e: [u32; 4] = bytemuck::pod_read_unaligned(c);
-        (e[0], e[1] as u64 | (e[2] as u64) << 32)
-    }).collect())
+    Ok(raw
+        .chunks_exact(16)
+        .map(|c| {
+            let e: [u32; 4] = bytemuck::pod_read_unaligned(c);
+            (e[0], e[1] as u64 | (e[2] as u64) << 32)
+        })
+        .collect())
 }
 
 /// The first shadel (group, bit) the gather reads for a pixel (the finer level's first tap).
@@ -499,9 +611,26 @@ fn first_shadel(r: &Renderer, v: &VisHit) -> Option<(u32, u32)> {
             let o = p.baked.objects.get(v.instance as usize)?;
             let at = triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2])?;
             // u = 0: a coarse pixel's first tap, whatever it draws this frame.
-            footprint(&o.mesh, r.options().os_htex.pixel_filter(), &o.layout, &p.vt, at, v.lod, 0.0, &mut mark);
+            footprint(
+                &o.mesh,
+                r.options().os_htex.pixel_filter(),
+                &o.layout,
+                &p.vt,
+                at,
+                v.lod,
+                0.0,
+                &mut mark,
+            );
         }
-        MethodPlan::OsUv(p) => os_uv::footprint(p.layout.objects.get(v.instance as usize)?, &p.vt, v.triangle, v.b1, v.b2, v.lod, &mut mark),
+        MethodPlan::OsUv(p) => os_uv::footprint(
+            p.layout.objects.get(v.instance as usize)?,
+            &p.vt,
+            v.triangle,
+            v.b1,
+            v.b2,
+            v.lod,
+            &mut mark,
+        ),
         _ => {}
     }
     first
@@ -517,7 +646,15 @@ fn chart_of(r: &Renderer, v: &VisHit) -> Option<u32> {
             let o = p.baked.objects.get(v.instance as usize)?;
             triangle_to_halfedge(&o.mesh, v.triangle, [1.0 - v.b1 - v.b2, v.b1, v.b2]).map(|c| c.h)
         }
-        MethodPlan::OsUv(p) => p.layout.objects.get(v.instance as usize)?.atlas.triangle_chart.get(v.triangle as usize).copied().filter(|&c| c != INVALID),
+        MethodPlan::OsUv(p) => p
+            .layout
+            .objects
+            .get(v.instance as usize)?
+            .atlas
+            .triangle_chart
+            .get(v.triangle as usize)
+            .copied()
+            .filter(|&c| c != INVALID),
         _ => None,
     }
 }
@@ -590,10 +727,22 @@ mod tests {
         assert_eq!("view=seams".parse::<Action>().unwrap(), Action::View(View::Seams));
         assert_eq!("pool=default".parse::<Action>().unwrap(), Action::Reset("pool".into()));
         let set = |o: RenderOverrides| Action::Set(o);
-        assert_eq!("spatial-radius=12".parse::<Action>().unwrap(), set(RenderOverrides { spatial_radius: Some(12), ..Default::default() }));
+        assert_eq!(
+            "spatial-radius=12".parse::<Action>().unwrap(),
+            set(RenderOverrides { spatial_radius: Some(12), ..Default::default() })
+        );
         assert_eq!("play=off".parse::<Action>().unwrap(), Action::Play(false));
-        assert_eq!("coarse-stochastic=false".parse::<Action>().unwrap(), set(RenderOverrides { coarse_stochastic: Some(false), ..Default::default() }));
-        assert_eq!("primary=ray".parse::<Action>().unwrap(), set(RenderOverrides { primary: Some(shadel_engine::options::Primary::Ray), ..Default::default() }));
+        assert_eq!(
+            "coarse-stochastic=false".parse::<Action>().unwrap(),
+            set(RenderOverrides { coarse_stochastic: Some(false), ..Default::default() })
+        );
+        assert_eq!(
+            "primary=ray".parse::<Action>().unwrap(),
+            set(RenderOverrides {
+                primary: Some(shadel_engine::options::Primary::Ray),
+                ..Default::default()
+            })
+        );
         assert!("method=rtx".parse::<Action>().unwrap_err().contains("os-htex"));
         assert!("bounces=two".parse::<Action>().unwrap_err().contains("bounces"));
         assert!("lod-bias=fast".parse::<Action>().unwrap_err().contains("lod_bias"));

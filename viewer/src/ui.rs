@@ -33,28 +33,39 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
             }
             egui::Grid::new("settings").num_columns(2).show(ui, |ui| {
                 ui.label("method");
-                egui::ComboBox::from_id_salt("method").selected_text(s.method.name()).show_ui(ui, |ui| {
-                    for m in Method::ALL {
-                        if ui.selectable_label(s.method == m, m.name()).clicked() && m != s.method {
-                            req.actions.push(Action::Method(m));
+                egui::ComboBox::from_id_salt("method").selected_text(s.method.name()).show_ui(
+                    ui,
+                    |ui| {
+                        for m in Method::ALL {
+                            if ui.selectable_label(s.method == m, m.name()).clicked()
+                                && m != s.method
+                            {
+                                req.actions.push(Action::Method(m));
+                            }
                         }
-                    }
-                });
+                    },
+                );
                 ui.end_row();
                 ui.label("view");
-                egui::ComboBox::from_id_salt("view").selected_text(s.view.label()).show_ui(ui, |ui| {
-                    for view in View::ALL {
-                        let available = view.available(s.method, v.gi());
-                        let r = ui.add_enabled(available.is_ok(), egui::Button::selectable(s.view == view, view.label()));
-                        let r = match available {
-                            Err(why) => r.on_disabled_hover_text(why),
-                            Ok(()) => r,
-                        };
-                        if r.clicked() && view != s.view {
-                            req.actions.push(Action::View(view));
+                egui::ComboBox::from_id_salt("view").selected_text(s.view.label()).show_ui(
+                    ui,
+                    |ui| {
+                        for view in View::ALL {
+                            let available = view.available(s.method, v.gi());
+                            let r = ui.add_enabled(
+                                available.is_ok(),
+                                egui::Button::selectable(s.view == view, view.label()),
+                            );
+                            let r = match available {
+                                Err(why) => r.on_disabled_hover_text(why),
+                                Ok(()) => r,
+                            };
+                            if r.clicked() && view != s.view {
+                                req.actions.push(Action::View(view));
+                            }
                         }
-                    }
-                });
+                    },
+                );
                 ui.end_row();
                 ui.label("camera");
                 ui.horizontal(|ui| {
@@ -76,8 +87,14 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     ui.end_row();
                 }
                 // What the renderer runs with: the scene's settings and the changes on top.
-                let o = s.options(&v.scene).unwrap_or_else(|_| RenderOptions::for_scene(&v.scene, s.method));
-                let mut int = |ui: &mut egui::Ui, label: &str, value: u32, range: std::ops::RangeInclusive<u32>, make: fn(u32) -> Action| {
+                let o = s
+                    .options(&v.scene)
+                    .unwrap_or_else(|_| RenderOptions::for_scene(&v.scene, s.method));
+                let mut int = |ui: &mut egui::Ui,
+                               label: &str,
+                               value: u32,
+                               range: std::ops::RangeInclusive<u32>,
+                               make: fn(u32) -> Action| {
                     ui.label(label);
                     let mut x = value;
                     if ui.add(egui::Slider::new(&mut x, range)).changed() && x != value {
@@ -86,15 +103,34 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     ui.end_row();
                 };
                 let set = |o: RenderOverrides| Action::Set(o);
-                int(ui, "bounces", o.bounces, 0..=4, |x| Action::Set(RenderOverrides { bounces: Some(x), ..Default::default() }));
-                int(ui, "samples", o.samples, 1..=8, |x| Action::Set(RenderOverrides { samples: Some(x), ..Default::default() }));
-                int(ui, "shade every N frames", o.os_htex.shade_interval, 1..=8, |x| Action::Set(RenderOverrides { shade_interval: Some(x), ..Default::default() }));
-                int(ui, "neighbours", o.restir.spatial, 0..=8, |x| Action::Set(RenderOverrides { spatial: Some(x), ..Default::default() }));
-                int(ui, "M cap", o.restir.m_cap, 1..=64, |x| Action::Set(RenderOverrides { m_cap: Some(x), ..Default::default() }));
-                int(ui, "radius (0 = default)", s.render.spatial_radius.unwrap_or(0), 0..=64, |r| match r {
-                    0 => Action::Reset("spatial_radius".into()),
-                    r => Action::Set(RenderOverrides { spatial_radius: Some(r), ..Default::default() }),
+                int(ui, "bounces", o.bounces, 0..=4, |x| {
+                    Action::Set(RenderOverrides { bounces: Some(x), ..Default::default() })
                 });
+                int(ui, "samples", o.samples, 1..=8, |x| {
+                    Action::Set(RenderOverrides { samples: Some(x), ..Default::default() })
+                });
+                int(ui, "shade every N frames", o.os_htex.shade_interval, 1..=8, |x| {
+                    Action::Set(RenderOverrides { shade_interval: Some(x), ..Default::default() })
+                });
+                int(ui, "neighbours", o.restir.spatial, 0..=8, |x| {
+                    Action::Set(RenderOverrides { spatial: Some(x), ..Default::default() })
+                });
+                int(ui, "M cap", o.restir.m_cap, 1..=64, |x| {
+                    Action::Set(RenderOverrides { m_cap: Some(x), ..Default::default() })
+                });
+                int(
+                    ui,
+                    "radius (0 = default)",
+                    s.render.spatial_radius.unwrap_or(0),
+                    0..=64,
+                    |r| match r {
+                        0 => Action::Reset("spatial_radius".into()),
+                        r => Action::Set(RenderOverrides {
+                            spatial_radius: Some(r),
+                            ..Default::default()
+                        }),
+                    },
+                );
                 int(ui, "pool (0 = auto)", s.render.pool.unwrap_or(0), 0..=65536, |p| match p {
                     0 => Action::Reset("pool".into()),
                     p => Action::Set(RenderOverrides { pool: Some(p), ..Default::default() }),
@@ -102,30 +138,41 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                 ui.label("bias");
                 let mut basic = o.restir.bias_basic;
                 if ui.checkbox(&mut basic, "basic (off: none)").changed() {
-                    req.actions.push(set(RenderOverrides { bias: Some(if basic { Bias::Basic } else { Bias::None }), ..Default::default() }));
+                    req.actions.push(set(RenderOverrides {
+                        bias: Some(if basic { Bias::Basic } else { Bias::None }),
+                        ..Default::default()
+                    }));
                 }
                 ui.end_row();
                 ui.label("mip filter");
                 let mut tri = o.os_htex.trilinear;
                 if ui.checkbox(&mut tri, "trilinear (off: nearest level)").changed() {
-                    req.actions.push(set(RenderOverrides { trilinear: Some(tri), ..Default::default() }));
+                    req.actions
+                        .push(set(RenderOverrides { trilinear: Some(tri), ..Default::default() }));
                 }
                 ui.end_row();
                 ui.label("past the coarsest level");
                 let mut coarse = o.os_htex.coarse_stochastic;
                 if ui.checkbox(&mut coarse, "one tap drawn by weight (off: filter)").changed() {
-                    req.actions.push(set(RenderOverrides { coarse_stochastic: Some(coarse), ..Default::default() }));
+                    req.actions.push(set(RenderOverrides {
+                        coarse_stochastic: Some(coarse),
+                        ..Default::default()
+                    }));
                 }
                 ui.end_row();
                 ui.label("lod bias");
                 let mut bias = o.os_htex.lod_bias;
-                if ui.add(egui::Slider::new(&mut bias, -3.0..=2.0).step_by(0.25)).changed() && bias != o.os_htex.lod_bias {
-                    req.actions.push(set(RenderOverrides { lod_bias: Some(bias), ..Default::default() }));
+                if ui.add(egui::Slider::new(&mut bias, -3.0..=2.0).step_by(0.25)).changed()
+                    && bias != o.os_htex.lod_bias
+                {
+                    req.actions
+                        .push(set(RenderOverrides { lod_bias: Some(bias), ..Default::default() }));
                 }
                 ui.end_row();
                 ui.label("exposure");
                 let mut exposure = s.exposure;
-                if ui.add(egui::Slider::new(&mut exposure, 0.05..=16.0).logarithmic(true)).changed() {
+                if ui.add(egui::Slider::new(&mut exposure, 0.05..=16.0).logarithmic(true)).changed()
+                {
                     req.actions.push(Action::Exposure(exposure));
                 }
                 ui.end_row();
@@ -160,9 +207,20 @@ fn statistics(ui: &mut egui::Ui, v: &Viewer) {
         if let Some(wu) = st.warmup_ms {
             row("first frame", format!("{wu:.1} ms (not in means)"));
         }
-        row("rays / frame", format!("{} ({:.1} / pixel)", st.rays, st.rays as f64 / (w * h) as f64));
+        row(
+            "rays / frame",
+            format!("{} ({:.1} / pixel)", st.rays, st.rays as f64 / (w * h) as f64),
+        );
         if st.capacity > 0 {
-            row("pool use", format!("{} / {} slots ({:.0} %)", st.allocated, st.capacity, 100.0 * st.allocated as f64 / st.capacity as f64));
+            row(
+                "pool use",
+                format!(
+                    "{} / {} slots ({:.0} %)",
+                    st.allocated,
+                    st.capacity,
+                    100.0 * st.allocated as f64 / st.capacity as f64
+                ),
+            );
             row("over-shading", format!("{:.2} texels / pixel", st.over_shading()));
             row("remap bias", format!("{}", st.bias));
         }
@@ -171,18 +229,30 @@ fn statistics(ui: &mut egui::Ui, v: &Viewer) {
     ui.label(RichText::new("GPU time per node (mean, warm-up excluded)").strong());
     let max = st.nodes.iter().map(|(_, m)| m.get()).fold(1e-6, f64::max);
     // The costliest first; nodes under 0.5 % of the frame (idle remap rounds) are summed.
-    let mut nodes: Vec<&(String, crate::state::Mean)> = st.nodes.iter().filter(|(_, m)| m.count > 0).collect();
+    let mut nodes: Vec<&(String, crate::state::Mean)> =
+        st.nodes.iter().filter(|(_, m)| m.count > 0).collect();
     nodes.sort_by(|a, b| b.1.get().total_cmp(&a.1.get()));
     let total: f64 = nodes.iter().map(|(_, m)| m.get()).sum();
-    let (big, small): (Vec<_>, Vec<_>) = nodes.into_iter().partition(|(_, m)| m.get() >= 0.005 * total);
+    let (big, small): (Vec<_>, Vec<_>) =
+        nodes.into_iter().partition(|(_, m)| m.get() >= 0.005 * total);
     if !small.is_empty() {
-        ui.label(RichText::new(format!("{} nodes under 0.5 %: {:.2} ms together", small.len(), small.iter().map(|(_, m)| m.get()).sum::<f64>())).size(11.0));
+        ui.label(
+            RichText::new(format!(
+                "{} nodes under 0.5 %: {:.2} ms together",
+                small.len(),
+                small.iter().map(|(_, m)| m.get()).sum::<f64>()
+            ))
+            .size(11.0),
+        );
     }
     for (name, m) in big {
         let ms = m.get();
         ui.horizontal(|ui| {
             let (rect, _) = ui.allocate_exact_size(egui::vec2(110.0, 14.0), egui::Sense::hover());
-            let bar = egui::Rect::from_min_size(rect.min, egui::vec2((rect.width() as f64 * ms / max) as f32, rect.height()));
+            let bar = egui::Rect::from_min_size(
+                rect.min,
+                egui::vec2((rect.width() as f64 * ms / max) as f32, rect.height()),
+            );
             ui.painter().rect_filled(rect, 2.0, Color32::from_gray(40));
             ui.painter().rect_filled(bar, 2.0, Color32::from_rgb(90, 160, 230));
             ui.label(RichText::new(format!("{ms:7.2} ms {name}")).monospace().size(11.0));
@@ -192,14 +262,24 @@ fn statistics(ui: &mut egui::Ui, v: &Viewer) {
     egui::CollapsingHeader::new("memory by resource").default_open(false).show(ui, |ui| {
         let mut rows: Vec<(String, u64)> = st.memory.graph.clone();
         let sc = &st.memory.scene;
-        for (name, bytes) in [("scene: acceleration", sc.acceleration), ("scene: geometry", sc.geometry), ("scene: textures", sc.textures), ("scene: Htex tables", sc.htex), ("scene: UV tables", sc.uv)] {
+        for (name, bytes) in [
+            ("scene: acceleration", sc.acceleration),
+            ("scene: geometry", sc.geometry),
+            ("scene: textures", sc.textures),
+            ("scene: Htex tables", sc.htex),
+            ("scene: UV tables", sc.uv),
+        ] {
             if bytes > 0 {
                 rows.push((name.into(), bytes));
             }
         }
         rows.sort_by_key(|row| std::cmp::Reverse(row.1));
         for (name, bytes) in rows {
-            ui.label(RichText::new(format!("{:9.2} MiB  {name}", bytes as f64 / (1 << 20) as f64)).monospace().size(11.0));
+            ui.label(
+                RichText::new(format!("{:9.2} MiB  {name}", bytes as f64 / (1 << 20) as f64))
+                    .monospace()
+                    .size(11.0),
+            );
         }
     });
 }
@@ -207,31 +287,47 @@ fn statistics(ui: &mut egui::Ui, v: &Viewer) {
 /// The render region (everything left of the panel): the current view's image, fitted and
 /// centred; drags, scrolls and fly keys over it become camera actions. Returns the image's
 /// rectangle in points.
-pub fn render_region(root: &mut egui::Ui, v: &Viewer, texture: &egui::TextureHandle, req: &mut PanelRequests) -> egui::Rect {
+pub fn render_region(
+    root: &mut egui::Ui,
+    v: &Viewer,
+    texture: &egui::TextureHandle,
+    req: &mut PanelRequests,
+) -> egui::Rect {
     let ctx = root.ctx().clone();
     let mut shown = egui::Rect::NOTHING;
-    egui::CentralPanel::default().frame(egui::Frame::NONE.fill(Color32::from_gray(10))).show(root, |ui| {
-        let area = ui.available_rect_before_wrap();
-        let [w, h] = [v.display.width.max(1) as f32, v.display.height.max(1) as f32];
-        let scale = (area.width() / w).min(area.height() / h);
-        shown = egui::Rect::from_center_size(area.center(), egui::vec2(w * scale, h * scale));
-        let response = ui.put(shown, egui::Image::new((texture.id(), shown.size())).sense(egui::Sense::click_and_drag()));
-        if response.dragged() {
-            let d = response.drag_delta();
-            req.actions.push(Action::Drag(glam::Vec2::new(d.x / shown.width(), d.y / shown.height())));
-        }
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                req.actions.push(Action::Scroll(scroll / 50.0));
+    egui::CentralPanel::default().frame(egui::Frame::NONE.fill(Color32::from_gray(10))).show(
+        root,
+        |ui| {
+            let area = ui.available_rect_before_wrap();
+            let [w, h] = [v.display.width.max(1) as f32, v.display.height.max(1) as f32];
+            let scale = (area.width() / w).min(area.height() / h);
+            shown = egui::Rect::from_center_size(area.center(), egui::vec2(w * scale, h * scale));
+            let response = ui.put(
+                shown,
+                egui::Image::new((texture.id(), shown.size())).sense(egui::Sense::click_and_drag()),
+            );
+            if response.dragged() {
+                let d = response.drag_delta();
+                req.actions
+                    .push(Action::Drag(glam::Vec2::new(d.x / shown.width(), d.y / shown.height())));
             }
-        }
-    });
+            if response.hovered() {
+                let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+                if scroll != 0.0 {
+                    req.actions.push(Action::Scroll(scroll / 50.0));
+                }
+            }
+        },
+    );
     if !ctx.egui_wants_keyboard_input() {
         use egui::Key;
         let (axes, dt, shot) = ctx.input(|i| {
             let k = |a: Key, b: Key| i.key_down(a) as i32 as f32 - i.key_down(b) as i32 as f32;
-            (glam::Vec3::new(k(Key::D, Key::A), k(Key::E, Key::Q), k(Key::W, Key::S)), i.stable_dt.min(0.1), i.key_pressed(Key::F12))
+            (
+                glam::Vec3::new(k(Key::D, Key::A), k(Key::E, Key::Q), k(Key::W, Key::S)),
+                i.stable_dt.min(0.1),
+                i.key_pressed(Key::F12),
+            )
         });
         if axes != glam::Vec3::ZERO {
             req.actions.push(Action::Fly(axes, dt));

@@ -31,7 +31,16 @@ pub enum View {
 }
 
 impl View {
-    pub const ALL: [View; 8] = [View::Render, View::MipLevel, View::Shadels, View::PageTable, View::ReservoirM, View::Disocclusion, View::Seams, View::Charts];
+    pub const ALL: [View; 8] = [
+        View::Render,
+        View::MipLevel,
+        View::Shadels,
+        View::PageTable,
+        View::ReservoirM,
+        View::Disocclusion,
+        View::Seams,
+        View::Charts,
+    ];
 
     /// The name the `--at FRAME:view=NAME` script and the screenshot report use.
     pub fn name(self) -> &'static str {
@@ -66,8 +75,14 @@ impl View {
         let object_space = matches!(method, Method::OsHtex | Method::OsUv);
         match self {
             View::Render | View::Disocclusion => Ok(()),
-            View::MipLevel | View::Shadels | View::PageTable | View::Charts if !object_space => Err("object-space methods only"),
-            View::ReservoirM if !matches!(method, Method::OsHtex | Method::OsUv | Method::SsRestir) => Err("ReSTIR methods only"),
+            View::MipLevel | View::Shadels | View::PageTable | View::Charts if !object_space => {
+                Err("object-space methods only")
+            }
+            View::ReservoirM
+                if !matches!(method, Method::OsHtex | Method::OsUv | Method::SsRestir) =>
+            {
+                Err("ReSTIR methods only")
+            }
             View::ReservoirM if !gi => Err("needs ReSTIR GI (bounces > 0 and lights)"),
             View::Seams if method != Method::OsUv => Err("os-uv only"),
             _ => Ok(()),
@@ -116,7 +131,10 @@ pub fn srgb8(linear: f32) -> u8 {
 
 /// The render, scaled by `exposure`, clamped and sRGB-encoded (non-finite pixels black).
 pub fn tonemap(image: &[[f32; 4]], exposure: f32) -> Vec<[u8; 4]> {
-    image.iter().map(|p| [srgb8(p[0] * exposure), srgb8(p[1] * exposure), srgb8(p[2] * exposure), 255]).collect()
+    image
+        .iter()
+        .map(|p| [srgb8(p[0] * exposure), srgb8(p[1] * exposure), srgb8(p[2] * exposure), 255])
+        .collect()
 }
 
 /// A blue → green → yellow ramp for t ∈ [0, 1] (clamped; NaN at 0), monotone in brightness.
@@ -171,7 +189,10 @@ mod tests {
 
     #[test]
     fn tonemap_is_srgb_and_finite() {
-        let px = tonemap(&[[0.0, 0.5, 1.0, 1.0], [f32::NAN, f32::INFINITY, -1.0, 1.0], [0.25, 0.25, 0.25, 1.0]], 2.0);
+        let px = tonemap(
+            &[[0.0, 0.5, 1.0, 1.0], [f32::NAN, f32::INFINITY, -1.0, 1.0], [0.25, 0.25, 0.25, 1.0]],
+            2.0,
+        );
         assert_eq!(px[0], [0, 255, 255, 255]);
         assert_eq!(px[1], [0, 0, 0, 255]);
         // 0.5 linear is 188 in sRGB.
@@ -196,7 +217,10 @@ mod tests {
         assert!(View::ReservoirM.available(Method::SsRestir, true).is_ok());
         assert!(View::MipLevel.available(Method::Pt, true).is_err());
         for m in Method::ALL {
-            assert!(View::Render.available(m, false).is_ok() && View::Disocclusion.available(m, false).is_ok());
+            assert!(
+                View::Render.available(m, false).is_ok()
+                    && View::Disocclusion.available(m, false).is_ok()
+            );
         }
     }
 

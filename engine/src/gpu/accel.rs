@@ -92,12 +92,18 @@ impl GpuContext {
         };
         let storage = self.create_buffer(
             &format!("{name} storage"),
-            BufferDesc::gpu(sizes.acceleration_structure_size.max(256), vk::BufferUsageFlags::ACCELERATION_STRUCTURE_STORAGE_KHR),
+            BufferDesc::gpu(
+                sizes.acceleration_structure_size.max(256),
+                vk::BufferUsageFlags::ACCELERATION_STRUCTURE_STORAGE_KHR,
+            ),
         )?;
         let align = self.shared.report.limits.min_scratch_alignment.max(1) as u64;
         let scratch = self.create_buffer(
             &format!("{name} scratch"),
-            BufferDesc::gpu(sizes.build_scratch_size.max(1) + align, vk::BufferUsageFlags::STORAGE_BUFFER),
+            BufferDesc::gpu(
+                sizes.build_scratch_size.max(1) + align,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            ),
         )?;
         let scratch_address = scratch.address().div_ceil(align) * align;
         let raw = unsafe {
@@ -115,7 +121,8 @@ impl GpuContext {
             raw,
             address: unsafe {
                 self.shared.accel.get_acceleration_structure_device_address(
-                    &vk::AccelerationStructureDeviceAddressInfoKHR::default().acceleration_structure(raw),
+                    &vk::AccelerationStructureDeviceAddressInfoKHR::default()
+                        .acceleration_structure(raw),
                 )
             },
             _storage: storage,
@@ -124,10 +131,14 @@ impl GpuContext {
         build = build
             .dst_acceleration_structure(raw)
             .scratch_data(vk::DeviceOrHostAddressKHR { device_address: scratch_address });
-        let range = [vk::AccelerationStructureBuildRangeInfoKHR::default().primitive_count(primitive_count)];
+        let range =
+            [vk::AccelerationStructureBuildRangeInfoKHR::default()
+                .primitive_count(primitive_count)];
         self.submit_once(|cmd| {
             self.begin_label(cmd, name);
-            unsafe { self.shared.accel.cmd_build_acceleration_structures(cmd, &[build], &[&range[..]]) };
+            unsafe {
+                self.shared.accel.cmd_build_acceleration_structures(cmd, &[build], &[&range[..]])
+            };
             self.memory_barrier(
                 cmd,
                 (
@@ -135,7 +146,8 @@ impl GpuContext {
                     vk::AccessFlags2::ACCELERATION_STRUCTURE_WRITE_KHR,
                 ),
                 (
-                    vk::PipelineStageFlags2::ACCELERATION_STRUCTURE_BUILD_KHR | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::PipelineStageFlags2::ACCELERATION_STRUCTURE_BUILD_KHR
+                        | vk::PipelineStageFlags2::COMPUTE_SHADER,
                     vk::AccessFlags2::ACCELERATION_STRUCTURE_READ_KHR,
                 ),
             );
@@ -146,13 +158,23 @@ impl GpuContext {
     }
 
     /// Builds a BLAS over `triangles` (indices into `positions`), in the order given.
-    pub fn build_blas(&self, name: &str, positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<Blas, GpuError> {
+    pub fn build_blas(
+        &self,
+        name: &str,
+        positions: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<Blas, GpuError> {
         if triangles.is_empty() || positions.is_empty() {
             return Err(GpuError::Invalid(format!("BLAS `{name}` has no triangles")));
         }
         let input = vk::BufferUsageFlags::ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_KHR;
-        let vb = self.upload_buffer(&format!("{name} vertices"), input, bytemuck::cast_slice(positions))?;
-        let ib = self.upload_buffer(&format!("{name} indices"), input, bytemuck::cast_slice(triangles))?;
+        let vb = self.upload_buffer(
+            &format!("{name} vertices"),
+            input,
+            bytemuck::cast_slice(positions),
+        )?;
+        let ib =
+            self.upload_buffer(&format!("{name} indices"), input, bytemuck::cast_slice(triangles))?;
         let tris = vk::AccelerationStructureGeometryTrianglesDataKHR::default()
             .vertex_format(vk::Format::R32G32B32_SFLOAT)
             .vertex_data(vk::DeviceOrHostAddressConstKHR { device_address: vb.address() })
@@ -164,7 +186,12 @@ impl GpuContext {
             .geometry_type(vk::GeometryTypeKHR::TRIANGLES)
             .geometry(vk::AccelerationStructureGeometryDataKHR { triangles: tris })
             .flags(vk::GeometryFlagsKHR::OPAQUE);
-        let inner = self.build_accel(name, vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL, geometry, triangles.len() as u32)?;
+        let inner = self.build_accel(
+            name,
+            vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL,
+            geometry,
+            triangles.len() as u32,
+        )?;
         Ok(Blas { inner, triangle_count: triangles.len() as u32 })
     }
 
@@ -174,16 +201,28 @@ impl GpuContext {
             return Err(GpuError::Invalid(format!("TLAS `{name}` has no instances")));
         }
         if let Some(bad) = instances.iter().find(|i| i.custom_index >= 1 << 24) {
-            return Err(GpuError::Invalid(format!("instance custom index {} does not fit 24 bits", bad.custom_index)));
+            return Err(GpuError::Invalid(format!(
+                "instance custom index {} does not fit 24 bits",
+                bad.custom_index
+            )));
         }
         let raw: Vec<vk::AccelerationStructureInstanceKHR> = instances
             .iter()
             .map(|i| vk::AccelerationStructureInstanceKHR {
                 transform: vk::TransformMatrixKHR {
                     matrix: [
-                        i.transform[0][0], i.transform[0][1], i.transform[0][2], i.transform[0][3],
-                        i.transform[1][0], i.transform[1][1], i.transform[1][2], i.transform[1][3],
-                        i.transform[2][0], i.transform[2][1], i.transform[2][2], i.transform[2][3],
+                        i.transform[0][0],
+                        i.transform[0][1],
+                        i.transform[0][2],
+                        i.transform[0][3],
+                        i.transform[1][0],
+                        i.transform[1][1],
+                        i.transform[1][2],
+                        i.transform[1][3],
+                        i.transform[2][0],
+                        i.transform[2][1],
+                        i.transform[2][2],
+                        i.transform[2][3],
                     ],
                 },
                 instance_custom_index_and_mask: vk::Packed24_8::new(i.custom_index, 0xff),
@@ -191,11 +230,16 @@ impl GpuContext {
                     0,
                     vk::GeometryInstanceFlagsKHR::TRIANGLE_FACING_CULL_DISABLE.as_raw() as u8,
                 ),
-                acceleration_structure_reference: vk::AccelerationStructureReferenceKHR { device_handle: i.blas_address },
+                acceleration_structure_reference: vk::AccelerationStructureReferenceKHR {
+                    device_handle: i.blas_address,
+                },
             })
             .collect();
         let bytes = unsafe {
-            std::slice::from_raw_parts(raw.as_ptr() as *const u8, raw.len() * std::mem::size_of::<vk::AccelerationStructureInstanceKHR>())
+            std::slice::from_raw_parts(
+                raw.as_ptr() as *const u8,
+                raw.len() * std::mem::size_of::<vk::AccelerationStructureInstanceKHR>(),
+            )
         };
         let ib = self.upload_buffer(
             &format!("{name} instances"),
@@ -209,7 +253,12 @@ impl GpuContext {
             .geometry_type(vk::GeometryTypeKHR::INSTANCES)
             .geometry(vk::AccelerationStructureGeometryDataKHR { instances: data })
             .flags(vk::GeometryFlagsKHR::OPAQUE);
-        let inner = self.build_accel(name, vk::AccelerationStructureTypeKHR::TOP_LEVEL, geometry, instances.len() as u32)?;
+        let inner = self.build_accel(
+            name,
+            vk::AccelerationStructureTypeKHR::TOP_LEVEL,
+            geometry,
+            instances.len() as u32,
+        )?;
         Ok(Tlas { inner, instance_count: instances.len() as u32 })
     }
 }

@@ -96,7 +96,8 @@ impl GpuContext {
         if desc.size == 0 {
             return Err(GpuError::Invalid(format!("buffer `{name}` has size 0")));
         }
-        let mut usage = desc.usage | vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST;
+        let mut usage =
+            desc.usage | vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST;
         let wants_address = usage.intersects(
             vk::BufferUsageFlags::STORAGE_BUFFER
                 | vk::BufferUsageFlags::ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_KHR
@@ -110,14 +111,22 @@ impl GpuContext {
         unsafe {
             let raw = shadel_rg::vkutil::create_buffer(d, desc.size, usage).vk("vkCreateBuffer")?;
             let requirements = d.get_buffer_memory_requirements(raw);
-            let allocation = match shadel_rg::vkutil::allocate(&self.shared.allocator, name, requirements, desc.location.into()) {
+            let allocation = match shadel_rg::vkutil::allocate(
+                &self.shared.allocator,
+                name,
+                requirements,
+                desc.location.into(),
+            ) {
                 Ok(a) => a,
                 Err(source) => {
                     d.destroy_buffer(raw, None);
                     return Err(GpuError::Alloc { name: name.to_string(), source });
                 }
             };
-            if let Err(e) = d.bind_buffer_memory(raw, allocation.memory(), allocation.offset()).vk("vkBindBufferMemory") {
+            if let Err(e) = d
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+                .vk("vkBindBufferMemory")
+            {
                 d.destroy_buffer(raw, None);
                 let _ = self.shared.allocator.lock().unwrap().free(allocation);
                 return Err(e);
@@ -140,7 +149,12 @@ impl GpuContext {
     }
 
     /// Creates a device-local buffer holding `data`.
-    pub fn upload_buffer(&self, name: &str, usage: vk::BufferUsageFlags, data: &[u8]) -> Result<Buffer, GpuError> {
+    pub fn upload_buffer(
+        &self,
+        name: &str,
+        usage: vk::BufferUsageFlags,
+        data: &[u8],
+    ) -> Result<Buffer, GpuError> {
         let mut buf = self.create_buffer(name, BufferDesc::gpu(data.len().max(4) as u64, usage))?;
         self.write_buffer(&mut buf, 0, data)?;
         Ok(buf)
@@ -153,7 +167,12 @@ impl GpuContext {
     }
 
     /// Creates a device-local buffer of `size` zero bytes.
-    pub fn zeroed_buffer(&self, name: &str, usage: vk::BufferUsageFlags, size: u64) -> Result<Buffer, GpuError> {
+    pub fn zeroed_buffer(
+        &self,
+        name: &str,
+        usage: vk::BufferUsageFlags,
+        size: u64,
+    ) -> Result<Buffer, GpuError> {
         let buf = self.create_buffer(name, BufferDesc::gpu(size, usage))?;
         self.submit_once(|cmd| {
             unsafe { self.shared.device.cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0) };
@@ -183,13 +202,18 @@ impl GpuContext {
         }
         let mut staging = self.create_buffer(
             &format!("{} (staging upload)", buf.name),
-            BufferDesc { size: data.len() as u64, usage: vk::BufferUsageFlags::TRANSFER_SRC, location: MemoryLocationKey::CpuToGpu },
+            BufferDesc {
+                size: data.len() as u64,
+                usage: vk::BufferUsageFlags::TRANSFER_SRC,
+                location: MemoryLocationKey::CpuToGpu,
+            },
         )?;
         let m = staging
             .mapped()
             .ok_or_else(|| GpuError::Invalid("staging memory is not host-visible".into()))?;
         m.copy_from_slice(data);
-        let region = [vk::BufferCopy { src_offset: 0, dst_offset: offset, size: data.len() as u64 }];
+        let region =
+            [vk::BufferCopy { src_offset: 0, dst_offset: offset, size: data.len() as u64 }];
         self.submit_once(|cmd| {
             unsafe { self.shared.device.cmd_copy_buffer(cmd, staging.raw, buf.raw, &region) };
             self.full_barrier(cmd);
@@ -206,7 +230,11 @@ impl GpuContext {
         }
         let staging = self.create_buffer(
             &format!("{} (staging readback)", buf.name),
-            BufferDesc { size: size as u64, usage: vk::BufferUsageFlags::TRANSFER_DST, location: MemoryLocationKey::GpuToCpu },
+            BufferDesc {
+                size: size as u64,
+                usage: vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocationKey::GpuToCpu,
+            },
         )?;
         let region = [vk::BufferCopy { src_offset: 0, dst_offset: 0, size: size as u64 }];
         self.submit_once(|cmd| {
@@ -227,7 +255,11 @@ impl GpuContext {
     pub fn read_raw(&self, buffer: vk::Buffer, size: u64) -> Result<Vec<u8>, GpuError> {
         let staging = self.create_buffer(
             "raw readback",
-            BufferDesc { size, usage: vk::BufferUsageFlags::TRANSFER_DST, location: MemoryLocationKey::GpuToCpu },
+            BufferDesc {
+                size,
+                usage: vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocationKey::GpuToCpu,
+            },
         )?;
         let region = [vk::BufferCopy { src_offset: 0, dst_offset: 0, size }];
         self.submit_once(|cmd| {
@@ -235,7 +267,11 @@ impl GpuContext {
             unsafe { self.shared.device.cmd_copy_buffer(cmd, buffer, staging.raw, &region) };
             self.full_barrier(cmd);
         })?;
-        let s = staging.allocation.as_ref().and_then(|a| a.mapped_slice()).ok_or_else(|| GpuError::Invalid("readback memory is not host-visible".into()))?;
+        let s = staging
+            .allocation
+            .as_ref()
+            .and_then(|a| a.mapped_slice())
+            .ok_or_else(|| GpuError::Invalid("readback memory is not host-visible".into()))?;
         Ok(s[..size as usize].to_vec())
     }
 

@@ -26,7 +26,11 @@ impl Canary {
         if m.is_empty() {
             Ok(())
         } else {
-            Err(super::GpuError::Invalid(format!("{} validation message(s):\n{}", m.len(), m.join("\n"))))
+            Err(super::GpuError::Invalid(format!(
+                "{} validation message(s):\n{}",
+                m.len(),
+                m.join("\n")
+            )))
         }
     }
 
@@ -56,7 +60,8 @@ pub(crate) unsafe extern "system" fn debug_callback(
         std::ffi::CStr::from_ptr((*data).p_message).to_string_lossy().into_owned()
     };
     let important = severity.intersects(
-        vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+        vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+            | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
     );
     if important && !user_data.is_null() {
         log::error!("vulkan {severity:?} {kind:?}: {text}");

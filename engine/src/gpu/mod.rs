@@ -25,7 +25,10 @@ mod timestamps;
 pub use accel::{Blas, Tlas, TlasInstance};
 pub use buffer::{Buffer, BufferDesc};
 pub use canary::Canary;
-pub use context::{check_physical_device, probe_devices, DeviceLimits, DeviceReport, ExternalDevice, GpuConfig, GpuContext, GpuError, REQUIRED_DEVICE_EXTENSIONS, REQUIRED_FEATURES};
+pub use context::{
+    check_physical_device, probe_devices, DeviceLimits, DeviceReport, ExternalDevice, GpuConfig,
+    GpuContext, GpuError, REQUIRED_DEVICE_EXTENSIONS, REQUIRED_FEATURES,
+};
 pub use pipeline::{BindGroup, Binding, BindingKind, ComputePipeline};
 #[cfg(feature = "present")]
 pub use present::{Presenter, Screenshot};

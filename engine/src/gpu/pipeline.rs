@@ -74,12 +74,24 @@ impl ComputePipeline {
         spec: &[u32],
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
-        let desc = PipelineDesc { name, spirv, raster: None, entry: "main", bindings: &types, binding_names: &[], extra_sets: &[], push_size, spec, shader: name };
-        let parts = PipelineParts::create(&ctx.shared.device, ctx.shared.pipeline_cache, &desc).map_err(|e| match e {
-            PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
-            PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
-            e @ PipelineError::Binding { .. } => GpuError::Invalid(e.to_string()),
-        })?;
+        let desc = PipelineDesc {
+            name,
+            spirv,
+            raster: None,
+            entry: "main",
+            bindings: &types,
+            binding_names: &[],
+            extra_sets: &[],
+            push_size,
+            spec,
+            shader: name,
+        };
+        let parts = PipelineParts::create(&ctx.shared.device, ctx.shared.pipeline_cache, &desc)
+            .map_err(|e| match e {
+                PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
+                PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
+                e @ PipelineError::Binding { .. } => GpuError::Invalid(e.to_string()),
+            })?;
         ctx.name_object(parts.pipeline, name);
         Ok(ComputePipeline {
             shared: ctx.shared.clone(),
@@ -100,11 +112,15 @@ impl ComputePipeline {
         for k in &self.kinds {
             match sizes.iter_mut().find(|s| s.ty == k.vk()) {
                 Some(s) => s.descriptor_count += SETS_PER_POOL,
-                None => sizes.push(vk::DescriptorPoolSize { ty: k.vk(), descriptor_count: SETS_PER_POOL }),
+                None => sizes
+                    .push(vk::DescriptorPoolSize { ty: k.vk(), descriptor_count: SETS_PER_POOL }),
             }
         }
         if sizes.is_empty() {
-            sizes.push(vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 1 });
+            sizes.push(vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_BUFFER,
+                descriptor_count: 1,
+            });
         }
         unsafe {
             self.shared.device.create_descriptor_pool(
@@ -134,7 +150,10 @@ impl ComputePipeline {
                     | (Binding::Accel(_), BindingKind::AccelerationStructure)
             );
             if !ok {
-                return Err(GpuError::Invalid(format!("pipeline `{}` binding {i} expects {k:?}", self.name)));
+                return Err(GpuError::Invalid(format!(
+                    "pipeline `{}` binding {i} expects {k:?}",
+                    self.name
+                )));
             }
         }
         let d = &self.shared.device;
@@ -149,7 +168,9 @@ impl ComputePipeline {
             let layouts = [self.parts.set_layout];
             unsafe {
                 d.allocate_descriptor_sets(
-                    &vk::DescriptorSetAllocateInfo::default().descriptor_pool(*pools.0.last().unwrap()).set_layouts(&layouts),
+                    &vk::DescriptorSetAllocateInfo::default()
+                        .descriptor_pool(*pools.0.last().unwrap())
+                        .set_layouts(&layouts),
                 )
             }
             .vk("vkAllocateDescriptorSets")?[0]
@@ -159,14 +180,38 @@ impl ComputePipeline {
     }
 
     /// Binds the pipeline and `set`, pushes `push` and dispatches `groups` workgroups.
-    pub fn dispatch(&self, cmd: vk::CommandBuffer, set: vk::DescriptorSet, push: &[u8], groups: [u32; 3]) {
+    pub fn dispatch(
+        &self,
+        cmd: vk::CommandBuffer,
+        set: vk::DescriptorSet,
+        push: &[u8],
+        groups: [u32; 3],
+    ) {
         let d = &self.shared.device;
-        assert!(push.len() as u32 <= self.push_size, "push constants of `{}` exceed its {} bytes", self.name, self.push_size);
+        assert!(
+            push.len() as u32 <= self.push_size,
+            "push constants of `{}` exceed its {} bytes",
+            self.name,
+            self.push_size
+        );
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.layout, 0, &[set], &[]);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.parts.layout,
+                0,
+                &[set],
+                &[],
+            );
             if !push.is_empty() {
-                d.cmd_push_constants(cmd, self.parts.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+                d.cmd_push_constants(
+                    cmd,
+                    self.parts.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    push,
+                );
             }
             d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
@@ -215,8 +260,11 @@ impl Drop for BindGroup {
 }
 
 /// The stages a [`BindGroup`]'s bindings are visible to.
-const SET_STAGES: vk::ShaderStageFlags =
-    vk::ShaderStageFlags::from_raw(vk::ShaderStageFlags::COMPUTE.as_raw() | vk::ShaderStageFlags::VERTEX.as_raw() | vk::ShaderStageFlags::FRAGMENT.as_raw());
+const SET_STAGES: vk::ShaderStageFlags = vk::ShaderStageFlags::from_raw(
+    vk::ShaderStageFlags::COMPUTE.as_raw()
+        | vk::ShaderStageFlags::VERTEX.as_raw()
+        | vk::ShaderStageFlags::FRAGMENT.as_raw(),
+);
 
 impl BindGroup {
     /// A set whose binding k holds `bindings[k]`, visible to compute shaders and to the raster
@@ -227,7 +275,13 @@ impl BindGroup {
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = kinds
             .iter()
             .enumerate()
-            .map(|(i, k)| vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(k.vk()).descriptor_count(1).stage_flags(SET_STAGES))
+            .map(|(i, k)| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i as u32)
+                    .descriptor_type(k.vk())
+                    .descriptor_count(1)
+                    .stage_flags(SET_STAGES)
+            })
             .collect();
         let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
         for k in &kinds {
@@ -237,17 +291,40 @@ impl BindGroup {
             }
         }
         unsafe {
-            let layout = d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None).vk("vkCreateDescriptorSetLayout")?;
-            let pool = match d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None).vk("vkCreateDescriptorPool") {
+            let layout = d
+                .create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings),
+                    None,
+                )
+                .vk("vkCreateDescriptorSetLayout")?;
+            let pool = match d
+                .create_descriptor_pool(
+                    &vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes),
+                    None,
+                )
+                .vk("vkCreateDescriptorPool")
+            {
                 Ok(p) => p,
                 Err(e) => {
                     d.destroy_descriptor_set_layout(layout, None);
                     return Err(e);
                 }
             };
-            let group = BindGroup { shared: ctx.shared.clone(), kinds, layout, pool, set: vk::DescriptorSet::null() };
+            let group = BindGroup {
+                shared: ctx.shared.clone(),
+                kinds,
+                layout,
+                pool,
+                set: vk::DescriptorSet::null(),
+            };
             let layouts = [layout];
-            let set = d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts)).vk("vkAllocateDescriptorSets")?[0];
+            let set = d
+                .allocate_descriptor_sets(
+                    &vk::DescriptorSetAllocateInfo::default()
+                        .descriptor_pool(pool)
+                        .set_layouts(&layouts),
+                )
+                .vk("vkAllocateDescriptorSets")?[0];
             let mut group = group;
             group.set = set;
             write_set(d, set, bindings);
@@ -271,7 +348,11 @@ impl BindGroup {
 
     /// This set as an external set of the render graph (layout, set and binding types).
     pub fn external_set(&self) -> shadel_rg::ExternalSet {
-        shadel_rg::ExternalSet { layout: self.layout, set: self.set, bindings: self.kinds.iter().map(|k| k.vk()).collect() }
+        shadel_rg::ExternalSet {
+            layout: self.layout,
+            set: self.set,
+            bindings: self.kinds.iter().map(|k| k.vk()).collect(),
+        }
     }
     pub fn set(&self) -> vk::DescriptorSet {
         self.set

@@ -24,7 +24,9 @@ impl TimestampPool {
     pub fn new(ctx: &GpuContext, pairs: u32) -> Result<Self, GpuError> {
         let pool = unsafe {
             ctx.shared.device.create_query_pool(
-                &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * pairs.max(1)),
+                &vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count(2 * pairs.max(1)),
                 None,
             )
         }
@@ -42,8 +44,14 @@ impl TimestampPool {
     /// Writes the begin (`end == false`) or end timestamp of pair `pair`.
     pub fn write(&self, cmd: vk::CommandBuffer, pair: u32, end: bool) {
         assert!(pair < self.pairs, "timestamp pair {pair} out of {}", self.pairs);
-        let stage = if end { vk::PipelineStageFlags2::ALL_COMMANDS } else { vk::PipelineStageFlags2::TOP_OF_PIPE };
-        unsafe { self.shared.device.cmd_write_timestamp2(cmd, stage, self.pool, 2 * pair + end as u32) };
+        let stage = if end {
+            vk::PipelineStageFlags2::ALL_COMMANDS
+        } else {
+            vk::PipelineStageFlags2::TOP_OF_PIPE
+        };
+        unsafe {
+            self.shared.device.cmd_write_timestamp2(cmd, stage, self.pool, 2 * pair + end as u32)
+        };
     }
 
     /// Milliseconds between begin and end of each of the first `count` pairs (waits for results).
@@ -62,7 +70,8 @@ impl TimestampPool {
             )
         }
         .vk("vkGetQueryPoolResults")?;
-        let (bits, period) = (self.shared.timestamp_valid_bits, self.shared.report.limits.timestamp_period_ns);
+        let (bits, period) =
+            (self.shared.timestamp_valid_bits, self.shared.report.limits.timestamp_period_ns);
         Ok(raw.chunks(2).map(|p| shadel_rg::timestamp_ms(p[0], p[1], bits, period)).collect())
     }
 }

@@ -15,20 +15,25 @@
 
 pub mod restir;
 
-use shadel_rg::{Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader};
+use shadel_rg::{
+    Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader,
+};
 
 use crate::frame::{args, shade_list, FramePush, CLEAR_WORKGROUPS};
-use shadel_htex::BakedLayout;
 use crate::method::{FrameIo, FRONT_PHASE, SHADING_PHASE};
-use crate::options::{OptionsError, RestirOptions};
 pub use crate::options::{
-    persistent_interval_for, OsHtexOptions, DEFAULT_COARSE_STOCHASTIC, DEFAULT_CREASE_ANGLE, DEFAULT_LOD_BIAS, DEFAULT_PERSISTENT_INTERVAL, DEFAULT_SHADE_INTERVAL, DEFAULT_TRILINEAR,
+    persistent_interval_for, OsHtexOptions, DEFAULT_COARSE_STOCHASTIC, DEFAULT_CREASE_ANGLE,
+    DEFAULT_LOD_BIAS, DEFAULT_PERSISTENT_INTERVAL, DEFAULT_SHADE_INTERVAL, DEFAULT_TRILINEAR,
     DEFAULT_WHOLE_SHADELS, MAX_PERSISTENT_INTERVAL, PERSISTENT_REFRESH_PER_PIXEL,
 };
-use shadel_scene::Scene;
+use crate::options::{OptionsError, RestirOptions};
 use crate::shaders;
-use shadel_htex::virtual_texture::{allocate, full_occupancy, htex_rects, persistent_occupancy, used_groups, VtGeometry, VtRect};
 use crate::visibility::VisHit;
+use shadel_htex::virtual_texture::{
+    allocate, full_occupancy, htex_rects, persistent_occupancy, used_groups, VtGeometry, VtRect,
+};
+use shadel_htex::BakedLayout;
+use shadel_scene::Scene;
 /// Remap rounds unrolled in the graph (each runs only after the allocation before it overflowed):
 /// the first raises the mip bias by as many levels as the overflow asks for
 /// ([`shadel_htex::virtual_texture::remap_bias`]), the second, should that still not fit, moves every
@@ -173,14 +178,19 @@ impl Plan {
     }
 }
 
-
 /// Name of os-uv's seam-mask output (u32 per pixel).
 pub const SEAM_MASK: &str = "seam mask";
 
 /// Declares the object-space frame's nodes into `g`: they read the scene (external sets 1 and
 /// 2), write `io.image` and count into `io.stats`. Without GI (`frame.gi` false) neither the
 /// spatial node nor any reservoir exists in the graph.
-pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options: &OsHtexOptions, restir: &RestirOptions) -> OsHtexOutputs {
+pub fn declare(
+    g: &mut GraphBuilder,
+    io: &mut FrameIo,
+    frame: &VtFrame,
+    options: &OsHtexOptions,
+    restir: &RestirOptions,
+) -> OsHtexOutputs {
     let k = frame.surface.kernels();
     let (width, height) = io.size;
     let (groups, capacity) = (frame.vt.group_count(), frame.capacity);
@@ -192,51 +202,101 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
     // Prez's texel bits per virtual shadel (64 shadels of 64 bits per group). It lives across
     // frames because allocate zeroes only what was marked: clearing all of it would cost a frame
     // 512 bytes per group the atlas uses.
-    let mut footprint_mask = g.buffer("footprint mask", RgBuffer { size: 512 * used }, Lifetime::Persistent { history: false });
+    let mut footprint_mask = g.buffer(
+        "footprint mask",
+        RgBuffer { size: 512 * used },
+        Lifetime::Persistent { history: false },
+    );
     // The footprint mask of each allocated slot: the texels shade traces rays for.
-    let mut texel_mask = g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
-    let persistent = g.buffer("persistent layer", RgBuffer { size: 8 * groups as u64 }, Lifetime::Imported { before: Access::Transfer, after: Access::None });
+    let mut texel_mask =
+        g.buffer("texel mask", RgBuffer { size: 8 * capacity as u64 }, Lifetime::Transient);
+    let persistent = g.buffer(
+        "persistent layer",
+        RgBuffer { size: 8 * groups as u64 },
+        Lifetime::Imported { before: Access::Transfer, after: Access::None },
+    );
     let mut scratch = g.buffer("group ranks", RgBuffer { size: 4 * used }, Lifetime::Transient);
     // The mip bias and allocation round; across frames, since a frame starts from the last
     // one's bias (`virtual_texture::start_bias`).
-    let mut frame_state = g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Persistent { history: false });
+    let mut frame_state =
+        g.buffer("frame state", RgBuffer { size: 16 }, Lifetime::Persistent { history: false });
     // Engine-owned, so tests and tools can read what prez saw.
-    let mut vis = g.buffer("visibility", RgBuffer { size: pixels * std::mem::size_of::<VisHit>() as u64 }, import_out);
-    let mut page_table = g.buffer("page table", RgBuffer { size: 16 * groups as u64 }, Lifetime::Persistent { history: true });
-    let mut slots = g.buffer("slot list", RgBuffer { size: 4 * capacity as u64 }, Lifetime::Transient);
-    let mut pool = g.buffer("pool", RgBuffer { size: 64 * 16 * capacity as u64 }, Lifetime::Persistent { history: true });
+    let mut vis = g.buffer(
+        "visibility",
+        RgBuffer { size: pixels * std::mem::size_of::<VisHit>() as u64 },
+        import_out,
+    );
+    let mut page_table = g.buffer(
+        "page table",
+        RgBuffer { size: 16 * groups as u64 },
+        Lifetime::Persistent { history: true },
+    );
+    let mut slots =
+        g.buffer("slot list", RgBuffer { size: 4 * capacity as u64 }, Lifetime::Transient);
+    let mut pool = g.buffer(
+        "pool",
+        RgBuffer { size: 64 * 16 * capacity as u64 },
+        Lifetime::Persistent { history: true },
+    );
     let page_table_history = g.history(&page_table).expect("the page table keeps history");
     let pool_history = g.history(&pool).expect("the pool keeps history");
     let interval = options.shade_interval.max(1);
     let persistent_interval = options.persistent_interval_at(frame.persistent_shadels, pixels);
-    let mut args = g.buffer("dispatch args", RgBuffer { size: args::bytes(REMAP_ROUNDS) }, Lifetime::Transient);
+    let mut args = g.buffer(
+        "dispatch args",
+        RgBuffer { size: args::bytes(REMAP_ROUNDS) },
+        Lifetime::Transient,
+    );
     let stats = &mut io.stats;
 
     let pixel_groups = Dispatch::Fixed([width.div_ceil(8), height.div_ceil(8), 1]);
     // Every node takes the frame's push constants (set per frame by the renderer).
     let push = [0u8; std::mem::size_of::<FramePush>()];
-    g.node("clear", sh("clear", shaders::CLEAR)).phase(FRONT_PHASE)
+    g.node("clear", sh("clear", shaders::CLEAR))
+        .phase(FRONT_PHASE)
         .push_constants(&push)
         .write(&mut occupancy)
         .read_write(&mut frame_state)
         .write(stats)
-        .dispatch(Dispatch::Fixed([(2 * frame.groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS), 1, 1]));
+        .dispatch(Dispatch::Fixed([
+            (2 * frame.groups).max(16).div_ceil(64).min(CLEAR_WORKGROUPS),
+            1,
+            1,
+        ]));
     let prez = match (io.raster.is_some(), frame.surface) {
         (false, _) => k.prez,
         (true, Surface::Htex) => sh("prez_raster", shaders::PREZ_RASTER),
         (true, Surface::Uv) => sh("prez_uv_raster", shaders::PREZ_UV_RASTER),
     };
-    let mut n = g.node("prez", prez).phase(FRONT_PHASE).push_constants(&push).spec(&[options.lod_bias.to_bits(), options.max_anisotropy.to_bits(), options.trilinear as u32]).write(&mut vis).read_write(&mut occupancy).read_write(&mut footprint_mask).read_write(stats).read(&frame_state);
+    let mut n = g
+        .node("prez", prez)
+        .phase(FRONT_PHASE)
+        .push_constants(&push)
+        .spec(&[
+            options.lod_bias.to_bits(),
+            options.max_anisotropy.to_bits(),
+            options.trilinear as u32,
+        ])
+        .write(&mut vis)
+        .read_write(&mut occupancy)
+        .read_write(&mut footprint_mask)
+        .read_write(stats)
+        .read(&frame_state);
     if let Some(raster) = &io.raster {
         n = raster.read_by(n);
     }
     n.external().dispatch(pixel_groups);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
-        let name = if round == 0 { "allocate".to_string() } else { format!("remap{} allocate", round - 1) };
+        let name = if round == 0 {
+            "allocate".to_string()
+        } else {
+            format!("remap{} allocate", round - 1)
+        };
         let feature = (round > 0).then(|| remap_feature(round - 1));
         if round > 0 {
-            g.node(&format!("remap{} mark", round - 1), k.remap_mark).phase(FRONT_PHASE)
+            g.node(&format!("remap{} mark", round - 1), k.remap_mark)
+                .phase(FRONT_PHASE)
                 .feature(feature.as_deref().unwrap())
                 .push_constants(&push)
                 .read(&vis)
@@ -247,7 +307,13 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
                 .external()
                 .dispatch_indirect(&args, args::mark(round - 1));
         }
-        let mut n = g.node(&name, sh("allocate", shaders::ALLOCATE)).phase(FRONT_PHASE).push_constants(&push).spec(&[options.whole_shadels as u32]).read_write(&mut occupancy).read(&persistent);
+        let mut n = g
+            .node(&name, sh("allocate", shaders::ALLOCATE))
+            .phase(FRONT_PHASE)
+            .push_constants(&push)
+            .spec(&[options.whole_shadels as u32])
+            .read_write(&mut occupancy)
+            .read(&persistent);
         // Round 0 makes the allocation; a remap round updates it in place, so when the round is
         // culled its readers see the allocation as the earlier rounds left it.
         n = if round == 0 {
@@ -269,18 +335,33 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         }
     }
     // The list of texels to shade; culled with shade when the scene has no lights.
-    let mut shade_list = g.buffer("shade list", RgBuffer { size: shade_list::bytes(capacity) }, Lifetime::Transient);
-    g.node("clear shade list", sh("clear_shade_list", shaders::CLEAR_SHADE_LIST)).phase(SHADING_PHASE)
+    let mut shade_list =
+        g.buffer("shade list", RgBuffer { size: shade_list::bytes(capacity) }, Lifetime::Transient);
+    g.node("clear shade list", sh("clear_shade_list", shaders::CLEAR_SHADE_LIST))
+        .phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
         .write(&mut shade_list)
         .dispatch(Dispatch::Fixed([1, 1, 1]));
-    let select = if frame.gi { sh("shade_select", shaders::SHADE_SELECT) } else { sh("shade_select_direct", shaders::SHADE_SELECT_DIRECT) };
+    let select = if frame.gi {
+        sh("shade_select", shaders::SHADE_SELECT)
+    } else {
+        sh("shade_select_direct", shaders::SHADE_SELECT_DIRECT)
+    };
     let shade = if frame.gi { k.shade } else { k.shade_direct };
-    let mut reservoirs = frame.gi.then(|| g.buffer("reservoirs", RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 }, Lifetime::Persistent { history: true }));
-    let reservoirs_history = reservoirs.as_ref().map(|r| g.history(r).expect("reservoirs keep history"));
+    let mut reservoirs = frame.gi.then(|| {
+        g.buffer(
+            "reservoirs",
+            RgBuffer { size: 64 * RESERVOIR_BYTES * capacity as u64 },
+            Lifetime::Persistent { history: true },
+        )
+    });
+    let reservoirs_history =
+        reservoirs.as_ref().map(|r| g.history(r).expect("reservoirs keep history"));
     // Carries or parks every texel not shaded this frame and lists the others for shade.
-    let mut n = g.node("shade select", select).phase(SHADING_PHASE)
+    let mut n = g
+        .node("shade select", select)
+        .phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
         .spec(&[interval, persistent_interval])
@@ -297,13 +378,22 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
         .read(&persistent)
         .read_write(&mut shade_list)
         .dispatch_indirect(&args, args::shade(REMAP_ROUNDS));
-    let mut n = g.node("shade", shade).phase(SHADING_PHASE).feature(FEATURE_LIGHTS).push_constants(&push).spec(&[restir.m_cap.max(1)]).read(&slots).read_write(&mut pool).read_write(stats);
+    let mut n = g
+        .node("shade", shade)
+        .phase(SHADING_PHASE)
+        .feature(FEATURE_LIGHTS)
+        .push_constants(&push)
+        .spec(&[restir.m_cap.max(1)])
+        .read(&slots)
+        .read_write(&mut pool)
+        .read_write(stats);
     if let (Some(r), Some(h)) = (&mut reservoirs, &reservoirs_history) {
         n = n.read_write(r).read(h).read(&page_table_history);
     }
     n.read(&shade_list).external().dispatch_indirect(&shade_list, shade_list::SHADE_ARGS);
     if let Some(r) = &reservoirs {
-        g.node("spatial", k.spatial).phase(SHADING_PHASE)
+        g.node("spatial", k.spatial)
+            .phase(SHADING_PHASE)
             .feature(FEATURE_GI)
             .push_constants(&push)
             .read(&slots)
@@ -315,8 +405,18 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, frame: &VtFrame, options:
             .external()
             .dispatch_indirect(&shade_list, shade_list::SPATIAL_ARGS);
     }
-    let mut seam_mask = (frame.surface == Surface::Uv).then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
-    let mut gather = g.node("gather", k.gather).phase(SHADING_PHASE).push_constants(&push).read(&vis).read(&page_table).read(&pool).read(&frame_state).write(&mut io.image).read_write(&mut io.stats);
+    let mut seam_mask = (frame.surface == Surface::Uv)
+        .then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
+    let mut gather = g
+        .node("gather", k.gather)
+        .phase(SHADING_PHASE)
+        .push_constants(&push)
+        .read(&vis)
+        .read(&page_table)
+        .read(&pool)
+        .read(&frame_state)
+        .write(&mut io.image)
+        .read_write(&mut io.stats);
     if let Some(m) = &mut seam_mask {
         gather = gather.write(m);
     }
@@ -343,7 +443,12 @@ pub const MAX_POOL_SLOTS: u32 = 65535;
 /// assert_eq!(pool_size(&[0xff], None, (1920, 1080), "os-htex").unwrap(), (8, MAX_POOL_SLOTS));
 /// assert!(pool_size(&[0xff], Some(100_000), (64, 64), "os-htex").is_err());
 /// ```
-pub fn pool_size(persistent: &[u64], pool_slots: Option<u32>, (width, height): (u32, u32), method: &str) -> Result<(u32, u32), OptionsError> {
+pub fn pool_size(
+    persistent: &[u64],
+    pool_slots: Option<u32>,
+    (width, height): (u32, u32),
+    method: &str,
+) -> Result<(u32, u32), OptionsError> {
     let persistent_slots = allocate(persistent, u32::MAX).total;
     if persistent_slots > MAX_POOL_SLOTS {
         return Err(OptionsError(format!(
@@ -353,7 +458,9 @@ pub fn pool_size(persistent: &[u64], pool_slots: Option<u32>, (width, height): (
     let by_pixels = persistent_slots as u64 + 16 * (width as u64 * height as u64).div_ceil(64);
     let capacity = pool_slots.unwrap_or(by_pixels.min(MAX_POOL_SLOTS as u64) as u32);
     if capacity > MAX_POOL_SLOTS {
-        return Err(OptionsError(format!("--pool {capacity}: more shadel slots than a pool can have ({MAX_POOL_SLOTS})")));
+        return Err(OptionsError(format!(
+            "--pool {capacity}: more shadel slots than a pool can have ({MAX_POOL_SLOTS})"
+        )));
     }
     if capacity < persistent_slots {
         return Err(OptionsError(format!(
@@ -379,7 +486,12 @@ pub struct Plan {
 impl Plan {
     /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
     /// GI runs (`render::RenderPlan` decides).
-    pub fn new(scene: &Scene, options: &OsHtexOptions, (width, height): (u32, u32), gi: bool) -> Result<Self, OptionsError> {
+    pub fn new(
+        scene: &Scene,
+        options: &OsHtexOptions,
+        (width, height): (u32, u32),
+        gi: bool,
+    ) -> Result<Self, OptionsError> {
         let baked = options.layout_for(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         // Loaded layouts are validated on load; this also covers layouts built in memory.
@@ -387,14 +499,19 @@ impl Plan {
         let extent = baked.atlas.config.virtual_extent;
         let vt = VtGeometry { extent };
         let persistent = persistent_occupancy(&htex_rects(&baked.atlas), &vt);
-        let (persistent_slots, capacity) = pool_size(&persistent, options.pool_slots, (width, height), "os-htex")?;
+        let (persistent_slots, capacity) =
+            pool_size(&persistent, options.pool_slots, (width, height), "os-htex")?;
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
     }
 
     /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
     /// overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        features_for(can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.capacity), lights, self.gi)
+        features_for(
+            can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.capacity),
+            lights,
+            self.gi,
+        )
     }
 
     /// Bytes a fully resident atlas would take at the pool's 16 B per texel.
@@ -402,7 +519,14 @@ impl Plan {
         self.baked
             .objects
             .iter()
-            .map(|o| (0..o.layout.levels).map(|l| (o.layout.cols * o.layout.rows) as u64 * (o.layout.resolution(l) as u64).pow(2)).sum::<u64>())
+            .map(|o| {
+                (0..o.layout.levels)
+                    .map(|l| {
+                        (o.layout.cols * o.layout.rows) as u64
+                            * (o.layout.resolution(l) as u64).pow(2)
+                    })
+                    .sum::<u64>()
+            })
             .sum::<u64>()
             * 16
     }

@@ -22,7 +22,14 @@ pub struct Reservoir {
 }
 
 impl Reservoir {
-    pub const EMPTY: Reservoir = Reservoir { position: Vec3::ZERO, normal: Vec3::Y, radiance: Vec3::ZERO, m: 0.0, w: 0.0, receiver_normal: Vec3::Y };
+    pub const EMPTY: Reservoir = Reservoir {
+        position: Vec3::ZERO,
+        normal: Vec3::Y,
+        radiance: Vec3::ZERO,
+        m: 0.0,
+        w: 0.0,
+        receiver_normal: Vec3::Y,
+    };
 }
 
 fn snorm16(c: f32) -> u32 {
@@ -34,7 +41,8 @@ fn unsnorm16(u: u32) -> f32 {
 }
 
 fn oct_wrap(v: Vec2) -> Vec2 {
-    (Vec2::ONE - Vec2::new(v.y.abs(), v.x.abs())) * Vec2::new(if v.x >= 0.0 { 1.0 } else { -1.0 }, if v.y >= 0.0 { 1.0 } else { -1.0 })
+    (Vec2::ONE - Vec2::new(v.y.abs(), v.x.abs()))
+        * Vec2::new(if v.x >= 0.0 { 1.0 } else { -1.0 }, if v.y >= 0.0 { 1.0 } else { -1.0 })
 }
 
 /// Octahedral encoding of a unit vector in two 16-bit snorms (`oct_encode`).

@@ -25,13 +25,13 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
-use crate::os_htex::{can_overflow, features_for, pool_size, Surface, VtFrame};
 pub use crate::options::OsUvOptions;
 use crate::options::{OptionsError, OsHtexOptions};
-use shadel_scene::Scene;
-use shadel_uv::atlas::{TABLE_EMPTY, TABLE_GUTTER};
+use crate::os_htex::{can_overflow, features_for, pool_size, Surface, VtFrame};
 use shadel_htex::texture::filter_levels;
 use shadel_htex::virtual_texture::{persistent_occupancy, used_groups, VtGeometry};
+use shadel_scene::Scene;
+use shadel_uv::atlas::{TABLE_EMPTY, TABLE_GUTTER};
 
 /// Everything os-uv decides before touching the GPU.
 #[derive(Clone)]
@@ -47,20 +47,31 @@ pub struct Plan {
 impl Plan {
     /// Takes (or builds, at the density of the Htex layout os-htex would use) the UV layout and
     /// sizes the pool as os-htex does.
-    pub fn new(scene: &Scene, vt_options: &OsHtexOptions, options: &OsUvOptions, (width, height): (u32, u32), gi: bool) -> Result<Self, OptionsError> {
+    pub fn new(
+        scene: &Scene,
+        vt_options: &OsHtexOptions,
+        options: &OsUvOptions,
+        (width, height): (u32, u32),
+        gi: bool,
+    ) -> Result<Self, OptionsError> {
         let err = |e: String| OptionsError(format!("os-uv: {e}"));
         let layout = match &options.layout {
             Some(l) => l.clone(),
             None => {
                 let htex = htex_layout_for(scene, vt_options).map_err(err)?;
-                let opts = UvLayoutOptions { source: options.source, gutter: options.gutter(), virtual_extent: vt_options.virtual_extent };
+                let opts = UvLayoutOptions {
+                    source: options.source,
+                    gutter: options.gutter(),
+                    virtual_extent: vt_options.virtual_extent,
+                };
                 UvLayout::build(scene, &htex, &opts, |_, _| {}).map_err(|e| err(error_chain(&e)))?
             }
         };
         layout.check_scene(scene).map_err(err)?;
         let vt = layout.vt();
         let persistent = persistent_occupancy(&layout.vt_rects(), &vt);
-        let (persistent_slots, capacity) = pool_size(&persistent, vt_options.pool_slots, (width, height), "os-uv")?;
+        let (persistent_slots, capacity) =
+            pool_size(&persistent, vt_options.pool_slots, (width, height), "os-uv")?;
         Ok(Plan { layout, vt, persistent, persistent_slots, capacity, gi })
     }
 
@@ -84,7 +95,11 @@ impl Plan {
 
     /// Lights, GI, and the remap rounds where a frame can overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        features_for(can_overflow(&self.layout.vt_rects(), &self.vt, self.capacity), lights, self.gi)
+        features_for(
+            can_overflow(&self.layout.vt_rects(), &self.vt, self.capacity),
+            lights,
+            self.gi,
+        )
     }
 }
 
@@ -100,7 +115,10 @@ fn error_chain(e: &dyn std::error::Error) -> String {
 }
 
 /// The Htex layout whose density os-uv matches: the one os-htex would use with `options`.
-pub fn htex_layout_for(scene: &Scene, options: &OsHtexOptions) -> Result<shadel_htex::BakedLayout, String> {
+pub fn htex_layout_for(
+    scene: &Scene,
+    options: &OsHtexOptions,
+) -> Result<shadel_htex::BakedLayout, String> {
     options.layout_for(scene).map_err(|e| e.to_string())
 }
 
@@ -108,7 +126,15 @@ pub fn htex_layout_for(scene: &Scene, options: &OsHtexOptions) -> Result<shadel_
 /// neighbouring pixels on the hit triangle's plane, in barycentrics by least squares, mapped to
 /// level-0 texels by the triangle's UVs; log2 of max(major / `max_anisotropy`, minor).
 /// Degenerate cases give `levels` (the coarsest).
-pub fn pixel_lod(triangle: [Vec3; 3], uv: [Vec2; 3], origin: Vec3, hit: Vec3, neighbours: [Vec3; 2], levels: u32, max_anisotropy: f32) -> f32 {
+pub fn pixel_lod(
+    triangle: [Vec3; 3],
+    uv: [Vec2; 3],
+    origin: Vec3,
+    hit: Vec3,
+    neighbours: [Vec3; 2],
+    levels: u32,
+    max_anisotropy: f32,
+) -> f32 {
     let [a, b, c] = triangle;
     let (e1, e2) = (b - a, c - a);
     let n = e1.cross(e2);
@@ -123,7 +149,11 @@ pub fn pixel_lod(triangle: [Vec3; 3], uv: [Vec2; 3], origin: Vec3, hit: Vec3, ne
         }
         let dp = origin + d * ((hit - origin).dot(n) / dn) - hit;
         let r = Vec2::new(e1.dot(dp), e2.dot(dp));
-        let db = if det > 0.0 { Vec2::new(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det } else { Vec2::splat(1e30) };
+        let db = if det > 0.0 {
+            Vec2::new(g22 * r.x - g12 * r.y, g11 * r.y - g12 * r.x) / det
+        } else {
+            Vec2::splat(1e30)
+        };
         let l = (db.x * t1 + db.y * t2).length();
         major = major.max(l);
         minor = minor.min(l);
@@ -164,7 +194,9 @@ pub fn bilinear_taps(object: &UvObject, level: u32, p0: Vec2, chart: u32) -> (Ve
             seam = true;
             continue;
         }
-        if e & TABLE_GUTTER != 0 || object.atlas.triangle_chart[(e & !TABLE_GUTTER) as usize] != chart {
+        if e & TABLE_GUTTER != 0
+            || object.atlas.triangle_chart[(e & !TABLE_GUTTER) as usize] != chart
+        {
             seam = true;
         }
         taps.push(Tap { texel: [x as u32, y as u32], weight: w });
@@ -174,7 +206,15 @@ pub fn bilinear_taps(object: &UvObject, level: u32, p0: Vec2, chart: u32) -> (Ve
 
 /// Calls `mark(group, bit)` for every shadel the gather reads for a pixel on `triangle` at
 /// barycentrics (b1, b2) with `lod` (twin of `uv_mark_footprint`).
-pub fn footprint(object: &UvObject, vt: &VtGeometry, triangle: u32, b1: f32, b2: f32, lod: f32, mut mark: impl FnMut(u32, u32)) {
+pub fn footprint(
+    object: &UvObject,
+    vt: &VtGeometry,
+    triangle: u32,
+    b1: f32,
+    b2: f32,
+    lod: f32,
+    mut mark: impl FnMut(u32, u32),
+) {
     let chart = object.atlas.triangle_chart[triangle as usize];
     if chart == u32::MAX {
         return;
@@ -199,7 +239,14 @@ pub fn touches_seam(object: &UvObject, triangle: u32, b1: f32, b2: f32, lod: f32
 /// The trilinear UV filter of the gather (`uv_filter_trilinear`): irradiance (already divided
 /// by the resident weight), the resident share of the weight, and whether the footprint touches
 /// a chart boundary. `fetch(level, texel)` is a texel's irradiance, None when not resident.
-pub fn filter(object: &UvObject, triangle: u32, b1: f32, b2: f32, lod: f32, fetch: impl Fn(u32, [u32; 2]) -> Option<Vec3>) -> (Vec3, f32, bool) {
+pub fn filter(
+    object: &UvObject,
+    triangle: u32,
+    b1: f32,
+    b2: f32,
+    lod: f32,
+    fetch: impl Fn(u32, [u32; 2]) -> Option<Vec3>,
+) -> (Vec3, f32, bool) {
     let chart = object.atlas.triangle_chart[triangle as usize];
     if chart == u32::MAX {
         return (Vec3::ZERO, 0.0, true);

@@ -5,34 +5,48 @@
 use glam::Vec3;
 
 use super::CpuScene;
-use shadel_scene::{CameraFrame, Scene};
 use crate::shading::{LightList, Rng};
+use shadel_scene::{CameraFrame, Scene};
 
 /// Renders direct lighting with `spp` light samples per pixel on all cores.
-pub fn render_direct(scene: &Scene, cpu: &CpuScene, lights: &LightList, frame: &CameraFrame, spp: u32, seed: u32) -> Vec<[f32; 4]> {
+pub fn render_direct(
+    scene: &Scene,
+    cpu: &CpuScene,
+    lights: &LightList,
+    frame: &CameraFrame,
+    spp: u32,
+    seed: u32,
+) -> Vec<[f32; 4]> {
     let w = frame.width;
-    super::parallel_pixels(w, frame.height, [0.0f32; 4], |_, _| {}, |x, y| {
-        let dir = frame.ray_dir(x, y, [0.0, 0.0]);
-        let hit = cpu.closest_hit(frame.origin, dir);
-        if !hit.is_hit() {
-            return [0.0; 4];
-        }
-        let (n, p, albedo, emission, double_sided) = cpu.surface(scene, &hit, frame.origin, dir);
-        let mut e = Vec3::ZERO;
-        let mut rng = Rng::new(y * w + x, seed, 0xd1ec7);
-        for _ in 0..spp {
-            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-            if let Some(s) = lights.nee(p, n, u) {
-                if !cpu.occluded(s.origin, s.dir, s.tmax) {
-                    e += s.contribution;
+    super::parallel_pixels(
+        w,
+        frame.height,
+        [0.0f32; 4],
+        |_, _| {},
+        |x, y| {
+            let dir = frame.ray_dir(x, y, [0.0, 0.0]);
+            let hit = cpu.closest_hit(frame.origin, dir);
+            if !hit.is_hit() {
+                return [0.0; 4];
+            }
+            let (n, p, albedo, emission, double_sided) =
+                cpu.surface(scene, &hit, frame.origin, dir);
+            let mut e = Vec3::ZERO;
+            let mut rng = Rng::new(y * w + x, seed, 0xd1ec7);
+            for _ in 0..spp {
+                let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+                if let Some(s) = lights.nee(p, n, u) {
+                    if !cpu.occluded(s.origin, s.dir, s.tmax) {
+                        e += s.contribution;
+                    }
                 }
             }
-        }
-        e /= spp.max(1) as f32;
-        let le = if n.dot(-dir) > 0.0 || double_sided { emission } else { Vec3::ZERO };
-        let color = le + albedo / std::f32::consts::PI * e;
-        [color.x, color.y, color.z, 1.0]
-    })
+            e /= spp.max(1) as f32;
+            let le = if n.dot(-dir) > 0.0 || double_sided { emission } else { Vec3::ZERO };
+            let color = le + albedo / std::f32::consts::PI * e;
+            [color.x, color.y, color.z, 1.0]
+        },
+    )
 }
 
 /// relMSE (ARCHITECTURE §9): mean over pixels and channels of (x − r)² / (r² + 0.01).

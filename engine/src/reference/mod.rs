@@ -10,7 +10,13 @@ pub use visibility::{trace_visibility, CpuScene};
 
 /// Evaluates `pixel(x, y)` for every pixel of a `w`×`h` image on all cores (rows handed out one
 /// at a time, so uneven rows balance), row-major; `progress(rows_done, h)` after each row.
-pub(crate) fn parallel_pixels<T: Copy + Send>(w: u32, h: u32, fill: T, progress: impl Fn(u32, u32) + Sync, pixel: impl Fn(u32, u32) -> T + Sync) -> Vec<T> {
+pub(crate) fn parallel_pixels<T: Copy + Send>(
+    w: u32,
+    h: u32,
+    fill: T,
+    progress: impl Fn(u32, u32) + Sync,
+    pixel: impl Fn(u32, u32) -> T + Sync,
+) -> Vec<T> {
     let mut out = vec![fill; (w as usize) * (h as usize)];
     let rows = std::sync::Mutex::new(out.chunks_mut(w.max(1) as usize).enumerate());
     let done = std::sync::atomic::AtomicU32::new(0);

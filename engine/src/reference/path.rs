@@ -8,8 +8,8 @@
 use glam::Vec3;
 
 use super::CpuScene;
-use shadel_scene::{CameraFrame, Scene};
 use crate::shading::{mis_power, plays_roulette, russian_roulette, LightList, Rng, NO_LIGHT};
+use shadel_scene::{CameraFrame, Scene};
 
 /// Settings of a reference render; `Copy + Hash + Eq`, part of the cache key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -42,7 +42,8 @@ struct Tracer<'a> {
 
 /// Radiance along the primary ray through pixel `(x, y)`'s centre, one path.
 fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
-    let (scene, cpu, lights, frame, bounces) = (tr.scene, &tr.cpu, &tr.lights, &tr.frame, tr.bounces);
+    let (scene, cpu, lights, frame, bounces) =
+        (tr.scene, &tr.cpu, &tr.lights, &tr.frame, tr.bounces);
     let mut origin = frame.origin;
     let mut dir = frame.ray_dir(x, y, [0.0, 0.0]);
     let mut throughput = Vec3::ONE;
@@ -62,7 +63,11 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         if depth > 0 && (front || two_sided) && emission.max_element() > 0.0 {
             // A BSDF-sampled ray hit an emitter: MIS against next-event estimation.
             let light = cpu.triangle_index(&hit).map_or(NO_LIGHT, |k| lights.triangle_light[k]);
-            let w_b = if light == NO_LIGHT { 1.0 } else { mis_power(pdf_bsdf, lights.pdf_solid(light, dir, hit.t)) };
+            let w_b = if light == NO_LIGHT {
+                1.0
+            } else {
+                mis_power(pdf_bsdf, lights.pdf_solid(light, dir, hit.t))
+            };
             radiance += throughput * emission * w_b;
         }
         // Surfaces are one-sided along the counter-clockwise normal (as os-htex shades them),
@@ -75,7 +80,11 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         if let Some(s) = lights.nee(p, n, u) {
             if !cpu.occluded(s.origin, s.dir, s.tmax) {
                 // The last vertex has no continuation to find the light by: full weight there.
-                let w_l = if depth < bounces { mis_power(s.pdf, n.dot(s.dir).max(0.0) / std::f32::consts::PI) } else { 1.0 };
+                let w_l = if depth < bounces {
+                    mis_power(s.pdf, n.dot(s.dir).max(0.0) / std::f32::consts::PI)
+                } else {
+                    1.0
+                };
                 radiance += throughput * albedo / std::f32::consts::PI * s.contribution * w_l;
             }
         }
@@ -94,11 +103,19 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         pdf_bsdf = n.dot(dir).max(0.0) / std::f32::consts::PI;
         origin = crate::shading::offset_ray(p, n, lights.offset_scale);
     }
-    if radiance.is_finite() { radiance } else { Vec3::ZERO }
+    if radiance.is_finite() {
+        radiance
+    } else {
+        Vec3::ZERO
+    }
 }
 
 /// Renders the reference on all cores; `progress(rows_done, rows)` after each row.
-pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32, u32) + Sync) -> Vec<[f32; 4]> {
+pub fn render_path(
+    scene: &Scene,
+    settings: &PathSettings,
+    progress: impl Fn(u32, u32) + Sync,
+) -> Vec<[f32; 4]> {
     let tracer = Tracer {
         scene,
         cpu: CpuScene::at_frame(scene, settings.frame),
@@ -112,7 +129,8 @@ pub fn render_path(scene: &Scene, settings: &PathSettings, progress: impl Fn(u32
         // Path k of pixel i draws from stream (i, seed·2^16 + k): the GPU path tracer (`pt.comp`)
         // uses the same streams, frame by frame.
         for k in 0..settings.spp {
-            let mut rng = Rng::new(y * w + x, settings.seed.wrapping_mul(1 << 16).wrapping_add(k), 0x9a7e);
+            let mut rng =
+                Rng::new(y * w + x, settings.seed.wrapping_mul(1 << 16).wrapping_add(k), 0x9a7e);
             sum += trace_path(&tracer, x, y, &mut rng);
         }
         let c = sum / settings.spp.max(1) as f32;
@@ -143,7 +161,11 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
     }
     for m in &scene.materials {
         eat(bytemuck::cast_slice(&[m.base_color.to_array(), m.emission.to_array()]));
-        eat(&[m.double_sided as u8, m.base_color_texture.is_some() as u8, m.emission_texture.is_some() as u8]);
+        eat(&[
+            m.double_sided as u8,
+            m.base_color_texture.is_some() as u8,
+            m.emission_texture.is_some() as u8,
+        ]);
         eat(&m.base_color_texture.unwrap_or(u32::MAX).to_le_bytes());
         eat(&m.emission_texture.unwrap_or(u32::MAX).to_le_bytes());
     }
@@ -154,7 +176,14 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
     let c = scene.camera_at(settings.frame);
     eat(bytemuck::cast_slice(&[c.eye.to_array(), c.target.to_array(), c.up.to_array()]));
     eat(&c.fov_y_deg.to_le_bytes());
-    for v in [settings.width, settings.height, settings.spp, settings.bounces, settings.seed, settings.frame] {
+    for v in [
+        settings.width,
+        settings.height,
+        settings.spp,
+        settings.bounces,
+        settings.seed,
+        settings.frame,
+    ] {
         eat(&v.to_le_bytes());
     }
     h

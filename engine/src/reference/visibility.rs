@@ -2,10 +2,15 @@
 //! the scene's world-space triangles.
 
 use glam::{DVec3, Vec3, Vec3A};
-use obvhs::{cwbvh::builder::build_cwbvh_from_tris, ray::{Ray, RayHit}, triangle::Triangle, BvhBuildParams};
+use obvhs::{
+    cwbvh::builder::build_cwbvh_from_tris,
+    ray::{Ray, RayHit},
+    triangle::Triangle,
+    BvhBuildParams,
+};
 
-use shadel_scene::{CameraFrame, Scene};
 use crate::visibility::VisHit;
+use shadel_scene::{CameraFrame, Scene};
 
 /// The scene flattened to world-space triangles with one BVH over all of them.
 pub struct CpuScene {
@@ -35,24 +40,38 @@ impl CpuScene {
         for (i, inst) in scene.instances.iter().enumerate() {
             first.push(triangles.len() as u32);
             let mesh = &scene.meshes[inst.mesh as usize];
-            let world: Vec<Vec3A> = mesh.positions.iter().map(|p| transforms[i].transform_point3(*p).into()).collect();
+            let world: Vec<Vec3A> =
+                mesh.positions.iter().map(|p| transforms[i].transform_point3(*p).into()).collect();
             for (t, tri) in mesh.triangles.iter().enumerate() {
-                triangles.push(Triangle { v0: world[tri[0] as usize], v1: world[tri[1] as usize], v2: world[tri[2] as usize] });
+                triangles.push(Triangle {
+                    v0: world[tri[0] as usize],
+                    v1: world[tri[1] as usize],
+                    v2: world[tri[2] as usize],
+                });
                 ids.push((i as u32, t as u32));
             }
         }
         let mut build_time = std::time::Duration::ZERO;
-        let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
+        let bvh =
+            build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
         CpuScene { triangles, ids, first, winding, bvh }
     }
 
     /// Geometric front-face normal (counter-clockwise, clockwise under a mirroring transform;
     /// world space), hit point, albedo, emission and
     /// double-sidedness of a hit (textures applied).
-    pub fn surface(&self, scene: &Scene, hit: &VisHit, origin: Vec3, dir: Vec3) -> (Vec3, Vec3, Vec3, Vec3, bool) {
+    pub fn surface(
+        &self,
+        scene: &Scene,
+        hit: &VisHit,
+        origin: Vec3,
+        dir: Vec3,
+    ) -> (Vec3, Vec3, Vec3, Vec3, bool) {
         let k = self.index_of(hit);
         let t = &self.triangles[k];
-        let n = (Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)) * self.winding[hit.instance as usize]).normalize_or(Vec3::Y);
+        let n = (Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0))
+            * self.winding[hit.instance as usize])
+            .normalize_or(Vec3::Y);
         let p = origin + dir * hit.t;
         let mesh = scene.instances[hit.instance as usize].mesh;
         let (albedo, emission, two) = scene.surface(mesh, hit.triangle, hit.b1, hit.b2);
@@ -99,7 +118,8 @@ impl CpuScene {
         if !found {
             return VisHit::MISS;
         }
-        let (instance, triangle) = self.ids[self.bvh.primitive_indices[hit.primitive_id as usize] as usize];
+        let (instance, triangle) =
+            self.ids[self.bvh.primitive_indices[hit.primitive_id as usize] as usize];
         VisHit { instance, triangle, b1: best.1, b2: best.2, t: best.0, lod: 0.0 }
     }
 }
@@ -135,5 +155,11 @@ fn intersect(tri: &Triangle, ray: &Ray) -> Option<(f32, f32, f32)> {
 
 /// Traces one primary ray per pixel of `frame` on all cores; row-major like the GPU buffer.
 pub fn trace_visibility(scene: &CpuScene, frame: &CameraFrame, jitter: [f32; 2]) -> Vec<VisHit> {
-    super::parallel_pixels(frame.width, frame.height, VisHit::MISS, |_, _| {}, |x, y| scene.closest_hit(frame.origin, frame.ray_dir(x, y, jitter)))
+    super::parallel_pixels(
+        frame.width,
+        frame.height,
+        VisHit::MISS,
+        |_, _| {},
+        |x, y| scene.closest_hit(frame.origin, frame.ray_dir(x, y, jitter)),
+    )
 }

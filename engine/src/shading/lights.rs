@@ -80,13 +80,23 @@ pub fn mis_power(a: f32, b: f32) -> f32 {
 impl LightList {
     /// Collects the emissive triangles of `scene` with instances at `transforms`.
     pub fn build(scene: &Scene, transforms: &[Mat4]) -> Self {
-        Self::build_visible(scene, transforms, &vec![true; scene.instances.len()], super::offset_scale(scene))
+        Self::build_visible(
+            scene,
+            transforms,
+            &vec![true; scene.instances.len()],
+            super::offset_scale(scene),
+        )
     }
 
     /// Like [`LightList::build`], leaving out the emitters of instances that are not `visible`,
     /// with the scene's `offset_scale` already known (it is fixed for a renderer's life: the
     /// scene's bounds at frame 0).
-    pub fn build_visible(scene: &Scene, transforms: &[Mat4], visible: &[bool], offset_scale: f32) -> Self {
+    pub fn build_visible(
+        scene: &Scene,
+        transforms: &[Mat4],
+        visible: &[bool],
+        offset_scale: f32,
+    ) -> Self {
         let mut lights = Vec::new();
         let mut power = Vec::new();
         let mut triangle_light = Vec::with_capacity(scene.triangle_count());
@@ -182,13 +192,23 @@ impl LightList {
         let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));
         // Both ends offset (twin of `nee_sample` in sampling.glsl).
         let origin = super::offset_ray(p, n, self.offset_scale);
-        let target = super::offset_ray(s.position, if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal }, self.offset_scale);
+        let target = super::offset_ray(
+            s.position,
+            if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal },
+            self.offset_scale,
+        );
         let seg = target - origin;
         let tmax = seg.length();
         if tmax.is_nan() || tmax <= 0.0 {
             return None;
         }
-        Some(NeeSample { contribution, origin, dir: seg / tmax, tmax, pdf: s.pdf_area * dist2 / cos_l })
+        Some(NeeSample {
+            contribution,
+            origin,
+            dir: seg / tmax,
+            tmax,
+            pdf: s.pdf_area * dist2 / cos_l,
+        })
     }
 }
 

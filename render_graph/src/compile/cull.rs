@@ -20,8 +20,12 @@ impl std::fmt::Display for CullReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             CullReason::FeatureMissing(x) => write!(f, "feature `{x}` is off"),
-            CullReason::InputCulled { node } => write!(f, "reads the output of culled node `{node}`"),
-            CullReason::OutputUnused => write!(f, "no output, persistent or imported resource depends on it"),
+            CullReason::InputCulled { node } => {
+                write!(f, "reads the output of culled node `{node}`")
+            }
+            CullReason::OutputUnused => {
+                write!(f, "no output, persistent or imported resource depends on it")
+            }
         }
     }
 }
@@ -47,13 +51,22 @@ enum Source {
 /// Follows version `v` of `r` back to the node that really makes it. A culled node that updated
 /// `r` in place (read-write) passes its input through unchanged, so its output version is the
 /// input version.
-fn resolve(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, culled: &[bool], r: ResourceId, mut v: u32) -> Source {
+fn resolve(
+    graph: &Graph,
+    producers: &HashMap<(ResourceId, u32), usize>,
+    culled: &[bool],
+    r: ResourceId,
+    mut v: u32,
+) -> Source {
     loop {
         let Some(&p) = producers.get(&(r, v)) else { return Source::Initial };
         if !culled[p] {
             return Source::Node(p);
         }
-        let in_place = graph.nodes[p].uses.iter().any(|u| u.resource == r && u.version + 1 == v && u.access == Access::ShaderReadWrite);
+        let in_place = graph.nodes[p]
+            .uses
+            .iter()
+            .any(|u| u.resource == r && u.version + 1 == v && u.access == Access::ShaderReadWrite);
         if !in_place {
             return Source::Culled(p);
         }
@@ -64,7 +77,11 @@ fn resolve(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, culled:
 /// Culls `graph` (already validated) for `features`. Feature-culled nodes take their readers
 /// with them, except where they only updated a resource in place: then readers see the version
 /// before the update.
-pub fn cull(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, features: &HashSet<String>) -> Culling {
+pub fn cull(
+    graph: &Graph,
+    producers: &HashMap<(ResourceId, u32), usize>,
+    features: &HashSet<String>,
+) -> Culling {
     let n = graph.nodes.len();
     let mut reason: Vec<Option<CullReason>> = vec![None; n];
     for (i, node) in graph.nodes.iter().enumerate() {
@@ -83,7 +100,8 @@ pub fn cull(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, featur
                 continue;
             }
             for u in node.uses.iter().filter(|u| u.access.reads()) {
-                if let Source::Culled(p) = resolve(graph, producers, &culled, u.resource, u.version) {
+                if let Source::Culled(p) = resolve(graph, producers, &culled, u.resource, u.version)
+                {
                     reason[i] = Some(CullReason::InputCulled { node: graph.nodes[p].name.clone() });
                     changed = true;
                     break;
@@ -107,10 +125,12 @@ pub fn cull(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>, featur
         }
     }
     for (i, node) in graph.nodes.iter().enumerate() {
-        let keeps_state = node.uses.iter().filter(|u| u.access.writes()).any(|u| match graph.resource(u.resource).lifetime {
-            Lifetime::Persistent { .. } => true,
-            Lifetime::Imported { after, .. } => after != Access::None,
-            Lifetime::Transient => false,
+        let keeps_state = node.uses.iter().filter(|u| u.access.writes()).any(|u| {
+            match graph.resource(u.resource).lifetime {
+                Lifetime::Persistent { .. } => true,
+                Lifetime::Imported { after, .. } => after != Access::None,
+                Lifetime::Transient => false,
+            }
         });
         if keeps_state && !culled[i] {
             stack.push(i);

@@ -57,7 +57,11 @@ impl CompiledGraph {
             Lifetime::Imported { .. } => true,
             Lifetime::Persistent { .. } => {
                 let owner = res.history_of.map_or(r, |o| o.0 as usize);
-                self.used(owner) || self.graph.history_of(crate::desc::ResourceId(owner as u32)).is_some_and(|h| self.used(h.0 as usize))
+                self.used(owner)
+                    || self
+                        .graph
+                        .history_of(crate::desc::ResourceId(owner as u32))
+                        .is_some_and(|h| self.used(h.0 as usize))
             }
         }
     }
@@ -66,7 +70,8 @@ impl CompiledGraph {
     pub fn used(&self, r: usize) -> bool {
         self.order.iter().any(|&n| {
             let node = &self.graph.nodes[n];
-            node.uses.iter().any(|u| u.resource.0 as usize == r) || node.dispatch.indirect_buffer().is_some_and(|b| b.0 as usize == r)
+            node.uses.iter().any(|u| u.resource.0 as usize == r)
+                || node.dispatch.indirect_buffer().is_some_and(|b| b.0 as usize == r)
         })
     }
 
@@ -83,12 +88,18 @@ pub fn compile(graph: &Graph, features: &[&str]) -> Result<CompiledGraph, Compil
     let features: HashSet<String> = features.iter().map(|s| s.to_string()).collect();
     let culling = cull(graph, &producers, &features);
     if let Some(&(r, version)) = culling.missing_outputs.first() {
-        return Err(CompileError::OutputNotProduced { resource: graph.resource(r).name.clone(), version });
+        return Err(CompileError::OutputNotProduced {
+            resource: graph.resource(r).name.clone(),
+            version,
+        });
     }
     let edges = validate::dependency_edges(graph, &producers);
-    let order = order::topological(graph.nodes.len(), &edges, |n| culling.live[n]).map_err(|cycle| CompileError::Cycle {
-        nodes: cycle.into_iter().map(|n| graph.nodes[n].name.clone()).collect(),
-    })?;
+    let order =
+        order::topological(graph.nodes.len(), &edges, |n| culling.live[n]).map_err(|cycle| {
+            CompileError::Cycle {
+                nodes: cycle.into_iter().map(|n| graph.nodes[n].name.clone()).collect(),
+            }
+        })?;
     let aliasing = alias(graph, &order);
     let sync = synchronize(graph, &order, Some(&aliasing));
     let layouts = descriptor_layouts(graph, &order);

@@ -6,7 +6,11 @@ use std::collections::BinaryHeap;
 
 /// Orders the nodes `0..n` for which `keep` holds, honouring `edges` (before, after) between
 /// kept nodes. On a cycle, returns the nodes left on it (in index order).
-pub fn topological(n: usize, edges: &[(usize, usize)], keep: impl Fn(usize) -> bool) -> Result<Vec<usize>, Vec<usize>> {
+pub fn topological(
+    n: usize,
+    edges: &[(usize, usize)],
+    keep: impl Fn(usize) -> bool,
+) -> Result<Vec<usize>, Vec<usize>> {
     let mut indegree = vec![0usize; n];
     let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
     for &(a, b) in edges {
@@ -15,7 +19,8 @@ pub fn topological(n: usize, edges: &[(usize, usize)], keep: impl Fn(usize) -> b
             out[a].push(b);
         }
     }
-    let mut ready: BinaryHeap<Reverse<usize>> = (0..n).filter(|&i| keep(i) && indegree[i] == 0).map(Reverse).collect();
+    let mut ready: BinaryHeap<Reverse<usize>> =
+        (0..n).filter(|&i| keep(i) && indegree[i] == 0).map(Reverse).collect();
     let mut order = Vec::with_capacity(n);
     while let Some(Reverse(i)) = ready.pop() {
         order.push(i);

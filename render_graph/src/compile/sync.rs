@@ -38,7 +38,9 @@ pub fn stage_access(a: Access) -> (vk::PipelineStageFlags2, vk::AccessFlags2) {
     match a {
         Access::ShaderRead => (S::COMPUTE_SHADER, A::SHADER_STORAGE_READ),
         Access::ShaderWrite => (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
-        Access::ShaderReadWrite => (S::COMPUTE_SHADER, A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE),
+        Access::ShaderReadWrite => {
+            (S::COMPUTE_SHADER, A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE)
+        }
         Access::IndirectRead => (S::DRAW_INDIRECT, A::INDIRECT_COMMAND_READ),
         Access::Transfer => (S::ALL_TRANSFER, A::TRANSFER_READ | A::TRANSFER_WRITE),
         Access::None => (S::NONE, A::NONE),
@@ -97,7 +99,9 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
             Lifetime::Imported { before, .. } => {
                 let (s, a) = stage_access(before);
                 State {
-                    write: before.writes().then_some((s, a & (A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE))),
+                    write: before
+                        .writes()
+                        .then_some((s, a & (A::SHADER_STORAGE_WRITE | A::TRANSFER_WRITE))),
                     // A transfer-written import (`Transfer` reads and writes) counts as written:
                     // its first user needs the write made available, not just an execution wait.
                     read_stages: if before.reads() && !before.writes() { s } else { S::NONE },
@@ -156,7 +160,12 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
                 dst_access: access,
                 layouts,
             };
-            let unseen_write = |st: &State| st.write.filter(|_| !(st.visible.contains(stage) && st.visible_access.contains(access & A::SHADER_STORAGE_READ)));
+            let unseen_write = |st: &State| {
+                st.write.filter(|_| {
+                    !(st.visible.contains(stage)
+                        && st.visible_access.contains(access & A::SHADER_STORAGE_READ))
+                })
+            };
             let b = if u.access.writes() {
                 if let (true, Some(w)) = (u.access.reads(), unseen_write(st)) {
                     // A read-write after a write this stage has not seen: wait for the write
@@ -171,7 +180,10 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
                 }
             } else {
                 match st.write {
-                    Some(w) if !(st.visible.contains(stage) && st.visible_access.contains(access)) || layouts.is_some() => {
+                    Some(w)
+                        if !(st.visible.contains(stage) && st.visible_access.contains(access))
+                            || layouts.is_some() =>
+                    {
                         Some(barrier(Hazard::ReadAfterWrite, w))
                     }
                     None if layouts.is_some() => Some(barrier(Hazard::Layout, (S::NONE, A::NONE))),
@@ -211,7 +223,8 @@ pub fn synchronize(graph: &Graph, order: &[usize], aliasing: Option<&Aliasing>) 
                 None => (st.read_stages, A::NONE),
             };
             let want = image_layout(after);
-            let layouts = (is_image(ResourceId(i as u32)) && st.layout != want).then_some((st.layout, want));
+            let layouts =
+                (is_image(ResourceId(i as u32)) && st.layout != want).then_some((st.layout, want));
             if src.0 != S::NONE || layouts.is_some() {
                 sync.after_all.push(Barrier {
                     resource: ResourceId(i as u32),

@@ -61,7 +61,10 @@ pub(crate) fn producers(graph: &Graph) -> Result<HashMap<(ResourceId, u32), usiz
 }
 
 /// Dependency edges `(before, after)`: read-after-write, write-after-read, write-after-write.
-pub(crate) fn dependency_edges(graph: &Graph, producers: &HashMap<(ResourceId, u32), usize>) -> Vec<(usize, usize)> {
+pub(crate) fn dependency_edges(
+    graph: &Graph,
+    producers: &HashMap<(ResourceId, u32), usize>,
+) -> Vec<(usize, usize)> {
     let mut edges = HashSet::new();
     for (n, node) in graph.nodes.iter().enumerate() {
         for u in &node.uses {
@@ -92,12 +95,17 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
             return Err(CompileError::DuplicateName { what: "resource", name: r.name.clone() });
         }
         match r.desc {
-            ResourceDesc::Buffer(b) if b.size == 0 => return Err(CompileError::EmptyResource { resource: r.name.clone() }),
+            ResourceDesc::Buffer(b) if b.size == 0 => {
+                return Err(CompileError::EmptyResource { resource: r.name.clone() })
+            }
             ResourceDesc::Image(i) if i.width == 0 || i.height == 0 => {
                 return Err(CompileError::EmptyResource { resource: r.name.clone() })
             }
             ResourceDesc::Image(i) if i.texel_bytes().is_none() => {
-                return Err(CompileError::UnsupportedFormat { resource: r.name.clone(), format: format!("{:?}", i.format) })
+                return Err(CompileError::UnsupportedFormat {
+                    resource: r.name.clone(),
+                    format: format!("{:?}", i.format),
+                })
             }
             _ => {}
         }
@@ -119,24 +127,42 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
                 return Err(CompileError::UnknownResource { node: node.name.clone(), index: r.0 });
             }
         }
-        let bad_raster = |message: &str| Err(CompileError::BadRaster { node: node.name.clone(), message: message.into() });
+        let bad_raster = |message: &str| {
+            Err(CompileError::BadRaster { node: node.name.clone(), message: message.into() })
+        };
         match (node.fragment.is_some(), node.dispatch.draw_extent()) {
-            (true, Some(extent)) if extent.contains(&0) => return bad_raster("its draw has an empty render area"),
+            (true, Some(extent)) if extent.contains(&0) => {
+                return bad_raster("its draw has an empty render area")
+            }
             (true, Some(_)) | (false, None) => {}
-            (true, None) => return bad_raster("it has a fragment shader but dispatches instead of drawing"),
+            (true, None) => {
+                return bad_raster("it has a fragment shader but dispatches instead of drawing")
+            }
             (false, Some(_)) => return bad_raster("it draws but has no fragment shader"),
         }
         for u in &node.uses {
             let res = graph.resource(u.resource);
             // Barriers across frames and imports assume compute work on either side.
-            if node.fragment.is_some() && (res.lifetime != Lifetime::Transient || res.desc.kind() != ResourceKind::Buffer) {
-                return bad_raster(&format!("a raster node may use transient buffers only, and `{}` is not one", res.name));
+            if node.fragment.is_some()
+                && (res.lifetime != Lifetime::Transient || res.desc.kind() != ResourceKind::Buffer)
+            {
+                return bad_raster(&format!(
+                    "a raster node may use transient buffers only, and `{}` is not one",
+                    res.name
+                ));
             }
             if u.access == Access::None || u.access == Access::Transfer {
-                return Err(CompileError::BadAccess { node: node.name.clone(), resource: res.name.clone(), access: u.access });
+                return Err(CompileError::BadAccess {
+                    node: node.name.clone(),
+                    resource: res.name.clone(),
+                    access: u.access,
+                });
             }
             if u.access.writes() && res.history_of.is_some() {
-                return Err(CompileError::WriteToHistory { node: node.name.clone(), resource: res.name.clone() });
+                return Err(CompileError::WriteToHistory {
+                    node: node.name.clone(),
+                    resource: res.name.clone(),
+                });
             }
             if u.access == Access::IndirectRead && res.desc.kind() != ResourceKind::Buffer {
                 return Err(CompileError::KindMismatch {
@@ -147,7 +173,9 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
                 });
             }
         }
-        if let Dispatch::Indirect { buffer, offset } | Dispatch::DrawIndirect { buffer, offset, .. } = node.dispatch {
+        if let Dispatch::Indirect { buffer, offset }
+        | Dispatch::DrawIndirect { buffer, offset, .. } = node.dispatch
+        {
             let res = graph.resource(buffer);
             let ResourceDesc::Buffer(b) = res.desc else {
                 return Err(CompileError::KindMismatch {
@@ -158,7 +186,8 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
                 });
             };
             // VkDispatchIndirectCommand: 3 words; VkDrawIndirectCommand: 4.
-            let needed = offset + if matches!(node.dispatch, Dispatch::DrawIndirect { .. }) { 16 } else { 12 };
+            let needed = offset
+                + if matches!(node.dispatch, Dispatch::DrawIndirect { .. }) { 16 } else { 12 };
             if b.size < needed {
                 return Err(CompileError::IndirectTooSmall {
                     node: node.name.clone(),
@@ -169,7 +198,10 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
                 });
             }
             if !node.uses.iter().any(|u| u.resource == buffer && u.access == Access::IndirectRead) {
-                return Err(CompileError::IndirectNotDeclared { node: node.name.clone(), resource: res.name.clone() });
+                return Err(CompileError::IndirectNotDeclared {
+                    node: node.name.clone(),
+                    resource: res.name.clone(),
+                });
             }
         }
     }
@@ -180,7 +212,11 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
     let has_initial = |r: ResourceId| !matches!(graph.resource(r).lifetime, Lifetime::Transient);
     for node in &graph.nodes {
         for u in node.uses.iter().filter(|u| u.access.reads()) {
-            let ok = if u.version == 0 { has_initial(u.resource) } else { producers.contains_key(&(u.resource, u.version)) };
+            let ok = if u.version == 0 {
+                has_initial(u.resource)
+            } else {
+                producers.contains_key(&(u.resource, u.version))
+            };
             if !ok {
                 return Err(CompileError::ReadWithoutWriter {
                     node: node.name.clone(),
@@ -196,12 +232,17 @@ pub fn validate(graph: &Graph) -> Result<(), CompileError> {
         }
         let initial = v == 0 && has_initial(r);
         if !initial && !producers.contains_key(&(r, v)) {
-            return Err(CompileError::OutputNotProduced { resource: graph.resource(r).name.clone(), version: v });
+            return Err(CompileError::OutputNotProduced {
+                resource: graph.resource(r).name.clone(),
+                version: v,
+            });
         }
     }
     let edges = dependency_edges(graph, &producers);
     if let Err(cycle) = super::order::topological(graph.nodes.len(), &edges, |_| true) {
-        return Err(CompileError::Cycle { nodes: cycle.into_iter().map(|n| graph.nodes[n].name.clone()).collect() });
+        return Err(CompileError::Cycle {
+            nodes: cycle.into_iter().map(|n| graph.nodes[n].name.clone()).collect(),
+        });
     }
     Ok(())
 }

@@ -25,11 +25,15 @@ impl GpuContext {
     /// extensions, the surface is made (and owned by the context, destroyed with it), and only a
     /// device with one queue family for graphics, compute and presenting to it qualifies; the
     /// device gets `VK_KHR_swapchain` and dynamic rendering.
-    pub(crate) fn create(config: &GpuConfig, window: Option<&WindowRequest<'_>>) -> Result<(Self, vk::SurfaceKHR), GpuError> {
+    pub(crate) fn create(
+        config: &GpuConfig,
+        window: Option<&WindowRequest<'_>>,
+    ) -> Result<(Self, vk::SurfaceKHR), GpuError> {
         let entry = load_entry()?;
         let canary = Canary::default();
         let extra = window.map_or(&[][..], |w| w.instance_extensions);
-        let (instance, has_debug_utils) = create_instance(&entry, config.validation, &canary, extra)?;
+        let (instance, has_debug_utils) =
+            create_instance(&entry, config.validation, &canary, extra)?;
         // From here on, failures must destroy the instance.
         let guard = scopeguard(instance.clone());
         let debug = if config.validation && has_debug_utils {
@@ -51,14 +55,18 @@ impl GpuContext {
             None => None,
         };
         // Undoes the messenger and surface on an early return (the guard takes the instance).
-        let cleanup = |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>, surface: &Option<(khr::surface::Instance, vk::SurfaceKHR)>| {
-            if let Some((l, s)) = surface {
-                unsafe { l.destroy_surface(*s, None) };
-            }
-            destroy_debug(debug);
-        };
+        let cleanup =
+            |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+             surface: &Option<(khr::surface::Instance, vk::SurfaceKHR)>| {
+                if let Some((l, s)) = surface {
+                    unsafe { l.destroy_surface(*s, None) };
+                }
+                destroy_debug(debug);
+            };
 
-        let pds = match unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices") {
+        let pds = match unsafe { instance.enumerate_physical_devices() }
+            .vk("vkEnumeratePhysicalDevices")
+        {
             Ok(p) => p,
             Err(e) => {
                 cleanup(&debug, &surface);
@@ -69,19 +77,32 @@ impl GpuContext {
         // a window presenting.
         let family_of = |pd: vk::PhysicalDevice| -> Option<u32> {
             let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
-            families.iter().enumerate().position(|(i, f)| match &surface {
-                None => f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS),
-                Some((loader, s)) => {
-                    f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
-                        && unsafe { loader.get_physical_device_surface_support(pd, i as u32, *s) }.unwrap_or(false)
-                }
-            }).map(|i| i as u32)
+            families
+                .iter()
+                .enumerate()
+                .position(|(i, f)| match &surface {
+                    None => {
+                        f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
+                    }
+                    Some((loader, s)) => {
+                        f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
+                            && unsafe {
+                                loader.get_physical_device_surface_support(pd, i as u32, *s)
+                            }
+                            .unwrap_or(false)
+                    }
+                })
+                .map(|i| i as u32)
         };
-        let mut reports: Vec<(vk::PhysicalDevice, DeviceReport)> = pds.into_iter().map(|pd| (pd, probe(&instance, pd))).collect();
+        let mut reports: Vec<(vk::PhysicalDevice, DeviceReport)> =
+            pds.into_iter().map(|pd| (pd, probe(&instance, pd))).collect();
         if surface.is_some() {
             for (pd, r) in &mut reports {
                 if r.qualifies() && family_of(*pd).is_none() {
-                    r.missing.push("a queue family with graphics and compute that presents to the window".into());
+                    r.missing.push(
+                        "a queue family with graphics and compute that presents to the window"
+                            .into(),
+                    );
                 }
             }
         }
@@ -99,13 +120,17 @@ impl GpuContext {
 
         let Some(queue_family) = family_of(physical) else {
             cleanup(&debug, &surface);
-            return Err(GpuError::Invalid(format!("{} has no queue for both compute and graphics", report.name)));
+            return Err(GpuError::Invalid(format!(
+                "{} has no queue for both compute and graphics",
+                report.name
+            )));
         };
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let mut ext_ptrs: Vec<*const c_char> = REQUIRED_DEVICE_EXTENSIONS.iter().map(|e| e.as_ptr()).collect();
+        let mut ext_ptrs: Vec<*const c_char> =
+            REQUIRED_DEVICE_EXTENSIONS.iter().map(|e| e.as_ptr()).collect();
         let mut chain = FeatureChain::new();
         chain.enable_required();
         if surface.is_some() {
@@ -115,16 +140,29 @@ impl GpuContext {
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&ext_ptrs);
         info.p_next = &chain.f2 as *const _ as *const _;
-        let device = match unsafe { instance.create_device(physical, &info, None) }.vk("vkCreateDevice") {
-            Ok(d) => d,
-            Err(e) => {
-                cleanup(&debug, &surface);
-                return Err(e);
-            }
-        };
+        let device =
+            match unsafe { instance.create_device(physical, &info, None) }.vk("vkCreateDevice") {
+                Ok(d) => d,
+                Err(e) => {
+                    cleanup(&debug, &surface);
+                    return Err(e);
+                }
+            };
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let raw_surface = surface.as_ref().map_or(vk::SurfaceKHR::null(), |(_, s)| *s);
-        let parts = DeviceParts { entry, instance, physical, device, queue, queue_family, report, debug, has_debug_utils, allocator: None, surface };
+        let parts = DeviceParts {
+            entry,
+            instance,
+            physical,
+            device,
+            queue,
+            queue_family,
+            report,
+            debug,
+            has_debug_utils,
+            allocator: None,
+            surface,
+        };
         match Self::finish(parts, canary, config.force_staging, true) {
             Ok(ctx) => {
                 guard.defuse();
@@ -155,11 +193,22 @@ impl GpuContext {
     /// not use `queue` from another thread while shadel submits to it (shadel locks it only
     /// against itself).
     pub unsafe fn from_external(external: ExternalDevice) -> Result<Self, GpuError> {
-        let report = super::probe::check_physical_device(&external.instance, external.physical_device)?;
-        let families = unsafe { external.instance.get_physical_device_queue_family_properties(external.physical_device) };
-        let family = families.get(external.queue_family as usize).ok_or_else(|| GpuError::Invalid(format!("queue family {} does not exist on {}", external.queue_family, report.name)))?;
+        let report =
+            super::probe::check_physical_device(&external.instance, external.physical_device)?;
+        let families = unsafe {
+            external.instance.get_physical_device_queue_family_properties(external.physical_device)
+        };
+        let family = families.get(external.queue_family as usize).ok_or_else(|| {
+            GpuError::Invalid(format!(
+                "queue family {} does not exist on {}",
+                external.queue_family, report.name
+            ))
+        })?;
         if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
-            return Err(GpuError::Invalid(format!("queue family {} of {} has no compute support", external.queue_family, report.name)));
+            return Err(GpuError::Invalid(format!(
+                "queue family {} of {} has no compute support",
+                external.queue_family, report.name
+            )));
         }
         let has_debug_utils = external.debug_utils;
         let parts = DeviceParts {
@@ -179,8 +228,14 @@ impl GpuContext {
     }
 
     /// Makes the allocator (unless given) and command pool, and the context around them.
-    fn finish(p: DeviceParts, canary: Canary, force_staging: bool, owns_device: bool) -> Result<Self, Box<(GpuError, DeviceParts)>> {
-        let families = unsafe { p.instance.get_physical_device_queue_family_properties(p.physical) };
+    fn finish(
+        p: DeviceParts,
+        canary: Canary,
+        force_staging: bool,
+        owns_device: bool,
+    ) -> Result<Self, Box<(GpuError, DeviceParts)>> {
+        let families =
+            unsafe { p.instance.get_physical_device_queue_family_properties(p.physical) };
         let timestamp_valid_bits = families[p.queue_family as usize].timestamp_valid_bits;
         let allocator = match &p.allocator {
             Some(a) => Ok(Arc::clone(a)),
@@ -201,7 +256,9 @@ impl GpuContext {
         };
         let pool = unsafe {
             p.device.create_command_pool(
-                &vk::CommandPoolCreateInfo::default().queue_family_index(p.queue_family).flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                &vk::CommandPoolCreateInfo::default()
+                    .queue_family_index(p.queue_family)
+                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
                 None,
             )
         }
@@ -217,9 +274,11 @@ impl GpuContext {
         log::info!("shadel: using {}", p.report);
         let props = unsafe { p.instance.get_physical_device_properties(p.physical) };
         let pipeline_cache_path = super::pipeline_cache::cache_path(&props);
-        let pipeline_cache = super::pipeline_cache::create(&p.device, &props, pipeline_cache_path.as_deref());
+        let pipeline_cache =
+            super::pipeline_cache::create(&p.device, &props, pipeline_cache_path.as_deref());
         let accel = khr::acceleration_structure::Device::new(&p.instance, &p.device);
-        let debug_device = p.has_debug_utils.then(|| ext::debug_utils::Device::new(&p.instance, &p.device));
+        let debug_device =
+            p.has_debug_utils.then(|| ext::debug_utils::Device::new(&p.instance, &p.device));
         Ok(GpuContext {
             shared: Arc::new(Shared {
                 _entry: p.entry,

@@ -21,27 +21,40 @@ pub(super) fn load_entry() -> Result<ash::Entry, GpuError> {
 }
 
 /// `extra_extensions`: instance extensions a caller needs besides debug utils (window surfaces).
-pub(super) fn create_instance(entry: &ash::Entry, validation: bool, canary: &Canary, extra_extensions: &[*const c_char]) -> Result<(ash::Instance, bool), GpuError> {
+pub(super) fn create_instance(
+    entry: &ash::Entry,
+    validation: bool,
+    canary: &Canary,
+    extra_extensions: &[*const c_char],
+) -> Result<(ash::Instance, bool), GpuError> {
     unsafe {
-        let layers = entry.enumerate_instance_layer_properties().vk("vkEnumerateInstanceLayerProperties")?;
-        let has_validation = layers.iter().any(|l| cstr_array(&l.layer_name).as_bytes() == VALIDATION_LAYER.to_bytes());
+        let layers =
+            entry.enumerate_instance_layer_properties().vk("vkEnumerateInstanceLayerProperties")?;
+        let has_validation = layers
+            .iter()
+            .any(|l| cstr_array(&l.layer_name).as_bytes() == VALIDATION_LAYER.to_bytes());
         if validation && !has_validation {
             return Err(GpuError::NoValidationLayer);
         }
-        let inst_exts = entry.enumerate_instance_extension_properties(None).vk("vkEnumerateInstanceExtensionProperties")?;
-        let has_debug_utils = inst_exts.iter().any(|e| cstr_array(&e.extension_name).as_bytes() == ext::debug_utils::NAME.to_bytes());
+        let inst_exts = entry
+            .enumerate_instance_extension_properties(None)
+            .vk("vkEnumerateInstanceExtensionProperties")?;
+        let has_debug_utils = inst_exts
+            .iter()
+            .any(|e| cstr_array(&e.extension_name).as_bytes() == ext::debug_utils::NAME.to_bytes());
 
         let app = vk::ApplicationInfo::default()
             .application_name(c"shadel")
             .engine_name(c"shadel")
             .api_version(vk::API_VERSION_1_3);
-        let layer_ptrs: Vec<*const c_char> = if validation { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
-        let mut ext_ptrs: Vec<*const c_char> = if has_debug_utils { vec![ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        let layer_ptrs: Vec<*const c_char> =
+            if validation { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
+        let mut ext_ptrs: Vec<*const c_char> =
+            if has_debug_utils { vec![ext::debug_utils::NAME.as_ptr()] } else { vec![] };
         ext_ptrs.extend_from_slice(extra_extensions);
-        let enables = [
-            vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION,
-        ];
-        let mut vfeatures = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+        let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        let mut vfeatures =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
         let mut messenger_info = messenger_info(canary);
         let mut info = vk::InstanceCreateInfo::default()
             .application_info(&app)
@@ -89,4 +102,3 @@ impl Drop for InstanceGuard {
         }
     }
 }
-

@@ -19,7 +19,10 @@ use super::canary::Canary;
 pub use device::ExternalDevice;
 #[cfg_attr(not(feature = "present"), allow(unused_imports))]
 pub(crate) use device::WindowRequest;
-pub use probe::{check_physical_device, probe_devices, DeviceLimits, DeviceReport, REQUIRED_DEVICE_EXTENSIONS, REQUIRED_FEATURES};
+pub use probe::{
+    check_physical_device, probe_devices, DeviceLimits, DeviceReport, REQUIRED_DEVICE_EXTENSIONS,
+    REQUIRED_FEATURES,
+};
 
 /// Errors from the GPU layer.
 #[derive(Debug, thiserror::Error)]
@@ -46,7 +49,8 @@ fn filter_note(f: &Option<String>) -> String {
 
 fn list_reports(devices: &[DeviceReport]) -> String {
     if devices.is_empty() {
-        return "  (no Vulkan devices found; on Debian run scripts/setup.sh to install lavapipe)".into();
+        return "  (no Vulkan devices found; on Debian run scripts/setup.sh to install lavapipe)"
+            .into();
     }
     devices.iter().map(|d| format!("  {d}")).collect::<Vec<_>>().join("\n")
 }
@@ -84,7 +88,6 @@ impl GpuConfig {
     }
 }
 
-
 pub(crate) struct Shared {
     /// Keeps the loader library mapped while the instance lives.
     pub _entry: ash::Entry,
@@ -116,7 +119,11 @@ impl Drop for Shared {
         unsafe {
             let _ = self.device.device_wait_idle();
             self.device.destroy_command_pool(*self.command_pool.get_mut().unwrap(), None);
-            pipeline_cache::save(&self.device, self.pipeline_cache, self.pipeline_cache_path.as_deref());
+            pipeline_cache::save(
+                &self.device,
+                self.pipeline_cache,
+                self.pipeline_cache_path.as_deref(),
+            );
             self.device.destroy_pipeline_cache(self.pipeline_cache, None);
             ManuallyDrop::drop(&mut self.allocator);
             if !self.owns_device {
@@ -140,7 +147,6 @@ pub struct GpuContext {
     pub(crate) shared: Arc<Shared>,
 }
 
-
 impl GpuContext {
     /// The device's description and limits.
     pub fn report(&self) -> &DeviceReport {
@@ -151,8 +157,11 @@ impl GpuContext {
     /// an engine's compute-only queue needs [`crate::raster::Primary::Ray`]).
     pub fn queue_has_graphics(&self) -> bool {
         let s = &self.shared;
-        let families = unsafe { s.instance.get_physical_device_queue_family_properties(s.physical) };
-        families.get(s.queue_family as usize).is_some_and(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
+        let families =
+            unsafe { s.instance.get_physical_device_queue_family_properties(s.physical) };
+        families
+            .get(s.queue_family as usize)
+            .is_some_and(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
     }
 
     /// The validation messages recorded so far (empty unless validation is on).
@@ -187,14 +196,17 @@ impl GpuContext {
 
     /// Writes the pipeline cache to its file now (it is also written when the context goes).
     pub fn save_pipeline_cache(&self) {
-        pipeline_cache::save(&self.shared.device, self.shared.pipeline_cache, self.pipeline_cache_path());
+        pipeline_cache::save(
+            &self.shared.device,
+            self.shared.pipeline_cache,
+            self.pipeline_cache_path(),
+        );
     }
 
     /// Whether the queue writes timestamps.
     pub fn has_timestamps(&self) -> bool {
         self.shared.timestamp_valid_bits > 0
     }
-
 
     /// What the render graph needs of this device. The graph's executor keeps the device alive.
     pub fn rg_device(&self) -> shadel_rg::RgDevice {

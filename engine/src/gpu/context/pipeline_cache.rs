@@ -11,8 +11,8 @@
 
 use std::path::{Path, PathBuf};
 
-use shadel_scene::hashing::checksum;
 use ash::vk;
+use shadel_scene::hashing::checksum;
 
 const MAGIC: &[u8; 8] = b"SHDLPCv2";
 const HEADER: usize = 8 + 8 + 8;
@@ -44,7 +44,10 @@ pub(crate) fn frame(data: &[u8]) -> Vec<u8> {
 
 /// The driver's data in a cache file, if the file is whole and was made for this device
 /// (Vulkan's own header: length ≥ 32, version ONE, vendor, device, UUID); else why not.
-pub(crate) fn unframe<'a>(file: &'a [u8], props: &vk::PhysicalDeviceProperties) -> Result<&'a [u8], String> {
+pub(crate) fn unframe<'a>(
+    file: &'a [u8],
+    props: &vk::PhysicalDeviceProperties,
+) -> Result<&'a [u8], String> {
     if file.len() < HEADER || &file[..8] != MAGIC {
         return Err("not a shadel pipeline cache".into());
     }
@@ -57,7 +60,8 @@ pub(crate) fn unframe<'a>(file: &'a [u8], props: &vk::PhysicalDeviceProperties) 
     if checksum(data) != sum {
         return Err("checksum mismatch".into());
     }
-    let word = |i: usize| data.get(4 * i..4 * i + 4).map(|w| u32::from_le_bytes(w.try_into().unwrap()));
+    let word =
+        |i: usize| data.get(4 * i..4 * i + 4).map(|w| u32::from_le_bytes(w.try_into().unwrap()));
     let header_ok = word(0).is_some_and(|n| n >= 32)
         && word(1) == Some(vk::PipelineCacheHeaderVersion::ONE.as_raw() as u32)
         && word(2) == Some(props.vendor_id)
@@ -70,7 +74,11 @@ pub(crate) fn unframe<'a>(file: &'a [u8], props: &vk::PhysicalDeviceProperties) 
 }
 
 /// Makes the context's cache, seeded from `path` when it holds a valid cache for this device.
-pub(crate) fn create(device: &ash::Device, props: &vk::PhysicalDeviceProperties, path: Option<&Path>) -> vk::PipelineCache {
+pub(crate) fn create(
+    device: &ash::Device,
+    props: &vk::PhysicalDeviceProperties,
+    path: Option<&Path>,
+) -> vk::PipelineCache {
     let file = path.and_then(|p| std::fs::read(p).ok());
     let seed = match (&file, path) {
         (Some(bytes), Some(p)) => match unframe(bytes, props) {
@@ -85,7 +93,10 @@ pub(crate) fn create(device: &ash::Device, props: &vk::PhysicalDeviceProperties,
         },
         _ => &[][..],
     };
-    let make = |data: &[u8]| unsafe { device.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default().initial_data(data), None) };
+    let make = |data: &[u8]| unsafe {
+        device
+            .create_pipeline_cache(&vk::PipelineCacheCreateInfo::default().initial_data(data), None)
+    };
     // A driver that still refuses the data gets an empty cache (and without one, none at all).
     make(seed).or_else(|_| make(&[])).unwrap_or(vk::PipelineCache::null())
 }
@@ -97,7 +108,10 @@ pub(crate) fn save(device: &ash::Device, cache: vk::PipelineCache, path: Option<
         Ok(d) if !d.is_empty() => d,
         _ => return,
     };
-    let written = path.parent().map_or(Ok(()), std::fs::create_dir_all).and_then(|_| shadel_scene::atomic_file::write(path, &frame(&data)));
+    let written = path
+        .parent()
+        .map_or(Ok(()), std::fs::create_dir_all)
+        .and_then(|_| shadel_scene::atomic_file::write(path, &frame(&data)));
     if let Err(e) = written {
         log::warn!("pipeline cache {} not written: {e}", path.display());
     }
@@ -108,7 +122,12 @@ mod tests {
     use super::*;
 
     fn props() -> vk::PhysicalDeviceProperties {
-        vk::PhysicalDeviceProperties { vendor_id: 0x10005, device_id: 7, pipeline_cache_uuid: [3; 16], ..Default::default() }
+        vk::PhysicalDeviceProperties {
+            vendor_id: 0x10005,
+            device_id: 7,
+            pipeline_cache_uuid: [3; 16],
+            ..Default::default()
+        }
     }
 
     fn driver_data(p: &vk::PhysicalDeviceProperties) -> Vec<u8> {

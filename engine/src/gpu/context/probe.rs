@@ -30,21 +30,25 @@ pub const REQUIRED_FEATURES: [&str; 11] = [
 
 /// What `physical_device` offers, or an error naming everything shadel needs that it lacks
 /// (Vulkan 1.3, [`REQUIRED_DEVICE_EXTENSIONS`], [`REQUIRED_FEATURES`]).
-pub fn check_physical_device(instance: &ash::Instance, physical_device: vk::PhysicalDevice) -> Result<DeviceReport, GpuError> {
+pub fn check_physical_device(
+    instance: &ash::Instance,
+    physical_device: vk::PhysicalDevice,
+) -> Result<DeviceReport, GpuError> {
     let report = probe(instance, physical_device);
     if report.qualifies() {
         Ok(report)
     } else {
-        Err(GpuError::Invalid(format!("{} cannot run shadel: it lacks {}", report.name, report.missing.join(", "))))
+        Err(GpuError::Invalid(format!(
+            "{} cannot run shadel: it lacks {}",
+            report.name,
+            report.missing.join(", ")
+        )))
     }
 }
 
 /// Device extensions shadel cannot run without.
-pub const REQUIRED_DEVICE_EXTENSIONS: [&CStr; 3] = [
-    khr::acceleration_structure::NAME,
-    khr::ray_query::NAME,
-    khr::deferred_host_operations::NAME,
-];
+pub const REQUIRED_DEVICE_EXTENSIONS: [&CStr; 3] =
+    [khr::acceleration_structure::NAME, khr::ray_query::NAME, khr::deferred_host_operations::NAME];
 
 /// What one physical device offers, and what it lacks for shadel.
 #[derive(Clone, Debug)]
@@ -142,8 +146,13 @@ impl FeatureChain {
     /// Turns on exactly the features shadel needs.
     pub(super) fn enable_required(&mut self) {
         let on = vk::TRUE;
-        self.f2.features = vk::PhysicalDeviceFeatures { shader_int64: on, fragment_stores_and_atomics: on, ..Default::default() };
-        let (p12, p13, pa, pr) = (self.v12.p_next, self.v13.p_next, self.accel.p_next, self.ray_query.p_next);
+        self.f2.features = vk::PhysicalDeviceFeatures {
+            shader_int64: on,
+            fragment_stores_and_atomics: on,
+            ..Default::default()
+        };
+        let (p12, p13, pa, pr) =
+            (self.v12.p_next, self.v13.p_next, self.accel.p_next, self.ray_query.p_next);
         self.v12 = vk::PhysicalDeviceVulkan12Features {
             buffer_device_address: on,
             scalar_block_layout: on,
@@ -164,7 +173,11 @@ impl FeatureChain {
             p_next: pa,
             ..Default::default()
         };
-        self.ray_query = vk::PhysicalDeviceRayQueryFeaturesKHR { ray_query: on, p_next: pr, ..Default::default() };
+        self.ray_query = vk::PhysicalDeviceRayQueryFeaturesKHR {
+            ray_query: on,
+            p_next: pr,
+            ..Default::default()
+        };
     }
 }
 
@@ -174,7 +187,9 @@ pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceR
         let mut driver = vk::PhysicalDeviceDriverProperties::default();
         let mut accel_props = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
         let props = {
-            let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver).push_next(&mut accel_props);
+            let mut p2 = vk::PhysicalDeviceProperties2::default()
+                .push_next(&mut driver)
+                .push_next(&mut accel_props);
             instance.get_physical_device_properties2(pd, &mut p2);
             p2.properties
         };
@@ -186,7 +201,8 @@ pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceR
             .collect();
         let has = |n: &CStr| exts.iter().any(|e| e.as_bytes() == n.to_bytes());
         let api = props.api_version;
-        let api_version = (vk::api_version_major(api), vk::api_version_minor(api), vk::api_version_patch(api));
+        let api_version =
+            (vk::api_version_major(api), vk::api_version_minor(api), vk::api_version_patch(api));
 
         let mut missing = Vec::new();
         if api < vk::API_VERSION_1_3 {
@@ -216,17 +232,27 @@ pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceR
             .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
             .map(|h| h.size)
             .sum();
-        let host_visible_device_local = mem.memory_types[..mem.memory_type_count as usize].iter().any(|t| {
-            t.property_flags.contains(vk::MemoryPropertyFlags::DEVICE_LOCAL | vk::MemoryPropertyFlags::HOST_VISIBLE)
-        });
+        let host_visible_device_local =
+            mem.memory_types[..mem.memory_type_count as usize].iter().any(|t| {
+                t.property_flags.contains(
+                    vk::MemoryPropertyFlags::DEVICE_LOCAL | vk::MemoryPropertyFlags::HOST_VISIBLE,
+                )
+            });
         let l = &props.limits;
         DeviceReport {
             name: cstr_array(&props.device_name),
             device_type: format!("{:?}", props.device_type).to_lowercase().replace('_', " "),
-            driver: format!("{} {}", cstr_array(&driver.driver_name), cstr_array(&driver.driver_info)).trim().to_string(),
+            driver: format!(
+                "{} {}",
+                cstr_array(&driver.driver_name),
+                cstr_array(&driver.driver_info)
+            )
+            .trim()
+            .to_string(),
             api_version,
             ray_query: has(khr::ray_query::NAME) && feature("rayQuery"),
-            acceleration_structure: has(khr::acceleration_structure::NAME) && feature("accelerationStructure"),
+            acceleration_structure: has(khr::acceleration_structure::NAME)
+                && feature("accelerationStructure"),
             missing,
             limits: DeviceLimits {
                 max_compute_workgroup_count: l.max_compute_work_group_count,
@@ -237,7 +263,8 @@ pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceR
                 timestamp_period_ns: l.timestamp_period,
                 max_instance_count: accel_props.max_instance_count,
                 max_primitive_count: accel_props.max_primitive_count,
-                min_scratch_alignment: accel_props.min_acceleration_structure_scratch_offset_alignment,
+                min_scratch_alignment: accel_props
+                    .min_acceleration_structure_scratch_offset_alignment,
                 device_local_bytes,
                 host_visible_device_local,
             },
@@ -255,4 +282,3 @@ pub fn probe_devices() -> Result<Vec<DeviceReport>, GpuError> {
     unsafe { instance.destroy_instance(None) };
     reports
 }
-

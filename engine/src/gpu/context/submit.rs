@@ -6,7 +6,10 @@ use super::{GpuContext, GpuError, VkResultExt};
 
 impl GpuContext {
     /// Records `record` into a fresh command buffer, submits it and waits for completion.
-    pub fn submit_once<R>(&self, record: impl FnOnce(vk::CommandBuffer) -> R) -> Result<R, GpuError> {
+    pub fn submit_once<R>(
+        &self,
+        record: impl FnOnce(vk::CommandBuffer) -> R,
+    ) -> Result<R, GpuError> {
         let d = &self.shared.device;
         unsafe {
             let pool = self.shared.command_pool.lock().unwrap();
@@ -21,7 +24,11 @@ impl GpuContext {
             drop(pool);
             let free = || d.free_command_buffers(*self.shared.command_pool.lock().unwrap(), &[cmd]);
             if let Err(e) = d
-                .begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT))
+                .begin_command_buffer(
+                    cmd,
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                )
                 .vk("vkBeginCommandBuffer")
             {
                 free();
@@ -30,7 +37,8 @@ impl GpuContext {
             let out = record(cmd);
             let result = (|| {
                 d.end_command_buffer(cmd).vk("vkEndCommandBuffer")?;
-                let fence = d.create_fence(&vk::FenceCreateInfo::default(), None).vk("vkCreateFence")?;
+                let fence =
+                    d.create_fence(&vk::FenceCreateInfo::default(), None).vk("vkCreateFence")?;
                 let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
                 let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
                 let r = {
@@ -45,7 +53,6 @@ impl GpuContext {
             result.map(|_| out)
         }
     }
-
 
     /// Opens a debug label (shown by RenderDoc, Nsight, validation messages) on `cmd`.
     pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
@@ -74,7 +81,11 @@ impl GpuContext {
             .src_access_mask(src.1)
             .dst_stage_mask(dst.0)
             .dst_access_mask(dst.1)];
-        unsafe { self.shared.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b)) };
+        unsafe {
+            self.shared
+                .device
+                .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b))
+        };
     }
 
     /// Makes every earlier write visible to every later command and to the host. Used at the
@@ -86,7 +97,9 @@ impl GpuContext {
             (vk::PipelineStageFlags2::ALL_COMMANDS, vk::AccessFlags2::MEMORY_WRITE),
             (
                 vk::PipelineStageFlags2::ALL_COMMANDS | vk::PipelineStageFlags2::HOST,
-                vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE | vk::AccessFlags2::HOST_READ,
+                vk::AccessFlags2::MEMORY_READ
+                    | vk::AccessFlags2::MEMORY_WRITE
+                    | vk::AccessFlags2::HOST_READ,
             ),
         );
     }
@@ -95,11 +108,11 @@ impl GpuContext {
     /// check that the validation canary catches and reports it. Harmless to the driver.
     pub fn make_invalid_call_for_canary_test(&self) {
         unsafe {
-            let info = vk::BufferCreateInfo::default().size(16).usage(vk::BufferUsageFlags::empty());
+            let info =
+                vk::BufferCreateInfo::default().size(16).usage(vk::BufferUsageFlags::empty());
             if let Ok(b) = self.shared.device.create_buffer(&info, None) {
                 self.shared.device.destroy_buffer(b, None);
             }
         }
     }
 }
-
