@@ -76,14 +76,17 @@ fn main() {
     let buf =
         ctx.upload_buffer("result", vk::BufferUsageFlags::STORAGE_BUFFER, &[0u8; 32]).unwrap();
     let imports = HashMap::from([("result".to_string(), Imported::Buffer(buf.raw()))]);
-    let mut ex = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()).unwrap();
+    // SAFETY: the context's device; the imports were made on it and outlive the executor, which
+    // is dropped after the last `submit_once` has waited.
+    let mut ex = unsafe { Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()) }.unwrap();
     let frames = 50;
     let mut record_ms = Vec::new();
     let mut gpu_ms = Vec::new();
     for _ in 0..frames {
         ctx.submit_once(|cmd| {
             let t = Instant::now();
-            ex.record(cmd);
+            // SAFETY: `submit_once` hands in a recording command buffer and waits for it.
+            unsafe { ex.record(cmd) };
             record_ms.push(t.elapsed().as_secs_f64() * 1e3);
         })
         .unwrap();

@@ -264,6 +264,9 @@ fn main() -> Result<()> {
                 &vk::CommandBufferBeginInfo::default()
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )?;
+            // Sound (inside this block's `unsafe`): `cmd` is recording on the device the renderer
+            // was made on, the last frame's fence was waited on, and the device is idle before the
+            // renderer drops.
             renderer.record(cmd);
             if frame + 1 == frames {
                 // shadel leaves the image in GENERAL, written by compute shaders; the engine moves

@@ -242,7 +242,8 @@ fn a_graph_node_with_a_binding_its_shader_lacks_fails_to_build() {
         "sums".to_string(),
         shadel::rg::Imported::Buffer(buf.raw()),
     )]);
-    let err = Executor::new(ctx.rg_device(), compiled, &imports, Vec::new())
+    // SAFETY: the context's device; the import was made on it and outlives the attempt.
+    let err = unsafe { Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()) }
         .err()
         .expect("a mismatched node must not build")
         .to_string();

@@ -153,15 +153,20 @@ fn run(
         ("counter".to_string(), Imported::Buffer(counter_buf.raw())),
         ("result".to_string(), Imported::Buffer(result_buf.raw())),
     ]);
-    let mut ex = Executor::new(ctx.rg_device(), compiled.clone(), &imports, Vec::new()).unwrap();
+    // SAFETY: the context's device; the imports were made on it and outlive the executor, which
+    // is dropped after the last `submit_once` has waited.
+    let mut ex =
+        unsafe { Executor::new(ctx.rg_device(), compiled.clone(), &imports, Vec::new()) }.unwrap();
     ex.set_timing(timing);
     if warm_up {
-        ctx.submit_once(|cmd| ex.record_warm_up(cmd)).unwrap();
+        // SAFETY: a recording command buffer, waited for.
+        ctx.submit_once(|cmd| unsafe { ex.record_warm_up(cmd) }).unwrap();
     }
     let mut results = Vec::new();
     let mut timings = FrameTimings::default();
     for _ in 0..frames {
-        ctx.submit_once(|cmd| ex.record(cmd)).unwrap();
+        // SAFETY: a recording command buffer, waited for.
+        ctx.submit_once(|cmd| unsafe { ex.record(cmd) }).unwrap();
         timings = ex.timings().unwrap();
         let r: Vec<u32> = ctx.read_pod(&result_buf).unwrap();
         results.push(r[..8].try_into().unwrap());

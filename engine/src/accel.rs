@@ -89,6 +89,15 @@ pub struct GpuInstanceInfo {
     pub draw_offset: u32,
 }
 
+// `InstanceInfo` in scene.glsl: four words, std430.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<GpuInstanceInfo>() == 16);
+    assert!(offset_of!(GpuInstanceInfo, mesh) == 4);
+    assert!(offset_of!(GpuInstanceInfo, triangle_count) == 8);
+    assert!(offset_of!(GpuInstanceInfo, draw_offset) == 12);
+};
+
 /// The scene's acceleration structures and the tables that map GPU ids back to scene ids.
 pub struct GpuScene {
     pub blas: Vec<Blas>,

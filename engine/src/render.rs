@@ -401,12 +401,19 @@ impl Renderer {
             imports.insert("persistent layer".into(), Imported::Buffer(l.raw()));
             persistent = Some(l);
         }
-        let mut executor =
+        // SAFETY: the context's device and allocator; the imports are buffers made on that
+        // device above and the external sets the scene's, both owned by the renderer with the
+        // executor; the renderer's users keep the executor alive while the device runs its
+        // frames (`Renderer::record`'s contract, or `render_frame`, which waits).
+        let mut executor = unsafe {
             Executor::new(ctx.rg_device(), compiled, &imports, scene_data.external_sets())
-                .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        }
+        .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
         executor.set_timing(options.timing.graph_timing());
         if options.warm_up {
-            ctx.submit_once(|cmd| executor.record_warm_up(cmd))?;
+            // SAFETY: `submit_once` hands in a recording command buffer of this device and waits
+            // for it; nothing of this executor ran before.
+            ctx.submit_once(|cmd| unsafe { executor.record_warm_up(cmd) })?;
         }
         let (capacity, extent, group_count, rounds) = match object_space {
             Some(ObjectSpace { frame: f, .. }) => {
@@ -606,11 +613,19 @@ impl Renderer {
         Ok(())
     }
 
-    /// Records the frame into `cmd` (the caller's command buffer, recording, on a queue family
-    /// with compute). Call [`Renderer::prepare_frame`] first.
-    pub fn record(&mut self, cmd: vk::CommandBuffer) {
+    /// Records the frame into `cmd`. Call [`Renderer::prepare_frame`] first and
+    /// [`Renderer::finish_frame`] once the submission completed.
+    ///
+    /// # Safety
+    ///
+    /// `cmd` is a command buffer of the renderer's device in the recording state, from a pool
+    /// whose queue family runs compute (and graphics, when the frame rasterizes); the previous
+    /// frame's submission has completed, or runs before this one on the same queue; and the
+    /// renderer is dropped only once the device has finished every frame recorded with it.
+    pub unsafe fn record(&mut self, cmd: vk::CommandBuffer) {
         self.ctx.cmd_zero_buffer(cmd, &self.stats);
-        self.executor.record(cmd);
+        // SAFETY: this function's contract is the executor's.
+        unsafe { self.executor.record(cmd) };
     }
 
     /// After the recorded frame completed on the GPU: its timings and stats (not the image).
@@ -624,7 +639,9 @@ impl Renderer {
     pub fn render_frame(&mut self) -> Result<FrameOutput, GpuError> {
         self.prepare_frame()?;
         let ctx = self.ctx.clone();
-        ctx.submit_once(|cmd| self.record(cmd))?;
+        // SAFETY: `submit_once` hands in a recording command buffer of this device on its
+        // compute and graphics queue and waits for it, so no frame is in flight after it.
+        ctx.submit_once(|cmd| unsafe { self.record(cmd) })?;
         let mut out = self.finish_frame()?;
         out.image = self.ctx.read_pod(&self.image)?;
         Ok(out)

@@ -40,6 +40,15 @@ pub struct VisHit {
     pub lod: f32,
 }
 
+// `VisHit` in scene.glsl: six 4-byte words, std430.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<VisHit>() == 24);
+    assert!(offset_of!(VisHit, triangle) == 4);
+    assert!(offset_of!(VisHit, b1) == 8 && offset_of!(VisHit, b2) == 12);
+    assert!(offset_of!(VisHit, t) == 16 && offset_of!(VisHit, lod) == 20);
+};
+
 impl VisHit {
     pub const MISS: VisHit =
         VisHit { instance: NO_HIT, triangle: NO_HIT, b1: 0.0, b2: 0.0, t: -1.0, lod: 0.0 };

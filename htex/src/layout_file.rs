@@ -510,6 +510,25 @@ impl BakedLayout {
                     b.source_hash
                 ));
             }
+            // The hash names the source geometry, but the file's own mesh could still differ from
+            // it (a file edited and resealed): every welded vertex is one of the source's
+            // vertices, bit for bit (the weld keeps each cluster's first vertex where it is).
+            let source: std::collections::HashSet<[u32; 3]> =
+                mesh.positions.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+            if let Some((v, p)) = b
+                .mesh
+                .positions
+                .iter()
+                .enumerate()
+                .find(|(_, p)| !source.contains(&p.to_array().map(f32::to_bits)))
+            {
+                return Err(format!(
+                    "layout object {o} `{}`: vertex {v} at {:?} is none of mesh `{}`'s vertices, though the geometry hash matches: the file was changed after baking; bake it again",
+                    b.name,
+                    p.to_array(),
+                    mesh.name
+                ));
+            }
         }
         Ok(())
     }
@@ -534,6 +553,18 @@ fn validate_object(
     config: &AtlasConfig,
 ) -> Result<(), String> {
     mesh.check()?;
+    if let Some((v, p)) = mesh
+        .positions
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !p.is_finite() || p.abs().max_element() > shadel_scene::MAX_COORDINATE)
+    {
+        return Err(format!(
+            "vertex {v}: position {:?} is not finite or beyond ±{:e}",
+            p.to_array(),
+            shadel_scene::MAX_COORDINATE
+        ));
+    }
     for &f in &mesh.source_face {
         if f != NONE && f as usize >= mesh.face_count() {
             return Err(format!("source face {f} out of range"));

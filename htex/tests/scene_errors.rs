@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use shadel_htex::{
-    bake_scene, AtlasConfig, BakedLayout, DensityRule, LayoutFileError, MeshOptions,
+    bake_scene, AtlasConfig, BakedLayout, DensityRule, HalfedgeMesh, LayoutFileError, MeshOptions,
 };
 use shadel_scene::{load_obj, Scene, SceneError};
 
@@ -339,4 +339,51 @@ fn coordinates_scales_and_animations_are_range_checked() {
     )
     .unwrap_err();
     assert!(e.contains("nan.toml") && e.contains("animation 0"), "{e}");
+}
+
+/// A layout whose stored mesh was edited and resealed (a valid checksum over changed bytes) is
+/// refused: a NaN position at load, naming the object and vertex; a moved vertex by the scene
+/// check, even though the geometry hash in the file still matches the scene.
+#[test]
+fn edited_and_resealed_layouts_are_refused() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scene = Scene::load(root.join("scenes/cornell.toml")).unwrap();
+    let baked = cornell_layout();
+    baked.check_scene(&scene).expect("a fresh bake matches its scene");
+    let path = root.join("edited.htexl");
+    let mut nan = baked.clone();
+    nan.objects[1].mesh.positions[2].y = f32::NAN;
+    let e = BakedLayout::from_bytes(&nan.to_bytes(), &path).unwrap_err().to_string();
+    assert!(
+        e.contains("edited.htexl") && e.contains("vertex 2") && e.contains("not finite"),
+        "{e}"
+    );
+    let mut moved = baked.clone();
+    moved.objects[1].mesh.positions[2].y += 0.25;
+    let reloaded =
+        BakedLayout::from_bytes(&moved.to_bytes(), &path).expect("a moved vertex is a valid file");
+    let e = reloaded.check_scene(&scene).unwrap_err();
+    assert!(
+        e.contains("layout object 1")
+            && e.contains("vertex 2")
+            && e.contains("changed after baking"),
+        "{e}"
+    );
+}
+
+/// `verify` on a small sphere far from the origin measures the filter, not f32's resolution at
+/// 10⁴ (it reported 1.96e-2 before it moved the mesh to its centre; 1e-4 at the origin).
+#[test]
+fn verify_of_a_small_far_mesh_is_as_tight_as_at_the_origin() {
+    use shadel_htex::verify::verify_mesh;
+    let sphere = shadel_scene::generate::sphere("ball", 12, 24, |_| 0.05);
+    let far: Vec<glam::Vec3> =
+        sphere.positions.iter().map(|&p| p + glam::Vec3::new(1e4, -2e4, 1e4)).collect();
+    let (at_origin, _) =
+        HalfedgeMesh::build(&sphere.positions, &sphere.triangles, &MeshOptions::default());
+    let (far_away, _) = HalfedgeMesh::build(&far, &sphere.triangles, &MeshOptions::default());
+    let worst = |m: &HalfedgeMesh| verify_mesh(m, 3).iter().map(|s| s.max).fold(0.0, f64::max);
+    let (near, away) = (worst(&at_origin), worst(&far_away));
+    assert!(near <= 1e-4, "{near}");
+    assert!(away <= 1e-4, "far from the origin: {away} (at the origin {near})");
 }

@@ -206,6 +206,12 @@ struct NodePipeline {
 }
 
 /// A compiled graph made real on a device.
+///
+/// Its invariant, which [`Executor::new`]'s contract establishes: every handle it holds (its
+/// own buffers, images, memory, pipelines, descriptor pool and sets, query pool, and the
+/// imported and external ones) was created on `dev.device` and stays valid as long as the
+/// executor lives. The `unsafe` blocks inside rely on it and on the contract of the function
+/// they are in.
 pub struct Executor {
     dev: RgDevice,
     compiled: CompiledGraph,
@@ -241,6 +247,9 @@ pub struct Executor {
 impl Drop for Executor {
     fn drop(&mut self) {
         let d = &self.dev.device;
+        // SAFETY: every object destroyed here was created on `d` by this executor and is
+        // destroyed once; `new`'s contract has the caller drop the executor only after the device
+        // finished every command buffer it recorded.
         unsafe {
             for p in &self.pipelines {
                 p.parts.destroy(d);
@@ -277,7 +286,15 @@ const IMAGE_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
 impl Executor {
     /// Creates every resource the compiled graph allocates and a pipeline per live node.
     /// `imports` binds each imported resource (by name) to an engine resource.
-    pub fn new(
+    ///
+    /// # Safety
+    ///
+    /// - `dev.device` is a valid device and `dev.allocator` allocates from it;
+    /// - every buffer and image in `imports` and every layout and set in `external` was created on
+    ///   that device, matches what the graph declares for it, and outlives the executor;
+    /// - the executor is dropped only once the device has finished every command buffer recorded
+    ///   with it.
+    pub unsafe fn new(
         dev: RgDevice,
         compiled: CompiledGraph,
         imports: &HashMap<String, Imported>,
@@ -294,6 +311,8 @@ impl Executor {
                 descriptor_count: 2 * 64 * compiled.order.len().max(1) as u32,
             },
         ];
+        // SAFETY: `dev.device` is valid (this function's contract); the create infos are
+        // complete and live across the calls.
         let pool = unsafe {
             dev.device.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
@@ -303,6 +322,7 @@ impl Executor {
             )
         };
         let pool = vkr(pool, "vkCreateDescriptorPool")?;
+        // SAFETY: as for the descriptor pool above.
         let queries = unsafe {
             dev.device.create_query_pool(
                 &vk::QueryPoolCreateInfo::default()
@@ -314,6 +334,7 @@ impl Executor {
         let queries = match vkr(queries, "vkCreateQueryPool") {
             Ok(q) => q,
             Err(e) => {
+                // SAFETY: the pool was just created on this device and nothing uses it yet.
                 unsafe { dev.device.destroy_descriptor_pool(pool, None) };
                 return Err(e);
             }
@@ -426,6 +447,8 @@ impl Executor {
 
     fn make_object(&mut self, desc: ResourceDesc) -> Result<Phys, ExecuteError> {
         let d = &self.dev.device;
+        // SAFETY: creates objects on the executor's device (its invariant) from complete create
+        // infos; the caller records each one so that Drop destroys it.
         unsafe {
             Ok(match desc {
                 ResourceDesc::Buffer(b) => {
@@ -456,6 +479,8 @@ impl Executor {
     fn bind(&mut self, p: &mut Phys, desc: ResourceDesc, alloc: usize) -> Result<(), ExecuteError> {
         let d = &self.dev.device;
         let a = &self.allocations[alloc];
+        // SAFETY: `p`'s object and the allocation's memory belong to the executor's device; the
+        // allocation was sized and aligned by this object's requirements and is bound once.
         unsafe {
             match desc {
                 ResourceDesc::Buffer(_) => vkr(
@@ -488,6 +513,7 @@ impl Executor {
     }
 
     fn requirements(&self, p: &Phys, desc: ResourceDesc) -> vk::MemoryRequirements {
+        // SAFETY: `p`'s buffer or image was created on the executor's device (its invariant).
         unsafe {
             match desc {
                 ResourceDesc::Buffer(_) => self.dev.device.get_buffer_memory_requirements(p.buffer),
@@ -610,6 +636,8 @@ impl Executor {
             // Registered at once, so Drop cleans up whatever fails below.
             self.pipelines.push(NodePipeline { parts, sets: [vk::DescriptorSet::null(); 2] });
             let (set_layout, pipeline) = (parts.set_layout, parts.pipeline);
+            // SAFETY: the pool and layout were created on the executor's device; every resource
+            // written into the sets is the executor's own or an import `new`'s contract keeps valid.
             unsafe {
                 let layouts = [set_layout, set_layout];
                 let sets = vkr(
@@ -658,6 +686,8 @@ impl Executor {
         Some(self.phys[(self.frame % 2) as usize][r].buffer).filter(|b| *b != vk::Buffer::null())
     }
 
+    /// # Safety: `cmd` is in the recording state on the executor's device (the contract of
+    /// [`Executor::record`] and [`Executor::record_warm_up`], its only callers).
     fn record_barriers(&self, cmd: vk::CommandBuffer, barriers: &[Barrier], parity: usize) {
         if barriers.is_empty() {
             return;
@@ -701,6 +731,7 @@ impl Executor {
                 ),
             }
         }
+        // SAFETY: `cmd` is recording (see above); the barriers name the executor's own resources.
         unsafe {
             self.dev.device.cmd_pipeline_barrier2(
                 cmd,
@@ -712,6 +743,7 @@ impl Executor {
     }
 
     /// On the first frame: zero persistent buffers and put persistent images in GENERAL.
+    /// # Safety: as [`Executor::record_barriers`]: `cmd` is recording on the executor's device.
     fn initialize_persistent(&self, cmd: vk::CommandBuffer) {
         let d = &self.dev.device;
         let mut barriers = Vec::new();
@@ -719,6 +751,8 @@ impl Executor {
         for &r in &self.persistent {
             let p = self.phys[0][r.0 as usize];
             if p.buffer != vk::Buffer::null() {
+                // SAFETY: `cmd` is recording; `p.buffer` is the executor's own, created with
+                // TRANSFER_DST.
                 unsafe { d.cmd_fill_buffer(cmd, p.buffer, 0, vk::WHOLE_SIZE, 0) };
                 barriers.push(
                     vk::BufferMemoryBarrier2::default()
@@ -737,6 +771,7 @@ impl Executor {
             }
         }
         if !barriers.is_empty() || !images.is_empty() {
+            // SAFETY: `cmd` is recording; the barriers name the executor's own resources.
             unsafe {
                 d.cmd_pipeline_barrier2(
                     cmd,
@@ -758,7 +793,13 @@ impl Executor {
     /// Imported images whose contents the engine hands in (`before` other than `Access::None`)
     /// are left as they are, and the nodes that bind one are not warmed up (they compile at
     /// their first dispatch).
-    pub fn record_warm_up(&mut self, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    ///
+    /// As [`Executor::record`]: `cmd` is a command buffer of the executor's device in the
+    /// recording state, and the device has finished every earlier submission of this executor's
+    /// commands before the one holding `cmd` starts.
+    pub unsafe fn record_warm_up(&mut self, cmd: vk::CommandBuffer) {
         let d = self.dev.device.clone();
         if !self.initialized {
             self.initialize_persistent(cmd);
@@ -790,6 +831,8 @@ impl Executor {
             .src_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)
             .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
             .dst_access_mask(vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE)];
+        // SAFETY: `cmd` is recording (this function's contract); the images, pipelines and sets
+        // are the executor's own; zero-workgroup dispatches touch no memory.
         unsafe {
             if !layouts.is_empty() {
                 d.cmd_pipeline_barrier2(
@@ -816,6 +859,8 @@ impl Executor {
 
     /// Binds node `pos`'s pipeline, its sets for `parity`, the external sets and its push
     /// constants.
+    ///
+    /// # Safety: `cmd` is recording on the executor's device, outside a rendering pass.
     unsafe fn bind_node(
         &self,
         cmd: vk::CommandBuffer,
@@ -843,6 +888,8 @@ impl Executor {
 
     /// `draws` over an `extent` render area with no attachments, in one rendering pass (the
     /// raster node's pipeline is bound).
+    ///
+    /// # Safety: `cmd` is recording on the executor's device with that raster pipeline bound.
     unsafe fn draw(&self, cmd: vk::CommandBuffer, extent: [u32; 2], draws: Draws) {
         let d = &self.dev.device;
         let area = vk::Rect2D {
@@ -871,10 +918,18 @@ impl Executor {
 
     /// Records one frame into `cmd`. Read the timings with [`Executor::timings`] once the
     /// submission has completed.
-    pub fn record(&mut self, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    ///
+    /// `cmd` is a command buffer of the executor's device in the recording state, from a pool
+    /// whose queue family runs compute (and graphics, when the graph has raster nodes); the
+    /// device has finished the previous frame's submission before this one starts, or the two
+    /// run in submission order on one queue (frames share their resources and query pool).
+    pub unsafe fn record(&mut self, cmd: vk::CommandBuffer) {
         let d = self.dev.device.clone();
         let parity = (self.frame % 2) as usize;
         let n = self.compiled.order.len() as u32;
+        // SAFETY: `cmd` is recording (this function's contract); the query pool is ours.
         unsafe { d.cmd_reset_query_pool(cmd, self.queries, 0, QUERIES_PER_NODE * n.max(1)) };
         if !self.initialized {
             self.initialize_persistent(cmd);
@@ -888,6 +943,7 @@ impl Executor {
                 // The run's start waits for everything before it; on lavapipe it resolves at the
                 // next barrier, so a node without one gets an execution dependency here, or the
                 // timestamp would resolve after the node's work.
+                // SAFETY: `cmd` is recording; the query index is within the pool's count.
                 unsafe {
                     d.cmd_write_timestamp2(
                         cmd,
@@ -907,6 +963,8 @@ impl Executor {
                 }
             }
             self.record_barriers(cmd, &self.compiled.sync.before[pos], parity);
+            // SAFETY: `cmd` is recording; every handle bound or dispatched is the executor's own
+            // or an import `new`'s contract keeps valid; query indices are within the pool.
             unsafe {
                 let q = QUERIES_PER_NODE * pos as u32;
                 // Both timestamps wait for everything before them, and a third one right after
@@ -1000,6 +1058,8 @@ impl Executor {
         let (bits, period) = (self.dev.timestamp_valid_bits, self.dev.timestamp_period_ns);
         let read = |raw: &mut [u64]| {
             vkr(
+                // SAFETY: the query pool is ours and `raw` holds one u64 per query read; WAIT
+                // returns once the recorded frame's timestamps are written.
                 unsafe {
                     self.dev.device.get_query_pool_results(
                         self.queries,

@@ -25,6 +25,7 @@ pub unsafe fn create_buffer(
     size: u64,
     usage: vk::BufferUsageFlags,
 ) -> Result<vk::Buffer, vk::Result> {
+    // SAFETY: `device` is valid (this function's contract); the create info is complete.
     unsafe { device.create_buffer(&vk::BufferCreateInfo::default().size(size).usage(usage), None) }
 }
 
@@ -128,6 +129,8 @@ pub unsafe fn write_descriptor_set(
             _ => w.buffer_info(&buffers[i]),
         });
     }
+    // SAFETY: the set, its layout and the resources are valid and the set is idle (this
+    // function's contract); the infos the writes point at live until the call returns.
     unsafe { device.update_descriptor_sets(&writes, &[]) };
 }
 

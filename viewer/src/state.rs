@@ -534,7 +534,7 @@ impl Viewer {
                             None => hits.iter().map(VisHit::is_hit).collect(),
                             Some((cam, prev_frame)) => {
                                 let transforms: Vec<Mat4> = self.scene.at_frame(prev_frame);
-                                shadel_bench::masks::disocclusion_since(
+                                shadel_engine::reference::disocclusion_since(
                                     &self.scene,
                                     &transforms,
                                     &cam,

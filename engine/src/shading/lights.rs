@@ -24,6 +24,15 @@ pub struct GpuLight {
     pub le_two_sided: [f32; 4],
 }
 
+// `Light` in objects.glsl: four vec4s, std430.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<GpuLight>() == 64);
+    assert!(offset_of!(GpuLight, e1_pmf) == 16);
+    assert!(offset_of!(GpuLight, e2_area) == 32);
+    assert!(offset_of!(GpuLight, le_two_sided) == 48);
+};
+
 /// A sampled point on a light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightSample {
