@@ -20,6 +20,8 @@ struct AccelStructure {
 
 impl Drop for AccelStructure {
     fn drop(&mut self) {
+        // SAFETY: the object was created by this owner on a live device (or instance) and is
+        // destroyed once, after the work that used it completed (submissions are waited on).
         unsafe { self.shared.accel.destroy_acceleration_structure(self.raw, None) };
     }
 }
@@ -82,6 +84,8 @@ impl GpuContext {
             .mode(vk::BuildAccelerationStructureModeKHR::BUILD)
             .geometries(&geometries);
         let mut sizes = vk::AccelerationStructureBuildSizesInfoKHR::default();
+        // SAFETY: a size query on the live device; the geometry infos point at Rust-owned data that
+        // outlives the call.
         unsafe {
             self.shared.accel.get_acceleration_structure_build_sizes(
                 vk::AccelerationStructureBuildTypeKHR::DEVICE,
@@ -106,6 +110,8 @@ impl GpuContext {
             ),
         )?;
         let scratch_address = scratch.address().div_ceil(align) * align;
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         let raw = unsafe {
             self.shared.accel.create_acceleration_structure(
                 &vk::AccelerationStructureCreateInfoKHR::default()
@@ -119,6 +125,8 @@ impl GpuContext {
         let accel = AccelStructure {
             shared: self.shared.clone(),
             raw,
+            // SAFETY: the buffer or structure is live on this device and was created with
+            // device-address usage.
             address: unsafe {
                 self.shared.accel.get_acceleration_structure_device_address(
                     &vk::AccelerationStructureDeviceAddressInfoKHR::default()
@@ -136,6 +144,9 @@ impl GpuContext {
                 .primitive_count(primitive_count)];
         self.submit_once(|cmd| {
             self.begin_label(cmd, name);
+            // SAFETY: `cmd` is a recording command buffer of this device; the structure, scratch
+            // and input buffers are live, sized by the build-size query, and kept until the
+            // submission completes.
             unsafe {
                 self.shared.accel.cmd_build_acceleration_structures(cmd, &[build], &[&range[..]])
             };
@@ -235,6 +246,8 @@ impl GpuContext {
                 },
             })
             .collect();
+        // SAFETY: a byte view of a live Vec of `repr(C)` instance records (no padding reads: the
+        // struct is 64 packed bytes), for exactly its length, borrowed while `raw` lives.
         let bytes = unsafe {
             std::slice::from_raw_parts(
                 raw.as_ptr() as *const u8,

@@ -82,6 +82,8 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        // SAFETY: the object was created by this owner on a live device (or instance) and is
+        // destroyed once, after the work that used it completed (submissions are waited on).
         unsafe { self.shared.device.destroy_buffer(self.raw, None) };
         if let Some(a) = self.allocation.take() {
             let _ = self.shared.allocator.lock().unwrap().free(a);
@@ -108,6 +110,8 @@ impl GpuContext {
             usage |= vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS;
         }
         let d = &self.shared.device;
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         unsafe {
             let raw = shadel_rg::vkutil::create_buffer(d, desc.size, usage).vk("vkCreateBuffer")?;
             let requirements = d.get_buffer_memory_requirements(raw);
@@ -163,6 +167,8 @@ impl GpuContext {
     /// Records a fill of `buf` with zeros into `cmd` (transfer stage; the reader's barrier is the
     /// caller's, e.g. a render-graph import declared with `before: Transfer`).
     pub fn cmd_zero_buffer(&self, cmd: vk::CommandBuffer, buf: &Buffer) {
+        // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or the
+        // caller's contract hands in); every handle recorded belongs to this context.
         unsafe { self.shared.device.cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0) };
     }
 
@@ -175,6 +181,8 @@ impl GpuContext {
     ) -> Result<Buffer, GpuError> {
         let buf = self.create_buffer(name, BufferDesc::gpu(size, usage))?;
         self.submit_once(|cmd| {
+            // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or
+            // the caller's contract hands in); every handle recorded belongs to this context.
             unsafe { self.shared.device.cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0) };
             self.full_barrier(cmd);
         })?;
@@ -215,6 +223,8 @@ impl GpuContext {
         let region =
             [vk::BufferCopy { src_offset: 0, dst_offset: offset, size: data.len() as u64 }];
         self.submit_once(|cmd| {
+            // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or
+            // the caller's contract hands in); every handle recorded belongs to this context.
             unsafe { self.shared.device.cmd_copy_buffer(cmd, staging.raw, buf.raw, &region) };
             self.full_barrier(cmd);
         })
@@ -239,6 +249,8 @@ impl GpuContext {
         let region = [vk::BufferCopy { src_offset: 0, dst_offset: 0, size: size as u64 }];
         self.submit_once(|cmd| {
             self.full_barrier(cmd);
+            // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or
+            // the caller's contract hands in); every handle recorded belongs to this context.
             unsafe { self.shared.device.cmd_copy_buffer(cmd, buf.raw, staging.raw, &region) };
             self.full_barrier(cmd);
         })?;
@@ -264,6 +276,8 @@ impl GpuContext {
         let region = [vk::BufferCopy { src_offset: 0, dst_offset: 0, size }];
         self.submit_once(|cmd| {
             self.full_barrier(cmd);
+            // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or
+            // the caller's contract hands in); every handle recorded belongs to this context.
             unsafe { self.shared.device.cmd_copy_buffer(cmd, buffer, staging.raw, &region) };
             self.full_barrier(cmd);
         })?;

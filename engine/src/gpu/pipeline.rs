@@ -53,6 +53,8 @@ pub struct ComputePipeline {
 impl Drop for ComputePipeline {
     fn drop(&mut self) {
         let d = &self.shared.device;
+        // SAFETY: the objects were created on this live device by this owner, are destroyed once,
+        // and the device no longer uses them (the owner waits for its work before it drops).
         unsafe {
             for p in self.pools.get_mut().unwrap().0.drain(..) {
                 d.destroy_descriptor_pool(p, None);
@@ -122,6 +124,8 @@ impl ComputePipeline {
                 descriptor_count: 1,
             });
         }
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         unsafe {
             self.shared.device.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default().max_sets(SETS_PER_POOL).pool_sizes(&sizes),
@@ -166,6 +170,8 @@ impl ComputePipeline {
             }
             pools.1 += 1;
             let layouts = [self.parts.set_layout];
+            // SAFETY: the parent device (or instance) is live and the create info is complete and
+            // outlives the call; the new object is owned and destroyed by the value made here.
             unsafe {
                 d.allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default()
@@ -194,6 +200,8 @@ impl ComputePipeline {
             self.name,
             self.push_size
         );
+        // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or the
+        // caller's contract hands in); every handle recorded belongs to this context.
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.parts.pipeline);
             d.cmd_bind_descriptor_sets(
@@ -252,6 +260,8 @@ pub struct BindGroup {
 
 impl Drop for BindGroup {
     fn drop(&mut self) {
+        // SAFETY: the objects were created on this live device by this owner, are destroyed once,
+        // and the device no longer uses them (the owner waits for its work before it drops).
         unsafe {
             self.shared.device.destroy_descriptor_pool(self.pool, None);
             self.shared.device.destroy_descriptor_set_layout(self.layout, None);
@@ -290,6 +300,8 @@ impl BindGroup {
                 None => sizes.push(vk::DescriptorPoolSize { ty: k.vk(), descriptor_count: 1 }),
             }
         }
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         unsafe {
             let layout = d
                 .create_descriptor_set_layout(

@@ -94,6 +94,8 @@ impl Presenter {
         let (ctx, surface) = GpuContext::create(config, Some(&request))?;
         let d = ctx.device().clone();
         let family = ctx.shared.queue_family;
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         unsafe {
             let pool = d
                 .create_command_pool(
@@ -202,6 +204,8 @@ impl Presenter {
             return Ok(None);
         }
         let sc = &self.swapchain;
+        // SAFETY: the swapchain and semaphore belong to this device, and the semaphore is
+        // unsignaled (the frame that used it was waited on).
         let index = match unsafe {
             sc.loader.acquire_next_image(sc.raw, u64::MAX, self.acquired, vk::Fence::null())
         } {
@@ -231,6 +235,8 @@ impl Presenter {
             None
         };
         let (image, view, rendered) = (sc.images[index], sc.views[index], sc.rendered[index]);
+        // SAFETY: the command buffer's fence was waited on, so the device no longer executes it;
+        // its pool allows resets.
         unsafe {
             d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
                 .vk("vkResetCommandBuffer")?;
@@ -346,6 +352,7 @@ impl Presenter {
             }
         }
         let Some(buffer) = readback else { return Ok(None) };
+        // SAFETY: the fence and queue belong to this live device; waiting has no other effect.
         unsafe { d.wait_for_fences(&[self.fence], true, u64::MAX).vk("vkWaitForFences")? };
         let mut rgba = self.ctx.read_buffer(&buffer)?;
         if matches!(self.swapchain.format, vk::Format::B8G8R8A8_UNORM | vk::Format::B8G8R8A8_SRGB) {
@@ -359,6 +366,8 @@ impl Presenter {
     fn apply_textures(&mut self, textures: &mut egui::TexturesDelta) -> Result<(), GpuError> {
         let d = self.ctx.device();
         // One frame in flight: the previous one is done with its image, textures and buffers.
+        // SAFETY: the objects were created on this live device by this owner, are destroyed once,
+        // and the device no longer uses them (the owner waits for its work before it drops).
         unsafe { d.wait_for_fences(&[self.fence], true, u64::MAX).vk("vkWaitForFences")? };
         for id in self.pending_free.drain(..) {
             self.egui
@@ -379,6 +388,7 @@ impl Presenter {
     }
 
     fn recreate(&mut self) -> Result<(), GpuError> {
+        // SAFETY: the fence and queue belong to this live device; waiting has no other effect.
         unsafe { self.ctx.device().device_wait_idle().vk("vkDeviceWaitIdle")? };
         let surface = self
             .ctx
@@ -398,6 +408,7 @@ impl Presenter {
 impl Drop for Presenter {
     fn drop(&mut self) {
         let d = self.ctx.device();
+        // SAFETY: the fence and queue belong to this live device; waiting has no other effect.
         unsafe {
             let _ = d.device_wait_idle();
             self.swapchain.destroy(d);
@@ -419,6 +430,8 @@ impl Swapchain {
         let (surface_loader, _) =
             shared.surface.as_ref().expect("a presenter's context has a surface");
         let pd = shared.physical;
+        // SAFETY: a live instance and one of its own physical devices; the query only writes into
+        // Rust-owned memory.
         unsafe {
             let caps = surface_loader
                 .get_physical_device_surface_capabilities(pd, surface)
@@ -549,6 +562,8 @@ impl Swapchain {
     }
 
     fn destroy(&self, d: &ash::Device) {
+        // SAFETY: the objects were created on this live device by this owner, are destroyed once,
+        // and the device no longer uses them (the owner waits for its work before it drops).
         unsafe {
             for &v in &self.views {
                 d.destroy_image_view(v, None);
@@ -591,6 +606,8 @@ fn image_barrier(
         .new_layout(dst.0)
         .dst_stage_mask(dst.1)
         .dst_access_mask(dst.2)];
+    // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or the
+    // caller's contract hands in); every handle recorded belongs to this context.
     unsafe {
         d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&b))
     };

@@ -15,6 +15,8 @@ pub struct TimestampPool {
 
 impl Drop for TimestampPool {
     fn drop(&mut self) {
+        // SAFETY: the object was created by this owner on a live device (or instance) and is
+        // destroyed once, after the work that used it completed (submissions are waited on).
         unsafe { self.shared.device.destroy_query_pool(self.pool, None) };
     }
 }
@@ -22,6 +24,8 @@ impl Drop for TimestampPool {
 impl TimestampPool {
     /// Creates a pool of `pairs` timestamp pairs, reset and ready to write.
     pub fn new(ctx: &GpuContext, pairs: u32) -> Result<Self, GpuError> {
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         let pool = unsafe {
             ctx.shared.device.create_query_pool(
                 &vk::QueryPoolCreateInfo::default()
@@ -38,6 +42,8 @@ impl TimestampPool {
 
     /// Resets every query from the host (hostQueryReset), before recording a new frame.
     pub fn reset(&self) {
+        // SAFETY: host query reset (Vulkan 1.2, enabled at device creation) on a pool of this
+        // device that no pending submission uses.
         unsafe { self.shared.device.reset_query_pool(self.pool, 0, 2 * self.pairs) };
     }
 
@@ -49,6 +55,8 @@ impl TimestampPool {
         } else {
             vk::PipelineStageFlags2::TOP_OF_PIPE
         };
+        // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or the
+        // caller's contract hands in); every handle recorded belongs to this context.
         unsafe {
             self.shared.device.cmd_write_timestamp2(cmd, stage, self.pool, 2 * pair + end as u32)
         };
@@ -61,6 +69,8 @@ impl TimestampPool {
             return Ok(Vec::new());
         }
         let mut raw = vec![0u64; 2 * count as usize];
+        // SAFETY: the pool is this device's and `raw` holds one u64 per query read; WAIT returns
+        // once the timestamps are written.
         unsafe {
             self.shared.device.get_query_pool_results(
                 self.pool,

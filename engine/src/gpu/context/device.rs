@@ -38,6 +38,8 @@ impl GpuContext {
         let guard = scopeguard(instance.clone());
         let debug = if config.validation && has_debug_utils {
             let loader = ext::debug_utils::Instance::new(&entry, &instance);
+            // SAFETY: the parent device (or instance) is live and the create info is complete and
+            // outlives the call; the new object is owned and destroyed by the value made here.
             let m = unsafe { loader.create_debug_utils_messenger(&messenger_info(&canary), None) }
                 .vk("vkCreateDebugUtilsMessengerEXT")?;
             Some((loader, m))
@@ -59,11 +61,16 @@ impl GpuContext {
             |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
              surface: &Option<(khr::surface::Instance, vk::SurfaceKHR)>| {
                 if let Some((l, s)) = surface {
+                    // SAFETY: the object was created by this owner on a live device (or instance)
+                    // and is destroyed once, after the work that used it completed (submissions are
+                    // waited on).
                     unsafe { l.destroy_surface(*s, None) };
                 }
                 destroy_debug(debug);
             };
 
+        // SAFETY: a live instance and one of its own physical devices; the query only writes into
+        // Rust-owned memory.
         let pds = match unsafe { instance.enumerate_physical_devices() }
             .vk("vkEnumeratePhysicalDevices")
         {
@@ -76,6 +83,8 @@ impl GpuContext {
         // The queue family shadel uses: compute and graphics (the rasterized visibility), and for
         // a window presenting.
         let family_of = |pd: vk::PhysicalDevice| -> Option<u32> {
+            // SAFETY: a live instance and one of its own physical devices; the query only writes
+            // into Rust-owned memory.
             let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
             families
                 .iter()
@@ -86,6 +95,8 @@ impl GpuContext {
                     }
                     Some((loader, s)) => {
                         f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
+                            // SAFETY: a live instance and one of its own physical devices; the
+                            // query only writes into Rust-owned memory.
                             && unsafe {
                                 loader.get_physical_device_surface_support(pd, i as u32, *s)
                             }
@@ -141,6 +152,8 @@ impl GpuContext {
             .enabled_extension_names(&ext_ptrs);
         info.p_next = &chain.f2 as *const _ as *const _;
         let device =
+            // SAFETY: the parent device (or instance) is live and the create info is complete and
+            // outlives the call; the new object is owned and destroyed by the value made here.
             match unsafe { instance.create_device(physical, &info, None) }.vk("vkCreateDevice") {
                 Ok(d) => d,
                 Err(e) => {
@@ -148,6 +161,7 @@ impl GpuContext {
                     return Err(e);
                 }
             };
+        // SAFETY: the device was created with one queue of this family.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let raw_surface = surface.as_ref().map_or(vk::SurfaceKHR::null(), |(_, s)| *s);
         let parts = DeviceParts {
@@ -171,6 +185,9 @@ impl GpuContext {
             Err(failed) => {
                 let (e, parts) = *failed;
                 // The allocator (if made) is gone; the device, surface and messenger are ours.
+                // SAFETY: the object was created by this owner on a live device (or instance) and
+                // is destroyed once, after the work that used it completed (submissions are waited
+                // on).
                 unsafe { parts.device.destroy_device(None) };
                 cleanup(&parts.debug, &parts.surface);
                 Err(e)
@@ -195,6 +212,8 @@ impl GpuContext {
     pub unsafe fn from_external(external: ExternalDevice) -> Result<Self, GpuError> {
         let report =
             super::probe::check_physical_device(&external.instance, external.physical_device)?;
+        // SAFETY: a live instance and one of its own physical devices; the query only writes into
+        // Rust-owned memory.
         let families = unsafe {
             external.instance.get_physical_device_queue_family_properties(external.physical_device)
         };
@@ -235,6 +254,8 @@ impl GpuContext {
         owns_device: bool,
     ) -> Result<Self, Box<(GpuError, DeviceParts)>> {
         let families =
+            // SAFETY: a live instance and one of its own physical devices; the query only writes
+            // into Rust-owned memory.
             unsafe { p.instance.get_physical_device_queue_family_properties(p.physical) };
         let timestamp_valid_bits = families[p.queue_family as usize].timestamp_valid_bits;
         let allocator = match &p.allocator {
@@ -254,6 +275,8 @@ impl GpuContext {
             Ok(a) => a,
             Err(e) => return Err(Box::new((e, p))),
         };
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         let pool = unsafe {
             p.device.create_command_pool(
                 &vk::CommandPoolCreateInfo::default()
@@ -272,6 +295,8 @@ impl GpuContext {
             }
         };
         log::info!("shadel: using {}", p.report);
+        // SAFETY: a live instance and one of its own physical devices; the query only writes into
+        // Rust-owned memory.
         let props = unsafe { p.instance.get_physical_device_properties(p.physical) };
         let pipeline_cache_path = super::pipeline_cache::cache_path(&props);
         let pipeline_cache =
@@ -322,6 +347,8 @@ struct DeviceParts {
 
 fn destroy_debug(debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
     if let Some((l, m)) = debug {
+        // SAFETY: the object was created by this owner on a live device (or instance) and is
+        // destroyed once, after the work that used it completed (submissions are waited on).
         unsafe { l.destroy_debug_utils_messenger(*m, None) };
     }
 }

@@ -17,6 +17,8 @@ pub(super) fn cstr_array(raw: &[c_char]) -> String {
 }
 
 pub(super) fn load_entry() -> Result<ash::Entry, GpuError> {
+    // SAFETY: loads the system's Vulkan loader; the entry points it returns stay valid while the
+    // `Entry` lives, and it lives as long as the context.
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))
 }
 
@@ -27,6 +29,8 @@ pub(super) fn create_instance(
     canary: &Canary,
     extra_extensions: &[*const c_char],
 ) -> Result<(ash::Instance, bool), GpuError> {
+    // SAFETY: the entry's loader is loaded; enumeration only writes into Rust-owned memory, and the
+    // instance create info outlives `create_instance`.
     unsafe {
         let layers =
             entry.enumerate_instance_layer_properties().vk("vkEnumerateInstanceLayerProperties")?;
@@ -98,6 +102,8 @@ impl InstanceGuard {
 impl Drop for InstanceGuard {
     fn drop(&mut self) {
         if let Some(i) = self.0.take() {
+            // SAFETY: the object was created by this owner on a live device (or instance) and is
+            // destroyed once, after the work that used it completed (submissions are waited on).
             unsafe { i.destroy_instance(None) };
         }
     }

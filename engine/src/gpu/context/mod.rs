@@ -116,6 +116,7 @@ pub(crate) struct Shared {
 
 impl Drop for Shared {
     fn drop(&mut self) {
+        // SAFETY: the fence and queue belong to this live device; waiting has no other effect.
         unsafe {
             let _ = self.device.device_wait_idle();
             self.device.destroy_command_pool(*self.command_pool.get_mut().unwrap(), None);
@@ -158,6 +159,8 @@ impl GpuContext {
     pub fn queue_has_graphics(&self) -> bool {
         let s = &self.shared;
         let families =
+            // SAFETY: a live instance and one of its own physical devices; the query only writes
+            // into Rust-owned memory.
             unsafe { s.instance.get_physical_device_queue_family_properties(s.physical) };
         families
             .get(s.queue_family as usize)

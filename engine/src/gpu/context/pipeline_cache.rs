@@ -93,6 +93,8 @@ pub(crate) fn create(
         },
         _ => &[][..],
     };
+    // SAFETY: the parent device (or instance) is live and the create info is complete and outlives
+    // the call; the new object is owned and destroyed by the value made here.
     let make = |data: &[u8]| unsafe {
         device
             .create_pipeline_cache(&vk::PipelineCacheCreateInfo::default().initial_data(data), None)
@@ -104,6 +106,8 @@ pub(crate) fn create(
 /// Writes the cache back (atomically). Failures only warn: the cache is an optimization.
 pub(crate) fn save(device: &ash::Device, cache: vk::PipelineCache, path: Option<&Path>) {
     let (Some(path), false) = (path, cache == vk::PipelineCache::null()) else { return };
+    // SAFETY: the cache was created on this live device and no pipeline is being created from it
+    // now.
     let data = match unsafe { device.get_pipeline_cache_data(cache) } {
         Ok(d) if !d.is_empty() => d,
         _ => return,

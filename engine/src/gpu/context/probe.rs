@@ -183,6 +183,8 @@ impl FeatureChain {
 
 /// Inspects one physical device: name, driver, API version, extensions, features and limits.
 pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceReport {
+    // SAFETY: a live instance and one of its own physical devices; the query only writes into
+    // Rust-owned memory.
     unsafe {
         let mut driver = vk::PhysicalDeviceDriverProperties::default();
         let mut accel_props = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
@@ -276,9 +278,13 @@ pub(super) fn probe(instance: &ash::Instance, pd: vk::PhysicalDevice) -> DeviceR
 pub fn probe_devices() -> Result<Vec<DeviceReport>, GpuError> {
     let entry = load_entry()?;
     let (instance, _) = create_instance(&entry, false, &Canary::default(), &[])?;
+    // SAFETY: a live instance and one of its own physical devices; the query only writes into
+    // Rust-owned memory.
     let reports = unsafe { instance.enumerate_physical_devices() }
         .vk("vkEnumeratePhysicalDevices")
         .map(|pds| pds.into_iter().map(|pd| probe(&instance, pd)).collect());
+    // SAFETY: the object was created by this owner on a live device (or instance) and is destroyed
+    // once, after the work that used it completed (submissions are waited on).
     unsafe { instance.destroy_instance(None) };
     reports
 }

@@ -11,6 +11,8 @@ impl GpuContext {
         record: impl FnOnce(vk::CommandBuffer) -> R,
     ) -> Result<R, GpuError> {
         let d = &self.shared.device;
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         unsafe {
             let pool = self.shared.command_pool.lock().unwrap();
             let cmd = d
@@ -81,6 +83,8 @@ impl GpuContext {
             .src_access_mask(src.1)
             .dst_stage_mask(dst.0)
             .dst_access_mask(dst.1)];
+        // SAFETY: `cmd` is a recording command buffer of this device (the one `submit_once` or the
+        // caller's contract hands in); every handle recorded belongs to this context.
         unsafe {
             self.shared
                 .device
@@ -107,6 +111,8 @@ impl GpuContext {
     /// Deliberately makes an invalid Vulkan call (a buffer with no usage flags), so tests can
     /// check that the validation canary catches and reports it. Harmless to the driver.
     pub fn make_invalid_call_for_canary_test(&self) {
+        // SAFETY: the parent device (or instance) is live and the create info is complete and
+        // outlives the call; the new object is owned and destroyed by the value made here.
         unsafe {
             let info =
                 vk::BufferCreateInfo::default().size(16).usage(vk::BufferUsageFlags::empty());
