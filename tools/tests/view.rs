@@ -19,10 +19,59 @@ fn under_xvfb(args: &[&str]) -> std::process::Output {
     let xvfb = Command::new("xvfb-run").arg("--help").output();
     assert!(xvfb.is_ok(), "xvfb-run is missing: run scripts/setup.sh (Debian package xvfb)");
     Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x800x24", env!("CARGO_BIN_EXE_shadel"), "--validation"])
+        .args(["-a", "-s", "-screen 0 1920x1200x24", env!("CARGO_BIN_EXE_shadel"), "--validation"])
         .args(args)
         .output()
         .unwrap()
+}
+
+/// At 1280 × 720 and 1920 × 1080 every text the panel draws lies inside the window and inside
+/// the panel, none cut off at its side (a label wider than its column once pushed the panel's
+/// content past the window: "od", "ces", "e every N frames" on the left, "(off: f" on the right).
+#[test]
+fn panel_text_fits_the_window_at_720p_and_1080p() {
+    let dir_guard = tmpdir("fit");
+    let dir = dir_guard.path();
+    let scene = repo("scenes/moving.toml");
+    for window in ["1280x720", "1920x1080"] {
+        let shot = dir.join(format!("{window}.png"));
+        let o = under_xvfb(&[
+            "view",
+            scene.to_str().unwrap(),
+            "--size",
+            "64",
+            "--frames",
+            "2",
+            "--window",
+            window,
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{window}: {}", String::from_utf8_lossy(&o.stderr));
+        let r = report(&shot);
+        let [w, _] = [r["size"][0].as_i64().unwrap(), r["size"][1].as_i64().unwrap()];
+        assert_eq!(format!("{w}x{}", r["size"][1]), window, "{r}");
+        let clipped: Vec<&str> =
+            r["clipped_texts"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+        assert!(clipped.is_empty(), "{window}: texts cut off at their side: {clipped:?}");
+        let panel = region(&r, "panel_region");
+        let rects: Vec<[i64; 4]> = r["text_rects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| [0, 1, 2, 3].map(|k| a[k].as_i64().unwrap()))
+            .collect();
+        assert!(rects.len() > 30, "{window}: the panel drew {} texts", rects.len());
+        for t in &rects {
+            assert!(t[0] >= 0 && t[2] <= w, "{window}: text {t:?} leaves the window");
+            if t[2] > panel[0] as i64 {
+                assert!(
+                    t[0] >= panel[0] as i64 && t[2] <= panel[2] as i64,
+                    "{window}: panel text {t:?} leaves the panel {panel:?}"
+                );
+            }
+        }
+    }
 }
 
 /// Mean and standard deviation of the luma inside `[x0, y0, x1, y1]`.

@@ -81,6 +81,49 @@ pub struct ScreenshotReport {
     pub frame: u32,
     pub rays: u32,
     pub error: Option<String>,
+    /// Every text the frame drew, as shown (its rectangle cut to its clip rectangle), in pixels.
+    pub text_rects: Vec<[i32; 4]>,
+    /// Texts cut off at the left or right of where they were drawn (a label wider than its
+    /// column, a panel wider than the window): none when the layout fits.
+    pub clipped_texts: Vec<String>,
+}
+
+/// The shown rectangles of every text shape and the texts cut off sideways.
+fn text_layout(shapes: &[egui::epaint::ClippedShape], ppp: f32) -> (Vec<[i32; 4]>, Vec<String>) {
+    fn walk(
+        shape: &egui::Shape,
+        clip: egui::Rect,
+        ppp: f32,
+        out: &mut (Vec<[i32; 4]>, Vec<String>),
+    ) {
+        match shape {
+            egui::Shape::Vec(v) => v.iter().for_each(|s| walk(s, clip, ppp, out)),
+            egui::Shape::Text(t) if !t.galley.text().trim().is_empty() => {
+                let rect = t.galley.rect.translate(t.pos.to_vec2());
+                let shown = rect.intersect(clip);
+
+                if shown.is_positive() {
+                    let px = |v: f32| (v * ppp).round() as i32;
+                    out.0.push([
+                        px(shown.min.x),
+                        px(shown.min.y),
+                        px(shown.max.x),
+                        px(shown.max.y),
+                    ]);
+                    // Cut sideways by more than a pixel (a scrolled-away row is cut vertically).
+                    if rect.min.x < clip.min.x - 1.0 || rect.max.x > clip.max.x + 1.0 {
+                        out.1.push(t.galley.text().to_string());
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = (Vec::new(), Vec::new());
+    for c in shapes {
+        walk(&c.shape, c.clip_rect, ppp, &mut out);
+    }
+    out
 }
 
 /// Opens the window and runs until it is closed (or, with `frames`, for that many frames).
@@ -202,6 +245,7 @@ impl App {
         });
         live.egui.handle_platform_output(&live.window, full.platform_output);
         let ppp = full.pixels_per_point;
+        let (text_rects, clipped_texts) = text_layout(&full.shapes, ppp);
         let primitives = egui_ctx.tessellate(full.shapes, ppp);
         let last = self.options.frames.is_some_and(|n| self.frame + 1 >= n);
         let capture = requests.screenshot || (last && self.options.screenshot.is_some());
@@ -237,6 +281,8 @@ impl App {
                 frame: self.frame,
                 rays: st.rays,
                 error: live.viewer.error.clone(),
+                text_rects,
+                clipped_texts,
             };
             save_screenshot(&path, &shot, &report)?;
             eprintln!("screenshot: {} ({}×{})", path.display(), shot.width, shot.height);

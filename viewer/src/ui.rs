@@ -25,7 +25,7 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
     let mut req = PanelRequests::default();
     let s = v.settings().clone();
     egui::Panel::right("panel").exact_size(PANEL_WIDTH).resizable(false).show(root, |ui| {
-        ui.spacing_mut().slider_width = 120.0;
+        ui.spacing_mut().slider_width = 100.0;
         egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| {
             ui.heading(format!("shadel · {}", v.scene.name));
             if let Some(e) = &v.error {
@@ -109,7 +109,7 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                 int(ui, "samples", o.samples, 1..=8, |x| {
                     Action::Set(RenderOverrides { samples: Some(x), ..Default::default() })
                 });
-                int(ui, "shade every N frames", o.os_htex.shade_interval, 1..=8, |x| {
+                int(ui, "shade interval", o.os_htex.shade_interval, 1..=8, |x| {
                     Action::Set(RenderOverrides { shade_interval: Some(x), ..Default::default() })
                 });
                 int(ui, "neighbours", o.restir.spatial, 0..=8, |x| {
@@ -120,7 +120,7 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                 });
                 int(
                     ui,
-                    "radius (0 = default)",
+                    "radius (0: auto)",
                     s.render.spatial_radius.unwrap_or(0),
                     0..=64,
                     |r| match r {
@@ -131,13 +131,13 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                         }),
                     },
                 );
-                int(ui, "pool (0 = auto)", s.render.pool.unwrap_or(0), 0..=65536, |p| match p {
+                int(ui, "pool (0: auto)", s.render.pool.unwrap_or(0), 0..=65536, |p| match p {
                     0 => Action::Reset("pool".into()),
                     p => Action::Set(RenderOverrides { pool: Some(p), ..Default::default() }),
                 });
                 ui.label("bias");
                 let mut basic = o.restir.bias_basic;
-                if ui.checkbox(&mut basic, "basic (off: none)").changed() {
+                if ui.checkbox(&mut basic, "basic").on_hover_text("ReSTIR bias correction: basic (RTXDI); off: none (1/M)").changed() {
                     req.actions.push(set(RenderOverrides {
                         bias: Some(if basic { Bias::Basic } else { Bias::None }),
                         ..Default::default()
@@ -146,14 +146,14 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                 ui.end_row();
                 ui.label("mip filter");
                 let mut tri = o.os_htex.trilinear;
-                if ui.checkbox(&mut tri, "trilinear (off: nearest level)").changed() {
+                if ui.checkbox(&mut tri, "trilinear").on_hover_text("mark and filter two mip levels (off: the nearest level)").changed() {
                     req.actions
                         .push(set(RenderOverrides { trilinear: Some(tri), ..Default::default() }));
                 }
                 ui.end_row();
-                ui.label("past the coarsest level");
+                ui.label("coarse pixels");
                 let mut coarse = o.os_htex.coarse_stochastic;
-                if ui.checkbox(&mut coarse, "one tap drawn by weight (off: filter)").changed() {
+                if ui.checkbox(&mut coarse, "one tap").on_hover_text("past an object's coarsest level, read one filter tap drawn by weight (off: the whole filter)").changed() {
                     req.actions.push(set(RenderOverrides {
                         coarse_stochastic: Some(coarse),
                         ..Default::default()
