@@ -671,145 +671,115 @@ fn parse_uv_source(s: &str) -> Result<UvSource, String> {
 pub struct RenderOverrides {
     /// Image size WxH (default: the scene's).
     #[arg(long, value_parser = parse_size, value_name = "WxH")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub size: Option<[u32; 2]>,
     /// Frames to render (default: the scene's).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub frames: Option<u32>,
     /// Indirect bounces after direct lighting, or `inf` (paths end by Russian roulette)
     /// (default: the scene's; os-htex, os-uv and ss-restir run ReSTIR GI when > 0).
     #[arg(long, value_parser = parse_bounces, value_name = "N|inf")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub bounces: Option<u32>,
     /// Light samples per texel per frame (os-htex, os-uv, ss-restir per pixel), paths per pixel
     /// per frame (pt) (default 2).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub samples: Option<u32>,
     /// Seeds every random stream; renders with different seeds are independent (default 0).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u32>,
     /// Frames left out of every mean as warm-up: the first shades every shadel (default 1).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub warmup_frames: Option<u32>,
     /// Warm up when the renderer is made, so the first frame compiles no pipeline (default
     /// true; false: the first frame also compiles and zeroes the histories).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub warm_up: Option<bool>,
     /// What the GPU times in `stats.json` break down (default phases).
     #[arg(long, value_enum)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub timing: Option<FrameTiming>,
     /// os-htex, os-uv, ss-restir: how each pixel's primary hit is found (pt traces its paths from
     /// the eye either way) (default auto).
     #[arg(long, value_enum)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub primary: Option<Primary>,
     /// Rasterized visibility: cull the back faces of closed meshes while the eye is outside
     /// their bounds, which changes no pixel (default true).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub raster_cull: Option<bool>,
     /// Rasterized visibility: triangles with at most this many pixel centres in their screen
     /// bounds are rasterized in a compute pass rather than by the draw (default 16; 0: the draw
     /// rasterizes every triangle).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub raster_small: Option<u32>,
     /// ReSTIR GI spatial neighbours per receiver, at most 8 (default 3).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub spatial: Option<u32>,
     /// ReSTIR GI spatial radius: texels of the random walks (os-htex, default 6), pixels
     /// (ss-restir, default 32).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub spatial_radius: Option<u32>,
     /// ReSTIR GI temporal M cap (default 20).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub m_cap: Option<u32>,
     /// ReSTIR GI bias correction (default basic).
     #[arg(long, value_enum)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub bias: Option<Bias>,
     /// With `--bias basic`: also trace the visibility of the chosen sample from the receiver it
     /// came from (that receiver saw it when it made it; default false, which saves about one
     /// ray in eight).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub retrace_chosen: Option<bool>,
     /// os-htex, os-uv: physical pool size in shadel slots (default: the persistent layer plus 16
     /// per 64 pixels, at most 65 535).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub pool: Option<u32>,
     /// os-htex: a layout baked by `shadel bake` (default: built at load time).
     #[arg(long, value_name = "FILE.htexl")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub layout: Option<std::path::PathBuf>,
     /// os-htex, os-uv: take the persistent layer's reservoir where a texel has no history
     /// (default true).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback: Option<bool>,
     /// os-htex, os-uv: added to every pixel's mip level (default 0: one texel per pixel
     /// footprint; −1: 2×2 texels, for 2–4× the shadels).
     #[arg(long, allow_negative_numbers = true)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub lod_bias: Option<f32>,
     /// os-htex: how far the pixel footprint's major axis may coarsen the mip level beyond its
     /// minor axis (default 1: the major axis; 2 shades finer texels at grazing views, at about
     /// twice the shadels).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_anisotropy: Option<f32>,
     /// os-htex: edges sharper than this many degrees are creases the texel filter does not blend
     /// across (default 1; 180: blend across every edge).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub crease_angle: Option<f32>,
     /// os-htex, os-uv: shade each shadel once every N frames (staggered), carrying its texels
     /// from last frame in between (default 2; 1: every frame).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub shade_interval: Option<u32>,
     /// os-htex, os-uv: shade a shadel only the persistent layer holds (no pixel reads it this
     /// frame) once every N frames (default 8, longer where the layer is large against the image).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub persistent_interval: Option<u32>,
     /// os-htex, os-uv: mark and filter the two mip levels around each pixel's level (default
     /// false: only the nearest level).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub trilinear: Option<bool>,
     /// os-htex, os-uv: shade every texel of a shadel a pixel reads (default false: only the
     /// texels the pixels' filters read).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub whole_shadels: Option<bool>,
     /// os-htex: where a pixel's footprint is past an object's coarsest level, read one of the
     /// filter's taps drawn by weight each frame (default true; false: filter every pixel).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub coarse_stochastic: Option<bool>,
     /// os-uv: a UV layout baked by `shadel bake --param uv` (default: built at load time).
     #[arg(long, value_name = "FILE.uvl")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub uv_layout: Option<std::path::PathBuf>,
     /// os-uv: where the charts come from, for a layout built at load time: auto (the mesh's UVs
     /// when valid, else an unwrap), mesh, unwrap (default auto).
     #[arg(long, value_parser = parse_uv_source, value_name = "auto|mesh|unwrap")]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub uv_source: Option<UvSource>,
     /// os-uv: gutter texels around each chart, for a layout built at load time (default 2).
     #[arg(long)]
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub gutter: Option<u32>,
 }
 
