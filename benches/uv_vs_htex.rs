@@ -12,7 +12,7 @@ use std::time::Instant;
 use shadel::engine::htex::{bake_scene, AtlasConfig, DensityRule, MeshOptions};
 use shadel::engine::os_uv::{UvLayout, UvLayoutOptions};
 use shadel::engine::scene::Scene;
-use shadel::engine::uv_atlas::UvSource;
+use shadel::engine::uv::charts::UvSource;
 
 fn main() {
     println!("| scene | objects | triangles | Htex bake ms | Htex level-0 texels | Htex packing | UV bake ms | UV level-0 texels | UV chart texels | UV utilisation | UV charts | gutter share | UV tables MiB |");

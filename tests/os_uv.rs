@@ -315,13 +315,13 @@ fn uv_layout_file_round_trip_and_refusals() {
 }
 
 /// `uv_closest_barycentric` (the texel → surface point of shade and spatial) against
-/// `uv_atlas::closest_barycentric` on random triangles — ordinary, slivers, degenerate — and
+/// `uv::charts::closest_barycentric` on random triangles — ordinary, slivers, degenerate — and
 /// points inside and around them: the points agree within 1e-5 of the triangle's size.
 #[test]
 fn closest_barycentric_matches_rust_twin() {
     use glam::Vec2;
     use rand::{Rng, SeedableRng};
-    use shadel::engine::uv_atlas::closest_barycentric;
+    use shadel::engine::uv::charts::closest_barycentric;
     let ctx = common::gpu();
     let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
     let n = 8192usize;

@@ -13,6 +13,10 @@ use shadel_rg::{BufferHandle, NodeBuilder};
 /// Feature of the ReSTIR GI spatial nodes (both methods): bounces > 0 and the scene has lights.
 pub const FEATURE_GI: &str = "gi";
 
+/// Bytes of one ReSTIR GI reservoir, in both methods that run ReSTIR (`reservoir.glsl`: two
+/// uvec4 words per receiver).
+pub const RESERVOIR_BYTES: u64 = 32;
+
 /// The phase of the rasterized visibility's nodes: the clear of its words, `raster small` and
 /// the draw. ss-restir runs the same nodes.
 pub const DRAW_PHASE: &str = "draw";

@@ -18,7 +18,7 @@ use shadel_htex::{bake_scene, AtlasConfig, BakedLayout, CreaseRule, DensityRule,
 use shadel_scene::Scene;
 
 use crate::frame::FrameFlags;
-use shadel_uv::atlas::UvSource;
+use shadel_uv::charts::UvSource;
 use shadel_uv::layout::UvLayout;
 
 /// A shading method.
@@ -122,7 +122,7 @@ pub struct RenderOptions {
     pub timing: FrameTiming,
 }
 
-/// What [`FrameOutput::timings`] holds (`RenderOptions::timing`).
+/// What `render::FrameOutput::timings` holds (`RenderOptions::timing`).
 ///
 /// On lavapipe every timestamp after the draw costs a pass of the rasterizer's threads, so
 /// timing every node adds 3–15 % to an os-htex frame and next to nothing to a
@@ -392,7 +392,7 @@ pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
 #[derive(Clone, Debug)]
 pub struct OsHtexOptions {
     /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels, at most
-    /// [`MAX_POOL_SLOTS`].
+    /// `os_htex::MAX_POOL_SLOTS`.
     pub pool_slots: Option<u32>,
     /// A layout baked by `shadel bake` (else one is built at load time).
     pub layout: Option<BakedLayout>,

@@ -27,7 +27,7 @@ use glam::{Mat4, Vec2, Vec3};
 use shadel_rg::{Access, BufferDesc as RgBuffer, Dispatch, GraphBuilder, Lifetime, Shader};
 
 use crate::frame::FramePush;
-use crate::method::{FrameIo, SHADING_PHASE};
+use crate::method::{FrameIo, RESERVOIR_BYTES, SHADING_PHASE};
 use crate::options::RestirOptions;
 use crate::shaders;
 use crate::visibility::GpuCameraFrame;
@@ -89,8 +89,11 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     let (w, h) = io.size;
     let pixels = w as u64 * h as u64;
     let import_out = Lifetime::Imported { before: Access::None, after: Access::Transfer };
-    let mut gbuffer =
-        g.buffer("gbuffer", RgBuffer { size: 64 * pixels }, Lifetime::Persistent { history: true });
+    let mut gbuffer = g.buffer(
+        "gbuffer",
+        RgBuffer { size: std::mem::size_of::<GPixel>() as u64 * pixels },
+        Lifetime::Persistent { history: true },
+    );
     let gbuffer_prev = g.history(&gbuffer).expect("the G-buffer keeps history");
     let mut camera = g.buffer(
         "camera",
@@ -128,7 +131,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     if gi {
         let mut reservoirs = g.buffer(
             "reservoirs",
-            RgBuffer { size: 32 * pixels },
+            RgBuffer { size: RESERVOIR_BYTES * pixels },
             Lifetime::Persistent { history: true },
         );
         let reservoirs_prev = g.history(&reservoirs).expect("reservoirs keep history");

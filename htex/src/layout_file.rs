@@ -83,7 +83,7 @@ fn header(magic: [u8; 8], version: u32, payload_len: usize, checksum: u64) -> [u
     h
 }
 
-/// A file's bytes: the [`header`], then the payload (the container every baked layout file uses).
+/// A file's bytes: the `header`, then the payload (the container every baked layout file uses).
 pub fn seal(magic: [u8; 8], version: u32, payload: &Writer) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + payload.len());
     out.extend_from_slice(&header(magic, version, payload.len(), payload.checksum()));

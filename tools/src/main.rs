@@ -186,8 +186,8 @@ struct BakeArgs {
     #[arg(long, value_enum, default_value_t = Param::Htex)]
     param: Param,
     /// `--param uv`: where the charts come from.
-    #[arg(long, default_value = "auto", value_parser = clap::builder::PossibleValuesParser::new(["auto", "mesh", "unwrap"]).map(|s| s.parse::<shadel_engine::uv_atlas::UvSource>().expect("a listed source")))]
-    uv_source: shadel_engine::uv_atlas::UvSource,
+    #[arg(long, default_value = "auto", value_parser = clap::builder::PossibleValuesParser::new(["auto", "mesh", "unwrap"]).map(|s| s.parse::<shadel_engine::uv::charts::UvSource>().expect("a listed source")))]
+    uv_source: shadel_engine::uv::charts::UvSource,
     /// `--param uv`: gutter texels around each chart.
     #[arg(long, default_value_t = 2)]
     gutter: u32,

@@ -1,4 +1,4 @@
-//! The UV layout of a scene (`*.uvl`): one UV atlas per instance ([`crate::atlas`]) at the
+//! The UV layout of a scene (`*.uvl`): one UV atlas per instance ([`crate::charts`]) at the
 //! texel density of the Htex layout, its mip chain, every level's texel → surface table, and
 //! where each level lies in the virtual texture. `shadel bake --param uv` writes it; os-uv loads
 //! it or builds it at load time.
@@ -12,7 +12,7 @@ use std::path::Path;
 
 use glam::Vec2;
 
-use crate::atlas::{
+use crate::charts::{
     parameterize, UvAtlas, UvError, UvOptions, UvSource, MAX_LEVELS, TABLE_EMPTY, TABLE_GUTTER,
 };
 use shadel_htex::atlas::Skyline;
@@ -203,7 +203,11 @@ impl UvLayout {
             .iter()
             .zip(&area)
             .map(|(b, &a)| {
-                crate::atlas::density_matching_htex(b.mesh.edge_count(), 1 << b.layout.quad_log2, a)
+                crate::charts::density_matching_htex(
+                    b.mesh.edge_count(),
+                    1 << b.layout.quad_log2,
+                    a,
+                )
             })
             .collect();
         // Start at a density whose estimated texels (charts fill ~60 % of a page, mips 4/3) fit.

@@ -96,10 +96,7 @@ fn sh(name: &'static str, spirv: &'static [u8]) -> Shader {
     Shader { name, spirv }
 }
 
-pub use crate::method::FEATURE_GI;
-
-/// Bytes of one ReSTIR GI reservoir (`reservoir.glsl`).
-pub const RESERVOIR_BYTES: u64 = 32;
+pub use crate::method::{FEATURE_GI, RESERVOIR_BYTES};
 
 /// Handles of what os-htex's nodes produce that a caller may read after a frame.
 pub struct OsHtexOutputs {

@@ -31,7 +31,7 @@ use crate::os_htex::{can_overflow, features_for, pool_size, Surface, VtFrame};
 use shadel_htex::texture::filter_levels;
 use shadel_htex::virtual_texture::{persistent_occupancy, used_groups, VtGeometry};
 use shadel_scene::Scene;
-use shadel_uv::atlas::{TABLE_EMPTY, TABLE_GUTTER};
+use shadel_uv::charts::{TABLE_EMPTY, TABLE_GUTTER};
 
 /// Everything os-uv decides before touching the GPU.
 #[derive(Clone)]

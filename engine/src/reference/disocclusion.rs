@@ -31,7 +31,7 @@ fn on_screen(cam: &CameraFrame, p: Vec3) -> bool {
 }
 
 /// Disoccluded pixels of `frame` (> 0) of a `w`×`h` render, from the frame's primary hits
-/// (`hits`, row by row: the GPU's visibility buffer, or [`primary_hits`]): a covered pixel is
+/// (`hits`, row by row: the GPU's visibility buffer, or the harness's `masks::primary_hits`): a covered pixel is
 /// disoccluded when its surface point, moved to where its instance was in the previous frame,
 /// was off that frame's screen or hidden from its camera. Frame 0 has no previous frame: every
 /// covered pixel is disoccluded.

@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
 use shadel_scene::{generate, Mesh};
-use shadel_uv::atlas::{parameterize, UvError, UvOptions, UvSource};
+use shadel_uv::charts::{parameterize, UvError, UvOptions, UvSource};
 
 fn meshes() -> Vec<Mesh> {
     vec![
@@ -138,7 +138,7 @@ fn mesh_uvs_are_validated() {
 #[test]
 fn matched_density_shades_as_many_texels_as_htex() {
     use shadel_htex::{HalfedgeMesh, MeshOptions};
-    use shadel_uv::atlas::density_matching_htex;
+    use shadel_uv::charts::density_matching_htex;
     for mesh in meshes() {
         let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
         let (he, _) = HalfedgeMesh::build(&mesh.positions, &faces, &MeshOptions::default());

@@ -7,7 +7,7 @@
 //!
 //! ```
 //! use shadel_scene::generate;
-//! use shadel_uv::atlas::{parameterize, UvOptions};
+//! use shadel_uv::charts::{parameterize, UvOptions};
 //! let cube = generate::cuboid("cube", glam::Vec3::ZERO, glam::Vec3::ONE);
 //! let atlas = parameterize(&cube, &UvOptions { texels_per_unit: 32.0, ..Default::default() }).unwrap();
 //! assert_eq!(atlas.chart_count, 6, "one chart per side");
@@ -22,7 +22,7 @@ use shadel_scene::Mesh;
 /// Where the charts' UVs come from (`--uv-source`; named `auto`, `mesh`, `unwrap`).
 ///
 /// ```
-/// use shadel_uv::atlas::UvSource;
+/// use shadel_uv::charts::UvSource;
 /// assert_eq!("mesh".parse::<UvSource>(), Ok(UvSource::Mesh));
 /// assert_eq!(UvSource::Unwrap.name(), "unwrap");
 /// assert!("charts".parse::<UvSource>().is_err());
