@@ -4,6 +4,11 @@
 //! `test_shaders.rs`, each embedding `pub const NAME: &[u8]` and a list `ALL`. A line
 //! `// variant: NAME -DMACRO[=VALUE]` in a shader compiles it a second time with that macro, as
 //! `NAME`. Reruns when any shader or include changes.
+//!
+//! Shaders compile with `-O -g` and then lose every debug instruction but `OpName`: the names let
+//! pipeline creation check a node's bindings by name as well as by type, without the source
+//! text, file paths and line tables `-g` also writes (which would make the SPIR-V three times
+//! as large and depend on where the checkout lives).
 use std::{
     env, fs,
     path::{Path, PathBuf},
@@ -53,6 +58,29 @@ fn variants(src: &Path) -> Vec<(String, Vec<String>)> {
     v
 }
 
+/// Rewrites a SPIR-V file without its debug instructions other than `OpName`: OpSourceContinued
+/// (2), OpSource (3), OpSourceExtension (4), OpMemberName (6), OpString (7), OpLine (8),
+/// OpNoLine (317) and OpModuleProcessed (330). Only `OpLine` and `OpSource` refer to the
+/// strings removed with them; no other instruction changes.
+fn keep_only_names(spv: &Path) {
+    const DROP: [u32; 8] = [2, 3, 4, 6, 7, 8, 317, 330];
+    let bytes = fs::read(spv).unwrap();
+    let words: Vec<u32> =
+        bytes.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    assert!(words.len() >= 5 && words[0] == 0x0723_0203, "{}: not SPIR-V", spv.display());
+    let mut out = words[..5].to_vec();
+    let mut i = 5;
+    while i < words.len() {
+        let (count, opcode) = ((words[i] >> 16) as usize, words[i] & 0xffff);
+        assert!(count > 0 && i + count <= words.len(), "{}: bad instruction", spv.display());
+        if !DROP.contains(&opcode) {
+            out.extend_from_slice(&words[i..i + count]);
+        }
+        i += count;
+    }
+    fs::write(spv, out.iter().flat_map(|w| w.to_le_bytes()).collect::<Vec<u8>>()).unwrap();
+}
+
 fn compile_set(
     glslc: &str,
     include: &Path,
@@ -69,6 +97,7 @@ fn compile_set(
                 .args([
                     "--target-env=vulkan1.3",
                     "-O",
+                    "-g",
                     "-Werror",
                     &format!("-fshader-stage={}", stage(src)),
                 ])
@@ -87,6 +116,7 @@ fn compile_set(
                     String::from_utf8_lossy(&output.stderr)
                 );
             }
+            keep_only_names(&spv);
             let name = stem.to_uppercase().replace(['-', '.'], "_");
             let file = src.file_name().unwrap().to_str().unwrap();
             let how = if defines.is_empty() {

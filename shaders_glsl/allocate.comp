@@ -15,13 +15,13 @@
 
 layout(local_size_x = 256) in;
 layout(set = 0, binding = 0, std430) buffer Occupancy { uint occupancy[]; };
-layout(set = 0, binding = 1, std430) readonly buffer Persistent { uint persistent_occ[]; };
-layout(set = 0, binding = 2, std430) buffer Scratch { uint group_rank[]; };
+layout(set = 0, binding = 1, std430) readonly buffer PersistentLayer { uint persistent_occ[]; };
+layout(set = 0, binding = 2, std430) buffer GroupRanks { uint group_rank[]; };
 layout(set = 0, binding = 3, std430) writeonly buffer PageTable { uvec4 page_table[]; };
 layout(set = 0, binding = 4, std430) writeonly buffer SlotList { uint slot_list[]; };
 layout(set = 0, binding = 5, std430) buffer FrameState { uint frame_state[]; };
 // Rounds × (mark x, y, z, allocate x, y, z), then shade (x, y, z).
-layout(set = 0, binding = 6, std430) buffer Args { uint args[]; };
+layout(set = 0, binding = 6, std430) buffer DispatchArgs { uint args[]; };
 layout(set = 0, binding = 7, std430) buffer Stats { uint stats[]; };
 layout(set = 0, binding = 8, std430) buffer FootprintMask { uint footprint_mask[]; };
 layout(set = 0, binding = 9, std430) writeonly buffer TexelMask { uint texel_mask[]; };

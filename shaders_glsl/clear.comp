@@ -13,7 +13,7 @@ layout(local_size_x = 64) in;
 // pixels' 16 bytes): a few workgroups, since a CPU driver pays per workgroup (CLEAR_WORKGROUPS in
 // os_htex::declare).
 #if defined(RASTER)
-layout(set = 0, binding = 0, std430) writeonly buffer RasterHits { uvec4 raster_hits[]; };
+layout(set = 0, binding = 0, std430) writeonly buffer RasterVisibility { uvec4 raster_hits[]; };
 layout(set = 0, binding = 1, std430) writeonly buffer RasterList { uint raster_list[]; };
 
 void main() {

@@ -35,7 +35,7 @@ layout(set = 0, binding = 3, std430) buffer Stats { uint stats[]; };
 // vt_start_bias in clear.comp); the stored levels stay unbiased, as remap and gather add it.
 layout(set = 0, binding = 4, std430) readonly buffer FrameState { uint frame_state[]; };
 #ifdef RASTER_PRIMARY
-layout(set = 0, binding = 5, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 5, std430) readonly buffer RasterVisibility { uint64_t raster_hits[]; };
 layout(set = 0, binding = 6, std430) readonly buffer RasterCorners { uvec4 raster_corners[]; };
 #endif
 

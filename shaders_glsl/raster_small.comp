@@ -17,7 +17,7 @@
 layout(local_size_x = 64) in;
 // Pixel centres in a triangle's bounds above which the draw rasterizes it (0: every triangle).
 layout(constant_id = 0) const uint SMALL_PIXELS = 16u;
-layout(set = 0, binding = 0, std430) buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 0, std430) buffer RasterVisibility { uint64_t raster_hits[]; };
 layout(set = 0, binding = 1, std430) buffer RasterList { uint raster_list[]; };
 // Per draw triangle that can keep a pixel, its corners for the first pass (`raster_corners` in
 // raster.glsl): written for every triangle listed for the draw or rasterized here.

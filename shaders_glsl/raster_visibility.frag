@@ -7,7 +7,7 @@
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 
-layout(set = 0, binding = 0, std430) buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 0, std430) buffer RasterVisibility { uint64_t raster_hits[]; };
 layout(location = 0) flat in uint v_triangle;
 
 void main() {

@@ -21,7 +21,7 @@ layout(set = 0, binding = 4, std430) writeonly buffer Motion { vec2 motion[]; };
 layout(set = 0, binding = 5, std430) writeonly buffer Disocclusion { uint disoccluded[]; };
 layout(set = 0, binding = 6, std430) buffer Stats { uint stats[]; };
 #ifdef RASTER_PRIMARY
-layout(set = 0, binding = 7, std430) readonly buffer RasterHits { uint64_t raster_hits[]; };
+layout(set = 0, binding = 7, std430) readonly buffer RasterVisibility { uint64_t raster_hits[]; };
 layout(set = 0, binding = 8, std430) readonly buffer RasterCorners { uvec4 raster_corners[]; };
 #endif
 

@@ -7,8 +7,8 @@ mod common;
 use shadel::engine::frame::{args, flags, shade_list, Stat};
 use shadel::engine::scene_data::{HTEX_BINDINGS, SCENE_BINDINGS, UV_BINDINGS};
 use shadel::engine::{shaders, test_shaders};
-use shadel::rg::pipeline::{check_bindings, PipelineDesc};
-use shadel::rg::{compile, BufferDesc, Dispatch, Executor, GraphBuilder, Lifetime, Shader};
+use shadel::rg::pipeline::{check_bindings, spec_entries, ExtraSet, PipelineDesc};
+use shadel::rg::{compile, BufferDesc, Executor, GraphBuilder, Lifetime, Shader};
 
 fn glsl(path: &str) -> String {
     std::fs::read_to_string(common::repo(path)).unwrap()
@@ -200,6 +200,12 @@ fn binding_checks_name_the_node_the_shader_and_the_binding() {
         .unwrap_err()
         .to_string();
     assert!(wrong.contains("storage image") && wrong.contains("`sums`"), "{wrong}");
+    // Two buffers of one type bound the wrong way round: the names tell them apart.
+    let swapped =
+        check_bindings(&desc(&[T::STORAGE_BUFFER, T::STORAGE_BUFFER], &["sums", "values"]))
+            .unwrap_err()
+            .to_string();
+    assert!(swapped.contains("binding 0") && swapped.contains("`sums`"), "{swapped}");
     // A shader that reads scene set 1 needs it.
     let pt = PipelineDesc {
         name: "pt",
@@ -210,6 +216,72 @@ fn binding_checks_name_the_node_the_shader_and_the_binding() {
     };
     let no_scene = check_bindings(&pt).unwrap_err().to_string();
     assert!(no_scene.contains("set 1"), "{no_scene}");
+    // The scene's set by name: as the engine declares it, and with two buffers exchanged.
+    let mut types = vec![T::STORAGE_BUFFER; SCENE_BINDINGS.len()];
+    types[0] = T::ACCELERATION_STRUCTURE_KHR;
+    let scene = |names: &'static [&'static str]| ExtraSet {
+        layout: ash::vk::DescriptorSetLayout::null(),
+        types: types.clone().leak(),
+        names,
+    };
+    let with_scene = |set: ExtraSet<'static>| PipelineDesc { extra_sets: vec![set].leak(), ..pt };
+    check_bindings(&with_scene(scene(&SCENE_BINDINGS))).unwrap();
+    let mut exchanged = SCENE_BINDINGS;
+    exchanged.swap(4, 5);
+    let exchanged: &'static [&'static str] = Vec::from(exchanged).leak();
+    let err = check_bindings(&with_scene(scene(exchanged))).unwrap_err().to_string();
+    assert!(err.contains("set 1, binding 4") && err.contains(SCENE_BINDINGS[4]), "{err}");
+}
+
+#[test]
+fn workgroup_sizes_are_read_from_the_shaders() {
+    use shadel::rg::reflect::local_size;
+    assert_eq!(local_size(shaders::PT).unwrap(), Some([8, 8, 1]));
+    assert_eq!(local_size(shaders::RASTER_SMALL).unwrap(), Some([64, 1, 1]));
+    assert_eq!(local_size(shaders::RASTER_VISIBILITY_FRAG).unwrap(), None);
+    for (name, spirv) in
+        shaders::ALL.iter().filter(|(n, _)| !n.ends_with("_vert") && !n.ends_with("_frag"))
+    {
+        let size = local_size(spirv).unwrap().unwrap_or_else(|| panic!("{name} has no local size"));
+        assert!(
+            size.iter().all(|&s| s > 0) && size.iter().product::<u32>() <= 1024,
+            "{name}: {size:?}"
+        );
+    }
+}
+
+#[test]
+fn specialization_constants_are_matched_by_name() {
+    let constants = shadel::rg::reflect::spec_constants(shaders::PREZ).unwrap();
+    let ids: Vec<(&str, u32, bool)> =
+        constants.iter().map(|(n, c)| (n.as_str(), c.id, c.float)).collect();
+    assert_eq!(
+        ids,
+        [("LOD_BIAS", 0, true), ("MAX_ANISOTROPY", 1, true), ("TRILINEAR", 2, false)],
+        "prez.comp's constants as reflected"
+    );
+    let desc = |spec: &'static [(&'static str, u32)]| PipelineDesc {
+        name: "prez",
+        spirv: shaders::PREZ,
+        raster: None,
+        entry: "main",
+        bindings: &[],
+        binding_names: &[],
+        extra_sets: &[],
+        push_size: 0,
+        spec,
+        shader: "prez",
+    };
+    // Given in another order than their ids, each lands at its own id.
+    let (entries, bytes) = spec_entries(&desc(&[("TRILINEAR", 7), ("LOD_BIAS", 9)])).unwrap();
+    let at = |id: u32| {
+        let e = entries.iter().find(|e| e.constant_id == id).unwrap();
+        u32::from_ne_bytes(bytes[e.offset as usize..e.offset as usize + 4].try_into().unwrap())
+    };
+    assert_eq!((entries.len(), at(2), at(0)), (2, 7, 9));
+    // A name the shader lacks (a typo, or a constant renamed in GLSL only) is an error.
+    let err = spec_entries(&desc(&[("TRILINEAR", 1), ("LOD_BIAS_", 0)])).unwrap_err().to_string();
+    assert!(err.contains("`LOD_BIAS_`") && err.contains("MAX_ANISOTROPY"), "{err}");
 }
 
 /// The same check through a graph on the GPU: the executor refuses the node before Vulkan sees it.
@@ -217,7 +289,15 @@ fn binding_checks_name_the_node_the_shader_and_the_binding() {
 fn a_graph_node_with_a_binding_its_shader_lacks_fails_to_build() {
     let ctx = common::gpu();
     let mut g = GraphBuilder::new();
-    let mut values = g.buffer("values", BufferDesc { size: 1024 }, Lifetime::Transient);
+    // Filled by the host (a transfer) before the graph runs.
+    let values = g.buffer(
+        "values",
+        BufferDesc { size: 1024 },
+        Lifetime::Imported {
+            before: shadel::rg::Access::Transfer,
+            after: shadel::rg::Access::None,
+        },
+    );
     let mut sums = g.buffer(
         "sums",
         BufferDesc { size: 1024 },
@@ -227,21 +307,20 @@ fn a_graph_node_with_a_binding_its_shader_lacks_fails_to_build() {
         },
     );
     let mut junk = g.buffer("junk", BufferDesc { size: 64 }, Lifetime::Transient);
-    g.node("fill", Shader { name: "rg_test_bonus", spirv: test_shaders::RG_TEST_BONUS })
-        .write(&mut values)
-        .dispatch(Dispatch::Fixed([1, 1, 1]));
     g.node("scan", Shader { name: "rg_test_scan", spirv: test_shaders::RG_TEST_SCAN })
         .read(&values)
         .write(&mut sums)
         .write(&mut junk)
-        .spec(&[256]);
+        .spec(&[("N", 256)]);
     g.output(&sums);
     let compiled = compile(&g.build(), &[]).unwrap();
     let buf = ctx.zeroed_buffer("sums", ash::vk::BufferUsageFlags::STORAGE_BUFFER, 1024).unwrap();
-    let imports = std::collections::HashMap::from([(
-        "sums".to_string(),
-        shadel::rg::Imported::Buffer(buf.raw()),
-    )]);
+    let input =
+        ctx.zeroed_buffer("values", ash::vk::BufferUsageFlags::STORAGE_BUFFER, 1024).unwrap();
+    let imports = std::collections::HashMap::from([
+        ("sums".to_string(), shadel::rg::Imported::Buffer(buf.raw())),
+        ("values".to_string(), shadel::rg::Imported::Buffer(input.raw())),
+    ]);
     // SAFETY: the context's device; the import was made on it and outlives the attempt.
     let err = unsafe { Executor::new(ctx.rg_device(), compiled, &imports, Vec::new()) }
         .err()

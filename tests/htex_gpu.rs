@@ -166,7 +166,12 @@ fn glsl_htex_matches_rust() {
             crease_cos: crease.cos,
         };
         ctx.submit_once(|cmd| {
-            pipeline.dispatch(cmd, set, bytemuck::bytes_of(&push), [(n as u32).div_ceil(64), 1, 1]);
+            pipeline.dispatch(
+                cmd,
+                set,
+                bytemuck::bytes_of(&push),
+                pipeline.workgroups([n as u32, 1, 1]),
+            );
             ctx.full_barrier(cmd);
         })
         .unwrap();

@@ -180,7 +180,7 @@ fn allocator_on_random_occupancy() {
             shadel::engine::shaders::ALLOCATE,
             &[BindingKind::StorageBuffer; 10],
             std::mem::size_of::<FramePush>() as u32,
-            &[whole],
+            &[("WHOLE_SHADELS", whole)],
         )
         .unwrap()
     });

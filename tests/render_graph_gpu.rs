@@ -43,7 +43,7 @@ fn graph() -> Graph {
     g.node("scan", shader("rg_test_scan", test_shaders::RG_TEST_SCAN))
         .read(&values)
         .write(&mut sums)
-        .spec(&[N])
+        .spec(&[("N", N)])
         .phase("prepare");
     g.node("args", shader("rg_test_args", test_shaders::RG_TEST_ARGS))
         .phase("prepare")
@@ -51,11 +51,11 @@ fn graph() -> Graph {
         .read(&sums)
         .write(&mut args)
         .write(&mut acc)
-        .spec(&[N]);
+        .spec(&[("N", N)]);
     g.node("accumulate", shader("rg_test_accumulate", test_shaders::RG_TEST_ACCUMULATE))
         .read(&values)
         .read_write(&mut acc)
-        .spec(&[N])
+        .spec(&[("N", N)])
         .dispatch_indirect(&args, 0);
     g.node("debug", shader("rg_test_debug", test_shaders::RG_TEST_DEBUG))
         .read(&values)
@@ -71,7 +71,7 @@ fn graph() -> Graph {
         .read(&acc)
         .read(&tick)
         .write(&mut result)
-        .spec(&[N]);
+        .spec(&[("N", N)]);
     g.node("bonus", shader("rg_test_bonus", test_shaders::RG_TEST_BONUS))
         .read_write(&mut result)
         .feature("bonus");

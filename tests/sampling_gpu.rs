@@ -82,7 +82,7 @@ fn glsl_sampling_matches_rust() {
                 cmd,
                 set,
                 bytemuck::cast_slice(&push),
-                [(n as u32).div_ceil(64), 1, 1],
+                pipeline.workgroups([n as u32, 1, 1]),
             );
             ctx.full_barrier(cmd);
         })

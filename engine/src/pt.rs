@@ -29,5 +29,5 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo) {
         .write(&mut io.image)
         .read_write(&mut io.stats)
         .external()
-        .dispatch(Dispatch::Fixed([width.div_ceil(8), height.div_ceil(8), 1]));
+        .dispatch(Dispatch::Threads([width, height, 1]));
 }

@@ -88,13 +88,13 @@ pub fn declare(
         .dispatch(Dispatch::Fixed([groups, 1, 1]));
     g.node("raster small", Shader { name: "raster_small", spirv: shaders::RASTER_SMALL })
         .phase(DRAW_PHASE)
-        .spec(&[small_pixels])
+        .spec(&[("SMALL_PIXELS", small_pixels)])
         .push_constants(&push)
         .read_write(&mut hits)
         .read_write(&mut list)
         .write(&mut corners)
         .external()
-        .dispatch(Dispatch::Fixed([triangles.div_ceil(64).max(1), 1, 1]));
+        .dispatch(Dispatch::Threads([triangles.max(1), 1, 1]));
     g.node(
         "rasterize",
         Shader { name: "raster_visibility_vert", spirv: shaders::RASTER_VISIBILITY_VERT },

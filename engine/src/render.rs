@@ -169,8 +169,8 @@ pub fn frame_graph(
             .phase(SHADING_PHASE)
             .read(&io.image)
             .write(&mut image)
-            .spec(&[w, h])
-            .dispatch(Dispatch::Fixed([w.div_ceil(8), h.div_ceil(8), 1]));
+            .spec(&[("WIDTH", w), ("HEIGHT", h)])
+            .dispatch(Dispatch::Threads([w, h, 1]));
         g.output(&image);
     }
     g.output(&io.image);

@@ -419,7 +419,8 @@ impl SceneData {
             upload(ctx, "raster_cull", bytemuck::cast_slice(&vec![0u32; scene.instances.len()]))?,
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
-        let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?;
+        let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?
+            .with_names(&SCENE_BINDINGS);
         let surface = match (htex, uv) {
             (None, None) => None,
             (None, Some(u)) => Some(upload_uv_tables(ctx, u)?),
@@ -439,7 +440,8 @@ impl SceneData {
                 ];
                 debug_assert_eq!(buffers.len(), HTEX_BINDINGS.len());
                 let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
-                let bind_group = BindGroup::new(ctx, "Htex tables (set 2)", &bindings)?;
+                let bind_group = BindGroup::new(ctx, "Htex tables (set 2)", &bindings)?
+                    .with_names(&HTEX_BINDINGS);
                 Some(SurfaceTables { bind_group, uv: false, buffers })
             }
         };
@@ -620,7 +622,8 @@ fn upload_uv_tables(ctx: &GpuContext, u: &UvLayout) -> Result<SurfaceTables, Gpu
     buffers.push(upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?);
     debug_assert_eq!(buffers.len(), UV_BINDINGS.len());
     let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
-    let bind_group = BindGroup::new(ctx, "UV atlas tables (set 2)", &bindings)?;
+    let bind_group =
+        BindGroup::new(ctx, "UV atlas tables (set 2)", &bindings)?.with_names(&UV_BINDINGS);
     Ok(SurfaceTables { bind_group, uv: true, buffers })
 }
 

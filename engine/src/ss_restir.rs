@@ -107,7 +107,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     let mut irradiance =
         g.buffer("irradiance", RgBuffer { size: 16 * pixels }, Lifetime::Transient);
     let push = [0u8; std::mem::size_of::<FramePush>()];
-    let pixel_groups = Dispatch::Fixed([w.div_ceil(8), h.div_ceil(8), 1]);
+    let per_pixel = Dispatch::Threads([w, h, 1]);
     let shader = if io.raster.is_some() {
         sh("ss_gbuffer_raster", shaders::SS_GBUFFER_RASTER)
     } else {
@@ -127,7 +127,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
     if let Some(raster) = &io.raster {
         n = raster.read_by(n);
     }
-    n.external().dispatch(pixel_groups);
+    n.external().dispatch(per_pixel);
     if gi {
         let mut reservoirs = g.buffer(
             "reservoirs",
@@ -138,7 +138,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
         g.node("ss shade", sh("ss_shade", shaders::SS_SHADE))
             .phase(SHADING_PHASE)
             .push_constants(&push)
-            .spec(&[restir.m_cap.max(1)])
+            .spec(&[("M_CAP", restir.m_cap.max(1))])
             .read(&gbuffer)
             .write(&mut irradiance)
             .read_write(&mut io.stats)
@@ -148,7 +148,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .read(&reservoirs_prev)
             .read(&gbuffer_prev)
             .external()
-            .dispatch(pixel_groups);
+            .dispatch(per_pixel);
         g.node("ss spatial", sh("ss_spatial", shaders::SS_SPATIAL))
             .phase(SHADING_PHASE)
             .feature(FEATURE_GI)
@@ -158,7 +158,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .read_write(&mut irradiance)
             .read_write(&mut io.stats)
             .external()
-            .dispatch(pixel_groups);
+            .dispatch(per_pixel);
     } else {
         g.node("ss shade", sh("ss_shade_direct", shaders::SS_SHADE_DIRECT))
             .phase(SHADING_PHASE)
@@ -167,7 +167,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
             .write(&mut irradiance)
             .read_write(&mut io.stats)
             .external()
-            .dispatch(pixel_groups);
+            .dispatch(per_pixel);
     }
     g.node("ss resolve", sh("ss_resolve", shaders::SS_RESOLVE))
         .phase(SHADING_PHASE)
@@ -175,7 +175,7 @@ pub fn declare(g: &mut GraphBuilder, io: &mut FrameIo, restir: &RestirOptions, g
         .read(&gbuffer)
         .read(&irradiance)
         .write(&mut io.image)
-        .dispatch(pixel_groups);
+        .dispatch(per_pixel);
     g.output(&motion);
     g.output(&disocclusion);
 }

@@ -144,7 +144,7 @@ impl VisibilityPass {
                 cmd,
                 set,
                 bytemuck::bytes_of(&push),
-                [frame.width.div_ceil(8), frame.height.div_ceil(8), 1],
+                self.pipeline.workgroups([frame.width, frame.height, 1]),
             );
             timestamps.write(cmd, 0, true);
             ctx.end_label(cmd);

@@ -140,35 +140,26 @@ pub struct Use {
 /// How many workgroups a node dispatches.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Dispatch {
+    /// This many workgroups.
     Fixed([u32; 3]),
+    /// One invocation per item of a grid this size (pixels, say): as many workgroups as cover it
+    /// at the shader's own `local_size`, read from its SPIR-V, so that the workgroup size is
+    /// written once, in the shader.
+    Threads([u32; 3]),
     /// Enough `local`-sized workgroups to cover an image's extent or a buffer's element count
     /// (`size / element_bytes` along x).
-    FromExtent {
-        resource: ResourceId,
-        local: [u32; 2],
-        element_bytes: u32,
-    },
+    FromExtent { resource: ResourceId, local: [u32; 2], element_bytes: u32 },
     /// `VkDispatchIndirectCommand` at `offset` in a buffer an earlier node writes (the node must
     /// also list it with [`Access::IndirectRead`]).
-    Indirect {
-        buffer: ResourceId,
-        offset: u64,
-    },
+    Indirect { buffer: ResourceId, offset: u64 },
     /// A raster node (one with a [`Node::fragment`] shader): one draw of `vertices` vertices as a
     /// triangle list over an `extent`-sized render area with no attachments. The vertex shader
     /// pulls its data from storage buffers and the fragment shader writes its results to them
     /// (a visibility buffer by 64-bit atomics, say), so the graph tracks buffers only.
-    Draw {
-        vertices: u32,
-        extent: [u32; 2],
-    },
+    Draw { vertices: u32, extent: [u32; 2] },
     /// A raster node whose one draw takes its `VkDrawIndirectCommand` at `offset` in a buffer an
     /// earlier node writes (the node must also list it with [`Access::IndirectRead`]).
-    DrawIndirect {
-        buffer: ResourceId,
-        offset: u64,
-        extent: [u32; 2],
-    },
+    DrawIndirect { buffer: ResourceId, offset: u64, extent: [u32; 2] },
 }
 
 impl Dispatch {
@@ -208,8 +199,9 @@ pub struct Node {
     /// set 0, the push constants and the specialization constants.
     pub fragment: Option<Shader>,
     pub entry_point: String,
-    /// Specialization constants, ids 0, 1, … in order.
-    pub spec_constants: Vec<u32>,
+    /// Specialization constants by the shader's name for them (its `constant_id` is found by
+    /// reflection when the pipeline is made); a float constant's value is its bits.
+    pub spec_constants: Vec<(String, u32)>,
     pub push_constants: Vec<u8>,
     /// Descriptor bindings of set 0, in binding order (indirect-argument reads are not bound).
     pub uses: Vec<Use>,
@@ -422,9 +414,13 @@ impl NodeBuilder<'_> {
         self
     }
 
-    /// Sets specialization constants (ids 0, 1, …).
-    pub fn spec(self, constants: &[u32]) -> Self {
-        self.graph.nodes[self.node].spec_constants = constants.to_vec();
+    /// Sets specialization constants by name, `(NAME, value)` for the shader's
+    /// `layout(constant_id = …) const … NAME`; a float's value is its bits (`f32::to_bits`).
+    /// A name the shader does not declare fails pipeline creation; a constant left out keeps
+    /// the shader's default.
+    pub fn spec(self, constants: &[(&str, u32)]) -> Self {
+        self.graph.nodes[self.node].spec_constants =
+            constants.iter().map(|(n, v)| (n.to_string(), *v)).collect();
         self
     }
 

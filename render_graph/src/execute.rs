@@ -16,7 +16,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::compile::{Barrier, CompiledGraph};
 use crate::desc::{Dispatch, Lifetime, ResourceDesc, ResourceId, DEFAULT_PHASE};
-use crate::pipeline::{PipelineDesc, PipelineError, PipelineParts, RasterDesc};
+use crate::pipeline::{ExtraSet, PipelineDesc, PipelineError, PipelineParts, RasterDesc};
 use crate::vkutil::{self, DescriptorResource};
 
 /// What the graph needs of the engine's device.
@@ -42,6 +42,9 @@ pub struct ExternalSet {
     pub layout: vk::DescriptorSetLayout,
     pub set: vk::DescriptorSet,
     pub bindings: Vec<vk::DescriptorType>,
+    /// The shader-side name of each binding (see [`crate::pipeline::ExtraSet::names`]); empty:
+    /// not checked.
+    pub names: Vec<&'static str>,
 }
 
 /// An engine-owned resource bound to an imported graph resource.
@@ -201,6 +204,8 @@ struct Phys {
 
 struct NodePipeline {
     parts: PipelineParts,
+    /// The compute shader's workgroup size, for [`Dispatch::Threads`].
+    local_size: [u32; 3],
     /// One set per frame parity (history buffers swap).
     sets: [vk::DescriptorSet; 2],
 }
@@ -599,19 +604,28 @@ impl Executor {
         for (pos, &n) in self.compiled.order.clone().iter().enumerate() {
             let node = self.compiled.graph.nodes[n].clone();
             let types = self.compiled.layouts[pos].clone();
-            let extra: Vec<(vk::DescriptorSetLayout, &[vk::DescriptorType])> =
-                match (node.external, external.is_empty()) {
-                    (false, _) => Vec::new(),
-                    (true, false) => {
-                        external.iter().map(|x| (x.layout, x.bindings.as_slice())).collect()
-                    }
-                    (true, true) => return Err(ExecuteError::MissingExternal(node.name.clone())),
-                };
+            let extra: Vec<ExtraSet<'_>> = match (node.external, external.is_empty()) {
+                (false, _) => Vec::new(),
+                (true, false) => external
+                    .iter()
+                    .map(|x| ExtraSet { layout: x.layout, types: &x.bindings, names: &x.names })
+                    .collect(),
+                (true, true) => return Err(ExecuteError::MissingExternal(node.name.clone())),
+            };
             let names: Vec<String> = node
                 .bound_uses()
                 .map(|u| self.compiled.graph.resources[u.resource.0 as usize].name.clone())
                 .collect();
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
+            let spec: Vec<(&str, u32)> =
+                node.spec_constants.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+            // Compute shaders have one (empty SPIR-V, in layout-only tests, does not).
+            let local_size = match node.shader.spirv.is_empty() || node.fragment.is_some() {
+                true => [1, 1, 1],
+                false => crate::reflect::local_size(node.shader.spirv)
+                    .map_err(|reason| PipelineError::Spirv { name: node.name.clone(), reason })?
+                    .unwrap_or([1, 1, 1]),
+            };
             let parts = PipelineParts::create(
                 &d,
                 self.dev.pipeline_cache,
@@ -630,11 +644,15 @@ impl Executor {
                     extra_sets: &extra,
                     shader: node.shader.name,
                     push_size: node.push_constants.len() as u32,
-                    spec: &node.spec_constants,
+                    spec: &spec,
                 },
             )?;
             // Registered at once, so Drop cleans up whatever fails below.
-            self.pipelines.push(NodePipeline { parts, sets: [vk::DescriptorSet::null(); 2] });
+            self.pipelines.push(NodePipeline {
+                parts,
+                local_size,
+                sets: [vk::DescriptorSet::null(); 2],
+            });
             let (set_layout, pipeline) = (parts.set_layout, parts.pipeline);
             // SAFETY: the pool and layout were created on the executor's device; every resource
             // written into the sets is the executor's own or an import `new`'s contract keeps valid.
@@ -989,6 +1007,11 @@ impl Executor {
                 self.bind_node(cmd, pos, node, parity);
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
+                    Dispatch::Threads(threads) => {
+                        let local = self.pipelines[pos].local_size;
+                        let [x, y, z] = [0, 1, 2].map(|i| threads[i].div_ceil(local[i].max(1)));
+                        d.cmd_dispatch(cmd, x, y, z)
+                    }
                     Dispatch::FromExtent { resource, local, element_bytes } => {
                         let (w, h) = match self.compiled.graph.resource(resource).desc {
                             ResourceDesc::Image(i) => (i.width, i.height),

@@ -97,6 +97,7 @@ enum UseFile {
 #[serde(untagged, deny_unknown_fields)]
 enum DispatchFile {
     Fixed { fixed: [u32; 3] },
+    Threads { threads: [u32; 3] },
     Extent { extent: String, local: [u32; 2], element_bytes: Option<u32> },
     Indirect { indirect: String, offset: Option<u64> },
 }
@@ -107,8 +108,9 @@ struct NodeFile {
     name: String,
     shader: String,
     entry_point: Option<String>,
+    /// Specialization constants by name: `spec = { N = 4096 }`.
     #[serde(default)]
-    spec: Vec<u32>,
+    spec: std::collections::BTreeMap<String, u32>,
     #[serde(default)]
     uses: Vec<UseFile>,
     dispatch: Option<toml::Value>,
@@ -251,6 +253,7 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
                 })?;
                 match d {
                     DispatchFile::Fixed { fixed } => Dispatch::Fixed(fixed),
+                    DispatchFile::Threads { threads } => Dispatch::Threads(threads),
                     DispatchFile::Extent { extent, local, element_bytes } => {
                         let (id, _) = resolve(&element, &extent, &version)?;
                         Dispatch::FromExtent {
@@ -275,7 +278,7 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
             shader: sh,
             fragment: None,
             entry_point: n.entry_point.clone().unwrap_or_else(|| "main".into()),
-            spec_constants: n.spec.clone(),
+            spec_constants: n.spec.iter().map(|(k, v)| (k.clone(), *v)).collect(),
             push_constants: Vec::new(),
             uses,
             dispatch,

@@ -22,6 +22,9 @@ pub enum PipelineError {
     Spirv { name: String, reason: String },
     #[error("`{name}`: {call} failed: {result}")]
     Vk { name: String, call: &'static str, result: vk::Result },
+    /// A node sets a specialization constant its shader does not declare.
+    #[error("`{name}` sets the specialization constant `{constant}`, which its shader `{shader}` does not declare (it declares: {declared})")]
+    SpecConstant { name: String, shader: String, constant: String, declared: String },
     /// The bindings a node (or pass) declares disagree with what its shader uses.
     #[error("`{name}` and its shader `{shader}` disagree on set {set}, binding {binding}: {declared}, but the shader {found}")]
     Binding {
@@ -43,6 +46,39 @@ pub struct RasterDesc<'a> {
     pub extent: [u32; 2],
 }
 
+/// A descriptor set beyond set 0 whose layout the caller owns.
+#[derive(Clone, Copy, Debug)]
+pub struct ExtraSet<'a> {
+    pub layout: vk::DescriptorSetLayout,
+    /// The descriptor type of each binding.
+    pub types: &'a [vk::DescriptorType],
+    /// The shader-side name of each binding (a block's or a variable's, exactly); empty: not
+    /// checked.
+    pub names: &'a [&'a str],
+}
+
+/// Whether a shader's name for a binding (its block's or variable's, as reflected) names the
+/// graph resource bound there: equal once case, spaces and underscores are dropped (`page
+/// table` ↔ `PageTable`), and a resource's previous-frame version `x.history` is the shader's
+/// `PrevX`. A shader that uses a resource under another name fails pipeline creation, so two
+/// buffers of one type bound the wrong way round cannot pass unnoticed.
+///
+/// ```
+/// use shadel_rg::pipeline::binding_name_matches;
+/// assert!(binding_name_matches("page table", "PageTable"));
+/// assert!(binding_name_matches("reservoirs.history", "PrevReservoirs"));
+/// assert!(!binding_name_matches("reservoirs", "PrevReservoirs"));
+/// ```
+pub fn binding_name_matches(resource: &str, shader: &str) -> bool {
+    let squash = |s: &str| -> String {
+        s.chars().filter(char::is_ascii_alphanumeric).map(|c| c.to_ascii_lowercase()).collect()
+    };
+    match resource.strip_suffix(".history") {
+        Some(base) => squash(shader) == format!("prev{}", squash(base)),
+        None => squash(shader) == squash(resource),
+    }
+}
+
 /// What a pipeline is made of.
 #[derive(Clone, Copy, Debug)]
 pub struct PipelineDesc<'a> {
@@ -54,15 +90,16 @@ pub struct PipelineDesc<'a> {
     pub entry: &'a str,
     /// Set 0: one binding of each type, in order.
     pub bindings: &'a [vk::DescriptorType],
-    /// What each binding of set 0 is, for error messages (may be empty).
+    /// The graph resource each binding of set 0 holds, checked against the shader's name for
+    /// it ([`binding_name_matches`]); empty: not checked.
     pub binding_names: &'a [&'a str],
-    /// Sets 1, 2, …: layouts owned by the caller, with the descriptor type of each binding.
-    pub extra_sets: &'a [(vk::DescriptorSetLayout, &'a [vk::DescriptorType])],
+    /// Sets 1, 2, …: layouts owned by the caller.
+    pub extra_sets: &'a [ExtraSet<'a>],
     /// The shader's name, for error messages.
     pub shader: &'a str,
     pub push_size: u32,
-    /// Specialization constants, ids 0, 1, ….
-    pub spec: &'a [u32],
+    /// Specialization constants by the shader's name (see [`spec_entries`]).
+    pub spec: &'a [(&'a str, u32)],
 }
 
 impl PipelineDesc<'_> {
@@ -83,8 +120,9 @@ impl PipelineParts {
         cache: vk::PipelineCache,
         desc: &PipelineDesc<'_>,
     ) -> Result<Self, PipelineError> {
-        let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, spec, .. } = *desc;
+        let PipelineDesc { name, spirv, entry, bindings, extra_sets, push_size, .. } = *desc;
         check_bindings(desc)?;
+        let (entries, spec_bytes) = spec_entries(desc)?;
         let read = |spirv: &[u8]| {
             ash::util::read_spv(&mut std::io::Cursor::new(spirv))
                 .map_err(|e| PipelineError::Spirv { name: name.into(), reason: e.to_string() })
@@ -127,7 +165,7 @@ impl PipelineParts {
                     .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
                 let ranges = [vk::PushConstantRange::default().stage_flags(stages).size(push_size)];
                 let set_layouts: Vec<vk::DescriptorSetLayout> = std::iter::once(parts.set_layout)
-                    .chain(extra_sets.iter().map(|(l, _)| *l))
+                    .chain(extra_sets.iter().map(|x| x.layout))
                     .collect();
                 let mut li = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
                 if push_size > 0 {
@@ -136,14 +174,6 @@ impl PipelineParts {
                 parts.layout = device
                     .create_pipeline_layout(&li, None)
                     .map_err(vkerr("vkCreatePipelineLayout"))?;
-                let entries: Vec<vk::SpecializationMapEntry> = (0..spec.len())
-                    .map(|i| vk::SpecializationMapEntry {
-                        constant_id: i as u32,
-                        offset: 4 * i as u32,
-                        size: 4,
-                    })
-                    .collect();
-                let spec_bytes: Vec<u8> = spec.iter().flat_map(|c| c.to_ne_bytes()).collect();
                 let spec_info =
                     vk::SpecializationInfo::default().map_entries(&entries).data(&spec_bytes);
                 let module = device
@@ -277,6 +307,48 @@ fn type_name(t: vk::DescriptorType) -> &'static str {
     }
 }
 
+/// The specialization map of a pipeline: each `(name, value)` of `desc.spec` at the
+/// `constant_id` its shaders (the compute shader, or a raster pipeline's two) declare for that
+/// name, so that constants are matched by name, never by position. Empty SPIR-V (layout-only
+/// tests) takes the values at ids 0, 1, … in order.
+pub fn spec_entries(
+    desc: &PipelineDesc<'_>,
+) -> Result<(Vec<vk::SpecializationMapEntry>, Vec<u8>), PipelineError> {
+    let reflect = |spirv: &[u8]| {
+        crate::reflect::spec_constants(spirv).map_err(|reason| PipelineError::Spirv {
+            name: desc.name.into(),
+            reason: format!("cannot reflect specialization constants: {reason}"),
+        })
+    };
+    let mut declared =
+        if desc.spirv.is_empty() { Default::default() } else { reflect(desc.spirv)? };
+    if let Some(r) = desc.raster {
+        declared.extend(reflect(r.fragment)?);
+    }
+    let mut entries = Vec::with_capacity(desc.spec.len());
+    let mut bytes = Vec::with_capacity(4 * desc.spec.len());
+    for (i, (constant, value)) in desc.spec.iter().enumerate() {
+        let constant_id = match declared.get(*constant) {
+            Some(c) => c.id,
+            None if desc.spirv.is_empty() => i as u32,
+            None => {
+                return Err(PipelineError::SpecConstant {
+                    name: desc.name.into(),
+                    shader: desc.shader.into(),
+                    constant: constant.to_string(),
+                    declared: match declared.keys().cloned().collect::<Vec<_>>().join(", ") {
+                        none if none.is_empty() => "none".into(),
+                        names => names,
+                    },
+                })
+            }
+        };
+        entries.push(vk::SpecializationMapEntry { constant_id, offset: 4 * i as u32, size: 4 });
+        bytes.extend_from_slice(&value.to_ne_bytes());
+    }
+    Ok((entries, bytes))
+}
+
 /// Checks the declared bindings against the SPIR-V's own (reflected): set 0 must match binding
 /// for binding (a node's declared uses are its whole set 0); sets 1, 2, … must provide every
 /// binding the shader uses, with its type. Empty SPIR-V (layout-only tests) is not checked.
@@ -340,7 +412,18 @@ pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
                     format!("declares {} (`{}`)", type_name(info.ty), info.name),
                 ))
             }
-            _ => {}
+            Some(info) => {
+                if let Some(resource) = desc.binding_names.get(i) {
+                    if !binding_name_matches(resource, &info.name) {
+                        return Err(mismatch(
+                            0,
+                            b,
+                            format!("it binds `{resource}`"),
+                            format!("names it `{}`", info.name),
+                        ));
+                    }
+                }
+            }
         }
     }
     if let Some((&b, info)) = set0.iter().find(|(b, _)| **b as usize >= desc.bindings.len()) {
@@ -353,9 +436,9 @@ pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
     }
     // Sets 1…: everything the shader uses must be there.
     for (&set, bindings) in reflected.iter().filter(|(s, _)| **s > 0) {
-        let provided = desc.extra_sets.get(set as usize - 1).map(|(_, t)| *t);
+        let provided = desc.extra_sets.get(set as usize - 1);
         for (&b, info) in bindings {
-            let Some(types) = provided else {
+            let Some(extra) = provided else {
                 return Err(mismatch(
                     set,
                     b,
@@ -363,12 +446,12 @@ pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
                     format!("uses `{}` in set {set}", info.name),
                 ));
             };
-            match types.get(b as usize) {
+            match extra.types.get(b as usize) {
                 None => {
                     return Err(mismatch(
                         set,
                         b,
-                        format!("set {set} has {} binding(s)", types.len()),
+                        format!("set {set} has {} binding(s)", extra.types.len()),
                         format!("uses `{}` there", info.name),
                     ))
                 }
@@ -381,6 +464,16 @@ pub fn check_bindings(desc: &PipelineDesc<'_>) -> Result<(), PipelineError> {
                     ))
                 }
                 _ => {}
+            }
+            if let Some(name) = extra.names.get(b as usize) {
+                if *name != info.name {
+                    return Err(mismatch(
+                        set,
+                        b,
+                        format!("set {set} has `{name}` there"),
+                        format!("names it `{}`", info.name),
+                    ));
+                }
             }
         }
     }

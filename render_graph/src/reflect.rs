@@ -1,6 +1,6 @@
-//! Descriptor reflection of SPIR-V: which (set, binding) a compute shader uses, with what
-//! descriptor type and name. Only what pipeline creation checks a node's declared bindings
-//! against. (rspirv-reflect 0.9 could not parse glslc's `OpExecutionModeId` for `LocalSizeId`,
+//! Reflection of SPIR-V: which (set, binding) a shader uses, with what descriptor type and
+//! name, and its specialization constants by name and id. Only what pipeline creation checks a
+//! node's declared bindings and constants against. (rspirv-reflect 0.9 could not parse glslc's `OpExecutionModeId` for `LocalSizeId`,
 //! which `--target-env=vulkan1.3` emits, hence this small reader.)
 //!
 //! ```
@@ -22,9 +22,11 @@ pub struct ReflectedBinding {
     pub name: String,
 }
 
-/// (set, binding) → descriptor, for the variables the entry points use (SPIR-V ≥ 1.4 lists
-/// them in `OpEntryPoint`; older modules: every descriptor variable).
-pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), ReflectedBinding>, String> {
+/// One instruction: its opcode and operand words.
+type Instruction = (u32, Vec<u32>);
+
+/// The module's version word and its instructions, after the header.
+fn instructions(spirv: &[u8]) -> Result<(u32, Vec<Instruction>), String> {
     if !spirv.len().is_multiple_of(4) || spirv.len() < 20 {
         return Err(format!("{} bytes is not a SPIR-V module", spirv.len()));
     }
@@ -33,25 +35,132 @@ pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), Reflecte
     if words[0] != 0x0723_0203 {
         return Err("bad SPIR-V magic number".into());
     }
-    let version = words[1];
+    let mut out = Vec::new();
+    let mut i = 5;
+    while i < words.len() {
+        let count = (words[i] >> 16) as usize;
+        if count == 0 || i + count > words.len() {
+            return Err(format!("truncated instruction at word {i}"));
+        }
+        out.push((words[i] & 0xffff, words[i + 1..i + count].to_vec()));
+        i += count;
+    }
+    Ok((words[1], out))
+}
+
+/// The string operand starting at `w` (nul-terminated, padded to words).
+fn string(w: &[u32]) -> String {
+    let bytes: Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// A compute shader's workgroup size (`local_size_x/y/z`), from `OpExecutionMode LocalSize` or
+/// `OpExecutionModeId LocalSizeId` (whose operands are constants); `None` for a module without
+/// one (a vertex or fragment shader).
+///
+/// ```
+/// assert_eq!(shadel_rg::reflect::local_size(&[3, 2, 0x23, 7, 0, 6, 1, 0, 1, 0, 0, 0, 0, 0,
+///     0, 0, 0, 0, 0, 0]).unwrap(), None);
+/// ```
+pub fn local_size(spirv: &[u8]) -> Result<Option<[u32; 3]>, String> {
+    let (_, instructions) = instructions(spirv)?;
+    let mut constants = HashMap::new();
+    let mut size = None;
+    for (op, w) in &instructions {
+        match *op {
+            // OpExecutionMode entry LocalSize (17) x y z
+            16 if w.len() >= 5 && w[1] == 17 => size = Some(Err([w[2], w[3], w[4]])),
+            // OpExecutionModeId entry LocalSizeId (38) x y z (constant ids)
+            331 if w.len() >= 5 && w[1] == 38 => size = Some(Ok([w[2], w[3], w[4]])),
+            // OpConstant type id value
+            43 if w.len() >= 3 => {
+                constants.insert(w[1], w[2]);
+            }
+            _ => {}
+        }
+    }
+    match size {
+        None => Ok(None),
+        Some(Err(literal)) => Ok(Some(literal)),
+        Some(Ok(ids)) => {
+            let value = |id: u32| {
+                constants.get(&id).copied().ok_or_else(|| {
+                    format!(
+                        "local size operand {id} is not a constant (a specialization constant?)"
+                    )
+                })
+            };
+            Ok(Some([value(ids[0])?, value(ids[1])?, value(ids[2])?]))
+        }
+    }
+}
+
+/// A specialization constant a shader declares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReflectedSpecConstant {
+    /// Its `constant_id`.
+    pub id: u32,
+    /// Whether it is a 32-bit float (else a 32-bit integer or a bool).
+    pub float: bool,
+}
+
+/// Name → specialization constant, for every `layout(constant_id = N) const …` the module
+/// declares (names need the module's `OpName`s; an unnamed constant is left out).
+///
+/// ```
+/// let c = shadel_rg::reflect::spec_constants(&[0x03, 0x02, 0x23, 0x07, 0, 0, 0, 0, 0, 0, 0, 0,
+///     0, 0, 0, 0, 0, 0, 0, 0]).unwrap();
+/// assert!(c.is_empty());
+/// ```
+pub fn spec_constants(spirv: &[u8]) -> Result<BTreeMap<String, ReflectedSpecConstant>, String> {
+    let (_, instructions) = instructions(spirv)?;
+    let (mut names, mut ids, mut floats, mut constants) =
+        (HashMap::new(), HashMap::new(), HashSet::new(), Vec::new());
+    for (op, w) in &instructions {
+        match *op {
+            // OpName
+            5 if !w.is_empty() => {
+                names.insert(w[0], string(&w[1..]));
+            }
+            // OpDecorate SpecId (1)
+            71 if w.len() >= 3 && w[1] == 1 => {
+                ids.insert(w[0], w[2]);
+            }
+            // OpTypeFloat
+            22 if !w.is_empty() => {
+                floats.insert(w[0]);
+            }
+            // OpSpecConstantTrue 48, OpSpecConstantFalse 49, OpSpecConstant 50: type, id
+            48..=50 if w.len() >= 2 => constants.push((w[0], w[1])),
+            _ => {}
+        }
+    }
+    let mut out = BTreeMap::new();
+    for (ty, id) in constants {
+        if let (Some(name), Some(&spec_id)) = (names.get(&id), ids.get(&id)) {
+            out.insert(
+                name.clone(),
+                ReflectedSpecConstant { id: spec_id, float: floats.contains(&ty) },
+            );
+        }
+    }
+    Ok(out)
+}
+
+/// (set, binding) → descriptor, for the variables the entry points use (SPIR-V ≥ 1.4 lists
+/// them in `OpEntryPoint`; older modules: every descriptor variable).
+pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), ReflectedBinding>, String> {
+    let (version, instructions) = instructions(spirv)?;
     let (mut set, mut binding, mut buffer_block) = (HashMap::new(), HashMap::new(), HashSet::new());
     let (mut names, mut pointers, mut types, mut vars) =
         (HashMap::new(), HashMap::new(), HashMap::new(), Vec::new());
     let mut interface: Option<HashSet<u32>> = None;
-    let mut i = 5;
-    while i < words.len() {
-        let count = (words[i] >> 16) as usize;
-        let op = words[i] & 0xffff;
-        if count == 0 || i + count > words.len() {
-            return Err(format!("truncated instruction at word {i}"));
-        }
-        let w = &words[i + 1..i + count];
+    for (op, w) in &instructions {
+        let (op, w) = (*op, w.as_slice());
         match op {
             // OpName
             5 if !w.is_empty() => {
-                let bytes: Vec<u8> =
-                    w[1..].iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
-                names.insert(w[0], String::from_utf8_lossy(&bytes).into_owned());
+                names.insert(w[0], string(&w[1..]));
             }
             // OpEntryPoint: model, id, name (nul-terminated words), interface ids
             15 if w.len() >= 2 => {
@@ -88,7 +197,6 @@ pub fn descriptor_bindings(spirv: &[u8]) -> Result<BTreeMap<(u32, u32), Reflecte
             59 if w.len() >= 3 => vars.push((w[0], w[1], w[2])),
             _ => {}
         }
-        i += count;
     }
     let mut out = BTreeMap::new();
     for (ptr, id, class) in vars {

@@ -29,9 +29,7 @@ TexelPoint decode_texel(uvec2 t) {
     TexelPoint tp;
     tp.valid = false;
     tp.virtual_texel = t;
-    uint spr = pc.extent / 8u;
-    uvec2 s = t / 8u;
-    uint owner = shadel_owner[s.y * spr + s.x];
+    uint owner = shadel_owner[vt_shadel_index(t, pc.extent)];
     if (owner == VT_INVALID) return tp;
     tp.object = owner >> 4;
     tp.level = owner & 15u;

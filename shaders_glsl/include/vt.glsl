@@ -14,6 +14,12 @@ uvec2 vt_locate(uvec2 t, uint extent) {
     return uvec2((s.y / VT_GROUP) * gpr + s.x / VT_GROUP, (s.y % VT_GROUP) * VT_GROUP + s.x % VT_GROUP);
 }
 
+// Row-major index of the shadel holding texel t (the shadel-owner table's order).
+uint vt_shadel_index(uvec2 t, uint extent) {
+    uvec2 s = t / VT_SHADEL;
+    return s.y * (extent / VT_SHADEL) + s.x;
+}
+
 uint vt_class_of(uint count) {
     return count <= 1u ? 0u : uint(findMSB(count - 1u)) + 1u;
 }
@@ -111,7 +117,7 @@ uint vt_slot(uvec4 entry, uint bit) {
 uint vt_pool_index_of(uvec4 entry, uvec2 t, uint extent, uint capacity) {
     uint slot = vt_slot(entry, vt_locate(t, extent).y);
     if (slot == VT_INVALID || slot >= capacity) return VT_INVALID;
-    return slot * 64u + (t.y % 8u) * 8u + t.x % 8u;
+    return slot * (VT_SHADEL * VT_SHADEL) + (t.y % VT_SHADEL) * VT_SHADEL + t.x % VT_SHADEL;
 }
 
 // Pool w: what a texel holds (shade select and shade write it; virtual_texture::TexelState). A
@@ -151,9 +157,9 @@ uint vt_rank64(uint lo, uint hi, uint i) {
 // Virtual texel of local texel l of the slot with slot-list entry `entry` ((group << 6) | bit).
 uvec2 slot_texel(uint entry, uvec2 l) {
     uint g = entry >> 6, bit = entry & 63u;
-    uint gpr = pc.extent / 64u;
-    uvec2 s = uvec2((g % gpr) * 8u + bit % 8u, (g / gpr) * 8u + bit / 8u);
-    return s * 8u + l;
+    uint gpr = pc.extent / (VT_SHADEL * VT_GROUP);
+    uvec2 s = uvec2((g % gpr) * VT_GROUP + bit % VT_GROUP, (g / gpr) * VT_GROUP + bit / VT_GROUP);
+    return s * VT_SHADEL + l;
 }
 
 #endif

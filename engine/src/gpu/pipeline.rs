@@ -48,6 +48,8 @@ pub struct ComputePipeline {
     parts: PipelineParts,
     pools: Mutex<(Vec<vk::DescriptorPool>, u32)>,
     push_size: u32,
+    /// The shader's `local_size`, from its SPIR-V.
+    local_size: [u32; 3],
 }
 
 impl Drop for ComputePipeline {
@@ -73,9 +75,12 @@ impl ComputePipeline {
         spirv: &[u8],
         kinds: &[BindingKind],
         push_size: u32,
-        spec: &[u32],
+        spec: &[(&str, u32)],
     ) -> Result<Self, GpuError> {
         let types: Vec<vk::DescriptorType> = kinds.iter().map(|k| k.vk()).collect();
+        let local_size = shadel_rg::reflect::local_size(spirv)
+            .map_err(|reason| GpuError::Spirv { name: name.into(), reason })?
+            .unwrap_or([1, 1, 1]);
         let desc = PipelineDesc {
             name,
             spirv,
@@ -92,7 +97,9 @@ impl ComputePipeline {
             .map_err(|e| match e {
                 PipelineError::Spirv { name, reason } => GpuError::Spirv { name, reason },
                 PipelineError::Vk { call, result, .. } => GpuError::Vk { call, result },
-                e @ PipelineError::Binding { .. } => GpuError::Invalid(e.to_string()),
+                e @ (PipelineError::Binding { .. } | PipelineError::SpecConstant { .. }) => {
+                    GpuError::Invalid(e.to_string())
+                }
             })?;
         ctx.name_object(parts.pipeline, name);
         Ok(ComputePipeline {
@@ -102,7 +109,13 @@ impl ComputePipeline {
             parts,
             pools: Mutex::new((Vec::new(), 0)),
             push_size,
+            local_size,
         })
+    }
+
+    /// The workgroups that cover `threads` invocations at the shader's own `local_size`.
+    pub fn workgroups(&self, threads: [u32; 3]) -> [u32; 3] {
+        [0, 1, 2].map(|i| threads[i].div_ceil(self.local_size[i].max(1)))
     }
 
     pub fn name(&self) -> &str {
@@ -256,6 +269,8 @@ pub struct BindGroup {
     layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
+    /// The shaders' name for each binding ([`BindGroup::with_names`]); empty: not checked.
+    names: &'static [&'static str],
 }
 
 impl Drop for BindGroup {
@@ -328,6 +343,7 @@ impl BindGroup {
                 layout,
                 pool,
                 set: vk::DescriptorSet::null(),
+                names: &[],
             };
             let layouts = [layout];
             let set = d
@@ -358,12 +374,21 @@ impl BindGroup {
         self.layout
     }
 
-    /// This set as an external set of the render graph (layout, set and binding types).
+    /// Names binding k `names[k]` as the shaders declare it (a block's or a variable's name),
+    /// so that pipeline creation checks each shader uses this set's bindings by those names.
+    pub fn with_names(mut self, names: &'static [&'static str]) -> Self {
+        assert_eq!(names.len(), self.kinds.len(), "one name per binding");
+        self.names = names;
+        self
+    }
+
+    /// This set as an external set of the render graph (layout, set, binding types and names).
     pub fn external_set(&self) -> shadel_rg::ExternalSet {
         shadel_rg::ExternalSet {
             layout: self.layout,
             set: self.set,
             bindings: self.kinds.iter().map(|k| k.vk()).collect(),
+            names: self.names.to_vec(),
         }
     }
     pub fn set(&self) -> vk::DescriptorSet {

@@ -246,7 +246,7 @@ pub fn declare(
     );
     let stats = &mut io.stats;
 
-    let pixel_groups = Dispatch::Fixed([width.div_ceil(8), height.div_ceil(8), 1]);
+    let per_pixel = Dispatch::Threads([width, height, 1]);
     // Every node takes the frame's push constants (set per frame by the renderer).
     let push = [0u8; std::mem::size_of::<FramePush>()];
     g.node("clear", sh("clear", shaders::CLEAR))
@@ -270,9 +270,9 @@ pub fn declare(
         .phase(FRONT_PHASE)
         .push_constants(&push)
         .spec(&[
-            options.lod_bias.to_bits(),
-            options.max_anisotropy.to_bits(),
-            options.trilinear as u32,
+            ("LOD_BIAS", options.lod_bias.to_bits()),
+            ("MAX_ANISOTROPY", options.max_anisotropy.to_bits()),
+            ("TRILINEAR", options.trilinear as u32),
         ])
         .write(&mut vis)
         .read_write(&mut occupancy)
@@ -282,7 +282,7 @@ pub fn declare(
     if let Some(raster) = &io.raster {
         n = raster.read_by(n);
     }
-    n.external().dispatch(pixel_groups);
+    n.external().dispatch(per_pixel);
     // Round 0 always runs; remap round r runs (indirectly) only after round r overflowed.
     for round in 0..=REMAP_ROUNDS {
         let name = if round == 0 {
@@ -308,7 +308,7 @@ pub fn declare(
             .node(&name, sh("allocate", shaders::ALLOCATE))
             .phase(FRONT_PHASE)
             .push_constants(&push)
-            .spec(&[options.whole_shadels as u32])
+            .spec(&[("WHOLE_SHADELS", options.whole_shadels as u32)])
             .read_write(&mut occupancy)
             .read(&persistent);
         // Round 0 makes the allocation; a remap round updates it in place, so when the round is
@@ -361,7 +361,7 @@ pub fn declare(
         .phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
-        .spec(&[interval, persistent_interval])
+        .spec(&[("SHADE_INTERVAL", interval), ("PERSISTENT_INTERVAL", persistent_interval)])
         .read(&slots)
         // In place: without lights the node is culled and the gather reads the cleared pool.
         .read_write(&mut pool)
@@ -380,12 +380,15 @@ pub fn declare(
         .phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
-        .spec(&[restir.m_cap.max(1)])
         .read(&slots)
         .read_write(&mut pool)
         .read_write(stats);
     if let (Some(r), Some(h)) = (&mut reservoirs, &reservoirs_history) {
-        n = n.read_write(r).read(h).read(&page_table_history);
+        n = n
+            .spec(&[("M_CAP", restir.m_cap.max(1))])
+            .read_write(r)
+            .read(h)
+            .read(&page_table_history);
     }
     n.read(&shade_list).external().dispatch_indirect(&shade_list, shade_list::SHADE_ARGS);
     if let Some(r) = &reservoirs {
@@ -417,7 +420,7 @@ pub fn declare(
     if let Some(m) = &mut seam_mask {
         gather = gather.write(m);
     }
-    gather.external().dispatch(pixel_groups);
+    gather.external().dispatch(per_pixel);
     g.output(&vis);
     if let Some(m) = &seam_mask {
         g.output(m);
