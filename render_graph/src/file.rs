@@ -20,9 +20,9 @@
 //! [[node]]
 //! name = "scan"
 //! shader = "rg_test_scan"          # resolved by the caller
-//! spec = [4096]
+//! spec = { N = 4096 }                                 # by the shader's constant name
 //! uses = [{ read = "values" }, { write = "image" }]   # binding order
-//! dispatch = { extent = "image", local = [8, 8] }     # or { fixed = [1, 1, 1] } or { indirect = "args", offset = 0 }
+//! dispatch = { extent = "image", local = [8, 8] }     # or { threads = [w, h, 1] }, { fixed = [1, 1, 1] } or { indirect = "args", offset = 0 }
 //! feature = "gi"                   # optional
 //! phase = "front"                  # optional: what phase timing groups it in
 //! external = true                  # binds the engine's set 1 (scene data)
@@ -249,7 +249,7 @@ pub fn load_toml(text: &str, shader: impl Fn(&str) -> Option<Shader>) -> Result<
             Some(value) => {
                 let d: DispatchFile = value.clone().try_into().map_err(|_| FileError::Invalid {
                     element: element.clone(),
-                    message: format!("dispatch {value} is not {{ fixed = [x, y, z] }}, {{ extent = \"name\", local = [x, y] }} or {{ indirect = \"name\", offset = N }}"),
+                    message: format!("dispatch {value} is not {{ fixed = [x, y, z] }}, {{ threads = [x, y, z] }}, {{ extent = \"name\", local = [x, y] }} or {{ indirect = \"name\", offset = N }}"),
                 })?;
                 match d {
                     DispatchFile::Fixed { fixed } => Dispatch::Fixed(fixed),
