@@ -87,7 +87,7 @@ fn main() {
     );
     println!("| bounces | lod bias | crease angle | shadels allocated | interpolation part a | noise b (relMSE·frames) | relMSE at 64 frames | noise share at 64 |");
     println!("|---|---|---|---|---|---|---|---|");
-    let default_crease = shadel::engine::os_htex::DEFAULT_CREASE_ANGLE;
+    let default_crease = shadel::engine::object_space::DEFAULT_CREASE_ANGLE;
     let settings = [(0u32, 0.0f32), (0, -1.0), (2, 0.0), (2, -1.0)];
     for (bounces, lod_bias, crease) in
         settings.into_iter().flat_map(|(b, l)| [(b, l, 180.0f32), (b, l, default_crease)])

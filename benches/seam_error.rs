@@ -47,7 +47,7 @@ fn run(
     }
     assert_eq!(log.sanitized(), 0);
     let seam = if method == Method::OsUv {
-        r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap()
+        r.read_output(shadel::engine::object_space::SEAM_MASK).unwrap()
     } else {
         Vec::new()
     };

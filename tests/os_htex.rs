@@ -3,7 +3,7 @@
 //! table, and direct lighting against the CPU reference.
 mod common;
 
-use shadel::engine::os_htex::OsHtexOptions;
+use shadel::engine::object_space::OsHtexOptions;
 use shadel::engine::render::Renderer;
 use shadel::engine::scene::Scene;
 
@@ -117,7 +117,7 @@ fn prez_marking_matches_rust_twin() {
             let u = pixel_random([i as u32 % 48, i as u32 / 48], 48, r.frame_seed());
             footprint(
                 &o.mesh,
-                shadel::engine::os_htex::OsHtexOptions::default().pixel_filter(),
+                shadel::engine::object_space::OsHtexOptions::default().pixel_filter(),
                 &o.layout,
                 &r.os_htex().unwrap().vt,
                 p,
@@ -166,7 +166,7 @@ fn allocator_on_random_occupancy() {
     use rand::{Rng, SeedableRng};
     use shadel::engine::frame::FramePush;
     use shadel::engine::gpu::{vk, Binding, BindingKind, ComputePipeline};
-    use shadel::engine::os_htex::REMAP_ROUNDS;
+    use shadel::engine::object_space::REMAP_ROUNDS;
     use shadel::engine::virtual_texture::{
         allocate, class_of, finer_fits, finer_hold, remap_bias, slot_of, REMAP_FINAL_BIAS,
     };
@@ -689,11 +689,11 @@ fn graph_culls_what_the_scene_does_not_need() {
     let r = common::os_htex(&ctx, &cornell(), 16, 16, |_| {});
     let levels = r.os_htex().unwrap().baked.objects.iter().map(|o| o.layout.levels).max().unwrap();
     let c = r.compiled();
-    let rounds = (0..shadel::engine::os_htex::REMAP_ROUNDS)
+    let rounds = (0..shadel::engine::object_space::REMAP_ROUNDS)
         .filter(|k| c.runs(&format!("remap{k} allocate")))
         .count() as u32;
     assert!(levels > 1);
-    assert_eq!(rounds, shadel::engine::os_htex::REMAP_ROUNDS);
+    assert_eq!(rounds, shadel::engine::object_space::REMAP_ROUNDS);
     assert!(c.runs("shade"));
     // A pool that holds every shadel of every level cannot overflow: the remap rounds go, and
     // one slot fewer brings them back.
@@ -1124,7 +1124,7 @@ fn shade_interval_carries_exactly_the_twins_texels() {
 /// at the slots any device can dispatch and bind, so 1080p plans within the limits.
 #[test]
 fn buffers_beyond_the_device_limits_are_refused_by_name() {
-    use shadel::engine::os_htex::MAX_POOL_SLOTS;
+    use shadel::engine::object_space::MAX_POOL_SLOTS;
     let ctx = common::gpu();
     let scene = cornell();
     let limit = ctx.report().limits.max_storage_buffer_range as u64;

@@ -69,7 +69,7 @@ fn every_scene_renders_clean() {
             "{}",
             path.display()
         );
-        let seam: Vec<u32> = r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap();
+        let seam: Vec<u32> = r.read_output(shadel::engine::object_space::SEAM_MASK).unwrap();
         assert_eq!(
             seam.iter().filter(|&&s| s != 0).count() as u32,
             f.stats.seam_pixels,
@@ -158,7 +158,7 @@ fn gather_matches_rust_twin() {
     let plan = r.os_uv().unwrap().clone();
     let vt: VtGeometry = plan.vt;
     let vis = r.visibility().unwrap();
-    let seam: Vec<u32> = r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap();
+    let seam: Vec<u32> = r.read_output(shadel::engine::object_space::SEAM_MASK).unwrap();
     let pool: Vec<[f32; 4]> =
         bytemuck::pod_collect_to_vec(&r.read_graph_buffer("pool", false).unwrap());
     let pt = page_table(&r);
@@ -228,7 +228,7 @@ fn direct_lighting_converges_away_from_seams() {
             }
         }
     }
-    let seam: Vec<u32> = r.read_output(shadel::engine::os_htex::SEAM_MASK).unwrap();
+    let seam: Vec<u32> = r.read_output(shadel::engine::object_space::SEAM_MASK).unwrap();
     let reference = render_direct(
         &scene,
         &CpuScene::new(&scene),

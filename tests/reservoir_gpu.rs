@@ -1,10 +1,10 @@
-//! `reservoir.glsl` against `os_htex::restir` at random inputs: packing into 32 bytes (bit for
+//! `reservoir.glsl` against `object_space::restir` at random inputs: packing into 32 bytes (bit for
 //! bit, and the unpacked values), the target function, the reconnection Jacobian and streaming.
 mod common;
 
 use glam::{Vec3, Vec4};
 use rand::{Rng, SeedableRng};
-use shadel::engine::os_htex::restir::{add, jacobian, pack, target, unpack, Reservoir};
+use shadel::engine::object_space::restir::{add, jacobian, pack, target, unpack, Reservoir};
 use shadel::engine::test_shaders;
 
 fn unit(rng: &mut impl Rng) -> Vec3 {

@@ -174,7 +174,7 @@ fn grazing_views_stay_finite() {
 /// is undefined, so the [0.1, 10] rejection sees a number.
 #[test]
 fn reconnection_jacobians_at_their_limits_are_finite() {
-    use shadel::engine::os_htex::restir::jacobian;
+    use shadel::engine::object_space::restir::jacobian;
     let x2 = Vec3::ZERO;
     let n2 = Vec3::Y;
     let points = [

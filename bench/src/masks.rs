@@ -4,7 +4,7 @@
 //! scene) and **seams** (the pixel's footprint touches a chart boundary of os-uv's UV
 //! parameterization, computed with os-uv's own Rust twins: its mip level and bilinear taps).
 
-use shadel_engine::os_htex::OsHtexOptions;
+use shadel_engine::object_space::OsHtexOptions;
 use shadel_engine::os_uv::{self, UvLayout};
 use shadel_engine::reference::CpuScene;
 use shadel_engine::scene::Scene;

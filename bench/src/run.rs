@@ -179,7 +179,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         let dynamic = scene.is_dynamic();
         let bounces = suite.bounces.unwrap_or(scene.settings.bounces);
         // The seam mask is os-uv's, whatever methods run: its layout at the suite's settings.
-        let vt = shadel_engine::os_htex::OsHtexOptions::default();
+        let vt = shadel_engine::object_space::OsHtexOptions::default();
         let htex = htex_layout_for(&scene, &vt).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
         let uv = UvLayout::build(&scene, &htex, &UvLayoutOptions::default(), |_, _| {})
             .with_context(|| format!("{name}: the UV layout of the seam mask"))?;

@@ -257,7 +257,7 @@ fn seam_mask_marks_the_pixels_next_to_a_cubes_edges() {
     let mut r = Renderer::new(&ctx, &scene, &o).unwrap();
     r.render_frame().unwrap();
     let layout = r.os_uv().unwrap().layout.clone();
-    let gpu_seams: Vec<u32> = r.read_output(shadel_engine::os_htex::SEAM_MASK).unwrap();
+    let gpu_seams: Vec<u32> = r.read_output(shadel_engine::object_space::SEAM_MASK).unwrap();
     let cpu = CpuScene::new(&scene);
     let hits = masks::primary_hits(&scene, 0, size, &cpu);
     let marks = masks::seam_footprints(&scene, &layout, 0, size, &hits, &o.os_htex);

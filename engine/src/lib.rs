@@ -6,7 +6,7 @@
 //! - [`render`]: the frame plan and graph, and the [`render::Renderer`] that runs any method on
 //!   its own device or an engine's.
 //! - [`method`]: what every method's nodes share with the frame (inputs, outputs, phases).
-//! - [`os_htex`] (the object-space frame both os-htex and os-uv run), [`os_uv`], [`ss_restir`],
+//! - [`object_space`] (the frame both os-htex and os-uv run), [`os_htex`], [`os_uv`], [`ss_restir`],
 //!   [`pt`]: the methods; each declares its nodes into the frame graph.
 //! - [`report`]: one report (accumulation, warm-up-free means, `stats.json`) for every method.
 //! - [`scene_data`]: the scene on the GPU (set 1) and the optional Htex tables (set 2).
@@ -26,6 +26,7 @@ pub mod accel;
 pub mod frame;
 pub mod gpu;
 pub mod method;
+pub mod object_space;
 pub mod options;
 pub mod os_htex;
 pub mod os_uv;

@@ -392,7 +392,7 @@ pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
 #[derive(Clone, Debug)]
 pub struct OsHtexOptions {
     /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels, at most
-    /// `os_htex::MAX_POOL_SLOTS`.
+    /// `object_space::MAX_POOL_SLOTS`.
     pub pool_slots: Option<u32>,
     /// A layout baked by `shadel bake` (else one is built at load time).
     pub layout: Option<BakedLayout>,

@@ -7,7 +7,7 @@
 //!
 //! A frame graph is assembled in one function, [`frame_graph`]: it declares the frame's inputs and
 //! outputs ([`FrameIo`]: the image and the stats words), lets the method declare its nodes
-//! (`os_htex::declare`, `pt::declare`), and, when the caller gave a storage image to render into,
+//! (`object_space::declare`, `pt::declare`), and, when the caller gave a storage image to render into,
 //! adds the node that writes it.
 //!
 //! ```no_run
@@ -31,17 +31,18 @@ use shadel_rg::{
 
 use crate::frame::{FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
+use crate::method::RESERVOIR_BYTES;
 use crate::method::{FrameIo, FEATURE_GI, SHADING_PHASE};
 pub use crate::options::{
     FrameTiming, Method, OptionsError, OsHtexOptions, OsUvOptions, Primary, RenderOptions,
     RestirOptions,
 };
-use crate::os_htex::{self, RESERVOIR_BYTES};
 use crate::os_uv;
 use crate::scene_data::{SceneBytes, SceneData, SurfaceSpace};
 use crate::shaders;
 use crate::shading::LightList;
 use crate::visibility::{GpuCameraFrame, VisHit};
+use crate::{object_space, os_htex};
 use shadel_scene::{Camera, Scene};
 
 /// What a method decided before the GPU.
@@ -65,7 +66,10 @@ impl MethodPlan {
             MethodPlan::SsRestir { .. } => crate::ss_restir::OUTPUTS.to_vec(),
             MethodPlan::Pt => Vec::new(),
             MethodPlan::OsUv(_) => {
-                vec![("visibility", std::mem::size_of::<VisHit>() as u64), (os_htex::SEAM_MASK, 4)]
+                vec![
+                    ("visibility", std::mem::size_of::<VisHit>() as u64),
+                    (object_space::SEAM_MASK, 4),
+                ]
             }
         }
     }
@@ -94,7 +98,7 @@ impl MethodPlan {
 #[derive(Clone, Copy, Debug)]
 pub struct ObjectSpace<'a> {
     /// Virtual texture, pool, GI, parameterization.
-    pub frame: os_htex::VtFrame,
+    pub frame: object_space::VtFrame,
     /// The persistent layer's group masks and the slots it takes.
     pub persistent: &'a [u64],
     pub persistent_slots: u32,
@@ -152,7 +156,7 @@ pub fn frame_graph(
     match method {
         MethodPlan::OsHtex(_) | MethodPlan::OsUv(_) => {
             let space = method.object_space().expect("an object-space method");
-            os_htex::declare(&mut g, &mut io, &space.frame, &options.os_htex, &options.restir);
+            object_space::declare(&mut g, &mut io, &space.frame, &options.os_htex, &options.restir);
         }
         MethodPlan::SsRestir { gi } => {
             crate::ss_restir::declare(&mut g, &mut io, &options.restir, *gi)
@@ -417,7 +421,7 @@ impl Renderer {
         }
         let (capacity, extent, group_count, rounds) = match object_space {
             Some(ObjectSpace { frame: f, .. }) => {
-                (f.capacity, f.vt.extent, f.groups, os_htex::REMAP_ROUNDS)
+                (f.capacity, f.vt.extent, f.groups, object_space::REMAP_ROUNDS)
             }
             None => (0, 0, 0, 0),
         };

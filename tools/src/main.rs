@@ -106,7 +106,7 @@ enum Command {
     Bench {
         /// The suite (see benches/suite.toml).
         suite: PathBuf,
-        /// The suite's [quick] settings: a smoke run.
+        /// The suite's `[quick]` settings: a smoke run.
         #[arg(long)]
         quick: bool,
         /// Output folder (written as a unit).

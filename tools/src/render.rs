@@ -145,7 +145,7 @@ pub fn render(
     write_frames(&dir, w, h, log.last_image(), &log.mean_image())?;
     if method == EngineMethod::OsUv {
         // The seam mask of the last frame: white where the gather's footprint touches a chart boundary.
-        let seam: Vec<u32> = r.read_output(shadel_engine::os_htex::SEAM_MASK)?;
+        let seam: Vec<u32> = r.read_output(shadel_engine::object_space::SEAM_MASK)?;
         let px: Vec<[f32; 4]> =
             seam.iter().map(|&s| if s != 0 { [1.0; 4] } else { [0.0, 0.0, 0.0, 1.0] }).collect();
         write_png(&dir.file("seam.png"), w, h, &px)?;

@@ -9,8 +9,8 @@ use std::str::FromStr;
 use glam::{Mat4, Vec2, Vec3};
 use shadel_engine::gpu::{GpuContext, GpuError};
 use shadel_engine::htex::chart::triangle_to_halfedge;
+use shadel_engine::object_space::restir::unpack;
 use shadel_engine::options::{OptionsError, RenderOverrides};
-use shadel_engine::os_htex::restir::unpack;
 use shadel_engine::reference::{trace_visibility, CpuScene};
 use shadel_engine::render::{
     FrameOutput, MemoryReport, Method, MethodPlan, RenderOptions, Renderer,
@@ -18,7 +18,7 @@ use shadel_engine::render::{
 use shadel_engine::scene::{CameraFrame, Scene};
 use shadel_engine::virtual_texture::{class_of, footprint, slot_of, VtGeometry, INVALID};
 use shadel_engine::visibility::VisHit;
-use shadel_engine::{os_htex, os_uv};
+use shadel_engine::{object_space, os_uv};
 
 use crate::camera::{CameraMode, CameraRig};
 use crate::views::{id_colour, overlay, ramp, tonemap, DisplayImage, View, BACKGROUND};
@@ -549,7 +549,7 @@ impl Viewer {
             }
             View::Seams => {
                 let mask: Vec<bool> = r
-                    .read_output::<u32>(os_htex::SEAM_MASK)
+                    .read_output::<u32>(object_space::SEAM_MASK)
                     .map_err(e)?
                     .iter()
                     .map(|&s| s != 0)

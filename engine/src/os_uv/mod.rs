@@ -1,8 +1,8 @@
 //! os-uv: the UV-atlas object-space baseline (shading in conventional lightmap atlases, in the
 //! manner of Baker & Jarzynski's object-space shading). It runs os-htex's frame — clear → prez →
 //! allocate → remap → shade → spatial → gather, the same page table, binned allocator,
-//! persistent layer, shading and ReSTIR GI code ([`crate::os_htex::declare`] with
-//! [`crate::os_htex::Surface::Uv`]) — on a different parameterization: each instance's UV atlas
+//! persistent layer, shading and ReSTIR GI code ([`crate::object_space::declare`] with
+//! [`crate::object_space::Surface::Uv`]) — on a different parameterization: each instance's UV atlas
 //! ([`layout`]), where prez marks and gather filters bilinear/trilinear taps in UV, and spatial
 //! reuse takes neighbours at random offsets in UV. Across a chart seam those taps and neighbours
 //! land wherever the atlas put them; the gather's seam mask marks the pixels where that happens.
@@ -25,9 +25,9 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
+use crate::object_space::{can_overflow, features_for, pool_size, Surface, VtFrame};
 pub use crate::options::OsUvOptions;
 use crate::options::{OptionsError, OsHtexOptions};
-use crate::os_htex::{can_overflow, features_for, pool_size, Surface, VtFrame};
 use shadel_htex::texture::filter_levels;
 use shadel_htex::virtual_texture::{persistent_occupancy, used_groups, VtGeometry};
 use shadel_scene::Scene;

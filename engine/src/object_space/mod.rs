@@ -1,8 +1,9 @@
-//! os-htex: virtualized object-space shading on Htex with ReSTIR GI. This module declares its
-//! frame's nodes ([`declare`]): clear → prez → allocate → (remap: mark + allocate, run only
-//! after an overflow) × rounds → shade → spatial → gather, and plans what they need before any
-//! GPU work ([`Plan`]: the layout, the virtual texture, the pool). The renderer that runs it is
-//! `render::Renderer`.
+//! The object-space frame os-htex and os-uv both run: virtualized object-space shading with
+//! ReSTIR GI in texture space. This module declares the frame's nodes ([`declare`]): clear →
+//! prez → allocate → (remap: mark + allocate, run only after an overflow) × rounds → shade →
+//! spatial → gather, over the kernels of Htex or of UV atlases ([`Surface`]), and sizes the pool
+//! ([`pool_size`]). What each method decides before any GPU work is its own plan
+//! (`os_htex::Plan`, `os_uv::Plan`); the renderer that runs the frame is `render::Renderer`.
 //!
 //! ```
 //! use shadel_engine::{render::{Method, RenderOptions, RenderPlan}, scene::Scene};
@@ -29,11 +30,7 @@ pub use crate::options::{
 use crate::options::{OptionsError, RestirOptions};
 use crate::shaders;
 use crate::visibility::VisHit;
-use shadel_htex::virtual_texture::{
-    allocate, full_occupancy, htex_rects, persistent_occupancy, used_groups, VtGeometry, VtRect,
-};
-use shadel_htex::BakedLayout;
-use shadel_scene::Scene;
+use shadel_htex::virtual_texture::{allocate, full_occupancy, VtGeometry, VtRect};
 /// Remap rounds unrolled in the graph (each runs only after the allocation before it overflowed):
 /// the first raises the mip bias by as many levels as the overflow asks for
 /// ([`shadel_htex::virtual_texture::remap_bias`]), the second, should that still not fit, moves every
@@ -59,7 +56,7 @@ pub fn remap_feature(r: u32) -> String {
 /// cannot, the remap rounds would never dispatch anything and their nodes are culled.
 ///
 /// ```
-/// use shadel_engine::os_htex::can_overflow;
+/// use shadel_engine::object_space::can_overflow;
 /// use shadel_engine::virtual_texture::{VtGeometry, VtRect};
 /// let vt = VtGeometry { extent: 1024 };
 /// let fine = VtRect { object: 0, level: 0, origin: [0, 0], size: [256, 256], coarsest: false }; // 32 × 32 shadels
@@ -76,7 +73,7 @@ pub fn can_overflow(rects: &[VtRect], vt: &VtGeometry, capacity: u32) -> bool {
 /// ([`can_overflow`]), lights if the scene has emitters, GI when ReSTIR GI runs.
 ///
 /// ```
-/// use shadel_engine::os_htex::features_for;
+/// use shadel_engine::object_space::features_for;
 /// assert!(features_for(false, 0, false).is_empty()); // nothing can overflow, no lights: nothing to add
 /// assert_eq!(features_for(true, 2, true), ["remap-round-0", "remap-round-1", "lights", "gi"]);
 /// ```
@@ -99,7 +96,7 @@ fn sh(name: &'static str, spirv: &'static [u8]) -> Shader {
 pub use crate::method::{FEATURE_GI, RESERVOIR_BYTES};
 
 /// Handles of what os-htex's nodes produce that a caller may read after a frame.
-pub struct OsHtexOutputs {
+pub struct FrameOutputs {
     pub visibility: BufferHandle,
     /// os-uv only: 1 per pixel whose footprint touches a chart boundary.
     pub seam_mask: Option<BufferHandle>,
@@ -151,7 +148,7 @@ impl Surface {
 #[derive(Clone, Copy, Debug)]
 pub struct VtFrame {
     pub vt: VtGeometry,
-    /// The groups the atlas uses ([`used_groups`]): what the clear and the allocator visit, and
+    /// The groups the atlas uses ([`shadel_htex::virtual_texture::used_groups`]): what the clear and the allocator visit, and
     /// what the occupancy, the footprint mask and the group ranks hold.
     pub groups: u32,
     pub capacity: u32,
@@ -159,20 +156,6 @@ pub struct VtFrame {
     pub persistent_shadels: u32,
     pub gi: bool,
     pub surface: Surface,
-}
-
-impl Plan {
-    /// The frame this plan declares.
-    pub fn frame(&self) -> VtFrame {
-        VtFrame {
-            vt: self.vt,
-            groups: used_groups(&htex_rects(&self.baked.atlas), &self.vt),
-            capacity: self.capacity,
-            persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(),
-            gi: self.gi,
-            surface: Surface::Htex,
-        }
-    }
 }
 
 /// Name of os-uv's seam-mask output (u32 per pixel).
@@ -187,7 +170,7 @@ pub fn declare(
     frame: &VtFrame,
     options: &OsHtexOptions,
     restir: &RestirOptions,
-) -> OsHtexOutputs {
+) -> FrameOutputs {
     let k = frame.surface.kernels();
     let (width, height) = io.size;
     let (groups, capacity) = (frame.vt.group_count(), frame.capacity);
@@ -425,7 +408,7 @@ pub fn declare(
     if let Some(m) = &seam_mask {
         g.output(m);
     }
-    OsHtexOutputs { visibility: vis, seam_mask }
+    FrameOutputs { visibility: vis, seam_mask }
 }
 
 /// The most slots a pool may have on any Vulkan device: shade select dispatches a workgroup per
@@ -438,7 +421,7 @@ pub const MAX_POOL_SLOTS: u32 = 65535;
 /// too small a pool for the persistent layer, or too large a one for any device, is an error.
 ///
 /// ```
-/// use shadel_engine::os_htex::{pool_size, MAX_POOL_SLOTS};
+/// use shadel_engine::object_space::{pool_size, MAX_POOL_SLOTS};
 /// // 1920×1080 would ask for 518 400 slots by the pixel rule: the pool stops at the limit.
 /// assert_eq!(pool_size(&[0xff], None, (1920, 1080), "os-htex").unwrap(), (8, MAX_POOL_SLOTS));
 /// assert!(pool_size(&[0xff], Some(100_000), (64, 64), "os-htex").is_err());
@@ -468,66 +451,4 @@ pub fn pool_size(
         )));
     }
     Ok((persistent_slots, capacity))
-}
-
-/// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
-/// and whether ReSTIR GI runs.
-#[derive(Clone)]
-pub struct Plan {
-    pub baked: BakedLayout,
-    pub vt: VtGeometry,
-    pub persistent: Vec<u64>,
-    pub persistent_slots: u32,
-    pub capacity: u32,
-    /// ReSTIR GI runs: bounces > 0 and the scene has lights.
-    pub gi: bool,
-}
-
-impl Plan {
-    /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
-    /// GI runs (`render::RenderPlan` decides).
-    pub fn new(
-        scene: &Scene,
-        options: &OsHtexOptions,
-        (width, height): (u32, u32),
-        gi: bool,
-    ) -> Result<Self, OptionsError> {
-        let baked = options.layout_for(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
-        baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
-        // Loaded layouts are validated on load; this also covers layouts built in memory.
-        baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;
-        let extent = baked.atlas.config.virtual_extent;
-        let vt = VtGeometry { extent };
-        let persistent = persistent_occupancy(&htex_rects(&baked.atlas), &vt);
-        let (persistent_slots, capacity) =
-            pool_size(&persistent, options.pool_slots, (width, height), "os-htex")?;
-        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
-    }
-
-    /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
-    /// overflow the pool.
-    pub fn features(&self, lights: usize) -> Vec<String> {
-        features_for(
-            can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.capacity),
-            lights,
-            self.gi,
-        )
-    }
-
-    /// Bytes a fully resident atlas would take at the pool's 16 B per texel.
-    pub fn resident_bytes(&self) -> u64 {
-        self.baked
-            .objects
-            .iter()
-            .map(|o| {
-                (0..o.layout.levels)
-                    .map(|l| {
-                        (o.layout.cols * o.layout.rows) as u64
-                            * (o.layout.resolution(l) as u64).pow(2)
-                    })
-                    .sum::<u64>()
-            })
-            .sum::<u64>()
-            * 16
-    }
 }

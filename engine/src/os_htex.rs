@@ -1,0 +1,86 @@
+//! os-htex: object-space shading on Htex. What the method decides before any GPU work
+//! ([`Plan`]: the layout, the virtual texture, the pool); its frame is the object-space frame
+//! ([`crate::object_space`]) over Htex's kernels.
+
+use shadel_htex::virtual_texture::{htex_rects, persistent_occupancy, used_groups, VtGeometry};
+use shadel_htex::BakedLayout;
+use shadel_scene::Scene;
+
+use crate::object_space::{can_overflow, features_for, pool_size, Surface, VtFrame};
+use crate::options::{OptionsError, OsHtexOptions};
+
+/// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
+/// and whether ReSTIR GI runs.
+#[derive(Clone)]
+pub struct Plan {
+    pub baked: BakedLayout,
+    pub vt: VtGeometry,
+    pub persistent: Vec<u64>,
+    pub persistent_slots: u32,
+    pub capacity: u32,
+    /// ReSTIR GI runs: bounces > 0 and the scene has lights.
+    pub gi: bool,
+}
+
+impl Plan {
+    /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
+    /// GI runs (`render::RenderPlan` decides).
+    pub fn new(
+        scene: &Scene,
+        options: &OsHtexOptions,
+        (width, height): (u32, u32),
+        gi: bool,
+    ) -> Result<Self, OptionsError> {
+        let baked = options.layout_for(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
+        baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
+        // Loaded layouts are validated on load; this also covers layouts built in memory.
+        baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;
+        let extent = baked.atlas.config.virtual_extent;
+        let vt = VtGeometry { extent };
+        let persistent = persistent_occupancy(&htex_rects(&baked.atlas), &vt);
+        let (persistent_slots, capacity) =
+            pool_size(&persistent, options.pool_slots, (width, height), "os-htex")?;
+        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
+    }
+
+    /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
+    /// overflow the pool.
+    pub fn features(&self, lights: usize) -> Vec<String> {
+        features_for(
+            can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.capacity),
+            lights,
+            self.gi,
+        )
+    }
+
+    /// Bytes a fully resident atlas would take at the pool's 16 B per texel.
+    pub fn resident_bytes(&self) -> u64 {
+        self.baked
+            .objects
+            .iter()
+            .map(|o| {
+                (0..o.layout.levels)
+                    .map(|l| {
+                        (o.layout.cols * o.layout.rows) as u64
+                            * (o.layout.resolution(l) as u64).pow(2)
+                    })
+                    .sum::<u64>()
+            })
+            .sum::<u64>()
+            * 16
+    }
+}
+
+impl Plan {
+    /// The frame this plan declares.
+    pub fn frame(&self) -> VtFrame {
+        VtFrame {
+            vt: self.vt,
+            groups: used_groups(&htex_rects(&self.baked.atlas), &self.vt),
+            capacity: self.capacity,
+            persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(),
+            gi: self.gi,
+            surface: Surface::Htex,
+        }
+    }
+}
