@@ -239,6 +239,8 @@ fn main() -> Result<()> {
             frames,
             ..RenderOptions::for_scene(&scene, Method::OsHtex)
         };
+        // with_target's contract: the image and view were made on this device above with the
+        // target's format, usage and size, and are destroyed only after the renderer is dropped.
         let mut renderer = Renderer::with_target(
             &ctx,
             &scene,

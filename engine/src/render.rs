@@ -320,7 +320,13 @@ impl Renderer {
     }
 
     /// Like [`Renderer::new`], and each frame also writes the caller's storage image.
-    pub fn with_target(
+    ///
+    /// # Safety
+    ///
+    /// `target.image` and `target.view` are live handles made on `ctx`'s device, of the format,
+    /// usage and size [`TargetImage`] names, and stay alive (not destroyed, not rebound) until the
+    /// renderer is dropped: the frame graph binds them as a descriptor and writes them each frame.
+    pub unsafe fn with_target(
         ctx: &GpuContext,
         scene: &Scene,
         options: &RenderOptions,
