@@ -1,7 +1,7 @@
 #version 460
 // Baseline: plain path tracing, `samples` paths per pixel per frame, next-event estimation at
 // every vertex, `bounces` indirect bounces (in `flags`). The GPU twin of
-// engine/src/reference/path.rs (same RNG streams, same order of random numbers).
+// `shadel_engine::reference::path` (same RNG streams, same order of random numbers).
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"

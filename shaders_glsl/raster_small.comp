@@ -5,7 +5,7 @@
 // fragment stage writes), and else lists it for the draw (`raster_list`: a
 // VkDrawIndirectCommand, then the listed draw triangles), as it does a triangle reaching behind
 // the eye, which the draw clips. On lavapipe the draw costs about 1 µs per triangle on one
-// thread, and most of a dense mesh's triangles cover a few pixels (engine/src/raster.rs).
+// thread, and most of a dense mesh's triangles cover a few pixels (`shadel_engine::raster`).
 #extension GL_EXT_ray_query : require
 #extension GL_EXT_shader_atomic_int64 : require
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require

@@ -241,3 +241,56 @@ fn cpu_crates_link_no_vulkan() {
     // The check reads what it should: the engine does name ash.
     assert!(manifest_deps("engine").1.contains(&"ash".to_string()));
 }
+
+/// A shader's comments name their Rust twins by module path (`shadel_engine::reference::path`);
+/// each path's modules must exist, so a moved module cannot leave its shader pointing nowhere.
+#[test]
+fn shaders_name_twins_that_exist() {
+    let crates = [
+        ("shadel_engine", "engine"),
+        ("shadel_htex", "htex"),
+        ("shadel_scene", "scene"),
+        ("shadel_uv", "uv"),
+        ("shadel_rg", "render_graph"),
+    ];
+    let mut shaders = Vec::new();
+    let mut dirs = vec![root().join("shaders_glsl")];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else {
+                shaders.push(path);
+            }
+        }
+    }
+    let mut checked = 0;
+    for shader in shaders {
+        let text = std::fs::read_to_string(&shader).unwrap();
+        for (name, dir) in crates {
+            let modules: BTreeSet<Vec<String>> = {
+                let src = root().join(dir).join("src");
+                let mut files = Vec::new();
+                rust_files(&src, &mut files);
+                files.iter().map(|f| module_of(&src, f)).collect()
+            };
+            for (at, _) in text.match_indices(&format!("{name}::")) {
+                let rest = &text[at + name.len() + 2..];
+                let first: String =
+                    rest.chars().take_while(|c| c.is_ascii_lowercase() || *c == '_').collect();
+                // The first segment is a module (items of the crate root start upper-case).
+                if first.is_empty() {
+                    continue;
+                }
+                checked += 1;
+                assert!(
+                    modules.contains(&vec![first.clone()]),
+                    "{} names `{name}::{first}`, which is no module of {dir}/",
+                    shader.display()
+                );
+            }
+        }
+    }
+    assert!(checked > 10, "only {checked} twin paths found in the shaders' comments");
+}

@@ -1,8 +1,8 @@
-// Primary-ray rule shared with the CPU twin (`CameraFrame::ray_dir` in engine/src/scene/camera.rs).
+// Primary-ray rule shared with the CPU twin (`shadel_scene::camera::CameraFrame::ray_dir`).
 #ifndef SHADEL_CAMERA_GLSL
 #define SHADEL_CAMERA_GLSL
 
-// Mirrors `GpuCameraFrame` in engine/src/visibility.rs (std430 / push-constant layout).
+// Mirrors `shadel_engine::visibility::GpuCameraFrame` (std430 / push-constant layout).
 struct CameraFrame {
     vec4 origin;       // xyz
     vec4 forward;      // xyz

@@ -1,5 +1,5 @@
 // Per-frame push constants shared by every node of every method's graph, the stats words and the
-// indirect-argument layout. Mirrors engine/src/frame.rs (checked by tests/contracts.rs).
+// indirect-argument layout. Mirrors `shadel_engine::frame` (checked by tests/contracts.rs).
 #ifndef SHADEL_FRAME_GLSL
 #define SHADEL_FRAME_GLSL
 #extension GL_KHR_shader_subgroup_arithmetic : require

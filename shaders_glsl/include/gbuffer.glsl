@@ -1,4 +1,4 @@
-// ss-restir's per-pixel G-buffer and camera reprojection. Mirrors engine/src/ss_restir.rs
+// ss-restir's per-pixel G-buffer and camera reprojection. Mirrors `shadel_engine::ss_restir`
 // (`GPixel`, `reproject`).
 #ifndef SHADEL_GBUFFER_GLSL
 #define SHADEL_GBUFFER_GLSL

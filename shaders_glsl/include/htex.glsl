@@ -1,4 +1,4 @@
-// Htex coordinates and the seamless filter: the GLSL twin of engine/src/htex/{chart,texture}.rs.
+// Htex coordinates and the seamless filter: the GLSL twin of `shadel_htex::{chart, texture}`.
 //
 // The including shader defines how topology and texels are read:
 //   HTEX_VERT(h)             origin vertex of halfedge h           (uint)

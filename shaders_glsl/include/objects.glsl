@@ -1,6 +1,6 @@
 // Engine-owned scene data: set 1 (acceleration structure, objects, render meshes, materials,
 // lights, textures) for every method, set 2 (Htex topology, virtual-texture tables) for Htex
-// methods. Mirrors engine/src/scene_data.rs. Defines the HTEX_* macros through `g_obj`.
+// methods. Mirrors `shadel_engine::scene_data`. Defines the HTEX_* macros through `g_obj`.
 #ifndef SHADEL_OBJECTS_GLSL
 #define SHADEL_OBJECTS_GLSL
 
@@ -24,7 +24,7 @@ struct ObjectInfo {
     uvec2 level_origin[8]; // (x, y) of levels 0..7
 };
 
-// Mirrors `GpuLight` (engine/src/shading/lights.rs).
+// Mirrors `shadel_engine::shading::lights::GpuLight`.
 struct Light {
     vec4 p0_cdf;
     vec4 e1_pmf;
@@ -45,7 +45,7 @@ struct TextureInfo {
     uint pad;
 };
 
-// Set 1: the scene, shared by every method (engine/src/scene_data.rs, `SCENE_BINDINGS`).
+// Set 1: the scene, shared by every method (`shadel_engine::scene_data::SCENE_BINDINGS`).
 layout(set = 1, binding = 0) uniform accelerationStructureEXT tlas;
 layout(set = 1, binding = 1, std430) readonly buffer TrianglePerm { uint triangle_perm[]; };
 layout(set = 1, binding = 2, std430) readonly buffer Instances { InstanceInfo instances[]; };
@@ -68,7 +68,7 @@ const uint RASTER_CULL_FRONT = 2u;
 const uint NO_LIGHT = 0xffffffffu;
 
 #ifdef UV_ATLAS
-// Set 2 of os-uv: the UV atlases (`UV_BINDINGS`, engine/src/os_uv/mod.rs). Level origins and
+// Set 2 of os-uv: the UV atlases (`shadel_engine::scene_data::UV_BINDINGS`). Level origins and
 // counts are the objects' (`level_origin`, `levels`); here the level-0 size and the first
 // surface-table entry of each level.
 struct UvObjectInfo {
@@ -120,7 +120,7 @@ void obj_bind(uint inst) {
 #ifndef UV_ATLAS
 #define HTEX_VERT(h) he_vert[g_obj.he_offset + (h)]
 #define HTEX_TWIN(h) he_twin[g_obj.he_offset + (h)]
-// he_edge holds the edge in bits 0..30 and whether h owns it in bit 31 (scene_data.rs): one read
+// he_edge holds the edge in bits 0..30 and whether h owns it in bit 31 (`shadel_engine::scene_data`): one read
 // for both, where the owner table would be a second, dependent one.
 #define HTEX_EDGE(h) (he_edge[g_obj.he_offset + (h)] & 0x7fffffffu)
 #define HTEX_IS_OWNER(h) ((he_edge[g_obj.he_offset + (h)] >> 31) != 0u)

@@ -1,5 +1,5 @@
 // Path tracing shared by the pt baseline and ReSTIR GI's initial samples (objects.glsl data).
-// Twin: engine/src/reference/path.rs.
+// Twin: `shadel_engine::reference::path`.
 #ifndef SHADEL_PATH_GLSL
 #define SHADEL_PATH_GLSL
 
@@ -79,7 +79,7 @@ SurfaceHit surface_at(uint tri, vec2 bary, vec3 dir) {
 }
 
 // Unbounded paths (bounces == BOUNCES_UNBOUNDED) end by Russian roulette from bounce RR_START on;
-// twins: `plays_roulette`, `russian_roulette` in engine/src/shading/mod.rs.
+// twins: `plays_roulette`, `russian_roulette` in `shadel_engine::shading`.
 const uint BOUNCES_UNBOUNDED = 0xffffffffu;
 const uint RR_START = 3u;
 bool plays_roulette(uint bounces, uint depth) { return bounces == BOUNCES_UNBOUNDED && depth >= RR_START; }

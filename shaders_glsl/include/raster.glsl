@@ -1,4 +1,4 @@
-// Rasterized primary visibility (`raster_visibility.vert` / `.frag`, engine/src/raster.rs): each
+// Rasterized primary visibility (`raster_visibility.vert` / `.frag`, `shadel_engine::raster`): each
 // pixel keeps its nearest fragment as one 64-bit word, (1/w) << 32 | draw triangle, where the
 // draw's triangles are every instance's in instance order (`InstanceInfo::draw_offset`). Needs
 // objects.glsl (or, with RASTER_PURE, only an `instances` buffer: the test kernel's twins).
@@ -39,7 +39,7 @@ void raster_resolve(vec3 a, vec3 b, vec3 c, vec3 o, vec3 dir, out vec2 bary, out
     bary = sum > 1.0 ? uv / sum : uv;
 }
 
-// Triangles the draw leaves to `raster_small.comp` (engine/src/raster.rs, "Small triangles"):
+// Triangles the draw leaves to `raster_small.comp` (`shadel_engine::raster`, "Small triangles"):
 // the framebuffer position of a camera-relative point `d` (pixel centres at k + 0.5, x right, y
 // down, the jitter taken out as the vertex stage does) and its distance w along the view axis
 // (twin: `raster::screen_point`).

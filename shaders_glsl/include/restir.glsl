@@ -1,7 +1,7 @@
 // ReSTIR GI steps shared by os-htex (receivers are texels) and ss-restir (receivers are pixels):
 // the initial path sample, the temporal candidate, the spatial candidates with their
 // reconnection Jacobian and visibility, and the bias-corrected irradiance estimate. Needs
-// reservoir.glsl, path.glsl and sampling.glsl. Twin: engine/src/os_htex/restir.rs.
+// reservoir.glsl, path.glsl and sampling.glsl. Twin: `shadel_engine::object_space::restir`.
 #ifndef SHADEL_RESTIR_GLSL
 #define SHADEL_RESTIR_GLSL
 

@@ -1,5 +1,5 @@
 // Random numbers, robust ray offsets, and light sampling by power: the GLSL twin of
-// engine/src/shading/{random,lights}.rs. Expects `struct Light` (objects.glsl) and a `lights[]`
+// `shadel_engine::shading::{random, lights}`. Expects `struct Light` (objects.glsl) and a `lights[]`
 // buffer to be declared before it is included.
 #ifndef SHADEL_SAMPLING_GLSL
 #define SHADEL_SAMPLING_GLSL
@@ -94,7 +94,7 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
 }
 
 // The power heuristic's weight of a strategy with pdf a against one with pdf b (solid angle).
-// Twin: `mis_power` in engine/src/shading/lights.rs.
+// Twin: `shadel_engine::shading::lights::mis_power`.
 float mis_power(float a, float b) {
     float a2 = a * a, b2 = b * b;
     if (a2 + b2 > 0.0 && !isinf(a2 + b2)) return a2 / (a2 + b2);

@@ -2,7 +2,7 @@
 #ifndef SHADEL_SCENE_GLSL
 #define SHADEL_SCENE_GLSL
 
-// Mirrors `GpuInstanceInfo` in engine/src/accel.rs.
+// Mirrors `shadel_engine::accel::GpuInstanceInfo`.
 struct InstanceInfo {
     uint perm_offset;     // offset of this instance's mesh in the triangle permutation
     uint mesh;
@@ -10,7 +10,7 @@ struct InstanceInfo {
     uint draw_offset;     // its first triangle in the raster draw (raster.glsl)
 };
 
-// Mirrors `VisHit` in engine/src/visibility.rs. instance == NO_HIT marks a miss.
+// Mirrors `shadel_engine::visibility::VisHit`. instance == NO_HIT marks a miss.
 struct VisHit {
     uint instance;
     uint triangle;        // the mesh's own triangle id

@@ -1,7 +1,7 @@
 // os-uv: shading in each object's UV atlas (set 2 with UV_ATLAS). Texel addressing and surface
 // points (the counterpart of texel.glsl), the pixel's mip level from ray differentials, the
 // bilinear taps prez marks and gather reads, the persistent layer's co-located texel and spatial
-// neighbours at random offsets in UV. Twins: engine/src/os_uv/mod.rs, engine/src/uv_atlas.rs.
+// neighbours at random offsets in UV. Twins: `shadel_engine::os_uv`, `shadel_uv::charts`.
 #ifndef SHADEL_UV_SURFACE_GLSL
 #define SHADEL_UV_SURFACE_GLSL
 

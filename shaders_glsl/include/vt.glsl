@@ -1,5 +1,5 @@
 // Virtual-texture addressing: shadels, groups, page table, footprint marking. The GLSL twin of
-// engine/src/virtual_texture/mod.rs. Needs frame.glsl (`pc`).
+// `shadel_htex::virtual_texture`. Needs frame.glsl (`pc`).
 #ifndef SHADEL_VT_GLSL
 #define SHADEL_VT_GLSL
 
@@ -53,7 +53,7 @@ uint vt_remap_bias(uint bias, uint round, uint rounds, uint total, uint persiste
     return min(bias + j, VT_REMAP_FINAL_BIAS);
 }
 
-// Levels an object's mip chain has at most (scene_data.rs refuses more).
+// Levels an object's mip chain has at most (`shadel_engine::scene_data` refuses more).
 const uint VT_MAX_LEVELS = 8u;
 
 // Whether an allocation that fit, `total` slots of `capacity` with `persistent` of them the

@@ -1,5 +1,5 @@
 #version 460
-// Test kernel: reservoir.glsl against engine/src/os_htex/restir.rs at random inputs.
+// Test kernel: reservoir.glsl against `shadel_engine::object_space::restir` at random inputs.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64) in;
 // Per query, 8 vec4: p, n, x2, n2, (radiance, m), (q, w), candidate weights, candidate u.
