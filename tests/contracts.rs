@@ -39,6 +39,22 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
         "the push block carries the bounce count in a word of its own"
     );
     assert_eq!(glsl_const(&src, "FLAG_NO_FALLBACK"), flags::NO_FALLBACK);
+    // Light kinds and the shadow ray to infinity (sampling.glsl).
+    let sampling = glsl("shaders_glsl/include/sampling.glsl");
+    use shadel::engine::shading::{LightKind, SHADOW_TO_INFINITY};
+    for (name, kind) in [
+        ("LIGHT_TRIANGLE", LightKind::Triangle),
+        ("LIGHT_TWO_SIDED_TRIANGLE", LightKind::TwoSidedTriangle),
+        ("LIGHT_SUN", LightKind::Sun),
+        ("LIGHT_SKY", LightKind::Sky),
+        ("LIGHT_POINT", LightKind::Point),
+    ] {
+        assert_eq!(glsl_const(&sampling, name), kind as u32, "{name}");
+    }
+    assert!(
+        sampling.contains(&format!("const float SHADOW_TO_INFINITY = {SHADOW_TO_INFINITY:e};")),
+        "SHADOW_TO_INFINITY differs between sampling.glsl and shading"
+    );
     assert_eq!(glsl_const(&src, "FLAG_BIAS_BASIC"), flags::BIAS_BASIC);
     assert_eq!(glsl_const(&src, "FLAG_SHADE_ALL"), flags::SHADE_ALL);
     assert_eq!(glsl_const(&src, "FLAG_RETRACE_CHOSEN"), flags::RETRACE_CHOSEN);

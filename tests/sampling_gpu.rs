@@ -1,34 +1,41 @@
 //! `sampling.glsl` against `shadel_engine::shading` at random inputs: the PCG hash and RNG bit for
 //! bit, the integer-ULP ray offset bit for bit (at scales 1e-4 … 1e5, with offset scales 1 and
-//! 1e-4), light sampling by power and the next-event contribution to 1e-5 relative.
+//! 1e-4), light sampling by power and the next-event contribution of every light kind
+//! (triangles, a sun, a point light, the sky) to 1e-5 relative.
 mod common;
 
 use glam::{Vec3, Vec4};
 use rand::{Rng as _, SeedableRng};
 use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
-use shadel::engine::scene::Scene;
-use shadel::engine::shading::{offset_ray, pcg_hash, LightList, Rng};
+use shadel::engine::scene::{Light, Scene, Sky};
+use shadel::engine::shading::{offset_ray, pcg_hash, LightKind, LightList, Rng};
 use shadel::engine::test_shaders;
 
 #[test]
 fn glsl_sampling_matches_rust() {
     let ctx = common::gpu();
-    let scene = Scene::load(common::repo("scenes/table.toml")).unwrap();
+    let mut scene = Scene::load(common::repo("scenes/table.toml")).unwrap();
+    scene.lights = vec![
+        Light::Sun {
+            direction: Vec3::new(0.3, 1.0, 0.2).normalize(),
+            irradiance: Vec3::new(3.0, 2.5, 2.0),
+            angular_diameter_deg: 4.0,
+        },
+        Light::Point { position: Vec3::new(-0.4, 1.4, 0.3), intensity: Vec3::new(2.0, 2.0, 1.0) },
+    ];
+    scene.sky = Some(Sky { radiance: Vec3::new(0.2, 0.3, 0.5) });
     let mut lights = LightList::build(&scene, &scene.at_frame(0));
-    // A second, double-sided light with other power, so the CDF has more than one step.
+    let kinds: Vec<LightKind> = lights.lights.iter().map(|l| l.kind()).collect();
+    for kind in [LightKind::Triangle, LightKind::Sun, LightKind::Point, LightKind::Sky] {
+        assert!(kinds.contains(&kind), "{kind:?} is missing from {kinds:?}");
+    }
+    // A second, double-sided triangle light, so the CDF has another kind of step.
     let mut extra = lights.lights[0];
     extra.p0_cdf = [0.3, 1.5, -0.2, 0.0];
-    extra.le_two_sided = [3.0, 1.0, 0.5, 1.0];
+    extra.le_two_sided = [3.0, 1.0, 0.5, LightKind::TwoSidedTriangle as u32 as f32];
     lights.lights.push(extra);
-    let powers: Vec<f32> = lights
-        .lights
-        .iter()
-        .map(|l| {
-            shadel::engine::shading::luminance(Vec3::from_slice(&l.le_two_sided[..3]))
-                * l.e2_area[3]
-                * if l.le_two_sided[3] > 0.5 { 2.0 } else { 1.0 }
-        })
-        .collect();
+    let mut powers: Vec<f32> = lights.lights.iter().map(|l| l.e1_pmf[3]).collect();
+    *powers.last_mut().unwrap() = 0.2;
     let total: f32 = powers.iter().sum();
     let mut acc = 0.0;
     for (l, p) in lights.lights.iter_mut().zip(&powers) {
@@ -106,7 +113,8 @@ fn glsl_sampling_matches_rust() {
                 Some(s) => {
                     let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
                     assert!(
-                        (g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6),
+                        (s.pdf.is_infinite() && g[1].w == s.pdf)
+                            || (g[1].w - s.pdf).abs() <= 1e-5 * s.pdf.max(1e-6),
                         "query {k}: pdf {} against {}",
                         g[1].w,
                         s.pdf
@@ -115,9 +123,10 @@ fn glsl_sampling_matches_rust() {
                     let rel = |a: Vec3, b: Vec3| {
                         ((a - b).abs() / b.abs().max(Vec3::splat(1e-6))).max_element()
                     };
+                    // Directions are unit vectors: compared absolutely.
                     worst = worst
                         .max(rel(g[2].truncate(), c))
-                        .max(rel(g[3].truncate(), d))
+                        .max((g[3].truncate() - d).abs().max_element())
                         .max((g[3].w - tmax).abs() / tmax.max(1e-6));
                     oks += 1;
                 }

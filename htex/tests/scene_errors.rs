@@ -387,3 +387,40 @@ fn verify_of_a_small_far_mesh_is_as_tight_as_at_the_origin() {
     assert!(near <= 1e-4, "{near}");
     assert!(away <= 1e-4, "far from the origin: {away} (at the origin {near})");
 }
+
+#[test]
+fn lights_in_a_scene_file_are_checked_naming_the_key() {
+    let scene = |name: &str, lights: &str| {
+        let head = "[camera]\neye = [0, 1, 3]\ntarget = [0, 0, 0]\nfov_y = 40\n[[object]]\ngenerator = { kind = \"plane\", resolution = 1 }\n";
+        tmp(name, &format!("{head}{lights}"))
+    };
+    for (name, lights, key) in [
+        ("sun0.toml", "[[light]]\nkind = \"sun\"\ndirection = [0, 0, 0]\nirradiance = [1, 1, 1]\n", "light[0].direction"),
+        ("sun1.toml", "[[light]]\nkind = \"sun\"\ndirection = [0, 1, 0]\nirradiance = [1, -1, 1]\n", "light[0].irradiance"),
+        ("sun2.toml", "[[light]]\nkind = \"sun\"\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\nangular_diameter = 120\n", "light[0].angular_diameter"),
+        ("point.toml", "[[light]]\nkind = \"point\"\nposition = [0, inf, 0]\nintensity = [1, 1, 1]\n", "light[0].position"),
+        ("sky.toml", "[sky]\nradiance = [1, nan, 1]\n", "sky.radiance"),
+        ("spot.toml", "[[light]]\nkind = \"spot\"\nposition = [0, 1, 0]\n", "spot"),
+        ("key.toml", "[[light]]\nkind = \"point\"\nposition = [0, 1, 0]\nintensity = [1, 1, 1]\ncolour = 1\n", "colour"),
+    ] {
+        let s = Scene::load(scene(name, lights)).unwrap_err().to_string();
+        assert!(s.contains(name) && s.contains(key), "{name}: {s}");
+    }
+    let lit = Scene::load(scene(
+        "lit.toml",
+        "[sky]\nradiance = [0.5, 0.5, 0.5]\n[[light]]\nkind = \"sun\"\ndirection = [0, 2, 0]\nirradiance = [1, 1, 1]\n",
+    ))
+    .unwrap();
+    assert_eq!(
+        lit.lights,
+        [shadel_scene::Light::Sun {
+            direction: glam::Vec3::Y,
+            irradiance: glam::Vec3::ONE,
+            angular_diameter_deg: shadel_scene::DEFAULT_SUN_DIAMETER_DEG
+        }]
+    );
+    assert!(lit.sky.is_some() && lit.warnings().is_empty());
+    let dark = Scene::load(scene("dark.toml", "")).unwrap();
+    let w = dark.warnings();
+    assert!(w.len() == 1 && w[0].contains("`dark`") && w[0].contains("black"), "{w:?}");
+}

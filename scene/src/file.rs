@@ -28,6 +28,20 @@
 //! scale = 0.5
 //! base_color = [0.8, 0.8, 0.8]                # generators only
 //! texel_density = 256.0                       # Htex texels per world unit (default: per object)
+//!
+//! [sky]                                       # optional: constant radiance from every direction
+//! radiance = [1.0, 1.0, 1.0]
+//!
+//! [[light]]                                   # optional: a sun (directional, soft shadows) …
+//! kind = "sun"
+//! direction = [0.3, 1.0, 0.2]                 # towards the light
+//! irradiance = [3.0, 3.0, 3.0]                # W/m² at normal incidence
+//! angular_diameter = 0.53                     # degrees (default 0.53)
+//!
+//! [[light]]                                   # … or a point light
+//! kind = "point"
+//! position = [0.0, 2.0, 0.0]
+//! intensity = [5.0, 5.0, 5.0]                 # W/sr
 //! ```
 
 use std::path::Path;
@@ -60,6 +74,25 @@ struct SceneFile {
     render: RenderFile,
     #[serde(default)]
     object: Vec<ObjectFile>,
+    sky: Option<SkyFile>,
+    #[serde(default)]
+    light: Vec<LightFile>,
+}
+
+/// `[sky] radiance = [r, g, b]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SkyFile {
+    radiance: [f32; 3],
+}
+
+/// `[[light]] kind = "sun", direction = [..], irradiance = [..], angular_diameter = 0.53` or
+/// `kind = "point", position = [..], intensity = [..]`.
+#[derive(Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum LightFile {
+    Sun { direction: [f32; 3], irradiance: [f32; 3], angular_diameter: Option<f32> },
+    Point { position: [f32; 3], intensity: [f32; 3] },
 }
 
 #[derive(Deserialize)]
@@ -219,6 +252,56 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         settings,
         ..Default::default()
     };
+    let colour = |element: String, c: [f32; 3]| {
+        let v = Vec3::from(c);
+        if v.is_finite() && v.min_element() >= 0.0 {
+            Ok(v)
+        } else {
+            Err(invalid(element, format!("{c:?} must be finite and non-negative")))
+        }
+    };
+    if let Some(sky) = &file.sky {
+        scene.sky = Some(super::Sky { radiance: colour("sky.radiance".into(), sky.radiance)? });
+    }
+    for (i, l) in file.light.iter().enumerate() {
+        let element = format!("light[{i}]");
+        scene.lights.push(match *l {
+            LightFile::Sun { direction, irradiance, angular_diameter } => {
+                let d = Vec3::from(direction);
+                let length = d.length();
+                if !(length.is_finite() && length > 0.0) {
+                    return Err(invalid(
+                        format!("{element}.direction"),
+                        format!("{direction:?} is not a direction (finite, not zero)"),
+                    ));
+                }
+                let diameter = angular_diameter.unwrap_or(super::DEFAULT_SUN_DIAMETER_DEG);
+                if !(diameter > 0.0 && diameter < 90.0) {
+                    return Err(invalid(
+                        format!("{element}.angular_diameter"),
+                        format!("{diameter} is not in (0, 90) degrees"),
+                    ));
+                }
+                super::Light::Sun {
+                    direction: d / length,
+                    irradiance: colour(format!("{element}.irradiance"), irradiance)?,
+                    angular_diameter_deg: diameter,
+                }
+            }
+            LightFile::Point { position, intensity } => {
+                if !Vec3::from(position).is_finite() {
+                    return Err(invalid(
+                        format!("{element}.position"),
+                        format!("{position:?} is not finite"),
+                    ));
+                }
+                super::Light::Point {
+                    position: position.into(),
+                    intensity: colour(format!("{element}.intensity"), intensity)?,
+                }
+            }
+        });
+    }
     if file.object.is_empty() {
         return Err(invalid("object".into(), "the scene has no [[object]]".into()));
     }

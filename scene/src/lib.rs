@@ -237,6 +237,61 @@ pub struct Scene {
     pub animation: Vec<Animation>,
     /// Keyframes of a moving camera, by increasing frame (empty: `camera` at every frame).
     pub camera_path: Vec<CameraKey>,
+    /// Light from every direction no surface blocks (escaping rays and shadow rays to infinity).
+    pub sky: Option<Sky>,
+    /// Lights that are not emissive triangles: suns and point lights, in world space.
+    pub lights: Vec<Light>,
+    /// What loading decided on the user's behalf (a default sky, say), for the front end to say.
+    pub notes: Vec<String>,
+}
+
+/// The sky a glTF asset rendered by itself gets when it brings no light.
+pub const DEFAULT_SKY_RADIANCE: Vec3 = Vec3::ONE;
+
+/// A sky of constant radiance, seen by every ray that leaves the scene. It lights surfaces by
+/// next-event estimation; camera rays that miss show black, as with every other light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sky {
+    /// W/(m²·sr), linear RGB.
+    pub radiance: Vec3,
+}
+
+/// A light that is not a surface of the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Light {
+    /// A distant disc of uniform radiance: `irradiance` (W/m², linear RGB) at normal incidence
+    /// from the cone of half-angle `angular_diameter_deg / 2` around `direction` (unit, towards
+    /// the light), so its shadows are soft.
+    Sun { direction: Vec3, irradiance: Vec3, angular_diameter_deg: f32 },
+    /// An isotropic point of `intensity` (W/sr, linear RGB) at `position`.
+    Point { position: Vec3, intensity: Vec3 },
+}
+
+/// The sun's angular diameter when a scene does not give one (the sun seen from the earth).
+pub const DEFAULT_SUN_DIAMETER_DEG: f32 = 0.53;
+
+impl Scene {
+    /// What a user should hear before rendering this scene: that nothing lights it.
+    pub fn warnings(&self) -> Vec<String> {
+        if self.has_light() {
+            Vec::new()
+        } else {
+            vec![format!(
+                "scene `{}` has no light (no emissive material, no [sky], no [[light]]): every image of it will be black",
+                self.name
+            )]
+        }
+    }
+
+    /// Whether anything lights the scene: an emissive material, the sky or another light.
+    pub fn has_light(&self) -> bool {
+        self.sky.is_some_and(|s| s.radiance.max_element() > 0.0)
+            || self.lights.iter().any(|l| match *l {
+                Light::Sun { irradiance, .. } => irradiance.max_element() > 0.0,
+                Light::Point { intensity, .. } => intensity.max_element() > 0.0,
+            })
+            || self.materials.iter().any(|m| m.emission.max_element() > 0.0)
+    }
 }
 
 /// A keyframe of the camera path: between keys eye, target, up and field of view are
@@ -457,6 +512,15 @@ impl Scene {
                     ..Default::default()
                 };
                 scene.camera = camera.unwrap_or_else(|| scene.framing_camera());
+                if !scene.has_light() {
+                    // Most glTF assets carry no emitters: engines light them with a sky.
+                    scene.sky = Some(Sky { radiance: DEFAULT_SKY_RADIANCE });
+                    scene.notes.push(format!(
+                        "{} has no lights: lit by the default sky (radiance {:?}; give a scene file a [sky] or [[light]] to change it)",
+                        path.display(),
+                        DEFAULT_SKY_RADIANCE.to_array()
+                    ));
+                }
                 Ok(scene)
             }
             Some("obj") => {

@@ -240,3 +240,21 @@ fn bad_accessor_references_are_errors_not_panics() {
     let e = load_gltf(&empty).err().expect("must fail").to_string();
     assert!(e.contains("empty.gltf") && e.contains("no elements"), "{e}");
 }
+
+#[test]
+fn a_gltf_without_lights_gets_the_default_sky_and_says_so() {
+    let d = dir("unlit");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let path = write_gltf(&d, "quad.bin");
+    let json =
+        std::fs::read_to_string(&path).unwrap().replace("[1.0, 0.5, 0.0]", "[0.0, 0.0, 0.0]");
+    std::fs::write(&path, json).unwrap();
+    let s = Scene::load(&path).unwrap();
+    assert_eq!(s.sky, Some(shadel_scene::Sky { radiance: shadel_scene::DEFAULT_SKY_RADIANCE }));
+    assert!(s.notes.len() == 1 && s.notes[0].contains("quad.gltf") && s.notes[0].contains("sky"));
+    assert!(s.warnings().is_empty());
+    // Inside a scene file the scene decides its lights: none, so a warning and no sky.
+    std::fs::write(d.join("s.toml"), "[camera]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nfov_y = 40\n[[object]]\nmesh = \"quad.gltf\"\n").unwrap();
+    let s = Scene::load(d.join("s.toml")).unwrap();
+    assert!(s.sky.is_none() && s.notes.is_empty() && s.warnings().len() == 1);
+}

@@ -11,26 +11,6 @@ bool occluded(vec3 origin, vec3 dir, float tmax) {
     return rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionNoneEXT;
 }
 
-// glam's `any_orthonormal_pair` (Duff et al.), so the CPU twin samples the same directions. The
-// sign is the sign bit, like Rust's `signum` (−0.0 gives −1: axis-aligned surfaces hit it).
-void orthonormal_pair(vec3 n, out vec3 t, out vec3 b) {
-    float s = (floatBitsToUint(n.z) & 0x80000000u) != 0u ? -1.0 : 1.0;
-    float a = -1.0 / (s + n.z);
-    float c = n.x * n.y * a;
-    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
-    b = vec3(c, s + n.y * n.y * a, -n.y);
-}
-
-vec3 cosine_hemisphere(vec3 n, float u1, float u2) {
-    float r = sqrt(u1);
-    float phi = 6.28318530717958647 * u2;
-    vec3 t, b;
-    orthonormal_pair(n, t, b);
-    vec3 d = t * (r * cos(phi)) + b * (r * sin(phi)) + n * sqrt(max(1.0 - u1, 0.0));
-    float l = length(d);
-    return l > 0.0 ? d / l : n;
-}
-
 // Direct irradiance at receiver (p, n) from `pc.samples` next-event samples, unweighted: a ReSTIR
 // receiver's GI sample leaves its first vertex's emission out, so plain NEE counts every emitter
 // once. Shared by os-htex's texels and ss-restir's pixels.

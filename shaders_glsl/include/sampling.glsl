@@ -1,4 +1,4 @@
-// Random numbers, robust ray offsets, and light sampling by power: the GLSL twin of
+// Random numbers, robust ray offsets, cosine and cone directions, and light sampling by power: the GLSL twin of
 // `shadel_engine::shading::{random, lights}`. Expects `struct Light` (objects.glsl) and a `lights[]`
 // buffer to be declared before it is included.
 #ifndef SHADEL_SAMPLING_GLSL
@@ -39,37 +39,109 @@ vec3 offset_ray(vec3 p, vec3 n) {
 }
 
 
+// Light kinds (`Light.le_two_sided.w`; `shading::LightKind`), and the length of a shadow ray
+// to a light at infinity (`shading::SHADOW_TO_INFINITY`).
+const uint LIGHT_TRIANGLE = 0u;
+const uint LIGHT_TWO_SIDED_TRIANGLE = 1u;
+const uint LIGHT_SUN = 2u;
+const uint LIGHT_SKY = 3u;
+const uint LIGHT_POINT = 4u;
+const float SHADOW_TO_INFINITY = 1e30;
+
 bool all_finite(vec3 v) { return !any(isnan(v)) && !any(isinf(v)); }
 
-// Picks a light by power (binary search of the CDF) and a uniform point on it.
-// Returns false when there are no lights.
-bool sample_light(uint count, float u0, float u1, float u2, out vec3 pos, out vec3 nrm, out vec3 le, out bool two_sided, out float pdf_area) {
-    if (count == 0u) return false;
+// glam's `any_orthonormal_pair` (Duff et al.), so the CPU twin samples the same directions. The
+// sign is the sign bit, like Rust's `signum` (−0.0 gives −1: axis-aligned surfaces hit it).
+void orthonormal_pair(vec3 n, out vec3 t, out vec3 b) {
+    float s = (floatBitsToUint(n.z) & 0x80000000u) != 0u ? -1.0 : 1.0;
+    float a = -1.0 / (s + n.z);
+    float c = n.x * n.y * a;
+    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
+    b = vec3(c, s + n.y * n.y * a, -n.y);
+}
+
+vec3 cosine_hemisphere(vec3 n, float u1, float u2) {
+    float r = sqrt(u1);
+    float phi = 6.28318530717958647 * u2;
+    vec3 t, b;
+    orthonormal_pair(n, t, b);
+    vec3 d = t * (r * cos(phi)) + b * (r * sin(phi)) + n * sqrt(max(1.0 - u1, 0.0));
+    float l = length(d);
+    return l > 0.0 ? d / l : n;
+}
+
+// The light u0 picks by power (binary search of the CDF); count > 0. Twin: `LightList::pick`.
+uint pick_light(uint count, float u0) {
     uint lo = 0u, hi = count - 1u;
     while (lo < hi) {
         uint mid = (lo + hi) / 2u;
         if (u0 < lights[mid].p0_cdf.w) hi = mid; else lo = mid + 1u;
     }
-    Light l = lights[lo];
-    float su = sqrt(u1);
-    float b1 = su * (1.0 - u2), b2 = su * u2;
-    pos = l.p0_cdf.xyz + b1 * l.e1_pmf.xyz + b2 * l.e2_area.xyz;
-    vec3 c = cross(l.e1_pmf.xyz, l.e2_area.xyz);
-    float cl = length(c);
-    nrm = cl > 0.0 ? c / cl : vec3(0.0);
-    le = l.le_two_sided.xyz;
-    two_sided = l.le_two_sided.w > 0.5;
-    pdf_area = l.e1_pmf.w / l.e2_area.w;
-    return true;
+    return lo;
+}
+
+uint light_kind(Light l) { return uint(l.le_two_sided.w + 0.5); }
+
+// A unit direction uniformly in the cone of cos_max around unit axis (1 − cos θ and sin² θ
+// without the cancellation of 1 − cos² for a small cone). Twin: `shading::cone_direction`.
+vec3 cone_direction(vec3 axis, float cos_max, float u1, float u2) {
+    float one_minus = u1 * (1.0 - cos_max);
+    float s = sqrt(max(one_minus * (2.0 - one_minus), 0.0));
+    float phi = 6.28318530717958647 * u2;
+    vec3 t, b;
+    orthonormal_pair(axis, t, b);
+    vec3 d = t * (s * cos(phi)) + b * (s * sin(phi)) + axis * (1.0 - one_minus);
+    float l = length(d);
+    return l > 0.0 ? d / l : axis;
 }
 
 // One next-event sample at p (normal n): the unshadowed contribution, the shadow ray, and the
-// solid-angle pdf it was drawn with (for MIS).
+// solid-angle pdf it was drawn with (for MIS). A triangle is sampled by area; a sun in its cone,
+// the sky by cosine around n, both with a shadow ray to infinity; a point light towards it.
+// No BSDF-sampled ray finds the last three, so their pdf is infinite (full weight under MIS).
+// Twin: `LightList::nee`.
 bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax, out float pdf_solid) {
-    vec3 lp, ln, le;
-    bool two;
-    float pdf;
-    if (!sample_light(count, u.x, u.y, u.z, lp, ln, le, two, pdf)) return false;
+    if (count == 0u) return false;
+    Light l = lights[pick_light(count, u.x)];
+    uint kind = light_kind(l);
+    float pmf = l.e1_pmf.w;
+    vec3 le = l.le_two_sided.xyz;
+    if (kind == LIGHT_SUN || kind == LIGHT_SKY) {
+        vec3 w = kind == LIGHT_SUN ? cone_direction(l.p0_cdf.xyz, l.e1_pmf.x, u.y, u.z) : cosine_hemisphere(n, u.y, u.z);
+        float cos_x = dot(n, w);
+        if (cos_x <= 0.0 || !(pmf > 0.0)) return false;
+        contribution = kind == LIGHT_SUN
+            ? le * (cos_x * 6.28318530717958647 * (1.0 - l.e1_pmf.x) / pmf)
+            : le * (3.14159265358979 / pmf);
+        origin = offset_ray(p, n);
+        dir = w;
+        tmax = SHADOW_TO_INFINITY;
+        pdf_solid = 1.0 / 0.0;
+        return true;
+    }
+    if (kind == LIGHT_POINT) {
+        vec3 d = l.p0_cdf.xyz - p;
+        float dist2 = dot(d, d);
+        float cos_x = dot(n, d) / sqrt(dist2);
+        if (!(dist2 > 0.0) || cos_x <= 0.0 || !(pmf > 0.0)) return false;
+        contribution = le * (cos_x / (dist2 * pmf));
+        origin = offset_ray(p, n);
+        vec3 s = l.p0_cdf.xyz - origin;
+        tmax = length(s);
+        if (!(tmax > 0.0)) return false;
+        dir = s / tmax;
+        pdf_solid = 1.0 / 0.0;
+        return true;
+    }
+    // A triangle: a uniform point on it.
+    float su = sqrt(u.y);
+    float b1 = su * (1.0 - u.z), b2 = su * u.z;
+    vec3 lp = l.p0_cdf.xyz + b1 * l.e1_pmf.xyz + b2 * l.e2_area.xyz;
+    vec3 c = cross(l.e1_pmf.xyz, l.e2_area.xyz);
+    float cl = length(c);
+    vec3 ln = cl > 0.0 ? c / cl : vec3(0.0);
+    bool two = kind == LIGHT_TWO_SIDED_TRIANGLE;
+    float pdf = pmf / l.e2_area.w;
     vec3 d = lp - p;
     float dist2 = dot(d, d);
     if (!(dist2 > 0.0)) return false;

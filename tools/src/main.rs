@@ -368,9 +368,22 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Loads a scene and says what loading decided (a default sky) and what the user should know
+/// before rendering it (that nothing lights it).
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let scene = Scene::load(path)?;
+    for note in &scene.notes {
+        errln!("shadel: note: {note}");
+    }
+    for warning in scene.warnings() {
+        errln!("shadel: warning: {warning}");
+    }
+    Ok(scene)
+}
+
 fn render(config: &GpuConfig, scene_path: &Path, size: Option<[u32; 2]>, out: &Path) -> Result<()> {
     let t0 = Instant::now();
-    let mut scene = Scene::load(scene_path)?;
+    let mut scene = load_scene(scene_path)?;
     if let Some([w, h]) = size {
         scene.settings.width = w;
         scene.settings.height = h;

@@ -69,7 +69,7 @@ pub fn reference(
     no_cache: bool,
 ) -> Result<()> {
     use shadel_engine::reference::PathSettings;
-    let scene = Scene::load(scene_path)?;
+    let scene = crate::load_scene(scene_path)?;
     let [width, height] = size.unwrap_or([scene.settings.width, scene.settings.height]);
     let settings = PathSettings {
         width,
@@ -118,7 +118,7 @@ pub fn render(
     out: &Path,
 ) -> Result<()> {
     let t0 = Instant::now();
-    let scene = Scene::load(scene_path)?;
+    let scene = crate::load_scene(scene_path)?;
     let options = options(&scene, method, flags)?;
     let ctx = GpuContext::new(config)?;
     let mut r = Renderer::new(&ctx, &scene, &options)?;
@@ -180,7 +180,7 @@ pub fn graph(
     flags: &RenderOverrides,
 ) -> Result<()> {
     use std::io::Write;
-    let scene = Scene::load(scene_path)?;
+    let scene = crate::load_scene(scene_path)?;
     let plan = RenderPlan::new(&scene, &options(&scene, method, flags)?)?;
     let compiled = plan.compile()?;
     let text = if dot {

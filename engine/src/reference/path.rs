@@ -23,13 +23,7 @@ pub struct PathSettings {
     pub frame: u32,
 }
 
-/// A unit vector in the hemisphere around `n`, cosine-distributed.
-pub fn cosine_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
-    let r = u1.sqrt();
-    let phi = std::f32::consts::TAU * u2;
-    let (t, b) = n.any_orthonormal_pair();
-    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize_or(n)
-}
+pub use crate::shading::cosine_hemisphere;
 
 /// What every path of one render shares.
 struct Tracer<'a> {
@@ -172,6 +166,11 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
     for t in &scene.textures {
         eat(&t.width.to_le_bytes());
         eat(&t.rgba8);
+    }
+    // Lights beyond the emissive triangles (left out when there are none, so that the keys of
+    // earlier references stay valid).
+    if scene.sky.is_some() || !scene.lights.is_empty() {
+        eat(format!("{:?}{:?}", scene.sky, scene.lights).as_bytes());
     }
     let c = scene.camera_at(settings.frame);
     eat(bytemuck::cast_slice(&[c.eye.to_array(), c.target.to_array(), c.up.to_array()]));

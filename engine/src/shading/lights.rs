@@ -1,8 +1,9 @@
-//! Emissive triangles sampled by power, and the next-event estimator of irradiance.
+//! The scene's lights (emissive triangles, suns, point lights and the sky) sampled by power,
+//! and the next-event estimator of irradiance.
 
 use glam::{Mat4, Vec3};
 
-use shadel_scene::Scene;
+use shadel_scene::{Light, Scene};
 
 /// Rec.709 luminance.
 #[inline]
@@ -10,18 +11,48 @@ pub fn luminance(c: Vec3) -> f32 {
     c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
 }
 
-/// One emissive triangle as the shaders see it. Mirrors `Light` in `sampling.glsl`.
+/// One light as the shaders see it. Mirrors `Light` in `objects.glsl`. Its kind is
+/// `le_two_sided.w` ([`LightKind`]); the other fields by kind:
+///
+/// | kind | `p0_cdf.xyz` | `e1_pmf.xyz` | `e2_area` | `le_two_sided.xyz` |
+/// |---|---|---|---|---|
+/// | triangle | p0 | p1 − p0 | p2 − p0, area | radiance |
+/// | sun | unit direction towards it | (cos of the half-angle, 0, 0) | 0, 1 | radiance within the cone |
+/// | sky | 0 | 0 | 0, 1 | radiance |
+/// | point | position | 0 | 0, 1 | intensity (W/sr) |
+///
+/// `p0_cdf.w` is the cumulative probability up to and including this light, `e1_pmf.w` its
+/// probability.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuLight {
-    /// p0.xyz, and the cumulative probability up to and including this light in w.
     pub p0_cdf: [f32; 4],
-    /// p1 − p0, and this light's probability (pmf) in w.
     pub e1_pmf: [f32; 4],
-    /// p2 − p0, and the area in w.
     pub e2_area: [f32; 4],
-    /// Emitted radiance, and 1.0 when double-sided.
     pub le_two_sided: [f32; 4],
+}
+
+/// What a [`GpuLight`] is (its `le_two_sided.w`); `LIGHT_*` in `objects.glsl`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightKind {
+    Triangle = 0,
+    TwoSidedTriangle = 1,
+    Sun = 2,
+    Sky = 3,
+    Point = 4,
+}
+
+impl GpuLight {
+    /// Its kind (an unknown code reads as a one-sided triangle, as in the shaders).
+    pub fn kind(&self) -> LightKind {
+        match (self.le_two_sided[3] + 0.5) as u32 {
+            1 => LightKind::TwoSidedTriangle,
+            2 => LightKind::Sun,
+            3 => LightKind::Sky,
+            4 => LightKind::Point,
+            _ => LightKind::Triangle,
+        }
+    }
 }
 
 // `Light` in objects.glsl: four vec4s, std430.
@@ -57,6 +88,27 @@ pub struct LightList {
     pub triangle_light: Vec<u32>,
     /// The scene's [`super::offset_scale`], for the shadow rays' offsets.
     pub offset_scale: f32,
+}
+
+/// The length of a shadow ray towards a light at infinity (a sun, the sky): far beyond any
+/// scene a float can hold at useful precision. `SHADOW_TO_INFINITY` in `sampling.glsl`.
+pub const SHADOW_TO_INFINITY: f32 = 1e30;
+
+/// `x > 0`, false for NaN: the test a sample's pdf, distance or weight must pass.
+fn positive(x: f32) -> bool {
+    x > 0.0
+}
+
+/// A unit direction uniformly distributed in the cone of `cos_max` around unit `axis`.
+/// Twin of `cone_direction` in `sampling.glsl`.
+pub fn cone_direction(axis: Vec3, cos_max: f32, u1: f32, u2: f32) -> Vec3 {
+    // 1 − cos θ and sin² θ without the cancellation of 1 − cos² for a small cone.
+    let one_minus = u1 * (1.0 - cos_max);
+    let sin2 = (one_minus * (2.0 - one_minus)).max(0.0);
+    let (sin, cos) = (sin2.sqrt(), 1.0 - one_minus);
+    let phi = std::f32::consts::TAU * u2;
+    let (t, b) = axis.any_orthonormal_pair();
+    (t * (sin * phi.cos()) + b * (sin * phi.sin()) + axis * cos).normalize_or(axis)
 }
 
 /// Marks a triangle that is not a light in [`LightList::triangle_light`].
@@ -138,6 +190,47 @@ impl LightList {
                 });
             }
         }
+        // Suns, point lights and the sky, by a power that is comparable with a triangle's
+        // radiance × area: what each would deliver onto the scene's bounding sphere, over π.
+        let radius = 0.5 * offset_scale;
+        let others = scene.lights.iter().map(|l| match *l {
+            Light::Sun { direction, irradiance, angular_diameter_deg } => {
+                let cos_max = (0.5 * angular_diameter_deg).to_radians().cos();
+                let sin2 = 1.0 - cos_max * cos_max;
+                let le = irradiance / (std::f32::consts::PI * sin2);
+                let light = GpuLight {
+                    p0_cdf: direction.extend(0.0).to_array(),
+                    e1_pmf: [cos_max, 0.0, 0.0, 0.0],
+                    e2_area: [0.0, 0.0, 0.0, 1.0],
+                    le_two_sided: le.extend(LightKind::Sun as u32 as f32).to_array(),
+                };
+                (light, luminance(irradiance) * radius * radius)
+            }
+            Light::Point { position, intensity } => {
+                let light = GpuLight {
+                    p0_cdf: position.extend(0.0).to_array(),
+                    e1_pmf: [0.0; 4],
+                    e2_area: [0.0, 0.0, 0.0, 1.0],
+                    le_two_sided: intensity.extend(LightKind::Point as u32 as f32).to_array(),
+                };
+                (light, 4.0 * luminance(intensity))
+            }
+        });
+        let sky = scene.sky.map(|s| {
+            let light = GpuLight {
+                p0_cdf: [0.0; 4],
+                e1_pmf: [0.0; 4],
+                e2_area: [0.0, 0.0, 0.0, 1.0],
+                le_two_sided: s.radiance.extend(LightKind::Sky as u32 as f32).to_array(),
+            };
+            (light, std::f32::consts::PI * luminance(s.radiance) * radius * radius)
+        });
+        for (light, p) in others.chain(sky) {
+            if p > 0.0 && p.is_finite() {
+                lights.push(light);
+                power.push(p);
+            }
+        }
         let total: f32 = power.iter().sum();
         let mut acc = 0.0;
         for (l, p) in lights.iter_mut().zip(&power) {
@@ -151,9 +244,9 @@ impl LightList {
         LightList { lights, total_power: total, triangle_light, offset_scale }
     }
 
-    /// Picks a light by power with `u0` (binary search of the CDF, as in `sampling.glsl`) and a
-    /// uniform point on it with (`u1`, `u2`).
-    pub fn sample(&self, u0: f32, u1: f32, u2: f32) -> Option<LightSample> {
+    /// The light `u0` picks by power (binary search of the CDF, as `pick_light` in
+    /// `sampling.glsl`); `None` without lights.
+    pub fn pick(&self, u0: f32) -> Option<usize> {
         if self.lights.is_empty() {
             return None;
         }
@@ -166,7 +259,16 @@ impl LightList {
                 lo = mid + 1;
             }
         }
-        let l = &self.lights[lo];
+        Some(lo)
+    }
+
+    /// Picks a light by power with `u0` and, where it is a triangle, a uniform point on it with
+    /// (`u1`, `u2`); `None` for the other kinds, which have no points to pick.
+    pub fn sample(&self, u0: f32, u1: f32, u2: f32) -> Option<LightSample> {
+        let l = &self.lights[self.pick(u0)?];
+        if !matches!(l.kind(), LightKind::Triangle | LightKind::TwoSidedTriangle) {
+            return None;
+        }
         let su = u1.sqrt();
         let (b1, b2) = (su * (1.0 - u2), su * u2);
         let p0 = Vec3::from_slice(&l.p0_cdf[..3]);
@@ -176,14 +278,72 @@ impl LightList {
             position: p0 + b1 * e1 + b2 * e2,
             normal: e1.cross(e2).normalize_or_zero(),
             le: Vec3::from_slice(&l.le_two_sided[..3]),
-            two_sided: l.le_two_sided[3] > 0.5,
+            two_sided: l.kind() == LightKind::TwoSidedTriangle,
             pdf_area: l.e1_pmf[3] / l.e2_area[3],
         })
     }
 
     /// One next-event sample of irradiance at `p` with normal `n`: the unshadowed contribution
     /// and the shadow ray (origin, unit direction, distance) the caller must test.
+    ///
+    /// A sun, a point light or the sky is sampled by direction (the sun uniformly in its cone,
+    /// the sky by cosine around `n`) with a shadow ray to infinity, or to the point. None of
+    /// them is ever found by a BSDF-sampled ray, so their samples carry an infinite pdf: full
+    /// weight under MIS.
     pub fn nee(&self, p: Vec3, n: Vec3, u: [f32; 3]) -> Option<NeeSample> {
+        let l = &self.lights[self.pick(u[0])?];
+        let (le, pmf) = (Vec3::from_slice(&l.le_two_sided[..3]), l.e1_pmf[3]);
+        let far = |w: Vec3, contribution: Vec3| {
+            let origin = super::offset_ray(p, n, self.offset_scale);
+            Some(NeeSample {
+                contribution,
+                origin,
+                dir: w,
+                tmax: SHADOW_TO_INFINITY,
+                pdf: f32::INFINITY,
+            })
+        };
+        match l.kind() {
+            LightKind::Triangle | LightKind::TwoSidedTriangle => {}
+            LightKind::Sun => {
+                let w = cone_direction(Vec3::from_slice(&l.p0_cdf[..3]), l.e1_pmf[0], u[1], u[2]);
+                let cos_x = n.dot(w);
+                let solid = std::f32::consts::TAU * (1.0 - l.e1_pmf[0]);
+                if cos_x <= 0.0 || !positive(pmf) {
+                    return None;
+                }
+                return far(w, le * (cos_x * solid / pmf));
+            }
+            LightKind::Sky => {
+                let w = super::cosine_hemisphere(n, u[1], u[2]);
+                if n.dot(w) <= 0.0 || !positive(pmf) {
+                    return None;
+                }
+                return far(w, le * (std::f32::consts::PI / pmf));
+            }
+            LightKind::Point => {
+                let lp = Vec3::from_slice(&l.p0_cdf[..3]);
+                let d = lp - p;
+                let dist2 = d.length_squared();
+                let cos_x = n.dot(d) / dist2.sqrt();
+                if !positive(dist2) || cos_x <= 0.0 || !positive(pmf) {
+                    return None;
+                }
+                let origin = super::offset_ray(p, n, self.offset_scale);
+                let seg = lp - origin;
+                let tmax = seg.length();
+                if !positive(tmax) {
+                    return None;
+                }
+                return Some(NeeSample {
+                    contribution: le * (cos_x / (dist2 * pmf)),
+                    origin,
+                    dir: seg / tmax,
+                    tmax,
+                    pdf: f32::INFINITY,
+                });
+            }
+        }
         let s = self.sample(u[0], u[1], u[2])?;
         let d = s.position - p;
         let dist2 = d.length_squared();

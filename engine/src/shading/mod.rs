@@ -5,7 +5,10 @@
 mod lights;
 mod random;
 
-pub use lights::{luminance, mis_power, GpuLight, LightList, LightSample, NeeSample, NO_LIGHT};
+pub use lights::{
+    cone_direction, luminance, mis_power, GpuLight, LightKind, LightList, LightSample, NeeSample,
+    NO_LIGHT, SHADOW_TO_INFINITY,
+};
 pub use random::{offset_ray, offset_scale, pcg_hash, Rng};
 
 /// +1, or −1 for a mirroring transform: the factor that turns the cross product of world-space
@@ -16,6 +19,15 @@ pub fn winding(t: &glam::Mat4) -> f32 {
     } else {
         1.0
     }
+}
+
+/// A unit vector in the hemisphere around `n`, cosine-distributed. Twin of
+/// `cosine_hemisphere` in `path.glsl`.
+pub fn cosine_hemisphere(n: glam::Vec3, u1: f32, u2: f32) -> glam::Vec3 {
+    let r = u1.sqrt();
+    let phi = std::f32::consts::TAU * u2;
+    let (t, b) = n.any_orthonormal_pair();
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize_or(n)
 }
 
 /// `bounces` value that means no limit: paths end by Russian roulette.
