@@ -7,7 +7,7 @@ use std::path::Path;
 
 use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
 
-use super::{Camera, Instance, Material, Mesh, SceneError, Texture};
+use super::{Camera, Instance, Light, Material, Mesh, SceneError, Texture};
 
 /// What a glTF file contributes to a scene.
 pub struct GltfContent {
@@ -17,6 +17,10 @@ pub struct GltfContent {
     /// Instances index `meshes`; materials and textures are indexed locally.
     pub instances: Vec<Instance>,
     pub camera: Option<Camera>,
+    /// `KHR_lights_punctual` lights in world space (directional → sun, point).
+    pub lights: Vec<Light>,
+    /// What the file holds that shadel leaves out (spot lights), for the front end to say.
+    pub notes: Vec<String>,
 }
 
 /// Checks that every external buffer and image the file names exists, naming the missing one.
@@ -279,6 +283,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
     // Walk the default scene's node hierarchy.
     let mut instances = Vec::new();
     let mut camera = None;
+    let (mut lights, mut notes) = (Vec::new(), Vec::new());
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(s) => s.nodes().collect(),
         None => doc.nodes().collect(),
@@ -328,9 +333,40 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 });
             }
         }
+        if let Some(light) = node.light() {
+            let element = format!("KHR_lights_punctual light {}", light.index());
+            let colour = Vec3::from(light.color()) * light.intensity();
+            if !(colour.is_finite() && colour.min_element() >= 0.0) {
+                return Err(SceneError::Invalid {
+                    path: path.into(),
+                    element,
+                    message: format!(
+                        "color {:?} × intensity {} must be finite and non-negative",
+                        light.color(),
+                        light.intensity()
+                    ),
+                });
+            }
+            // A light shines down its node's −z; glTF's units (lux, candela) are taken as
+            // shadel's radiometric ones one for one.
+            match light.kind() {
+                gltf::khr_lights_punctual::Kind::Directional => lights.push(Light::Sun {
+                    direction: world.z_axis.xyz().normalize_or(Vec3::Y),
+                    irradiance: colour,
+                    angular_diameter_deg: super::DEFAULT_SUN_DIAMETER_DEG,
+                }),
+                gltf::khr_lights_punctual::Kind::Point => {
+                    lights.push(Light::Point { position: world.w_axis.xyz(), intensity: colour })
+                }
+                gltf::khr_lights_punctual::Kind::Spot { .. } => notes.push(format!(
+                    "{}: {element} is a spot light, which shadel does not render yet: left out",
+                    path.display()
+                )),
+            }
+        }
         for child in node.children() {
             stack.push((child, world));
         }
     }
-    Ok(GltfContent { meshes, materials, textures, instances, camera })
+    Ok(GltfContent { meshes, materials, textures, instances, camera, lights, notes })
 }

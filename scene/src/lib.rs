@@ -509,6 +509,8 @@ impl Scene {
                     materials: g.materials,
                     textures: g.textures,
                     instances: g.instances,
+                    lights: g.lights,
+                    notes: g.notes,
                     ..Default::default()
                 };
                 scene.camera = camera.unwrap_or_else(|| scene.framing_camera());

@@ -258,3 +258,45 @@ fn a_gltf_without_lights_gets_the_default_sky_and_says_so() {
     let s = Scene::load(d.join("s.toml")).unwrap();
     assert!(s.sky.is_none() && s.notes.is_empty() && s.warnings().len() == 1);
 }
+
+#[test]
+fn khr_lights_punctual_become_suns_and_point_lights() {
+    let d = dir("punctual");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let path = write_gltf(&d, "quad.bin");
+    let json = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace(
+            r#""extensionsUsed": ["KHR_materials_emissive_strength"],"#,
+            r#""extensionsUsed": ["KHR_materials_emissive_strength", "KHR_lights_punctual"],
+  "extensions": { "KHR_lights_punctual": { "lights": [
+    { "type": "directional", "color": [1.0, 0.5, 0.25], "intensity": 2.0 },
+    { "type": "point", "intensity": 3.0 },
+    { "type": "spot", "spot": { "outerConeAngle": 0.5 } }
+  ] } },"#,
+        )
+        .replace(r#""nodes": [0, 2] }"#, r#""nodes": [0, 2, 3, 4, 5] }"#)
+        .replace(
+            r#"{ "translation": [0.5, 0.5, 3], "camera": 0 }"#,
+            r#"{ "translation": [0.5, 0.5, 3], "camera": 0 },
+    { "rotation": [-0.7071068, 0, 0, 0.7071068], "extensions": { "KHR_lights_punctual": { "light": 0 } } },
+    { "translation": [1, 2, 3], "extensions": { "KHR_lights_punctual": { "light": 1 } } },
+    { "extensions": { "KHR_lights_punctual": { "light": 2 } } }"#,
+        );
+    std::fs::write(&path, json).unwrap();
+    let s = Scene::load(&path).unwrap();
+    // Nodes are walked depth first from the last root: find each kind.
+    let mut lights = s.lights.clone();
+    lights.sort_by_key(|l| matches!(l, shadel_scene::Light::Point { .. }));
+    let [shadel_scene::Light::Sun { direction, irradiance, .. }, shadel_scene::Light::Point { position, intensity }] =
+        lights[..]
+    else {
+        panic!("{:?}", s.lights)
+    };
+    // Rotated −90° about x, the light's −z shines down −y: the sun is straight up.
+    assert!((direction - Vec3::Y).length() < 1e-5, "{direction}");
+    assert_eq!(irradiance, Vec3::new(2.0, 1.0, 0.5));
+    assert_eq!((position, intensity), (Vec3::new(1.0, 2.0, 3.0), Vec3::splat(3.0)));
+    assert!(s.notes.iter().any(|n| n.contains("spot") && n.contains("quad.gltf")), "{:?}", s.notes);
+    assert!(s.sky.is_none(), "a glTF with lights gets no default sky");
+}
