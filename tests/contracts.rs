@@ -48,6 +48,7 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
         ("LIGHT_SUN", LightKind::Sun),
         ("LIGHT_SKY", LightKind::Sky),
         ("LIGHT_POINT", LightKind::Point),
+        ("LIGHT_SPOT", LightKind::Spot),
     ] {
         assert_eq!(glsl_const(&sampling, name), kind as u32, "{name}");
     }

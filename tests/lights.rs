@@ -44,6 +44,18 @@ fn means(img: &[[f32; 4]]) -> (f64, f64) {
 /// Renders the plane under `lights` with every method and the CPU reference, and checks the
 /// image's mean (or, `at_centre`, its centre's) against `expected` within `tolerance`.
 fn check(name: &str, lights: &str, expected: f64, at_centre: bool, tolerance: f64) {
+    check_with(name, lights, expected, at_centre, tolerance, false)
+}
+
+/// [`check`], and with `dark_corners` that the image's first pixel is black.
+fn check_with(
+    name: &str,
+    lights: &str,
+    expected: f64,
+    at_centre: bool,
+    tolerance: f64,
+    dark_corners: bool,
+) {
     let ctx = common::gpu();
     let scene = plane_under(name, lights);
     assert!(scene.has_light(), "{name}");
@@ -67,6 +79,8 @@ fn check(name: &str, lights: &str, expected: f64, at_centre: bool, tolerance: f6
         assert_eq!(log.sanitized(), 0, "{name}, {method}");
         let got = pick(&img);
         eprintln!("{name}, {method}: {got:.4} against {expected:.4}");
+        let corner = img[0][0].max(img[0][1]).max(img[0][2]);
+        assert!(!dark_corners || corner == 0.0, "{name}, {method}: corner {corner}, not black");
         assert!(
             (got / expected - 1.0).abs() <= tolerance,
             "{name}, {method}: {got} against the closed form {expected}"
@@ -104,4 +118,11 @@ fn below_a_point_light_a_plane_is_albedo_times_intensity_over_pi_h_squared() {
     let point =
         "[[light]]\nkind = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\n";
     check("point", point, RHO / std::f64::consts::PI, true, 0.02);
+}
+
+#[test]
+fn below_a_spot_light_a_plane_is_lit_inside_its_cone_only() {
+    // Full within 10° of straight down, nothing beyond 20°: the image's corners are 28° off.
+    let spot = "[[light]]\nkind = \"spot\"\nposition = [0.0, 1.0, 0.0]\ndirection = [0.0, -1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\ninner_angle = 10.0\nouter_angle = 20.0\n";
+    check_with("spot", spot, RHO / std::f64::consts::PI, true, 0.02, true);
 }

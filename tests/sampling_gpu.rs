@@ -1,7 +1,7 @@
 //! `sampling.glsl` against `shadel_engine::shading` at random inputs: the PCG hash and RNG bit for
 //! bit, the integer-ULP ray offset bit for bit (at scales 1e-4 … 1e5, with offset scales 1 and
 //! 1e-4), light sampling by power and the next-event contribution of every light kind
-//! (triangles, a sun, a point light, the sky) to 1e-5 relative.
+//! (triangles, a sun, a point and a spot light, the sky) to 1e-5 relative.
 mod common;
 
 use glam::{Vec3, Vec4};
@@ -22,11 +22,20 @@ fn glsl_sampling_matches_rust() {
             angular_diameter_deg: 4.0,
         },
         Light::Point { position: Vec3::new(-0.4, 1.4, 0.3), intensity: Vec3::new(2.0, 2.0, 1.0) },
+        Light::Spot {
+            position: Vec3::new(0.2, 1.6, -0.1),
+            direction: Vec3::new(0.1, -1.0, 0.2).normalize(),
+            intensity: Vec3::new(4.0, 3.0, 3.0),
+            inner_angle_deg: 20.0,
+            outer_angle_deg: 40.0,
+        },
     ];
     scene.sky = Some(Sky { radiance: Vec3::new(0.2, 0.3, 0.5) });
     let mut lights = LightList::build(&scene, &scene.at_frame(0));
     let kinds: Vec<LightKind> = lights.lights.iter().map(|l| l.kind()).collect();
-    for kind in [LightKind::Triangle, LightKind::Sun, LightKind::Point, LightKind::Sky] {
+    for kind in
+        [LightKind::Triangle, LightKind::Sun, LightKind::Point, LightKind::Spot, LightKind::Sky]
+    {
         assert!(kinds.contains(&kind), "{kind:?} is missing from {kinds:?}");
     }
     // A second, double-sided triangle light, so the CDF has another kind of step.

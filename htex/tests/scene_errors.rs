@@ -400,7 +400,8 @@ fn lights_in_a_scene_file_are_checked_naming_the_key() {
         ("sun2.toml", "[[light]]\nkind = \"sun\"\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\nangular_diameter = 120\n", "light[0].angular_diameter"),
         ("point.toml", "[[light]]\nkind = \"point\"\nposition = [0, inf, 0]\nintensity = [1, 1, 1]\n", "light[0].position"),
         ("sky.toml", "[sky]\nradiance = [1, nan, 1]\n", "sky.radiance"),
-        ("spot.toml", "[[light]]\nkind = \"spot\"\nposition = [0, 1, 0]\n", "spot"),
+        ("spot.toml", "[[light]]\nkind = \"spot\"\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\nintensity = [1, 1, 1]\ninner_angle = 30\nouter_angle = 20\n", "light[0].inner_angle"),
+        ("area.toml", "[[light]]\nkind = \"area\"\nposition = [0, 1, 0]\n", "area"),
         ("key.toml", "[[light]]\nkind = \"point\"\nposition = [0, 1, 0]\nintensity = [1, 1, 1]\ncolour = 1\n", "colour"),
     ] {
         let s = Scene::load(scene(name, lights)).unwrap_err().to_string();

@@ -42,6 +42,14 @@
 //! kind = "point"
 //! position = [0.0, 2.0, 0.0]
 //! intensity = [5.0, 5.0, 5.0]                 # W/sr
+//!
+//! [[light]]                                   # … or a spot light
+//! kind = "spot"
+//! position = [0.0, 2.0, 0.0]
+//! direction = [0.0, -1.0, 0.0]                # where it shines
+//! intensity = [5.0, 5.0, 5.0]                 # W/sr on its axis
+//! inner_angle = 20.0                          # degrees from the axis: full (default 0)
+//! outer_angle = 30.0                          # degrees: nothing beyond (default 45)
 //! ```
 
 use std::path::Path;
@@ -91,8 +99,22 @@ struct SkyFile {
 #[derive(Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 enum LightFile {
-    Sun { direction: [f32; 3], irradiance: [f32; 3], angular_diameter: Option<f32> },
-    Point { position: [f32; 3], intensity: [f32; 3] },
+    Sun {
+        direction: [f32; 3],
+        irradiance: [f32; 3],
+        angular_diameter: Option<f32>,
+    },
+    Point {
+        position: [f32; 3],
+        intensity: [f32; 3],
+    },
+    Spot {
+        position: [f32; 3],
+        direction: [f32; 3],
+        intensity: [f32; 3],
+        inner_angle: Option<f32>,
+        outer_angle: Option<f32>,
+    },
 }
 
 #[derive(Deserialize)]
@@ -265,16 +287,28 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     }
     for (i, l) in file.light.iter().enumerate() {
         let element = format!("light[{i}]");
+        let unit = |direction: [f32; 3]| {
+            let d = Vec3::from(direction);
+            let length = d.length();
+            if length.is_finite() && length > 0.0 {
+                Ok(d / length)
+            } else {
+                Err(invalid(
+                    format!("{element}.direction"),
+                    format!("{direction:?} is not a direction (finite, not zero)"),
+                ))
+            }
+        };
+        let position = |p: [f32; 3]| {
+            if Vec3::from(p).is_finite() {
+                Ok(Vec3::from(p))
+            } else {
+                Err(invalid(format!("{element}.position"), format!("{p:?} is not finite")))
+            }
+        };
         scene.lights.push(match *l {
             LightFile::Sun { direction, irradiance, angular_diameter } => {
-                let d = Vec3::from(direction);
-                let length = d.length();
-                if !(length.is_finite() && length > 0.0) {
-                    return Err(invalid(
-                        format!("{element}.direction"),
-                        format!("{direction:?} is not a direction (finite, not zero)"),
-                    ));
-                }
+                let d = unit(direction)?;
                 let diameter = angular_diameter.unwrap_or(super::DEFAULT_SUN_DIAMETER_DEG);
                 if !(diameter > 0.0 && diameter < 90.0) {
                     return Err(invalid(
@@ -283,21 +317,29 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                     ));
                 }
                 super::Light::Sun {
-                    direction: d / length,
+                    direction: d,
                     irradiance: colour(format!("{element}.irradiance"), irradiance)?,
                     angular_diameter_deg: diameter,
                 }
             }
-            LightFile::Point { position, intensity } => {
-                if !Vec3::from(position).is_finite() {
+            LightFile::Point { position: p, intensity } => super::Light::Point {
+                position: position(p)?,
+                intensity: colour(format!("{element}.intensity"), intensity)?,
+            },
+            LightFile::Spot { position: p, direction, intensity, inner_angle, outer_angle } => {
+                let (inner, outer) = (inner_angle.unwrap_or(0.0), outer_angle.unwrap_or(45.0));
+                if !(inner >= 0.0 && inner < outer && outer <= 90.0) {
                     return Err(invalid(
-                        format!("{element}.position"),
-                        format!("{position:?} is not finite"),
+                        format!("{element}.inner_angle"),
+                        format!("{inner}° and outer_angle {outer}° need 0 <= inner < outer <= 90"),
                     ));
                 }
-                super::Light::Point {
-                    position: position.into(),
+                super::Light::Spot {
+                    position: position(p)?,
+                    direction: unit(direction)?,
                     intensity: colour(format!("{element}.intensity"), intensity)?,
+                    inner_angle_deg: inner,
+                    outer_angle_deg: outer,
                 }
             }
         });
@@ -331,7 +373,6 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                     mesh_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
                 if matches!(ext.as_deref(), Some("gltf") | Some("glb")) {
                     let g = super::gltf::load_gltf(&mesh_path)?;
-                    scene.notes.extend(g.notes);
                     scene.lights.extend(g.lights.iter().map(|l| match *l {
                         super::Light::Sun { direction, irradiance, angular_diameter_deg } => {
                             super::Light::Sun {
@@ -344,6 +385,20 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                         super::Light::Point { position, intensity } => super::Light::Point {
                             position: transform.transform_point3(position),
                             intensity,
+                        },
+                        super::Light::Spot {
+                            position,
+                            direction,
+                            intensity,
+                            inner_angle_deg,
+                            outer_angle_deg,
+                        } => super::Light::Spot {
+                            position: transform.transform_point3(position),
+                            direction:
+                                transform.transform_vector3(direction).normalize_or(direction),
+                            intensity,
+                            inner_angle_deg,
+                            outer_angle_deg,
                         },
                     }));
                     scene.add(

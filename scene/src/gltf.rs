@@ -17,10 +17,8 @@ pub struct GltfContent {
     /// Instances index `meshes`; materials and textures are indexed locally.
     pub instances: Vec<Instance>,
     pub camera: Option<Camera>,
-    /// `KHR_lights_punctual` lights in world space (directional → sun, point).
+    /// `KHR_lights_punctual` lights in world space (directional → sun, point, spot).
     pub lights: Vec<Light>,
-    /// What the file holds that shadel leaves out (spot lights), for the front end to say.
-    pub notes: Vec<String>,
 }
 
 /// Checks that every external buffer and image the file names exists, naming the missing one.
@@ -283,7 +281,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
     // Walk the default scene's node hierarchy.
     let mut instances = Vec::new();
     let mut camera = None;
-    let (mut lights, mut notes) = (Vec::new(), Vec::new());
+    let mut lights = Vec::new();
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(s) => s.nodes().collect(),
         None => doc.nodes().collect(),
@@ -358,15 +356,29 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 gltf::khr_lights_punctual::Kind::Point => {
                     lights.push(Light::Point { position: world.w_axis.xyz(), intensity: colour })
                 }
-                gltf::khr_lights_punctual::Kind::Spot { .. } => notes.push(format!(
-                    "{}: {element} is a spot light, which shadel does not render yet: left out",
-                    path.display()
-                )),
+                gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+                    let (inner, outer) =
+                        (inner_cone_angle.to_degrees(), outer_cone_angle.to_degrees());
+                    if !(inner >= 0.0 && inner < outer && outer <= 90.0) {
+                        return Err(SceneError::Invalid {
+                            path: path.into(),
+                            element,
+                            message: format!("cone angles {inner_cone_angle} and {outer_cone_angle} need 0 <= inner < outer <= π/2"),
+                        });
+                    }
+                    lights.push(Light::Spot {
+                        position: world.w_axis.xyz(),
+                        direction: -world.z_axis.xyz().normalize_or(Vec3::NEG_Z),
+                        intensity: colour,
+                        inner_angle_deg: inner,
+                        outer_angle_deg: outer,
+                    })
+                }
             }
         }
         for child in node.children() {
             stack.push((child, world));
         }
     }
-    Ok(GltfContent { meshes, materials, textures, instances, camera, lights, notes })
+    Ok(GltfContent { meshes, materials, textures, instances, camera, lights })
 }

@@ -265,6 +265,16 @@ pub enum Light {
     Sun { direction: Vec3, irradiance: Vec3, angular_diameter_deg: f32 },
     /// An isotropic point of `intensity` (W/sr, linear RGB) at `position`.
     Point { position: Vec3, intensity: Vec3 },
+    /// A point at `position` shining `intensity` along unit `direction`, full within
+    /// `inner_angle_deg` of it, nothing beyond `outer_angle_deg`, and in between glTF's falloff
+    /// (the square of a linear ramp in the cosine).
+    Spot {
+        position: Vec3,
+        direction: Vec3,
+        intensity: Vec3,
+        inner_angle_deg: f32,
+        outer_angle_deg: f32,
+    },
 }
 
 /// The sun's angular diameter when a scene does not give one (the sun seen from the earth).
@@ -288,7 +298,9 @@ impl Scene {
         self.sky.is_some_and(|s| s.radiance.max_element() > 0.0)
             || self.lights.iter().any(|l| match *l {
                 Light::Sun { irradiance, .. } => irradiance.max_element() > 0.0,
-                Light::Point { intensity, .. } => intensity.max_element() > 0.0,
+                Light::Point { intensity, .. } | Light::Spot { intensity, .. } => {
+                    intensity.max_element() > 0.0
+                }
             })
             || self.materials.iter().any(|m| m.emission.max_element() > 0.0)
     }
@@ -510,7 +522,6 @@ impl Scene {
                     textures: g.textures,
                     instances: g.instances,
                     lights: g.lights,
-                    notes: g.notes,
                     ..Default::default()
                 };
                 scene.camera = camera.unwrap_or_else(|| scene.framing_camera());

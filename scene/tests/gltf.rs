@@ -260,7 +260,7 @@ fn a_gltf_without_lights_gets_the_default_sky_and_says_so() {
 }
 
 #[test]
-fn khr_lights_punctual_become_suns_and_point_lights() {
+fn khr_lights_punctual_become_suns_point_and_spot_lights() {
     let d = dir("punctual");
     std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
     let path = write_gltf(&d, "quad.bin");
@@ -287,16 +287,22 @@ fn khr_lights_punctual_become_suns_and_point_lights() {
     let s = Scene::load(&path).unwrap();
     // Nodes are walked depth first from the last root: find each kind.
     let mut lights = s.lights.clone();
-    lights.sort_by_key(|l| matches!(l, shadel_scene::Light::Point { .. }));
-    let [shadel_scene::Light::Sun { direction, irradiance, .. }, shadel_scene::Light::Point { position, intensity }] =
+    lights.sort_by_key(|l| match l {
+        shadel_scene::Light::Sun { .. } => 0,
+        shadel_scene::Light::Point { .. } => 1,
+        shadel_scene::Light::Spot { .. } => 2,
+    });
+    let [shadel_scene::Light::Sun { direction, irradiance, .. }, shadel_scene::Light::Point { position, intensity }, shadel_scene::Light::Spot { direction: axis, inner_angle_deg, outer_angle_deg, .. }] =
         lights[..]
     else {
         panic!("{:?}", s.lights)
     };
+    // A spot shines down its node's −z; glTF's default inner angle is 0.
+    assert_eq!((axis, inner_angle_deg), (Vec3::NEG_Z, 0.0));
+    assert!((outer_angle_deg - 0.5f32.to_degrees()).abs() < 1e-4);
     // Rotated −90° about x, the light's −z shines down −y: the sun is straight up.
     assert!((direction - Vec3::Y).length() < 1e-5, "{direction}");
     assert_eq!(irradiance, Vec3::new(2.0, 1.0, 0.5));
     assert_eq!((position, intensity), (Vec3::new(1.0, 2.0, 3.0), Vec3::splat(3.0)));
-    assert!(s.notes.iter().any(|n| n.contains("spot") && n.contains("quad.gltf")), "{:?}", s.notes);
     assert!(s.sky.is_none(), "a glTF with lights gets no default sky");
 }

@@ -46,6 +46,7 @@ const uint LIGHT_TWO_SIDED_TRIANGLE = 1u;
 const uint LIGHT_SUN = 2u;
 const uint LIGHT_SKY = 3u;
 const uint LIGHT_POINT = 4u;
+const uint LIGHT_SPOT = 5u;
 const float SHADOW_TO_INFINITY = 1e30;
 
 bool all_finite(vec3 v) { return !any(isnan(v)) && !any(isinf(v)); }
@@ -82,6 +83,14 @@ uint pick_light(uint count, float u0) {
 
 uint light_kind(Light l) { return uint(l.le_two_sided.w + 0.5); }
 
+// How much of a spot light's intensity leaves it along unit w (from the light): glTF's falloff,
+// the square of a linear ramp in the cosine. Twin: `shading::lights::spot_falloff`.
+float spot_falloff(Light l, vec3 w) {
+    float cos_outer = l.e2_area.x, cos_inner = l.e2_area.y;
+    float ramp = clamp((dot(l.e1_pmf.xyz, w) - cos_outer) / max(cos_inner - cos_outer, 1e-3), 0.0, 1.0);
+    return ramp * ramp;
+}
+
 // A unit direction uniformly in the cone of cos_max around unit axis (1 − cos θ and sin² θ
 // without the cancellation of 1 − cos² for a small cone). Twin: `shading::cone_direction`.
 vec3 cone_direction(vec3 axis, float cos_max, float u1, float u2) {
@@ -97,7 +106,7 @@ vec3 cone_direction(vec3 axis, float cos_max, float u1, float u2) {
 
 // One next-event sample at p (normal n): the unshadowed contribution, the shadow ray, and the
 // solid-angle pdf it was drawn with (for MIS). A triangle is sampled by area; a sun in its cone,
-// the sky by cosine around n, both with a shadow ray to infinity; a point light towards it.
+// the sky by cosine around n, both with a shadow ray to infinity; a point or spot light towards it.
 // No BSDF-sampled ray finds the last three, so their pdf is infinite (full weight under MIS).
 // Twin: `LightList::nee`.
 bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax, out float pdf_solid) {
@@ -119,11 +128,12 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
         pdf_solid = 1.0 / 0.0;
         return true;
     }
-    if (kind == LIGHT_POINT) {
+    if (kind == LIGHT_POINT || kind == LIGHT_SPOT) {
         vec3 d = l.p0_cdf.xyz - p;
         float dist2 = dot(d, d);
         float cos_x = dot(n, d) / sqrt(dist2);
-        if (!(dist2 > 0.0) || cos_x <= 0.0 || !(pmf > 0.0)) return false;
+        if (kind == LIGHT_SPOT) le *= spot_falloff(l, -d / sqrt(dist2));
+        if (!(dist2 > 0.0) || cos_x <= 0.0 || !(pmf > 0.0) || max(le.x, max(le.y, le.z)) <= 0.0) return false;
         contribution = le * (cos_x / (dist2 * pmf));
         origin = offset_ray(p, n);
         vec3 s = l.p0_cdf.xyz - origin;

@@ -20,6 +20,7 @@ pub fn luminance(c: Vec3) -> f32 {
 /// | sun | unit direction towards it | (cos of the half-angle, 0, 0) | 0, 1 | radiance within the cone |
 /// | sky | 0 | 0 | 0, 1 | radiance |
 /// | point | position | 0 | 0, 1 | intensity (W/sr) |
+/// | spot | position | unit axis it shines along | (cos outer, cos inner, 0), 1 | intensity on the axis |
 ///
 /// `p0_cdf.w` is the cumulative probability up to and including this light, `e1_pmf.w` its
 /// probability.
@@ -40,6 +41,7 @@ pub enum LightKind {
     Sun = 2,
     Sky = 3,
     Point = 4,
+    Spot = 5,
 }
 
 impl GpuLight {
@@ -50,6 +52,7 @@ impl GpuLight {
             2 => LightKind::Sun,
             3 => LightKind::Sky,
             4 => LightKind::Point,
+            5 => LightKind::Spot,
             _ => LightKind::Triangle,
         }
     }
@@ -97,6 +100,16 @@ pub const SHADOW_TO_INFINITY: f32 = 1e30;
 /// `x > 0`, false for NaN: the test a sample's pdf, distance or weight must pass.
 fn positive(x: f32) -> bool {
     x > 0.0
+}
+
+/// How much of a spot light's intensity leaves it along unit `w` (from the light): glTF's
+/// falloff, the square of a linear ramp from the outer cone's cosine to the inner's. Twin of
+/// `spot_falloff` in `sampling.glsl`.
+fn spot_falloff(l: &GpuLight, w: Vec3) -> f32 {
+    let (cos_outer, cos_inner) = (l.e2_area[0], l.e2_area[1]);
+    let cd = Vec3::from_slice(&l.e1_pmf[..3]).dot(w);
+    let ramp = ((cd - cos_outer) / (cos_inner - cos_outer).max(1e-3)).clamp(0.0, 1.0);
+    ramp * ramp
 }
 
 /// A unit direction uniformly distributed in the cone of `cos_max` around unit `axis`.
@@ -215,6 +228,18 @@ impl LightList {
                 };
                 (light, 4.0 * luminance(intensity))
             }
+            Light::Spot { position, direction, intensity, inner_angle_deg, outer_angle_deg } => {
+                let (cos_outer, cos_inner) =
+                    (outer_angle_deg.to_radians().cos(), inner_angle_deg.to_radians().cos());
+                let light = GpuLight {
+                    p0_cdf: position.extend(0.0).to_array(),
+                    e1_pmf: direction.extend(0.0).to_array(),
+                    e2_area: [cos_outer, cos_inner, 0.0, 1.0],
+                    le_two_sided: intensity.extend(LightKind::Spot as u32 as f32).to_array(),
+                };
+                // A point light's, for the share of the sphere its cone covers.
+                (light, 4.0 * luminance(intensity) * 0.5 * (1.0 - cos_outer))
+            }
         });
         let sky = scene.sky.map(|s| {
             let light = GpuLight {
@@ -321,12 +346,16 @@ impl LightList {
                 }
                 return far(w, le * (std::f32::consts::PI / pmf));
             }
-            LightKind::Point => {
+            LightKind::Point | LightKind::Spot => {
                 let lp = Vec3::from_slice(&l.p0_cdf[..3]);
                 let d = lp - p;
                 let dist2 = d.length_squared();
                 let cos_x = n.dot(d) / dist2.sqrt();
-                if !positive(dist2) || cos_x <= 0.0 || !positive(pmf) {
+                let le = match l.kind() {
+                    LightKind::Spot => le * spot_falloff(l, -d / dist2.sqrt()),
+                    _ => le,
+                };
+                if !positive(dist2) || cos_x <= 0.0 || !positive(pmf) || le.max_element() <= 0.0 {
                     return None;
                 }
                 let origin = super::offset_ray(p, n, self.offset_scale);
