@@ -80,7 +80,8 @@ void main() {
     if (any(greaterThanEqual(pixel, pc.cam.size))) return;
     uint p = pixel.y * pc.cam.size.x + pixel.x;
     VisHit v = hits[p];
-    vec3 color = vec3(0.0);
+    // A pixel that sees no surface sees the sky.
+    vec3 color = v.instance == NO_HIT ? sky_radiance(pc.light_count) : vec3(0.0);
     if (v.instance != NO_HIT) {
         obj_bind(v.instance);
         MaterialInfo m = materials[tri_material[g_obj.tri_offset + v.triangle]];

@@ -1,7 +1,8 @@
 //! The lights that are not triangles (a sky, a sun, a point light) in every method and the CPU
 //! reference, against their closed forms on a Lambertian plane: under a sky of radiance L the
 //! plane is ρ·L; under a sun of irradiance E at θ from its normal ρ·E·cos θ / π; below a point
-//! light of intensity I at height h, ρ·I / (π h²).
+//! light of intensity I at height h, ρ·I / (π h²); a camera ray that leaves the scene sees the
+//! sky.
 
 mod common;
 
@@ -125,4 +126,22 @@ fn below_a_spot_light_a_plane_is_lit_inside_its_cone_only() {
     // Full within 10° of straight down, nothing beyond 20°: the image's corners are 28° off.
     let spot = "[[light]]\nkind = \"spot\"\nposition = [0.0, 1.0, 0.0]\ndirection = [0.0, -1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\ninner_angle = 10.0\nouter_angle = 20.0\n";
     check_with("spot", spot, RHO / std::f64::consts::PI, true, 0.02, true);
+}
+
+#[test]
+fn a_camera_ray_that_leaves_the_scene_sees_the_sky() {
+    let ctx = common::gpu();
+    let mut scene = plane_under("sky-view", "[sky]\nradiance = [0.25, 0.5, 1.0]\n");
+    scene.camera.target = scene.camera.eye + glam::Vec3::Y;
+    for method in [Method::OsHtex, Method::OsUv, Method::SsRestir, Method::Pt] {
+        let options =
+            RenderOptions { width: 8, height: 8, ..RenderOptions::for_scene(&scene, method) };
+        let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+        let (img, _, _) = common::render_mean(&mut r, 1);
+        assert!(img.iter().all(|p| p[..3] == [0.25, 0.5, 1.0]), "{method}: {:?}", img[0]);
+    }
+    let settings = PathSettings { width: 8, height: 8, spp: 1, bounces: 2, seed: 3, frame: 0 };
+    let img = render_path(&scene, &settings, |_, _| {});
+    assert!(img.iter().all(|p| p[..3] == [0.25, 0.5, 1.0]), "the CPU reference: {:?}", img[0]);
+    common::finish(ctx);
 }

@@ -248,8 +248,8 @@ pub struct Scene {
 /// The sky a glTF asset rendered by itself gets when it brings no light.
 pub const DEFAULT_SKY_RADIANCE: Vec3 = Vec3::ONE;
 
-/// A sky of constant radiance, seen by every ray that leaves the scene. It lights surfaces by
-/// next-event estimation; camera rays that miss show black, as with every other light.
+/// A sky of constant radiance. It lights surfaces by next-event estimation, and camera rays that
+/// leave the scene see it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sky {
     /// W/(m²·sr), linear RGB.

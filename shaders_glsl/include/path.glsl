@@ -94,7 +94,12 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         rayQueryEXT rq;
         rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, origin, 0.0, dir, 1e30);
         while (rayQueryProceedEXT(rq)) {}
-        if (rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionTriangleEXT) break;
+        if (rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionTriangleEXT) {
+            // A camera ray that leaves the scene sees the sky; a later one does not: NEE at
+            // every vertex already counted the sky's light.
+            if (depth == 0u && first_emission) radiance += sky_radiance(pc.light_count);
+            break;
+        }
         uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
         uint tri = triangle_perm[instances[inst].perm_offset + uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true))];
         vec2 bary = rayQueryGetIntersectionBarycentricsEXT(rq, true);

@@ -83,6 +83,13 @@ uint pick_light(uint count, float u0) {
 
 uint light_kind(Light l) { return uint(l.le_two_sided.w + 0.5); }
 
+// The sky's radiance (the light list keeps it last), or 0 without a sky: what a camera ray that
+// leaves the scene sees. Twin: `LightList::sky_radiance`.
+vec3 sky_radiance(uint count) {
+    if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
+    return lights[count - 1u].le_two_sided.xyz;
+}
+
 // How much of a spot light's intensity leaves it along unit w (from the light): glTF's falloff,
 // the square of a linear ramp in the cosine. Twin: `shading::lights::spot_falloff`.
 float spot_falloff(Light l, vec3 w) {

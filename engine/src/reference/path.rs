@@ -47,6 +47,11 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
     for depth in 0..=bounces {
         let hit = cpu.closest_hit(origin, dir);
         if !hit.is_hit() {
+            // A camera ray that leaves the scene sees the sky; later ones do not (NEE at every
+            // vertex counted the sky's light).
+            if depth == 0 {
+                radiance += lights.sky_radiance();
+            }
             break;
         }
         let (n, p, albedo, emission, two_sided) = cpu.surface(scene, &hit, origin, dir);

@@ -411,6 +411,15 @@ impl LightList {
 }
 
 impl LightList {
+    /// The sky's radiance (the list keeps the sky last), or zero without a sky: what a camera
+    /// ray that leaves the scene sees. Twin of `sky_radiance` in `sampling.glsl`.
+    pub fn sky_radiance(&self) -> Vec3 {
+        match self.lights.last() {
+            Some(l) if l.kind() == LightKind::Sky => Vec3::from_slice(&l.le_two_sided[..3]),
+            _ => Vec3::ZERO,
+        }
+    }
+
     /// The solid-angle pdf with which next-event estimation from a point at distance `t` along
     /// unit direction `dir` would have sampled the point on light `light` (a BSDF-sampled ray
     /// that hit it). Twin of `light_pdf` in `sampling.glsl`.
