@@ -26,7 +26,8 @@
 //! rotate_y = 30.0                             # degrees (also rotate_x, rotate_z: x, then y, then z)
 //! animation = { circle = { center = [0.0, 1.0, 0.0], radius = 0.5, period = 32 } }  # in the xy plane
 //! scale = 0.5
-//! base_color = [0.8, 0.8, 0.8]                # generators only
+//! base_color = [0.8, 0.8, 0.8]                # a generator's; on a mesh it replaces its materials'
+//! emission = [0.0, 0.0, 0.0]                  # colours and textures (likewise)
 //! texel_density = 256.0                       # Htex texels per world unit (default: per object)
 //!
 //! [sky]                                       # optional: constant radiance from every direction
@@ -359,7 +360,7 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         if !transform.is_finite() || o.scale == 0.0 {
             return Err(invalid(element, "transform is not finite or has zero scale".into()));
         }
-        let first_instance = scene.instances.len();
+        let (first_instance, first_material) = (scene.instances.len(), scene.materials.len());
         let override_material = || Material {
             name: format!("{element} material"),
             base_color: o.base_color.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
@@ -427,6 +428,18 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                 }
             }
             _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
+        }
+        // On a mesh, `base_color` and `emission` override what its own materials say (factor and
+        // texture), for this object only.
+        if o.mesh.is_some() {
+            for m in &mut scene.materials[first_material..] {
+                if let Some(c) = o.base_color {
+                    (m.base_color, m.base_color_texture) = (c.into(), None);
+                }
+                if let Some(e) = o.emission {
+                    (m.emission, m.emission_texture) = (e.into(), None);
+                }
+            }
         }
         if let Some(d) = o.texel_density {
             if !(d.is_finite() && d > 0.0) {

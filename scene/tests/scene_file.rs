@@ -1,0 +1,29 @@
+//! What a scene file's object keys do to the meshes it loads.
+
+use glam::Vec3;
+use shadel_scene::Scene;
+
+/// `base_color` and `emission` on a mesh object replace its materials' colours and textures,
+/// for that object only; another object of the same mesh keeps them.
+#[test]
+fn colours_on_a_mesh_object_override_its_materials() {
+    let dir = std::env::temp_dir().join(format!("shadel-scene-file-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("m.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let toml = "[camera]\neye = [0, 0, 3]\ntarget = [0, 0, 0]\nfov_y = 40\n\
+                [[object]]\nmesh = \"m.obj\"\nbase_color = [1.0, 0.0, 0.0]\nemission = [2.0, 2.0, 2.0]\n\
+                [[object]]\nmesh = \"m.obj\"\ntranslate = [2.0, 0.0, 0.0]\n";
+    std::fs::write(dir.join("s.toml"), toml).unwrap();
+    let scene = Scene::load(dir.join("s.toml")).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let material = |instance: usize| {
+        let mesh = &scene.meshes[scene.instances[instance].mesh as usize];
+        &scene.materials[mesh.material[0] as usize]
+    };
+    let (over, plain) = (material(0), material(1));
+    assert_eq!((over.base_color, over.emission), (Vec3::X, Vec3::splat(2.0)));
+    assert!(over.base_color_texture.is_none() && over.emission_texture.is_none());
+    assert_ne!(plain.base_color, Vec3::X);
+    assert_eq!(plain.emission, Vec3::ZERO);
+    assert!(scene.has_light(), "the emission makes it a light");
+}
