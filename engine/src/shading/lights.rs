@@ -102,6 +102,23 @@ fn positive(x: f32) -> bool {
     x > 0.0
 }
 
+/// A uniform point (`u1`, `u2`) on triangle light `l`. Twin of the triangle branch of
+/// `nee_sample` in `sampling.glsl`.
+fn triangle_point(l: &GpuLight, u1: f32, u2: f32) -> LightSample {
+    let su = u1.sqrt();
+    let (b1, b2) = (su * (1.0 - u2), su * u2);
+    let p0 = Vec3::from_slice(&l.p0_cdf[..3]);
+    let e1 = Vec3::from_slice(&l.e1_pmf[..3]);
+    let e2 = Vec3::from_slice(&l.e2_area[..3]);
+    LightSample {
+        position: p0 + b1 * e1 + b2 * e2,
+        normal: e1.cross(e2).normalize_or_zero(),
+        le: Vec3::from_slice(&l.le_two_sided[..3]),
+        two_sided: l.kind() == LightKind::TwoSidedTriangle,
+        pdf_area: l.e1_pmf[3] / l.e2_area[3],
+    }
+}
+
 /// How much of a spot light's intensity leaves it along unit `w` (from the light): glTF's
 /// falloff, the square of a linear ramp from the outer cone's cosine to the inner's. Twin of
 /// `spot_falloff` in `sampling.glsl`.
@@ -287,27 +304,6 @@ impl LightList {
         Some(lo)
     }
 
-    /// Picks a light by power with `u0` and, where it is a triangle, a uniform point on it with
-    /// (`u1`, `u2`); `None` for the other kinds, which have no points to pick.
-    pub fn sample(&self, u0: f32, u1: f32, u2: f32) -> Option<LightSample> {
-        let l = &self.lights[self.pick(u0)?];
-        if !matches!(l.kind(), LightKind::Triangle | LightKind::TwoSidedTriangle) {
-            return None;
-        }
-        let su = u1.sqrt();
-        let (b1, b2) = (su * (1.0 - u2), su * u2);
-        let p0 = Vec3::from_slice(&l.p0_cdf[..3]);
-        let e1 = Vec3::from_slice(&l.e1_pmf[..3]);
-        let e2 = Vec3::from_slice(&l.e2_area[..3]);
-        Some(LightSample {
-            position: p0 + b1 * e1 + b2 * e2,
-            normal: e1.cross(e2).normalize_or_zero(),
-            le: Vec3::from_slice(&l.le_two_sided[..3]),
-            two_sided: l.kind() == LightKind::TwoSidedTriangle,
-            pdf_area: l.e1_pmf[3] / l.e2_area[3],
-        })
-    }
-
     /// One next-event sample of irradiance at `p` with normal `n`: the unshadowed contribution
     /// and the shadow ray (origin, unit direction, distance) the caller must test.
     ///
@@ -373,7 +369,7 @@ impl LightList {
                 });
             }
         }
-        let s = self.sample(u[0], u[1], u[2])?;
+        let s = triangle_point(l, u[1], u[2]);
         let d = s.position - p;
         let dist2 = d.length_squared();
         if dist2.is_nan() || dist2 <= 0.0 {
