@@ -424,4 +424,5 @@ fn lights_in_a_scene_file_are_checked_naming_the_key() {
     let dark = Scene::load(scene("dark.toml", "")).unwrap();
     let w = dark.warnings();
     assert!(w.len() == 1 && w[0].contains("`dark`") && w[0].contains("black"), "{w:?}");
+    assert_eq!(dark.notices(), [format!("warning: {}", w[0])]);
 }

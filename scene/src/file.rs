@@ -374,34 +374,7 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                     mesh_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
                 if matches!(ext.as_deref(), Some("gltf") | Some("glb")) {
                     let g = super::gltf::load_gltf(&mesh_path)?;
-                    scene.lights.extend(g.lights.iter().map(|l| match *l {
-                        super::Light::Sun { direction, irradiance, angular_diameter_deg } => {
-                            super::Light::Sun {
-                                direction:
-                                    transform.transform_vector3(direction).normalize_or(direction),
-                                irradiance,
-                                angular_diameter_deg,
-                            }
-                        }
-                        super::Light::Point { position, intensity } => super::Light::Point {
-                            position: transform.transform_point3(position),
-                            intensity,
-                        },
-                        super::Light::Spot {
-                            position,
-                            direction,
-                            intensity,
-                            inner_angle_deg,
-                            outer_angle_deg,
-                        } => super::Light::Spot {
-                            position: transform.transform_point3(position),
-                            direction:
-                                transform.transform_vector3(direction).normalize_or(direction),
-                            intensity,
-                            inner_angle_deg,
-                            outer_angle_deg,
-                        },
-                    }));
+                    scene.lights.extend(g.lights.iter().map(|l| l.transformed(transform)));
                     scene.add(
                         g.meshes,
                         g.materials,

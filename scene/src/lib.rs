@@ -277,10 +277,42 @@ pub enum Light {
     },
 }
 
+impl Light {
+    /// The light moved by `m` (an object's placement in a scene): positions as points,
+    /// directions as vectors (renormalized); intensities and angles unchanged.
+    pub fn transformed(&self, m: Mat4) -> Light {
+        let direction = |d: Vec3| m.transform_vector3(d).normalize_or(d);
+        match *self {
+            Light::Sun { direction: d, irradiance, angular_diameter_deg } => {
+                Light::Sun { direction: direction(d), irradiance, angular_diameter_deg }
+            }
+            Light::Point { position, intensity } => {
+                Light::Point { position: m.transform_point3(position), intensity }
+            }
+            Light::Spot { position, direction: d, intensity, inner_angle_deg, outer_angle_deg } => {
+                Light::Spot {
+                    position: m.transform_point3(position),
+                    direction: direction(d),
+                    intensity,
+                    inner_angle_deg,
+                    outer_angle_deg,
+                }
+            }
+        }
+    }
+}
+
 /// The sun's angular diameter when a scene does not give one (the sun seen from the earth).
 pub const DEFAULT_SUN_DIAMETER_DEG: f32 = 0.53;
 
 impl Scene {
+    /// Everything a front end should say when it loads this scene, one line each: the
+    /// [`Scene::notes`] as `note: …`, the [`Scene::warnings`] as `warning: …`.
+    pub fn notices(&self) -> Vec<String> {
+        let notes = self.notes.iter().map(|n| format!("note: {n}"));
+        notes.chain(self.warnings().into_iter().map(|w| format!("warning: {w}"))).collect()
+    }
+
     /// What a user should hear before rendering this scene: that nothing lights it.
     pub fn warnings(&self) -> Vec<String> {
         if self.has_light() {

@@ -27,3 +27,25 @@ fn colours_on_a_mesh_object_override_its_materials() {
     assert_eq!(plain.emission, Vec3::ZERO);
     assert!(scene.has_light(), "the emission makes it a light");
 }
+
+/// A glTF's lights placed by its object: positions move as points, directions turn as vectors.
+#[test]
+fn lights_move_with_their_object() {
+    use glam::Mat4;
+    use shadel_scene::Light;
+    let m = Mat4::from_translation(Vec3::new(1.0, 2.0, 3.0))
+        * Mat4::from_rotation_z(std::f32::consts::FRAC_PI_2)
+        * Mat4::from_scale(Vec3::splat(2.0));
+    let spot = Light::Spot {
+        position: Vec3::X,
+        direction: Vec3::X,
+        intensity: Vec3::ONE,
+        inner_angle_deg: 10.0,
+        outer_angle_deg: 20.0,
+    };
+    let Light::Spot { position, direction, inner_angle_deg, .. } = spot.transformed(m) else {
+        unreachable!()
+    };
+    assert!((position - Vec3::new(1.0, 4.0, 3.0)).length() < 1e-5, "{position}");
+    assert!((direction - Vec3::Y).length() < 1e-5 && inner_angle_deg == 10.0, "{direction}");
+}

@@ -372,11 +372,8 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// before rendering it (that nothing lights it).
 pub fn load_scene(path: &Path) -> Result<Scene> {
     let scene = Scene::load(path)?;
-    for note in &scene.notes {
-        errln!("shadel: note: {note}");
-    }
-    for warning in scene.warnings() {
-        errln!("shadel: warning: {warning}");
+    for notice in scene.notices() {
+        errln!("shadel: {notice}");
     }
     Ok(scene)
 }

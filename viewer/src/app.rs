@@ -132,11 +132,8 @@ pub fn run(options: ViewOptions) -> Result<(), ViewError> {
         return Err(ViewError::NoDisplay("DISPLAY is not set (run from a desktop session, or headless under `xvfb-run -a shadel view …`)".into()));
     }
     let scene = Scene::load(&options.scene)?;
-    for note in &scene.notes {
-        eprintln!("shadel: note: {note}");
-    }
-    for warning in scene.warnings() {
-        eprintln!("shadel: warning: {warning}");
+    for notice in scene.notices() {
+        eprintln!("shadel: {notice}");
     }
     if let Some((frame, a)) =
         options.script.iter().find(|(f, _)| options.frames.is_some_and(|n| *f >= n))
