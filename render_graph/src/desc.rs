@@ -162,6 +162,16 @@ pub enum Dispatch {
     DrawIndirect { buffer: ResourceId, offset: u64, extent: [u32; 2] },
 }
 
+/// The workgroups of size `local` that cover `threads` invocations along each axis (what
+/// [`Dispatch::Threads`] dispatches).
+///
+/// ```
+/// assert_eq!(shadel_rg::desc::workgroups([65, 8, 1], [8, 8, 1]), [9, 1, 1]);
+/// ```
+pub fn workgroups(threads: [u32; 3], local: [u32; 3]) -> [u32; 3] {
+    [0, 1, 2].map(|i| threads[i].div_ceil(local[i].max(1)))
+}
+
 impl Dispatch {
     /// The buffer it reads its arguments from, if indirect.
     pub fn indirect_buffer(&self) -> Option<ResourceId> {

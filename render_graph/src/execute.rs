@@ -1008,8 +1008,8 @@ impl Executor {
                 match node.dispatch {
                     Dispatch::Fixed([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
                     Dispatch::Threads(threads) => {
-                        let local = self.pipelines[pos].local_size;
-                        let [x, y, z] = [0, 1, 2].map(|i| threads[i].div_ceil(local[i].max(1)));
+                        let [x, y, z] =
+                            crate::desc::workgroups(threads, self.pipelines[pos].local_size);
                         d.cmd_dispatch(cmd, x, y, z)
                     }
                     Dispatch::FromExtent { resource, local, element_bytes } => {
@@ -1019,12 +1019,8 @@ impl Executor {
                                 ((b.size / element_bytes.max(1) as u64) as u32, 1)
                             }
                         };
-                        d.cmd_dispatch(
-                            cmd,
-                            w.div_ceil(local[0].max(1)),
-                            h.div_ceil(local[1].max(1)),
-                            1,
-                        )
+                        let [x, y, z] = crate::desc::workgroups([w, h, 1], [local[0], local[1], 1]);
+                        d.cmd_dispatch(cmd, x, y, z)
                     }
                     Dispatch::Indirect { buffer, offset } => d.cmd_dispatch_indirect(
                         cmd,

@@ -115,7 +115,7 @@ impl ComputePipeline {
 
     /// The workgroups that cover `threads` invocations at the shader's own `local_size`.
     pub fn workgroups(&self, threads: [u32; 3]) -> [u32; 3] {
-        [0, 1, 2].map(|i| threads[i].div_ceil(self.local_size[i].max(1)))
+        shadel_rg::desc::workgroups(threads, self.local_size)
     }
 
     pub fn name(&self) -> &str {
