@@ -71,10 +71,10 @@ void main() {
     Reservoir res = reservoir_empty();
     uint bounces = frame_bounces();
     if (tp.valid) {
-        vec3 p = tp.position, n = tp.normal;
+        vec3 p = tp.position, n = tp.normal, ng = tp.geometric;
         uvec2 t = tp.virtual_texel;
         uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
-        if (seen) e_sum = direct_irradiance(p, n, seed);
+        if (seen) e_sum = direct_irradiance(p, ng, n, seed);
         COUNT_STAT(STAT_SHADED_TEXELS, 1u);
 
 #ifndef SHADE_DIRECT_ONLY
@@ -82,7 +82,7 @@ void main() {
             res.receiver_normal = n;
             float w_sum = 0.0;
             uint levels = g_obj.levels;
-            restir_initial(res, w_sum, p, n, bounces, seed);
+            restir_initial(res, w_sum, p, ng, n, bounces, seed);
             // Temporal: this virtual texel last frame.
             Reservoir prev;
             bool have = previous_reservoir(t, prev) && dot(prev.receiver_normal, n) > 0.9;

@@ -46,7 +46,7 @@ void main() {
     bool hit = primary_hit(pixel, o, dir, inst, tri, bary, t, corner);
     GPixel g;
     g.position_depth = vec4(0.0, 0.0, 0.0, -1.0);
-    g.normal_shaded = vec4(0.0, 1.0, 0.0, 0.0);
+    g.normals_shaded = uvec4(0u);
     g.albedo_instance = vec4(0.0, 0.0, 0.0, uintBitsToFloat(NO_HIT));
     // A pixel that sees no surface sees the sky (the resolve adds emission only).
     g.emission_tri = vec4(sky_radiance(pc.light_count), uintBitsToFloat(NO_HIT));
@@ -57,9 +57,9 @@ void main() {
         SurfaceHit s = surface_at(tri, bary, dir);
         vec3 p = o + dir * t;
         bool reflects = s.front || s.two_sided;
-        vec3 n = s.front ? s.n : -s.n;
+        vec3 n = s.front ? s.ns : -s.ns;
         g.position_depth = vec4(p, t);
-        g.normal_shaded = vec4(n, reflects ? 1.0 : 0.0);
+        g.normals_shaded = uvec4(oct_encode(n), oct_encode(s.front ? s.n : -s.n), reflects ? 1u : 0u, 0u);
         g.albedo_instance = vec4(s.albedo, uintBitsToFloat(inst));
         g.emission_tri = vec4(reflects ? s.emission : vec3(0.0), uintBitsToFloat(tri));
         // The same object-space point last frame.

@@ -38,15 +38,15 @@ void main() {
     vec3 e_sum = vec3(0.0);
     Reservoir res = reservoir_empty();
     if (gpixel_shaded(g)) {
-        vec3 p = g.position_depth.xyz, n = g.normal_shaded.xyz;
+        vec3 p = g.position_depth.xyz, n = gpixel_normal(g), ng = gpixel_geometric(g);
         uint seed = rng_seed(index, pc.frame, 0x55eedu);
-        e_sum = direct_irradiance(p, n, seed);
+        e_sum = direct_irradiance(p, ng, n, seed);
 #ifndef SHADE_DIRECT_ONLY
         uint bounces = frame_bounces();
         if (bounces > 0u) {
             res.receiver_normal = n;
             float w_sum = 0.0;
-            restir_initial(res, w_sum, p, n, bounces, seed);
+            restir_initial(res, w_sum, p, ng, n, bounces, seed);
             if (disoccluded[index] == 0u) {
                 // The history pixel the motion vector points at (validated by the G-buffer pass).
                 uvec2 q = uvec2(vec2(pixel) + 0.5 - motion[index]);

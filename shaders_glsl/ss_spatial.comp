@@ -26,7 +26,7 @@ void main() {
     uint index = pixel.y * pc.cam.size.x + pixel.x;
     GPixel g = gbuffer[index];
     if (!gpixel_shaded(g)) return;
-    vec3 p = g.position_depth.xyz, n = g.normal_shaded.xyz;
+    vec3 p = g.position_depth.xyz, n = gpixel_normal(g);
     Reservoir own = reservoir_unpack(reservoirs[2u * index], reservoirs[2u * index + 1u]);
     uint seed = rng_seed(index, pc.frame, 0x5a7au);
     uint k_count = min(frame_spatial(), RESTIR_MAX_NEIGHBOURS);
@@ -42,7 +42,7 @@ void main() {
         if (!history_matches(h, g.position_depth.w, n)) continue;
         Reservoir r = reservoir_unpack(reservoirs[2u * qi], reservoirs[2u * qi + 1u]);
         if (r.m <= 0.0) continue;
-        spatial_add(s, p, n, r, h.position_depth.xyz, h.normal_shaded.xyz, seed);
+        spatial_add(s, p, n, r, h.position_depth.xyz, gpixel_normal(h), seed);
     }
     vec3 e_gi = spatial_irradiance(s, p, n, frame_bias_basic(), frame_retrace_chosen());
     if (!all_finite(e_gi)) {

@@ -259,6 +259,8 @@ fn direct_light_from_a_square_matches_lamberts_formula() {
             width: w,
             height: h,
             bounces: 0,
+            // The leaks compared are a few per cent of the slab's radiance: at 4 samples the
+            // texels' noise (seeded by virtual address, so by layout) is of the same size.
             samples: 16,
             ..RenderOptions::for_scene(&scene, method)
         };
@@ -317,7 +319,7 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
             width: w,
             height: h,
             bounces: 0,
-            samples: 4,
+            samples: 16,
             ..RenderOptions::for_scene(&scene, Method::OsHtex)
         };
         options.os_htex.max_anisotropy = aniso;

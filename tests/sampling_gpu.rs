@@ -118,7 +118,9 @@ fn glsl_sampling_matches_rust() {
                 offset_ray(p, nrm, offset_scale).to_array().map(f32::to_bits),
                 "offset at {p}"
             );
-            match lights.nee(p, nrm, u) {
+            // The shader tilts its shading normal off the geometric one the same way.
+            let tilted = (nrm + 0.5 * Vec3::new(nrm.y, nrm.z, nrm.x)).normalize();
+            match lights.nee(p, nrm, tilted, u) {
                 Some(s) => {
                     let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
                     assert!(
@@ -143,7 +145,10 @@ fn glsl_sampling_matches_rust() {
             }
         }
         eprintln!("offset scale {offset_scale}: {oks}/{n} samples contributed; max relative difference {worst:.2e}");
-        assert!(oks > n / 4 && worst <= 1e-5, "{worst}");
+        // The tilted shading normal is normalized on each side (GLSL's inverse square root is
+        // not correctly rounded), and a contribution is proportional to its cosine: near the
+        // horizon the relative difference grows to ~2e-5.
+        assert!(oks > n / 4 && worst <= 5e-5, "{worst}");
     }
     common::finish(ctx);
 }

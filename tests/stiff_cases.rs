@@ -108,6 +108,7 @@ fn sliver_triangles_stay_finite() {
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     });
     scene.instances.push(Instance {
         mesh: scene.meshes.len() as u32 - 1,

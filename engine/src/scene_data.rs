@@ -14,11 +14,12 @@
 //! ```
 
 use ash::vk;
-use glam::Mat4;
+use glam::{Mat4, Vec3};
 
 use crate::accel::{GpuScene, TriangleOrder};
 use crate::gpu::{BindGroup, Binding, Buffer, GpuContext, GpuError};
 use crate::os_uv::UvLayout;
+use crate::shading::octahedral::oct_encode;
 use crate::shading::LightList;
 use shadel_htex::virtual_texture::{htex_rects, shadel_owners, VtGeometry};
 use shadel_htex::{BakedLayout, NONE};
@@ -46,6 +47,10 @@ pub struct GpuObjectInfo {
     /// [`winding`] of `to_world`.
     pub winding: f32,
     pub level_origin: [[u32; 2]; 8],
+    /// 1 where the render mesh has vertex normals (`RenderNormals`, and for Htex `HeNormals`):
+    /// the shaders interpolate them; 0: the faces' own normals.
+    pub normals: u32,
+    pub pad: [u32; 3],
 }
 
 impl GpuObjectInfo {
@@ -89,7 +94,8 @@ pub struct GpuTexture {
 // The std430 layouts the shaders declare (objects.glsl): a change on either side must show here.
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(size_of::<GpuObjectInfo>() == 240);
+    assert!(size_of::<GpuObjectInfo>() == 256);
+    assert!(offset_of!(GpuObjectInfo, normals) == 240);
     assert!(offset_of!(GpuObjectInfo, he_offset) == 128);
     assert!(offset_of!(GpuObjectInfo, tri_offset) == 148);
     assert!(offset_of!(GpuObjectInfo, level_origin) == 176);
@@ -99,7 +105,7 @@ const _: () = {
 };
 
 /// Set 1's bindings, in binding order, by the block names `objects.glsl` gives them.
-pub const SCENE_BINDINGS: [&str; 15] = [
+pub const SCENE_BINDINGS: [&str; 16] = [
     "tlas",
     "TrianglePerm",
     "Instances",
@@ -115,6 +121,7 @@ pub const SCENE_BINDINGS: [&str; 15] = [
     "PrevTransforms",
     "TriLight",
     "RasterCull",
+    "RenderNormals",
 ];
 const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
 const LIGHTS: usize = 5;
@@ -143,7 +150,7 @@ pub const UV_TABLE_CHUNK: usize = 1 << 25;
 pub const UV_TABLE_CHUNKS: usize = 4;
 
 /// Set 2's bindings (Htex methods only), in binding order, by block name.
-pub const HTEX_BINDINGS: [&str; 10] = [
+pub const HTEX_BINDINGS: [&str; 11] = [
     "HeVert",
     "HeTwin",
     "HeEdge",
@@ -154,6 +161,7 @@ pub const HTEX_BINDINGS: [&str; 10] = [
     "FaceFlip",
     "ShadelOwner",
     "EdgeCos",
+    "HeNormals",
 ];
 
 /// The matrix that takes an object-space winding normal to world space: the inverse transpose.
@@ -181,6 +189,49 @@ pub fn edge_words(mesh: &shadel_htex::HalfedgeMesh) -> Option<Vec<u32>> {
             .collect(),
     )
 }
+
+/// The shading normal of every halfedge's corner (its face at its origin vertex), from the
+/// render mesh the Htex mesh was built from: `face_source` names each face's render triangle
+/// and `source_corner` which halfedge starts at each of its corners.
+pub fn corner_normals(m: &shadel_htex::HalfedgeMesh, render: &shadel_scene::Mesh) -> Vec<Vec3> {
+    let mut out = vec![Vec3::Y; m.halfedge_count()];
+    for (f, &src) in m.face_source.iter().enumerate() {
+        let (tri, slots) = (render.triangles[src as usize], m.source_corner[src as usize]);
+        for k in 0..3 {
+            out[3 * f + slots[k] as usize] = render.normals[tri[k] as usize];
+        }
+    }
+    out
+}
+
+/// The Htex crease table of a mesh with shading normals (`EdgeCos`, read as
+/// `shadel_htex::texture::edge_cos`): an edge whose two faces share their normals at both ends
+/// is smooth whatever its dihedral angle (1), an edge with split normals is a crease at any
+/// crease angle (−∞); a boundary is no crease.
+pub fn normal_crease_table(m: &shadel_htex::HalfedgeMesh, corners: &[Vec3]) -> Vec<f32> {
+    let same = |a: Vec3, b: Vec3| a.dot(b) >= SAME_NORMAL_COS;
+    m.edge_halfedge
+        .iter()
+        .map(|&h| match m.twin(h) {
+            NONE => 1.0,
+            t => {
+                let (hn, tn) = (m.next(h), m.next(t));
+                // h runs a → b, its twin b → a.
+                if same(corners[h as usize], corners[tn as usize])
+                    && same(corners[hn as usize], corners[t as usize])
+                {
+                    1.0
+                } else {
+                    f32::NEG_INFINITY
+                }
+            }
+        })
+        .collect()
+}
+
+/// Corner normals closer than this cosine are one normal (a file's normals of one vertex
+/// written with rounding; 0.26°).
+const SAME_NORMAL_COS: f32 = 0.99999;
 
 /// Whether a corner map is an odd permutation (the face runs against its source triangle).
 fn is_odd(c: [u8; 3]) -> bool {
@@ -303,6 +354,8 @@ impl SceneData {
         let (mut vert, mut twin, mut edge, mut owner, mut hpos) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::<[f32; 4]>::new());
         let mut edge_cos: Vec<f32> = Vec::new();
+        let mut he_normal: Vec<u32> = Vec::new();
+        let mut rnormal: Vec<u32> = Vec::new();
         let (mut source_face, mut source_corner, mut face_flip) =
             (Vec::new(), Vec::new(), Vec::new());
         let (mut rindex, mut rpos, mut tri_material) =
@@ -312,6 +365,7 @@ impl SceneData {
         for (o, (inst, t)) in scene.instances.iter().zip(transforms).enumerate() {
             let render = &scene.meshes[inst.mesh as usize];
             let mut info = GpuObjectInfo {
+                normals: u32::from(!render.normals.is_empty()),
                 to_world: t.to_cols_array_2d(),
                 normal_to_world: normal_matrix(t),
                 winding: winding(t),
@@ -343,7 +397,14 @@ impl SceneData {
                 })?;
                 edge.extend(words);
                 owner.extend_from_slice(&m.edge_halfedge);
-                edge_cos.extend(shadel_htex::texture::edge_cos_table(m));
+                if render.normals.is_empty() {
+                    edge_cos.extend(shadel_htex::texture::edge_cos_table(m));
+                    he_normal.extend(std::iter::repeat_n(0, m.halfedge_count()));
+                } else {
+                    let corners = corner_normals(m, render);
+                    edge_cos.extend(normal_crease_table(m, &corners));
+                    he_normal.extend(corners.iter().map(|&n| oct_encode(n)));
+                }
                 hpos.extend(m.positions.iter().map(|p| p.extend(0.0).to_array()));
                 source_face.extend_from_slice(&m.source_face);
                 source_corner.extend(
@@ -363,6 +424,11 @@ impl SceneData {
             objects.push(info);
             rindex.extend(render.triangles.iter().flatten());
             rpos.extend(render.positions.iter().map(|p| p.extend(0.0).to_array()));
+            if render.normals.is_empty() {
+                rnormal.extend(std::iter::repeat_n(0, render.positions.len()));
+            } else {
+                rnormal.extend(render.normals.iter().map(|&n| oct_encode(n)));
+            }
             if render.uvs.len() == render.positions.len() {
                 ruv.extend(render.uvs.iter().map(|t| t.to_array()));
             } else {
@@ -417,6 +483,7 @@ impl SceneData {
             )?,
             upload(ctx, "tri_light", bytemuck::cast_slice(&lights.triangle_light))?,
             upload(ctx, "raster_cull", bytemuck::cast_slice(&vec![0u32; scene.instances.len()]))?,
+            upload(ctx, "render_normals", bytemuck::cast_slice(&rnormal))?,
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
         let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?
@@ -437,6 +504,7 @@ impl SceneData {
                     upload(ctx, "face_flip", bytemuck::cast_slice(&face_flip))?,
                     upload(ctx, "shadel_owner", bytemuck::cast_slice(&owners))?,
                     upload(ctx, "edge_cos", bytemuck::cast_slice(&edge_cos))?,
+                    upload(ctx, "he_normals", bytemuck::cast_slice(&he_normal))?,
                 ];
                 debug_assert_eq!(buffers.len(), HTEX_BINDINGS.len());
                 let bindings: Vec<Binding> = buffers.iter().map(Binding::Storage).collect();
@@ -636,4 +704,34 @@ fn bindings_of<'a>(gpu_scene: &'a GpuScene, buffers: &'a [Buffer]) -> Vec<Bindin
     ];
     b.extend(buffers.iter().map(Binding::Storage));
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shadel_htex::{HalfedgeMesh, MeshOptions};
+    use shadel_scene::{generate, normals};
+
+    /// A cube smoothed below 90° keeps its face normals: every Htex corner carries its own
+    /// face's normal, its 12 edges are creases and its 6 diagonals are not.
+    #[test]
+    fn corner_normals_follow_the_render_mesh() {
+        let cube = normals::smooth(&generate::cuboid("c", -Vec3::ONE, Vec3::ONE), 60.0);
+        let (m, _) = HalfedgeMesh::build(
+            &cube.positions,
+            &cube.triangles.iter().map(|t| t.to_vec()).collect::<Vec<_>>(),
+            &MeshOptions::default(),
+        );
+        let corners = corner_normals(&m, &cube);
+        for f in 0..m.face_count() {
+            let src = m.face_source[f] as usize;
+            let face = cube.face_normal(src);
+            for k in 0..3 {
+                assert!((corners[3 * f + k] - face).length() < 1e-6, "face {f}: {corners:?}");
+            }
+        }
+        let table = normal_crease_table(&m, &corners);
+        assert_eq!(table.iter().filter(|c| c.is_infinite()).count(), 12);
+        assert_eq!(table.iter().filter(|&&c| c == 1.0).count(), 6);
+    }
 }

@@ -45,8 +45,11 @@ pub const NORMAL_THRESHOLD: f32 = 0.6;
 pub struct GPixel {
     /// World position; w: distance along the primary ray (−1: miss).
     pub position_depth: [f32; 4],
-    /// Unit normal facing the camera; w: 1 where the surface reflects (front or two-sided).
-    pub normal_shaded: [f32; 4],
+    /// Shading (x) and geometric (y) normal facing the camera, octahedral ([`oct_encode`]); z: 1
+    /// where the surface reflects (front or two-sided).
+    ///
+    /// [`oct_encode`]: crate::shading::octahedral::oct_encode
+    pub normals_shaded: [u32; 4],
     /// Albedo; w: the instance id's bits.
     pub albedo_instance: [f32; 4],
     /// Radiance emitted towards the camera; w: the triangle id's bits.
@@ -60,7 +63,7 @@ impl GPixel {
         self.position_depth[3] >= 0.0
     }
     pub fn shaded(&self) -> bool {
-        self.covered() && self.normal_shaded[3] > 0.5
+        self.covered() && self.normals_shaded[2] != 0
     }
     pub fn instance(&self) -> u32 {
         self.albedo_instance[3].to_bits()
@@ -71,8 +74,9 @@ impl GPixel {
     fn position(&self) -> Vec3 {
         Vec3::from_slice(&self.position_depth[..3])
     }
-    fn normal(&self) -> Vec3 {
-        Vec3::from_slice(&self.normal_shaded[..3])
+    /// The shading normal.
+    pub fn normal(&self) -> Vec3 {
+        crate::shading::octahedral::oct_decode(self.normals_shaded[0])
     }
 }
 

@@ -21,7 +21,7 @@ pub mod chart;
 pub mod layout_file;
 pub mod mesh;
 pub mod texture;
-pub mod union_find;
+pub use shadel_scene::union_find;
 pub mod verify;
 pub mod virtual_texture;
 pub mod walk;

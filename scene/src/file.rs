@@ -177,6 +177,9 @@ struct ObjectFile {
     /// Htex texels per world unit along a level-0 quad for this object (default: the bake's
     /// per-object rule).
     texel_density: Option<f32>,
+    /// Degrees up to which this object's meshes without normals are smoothed (0: flat; default:
+    /// the loader's, [`crate::normals::DEFAULT_SMOOTH_ANGLE`]).
+    smooth_angle: Option<f32>,
 }
 
 #[derive(Deserialize)]
@@ -197,7 +200,7 @@ fn one() -> f32 {
     1.0
 }
 
-pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+pub(super) fn load_scene(path: &Path, options: &super::LoadOptions) -> Result<Scene, SceneError> {
     let text = std::fs::read_to_string(path)
         .map_err(|source| SceneError::Io { path: path.into(), source })?;
     let file: SceneFile = toml::from_str(&text)
@@ -360,7 +363,8 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         if !transform.is_finite() || o.scale == 0.0 {
             return Err(invalid(element, "transform is not finite or has zero scale".into()));
         }
-        let (first_instance, first_material) = (scene.instances.len(), scene.materials.len());
+        let (first_instance, first_material, first_mesh) =
+            (scene.instances.len(), scene.materials.len(), scene.meshes.len());
         let override_material = || Material {
             name: format!("{element} material"),
             base_color: o.base_color.map(Vec3::from).unwrap_or(Vec3::splat(0.8)),
@@ -401,6 +405,16 @@ pub(super) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                 }
             }
             _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
+        }
+        let angle = o.smooth_angle.unwrap_or(options.smooth_angle);
+        if !(0.0..=180.0).contains(&angle) {
+            return Err(invalid(
+                format!("{element}.smooth_angle"),
+                format!("{angle} must be within 0..=180 degrees"),
+            ));
+        }
+        for m in &mut scene.meshes[first_mesh..] {
+            *m = crate::normals::smooth(m, angle);
         }
         // On a mesh, `base_color` and `emission` override what its own materials say (factor and
         // texture), for this object only.

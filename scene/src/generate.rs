@@ -123,6 +123,7 @@ pub fn sphere(name: &str, rings: u32, segments: u32, radius: impl Fn(Vec3) -> f3
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 
@@ -161,6 +162,7 @@ pub fn plane(resolution: u32) -> Mesh {
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 
@@ -190,6 +192,7 @@ pub fn torus(rings: u32, segments: u32, minor: f32) -> Mesh {
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 
@@ -215,6 +218,7 @@ pub fn cuboid(name: &str, lo: Vec3, hi: Vec3) -> Mesh {
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 
@@ -245,6 +249,7 @@ pub fn cylinder(name: &str, segments: u32, radius: f32, height: f32, open_top: b
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 
@@ -270,6 +275,7 @@ pub fn prism(name: &str, footprint: [[f32; 2]; 4], height: f32) -> Mesh {
         positions,
         triangles,
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 
@@ -280,6 +286,7 @@ fn quad_mesh(name: &str, corners: [[f32; 3]; 4]) -> Mesh {
         triangles: vec![[0, 1, 2], [0, 2, 3]],
         material: vec![0; 2],
         uvs: Vec::new(),
+        normals: Vec::new(),
     }
 }
 

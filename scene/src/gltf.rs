@@ -221,6 +221,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 Some(("POSITION", position_accessor)),
                 prim.indices().map(|a| ("indices", a)),
                 prim.get(&gltf::Semantic::TexCoords(0)).map(|a| ("TEXCOORD_0", a)),
+                prim.get(&gltf::Semantic::Normals).map(|a| ("NORMAL", a)),
             ];
             for (what, accessor) in used.into_iter().flatten() {
                 check_accessor(what, &accessor, &buffers).map_err(|m| SceneError::Invalid {
@@ -253,19 +254,29 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 .read_tex_coords(0)
                 .map(|t| t.into_f32().map(Vec2::from).collect())
                 .unwrap_or_default();
+            let normals: Vec<Vec3> =
+                reader.read_normals().map(|n| n.map(Vec3::from).collect()).unwrap_or_default();
             let triangles: Vec<[u32; 3]> =
                 indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
             let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
-            let m = Mesh {
+            let mut m = Mesh {
                 name: mesh
                     .name()
                     .map(str::to_string)
                     .unwrap_or_else(|| format!("mesh {}", mesh.index())),
                 material: vec![material; triangles.len()],
                 uvs: if uvs.len() == positions.len() { uvs } else { Vec::new() },
+                normals: if normals.len() == positions.len() { normals } else { Vec::new() },
                 positions,
                 triangles,
             };
+            let repaired = crate::normals::repair(&mut m);
+            if repaired > 0 {
+                log::warn!(
+                    "{}: {element}: {repaired} NORMAL values of zero length or not finite replaced by their faces' normal",
+                    path.display()
+                );
+            }
             m.validate(path).map_err(|e| match e {
                 SceneError::Invalid { path, message, element: inner } => {
                     SceneError::Invalid { path, element: format!("{element}: {inner}"), message }

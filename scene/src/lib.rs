@@ -10,6 +10,8 @@
 
 pub mod atomic_file;
 pub mod hashing;
+pub mod normals;
+pub mod union_find;
 
 mod camera;
 mod file;
@@ -133,6 +135,9 @@ pub struct Mesh {
     pub material: Vec<u32>,
     /// Texture coordinates per vertex (empty when the mesh has none).
     pub uvs: Vec<glam::Vec2>,
+    /// Unit shading normals per vertex (empty: shaded with its faces' normals). Loaders keep a
+    /// file's normals; [`normals::smooth`] makes them by a smoothing angle.
+    pub normals: Vec<Vec3>,
 }
 
 /// The largest coordinate magnitude, in object and in world space: cross products and squared
@@ -197,7 +202,39 @@ impl Mesh {
                 "is not finite".into(),
             ));
         }
+        if !self.normals.is_empty() && self.normals.len() != self.positions.len() {
+            return Err(invalid(
+                format!("mesh `{}`", self.name),
+                "normals do not match vertex count".into(),
+            ));
+        }
+        // Loaders normalize what they read and repair zero normals (`normals::repair`): what
+        // is left here is a mesh built in code.
+        if let Some((i, n)) = self
+            .normals
+            .iter()
+            .enumerate()
+            .find(|(_, n)| !n.is_finite() || (n.length_squared() - 1.0).abs() > 1e-3)
+        {
+            return Err(invalid(
+                format!("mesh `{}` normal {i}", self.name),
+                format!("{n} is not a finite unit vector"),
+            ));
+        }
         Ok(())
+    }
+
+    /// The unit shading normal of triangle `t` at barycentrics (1 − b1 − b2, b1, b2): its
+    /// vertices' normals interpolated, in object space. `None` where the mesh has no normals
+    /// or they cancel. Twin of `shading_normal` in `objects.glsl`.
+    pub fn normal_at(&self, t: usize, b1: f32, b2: f32) -> Option<Vec3> {
+        if self.normals.is_empty() {
+            return None;
+        }
+        let [a, b, c] = self.triangles[t].map(|i| self.normals[i as usize]);
+        let n = a * (1.0 - b1 - b2) + b * b1 + c * b2;
+        let n = n.normalize_or_zero();
+        (n != Vec3::ZERO).then_some(n)
     }
 
     /// The geometric (counter-clockwise) unit normal of triangle `t`, or zero when degenerate.
@@ -210,6 +247,20 @@ impl Mesh {
     pub fn centroid(&self, t: usize) -> Vec3 {
         let [a, b, c] = self.triangles[t].map(|i| self.positions[i as usize]);
         (a + b + c) / 3.0
+    }
+}
+
+/// How [`Scene::load_with`] completes what the files leave out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadOptions {
+    /// Meshes without normals are smoothed up to this many degrees ([`normals::smooth`]; 0:
+    /// flat); a scene file's `smooth_angle` on an object overrides it.
+    pub smooth_angle: f32,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions { smooth_angle: normals::DEFAULT_SMOOTH_ANGLE }
     }
 }
 
@@ -443,8 +494,20 @@ impl Scene {
     /// (.gltf, .glb) with its nodes, or OBJ (.obj) with every group an object at the identity
     /// transform (camera framing the bounds). Every material passes [`Material::validate`].
     pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
+        Self::load_with(path, &LoadOptions::default())
+    }
+
+    /// [`Scene::load`] with `options` (the CLI's `--smooth-angle`).
+    pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Scene, SceneError> {
         let path = path.as_ref();
-        let mut scene = Self::load_unchecked(path)?;
+        if !(0.0..=180.0).contains(&options.smooth_angle) {
+            return Err(SceneError::Invalid {
+                path: path.into(),
+                element: "smooth angle".into(),
+                message: format!("{} must be within 0..=180 degrees", options.smooth_angle),
+            });
+        }
+        let mut scene = Self::load_unchecked(path, options)?;
         for m in &mut scene.materials {
             m.validate(path)?;
         }
@@ -532,7 +595,10 @@ impl Scene {
         Ok(())
     }
 
-    fn load_unchecked(path: &Path) -> Result<Scene, SceneError> {
+    fn load_unchecked(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+        let smoothed = |meshes: Vec<Mesh>| -> Vec<Mesh> {
+            meshes.iter().map(|m| normals::smooth(m, options.smooth_angle)).collect()
+        };
         match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
             Some("gltf") | Some("glb") => {
                 let g = load_gltf(path)?;
@@ -549,7 +615,7 @@ impl Scene {
                         .file_stem()
                         .map(|s| s.to_string_lossy().into_owned())
                         .unwrap_or_default(),
-                    meshes: g.meshes,
+                    meshes: smoothed(g.meshes),
                     materials: g.materials,
                     textures: g.textures,
                     instances: g.instances,
@@ -570,6 +636,7 @@ impl Scene {
             }
             Some("obj") => {
                 let (meshes, materials, textures) = load_obj(path)?;
+                let meshes = smoothed(meshes);
                 let instances = (0..meshes.len() as u32)
                     .map(|mesh| Instance { mesh, transform: Mat4::IDENTITY, texel_density: None })
                     .collect();
@@ -580,7 +647,7 @@ impl Scene {
                 scene.camera = scene.framing_camera();
                 Ok(scene)
             }
-            _ => file::load_scene(path),
+            _ => file::load_scene(path, options),
         }
     }
 

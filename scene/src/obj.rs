@@ -145,7 +145,9 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
 
     let positions: Vec<&[Vec3]> = chunks.iter().map(|c| c.positions.as_slice()).collect();
     let texcoords: Vec<&[Vec2]> = chunks.iter().map(|c| c.texcoords.as_slice()).collect();
+    let normals: Vec<&[Vec3]> = chunks.iter().map(|c| c.normals.as_slice()).collect();
     let (positions, texcoords) = (Concat::new(&positions), Concat::new(&texcoords));
+    let normals = Concat::new(&normals);
     let meshes: Vec<Mesh> = models
         .par_iter()
         .map(|model| {
@@ -154,7 +156,15 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
                 .map(|id| id as u32)
                 .filter(|&id| id < default_material)
                 .unwrap_or(default_material);
-            let mesh = model.mesh(&chunks, &positions, &texcoords, material);
+            let mut mesh = model.mesh(&chunks, &positions, &texcoords, &normals, material);
+            let repaired = crate::normals::repair(&mut mesh);
+            if repaired > 0 {
+                log::warn!(
+                    "{}: mesh `{}`: {repaired} normals (`vn`) of zero length or not finite replaced by their faces' normal",
+                    path.display(),
+                    mesh.name
+                );
+            }
             mesh.validate(path)?;
             Ok(mesh)
         })
@@ -216,6 +226,7 @@ impl Model {
         chunks: &[Chunk],
         positions: &Concat<Vec3>,
         texcoords: &Concat<Vec2>,
+        normals: &Concat<Vec3>,
         material: u32,
     ) -> Mesh {
         let corners_total: usize =
@@ -268,8 +279,15 @@ impl Model {
         } else {
             Vec::new()
         };
+        // Normals likewise only when every corner names one (else the smoothing angle decides).
+        let normals: Vec<Vec3> = if vertices.iter().all(|v| v[2] != ABSENT) {
+            vertices.iter().map(|v| normals.get(v[2])).collect()
+        } else {
+            Vec::new()
+        };
         Mesh {
             name: self.name.clone(),
+            normals,
             material: vec![material; triangles.len()],
             positions: mesh_positions,
             triangles,
@@ -317,6 +335,7 @@ enum Event<'a> {
 struct Chunk<'a> {
     positions: Vec<Vec3>,
     texcoords: Vec<Vec2>,
+    normals: Vec<Vec3>,
     /// (v, vt, vn) of every face corner, in order.
     corners: Vec<[u32; 3]>,
     /// End of each face's corners in `corners`.
@@ -417,11 +436,11 @@ fn parse_chunk(text: &str, start: Counts, own: Counts) -> Result<Chunk<'_>, (usi
     let mut chunk = Chunk {
         positions: Vec::with_capacity(own.v),
         texcoords: Vec::with_capacity(own.vt),
+        normals: Vec::with_capacity(own.vn),
         corners: Vec::with_capacity(3 * own.f),
         face_ends: Vec::with_capacity(own.f),
         ..Default::default()
     };
-    let mut normals = 0usize;
     for (n, line) in text.lines().enumerate() {
         let number = start.lines + n + 1;
         let fail = |what: String| Err((number, what));
@@ -474,10 +493,14 @@ fn parse_chunk(text: &str, start: Counts, own: Counts) -> Result<Chunk<'_>, (usi
                 }
             }
             "vn" => {
-                if words.take(3).filter(|w| w.parse::<f32>().is_ok()).count() != 3 {
-                    return fail(format!("normal `{}` needs three numbers", line.trim()));
+                let mut xyz = [0f32; 3];
+                for c in &mut xyz {
+                    match words.next().map(str::parse::<f32>) {
+                        Some(Ok(x)) => *c = x,
+                        _ => return fail(format!("normal `{}` needs three numbers", line.trim())),
+                    }
                 }
-                normals += 1;
+                chunk.normals.push(Vec3::from_array(xyz));
             }
             "f" => {
                 let first = chunk.corners.len();
@@ -485,7 +508,7 @@ fn parse_chunk(text: &str, start: Counts, own: Counts) -> Result<Chunk<'_>, (usi
                 let defined = [
                     start.v + chunk.positions.len(),
                     start.vt + chunk.texcoords.len(),
-                    start.vn + normals,
+                    start.vn + chunk.normals.len(),
                 ];
                 for corner in words {
                     let mut c = [ABSENT; 3];

@@ -3,16 +3,19 @@
 #ifndef SHADEL_GBUFFER_GLSL
 #define SHADEL_GBUFFER_GLSL
 #include "camera.glsl"
+#include "octahedral.glsl"
 
 struct GPixel {
     vec4 position_depth;  // world position; w: distance along the primary ray (−1: miss)
-    vec4 normal_shaded;   // unit normal facing the camera; w: 1 where the surface reflects (front or two-sided)
+    uvec4 normals_shaded; // x: shading, y: geometric normal facing the camera (octahedral); z: 1 where the surface reflects (front or two-sided)
     vec4 albedo_instance; // albedo; w: instance id (bits)
     vec4 emission_tri;    // radiance emitted towards the camera; w: triangle id (bits)
 };
 
 bool gpixel_covered(GPixel g) { return g.position_depth.w >= 0.0; }
-bool gpixel_shaded(GPixel g) { return g.position_depth.w >= 0.0 && g.normal_shaded.w > 0.5; }
+bool gpixel_shaded(GPixel g) { return g.position_depth.w >= 0.0 && g.normals_shaded.z != 0u; }
+vec3 gpixel_normal(GPixel g) { return oct_decode(g.normals_shaded.x); }
+vec3 gpixel_geometric(GPixel g) { return oct_decode(g.normals_shaded.y); }
 
 // Continuous pixel coordinates (pixel centres at +0.5) where camera `cam` sees world point x;
 // false behind the camera or outside the image.
@@ -32,7 +35,7 @@ const float REPROJECT_NORMAL = 0.6;
 
 bool history_matches(GPixel prev, float expected_depth, vec3 n) {
     return gpixel_shaded(prev) && abs(prev.position_depth.w - expected_depth) <= REPROJECT_DEPTH * expected_depth
-        && dot(prev.normal_shaded.xyz, n) >= REPROJECT_NORMAL;
+        && dot(gpixel_normal(prev), n) >= REPROJECT_NORMAL;
 }
 
 #endif

@@ -5,6 +5,7 @@
 #define SHADEL_OBJECTS_GLSL
 
 #include "scene.glsl"
+#include "octahedral.glsl"
 
 struct ObjectInfo {
     mat4 to_world;
@@ -22,6 +23,8 @@ struct ObjectInfo {
     uint cols;
     float winding;         // −1 under a mirroring transform: world-edge normals point backwards
     uvec2 level_origin[8]; // (x, y) of levels 0..7
+    uint normals;          // 1: the render mesh has vertex normals (RenderNormals, HeNormals)
+    uint pad0, pad1, pad2;
 };
 
 // Mirrors `shadel_engine::shading::lights::GpuLight`.
@@ -62,6 +65,8 @@ layout(set = 1, binding = 12, std430) readonly buffer PrevTransforms { mat4 prev
 layout(set = 1, binding = 13, std430) readonly buffer TriLight { uint tri_light[]; };
 // Per instance, the faces the raster culls this frame (`raster::cull_modes`): RASTER_CULL_*.
 layout(set = 1, binding = 14, std430) readonly buffer RasterCull { uint raster_cull[]; };
+// Per render vertex its shading normal (object space, octahedral; objects with `normals` only).
+layout(set = 1, binding = 15, std430) readonly buffer RenderNormals { uint render_normals[]; };
 const uint RASTER_CULL_NONE = 0u;
 const uint RASTER_CULL_BACK = 1u;
 const uint RASTER_CULL_FRONT = 2u;
@@ -105,6 +110,8 @@ layout(set = 2, binding = 6, std430) readonly buffer SourceCorner { uint source_
 layout(set = 2, binding = 7, std430) readonly buffer FaceFlip { uint face_flip[]; };
 layout(set = 2, binding = 8, std430) readonly buffer ShadelOwner { uint shadel_owner[]; };
 layout(set = 2, binding = 9, std430) readonly buffer EdgeCos { float edge_cos[]; };
+// Per halfedge the shading normal of its face at its origin vertex (object space, octahedral).
+layout(set = 2, binding = 10, std430) readonly buffer HeNormals { uint he_normals[]; };
 
 #endif
 
@@ -135,6 +142,29 @@ void obj_bind(uint inst) {
 #include "htex.glsl"
 #endif
 #include "sampling.glsl"
+
+// A shading normal `n` (object space, not unit) of g_obj in world space, on the side of the
+// geometric normal ng (world, unit): ng itself where n vanishes or points to the other side.
+// Twin: `shadel_engine::shading::world_shading_normal`.
+vec3 obj_world_shading_normal(vec3 n, vec3 ng) {
+    n = mat3(g_obj.normal_to_world) * n;
+    float l = length(n);
+    if (!(l > 0.0) || isinf(l)) return ng;
+    n /= l;
+    return dot(n, ng) > 0.0 ? n : ng;
+}
+
+// The shading normal of render triangle `tri` of g_obj at barycentrics (1 − b1 − b2, b1, b2):
+// its vertices' normals interpolated; ng (world, unit, the front face's) without them.
+// Twin: `shadel_scene::Mesh::normal_at`.
+vec3 obj_shading_normal(uint tri, vec2 bary, vec3 ng) {
+    if (g_obj.normals == 0u) return ng;
+    uint base = 3u * (g_obj.tri_offset + tri);
+    vec3 a = oct_decode(render_normals[g_obj.rvertex_offset + render_indices[base]]);
+    vec3 b = oct_decode(render_normals[g_obj.rvertex_offset + render_indices[base + 1u]]);
+    vec3 c = oct_decode(render_normals[g_obj.rvertex_offset + render_indices[base + 2u]]);
+    return obj_world_shading_normal(a * (1.0 - bary.x - bary.y) + b * bary.x + c * bary.y, ng);
+}
 
 // Virtual texel of the top-left texel of `level` of g_obj.
 uvec2 obj_level_origin(uint level) {
@@ -173,6 +203,18 @@ vec3 obj_face_normal(uint f) {
     if (face_flip[g_obj.face_offset + f] != 0u) n = -n;
     float l = length(n);
     return l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
+}
+
+// The shading normal at chart point (h, uv) of g_obj's Htex mesh: the corner normals
+// interpolated as htex_position interpolates positions (the centroid's the mean of the three);
+// ng (world, unit) without them. Twin: `shadel_engine::shading::htex_shading_normal`.
+vec3 obj_htex_shading_normal(uint h, vec2 uv, vec3 ng) {
+    if (g_obj.normals == 0u) return ng;
+    uint f = 3u * (h / 3u);
+    uint o = g_obj.he_offset;
+    vec3 na = oct_decode(he_normals[o + h]), nb = oct_decode(he_normals[o + htex_next(h)]);
+    vec3 nc = (oct_decode(he_normals[o + f]) + oct_decode(he_normals[o + f + 1u]) + oct_decode(he_normals[o + f + 2u])) / 3.0;
+    return obj_world_shading_normal(nc + uv.x * (na - nc) + uv.y * (nb - nc), ng);
 }
 
 #endif

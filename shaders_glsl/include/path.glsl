@@ -11,16 +11,17 @@ bool occluded(vec3 origin, vec3 dir, float tmax) {
     return rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionNoneEXT;
 }
 
-// Direct irradiance at receiver (p, n) from `pc.samples` next-event samples, unweighted: a ReSTIR
-// receiver's GI sample leaves its first vertex's emission out, so plain NEE counts every emitter
-// once. Shared by os-htex's texels and ss-restir's pixels.
-vec3 direct_irradiance(vec3 p, vec3 n, inout uint seed) {
+// Direct irradiance at receiver p (geometric normal ng, shading normal n) from `pc.samples`
+// next-event samples, unweighted: a ReSTIR receiver's GI sample leaves its first vertex's
+// emission out, so plain NEE counts every emitter once. Shared by os-htex's texels and
+// ss-restir's pixels.
+vec3 direct_irradiance(vec3 p, vec3 ng, vec3 n, inout uint seed) {
     vec3 e_sum = vec3(0.0);
     for (uint k = 0u; k < pc.samples; ++k) {
         vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
         vec3 contribution, origin, dir;
         float tmax, pdf_light;
-        if (nee_sample(pc.light_count, p, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
+        if (nee_sample(pc.light_count, p, ng, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
             e_sum += contribution;
         }
     }
@@ -30,6 +31,7 @@ vec3 direct_irradiance(vec3 p, vec3 n, inout uint seed) {
 // What a path (or a primary ray) needs of the surface it hit.
 struct SurfaceHit {
     vec3 n;          // world-space unit front-face normal (counter-clockwise, or clockwise under a mirroring transform)
+    vec3 ns;         // shading normal (interpolated vertex normals; n without them), on n's side
     vec3 albedo;
     vec3 emission;
     bool two_sided;
@@ -46,6 +48,7 @@ SurfaceHit surface_at(uint tri, vec2 bary, vec3 dir) {
     vec3 c = (g_obj.to_world * vec4(render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz, 1.0)).xyz;
     vec3 cr = cross(b - a, c - a) * g_obj.winding;
     s.n = length(cr) > 0.0 ? normalize(cr) : vec3(0.0, 1.0, 0.0);
+    s.ns = obj_shading_normal(tri, bary, s.n);
     MaterialInfo m = materials[tri_material[g_obj.tri_offset + tri]];
     vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];
     vec2 uv1 = render_uvs[g_obj.rvertex_offset + render_indices[base + 1u]];
@@ -78,7 +81,9 @@ struct PathVertex {
 };
 
 // Radiance arriving along (origin, dir): next-event estimation at each of 1 + bounces vertices,
-// cosine-sampled continuations, one-sided surfaces unless double-sided, the two strategies for
+// cosine-sampled continuations (around the shading normal; a direction below the geometric
+// surface ends the path, light from below it does not count), one-sided surfaces unless
+// double-sided, the two strategies for
 // light reaching a vertex combined by MIS (power heuristic). The first vertex's emission counts
 // only with `first_emission` (a camera ray; not a GI sample, whose emitter the receiver's
 // unweighted direct lighting already counted).
@@ -107,7 +112,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         obj_bind(inst);
         vec3 p = origin + dir * t;
         SurfaceHit s = surface_at(tri, bary, dir);
-        vec3 n = s.n, albedo = s.albedo, emission = s.emission;
+        vec3 n = s.n, ns = s.ns, albedo = s.albedo, emission = s.emission;
         bool two_sided = s.two_sided, front = s.front;
         if (depth == 0u && first_emission && (front || two_sided)) radiance += emission;
         if (depth > 0u && (front || two_sided) && any(greaterThan(emission, vec3(0.0)))) {
@@ -117,7 +122,10 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
             radiance += throughput * emission * w_b;
         }
         if (!front && !two_sided) break;
-        if (!front) n = -n;
+        if (!front) {
+            n = -n;
+            ns = -ns;
+        }
         if (depth == 0u) {
             first.hit = true;
             first.position = p;
@@ -126,9 +134,9 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
         vec3 contribution, o, w;
         float tmax, pdf_light;
-        if (nee_sample(pc.light_count, p, n, u, contribution, o, w, tmax, pdf_light) && !occluded(o, w, tmax)) {
+        if (nee_sample(pc.light_count, p, n, ns, u, contribution, o, w, tmax, pdf_light) && !occluded(o, w, tmax)) {
             // The last vertex has no continuation to find the light by: full weight there.
-            float w_l = depth < bounces ? mis_power(pdf_light, max(dot(n, w), 0.0) / 3.14159265358979) : 1.0;
+            float w_l = depth < bounces ? mis_power(pdf_light, max(dot(ns, w), 0.0) / 3.14159265358979) : 1.0;
             radiance += throughput * albedo / 3.14159265358979 * contribution * w_l;
         }
         if (depth == bounces) break;
@@ -137,8 +145,9 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         if (plays_roulette(bounces, depth) && !russian_roulette(throughput, rng_next(seed))) break;
         float u1 = rng_next(seed);
         float u2 = rng_next(seed);
-        dir = cosine_hemisphere(n, u1, u2);
-        pdf_bsdf = max(dot(n, dir), 0.0) / 3.14159265358979;
+        dir = cosine_hemisphere(ns, u1, u2);
+        if (dot(dir, n) <= 0.0) break;
+        pdf_bsdf = max(dot(ns, dir), 0.0) / 3.14159265358979;
         origin = offset_ray(p, n);
     }
     return radiance;

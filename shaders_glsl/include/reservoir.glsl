@@ -5,6 +5,7 @@
 #ifndef SHADEL_RESERVOIR_GLSL
 #define SHADEL_RESERVOIR_GLSL
 #include "color.glsl"
+#include "octahedral.glsl"
 
 struct Reservoir {
     vec3 position;   // the reconnection vertex x2
@@ -15,18 +16,6 @@ struct Reservoir {
     vec3 receiver_normal;
 };
 
-vec2 oct_wrap(vec2 v) { return (1.0 - abs(v.yx)) * vec2(v.x >= 0.0 ? 1.0 : -1.0, v.y >= 0.0 ? 1.0 : -1.0); }
-uint oct_encode(vec3 n) {
-    n /= (abs(n.x) + abs(n.y) + abs(n.z) + 1e-30);
-    vec2 e = n.z >= 0.0 ? n.xy : oct_wrap(n.xy);
-    return packSnorm2x16(e);
-}
-vec3 oct_decode(uint u) {
-    vec2 e = unpackSnorm2x16(u);
-    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
-    if (n.z < 0.0) n.xy = oct_wrap(n.xy);
-    return normalize(n);
-}
 
 Reservoir reservoir_empty() {
     Reservoir r;

@@ -7,13 +7,18 @@
 
 const uint RESTIR_MAX_NEIGHBOURS = 8u;
 
-// The initial candidate of receiver (p, n): one cosine-sampled path of `bounces` − 1 further
-// bounces; its source pdf is cos/π. The path moves g_obj: the caller restores it.
-void restir_initial(inout Reservoir res, inout float w_sum, vec3 p, vec3 n, uint bounces, inout uint seed) {
+// The initial candidate of receiver p (geometric normal ng, shading normal n): one path of
+// `bounces` − 1 further bounces, cosine-sampled around n (none where the direction falls below
+// the geometric surface); its source pdf is cos/π. The path moves g_obj: the caller restores it.
+void restir_initial(inout Reservoir res, inout float w_sum, vec3 p, vec3 ng, vec3 n, uint bounces, inout uint seed) {
     float u1 = rng_next(seed), u2 = rng_next(seed);
     vec3 dir = cosine_hemisphere(n, u1, u2);
     PathVertex first;
-    vec3 lo = trace_path(offset_ray(p, n), dir, bounces == BOUNCES_UNBOUNDED ? bounces : bounces - 1u, false, seed, first);
+    first.hit = false;
+    first.position = vec3(0.0);
+    first.normal = vec3(0.0, 1.0, 0.0);
+    vec3 lo = vec3(0.0);
+    if (dot(dir, ng) > 0.0) lo = trace_path(offset_ray(p, ng), dir, bounces == BOUNCES_UNBOUNDED ? bounces : bounces - 1u, false, seed, first);
     Reservoir c = reservoir_empty();
     c.position = first.position;
     c.normal = first.normal;

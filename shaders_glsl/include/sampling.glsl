@@ -111,12 +111,13 @@ vec3 cone_direction(vec3 axis, float cos_max, float u1, float u2) {
     return l > 0.0 ? d / l : axis;
 }
 
-// One next-event sample at p (normal n): the unshadowed contribution, the shadow ray, and the
+// One next-event sample at p (geometric normal ng, shading normal n; both on the side the light
+// must be on, and a light below either horizon gives nothing): the unshadowed contribution, the shadow ray, and the
 // solid-angle pdf it was drawn with (for MIS). A triangle is sampled by area; a sun in its cone,
 // the sky by cosine around n, both with a shadow ray to infinity; a point or spot light towards it.
 // No BSDF-sampled ray finds the last three, so their pdf is infinite (full weight under MIS).
 // Twin: `LightList::nee`.
-bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax, out float pdf_solid) {
+bool nee_sample(uint count, vec3 p, vec3 ng, vec3 n, vec3 u, out vec3 contribution, out vec3 origin, out vec3 dir, out float tmax, out float pdf_solid) {
     if (count == 0u) return false;
     Light l = lights[pick_light(count, u.x)];
     uint kind = light_kind(l);
@@ -125,11 +126,11 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
     if (kind == LIGHT_SUN || kind == LIGHT_SKY) {
         vec3 w = kind == LIGHT_SUN ? cone_direction(l.p0_cdf.xyz, l.e1_pmf.x, u.y, u.z) : cosine_hemisphere(n, u.y, u.z);
         float cos_x = dot(n, w);
-        if (cos_x <= 0.0 || !(pmf > 0.0)) return false;
+        if (cos_x <= 0.0 || dot(ng, w) <= 0.0 || !(pmf > 0.0)) return false;
         contribution = kind == LIGHT_SUN
             ? le * (cos_x * 6.28318530717958647 * (1.0 - l.e1_pmf.x) / pmf)
             : le * (3.14159265358979 / pmf);
-        origin = offset_ray(p, n);
+        origin = offset_ray(p, ng);
         dir = w;
         tmax = SHADOW_TO_INFINITY;
         pdf_solid = 1.0 / 0.0;
@@ -140,9 +141,9 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
         float dist2 = dot(d, d);
         float cos_x = dot(n, d) / sqrt(dist2);
         if (kind == LIGHT_SPOT) le *= spot_falloff(l, -d / sqrt(dist2));
-        if (!(dist2 > 0.0) || cos_x <= 0.0 || !(pmf > 0.0) || max(le.x, max(le.y, le.z)) <= 0.0) return false;
+        if (!(dist2 > 0.0) || cos_x <= 0.0 || dot(ng, d) <= 0.0 || !(pmf > 0.0) || max(le.x, max(le.y, le.z)) <= 0.0) return false;
         contribution = le * (cos_x / (dist2 * pmf));
-        origin = offset_ray(p, n);
+        origin = offset_ray(p, ng);
         vec3 s = l.p0_cdf.xyz - origin;
         tmax = length(s);
         if (!(tmax > 0.0)) return false;
@@ -167,12 +168,12 @@ bool nee_sample(uint count, vec3 p, vec3 n, vec3 u, out vec3 contribution, out v
     float cos_x = dot(n, w);
     float cos_l = -dot(ln, w);
     if (two) cos_l = abs(cos_l);
-    if (cos_x <= 0.0 || cos_l <= 0.0 || !(pdf > 0.0)) return false;
+    if (cos_x <= 0.0 || dot(ng, w) <= 0.0 || cos_l <= 0.0 || !(pdf > 0.0)) return false;
     contribution = le * (cos_x * cos_l / (dist2 * pdf));
     // Both ends offset off their surfaces (the light's towards p), and the direction and length
     // taken between the offset points: far from the origin an offset of a few ULPs is larger
     // than any fixed epsilon, and a ray aimed from the un-offset point would hit the light.
-    origin = offset_ray(p, n);
+    origin = offset_ray(p, ng);
     vec3 target = offset_ray(lp, dot(ln, w) < 0.0 ? ln : -ln);
     vec3 s = target - origin;
     tmax = length(s);

@@ -12,7 +12,8 @@ struct TexelPoint {
     uint h;
     vec2 uv;
     vec3 position;
-    vec3 normal;
+    vec3 normal;           // shading normal (world, unit)
+    vec3 geometric;        // the face's normal: ray offsets, the horizon
 };
 
 // The surface point at the centre of texel (i, j) of quad e at `level` of g_obj.
@@ -21,7 +22,8 @@ void texel_surface(uint level, uint e, uvec2 ij, inout TexelPoint tp) {
     vec2 xy = (vec2(ij) + 0.5) / float(r);
     htex_quad_to_halfedge(e, xy, tp.h, tp.uv);
     tp.position = (g_obj.to_world * vec4(htex_position(tp.h, tp.uv), 1.0)).xyz;
-    tp.normal = obj_face_normal(tp.h / 3u);
+    tp.geometric = obj_face_normal(tp.h / 3u);
+    tp.normal = obj_htex_shading_normal(tp.h, tp.uv, tp.geometric);
 }
 
 // Decodes virtual texel t; sets g_obj. valid = false for padding and texels outside any quad.

@@ -53,7 +53,8 @@ struct TexelPoint {
     uint level;
     uvec2 texel;           // within the level
     vec3 position;
-    vec3 normal;
+    vec3 normal;           // shading normal (world, unit)
+    vec3 geometric;        // the triangle's normal: ray offsets, the horizon
 };
 
 // The surface point of texel d of `level` with surface-table entry `entry` of g_obj: the point
@@ -66,7 +67,8 @@ void uv_texel_surface(uint level, uvec2 d, uint entry, inout TexelPoint tp) {
     tp.position = (g_obj.to_world * vec4(pa + b.x * (pb - pa) + b.y * (pc_ - pa), 1.0)).xyz;
     vec3 n = mat3(g_obj.normal_to_world) * cross(pb - pa, pc_ - pa);
     float l = length(n);
-    tp.normal = l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
+    tp.geometric = l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
+    tp.normal = obj_shading_normal(tri, b, tp.geometric);
     tp.level = level;
     tp.texel = d;
 }

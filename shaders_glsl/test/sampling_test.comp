@@ -29,9 +29,11 @@ void main() {
     uint seed = rng_seed(s.x, s.y, s.z);
     float r0 = rng_next(seed), r1 = rng_next(seed), r2 = rng_next(seed);
     vec3 p = q_p[q].xyz, n = q_n[q].xyz;
+    // A shading normal tilted off the geometric one (as `shading_normal_of` in the test).
+    vec3 ns = normalize(n + 0.5 * n.yzx);
     vec3 c, o, d;
     float tmax, pdf;
-    bool ok = nee_sample(pc.light_count, p, n, vec3(r0, r1, r2), c, o, d, tmax, pdf);
+    bool ok = nee_sample(pc.light_count, p, n, ns, vec3(r0, r1, r2), c, o, d, tmax, pdf);
     outv[4u * q] = vec4(uintBitsToFloat(pcg_hash(s.w)), r0, r1, r2);
     outv[4u * q + 1u] = vec4(offset_ray(p, n), ok ? pdf : 0.0);
     outv[4u * q + 2u] = ok ? vec4(c, 1.0) : vec4(0.0);

@@ -2,9 +2,10 @@
 //! `shaders_glsl/include/reservoir.glsl` (packing into 32 bytes, the target function, the
 //! reconnection Jacobian, streaming candidates).
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 use crate::shading::luminance;
+pub use crate::shading::octahedral::{oct_decode, oct_encode};
 
 /// One texel's reservoir (unpacked).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,38 +31,6 @@ impl Reservoir {
         w: 0.0,
         receiver_normal: Vec3::Y,
     };
-}
-
-fn snorm16(c: f32) -> u32 {
-    ((c.clamp(-1.0, 1.0) * 32767.0).round() as i16) as u16 as u32
-}
-
-fn unsnorm16(u: u32) -> f32 {
-    ((u as u16) as i16 as f32 / 32767.0).clamp(-1.0, 1.0)
-}
-
-fn oct_wrap(v: Vec2) -> Vec2 {
-    (Vec2::ONE - Vec2::new(v.y.abs(), v.x.abs()))
-        * Vec2::new(if v.x >= 0.0 { 1.0 } else { -1.0 }, if v.y >= 0.0 { 1.0 } else { -1.0 })
-}
-
-/// Octahedral encoding of a unit vector in two 16-bit snorms (`oct_encode`).
-pub fn oct_encode(n: Vec3) -> u32 {
-    let n = n / (n.x.abs() + n.y.abs() + n.z.abs() + 1e-30);
-    let e = if n.z >= 0.0 { Vec2::new(n.x, n.y) } else { oct_wrap(Vec2::new(n.x, n.y)) };
-    snorm16(e.x) | snorm16(e.y) << 16
-}
-
-/// Inverse of [`oct_encode`] (`oct_decode`).
-pub fn oct_decode(u: u32) -> Vec3 {
-    let e = Vec2::new(unsnorm16(u & 0xffff), unsnorm16(u >> 16));
-    let mut n = Vec3::new(e.x, e.y, 1.0 - e.x.abs() - e.y.abs());
-    if n.z < 0.0 {
-        let w = oct_wrap(Vec2::new(n.x, n.y));
-        n.x = w.x;
-        n.y = w.y;
-    }
-    n.normalize()
 }
 
 fn half2(a: f32, b: f32) -> u32 {

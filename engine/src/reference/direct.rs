@@ -29,13 +29,14 @@ pub fn render_direct(
             if !hit.is_hit() {
                 return [0.0; 4];
             }
+            let s = cpu.surface(scene, &hit, frame.origin, dir);
             let (n, p, albedo, emission, double_sided) =
-                cpu.surface(scene, &hit, frame.origin, dir);
+                (s.n, s.p, s.albedo, s.emission, s.two_sided);
             let mut e = Vec3::ZERO;
             let mut rng = Rng::new(y * w + x, seed, 0xd1ec7);
             for _ in 0..spp {
                 let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-                if let Some(s) = lights.nee(p, n, u) {
+                if let Some(s) = lights.nee(p, n, s.ns, u) {
                     if !cpu.occluded(s.origin, s.dir, s.tmax) {
                         e += s.contribution;
                     }

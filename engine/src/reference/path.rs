@@ -3,7 +3,9 @@
 //! power, as on the GPU) and a cosine-sampled continuation. Emitters hit by continuation rays add
 //! nothing: next-event estimation already counted them (ARCHITECTURE §6), so every emitter is counted
 //! once. `bounces` = indirect bounces after direct lighting (0: direct only). Surfaces are
-//! one-sided along their counter-clockwise normal unless double-sided, as in os-htex.
+//! one-sided along their counter-clockwise normal unless double-sided, as in os-htex; they shade
+//! with their interpolated vertex normals where the mesh has them (`path.glsl`'s rule).
+//! The reference's cache key covers the normals.
 
 use glam::Vec3;
 
@@ -54,7 +56,8 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
             }
             break;
         }
-        let (n, p, albedo, emission, two_sided) = cpu.surface(scene, &hit, origin, dir);
+        let s = cpu.surface(scene, &hit, origin, dir);
+        let (n, p, albedo, emission, two_sided) = (s.n, s.p, s.albedo, s.emission, s.two_sided);
         let front = n.dot(-dir) > 0.0;
         if depth == 0 && (front || two_sided) {
             radiance += emission;
@@ -74,13 +77,13 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         if !front && !two_sided {
             break;
         }
-        let n = if front { n } else { -n };
+        let (n, ns) = if front { (n, s.ns) } else { (-n, -s.ns) };
         let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-        if let Some(s) = lights.nee(p, n, u) {
+        if let Some(s) = lights.nee(p, n, ns, u) {
             if !cpu.occluded(s.origin, s.dir, s.tmax) {
                 // The last vertex has no continuation to find the light by: full weight there.
                 let w_l = if depth < bounces {
-                    mis_power(s.pdf, n.dot(s.dir).max(0.0) / std::f32::consts::PI)
+                    mis_power(s.pdf, ns.dot(s.dir).max(0.0) / std::f32::consts::PI)
                 } else {
                     1.0
                 };
@@ -98,8 +101,12 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         if plays_roulette(bounces, depth) && !russian_roulette(&mut throughput, rng.next_f32()) {
             break;
         }
-        dir = cosine_hemisphere(n, rng.next_f32(), rng.next_f32());
-        pdf_bsdf = n.dot(dir).max(0.0) / std::f32::consts::PI;
+        // Around the shading normal; a direction below the geometric surface ends the path.
+        dir = cosine_hemisphere(ns, rng.next_f32(), rng.next_f32());
+        if dir.dot(n) <= 0.0 {
+            break;
+        }
+        pdf_bsdf = ns.dot(dir).max(0.0) / std::f32::consts::PI;
         origin = crate::shading::offset_ray(p, n, lights.offset_scale);
     }
     if radiance.is_finite() {
@@ -157,6 +164,10 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
         eat(bytemuck::cast_slice(&m.triangles));
         eat(bytemuck::cast_slice(&m.material));
         eat(bytemuck::cast_slice(&m.uvs.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        // Left out without normals, so that the keys of earlier flat references stay valid.
+        if !m.normals.is_empty() {
+            eat(bytemuck::cast_slice(&m.normals.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        }
     }
     for m in &scene.materials {
         eat(bytemuck::cast_slice(&[m.base_color.to_array(), m.emission.to_array()]));

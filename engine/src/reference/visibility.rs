@@ -21,7 +21,23 @@ pub struct CpuScene {
     first: Vec<u32>,
     /// −1 for instances under a mirroring transform (their front faces wind clockwise).
     winding: Vec<f32>,
+    /// Each instance's normal matrix (inverse transpose), for shading normals.
+    normal_to_world: Vec<glam::Mat3>,
     bvh: obvhs::cwbvh::CwBvh,
+}
+
+/// A hit's surface ([`CpuScene::surface`]).
+#[derive(Clone, Copy, Debug)]
+pub struct CpuSurface {
+    /// Geometric front-face normal (counter-clockwise, clockwise under a mirroring transform;
+    /// world space).
+    pub n: Vec3,
+    /// Shading normal (the mesh's vertex normals interpolated; `n` without them), on `n`'s side.
+    pub ns: Vec3,
+    pub p: Vec3,
+    pub albedo: Vec3,
+    pub emission: Vec3,
+    pub two_sided: bool,
 }
 
 impl CpuScene {
@@ -37,6 +53,8 @@ impl CpuScene {
         let transforms = scene.at_frame(frame);
         let mut first = Vec::with_capacity(scene.instances.len());
         let winding = transforms.iter().map(crate::shading::winding).collect();
+        let normal_to_world =
+            transforms.iter().map(|t| glam::Mat3::from_mat4(*t).inverse().transpose()).collect();
         for (i, inst) in scene.instances.iter().enumerate() {
             first.push(triangles.len() as u32);
             let mesh = &scene.meshes[inst.mesh as usize];
@@ -54,28 +72,23 @@ impl CpuScene {
         let mut build_time = std::time::Duration::ZERO;
         let bvh =
             build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut build_time);
-        CpuScene { triangles, ids, first, winding, bvh }
+        CpuScene { triangles, ids, first, winding, normal_to_world, bvh }
     }
 
-    /// Geometric front-face normal (counter-clockwise, clockwise under a mirroring transform;
-    /// world space), hit point, albedo, emission and
-    /// double-sidedness of a hit (textures applied).
-    pub fn surface(
-        &self,
-        scene: &Scene,
-        hit: &VisHit,
-        origin: Vec3,
-        dir: Vec3,
-    ) -> (Vec3, Vec3, Vec3, Vec3, bool) {
+    /// What a path needs of the surface a hit found (textures applied). Twin of `surface_at`
+    /// in `path.glsl`.
+    pub fn surface(&self, scene: &Scene, hit: &VisHit, origin: Vec3, dir: Vec3) -> CpuSurface {
         let k = self.index_of(hit);
         let t = &self.triangles[k];
-        let n = (Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0))
-            * self.winding[hit.instance as usize])
-            .normalize_or(Vec3::Y);
-        let p = origin + dir * hit.t;
-        let mesh = scene.instances[hit.instance as usize].mesh;
-        let (albedo, emission, two) = scene.surface(mesh, hit.triangle, hit.b1, hit.b2);
-        (n, p, albedo, emission, two)
+        let i = hit.instance as usize;
+        let n =
+            (Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)) * self.winding[i]).normalize_or(Vec3::Y);
+        let mesh = scene.instances[i].mesh;
+        let ns = scene.meshes[mesh as usize]
+            .normal_at(hit.triangle as usize, hit.b1, hit.b2)
+            .map_or(n, |m| crate::shading::world_shading_normal(self.normal_to_world[i], m, n));
+        let (albedo, emission, two_sided) = scene.surface(mesh, hit.triangle, hit.b1, hit.b2);
+        CpuSurface { n, ns, p: origin + dir * hit.t, albedo, emission, two_sided }
     }
 
     /// The hit triangle's index in the scene's flattening (instances in order, each instance's

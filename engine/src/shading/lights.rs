@@ -304,18 +304,20 @@ impl LightList {
         Some(lo)
     }
 
-    /// One next-event sample of irradiance at `p` with normal `n`: the unshadowed contribution
-    /// and the shadow ray (origin, unit direction, distance) the caller must test.
+    /// One next-event sample of irradiance at `p` with geometric normal `ng` and shading normal
+    /// `n` (on the side the light must be on; a light below either horizon gives nothing): the
+    /// unshadowed contribution and the shadow ray (origin, unit direction, distance) the caller
+    /// must test.
     ///
     /// A sun, a point light or the sky is sampled by direction (the sun uniformly in its cone,
     /// the sky by cosine around `n`) with a shadow ray to infinity, or to the point. None of
     /// them is ever found by a BSDF-sampled ray, so their samples carry an infinite pdf: full
     /// weight under MIS.
-    pub fn nee(&self, p: Vec3, n: Vec3, u: [f32; 3]) -> Option<NeeSample> {
+    pub fn nee(&self, p: Vec3, ng: Vec3, n: Vec3, u: [f32; 3]) -> Option<NeeSample> {
         let l = &self.lights[self.pick(u[0])?];
         let (le, pmf) = (Vec3::from_slice(&l.le_two_sided[..3]), l.e1_pmf[3]);
         let far = |w: Vec3, contribution: Vec3| {
-            let origin = super::offset_ray(p, n, self.offset_scale);
+            let origin = super::offset_ray(p, ng, self.offset_scale);
             Some(NeeSample {
                 contribution,
                 origin,
@@ -330,14 +332,14 @@ impl LightList {
                 let w = cone_direction(Vec3::from_slice(&l.p0_cdf[..3]), l.e1_pmf[0], u[1], u[2]);
                 let cos_x = n.dot(w);
                 let solid = std::f32::consts::TAU * (1.0 - l.e1_pmf[0]);
-                if cos_x <= 0.0 || !positive(pmf) {
+                if cos_x <= 0.0 || ng.dot(w) <= 0.0 || !positive(pmf) {
                     return None;
                 }
                 return far(w, le * (cos_x * solid / pmf));
             }
             LightKind::Sky => {
                 let w = super::cosine_hemisphere(n, u[1], u[2]);
-                if n.dot(w) <= 0.0 || !positive(pmf) {
+                if n.dot(w) <= 0.0 || ng.dot(w) <= 0.0 || !positive(pmf) {
                     return None;
                 }
                 return far(w, le * (std::f32::consts::PI / pmf));
@@ -351,10 +353,15 @@ impl LightList {
                     LightKind::Spot => le * spot_falloff(l, -d / dist2.sqrt()),
                     _ => le,
                 };
-                if !positive(dist2) || cos_x <= 0.0 || !positive(pmf) || le.max_element() <= 0.0 {
+                if !positive(dist2)
+                    || cos_x <= 0.0
+                    || ng.dot(d) <= 0.0
+                    || !positive(pmf)
+                    || le.max_element() <= 0.0
+                {
                     return None;
                 }
-                let origin = super::offset_ray(p, n, self.offset_scale);
+                let origin = super::offset_ray(p, ng, self.offset_scale);
                 let seg = lp - origin;
                 let tmax = seg.length();
                 if !positive(tmax) {
@@ -380,12 +387,17 @@ impl LightList {
         let cos_x = n.dot(w);
         let cos_l = -s.normal.dot(w);
         let cos_l = if s.two_sided { cos_l.abs() } else { cos_l };
-        if cos_x <= 0.0 || cos_l <= 0.0 || s.pdf_area.is_nan() || s.pdf_area <= 0.0 {
+        if cos_x <= 0.0
+            || ng.dot(w) <= 0.0
+            || cos_l <= 0.0
+            || s.pdf_area.is_nan()
+            || s.pdf_area <= 0.0
+        {
             return None;
         }
         let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));
         // Both ends offset (twin of `nee_sample` in sampling.glsl).
-        let origin = super::offset_ray(p, n, self.offset_scale);
+        let origin = super::offset_ray(p, ng, self.offset_scale);
         let target = super::offset_ray(
             s.position,
             if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal },

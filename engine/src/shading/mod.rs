@@ -3,6 +3,7 @@
 //! `shaders_glsl/include/sampling.glsl` mirrors every function here.
 
 mod lights;
+pub mod octahedral;
 mod random;
 
 pub use lights::{
@@ -19,6 +20,47 @@ pub fn winding(t: &glam::Mat4) -> f32 {
     } else {
         1.0
     }
+}
+
+/// A shading normal `n` (object space, not unit) in world space under the normal matrix
+/// `normal_to_world`, on the side of the geometric normal `ng` (world, unit): `ng` itself where
+/// `n` vanishes or points to the other side (normals that disagree with the winding). Twin of
+/// `obj_world_shading_normal` in `objects.glsl`.
+///
+/// ```
+/// use glam::{Mat3, Vec3};
+/// use shadel_engine::shading::world_shading_normal;
+/// let tilted = world_shading_normal(Mat3::IDENTITY, Vec3::new(0.0, 2.0, 1.0), Vec3::Y);
+/// assert!((tilted - Vec3::new(0.0, 2.0, 1.0).normalize()).length() < 1e-6);
+/// assert_eq!(world_shading_normal(Mat3::IDENTITY, -Vec3::Y, Vec3::Y), Vec3::Y);
+/// ```
+pub fn world_shading_normal(
+    normal_to_world: glam::Mat3,
+    n: glam::Vec3,
+    ng: glam::Vec3,
+) -> glam::Vec3 {
+    let n = normal_to_world * n;
+    let l = n.length();
+    if !(l > 0.0) || l.is_infinite() {
+        return ng;
+    }
+    let n = n / l;
+    if n.dot(ng) > 0.0 {
+        n
+    } else {
+        ng
+    }
+}
+
+/// The shading normal at Htex chart point (`h`, `uv`) from the corner normals of h's face
+/// (`corners[k]` at the origin of halfedge 3·face + k), interpolated as Htex positions are (the
+/// centroid's normal the mean of the three), not normalized. Twin of `obj_htex_shading_normal`
+/// in `objects.glsl` (before [`world_shading_normal`]).
+pub fn htex_shading_normal(corners: [glam::Vec3; 3], h: u32, uv: glam::Vec2) -> glam::Vec3 {
+    let k = (h % 3) as usize;
+    let (na, nb) = (corners[k], corners[(k + 1) % 3]);
+    let nc = (corners[0] + corners[1] + corners[2]) / 3.0;
+    nc + uv.x * (na - nc) + uv.y * (nb - nc)
 }
 
 /// A unit vector in the hemisphere around `n`, cosine-distributed. Twin of

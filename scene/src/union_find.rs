@@ -1,8 +1,8 @@
-//! Disjoint sets over `u32` ids ([`DisjointSets`]), each set's root its lowest id: the Htex weld
+//! Disjoint sets over `u32` ids ([`DisjointSets`]), each set's root its lowest id: smooth normals, the Htex weld
 //! and corner fans and the raster's closed-solid test group vertices and halfedges with it.
 //!
 //! ```
-//! use shadel_htex::union_find::DisjointSets;
+//! use shadel_scene::union_find::DisjointSets;
 //! let mut sets = DisjointSets::new(5);
 //! sets.union(3, 1);
 //! sets.union(4, 3);
