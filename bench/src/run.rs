@@ -170,8 +170,8 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
     let mut done = 0u64;
     let mut results = Vec::new();
     for entry in &suite.scenes {
-        let scene =
-            Scene::load(&entry.path).with_context(|| format!("suite {}", suite.path.display()))?;
+        let scene = Scene::load_with(&entry.path, &suite.load)
+            .with_context(|| format!("suite {}", suite.path.display()))?;
         let name =
             entry.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let frames = entry.frames.unwrap_or(suite.frames);

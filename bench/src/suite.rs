@@ -170,6 +170,8 @@ pub struct Suite {
     pub same_frames: bool,
     pub scenes: Vec<SceneEntry>,
     pub methods: Vec<MethodEntry>,
+    /// How the scenes are loaded (the CLI's `--smooth-angle`).
+    pub load: shadel_engine::scene::LoadOptions,
 }
 
 impl Suite {
@@ -248,6 +250,7 @@ impl Suite {
             same_frames: f.same_frames,
             scenes,
             methods: f.method,
+            load: Default::default(),
         })
     }
 }

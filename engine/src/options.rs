@@ -411,8 +411,9 @@ pub struct OsHtexOptions {
     /// does that already at 1, and 2 more than doubles the shadels the repository's scenes
     /// request at 64² (the default pool then overflows and remap coarsens the image again).
     pub max_anisotropy: f32,
-    /// Edges whose faces' normals differ by more than this many degrees are creases: the Htex
-    /// filter (gather) and prez's footprint do not blend across them ([`CreaseRule`]). 180
+    /// On flat-shaded meshes, edges whose faces' normals differ by more than this many degrees
+    /// are creases: the Htex filter (gather) and prez's footprint do not blend across them
+    /// ([`CreaseRule`]). On meshes with normals the creases are where the normals split. 180
     /// blends across every edge.
     pub crease_angle: f32,
     /// Frames between two shadings of a shadel ([`DEFAULT_SHADE_INTERVAL`]; 1: every frame).
@@ -506,8 +507,9 @@ pub fn persistent_interval_for(
 /// converged error too (0.0020 → 0.0017); per-frame error on moving scenes rises 1.1–1.5×.
 pub const DEFAULT_TRILINEAR: bool = false;
 
-/// Default [`OsHtexOptions::crease_angle`] in degrees. Shading uses face normals, so irradiance
-/// is discontinuous at every edge between faces that are not coplanar, and blending across any
+/// Default [`OsHtexOptions::crease_angle`] in degrees, for meshes shaded flat (without normals;
+/// a mesh with normals creases where they split, whatever this says, unless it is 180). With
+/// face normals irradiance is discontinuous at every edge between faces that are not coplanar, and blending across any
 /// of them only adds error: on meshes lit in a box (64², direct light, `cargo bench --bench
 /// error_split`) the interpolation error falls steadily from 180° to 1° (bunny 0.00135 → 0.00019,
 /// spot 0.00094 → 0.00011, torus 0.0026 → 0.00001, fandisk 0.011 → none measurable). 1° leaves
@@ -747,8 +749,9 @@ pub struct RenderOverrides {
     /// twice the shadels).
     #[arg(long)]
     pub max_anisotropy: Option<f32>,
-    /// os-htex: edges sharper than this many degrees are creases the texel filter does not blend
-    /// across (default 1; 180: blend across every edge).
+    /// os-htex: on meshes shaded flat, edges sharper than this many degrees are creases the texel
+    /// filter does not blend across (default 1; meshes with normals crease where they split;
+    /// 180: blend across every edge).
     #[arg(long)]
     pub crease_angle: Option<f32>,
     /// os-htex, os-uv: shade each shadel once every N frames (staggered), carrying its texels

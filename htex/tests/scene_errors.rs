@@ -426,3 +426,38 @@ fn lights_in_a_scene_file_are_checked_naming_the_key() {
     assert!(w.len() == 1 && w[0].contains("`dark`") && w[0].contains("black"), "{w:?}");
     assert_eq!(dark.notices(), [format!("warning: {}", w[0])]);
 }
+
+#[test]
+fn normals_are_read_checked_and_smoothed_by_the_objects_angle() {
+    // A vn that is not a number, and one out of range, are errors naming the line.
+    let s = obj_err("vn.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 x\nf 1//1 2//1 3//1\n");
+    assert!(s.contains("line 4") && s.contains("normal"), "{s}");
+    let s = obj_err("vn2.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//2\n");
+    assert!(s.contains("normal index 2 out of range"), "{s}");
+    // A zero vn is repaired from the face; vn of another length normalized.
+    let p = tmp("vn3.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nvn 0 0 5\nf 1//1 2//2 3//2\n");
+    let (meshes, _, _) = load_obj(&p).unwrap();
+    assert_eq!(meshes[0].normals, vec![glam::Vec3::Z; 3]);
+    // smooth_angle per object: checked, and 0 leaves a mesh flat.
+    let scene = |name: &str, angle: &str| {
+        tmp(
+            name,
+            &format!(
+                "{CAMERA}[[object]]\ngenerator = {{ kind = \"sphere\", resolution = 8 }}\n{angle}"
+            ),
+        )
+    };
+    let s = Scene::load(scene("angle.toml", "smooth_angle = 190\n")).unwrap_err().to_string();
+    assert!(s.contains("angle.toml") && s.contains("object[0].smooth_angle"), "{s}");
+    let flat = Scene::load(scene("flat.toml", "smooth_angle = 0\n")).unwrap();
+    assert!(flat.meshes[0].normals.is_empty());
+    let smooth = Scene::load(scene("smooth.toml", "")).unwrap();
+    let m = &smooth.meshes[0];
+    assert_eq!(m.normals.len(), m.positions.len(), "the default angle smooths a sphere");
+    let e = Scene::load_with(
+        scene("cli.toml", ""),
+        &shadel_scene::LoadOptions { smooth_angle: f32::NAN },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("smooth angle"), "{e}");
+}

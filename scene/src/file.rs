@@ -29,6 +29,7 @@
 //! base_color = [0.8, 0.8, 0.8]                # a generator's; on a mesh it replaces its materials'
 //! emission = [0.0, 0.0, 0.0]                  # colours and textures (likewise)
 //! texel_density = 256.0                       # Htex texels per world unit (default: per object)
+//! smooth_angle = 60.0                         # degrees: meshes without normals smoothed (0: flat)
 //!
 //! [sky]                                       # optional: constant radiance from every direction
 //! radiance = [1.0, 1.0, 1.0]

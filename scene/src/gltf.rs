@@ -96,7 +96,7 @@ fn check_accessor(
     use gltf::accessor::{DataType as T, Dimensions as D};
     // The reader assumes the types the specification allows (and panics on others).
     let ok = match what {
-        "POSITION" => a.dimensions() == D::Vec3 && a.data_type() == T::F32,
+        "POSITION" | "NORMAL" => a.dimensions() == D::Vec3 && a.data_type() == T::F32,
         "indices" => {
             a.dimensions() == D::Scalar && matches!(a.data_type(), T::U8 | T::U16 | T::U32)
         }

@@ -40,7 +40,7 @@ pub const DEFAULT_SMOOTH_ANGLE: f32 = 60.0;
 /// `angle_deg` (vertices split where fans meet at a crease). At 0 (or below) the mesh comes back
 /// without normals: flat shading needs none. A mesh that has normals keeps them.
 pub fn smooth(mesh: &Mesh, angle_deg: f32) -> Mesh {
-    if !mesh.normals.is_empty() || !(angle_deg > 0.0) {
+    if !mesh.normals.is_empty() || angle_deg.is_nan() || angle_deg <= 0.0 {
         return mesh.clone();
     }
     let cos = angle_deg.min(180.0).to_radians().cos();

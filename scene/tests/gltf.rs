@@ -18,10 +18,14 @@ fn buffer_bytes() -> Vec<u8> {
         [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
     let uvs: [[f32; 2]; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
     let indices: [u32; 6] = [0, 1, 2, 0, 2, 3];
+    // Not unit, and one of zero length: the loader normalizes and repairs them.
+    let normals: [[f32; 3]; 4] =
+        [[0.0, 0.0, 2.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
     let mut b = Vec::new();
     b.extend_from_slice(bytemuck_bytes(&positions));
     b.extend_from_slice(bytemuck_bytes(&uvs));
     b.extend_from_slice(bytemuck_bytes(&indices));
+    b.extend_from_slice(bytemuck_bytes(&normals));
     b
 }
 
@@ -63,7 +67,7 @@ fn write_gltf(d: &Path, buffer_uri: &str) -> PathBuf {
     {{ "translation": [0.5, 0.5, 3], "camera": 0 }}
   ],
   "cameras": [{{ "type": "perspective", "perspective": {{ "yfov": 0.7, "znear": 0.01 }} }}],
-  "meshes": [{{ "name": "quad", "primitives": [{{ "attributes": {{ "POSITION": 0, "TEXCOORD_0": 1 }}, "indices": 2, "material": 0 }}] }}],
+  "meshes": [{{ "name": "quad", "primitives": [{{ "attributes": {{ "POSITION": 0, "TEXCOORD_0": 1, "NORMAL": 3 }}, "indices": 2, "material": 0 }}] }}],
   "materials": [{{
     "name": "glow",
     "pbrMetallicRoughness": {{ "baseColorFactor": [0.5, 0.25, 1.0, 1.0], "baseColorTexture": {{ "index": 0 }} }},
@@ -73,16 +77,18 @@ fn write_gltf(d: &Path, buffer_uri: &str) -> PathBuf {
   }}],
   "textures": [{{ "source": 0 }}],
   "images": [{{ "uri": "tex.png" }}],
-  "buffers": [{{ "byteLength": 104, "uri": "{buffer_uri}" }}],
+  "buffers": [{{ "byteLength": 152, "uri": "{buffer_uri}" }}],
   "bufferViews": [
     {{ "buffer": 0, "byteOffset": 0, "byteLength": 48 }},
     {{ "buffer": 0, "byteOffset": 48, "byteLength": 32 }},
-    {{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }}
+    {{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }},
+    {{ "buffer": 0, "byteOffset": 104, "byteLength": 48 }}
   ],
   "accessors": [
     {{ "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0] }},
     {{ "bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2" }},
-    {{ "bufferView": 2, "componentType": 5125, "count": 6, "type": "SCALAR" }}
+    {{ "bufferView": 2, "componentType": 5125, "count": 6, "type": "SCALAR" }},
+    {{ "bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC3" }}
   ]
 }}"#
     );
@@ -100,6 +106,7 @@ fn check(path: &Path) {
     assert_eq!(world[2], Vec3::new(2.0, 3.0, 0.0), "parent translation then child scale");
     assert_eq!(g.meshes[0].triangles, vec![[0, 1, 2], [0, 2, 3]]);
     assert_eq!(g.meshes[0].uvs[2], Vec2::new(1.0, 1.0));
+    assert_eq!(g.meshes[0].normals, vec![Vec3::Z; 4], "NORMAL normalized, the zero one repaired");
     let m = &g.materials[g.meshes[0].material[0] as usize];
     assert_eq!(m.base_color, Vec3::new(0.5, 0.25, 1.0));
     assert_eq!(m.emission, Vec3::new(4.0, 2.0, 0.0), "emissive factor × strength");
@@ -207,7 +214,7 @@ fn accessor_past_the_buffer_is_named() {
         &view,
         json.replace(
             r#"{ "buffer": 0, "byteOffset": 80, "byteLength": 24 }"#,
-            r#"{ "buffer": 0, "byteOffset": 96, "byteLength": 24 }"#,
+            r#"{ "buffer": 0, "byteOffset": 136, "byteLength": 24 }"#,
         ),
     )
     .unwrap();

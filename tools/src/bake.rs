@@ -15,7 +15,9 @@ use crate::BakeArgs;
 /// Loads an OBJ (every group an object, identity transform), a glTF file or a TOML scene.
 fn load_input(path: &Path) -> Result<Scene> {
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
-        Some("obj") | Some("toml") | Some("gltf") | Some("glb") => Ok(Scene::load(path)?),
+        Some("obj") | Some("toml") | Some("gltf") | Some("glb") => {
+            Ok(Scene::load_with(path, &crate::load_options())?)
+        }
         _ => bail!("{}: expected a mesh (.obj, .gltf, .glb) or a scene (.toml)", path.display()),
     }
 }

@@ -30,7 +30,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use shadel_engine::accel::{GpuScene, TriangleOrder};
 use shadel_engine::gpu::{probe_devices, GpuConfig, GpuContext};
 use shadel_engine::options::{Method as EngineMethod, RenderOverrides};
-use shadel_engine::scene::Scene;
+use shadel_engine::scene::{LoadOptions, Scene};
 use shadel_engine::visibility::{VisHit, VisibilityPass};
 
 #[derive(Parser)]
@@ -43,6 +43,10 @@ struct Cli {
     /// Turn on Vulkan validation (also SHADEL_VALIDATION=1).
     #[arg(long, global = true)]
     validation: bool,
+    /// Smooth meshes that bring no normals up to this many degrees between faces (0: flat); an
+    /// object's `smooth_angle` in a scene file wins.
+    #[arg(long, global = true, value_name = "DEG", default_value_t = shadel_engine::scene::normals::DEFAULT_SMOOTH_ANGLE)]
+    smooth_angle: f32,
     #[command(subcommand)]
     command: Command,
 }
@@ -215,9 +219,20 @@ fn main() {
     }
 }
 
+/// How every command completes the scenes it loads (`--smooth-angle`), set once in [`run`].
+static LOAD_OPTIONS: std::sync::OnceLock<LoadOptions> = std::sync::OnceLock::new();
+
+pub fn load_options() -> LoadOptions {
+    LOAD_OPTIONS.get().copied().unwrap_or_default()
+}
+
 fn run(cli: Cli) -> Result<()> {
     let mut config = GpuConfig::from_env();
     config.validation |= cli.validation;
+    if !(0.0..=180.0).contains(&cli.smooth_angle) {
+        bail!("--smooth-angle {}: must be within 0..=180 degrees", cli.smooth_angle);
+    }
+    let _ = LOAD_OPTIONS.set(LoadOptions { smooth_angle: cli.smooth_angle });
     match cli.command {
         Command::CliReference => {
             use clap::CommandFactory;
@@ -247,6 +262,7 @@ fn run(cli: Cli) -> Result<()> {
             o.screenshot = screenshot;
             o.script = at;
             o.gpu = config;
+            o.load = load_options();
             Ok(shadel_viewer::run(o)?)
         }
         Command::Render { scene, method, out, flags } => match method {
@@ -268,7 +284,8 @@ fn parse_at(s: &str) -> Result<(u32, shadel_viewer::state::Action), String> {
 /// `shadel bench`: the suite with a progress bar, outputs staged and moved in as a unit.
 fn bench(config: &GpuConfig, suite_path: &Path, quick: bool, out: &Path) -> Result<()> {
     let t0 = Instant::now();
-    let suite = shadel_bench::suite::Suite::load(suite_path, quick)?;
+    let mut suite = shadel_bench::suite::Suite::load(suite_path, quick)?;
+    suite.load = load_options();
     let ctx = GpuContext::new(config)?;
     let dir = shadel_engine::atomic_file::OutputDir::new(out)
         .with_context(|| format!("cannot prepare output folder {}", out.display()))?;
@@ -371,7 +388,7 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Loads a scene and says what loading decided (a default sky) and what the user should know
 /// before rendering it (that nothing lights it).
 pub fn load_scene(path: &Path) -> Result<Scene> {
-    let scene = Scene::load(path)?;
+    let scene = Scene::load_with(path, &load_options())?;
     for notice in scene.notices() {
         errln!("shadel: {notice}");
     }

@@ -35,6 +35,8 @@ pub struct ViewOptions {
     pub script: Vec<(u32, Action)>,
     /// Device choice and validation.
     pub gpu: GpuConfig,
+    /// How the scene is completed at load (the smoothing angle of meshes without normals).
+    pub load: shadel_engine::scene::LoadOptions,
 }
 
 impl ViewOptions {
@@ -48,6 +50,7 @@ impl ViewOptions {
             screenshot: None,
             script: Vec::new(),
             gpu: GpuConfig::from_env(),
+            load: Default::default(),
         }
     }
 }
@@ -131,7 +134,7 @@ pub fn run(options: ViewOptions) -> Result<(), ViewError> {
     if std::env::var_os("DISPLAY").is_none_or(|d| d.is_empty()) {
         return Err(ViewError::NoDisplay("DISPLAY is not set (run from a desktop session, or headless under `xvfb-run -a shadel view …`)".into()));
     }
-    let scene = Scene::load(&options.scene)?;
+    let scene = Scene::load_with(&options.scene, &options.load)?;
     for notice in scene.notices() {
         eprintln!("shadel: {notice}");
     }

@@ -41,7 +41,7 @@ pub fn world_shading_normal(
 ) -> glam::Vec3 {
     let n = normal_to_world * n;
     let l = n.length();
-    if !(l > 0.0) || l.is_infinite() {
+    if !l.is_finite() || l <= 0.0 {
         return ng;
     }
     let n = n / l;
