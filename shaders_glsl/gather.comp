@@ -81,7 +81,7 @@ void main() {
     uint p = pixel.y * pc.cam.size.x + pixel.x;
     VisHit v = hits[p];
     // A pixel that sees no surface sees the sky.
-    vec3 color = v.instance == NO_HIT ? sky_radiance(pc.light_count) : vec3(0.0);
+    vec3 color = v.instance == NO_HIT ? sky_radiance(pc.light_count, primary_ray_dir(pc.cam, pixel)) : vec3(0.0);
     if (v.instance != NO_HIT) {
         obj_bind(v.instance);
         MaterialInfo m = materials[tri_material[g_obj.tri_offset + v.triangle]];

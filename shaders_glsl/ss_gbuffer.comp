@@ -49,7 +49,7 @@ void main() {
     g.normals_shaded = uvec4(0u);
     g.albedo_instance = vec4(0.0, 0.0, 0.0, uintBitsToFloat(NO_HIT));
     // A pixel that sees no surface sees the sky (the resolve adds emission only).
-    g.emission_tri = vec4(sky_radiance(pc.light_count), uintBitsToFloat(NO_HIT));
+    g.emission_tri = vec4(sky_radiance(pc.light_count, dir), uintBitsToFloat(NO_HIT));
     vec2 m = NO_MOTION;
     uint lost = 0u;
     if (hit) {

@@ -45,10 +45,11 @@ fn means(img: &[[f32; 4]]) -> (f64, f64) {
 /// Renders the plane under `lights` with every method and the CPU reference, and checks the
 /// image's mean (or, `at_centre`, its centre's) against `expected` within `tolerance`.
 fn check(name: &str, lights: &str, expected: f64, at_centre: bool, tolerance: f64) {
-    check_with(name, lights, expected, at_centre, tolerance, false)
+    check_with(name, lights, expected, at_centre, tolerance, false, 2)
 }
 
-/// [`check`], and with `dark_corners` that the image's first pixel is black.
+/// [`check`] over `frames` frames, and with `dark_corners` that the image's first pixel is
+/// black.
 fn check_with(
     name: &str,
     lights: &str,
@@ -56,6 +57,7 @@ fn check_with(
     at_centre: bool,
     tolerance: f64,
     dark_corners: bool,
+    frames: usize,
 ) {
     let ctx = common::gpu();
     let scene = plane_under(name, lights);
@@ -76,7 +78,7 @@ fn check_with(
             ..RenderOptions::for_scene(&scene, method)
         };
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
-        let (img, _, log) = common::render_mean(&mut r, 2);
+        let (img, _, log) = common::render_mean(&mut r, frames);
         assert_eq!(log.sanitized(), 0, "{name}, {method}");
         let got = pick(&img);
         eprintln!("{name}, {method}: {got:.4} against {expected:.4}");
@@ -125,7 +127,7 @@ fn below_a_point_light_a_plane_is_albedo_times_intensity_over_pi_h_squared() {
 fn below_a_spot_light_a_plane_is_lit_inside_its_cone_only() {
     // Full within 10° of straight down, nothing beyond 20°: the image's corners are 28° off.
     let spot = "[[light]]\nkind = \"spot\"\nposition = [0.0, 1.0, 0.0]\ndirection = [0.0, -1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\ninner_angle = 10.0\nouter_angle = 20.0\n";
-    check_with("spot", spot, RHO / std::f64::consts::PI, true, 0.02, true);
+    check_with("spot", spot, RHO / std::f64::consts::PI, true, 0.02, true, 2);
 }
 
 #[test]
@@ -143,5 +145,92 @@ fn a_camera_ray_that_leaves_the_scene_sees_the_sky() {
     let settings = PathSettings { width: 8, height: 8, spp: 1, bounces: 2, seed: 3, frame: 0 };
     let img = render_path(&scene, &settings, |_, _| {});
     assert!(img.iter().all(|p| p[..3] == [0.25, 0.5, 1.0]), "the CPU reference: {:?}", img[0]);
+    common::finish(ctx);
+}
+
+/// A map written for a test, by absolute path (the scene file is written elsewhere).
+fn map_file(name: &str, map: &shadel::engine::scene::EnvMap) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("shadel-maps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.hdr"));
+    map.save_hdr(&path).unwrap();
+    path
+}
+
+#[test]
+fn under_a_uniform_environment_map_a_plane_is_albedo_times_radiance() {
+    use shadel::engine::scene::EnvMap;
+    let texels = vec![glam::Vec3::splat(0.5); 32 * 16];
+    let map = map_file("uniform", &EnvMap::from_texels(32, 16, texels, 0.0, 1.0).unwrap());
+    // scale 2: radiance 1.
+    let sky = format!("[sky]\nmap = {:?}\nscale = 2.0\nrotate_y = 30.0\n", map.display().to_string());
+    // Unlike a constant sky's cosine samples, the map's samples (by solid angle) carry noise:
+    // 64 frames bring it below the tolerance (at 512 every method is within 0.3 %).
+    check_with("uniform map", &sky, RHO, false, 0.01, false, 64);
+}
+
+/// The environment map with a bright sun disc (`scenes/sky/bright-spot.hdr`) over the plane:
+/// sampled by importance, path tracing's error after 16 frames is at least 4× lower than when
+/// the map is sampled by cosine, so it reaches an error in at least 4× fewer frames (relMSE of
+/// an unbiased estimate falls as 1/frames). The camera sees the map where it misses the plane.
+#[test]
+fn importance_sampling_a_bright_spot_needs_four_times_fewer_frames_than_cosine() {
+    use shadel::engine::reference::rel_mse;
+    let map = common::repo("scenes/sky/bright-spot.hdr");
+    let sky = |sampling: &str| {
+        format!("[sky]\nmap = {:?}\nsampling = \"{sampling}\"\n", map.display().to_string())
+    };
+    let importance = plane_under("map-importance", &sky("map"));
+    let cosine = plane_under("map-cosine", &sky("cosine"));
+    let settings =
+        PathSettings { width: SIZE, height: SIZE, spp: 1024, bounces: 2, seed: 9, frame: 0 };
+    let reference = render_path(&importance, &settings, |_, _| {});
+    let ctx = common::gpu();
+    let mut errors = Vec::new();
+    for scene in [&importance, &cosine] {
+        let options = RenderOptions {
+            width: SIZE,
+            height: SIZE,
+            samples: 1,
+            ..RenderOptions::for_scene(scene, Method::Pt)
+        };
+        let mut r = Renderer::new(&ctx, scene, &options).unwrap();
+        let (img, _, log) = common::render_mean(&mut r, 16);
+        assert_eq!(log.sanitized(), 0);
+        errors.push(rel_mse(&img, &reference));
+    }
+    eprintln!("relMSE after 16 frames: importance {:.5}, cosine {:.5} ({:.1}×)", errors[0], errors[1], errors[1] / errors[0]);
+    assert!(errors[1] >= 4.0 * errors[0], "{errors:?}");
+    // Both converge to one image: cosine sampling is only slower (at 4096 paths its mean is
+    // still ±1 % noise).
+    let cos_ref = render_path(&cosine, &PathSettings { spp: 4096, ..settings }, |_, _| {});
+    let (a, b) = (means(&reference).0, means(&cos_ref).0);
+    assert!((a / b - 1.0).abs() < 0.03, "importance {a} against cosine {b}");
+    common::finish(ctx);
+}
+
+#[test]
+fn a_camera_ray_that_leaves_the_scene_sees_the_environment_map() {
+    use shadel::engine::scene::EnvMap;
+    // A map of distinct texels: each pixel shows the one its direction falls in.
+    let texels = (0..64 * 32)
+        .map(|i| glam::Vec3::new((i % 64) as f32 / 64.0, (i / 64) as f32 / 32.0, 0.25))
+        .collect();
+    let map = map_file("distinct", &EnvMap::from_texels(64, 32, texels, 45.0, 1.0).unwrap());
+    let mut scene =
+        plane_under("map-view", &format!("[sky]\nmap = {:?}\n", map.display().to_string()));
+    scene.camera.target = scene.camera.eye + glam::Vec3::new(0.3, 1.0, 0.1);
+    let settings = PathSettings { width: 16, height: 16, spp: 1, bounces: 2, seed: 3, frame: 0 };
+    let want = render_path(&scene, &settings, |_, _| {});
+    let ctx = common::gpu();
+    for method in [Method::OsHtex, Method::OsUv, Method::SsRestir, Method::Pt] {
+        let options =
+            RenderOptions { width: 16, height: 16, ..RenderOptions::for_scene(&scene, method) };
+        let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
+        let (img, _, _) = common::render_mean(&mut r, 1);
+        // A direction on a texel's edge may round to either side on the GPU.
+        let off = img.iter().zip(&want).filter(|(a, b)| a[..3] != b[..3]).count();
+        assert!(off <= 4, "{method}: {off} of 256 pixels differ from the map, e.g. {:?} against {:?}", img[0], want[0]);
+    }
     common::finish(ctx);
 }

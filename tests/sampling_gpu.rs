@@ -7,7 +7,7 @@ mod common;
 use glam::{Vec3, Vec4};
 use rand::{Rng as _, SeedableRng};
 use shadel::engine::gpu::{vk, Binding, BindingKind, BufferDesc, ComputePipeline};
-use shadel::engine::scene::{Light, Scene, Sky};
+use shadel::engine::scene::{EnvMap, Light, Scene, Sky};
 use shadel::engine::shading::{offset_ray, pcg_hash, LightKind, LightList, Rng};
 use shadel::engine::test_shaders;
 
@@ -30,8 +30,20 @@ fn glsl_sampling_matches_rust() {
             outer_angle_deg: 40.0,
         },
     ];
-    scene.sky = Some(Sky { radiance: Vec3::new(0.2, 0.3, 0.5) });
+    // The sky is an environment map sampled by importance: a dim gradient with one bright texel.
+    let (mw, mh) = (16u32, 8u32);
+    let texels = (0..mw * mh)
+        .map(|i| {
+            if i == 2 * mw + 5 {
+                Vec3::new(40.0, 30.0, 20.0)
+            } else {
+                Vec3::new(0.2, 0.3, 0.5) * (1.0 + (i % mw) as f32 / mw as f32)
+            }
+        })
+        .collect();
+    scene.sky = Some(Sky::from_map(EnvMap::from_texels(mw, mh, texels, 30.0, 1.5).unwrap()));
     let mut lights = LightList::build(&scene, &scene.at_frame(0));
+    assert!(lights.env.is_some());
     let kinds: Vec<LightKind> = lights.lights.iter().map(|l| l.kind()).collect();
     for kind in
         [LightKind::Triangle, LightKind::Sun, LightKind::Point, LightKind::Spot, LightKind::Sky]
@@ -76,21 +88,24 @@ fn glsl_sampling_matches_rust() {
         up("seeds", bytemuck::cast_slice(&seeds)),
         up("points", bytemuck::cast_slice(&ps)),
         up("normals", bytemuck::cast_slice(&ns)),
+        up("env texels", bytemuck::cast_slice(&shadel::engine::scene_data::env_texels(&scene))),
+        up("env cdf", bytemuck::cast_slice(&shadel::engine::scene_data::env_cdf(&scene))),
     ];
     let out = ctx.create_buffer("out", BufferDesc::gpu((n * 64) as u64, storage)).unwrap();
     let pipeline = ComputePipeline::new(
         &ctx,
         "sampling_test",
         test_shaders::SAMPLING_TEST,
-        &[BindingKind::StorageBuffer; 5],
+        &[BindingKind::StorageBuffer; 7],
         12,
         &[],
     )
     .unwrap();
     for offset_scale in [1.0f32, 1e-4] {
         lights.offset_scale = offset_scale;
-        let mut b: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
+        let mut b: Vec<Binding> = bufs[..4].iter().map(Binding::Storage).collect();
         b.push(Binding::Storage(&out));
+        b.extend(bufs[4..].iter().map(Binding::Storage));
         let set = pipeline.descriptor_set(&b).unwrap();
         let push = [n as u32, lights.lights.len() as u32, offset_scale.to_bits()];
         ctx.submit_once(|cmd| {
@@ -147,8 +162,9 @@ fn glsl_sampling_matches_rust() {
         eprintln!("offset scale {offset_scale}: {oks}/{n} samples contributed; max relative difference {worst:.2e}");
         // The tilted shading normal is normalized on each side (GLSL's inverse square root is
         // not correctly rounded), and a contribution is proportional to its cosine: near the
-        // horizon the relative difference grows to ~2e-5.
-        assert!(oks > n / 4 && worst <= 5e-5, "{worst}");
+        // horizon the relative difference grows to ~2e-5, and to 1.6e-4 for one sky sample at a
+        // cosine of ~1e-3 (its direction agrees to 3e-8).
+        assert!(oks > n / 4 && worst <= 2e-4, "{worst}");
     }
     common::finish(ctx);
 }

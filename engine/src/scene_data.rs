@@ -105,7 +105,7 @@ const _: () = {
 };
 
 /// Set 1's bindings, in binding order, by the block names `objects.glsl` gives them.
-pub const SCENE_BINDINGS: [&str; 16] = [
+pub const SCENE_BINDINGS: [&str; 18] = [
     "tlas",
     "TrianglePerm",
     "Instances",
@@ -122,6 +122,8 @@ pub const SCENE_BINDINGS: [&str; 16] = [
     "TriLight",
     "RasterCull",
     "RenderNormals",
+    "EnvTexels",
+    "EnvCdf",
 ];
 const OBJECTS: usize = 0; // first buffer after the acceleration-structure tables
 const LIGHTS: usize = 5;
@@ -188,6 +190,28 @@ pub fn edge_words(mesh: &shadel_htex::HalfedgeMesh) -> Option<Vec<u32>> {
             .map(|(h, &e)| e | u32::from(mesh.is_edge_owner(h as u32)) << 31)
             .collect(),
     )
+}
+
+/// The sky map's texels as `EnvTexels` holds them (radiance × scale, probability), or one zero
+/// entry without a map.
+pub fn env_texels(scene: &Scene) -> Vec<[f32; 4]> {
+    match scene.sky.as_ref().and_then(|s| s.map.as_ref()) {
+        Some(m) => m
+            .texels
+            .iter()
+            .zip(&m.probability)
+            .map(|(t, &p)| (*t * m.scale).extend(p).to_array())
+            .collect(),
+        None => vec![[0.0; 4]],
+    }
+}
+
+/// The sky map's CDFs as `EnvCdf` holds them, or one zero entry without a map.
+pub fn env_cdf(scene: &Scene) -> Vec<f32> {
+    match scene.sky.as_ref().and_then(|s| s.map.as_ref()) {
+        Some(m) => m.cdf.clone(),
+        None => vec![0.0],
+    }
 }
 
 /// The shading normal of every halfedge's corner (its face at its origin vertex), from the
@@ -484,6 +508,8 @@ impl SceneData {
             upload(ctx, "tri_light", bytemuck::cast_slice(&lights.triangle_light))?,
             upload(ctx, "raster_cull", bytemuck::cast_slice(&vec![0u32; scene.instances.len()]))?,
             upload(ctx, "render_normals", bytemuck::cast_slice(&rnormal))?,
+            upload(ctx, "env_texels", bytemuck::cast_slice(&env_texels(scene)))?,
+            upload(ctx, "env_cdf", bytemuck::cast_slice(&env_cdf(scene)))?,
         ];
         debug_assert_eq!(buffers.len() + 3, SCENE_BINDINGS.len());
         let bind_group = BindGroup::new(ctx, "scene (set 1)", &bindings_of(&gpu_scene, &buffers))?

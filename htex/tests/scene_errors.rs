@@ -390,6 +390,10 @@ fn verify_of_a_small_far_mesh_is_as_tight_as_at_the_origin() {
 
 #[test]
 fn lights_in_a_scene_file_are_checked_naming_the_key() {
+    let clear_sky = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes/sky/clear.hdr")
+        .display()
+        .to_string();
     let scene = |name: &str, lights: &str| {
         let head = "[camera]\neye = [0, 1, 3]\ntarget = [0, 0, 0]\nfov_y = 40\n[[object]]\ngenerator = { kind = \"plane\", resolution = 1 }\n";
         tmp(name, &format!("{head}{lights}"))
@@ -402,6 +406,11 @@ fn lights_in_a_scene_file_are_checked_naming_the_key() {
         ("sky.toml", "[sky]\nradiance = [1, nan, 1]\n", "sky.radiance"),
         ("spot.toml", "[[light]]\nkind = \"spot\"\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\nintensity = [1, 1, 1]\ninner_angle = 30\nouter_angle = 20\n", "light[0].inner_angle"),
         ("area.toml", "[[light]]\nkind = \"area\"\nposition = [0, 1, 0]\n", "area"),
+        ("sky2.toml", "[sky]\nradiance = [1, 1, 1]\nmap = \"sky.hdr\"\n", "exactly one of `radiance` or `map`"),
+        ("sky3.toml", "[sky]\nmap = \"missing-sky.hdr\"\n", "missing-sky.hdr"),
+        ("sky4.toml", "[sky]\nmap = \"sky.png\"\n", "sky.map"),
+        ("sky5.toml", &format!("[sky]\nmap = {:?}\nsampling = \"uniform\"\n", clear_sky), "sky.sampling"),
+        ("sky6.toml", &format!("[sky]\nmap = {:?}\nscale = -1\n", clear_sky), "sky.scale"),
         ("key.toml", "[[light]]\nkind = \"point\"\nposition = [0, 1, 0]\nintensity = [1, 1, 1]\ncolour = 1\n", "colour"),
     ] {
         let s = Scene::load(scene(name, lights)).unwrap_err().to_string();
@@ -460,4 +469,24 @@ fn normals_are_read_checked_and_smoothed_by_the_objects_angle() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("smooth angle"), "{e}");
+}
+
+#[test]
+fn damaged_environment_maps_are_errors_naming_the_file() {
+    // Garbage, a truncated map, and a map with a NaN texel (EXR).
+    let garbage = tmp("garbage.hdr", "#?RADIANCE\nthis is not a map\n");
+    let e = shadel_scene::EnvMap::load(&garbage, 0.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("garbage.hdr"), "{e}");
+    let good = std::fs::read(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/sky/clear.hdr")).unwrap();
+    let cut = tmp("cut.hdr", "");
+    std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
+    let e = shadel_scene::EnvMap::load(&cut, 0.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("cut.hdr"), "{e}");
+    let nan = tmp("nan.exr", "");
+    let pixels = |p: exr::math::Vec2<usize>| {
+        if p.x() == 1 && p.y() == 0 { (f32::NAN, 0.0, 0.0) } else { (1.0f32, 1.0f32, 1.0f32) }
+    };
+    exr::prelude::write_rgb_file(&nan, 4, 2, pixels).unwrap();
+    let e = shadel_scene::EnvMap::load(&nan, 0.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("nan.exr") && e.contains("texel (1, 0)"), "{e}");
 }

@@ -32,7 +32,8 @@
 //! smooth_angle = 60.0                         # degrees: meshes without normals smoothed (0: flat)
 //!
 //! [sky]                                       # optional: constant radiance from every direction
-//! radiance = [1.0, 1.0, 1.0]
+//! radiance = [1.0, 1.0, 1.0]                  # or: map = "sky.hdr" (equirect .hdr/.exr, +y up),
+//!                                             #     rotate_y = 90.0 (degrees), scale = 1.0
 //!
 //! [[light]]                                   # optional: a sun (directional, soft shadows) …
 //! kind = "sun"
@@ -89,11 +90,19 @@ struct SceneFile {
     light: Vec<LightFile>,
 }
 
-/// `[sky] radiance = [r, g, b]`.
+/// `[sky] radiance = [r, g, b]`, or `map = "sky.hdr"` with optional `rotate_y` (degrees) and
+/// `scale`.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SkyFile {
-    radiance: [f32; 3],
+    radiance: Option<[f32; 3]>,
+    map: Option<String>,
+    #[serde(default)]
+    rotate_y: f32,
+    #[serde(default = "one")]
+    scale: f32,
+    /// `"map"` (by radiance, the default) or `"cosine"` (the baseline).
+    sampling: Option<String>,
 }
 
 /// `[[light]] kind = "sun", direction = [..], irradiance = [..], angular_diameter = 0.53` or
@@ -288,7 +297,42 @@ pub(super) fn load_scene(path: &Path, options: &super::LoadOptions) -> Result<Sc
         }
     };
     if let Some(sky) = &file.sky {
-        scene.sky = Some(super::Sky { radiance: colour("sky.radiance".into(), sky.radiance)? });
+        scene.sky = Some(match (&sky.radiance, &sky.map) {
+            (Some(r), None) => super::Sky::constant(colour("sky.radiance".into(), *r)?),
+            (None, Some(m)) => {
+                if !(sky.rotate_y.is_finite() && sky.scale.is_finite() && sky.scale >= 0.0) {
+                    return Err(invalid(
+                        "sky.scale".into(),
+                        format!(
+                            "rotate_y {} and scale {} must be finite, the scale non-negative",
+                            sky.rotate_y, sky.scale
+                        ),
+                    ));
+                }
+                let mut s = super::Sky::from_map(super::EnvMap::load(
+                    &dir.join(m),
+                    sky.rotate_y,
+                    sky.scale,
+                )?);
+                s.cosine_sampling = match sky.sampling.as_deref() {
+                    None | Some("map") => false,
+                    Some("cosine") => true,
+                    Some(other) => {
+                        return Err(invalid(
+                            "sky.sampling".into(),
+                            format!("{other:?}: expected \"map\" or \"cosine\""),
+                        ))
+                    }
+                };
+                s
+            }
+            _ => {
+                return Err(invalid(
+                    "sky".into(),
+                    "needs exactly one of `radiance` or `map`".into(),
+                ))
+            }
+        });
     }
     for (i, l) in file.light.iter().enumerate() {
         let element = format!("light[{i}]");

@@ -9,6 +9,7 @@
 //! ```
 
 pub mod atomic_file;
+pub mod envmap;
 pub mod hashing;
 pub mod normals;
 pub mod union_find;
@@ -24,6 +25,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 
 pub use camera::{Camera, CameraFrame};
+pub use envmap::{EnvMap, MAX_ENV_MAP_SIDE};
 pub use file::RenderSettings;
 pub use gltf::{load_gltf, GltfContent};
 pub use obj::{load_obj, ObjContent};
@@ -299,12 +301,42 @@ pub struct Scene {
 /// The sky a glTF asset rendered by itself gets when it brings no light.
 pub const DEFAULT_SKY_RADIANCE: Vec3 = Vec3::ONE;
 
-/// A sky of constant radiance. It lights surfaces by next-event estimation, and camera rays that
-/// leave the scene see it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The sky: a constant radiance, or an environment map. It lights surfaces by next-event
+/// estimation (a map by importance; BSDF-sampled rays that leave the scene find it too, weighted
+/// by MIS), and camera rays that leave the scene see it.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Sky {
-    /// W/(m²·sr), linear RGB.
+    /// W/(m²·sr), linear RGB, from every direction; with a map, the map's mean (for reports).
     pub radiance: Vec3,
+    /// An equirectangular map of the radiance by direction.
+    pub map: Option<std::sync::Arc<EnvMap>>,
+    /// Sample the map by cosine around the normal, not by its radiance (the baseline the
+    /// harness compares importance sampling with; `[sky] sampling = "cosine"`).
+    pub cosine_sampling: bool,
+}
+
+impl Sky {
+    /// A sky of constant radiance.
+    pub fn constant(radiance: Vec3) -> Sky {
+        Sky { radiance, map: None, cosine_sampling: false }
+    }
+
+    /// A sky from an environment map.
+    pub fn from_map(map: EnvMap) -> Sky {
+        Sky {
+            radiance: map.mean_radiance(),
+            map: Some(std::sync::Arc::new(map)),
+            cosine_sampling: false,
+        }
+    }
+
+    /// Radiance arriving from direction `d` (unit, towards the sky).
+    pub fn radiance_from(&self, d: Vec3) -> Vec3 {
+        match &self.map {
+            Some(m) => m.radiance(d),
+            None => self.radiance,
+        }
+    }
 }
 
 /// A light that is not a surface of the scene.
@@ -378,7 +410,7 @@ impl Scene {
 
     /// Whether anything lights the scene: an emissive material, the sky or another light.
     pub fn has_light(&self) -> bool {
-        self.sky.is_some_and(|s| s.radiance.max_element() > 0.0)
+        self.sky.as_ref().is_some_and(|s| s.radiance.max_element() > 0.0)
             || self.lights.iter().any(|l| match *l {
                 Light::Sun { irradiance, .. } => irradiance.max_element() > 0.0,
                 Light::Point { intensity, .. } | Light::Spot { intensity, .. } => {
@@ -625,7 +657,7 @@ impl Scene {
                 scene.camera = camera.unwrap_or_else(|| scene.framing_camera());
                 if !scene.has_light() {
                     // Most glTF assets carry no emitters: engines light them with a sky.
-                    scene.sky = Some(Sky { radiance: DEFAULT_SKY_RADIANCE });
+                    scene.sky = Some(Sky::constant(DEFAULT_SKY_RADIANCE));
                     scene.notes.push(format!(
                         "{} has no lights: lit by the default sky (radiance {:?}; give a scene file a [sky] or [[light]] to change it)",
                         path.display(),

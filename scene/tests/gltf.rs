@@ -257,7 +257,7 @@ fn a_gltf_without_lights_gets_the_default_sky_and_says_so() {
         std::fs::read_to_string(&path).unwrap().replace("[1.0, 0.5, 0.0]", "[0.0, 0.0, 0.0]");
     std::fs::write(&path, json).unwrap();
     let s = Scene::load(&path).unwrap();
-    assert_eq!(s.sky, Some(shadel_scene::Sky { radiance: shadel_scene::DEFAULT_SKY_RADIANCE }));
+    assert_eq!(s.sky, Some(shadel_scene::Sky::constant(shadel_scene::DEFAULT_SKY_RADIANCE)));
     assert!(s.notes.len() == 1 && s.notes[0].contains("quad.gltf") && s.notes[0].contains("sky"));
     assert!(s.warnings().is_empty());
     // Inside a scene file the scene decides its lights: none, so a warning and no sky.

@@ -67,6 +67,11 @@ layout(set = 1, binding = 13, std430) readonly buffer TriLight { uint tri_light[
 layout(set = 1, binding = 14, std430) readonly buffer RasterCull { uint raster_cull[]; };
 // Per render vertex its shading normal (object space, octahedral; objects with `normals` only).
 layout(set = 1, binding = 15, std430) readonly buffer RenderNormals { uint render_normals[]; };
+// The sky's environment map, where it has one (`shadel_engine::scene_data`; one zero entry
+// otherwise): per texel radiance × scale and the probability sampling picks it; the marginal
+// CDF over rows, then each row's conditional CDF.
+layout(set = 1, binding = 16, std430) readonly buffer EnvTexels { vec4 env_texels[]; };
+layout(set = 1, binding = 17, std430) readonly buffer EnvCdf { float env_cdf[]; };
 const uint RASTER_CULL_NONE = 0u;
 const uint RASTER_CULL_BACK = 1u;
 const uint RASTER_CULL_FRONT = 2u;

@@ -94,15 +94,21 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
     vec3 throughput = vec3(1.0);
     vec3 radiance = vec3(0.0);
     float pdf_bsdf = 0.0; // solid-angle pdf of the direction that reached the current vertex
+    vec3 prev_ns = vec3(0.0, 1.0, 0.0); // the shading normal it left
     for (uint depth = 0u; depth <= bounces; ++depth) {
         g_rays += 1u;
         rayQueryEXT rq;
         rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, 0xff, origin, 0.0, dir, 1e30);
         while (rayQueryProceedEXT(rq)) {}
         if (rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionTriangleEXT) {
-            // A camera ray that leaves the scene sees the sky; a later one does not: NEE at
-            // every vertex already counted the sky's light.
-            if (depth == 0u && first_emission) radiance += sky_radiance(pc.light_count);
+            // A camera ray that leaves the scene sees the sky. A later one finds only a map
+            // sampled by importance, under MIS (NEE at every vertex counted the rest of the
+            // sky's light); the first segment of a GI sample none (its receiver's NEE did).
+            if (depth == 0u) {
+                if (first_emission) radiance += sky_radiance(pc.light_count, dir);
+            } else {
+                radiance += throughput * sky_escape(pc.light_count, dir, prev_ns, pdf_bsdf);
+            }
             break;
         }
         uint inst = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
@@ -147,6 +153,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         float u2 = rng_next(seed);
         dir = cosine_hemisphere(ns, u1, u2);
         if (dot(dir, n) <= 0.0) break;
+        prev_ns = ns;
         pdf_bsdf = max(dot(ns, dir), 0.0) / 3.14159265358979;
         origin = offset_ray(p, n);
     }

@@ -83,12 +83,76 @@ uint pick_light(uint count, float u0) {
 
 uint light_kind(Light l) { return uint(l.le_two_sided.w + 0.5); }
 
-// The sky's radiance (the light list keeps it last), or 0 without a sky: what a camera ray that
-// leaves the scene sees. Twin: `LightList::sky_radiance`.
-vec3 sky_radiance(uint count) {
-    if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
-    return lights[count - 1u].le_two_sided.xyz;
+// An environment map (a sky light with e1_pmf.x = 1: width, height and rotation in p0_cdf.xyz;
+// EnvTexels: radiance × scale and probability per texel; EnvCdf: the marginal CDF over rows,
+// then each row's conditional CDF). Twin: `shadel_scene::envmap`.
+bool sky_has_map(Light l) { return l.e1_pmf.x > 0.5; }
+bool sky_by_importance(Light l) { return l.e1_pmf.x > 0.5 && l.e1_pmf.y < 0.5; }
+
+uint env_texel_of(Light l, vec3 d) {
+    uint w = uint(l.p0_cdf.x), h = uint(l.p0_cdf.y);
+    float theta = acos(clamp(d.y, -1.0, 1.0));
+    float tau = 6.28318530717958647;
+    float phi = atan(d.z, d.x) - l.p0_cdf.z;
+    phi -= tau * floor(phi / tau);
+    uint x = min(uint(min(phi / tau, 1.0) * float(w)), w - 1u);
+    uint y = min(uint(theta / 3.14159265358979 * float(h)), h - 1u);
+    return y * w + x;
 }
+
+// The bin of the CDF at env_cdf[o .. o + n] that u falls in (the last entry not above u), and
+// where within it. Twin: `shadel_scene::envmap::invert`.
+uint env_invert(uint o, uint n, float u, out float f) {
+    uint lo = 0u, hi = n - 1u;
+    while (lo < hi) {
+        uint mid = (lo + hi + 1u) / 2u;
+        if (env_cdf[o + mid] <= u) lo = mid; else hi = mid - 1u;
+    }
+    float width = env_cdf[o + lo + 1u] - env_cdf[o + lo];
+    f = width > 0.0 ? clamp((u - env_cdf[o + lo]) / width, 0.0, 0.9999999) : 0.5;
+    return lo;
+}
+
+// Texel i's probability over its solid angle at d. Twin: `EnvMap::pdf`.
+float env_texel_pdf(Light l, uint i, vec3 d) {
+    float s = length(d.xz); // not sqrt(1 - y²): no cancellation near the poles
+    if (s <= 0.0) return 0.0;
+    return env_texels[i].w * (l.p0_cdf.x * l.p0_cdf.y) / (2.0 * 3.14159265358979 * 3.14159265358979 * s);
+}
+
+float env_pdf(Light l, vec3 d) { return env_texel_pdf(l, env_texel_of(l, d), d); }
+
+// The solid-angle pdf of next-event estimation's direction d on a map sampled by importance
+// from a receiver with normal n: half cosine, half the map. Twin: `LightList::sky_mixture_pdf`.
+float sky_mixture_pdf(Light l, vec3 n, vec3 d) {
+    return 0.5 * max(dot(n, d), 0.0) / 3.14159265358979 + 0.5 * env_pdf(l, d);
+}
+
+// A direction by (u1, u2) in proportion to the map's luminance × solid angle, its pdf and its
+// radiance. Twin: `EnvMap::sample`.
+vec3 env_sample(Light l, float u1, float u2, out float pdf, out vec3 radiance) {
+    uint w = uint(l.p0_cdf.x), h = uint(l.p0_cdf.y);
+    float fv, fu;
+    uint r = env_invert(0u, h, u1, fv);
+    uint c = env_invert(h + 1u + r * (w + 1u), w, u2, fu);
+    float theta = (float(r) + fv) / float(h) * 3.14159265358979;
+    float phi = (float(c) + fu) / float(w) * 6.28318530717958647 + l.p0_cdf.z;
+    vec3 d = vec3(sin(theta) * cos(phi), cos(theta), sin(theta) * sin(phi));
+    // The texel the direction looks up (rounding can carry a far edge into the next one).
+    uint i = env_texel_of(l, d);
+    pdf = env_texel_pdf(l, i, d);
+    radiance = env_texels[i].xyz;
+    return d;
+}
+
+// The sky's radiance from unit direction d (the light list keeps it last), or 0 without a sky:
+// what a camera ray that leaves the scene sees. Twin: `LightList::sky_radiance`.
+vec3 sky_radiance(uint count, vec3 d) {
+    if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
+    Light l = lights[count - 1u];
+    return sky_has_map(l) ? env_texels[env_texel_of(l, d)].xyz : l.le_two_sided.xyz;
+}
+
 
 // How much of a spot light's intensity leaves it along unit w (from the light): glTF's falloff,
 // the square of a linear ramp in the cosine. Twin: `shading::lights::spot_falloff`.
@@ -123,13 +187,35 @@ bool nee_sample(uint count, vec3 p, vec3 ng, vec3 n, vec3 u, out vec3 contributi
     uint kind = light_kind(l);
     float pmf = l.e1_pmf.w;
     vec3 le = l.le_two_sided.xyz;
+    if (kind == LIGHT_SKY && sky_by_importance(l)) {
+        // The map by importance, mixed half and half with cosine sampling (a smooth sky is
+        // mostly its cosine; a bright spot mostly the map): a finite pdf, MIS against rays
+        // that leave the scene.
+        vec3 w, radiance;
+        float pdf_map;
+        if (u.y < 0.5) {
+            w = cosine_hemisphere(n, 2.0 * u.y, u.z);
+            radiance = env_texels[env_texel_of(l, w)].xyz;
+        } else {
+            w = env_sample(l, 2.0 * u.y - 1.0, u.z, pdf_map, radiance);
+        }
+        float pdf_dir = sky_mixture_pdf(l, n, w);
+        float cos_x = dot(n, w);
+        if (cos_x <= 0.0 || dot(ng, w) <= 0.0 || !(pmf > 0.0) || !(pdf_dir > 0.0)) return false;
+        contribution = radiance * (cos_x / (pmf * pdf_dir));
+        origin = offset_ray(p, ng);
+        dir = w;
+        tmax = SHADOW_TO_INFINITY;
+        pdf_solid = pmf * pdf_dir;
+        return true;
+    }
     if (kind == LIGHT_SUN || kind == LIGHT_SKY) {
         vec3 w = kind == LIGHT_SUN ? cone_direction(l.p0_cdf.xyz, l.e1_pmf.x, u.y, u.z) : cosine_hemisphere(n, u.y, u.z);
         float cos_x = dot(n, w);
         if (cos_x <= 0.0 || dot(ng, w) <= 0.0 || !(pmf > 0.0)) return false;
         contribution = kind == LIGHT_SUN
             ? le * (cos_x * 6.28318530717958647 * (1.0 - l.e1_pmf.x) / pmf)
-            : le * (3.14159265358979 / pmf);
+            : (sky_has_map(l) ? env_texels[env_texel_of(l, w)].xyz : le) * (3.14159265358979 / pmf);
         origin = offset_ray(p, ng);
         dir = w;
         tmax = SHADOW_TO_INFINITY;
@@ -199,6 +285,16 @@ float light_pdf(uint l, vec3 dir, float t) {
     float cos_l = cl > 0.0 ? abs(dot(c / cl, dir)) : 0.0;
     if (cos_l <= 0.0) return 1.0 / 0.0;
     return lights[l].e1_pmf.w / lights[l].e2_area.w * t * t / cos_l;
+}
+
+// What a BSDF-sampled ray (pdf pdf_bsdf) that leaves the scene along d from a vertex with
+// shading normal n brings of the sky under MIS: only a map sampled by importance is found this
+// way. Twin: `LightList::sky_escape`.
+vec3 sky_escape(uint count, vec3 d, vec3 n, float pdf_bsdf) {
+    if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
+    Light l = lights[count - 1u];
+    if (!sky_by_importance(l)) return vec3(0.0);
+    return env_texels[env_texel_of(l, d)].xyz * mis_power(pdf_bsdf, l.e1_pmf.w * sky_mixture_pdf(l, n, d));
 }
 
 #endif

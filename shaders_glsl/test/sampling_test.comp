@@ -17,6 +17,8 @@ layout(set = 0, binding = 3, std430) readonly buffer Normals { vec4 q_n[]; };
 // Per query, 4 vec4: (hash bits, rng0, rng1, rng2), offset_ray(p, n), NEE contribution (w = ok),
 // shadow ray direction (w = tmax).
 layout(set = 0, binding = 4, std430) writeonly buffer Out { vec4 outv[]; };
+layout(set = 0, binding = 5, std430) readonly buffer EnvTexels { vec4 env_texels[]; };
+layout(set = 0, binding = 6, std430) readonly buffer EnvCdf { float env_cdf[]; };
 layout(push_constant) uniform Push { uint count; uint light_count; float offset_scale; } pc;
 
 #define SHADEL_OFFSET_SCALE pc.offset_scale

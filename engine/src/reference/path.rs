@@ -46,13 +46,18 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
     let mut radiance = Vec3::ZERO;
     // Solid-angle pdf of the direction that reached the current vertex (for MIS).
     let mut pdf_bsdf = 0.0f32;
+    // The shading normal of the vertex the current direction left (for the sky's MIS).
+    let mut prev_ns = Vec3::Y;
     for depth in 0..=bounces {
         let hit = cpu.closest_hit(origin, dir);
         if !hit.is_hit() {
             // A camera ray that leaves the scene sees the sky; later ones do not (NEE at every
             // vertex counted the sky's light).
             if depth == 0 {
-                radiance += lights.sky_radiance();
+                radiance += lights.sky_radiance(dir);
+            } else {
+                // A map sampled by importance is found by these rays too, under MIS.
+                radiance += throughput * lights.sky_escape(dir, prev_ns, pdf_bsdf);
             }
             break;
         }
@@ -106,6 +111,7 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         if dir.dot(n) <= 0.0 {
             break;
         }
+        prev_ns = ns;
         pdf_bsdf = ns.dot(dir).max(0.0) / std::f32::consts::PI;
         origin = crate::shading::offset_ray(p, n, lights.offset_scale);
     }
@@ -185,8 +191,18 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
     }
     // Lights beyond the emissive triangles (left out when there are none, so that the keys of
     // earlier references stay valid).
-    if scene.sky.is_some() || !scene.lights.is_empty() {
-        eat(format!("{:?}{:?}", scene.sky, scene.lights).as_bytes());
+    if let Some(sky) = &scene.sky {
+        eat(b"sky");
+        eat(bytemuck::cast_slice(&sky.radiance.to_array()));
+        // How the map is sampled is left out: both ways converge to one image.
+        if let Some(m) = &sky.map {
+            eat(bytemuck::cast_slice(&[m.width, m.height]));
+            eat(bytemuck::cast_slice(&[m.rotate_y_deg, m.scale]));
+            eat(bytemuck::cast_slice(&m.texels.iter().map(|t| t.to_array()).collect::<Vec<_>>()));
+        }
+    }
+    if !scene.lights.is_empty() {
+        eat(format!("{:?}", scene.lights).as_bytes());
     }
     let c = scene.camera_at(settings.frame);
     eat(bytemuck::cast_slice(&[c.eye.to_array(), c.target.to_array(), c.up.to_array()]));

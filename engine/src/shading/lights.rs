@@ -3,7 +3,7 @@
 
 use glam::{Mat4, Vec3};
 
-use shadel_scene::{Light, Scene};
+use shadel_scene::{EnvMap, Light, Scene};
 
 /// Rec.709 luminance.
 #[inline]
@@ -18,7 +18,7 @@ pub fn luminance(c: Vec3) -> f32 {
 /// |---|---|---|---|---|
 /// | triangle | p0 | p1 − p0 | p2 − p0, area | radiance |
 /// | sun | unit direction towards it | (cos of the half-angle, 0, 0) | 0, 1 | radiance within the cone |
-/// | sky | 0 | 0 | 0, 1 | radiance |
+/// | sky | (map width, height, rotation in radians) or 0 | (1 with a map, 1 sampled by cosine, 0) | 0, 1 | radiance (1 with a map: `EnvTexels` hold it) |
 /// | point | position | 0 | 0, 1 | intensity (W/sr) |
 /// | spot | position | unit axis it shines along | (cos outer, cos inner, 0), 1 | intensity on the axis |
 ///
@@ -91,6 +91,11 @@ pub struct LightList {
     pub triangle_light: Vec<u32>,
     /// The scene's [`super::offset_scale`], for the shadow rays' offsets.
     pub offset_scale: f32,
+    /// The sky's environment map, where it has one and samples it by importance (else the sky
+    /// is sampled by cosine, with full MIS weight, as a constant one is).
+    pub env: Option<std::sync::Arc<EnvMap>>,
+    /// The sky's map, however it is sampled: what rays that leave the scene see.
+    pub sky_map: Option<std::sync::Arc<EnvMap>>,
 }
 
 /// The length of a shadow ray towards a light at infinity (a sun, the sky): far beyond any
@@ -258,15 +263,26 @@ impl LightList {
                 (light, 4.0 * luminance(intensity) * 0.5 * (1.0 - cos_outer))
             }
         });
-        let sky = scene.sky.map(|s| {
-            let light = GpuLight {
-                p0_cdf: [0.0; 4],
-                e1_pmf: [0.0; 4],
-                e2_area: [0.0, 0.0, 0.0, 1.0],
-                le_two_sided: s.radiance.extend(LightKind::Sky as u32 as f32).to_array(),
+        let sky = scene.sky.as_ref().map(|s| {
+            let light = match &s.map {
+                None => GpuLight {
+                    p0_cdf: [0.0; 4],
+                    e1_pmf: [0.0; 4],
+                    e2_area: [0.0, 0.0, 0.0, 1.0],
+                    le_two_sided: s.radiance.extend(LightKind::Sky as u32 as f32).to_array(),
+                },
+                Some(m) => GpuLight {
+                    p0_cdf: [m.width as f32, m.height as f32, m.rotate_y_deg.to_radians(), 0.0],
+                    e1_pmf: [1.0, if s.cosine_sampling { 1.0 } else { 0.0 }, 0.0, 0.0],
+                    e2_area: [0.0, 0.0, 0.0, 1.0],
+                    le_two_sided: [1.0, 1.0, 1.0, LightKind::Sky as u32 as f32],
+                },
             };
+            // With a map, `radiance` is its mean over the sphere.
             (light, std::f32::consts::PI * luminance(s.radiance) * radius * radius)
         });
+        let sky_map = scene.sky.as_ref().and_then(|s| s.map.clone());
+        let env = scene.sky.as_ref().filter(|s| !s.cosine_sampling).and_then(|s| s.map.clone());
         for (light, p) in others.chain(sky) {
             if p > 0.0 && p.is_finite() {
                 lights.push(light);
@@ -283,7 +299,7 @@ impl LightList {
         if let Some(last) = lights.last_mut() {
             last.p0_cdf[3] = 1.0;
         }
-        LightList { lights, total_power: total, triangle_light, offset_scale }
+        LightList { lights, total_power: total, triangle_light, offset_scale, env, sky_map }
     }
 
     /// The light `u0` picks by power (binary search of the CDF, as `pick_light` in
@@ -338,10 +354,33 @@ impl LightList {
                 return far(w, le * (cos_x * solid / pmf));
             }
             LightKind::Sky => {
+                if let Some(map) = &self.env {
+                    // The map by importance mixed half and half with cosine sampling (a smooth
+                    // sky is mostly its cosine, a bright spot mostly the map): a finite pdf, MIS
+                    // against rays that leave.
+                    let w = if u[1] < 0.5 {
+                        super::cosine_hemisphere(n, 2.0 * u[1], u[2])
+                    } else {
+                        map.sample(2.0 * u[1] - 1.0, u[2]).0
+                    };
+                    let pdf_dir = Self::sky_mixture_pdf(map, n, w);
+                    let cos_x = n.dot(w);
+                    if cos_x <= 0.0 || ng.dot(w) <= 0.0 || !positive(pmf) || !positive(pdf_dir) {
+                        return None;
+                    }
+                    return Some(NeeSample {
+                        contribution: map.radiance(w) * (cos_x / (pmf * pdf_dir)),
+                        origin: super::offset_ray(p, ng, self.offset_scale),
+                        dir: w,
+                        tmax: SHADOW_TO_INFINITY,
+                        pdf: pmf * pdf_dir,
+                    });
+                }
                 let w = super::cosine_hemisphere(n, u[1], u[2]);
                 if n.dot(w) <= 0.0 || ng.dot(w) <= 0.0 || !positive(pmf) {
                     return None;
                 }
+                let le = self.sky_map.as_ref().map_or(le, |m| m.radiance(w));
                 return far(w, le * (std::f32::consts::PI / pmf));
             }
             LightKind::Point | LightKind::Spot => {
@@ -419,13 +458,37 @@ impl LightList {
 }
 
 impl LightList {
-    /// The sky's radiance (the list keeps the sky last), or zero without a sky: what a camera
-    /// ray that leaves the scene sees. Twin of `sky_radiance` in `sampling.glsl`.
-    pub fn sky_radiance(&self) -> Vec3 {
+    /// The sky's radiance from unit direction `d` (the list keeps the sky last), or zero without
+    /// a sky: what a camera ray that leaves the scene sees. Twin of `sky_radiance` in
+    /// `sampling.glsl`.
+    pub fn sky_radiance(&self, d: Vec3) -> Vec3 {
         match self.lights.last() {
-            Some(l) if l.kind() == LightKind::Sky => Vec3::from_slice(&l.le_two_sided[..3]),
+            Some(l) if l.kind() == LightKind::Sky => match &self.sky_map {
+                Some(m) => m.radiance(d),
+                None => Vec3::from_slice(&l.le_two_sided[..3]),
+            },
             _ => Vec3::ZERO,
         }
+    }
+
+    /// What a BSDF-sampled ray (solid-angle pdf `pdf_bsdf`) that leaves the scene along `d` from
+    /// a vertex with shading normal `n` brings of the sky, weighted by MIS against next-event estimation: only a map sampled by
+    /// importance is found this way (a constant or cosine-sampled sky is next-event estimation's
+    /// alone). Twin of `sky_escape` in `sampling.glsl`.
+    pub fn sky_escape(&self, d: Vec3, n: Vec3, pdf_bsdf: f32) -> Vec3 {
+        match (self.lights.last(), &self.env) {
+            (Some(l), Some(map)) if l.kind() == LightKind::Sky => {
+                map.radiance(d) * mis_power(pdf_bsdf, l.e1_pmf[3] * Self::sky_mixture_pdf(map, n, d))
+            }
+            _ => Vec3::ZERO,
+        }
+    }
+
+    /// The solid-angle pdf of next-event estimation's direction `d` on a map sampled by
+    /// importance from a receiver with shading normal `n`: half cosine, half the map. Twin of
+    /// `sky_mixture_pdf` in `sampling.glsl`.
+    pub fn sky_mixture_pdf(map: &EnvMap, n: Vec3, d: Vec3) -> f32 {
+        0.5 * n.dot(d).max(0.0) / std::f32::consts::PI + 0.5 * map.pdf(d)
     }
 
     /// The solid-angle pdf with which next-event estimation from a point at distance `t` along
