@@ -163,7 +163,8 @@ fn under_a_uniform_environment_map_a_plane_is_albedo_times_radiance() {
     let texels = vec![glam::Vec3::splat(0.5); 32 * 16];
     let map = map_file("uniform", &EnvMap::from_texels(32, 16, texels, 0.0, 1.0).unwrap());
     // scale 2: radiance 1.
-    let sky = format!("[sky]\nmap = {:?}\nscale = 2.0\nrotate_y = 30.0\n", map.display().to_string());
+    let sky =
+        format!("[sky]\nmap = {:?}\nscale = 2.0\nrotate_y = 30.0\n", map.display().to_string());
     // Unlike a constant sky's cosine samples, the map's samples (by solid angle) carry noise:
     // 64 frames bring it below the tolerance (at 512 every method is within 0.3 %).
     check_with("uniform map", &sky, RHO, false, 0.01, false, 64);
@@ -199,7 +200,12 @@ fn importance_sampling_a_bright_spot_needs_four_times_fewer_frames_than_cosine()
         assert_eq!(log.sanitized(), 0);
         errors.push(rel_mse(&img, &reference));
     }
-    eprintln!("relMSE after 16 frames: importance {:.5}, cosine {:.5} ({:.1}×)", errors[0], errors[1], errors[1] / errors[0]);
+    eprintln!(
+        "relMSE after 16 frames: importance {:.5}, cosine {:.5} ({:.1}×)",
+        errors[0],
+        errors[1],
+        errors[1] / errors[0]
+    );
     assert!(errors[1] >= 4.0 * errors[0], "{errors:?}");
     // Both converge to one image: cosine sampling is only slower (at 4096 paths its mean is
     // still ±1 % noise).
@@ -230,7 +236,12 @@ fn a_camera_ray_that_leaves_the_scene_sees_the_environment_map() {
         let (img, _, _) = common::render_mean(&mut r, 1);
         // A direction on a texel's edge may round to either side on the GPU.
         let off = img.iter().zip(&want).filter(|(a, b)| a[..3] != b[..3]).count();
-        assert!(off <= 4, "{method}: {off} of 256 pixels differ from the map, e.g. {:?} against {:?}", img[0], want[0]);
+        assert!(
+            off <= 4,
+            "{method}: {off} of 256 pixels differ from the map, e.g. {:?} against {:?}",
+            img[0],
+            want[0]
+        );
     }
     common::finish(ctx);
 }

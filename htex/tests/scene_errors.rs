@@ -477,14 +477,20 @@ fn damaged_environment_maps_are_errors_naming_the_file() {
     let garbage = tmp("garbage.hdr", "#?RADIANCE\nthis is not a map\n");
     let e = shadel_scene::EnvMap::load(&garbage, 0.0, 1.0).unwrap_err().to_string();
     assert!(e.contains("garbage.hdr"), "{e}");
-    let good = std::fs::read(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/sky/clear.hdr")).unwrap();
+    let good =
+        std::fs::read(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/sky/clear.hdr"))
+            .unwrap();
     let cut = tmp("cut.hdr", "");
     std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
     let e = shadel_scene::EnvMap::load(&cut, 0.0, 1.0).unwrap_err().to_string();
     assert!(e.contains("cut.hdr"), "{e}");
     let nan = tmp("nan.exr", "");
-    let pixels = |p: exr::math::Vec2<usize>| {
-        if p.x() == 1 && p.y() == 0 { (f32::NAN, 0.0, 0.0) } else { (1.0f32, 1.0f32, 1.0f32) }
+    let pixels = |x: usize, y: usize| {
+        if (x, y) == (1, 0) {
+            (f32::NAN, 0.0, 0.0)
+        } else {
+            (1.0f32, 1.0f32, 1.0f32)
+        }
     };
     exr::prelude::write_rgb_file(&nan, 4, 2, pixels).unwrap();
     let e = shadel_scene::EnvMap::load(&nan, 0.0, 1.0).unwrap_err().to_string();

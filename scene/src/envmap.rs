@@ -234,7 +234,8 @@ impl EnvMap {
 
     /// Writes the map's texels (unscaled) as a Radiance `.hdr`, atomically.
     pub fn save_hdr(&self, path: &Path) -> Result<(), SceneError> {
-        let pixels: Vec<image::Rgb<f32>> = self.texels.iter().map(|t| image::Rgb(t.to_array())).collect();
+        let pixels: Vec<image::Rgb<f32>> =
+            self.texels.iter().map(|t| image::Rgb(t.to_array())).collect();
         let mut bytes = Vec::new();
         image::codecs::hdr::HdrEncoder::new(&mut bytes)
             .encode(&pixels, self.width as usize, self.height as usize)
@@ -248,11 +249,20 @@ impl EnvMap {
     /// `sun_direction` (towards it). What the repository's `scenes/sky/*.hdr` are made of
     /// (`cargo run --example sky_maps`).
     pub fn clear_sky(width: u32, height: u32, sun: Option<(Vec3, f32, Vec3)>) -> EnvMap {
-        let mut map = EnvMap::from_texels(width, height, vec![Vec3::ZERO; (width * height) as usize], 0.0, 1.0)
-            .expect("a positive size");
+        let mut map = EnvMap::from_texels(
+            width,
+            height,
+            vec![Vec3::ZERO; (width * height) as usize],
+            0.0,
+            1.0,
+        )
+        .expect("a positive size");
         for y in 0..height {
             for x in 0..width {
-                let d = map.direction_at((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
+                let d = map.direction_at(
+                    (x as f32 + 0.5) / width as f32,
+                    (y as f32 + 0.5) / height as f32,
+                );
                 let up = d.y.max(0.0);
                 let sky = Vec3::new(0.75, 0.85, 1.0).lerp(Vec3::new(0.25, 0.45, 0.9), up.sqrt());
                 let mut l = if d.y >= 0.0 { sky } else { Vec3::new(0.12, 0.11, 0.1) };

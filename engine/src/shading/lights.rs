@@ -478,7 +478,8 @@ impl LightList {
     pub fn sky_escape(&self, d: Vec3, n: Vec3, pdf_bsdf: f32) -> Vec3 {
         match (self.lights.last(), &self.env) {
             (Some(l), Some(map)) if l.kind() == LightKind::Sky => {
-                map.radiance(d) * mis_power(pdf_bsdf, l.e1_pmf[3] * Self::sky_mixture_pdf(map, n, d))
+                map.radiance(d)
+                    * mis_power(pdf_bsdf, l.e1_pmf[3] * Self::sky_mixture_pdf(map, n, d))
             }
             _ => Vec3::ZERO,
         }
