@@ -74,7 +74,12 @@ void main() {
         vec3 p = tp.position, n = tp.normal, ng = tp.geometric;
         uvec2 t = tp.virtual_texel;
         uint seed = rng_seed(t.y * pc.extent + t.x, pc.frame, 0x5eedu);
-        if (seen) e_sum = direct_irradiance(p, ng, n, seed);
+#ifdef SHADE_DIRECT_ONLY
+        bool gi = false;
+#else
+        bool gi = bounces > 0u;
+#endif
+        if (seen) e_sum = direct_irradiance(p, ng, n, gi, seed);
         COUNT_STAT(STAT_SHADED_TEXELS, 1u);
 
 #ifndef SHADE_DIRECT_ONLY

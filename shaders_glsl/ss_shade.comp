@@ -40,9 +40,11 @@ void main() {
     if (gpixel_shaded(g)) {
         vec3 p = g.position_depth.xyz, n = gpixel_normal(g), ng = gpixel_geometric(g);
         uint seed = rng_seed(index, pc.frame, 0x55eedu);
-        e_sum = direct_irradiance(p, ng, n, seed);
-#ifndef SHADE_DIRECT_ONLY
+#ifdef SHADE_DIRECT_ONLY
+        e_sum = direct_irradiance(p, ng, n, false, seed);
+#else
         uint bounces = frame_bounces();
+        e_sum = direct_irradiance(p, ng, n, bounces > 0u, seed);
         if (bounces > 0u) {
             res.receiver_normal = n;
             float w_sum = 0.0;

@@ -13,16 +13,21 @@ bool occluded(vec3 origin, vec3 dir, float tmax) {
 
 // Direct irradiance at receiver p (geometric normal ng, shading normal n) from `pc.samples`
 // next-event samples, unweighted: a ReSTIR receiver's GI sample leaves its first vertex's
-// emission out, so plain NEE counts every emitter once. Shared by os-htex's texels and
-// ss-restir's pixels.
-vec3 direct_irradiance(vec3 p, vec3 ng, vec3 n, inout uint seed) {
+// emission out, so plain NEE counts every emitter once — but for a sky map sampled by
+// importance, where `gi` (the receiver draws a GI candidate this frame) the candidate that
+// leaves the scene is a sample of the sky too (`sky_gi_radiance`), and the two share it under
+// the power heuristic (`pc.samples` NEE samples against one cosine-sampled candidate). Shared
+// by os-htex's texels and ss-restir's pixels.
+vec3 direct_irradiance(vec3 p, vec3 ng, vec3 n, bool gi, inout uint seed) {
     vec3 e_sum = vec3(0.0);
     for (uint k = 0u; k < pc.samples; ++k) {
         vec3 u = vec3(rng_next(seed), rng_next(seed), rng_next(seed));
         vec3 contribution, origin, dir;
         float tmax, pdf_light;
         if (nee_sample(pc.light_count, p, ng, n, u, contribution, origin, dir, tmax, pdf_light) && !occluded(origin, dir, tmax)) {
-            e_sum += contribution;
+            // A finite pdf at infinity is the map's (a sun's is infinite: full weight).
+            bool with_gi = gi && tmax >= SHADOW_TO_INFINITY && !isinf(pdf_light);
+            e_sum += with_gi ? contribution * mis_power(float(pc.samples) * pdf_light, max(dot(n, dir), 0.0) / 3.14159265358979) : contribution;
         }
     }
     return e_sum / float(max(pc.samples, 1u));

@@ -6,6 +6,9 @@
 #define SHADEL_RESTIR_GLSL
 
 const uint RESTIR_MAX_NEIGHBOURS = 8u;
+// How far (in scene diagonals) a GI sample on the sky is put: far enough that every receiver
+// sees it in one direction (1e-4 of a diagonal apart), near enough for f32.
+const float SKY_SAMPLE_DISTANCE = 1e4;
 
 // The initial candidate of receiver p (geometric normal ng, shading normal n): one path of
 // `bounces` − 1 further bounces, cosine-sampled around n (none where the direction falls below
@@ -18,7 +21,22 @@ void restir_initial(inout Reservoir res, inout float w_sum, vec3 p, vec3 ng, vec
     first.position = vec3(0.0);
     first.normal = vec3(0.0, 1.0, 0.0);
     vec3 lo = vec3(0.0);
-    if (dot(dir, ng) > 0.0) lo = trace_path(offset_ray(p, ng), dir, bounces == BOUNCES_UNBOUNDED ? bounces : bounces - 1u, false, seed, first);
+    if (dot(dir, ng) > 0.0) {
+        lo = trace_path(offset_ray(p, ng), dir, bounces == BOUNCES_UNBOUNDED ? bounces : bounces - 1u, false, seed, first);
+        if (!first.hit) {
+            // The candidate left the scene: a sample on the sky (a map's, shared with the
+            // receiver's NEE), as a point far along dir facing back — a direction, to every
+            // receiver that reuses it (its reconnection Jacobian is 1 and its visibility a ray
+            // out of the scene).
+            vec3 sky = sky_gi_radiance(pc.light_count, dir, n, pc.samples);
+            if (max(sky.x, max(sky.y, sky.z)) > 0.0) {
+                first.hit = true;
+                first.position = p + dir * (SKY_SAMPLE_DISTANCE * SHADEL_OFFSET_SCALE);
+                first.normal = -dir;
+                lo = sky;
+            }
+        }
+    }
     Reservoir c = reservoir_empty();
     c.position = first.position;
     c.normal = first.normal;

@@ -287,6 +287,18 @@ float light_pdf(uint l, vec3 dir, float t) {
     return lights[l].e1_pmf.w / lights[l].e2_area.w * t * t / cos_l;
 }
 
+// A ReSTIR GI candidate of a receiver with shading normal n that left the scene along d
+// (cosine-sampled: pdf cos/π): the sky's radiance under the power heuristic against the
+// receiver's `samples` NEE samples (`direct_irradiance`), for a map sampled by importance; 0
+// otherwise (the receiver's NEE alone counts the sky).
+vec3 sky_gi_radiance(uint count, vec3 d, vec3 n, uint samples) {
+    if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
+    Light l = lights[count - 1u];
+    if (!sky_by_importance(l)) return vec3(0.0);
+    float p_nee = float(samples) * l.e1_pmf.w * sky_mixture_pdf(l, n, d);
+    return env_texels[env_texel_of(l, d)].xyz * mis_power(max(dot(n, d), 0.0) / 3.14159265358979, p_nee);
+}
+
 // What a BSDF-sampled ray (pdf pdf_bsdf) that leaves the scene along d from a vertex with
 // shading normal n brings of the sky under MIS: only a map sampled by importance is found this
 // way. Twin: `LightList::sky_escape`.
