@@ -424,6 +424,7 @@ pub(super) fn load_scene(path: &Path, options: &super::LoadOptions) -> Result<Sc
                 if matches!(ext.as_deref(), Some("gltf") | Some("glb")) {
                     let g = super::gltf::load_gltf(&mesh_path)?;
                     scene.lights.extend(g.lights.iter().map(|l| l.transformed(transform)));
+                    scene.load_warnings.extend(g.warnings);
                     scene.add(
                         g.meshes,
                         g.materials,

@@ -19,6 +19,9 @@ pub struct GltfContent {
     pub camera: Option<Camera>,
     /// `KHR_lights_punctual` lights in world space (directional → sun, point, spot).
     pub lights: Vec<Light>,
+    /// What of the file's materials shading leaves out, once per material (light transport is
+    /// diffuse: metallic, roughness, normal and occlusion maps, alpha modes), naming the file.
+    pub warnings: Vec<String>,
 }
 
 /// Checks that every external buffer and image the file names exists, naming the missing one.
@@ -391,5 +394,42 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
             stack.push((child, world));
         }
     }
-    Ok(GltfContent { meshes, materials, textures, instances, camera, lights })
+    let warnings = doc
+        .materials()
+        .filter_map(|m| {
+            let ignored = ignored_material_features(&m);
+            (!ignored.is_empty()).then(|| {
+                format!(
+                    "{}: material `{}`: {} ignored (shaded as diffuse base colour and emission)",
+                    path.display(),
+                    m.name().unwrap_or("material"),
+                    ignored.join(", ")
+                )
+            })
+        })
+        .collect();
+    Ok(GltfContent { meshes, materials, textures, instances, camera, lights, warnings })
+}
+
+/// The parts of a glTF material the diffuse model does not use, by their glTF names.
+fn ignored_material_features(m: &gltf::Material) -> Vec<String> {
+    let pbr = m.pbr_metallic_roughness();
+    let mut out = Vec::new();
+    if pbr.metallic_factor() > 0.0 {
+        out.push(format!("metallicFactor {}", pbr.metallic_factor()));
+    }
+    if pbr.metallic_roughness_texture().is_some() {
+        out.push("metallicRoughnessTexture".into());
+    }
+    if m.normal_texture().is_some() {
+        out.push("normalTexture".into());
+    }
+    if m.occlusion_texture().is_some() {
+        out.push("occlusionTexture".into());
+    }
+    match m.alpha_mode() {
+        gltf::material::AlphaMode::Opaque => {}
+        mode => out.push(format!("alphaMode {mode:?} (drawn opaque)")),
+    }
+    out
 }

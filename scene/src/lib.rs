@@ -296,6 +296,9 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// What loading decided on the user's behalf (a default sky, say), for the front end to say.
     pub notes: Vec<String>,
+    /// What loading found and left out (a glTF material's metallic or normal maps, say), for the
+    /// front end to warn about ([`Scene::warnings`]).
+    pub load_warnings: Vec<String>,
 }
 
 /// The sky a glTF asset rendered by itself gets when it brings no light.
@@ -398,14 +401,14 @@ impl Scene {
 
     /// What a user should hear before rendering this scene: that nothing lights it.
     pub fn warnings(&self) -> Vec<String> {
-        if self.has_light() {
-            Vec::new()
-        } else {
-            vec![format!(
+        let mut w = self.load_warnings.clone();
+        if !self.has_light() {
+            w.push(format!(
                 "scene `{}` has no light (no emissive material, no [sky], no [[light]]): every image of it will be black",
                 self.name
-            )]
+            ));
         }
+        w
     }
 
     /// Whether anything lights the scene: an emissive material, the sky or another light.
@@ -652,6 +655,7 @@ impl Scene {
                     textures: g.textures,
                     instances: g.instances,
                     lights: g.lights,
+                    load_warnings: g.warnings,
                     ..Default::default()
                 };
                 scene.camera = camera.unwrap_or_else(|| scene.framing_camera());

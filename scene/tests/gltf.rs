@@ -70,7 +70,7 @@ fn write_gltf(d: &Path, buffer_uri: &str) -> PathBuf {
   "meshes": [{{ "name": "quad", "primitives": [{{ "attributes": {{ "POSITION": 0, "TEXCOORD_0": 1, "NORMAL": 3 }}, "indices": 2, "material": 0 }}] }}],
   "materials": [{{
     "name": "glow",
-    "pbrMetallicRoughness": {{ "baseColorFactor": [0.5, 0.25, 1.0, 1.0], "baseColorTexture": {{ "index": 0 }} }},
+    "pbrMetallicRoughness": {{ "baseColorFactor": [0.5, 0.25, 1.0, 1.0], "baseColorTexture": {{ "index": 0 }}, "metallicFactor": 0.0 }},
     "emissiveFactor": [1.0, 0.5, 0.0],
     "extensions": {{ "KHR_materials_emissive_strength": {{ "emissiveStrength": 4.0 }} }},
     "doubleSided": true
@@ -312,4 +312,34 @@ fn khr_lights_punctual_become_suns_point_and_spot_lights() {
     assert_eq!(irradiance, Vec3::new(2.0, 1.0, 0.5));
     assert_eq!((position, intensity), (Vec3::new(1.0, 2.0, 3.0), Vec3::splat(3.0)));
     assert!(s.sky.is_none(), "a glTF with lights gets no default sky");
+}
+
+/// What the diffuse model leaves out of a material is said once per material, naming the file
+/// and the material: glTF's default metallicFactor is 1, so a material that leaves it out warns.
+#[test]
+fn ignored_material_features_are_warned_once_per_material() {
+    let d = dir("pbr");
+    std::fs::write(d.join("quad.bin"), buffer_bytes()).unwrap();
+    let path = write_gltf(&d, "quad.bin");
+    let json = std::fs::read_to_string(&path).unwrap().replace(
+        r#""metallicFactor": 0.0 }"#,
+        r#""metallicRoughnessTexture": { "index": 0 } }, "normalTexture": { "index": 0 }, "alphaMode": "MASK""#,
+    );
+    std::fs::write(&path, json).unwrap();
+    let g = load_gltf(&path).unwrap();
+    assert_eq!(g.warnings.len(), 1, "{:?}", g.warnings);
+    let w = &g.warnings[0];
+    for what in [
+        "quad.gltf",
+        "`glow`",
+        "metallicFactor 1",
+        "metallicRoughnessTexture",
+        "normalTexture",
+        "alphaMode Mask",
+    ] {
+        assert!(w.contains(what), "{what} missing from {w}");
+    }
+    // A scene of it says so among its warnings.
+    let s = Scene::load(&path).unwrap();
+    assert!(s.warnings().iter().any(|x| x.contains("normalTexture")), "{:?}", s.warnings());
 }
