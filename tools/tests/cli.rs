@@ -104,6 +104,33 @@ fn cli_reference_matches_the_code() {
 }
 
 /// A weld tolerance that is negative or not a number is refused, naming the flag, before any work.
+/// `--smooth-angle` reaches the scene loader of every command: out of range it is refused by
+/// name, and 0 (flat) renders the torus otherwise than the default (smooth).
+#[test]
+fn smooth_angle_is_checked_and_changes_the_shading() {
+    let dir_guard = tmpdir("smooth");
+    let dir = dir_guard.path();
+    let render = |angle: &str, out: &std::path::Path| {
+        shadel()
+            .args(["--smooth-angle", angle, "reference"])
+            .arg(repo("scenes/torus.toml"))
+            .args(["--spp", "2", "--size", "16x16", "--no-cache", "-o"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let o = render("200", &dir.join("bad.exr"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--smooth-angle 200"), "{err}");
+    assert!(!dir.join("bad.exr").exists());
+    let (flat, smooth) = (dir.join("flat.exr"), dir.join("smooth.exr"));
+    for (angle, out) in [("0", &flat), ("60", &smooth)] {
+        let o = render(angle, out);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_ne!(std::fs::read(flat).unwrap(), std::fs::read(smooth).unwrap());
+}
+
 #[test]
 fn bake_refuses_a_negative_or_nan_weld() {
     let dir_guard = tmpdir("weld");
