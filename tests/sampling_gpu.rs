@@ -43,7 +43,7 @@ fn glsl_sampling_matches_rust() {
         .collect();
     scene.sky = Some(Sky::from_map(EnvMap::from_texels(mw, mh, texels, 30.0, 1.5).unwrap()));
     let mut lights = LightList::build(&scene, &scene.at_frame(0));
-    assert!(lights.env.is_some());
+    assert!(lights.lights.iter().any(|l| lights.importance_map(l).is_some()));
     let kinds: Vec<LightKind> = lights.lights.iter().map(|l| l.kind()).collect();
     for kind in
         [LightKind::Triangle, LightKind::Sun, LightKind::Point, LightKind::Spot, LightKind::Sky]

@@ -175,26 +175,31 @@ impl EnvMap {
     }
 
     /// A direction drawn by (`u1`, `u2`) in proportion to luminance × solid angle, and its
-    /// solid-angle pdf (0 for a black map). Twin of `env_sample` in `sampling.glsl`.
+    /// solid-angle pdf (0 for a black map).
     pub fn sample(&self, u1: f32, u2: f32) -> (Vec3, f32) {
-        let (w, h) = (self.width as usize, self.height as usize);
-        let (r, fv) = invert(&self.cdf[..h + 1], u1);
-        let (c, fu) = invert(&self.cdf[h + 1 + r * (w + 1)..h + 1 + (r + 1) * (w + 1)], u2);
-        let d = self.direction_at((c as f32 + fu) / w as f32, (r as f32 + fv) / h as f32);
-        // The pdf of the texel the direction looks up (at a texel's far edge rounding can carry
-        // it into the next): sampling and lookup agree to the bit.
+        let d = self.sample_direction(u1, u2);
         (d, self.pdf(d))
     }
 
-    /// The solid-angle pdf with which [`EnvMap::sample`] draws direction `d` (unit). Twin of
-    /// `env_pdf` in `sampling.glsl`.
+    /// The direction of [`EnvMap::sample`]. Its pdf is that of the texel it looks up (at a
+    /// texel's far edge rounding can carry it into the next): sampling and lookup agree to the
+    /// bit. Twin of `env_sample` in `sampling.glsl`.
+    pub fn sample_direction(&self, u1: f32, u2: f32) -> Vec3 {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let (r, fv) = invert(&self.cdf[..h + 1], u1);
+        let (c, fu) = invert(&self.cdf[h + 1 + r * (w + 1)..h + 1 + (r + 1) * (w + 1)], u2);
+        self.direction_at((c as f32 + fu) / w as f32, (r as f32 + fv) / h as f32)
+    }
+
+    /// The solid-angle pdf with which [`EnvMap::sample`] draws direction `d` (unit).
     pub fn pdf(&self, d: Vec3) -> f32 {
         self.texel_pdf(self.texel_of(d), d)
     }
 
-    /// Texel `i`'s probability over its solid angle at `d`: dω = sin θ dθ dφ over a texel of
-    /// π/height × 2π/width.
-    fn texel_pdf(&self, i: u32, d: Vec3) -> f32 {
+    /// Texel `i`'s probability over its solid angle at `d` (`i` the texel `d` looks up):
+    /// dω = sin θ dθ dφ over a texel of π/height × 2π/width. Twin of `env_texel_pdf` in
+    /// `sampling.glsl`.
+    pub fn texel_pdf(&self, i: u32, d: Vec3) -> f32 {
         // |d.xz|, not √(1 − y²): no cancellation near the poles.
         let sin = glam::Vec2::new(d.x, d.z).length();
         if sin <= 0.0 {
@@ -222,14 +227,17 @@ impl EnvMap {
 
     /// The unit direction at (u, v) in [0, 1]² (the inverse of [`EnvMap::uv_of`]).
     pub fn direction_at(&self, u: f32, v: f32) -> Vec3 {
-        let theta = v * std::f32::consts::PI;
-        let phi = u * std::f32::consts::TAU + self.rotate_y_deg.to_radians();
-        Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+        equirect_direction(u, v, self.rotate_y_deg.to_radians())
     }
 
     /// Radiance towards the scene from direction d (unit), scaled.
     pub fn radiance(&self, d: Vec3) -> Vec3 {
-        self.texels[self.texel_of(d) as usize] * self.scale
+        self.texel_radiance(self.texel_of(d))
+    }
+
+    /// Texel `i`'s radiance, scaled.
+    pub fn texel_radiance(&self, i: u32) -> Vec3 {
+        self.texels[i as usize] * self.scale
     }
 
     /// Writes the map's texels (unscaled) as a Radiance `.hdr`, atomically.
@@ -249,33 +257,26 @@ impl EnvMap {
     /// `sun_direction` (towards it). What the repository's `scenes/sky/*.hdr` are made of
     /// (`cargo run --example sky_maps`).
     pub fn clear_sky(width: u32, height: u32, sun: Option<(Vec3, f32, Vec3)>) -> EnvMap {
-        let mut map = EnvMap::from_texels(
-            width,
-            height,
-            vec![Vec3::ZERO; (width * height) as usize],
-            0.0,
-            1.0,
-        )
-        .expect("a positive size");
-        for y in 0..height {
-            for x in 0..width {
-                let d = map.direction_at(
+        let texels = (0..width * height)
+            .map(|i| {
+                let (x, y) = (i % width, i / width);
+                let d = equirect_direction(
                     (x as f32 + 0.5) / width as f32,
                     (y as f32 + 0.5) / height as f32,
+                    0.0,
                 );
                 let up = d.y.max(0.0);
                 let sky = Vec3::new(0.75, 0.85, 1.0).lerp(Vec3::new(0.25, 0.45, 0.9), up.sqrt());
-                let mut l = if d.y >= 0.0 { sky } else { Vec3::new(0.12, 0.11, 0.1) };
-                if let Some((dir, radius, radiance)) = sun {
-                    if d.dot(dir) >= radius.to_radians().cos() {
-                        l = radiance;
+                match sun {
+                    Some((dir, radius, radiance)) if d.dot(dir) >= radius.to_radians().cos() => {
+                        radiance
                     }
+                    _ if d.y >= 0.0 => sky,
+                    _ => Vec3::new(0.12, 0.11, 0.1),
                 }
-                map.texels[(y * width + x) as usize] = l;
-            }
-        }
-        (map.probability, map.cdf) = map.distribution();
-        map
+            })
+            .collect();
+        EnvMap::from_texels(width, height, texels, 0.0, 1.0).expect("a positive size")
     }
 
     /// The mean radiance over the sphere (solid-angle weighted), scaled: what the light list's
@@ -315,6 +316,13 @@ pub fn invert(cdf: &[f32], u: f32) -> (usize, f32) {
     let width = cdf[lo + 1] - cdf[lo];
     let f = if width > 0.0 { ((u - cdf[lo]) / width).clamp(0.0, 0.999_999_9) } else { 0.5 };
     (lo, f)
+}
+
+/// The unit direction at (u, v) in [0, 1]² of a map turned by `rotate_y` radians.
+fn equirect_direction(u: f32, v: f32, rotate_y: f32) -> Vec3 {
+    let theta = v * std::f32::consts::PI;
+    let phi = u * std::f32::consts::TAU + rotate_y;
+    Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
 }
 
 /// Rec.709 luminance (the engine's `shading::luminance`).

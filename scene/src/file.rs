@@ -453,7 +453,7 @@ pub(super) fn load_scene(path: &Path, options: &super::LoadOptions) -> Result<Sc
             _ => return Err(invalid(element, "needs exactly one of `mesh` or `generator`".into())),
         }
         let angle = o.smooth_angle.unwrap_or(options.smooth_angle);
-        if !(0.0..=180.0).contains(&angle) {
+        if !crate::normals::SMOOTH_ANGLES.contains(&angle) {
             return Err(invalid(
                 format!("{element}.smooth_angle"),
                 format!("{angle} must be within 0..=180 degrees"),

@@ -535,7 +535,7 @@ impl Scene {
     /// [`Scene::load`] with `options` (the CLI's `--smooth-angle`).
     pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Scene, SceneError> {
         let path = path.as_ref();
-        if !(0.0..=180.0).contains(&options.smooth_angle) {
+        if !normals::SMOOTH_ANGLES.contains(&options.smooth_angle) {
             return Err(SceneError::Invalid {
                 path: path.into(),
                 element: "smooth angle".into(),

@@ -36,6 +36,10 @@ use crate::Mesh;
 /// smooths a 12-sided cylinder or sphere (30° between faces) and keeps a box's edges sharp.
 pub const DEFAULT_SMOOTH_ANGLE: f32 = 60.0;
 
+/// The smoothing angles accepted, in degrees (a scene file's, [`crate::LoadOptions`]', the
+/// CLI's).
+pub const SMOOTH_ANGLES: std::ops::RangeInclusive<f32> = 0.0..=180.0;
+
 /// `mesh` with normals made by smoothing across edges whose faces' normals differ by at most
 /// `angle_deg` (vertices split where fans meet at a crease). At 0 (or below) the mesh comes back
 /// without normals: flat shading needs none. A mesh that has normals keeps them.
@@ -127,9 +131,9 @@ pub fn repair(mesh: &mut Mesh) -> usize {
     if count > 0 {
         let mut sum = vec![Vec3::ZERO; mesh.positions.len()];
         for (t, tri) in mesh.triangles.iter().enumerate() {
-            let p = tri.map(|i| mesh.positions[i as usize]);
+            let (p, face) = (tri.map(|i| mesh.positions[i as usize]), mesh.face_normal(t));
             for k in 0..3 {
-                sum[tri[k] as usize] += mesh.face_normal(t) * corner_angle(p, k);
+                sum[tri[k] as usize] += face * corner_angle(p, k);
             }
         }
         for (v, n) in mesh.normals.iter_mut().enumerate() {

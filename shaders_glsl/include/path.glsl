@@ -15,7 +15,7 @@ bool occluded(vec3 origin, vec3 dir, float tmax) {
 // next-event samples, unweighted: a ReSTIR receiver's GI sample leaves its first vertex's
 // emission out, so plain NEE counts every emitter once — but for a sky map sampled by
 // importance, where `gi` (the receiver draws a GI candidate this frame) the candidate that
-// leaves the scene is a sample of the sky too (`sky_gi_radiance`), and the two share it under
+// leaves the scene is a sample of the sky too (`sky_escape`), and the two share it under
 // the power heuristic (`pc.samples` NEE samples against one cosine-sampled candidate). Shared
 // by os-htex's texels and ss-restir's pixels.
 vec3 direct_irradiance(vec3 p, vec3 ng, vec3 n, bool gi, inout uint seed) {
@@ -112,7 +112,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
             if (depth == 0u) {
                 if (first_emission) radiance += sky_radiance(pc.light_count, dir);
             } else {
-                radiance += throughput * sky_escape(pc.light_count, dir, prev_ns, pdf_bsdf);
+                radiance += throughput * sky_escape(pc.light_count, dir, prev_ns, pdf_bsdf, 1u);
             }
             break;
         }

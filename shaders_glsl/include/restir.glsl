@@ -28,7 +28,7 @@ void restir_initial(inout Reservoir res, inout float w_sum, vec3 p, vec3 ng, vec
             // receiver's NEE), as a point far along dir facing back — a direction, to every
             // receiver that reuses it (its reconnection Jacobian is 1 and its visibility a ray
             // out of the scene).
-            vec3 sky = sky_gi_radiance(pc.light_count, dir, n, pc.samples);
+            vec3 sky = sky_escape(pc.light_count, dir, n, max(dot(n, dir), 0.0) / 3.14159265358979, pc.samples);
             if (max(sky.x, max(sky.y, sky.z)) > 0.0) {
                 first.hit = true;
                 first.position = p + dir * (SKY_SAMPLE_DISTANCE * SHADEL_OFFSET_SCALE);

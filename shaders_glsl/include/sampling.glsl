@@ -113,36 +113,32 @@ uint env_invert(uint o, uint n, float u, out float f) {
     return lo;
 }
 
-// Texel i's probability over its solid angle at d. Twin: `EnvMap::pdf`.
+// Texel i's probability over its solid angle at d (i: the texel d looks up). Twin:
+// `EnvMap::texel_pdf`.
 float env_texel_pdf(Light l, uint i, vec3 d) {
     float s = length(d.xz); // not sqrt(1 - y²): no cancellation near the poles
     if (s <= 0.0) return 0.0;
     return env_texels[i].w * (l.p0_cdf.x * l.p0_cdf.y) / (2.0 * 3.14159265358979 * 3.14159265358979 * s);
 }
 
-float env_pdf(Light l, vec3 d) { return env_texel_pdf(l, env_texel_of(l, d), d); }
-
-// The solid-angle pdf of next-event estimation's direction d on a map sampled by importance
-// from a receiver with normal n: half cosine, half the map. Twin: `LightList::sky_mixture_pdf`.
-float sky_mixture_pdf(Light l, vec3 n, vec3 d) {
-    return 0.5 * max(dot(n, d), 0.0) / 3.14159265358979 + 0.5 * env_pdf(l, d);
+// The solid-angle pdf of next-event estimation's direction d (looking up texel i) on a map
+// sampled by importance from a receiver with normal n: half cosine, half the map. Twin:
+// `LightList::sky_mixture_pdf`.
+float sky_mixture_pdf(Light l, uint i, vec3 n, vec3 d) {
+    return 0.5 * max(dot(n, d), 0.0) / 3.14159265358979 + 0.5 * env_texel_pdf(l, i, d);
 }
 
-// A direction by (u1, u2) in proportion to the map's luminance × solid angle, its pdf and its
-// radiance. Twin: `EnvMap::sample`.
-vec3 env_sample(Light l, float u1, float u2, out float pdf, out vec3 radiance) {
+// A direction by (u1, u2) in proportion to the map's luminance × solid angle. Its pdf and
+// radiance are those of the texel it looks up (`env_texel_of`: rounding can carry a far edge into
+// the next texel). Twin: `EnvMap::sample_direction`.
+vec3 env_sample(Light l, float u1, float u2) {
     uint w = uint(l.p0_cdf.x), h = uint(l.p0_cdf.y);
     float fv, fu;
     uint r = env_invert(0u, h, u1, fv);
     uint c = env_invert(h + 1u + r * (w + 1u), w, u2, fu);
     float theta = (float(r) + fv) / float(h) * 3.14159265358979;
     float phi = (float(c) + fu) / float(w) * 6.28318530717958647 + l.p0_cdf.z;
-    vec3 d = vec3(sin(theta) * cos(phi), cos(theta), sin(theta) * sin(phi));
-    // The texel the direction looks up (rounding can carry a far edge into the next one).
-    uint i = env_texel_of(l, d);
-    pdf = env_texel_pdf(l, i, d);
-    radiance = env_texels[i].xyz;
-    return d;
+    return vec3(sin(theta) * cos(phi), cos(theta), sin(theta) * sin(phi));
 }
 
 // The sky's radiance from unit direction d (the light list keeps it last), or 0 without a sky:
@@ -191,15 +187,10 @@ bool nee_sample(uint count, vec3 p, vec3 ng, vec3 n, vec3 u, out vec3 contributi
         // The map by importance, mixed half and half with cosine sampling (a smooth sky is
         // mostly its cosine; a bright spot mostly the map): a finite pdf, MIS against rays
         // that leave the scene.
-        vec3 w, radiance;
-        float pdf_map;
-        if (u.y < 0.5) {
-            w = cosine_hemisphere(n, 2.0 * u.y, u.z);
-            radiance = env_texels[env_texel_of(l, w)].xyz;
-        } else {
-            w = env_sample(l, 2.0 * u.y - 1.0, u.z, pdf_map, radiance);
-        }
-        float pdf_dir = sky_mixture_pdf(l, n, w);
+        vec3 w = u.y < 0.5 ? cosine_hemisphere(n, 2.0 * u.y, u.z) : env_sample(l, 2.0 * u.y - 1.0, u.z);
+        uint i = env_texel_of(l, w);
+        vec3 radiance = env_texels[i].xyz;
+        float pdf_dir = sky_mixture_pdf(l, i, n, w);
         float cos_x = dot(n, w);
         if (cos_x <= 0.0 || dot(ng, w) <= 0.0 || !(pmf > 0.0) || !(pdf_dir > 0.0)) return false;
         contribution = radiance * (cos_x / (pmf * pdf_dir));
@@ -287,26 +278,19 @@ float light_pdf(uint l, vec3 dir, float t) {
     return lights[l].e1_pmf.w / lights[l].e2_area.w * t * t / cos_l;
 }
 
-// A ReSTIR GI candidate of a receiver with shading normal n that left the scene along d
-// (cosine-sampled: pdf cos/π): the sky's radiance under the power heuristic against the
-// receiver's `samples` NEE samples (`direct_irradiance`), for a map sampled by importance; 0
-// otherwise (the receiver's NEE alone counts the sky).
-vec3 sky_gi_radiance(uint count, vec3 d, vec3 n, uint samples) {
-    if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
-    Light l = lights[count - 1u];
-    if (!sky_by_importance(l)) return vec3(0.0);
-    float p_nee = float(samples) * l.e1_pmf.w * sky_mixture_pdf(l, n, d);
-    return env_texels[env_texel_of(l, d)].xyz * mis_power(max(dot(n, d), 0.0) / 3.14159265358979, p_nee);
-}
-
 // What a BSDF-sampled ray (pdf pdf_bsdf) that leaves the scene along d from a vertex with
-// shading normal n brings of the sky under MIS: only a map sampled by importance is found this
-// way. Twin: `LightList::sky_escape`.
-vec3 sky_escape(uint count, vec3 d, vec3 n, float pdf_bsdf) {
+// shading normal n brings of the sky, under the power heuristic against the vertex's
+// `nee_samples` NEE samples: only a map sampled by importance is found this way (else the
+// vertex's NEE alone counts the sky). A path vertex draws one NEE sample; a ReSTIR receiver's GI
+// candidate (cosine-sampled) shares the sky with its receiver's `pc.samples`
+// (`direct_irradiance`). Twin: `LightList::sky_escape`.
+vec3 sky_escape(uint count, vec3 d, vec3 n, float pdf_bsdf, uint nee_samples) {
     if (count == 0u || light_kind(lights[count - 1u]) != LIGHT_SKY) return vec3(0.0);
     Light l = lights[count - 1u];
     if (!sky_by_importance(l)) return vec3(0.0);
-    return env_texels[env_texel_of(l, d)].xyz * mis_power(pdf_bsdf, l.e1_pmf.w * sky_mixture_pdf(l, n, d));
+    uint i = env_texel_of(l, d);
+    float p_nee = float(nee_samples) * l.e1_pmf.w * sky_mixture_pdf(l, i, n, d);
+    return env_texels[i].xyz * mis_power(pdf_bsdf, p_nee);
 }
 
 #endif

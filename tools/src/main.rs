@@ -229,7 +229,7 @@ pub fn load_options() -> LoadOptions {
 fn run(cli: Cli) -> Result<()> {
     let mut config = GpuConfig::from_env();
     config.validation |= cli.validation;
-    if !(0.0..=180.0).contains(&cli.smooth_angle) {
+    if !shadel_engine::scene::normals::SMOOTH_ANGLES.contains(&cli.smooth_angle) {
         bail!("--smooth-angle {}: must be within 0..=180 degrees", cli.smooth_angle);
     }
     let _ = LOAD_OPTIONS.set(LoadOptions { smooth_angle: cli.smooth_angle });

@@ -57,7 +57,7 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
                 radiance += lights.sky_radiance(dir);
             } else {
                 // A map sampled by importance is found by these rays too, under MIS.
-                radiance += throughput * lights.sky_escape(dir, prev_ns, pdf_bsdf);
+                radiance += throughput * lights.sky_escape(dir, prev_ns, pdf_bsdf, 1);
             }
             break;
         }

@@ -91,10 +91,8 @@ pub struct LightList {
     pub triangle_light: Vec<u32>,
     /// The scene's [`super::offset_scale`], for the shadow rays' offsets.
     pub offset_scale: f32,
-    /// The sky's environment map, where it has one and samples it by importance (else the sky
-    /// is sampled by cosine, with full MIS weight, as a constant one is).
-    pub env: Option<std::sync::Arc<EnvMap>>,
-    /// The sky's map, however it is sampled: what rays that leave the scene see.
+    /// The sky's map, however it is sampled: what rays that leave the scene see. The sky's
+    /// [`GpuLight`] says whether it is sampled by importance ([`LightList::importance_map`]).
     pub sky_map: Option<std::sync::Arc<EnvMap>>,
 }
 
@@ -282,7 +280,6 @@ impl LightList {
             (light, std::f32::consts::PI * luminance(s.radiance) * radius * radius)
         });
         let sky_map = scene.sky.as_ref().and_then(|s| s.map.clone());
-        let env = scene.sky.as_ref().filter(|s| !s.cosine_sampling).and_then(|s| s.map.clone());
         for (light, p) in others.chain(sky) {
             if p > 0.0 && p.is_finite() {
                 lights.push(light);
@@ -299,7 +296,7 @@ impl LightList {
         if let Some(last) = lights.last_mut() {
             last.p0_cdf[3] = 1.0;
         }
-        LightList { lights, total_power: total, triangle_light, offset_scale, env, sky_map }
+        LightList { lights, total_power: total, triangle_light, offset_scale, sky_map }
     }
 
     /// The light `u0` picks by power (binary search of the CDF, as `pick_light` in
@@ -354,22 +351,23 @@ impl LightList {
                 return far(w, le * (cos_x * solid / pmf));
             }
             LightKind::Sky => {
-                if let Some(map) = &self.env {
+                if let Some(map) = self.importance_map(l) {
                     // The map by importance mixed half and half with cosine sampling (a smooth
                     // sky is mostly its cosine, a bright spot mostly the map): a finite pdf, MIS
                     // against rays that leave.
                     let w = if u[1] < 0.5 {
                         super::cosine_hemisphere(n, 2.0 * u[1], u[2])
                     } else {
-                        map.sample(2.0 * u[1] - 1.0, u[2]).0
+                        map.sample_direction(2.0 * u[1] - 1.0, u[2])
                     };
-                    let pdf_dir = Self::sky_mixture_pdf(map, n, w);
+                    let i = map.texel_of(w);
+                    let pdf_dir = Self::sky_mixture_pdf(map, i, n, w);
                     let cos_x = n.dot(w);
                     if cos_x <= 0.0 || ng.dot(w) <= 0.0 || !positive(pmf) || !positive(pdf_dir) {
                         return None;
                     }
                     return Some(NeeSample {
-                        contribution: map.radiance(w) * (cos_x / (pmf * pdf_dir)),
+                        contribution: map.texel_radiance(i) * (cos_x / (pmf * pdf_dir)),
                         origin: super::offset_ray(p, ng, self.offset_scale),
                         dir: w,
                         tmax: SHADOW_TO_INFINITY,
@@ -471,25 +469,33 @@ impl LightList {
         }
     }
 
-    /// What a BSDF-sampled ray (solid-angle pdf `pdf_bsdf`) that leaves the scene along `d` from
-    /// a vertex with shading normal `n` brings of the sky, weighted by MIS against next-event estimation: only a map sampled by
-    /// importance is found this way (a constant or cosine-sampled sky is next-event estimation's
-    /// alone). Twin of `sky_escape` in `sampling.glsl`.
-    pub fn sky_escape(&self, d: Vec3, n: Vec3, pdf_bsdf: f32) -> Vec3 {
-        match (self.lights.last(), &self.env) {
-            (Some(l), Some(map)) if l.kind() == LightKind::Sky => {
-                map.radiance(d)
-                    * mis_power(pdf_bsdf, l.e1_pmf[3] * Self::sky_mixture_pdf(map, n, d))
-            }
-            _ => Vec3::ZERO,
-        }
+    /// The sky's map where light `l` is the sky and samples it by importance (`sky_by_importance`
+    /// in `sampling.glsl`); `None` for any other light, a constant or a cosine-sampled sky.
+    pub fn importance_map(&self, l: &GpuLight) -> Option<&EnvMap> {
+        let by_importance = l.kind() == LightKind::Sky && l.e1_pmf[0] > 0.5 && l.e1_pmf[1] < 0.5;
+        self.sky_map.as_deref().filter(|_| by_importance)
     }
 
-    /// The solid-angle pdf of next-event estimation's direction `d` on a map sampled by
-    /// importance from a receiver with shading normal `n`: half cosine, half the map. Twin of
-    /// `sky_mixture_pdf` in `sampling.glsl`.
-    pub fn sky_mixture_pdf(map: &EnvMap, n: Vec3, d: Vec3) -> f32 {
-        0.5 * n.dot(d).max(0.0) / std::f32::consts::PI + 0.5 * map.pdf(d)
+    /// What a BSDF-sampled ray (solid-angle pdf `pdf_bsdf`) that leaves the scene along `d` from
+    /// a vertex with shading normal `n` brings of the sky, under the power heuristic against the
+    /// vertex's `nee_samples` next-event samples: only a map sampled by importance is found this
+    /// way (a constant or cosine-sampled sky is next-event estimation's alone). Twin of
+    /// `sky_escape` in `sampling.glsl`.
+    pub fn sky_escape(&self, d: Vec3, n: Vec3, pdf_bsdf: f32, nee_samples: u32) -> Vec3 {
+        let Some((l, map)) = self.lights.last().and_then(|l| Some((l, self.importance_map(l)?)))
+        else {
+            return Vec3::ZERO;
+        };
+        let i = map.texel_of(d);
+        let p_nee = nee_samples as f32 * l.e1_pmf[3] * Self::sky_mixture_pdf(map, i, n, d);
+        map.texel_radiance(i) * mis_power(pdf_bsdf, p_nee)
+    }
+
+    /// The solid-angle pdf of next-event estimation's direction `d` (looking up texel `i`) on a
+    /// map sampled by importance from a receiver with shading normal `n`: half cosine, half the
+    /// map. Twin of `sky_mixture_pdf` in `sampling.glsl`.
+    pub fn sky_mixture_pdf(map: &EnvMap, i: u32, n: Vec3, d: Vec3) -> f32 {
+        0.5 * n.dot(d).max(0.0) / std::f32::consts::PI + 0.5 * map.texel_pdf(i, d)
     }
 
     /// The solid-angle pdf with which next-event estimation from a point at distance `t` along
