@@ -5,7 +5,9 @@
 // its own so the filter crosses shadel boundaries; non-resident texels get no weight (and are
 // counted).
 // Pixel = Le + albedo / π · E on the front of a surface (and on both sides of a two-sided one,
-// which then shows its front's irradiance on its back too).
+// which then shows its front's irradiance on its back too). With FLAG_PIXEL_DIRECT the texels
+// hold indirect irradiance only and E adds next-event samples taken at the pixel's own surface
+// point (the same `direct_irradiance` shade and ss-restir use): shadows as sharp as a pixel.
 // The `gather_uv` variant (os-uv) filters bilinearly/trilinearly in the objects' UV atlases and
 // writes the seam mask: pixels whose footprint touches a chart boundary (counted).
 // variant: gather_uv -DUV_ATLAS
@@ -29,6 +31,7 @@ layout(set = 0, binding = 6, std430) writeonly buffer SeamMask { uint seam_mask[
 vec4 fetch_texel(uint l, uint e, uint i, uint j);
 #define HTEX_TEXEL(l, e, i, j) fetch_texel(l, e, i, j)
 #include "objects.glsl"
+#include "path.glsl"
 
 // w = 1 marks residency (not what shade wrote), so the filter can tell missing texels.
 vec4 fetch_virtual(uvec2 t) {
@@ -84,7 +87,6 @@ void main() {
     vec3 color = v.instance == NO_HIT ? sky_radiance(pc.light_count, primary_ray_dir(pc.cam, pixel)) : vec3(0.0);
     if (v.instance != NO_HIT) {
         obj_bind(v.instance);
-        MaterialInfo m = materials[tri_material[g_obj.tri_offset + v.triangle]];
         vec3 e = vec3(0.0);
 #ifdef UV_ATLAS
         g_uv = uv_objects[v.instance];
@@ -113,25 +115,27 @@ void main() {
             e = f.w > 0.0 ? f.xyz / f.w : vec3(0.0);
         }
 #endif
-        // Emission is one-sided along the counter-clockwise normal unless double-sided.
-        uint base = 3u * (g_obj.tri_offset + v.triangle);
-        vec3 a = render_positions[g_obj.rvertex_offset + render_indices[base]].xyz;
-        vec3 b = render_positions[g_obj.rvertex_offset + render_indices[base + 1u]].xyz;
-        vec3 c = render_positions[g_obj.rvertex_offset + render_indices[base + 2u]].xyz;
-        vec3 ng = mat3(g_obj.normal_to_world) * cross(b - a, c - a);
-        bool front = dot(ng, -primary_ray_dir(pc.cam, pixel)) > 0.0;
-        vec2 uv0 = render_uvs[g_obj.rvertex_offset + render_indices[base]];
-        vec2 uv1 = render_uvs[g_obj.rvertex_offset + render_indices[base + 1u]];
-        vec2 uv2 = render_uvs[g_obj.rvertex_offset + render_indices[base + 2u]];
-        vec2 tuv = uv0 * (1.0 - v.b1 - v.b2) + uv1 * v.b1 + uv2 * v.b2;
-        vec3 albedo = m.base_color.xyz * sample_texture(m.textures.x, tuv);
-        vec3 emission = m.emission_two_sided.xyz * sample_texture(m.textures.y, tuv);
+        vec3 dir = primary_ray_dir(pc.cam, pixel);
+        SurfaceHit s = surface_at(v.triangle, vec2(v.b1, v.b2), dir);
         // One-sided surfaces neither emit nor reflect on their back (as in pt and the reference):
         // the texels hold the front side's irradiance, which must not show through from inside
         // a closed mesh.
-        bool two_sided = m.emission_two_sided.w > 0.5;
-        vec3 le = (front || two_sided) ? emission : vec3(0.0);
-        color = le + ((front || two_sided) ? albedo / 3.14159265358979 * e : vec3(0.0));
+        if (s.front || s.two_sided) {
+            if (frame_pixel_direct()) {
+                // The receiver as ss-restir's G-buffer sees it: the ray's point, normals facing
+                // the eye.
+                vec3 x = pc.cam.origin.xyz + dir * v.t;
+                vec3 n = s.front ? s.ns : -s.ns, ng = s.front ? s.n : -s.n;
+                uint seed = rng_seed(p, pc.frame, 0x9a7eu);
+                vec3 d = direct_irradiance(x, ng, n, frame_bounces() > 0u, seed);
+                if (all_finite(d)) {
+                    e += d;
+                } else {
+                    atomicAdd(stats[STAT_SANITIZED], 1u);
+                }
+            }
+            color = s.emission + s.albedo / 3.14159265358979 * e;
+        }
     }
 #ifdef UV_ATLAS
     else {
@@ -139,4 +143,5 @@ void main() {
     }
 #endif
     image[p] = vec4(color, 1.0);
+    COUNT_RAYS();
 }

@@ -79,7 +79,8 @@ void main() {
 #else
         bool gi = bounces > 0u;
 #endif
-        if (seen) e_sum = direct_irradiance(p, ng, n, gi, seed);
+        // With direct light per pixel the gather takes it; the texel carries indirect only.
+        if (seen && !frame_pixel_direct()) e_sum = direct_irradiance(p, ng, n, gi, seed);
         COUNT_STAT(STAT_SHADED_TEXELS, 1u);
 
 #ifndef SHADE_DIRECT_ONLY

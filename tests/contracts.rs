@@ -60,6 +60,7 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(glsl_const(&src, "FLAG_SHADE_ALL"), flags::SHADE_ALL);
     assert_eq!(glsl_const(&src, "FLAG_RETRACE_CHOSEN"), flags::RETRACE_CHOSEN);
     assert_eq!(glsl_const(&src, "FLAG_COARSE_STOCHASTIC"), flags::COARSE_STOCHASTIC);
+    assert_eq!(glsl_const(&src, "FLAG_PIXEL_DIRECT"), flags::PIXEL_DIRECT);
     assert_eq!(glsl_const(&src, "FLAG_SPATIAL_SHIFT"), flags::SPATIAL_SHIFT);
     assert_eq!(glsl_const(&src, "FLAG_RADIUS_SHIFT"), flags::RADIUS_SHIFT);
     assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);

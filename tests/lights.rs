@@ -6,6 +6,7 @@
 
 mod common;
 
+use shadel::engine::options::DirectLight;
 use shadel::engine::reference::{render_path, PathSettings};
 use shadel::engine::render::{Method, RenderOptions, Renderer};
 use shadel::engine::scene::Scene;
@@ -70,13 +71,25 @@ fn check_with(
             all
         }
     };
-    for method in [Method::OsHtex, Method::OsUv, Method::SsRestir, Method::Pt] {
-        let options = RenderOptions {
+    // The object-space methods with direct light per texel (the default) and per pixel.
+    let variants = [
+        (Method::OsHtex, DirectLight::Texel),
+        (Method::OsHtex, DirectLight::Pixel),
+        (Method::OsUv, DirectLight::Texel),
+        (Method::OsUv, DirectLight::Pixel),
+        (Method::SsRestir, DirectLight::Texel),
+        (Method::Pt, DirectLight::Texel),
+    ];
+    for (method, direct) in variants {
+        let mut options = RenderOptions {
             width: SIZE,
             height: SIZE,
             samples: 2,
             ..RenderOptions::for_scene(&scene, method)
         };
+        options.os_htex.direct_light = direct;
+        let method =
+            format!("{method} (direct light per {})", format!("{direct:?}").to_lowercase());
         let mut r = Renderer::new(&ctx, &scene, &options).unwrap();
         let (img, _, log) = common::render_mean(&mut r, frames);
         assert_eq!(log.sanitized(), 0, "{name}, {method}");

@@ -44,6 +44,40 @@ pub fn rel_mse_in(x: &[[f32; 4]], r: &[[f32; 4]], keep: impl Fn(usize) -> bool) 
     (!a.is_empty()).then(|| rel_mse(&a, &b))
 }
 
+/// The share of a region's squared relative error (relMSE's terms) that its worst `fraction`
+/// of pixels hold (at least one pixel), None when the region is empty or has no error: near
+/// `fraction` for error spread evenly, near 1 for error in a few pixels (a blurred shadow
+/// boundary, a firefly).
+///
+/// ```
+/// use shadel_bench::metrics::worst_share;
+/// let r = vec![[1.0f32, 1.0, 1.0, 1.0]; 100];
+/// let mut x = r.clone();
+/// x[7] = [2.0, 2.0, 2.0, 1.0];
+/// assert_eq!(worst_share(&x, &r, |_| true, 0.01), Some(1.0));
+/// let even: Vec<_> = r.iter().map(|p| [p[0] * 1.1, p[1] * 1.1, p[2] * 1.1, 1.0]).collect();
+/// assert!((worst_share(&even, &r, |_| true, 0.01).unwrap() - 0.01).abs() < 1e-9);
+/// ```
+pub fn worst_share(
+    x: &[[f32; 4]],
+    r: &[[f32; 4]],
+    keep: impl Fn(usize) -> bool,
+    fraction: f64,
+) -> Option<f64> {
+    let mut e: Vec<f64> = (0..x.len())
+        .filter(|&i| keep(i))
+        .map(|i| rel_mse(&x[i..=i], &r[i..=i]))
+        .map(|v| if v.is_finite() { v } else { f64::MAX })
+        .collect();
+    let total: f64 = e.iter().sum();
+    if e.is_empty() || total <= 0.0 {
+        return None;
+    }
+    let worst = ((e.len() as f64 * fraction).ceil() as usize).clamp(1, e.len());
+    e.sort_unstable_by(|a, b| b.total_cmp(a));
+    Some(e[..worst].iter().sum::<f64>() / total)
+}
+
 /// Linear radiance × `exposure`, clamped, sRGB-encoded to 8 bits (the tone mapping of FLIP and
 /// of the image strips).
 pub fn tonemap(x: &[[f32; 4]], exposure: f32) -> Vec<u8> {

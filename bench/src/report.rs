@@ -262,8 +262,18 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             "relMSE of the accumulated image after the last frame"
         };
         let _ = writeln!(s, "{what}, per region:\n");
-        let _ = writeln!(s, "| method | all | disoccluded | seams | rest | FLIP all |");
-        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        // Static scenes: where the error sits (a blurred shadow boundary puts most of it in
+        // a few pixels; noise spreads it).
+        if r.dynamic {
+            let _ = writeln!(s, "| method | all | disoccluded | seams | rest | FLIP all |");
+            let _ = writeln!(s, "|---|---|---|---|---|---|");
+        } else {
+            let _ = writeln!(
+                s,
+                "| method | all | disoccluded | seams | rest | FLIP all | worst 1 % share |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        }
         for l in &ls {
             let rs = runs_of(r, l);
             let value = |region: Region, m: &str| -> Vec<Option<f64>> {
@@ -284,9 +294,14 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                     .collect()
             };
             let flip = if r.dynamic { "flip" } else { "flip_accum" };
+            let worst = if r.dynamic {
+                String::new()
+            } else {
+                format!(" {} |", summary(&value(Region::All, "worst1_accum"), e))
+            };
             let _ = writeln!(
                 s,
-                "| {l} | {} | {} | {} | {} | {} |",
+                "| {l} | {} | {} | {} | {} | {} |{worst}",
                 summary(&value(Region::All, metric), e),
                 summary(&value(Region::Disoccluded, metric), e),
                 summary(&value(Region::Seams, metric), e),

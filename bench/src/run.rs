@@ -16,11 +16,13 @@ use shadel_engine::scene::Scene;
 
 use crate::image_io::{read_exr, write_exr};
 use crate::masks;
-use crate::metrics::{flip_map, mean_in, rel_mse_in, Region};
+use crate::metrics::{flip_map, mean_in, rel_mse_in, worst_share, Region};
 use crate::suite::Suite;
 
 /// The error metrics recorded per frame and region.
-pub const METRICS: [&str; 4] = ["relmse", "flip", "relmse_accum", "flip_accum"];
+/// `worst1_accum`: the share of the accumulated image's squared error in its worst 1 % of pixels
+/// (static scenes; [`crate::metrics::worst_share`]).
+pub const METRICS: [&str; 5] = ["relmse", "flip", "relmse_accum", "flip_accum", "worst1_accum"];
 
 /// One frame of one run.
 #[derive(Clone, Debug, Default)]
@@ -405,6 +407,7 @@ impl Live {
             if let Some(fa) = &flip_acc {
                 put("relmse_accum", rel_mse_in(&self.accum, reference, keep));
                 put("flip_accum", mean_in(fa, keep));
+                put("worst1_accum", worst_share(&self.accum, reference, keep, 0.01));
             }
         }
         self.overshading = out.stats.over_shading().or(self.overshading);

@@ -57,6 +57,9 @@ pub mod flags {
     /// Bit 12: a pixel past an object's coarsest level reads one tap drawn by the filter's
     /// weights (os-htex).
     pub const COARSE_STOCHASTIC: u32 = 1 << 12;
+    /// Bit 13: the gather takes direct light per pixel; shade gives seen texels none
+    /// (object-space methods, `DirectLight::Pixel`).
+    pub const PIXEL_DIRECT: u32 = 1 << 13;
     /// Bits 16–23: spatial neighbours.
     pub const SPATIAL_SHIFT: u32 = 16;
     /// Bits 24–31: spatial radius in texels.
@@ -90,6 +93,7 @@ pub struct FrameFlags {
     pub bias_basic: bool,
     pub retrace_chosen: bool,
     pub coarse_stochastic: bool,
+    pub pixel_direct: bool,
     pub spatial: u32,
     pub spatial_radius: u32,
 }
@@ -102,6 +106,7 @@ impl FrameFlags {
             | if self.bias_basic { flags::BIAS_BASIC } else { 0 }
             | if self.retrace_chosen { flags::RETRACE_CHOSEN } else { 0 }
             | if self.coarse_stochastic { flags::COARSE_STOCHASTIC } else { 0 }
+            | if self.pixel_direct { flags::PIXEL_DIRECT } else { 0 }
             | (self.spatial & 0xff) << flags::SPATIAL_SHIFT
             | (self.spatial_radius & 0xff) << flags::RADIUS_SHIFT
     }

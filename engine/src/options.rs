@@ -295,12 +295,14 @@ impl RenderOptions {
         Ok(())
     }
 
-    pub(crate) fn flags(&self) -> FrameFlags {
+    /// The frame flags of a frame whose view is (`still`) or is not the last frame's.
+    pub(crate) fn flags(&self, still: bool) -> FrameFlags {
         FrameFlags {
             fallback: self.os_htex.fallback,
             bias_basic: self.restir.bias_basic,
             retrace_chosen: self.restir.retrace_chosen,
             coarse_stochastic: self.os_htex.coarse_stochastic,
+            pixel_direct: self.os_htex.direct_light.per_pixel(still),
             spatial: self.restir.spatial,
             spatial_radius: self.restir.radius(self.method),
         }
@@ -443,7 +445,15 @@ pub struct OsHtexOptions {
     /// filter's; `htex::texture::coarse_one_tap`, `virtual_texture::stored_lod`): a mesh of
     /// triangles smaller than a pixel then shades about one texel per pixel.
     pub coarse_stochastic: bool,
+    /// Whether direct light is shaded per texel or per pixel at the gather
+    /// ([`DEFAULT_DIRECT_LIGHT`]).
+    pub direct_light: DirectLight,
 }
+
+/// Default [`OsHtexOptions::direct_light`]: chosen with the harness (`benches/direct_light.toml`,
+/// BENCHMARKS.md): per pixel cuts the table's accumulated relMSE 17× and loses 1.5× per frame on
+/// the moving scene, so each view gets the one that wins for it.
+pub const DEFAULT_DIRECT_LIGHT: DirectLight = DirectLight::Auto;
 
 /// Default [`OsHtexOptions::coarse_stochastic`] (BENCHMARKS.md, issue 15).
 pub const DEFAULT_COARSE_STOCHASTIC: bool = true;
@@ -577,6 +587,7 @@ impl Default for OsHtexOptions {
             trilinear: DEFAULT_TRILINEAR,
             whole_shadels: DEFAULT_WHOLE_SHADELS,
             coarse_stochastic: DEFAULT_COARSE_STOCHASTIC,
+            direct_light: DEFAULT_DIRECT_LIGHT,
         }
     }
 }
@@ -610,6 +621,53 @@ pub enum Bias {
     Basic,
     /// 1/M normalization (as in the paper).
     None,
+}
+
+/// Where an object-space method takes its direct light (`OsHtexOptions::direct_light`).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum DirectLight {
+    /// Per pixel while the view holds still (the camera and every instance as in the last
+    /// frame), per texel while anything moves: a still view converges to sharp shadows, a
+    /// moving one keeps the texels' lower noise per frame (BENCHMARKS.md, "Direct light per
+    /// pixel").
+    #[default]
+    Auto,
+    /// Each shaded texel takes next-event samples and the gather filters them with its indirect
+    /// light: less noise per frame, but a texel's footprint blurs a shadow boundary within it
+    /// and an accumulated image keeps that blur.
+    Texel,
+    /// The gather takes next-event samples at each pixel's own surface point; texels carry
+    /// indirect light only: sharp shadows and an accumulated image that converges per pixel.
+    Pixel,
+}
+
+impl DirectLight {
+    /// Whether a frame takes direct light per pixel; `still`: its view is the last frame's.
+    ///
+    /// ```
+    /// use shadel_engine::options::DirectLight;
+    /// assert!(DirectLight::Auto.per_pixel(true) && !DirectLight::Auto.per_pixel(false));
+    /// assert!(DirectLight::Pixel.per_pixel(false) && !DirectLight::Texel.per_pixel(true));
+    /// ```
+    pub fn per_pixel(self, still: bool) -> bool {
+        match self {
+            DirectLight::Auto => still,
+            DirectLight::Texel => false,
+            DirectLight::Pixel => true,
+        }
+    }
 }
 
 /// `--bounces N` or `--bounces inf`.
@@ -774,6 +832,12 @@ pub struct RenderOverrides {
     /// filter's taps drawn by weight each frame (default true; false: filter every pixel).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
     pub coarse_stochastic: Option<bool>,
+    /// os-htex, os-uv: where direct light is shaded: texel (next-event samples per shaded
+    /// texel, filtered by the gather), pixel (per pixel at the gather; texels carry indirect
+    /// light only) or auto (per pixel while the camera and every instance hold still, else per
+    /// texel) (default auto).
+    #[arg(long, value_enum, value_name = "auto|texel|pixel")]
+    pub direct_light: Option<DirectLight>,
     /// os-uv: a UV layout baked by `shadel bake --param uv` (default: built at load time).
     #[arg(long, value_name = "FILE.uvl")]
     pub uv_layout: Option<std::path::PathBuf>,
@@ -834,6 +898,7 @@ impl RenderOverrides {
         set(&mut h.trilinear, &self.trilinear);
         set(&mut h.whole_shadels, &self.whole_shadels);
         set(&mut h.coarse_stochastic, &self.coarse_stochastic);
+        set(&mut h.direct_light, &self.direct_light);
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {
             if o.method != Method::OsUv {
@@ -879,6 +944,7 @@ impl RenderOverrides {
             trilinear: Some(h.trilinear),
             whole_shadels: Some(h.whole_shadels),
             coarse_stochastic: Some(h.coarse_stochastic),
+            direct_light: Some(h.direct_light),
             uv_layout: None,
             uv_source: Some(u.source),
             gutter: Some(u.gutter()),

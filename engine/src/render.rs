@@ -310,6 +310,9 @@ pub struct Renderer {
     raster_cullable: Vec<Option<(glam::Vec3, glam::Vec3)>>,
     /// Triangles the next frame draws with back faces culled.
     culled_triangles: u64,
+    /// Last frame's camera and instance transforms, and whether it took direct light per pixel
+    /// (`DirectLight::Auto` follows whether the view holds still).
+    last_view: Option<(Camera, Vec<Mat4>, bool)>,
 }
 
 impl Renderer {
@@ -443,7 +446,7 @@ impl Renderer {
             samples: options.samples,
             group_count,
             rounds,
-            flags: options.flags().pack(),
+            flags: options.flags(false).pack(),
             bounces: options.bounces,
             crease_cos: options.os_htex.crease().cos,
             offset_scale: scene_data.lights.offset_scale,
@@ -467,6 +470,7 @@ impl Renderer {
             held_at: None,
             raster_cullable,
             culled_triangles: 0,
+            last_view: None,
         })
     }
 
@@ -582,9 +586,9 @@ impl Renderer {
         let scene_frame = self.held_at.unwrap_or(frame);
         // After a change through the API (an instance moved, removed or put back, the
         // animation held or released) nothing is carried from last frame.
-        let shade_all = self.moved;
+        let mut shade_all = self.moved;
+        let transforms = self.scene.at_frame(scene_frame);
         if (!self.scene.animation.is_empty() && frame > 0 && self.held_at.is_none()) || self.moved {
-            let transforms = self.scene.at_frame(scene_frame);
             self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
             self.moved = false;
         } else {
@@ -617,7 +621,24 @@ impl Renderer {
             [0.0, 0.0],
         );
         self.push.light_count = self.scene_data.lights.lights.len() as u32;
-        let flags = self.options.flags().pack();
+        // The view holds still where camera and instances are last frame's (the first frame:
+        // where the scene's own animation and camera path would keep them so).
+        let still = !shade_all
+            && match &self.last_view {
+                Some((camera, t, _)) => *camera == self.camera && *t == transforms,
+                None => {
+                    self.held_at.is_some()
+                        || (self.scene.at_frame(scene_frame + 1) == transforms
+                            && (!self.follow_path
+                                || self.scene.camera_at(scene_frame + 1) == self.camera))
+                }
+            };
+        let flags = self.options.flags(still);
+        // What the pool carries holds direct light or not by last frame's choice: a frame that
+        // switches carries nothing.
+        shade_all |= self.last_view.as_ref().is_some_and(|v| v.2 != flags.pixel_direct);
+        self.last_view = Some((self.camera, transforms, flags.pixel_direct));
+        let flags = flags.pack();
         self.push.flags = if shade_all { flags | crate::frame::flags::SHADE_ALL } else { flags };
         self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
         Ok(())

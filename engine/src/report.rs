@@ -361,6 +361,7 @@ impl RenderLog {
             );
             put("whole_shadels", json!(o.os_htex.whole_shadels));
             put("coarse_stochastic", json!(o.os_htex.coarse_stochastic));
+            put("direct_light", json!(o.os_htex.direct_light));
             put("pool_capacity", json!(capacity));
             put("groups_used", json!(space.frame.groups));
             put("groups_virtual", json!(space.frame.vt.group_count()));

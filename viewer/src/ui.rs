@@ -3,7 +3,7 @@
 //! itself.
 
 use egui::{Color32, RichText};
-use shadel_engine::options::{Bias, RenderOverrides};
+use shadel_engine::options::{Bias, DirectLight, RenderOverrides};
 use shadel_engine::render::{Method, RenderOptions};
 
 use crate::camera::CameraMode;
@@ -159,6 +159,27 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                         ..Default::default()
                     }));
                 }
+                ui.end_row();
+                ui.label("direct light");
+                let current = o.os_htex.direct_light;
+                let name = |d: DirectLight| match d {
+                    DirectLight::Auto => "auto (pixel when still)",
+                    DirectLight::Texel => "per texel",
+                    DirectLight::Pixel => "per pixel",
+                };
+                egui::ComboBox::from_id_salt("direct light").selected_text(name(current)).show_ui(
+                    ui,
+                    |ui| {
+                        for d in [DirectLight::Auto, DirectLight::Texel, DirectLight::Pixel] {
+                            if ui.selectable_label(d == current, name(d)).clicked() && d != current {
+                                req.actions.push(set(RenderOverrides {
+                                    direct_light: Some(d),
+                                    ..Default::default()
+                                }));
+                            }
+                        }
+                    },
+                );
                 ui.end_row();
                 ui.label("lod bias");
                 let mut bias = o.os_htex.lod_bias;
