@@ -59,7 +59,7 @@ void main() {
         bool reflects = s.front || s.two_sided;
         vec3 n = s.front ? s.ns : -s.ns;
         g.position_depth = vec4(p, t);
-        g.normals_shaded = uvec4(oct_encode(n), oct_encode(s.front ? s.n : -s.n), reflects ? 1u : 0u, 0u);
+        g.normals_shaded = uvec4(oct_encode(n), oct_encode(s.front ? s.n : -s.n), reflects ? 1u : 0u, floatBitsToUint(g_offset_scale));
         g.albedo_instance = vec4(s.albedo, uintBitsToFloat(inst));
         g.emission_tri = vec4(reflects ? s.emission : vec3(0.0), uintBitsToFloat(tri));
         // The same object-space point last frame.

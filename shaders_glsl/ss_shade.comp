@@ -39,6 +39,7 @@ void main() {
     Reservoir res = reservoir_empty();
     if (gpixel_shaded(g)) {
         vec3 p = g.position_depth.xyz, n = gpixel_normal(g), ng = gpixel_geometric(g);
+        g_offset_scale = gpixel_offset_scale(g);
         uint seed = rng_seed(index, pc.frame, 0x55eedu);
 #ifdef SHADE_DIRECT_ONLY
         e_sum = direct_irradiance(p, ng, n, false, seed);

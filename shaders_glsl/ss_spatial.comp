@@ -27,6 +27,8 @@ void main() {
     GPixel g = gbuffer[index];
     if (!gpixel_shaded(g)) return;
     vec3 p = g.position_depth.xyz, n = gpixel_normal(g);
+    // Neighbours' visibility rays (basic bias correction) leave at the receiver's scale too.
+    g_offset_scale = gpixel_offset_scale(g);
     Reservoir own = reservoir_unpack(reservoirs[2u * index], reservoirs[2u * index + 1u]);
     uint seed = rng_seed(index, pc.frame, 0x5a7au);
     uint k_count = min(frame_spatial(), RESTIR_MAX_NEIGHBOURS);

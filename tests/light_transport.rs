@@ -5,6 +5,7 @@
 mod common;
 
 use glam::{Mat4, Vec3};
+use shadel::engine::options::DirectLight;
 use shadel::engine::render::{Method, RenderOptions, Renderer};
 use shadel::engine::scene::Scene;
 
@@ -322,6 +323,8 @@ fn grazing_views_do_not_leak_light_across_a_thin_objects_edges() {
             samples: 16,
             ..RenderOptions::for_scene(&scene, Method::OsHtex)
         };
+        // The texels' filter is what may leak: direct light through it.
+        options.os_htex.direct_light = DirectLight::Texel;
         options.os_htex.max_anisotropy = aniso;
         options.os_htex.crease_angle = crease;
         options.os_htex.lod_bias = lod;

@@ -4,6 +4,7 @@
 mod common;
 
 use shadel::engine::object_space::OsHtexOptions;
+use shadel::engine::options::DirectLight;
 use shadel::engine::render::Renderer;
 use shadel::engine::scene::Scene;
 
@@ -969,6 +970,8 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                 o.os_htex.shade_interval = n;
                 o.os_htex.persistent_interval = p;
                 o.os_htex.whole_shadels = whole;
+                // The texels' direct light is what the interval spreads over frames.
+                o.os_htex.direct_light = DirectLight::Texel;
             });
             let capacity = r.os_htex().unwrap().capacity;
             let layer = persistent_occupancy(

@@ -4,6 +4,7 @@
 //! the UV layout file's round trip and refusals.
 mod common;
 
+use shadel::engine::options::DirectLight;
 use shadel::engine::os_uv::{self, UvLayout};
 use shadel::engine::render::{Method, RenderOptions, Renderer};
 use shadel::engine::scene::Scene;
@@ -151,7 +152,11 @@ fn gather_matches_rust_twin() {
     let ctx = common::gpu();
     let scene = cornell();
     let (w, h) = (40, 40);
-    let mut r = os_uv(&ctx, &scene, w, h, |o| o.bounces = 1);
+    // Direct light per texel: the twin filters what shade wrote, all of the light.
+    let mut r = os_uv(&ctx, &scene, w, h, |o| {
+        o.bounces = 1;
+        o.os_htex.direct_light = DirectLight::Texel;
+    });
     r.render_frame().unwrap();
     let f = r.render_frame().unwrap();
     assert_eq!(f.stats.bias, 0);
@@ -216,7 +221,11 @@ fn direct_lighting_converges_away_from_seams() {
     let ctx = common::gpu();
     let scene = cornell();
     let (w, h) = (64, 64);
-    let mut r = os_uv(&ctx, &scene, w, h, |o| o.samples = 4);
+    // Per texel: the seams are the texel filter's (per pixel, direct light has none).
+    let mut r = os_uv(&ctx, &scene, w, h, |o| {
+        o.samples = 4;
+        o.os_htex.direct_light = DirectLight::Texel;
+    });
     let frames = 16;
     let mut accum = vec![[0.0f32; 4]; (w * h) as usize];
     for _ in 0..frames {

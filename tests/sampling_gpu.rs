@@ -102,7 +102,6 @@ fn glsl_sampling_matches_rust() {
     )
     .unwrap();
     for offset_scale in [1.0f32, 1e-4] {
-        lights.offset_scale = offset_scale;
         let mut b: Vec<Binding> = bufs[..4].iter().map(Binding::Storage).collect();
         b.push(Binding::Storage(&out));
         b.extend(bufs[4..].iter().map(Binding::Storage));
@@ -135,7 +134,7 @@ fn glsl_sampling_matches_rust() {
             );
             // The shader tilts its shading normal off the geometric one the same way.
             let tilted = (nrm + 0.5 * Vec3::new(nrm.y, nrm.z, nrm.x)).normalize();
-            match lights.nee(p, nrm, tilted, u) {
+            match lights.nee(p, nrm, tilted, u, offset_scale) {
                 Some(s) => {
                     let (c, d, tmax) = (s.contribution, s.dir, s.tmax);
                     assert!(

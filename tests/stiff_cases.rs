@@ -1,6 +1,6 @@
 //! Stiff and extreme numerical cases: a tiny emitter of radiance 10⁶ above walls of albedo 10⁻⁶
 //! (GI sample radiance beyond f16), sliver triangles of aspect 10⁵, the scene at scales 10⁻⁴ and
-//! 10⁵, a floor seen at a grazing angle. Every method's every pixel stays finite, the sanitized
+//! 10⁵, a room beside a plane a thousand times its size, a floor seen at a grazing angle. Every method's every pixel stays finite, the sanitized
 //! count is reported, and where a closed answer or the CPU reference exists it is met.
 
 mod common;
@@ -11,7 +11,7 @@ use shadel::engine::reference::{render_path, PathSettings};
 use shadel::engine::render::{Method, RenderOptions, Renderer};
 use shadel::engine::scene::{Instance, Material, Mesh, Scene};
 
-const METHODS: [Method; 3] = [Method::OsHtex, Method::SsRestir, Method::Pt];
+const METHODS: [Method; 4] = [Method::OsHtex, Method::OsUv, Method::SsRestir, Method::Pt];
 
 fn mean_lum(img: &[[f32; 4]]) -> f64 {
     img.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / img.len() as f64
@@ -151,6 +151,34 @@ fn tiny_and_huge_scales_render_alike() {
             assert_eq!(sanitized, 0, "{method} at scale {s:e}");
         }
     }
+    common::finish(ctx);
+}
+
+/// A 2 km ground plane 1 km below the Cornell box (`scenes/far-plane.toml`) leaves every
+/// method's box as it is alone (the plane sends almost no light back): rays take their own
+/// object's offset scale, where one scale for the scene moved every shadow ray in the box 4 cm
+/// off its surface (os-htex +3.5 %, pt +0.9 % at 64², 64 frames).
+#[test]
+fn a_far_ground_plane_leaves_the_room_as_it_was() {
+    let ctx = common::gpu();
+    let far = Scene::load(common::repo("scenes/far-plane.toml")).unwrap();
+    let mut alone = far.clone();
+    alone.instances.pop(); // the plane, the last object
+    for method in METHODS {
+        // The same seeds in both scenes: the difference is the plane's, little of it noise.
+        let (a, _) = render(&ctx, &alone, method, 32, 2, 96);
+        let (f, sanitized) = render(&ctx, &far, method, 32, 2, 96);
+        eprintln!("{method}: the box alone {a:.5}, above the far plane {f:.5}");
+        assert!((f / a - 1.0).abs() < 0.01, "{method}: {f} above the far plane against {a}");
+        assert_eq!(sanitized, 0, "{method}");
+    }
+    let settings = PathSettings { width: 32, height: 32, spp: 64, bounces: 2, seed: 5, frame: 0 };
+    let (a, f) = (
+        mean_lum(&render_path(&alone, &settings, |_, _| {})),
+        mean_lum(&render_path(&far, &settings, |_, _| {})),
+    );
+    eprintln!("CPU reference: the box alone {a:.5}, above the far plane {f:.5}");
+    assert!((f / a - 1.0).abs() < 0.01, "the CPU reference: {f} against {a}");
     common::finish(ctx);
 }
 

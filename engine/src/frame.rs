@@ -33,7 +33,8 @@ pub struct FramePush {
     pub bounces: u32,
     /// Cosine of the crease angle of the Htex filter ([`shadel_htex::CreaseRule`]; os-htex).
     pub crease_cos: f32,
-    /// Scale of the rays' absolute near-origin offsets ([`crate::shading::offset_scale`]).
+    /// The scene's diagonal ([`crate::shading::RayOffsets::scene`]): how far a sky sample lies.
+    /// Rays take their object's offset scale (`ObjectInfo::offset_scale`).
     pub offset_scale: f32,
 }
 

@@ -449,7 +449,7 @@ impl Renderer {
             flags: options.flags(false).pack(),
             bounces: options.bounces,
             crease_cos: options.os_htex.crease().cos,
-            offset_scale: scene_data.lights.offset_scale,
+            offset_scale: scene_data.lights.offsets.scene,
         };
         Ok(Renderer {
             ctx: ctx.clone(),

@@ -50,7 +50,9 @@ pub struct GpuObjectInfo {
     /// 1 where the render mesh has vertex normals (`RenderNormals`, and for Htex `HeNormals`):
     /// the shaders interpolate them; 0: the faces' own normals.
     pub normals: u32,
-    pub pad: [u32; 3],
+    /// The scale of the offsets of rays that leave this object ([`crate::shading::RayOffsets`]).
+    pub offset_scale: f32,
+    pub pad: [u32; 2],
 }
 
 impl GpuObjectInfo {
@@ -488,6 +490,9 @@ impl SceneData {
             })
             .collect();
         let lights = LightList::build(scene, transforms);
+        for (o, &scale) in objects.iter_mut().zip(&lights.offsets.objects) {
+            o.offset_scale = scale;
+        }
         let buffers = vec![
             upload(ctx, "objects", bytemuck::cast_slice(&objects))?,
             upload(ctx, "render_indices", bytemuck::cast_slice(&rindex))?,
@@ -583,7 +588,8 @@ impl SceneData {
             o.winding = winding(t);
         }
         ctx.write_buffer(&mut self.buffers[OBJECTS], 0, bytemuck::cast_slice(&self.objects))?;
-        let lights = LightList::build_visible(scene, transforms, visible, self.lights.offset_scale);
+        let lights =
+            LightList::build_visible(scene, transforms, visible, self.lights.offsets.clone());
         ctx.write_buffer(
             &mut self.buffers[TRI_LIGHT],
             0,

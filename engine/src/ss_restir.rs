@@ -46,7 +46,8 @@ pub struct GPixel {
     /// World position; w: distance along the primary ray (−1: miss).
     pub position_depth: [f32; 4],
     /// Shading (x) and geometric (y) normal facing the camera, octahedral ([`oct_encode`]); z: 1
-    /// where the surface reflects (front or two-sided).
+    /// where the surface reflects (front or two-sided); w: its object's ray offset scale (bits,
+    /// [`crate::shading::RayOffsets`]).
     ///
     /// [`oct_encode`]: crate::shading::octahedral::oct_encode
     pub normals_shaded: [u32; 4],

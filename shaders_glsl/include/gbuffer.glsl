@@ -7,7 +7,7 @@
 
 struct GPixel {
     vec4 position_depth;  // world position; w: distance along the primary ray (−1: miss)
-    uvec4 normals_shaded; // x: shading, y: geometric normal facing the camera (octahedral); z: 1 where the surface reflects (front or two-sided)
+    uvec4 normals_shaded; // x: shading, y: geometric normal facing the camera (octahedral); z: 1 where the surface reflects (front or two-sided); w: its object's ray offset scale (bits)
     vec4 albedo_instance; // albedo; w: instance id (bits)
     vec4 emission_tri;    // radiance emitted towards the camera; w: triangle id (bits)
 };
@@ -16,6 +16,7 @@ bool gpixel_covered(GPixel g) { return g.position_depth.w >= 0.0; }
 bool gpixel_shaded(GPixel g) { return g.position_depth.w >= 0.0 && g.normals_shaded.z != 0u; }
 vec3 gpixel_normal(GPixel g) { return oct_decode(g.normals_shaded.x); }
 vec3 gpixel_geometric(GPixel g) { return oct_decode(g.normals_shaded.y); }
+float gpixel_offset_scale(GPixel g) { return uintBitsToFloat(g.normals_shaded.w); }
 
 // Continuous pixel coordinates (pixel centres at +0.5) where camera `cam` sees world point x;
 // false behind the camera or outside the image.

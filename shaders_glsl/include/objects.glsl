@@ -24,7 +24,8 @@ struct ObjectInfo {
     float winding;         // −1 under a mirroring transform: world-edge normals point backwards
     uvec2 level_origin[8]; // (x, y) of levels 0..7
     uint normals;          // 1: the render mesh has vertex normals (RenderNormals, HeNormals)
-    uint pad0, pad1, pad2;
+    float offset_scale;    // the scale of offsets of rays that leave it (`shading::RayOffsets`)
+    uint pad1, pad2;
 };
 
 // Mirrors `shadel_engine::shading::lights::GpuLight`.
@@ -124,9 +125,14 @@ layout(set = 2, binding = 10, std430) readonly buffer HeNormals { uint he_normal
 ObjectInfo g_obj;
 uint g_inst;
 
+// The offset scale of the rays that leave the surface being shaded: its object's, set by
+// obj_bind (or, for a G-buffer pixel, from the pixel).
+float g_offset_scale = 1.0;
+
 void obj_bind(uint inst) {
     g_inst = inst;
     g_obj = objects[inst];
+    g_offset_scale = g_obj.offset_scale;
 }
 
 #ifndef UV_ATLAS
@@ -140,12 +146,12 @@ void obj_bind(uint inst) {
 #define HTEX_EDGE_COS(e) edge_cos[g_obj.edge_offset + (e)]
 #define HTEX_POSITION(v) he_positions[g_obj.vertex_offset + (v)].xyz
 #define HTEX_CREASE_COS pc.crease_cos
-#define SHADEL_OFFSET_SCALE pc.offset_scale
 #ifndef HTEX_TEXEL
 #define HTEX_TEXEL(l, e, i, j) vec4(0.0)
 #endif
 #include "htex.glsl"
 #endif
+#define SHADEL_OFFSET_SCALE g_offset_scale
 #include "sampling.glsl"
 
 // A shading normal `n` (object space, not unit) of g_obj in world space, on the side of the

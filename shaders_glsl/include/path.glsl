@@ -93,6 +93,8 @@ struct PathVertex {
 // only with `first_emission` (a camera ray; not a GI sample, whose emitter the receiver's
 // unweighted direct lighting already counted).
 vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout uint seed, out PathVertex first) {
+    // Each vertex offsets its rays by its own object's scale; the caller's is restored after.
+    float caller_offset_scale = g_offset_scale;
     first.hit = false;
     first.position = vec3(0.0);
     first.normal = vec3(0.0, 1.0, 0.0);
@@ -162,6 +164,7 @@ vec3 trace_path(vec3 origin, vec3 dir, uint bounces, bool first_emission, inout 
         pdf_bsdf = max(dot(ns, dir), 0.0) / 3.14159265358979;
         origin = offset_ray(p, n);
     }
+    g_offset_scale = caller_offset_scale;
     return radiance;
 }
 

@@ -31,7 +31,7 @@ void restir_initial(inout Reservoir res, inout float w_sum, vec3 p, vec3 ng, vec
             vec3 sky = sky_escape(pc.light_count, dir, n, max(dot(n, dir), 0.0) / 3.14159265358979, pc.samples);
             if (max(sky.x, max(sky.y, sky.z)) > 0.0) {
                 first.hit = true;
-                first.position = p + dir * (SKY_SAMPLE_DISTANCE * SHADEL_OFFSET_SCALE);
+                first.position = p + dir * (SKY_SAMPLE_DISTANCE * pc.offset_scale);
                 first.normal = -dir;
                 lo = sky;
             }

@@ -36,7 +36,7 @@ pub fn render_direct(
             let mut rng = Rng::new(y * w + x, seed, 0xd1ec7);
             for _ in 0..spp {
                 let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-                if let Some(s) = lights.nee(p, n, s.ns, u) {
+                if let Some(s) = lights.nee(p, n, s.ns, u, lights.offsets.object(hit.instance)) {
                     if !cpu.occluded(s.origin, s.dir, s.tmax) {
                         e += s.contribution;
                     }

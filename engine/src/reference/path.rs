@@ -84,7 +84,8 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         }
         let (n, ns) = if front { (n, s.ns) } else { (-n, -s.ns) };
         let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-        if let Some(s) = lights.nee(p, n, ns, u) {
+        let scale = lights.offsets.object(hit.instance);
+        if let Some(s) = lights.nee(p, n, ns, u, scale) {
             if !cpu.occluded(s.origin, s.dir, s.tmax) {
                 // The last vertex has no continuation to find the light by: full weight there.
                 let w_l = if depth < bounces {
@@ -113,7 +114,7 @@ fn trace_path(tr: &Tracer<'_>, x: u32, y: u32, rng: &mut Rng) -> Vec3 {
         }
         prev_ns = ns;
         pdf_bsdf = ns.dot(dir).max(0.0) / std::f32::consts::PI;
-        origin = crate::shading::offset_ray(p, n, lights.offset_scale);
+        origin = crate::shading::offset_ray(p, n, scale);
     }
     if radiance.is_finite() {
         radiance
@@ -160,7 +161,8 @@ pub fn cache_key(scene: &Scene, settings: &PathSettings) -> u64 {
             h = h.wrapping_mul(0x100000001b3);
         }
     };
-    eat(b"shadel-reference-v1");
+    // v2: per-object ray offsets (`RayOffsets`).
+    eat(b"shadel-reference-v2");
     for t in scene.at_frame(settings.frame) {
         eat(bytemuck::cast_slice(&t.to_cols_array()));
     }

@@ -89,8 +89,8 @@ pub struct LightList {
     /// [`NO_LIGHT`] (for MIS: the pdf with which light sampling would have picked a triangle
     /// that a BSDF-sampled ray hit).
     pub triangle_light: Vec<u32>,
-    /// The scene's [`super::offset_scale`], for the shadow rays' offsets.
-    pub offset_scale: f32,
+    /// The scales of the shadow rays' offsets ([`super::RayOffsets`]).
+    pub offsets: super::RayOffsets,
     /// The sky's map, however it is sampled: what rays that leave the scene see. The sky's
     /// [`GpuLight`] says whether it is sampled by importance ([`LightList::importance_map`]).
     pub sky_map: Option<std::sync::Arc<EnvMap>>,
@@ -178,18 +178,18 @@ impl LightList {
             scene,
             transforms,
             &vec![true; scene.instances.len()],
-            super::offset_scale(scene),
+            super::RayOffsets::of(scene),
         )
     }
 
     /// Like [`LightList::build`], leaving out the emitters of instances that are not `visible`,
-    /// with the scene's `offset_scale` already known (it is fixed for a renderer's life: the
+    /// with the scene's ray offsets already known (they are fixed for a renderer's life: the
     /// scene's bounds at frame 0).
     pub fn build_visible(
         scene: &Scene,
         transforms: &[Mat4],
         visible: &[bool],
-        offset_scale: f32,
+        offsets: super::RayOffsets,
     ) -> Self {
         let mut lights = Vec::new();
         let mut power = Vec::new();
@@ -225,7 +225,7 @@ impl LightList {
         }
         // Suns, point lights and the sky, by a power that is comparable with a triangle's
         // radiance × area: what each would deliver onto the scene's bounding sphere, over π.
-        let radius = 0.5 * offset_scale;
+        let radius = 0.5 * offsets.scene;
         let others = scene.lights.iter().map(|l| match *l {
             Light::Sun { direction, irradiance, angular_diameter_deg } => {
                 let cos_max = (0.5 * angular_diameter_deg).to_radians().cos();
@@ -296,7 +296,7 @@ impl LightList {
         if let Some(last) = lights.last_mut() {
             last.p0_cdf[3] = 1.0;
         }
-        LightList { lights, total_power: total, triangle_light, offset_scale, sky_map }
+        LightList { lights, total_power: total, triangle_light, offsets, sky_map }
     }
 
     /// The light `u0` picks by power (binary search of the CDF, as `pick_light` in
@@ -320,17 +320,18 @@ impl LightList {
     /// One next-event sample of irradiance at `p` with geometric normal `ng` and shading normal
     /// `n` (on the side the light must be on; a light below either horizon gives nothing): the
     /// unshadowed contribution and the shadow ray (origin, unit direction, distance) the caller
-    /// must test.
+    /// must test. `scale` is the receiver's object's offset scale ([`super::RayOffsets::object`]),
+    /// which offsets both ends of the shadow ray.
     ///
     /// A sun, a point light or the sky is sampled by direction (the sun uniformly in its cone,
     /// the sky by cosine around `n`) with a shadow ray to infinity, or to the point. None of
     /// them is ever found by a BSDF-sampled ray, so their samples carry an infinite pdf: full
     /// weight under MIS.
-    pub fn nee(&self, p: Vec3, ng: Vec3, n: Vec3, u: [f32; 3]) -> Option<NeeSample> {
+    pub fn nee(&self, p: Vec3, ng: Vec3, n: Vec3, u: [f32; 3], scale: f32) -> Option<NeeSample> {
         let l = &self.lights[self.pick(u[0])?];
         let (le, pmf) = (Vec3::from_slice(&l.le_two_sided[..3]), l.e1_pmf[3]);
         let far = |w: Vec3, contribution: Vec3| {
-            let origin = super::offset_ray(p, ng, self.offset_scale);
+            let origin = super::offset_ray(p, ng, scale);
             Some(NeeSample {
                 contribution,
                 origin,
@@ -368,7 +369,7 @@ impl LightList {
                     }
                     return Some(NeeSample {
                         contribution: map.texel_radiance(i) * (cos_x / (pmf * pdf_dir)),
-                        origin: super::offset_ray(p, ng, self.offset_scale),
+                        origin: super::offset_ray(p, ng, scale),
                         dir: w,
                         tmax: SHADOW_TO_INFINITY,
                         pdf: pmf * pdf_dir,
@@ -398,7 +399,7 @@ impl LightList {
                 {
                     return None;
                 }
-                let origin = super::offset_ray(p, ng, self.offset_scale);
+                let origin = super::offset_ray(p, ng, scale);
                 let seg = lp - origin;
                 let tmax = seg.length();
                 if !positive(tmax) {
@@ -434,11 +435,11 @@ impl LightList {
         }
         let contribution = s.le * (cos_x * cos_l / (dist2 * s.pdf_area));
         // Both ends offset (twin of `nee_sample` in sampling.glsl).
-        let origin = super::offset_ray(p, ng, self.offset_scale);
+        let origin = super::offset_ray(p, ng, scale);
         let target = super::offset_ray(
             s.position,
             if s.normal.dot(w) < 0.0 { s.normal } else { -s.normal },
-            self.offset_scale,
+            scale,
         );
         let seg = target - origin;
         let tmax = seg.length();

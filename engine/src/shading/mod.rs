@@ -10,7 +10,7 @@ pub use lights::{
     cone_direction, luminance, mis_power, GpuLight, LightKind, LightList, LightSample, NeeSample,
     NO_LIGHT, SHADOW_TO_INFINITY,
 };
-pub use random::{offset_ray, offset_scale, pcg_hash, Rng};
+pub use random::{offset_ray, pcg_hash, RayOffsets, Rng};
 
 /// +1, or −1 for a mirroring transform: the factor that turns the cross product of world-space
 /// triangle edges into the front-face normal (ARCHITECTURE §6).

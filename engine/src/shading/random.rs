@@ -46,26 +46,70 @@ pub fn offset_ray(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
     Vec3::new(f(p.x, n.x, of.x), f(p.y, n.y, of.y), f(p.z, n.z, of.z))
 }
 
-/// The scale of [`offset_ray`]'s absolute offsets for `scene`: the diagonal of its world-space
-/// bounds at frame 0 (camera included), at least 10⁻²⁰. The published constants assume a scene of
-/// unit size: near the origin a hit point's error follows the size of the triangles and the
-/// distance of the ray's origin, not |p|. Scaled with the scene, the Cornell box renders alike
-/// from 10⁻⁴ to 10⁵ (`tests/stiff_cases.rs`; with the constants fixed, −3 % at 10⁵ and +3 % at
-/// 10⁻⁴). The price: in a scene that spans far more than its objects (a unit object at the origin
-/// beside one 10⁴ away) the near-origin offsets grow with the span.
-pub fn offset_scale(scene: &shadel_scene::Scene) -> f32 {
-    let (mut lo, mut hi) = (scene.camera.eye, scene.camera.eye);
-    for (inst, t) in scene.instances.iter().zip(scene.at_frame(0)) {
-        for p in &scene.meshes[inst.mesh as usize].positions {
-            let w = t.transform_point3(*p);
-            lo = lo.min(w);
-            hi = hi.max(w);
-        }
+/// The scales of [`offset_ray`]'s absolute offsets for a scene, fixed for a renderer's life (the
+/// scene at frame 0). The published constants assume a scene of unit size: near the origin a
+/// hit point's error follows the size of the triangles and the distance of the ray's origin,
+/// not |p|. Scaled with the geometry, the Cornell box renders alike from 10⁻⁴ to 10⁵
+/// (`tests/stiff_cases.rs`; with the constants fixed, −3 % at 10⁵ and +3 % at 10⁻⁴).
+///
+/// Each object's rays take its own scale: the diagonal of its world-space bounds with the camera
+/// (the points on it are computed from its vertices, and the primary hits from the eye). One
+/// scale for the whole scene let a 2 km ground plane 1 km below a room move every shadow ray in
+/// the room 4 cm off its surface, which lit contact shadows and brightened the room
+/// (`scenes/far-plane.toml`, `tests/stiff_cases.rs`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayOffsets {
+    /// The whole scene's diagonal (camera included): what "far outside the scene" means (a sky
+    /// sample's distance, the radius lights deliver their power onto).
+    pub scene: f32,
+    /// Per instance, the scale of the rays that leave its surface.
+    pub objects: Vec<f32>,
+}
+
+/// The published unit scale, for every object.
+impl Default for RayOffsets {
+    fn default() -> Self {
+        RayOffsets { scene: 1.0, objects: Vec::new() }
     }
-    let d = (hi - lo).length();
-    if d.is_finite() {
-        d.max(1e-20)
-    } else {
-        1.0
+}
+
+impl RayOffsets {
+    /// ```
+    /// use shadel_engine::shading::RayOffsets;
+    /// let scene = shadel_engine::scene::Scene::default();
+    /// let o = RayOffsets::of(&scene);
+    /// assert!(o.scene > 0.0 && o.objects.iter().all(|&s| s > 0.0 && s <= o.scene));
+    /// ```
+    pub fn of(scene: &shadel_scene::Scene) -> Self {
+        let eye = scene.camera.eye;
+        let diagonal = |(lo, hi): (Vec3, Vec3)| {
+            let d = (hi - lo).length();
+            if d.is_finite() {
+                d.max(1e-20)
+            } else {
+                1.0
+            }
+        };
+        let mut all = (eye, eye);
+        let objects = scene
+            .instances
+            .iter()
+            .zip(scene.at_frame(0))
+            .map(|(inst, t)| {
+                let mut b = (eye, eye);
+                for p in &scene.meshes[inst.mesh as usize].positions {
+                    let w = t.transform_point3(*p);
+                    b = (b.0.min(w), b.1.max(w));
+                }
+                all = (all.0.min(b.0), all.1.max(b.1));
+                diagonal(b)
+            })
+            .collect();
+        RayOffsets { scene: diagonal(all), objects }
+    }
+
+    /// The scale of the rays that leave instance `instance` (the scene's for an unknown one).
+    pub fn object(&self, instance: u32) -> f32 {
+        self.objects.get(instance as usize).copied().unwrap_or(self.scene)
     }
 }
