@@ -30,16 +30,9 @@ fn run(exe: &str, cargo_args: &[&str], args: &[&str]) -> std::process::Output {
 }
 
 fn load_exr(path: &std::path::Path) -> Vec<[f32; 4]> {
-    use exr::prelude::*;
-    let img = read_first_rgba_layer_from_file(
-        path,
-        |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| {
-            px[p.y() * *w + p.x()] = [r, g, b, a]
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    img.layer_data.channel_data.pixels.1
+    shadel::engine::scene::exr_file::read_rgba(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .2
 }
 
 #[test]

@@ -12,16 +12,9 @@ use shadel::engine::scene::Scene;
 
 fn mitsuba() -> (u32, u32, Vec<[f32; 4]>) {
     let path = common::repo("tests/data/cornell-outdoors.mitsuba.exr");
-    let img = exr::prelude::read_first_rgba_layer_from_file(
-        &path,
-        |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, _): (f32, f32, f32, f32)| {
-            px[p.y() * *w + p.x()] = [r, g, b, 1.0]
-        },
-    )
-    .unwrap();
-    let size = img.layer_data.size;
-    (size.width() as u32, size.height() as u32, img.layer_data.channel_data.pixels.1)
+    let (w, h, mut px) = shadel::engine::scene::exr_file::read_rgba(&path).unwrap();
+    px.iter_mut().for_each(|p| p[3] = 1.0);
+    (w, h, px)
 }
 
 fn mean(img: &[[f32; 4]]) -> f64 {

@@ -24,17 +24,9 @@ pub fn write_exr(path: &Path, w: u32, h: u32, rgb: &[[f32; 4]]) -> Result<()> {
 
 /// Reads an RGB(A) EXR: (width, height, pixels row by row).
 pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<[f32; 4]>)> {
-    let img = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |r, _| (r.width(), vec![[0.0f32; 4]; r.width() * r.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| {
-            px[p.y() * *w + p.x()] = [r, g, b, a]
-        },
-    )
-    .map_err(|e| anyhow::anyhow!("{e}"))
-    .with_context(|| format!("cannot read {}", path.display()))?;
-    let size = img.layer_data.size;
-    Ok((size.width() as u32, size.height() as u32, img.layer_data.channel_data.pixels.1))
+    shadel_engine::scene::exr_file::read_rgba(path)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("cannot read {}", path.display()))
 }
 
 /// Writes 8-bit sRGB bytes (3 per pixel) as a PNG, atomically.

@@ -70,18 +70,9 @@ impl EnvMap {
                         "no such file",
                     )));
                 }
-                let img = exr::prelude::read_first_rgba_layer_from_file(
-                    path,
-                    |r, _| (r.width(), vec![Vec3::ZERO; r.width() * r.height()]),
-                    |(w, px): &mut (usize, Vec<Vec3>), p, (r, g, b, _): (f32, f32, f32, f32)| {
-                        px[p.y() * *w + p.x()] = Vec3::new(r, g, b)
-                    },
-                )
-                .map_err(|e| parse(e.to_string()))?;
-                let size = img.layer_data.size;
-                let (w, h) = (size.width() as u32, size.height() as u32);
+                let (w, h, px) = crate::exr_file::read_rgba(path).map_err(parse)?;
                 check_size(path, w, h)?;
-                (w, h, img.layer_data.channel_data.pixels.1)
+                (w, h, px.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect())
             }
             _ => {
                 return Err(SceneError::Invalid {

@@ -273,13 +273,7 @@ pub fn load_gltf(path: &Path) -> Result<GltfContent, SceneError> {
                 positions,
                 triangles,
             };
-            let repaired = crate::normals::repair(&mut m);
-            if repaired > 0 {
-                log::warn!(
-                    "{}: {element}: {repaired} NORMAL values of zero length or not finite replaced by their faces' normal",
-                    path.display()
-                );
-            }
+            crate::normals::repair_with_warning(&mut m, path, &element, "NORMAL values");
             m.validate(path).map_err(|e| match e {
                 SceneError::Invalid { path, message, element: inner } => {
                     SceneError::Invalid { path, element: format!("{element}: {inner}"), message }

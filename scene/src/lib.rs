@@ -10,6 +10,7 @@
 
 pub mod atomic_file;
 pub mod envmap;
+pub mod exr_file;
 pub mod hashing;
 pub mod normals;
 pub mod union_find;

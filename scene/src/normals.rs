@@ -119,6 +119,18 @@ pub fn smooth(mesh: &Mesh, angle_deg: f32) -> Mesh {
     out
 }
 
+/// [`repair`], with a warning naming the file, the element and what the format calls the
+/// normals (`vn`, `NORMAL`) when any was replaced.
+pub fn repair_with_warning(mesh: &mut Mesh, path: &std::path::Path, element: &str, what: &str) {
+    let repaired = repair(mesh);
+    if repaired > 0 {
+        log::warn!(
+            "{}: {element}: {repaired} {what} of zero length or not finite replaced by their faces' normal",
+            path.display()
+        );
+    }
+}
+
 /// Normalizes `mesh`'s normals and replaces those of zero length or not finite with the
 /// angle-weighted normal of the vertex's faces; returns how many it replaced.
 pub fn repair(mesh: &mut Mesh) -> usize {

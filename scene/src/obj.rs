@@ -157,14 +157,8 @@ pub fn load_obj(path: &Path) -> Result<ObjContent, SceneError> {
                 .filter(|&id| id < default_material)
                 .unwrap_or(default_material);
             let mut mesh = model.mesh(&chunks, &positions, &texcoords, &normals, material);
-            let repaired = crate::normals::repair(&mut mesh);
-            if repaired > 0 {
-                log::warn!(
-                    "{}: mesh `{}`: {repaired} normals (`vn`) of zero length or not finite replaced by their faces' normal",
-                    path.display(),
-                    mesh.name
-                );
-            }
+            let element = format!("mesh `{}`", mesh.name);
+            crate::normals::repair_with_warning(&mut mesh, path, &element, "normals (`vn`)");
             mesh.validate(path)?;
             Ok(mesh)
         })
