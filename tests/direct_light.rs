@@ -70,24 +70,41 @@ fn per_pixel_direct_light_converges_where_the_texels_blur_the_contact_shadow() {
     common::finish(ctx);
 }
 
-/// Renders `frames` frames of `scene` with each choice and returns the images per choice.
-fn frames_of(scene: &Scene, directs: &[DirectLight], frames: usize) -> Vec<Vec<Vec<[f32; 4]>>> {
+/// One renderer's images, frame by frame.
+type Frames = Vec<Vec<[f32; 4]>>;
+
+/// Renders `frames` frames of `scene` with each choice and returns the images per choice, and
+/// per frame of the first choice whether it took direct light per pixel.
+fn frames_of(scene: &Scene, directs: &[DirectLight], frames: usize) -> (Vec<Frames>, Vec<bool>) {
     let ctx = common::gpu();
+    let mut per_pixel = Vec::new();
     let out = directs
         .iter()
-        .map(|&d| {
+        .enumerate()
+        .map(|(k, &d)| {
             let mut r = renderer(&ctx, scene, Method::OsHtex, d);
-            (0..frames).map(|_| r.render_frame().unwrap().image).collect()
+            assert_eq!(r.direct_light_per_pixel(), None, "no frame yet");
+            (0..frames)
+                .map(|_| {
+                    let image = r.render_frame().unwrap().image;
+                    if k == 0 {
+                        per_pixel.push(r.direct_light_per_pixel().unwrap());
+                    }
+                    image
+                })
+                .collect()
         })
         .collect();
     common::finish(ctx);
-    out
+    (out, per_pixel)
 }
 
 #[test]
 fn auto_is_per_pixel_on_a_still_view() {
     let scene = cube_on_floor("still", "");
-    let runs = frames_of(&scene, &[DirectLight::Auto, DirectLight::Pixel, DirectLight::Texel], 4);
+    let (runs, per_pixel) =
+        frames_of(&scene, &[DirectLight::Auto, DirectLight::Pixel, DirectLight::Texel], 4);
+    assert_eq!(per_pixel, [true; 4], "auto on a still view");
     let [auto, pixel, texel] = &runs[..] else { unreachable!() };
     for (f, ((a, p), t)) in auto.iter().zip(pixel).zip(texel).enumerate() {
         assert!(a == p, "frame {f}: auto differs from per pixel on a still view");
@@ -101,7 +118,8 @@ fn auto_is_per_texel_while_the_camera_moves_and_per_pixel_once_it_stops() {
     let keys = "[[camera.key]]\nframe = 0\neye = [-0.4, 2.2, 2.2]\ntarget = [0.0, 0.0, 0.0]\n\n\
                 [[camera.key]]\nframe = 3\neye = [0.0, 2.2, 2.2]\ntarget = [0.0, 0.0, 0.0]\n";
     let scene = cube_on_floor("moving", keys);
-    let runs = frames_of(&scene, &[DirectLight::Auto, DirectLight::Texel], 6);
+    let (runs, per_pixel) = frames_of(&scene, &[DirectLight::Auto, DirectLight::Texel], 6);
+    assert_eq!(per_pixel, [false, false, false, false, true, true], "what auto chose per frame");
     // Frame 4 sees frame 3's view again: per pixel from there on.
     for (f, (auto, texel)) in runs[0].iter().zip(&runs[1]).enumerate() {
         if f < 4 {

@@ -573,6 +573,12 @@ impl Renderer {
         }
     }
 
+    /// Whether the last prepared frame took direct light per pixel (`DirectLight::Auto` follows
+    /// the view; None before the first frame). Only the object-space methods read it.
+    pub fn direct_light_per_pixel(&self) -> Option<bool> {
+        self.last_view.as_ref().map(|v| v.2)
+    }
+
     /// The scene frame the next frame shows (the held one, or the frame count).
     pub fn scene_frame(&self) -> u32 {
         self.held_at.unwrap_or(self.executor.frame() as u32)

@@ -271,6 +271,11 @@ impl Viewer {
     }
 
     /// Whether ReSTIR GI runs in the current renderer.
+    /// Whether the renderer's last frame took direct light per pixel (None before it ran one).
+    pub fn direct_light_per_pixel(&self) -> Option<bool> {
+        self.renderer.as_ref().and_then(|r| r.direct_light_per_pixel())
+    }
+
     pub fn gi(&self) -> bool {
         match self.renderer.as_ref().map(|r| r.method_plan()) {
             Some(MethodPlan::OsHtex(p)) => p.gi,

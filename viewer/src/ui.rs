@@ -167,7 +167,13 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     DirectLight::Texel => "per texel",
                     DirectLight::Pixel => "per pixel",
                 };
-                egui::ComboBox::from_id_salt("direct light").selected_text(name(current)).show_ui(
+                // What `auto` chose for the frame shown.
+                let shown = match (current, v.direct_light_per_pixel()) {
+                    (DirectLight::Auto, Some(true)) => "auto: per pixel now",
+                    (DirectLight::Auto, Some(false)) => "auto: per texel now",
+                    (d, _) => name(d),
+                };
+                egui::ComboBox::from_id_salt("direct light").selected_text(shown).show_ui(
                     ui,
                     |ui| {
                         for d in [DirectLight::Auto, DirectLight::Texel, DirectLight::Pixel] {
