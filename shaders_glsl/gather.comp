@@ -83,8 +83,9 @@ void main() {
     if (any(greaterThanEqual(pixel, pc.cam.size))) return;
     uint p = pixel.y * pc.cam.size.x + pixel.x;
     VisHit v = hits[p];
+    vec3 dir = primary_ray_dir(pc.cam, pixel);
     // A pixel that sees no surface sees the sky.
-    vec3 color = v.instance == NO_HIT ? sky_radiance(pc.light_count, primary_ray_dir(pc.cam, pixel)) : vec3(0.0);
+    vec3 color = v.instance == NO_HIT ? sky_radiance(pc.light_count, dir) : vec3(0.0);
     if (v.instance != NO_HIT) {
         obj_bind(v.instance);
         vec3 e = vec3(0.0);
@@ -115,7 +116,6 @@ void main() {
             e = f.w > 0.0 ? f.xyz / f.w : vec3(0.0);
         }
 #endif
-        vec3 dir = primary_ray_dir(pc.cam, pixel);
         SurfaceHit s = surface_at(v.triangle, vec2(v.b1, v.b2), dir);
         // One-sided surfaces neither emit nor reflect on their back (as in pt and the reference):
         // the texels hold the front side's irradiance, which must not show through from inside

@@ -310,9 +310,9 @@ pub struct Renderer {
     raster_cullable: Vec<Option<(glam::Vec3, glam::Vec3)>>,
     /// Triangles the next frame draws with back faces culled.
     culled_triangles: u64,
-    /// Last frame's camera and instance transforms, and whether it took direct light per pixel
-    /// (`DirectLight::Auto` follows whether the view holds still).
-    last_view: Option<(Camera, Vec<Mat4>, bool)>,
+    /// Last frame's camera, and whether it took direct light per pixel (`DirectLight::Auto`
+    /// follows whether the view holds still; last frame's transforms are the scene data's).
+    last_view: Option<(Camera, bool)>,
 }
 
 impl Renderer {
@@ -576,7 +576,7 @@ impl Renderer {
     /// Whether the last prepared frame took direct light per pixel (`DirectLight::Auto` follows
     /// the view; None before the first frame). Only the object-space methods read it.
     pub fn direct_light_per_pixel(&self) -> Option<bool> {
-        self.last_view.as_ref().map(|v| v.2)
+        self.last_view.as_ref().map(|v| v.1)
     }
 
     /// The scene frame the next frame shows (the held one, or the frame count).
@@ -594,6 +594,8 @@ impl Renderer {
         // animation held or released) nothing is carried from last frame.
         let mut shade_all = self.moved;
         let transforms = self.scene.at_frame(scene_frame);
+        // Before the move: where the last frame drew the instances.
+        let instances_held = transforms == self.scene_data.transforms();
         if (!self.scene.animation.is_empty() && frame > 0 && self.held_at.is_none()) || self.moved {
             self.scene_data.move_instances(&self.ctx, &self.scene, &transforms, &self.visible)?;
             self.moved = false;
@@ -631,7 +633,7 @@ impl Renderer {
         // where the scene's own animation and camera path would keep them so).
         let still = !shade_all
             && match &self.last_view {
-                Some((camera, t, _)) => *camera == self.camera && *t == transforms,
+                Some((camera, _)) => *camera == self.camera && instances_held,
                 None => {
                     self.held_at.is_some()
                         || (self.scene.at_frame(scene_frame + 1) == transforms
@@ -642,8 +644,8 @@ impl Renderer {
         let flags = self.options.flags(still);
         // What the pool carries holds direct light or not by last frame's choice: a frame that
         // switches carries nothing.
-        shade_all |= self.last_view.as_ref().is_some_and(|v| v.2 != flags.pixel_direct);
-        self.last_view = Some((self.camera, transforms, flags.pixel_direct));
+        shade_all |= self.last_view.as_ref().is_some_and(|v| v.1 != flags.pixel_direct);
+        self.last_view = Some((self.camera, flags.pixel_direct));
         let flags = flags.pack();
         self.push.flags = if shade_all { flags | crate::frame::flags::SHADE_ALL } else { flags };
         self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
