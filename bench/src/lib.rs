@@ -2,7 +2,9 @@
 //! methods × seeds ([`suite`]), scores every frame against CPU references in method-independent
 //! regions ([`masks`], [`metrics`]) with GPU time and GPU-counted rays as the cost axes
 //! ([`run`]), and writes a tidy CSV, a markdown report with equal-time and equal-rays tables,
-//! plots, image strips and the images themselves ([`report`]).
+//! plots, image strips and the images themselves ([`report`]). A suite splits over job runners
+//! by [`shard`]: each shard runs a deterministic share of the runs, and their folders merge into
+//! the report one run would write.
 //!
 //! ```no_run
 //! use shadel_bench::{report, run, suite::Suite};
@@ -18,4 +20,5 @@ pub mod masks;
 pub mod metrics;
 pub mod report;
 pub mod run;
+pub mod shard;
 pub mod suite;

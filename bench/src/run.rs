@@ -39,6 +39,15 @@ pub struct FrameRecord {
     pub errors: BTreeMap<(&'static str, &'static str), f64>,
 }
 
+/// One run of a suite by its indices: the scene, the method and the seed, each in the suite's
+/// order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RunKey {
+    pub scene: usize,
+    pub method: usize,
+    pub seed: usize,
+}
+
 /// One method and seed on one scene.
 #[derive(Clone, Debug)]
 pub struct Run {
@@ -161,17 +170,39 @@ pub type Progress<'a> = &'a mut dyn FnMut(u64, u64, &str);
 
 /// Runs every scene, method and seed of `suite` on `ctx`.
 pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<Vec<SceneResult>> {
+    run_selected(ctx, suite, &|_| true, progress)
+}
+
+/// Runs the runs of `suite` that `keep` selects (a shard's: [`crate::shard::Shard::keeps`]).
+/// A scene with none is left out; a static scene's equal-time probe still runs every method,
+/// since each method's frame count depends on the slowest.
+pub fn run_selected(
+    ctx: &GpuContext,
+    suite: &Suite,
+    keep: &dyn Fn(RunKey) -> bool,
+    progress: Progress,
+) -> Result<Vec<SceneResult>> {
+    let kept = |scene: usize| {
+        (0..suite.methods.len())
+            .flat_map(|method| {
+                (0..suite.seeds.len()).map(move |seed| RunKey { scene, method, seed })
+            })
+            .filter(|&k| keep(k))
+            .count() as u64
+    };
     let total: u64 = suite
         .scenes
         .iter()
-        .map(|s| {
-            (s.frames.unwrap_or(suite.frames) as u64)
-                * (1 + (suite.methods.len() * suite.seeds.len()) as u64)
-        })
+        .enumerate()
+        .filter(|&(i, _)| kept(i) > 0)
+        .map(|(i, s)| (s.frames.unwrap_or(suite.frames) as u64) * (1 + kept(i)))
         .sum();
     let mut done = 0u64;
     let mut results = Vec::new();
-    for entry in &suite.scenes {
+    for (scene_index, entry) in suite.scenes.iter().enumerate() {
+        if kept(scene_index) == 0 {
+            continue;
+        }
         let scene = Scene::load_with(&entry.path, &suite.load)
             .with_context(|| format!("suite {}", suite.path.display()))?;
         let name =
@@ -261,9 +292,12 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
         // each frame): the machine's speed drifts within a run (±20 % over minutes on a shared
         // CPU), and interleaving spreads the drift over every method alike.
         let mut runs_by_method: Vec<Vec<Run>> = vec![Vec::new(); suite.methods.len()];
-        for &seed in &suite.seeds {
+        for (seed_index, &seed) in suite.seeds.iter().enumerate() {
             let mut live = Vec::with_capacity(suite.methods.len());
-            for (m, &frames) in suite.methods.iter().zip(&frame_counts) {
+            for (method, (m, &frames)) in suite.methods.iter().zip(&frame_counts).enumerate() {
+                if !keep(RunKey { scene: scene_index, method, seed: seed_index }) {
+                    continue;
+                }
                 let mut options = m.options(&scene, size, frames, Some(bounces), seed)?;
                 // The layouts made for the masks are the ones these methods would build (same
                 // settings): build them once per scene, not once per seed.
@@ -274,6 +308,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                 let renderer = Renderer::new(ctx, &scene, &options)
                     .with_context(|| format!("{name}: {}", m.label()))?;
                 live.push(Live {
+                    method,
                     renderer,
                     frames,
                     records: Vec::with_capacity(frames as usize),
@@ -283,7 +318,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                     overshading: None,
                 });
             }
-            let most = frame_counts.iter().copied().max().unwrap_or(0);
+            let most = live.iter().map(|l| l.frames).max().unwrap_or(0);
             for f in 0..most {
                 progress(done, total, &format!("{name}: seed {seed}, frame {}/{most}", f + 1));
                 let n = live.len();
@@ -305,7 +340,8 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
                     done += 1;
                 }
             }
-            for (k, (m, mut l)) in suite.methods.iter().zip(live).enumerate() {
+            for mut l in live {
+                let (k, m) = (l.method, &suite.methods[l.method]);
                 // The first frame's time (it shades every shadel; without the renderer's warm-up
                 // it also compiles) is not the method's steady cost: it counts as a steady frame.
                 let steady: Vec<f64> = l.records.iter().skip(1).map(|r| r.ms).collect();
@@ -354,6 +390,8 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
 /// One method's renderer and what its frames recorded so far, while a seed's methods run
 /// interleaved.
 struct Live {
+    /// Its index in the suite's methods.
+    method: usize,
     renderer: Renderer,
     frames: u32,
     records: Vec<FrameRecord>,

@@ -14,6 +14,7 @@
 //! frames = 4
 //! seeds = [1, 2]
 //! reference_spp = 16
+//! same_frames = true                        # every method the suite's frames (no probe)
 //! scenes = ["cornell", "moving"]
 //!
 //! [[scene]]
@@ -66,6 +67,7 @@ struct QuickFile {
     frames: Option<u32>,
     seeds: Option<Vec<u32>>,
     reference_spp: Option<u32>,
+    same_frames: Option<bool>,
     scenes: Option<Vec<String>>,
 }
 
@@ -172,6 +174,10 @@ pub struct Suite {
     pub methods: Vec<MethodEntry>,
     /// How the scenes are loaded (the CLI's `--smooth-angle`).
     pub load: shadel_engine::scene::LoadOptions,
+    /// The suite file as read, and whether `[quick]` applied: what a shard records, so that
+    /// `shadel bench merge` rebuilds this suite without the file ([`Suite::parse`]).
+    pub text: String,
+    pub quick: bool,
 }
 
 impl Suite {
@@ -179,12 +185,18 @@ impl Suite {
     pub fn load(path: &Path, quick: bool) -> Result<Suite> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let f: SuiteFile = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+        Suite::parse(&text, path, quick)
+    }
+
+    /// A suite from its file's `text`, as if read from `path` (scene paths are relative to its
+    /// folder).
+    pub fn parse(text: &str, path: &Path, quick: bool) -> Result<Suite> {
+        let f: SuiteFile = toml::from_str(text).with_context(|| format!("{}", path.display()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut scenes: Vec<SceneEntry> =
             f.scene.iter().map(|s| SceneEntry { path: dir.join(&s.path), ..s.clone() }).collect();
-        let (mut size, mut frames, mut seeds, mut spp) =
-            (f.size, f.frames, f.seeds, f.reference_spp);
+        let (mut size, mut frames, mut seeds, mut spp, mut same_frames) =
+            (f.size, f.frames, f.seeds, f.reference_spp, f.same_frames);
         if quick {
             let q = f
                 .quick
@@ -194,6 +206,7 @@ impl Suite {
             frames = q.frames.unwrap_or(frames);
             seeds = q.seeds.clone().unwrap_or(seeds);
             spp = q.reference_spp.unwrap_or(spp);
+            same_frames = q.same_frames.unwrap_or(same_frames);
             if let Some(names) = &q.scenes {
                 scenes.retain(|s| {
                     names.iter().any(|n| s.path.file_stem().is_some_and(|f| f == n.as_str()))
@@ -247,10 +260,12 @@ impl Suite {
             time_budgets_ms: f.time_budgets_ms,
             ray_budgets: f.ray_budgets,
             thresholds,
-            same_frames: f.same_frames,
+            same_frames,
             scenes,
             methods: f.method,
             load: Default::default(),
+            text: text.to_string(),
+            quick,
         })
     }
 }

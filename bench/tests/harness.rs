@@ -369,3 +369,82 @@ fn every_committed_suite_loads_with_the_engines_option_names() {
         assert!(err.contains(wanted) && err.contains("os-htex"), "{method}: {err}");
     }
 }
+
+/// `--shard 1/2` and `--shard 2/2` of the quick suite, merged, give the unsharded run's error
+/// rows exactly (the quick table has `same_frames`, so no timing decides a frame count) and its
+/// run set, scene order and images; a folder given twice, a missing shard and a shard of another
+/// suite are refused.
+#[test]
+fn shards_merge_into_the_unsharded_quick_run() {
+    use shadel_bench::run::run_selected;
+    use shadel_bench::shard::{merge, write, Shard};
+    let ctx = gpu();
+    let suite = Suite::load(&repo("benches/suite.toml"), true).unwrap();
+    let dir = std::env::temp_dir().join(format!("shadel-bench-shards-{}", std::process::id()));
+    let whole = run_suite(&ctx, &suite, &mut |_, _, _| {}).unwrap();
+    let mut folders = Vec::new();
+    let mut counts = Vec::new();
+    for index in 1..=2 {
+        let shard = Shard { index, count: 2 };
+        let runs = shard.runs(&suite);
+        counts.push(runs.len());
+        let results =
+            run_selected(&ctx, &suite, &|k| runs.contains(&k), &mut |_, _, _| {}).unwrap();
+        assert_eq!(results.iter().map(|r| r.runs.len()).sum::<usize>(), runs.len());
+        let folder = dir.join(format!("shard{index}"));
+        std::fs::create_dir_all(&folder).unwrap();
+        write(&folder, &suite, shard, &results, "lavapipe").unwrap();
+        folders.push(folder);
+    }
+    ctx.canary().assert_clean();
+    assert!(counts.iter().all(|&n| n > 0), "both shards get runs: {counts:?}");
+    folders.reverse(); // any order
+    let (merged_suite, merged, device) = merge(&folders).unwrap();
+    assert_eq!(device, "lavapipe");
+    assert_eq!(merged_suite.text, suite.text);
+    // Error rows (every metric but the times) equal, row for row and bit for bit.
+    let errors = |results: &[shadel_bench::run::SceneResult]| -> Vec<String> {
+        shadel_bench::report::csv(results)
+            .lines()
+            .filter(|l| {
+                let metric = l.split(',').nth(5).unwrap_or("");
+                !["ms", "front_ms", "draw_ms", "cum_ms"].contains(&metric)
+            })
+            .map(String::from)
+            .collect()
+    };
+    let (a, b) = (errors(&whole), errors(&merged));
+    assert!(a.len() > 100, "{} rows", a.len());
+    assert_eq!(a, b, "the merged error rows are the unsharded run's");
+    for (w, m) in whole.iter().zip(&merged) {
+        assert_eq!(
+            (&w.name, w.dynamic, &w.disoccluded, &w.seams),
+            (&m.name, m.dynamic, &m.disoccluded, &m.seams)
+        );
+        assert_eq!(w.disoccluded_share, m.disoccluded_share);
+        let first = |r: &shadel_bench::run::SceneResult| {
+            r.runs
+                .iter()
+                .filter(|x| x.seed == suite.seeds[0])
+                .map(|x| x.image.iter().map(|p| [p[0], p[1], p[2]]).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(first(w), first(m), "{}: the first seed's images", w.name);
+    }
+    let out = dir.join("merged");
+    std::fs::create_dir_all(&out).unwrap();
+    shadel_bench::report::write(&out, &merged_suite, &merged, &device).unwrap();
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("## moving"));
+    // Refused: a shard twice, a shard missing, a shard of another suite.
+    let twice = merge(&[folders[0].clone(), folders[0].clone()]).unwrap_err().to_string();
+    assert!(twice.contains("given twice"), "{twice}");
+    let missing = merge(&folders[..1]).unwrap_err().to_string();
+    assert!(missing.contains("is missing"), "{missing}");
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let full = Suite::load(&repo("benches/suite.toml"), false).unwrap();
+    write(&other, &full, Shard { index: 1, count: 2 }, &[], "lavapipe").unwrap();
+    let foreign = merge(&[folders[0].clone(), other]).unwrap_err().to_string();
+    assert!(foreign.contains("not shards of one run"), "{foreign}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

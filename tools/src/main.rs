@@ -106,13 +106,22 @@ enum Command {
         no_cache: bool,
     },
     /// Run a benchmark suite (scenes × methods × seeds against CPU references) and write
-    /// results.csv, report.md, plots, image strips and EXRs into --out.
+    /// results.csv, report.md, plots, image strips and EXRs into --out. With --shard I/N, only
+    /// that shard's runs, for `shadel bench merge`.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Bench {
+        #[command(subcommand)]
+        merge: Option<BenchCommand>,
         /// The suite (see benches/suite.toml).
-        suite: PathBuf,
+        #[arg(required = true)]
+        suite: Option<PathBuf>,
         /// The suite's `[quick]` settings: a smoke run.
         #[arg(long)]
         quick: bool,
+        /// Run shard I of N (a deterministic share of the scene × method × seed runs, balanced
+        /// by cost) and write a shard folder (results.csv, shard.json, EXRs) for `bench merge`.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<shadel_bench::shard::Shard>,
         /// Output folder (written as a unit).
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
@@ -158,6 +167,21 @@ enum Command {
         out: PathBuf,
         #[command(flatten)]
         flags: RenderOverrides,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Merge the folders of `shadel bench SUITE --shard I/N` (every shard of one run, in any
+    /// order) and write the report, plots and EXRs the unsharded run would: the same errors,
+    /// times as each shard measured them.
+    Merge {
+        /// The shard folders.
+        #[arg(required = true, num_args = 1..)]
+        shards: Vec<PathBuf>,
+        /// Output folder (written as a unit).
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
     },
 }
 
@@ -247,7 +271,13 @@ fn run(cli: Cli) -> Result<()> {
         Command::Reference { scene, spp, bounces, size, seed, out, no_cache } => {
             render::reference(&scene, spp, bounces, size, seed, &out, no_cache)
         }
-        Command::Bench { suite, quick, out } => bench(&config, &suite, quick, &out),
+        Command::Bench { merge: Some(BenchCommand::Merge { shards, out }), .. } => {
+            bench_merge(&shards, &out)
+        }
+        Command::Bench { merge: None, suite, quick, shard, out } => {
+            let suite = suite.context("bench needs a suite file (or `bench merge`)")?;
+            bench(&config, &suite, quick, shard, &out)
+        }
         Command::View { scene, method, size, window, frames, screenshot, at } => {
             let (w, h) = window
                 .split_once('x')
@@ -281,8 +311,15 @@ fn parse_at(s: &str) -> Result<(u32, shadel_viewer::state::Action), String> {
     Ok((frame, action.parse()?))
 }
 
-/// `shadel bench`: the suite with a progress bar, outputs staged and moved in as a unit.
-fn bench(config: &GpuConfig, suite_path: &Path, quick: bool, out: &Path) -> Result<()> {
+/// `shadel bench`: the suite (or one shard of it) with a progress bar, outputs staged and moved
+/// in as a unit.
+fn bench(
+    config: &GpuConfig,
+    suite_path: &Path,
+    quick: bool,
+    shard: Option<shadel_bench::shard::Shard>,
+    out: &Path,
+) -> Result<()> {
     let t0 = Instant::now();
     let mut suite = shadel_bench::suite::Suite::load(suite_path, quick)?;
     suite.load = load_options();
@@ -290,19 +327,43 @@ fn bench(config: &GpuConfig, suite_path: &Path, quick: bool, out: &Path) -> Resu
     let dir = shadel_engine::atomic_file::OutputDir::new(out)
         .with_context(|| format!("cannot prepare output folder {}", out.display()))?;
     let bar = progress(1, "bench");
-    let results = shadel_bench::run::run_suite(&ctx, &suite, &mut |done, total, what| {
+    let mut show = |done, total, what: &str| {
         bar.set_length(total);
         bar.set_position(done);
         bar.set_message(what.to_string());
-    })?;
-    bar.finish_and_clear();
-    shadel_bench::report::write(&dir.file(""), &suite, &results, &ctx.report().name)?;
+    };
+    let device = ctx.report().name.clone();
+    let wrote = if let Some(shard) = shard {
+        let runs = shard.runs(&suite);
+        let results =
+            shadel_bench::run::run_selected(&ctx, &suite, &|k| runs.contains(&k), &mut show)?;
+        bar.finish_and_clear();
+        shadel_bench::shard::write(&dir.file(""), &suite, shard, &results, &device)?;
+        format!("shard {shard} ({} runs): {{results.csv, shard.json, EXRs}}", runs.len())
+    } else {
+        let results = shadel_bench::run::run_suite(&ctx, &suite, &mut show)?;
+        bar.finish_and_clear();
+        shadel_bench::report::write(&dir.file(""), &suite, &results, &device)?;
+        "{results.csv, report.md, plots, strips, EXRs}".to_string()
+    };
     ctx.canary().check()?;
     dir.commit(&[]).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
+    errln!("shadel: wrote {}/{wrote} in {:.0} s", out.display(), t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// `shadel bench merge`: the shards' folders into one report, written as a unit.
+fn bench_merge(shards: &[PathBuf], out: &Path) -> Result<()> {
+    let (suite, results, device) = shadel_bench::shard::merge(shards)?;
+    let dir = shadel_engine::atomic_file::OutputDir::new(out)
+        .with_context(|| format!("cannot prepare output folder {}", out.display()))?;
+    shadel_bench::report::write(&dir.file(""), &suite, &results, &device)?;
+    dir.commit(&[]).with_context(|| format!("cannot move the outputs into {}", out.display()))?;
     errln!(
-        "shadel: wrote {}/{{results.csv, report.md, plots, strips, EXRs}} in {:.0} s",
-        out.display(),
-        t0.elapsed().as_secs_f64()
+        "shadel: merged {} shards of {} into {}/{{results.csv, report.md, plots, strips, EXRs}}",
+        shards.len(),
+        suite.path.display(),
+        out.display()
     );
     Ok(())
 }
