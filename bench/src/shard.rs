@@ -325,7 +325,8 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Suite, Vec<SceneResult>, String)> {
     let seed_index = |s: u32| suite.seeds.iter().position(|&x| x == s);
     let mut devices: Vec<String> = Vec::new();
     // Scene index → (its metadata, its runs by (method, seed) index).
-    let mut scenes: BTreeMap<usize, (SceneResult, BTreeMap<(usize, usize), Run>)> = BTreeMap::new();
+    type RunsByKey = BTreeMap<(usize, usize), Run>;
+    let mut scenes: BTreeMap<usize, (SceneResult, RunsByKey)> = BTreeMap::new();
     for (dir, shard, f) in &shards {
         if !devices.contains(&f.device) {
             devices.push(f.device.clone());
