@@ -1,5 +1,6 @@
 //! A suite split over job runners: `shadel bench SUITE --shard I/N --out DIR` runs a
-//! deterministic share of the suite's runs (scene × method × seed) and writes a shard folder;
+//! deterministic share of the suite's runs (scene × method × seed; a scene's seed with all its
+//! methods, [`run_groups`]) and writes a shard folder;
 //! `shadel bench merge DIR… --out OUT` reads the folders back into the results one unsharded run
 //! would have and writes its report. What a shard folder holds:
 //!
@@ -60,37 +61,42 @@ impl fmt::Display for Shard {
     }
 }
 
-/// Every run of `suite` in the suite's order (scene, method, seed) with its estimated cost:
-/// pixels × frames. On a static scene the equal-time counts give every method the slowest one's
-/// time, so frames × pixels is the measure there too; the references are not counted (each shard
-/// renders, or reads from the cache, those of its own scenes).
-pub fn run_costs(suite: &Suite) -> Vec<(RunKey, f64)> {
+/// The suite's runs in groups that a shard takes whole, in the suite's order, with each group's
+/// estimated cost: per scene and seed, every method. Their frames stay interleaved in one
+/// process, so the report's method-against-method times (and a static scene's equal-time frame
+/// counts, probed in that process) compare like with like (absolute times drift between
+/// processes). The cost is pixels × frames × methods: on a static scene the equal-time counts
+/// give every method the slowest one's time, so frames × pixels measures it there too; the
+/// references are not counted (each shard renders, or reads from the cache, those of its own
+/// scenes).
+pub fn run_groups(suite: &Suite) -> Vec<(Vec<RunKey>, f64)> {
     let mut out = Vec::new();
     for (scene, entry) in suite.scenes.iter().enumerate() {
         let (w, h) = entry.size.map_or(suite.size, |s| (s[0], s[1]));
-        let cost = (w as f64 * h as f64) * entry.frames.unwrap_or(suite.frames) as f64;
-        for method in 0..suite.methods.len() {
-            for seed in 0..suite.seeds.len() {
-                out.push((RunKey { scene, method, seed }, cost));
-            }
+        let frames = entry.frames.unwrap_or(suite.frames) as f64;
+        for seed in 0..suite.seeds.len() {
+            let runs: Vec<RunKey> =
+                (0..suite.methods.len()).map(|method| RunKey { scene, method, seed }).collect();
+            let cost = w as f64 * h as f64 * frames * runs.len() as f64;
+            out.push((runs, cost));
         }
     }
     out
 }
 
-/// The shard (1-based) of each run of [`run_costs`], balanced by cost: the costliest run first
-/// (ties in the suite's order), each to the shard with the least cost so far (ties to the lowest
-/// index). Only the suite decides it, so every job computes the same split.
+/// The shard (1-based) of every run, balanced by cost: the costliest group of [`run_groups`]
+/// first (ties in the suite's order), each to the shard with the least cost so far (ties to the
+/// lowest index). Only the suite decides it, so every job computes the same split.
 pub fn assign(suite: &Suite, count: u32) -> BTreeMap<RunKey, u32> {
-    let mut runs = run_costs(suite);
+    let mut groups = run_groups(suite);
     // Stable: equal costs keep the suite's order.
-    runs.sort_by(|a, b| b.1.total_cmp(&a.1));
+    groups.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut load = vec![0.0f64; count.max(1) as usize];
     let mut out = BTreeMap::new();
-    for (key, cost) in runs {
+    for (runs, cost) in groups {
         let least = (0..load.len()).min_by(|&a, &b| load[a].total_cmp(&load[b])).unwrap_or(0);
         load[least] += cost;
-        out.insert(key, least as u32 + 1);
+        out.extend(runs.into_iter().map(|k| (k, least as u32 + 1)));
     }
     out
 }
@@ -464,21 +470,25 @@ mod tests {
     #[test]
     fn every_run_goes_to_exactly_one_shard_and_the_loads_are_balanced() {
         let s = suite(&[(64, 24), (128, 24), (64, 48), (32, 8)], 5, 4);
-        let costs = run_costs(&s);
+        let groups = run_groups(&s);
+        let runs: usize = groups.iter().map(|g| g.0.len()).sum();
+        assert_eq!(runs, 4 * 5 * 4);
         for n in 1..=7 {
             let split = assign(&s, n);
-            assert_eq!(split.len(), costs.len());
+            assert_eq!(split.len(), runs);
             let mut load = vec![0.0; n as usize];
-            for (k, c) in &costs {
-                load[split[k] as usize - 1] += c;
+            for (g, c) in &groups {
+                // A scene's seed runs its methods in one process.
+                assert!(g.iter().all(|k| split[k] == split[&g[0]]));
+                load[split[&g[0]] as usize - 1] += c;
             }
-            // Greedy in decreasing cost: no shard exceeds the mean by more than the largest run.
+            // Greedy in decreasing cost: no shard exceeds the mean by more than the largest group.
             let mean = load.iter().sum::<f64>() / n as f64;
-            let largest = costs.iter().map(|c| c.1).fold(0.0, f64::max);
+            let largest = groups.iter().map(|g| g.1).fold(0.0, f64::max);
             assert!(load.iter().all(|&l| l <= mean + largest), "{n}: {load:?}");
             let union: BTreeSet<RunKey> =
                 (1..=n).flat_map(|i| Shard { index: i, count: n }.runs(&s)).collect();
-            assert_eq!(union.len(), costs.len());
+            assert_eq!(union.len(), runs);
             assert_eq!(assign(&s, n), split, "the split is the suite's alone");
         }
     }

@@ -118,8 +118,9 @@ enum Command {
         /// The suite's `[quick]` settings: a smoke run.
         #[arg(long)]
         quick: bool,
-        /// Run shard I of N (a deterministic share of the scene × method × seed runs, balanced
-        /// by cost) and write a shard folder (results.csv, shard.json, EXRs) for `bench merge`.
+        /// Run shard I of N (a deterministic share of the runs, balanced by cost: each scene's
+        /// seed with all its methods, interleaved in one process as unsharded) and write a shard
+        /// folder (results.csv, shard.json, EXRs) for `bench merge`.
         #[arg(long, value_name = "I/N")]
         shard: Option<shadel_bench::shard::Shard>,
         /// Output folder (written as a unit).

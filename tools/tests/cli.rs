@@ -807,3 +807,33 @@ fn many_inputs_bake_into_a_folder_deterministically() {
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("torus"));
 }
+
+/// `bench --shard` out of range and `bench merge` of a folder that is not a shard's fail with a
+/// message naming what is wrong, and write no output folder; `bench` without a suite asks for one.
+#[test]
+fn bench_shards_and_merge_refuse_bad_input() {
+    let dir_guard = tmpdir("shards");
+    let dir = dir_guard.path();
+    let out = dir.join("out");
+    for shard in ["3/2", "0/2", "two"] {
+        let o = shadel()
+            .arg("bench")
+            .arg(repo("benches/suite.toml"))
+            .args(["--quick", "--shard", shard, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("I/N"), "--shard {shard}: {err}");
+    }
+    let o = shadel().args(["bench", "merge"]).arg(dir).arg("--out").arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("not a shard folder"), "{err}");
+    std::fs::write(dir.join("shard.json"), "{\"format\": \"something else\"}").unwrap();
+    let o = shadel().args(["bench", "merge"]).arg(dir).arg("--out").arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("shard.json"), "{err}");
+    assert!(!out.exists(), "a refused merge left its folder");
+    let o = shadel().arg("bench").output().unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("<SUITE>"));
+}
