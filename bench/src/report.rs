@@ -2,6 +2,7 @@
 //! method, seed, frame, region, metric), `report.md` (equal-time and equal-rays tables, time and
 //! rays to reach error thresholds, per-region errors, memory, over-shading, rays per pixel, and
 //! each method's frame and front times against the first method's frame by frame),
+//! `summary.json` (per scene and method: cost, memory and final error, for scripts),
 //! SVG plots, image strips of the worst disoccluded and seam regions, and the final images and
 //! references as EXR.
 
@@ -13,7 +14,7 @@ use plotters::prelude::*;
 
 use crate::image_io::{write_exr, write_png_rgb8};
 use crate::metrics::{tonemap, Region};
-use crate::run::{image_path, Run, SceneResult, METRICS};
+use crate::run::{image_path, FrameRecord, Run, SceneResult, METRICS};
 use crate::suite::Suite;
 
 /// The CSV's header.
@@ -647,13 +648,88 @@ fn strip(path: &Path, r: &SceneResult, window: (u32, u32, u32), exposure: f32) -
     write_png_rgb8(path, w, h, out)
 }
 
-/// Writes everything into `dir` (which exists), flat: `results.csv`, `report.md`, per scene its
+/// `summary.json`: what a script or a dashboard reads off a run, per scene and method (means over
+/// the seeds): frames, ms per frame, the front's share, rays per frame and per pixel, memory, and
+/// the final error (static: the accumulated image's relMSE; dynamic: the mean per-frame relMSE
+/// from frame 1).
+pub fn summary_json(suite: &Suite, results: &[SceneResult], device: &str) -> serde_json::Value {
+    use serde_json::json;
+    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let scenes: Vec<serde_json::Value> = results
+        .iter()
+        .map(|r| {
+            let px = (r.size.0 * r.size.1) as f64;
+            let methods: Vec<serde_json::Value> = labels(r)
+                .iter()
+                .map(|l| {
+                    let rs = runs_of(r, l);
+                    let over = |f: &dyn Fn(&Run) -> f64| mean(rs.iter().map(|x| f(x)).collect());
+                    let per_frame = |f: &dyn Fn(&FrameRecord) -> f64| {
+                        over(&|x| x.frames.iter().map(f).sum::<f64>() / x.frames.len() as f64)
+                    };
+                    let rays = per_frame(&|f| f.rays as f64);
+                    let error = mean(
+                        rs.iter()
+                            .filter_map(|x| {
+                                if r.dynamic {
+                                    mean(
+                                        x.series(Region::All, "relmse")
+                                            .into_iter()
+                                            .skip(1)
+                                            .flatten()
+                                            .collect(),
+                                    )
+                                } else {
+                                    x.series(Region::All, "relmse_accum")
+                                        .into_iter()
+                                        .flatten()
+                                        .last()
+                                }
+                            })
+                            .collect(),
+                    );
+                    json!({
+                        "method": l,
+                        "frames": over(&|x| x.frames.len() as f64),
+                        "ms_per_frame": per_frame(&|f| f.ms),
+                        "front_share": over(&|x| x.front_share().0),
+                        "rays_per_frame": rays,
+                        "rays_per_pixel": rays.map(|r| r / px),
+                        "memory_bytes": rs[0].memory_bytes,
+                        "relmse": error,
+                    })
+                })
+                .collect();
+            json!({
+                "scene": r.name,
+                "size": [r.size.0, r.size.1],
+                "dynamic": r.dynamic,
+                "frames": r.frames,
+                "methods": methods,
+            })
+        })
+        .collect();
+    json!({
+        "suite": suite.path.display().to_string(),
+        "quick": suite.quick,
+        "device": device,
+        "seeds": suite.seeds,
+        "reference_spp": suite.reference_spp,
+        "scenes": scenes,
+    })
+}
+
+/// Writes everything into `dir` (which exists), flat: `results.csv`, `report.md`, `summary.json`, per scene its
 /// plots (`.svg`), strips (`.png`), `{scene}_reference.exr` and `{scene}_{method}.exr`.
 pub fn write(dir: &Path, suite: &Suite, results: &[SceneResult], device: &str) -> Result<()> {
     shadel_engine::atomic_file::write(&dir.join("results.csv"), csv(results).as_bytes())?;
     shadel_engine::atomic_file::write(
         &dir.join("report.md"),
         markdown(suite, results, device).as_bytes(),
+    )?;
+    shadel_engine::atomic_file::write(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary_json(suite, results, device))?.as_bytes(),
     )?;
     for r in results {
         let ls = labels(r);

@@ -205,8 +205,7 @@ pub fn run_selected(
         }
         let scene = Scene::load_with(&entry.path, &suite.load)
             .with_context(|| format!("suite {}", suite.path.display()))?;
-        let name =
-            entry.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = entry.name();
         let frames = entry.frames.unwrap_or(suite.frames);
         let size = entry.size.map_or(suite.size, |s| (s[0], s[1]));
         let dynamic = scene.is_dynamic();

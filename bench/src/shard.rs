@@ -344,7 +344,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Suite, Vec<SceneResult>, String)> {
             let scene = suite
                 .scenes
                 .iter()
-                .position(|e| e.path.file_stem().is_some_and(|s| s == sc.name.as_str()))
+                .position(|e| e.name() == sc.name)
                 .with_context(|| format!("{what}: not in the suite"))?;
             let pixels = (sc.size.0 * sc.size.1) as usize;
             let reference = if scenes.contains_key(&scene) {

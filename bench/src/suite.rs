@@ -76,6 +76,9 @@ struct QuickFile {
 #[serde(deny_unknown_fields)]
 pub struct SceneEntry {
     pub path: PathBuf,
+    /// Its name in the report, the CSV and file names (default: the file's stem); two entries of
+    /// one scene file (at two sizes, say) need names of their own.
+    pub name: Option<String>,
     /// Frames (default: the suite's).
     pub frames: Option<u32>,
     pub size: Option<[u32; 2]>,
@@ -116,6 +119,15 @@ impl TryFrom<toml::Table> for MethodEntry {
             format!("method `{}`: {}", label.as_deref().unwrap_or(method.name()), e.message())
         })?;
         Ok(MethodEntry { method, label, options })
+    }
+}
+
+impl SceneEntry {
+    /// Its name: `name`, else the file's stem.
+    pub fn name(&self) -> String {
+        self.name.clone().unwrap_or_else(|| {
+            self.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+        })
     }
 }
 
@@ -208,9 +220,7 @@ impl Suite {
             spp = q.reference_spp.unwrap_or(spp);
             same_frames = q.same_frames.unwrap_or(same_frames);
             if let Some(names) = &q.scenes {
-                scenes.retain(|s| {
-                    names.iter().any(|n| s.path.file_stem().is_some_and(|f| f == n.as_str()))
-                });
+                scenes.retain(|s| names.iter().any(|n| *n == s.name()));
                 for s in scenes.iter_mut() {
                     s.frames = None;
                     s.size = None;
@@ -246,6 +256,17 @@ impl Suite {
         labels.dedup();
         if labels.len() != f.method.len() {
             bail!(what("two methods share a label; give one a `label`"));
+        }
+        let mut names: Vec<String> = scenes.iter().map(|s| s.name()).collect();
+        if let Some(bad) = names.iter().find(|n| {
+            n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        }) {
+            bail!(what(&format!("scene name {bad:?}: use letters, digits, '-', '_' and '.' only")));
+        }
+        names.sort();
+        names.dedup();
+        if names.len() != scenes.len() {
+            bail!(what("two scenes share a name; give one a `name`"));
         }
         let thresholds =
             if f.thresholds.is_empty() { vec![0.1, 0.03, 0.01, 0.003] } else { f.thresholds };
