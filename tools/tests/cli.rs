@@ -837,3 +837,47 @@ fn bench_shards_and_merge_refuse_bad_input() {
     let o = shadel().arg("bench").output().unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("<SUITE>"));
 }
+
+/// `scripts/gpu-check.sh --tiny` (what a GPU machine runs, on lavapipe at its quick size) writes
+/// summary.json naming the device, with every method's cost and error on both scenes, and
+/// report.md; an unknown argument is refused.
+#[test]
+fn gpu_check_runs_tiny_on_lavapipe() {
+    let dir_guard = tmpdir("gpu-check");
+    let out = dir_guard.path().join("check");
+    let t0 = std::time::Instant::now();
+    let o = Command::new("bash")
+        .arg(repo("scripts/gpu-check.sh"))
+        .arg("--tiny")
+        .arg("--out")
+        .arg(&out)
+        .env("SHADEL_BIN", env!("CARGO_BIN_EXE_shadel"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(t0.elapsed().as_secs() < 60, "--tiny must stay under a minute");
+    let summary = json_file(&out.join("summary.json"));
+    assert!(summary["device"].as_str().unwrap().contains("llvmpipe"), "{summary}");
+    let scenes = summary["scenes"].as_array().unwrap();
+    let scene_names: Vec<&str> = scenes.iter().map(|s| s["scene"].as_str().unwrap()).collect();
+    assert_eq!(scene_names, ["cornell-720p", "moving-720p"]);
+    for s in scenes {
+        let methods: Vec<&str> = s["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["method"].as_str().unwrap())
+            .collect();
+        assert_eq!(methods, ["os-htex", "ss-restir", "os-uv", "pt"], "{s}");
+        for m in s["methods"].as_array().unwrap() {
+            for key in ["ms_per_frame", "rays_per_pixel", "relmse"] {
+                let v = m[key].as_f64().unwrap_or(f64::NAN);
+                assert!(v.is_finite() && v > 0.0, "{} {key}: {m}", s["scene"]);
+            }
+        }
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Device: llvmpipe"), "the report names the device");
+    let o = Command::new("bash").arg(repo("scripts/gpu-check.sh")).arg("--fast").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
