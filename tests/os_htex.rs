@@ -1124,7 +1124,8 @@ fn shade_interval_carries_exactly_the_twins_texels() {
 
 /// An image whose buffers exceed the device's largest storage buffer is refused before anything
 /// is allocated, naming the buffer (4K: the 24-byte-per-pixel visibility buffer); the pool stops
-/// at the slots any device can dispatch and bind, so 1080p plans within the limits.
+/// at the slots any device can dispatch and bind, and at the atlas fully resident, so 1080p plans
+/// within the limits.
 #[test]
 fn buffers_beyond_the_device_limits_are_refused_by_name() {
     use shadel::engine::object_space::MAX_POOL_SLOTS;
@@ -1145,7 +1146,15 @@ fn buffers_beyond_the_device_limits_are_refused_by_name() {
     )
     .unwrap();
     let space = plan.method.object_space().unwrap();
-    assert_eq!(space.frame.capacity, MAX_POOL_SLOTS);
+    // The pixels ask for more than any device can bind; the atlas fully resident for less still.
+    let shadel::engine::render::MethodPlan::OsHtex(p) = &plan.method else { unreachable!() };
+    let rects = shadel::engine::htex::virtual_texture::htex_rects(&p.baked.atlas);
+    let resident = shadel::engine::object_space::resident_slots(&rects, &p.vt);
+    assert_eq!(space.frame.capacity, MAX_POOL_SLOTS.min(resident));
+    assert!(
+        !p.features(1).iter().any(|f| f.starts_with("remap")),
+        "a pool of the whole atlas never overflows"
+    );
     assert!(
         64 * 32 * space.frame.capacity as u64 <= 1 << 27,
         "the reservoirs fit the least maxStorageBufferRange"

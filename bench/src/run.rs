@@ -173,7 +173,7 @@ pub fn run_suite(ctx: &GpuContext, suite: &Suite, progress: Progress) -> Result<
     run_selected(ctx, suite, &|_| true, progress)
 }
 
-/// Runs the runs of `suite` that `keep` selects (a shard's: [`crate::shard::Shard::keeps`]).
+/// Runs the runs of `suite` that `keep` selects (those of one shard, for `shadel bench --shard`).
 /// A scene with none is left out; a static scene's equal-time probe still runs every method,
 /// since each method's frame count depends on the slowest.
 pub fn run_selected(

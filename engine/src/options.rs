@@ -393,8 +393,9 @@ pub const SMALL_TRIANGLE_PIXELS: u32 = 16;
 /// virtual-texture ones apply to os-uv too.
 #[derive(Clone, Debug)]
 pub struct OsHtexOptions {
-    /// Physical shadel slots; None: the persistent layer plus 16 per 64 pixels, at most
-    /// `object_space::MAX_POOL_SLOTS`.
+    /// Physical shadel slots; None: the persistent layer plus 4 per 64 pixels (4× that per level
+    /// of negative lod bias), at most the atlas fully resident and `object_space::MAX_POOL_SLOTS`
+    /// (`object_space::pool_size`).
     pub pool_slots: Option<u32>,
     /// A layout baked by `shadel bake` (else one is built at load time).
     pub layout: Option<BakedLayout>,
@@ -787,8 +788,9 @@ pub struct RenderOverrides {
     /// ray in eight).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
     pub retrace_chosen: Option<bool>,
-    /// os-htex, os-uv: physical pool size in shadel slots (default: the persistent layer plus 16
-    /// per 64 pixels, at most 65 535).
+    /// os-htex, os-uv: physical pool size in shadel slots (default: the persistent layer plus 4
+    /// per 64 pixels, 4× that per level of negative lod bias, at most the atlas fully resident and
+    /// 65 535).
     #[arg(long)]
     pub pool: Option<u32>,
     /// os-htex: a layout baked by `shadel bake` (default: built at load time).

@@ -6,7 +6,9 @@ use shadel_htex::virtual_texture::{htex_rects, persistent_occupancy, used_groups
 use shadel_htex::BakedLayout;
 use shadel_scene::Scene;
 
-use crate::object_space::{can_overflow, features_for, pool_size, Surface, VtFrame};
+use crate::object_space::{
+    can_overflow, features_for, pool_size, resident_slots, Surface, VtFrame,
+};
 use crate::options::{OptionsError, OsHtexOptions};
 
 /// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
@@ -37,9 +39,16 @@ impl Plan {
         baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         let extent = baked.atlas.config.virtual_extent;
         let vt = VtGeometry { extent };
-        let persistent = persistent_occupancy(&htex_rects(&baked.atlas), &vt);
-        let (persistent_slots, capacity) =
-            pool_size(&persistent, options.pool_slots, (width, height), "os-htex")?;
+        let rects = htex_rects(&baked.atlas);
+        let persistent = persistent_occupancy(&rects, &vt);
+        let (persistent_slots, capacity) = pool_size(
+            &persistent,
+            resident_slots(&rects, &vt),
+            options.pool_slots,
+            (width, height),
+            options.lod_bias,
+            "os-htex",
+        )?;
         Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
     }
 

@@ -66,7 +66,7 @@ pub fn remap_feature(r: u32) -> String {
 /// assert!(!can_overflow(&[coarse], &vt, 256)); // one level: only the persistent layer
 /// ```
 pub fn can_overflow(rects: &[VtRect], vt: &VtGeometry, capacity: u32) -> bool {
-    allocate(&full_occupancy(rects, vt), u32::MAX).total > capacity
+    resident_slots(rects, vt) > capacity
 }
 
 /// The features of an object-space frame: the remap rounds where a frame can overflow the pool
@@ -416,20 +416,39 @@ pub fn declare(
 /// 2 KiB per slot in one storage buffer (`maxStorageBufferRange` is at least 2^27 bytes).
 pub const MAX_POOL_SLOTS: u32 = 65535;
 
+/// Slots per 64 pixels the default pool gives beyond the persistent layer at lod bias 0. A pixel
+/// reads one texel of its level (two levels trilinear), held in slots of 8×8 texels with a texel
+/// mask: over the suite's scenes and the table, a frame beyond the persistent layer allocates
+/// 0.3–1.4 slots per 64 pixels at 256², 0.4–1.8 at 128² and 0.4–2.7 at 64² (the smallest
+/// images have the most partly used shadels), so 4 leaves at least 1.5× headroom; a request
+/// beyond it is coarsened by remap for that frame. The rule before, 16, left 5–9 % of the pool in
+/// use at 256² (BENCHMARKS, "The pool follows the request").
+pub const POOL_SLOTS_PER_64_PIXELS: u64 = 4;
+
 /// The persistent layer's slots and the pool's capacity: `pool_slots`, or the persistent layer
-/// plus 16 slots per 64 pixels, at most [`MAX_POOL_SLOTS`] (remap coarsens what does not fit);
-/// too small a pool for the persistent layer, or too large a one for any device, is an error.
+/// plus [`POOL_SLOTS_PER_64_PIXELS`] per 64 pixels, 4× that per level of negative `lod_bias`
+/// (each level finer asks for four times the texels), never more than `resident_slots` (every
+/// shadel of every level at once: a larger pool could never fill) nor [`MAX_POOL_SLOTS`] (remap
+/// coarsens what does not fit); too small a pool for the persistent layer, or too large a one for
+/// any device, is an error.
 ///
 /// ```
 /// use shadel_engine::object_space::{pool_size, MAX_POOL_SLOTS};
-/// // 1920×1080 would ask for 518 400 slots by the pixel rule: the pool stops at the limit.
-/// assert_eq!(pool_size(&[0xff], None, (1920, 1080), "os-htex").unwrap(), (8, MAX_POOL_SLOTS));
-/// assert!(pool_size(&[0xff], Some(100_000), (64, 64), "os-htex").is_err());
+/// // 256²: the persistent layer (8 slots) and 4 slots per 64 pixels.
+/// assert_eq!(pool_size(&[0xff], u32::MAX, None, (256, 256), 0.0, "os-htex").unwrap(), (8, 8 + 4096));
+/// // A level finer asks for four times as many; the atlas fully resident caps it.
+/// assert_eq!(pool_size(&[0xff], u32::MAX, None, (256, 256), -1.0, "os-htex").unwrap().1, 8 + 16384);
+/// assert_eq!(pool_size(&[0xff], 3000, None, (256, 256), -1.0, "os-htex").unwrap().1, 3000);
+/// // 3840×2160 would ask for 518 400 slots: the pool stops at the limit.
+/// assert_eq!(pool_size(&[0xff], u32::MAX, None, (3840, 2160), 0.0, "os-htex").unwrap().1, MAX_POOL_SLOTS);
+/// assert!(pool_size(&[0xff], u32::MAX, Some(100_000), (64, 64), 0.0, "os-htex").is_err());
 /// ```
 pub fn pool_size(
     persistent: &[u64],
+    resident_slots: u32,
     pool_slots: Option<u32>,
     (width, height): (u32, u32),
+    lod_bias: f32,
     method: &str,
 ) -> Result<(u32, u32), OptionsError> {
     let persistent_slots = allocate(persistent, u32::MAX).total;
@@ -438,8 +457,16 @@ pub fn pool_size(
             "{method}'s persistent layer needs {persistent_slots} shadel slots, more than a pool can have ({MAX_POOL_SLOTS}); lower the scene's texel density"
         )));
     }
-    let by_pixels = persistent_slots as u64 + 16 * (width as u64 * height as u64).div_ceil(64);
-    let capacity = pool_slots.unwrap_or(by_pixels.min(MAX_POOL_SLOTS as u64) as u32);
+    // Finer levels (negative bias) ask for 4× the texels each; a fraction of a level, partly.
+    let finer = 4f64.powf((-lod_bias as f64).max(0.0));
+    let per_pixels = (POOL_SLOTS_PER_64_PIXELS as f64
+        * finer
+        * (width as u64 * height as u64).div_ceil(64) as f64)
+        .ceil() as u64;
+    let by_pixels = (persistent_slots as u64 + per_pixels)
+        .min(resident_slots.max(persistent_slots) as u64)
+        .min(MAX_POOL_SLOTS as u64) as u32;
+    let capacity = pool_slots.unwrap_or(by_pixels);
     if capacity > MAX_POOL_SLOTS {
         return Err(OptionsError(format!(
             "--pool {capacity}: more shadel slots than a pool can have ({MAX_POOL_SLOTS})"
@@ -451,4 +478,10 @@ pub fn pool_size(
         )));
     }
     Ok((persistent_slots, capacity))
+}
+
+/// Slots the atlas takes fully resident (every shadel of every level at once), as the allocator
+/// packs them: a pool this large never overflows ([`can_overflow`]).
+pub fn resident_slots(rects: &[VtRect], vt: &VtGeometry) -> u32 {
+    allocate(&full_occupancy(rects, vt), u32::MAX).total
 }

@@ -25,7 +25,9 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
-use crate::object_space::{can_overflow, features_for, pool_size, Surface, VtFrame};
+use crate::object_space::{
+    can_overflow, features_for, pool_size, resident_slots, Surface, VtFrame,
+};
 pub use crate::options::OsUvOptions;
 use crate::options::{OptionsError, OsHtexOptions};
 use shadel_htex::texture::filter_levels;
@@ -69,9 +71,16 @@ impl Plan {
         };
         layout.check_scene(scene).map_err(err)?;
         let vt = layout.vt();
-        let persistent = persistent_occupancy(&layout.vt_rects(), &vt);
-        let (persistent_slots, capacity) =
-            pool_size(&persistent, vt_options.pool_slots, (width, height), "os-uv")?;
+        let rects = layout.vt_rects();
+        let persistent = persistent_occupancy(&rects, &vt);
+        let (persistent_slots, capacity) = pool_size(
+            &persistent,
+            resident_slots(&rects, &vt),
+            vt_options.pool_slots,
+            (width, height),
+            vt_options.lod_bias,
+            "os-uv",
+        )?;
         Ok(Plan { layout, vt, persistent, persistent_slots, capacity, gi })
     }
 
