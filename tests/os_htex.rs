@@ -1161,3 +1161,60 @@ fn buffers_beyond_the_device_limits_are_refused_by_name() {
     );
     common::finish(ctx);
 }
+
+/// The default pool follows what the frames allocate. On a still view it shrinks until the
+/// window's peak fills most of it, and since every slot's contents travel with it (the history's
+/// slots lie below the last allocation) each frame equals, bit for bit, that of a renderer whose
+/// pool stays at the first size (GI on: reservoirs and the previous page table travel too).
+/// Looking away it shrinks to its floor; turned back, the request outgrows it, and it doubles
+/// until a frame fits again. Validation stays silent through every resize.
+#[test]
+fn the_default_pool_follows_the_request_and_carries_its_contents() {
+    use shadel::engine::object_space::PoolDemand;
+    let ctx = common::gpu();
+    let scene = cornell();
+    // 128²: the box takes under a third of the default pool.
+    let (w, h) = (128, 128);
+    let mut auto = common::os_htex(&ctx, &scene, w, h, |o| o.bounces = 1);
+    let first = auto.pool_capacity();
+    let mut fixed = common::os_htex(&ctx, &scene, w, h, |o| {
+        o.bounces = 1;
+        o.os_htex.pool_slots = Some(first);
+    });
+    let mut allocated = 0;
+    for f in 0..PoolDemand::WINDOW + 2 {
+        let a = auto.render_frame().unwrap();
+        let b = fixed.render_frame().unwrap();
+        assert!(a.image == b.image, "frame {f}: the resized pool's image differs");
+        allocated = a.stats.allocated;
+    }
+    let shrunk = auto.pool_capacity();
+    assert!(shrunk < first, "a still view at {allocated} slots kept the pool at {first}");
+    assert!(allocated as f64 >= 0.5 * shrunk as f64, "{allocated} of {shrunk} slots in use");
+    assert!(auto.memory().resource("reservoirs") < fixed.memory().resource("reservoirs"));
+    // Far from the box: a few pixels of it, little asked for beyond the persistent layer.
+    let view = scene.camera_at(0);
+    let far = view.target + 30.0 * (view.eye - view.target);
+    let away = shadel::engine::scene::Camera { eye: far, ..view };
+    auto.set_camera(&away);
+    // (The window under way when the camera moved has the near frames' peak: two windows.)
+    for _ in 0..2 * PoolDemand::WINDOW {
+        auto.render_frame().unwrap();
+    }
+    let floor = auto.pool_capacity();
+    assert!(floor < shrunk, "far away it kept {floor} slots");
+    auto.set_camera(&view);
+    let mut overflowed = 0;
+    let mut last = None;
+    for _ in 0..8 {
+        let out = auto.render_frame().unwrap();
+        overflowed += (out.stats.overflows > 0) as u32;
+        assert!(out.image.iter().all(|p| p.iter().all(|c| c.is_finite())));
+        last = Some(out);
+    }
+    let last = last.unwrap();
+    assert!(overflowed > 0, "the floor held the box's request: the test shows no growth");
+    assert_eq!(last.stats.overflows, 0, "after growing, a frame fits");
+    assert!(auto.pool_capacity() > floor && auto.pool_capacity() >= last.stats.allocated);
+    common::finish(ctx);
+}

@@ -20,6 +20,8 @@ pub struct Plan {
     pub persistent: Vec<u64>,
     pub persistent_slots: u32,
     pub capacity: u32,
+    /// Slots of the atlas fully resident: the most the pool may grow to.
+    pub resident_slots: u32,
     /// ReSTIR GI runs: bounces > 0 and the scene has lights.
     pub gi: bool,
 }
@@ -41,15 +43,16 @@ impl Plan {
         let vt = VtGeometry { extent };
         let rects = htex_rects(&baked.atlas);
         let persistent = persistent_occupancy(&rects, &vt);
+        let resident = resident_slots(&rects, &vt);
         let (persistent_slots, capacity) = pool_size(
             &persistent,
-            resident_slots(&rects, &vt),
+            resident,
             options.pool_slots,
             (width, height),
             options.lod_bias,
             "os-htex",
         )?;
-        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, gi })
+        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, resident_slots: resident, gi })
     }
 
     /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can

@@ -20,6 +20,7 @@
 //! println!("{} shadels allocated, {:.2} ms", frame.stats.allocated, frame.timings.total_ms);
 //! ```
 
+use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 
 use ash::vk;
@@ -33,6 +34,7 @@ use crate::frame::{FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
 use crate::method::RESERVOIR_BYTES;
 use crate::method::{FrameIo, FEATURE_GI, SHADING_PHASE};
+use crate::object_space::{PoolDemand, MAX_POOL_SLOTS};
 pub use crate::options::{
     FrameTiming, Method, OptionsError, OsHtexOptions, OsUvOptions, Primary, RenderOptions,
     RestirOptions,
@@ -81,12 +83,14 @@ impl MethodPlan {
                 frame: p.frame(),
                 persistent: &p.persistent,
                 persistent_slots: p.persistent_slots,
+                resident_slots: p.resident_slots,
                 resident_bytes: p.resident_bytes(),
             }),
             MethodPlan::OsUv(p) => Some(ObjectSpace {
                 frame: p.frame(),
                 persistent: &p.persistent,
                 persistent_slots: p.persistent_slots,
+                resident_slots: p.resident_slots,
                 resident_bytes: p.resident_bytes(),
             }),
             _ => None,
@@ -102,6 +106,8 @@ pub struct ObjectSpace<'a> {
     /// The persistent layer's group masks and the slots it takes.
     pub persistent: &'a [u64],
     pub persistent_slots: u32,
+    /// Slots of every shadel of every level at once (the most a pool can use).
+    pub resident_slots: u32,
     /// Bytes of a fully resident texture at the pool's 16 B per texel.
     pub resident_bytes: u64,
 }
@@ -188,6 +194,8 @@ pub struct RenderPlan {
     pub method: MethodPlan,
     pub graph: Graph,
     pub features: Vec<String>,
+    /// Lights of the scene at frame 0 (the features depend on whether there are any).
+    pub lights: usize,
 }
 
 impl RenderPlan {
@@ -245,7 +253,7 @@ impl RenderPlan {
             Primary::Ray | Primary::Auto => 0,
         };
         let graph = frame_graph(options, &method, target, triangles);
-        Ok(RenderPlan { options: options.clone(), method, graph, features })
+        Ok(RenderPlan { options: options.clone(), method, graph, features, lights })
     }
 
     /// Compiles the frame graph with the scene's features.
@@ -282,6 +290,29 @@ impl MemoryReport {
     }
 }
 
+/// Every graph buffer (the imported image and outputs too) is bound whole as a storage buffer:
+/// one larger than the device's maxStorageBufferRange would be read out of range, so it is
+/// refused by name.
+fn check_buffer_ranges(
+    ctx: &GpuContext,
+    compiled: &CompiledGraph,
+    options: &RenderOptions,
+) -> Result<(), GpuError> {
+    let max_range = ctx.report().limits.max_storage_buffer_range as u64;
+    let too_big = (0..compiled.graph.resources.len())
+        .filter(|&i| compiled.allocates_id(i))
+        .map(|i| &compiled.graph.resources[i])
+        .map(|r| (r.name.as_str(), r.desc.bytes()))
+        .find(|(_, bytes)| *bytes > max_range);
+    match too_big {
+        Some((name, bytes)) => Err(GpuError::Invalid(format!(
+            "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size (or, for the virtual texture's tables, a smaller virtual extent)",
+            options.method, options.width, options.height
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// A method rendering one scene on one device.
 pub struct Renderer {
     ctx: GpuContext,
@@ -313,6 +344,18 @@ pub struct Renderer {
     /// Last frame's camera, and whether it took direct light per pixel (`DirectLight::Auto`
     /// follows whether the view holds still; last frame's transforms are the scene data's).
     last_view: Option<(Camera, bool)>,
+    /// The graph's imports, for an executor built again (a resized pool).
+    imports: HashMap<String, Imported>,
+    /// Lights the plan counted (its compile features depend on them).
+    plan_lights: usize,
+    /// The default pool follows the frames' requests (None: `--pool` fixed it, or the method
+    /// has none); [`Renderer::finish_frame`] observes, the next [`Renderer::prepare_frame`]
+    /// resizes.
+    pool_demand: Option<RefCell<PoolDemand>>,
+    pool_request: Cell<Option<u32>>,
+    /// The plan's pool capacity and how often the pool was resized since.
+    pool_first: u32,
+    pool_resizes: u32,
 }
 
 impl Renderer {
@@ -358,22 +401,8 @@ impl Renderer {
         if compiled.runs("rasterize") && !ctx.queue_has_graphics() {
             return Err(GpuError::Invalid(format!("{}: the rasterized visibility needs a queue with graphics; this one has compute only (use --primary ray)", options.method)));
         }
-        // Every graph buffer (the imported image and outputs too) is bound whole as a storage
-        // buffer: one larger than the device's maxStorageBufferRange would be read out of range,
-        // so refuse it by name.
-        let max_range = ctx.report().limits.max_storage_buffer_range as u64;
+        check_buffer_ranges(ctx, &compiled, options)?;
         let pixels = options.width as u64 * options.height as u64;
-        let too_big = (0..compiled.graph.resources.len())
-            .filter(|&i| compiled.allocates_id(i))
-            .map(|i| &compiled.graph.resources[i])
-            .map(|r| (r.name.as_str(), r.desc.bytes()))
-            .find(|(_, bytes)| *bytes > max_range);
-        if let Some((name, bytes)) = too_big {
-            return Err(GpuError::Invalid(format!(
-                "{} at {}×{}: buffer `{name}` needs {bytes} bytes, more than this device's largest storage buffer ({max_range} bytes, maxStorageBufferRange); use a smaller --size (or, for the virtual texture's tables, a smaller virtual extent)",
-                options.method, options.width, options.height
-            )));
-        }
         let transforms = scene.at_frame(0);
         // Which meshes the draw may cull the back faces of (none when nothing is drawn).
         let raster_cullable = if compiled.runs("rasterize") && options.raster_cull {
@@ -428,6 +457,16 @@ impl Renderer {
             // for it; nothing of this executor ran before.
             ctx.submit_once(|cmd| unsafe { executor.record_warm_up(cmd) })?;
         }
+        let plan_lights = plan.lights;
+        let pool_demand = match (&plan.method, options.os_htex.pool_slots) {
+            (MethodPlan::OsHtex(_) | MethodPlan::OsUv(_), None) => {
+                let o = object_space.expect("an object-space method");
+                let max = MAX_POOL_SLOTS.min(o.resident_slots.max(o.persistent_slots));
+                let min = o.persistent_slots + 64;
+                Some(RefCell::new(PoolDemand::new(o.frame.capacity, min, max)))
+            }
+            _ => None,
+        };
         let (capacity, extent, group_count, rounds) = match object_space {
             Some(ObjectSpace { frame: f, .. }) => {
                 (f.capacity, f.vt.extent, f.groups, object_space::REMAP_ROUNDS)
@@ -471,7 +510,85 @@ impl Renderer {
             raster_cullable,
             culled_triangles: 0,
             last_view: None,
+            imports,
+            plan_lights,
+            pool_demand,
+            pool_request: Cell::new(None),
+            pool_first: capacity,
+            pool_resizes: 0,
         })
+    }
+
+    /// The plan's pool capacity (what `shadel graph` shows) and how many times the pool was
+    /// resized since.
+    pub fn pool_history(&self) -> (u32, u32) {
+        (self.pool_first, self.pool_resizes)
+    }
+
+    /// The pool's capacity in shadel slots now (0: the method has none). The default follows
+    /// what the frames allocate ([`PoolDemand`]).
+    pub fn pool_capacity(&self) -> u32 {
+        self.method.object_space().map_or(0, |s| s.frame.capacity)
+    }
+
+    /// Builds the frame graph again with a pool of `capacity` slots and carries every persistent
+    /// buffer's contents into it (the slots the history refers to lie below the last frame's
+    /// allocation, which the new capacity holds: [`PoolDemand`]).
+    fn resize_pool(&mut self, capacity: u32) -> Result<(), GpuError> {
+        let mut method = self.method.clone();
+        let features = match &mut method {
+            MethodPlan::OsHtex(p) => {
+                p.capacity = capacity;
+                p.features(self.plan_lights)
+            }
+            MethodPlan::OsUv(p) => {
+                p.capacity = capacity;
+                p.features(self.plan_lights)
+            }
+            MethodPlan::SsRestir { .. } | MethodPlan::Pt => return Ok(()),
+        };
+        let options = &self.options;
+        let triangles = match options.primary {
+            Primary::Raster => {
+                crate::raster::draw_triangles(&self.scene).map_err(|e| GpuError::Invalid(e.0))?
+            }
+            Primary::Ray | Primary::Auto => 0,
+        };
+        let graph = frame_graph(options, &method, self.imports.contains_key(TARGET), triangles);
+        let f: Vec<&str> = features.iter().map(String::as_str).collect();
+        let compiled = compile(&graph, &f)
+            .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        check_buffer_ranges(&self.ctx, &compiled, options)?;
+        // SAFETY: as in `build`: the imports and external sets are the renderer's own, alive as
+        // long as it is.
+        let mut executor = unsafe {
+            Executor::new(
+                self.ctx.rg_device(),
+                compiled,
+                &self.imports,
+                self.scene_data.external_sets(),
+            )
+        }
+        .map_err(|e| GpuError::Invalid(format!("{} graph: {e}", options.method)))?;
+        executor.set_timing(options.timing.graph_timing());
+        // Every frame of the old executor finishes before its contents are read and it is
+        // dropped (the embedder may submit on a queue of its own).
+        self.ctx.wait_idle()?;
+        let (old, warm_up) = (&self.executor, options.warm_up);
+        // SAFETY: `submit_once` hands in a recording command buffer of this device and waits for
+        // it; nothing of the new executor ran; the device is idle, so `old`'s frames are done,
+        // and `old` lives until `submit_once` returns.
+        self.ctx.submit_once(|cmd| unsafe {
+            executor.record_carry_from(cmd, old);
+            if warm_up {
+                executor.record_warm_up(cmd);
+            }
+        })?;
+        self.executor = executor;
+        self.method = method;
+        self.push.capacity = capacity;
+        self.pool_resizes += 1;
+        Ok(())
     }
 
     /// Triangles the prepared frame draws with their back faces culled (`RenderOptions::raster_cull`;
@@ -588,6 +705,9 @@ impl Renderer {
     /// (TLAS rebuild, submitted and waited for on the context's queue) and sets the push
     /// constants. Call while the GPU does not use this renderer's scene.
     pub fn prepare_frame(&mut self) -> Result<(), GpuError> {
+        if let Some(capacity) = self.pool_request.take() {
+            self.resize_pool(capacity)?;
+        }
         let frame = self.executor.frame() as u32;
         let scene_frame = self.held_at.unwrap_or(frame);
         // After a change through the API (an instance moved, removed or put back, the
@@ -668,9 +788,15 @@ impl Renderer {
     }
 
     /// After the recorded frame completed on the GPU: its timings and stats (not the image).
+    /// The default pool follows what the finished frames allocated: call it after every frame.
     pub fn finish_frame(&self) -> Result<FrameOutput, GpuError> {
         let timings = self.executor.timings().map_err(|e| GpuError::Invalid(e.to_string()))?;
         let stats = FrameStats::from_words(&self.ctx.read_pod::<u32>(&self.stats)?);
+        if let Some(d) = &self.pool_demand {
+            if let Some(c) = d.borrow_mut().observe(stats.allocated, stats.overflows > 0) {
+                self.pool_request.set(Some(c));
+            }
+        }
         Ok(FrameOutput { image: Vec::new(), stats, timings })
     }
 

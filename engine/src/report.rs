@@ -363,6 +363,9 @@ impl RenderLog {
             put("coarse_stochastic", json!(o.os_htex.coarse_stochastic));
             put("direct_light", json!(o.os_htex.direct_light));
             put("pool_capacity", json!(capacity));
+            let (first, resizes) = r.pool_history();
+            put("pool_capacity_first", json!(first));
+            put("pool_resizes", json!(resizes));
             put("groups_used", json!(space.frame.groups));
             put("groups_virtual", json!(space.frame.vt.group_count()));
             put("pool_use", json!(s.allocated as f64 / capacity as f64));

@@ -1141,6 +1141,97 @@ impl Executor {
     pub fn frame(&self) -> u64 {
         self.frame
     }
+
+    /// Records what makes this executor go on where `old` left off: each persistent buffer gets
+    /// the contents of `old`'s buffer of the same name (both copies of one with history, each in
+    /// the role it has in `old`'s next frame), its first min(old, new) bytes, the rest zeroed;
+    /// persistent images are laid out as a first frame would, and the frame count is `old`'s.
+    /// What a graph of the same nodes at another size needs where its sizes are prefixes: a pool
+    /// of more or fewer slots whose live slots all lie below the smaller count.
+    ///
+    /// # Safety
+    ///
+    /// `cmd` is a command buffer of the device both executors were made on, in the recording
+    /// state; nothing of this executor ran yet; the device has finished every submission of
+    /// `old`'s commands before the one holding `cmd` starts, and `old` lives until that
+    /// submission has finished.
+    pub unsafe fn record_carry_from(&mut self, cmd: vk::CommandBuffer, old: &Executor) {
+        let d = self.dev.device.clone();
+        self.frame = old.frame;
+        let parity = (self.frame % 2) as usize;
+        let g = &self.compiled.graph;
+        let mut copies = Vec::new();
+        let mut images = Vec::new();
+        for &r in &self.persistent {
+            let p = self.phys[parity][r.0 as usize];
+            if p.buffer == vk::Buffer::null() {
+                images.push(to_general(p.image));
+                continue;
+            }
+            let res = g.resource(r);
+            let src = old
+                .persistent
+                .iter()
+                .map(|&o| (o, old.compiled.graph.resource(o)))
+                .find(|(_, o)| o.name == res.name)
+                .map(|(o, desc)| (old.phys[parity][o.0 as usize].buffer, desc.desc.bytes()))
+                .filter(|(b, _)| *b != vk::Buffer::null());
+            if let Some((src, bytes)) = src {
+                copies.push((src, p.buffer, bytes.min(res.desc.bytes())));
+            }
+            // SAFETY: `cmd` is recording (this function's contract); the buffer is this
+            // executor's own, created with TRANSFER_DST.
+            unsafe { d.cmd_fill_buffer(cmd, p.buffer, 0, vk::WHOLE_SIZE, 0) };
+        }
+        let barrier = |src: vk::PipelineStageFlags2,
+                       src_access: vk::AccessFlags2,
+                       dst: vk::PipelineStageFlags2,
+                       dst_access: vk::AccessFlags2| {
+            [vk::MemoryBarrier2::default()
+                .src_stage_mask(src)
+                .src_access_mask(src_access)
+                .dst_stage_mask(dst)
+                .dst_access_mask(dst_access)]
+        };
+        let transfer = vk::PipelineStageFlags2::ALL_TRANSFER;
+        let write = vk::AccessFlags2::TRANSFER_WRITE;
+        // The zeroing before the copies that overwrite part of it.
+        let zeroed = barrier(transfer, write, transfer, write);
+        // `old`'s buffers were last written by its frames, finished before this submission (the
+        // contract); this orders the reads after them on the queue as well.
+        let old_frames = barrier(
+            vk::PipelineStageFlags2::ALL_COMMANDS,
+            vk::AccessFlags2::MEMORY_WRITE,
+            transfer,
+            vk::AccessFlags2::TRANSFER_READ,
+        );
+        let done = barrier(
+            transfer,
+            write,
+            vk::PipelineStageFlags2::ALL_COMMANDS,
+            vk::AccessFlags2::MEMORY_READ | vk::AccessFlags2::MEMORY_WRITE,
+        );
+        // SAFETY: `cmd` is recording; every buffer named is `old`'s or this executor's own (both
+        // alive until the submission finishes, the contract), sources created with TRANSFER_SRC,
+        // destinations with TRANSFER_DST, each copy within both buffers' sizes.
+        unsafe {
+            let both = [zeroed[0], old_frames[0]];
+            d.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default()
+                    .memory_barriers(&both)
+                    .image_memory_barriers(&images),
+            );
+            for &(src, dst, size) in &copies {
+                if size > 0 {
+                    let region = [vk::BufferCopy { src_offset: 0, dst_offset: 0, size }];
+                    d.cmd_copy_buffer(cmd, src, dst, &region);
+                }
+            }
+            d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&done));
+        }
+        self.initialized = true;
+    }
 }
 
 /// `image` from UNDEFINED (contents discarded) to GENERAL for compute reads and writes.

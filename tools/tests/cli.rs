@@ -478,10 +478,16 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
                 .filter(|r| r["name"] == "reservoirs")
                 .map(|r| r["bytes"].as_u64().unwrap())
                 .sum();
+            // The plan's pool is the first frame's; the default follows the request after.
+            let (first, now) = match (stats.get("pool_capacity_first"), stats.get("pool_capacity"))
+            {
+                (Some(f), Some(n)) => (f.as_u64().unwrap(), n.as_u64().unwrap()),
+                _ => (1, 1),
+            };
             assert_eq!(
-                graph_bytes * 2,
-                reservoirs,
-                "{what}: `graph` shows the bytes `render` allocates"
+                graph_bytes * 2 * now,
+                reservoirs * first,
+                "{what}: `graph` shows the bytes `render` allocates (pool {first} → {now} slots)"
             );
         }
     }

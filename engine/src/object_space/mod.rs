@@ -480,6 +480,82 @@ pub fn pool_size(
     Ok((persistent_slots, capacity))
 }
 
+/// How the default pool follows what the frames allocate (the renderer resizes it between
+/// frames, carrying every slot's contents: [`shadel_rg::Executor::record_carry_from`]). A frame
+/// that overflows, or fills more than [`PoolDemand::HIGH_USE`] of the pool, doubles it (up to
+/// `max`); once the most any frame of a [`PoolDemand::WINDOW`]-frame window allocated stays
+/// under [`PoolDemand::LOW_USE`] of the pool, it shrinks to hold that peak at
+/// [`PoolDemand::TARGET_USE`] (never below `min`). The allocator packs each frame's slots from
+/// 0, so a pool at least last frame's peak keeps every slot the history refers to.
+///
+/// ```
+/// use shadel_engine::object_space::PoolDemand;
+/// let mut d = PoolDemand::new(4096, 64, 65535);
+/// // A still view allocating 1000 slots: after one window the pool holds them at 62.5 % use.
+/// let changes: Vec<u32> = (0..PoolDemand::WINDOW).filter_map(|_| d.observe(1000, false)).collect();
+/// assert_eq!(changes, [1600]);
+/// // The camera comes close: a frame overflows and the pool doubles.
+/// assert_eq!(d.observe(1600, true), Some(3200));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoolDemand {
+    capacity: u32,
+    min: u32,
+    max: u32,
+    /// The most slots a frame allocated in this window, and the window's frames so far.
+    peak: u32,
+    frames: u32,
+}
+
+impl PoolDemand {
+    /// Frames the pool must stay under-used before it shrinks.
+    pub const WINDOW: u32 = 16;
+    /// Fill beyond which a frame grows the pool before it overflows.
+    pub const HIGH_USE: f64 = 0.9;
+    /// Peak fill under which a window shrinks the pool.
+    pub const LOW_USE: f64 = 0.4;
+    /// Fill a shrink leaves the window's peak at.
+    pub const TARGET_USE: f64 = 0.625;
+
+    /// A pool of `capacity` slots that may range over `min..=max`.
+    pub fn new(capacity: u32, min: u32, max: u32) -> Self {
+        PoolDemand { capacity, min: min.min(max), max, peak: 0, frames: 0 }
+    }
+
+    /// The pool's capacity now.
+    pub fn capacity(&self) -> u32 {
+        self.capacity
+    }
+
+    /// A finished frame's allocated slots and whether it overflowed: the new capacity where the
+    /// pool should change before the next frame.
+    pub fn observe(&mut self, allocated: u32, overflowed: bool) -> Option<u32> {
+        if overflowed || allocated as f64 > Self::HIGH_USE * self.capacity as f64 {
+            let grown = self.capacity.saturating_mul(2).min(self.max);
+            (self.peak, self.frames) = (0, 0);
+            return (grown > self.capacity).then(|| {
+                self.capacity = grown;
+                grown
+            });
+        }
+        self.peak = self.peak.max(allocated);
+        self.frames += 1;
+        if self.frames < Self::WINDOW {
+            return None;
+        }
+        let peak = self.peak;
+        (self.peak, self.frames) = (0, 0);
+        if peak as f64 >= Self::LOW_USE * self.capacity as f64 {
+            return None;
+        }
+        let shrunk = ((peak as f64 / Self::TARGET_USE).ceil() as u32).max(self.min).max(peak);
+        (shrunk < self.capacity).then(|| {
+            self.capacity = shrunk;
+            shrunk
+        })
+    }
+}
+
 /// Slots the atlas takes fully resident (every shadel of every level at once), as the allocator
 /// packs them: a pool this large never overflows ([`can_overflow`]).
 pub fn resident_slots(rects: &[VtRect], vt: &VtGeometry) -> u32 {

@@ -43,6 +43,8 @@ pub struct Plan {
     pub persistent: Vec<u64>,
     pub persistent_slots: u32,
     pub capacity: u32,
+    /// Slots of the atlas fully resident: the most the pool may grow to.
+    pub resident_slots: u32,
     pub gi: bool,
 }
 
@@ -73,15 +75,24 @@ impl Plan {
         let vt = layout.vt();
         let rects = layout.vt_rects();
         let persistent = persistent_occupancy(&rects, &vt);
+        let resident = resident_slots(&rects, &vt);
         let (persistent_slots, capacity) = pool_size(
             &persistent,
-            resident_slots(&rects, &vt),
+            resident,
             vt_options.pool_slots,
             (width, height),
             vt_options.lod_bias,
             "os-uv",
         )?;
-        Ok(Plan { layout, vt, persistent, persistent_slots, capacity, gi })
+        Ok(Plan {
+            layout,
+            vt,
+            persistent,
+            persistent_slots,
+            capacity,
+            resident_slots: resident,
+            gi,
+        })
     }
 
     /// The frame this plan declares (os-htex's nodes with the UV kernels).

@@ -206,6 +206,18 @@ impl GpuContext {
         );
     }
 
+    /// Waits until the device has finished everything submitted to it (`vkDeviceWaitIdle`).
+    pub fn wait_idle(&self) -> Result<(), GpuError> {
+        // vkDeviceWaitIdle needs every queue externally synchronized: hold the one queue's lock.
+        let _queue = self
+            .shared
+            .queue
+            .lock()
+            .map_err(|_| GpuError::Invalid("the queue's lock is poisoned".into()))?;
+        // SAFETY: the device is live while the context is, and its queue is held (above).
+        unsafe { self.shared.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    }
+
     /// Whether the queue writes timestamps.
     pub fn has_timestamps(&self) -> bool {
         self.shared.timestamp_valid_bits > 0
