@@ -14,7 +14,7 @@ use plotters::prelude::*;
 
 use crate::image_io::{write_exr, write_png_rgb8};
 use crate::metrics::{tonemap, Region};
-use crate::run::{image_path, FrameRecord, Run, SceneResult, METRICS};
+use crate::run::{image_path, reference_path, FrameRecord, Run, SceneResult, METRICS};
 use crate::suite::Suite;
 
 /// The CSV's header.
@@ -136,7 +136,8 @@ fn curve(run: &Run, rays: bool) -> Vec<(f64, f64)> {
 /// use shadel_bench::report::paired_ratios;
 /// use shadel_bench::run::{FrameRecord, Run};
 /// let run = |label: &str, ms: &[f64]| Run {
-///     label: label.into(), seed: 1, warmup_ms: 0.0, memory_bytes: 0, overshading: None, image: Vec::new(),
+///     label: label.into(), seed: 1, warmup_ms: 0.0, memory_bytes: 0, overshading: None,
+///     pool_use: None, image: Vec::new(),
 ///     frames: ms.iter().map(|&ms| FrameRecord { ms, front_ms: ms / 10.0, ..Default::default() }).collect(),
 /// };
 /// // The machine slowed down 3× at frame 2: both methods saw it, the ratio did not.
@@ -196,8 +197,8 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         // Cost and memory.
         // The front: the draw, prez, allocate and remap (the draw alone in parentheses, which
         // ss-restir runs too), as a share of the steady frames' time.
-        let _ = writeln!(s, "| method | frames | ms / frame | front % (draw %) | rays / frame | rays / pixel | memory MiB | over-shading | warm-up ms | warm-up / steady |");
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "| method | frames | ms / frame | front % (draw %) | rays / frame | rays / pixel | memory MiB | pool use % | over-shading | warm-up ms | warm-up / steady |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
         let px = (r.size.0 * r.size.1) as f64;
         for l in &ls {
             let rs = runs_of(r, l);
@@ -226,7 +227,7 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             };
             let _ = writeln!(
                 s,
-                "| {l} | {} | {} | {front} | {} | {} | {:.1} | {} | {} | {} |",
+                "| {l} | {} | {} | {front} | {} | {} | {:.1} | {} | {} | {} | {} |",
                 rs[0].frames.len(),
                 summary(&ms, |v| format!("{v:.1}")),
                 summary(&rays, |v| format!("{v:.0}")),
@@ -234,6 +235,7 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                     "{v:.1}"
                 )),
                 rs[0].memory_bytes as f64 / (1 << 20) as f64,
+                rs[0].pool_use.map_or("—".into(), |u| format!("{:.0}", 100.0 * u)),
                 rs[0].overshading.map_or("—".into(), |o| format!("{o:.2}")),
                 summary(&per(&|x| x.warmup_ms), |v| format!("{v:.0}")),
                 summary(&warmup_ratio, |v| format!("{v:.2}"))
@@ -648,6 +650,16 @@ fn strip(path: &Path, r: &SceneResult, window: (u32, u32, u32), exposure: f32) -
     write_png_rgb8(path, w, h, out)
 }
 
+/// A scene's images: `{scene}_reference.exr` and, per method, `{scene}_{label}.exr` of its
+/// first run (the first seed's).
+pub fn write_images(dir: &Path, r: &SceneResult) -> Result<()> {
+    write_exr(&reference_path(dir, &r.name), r.size.0, r.size.1, &r.reference)?;
+    for l in labels(r) {
+        write_exr(&image_path(dir, &r.name, &l), r.size.0, r.size.1, &runs_of(r, &l)[0].image)?;
+    }
+    Ok(())
+}
+
 /// `summary.json`: what a script or a dashboard reads off a run, per scene and method (means over
 /// the seeds): frames, ms per frame, the front's share, rays per frame and per pixel, memory, and
 /// the final error (static: the accumulated image's relMSE; dynamic: the mean per-frame relMSE
@@ -696,6 +708,7 @@ pub fn summary_json(suite: &Suite, results: &[SceneResult], device: &str) -> ser
                         "rays_per_frame": rays,
                         "rays_per_pixel": rays.map(|r| r / px),
                         "memory_bytes": rs[0].memory_bytes,
+                        "pool_use": rs[0].pool_use,
                         "relmse": error,
                     })
                 })
@@ -807,15 +820,7 @@ pub fn write(dir: &Path, suite: &Suite, results: &[SceneResult], device: &str) -
                 strip(&dir.join(format!("{}_strip_{name}.png", r.name)), r, win, suite.exposure)?;
             }
         }
-        write_exr(
-            &dir.join(format!("{}_reference.exr", r.name)),
-            r.size.0,
-            r.size.1,
-            &r.reference,
-        )?;
-        for l in &ls {
-            write_exr(&image_path(dir, &r.name, l), r.size.0, r.size.1, &runs_of(r, l)[0].image)?;
-        }
+        write_images(dir, r)?;
     }
     Ok(())
 }

@@ -58,6 +58,9 @@ pub struct Run {
     pub memory_bytes: u64,
     /// Shaded texels per covered pixel (object-space methods).
     pub overshading: Option<f64>,
+    /// Allocated over capacity of the pool, mean over the frames at its final size (object-space
+    /// methods; the default pool follows the request, so these are the steady frames).
+    pub pool_use: Option<f64>,
     /// The final image: accumulated (static scenes) or the last frame (dynamic ones).
     pub image: Vec<[f32; 4]>,
 }
@@ -315,6 +318,7 @@ pub fn run_selected(
                     warmup_ms: 0.0,
                     last_image: Vec::new(),
                     overshading: None,
+                    pool_use: Vec::new(),
                 });
             }
             let most = live.iter().map(|l| l.frames).max().unwrap_or(0);
@@ -363,6 +367,19 @@ pub fn run_selected(
                     warmup_ms: l.warmup_ms,
                     memory_bytes,
                     overshading: l.overshading,
+                    pool_use: {
+                        // The frames at the final size (the default pool follows the request).
+                        let last = l.pool_use.last().map(|u| u.0);
+                        let at_last: Vec<f64> = l
+                            .pool_use
+                            .iter()
+                            .rev()
+                            .take_while(|u| Some(u.0) == last)
+                            .map(|u| u.1)
+                            .collect();
+                        (!at_last.is_empty())
+                            .then(|| at_last.iter().sum::<f64>() / at_last.len() as f64)
+                    },
                     image,
                 });
             }
@@ -398,6 +415,8 @@ struct Live {
     warmup_ms: f64,
     last_image: Vec<[f32; 4]>,
     overshading: Option<f64>,
+    /// Per frame: the capacity it ran with, and allocated over that capacity.
+    pool_use: Vec<(u32, f64)>,
 }
 
 impl Live {
@@ -448,6 +467,11 @@ impl Live {
             }
         }
         self.overshading = out.stats.over_shading().or(self.overshading);
+        // The capacity the frame ran with (a resize waits for the next frame's prepare).
+        let capacity = self.renderer.pool_capacity();
+        if capacity > 0 {
+            self.pool_use.push((capacity, out.stats.allocated as f64 / capacity as f64));
+        }
         self.last_image = out.image;
         self.records.push(rec);
     }
@@ -457,6 +481,11 @@ impl Live {
 /// frame, so that no method always runs first (after the harness's own work on the CPU) or last.
 fn turn(k: usize, f: usize, n: usize) -> usize {
     (k + f) % n
+}
+
+/// The reference of `scene`, as the report saves it.
+pub fn reference_path(dir: &Path, scene: &str) -> PathBuf {
+    dir.join(format!("{scene}_reference.exr"))
 }
 
 /// The first seed's final image of `label`, as the report saves it.

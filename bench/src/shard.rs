@@ -8,8 +8,8 @@
 //!   shortest round-trip form, so the merged errors are the shard's bit for bit);
 //! - `shard.json`: the shard, the suite's text, the device, and per scene what the CSV lacks
 //!   (masks, their shares, each run's memory, warm-up and over-shading);
-//! - `{scene}_reference.exr` and `{scene}_{label}.exr` for the runs of the suite's first seed
-//!   (the images the report shows).
+//! - `{scene}_reference.exr` and `{scene}_{label}.exr` of each method's first run there (the
+//!   images the report shows are the first seed's).
 //!
 //! ```
 //! use shadel_bench::shard::Shard;
@@ -26,10 +26,10 @@ use std::str::FromStr;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::image_io::{read_exr, write_exr};
+use crate::image_io::read_exr;
 use crate::metrics::Region;
-use crate::report::{csv, CSV_HEADER};
-use crate::run::{image_path, FrameRecord, Run, RunKey, SceneResult, METRICS};
+use crate::report::{csv, write_images, CSV_HEADER};
+use crate::run::{image_path, reference_path, FrameRecord, Run, RunKey, SceneResult, METRICS};
 use crate::suite::Suite;
 
 /// What `shard.json` says it is; a folder that says otherwise is refused.
@@ -145,6 +145,7 @@ struct ShardRun {
     warmup_ms: f64,
     memory_bytes: u64,
     overshading: Option<f64>,
+    pool_use: Option<f64>,
 }
 
 fn run_lengths(mask: &[bool]) -> Vec<u32> {
@@ -184,18 +185,9 @@ pub fn write(
     let path = dir.join("results.csv");
     write_file(&path, csv(results).as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))?;
-    let first_seed = suite.seeds[0];
     let mut scenes = Vec::new();
     for r in results {
-        write_exr(
-            &dir.join(format!("{}_reference.exr", r.name)),
-            r.size.0,
-            r.size.1,
-            &r.reference,
-        )?;
-        for run in r.runs.iter().filter(|x| x.seed == first_seed) {
-            write_exr(&image_path(dir, &r.name, &run.label), r.size.0, r.size.1, &run.image)?;
-        }
+        write_images(dir, r)?;
         scenes.push(ShardScene {
             name: r.name.clone(),
             path: r.path.clone(),
@@ -215,6 +207,7 @@ pub fn write(
                     warmup_ms: x.warmup_ms,
                     memory_bytes: x.memory_bytes,
                     overshading: x.overshading,
+                    pool_use: x.pool_use,
                 })
                 .collect(),
         });
@@ -350,7 +343,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Suite, Vec<SceneResult>, String)> {
             let reference = if scenes.contains_key(&scene) {
                 Vec::new()
             } else {
-                let (w, h, px) = read_exr(&dir.join(format!("{}_reference.exr", sc.name)))?;
+                let (w, h, px) = read_exr(&reference_path(dir, &sc.name))?;
                 if (w, h) != sc.size {
                     bail!(
                         "{what}: the reference is {w}×{h}, the scene {}×{}",
@@ -416,6 +409,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Suite, Vec<SceneResult>, String)> {
                         warmup_ms: run.warmup_ms,
                         memory_bytes: run.memory_bytes,
                         overshading: run.overshading,
+                        pool_use: run.pool_use,
                         image,
                     },
                 );

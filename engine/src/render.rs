@@ -462,8 +462,7 @@ impl Renderer {
             (MethodPlan::OsHtex(_) | MethodPlan::OsUv(_), None) => {
                 let o = object_space.expect("an object-space method");
                 let max = MAX_POOL_SLOTS.min(o.resident_slots.max(o.persistent_slots));
-                let min = o.persistent_slots + 64;
-                Some(RefCell::new(PoolDemand::new(o.frame.capacity, min, max)))
+                Some(RefCell::new(PoolDemand::new(o.frame.capacity, o.persistent_slots, max)))
             }
             _ => None,
         };

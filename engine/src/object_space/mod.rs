@@ -481,26 +481,32 @@ pub fn pool_size(
 }
 
 /// How the default pool follows what the frames allocate (the renderer resizes it between
-/// frames, carrying every slot's contents: [`shadel_rg::Executor::record_carry_from`]). A frame
-/// that overflows, or fills more than [`PoolDemand::HIGH_USE`] of the pool, doubles it (up to
-/// `max`); once the most any frame of a [`PoolDemand::WINDOW`]-frame window allocated stays
-/// under [`PoolDemand::LOW_USE`] of the pool, it shrinks to hold that peak at
-/// [`PoolDemand::TARGET_USE`] (never below `min`). The allocator packs each frame's slots from
-/// 0, so a pool at least last frame's peak keeps every slot the history refers to.
+/// frames, carrying every slot's contents: [`shadel_rg::Executor::record_carry_from`]). The
+/// persistent layer (`base`) is resident every frame; the rules size the rest, the part that
+/// follows the view. A frame that overflows doubles that part (up to `max` in all), one that
+/// fills more than [`PoolDemand::HIGH_USE`] of it grows it to hold the frame at
+/// [`PoolDemand::TARGET_USE`]; once the most any frame of a [`PoolDemand::WINDOW`]-frame window
+/// allocated stays under [`PoolDemand::LOW_USE`] of it, it shrinks to hold that peak at
+/// [`PoolDemand::TARGET_USE`] (never below [`PoolDemand::MIN_SPARE`] slots). The allocator packs
+/// each frame's slots from 0, so a pool at least last frame's allocation keeps every slot the
+/// history refers to.
 ///
 /// ```
 /// use shadel_engine::object_space::PoolDemand;
-/// let mut d = PoolDemand::new(4096, 64, 65535);
-/// // A still view allocating 1000 slots: after one window the pool holds them at 62.5 % use.
-/// let changes: Vec<u32> = (0..PoolDemand::WINDOW).filter_map(|_| d.observe(1000, false)).collect();
-/// assert_eq!(changes, [1600]);
-/// // The camera comes close: a frame overflows and the pool doubles.
-/// assert_eq!(d.observe(1600, true), Some(3200));
+/// // 96 persistent slots and room for 4000 more.
+/// let mut d = PoolDemand::new(4096, 96, 65535);
+/// // A still view allocating 1000 beyond the persistent layer: after one window the pool holds
+/// // them at 62.5 % use.
+/// let changes: Vec<u32> =
+///     (0..PoolDemand::WINDOW).filter_map(|_| d.observe(96 + 1000, false)).collect();
+/// assert_eq!(changes, [96 + 1600]);
+/// // The camera comes close: a frame overflows and the part beyond the persistent layer doubles.
+/// assert_eq!(d.observe(96 + 1600, true), Some(96 + 3200));
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct PoolDemand {
     capacity: u32,
-    min: u32,
+    base: u32,
     max: u32,
     /// The most slots a frame allocated in this window, and the window's frames so far.
     peak: u32,
@@ -510,16 +516,19 @@ pub struct PoolDemand {
 impl PoolDemand {
     /// Frames the pool must stay under-used before it shrinks.
     pub const WINDOW: u32 = 16;
-    /// Fill beyond which a frame grows the pool before it overflows.
+    /// Fill (of the part beyond the persistent layer) past which a frame grows the pool before
+    /// it overflows.
     pub const HIGH_USE: f64 = 0.9;
     /// Peak fill under which a window shrinks the pool.
     pub const LOW_USE: f64 = 0.4;
-    /// Fill a shrink leaves the window's peak at.
+    /// Fill a resize leaves the frame, or the window's peak, at.
     pub const TARGET_USE: f64 = 0.625;
+    /// Slots beyond the persistent layer the pool always keeps.
+    pub const MIN_SPARE: u32 = 64;
 
-    /// A pool of `capacity` slots that may range over `min..=max`.
-    pub fn new(capacity: u32, min: u32, max: u32) -> Self {
-        PoolDemand { capacity, min: min.min(max), max, peak: 0, frames: 0 }
+    /// A pool of `capacity` slots, `base` of them the persistent layer's, at most `max`.
+    pub fn new(capacity: u32, base: u32, max: u32) -> Self {
+        PoolDemand { capacity, base: base.min(max), max, peak: 0, frames: 0 }
     }
 
     /// The pool's capacity now.
@@ -527,32 +536,41 @@ impl PoolDemand {
         self.capacity
     }
 
+    /// `spare` slots beyond the persistent layer, within the bounds, where that grows the pool
+    /// (`grow`) or shrinks it; a new window starts either way.
+    fn resize(&mut self, spare: u64, grow: bool) -> Option<u32> {
+        let c = (self.base as u64 + spare.max(Self::MIN_SPARE as u64)).min(self.max as u64) as u32;
+        (self.peak, self.frames) = (0, 0);
+        let changes = if grow { c > self.capacity } else { c < self.capacity };
+        changes.then(|| {
+            self.capacity = c;
+            c
+        })
+    }
+
     /// A finished frame's allocated slots and whether it overflowed: the new capacity where the
     /// pool should change before the next frame.
     pub fn observe(&mut self, allocated: u32, overflowed: bool) -> Option<u32> {
-        if overflowed || allocated as f64 > Self::HIGH_USE * self.capacity as f64 {
-            let grown = self.capacity.saturating_mul(2).min(self.max);
-            (self.peak, self.frames) = (0, 0);
-            return (grown > self.capacity).then(|| {
-                self.capacity = grown;
-                grown
-            });
+        let room = self.capacity.saturating_sub(self.base) as f64;
+        let beyond = allocated.saturating_sub(self.base) as f64;
+        let held = |n: f64| (n / Self::TARGET_USE).ceil() as u64;
+        if overflowed {
+            return self.resize(2 * room as u64, true);
+        }
+        if beyond > Self::HIGH_USE * room {
+            return self.resize(held(beyond), true);
         }
         self.peak = self.peak.max(allocated);
         self.frames += 1;
         if self.frames < Self::WINDOW {
             return None;
         }
-        let peak = self.peak;
-        (self.peak, self.frames) = (0, 0);
-        if peak as f64 >= Self::LOW_USE * self.capacity as f64 {
+        let peak = self.peak.saturating_sub(self.base) as f64;
+        if peak >= Self::LOW_USE * room {
+            (self.peak, self.frames) = (0, 0);
             return None;
         }
-        let shrunk = ((peak as f64 / Self::TARGET_USE).ceil() as u32).max(self.min).max(peak);
-        (shrunk < self.capacity).then(|| {
-            self.capacity = shrunk;
-            shrunk
-        })
+        self.resize(held(peak), false)
     }
 }
 
@@ -560,4 +578,50 @@ impl PoolDemand {
 /// packs them: a pool this large never overflows ([`can_overflow`]).
 pub fn resident_slots(rects: &[VtRect], vt: &VtGeometry) -> u32 {
     allocate(&full_occupancy(rects, vt), u32::MAX).total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PoolDemand;
+    use rand::{Rng, SeedableRng};
+
+    /// A pool mostly of persistent layer (the courtyard at 64²: 2 552 persistent slots, 83 more
+    /// asked for) shrinks towards its spare part's need, not to 1.6× the whole.
+    #[test]
+    fn the_persistent_layer_is_not_counted_as_headroom() {
+        let mut d = PoolDemand::new(2552 + 256, 2552, 65535);
+        let changes: Vec<u32> =
+            (0..PoolDemand::WINDOW).filter_map(|_| d.observe(2552 + 83, false)).collect();
+        assert_eq!(changes, [2552 + 133]);
+        // Steady there: nothing more changes.
+        assert!((0..4 * PoolDemand::WINDOW).all(|_| d.observe(2552 + 83, false).is_none()));
+    }
+
+    /// Over random requests: after every frame the pool holds what that frame allocated (so the
+    /// history's slots stay inside it), stays within its bounds, and a steady request settles.
+    #[test]
+    fn random_requests_stay_held_and_in_bounds() {
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(7);
+        for _ in 0..200 {
+            let base = rng.gen_range(0..3000u32);
+            let max = base + rng.gen_range(64..60000u32);
+            let mut d =
+                PoolDemand::new(rng.gen_range(base + PoolDemand::MIN_SPARE..=max), base, max);
+            let mut level = rng.gen_range(0..=max - base);
+            for _ in 0..300 {
+                if rng.gen_bool(0.05) {
+                    level = rng.gen_range(0..=max - base);
+                }
+                let want = base + (level as f64 * rng.gen_range(0.8..1.0)) as u32;
+                let overflowed = want > d.capacity();
+                let allocated = want.min(d.capacity());
+                d.observe(allocated, overflowed);
+                assert!(
+                    d.capacity() >= allocated && d.capacity() <= max,
+                    "{d:?} after {allocated}"
+                );
+                assert!(d.capacity() >= (base + PoolDemand::MIN_SPARE).min(max), "{d:?}");
+            }
+        }
+    }
 }
