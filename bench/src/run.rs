@@ -213,11 +213,19 @@ pub fn run_selected(
         let size = entry.size.map_or(suite.size, |s| (s[0], s[1]));
         let dynamic = scene.is_dynamic();
         let bounces = suite.bounces.unwrap_or(scene.settings.bounces);
-        // The seam mask is os-uv's, whatever methods run: its layout at the suite's settings.
+        // The seam mask is os-uv's, whatever other methods run: its layout at the suite's
+        // settings. A suite without os-uv has no seams region (building an atlas of a
+        // million-triangle mesh takes minutes).
         let vt = shadel_engine::object_space::OsHtexOptions::default();
         let htex = htex_layout_for(&scene, &vt).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-        let uv = UvLayout::build(&scene, &htex, &UvLayoutOptions::default(), |_, _| {})
-            .with_context(|| format!("{name}: the UV layout of the seam mask"))?;
+        let uv = if suite.methods.iter().any(|m| m.method == shadel_engine::options::Method::OsUv) {
+            Some(
+                UvLayout::build(&scene, &htex, &UvLayoutOptions::default(), |_, _| {})
+                    .with_context(|| format!("{name}: the UV layout of the seam mask"))?,
+            )
+        } else {
+            None
+        };
         // References and masks per frame (one reference for a static scene).
         let mut refs: Vec<Vec<[f32; 4]>> = Vec::new();
         let mut disocc: Vec<Vec<bool>> = Vec::new();
@@ -246,7 +254,10 @@ pub fn run_selected(
             } else {
                 vec![false; hits.len()]
             };
-            let s = masks::seams(&scene, &uv, f, size, &hits, &vt);
+            let s = match &uv {
+                Some(uv) => masks::seams(&scene, uv, f, size, &hits, &vt),
+                None => vec![false; hits.len()],
+            };
             let n = if dynamic { frames as f64 } else { 1.0 };
             d_share += d.iter().filter(|&&x| x).count() as f64 / covered / n;
             s_share += s.iter().filter(|&&x| x).count() as f64 / covered / n;
@@ -304,7 +315,7 @@ pub fn run_selected(
                 // The layouts made for the masks are the ones these methods would build (same
                 // settings): build them once per scene, not once per seed.
                 if m.options.gutter.is_none() {
-                    options.os_uv.layout = Some(uv.clone());
+                    options.os_uv.layout = uv.clone();
                 }
                 options.os_htex.layout = Some(htex.clone());
                 let renderer = Renderer::new(ctx, &scene, &options)
