@@ -15,7 +15,7 @@ use plotters::prelude::*;
 use crate::image_io::{write_exr, write_png_rgb8};
 use crate::metrics::{tonemap, Region};
 use crate::run::{image_path, reference_path, FrameRecord, Run, SceneResult, METRICS};
-use crate::suite::Suite;
+use crate::suite::{Series, Suite};
 
 /// The CSV's header.
 pub const CSV_HEADER: &str = "scene,method,seed,frame,region,metric,value";
@@ -446,7 +446,101 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         };
         let _ = writeln!(s, "Plots: {}. Strips of the worst window (reference, then each method, first seed): {strips}.\n", plot_names(r).join(", "));
     }
+    growth(&mut s, results);
     s
+}
+
+/// Least-squares slope of ln y against ln x: the exponent k of y ∝ x^k (None without two
+/// distinct positive x, or with a y that is not positive).
+///
+/// ```
+/// use shadel_bench::report::log_log_slope;
+/// let quadratic: Vec<(f64, f64)> = [1.0, 2.0, 4.0, 8.0].iter().map(|&x| (x, 3.0 * x * x)).collect();
+/// assert!((log_log_slope(&quadratic).unwrap() - 2.0).abs() < 1e-12);
+/// assert_eq!(log_log_slope(&[(1.0, 1.0), (1.0, 2.0)]), None);
+/// ```
+pub fn log_log_slope(points: &[(f64, f64)]) -> Option<f64> {
+    if points.iter().any(|&(x, y)| !(x > 0.0 && y > 0.0)) {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (mx, my) =
+        points.iter().fold((0.0, 0.0), |(a, b), &(x, y)| (a + x.ln() / n, b + y.ln() / n));
+    let sxx: f64 = points.iter().map(|&(x, _)| (x.ln() - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|&(x, y)| (x.ln() - mx) * (y.ln() - my)).sum();
+    (sxx > 1e-12).then(|| sxy / sxx)
+}
+
+/// The x of `r` in its growth series.
+fn series_x(r: &SceneResult) -> Option<(Series, f64)> {
+    let series = r.series?;
+    Some((
+        series,
+        match series {
+            Series::Pixels => r.size.0 as f64 * r.size.1 as f64,
+            Series::Triangles => r.triangles as f64,
+            Series::Instances => r.instances as f64,
+        },
+    ))
+}
+
+/// Per series and method, the log-log slope of each cost against the series' variable over its
+/// scenes (means over the seeds), and the costs at its ends.
+fn growth(s: &mut String, results: &[SceneResult]) {
+    let mut series: Vec<Series> = results.iter().filter_map(|r| r.series).collect();
+    series.sort();
+    series.dedup();
+    for sr in series {
+        let mut scenes: Vec<(&SceneResult, f64)> = results
+            .iter()
+            .filter_map(|r| series_x(r).filter(|(x, _)| *x == sr).map(|(_, v)| (r, v)))
+            .collect();
+        scenes.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let _ = writeln!(s, "## Growth with {} (log-log slopes)\n", sr.name());
+        let _ = writeln!(
+            s,
+            "Scenes: {}. Each cost (means over the seeds: GPU ms per frame, the front's ms, rays per frame, memory) fitted as x^k over them by least squares on log-log axes: k = 1 grows in proportion.\n",
+            scenes.iter().map(|(r, x)| format!("{} ({x:.0})", r.name)).collect::<Vec<_>>().join(", ")
+        );
+        let _ = writeln!(s, "| method | ms / frame k | front ms k | rays k | memory k | ms / frame at the ends | memory MiB at the ends |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        let ls = labels(scenes[0].0);
+        for l in &ls {
+            let cost = |f: &dyn Fn(&Run) -> f64| -> Vec<(f64, f64)> {
+                scenes
+                    .iter()
+                    .filter_map(|(r, x)| {
+                        let rs = runs_of(r, l);
+                        (!rs.is_empty())
+                            .then(|| (*x, rs.iter().map(|x| f(x)).sum::<f64>() / rs.len() as f64))
+                    })
+                    .collect()
+            };
+            let per_frame = |f: fn(&FrameRecord) -> f64| {
+                cost(&move |x: &Run| x.frames.iter().map(f).sum::<f64>() / x.frames.len() as f64)
+            };
+            let ms = per_frame(|f| f.ms);
+            let front = per_frame(|f| f.front_ms);
+            let rays = per_frame(|f| f.rays as f64);
+            let memory = cost(&|x| x.memory_bytes as f64);
+            let k = |p: &[(f64, f64)]| log_log_slope(p).map_or("—".into(), |k| format!("{k:.2}"));
+            let ends = |p: &[(f64, f64)], scale: f64| match (p.first(), p.last()) {
+                (Some(a), Some(b)) => format!("{:.1} → {:.1}", a.1 / scale, b.1 / scale),
+                _ => "—".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {l} | {} | {} | {} | {} | {} | {} |",
+                k(&ms),
+                k(&front),
+                k(&rays),
+                k(&memory),
+                ends(&ms, 1.0),
+                ends(&memory, (1 << 20) as f64)
+            );
+        }
+        let _ = writeln!(s);
+    }
 }
 
 fn plot_names(r: &SceneResult) -> Vec<String> {
@@ -718,6 +812,9 @@ pub fn summary_json(suite: &Suite, results: &[SceneResult], device: &str) -> ser
                 "size": [r.size.0, r.size.1],
                 "dynamic": r.dynamic,
                 "frames": r.frames,
+                "triangles": r.triangles,
+                "instances": r.instances,
+                "series": r.series.map(Series::name),
                 "methods": methods,
             })
         })
@@ -823,4 +920,55 @@ pub fn write(dir: &Path, suite: &Suite, results: &[SceneResult], device: &str) -
         write_images(dir, r)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(name: &str, size: u32, ms: f64, memory: u64) -> SceneResult {
+        let run = Run {
+            label: "m".into(),
+            seed: 1,
+            frames: vec![FrameRecord { ms, front_ms: ms / 2.0, rays: 10, ..Default::default() }; 2],
+            warmup_ms: ms,
+            memory_bytes: memory,
+            overshading: None,
+            pool_use: None,
+            image: Vec::new(),
+        };
+        SceneResult {
+            name: name.into(),
+            path: name.into(),
+            size: (size, size),
+            frames: 2,
+            dynamic: false,
+            runs: vec![run],
+            reference: Vec::new(),
+            disoccluded: Vec::new(),
+            seams: Vec::new(),
+            disoccluded_share: 0.0,
+            seam_share: 0.0,
+            triangles: 12,
+            instances: 1,
+            series: Some(Series::Pixels),
+        }
+    }
+
+    /// Time in proportion to the pixels and memory to their square root give slopes 1 and 0.5,
+    /// whatever order the suite lists the sizes in; the rays, constant, give 0.
+    #[test]
+    fn growth_fits_each_cost_against_the_series_variable() {
+        let results: Vec<SceneResult> = [256u32, 64, 128]
+            .iter()
+            .map(|&n| scene(&format!("s{n}"), n, n as f64 * n as f64 / 100.0, n as u64 * 1000))
+            .collect();
+        let mut s = String::new();
+        growth(&mut s, &results);
+        assert!(s.contains("## Growth with pixels"), "{s}");
+        let row = s.lines().find(|l| l.starts_with("| m |")).unwrap();
+        let cols: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(&cols[2..6], ["1.00", "1.00", "0.00", "0.50"], "{row}");
+        assert!(cols[6].starts_with("41.0 → 655.4"), "smallest to largest: {row}");
+    }
 }

@@ -121,6 +121,11 @@ pub struct SceneResult {
     /// Mean over frames of the share of covered pixels in each mask.
     pub disoccluded_share: f64,
     pub seam_share: f64,
+    /// The scene's triangles (every instance's) and instances.
+    pub triangles: u64,
+    pub instances: usize,
+    /// The growth series it belongs to (`series` in the suite).
+    pub series: Option<crate::suite::Series>,
 }
 
 /// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
@@ -408,6 +413,9 @@ pub fn run_selected(
             seams: seams.pop().unwrap_or_default(),
             disoccluded_share: d_share,
             seam_share: s_share,
+            triangles: scene.triangle_count() as u64,
+            instances: scene.instances.len(),
+            series: entry.series,
         });
     }
     progress(total, total, "done");

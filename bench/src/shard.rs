@@ -33,7 +33,7 @@ use crate::run::{image_path, reference_path, FrameRecord, Run, RunKey, SceneResu
 use crate::suite::Suite;
 
 /// What `shard.json` says it is; a folder that says otherwise is refused.
-pub const FORMAT: &str = "shadel-bench-shard/1";
+pub const FORMAT: &str = "shadel-bench-shard/2";
 
 /// Shard `index` of `count`, 1-based as `--shard I/N` writes it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -135,6 +135,9 @@ struct ShardScene {
     /// The last frame's masks as run lengths, alternating, the first of unmasked pixels.
     disoccluded: Vec<u32>,
     seams: Vec<u32>,
+    triangles: u64,
+    instances: usize,
+    series: Option<crate::suite::Series>,
     runs: Vec<ShardRun>,
 }
 
@@ -198,6 +201,9 @@ pub fn write(
             seam_share: r.seam_share,
             disoccluded: run_lengths(&r.disoccluded),
             seams: run_lengths(&r.seams),
+            triangles: r.triangles,
+            instances: r.instances,
+            series: r.series,
             runs: r
                 .runs
                 .iter()
@@ -367,6 +373,9 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Suite, Vec<SceneResult>, String)> {
                         seams: Vec::new(),
                         disoccluded_share: sc.disoccluded_share,
                         seam_share: sc.seam_share,
+                        triangles: sc.triangles,
+                        instances: sc.instances,
+                        series: sc.series,
                     },
                     BTreeMap::new(),
                 )

@@ -19,6 +19,9 @@
 //!
 //! [[scene]]
 //! path = "../scenes/cornell.toml"            # relative to the suite file
+//! name = "cornell-256"                       # optional (default: the file's stem)
+//! series = "pixels"                          # optional: a growth series (pixels, triangles,
+//!                                            # instances) the report fits costs against
 //!
 //! [[method]]
 //! method = "os-htex"
@@ -71,6 +74,28 @@ struct QuickFile {
     scenes: Option<Vec<String>>,
 }
 
+/// What a growth series varies, and the report's x axis for it.
+#[derive(Deserialize, serde::Serialize, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Series {
+    /// The image's pixels.
+    Pixels,
+    /// The scene's triangles.
+    Triangles,
+    /// The scene's instances.
+    Instances,
+}
+
+impl Series {
+    pub fn name(self) -> &'static str {
+        match self {
+            Series::Pixels => "pixels",
+            Series::Triangles => "triangles",
+            Series::Instances => "instances",
+        }
+    }
+}
+
 /// One scene of a suite.
 #[derive(Deserialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
@@ -79,6 +104,9 @@ pub struct SceneEntry {
     /// Its name in the report, the CSV and file names (default: the file's stem); two entries of
     /// one scene file (at two sizes, say) need names of their own.
     pub name: Option<String>,
+    /// A growth series it belongs to: the report fits each cost of each method against the
+    /// series' variable over its scenes on log-log axes (the slope: how the cost grows).
+    pub series: Option<Series>,
     /// Frames (default: the suite's).
     pub frames: Option<u32>,
     pub size: Option<[u32; 2]>,
