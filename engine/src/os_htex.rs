@@ -2,13 +2,11 @@
 //! ([`Plan`]: the layout, the virtual texture, the pool); its frame is the object-space frame
 //! ([`crate::object_space`]) over Htex's kernels.
 
-use shadel_htex::virtual_texture::{htex_rects, persistent_occupancy, used_groups, VtGeometry};
+use shadel_htex::virtual_texture::{htex_rects, used_groups, VtGeometry};
 use shadel_htex::BakedLayout;
 use shadel_scene::Scene;
 
-use crate::object_space::{
-    can_overflow, features_for, pool_size, resident_slots, Surface, VtFrame,
-};
+use crate::object_space::{can_overflow, features_for, PoolPlan, Surface, VtFrame};
 use crate::options::{OptionsError, OsHtexOptions};
 
 /// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
@@ -41,18 +39,17 @@ impl Plan {
         baked.atlas.config.validate().map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         let extent = baked.atlas.config.virtual_extent;
         let vt = VtGeometry { extent };
-        let rects = htex_rects(&baked.atlas);
-        let persistent = persistent_occupancy(&rects, &vt);
-        let resident = resident_slots(&rects, &vt);
-        let (persistent_slots, capacity) = pool_size(
-            &persistent,
-            resident,
-            options.pool_slots,
-            (width, height),
-            options.lod_bias,
-            "os-htex",
-        )?;
-        Ok(Plan { baked, vt, persistent, persistent_slots, capacity, resident_slots: resident, gi })
+        let pool =
+            PoolPlan::new(&htex_rects(&baked.atlas), &vt, options, (width, height), "os-htex")?;
+        Ok(Plan {
+            baked,
+            vt,
+            persistent: pool.persistent,
+            persistent_slots: pool.persistent_slots,
+            capacity: pool.capacity,
+            resident_slots: pool.resident_slots,
+            gi,
+        })
     }
 
     /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can

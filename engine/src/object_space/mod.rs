@@ -574,6 +574,34 @@ impl PoolDemand {
     }
 }
 
+/// What an object-space plan decides about its pool from its virtual-texture rectangles: the
+/// persistent layer's group masks and slots, the first capacity ([`pool_size`]) and the slots of
+/// the atlas fully resident.
+pub struct PoolPlan {
+    pub persistent: Vec<u64>,
+    pub persistent_slots: u32,
+    pub capacity: u32,
+    pub resident_slots: u32,
+}
+
+impl PoolPlan {
+    /// The pool for `rects` in `vt` at a `width`×`height` image under `options` (its pool size
+    /// and lod bias); `method` names the method in errors.
+    pub fn new(
+        rects: &[VtRect],
+        vt: &VtGeometry,
+        options: &crate::options::OsHtexOptions,
+        size: (u32, u32),
+        method: &str,
+    ) -> Result<Self, OptionsError> {
+        let persistent = shadel_htex::virtual_texture::persistent_occupancy(rects, vt);
+        let resident = resident_slots(rects, vt);
+        let (persistent_slots, capacity) =
+            pool_size(&persistent, resident, options.pool_slots, size, options.lod_bias, method)?;
+        Ok(PoolPlan { persistent, persistent_slots, capacity, resident_slots: resident })
+    }
+}
+
 /// Slots the atlas takes fully resident (every shadel of every level at once), as the allocator
 /// packs them: a pool this large never overflows ([`can_overflow`]).
 pub fn resident_slots(rects: &[VtRect], vt: &VtGeometry) -> u32 {

@@ -25,13 +25,11 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
-use crate::object_space::{
-    can_overflow, features_for, pool_size, resident_slots, Surface, VtFrame,
-};
+use crate::object_space::{can_overflow, features_for, PoolPlan, Surface, VtFrame};
 pub use crate::options::OsUvOptions;
 use crate::options::{OptionsError, OsHtexOptions};
 use shadel_htex::texture::filter_levels;
-use shadel_htex::virtual_texture::{persistent_occupancy, used_groups, VtGeometry};
+use shadel_htex::virtual_texture::{used_groups, VtGeometry};
 use shadel_scene::Scene;
 use shadel_uv::charts::{TABLE_EMPTY, TABLE_GUTTER};
 
@@ -73,24 +71,14 @@ impl Plan {
         };
         layout.check_scene(scene).map_err(err)?;
         let vt = layout.vt();
-        let rects = layout.vt_rects();
-        let persistent = persistent_occupancy(&rects, &vt);
-        let resident = resident_slots(&rects, &vt);
-        let (persistent_slots, capacity) = pool_size(
-            &persistent,
-            resident,
-            vt_options.pool_slots,
-            (width, height),
-            vt_options.lod_bias,
-            "os-uv",
-        )?;
+        let pool = PoolPlan::new(&layout.vt_rects(), &vt, vt_options, (width, height), "os-uv")?;
         Ok(Plan {
             layout,
             vt,
-            persistent,
-            persistent_slots,
-            capacity,
-            resident_slots: resident,
+            persistent: pool.persistent,
+            persistent_slots: pool.persistent_slots,
+            capacity: pool.capacity,
+            resident_slots: pool.resident_slots,
             gi,
         })
     }
