@@ -427,8 +427,8 @@ fn remap_fits_a_small_pool() {
     };
     assert_eq!(footprint_left(&full), 0, "footprint mask left set after a frame");
     // Just the persistent layer plus a quarter of what the full request needs.
-    let small = full.os_htex().unwrap().persistent_slots
-        + (s_full.allocated - full.os_htex().unwrap().persistent_slots) / 4;
+    let small = full.os_htex().unwrap().pool.persistent_slots
+        + (s_full.allocated - full.os_htex().unwrap().pool.persistent_slots) / 4;
     drop(full);
     let mut r = common::os_htex(&ctx, &scene, w, h, |o| {
         o.samples = 4;
@@ -499,7 +499,7 @@ fn a_tiny_pool_steps_down_to_the_bias_it_holds() {
     let ctx = common::gpu();
     let scene = cornell();
     let probe = common::os_htex(&ctx, &scene, 64, 64, |_| {});
-    let tiny = probe.os_htex().unwrap().persistent_slots + 1;
+    let tiny = probe.os_htex().unwrap().pool.persistent_slots + 1;
     drop(probe);
     let mut r = common::os_htex(&ctx, &scene, 64, 64, |o| {
         o.samples = 1;
@@ -702,7 +702,10 @@ fn graph_culls_what_the_scene_does_not_need() {
     let plan = r.os_htex().unwrap();
     let everything =
         allocate(&full_occupancy(&htex_rects(&plan.baked.atlas), &plan.vt), u32::MAX).total;
-    assert!(everything > plan.capacity, "the 16×16 default pool is smaller than the whole texture");
+    assert!(
+        everything > plan.pool.capacity,
+        "the 16×16 default pool is smaller than the whole texture"
+    );
     for (slots, remap) in [(everything, false), (everything - 1, true)] {
         let mut r =
             common::os_htex(&ctx, &cornell(), 16, 16, |o| o.os_htex.pool_slots = Some(slots));
@@ -973,7 +976,7 @@ fn shade_interval_carries_exactly_the_twins_texels() {
                 // The texels' direct light is what the interval spreads over frames.
                 o.os_htex.direct_light = DirectLight::Texel;
             });
-            let capacity = r.os_htex().unwrap().capacity;
+            let capacity = r.os_htex().unwrap().pool.capacity;
             let layer = persistent_occupancy(
                 &htex_rects(&r.os_htex().unwrap().baked.atlas),
                 &r.os_htex().unwrap().vt,

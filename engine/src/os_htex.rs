@@ -15,11 +15,9 @@ use crate::options::{OptionsError, OsHtexOptions};
 pub struct Plan {
     pub baked: BakedLayout,
     pub vt: VtGeometry,
-    pub persistent: Vec<u64>,
-    pub persistent_slots: u32,
-    pub capacity: u32,
-    /// Slots of the atlas fully resident: the most the pool may grow to.
-    pub resident_slots: u32,
+    /// The persistent layer, the pool's first capacity (the renderer's may follow the
+    /// request after) and the slots of the atlas fully resident.
+    pub pool: PoolPlan,
     /// ReSTIR GI runs: bounces > 0 and the scene has lights.
     pub gi: bool,
 }
@@ -41,22 +39,14 @@ impl Plan {
         let vt = VtGeometry { extent };
         let pool =
             PoolPlan::new(&htex_rects(&baked.atlas), &vt, options, (width, height), "os-htex")?;
-        Ok(Plan {
-            baked,
-            vt,
-            persistent: pool.persistent,
-            persistent_slots: pool.persistent_slots,
-            capacity: pool.capacity,
-            resident_slots: pool.resident_slots,
-            gi,
-        })
+        Ok(Plan { baked, vt, pool, gi })
     }
 
     /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
     /// overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
         features_for(
-            can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.capacity),
+            can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.pool.capacity),
             lights,
             self.gi,
         )
@@ -86,8 +76,8 @@ impl Plan {
         VtFrame {
             vt: self.vt,
             groups: used_groups(&htex_rects(&self.baked.atlas), &self.vt),
-            capacity: self.capacity,
-            persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(),
+            capacity: self.pool.capacity,
+            persistent_shadels: self.pool.persistent.iter().map(|m| m.count_ones()).sum(),
             gi: self.gi,
             surface: Surface::Htex,
         }

@@ -81,16 +81,16 @@ impl MethodPlan {
         match self {
             MethodPlan::OsHtex(p) => Some(ObjectSpace {
                 frame: p.frame(),
-                persistent: &p.persistent,
-                persistent_slots: p.persistent_slots,
-                resident_slots: p.resident_slots,
+                persistent: &p.pool.persistent,
+                persistent_slots: p.pool.persistent_slots,
+                resident_slots: p.pool.resident_slots,
                 resident_bytes: p.resident_bytes(),
             }),
             MethodPlan::OsUv(p) => Some(ObjectSpace {
                 frame: p.frame(),
-                persistent: &p.persistent,
-                persistent_slots: p.persistent_slots,
-                resident_slots: p.resident_slots,
+                persistent: &p.pool.persistent,
+                persistent_slots: p.pool.persistent_slots,
+                resident_slots: p.pool.resident_slots,
                 resident_bytes: p.resident_bytes(),
             }),
             _ => None,
@@ -537,11 +537,11 @@ impl Renderer {
         let mut method = self.method.clone();
         let features = match &mut method {
             MethodPlan::OsHtex(p) => {
-                p.capacity = capacity;
+                p.pool.capacity = capacity;
                 p.features(self.plan_lights)
             }
             MethodPlan::OsUv(p) => {
-                p.capacity = capacity;
+                p.pool.capacity = capacity;
                 p.features(self.plan_lights)
             }
             MethodPlan::SsRestir { .. } | MethodPlan::Pt => return Ok(()),

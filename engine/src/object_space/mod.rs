@@ -577,6 +577,7 @@ impl PoolDemand {
 /// What an object-space plan decides about its pool from its virtual-texture rectangles: the
 /// persistent layer's group masks and slots, the first capacity ([`pool_size`]) and the slots of
 /// the atlas fully resident.
+#[derive(Clone, Debug)]
 pub struct PoolPlan {
     pub persistent: Vec<u64>,
     pub persistent_slots: u32,

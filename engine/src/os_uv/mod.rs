@@ -38,11 +38,9 @@ use shadel_uv::charts::{TABLE_EMPTY, TABLE_GUTTER};
 pub struct Plan {
     pub layout: UvLayout,
     pub vt: VtGeometry,
-    pub persistent: Vec<u64>,
-    pub persistent_slots: u32,
-    pub capacity: u32,
-    /// Slots of the atlas fully resident: the most the pool may grow to.
-    pub resident_slots: u32,
+    /// The persistent layer, the pool's first capacity (the renderer's may follow the
+    /// request after) and the slots of the atlas fully resident.
+    pub pool: PoolPlan,
     pub gi: bool,
 }
 
@@ -72,15 +70,7 @@ impl Plan {
         layout.check_scene(scene).map_err(err)?;
         let vt = layout.vt();
         let pool = PoolPlan::new(&layout.vt_rects(), &vt, vt_options, (width, height), "os-uv")?;
-        Ok(Plan {
-            layout,
-            vt,
-            persistent: pool.persistent,
-            persistent_slots: pool.persistent_slots,
-            capacity: pool.capacity,
-            resident_slots: pool.resident_slots,
-            gi,
-        })
+        Ok(Plan { layout, vt, pool, gi })
     }
 
     /// The frame this plan declares (os-htex's nodes with the UV kernels).
@@ -88,8 +78,8 @@ impl Plan {
         VtFrame {
             vt: self.vt,
             groups: used_groups(&self.layout.vt_rects(), &self.vt),
-            capacity: self.capacity,
-            persistent_shadels: self.persistent.iter().map(|m| m.count_ones()).sum(),
+            capacity: self.pool.capacity,
+            persistent_shadels: self.pool.persistent.iter().map(|m| m.count_ones()).sum(),
             gi: self.gi,
             surface: Surface::Uv,
         }
@@ -104,7 +94,7 @@ impl Plan {
     /// Lights, GI, and the remap rounds where a frame can overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
         features_for(
-            can_overflow(&self.layout.vt_rects(), &self.vt, self.capacity),
+            can_overflow(&self.layout.vt_rects(), &self.vt, self.pool.capacity),
             lights,
             self.gi,
         )
