@@ -203,10 +203,8 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         for l in &ls {
             let rs = runs_of(r, l);
             let per = |f: &dyn Fn(&Run) -> f64| rs.iter().map(|x| Some(f(x))).collect::<Vec<_>>();
-            let ms = per(&|x| x.frames.iter().map(|f| f.ms).sum::<f64>() / x.frames.len() as f64);
-            let rays = per(&|x| {
-                x.frames.iter().map(|f| f.rays as f64).sum::<f64>() / x.frames.len() as f64
-            });
+            let ms = per(&|x| x.frame_mean(|f| f.ms));
+            let rays = per(&|x| x.frame_mean(|f| f.rays as f64));
             // The first frame against the same run's steady mean: what the frame after a reset costs
             // (no history to carry: with a shade interval N it shades about N× what a steady frame
             // does; its pipelines are compiled before it).
@@ -516,9 +514,7 @@ fn growth(s: &mut String, results: &[SceneResult]) {
                     })
                     .collect()
             };
-            let per_frame = |f: fn(&FrameRecord) -> f64| {
-                cost(&move |x: &Run| x.frames.iter().map(f).sum::<f64>() / x.frames.len() as f64)
-            };
+            let per_frame = |f: fn(&FrameRecord) -> f64| cost(&move |x: &Run| x.frame_mean(f));
             let ms = per_frame(|f| f.ms);
             let front = per_frame(|f| f.front_ms);
             let rays = per_frame(|f| f.rays as f64);
@@ -770,9 +766,7 @@ pub fn summary_json(suite: &Suite, results: &[SceneResult], device: &str) -> ser
                 .map(|l| {
                     let rs = runs_of(r, l);
                     let over = |f: &dyn Fn(&Run) -> f64| mean(rs.iter().map(|x| f(x)).collect());
-                    let per_frame = |f: &dyn Fn(&FrameRecord) -> f64| {
-                        over(&|x| x.frames.iter().map(f).sum::<f64>() / x.frames.len() as f64)
-                    };
+                    let per_frame = |f: &dyn Fn(&FrameRecord) -> f64| over(&|x| x.frame_mean(f));
                     let rays = per_frame(&|f| f.rays as f64);
                     let error = mean(
                         rs.iter()

@@ -90,6 +90,11 @@ impl Run {
         )
     }
 
+    /// The mean of `f` over the run's frames.
+    pub fn frame_mean(&self, f: impl Fn(&FrameRecord) -> f64) -> f64 {
+        self.frames.iter().map(f).sum::<f64>() / self.frames.len() as f64
+    }
+
     /// `metric` in `region` per frame (None where the region was empty).
     pub fn series(&self, region: Region, metric: &str) -> Vec<Option<f64>> {
         self.frames

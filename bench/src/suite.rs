@@ -190,6 +190,24 @@ impl MethodEntry {
     }
 }
 
+/// Checks that `names` (of `kind`) can name files and CSV rows: letters, digits, '-', '_' and
+/// '.' only, none empty, no two alike (`twice` says so).
+fn file_names(kind: &str, twice: &str, names: impl Iterator<Item = String>) -> Result<(), String> {
+    let mut names: Vec<String> = names.collect();
+    if let Some(bad) = names.iter().find(|n| {
+        n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    }) {
+        return Err(format!("{kind} {bad:?}: use letters, digits, '-', '_' and '.' only"));
+    }
+    let n = names.len();
+    names.sort();
+    names.dedup();
+    if names.len() != n {
+        return Err(twice.to_string());
+    }
+    Ok(())
+}
+
 /// A loaded suite (after `--quick` overrides).
 #[derive(Clone, Debug)]
 pub struct Suite {
@@ -271,31 +289,19 @@ impl Suite {
         if !(f.exposure.is_finite() && f.exposure > 0.0) {
             bail!(what("exposure must be positive"));
         }
-        let mut labels: Vec<String> = f.method.iter().map(|m| m.label()).collect();
-        // Labels name output files and CSV rows.
-        if let Some(bad) = labels.iter().find(|l| {
-            l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-        }) {
-            bail!(what(&format!(
-                "method label {bad:?}: use letters, digits, '-', '_' and '.' only"
-            )));
-        }
-        labels.sort();
-        labels.dedup();
-        if labels.len() != f.method.len() {
-            bail!(what("two methods share a label; give one a `label`"));
-        }
-        let mut names: Vec<String> = scenes.iter().map(|s| s.name()).collect();
-        if let Some(bad) = names.iter().find(|n| {
-            n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-        }) {
-            bail!(what(&format!("scene name {bad:?}: use letters, digits, '-', '_' and '.' only")));
-        }
-        names.sort();
-        names.dedup();
-        if names.len() != scenes.len() {
-            bail!(what("two scenes share a name; give one a `name`"));
-        }
+        // Labels and scene names name output files and CSV rows.
+        file_names(
+            "method label",
+            "two methods share a label; give one a `label`",
+            f.method.iter().map(|m| m.label()),
+        )
+        .map_err(|e| anyhow::anyhow!(what(&e)))?;
+        file_names(
+            "scene name",
+            "two scenes share a name; give one a `name`",
+            scenes.iter().map(|s| s.name()),
+        )
+        .map_err(|e| anyhow::anyhow!(what(&e)))?;
         let thresholds =
             if f.thresholds.is_empty() { vec![0.1, 0.03, 0.01, 0.003] } else { f.thresholds };
         Ok(Suite {

@@ -6,7 +6,7 @@ use shadel_htex::virtual_texture::{htex_rects, used_groups, VtGeometry};
 use shadel_htex::BakedLayout;
 use shadel_scene::Scene;
 
-use crate::object_space::{can_overflow, features_for, PoolPlan, Surface, VtFrame};
+use crate::object_space::{features_for, PoolPlan, Surface, VtFrame};
 use crate::options::{OptionsError, OsHtexOptions};
 
 /// Everything os-htex decides before touching the GPU: the layout, the virtual texture, the pool
@@ -45,11 +45,7 @@ impl Plan {
     /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
     /// overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        features_for(
-            can_overflow(&htex_rects(&self.baked.atlas), &self.vt, self.pool.capacity),
-            lights,
-            self.gi,
-        )
+        features_for(self.pool.can_overflow(), lights, self.gi)
     }
 
     /// Bytes a fully resident atlas would take at the pool's 16 B per texel.

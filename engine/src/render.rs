@@ -34,7 +34,7 @@ use crate::frame::{FramePush, FrameStats, STATS_BYTES};
 use crate::gpu::{Buffer, GpuContext, GpuError};
 use crate::method::RESERVOIR_BYTES;
 use crate::method::{FrameIo, FEATURE_GI, SHADING_PHASE};
-use crate::object_space::{PoolDemand, MAX_POOL_SLOTS};
+use crate::object_space::{pool_ceiling, PoolDemand};
 pub use crate::options::{
     FrameTiming, Method, OptionsError, OsHtexOptions, OsUvOptions, Primary, RenderOptions,
     RestirOptions,
@@ -188,6 +188,15 @@ pub fn frame_graph(
     g.build()
 }
 
+/// The triangles the frame's draw covers: every instance's where the primary hits are
+/// rasterized (resolved options), none where they are traced.
+fn draw_triangles_for(scene: &Scene, options: &RenderOptions) -> Result<u32, OptionsError> {
+    match options.primary {
+        Primary::Raster => crate::raster::draw_triangles(scene),
+        Primary::Ray | Primary::Auto => Ok(0),
+    }
+}
+
 /// Everything decided before touching the GPU, for `shadel graph` and for [`Renderer::new`].
 pub struct RenderPlan {
     pub options: RenderOptions,
@@ -248,11 +257,7 @@ impl RenderPlan {
                 (MethodPlan::OsUv(plan), features)
             }
         };
-        let triangles = match options.primary {
-            Primary::Raster => crate::raster::draw_triangles(scene)?,
-            Primary::Ray | Primary::Auto => 0,
-        };
-        let graph = frame_graph(options, &method, target, triangles);
+        let graph = frame_graph(options, &method, target, draw_triangles_for(scene, options)?);
         Ok(RenderPlan { options: options.clone(), method, graph, features, lights })
     }
 
@@ -461,7 +466,7 @@ impl Renderer {
         let pool_demand = match (&plan.method, options.os_htex.pool_slots) {
             (MethodPlan::OsHtex(_) | MethodPlan::OsUv(_), None) => {
                 let o = object_space.expect("an object-space method");
-                let max = MAX_POOL_SLOTS.min(o.resident_slots.max(o.persistent_slots));
+                let max = pool_ceiling(o.resident_slots, o.persistent_slots);
                 Some(RefCell::new(PoolDemand::new(o.frame.capacity, o.persistent_slots, max)))
             }
             _ => None,
@@ -547,12 +552,8 @@ impl Renderer {
             MethodPlan::SsRestir { .. } | MethodPlan::Pt => return Ok(()),
         };
         let options = &self.options;
-        let triangles = match options.primary {
-            Primary::Raster => {
-                crate::raster::draw_triangles(&self.scene).map_err(|e| GpuError::Invalid(e.0))?
-            }
-            Primary::Ray | Primary::Auto => 0,
-        };
+        let triangles =
+            draw_triangles_for(&self.scene, options).map_err(|e| GpuError::Invalid(e.0))?;
         let graph = frame_graph(options, &method, self.imports.contains_key(TARGET), triangles);
         let f: Vec<&str> = features.iter().map(String::as_str).collect();
         let compiled = compile(&graph, &f)

@@ -464,8 +464,7 @@ pub fn pool_size(
         * (width as u64 * height as u64).div_ceil(64) as f64)
         .ceil() as u64;
     let by_pixels = (persistent_slots as u64 + per_pixels)
-        .min(resident_slots.max(persistent_slots) as u64)
-        .min(MAX_POOL_SLOTS as u64) as u32;
+        .min(pool_ceiling(resident_slots, persistent_slots) as u64) as u32;
     let capacity = pool_slots.unwrap_or(by_pixels);
     if capacity > MAX_POOL_SLOTS {
         return Err(OptionsError(format!(
@@ -601,6 +600,23 @@ impl PoolPlan {
             pool_size(&persistent, resident, options.pool_slots, size, options.lod_bias, method)?;
         Ok(PoolPlan { persistent, persistent_slots, capacity, resident_slots: resident })
     }
+
+    /// Whether a frame can ask for more than the capacity ([`can_overflow`], from the resident
+    /// slots counted once).
+    pub fn can_overflow(&self) -> bool {
+        self.resident_slots > self.capacity
+    }
+
+    /// The most slots the pool grows to ([`pool_ceiling`]).
+    pub fn ceiling(&self) -> u32 {
+        pool_ceiling(self.resident_slots, self.persistent_slots)
+    }
+}
+
+/// The most slots a pool grows to: the atlas fully resident (a larger pool could never fill),
+/// and no more than any device can have ([`MAX_POOL_SLOTS`]).
+pub fn pool_ceiling(resident_slots: u32, persistent_slots: u32) -> u32 {
+    resident_slots.max(persistent_slots).min(MAX_POOL_SLOTS)
 }
 
 /// Slots the atlas takes fully resident (every shadel of every level at once), as the allocator

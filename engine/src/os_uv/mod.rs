@@ -25,7 +25,7 @@ use glam::{Vec2, Vec3};
 
 pub use layout::{UvLayout, UvLayoutError, UvLayoutOptions, UvObject, UvSummary};
 
-use crate::object_space::{can_overflow, features_for, PoolPlan, Surface, VtFrame};
+use crate::object_space::{features_for, PoolPlan, Surface, VtFrame};
 pub use crate::options::OsUvOptions;
 use crate::options::{OptionsError, OsHtexOptions};
 use shadel_htex::texture::filter_levels;
@@ -93,11 +93,7 @@ impl Plan {
 
     /// Lights, GI, and the remap rounds where a frame can overflow the pool.
     pub fn features(&self, lights: usize) -> Vec<String> {
-        features_for(
-            can_overflow(&self.layout.vt_rects(), &self.vt, self.pool.capacity),
-            lights,
-            self.gi,
-        )
+        features_for(self.pool.can_overflow(), lights, self.gi)
     }
 }
 
