@@ -10,7 +10,9 @@
 // point (the same `direct_irradiance` shade and ss-restir use): shadows as sharp as a pixel.
 // The `gather_uv` variant (os-uv) filters bilinearly/trilinearly in the objects' UV atlases and
 // writes the seam mask: pixels whose footprint touches a chart boundary (counted).
+// The `gather_denoised` variant reads the denoiser's last iteration (`denoised b`) for the pool.
 // variant: gather_uv -DUV_ATLAS
+// variant: gather_denoised -DDENOISED
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
@@ -20,7 +22,11 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) readonly buffer Visibility { VisHit hits[]; };
 layout(set = 0, binding = 1, std430) readonly buffer PageTable { uvec4 page_table[]; };
+#ifdef DENOISED
+layout(set = 0, binding = 2, std430) readonly buffer DenoisedB { vec4 pool[]; };
+#else
 layout(set = 0, binding = 2, std430) readonly buffer Pool { vec4 pool[]; };
+#endif
 layout(set = 0, binding = 3, std430) readonly buffer FrameState { uint frame_state[]; };
 layout(set = 0, binding = 4, std430) writeonly buffer Image { vec4 image[]; };
 layout(set = 0, binding = 5, std430) buffer Stats { uint stats[]; };

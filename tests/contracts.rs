@@ -61,6 +61,8 @@ fn frame_glsl_names_the_numbers_frame_rs_names() {
     assert_eq!(glsl_const(&src, "FLAG_RETRACE_CHOSEN"), flags::RETRACE_CHOSEN);
     assert_eq!(glsl_const(&src, "FLAG_COARSE_STOCHASTIC"), flags::COARSE_STOCHASTIC);
     assert_eq!(glsl_const(&src, "FLAG_PIXEL_DIRECT"), flags::PIXEL_DIRECT);
+    assert_eq!(glsl_const(&src, "FLAG_DENOISE_RESET"), flags::DENOISE_RESET);
+    assert_eq!(glsl_const(&src, "FLAG_DENOISE_FRAMES_MASK"), flags::DENOISE_FRAMES_MASK);
     assert_eq!(glsl_const(&src, "FLAG_SPATIAL_SHIFT"), flags::SPATIAL_SHIFT);
     assert_eq!(glsl_const(&src, "FLAG_RADIUS_SHIFT"), flags::RADIUS_SHIFT);
     assert_eq!(glsl_const(&src, "ARGS_WORDS_PER_ROUND"), args::WORDS_PER_ROUND);
@@ -182,6 +184,10 @@ fn production_shaders_reflect_and_test_kernels_are_not_among_them() {
     assert_eq!(glsl_const(&vt, "SHADE_LIST_UNSEEN"), shade_list::UNSEEN);
     assert_eq!(4 * glsl_const(&vt, "SHADE_LIST_SHADE_ARGS") as u64, shade_list::SHADE_ARGS);
     assert_eq!(4 * glsl_const(&vt, "SHADE_LIST_SPATIAL_ARGS") as u64, shade_list::SPATIAL_ARGS);
+    use shadel::engine::frame::denoise_list;
+    assert_eq!(glsl_const(&vt, "DENOISE_LIST_HEADER"), denoise_list::HEADER_WORDS);
+    assert_eq!(glsl_const(&vt, "DENOISE_LIST_COUNT"), denoise_list::COUNT);
+    assert_eq!(4 * glsl_const(&vt, "DENOISE_LIST_ARGS") as u64, denoise_list::ARGS);
 }
 
 #[test]

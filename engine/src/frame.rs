@@ -46,6 +46,8 @@ const _: () = {
 
 /// Bit layout of [`FramePush::flags`] (`FLAG_*` in `frame.glsl`).
 pub mod flags {
+    /// Bits 0–7: frames the denoiser's average spans at most this frame (object-space methods).
+    pub const DENOISE_FRAMES_MASK: u32 = 0xff;
     /// Bit 8: no persistent-layer fallback for texels without history.
     pub const NO_FALLBACK: u32 = 1 << 8;
     /// Bit 9: `basic` bias correction (else `none`).
@@ -61,6 +63,9 @@ pub mod flags {
     /// Bit 13: the gather takes direct light per pixel; shade gives seen texels none
     /// (object-space methods, `DirectLight::Pixel`).
     pub const PIXEL_DIRECT: u32 = 1 << 13;
+    /// Bit 14: the denoiser's histories start over (object-space methods: set by the renderer for
+    /// the frame whose texels switch between holding direct light and not).
+    pub const DENOISE_RESET: u32 = 1 << 14;
     /// Bits 16–23: spatial neighbours.
     pub const SPATIAL_SHIFT: u32 = 16;
     /// Bits 24–31: spatial radius in texels.
@@ -97,12 +102,15 @@ pub struct FrameFlags {
     pub pixel_direct: bool,
     pub spatial: u32,
     pub spatial_radius: u32,
+    /// Frames the denoiser's average spans at most (1..=255).
+    pub denoise_frames: u32,
 }
 
 impl FrameFlags {
     /// Packs the flags; each field must already be in its range (see `RenderOptions::validate`).
     pub fn pack(self) -> u32 {
         debug_assert!(self.spatial <= 0xff && self.spatial_radius <= 0xff);
+        debug_assert!(self.denoise_frames <= flags::DENOISE_FRAMES_MASK);
         (if self.fallback { 0 } else { flags::NO_FALLBACK })
             | if self.bias_basic { flags::BIAS_BASIC } else { 0 }
             | if self.retrace_chosen { flags::RETRACE_CHOSEN } else { 0 }
@@ -110,6 +118,7 @@ impl FrameFlags {
             | if self.pixel_direct { flags::PIXEL_DIRECT } else { 0 }
             | (self.spatial & 0xff) << flags::SPATIAL_SHIFT
             | (self.spatial_radius & 0xff) << flags::RADIUS_SHIFT
+            | (self.denoise_frames & flags::DENOISE_FRAMES_MASK)
     }
 }
 
@@ -228,6 +237,23 @@ impl FrameStats {
             shaded_texels: w(Stat::ShadedTexels),
             marked_texels: w(Stat::MarkedTexels),
         }
+    }
+}
+
+/// Layout of the denoise list (`DENOISE_LIST_*` in `vt.glsl`): denoise temporal lists the texels
+/// the à-trous iterations filter (those a pixel reads that hold final irradiance) after a header
+/// with their count and the iterations' indirect dispatch.
+pub mod denoise_list {
+    /// u32 words before the entries.
+    pub const HEADER_WORDS: u32 = 4;
+    /// Word of the count.
+    pub const COUNT: u32 = 0;
+    /// Byte offset of the iterations' `VkDispatchIndirectCommand` (blocks of 64 texels).
+    pub const ARGS: u64 = 4;
+
+    /// Bytes of the list for a pool of `capacity` slots (one entry per pool texel).
+    pub const fn bytes(capacity: u32) -> u64 {
+        4 * (HEADER_WORDS as u64 + 64 * capacity as u64)
     }
 }
 

@@ -1,6 +1,7 @@
 //! What every method's `declare` shares with the frame it joins: the frame's inputs and outputs
 //! ([`FrameIo`]), the graph features and the phases its nodes declare (the phases are what
-//! `stats.json` and the harness time: [`DRAW_PHASE`], [`FRONT_PHASE`], [`SHADING_PHASE`]).
+//! `stats.json` and the harness time: [`DRAW_PHASE`], [`FRONT_PHASE`], [`SHADING_PHASE`],
+//! [`DENOISE_PHASE`]).
 //! It sits below the methods and below `render`, which assembles them.
 //!
 //! ```
@@ -28,6 +29,10 @@ pub const FRONT_PHASE: &str = "prez, allocate, remap";
 
 /// The phase of everything else: shading, reuse, the gather (or a method's whole frame).
 pub const SHADING_PHASE: &str = "shading";
+
+/// The phase of the denoiser's nodes (`--denoise`): its temporal accumulation and spatial
+/// iterations, timed apart from the shading they filter.
+pub const DENOISE_PHASE: &str = "denoise";
 
 /// Whether `phase` is part of an object-space frame's front (the draw or the rest of the front).
 pub fn is_front_phase(phase: &str) -> bool {

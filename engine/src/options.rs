@@ -118,6 +118,9 @@ pub struct RenderOptions {
     /// density, extent) apply to os-uv too.
     pub os_htex: OsHtexOptions,
     pub os_uv: OsUvOptions,
+    /// Denoise what the frame displays (os-htex: temporal accumulation per virtual texel, then
+    /// à-trous iterations across texels; `object_space::denoise`).
+    pub denoise: bool,
     /// What each frame's GPU timings break down: the frame's phases (default) or every node.
     pub timing: FrameTiming,
 }
@@ -237,6 +240,7 @@ impl RenderOptions {
             raster_small_pixels: SMALL_TRIANGLE_PIXELS,
             os_htex: OsHtexOptions::default(),
             os_uv: OsUvOptions::default(),
+            denoise: false,
             timing: FrameTiming::default(),
         }
     }
@@ -286,6 +290,12 @@ impl RenderOptions {
         if !(1..=16).contains(&o.shade_interval) {
             return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
         }
+        if self.denoise && self.method != Method::OsHtex {
+            return err(format!(
+                "--denoise: {} has no denoiser yet (os-htex has; --denoise=false renders raw)",
+                self.method
+            ));
+        }
         if !(1..=MAX_PERSISTENT_INTERVAL).contains(&o.persistent_interval) {
             return err(format!(
                 "--persistent-interval {}: must be in 1..=64 frames",
@@ -295,8 +305,9 @@ impl RenderOptions {
         Ok(())
     }
 
-    /// The frame flags of a frame whose view is (`still`) or is not the last frame's.
-    pub(crate) fn flags(&self, still: bool) -> FrameFlags {
+    /// The frame flags of a frame whose view is (`still`) or is not the last frame's, and whose
+    /// instances are (`lit_still`: the light on every surface is last frame's) or are not.
+    pub(crate) fn flags(&self, still: bool, lit_still: bool) -> FrameFlags {
         FrameFlags {
             fallback: self.os_htex.fallback,
             bias_basic: self.restir.bias_basic,
@@ -305,6 +316,7 @@ impl RenderOptions {
             pixel_direct: self.os_htex.direct_light.per_pixel(still),
             spatial: self.restir.spatial,
             spatial_radius: self.restir.radius(self.method),
+            denoise_frames: crate::object_space::denoise::max_frames(lit_still),
         }
     }
 }
@@ -840,6 +852,11 @@ pub struct RenderOverrides {
     /// texel) (default auto).
     #[arg(long, value_enum, value_name = "auto|texel|pixel")]
     pub direct_light: Option<DirectLight>,
+    /// Denoise the displayed frame: os-htex accumulates each virtual texel over frames (no
+    /// reprojection) and filters across texels through the mesh adjacency (default false; the
+    /// other methods have no denoiser yet).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_name = "BOOL")]
+    pub denoise: Option<bool>,
     /// os-uv: a UV layout baked by `shadel bake --param uv` (default: built at load time).
     #[arg(long, value_name = "FILE.uvl")]
     pub uv_layout: Option<std::path::PathBuf>,
@@ -901,6 +918,7 @@ impl RenderOverrides {
         set(&mut h.whole_shadels, &self.whole_shadels);
         set(&mut h.coarse_stochastic, &self.coarse_stochastic);
         set(&mut h.direct_light, &self.direct_light);
+        set(&mut o.denoise, &self.denoise);
         let u = &mut o.os_uv;
         if let Some(p) = &self.uv_layout {
             if o.method != Method::OsUv {
@@ -947,6 +965,7 @@ impl RenderOverrides {
             whole_shadels: Some(h.whole_shadels),
             coarse_stochastic: Some(h.coarse_stochastic),
             direct_light: Some(h.direct_light),
+            denoise: Some(o.denoise),
             uv_layout: None,
             uv_source: Some(u.source),
             gutter: Some(u.gutter()),

@@ -20,16 +20,19 @@ pub struct Plan {
     pub pool: PoolPlan,
     /// ReSTIR GI runs: bounces > 0 and the scene has lights.
     pub gi: bool,
+    /// The denoiser runs: asked for, and the scene has lights.
+    pub denoise: bool,
 }
 
 impl Plan {
     /// Bakes (or takes) the layout and sizes the pool for a `width`×`height` image; `gi`: ReSTIR
-    /// GI runs (`render::RenderPlan` decides).
+    /// GI runs, `denoise`: the denoiser does (`render::RenderPlan` decides both).
     pub fn new(
         scene: &Scene,
         options: &OsHtexOptions,
         (width, height): (u32, u32),
         gi: bool,
+        denoise: bool,
     ) -> Result<Self, OptionsError> {
         let baked = options.layout_for(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
         baked.check_scene(scene).map_err(|e| OptionsError(format!("os-htex: {e}")))?;
@@ -39,7 +42,7 @@ impl Plan {
         let vt = VtGeometry { extent };
         let pool =
             PoolPlan::new(&htex_rects(&baked.atlas), &vt, options, (width, height), "os-htex")?;
-        Ok(Plan { baked, vt, pool, gi })
+        Ok(Plan { baked, vt, pool, gi, denoise })
     }
 
     /// The compile features the scene needs: lights, GI, and the remap rounds where a frame can
@@ -75,6 +78,7 @@ impl Plan {
             capacity: self.pool.capacity,
             persistent_shadels: self.pool.persistent.iter().map(|m| m.count_ones()).sum(),
             gi: self.gi,
+            denoise: self.denoise,
             surface: Surface::Htex,
         }
     }

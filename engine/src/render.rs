@@ -229,6 +229,8 @@ impl RenderPlan {
         let lights = LightList::build(scene, &scene.at_frame(0)).lights.len();
         // ReSTIR GI runs for either method exactly when there are bounces and something emits.
         let gi = options.bounces > 0 && lights > 0;
+        // Without lights the pool holds nothing to denoise.
+        let denoise = options.denoise && lights > 0;
         let (method, features) = match options.method {
             Method::OsHtex => {
                 let plan = os_htex::Plan::new(
@@ -236,6 +238,7 @@ impl RenderPlan {
                     &options.os_htex,
                     (options.width, options.height),
                     gi,
+                    denoise,
                 )?;
                 let features = plan.features(lights);
                 (MethodPlan::OsHtex(plan), features)
@@ -489,7 +492,7 @@ impl Renderer {
             samples: options.samples,
             group_count,
             rounds,
-            flags: options.flags(false).pack(),
+            flags: options.flags(false, false).pack(),
             bounces: options.bounces,
             crease_cos: options.os_htex.crease().cos,
             offset_scale: scene_data.lights.offsets.scene,
@@ -761,12 +764,25 @@ impl Renderer {
                                 || self.scene.camera_at(scene_frame + 1) == self.camera))
                 }
             };
-        let flags = self.options.flags(still);
+        // Object space: a camera move changes no texel's light, a moved instance may change all.
+        let lit_still = !shade_all
+            && match &self.last_view {
+                Some(_) => instances_held,
+                None => {
+                    self.held_at.is_some() || self.scene.at_frame(scene_frame + 1) == transforms
+                }
+            };
+        let flags = self.options.flags(still, lit_still);
         // What the pool carries holds direct light or not by last frame's choice: a frame that
-        // switches carries nothing.
-        shade_all |= self.last_view.as_ref().is_some_and(|v| v.1 != flags.pixel_direct);
+        // switches carries nothing, and the denoiser's histories, averages of the other kind of
+        // estimate, start over.
+        let switched = self.last_view.as_ref().is_some_and(|v| v.1 != flags.pixel_direct);
+        shade_all |= switched;
         self.last_view = Some((self.camera, flags.pixel_direct));
-        let flags = flags.pack();
+        let mut flags = flags.pack();
+        if switched {
+            flags |= crate::frame::flags::DENOISE_RESET;
+        }
         self.push.flags = if shade_all { flags | crate::frame::flags::SHADE_ALL } else { flags };
         self.executor.set_all_push_constants(bytemuck::bytes_of(&self.push));
         Ok(())

@@ -21,12 +21,14 @@ layout(push_constant) uniform Frame {
 } pc;
 
 // Bits of `pc.flags` (`frame::flags`).
+const uint FLAG_DENOISE_FRAMES_MASK = 0xffu;
 const uint FLAG_NO_FALLBACK = 0x100u;
 const uint FLAG_BIAS_BASIC = 0x200u;
 const uint FLAG_SHADE_ALL = 0x400u;
 const uint FLAG_RETRACE_CHOSEN = 0x800u;
 const uint FLAG_COARSE_STOCHASTIC = 0x1000u;
 const uint FLAG_PIXEL_DIRECT = 0x2000u;
+const uint FLAG_DENOISE_RESET = 0x4000u;
 const uint FLAG_SPATIAL_SHIFT = 16u;
 const uint FLAG_RADIUS_SHIFT = 24u;
 
@@ -37,6 +39,8 @@ bool frame_shade_all() { return (pc.flags & FLAG_SHADE_ALL) != 0u; }
 bool frame_retrace_chosen() { return (pc.flags & FLAG_RETRACE_CHOSEN) != 0u; }
 bool frame_coarse_stochastic() { return (pc.flags & FLAG_COARSE_STOCHASTIC) != 0u; }
 bool frame_pixel_direct() { return (pc.flags & FLAG_PIXEL_DIRECT) != 0u; }
+bool frame_denoise_reset() { return (pc.flags & FLAG_DENOISE_RESET) != 0u; }
+uint frame_denoise_frames() { return pc.flags & FLAG_DENOISE_FRAMES_MASK; }
 uint frame_spatial() { return (pc.flags >> FLAG_SPATIAL_SHIFT) & 0xffu; }
 uint frame_spatial_radius() { return (pc.flags >> FLAG_RADIUS_SHIFT) & 0xffu; }
 

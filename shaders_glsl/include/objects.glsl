@@ -204,28 +204,47 @@ bool obj_chart_point(uint tri, vec2 bary, out uint h, out vec2 uv, out uint slot
     return true;
 }
 
-// World-space unit normal of Htex face f of g_obj, on the side of its source triangle's
+// Object-space normal (not unit) of Htex face f of g_obj, on the side of its source triangle's
 // counter-clockwise normal.
-vec3 obj_face_normal(uint f) {
+vec3 obj_face_object_normal(uint f) {
     vec3 a = HTEX_POSITION(HTEX_VERT(3u * f));
     vec3 b = HTEX_POSITION(HTEX_VERT(3u * f + 1u));
     vec3 c = HTEX_POSITION(HTEX_VERT(3u * f + 2u));
-    vec3 n = mat3(g_obj.normal_to_world) * cross(b - a, c - a);
-    if (face_flip[g_obj.face_offset + f] != 0u) n = -n;
+    vec3 n = cross(b - a, c - a);
+    return face_flip[g_obj.face_offset + f] != 0u ? -n : n;
+}
+
+// World-space unit normal of Htex face f of g_obj.
+vec3 obj_face_normal(uint f) {
+    vec3 n = mat3(g_obj.normal_to_world) * obj_face_object_normal(f);
     float l = length(n);
     return l > 0.0 ? n / l : vec3(0.0, 1.0, 0.0);
 }
 
-// The shading normal at chart point (h, uv) of g_obj's Htex mesh: the corner normals
-// interpolated as htex_position interpolates positions (the centroid's the mean of the three);
-// ng (world, unit) without them. Twin: `shadel_engine::shading::htex_shading_normal`.
-vec3 obj_htex_shading_normal(uint h, vec2 uv, vec3 ng) {
-    if (g_obj.normals == 0u) return ng;
+// The corner normals of g_obj's Htex mesh (it has them: g_obj.normals != 0) at chart point
+// (h, uv), object space, not unit: interpolated as htex_position interpolates positions (the
+// centroid's the mean of the three).
+vec3 obj_htex_corner_normal(uint h, vec2 uv) {
     uint f = 3u * (h / 3u);
     uint o = g_obj.he_offset;
     vec3 na = oct_decode(he_normals[o + h]), nb = oct_decode(he_normals[o + htex_next(h)]);
     vec3 nc = (oct_decode(he_normals[o + f]) + oct_decode(he_normals[o + f + 1u]) + oct_decode(he_normals[o + f + 2u])) / 3.0;
-    return obj_world_shading_normal(nc + uv.x * (na - nc) + uv.y * (nb - nc), ng);
+    return nc + uv.x * (na - nc) + uv.y * (nb - nc);
+}
+
+// The shading normal at chart point (h, uv) of g_obj's Htex mesh: the corner normals
+// interpolated; ng (world, unit) without them. Twin: `shadel_engine::shading::htex_shading_normal`.
+vec3 obj_htex_shading_normal(uint h, vec2 uv, vec3 ng) {
+    if (g_obj.normals == 0u) return ng;
+    return obj_world_shading_normal(obj_htex_corner_normal(h, uv), ng);
+}
+
+// The unit object-space shading normal at chart point (h, uv) (the face's without corner
+// normals): what the denoiser's edge stops compare, the same whatever the instance's transform.
+vec3 obj_htex_object_normal(uint h, vec2 uv) {
+    vec3 n = g_obj.normals != 0u ? obj_htex_corner_normal(h, uv) : obj_face_object_normal(h / 3u);
+    float l = length(n);
+    return l > 0.0 && !isinf(l) ? n / l : vec3(0.0, 1.0, 0.0);
 }
 
 #endif

@@ -26,23 +26,65 @@ void texel_surface(uint level, uint e, uvec2 ij, inout TexelPoint tp) {
     tp.normal = obj_htex_shading_normal(tp.h, tp.uv, tp.geometric);
 }
 
+// Where virtual texel t lies: its object (bound to g_obj), level, quad and texel in the quad.
+// False for padding and texels outside any quad.
+bool texel_quad(uvec2 t, out uint object, out uint level, out uint quad, out uvec2 ij) {
+    uint owner = shadel_owner[vt_shadel_index(t, pc.extent)];
+    object = owner >> 4;
+    level = owner & 15u;
+    quad = 0u;
+    ij = uvec2(0u);
+    if (owner == VT_INVALID) return false;
+    obj_bind(object);
+    uint r = htex_level_resolution(g_obj.quad_log2, level);
+    uvec2 d = t - obj_level_origin(level);
+    quad = (d.y / r) * g_obj.cols + d.x / r;
+    ij = d % r;
+    return d.x < g_obj.cols * r && quad < g_obj.edge_count;
+}
+
 // Decodes virtual texel t; sets g_obj. valid = false for padding and texels outside any quad.
 TexelPoint decode_texel(uvec2 t) {
     TexelPoint tp;
-    tp.valid = false;
     tp.virtual_texel = t;
-    uint owner = shadel_owner[vt_shadel_index(t, pc.extent)];
-    if (owner == VT_INVALID) return tp;
-    tp.object = owner >> 4;
-    tp.level = owner & 15u;
-    obj_bind(tp.object);
-    uint r = htex_level_resolution(g_obj.quad_log2, tp.level);
-    uvec2 d = t - obj_level_origin(tp.level);
-    uint quad = (d.y / r) * g_obj.cols + d.x / r;
-    if (d.x >= g_obj.cols * r || quad >= g_obj.edge_count) return tp;
-    texel_surface(tp.level, quad, d % r, tp);
-    tp.valid = true;
+    uint quad;
+    uvec2 ij;
+    tp.valid = texel_quad(t, tp.object, tp.level, quad, ij);
+    if (tp.valid) texel_surface(tp.level, quad, ij, tp);
     return tp;
+}
+
+// The texel of g_obj at `level` that texel ij of quad e reaches when stepping `offset` texels
+// across its quad (Htex quad coordinates), through the chart transitions where the step leaves
+// the quad, so neighbours lie on the surface whatever the quad (no seams). False where the step
+// leaves the mesh across a boundary edge.
+bool texel_step(uint level, uint e, uvec2 ij, ivec2 offset, out uvec2 tq) {
+    int r = int(htex_level_resolution(g_obj.quad_log2, level));
+    ivec2 to = ivec2(ij) + offset;
+    tq = uvec2(0u);
+    if (all(greaterThanEqual(to, ivec2(0))) && all(lessThan(to, ivec2(r)))) {
+        tq = obj_texel_address(level, e, uint(to.x), uint(to.y));
+        return true;
+    }
+    vec2 xy = (vec2(ij) + 0.5) / float(r);
+    vec2 delta = vec2(offset) / float(r);
+    uint h;
+    vec2 uv;
+    htex_quad_to_halfedge(e, xy, h, uv);
+    // The quad's coordinates in h's chart: the owner's are its own, the twin's turned half a
+    // turn, a boundary edge's missing half mirrored across the diagonal.
+    if (h != HTEX_EDGE_OWNER(e)) {
+        delta = -delta;
+    } else if (xy.x + xy.y > 1.0) {
+        delta = -delta.yx;
+    }
+    if (htex_walk(h, uv, delta)) return false;
+    uint eq;
+    vec2 xq;
+    htex_halfedge_to_quad(h, uv, eq, xq);
+    uvec2 iq = uvec2(clamp(xq * float(r), vec2(0.0), vec2(float(r) - 1.0)));
+    tq = obj_texel_address(level, eq, iq.x, iq.y);
+    return true;
 }
 
 // The persistent layer's texel co-located with tp (the coarsest level of its object): its

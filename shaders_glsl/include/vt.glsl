@@ -148,6 +148,13 @@ const uint SHADE_LIST_SHADE_ARGS = 2u;
 const uint SHADE_LIST_SPATIAL_ARGS = 5u;
 const uint SHADE_LIST_HEADER = 8u;
 
+// The denoise list (denoise temporal writes it, the à-trous iterations run over it): the pool
+// index of every texel a pixel reads that holds final irradiance, after a header with the count
+// and the iterations' indirect dispatch (blocks of 64). Rust: frame::denoise_list.
+const uint DENOISE_LIST_COUNT = 0u;
+const uint DENOISE_LIST_ARGS = 1u;
+const uint DENOISE_LIST_HEADER = 4u;
+
 // Place of bit `i` among the set bits of the 64-bit mask (lo, hi): where shade select puts a
 // slot's texel to shade within the slot's run of the shade list.
 uint vt_rank64(uint lo, uint hi, uint i) {

@@ -14,14 +14,15 @@
 //! assert!(compiled.runs("prez") && compiled.runs("spatial")); // the scene's 2 bounces: GI on
 //! ```
 
+pub mod denoise;
 pub mod restir;
 
 use shadel_rg::{
     Access, BufferDesc as RgBuffer, BufferHandle, Dispatch, GraphBuilder, Lifetime, Shader,
 };
 
-use crate::frame::{args, shade_list, FramePush, CLEAR_WORKGROUPS};
-use crate::method::{FrameIo, FRONT_PHASE, SHADING_PHASE};
+use crate::frame::{args, denoise_list, shade_list, FramePush, CLEAR_WORKGROUPS};
+use crate::method::{FrameIo, DENOISE_PHASE, FRONT_PHASE, SHADING_PHASE};
 pub use crate::options::{
     persistent_interval_for, OsHtexOptions, DEFAULT_COARSE_STOCHASTIC, DEFAULT_CREASE_ANGLE,
     DEFAULT_LOD_BIAS, DEFAULT_PERSISTENT_INTERVAL, DEFAULT_SHADE_INTERVAL, DEFAULT_TRILINEAR,
@@ -155,6 +156,8 @@ pub struct VtFrame {
     /// Shadels of the persistent layer.
     pub persistent_shadels: u32,
     pub gi: bool,
+    /// The denoiser's nodes run ([`denoise`]); the gather then reads their output.
+    pub denoise: bool,
     pub surface: Surface,
 }
 
@@ -388,15 +391,23 @@ pub fn declare(
             .external()
             .dispatch_indirect(&shade_list, shade_list::SPATIAL_ARGS);
     }
+    // What the gather filters: the pool, or the denoiser's last iteration.
+    let shown = if frame.denoise {
+        declare_denoise(g, &push, capacity, &slots, &texel_mask, &page_table, &mut pool, &args)
+    } else {
+        pool
+    };
     let mut seam_mask = (frame.surface == Surface::Uv)
         .then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
+    let gather_kernel =
+        if frame.denoise { sh("gather_denoised", shaders::GATHER_DENOISED) } else { k.gather };
     let mut gather = g
-        .node("gather", k.gather)
+        .node("gather", gather_kernel)
         .phase(SHADING_PHASE)
         .push_constants(&push)
         .read(&vis)
         .read(&page_table)
-        .read(&pool)
+        .read(&shown)
         .read(&frame_state)
         .write(&mut io.image)
         .read_write(&mut io.stats);
@@ -409,6 +420,86 @@ pub fn declare(
         g.output(m);
     }
     FrameOutputs { visibility: vis, seam_mask }
+}
+
+/// Declares the denoiser's nodes after shading ([`denoise`]): `denoise temporal` blends each
+/// texel shaded this frame into its history (the pool keeps the average; the moments live
+/// across frames) and lists the texels pixels read, then [`denoise::ITERATIONS`] à-trous
+/// iterations filter those, one invocation each; returns the buffer the last iteration writes,
+/// which the gather reads.
+#[allow(clippy::too_many_arguments)]
+fn declare_denoise(
+    g: &mut GraphBuilder,
+    push: &[u8],
+    capacity: u32,
+    slots: &BufferHandle,
+    texel_mask: &BufferHandle,
+    page_table: &BufferHandle,
+    pool: &mut BufferHandle,
+    args: &BufferHandle,
+) -> BufferHandle {
+    let texels = RgBuffer { size: 64 * 16 * capacity as u64 };
+    let mut moments = g.buffer("denoise moments", texels, Lifetime::Persistent { history: true });
+    let moments_history = g.history(&moments).expect("the moments keep history");
+    let page_table_history = g.history(page_table).expect("the page table keeps history");
+    let pool_history = g.history(pool).expect("the pool keeps history");
+    let mut ping = [
+        g.buffer("denoised a", texels, Lifetime::Transient),
+        g.buffer("denoised b", texels, Lifetime::Transient),
+    ];
+    let mut list = g.buffer(
+        "denoise list",
+        RgBuffer { size: denoise_list::bytes(capacity) },
+        Lifetime::Transient,
+    );
+    g.node("clear denoise list", sh("clear_denoise_list", shaders::CLEAR_DENOISE_LIST))
+        .phase(DENOISE_PHASE)
+        .feature(FEATURE_LIGHTS)
+        .push_constants(push)
+        .write(&mut list)
+        .dispatch(Dispatch::Fixed([1, 1, 1]));
+    let [a, _] = &mut ping;
+    g.node("denoise temporal", sh("denoise_temporal", shaders::DENOISE_TEMPORAL))
+        .phase(DENOISE_PHASE)
+        .feature(FEATURE_LIGHTS)
+        .push_constants(push)
+        .read(slots)
+        .read_write(pool)
+        .read(&page_table_history)
+        .read(&pool_history)
+        .write(&mut moments)
+        .read(&moments_history)
+        .write(a)
+        .read(texel_mask)
+        .read_write(&mut list)
+        .external()
+        .dispatch_indirect(args, args::shade(REMAP_ROUNDS));
+    for i in 0..denoise::ITERATIONS {
+        let [a, b] = &mut ping;
+        let (source, target, shader) = if i % 2 == 0 {
+            (&*a, b, sh("denoise_atrous", shaders::DENOISE_ATROUS))
+        } else {
+            (&*b, a, sh("denoise_atrous_ba", shaders::DENOISE_ATROUS_BA))
+        };
+        g.node(&format!("denoise atrous {i}"), shader)
+            .phase(DENOISE_PHASE)
+            .feature(FEATURE_LIGHTS)
+            .push_constants(push)
+            .spec(&[("STEP", 1 << i)])
+            .read(slots)
+            .read(texel_mask)
+            .read(page_table)
+            .read(&moments)
+            .read(source)
+            .write(target)
+            .read(&list)
+            .external()
+            .dispatch_indirect(&list, denoise_list::ARGS);
+    }
+    // The last iteration writes `denoised b`, which `gather_denoised` reads.
+    const _: () = assert!(denoise::ITERATIONS % 2 == 1);
+    let [_, b] = ping;
+    b
 }
 
 /// The most slots a pool may have on any Vulkan device: shade select dispatches a workgroup per

@@ -81,6 +81,7 @@ impl Plan {
             capacity: self.pool.capacity,
             persistent_shadels: self.pool.persistent.iter().map(|m| m.count_ones()).sum(),
             gi: self.gi,
+            denoise: false,
             surface: Surface::Uv,
         }
     }
