@@ -3,8 +3,9 @@
 // (kept across frames) from the last frame's.
 // `clear_shade_list`: the shade list's header, before shade select.
 // variant: clear_shade_list -DSHADE_LIST
-// `clear_denoise_list`: the denoise list's header (empty, a dispatch of zero workgroups).
-// variant: clear_denoise_list -DDENOISE_LIST
+// `clear_shade_lists`: also the denoise list's header (empty, a dispatch of zero workgroups),
+// where the denoiser runs.
+// variant: clear_shade_lists -DSHADE_LIST -DDENOISE_LIST
 // `clear_raster`: the rasterized visibility (two words per pixel) and the draw's list of
 // triangles (empty: an indirect draw of no vertices), before the raster draw.
 // variant: clear_raster -DRASTER
@@ -29,6 +30,9 @@ void main() {
 #elif defined(SHADE_LIST)
 #include "vt.glsl"
 layout(set = 0, binding = 0, std430) writeonly buffer ShadeList { uint shade_list[]; };
+#ifdef DENOISE_LIST
+layout(set = 0, binding = 1, std430) writeonly buffer DenoiseList { uint denoise_list[]; };
+#endif
 
 void main() {
     // Empty, both dispatches of zero workgroups.
@@ -37,14 +41,9 @@ void main() {
         bool x = i == SHADE_LIST_SHADE_ARGS || i == SHADE_LIST_SPATIAL_ARGS;
         shade_list[i] = (i < SHADE_LIST_SHADE_ARGS || x) ? 0u : 1u;
     }
-}
-#elif defined(DENOISE_LIST)
-#include "vt.glsl"
-layout(set = 0, binding = 0, std430) writeonly buffer DenoiseList { uint denoise_list[]; };
-
-void main() {
-    uint i = gl_GlobalInvocationID.x;
+#ifdef DENOISE_LIST
     if (i < DENOISE_LIST_HEADER) denoise_list[i] = i == DENOISE_LIST_ARGS + 1u || i == DENOISE_LIST_ARGS + 2u ? 1u : 0u;
+#endif
 }
 #else
 #include "vt.glsl"

@@ -6,12 +6,14 @@
 // over at most frame_denoise_frames() frames, fewer while anything moves, cut short where the
 // estimate leaves the history's luminance bounds). The pool keeps the average, so a carried texel carries it and the next frame blends
 // into it; a carried texel keeps its moments. Each texel's (average, variance) goes to the
-// spatial iterations' input; a texel holding no final irradiance is marked invalid there (−1).
+// spatial iterations' two buffers; a texel holding no final irradiance is marked invalid there
+// (−1).
 // The texels a pixel reads that hold final irradiance go to the denoise list, so the
 // iterations run on full lanes (a slot's texels are mostly unseen).
 // Twin: `object_space::denoise`.
 #extension GL_EXT_ray_query : require
 #extension GL_GOOGLE_include_directive : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #include "frame.glsl"
 #include "scene.glsl"
 #include "vt.glsl"
@@ -24,24 +26,19 @@ layout(set = 0, binding = 3, std430) readonly buffer PrevPool { vec4 prev_pool[]
 layout(set = 0, binding = 4, std430) writeonly buffer DenoiseMoments { uvec4 moments[]; };
 layout(set = 0, binding = 5, std430) readonly buffer PrevDenoiseMoments { uvec4 prev_moments[]; };
 layout(set = 0, binding = 6, std430) writeonly buffer DenoisedA { vec4 filtered[]; };
-layout(set = 0, binding = 7, std430) readonly buffer TexelMask { uint texel_mask[]; };
-layout(set = 0, binding = 8, std430) buffer DenoiseList { uint denoise_list[]; };
+layout(set = 0, binding = 7, std430) writeonly buffer DenoisedB { vec4 filtered_b[]; };
+layout(set = 0, binding = 8, std430) readonly buffer TexelMask { uint texel_mask[]; };
+layout(set = 0, binding = 9, std430) buffer DenoiseList { uint denoise_list[]; };
 
 #include "objects.glsl"
 #include "texel.glsl"
 #include "denoise.glsl"
-
-// The slot's texels to list, a bit per local texel, and where their run starts in the list.
-shared uint s_list[2];
-shared uint s_base;
 
 void main() {
     uint slot = gl_WorkGroupID.x;
     uint local = gl_LocalInvocationIndex;
     uint entry = slot_list[slot];
     if (entry == VT_INVALID) return; // class padding (the whole workgroup)
-    if (local < 2u) s_list[local] = 0u;
-    barrier();
     uint here = slot * 64u + local;
     bool listed = false;
     vec4 now = pool[here];
@@ -49,6 +46,7 @@ void main() {
     bool resident = prev != VT_INVALID && prev < pc.capacity;
     uint k = prev * 64u + local;
     DenoiseHistory h = DenoiseHistory(0.0, 0.0, 0.0, 0u);
+    vec4 out_ = vec4(0.0, 0.0, 0.0, -1.0);
     if (now.w == POOL_SHADED) {
         vec3 mean = vec3(0.0);
         vec4 last = resident ? prev_pool[k] : vec4(0.0);
@@ -64,27 +62,28 @@ void main() {
         }
         denoise_accumulate(mean, h, now.xyz, float(frame_denoise_frames()));
         pool[here].xyz = mean;
-        filtered[here] = vec4(mean, denoise_variance(h));
+        out_ = vec4(mean, denoise_variance(h));
         listed = true;
     } else if (now.w == POOL_CARRIED && resident) {
         h = denoise_history_unpack(prev_moments[k]);
         listed = h.n > 0.0;
-        filtered[here] = vec4(now.xyz, listed ? denoise_variance(h) : -1.0);
-    } else {
-        filtered[here] = vec4(now.xyz, -1.0);
+        out_ = vec4(now.xyz, listed ? denoise_variance(h) : -1.0);
     }
     moments[here] = denoise_history_pack(h);
+    // Both buffers: the iterations read either, and overwrite only the listed texels.
+    filtered[here] = out_;
+    filtered_b[here] = out_;
     listed = listed && ((texel_mask[here >> 5] >> (here & 31u)) & 1u) != 0u;
-    if (listed) atomicOr(s_list[local >> 5], 1u << (local & 31u));
-    barrier();
-    if (local == 0u) {
-        uint n = bitCount(s_list[0]) + bitCount(s_list[1]);
-        uint base = n > 0u ? atomicAdd(denoise_list[DENOISE_LIST_COUNT], n) : 0u;
-        s_base = base;
+    // One run of the list per subgroup: no barrier (a CPU driver pays dearly for each).
+    uvec4 ballot = subgroupBallot(listed);
+    uint n = subgroupBallotBitCount(ballot);
+    uint base = 0u;
+    if (subgroupElect() && n > 0u) {
+        base = atomicAdd(denoise_list[DENOISE_LIST_COUNT], n);
         // 64-texel blocks that start in [base, base + n).
         uint blocks = (base + n + 63u) / 64u - (base + 63u) / 64u;
         if (blocks > 0u) atomicAdd(denoise_list[DENOISE_LIST_ARGS], blocks);
     }
-    barrier();
-    if (listed) denoise_list[DENOISE_LIST_HEADER + s_base + vt_rank64(s_list[0], s_list[1], local)] = here;
+    base = subgroupBroadcastFirst(base);
+    if (listed) denoise_list[DENOISE_LIST_HEADER + base + subgroupBallotExclusiveBitCount(ballot)] = here;
 }

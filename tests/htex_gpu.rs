@@ -140,7 +140,7 @@ fn glsl_htex_matches_rust() {
             buf("queries", bytemuck::cast_slice(&q_face)),
             buf("bary", bytemuck::cast_slice(&q_bary)),
         ];
-        let out = ctx.create_buffer("out", BufferDesc::gpu((n * 8 * 16) as u64, storage)).unwrap();
+        let out = ctx.create_buffer("out", BufferDesc::gpu((n * 9 * 16) as u64, storage)).unwrap();
         let mut bindings: Vec<Binding> = bufs.iter().map(Binding::Storage).collect();
         bindings.push(Binding::Storage(&out));
         let deltas = buf("deltas", bytemuck::cast_slice(&q_delta));
@@ -179,8 +179,9 @@ fn glsl_htex_matches_rust() {
 
         let mut worst = [0.0f32; 6];
         let mut pick_differ = 0usize;
+        let (mut step_differ, mut stepped_out) = (0usize, 0usize);
         for k in 0..n {
-            let g = &got[8 * k..8 * k + 8];
+            let g = &got[9 * k..9 * k + 9];
             let t = q_bary[k][3] as u32;
             let b = [q_bary[k][0], q_bary[k][1], q_bary[k][2]];
             let p = triangle_to_halfedge(&mesh, t, b).unwrap();
@@ -249,6 +250,23 @@ fn glsl_htex_matches_rust() {
                 shadel::engine::htex::walk::walk(&mesh, p, Vec2::new(q_delta[k][0], q_delta[k][1]));
             assert_eq!(g[7].x.to_bits(), wend.point.h, "{name} query {k}: walk end halfedge");
             assert_eq!(g[7].w == 1.0, wend.hit_boundary, "{name} query {k}: walk boundary stop");
+            // The denoiser's texel step: the same texel, but where a walk ends within rounding
+            // of a texel's border.
+            let r = ol.resolution(level);
+            let ij = (xy * r as f32).clamp(Vec2::ZERO, Vec2::splat(r as f32 - 1.0));
+            let offset =
+                [(5.0 * q_delta[k][0]).floor() as i32, (5.0 * q_delta[k][1]).floor() as i32];
+            let step = shadel::engine::htex::walk::texel_step(
+                &mesh,
+                r,
+                e,
+                [ij.x as u32, ij.y as u32],
+                offset,
+            );
+            let gs = g[8].to_array().map(f32::to_bits);
+            let gpu_step = (gs[0] == 1).then_some((gs[1], [gs[2], gs[3]]));
+            step_differ += (gpu_step != step) as usize;
+            stepped_out += step.is_some_and(|(eq, _)| eq != e) as usize;
             let errs = [
                 errs[0],
                 errs[1],
@@ -271,6 +289,8 @@ fn glsl_htex_matches_rust() {
             pick_differ * 200 <= n,
             "{name}: stochastic tap differs on {pick_differ} of {n} queries"
         );
+        assert!(step_differ * 200 <= n, "{name}: texel step differs on {step_differ} of {n}");
+        assert!(stepped_out * 10 >= n, "{name}: only {stepped_out} steps left their quad");
     }
     assert!(
         creased_queries > 100,

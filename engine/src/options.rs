@@ -64,6 +64,13 @@ impl std::str::FromStr for Method {
     }
 }
 
+impl Method {
+    /// Whether `--denoise` can denoise this method's frames (today os-htex's only).
+    pub fn has_denoiser(self) -> bool {
+        self == Method::OsHtex
+    }
+}
+
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
@@ -245,6 +252,22 @@ impl RenderOptions {
         }
     }
 
+    /// [`RenderOptions::for_scene`] as a user looks at it: denoised where the method has a
+    /// denoiser ([`Method::has_denoiser`]). `shadel render` and `shadel view` start here; the
+    /// library's and the harness's default stays raw, so a benchmark compares estimates unless a
+    /// method asks for `denoise = true`.
+    ///
+    /// ```
+    /// use shadel_engine::options::{Method, RenderOptions};
+    /// let scene = shadel_engine::scene::Scene::default();
+    /// assert!(RenderOptions::for_display(&scene, Method::OsHtex).denoise);
+    /// assert!(!RenderOptions::for_display(&scene, Method::Pt).denoise);
+    /// assert!(!RenderOptions::for_scene(&scene, Method::OsHtex).denoise);
+    /// ```
+    pub fn for_display(scene: &Scene, method: Method) -> Self {
+        RenderOptions { denoise: method.has_denoiser(), ..Self::for_scene(scene, method) }
+    }
+
     /// Checks every option's range, naming the CLI flag.
     pub fn validate(&self) -> Result<(), OptionsError> {
         let err = |m: String| Err(OptionsError(m));
@@ -290,7 +313,7 @@ impl RenderOptions {
         if !(1..=16).contains(&o.shade_interval) {
             return err(format!("--shade-interval {}: must be in 1..=16 frames", o.shade_interval));
         }
-        if self.denoise && self.method != Method::OsHtex {
+        if self.denoise && !self.method.has_denoiser() {
             return err(format!(
                 "--denoise: {} has no denoiser yet (os-htex has; --denoise=false renders raw)",
                 self.method
@@ -313,7 +336,10 @@ impl RenderOptions {
             bias_basic: self.restir.bias_basic,
             retrace_chosen: self.restir.retrace_chosen,
             coarse_stochastic: self.os_htex.coarse_stochastic,
-            pixel_direct: self.os_htex.direct_light.per_pixel(still),
+            // Denoised, `auto` keeps direct light in the texels: the temporal average then holds
+            // it too, and a displayed frame had half the error of per-pixel light's (BENCHMARKS,
+            // "The object-space denoiser").
+            pixel_direct: self.os_htex.direct_light.per_pixel(still && !self.denoise),
             spatial: self.restir.spatial,
             spatial_radius: self.restir.radius(self.method),
             denoise_frames: crate::object_space::denoise::max_frames(lit_still),

@@ -109,3 +109,45 @@ pub fn walk(mesh: &HalfedgeMesh, p: ChartPoint, delta: Vec2) -> WalkEnd {
         crossings,
     }
 }
+
+/// The texel of a quad of resolution `r` that texel `ij` of quad `e` reaches when stepping
+/// `offset` texels in quad coordinates: inside the quad, that texel; past its border, the texel
+/// under the end of a [`walk`] from `ij`'s centre through the chart transitions, so the step
+/// crosses into neighbouring quads as the surface does. `None` where it leaves the mesh across a
+/// boundary edge. The denoiser's à-trous taps (`htex_texel_step` in `htex.glsl`).
+///
+/// ```
+/// use shadel_htex::{mesh::HalfedgeMesh, walk::texel_step, MeshOptions};
+/// let (mesh, _) = HalfedgeMesh::build(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]].map(glam::Vec3::from), &[[0, 1, 2]], &MeshOptions::default());
+/// assert_eq!(texel_step(&mesh, 4, 0, [1, 1], [1, 0]), Some((0, [2, 1]))); // inside the quad
+/// ```
+pub fn texel_step(
+    mesh: &HalfedgeMesh,
+    r: u32,
+    e: u32,
+    ij: [u32; 2],
+    offset: [i32; 2],
+) -> Option<(u32, [u32; 2])> {
+    let to = [ij[0] as i64 + offset[0] as i64, ij[1] as i64 + offset[1] as i64];
+    if to.iter().all(|&t| (0..r as i64).contains(&t)) {
+        return Some((e, [to[0] as u32, to[1] as u32]));
+    }
+    let rf = r as f32;
+    let xy = (Vec2::new(ij[0] as f32, ij[1] as f32) + 0.5) / rf;
+    let mut delta = Vec2::new(offset[0] as f32, offset[1] as f32) / rf;
+    let p = super::chart::quad_to_halfedge(mesh, e, xy);
+    // The quad's coordinates in p's chart: the owner's are its own, the twin's turned half a
+    // turn, a boundary edge's missing half mirrored across the diagonal.
+    if p.h != mesh.edge_halfedge[e as usize] {
+        delta = -delta;
+    } else if xy.x + xy.y > 1.0 {
+        delta = -Vec2::new(delta.y, delta.x);
+    }
+    let end = walk(mesh, p, delta);
+    if end.hit_boundary {
+        return None;
+    }
+    let (eq, xq) = super::chart::halfedge_to_quad(mesh, end.point);
+    let iq = (xq * rf).clamp(Vec2::ZERO, Vec2::splat(rf - 1.0));
+    Some((eq, [iq.x as u32, iq.y as u32]))
+}

@@ -280,6 +280,38 @@ bool htex_walk(inout uint h, inout vec2 uv, vec2 delta) {
     return false;
 }
 
+// The texel (quad eq, texel iq) of a quad of resolution r that texel ij of quad e reaches when
+// stepping `offset` texels in quad coordinates: inside the quad, that texel; past its border, the
+// texel under the end of a walk from ij's centre through the chart transitions. False where the
+// step leaves the mesh across a boundary edge. Twin: `htex::walk::texel_step`.
+bool htex_texel_step(uint r, uint e, uvec2 ij, ivec2 offset, out uint eq, out uvec2 iq) {
+    ivec2 to = ivec2(ij) + offset;
+    eq = e;
+    iq = uvec2(0u);
+    if (all(greaterThanEqual(to, ivec2(0))) && all(lessThan(to, ivec2(int(r))))) {
+        iq = uvec2(to);
+        return true;
+    }
+    float rf = float(r);
+    vec2 xy = (vec2(ij) + 0.5) / rf;
+    vec2 delta = vec2(offset) / rf;
+    uint h;
+    vec2 uv;
+    htex_quad_to_halfedge(e, xy, h, uv);
+    // The quad's coordinates in h's chart: the owner's are its own, the twin's turned half a
+    // turn, a boundary edge's missing half mirrored across the diagonal.
+    if (h != HTEX_EDGE_OWNER(e)) {
+        delta = -delta;
+    } else if (xy.x + xy.y > 1.0) {
+        delta = -delta.yx;
+    }
+    if (htex_walk(h, uv, delta)) return false;
+    vec2 xq;
+    htex_halfedge_to_quad(h, uv, eq, xq);
+    iq = uvec2(clamp(xq * rf, vec2(0.0), vec2(rf - 1.0)));
+    return true;
+}
+
 // Virtual-texture texel of texel (i, j) of quad e at a level whose rectangle starts at `origin`.
 uvec2 htex_texel_address(uvec2 origin, uint cols, uint r, uint e, uint i, uint j) {
     return origin + uvec2((e % cols) * r + i, (e / cols) * r + j);

@@ -54,37 +54,33 @@ TexelPoint decode_texel(uvec2 t) {
     return tp;
 }
 
-// The texel of g_obj at `level` that texel ij of quad e reaches when stepping `offset` texels
-// across its quad (Htex quad coordinates), through the chart transitions where the step leaves
-// the quad, so neighbours lie on the surface whatever the quad (no seams). False where the step
-// leaves the mesh across a boundary edge.
-bool texel_step(uint level, uint e, uvec2 ij, ivec2 offset, out uvec2 tq) {
-    int r = int(htex_level_resolution(g_obj.quad_log2, level));
-    ivec2 to = ivec2(ij) + offset;
-    tq = uvec2(0u);
-    if (all(greaterThanEqual(to, ivec2(0))) && all(lessThan(to, ivec2(r)))) {
-        tq = obj_texel_address(level, e, uint(to.x), uint(to.y));
-        return true;
-    }
-    vec2 xy = (vec2(ij) + 0.5) / float(r);
-    vec2 delta = vec2(offset) / float(r);
-    uint h;
-    vec2 uv;
-    htex_quad_to_halfedge(e, xy, h, uv);
-    // The quad's coordinates in h's chart: the owner's are its own, the twin's turned half a
-    // turn, a boundary edge's missing half mirrored across the diagonal.
-    if (h != HTEX_EDGE_OWNER(e)) {
-        delta = -delta;
-    } else if (xy.x + xy.y > 1.0) {
-        delta = -delta.yx;
-    }
-    if (htex_walk(h, uv, delta)) return false;
+// One level of g_obj as texel_step needs it: where it starts in the virtual texture and its
+// quads' resolution (read once per texel, not per step: each read is a gather per lane on a CPU
+// driver).
+struct TexelLevel {
+    uvec2 origin;
+    uint r;
+};
+
+TexelLevel texel_level(uint level) {
+    return TexelLevel(obj_level_origin(level), htex_level_resolution(g_obj.quad_log2, level));
+}
+
+// The virtual texel of texel ij of quad e at level `l`.
+uvec2 texel_address(TexelLevel l, uint e, uvec2 ij) {
+    return l.origin + uvec2((e % g_obj.cols) * l.r + ij.x, (e / g_obj.cols) * l.r + ij.y);
+}
+
+// The virtual texel of g_obj at level `l` that texel ij of quad e reaches when stepping `offset`
+// texels across its quad, through the chart transitions where the step leaves the quad
+// (htex_texel_step), so neighbours lie on the surface whatever the quad (no seams). False where
+// the step leaves the mesh across a boundary edge.
+bool texel_step(TexelLevel l, uint e, uvec2 ij, ivec2 offset, out uvec2 tq) {
     uint eq;
-    vec2 xq;
-    htex_halfedge_to_quad(h, uv, eq, xq);
-    uvec2 iq = uvec2(clamp(xq * float(r), vec2(0.0), vec2(float(r) - 1.0)));
-    tq = obj_texel_address(level, eq, iq.x, iq.y);
-    return true;
+    uvec2 iq;
+    bool ok = htex_texel_step(l.r, e, ij, offset, eq, iq);
+    tq = texel_address(l, eq, iq);
+    return ok;
 }
 
 // The persistent layer's texel co-located with tp (the coarsest level of its object): its

@@ -15,7 +15,8 @@ layout(set = 0, binding = 5, std430) readonly buffer Texels { vec4 texels[]; };
 layout(set = 0, binding = 6, std430) readonly buffer Queries { uvec4 q_face[]; };
 layout(set = 0, binding = 7, std430) readonly buffer QueryBary { vec4 q_bary[]; };
 // Per query, 8 vec4: (h, e, the stochastic tap's e, i | j << 16 at u = delta.z) bits, (u, v, x, y), position, bilinear, trilinear,
-// round-trip weights, quad→halfedge (h bits, u, v, 0), walk end (h bits, u, v, boundary).
+// round-trip weights, quad→halfedge (h bits, u, v, 0), walk end (h bits, u, v, boundary), texel
+// step of floor(5 · delta.xy) texels from the query's texel at its level (ok, quad, i, j bits).
 layout(set = 0, binding = 8, std430) writeonly buffer Out { vec4 outv[]; };
 layout(set = 0, binding = 9, std430) readonly buffer Deltas { vec4 q_delta[]; };
 layout(set = 0, binding = 10, std430) readonly buffer EdgeCos { float edge_cos[]; };
@@ -71,7 +72,7 @@ void main() {
     vec2 uv2;
     htex_quad_to_halfedge(e, xy, h2, uv2);
 
-    uint o = 8u * q;
+    uint o = 9u * q;
     uint ne;
     uvec2 nij;
     bool near = htex_stochastic_tap(pc.quad_log2, level, h, uv, q_delta[q].z, ne, nij);
@@ -86,4 +87,10 @@ void main() {
     vec2 uvw = uv;
     bool stopped = htex_walk(hw, uvw, q_delta[q].xy);
     outv[o + 7u] = vec4(uintBitsToFloat(hw), uvw, stopped ? 1.0 : 0.0);
+    uint r = 1u << max(int(pc.quad_log2) - int(level), 1);
+    uvec2 ij = uvec2(clamp(xy * float(r), vec2(0.0), vec2(float(r) - 1.0)));
+    uint se;
+    uvec2 sij;
+    bool sok = htex_texel_step(r, e, ij, ivec2(floor(5.0 * q_delta[q].xy)), se, sij);
+    outv[o + 8u] = uintBitsToFloat(uvec4(sok ? 1u : 0u, se, sij));
 }

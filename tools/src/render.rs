@@ -33,13 +33,14 @@ pub fn method_parser() -> impl clap::builder::TypedValueParser<Value = RenderMet
     })
 }
 
-/// The render options for `scene` and `method`: the scene's own settings, then the flags.
+/// The render options for `scene` and `method`: the scene's own settings as a user looks at
+/// them (denoised where the method can be), then the flags.
 pub fn options(
     scene: &Scene,
     method: EngineMethod,
     flags: &RenderOverrides,
 ) -> Result<RenderOptions> {
-    let mut o = RenderOptions::for_scene(scene, method);
+    let mut o = RenderOptions::for_display(scene, method);
     flags.apply(&mut o)?;
     Ok(o)
 }

@@ -56,10 +56,15 @@ impl Settings {
 
     /// The renderer's options for these settings; an option the scene cannot take is an error.
     pub fn options(&self, scene: &Scene) -> Result<RenderOptions, OptionsError> {
-        let mut o = RenderOptions::for_scene(scene, self.method);
+        let mut o = RenderOptions::for_display(scene, self.method);
         // The timings panel shows every node; its frame time pays for their timestamps.
         o.timing = shadel_engine::render::FrameTiming::Nodes;
-        self.render.apply(&mut o)?;
+        // The denoise switch stays as set while a method without a denoiser is shown.
+        let mut render = self.render.clone();
+        if !self.method.has_denoiser() {
+            render.denoise = None;
+        }
+        render.apply(&mut o)?;
         o.width = self.size[0];
         o.height = self.size[1];
         Ok(o)

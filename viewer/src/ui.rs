@@ -144,6 +144,19 @@ pub fn panel(root: &mut egui::Ui, v: &Viewer) -> PanelRequests {
                     }));
                 }
                 ui.end_row();
+                ui.label("denoise");
+                let mut denoise = o.denoise;
+                let can = s.method.has_denoiser();
+                if ui
+                    .add_enabled(can, egui::Checkbox::new(&mut denoise, "on"))
+                    .on_hover_text("accumulate each texel over frames and filter across texels through the mesh (os-htex)")
+                    .on_disabled_hover_text("this method has no denoiser yet")
+                    .changed()
+                {
+                    req.actions
+                        .push(set(RenderOverrides { denoise: Some(denoise), ..Default::default() }));
+                }
+                ui.end_row();
                 ui.label("mip filter");
                 let mut tri = o.os_htex.trilinear;
                 if ui.checkbox(&mut tri, "trilinear").on_hover_text("mark and filter two mip levels (off: the nearest level)").changed() {

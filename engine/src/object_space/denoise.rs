@@ -50,8 +50,11 @@ pub fn max_frames(still: bool) -> u32 {
     }
 }
 
-/// À-trous iterations; iteration i's taps lie 2^i texels apart.
-pub const ITERATIONS: u32 = 3;
+/// À-trous iterations; iteration i's taps lie 2^i texels apart (at most a quad's width). A third
+/// (taps 4 apart) lowered the per-frame relMSE by under 7 % on the Cornell box, the moving
+/// sphere and Spot at 128² and cost a third more; a 4-tap cross in 3 iterations was worse than
+/// the 3 × 3 kernel in 2 and no cheaper (BENCHMARKS, "The object-space denoiser").
+pub const ITERATIONS: u32 = 2;
 
 /// Standard deviations of the history's estimates an estimate may lie from their mean before the
 /// lighting counts as changed.

@@ -320,12 +320,29 @@ pub fn declare(
     // The list of texels to shade; culled with shade when the scene has no lights.
     let mut shade_list =
         g.buffer("shade list", RgBuffer { size: shade_list::bytes(capacity) }, Lifetime::Transient);
-    g.node("clear shade list", sh("clear_shade_list", shaders::CLEAR_SHADE_LIST))
+    // The denoiser's list of texels to filter, cleared with the shade list (a node costs about
+    // 0.3 ms on lavapipe however little it does).
+    let mut denoise_list = frame.denoise.then(|| {
+        g.buffer(
+            "denoise list",
+            RgBuffer { size: denoise_list::bytes(capacity) },
+            Lifetime::Transient,
+        )
+    });
+    let clear = match denoise_list {
+        Some(_) => sh("clear_shade_lists", shaders::CLEAR_SHADE_LISTS),
+        None => sh("clear_shade_list", shaders::CLEAR_SHADE_LIST),
+    };
+    let mut n = g
+        .node("clear shade list", clear)
         .phase(SHADING_PHASE)
         .feature(FEATURE_LIGHTS)
         .push_constants(&push)
-        .write(&mut shade_list)
-        .dispatch(Dispatch::Fixed([1, 1, 1]));
+        .write(&mut shade_list);
+    if let Some(list) = &mut denoise_list {
+        n = n.write(list);
+    }
+    n.dispatch(Dispatch::Fixed([1, 1, 1]));
     let select = if frame.gi {
         sh("shade_select", shaders::SHADE_SELECT)
     } else {
@@ -392,10 +409,16 @@ pub fn declare(
             .dispatch_indirect(&shade_list, shade_list::SPATIAL_ARGS);
     }
     // What the gather filters: the pool, or the denoiser's last iteration.
-    let shown = if frame.denoise {
-        declare_denoise(g, &push, capacity, &slots, &texel_mask, &page_table, &mut pool, &args)
-    } else {
-        pool
+    let shown = match denoise_list {
+        Some(list) => declare_denoise(
+            g,
+            &push,
+            capacity,
+            list,
+            (&slots, &texel_mask, &page_table, &args),
+            &mut pool,
+        ),
+        None => pool,
     };
     let mut seam_mask = (frame.surface == Surface::Uv)
         .then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
@@ -427,16 +450,18 @@ pub fn declare(
 /// across frames) and lists the texels pixels read, then [`denoise::ITERATIONS`] à-trous
 /// iterations filter those, one invocation each; returns the buffer the last iteration writes,
 /// which the gather reads.
-#[allow(clippy::too_many_arguments)]
 fn declare_denoise(
     g: &mut GraphBuilder,
     push: &[u8],
     capacity: u32,
-    slots: &BufferHandle,
-    texel_mask: &BufferHandle,
-    page_table: &BufferHandle,
+    mut list: BufferHandle,
+    (slots, texel_mask, page_table, args): (
+        &BufferHandle,
+        &BufferHandle,
+        &BufferHandle,
+        &BufferHandle,
+    ),
     pool: &mut BufferHandle,
-    args: &BufferHandle,
 ) -> BufferHandle {
     let texels = RgBuffer { size: 64 * 16 * capacity as u64 };
     let mut moments = g.buffer("denoise moments", texels, Lifetime::Persistent { history: true });
@@ -447,18 +472,7 @@ fn declare_denoise(
         g.buffer("denoised a", texels, Lifetime::Transient),
         g.buffer("denoised b", texels, Lifetime::Transient),
     ];
-    let mut list = g.buffer(
-        "denoise list",
-        RgBuffer { size: denoise_list::bytes(capacity) },
-        Lifetime::Transient,
-    );
-    g.node("clear denoise list", sh("clear_denoise_list", shaders::CLEAR_DENOISE_LIST))
-        .phase(DENOISE_PHASE)
-        .feature(FEATURE_LIGHTS)
-        .push_constants(push)
-        .write(&mut list)
-        .dispatch(Dispatch::Fixed([1, 1, 1]));
-    let [a, _] = &mut ping;
+    let [a, b] = &mut ping;
     g.node("denoise temporal", sh("denoise_temporal", shaders::DENOISE_TEMPORAL))
         .phase(DENOISE_PHASE)
         .feature(FEATURE_LIGHTS)
@@ -470,13 +484,16 @@ fn declare_denoise(
         .write(&mut moments)
         .read(&moments_history)
         .write(a)
+        .write(b)
         .read(texel_mask)
         .read_write(&mut list)
         .external()
         .dispatch_indirect(args, args::shade(REMAP_ROUNDS));
     for i in 0..denoise::ITERATIONS {
         let [a, b] = &mut ping;
-        let (source, target, shader) = if i % 2 == 0 {
+        // Counted back from the last, which writes `denoised b` for the gather; the first reads
+        // either buffer (denoise temporal filled both).
+        let (source, target, shader) = if (denoise::ITERATIONS - 1 - i) % 2 == 0 {
             (&*a, b, sh("denoise_atrous", shaders::DENOISE_ATROUS))
         } else {
             (&*b, a, sh("denoise_atrous_ba", shaders::DENOISE_ATROUS_BA))
@@ -487,7 +504,6 @@ fn declare_denoise(
             .push_constants(push)
             .spec(&[("STEP", 1 << i)])
             .read(slots)
-            .read(texel_mask)
             .read(page_table)
             .read(&moments)
             .read(source)
@@ -497,7 +513,6 @@ fn declare_denoise(
             .dispatch_indirect(&list, denoise_list::ARGS);
     }
     // The last iteration writes `denoised b`, which `gather_denoised` reads.
-    const _: () = assert!(denoise::ITERATIONS % 2 == 1);
     let [_, b] = ping;
     b
 }
