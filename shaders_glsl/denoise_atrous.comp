@@ -72,7 +72,7 @@ void main() {
             if (kq == VT_INVALID) continue;
             vec4 q = source[kq];
             if (q.w < 0.0) continue;
-            float w = denoise_tap_weight(denoise_kernel(dx, dy), c.xyz, np, c.w, q.xyz, oct_decode(moments[kq].w));
+            float w = denoise_tap_weight(denoise_kernel(dx, dy), c.xyz, np, c.w, q.xyz, oct_decode(moments[kq].w), q.w);
             sum += w * q.xyz;
             wsum += w;
             vsum += w * w * q.w;

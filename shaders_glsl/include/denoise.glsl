@@ -66,16 +66,18 @@ float denoise_variance(DenoiseHistory h) {
 }
 
 // Edge stops: normals (object space, unit) as a power of their cosine, luminance against the
-// centre's standard deviation.
+// larger standard deviation of the two: symmetric, so a bright texel takes in a dark neighbour
+// exactly as much as the other way round (against the centre's alone, young bright texels were
+// pulled down more than dark ones up: the image darkened by 2 %).
 const float DENOISE_NORMAL_POWER = 64.0;
 const float DENOISE_LUMINANCE_SIGMA = 4.0;
 
-// The weight of a tap (irradiance `eq`, normal `nq`) against the centre (`ep`, `np`, the centre's
-// luminance variance `var_p`) at kernel weight `k`.
-float denoise_tap_weight(float k, vec3 ep, vec3 np, float var_p, vec3 eq, vec3 nq) {
+// The weight of a tap (irradiance `eq`, normal `nq`, luminance variance `var_q`) against the
+// centre (`ep`, `np`, `var_p`) at kernel weight `k`.
+float denoise_tap_weight(float k, vec3 ep, vec3 np, float var_p, vec3 eq, vec3 nq, float var_q) {
     float wn = pow(max(dot(np, nq), 0.0), DENOISE_NORMAL_POWER);
     float dl = abs(luminance(ep) - luminance(eq));
-    float wl = exp(-dl / (DENOISE_LUMINANCE_SIGMA * sqrt(max(var_p, 0.0)) + 1e-6));
+    float wl = exp(-dl / (DENOISE_LUMINANCE_SIGMA * sqrt(max(max(var_p, var_q), 0.0)) + 1e-6));
     return k * wn * wl;
 }
 

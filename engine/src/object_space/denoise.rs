@@ -97,9 +97,11 @@ pub fn accumulate(mean: &mut Vec3, h: &mut History, e: Vec3, max_frames: f32) {
     }
     n = (n + 1.0).min(max_frames.max(1.0));
     let a = 1.0 / n;
-    *mean += (e - *mean) * a;
-    h.m1 += (l - h.m1) * a;
-    h.m2 += (l * l - h.m2) * a;
+    // As GLSL's mix: x·(1 − a) + y·a.
+    let mix = |x: f32, y: f32| x * (1.0 - a) + y * a;
+    *mean = Vec3::new(mix(mean.x, e.x), mix(mean.y, e.y), mix(mean.z, e.z));
+    h.m1 = mix(h.m1, l);
+    h.m2 = mix(h.m2, l * l);
     h.n = n;
 }
 
@@ -113,12 +115,14 @@ pub fn variance(h: &History) -> f32 {
     v / h.n.max(1.0)
 }
 
-/// The weight of a tap (irradiance `eq`, unit normal `nq`) against the centre (`ep`, `np`, its
-/// luminance variance `var_p`) at kernel weight `k`.
-pub fn tap_weight(k: f32, ep: Vec3, np: Vec3, var_p: f32, eq: Vec3, nq: Vec3) -> f32 {
+/// The weight of a tap (irradiance `eq`, unit normal `nq`, luminance variance `var_q`) against
+/// the centre (`ep`, `np`, `var_p`) at kernel weight `k`. The luminance stop takes the larger
+/// deviation of the two, so it is symmetric: against the centre's alone a young bright texel
+/// took in dark neighbours more than a dark one bright neighbours, and the image darkened.
+pub fn tap_weight(k: f32, ep: Vec3, np: Vec3, var_p: f32, eq: Vec3, nq: Vec3, var_q: f32) -> f32 {
     let wn = np.dot(nq).max(0.0).powf(NORMAL_POWER);
     let dl = (luminance(ep) - luminance(eq)).abs();
-    let wl = (-dl / (LUMINANCE_SIGMA * var_p.max(0.0).sqrt() + 1e-6)).exp();
+    let wl = (-dl / (LUMINANCE_SIGMA * var_p.max(var_q).max(0.0).sqrt() + 1e-6)).exp();
     k * wn * wl
 }
 
@@ -174,9 +178,14 @@ mod tests {
     #[test]
     fn the_edge_stops_stop() {
         let (e, n) = (Vec3::ONE, Vec3::Z);
-        assert_eq!(tap_weight(0.25, e, n, 0.01, e, n), 0.25);
-        assert_eq!(tap_weight(0.25, e, n, 0.01, e, -n), 0.0);
-        assert!(tap_weight(0.25, e, n, 0.01, e * 3.0, n) < 1e-6);
-        assert!(tap_weight(0.25, e, n, 1.0, e * 1.1, n) > 0.2);
+        assert_eq!(tap_weight(0.25, e, n, 0.01, e, n, 0.01), 0.25);
+        assert_eq!(tap_weight(0.25, e, n, 0.01, e, -n, 0.01), 0.0);
+        assert!(tap_weight(0.25, e, n, 0.01, e * 3.0, n, 0.01) < 1e-6);
+        assert!(tap_weight(0.25, e, n, 1.0, e * 1.1, n, 0.0) > 0.2);
+        // Symmetric: either texel's deviation opens the stop.
+        assert_eq!(
+            tap_weight(0.25, e, n, 0.0, e * 1.1, n, 1.0),
+            tap_weight(0.25, e * 1.1, n, 1.0, e, n, 0.0)
+        );
     }
 }
