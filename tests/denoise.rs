@@ -207,3 +207,26 @@ fn the_denoiser_runs_only_where_asked_and_where_it_exists() {
         assert!(e.contains("--denoise") && e.contains(m.name()), "{m}: {e}");
     }
 }
+
+/// The lag scenes' light jumps where the harness counts from, and a jump that never lasts a
+/// frame is refused by name.
+#[test]
+fn a_jumping_light_jumps_where_the_lag_counts() {
+    let scene = Scene::load(common::repo("scenes/light-switch.toml")).unwrap();
+    let jumps: Vec<u32> =
+        (1..48).filter(|&f| scene.animation.iter().any(|a| a.jumps_at(f))).collect();
+    assert_eq!(jumps, [12, 24, 36]);
+    let light = scene.animation[0].instance() as usize;
+    let y = |f: u32| scene.at_frame(f)[light].w_axis.y;
+    assert!(y(0) > 2.0 && y(11) > 2.0 && y(12) < -30.0 && y(24) > 2.0, "{} {}", y(0), y(12));
+    let dir = std::env::temp_dir().join(format!("shadel-jump-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.toml");
+    let text = std::fs::read_to_string(common::repo("scenes/light-switch.toml"))
+        .unwrap()
+        .replace("every = 12", "every = 0");
+    std::fs::write(&path, text).unwrap();
+    let e = Scene::load(&path).expect_err("refused").to_string();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(e.contains("animation.jump.every") && e.contains("scene.toml"), "{e}");
+}

@@ -44,6 +44,36 @@ pub fn rel_mse_in(x: &[[f32; 4]], r: &[[f32; 4]], keep: impl Fn(usize) -> bool) 
     (!a.is_empty()).then(|| rel_mse(&a, &b))
 }
 
+/// Flicker over the pixels of a region: per pixel and channel the frame-to-frame change of the
+/// method (`x` − `x_prev`) less the reference's (`r` − `r_prev`), squared and relative to the
+/// reference as relMSE takes it (`(Δx − Δr)² / (r² + 0.01)`), averaged. A method whose frames
+/// change only as the reference's do has none, whatever its error; None for an empty region.
+///
+/// ```
+/// use shadel_bench::metrics::flicker_in;
+/// let (a, b) = ([1.0f32, 1.0, 1.0, 1.0], [2.0f32, 2.0, 2.0, 1.0]);
+/// // The same change as the reference: no flicker, though every pixel is wrong.
+/// assert_eq!(flicker_in(&[b], &[a], &[a], &[[0.0; 4]], |_| true), Some(0.0));
+/// assert!(flicker_in(&[b], &[a], &[a], &[a], |_| true).unwrap() > 0.9);
+/// ```
+pub fn flicker_in(
+    x: &[[f32; 4]],
+    x_prev: &[[f32; 4]],
+    r: &[[f32; 4]],
+    r_prev: &[[f32; 4]],
+    keep: impl Fn(usize) -> bool,
+) -> Option<f64> {
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for i in (0..x.len()).filter(|&i| keep(i)) {
+        for c in 0..3 {
+            let d = (x[i][c] - x_prev[i][c]) as f64 - (r[i][c] - r_prev[i][c]) as f64;
+            sum += d * d / ((r[i][c] as f64).powi(2) + 0.01);
+        }
+        n += 1;
+    }
+    (n > 0).then(|| sum / (3 * n) as f64)
+}
+
 /// The share of a region's squared relative error (relMSE's terms) that its worst `fraction`
 /// of pixels hold (at least one pixel), None when the region is empty or has no error: near
 /// `fraction` for error spread evenly, near 1 for error in a few pixels (a blurred shadow

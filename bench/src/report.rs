@@ -80,6 +80,38 @@ pub fn cost_to_reach(curve: &[(f64, f64)], threshold: f64) -> Option<f64> {
 }
 
 /// Mean and min–max over seeds, or "—" when any seed has none.
+/// Lag after the jumps at `events`: per event, the frames until a method's per-frame error
+/// (`errors[f]`, frame f) is back within 10 % of where it settles before the next event (the
+/// median of that interval's second half), for two frames running; the mean over the events
+/// whose interval has at least 4 frames. None without such an event.
+///
+/// ```
+/// use shadel_bench::report::lag;
+/// // Settled at 1, disturbed for 3 frames after the jump at frame 4.
+/// let e = [1.0, 1.0, 1.0, 1.0, 9.0, 5.0, 2.0, 1.05, 1.0, 1.0, 1.0, 1.0];
+/// assert_eq!(lag(&e, &[4]), Some(3.0));
+/// assert_eq!(lag(&e, &[]), None);
+/// ```
+pub fn lag(errors: &[f64], events: &[u32]) -> Option<f64> {
+    let mut lags = Vec::new();
+    for (k, &start) in events.iter().enumerate() {
+        let start = start as usize;
+        let end = events.get(k + 1).map_or(errors.len(), |&e| e as usize).min(errors.len());
+        if end < start + 4 {
+            continue;
+        }
+        let mut tail: Vec<f64> = errors[(start + end) / 2..end].to_vec();
+        tail.sort_by(f64::total_cmp);
+        let settled = tail[tail.len() / 2];
+        let within = |f: usize| errors[f] <= 1.1 * settled;
+        let frames = (start..end)
+            .find(|&f| within(f) && (f + 1 >= end || within(f + 1)))
+            .map_or(end - start, |f| f - start);
+        lags.push(frames as f64);
+    }
+    (!lags.is_empty()).then(|| lags.iter().sum::<f64>() / lags.len() as f64)
+}
+
 fn summary(values: &[Option<f64>], fmt: impl Fn(f64) -> String) -> String {
     if values.is_empty() || values.iter().any(Option::is_none) {
         return "—".into();
@@ -308,6 +340,44 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                 summary(&value(Region::Seams, metric), e),
                 summary(&value(Region::Rest, metric), e),
                 summary(&value(Region::All, flip), e)
+            );
+        }
+        let _ = writeln!(s);
+        // What a viewer sees: each frame as displayed (a still scene's table above scores the
+        // accumulated image, which no engine displays), and how much it flickers.
+        let _ = writeln!(s, "Displayed frames (frames 1…, means; flicker: the frame-to-frame change less the reference's, squared and relative; lag: frames after an instance jumps until the per-frame relMSE is within 10 % of where it settles):\n");
+        let _ =
+            writeln!(s, "| method | relMSE per frame | FLIP per frame | flicker | lag (frames) |");
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for l in &ls {
+            let rs = runs_of(r, l);
+            let mean_of = |m: &str| -> Vec<Option<f64>> {
+                rs.iter()
+                    .map(|x| {
+                        let v: Vec<f64> =
+                            x.series(Region::All, m).into_iter().skip(1).flatten().collect();
+                        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                    })
+                    .collect()
+            };
+            let lags: Vec<Option<f64>> = rs
+                .iter()
+                .map(|x| {
+                    let v: Vec<f64> = x
+                        .series(Region::All, "relmse")
+                        .into_iter()
+                        .map(|v| v.unwrap_or(0.0))
+                        .collect();
+                    lag(&v, &r.events)
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "| {l} | {} | {} | {} | {} |",
+                summary(&mean_of("relmse"), e),
+                summary(&mean_of("flip"), e),
+                summary(&mean_of("flicker"), e),
+                summary(&lags, |v| format!("{v:.1}"))
             );
         }
         let _ = writeln!(s);
@@ -946,6 +1016,7 @@ mod tests {
             triangles: 12,
             instances: 1,
             series: Some(Series::Pixels),
+            events: Vec::new(),
         }
     }
 

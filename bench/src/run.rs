@@ -16,7 +16,7 @@ use shadel_engine::scene::Scene;
 
 use crate::image_io::{read_exr, write_exr};
 use crate::masks;
-use crate::metrics::{flip_map, mean_in, rel_mse_in, worst_share, Region};
+use crate::metrics::{flicker_in, flip_map, mean_in, rel_mse_in, worst_share, Region};
 use crate::suite::Suite;
 
 /// The error metrics recorded per frame and region.
@@ -131,6 +131,9 @@ pub struct SceneResult {
     pub instances: usize,
     /// The growth series it belongs to (`series` in the suite).
     pub series: Option<crate::suite::Series>,
+    /// Frames at which an instance jumps (`Animation::jumps_at`: a light switched off, on or
+    /// moved at once): where the report's lag counts from.
+    pub events: Vec<u32>,
 }
 
 /// Where cached references live: $SHADEL_CACHE_DIR, else $XDG_CACHE_HOME/shadel, else
@@ -353,10 +356,16 @@ pub fn run_selected(
                     }
                     let out = l.renderer.render_frame()?;
                     let i = if dynamic { f as usize } else { 0 };
+                    let before = if dynamic { (f as usize).saturating_sub(1) } else { 0 };
                     l.record(
                         f,
                         out,
-                        (&refs[i], &disocc[i], &seams[i]),
+                        Truth {
+                            reference: &refs[i],
+                            reference_before: &refs[before],
+                            disoccluded: &disocc[i],
+                            seams: &seams[i],
+                        },
                         size,
                         suite.exposure,
                         dynamic,
@@ -421,10 +430,22 @@ pub fn run_selected(
             triangles: scene.triangle_count() as u64,
             instances: scene.instances.len(),
             series: entry.series,
+            events: (1..frames)
+                .filter(|&f| scene.animation.iter().any(|a| a.jumps_at(f)))
+                .collect(),
         });
     }
     progress(total, total, "done");
     Ok(results)
+}
+
+/// What a frame is scored against: its reference, the last frame's (flicker compares the
+/// changes) and its masks.
+struct Truth<'a> {
+    reference: &'a [[f32; 4]],
+    reference_before: &'a [[f32; 4]],
+    disoccluded: &'a [bool],
+    seams: &'a [bool],
 }
 
 /// One method's renderer and what its frames recorded so far, while a seed's methods run
@@ -444,13 +465,12 @@ struct Live {
 }
 
 impl Live {
-    /// Records frame `f`'s cost and its error per region against `(reference, disoccluded,
-    /// seams)`.
+    /// Records frame `f`'s cost and its error per region against `truth`.
     fn record(
         &mut self,
         f: u32,
         out: shadel_engine::render::FrameOutput,
-        (reference, d, s): (&[[f32; 4]], &[bool], &[bool]),
+        truth: Truth<'_>,
         size: (u32, u32),
         exposure: f32,
         dynamic: bool,
@@ -473,6 +493,7 @@ impl Live {
         if f == 0 {
             self.warmup_ms = out.timings.total_ms;
         }
+        let Truth { reference, reference_before, disoccluded: d, seams: s } = truth;
         let flip = flip_map(&out.image, reference, size, exposure);
         let flip_acc = (!dynamic).then(|| flip_map(&self.accum, reference, size, exposure));
         for region in Region::ALL {
@@ -484,6 +505,12 @@ impl Live {
             };
             put("relmse", rel_mse_in(&out.image, reference, keep));
             put("flip", mean_in(&flip, keep));
+            if f > 0 {
+                put(
+                    "flicker",
+                    flicker_in(&out.image, &self.last_image, reference, reference_before, keep),
+                );
+            }
             if let Some(fa) = &flip_acc {
                 put("relmse_accum", rel_mse_in(&self.accum, reference, keep));
                 put("flip_accum", mean_in(fa, keep));

@@ -138,6 +138,8 @@ struct ShardScene {
     triangles: u64,
     instances: usize,
     series: Option<crate::suite::Series>,
+    #[serde(default)]
+    events: Vec<u32>,
     runs: Vec<ShardRun>,
 }
 
@@ -204,6 +206,7 @@ pub fn write(
             triangles: r.triangles,
             instances: r.instances,
             series: r.series,
+            events: r.events.clone(),
             runs: r
                 .runs
                 .iter()
@@ -376,6 +379,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Suite, Vec<SceneResult>, String)> {
                         triangles: sc.triangles,
                         instances: sc.instances,
                         series: sc.series,
+                        events: sc.events.clone(),
                     },
                     BTreeMap::new(),
                 )

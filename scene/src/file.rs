@@ -25,6 +25,7 @@
 //! translate = [0.0, 1.0, 0.0]
 //! rotate_y = 30.0                             # degrees (also rotate_x, rotate_z: x, then y, then z)
 //! animation = { circle = { center = [0.0, 1.0, 0.0], radius = 0.5, period = 32 } }  # in the xy plane
+//! # or: animation = { jump = { a = [0.0, 2.0, 0.0], b = [0.0, 9.0, 0.0], every = 12 } }
 //! scale = 0.5
 //! base_color = [0.8, 0.8, 0.8]                # a generator's; on a mesh it replaces its materials'
 //! emission = [0.0, 0.0, 0.0]                  # colours and textures (likewise)
@@ -204,6 +205,9 @@ enum AnimationFile {
         axis_u: Option<[f32; 3]>,
         axis_v: Option<[f32; 3]>,
     },
+    /// `animation = { jump = { a = [x, y, z], b = [x, y, z], every = frames } }` — at `a` for
+    /// `every` frames, then at `b`, and so on.
+    Jump { a: [f32; 3], b: [f32; 3], every: u32 },
 }
 
 fn one() -> f32 {
@@ -483,6 +487,22 @@ pub(super) fn load_scene(path: &Path, options: &super::LoadOptions) -> Result<Sc
             }
             for inst in &mut scene.instances[first_instance..] {
                 inst.texel_density = Some(d);
+            }
+        }
+        if let Some(AnimationFile::Jump { a, b, every }) = &o.animation {
+            if *every == 0 {
+                return Err(invalid(
+                    format!("{element}.animation.jump.every"),
+                    "must be at least 1 frame".into(),
+                ));
+            }
+            for instance in first_instance..scene.instances.len() {
+                scene.animation.push(Animation::Jump {
+                    instance: instance as u32,
+                    a: (*a).into(),
+                    b: (*b).into(),
+                    every: *every,
+                });
             }
         }
         if let Some(AnimationFile::Circle { center, radius, period, axis_u, axis_v }) = &o.animation

@@ -468,6 +468,11 @@ pub enum Animation {
     /// `axis_u` and `axis_v`, one turn every `period` frames (its own transform's translation is
     /// replaced).
     Circle { instance: u32, center: Vec3, radius: f32, axis_u: Vec3, axis_v: Vec3, period: f32 },
+    /// Places instance `instance` at `a` for `every` frames, then at `b` for `every`, and so on
+    /// (its own translation is replaced): a light that jumps, or, with `b` where it lights
+    /// nothing the camera sees, one that switches off and on. The harness's lag counts frames
+    /// from each jump.
+    Jump { instance: u32, a: Vec3, b: Vec3, every: u32 },
 }
 
 impl Animation {
@@ -480,12 +485,39 @@ impl Animation {
                 let (s, r, _) = rest.to_scale_rotation_translation();
                 Mat4::from_scale_rotation_translation(s, r, p)
             }
+            Animation::Jump { a, b, every, .. } => {
+                let p = if (frame / every.max(1)).is_multiple_of(2) { a } else { b };
+                let (s, r, _) = rest.to_scale_rotation_translation();
+                Mat4::from_scale_rotation_translation(s, r, p)
+            }
         }
     }
 
     pub fn instance(&self) -> u32 {
         match *self {
-            Animation::Circle { instance, .. } => instance,
+            Animation::Circle { instance, .. } | Animation::Jump { instance, .. } => instance,
+        }
+    }
+
+    /// Whether the instance jumps (rather than moves a little) between `frame − 1` and `frame`.
+    ///
+    /// ```
+    /// use shadel_scene::Animation;
+    /// let j = Animation::Jump { instance: 0, a: glam::Vec3::ZERO, b: glam::Vec3::X, every: 8 };
+    /// assert!(j.jumps_at(8) && j.jumps_at(16) && !j.jumps_at(9) && !j.jumps_at(0));
+    /// ```
+    pub fn jumps_at(&self, frame: u32) -> bool {
+        match *self {
+            Animation::Circle { .. } => false,
+            Animation::Jump { every, .. } => frame > 0 && frame.is_multiple_of(every.max(1)),
+        }
+    }
+
+    /// How far from the origin the animation may carry the instance's origin, at most.
+    fn reach(&self) -> f32 {
+        match *self {
+            Animation::Circle { center, radius, .. } => center.abs().max_element() + radius.abs(),
+            Animation::Jump { a, b, .. } => a.abs().max_element().max(b.abs().max_element()),
         }
     }
 }
@@ -556,15 +588,19 @@ impl Scene {
     pub fn check_world_extent(&self, path: &Path) -> Result<(), SceneError> {
         let too_far = |p: Vec3| !p.is_finite() || p.abs().max_element() > MAX_COORDINATE;
         for (k, a) in self.animation.iter().enumerate() {
-            let Animation::Circle { instance, center, radius, axis_u, axis_v, period } = *a;
-            let fine = (instance as usize) < self.instances.len()
-                && !too_far(center)
-                && radius.is_finite()
-                && radius.abs() <= MAX_COORDINATE
-                && axis_u.is_finite()
-                && axis_v.is_finite()
-                && period.is_finite()
-                && period > 0.0;
+            let fine = (a.instance() as usize) < self.instances.len()
+                && match *a {
+                    Animation::Circle { center, radius, axis_u, axis_v, period, .. } => {
+                        !too_far(center)
+                            && radius.is_finite()
+                            && radius.abs() <= MAX_COORDINATE
+                            && axis_u.is_finite()
+                            && axis_v.is_finite()
+                            && period.is_finite()
+                            && period > 0.0
+                    }
+                    Animation::Jump { a, b, every, .. } => !too_far(a) && !too_far(b) && every > 0,
+                };
             if !fine {
                 return Err(SceneError::Invalid { path: path.into(), element: format!("animation {k}"), message: format!("{a:?}: needs an existing instance, a finite centre and radius within ±{MAX_COORDINATE:e}, finite axes and a positive period") });
             }
@@ -590,9 +626,7 @@ impl Scene {
                 .animation
                 .iter()
                 .filter(|a| a.instance() == k as u32)
-                .map(|Animation::Circle { center, radius, .. }| {
-                    center.abs().max_element() + radius.abs()
-                })
+                .map(Animation::reach)
                 .fold(0.0f32, f32::max);
             for c in 0..8u32 {
                 let corner = Vec3::new(

@@ -493,7 +493,7 @@ fn declare_denoise(
         let [a, b] = &mut ping;
         // Counted back from the last, which writes `denoised b` for the gather; the first reads
         // either buffer (denoise temporal filled both).
-        let (source, target, shader) = if (denoise::ITERATIONS - 1 - i) % 2 == 0 {
+        let (source, target, shader) = if (denoise::ITERATIONS - 1 - i).is_multiple_of(2) {
             (&*a, b, sh("denoise_atrous", shaders::DENOISE_ATROUS))
         } else {
             (&*b, a, sh("denoise_atrous_ba", shaders::DENOISE_ATROUS_BA))
