@@ -66,8 +66,12 @@ void main() {
         listed = true;
     } else if (now.w == POOL_CARRIED && resident) {
         h = denoise_history_unpack(prev_moments[k]);
-        listed = h.n > 0.0;
-        out_ = vec4(now.xyz, listed ? denoise_variance(h) : -1.0);
+        // A frame that keeps no history (an instance moved: the light may have changed
+        // anywhere) drops the carried texels' too, so that their next estimate starts over
+        // rather than blending into light from before the change.
+        if (frame_denoise_frames() <= 1u) h.n = 0.0;
+        listed = true;
+        out_ = vec4(now.xyz, denoise_variance(h));
     }
     moments[here] = denoise_history_pack(h);
     // Both buffers: the iterations read either, and overwrite only the listed texels.

@@ -74,6 +74,25 @@ pub fn flicker_in(
     (n > 0).then(|| sum / (3 * n) as f64)
 }
 
+/// A region's mean luminance over the reference's (1: as bright), None when the region is empty
+/// or the reference black there.
+///
+/// ```
+/// use shadel_bench::metrics::mean_ratio_in;
+/// let r = [[1.0f32, 1.0, 1.0, 1.0]; 4];
+/// let x = [[2.0f32, 2.0, 2.0, 1.0], [0.0; 4], [1.0; 4], [1.0; 4]];
+/// assert_eq!(mean_ratio_in(&x, &r, |_| true), Some(1.0));
+/// ```
+pub fn mean_ratio_in(x: &[[f32; 4]], r: &[[f32; 4]], keep: impl Fn(usize) -> bool) -> Option<f64> {
+    let lum = |p: &[f32; 4]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+    let (mut a, mut b) = (0.0, 0.0);
+    for i in (0..x.len()).filter(|&i| keep(i)) {
+        a += lum(&x[i]);
+        b += lum(&r[i]);
+    }
+    (b > 0.0).then(|| a / b)
+}
+
 /// The share of a region's squared relative error (relMSE's terms) that its worst `fraction`
 /// of pixels hold (at least one pixel), None when the region is empty or has no error: near
 /// `fraction` for error spread evenly, near 1 for error in a few pixels (a blurred shadow

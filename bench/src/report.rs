@@ -80,30 +80,28 @@ pub fn cost_to_reach(curve: &[(f64, f64)], threshold: f64) -> Option<f64> {
 }
 
 /// Mean and min–max over seeds, or "—" when any seed has none.
-/// Lag after the jumps at `events`: per event, the frames until a method's per-frame error
-/// (`errors[f]`, frame f) is back within 10 % of where it settles before the next event (the
-/// median of that interval's second half), for two frames running; the mean over the events
-/// whose interval has at least 4 frames. None without such an event.
+/// Lag after the jumps at `events`: per event, the frames until a method's image is within
+/// 10 % of the new reference in brightness (`ratios[f]`: frame f's mean luminance over the
+/// reference's), for two frames running; the mean over the events. Noise does not count (an
+/// unbiased noisy frame has the reference's mean), light left over from before the change does.
+/// None without an event.
 ///
 /// ```
 /// use shadel_bench::report::lag;
-/// // Settled at 1, disturbed for 3 frames after the jump at frame 4.
-/// let e = [1.0, 1.0, 1.0, 1.0, 9.0, 5.0, 2.0, 1.05, 1.0, 1.0, 1.0, 1.0];
-/// assert_eq!(lag(&e, &[4]), Some(3.0));
-/// assert_eq!(lag(&e, &[]), None);
+/// // The light went off at frame 4: the image is 3×, 1.5× and 1.2× too bright, then right.
+/// let r = [1.0, 1.0, 1.0, 1.0, 3.0, 1.5, 1.2, 1.05, 0.98, 1.0, 1.02, 1.0];
+/// assert_eq!(lag(&r, &[4]), Some(3.0));
+/// assert_eq!(lag(&r, &[]), None);
 /// ```
-pub fn lag(errors: &[f64], events: &[u32]) -> Option<f64> {
+pub fn lag(ratios: &[f64], events: &[u32]) -> Option<f64> {
     let mut lags = Vec::new();
     for (k, &start) in events.iter().enumerate() {
         let start = start as usize;
-        let end = events.get(k + 1).map_or(errors.len(), |&e| e as usize).min(errors.len());
-        if end < start + 4 {
+        let end = events.get(k + 1).map_or(ratios.len(), |&e| e as usize).min(ratios.len());
+        if end <= start {
             continue;
         }
-        let mut tail: Vec<f64> = errors[(start + end) / 2..end].to_vec();
-        tail.sort_by(f64::total_cmp);
-        let settled = tail[tail.len() / 2];
-        let within = |f: usize| errors[f] <= 1.1 * settled;
+        let within = |f: usize| (ratios[f] - 1.0).abs() <= 0.1;
         let frames = (start..end)
             .find(|&f| within(f) && (f + 1 >= end || within(f + 1)))
             .map_or(end - start, |f| f - start);
@@ -345,7 +343,7 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         let _ = writeln!(s);
         // What a viewer sees: each frame as displayed (a still scene's table above scores the
         // accumulated image, which no engine displays), and how much it flickers.
-        let _ = writeln!(s, "Displayed frames (frames 1…, means; flicker: the frame-to-frame change less the reference's, squared and relative; lag: frames after an instance jumps until the per-frame relMSE is within 10 % of where it settles):\n");
+        let _ = writeln!(s, "Displayed frames (frames 1…, means; flicker: the frame-to-frame change less the reference's, squared and relative; lag: frames after an instance jumps until the image's mean is within 10 % of the new reference's):\n");
         let _ =
             writeln!(s, "| method | relMSE per frame | FLIP per frame | flicker | lag (frames) |");
         let _ = writeln!(s, "|---|---|---|---|---|");
@@ -364,9 +362,9 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                 .iter()
                 .map(|x| {
                     let v: Vec<f64> = x
-                        .series(Region::All, "relmse")
+                        .series(Region::All, "mean_ratio")
                         .into_iter()
-                        .map(|v| v.unwrap_or(0.0))
+                        .map(|v| v.unwrap_or(1.0))
                         .collect();
                     lag(&v, &r.events)
                 })

@@ -16,7 +16,9 @@ use shadel_engine::scene::Scene;
 
 use crate::image_io::{read_exr, write_exr};
 use crate::masks;
-use crate::metrics::{flicker_in, flip_map, mean_in, rel_mse_in, worst_share, Region};
+use crate::metrics::{
+    flicker_in, flip_map, mean_in, mean_ratio_in, rel_mse_in, worst_share, Region,
+};
 use crate::suite::Suite;
 
 /// The error metrics recorded per frame and region.
@@ -505,6 +507,7 @@ impl Live {
             };
             put("relmse", rel_mse_in(&out.image, reference, keep));
             put("flip", mean_in(&flip, keep));
+            put("mean_ratio", mean_ratio_in(&out.image, reference, keep));
             if f > 0 {
                 put(
                     "flicker",

@@ -329,8 +329,9 @@ impl RenderOptions {
     }
 
     /// The frame flags of a frame whose view is (`still`) or is not the last frame's, and whose
-    /// instances are (`lit_still`: the light on every surface is last frame's) or are not.
-    pub(crate) fn flags(&self, still: bool, lit_still: bool) -> FrameFlags {
+    /// instances have held still for `lit_still_frames` frames in a row, this one included (0:
+    /// one moved this frame).
+    pub(crate) fn flags(&self, still: bool, lit_still_frames: u32) -> FrameFlags {
         FrameFlags {
             fallback: self.os_htex.fallback,
             bias_basic: self.restir.bias_basic,
@@ -342,7 +343,7 @@ impl RenderOptions {
             pixel_direct: self.os_htex.direct_light.per_pixel(still && !self.denoise),
             spatial: self.restir.spatial,
             spatial_radius: self.restir.radius(self.method),
-            denoise_frames: crate::object_space::denoise::max_frames(lit_still),
+            denoise_frames: crate::object_space::denoise::max_frames(lit_still_frames),
         }
     }
 }

@@ -352,6 +352,9 @@ pub struct Renderer {
     /// Last frame's camera, and whether it took direct light per pixel (`DirectLight::Auto`
     /// follows whether the view holds still; last frame's transforms are the scene data's).
     last_view: Option<(Camera, bool)>,
+    /// Frames in a row, this one included, in which every instance held still (0: one moved
+    /// this frame): how long the denoiser's averages may be (`denoise::max_frames`).
+    lit_still_frames: u32,
     /// The graph's imports, for an executor built again (a resized pool).
     imports: HashMap<String, Imported>,
     /// Lights the plan counted (its compile features depend on them).
@@ -492,7 +495,7 @@ impl Renderer {
             samples: options.samples,
             group_count,
             rounds,
-            flags: options.flags(false, false).pack(),
+            flags: options.flags(false, 0).pack(),
             bounces: options.bounces,
             crease_cos: options.os_htex.crease().cos,
             offset_scale: scene_data.lights.offsets.scene,
@@ -517,6 +520,7 @@ impl Renderer {
             raster_cullable,
             culled_triangles: 0,
             last_view: None,
+            lit_still_frames: 0,
             imports,
             plan_lights,
             pool_demand,
@@ -772,7 +776,8 @@ impl Renderer {
                     self.held_at.is_some() || self.scene.at_frame(scene_frame + 1) == transforms
                 }
             };
-        let flags = self.options.flags(still, lit_still);
+        self.lit_still_frames = if lit_still { self.lit_still_frames.saturating_add(1) } else { 0 };
+        let flags = self.options.flags(still, self.lit_still_frames);
         // What the pool carries holds direct light or not by last frame's choice: a frame that
         // switches carries nothing, and the denoiser's histories, averages of the other kind of
         // estimate, start over.

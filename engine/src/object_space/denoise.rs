@@ -36,14 +36,23 @@ pub const STILL_MAX_FRAMES: u32 = 32;
 /// and 0.026 averaging 4 (raw: 0.018). ReSTIR's own temporal reuse still runs.
 pub const MOVING_MAX_FRAMES: u32 = 1;
 
-/// Frames a texel's average spans at most in a frame whose instances hold still (`still`) or not.
+/// Frames after an instance moved in which no history is kept yet: ReSTIR's reservoirs still
+/// carry light from before the change for a frame or two, and an average that started then
+/// would hold it (on `scenes/light-switch.toml` the lag after each switch was 4.3 frames
+/// averaging from the first still frame; BENCHMARKS, "The object-space denoiser").
+pub const SETTLE_FRAMES: u32 = 4;
+
+/// Frames a texel's average spans at most in a frame whose instances have held still for
+/// `still_frames` frames in a row, this one included (0: one moved this frame).
 ///
 /// ```
-/// use shadel_engine::object_space::denoise::max_frames;
-/// assert!(max_frames(true) > max_frames(false));
+/// use shadel_engine::object_space::denoise::{max_frames, SETTLE_FRAMES};
+/// assert_eq!(max_frames(0), 1);
+/// assert_eq!(max_frames(SETTLE_FRAMES - 1), 1);
+/// assert!(max_frames(SETTLE_FRAMES) > 1);
 /// ```
-pub fn max_frames(still: bool) -> u32 {
-    if still {
+pub fn max_frames(still_frames: u32) -> u32 {
+    if still_frames >= SETTLE_FRAMES {
         STILL_MAX_FRAMES
     } else {
         MOVING_MAX_FRAMES
