@@ -237,7 +237,7 @@ fn main() -> Result<()> {
             width: w,
             height: h,
             frames,
-            ..RenderOptions::for_scene(&scene, Method::OsHtex)
+            ..RenderOptions::for_display(&scene, Method::OsHtex)
         };
         // with_target's contract: the image and view were made on this device above with the
         // target's format, usage and size, and are destroyed only after the renderer is dropped.

@@ -13,11 +13,6 @@ use shadel::engine::render::{Method, RenderOptions, RenderPlan, Renderer};
 use shadel::engine::scene::Scene;
 use shadel::engine::test_shaders;
 
-fn unit(rng: &mut impl Rng) -> Vec3 {
-    Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
-        .normalize_or(Vec3::Y)
-}
-
 #[test]
 fn glsl_denoise_matches_rust() {
     let ctx = common::gpu();
@@ -40,14 +35,14 @@ fn glsl_denoise_matches_rust() {
         inp.push(e.extend(0.0));
         inp.push(Vec4::new(m1, m2, hn, 0.0));
         inp.push(colour(&mut rng).extend(rng.gen_range(0.0..1.0)));
-        let np = unit(&mut rng);
+        let np = common::unit(&mut rng);
         inp.push(np.extend(rng.gen_range(0.0..0.5)));
         inp.push(colour(&mut rng).extend(rng.gen_range(0.0..1.0)));
         // Close normals, where the power leaves a weight worth comparing.
         let nq = if rng.gen_bool(0.7) {
-            (np + unit(&mut rng) * 0.1).normalize()
+            (np + common::unit(&mut rng) * 0.1).normalize()
         } else {
-            unit(&mut rng)
+            common::unit(&mut rng)
         };
         inp.push(nq.extend(0.0));
     }

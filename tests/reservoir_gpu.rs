@@ -7,11 +7,6 @@ use rand::{Rng, SeedableRng};
 use shadel::engine::object_space::restir::{add, jacobian, pack, target, unpack, Reservoir};
 use shadel::engine::test_shaders;
 
-fn unit(rng: &mut impl Rng) -> Vec3 {
-    Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
-        .normalize_or(Vec3::Y)
-}
-
 #[test]
 fn glsl_reservoir_matches_rust() {
     let ctx = common::gpu();
@@ -21,11 +16,11 @@ fn glsl_reservoir_matches_rust() {
     for _ in 0..n {
         let p =
             Vec3::new(rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0));
-        let x2 = p + unit(&mut rng) * rng.gen_range(0.05..3.0);
+        let x2 = p + common::unit(&mut rng) * rng.gen_range(0.05..3.0);
         inp.push(p.extend(0.0));
-        inp.push(unit(&mut rng).extend(0.0));
+        inp.push(common::unit(&mut rng).extend(0.0));
         inp.push(x2.extend(0.0));
-        inp.push(unit(&mut rng).extend(0.0));
+        inp.push(common::unit(&mut rng).extend(0.0));
         // Some radiance beyond the f16 range, to exercise the clamp.
         let bright = if rng.gen_bool(0.05) { 1e6 } else { 1.0 };
         inp.push(
@@ -33,7 +28,7 @@ fn glsl_reservoir_matches_rust() {
                 * bright)
                 .extend(rng.gen_range(1..21) as f32),
         );
-        inp.push((p + unit(&mut rng) * 0.1).extend(rng.gen_range(0.0..10.0)));
+        inp.push((p + common::unit(&mut rng) * 0.1).extend(rng.gen_range(0.0..10.0)));
         inp.push(Vec4::new(
             rng.gen_range(0.0..2.0),
             if rng.gen_bool(0.2) { 0.0 } else { rng.gen_range(0.0..2.0) },

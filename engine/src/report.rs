@@ -24,7 +24,7 @@ use crate::frame::FrameStats;
 use crate::render::{FrameOutput, MethodPlan, RenderOptions, Renderer};
 
 /// The phases a frame's nodes declare: where `stats.json`'s `phases_ms_*` keys come from.
-pub use crate::method::{is_front_phase, DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
+pub use crate::method::{is_front_phase, DENOISE_PHASE, DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
 
 /// The median of `v` (the mean of the middle two for an even count); None when empty.
 ///

@@ -6,6 +6,12 @@ use std::path::PathBuf;
 
 use shadel::engine::gpu::{GpuConfig, GpuContext};
 
+/// A random direction, roughly uniform over the cube's directions (the twin checks' normals).
+pub fn unit(rng: &mut impl rand::Rng) -> glam::Vec3 {
+    glam::Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
+        .normalize_or(glam::Vec3::Y)
+}
+
 /// A validated context on the default device (lavapipe in CI).
 pub fn gpu() -> GpuContext {
     gpu_with(GpuConfig { validation: true, ..GpuConfig::from_env() })

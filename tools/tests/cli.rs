@@ -381,11 +381,17 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
         // exactly when it rasterizes, and no per-node times.
         assert_eq!(stats["timing"], "phases", "{what}");
         let phases = stats["phases_ms_mean"].as_object().unwrap();
-        use shadel_engine::report::{DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
+        use shadel_engine::report::{DENOISE_PHASE, DRAW_PHASE, FRONT_PHASE, SHADING_PHASE};
         assert!(
-            phases.keys().all(|k| [DRAW_PHASE, FRONT_PHASE, SHADING_PHASE].contains(&k.as_str())),
+            phases
+                .keys()
+                .all(|k| [DRAW_PHASE, FRONT_PHASE, SHADING_PHASE, DENOISE_PHASE]
+                    .contains(&k.as_str())),
             "{what}: {phases:?}"
         );
+        // `render` shows os-htex denoised where the scene has light, and only os-htex.
+        let denoised = *method == "os-htex" && !scene.ends_with("blob.toml");
+        assert_eq!(phases.contains_key(DENOISE_PHASE), denoised, "{what}: {phases:?}");
         assert_eq!(phases.contains_key(DRAW_PHASE), primary == "raster", "{what}: {phases:?}");
         let sum: f64 = phases.values().map(|v| v.as_f64().unwrap()).sum();
         let frame = stats["frame_ms_mean"].as_f64().unwrap();
@@ -402,7 +408,7 @@ fn graph_and_render_agree_and_stats_leave_out_what_a_scene_does_not_need() {
                 "{what}: the front is the draw and prez + allocate + remap"
             );
         }
-        let animated = scene.ends_with("moving.toml");
+        let animated = std::fs::read_to_string(scene).unwrap().contains("\nanimation = ");
         assert_eq!(
             stats["tlas_builds"],
             if animated { 2 } else { 1 },

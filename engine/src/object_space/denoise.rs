@@ -189,7 +189,7 @@ mod tests {
         let (e, n) = (Vec3::ONE, Vec3::Z);
         assert_eq!(tap_weight(0.25, e, n, 0.01, e, n, 0.01), 0.25);
         assert_eq!(tap_weight(0.25, e, n, 0.01, e, -n, 0.01), 0.0);
-        assert!(tap_weight(0.25, e, n, 0.01, e * 3.0, n, 0.01) < 1e-6);
+        assert!(tap_weight(0.25, e, n, 1e-4, e * 3.0, n, 1e-4) < 1e-6);
         assert!(tap_weight(0.25, e, n, 1.0, e * 1.1, n, 0.0) > 0.2);
         // Symmetric: either texel's deviation opens the stop.
         assert_eq!(
