@@ -310,14 +310,8 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
             let value = |region: Region, m: &str| -> Vec<Option<f64>> {
                 rs.iter()
                     .map(|x| {
-                        let v: Vec<f64> = x
-                            .series(region, m)
-                            .into_iter()
-                            .skip(if r.dynamic { 1 } else { 0 })
-                            .flatten()
-                            .collect();
                         if r.dynamic {
-                            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                            x.steady_mean(region, m)
                         } else {
                             x.series(region, m).last().copied().flatten()
                         }
@@ -350,13 +344,7 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
         for l in &ls {
             let rs = runs_of(r, l);
             let mean_of = |m: &str| -> Vec<Option<f64>> {
-                rs.iter()
-                    .map(|x| {
-                        let v: Vec<f64> =
-                            x.series(Region::All, m).into_iter().skip(1).flatten().collect();
-                        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-                    })
-                    .collect()
+                rs.iter().map(|x| x.steady_mean(Region::All, m)).collect()
             };
             let lags: Vec<Option<f64>> = rs
                 .iter()
@@ -392,15 +380,8 @@ pub fn markdown(suite: &Suite, results: &[SceneResult], device: &str) -> String 
                 let product = |region: Region, rays: bool| -> Vec<Option<f64>> {
                     rs.iter()
                         .map(|x| {
-                            let v: Vec<f64> =
-                                x.series(region, "relmse").into_iter().skip(1).flatten().collect();
-                            let cost = x
-                                .frames
-                                .iter()
-                                .map(|f| if rays { f.rays as f64 } else { f.ms })
-                                .sum::<f64>()
-                                / x.frames.len() as f64;
-                            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64 * cost)
+                            let cost = x.frame_mean(|f| if rays { f.rays as f64 } else { f.ms });
+                            x.steady_mean(region, "relmse").map(|e| e * cost)
                         })
                         .collect()
                 };
@@ -840,13 +821,7 @@ pub fn summary_json(suite: &Suite, results: &[SceneResult], device: &str) -> ser
                         rs.iter()
                             .filter_map(|x| {
                                 if r.dynamic {
-                                    mean(
-                                        x.series(Region::All, "relmse")
-                                            .into_iter()
-                                            .skip(1)
-                                            .flatten()
-                                            .collect(),
-                                    )
+                                    x.steady_mean(Region::All, "relmse")
                                 } else {
                                     x.series(Region::All, "relmse_accum")
                                         .into_iter()

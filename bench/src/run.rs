@@ -97,6 +97,13 @@ impl Run {
         self.frames.iter().map(f).sum::<f64>() / self.frames.len() as f64
     }
 
+    /// The mean of `metric` in `region` over frames 1… (the first shades every shadel), where
+    /// the region had pixels; None where it never had.
+    pub fn steady_mean(&self, region: Region, metric: &str) -> Option<f64> {
+        let v: Vec<f64> = self.series(region, metric).into_iter().skip(1).flatten().collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    }
+
     /// `metric` in `region` per frame (None where the region was empty).
     pub fn series(&self, region: Region, metric: &str) -> Vec<Option<f64>> {
         self.frames

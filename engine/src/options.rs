@@ -681,7 +681,8 @@ pub enum DirectLight {
     /// Per pixel while the view holds still (the camera and every instance as in the last
     /// frame), per texel while anything moves: a still view converges to sharp shadows, a
     /// moving one keeps the texels' lower noise per frame (BENCHMARKS.md, "Direct light per
-    /// pixel").
+    /// pixel"). Denoised (`RenderOptions::denoise`), per texel always: the texels' temporal
+    /// average then holds it.
     #[default]
     Auto,
     /// Each shaded texel takes next-event samples and the gather filters them with its indirect
@@ -876,7 +877,7 @@ pub struct RenderOverrides {
     /// os-htex, os-uv: where direct light is shaded: texel (next-event samples per shaded
     /// texel, filtered by the gather), pixel (per pixel at the gather; texels carry indirect
     /// light only) or auto (per pixel while the camera and every instance hold still, else per
-    /// texel) (default auto).
+    /// texel; always per texel when denoised) (default auto).
     #[arg(long, value_enum, value_name = "auto|texel|pixel")]
     pub direct_light: Option<DirectLight>,
     /// Denoise the displayed frame: os-htex accumulates each virtual texel over frames (no

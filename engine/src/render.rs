@@ -756,24 +756,25 @@ impl Renderer {
             [0.0, 0.0],
         );
         self.push.light_count = self.scene_data.lights.lights.len() as u32;
-        // The view holds still where camera and instances are last frame's (the first frame:
-        // where the scene's own animation and camera path would keep them so).
-        let still = !shade_all
-            && match &self.last_view {
-                Some((camera, _)) => *camera == self.camera && instances_held,
-                None => {
-                    self.held_at.is_some()
-                        || (self.scene.at_frame(scene_frame + 1) == transforms
-                            && (!self.follow_path
-                                || self.scene.camera_at(scene_frame + 1) == self.camera))
-                }
-            };
-        // Object space: a camera move changes no texel's light, a moved instance may change all.
+        // The light holds still where the instances are last frame's (the first frame: where the
+        // scene's own animation would keep them so); in object space a camera move changes no
+        // texel's light, a moved instance may change all.
         let lit_still = !shade_all
             && match &self.last_view {
                 Some(_) => instances_held,
                 None => {
                     self.held_at.is_some() || self.scene.at_frame(scene_frame + 1) == transforms
+                }
+            };
+        // The view holds still where the camera does too (the first frame: where its path would
+        // keep it).
+        let still = lit_still
+            && match &self.last_view {
+                Some((camera, _)) => *camera == self.camera,
+                None => {
+                    self.held_at.is_some()
+                        || !self.follow_path
+                        || self.scene.camera_at(scene_frame + 1) == self.camera
                 }
             };
         self.lit_still_frames = if lit_still { self.lit_still_frames.saturating_add(1) } else { 0 };

@@ -489,39 +489,43 @@ pub(super) fn load_scene(path: &Path, options: &super::LoadOptions) -> Result<Sc
                 inst.texel_density = Some(d);
             }
         }
-        if let Some(AnimationFile::Jump { a, b, every }) = &o.animation {
-            if *every == 0 {
-                return Err(invalid(
-                    format!("{element}.animation.jump.every"),
-                    "must be at least 1 frame".into(),
-                ));
-            }
+        if let Some(file) = &o.animation {
+            // The object's animation, checked once; each of its instances gets a copy.
+            let animation = match *file {
+                AnimationFile::Circle { center, radius, period, axis_u, axis_v } => {
+                    if !(period > 0.0 && radius.is_finite()) {
+                        return Err(invalid(
+                            format!("{element}.animation"),
+                            "needs a positive period and a finite radius".into(),
+                        ));
+                    }
+                    Animation::Circle {
+                        instance: 0,
+                        center: center.into(),
+                        radius,
+                        axis_u: axis_u.map(Vec3::from).unwrap_or(Vec3::X),
+                        axis_v: axis_v.map(Vec3::from).unwrap_or(Vec3::Y),
+                        period,
+                    }
+                }
+                AnimationFile::Jump { a, b, every } => {
+                    if every == 0 {
+                        return Err(invalid(
+                            format!("{element}.animation.jump.every"),
+                            "must be at least 1 frame".into(),
+                        ));
+                    }
+                    Animation::Jump { instance: 0, a: a.into(), b: b.into(), every }
+                }
+            };
             for instance in first_instance..scene.instances.len() {
-                scene.animation.push(Animation::Jump {
-                    instance: instance as u32,
-                    a: (*a).into(),
-                    b: (*b).into(),
-                    every: *every,
-                });
-            }
-        }
-        if let Some(AnimationFile::Circle { center, radius, period, axis_u, axis_v }) = &o.animation
-        {
-            if !(*period > 0.0 && radius.is_finite()) {
-                return Err(invalid(
-                    format!("{element}.animation"),
-                    "needs a positive period and a finite radius".into(),
-                ));
-            }
-            for instance in first_instance..scene.instances.len() {
-                scene.animation.push(Animation::Circle {
-                    instance: instance as u32,
-                    center: (*center).into(),
-                    radius: *radius,
-                    axis_u: axis_u.map(Vec3::from).unwrap_or(Vec3::X),
-                    axis_v: axis_v.map(Vec3::from).unwrap_or(Vec3::Y),
-                    period: *period,
-                });
+                let mut a = animation;
+                match &mut a {
+                    Animation::Circle { instance: i, .. } | Animation::Jump { instance: i, .. } => {
+                        *i = instance as u32
+                    }
+                }
+                scene.animation.push(a);
             }
         }
     }

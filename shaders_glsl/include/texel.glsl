@@ -68,7 +68,7 @@ TexelLevel texel_level(uint level) {
 
 // The virtual texel of texel ij of quad e at level `l`.
 uvec2 texel_address(TexelLevel l, uint e, uvec2 ij) {
-    return l.origin + uvec2((e % g_obj.cols) * l.r + ij.x, (e / g_obj.cols) * l.r + ij.y);
+    return htex_texel_address(l.origin, g_obj.cols, l.r, e, ij.x, ij.y);
 }
 
 // The virtual texel of g_obj at level `l` that texel ij of quad e reaches when stepping `offset`

@@ -87,7 +87,7 @@ void main() {
     vec2 uvw = uv;
     bool stopped = htex_walk(hw, uvw, q_delta[q].xy);
     outv[o + 7u] = vec4(uintBitsToFloat(hw), uvw, stopped ? 1.0 : 0.0);
-    uint r = 1u << max(int(pc.quad_log2) - int(level), 1);
+    uint r = htex_level_resolution(pc.quad_log2, level);
     uvec2 ij = uvec2(clamp(xy * float(r), vec2(0.0), vec2(float(r) - 1.0)));
     uint se;
     uvec2 sij;

@@ -409,21 +409,29 @@ pub fn declare(
             .dispatch_indirect(&shade_list, shade_list::SPATIAL_ARGS);
     }
     // What the gather filters: the pool, or the denoiser's last iteration.
-    let shown = match denoise_list {
-        Some(list) => declare_denoise(
-            g,
-            &push,
-            capacity,
-            list,
-            (&slots, &texel_mask, &page_table, &args),
-            &mut pool,
-        ),
-        None => pool,
+    let (shown, gather_kernel) = match denoise_list {
+        Some(list) => {
+            let last = declare_denoise(
+                g,
+                &push,
+                capacity,
+                list,
+                DenoiseInputs {
+                    slots: &slots,
+                    texel_mask: &texel_mask,
+                    page_table: &page_table,
+                    page_table_history: &page_table_history,
+                    pool_history: &pool_history,
+                    args: &args,
+                },
+                &mut pool,
+            );
+            (last, sh("gather_denoised", shaders::GATHER_DENOISED))
+        }
+        None => (pool, k.gather),
     };
     let mut seam_mask = (frame.surface == Surface::Uv)
         .then(|| g.buffer(SEAM_MASK, RgBuffer { size: pixels * 4 }, import_out));
-    let gather_kernel =
-        if frame.denoise { sh("gather_denoised", shaders::GATHER_DENOISED) } else { k.gather };
     let mut gather = g
         .node("gather", gather_kernel)
         .phase(SHADING_PHASE)
@@ -445,6 +453,16 @@ pub fn declare(
     FrameOutputs { visibility: vis, seam_mask }
 }
 
+/// What the denoiser's nodes read of the frame before them.
+struct DenoiseInputs<'a> {
+    slots: &'a BufferHandle,
+    texel_mask: &'a BufferHandle,
+    page_table: &'a BufferHandle,
+    page_table_history: &'a BufferHandle,
+    pool_history: &'a BufferHandle,
+    args: &'a BufferHandle,
+}
+
 /// Declares the denoiser's nodes after shading ([`denoise`]): `denoise temporal` blends each
 /// texel shaded this frame into its history (the pool keeps the average; the moments live
 /// across frames) and lists the texels pixels read, then [`denoise::ITERATIONS`] à-trous
@@ -455,19 +473,14 @@ fn declare_denoise(
     push: &[u8],
     capacity: u32,
     mut list: BufferHandle,
-    (slots, texel_mask, page_table, args): (
-        &BufferHandle,
-        &BufferHandle,
-        &BufferHandle,
-        &BufferHandle,
-    ),
+    inputs: DenoiseInputs<'_>,
     pool: &mut BufferHandle,
 ) -> BufferHandle {
+    let DenoiseInputs { slots, texel_mask, page_table, page_table_history, pool_history, args } =
+        inputs;
     let texels = RgBuffer { size: 64 * 16 * capacity as u64 };
     let mut moments = g.buffer("denoise moments", texels, Lifetime::Persistent { history: true });
     let moments_history = g.history(&moments).expect("the moments keep history");
-    let page_table_history = g.history(page_table).expect("the page table keeps history");
-    let pool_history = g.history(pool).expect("the pool keeps history");
     let mut ping = [
         g.buffer("denoised a", texels, Lifetime::Transient),
         g.buffer("denoised b", texels, Lifetime::Transient),
@@ -479,8 +492,8 @@ fn declare_denoise(
         .push_constants(push)
         .read(slots)
         .read_write(pool)
-        .read(&page_table_history)
-        .read(&pool_history)
+        .read(page_table_history)
+        .read(pool_history)
         .write(&mut moments)
         .read(&moments_history)
         .write(a)
